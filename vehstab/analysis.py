@@ -1,0 +1,230 @@
+"""The analysis pipeline: vehicle + motions -> verdicts with their evidence.
+
+added mass -> mass matrices -> relative equilibria -> (spectrum, energy-Casimir test,
+closed-form cross-check) -> verdict.  ``classify`` runs it on a whole batch with array
+operations; ``analyze`` is a batch of the config's motions turned into result objects,
+and ``vehstab sweep`` calls ``classify`` on chunks of its grid.  There is one copy of the
+physics: the scalar case is a batch of one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.errors import ModelError
+from vehstab.physics import dynamics, integrals
+from vehstab.physics.equilibria import FAMILIES
+from vehstab.physics.mass_properties import MassProperties, mass_properties
+from vehstab.physics.vehicle import Vehicle
+from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
+from vehstab.stability.scaling import froude_time, state_scales
+from vehstab.stability.spectrum import orbit_dimension, restricted_linearisation, spectrum
+from vehstab.stability.theorems import THEOREMS, axial_axis, theorem_verdicts
+from vehstab.stability.verdict import ERROR_CODE, Tolerances, decide
+
+Array = NDArray[np.float64]
+
+
+@dataclass
+class BatchAnalysis:
+    """Everything ``classify`` computed, as flat arrays over N points (SI units).
+
+    ``eigenvalues`` is (N, 9), padded with NaN beyond ``n_eigenvalues``; the structural
+    zeros are not in it but counted in ``structural_zeros``.  ``conserved`` holds, per
+    point, the names of the conserved quantities used.  ``theorem`` is the id of the
+    applicable closed form or None; ``theorem_lhs``/``theorem_rhs``/``theorem_holds``
+    are (N, 3), NaN-padded.  ``error`` is None or a message for a failed point.
+    """
+
+    mp: MassProperties
+    state: Array
+    model_dim: NDArray[np.int64]
+    residual: Array
+    eigenvalues: NDArray[np.complex128]
+    n_eigenvalues: NDArray[np.int64]
+    structural_zeros: NDArray[np.int64]
+    orbit_dim: NDArray[np.int64]
+    growth_rate: Array
+    growth_tol: Array
+    margin: Array
+    definite: NDArray[np.int8]
+    free_multipliers: NDArray[np.int64]
+    exhaustive: NDArray[np.bool_]
+    multipliers: list
+    conserved: list
+    theorem: list
+    theorem_exprs: list
+    theorem_lhs: Array
+    theorem_rhs: Array
+    theorem_holds: NDArray[np.bool_]
+    theorem_verdict: NDArray[np.int8]
+    verdict: NDArray[np.int8]
+    error: list
+    tolerances: Tolerances = field(default_factory=Tolerances)
+
+    def __len__(self) -> int:
+        return self.verdict.shape[0]
+
+
+def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
+    n = int(np.prod(shape))
+    out = {}
+    for name, value in vars(mp).items():
+        trailing = value.shape[len(mp.batch_shape):]
+        out[name] = np.broadcast_to(value, shape + trailing).reshape((n,) + trailing).copy()
+    return MassProperties(**out)
+
+
+def _empty(n: int) -> dict:
+    nan = np.full(n, np.nan)
+    return dict(
+        residual=nan.copy(), eigenvalues=np.full((n, 9), np.nan + 0j), n_eigenvalues=np.zeros(n, int),
+        structural_zeros=np.zeros(n, int), orbit_dim=np.zeros(n, int), growth_rate=nan.copy(),
+        growth_tol=nan.copy(), margin=nan.copy(), definite=np.zeros(n, np.int8),
+        free_multipliers=np.zeros(n, int), exhaustive=np.ones(n, bool), multipliers=[None] * n,
+        conserved=[()] * n,
+    )
+
+
+def _analyse_group(mp: MassProperties, mu: Array, names: tuple[str, ...], quad: Array, lin: Array,
+                   tol: Tolerances, out: dict, idx: NDArray[np.intp]) -> None:
+    """Spectrum and energy-Casimir test for points sharing a model and conserved set."""
+    n = mu.shape[-1]
+    d, e_ref = state_scales(mp, n)
+    mu_s = mu / d
+    jac = dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None]
+    grad_h = dynamics.gradient(mp, mu) * d / e_ref[:, None]
+    hess_h = dynamics.hessian(mp, n) * (d[:, :, None] * d[:, None, :]) / e_ref[:, None, None]
+    tau = froude_time(mp)
+    f = dynamics.vector_field(mp, mu) / d * tau[:, None]
+    out["residual"][idx] = np.linalg.norm(f, axis=-1) / (1.0 + np.sum(mu_s**2, axis=-1))
+    out["orbit_dim"][idx] = orbit_dimension(mu_s, tol.rank_tol)
+    grads = np.einsum("kij,nj->nik", quad, mu_s) + lin.T              # (N, n, K)
+    u, s, vt = np.linalg.svd(grads, full_matrices=True)
+    rank = np.sum(s > tol.rank_tol, axis=-1)
+    for r in np.unique(rank):
+        sel = rank == r
+        where = idx[sel]
+        kernel = u[sel][..., r:]
+        eig, growth, scale = spectrum(restricted_linearisation(jac[sel], kernel))
+        m = n - r
+        out["eigenvalues"][where, :m] = eig
+        out["n_eigenvalues"][where] = m
+        out["structural_zeros"][where] = r
+        out["growth_rate"][where] = growth
+        out["growth_tol"][where] = tol.growth_rtol * scale
+        lam, free, resid = multipliers(grad_h[sel], u[sel], s[sel], vt[sel], int(r))
+        in_span = resid <= tol.span_rtol
+        ec = energy_casimir_margin(hess_h[sel], kernel, lam, free, quad, in_span)
+        out["margin"][where] = ec.margin
+        out["definite"][where] = ec.definite
+        out["free_multipliers"][where] = ec.free
+        out["exhaustive"][where] = ec.exhaustive
+        for row, point in enumerate(where):
+            out["multipliers"][point] = ec.multipliers[row]
+            out["conserved"][point] = names
+
+
+def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> BatchAnalysis:
+    """Classify every relative equilibrium in a batch.
+
+    Parameters
+    ----------
+    vehicle
+        A ``Vehicle`` whose fields may be arrays (batch axes broadcast with the motion's).
+    motion
+        A motion of a registered family (e.g. ``AxialMotion``), fields possibly arrays.
+    tolerances
+        The decision tolerances; defaults to ``Tolerances()``.
+
+    Returns
+    -------
+    BatchAnalysis
+        Flat arrays over the broadcast batch, in C order.
+    """
+    tol = tolerances or Tolerances()
+    try:
+        builder = FAMILIES[motion.family][1]
+    except (AttributeError, KeyError):
+        raise ModelError(f"unknown motion family {getattr(motion, 'family', motion)!r}; "
+                         f"expected one of {sorted(FAMILIES)}") from None
+    mp0 = mass_properties(vehicle)
+    with np.errstate(all="ignore"):
+        state = builder(mp0, motion)
+    shape = state.shape[:-1]
+    mp = _broadcast_flat(mp0, shape)
+    state = state.reshape(-1, 9)
+    n_pts = state.shape[0]
+    out = _empty(n_pts)
+    model_dim = np.where(mp.cg_offset == 0, 6, 9)
+    finite = np.all(np.isfinite(state), axis=-1) & np.isfinite(mp.mgl) & np.all(np.isfinite(mp.inv_a), axis=(-2, -1))
+    error: list = [None if ok else "non-finite mass properties or state (check magnitudes)" for ok in finite]
+    for n in (6, 9):
+        axes = integrals.symmetry_axes(mp, n)
+        for key in {tuple(row) for row in axes[(model_dim == n) & finite]}:
+            idx = np.flatnonzero((model_dim == n) & finite & np.all(axes == key, axis=-1))
+            group = integrals.conserved_set(n, key)
+            quad, lin = integrals.stack(group)
+            with np.errstate(all="ignore"):
+                _analyse_group(mp.take(idx), state[idx, :n], tuple(g.name for g in group), quad, lin, tol, out, idx)
+    verdict = decide(out["growth_rate"], out["growth_tol"], out["margin"], tol.margin_tol)
+    bad = ~np.isfinite(out["growth_rate"]) | (out["residual"] > tol.residual_rtol) | ~finite
+    for i in np.flatnonzero(bad & finite):
+        error[i] = ("built state is not a relative equilibrium "
+                    f"(scaled residual {out['residual'][i]:.3g} > {tol.residual_rtol:g})"
+                    if np.isfinite(out["residual"][i]) else "non-finite linearisation")
+    verdict[bad] = ERROR_CODE
+    theorem, exprs, lhs, rhs, holds, t_verdict = _theorems(mp, state, model_dim, tol)
+    return BatchAnalysis(mp=mp, state=state, model_dim=model_dim, verdict=verdict, error=error,
+                         theorem=theorem, theorem_exprs=exprs, theorem_lhs=lhs, theorem_rhs=rhs,
+                         theorem_holds=holds, theorem_verdict=t_verdict, tolerances=tol, **out)
+
+
+def _theorems(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], tol: Tolerances):
+    n = state.shape[0]
+    theorem: list = [None] * n
+    exprs: list = [()] * n
+    lhs = np.full((n, 3), np.nan)
+    rhs = np.full((n, 3), np.nan)
+    holds = np.zeros((n, 3), bool)
+    verdict = np.full(n, ERROR_CODE, dtype=np.int8)
+    with np.errstate(all="ignore"):
+        mu = np.where(model_dim[:, None] == 6, np.concatenate([state[:, :6], np.zeros((n, 3))], axis=1), state)
+        axis = axial_axis(mp, np.where(model_dim[:, None] == 6, state, state))
+        for tid, check_fn in THEOREMS.items():
+            check = check_fn(mp, axis, mu, tol.theorem_rtol)
+            codes, ok = theorem_verdicts(check, tol.theorem_rtol)
+            c = check.lhs.shape[-1]
+            for i in np.flatnonzero(check.applies):
+                theorem[i], exprs[i] = tid, check.exprs
+                lhs[i, :c], rhs[i, :c], holds[i, :c] = check.lhs[i], check.rhs[i], ok[i]
+                verdict[i] = codes[i]
+    return theorem, exprs, lhs, rhs, holds, verdict
+
+
+def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances | None = None) -> list:
+    """Analyse each motion of one vehicle; returns ``StabilityResult`` objects in order.
+
+    Motions of the same family run as one batch through ``classify``.
+    """
+    from vehstab.stability.result import results_from_batch
+
+    results: list = [None] * len(motions)
+    by_family: dict[str, list[int]] = {}
+    for i, motion in enumerate(motions):
+        by_family.setdefault(getattr(motion, "family", "?"), []).append(i)
+    for family, members in by_family.items():
+        if family not in FAMILIES:
+            raise ModelError(f"unknown motion family {family!r}; expected one of {sorted(FAMILIES)}")
+        cls = FAMILIES[family][0]
+        batch_motion = cls(name="batch", **{
+            key: np.array([getattr(motions[i], key) for i in members])
+            for key in motions[members[0]].parameters()})
+        batch = classify(vehicle, batch_motion, tolerances)
+        for row, i in enumerate(members):
+            results[i] = results_from_batch(batch, row, motions[i], vehicle)
+    return results

@@ -1,0 +1,68 @@
+"""Exception hierarchy shared by every layer of vehstab.
+
+The CLI maps these to exit codes: `ConfigError` and `ModelError` (bad input) to 2,
+`NumericalError` and anything unexpected to 3.
+"""
+
+from __future__ import annotations
+
+
+class VehstabError(Exception):
+    """Base class of every error vehstab raises on purpose."""
+
+
+class ConfigError(VehstabError, ValueError):
+    """A configuration file or command-line value is invalid.
+
+    Parameters
+    ----------
+    message
+        What is wrong and what would be accepted.
+    source
+        File name (``"<stdin>"`` for standard input), or None.
+    line, column
+        1-based position in the file, or None when unknown.
+    key_path
+        Dotted key path such as ``"equilibria[1].speed"``, or None.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        source: str | None = None,
+        line: int | None = None,
+        column: int | None = None,
+        key_path: str | None = None,
+    ) -> None:
+        self.message = message
+        self.source = source
+        self.line = line
+        self.column = column
+        self.key_path = key_path
+        super().__init__(self.format())
+
+    def format(self) -> str:
+        """One line, ``FILE:LINE:COL: key.path: message``, omitting unknown parts."""
+        where = ""
+        if self.source is not None:
+            where = self.source
+            if self.line is not None:
+                where += f":{self.line}"
+                if self.column is not None:
+                    where += f":{self.column}"
+            where += ": "
+        key = f"{self.key_path}: " if self.key_path else ""
+        return f"{where}{key}{self.message}"
+
+
+class ModelError(VehstabError, ValueError):
+    """The request is well formed but is not a valid model input.
+
+    Example: spin about a horizontal axis of a bottom-heavy vehicle, which is not a
+    relative equilibrium.
+    """
+
+
+class NumericalError(VehstabError, ArithmeticError):
+    """A computation failed numerically (non-finite result, failed convergence)."""

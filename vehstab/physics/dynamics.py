@@ -1,0 +1,121 @@
+"""The Lie-Poisson equations of the vehicle (Leonard 1997, sections 2-3).
+
+Two models share one set of formulas, told apart by the state's last axis:
+
+* ``leonard-9``: mu = (Pi, P, Gamma) in R^9, for l != 0;
+* ``kirchhoff-6``: mu = (Pi, P) in R^6 (Kirchhoff's equations on se(3)*), for l = 0,
+  where gravity drops out.
+
+Pi is the angular impulse (kg m^2/s), P the linear impulse (kg m/s), Gamma the direction
+of gravity in body axes (dimensionless).  Every function is batched over leading axes of
+``mu`` broadcasting against the batch shape of the ``MassProperties``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics.mass_properties import MassProperties, hat
+
+Array = NDArray[np.float64]
+E3 = np.array([0.0, 0.0, 1.0])
+
+MODELS = {6: "kirchhoff-6", 9: "leonard-9"}
+
+
+def _split(mu: Array) -> tuple[Array, Array, Array | None]:
+    return mu[..., 0:3], mu[..., 3:6], (mu[..., 6:9] if mu.shape[-1] == 9 else None)
+
+
+def _mv(m: Array, x: Array) -> Array:
+    return np.einsum("...ij,...j->...i", m, x)
+
+
+def velocities(mp: MassProperties, mu: Array) -> tuple[Array, Array]:
+    """Omega = A Pi + B^T P (rad/s) and v = B Pi + C P (m/s)."""
+    pi, p, _ = _split(mu)
+    omega = _mv(mp.inv_a, pi) + _mv(np.swapaxes(mp.inv_b, -1, -2), p)
+    v = _mv(mp.inv_b, pi) + _mv(mp.inv_c, p)
+    return omega, v
+
+
+def hamiltonian(mp: MassProperties, mu: Array) -> Array:
+    """H = 1/2 (Pi.A Pi + 2 Pi.B^T P + P.C P) - m g l Gamma.e3, in J (physics.md)."""
+    pi, p, gamma = _split(mu)
+    omega, v = velocities(mp, mu)
+    h = 0.5 * (np.sum(pi * omega, axis=-1) + np.sum(p * v, axis=-1))
+    if gamma is not None:
+        h = h - mp.mgl * gamma[..., 2]
+    return h
+
+
+def gradient(mp: MassProperties, mu: Array) -> Array:
+    """grad H = (Omega, v, -m g l e3) (the last block only in 9-D)."""
+    omega, v = velocities(mp, mu)
+    parts = [omega, v]
+    if mu.shape[-1] == 9:
+        parts.append(-mp.mgl[..., None] * np.broadcast_to(E3, omega.shape))
+    return np.concatenate(parts, axis=-1)
+
+
+def hessian(mp: MassProperties, n: int) -> Array:
+    """Hess H = [[A, B^T, 0], [B, C, 0], [0, 0, 0]] (H is linear in Gamma), (..., n, n)."""
+    out = np.zeros(mp.batch_shape + (n, n))
+    out[..., 0:3, 0:3] = mp.inv_a
+    out[..., 0:3, 3:6] = np.swapaxes(mp.inv_b, -1, -2)
+    out[..., 3:6, 0:3] = mp.inv_b
+    out[..., 3:6, 3:6] = mp.inv_c
+    return out
+
+
+def poisson_tensor(mu: Array) -> Array:
+    """Lambda(mu) = [[Pi^, P^, Gamma^], [P^, 0, 0], [Gamma^, 0, 0]] (9-D), or the 6-D block."""
+    n = mu.shape[-1]
+    out = np.zeros(mu.shape[:-1] + (n, n))
+    for k in range(n // 3):
+        block = hat(mu[..., 3 * k:3 * k + 3])
+        out[..., 0:3, 3 * k:3 * k + 3] = block
+        if k > 0:
+            out[..., 3 * k:3 * k + 3, 0:3] = block
+    return out
+
+
+def vector_field(mp: MassProperties, mu: Array) -> Array:
+    """mu_dot = Lambda(mu) grad H: Pi_dot = Pi x Omega + P x v - m g l Gamma x e3,
+    P_dot = P x Omega, Gamma_dot = Gamma x Omega (Leonard 1997, eq. (14))."""
+    pi, p, gamma = _split(mu)
+    omega, v = velocities(mp, mu)
+    pi_dot = np.cross(pi, omega) + np.cross(p, v)
+    parts = [pi_dot, np.cross(p, omega)]
+    if gamma is not None:
+        parts[0] = pi_dot - mp.mgl[..., None] * np.cross(gamma, E3)
+        parts.append(np.cross(gamma, omega))
+    return np.concatenate(parts, axis=-1)
+
+
+def jacobian(mp: MassProperties, mu: Array) -> Array:
+    """Analytic Jacobian D(Lambda grad H)(mu), shape (..., n, n), in 1/s.
+
+    d(a x b) = -hat(b) da + hat(a) db with Omega, v linear in (Pi, P); gravity's term
+    -m g l Gamma x e3 contributes +m g l hat(e3) to dPi_dot/dGamma.
+    """
+    pi, p, gamma = _split(mu)
+    n = mu.shape[-1]
+    omega, v = velocities(mp, mu)
+    a, b = mp.inv_a, mp.inv_b
+    bt, c = np.swapaxes(b, -1, -2), mp.inv_c
+    h_pi, h_p, h_om, h_v = hat(pi), hat(p), hat(omega), hat(v)
+    shape = np.broadcast_shapes(mu.shape[:-1], mp.batch_shape)
+    out = np.zeros(shape + (n, n))
+    out[..., 0:3, 0:3] = -h_om + h_pi @ a + h_p @ b
+    out[..., 0:3, 3:6] = h_pi @ bt - h_v + h_p @ c
+    out[..., 3:6, 0:3] = h_p @ a
+    out[..., 3:6, 3:6] = -h_om + h_p @ bt
+    if gamma is not None:
+        h_g = hat(gamma)
+        out[..., 0:3, 6:9] = mp.mgl[..., None, None] * hat(E3)
+        out[..., 6:9, 0:3] = h_g @ a
+        out[..., 6:9, 3:6] = h_g @ bt
+        out[..., 6:9, 6:9] = -h_om
+    return out

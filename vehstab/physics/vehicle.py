@@ -1,0 +1,55 @@
+"""The vehicle description the core works on: plain floats (or arrays) in SI units."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A neutrally buoyant ellipsoidal vehicle (Leonard 1997, section 2).
+
+    Every numeric field may be a float or an array; arrays broadcast against each other
+    over leading batch axes (``semiaxes`` and ``inertia`` have a trailing axis of 3).
+
+    Parameters
+    ----------
+    semiaxes
+        Ellipsoid semiaxes a1, a2, a3 along b1, b2, b3, in m, shape ``(..., 3)``.
+    fluid_density
+        Fluid density rho, in kg/m^3.
+    gravity
+        Gravitational acceleration g, in m/s^2.
+    mass
+        Vehicle mass in kg, or None for the displaced mass rho*(4/3)*pi*a1*a2*a3
+        (exact neutral buoyancy).
+    cg_offset
+        l, in m: the centre of gravity sits at l*e3 from the centre of buoyancy;
+        l > 0 is bottom-heavy.
+    inertia
+        Body inertia about the CB, diag(I1, I2, I3) in kg m^2, shape ``(..., 3)``, or
+        None for a homogeneous solid ellipsoid of mass ``mass``.
+    name
+        A label, not used in any computation.
+    """
+
+    semiaxes: ArrayLike
+    fluid_density: ArrayLike = 1025.0
+    gravity: ArrayLike = 9.81
+    mass: ArrayLike | None = None
+    cg_offset: ArrayLike = 0.0
+    inertia: ArrayLike | None = None
+    name: str | None = None
+
+    def batch_shape(self) -> tuple[int, ...]:
+        """The broadcast batch shape of all fields (``()`` for a single vehicle)."""
+        shapes = [np.shape(self.semiaxes)[:-1], np.shape(self.fluid_density),
+                  np.shape(self.gravity), np.shape(self.cg_offset)]
+        if self.mass is not None:
+            shapes.append(np.shape(self.mass))
+        if self.inertia is not None:
+            shapes.append(np.shape(self.inertia)[:-1])
+        return np.broadcast_shapes(*shapes)

@@ -1,0 +1,103 @@
+"""Plain-language explanations attached to each result ("why this verdict")."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from vehstab.stability.verdict import Verdict
+
+
+def _energy_casimir_note(ec: dict[str, Any], verdict: Verdict | None, exhaustive: bool) -> str:
+    used = ", ".join(ec["conserved"])
+    margin = ec["margin"]
+    if not ec["gradient_in_span"]:
+        return ("no certificate can exist: grad H is not a combination of the gradients of "
+                f"{used} at this point (a nongeneric point without the symmetry that would supply "
+                "the missing integral); sub-Casimirs are not used")
+    if math.isinf(margin) and margin > 0:
+        return f"certified: the conserved quantities {used} alone confine every perturbation"
+    if ec["certified"]:
+        return (f"certified: H - sum(lambda_k g_k) is {ec['definite']} definite on the level set of "
+                f"{used}; margin {margin:.3g}")
+    text = f"no definite combination of H and {used} (best margin {margin:.3g})"
+    if ec["free_multipliers"] > 1 and not exhaustive:
+        text += f"; {ec['free_multipliers']} free multipliers were searched one at a time, so this is not exhaustive"
+    return text
+
+
+def _theorem_note(theorem: dict[str, Any], result) -> list[str]:
+    notes = []
+    failed = [c for c in theorem["conditions"] if not c["holds"]]
+    tid = theorem["id"]
+    params = result.parameters
+    if tid.endswith("theorem2") and failed:
+        for c in failed:
+            if c["expr"].startswith("m_k > m_j"):
+                notes.append(f"translation along {params.get('axis')}, the longer horizontal axis: the Munk moment "
+                             "turns the body broadside (yaw), however far the CG is lowered (Leonard's Theorem 2)")
+            elif c["expr"].startswith("m g l > 0"):
+                notes.append("top-heavy: gravity's moment tips the vehicle over (a real eigenvalue pair)")
+            else:
+                notes.append(f"too fast for its bottom-heaviness: the Munk moment beats the righting moment in "
+                             f"pitch (needs m g l = {c['lhs']:.4g} N m > {c['rhs']:.4g} N m)")
+    elif tid.endswith("theorem1") and failed:
+        c = failed[0]
+        notes.append(f"not enough spin for the Munk moment: (Pi/P)^2 = {c['lhs']:.4g} must exceed "
+                     f"{c['rhs']:.4g} s^2... (Leonard's Theorem 1)")
+    elif tid.endswith("theorem3") and failed:
+        spectral, ec = theorem["conditions"]
+        if not spectral["holds"]:
+            notes.append("rising or falling too fast for its spin and bottom-heaviness (Leonard's Theorem 3): "
+                         f"m g l = {spectral['lhs']:.4g} N m < {spectral['rhs']:.4g} N m")
+        else:
+            notes.append("held by gyroscopic coupling only: the spectral condition of Theorem 3 holds but "
+                         f"m g l = {ec['lhs']:.4g} N m does not exceed (1/m3 - 1/m1) P3^2 = {ec['rhs']:.4g} N m, "
+                         "the condition the genuine integrals can certify")
+    if not theorem["agrees"]:
+        notes.append(f"the closed form says {theorem['verdict']}, the numerics {result.verdict.value if result.verdict else 'error'}: "
+                     "expected only within tolerance of a boundary")
+    return notes
+
+
+def result_notes(result, batch, i: int) -> list[str]:
+    """The energy-Casimir note first, then the verdict's explanation and caveats."""
+    ec = result.energy_casimir
+    notes = [_energy_casimir_note(ec, result.verdict, bool(batch.exhaustive[i]))]
+    if result.error:
+        return notes + [f"computation failed: {result.error}"]
+    growth = result.growth_rate
+    verdict = result.verdict
+    if verdict is Verdict.UNSTABLE:
+        lead = max(result.eigenvalues, key=lambda z: z.real)
+        kind = "a real eigenvalue" if abs(lead.imag) <= 1e-9 * abs(lead) else "an oscillatory mode"
+        notes.append(f"spectrally unstable: {kind} grows at {growth:.4g} 1/s (e-folding time {1.0 / growth:.3g} s)")
+    elif verdict is Verdict.SPECTRALLY_STABLE:
+        notes.append("every eigenvalue is on the imaginary axis but no energy-Casimir certificate exists: "
+                     "this is linear (spectral) stability only, and dissipation can destabilise motions held by "
+                     "gyroscopic effects (Bloch et al. 1994)")
+    elif verdict is Verdict.INCONCLUSIVE:
+        notes.append("boundary case: the definiteness margin and the largest real part both vanish within "
+                     "tolerance; neither stability nor instability is proven (higher-order terms decide)")
+    if result.theorem:
+        notes.extend(_theorem_note(result.theorem, result))
+    if result.orbit_dimension < (6 if result.model == "leonard-9" else 4):
+        notes.append(f"nongeneric equilibrium: its coadjoint orbit has dimension {result.orbit_dimension}; "
+                     "sub-Casimirs are not used, since perturbations can leave that stratum")
+    speed = result.parameters.get("speed")
+    semiaxes = np.asarray(batch.mp.length_scale)  # largest semiaxis, per point
+    axis = result.parameters.get("axis")
+    if speed and axis is not None and not _is_major_axis(batch, i, axis):
+        notes.append("not a streamlined motion (not along the major axis): the potential-flow model ignores "
+                     "vortex shedding, which matters here (Leonard 1997, Remark 5)")
+    del semiaxes
+    return notes
+
+
+def _is_major_axis(batch, i: int, axis: str) -> bool:
+    k = ("b1", "b2", "b3").index(axis)
+    m = batch.mp.mass_diag[i]
+    # The major axis has the least added mass (a_i > a_j <=> m_i < m_j).
+    return bool(m[k] <= np.min(m) * (1 + batch.tolerances.symmetry_rtol))

@@ -1,0 +1,139 @@
+"""Result objects: one ``StabilityResult`` per motion, with a single ``to_dict``.
+
+Every writer (table, JSON, CSV, ...) works from ``to_dict()``; nothing else formats a
+result.  Non-finite numbers become None there, with a note saying why.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vehstab.physics.dynamics import MODELS
+from vehstab.physics.equilibria import AXIS_NAMES
+from vehstab.physics.mass_properties import MassProperties
+from vehstab.physics.vehicle import Vehicle
+from vehstab.stability.notes import result_notes
+from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, Tolerances, Verdict
+
+SCHEMA_VERSION = 1
+
+
+def finite_or_none(x: Any) -> Any:
+    """A JSON-safe copy: floats that are NaN or infinite become None, recursively."""
+    if isinstance(x, dict):
+        return {k: finite_or_none(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [finite_or_none(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+@dataclass(frozen=True)
+class StabilityResult:
+    """Verdict and evidence for one relative equilibrium (SI units)."""
+
+    name: str
+    family: str
+    parameters: dict[str, Any]
+    model: str
+    state: dict[str, list[float] | None]
+    verdict: Verdict | None
+    growth_rate: float
+    eigenvalues: list[complex]
+    structural_zeros: int
+    orbit_dimension: int
+    residual: float
+    energy_casimir: dict[str, Any]
+    theorem: dict[str, Any] | None
+    notes: list[str] = field(default_factory=list)
+    tolerances: dict[str, float] = field(default_factory=dict)
+    error: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict; the layout documented in README.md ("JSON output")."""
+        out: dict[str, Any] = {"name": self.name, "family": self.family, **self.parameters,
+                               "model": self.model, "state": self.state,
+                               "verdict": self.verdict.value if self.verdict else None,
+                               "growth_rate": self.growth_rate,
+                               "eigenvalues": [[z.real, z.imag] for z in self.eigenvalues],
+                               "structural_zeros": self.structural_zeros,
+                               "orbit_dimension": self.orbit_dimension,
+                               "generic": self.orbit_dimension == (6 if self.model == "leonard-9" else 4),
+                               "residual": self.residual, "energy_casimir": self.energy_casimir,
+                               "theorem": self.theorem, "notes": list(self.notes), "error": self.error}
+        return finite_or_none(out)
+
+
+def vehicle_dict(vehicle: Vehicle, mp: MassProperties) -> dict[str, Any]:
+    """The vehicle block of the JSON output, from a single (unbatched) vehicle."""
+    return finite_or_none({
+        "name": vehicle.name, "semiaxes": [float(a) for a in np.asarray(vehicle.semiaxes, float)],
+        "fluid_density": float(vehicle.fluid_density), "gravity": float(vehicle.gravity),
+        "mass": float(mp.mass), "displaced_mass": float(mp.displaced_mass),
+        "cg_offset": float(mp.cg_offset), "mgl": float(mp.mgl),
+        "added_mass": mp.added_masses.tolist(), "added_inertia": mp.added_inertias.tolist(),
+        "body_inertia": mp.body_inertia.tolist(), "mass_diag": mp.mass_diag.tolist(),
+        "inertia_diag": mp.inertia_diag.tolist(),
+    })
+
+
+def _theorem_dict(batch, i: int) -> dict[str, Any] | None:
+    if batch.theorem[i] is None:
+        return None
+    conditions = [{"expr": expr, "lhs": float(batch.theorem_lhs[i, c]), "rhs": float(batch.theorem_rhs[i, c]),
+                   "holds": bool(batch.theorem_holds[i, c])} for c, expr in enumerate(batch.theorem_exprs[i])]
+    verdict = VERDICT_BY_CODE[int(batch.theorem_verdict[i])]
+    agrees = int(batch.theorem_verdict[i]) == int(batch.verdict[i])
+    return {"id": batch.theorem[i], "verdict": verdict.value, "agrees": agrees, "conditions": conditions}
+
+
+def _energy_casimir_dict(batch, i: int, tol: Tolerances) -> dict[str, Any]:
+    margin = float(batch.margin[i])
+    definite = {1: "positive", -1: "negative"}.get(int(batch.definite[i]))
+    return {
+        "certified": bool(margin > tol.margin_tol),
+        "margin": margin,
+        "definite": definite,
+        "conserved": list(batch.conserved[i]),
+        "multipliers": None if batch.multipliers[i] is None else [float(x) for x in batch.multipliers[i]],
+        "free_multipliers": int(batch.free_multipliers[i]),
+        "gradient_in_span": bool(not math.isnan(margin)),
+    }
+
+
+def results_from_batch(batch, i: int, motion: object, vehicle: Vehicle) -> StabilityResult:
+    """Build the result object of point ``i`` of a ``BatchAnalysis``."""
+    n = int(batch.model_dim[i])
+    state = batch.state[i]
+    m = int(batch.n_eigenvalues[i])
+    code = int(batch.verdict[i])
+    params = {key: getattr(motion, key) for key in motion.parameters()}
+    if "axis" in params:
+        params["axis"] = AXIS_NAMES[int(params["axis"])]
+    tol = batch.tolerances
+    ec = _energy_casimir_dict(batch, i, tol)
+    theorem = _theorem_dict(batch, i)
+    result = StabilityResult(
+        name=motion.name, family=motion.family, parameters={k: v for k, v in params.items()},
+        model=MODELS[n],
+        state={"Pi": state[0:3].tolist(), "P": state[3:6].tolist(), "Gamma": state[6:9].tolist() if n == 9 else None},
+        verdict=None if code == ERROR_CODE else VERDICT_BY_CODE[code],
+        growth_rate=float(batch.growth_rate[i]), eigenvalues=list(batch.eigenvalues[i, :m]),
+        structural_zeros=int(batch.structural_zeros[i]), orbit_dimension=int(batch.orbit_dim[i]),
+        residual=float(batch.residual[i]), energy_casimir=ec, theorem=theorem,
+        tolerances={**tol.to_dict(), "growth_tol": float(batch.growth_tol[i])}, error=batch.error[i],
+    )
+    ec["note"] = ""
+    notes = result_notes(result, batch, i)
+    ec["note"] = notes.pop(0)
+    object.__setattr__(result, "notes", notes)
+    return result

@@ -1,0 +1,35 @@
+"""Scaled, dimensionless coordinates for the stability tests.
+
+Eigenvalues do not depend on coordinates, but tolerances, ranks and definiteness margins
+need numbers of comparable size.  With the vehicle's mass m, its largest semiaxis a and
+the Froude time tau = sqrt(a / g), the state is scaled by
+
+    Pi_ref = m a^2 / tau,   P_ref = m a / tau,   Gamma_ref = 1,
+
+and energies by E_ref = m a^2 / tau^2.  Under the Froude scaling of lengths by s (speed
+by sqrt(s), spin by 1/sqrt(s), g fixed) the scaled state is unchanged, so every
+dimensionless margin is too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics.mass_properties import MassProperties
+
+Array = NDArray[np.float64]
+
+
+def froude_time(mp: MassProperties) -> Array:
+    """tau = sqrt(a / g), in s."""
+    return np.sqrt(mp.length_scale / mp.gravity)
+
+
+def state_scales(mp: MassProperties, n: int) -> tuple[Array, Array]:
+    """Per-coordinate scales d (..., n) and the energy scale E_ref (...), SI units."""
+    tau = froude_time(mp)
+    a, m = mp.length_scale, mp.mass
+    blocks = [m * a**2 / tau, m * a / tau, np.ones_like(m)][: n // 3]
+    d = np.repeat(np.stack(blocks, axis=-1), 3, axis=-1)
+    return d, m * a**2 / tau**2

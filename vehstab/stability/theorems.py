@@ -1,0 +1,150 @@
+"""Leonard's closed-form stability conditions (Theorems 1-3), as cross-checks.
+
+``THEOREMS`` maps an id to a function returning, for a batch, where the theorem's
+hypotheses hold and the two sides of each condition lhs > rhs.  Conditions and their
+corrected signs follow physics.md, which fixes the OCR text of Theorem 2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics.dynamics import velocities
+from vehstab.physics.mass_properties import MassProperties
+from vehstab.stability.verdict import VERDICT_CODES, Verdict
+
+Array = NDArray[np.float64]
+Mask = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class TheoremCheck:
+    """A theorem evaluated on a batch: hypotheses mask and conditions (lhs > rhs)."""
+
+    id: str
+    applies: Mask                               # (N,)
+    exprs: tuple[str, ...]
+    lhs: Array                                  # (N, c)
+    rhs: Array                                  # (N, c)
+    # Per condition: "both" (holding proves Lyapunov stability, failing spectral
+    # instability), "lyapunov" (holding proves stability only) or "spectral" (failing
+    # proves instability only).
+    roles: tuple[str, ...] = ()
+
+
+def _same(x: Array, y: Array, rtol: float) -> Mask:
+    return np.abs(x - y) <= rtol * np.maximum(np.abs(x), np.abs(y))
+
+
+_AXIAL_RTOL = 1e-12
+
+
+def axial_axis(mp: MassProperties, mu: Array) -> NDArray[np.int64]:
+    """The body axis b_k (0, 1, 2) along which Omega and v both lie, with Gamma = e3 in
+    9-D; -1 when the state is not of that form.  Read off the state, so the theorems
+    apply to any family that produces such a state.  Omega is weighed by the length
+    scale a so that both terms are speeds (m/s)."""
+    omega, v = velocities(mp, mu)
+    weight = np.abs(omega) * mp.length_scale[..., None] + np.abs(v)
+    k = np.argmax(weight, axis=-1)
+    total = weight.sum(axis=-1)
+    off = total - np.take_along_axis(weight, k[..., None], axis=-1)[..., 0]
+    ok = off <= _AXIAL_RTOL * total
+    if mu.shape[-1] == 9:
+        ok &= np.all(np.abs(mu[..., 6:9] - np.array([0.0, 0.0, 1.0])) <= _AXIAL_RTOL, axis=-1)
+    return np.where(ok, k, -1)
+
+
+def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: float) -> TheoremCheck:
+    """Coincident centres, axisymmetric about the motion axis b_k, P_k != 0:
+    stable if (Pi_k / P_k)^2 > 4 I_perp (1/m_k - 1/m_perp); unstable if reversed.
+    Stated for b3 in the paper; any axis by relabelling."""
+    k = np.maximum(axis, 0)
+    j = (k + 1) % 3
+    i = (k + 2) % 3
+    take = lambda a, idx: np.take_along_axis(a, idx[..., None], axis=-1)[..., 0]   # noqa: E731
+    m_k, m_j, m_i = take(mp.mass_diag, k), take(mp.mass_diag, j), take(mp.mass_diag, i)
+    i_j, i_i = take(mp.inertia_diag, j), take(mp.inertia_diag, i)
+    pi_k, p_k = take(mu[..., 0:3], k), take(mu[..., 3:6], k)
+    applies = (mp.cg_offset == 0) & (axis >= 0) & _same(m_i, m_j, rtol) & _same(i_i, i_j, rtol) & (p_k != 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lhs = np.where(p_k != 0, (pi_k / np.where(p_k != 0, p_k, 1.0)) ** 2, np.nan)
+    rhs = 4.0 * i_j * (1.0 / m_k - 1.0 / m_j)
+    return TheoremCheck("leonard1997-theorem1", applies, ("(Pi_k/P_k)^2 > 4 I_perp (1/m_k - 1/m_perp)",),
+                        lhs[..., None], rhs[..., None], ("both",))
+
+
+def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: float) -> TheoremCheck:
+    """l != 0, Gamma = e3, translation along horizontal b_k (k = 1, 2) without spin:
+    stable if m_k > m_j, m g l > 0 and m g l > (1/m_k - 1/m3) P_k^2 (physics.md)."""
+    k = np.where(axis == 1, 1, 0)
+    j = 1 - k
+    take = lambda a, idx: np.take_along_axis(a, idx[..., None], axis=-1)[..., 0]   # noqa: E731
+    m_k, m_j, m3 = take(mp.mass_diag, k), take(mp.mass_diag, j), mp.mass_diag[..., 2]
+    p_k = take(mu[..., 3:6], k)
+    omega, v = velocities(mp, mu)
+    no_spin = np.linalg.norm(omega, axis=-1) * mp.length_scale <= _AXIAL_RTOL * np.linalg.norm(v, axis=-1)
+    applies = (mp.cg_offset != 0) & (axis >= 0) & (axis != 2) & (p_k != 0) & no_spin
+    lhs = np.stack([m_k, mp.mgl, mp.mgl], axis=-1)
+    rhs = np.stack([m_j, np.zeros_like(m_k), (1.0 / m_k - 1.0 / m3) * p_k**2], axis=-1)
+    return TheoremCheck("leonard1997-theorem2", applies,
+                        ("m_k > m_j (not the longer horizontal axis)", "m g l > 0 (bottom-heavy)",
+                         "m g l > (1/m_k - 1/m3) P_k^2 (pitch)"), lhs, rhs, ("both",) * 3)
+
+
+def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: float) -> TheoremCheck:
+    """l != 0, axisymmetric about b3, rising or falling along b3 with spin.
+
+    Two conditions, because the spin enters only one of them:
+
+    * spectral: m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 (I1 - m^2 l^2 / m1)), with
+      I1 - m^2 l^2/m1 = 1/A11 (physics.md); reversed, the motion is spectrally unstable;
+    * energy-Casimir: m g l > (1/m3 - 1/m1) P3^2 (Leonard's eq. (46)).  The genuine
+      integrals (Casimirs and Pi3) have spin-independent Hessians at this nongeneric
+      point, so this spin-free condition is all they certify; between the two the motion
+      is spectrally stable through gyroscopic coupling.  physics.md states the first
+      condition as sufficient for Lyapunov stability; without the sub-Casimirs, which are
+      not conserved off the stratum P || Gamma, that is not proven here.
+    """
+    m1, m2, m3 = np.moveaxis(mp.mass_diag, -1, 0)
+    i1, i2 = mp.inertia_diag[..., 0], mp.inertia_diag[..., 1]
+    applies = (mp.cg_offset != 0) & (axis == 2) & _same(m1, m2, rtol) & _same(i1, i2, rtol)
+    i_eff = 1.0 / mp.inv_a[..., 0, 0]
+    munk = (1.0 / m3 - 1.0 / m1) * mu[..., 5] ** 2
+    spectral_rhs = munk - mu[..., 2] ** 2 / (4.0 * i_eff)
+    return TheoremCheck("leonard1997-theorem3", applies,
+                        ("m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 (I1 - m^2 l^2/m1)) (spectral)",
+                         "m g l > (1/m3 - 1/m1) P3^2 (energy-Casimir, eq. (46))"),
+                        np.stack([mp.mgl, mp.mgl], axis=-1), np.stack([spectral_rhs, munk], axis=-1),
+                        ("spectral", "lyapunov"))
+
+
+THEOREMS: dict[str, Callable[..., TheoremCheck]] = {
+    "leonard1997-theorem1": theorem_1,
+    "leonard1997-theorem2": theorem_2,
+    "leonard1997-theorem3": theorem_3,
+}
+
+
+def theorem_verdicts(check: TheoremCheck, rtol: float) -> tuple[NDArray[np.int8], NDArray[np.bool_]]:
+    """Verdict codes implied by a theorem (where it applies) and, per condition, holds.
+
+    Any instability condition strictly false: unstable; else every stability condition
+    strictly true: lyapunov_stable; else any equality: inconclusive; else (only a
+    stability-only condition fails): spectrally_stable.
+    """
+    equal = _same(check.lhs, check.rhs, rtol)
+    holds = (check.lhs > check.rhs) & ~equal
+    fails = (check.lhs < check.rhs) & ~equal
+    roles = np.array(check.roles)
+    proves_stable = np.isin(roles, ("both", "lyapunov"))
+    proves_unstable = np.isin(roles, ("both", "spectral"))
+    codes = np.full(check.applies.shape, VERDICT_CODES[Verdict.SPECTRALLY_STABLE], dtype=np.int8)
+    codes[np.any(equal, axis=-1)] = VERDICT_CODES[Verdict.INCONCLUSIVE]
+    codes[np.all(holds[..., proves_stable], axis=-1)] = VERDICT_CODES[Verdict.LYAPUNOV_STABLE]
+    codes[np.any(fails[..., proves_unstable], axis=-1)] = VERDICT_CODES[Verdict.UNSTABLE]
+    return codes, holds
