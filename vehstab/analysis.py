@@ -34,10 +34,12 @@ class BatchAnalysis:
     """Everything ``classify`` computed, as flat arrays over N points (SI units).
 
     ``eigenvalues`` is (N, 9), padded with NaN beyond ``n_eigenvalues``; the structural
-    zeros are not in it but counted in ``structural_zeros``.  ``conserved`` holds, per
-    point, the names of the conserved quantities used.  ``theorem`` is the id of the
-    applicable closed form or None; ``theorem_lhs``/``theorem_rhs``/``theorem_holds``
-    are (N, 3), NaN-padded.  ``error`` is None or a message for a failed point.
+    zeros are not in it but counted in ``structural_zeros``.  ``conserved_set`` indexes
+    ``conserved_names`` (the conserved quantities used); ``multipliers`` is (N, 5),
+    NaN-padded in the same order.  ``theorem`` indexes ``THEOREM_IDS`` (-1: none applies);
+    ``theorem_lhs``/``theorem_rhs``/``theorem_holds`` are (N, 3), NaN-padded.
+    ``error_code`` indexes ``ERRORS`` (-1: no error).  No per-point Python objects, so
+    chunks of a sweep stay array operations.
     """
 
     mp: MassProperties
@@ -54,21 +56,44 @@ class BatchAnalysis:
     definite: NDArray[np.int8]
     free_multipliers: NDArray[np.int64]
     exhaustive: NDArray[np.bool_]
-    multipliers: list
-    conserved: list
-    theorem: list
-    theorem_exprs: list
+    multiplier_limit: NDArray[np.bool_]
+    multipliers: Array
+    conserved_set: NDArray[np.int64]
+    conserved_names: list
+    theorem: NDArray[np.int64]
     theorem_lhs: Array
     theorem_rhs: Array
     theorem_holds: NDArray[np.bool_]
     theorem_verdict: NDArray[np.int8]
     verdict: NDArray[np.int8]
-    error: list
+    error_code: NDArray[np.int64]
     tolerances: Tolerances = field(default_factory=Tolerances)
 
     def __len__(self) -> int:
         return self.verdict.shape[0]
 
+    def conserved(self, i: int) -> tuple[str, ...]:
+        return self.conserved_names[self.conserved_set[i]] if self.conserved_set[i] >= 0 else ()
+
+    def theorem_id(self, i: int) -> str | None:
+        return THEOREM_IDS[self.theorem[i]] if self.theorem[i] >= 0 else None
+
+    def error(self, i: int) -> str | None:
+        code = int(self.error_code[i])
+        if code < 0:
+            return None
+        if code == RESIDUAL_ERROR:
+            return (f"built state is not a relative equilibrium (scaled residual {self.residual[i]:.3g} > "
+                    f"{self.tolerances.residual_rtol:g})")
+        return ERRORS[code]
+
+
+THEOREM_IDS = tuple(THEOREMS)
+ERRORS = ("non-finite mass properties or state (check the magnitudes of the inputs)",
+          "non-finite linearisation or spectrum",
+          "built state is not a relative equilibrium")
+NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR, RESIDUAL_ERROR = 0, 1, 2
+MAX_CONSERVED = 5
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
     n = int(np.prod(shape))
@@ -85,12 +110,12 @@ def _empty(n: int) -> dict:
         residual=nan.copy(), eigenvalues=np.full((n, 9), np.nan + 0j), n_eigenvalues=np.zeros(n, int),
         structural_zeros=np.zeros(n, int), orbit_dim=np.zeros(n, int), growth_rate=nan.copy(),
         growth_tol=nan.copy(), margin=nan.copy(), definite=np.zeros(n, np.int8),
-        free_multipliers=np.zeros(n, int), exhaustive=np.ones(n, bool), multipliers=[None] * n,
-        conserved=[()] * n,
+        free_multipliers=np.zeros(n, int), exhaustive=np.ones(n, bool), multiplier_limit=np.zeros(n, bool),
+        multipliers=np.full((n, MAX_CONSERVED), np.nan), conserved_set=np.full(n, -1),
     )
 
 
-def _analyse_group(mp: MassProperties, mu: Array, names: tuple[str, ...], quad: Array, lin: Array,
+def _analyse_group(mp: MassProperties, mu: Array, quad: Array, lin: Array,
                    tol: Tolerances, out: dict, idx: NDArray[np.intp]) -> None:
     """Spectrum and energy-Casimir test for points sharing a model and conserved set."""
     n = mu.shape[-1]
@@ -124,9 +149,8 @@ def _analyse_group(mp: MassProperties, mu: Array, names: tuple[str, ...], quad: 
         out["definite"][where] = ec.definite
         out["free_multipliers"][where] = ec.free
         out["exhaustive"][where] = ec.exhaustive
-        for row, point in enumerate(where):
-            out["multipliers"][point] = ec.multipliers[row]
-            out["conserved"][point] = names
+        out["multiplier_limit"][where] = ec.limit
+        out["multipliers"][where, :quad.shape[0]] = ec.multipliers
 
 
 def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> BatchAnalysis:
@@ -162,48 +186,55 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     out = _empty(n_pts)
     model_dim = np.where(mp.cg_offset == 0, 6, 9)
     finite = np.all(np.isfinite(state), axis=-1) & np.isfinite(mp.mgl) & np.all(np.isfinite(mp.inv_a), axis=(-2, -1))
-    error: list = [None if ok else "non-finite mass properties or state (check magnitudes)" for ok in finite]
+    names: list[tuple[str, ...]] = []
     for n in (6, 9):
+        member = (model_dim == n) & finite
+        if not member.any():
+            continue
         axes = integrals.symmetry_axes(mp, n)
-        for key in {tuple(row) for row in axes[(model_dim == n) & finite]}:
-            idx = np.flatnonzero((model_dim == n) & finite & np.all(axes == key, axis=-1))
-            group = integrals.conserved_set(n, key)
+        keys, key_index = np.unique(axes[member], axis=0, return_inverse=True)
+        members = np.flatnonzero(member)
+        for g, key in enumerate(keys):
+            idx = members[key_index.ravel() == g]
+            group = integrals.conserved_set(n, tuple(bool(x) for x in key))
             quad, lin = integrals.stack(group)
+            out["conserved_set"][idx] = len(names)
+            names.append(tuple(item.name for item in group))
             with np.errstate(all="ignore"):
-                _analyse_group(mp.take(idx), state[idx, :n], tuple(g.name for g in group), quad, lin, tol, out, idx)
+                _analyse_group(mp.take(idx), state[idx, :n], quad, lin, tol, out, idx)
     verdict = decide(out["growth_rate"], out["growth_tol"], out["margin"], tol.margin_tol)
-    bad = ~np.isfinite(out["growth_rate"]) | (out["residual"] > tol.residual_rtol) | ~finite
-    for i in np.flatnonzero(bad & finite):
-        error[i] = ("built state is not a relative equilibrium "
-                    f"(scaled residual {out['residual'][i]:.3g} > {tol.residual_rtol:g})"
-                    if np.isfinite(out["residual"][i]) else "non-finite linearisation")
-    verdict[bad] = ERROR_CODE
-    theorem, exprs, lhs, rhs, holds, t_verdict = _theorems(mp, state, model_dim, tol)
-    return BatchAnalysis(mp=mp, state=state, model_dim=model_dim, verdict=verdict, error=error,
-                         theorem=theorem, theorem_exprs=exprs, theorem_lhs=lhs, theorem_rhs=rhs,
+    error_code = np.full(n_pts, -1)
+    error_code[out["residual"] > tol.residual_rtol] = RESIDUAL_ERROR
+    error_code[~np.isfinite(out["growth_rate"]) & finite] = NONFINITE_RESULT_ERROR
+    error_code[~finite] = NONFINITE_INPUT_ERROR
+    verdict[error_code >= 0] = ERROR_CODE
+    theorem, lhs, rhs, holds, t_verdict = _theorems(mp, state, model_dim, tol)
+    return BatchAnalysis(mp=mp, state=state, model_dim=model_dim, verdict=verdict, error_code=error_code,
+                         conserved_names=names, theorem=theorem, theorem_lhs=lhs, theorem_rhs=rhs,
                          theorem_holds=holds, theorem_verdict=t_verdict, tolerances=tol, **out)
 
 
 def _theorems(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], tol: Tolerances):
+    """Evaluate every registered closed form; at most one applies to a given state."""
     n = state.shape[0]
-    theorem: list = [None] * n
-    exprs: list = [()] * n
+    theorem = np.full(n, -1)
     lhs = np.full((n, 3), np.nan)
     rhs = np.full((n, 3), np.nan)
     holds = np.zeros((n, 3), bool)
     verdict = np.full(n, ERROR_CODE, dtype=np.int8)
     with np.errstate(all="ignore"):
-        mu = np.where(model_dim[:, None] == 6, np.concatenate([state[:, :6], np.zeros((n, 3))], axis=1), state)
-        axis = axial_axis(mp, np.where(model_dim[:, None] == 6, state, state))
-        for tid, check_fn in THEOREMS.items():
+        six = model_dim[:, None] == 6
+        mu = np.where(six, np.concatenate([state[:, :6], np.zeros((n, 3))], axis=1), state)
+        axis = axial_axis(mp, state)
+        for t, check_fn in enumerate(THEOREMS.values()):
             check = check_fn(mp, axis, mu, tol.theorem_rtol)
             codes, ok = theorem_verdicts(check, tol.theorem_rtol)
             c = check.lhs.shape[-1]
-            for i in np.flatnonzero(check.applies):
-                theorem[i], exprs[i] = tid, check.exprs
-                lhs[i, :c], rhs[i, :c], holds[i, :c] = check.lhs[i], check.rhs[i], ok[i]
-                verdict[i] = codes[i]
-    return theorem, exprs, lhs, rhs, holds, verdict
+            sel = check.applies
+            theorem[sel] = t
+            lhs[sel, :c], rhs[sel, :c], holds[sel, :c] = check.lhs[sel], check.rhs[sel], ok[sel]
+            verdict[sel] = codes[sel]
+    return theorem, lhs, rhs, holds, verdict
 
 
 def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances | None = None) -> list:

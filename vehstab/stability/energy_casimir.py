@@ -38,8 +38,11 @@ class EnergyCasimirBatch:
     definite
         +1 positive definite, -1 negative definite at the best t, 0 neither.
     multipliers
-        (N, K) the multipliers lambda at the best t (NaN where t is infinite or no
-        solution exists).
+        (N, K) the multipliers lambda at the best t; where the best is a limit
+        t -> +-inf, the particular (minimum-norm) multipliers; NaN where no solution
+        exists.
+    limit
+        (N,) True where the supremum is the limit t -> +-inf along a free direction.
     free
         Number of free multipliers (dimension of the family).
     exhaustive
@@ -49,6 +52,7 @@ class EnergyCasimirBatch:
     margin: Array
     definite: NDArray[np.int8]
     multipliers: Array
+    limit: NDArray[np.bool_]
     free: int
     exhaustive: bool
 
@@ -180,6 +184,8 @@ def energy_casimir_margin(hess_h: Array, kernel: Array, lam: Array, free: Array,
     margin = best / np.where(sigma > 0, sigma, 1.0)
     margin = np.where(in_span, margin, np.nan)
     definite = np.where(margin > 0, sign, 0).astype(np.int8)
-    lam_best = lam + np.einsum("nkj,nj->nk", free, np.where(np.isfinite(t_best), t_best, np.nan)) if k else lam.copy()
+    limit = np.any(~np.isfinite(t_best), axis=-1)
+    lam_best = lam + np.einsum("nkj,nj->nk", free, np.where(np.isfinite(t_best), t_best, 0.0)) if k else lam.copy()
     lam_best[~in_span] = np.nan
-    return EnergyCasimirBatch(margin=margin, definite=definite, multipliers=lam_best, free=k, exhaustive=k <= 1)
+    return EnergyCasimirBatch(margin=margin, definite=definite, multipliers=lam_best, limit=limit, free=k,
+                              exhaustive=k <= 1)

@@ -17,6 +17,7 @@ from vehstab.physics.equilibria import AXIS_NAMES
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.notes import result_notes
+from vehstab.stability.theorems import THEOREM_EXPRS
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, Tolerances, Verdict
 
 SCHEMA_VERSION = 1
@@ -87,13 +88,15 @@ def vehicle_dict(vehicle: Vehicle, mp: MassProperties) -> dict[str, Any]:
 
 
 def _theorem_dict(batch, i: int) -> dict[str, Any] | None:
-    if batch.theorem[i] is None:
+    tid = batch.theorem_id(i)
+    if tid is None:
         return None
+    exprs = THEOREM_EXPRS[tid]
     conditions = [{"expr": expr, "lhs": float(batch.theorem_lhs[i, c]), "rhs": float(batch.theorem_rhs[i, c]),
-                   "holds": bool(batch.theorem_holds[i, c])} for c, expr in enumerate(batch.theorem_exprs[i])]
+                   "holds": bool(batch.theorem_holds[i, c])} for c, expr in enumerate(exprs)]
     verdict = VERDICT_BY_CODE[int(batch.theorem_verdict[i])]
     agrees = int(batch.theorem_verdict[i]) == int(batch.verdict[i])
-    return {"id": batch.theorem[i], "verdict": verdict.value, "agrees": agrees, "conditions": conditions}
+    return {"id": tid, "verdict": verdict.value, "agrees": agrees, "conditions": conditions}
 
 
 def _energy_casimir_dict(batch, i: int, tol: Tolerances) -> dict[str, Any]:
@@ -103,9 +106,10 @@ def _energy_casimir_dict(batch, i: int, tol: Tolerances) -> dict[str, Any]:
         "certified": bool(margin > tol.margin_tol),
         "margin": margin,
         "definite": definite,
-        "conserved": list(batch.conserved[i]),
-        "multipliers": None if batch.multipliers[i] is None else [float(x) for x in batch.multipliers[i]],
+        "conserved": list(batch.conserved(i)),
+        "multipliers": [float(x) for x in batch.multipliers[i, :len(batch.conserved(i))]],
         "free_multipliers": int(batch.free_multipliers[i]),
+        "multiplier_limit": bool(batch.multiplier_limit[i]),
         "gradient_in_span": bool(not math.isnan(margin)),
     }
 
@@ -130,7 +134,7 @@ def results_from_batch(batch, i: int, motion: object, vehicle: Vehicle) -> Stabi
         growth_rate=float(batch.growth_rate[i]), eigenvalues=list(batch.eigenvalues[i, :m]),
         structural_zeros=int(batch.structural_zeros[i]), orbit_dimension=int(batch.orbit_dim[i]),
         residual=float(batch.residual[i]), energy_casimir=ec, theorem=theorem,
-        tolerances={**tol.to_dict(), "growth_tol": float(batch.growth_tol[i])}, error=batch.error[i],
+        tolerances={**tol.to_dict(), "growth_tol": float(batch.growth_tol[i])}, error=batch.error(i),
     )
     ec["note"] = ""
     notes = result_notes(result, batch, i)

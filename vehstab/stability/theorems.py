@@ -74,7 +74,7 @@ def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: floa
     with np.errstate(divide="ignore", invalid="ignore"):
         lhs = np.where(p_k != 0, (pi_k / np.where(p_k != 0, p_k, 1.0)) ** 2, np.nan)
     rhs = 4.0 * i_j * (1.0 / m_k - 1.0 / m_j)
-    return TheoremCheck("leonard1997-theorem1", applies, ("(Pi_k/P_k)^2 > 4 I_perp (1/m_k - 1/m_perp)",),
+    return TheoremCheck("leonard1997-theorem1", applies, THEOREM_EXPRS["leonard1997-theorem1"],
                         lhs[..., None], rhs[..., None], ("both",))
 
 
@@ -91,9 +91,8 @@ def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: floa
     applies = (mp.cg_offset != 0) & (axis >= 0) & (axis != 2) & (p_k != 0) & no_spin
     lhs = np.stack([m_k, mp.mgl, mp.mgl], axis=-1)
     rhs = np.stack([m_j, np.zeros_like(m_k), (1.0 / m_k - 1.0 / m3) * p_k**2], axis=-1)
-    return TheoremCheck("leonard1997-theorem2", applies,
-                        ("m_k > m_j (not the longer horizontal axis)", "m g l > 0 (bottom-heavy)",
-                         "m g l > (1/m_k - 1/m3) P_k^2 (pitch)"), lhs, rhs, ("both",) * 3)
+    return TheoremCheck("leonard1997-theorem2", applies, THEOREM_EXPRS["leonard1997-theorem2"], lhs, rhs,
+                        ("both",) * 3)
 
 
 def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: float) -> TheoremCheck:
@@ -116,12 +115,19 @@ def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: floa
     i_eff = 1.0 / mp.inv_a[..., 0, 0]
     munk = (1.0 / m3 - 1.0 / m1) * mu[..., 5] ** 2
     spectral_rhs = munk - mu[..., 2] ** 2 / (4.0 * i_eff)
-    return TheoremCheck("leonard1997-theorem3", applies,
-                        ("m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 (I1 - m^2 l^2/m1)) (spectral)",
-                         "m g l > (1/m3 - 1/m1) P3^2 (energy-Casimir, eq. (46))"),
+    return TheoremCheck("leonard1997-theorem3", applies, THEOREM_EXPRS["leonard1997-theorem3"],
                         np.stack([mp.mgl, mp.mgl], axis=-1), np.stack([spectral_rhs, munk], axis=-1),
                         ("spectral", "lyapunov"))
 
+
+# The condition texts of each theorem, as they appear in results.
+THEOREM_EXPRS: dict[str, tuple[str, ...]] = {
+    "leonard1997-theorem1": ("(Pi_k/P_k)^2 > 4 I_perp (1/m_k - 1/m_perp)",),
+    "leonard1997-theorem2": ("m_k > m_j (not the longer horizontal axis)", "m g l > 0 (bottom-heavy)",
+                             "m g l > (1/m_k - 1/m3) P_k^2 (pitch)"),
+    "leonard1997-theorem3": ("m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 (I1 - m^2 l^2/m1)) (spectral)",
+                             "m g l > (1/m3 - 1/m1) P3^2 (energy-Casimir, eq. (46))"),
+}
 
 THEOREMS: dict[str, Callable[..., TheoremCheck]] = {
     "leonard1997-theorem1": theorem_1,

@@ -1,0 +1,118 @@
+"""``vehstab analyze`` and ``vehstab validate``."""
+
+from __future__ import annotations
+
+import sys
+from enum import Enum
+from typing import List, Optional
+
+import typer
+
+from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_FAIL_ON, EXIT_OK, run_guarded
+from vehstab.errors import ConfigError
+
+
+class AnalyzeFormat(str, Enum):
+    table = "table"
+    json = "json"
+
+
+class FailOn(str, Enum):
+    unstable = "unstable"
+    inconclusive = "inconclusive"
+    spectrally_stable = "spectrally_stable"
+    lyapunov_stable = "lyapunov_stable"
+
+
+def select_motions(config, names: Optional[List[str]], axis: Optional[str], speed: Optional[float],
+                   spin: Optional[float]) -> tuple:
+    """The motions to analyse: an ad-hoc one from flags, the named ones, or all."""
+    from vehstab.physics.equilibria import AXIS_NAMES, AxialMotion
+
+    if axis is not None or speed is not None or spin is not None:
+        if names:
+            raise ConfigError("--equilibrium cannot be combined with the ad-hoc --axis/--speed/--spin flags")
+        axis = axis or "b1"
+        if axis not in AXIS_NAMES:
+            raise ConfigError(f"--axis: unknown axis (got {axis!r}); expected one of {', '.join(AXIS_NAMES)}")
+        return (AxialMotion(name="ad-hoc", axis=AXIS_NAMES.index(axis), speed=float(speed or 0.0),
+                            spin=float(spin or 0.0)),)
+    if not names:
+        return config.motions
+    by_name = {m.name: m for m in config.motions}
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        raise ConfigError(f"--equilibrium: no equilibrium named {unknown[0]!r} in {config.source}; "
+                          f"expected one of {', '.join(repr(n) for n in by_name)}")
+    return tuple(by_name[n] for n in names)
+
+
+def analyze(
+    config: str = typer.Argument(..., help=CONFIG_HELP, metavar="CONFIG"),
+    fmt: AnalyzeFormat = typer.Option(AnalyzeFormat.table, "--format", "-f",
+                                      help="table for people, json (one document on stdout) for scripts."),
+    equilibrium: Optional[List[str]] = typer.Option(None, "--equilibrium", "-e", metavar="NAME",
+                                                    help="Analyse only this equilibrium (repeatable)."),
+    axis: Optional[str] = typer.Option(None, help="Ad-hoc axial motion instead of the file's: b1, b2 or b3."),
+    speed: Optional[float] = typer.Option(None, help="Ad-hoc motion: speed along the axis, m/s."),
+    spin: Optional[float] = typer.Option(None, help="Ad-hoc motion: spin about the axis, rad/s."),
+    fail_on: Optional[List[FailOn]] = typer.Option(None, "--fail-on", metavar="VERDICT",
+                                                   help="Exit 1 if any motion gets this verdict (repeatable)."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
+) -> None:
+    """Classify each steady motion of a vehicle: verdict, growth rate, margin and why.
+
+    Examples:
+
+      vehstab analyze configs/remus100.yaml
+
+      vehstab analyze configs/remus100.yaml --format json | jq '.results[].verdict'
+
+      vehstab analyze configs/remus100.yaml --axis b1 --speed 2
+
+      cat vehicle.yaml | vehstab analyze - --fail-on unstable
+    """
+
+    def body() -> int:
+        from vehstab.analysis import analyze as run_analysis
+        from vehstab.config import load_config
+        from vehstab.output.json_out import analysis_document, write_json
+        from vehstab.physics.mass_properties import mass_properties
+        from vehstab.stability.result import vehicle_dict
+        from vehstab.stability.verdict import Tolerances
+
+        cfg = load_config(config)
+        motions = select_motions(cfg, equilibrium, axis, speed, spin)
+        tol = Tolerances()
+        results = run_analysis(cfg.vehicle, motions, tol)
+        document = analysis_document(vehicle_dict(cfg.vehicle, mass_properties(cfg.vehicle)), results,
+                                     tol.to_dict(), cfg.notes, cfg.source)
+        if fmt is AnalyzeFormat.json:
+            write_json(document, sys.stdout)
+        else:
+            from vehstab.output.table import write_table
+            write_table(document, sys.stdout)
+        wanted = {f.value for f in (fail_on or [])}
+        return EXIT_FAIL_ON if any(r["verdict"] in wanted for r in document["results"]) else EXIT_OK
+
+    run_guarded(body, debug)
+
+
+def validate(
+    config: str = typer.Argument(..., help=CONFIG_HELP, metavar="CONFIG"),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
+) -> None:
+    """Check a config without analysing it: exit 0 and a one-line summary, or exit 2 and the error."""
+
+    def body() -> int:
+        from vehstab.config import load_config
+
+        cfg = load_config(config)
+        names = ", ".join(m.name for m in cfg.motions)
+        typer.echo(f"{cfg.source}: ok: {cfg.vehicle.name or 'unnamed vehicle'}; "
+                   f"{len(cfg.motions)} equilibria ({names})")
+        for note in cfg.notes:
+            typer.echo(f"note: {note}", err=True)
+        return EXIT_OK
+
+    run_guarded(body, debug)

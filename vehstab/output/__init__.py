@@ -1,0 +1,1 @@
+"""Writers: result dicts -> tables, JSON and other formats.  Nothing here computes."""
