@@ -191,12 +191,11 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
         member = (model_dim == n) & finite
         if not member.any():
             continue
-        axes = integrals.symmetry_axes(mp, n)
-        keys, key_index = np.unique(axes[member], axis=0, return_inverse=True)
-        members = np.flatnonzero(member)
-        for g, key in enumerate(keys):
-            idx = members[key_index.ravel() == g]
-            group = integrals.conserved_set(n, tuple(bool(x) for x in key))
+        # Encode the symmetry-axes mask as 3 bits so grouping is a cheap integer unique.
+        code = integrals.symmetry_axes(mp, n) @ np.array([1, 2, 4])
+        for key in np.unique(code[member]):
+            idx = np.flatnonzero(member & (code == key))
+            group = integrals.conserved_set(n, tuple(bool(key >> b & 1) for b in range(3)))
             quad, lin = integrals.stack(group)
             out["conserved_set"][idx] = len(names)
             names.append(tuple(item.name for item in group))

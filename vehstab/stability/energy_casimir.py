@@ -165,20 +165,27 @@ def energy_casimir_margin(hess_h: Array, kernel: Array, lam: Array, free: Array,
     restrict = lambda m: zt @ m @ kernel                       # noqa: E731
     h_r = restrict(hess_h)
     s0 = h_r - restrict(np.einsum("nk,kij->nij", lam, quad))
-    sigma = np.linalg.norm(h_r, ord=2, axis=(-2, -1)) + np.abs(lam) @ np.linalg.norm(quad, ord=2, axis=(-2, -1))
+    # The scale of the terms of S0 (Frobenius norms: cheap, and within sqrt(m) of the
+    # spectral norm), so that round-off in S0 is ~1e-16 * sigma.
+    sigma = np.linalg.norm(h_r, axis=(-2, -1)) + np.abs(lam) @ np.linalg.norm(quad, axis=(-2, -1))
     k = free.shape[-1]
     n = hess_h.shape[0]
-    best = np.full(n, -np.inf)
-    sign = np.zeros(n, dtype=np.int8)
     t_best = np.zeros((n, k))
-    pencils = [-restrict(np.einsum("nk,kij->nij", free[..., j], quad)) for j in range(k)] or [np.zeros_like(s0)]
-    for j, s1 in enumerate(pencils):
-        for sgn in (1, -1):
-            value, t = pencil_sup(sgn * s0, sgn * s1)
-            better = value > best
-            best = np.where(better, value, best)
-            sign = np.where(better, sgn, sign).astype(np.int8)
-            if k:
+    if k == 0:
+        # No free multiplier: one symmetric eigenproblem decides both signs.
+        w = np.linalg.eigvalsh(s0)
+        best = np.maximum(w[:, 0], -w[:, -1])
+        sign = np.where(w[:, 0] >= -w[:, -1], 1, -1).astype(np.int8)
+    else:
+        best = np.full(n, -np.inf)
+        sign = np.zeros(n, dtype=np.int8)
+        for j in range(k):
+            s1 = -restrict(np.einsum("nk,kij->nij", free[..., j], quad))
+            for sgn in (1, -1):
+                value, t = pencil_sup(sgn * s0, sgn * s1)
+                better = value > best
+                best = np.where(better, value, best)
+                sign = np.where(better, sgn, sign).astype(np.int8)
                 t_best[better] = 0.0
                 t_best[better, j] = t[better]
     margin = best / np.where(sigma > 0, sigma, 1.0)
