@@ -61,10 +61,18 @@ def results_table(results: list[dict[str, Any]]) -> Table:
         t.add_column(col, **kw)
     for r in results:
         verdict = r["verdict"] or "error"
-        notes = [r["energy_casimir"]["note"]] + r["notes"]
+        # For an unstable motion the spectrum is the evidence; the failed certificate is noise.
+        notes = ([] if verdict == "unstable" else [r["energy_casimir"]["note"]]) + r["notes"]
+        growth = r["growth_rate"]
+        if growth is not None and growth <= r.get("growth_tol", 0.0):
+            growth_text = "≈0"
+        else:
+            growth_text = _num(growth, ".3g")
+        margin = r["energy_casimir"]["margin"]
+        margin_text = "∞" if margin is None and r["energy_casimir"]["certified"] else _num(margin, ".3g")
         t.add_row(f"[bold]{r['name']}[/bold]\n{_motion(r)}\n{r['model']}",
                   f"[{VERDICT_STYLE.get(r['verdict'], 'red')}]{verdict}[/]",
-                  _num(r["growth_rate"], ".3g"), _num(r["energy_casimir"]["margin"], ".3g"),
+                  growth_text, margin_text,
                   _theorem(r["theorem"]), "\n".join(f"• {n}" for n in notes))
     return t
 

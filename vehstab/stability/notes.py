@@ -30,8 +30,11 @@ def _energy_casimir_note(ec: dict[str, Any], verdict: Verdict | None, exhaustive
 
 def _theorem_note(theorem: dict[str, Any], result) -> list[str]:
     notes = []
-    failed = [c for c in theorem["conditions"] if not c["holds"]]
     tid = theorem["id"]
+    if theorem["verdict"] == Verdict.INCONCLUSIVE.value:
+        return [f"on the boundary of {tid}: a condition holds with equality, which the paper's analysis "
+                "does not cover"]
+    failed = [c for c in theorem["conditions"] if not c["holds"]]
     params = result.parameters
     if tid.endswith("theorem2") and failed:
         for c in failed:
@@ -45,8 +48,8 @@ def _theorem_note(theorem: dict[str, Any], result) -> list[str]:
                              f"pitch (needs m g l = {c['lhs']:.4g} N m > {c['rhs']:.4g} N m)")
     elif tid.endswith("theorem1") and failed:
         c = failed[0]
-        notes.append(f"not enough spin for the Munk moment: (Pi/P)^2 = {c['lhs']:.4g} must exceed "
-                     f"{c['rhs']:.4g} s^2... (Leonard's Theorem 1)")
+        notes.append(f"not enough spin for the Munk moment (Leonard's Theorem 1): (Pi/P)^2 = {c['lhs']:.4g} m^2 "
+                     f"must exceed 4 I_perp (1/m_k - 1/m_perp) = {c['rhs']:.4g} m^2")
     elif tid.endswith("theorem3") and failed:
         spectral, ec = theorem["conditions"]
         if not spectral["holds"]:
@@ -83,16 +86,16 @@ def result_notes(result, batch, i: int) -> list[str]:
                      "tolerance; neither stability nor instability is proven (higher-order terms decide)")
     if result.theorem:
         notes.extend(_theorem_note(result.theorem, result))
-    if result.orbit_dimension < (6 if result.model == "leonard-9" else 4):
-        notes.append(f"nongeneric equilibrium: its coadjoint orbit has dimension {result.orbit_dimension}; "
-                     "sub-Casimirs are not used, since perturbations can leave that stratum")
+    if result.model == "leonard-9" and result.orbit_dimension < 6:
+        notes.append(f"nongeneric (P parallel to Gamma): coadjoint orbit of dimension {result.orbit_dimension}; "
+                     "sub-Casimirs are not used, since perturbations leave that stratum")
+    elif result.model == "kirchhoff-6" and result.orbit_dimension < 4:
+        notes.append(f"nongeneric (P = 0): coadjoint orbit of dimension {result.orbit_dimension}")
     speed = result.parameters.get("speed")
-    semiaxes = np.asarray(batch.mp.length_scale)  # largest semiaxis, per point
     axis = result.parameters.get("axis")
     if speed and axis is not None and not _is_major_axis(batch, i, axis):
         notes.append("not a streamlined motion (not along the major axis): the potential-flow model ignores "
                      "vortex shedding, which matters here (Leonard 1997, Remark 5)")
-    del semiaxes
     return notes
 
 

@@ -65,6 +65,7 @@ class StabilityResult:
                                "model": self.model, "state": self.state,
                                "verdict": self.verdict.value if self.verdict else None,
                                "growth_rate": self.growth_rate,
+                               "growth_tol": self.tolerances.get("growth_tol"),
                                "eigenvalues": [[z.real, z.imag] for z in self.eigenvalues],
                                "structural_zeros": self.structural_zeros,
                                "orbit_dimension": self.orbit_dimension,

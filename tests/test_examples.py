@@ -1,0 +1,121 @@
+"""The example configs: verdicts that match the paper, and golden JSON documents.
+
+Regenerate the golden files after an intended change with
+``VEHSTAB_REGENERATE_GOLDEN=1 python -m pytest tests/test_examples.py`` and review the diff.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import pytest
+
+from vehstab.analysis import analyze
+from vehstab.config import load_config
+from vehstab.output.json_out import analysis_document, dumps
+from vehstab.physics.mass_properties import mass_properties
+from vehstab.stability.result import vehicle_dict
+from vehstab.stability.verdict import Tolerances
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+GOLDEN = Path(__file__).resolve().parent / "golden"
+
+# What the paper (and physics.md) says each example motion must come out as.
+EXPECTED = {
+    "remus100": {"rest": "lyapunov_stable", "cruise-0.5": "unstable", "cruise-1.0": "unstable",
+                 "cruise-1.5": "unstable"},
+    "sphere": {"rest": "lyapunov_stable", "drift": "inconclusive", "screw": "lyapunov_stable"},
+    "oblate_coincident": {"broadside": "lyapunov_stable", "broadside-spinning": "lyapunov_stable"},
+    "prolate_coincident": {"no-spin": "unstable", "slow-spin": "unstable", "fast-spin": "lyapunov_stable"},
+    "triaxial_intermediate": {"sway-slow": "lyapunov_stable", "sway-fast": "unstable", "surge": "unstable"},
+    "triaxial_minor": {"broadside-slow": "lyapunov_stable", "broadside-fast": "lyapunov_stable"},
+    "rising_spinning": {"rise-slow": "lyapunov_stable", "rise-fast": "unstable",
+                        "rise-fast-slow-spin": "unstable", "rise-fast-fast-spin": "spectrally_stable",
+                        "fall-fast-fast-spin": "spectrally_stable"},
+    "top_heavy": {"rest": "unstable", "cruise": "unstable"},
+    "top_heavy_spinning": {"rise": "unstable", "rise-spinning": "spectrally_stable"},
+}
+
+# Keys that depend on the machine or the path, not on the physics.
+_IGNORED = {"vehstab_version", "source"}
+
+
+def document_for(path: Path) -> dict:
+    cfg = load_config(path)
+    tol = Tolerances()
+    results = analyze(cfg.vehicle, cfg.motions, tol)
+    doc = analysis_document(vehicle_dict(cfg.vehicle, mass_properties(cfg.vehicle)), results, tol.to_dict(),
+                            cfg.notes, cfg.source)
+    return json.loads(dumps(doc))
+
+
+def _sorted_eigenvalues(pairs: list) -> list:
+    return sorted(pairs, key=lambda z: (round(z[1], 6), round(z[0], 6)))
+
+
+def assert_close(actual, expected, path: str = "") -> None:
+    """Structural equality with float tolerances (rtol 1e-6, atol 1e-9; 1e-6 for spectra)."""
+    if isinstance(expected, dict):
+        assert set(actual) == set(expected), f"{path}: keys differ"
+        for key in expected:
+            if key not in _IGNORED:
+                assert_close(actual[key], expected[key], f"{path}.{key}")
+    elif isinstance(expected, list):
+        assert len(actual) == len(expected), f"{path}: length {len(actual)} != {len(expected)}"
+        if path.endswith("eigenvalues"):
+            actual, expected = _sorted_eigenvalues(actual), _sorted_eigenvalues(expected)
+        for i, (a, e) in enumerate(zip(actual, expected)):
+            assert_close(a, e, f"{path}[{i}]")
+    elif isinstance(expected, float) and not isinstance(expected, bool):
+        atol = 1e-6 if "eigenvalues" in path else 1e-9
+        assert isinstance(actual, (int, float)), f"{path}: {actual!r} is not a number"
+        assert math.isclose(actual, expected, rel_tol=1e-6, abs_tol=atol), f"{path}: {actual} != {expected}"
+    else:
+        assert actual == expected, f"{path}: {actual!r} != {expected!r}"
+
+
+def test_every_config_has_expectations() -> None:
+    assert {p.stem for p in CONFIGS} == set(EXPECTED)
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)
+def test_verdicts_match_the_paper(path: Path) -> None:
+    doc = document_for(path)
+    got = {r["name"]: r["verdict"] for r in doc["results"]}
+    assert got == EXPECTED[path.stem]
+    for r in doc["results"]:
+        assert r["error"] is None
+        if r["theorem"] is not None:
+            assert r["theorem"]["agrees"], (r["name"], r["theorem"])
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)
+def test_golden_json(path: Path) -> None:
+    doc = document_for(path)
+    golden = GOLDEN / f"{path.stem}.json"
+    if os.environ.get("VEHSTAB_REGENERATE_GOLDEN"):
+        golden.write_text(json.dumps(doc, indent=1) + "\n")
+    assert golden.exists(), f"missing {golden}; regenerate (see module docstring)"
+    assert_close(doc, json.loads(golden.read_text()))
+
+
+def test_remus_cruise_unstable_at_every_speed() -> None:
+    """Leonard's Theorem 2: the Munk moment defeats bottom-heaviness along the long axis."""
+    from vehstab.physics.equilibria import AxialMotion
+
+    cfg = load_config(ROOT / "configs" / "remus100.yaml")
+    speeds = [1e-3, 0.01, 0.1, 0.5, 1.0, 2.0, 5.0]
+    results = analyze(cfg.vehicle, [AxialMotion(f"u{u}", 0, u) for u in speeds])
+    for u, r in zip(speeds, results):
+        assert r.verdict.value == "unstable", u
+        assert r.growth_rate > 0
+        assert any("Munk moment" in n for n in r.notes)
+    # The Munk instability grows faster the faster the vehicle goes (roughly like U: the
+    # roll-sway coupling through m l makes it not exactly proportional).
+    rates = [r.growth_rate for r in results]
+    assert all(b > a for a, b in zip(rates, rates[1:]))
+    assert rates[4] / rates[3] == pytest.approx(2.0, rel=1e-2)

@@ -1,0 +1,383 @@
+"""Direct simulation: integrate the nonlinear equations from a perturbed steady motion.
+
+The verdicts of ``vehstab.analysis`` come from the linearisation and the energy-Casimir
+test.  This module checks them against the full nonlinear Lie-Poisson equations
+(Leonard 1997, eq. (14); ``dynamics.vector_field``): start at mu_e + delta, integrate with
+DOP853, and watch the scaled deviation |mu(t) - mu_e|_d, where d are the coordinate scales
+of ``stability.scaling.state_scales`` (Pi by m a^2/tau, P by m a/tau, Gamma by 1, with
+tau = sqrt(a/g), a the largest semiaxis and m the mass).
+
+A trajectory is evidence, not proof: it samples one initial condition over a finite time.
+Pure numpy/scipy; ``scipy.integrate`` is imported inside ``integrate`` so that importing
+this module stays cheap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.errors import ConfigError, ModelError, NumericalError
+from vehstab.physics import dynamics, integrals
+from vehstab.physics.mass_properties import MassProperties, mass_properties
+from vehstab.physics.vehicle import Vehicle
+from vehstab.stability.scaling import froude_time, state_scales
+from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE
+
+Array = NDArray[np.float64]
+SCHEMA_VERSION = 1
+
+# Named settings, each documented in docs/simulate.md.
+DEFAULT_PERTURBATION = 1e-3     # |delta|_d / max(1, |mu_e|_d)
+MAX_PERTURBATION = 0.1          # beyond this the run says nothing about the linear regime
+RTOL = 1e-12                    # solve_ivp rtol
+ATOL_FACTOR = 1e-14             # solve_ivp atol = ATOL_FACTOR * d, per component
+UNSTABLE_EFOLDS = 8.0           # default duration of an unstable run, in 1/growth
+STABLE_PERIODS = 50.0           # default duration otherwise, in slowest periods
+ZERO_SPECTRUM_FROUDE = 100.0    # default duration when every eigenvalue is zero, in tau
+MAX_DURATION_FROUDE = 1e4       # cap of the default duration, in tau
+LINEAR_LIMIT = 0.3              # unstable runs stop when |mu - mu_e|_d > LINEAR_LIMIT * ref
+FIT_LOWER_FACTOR = 10.0         # fit window starts at FIT_LOWER_FACTOR * initial deviation
+FIT_UPPER = 1e-2                # ... and ends at FIT_UPPER * ref
+FIT_MIN_EFOLDS = 1.0            # the window must span at least this much growth
+FIT_MIN_SAMPLES = 20
+GROWTH_MATCH_RTOL = 0.1         # unstable: |fitted - spectral| <= 10 % of spectral
+AMPLIFICATION_BOUND = 50.0      # stable: max amplification must stay below this
+SAMPLES_PER_PERIOD = 32         # output samples per period of the fastest eigenvalue
+MIN_SAMPLES, MAX_SAMPLES = 2000, 200_000
+LEVEL_SET_RTOL = 1e-12          # an on-level-set start must match the Casimirs to this
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Samples of one run: times (s), states (SI, (K, n)) and scaled deviations (K,)."""
+
+    time: Array
+    state: Array
+    deviation: Array
+    stopped_early: bool
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """The outcome of one simulated run, with the verdict it was compared with (SI units).
+
+    ``max_amplification`` is max_t |mu(t) - mu_e|_d / |mu(0) - mu_e|_d; ``energy_drift``
+    max_t |H(t) - H(0)| / max(|H(0)|, E_ref); ``casimir_drifts`` the same for each Casimir
+    in scaled coordinates, normalised by max(|C(0)|, 1) (e.g. |P|^2 by max(|P|^2, P_ref^2)).
+    """
+
+    name: str
+    model: str
+    verdict: str | None
+    spectral_growth_rate: float
+    duration: float
+    final_time: float
+    perturbation: float
+    on_level_set: bool
+    seed: int
+    initial_deviation: float
+    deviation_scale: float
+    max_amplification: float
+    energy_drift: float
+    casimir_drifts: dict[str, float]
+    fitted_growth_rate: float | None
+    consistent: bool
+    consistency_note: str
+    stopped_early: bool
+    notes: list[str] = field(default_factory=list)
+    trajectory: Trajectory | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def max_casimir_drift(self) -> float:
+        return max(self.casimir_drifts.values()) if self.casimir_drifts else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (no time series); non-finite numbers become None with a note."""
+        notes = list(self.notes)
+        out: dict[str, Any] = {
+            "schema_version": SCHEMA_VERSION, "name": self.name, "model": self.model,
+            "verdict": self.verdict, "spectral_growth_rate": self.spectral_growth_rate,
+            "fitted_growth_rate": self.fitted_growth_rate, "max_amplification": self.max_amplification,
+            "energy_drift": self.energy_drift, "max_casimir_drift": self.max_casimir_drift,
+            "casimir_drifts": dict(self.casimir_drifts), "consistent": self.consistent,
+            "consistency_note": self.consistency_note, "duration": self.duration,
+            "final_time": self.final_time, "stopped_early": self.stopped_early,
+            "perturbation": self.perturbation, "on_level_set": self.on_level_set, "seed": self.seed,
+            "initial_deviation": self.initial_deviation, "deviation_scale": self.deviation_scale,
+        }
+        for key, value in list(out.items()) + [(f"casimir_drifts.{k}", v) for k, v in self.casimir_drifts.items()]:
+            if isinstance(value, float) and not math.isfinite(value):
+                notes.append(f"{key} was not finite ({value}); reported as null")
+                if "." in key:
+                    out["casimir_drifts"][key.split(".", 1)[1]] = None
+                else:
+                    out[key] = None
+        out["notes"] = notes
+        return out
+
+
+def validate_settings(perturbation: float, duration: float | None) -> None:
+    """Raise ConfigError unless 0 < perturbation <= MAX_PERTURBATION and duration > 0, finite."""
+    if not (math.isfinite(perturbation) and 0.0 < perturbation <= MAX_PERTURBATION):
+        raise ConfigError(f"must be finite and in (0, {MAX_PERTURBATION:g}] (got {perturbation!r})",
+                          key_path="perturbation")
+    if duration is not None and not (math.isfinite(duration) and duration > 0.0):
+        raise ConfigError(f"must be finite and > 0 s (got {duration!r})", key_path="duration")
+
+
+# --- the initial condition -------------------------------------------------------------
+
+def _project_leonard(z: Array, target: dict[str, float]) -> Array:
+    """Onto |Gamma|^2, P.Gamma, |P|^2 = target: rescale Gamma, then set P's components
+    along and across Gamma, keeping the direction of the transverse part."""
+    pi, p, g = z[0:3], z[3:6], z[6:9]
+    g = g * math.sqrt(target["|Gamma|^2"]) / np.linalg.norm(g)
+    gg = float(g @ g)
+    along = target["P.Gamma"] / gg * g
+    across = p - (p @ g) / gg * g
+    need = max(target["|P|^2"] - target["P.Gamma"] ** 2 / gg, 0.0)
+    across = _with_norm(across, math.sqrt(need))
+    return np.concatenate([pi, along + across, g])
+
+
+def _project_kirchhoff(z: Array, target: dict[str, float]) -> Array:
+    """Onto |P|^2, Pi.P = target: rescale P, then move Pi along P."""
+    pi, p = z[0:3], z[3:6]
+    p = _with_norm(p, math.sqrt(max(target["|P|^2"], 0.0)))
+    pp = float(p @ p)
+    if pp > 0.0:
+        pi = pi + (target["Pi.P"] - pi @ p) / pp * p
+    return np.concatenate([pi, p])
+
+
+def _with_norm(x: Array, norm: float) -> Array:
+    length = float(np.linalg.norm(x))
+    if norm == 0.0:
+        return np.zeros_like(x)
+    if length == 0.0:
+        raise NumericalError("perturbation has no component across the constraint; try another --seed")
+    return x * (norm / length)
+
+
+# Closed forms rather than Gauss-Newton: at P = 0 (rest) the constraint |P|^2 = 0 has a
+# double root, where Newton converges only linearly and the gradients are dependent.
+LEVEL_SET_PROJECTIONS: dict[int, Callable[[Array, dict[str, float]], Array]] = {
+    9: _project_leonard, 6: _project_kirchhoff,
+}
+
+
+def casimir_values(mu_scaled: Array) -> dict[str, Array]:
+    """The Casimirs of the model (by name) at scaled states (..., n)."""
+    cas = integrals.casimirs(mu_scaled.shape[-1])
+    vals = integrals.values(cas, mu_scaled)
+    return {c.name: vals[..., k] for k, c in enumerate(cas)}
+
+
+def initial_state(mu_e: Array, scales: Array, perturbation: float, rng: np.random.Generator,
+                  on_level_set: bool) -> Array:
+    """mu_e + delta in SI units, with |delta|_d = perturbation * max(1, |mu_e|_d) before
+    projection; on the level set the point is then projected back onto the Casimirs'
+    values at mu_e (to LEVEL_SET_RTOL, relative to max(|C|, 1) in scaled coordinates)."""
+    z_e = mu_e / scales
+    direction = rng.standard_normal(z_e.shape)
+    delta = direction * (perturbation * max(1.0, float(np.linalg.norm(z_e))) / np.linalg.norm(direction))
+    z0 = z_e + delta
+    if on_level_set:
+        target = {k: float(v) for k, v in casimir_values(z_e).items()}
+        z0 = LEVEL_SET_PROJECTIONS[z_e.shape[-1]](z0, target)
+        got = casimir_values(z0)
+        if any(abs(float(got[k]) - v) > LEVEL_SET_RTOL * max(abs(v), 1.0) for k, v in target.items()):
+            raise NumericalError("projection onto the Casimir level set failed")
+    return z0 * scales
+
+
+# --- integration ------------------------------------------------------------------------
+
+def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
+              n_samples: int, stop_deviation: float) -> Trajectory:
+    """DOP853 from mu0 over [0, duration] (rtol RTOL, atol ATOL_FACTOR * d), sampled on a
+    uniform grid; stops early when |mu - mu_e|_d exceeds ``stop_deviation``."""
+    from scipy.integrate import solve_ivp
+
+    def rhs(_t: float, y: Array) -> Array:
+        return dynamics.vector_field(mp, y)
+
+    def escaped(_t: float, y: Array) -> float:
+        return float(np.linalg.norm((y - mu_e) / scales)) - stop_deviation
+
+    escaped.terminal, escaped.direction = True, 1.0
+    t_eval = np.linspace(0.0, duration, n_samples)
+    sol = solve_ivp(rhs, (0.0, duration), mu0, method="DOP853", t_eval=t_eval, rtol=RTOL,
+                    atol=ATOL_FACTOR * scales, events=escaped)
+    if sol.status < 0:
+        raise NumericalError(f"integration failed at t = {sol.t[-1] if sol.t.size else 0.0:.6g} s: {sol.message}")
+    time, state = sol.t, sol.y.T
+    if sol.status == 1 and sol.t_events[0].size:
+        time = np.append(time, sol.t_events[0][0])
+        state = np.vstack([state, sol.y_events[0][0]])
+    deviation = np.linalg.norm((state - mu_e) / scales, axis=-1)
+    return Trajectory(time=time, state=state, deviation=deviation, stopped_early=sol.status == 1)
+
+
+# --- what the run shows -----------------------------------------------------------------
+
+def default_duration(eigenvalues: NDArray[np.complex128], growth: float, unstable: bool,
+                     zero_tol: float, tau: float) -> tuple[float, str]:
+    """The default duration (s) and a note saying how it was chosen."""
+    cap = MAX_DURATION_FROUDE * tau
+    if unstable:
+        t, why = UNSTABLE_EFOLDS / growth, f"{UNSTABLE_EFOLDS:g} e-folding times of the spectral growth rate"
+    else:
+        freq = np.abs(eigenvalues.imag)
+        freq = freq[(np.abs(eigenvalues) > zero_tol) & (freq > zero_tol)]
+        if freq.size == 0:
+            return ZERO_SPECTRUM_FROUDE * tau, (f"every eigenvalue is zero: {ZERO_SPECTRUM_FROUDE:g} Froude "
+                                                f"times (tau = {tau:.3g} s)")
+        t = STABLE_PERIODS * 2.0 * math.pi / float(freq.min())
+        why = f"{STABLE_PERIODS:g} periods of the slowest oscillation (2 pi / {freq.min():.4g} rad/s)"
+    if t > cap:
+        return cap, f"{why} would be {t:.3g} s; capped at {MAX_DURATION_FROUDE:g} Froude times"
+    return t, why
+
+
+def sample_count(eigenvalues: NDArray[np.complex128], duration: float) -> int:
+    """Enough uniform samples to resolve the fastest eigenvalue SAMPLES_PER_PERIOD times."""
+    fastest = float(np.max(np.abs(eigenvalues))) if eigenvalues.size else 0.0
+    wanted = SAMPLES_PER_PERIOD * duration * fastest / (2.0 * math.pi)
+    return int(min(max(wanted, MIN_SAMPLES), MAX_SAMPLES))
+
+
+def fitted_growth_rate(time: Array, deviation: Array, reference: float) -> tuple[float | None, str]:
+    """Least-squares slope of log(deviation) against t over the linear-growth window.
+
+    The window runs from the first time the deviation reaches FIT_LOWER_FACTOR times its
+    initial value (the growing mode then dominates) to the first time it passes
+    FIT_UPPER * reference (beyond that nonlinear terms bend the curve).  None, with the
+    reason, when the window spans less than FIT_MIN_EFOLDS or FIT_MIN_SAMPLES samples.
+    """
+    lo, hi = FIT_LOWER_FACTOR * deviation[0], FIT_UPPER * reference
+    above = np.flatnonzero(deviation >= lo)
+    if above.size == 0 or lo >= hi:
+        why = ("the deviation never grew {:g}-fold".format(FIT_LOWER_FACTOR) if above.size == 0 else
+               f"no linear window: {FIT_LOWER_FACTOR:g} x the initial deviation is above {FIT_UPPER:g} x the "
+               "state scale (use a smaller --perturbation)")
+        return None, why
+    start = above[0]
+    past = np.flatnonzero(deviation[start:] > hi)
+    stop = start + (past[0] if past.size else deviation.size - start)
+    t, y = time[start:stop], np.log(deviation[start:stop])
+    if t.size < FIT_MIN_SAMPLES or (y.max() - y.min()) < FIT_MIN_EFOLDS:
+        return None, f"the linear window [{lo:.3g}, {hi:.3g}] holds too little growth to fit"
+    slope = np.polyfit(t, y, 1)[0]
+    return float(slope), f"fitted over t in [{t[0]:.4g}, {t[-1]:.4g}] s, deviation in [{lo:.3g}, {hi:.3g}]"
+
+
+def drifts(mp: MassProperties, traj: Trajectory, scales: Array, e_ref: float) -> tuple[float, dict[str, float]]:
+    """Relative drift of H and of each Casimir along the trajectory (see SimulationResult)."""
+    h = dynamics.hamiltonian(mp, traj.state)
+    energy = float(np.max(np.abs(h - h[0])) / max(abs(float(h[0])), e_ref))
+    cas = casimir_values(traj.state / scales)
+    return energy, {k: float(np.max(np.abs(v - v[0])) / max(abs(float(v[0])), 1.0)) for k, v in cas.items()}
+
+
+def consistency(verdict: str | None, amplification: float, fitted: float | None, growth: float,
+                final_time: float, fit_note: str) -> tuple[bool, str]:
+    """Does the run agree with the verdict?  The rule per verdict is in docs/simulate.md."""
+    if verdict == "unstable":
+        if fitted is not None:
+            ok = abs(fitted - growth) <= GROWTH_MATCH_RTOL * growth
+            return ok, (f"fitted growth {fitted:.4g} 1/s vs spectral {growth:.4g} 1/s "
+                        f"({'within' if ok else 'NOT within'} {GROWTH_MATCH_RTOL:.0%}); {fit_note}")
+        predicted = math.exp(min(growth * final_time, 700.0))
+        ok = amplification >= 0.1 * predicted
+        return ok, (f"no fit ({fit_note}); amplification {amplification:.4g} "
+                    f"{'>=' if ok else '<'} 0.1 x e^(growth t) = {0.1 * predicted:.4g}")
+    bounded = amplification < AMPLIFICATION_BOUND
+    word = "stays" if bounded else "does NOT stay"
+    if verdict == "lyapunov_stable":
+        return bounded, (f"amplification {amplification:.4g} {word} below {AMPLIFICATION_BOUND:g} over "
+                         f"{final_time:.4g} s, as the energy-Casimir certificate requires")
+    if verdict == "spectrally_stable":
+        return bounded, (f"amplification {amplification:.4g} {word} below {AMPLIFICATION_BOUND:g} over "
+                         f"{final_time:.4g} s; evidence, not proof: without a certificate a slow drift "
+                         "beyond this horizon is possible")
+    return True, (f"verdict {verdict}: reported only (amplification {amplification:.4g} over "
+                  f"{final_time:.4g} s); a boundary case has no simulation test")
+
+
+def simulate(vehicle: Vehicle, motion: object, perturbation: float = DEFAULT_PERTURBATION,
+             duration: float | None = None, seed: int = 0, on_level_set: bool = True) -> SimulationResult:
+    """Simulate one steady motion from a random perturbation and compare with its verdict.
+
+    Parameters
+    ----------
+    vehicle, motion
+        A single (unbatched) vehicle and motion, as for ``vehstab.analysis.classify``.
+    perturbation
+        Relative size of the initial perturbation in scaled coordinates, in (0, 0.1].
+    duration
+        Length of the run in s; None picks it from the spectrum (``default_duration``).
+    seed
+        Seed of numpy's default generator, which draws the perturbation's direction.
+    on_level_set
+        Project the perturbed state back onto the Casimir level set of mu_e.
+
+    Raises
+    ------
+    ConfigError
+        Bad perturbation or duration.
+    ModelError
+        A batched vehicle or motion, or a motion that is not a relative equilibrium.
+    NumericalError
+        The integration failed.
+    """
+    from vehstab.analysis import classify
+
+    validate_settings(perturbation, duration)
+    if vehicle.batch_shape() != ():
+        raise ModelError(f"simulate takes a single vehicle (got batch shape {vehicle.batch_shape()})")
+    batch = classify(vehicle, motion)
+    if len(batch) != 1:
+        raise ModelError(f"simulate takes a single motion (got a batch of {len(batch)})")
+    if int(batch.verdict[0]) == ERROR_CODE:
+        raise ModelError(f"{motion.name}: {batch.error(0)}")
+    mp = mass_properties(vehicle)
+    n = int(batch.model_dim[0])
+    mu_e = batch.state[0, :n]
+    scales, e_ref = state_scales(mp, n)
+    tau = float(froude_time(mp))
+    eig = batch.eigenvalues[0, :int(batch.n_eigenvalues[0])]
+    growth = float(batch.growth_rate[0])
+    verdict = VERDICT_BY_CODE[int(batch.verdict[0])].value
+    unstable = verdict == "unstable"
+    notes = []
+    if duration is None:
+        duration, why = default_duration(eig, growth, unstable, float(batch.growth_tol[0]), tau)
+        notes.append(f"duration {duration:.4g} s: {why}")
+    reference = max(1.0, float(np.linalg.norm(mu_e / scales)))
+    mu0 = initial_state(mu_e, scales, perturbation, np.random.default_rng(seed), on_level_set)
+    d0 = float(np.linalg.norm((mu0 - mu_e) / scales))
+    stop = LINEAR_LIMIT * reference if unstable else max(LINEAR_LIMIT * reference, 2 * AMPLIFICATION_BOUND * d0)
+    traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eig, duration), stop)
+    if traj.stopped_early:
+        notes.append(f"stopped at t = {traj.time[-1]:.4g} s: the scaled deviation passed {stop:.3g}, "
+                     "beyond the linear regime")
+    if not on_level_set:
+        notes.append("off the level set: the Casimirs differ from mu_e's, so the run follows a "
+                     "neighbouring level set, whose equilibria may behave differently")
+    amplification = float(np.max(traj.deviation) / d0)
+    fitted, fit_note = fitted_growth_rate(traj.time, traj.deviation, reference) if unstable else (None, "")
+    energy, cas = drifts(mp, traj, scales, float(e_ref))
+    ok, why = consistency(verdict, amplification, fitted, growth, float(traj.time[-1]), fit_note)
+    return SimulationResult(
+        name=motion.name, model=dynamics.MODELS[n], verdict=verdict, spectral_growth_rate=growth,
+        duration=float(duration), final_time=float(traj.time[-1]), perturbation=float(perturbation),
+        on_level_set=bool(on_level_set), seed=int(seed), initial_deviation=d0, deviation_scale=reference,
+        max_amplification=amplification, energy_drift=energy, casimir_drifts=cas, fitted_growth_rate=fitted,
+        consistent=bool(ok), consistency_note=why, stopped_early=traj.stopped_early, notes=notes,
+        trajectory=traj)
