@@ -71,7 +71,9 @@ def assert_close(actual, expected, path: str = "") -> None:
         for i, (a, e) in enumerate(zip(actual, expected)):
             assert_close(a, e, f"{path}[{i}]")
     elif isinstance(expected, float) and not isinstance(expected, bool):
-        atol = 1e-6 if "eigenvalues" in path else 1e-9
+        # Spectra near defective eigenvalues and multipliers along flat directions of the
+        # pencil carry ~1e-8 of round-off; everything else is pinned to 1e-9.
+        atol = 1e-6 if ("eigenvalues" in path or "multipliers" in path) else 1e-9
         assert isinstance(actual, (int, float)), f"{path}: {actual!r} is not a number"
         assert math.isclose(actual, expected, rel_tol=1e-6, abs_tol=atol), f"{path}: {actual} != {expected}"
     else:

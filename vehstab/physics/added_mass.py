@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import elliprd
+from vehstab.physics.elliptic import carlson_rd
 
 # Trapezoid rule in u = log(lambda / s) for the K integral.  The integrand is analytic in a
 # strip of half-width pi around the real u axis (its branch points sit at
@@ -40,7 +40,7 @@ def lamb_coefficients(semiaxes: ArrayLike) -> NDArray[np.float64]:
     out = np.empty_like(a)
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
-        out[..., i] = vol * elliprd(x[..., j], x[..., k], x[..., i])
+        out[..., i] = vol * carlson_rd(x[..., j], x[..., k], x[..., i])
     return out
 
 

@@ -1,0 +1,201 @@
+"""Sweep grids: ``--grid PARAM=START:STOP:NUM`` specs -> a Cartesian grid over one motion.
+
+``PARAMETERS`` is the registry of sweepable quantities (name -> unit, where it lives in
+``Vehicle``/``AxialMotion``, what values are physical).  A ``SweepGrid`` is the config's
+vehicle and one of its motions plus the swept axes; ``batch(start, stop)`` turns flat
+C-order indices into a ``Vehicle`` and an ``AxialMotion`` with array fields, which is all
+the engine hands to ``classify``.  Every refusal is a ``ConfigError`` (exit 2).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, replace
+from typing import Callable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.config import (DENSITY_RANGE, GRAVITY_RANGE, MASS_TOLERANCE, SEMIAXIS_RANGE,
+                            VehicleConfig)
+from vehstab.errors import ConfigError
+from vehstab.physics.equilibria import AXIS_NAMES, AxialMotion
+from vehstab.physics.vehicle import Vehicle
+
+Array = NDArray[np.float64]
+MAX_AXIS_POINTS = 100_000_000
+GRID_SYNTAX = "PARAM=START:STOP:NUM (inclusive, like linspace) or PARAM=v1,v2,..."
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One sweepable quantity.
+
+    ``field`` names the ``Vehicle`` or ``AxialMotion`` attribute (``target``); ``component``
+    picks an entry of a 3-vector field.  ``needs`` returns why the config does not allow
+    sweeping it (None when it does).
+    """
+
+    name: str
+    label: str
+    unit: str
+    target: str
+    field: str
+    component: int | None = None
+    positive: bool = False
+    bounds: tuple[float, float] | None = None
+    needs: Callable[[VehicleConfig], str | None] = lambda cfg: None
+
+    def apply(self, fields: dict[str, object], values: Array) -> None:
+        """Override ``fields[self.field]`` (the dict of a vehicle or motion) by ``values``."""
+        if self.component is None:
+            fields[self.field] = values
+            return
+        base = np.asarray(fields[self.field], dtype=float)
+        shape = np.broadcast_shapes(base.shape[:-1], values.shape)
+        vec = np.array(np.broadcast_to(base, shape + (3,)))
+        vec[..., self.component] = values
+        fields[self.field] = vec
+
+
+def _explicit_inertia(cfg: VehicleConfig) -> str | None:
+    return None if cfg.vehicle.inertia is not None else (
+        "the config's inertia is 'uniform' (it follows the semiaxes and mass); give "
+        "inertia: [I1, I2, I3] in the config to sweep it")
+
+
+def _numeric_mass(cfg: VehicleConfig) -> str | None:
+    return None if cfg.vehicle.mass is not None else (
+        "the config's mass is 'neutral' (it follows the semiaxes and density); give a numeric "
+        "mass in the config to sweep it")
+
+
+def _registry() -> dict[str, Parameter]:
+    params = [
+        Parameter("speed", "speed U", "m/s", "motion", "speed"),
+        Parameter("spin", "spin ω", "rad/s", "motion", "spin"),
+        Parameter("cg_offset", "CG offset l", "m", "vehicle", "cg_offset"),
+        Parameter("fluid_density", "fluid density ρ", "kg/m^3", "vehicle", "fluid_density",
+                  positive=True, bounds=DENSITY_RANGE),
+        Parameter("gravity", "gravity g", "m/s^2", "vehicle", "gravity", positive=True,
+                  bounds=GRAVITY_RANGE),
+    ]
+    params += [Parameter(f"semiaxes.{k}", f"semiaxis a{k + 1}", "m", "vehicle", "semiaxes", k,
+                         positive=True, bounds=SEMIAXIS_RANGE) for k in range(3)]
+    params += [Parameter(f"inertia.{k}", f"body inertia I{k + 1}", "kg m^2", "vehicle", "inertia", k,
+                         positive=True, needs=_explicit_inertia) for k in range(3)]
+    params.append(Parameter("mass", "mass m", "kg", "vehicle", "mass", positive=True,
+                            needs=_numeric_mass))
+    return {p.name: p for p in params}
+
+
+PARAMETERS: dict[str, Parameter] = _registry()
+
+
+def available_parameters(cfg: VehicleConfig) -> list[str]:
+    """The names this config allows sweeping, in registry order."""
+    return [name for name, p in PARAMETERS.items() if p.needs(cfg) is None]
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """One swept parameter and its values (SI units, distinct, in the order given)."""
+
+    name: str
+    values: Array
+    spec: str
+
+    @property
+    def parameter(self) -> Parameter:
+        return PARAMETERS[self.name]
+
+
+def _bad(spec: str, message: str) -> ConfigError:
+    return ConfigError(f"--grid {spec!r}: {message}")
+
+
+def _number(text: str, spec: str, what: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise _bad(spec, f"{what} is not a number (got {text.strip()!r}); expected {GRID_SYNTAX}") from None
+    if not math.isfinite(x):
+        raise _bad(spec, f"{what} must be finite (got {text.strip()!r})")
+    return x
+
+
+def _count(text: str, spec: str) -> int:
+    try:
+        n = int(text.strip())
+    except ValueError:
+        raise _bad(spec, f"NUM must be a whole number >= 1 (got {text.strip()!r})") from None
+    if not 1 <= n <= MAX_AXIS_POINTS:
+        raise _bad(spec, f"NUM must be between 1 and {MAX_AXIS_POINTS:,} (got {n})")
+    return n
+
+
+def _values(spec: str, rhs: str) -> Array:
+    """The values of ``START:STOP:NUM`` or ``v1,v2,...``."""
+    if ":" in rhs:
+        parts = rhs.split(":")
+        if len(parts) != 3:
+            raise _bad(spec, f"a range has exactly three fields START:STOP:NUM (got {len(parts)}); "
+                             f"expected {GRID_SYNTAX}")
+        start, stop = _number(parts[0], spec, "START"), _number(parts[1], spec, "STOP")
+        num = _count(parts[2], spec)
+        if num > 1 and start == stop:
+            raise _bad(spec, f"START and STOP are both {start:g}, so the {num} values would "
+                             "coincide; expected START != STOP, or NUM = 1")
+        return np.linspace(start, stop, num)
+    items = rhs.split(",")
+    if not rhs.strip() or any(not s.strip() for s in items):
+        raise _bad(spec, f"empty value in the list; expected {GRID_SYNTAX}")
+    values = np.array([_number(s, spec, "value") for s in items])
+    if len(np.unique(values)) != len(values):
+        raise _bad(spec, "values must be distinct (a repeated value would repeat grid points)")
+    return values
+
+
+def _unknown(name: str, spec: str, cfg: VehicleConfig) -> ConfigError:
+    valid = available_parameters(cfg)
+    if name in PARAMETERS:
+        return _bad(spec, f"cannot sweep {name!r}: {PARAMETERS[name].needs(cfg)}; "
+                          f"expected one of {', '.join(valid)}")
+    close = difflib.get_close_matches(name, valid, n=1, cutoff=0.6)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    return _bad(spec, f"unknown parameter {name!r}; {hint}expected one of {', '.join(valid)}")
+
+
+def parse_axis(spec: str, cfg: VehicleConfig) -> GridAxis:
+    """Parse one ``--grid`` value against the config (which decides what may be swept)."""
+    name, sep, rhs = spec.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise _bad(spec, f"expected {GRID_SYNTAX}, e.g. speed=0:2:21; valid PARAM names: "
+                         f"{', '.join(available_parameters(cfg))}")
+    if name not in PARAMETERS or PARAMETERS[name].needs(cfg) is not None:
+        raise _unknown(name, spec, cfg)
+    values = _values(spec, rhs)
+    p = PARAMETERS[name]
+    if p.positive and np.any(values <= 0):
+        raise _bad(spec, f"{name} must be > 0 (got {values.min():g} {p.unit})")
+    if p.bounds and (values.min() < p.bounds[0] or values.max() > p.bounds[1]):
+        raise _bad(spec, f"{name} must lie between {p.bounds[0]:g} and {p.bounds[1]:g} {p.unit}, "
+                         f"where the model is meaningful (got {values.min():g} to {values.max():g})")
+    return GridAxis(name, values, spec)
+
+
+def select_motion(cfg: VehicleConfig, name: str | None) -> AxialMotion:
+    """The equilibrium to sweep: the named one, or the config's only one."""
+    names = ", ".join(repr(m.name) for m in cfg.motions)
+    if name is None:
+        if len(cfg.motions) == 1:
+            return cfg.motions[0]
+        raise ConfigError(f"{cfg.source} has {len(cfg.motions)} equilibria; choose one with "
+                          f"--equilibrium NAME, one of {names}")
+    for motion in cfg.motions:
+        if motion.name == name:
+            return motion
+    raise ConfigError(f"--equilibrium: no equilibrium named {name!r} in {cfg.source}; "
+                      f"expected one of {names}")
