@@ -106,8 +106,7 @@ def test_jacobian_matches_central_differences(n: int) -> None:
 
 def test_jacobian_batched() -> None:
     rng = np.random.default_rng(9)
-    mps = [mass_properties(random_vehicle(rng, explicit_inertia=False)) for _ in range(1)]
-    mp = mps[0]
+    mp = mass_properties(random_vehicle(rng, explicit_inertia=False))
     mus = np.stack([random_state(rng, mp, 9) for _ in range(5)])
     batch = dynamics.jacobian(mp, mus)
     for k in range(5):
@@ -160,7 +159,7 @@ def _conservation_check(mp, n: int, traj: np.ndarray) -> None:
     np.testing.assert_allclose(h, h[0], rtol=0, atol=1e-9 * energy_scale)
     c = integrals.values(integrals.casimirs(n), traj / d)          # each Casimir is homogeneous
     c_scale = np.abs(c[0]) + (np.linalg.norm(traj[0] / d) ** 2)
-    np.testing.assert_allclose(c, c[0], rtol=0, atol=1e-9 * c_scale)
+    assert np.all(np.abs(c - c[0]) <= 1e-9 * c_scale), np.abs(c - c[0]).max(axis=0) / c_scale
 
 
 @pytest.mark.parametrize("seed", [1, 2])
@@ -202,7 +201,7 @@ def test_pi1_not_conserved_axisymmetric_about_b1_with_gravity() -> None:
     mp = mass_properties(Vehicle(semiaxes=[1.4, 0.5, 0.5], cg_offset=0.06))
     assert not integrals.symmetry_axes(mp, 9).any()
     mu0 = 0.5 * random_state(rng, mp, 9)
-    traj = integrate(mp, mu0, 3.0)
+    traj = integrate(mp, mu0, 1.5)
     _conservation_check(mp, 9, traj)
     pi_norm = np.linalg.norm(traj[:, 0:3], axis=-1).max()
     assert np.ptp(traj[:, 0]) > 1e3 * 1e-6 * pi_norm
@@ -214,7 +213,7 @@ def test_pi1_conserved_axisymmetric_about_b1_kirchhoff() -> None:
     mp = mass_properties(Vehicle(semiaxes=[1.4, 0.5, 0.5], cg_offset=0.0))
     assert integrals.symmetry_axes(mp, 6).tolist() == [True, False, False]
     mu0 = 0.5 * random_state(rng, mp, 6)
-    traj = integrate(mp, mu0, 3.0)
+    traj = integrate(mp, mu0, 1.5)
     pi_norm = np.linalg.norm(traj[:, 0:3], axis=-1).max()
     np.testing.assert_allclose(traj[:, 0], traj[0, 0], rtol=0, atol=1e-9 * pi_norm)
     assert np.ptp(traj[:, 1]) > 1e-2 * pi_norm

@@ -199,3 +199,116 @@ def select_motion(cfg: VehicleConfig, name: str | None) -> AxialMotion:
             return motion
     raise ConfigError(f"--equilibrium: no equilibrium named {name!r} in {cfg.source}; "
                       f"expected one of {names}")
+
+
+@dataclass(frozen=True)
+class SweepGrid:
+    """The config's vehicle and motion, with ``axes`` swept on a C-ordered Cartesian grid."""
+
+    vehicle: Vehicle
+    motion: AxialMotion
+    axes: tuple[GridAxis, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(a.name for a in self.axes)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(a.values) for a in self.axes)
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=np.int64))
+
+    def values_at(self, start: int, stop: int) -> dict[str, Array]:
+        """Parameter values of flat C-order grid points ``start <= i < stop``."""
+        index = np.unravel_index(np.arange(start, stop), self.shape)
+        return {a.name: a.values[i] for a, i in zip(self.axes, index)}
+
+    def batch(self, start: int, stop: int) -> tuple[Vehicle, AxialMotion]:
+        """Vehicle and motion whose array fields hold grid points ``start..stop-1``."""
+        return apply_parameters(self.vehicle, self.motion, self.values_at(start, stop))
+
+    def describe_motion(self) -> str:
+        m = self.motion
+        return f"{m.name}: along {AXIS_NAMES[int(m.axis)]}, U = {m.speed:g} m/s, ω = {m.spin:g} rad/s"
+
+
+def apply_parameters(vehicle: Vehicle, motion: AxialMotion,
+                     values: dict[str, Array]) -> tuple[Vehicle, AxialMotion]:
+    """``vehicle`` and ``motion`` with the named parameters overridden by (array) values."""
+    fields = {"vehicle": {k: getattr(vehicle, k) for k in ("semiaxes", "fluid_density", "gravity",
+                                                            "mass", "cg_offset", "inertia")},
+              "motion": {"axis": motion.axis, "speed": motion.speed, "spin": motion.spin}}
+    for name, vals in values.items():
+        p = PARAMETERS[name]
+        p.apply(fields[p.target], np.asarray(vals, dtype=float))
+    return replace(vehicle, **fields["vehicle"]), replace(motion, **fields["motion"])
+
+
+def _extremes(grid_axes: dict[str, GridAxis], vehicle: Vehicle, name: str) -> tuple[float, float]:
+    """Smallest and largest value parameter ``name`` takes on the grid."""
+    if name in grid_axes:
+        v = grid_axes[name].values
+        return float(v.min()), float(v.max())
+    p = PARAMETERS[name]
+    base = getattr(vehicle, p.field)
+    x = float(base[p.component] if p.component is not None else base)
+    return x, x
+
+
+def _check_combinations(cfg: VehicleConfig, motion: AxialMotion, axes: dict[str, GridAxis]) -> None:
+    """Refuse grids containing points that are not valid model inputs (before any work)."""
+    v = cfg.vehicle
+    spins = axes["spin"].values if "spin" in axes else np.array([motion.spin])
+    cgs = axes["cg_offset"].values if "cg_offset" in axes else np.array([v.cg_offset])
+    if int(motion.axis) != 2 and np.any(spins != 0) and np.any(cgs != 0):
+        raise ConfigError(
+            f"the grid combines spin != 0 with cg_offset != 0 on horizontal axis "
+            f"{AXIS_NAMES[int(motion.axis)]}: not a relative equilibrium (gravity's moment would turn "
+            "the body); sweep spin only with cg_offset 0, or use an equilibrium along b3")
+    if v.mass is not None:
+        (m_lo, m_hi) = _extremes(axes, v, "mass")
+        lo = [_extremes(axes, v, f"semiaxes.{k}")[0] for k in range(3)]
+        hi = [_extremes(axes, v, f"semiaxes.{k}")[1] for k in range(3)]
+        rho = _extremes(axes, v, "fluid_density")
+        d_lo = rho[0] * 4.0 / 3.0 * math.pi * lo[0] * lo[1] * lo[2]
+        d_hi = rho[1] * 4.0 / 3.0 * math.pi * hi[0] * hi[1] * hi[2]
+        if m_hi > d_lo * (1 + MASS_TOLERANCE) or m_lo < d_hi * (1 - MASS_TOLERANCE):
+            raise ConfigError(
+                f"the grid leaves neutral buoyancy: mass {m_lo:.4g} to {m_hi:.4g} kg against displaced "
+                f"mass {d_lo:.4g} to {d_hi:.4g} kg; expected every mass within {MASS_TOLERANCE * 100:g} % "
+                "of every displaced mass on the grid (or mass: neutral in the config)")
+    if v.inertia is not None:
+        ext = [_extremes(axes, v, f"inertia.{k}") for k in range(3)]
+        for i, j, k in ((0, 1, 2), (1, 2, 0), (0, 2, 1)):
+            if ext[i][0] + ext[j][0] < ext[k][1] * (1 - 1e-9):
+                raise ConfigError(
+                    f"the grid violates the triangle inequality I{i + 1} + I{j + 1} >= I{k + 1} "
+                    f"({ext[i][0]:g} + {ext[j][0]:g} < {ext[k][1]:g} kg m^2); expected principal "
+                    "moments of a physical body at every grid point")
+
+
+def build_grid(cfg: VehicleConfig, specs: Sequence[str], equilibrium: str | None = None) -> SweepGrid:
+    """Parse the ``--grid`` specs and check the whole grid against the config.
+
+    Raises
+    ------
+    ConfigError
+        Unknown or unavailable parameter, bad range or list, repeated axis, physically
+        invalid values, or a combination that is not a valid model input.
+    """
+    if not specs:
+        raise ConfigError(f"give at least one --grid {GRID_SYNTAX}; valid PARAM names: "
+                          f"{', '.join(available_parameters(cfg))}")
+    motion = select_motion(cfg, equilibrium)
+    axes: dict[str, GridAxis] = {}
+    for spec in specs:
+        axis = parse_axis(spec, cfg)
+        if axis.name in axes:
+            raise _bad(spec, f"{axis.name!r} is already swept by --grid {axes[axis.name].spec!r}; "
+                             "expected each parameter once (merge the values into one --grid)")
+        axes[axis.name] = axis
+    _check_combinations(cfg, motion, axes)
+    return SweepGrid(cfg.vehicle, motion, tuple(axes.values()))

@@ -1,0 +1,221 @@
+"""Sweep engines: chunks of a grid through ``classify``, in process or on a Dask cluster.
+
+A chunk is a half-open range ``[start, stop)`` of flat C-order grid indices.  The core's
+answer at a point depends only on that point's parameters, so chunks are independent and
+every engine returns bit-for-bit the same arrays; engines differ only in where
+``run_chunk`` runs.  Results come back in grid order, so writers can stream them.
+Memory is bounded by the chunk size (and, for Dask, by a small window of chunks in flight).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from itertools import islice
+from typing import Iterable, Iterator
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.analysis import classify
+from vehstab.errors import ConfigError, ModelError
+from vehstab.stability.verdict import ERROR_CODE, Tolerances
+from vehstab.sweep.grid import SweepGrid
+
+DEFAULT_CHUNK_SIZE = 50_000
+DASK_HINT = "pip install 'vehstab[dask]'"
+Chunk = tuple[int, int]
+
+
+@dataclass
+class ChunkResult:
+    """Per-point results of one chunk (flat arrays of length ``stop - start``).
+
+    ``theorem`` indexes ``analysis.THEOREM_IDS`` (-1: none applies) and
+    ``theorem_verdict`` is a verdict code (-1 where no theorem applies).  ``verdict`` is
+    -1 where the point failed; ``errors`` maps those local indices to messages.
+    """
+
+    start: int
+    stop: int
+    values: dict[str, NDArray[np.float64]]
+    verdict: NDArray[np.int8]
+    growth_rate: NDArray[np.float64]
+    margin: NDArray[np.float64]
+    theorem: NDArray[np.int8]
+    theorem_verdict: NDArray[np.int8]
+    errors: dict[int, str] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return self.stop - self.start
+
+
+def chunk_bounds(size: int, chunk_size: int = DEFAULT_CHUNK_SIZE) -> list[Chunk]:
+    """Split ``range(size)`` into consecutive ``(start, stop)`` chunks."""
+    if chunk_size < 1:
+        raise ConfigError(f"--chunk-size must be >= 1 (got {chunk_size})")
+    return [(s, min(s + chunk_size, size)) for s in range(0, size, chunk_size)]
+
+
+def _classified(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:
+    vehicle, motion = grid.batch(start, stop)
+    batch = classify(vehicle, motion, tol)
+    theorem = batch.theorem.astype(np.int8)
+    t_verdict = np.where(theorem >= 0, batch.theorem_verdict, ERROR_CODE).astype(np.int8)
+    # a loop over failed points only, to keep the core's own messages
+    errors = {int(i): batch.error(int(i)) for i in np.flatnonzero(batch.error_code >= 0)}
+    return ChunkResult(start, stop, grid.values_at(start, stop), batch.verdict.astype(np.int8),
+                       batch.growth_rate, batch.margin, theorem, t_verdict, errors)
+
+
+def _failed(grid: SweepGrid, start: int, stop: int, message: str) -> ChunkResult:
+    n = stop - start
+    nan = np.full(n, np.nan)
+    minus = np.full(n, ERROR_CODE, dtype=np.int8)
+    return ChunkResult(start, stop, grid.values_at(start, stop), minus.copy(), nan, nan.copy(),
+                       minus.copy(), minus.copy(), {i: message for i in range(n)})
+
+
+def _concatenate(parts: list[ChunkResult]) -> ChunkResult:
+    cat = np.concatenate
+    errors = {}
+    for p in parts:
+        errors.update({k + p.start - parts[0].start: v for k, v in p.errors.items()})
+    return ChunkResult(parts[0].start, parts[-1].stop,
+                       {k: cat([p.values[k] for p in parts]) for k in parts[0].values},
+                       cat([p.verdict for p in parts]), cat([p.growth_rate for p in parts]),
+                       cat([p.margin for p in parts]), cat([p.theorem for p in parts]),
+                       cat([p.theorem_verdict for p in parts]), errors)
+
+
+def run_chunk(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:
+    """Classify grid points ``start..stop-1``.
+
+    ``classify`` already turns numerical failures into error codes.  Should it raise
+    anyway (e.g. a LAPACK failure), the chunk is bisected so that only the offending
+    points become error rows; a sweep is never killed by a point.  Invalid model input
+    (``ModelError``, ``ConfigError``) is a usage error and propagates.
+    """
+    try:
+        return _classified(grid, tol, start, stop)
+    except (ModelError, ConfigError):
+        raise
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        if stop - start == 1:
+            return _failed(grid, start, stop, f"{type(exc).__name__}: {exc}")
+        mid = (start + stop) // 2
+        return _concatenate([run_chunk(grid, tol, start, mid), run_chunk(grid, tol, mid, stop)])
+
+
+class EmbeddedEngine:
+    """Runs the chunks one after the other in this process (no Dask import)."""
+
+    name = "embedded"
+
+    def run(self, grid: SweepGrid, tol: Tolerances, chunks: Iterable[Chunk]) -> Iterator[ChunkResult]:
+        for start, stop in chunks:
+            yield run_chunk(grid, tol, start, stop)
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self) -> "EmbeddedEngine":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class DaskEngine:
+    """Runs chunks on a Dask cluster: a new ``LocalCluster`` or an existing scheduler.
+
+    At most ``window`` chunks are in flight; results are yielded in grid order, so
+    memory stays bounded and the output is the same as the embedded engine's.
+    """
+
+    name = "dask"
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise ConfigError(f"--workers/--scheduler need dask.distributed, which is not installed; "
+                              f"{DASK_HINT}") from None
+        self.cluster = None
+        if scheduler is not None:
+            try:
+                self.client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ConfigError(f"--scheduler: cannot connect to {scheduler!r} ({exc}); expected the "
+                                  "address of a running Dask scheduler, e.g. tcp://host:8786") from None
+        else:
+            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None)
+            self.client = Client(self.cluster)
+        self.window = 2 * max(1, sum(self.client.nthreads().values())) + 1
+
+    def run(self, grid: SweepGrid, tol: Tolerances, chunks: Iterable[Chunk]) -> Iterator[ChunkResult]:
+        remote_grid = self.client.scatter(grid, broadcast=True)
+        todo = iter(chunks)
+        pending = deque(self.client.submit(run_chunk, remote_grid, tol, s, e, pure=False)
+                        for s, e in islice(todo, self.window))
+        try:
+            while pending:
+                result = pending.popleft().result()
+                nxt = next(todo, None)
+                if nxt is not None:
+                    pending.append(self.client.submit(run_chunk, remote_grid, tol, *nxt, pure=False))
+                yield result
+        finally:
+            for future in pending:
+                future.cancel()
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+    def __enter__(self) -> "DaskEngine":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_engine(workers: int | None = None, scheduler: str | None = None) -> EmbeddedEngine | DaskEngine:
+    """The embedded engine by default; Dask when ``workers`` or ``scheduler`` is given."""
+    if workers is not None and scheduler is not None:
+        raise ConfigError("--workers starts a local cluster and --scheduler connects to an existing one; "
+                          "give one of them")
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers must be >= 1 (got {workers})")
+    if workers is None and scheduler is None:
+        return EmbeddedEngine()
+    return DaskEngine(workers, scheduler)
+
+
+class GriddedResult:
+    """The whole grid's results, filled chunk by chunk (for netCDF and maps).
+
+    Holds 4 arrays of the grid's size (about 26 bytes a point), so it is only built when
+    a gridded output is asked for; the row writers stream instead.
+    """
+
+    def __init__(self, grid: SweepGrid) -> None:
+        n = grid.size
+        self.grid = grid
+        self.verdict = np.full(n, ERROR_CODE, dtype=np.int8)
+        self.growth_rate = np.full(n, np.nan)
+        self.margin = np.full(n, np.nan)
+        self.theorem = np.full(n, -1, dtype=np.int8)
+        self.theorem_verdict = np.full(n, ERROR_CODE, dtype=np.int8)
+
+    VARIABLES = ("verdict", "growth_rate", "margin", "theorem", "theorem_verdict")
+
+    def add(self, chunk: ChunkResult) -> None:
+        for name in self.VARIABLES:
+            getattr(self, name)[chunk.start:chunk.stop] = getattr(chunk, name)
+
+    def gridded(self, name: str) -> np.ndarray:
+        """Variable ``name`` shaped like the grid (a view)."""
+        return getattr(self, name).reshape(self.grid.shape)
