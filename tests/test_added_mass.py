@@ -147,6 +147,22 @@ def test_lamb_coefficients_match_quadrature_random_triaxial() -> None:
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=0)
 
 
+def test_carlson_rd_matches_scipy() -> None:
+    """The in-house R_D (vehstab.physics.elliptic) against scipy.special.elliprd, over 16
+    decades of each argument and at the special points R_D(x, x, x) = x^(-3/2),
+    R_D(0, 1, 1) = 3 pi / 4."""
+    from scipy.special import elliprd
+
+    from vehstab.physics.elliptic import carlson_rd
+
+    rng = np.random.default_rng(99)
+    x, y, z = np.exp(rng.uniform(np.log(1e-8), np.log(1e8), size=(3, 5000)))
+    np.testing.assert_allclose(carlson_rd(x, y, z), elliprd(x, y, z), rtol=4e-15, atol=0)
+    np.testing.assert_allclose(carlson_rd(x, 0.0, z), elliprd(x, 0.0, z), rtol=4e-15, atol=0)
+    np.testing.assert_allclose(carlson_rd(x, x, x), x**-1.5, rtol=4e-15, atol=0)
+    np.testing.assert_allclose(carlson_rd(0.0, 1.0, 1.0), 3 * np.pi / 4, rtol=4e-15, atol=0)
+
+
 # --------------------------------------------------------------------------- identities
 
 def test_coefficients_sum_to_two_extreme_aspect_ratios() -> None:
@@ -284,14 +300,16 @@ def test_batched_matches_loop_closely() -> None:
     assert masses.shape == inertias.shape == (4, 5, 3)
     for idx in np.ndindex(4, 5):
         m1, i1 = added_mass(a[idx], rho[idx])
-        np.testing.assert_array_equal(masses[idx], m1)
+        np.testing.assert_allclose(masses[idx], m1, rtol=1e-14, atol=0)
         np.testing.assert_allclose(inertias[idx], i1, rtol=1e-14, atol=0)
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "_k_integral sizes its trapezoid grid by the widest entry of the whole batch "
-    "(n = ceil(max(hi - lo) / step)), so an entry's added inertias depend on the other "
-    "entries at ~1e-15 relative: the batched and scalar paths are not bit-identical."))
+    "batch-dependent round-off: _k_integral sizes its trapezoid grid by the widest entry of "
+    "the whole batch (n = ceil(max(hi - lo) / step)), and carlson_rd runs its duplication "
+    "loop until the WORST entry of the batch converges, so an entry's added masses and "
+    "inertias depend on the other entries at ~1e-15 relative: batched and scalar paths are "
+    "not bit-identical."))
 def test_batched_equals_loop_exactly() -> None:
     rng = np.random.default_rng(3)
     a = np.exp(rng.uniform(-2.0, 2.0, size=(4, 5, 3)))

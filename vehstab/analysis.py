@@ -9,6 +9,7 @@ physics: the scalar case is a batch of one.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -60,6 +61,7 @@ class BatchAnalysis:
     multipliers: Array
     conserved_set: NDArray[np.int64]
     conserved_names: list
+    infeasible: str
     theorem: NDArray[np.int64]
     theorem_lhs: Array
     theorem_rhs: Array
@@ -83,16 +85,37 @@ class BatchAnalysis:
         if code < 0:
             return None
         if code == RESIDUAL_ERROR:
-            return (f"built state is not a relative equilibrium (scaled residual {self.residual[i]:.3g} > "
-                    f"{self.tolerances.residual_rtol:g})")
+            return residual_message(self.mp.take(np.array([i])), self.state[i:i + 1, :int(self.model_dim[i])],
+                                    self.tolerances.residual_rtol)
+        if code == INFEASIBLE_ERROR:
+            return self.infeasible
         return ERRORS[code]
+
+    def input_error(self, i: int) -> bool:
+        """Whether point i failed because of its inputs (not a numerical failure)."""
+        return int(self.error_code[i]) in (NONFINITE_INPUT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR)
 
 
 THEOREM_IDS = tuple(THEOREMS)
-ERRORS = ("non-finite mass properties or state (check the magnitudes of the inputs)",
+ERRORS = ("non-finite mass properties (check the magnitudes of the inputs)",
           "non-finite linearisation or spectrum",
-          "built state is not a relative equilibrium")
-NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR, RESIDUAL_ERROR = 0, 1, 2
+          "the state is not a relative equilibrium",
+          "no relative equilibrium of this family at these parameters")
+NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR = 0, 1, 2, 3
+_EQUATIONS = ("Pi_dot = Pi x Omega + P x v - m g l Gamma x e3", "P_dot = P x Omega", "Gamma_dot = Gamma x Omega")
+
+
+def residual_message(mp: MassProperties, mu: Array, rtol: float) -> str:
+    """Which equation of motion fails at mu (one point), and by how much (scaled)."""
+    d, _ = state_scales(mp, mu.shape[-1])
+    f = (dynamics.vector_field(mp, mu) / d * froude_time(mp)[:, None])[0]
+    scale = 1.0 + float(np.sum((mu / d) ** 2))
+    blocks = [float(np.linalg.norm(f[3 * b:3 * b + 3])) / scale for b in range(mu.shape[-1] // 3)]
+    worst = int(np.argmax(blocks))
+    raw = dynamics.vector_field(mp, mu)[0, 3 * worst:3 * worst + 3]
+    return (f"the state is not a relative equilibrium: {_EQUATIONS[worst]} is not zero "
+            f"(got {np.array2string(raw, precision=4)} in SI units, {blocks[worst]:.3g} scaled; "
+            f"tolerance {rtol:g}); set refine: true to solve for the nearest equilibrium")
 MAX_CONSERVED = 5
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
@@ -172,20 +195,22 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     """
     tol = tolerances or Tolerances()
     try:
-        builder = FAMILIES[motion.family][1]
+        family = FAMILIES[motion.family]
     except (AttributeError, KeyError):
         raise ModelError(f"unknown motion family {getattr(motion, 'family', motion)!r}; "
                          f"expected one of {sorted(FAMILIES)}") from None
     mp0 = mass_properties(vehicle)
     with np.errstate(all="ignore"):
-        state = builder(mp0, motion)
+        state = family.build(mp0, motion)
     shape = state.shape[:-1]
     mp = _broadcast_flat(mp0, shape)
     state = state.reshape(-1, 9)
     n_pts = state.shape[0]
     out = _empty(n_pts)
     model_dim = np.where(mp.cg_offset == 0, 6, 9)
-    finite = np.all(np.isfinite(state), axis=-1) & np.isfinite(mp.mgl) & np.all(np.isfinite(mp.inv_a), axis=(-2, -1))
+    props_ok = np.isfinite(mp.mgl) & np.all(np.isfinite(mp.inv_a), axis=(-2, -1))
+    state_ok = np.all(np.isfinite(state[:, :6]), axis=-1) & (np.all(np.isfinite(state[:, 6:]), axis=-1) | (mp.cg_offset == 0))
+    finite = props_ok & state_ok
     names: list[tuple[str, ...]] = []
     for n in (6, 9):
         member = (model_dim == n) & finite
@@ -205,11 +230,12 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     error_code = np.full(n_pts, -1)
     error_code[out["residual"] > tol.residual_rtol] = RESIDUAL_ERROR
     error_code[~np.isfinite(out["growth_rate"]) & finite] = NONFINITE_RESULT_ERROR
-    error_code[~finite] = NONFINITE_INPUT_ERROR
+    error_code[~state_ok] = INFEASIBLE_ERROR
+    error_code[~props_ok] = NONFINITE_INPUT_ERROR
     verdict[error_code >= 0] = ERROR_CODE
     theorem, lhs, rhs, holds, t_verdict = _theorems(mp, state, model_dim, tol)
     return BatchAnalysis(mp=mp, state=state, model_dim=model_dim, verdict=verdict, error_code=error_code,
-                         conserved_names=names, theorem=theorem, theorem_lhs=lhs, theorem_rhs=rhs,
+                         conserved_names=names, infeasible=family.infeasible, theorem=theorem, theorem_lhs=lhs, theorem_rhs=rhs,
                          theorem_holds=holds, theorem_verdict=t_verdict, tolerances=tol, **out)
 
 
@@ -236,6 +262,18 @@ def _theorems(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], to
     return theorem, lhs, rhs, holds, verdict
 
 
+def _batchable(motions: Sequence[object], members: list[int]) -> list[list[int]]:
+    """Split one family's motions into batches that share their non-numeric settings
+    (e.g. a state motion's refine flag and fixed components) and parameter set."""
+    groups: dict[tuple, list[int]] = {}
+    for i in members:
+        m = motions[i]
+        settings = tuple((f.name, getattr(m, f.name)) for f in dataclasses.fields(m)
+                         if f.name != "name" and f.name not in m.parameters())
+        groups.setdefault((settings, tuple(m.parameters())), []).append(i)
+    return list(groups.values())
+
+
 def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances | None = None) -> list:
     """Analyse each motion of one vehicle; returns ``StabilityResult`` objects in order.
 
@@ -250,11 +288,11 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
     for family, members in by_family.items():
         if family not in FAMILIES:
             raise ModelError(f"unknown motion family {family!r}; expected one of {sorted(FAMILIES)}")
-        cls = FAMILIES[family][0]
-        batch_motion = cls(name="batch", **{
-            key: np.array([getattr(motions[i], key) for i in members])
-            for key in motions[members[0]].parameters()})
-        batch = classify(vehicle, batch_motion, tolerances)
-        for row, i in enumerate(members):
-            results[i] = results_from_batch(batch, row, motions[i], vehicle)
+        for chunk in _batchable(motions, members):
+            first = motions[chunk[0]]
+            fields = {key: np.array([getattr(motions[i], key) for i in chunk]) for key in first.parameters()}
+            batch_motion = dataclasses.replace(first, name="batch", **fields)
+            batch = classify(vehicle, batch_motion, tolerances)
+            for row, i in enumerate(chunk):
+                results[i] = results_from_batch(batch, row, motions[i], vehicle)
     return results

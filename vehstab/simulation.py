@@ -50,6 +50,7 @@ AMPLIFICATION_BOUND = 50.0      # stable: max amplification must stay below this
 SAMPLES_PER_PERIOD = 32         # output samples per period of the fastest eigenvalue
 MIN_SAMPLES, MAX_SAMPLES = 2000, 200_000
 LEVEL_SET_RTOL = 1e-12          # an on-level-set start must match the Casimirs to this
+RHS_CHECK_RTOL = 1e-12          # quadratic_vector_field vs dynamics.vector_field, scaled
 
 
 @dataclass(frozen=True)
@@ -198,14 +199,41 @@ def initial_state(mu_e: Array, scales: Array, perturbation: float, rng: np.rando
 
 # --- integration ------------------------------------------------------------------------
 
+def quadratic_vector_field(mp: MassProperties, n: int) -> Callable[[float, Array], Array]:
+    """mu_dot = Lambda(mu) grad H(mu) as f(t, mu) = (mu (x) mu) . Q + mu . L, for batch shape ().
+
+    Lambda is linear in mu and H is quadratic plus linear (physics.md), so with the basis
+    tensors Lambda(e_k) = ``dynamics.poisson_tensor(eye)``, Hess H = ``dynamics.hessian``
+    and grad H(0) = ``dynamics.gradient(mp, 0)``, f_i = sum_kjm mu_k Lambda(e_k)_ij
+    (Hess_jm mu_m + grad_j(0)) exactly.  The same equations as ``dynamics.vector_field``
+    (``integrate`` checks that at the initial state), but ~25x cheaper per call, since
+    ``vector_field`` spends most of its time in numpy's per-call overhead of ``np.cross``
+    and a run takes up to ~10^5 calls.
+    """
+    basis = dynamics.poisson_tensor(np.eye(n))                      # (k, i, j)
+    hess = dynamics.hessian(mp, n)
+    grad0 = dynamics.gradient(mp, np.zeros(n))
+    quad = np.einsum("kij,jm->kmi", basis, hess).reshape(n * n, n)
+    lin = basis @ grad0                                              # (k, i)
+
+    def rhs(_t: float, y: Array) -> Array:
+        return np.outer(y, y).ravel() @ quad + y @ lin
+
+    return rhs
+
+
 def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
               n_samples: int, stop_deviation: float) -> Trajectory:
     """DOP853 from mu0 over [0, duration] (rtol RTOL, atol ATOL_FACTOR * d), sampled on a
     uniform grid; stops early when |mu - mu_e|_d exceeds ``stop_deviation``."""
     from scipy.integrate import solve_ivp
 
-    def rhs(_t: float, y: Array) -> Array:
-        return dynamics.vector_field(mp, y)
+    rhs = quadratic_vector_field(mp, mu0.shape[-1])
+    # Same residual form as the analysis' equilibrium check: |f|_d * tau vs 1 + |mu|_d^2.
+    mismatch = np.linalg.norm((rhs(0.0, mu0) - dynamics.vector_field(mp, mu0)) / scales) * float(froude_time(mp))
+    if not mismatch <= RHS_CHECK_RTOL * (1.0 + float(np.sum((mu0 / scales) ** 2))):
+        raise NumericalError(f"the quadratic form of the vector field disagrees with dynamics.vector_field "
+                             f"(scaled mismatch {mismatch:.3g})")
 
     def escaped(_t: float, y: Array) -> float:
         return float(np.linalg.norm((y - mu_e) / scales)) - stop_deviation
@@ -252,21 +280,26 @@ def sample_count(eigenvalues: NDArray[np.complex128], duration: float) -> int:
     return int(min(max(wanted, MIN_SAMPLES), MAX_SAMPLES))
 
 
-def fitted_growth_rate(time: Array, deviation: Array, reference: float) -> tuple[float | None, str]:
-    """Least-squares slope of log(deviation) against t over the linear-growth window.
+def fitted_growth_rate(time: Array, deviation: Array, reference: float,
+                       settle_time: float) -> tuple[float | None, str]:
+    """Least-squares slope of log(deviation) against t over the linear-growth window (1/s).
 
-    The window runs from the first time the deviation reaches FIT_LOWER_FACTOR times its
-    initial value (the growing mode then dominates) to the first time it passes
-    FIT_UPPER * reference (beyond that nonlinear terms bend the curve).  None, with the
-    reason, when the window spans less than FIT_MIN_EFOLDS or FIT_MIN_SAMPLES samples.
+    The window opens when the deviation first reaches FIT_LOWER_FACTOR times its initial
+    level, taken as its maximum over ``settle_time`` (one spectral e-folding time), so
+    that a neutral oscillation excited by the perturbation, which in scaled coordinates
+    can swing tens of times the initial deviation, is not mistaken for growth.  It closes
+    when the deviation first passes FIT_UPPER * reference, beyond which nonlinear terms
+    bend the curve.  None, with the reason, when the window holds less than
+    FIT_MIN_EFOLDS of growth or fewer than FIT_MIN_SAMPLES samples.
     """
-    lo, hi = FIT_LOWER_FACTOR * deviation[0], FIT_UPPER * reference
+    initial = float(np.max(deviation[time <= settle_time]))
+    lo, hi = FIT_LOWER_FACTOR * initial, FIT_UPPER * reference
+    if lo >= hi:
+        return None, (f"no linear window: {FIT_LOWER_FACTOR:g} x the initial deviation ({lo:.3g}) is above "
+                      f"{FIT_UPPER:g} x the state scale ({hi:.3g}); use a smaller --perturbation")
     above = np.flatnonzero(deviation >= lo)
-    if above.size == 0 or lo >= hi:
-        why = ("the deviation never grew {:g}-fold".format(FIT_LOWER_FACTOR) if above.size == 0 else
-               f"no linear window: {FIT_LOWER_FACTOR:g} x the initial deviation is above {FIT_UPPER:g} x the "
-               "state scale (use a smaller --perturbation)")
-        return None, why
+    if above.size == 0:
+        return None, f"the deviation never grew {FIT_LOWER_FACTOR:g}-fold above its initial level {initial:.3g}"
     start = above[0]
     past = np.flatnonzero(deviation[start:] > hi)
     stop = start + (past[0] if past.size else deviation.size - start)
@@ -274,7 +307,8 @@ def fitted_growth_rate(time: Array, deviation: Array, reference: float) -> tuple
     if t.size < FIT_MIN_SAMPLES or (y.max() - y.min()) < FIT_MIN_EFOLDS:
         return None, f"the linear window [{lo:.3g}, {hi:.3g}] holds too little growth to fit"
     slope = np.polyfit(t, y, 1)[0]
-    return float(slope), f"fitted over t in [{t[0]:.4g}, {t[-1]:.4g}] s, deviation in [{lo:.3g}, {hi:.3g}]"
+    return float(slope), (f"fitted over t in [{t[0]:.4g}, {t[-1]:.4g}] s, deviation "
+                          f"{math.exp(y[0]):.3g} to {math.exp(y[-1]):.3g}")
 
 
 def drifts(mp: MassProperties, traj: Trajectory, scales: Array, e_ref: float) -> tuple[float, dict[str, float]]:
@@ -285,14 +319,36 @@ def drifts(mp: MassProperties, traj: Trajectory, scales: Array, e_ref: float) ->
     return energy, {k: float(np.max(np.abs(v - v[0])) / max(abs(float(v[0])), 1.0)) for k, v in cas.items()}
 
 
-def consistency(verdict: str | None, amplification: float, fitted: float | None, growth: float,
+def unstable_rates(eigenvalues: NDArray[np.complex128], zero_tol: float, growth: float) -> Array:
+    """Distinct real parts above ``zero_tol`` (1/s), largest first; [growth] if none."""
+    re = np.sort(eigenvalues.real[eigenvalues.real > zero_tol])[::-1]
+    if re.size == 0:
+        return np.array([growth])
+    keep = np.concatenate([[True], np.abs(np.diff(re)) > GROWTH_MATCH_RTOL * 1e-3 * re[0]])
+    return re[keep]
+
+
+def consistency(verdict: str | None, amplification: float, fitted: float | None, rates: Array,
                 final_time: float, fit_note: str) -> tuple[bool, str]:
-    """Does the run agree with the verdict?  The rule per verdict is in docs/simulate.md."""
+    """Does the run agree with the verdict?  The rule per verdict is in docs/simulate.md.
+
+    ``rates`` are the distinct positive real parts of the spectrum, largest first.  When
+    several unstable modes are excited, a finite window sees a mixture, so a fitted rate
+    between the smallest and the largest of them (each widened by GROWTH_MATCH_RTOL) is
+    consistent too, and the note says so.
+    """
     if verdict == "unstable":
+        growth = float(rates[0])
         if fitted is not None:
             ok = abs(fitted - growth) <= GROWTH_MATCH_RTOL * growth
-            return ok, (f"fitted growth {fitted:.4g} 1/s vs spectral {growth:.4g} 1/s "
-                        f"({'within' if ok else 'NOT within'} {GROWTH_MATCH_RTOL:.0%}); {fit_note}")
+            text = (f"fitted growth {fitted:.4g} 1/s vs spectral {growth:.4g} 1/s "
+                    f"({'within' if ok else 'NOT within'} {GROWTH_MATCH_RTOL:.0%})")
+            low = (1.0 - GROWTH_MATCH_RTOL) * float(rates[-1])
+            if not ok and rates.size > 1 and low <= fitted <= growth:
+                ok = True
+                text += (f", but between the unstable rates {', '.join(f'{r:.4g}' for r in rates)} 1/s: a "
+                         "mixture of growing modes (try another --seed or a smaller --perturbation)")
+            return ok, f"{text}; {fit_note}"
         predicted = math.exp(min(growth * final_time, 700.0))
         ok = amplification >= 0.1 * predicted
         return ok, (f"no fit ({fit_note}); amplification {amplification:.4g} "
@@ -371,9 +427,10 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float = DEFAULT_PER
         notes.append("off the level set: the Casimirs differ from mu_e's, so the run follows a "
                      "neighbouring level set, whose equilibria may behave differently")
     amplification = float(np.max(traj.deviation) / d0)
-    fitted, fit_note = fitted_growth_rate(traj.time, traj.deviation, reference) if unstable else (None, "")
+    fitted, fit_note = fitted_growth_rate(traj.time, traj.deviation, reference, 1.0 / growth) if unstable else (None, "")
     energy, cas = drifts(mp, traj, scales, float(e_ref))
-    ok, why = consistency(verdict, amplification, fitted, growth, float(traj.time[-1]), fit_note)
+    ok, why = consistency(verdict, amplification, fitted, unstable_rates(eig, float(batch.growth_tol[0]), growth),
+                          float(traj.time[-1]), fit_note)
     return SimulationResult(
         name=motion.name, model=dynamics.MODELS[n], verdict=verdict, spectral_growth_rate=growth,
         duration=float(duration), final_time=float(traj.time[-1]), perturbation=float(perturbation),

@@ -11,6 +11,7 @@ import typer
 
 from vehstab import __version__
 from vehstab.cli import analyze
+from vehstab.cli import sweep
 
 app = typer.Typer(
     name="vehstab",
@@ -37,3 +38,4 @@ def main(version: bool = typer.Option(False, "--version", callback=_version, is_
 
 app.command("analyze")(analyze.analyze)
 app.command("validate")(analyze.validate)
+app.command("sweep")(sweep.sweep)

@@ -1,8 +1,13 @@
 """Relative equilibria (steady motions): the families a user can request.
 
 A family turns a motion request into the state mu_e = (Pi, P, Gamma) of a relative
-equilibrium.  ``FAMILIES`` maps the family name used in configs to its builder, so a new
-family is one more entry, not another branch in the pipeline.
+equilibrium.  ``FAMILIES`` maps the family name used in configs to its request type and
+builder, so a new family is one more entry, not another branch in the pipeline.
+
+Builders are batched.  Where a request admits no equilibrium at some batch points (an
+oblique motion whose Munk moment no tilt can balance), those rows of the state are NaN and
+the pipeline reports them with the family's ``infeasible`` message; a sweep then carries
+on with the other points.
 """
 
 from __future__ import annotations
@@ -90,8 +95,159 @@ def axial_state(mp: MassProperties, motion: AxialMotion) -> Array:
     return np.concatenate([pi, p, gamma], axis=-1)
 
 
+PLANE_NAMES = ("b1b3", "b2b3")
+
+
+@dataclass(frozen=True)
+class ObliqueMotion:
+    """Steady translation without spin, with the velocity in the b_k-b3 plane.
+
+    v = U (cos(theta) e_k + sin(theta) e3), k = 1 (plane b1b3) or 2 (plane b2b3), theta
+    from the horizontal body axis, positive toward +b3.  The body tilts so that gravity's
+    moment balances the Munk moment: P x v = m g l Gamma x e3 with |Gamma| = 1
+    (physics.md: (m3 - m1) v1 v3 = -m g l Gamma1, (m2 - m3) v2 v3 = m g l Gamma2).
+
+    Parameters
+    ----------
+    name
+        Unique label.
+    plane
+        0 for b1b3, 1 for b2b3 (int or int array).
+    speed
+        U in m/s (signed).
+    angle_deg
+        theta in degrees.
+    branch
+        +1 for the upright branch (Gamma3 > 0), -1 for the inverted one.
+    """
+
+    name: str
+    plane: object
+    speed: object = 0.0
+    angle_deg: object = 0.0
+    branch: object = 1
+    family: ClassVar[str] = "oblique"
+
+    def parameters(self) -> dict[str, object]:
+        return {"plane": self.plane, "speed": self.speed, "angle_deg": self.angle_deg, "branch": self.branch}
+
+
+def _cos_sin_degrees(angle: Array) -> tuple[Array, Array]:
+    """cos and sin of an angle in degrees, exact at multiples of 90 degrees (so that a
+    vertical or horizontal oblique motion is exactly the axial one)."""
+    rad = np.deg2rad(angle)
+    cos, sin = np.cos(rad), np.sin(rad)
+    quarter = np.mod(angle, 90.0) == 0
+    turns = np.mod(np.round(angle / 90.0), 4).astype(int)
+    cos = np.where(quarter, np.array([1.0, 0.0, -1.0, 0.0])[turns], cos)
+    sin = np.where(quarter, np.array([0.0, 1.0, 0.0, -1.0])[turns], sin)
+    return cos, sin
+
+
+def oblique_state(mp: MassProperties, motion: ObliqueMotion) -> Array:
+    """State of an oblique translation, shape (..., 9); NaN rows where no tilt balances
+    the Munk moment (|(m_k - m3) v_k v3| > |m g l|).  With l = 0 it exists only where
+    (m_k - m3) v_k v3 = 0, i.e. along an axis or for equal masses, and Gamma = e3."""
+    shape = np.broadcast_shapes(mp.batch_shape, *(np.shape(x) for x in motion.parameters().values()))
+    k = np.broadcast_to(np.asarray(motion.plane, dtype=int), shape)
+    if np.any((k < 0) | (k > 1)):
+        raise ModelError(f"plane must be b1b3 or b2b3; got {np.unique(k).tolist()}")
+    speed = np.broadcast_to(np.asarray(motion.speed, dtype=float), shape)
+    cos, sin = _cos_sin_degrees(np.broadcast_to(np.asarray(motion.angle_deg, dtype=float), shape))
+    branch = np.sign(np.broadcast_to(np.asarray(motion.branch, dtype=float), shape))
+    unit = np.eye(3)[k]
+    v = speed[..., None] * (cos[..., None] * unit + sin[..., None] * np.array([0, 0, 1.0]))
+    m = np.broadcast_to(mp.mass_diag, shape + (3,))
+    mgl = np.broadcast_to(mp.mgl, shape)
+    m_k = np.take_along_axis(m, k[..., None], axis=-1)[..., 0]
+    v_k = np.take_along_axis(v, k[..., None], axis=-1)[..., 0]
+    munk = (m_k - m[..., 2]) * v_k * v[..., 2]              # the moment gravity must balance, N m
+    # Gamma_1 = (m1 - m3) v1 v3 / mgl (plane b1b3); Gamma_2 = (m2 - m3) v2 v3 / mgl (plane b2b3).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tilt = np.where(mgl != 0, munk / np.where(mgl != 0, mgl, 1.0), np.where(munk == 0, 0.0, np.inf))
+        gamma3 = branch * np.sqrt(1.0 - tilt**2)
+    gamma = np.zeros(shape + (3,))
+    gamma[..., 2] = gamma3
+    np.put_along_axis(gamma, k[..., None], tilt[..., None], axis=-1)
+    ml = np.broadcast_to(mp.mass * mp.cg_offset, shape)[..., None, None]
+    pi = np.einsum("...ij,...j->...i", ml * hat(np.array([0.0, 0.0, 1.0])), v)
+    state = np.concatenate([pi, m * v, gamma], axis=-1)
+    state[~np.isfinite(gamma3) | (np.abs(tilt) > 1.0)] = np.nan
+    return state
+
+
+@dataclass(frozen=True)
+class StateMotion:
+    """A state given explicitly: (Omega, v, Gamma) or (Pi, P, Gamma), body frame, SI.
+
+    Parameters
+    ----------
+    name
+        Unique label.
+    omega, velocity
+        Angular velocity (rad/s) and velocity (m/s), shape (..., 3); or None when
+        ``pi`` and ``p`` are given.
+    pi, p
+        Angular impulse (kg m^2/s) and linear impulse (kg m/s), or None.
+    gravity_direction
+        Gamma, a unit vector (..., 3); may be None when cg_offset = 0.
+    refine
+        Newton-solve for the nearest relative equilibrium before classifying.
+    fixed
+        Components held fixed while refining, e.g. ("velocity", "gravity_direction[2]").
+    """
+
+    name: str
+    omega: object = None
+    velocity: object = None
+    pi: object = None
+    p: object = None
+    gravity_direction: object = None
+    refine: bool = False
+    fixed: tuple[str, ...] = ()
+    family: ClassVar[str] = "state"
+
+    def parameters(self) -> dict[str, object]:
+        return {key: getattr(self, key) for key in ("omega", "velocity", "pi", "p", "gravity_direction")
+                if getattr(self, key) is not None}
+
+
+def state_state(mp: MassProperties, motion: StateMotion) -> Array:
+    """The given state as (Pi, P, Gamma), refined to an equilibrium if asked."""
+    from vehstab.physics.refine import refine_state, state_from_velocities
+
+    params = motion.parameters()
+    shape = np.broadcast_shapes(mp.batch_shape, *(np.shape(x)[:-1] for x in params.values()))
+    gamma = motion.gravity_direction
+    gamma = np.array([0.0, 0.0, 1.0]) if gamma is None else np.asarray(gamma, dtype=float)
+    gamma = np.broadcast_to(gamma, shape + (3,))
+    velocity_form = motion.pi is None
+    first, second = (motion.omega, motion.velocity) if velocity_form else (motion.pi, motion.p)
+    given = np.concatenate([np.broadcast_to(np.asarray(x, dtype=float), shape + (3,)) for x in (first, second)]
+                           + [gamma], axis=-1)
+    if motion.refine:
+        return refine_state(mp, given, motion.fixed, velocity_form)
+    return state_from_velocities(mp, given[..., 0:3], given[..., 3:6], gamma) if velocity_form else given
+
+
 StateBuilder = Callable[[MassProperties, object], Array]
 
-FAMILIES: dict[str, tuple[type, StateBuilder]] = {
-    "axial": (AxialMotion, axial_state),
+
+@dataclass(frozen=True)
+class Family:
+    """A registered family: its request type, batched builder, and the reason shown for
+    points where the builder found no equilibrium (NaN rows)."""
+
+    request: type
+    build: StateBuilder
+    infeasible: str
+
+
+FAMILIES: dict[str, Family] = {
+    "axial": Family(AxialMotion, axial_state, "no axial equilibrium at these parameters"),
+    "oblique": Family(ObliqueMotion, oblique_state,
+                      "no tilt can balance the Munk moment: |m g l| is too small for this speed and angle "
+                      "(an oblique translation needs |(m_k - m3) v_k v3| <= |m g l|; with cg_offset 0, only "
+                      "angle 0 or 90 degrees)"),
+    "state": Family(StateMotion, state_state, "refinement found no relative equilibrium near the given state"),
 }

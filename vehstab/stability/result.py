@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from vehstab.physics.dynamics import MODELS
-from vehstab.physics.equilibria import AXIS_NAMES
+from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.notes import result_notes
@@ -121,9 +121,12 @@ def results_from_batch(batch, i: int, motion: object, vehicle: Vehicle) -> Stabi
     state = batch.state[i]
     m = int(batch.n_eigenvalues[i])
     code = int(batch.verdict[i])
-    params = {key: getattr(motion, key) for key in motion.parameters()}
+    params = {key: np.asarray(value).tolist() for key, value in motion.parameters().items()}
     if "axis" in params:
         params["axis"] = AXIS_NAMES[int(params["axis"])]
+    if "plane" in params:
+        params["plane"] = PLANE_NAMES[int(params["plane"])]
+        params["branch"] = "upright" if params["branch"] > 0 else "inverted"
     tol = batch.tolerances
     ec = _energy_casimir_dict(batch, i, tol)
     theorem = _theorem_dict(batch, i)

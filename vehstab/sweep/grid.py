@@ -231,8 +231,12 @@ class SweepGrid:
         return apply_parameters(self.vehicle, self.motion, self.values_at(start, stop))
 
     def describe_motion(self) -> str:
-        m = self.motion
-        return f"{m.name}: along {AXIS_NAMES[int(m.axis)]}, U = {m.speed:g} m/s, ω = {m.spin:g} rad/s"
+        """The motion in words, leaving out what the grid sweeps (speed, spin, CG offset)."""
+        m, swept = self.motion, set(self.names)
+        fixed = [f"{sym} = {value:g} {unit}" for key, sym, value, unit in
+                 (("speed", "U", m.speed, "m/s"), ("spin", "ω", m.spin, "rad/s"),
+                  ("cg_offset", "l", self.vehicle.cg_offset, "m")) if key not in swept]
+        return f"{m.name}: along {AXIS_NAMES[int(m.axis)]}" + "".join(f", {f}" for f in fixed)
 
 
 def apply_parameters(vehicle: Vehicle, motion: AxialMotion,

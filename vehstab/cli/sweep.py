@@ -1,0 +1,191 @@
+"""``vehstab sweep``: classify one steady motion over a Cartesian grid of parameters."""
+
+from __future__ import annotations
+
+import sys
+import time
+from enum import Enum
+from typing import Any, List, Optional
+
+import typer
+
+from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, run_guarded
+from vehstab.errors import ConfigError
+
+GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive, like linspace) or "
+             "PARAM=v1,v2,...  PARAM: speed, spin, cg_offset, fluid_density, gravity, semiaxes.0|1|2, "
+             "inertia.0|1|2 (explicit inertia only), mass (numeric mass only).")
+
+
+class SweepFormat(str, Enum):
+    jsonl = "jsonl"
+    csv = "csv"
+    netcdf = "netcdf"
+    table = "table"
+
+
+def _progress(total: int, quiet: bool) -> Any:
+    """A rich progress bar on stderr, or None when stderr is not a terminal or --quiet."""
+    if quiet or not sys.stderr.isatty():
+        return None
+    from rich.console import Console
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn,
+                               TimeRemainingColumn)
+    from rich.text import Text
+
+    class Rate(ProgressColumn):
+        def render(self, task: Any) -> Text:
+            return Text(f"{task.speed:,.0f} points/s" if task.speed else "… points/s", style="cyan")
+
+    return Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), Rate(),
+                    TextColumn("ETA"), TimeRemainingColumn(), console=Console(stderr=True),
+                    transient=True, speed_estimate_period=10.0)
+
+
+def _check_output(path: Optional[str], what: str) -> None:
+    import os
+
+    if path is None or path == "-":
+        return
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise ConfigError(f"{what} {path!r}: directory {folder!r} does not exist")
+    if os.path.isdir(path):
+        raise ConfigError(f"{what} {path!r}: is a directory; expected a file name")
+
+
+def _summary(counts: dict[str, int], n: int, seconds: float, engine: str, outputs: list[str]) -> str:
+    parts = ", ".join(f"{c:,} {name}" for name, c in counts.items() if c)
+    where = f"; wrote {', '.join(outputs)}" if outputs else ""
+    return (f"vehstab: swept {n:,} points in {seconds:.2f} s ({n / max(seconds, 1e-9):,.0f} points/s, "
+            f"{engine} engine): {parts}{where}")
+
+
+def sweep(
+    config: str = typer.Argument(..., help=CONFIG_HELP, metavar="CONFIG"),
+    grid: List[str] = typer.Option(..., "--grid", "-g", metavar="PARAM=START:STOP:NUM", help=GRID_HELP),
+    equilibrium: Optional[str] = typer.Option(None, "--equilibrium", "-e", metavar="NAME",
+                                              help="The config's equilibrium to sweep (needed when it has several)."),
+    fmt: Optional[SweepFormat] = typer.Option(None, "--format", "-f",
+                                              help="Rows as jsonl or csv, a netcdf grid (needs --output), or a "
+                                                   "table. Default: table on a terminal, else jsonl."),
+    output: Optional[str] = typer.Option(None, "--output", "-o", metavar="PATH",
+                                         help="Write here (atomically) instead of stdout."),
+    plot: Optional[str] = typer.Option(None, "--plot", metavar="PATH.png|.svg",
+                                       help="Also draw a stability map (1 or 2 free parameters)."),
+    plot_slice: Optional[List[str]] = typer.Option(None, "--plot-slice", metavar="PARAM=VALUE",
+                                                   help="Fix a swept parameter at its nearest grid value for "
+                                                        "--plot (repeatable)."),
+    workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
+                                          help="Run on a local Dask cluster of N worker processes."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                            help="Run on an existing Dask cluster, e.g. tcp://host:8786."),
+    chunk_size: int = typer.Option(50_000, "--chunk-size", metavar="N",
+                                   help="Grid points per chunk (bounds memory: about 10 kB a point)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary line on stderr."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
+) -> None:
+    """Sweep one steady motion over a grid of parameters; one row (or grid cell) per point.
+
+    Examples:
+
+      vehstab sweep configs/triaxial_intermediate.yaml -e sway-slow --grid speed=0:2:201
+
+      vehstab sweep configs/triaxial_intermediate.yaml -e sway-slow --grid cg_offset=0.005:0.1:96
+      --grid speed=0:2:101 --format netcdf -o map.nc --plot map.png
+
+      vehstab sweep configs/remus100.yaml -e cruise-1.0 --grid speed=0:3:1000000 -f csv -o remus.csv
+      --workers 4
+    """
+
+    def body() -> int:
+        from vehstab.config import load_config
+        from vehstab.stability.verdict import Tolerances
+        from vehstab.sweep.engine import GriddedResult, chunk_bounds, open_engine
+        from vehstab.sweep.grid import build_grid
+
+        cfg = load_config(config)
+        sweep_grid = build_grid(cfg, grid, equilibrium)
+        form = fmt or (SweepFormat.table if sys.stdout.isatty() and output is None else SweepFormat.jsonl)
+        plan = _plan_outputs(sweep_grid, form, output, plot, plot_slice or [])
+        chunks = chunk_bounds(sweep_grid.size, chunk_size)
+        tol = Tolerances()
+        gridded = GriddedResult(sweep_grid) if form is SweepFormat.netcdf or plot else None
+        counts: dict[str, int] = {}
+        t0 = time.perf_counter()
+        with open_engine(workers, scheduler) as engine:
+            _stream(engine, sweep_grid, tol, chunks, form, output, gridded, counts, quiet)
+        outputs = [output] if output not in (None, "-") else []
+        if form is SweepFormat.netcdf:
+            from vehstab.output.netcdf import sweep_dataset, write_netcdf
+
+            write_netcdf(sweep_dataset(gridded, tol, cfg.source), output)
+        if plot:
+            from vehstab.output.maps import plot_map
+
+            plot_map(gridded, plan, plot)
+            outputs.append(plot)
+        if not quiet:
+            typer.echo(_summary(counts, sweep_grid.size, time.perf_counter() - t0, engine.name, outputs), err=True)
+        return EXIT_OK
+
+    run_guarded(body, debug)
+
+
+def _plan_outputs(sweep_grid: Any, form: SweepFormat, output: Optional[str], plot: Optional[str],
+                  slices: list[str]) -> Any:
+    """Check every output request before the sweep runs (so a bad one costs nothing)."""
+    _check_output(output, "--output")
+    if form is SweepFormat.netcdf:
+        if output in (None, "-"):
+            raise ConfigError("--format netcdf writes a binary file: give --output PATH.nc")
+        from vehstab.output.netcdf import require_xarray
+
+        require_xarray()
+    if slices and not plot:
+        raise ConfigError("--plot-slice only applies with --plot PATH.png")
+    if not plot:
+        return None
+    from vehstab.output.maps import check_plot_path, plan_plot
+
+    _check_output(plot, "--plot")
+    check_plot_path(plot)
+    return plan_plot(sweep_grid, slices)
+
+
+def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFormat, output: Optional[str],
+            gridded: Any, counts: dict[str, int], quiet: bool) -> None:
+    """Run the chunks, feeding each to the row writer and/or the gridded result as it arrives."""
+    import numpy as np
+
+    from vehstab.output.rows import ROW_WRITERS, VERDICT_NAMES, open_output
+
+    progress = _progress(sweep_grid.size, quiet)
+    task = progress.add_task("sweep", total=sweep_grid.size) if progress else None
+    names = {code: VERDICT_NAMES.get(code, "error") for code in (3, 2, 1, 0, -1)}
+    counts.update({name: 0 for name in names.values()})
+
+    def consume(write: Any) -> None:
+        for chunk in engine.run(sweep_grid, tol, chunks):
+            if write is not None:
+                write(chunk)
+            if gridded is not None:
+                gridded.add(chunk)
+            for code, n in zip(*np.unique(chunk.verdict, return_counts=True)):
+                counts[names[int(code)]] += int(n)
+            if progress:
+                progress.update(task, advance=len(chunk))
+
+    if progress:
+        progress.start()
+    try:
+        if form is SweepFormat.netcdf:
+            consume(None)
+            return
+        with open_output(output) as stream:
+            writer = ROW_WRITERS[form.value](stream, sweep_grid.names, sweep_grid.size)
+            consume(writer.write)
+            writer.close()
+    finally:
+        if progress:
+            progress.stop()

@@ -1,0 +1,185 @@
+"""Configuration files: YAML text -> validated, frozen ``VehicleConfig``.
+
+* ``yaml_loader``: reading and composing YAML with positions, strict scalars, no duplicates;
+* ``checker``: validation helpers that raise positioned ``ConfigError``s;
+* ``motions``: the ``equilibria`` entries, one parser per motion family;
+* this module: the vehicle keys, and the public ``load_config`` / ``parse_config``.
+
+Every failure is a ``ConfigError`` with file, line, column, key path and a message of the
+form ``what is wrong (got X); expected Y``.  Nothing here prints or exits, and no other
+exception type escapes, whatever the input.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+from vehstab.config.checker import Checker
+from vehstab.config.motions import MOTION_PARSERS, default_motions, parse_motion
+from vehstab.config.yaml_loader import decode_text, parse_tree, read_source
+from vehstab.errors import ConfigError
+from vehstab.physics.vehicle import Vehicle
+
+__all__ = ["VehicleConfig", "load_config", "parse_config", "default_motions", "MOTION_PARSERS"]
+
+MASS_TOLERANCE = 0.02
+SEMIAXIS_RANGE = (1e-6, 1e6)
+DENSITY_RANGE = (1e-3, 1e5)
+GRAVITY_RANGE = (1e-6, 1e3)
+TOP_KEYS = ("name", "fluid_density", "gravity", "semiaxes", "mass", "cg_offset",
+            "inertia", "equilibria")
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """A validated configuration.
+
+    Parameters
+    ----------
+    vehicle
+        The vehicle, with Python floats and tuples (mass None: neutral; inertia None:
+        uniform solid ellipsoid).
+    motions
+        The steady motions to analyse, in file order (or the default set).
+    source
+        File name, ``"<stdin>"`` or ``"<string>"``.
+    notes
+        Informational remarks for the user (defaults used, accepted mass difference).
+    displaced_mass
+        rho*(4/3)*pi*a1*a2*a3, in kg.
+    """
+
+    vehicle: Vehicle
+    motions: tuple[object, ...]
+    source: str
+    notes: tuple[str, ...]
+    displaced_mass: float
+
+
+def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
+    """Validate the top-level mapping and assemble the config."""
+    chk.check_keys(tree, "", TOP_KEYS)
+    notes: list[str] = []
+    name = tree.get("name")
+    if "name" in tree and not isinstance(name, str):
+        raise chk.fail("name", "must be a string", 'a label (quote it: "...")')
+    rho = chk.number(tree.get("fluid_density", 1025.0), "fluid_density",
+                     "a positive density in kg/m^3", positive=True, bounds=DENSITY_RANGE,
+                     unit="kg/m^3")
+    g = chk.number(tree.get("gravity", 9.81), "gravity", "a positive acceleration in m/s^2",
+                   positive=True, bounds=GRAVITY_RANGE, unit="m/s^2")
+    semi = chk.triple(chk.require(tree, "", "semiaxes", "[a1, a2, a3] in m"), "semiaxes",
+                      "[a1, a2, a3], three positive lengths in m", "a positive length in m",
+                      SEMIAXIS_RANGE)
+    displaced = rho * (4.0 / 3.0) * math.pi * semi[0] * semi[1] * semi[2]
+    mass: float | None = None
+    if tree.get("mass", "neutral") != "neutral":
+        if isinstance(tree["mass"], str):
+            raise chk.fail("mass", "must be 'neutral' or a number", "neutral, or a mass in kg")
+        mass = chk.number(tree["mass"], "mass", "neutral, or a positive mass in kg",
+                          positive=True)
+        rel = (mass - displaced) / displaced
+        lo, hi = displaced * (1 - MASS_TOLERANCE), displaced * (1 + MASS_TOLERANCE)
+        if abs(rel) > MASS_TOLERANCE:
+            raise chk.fail("mass", f"{mass:g} kg is {abs(rel) * 100:.1f} % from the "
+                           f"displaced mass {displaced:.4g} kg; the model assumes neutral "
+                           f"buoyancy (within {MASS_TOLERANCE * 100:g} %)",
+                           f"mass: neutral, or between {lo:.4g} and {hi:.4g} kg",
+                           show_got=False)
+        if mass != displaced:
+            notes.append(f"mass {mass:g} kg differs from the displaced mass "
+                         f"{displaced:.6g} kg by {rel * 100:+.3g} % ({mass - displaced:+.3g}"
+                         f" kg); accepted as neutrally buoyant (within "
+                         f"{MASS_TOLERANCE * 100:g} %)")
+    cg = chk.number(tree.get("cg_offset", 0.0), "cg_offset", "a signed length in m")
+    inertia: tuple[float, float, float] | None = None
+    if tree.get("inertia", "uniform") != "uniform":
+        if not isinstance(tree["inertia"], list):
+            raise chk.fail("inertia", "must be 'uniform' or a list of 3 numbers",
+                           "uniform, or [I1, I2, I3] in kg m^2")
+        inertia = chk.triple(tree["inertia"], "inertia", "uniform, or [I1, I2, I3] in kg m^2",
+                             "a positive moment of inertia in kg m^2")
+        for i, j, k in ((0, 1, 2), (1, 2, 0), (0, 2, 1)):
+            if inertia[i] + inertia[j] < inertia[k] * (1 - 1e-9):
+                raise chk.fail("inertia", f"violates the triangle inequality I{i + 1} + "
+                               f"I{j + 1} >= I{k + 1}", "principal moments of a physical "
+                               "body (each at most the sum of the other two)",
+                               got=f"I{i + 1} + I{j + 1} = {inertia[i] + inertia[j]:g} < "
+                               f"I{k + 1} = {inertia[k]:g}")
+    if "equilibria" not in tree:
+        motions = default_motions(cg)
+        notes.append("no equilibria given: analysing the default set rest, surge, sway, "
+                     "heave (axial motions along b1, b1, b2, b3 at 0, 1, 1, 1 m/s, no spin)")
+    else:
+        items = tree["equilibria"]
+        if not isinstance(items, list) or not items:
+            raise chk.fail("equilibria", "must be a non-empty list of equilibria",
+                           "a list of {name, family, ...} mappings, or omit "
+                           "'equilibria' to analyse the default set")
+        seen: dict[str, str] = {}
+        motions = tuple(parse_motion(chk, item, f"equilibria[{i}]", cg, seen)
+                        for i, item in enumerate(items))
+    vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass,
+                      cg_offset=cg, inertia=inertia, name=name)
+    return VehicleConfig(vehicle, motions, source, tuple(notes), displaced)
+
+
+
+
+def parse_config(text: str, source: str = "<string>") -> VehicleConfig:
+    """Parse and validate configuration text.
+
+    Parameters
+    ----------
+    text
+        YAML text (UTF-8 bytes are accepted too).
+    source
+        Name used in error messages and stored in the result.
+
+    Returns
+    -------
+    VehicleConfig
+
+    Raises
+    ------
+    ConfigError
+        For any invalid input, with position and key path where known.
+    """
+    if isinstance(text, (bytes, bytearray)):
+        text = decode_text(bytes(text), source)
+    if not isinstance(text, str):
+        raise ConfigError(f"configuration must be text (got {type(text).__name__}); "
+                          "expected a YAML string", source=source)
+    if not text.strip():
+        raise ConfigError("empty configuration (got no text); expected a YAML mapping "
+                          "with at least 'semiaxes'", source=source)
+    tree, loader = parse_tree(text, source)
+    chk = Checker(loader, source)
+    if not isinstance(tree, dict):
+        raise chk.fail("", "the top level must be a mapping",
+                       "keys such as 'semiaxes: [a1, a2, a3]'")
+    return _build(tree, chk, source)
+
+
+def load_config(path: str | os.PathLike[str]) -> VehicleConfig:
+    """Read and validate a configuration file (``"-"`` reads standard input).
+
+    Parameters
+    ----------
+    path
+        File path, or ``"-"`` for stdin (reported as ``"<stdin>"``).
+
+    Returns
+    -------
+    VehicleConfig
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read or is invalid.
+    """
+    text, name = read_source(path)
+    return parse_config(text, name)

@@ -1,0 +1,107 @@
+"""Validation helpers: every failure is a ConfigError positioned at the offending node."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from typing import Any
+
+from vehstab.config.yaml_loader import Loader, got_text, positioned_error
+from vehstab.errors import ConfigError
+
+RANGE_WHY = ("is outside the range where the model is meaningful and floating-point "
+             "arithmetic is safe")
+
+
+class Checker:
+    """Validates the walked tree; every failure is a positioned `ConfigError`."""
+
+    def __init__(self, loader: Loader, source: str) -> None:
+        self.nodes, self.key_nodes, self.source = loader.nodes, loader.key_nodes, source
+
+    def fail(self, path: str, what: str, expected: str, *, key: bool = False,
+             got: str | None = None, show_got: bool = True, hint: str = "") -> ConfigError:
+        """Error ``what (got X); expected Y`` at the value (or key) of `path`."""
+        node, at = None, path
+        if key and path in self.key_nodes:
+            node = self.key_nodes[path]
+        while node is None:
+            if at in self.nodes:
+                node = self.nodes[at]
+            else:  # a missing key: point at the enclosing mapping
+                cut = max(at.rfind("."), at.rfind("["))
+                at = at[:cut] if cut > 0 else ""
+        if got is None and show_got and at == path:
+            got = got_text(node)
+        return positioned_error(f"{what}{f' (got {got})' if got else ''}; {hint}expected {expected}",
+                      self.source, node, path)
+
+    def check_keys(self, mapping: dict[str, Any], prefix: str,
+                   allowed: tuple[str, ...]) -> None:
+        """Refuse unknown keys, suggesting the closest valid one."""
+        for key in mapping:
+            if key not in allowed:
+                close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
+                hint = f"did you mean {close[0]!r}? " if close else ""
+                raise self.fail(join_path(prefix, key), "unknown key",
+                                f"one of {', '.join(allowed)}", key=True, hint=hint)
+
+    def require(self, mapping: dict[str, Any], prefix: str, key: str, expected: str) -> Any:
+        """The value of a required key."""
+        if key not in mapping:
+            raise self.fail(join_path(prefix, key), f"required key {key!r} is missing",
+                            f"{key}: {expected}", show_got=False)
+        return mapping[key]
+
+    def number(self, value: Any, path: str, expected: str, *, positive: bool = False,
+               bounds: tuple[float, float] | None = None, unit: str = "") -> float:
+        """A finite float (ints accepted, bools and text refused), optionally > 0 and in
+        `bounds`."""
+        if isinstance(value, bool):
+            raise self.fail(path, "must be a number, not a boolean", expected)
+        if value is None:
+            raise self.fail(path, "missing value", expected)
+        if not isinstance(value, (int, float)):
+            raise self.fail(path, "must be a number", expected)
+        try:
+            x = float(value)
+        except OverflowError:
+            raise self.fail(path, "is too large to be a float", expected) from None
+        if not math.isfinite(x):
+            raise self.fail(path, "must be finite", expected)
+        if positive and x <= 0:
+            raise self.fail(path, "must be > 0", expected)
+        if bounds and not bounds[0] <= x <= bounds[1]:
+            raise self.fail(path, RANGE_WHY,
+                            f"{expected} between {bounds[0]:g} and {bounds[1]:g} {unit}")
+        return x
+
+    def triple(self, value: Any, path: str, expected: str, item: str,
+               bounds: tuple[float, float] | None = None) -> tuple[float, float, float]:
+        """A list of exactly 3 positive finite numbers."""
+        if not isinstance(value, list) or len(value) != 3:
+            raise self.fail(path, "must be a list of exactly 3 numbers", expected)
+        a, b, c = (self.number(v, f"{path}[{i}]", item, positive=True, bounds=bounds,
+                               unit=item.rsplit(" ", 1)[-1]) for i, v in enumerate(value))
+        return a, b, c
+
+    def vector(self, value: Any, path: str, expected: str) -> tuple[float, float, float]:
+        """A list of exactly 3 finite numbers of any sign."""
+        if not isinstance(value, list) or len(value) != 3:
+            raise self.fail(path, "must be a list of exactly 3 numbers", expected)
+        a, b, c = (self.number(v, f"{path}[{i}]", expected) for i, v in enumerate(value))
+        return a, b, c
+
+    def choice(self, value: Any, path: str, options: tuple[str, ...]) -> str:
+        """One of a fixed set of words."""
+        if not isinstance(value, str) or value not in options:
+            close = difflib.get_close_matches(str(value), options, n=1, cutoff=0.6) if isinstance(value, str) else []
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise self.fail(path, "unknown value", f"one of {', '.join(options)}", hint=hint)
+        return value
+
+
+def join_path(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}" if prefix else key
+
+

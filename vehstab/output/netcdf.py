@@ -1,0 +1,100 @@
+"""netCDF output of ``vehstab sweep``: one dimension per swept parameter (layout in
+docs/sweep.md).  xarray and netCDF4 are imported only when this writer is used.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any
+
+import numpy as np
+
+from vehstab import __version__
+from vehstab.analysis import THEOREM_IDS
+from vehstab.errors import ConfigError
+from vehstab.output.rows import ROW_SCHEMA_VERSION, atomic_path
+from vehstab.physics.equilibria import AXIS_NAMES
+from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, Tolerances
+
+GRID_HINT = "pip install 'vehstab[grid]'"
+VERDICT_FLAGS = [ERROR_CODE, *sorted(VERDICT_BY_CODE)]
+VERDICT_MEANINGS = ["error", *(VERDICT_BY_CODE[c].value for c in sorted(VERDICT_BY_CODE))]
+
+
+def require_xarray() -> Any:
+    """Import xarray (and check netCDF4), or explain how to install them."""
+    try:
+        import netCDF4  # noqa: F401 - the engine xarray writes with
+        import xarray
+    except ImportError:
+        raise ConfigError(f"--format netcdf needs xarray and netCDF4, which are not installed; {GRID_HINT}") from None
+    return xarray
+
+
+def config_document(grid: Any) -> dict[str, Any]:
+    """The swept vehicle and motion as a vehstab config mapping (loadable by ``load_config``)."""
+    v, m = grid.vehicle, grid.motion
+    doc: dict[str, Any] = {"name": v.name} if v.name is not None else {}
+    doc.update({
+        "fluid_density": float(v.fluid_density), "gravity": float(v.gravity),
+        "semiaxes": [float(a) for a in v.semiaxes],
+        "mass": "neutral" if v.mass is None else float(v.mass),
+        "cg_offset": float(v.cg_offset),
+        "inertia": "uniform" if v.inertia is None else [float(i) for i in v.inertia],
+        "equilibria": [{"name": m.name, "family": m.family, "axis": AXIS_NAMES[int(m.axis)],
+                        "speed": float(m.speed), "spin": float(m.spin)}],
+    })
+    return doc
+
+
+def config_yaml(grid: Any) -> str:
+    import yaml
+
+    return yaml.safe_dump(config_document(grid), sort_keys=False, allow_unicode=True)
+
+
+def _flags(variable: str, flags: list[int], meanings: list[str]) -> dict[str, Any]:
+    legend = ", ".join(f"{f}: {m}" for f, m in zip(flags, meanings))
+    return {"long_name": variable, "flag_values": np.array(flags, dtype=np.int8),
+            "flag_meanings": " ".join(meanings), "legend": legend}
+
+
+def sweep_dataset(result: Any, tolerances: Tolerances, source: str | None = None) -> Any:
+    """An ``xarray.Dataset`` of a ``GriddedResult``: dims = swept parameters in ``--grid`` order."""
+    xr = require_xarray()
+    grid = result.grid
+    dims = grid.names
+    coords = {a.name: (a.name, a.values, {"units": a.parameter.unit, "long_name": a.parameter.label,
+                                          "grid_spec": a.spec}) for a in grid.axes}
+    theorem_meanings = ["none", *THEOREM_IDS]
+    data = {
+        "verdict": (dims, result.gridded("verdict"),
+                    {**_flags("verdict", VERDICT_FLAGS, VERDICT_MEANINGS), "units": "1"}),
+        "growth_rate": (dims, result.gridded("growth_rate"),
+                        {"long_name": "largest real part of the restricted spectrum", "units": "1/s"}),
+        "margin": (dims, result.gridded("margin"),
+                   {"long_name": "energy-Casimir margin (smallest eigenvalue of the restricted Hessian "
+                                 "over its scale; > 0 certifies Lyapunov stability)", "units": "1"}),
+        "theorem": (dims, result.gridded("theorem"),
+                    {**_flags("theorem", list(range(-1, len(THEOREM_IDS))), theorem_meanings), "units": "1"}),
+        "theorem_verdict": (dims, result.gridded("theorem_verdict"),
+                            {**_flags("theorem_verdict", VERDICT_FLAGS, ["none", *VERDICT_MEANINGS[1:]]),
+                             "units": "1", "comment": "verdict of Leonard's closed form; -1 where none applies"}),
+    }
+    attrs = {
+        "title": f"vehstab sweep of {grid.vehicle.name or 'unnamed vehicle'}, {grid.describe_motion()}",
+        "vehstab_version": __version__, "schema_version": ROW_SCHEMA_VERSION,
+        "source": source or "", "equilibrium": grid.motion.name,
+        "config": config_yaml(grid), "tolerances": json.dumps(tolerances.to_dict()),
+        "grid": json.dumps([a.spec for a in grid.axes]),
+        "coordinate_units": json.dumps({a.name: a.parameter.unit for a in grid.axes}),
+    }
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def write_netcdf(dataset: Any, path: str | os.PathLike[str]) -> None:
+    """Write ``dataset`` to ``path`` atomically (temp file in the same directory, then rename)."""
+    encoding = {name: {"zlib": True, "complevel": 4} for name in dataset.data_vars}
+    with atomic_path(path) as tmp:
+        dataset.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
