@@ -11,7 +11,12 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from vehstab.physics.added_mass import added_mass, displaced_mass, lamb_coefficients, lamb_k_factors
+from vehstab.physics.added_mass import (
+    added_mass,
+    displaced_mass,
+    lamb_coefficients,
+    lamb_k_factors,
+)
 
 EPS = np.finfo(float).eps
 
@@ -243,10 +248,6 @@ def test_added_inertia_near_equal_axes_matches_quadrature(delta: float, sign: fl
     np.testing.assert_allclose(inertias[0], p_from_k(a, rho), rtol=1e-10, atol=0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "added_mass scales the semiaxes by max(a) BEFORE forming a_j - a_k, so for a non-power-of-"
-    "two max(a) the difference carries a rounding error eps*a/(a_j-a_k): P is off by ~eps/delta "
-    "relative (1.3e-8 at delta = 1e-8, 3e-4 at 1e-12), defeating the cancellation-free K form."))
 @pytest.mark.parametrize("delta", [1e-12, 1e-8])
 def test_added_inertia_near_equal_axes_general_scale(delta: float) -> None:
     rho = 1000.0
@@ -304,12 +305,6 @@ def test_batched_matches_loop_closely() -> None:
         np.testing.assert_allclose(inertias[idx], i1, rtol=1e-14, atol=0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "batch-dependent round-off: _k_integral sizes its trapezoid grid by the widest entry of "
-    "the whole batch (n = ceil(max(hi - lo) / step)), and carlson_rd runs its duplication "
-    "loop until the WORST entry of the batch converges, so an entry's added masses and "
-    "inertias depend on the other entries at ~1e-15 relative: batched and scalar paths are "
-    "not bit-identical."))
 def test_batched_equals_loop_exactly() -> None:
     rng = np.random.default_rng(3)
     a = np.exp(rng.uniform(-2.0, 2.0, size=(4, 5, 3)))

@@ -97,8 +97,8 @@ def test_default_motions() -> None:
 @pytest.mark.parametrize("text, value", [("1e-3", 1e-3), ("1E5", 1e5),
                                          ("-2.5e+3", -2500.0), ("2", 2.0), (".5", 0.5)])
 def test_exponent_floats_accepted(text: str, value: float) -> None:
-    cfg = parse_config(f"semiaxes: [1, 1, 1]\ncg_offset: {text}\n")
-    assert cfg.vehicle.cg_offset == value and type(cfg.vehicle.cg_offset) is float
+    cfg = parse_config(f"semiaxes: [1, 1, 1]\nequilibria:\n  - {{name: a, axis: b1, speed: {text}}}\n")
+    assert cfg.motions[0].speed == value and type(cfg.motions[0].speed) is float
 
 
 def test_semiaxis_with_exponent() -> None:
@@ -598,3 +598,15 @@ def test_arbitrary_input_only_raises_config_error(data: str | bytes) -> None:
         parse_config(data)  # type: ignore[arg-type]
     except ConfigError:
         pass
+
+
+def test_cg_offset_beyond_what_the_inertia_carries_is_refused() -> None:
+    with pytest.raises(ConfigError) as err:
+        parse_config("semiaxes: [1, 1, 1]\ncg_offset: 2\n")
+    assert err.value.key_path == "cg_offset" and err.value.line == 2
+    assert "positive" in err.value.message or "indefinite" in err.value.message
+
+
+def test_cg_outside_the_hull_is_noted() -> None:
+    cfg = parse_config("semiaxes: [1, 1, 0.1]\ncg_offset: 0.2\ninertia: [500, 500, 400]\n")
+    assert any("outside the hull" in n for n in cfg.notes)

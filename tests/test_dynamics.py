@@ -278,8 +278,8 @@ def test_spectrum_hamiltonian_symmetry_and_restriction() -> None:
         jac = dynamics.jacobian(mp, mu) * d[None, :] / d[:, None]      # similar to L: same spectrum
         eig = np.linalg.eigvals(jac)
         norm = np.linalg.norm(jac)
-        # Structural zeros may form Jordan blocks; their eigenvalues scatter like eps^(1/k).
-        tol = 1e-5 * norm
+        # Round-off here is ~1e-15 ||L||; 1e-8 leaves room for a 2x2 Jordan block (sqrt(eps)).
+        tol = 1e-8 * norm
         assert match(eig, -eig) <= tol
         assert match(eig, eig.conj()) <= tol
         batch = classify(veh, motion)

@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
-from vehstab.analysis import THEOREM_IDS, classify
+from vehstab.analysis import THEOREM_IDS, analyze, classify
 from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
@@ -42,8 +42,8 @@ def run(vehicle: Vehicle, motion: AxialMotion):
     return batch
 
 
-log_uniform = lambda lo, hi: st.floats(np.log(lo), np.log(hi)).map(np.exp)        # noqa: E731
-signed = lambda lo, hi: st.tuples(log_uniform(lo, hi), st.sampled_from([-1.0, 1.0])).map(  # noqa: E731
+log_uniform = lambda lo, hi: st.floats(np.log(lo), np.log(hi)).map(np.exp)
+signed = lambda lo, hi: st.tuples(log_uniform(lo, hi), st.sampled_from([-1.0, 1.0])).map(
     lambda t: t[0] * t[1])
 
 
@@ -51,7 +51,7 @@ signed = lambda lo, hi: st.tuples(log_uniform(lo, hi), st.sampled_from([-1.0, 1.
 
 @settings(max_examples=200, deadline=None)
 @given(radius=log_uniform(0.05, 5.0), ratio=log_uniform(0.2, 5.0), speed=signed(0.01, 10.0),
-       spin=st.floats(-30.0, 30.0))
+       spin=st.one_of(st.just(0.0), signed(1e-3, 30.0)))
 def test_theorem1_random(radius: float, ratio: float, speed: float, spin: float) -> None:
     a, c = radius, radius * ratio
     vehicle = Vehicle(semiaxes=[a, a, c], cg_offset=0.0)
@@ -62,10 +62,10 @@ def test_theorem1_random(radius: float, ratio: float, speed: float, spin: float)
     pi3, p3 = float(i[2]) * omega, float(m[2]) * u
     lhs = (pi3 / p3) ** 2
     rhs = 4.0 * float(i[0]) * (1.0 / float(m[2]) - 1.0 / float(m[0]))
-    if not away(lhs, rhs, 4.0 * float(i[0]) / float(m[0])):
-        return
+    assume(away(lhs, rhs, 4.0 * float(i[0]) / float(m[0])))
     batch = run(vehicle, AxialMotion("t1", axis=2, speed=u, spin=omega))
     expected = LYAPUNOV if lhs > rhs else UNSTABLE
+    event(f"expected verdict {expected}")
     assert batch.verdict[0] == expected, (lhs, rhs, batch.margin[0], batch.growth_rate[0])
     assert THEOREM_IDS[batch.theorem[0]] == "leonard1997-theorem1"
     assert batch.theorem_verdict[0] == batch.verdict[0]
@@ -119,10 +119,11 @@ def test_theorem2_random(size, ratios, order, cg, axis, speed, inertia) -> None:
     mp = mass_properties(vehicle)
     u = speed * np.sqrt(G * float(a.max()))
     conditions = theorem2_conditions(mp, axis, u)
-    if not all(away(lhs, rhs) for lhs, rhs in conditions):
-        return
+    assume(all(away(lhs, rhs) for lhs, rhs in conditions))
     batch = run(vehicle, AxialMotion("t2", axis=axis, speed=u, spin=0.0))
     stable = all(lhs > rhs for lhs, rhs in conditions)
+    event("stable" if stable else "unstable: " + ", ".join(
+        name for name, (lhs, rhs) in zip(("yaw", "top-heavy", "pitch"), conditions) if lhs < rhs))
     assert batch.verdict[0] == (LYAPUNOV if stable else UNSTABLE), (conditions, batch.margin[0],
                                                                    batch.growth_rate[0])
     assert THEOREM_IDS[batch.theorem[0]] == "leonard1997-theorem2"
@@ -162,7 +163,7 @@ def test_theorem2_top_heavy_always_unstable(explicit_inertia: bool) -> None:
     are still unstable by a wide margin.
     """
     n = 400
-    batch, a, axis = _top_heavy_batch(31 + explicit_inertia, n, explicit_inertia)
+    batch, _semiaxes, axis = _top_heavy_batch(31 + explicit_inertia, n, explicit_inertia)
     m = batch.mp.mass_diag
     assert np.sum((m[:, 0] > m[:, 1]) & (m[:, 1] > m[:, 2]) & (axis == 0)) >= 50
     assert np.all(batch.mp.mgl < 0)
@@ -208,8 +209,7 @@ def test_theorem3_random(radius: float, ratio: float, cg: float, speed: float, s
     u = speed * np.sqrt(G * max(a, c))
     omega = spin * np.sqrt(G / max(a, c))
     mgl, spectral, certified = theorem3_sides(mp, u, omega)
-    if not (away(mgl, spectral) and away(mgl, certified)):
-        return
+    assume(away(mgl, spectral) and away(mgl, certified))
     batch = run(vehicle, AxialMotion("t3", axis=2, speed=u, spin=omega))
     if mgl < spectral:
         expected = UNSTABLE
@@ -217,6 +217,7 @@ def test_theorem3_random(radius: float, ratio: float, cg: float, speed: float, s
         expected = LYAPUNOV
     else:
         expected = SPECTRAL
+    event(f"expected verdict {expected}")
     assert batch.verdict[0] == expected, (mgl, spectral, certified, batch.margin[0], batch.growth_rate[0])
     assert THEOREM_IDS[batch.theorem[0]] == "leonard1997-theorem3"
     assert batch.theorem_verdict[0] == batch.verdict[0]
@@ -359,3 +360,24 @@ def test_motionless_bottom_and_top_heavy(axis: int) -> None:
     eig = top.eigenvalues[0, : top.n_eigenvalues[0]]
     lead = eig[np.argmax(eig.real)]
     assert lead.real > 1e3 * top.growth_tol[0] and abs(lead.imag) <= 1e-9 * abs(lead)
+
+
+# --------------------------------------------------------------------------- result objects
+
+def test_analyze_reports_the_same_verdicts() -> None:
+    """``analyze`` (result objects) agrees with ``classify`` on motions covering all four
+    verdicts of one bottom-heavy prolate vehicle."""
+    from vehstab.stability.verdict import Verdict
+
+    vehicle = Vehicle(semiaxes=[0.5, 0.5, 1.2], cg_offset=0.02)
+    motions = [AxialMotion("rest", axis=2),                                  # lyapunov_stable
+               AxialMotion("rise-fast", axis=2, speed=2.0),                  # unstable
+               AxialMotion("rise-fast-spun", axis=2, speed=2.0, spin=30.0),  # spectrally_stable
+               AxialMotion("broadside", axis=0, speed=0.3)]                  # a1 = a2: inconclusive (yaw)
+    results = analyze(vehicle, motions)
+    assert [r.verdict for r in results] == [Verdict.LYAPUNOV_STABLE, Verdict.UNSTABLE,
+                                            Verdict.SPECTRALLY_STABLE, Verdict.INCONCLUSIVE]
+    for motion, result in zip(motions, results):
+        batch = run(vehicle, motion)
+        assert result.name == motion.name
+        np.testing.assert_allclose(result.growth_rate, batch.growth_rate[0], rtol=1e-12, atol=1e-300)

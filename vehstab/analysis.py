@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from vehstab.errors import ModelError
 from vehstab.physics import dynamics, integrals
 from vehstab.physics.equilibria import FAMILIES
-from vehstab.physics.mass_properties import MassProperties, mass_properties
+from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
 from vehstab.stability.scaling import froude_time, state_scales
@@ -93,15 +93,18 @@ class BatchAnalysis:
 
     def input_error(self, i: int) -> bool:
         """Whether point i failed because of its inputs (not a numerical failure)."""
-        return int(self.error_code[i]) in (NONFINITE_INPUT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR)
+        return int(self.error_code[i]) in (NONFINITE_INPUT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR,
+                                           NONPHYSICAL_ERROR)
 
 
 THEOREM_IDS = tuple(THEOREMS)
 ERRORS = ("non-finite mass properties (check the magnitudes of the inputs)",
           "non-finite linearisation or spectrum",
           "the state is not a relative equilibrium",
-          "no relative equilibrium of this family at these parameters")
-NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR = 0, 1, 2, 3
+          "no relative equilibrium of this family at these parameters",
+          "the kinetic energy is not positive definite: (m l)^2 >= I1 m2 or I2 m1, i.e. the body inertia "
+          "about the CB is too small for this CG offset (it must include m l^2 about b1 and b2)")
+NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR, NONPHYSICAL_ERROR = 0, 1, 2, 3, 4
 _EQUATIONS = ("Pi_dot = Pi x Omega + P x v - m g l Gamma x e3", "P_dot = P x Omega", "Gamma_dot = Gamma x Omega")
 
 
@@ -208,7 +211,8 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     n_pts = state.shape[0]
     out = _empty(n_pts)
     model_dim = np.where(mp.cg_offset == 0, 6, 9)
-    props_ok = np.isfinite(mp.mgl) & np.all(np.isfinite(mp.inv_a), axis=(-2, -1))
+    physical = positive_kinetic_energy(mp)
+    props_ok = np.isfinite(mp.mgl) & np.all(np.isfinite(mp.inv_a), axis=(-2, -1)) & physical
     state_ok = np.all(np.isfinite(state[:, :6]), axis=-1) & (np.all(np.isfinite(state[:, 6:]), axis=-1) | (mp.cg_offset == 0))
     finite = props_ok & state_ok
     names: list[tuple[str, ...]] = []
@@ -232,6 +236,7 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     error_code[~np.isfinite(out["growth_rate"]) & finite] = NONFINITE_RESULT_ERROR
     error_code[~state_ok] = INFEASIBLE_ERROR
     error_code[~props_ok] = NONFINITE_INPUT_ERROR
+    error_code[~physical] = NONPHYSICAL_ERROR
     verdict[error_code >= 0] = ERROR_CODE
     theorem, lhs, rhs, holds, t_verdict = _theorems(mp, state, model_dim, tol)
     return BatchAnalysis(mp=mp, state=state, model_dim=model_dim, verdict=verdict, error_code=error_code,
@@ -260,6 +265,29 @@ def _theorems(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], to
             lhs[sel, :c], rhs[sel, :c], holds[sel, :c] = check.lhs[sel], check.rhs[sel], ok[sel]
             verdict[sel] = codes[sel]
     return theorem, lhs, rhs, holds, verdict
+
+
+@dataclass
+class TheoremBatch:
+    """The closed-form checks alone, for points where the spectrum is not needed."""
+
+    theorem: NDArray[np.int64]
+    theorem_lhs: Array
+    theorem_rhs: Array
+    theorem_holds: NDArray[np.bool_]
+    theorem_verdict: NDArray[np.int8]
+
+
+def theorem_checks(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> TheoremBatch:
+    """Evaluate only Leonard's closed forms at a batch of equilibria (no spectrum, no
+    energy-Casimir test): the cheap part of ``classify``, used to solve the closed forms."""
+    tol = tolerances or Tolerances()
+    mp0 = mass_properties(vehicle)
+    with np.errstate(all="ignore"):
+        state = FAMILIES[motion.family].build(mp0, motion)
+    mp = _broadcast_flat(mp0, state.shape[:-1])
+    state = state.reshape(-1, 9)
+    return TheoremBatch(*_theorems(mp, state, np.where(mp.cg_offset == 0, 6, 9), tol))
 
 
 def _batchable(motions: Sequence[object], members: list[int]) -> list[list[int]]:

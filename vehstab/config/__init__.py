@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 import os
+
+import numpy as np
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,6 +23,7 @@ from vehstab.config.checker import Checker
 from vehstab.config.motions import MOTION_PARSERS, default_motions, parse_motion
 from vehstab.config.yaml_loader import decode_text, parse_tree, read_source
 from vehstab.errors import ConfigError
+from vehstab.physics.mass_properties import mass_properties, positive_kinetic_energy
 from vehstab.physics.vehicle import Vehicle
 
 __all__ = ["VehicleConfig", "load_config", "parse_config", "default_motions", "MOTION_PARSERS"]
@@ -124,7 +127,21 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
                         for i, item in enumerate(items))
     vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass,
                       cg_offset=cg, inertia=inertia, name=name)
+    _check_physical(vehicle, chk, notes)
     return VehicleConfig(vehicle, motions, source, tuple(notes), displaced)
+
+
+def _check_physical(vehicle: Vehicle, chk: Checker, notes: list[str]) -> None:
+    """Refuse a CG offset the body's inertia cannot carry; note a CG outside the hull."""
+    mp = mass_properties(vehicle)
+    if not bool(positive_kinetic_energy(mp)):
+        limit = math.sqrt(min(mp.inertia_diag[0] * mp.mass_diag[1], mp.inertia_diag[1] * mp.mass_diag[0])) / float(mp.mass)
+        raise chk.fail("cg_offset", "makes the kinetic energy indefinite: (m l)^2 must be below I1 m2 and "
+                       "I2 m1 (the body inertia about the CB must include m l^2)",
+                       f"|cg_offset| < {limit:.4g} m for this body, or a larger explicit inertia")
+    a3 = float(np.asarray(vehicle.semiaxes)[2])
+    if abs(float(vehicle.cg_offset)) > a3:
+        notes.append(f"the CG ({float(vehicle.cg_offset):g} m from the CB) lies outside the hull (a3 = {a3:g} m)")
 
 
 

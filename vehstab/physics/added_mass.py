@@ -50,22 +50,25 @@ def _k_integral(semiaxes: NDArray[np.float64], axis: int) -> NDArray[np.float64]
     This is (gamma0 - beta0) / (a2^2 - a3^2) for i = 1 without the cancellation of the
     difference (physics.md, added inertia).  Evaluated by the trapezoid rule in log(l),
     which converges geometrically for this analytic integrand; semiaxes must be scaled so
-    that max(a) = 1.  Result has units 1/length^2 in those scaled units.
+    that max(a) = 1.  Every point uses nodes lo + h*i with the same step h, up to its own
+    upper limit, so a point's value does not depend on the rest of the batch.
     """
     x = semiaxes**2
     j, k = (axis + 1) % 3, (axis + 2) % 3
     lo = np.log(np.min(x, axis=-1)) - _QUAD_LOW
     hi = np.log(np.max(x, axis=-1)) + _QUAD_HIGH
-    n = int(np.ceil(np.max(hi - lo) / _QUAD_STEP)) + 1
-    s = np.linspace(0.0, 1.0, n)
-    u = lo[..., None] + (hi - lo)[..., None] * s              # (..., n)
-    h = (hi - lo) / (n - 1)
+    count = np.ceil((hi - lo) / _QUAD_STEP).astype(int) + 1
+    n = int(np.max(count, initial=1))
+    u = lo[..., None] + _QUAD_STEP * np.arange(n)               # (..., n)
     lam = np.exp(u)
     xs = x[..., None, :]
     integrand = lam / (np.sqrt((xs[..., 0] + lam) * (xs[..., 1] + lam) * (xs[..., 2] + lam))
                        * (x[..., j, None] + lam) * (x[..., k, None] + lam))
-    # Both ends are below 1e-16 of the peak, so plain trapezoid weights suffice.
-    return np.prod(semiaxes, axis=-1) * h * np.sum(integrand, axis=-1)
+    # Nodes past a point's own limit contribute exact zeros, which leave a sequential sum
+    # (cumsum) unchanged; numpy's pairwise np.sum would regroup with the length.  Both
+    # ends are below 1e-16 of the peak, so plain trapezoid weights suffice.
+    integrand = np.where(np.arange(n) < count[..., None], integrand, 0.0)
+    return np.prod(semiaxes, axis=-1) * _QUAD_STEP * np.cumsum(integrand, axis=-1)[..., -1]
 
 
 def added_mass(semiaxes: ArrayLike, fluid_density: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -99,7 +102,9 @@ def added_mass(semiaxes: ArrayLike, fluid_density: ArrayLike) -> tuple[NDArray[n
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
         kk = _k_integral(unit, i)
-        dx = (unit[..., j] - unit[..., k]) * (unit[..., j] + unit[..., k])
+        # a_j - a_k is formed from the unscaled semiaxes, where it is exact for close values
+        # (Sterbenz); scaling first would round it and spoil the cancellation-free form.
+        dx = (a[..., j] - a[..., k]) * (a[..., j] + a[..., k]) / scale[..., 0] ** 2
         inertias[..., i] = m_f / 5.0 * scale[..., 0] ** 2 * dx * dx * kk / (2.0 - (x[..., j] + x[..., k]) * kk)
     return masses, inertias
 

@@ -25,17 +25,19 @@ def carlson_rd(x: ArrayLike, y: ArrayLike, z: ArrayLike) -> NDArray[np.float64]:
     x, y, z = (np.array(a, dtype=float) for a in np.broadcast_arrays(x, y, z))
     total = np.zeros_like(z)
     factor = np.ones_like(z)
+    # Each element stops duplicating once its own deltas are small, so its value does not
+    # depend on the other elements of the batch.
     for _ in range(_MAX_STEPS):
-        sx, sy, sz = np.sqrt(x), np.sqrt(y), np.sqrt(z)
-        lam = sx * sy + sx * sz + sy * sz
         mean = (x + y + 3.0 * z) / 5.0
         dx, dy, dz = (mean - x) / mean, (mean - y) / mean, (mean - z) / mean
-        if max(np.max(np.abs(dx), initial=0.0), np.max(np.abs(dy), initial=0.0),
-               np.max(np.abs(dz), initial=0.0)) < _DELTA_STOP:
+        going = np.maximum(np.maximum(np.abs(dx), np.abs(dy)), np.abs(dz)) >= _DELTA_STOP
+        if not going.any():
             break
-        total = total + factor / (sz * (z + lam))
-        factor = factor / 4.0
-        x, y, z = (x + lam) / 4.0, (y + lam) / 4.0, (z + lam) / 4.0
+        sx, sy, sz = np.sqrt(x), np.sqrt(y), np.sqrt(z)
+        lam = sx * sy + sx * sz + sy * sz
+        total = np.where(going, total + factor / (sz * (z + lam)), total)
+        factor = np.where(going, factor / 4.0, factor)
+        x, y, z = (np.where(going, (c + lam) / 4.0, c) for c in (x, y, z))
     ea = dx * dy
     eb = dz * dz
     ec = ea - eb

@@ -106,6 +106,17 @@ def inverse_blocks(inertia_diag: Array, mass_diag: Array, mass: Array, cg_offset
     return a, b, c
 
 
+def positive_kinetic_energy(mp: MassProperties) -> NDArray[np.bool_]:
+    """Whether [[J, D], [D^T, M]] is positive definite: (m l)^2 < I1 m2 and I2 m1.
+
+    J and M are positive, and D couples only the pairs (Omega1, v2) and (Omega2, v1), so
+    these two 2x2 determinants decide.  Without it the model is unphysical (a body whose
+    inertia about the CB lacks the parallel-axis term m l^2).
+    """
+    ml2 = (mp.mass * mp.cg_offset) ** 2
+    return (mp.inertia_diag[..., 0] * mp.mass_diag[..., 1] > ml2) & (mp.inertia_diag[..., 1] * mp.mass_diag[..., 0] > ml2)
+
+
 def mass_properties(vehicle: Vehicle) -> MassProperties:
     """Compute the mass properties of ``vehicle`` (any batch shape).
 

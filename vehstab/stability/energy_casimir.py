@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
-_GOLDEN_ITERATIONS = 90          # shrinks the bracket by 0.618^90 ~ 1e-19
+_GOLDEN_ITERATIONS = 72          # shrinks the bracket by 0.618^72 ~ 1e-15
 _NULL_RTOL = 1e-10               # eigenvalues of S1 below this * ||S1|| are its kernel
 
 

@@ -1,0 +1,113 @@
+"""Thresholds (vehstab.boundary) against Leonard's closed forms, on random vehicles."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vehstab import AxialMotion, Vehicle, classify
+from vehstab.boundary import thresholds
+from vehstab.physics.mass_properties import mass_properties
+
+NONE = np.array([np.nan])
+RTOL = 1e-8
+
+
+def _one(result):
+    (row,) = result
+    return row
+
+
+def rel(a: float, b: float) -> float:
+    return abs(a - b) / abs(b)
+
+
+@settings(max_examples=25, deadline=None)
+@given(a1=st.floats(0.5, 3.0), r2=st.floats(0.3, 0.9), r3=st.floats(0.2, 0.9), fl=st.floats(0.02, 0.5))
+def test_theorem2_pitch_threshold_in_speed(a1: float, r2: float, r3: float, fl: float) -> None:
+    """Along the intermediate axis b2 (a1 > a2 > a3) the stable range ends where
+    (1/m2 - 1/m3) P2^2 = m g l (physics.md).  The CG is inside the hull (l = fl a3)."""
+    a2 = a1 * r2
+    a3 = a2 * r3
+    vehicle = Vehicle(semiaxes=(a1, a2, a3), cg_offset=fl * a3)
+    mp = mass_properties(vehicle)
+    m1, m2, m3 = mp.mass_diag
+    u_star = float(np.sqrt(mp.mgl / ((1 / m2 - 1 / m3) * m2**2)))
+    (t,) = _one(thresholds(lambda p, q: (vehicle, AxialMotion("x", 1, p)), 0.05 * u_star, 3 * u_star, NONE))
+    assert (t.below.value, t.above.value) == ("lyapunov_stable", "unstable")
+    assert rel(t.value, u_star) < RTOL
+    assert rel(t.closed_form, u_star) < RTOL
+    assert t.theorem == "leonard1997-theorem2"
+    # The identity at the threshold itself.
+    p2 = m2 * t.value
+    assert rel((1 / m2 - 1 / m3) * p2**2, float(mp.mgl)) < RTOL
+
+
+@settings(max_examples=25, deadline=None)
+@given(a=st.floats(0.1, 1.0), ratio=st.floats(1.5, 8.0), speed=st.floats(0.2, 3.0))
+def test_theorem1_critical_spin(a: float, ratio: float, speed: float) -> None:
+    vehicle = Vehicle(semiaxes=(a, a, a * ratio))
+    mp = mass_properties(vehicle)
+    m1, _, m3 = mp.mass_diag
+    i1, _, i3 = mp.inertia_diag
+    w_star = float(2 * m3 * speed * np.sqrt(i1 * (1 / m3 - 1 / m1)) / i3)
+    (t,) = _one(thresholds(lambda p, q: (vehicle, AxialMotion("x", 2, speed, p)), 0.2 * w_star, 3 * w_star,
+                           NONE))
+    assert (t.below.value, t.above.value) == ("unstable", "lyapunov_stable")
+    assert rel(t.value, w_star) < RTOL and rel(t.closed_form, w_star) < RTOL
+
+
+@settings(max_examples=20, deadline=None)
+@given(a=st.floats(0.1, 0.5), ratio=st.floats(2.0, 6.0), l=st.floats(0.002, 0.05), speed=st.floats(0.8, 2.0))
+def test_theorem3_spin_and_speed_thresholds(a: float, ratio: float, l: float, speed: float) -> None:
+    vehicle = Vehicle(semiaxes=(a, a, a * ratio), cg_offset=l)
+    mp = mass_properties(vehicle)
+    m1, _, m3 = mp.mass_diag
+    i3 = mp.inertia_diag[2]
+    i_eff = 1.0 / mp.inv_a[0, 0]
+    munk = (1 / m3 - 1 / m1) * (m3 * speed) ** 2
+    u_ec = float(np.sqrt(mp.mgl / ((1 / m3 - 1 / m1) * m3**2)))
+    if munk <= mp.mgl * 1.5:
+        return                                        # this draw is stable without spin
+    w_star = float(np.sqrt(4 * i_eff * (munk - mp.mgl)) / i3)
+    (t,) = _one(thresholds(lambda p, q: (vehicle, AxialMotion("x", 2, speed, p)), 0.2 * w_star, 3 * w_star,
+                           NONE))
+    assert (t.below.value, t.above.value) == ("unstable", "spectrally_stable")
+    assert rel(t.value, w_star) < RTOL and rel(t.closed_form, w_star) < RTOL
+    # Without spin, the energy-Casimir and spectral boundaries coincide at u_ec.
+    (t0,) = _one(thresholds(lambda p, q: (vehicle, AxialMotion("x", 2, p, 0.0)), 0.2 * u_ec, 3 * u_ec, NONE))
+    assert (t0.below.value, t0.above.value) == ("lyapunov_stable", "unstable")
+    assert rel(t0.value, u_ec) < RTOL
+
+
+def test_critical_cg_offset_traced_over_speed() -> None:
+    """The boundary curve of the paper's figures: critical l as a function of speed."""
+    base = Vehicle(semiaxes=(1.0, 0.5, 0.3), cg_offset=0.05)
+    speeds = np.array([0.5, 1.0, 1.5, 2.0])
+    rows = thresholds(lambda p, q: (dataclasses.replace(base, cg_offset=p), AxialMotion("x", 1, q)),
+                      1e-4, 0.3, speeds)
+    mp = mass_properties(base)
+    m1, m2, m3 = mp.mass_diag
+    for u, row in zip(speeds, rows):
+        (t,) = row
+        l_star = (1 / m2 - 1 / m3) * (m2 * u) ** 2 / (float(mp.mass) * 9.81)
+        assert rel(t.value, l_star) < RTOL
+        assert (t.below.value, t.above.value) == ("unstable", "lyapunov_stable")
+
+
+def test_no_threshold_in_range() -> None:
+    vehicle = Vehicle(semiaxes=(0.8, 0.095, 0.095), fluid_density=1026.0, cg_offset=0.02)
+    assert _one(thresholds(lambda p, q: (vehicle, AxialMotion("x", 0, p)), 0.1, 3.0, NONE)) == []
+
+
+def test_remus_pitch_threshold_is_reported_with_its_theorem() -> None:
+    """REMUS cruising is unstable at every speed (yaw), so no verdict change occurs even
+    though the pitch condition flips at 0.6355 m/s: the boundary is a verdict change."""
+    vehicle = Vehicle(semiaxes=(0.8, 0.095, 0.095), fluid_density=1026.0, cg_offset=0.02)
+    batch = classify(vehicle, AxialMotion("x", 0, np.array([0.6, 0.7])))
+    assert list(batch.theorem_holds[:, 2]) == [True, False]
+    assert list(batch.verdict) == [0, 0]

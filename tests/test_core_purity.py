@@ -1,0 +1,48 @@
+"""The core (vehstab.physics, vehstab.stability, vehstab.analysis) is pure numpy/scipy:
+importing it must not load the CLI, config or output layers, nor their libraries."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+FORBIDDEN = ("typer", "rich", "yaml", "pydantic", "click", "vehstab.cli", "vehstab.config", "vehstab.output")
+
+PROBE = r"""
+import importlib, json, pkgutil, sys
+import vehstab.physics, vehstab.stability
+imported = []
+for package in (vehstab.physics, vehstab.stability):
+    for info in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
+        importlib.import_module(info.name)
+        imported.append(info.name)
+import vehstab.analysis
+imported.append("vehstab.analysis")
+forbidden = %r
+loaded = sorted(name for name in sys.modules
+                if any(name == f or name.startswith(f + ".") for f in forbidden))
+print(json.dumps({"imported": imported, "loaded": loaded}))
+"""
+
+
+def test_core_imports_no_boundary_modules() -> None:
+    proc = subprocess.run([sys.executable, "-c", PROBE % (FORBIDDEN,)], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    # The probe really imported the core, every module of it.
+    for name in ("vehstab.physics.added_mass", "vehstab.physics.mass_properties", "vehstab.physics.dynamics",
+                 "vehstab.physics.integrals", "vehstab.physics.equilibria", "vehstab.physics.vehicle",
+                 "vehstab.stability.spectrum", "vehstab.stability.energy_casimir", "vehstab.stability.theorems",
+                 "vehstab.stability.verdict", "vehstab.stability.scaling", "vehstab.analysis"):
+        assert name in report["imported"], name
+    assert report["loaded"] == [], f"core imports pulled in {report['loaded']}"
+
+
+def test_probe_detects_a_boundary_import() -> None:
+    """The check can fail: importing the config layer is seen."""
+    probe = "import sys, vehstab.config; print(sorted(m for m in sys.modules if m.startswith('vehstab.config')))"
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert "vehstab.config" in proc.stdout
