@@ -111,3 +111,68 @@ def test_remus_pitch_threshold_is_reported_with_its_theorem() -> None:
     batch = classify(vehicle, AxialMotion("x", 0, np.array([0.6, 0.7])))
     assert list(batch.theorem_holds[:, 2]) == [True, False]
     assert list(batch.verdict) == [0, 0]
+
+
+# --- the command line -------------------------------------------------------------------
+
+import json as _json                      # noqa: E402
+from pathlib import Path                  # noqa: E402
+
+from typer.testing import CliRunner       # noqa: E402
+
+from vehstab.cli.app import app           # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+TRIAXIAL = str(ROOT / "configs" / "triaxial_intermediate.yaml")
+runner = CliRunner()
+
+
+def test_cli_json_thresholds_schema() -> None:
+    res = runner.invoke(app, ["boundary", TRIAXIAL, "-e", "sway-slow", "--solve", "speed", "-f", "json"])
+    assert res.exit_code == 0, res.output
+    doc = _json.loads(res.stdout)
+    assert doc["schema_version"] == 1 and doc["over"] is None
+    (t,) = doc["thresholds"]
+    assert set(t) >= {"value", "below", "above", "closed_form", "difference"}
+    assert (t["below"], t["above"]) == ("lyapunov_stable", "unstable")
+    assert abs(t["difference"]) < 1e-8 * t["value"]
+
+
+def test_cli_over_gives_one_list_per_value_and_a_plot(tmp_path: Path) -> None:
+    png = tmp_path / "curve.png"
+    res = runner.invoke(app, ["boundary", TRIAXIAL, "-e", "sway-slow", "--solve", "cg_offset", "--within",
+                              "0.001:0.3", "--over", "speed=0.5:1.5:3", "-f", "json", "--plot", str(png)])
+    assert res.exit_code == 0, res.output
+    doc = _json.loads(res.stdout)
+    assert doc["over"]["values"] == [0.5, 1.0, 1.5]
+    assert [len(row) for row in doc["thresholds"]] == [1, 1, 1]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+def test_cli_no_threshold_says_so_and_exits_0() -> None:
+    res = runner.invoke(app, ["boundary", TRIAXIAL, "-e", "sway-slow", "--solve", "speed", "--within", "0.1:0.5",
+                              "-f", "json"])
+    assert res.exit_code == 0
+    doc = _json.loads(res.stdout)
+    assert doc["thresholds"] == [] and "no verdict change" in doc["notes"][0]
+    assert "no verdict change" in res.stderr
+
+
+def test_cli_csv_has_a_header() -> None:
+    res = runner.invoke(app, ["boundary", TRIAXIAL, "-e", "sway-slow", "--solve", "speed", "-f", "csv"])
+    lines = res.stdout.splitlines()
+    assert lines[0].startswith("value,below,above,closed_form,difference") and len(lines) == 2
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--solve", "sped"], "did you mean 'speed'"),
+    (["--solve", "speed", "--within", "3:1"], "LO < HI"),
+    (["--solve", "speed", "--within", "a:b"], "LO:HI"),
+    (["--solve", "speed", "--plot", "x.png"], "--over"),
+    (["--solve", "speed", "--over", "speed=0:1:3"], "must differ"),
+    (["--solve", "fluid_density", "--within", "-1:2000"], "> 0"),
+])
+def test_cli_usage_errors_exit_2(args: list[str], needle: str) -> None:
+    res = runner.invoke(app, ["boundary", TRIAXIAL, "-e", "sway-slow", *args])
+    assert res.exit_code == 2, res.output
+    assert needle in res.stderr and res.stdout == ""

@@ -52,7 +52,8 @@ class Threshold:
     ``below``/``above`` are the verdicts for p just below/above (None where no
     equilibrium exists); ``closed_form`` is the theorem's threshold or None, and
     ``difference`` = value - closed_form.  ``method`` is "margin", "growth" (verdict
-    bisection polished by the growth rate) or "verdict".
+    bisection polished by the growth rate), "verdict", or "endpoint" (the change sits at
+    an end of the interval, within the classification's resolution).
     """
 
     value: float
@@ -165,8 +166,13 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
         return np.where(by_margin, np.sign(b_mid.margin) == sign_a, b_mid.verdict == code_a)
 
     values = _bisect(side, a, b, q, atol)
+    # A change that sits at an end of the interval within the classification's own
+    # resolution (e.g. rest -> moving: the rank tolerance) is reported at the end itself.
+    span = hi - lo
+    at_end = np.minimum(np.abs(values - lo), np.abs(values - hi)) <= 1e-8 * span
+    values = np.where(at_end, np.where(np.abs(values - lo) < np.abs(values - hi), lo, hi), values)
     unstable = VERDICT_CODES[Verdict.UNSTABLE]
-    polish = ~by_margin & ((code_a == unstable) ^ (code_b == unstable))
+    polish = ~by_margin & ~at_end & ((code_a == unstable) ^ (code_b == unstable))
     if polish.any():
         values[polish] = _polish_by_growth(evaluate, values[polish], q[polish],
                                            np.where(code_b[polish] == unstable, 1.0, -1.0), atol[polish])
@@ -177,7 +183,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
             value=float(values[k]), below=_verdict(code_a[k]), above=_verdict(code_b[k]),
             closed_form=None if np.isnan(cf) else float(cf),
             difference=None if np.isnan(cf) else float(values[k] - cf),
-            theorem=tid[k], condition=condition[k], method="margin" if by_margin[k] else ("growth" if polish[k] else "verdict"),
+            theorem=tid[k], condition=condition[k], method="endpoint" if at_end[k] else ("margin" if by_margin[k] else ("growth" if polish[k] else "verdict")),
             tolerance=float(atol[k])))
     return results
 
