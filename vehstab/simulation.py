@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,6 +51,7 @@ SAMPLES_PER_PERIOD = 32         # output samples per period of the fastest eigen
 MIN_SAMPLES, MAX_SAMPLES = 2000, 200_000
 LEVEL_SET_RTOL = 1e-12          # an on-level-set start must match the Casimirs to this
 RHS_CHECK_RTOL = 1e-12          # quadratic_vector_field vs dynamics.vector_field, scaled
+DISTINCT_RATE_RTOL = 1e-6       # unstable rates closer than this (relative) count as one
 
 
 @dataclass(frozen=True)
@@ -87,6 +88,7 @@ class SimulationResult:
     energy_drift: float
     casimir_drifts: dict[str, float]
     fitted_growth_rate: float | None
+    fit_interval: tuple[float, float] | None
     consistent: bool
     consistency_note: str
     stopped_early: bool
@@ -95,31 +97,42 @@ class SimulationResult:
 
     @property
     def max_casimir_drift(self) -> float:
-        return max(self.casimir_drifts.values()) if self.casimir_drifts else 0.0
+        return float(np.max(list(self.casimir_drifts.values()))) if self.casimir_drifts else 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (no time series); non-finite numbers become None with a note."""
         notes = list(self.notes)
-        out: dict[str, Any] = {
+        out = _json_safe({
             "schema_version": SCHEMA_VERSION, "name": self.name, "model": self.model,
             "verdict": self.verdict, "spectral_growth_rate": self.spectral_growth_rate,
-            "fitted_growth_rate": self.fitted_growth_rate, "max_amplification": self.max_amplification,
-            "energy_drift": self.energy_drift, "max_casimir_drift": self.max_casimir_drift,
-            "casimir_drifts": dict(self.casimir_drifts), "consistent": self.consistent,
-            "consistency_note": self.consistency_note, "duration": self.duration,
-            "final_time": self.final_time, "stopped_early": self.stopped_early,
+            "fitted_growth_rate": self.fitted_growth_rate, "fit_interval": self.fit_interval,
+            "max_amplification": self.max_amplification, "energy_drift": self.energy_drift,
+            "max_casimir_drift": self.max_casimir_drift, "casimir_drifts": dict(self.casimir_drifts),
+            "consistent": self.consistent, "consistency_note": self.consistency_note,
+            "duration": self.duration, "final_time": self.final_time, "stopped_early": self.stopped_early,
             "perturbation": self.perturbation, "on_level_set": self.on_level_set, "seed": self.seed,
             "initial_deviation": self.initial_deviation, "deviation_scale": self.deviation_scale,
-        }
-        for key, value in list(out.items()) + [(f"casimir_drifts.{k}", v) for k, v in self.casimir_drifts.items()]:
-            if isinstance(value, float) and not math.isfinite(value):
-                notes.append(f"{key} was not finite ({value}); reported as null")
-                if "." in key:
-                    out["casimir_drifts"][key.split(".", 1)[1]] = None
-                else:
-                    out[key] = None
+        }, "", notes)
         out["notes"] = notes
         return out
+
+
+def _json_safe(x: Any, key: str, notes: list[str]) -> Any:
+    """Plain Python types; a non-finite float becomes None and adds a note naming its key."""
+    if isinstance(x, dict):
+        return {k: _json_safe(v, f"{key}.{k}" if key else k, notes) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v, key, notes) for v in x]
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (np.integer, int)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        if math.isfinite(x):
+            return float(x)
+        notes.append(f"{key} was not finite ({float(x)}); reported as null")
+        return None
+    return x
 
 
 def validate_settings(perturbation: float, duration: float | None) -> None:
@@ -161,7 +174,7 @@ def _with_norm(x: Array, norm: float) -> Array:
     if norm == 0.0:
         return np.zeros_like(x)
     if length == 0.0:
-        raise NumericalError("perturbation has no component across the constraint; try another --seed")
+        raise NumericalError("the random perturbation has no component across the constraint; try another seed")
     return x * (norm / length)
 
 
@@ -280,8 +293,15 @@ def sample_count(eigenvalues: NDArray[np.complex128], duration: float) -> int:
     return int(min(max(wanted, MIN_SAMPLES), MAX_SAMPLES))
 
 
-def fitted_growth_rate(time: Array, deviation: Array, reference: float,
-                       settle_time: float) -> tuple[float | None, str]:
+class GrowthFit(NamedTuple):
+    """A fitted growth rate (1/s) or None, the time interval used (s) or None, and why."""
+
+    rate: float | None
+    interval: tuple[float, float] | None
+    note: str
+
+
+def fitted_growth_rate(time: Array, deviation: Array, reference: float, settle_time: float) -> GrowthFit:
     """Least-squares slope of log(deviation) against t over the linear-growth window (1/s).
 
     The window opens when the deviation first reaches FIT_LOWER_FACTOR times its initial
@@ -295,20 +315,22 @@ def fitted_growth_rate(time: Array, deviation: Array, reference: float,
     initial = float(np.max(deviation[time <= settle_time]))
     lo, hi = FIT_LOWER_FACTOR * initial, FIT_UPPER * reference
     if lo >= hi:
-        return None, (f"no linear window: {FIT_LOWER_FACTOR:g} x the initial deviation ({lo:.3g}) is above "
-                      f"{FIT_UPPER:g} x the state scale ({hi:.3g}); use a smaller --perturbation")
+        return GrowthFit(None, None, f"no linear window: {FIT_LOWER_FACTOR:g} x the initial deviation ({lo:.3g}) "
+                         f"is above {FIT_UPPER:g} x the state scale ({hi:.3g}); a smaller perturbation leaves room")
     above = np.flatnonzero(deviation >= lo)
     if above.size == 0:
-        return None, f"the deviation never grew {FIT_LOWER_FACTOR:g}-fold above its initial level {initial:.3g}"
+        return GrowthFit(None, None, f"the deviation never grew {FIT_LOWER_FACTOR:g}-fold above its initial "
+                         f"level {initial:.3g}")
     start = above[0]
     past = np.flatnonzero(deviation[start:] > hi)
     stop = start + (past[0] if past.size else deviation.size - start)
     t, y = time[start:stop], np.log(deviation[start:stop])
     if t.size < FIT_MIN_SAMPLES or (y.max() - y.min()) < FIT_MIN_EFOLDS:
-        return None, f"the linear window [{lo:.3g}, {hi:.3g}] holds too little growth to fit"
+        return GrowthFit(None, None, f"the linear window [{lo:.3g}, {hi:.3g}] holds too little growth to fit")
     slope = np.polyfit(t, y, 1)[0]
-    return float(slope), (f"fitted over t in [{t[0]:.4g}, {t[-1]:.4g}] s, deviation "
-                          f"{math.exp(y[0]):.3g} to {math.exp(y[-1]):.3g}")
+    return GrowthFit(float(slope), (float(t[0]), float(t[-1])),
+                     f"fitted over t in [{t[0]:.4g}, {t[-1]:.4g}] s, deviation {math.exp(y[0]):.3g} to "
+                     f"{math.exp(y[-1]):.3g}")
 
 
 def drifts(mp: MassProperties, traj: Trajectory, scales: Array, e_ref: float) -> tuple[float, dict[str, float]]:
@@ -324,7 +346,7 @@ def unstable_rates(eigenvalues: NDArray[np.complex128], zero_tol: float, growth:
     re = np.sort(eigenvalues.real[eigenvalues.real > zero_tol])[::-1]
     if re.size == 0:
         return np.array([growth])
-    keep = np.concatenate([[True], np.abs(np.diff(re)) > GROWTH_MATCH_RTOL * 1e-3 * re[0]])
+    keep = np.concatenate([[True], np.abs(np.diff(re)) > DISTINCT_RATE_RTOL * re[0]])
     return re[keep]
 
 
@@ -347,7 +369,7 @@ def consistency(verdict: str | None, amplification: float, fitted: float | None,
             if not ok and rates.size > 1 and low <= fitted <= growth:
                 ok = True
                 text += (f", but between the unstable rates {', '.join(f'{r:.4g}' for r in rates)} 1/s: a "
-                         "mixture of growing modes (try another --seed or a smaller --perturbation)")
+                         "mixture of growing modes (another seed or a smaller perturbation may isolate the fastest)")
             return ok, f"{text}; {fit_note}"
         predicted = math.exp(min(growth * final_time, 700.0))
         ok = amplification >= 0.1 * predicted
@@ -392,7 +414,7 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float = DEFAULT_PER
     NumericalError
         The integration failed.
     """
-    from vehstab.analysis import classify
+    from vehstab.analysis import NONFINITE_INPUT_ERROR, classify
 
     validate_settings(perturbation, duration)
     if vehicle.batch_shape() != ():
@@ -401,7 +423,8 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float = DEFAULT_PER
     if len(batch) != 1:
         raise ModelError(f"simulate takes a single motion (got a batch of {len(batch)})")
     if int(batch.verdict[0]) == ERROR_CODE:
-        raise ModelError(f"{motion.name}: {batch.error(0)}")
+        bad_input = int(batch.error_code[0]) == NONFINITE_INPUT_ERROR
+        raise (ModelError if bad_input else NumericalError)(f"{motion.name}: {batch.error(0)}")
     mp = mass_properties(vehicle)
     n = int(batch.model_dim[0])
     mu_e = batch.state[0, :n]
@@ -421,20 +444,21 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float = DEFAULT_PER
     stop = LINEAR_LIMIT * reference if unstable else max(LINEAR_LIMIT * reference, 2 * AMPLIFICATION_BOUND * d0)
     traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eig, duration), stop)
     if traj.stopped_early:
-        notes.append(f"stopped at t = {traj.time[-1]:.4g} s: the scaled deviation passed {stop:.3g}, "
-                     "beyond the linear regime")
+        why = "beyond the linear regime" if unstable else f"over {AMPLIFICATION_BOUND:g} x the initial deviation"
+        notes.append(f"stopped at t = {traj.time[-1]:.4g} s: the scaled deviation passed {stop:.3g}, {why}")
     if not on_level_set:
         notes.append("off the level set: the Casimirs differ from mu_e's, so the run follows a "
                      "neighbouring level set, whose equilibria may behave differently")
     amplification = float(np.max(traj.deviation) / d0)
-    fitted, fit_note = fitted_growth_rate(traj.time, traj.deviation, reference, 1.0 / growth) if unstable else (None, "")
+    fit = (fitted_growth_rate(traj.time, traj.deviation, reference, 1.0 / growth) if unstable
+           else GrowthFit(None, None, ""))
     energy, cas = drifts(mp, traj, scales, float(e_ref))
-    ok, why = consistency(verdict, amplification, fitted, unstable_rates(eig, float(batch.growth_tol[0]), growth),
-                          float(traj.time[-1]), fit_note)
+    rates = unstable_rates(eig, float(batch.growth_tol[0]), growth)
+    ok, why = consistency(verdict, amplification, fit.rate, rates, float(traj.time[-1]), fit.note)
     return SimulationResult(
         name=motion.name, model=dynamics.MODELS[n], verdict=verdict, spectral_growth_rate=growth,
         duration=float(duration), final_time=float(traj.time[-1]), perturbation=float(perturbation),
         on_level_set=bool(on_level_set), seed=int(seed), initial_deviation=d0, deviation_scale=reference,
-        max_amplification=amplification, energy_drift=energy, casimir_drifts=cas, fitted_growth_rate=fitted,
-        consistent=bool(ok), consistency_note=why, stopped_early=traj.stopped_early, notes=notes,
-        trajectory=traj)
+        max_amplification=amplification, energy_drift=energy, casimir_drifts=cas, fitted_growth_rate=fit.rate,
+        fit_interval=fit.interval, consistent=bool(ok), consistency_note=why, stopped_early=traj.stopped_early,
+        notes=notes, trajectory=traj)

@@ -10,8 +10,9 @@ from __future__ import annotations
 import typer
 
 from vehstab import __version__
-from vehstab.cli import analyze
+from vehstab.cli import analyze, boundary
 from vehstab.cli import sweep
+from vehstab.cli import simulate
 
 app = typer.Typer(
     name="vehstab",
@@ -39,3 +40,5 @@ def main(version: bool = typer.Option(False, "--version", callback=_version, is_
 app.command("analyze")(analyze.analyze)
 app.command("validate")(analyze.validate)
 app.command("sweep")(sweep.sweep)
+app.command("simulate")(simulate.simulate)
+app.command("boundary")(boundary.boundary)
