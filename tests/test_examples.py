@@ -38,6 +38,8 @@ EXPECTED = {
                         "fall-fast-fast-spin": "spectrally_stable"},
     "top_heavy": {"rest": "unstable", "cruise": "unstable"},
     "top_heavy_spinning": {"rise": "unstable", "rise-spinning": "spectrally_stable"},
+    "oblique_glide": {"level": "lyapunov_stable", "glide-20": "lyapunov_stable", "glide-20-inverted": "unstable",
+                      "glide-20-refined": "lyapunov_stable"},
 }
 
 # Keys that depend on the machine or the path, not on the physics.
@@ -121,3 +123,11 @@ def test_remus_cruise_unstable_at_every_speed() -> None:
     rates = [r.growth_rate for r in results]
     assert all(b > a for a, b in zip(rates, rates[1:]))
     assert rates[4] / rates[3] == pytest.approx(2.0, rel=1e-2)
+
+
+def test_oblique_glide_refined_state_is_the_oblique_motion() -> None:
+    doc = document_for(ROOT / "configs" / "oblique_glide.yaml")
+    by_name = {r["name"]: r for r in doc["results"]}
+    for key in ("Pi", "P", "Gamma"):
+        assert by_name["glide-20-refined"]["state"][key] == pytest.approx(by_name["glide-20"]["state"][key],
+                                                                          rel=1e-9, abs=1e-12)

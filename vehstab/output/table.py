@@ -43,7 +43,11 @@ def vehicle_table(v: dict[str, Any]) -> Table:
 def _motion(r: dict[str, Any]) -> str:
     if r["family"] == "axial":
         return f"{r['axis']}  U={_num(r['speed'])} m/s  ω={_num(r['spin'])} rad/s"
-    return r["family"]
+    if r["family"] == "oblique":
+        return f"oblique {r['plane']}  U={_num(r['speed'])} m/s  θ={_num(r['angle_deg'])}°  {r['branch']}"
+    if "velocity" in r:
+        return f"state Ω={_vec(r['omega'])} v={_vec(r['velocity'])}"
+    return f"state Π={_vec(r.get('pi'))} P={_vec(r.get('p'))}"
 
 
 def _theorem(th: dict[str, Any] | None) -> str:
