@@ -171,6 +171,8 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     span = hi - lo
     at_end = np.minimum(np.abs(values - lo), np.abs(values - hi)) <= 1e-8 * span
     values = np.where(at_end, np.where(np.abs(values - lo) < np.abs(values - hi), lo, hi), values)
+    # A threshold within its own tolerance of zero is zero (e.g. bottom-heavy vs top-heavy).
+    values = np.where(np.abs(values) <= atol, 0.0, values)
     unstable = VERDICT_CODES[Verdict.UNSTABLE]
     polish = ~by_margin & ~at_end & ((code_a == unstable) ^ (code_b == unstable))
     if polish.any():
