@@ -180,6 +180,16 @@ def _analyse_group(mp: MassProperties, mu: Array, quad: Array, lin: Array,
 
 
 def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> BatchAnalysis:
+    """Classify every relative equilibrium in a batch (see ``_classify``).
+
+    Floating-point warnings are silenced here: overflow and invalid operations are
+    detected and reported per point (``error_code``), not through warnings.
+    """
+    with np.errstate(all="ignore"):
+        return _classify(vehicle, motion, tolerances)
+
+
+def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> BatchAnalysis:
     """Classify every relative equilibrium in a batch.
 
     Parameters
@@ -233,12 +243,17 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     verdict = decide(out["growth_rate"], out["growth_tol"], out["margin"], tol.margin_tol)
     error_code = np.full(n_pts, -1)
     error_code[out["residual"] > tol.residual_rtol] = RESIDUAL_ERROR
-    error_code[~np.isfinite(out["growth_rate"]) & finite] = NONFINITE_RESULT_ERROR
+    # An overflowed scale (e.g. a speed of 1e200) would make every tolerance infinite and
+    # every verdict vacuous: that is a failed point, not a stable one.
+    nonfinite = ~np.isfinite(out["growth_rate"]) | ~np.isfinite(out["growth_tol"]) | np.isnan(out["residual"])
+    error_code[nonfinite & finite] = NONFINITE_RESULT_ERROR
     error_code[~state_ok] = INFEASIBLE_ERROR
     error_code[~props_ok] = NONFINITE_INPUT_ERROR
     error_code[~physical] = NONPHYSICAL_ERROR
     verdict[error_code >= 0] = ERROR_CODE
     theorem, lhs, rhs, holds, t_verdict = _theorems(mp, state, model_dim, tol)
+    theorem[error_code >= 0] = -1            # no cross-check of a point that failed
+    t_verdict[error_code >= 0] = ERROR_CODE
     return BatchAnalysis(mp=mp, state=state, model_dim=model_dim, verdict=verdict, error_code=error_code,
                          conserved_names=names, infeasible=family.infeasible, theorem=theorem, theorem_lhs=lhs, theorem_rhs=rhs,
                          theorem_holds=holds, theorem_verdict=t_verdict, tolerances=tol, **out)

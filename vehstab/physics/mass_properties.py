@@ -136,7 +136,14 @@ def mass_properties(vehicle: Vehicle) -> MassProperties:
     rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape)
     m_f = displaced_mass(semiaxes, rho)
     mass = m_f if vehicle.mass is None else np.broadcast_to(np.asarray(vehicle.mass, dtype=float), shape)
-    added_m, added_i = added_mass(semiaxes, rho)
+    # The added mass depends on the semiaxes and density only: compute it on their own
+    # (usually much smaller) broadcast shape, then broadcast, so that sweeping speed or
+    # cg_offset does not repeat the quadrature at every point.
+    own = np.broadcast_shapes(np.shape(vehicle.semiaxes)[:-1], np.shape(vehicle.fluid_density))
+    added_m, added_i = added_mass(np.broadcast_to(np.asarray(vehicle.semiaxes, dtype=float), own + (3,)),
+                                  np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), own))
+    added_m = np.broadcast_to(added_m, shape + (3,))
+    added_i = np.broadcast_to(added_i, shape + (3,))
     if vehicle.inertia is None:
         body = uniform_inertia(semiaxes, mass)
     else:
