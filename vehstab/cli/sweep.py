@@ -17,6 +17,9 @@ GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive
              "inertia.0|1|2 (explicit inertia only), mass (numeric mass only).")
 
 
+MAX_GRIDDED_POINTS = 100_000_000
+
+
 class SweepFormat(str, Enum):
     jsonl = "jsonl"
     csv = "csv"
@@ -136,6 +139,10 @@ def _plan_outputs(sweep_grid: Any, form: SweepFormat, output: Optional[str], plo
                   slices: list[str]) -> Any:
     """Check every output request before the sweep runs (so a bad one costs nothing)."""
     _check_output(output, "--output")
+    if (form is SweepFormat.netcdf or plot) and sweep_grid.size > MAX_GRIDDED_POINTS:
+        raise ConfigError(f"--format netcdf and --plot hold the whole grid in memory (about 26 bytes a point); "
+                          f"{sweep_grid.size:,} points is more than {MAX_GRIDDED_POINTS:,}: use jsonl or csv, "
+                          "or a coarser grid")
     if form is SweepFormat.netcdf:
         if output in (None, "-"):
             raise ConfigError("--format netcdf writes a binary file: give --output PATH.nc")

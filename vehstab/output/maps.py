@@ -148,6 +148,8 @@ def boundary_conditions(grid: SweepGrid, theorem_id: str, values: dict[str, Arra
 def dominant_theorem(result: Any, plan: PlotPlan) -> str | None:
     """The theorem that applies on most of the plotted points (None if under half)."""
     codes = np.asarray(result.gridded("theorem")[plan.index]).ravel()
+    if result.grid.motion.family != "axial":       # the closed forms below are in U and ω
+        return None
     counts = np.bincount(codes[codes >= 0], minlength=len(THEOREM_IDS))
     if counts.sum() == 0 or counts.max() * 2 < codes.size:
         return None
@@ -179,22 +181,21 @@ def critical_values(grid: SweepGrid, theorem_id: str, name: str, lo: float, hi: 
 
 # --------------------------------------------------------------------------- drawing
 
-def _pyplot() -> Any:
+def _matplotlib() -> Any:
+    """``matplotlib.lines`` after checking matplotlib is installed.  Figures are built with
+    the object API on an Agg canvas, so no global pyplot state or GUI backend is touched."""
     try:
-        import matplotlib
+        import matplotlib.lines
     except ImportError:
         raise ConfigError(f"--plot needs matplotlib, which is not installed; {PLOT_HINT}") from None
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
+    return matplotlib.lines
 
 
 def check_plot_path(path: str) -> None:
     """Refuse an output name matplotlib would not write (before the sweep runs)."""
     if os.path.splitext(path)[1].lower() not in PLOT_SUFFIXES:
         raise ConfigError(f"--plot {path!r}: expected a file name ending in {', '.join(PLOT_SUFFIXES)}")
-    _pyplot()
+    _matplotlib()
 
 
 def axis_label(name: str) -> str:
@@ -210,7 +211,7 @@ def _edges(values: Array) -> Array:
     return np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
 
 
-def _legend_handles(plt: Any) -> list[Any]:
+def _legend_handles() -> list[Any]:
     from matplotlib.patches import Patch
 
     return [Patch(facecolor=colour, edgecolor="0.3", label=label)
@@ -228,7 +229,9 @@ def _title(grid: SweepGrid, plan: PlotPlan, theorem: str | None) -> str:
     return "\n".join(lines)
 
 
-def _map_1d(ax: Any, plt: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str | None) -> list:
+def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str | None) -> list:
+    from matplotlib.lines import Line2D
+
     name = plan.free[0]
     x = grid.axes[grid.names.index(name)].values
     order = np.argsort(x)
@@ -247,7 +250,7 @@ def _map_1d(ax: Any, plt: Any, result: Any, grid: SweepGrid, plan: PlotPlan, the
     ax.set_ylim(bottom=min(0.0, float(np.nanmin(growth, initial=0.0))))
     ax.set_xlabel(axis_label(name))
     ax.set_ylabel("growth rate, max Re λ (1/s)")
-    handles = [*_legend_handles(plt), *ax.get_legend_handles_labels()[0]]
+    handles = [*_legend_handles(), *ax.get_legend_handles_labels()[0]]
     if theorem:
         for label, style, roots in critical_values(grid, theorem, name, float(x[0]), float(x[-1]), plan.fixed):
             unit = UNITS.get(PARAMETERS[name].unit, PARAMETERS[name].unit)
@@ -255,18 +258,21 @@ def _map_1d(ax: Any, plt: Any, result: Any, grid: SweepGrid, plan: PlotPlan, the
                 ax.axvline(r, color="black", ls=style if style != "-" else (0, (5, 2)), lw=1.2)
             if roots:
                 text = ", ".join(f"{r:.4g}" for r in roots)
-                handles.append(plt.Line2D([], [], color="black", ls=style if style != "-" else (0, (5, 2)),
+                handles.append(Line2D([], [], color="black", ls=style if style != "-" else (0, (5, 2)),
                                           label=f"{label}\n(closed form: {name} = {text} {unit})"))
     return handles
 
 
-def _map_2d(ax: Any, plt: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str | None) -> list:
+def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str | None) -> list:
     from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.lines import Line2D
 
     xname, yname = plan.free
     x = grid.axes[grid.names.index(xname)].values
     y = grid.axes[grid.names.index(yname)].values
-    verdict = np.asarray(result.gridded("verdict")[plan.index])          # (nx, ny)
+    ox, oy = np.argsort(x), np.argsort(y)                               # list axes may be unsorted
+    x, y = x[ox], y[oy]
+    verdict = np.asarray(result.gridded("verdict")[plan.index])[np.ix_(ox, oy)]     # (nx, ny)
     codes = sorted(CATEGORIES)
     cmap = ListedColormap([CATEGORIES[c][1] for c in codes])
     norm = BoundaryNorm(np.arange(codes[0] - 0.5, codes[-1] + 1.0), cmap.N)
@@ -274,7 +280,7 @@ def _map_2d(ax: Any, plt: Any, result: Any, grid: SweepGrid, plan: PlotPlan, the
     ax.pcolormesh(xe, ye, verdict.T, cmap=cmap, norm=norm, shading="flat", rasterized=True)
     ax.set_xlabel(axis_label(xname))
     ax.set_ylabel(axis_label(yname))
-    handles = _legend_handles(plt)
+    handles = _legend_handles()
     if theorem:
         # x along columns, y along rows (contour's layout); broadcasting keeps the mass
         # properties at the size of the vehicle parameters that actually vary
@@ -287,25 +293,45 @@ def _map_2d(ax: Any, plt: Any, result: Any, grid: SweepGrid, plan: PlotPlan, the
             f = np.ma.masked_invalid(np.broadcast_to(f, gx.shape))
             if f.count() and f.min() < 0 < f.max():
                 ax.contour(gx, gy, f, levels=[0.0], colors="black", linewidths=1.8, linestyles=style)
-                handles.append(plt.Line2D([], [], color="black", lw=1.8, ls=style, label=f"{label} (closed form)"))
+                handles.append(Line2D([], [], color="black", lw=1.8, ls=style, label=f"{label} (closed form)"))
     return handles
+
+
+def _theorem_summary(result: Any, plan: PlotPlan, theorem: str) -> Any:
+    """A legend line saying what the closed form concludes where it applies (the curve
+    alone cannot show "unstable everywhere", e.g. Theorem 2 along the long axis)."""
+    from matplotlib.lines import Line2D
+
+    applies = np.asarray(result.gridded("theorem")[plan.index]) == THEOREM_IDS.index(theorem)
+    codes = np.unique(np.asarray(result.gridded("theorem_verdict")[plan.index])[applies])
+    agree = np.mean((np.asarray(result.gridded("verdict")[plan.index]) ==
+                     np.asarray(result.gridded("theorem_verdict")[plan.index]))[applies])
+    name = theorem.replace("leonard1997-theorem", "Theorem ")
+    if len(codes) == 1:
+        text = f"{name} (closed form): {CATEGORIES[int(codes[0])][0]} wherever it applies here"
+    else:
+        text = f"{name} (closed form) applies on {applies.mean():.0%} of the points"
+    return Line2D([], [], ls="none", label=f"{text}; agrees with the numerics on {agree:.1%}")
 
 
 def plot_map(result: Any, plan: PlotPlan, path: str) -> None:
     """Draw the stability map of ``result`` (a ``GriddedResult``) to ``path`` atomically."""
-    plt = _pyplot()
+    _matplotlib()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     grid = result.grid
     theorem = dominant_theorem(result, plan)
-    fig, ax = plt.subplots(figsize=(8.0, 6.4), layout="constrained")
+    fig = Figure(figsize=(8.0, 6.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
     draw = _map_1d if len(plan.free) == 1 else _map_2d
-    handles = draw(ax, plt, result, grid, plan, theorem)
+    handles = draw(ax, result, grid, plan, theorem)
+    if theorem:
+        handles.append(_theorem_summary(result, plan, theorem))
     ax.set_title(_title(grid, plan, theorem), fontsize=10)
     fig.legend(handles=handles, loc="outside lower center", ncol=3 if len(handles) <= 6 else 2,
                fontsize=8, frameon=False)
-    fig.text(0.995, 0.005, "vehstab sweep", ha="right", va="bottom", fontsize=6, color="0.5")
     ext = os.path.splitext(path)[1].lower().lstrip(".")
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format=ext, dpi=150)
-    finally:
-        plt.close(fig)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=ext, dpi=150)

@@ -14,7 +14,7 @@ from vehstab import __version__
 from vehstab.analysis import THEOREM_IDS
 from vehstab.errors import ConfigError
 from vehstab.output.rows import ROW_SCHEMA_VERSION, atomic_path
-from vehstab.physics.equilibria import AXIS_NAMES
+from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, Tolerances
 
 GRID_HINT = "pip install 'vehstab[grid]'"
@@ -42,10 +42,26 @@ def config_document(grid: Any) -> dict[str, Any]:
         "mass": "neutral" if v.mass is None else float(v.mass),
         "cg_offset": float(v.cg_offset),
         "inertia": "uniform" if v.inertia is None else [float(i) for i in v.inertia],
-        "equilibria": [{"name": m.name, "family": m.family, "axis": AXIS_NAMES[int(m.axis)],
-                        "speed": float(m.speed), "spin": float(m.spin)}],
+        "equilibria": [motion_document(m)],
     })
     return doc
+
+
+def motion_document(motion: Any) -> dict[str, Any]:
+    """A motion as a config ``equilibria`` entry (names for axis/plane/branch codes)."""
+    import dataclasses
+
+    names = {"axis": lambda x: AXIS_NAMES[int(x)], "plane": lambda x: PLANE_NAMES[int(x)],
+             "branch": lambda x: "upright" if x > 0 else "inverted"}
+    keys = {"pi": "Pi", "p": "P"}
+    out: dict[str, Any] = {"name": motion.name, "family": motion.family}
+    for f in dataclasses.fields(motion):
+        value = getattr(motion, f.name)
+        if f.name == "name" or value is None:
+            continue
+        value = names[f.name](value) if f.name in names else value
+        out[keys.get(f.name, f.name)] = np.asarray(value).tolist() if not isinstance(value, (str, bool)) else value
+    return out
 
 
 def config_yaml(grid: Any) -> str:

@@ -162,8 +162,12 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[str]:
     """A temporary file name beside ``path``; renamed onto ``path`` only on success.
 
     Readers never see a half-written file, and a failed run leaves the old file alone.
+    Special files (``/dev/null``, FIFOs) are written in place.
     """
     target = os.path.abspath(os.fspath(path))
+    if os.path.exists(target) and not os.path.isfile(target):
+        yield target                      # /dev/null, a FIFO: nothing to replace
+        return
     fd, tmp = tempfile.mkstemp(dir=os.path.dirname(target), prefix=f".{os.path.basename(target)}.",
                                suffix=".tmp")
     os.close(fd)

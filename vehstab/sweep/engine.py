@@ -9,6 +9,7 @@ Memory is bounded by the chunk size (and, for Dask, by a small window of chunks 
 
 from __future__ import annotations
 
+import warnings
 from collections import deque
 from dataclasses import dataclass, field
 from itertools import islice
@@ -59,11 +60,15 @@ def chunk_bounds(size: int, chunk_size: int = DEFAULT_CHUNK_SIZE) -> list[Chunk]
 
 def _classified(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:
     vehicle, motion = grid.batch(start, stop)
-    batch = classify(vehicle, motion, tol)
+    # Overflow at extreme inputs is reported per point (error rows), not as a warning
+    # repeated for every chunk of a long sweep.
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        batch = classify(vehicle, motion, tol)
+        # a loop over failed points only, to keep the core's own messages
+        errors = {int(i): batch.error(int(i)) for i in np.flatnonzero(batch.error_code >= 0)}
     theorem = batch.theorem.astype(np.int8)
     t_verdict = np.where(theorem >= 0, batch.theorem_verdict, ERROR_CODE).astype(np.int8)
-    # a loop over failed points only, to keep the core's own messages
-    errors = {int(i): batch.error(int(i)) for i in np.flatnonzero(batch.error_code >= 0)}
     return ChunkResult(start, stop, grid.values_at(start, stop), batch.verdict.astype(np.int8),
                        batch.growth_rate, batch.margin, theorem, t_verdict, errors)
 

@@ -1,10 +1,10 @@
 """Sweep grids: ``--grid PARAM=START:STOP:NUM`` specs -> a Cartesian grid over one motion.
 
 ``PARAMETERS`` is the registry of sweepable quantities (name -> unit, where it lives in
-``Vehicle``/``AxialMotion``, what values are physical).  A ``SweepGrid`` is the config's
+``Vehicle`` or the motion, what values are physical).  A ``SweepGrid`` is the config's
 vehicle and one of its motions plus the swept axes; ``batch(start, stop)`` turns flat
-C-order indices into a ``Vehicle`` and an ``AxialMotion`` with array fields, which is all
-the engine hands to ``classify``.  Every refusal is a ``ConfigError`` (exit 2).
+C-order indices into a ``Vehicle`` and a motion (e.g. ``AxialMotion``) with array fields,
+which is all the engine hands to ``classify``.  Every refusal is a ``ConfigError`` (exit 2).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from vehstab.config import (DENSITY_RANGE, GRAVITY_RANGE, MASS_TOLERANCE, SEMIAXIS_RANGE,
                             VehicleConfig)
 from vehstab.errors import ConfigError
-from vehstab.physics.equilibria import AXIS_NAMES, AxialMotion
+from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES, AxialMotion
 from vehstab.physics.vehicle import Vehicle
 
 Array = NDArray[np.float64]
@@ -32,9 +32,9 @@ GRID_SYNTAX = "PARAM=START:STOP:NUM (inclusive, like linspace) or PARAM=v1,v2,..
 class Parameter:
     """One sweepable quantity.
 
-    ``field`` names the ``Vehicle`` or ``AxialMotion`` attribute (``target``); ``component``
-    picks an entry of a 3-vector field.  ``needs`` returns why the config does not allow
-    sweeping it (None when it does).
+    ``field`` names the ``Vehicle`` or motion attribute (``target``); ``component``
+    picks an entry of a 3-vector field.  ``needs`` returns why the config and the chosen
+    motion do not allow sweeping it (None when they do).
     """
 
     name: str
@@ -45,7 +45,7 @@ class Parameter:
     component: int | None = None
     positive: bool = False
     bounds: tuple[float, float] | None = None
-    needs: Callable[[VehicleConfig], str | None] = lambda cfg: None
+    needs: Callable[[VehicleConfig, object], str | None] = lambda cfg, motion: None
 
     def apply(self, fields: dict[str, object], values: Array) -> None:
         """Override ``fields[self.field]`` (the dict of a vehicle or motion) by ``values``."""
@@ -59,22 +59,33 @@ class Parameter:
         fields[self.field] = vec
 
 
-def _explicit_inertia(cfg: VehicleConfig) -> str | None:
+def _explicit_inertia(cfg: VehicleConfig, motion: object) -> str | None:
     return None if cfg.vehicle.inertia is not None else (
         "the config's inertia is 'uniform' (it follows the semiaxes and mass); give "
         "inertia: [I1, I2, I3] in the config to sweep it")
 
 
-def _numeric_mass(cfg: VehicleConfig) -> str | None:
+def _numeric_mass(cfg: VehicleConfig, motion: object) -> str | None:
     return None if cfg.vehicle.mass is not None else (
         "the config's mass is 'neutral' (it follows the semiaxes and density); give a numeric "
         "mass in the config to sweep it")
 
 
+def _motion_field(field: str) -> Callable[[VehicleConfig, object], str | None]:
+    def needs(cfg: VehicleConfig, motion: object) -> str | None:
+        if field in motion.parameters():
+            return None
+        return (f"equilibrium {motion.name!r} is of family {motion.family!r}, which has no {field} "
+                f"(its parameters: {', '.join(motion.parameters())})")
+    return needs
+
+
 def _registry() -> dict[str, Parameter]:
     params = [
-        Parameter("speed", "speed U", "m/s", "motion", "speed"),
-        Parameter("spin", "spin ω", "rad/s", "motion", "spin"),
+        Parameter("speed", "speed U", "m/s", "motion", "speed", needs=_motion_field("speed")),
+        Parameter("spin", "spin ω", "rad/s", "motion", "spin", needs=_motion_field("spin")),
+        Parameter("angle_deg", "angle θ", "degrees", "motion", "angle_deg", bounds=(-360.0, 360.0),
+                  needs=_motion_field("angle_deg")),
         Parameter("cg_offset", "CG offset l", "m", "vehicle", "cg_offset"),
         Parameter("fluid_density", "fluid density ρ", "kg/m^3", "vehicle", "fluid_density",
                   positive=True, bounds=DENSITY_RANGE),
@@ -93,9 +104,9 @@ def _registry() -> dict[str, Parameter]:
 PARAMETERS: dict[str, Parameter] = _registry()
 
 
-def available_parameters(cfg: VehicleConfig) -> list[str]:
-    """The names this config allows sweeping, in registry order."""
-    return [name for name, p in PARAMETERS.items() if p.needs(cfg) is None]
+def available_parameters(cfg: VehicleConfig, motion: object) -> list[str]:
+    """The names this config and motion allow sweeping, in registry order."""
+    return [name for name, p in PARAMETERS.items() if p.needs(cfg, motion) is None]
 
 
 @dataclass(frozen=True)
@@ -157,25 +168,25 @@ def _values(spec: str, rhs: str) -> Array:
     return values
 
 
-def _unknown(name: str, spec: str, cfg: VehicleConfig) -> ConfigError:
-    valid = available_parameters(cfg)
+def _unknown(name: str, spec: str, cfg: VehicleConfig, motion: object) -> ConfigError:
+    valid = available_parameters(cfg, motion)
     if name in PARAMETERS:
-        return _bad(spec, f"cannot sweep {name!r}: {PARAMETERS[name].needs(cfg)}; "
+        return _bad(spec, f"cannot sweep {name!r}: {PARAMETERS[name].needs(cfg, motion)}; "
                           f"expected one of {', '.join(valid)}")
     close = difflib.get_close_matches(name, valid, n=1, cutoff=0.6)
     hint = f"did you mean {close[0]!r}? " if close else ""
     return _bad(spec, f"unknown parameter {name!r}; {hint}expected one of {', '.join(valid)}")
 
 
-def parse_axis(spec: str, cfg: VehicleConfig) -> GridAxis:
-    """Parse one ``--grid`` value against the config (which decides what may be swept)."""
+def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
+    """Parse one ``--grid`` value against the config and motion (which decide what may be swept)."""
     name, sep, rhs = spec.partition("=")
     name = name.strip()
     if not sep or not name:
         raise _bad(spec, f"expected {GRID_SYNTAX}, e.g. speed=0:2:21; valid PARAM names: "
-                         f"{', '.join(available_parameters(cfg))}")
-    if name not in PARAMETERS or PARAMETERS[name].needs(cfg) is not None:
-        raise _unknown(name, spec, cfg)
+                         f"{', '.join(available_parameters(cfg, motion))}")
+    if name not in PARAMETERS or PARAMETERS[name].needs(cfg, motion) is not None:
+        raise _unknown(name, spec, cfg, motion)
     values = _values(spec, rhs)
     p = PARAMETERS[name]
     if p.positive and np.any(values <= 0):
@@ -186,7 +197,7 @@ def parse_axis(spec: str, cfg: VehicleConfig) -> GridAxis:
     return GridAxis(name, values, spec)
 
 
-def select_motion(cfg: VehicleConfig, name: str | None) -> AxialMotion:
+def select_motion(cfg: VehicleConfig, name: str | None) -> object:
     """The equilibrium to sweep: the named one, or the config's only one."""
     names = ", ".join(repr(m.name) for m in cfg.motions)
     if name is None:
@@ -206,7 +217,7 @@ class SweepGrid:
     """The config's vehicle and motion, with ``axes`` swept on a C-ordered Cartesian grid."""
 
     vehicle: Vehicle
-    motion: AxialMotion
+    motion: object
     axes: tuple[GridAxis, ...]
 
     @property
@@ -226,25 +237,27 @@ class SweepGrid:
         index = np.unravel_index(np.arange(start, stop), self.shape)
         return {a.name: a.values[i] for a, i in zip(self.axes, index)}
 
-    def batch(self, start: int, stop: int) -> tuple[Vehicle, AxialMotion]:
+    def batch(self, start: int, stop: int) -> tuple[Vehicle, object]:
         """Vehicle and motion whose array fields hold grid points ``start..stop-1``."""
         return apply_parameters(self.vehicle, self.motion, self.values_at(start, stop))
 
     def describe_motion(self) -> str:
-        """The motion in words, leaving out what the grid sweeps (speed, spin, CG offset)."""
+        """The motion in words, leaving out what the grid sweeps."""
         m, swept = self.motion, set(self.names)
-        fixed = [f"{sym} = {value:g} {unit}" for key, sym, value, unit in
-                 (("speed", "U", m.speed, "m/s"), ("spin", "ω", m.spin, "rad/s"),
-                  ("cg_offset", "l", self.vehicle.cg_offset, "m")) if key not in swept]
-        return f"{m.name}: along {AXIS_NAMES[int(m.axis)]}" + "".join(f", {f}" for f in fixed)
+        params = {**m.parameters(), "cg_offset": self.vehicle.cg_offset}
+        fixed = [f"{sym} = {params[key]:g} {unit}" for key, sym, unit in
+                 (("speed", "U", "m/s"), ("spin", "ω", "rad/s"), ("angle_deg", "θ", "°"),
+                  ("cg_offset", "l", "m")) if key not in swept and key in params]
+        where = {"axial": lambda: f"along {AXIS_NAMES[int(m.axis)]}",
+                 "oblique": lambda: f"oblique in plane {PLANE_NAMES[int(m.plane)]}"}.get(m.family, lambda: m.family)
+        return f"{m.name}: {where()}" + "".join(f", {f}" for f in fixed)
 
 
-def apply_parameters(vehicle: Vehicle, motion: AxialMotion,
-                     values: dict[str, Array]) -> tuple[Vehicle, AxialMotion]:
+def apply_parameters(vehicle: Vehicle, motion: object, values: dict[str, Array]) -> tuple[Vehicle, object]:
     """``vehicle`` and ``motion`` with the named parameters overridden by (array) values."""
     fields = {"vehicle": {k: getattr(vehicle, k) for k in ("semiaxes", "fluid_density", "gravity",
                                                             "mass", "cg_offset", "inertia")},
-              "motion": {"axis": motion.axis, "speed": motion.speed, "spin": motion.spin}}
+              "motion": dict(motion.parameters())}
     for name, vals in values.items():
         p = PARAMETERS[name]
         p.apply(fields[p.target], np.asarray(vals, dtype=float))
@@ -262,12 +275,12 @@ def _extremes(grid_axes: dict[str, GridAxis], vehicle: Vehicle, name: str) -> tu
     return x, x
 
 
-def _check_combinations(cfg: VehicleConfig, motion: AxialMotion, axes: dict[str, GridAxis]) -> None:
+def _check_combinations(cfg: VehicleConfig, motion: object, axes: dict[str, GridAxis]) -> None:
     """Refuse grids containing points that are not valid model inputs (before any work)."""
     v = cfg.vehicle
-    spins = axes["spin"].values if "spin" in axes else np.array([motion.spin])
+    spins = axes["spin"].values if "spin" in axes else np.array([getattr(motion, "spin", 0.0)])
     cgs = axes["cg_offset"].values if "cg_offset" in axes else np.array([v.cg_offset])
-    if int(motion.axis) != 2 and np.any(spins != 0) and np.any(cgs != 0):
+    if isinstance(motion, AxialMotion) and int(motion.axis) != 2 and np.any(spins != 0) and np.any(cgs != 0):
         raise ConfigError(
             f"the grid combines spin != 0 with cg_offset != 0 on horizontal axis "
             f"{AXIS_NAMES[int(motion.axis)]}: not a relative equilibrium (gravity's moment would turn "
@@ -303,13 +316,13 @@ def build_grid(cfg: VehicleConfig, specs: Sequence[str], equilibrium: str | None
         Unknown or unavailable parameter, bad range or list, repeated axis, physically
         invalid values, or a combination that is not a valid model input.
     """
+    motion = select_motion(cfg, equilibrium)
     if not specs:
         raise ConfigError(f"give at least one --grid {GRID_SYNTAX}; valid PARAM names: "
-                          f"{', '.join(available_parameters(cfg))}")
-    motion = select_motion(cfg, equilibrium)
+                          f"{', '.join(available_parameters(cfg, motion))}")
     axes: dict[str, GridAxis] = {}
     for spec in specs:
-        axis = parse_axis(spec, cfg)
+        axis = parse_axis(spec, cfg, motion)
         if axis.name in axes:
             raise _bad(spec, f"{axis.name!r} is already swept by --grid {axes[axis.name].spec!r}; "
                              "expected each parameter once (merge the values into one --grid)")
