@@ -1,4 +1,5 @@
-"""The core (vehstab.physics, vehstab.stability, vehstab.analysis) is pure numpy/scipy:
+"""The core (vehstab.physics, vehstab.stability, vehstab.analysis, vehstab.boundary and
+vehstab.simulation) is pure numpy/scipy:
 importing it must not load the CLI, config or output layers, nor their libraries."""
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ for package in (vehstab.physics, vehstab.stability):
     for info in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
         importlib.import_module(info.name)
         imported.append(info.name)
-import vehstab.analysis
-imported.append("vehstab.analysis")
+for name in ("vehstab.analysis", "vehstab.boundary", "vehstab.simulation"):
+    importlib.import_module(name)
+    imported.append(name)
 forbidden = %r
 loaded = sorted(name for name in sys.modules
                 if any(name == f or name.startswith(f + ".") for f in forbidden))
@@ -35,7 +37,8 @@ def test_core_imports_no_boundary_modules() -> None:
     for name in ("vehstab.physics.added_mass", "vehstab.physics.mass_properties", "vehstab.physics.dynamics",
                  "vehstab.physics.integrals", "vehstab.physics.equilibria", "vehstab.physics.vehicle",
                  "vehstab.stability.spectrum", "vehstab.stability.energy_casimir", "vehstab.stability.theorems",
-                 "vehstab.stability.verdict", "vehstab.stability.scaling", "vehstab.analysis"):
+                 "vehstab.stability.verdict", "vehstab.stability.scaling", "vehstab.analysis",
+                 "vehstab.boundary", "vehstab.simulation"):
         assert name in report["imported"], name
     assert report["loaded"] == [], f"core imports pulled in {report['loaded']}"
 
