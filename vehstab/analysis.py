@@ -22,10 +22,10 @@ from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
-from vehstab.stability.scaling import froude_time, state_scales
+from vehstab.stability.scaling import balanced_scales, froude_time, state_scales
 from vehstab.stability.spectrum import orbit_dimension, restricted_linearisation, spectrum
 from vehstab.stability.theorems import THEOREMS, axial_axis, theorem_verdicts
-from vehstab.stability.verdict import ERROR_CODE, Tolerances, decide
+from vehstab.stability.verdict import ERROR_CODE, VERDICT_CODES, Tolerances, Verdict, decide
 
 Array = NDArray[np.float64]
 
@@ -58,6 +58,7 @@ class BatchAnalysis:
     free_multipliers: NDArray[np.int64]
     exhaustive: NDArray[np.bool_]
     multiplier_limit: NDArray[np.bool_]
+    near_degenerate: NDArray[np.bool_]
     multipliers: Array
     conserved_set: NDArray[np.int64]
     conserved_names: list
@@ -138,25 +139,54 @@ def _empty(n: int) -> dict:
         growth_tol=nan.copy(), margin=nan.copy(), definite=np.zeros(n, np.int8),
         free_multipliers=np.zeros(n, int), exhaustive=np.ones(n, bool), multiplier_limit=np.zeros(n, bool),
         multipliers=np.full((n, MAX_CONSERVED), np.nan), conserved_set=np.full(n, -1),
+        near_degenerate=np.zeros(n, bool),
     )
 
 
-def _analyse_group(mp: MassProperties, mu: Array, quad: Array, lin: Array,
-                   tol: Tolerances, out: dict, idx: NDArray[np.intp]) -> None:
-    """Spectrum and energy-Casimir test for points sharing a model and conserved set."""
+def _near_degenerate(mu: Array, s: Array, rank: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Points whose conserved gradients were judged dependent by the tolerance but are not
+    dependent exactly: e.g. creeping at 1e-12 m/s, which rank_tol treats as rest.
+
+    A dependency is exact when the dropped singular values are round-off and the state has
+    the structure that makes it so (P || Gamma exactly in 9-D; P = 0 or Pi || P in 6-D).
+    Certificates found at such near-degenerate points do not carry over (the motion may be
+    unstable at an undetectably small rate), so the pipeline does not claim them.
+    """
+    full = min(s.shape[-1], mu.shape[-1])
+    dropped = np.where(rank < full, np.take_along_axis(s, np.minimum(rank, full - 1)[:, None], axis=-1)[:, 0], 0.0)
+    roundoff = dropped <= 64 * np.finfo(float).eps * np.maximum(1.0, s[:, 0])
+    p = mu[:, 3:6]
+    if mu.shape[-1] == 9:
+        structural = np.all(np.cross(p, mu[:, 6:9]) == 0, axis=-1)
+    else:
+        structural = np.all(p == 0, axis=-1) | np.all(np.cross(mu[:, 0:3], p) == 0, axis=-1)
+    return (rank < full) & ~(roundoff & structural)
+
+
+def _analyse_group(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances, out: dict,
+                   idx: NDArray[np.intp]) -> None:
+    """Spectrum and energy-Casimir test for points sharing a model and conserved set.
+
+    Both run in the balanced coordinates of ``scaling.balanced_scales``; the residual and
+    the orbit test use the block scales of ``scaling.state_scales``, which keep P || Gamma
+    a parallelism.
+    """
     n = mu.shape[-1]
-    d, e_ref = state_scales(mp, n)
-    mu_s = mu / d
-    jac = dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None]
-    grad_h = dynamics.gradient(mp, mu) * d / e_ref[:, None]
-    hess_h = dynamics.hessian(mp, n) * (d[:, :, None] * d[:, None, :]) / e_ref[:, None, None]
-    tau = froude_time(mp)
-    f = dynamics.vector_field(mp, mu) / d * tau[:, None]
+    d_block, _ = state_scales(mp, n)
+    mu_s = mu / d_block
+    f = dynamics.vector_field(mp, mu) / d_block * froude_time(mp)[:, None]
     out["residual"][idx] = np.linalg.norm(f, axis=-1) / (1.0 + np.sum(mu_s**2, axis=-1))
     out["orbit_dim"][idx] = orbit_dimension(mu_s, tol.rank_tol)
-    grads = np.einsum("kij,nj->nik", quad, mu_s) + lin.T              # (N, n, K)
+    d, e_ref = balanced_scales(mp, n)
+    dd = d[:, :, None] * d[:, None, :]
+    jac = dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None]
+    grad_h = dynamics.gradient(mp, mu) * d / e_ref[:, None]
+    hess_h = dynamics.hessian(mp, n) * dd / e_ref[:, None, None]
+    grads, sizes = integrals.scaled(group, mu, d)                     # (N, n, K), (N, K)
+    quad, _ = integrals.stack(group)
     u, s, vt = np.linalg.svd(grads, full_matrices=True)
     rank = np.sum(s > tol.rank_tol, axis=-1)
+    out["near_degenerate"][idx] = _near_degenerate(mu, s, rank)
     for r in np.unique(rank):
         sel = rank == r
         where = idx[sel]
@@ -170,13 +200,14 @@ def _analyse_group(mp: MassProperties, mu: Array, quad: Array, lin: Array,
         out["growth_tol"][where] = tol.growth_rtol * scale
         lam, free, resid = multipliers(grad_h[sel], u[sel], s[sel], vt[sel], int(r))
         in_span = resid <= tol.span_rtol
-        ec = energy_casimir_margin(hess_h[sel], kernel, lam, free, quad, in_span)
+        ec = energy_casimir_margin(hess_h[sel], kernel, lam, free, quad, 1.0 / sizes[sel], dd[sel], in_span)
         out["margin"][where] = ec.margin
         out["definite"][where] = ec.definite
         out["free_multipliers"][where] = ec.free
         out["exhaustive"][where] = ec.exhaustive
         out["multiplier_limit"][where] = ec.limit
-        out["multipliers"][where, :quad.shape[0]] = ec.multipliers
+        # Back to SI: lambda_k in units of H / g_k.
+        out["multipliers"][where, :quad.shape[0]] = ec.multipliers * e_ref[sel, None] / sizes[sel]
 
 
 def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> BatchAnalysis:
@@ -235,12 +266,12 @@ def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = 
         for key in np.unique(code[member]):
             idx = np.flatnonzero(member & (code == key))
             group = integrals.conserved_set(n, tuple(bool(key >> b & 1) for b in range(3)))
-            quad, lin = integrals.stack(group)
             out["conserved_set"][idx] = len(names)
             names.append(tuple(item.name for item in group))
-            with np.errstate(all="ignore"):
-                _analyse_group(mp.take(idx), state[idx, :n], quad, lin, tol, out, idx)
+            _analyse_group(mp.take(idx), state[idx, :n], group, tol, out, idx)
     verdict = decide(out["growth_rate"], out["growth_tol"], out["margin"], tol.margin_tol)
+    lyapunov = VERDICT_CODES[Verdict.LYAPUNOV_STABLE]
+    verdict[out["near_degenerate"] & (verdict == lyapunov)] = VERDICT_CODES[Verdict.INCONCLUSIVE]
     error_code = np.full(n_pts, -1)
     error_code[out["residual"] > tol.residual_rtol] = RESIDUAL_ERROR
     # An overflowed scale (e.g. a speed of 1e200) would make every tolerance infinite and

@@ -53,7 +53,18 @@ class ConfigError(VehstabError, ValueError):
                     where += f":{self.column}"
             where += ": "
         key = f"{self.key_path}: " if self.key_path else ""
-        return f"{where}{key}{self.message}"
+        return _one_line(f"{where}{key}{self.message}")
+
+
+# Characters that would break an error over several lines (or hide text) in a terminal.
+_LINE_BREAKS = {ord(c): c.encode("unicode_escape").decode("ascii") for c in "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"}
+
+
+def _one_line(text: str) -> str:
+    """Escape line breaks and other control characters, so that an echoed key or value
+    can never split the one-line error."""
+    text = text.translate(_LINE_BREAKS)
+    return "".join(c if c.isprintable() or c == " " else c.encode("unicode_escape").decode("ascii") for c in text)
 
 
 class ModelError(VehstabError, ValueError):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from enum import Enum
 from typing import List, Optional
@@ -24,6 +25,14 @@ class FailOn(str, Enum):
     lyapunov_stable = "lyapunov_stable"
 
 
+def _flag_number(value: Optional[float], flag: str, unit: str) -> float:
+    if value is None:
+        return 0.0
+    if not math.isfinite(value):
+        raise ConfigError(f"{flag}: must be finite (got {value}); expected a number in {unit}")
+    return float(value)
+
+
 def select_motions(config, names: Optional[List[str]], axis: Optional[str], speed: Optional[float],
                    spin: Optional[float]) -> tuple:
     """The motions to analyse: an ad-hoc one from flags, the named ones, or all."""
@@ -31,12 +40,17 @@ def select_motions(config, names: Optional[List[str]], axis: Optional[str], spee
 
     if axis is not None or speed is not None or spin is not None:
         if names:
-            raise ConfigError("--equilibrium cannot be combined with the ad-hoc --axis/--speed/--spin flags")
-        axis = axis or "b1"
+            raise ConfigError("--equilibrium: cannot be combined with the ad-hoc --axis/--speed/--spin flags "
+                              f"(got --equilibrium {names[0]!r}); expected either --equilibrium NAME or the ad-hoc flags")
+        axis = "b1" if axis is None else axis
         if axis not in AXIS_NAMES:
             raise ConfigError(f"--axis: unknown axis (got {axis!r}); expected one of {', '.join(AXIS_NAMES)}")
-        return (AxialMotion(name="ad-hoc", axis=AXIS_NAMES.index(axis), speed=float(speed or 0.0),
-                            spin=float(spin or 0.0)),)
+        u = _flag_number(speed, "--speed", "m/s")
+        w = _flag_number(spin, "--spin", "rad/s")
+        if config.vehicle.cg_offset != 0 and axis != "b3" and w != 0:
+            raise ConfigError(f"--spin: spin about horizontal axis {axis} with cg_offset != 0 is not a relative "
+                              f"equilibrium (got {w:g} rad/s); expected --spin 0, or --axis b3")
+        return (AxialMotion(name="ad-hoc", axis=AXIS_NAMES.index(axis), speed=u, spin=w),)
     if not names:
         return config.motions
     by_name = {m.name: m for m in config.motions}

@@ -7,14 +7,50 @@ inside the command bodies so that ``vehstab --help`` and ``analyze`` start fast.
 
 from __future__ import annotations
 
+import sys
+from typing import Any
+
+import click
 import typer
+from typer.core import TyperGroup
+
+try:                                   # typer >= 0.2x vendors its own copy of click
+    from typer._click import exceptions as _vendored
+except ImportError:                    # pragma: no cover - older typer uses click itself
+    _vendored = click.exceptions
+
+_USAGE_ERRORS = tuple({click.UsageError, _vendored.UsageError})
+_NO_ARGS = tuple({getattr(m, "NoArgsIsHelpError", m.UsageError) for m in (click.exceptions, _vendored)})
+_ABORTS = tuple({click.Abort, getattr(typer, "Abort", click.Abort)})
 
 from vehstab import __version__
-from vehstab.cli import analyze, boundary
-from vehstab.cli import sweep
-from vehstab.cli import simulate
+from vehstab.cli import analyze, boundary, simulate, sweep
+from vehstab.cli.common import EXIT_USAGE
 
-app = typer.Typer(
+
+class OneLineUsageErrors(TyperGroup):
+    """Click prints a usage error as four lines (usage, hint, blank, error); vehstab
+    promises one line on stderr for every bad input, so usage errors are reported here."""
+
+    def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
+        try:
+            rv = super().main(*args, standalone_mode=False, **kwargs)
+        except _NO_ARGS as exc:
+            typer.echo(exc.ctx.get_help() if getattr(exc, "ctx", None) else str(exc))
+            sys.exit(0)
+        except _USAGE_ERRORS as exc:
+            ctx = getattr(exc, "ctx", None)
+            where = ctx.command_path if ctx is not None else "vehstab"
+            message = " ".join(exc.format_message().split())
+            typer.echo(f"vehstab: usage error: {message} (see '{where} --help')", err=True)
+            sys.exit(EXIT_USAGE)
+        except _ABORTS:
+            typer.echo("vehstab: aborted", err=True)
+            sys.exit(1)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+
+app = typer.Typer(cls=OneLineUsageErrors,
     name="vehstab",
     help=("Stability of steady motions of underwater vehicles (Leonard 1997).\n\n"
           "Give it a YAML vehicle and a list of steady motions; for each it says whether the motion "

@@ -133,9 +133,12 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
 
 def _check_physical(vehicle: Vehicle, chk: Checker, notes: list[str]) -> None:
     """Refuse a CG offset the body's inertia cannot carry; note a CG outside the hull."""
-    mp = mass_properties(vehicle)
-    if not bool(positive_kinetic_energy(mp)):
-        limit = math.sqrt(min(mp.inertia_diag[0] * mp.mass_diag[1], mp.inertia_diag[1] * mp.mass_diag[0])) / float(mp.mass)
+    with np.errstate(all="ignore"):          # an overflow here just means "not positive"
+        mp = mass_properties(vehicle)
+        physical = bool(positive_kinetic_energy(mp))
+    if not physical:
+        with np.errstate(all="ignore"):
+            limit = math.sqrt(min(mp.inertia_diag[0] * mp.mass_diag[1], mp.inertia_diag[1] * mp.mass_diag[0])) / float(mp.mass)
         raise chk.fail("cg_offset", "makes the kinetic energy indefinite: (m l)^2 must be below I1 m2 and "
                        "I2 m1 (the body inertia about the CB must include m l^2)",
                        f"|cg_offset| < {limit:.4g} m for this body, or a larger explicit inertia")

@@ -1,9 +1,9 @@
 """Conserved quantities: the Casimirs and the momentum integrals of symmetries.
 
 Every conserved quantity here is a quadratic polynomial g(mu) = 1/2 mu.Q mu + q.mu, so
-its gradient is Q mu + q and its Hessian the constant Q.  In the scaled coordinates used
-by the stability tests (see ``vehstab.stability.scaling``) the Casimirs keep these unit
-coefficients, because each is homogeneous in the blocks (Pi, P, Gamma).
+its gradient is Q mu + q and its Hessian the constant Q.  ``scaled`` gives gradients and
+Hessians in the per-component scaled coordinates of the stability tests
+(mu = d * mu_scaled, each g divided by its natural size).
 
 Casimirs (physics.md): leonard-9 has P.Gamma, |P|^2, |Gamma|^2; kirchhoff-6 has Pi.P and
 |P|^2.  Symmetry integrals: Pi_i when the vehicle is axisymmetric about b_i (m_j = m_k and
@@ -98,3 +98,23 @@ def gradients(integrals: tuple[Integral, ...], mu: Array) -> Array:
     """Columns grad g_k(mu), shape (..., n, K)."""
     quad, lin = stack(integrals)
     return np.einsum("kij,...j->...ik", quad, mu) + lin.T
+
+
+def reference_sizes(integrals: tuple[Integral, ...], d: Array) -> Array:
+    """The natural size of each g_k at scales d (..., n): max_ij |Q_ij| d_i d_j, or
+    max_i |q_i| d_i for a linear one; shape (..., K)."""
+    quad, lin = stack(integrals)
+    q_size = np.max(np.abs(quad)[None] * (d[..., None, :, None] * d[..., None, None, :]).reshape(
+        d.shape[:-1] + (1,) + (d.shape[-1],) * 2), axis=(-2, -1))
+    l_size = np.max(np.abs(lin) * d[..., None, :], axis=-1)
+    return np.maximum(q_size, l_size)
+
+
+def scaled(integrals: tuple[Integral, ...], mu: Array, d: Array) -> tuple[Array, Array]:
+    """Gradients (..., n, K) of g_k / size_k with respect to mu / d, and the sizes (..., K).
+
+    The Hessian of g_k / size_k in those coordinates is Q_k * outer(d, d) / size_k; callers
+    form combinations sum_k c_k Q_k first and multiply by outer(d, d) once.
+    """
+    sizes = reference_sizes(integrals, d)
+    return d[..., :, None] * gradients(integrals, mu) / sizes[..., None, :], sizes

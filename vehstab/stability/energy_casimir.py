@@ -145,7 +145,7 @@ def multipliers(grad_h: Array, u: Array, s: Array, vt: Array, rank: int) -> tupl
 
 
 def energy_casimir_margin(hess_h: Array, kernel: Array, lam: Array, free: Array, quad: Array,
-                          in_span: NDArray[np.bool_]) -> EnergyCasimirBatch:
+                          weights: Array, dd: Array, in_span: NDArray[np.bool_]) -> EnergyCasimirBatch:
     """Definiteness margin of the restricted Hessian over the multiplier family.
 
     Parameters
@@ -156,18 +156,26 @@ def energy_casimir_margin(hess_h: Array, kernel: Array, lam: Array, free: Array,
         (N, n, m) orthonormal basis Z of the common kernel of the conserved gradients.
     lam, free
         Particular multipliers (N, K) and free directions (N, K, k).
-    quad
-        (K, n, n) Hessians Q_k of the conserved quantities.
+    quad, weights, dd
+        (K, n, n) Hessians Q_k of the conserved quantities in SI, (N, K) the factors
+        1/size_k and (N, n, n) outer(d, d): in the scaled coordinates the Hessian of the
+        k-th scaled integral is Q_k * dd * weights_k.
     in_span
         (N,) whether grad H lies in the span of the gradients.
     """
     zt = np.swapaxes(kernel, -1, -2)
     restrict = lambda m: zt @ m @ kernel                       # noqa: E731
+
+    def combination(c: Array) -> Array:
+        """sum_k c_k * (Hessian of the k-th scaled integral), (N, n, n)."""
+        return np.einsum("nk,kij->nij", c * weights, quad) * dd
+
     h_r = restrict(hess_h)
-    s0 = h_r - restrict(np.einsum("nk,kij->nij", lam, quad))
+    s0 = h_r - restrict(combination(lam))
     # The scale of the terms of S0 (Frobenius norms: cheap, and within sqrt(m) of the
     # spectral norm), so that round-off in S0 is ~1e-16 * sigma.
-    sigma = np.linalg.norm(h_r, axis=(-2, -1)) + np.abs(lam) @ np.linalg.norm(quad, axis=(-2, -1))
+    q_norms = np.sqrt(np.einsum("kij,nij->nk", quad**2, dd**2)) * weights
+    sigma = np.linalg.norm(h_r, axis=(-2, -1)) + np.sum(np.abs(lam) * q_norms, axis=-1)
     k = free.shape[-1]
     n = hess_h.shape[0]
     t_best = np.zeros((n, k))
@@ -180,7 +188,7 @@ def energy_casimir_margin(hess_h: Array, kernel: Array, lam: Array, free: Array,
         best = np.full(n, -np.inf)
         sign = np.zeros(n, dtype=np.int8)
         for j in range(k):
-            s1 = -restrict(np.einsum("nk,kij->nij", free[..., j], quad))
+            s1 = -restrict(combination(free[..., j]))
             for sgn in (1, -1):
                 value, t = pencil_sup(sgn * s0, sgn * s1)
                 better = value > best

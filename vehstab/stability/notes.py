@@ -81,6 +81,10 @@ def result_notes(result, batch, i: int) -> list[str]:
         notes.append("every eigenvalue is on the imaginary axis but no energy-Casimir certificate exists: "
                      "this is linear (spectral) stability only, and dissipation can destabilise motions held by "
                      "gyroscopic effects (Bloch et al. 1994)")
+    elif verdict is Verdict.INCONCLUSIVE and batch.near_degenerate[i]:
+        notes.append("within rank_tol of a degenerate state (e.g. nearly at rest) but not exactly at one: a "
+                     "certificate of the degenerate state does not carry over, and the motion may be unstable at "
+                     "an undetectably small rate")
     elif verdict is Verdict.INCONCLUSIVE:
         notes.append("boundary case: the definiteness margin and the largest real part both vanish within "
                      "tolerance; neither stability nor instability is proven (higher-order terms decide)")

@@ -33,3 +33,20 @@ def state_scales(mp: MassProperties, n: int) -> tuple[Array, Array]:
     blocks = [m * a**2 / tau, m * a / tau, np.ones_like(m)][: n // 3]
     d = np.repeat(np.stack(blocks, axis=-1), 3, axis=-1)
     return d, m * a**2 / tau**2
+
+
+def balanced_scales(mp: MassProperties, n: int) -> tuple[Array, Array]:
+    """Per-component scales for the stability tests, d (..., n), and E_ref = m g a (...).
+
+    Pi_i,ref = sqrt(I_i E_ref), P_i,ref = sqrt(m_i E_ref), Gamma_ref = 1: every direction
+    of the kinetic energy then has the same size (the Hessian of H has entries ~1).  The
+    block scales of ``state_scales`` leave a slender body's roll entries a factor
+    (a_max/a_min)^2 too large; that non-normality swamps the growth tolerance and hides
+    real growth (a 1:1e3 needle's yaw instability).  Unlike ``state_scales`` these differ
+    within a block, so the conserved quantities must be transformed with them
+    (``vehstab.physics.integrals.scaled``).  Froude scaling leaves them invariant too.
+    """
+    energy = mp.mass * mp.gravity * mp.length_scale
+    blocks = [np.sqrt(mp.inertia_diag * energy[..., None]), np.sqrt(mp.mass_diag * energy[..., None]),
+              np.ones_like(mp.mass_diag)][: n // 3]
+    return np.concatenate(blocks, axis=-1), energy

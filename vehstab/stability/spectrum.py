@@ -24,10 +24,29 @@ def restricted_linearisation(jac_scaled: Array, kernel: Array) -> Array:
 
 
 def spectrum(restricted: Array) -> tuple[NDArray[np.complex128], Array, Array]:
-    """Eigenvalues (N, m), the largest real part (N,) in 1/s, and ||Z^T L Z||_F (N,)."""
-    eig = np.linalg.eigvals(restricted) if restricted.shape[-1] else np.zeros(restricted.shape[:-1], complex)
-    growth = np.max(eig.real, axis=-1) if eig.shape[-1] else np.zeros(restricted.shape[0])
-    return eig, growth, np.linalg.norm(restricted, axis=(-2, -1))
+    """Eigenvalues (N, m), the largest real part (N,) in 1/s, and ||Z^T L Z||_F (N,),
+    the scale of the eigenvalues' round-off (the coordinates of
+    ``scaling.balanced_scales`` keep this matrix close to balanced)."""
+    if not restricted.shape[-1]:
+        return np.zeros(restricted.shape[:-1], complex), np.zeros(restricted.shape[0]), np.zeros(restricted.shape[0])
+    eig = _eigvals(restricted)
+    return eig, np.max(eig.real, axis=-1), np.linalg.norm(restricted, axis=(-2, -1))
+
+
+def _eigvals(matrices: Array) -> NDArray[np.complex128]:
+    """Batched eigenvalues; a matrix LAPACK cannot handle gets NaNs instead of failing
+    the whole batch (the pipeline then reports that point as failed)."""
+    finite = np.all(np.isfinite(matrices), axis=(-2, -1))
+    out = np.full(matrices.shape[:-1], np.nan + 0j)
+    try:
+        out[finite] = np.linalg.eigvals(matrices[finite])
+    except np.linalg.LinAlgError:
+        for i in np.flatnonzero(finite):
+            try:
+                out[i] = np.linalg.eigvals(matrices[i])
+            except np.linalg.LinAlgError:
+                pass
+    return out
 
 
 def orbit_dimension(mu: Array, rank_tol: float) -> NDArray[np.int64]:

@@ -34,6 +34,10 @@ class TheoremCheck:
     # instability), "lyapunov" (holding proves stability only) or "spectral" (failing
     # proves instability only).
     roles: tuple[str, ...] = ()
+    # Per condition, the natural size of its terms (same units as lhs): an equality is
+    # |lhs - rhs| <= rtol * max(|lhs|, |rhs|, scale), so a side that is exactly 0 (m g l
+    # at cg_offset 1e-15, a sphere's mass difference) still compares on a physical scale.
+    scale: Array | None = None
 
 
 def _same(x: Array, y: Array, rtol: float) -> Mask:
@@ -75,7 +79,7 @@ def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: floa
         lhs = np.where(p_k != 0, (pi_k / np.where(p_k != 0, p_k, 1.0)) ** 2, np.nan)
     rhs = 4.0 * i_j * (1.0 / m_k - 1.0 / m_j)
     return TheoremCheck("leonard1997-theorem1", applies, THEOREM_EXPRS["leonard1997-theorem1"],
-                        lhs[..., None], rhs[..., None], ("both",))
+                        lhs[..., None], rhs[..., None], ("both",), (4.0 * i_j / m_k)[..., None])
 
 
 def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: float) -> TheoremCheck:
@@ -91,8 +95,10 @@ def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: floa
     applies = (mp.cg_offset != 0) & (axis >= 0) & (axis != 2) & (p_k != 0) & no_spin
     lhs = np.stack([m_k, mp.mgl, mp.mgl], axis=-1)
     rhs = np.stack([m_j, np.zeros_like(m_k), (1.0 / m_k - 1.0 / m3) * p_k**2], axis=-1)
+    moment = mp.mass * mp.gravity * mp.length_scale                 # m g a, N m
+    scale = np.stack([m_k, moment, np.maximum(moment, p_k**2 / m_k)], axis=-1)
     return TheoremCheck("leonard1997-theorem2", applies, THEOREM_EXPRS["leonard1997-theorem2"], lhs, rhs,
-                        ("both",) * 3)
+                        ("both",) * 3, scale)
 
 
 def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: float) -> TheoremCheck:
@@ -115,9 +121,11 @@ def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: floa
     i_eff = 1.0 / mp.inv_a[..., 0, 0]
     munk = (1.0 / m3 - 1.0 / m1) * mu[..., 5] ** 2
     spectral_rhs = munk - mu[..., 2] ** 2 / (4.0 * i_eff)
+    moment = np.maximum.reduce([mp.mass * mp.gravity * mp.length_scale, mu[..., 5] ** 2 / m3,
+                                mu[..., 2] ** 2 / i_eff])
     return TheoremCheck("leonard1997-theorem3", applies, THEOREM_EXPRS["leonard1997-theorem3"],
                         np.stack([mp.mgl, mp.mgl], axis=-1), np.stack([spectral_rhs, munk], axis=-1),
-                        ("spectral", "lyapunov"))
+                        ("spectral", "lyapunov"), np.stack([moment, moment], axis=-1))
 
 
 # The condition texts of each theorem, as they appear in results.
@@ -143,7 +151,10 @@ def theorem_verdicts(check: TheoremCheck, rtol: float) -> tuple[NDArray[np.int8]
     strictly true: lyapunov_stable; else any equality: inconclusive; else (only a
     stability-only condition fails): spectrally_stable.
     """
-    equal = _same(check.lhs, check.rhs, rtol)
+    size = np.maximum(np.abs(check.lhs), np.abs(check.rhs))
+    if check.scale is not None:
+        size = np.maximum(size, check.scale)
+    equal = np.abs(check.lhs - check.rhs) <= rtol * size
     holds = (check.lhs > check.rhs) & ~equal
     fails = (check.lhs < check.rhs) & ~equal
     roles = np.array(check.roles)
