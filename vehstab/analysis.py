@@ -106,6 +106,7 @@ ERRORS = ("non-finite mass properties (check the magnitudes of the inputs)",
           "the kinetic energy is not positive definite: (m l)^2 >= I1 m2 or I2 m1, i.e. the body inertia "
           "about the CB is too small for this CG offset (it must include m l^2 about b1 and b2)")
 NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR, NONPHYSICAL_ERROR = 0, 1, 2, 3, 4
+MAX_CONSERVED = 5          # at most: Pi.P, |P|^2 and Pi1..3 (kirchhoff-6, a sphere)
 _EQUATIONS = ("Pi_dot = Pi x Omega + P x v - m g l Gamma x e3", "P_dot = P x Omega", "Gamma_dot = Gamma x Omega")
 
 
@@ -120,7 +121,7 @@ def residual_message(mp: MassProperties, mu: Array, rtol: float) -> str:
     return (f"the state is not a relative equilibrium: {_EQUATIONS[worst]} is not zero "
             f"(got {np.array2string(raw, precision=4)} in SI units, {blocks[worst]:.3g} scaled; "
             f"tolerance {rtol:g}); set refine: true to solve for the nearest equilibrium")
-MAX_CONSERVED = 5
+
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
     n = int(np.prod(shape))

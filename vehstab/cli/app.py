@@ -10,18 +10,17 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-import click
 import typer
 from typer.core import TyperGroup
 
-try:                                   # typer >= 0.2x vendors its own copy of click
-    from typer._click import exceptions as _vendored
-except ImportError:                    # pragma: no cover - older typer uses click itself
-    _vendored = click.exceptions
+try:                                   # recent typer vendors its own copy of click
+    from typer._click import exceptions as _click_exceptions
+except ImportError:                    # pragma: no cover - older typer depends on click itself
+    from click import exceptions as _click_exceptions
 
-_USAGE_ERRORS = tuple({click.UsageError, _vendored.UsageError})
-_NO_ARGS = tuple({getattr(m, "NoArgsIsHelpError", m.UsageError) for m in (click.exceptions, _vendored)})
-_ABORTS = tuple({click.Abort, getattr(typer, "Abort", click.Abort)})
+_USAGE_ERRORS = (_click_exceptions.UsageError,)
+_NO_ARGS = (getattr(_click_exceptions, "NoArgsIsHelpError", _click_exceptions.UsageError),)
+_ABORTS = tuple({getattr(typer, "Abort", Exception), getattr(_click_exceptions, "Abort", typer.Exit)} - {typer.Exit})
 
 from vehstab import __version__
 from vehstab.cli import analyze, boundary, simulate, sweep

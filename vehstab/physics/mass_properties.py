@@ -150,12 +150,12 @@ def mass_properties(vehicle: Vehicle) -> MassProperties:
         body = np.broadcast_to(np.asarray(vehicle.inertia, dtype=float), shape + (3,))
     mass_diag = mass[..., None] + added_m
     inertia_diag = body + added_i
-    l = np.broadcast_to(np.asarray(vehicle.cg_offset, dtype=float), shape)
+    cg = np.broadcast_to(np.asarray(vehicle.cg_offset, dtype=float), shape)
     g = np.broadcast_to(np.asarray(vehicle.gravity, dtype=float), shape)
-    a, b, c = inverse_blocks(inertia_diag, mass_diag, mass, l)
+    a, b, c = inverse_blocks(inertia_diag, mass_diag, mass, cg)
     return MassProperties(
         mass=np.array(mass), displaced_mass=np.array(m_f), added_masses=added_m, added_inertias=added_i,
         body_inertia=np.array(body), mass_diag=mass_diag, inertia_diag=inertia_diag,
-        cg_offset=np.array(l), mgl=mass * g * l, gravity=np.array(g),
+        cg_offset=np.array(cg), mgl=mass * g * cg, gravity=np.array(g),
         length_scale=np.max(semiaxes, axis=-1), inv_a=a, inv_b=b, inv_c=c,
     )
