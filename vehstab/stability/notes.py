@@ -10,13 +10,17 @@ import numpy as np
 from vehstab.stability.verdict import Verdict
 
 
-def _energy_casimir_note(ec: dict[str, Any], verdict: Verdict | None, exhaustive: bool) -> str:
+def _energy_casimir_note(ec: dict[str, Any], verdict: Verdict | None, exhaustive: bool,
+                         near_degenerate: bool = False) -> str:
     used = ", ".join(ec["conserved"])
     margin = ec["margin"]
     if not ec["gradient_in_span"]:
         return ("no certificate can exist: grad H is not a combination of the gradients of "
                 f"{used} at this point (a nongeneric point without the symmetry that would supply "
                 "the missing integral); sub-Casimirs are not used")
+    if near_degenerate and margin > 0:
+        return (f"not certified: H - sum(lambda_k g_k) is {ec['definite']} definite on the level set of {used} "
+                f"(margin {margin:.3g}) only because rank_tol treats this state as degenerate")
     if math.isinf(margin) and margin > 0:
         return f"certified: the conserved quantities {used} alone confine every perturbation"
     if ec["certified"]:
@@ -68,7 +72,7 @@ def _theorem_note(theorem: dict[str, Any], result) -> list[str]:
 def result_notes(result, batch, i: int) -> list[str]:
     """The energy-Casimir note first, then the verdict's explanation and caveats."""
     ec = result.energy_casimir
-    notes = [_energy_casimir_note(ec, result.verdict, bool(batch.exhaustive[i]))]
+    notes = [_energy_casimir_note(ec, result.verdict, bool(batch.exhaustive[i]), bool(batch.near_degenerate[i]))]
     if result.error:
         return notes + [f"computation failed: {result.error}"]
     growth = result.growth_rate

@@ -104,7 +104,8 @@ def _energy_casimir_dict(batch, i: int, tol: Tolerances) -> dict[str, Any]:
     margin = float(batch.margin[i])
     definite = {1: "positive", -1: "negative"}.get(int(batch.definite[i]))
     return {
-        "certified": bool(margin > tol.margin_tol),
+        # A margin found at a point that is only near-degenerate is not a certificate.
+        "certified": bool(margin > tol.margin_tol and not batch.near_degenerate[i]),
         "margin": margin,
         "definite": definite,
         "conserved": list(batch.conserved(i)),

@@ -1,0 +1,5 @@
+﻿semiaxes:
+  - 1
+  - 2
+  - 3
+mass: neutral
