@@ -147,3 +147,18 @@ def test_state_config_requires_a_unit_gravity_direction() -> None:
     with pytest.raises(ConfigError) as err:
         parse_config(CONFIG.replace("gravity_direction: [0, 0, 1]", "gravity_direction: [0, 0, 2]"), "x.yaml")
     assert err.value.key_path == "equilibria[1].gravity_direction" and "unit vector" in err.value.message
+
+
+@pytest.mark.parametrize("branch, verdict", [(1, "lyapunov_stable"), (-1, "unstable")])
+def test_oblique_glide_simulation_agrees_with_its_verdict(branch: int, verdict: str) -> None:
+    """The nonlinear run from a perturbed glide: bounded on the upright branch, growing at
+    the spectral rate on the inverted one; H and the Casimirs conserved."""
+    from vehstab.simulation import simulate
+
+    run = simulate(TRI, ObliqueMotion("glide", 1, 0.5, 20.0, branch), perturbation=1e-6, seed=0)
+    assert run.verdict == verdict and run.consistent, run.consistency_note
+    assert run.energy_drift <= 1e-9 and run.max_casimir_drift <= 1e-9
+    if verdict == "unstable":
+        assert run.fitted_growth_rate == pytest.approx(run.spectral_growth_rate, rel=0.1)
+    else:
+        assert run.max_amplification < 20.0

@@ -174,7 +174,9 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     # A threshold within its own tolerance of zero is zero (e.g. bottom-heavy vs top-heavy).
     values = np.where(np.abs(values) <= atol, 0.0, values)
     unstable = VERDICT_CODES[Verdict.UNSTABLE]
-    polish = ~by_margin & ~at_end & ((code_a == unstable) ^ (code_b == unstable))
+    # Only between two classified verdicts: next to "no equilibrium" growth need not vanish.
+    polish = (~by_margin & ~at_end & (code_a != ERROR_CODE) & (code_b != ERROR_CODE)
+              & ((code_a == unstable) ^ (code_b == unstable)))
     if polish.any():
         values[polish] = _polish_by_growth(evaluate, values[polish], q[polish],
                                            np.where(code_b[polish] == unstable, 1.0, -1.0), atol[polish])
