@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 import sys
 from enum import Enum
@@ -69,74 +67,6 @@ def _parse_as(spec: str, cfg: Any, motion: Any, option: str, shown: str) -> Any:
         raise ConfigError(exc.message.replace(f"--grid {spec!r}", f"{option} {shown!r}", 1)) from None
 
 
-def _document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, over: Any, rows: list, rtol: float,
-              samples: int) -> dict[str, Any]:
-    from vehstab import __version__
-    from vehstab.stability.result import SCHEMA_VERSION, finite_or_none
-
-    lists = [[t.to_dict() for t in row] for row in rows]
-    notes = []
-    if not any(lists):
-        notes.append(f"no verdict change of {param.name} in [{lo:g}, {hi:g}] {param.unit}"
-                     + (f" at any {over.name} on the grid" if over else ""))
-    return finite_or_none({
-        "schema_version": SCHEMA_VERSION, "vehstab_version": __version__, "source": cfg.source,
-        "vehicle": cfg.vehicle.name, "equilibrium": motion.name, "family": motion.family,
-        "parameter": {"name": param.name, "unit": param.unit, "within": [lo, hi]},
-        "over": None if over is None else {"name": over.name, "unit": over.parameter.unit,
-                                           "values": over.values.tolist()},
-        "settings": {"rtol": rtol, "samples": samples},
-        "thresholds": lists if over is not None else lists[0],
-        "notes": notes,
-    })
-
-
-def _write_csv(doc: dict[str, Any], stream: Any) -> None:
-    fields = ["value", "below", "above", "closed_form", "difference", "theorem", "condition", "method"]
-    over = doc["over"]
-    writer = csv.writer(stream, lineterminator="\n")
-    writer.writerow(([over["name"]] if over else []) + fields)
-    rows = zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])]
-    for q, thresholds in rows:
-        for t in thresholds:
-            writer.writerow(([q] if over else []) + ["" if t[f] is None else t[f] for f in fields])
-
-
-def _write_table(doc: dict[str, Any], stream: Any) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    from vehstab.output.table import VERDICT_STYLE
-
-    p = doc["parameter"]
-    console = Console(file=stream, highlight=False, width=None if stream.isatty() else 160)
-    title = (f"{doc['vehicle'] or 'vehicle'} / {doc['equilibrium']}: thresholds of {p['name']} ({p['unit']}) "
-             f"in [{p['within'][0]:g}, {p['within'][1]:g}]")
-    t = Table(title=title, title_justify="left")
-    over = doc["over"]
-    if over:
-        t.add_column(f"{over['name']} ({over['unit']})", justify="right")
-    for col in ("threshold", "below → above", "closed form", "difference", "condition"):
-        t.add_column(col, justify="right" if col in ("threshold", "closed form", "difference") else "left")
-    rows = zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])]
-    for q, thresholds in rows:
-        for th in thresholds:
-            below = f"[{VERDICT_STYLE.get(th['below'], 'red')}]{th['below'] or 'no equilibrium'}[/]"
-            above = f"[{VERDICT_STYLE.get(th['above'], 'red')}]{th['above'] or 'no equilibrium'}[/]"
-            cells = [f"{th['value']:.10g}", f"{below} → {above}",
-                     "—" if th["closed_form"] is None else f"{th['closed_form']:.10g}",
-                     "—" if th["difference"] is None else f"{th['difference']:.2e}",
-                     th["condition"] or "—"]
-            t.add_row(*([f"{q:g}"] if over else []), *cells)
-    console.print(t)
-    for note in doc["notes"]:
-        console.print(f"note: {note}")
-
-
-WRITERS = {BoundaryFormat.table: _write_table, BoundaryFormat.csv: _write_csv,
-           BoundaryFormat.json: lambda doc, stream: stream.write(json.dumps(doc, indent=2, allow_nan=False) + "\n")}
-
-
 def boundary(
     config: str = typer.Argument(..., help=CONFIG_HELP, metavar="CONFIG"),
     solve: str = typer.Option(..., "--solve", "-s", metavar="PARAM", help=SOLVE_HELP),
@@ -171,6 +101,7 @@ def boundary(
     def body() -> int:
         from vehstab.boundary import thresholds
         from vehstab.config import load_config
+        from vehstab.output.boundary_out import WRITERS, boundary_document
         from vehstab.sweep.grid import apply_parameters, select_motion
 
         if not (0 < rtol < 1e-2):
@@ -196,8 +127,8 @@ def boundary(
             return apply_parameters(cfg.vehicle, motion, values)
 
         rows = thresholds(build, lo, hi, q_values, samples=samples, rtol=rtol)
-        doc = _document(cfg, motion, param, lo, hi, over_axis, rows, rtol, samples)
-        WRITERS[fmt](doc, sys.stdout)
+        doc = boundary_document(cfg, motion, param, lo, hi, over_axis, rows, rtol, samples)
+        WRITERS[fmt.value](doc, sys.stdout)
         if fmt is not BoundaryFormat.table:
             for note in doc["notes"]:
                 typer.echo(f"vehstab: {note}", err=True)

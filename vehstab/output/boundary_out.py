@@ -1,0 +1,78 @@
+"""Writers for ``vehstab boundary``: the JSON document, CSV rows and a rich table."""
+
+from __future__ import annotations
+
+import csv
+import json
+from typing import Any
+
+
+def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, over: Any, rows: list, rtol: float,
+              samples: int) -> dict[str, Any]:
+    from vehstab import __version__
+    from vehstab.stability.result import SCHEMA_VERSION, finite_or_none
+
+    lists = [[t.to_dict() for t in row] for row in rows]
+    notes = []
+    if not any(lists):
+        notes.append(f"no verdict change of {param.name} in [{lo:g}, {hi:g}] {param.unit}"
+                     + (f" at any {over.name} on the grid" if over else ""))
+    return finite_or_none({
+        "schema_version": SCHEMA_VERSION, "vehstab_version": __version__, "source": cfg.source,
+        "vehicle": cfg.vehicle.name, "equilibrium": motion.name, "family": motion.family,
+        "parameter": {"name": param.name, "unit": param.unit, "within": [lo, hi]},
+        "over": None if over is None else {"name": over.name, "unit": over.parameter.unit,
+                                           "values": over.values.tolist()},
+        "settings": {"rtol": rtol, "samples": samples},
+        "thresholds": lists if over is not None else lists[0],
+        "notes": notes,
+    })
+
+
+def write_csv(doc: dict[str, Any], stream: Any) -> None:
+    fields = ["value", "below", "above", "closed_form", "difference", "theorem", "condition", "method"]
+    over = doc["over"]
+    writer = csv.writer(stream, lineterminator="\n")
+    writer.writerow(([over["name"]] if over else []) + fields)
+    rows = zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])]
+    for q, thresholds in rows:
+        for t in thresholds:
+            writer.writerow(([q] if over else []) + ["" if t[f] is None else t[f] for f in fields])
+
+
+def write_table(doc: dict[str, Any], stream: Any) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    from vehstab.output.table import VERDICT_STYLE
+
+    p = doc["parameter"]
+    console = Console(file=stream, highlight=False, width=None if stream.isatty() else 160)
+    title = (f"{doc['vehicle'] or 'vehicle'} / {doc['equilibrium']}: thresholds of {p['name']} ({p['unit']}) "
+             f"in [{p['within'][0]:g}, {p['within'][1]:g}]")
+    t = Table(title=title, title_justify="left")
+    over = doc["over"]
+    if over:
+        t.add_column(f"{over['name']} ({over['unit']})", justify="right")
+    for col in ("threshold", "below → above", "closed form", "difference", "condition"):
+        t.add_column(col, justify="right" if col in ("threshold", "closed form", "difference") else "left")
+    rows = zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])]
+    for q, thresholds in rows:
+        for th in thresholds:
+            below = f"[{VERDICT_STYLE.get(th['below'], 'red')}]{th['below'] or 'no equilibrium'}[/]"
+            above = f"[{VERDICT_STYLE.get(th['above'], 'red')}]{th['above'] or 'no equilibrium'}[/]"
+            cells = [f"{th['value']:.10g}", f"{below} → {above}",
+                     "—" if th["closed_form"] is None else f"{th['closed_form']:.10g}",
+                     "—" if th["difference"] is None else f"{th['difference']:.2e}",
+                     th["condition"] or "—"]
+            t.add_row(*([f"{q:g}"] if over else []), *cells)
+    console.print(t)
+    for note in doc["notes"]:
+        console.print(f"note: {note}")
+
+
+def write_json(doc: dict[str, Any], stream: Any) -> None:
+    stream.write(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+
+
+WRITERS = {"table": write_table, "csv": write_csv, "json": write_json}
