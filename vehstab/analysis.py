@@ -369,5 +369,5 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
             batch_motion = dataclasses.replace(first, name="batch", **fields)
             batch = classify(vehicle, batch_motion, tolerances)
             for row, i in enumerate(chunk):
-                results[i] = results_from_batch(batch, row, motions[i], vehicle)
+                results[i] = results_from_batch(batch, row, motions[i])
     return results

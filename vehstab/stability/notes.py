@@ -10,8 +10,7 @@ import numpy as np
 from vehstab.stability.verdict import Verdict
 
 
-def _energy_casimir_note(ec: dict[str, Any], verdict: Verdict | None, exhaustive: bool,
-                         near_degenerate: bool = False) -> str:
+def _energy_casimir_note(ec: dict[str, Any], exhaustive: bool, near_degenerate: bool) -> str:
     used = ", ".join(ec["conserved"])
     margin = ec["margin"]
     if not ec["gradient_in_span"]:
@@ -72,7 +71,7 @@ def _theorem_note(theorem: dict[str, Any], result) -> list[str]:
 def result_notes(result, batch, i: int) -> list[str]:
     """The energy-Casimir note first, then the verdict's explanation and caveats."""
     ec = result.energy_casimir
-    notes = [_energy_casimir_note(ec, result.verdict, bool(batch.exhaustive[i]), bool(batch.near_degenerate[i]))]
+    notes = [_energy_casimir_note(ec, bool(batch.exhaustive[i]), bool(batch.near_degenerate[i]))]
     if result.error:
         return notes + [f"computation failed: {result.error}"]
     growth = result.growth_rate

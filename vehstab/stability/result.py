@@ -6,6 +6,7 @@ result.  Non-finite numbers become None there, with a note saying why.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -116,7 +117,7 @@ def _energy_casimir_dict(batch, i: int, tol: Tolerances) -> dict[str, Any]:
     }
 
 
-def results_from_batch(batch, i: int, motion: object, vehicle: Vehicle) -> StabilityResult:
+def results_from_batch(batch, i: int, motion: object) -> StabilityResult:
     """Build the result object of point ``i`` of a ``BatchAnalysis``."""
     n = int(batch.model_dim[i])
     state = batch.state[i]
@@ -131,8 +132,9 @@ def results_from_batch(batch, i: int, motion: object, vehicle: Vehicle) -> Stabi
     tol = batch.tolerances
     ec = _energy_casimir_dict(batch, i, tol)
     theorem = _theorem_dict(batch, i)
-    result = StabilityResult(
-        name=motion.name, family=motion.family, parameters={k: v for k, v in params.items()},
+    ec["note"] = ""
+    draft = StabilityResult(
+        name=motion.name, family=motion.family, parameters=params,
         model=MODELS[n],
         state={"Pi": state[0:3].tolist(), "P": state[3:6].tolist(), "Gamma": state[6:9].tolist() if n == 9 else None},
         verdict=None if code == ERROR_CODE else VERDICT_BY_CODE[code],
@@ -141,8 +143,6 @@ def results_from_batch(batch, i: int, motion: object, vehicle: Vehicle) -> Stabi
         residual=float(batch.residual[i]), energy_casimir=ec, theorem=theorem,
         tolerances={**tol.to_dict(), "growth_tol": float(batch.growth_tol[i])}, error=batch.error(i),
     )
-    ec["note"] = ""
-    notes = result_notes(result, batch, i)
-    ec["note"] = notes.pop(0)
-    object.__setattr__(result, "notes", notes)
-    return result
+    # The first note explains the energy-Casimir test; the rest explain the verdict.
+    ec["note"], *notes = result_notes(draft, batch, i)
+    return dataclasses.replace(draft, notes=notes)
