@@ -304,7 +304,7 @@ def _theorems(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], to
         mu = np.where(six, np.concatenate([state[:, :6], np.zeros((n, 3))], axis=1), state)
         axis = axial_axis(mp, state)
         for t, check_fn in enumerate(THEOREMS.values()):
-            check = check_fn(mp, axis, mu, tol.theorem_rtol)
+            check = check_fn(mp, axis, mu)
             codes, ok = theorem_verdicts(check, tol.theorem_rtol)
             c = check.lhs.shape[-1]
             sel = check.applies

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics.dynamics import velocities
+from vehstab.physics.integrals import symmetry_axes
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.stability.verdict import VERDICT_CODES, Verdict
 
@@ -40,8 +41,9 @@ class TheoremCheck:
     scale: Array | None = None
 
 
-def _same(x: Array, y: Array, rtol: float) -> Mask:
-    return np.abs(x - y) <= rtol * np.maximum(np.abs(x), np.abs(y))
+def _component(a: Array, idx: NDArray[np.int64]) -> Array:
+    """a[..., idx] with a per-point index."""
+    return np.take_along_axis(a, idx[..., None], axis=-1)[..., 0]
 
 
 _AXIAL_RTOL = 1e-12
@@ -63,18 +65,18 @@ def axial_axis(mp: MassProperties, mu: Array) -> NDArray[np.int64]:
     return np.where(ok, k, -1)
 
 
-def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: float) -> TheoremCheck:
+def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array) -> TheoremCheck:
     """Coincident centres, axisymmetric about the motion axis b_k, P_k != 0:
     stable if (Pi_k / P_k)^2 > 4 I_perp (1/m_k - 1/m_perp); unstable if reversed.
     Stated for b3 in the paper; any axis by relabelling."""
     k = np.maximum(axis, 0)
     j = (k + 1) % 3
-    i = (k + 2) % 3
-    take = lambda a, idx: np.take_along_axis(a, idx[..., None], axis=-1)[..., 0]   # noqa: E731
-    m_k, m_j, m_i = take(mp.mass_diag, k), take(mp.mass_diag, j), take(mp.mass_diag, i)
-    i_j, i_i = take(mp.inertia_diag, j), take(mp.inertia_diag, i)
-    pi_k, p_k = take(mu[..., 0:3], k), take(mu[..., 3:6], k)
-    applies = (mp.cg_offset == 0) & (axis >= 0) & _same(m_i, m_j, rtol) & _same(i_i, i_j, rtol) & (p_k != 0)
+    m_k, m_j = _component(mp.mass_diag, k), _component(mp.mass_diag, j)
+    i_j = _component(mp.inertia_diag, j)
+    pi_k, p_k = _component(mu[..., 0:3], k), _component(mu[..., 3:6], k)
+    # The same symmetry test that adds the integral Pi_k to the energy-Casimir test.
+    symmetric = _component(symmetry_axes(mp, 6), k)
+    applies = (mp.cg_offset == 0) & (axis >= 0) & symmetric & (p_k != 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         lhs = np.where(p_k != 0, (pi_k / np.where(p_k != 0, p_k, 1.0)) ** 2, np.nan)
     rhs = 4.0 * i_j * (1.0 / m_k - 1.0 / m_j)
@@ -82,14 +84,13 @@ def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: floa
                         lhs[..., None], rhs[..., None], ("both",), (4.0 * i_j / m_k)[..., None])
 
 
-def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: float) -> TheoremCheck:
+def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array) -> TheoremCheck:
     """l != 0, Gamma = e3, translation along horizontal b_k (k = 1, 2) without spin:
     stable if m_k > m_j, m g l > 0 and m g l > (1/m_k - 1/m3) P_k^2 (physics.md)."""
     k = np.where(axis == 1, 1, 0)
     j = 1 - k
-    take = lambda a, idx: np.take_along_axis(a, idx[..., None], axis=-1)[..., 0]   # noqa: E731
-    m_k, m_j, m3 = take(mp.mass_diag, k), take(mp.mass_diag, j), mp.mass_diag[..., 2]
-    p_k = take(mu[..., 3:6], k)
+    m_k, m_j, m3 = _component(mp.mass_diag, k), _component(mp.mass_diag, j), mp.mass_diag[..., 2]
+    p_k = _component(mu[..., 3:6], k)
     omega, v = velocities(mp, mu)
     no_spin = np.linalg.norm(omega, axis=-1) * mp.length_scale <= _AXIAL_RTOL * np.linalg.norm(v, axis=-1)
     applies = (mp.cg_offset != 0) & (axis >= 0) & (axis != 2) & (p_k != 0) & no_spin
@@ -101,7 +102,7 @@ def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: floa
                         ("both",) * 3, scale)
 
 
-def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: float) -> TheoremCheck:
+def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array) -> TheoremCheck:
     """l != 0, axisymmetric about b3, rising or falling along b3 with spin.
 
     Two conditions, because the spin enters only one of them:
@@ -115,9 +116,8 @@ def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, rtol: floa
       condition as sufficient for Lyapunov stability; without the sub-Casimirs, which are
       not conserved off the stratum P || Gamma, that is not proven here.
     """
-    m1, m2, m3 = np.moveaxis(mp.mass_diag, -1, 0)
-    i1, i2 = mp.inertia_diag[..., 0], mp.inertia_diag[..., 1]
-    applies = (mp.cg_offset != 0) & (axis == 2) & _same(m1, m2, rtol) & _same(i1, i2, rtol)
+    m1, _, m3 = np.moveaxis(mp.mass_diag, -1, 0)
+    applies = (mp.cg_offset != 0) & (axis == 2) & symmetry_axes(mp, 9)[..., 2]
     i_eff = 1.0 / mp.inv_a[..., 0, 0]
     munk = (1.0 / m3 - 1.0 / m1) * mu[..., 5] ** 2
     spectral_rhs = munk - mu[..., 2] ** 2 / (4.0 * i_eff)
