@@ -124,12 +124,11 @@ def residual_message(mp: MassProperties, mu: Array, rtol: float) -> str:
 
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
+    """``mp`` broadcast to ``shape`` and flattened to one batch axis (owned copies)."""
+    wide = mp.broadcast_to(shape)
     n = int(np.prod(shape))
-    out = {}
-    for name, value in vars(mp).items():
-        trailing = value.shape[len(mp.batch_shape):]
-        out[name] = np.broadcast_to(value, shape + trailing).reshape((n,) + trailing).copy()
-    return MassProperties(**out)
+    return MassProperties(**{name: value.reshape((n,) + value.shape[len(shape):]).copy()
+                             for name, value in vars(wide).items()})
 
 
 def _empty(n: int) -> dict:

@@ -58,6 +58,12 @@ class MassProperties:
     def batch_shape(self) -> tuple[int, ...]:
         return self.mass.shape
 
+    def broadcast_to(self, shape: tuple[int, ...]) -> "MassProperties":
+        """Every field broadcast (read-only views) to batch shape ``shape``."""
+        return MassProperties(**{f.name: np.broadcast_to(getattr(self, f.name),
+                                                          shape + getattr(self, f.name).shape[len(self.batch_shape):])
+                                 for f in fields(self)})
+
     def take(self, index: NDArray[np.intp] | NDArray[np.bool_]) -> "MassProperties":
         """The sub-batch selected by ``index`` along the flattened batch axis."""
         return MassProperties(**{f.name: getattr(self, f.name)[index] for f in fields(self)})

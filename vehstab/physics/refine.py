@@ -70,7 +70,7 @@ def refine_state(mp: MassProperties, given: Array, fixed: tuple[str, ...], veloc
 
     free = ~fixed_mask(fixed, velocity_form)
     shape = given.shape[:-1]
-    mp_b = _broadcast(mp, shape)
+    mp_b = mp.broadcast_to(shape)
     d, _ = state_scales(mp_b, 9)
     tau = froude_time(mp_b)[..., None]
     six = (mp_b.cg_offset == 0)[..., None]
@@ -107,8 +107,3 @@ def refine_state(mp: MassProperties, given: Array, fixed: tuple[str, ...], veloc
                            * weight, axis=-1)
     mu[resid > 1e3 * _TOL] = np.nan
     return mu
-
-
-def _broadcast(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
-    return MassProperties(**{name: np.broadcast_to(value, shape + value.shape[len(mp.batch_shape):])
-                             for name, value in vars(mp).items()})
