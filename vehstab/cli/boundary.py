@@ -47,15 +47,6 @@ def _interval(text: str, name: str) -> tuple[float, float]:
     return lo, hi
 
 
-def _base_value(vehicle: Any, motion: Any, name: str) -> float:
-    from vehstab.sweep.grid import PARAMETERS
-
-    p = PARAMETERS[name]
-    source = vehicle if p.target == "vehicle" else motion
-    value = np.asarray(getattr(source, p.field), dtype=float)
-    return float(value[p.component] if p.component is not None else value)
-
-
 def _parse_as(spec: str, cfg: Any, motion: Any, option: str, shown: str) -> Any:
     """A grid axis parsed (and validated against this config and motion) by the sweep's
     parser, with errors naming ``option`` and the user's text instead of --grid."""
@@ -116,7 +107,7 @@ def boundary(
             over_axis = _parse_as(over, cfg, motion, "--over", over)
             if over_axis.name == solve:
                 raise ConfigError(f"--over {over!r}: the second parameter must differ from --solve {solve!r}")
-        base = _base_value(cfg.vehicle, motion, solve)
+        base = param.value_in(cfg.vehicle, motion)
         lo, hi = _interval(within, solve) if within else default_interval(solve, base, cfg.vehicle.semiaxes)
         if param.positive and lo <= 0:
             raise ConfigError(f"--within: {solve} must stay > 0 (got LO = {lo:g} {param.unit})")

@@ -47,6 +47,11 @@ class Parameter:
     bounds: tuple[float, float] | None = None
     needs: Callable[[VehicleConfig, object], str | None] = lambda cfg, motion: None
 
+    def value_in(self, vehicle: Vehicle, motion: object) -> float:
+        """The parameter's value in the config's vehicle or motion (SI)."""
+        base = np.asarray(getattr(vehicle if self.target == "vehicle" else motion, self.field), dtype=float)
+        return float(base[self.component] if self.component is not None else base)
+
     def apply(self, fields: dict[str, object], values: Array) -> None:
         """Override ``fields[self.field]`` (the dict of a vehicle or motion) by ``values``."""
         if self.component is None:
@@ -269,9 +274,7 @@ def _extremes(grid_axes: dict[str, GridAxis], vehicle: Vehicle, name: str) -> tu
     if name in grid_axes:
         v = grid_axes[name].values
         return float(v.min()), float(v.max())
-    p = PARAMETERS[name]
-    base = getattr(vehicle, p.field)
-    x = float(base[p.component] if p.component is not None else base)
+    x = PARAMETERS[name].value_in(vehicle, None)
     return x, x
 
 
