@@ -262,7 +262,7 @@ def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = 
         if not member.any():
             continue
         # Encode the symmetry-axes mask as 3 bits so grouping is a cheap integer unique.
-        code = integrals.symmetry_axes(mp, n) @ np.array([1, 2, 4])
+        code = integrals.symmetry_axes(mp, n, tol.symmetry_rtol) @ np.array([1, 2, 4])
         for key in np.unique(code[member]):
             idx = np.flatnonzero(member & (code == key))
             group = integrals.conserved_set(n, tuple(bool(key >> b & 1) for b in range(3)))
@@ -303,7 +303,7 @@ def _theorems(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], to
         mu = np.where(six, np.concatenate([state[:, :6], np.zeros((n, 3))], axis=1), state)
         axis = axial_axis(mp, state)
         for t, check_fn in enumerate(THEOREMS.values()):
-            check = check_fn(mp, axis, mu)
+            check = check_fn(mp, axis, mu, tol.symmetry_rtol)
             codes, ok = theorem_verdicts(check, tol.theorem_rtol)
             c = check.lhs.shape[-1]
             sel = check.applies

@@ -61,17 +61,18 @@ def momentum_integral(n: int, axis: int) -> Integral:
     return Integral(f"Pi{axis + 1}", np.zeros((n, n)), lin, False)
 
 
-def symmetry_axes(mp: MassProperties, n: int) -> NDArray[np.bool_]:
+def symmetry_axes(mp: MassProperties, n: int, rtol: float = SYMMETRY_RTOL) -> NDArray[np.bool_]:
     """(..., 3) mask of body axes b_i about which the vehicle is axisymmetric.
 
-    Requires m_j = m_k and I_j = I_k to SYMMETRY_RTOL; in 9-D (l != 0) only b3 counts.
+    Requires m_j = m_k and I_j = I_k to ``rtol`` (``Tolerances.symmetry_rtol``); in 9-D
+    (l != 0) only b3 counts.
     """
     m, j = mp.mass_diag, mp.inertia_diag
     out = np.zeros(mp.batch_shape + (3,), dtype=bool)
     for i in range(3):
         a, b = (i + 1) % 3, (i + 2) % 3
-        same_m = np.abs(m[..., a] - m[..., b]) <= SYMMETRY_RTOL * np.maximum(m[..., a], m[..., b])
-        same_i = np.abs(j[..., a] - j[..., b]) <= SYMMETRY_RTOL * np.maximum(j[..., a], j[..., b])
+        same_m = np.abs(m[..., a] - m[..., b]) <= rtol * np.maximum(m[..., a], m[..., b])
+        same_i = np.abs(j[..., a] - j[..., b]) <= rtol * np.maximum(j[..., a], j[..., b])
         out[..., i] = same_m & same_i
     if n == 9:
         out[..., :2] = False

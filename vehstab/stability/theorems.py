@@ -65,7 +65,7 @@ def axial_axis(mp: MassProperties, mu: Array) -> NDArray[np.int64]:
     return np.where(ok, k, -1)
 
 
-def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array) -> TheoremCheck:
+def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_rtol: float) -> TheoremCheck:
     """Coincident centres, axisymmetric about the motion axis b_k, P_k != 0:
     stable if (Pi_k / P_k)^2 > 4 I_perp (1/m_k - 1/m_perp); unstable if reversed.
     Stated for b3 in the paper; any axis by relabelling."""
@@ -75,7 +75,7 @@ def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array) -> Theorem
     i_j = _component(mp.inertia_diag, j)
     pi_k, p_k = _component(mu[..., 0:3], k), _component(mu[..., 3:6], k)
     # The same symmetry test that adds the integral Pi_k to the energy-Casimir test.
-    symmetric = _component(symmetry_axes(mp, 6), k)
+    symmetric = _component(symmetry_axes(mp, 6, symmetry_rtol), k)
     applies = (mp.cg_offset == 0) & (axis >= 0) & symmetric & (p_k != 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         lhs = np.where(p_k != 0, (pi_k / np.where(p_k != 0, p_k, 1.0)) ** 2, np.nan)
@@ -84,7 +84,7 @@ def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array) -> Theorem
                         lhs[..., None], rhs[..., None], ("both",), (4.0 * i_j / m_k)[..., None])
 
 
-def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array) -> TheoremCheck:
+def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_rtol: float) -> TheoremCheck:
     """l != 0, Gamma = e3, translation along horizontal b_k (k = 1, 2) without spin:
     stable if m_k > m_j, m g l > 0 and m g l > (1/m_k - 1/m3) P_k^2 (physics.md)."""
     k = np.where(axis == 1, 1, 0)
@@ -102,7 +102,7 @@ def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array) -> Theorem
                         ("both",) * 3, scale)
 
 
-def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array) -> TheoremCheck:
+def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_rtol: float) -> TheoremCheck:
     """l != 0, axisymmetric about b3, rising or falling along b3 with spin.
 
     Two conditions, because the spin enters only one of them:
@@ -117,7 +117,7 @@ def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array) -> Theorem
       not conserved off the stratum P || Gamma, that is not proven here.
     """
     m1, _, m3 = np.moveaxis(mp.mass_diag, -1, 0)
-    applies = (mp.cg_offset != 0) & (axis == 2) & symmetry_axes(mp, 9)[..., 2]
+    applies = (mp.cg_offset != 0) & (axis == 2) & symmetry_axes(mp, 9, symmetry_rtol)[..., 2]
     i_eff = 1.0 / mp.inv_a[..., 0, 0]
     munk = (1.0 / m3 - 1.0 / m1) * mu[..., 5] ** 2
     spectral_rhs = munk - mu[..., 2] ** 2 / (4.0 * i_eff)

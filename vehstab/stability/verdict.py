@@ -8,6 +8,8 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.physics.integrals import SYMMETRY_RTOL
+
 
 class Verdict(str, Enum):
     """What vehstab concludes about a relative equilibrium (physics.md, "Stability").
@@ -78,7 +80,7 @@ class Tolerances:
     rank_tol: float = 1e-9
     span_rtol: float = 1e-8
     residual_rtol: float = 1e-10
-    symmetry_rtol: float = 1e-9
+    symmetry_rtol: float = SYMMETRY_RTOL
     theorem_rtol: float = 1e-9
 
     def to_dict(self) -> dict[str, float]:
