@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from vehstab.physics.forces import Hydrodynamics
+
 
 @dataclass(frozen=True)
 class Vehicle:
@@ -34,6 +36,9 @@ class Vehicle:
         None for a homogeneous solid ellipsoid of mass ``mass``.
     name
         A label, not used in any computation.
+    hydrodynamics
+        The forces beyond the ideal fluid (``physics.forces.Hydrodynamics``: SNAME
+        derivatives and fins), or None for Leonard's ideal-fluid model alone.
     """
 
     semiaxes: ArrayLike
@@ -43,6 +48,7 @@ class Vehicle:
     cg_offset: ArrayLike = 0.0
     inertia: ArrayLike | None = None
     name: str | None = None
+    hydrodynamics: Hydrodynamics | None = None
 
     def batch_shape(self) -> tuple[int, ...]:
         """The broadcast batch shape of all fields (``()`` for a single vehicle)."""
@@ -52,4 +58,6 @@ class Vehicle:
             shapes.append(np.shape(self.mass))
         if self.inertia is not None:
             shapes.append(np.shape(self.inertia)[:-1])
+        if self.hydrodynamics is not None:
+            shapes.append(self.hydrodynamics.batch_shape())
         return np.broadcast_shapes(*shapes)

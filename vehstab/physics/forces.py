@@ -1,0 +1,146 @@
+"""Hydrodynamic forces beyond the ideal fluid: SNAME derivatives and fin lift.
+
+The ideal-fluid (added-mass) forces, the Munk moment among them, come from the
+Lie-Poisson equations themselves; this module adds the rest as a body-frame force and
+moment F(nu) = (X, Y, Z, K, M, N), a polynomial in the velocities
+nu = (u, v, w, p, q, r) = (v1, v2, v3, Omega1, Omega2, Omega3) in SNAME order
+(physics.md, "Beyond the ideal fluid").
+
+* A derivative is named by a force letter, an underscore and a product of velocity
+  symbols, each optionally in |..|: ``Y_v`` multiplies v, ``Y_uv`` multiplies u v,
+  ``X_u|u|`` multiplies u |u|.  Its sign is the physical one (damping: ``Y_v < 0``).
+* A fin (or pair of fins) at x along b1, planform area S and lift slope c_La feels the
+  local cross-flow and opposes it at either sign of the speed:
+  vertical plane: Y = -1/2 rho S c_La |u| (v + x r), N = x Y;
+  horizontal plane: Z = -1/2 rho S c_La |u| (w - x q), M = -x Z.
+
+Everything is batched over leading axes; every numeric field of ``Derivative`` and
+``Fin`` may be an array that broadcasts with the vehicle's batch shape.  SI units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Array = NDArray[np.float64]
+FORCE_NAMES = ("X", "Y", "Z", "K", "M", "N")
+VELOCITY_NAMES = ("u", "v", "w", "p", "q", "r")
+FIN_PLANES = ("vertical", "horizontal")
+
+
+def parse_term(name: str) -> tuple[int, tuple[tuple[int, bool], ...]]:
+    """Split a derivative name into its force index and its velocity factors.
+
+    Parameters
+    ----------
+    name
+        e.g. ``"Y_v"``, ``"N_uv"``, ``"X_u|u|"``.
+
+    Returns
+    -------
+    (force, factors)
+        ``force`` indexes ``FORCE_NAMES``; each factor is ``(velocity index, absolute)``.
+
+    Raises
+    ------
+    ValueError
+        With a message saying what is wrong and what is accepted.
+    """
+    expected = ("a force letter X, Y, Z, K, M or N, '_', then a product of velocity symbols "
+                "u, v, w, p, q, r, each optionally in |..| (e.g. Y_v, N_uv, X_u|u|)")
+    if not isinstance(name, str) or "_" not in name:
+        raise ValueError(f"not a derivative name; expected {expected}")
+    letter, _, body = name.partition("_")
+    if letter not in FORCE_NAMES:
+        raise ValueError(f"unknown force letter {letter!r}; expected {expected}")
+    if body.endswith("dot"):
+        raise ValueError("an acceleration derivative is added mass, not a hydrodynamic force; "
+                         "give it under 'added_mass'")
+    factors: list[tuple[int, bool]] = []
+    i = 0
+    while i < len(body):
+        absolute = body[i] == "|"
+        symbol = body[i + 1:i + 2] if absolute else body[i]
+        if absolute and body[i + 2:i + 3] != "|":
+            raise ValueError(f"unclosed |..| at {body[i:]!r}; expected {expected}")
+        if symbol not in VELOCITY_NAMES:
+            raise ValueError(f"unknown velocity symbol {symbol!r}; expected {expected}")
+        factors.append((VELOCITY_NAMES.index(symbol), absolute))
+        i += 3 if absolute else 1
+    if not factors:
+        raise ValueError(f"no velocity symbol after '_'; expected {expected}")
+    return FORCE_NAMES.index(letter), tuple(factors)
+
+
+def term_unit(name: str) -> str:
+    """The SI unit of a derivative's coefficient: the force's unit over its factors' units.
+
+    e.g. ``kg/s`` for Y_v, ``kg/m`` for X_u|u|, ``kg m^2/s`` for N_r.
+    """
+    force, factors = parse_term(name)
+    metres = (1 if force < 3 else 2) - sum(1 for k, _ in factors if k < 3)
+    per_second = 2 - len(factors)                # kg m^a s^-b with b = per_second
+    unit = "kg" + ("" if metres == 0 else " m" if metres == 1 else f" m^{metres}")
+    if per_second > 0:
+        unit += "/s" if per_second == 1 else f"/s^{per_second}"
+    elif per_second < 0:
+        unit += " s" if per_second == -1 else f" s^{-per_second}"
+    return unit
+
+
+@dataclass(frozen=True)
+class Derivative:
+    """One SNAME term: ``value`` times the product of the factors of ``name`` (SI)."""
+
+    name: str
+    value: ArrayLike
+
+    @property
+    def force(self) -> int:
+        return parse_term(self.name)[0]
+
+    @property
+    def factors(self) -> tuple[tuple[int, bool], ...]:
+        return parse_term(self.name)[1]
+
+
+@dataclass(frozen=True)
+class Fin:
+    """A fin, or a pair of fins, lifting in one plane.
+
+    Parameters
+    ----------
+    name
+        A label.
+    plane
+        ``"vertical"`` (resists sway and yaw) or ``"horizontal"`` (heave and pitch).
+    area
+        Total planform area S in that plane, m^2.
+    x
+        Position along b1 from the CB, m (negative: aft).
+    lift_slope
+        c_La, 1/rad.
+    """
+
+    name: str
+    plane: str
+    area: ArrayLike
+    x: ArrayLike
+    lift_slope: ArrayLike
+
+
+@dataclass(frozen=True)
+class Hydrodynamics:
+    """The force model beyond the ideal fluid: SNAME derivatives and fins."""
+
+    derivatives: tuple[Derivative, ...] = ()
+    fins: tuple[Fin, ...] = ()
+
+    def batch_shape(self) -> tuple[int, ...]:
+        shapes = [np.shape(d.value) for d in self.derivatives]
+        shapes += [np.broadcast_shapes(np.shape(f.area), np.shape(f.x), np.shape(f.lift_slope))
+                   for f in self.fins]
+        return np.broadcast_shapes(*shapes) if shapes else ()
