@@ -144,3 +144,74 @@ class Hydrodynamics:
         shapes += [np.broadcast_shapes(np.shape(f.area), np.shape(f.x), np.shape(f.lift_slope))
                    for f in self.fins]
         return np.broadcast_shapes(*shapes) if shapes else ()
+
+
+def _fin_rows(fin: Fin, rho: ArrayLike) -> tuple[int, int, Array, Array, Array]:
+    """The fin's (force row, moment row, gain k = 1/2 rho S c_La, arm x, sign s) with
+    cross-flow c = (lateral velocity) + s x (rotation): vertical (Y, N, v + x r, N = x Y),
+    horizontal (Z, M, w - x q, M = -x Z)."""
+    k = 0.5 * np.asarray(rho, dtype=float) * np.asarray(fin.area, dtype=float) * np.asarray(fin.lift_slope, dtype=float)
+    x = np.asarray(fin.x, dtype=float)
+    if fin.plane == "vertical":
+        return 1, 5, k, x, np.ones_like(x)
+    if fin.plane == "horizontal":
+        return 2, 4, k, x, -np.ones_like(x)
+    raise ValueError(f"unknown fin plane {fin.plane!r}; expected one of {FIN_PLANES}")
+
+
+_FIN_COLUMNS = {1: (1, 5), 2: (2, 4)}            # force row -> (lateral velocity, rotation) in nu
+
+
+def hydro_force(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Array:
+    """F(nu) = (X, Y, Z, K, M, N) in N and N m, shape (..., 6), for nu = (u, v, w, p, q, r).
+
+    The sum of every derivative's term and every fin's lift (module docstring).
+    """
+    nu = np.asarray(nu, dtype=float)
+    shape = np.broadcast_shapes(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
+    out = np.zeros(shape + (6,))
+    for d in hydro.derivatives:
+        force, factors = parse_term(d.name)
+        term = np.asarray(d.value, dtype=float)
+        for k, absolute in factors:
+            term = term * (np.abs(nu[..., k]) if absolute else nu[..., k])
+        out[..., force] += term
+    for fin in hydro.fins:
+        row, moment, gain, x, s = _fin_rows(fin, rho)
+        lateral, rotation = _FIN_COLUMNS[row]
+        lift = -gain * np.abs(nu[..., 0]) * (nu[..., lateral] + s * x * nu[..., rotation])
+        out[..., row] += lift
+        out[..., moment] += s * x * lift
+    return out
+
+
+def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Array:
+    """dF/dnu, shape (..., 6, 6): rows (X, Y, Z, K, M, N), columns (u, v, w, p, q, r).
+
+    Product rule on each monomial, with d|x|/dx = sign(x) (0 at x = 0, where a term such
+    as |v| alone has no derivative; u|u| and the fins' |u| (v + x r) are C^1 there).
+    """
+    nu = np.asarray(nu, dtype=float)
+    shape = np.broadcast_shapes(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
+    out = np.zeros(shape + (6, 6))
+    for d in hydro.derivatives:
+        force, factors = parse_term(d.name)
+        c = np.asarray(d.value, dtype=float)
+        values = [np.abs(nu[..., k]) if absolute else nu[..., k] for k, absolute in factors]
+        for j, (k, absolute) in enumerate(factors):
+            partial = c * (np.sign(nu[..., k]) if absolute else 1.0)
+            for i, value in enumerate(values):
+                if i != j:
+                    partial = partial * value
+            out[..., force, k] += partial
+    for fin in hydro.fins:
+        row, moment, gain, x, s = _fin_rows(fin, rho)
+        lateral, rotation = _FIN_COLUMNS[row]
+        speed = np.abs(nu[..., 0])
+        grad = np.zeros(shape + (6,))
+        grad[..., 0] = -gain * np.sign(nu[..., 0]) * (nu[..., lateral] + s * x * nu[..., rotation])
+        grad[..., lateral] = -gain * speed
+        grad[..., rotation] = -gain * speed * s * x
+        out[..., row, :] += grad
+        out[..., moment, :] += (s * x)[..., None] * grad
+    return out
