@@ -16,6 +16,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from dataclasses import dataclass
+
+from numpy.typing import ArrayLike
+
+from vehstab.physics.forces import Hydrodynamics, hydro_force, hydro_force_jacobian
 from vehstab.physics.mass_properties import MassProperties, hat
 
 Array = NDArray[np.float64]
@@ -38,6 +43,58 @@ def velocities(mp: MassProperties, mu: Array) -> tuple[Array, Array]:
     omega = _mv(mp.inv_a, pi) + _mv(np.swapaxes(mp.inv_b, -1, -2), p)
     v = _mv(mp.inv_b, pi) + _mv(mp.inv_c, p)
     return omega, v
+
+
+@dataclass(frozen=True)
+class Forcing:
+    """Body-frame forces beyond the ideal fluid (physics.md, "Beyond the ideal fluid").
+
+    ``hydro`` gives F(nu); ``rho`` is the fluid density (kg/m^3) its fins need; ``thrust``
+    is the constant body-fixed force and torque (X, Y, Z, K, M, N) of the propulsor, in N
+    and N m, shape (..., 6): the one that holds a steady motion is -F(nu_e)
+    (``holding_thrust``).
+    """
+
+    hydro: Hydrodynamics
+    rho: ArrayLike
+    thrust: ArrayLike = 0.0
+
+
+def sname_velocities(mp: MassProperties, mu: Array) -> Array:
+    """nu = (u, v, w, p, q, r) = (v, Omega), shape (..., 6)."""
+    omega, v = velocities(mp, mu)
+    return np.concatenate([v, omega], axis=-1)
+
+
+def holding_thrust(mp: MassProperties, hydro: Hydrodynamics, rho: ArrayLike, mu: Array) -> Array:
+    """The body-fixed (X, Y, Z, K, M, N) that holds mu as a steady motion: -F(nu(mu))."""
+    return -hydro_force(hydro, rho, sname_velocities(mp, mu))
+
+
+def force_term(mp: MassProperties, forcing: Forcing, mu: Array) -> Array:
+    """The forced part of mu_dot: (tau + tau_c, f + f_c) in the (Pi, P) rows, 0 for Gamma."""
+    total = hydro_force(forcing.hydro, forcing.rho, sname_velocities(mp, mu)) + np.asarray(forcing.thrust, dtype=float)
+    parts = [total[..., 3:6], total[..., 0:3]]
+    if mu.shape[-1] == 9:
+        parts.append(np.zeros_like(total[..., 0:3]))
+    return np.concatenate(parts, axis=-1)
+
+
+def force_jacobian(mp: MassProperties, forcing: Forcing, mu: Array) -> Array:
+    """d(force_term)/dmu = [[dtau/dnu], [df/dnu]] dnu/d(Pi, P), shape (..., n, n), 1/s.
+
+    dnu/d(Pi, P) = [[B, C], [A, B^T]] (v = B Pi + C P over Omega = A Pi + B^T P); the
+    thrust is constant, and F does not depend on Gamma.
+    """
+    n = mu.shape[-1]
+    d_f = hydro_force_jacobian(forcing.hydro, forcing.rho, sname_velocities(mp, mu))      # (..., 6, 6)
+    a, b, c = mp.inv_a, mp.inv_b, mp.inv_c
+    dnu = np.concatenate([np.concatenate([b, c], axis=-1),
+                          np.concatenate([a, np.swapaxes(b, -1, -2)], axis=-1)], axis=-2)
+    rows = np.concatenate([d_f[..., 3:6, :], d_f[..., 0:3, :]], axis=-2) @ dnu           # (..., 6, 6)
+    out = np.zeros(rows.shape[:-2] + (n, n))
+    out[..., 0:6, 0:6] = rows
+    return out
 
 
 def hamiltonian(mp: MassProperties, mu: Array) -> Array:
@@ -81,9 +138,10 @@ def poisson_tensor(mu: Array) -> Array:
     return out
 
 
-def vector_field(mp: MassProperties, mu: Array) -> Array:
+def vector_field(mp: MassProperties, mu: Array, forcing: Forcing | None = None) -> Array:
     """mu_dot = Lambda(mu) grad H: Pi_dot = Pi x Omega + P x v - m g l Gamma x e3,
-    P_dot = P x Omega, Gamma_dot = Gamma x Omega (Leonard 1997, eq. (14))."""
+    P_dot = P x Omega, Gamma_dot = Gamma x Omega (Leonard 1997, eq. (14)); with
+    ``forcing``, plus (tau(nu) + tau_c, f(nu) + f_c) (``force_term``)."""
     pi, p, gamma = _split(mu)
     omega, v = velocities(mp, mu)
     pi_dot = np.cross(pi, omega) + np.cross(p, v)
@@ -91,11 +149,13 @@ def vector_field(mp: MassProperties, mu: Array) -> Array:
     if gamma is not None:
         parts[0] = pi_dot - mp.mgl[..., None] * np.cross(gamma, E3)
         parts.append(np.cross(gamma, omega))
-    return np.concatenate(parts, axis=-1)
+    out = np.concatenate(parts, axis=-1)
+    return out if forcing is None else out + force_term(mp, forcing, mu)
 
 
-def jacobian(mp: MassProperties, mu: Array) -> Array:
-    """Analytic Jacobian D(Lambda grad H)(mu), shape (..., n, n), in 1/s.
+def jacobian(mp: MassProperties, mu: Array, forcing: Forcing | None = None) -> Array:
+    """Analytic Jacobian D(Lambda grad H)(mu), shape (..., n, n), in 1/s, plus
+    ``force_jacobian`` with ``forcing``.
 
     d(a x b) = -hat(b) da + hat(a) db with Omega, v linear in (Pi, P); gravity's term
     -m g l Gamma x e3 contributes +m g l hat(e3) to dPi_dot/dGamma.
@@ -118,4 +178,4 @@ def jacobian(mp: MassProperties, mu: Array) -> Array:
         out[..., 6:9, 0:3] = h_g @ a
         out[..., 6:9, 3:6] = h_g @ bt
         out[..., 6:9, 6:9] = -h_om
-    return out
+    return out if forcing is None else out + force_jacobian(mp, forcing, mu)
