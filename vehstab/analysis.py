@@ -353,6 +353,7 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
 
     Motions of the same family run as one batch through ``classify``.
     """
+    from vehstab.stability.mode_report import attach_modes
     from vehstab.stability.result import results_from_batch
 
     results: list = [None] * len(motions)
@@ -368,5 +369,6 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
             batch_motion = dataclasses.replace(first, name="batch", **fields)
             batch = classify(vehicle, batch_motion, tolerances)
             for row, i in enumerate(chunk):
-                results[i] = results_from_batch(batch, row, motions[i])
+                results[i] = attach_modes(results_from_batch(batch, row, motions[i]), batch, row,
+                                          getattr(vehicle, "hydrodynamics", None), float(vehicle.fluid_density))
     return results

@@ -89,5 +89,34 @@ def write_table(document: dict[str, Any], stream: IO[str]) -> None:
     for note in document.get("notes", []):
         console.print(f"[dim]note: {note}[/dim]")
     console.print(results_table(document["results"]))
+    modes = modes_table(document["results"])
+    if modes is not None:
+        console.print(modes)
     tol = ", ".join(f"{k}={v:g}" for k, v in document["tolerances"].items())
     console.print(f"[dim]tolerances: {tol}[/dim]")
+
+
+def _sign(s: Any) -> str:
+    return {1: "+", -1: "[bold red]−[/]", None: "·"}.get(s, "·")
+
+
+def modes_table(results: list[dict[str, Any]]) -> Table | None:
+    """One row per mode: label, frequency, growth, kind, body-frame energy sign, and the
+    first-order growth under the dissipation probe (README "Modes")."""
+    rows = [(r, m, k) for r in results for k, m in enumerate(r.get("modes") or [])]
+    if not rows:
+        return None
+    t = Table(title="Modes (energy sign in the body frame; − marks a negative-energy mode)", title_justify="left")
+    for col, kw in [("motion", {}), ("mode", {}), ("ω rad/s", {"justify": "right"}), ("Re λ 1/s", {"justify": "right"}),
+                    ("kind", {}), ("energy", {"justify": "center"}), ("damped dRe λ/dε", {"justify": "right"})]:
+        t.add_column(col, **kw)
+    previous = None
+    for r, m, k in rows:
+        damped = r.get("dissipation") and r["dissipation"]["modes"][k]["growth_per_unit_damping"]
+        mark = "  [bold red]destabilised[/]" if damped and damped > 0 and m["label"] in r["dissipation"]["destabilised"] else ""
+        frame = (r.get("krein") or {}).get("certificate_frame")
+        energy = _sign(m["energy_sign"]) + (f" ({_sign(frame['energy_signs'][k])} in frame)" if frame else "")
+        t.add_row(r["name"] if r["name"] != previous else "", m["label"], _num(m["frequency"]), _num(m["growth_rate"], ".3g"),
+                  m["kind"], energy, ("—" if damped is None or damped is False else format(damped, ".3g")) + mark)
+        previous = r["name"]
+    return t

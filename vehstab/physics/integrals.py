@@ -54,6 +54,14 @@ def casimirs(n: int) -> tuple[Integral, ...]:
             Integral("|Gamma|^2", _block_pair(9, 2, 2), zero, True))
 
 
+def sub_casimirs(n: int) -> tuple[Integral, ...]:
+    """Pi.P and Pi.Gamma (leonard-9): conserved only on the invariant set P || Gamma, so
+    never part of a certificate; used for the evidence on that set (stability.leaf)."""
+    zero = np.zeros(n)
+    return (Integral("Pi.P", _block_pair(9, 0, 1), zero, True),
+            Integral("Pi.Gamma", _block_pair(9, 0, 2), zero, True))
+
+
 def momentum_integral(n: int, axis: int) -> Integral:
     """Pi_(axis+1), conserved when the vehicle is axisymmetric about that axis."""
     lin = np.zeros(n)

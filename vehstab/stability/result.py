@@ -59,6 +59,9 @@ class StabilityResult:
     notes: list[str] = field(default_factory=list)
     tolerances: dict[str, float] = field(default_factory=dict)
     error: str | None = None
+    modes: list[dict[str, Any]] | None = None
+    krein: dict[str, Any] | None = None
+    dissipation: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; the layout documented in README.md ("JSON output")."""
@@ -72,7 +75,8 @@ class StabilityResult:
                                "orbit_dimension": self.orbit_dimension,
                                "generic": self.orbit_dimension == (6 if self.model == "leonard-9" else 4),
                                "residual": self.residual, "energy_casimir": self.energy_casimir,
-                               "theorem": self.theorem, "notes": list(self.notes), "error": self.error}
+                               "theorem": self.theorem, "notes": list(self.notes), "error": self.error,
+                               "modes": self.modes, "krein": self.krein, "dissipation": self.dissipation}
         return finite_or_none(out)
 
 

@@ -1,0 +1,321 @@
+"""Modes of a steady motion: frequency, growth, kind, Krein (energy) sign, label and shape.
+
+Everything is computed from the pieces the pipeline already forms (physics.md, "Modes and
+Krein signatures"), in the balanced coordinates of ``scaling.balanced_scales``:
+
+* the restricted linearisation M = Z^T L Z on the common kernel Z of the conserved
+  gradients (``spectrum.restricted_linearisation``);
+* the restricted second variation S = Z^T Hess(H - sum_k lambda_k g_k) Z, whose quadratic
+  form the linearised flow conserves (M^T S + S M = 0 for every admissible lambda).
+
+The energy sign of a mode lambda = i omega (omega > 0, eigenvector y) is sign(y* S y).
+Casimir-only free multipliers do not change it: their zero-gradient combination is
+constant on the leaf, so its Hessian vanishes on the leaf's tangent, which holds every
+eigenvector of a nonzero eigenvalue.  A free multiplier that moves a symmetry integral
+(Pi_i) does: that is a frame rotating about b_i.  The *body frame* takes the multipliers
+whose symmetry components are zero where the family allows it (Pi3's own multiplier at
+l != 0 is fixed, but its Hessian is zero, so it does not enter S).
+
+Eigenvalues of M that vanish are not listed: rank(G) structural zeros are not in M at all,
+and at a nongeneric point (P || Gamma) dim Z - dim(T_leaf cap Z) more zeros point off the
+symplectic leaf (``transverse_zeros``).  Zeros that remain inside the leaf are ``neutral``
+modes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics import dynamics, integrals
+from vehstab.physics.mass_properties import MassProperties
+from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
+from vehstab.stability.scaling import balanced_scales
+from vehstab.stability.spectrum import restricted_linearisation
+
+Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
+
+DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")      # SNAME order u v w p q r
+LABEL_SHARE = 0.25          # a DOF names the mode when it carries >= 25 % of its kinetic energy
+SIGN_RTOL = 1e-8            # |y* S y| below this * ||S|| * |y|^2: no sign (a collision)
+CLUSTER_RTOL = 1e-7         # eigenvalues closer than this * ||M|| share an eigenspace
+SHAPE_RTOL = 1e-10          # shape components below this * the block's largest are printed as 0
+LEAF_RTOL = 1e-6            # an eigenvector farther than this from range Lambda leaves the leaf
+
+
+@dataclass
+class PointProblem:
+    """The scaled linear problem at one equilibrium (balanced coordinates, see module doc).
+
+    ``frame_s`` is the free-direction Hessian S1_j = -Z^T Hess(sum_k N_kj g_k) Z of each
+    free multiplier direction j; ``sym_free`` says which of them move a symmetry integral.
+    """
+
+    mp: MassProperties
+    mu: Array
+    group: tuple
+    d: Array
+    e_ref: float
+    sizes: Array
+    kernel: Array
+    jac: Array
+    restricted: Array
+    s_body: Array
+    lam_body: Array
+    free: Array
+    frame_s: list = field(default_factory=list)
+    sym_free: list = field(default_factory=list)
+    leaf: Array | None = None
+    hess_h: Array | None = None
+    dd: Array | None = None
+    in_span: bool = True
+
+    @property
+    def scale(self) -> float:
+        """||M||_F, the scale of the eigenvalues (1/s)."""
+        return float(np.linalg.norm(self.restricted))
+
+
+def _combination(c: Array, quad: Array, weights: Array, dd: Array) -> Array:
+    """sum_k c_k (Hessian of the k-th scaled integral) (same as the energy-Casimir test)."""
+    return np.einsum("k,kij->ij", c * weights, quad) * dd
+
+
+def point_problem(mp: MassProperties, mu: Array, group: tuple, rank_tol: float) -> PointProblem:
+    """Assemble ``PointProblem`` for one point (``mp`` a batch of one, ``mu`` (n,)).
+
+    The same kernels as ``analysis._analyse_group``: ``dynamics.jacobian``,
+    ``dynamics.gradient``/``hessian``, ``integrals.scaled``, the SVD kernel and
+    ``energy_casimir.multipliers``.
+    """
+    n = mu.shape[-1]
+    mu2 = mu[None, :]
+    d, e_ref = balanced_scales(mp, n)
+    dd = d[:, :, None] * d[:, None, :]
+    jac = dynamics.jacobian(mp, mu2) * d[:, None, :] / d[:, :, None]
+    grad_h = dynamics.gradient(mp, mu2) * d / e_ref[:, None]
+    hess_h = dynamics.hessian(mp, n) * dd / e_ref[:, None, None]
+    grads, sizes = integrals.scaled(group, mu2, d)
+    quad, _ = integrals.stack(group)
+    u, s, vt = np.linalg.svd(grads, full_matrices=True)
+    r = int(np.sum(s > rank_tol, axis=-1)[0])
+    kernel = u[..., r:]
+    lam, free, resid = multipliers(grad_h, u, s, vt, r)
+    weights = 1.0 / sizes[0]
+    lam, free = lam[0], free[0]
+    sym = np.array([not g.casimir for g in group])
+    if free.shape[-1] and sym.any():
+        # Body frame: cancel the symmetry multipliers along the free directions (least squares).
+        t, *_ = np.linalg.lstsq(free[sym], -lam[sym], rcond=None)
+        lam = lam + free @ t
+    z = kernel[0]
+    lam_s = dynamics.poisson_tensor(mu2)[0] / d[0][:, None]
+    lu, ls, _ = np.linalg.svd(lam_s)
+    leaf = lu[:, :int(np.sum(ls > LEAF_RTOL * max(ls[0], np.finfo(float).tiny)))]
+    restrict = lambda m: z.T @ m @ z                                    # noqa: E731
+    s_body = restrict(hess_h[0] - _combination(lam, quad, weights, dd[0]))
+    frame_s = [-restrict(_combination(free[:, j], quad, weights, dd[0])) for j in range(free.shape[-1])]
+    sym_free = [bool(np.any(np.abs(free[sym, j]) > 1e-9)) for j in range(free.shape[-1])]
+    return PointProblem(mp=mp, mu=mu, group=group, d=d[0], e_ref=float(e_ref[0]), sizes=sizes[0], kernel=z,
+                        jac=jac[0], restricted=restricted_linearisation(jac, kernel)[0], s_body=s_body, leaf=leaf,
+                        lam_body=lam, free=free, frame_s=frame_s, sym_free=sym_free, hess_h=hess_h, dd=dd,
+                        in_span=bool(resid[0] <= 1e-8))
+
+
+def group_from_names(names: tuple[str, ...], n: int) -> tuple:
+    """The conserved set a result used, rebuilt from its names (``BatchAnalysis.conserved``)."""
+    axes = tuple(f"Pi{k + 1}" in names for k in range(3))
+    return integrals.conserved_set(n, axes)
+
+
+# --------------------------------------------------------------------------- eigen-structure
+
+@dataclass(frozen=True)
+class Mode:
+    """One mode: eigenvalue (1/s), right eigenvector y in Z coordinates, energy e = y* S y / (||S|| |y|^2)."""
+
+    eigenvalue: complex
+    vector: CArray
+    energy: float | None
+    kind: str
+
+
+def _energies(s: Array, y: CArray) -> Array:
+    norm = np.linalg.norm(s) * np.sum(np.abs(y) ** 2, axis=0)
+    return np.real(np.einsum("im,ij,jm->m", y.conj(), s, y)) / np.where(norm > 0, norm, 1.0)
+
+
+def _on_axis_cluster(w: CArray, y: CArray, s: Array, members: NDArray[np.intp]) -> list[Mode]:
+    """Diagonalise the Krein form y* S y on one eigenspace of on-axis eigenvalues."""
+    basis = y[:, members]
+    form = basis.conj().T @ s @ basis
+    form = 0.5 * (form + form.conj().T)
+    gram = basis.conj().T @ basis
+    # Generalised Hermitian problem: form c = e gram c (gram is positive definite).
+    chol = np.linalg.cholesky(gram)
+    inv = np.linalg.inv(chol)
+    vals, vecs = np.linalg.eigh(inv @ form @ inv.conj().T)
+    vectors = basis @ (inv.conj().T @ vecs)
+    energy = _energies(s, vectors)
+    return [Mode(complex(w[members].mean()), vectors[:, k], float(energy[k]), "oscillation")
+            for k in range(len(members))]
+
+
+def _off_leaf(problem: PointProblem, y: CArray) -> Array:
+    """Relative distance of each eigenvector Z y from the leaf's tangent T = range d^-1 Lambda."""
+    v = problem.kernel @ y
+    resid = v - problem.leaf @ (problem.leaf.conj().T @ v)
+    return np.linalg.norm(resid, axis=0) / np.maximum(np.linalg.norm(v, axis=0), np.finfo(float).tiny)
+
+
+def find_modes(problem: PointProblem, growth_tol: float, s: Array | None = None) -> tuple[list[Mode], int]:
+    """The modes on the symplectic leaf (one per pair, quartet or neutral zero), and the
+    number of eigenvalues of M whose eigenvectors leave the leaf (at a nongeneric point
+    they rotate at the spin rate, or are zeros at rest).  ``s`` is the second variation
+    that defines the signs (body frame by default)."""
+    s = problem.s_body if s is None else s
+    m = problem.restricted
+    if not m.shape[0]:
+        return [], 0
+    w, y = np.linalg.eig(m)
+    scale = max(problem.scale, np.finfo(float).tiny)
+    zero = np.abs(w) <= growth_tol
+    off = (_off_leaf(problem, y) > LEAF_RTOL) & ~zero
+    expected = transverse_count(problem)
+    modes: list[Mode] = []
+    axis = ~zero & ~off & (np.abs(w.real) <= growth_tol) & (w.imag > 0)
+    done = np.zeros(len(w), bool)
+    for i in np.flatnonzero(axis):
+        if done[i]:
+            continue
+        members = np.flatnonzero(axis & ~done & (np.abs(w - w[i]) <= CLUSTER_RTOL * scale))
+        done[members] = True
+        modes.extend(_on_axis_cluster(w, y, s, members))
+    for i in np.flatnonzero(~zero & ~off & (w.real > growth_tol) & (w.imag >= -growth_tol)):
+        kind = "divergence" if abs(w[i].imag) <= growth_tol else "unstable_oscillation"
+        modes.append(Mode(complex(w[i].real, abs(w[i].imag)), y[:, i], None, kind))
+    neutral = max(int(zero.sum()) - max(expected - int(off.sum()), 0), 0)
+    for i in np.flatnonzero(zero)[np.argsort(_off_leaf(problem, y[:, zero]))][:neutral]:
+        modes.append(Mode(0j, y[:, i], None, "neutral"))
+    modes.sort(key=lambda mode: (-mode.eigenvalue.imag, -mode.eigenvalue.real))
+    return modes, max(expected, int(off.sum()))
+
+
+def energy_sign(energy: float | None) -> int | None:
+    if energy is None or abs(energy) <= SIGN_RTOL:
+        return None
+    return 1 if energy > 0 else -1
+
+
+def transverse_count(problem: PointProblem) -> int:
+    """dim Z - dim(T cap Z): the directions of Z that leave the symplectic leaf.
+
+    T = range Lambda(mu_e); T cap Z loses one dimension per independent symmetry vector
+    field X_g = Lambda grad g (grad g . Lambda x = -X_g . x); zero at a generic point.
+    """
+    lam_t = dynamics.poisson_tensor(problem.mu[None, :])[0]
+    fields = np.array([lam_t @ integrals.gradients((g,), problem.mu[None, :])[0, :, 0] / problem.d
+                       for g in problem.group if not g.casimir]).reshape(-1, problem.mu.shape[0])
+    lost = int(np.sum(np.linalg.svd(fields, compute_uv=False) > LEAF_RTOL * problem.e_ref)) if len(fields) else 0
+    lost = min(lost, len(fields))
+    return max(problem.kernel.shape[1] - (problem.leaf.shape[1] - lost), 0)
+
+
+# --------------------------------------------------------------------------- labels and shapes
+
+def si_vector(problem: PointProblem, y: CArray) -> CArray:
+    """A mode's state perturbation in SI units, delta mu = d * Z y."""
+    return problem.d * (problem.kernel @ y)
+
+
+def mode_velocities(problem: PointProblem, y: CArray) -> tuple[CArray, CArray, CArray | None]:
+    """(delta Omega, delta v, delta Gamma) of a mode; Omega and v are linear in (Pi, P)."""
+    dmu = si_vector(problem, y)
+    inv_a, inv_b, inv_c = problem.mp.inv_a[0], problem.mp.inv_b[0], problem.mp.inv_c[0]
+    d_omega = inv_a @ dmu[0:3] + inv_b.T @ dmu[3:6]
+    d_v = inv_b @ dmu[0:3] + inv_c @ dmu[3:6]
+    return d_omega, d_v, (dmu[6:9] if dmu.shape[0] == 9 else None)
+
+
+def energy_shares(problem: PointProblem, y: CArray) -> Array:
+    """Kinetic-energy share of each DOF (surge, sway, heave, roll, pitch, yaw):
+    m_i |dv_i|^2 and I_i |dOmega_i|^2 over their sum."""
+    d_omega, d_v, _ = mode_velocities(problem, y)
+    parts = np.concatenate([problem.mp.mass_diag[0] * np.abs(d_v) ** 2,
+                            problem.mp.inertia_diag[0] * np.abs(d_omega) ** 2])
+    total = parts.sum()
+    return parts / total if total > 0 else parts
+
+
+def mode_label(problem: PointProblem, y: CArray) -> str:
+    """Every DOF carrying at least ``LABEL_SHARE`` of the mode's kinetic energy, in SNAME
+    order (surge, sway, heave, roll, pitch, yaw), joined by '-' (e.g. 'sway-yaw').  Rotation
+    about the axis the motion spins about is called 'spin'."""
+    shares = energy_shares(problem, y)
+    omega_e, _ = dynamics.velocities(problem.mp, problem.mu[None, :])
+    names = list(DOF_NAMES)
+    spin_axis = int(np.argmax(np.abs(omega_e[0])))
+    if np.abs(omega_e[0, spin_axis]) > 1e-9 * (1.0 + np.linalg.norm(omega_e[0])) and \
+            np.sum(np.abs(omega_e[0]) > 1e-9 * np.linalg.norm(omega_e[0])) == 1:
+        names[3 + spin_axis] = "spin"
+    chosen = [k for k in range(6) if shares[k] >= LABEL_SHARE] or [int(np.argmax(shares))]
+    return "-".join(names[k] for k in chosen)
+
+
+def mode_shape(problem: PointProblem, y: CArray) -> dict[str, list]:
+    """The eigenvector in the body frame, {Omega (rad/s), v (m/s), Gamma}, as [re, im] pairs,
+    scaled to a kinetic energy 1/2 Re(dPi* dOmega + dP* dv) of 1 J and rotated in phase so
+    that the velocity component with the largest energy share is real and positive."""
+    d_omega, d_v, d_gamma = mode_velocities(problem, y)
+    dmu = si_vector(problem, y)
+    energy = 0.5 * float(np.real(np.vdot(dmu[0:3], d_omega) + np.vdot(dmu[3:6], d_v)))
+    k = int(np.argmax(energy_shares(problem, y)))
+    lead = np.concatenate([d_v, d_omega])[k]
+    factor = (np.conj(lead) / abs(lead) if abs(lead) > 0 else 1.0) / np.sqrt(max(energy, np.finfo(float).tiny))
+    def pairs(z: CArray) -> list[list[float]]:
+        z = z * factor
+        # Round-off (e.g. 1e-17 in a decoupled block) is printed as 0, relative to the block's size.
+        floor = SHAPE_RTOL * float(np.max(np.abs(z), initial=0.0))
+        return [[float(c.real) if abs(c.real) > floor else 0.0, float(c.imag) if abs(c.imag) > floor else 0.0]
+                for c in z]
+    return {"Omega": pairs(d_omega), "v": pairs(d_v), "Gamma": None if d_gamma is None else pairs(d_gamma)}
+
+
+def mode_dict(problem: PointProblem, mode: Mode, frame_sign: int | None = None, frame: bool = False) -> dict:
+    """The JSON layout of one mode (README "Modes")."""
+    out = {"frequency": abs(mode.eigenvalue.imag), "growth_rate": mode.eigenvalue.real if mode.kind != "oscillation" else 0.0,
+           "kind": mode.kind, "energy_sign": energy_sign(mode.energy),
+           "label": mode_label(problem, mode.vector), "shape": mode_shape(problem, mode.vector)}
+    if frame:
+        out["frame_energy_sign"] = frame_sign
+    return out
+
+
+# --------------------------------------------------------------------------- certificate frame
+
+def certificate_frame(problem: PointProblem, margin_tol: float) -> dict | None:
+    """The rotating frame of a certificate that needed a free symmetry multiplier, or None.
+
+    Re-runs ``energy_casimir_margin`` on this point; when its best multipliers differ from
+    the body frame's in a symmetry component, the frame rotates about b_i at that
+    multiplier's value lambda_Pi_i (rad/s: H over Pi_i) and S is S_body + sum_j t_j S1_j.
+    """
+    if not problem.free.shape[-1] or not any(problem.sym_free):
+        return None
+    quad, _ = integrals.stack(problem.group)
+    weights = 1.0 / problem.sizes
+    ec = energy_casimir_margin(problem.hess_h, problem.kernel[None], problem.lam_body[None], problem.free[None],
+                               quad, weights[None], problem.dd, np.array([problem.in_span]))
+    if not (ec.margin[0] > margin_tol):
+        return None
+    lam_best = ec.multipliers[0]
+    t, *_ = np.linalg.lstsq(problem.free, lam_best - problem.lam_body, rcond=None)
+    sym = [k for k, g in enumerate(problem.group) if not g.casimir]
+    rate = {problem.group[k].name: float(lam_best[k] * problem.e_ref / problem.sizes[k]) for k in sym}
+    if ec.limit[0]:
+        return None             # the supremum is a limit t -> inf: no finite frame to report
+    s_frame = problem.s_body + sum(t[j] * problem.frame_s[j] for j in range(len(t)))
+    return {"rotation_rate": rate, "s": s_frame}
