@@ -65,12 +65,16 @@ class Threshold:
     condition: str | None
     method: str
     tolerance: float
+    mechanism: dict | None = None
 
     def to_dict(self) -> dict[str, object]:
         return {"value": self.value, "below": self.below.value if self.below else None,
                 "above": self.above.value if self.above else None, "closed_form": self.closed_form,
                 "difference": self.difference, "theorem": self.theorem, "condition": self.condition,
-                "method": self.method, "tolerance": self.tolerance}
+                "method": self.method, "tolerance": self.tolerance,
+                "mechanism": None if self.mechanism is None else self.mechanism["mechanism"],
+                "colliding_modes": None if self.mechanism is None else self.mechanism["modes"],
+                "collision_frequency": None if self.mechanism is None else self.mechanism["frequency"]}
 
 
 def _verdict(code: int) -> Verdict | None:
@@ -181,6 +185,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
         values[polish] = _polish_by_growth(evaluate, values[polish], q[polish],
                                            np.where(code_b[polish] == unstable, 1.0, -1.0), atol[polish])
     closed, condition, tid = _closed_forms(closed_form, a, b, q, theorem, holds, rows, found, atol)
+    mechanisms = _mechanisms(evaluate, values, q, 0.1 * (hi - lo) / max(samples - 1, 1))
     for k, (row, _, _) in enumerate(found):
         cf = closed[k]
         results[row].append(Threshold(
@@ -188,8 +193,27 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
             closed_form=None if np.isnan(cf) else float(cf),
             difference=None if np.isnan(cf) else float(values[k] - cf),
             theorem=tid[k], condition=condition[k], method="endpoint" if at_end[k] else ("margin" if by_margin[k] else ("growth" if polish[k] else "verdict")),
-            tolerance=float(atol[k])))
+            tolerance=float(atol[k]), mechanism=mechanisms[k]))
     return results
+
+
+def _mechanisms(evaluate: Callable, values: Array, q: Array, delta: float) -> list[dict]:
+    """How each threshold is crossed (``mode_report.threshold_mechanism``), from the modes at
+    a tenth of a grid step on either side of it (one batched call per side)."""
+    from vehstab.stability.mode_report import threshold_mechanism
+
+    sides = [evaluate(values - delta, q), evaluate(values + delta, q)]
+    unstable = VERDICT_CODES[Verdict.UNSTABLE]
+    out = []
+    for k in range(len(values)):
+        codes = [int(side.verdict[k]) for side in sides]
+        if ERROR_CODE in codes:
+            out.append(threshold_mechanism(None, None))
+            continue
+        s = 0 if codes[1] == unstable else 1
+        u = 1 - s if unstable in codes and codes[s] != unstable else None
+        out.append(threshold_mechanism((sides[s], k), None if u is None else (sides[u], k)))
+    return out
 
 
 def _polish_by_growth(evaluate: Callable, p0: Array, q: Array, direction: Array, atol: Array) -> Array:

@@ -30,7 +30,7 @@ def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, o
 
 
 def write_csv(doc: dict[str, Any], stream: Any) -> None:
-    fields = ["value", "below", "above", "closed_form", "difference", "theorem", "condition", "method"]
+    fields = ["value", "below", "above", "closed_form", "difference", "theorem", "condition", "method", "mechanism"]
     over = doc["over"]
     writer = csv.writer(stream, lineterminator="\n")
     writer.writerow(([over["name"]] if over else []) + fields)
@@ -54,7 +54,7 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
     over = doc["over"]
     if over:
         t.add_column(f"{over['name']} ({over['unit']})", justify="right")
-    for col in ("threshold", "below → above", "closed form", "difference", "condition"):
+    for col in ("threshold", "below → above", "closed form", "difference", "condition", "mechanism"):
         t.add_column(col, justify="right" if col in ("threshold", "closed form", "difference") else "left")
     rows = zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])]
     for q, thresholds in rows:
@@ -64,11 +64,23 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
             cells = [f"{th['value']:.10g}", f"{below} → {above}",
                      "—" if th["closed_form"] is None else f"{th['closed_form']:.10g}",
                      "—" if th["difference"] is None else f"{th['difference']:.2e}",
-                     th["condition"] or "—"]
+                     th["condition"] or "—", mechanism_text(th)]
             t.add_row(*([f"{q:g}"] if over else []), *cells)
     console.print(t)
     for note in doc["notes"]:
         console.print(f"note: {note}")
+
+
+def mechanism_text(th: dict[str, Any]) -> str:
+    """e.g. 'hamiltonian_hopf: surge-sway(−) × roll-pitch(+) at 28.9 rad/s'."""
+    name = th.get("mechanism")
+    if not name:
+        return "—"
+    sign = {1: "+", -1: "−"}
+    modes = " × ".join(f"{m['label']}({sign.get(m['energy_sign'], '·')})" for m in th.get("colliding_modes") or [])
+    if name == "hamiltonian_hopf":
+        return f"{name}: {modes} at {th['collision_frequency']:.4g} rad/s"
+    return f"{name}: {modes}" if modes else name
 
 
 def write_json(doc: dict[str, Any], stream: Any) -> None:

@@ -105,3 +105,45 @@ def attach_modes(result: Any, batch: Any, i: int, hydro: Any = None, rho: float 
                      "there" + (f"; in the body frame the {', '.join(body)} mode has negative energy" if body else ""))
     listed = [mode_dict(problem, m) for m in modes]
     return dataclasses.replace(result, modes=listed, krein=krein, dissipation=block, notes=notes)
+
+
+# --------------------------------------------------------------------------- threshold mechanisms
+
+MECHANISMS = ("hamiltonian_hopf", "divergence", "certificate", "equilibrium")
+
+
+def _mode_brief(problem: PointProblem, mode: Mode) -> dict[str, Any]:
+    return {"label": mode_label(problem, mode.vector), "energy_sign": energy_sign(mode.energy),
+            "frequency": abs(mode.eigenvalue.imag)}
+
+
+def threshold_mechanism(stable: tuple[Any, int] | None, unstable: tuple[Any, int] | None) -> dict[str, Any]:
+    """How stability is lost at a threshold, from a point just on each side of it.
+
+    ``stable``/``unstable`` are (BatchAnalysis, index) of the side points (None where the
+    side has no equilibrium, or, for ``unstable``, where neither side is unstable).
+
+    * ``equilibrium``: a side has no equilibrium (the family ends);
+    * ``certificate``: neither side is unstable, only the energy-Casimir margin changes;
+    * ``divergence``: the fastest-growing mode on the unstable side is real (lambda^2 through
+      0); the colliding mode is the stable side's slowest oscillation;
+    * ``hamiltonian_hopf``: it is a complex quartet: the two stable-side oscillations
+      nearest its frequency collided (their body-frame energy signs are reported).
+    """
+    if stable is None:
+        return {"mechanism": "equilibrium", "modes": [], "frequency": None}
+    if unstable is None:
+        return {"mechanism": "certificate", "modes": [], "frequency": None}
+    p_s, modes_s, _ = modes_at(*stable)
+    _, modes_u, _ = modes_at(*unstable)
+    growing = [m for m in modes_u if m.kind in ("divergence", "unstable_oscillation")]
+    oscillating = [m for m in modes_s if m.kind == "oscillation"]
+    if not growing or not oscillating:
+        return {"mechanism": "certificate" if not growing else "divergence", "modes": [], "frequency": None}
+    lead = max(growing, key=lambda m: m.eigenvalue.real)
+    if lead.kind == "divergence":
+        slowest = min(oscillating, key=lambda m: abs(m.eigenvalue.imag))
+        return {"mechanism": "divergence", "modes": [_mode_brief(p_s, slowest)], "frequency": 0.0}
+    freq = abs(lead.eigenvalue.imag)
+    pair = sorted(oscillating, key=lambda m: abs(abs(m.eigenvalue.imag) - freq))[:2]
+    return {"mechanism": "hamiltonian_hopf", "modes": [_mode_brief(p_s, m) for m in pair], "frequency": freq}
