@@ -281,6 +281,9 @@ def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
     ax.set_xlabel(axis_label(xname))
     ax.set_ylabel(axis_label(yname))
     handles = _legend_handles()
+    from vehstab.output.mechanism_map import draw_mechanisms
+
+    handles += draw_mechanisms(ax, grid, plan, verdict, x, y, xe, ye)
     if theorem:
         # x along columns, y along rows (contour's layout); broadcasting keeps the mass
         # properties at the size of the vehicle parameters that actually vary

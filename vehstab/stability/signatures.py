@@ -1,0 +1,80 @@
+"""Batched body-frame Krein summary over a whole ``BatchAnalysis`` (for stability maps).
+
+The per-point report (``modes.find_modes``) also labels and normalises every mode; a map
+only needs two flags per point, computed here with stacked eigen-decompositions from the
+same ``modes.point_problem`` algebra, batched:
+
+* ``negative_energy``: on the imaginary axis, modes of both energy signs exist on the leaf
+  (the minority sign is the negative-energy one that dissipation can destabilise);
+* ``complex_lead``: the fastest-growing eigenvalue has an imaginary part (a quartet: a
+  Hamiltonian-Hopf side) rather than being real (a divergence side).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics import dynamics, integrals
+from vehstab.stability.energy_casimir import multipliers
+from vehstab.stability.modes import LEAF_RTOL, SIGN_RTOL, group_from_names
+from vehstab.stability.scaling import balanced_scales
+from vehstab.stability.spectrum import restricted_linearisation
+
+Array = NDArray[np.float64]
+
+
+def _body_frame_s(mp: Any, mu: Array, group: tuple, rank: int, rank_tol: float) -> tuple[Array, Array, Array, Array]:
+    """Kernel Z, M = Z^T L Z, S_body and the scales d for points sharing group and rank."""
+    n = mu.shape[-1]
+    d, e_ref = balanced_scales(mp, n)
+    dd = d[:, :, None] * d[:, None, :]
+    jac = dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None]
+    grad_h = dynamics.gradient(mp, mu) * d / e_ref[:, None]
+    hess_h = dynamics.hessian(mp, n) * dd / e_ref[:, None, None]
+    grads, sizes = integrals.scaled(group, mu, d)
+    quad, _ = integrals.stack(group)
+    u, s, vt = np.linalg.svd(grads, full_matrices=True)
+    kernel = u[..., rank:]
+    lam, free, _ = multipliers(grad_h, u, s, vt, rank)
+    sym = np.array([not g.casimir for g in group])
+    if free.shape[-1] and sym.any():
+        t = -np.einsum("nji,nj->ni", np.linalg.pinv(free[:, sym, :]).swapaxes(-1, -2), lam[:, sym])
+        lam = lam + np.einsum("nkj,nj->nk", free, t)
+    comb = np.einsum("nk,kij->nij", lam / sizes, quad) * dd
+    zt = np.swapaxes(kernel, -1, -2)
+    return kernel, restricted_linearisation(jac, kernel), zt @ (hess_h - comb) @ kernel, d
+
+
+def krein_flags(batch: Any) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """(negative_energy, complex_lead), shape (N,), for every point of ``batch``."""
+    n_pts = len(batch)
+    negative = np.zeros(n_pts, bool)
+    complex_lead = np.zeros(n_pts, bool)
+    ok = batch.error_code < 0
+    keys = np.stack([batch.model_dim, batch.conserved_set, batch.structural_zeros], axis=-1)
+    for key in np.unique(keys[ok], axis=0):
+        n, cset, rank = (int(k) for k in key)
+        idx = np.flatnonzero(ok & np.all(keys == key, axis=-1))
+        group = group_from_names(batch.conserved_names[cset], n)
+        mp, mu = batch.mp.take(idx), batch.state[idx, :n]
+        kernel, m, s, d = _body_frame_s(mp, mu, group, rank, batch.tolerances.rank_tol)
+        if not m.shape[-1]:
+            continue
+        w, y = np.linalg.eig(m)
+        tol = batch.growth_tol[idx][:, None]
+        lead = np.take_along_axis(w, np.argmax(w.real, axis=-1)[:, None], axis=-1)[:, 0]
+        complex_lead[idx] = np.abs(lead.imag) > batch.growth_tol[idx]
+        # On the leaf: Z y in range(d^-1 Lambda).
+        lu, ls, _ = np.linalg.svd(dynamics.poisson_tensor(mu) / d[:, :, None])
+        mask = ls > LEAF_RTOL * np.maximum(ls[:, :1], np.finfo(float).tiny)
+        v = kernel @ y
+        proj = lu @ (mask[:, :, None] * (np.swapaxes(lu, -1, -2) @ v))
+        off = np.linalg.norm(v - proj, axis=-2) / np.linalg.norm(v, axis=-2)
+        energy = np.real(np.einsum("nim,nij,njm->nm", y.conj(), s, y))
+        energy /= np.linalg.norm(s, axis=(-2, -1))[:, None] * np.sum(np.abs(y) ** 2, axis=-2)
+        axis = (np.abs(w.real) <= tol) & (w.imag > tol) & (off <= LEAF_RTOL)
+        negative[idx] = np.any(axis & (energy > SIGN_RTOL), -1) & np.any(axis & (energy < -SIGN_RTOL), -1)
+    return negative, complex_lead
