@@ -305,6 +305,9 @@ def certificate_frame(problem: PointProblem, margin_tol: float) -> dict | None:
     """
     if not problem.free.shape[-1] or not any(problem.sym_free):
         return None
+    w = np.linalg.eigvalsh(problem.s_body)
+    if len(w) and max(w[0], -w[-1]) > margin_tol * np.linalg.norm(problem.s_body):
+        return None             # the body frame is definite already: no rotating frame was needed
     quad, _ = integrals.stack(problem.group)
     weights = 1.0 / problem.sizes
     ec = energy_casimir_margin(problem.hess_h, problem.kernel[None], problem.lam_body[None], problem.free[None],
