@@ -27,7 +27,7 @@ from vehstab.sweep.grid import apply_parameters
 STYLES = {
     "hamiltonian_hopf": dict(color="#1f4e9c", lw=2.2, ls="-", label="Hamiltonian–Hopf"),
     "divergence": dict(color="#7b1fa2", lw=2.2, ls=(0, (6, 2, 1, 2)), label="divergence"),
-    "certificate": dict(color="#1b5e20", lw=2.2, ls=(0, (1, 1.5)), label="certificate only"),
+    "certificate": dict(color="#1b5e20", lw=3.2, ls=(0, (1, 1.5)), label="certificate only"),
     "equilibrium": dict(color="0.35", lw=1.6, ls="-", label="end of the family"),
 }
 _UNSTABLE = VERDICT_CODES[Verdict.UNSTABLE]
