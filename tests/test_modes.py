@@ -21,7 +21,7 @@ from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability import dissipation as dis
 from vehstab.stability.mode_report import modes_at
-from vehstab.stability.modes import _energies, energy_sign
+from vehstab.stability.modes import energy_sign, krein_energies
 from vehstab.stability.verdict import Verdict
 from vehstab.sweep.grid import apply_parameters
 
@@ -214,12 +214,12 @@ def test_signs_do_not_change_along_a_casimir_only_free_family(config, motion):
     problem, modes, _ = modes_at(_batch(cfg.vehicle, _motion(cfg, motion)), 0)
     assert problem.free.shape[-1] >= 1 and not any(problem.sym_free)        # nongeneric, Casimir-only
     y = np.stack([m.vector for m in modes], axis=-1)
-    base = [energy_sign(e) for e in _energies(problem.s_body, y)]
+    base = [energy_sign(e) for e in krein_energies(problem.s_body, y)]
     for s1 in problem.frame_s:
         # The free direction's Hessian vanishes on every mode (they lie on the leaf).
         assert np.max(np.abs(y.conj().T @ s1 @ y)) <= 1e-9 * np.linalg.norm(s1)
         for t in (-1e3, -1.0, 1.0, 1e3):
-            assert [energy_sign(e) for e in _energies(problem.s_body + t * s1, y)] == base
+            assert [energy_sign(e) for e in krein_energies(problem.s_body + t * s1, y)] == base
 
 
 def test_a_free_pi3_multiplier_is_a_rotating_frame():

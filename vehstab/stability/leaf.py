@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from vehstab.physics import dynamics, integrals
 from vehstab.stability.energy_casimir import multipliers
-from vehstab.stability.modes import PointProblem, _combination
+from vehstab.stability.modes import PointProblem, integral_hessian
 
 Array = NDArray[np.float64]
 _SEARCH_ITERATIONS = 4000
@@ -74,8 +74,8 @@ def stratum_margin(problem: PointProblem, rank_tol: float) -> float | None:
     weights = 1.0 / sizes[0]
     hess = problem.hess_h[0]
     restrict = lambda m: basis.T @ m @ basis                          # noqa: E731
-    s0 = restrict(hess - _combination(lam[0], quad, weights, problem.dd[0]))
-    s1 = [-restrict(_combination(free[0][:, j], quad, weights, problem.dd[0])) for j in range(free.shape[-1])]
+    s0 = restrict(hess - integral_hessian(lam, quad, weights[None], problem.dd)[0])
+    s1 = [-restrict(integral_hessian(free[..., j], quad, weights[None], problem.dd)[0]) for j in range(free.shape[-1])]
     sigma = np.linalg.norm(restrict(hess)) + float(np.sum(np.abs(lam[0]) * np.sqrt(
         np.einsum("kij,ij->k", quad**2, problem.dd[0] ** 2)) * weights))
     best = -np.inf

@@ -16,7 +16,7 @@ import numpy as np
 from vehstab.stability import dissipation as dis
 from vehstab.stability.leaf import stratum_margin
 from vehstab.stability.modes import (Mode, PointProblem, certificate_frame, energy_sign, find_modes, group_from_names,
-                                     mode_dict, mode_label, point_problem, _energies)
+                                     krein_energies, mode_dict, mode_label, point_problem)
 from vehstab.stability.verdict import Verdict
 
 _ON_AXIS = (Verdict.LYAPUNOV_STABLE, Verdict.SPECTRALLY_STABLE, Verdict.INCONCLUSIVE)
@@ -26,7 +26,7 @@ def problem_at(batch: Any, i: int) -> PointProblem:
     """The ``PointProblem`` of point i of a ``BatchAnalysis``."""
     n = int(batch.model_dim[i])
     return point_problem(batch.mp.take(np.array([i])), batch.state[i, :n], group_from_names(batch.conserved(i), n),
-                         batch.tolerances.rank_tol)
+                         batch.tolerances.rank_tol, batch.tolerances.span_rtol)
 
 
 def modes_at(batch: Any, i: int) -> tuple[PointProblem, list[Mode], int]:
@@ -69,7 +69,7 @@ def _krein(problem: PointProblem, modes: list[Mode], transverse: int, certified:
     frame = certificate_frame(problem, margin_tol) if certified else None
     out: dict[str, Any] = {"frame": "body", "transverse_eigenvalues": transverse, "certificate_frame": None}
     if frame is not None:
-        signs = [energy_sign(float(e)) for e in _energies(frame["s"], np.stack([m.vector for m in modes], axis=-1))] \
+        signs = [energy_sign(float(e)) for e in krein_energies(frame["s"], np.stack([m.vector for m in modes], axis=-1))] \
             if modes else []
         out["certificate_frame"] = {"rotation_rate": frame["rotation_rate"],
                                     "energy_signs": [s if m.kind == "oscillation" else None for s, m in zip(signs, modes)]}

@@ -79,50 +79,60 @@ class PointProblem:
         return float(np.linalg.norm(self.restricted))
 
 
-def _combination(c: Array, quad: Array, weights: Array, dd: Array) -> Array:
-    """sum_k c_k (Hessian of the k-th scaled integral) (same as the energy-Casimir test)."""
-    return np.einsum("k,kij->ij", c * weights, quad) * dd
+def integral_hessian(c: Array, quad: Array, weights: Array, dd: Array) -> Array:
+    """sum_k c_k (Hessian of the k-th scaled integral), batched (N, n, n): Q_k * dd * weights_k,
+    as in the energy-Casimir test."""
+    return np.einsum("nk,kij->nij", c * weights, quad) * dd
 
 
-def point_problem(mp: MassProperties, mu: Array, group: tuple, rank_tol: float) -> PointProblem:
-    """Assemble ``PointProblem`` for one point (``mp`` a batch of one, ``mu`` (n,)).
-
-    The same kernels as ``analysis._analyse_group``: ``dynamics.jacobian``,
-    ``dynamics.gradient``/``hessian``, ``integrals.scaled``, the SVD kernel and
-    ``energy_casimir.multipliers``.
-    """
+def scaled_pieces(mp: MassProperties, mu: Array, group: tuple) -> dict:
+    """The pipeline's scaled pieces for a batch (N, n) sharing a conserved set: the same
+    kernels as ``analysis._analyse_group`` (``dynamics.jacobian``, ``dynamics.gradient`` and
+    ``hessian``, ``integrals.scaled`` and the SVD of the conserved gradients)."""
     n = mu.shape[-1]
-    mu2 = mu[None, :]
     d, e_ref = balanced_scales(mp, n)
     dd = d[:, :, None] * d[:, None, :]
-    jac = dynamics.jacobian(mp, mu2) * d[:, None, :] / d[:, :, None]
-    grad_h = dynamics.gradient(mp, mu2) * d / e_ref[:, None]
-    hess_h = dynamics.hessian(mp, n) * dd / e_ref[:, None, None]
-    grads, sizes = integrals.scaled(group, mu2, d)
-    quad, _ = integrals.stack(group)
+    grads, sizes = integrals.scaled(group, mu, d)
     u, s, vt = np.linalg.svd(grads, full_matrices=True)
-    r = int(np.sum(s > rank_tol, axis=-1)[0])
-    kernel = u[..., r:]
-    lam, free, resid = multipliers(grad_h, u, s, vt, r)
-    weights = 1.0 / sizes[0]
-    lam, free = lam[0], free[0]
+    return dict(d=d, e_ref=e_ref, dd=dd, sizes=sizes, quad=integrals.stack(group)[0], u=u, s=s, vt=vt,
+                jac=dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None],
+                grad_h=dynamics.gradient(mp, mu) * d / e_ref[:, None],
+                hess_h=dynamics.hessian(mp, n) * dd / e_ref[:, None, None])
+
+
+def body_frame(lam: Array, free: Array, group: tuple) -> Array:
+    """Multipliers (N, K) of the body frame: along the free directions (N, K, k), cancel the
+    symmetry integrals' multipliers in the least-squares sense (no rotating frame)."""
     sym = np.array([not g.casimir for g in group])
-    if free.shape[-1] and sym.any():
-        # Body frame: cancel the symmetry multipliers along the free directions (least squares).
-        t, *_ = np.linalg.lstsq(free[sym], -lam[sym], rcond=None)
-        lam = lam + free @ t
+    if not (free.shape[-1] and sym.any()):
+        return lam
+    t = -np.einsum("nij,nj->ni", np.linalg.pinv(free[:, sym, :]), lam[:, sym])
+    return lam + np.einsum("nkj,nj->nk", free, t)
+
+
+def point_problem(mp: MassProperties, mu: Array, group: tuple, rank_tol: float, span_rtol: float = 1e-8) -> PointProblem:
+    """Assemble ``PointProblem`` for one point (``mp`` a batch of one, ``mu`` (n,)) from
+    ``scaled_pieces``, the SVD kernel and ``energy_casimir.multipliers``."""
+    mu2 = mu[None, :]
+    pc = scaled_pieces(mp, mu2, group)
+    d, dd, quad = pc["d"], pc["dd"], pc["quad"]
+    r = int(np.sum(pc["s"] > rank_tol, axis=-1)[0])
+    kernel = pc["u"][..., r:]
+    lam, free, resid = multipliers(pc["grad_h"], pc["u"], pc["s"], pc["vt"], r)
+    lam = body_frame(lam, free, group)
+    weights = 1.0 / pc["sizes"]
     z = kernel[0]
-    lam_s = dynamics.poisson_tensor(mu2)[0] / d[0][:, None]
-    lu, ls, _ = np.linalg.svd(lam_s)
+    lu, ls, _ = np.linalg.svd(dynamics.poisson_tensor(mu2)[0] / d[0][:, None])
     leaf = lu[:, :int(np.sum(ls > LEAF_RTOL * max(ls[0], np.finfo(float).tiny)))]
-    restrict = lambda m: z.T @ m @ z                                    # noqa: E731
-    s_body = restrict(hess_h[0] - _combination(lam, quad, weights, dd[0]))
-    frame_s = [-restrict(_combination(free[:, j], quad, weights, dd[0])) for j in range(free.shape[-1])]
-    sym_free = [bool(np.any(np.abs(free[sym, j]) > 1e-9)) for j in range(free.shape[-1])]
-    return PointProblem(mp=mp, mu=mu, group=group, d=d[0], e_ref=float(e_ref[0]), sizes=sizes[0], kernel=z,
-                        jac=jac[0], restricted=restricted_linearisation(jac, kernel)[0], s_body=s_body, leaf=leaf,
-                        lam_body=lam, free=free, frame_s=frame_s, sym_free=sym_free, hess_h=hess_h, dd=dd,
-                        in_span=bool(resid[0] <= 1e-8))
+    restrict = lambda m: z.T @ m[0] @ z                                 # noqa: E731
+    s_body = restrict(pc["hess_h"] - integral_hessian(lam, quad, weights, dd))
+    frame_s = [-restrict(integral_hessian(free[..., j], quad, weights, dd)) for j in range(free.shape[-1])]
+    sym = np.array([not g.casimir for g in group])
+    sym_free = [bool(np.any(np.abs(free[0][sym, j]) > 1e-9)) for j in range(free.shape[-1])]
+    return PointProblem(mp=mp, mu=mu, group=group, d=d[0], e_ref=float(pc["e_ref"][0]), sizes=pc["sizes"][0],
+                        kernel=z, jac=pc["jac"][0], restricted=restricted_linearisation(pc["jac"], kernel)[0],
+                        s_body=s_body, leaf=leaf, lam_body=lam[0], free=free[0], frame_s=frame_s, sym_free=sym_free,
+                        hess_h=pc["hess_h"], dd=dd, in_span=bool(resid[0] <= span_rtol))
 
 
 def group_from_names(names: tuple[str, ...], n: int) -> tuple:
@@ -143,7 +153,7 @@ class Mode:
     kind: str
 
 
-def _energies(s: Array, y: CArray) -> Array:
+def krein_energies(s: Array, y: CArray) -> Array:
     norm = np.linalg.norm(s) * np.sum(np.abs(y) ** 2, axis=0)
     return np.real(np.einsum("im,ij,jm->m", y.conj(), s, y)) / np.where(norm > 0, norm, 1.0)
 
@@ -159,7 +169,7 @@ def _on_axis_cluster(w: CArray, y: CArray, s: Array, members: NDArray[np.intp]) 
     inv = np.linalg.inv(chol)
     vals, vecs = np.linalg.eigh(inv @ form @ inv.conj().T)
     vectors = basis @ (inv.conj().T @ vecs)
-    energy = _energies(s, vectors)
+    energy = krein_energies(s, vectors)
     return [Mode(complex(w[members].mean()), vectors[:, k], float(energy[k]), "oscillation")
             for k in range(len(members))]
 

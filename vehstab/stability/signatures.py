@@ -17,35 +17,25 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.physics import dynamics, integrals
+from vehstab.physics import dynamics
 from vehstab.stability.energy_casimir import multipliers
-from vehstab.stability.modes import LEAF_RTOL, SIGN_RTOL, group_from_names
-from vehstab.stability.scaling import balanced_scales
+from vehstab.stability.modes import (LEAF_RTOL, SIGN_RTOL, body_frame, group_from_names, integral_hessian,
+                                     scaled_pieces)
 from vehstab.stability.spectrum import restricted_linearisation
 
 Array = NDArray[np.float64]
 
 
-def _body_frame_s(mp: Any, mu: Array, group: tuple, rank: int, rank_tol: float) -> tuple[Array, Array, Array, Array]:
-    """Kernel Z, M = Z^T L Z, S_body and the scales d for points sharing group and rank."""
-    n = mu.shape[-1]
-    d, e_ref = balanced_scales(mp, n)
-    dd = d[:, :, None] * d[:, None, :]
-    jac = dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None]
-    grad_h = dynamics.gradient(mp, mu) * d / e_ref[:, None]
-    hess_h = dynamics.hessian(mp, n) * dd / e_ref[:, None, None]
-    grads, sizes = integrals.scaled(group, mu, d)
-    quad, _ = integrals.stack(group)
-    u, s, vt = np.linalg.svd(grads, full_matrices=True)
-    kernel = u[..., rank:]
-    lam, free, _ = multipliers(grad_h, u, s, vt, rank)
-    sym = np.array([not g.casimir for g in group])
-    if free.shape[-1] and sym.any():
-        t = -np.einsum("nji,nj->ni", np.linalg.pinv(free[:, sym, :]).swapaxes(-1, -2), lam[:, sym])
-        lam = lam + np.einsum("nkj,nj->nk", free, t)
-    comb = np.einsum("nk,kij->nij", lam / sizes, quad) * dd
+def _body_frame_s(mp: Any, mu: Array, group: tuple, rank: int) -> tuple[Array, Array, Array, Array]:
+    """Kernel Z, M = Z^T L Z, S_body and the scales d for points sharing group and rank
+    (``modes.scaled_pieces`` and ``modes.body_frame``, batched)."""
+    pc = scaled_pieces(mp, mu, group)
+    kernel = pc["u"][..., rank:]
+    lam, free, _ = multipliers(pc["grad_h"], pc["u"], pc["s"], pc["vt"], rank)
+    lam = body_frame(lam, free, group)
     zt = np.swapaxes(kernel, -1, -2)
-    return kernel, restricted_linearisation(jac, kernel), zt @ (hess_h - comb) @ kernel, d
+    s_body = zt @ (pc["hess_h"] - integral_hessian(lam, pc["quad"], 1.0 / pc["sizes"], pc["dd"])) @ kernel
+    return kernel, restricted_linearisation(pc["jac"], kernel), s_body, pc["d"]
 
 
 def krein_flags(batch: Any) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
@@ -60,7 +50,7 @@ def krein_flags(batch: Any) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
         idx = np.flatnonzero(ok & np.all(keys == key, axis=-1))
         group = group_from_names(batch.conserved_names[cset], n)
         mp, mu = batch.mp.take(idx), batch.state[idx, :n]
-        kernel, m, s, d = _body_frame_s(mp, mu, group, rank, batch.tolerances.rank_tol)
+        kernel, m, s, d = _body_frame_s(mp, mu, group, rank)
         if not m.shape[-1]:
             continue
         w, y = np.linalg.eig(m)
