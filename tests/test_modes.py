@@ -267,3 +267,24 @@ def test_every_hopf_threshold_joins_opposite_body_frame_signs(a, ratio, l_frac, 
     for t in thresholds(build, 0.0, 200.0, np.array([np.nan]), samples=41)[0]:
         if t.mechanism["mechanism"] == "hamiltonian_hopf":
             assert sorted(m["energy_sign"] for m in t.mechanism["modes"]) == [-1, 1]
+
+
+def test_batched_negative_energy_flags_mark_exactly_theorem3s_band():
+    """The map's hatch: negative-energy modes exist exactly between eq. (46) and the spectral
+    condition (closed forms), and the per-point report agrees with the batched flags."""
+    from vehstab.stability.signatures import krein_flags
+
+    cfg = load_config(CONFIGS / "rising_spinning.yaml")
+    speed, spin = np.meshgrid(np.linspace(0.05, 1.5, 9), np.linspace(0.0, 100.0, 9), indexing="ij")
+    batch = classify(cfg.vehicle, AxialMotion("grid", 2, speed.ravel(), spin.ravel()))
+    negative, complex_lead = krein_flags(batch)
+    mp = mass_properties(cfg.vehicle)
+    m1, m3, i3 = mp.mass_diag[0], mp.mass_diag[2], mp.inertia_diag[2]
+    munk = (1 / m3 - 1 / m1) * (m3 * speed.ravel()) ** 2
+    band = (mp.mgl < munk) & (mp.mgl > munk - (i3 * spin.ravel()) ** 2 * mp.inv_a[0, 0] / 4)
+    assert np.array_equal(negative, band) and band.any()
+    unstable = batch.verdict == 0
+    assert np.array_equal(complex_lead[unstable], spin.ravel()[unstable] > 0)     # spin 0: a real pair
+    for i in np.flatnonzero(band)[:2]:
+        _, modes, _ = modes_at(batch, int(i))
+        assert {energy_sign(m.energy) for m in modes} == {-1, 1}

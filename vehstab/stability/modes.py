@@ -161,6 +161,17 @@ def krein_energies(s: Array, y: CArray) -> Array:
 def _on_axis_cluster(w: CArray, y: CArray, s: Array, members: NDArray[np.intp]) -> list[Mode]:
     """Diagonalise the Krein form y* S y on one eigenspace of on-axis eigenvalues."""
     basis = y[:, members]
+    if len(members) == 1:
+        return [Mode(complex(w[members[0]]), basis[:, 0], float(krein_energies(s, basis)[0]), "oscillation")]
+    try:
+        return _diagonalised_cluster(w[members], basis, s)
+    except np.linalg.LinAlgError:
+        # A defective eigenvalue (a collision exactly at this point): no basis to diagonalise.
+        return [Mode(complex(w[members[k]]), basis[:, k], float(e), "oscillation")
+                for k, e in enumerate(krein_energies(s, basis))]
+
+
+def _diagonalised_cluster(w: CArray, basis: CArray, s: Array) -> list[Mode]:
     form = basis.conj().T @ s @ basis
     form = 0.5 * (form + form.conj().T)
     gram = basis.conj().T @ basis
@@ -170,8 +181,7 @@ def _on_axis_cluster(w: CArray, y: CArray, s: Array, members: NDArray[np.intp]) 
     vals, vecs = np.linalg.eigh(inv @ form @ inv.conj().T)
     vectors = basis @ (inv.conj().T @ vecs)
     energy = krein_energies(s, vectors)
-    return [Mode(complex(w[members].mean()), vectors[:, k], float(energy[k]), "oscillation")
-            for k in range(len(members))]
+    return [Mode(complex(np.mean(w)), vectors[:, k], float(energy[k]), "oscillation") for k in range(basis.shape[1])]
 
 
 def _off_leaf(problem: PointProblem, y: CArray) -> Array:
