@@ -185,7 +185,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
         values[polish] = _polish_by_growth(evaluate, values[polish], q[polish],
                                            np.where(code_b[polish] == unstable, 1.0, -1.0), atol[polish])
     closed, condition, tid = _closed_forms(closed_form, a, b, q, theorem, holds, rows, found, atol)
-    mechanisms = _mechanisms(evaluate, values, q, 0.1 * (hi - lo) / max(samples - 1, 1))
+    mechanisms = _mechanisms(evaluate, values, q, 0.1 * (hi - lo) / max(samples - 1, 1), lo, hi)
     for k, (row, _, _) in enumerate(found):
         cf = closed[k]
         results[row].append(Threshold(
@@ -197,12 +197,13 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     return results
 
 
-def _mechanisms(evaluate: Callable, values: Array, q: Array, delta: float) -> list[dict]:
+def _mechanisms(evaluate: Callable, values: Array, q: Array, delta: float, lo: float, hi: float) -> list[dict]:
     """How each threshold is crossed (``mode_report.threshold_mechanism``), from the modes at
-    a tenth of a grid step on either side of it (one batched call per side)."""
+    a tenth of a grid step on either side of it (one batched call per side), kept inside
+    [lo, hi]: at a threshold on an end of the interval the end itself is that side."""
     from vehstab.stability.mode_report import threshold_mechanism
 
-    sides = [evaluate(values - delta, q), evaluate(values + delta, q)]
+    sides = [evaluate(np.maximum(values - delta, lo), q), evaluate(np.minimum(values + delta, hi), q)]
     unstable = VERDICT_CODES[Verdict.UNSTABLE]
     out = []
     for k in range(len(values)):

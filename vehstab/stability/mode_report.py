@@ -110,6 +110,7 @@ def attach_modes(result: Any, batch: Any, i: int, hydro: Any = None, rho: float 
 # --------------------------------------------------------------------------- threshold mechanisms
 
 MECHANISMS = ("hamiltonian_hopf", "divergence", "certificate", "equilibrium")
+_DIVERGENCE_RATIO = 5.0
 
 
 def _mode_brief(problem: PointProblem, mode: Mode) -> dict[str, Any]:
@@ -126,7 +127,8 @@ def threshold_mechanism(stable: tuple[Any, int] | None, unstable: tuple[Any, int
     * ``equilibrium``: a side has no equilibrium (the family ends);
     * ``certificate``: neither side is unstable, only the energy-Casimir margin changes;
     * ``divergence``: the fastest-growing mode on the unstable side is real (lambda^2 through
-      0); the colliding mode is the stable side's slowest oscillation;
+      0); the mode is the stable side's slowest oscillation when its frequency is of the
+      size of that growth, else the diverging mode itself (born from a zero eigenvalue);
     * ``hamiltonian_hopf``: it is a complex quartet: the two stable-side oscillations
       nearest its frequency collided (their body-frame energy signs are reported).
     """
@@ -135,15 +137,22 @@ def threshold_mechanism(stable: tuple[Any, int] | None, unstable: tuple[Any, int
     if unstable is None:
         return {"mechanism": "certificate", "modes": [], "frequency": None}
     p_s, modes_s, _ = modes_at(*stable)
-    _, modes_u, _ = modes_at(*unstable)
+    p_u, modes_u, _ = modes_at(*unstable)
     growing = [m for m in modes_u if m.kind in ("divergence", "unstable_oscillation")]
     oscillating = [m for m in modes_s if m.kind == "oscillation"]
-    if not growing or not oscillating:
-        return {"mechanism": "certificate" if not growing else "divergence", "modes": [], "frequency": None}
+    if not growing:
+        return {"mechanism": "certificate", "modes": [], "frequency": None}
     lead = max(growing, key=lambda m: m.eigenvalue.real)
     if lead.kind == "divergence":
-        slowest = min(oscillating, key=lambda m: abs(m.eigenvalue.imag))
-        return {"mechanism": "divergence", "modes": [_mode_brief(p_s, slowest)], "frequency": 0.0}
+        # Near lambda^2 = 0 the stable side's frequency and the unstable side's growth are of
+        # one size (both ~ sqrt(c |p - p*|)); a much faster slowest mode did not collide, and
+        # the diverging mode was born from a zero eigenvalue (e.g. at rest): report it instead.
+        slowest = min(oscillating, key=lambda m: abs(m.eigenvalue.imag)) if oscillating else None
+        if slowest is not None and abs(slowest.eigenvalue.imag) <= _DIVERGENCE_RATIO * lead.eigenvalue.real:
+            return {"mechanism": "divergence", "modes": [_mode_brief(p_s, slowest)], "frequency": 0.0}
+        return {"mechanism": "divergence", "modes": [_mode_brief(p_u, lead)], "frequency": 0.0}
+    if not oscillating:
+        return {"mechanism": "hamiltonian_hopf", "modes": [], "frequency": abs(lead.eigenvalue.imag)}
     freq = abs(lead.eigenvalue.imag)
     pair = sorted(oscillating, key=lambda m: abs(abs(m.eigenvalue.imag) - freq))[:2]
     return {"mechanism": "hamiltonian_hopf", "modes": [_mode_brief(p_s, m) for m in pair], "frequency": freq}
