@@ -288,3 +288,11 @@ def test_batched_negative_energy_flags_mark_exactly_theorem3s_band():
     for i in np.flatnonzero(band)[:2]:
         _, modes, _ = modes_at(batch, int(i))
         assert {energy_sign(m.energy) for m in modes} == {-1, 1}
+
+
+def test_a_threshold_at_the_end_of_the_interval_is_read_inside_it():
+    """REMUS at rest -> moving along b1: the yaw (Munk) divergence is born from a zero
+    eigenvalue of the rest state, so it is the diverging mode that is named."""
+    (t,) = _thresholds("remus100.yaml", "rest", "speed", 0.0, 5.0)
+    assert t.value == 0.0 and t.mechanism["mechanism"] == "divergence"
+    assert t.mechanism["modes"][0]["label"] == "sway-yaw" and t.mechanism["modes"][0]["energy_sign"] is None
