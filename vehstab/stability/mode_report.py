@@ -89,6 +89,13 @@ def attach_modes(result: Any, batch: Any, i: int, hydro: Any = None, rho: float 
         block = _dissipation(problem, modes, hydro, rho)
         if result.verdict is Verdict.SPECTRALLY_STABLE:
             notes.append(_dissipation_note(block))
+        elif block["destabilised"]:
+            # With every integral the certificate used conserved and H decreasing, the
+            # certificate would be a Lyapunov function of the damped system too.
+            notes.append(_dissipation_note(block).replace("dissipation destabilises it:",
+                                                           "dissipation destabilises it although it is certified:", 1)
+                         + "; the certificate covers the ideal fluid, and this force does not conserve every "
+                           "integral it used (or does work through the holding thrust)")
     if result.verdict is Verdict.SPECTRALLY_STABLE and result.model == "leonard-9" and result.orbit_dimension < 6:
         margin = stratum_margin(problem, batch.tolerances.rank_tol)
         if margin is not None and margin > batch.tolerances.margin_tol:
