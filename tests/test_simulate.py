@@ -10,6 +10,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,16 +20,20 @@ from typer.testing import CliRunner
 
 from vehstab.analysis import classify
 from vehstab.cli.app import app
+from vehstab.config import load_config
 from vehstab.errors import ConfigError
 from vehstab.physics import dynamics
 from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.simulation import (
-    AMPLIFICATION_BOUND, casimir_values, consistency, initial_state, quadratic_vector_field, simulate,
-    validate_settings,
+    AMPLIFICATION_BOUND, FIT_TARGET_EFOLDS, UNSTABLE_PERTURBATION, casimir_values, consistency, default_duration,
+    excited_eigenvalues, initial_state, quadratic_vector_field, simulate, slowest_frequency, validate_settings,
 )
 from vehstab.stability.scaling import state_scales
+from vehstab.stability.verdict import VERDICT_BY_CODE
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 REMUS = Vehicle(semiaxes=[0.8, 0.095, 0.095], fluid_density=1026, cg_offset=0.02, name="REMUS")
 PROLATE = Vehicle(semiaxes=[0.5, 0.5, 2.0])
@@ -92,12 +97,102 @@ def test_lyapunov_stable_deviation_stays_small(case: str) -> None:
     _assert_conserved(run)
 
 
-def test_default_unstable_run_stops_at_the_end_of_the_linear_regime() -> None:
-    run = simulate(*UNSTABLE["remus-cruise"])
-    assert run.stopped_early and run.final_time < run.duration
-    assert run.trajectory.deviation[-1] == pytest.approx(0.3 * run.deviation_scale, rel=1e-6)
-    assert run.fitted_growth_rate is None        # 10 x 1e-3 leaves no window below 1e-2
+def _config_motions(verdicts: set[str]) -> list:
+    """(config file, motion name) of every motion in configs/ whose verdict is in ``verdicts``."""
+    found = []
+    for path in sorted(CONFIGS.glob("*.yaml")):
+        cfg = load_config(str(path))
+        for motion in cfg.motions:
+            verdict = VERDICT_BY_CODE.get(int(classify(cfg.vehicle, motion).verdict[0]))
+            if verdict is not None and verdict.value in verdicts:
+                found.append((path.name, motion.name))
+    return found
+
+
+def _config_motion(config: str, name: str):
+    cfg = load_config(str(CONFIGS / config))
+    return cfg.vehicle, next(m for m in cfg.motions if m.name == name)
+
+
+@pytest.mark.parametrize("config, name", _config_motions({"unstable"}))
+def test_every_unstable_config_motion_fits_its_growth_rate_with_the_defaults(config: str, name: str) -> None:
+    run = simulate(*_config_motion(config, name))
+    assert run.perturbation == UNSTABLE_PERTURBATION
+    assert run.fitted_growth_rate is not None, run.consistency_note
+    assert run.fitted_growth_rate == pytest.approx(run.spectral_growth_rate, rel=0.10)
+    # The window holds several e-folds of growth, measured on the trajectory itself.
+    t0, t1 = run.fit_interval
+    traj = run.trajectory
+    assert math.log(np.interp(t1, traj.time, traj.deviation) / np.interp(t0, traj.time, traj.deviation)) \
+        >= FIT_TARGET_EFOLDS
+    # The default duration reaches the end of the linear regime.
+    assert run.stopped_early and traj.deviation[-1] == pytest.approx(0.3 * run.deviation_scale, rel=1e-6)
     assert run.consistent, run.consistency_note
+
+
+def test_no_window_note_quotes_the_reported_numbers() -> None:
+    run = simulate(*_config_motion("remus100.yaml", "cruise-1.5"), perturbation=1e-3)
+    assert run.fitted_growth_rate is None        # 10 x (about 6 x 1e-3) leaves no window below 1e-2
+    note, traj = run.consistency_note, run.trajectory
+    assert f"initial_deviation {run.initial_deviation:.3g})" in note
+    assert f"deviation_scale {run.deviation_scale:.3g} = {0.01 * run.deviation_scale:.3g}" in note
+    level = float(np.max(traj.deviation[traj.time <= 1.0 / run.spectral_growth_rate]))
+    assert f"initial level {level:.3g} " in note and f") = {10 * level:.3g} is above" in note
+    assert f"amplification {run.max_amplification:.4g} >=" in note
+    assert f"x {run.final_time:.4g} s)" in note
+
+
+def test_slowest_frequency_counts_beats() -> None:
+    pm = lambda *w: np.array([s * 1j * x for x in w for s in (1, -1)] + [0.0])   # noqa: E731
+    assert slowest_frequency(pm(1.0, 1.1), 1e-6)[0] == pytest.approx(0.1, abs=1e-12)
+    assert slowest_frequency(pm(1.0, 3.0), 1e-6)[0] == pytest.approx(1.0, abs=1e-12)
+    assert slowest_frequency(pm(2.0, 2.0 + 1e-9, 7.0), 1e-6)[0] == pytest.approx(2.0, abs=1e-12)  # repeated
+    assert slowest_frequency(pm(56.41, 59.2, 60.0), 1e-6)[0] == pytest.approx(0.8, abs=1e-9)
+    assert math.isnan(slowest_frequency(np.zeros(3, complex), 1e-6)[0])
+
+
+def test_stable_default_duration_covers_the_beat_of_the_excited_modes() -> None:
+    """rise-fast-fast-spin: +-i w for w = 56.41, 59.20 and the spin rate 60 rad/s.  The
+    mode at the spin rate moves only |Gamma|^2 off the level set, so on it the slowest
+    time scale is the beat 2 pi / (59.20 - 56.41); off the level set, 2 pi / (60 - 59.20)."""
+    vehicle, motion = _config_motion("rising_spinning.yaml", "rise-fast-fast-spin")
+    b = classify(vehicle, motion)
+    freq = np.unique(np.round(np.abs(b.eigenvalues[0, :b.n_eigenvalues[0]].imag), 6))
+    w1, w2, w3 = freq[freq > 1.0]
+    assert w3 == pytest.approx(motion.spin, rel=1e-9)
+    mu_e, scales = _equilibrium(vehicle, motion)
+    mp = mass_properties(vehicle)
+    for on_level_set, beat in ((True, w2 - w1), (False, w3 - w2)):
+        mu0 = initial_state(mu_e, scales, 1e-3, np.random.default_rng(0), on_level_set)
+        excited = excited_eigenvalues(mp, mu_e, mu0, scales)
+        assert np.any(np.isclose(np.abs(excited.imag), w3, atol=1e-6)) is not on_level_set
+        duration, why = default_duration(excited, 0.0, False, float(b.growth_tol[0]), 1.0, 1e-3)
+        assert duration == pytest.approx(50 * 2 * math.pi / beat, rel=1e-5)
+        assert "beat" in why
+    # The beat is what the deviation shows: the strongest line of its spectrum.
+    run = simulate(vehicle, motion, duration=20.0)
+    dev = run.trajectory.deviation - run.trajectory.deviation.mean()
+    omega = 2 * math.pi * np.fft.rfftfreq(dev.size, run.trajectory.time[1])
+    peak = omega[np.argmax(np.abs(np.fft.rfft(dev * np.hanning(dev.size))))]
+    assert peak == pytest.approx(w2 - w1, abs=2 * math.pi / 20.0)
+
+
+def test_plot_title_clears_the_first_panel_title() -> None:
+    import matplotlib.pyplot as plt
+
+    from vehstab.output.simulation_plot import simulation_figure
+
+    runs = [simulate(*LYAPUNOV["oblate-axial"], duration=1.0), simulate(*UNSTABLE["prolate-no-spin"], duration=1.0)]
+    for count in (1, 2):
+        fig = simulation_figure(runs[:count], "a vehicle with a long name", AMPLIFICATION_BOUND)
+        try:
+            fig.canvas.draw()
+            renderer = fig.canvas.get_renderer()
+            title = fig._suptitle.get_window_extent(renderer)
+            first = fig.axes[0].title.get_window_extent(renderer)
+            assert title.y0 > first.y1, (title, first)
+        finally:
+            plt.close(fig)
 
 
 def test_off_level_set_run_is_reported() -> None:

@@ -32,12 +32,12 @@ Array = NDArray[np.float64]
 SCHEMA_VERSION = 1
 
 # Named settings, each documented in docs/simulate.md.
-DEFAULT_PERTURBATION = 1e-3     # |delta|_d / max(1, |mu_e|_d)
+DEFAULT_PERTURBATION = 1e-3     # |delta|_d / max(1, |mu_e|_d), unless the motion is unstable
 MAX_PERTURBATION = 0.1          # beyond this the run says nothing about the linear regime
 RTOL = 1e-12                    # solve_ivp rtol
 ATOL_FACTOR = 1e-14             # solve_ivp atol = ATOL_FACTOR * d, per component
-UNSTABLE_EFOLDS = 8.0           # default duration of an unstable run, in 1/growth
-STABLE_PERIODS = 50.0           # default duration otherwise, in slowest periods
+DURATION_MARGIN_EFOLDS = 4.0    # unstable: extra e-folds, for a start with little of the growing mode
+STABLE_PERIODS = 50.0           # default duration otherwise, in periods of the slowest time scale
 ZERO_SPECTRUM_FROUDE = 100.0    # default duration when every eigenvalue is zero, in tau
 MAX_DURATION_FROUDE = 1e4       # cap of the default duration, in tau
 LINEAR_LIMIT = 0.3              # unstable runs stop when |mu - mu_e|_d > LINEAR_LIMIT * ref
@@ -45,6 +45,12 @@ FIT_LOWER_FACTOR = 10.0         # fit window starts at FIT_LOWER_FACTOR * initia
 FIT_UPPER = 1e-2                # ... and ends at FIT_UPPER * ref
 FIT_MIN_EFOLDS = 1.0            # the window must span at least this much growth
 FIT_MIN_SAMPLES = 20
+TRANSIENT_SWING = 100.0         # allowance for (largest deviation over 1/growth) / initial deviation
+FIT_TARGET_EFOLDS = 4.0         # the default unstable start leaves a fit window of at least this
+# The largest power of ten d0 with FIT_LOWER_FACTOR * TRANSIENT_SWING * d0 * e^FIT_TARGET_EFOLDS
+# <= FIT_UPPER: 1e-7, which leaves ln(1e-2 / (10 * 100 * 1e-7)) = 4.6 e-folds (docs/simulate.md).
+UNSTABLE_PERTURBATION = 10.0 ** math.floor(math.log10(
+    FIT_UPPER / (FIT_LOWER_FACTOR * TRANSIENT_SWING * math.exp(FIT_TARGET_EFOLDS))))
 GROWTH_MATCH_RTOL = 0.1         # unstable: |fitted - spectral| <= 10 % of spectral
 AMPLIFICATION_BOUND = 50.0      # stable: max amplification must stay below this
 SAMPLES_PER_PERIOD = 32         # output samples per period of the fastest eigenvalue
@@ -52,6 +58,7 @@ MIN_SAMPLES, MAX_SAMPLES = 2000, 200_000
 LEVEL_SET_RTOL = 1e-12          # an on-level-set start must match the Casimirs to this
 RHS_CHECK_RTOL = 1e-12          # quadratic_vector_field vs dynamics.vector_field, scaled
 DISTINCT_RATE_RTOL = 1e-6       # unstable rates closer than this (relative) count as one
+EXCITED_RTOL = 1e-3             # a linear mode is excited if its share of the start exceeds this x the largest
 
 
 @dataclass(frozen=True)
@@ -135,9 +142,10 @@ def _json_safe(x: Any, key: str, notes: list[str]) -> Any:
     return x
 
 
-def validate_settings(perturbation: float, duration: float | None) -> None:
-    """Raise ConfigError unless 0 < perturbation <= MAX_PERTURBATION and duration > 0, finite."""
-    if not (math.isfinite(perturbation) and 0.0 < perturbation <= MAX_PERTURBATION):
+def validate_settings(perturbation: float | None, duration: float | None) -> None:
+    """Raise ConfigError unless 0 < perturbation <= MAX_PERTURBATION and duration > 0, finite
+    (None picks the default)."""
+    if perturbation is not None and not (math.isfinite(perturbation) and 0.0 < perturbation <= MAX_PERTURBATION):
         raise ConfigError(f"must be finite and in (0, {MAX_PERTURBATION:g}] (got {perturbation!r})",
                           key_path="perturbation")
     if duration is not None and not (math.isfinite(duration) and duration > 0.0):
@@ -267,20 +275,79 @@ def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, durati
 
 # --- what the run shows -----------------------------------------------------------------
 
+def excited_eigenvalues(mp: MassProperties, mu_e: Array, mu0: Array, scales: Array) -> NDArray[np.complex128]:
+    """Eigenvalues of the linearisation whose modes the start mu0 excites.
+
+    Writes the scaled start (mu0 - mu_e) / d = sum_i c_i v_i in the eigenvectors v_i of the
+    scaled Jacobian D^-1 L D (least squares, so a near-defective basis errs towards
+    counting a mode) and keeps lambda_i with |c_i| |v_i| > EXCITED_RTOL * max_j |c_j| |v_j|.
+    On the Casimir level set this drops, e.g., the modes that leave it: at a rise with
+    spin the mode at the spin rate, which only moves |Gamma|^2.
+    """
+    jac = dynamics.jacobian(mp, mu_e) * scales[None, :] / scales[:, None]
+    lam, vec = np.linalg.eig(jac)
+    coef = np.linalg.lstsq(vec, ((mu0 - mu_e) / scales).astype(complex), rcond=None)[0]
+    share = np.abs(coef) * np.linalg.norm(vec, axis=0)
+    return lam[share > EXCITED_RTOL * share.max()]
+
+
+def slowest_frequency(eigenvalues: NDArray[np.complex128], zero_tol: float) -> tuple[float, str]:
+    """The slowest angular frequency (rad/s) of a quasi-periodic deviation, and what it is.
+
+    ``eigenvalues`` are those of the excited modes (``excited_eigenvalues``).  A deviation
+    that mixes modes of frequencies w_1 < ... < w_k (|Im lambda|, nonzero) moves
+    on the time scales 2 pi / w_i and, in its size |mu - mu_e|_d, on the beats
+    2 pi / |w_i - w_j|: the cross terms of |sum_i a_i e^(i w_i t)|^2 oscillate at the
+    differences.  The slowest is min(w_1, min_i (w_(i+1) - w_i)); frequencies closer than
+    ``zero_tol`` count as one (a repeated eigenvalue, not a beat).  NaN if no w is nonzero.
+    """
+    freq = np.abs(eigenvalues.imag)
+    freq = np.sort(freq[(np.abs(eigenvalues) > zero_tol) & (freq > zero_tol)])
+    if freq.size == 0:
+        return math.nan, ""
+    distinct = freq[np.concatenate([[True], np.diff(freq) > zero_tol])]
+    what = f"the slowest oscillation, 2 pi / {distinct[0]:.4g} rad/s"
+    if distinct.size == 1:
+        return float(distinct[0]), what
+    gaps = np.diff(distinct)
+    k = int(np.argmin(gaps))
+    if gaps[k] >= distinct[0]:
+        return float(distinct[0]), f"{what} (no beat between frequencies is slower)"
+    return float(gaps[k]), (f"the beat between the frequencies {distinct[k]:.4g} and {distinct[k + 1]:.4g} "
+                            f"rad/s, 2 pi / {gaps[k]:.4g} rad/s (slower than {what})")
+
+
+def default_perturbation(unstable: bool) -> float:
+    """UNSTABLE_PERTURBATION for an unstable motion (a fit window of FIT_TARGET_EFOLDS or
+    more, see its definition), else DEFAULT_PERTURBATION; both relative to max(1, |mu_e|_d)."""
+    return UNSTABLE_PERTURBATION if unstable else DEFAULT_PERTURBATION
+
+
 def default_duration(eigenvalues: NDArray[np.complex128], growth: float, unstable: bool,
-                     zero_tol: float, tau: float) -> tuple[float, str]:
-    """The default duration (s) and a note saying how it was chosen."""
+                     zero_tol: float, tau: float, perturbation: float) -> tuple[float, str]:
+    """The default duration (s) and a note saying how it was chosen.
+
+    Unstable: (ln(LINEAR_LIMIT / perturbation) + DURATION_MARGIN_EFOLDS) / growth, the time
+    the fastest mode takes to carry the start to the end of the linear regime, plus a
+    margin for a random start with little of that mode in it (the run stops there).
+    Otherwise STABLE_PERIODS periods of ``slowest_frequency`` of the given (excited) modes,
+    beats included.  Capped at
+    MAX_DURATION_FROUDE * tau.
+    """
     cap = MAX_DURATION_FROUDE * tau
     if unstable:
-        t, why = UNSTABLE_EFOLDS / growth, f"{UNSTABLE_EFOLDS:g} e-folding times of the spectral growth rate"
+        efolds = math.log(LINEAR_LIMIT / perturbation) + DURATION_MARGIN_EFOLDS
+        t = efolds / growth
+        why = (f"{efolds:.3g} e-folding times of the spectral growth rate {growth:.4g} 1/s: "
+               f"ln({LINEAR_LIMIT:g} / {perturbation:g}) to grow from the start to the end of the linear "
+               f"regime, plus {DURATION_MARGIN_EFOLDS:g} for a start with little of the growing mode")
     else:
-        freq = np.abs(eigenvalues.imag)
-        freq = freq[(np.abs(eigenvalues) > zero_tol) & (freq > zero_tol)]
-        if freq.size == 0:
+        omega, what = slowest_frequency(eigenvalues, zero_tol)
+        if not omega > 0.0:
             return ZERO_SPECTRUM_FROUDE * tau, (f"every eigenvalue is zero: {ZERO_SPECTRUM_FROUDE:g} Froude "
                                                 f"times (tau = {tau:.3g} s)")
-        t = STABLE_PERIODS * 2.0 * math.pi / float(freq.min())
-        why = f"{STABLE_PERIODS:g} periods of the slowest oscillation (2 pi / {freq.min():.4g} rad/s)"
+        t = STABLE_PERIODS * 2.0 * math.pi / omega
+        why = f"{STABLE_PERIODS:g} periods of the slowest time scale of the excited modes, {what}"
     if t > cap:
         return cap, f"{why} would be {t:.3g} s; capped at {MAX_DURATION_FROUDE:g} Froude times"
     return t, why
@@ -314,19 +381,21 @@ def fitted_growth_rate(time: Array, deviation: Array, reference: float, settle_t
     """
     initial = float(np.max(deviation[time <= settle_time]))
     lo, hi = FIT_LOWER_FACTOR * initial, FIT_UPPER * reference
+    level = (f"{FIT_LOWER_FACTOR:g} x the initial level {initial:.3g} (the largest deviation over the first "
+             f"{settle_time:.3g} s; initial_deviation {deviation[0]:.3g}) = {lo:.3g}")
     if lo >= hi:
-        return GrowthFit(None, None, f"no linear window: {FIT_LOWER_FACTOR:g} x the initial deviation ({lo:.3g}) "
-                         f"is above {FIT_UPPER:g} x the state scale ({hi:.3g}); a smaller perturbation leaves room")
+        return GrowthFit(None, None, f"no linear window: {level} is above {FIT_UPPER:g} x deviation_scale "
+                         f"{reference:.3g} = {hi:.3g}; a smaller perturbation leaves room")
     above = np.flatnonzero(deviation >= lo)
     if above.size == 0:
-        return GrowthFit(None, None, f"the deviation never grew {FIT_LOWER_FACTOR:g}-fold above its initial "
-                         f"level {initial:.3g}")
+        return GrowthFit(None, None, f"the deviation never reached {level}")
     start = above[0]
     past = np.flatnonzero(deviation[start:] > hi)
     stop = start + (past[0] if past.size else deviation.size - start)
     t, y = time[start:stop], np.log(deviation[start:stop])
     if t.size < FIT_MIN_SAMPLES or (y.max() - y.min()) < FIT_MIN_EFOLDS:
-        return GrowthFit(None, None, f"the linear window [{lo:.3g}, {hi:.3g}] holds too little growth to fit")
+        return GrowthFit(None, None, f"the linear window from {level} to {FIT_UPPER:g} x deviation_scale "
+                         f"{reference:.3g} = {hi:.3g} holds too little growth to fit")
     slope = np.polyfit(t, y, 1)[0]
     return GrowthFit(float(slope), (float(t[0]), float(t[-1])),
                      f"fitted over t in [{t[0]:.4g}, {t[-1]:.4g}] s, deviation {math.exp(y[0]):.3g} to "
@@ -374,7 +443,7 @@ def consistency(verdict: str | None, amplification: float, fitted: float | None,
         predicted = math.exp(min(growth * final_time, 700.0))
         ok = amplification >= 0.1 * predicted
         return ok, (f"no fit ({fit_note}); amplification {amplification:.4g} "
-                    f"{'>=' if ok else '<'} 0.1 x e^(growth t) = {0.1 * predicted:.4g}")
+                    f"{'>=' if ok else '<'} 0.1 x e^({growth:.4g} 1/s x {final_time:.4g} s) = {0.1 * predicted:.4g}")
     bounded = amplification < AMPLIFICATION_BOUND
     word = "stays" if bounded else "does NOT stay"
     if verdict == "lyapunov_stable":
@@ -388,7 +457,7 @@ def consistency(verdict: str | None, amplification: float, fitted: float | None,
                   f"{final_time:.4g} s); a boundary case has no simulation test")
 
 
-def simulate(vehicle: Vehicle, motion: object, perturbation: float = DEFAULT_PERTURBATION,
+def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None,
              duration: float | None = None, seed: int = 0, on_level_set: bool = True) -> SimulationResult:
     """Simulate one steady motion from a random perturbation and compare with its verdict.
 
@@ -397,7 +466,9 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float = DEFAULT_PER
     vehicle, motion
         A single (unbatched) vehicle and motion, as for ``vehstab.analysis.classify``.
     perturbation
-        Relative size of the initial perturbation in scaled coordinates, in (0, 0.1].
+        Relative size of the initial perturbation in scaled coordinates, in (0, 0.1]; None
+        picks ``default_perturbation`` (1e-7 if unstable, so that the growth rate can be
+        fitted, else 1e-3).
     duration
         Length of the run in s; None picks it from the spectrum (``default_duration``).
     seed
@@ -435,11 +506,17 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float = DEFAULT_PER
     verdict = VERDICT_BY_CODE[int(batch.verdict[0])].value
     unstable = verdict == "unstable"
     notes = []
+    if perturbation is None:
+        perturbation = default_perturbation(unstable)
+        if unstable:
+            notes.append(f"perturbation {perturbation:g}: the default for an unstable motion, which leaves a fit "
+                         f"window of at least {FIT_TARGET_EFOLDS:g} e-folds below {FIT_UPPER:g} x deviation_scale")
+    mu0 = initial_state(mu_e, scales, perturbation, np.random.default_rng(seed), on_level_set)
     if duration is None:
-        duration, why = default_duration(eig, growth, unstable, float(batch.growth_tol[0]), tau)
+        excited = eig if unstable else excited_eigenvalues(mp, mu_e, mu0, scales)
+        duration, why = default_duration(excited, growth, unstable, float(batch.growth_tol[0]), tau, perturbation)
         notes.append(f"duration {duration:.4g} s: {why}")
     reference = max(1.0, float(np.linalg.norm(mu_e / scales)))
-    mu0 = initial_state(mu_e, scales, perturbation, np.random.default_rng(seed), on_level_set)
     d0 = float(np.linalg.norm((mu0 - mu_e) / scales))
     stop = LINEAR_LIMIT * reference if unstable else max(LINEAR_LIMIT * reference, 2 * AMPLIFICATION_BOUND * d0)
     traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eig, duration), stop)

@@ -35,10 +35,12 @@ def simulate(
     equilibrium: Optional[List[str]] = typer.Option(
         None, "--equilibrium", "-e", metavar="NAME",
         help="Simulate only this equilibrium (repeatable); default: every equilibrium in the file."),
-    perturbation: float = typer.Option(1e-3, help="Relative size of the initial perturbation in scaled "
-                                                  "coordinates, in (0, 0.1]."),
-    duration: Optional[float] = typer.Option(None, help="Length of each run in s; default: from the spectrum "
-                                                        "(8 e-folding times if unstable, else 50 periods)."),
+    perturbation: Optional[float] = typer.Option(
+        None, help="Relative size of the initial perturbation in scaled coordinates, in (0, 0.1]; default: "
+                   "1e-7 if the motion is unstable (room to fit the growth rate), else 1e-3."),
+    duration: Optional[float] = typer.Option(
+        None, help="Length of each run in s; default: from the spectrum (to the end of the linear regime "
+                   "if unstable, else 50 periods of the slowest time scale, beats included)."),
     seed: int = typer.Option(0, help="Seed of the random perturbation direction."),
     on_level_set: bool = typer.Option(True, "--on-level-set/--off-level-set",
                                       help="Project the perturbed start back onto the Casimir level set."),
@@ -54,7 +56,7 @@ def simulate(
 
     Examples:
 
-      vehstab simulate configs/remus100.yaml -e cruise-1.0 --perturbation 1e-6
+      vehstab simulate configs/remus100.yaml -e cruise-1.0
 
       vehstab simulate configs/remus100.yaml -e rest --plot rest.png
 

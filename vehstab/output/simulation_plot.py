@@ -53,9 +53,27 @@ def _panel(ax, run, bound: float) -> None:
     ax.legend(fontsize=8, loc="lower right" if run.verdict == "unstable" else "upper right", framealpha=0.9)
 
 
+def simulation_figure(runs: Sequence, vehicle_name: str | None, bound: float):
+    """The matplotlib Figure of ``write_simulation_plot`` (one panel per run), not saved."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    # Constrained layout reserves room for the suptitle; tight_layout does not, and with
+    # another font the figure title can run into the first panel's two-line title.
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8.0, 3.6 * len(runs) + 0.6), squeeze=False,
+                             layout="constrained")
+    for ax, run in zip(axes[:, 0], runs):
+        _panel(ax, run, bound)
+    fig.suptitle(f"{vehicle_name or 'unnamed vehicle'}: deviation from the steady motion\n"
+                 "(Π scaled by m a²/τ, P by m a/τ, Γ by 1; τ = √(a/g))", fontsize=10)
+    return fig
+
+
 def write_simulation_plot(runs: Sequence, path: str | os.PathLike[str], vehicle_name: str | None,
                           bound: float) -> None:
-    """Save one panel per run to ``path`` (PNG).
+    """Save one panel per run to ``path`` (PNG, PDF or SVG).
 
     Parameters
     ----------
@@ -68,19 +86,10 @@ def write_simulation_plot(runs: Sequence, path: str | os.PathLike[str], vehicle_
     bound
         The amplification bound of the stable verdicts (``simulation.AMPLIFICATION_BOUND``).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(runs), 1, figsize=(8.0, 3.6 * len(runs) + 0.6), squeeze=False)
-    for ax, run in zip(axes[:, 0], runs):
-        _panel(ax, run, bound)
-    fig.suptitle(f"{vehicle_name or 'unnamed vehicle'}: deviation from the steady motion\n"
-                 "(Π scaled by m a²/τ, P by m a/τ, Γ by 1; τ = √(a/g))", fontsize=10)
-    fig.tight_layout()
+    fig = simulation_figure(runs, vehicle_name, bound)
     try:
         fig.savefig(os.fspath(path), dpi=110)
     finally:
         plt.close(fig)
-
