@@ -49,3 +49,36 @@ def test_probe_detects_a_boundary_import() -> None:
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
     assert "vehstab.config" in proc.stdout
+
+
+# Import name of each distribution, where the two differ.
+IMPORT_NAME = {"pyyaml": "yaml", "netcdf4": "netCDF4", "dask[distributed]": "dask"}
+
+
+def _imported_top_level_modules() -> set[str]:
+    """Top-level names of every module that some file of the vehstab package imports."""
+    import ast
+    from pathlib import Path
+
+    names: set[str] = set()
+    for path in (Path(__file__).resolve().parent.parent / "vehstab").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                names.update(alias.name.split(".")[0] for alias in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names.add(node.module.split(".")[0])
+    return names
+
+
+def test_every_declared_dependency_is_imported() -> None:
+    """A dependency in [project].dependencies that no module imports is dead weight for every
+    install (pydantic was listed and never used)."""
+    import re
+    import tomllib
+    from pathlib import Path
+
+    project = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())["project"]
+    declared = [re.match(r"[A-Za-z0-9_.\-\[\]]+", dep).group(0).lower() for dep in project["dependencies"]]
+    imported = _imported_top_level_modules()
+    unused = [d for d in declared if IMPORT_NAME.get(d, d) not in imported]
+    assert declared and not unused, f"declared but never imported: {unused}"
