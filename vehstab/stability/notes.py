@@ -48,20 +48,21 @@ def _theorem_note(theorem: dict[str, Any], result) -> list[str]:
                 notes.append("top-heavy: gravity's moment tips the vehicle over (a real eigenvalue pair)")
             else:
                 notes.append(f"too fast for its bottom-heaviness: the Munk moment beats the righting moment in "
-                             f"pitch (needs m g l = {c['lhs']:.4g} N m > {c['rhs']:.4g} N m)")
+                             f"pitch (needs m g l > {c['rhs']:.4g} N m; it has {c['lhs']:.4g} N m)")
     elif tid.endswith("theorem1") and failed:
         c = failed[0]
-        notes.append(f"not enough spin for the Munk moment (Leonard's Theorem 1): (Pi/P)^2 = {c['lhs']:.4g} m^2 "
-                     f"must exceed 4 I_perp (1/m_k - 1/m_perp) = {c['rhs']:.4g} m^2")
+        notes.append(f"not enough spin for the Munk moment (Leonard's Theorem 1): needs (Pi/P)^2 > "
+                     f"4 I_perp (1/m_k - 1/m_perp) = {c['rhs']:.4g} m^2; it has {c['lhs']:.4g} m^2")
     elif tid.endswith("theorem3") and failed:
         spectral, ec = theorem["conditions"]
         if not spectral["holds"]:
             notes.append("rising or falling too fast for its spin and bottom-heaviness (Leonard's Theorem 3): "
-                         f"m g l = {spectral['lhs']:.4g} N m < {spectral['rhs']:.4g} N m")
+                         f"needs m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 I_eff) = {spectral['rhs']:.4g} N m; "
+                         f"it has {spectral['lhs']:.4g} N m")
         else:
-            notes.append("held by gyroscopic coupling only: the spectral condition of Theorem 3 holds but "
-                         f"m g l = {ec['lhs']:.4g} N m does not exceed (1/m3 - 1/m1) P3^2 = {ec['rhs']:.4g} N m, "
-                         "the condition the genuine integrals can certify")
+            notes.append("held by gyroscopic coupling only: the spectral condition of Theorem 3 holds, but the "
+                         "condition the genuine integrals can certify needs m g l > (1/m3 - 1/m1) P3^2 = "
+                         f"{ec['rhs']:.4g} N m; it has {ec['lhs']:.4g} N m")
     if not theorem["agrees"]:
         notes.append(f"the closed form says {theorem['verdict']}, the numerics {result.verdict.value if result.verdict else 'error'}: "
                      "expected only within tolerance of a boundary")
