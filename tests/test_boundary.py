@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from vehstab import AxialMotion, Vehicle, classify
 from vehstab.boundary import thresholds
 from vehstab.physics.mass_properties import mass_properties
+from vehstab.stability.verdict import Verdict
 
 NONE = np.array([np.nan])
 RTOL = 1e-8
@@ -176,3 +177,56 @@ def test_cli_usage_errors_exit_2(args: list[str], needle: str) -> None:
     res = runner.invoke(app, ["boundary", TRIAXIAL, "-e", "sway-slow", *args])
     assert res.exit_code == 2, res.output
     assert needle in res.stderr and res.stdout == ""
+
+
+# --- where the model stops being physical ---------------------------------------------
+
+NONPHYSICAL = "non-physical: kinetic energy not positive definite"
+REMUS_CFG = str(ROOT / "configs" / "remus100.yaml")
+
+
+def _critical_cg_offset(vehicle: Vehicle) -> float:
+    """(m l)^2 = min(I1 m2, I2 m1): where [[J, D], [D^T, M]] stops being positive definite
+    for an inertia that does not depend on l (the uniform default)."""
+    mp = mass_properties(vehicle)
+    (i1, i2, _), (m1, m2, _) = mp.inertia_diag, mp.mass_diag
+    return float(np.sqrt(min(i1 * m2, i2 * m1)) / mp.mass)
+
+
+@pytest.mark.parametrize("speed", [0.5, 1.0, 1.5])
+def test_kinetic_energy_edge_is_non_physical_not_no_equilibrium(speed: float) -> None:
+    vehicle = Vehicle(semiaxes=(0.8, 0.095, 0.095), fluid_density=1026.0, cg_offset=0.02)
+    build = lambda p, q: (dataclasses.replace(vehicle, cg_offset=p), AxialMotion("x", 0, speed))  # noqa: E731
+    (t,) = _one(thresholds(build, 0.001, 0.5, NONE))
+    assert (t.below, t.above) == (Verdict.UNSTABLE, None)
+    assert (t.below_error, t.above_error) == (None, NONPHYSICAL)
+    # The edge itself, not the edge of the sliver next to it where the diverging spectrum
+    # swamps the growth tolerance: it does not depend on the speed.
+    assert t.value == pytest.approx(_critical_cg_offset(vehicle), rel=1e-8)
+
+
+def test_no_equilibrium_is_still_called_so() -> None:
+    """Oblique motion at 45 degrees: gravity balances the Munk moment only below
+    U = sqrt(2 m g l / |m1 - m3|) (physics.md); beyond it there is no equilibrium."""
+    from vehstab.physics.equilibria import ObliqueMotion
+
+    vehicle = Vehicle(semiaxes=(0.8, 0.095, 0.095), fluid_density=1026.0, cg_offset=0.02)
+    mp = mass_properties(vehicle)
+    u_max = float(np.sqrt(2 * float(mp.mgl) / abs(mp.mass_diag[0] - mp.mass_diag[2])))
+    (t,) = _one(thresholds(lambda p, q: (vehicle, ObliqueMotion("o", 0, p, 45.0)), 0.5 * u_max, 1.5 * u_max, NONE))
+    assert t.above is None and t.above_error == "no equilibrium" and t.below_error is None
+    assert t.value == pytest.approx(u_max, rel=1e-6)
+
+
+def test_cli_names_the_non_physical_side_and_its_fix() -> None:
+    args = ["boundary", REMUS_CFG, "-e", "cruise-1.0", "--solve", "cg_offset", "--within", "0.001:0.5"]
+    table = runner.invoke(app, args)
+    assert table.exit_code == 0, table.output
+    assert f"unstable → {NONPHYSICAL}" in table.stdout and "no equilibrium" not in table.stdout
+    res = runner.invoke(app, [*args, "-f", "json"])
+    doc = _json.loads(res.stdout)
+    (t,) = doc["thresholds"]
+    assert t["above"] is None and t["above_error"] == NONPHYSICAL
+    (note,) = doc["notes"]
+    assert NONPHYSICAL in note and "fix: an explicit inertia that includes m l^2 about b1 and b2" in note
+    assert f"above {t['value']:.4g} m" in note

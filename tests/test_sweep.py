@@ -419,3 +419,32 @@ def test_bad_grid_via_subprocess() -> None:
     assert out.stdout == ""
     assert out.stderr.count("\n") == 1 and "NUM must be between 1" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_non_physical_points_are_named_in_rows_and_map_legend() -> None:
+    """Beyond (m l)^2 = min(I1 m2, I2 m1) the kinetic energy is indefinite: rows say
+    "non-physical", with the fix, and so does the map legend of the failed cells; points
+    inside stay classified."""
+    from vehstab.output.maps import error_legend, plan_plot
+
+    cfg = load_config(REMUS)
+    grid = build_grid(cfg, ["speed=0.5,1", "cg_offset=0.02,0.2"], "cruise-1.0")
+    mp = mass_properties(cfg.vehicle)
+    (i1, i2, _), (m1, m2, _) = mp.inertia_diag, mp.mass_diag
+    critical = float(np.sqrt(min(i1 * m2, i2 * m1)) / mp.mass)
+    assert 0.02 < critical < 0.2
+    result = GriddedResult(grid)
+    rows = []
+    for chunk in sweep_all(grid):
+        result.add(chunk)
+        rows.extend(chunk_rows(chunk))
+    for row in rows:
+        if row["cg_offset"] > critical:
+            assert row["verdict"] is None
+            assert row["error"].startswith("non-physical: kinetic energy not positive definite")
+            assert "fix: an explicit inertia that includes m l^2 about b1 and b2" in row["error"]
+        else:
+            assert row["verdict"] == "unstable" and row["error"] is None
+    legend = error_legend(result, plan_plot(grid))
+    assert legend.startswith("non-physical: kinetic energy not positive definite")
+    assert "fix: an explicit inertia that includes m l^2 about b1 and b2" in legend

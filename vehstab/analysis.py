@@ -92,6 +92,11 @@ class BatchAnalysis:
             return self.infeasible
         return ERRORS[code]
 
+    def error_label(self, i: int) -> str | None:
+        """``ERROR_LABELS`` of point i, or None if it was classified."""
+        code = int(self.error_code[i])
+        return ERROR_LABELS[code] if code >= 0 else None
+
     def input_error(self, i: int) -> bool:
         """Whether point i failed because of its inputs (not a numerical failure)."""
         return int(self.error_code[i]) in (NONFINITE_INPUT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR,
@@ -103,9 +108,16 @@ ERRORS = ("non-finite mass properties (check the magnitudes of the inputs)",
           "non-finite linearisation or spectrum",
           "the state is not a relative equilibrium",
           "no relative equilibrium of this family at these parameters",
-          "the kinetic energy is not positive definite: (m l)^2 >= I1 m2 or I2 m1, i.e. the body inertia "
-          "about the CB is too small for this CG offset (it must include m l^2 about b1 and b2)")
+          "non-physical: kinetic energy not positive definite: (m l)^2 >= I1 m2 or I2 m1, i.e. the body "
+          "inertia about the CB is too small for this CG offset; fix: an explicit inertia that includes m l^2 "
+          "about b1 and b2")
 NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR, NONPHYSICAL_ERROR = 0, 1, 2, 3, 4
+# What a failed point is, in a few words, where a verdict would stand (boundary's
+# "below -> above", map legends); and what fixes it, where that is known.
+ERROR_LABELS = ("non-finite mass properties", "computation failed", "no equilibrium", "no equilibrium",
+                "non-physical: kinetic energy not positive definite")
+ERROR_FIXES = {NONPHYSICAL_ERROR: "an explicit inertia that includes m l^2 about b1 and b2 (inertia: uniform is "
+                                  "the ellipsoid's own inertia about the CB, which does not grow with the CG offset)"}
 MAX_CONSERVED = 5          # at most: Pi.P, |P|^2 and Pi1..3 (kirchhoff-6, a sphere)
 _EQUATIONS = ("Pi_dot = Pi x Omega + P x v - m g l Gamma x e3", "P_dot = P x Omega", "Gamma_dot = Gamma x Omega")
 

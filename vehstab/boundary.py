@@ -33,7 +33,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.analysis import THEOREM_IDS, classify, theorem_checks
+from vehstab.analysis import ERROR_LABELS, THEOREM_IDS, classify, theorem_checks
 from vehstab.stability.theorems import THEOREM_EXPRS
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, VERDICT_CODES, Tolerances, Verdict
 
@@ -49,8 +49,10 @@ _MAX_BISECTIONS = 200
 class Threshold:
     """One verdict change at p = value (SI units of the parameter).
 
-    ``below``/``above`` are the verdicts for p just below/above (None where no
-    equilibrium exists); ``closed_form`` is the theorem's threshold or None, and
+    ``below``/``above`` are the verdicts for p just below/above, None where the point has
+    no verdict; ``below_error``/``above_error`` then say why (``analysis.ERROR_LABELS``:
+    "no equilibrium", "non-physical: kinetic energy not positive definite", ...) and are
+    None otherwise.  ``closed_form`` is the theorem's threshold or None, and
     ``difference`` = value - closed_form.  ``method`` is "margin", "growth" (verdict
     bisection polished by the growth rate), "verdict", or "endpoint" (the change sits at
     an end of the interval, within the classification's resolution).
@@ -65,16 +67,29 @@ class Threshold:
     condition: str | None
     method: str
     tolerance: float
+    below_error: str | None = None
+    above_error: str | None = None
 
     def to_dict(self) -> dict[str, object]:
         return {"value": self.value, "below": self.below.value if self.below else None,
                 "above": self.above.value if self.above else None, "closed_form": self.closed_form,
                 "difference": self.difference, "theorem": self.theorem, "condition": self.condition,
-                "method": self.method, "tolerance": self.tolerance}
+                "method": self.method, "tolerance": self.tolerance, "below_error": self.below_error,
+                "above_error": self.above_error}
+
+
+def _status(batch) -> NDArray[np.int64]:
+    """The verdict code of each point, or -2 - error_code where it failed: a change from
+    "no equilibrium" to "non-physical" is a change too."""
+    return np.where(batch.verdict == ERROR_CODE, -2 - batch.error_code, batch.verdict)
 
 
 def _verdict(code: int) -> Verdict | None:
-    return None if code == ERROR_CODE else VERDICT_BY_CODE[int(code)]
+    return None if code < 0 else VERDICT_BY_CODE[int(code)]
+
+
+def _error_label(code: int) -> str | None:
+    return ERROR_LABELS[-2 - int(code)] if code <= -2 else None
 
 
 def _brackets(codes: NDArray[np.int8]) -> list[tuple[int, int]]:
@@ -141,7 +156,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     p_all = np.tile(grid, len(q_values))
     q_all = np.repeat(q_values, samples)
     batch = evaluate(p_all, q_all)
-    codes = batch.verdict.reshape(len(q_values), samples)
+    codes = _status(batch).reshape(len(q_values), samples)
     margin = batch.margin.reshape(len(q_values), samples)
     theorem = batch.theorem.reshape(len(q_values), samples)
     holds = batch.theorem_holds.reshape(len(q_values), samples, -1)
@@ -161,9 +176,16 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     sign_a = np.sign(m_a)
     atol = np.maximum(rtol * np.maximum(np.abs(a), np.abs(b)), 1e-15 * max(abs(lo), abs(hi)))
 
+    # Towards a failed side, bisect on that failure itself: near the edge of positive
+    # definiteness the spectrum diverges, its tolerance with it, and the verdict next to
+    # the edge is not the one a sample further in shows.
+    into_error = (code_b <= -2) & (code_a > -2)
+
     def side(p: Array, qq: Array) -> NDArray[np.bool_]:
         b_mid = evaluate(p, qq)
-        return np.where(by_margin, np.sign(b_mid.margin) == sign_a, b_mid.verdict == code_a)
+        status = _status(b_mid)
+        by_status = np.where(into_error, status != code_b, status == code_a)
+        return np.where(by_margin, np.sign(b_mid.margin) == sign_a, by_status)
 
     values = _bisect(side, a, b, q, atol)
     # A change that sits at an end of the interval within the classification's own
@@ -175,7 +197,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     values = np.where(np.abs(values) <= atol, 0.0, values)
     unstable = VERDICT_CODES[Verdict.UNSTABLE]
     # Only between two classified verdicts: next to "no equilibrium" growth need not vanish.
-    polish = (~by_margin & ~at_end & (code_a != ERROR_CODE) & (code_b != ERROR_CODE)
+    polish = (~by_margin & ~at_end & (code_a >= 0) & (code_b >= 0)
               & ((code_a == unstable) ^ (code_b == unstable)))
     if polish.any():
         values[polish] = _polish_by_growth(evaluate, values[polish], q[polish],
@@ -188,7 +210,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
             closed_form=None if np.isnan(cf) else float(cf),
             difference=None if np.isnan(cf) else float(values[k] - cf),
             theorem=tid[k], condition=condition[k], method="endpoint" if at_end[k] else ("margin" if by_margin[k] else ("growth" if polish[k] else "verdict")),
-            tolerance=float(atol[k])))
+            tolerance=float(atol[k]), below_error=_error_label(code_a[k]), above_error=_error_label(code_b[k])))
     return results
 
 

@@ -12,8 +12,19 @@ def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, o
     from vehstab import __version__
     from vehstab.stability.result import SCHEMA_VERSION, finite_or_none
 
+    from vehstab.analysis import ERROR_FIXES, ERROR_LABELS
+
     lists = [[t.to_dict() for t in row] for row in rows]
     notes = []
+    for code, fix in ERROR_FIXES.items():
+        label = ERROR_LABELS[code]
+        sides = [(t.value, side) for row in rows for t in row for side, err in (("below", t.below_error),
+                                                                               ("above", t.above_error)) if err == label]
+        if len(sides) == 1:
+            notes.append(f"{label} with {param.name} {sides[0][1]} {sides[0][0]:.4g} {param.unit}, so no verdict "
+                         f"there; fix: {fix}")
+        elif sides:
+            notes.append(f"{label} on one side of {len(sides)} thresholds, so no verdict there; fix: {fix}")
     if not any(lists):
         notes.append(f"no verdict change of {param.name} in [{lo:g}, {hi:g}] {param.unit}"
                      + (f" at any {over.name} on the grid" if over else ""))
@@ -29,8 +40,14 @@ def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, o
     })
 
 
+def side_label(threshold: dict[str, Any], side: str) -> str:
+    """The verdict on ``side`` ("below" or "above") of a threshold, or why there is none."""
+    return threshold[side] or threshold.get(f"{side}_error") or "no equilibrium"
+
+
 def write_csv(doc: dict[str, Any], stream: Any) -> None:
-    fields = ["value", "below", "above", "closed_form", "difference", "theorem", "condition", "method"]
+    fields = ["value", "below", "above", "closed_form", "difference", "theorem", "condition", "method",
+              "below_error", "above_error"]
     over = doc["over"]
     writer = csv.writer(stream, lineterminator="\n")
     writer.writerow(([over["name"]] if over else []) + fields)
@@ -59,8 +76,8 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
     rows = zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])]
     for q, thresholds in rows:
         for th in thresholds:
-            below = f"[{VERDICT_STYLE.get(th['below'], 'red')}]{th['below'] or 'no equilibrium'}[/]"
-            above = f"[{VERDICT_STYLE.get(th['above'], 'red')}]{th['above'] or 'no equilibrium'}[/]"
+            below = f"[{VERDICT_STYLE.get(th['below'], 'red')}]{side_label(th, 'below')}[/]"
+            above = f"[{VERDICT_STYLE.get(th['above'], 'red')}]{side_label(th, 'above')}[/]"
             cells = [f"{th['value']:.10g}", f"{below} → {above}",
                      "—" if th["closed_form"] is None else f"{th['closed_form']:.10g}",
                      "—" if th["difference"] is None else f"{th['difference']:.2e}",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from vehstab.output.boundary_out import side_label
 from vehstab.output.table import VERDICT_STYLE
 
 _COLOURS = {"lyapunov_stable": "#1a9850", "spectrally_stable": "#fdae61", "unstable": "#d73027",
@@ -26,7 +27,8 @@ def plot_threshold_curves(doc: dict[str, Any], path: str) -> None:
     curves: dict[tuple, dict[str, list]] = {}
     for q, row in zip(over["values"], doc["thresholds"]):
         for t in row:
-            c = curves.setdefault((t["below"], t["above"]), {"q": [], "v": [], "cf_q": [], "cf": []})
+            c = curves.setdefault((side_label(t, "below"), side_label(t, "above")),
+                                  {"q": [], "v": [], "cf_q": [], "cf": []})
             c["q"].append(q)
             c["v"].append(t["value"])
             if t["closed_form"] is not None:
@@ -34,18 +36,18 @@ def plot_threshold_curves(doc: dict[str, Any], path: str) -> None:
                 c["cf"].append(t["closed_form"])
     fig, ax = plt.subplots(figsize=(7.5, 5.0), dpi=120)
     for (below, above), c in curves.items():
-        ax.plot(c["q"], c["v"], "o-", color=_COLOURS.get(above, "k"), lw=2, ms=4,
-                label=f"{below or 'no equilibrium'} below → {above or 'no equilibrium'} above")
+        ax.plot(c["q"], c["v"], "o-", color=_COLOURS.get(above, _COLOURS[None]), lw=2, ms=4,
+                label=f"{below} below → {above} above")
         if c["cf"]:
             ax.plot(c["cf_q"], c["cf"], "--", color="k", lw=1, label="closed form (Leonard 1997)")
     lo, hi = param["within"]
     if len(curves) == 1:
         # One boundary: shade the verdict regions on either side, like the paper's figures.
         ((below, above), c), = curves.items()
-        ax.fill_between(c["q"], lo, c["v"], color=_COLOURS.get(below, "k"), alpha=0.12, lw=0,
-                        label=f"{below or 'no equilibrium'}")
-        ax.fill_between(c["q"], c["v"], hi, color=_COLOURS.get(above, "k"), alpha=0.12, lw=0,
-                        label=f"{above or 'no equilibrium'}")
+        ax.fill_between(c["q"], lo, c["v"], color=_COLOURS.get(below, _COLOURS[None]), alpha=0.12, lw=0,
+                        label=below)
+        ax.fill_between(c["q"], c["v"], hi, color=_COLOURS.get(above, _COLOURS[None]), alpha=0.12, lw=0,
+                        label=above)
     ax.set_ylim(lo, hi)
     ax.set_xlabel(f"{over['name']} ({over['unit']})")
     ax.set_ylabel(f"critical {param['name']} ({param['unit']})")

@@ -15,13 +15,14 @@ any work and never imports matplotlib.
 from __future__ import annotations
 
 import os
+import textwrap
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.analysis import THEOREM_IDS
+from vehstab.analysis import ERROR_FIXES, ERROR_LABELS, THEOREM_IDS
 from vehstab.errors import ConfigError
 from vehstab.output.rows import atomic_path
 from vehstab.physics.mass_properties import MassProperties, mass_properties
@@ -38,6 +39,7 @@ assert set(CATEGORIES) == {ERROR_CODE, *VERDICT_BY_CODE}
 UNITS = {"kg/m^3": "kg/m³", "m/s^2": "m/s²", "kg m^2": "kg m²"}
 MESH = 300
 SAMPLES_1D = 2000
+LEGEND_WIDTH = 48                 # characters per legend line (3 columns fit 8 in at 8 pt)
 
 
 @dataclass(frozen=True)
@@ -211,10 +213,22 @@ def _edges(values: Array) -> Array:
     return np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
 
 
-def _legend_handles() -> list[Any]:
+def error_legend(result: Any, plan: PlotPlan) -> str:
+    """The legend text of the failed (grey) cells on the plotted slice: what failed, by
+    ``analysis.ERROR_LABELS``, and the fix where one is known (e.g. non-physical)."""
+    codes = np.unique(np.asarray(result.error_code.reshape(result.grid.shape)[plan.index]))
+    labels = sorted({ERROR_LABELS[int(c)] for c in codes if c >= 0})
+    if not labels:
+        return CATEGORIES[ERROR_CODE][0]
+    fixes = [ERROR_FIXES[int(c)].split(" (")[0] for c in codes if int(c) in ERROR_FIXES]
+    text = "no verdict: " + "; ".join(labels) if len(labels) > 1 else labels[0]
+    return text + "".join(f"\n(fix: {f})" for f in fixes)
+
+
+def _legend_handles(error_label: str) -> list[Any]:
     from matplotlib.patches import Patch
 
-    return [Patch(facecolor=colour, edgecolor="0.3", label=label)
+    return [Patch(facecolor=colour, edgecolor="0.3", label=error_label if code == ERROR_CODE else label)
             for code, (label, colour) in sorted(CATEGORIES.items(), reverse=True)]
 
 
@@ -250,7 +264,7 @@ def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
     ax.set_ylim(bottom=min(0.0, float(np.nanmin(growth, initial=0.0))))
     ax.set_xlabel(axis_label(name))
     ax.set_ylabel("growth rate, max Re λ (1/s)")
-    handles = [*_legend_handles(), *ax.get_legend_handles_labels()[0]]
+    handles = [*_legend_handles(error_legend(result, plan)), *ax.get_legend_handles_labels()[0]]
     if theorem:
         for label, style, roots in critical_values(grid, theorem, name, float(x[0]), float(x[-1]), plan.fixed):
             unit = UNITS.get(PARAMETERS[name].unit, PARAMETERS[name].unit)
@@ -280,7 +294,7 @@ def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
     ax.pcolormesh(xe, ye, verdict.T, cmap=cmap, norm=norm, shading="flat", rasterized=True)
     ax.set_xlabel(axis_label(xname))
     ax.set_ylabel(axis_label(yname))
-    handles = _legend_handles()
+    handles = _legend_handles(error_legend(result, plan))
     if theorem:
         # x along columns, y along rows (contour's layout); broadcasting keeps the mass
         # properties at the size of the vehicle parameters that actually vary
@@ -330,6 +344,8 @@ def plot_map(result: Any, plan: PlotPlan, path: str) -> None:
     if theorem:
         handles.append(_theorem_summary(result, plan, theorem))
     ax.set_title(_title(grid, plan, theorem), fontsize=10)
+    for h in handles:             # a legend wider than the figure is clipped at both sides
+        h.set_label("\n".join(textwrap.fill(line, LEGEND_WIDTH) for line in h.get_label().split("\n")))
     fig.legend(handles=handles, loc="outside lower center", ncol=3 if len(handles) <= 6 else 2,
                fontsize=8, frameon=False)
     ext = os.path.splitext(path)[1].lower().lstrip(".")

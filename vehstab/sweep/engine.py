@@ -34,7 +34,8 @@ class ChunkResult:
 
     ``theorem`` indexes ``analysis.THEOREM_IDS`` (-1: none applies) and
     ``theorem_verdict`` is a verdict code (-1 where no theorem applies).  ``verdict`` is
-    -1 where the point failed; ``errors`` maps those local indices to messages.
+    -1 where the point failed; ``errors`` maps those local indices to messages, and
+    ``error_code`` gives their ``analysis.ERRORS`` index (-1: no error; None: not known).
     """
 
     start: int
@@ -46,6 +47,7 @@ class ChunkResult:
     theorem: NDArray[np.int8]
     theorem_verdict: NDArray[np.int8]
     errors: dict[int, str] = field(default_factory=dict)
+    error_code: NDArray[np.int8] | None = None
 
     def __len__(self) -> int:
         return self.stop - self.start
@@ -70,7 +72,7 @@ def _classified(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> Chun
     theorem = batch.theorem.astype(np.int8)
     t_verdict = np.where(theorem >= 0, batch.theorem_verdict, ERROR_CODE).astype(np.int8)
     return ChunkResult(start, stop, grid.values_at(start, stop), batch.verdict.astype(np.int8),
-                       batch.growth_rate, batch.margin, theorem, t_verdict, errors)
+                       batch.growth_rate, batch.margin, theorem, t_verdict, errors, batch.error_code.astype(np.int8))
 
 
 def _failed(grid: SweepGrid, start: int, stop: int, message: str) -> ChunkResult:
@@ -90,7 +92,8 @@ def _concatenate(parts: list[ChunkResult]) -> ChunkResult:
                        {k: cat([p.values[k] for p in parts]) for k in parts[0].values},
                        cat([p.verdict for p in parts]), cat([p.growth_rate for p in parts]),
                        cat([p.margin for p in parts]), cat([p.theorem for p in parts]),
-                       cat([p.theorem_verdict for p in parts]), errors)
+                       cat([p.theorem_verdict for p in parts]), errors,
+                       None if any(p.error_code is None for p in parts) else cat([p.error_code for p in parts]))
 
 
 def run_chunk(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:
@@ -214,12 +217,15 @@ class GriddedResult:
         self.margin = np.full(n, np.nan)
         self.theorem = np.full(n, -1, dtype=np.int8)
         self.theorem_verdict = np.full(n, ERROR_CODE, dtype=np.int8)
+        self.error_code = np.full(n, -1, dtype=np.int8)    # for map legends; not a netCDF variable
 
     VARIABLES = ("verdict", "growth_rate", "margin", "theorem", "theorem_verdict")
 
     def add(self, chunk: ChunkResult) -> None:
         for name in self.VARIABLES:
             getattr(self, name)[chunk.start:chunk.stop] = getattr(chunk, name)
+        if chunk.error_code is not None:
+            self.error_code[chunk.start:chunk.stop] = chunk.error_code
 
     def gridded(self, name: str) -> np.ndarray:
         """Variable ``name`` shaped like the grid (a view)."""
