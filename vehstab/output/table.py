@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import os
 from typing import IO, Any
 
 from rich.console import Console
+from rich.cells import cell_len
 from rich.table import Table
+from rich.text import Text
 
 VERDICT_STYLE = {
     "lyapunov_stable": "bold green",
@@ -50,44 +53,150 @@ def _motion(r: dict[str, Any]) -> str:
     return f"state Π={_vec(r.get('pi'))} P={_vec(r.get('p'))}"
 
 
-def _theorem(th: dict[str, Any] | None) -> str:
+def _theorem(th: dict[str, Any] | None, short_form: bool = False) -> str:
+    """"Thm 2: unstable (agrees)"; ``short_form`` drops a verdict that agrees, which the
+    verdict column already shows ("Thm 2 (agrees)")."""
     if th is None:
         return "—"
     short = th["id"].replace("leonard1997-theorem", "Thm ")
+    if short_form and th["agrees"]:
+        return f"{short} (agrees)"
     mark = "agrees" if th["agrees"] else "DIFFERS"
     return f"{short}: {th['verdict']} ({mark})"
 
 
-def results_table(results: list[dict[str, Any]]) -> Table:
+NOTES_MIN_WIDTH = 48        # below this the "why" column wraps to a few words a line
+DEFAULT_WIDTH = 160         # when stdout is not a terminal and COLUMNS is not set
+
+
+def _row_cells(r: dict[str, Any], short_form: bool = False) -> tuple[list[str], list[str]]:
+    """The cells of one motion (motion, verdict, growth, margin, closed form) and its notes."""
+    verdict = r["verdict"] or "error"
+    # For an unstable motion the spectrum is the evidence; the failed certificate is noise.
+    notes = ([] if verdict == "unstable" else [r["energy_casimir"]["note"]]) + r["notes"]
+    growth = r["growth_rate"]
+    if growth is not None and growth <= r.get("growth_tol", 0.0):
+        growth_text = "≈0"
+    else:
+        growth_text = _num(growth, ".3g")
+    margin = r["energy_casimir"]["margin"]
+    margin_text = "∞" if margin is None and r["energy_casimir"]["certified"] else _num(margin, ".3g")
+    cells = [f"[bold]{r['name']}[/bold]\n{_motion(r)}\n{r['model']}",
+             f"[{VERDICT_STYLE.get(r['verdict'], 'red')}]{verdict}[/]", growth_text, margin_text,
+             _theorem(r["theorem"], short_form)]
+    return cells, notes
+
+
+def results_table(results: list[dict[str, Any]], with_notes: bool = True,
+                  widths: list[int] | None = None) -> Table:
+    """The steady motions as a table; ``with_notes`` adds the "why" column (without it,
+    the closed-form column is in its short form, to fit an 80-column terminal).
+
+    The verdict, growth and margin columns never wrap (a verdict is one word, and the
+    one the user came for); the motion and closed-form columns wrap instead.
+    """
     t = Table(title="Steady motions", title_justify="left", show_lines=True)
-    for col, kw in [("motion", {}), ("verdict", {}), ("growth\n1/s", {"justify": "right"}),
-                    ("E–C margin", {"justify": "right"}), ("closed form", {}), ("why", {"ratio": 1})]:
-        t.add_column(col, **kw)
+    for k, (col, kw) in enumerate([("motion", {}), ("verdict", {"no_wrap": True}),
+                                   ("growth\n1/s", {"justify": "right", "no_wrap": True}),
+                                   ("E–C margin", {"justify": "right", "no_wrap": True}), ("closed form", {})]):
+        t.add_column(col, **kw, **({"width": widths[k]} if widths else {}))
+    if with_notes:
+        t.add_column("why", ratio=1)
     for r in results:
-        verdict = r["verdict"] or "error"
-        # For an unstable motion the spectrum is the evidence; the failed certificate is noise.
-        notes = ([] if verdict == "unstable" else [r["energy_casimir"]["note"]]) + r["notes"]
-        growth = r["growth_rate"]
-        if growth is not None and growth <= r.get("growth_tol", 0.0):
-            growth_text = "≈0"
-        else:
-            growth_text = _num(growth, ".3g")
-        margin = r["energy_casimir"]["margin"]
-        margin_text = "∞" if margin is None and r["energy_casimir"]["certified"] else _num(margin, ".3g")
-        t.add_row(f"[bold]{r['name']}[/bold]\n{_motion(r)}\n{r['model']}",
-                  f"[{VERDICT_STYLE.get(r['verdict'], 'red')}]{verdict}[/]",
-                  growth_text, margin_text,
-                  _theorem(r["theorem"]), "\n".join(f"• {n}" for n in notes))
+        cells, notes = _row_cells(r, short_form=not with_notes)
+        t.add_row(*cells, *(["\n".join(f"• {n}" for n in notes)] if with_notes else []))
     return t
+
+
+def print_notes(console: Console, results: list[dict[str, Any]]) -> None:
+    """The notes of each motion under its name, as bullets with a hanging indent."""
+    for r in results:
+        _, notes = _row_cells(r)
+        console.print(f"[bold]{r['name']}[/bold]")
+        grid = Table.grid(padding=(0, 1))
+        grid.add_column(no_wrap=True)
+        grid.add_column(ratio=1)
+        for note in notes:
+            grid.add_row("  •", note)
+        console.print(grid)
+
+
+_HEADERS = ("motion", "verdict", "growth\n1/s", "E–C margin", "closed form")
+_WRAPS = (True, False, False, False, True)
+
+
+def _extents(results: list[dict[str, Any]], short_form: bool = True) -> list[tuple[int, int]]:
+    """(narrowest, natural) width of each column of ``results_table(with_notes=False)``:
+    a wrapping column can go down to its longest word, a no-wrap one not below its widest line."""
+    columns = zip(_HEADERS, *[_row_cells(r, short_form)[0] for r in results])
+    out = []
+    for wrap, texts in zip(_WRAPS, columns):
+        lines = [line for text in texts for line in Text.from_markup(text).plain.split("\n")]
+        natural = max(cell_len(x) for x in lines)
+        out.append((max(cell_len(w) for line in lines for w in line.split()) if wrap else natural, natural))
+    return out
+
+
+def _column_widths(results: list[dict[str, Any]], width: int) -> list[int] | None:
+    """Widths (without padding) that fit the table in ``width`` columns and cut no word:
+    each column at its narrowest, then the spare room to the wrapping columns up to their
+    natural widths, smallest need first; None if no such widths exist.  (rich's own
+    shrinking can cut a long word with an ellipsis.)"""
+    extents = _extents(results)
+    room = width - (3 * len(extents) + 1) - sum(lo for lo, _ in extents)
+    if room < 0:
+        return None
+    widths = [lo for lo, _ in extents]
+    for k in sorted(range(len(extents)), key=lambda k: extents[k][1] - extents[k][0]):
+        grow = min(extents[k][1] - extents[k][0], room)     # the smallest need is met whole first
+        widths[k] += grow
+        room -= grow
+    return widths
+
+
+def print_results(console: Console, results: list[dict[str, Any]]) -> None:
+    """The results table, with its notes in a column when that column gets at least
+    NOTES_MIN_WIDTH characters, and otherwise as a list after the table.  A terminal too
+    narrow even for the table without notes gets one block per motion instead, so that
+    no verdict or growth rate is ever cut."""
+    width = console.width
+    natural = sum(hi for _, hi in _extents(results, short_form=False)) + 3 * len(_HEADERS) + 1
+    if width - natural >= NOTES_MIN_WIDTH + 3:
+        console.print(results_table(results))
+        return
+    widths = _column_widths(results, width)
+    if widths is not None:
+        console.print(results_table(results, with_notes=False, widths=widths))
+    else:
+        console.print("Steady motions")
+        for r in results:
+            cells, _ = _row_cells(r, short_form=True)
+            block = Table.grid(padding=(0, 1))
+            block.add_column(no_wrap=True)
+            block.add_column(ratio=1)
+            for key, value in zip(("  motion", "  verdict", "  growth", "  E–C margin", "  closed form"),
+                                  (" ".join(cells[0].splitlines()[1:]), *cells[1:])):
+                block.add_row(key, value + (" 1/s" if key == "  growth" else ""))
+            console.print(cells[0].splitlines()[0])
+            console.print(block)
+    console.print("[bold]Why[/bold]")
+    print_notes(console, results)
+
+
+def console_width(stream: IO[str]) -> int | None:
+    """The terminal's width (None: rich asks the terminal); else COLUMNS, else DEFAULT_WIDTH."""
+    if stream.isatty():
+        return None
+    columns = os.environ.get("COLUMNS", "")
+    return int(columns) if columns.isdigit() and int(columns) > 0 else DEFAULT_WIDTH
 
 
 def write_table(document: dict[str, Any], stream: IO[str]) -> None:
     """Render the analysis document as rich tables on ``stream``."""
-    console = Console(file=stream, highlight=False, soft_wrap=False,
-                      width=None if stream.isatty() else 160)
+    console = Console(file=stream, highlight=False, soft_wrap=False, width=console_width(stream))
     console.print(vehicle_table(document["vehicle"]))
     for note in document.get("notes", []):
         console.print(f"[dim]note: {note}[/dim]")
-    console.print(results_table(document["results"]))
+    print_results(console, document["results"])
     tol = ", ".join(f"{k}={v:g}" for k, v in document["tolerances"].items())
     console.print(f"[dim]tolerances: {tol}[/dim]")

@@ -1,0 +1,91 @@
+"""The analyze table on narrow and wide terminals: the verdict and growth columns are never
+cut, and on a narrow terminal the notes go under the table instead of a squeezed column."""
+
+from __future__ import annotations
+
+import io
+import re
+from pathlib import Path
+
+import pytest
+from rich.cells import cell_len
+from rich.console import Console
+
+from vehstab.analysis import analyze
+from vehstab.config import load_config
+from vehstab.output.json_out import analysis_document
+from vehstab.output.table import print_results, write_table
+from vehstab.physics.mass_properties import mass_properties
+from vehstab.stability.result import vehicle_dict
+from vehstab.stability.verdict import Tolerances
+
+CONFIGS = sorted((Path(__file__).resolve().parent.parent / "configs").glob("*.yaml"))
+
+
+def _document(config: Path) -> dict:
+    cfg = load_config(str(config))
+    tol = Tolerances()
+    return analysis_document(vehicle_dict(cfg.vehicle, mass_properties(cfg.vehicle)),
+                             analyze(cfg.vehicle, cfg.motions, tol), tol.to_dict(), cfg.notes, cfg.source)
+
+
+def _render(results: list, width: int) -> str:
+    out = io.StringIO()
+    print_results(Console(file=out, width=width, highlight=False, soft_wrap=False, color_system=None), results)
+    return out.getvalue()
+
+
+def _squash(text: str) -> str:
+    return re.sub(r"\s+", " ", text)
+
+
+def _growth_text(r: dict) -> str:
+    g = r["growth_rate"]
+    return "≈0" if g is not None and g <= r["growth_tol"] else format(g, ".3g")
+
+
+@pytest.mark.parametrize("width", [40, 80, 200])
+@pytest.mark.parametrize("config", CONFIGS, ids=lambda p: p.stem)
+def test_verdict_and_growth_are_never_cut(config: Path, width: int) -> None:
+    results = _document(config)["results"]
+    text = _render(results, width)
+    assert "…" not in text
+    assert max(cell_len(line) for line in text.splitlines()) <= width
+    lines = text.split("\nWhy\n")[0].splitlines()
+    for r in results:
+        # The verdict and growth of each motion stand whole: on the table row that names
+        # the motion, or (too narrow for a table) on their own lines under its name.
+        k = next(i for i, ln in enumerate(lines) if re.search(rf"(^|[│ ]){re.escape(r['name'])}[│ ]|^{r['name']}$", ln))
+        if lines[k] == r["name"]:
+            verdict = next(ln for ln in lines[k:] if ln.startswith("  verdict "))
+            growth = next(ln for ln in lines[k:] if ln.startswith("  growth "))
+            assert re.fullmatch(rf"\s+verdict\s+{r['verdict']}\s*", verdict), verdict
+            assert re.fullmatch(rf"\s+growth\s+{re.escape(_growth_text(r))} 1/s\s*", growth), growth
+        else:
+            assert re.search(rf"│ {r['verdict']}\s+│", lines[k]), lines[k]
+            assert re.search(rf"\s{re.escape(_growth_text(r))} │", lines[k]), lines[k]
+
+
+@pytest.mark.parametrize("config", CONFIGS, ids=lambda p: p.stem)
+def test_notes_go_under_the_table_on_a_narrow_terminal(config: Path) -> None:
+    results = _document(config)["results"]
+    narrow, wide = _render(results, 80), _render(results, 200)
+    assert "why" not in narrow.split("\nWhy\n")[0] and "\nWhy\n" in narrow
+    assert " why " in wide.splitlines()[3] and "\nWhy\n" not in wide
+    # Every note is printed whole, in order, after its motion's name.
+    after = _squash(narrow.split("\nWhy\n", 1)[1])
+    pos = 0
+    for r in results:
+        pos = after.index(r["name"], pos)
+        notes = ([] if r["verdict"] == "unstable" else [r["energy_casimir"]["note"]]) + r["notes"]
+        for note in notes:
+            pos = after.index(f"• {_squash(note)}", pos)
+
+
+def test_write_table_honours_columns_when_not_a_terminal(monkeypatch: pytest.MonkeyPatch) -> None:
+    doc = _document(CONFIGS[0])
+    for width in (80, 200):
+        monkeypatch.setenv("COLUMNS", str(width))
+        out = io.StringIO()
+        write_table(doc, out)
+        assert max(cell_len(line) for line in out.getvalue().splitlines()) <= width
