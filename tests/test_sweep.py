@@ -448,3 +448,24 @@ def test_non_physical_points_are_named_in_rows_and_map_legend() -> None:
     legend = error_legend(result, plan_plot(grid))
     assert legend.startswith("non-physical: kinetic energy not positive definite")
     assert "fix: an explicit inertia that includes m l^2 about b1 and b2" in legend
+
+
+def test_map_legend_fits_in_the_figure(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The non-physical label and the theorem summary are long; the legend (3 columns) must
+    still lie inside the figure, not be clipped at its sides."""
+    from matplotlib.figure import Figure
+
+    from vehstab.output.maps import plan_plot, plot_map
+
+    saved = []
+    original = Figure.savefig
+    monkeypatch.setattr(Figure, "savefig", lambda self, *a, **k: (saved.append(self), original(self, *a, **k))[1])
+    grid = build_grid(load_config(REMUS), ["speed=0:2:41", "cg_offset=0.01:0.12:41"], "cruise-1.0")
+    result = GriddedResult(grid)
+    for chunk in sweep_all(grid):
+        result.add(chunk)
+    plot_map(result, plan_plot(grid), str(tmp_path / "map.png"))
+    (fig,) = saved
+    renderer = fig.canvas.get_renderer()
+    box, frame = fig.legends[0].get_window_extent(renderer), fig.bbox
+    assert frame.x0 <= box.x0 and box.x1 <= frame.x1, (box, frame)

@@ -39,7 +39,7 @@ assert set(CATEGORIES) == {ERROR_CODE, *VERDICT_BY_CODE}
 UNITS = {"kg/m^3": "kg/m³", "m/s^2": "m/s²", "kg m^2": "kg m²"}
 MESH = 300
 SAMPLES_1D = 2000
-LEGEND_WIDTH = 48                 # characters per legend line (3 columns fit 8 in at 8 pt)
+LEGEND_WIDTH = {3: 48, 2: 90}     # characters per legend line, by legend columns (8 in wide, 8 pt)
 
 
 @dataclass(frozen=True)
@@ -344,9 +344,10 @@ def plot_map(result: Any, plan: PlotPlan, path: str) -> None:
     if theorem:
         handles.append(_theorem_summary(result, plan, theorem))
     ax.set_title(_title(grid, plan, theorem), fontsize=10)
+    ncol = 3 if len(handles) <= 6 else 2
     for h in handles:             # a legend wider than the figure is clipped at both sides
-        h.set_label("\n".join(textwrap.fill(line, LEGEND_WIDTH) for line in h.get_label().split("\n")))
-    fig.legend(handles=handles, loc="outside lower center", ncol=3 if len(handles) <= 6 else 2,
+        h.set_label("\n".join(textwrap.fill(line, LEGEND_WIDTH[ncol]) for line in h.get_label().split("\n")))
+    fig.legend(handles=handles, loc="outside lower center", ncol=ncol,
                fontsize=8, frameon=False)
     ext = os.path.splitext(path)[1].lower().lstrip(".")
     with atomic_path(path) as tmp:
