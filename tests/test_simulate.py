@@ -165,7 +165,7 @@ def test_stable_default_duration_covers_the_beat_of_the_excited_modes() -> None:
     for on_level_set, beat in ((True, w2 - w1), (False, w3 - w2)):
         mu0 = initial_state(mu_e, scales, 1e-3, np.random.default_rng(0), on_level_set)
         excited = excited_eigenvalues(mp, mu_e, mu0, scales)
-        assert np.any(np.isclose(np.abs(excited.imag), w3, atol=1e-6)) is not on_level_set
+        assert bool(np.any(np.isclose(np.abs(excited.imag), w3, atol=1e-6))) == (not on_level_set)
         duration, why = default_duration(excited, 0.0, False, float(b.growth_tol[0]), 1.0, 1e-3)
         assert duration == pytest.approx(50 * 2 * math.pi / beat, rel=1e-5)
         assert "beat" in why
