@@ -210,7 +210,8 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
             closed_form=None if np.isnan(cf) else float(cf),
             difference=None if np.isnan(cf) else float(values[k] - cf),
             theorem=tid[k], condition=condition[k], method="endpoint" if at_end[k] else ("margin" if by_margin[k] else ("growth" if polish[k] else "verdict")),
-            tolerance=float(atol[k]), below_error=_error_label(code_a[k]), above_error=_error_label(code_b[k])))
+            tolerance=float(atol[k]), below_error=_error_label(code_a[k]),
+            above_error=_error_label(code_b[k])))
     return results
 
 
