@@ -296,3 +296,26 @@ def test_a_threshold_at_the_end_of_the_interval_is_read_inside_it():
     (t,) = _thresholds("remus100.yaml", "rest", "speed", 0.0, 5.0)
     assert t.value == 0.0 and t.mechanism["mechanism"] == "divergence"
     assert t.mechanism["modes"][0]["label"] == "sway-yaw" and t.mechanism["modes"][0]["energy_sign"] is None
+
+
+@pytest.mark.parametrize("width", [40, 80, 200])
+def test_modes_output_never_cuts_a_number(monkeypatch, width):
+    import io
+    import json
+
+    from vehstab.output.json_out import analysis_document, dumps
+    from vehstab.output.table import write_table
+    from vehstab.stability.result import vehicle_dict
+
+    cfg = load_config(CONFIGS / "rising_spinning.yaml")
+    results = analyze(cfg.vehicle, cfg.motions)
+    doc = json.loads(dumps(analysis_document(vehicle_dict(cfg.vehicle, mass_properties(cfg.vehicle)), results,
+                                             {"growth_rtol": 1e-6}, cfg.notes, cfg.source)))
+    monkeypatch.setenv("COLUMNS", str(width))
+    out = io.StringIO()
+    write_table(doc, out)
+    section = " ".join(out.getvalue().split("Modes (energy sign", 1)[1].split())
+    assert "…" not in section
+    for r in doc["results"]:
+        for m in r["modes"]:
+            assert f"{m['frequency']:.4g}" in section

@@ -198,9 +198,7 @@ def write_table(document: dict[str, Any], stream: IO[str]) -> None:
     for note in document.get("notes", []):
         console.print(f"[dim]note: {note}[/dim]")
     print_results(console, document["results"])
-    modes = modes_table(document["results"])
-    if modes is not None:
-        console.print(modes)
+    print_modes(console, document["results"])
     tol = ", ".join(f"{k}={v:g}" for k, v in document["tolerances"].items())
     console.print(f"[dim]tolerances: {tol}[/dim]")
 
@@ -209,23 +207,53 @@ def _sign(s: Any) -> str:
     return {1: "+", -1: "[bold red]−[/]", None: "·"}.get(s, "·")
 
 
+def _mode_cells(r: dict[str, Any], m: dict[str, Any], k: int) -> list[str]:
+    damped = (r.get("dissipation") or {"modes": [{}] * (k + 1)})["modes"][k].get("growth_per_unit_damping")
+    bad = damped is not None and damped > 0 and m["label"] in r["dissipation"]["destabilised"]
+    frame = (r.get("krein") or {}).get("certificate_frame")
+    energy = _sign(m["energy_sign"]) + (f" ({_sign(frame['energy_signs'][k])} in frame)" if frame else "")
+    damped_text = "—" if damped is None else format(damped, ".3g") + (" [bold red]destabilised[/]" if bad else "")
+    return [m["label"], _num(m["frequency"]), _num(m["growth_rate"], ".3g"), m["kind"], energy, damped_text]
+
+
+MODES_TITLE = "Modes (energy sign in the body frame; − marks a negative-energy mode)"
+MODE_COLUMNS = ("motion", "mode", "ω rad/s", "Re λ 1/s", "kind", "energy", "damped dRe λ/dε")
+
+
+def _mode_rows(results: list[dict[str, Any]]) -> list[list[str]]:
+    return [[r["name"] if k == 0 else "", *_mode_cells(r, m, k)]
+            for r in results for k, m in enumerate(r.get("modes") or [])]
+
+
 def modes_table(results: list[dict[str, Any]]) -> Table | None:
     """One row per mode: label, frequency, growth, kind, body-frame energy sign, and the
     first-order growth under the dissipation probe (README "Modes")."""
-    rows = [(r, m, k) for r in results for k, m in enumerate(r.get("modes") or [])]
+    rows = _mode_rows(results)
     if not rows:
         return None
-    t = Table(title="Modes (energy sign in the body frame; − marks a negative-energy mode)", title_justify="left")
-    for col, kw in [("motion", {}), ("mode", {}), ("ω rad/s", {"justify": "right"}), ("Re λ 1/s", {"justify": "right"}),
-                    ("kind", {}), ("energy", {"justify": "center"}), ("damped dRe λ/dε", {"justify": "right"})]:
-        t.add_column(col, **kw)
-    previous = None
-    for r, m, k in rows:
-        damped = r.get("dissipation") and r["dissipation"]["modes"][k]["growth_per_unit_damping"]
-        mark = "  [bold red]destabilised[/]" if damped and damped > 0 and m["label"] in r["dissipation"]["destabilised"] else ""
-        frame = (r.get("krein") or {}).get("certificate_frame")
-        energy = _sign(m["energy_sign"]) + (f" ({_sign(frame['energy_signs'][k])} in frame)" if frame else "")
-        t.add_row(r["name"] if r["name"] != previous else "", m["label"], _num(m["frequency"]), _num(m["growth_rate"], ".3g"),
-                  m["kind"], energy, ("—" if damped is None or damped is False else format(damped, ".3g")) + mark)
-        previous = r["name"]
+    t = Table(title=MODES_TITLE, title_justify="left")
+    for c, col in enumerate(MODE_COLUMNS):
+        t.add_column(col, justify="right" if c in (2, 3, 6) else "left", no_wrap=True)
+    for row in rows:
+        t.add_row(*row)
     return t
+
+
+def print_modes(console: Console, results: list[dict[str, Any]]) -> None:
+    """The modes table where it fits the console; otherwise one line per mode, so that no
+    number is ever cut."""
+    from rich.measure import Measurement
+
+    table = modes_table(results)
+    if table is None:
+        return
+    if Measurement.get(console, console.options.update(max_width=10_000), table).maximum <= console.width:
+        console.print(table)
+        return
+    console.print(MODES_TITLE)
+    motion = ""
+    for row in _mode_rows(results):
+        motion = row[0] or motion
+        label, freq, growth, kind, energy, damped = row[1:]
+        console.print(f"• {motion}: {label}, ω {freq} rad/s, Re λ {growth} 1/s, {kind}, energy {energy}, "
+                      f"damped dRe λ/dε {damped}")
