@@ -45,7 +45,8 @@ def _dissipation(problem: PointProblem, modes: list[Mode], hydro: Any, rho: floa
     d_jac = dis.probe_jacobian(problem, hydro, rho)
     growth = dis.first_order_growth(problem, modes, d_jac)
     flags = dis.destabilised(growth, d_jac)
-    rows = [{"label": mode_label(problem, m.vector), "energy_sign": energy_sign(m.energy), "frequency": abs(m.eigenvalue.imag),
+    rows = [{"label": mode_label(problem, m.vector), "energy_sign": energy_sign(m.energy),
+             "frequency": abs(m.eigenvalue.imag),
              "growth_per_unit_damping": None if g is None else g.real} for m, g in zip(modes, growth)]
     return {"probe": probe, "modes": rows,
             "destabilised": [r["label"] for r, bad in zip(rows, flags) if bad]}
@@ -53,7 +54,8 @@ def _dissipation(problem: PointProblem, modes: list[Mode], hydro: Any, rho: floa
 
 def _dissipation_note(block: dict[str, Any]) -> str:
     probe = block["probe"]["description"]
-    bad = [r for r in block["modes"] if r["growth_per_unit_damping"] is not None and r["label"] in block["destabilised"]]
+    bad = [r for r in block["modes"]
+           if r["growth_per_unit_damping"] is not None and r["label"] in block["destabilised"]]
     if not bad:
         return f"dissipation: no mode is destabilised to first order by the probe ({probe})"
     parts = []
@@ -69,10 +71,11 @@ def _krein(problem: PointProblem, modes: list[Mode], transverse: int, certified:
     frame = certificate_frame(problem, margin_tol) if certified else None
     out: dict[str, Any] = {"frame": "body", "transverse_eigenvalues": transverse, "certificate_frame": None}
     if frame is not None:
-        signs = [energy_sign(float(e)) for e in krein_energies(frame["s"], np.stack([m.vector for m in modes], axis=-1))] \
-            if modes else []
+        signs = ([energy_sign(float(e)) for e in krein_energies(frame["s"], np.stack([m.vector for m in modes], -1))]
+                 if modes else [])
         out["certificate_frame"] = {"rotation_rate": frame["rotation_rate"],
-                                    "energy_signs": [s if m.kind == "oscillation" else None for s, m in zip(signs, modes)]}
+                                    "energy_signs": [s if m.kind == "oscillation" else None
+                                                     for s, m in zip(signs, modes)]}
     return out
 
 

@@ -110,7 +110,8 @@ def body_frame(lam: Array, free: Array, group: tuple) -> Array:
     return lam + np.einsum("nkj,nj->nk", free, t)
 
 
-def point_problem(mp: MassProperties, mu: Array, group: tuple, rank_tol: float, span_rtol: float = 1e-8) -> PointProblem:
+def point_problem(mp: MassProperties, mu: Array, group: tuple, rank_tol: float,
+                  span_rtol: float = 1e-8) -> PointProblem:
     """Assemble ``PointProblem`` for one point (``mp`` a batch of one, ``mu`` (n,)) from
     ``scaled_pieces``, the SVD kernel and ``energy_casimir.multipliers``."""
     mu2 = mu[None, :]
@@ -304,13 +305,12 @@ def mode_shape(problem: PointProblem, y: CArray) -> dict[str, list]:
     return {"Omega": pairs(d_omega), "v": pairs(d_v), "Gamma": None if d_gamma is None else pairs(d_gamma)}
 
 
-def mode_dict(problem: PointProblem, mode: Mode, frame_sign: int | None = None, frame: bool = False) -> dict:
+def mode_dict(problem: PointProblem, mode: Mode) -> dict:
     """The JSON layout of one mode (README "Modes")."""
-    out = {"frequency": abs(mode.eigenvalue.imag), "growth_rate": mode.eigenvalue.real if mode.kind != "oscillation" else 0.0,
+    growth = mode.eigenvalue.real if mode.kind != "oscillation" else 0.0
+    out = {"frequency": abs(mode.eigenvalue.imag), "growth_rate": growth,
            "kind": mode.kind, "energy_sign": energy_sign(mode.energy),
            "label": mode_label(problem, mode.vector), "shape": mode_shape(problem, mode.vector)}
-    if frame:
-        out["frame_energy_sign"] = frame_sign
     return out
 
 
