@@ -113,6 +113,31 @@ def test_jacobian_batched() -> None:
         np.testing.assert_allclose(batch[k], dynamics.jacobian(mp, mus[k]), rtol=1e-14, atol=0)
 
 
+def test_cross_is_numpy_cross_batched() -> None:
+    rng = np.random.default_rng(41)
+    a, b = rng.standard_normal((4, 1, 3)), rng.standard_normal((5, 3))
+    np.testing.assert_allclose(dynamics.cross(a, b), np.cross(a, b), rtol=1e-15, atol=1e-15)
+
+
+@pytest.mark.parametrize("n", [9, 6])
+def test_vector_field_batched_equals_pointwise(n: int) -> None:
+    """Batched vehicles and states, and one state broadcast over vehicles, give the
+    per-point vector field (the fast component-wise form has no per-shape special case)."""
+    rng = np.random.default_rng(77 + n)
+    vehicles = [random_vehicle(rng, cg=(n == 9), explicit_inertia=True) for _ in range(4)]
+    mp = mass_properties(Vehicle(semiaxes=np.stack([v.semiaxes for v in vehicles]), gravity=G,
+                                 fluid_density=np.array([v.fluid_density for v in vehicles]),
+                                 cg_offset=np.array([v.cg_offset for v in vehicles]),
+                                 inertia=np.stack([v.inertia for v in vehicles])))
+    mus = np.stack([random_state(rng, mass_properties(v), n) for v in vehicles])
+    batch, shared = dynamics.vector_field(mp, mus), dynamics.vector_field(mp, mus[0])
+    assert batch.shape == shared.shape == (4, n)
+    for k, v in enumerate(vehicles):
+        one = mass_properties(v)
+        np.testing.assert_allclose(batch[k], dynamics.vector_field(one, mus[k]), rtol=1e-13, atol=0)
+        np.testing.assert_allclose(shared[k], dynamics.vector_field(one, mus[0]), rtol=1e-13, atol=0)
+
+
 @pytest.mark.parametrize("n", [9, 6])
 def test_vector_field_is_poisson_tensor_times_gradient(n: int) -> None:
     rng = np.random.default_rng(303 + n)

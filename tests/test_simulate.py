@@ -25,7 +25,7 @@ from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.simulation import (
-    AMPLIFICATION_BOUND, casimir_values, consistency, initial_state, quadratic_vector_field, simulate,
+    AMPLIFICATION_BOUND, casimir_values, consistency, initial_state, simulate,
     validate_settings,
 )
 from vehstab.stability.scaling import state_scales
@@ -138,18 +138,6 @@ def test_off_level_set_start_changes_the_casimirs(case: str) -> None:
     assert worst > 1e-7
     ref = max(1.0, float(np.linalg.norm(mu_e / scales)))
     assert np.linalg.norm((mu0 - mu_e) / scales) == pytest.approx(1e-3 * ref, rel=1e-12)
-
-
-@settings(max_examples=25, deadline=None)
-@given(n=st.sampled_from([6, 9]), seed=st.integers(0, 2**32 - 1))
-def test_quadratic_vector_field_is_the_vector_field(n: int, seed: int) -> None:
-    vehicle = REMUS if n == 9 else PROLATE
-    mp = mass_properties(vehicle)
-    scales, _ = state_scales(mp, n)
-    mu = np.random.default_rng(seed).standard_normal(n) * scales * 3.0
-    want = dynamics.vector_field(mp, mu)
-    got = quadratic_vector_field(mp, n)(0.0, mu)
-    np.testing.assert_allclose(got / scales, want / scales, rtol=0, atol=1e-12 * (1 + np.sum((mu / scales) ** 2)))
 
 
 # --- the rules that decide "consistent" ------------------------------------------------

@@ -50,7 +50,6 @@ AMPLIFICATION_BOUND = 50.0      # stable: max amplification must stay below this
 SAMPLES_PER_PERIOD = 32         # output samples per period of the fastest eigenvalue
 MIN_SAMPLES, MAX_SAMPLES = 2000, 200_000
 LEVEL_SET_RTOL = 1e-12          # an on-level-set start must match the Casimirs to this
-RHS_CHECK_RTOL = 1e-12          # quadratic_vector_field vs dynamics.vector_field, scaled
 DISTINCT_RATE_RTOL = 1e-6       # unstable rates closer than this (relative) count as one
 
 
@@ -212,41 +211,19 @@ def initial_state(mu_e: Array, scales: Array, perturbation: float, rng: np.rando
 
 # --- integration ------------------------------------------------------------------------
 
-def quadratic_vector_field(mp: MassProperties, n: int) -> Callable[[float, Array], Array]:
-    """mu_dot = Lambda(mu) grad H(mu) as f(t, mu) = (mu (x) mu) . Q + mu . L, for batch shape ().
-
-    Lambda is linear in mu and H is quadratic plus linear (physics.md), so with the basis
-    tensors Lambda(e_k) = ``dynamics.poisson_tensor(eye)``, Hess H = ``dynamics.hessian``
-    and grad H(0) = ``dynamics.gradient(mp, 0)``, f_i = sum_kjm mu_k Lambda(e_k)_ij
-    (Hess_jm mu_m + grad_j(0)) exactly.  The same equations as ``dynamics.vector_field``
-    (``integrate`` checks that at the initial state), but ~25x cheaper per call, since
-    ``vector_field`` spends most of its time in numpy's per-call overhead of ``np.cross``
-    and a run takes up to ~10^5 calls.
-    """
-    basis = dynamics.poisson_tensor(np.eye(n))                      # (k, i, j)
-    hess = dynamics.hessian(mp, n)
-    grad0 = dynamics.gradient(mp, np.zeros(n))
-    quad = np.einsum("kij,jm->kmi", basis, hess).reshape(n * n, n)
-    lin = basis @ grad0                                              # (k, i)
-
-    def rhs(_t: float, y: Array) -> Array:
-        return np.outer(y, y).ravel() @ quad + y @ lin
-
-    return rhs
-
-
 def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
-              n_samples: int, stop_deviation: float) -> Trajectory:
+              n_samples: int, stop_deviation: float, forcing: dynamics.Forcing | None = None) -> Trajectory:
     """DOP853 from mu0 over [0, duration] (rtol RTOL, atol ATOL_FACTOR * d), sampled on a
-    uniform grid; stops early when |mu - mu_e|_d exceeds ``stop_deviation``."""
+    uniform grid; stops early when |mu - mu_e|_d exceeds ``stop_deviation``.
+
+    The right-hand side is ``dynamics.vector_field(mp, mu, forcing)``, the same code as the
+    analysis' residual and (through ``dynamics.jacobian``) its linearisation; ``forcing``
+    adds the forces beyond the ideal fluid and the constant thrust.
+    """
     from scipy.integrate import solve_ivp
 
-    rhs = quadratic_vector_field(mp, mu0.shape[-1])
-    # Same residual form as the analysis' equilibrium check: |f|_d * tau vs 1 + |mu|_d^2.
-    mismatch = np.linalg.norm((rhs(0.0, mu0) - dynamics.vector_field(mp, mu0)) / scales) * float(froude_time(mp))
-    if not mismatch <= RHS_CHECK_RTOL * (1.0 + float(np.sum((mu0 / scales) ** 2))):
-        raise NumericalError(f"the quadratic form of the vector field disagrees with dynamics.vector_field "
-                             f"(scaled mismatch {mismatch:.3g})")
+    def rhs(_t: float, y: Array) -> Array:
+        return dynamics.vector_field(mp, y, forcing)
 
     def escaped(_t: float, y: Array) -> float:
         return float(np.linalg.norm((y - mu_e) / scales)) - stop_deviation

@@ -34,15 +34,30 @@ def _split(mu: Array) -> tuple[Array, Array, Array | None]:
 
 
 def _mv(m: Array, x: Array) -> Array:
-    return np.einsum("...ij,...j->...i", m, x)
+    """m x over the last axes, batched; matmul rather than einsum, which costs ~2x more per
+    call on a single state (``vector_field`` runs ~10^5 times in one simulation)."""
+    return (m @ x[..., None])[..., 0]
 
 
 def velocities(mp: MassProperties, mu: Array) -> tuple[Array, Array]:
     """Omega = A Pi + B^T P (rad/s) and v = B Pi + C P (m/s)."""
-    pi, p, _ = _split(mu)
+    pi, p = mu[..., 0:3], mu[..., 3:6]
     omega = _mv(mp.inv_a, pi) + _mv(np.swapaxes(mp.inv_b, -1, -2), p)
     v = _mv(mp.inv_b, pi) + _mv(mp.inv_c, p)
     return omega, v
+
+
+_NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])
+
+
+def cross(a: Array, b: Array) -> Array:
+    """a x b over the last axis, component-wise: (a x b)_i = a_{i+1} b_{i+2} - a_{i+2} b_{i+1}.
+
+    Batched over leading axes (which broadcast).  ``np.cross`` costs ~20 us per call on a
+    single 3-vector (argument checks, axis moves); this costs ~5 us, and ``vector_field``
+    calls it once for all of its products.
+    """
+    return a[..., _NEXT] * b[..., _AFTER] - a[..., _AFTER] * b[..., _NEXT]
 
 
 @dataclass(frozen=True)
@@ -71,13 +86,20 @@ def holding_thrust(mp: MassProperties, hydro: Hydrodynamics, rho: ArrayLike, mu:
     return -hydro_force(hydro, rho, sname_velocities(mp, mu))
 
 
-def force_term(mp: MassProperties, forcing: Forcing, mu: Array) -> Array:
-    """The forced part of mu_dot: (tau + tau_c, f + f_c) in the (Pi, P) rows, 0 for Gamma."""
-    total = hydro_force(forcing.hydro, forcing.rho, sname_velocities(mp, mu)) + np.asarray(forcing.thrust, dtype=float)
-    parts = [total[..., 3:6], total[..., 0:3]]
+_SNAME_TO_MU = np.array([3, 4, 5, 0, 1, 2])       # (X, Y, Z, K, M, N) -> the (Pi, P) rows (K, M, N, X, Y, Z)
+
+
+def force_term(mp: MassProperties, forcing: Forcing, mu: Array, nu: Array | None = None) -> Array:
+    """The forced part of mu_dot: (tau + tau_c, f + f_c) in the (Pi, P) rows, 0 for Gamma.
+
+    ``nu`` may pass ``sname_velocities(mp, mu)`` when the caller has it.
+    """
+    nu = sname_velocities(mp, mu) if nu is None else nu
+    total = hydro_force(forcing.hydro, forcing.rho, nu) + np.asarray(forcing.thrust, dtype=float)
+    rows = total[..., _SNAME_TO_MU]
     if mu.shape[-1] == 9:
-        parts.append(np.zeros_like(total[..., 0:3]))
-    return np.concatenate(parts, axis=-1)
+        rows = np.concatenate([rows, np.zeros_like(rows[..., 0:3])], axis=-1)
+    return rows
 
 
 def force_jacobian(mp: MassProperties, forcing: Forcing, mu: Array) -> Array:
@@ -138,19 +160,35 @@ def poisson_tensor(mu: Array) -> Array:
     return out
 
 
+# The products of mu_dot, as (block of mu) x (block of (Omega, v)): Pi x Omega, P x v feed
+# Pi_dot; P x Omega is P_dot; Gamma x Omega is Gamma_dot.
+_LEFT = {6: np.array([0, 1, 1]), 9: np.array([0, 1, 1, 2])}
+_RIGHT = {6: np.array([0, 1, 0]), 9: np.array([0, 1, 0, 0])}
+_GRAVITY_SIGNS = np.array([-1.0, 1.0])
+
+
 def vector_field(mp: MassProperties, mu: Array, forcing: Forcing | None = None) -> Array:
     """mu_dot = Lambda(mu) grad H: Pi_dot = Pi x Omega + P x v - m g l Gamma x e3,
     P_dot = P x Omega, Gamma_dot = Gamma x Omega (Leonard 1997, eq. (14)); with
-    ``forcing``, plus (tau(nu) + tau_c, f(nu) + f_c) (``force_term``)."""
-    pi, p, gamma = _split(mu)
+    ``forcing``, plus (tau(nu) + tau_c, f(nu) + f_c) (``force_term``).
+
+    Every cross product is taken in one batched ``cross`` call on stacked blocks, since a
+    simulation calls this ~10^5 times on a single state, where numpy's per-call overhead
+    dominates.  -m g l Gamma x e3 = m g l (-Gamma2, Gamma1, 0).
+    """
+    n = mu.shape[-1]
     omega, v = velocities(mp, mu)
-    pi_dot = np.cross(pi, omega) + np.cross(p, v)
-    parts = [pi_dot, np.cross(p, omega)]
-    if gamma is not None:
-        parts[0] = pi_dot - mp.mgl[..., None] * np.cross(gamma, E3)
-        parts.append(np.cross(gamma, omega))
-    out = np.concatenate(parts, axis=-1)
-    return out if forcing is None else out + force_term(mp, forcing, mu)
+    blocks = mu.reshape(mu.shape[:-1] + (n // 3, 3))
+    rates = np.stack((omega, v), axis=-2)
+    products = cross(blocks[..., _LEFT[n], :], rates[..., _RIGHT[n], :])      # (..., k, 3)
+    out = products[..., 1:, :].copy()
+    out[..., 0, :] += products[..., 0, :]
+    if n == 9:
+        out[..., 0, 0:2] += mp.mgl[..., None] * (blocks[..., 2, 1::-1] * _GRAVITY_SIGNS)
+    out = out.reshape(out.shape[:-2] + (n,))
+    if forcing is None:
+        return out
+    return out + force_term(mp, forcing, mu, np.concatenate((v, omega), axis=-1))
 
 
 def jacobian(mp: MassProperties, mu: Array, forcing: Forcing | None = None) -> Array:

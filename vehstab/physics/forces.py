@@ -21,6 +21,7 @@ Everything is batched over leading axes; every numeric field of ``Derivative`` a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,6 +32,7 @@ VELOCITY_NAMES = ("u", "v", "w", "p", "q", "r")
 FIN_PLANES = ("vertical", "horizontal")
 
 
+@lru_cache(maxsize=1024)
 def parse_term(name: str) -> tuple[int, tuple[tuple[int, bool], ...]]:
     """Split a derivative name into its force index and its velocity factors.
 
@@ -140,10 +142,23 @@ class Hydrodynamics:
     fins: tuple[Fin, ...] = ()
 
     def batch_shape(self) -> tuple[int, ...]:
-        shapes = [np.shape(d.value) for d in self.derivatives]
-        shapes += [np.broadcast_shapes(np.shape(f.area), np.shape(f.x), np.shape(f.lift_slope))
-                   for f in self.fins]
-        return np.broadcast_shapes(*shapes) if shapes else ()
+        """The broadcast shape of every coefficient (memoised: a simulation asks ~10^5 times)."""
+        cached = self.__dict__.get("_batch_shape")
+        if cached is None:
+            shapes = [np.shape(d.value) for d in self.derivatives]
+            shapes += [np.broadcast_shapes(np.shape(f.area), np.shape(f.x), np.shape(f.lift_slope))
+                       for f in self.fins]
+            cached = np.broadcast_shapes(*shapes) if shapes else ()
+            object.__setattr__(self, "_batch_shape", cached)
+        return cached
+
+
+def _common_shape(*shapes: tuple[int, ...]) -> tuple[int, ...]:
+    """np.broadcast_shapes, without its ~3 us when the shapes agree or are scalar."""
+    wide = [s for s in shapes if s]
+    if all(s == wide[0] for s in wide[1:]):
+        return wide[0] if wide else ()
+    return np.broadcast_shapes(*shapes)
 
 
 def _fin_rows(fin: Fin, rho: ArrayLike) -> tuple[int, int, Array, Array, Array]:
@@ -168,7 +183,7 @@ def hydro_force(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Array:
     The sum of every derivative's term and every fin's lift (module docstring).
     """
     nu = np.asarray(nu, dtype=float)
-    shape = np.broadcast_shapes(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
+    shape = _common_shape(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
     out = np.zeros(shape + (6,))
     for d in hydro.derivatives:
         force, factors = parse_term(d.name)
@@ -192,7 +207,7 @@ def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Arr
     as |v| alone has no derivative; u|u| and the fins' |u| (v + x r) are C^1 there).
     """
     nu = np.asarray(nu, dtype=float)
-    shape = np.broadcast_shapes(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
+    shape = _common_shape(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
     out = np.zeros(shape + (6, 6))
     for d in hydro.derivatives:
         force, factors = parse_term(d.name)
