@@ -19,8 +19,10 @@ from numpy.typing import NDArray
 from vehstab.errors import ModelError
 from vehstab.physics import dynamics, integrals
 from vehstab.physics.equilibria import FAMILIES
+from vehstab.physics.forces import broadcast_hydro
 from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.vehicle import Vehicle
+from vehstab.stability.dissipative import DissipativeBatch, DissipativeTolerances, analyse_dissipative
 from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
 from vehstab.stability.scaling import balanced_scales, froude_time, state_scales
 from vehstab.stability.spectrum import orbit_dimension, restricted_linearisation, spectrum
@@ -39,8 +41,9 @@ class BatchAnalysis:
     ``conserved_names`` (the conserved quantities used); ``multipliers`` is (N, 5),
     NaN-padded in the same order.  ``theorem`` indexes ``THEOREM_IDS`` (-1: none applies);
     ``theorem_lhs``/``theorem_rhs``/``theorem_holds`` are (N, 3), NaN-padded.
-    ``error_code`` indexes ``ERRORS`` (-1: no error).  No per-point Python objects, so
-    chunks of a sweep stay array operations.
+    ``error_code`` indexes ``ERRORS`` (-1: no error).  ``dissipative`` is the layer of
+    ``stability.dissipative`` when the vehicle has hydrodynamics, else None.  No per-point
+    Python objects, so chunks of a sweep stay array operations.
     """
 
     mp: MassProperties
@@ -71,9 +74,21 @@ class BatchAnalysis:
     verdict: NDArray[np.int8]
     error_code: NDArray[np.int64]
     tolerances: Tolerances = field(default_factory=Tolerances)
+    dissipative: DissipativeBatch | None = None
+    batch_shape: tuple[int, ...] = ()
 
     def __len__(self) -> int:
         return self.verdict.shape[0]
+
+    @property
+    def dissipative_verdict(self) -> NDArray[np.int8] | None:
+        """``dissipative.DISSIPATIVE_CODES`` per point (-1 failed); None without hydrodynamics."""
+        return None if self.dissipative is None else self.dissipative.verdict
+
+    @property
+    def dissipative_growth_rate(self) -> Array | None:
+        """Largest real part of the forced spectrum (1/s); None without hydrodynamics."""
+        return None if self.dissipative is None else self.dissipative.growth_rate
 
     def conserved(self, i: int) -> tuple[str, ...]:
         return self.conserved_names[self.conserved_set[i]] if self.conserved_set[i] >= 0 else ()
@@ -210,14 +225,26 @@ def _analyse_group(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances,
         out["multipliers"][where, :quad.shape[0]] = ec.multipliers * e_ref[sel, None] / sizes[sel]
 
 
-def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> BatchAnalysis:
+def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,
+             dissipative_tolerances: DissipativeTolerances | None = None) -> BatchAnalysis:
     """Classify every relative equilibrium in a batch (see ``_classify``).
 
     Floating-point warnings are silenced here: overflow and invalid operations are
     detected and reported per point (``error_code``), not through warnings.
     """
     with np.errstate(all="ignore"):
-        return _classify(vehicle, motion, tolerances)
+        batch = _classify(vehicle, motion, tolerances)
+        if vehicle.hydrodynamics is not None:
+            batch.dissipative = _dissipative(vehicle, batch, dissipative_tolerances)
+        return batch
+
+
+def _dissipative(vehicle: Vehicle, batch: BatchAnalysis, tol: DissipativeTolerances | None) -> DissipativeBatch:
+    """The dissipative layer at every point that the ideal layer did not fail."""
+    shape = batch.batch_shape
+    rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape).reshape(-1)
+    hydro = broadcast_hydro(vehicle.hydrodynamics, shape)
+    return analyse_dissipative(batch.mp, hydro, rho, batch.state, batch.model_dim, batch.error_code < 0, tol)
 
 
 def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> BatchAnalysis:
@@ -287,7 +314,7 @@ def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = 
     t_verdict[error_code >= 0] = ERROR_CODE
     return BatchAnalysis(mp=mp, state=state, model_dim=model_dim, verdict=verdict, error_code=error_code,
                          conserved_names=names, infeasible=family.infeasible, theorem=theorem, theorem_lhs=lhs, theorem_rhs=rhs,
-                         theorem_holds=holds, theorem_verdict=t_verdict, tolerances=tol, **out)
+                         theorem_holds=holds, theorem_verdict=t_verdict, tolerances=tol, batch_shape=shape, **out)
 
 
 def _theorems(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], tol: Tolerances):

@@ -58,10 +58,24 @@ def _theorem(th: dict[str, Any] | None) -> str:
     return f"{short}: {th['verdict']} ({mark})"
 
 
+DISSIPATIVE_STYLE = {"asymptotically_stable": "bold green", "unstable": "bold red", "inconclusive": "magenta",
+                     None: "red"}
+
+
+def _dissipative_cells(d: dict[str, Any]) -> list[str]:
+    """The dissipative verdict and growth rate, shown beside the ideal ones."""
+    verdict = d["verdict"] or "error"
+    growth = d["growth_rate"]
+    return [f"[{DISSIPATIVE_STYLE.get(d['verdict'], 'red')}]{verdict}[/]", _num(growth, ".3g")]
+
+
 def results_table(results: list[dict[str, Any]]) -> Table:
     t = Table(title="Steady motions", title_justify="left", show_lines=True)
-    for col, kw in [("motion", {}), ("verdict", {}), ("growth\n1/s", {"justify": "right"}),
-                    ("E–C margin", {"justify": "right"}), ("closed form", {}), ("why", {"ratio": 1})]:
+    # The dissipative columns appear only for a vehicle with hydrodynamics.
+    damped = any("dissipative" in r for r in results)
+    extra = [("with damping", {}), ("growth\n1/s ", {"justify": "right"})] if damped else []
+    for col, kw in [("motion", {}), ("ideal fluid" if damped else "verdict", {}), ("growth\n1/s", {"justify": "right"}),
+                    *extra, ("E–C margin", {"justify": "right"}), ("closed form", {}), ("why", {"ratio": 1})]:
         t.add_column(col, **kw)
     for r in results:
         verdict = r["verdict"] or "error"
@@ -74,10 +88,16 @@ def results_table(results: list[dict[str, Any]]) -> Table:
             growth_text = _num(growth, ".3g")
         margin = r["energy_casimir"]["margin"]
         margin_text = "∞" if margin is None and r["energy_casimir"]["certified"] else _num(margin, ".3g")
+        d = r.get("dissipative")
+        cells = _dissipative_cells(d) if d else (["—", "—"] if damped else [])
+        closed = _theorem(r["theorem"])
+        if d and d["closed_form"]:
+            closed += f"\nRouth–Hurwitz: {d['closed_form']['verdict']}"
+        notes += [f"damped: {n}" for n in (d["notes"] if d else [])]
         t.add_row(f"[bold]{r['name']}[/bold]\n{_motion(r)}\n{r['model']}",
                   f"[{VERDICT_STYLE.get(r['verdict'], 'red')}]{verdict}[/]",
-                  growth_text, margin_text,
-                  _theorem(r["theorem"]), "\n".join(f"• {n}" for n in notes))
+                  growth_text, *cells, margin_text,
+                  closed, "\n".join(f"• {n}" for n in notes))
     return t
 
 

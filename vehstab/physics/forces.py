@@ -230,3 +230,27 @@ def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Arr
         out[..., row, :] += grad
         out[..., moment, :] += (s * x)[..., None] * grad
     return out
+
+
+def broadcast_hydro(hydro: Hydrodynamics, shape: tuple[int, ...]) -> Hydrodynamics:
+    """Every coefficient broadcast to batch ``shape`` and flattened to one batch axis, so
+    that it lines up with a flattened batch of states (a scalar model stays scalar)."""
+    if hydro.batch_shape() == ():
+        return hydro
+
+    def flat(x: ArrayLike) -> Array:
+        return np.broadcast_to(np.asarray(x, dtype=float), shape).reshape(-1)
+
+    return Hydrodynamics(
+        derivatives=tuple(Derivative(d.name, flat(d.value)) for d in hydro.derivatives),
+        fins=tuple(Fin(f.name, f.plane, flat(f.area), flat(f.x), flat(f.lift_slope)) for f in hydro.fins))
+
+
+def take_hydro(hydro: Hydrodynamics, index: NDArray[np.intp]) -> Hydrodynamics:
+    """The sub-batch ``index`` of a flattened model (``broadcast_hydro``); scalar: itself."""
+    if hydro.batch_shape() == ():
+        return hydro
+    return Hydrodynamics(
+        derivatives=tuple(Derivative(d.name, np.asarray(d.value)[index]) for d in hydro.derivatives),
+        fins=tuple(Fin(f.name, f.plane, np.asarray(f.area)[index], np.asarray(f.x)[index],
+                       np.asarray(f.lift_slope)[index]) for f in hydro.fins))

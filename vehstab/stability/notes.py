@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from vehstab.stability.dissipative import MODE_NAMES
 from vehstab.stability.verdict import Verdict
 
 
@@ -111,3 +112,42 @@ def _is_major_axis(batch, i: int, axis: str) -> bool:
     m = batch.mp.mass_diag[i]
     # The major axis has the least added mass (a_i > a_j <=> m_i < m_j).
     return bool(m[k] <= np.min(m) * (1 + batch.tolerances.symmetry_rtol))
+
+
+def _rate_text(growth: float) -> str:
+    return f"{growth:.4g} 1/s (time constant {1.0 / abs(growth):.3g} s)" if growth else f"{growth:.4g} 1/s"
+
+
+def dissipative_notes(block: dict[str, Any], layer, i: int, ideal: Verdict | None) -> list[str]:
+    """Why the dissipative verdict is what it is, and where its model is stretched."""
+    verdict, growth = block["verdict"], block["growth_rate"]
+    tol = float(layer.growth_tol[i])
+    notes = []
+    if verdict is None:
+        return ["computation failed: the ideal-fluid layer failed at this point"]
+    if verdict == "asymptotically_stable":
+        notes.append(f"asymptotically stable: every mode decays, the slowest at {_rate_text(growth)}")
+    elif verdict == "unstable":
+        lead = max((complex(*z) for z in block["eigenvalues"]), key=lambda z: z.real)
+        kind = "a real eigenvalue" if abs(lead.imag) <= 1e-9 * abs(lead) else "an oscillatory mode"
+        notes.append(f"unstable with the forces beyond the ideal fluid: {kind} grows at {_rate_text(growth)}")
+    else:
+        mode = MODE_NAMES[int(layer.mode[i])] if layer.mode[i] >= 0 else "a"
+        notes.append(f"inconclusive: nothing damps the {mode} mode (largest Re lambda = {growth:.3g} 1/s, within "
+                     f"{tol:.3g} 1/s of zero); add a derivative that acts on it to decide")
+    thrust = np.asarray(block["thrust"] + block["torque"], dtype=float)
+    if ideal is Verdict.LYAPUNOV_STABLE and verdict == "unstable":
+        cause = ("the holding thrust is body-fixed, a follower force, and with damping it destabilises a motion the "
+                 "ideal fluid certifies (a Ziegler-type effect)" if np.any(thrust != 0) else
+                 "dissipation destabilises a motion the ideal fluid certifies (Bloch et al. 1994)")
+        notes.append(cause)
+    elif np.any(thrust != 0):
+        notes.append("the holding thrust is body-fixed: a follower force, turning with the vehicle")
+    if layer.fin_out_of_range[i]:
+        notes.append("the fin model is outside its range: it holds for motion along +-b1 at small incidence "
+                     "(physics.md), and this motion is not")
+    cf = block["closed_form"]
+    if cf is not None and cf["verdict"] != verdict:
+        notes.append(f"the closed form {cf['id']} says {cf['verdict']}, the spectrum {verdict}: expected only "
+                     "within tolerance of a boundary")
+    return notes

@@ -17,7 +17,9 @@ from vehstab.physics.dynamics import MODELS
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
-from vehstab.stability.notes import result_notes
+from vehstab.stability.dissipative import CLOSED_FORM_IDS, DISSIPATIVE_BY_CODE
+from vehstab.stability.dissipative_closed_form import CLOSED_FORMS
+from vehstab.stability.notes import dissipative_notes, result_notes
 from vehstab.stability.theorems import THEOREM_EXPRS
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, Tolerances, Verdict
 
@@ -59,6 +61,7 @@ class StabilityResult:
     notes: list[str] = field(default_factory=list)
     tolerances: dict[str, float] = field(default_factory=dict)
     error: str | None = None
+    dissipative: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; the layout documented in README.md ("JSON output")."""
@@ -73,6 +76,8 @@ class StabilityResult:
                                "generic": self.orbit_dimension == (6 if self.model == "leonard-9" else 4),
                                "residual": self.residual, "energy_casimir": self.energy_casimir,
                                "theorem": self.theorem, "notes": list(self.notes), "error": self.error}
+        if self.dissipative is not None:          # only with hydrodynamics: other outputs are unchanged
+            out["dissipative"] = self.dissipative
         return finite_or_none(out)
 
 
@@ -117,6 +122,32 @@ def _energy_casimir_dict(batch, i: int, tol: Tolerances) -> dict[str, Any]:
     }
 
 
+def _dissipative_closed_form(layer, i: int) -> dict[str, Any] | None:
+    k = int(layer.closed_form[i])
+    if k < 0:
+        return None
+    cid = CLOSED_FORM_IDS[k]
+    conditions = [{"id": c.id, "expr": c.expr, "lhs": float(layer.cf_lhs[i, j]), "rhs": float(layer.cf_rhs[i, j]),
+                   "holds": bool(layer.cf_holds[i, j])} for j, c in enumerate(CLOSED_FORMS[cid].conditions)]
+    return {"id": cid, "verdict": DISSIPATIVE_BY_CODE[int(layer.cf_verdict[i])].value, "conditions": conditions}
+
+
+def dissipative_dict(batch, i: int, ideal: Verdict | None) -> dict[str, Any] | None:
+    """The ``dissipative`` block of point ``i`` (issue 8), or None without hydrodynamics."""
+    layer = batch.dissipative
+    if layer is None:
+        return None
+    code = int(layer.verdict[i])
+    m = int(layer.n_eigenvalues[i])
+    out = {"verdict": None if code < 0 else DISSIPATIVE_BY_CODE[code].value,
+           "growth_rate": float(layer.growth_rate[i]),
+           "eigenvalues": [[z.real, z.imag] for z in layer.eigenvalues[i, :m]],
+           "thrust": layer.thrust[i, 0:3].tolist(), "torque": layer.thrust[i, 3:6].tolist(),
+           "closed_form": _dissipative_closed_form(layer, i)}
+    out["notes"] = dissipative_notes(out, layer, i, ideal)
+    return finite_or_none(out)
+
+
 def results_from_batch(batch, i: int, motion: object) -> StabilityResult:
     """Build the result object of point ``i`` of a ``BatchAnalysis``."""
     n = int(batch.model_dim[i])
@@ -145,4 +176,4 @@ def results_from_batch(batch, i: int, motion: object) -> StabilityResult:
     )
     # The first note explains the energy-Casimir test; the rest explain the verdict.
     ec["note"], *notes = result_notes(draft, batch, i)
-    return dataclasses.replace(draft, notes=notes)
+    return dataclasses.replace(draft, notes=notes, dissipative=dissipative_dict(batch, i, draft.verdict))

@@ -1,0 +1,270 @@
+"""The dissipative verdict: asymptotic stability of the forced system.
+
+A second, small decision table beside ``verdict.py`` (physics.md, "Beyond the ideal
+fluid").  At each relative equilibrium mu_e of the ideal fluid, the body-fixed thrust
+and torque (tau_c, f_c) = -F(nu_e) hold the motion (``dynamics.holding_thrust``), and the
+forced linearisation is
+
+    L = D(Lambda grad H)(mu_e) + [[dtau/dnu], [df/dnu]] dnu/dmu      (``dynamics.jacobian``).
+
+Structural zeros: with forces, only |Gamma|^2 stays conserved.  In 9-D, L maps R^9 into
+the tangent space of the sphere |Gamma| = 1, so with Z an orthonormal basis of
+ker(0, 0, Gamma^T), eig(L) = eig(Z^T L Z) plus one zero.  With l = 0, Gamma decouples
+and the 6-D (Pi, P) system is used, which has no structural zero.  Verdicts:
+
+* ``asymptotically_stable``: every eigenvalue of the restricted L has Re < -tol
+  (Lyapunov's indirect method: nonlinear, local, exponential);
+* ``unstable``: one has Re > tol;
+* ``inconclusive``: the largest real part is within tol of 0; the mode that nothing
+  damps is named from its eigenvector's velocity components (``MODE_NAMES``).
+
+Everything is batched over one flat axis N; SI units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics import dynamics
+from vehstab.physics.forces import Hydrodynamics, hydro_force_jacobian, take_hydro
+from vehstab.physics.mass_properties import MassProperties
+from vehstab.stability.dissipative_closed_form import CLOSED_FORMS, closed_form_verdicts
+from vehstab.stability.scaling import balanced_scales, froude_time
+from vehstab.stability.spectrum import _eigvals, restricted_linearisation
+
+Array = NDArray[np.float64]
+
+
+class DissipativeVerdict(str, Enum):
+    """The verdict of the forced (damped, propelled) system; see the module docstring."""
+
+    ASYMPTOTICALLY_STABLE = "asymptotically_stable"
+    UNSTABLE = "unstable"
+    INCONCLUSIVE = "inconclusive"
+
+
+DISSIPATIVE_CODES: dict[DissipativeVerdict, int] = {
+    DissipativeVerdict.UNSTABLE: 0,
+    DissipativeVerdict.INCONCLUSIVE: 1,
+    DissipativeVerdict.ASYMPTOTICALLY_STABLE: 2,
+}
+DISSIPATIVE_BY_CODE: dict[int, DissipativeVerdict] = {c: v for v, c in DISSIPATIVE_CODES.items()}
+ERROR_CODE = -1
+# The degrees of freedom in SNAME order nu = (u, v, w, p, q, r), then Gamma alone.
+MODE_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw", "orientation")
+
+
+@dataclass(frozen=True)
+class DissipativeTolerances:
+    """Named, problem-scaled tolerances of the dissipative layer.
+
+    Attributes
+    ----------
+    growth_rtol
+        An eigenvalue is growing (decaying) when Re(lambda) > tol (< -tol), with
+        tol = growth_rtol * ||Z^T L Z||_F in the balanced coordinates of
+        ``scaling.balanced_scales`` (1/s).  The forced spectrum is generically simple, with
+        round-off ~1e-15 ||L||; 1e-7 still clears the ~1e-8 of a defective eigenvalue in
+        the zero-force limit (the ideal fluid's Jordan blocks at rest).
+    condition_rtol
+        A closed-form condition lhs > rhs is an equality when |lhs - rhs| <= condition_rtol
+        * max(|lhs|, |rhs|, scale), with scale the condition's natural size.
+    structure_rtol
+        The closed form needs decoupled equations: entries of the inverse inertia and of
+        dF/dnu outside its blocks count as zero below structure_rtol times the block's
+        scale (dimensionless, in Froude units).
+    fin_axis_rtol
+        The fin formula holds for motion along +-b1 at small incidence: off-axis speed
+        (v, w and a Omega) above fin_axis_rtol * |u|, or u = 0, puts it out of range.
+    mode_rtol
+        An undamped eigenvector is an ``orientation`` mode when its scaled velocity
+        components are all below mode_rtol times its Gamma component.
+    """
+
+    growth_rtol: float = 1e-7
+    condition_rtol: float = 1e-9
+    structure_rtol: float = 1e-12
+    fin_axis_rtol: float = 1e-6
+    mode_rtol: float = 1e-6
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+@dataclass
+class DissipativeBatch:
+    """The dissipative layer over N points (flat arrays, SI units).
+
+    ``verdict`` holds ``DISSIPATIVE_CODES`` (-1: failed point); ``eigenvalues`` is (N, 9),
+    NaN-padded beyond ``n_eigenvalues``; ``thrust`` (N, 6) is the holding (X, Y, Z, K, M, N)
+    in N and N m; ``mode`` indexes ``MODE_NAMES`` for inconclusive points (-1 otherwise);
+    ``closed_form`` indexes ``CLOSED_FORM_IDS`` (-1: none applies), with its conditions'
+    ``cf_lhs``/``cf_rhs``/``cf_holds`` (N, c) and ``cf_verdict``.
+    """
+
+    verdict: NDArray[np.int8]
+    growth_rate: Array
+    growth_tol: Array
+    eigenvalues: NDArray[np.complex128]
+    n_eigenvalues: NDArray[np.int64]
+    structural_zeros: NDArray[np.int64]
+    thrust: Array
+    mode: NDArray[np.int64]
+    fin_out_of_range: NDArray[np.bool_]
+    closed_form: NDArray[np.int64]
+    cf_lhs: Array
+    cf_rhs: Array
+    cf_holds: NDArray[np.bool_]
+    cf_verdict: NDArray[np.int8]
+    tolerances: DissipativeTolerances
+
+
+CLOSED_FORM_IDS = tuple(CLOSED_FORMS)
+MAX_CONDITIONS = max(len(cf.conditions) for cf in CLOSED_FORMS.values())
+
+
+def decide_dissipative(growth: Array, growth_tol: Array) -> NDArray[np.int8]:
+    """Codes: Re_max > tol unstable, Re_max < -tol asymptotically stable, else inconclusive."""
+    codes = np.full(growth.shape, DISSIPATIVE_CODES[DissipativeVerdict.INCONCLUSIVE], dtype=np.int8)
+    codes[growth < -growth_tol] = DISSIPATIVE_CODES[DissipativeVerdict.ASYMPTOTICALLY_STABLE]
+    codes[growth > growth_tol] = DISSIPATIVE_CODES[DissipativeVerdict.UNSTABLE]
+    return codes
+
+
+def sphere_tangent_basis(gamma: Array) -> Array:
+    """Orthonormal Z (N, 9, 8) of ker(0, 0, Gamma^T): R^6 times the plane normal to Gamma.
+
+    The plane is spanned by e = Gamma x t / |Gamma x t| and Gamma^ x e, with t the unit
+    axis least aligned with Gamma (so |Gamma x t| >= sqrt(2/3) |Gamma|).
+    """
+    n = gamma.shape[0]
+    unit = gamma / np.linalg.norm(gamma, axis=-1, keepdims=True)
+    t = np.zeros_like(unit)
+    t[np.arange(n), np.argmin(np.abs(unit), axis=-1)] = 1.0
+    e1 = dynamics.cross(unit, t)
+    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
+    e2 = dynamics.cross(unit, e1)
+    z = np.zeros((n, 9, 8))
+    z[:, np.arange(6), np.arange(6)] = 1.0
+    z[:, 6:9, 6], z[:, 6:9, 7] = e1, e2
+    return z
+
+
+def forced_linearisation(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array) -> tuple[Array, Array]:
+    """The holding thrust (N, 6) and the forced Jacobian (N, n, n) at equilibria mu (N, n)."""
+    thrust = dynamics.holding_thrust(mp, hydro, rho, mu) + 0.0        # + 0.0: no -0.0 in the output
+    forcing = dynamics.Forcing(hydro, rho, thrust)
+    return thrust, dynamics.jacobian(mp, mu, forcing)
+
+
+def _restricted(mp: MassProperties, jac: Array, mu: Array) -> tuple[Array, Array, Array | None]:
+    """Z^T L Z in balanced coordinates, the scales d (N, n), and Z (None in 6-D: Z = I)."""
+    n = mu.shape[-1]
+    d, _ = balanced_scales(mp, n)
+    scaled = jac * d[:, None, :] / d[:, :, None]
+    if n == 6:
+        return scaled, d, None
+    kernel = sphere_tangent_basis(mu[:, 6:9])
+    return restricted_linearisation(scaled, kernel), d, kernel
+
+
+def undamped_mode(mp: MassProperties, restricted: Array, d: Array, kernel: Array | None,
+                  mode_rtol: float) -> NDArray[np.int64]:
+    """``MODE_NAMES`` index of the eigenvector of the largest real part (N points).
+
+    The eigenvector is taken back to SI (delta mu = d * Z zeta), its velocities
+    (delta Omega, delta v) = dnu/dmu delta mu compared in Froude units (v tau / a,
+    Omega tau); a mode without velocity is ``orientation`` (Gamma alone).
+    """
+    if restricted.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    eig, vec = np.linalg.eig(restricted)
+    lead = np.argmax(eig.real, axis=-1)
+    zeta = np.take_along_axis(vec, lead[:, None, None], axis=-1)[..., 0]
+    if kernel is not None:
+        zeta = np.einsum("nij,nj->ni", kernel, zeta)
+    delta = zeta * d
+    omega, v = dynamics.velocities(mp, delta)
+    tau, a = froude_time(mp), mp.length_scale
+    weight = np.abs(np.concatenate([v * (tau / a)[:, None], omega * tau[:, None]], axis=-1))
+    label = np.argmax(weight, axis=-1)
+    if delta.shape[-1] == 9:
+        gamma = np.linalg.norm(np.abs(delta[:, 6:9]), axis=-1)
+        label[np.max(weight, axis=-1) < mode_rtol * gamma] = MODE_NAMES.index("orientation")
+    return label
+
+
+def fin_out_of_range(mp: MassProperties, hydro: Hydrodynamics, mu: Array, rtol: float) -> NDArray[np.bool_]:
+    """Where a model with fins is used off its range: u = 0, or off-axis speed (v, w,
+    a Omega) above rtol |u| (physics.md: the fin formula is for motion along +-b1)."""
+    if not hydro.fins:
+        return np.zeros(mu.shape[0], bool)
+    omega, v = dynamics.velocities(mp, mu)
+    off = np.sqrt(v[:, 1] ** 2 + v[:, 2] ** 2 + np.sum(omega**2, axis=-1) * mp.length_scale**2)
+    return (v[:, 0] == 0) | (off > rtol * np.abs(v[:, 0]))
+
+
+def _empty(n: int) -> dict:
+    c = MAX_CONDITIONS
+    return dict(verdict=np.full(n, ERROR_CODE, np.int8), growth_rate=np.full(n, np.nan),
+                growth_tol=np.full(n, np.nan), eigenvalues=np.full((n, 9), np.nan + 0j),
+                n_eigenvalues=np.zeros(n, np.int64), structural_zeros=np.zeros(n, np.int64),
+                thrust=np.full((n, 6), np.nan), mode=np.full(n, -1, np.int64), fin_out_of_range=np.zeros(n, bool),
+                closed_form=np.full(n, -1, np.int64), cf_lhs=np.full((n, c), np.nan), cf_rhs=np.full((n, c), np.nan),
+                cf_holds=np.zeros((n, c), bool), cf_verdict=np.full(n, ERROR_CODE, np.int8))
+
+
+def analyse_dissipative(mp: MassProperties, hydro: Hydrodynamics, rho: Array, state: Array,
+                        model_dim: NDArray[np.int64], ok: NDArray[np.bool_],
+                        tol: DissipativeTolerances | None = None) -> DissipativeBatch:
+    """The dissipative layer at N equilibria (``state`` (N, 9), 9-D or 6-D by ``model_dim``).
+
+    ``mp``, ``rho`` (N,) and ``hydro`` (``forces.broadcast_hydro``) are flat over the same N;
+    points where ``ok`` is False (failed in the ideal layer) are left as errors.
+    """
+    tol = tol or DissipativeTolerances()
+    out = _empty(state.shape[0])
+    for n in (6, 9):
+        idx = np.flatnonzero(ok & (model_dim == n))
+        if idx.size:
+            _analyse_model(mp.take(idx), take_hydro(hydro, idx), np.asarray(rho)[idx], state[idx, :n], idx, tol, out)
+    return DissipativeBatch(tolerances=tol, **out)
+
+
+def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array, idx: NDArray[np.intp],
+                   tol: DissipativeTolerances, out: dict) -> None:
+    """Spectrum, verdict, undamped mode and closed form for points of one model."""
+    thrust, jac = forced_linearisation(mp, hydro, rho, mu)
+    restricted, d, kernel = _restricted(mp, jac, mu)
+    m = restricted.shape[-1]
+    finite = np.all(np.isfinite(restricted), axis=(-2, -1))
+    eig = _eigvals(restricted)
+    growth = np.max(eig.real, axis=-1)
+    growth_tol = tol.growth_rtol * np.linalg.norm(np.where(finite[:, None, None], restricted, 0.0), axis=(-2, -1))
+    codes = decide_dissipative(growth, growth_tol)
+    codes[~(finite & np.isfinite(growth))] = ERROR_CODE
+    out["thrust"][idx] = thrust
+    out["eigenvalues"][idx, :m] = eig
+    out["n_eigenvalues"][idx] = m
+    out["structural_zeros"][idx] = mu.shape[-1] - m
+    out["growth_rate"][idx], out["growth_tol"][idx], out["verdict"][idx] = growth, growth_tol, codes
+    neutral = np.flatnonzero(codes == DISSIPATIVE_CODES[DissipativeVerdict.INCONCLUSIVE])
+    if neutral.size:
+        out["mode"][idx[neutral]] = undamped_mode(mp.take(neutral), restricted[neutral], d[neutral],
+                                                  None if kernel is None else kernel[neutral], tol.mode_rtol)
+    out["fin_out_of_range"][idx] = fin_out_of_range(mp, hydro, mu, tol.fin_axis_rtol)
+    dnu = hydro_force_jacobian(hydro, rho, dynamics.sname_velocities(mp, mu))
+    for k, check_fn in enumerate(CLOSED_FORMS.values()):
+        check = check_fn(mp, mu, dnu, tol.structure_rtol)
+        cf_codes, holds = closed_form_verdicts(check, tol.condition_rtol)
+        sel = check.applies & (codes != ERROR_CODE)
+        c = check.lhs.shape[-1]
+        where = idx[sel]
+        out["closed_form"][where] = k
+        out["cf_lhs"][where, :c], out["cf_rhs"][where, :c] = check.lhs[sel], check.rhs[sel]
+        out["cf_holds"][where, :c], out["cf_verdict"][where] = holds[sel], cf_codes[sel]
+
