@@ -102,18 +102,22 @@ def force_term(mp: MassProperties, forcing: Forcing, mu: Array, nu: Array | None
     return rows
 
 
-def force_jacobian(mp: MassProperties, forcing: Forcing, mu: Array) -> Array:
+def force_jacobian(mp: MassProperties, forcing: Forcing, mu: Array, d_f: Array | None = None) -> Array:
     """d(force_term)/dmu = [[dtau/dnu], [df/dnu]] dnu/d(Pi, P), shape (..., n, n), 1/s.
 
     dnu/d(Pi, P) = [[B, C], [A, B^T]] (v = B Pi + C P over Omega = A Pi + B^T P); the
-    thrust is constant, and F does not depend on Gamma.
+    thrust is constant, and F does not depend on Gamma.  ``d_f`` may pass dF/dnu
+    (``hydro_force_jacobian`` at ``sname_velocities(mp, mu)``) when the caller has it.
     """
     n = mu.shape[-1]
-    d_f = hydro_force_jacobian(forcing.hydro, forcing.rho, sname_velocities(mp, mu))      # (..., 6, 6)
+    if d_f is None:
+        d_f = hydro_force_jacobian(forcing.hydro, forcing.rho, sname_velocities(mp, mu))    # (..., 6, 6)
     a, b, c = mp.inv_a, mp.inv_b, mp.inv_c
     dnu = np.concatenate([np.concatenate([b, c], axis=-1),
                           np.concatenate([a, np.swapaxes(b, -1, -2)], axis=-1)], axis=-2)
-    rows = np.concatenate([d_f[..., 3:6, :], d_f[..., 0:3, :]], axis=-2) @ dnu           # (..., 6, 6)
+    rows = d_f[..., _SNAME_TO_MU, :] @ dnu                                                # (..., 6, 6)
+    if n == 6:
+        return rows
     out = np.zeros(rows.shape[:-2] + (n, n))
     out[..., 0:6, 0:6] = rows
     return out

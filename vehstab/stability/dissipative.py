@@ -30,11 +30,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import dynamics
-from vehstab.physics.forces import Hydrodynamics, hydro_force_jacobian, take_hydro
+from vehstab.physics.forces import Hydrodynamics, hydro_force, hydro_force_jacobian, take_hydro
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.stability.dissipative_closed_form import CLOSED_FORMS, closed_form_verdicts
 from vehstab.stability.scaling import balanced_scales, froude_time
-from vehstab.stability.spectrum import _eigvals, restricted_linearisation
+from vehstab.stability.spectrum import _eigvals
 
 Array = NDArray[np.float64]
 
@@ -136,40 +136,51 @@ def decide_dissipative(growth: Array, growth_tol: Array) -> NDArray[np.int8]:
 
 
 def sphere_tangent_basis(gamma: Array) -> Array:
-    """Orthonormal Z (N, 9, 8) of ker(0, 0, Gamma^T): R^6 times the plane normal to Gamma.
+    """Orthonormal Q (N, 3, 2) of the plane normal to Gamma; Z = diag(I6, Q) is then an
+    orthonormal basis of ker(0, 0, Gamma^T) in R^9.
 
     The plane is spanned by e = Gamma x t / |Gamma x t| and Gamma^ x e, with t the unit
     axis least aligned with Gamma (so |Gamma x t| >= sqrt(2/3) |Gamma|).
     """
-    n = gamma.shape[0]
     unit = gamma / np.linalg.norm(gamma, axis=-1, keepdims=True)
     t = np.zeros_like(unit)
-    t[np.arange(n), np.argmin(np.abs(unit), axis=-1)] = 1.0
+    t[np.arange(gamma.shape[0]), np.argmin(np.abs(unit), axis=-1)] = 1.0
     e1 = dynamics.cross(unit, t)
     e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
-    e2 = dynamics.cross(unit, e1)
-    z = np.zeros((n, 9, 8))
-    z[:, np.arange(6), np.arange(6)] = 1.0
-    z[:, 6:9, 6], z[:, 6:9, 7] = e1, e2
-    return z
+    return np.stack([e1, dynamics.cross(unit, e1)], axis=-1)
 
 
-def forced_linearisation(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array) -> tuple[Array, Array]:
-    """The holding thrust (N, 6) and the forced Jacobian (N, n, n) at equilibria mu (N, n)."""
-    thrust = dynamics.holding_thrust(mp, hydro, rho, mu) + 0.0        # + 0.0: no -0.0 in the output
+def forced_linearisation(mp: MassProperties, hydro: Hydrodynamics, rho: Array,
+                         mu: Array) -> tuple[Array, Array, Array]:
+    """The holding thrust (N, 6), the forced Jacobian (N, n, n) at equilibria mu (N, n),
+    and dF/dnu (N, 6, 6) there (rows X..N, columns u..r)."""
+    nu = dynamics.sname_velocities(mp, mu)
+    thrust = -hydro_force(hydro, rho, nu) + 0.0                # + 0.0: no -0.0 in the output
+    d_f = hydro_force_jacobian(hydro, rho, nu)
     forcing = dynamics.Forcing(hydro, rho, thrust)
-    return thrust, dynamics.jacobian(mp, mu, forcing)
+    return thrust, dynamics.jacobian(mp, mu) + dynamics.force_jacobian(mp, forcing, mu, d_f), d_f
 
 
 def _restricted(mp: MassProperties, jac: Array, mu: Array) -> tuple[Array, Array, Array | None]:
-    """Z^T L Z in balanced coordinates, the scales d (N, n), and Z (None in 6-D: Z = I)."""
+    """Z^T L Z in balanced coordinates, the scales d (N, n), and Q of Z = diag(I6, Q)
+    (None in 6-D, where Z = I).
+
+    Z = diag(I6, Q) with Q (N, 3, 2) spanning Gamma's normal plane, so the product is
+    taken blockwise: [[L_66, L_6G Q], [Q^T L_G6, Q^T L_GG Q]].
+    """
     n = mu.shape[-1]
     d, _ = balanced_scales(mp, n)
-    scaled = jac * d[:, None, :] / d[:, :, None]
+    scaled = jac * (d[:, None, :] / d[:, :, None])
     if n == 6:
         return scaled, d, None
-    kernel = sphere_tangent_basis(mu[:, 6:9])
-    return restricted_linearisation(scaled, kernel), d, kernel
+    q = sphere_tangent_basis(mu[:, 6:9])
+    qt = np.swapaxes(q, -1, -2)
+    out = np.empty(mu.shape[:-1] + (8, 8))
+    out[:, 0:6, 0:6] = scaled[:, 0:6, 0:6]
+    out[:, 0:6, 6:8] = scaled[:, 0:6, 6:9] @ q
+    out[:, 6:8, 0:6] = qt @ scaled[:, 6:9, 0:6]
+    out[:, 6:8, 6:8] = qt @ scaled[:, 6:9, 6:9] @ q
+    return out, d, q
 
 
 def undamped_mode(mp: MassProperties, restricted: Array, d: Array, kernel: Array | None,
@@ -185,8 +196,8 @@ def undamped_mode(mp: MassProperties, restricted: Array, d: Array, kernel: Array
     eig, vec = np.linalg.eig(restricted)
     lead = np.argmax(eig.real, axis=-1)
     zeta = np.take_along_axis(vec, lead[:, None, None], axis=-1)[..., 0]
-    if kernel is not None:
-        zeta = np.einsum("nij,nj->ni", kernel, zeta)
+    if kernel is not None:                       # Z zeta with Z = diag(I6, Q)
+        zeta = np.concatenate([zeta[:, 0:6], np.einsum("nij,nj->ni", kernel, zeta[:, 6:8])], axis=-1)
     delta = zeta * d
     omega, v = dynamics.velocities(mp, delta)
     tau, a = froude_time(mp), mp.length_scale
@@ -238,13 +249,14 @@ def analyse_dissipative(mp: MassProperties, hydro: Hydrodynamics, rho: Array, st
 def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array, idx: NDArray[np.intp],
                    tol: DissipativeTolerances, out: dict) -> None:
     """Spectrum, verdict, undamped mode and closed form for points of one model."""
-    thrust, jac = forced_linearisation(mp, hydro, rho, mu)
+    thrust, jac, dnu = forced_linearisation(mp, hydro, rho, mu)
     restricted, d, kernel = _restricted(mp, jac, mu)
     m = restricted.shape[-1]
     finite = np.all(np.isfinite(restricted), axis=(-2, -1))
     eig = _eigvals(restricted)
     growth = np.max(eig.real, axis=-1)
-    growth_tol = tol.growth_rtol * np.linalg.norm(np.where(finite[:, None, None], restricted, 0.0), axis=(-2, -1))
+    frobenius = np.sqrt(np.einsum("nij,nij->n", restricted, restricted))
+    growth_tol = tol.growth_rtol * np.where(finite, frobenius, np.nan)
     codes = decide_dissipative(growth, growth_tol)
     codes[~(finite & np.isfinite(growth))] = ERROR_CODE
     out["thrust"][idx] = thrust
@@ -257,7 +269,6 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
         out["mode"][idx[neutral]] = undamped_mode(mp.take(neutral), restricted[neutral], d[neutral],
                                                   None if kernel is None else kernel[neutral], tol.mode_rtol)
     out["fin_out_of_range"][idx] = fin_out_of_range(mp, hydro, mu, tol.fin_axis_rtol)
-    dnu = hydro_force_jacobian(hydro, rho, dynamics.sname_velocities(mp, mu))
     for k, check_fn in enumerate(CLOSED_FORMS.values()):
         check = check_fn(mp, mu, dnu, tol.structure_rtol)
         cf_codes, holds = closed_form_verdicts(check, tol.condition_rtol)

@@ -106,24 +106,32 @@ def _decoupled(mp: MassProperties, dnu: Array, rtol: float) -> NDArray[np.bool_]
 
 def cruise_b1(mp: MassProperties, mu: Array, dnu: Array, structure_rtol: float) -> ClosedFormCheck:
     """Routh-Hurwitz for a cruise along b1 with l = 0 (module docstring); ``mu`` (N, n),
-    ``dnu`` = dF/dnu (N, 6, 6) at the equilibria."""
+    ``dnu`` = dF/dnu (N, 6, 6) at the equilibria.  Evaluated only where l = 0 and the
+    motion is a translation along b1, so that a 9-D batch costs nothing here."""
     n = mu.shape[0]
+    lhs, rhs, scale = np.full((n, 6), np.nan), np.full((n, 6), np.nan), np.full((n, 6), np.nan)
+    applies = np.zeros(n, bool)
     omega, v = dynamics.velocities(mp, mu)
     u = v[:, 0]
-    along = (np.abs(v[:, 1]) + np.abs(v[:, 2]) + np.sum(np.abs(omega), -1) * mp.length_scale) <= 1e-12 * np.abs(u)
-    applies = (mp.cg_offset == 0) & (u != 0) & along & _decoupled(mp, dnu, structure_rtol)
+    off = np.abs(v[:, 1]) + np.abs(v[:, 2]) + np.sum(np.abs(omega), axis=-1) * mp.length_scale
+    idx = np.flatnonzero((mp.cg_offset == 0) & (u != 0) & (off <= 1e-12 * np.abs(u)))
+    if idx.size == 0:
+        return ClosedFormCheck(applies, lhs, rhs, scale)
+    mp, dnu, u = mp.take(idx), dnu[idx], u[idx]
+    applies[idx] = _decoupled(mp, dnu, structure_rtol)
     with np.errstate(divide="ignore", invalid="ignore"):
         m1, m2, m3 = np.moveaxis(1.0 / np.diagonal(mp.inv_c, axis1=-2, axis2=-1), -1, 0)
         i1, i2, i3 = np.moveaxis(1.0 / np.diagonal(mp.inv_a, axis1=-2, axis2=-1), -1, 0)
     f = lambda row, col: dnu[:, "XYZKMN".index(row), "uvwpqr".index(col)]      # noqa: E731
-    zero = np.zeros(n)
-    lhs = np.stack([-f("X", "u"), -f("K", "p"), -(m2 * f("N", "r") + i3 * f("Y", "v")),
-                    f("Y", "v") * f("N", "r"), -(m3 * f("M", "q") + i2 * f("Z", "w")),
-                    f("Z", "w") * f("M", "q")], axis=-1)
-    rhs = np.stack([zero, zero, zero, (f("Y", "r") - m1 * u) * (f("N", "v") + (m1 - m2) * u), zero,
-                    (f("Z", "q") + m1 * u) * (f("M", "w") + (m3 - m1) * u)], axis=-1)
+    zero = np.zeros(idx.size)
+    lhs[idx] = np.stack([-f("X", "u"), -f("K", "p"), -(m2 * f("N", "r") + i3 * f("Y", "v")),
+                         f("Y", "v") * f("N", "r"), -(m3 * f("M", "q") + i2 * f("Z", "w")),
+                         f("Z", "w") * f("M", "q")], axis=-1)
+    rhs[idx] = np.stack([zero, zero, zero, (f("Y", "r") - m1 * u) * (f("N", "v") + (m1 - m2) * u), zero,
+                         (f("Z", "q") + m1 * u) * (f("M", "w") + (m3 - m1) * u)], axis=-1)
     tau = froude_time(mp)
-    scale = np.stack([m1 / tau, i1 / tau, m2 * i3 / tau, m2 * i3 / tau**2, m3 * i2 / tau, m3 * i2 / tau**2], axis=-1)
+    scale[idx] = np.stack([m1 / tau, i1 / tau, m2 * i3 / tau, m2 * i3 / tau**2, m3 * i2 / tau, m3 * i2 / tau**2],
+                          axis=-1)
     return ClosedFormCheck(applies, lhs, rhs, scale)
 
 
@@ -140,7 +148,8 @@ def closed_form_verdicts(check: ClosedFormCheck, rtol: float) -> tuple[NDArray[n
     inconclusive.
     """
     size = np.maximum(np.maximum(np.abs(check.lhs), np.abs(check.rhs)), np.abs(check.scale))
-    equal = np.abs(check.lhs - check.rhs) <= rtol * size
+    with np.errstate(invalid="ignore"):
+        equal = np.abs(check.lhs - check.rhs) <= rtol * size
     holds = (check.lhs > check.rhs) & ~equal
     fails = (check.lhs < check.rhs) & ~equal
     codes = np.full(check.applies.shape, _INCONCLUSIVE, dtype=np.int8)
