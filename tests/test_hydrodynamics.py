@@ -360,3 +360,43 @@ def test_fin_note_off_axis() -> None:
                             [AxialMotion("c", 0, 1.0), AxialMotion("s", 1, 1.0)])
     assert not any("fin model" in n for n in along.to_dict()["dissipative"]["notes"])
     assert any("fin model is outside its range" in n for n in across.to_dict()["dissipative"]["notes"])
+
+
+def test_roll_pitch_damping_destabilises_the_gyroscopic_band() -> None:
+    """physics.md, Theorem 3: small K_p, M_q (which keep Pi3) destabilise a rise that only
+    gyroscopic coupling holds (spectrally stable, no certificate), at a rate proportional
+    to the damping, and leave certified rises neutral: dissipation-induced instability of
+    a negative-energy mode (Bloch, Krishnaprasad, Marsden & Ratiu 1994)."""
+    rates = []
+    for eps in (1e-3, 3e-3):
+        hyd = model({"K_p": -eps, "M_q": -eps})
+        vehicle = Vehicle(semiaxes=[0.15, 0.15, 0.6], fluid_density=1025, cg_offset=0.01, hydrodynamics=hyd)
+        batch = classify(vehicle, AxialMotion("rise", 2, np.array([1.0, 0.3, 0.3]), np.array([60.0, 0.0, 20.0])))
+        np.testing.assert_array_equal(batch.verdict, [2, LYAPUNOV, LYAPUNOV])      # band, certified, certified
+        d = batch.dissipative
+        assert d.verdict[0] == UNSTABLE
+        np.testing.assert_array_equal(d.verdict[1:], [INCONCLUSIVE, INCONCLUSIVE])
+        rates.append(float(d.growth_rate[0]))
+    assert rates[1] / rates[0] == pytest.approx(3.0, rel=0.01)
+
+
+@pytest.mark.parametrize("l", [0.0, 0.02])
+def test_critical_fin_area_is_speed_independent(l: float) -> None:
+    """Fins alone against the Munk moment (tail fins at x < 0, no other sway-yaw terms):
+    Y_v' = -kU, Y_r' = N_v' = -kUx, N_r' = -kUx^2 with k = rho S c_La / 2, so the sway-yaw
+    determinant is -U^2 (k x m2 + m1 (m2 - m1)) / (m2 I3), positive iff
+    S > S* = 2 m1 (m2 - m1) / (m2 rho c_La |x|), at every speed.  The closed form applies
+    at l = 0; with l != 0 the spectrum crosses at the same area (sway-yaw does not feel
+    gravity's moment)."""
+    rho, slope, x = 1026.0, 3.12, -0.6827
+    (m1, m2, _), _ = masses(Vehicle(semiaxes=REMUS_AXES, fluid_density=rho))
+    s_star = 2 * m1 * (m2 - m1) / (m2 * rho * slope * abs(x))
+    areas = s_star * (1 + np.array([-1e-6, 1e-6]))[:, None]
+    fins = (Fin("rudder", "vertical", areas, x, slope), Fin("elevator", "horizontal", 2 * s_star, x, slope))
+    vehicle = Vehicle(semiaxes=REMUS_AXES, fluid_density=rho, cg_offset=l,
+                      hydrodynamics=model({"X_u|u|": -1.62, "K_p": -0.3}, fins))
+    d = classify(vehicle, AxialMotion("c", 0, np.array([0.5, 1.0, 1.5]))).dissipative
+    growth = d.growth_rate.reshape(2, 3)
+    assert np.all(growth[0] > 0) and np.all(growth[1] < 0)
+    if l == 0.0:
+        np.testing.assert_array_equal(d.cf_verdict.reshape(2, 3), [[UNSTABLE] * 3, [STABLE] * 3])

@@ -1,9 +1,11 @@
 """The analysis pipeline: vehicle + motions -> verdicts with their evidence.
 
 added mass -> mass matrices -> relative equilibria -> (spectrum, energy-Casimir test,
-closed-form cross-check) -> verdict.  ``classify`` runs it on a whole batch with array
-operations; ``analyze`` is a batch of the config's motions turned into result objects,
-and ``vehstab sweep`` calls ``classify`` on chunks of its grid.  There is one copy of the
+closed-form cross-check) -> verdict; for a vehicle with hydrodynamics, then the
+dissipative layer (``stability.dissipative``: holding thrust, forced spectrum, its verdict
+and closed form).  ``classify`` runs it on a whole batch with array operations;
+``analyze`` is a batch of the config's motions turned into result objects, and
+``vehstab sweep`` calls ``classify`` on chunks of its grid.  There is one copy of the
 physics: the scalar case is a batch of one.
 """
 
