@@ -400,3 +400,24 @@ def test_critical_fin_area_is_speed_independent(l: float) -> None:
     assert np.all(growth[0] > 0) and np.all(growth[1] < 0)
     if l == 0.0:
         np.testing.assert_array_equal(d.cf_verdict.reshape(2, 3), [[UNSTABLE] * 3, [STABLE] * 3])
+
+
+def test_table_shows_both_layers_side_by_side() -> None:
+    import io
+
+    from rich.console import Console
+
+    from vehstab.output.table import results_table
+
+    hyd = model({**DAMPED, "Y_v": -100.0, "N_r": -15.0})
+    motions = [AxialMotion("cruise", 0, 1.0)]
+
+    def render(vehicle: Vehicle) -> str:
+        console = Console(file=io.StringIO(), width=250, no_color=True)
+        console.print(results_table([r.to_dict() for r in analyze(vehicle, motions)]))
+        return console.file.getvalue()
+
+    damped = render(Vehicle(semiaxes=REMUS_AXES, cg_offset=0.02, hydrodynamics=hyd))
+    row = next(line for line in damped.splitlines() if "cruise" in line)
+    assert "unstable" in row and "asymptotically_stable" in row and "with damping" in damped
+    assert "with damping" not in render(Vehicle(semiaxes=REMUS_AXES, cg_offset=0.02))
