@@ -101,8 +101,10 @@ def test_routh_hurwitz_with_fins_and_couplings_is_the_spectrum(seed: int) -> Non
     (m1, m2, m3), (i1, i2, i3) = masses(vehicle)
     jf = hydro_force_jacobian(vehicle.hydrodynamics, vehicle.fluid_density, np.array([u, 0, 0, 0, 0, 0.0]))
     sway_yaw = np.array([[jf[1, 1] / m2, (jf[1, 5] - m1 * u) / m2], [((m1 - m2) * u + jf[5, 1]) / i3, jf[5, 5] / i3]])
-    heave_pitch = np.array([[jf[2, 2] / m3, (jf[2, 4] + m1 * u) / m3], [((m3 - m1) * u + jf[4, 2]) / i2, jf[4, 4] / i2]])
-    closed = np.concatenate([[jf[0, 0] / m1, jf[3, 3] / i1], np.linalg.eigvals(sway_yaw), np.linalg.eigvals(heave_pitch)])
+    heave_pitch = np.array([[jf[2, 2] / m3, (jf[2, 4] + m1 * u) / m3],
+                            [((m3 - m1) * u + jf[4, 2]) / i2, jf[4, 4] / i2]])
+    closed = np.concatenate([[jf[0, 0] / m1, jf[3, 3] / i1], np.linalg.eigvals(sway_yaw),
+                             np.linalg.eigvals(heave_pitch)])
     spectrum = d.eigenvalues[0, :d.n_eigenvalues[0]]
     assert match(spectrum, closed) <= 1e-9 * np.abs(closed).max()
     stable = np.all(closed.real < 0)
@@ -147,8 +149,10 @@ def test_forced_jacobian_is_central_differences(system) -> None:
     forcing = dynamics.Forcing(vehicle.hydrodynamics, vehicle.fluid_density, rng.normal(size=6))
     jac = dynamics.jacobian(mp, mu, forcing)
     h = 1e-6
-    fd = np.stack([(dynamics.vector_field(mp, mu + h * d * e, forcing) - dynamics.vector_field(mp, mu - h * d * e, forcing))
-                   / (2 * h * d[j]) for j, e in enumerate(np.eye(n))], axis=-1)
+    def f(x):
+        return dynamics.vector_field(mp, x, forcing)
+
+    fd = np.stack([(f(mu + h * d * e) - f(mu - h * d * e)) / (2 * h * d[j]) for j, e in enumerate(np.eye(n))], axis=-1)
     scaled, scaled_fd = jac * d[None, :] / d[:, None], fd * d[None, :] / d[:, None]
     np.testing.assert_allclose(scaled, scaled_fd, rtol=0, atol=1e-6 * max(np.abs(scaled).max(), 1.0))
 
@@ -195,7 +199,8 @@ def test_batched_hydrodynamics_match_pointwise() -> None:
 def test_zero_forces_give_the_ideal_spectrum(l: float, axis: int, speed: float, spin: float) -> None:
     """Every coefficient and fin area 0: the forced spectrum (plus its one structural zero
     in 9-D) is the ideal one (plus its structural zeros), and the thrust is 0."""
-    zero = model({k: 0.0 for k in TERMS}, (Fin("r", "vertical", 0.0, -0.5, 3.0), Fin("e", "horizontal", 0.0, -0.5, 3.0)))
+    zero = model({k: 0.0 for k in TERMS},
+                 (Fin("r", "vertical", 0.0, -0.5, 3.0), Fin("e", "horizontal", 0.0, -0.5, 3.0)))
     batch = classify(Vehicle(semiaxes=REMUS_AXES, cg_offset=l, hydrodynamics=zero), AxialMotion("m", axis, speed, spin))
     d = batch.dissipative
     ideal = np.concatenate([batch.eigenvalues[0, :batch.n_eigenvalues[0]], np.zeros(batch.structural_zeros[0])])
@@ -267,7 +272,8 @@ def test_follower_thrust_destabilises_a_certified_rise_checked_by_simulation() -
     growth = float(d.growth_rate[0])
     mp, mu_e = mass_properties(ZIEGLER), batch.state[0]
     hyd = ZIEGLER.hydrodynamics
-    np.testing.assert_allclose(d.thrust[0], -hydro_force(hyd, ZIEGLER.fluid_density, dynamics.sname_velocities(mp, mu_e)))
+    nu_e = dynamics.sname_velocities(mp, mu_e)
+    np.testing.assert_allclose(d.thrust[0], -hydro_force(hyd, ZIEGLER.fluid_density, nu_e))
     assert d.thrust[0, 2] == pytest.approx(1.2 * 0.6)          # -Z_w w: the thrust balances the heave drag
     forcing = dynamics.Forcing(hyd, ZIEGLER.fluid_density, d.thrust[0])
     scales, _ = state_scales(mp, 9)
@@ -329,8 +335,9 @@ def test_froude_scaling_preserves_dissipative_verdicts(system, s: float, speed: 
     big = classify(scaled, AxialMotion("m", axis, speed * math.sqrt(s), spin / math.sqrt(s))).dissipative
     assert big.verdict[0] == base.verdict[0]
     n = int(base.n_eigenvalues[0])
-    assert match(big.eigenvalues[0, :n] * math.sqrt(s), base.eigenvalues[0, :n]) <= 1e-7 * np.abs(base.eigenvalues[0, :n]).max()
-    assert big.growth_rate[0] * math.sqrt(s) == pytest.approx(base.growth_rate[0], rel=1e-6, abs=1e-9 * np.abs(base.eigenvalues[0, :n]).max())
+    size = np.abs(base.eigenvalues[0, :n]).max()
+    assert match(big.eigenvalues[0, :n] * math.sqrt(s), base.eigenvalues[0, :n]) <= 1e-7 * size
+    assert big.growth_rate[0] * math.sqrt(s) == pytest.approx(base.growth_rate[0], rel=1e-6, abs=1e-9 * size)
     want = base.thrust[0] * s**3 * np.repeat([1.0, s], 3)
     mp = mass_properties(scaled)                          # round-off is relative to m g and m g a
     natural = float(mp.mass * mp.gravity) * np.repeat([1.0, float(mp.length_scale)], 3)

@@ -327,8 +327,9 @@ def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = 
     theorem[error_code >= 0] = -1            # no cross-check of a point that failed
     t_verdict[error_code >= 0] = ERROR_CODE
     return BatchAnalysis(mp=mp, state=state, model_dim=model_dim, verdict=verdict, error_code=error_code,
-                         conserved_names=names, infeasible=family.infeasible, theorem=theorem, theorem_lhs=lhs, theorem_rhs=rhs,
-                         theorem_holds=holds, theorem_verdict=t_verdict, tolerances=tol, batch_shape=shape, **out)
+                         conserved_names=names, infeasible=family.infeasible, theorem=theorem, theorem_lhs=lhs,
+                         theorem_rhs=rhs, theorem_holds=holds, theorem_verdict=t_verdict, tolerances=tol,
+                         batch_shape=shape, **out)
 
 
 def _theorems(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], tol: Tolerances):
