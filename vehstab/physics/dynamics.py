@@ -164,10 +164,14 @@ def poisson_tensor(mu: Array) -> Array:
     return out
 
 
-# The products of mu_dot, as (block of mu) x (block of (Omega, v)): Pi x Omega, P x v feed
-# Pi_dot; P x Omega is P_dot; Gamma x Omega is Gamma_dot.
-_LEFT = {6: np.array([0, 1, 1]), 9: np.array([0, 1, 1, 2])}
-_RIGHT = {6: np.array([0, 1, 0]), 9: np.array([0, 1, 0, 0])}
+# The cross products of mu_dot, as (block of mu) x (block of w = (Omega, v)): Pi x Omega and
+# P x v feed Pi_dot; P x Omega is P_dot; Gamma x Omega is Gamma_dot.  As flat indices into
+# mu and w, rolled by one and two components, so that every product is one ``cross``
+# formula on gathered components: (a x b)_i = a_{i+1} b_{i+2} - a_{i+2} b_{i+1}.
+_PRODUCTS = {6: ((0, 0), (1, 1), (1, 0)), 9: ((0, 0), (1, 1), (1, 0), (2, 0))}
+_GATHER = {n: tuple(np.concatenate([3 * pair[side] + roll for pair in pairs])
+                    for side, roll in ((0, _NEXT), (0, _AFTER), (1, _NEXT), (1, _AFTER)))
+           for n, pairs in _PRODUCTS.items()}
 _GRAVITY_SIGNS = np.array([-1.0, 1.0])
 
 
@@ -176,20 +180,19 @@ def vector_field(mp: MassProperties, mu: Array, forcing: Forcing | None = None) 
     P_dot = P x Omega, Gamma_dot = Gamma x Omega (Leonard 1997, eq. (14)); with
     ``forcing``, plus (tau(nu) + tau_c, f(nu) + f_c) (``force_term``).
 
-    Every cross product is taken in one batched ``cross`` call on stacked blocks, since a
+    All cross products are taken at once on gathered components (``_GATHER``), since a
     simulation calls this ~10^5 times on a single state, where numpy's per-call overhead
     dominates.  -m g l Gamma x e3 = m g l (-Gamma2, Gamma1, 0).
     """
     n = mu.shape[-1]
     omega, v = velocities(mp, mu)
-    blocks = mu.reshape(mu.shape[:-1] + (n // 3, 3))
-    rates = np.stack((omega, v), axis=-2)
-    products = cross(blocks[..., _LEFT[n], :], rates[..., _RIGHT[n], :])      # (..., k, 3)
-    out = products[..., 1:, :].copy()
-    out[..., 0, :] += products[..., 0, :]
+    w = np.concatenate((omega, v), axis=-1)
+    left_next, left_after, right_next, right_after = _GATHER[n]
+    products = mu[..., left_next] * w[..., right_after] - mu[..., left_after] * w[..., right_next]
+    out = products[..., 3:].copy()
+    out[..., 0:3] += products[..., 0:3]
     if n == 9:
-        out[..., 0, 0:2] += mp.mgl[..., None] * (blocks[..., 2, 1::-1] * _GRAVITY_SIGNS)
-    out = out.reshape(out.shape[:-2] + (n,))
+        out[..., 0:2] += mp.mgl[..., None] * (mu[..., 7:5:-1] * _GRAVITY_SIGNS)
     if forcing is None:
         return out
     return out + force_term(mp, forcing, mu, np.concatenate((v, omega), axis=-1))
