@@ -253,17 +253,22 @@ def test_roll_undamped_at_l0_is_named() -> None:
     assert d.closed_form[0] == 0 and d.cf_verdict[0] == INCONCLUSIVE
 
 
-# --- a follower force destabilises a certified motion (Ziegler) -----------------------------
+# --- damping plus thrust destabilises a certified motion --------------------------------------
 
 ZIEGLER = Vehicle(semiaxes=[0.18, 0.18, 0.32], cg_offset=0.019,
                   hydrodynamics=model({"Y_v": -7.8, "Z_w": -1.2, "N_r": -1.0}))
 
 
-def test_follower_thrust_destabilises_a_certified_rise_checked_by_simulation() -> None:
+def test_damping_and_thrust_destabilise_a_certified_rise_checked_by_simulation() -> None:
     """Rising along b3, bottom-heavy: the ideal fluid certifies it (Theorem 3, eq. (46)).
     Sway, heave and yaw damping plus the body-fixed thrust that holds the rise make it
     unstable; integrating dynamics.vector_field with that forcing shows the growth at the
-    predicted rate."""
+    predicted rate.
+
+    The thrust is not the cause: constant in the body frame, it has no derivative, so the
+    forced Jacobian is the same without it, and sway damping alone (which needs no thrust,
+    Y_v v = 0 on the rise) gives the same growth.  The forces break the Casimirs P.Gamma
+    and |P|^2 that the certificate rests on (dissipation-induced instability)."""
     motion = AxialMotion("rise", 2, 0.6)
     batch = classify(ZIEGLER, motion)
     d = batch.dissipative
@@ -276,9 +281,15 @@ def test_follower_thrust_destabilises_a_certified_rise_checked_by_simulation() -
     np.testing.assert_allclose(d.thrust[0], -hydro_force(hyd, ZIEGLER.fluid_density, nu_e))
     assert d.thrust[0, 2] == pytest.approx(1.2 * 0.6)          # -Z_w w: the thrust balances the heave drag
     forcing = dynamics.Forcing(hyd, ZIEGLER.fluid_density, d.thrust[0])
+    jac = dynamics.jacobian(mp, mu_e, forcing)
+    np.testing.assert_array_equal(jac, dynamics.jacobian(mp, mu_e, dynamics.Forcing(hyd, ZIEGLER.fluid_density)))
+    sway_only = Vehicle(semiaxes=[0.18, 0.18, 0.32], cg_offset=0.019, hydrodynamics=model({"Y_v": -7.8}))
+    alone = classify(sway_only, motion).dissipative
+    np.testing.assert_array_equal(alone.thrust[0], np.zeros(6))
+    assert float(alone.growth_rate[0]) == pytest.approx(growth, rel=1e-9)
     scales, _ = state_scales(mp, 9)
     assert np.linalg.norm(dynamics.vector_field(mp, mu_e, forcing) / scales) < 1e-12
-    eig, vec = np.linalg.eig(dynamics.jacobian(mp, mu_e, forcing))
+    eig, vec = np.linalg.eig(jac)
     lead = np.real(vec[:, np.argmax(eig.real)])
     mu0 = mu_e + 1e-7 * lead / np.linalg.norm(lead / scales)
     duration = 8.0 / growth
@@ -291,7 +302,8 @@ def test_follower_thrust_destabilises_a_certified_rise_checked_by_simulation() -
     assert fitted == pytest.approx(growth, rel=0.05)
     assert deviation[-1] > 100 * deviation[0]
     notes = analyze(ZIEGLER, [motion])[0].to_dict()["dissipative"]["notes"]
-    assert any("follower force" in n and "Ziegler" in n for n in notes)
+    assert any("destabilise a motion the ideal fluid certifies" in n for n in notes)
+    assert any("follower force" in n for n in notes)
 
 
 # --- Froude scaling -------------------------------------------------------------------------

@@ -138,12 +138,14 @@ def dissipative_notes(block: dict[str, Any], layer, i: int, ideal: Verdict | Non
                      f"{tol:.3g} 1/s of zero); add a derivative that acts on it to decide")
     thrust = np.asarray(block["thrust"] + block["torque"], dtype=float)
     if ideal is Verdict.LYAPUNOV_STABLE and verdict == "unstable":
-        cause = ("the holding thrust is body-fixed, a follower force, and with damping it destabilises a motion the "
-                 "ideal fluid certifies (a Ziegler-type effect)" if np.any(thrust != 0) else
-                 "dissipation destabilises a motion the ideal fluid certifies (Bloch et al. 1994)")
-        notes.append(cause)
-    elif np.any(thrust != 0):
-        notes.append("the holding thrust is body-fixed: a follower force, turning with the vehicle")
+        notes.append("the forces destabilise a motion the ideal fluid certifies: they do not conserve the Casimirs "
+                     "the certificate uses, so its energy-Casimir function is no Lyapunov function here "
+                     "(dissipation-induced instability, Bloch et al. 1994)")
+    if np.any(thrust != 0):
+        # Constant in the body frame, the thrust has no derivative: it holds the motion
+        # but adds nothing to the linearisation (a world-fixed force would, through Gamma).
+        notes.append("the holding thrust is body-fixed (a follower force): it holds the motion, and being constant "
+                     "in the body frame it adds nothing to the linearisation")
     if layer.fin_out_of_range[i]:
         notes.append("the fin model is outside its range: it holds for motion along +-b1 at small incidence "
                      "(physics.md), and this motion is not")
