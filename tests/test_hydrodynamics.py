@@ -440,3 +440,12 @@ def test_table_shows_both_layers_side_by_side() -> None:
     row = next(line for line in damped.splitlines() if "cruise" in line)
     assert "unstable" in row and "asymptotically_stable" in row and "with damping" in damped
     assert "with damping" not in render(Vehicle(semiaxes=REMUS_AXES, cg_offset=0.02))
+
+
+@pytest.mark.parametrize("bad", ["Yv", "Q_v", "Y_", "Y_|v", "Y_x", "Y_vdot", ["Y_v"], None])
+def test_parse_term_rejects_bad_names_with_value_error(bad) -> None:
+    """Also for unhashable or non-string input (the parser is memoised)."""
+    from vehstab.physics.forces import parse_term
+
+    with pytest.raises(ValueError, match="expected|added mass"):
+        parse_term(bad)

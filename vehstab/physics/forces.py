@@ -32,7 +32,6 @@ VELOCITY_NAMES = ("u", "v", "w", "p", "q", "r")
 FIN_PLANES = ("vertical", "horizontal")
 
 
-@lru_cache(maxsize=1024)
 def parse_term(name: str) -> tuple[int, tuple[tuple[int, bool], ...]]:
     """Split a derivative name into its force index and its velocity factors.
 
@@ -55,6 +54,11 @@ def parse_term(name: str) -> tuple[int, tuple[tuple[int, bool], ...]]:
                 "u, v, w, p, q, r, each optionally in |..| (e.g. Y_v, N_uv, X_u|u|)")
     if not isinstance(name, str) or "_" not in name:
         raise ValueError(f"not a derivative name; expected {expected}")
+    return _parse_term(name, expected)
+
+
+@lru_cache(maxsize=1024)        # hydro_force parses every name at every call
+def _parse_term(name: str, expected: str) -> tuple[int, tuple[tuple[int, bool], ...]]:
     letter, _, body = name.partition("_")
     if letter not in FORCE_NAMES:
         raise ValueError(f"unknown force letter {letter!r}; expected {expected}")
