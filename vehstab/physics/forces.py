@@ -21,6 +21,7 @@ Everything is batched over leading axes; every numeric field of ``Derivative`` a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -53,6 +54,11 @@ def parse_term(name: str) -> tuple[int, tuple[tuple[int, bool], ...]]:
                 "u, v, w, p, q, r, each optionally in |..| (e.g. Y_v, N_uv, X_u|u|)")
     if not isinstance(name, str) or "_" not in name:
         raise ValueError(f"not a derivative name; expected {expected}")
+    return _parse_term(name, expected)
+
+
+@lru_cache(maxsize=1024)        # hydro_force parses every name at every call
+def _parse_term(name: str, expected: str) -> tuple[int, tuple[tuple[int, bool], ...]]:
     letter, _, body = name.partition("_")
     if letter not in FORCE_NAMES:
         raise ValueError(f"unknown force letter {letter!r}; expected {expected}")
@@ -140,10 +146,23 @@ class Hydrodynamics:
     fins: tuple[Fin, ...] = ()
 
     def batch_shape(self) -> tuple[int, ...]:
-        shapes = [np.shape(d.value) for d in self.derivatives]
-        shapes += [np.broadcast_shapes(np.shape(f.area), np.shape(f.x), np.shape(f.lift_slope))
-                   for f in self.fins]
-        return np.broadcast_shapes(*shapes) if shapes else ()
+        """The broadcast shape of every coefficient (memoised: a simulation asks ~10^5 times)."""
+        cached = self.__dict__.get("_batch_shape")
+        if cached is None:
+            shapes = [np.shape(d.value) for d in self.derivatives]
+            shapes += [np.broadcast_shapes(np.shape(f.area), np.shape(f.x), np.shape(f.lift_slope))
+                       for f in self.fins]
+            cached = np.broadcast_shapes(*shapes) if shapes else ()
+            object.__setattr__(self, "_batch_shape", cached)
+        return cached
+
+
+def _common_shape(*shapes: tuple[int, ...]) -> tuple[int, ...]:
+    """np.broadcast_shapes, without its ~3 us when the shapes agree or are scalar."""
+    wide = [s for s in shapes if s]
+    if all(s == wide[0] for s in wide[1:]):
+        return wide[0] if wide else ()
+    return np.broadcast_shapes(*shapes)
 
 
 def _fin_rows(fin: Fin, rho: ArrayLike) -> tuple[int, int, Array, Array, Array]:
@@ -168,7 +187,7 @@ def hydro_force(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Array:
     The sum of every derivative's term and every fin's lift (module docstring).
     """
     nu = np.asarray(nu, dtype=float)
-    shape = np.broadcast_shapes(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
+    shape = _common_shape(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
     out = np.zeros(shape + (6,))
     for d in hydro.derivatives:
         force, factors = parse_term(d.name)
@@ -192,7 +211,7 @@ def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Arr
     as |v| alone has no derivative; u|u| and the fins' |u| (v + x r) are C^1 there).
     """
     nu = np.asarray(nu, dtype=float)
-    shape = np.broadcast_shapes(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
+    shape = _common_shape(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
     out = np.zeros(shape + (6, 6))
     for d in hydro.derivatives:
         force, factors = parse_term(d.name)
@@ -215,3 +234,27 @@ def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Arr
         out[..., row, :] += grad
         out[..., moment, :] += (s * x)[..., None] * grad
     return out
+
+
+def broadcast_hydro(hydro: Hydrodynamics, shape: tuple[int, ...]) -> Hydrodynamics:
+    """Every coefficient broadcast to batch ``shape`` and flattened to one batch axis, so
+    that it lines up with a flattened batch of states (a scalar model stays scalar)."""
+    if hydro.batch_shape() == ():
+        return hydro
+
+    def flat(x: ArrayLike) -> Array:
+        return np.broadcast_to(np.asarray(x, dtype=float), shape).reshape(-1)
+
+    return Hydrodynamics(
+        derivatives=tuple(Derivative(d.name, flat(d.value)) for d in hydro.derivatives),
+        fins=tuple(Fin(f.name, f.plane, flat(f.area), flat(f.x), flat(f.lift_slope)) for f in hydro.fins))
+
+
+def take_hydro(hydro: Hydrodynamics, index: NDArray[np.intp]) -> Hydrodynamics:
+    """The sub-batch ``index`` of a flattened model (``broadcast_hydro``); scalar: itself."""
+    if hydro.batch_shape() == ():
+        return hydro
+    return Hydrodynamics(
+        derivatives=tuple(Derivative(d.name, np.asarray(d.value)[index]) for d in hydro.derivatives),
+        fins=tuple(Fin(f.name, f.plane, np.asarray(f.area)[index], np.asarray(f.x)[index],
+                       np.asarray(f.lift_slope)[index]) for f in hydro.fins))
