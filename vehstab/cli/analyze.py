@@ -125,6 +125,10 @@ def validate(
         names = ", ".join(m.name for m in cfg.motions)
         typer.echo(f"{cfg.source}: ok: {cfg.vehicle.name or 'unnamed vehicle'}; "
                    f"{len(cfg.motions)} equilibria ({names})")
+        if cfg.vehicle.hydrodynamics is not None:
+            from vehstab.config.hydro import describe_hydrodynamics
+
+            typer.echo(f"{cfg.source}: {describe_hydrodynamics(cfg.vehicle.hydrodynamics)}")
         for note in cfg.notes:
             typer.echo(f"note: {note}", err=True)
         return EXIT_OK

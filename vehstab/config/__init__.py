@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from vehstab.config.checker import Checker
+from vehstab.config.hydro import parse_hydrodynamics
 from vehstab.config.motions import MOTION_PARSERS, default_motions, parse_motion
 from vehstab.config.yaml_loader import decode_text, parse_tree, read_source
 from vehstab.errors import ConfigError
@@ -33,7 +34,7 @@ SEMIAXIS_RANGE = (1e-6, 1e6)
 DENSITY_RANGE = (1e-3, 1e5)
 GRAVITY_RANGE = (1e-6, 1e3)
 TOP_KEYS = ("name", "fluid_density", "gravity", "semiaxes", "mass", "cg_offset",
-            "inertia", "equilibria")
+            "inertia", "hydrodynamics", "equilibria")
 
 
 @dataclass(frozen=True)
@@ -125,8 +126,9 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
         seen: dict[str, str] = {}
         motions = tuple(parse_motion(chk, item, f"equilibria[{i}]", cg, seen)
                         for i, item in enumerate(items))
+    hydro = parse_hydrodynamics(chk, tree["hydrodynamics"]) if "hydrodynamics" in tree else None
     vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass,
-                      cg_offset=cg, inertia=inertia, name=name)
+                      cg_offset=cg, inertia=inertia, name=name, hydrodynamics=hydro)
     _check_physical(vehicle, chk, notes)
     return VehicleConfig(vehicle, motions, source, tuple(notes), displaced)
 
