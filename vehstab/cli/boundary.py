@@ -14,7 +14,9 @@ from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, run_guarded
 from vehstab.errors import ConfigError
 
 SOLVE_HELP = ("The parameter to solve for: speed, spin, angle_deg (oblique), cg_offset, fluid_density, gravity, "
-              "semiaxes.0|1|2, inertia.0|1|2 (explicit inertia), mass (numeric mass).")
+              "semiaxes.0|1|2, inertia.0|1|2 (explicit inertia), mass (numeric mass); with a hydrodynamics key: "
+              "hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r; one the config lacks starts from 0) and "
+              "hydrodynamics.fins.N.area|x|lift_slope (fin N of the config, from 0).")
 
 
 class BoundaryFormat(str, Enum):
@@ -24,7 +26,18 @@ class BoundaryFormat(str, Enum):
 
 
 def default_interval(name: str, base: float, semiaxes: tuple[float, float, float]) -> tuple[float, float]:
-    """A search interval when --within is not given (printed in every output)."""
+    """A search interval when --within is not given (printed in every output).
+
+    A hydrodynamic coefficient or a fin's area or lift slope is searched from 0 (the term
+    switched off) to 10 times the config's value; a fin's position over the hull, -a1..a1.
+    """
+    if name.startswith("hydrodynamics."):
+        if name.endswith(".x"):
+            return -float(semiaxes[0]), float(semiaxes[0])
+        if base == 0:
+            raise ConfigError(f"--solve {name}: the config's value is 0, so there is no default search interval; "
+                              "expected --within LO:HI")
+        return (0.0, 10.0 * base) if base > 0 else (10.0 * base, 0.0)
     if name == "speed":
         return 0.0, max(5.0, 4.0 * abs(base))
     if name == "spin":
@@ -111,6 +124,8 @@ def boundary(
         lo, hi = _interval(within, solve) if within else default_interval(solve, base, cfg.vehicle.semiaxes)
         if param.positive and lo <= 0:
             raise ConfigError(f"--within: {solve} must stay > 0 (got LO = {lo:g} {param.unit})")
+        if param.nonnegative and lo < 0:
+            raise ConfigError(f"--within: {solve} must stay >= 0 (got LO = {lo:g} {param.unit})")
         q_values = over_axis.values if over_axis else np.array([np.nan])
 
         def build(p: np.ndarray, q: np.ndarray) -> tuple:

@@ -26,7 +26,7 @@ from vehstab.errors import ConfigError
 from vehstab.output.rows import atomic_path
 from vehstab.physics.mass_properties import MassProperties, mass_properties
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE
-from vehstab.sweep.grid import PARAMETERS, SweepGrid, apply_parameters
+from vehstab.sweep.grid import SweepGrid, apply_parameters, lookup_parameter
 
 Array = NDArray[np.float64]
 PLOT_HINT = "pip install 'vehstab[plot]'"
@@ -199,7 +199,7 @@ def check_plot_path(path: str) -> None:
 
 
 def axis_label(name: str) -> str:
-    p = PARAMETERS[name]
+    p = lookup_parameter(name)
     return f"{p.label} ({UNITS.get(p.unit, p.unit)})"
 
 
@@ -219,7 +219,7 @@ def _legend_handles() -> list[Any]:
 
 
 def _title(grid: SweepGrid, plan: PlotPlan, theorem: str | None) -> str:
-    fixed = ", ".join(f"{name} = {value:.4g} {UNITS.get(PARAMETERS[name].unit, PARAMETERS[name].unit)}"
+    fixed = ", ".join(f"{name} = {value:.4g} {UNITS.get(lookup_parameter(name).unit, lookup_parameter(name).unit)}"
                       for name, value in plan.fixed.items())
     lines = [grid.vehicle.name or "unnamed vehicle", grid.describe_motion()]
     if theorem:
@@ -253,7 +253,7 @@ def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
     handles = [*_legend_handles(), *ax.get_legend_handles_labels()[0]]
     if theorem:
         for label, style, roots in critical_values(grid, theorem, name, float(x[0]), float(x[-1]), plan.fixed):
-            unit = UNITS.get(PARAMETERS[name].unit, PARAMETERS[name].unit)
+            unit = UNITS.get(lookup_parameter(name).unit, lookup_parameter(name).unit)
             for r in roots:
                 ax.axvline(r, color="black", ls=style if style != "-" else (0, (5, 2)), lw=1.2)
             if roots:

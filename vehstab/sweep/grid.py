@@ -1,7 +1,7 @@
 """Sweep grids: ``--grid PARAM=START:STOP:NUM`` specs -> a Cartesian grid over one motion.
 
-``PARAMETERS`` is the registry of sweepable quantities (name -> unit, where it lives in
-``Vehicle`` or the motion, what values are physical).  A ``SweepGrid`` is the config's
+``sweep.parameters`` holds the registry of sweepable quantities (name -> unit, where it
+lives in ``Vehicle``, its ``Hydrodynamics`` or the motion, what values are physical).  A ``SweepGrid`` is the config's
 vehicle and one of its motions plus the swept axes; ``batch(start, stop)`` turns flat
 C-order indices into a ``Vehicle`` and a motion (e.g. ``AxialMotion``) with array fields,
 which is all the engine hands to ``classify``.  Every refusal is a ``ConfigError`` (exit 2).
@@ -12,106 +12,23 @@ from __future__ import annotations
 import difflib
 import math
 from dataclasses import dataclass, replace
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.config import (DENSITY_RANGE, GRAVITY_RANGE, MASS_TOLERANCE, SEMIAXIS_RANGE,
-                            VehicleConfig)
+from vehstab.config import MASS_TOLERANCE, VehicleConfig
 from vehstab.errors import ConfigError
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES, AxialMotion
 from vehstab.physics.vehicle import Vehicle
+from vehstab.sweep.parameters import PARAMETERS, Parameter, available_parameters, lookup_parameter
+
+__all__ = ["PARAMETERS", "Parameter", "GridAxis", "SweepGrid", "apply_parameters", "available_parameters",
+           "build_grid", "lookup_parameter", "parse_axis", "select_motion"]
 
 Array = NDArray[np.float64]
 MAX_AXIS_POINTS = 100_000_000
 GRID_SYNTAX = "PARAM=START:STOP:NUM (inclusive, like linspace) or PARAM=v1,v2,..."
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """One sweepable quantity.
-
-    ``field`` names the ``Vehicle`` or motion attribute (``target``); ``component``
-    picks an entry of a 3-vector field.  ``needs`` returns why the config and the chosen
-    motion do not allow sweeping it (None when they do).
-    """
-
-    name: str
-    label: str
-    unit: str
-    target: str
-    field: str
-    component: int | None = None
-    positive: bool = False
-    bounds: tuple[float, float] | None = None
-    needs: Callable[[VehicleConfig, object], str | None] = lambda cfg, motion: None
-
-    def value_in(self, vehicle: Vehicle, motion: object) -> float:
-        """The parameter's value in the config's vehicle or motion (SI)."""
-        base = np.asarray(getattr(vehicle if self.target == "vehicle" else motion, self.field), dtype=float)
-        return float(base[self.component] if self.component is not None else base)
-
-    def apply(self, fields: dict[str, object], values: Array) -> None:
-        """Override ``fields[self.field]`` (the dict of a vehicle or motion) by ``values``."""
-        if self.component is None:
-            fields[self.field] = values
-            return
-        base = np.asarray(fields[self.field], dtype=float)
-        shape = np.broadcast_shapes(base.shape[:-1], values.shape)
-        vec = np.array(np.broadcast_to(base, shape + (3,)))
-        vec[..., self.component] = values
-        fields[self.field] = vec
-
-
-def _explicit_inertia(cfg: VehicleConfig, motion: object) -> str | None:
-    return None if cfg.vehicle.inertia is not None else (
-        "the config's inertia is 'uniform' (it follows the semiaxes and mass); give "
-        "inertia: [I1, I2, I3] in the config to sweep it")
-
-
-def _numeric_mass(cfg: VehicleConfig, motion: object) -> str | None:
-    return None if cfg.vehicle.mass is not None else (
-        "the config's mass is 'neutral' (it follows the semiaxes and density); give a numeric "
-        "mass in the config to sweep it")
-
-
-def _motion_field(field: str) -> Callable[[VehicleConfig, object], str | None]:
-    def needs(cfg: VehicleConfig, motion: object) -> str | None:
-        if field in motion.parameters():
-            return None
-        return (f"equilibrium {motion.name!r} is of family {motion.family!r}, which has no {field} "
-                f"(its parameters: {', '.join(motion.parameters())})")
-    return needs
-
-
-def _registry() -> dict[str, Parameter]:
-    params = [
-        Parameter("speed", "speed U", "m/s", "motion", "speed", needs=_motion_field("speed")),
-        Parameter("spin", "spin ω", "rad/s", "motion", "spin", needs=_motion_field("spin")),
-        Parameter("angle_deg", "angle θ", "degrees", "motion", "angle_deg", bounds=(-360.0, 360.0),
-                  needs=_motion_field("angle_deg")),
-        Parameter("cg_offset", "CG offset l", "m", "vehicle", "cg_offset"),
-        Parameter("fluid_density", "fluid density ρ", "kg/m^3", "vehicle", "fluid_density",
-                  positive=True, bounds=DENSITY_RANGE),
-        Parameter("gravity", "gravity g", "m/s^2", "vehicle", "gravity", positive=True,
-                  bounds=GRAVITY_RANGE),
-    ]
-    params += [Parameter(f"semiaxes.{k}", f"semiaxis a{k + 1}", "m", "vehicle", "semiaxes", k,
-                         positive=True, bounds=SEMIAXIS_RANGE) for k in range(3)]
-    params += [Parameter(f"inertia.{k}", f"body inertia I{k + 1}", "kg m^2", "vehicle", "inertia", k,
-                         positive=True, needs=_explicit_inertia) for k in range(3)]
-    params.append(Parameter("mass", "mass m", "kg", "vehicle", "mass", positive=True,
-                            needs=_numeric_mass))
-    return {p.name: p for p in params}
-
-
-PARAMETERS: dict[str, Parameter] = _registry()
-
-
-def available_parameters(cfg: VehicleConfig, motion: object) -> list[str]:
-    """The names this config and motion allow sweeping, in registry order."""
-    return [name for name, p in PARAMETERS.items() if p.needs(cfg, motion) is None]
 
 
 @dataclass(frozen=True)
@@ -124,7 +41,9 @@ class GridAxis:
 
     @property
     def parameter(self) -> Parameter:
-        return PARAMETERS[self.name]
+        found = lookup_parameter(self.name)
+        assert found is not None, self.name        # parse_axis only builds known names
+        return found
 
 
 def _bad(spec: str, message: str) -> ConfigError:
@@ -175,8 +94,9 @@ def _values(spec: str, rhs: str) -> Array:
 
 def _unknown(name: str, spec: str, cfg: VehicleConfig, motion: object) -> ConfigError:
     valid = available_parameters(cfg, motion)
-    if name in PARAMETERS:
-        return _bad(spec, f"cannot sweep {name!r}: {PARAMETERS[name].needs(cfg, motion)}; "
+    known = lookup_parameter(name)
+    if known is not None:
+        return _bad(spec, f"cannot sweep {name!r}: {known.needs(cfg, motion)}; "
                           f"expected one of {', '.join(valid)}")
     close = difflib.get_close_matches(name, valid, n=1, cutoff=0.6)
     hint = f"did you mean {close[0]!r}? " if close else ""
@@ -190,12 +110,15 @@ def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
     if not sep or not name:
         raise _bad(spec, f"expected {GRID_SYNTAX}, e.g. speed=0:2:21; valid PARAM names: "
                          f"{', '.join(available_parameters(cfg, motion))}")
-    if name not in PARAMETERS or PARAMETERS[name].needs(cfg, motion) is not None:
+    p = lookup_parameter(name)
+    if p is None or p.needs(cfg, motion) is not None:
         raise _unknown(name, spec, cfg, motion)
     values = _values(spec, rhs)
-    p = PARAMETERS[name]
     if p.positive and np.any(values <= 0):
         raise _bad(spec, f"{name} must be > 0 (got {values.min():g} {p.unit})")
+    if p.nonnegative and np.any(values < 0):
+        raise _bad(spec, f"{name} must be >= 0 (got {values.min():g} {p.unit}); expected values >= 0 "
+                         "(0 switches the term off)")
     if p.bounds and (values.min() < p.bounds[0] or values.max() > p.bounds[1]):
         raise _bad(spec, f"{name} must lie between {p.bounds[0]:g} and {p.bounds[1]:g} {p.unit}, "
                          f"where the model is meaningful (got {values.min():g} to {values.max():g})")
@@ -261,10 +184,10 @@ class SweepGrid:
 def apply_parameters(vehicle: Vehicle, motion: object, values: dict[str, Array]) -> tuple[Vehicle, object]:
     """``vehicle`` and ``motion`` with the named parameters overridden by (array) values."""
     fields = {"vehicle": {k: getattr(vehicle, k) for k in ("semiaxes", "fluid_density", "gravity",
-                                                            "mass", "cg_offset", "inertia")},
+                                                            "mass", "cg_offset", "inertia", "hydrodynamics")},
               "motion": dict(motion.parameters())}
     for name, vals in values.items():
-        p = PARAMETERS[name]
+        p = lookup_parameter(name)
         p.apply(fields[p.target], np.asarray(vals, dtype=float))
     return replace(vehicle, **fields["vehicle"]), replace(motion, **fields["motion"])
 

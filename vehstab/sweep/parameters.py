@@ -1,0 +1,219 @@
+"""The sweepable quantities: name -> where the value lives, its unit, what is physical.
+
+Two kinds of entry:
+
+* ``PARAMETERS``: fixed names (``speed``, ``cg_offset``, ``semiaxes.0``, ...), each a field
+  (or a component of a 3-vector field) of the ``Vehicle`` or of the motion;
+* ``PARAMETER_FAMILIES``: names with a variable part, resolved on demand by
+  ``lookup_parameter``:
+
+  - ``hydrodynamics.derivatives.NAME``: the SNAME coefficient NAME (``Y_v``,
+    ``X_u|u|``, ...); a NAME the config does not give starts from 0 (the term is added);
+  - ``hydrodynamics.fins.N.area|x|lift_slope``: a field of the config's fin N.
+
+Values become arrays in the ``Vehicle``'s fields (or the ``Derivative``/``Fin`` fields of
+its ``Hydrodynamics``), which broadcast over the batch: the core never sees a loop.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.config import DENSITY_RANGE, GRAVITY_RANGE, SEMIAXIS_RANGE, VehicleConfig
+from vehstab.physics.forces import Derivative, Hydrodynamics, parse_term, term_unit
+from vehstab.physics.vehicle import Vehicle
+
+Array = NDArray[np.float64]
+Needs = Callable[[VehicleConfig, object], "str | None"]
+DERIVATIVE_PREFIX = "hydrodynamics.derivatives."
+FIN_PATTERN = re.compile(r"hydrodynamics\.fins\.(\d+)\.(\w+)$")
+FIN_FIELDS = {"area": ("area S", "m^2"), "x": ("position x", "m"), "lift_slope": ("lift slope c_Lα", "1/rad")}
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One sweepable quantity.
+
+    ``field`` names the ``Vehicle`` or motion attribute (``target``); ``component``
+    picks an entry of a 3-vector field.  ``needs`` returns why the config and the chosen
+    motion do not allow sweeping it (None when they do).  ``positive``: values must be
+    > 0; ``nonnegative``: >= 0.
+    """
+
+    name: str
+    label: str
+    unit: str
+    target: str
+    field: str
+    component: int | None = None
+    positive: bool = False
+    bounds: tuple[float, float] | None = None
+    needs: Needs = lambda cfg, motion: None
+    nonnegative: bool = False
+
+    def value_in(self, vehicle: Vehicle, motion: object) -> float:
+        """The parameter's value in the config's vehicle or motion (SI)."""
+        base = np.asarray(getattr(vehicle if self.target == "vehicle" else motion, self.field), dtype=float)
+        return float(base[self.component] if self.component is not None else base)
+
+    def apply(self, fields: dict[str, object], values: Array) -> None:
+        """Override ``fields[self.field]`` (the dict of a vehicle or motion) by ``values``."""
+        if self.component is None:
+            fields[self.field] = values
+            return
+        base = np.asarray(fields[self.field], dtype=float)
+        shape = np.broadcast_shapes(base.shape[:-1], values.shape)
+        vec = np.array(np.broadcast_to(base, shape + (3,)))
+        vec[..., self.component] = values
+        fields[self.field] = vec
+
+
+@dataclass(frozen=True)
+class DerivativeParameter(Parameter):
+    """The coefficient of SNAME term ``term`` (``field`` is ``"hydrodynamics"``)."""
+
+    term: str = ""
+
+    def value_in(self, vehicle: Vehicle, motion: object) -> float:
+        hydro = vehicle.hydrodynamics
+        terms = [] if hydro is None else [d for d in hydro.derivatives if d.name == self.term]
+        return float(terms[0].value) if terms else 0.0
+
+    def apply(self, fields: dict[str, object], values: Array) -> None:
+        hydro: Hydrodynamics = fields["hydrodynamics"]
+        swept = Derivative(self.term, values)
+        kept = tuple(swept if d.name == self.term else d for d in hydro.derivatives)
+        if all(d.name != self.term for d in hydro.derivatives):
+            kept += (swept,)
+        fields["hydrodynamics"] = replace(hydro, derivatives=kept)
+
+
+@dataclass(frozen=True)
+class FinParameter(Parameter):
+    """Field ``attribute`` (area, x, lift_slope) of fin number ``index``."""
+
+    index: int = 0
+    attribute: str = "area"
+
+    def value_in(self, vehicle: Vehicle, motion: object) -> float:
+        return float(getattr(vehicle.hydrodynamics.fins[self.index], self.attribute))
+
+    def apply(self, fields: dict[str, object], values: Array) -> None:
+        hydro: Hydrodynamics = fields["hydrodynamics"]
+        fins = list(hydro.fins)
+        fins[self.index] = replace(fins[self.index], **{self.attribute: values})
+        fields["hydrodynamics"] = replace(hydro, fins=tuple(fins))
+
+
+def _explicit_inertia(cfg: VehicleConfig, motion: object) -> str | None:
+    return None if cfg.vehicle.inertia is not None else (
+        "the config's inertia is 'uniform' (it follows the semiaxes and mass); give "
+        "inertia: [I1, I2, I3] in the config to sweep it")
+
+
+def _numeric_mass(cfg: VehicleConfig, motion: object) -> str | None:
+    return None if cfg.vehicle.mass is not None else (
+        "the config's mass is 'neutral' (it follows the semiaxes and density); give a numeric "
+        "mass in the config to sweep it")
+
+
+def _motion_field(field: str) -> Needs:
+    def needs(cfg: VehicleConfig, motion: object) -> str | None:
+        if field in motion.parameters():
+            return None
+        return (f"equilibrium {motion.name!r} is of family {motion.family!r}, which has no {field} "
+                f"(its parameters: {', '.join(motion.parameters())})")
+    return needs
+
+
+def _registry() -> dict[str, Parameter]:
+    params = [
+        Parameter("speed", "speed U", "m/s", "motion", "speed", needs=_motion_field("speed")),
+        Parameter("spin", "spin ω", "rad/s", "motion", "spin", needs=_motion_field("spin")),
+        Parameter("angle_deg", "angle θ", "degrees", "motion", "angle_deg", bounds=(-360.0, 360.0),
+                  needs=_motion_field("angle_deg")),
+        Parameter("cg_offset", "CG offset l", "m", "vehicle", "cg_offset"),
+        Parameter("fluid_density", "fluid density ρ", "kg/m^3", "vehicle", "fluid_density",
+                  positive=True, bounds=DENSITY_RANGE),
+        Parameter("gravity", "gravity g", "m/s^2", "vehicle", "gravity", positive=True,
+                  bounds=GRAVITY_RANGE),
+    ]
+    params += [Parameter(f"semiaxes.{k}", f"semiaxis a{k + 1}", "m", "vehicle", "semiaxes", k,
+                         positive=True, bounds=SEMIAXIS_RANGE) for k in range(3)]
+    params += [Parameter(f"inertia.{k}", f"body inertia I{k + 1}", "kg m^2", "vehicle", "inertia", k,
+                         positive=True, needs=_explicit_inertia) for k in range(3)]
+    params.append(Parameter("mass", "mass m", "kg", "vehicle", "mass", positive=True,
+                            needs=_numeric_mass))
+    return {p.name: p for p in params}
+
+
+PARAMETERS: dict[str, Parameter] = _registry()
+
+_NO_HYDRO = ("the config has no 'hydrodynamics' key; add one (derivatives and/or fins, see README "
+             "'YAML schema') to sweep its terms")
+
+
+def _derivative(name: str) -> Parameter | None:
+    """``hydrodynamics.derivatives.NAME`` (None for another prefix)."""
+    if not name.startswith(DERIVATIVE_PREFIX):
+        return None
+    term = name[len(DERIVATIVE_PREFIX):]
+    try:
+        parse_term(term)
+    except ValueError as exc:
+        what, _, accepted = str(exc).partition("; expected ")
+        why = f"{term!r} is not an SNAME derivative name ({what}; a name is {accepted or 'e.g. Y_v'})"
+        return Parameter(name, term, "", "vehicle", "hydrodynamics", needs=lambda cfg, motion: why)
+
+    def needs(cfg: VehicleConfig, motion: object) -> str | None:
+        return _NO_HYDRO if cfg.vehicle.hydrodynamics is None else None
+    return DerivativeParameter(name, f"{term}", term_unit(term), "vehicle", "hydrodynamics", needs=needs, term=term)
+
+
+def _fin(name: str) -> Parameter | None:
+    """``hydrodynamics.fins.N.FIELD`` (None for another prefix)."""
+    match = FIN_PATTERN.match(name)
+    if not name.startswith("hydrodynamics.fins.") or match is None or match.group(2) not in FIN_FIELDS:
+        return None
+    index, attribute = int(match.group(1)), match.group(2)
+    label, unit = FIN_FIELDS[attribute]
+
+    def needs(cfg: VehicleConfig, motion: object) -> str | None:
+        hydro = cfg.vehicle.hydrodynamics
+        if hydro is None:
+            return _NO_HYDRO
+        if index >= len(hydro.fins):
+            return f"the config has {len(hydro.fins)} fin(s), numbered from 0; there is no fin {index}"
+        return None
+    return FinParameter(name, f"fin {index} {label}", unit, "vehicle", "hydrodynamics", needs=needs,
+                        nonnegative=attribute != "x", index=index, attribute=attribute)
+
+
+PARAMETER_FAMILIES: tuple[Callable[[str], Parameter | None], ...] = (_derivative, _fin)
+
+
+def lookup_parameter(name: str) -> Parameter | None:
+    """The parameter called ``name``: a fixed one, or one of a family (None if unknown)."""
+    if name in PARAMETERS:
+        return PARAMETERS[name]
+    for family in PARAMETER_FAMILIES:
+        found = family(name)
+        if found is not None:
+            return found
+    return None
+
+
+def available_parameters(cfg: VehicleConfig, motion: object) -> list[str]:
+    """The names this config and motion allow sweeping: the fixed ones in registry order,
+    then each configured derivative and each fin's fields."""
+    names = [name for name, p in PARAMETERS.items() if p.needs(cfg, motion) is None]
+    hydro = cfg.vehicle.hydrodynamics
+    if hydro is not None:
+        names += [DERIVATIVE_PREFIX + d.name for d in hydro.derivatives]
+        names += [f"hydrodynamics.fins.{i}.{field}" for i in range(len(hydro.fins)) for field in FIN_FIELDS]
+    return names
