@@ -90,5 +90,7 @@ def test_available_names_follow_the_config() -> None:
 def test_bad_hydro_parameters_are_refused(config: str, spec: str, needles: tuple[str, ...]) -> None:
     res = invoke("sweep", config, "-e", "cruise-1.0", "--grid", spec, "--format", "jsonl")
     assert_refused(res, None, None, (f"--grid {spec!r}", *needles))
+    if "must be >= 0" in needles:
+        return                                  # a bad value, not a bad name: --solve takes the name
     res = invoke("boundary", config, "-e", "cruise-1.0", "--solve", spec.partition("=")[0])
     assert res.exit_code == 2 and len(res.stderr.splitlines()) == 1 and "Traceback" not in res.output
