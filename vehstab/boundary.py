@@ -23,6 +23,13 @@ classification along one parameter p in [lo, hi]:
 ``thresholds`` takes a function that builds the vehicle and motion for a batch of
 parameter values (and, for a traced curve, values of a second parameter), so the caller
 decides how a parameter enters the vehicle or the motion.
+
+Two layers (``LAYERS``): ``ideal``, the verdict of Leonard's model above, and
+``dissipative``, the forced system's verdict (``stability.dissipative``, for a vehicle with
+hydrodynamics).  In the dissipative layer the growth rate max Re(lambda) of the forced
+spectrum crosses zero linearly (a real eigenvalue or a Hopf pair crossing the axis), so a
+change between ``asymptotically_stable`` and ``unstable`` is bisected on its sign, exact to
+round-off ("growth-root"); the closed form is the Routh-Hurwitz cruise check.
 """
 
 from __future__ import annotations
@@ -34,6 +41,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.analysis import THEOREM_IDS, classify, theorem_checks
+from vehstab.stability.dissipative import (CLOSED_FORM_IDS, DISSIPATIVE_BY_CODE, DISSIPATIVE_CODES as _D_CODES,
+                                           DissipativeVerdict)
+from vehstab.stability.dissipative_closed_form import CLOSED_FORMS
 from vehstab.stability.theorems import THEOREM_EXPRS
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, VERDICT_CODES, Tolerances, Verdict
 
@@ -73,11 +83,11 @@ class Threshold:
                 "method": self.method, "tolerance": self.tolerance}
 
 
-def _verdict(code: int) -> Verdict | None:
-    return None if code == ERROR_CODE else VERDICT_BY_CODE[int(code)]
+def _verdict(code: int, layer: "Layer") -> Verdict | DissipativeVerdict | None:
+    return None if code == ERROR_CODE else layer.by_code[int(code)]
 
 
-def _brackets(codes: NDArray[np.int8]) -> list[tuple[int, int]]:
+def _brackets(codes: NDArray[np.int8], inconclusive: int = _INCONCLUSIVE) -> list[tuple[int, int]]:
     """Index pairs (i, j), j > i, of adjacent samples whose verdicts differ, skipping
     isolated inconclusive samples between two different verdicts."""
     out = []
@@ -85,7 +95,7 @@ def _brackets(codes: NDArray[np.int8]) -> list[tuple[int, int]]:
     n = len(codes)
     while i < n - 1:
         j = i + 1
-        if codes[j] == _INCONCLUSIVE and codes[i] != _INCONCLUSIVE and j + 1 < n and codes[j + 1] != _INCONCLUSIVE:
+        if codes[j] == inconclusive and codes[i] != inconclusive and j + 1 < n and codes[j + 1] != inconclusive:
             j += 1
         if codes[j] != codes[i]:
             out.append((i, j))
@@ -93,23 +103,69 @@ def _brackets(codes: NDArray[np.int8]) -> list[tuple[int, int]]:
     return out
 
 
-def _bisect(side: Callable[[Array, Array], NDArray[np.bool_]], lo: Array, hi: Array, q: Array,
-            atol: Array) -> Array:
-    """Vectorised bisection: ``side(p, q)`` is True on the ``lo`` side of each root."""
-    lo, hi = lo.copy(), hi.copy()
-    for _ in range(_MAX_BISECTIONS):
-        active = np.abs(hi - lo) > atol
-        if not active.any():
-            break
-        mid = 0.5 * (lo + hi)
-        left = side(mid, q)
-        lo = np.where(active & left, mid, lo)
-        hi = np.where(active & ~left, mid, hi)
-    return 0.5 * (lo + hi)
+def _bisect(side: Callable[[Array, Arr@dataclass(frozen=True)
+class Layer:
+    """How ``thresholds`` reads one verdict layer off a ``BatchAnalysis``.
+
+    ``codes``/``growth`` give the verdict codes and growth rates (1/s); ``sign`` the
+    quantity whose sign is bisected where ``by_sign`` says so (None: never); ``closed``
+    the closed form's index, holds, lhs and rhs; ``ids``/``exprs`` name a closed form and
+    its conditions; ``closed_eval`` evaluates the closed form alone (cheaper when it can).
+    """
+
+    name: str
+    by_code: dict
+    unstable: int
+    inconclusive: int
+    codes: Callable[[object], NDArray[np.int8]]
+    growth: Callable[[object], Array]
+    sign: Callable[[object], Array]
+    by_sign: Callable[[Array, Array, Array, Array], NDArray[np.bool_]]
+    closed: Callable[[object], tuple]
+    ids: tuple[str, ...]
+    exprs: Callable[[str], tuple[str, ...]]
+    closed_eval: Callable[..., object]
+    sign_method: str
+    polish: bool
+
+
+def _ideal_by_sign(code_a: Array, code_b: Array, m_a: Array, m_b: Array) -> NDArray[np.bool_]:
+    """The margin is linear in the distance to a boundary that a certified side has."""
+    return (((code_a == _LYAPUNOV) | (code_b == _LYAPUNOV)) & np.isfinite(m_a) & np.isfinite(m_b)
+            & (np.sign(m_a) != np.sign(m_b)))
+
+
+def _dissipative_by_sign(code_a: Array, code_b: Array, g_a: Array, g_b: Array) -> NDArray[np.bool_]:
+    """Between asymptotically stable and unstable, the growth rate crosses zero."""
+    pair = {int(_D_CODES[DissipativeVerdict.ASYMPTOTICALLY_STABLE]), int(_D_CODES[DissipativeVerdict.UNSTABLE])}
+    return (np.isin(code_a, list(pair)) & np.isin(code_b, list(pair)) & (code_a != code_b)
+            & np.isfinite(g_a) & np.isfinite(g_b))
+
+
+def _dissipative_closed(batch) -> tuple:
+    d = batch.dissipative
+    return d.closed_form, d.cf_holds, d.cf_lhs, d.cf_rhs
+
+
+LAYERS: dict[str, Layer] = {
+    "ideal": Layer("ideal", VERDICT_BY_CODE, VERDICT_CODES[Verdict.UNSTABLE], _INCONCLUSIVE,
+                   codes=lambda b: b.verdict, growth=lambda b: b.growth_rate, sign=lambda b: b.margin,
+                   by_sign=_ideal_by_sign,
+                   closed=lambda b: (b.theorem, b.theorem_holds, b.theorem_lhs, b.theorem_rhs),
+                   ids=THEOREM_IDS, exprs=lambda tid: THEOREM_EXPRS[tid], closed_eval=theorem_checks,
+                   sign_method="margin", polish=True),
+    "dissipative": Layer("dissipative", DISSIPATIVE_BY_CODE, _D_CODES[DissipativeVerdict.UNSTABLE],
+                         _D_CODES[DissipativeVerdict.INCONCLUSIVE],
+                         codes=lambda b: b.dissipative.verdict, growth=lambda b: b.dissipative.growth_rate,
+                         sign=lambda b: b.dissipative.growth_rate, by_sign=_dissipative_by_sign,
+                         closed=_dissipative_closed, ids=CLOSED_FORM_IDS,
+                         exprs=lambda cid: tuple(c.expr for c in CLOSED_FORMS[cid].conditions),
+                         closed_eval=classify, sign_method="growth-root", polish=False),
+}
 
 
 def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: int = 201,
-               rtol: float = 1e-9, tolerances: Tolerances | None = None) -> list[list[Threshold]]:
+               rtol: float = 1e-9, tolerances: Tolerances | None = None, layer: str = "ideal") -> list[list[Threshold]]:
     """Every verdict change of p in [lo, hi], for each value of the second parameter q.
 
     Parameters
@@ -128,24 +184,29 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
         Relative tolerance of each threshold.
     tolerances
         The classification tolerances.
+    layer
+        ``"ideal"`` or ``"dissipative"`` (``LAYERS``): whose verdict changes.
     """
+    lay = LAYERS[layer]
 
     def evaluate(p: Array, q: Array):
         return classify(*build(p, q), tolerances)
 
     def closed_form(p: Array, q: Array):
-        return theorem_checks(*build(p, q), tolerances)
+        return lay.closed(lay.closed_eval(*build(p, q), tolerances))
 
     grid = np.linspace(lo, hi, samples)
     q_values = np.asarray(q_values, dtype=float)
     p_all = np.tile(grid, len(q_values))
     q_all = np.repeat(q_values, samples)
     batch = evaluate(p_all, q_all)
-    codes = batch.verdict.reshape(len(q_values), samples)
-    margin = batch.margin.reshape(len(q_values), samples)
-    theorem = batch.theorem.reshape(len(q_values), samples)
-    holds = batch.theorem_holds.reshape(len(q_values), samples, -1)
-    found: list[tuple[int, int, int]] = [(row, i, j) for row in range(len(q_values)) for i, j in _brackets(codes[row])]
+    shape = (len(q_values), samples)
+    codes = lay.codes(batch).reshape(shape)
+    signed = lay.sign(batch).reshape(shape)
+    theorem, holds, _, _ = lay.closed(batch)
+    theorem, holds = theorem.reshape(shape), holds.reshape(shape + (-1,))
+    found: list[tuple[int, int, int]] = [(row, i, j) for row in range(len(q_values))
+                                         for i, j in _brackets(codes[row], lay.inconclusive)]
     results: list[list[Threshold]] = [[] for _ in q_values]
     if not found:
         return results
@@ -155,15 +216,14 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     q = q_values[rows]
     code_a = codes[rows, [f[1] for f in found]]
     code_b = codes[rows, [f[2] for f in found]]
-    m_a, m_b = margin[rows, [f[1] for f in found]], margin[rows, [f[2] for f in found]]
-    by_margin = (((code_a == _LYAPUNOV) | (code_b == _LYAPUNOV)) & np.isfinite(m_a) & np.isfinite(m_b)
-                 & (np.sign(m_a) != np.sign(m_b)))
-    sign_a = np.sign(m_a)
+    s_a, s_b = signed[rows, [f[1] for f in found]], signed[rows, [f[2] for f in found]]
+    by_sign = lay.by_sign(code_a, code_b, s_a, s_b)
+    sign_a = np.sign(s_a)
     atol = np.maximum(rtol * np.maximum(np.abs(a), np.abs(b)), 1e-15 * max(abs(lo), abs(hi)))
 
     def side(p: Array, qq: Array) -> NDArray[np.bool_]:
         b_mid = evaluate(p, qq)
-        return np.where(by_margin, np.sign(b_mid.margin) == sign_a, b_mid.verdict == code_a)
+        return np.where(by_sign, np.sign(lay.sign(b_mid)) == sign_a, lay.codes(b_mid) == code_a)
 
     values = _bisect(side, a, b, q, atol)
     # A change that sits at an end of the interval within the classification's own
@@ -173,15 +233,26 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     values = np.where(at_end, np.where(np.abs(values - lo) < np.abs(values - hi), lo, hi), values)
     # A threshold within its own tolerance of zero is zero (e.g. bottom-heavy vs top-heavy).
     values = np.where(np.abs(values) <= atol, 0.0, values)
-    unstable = VERDICT_CODES[Verdict.UNSTABLE]
+    unstable = lay.unstable
     # Only between two classified verdicts: next to "no equilibrium" growth need not vanish.
-    polish = (~by_margin & ~at_end & (code_a != ERROR_CODE) & (code_b != ERROR_CODE)
-              & ((code_a == unstable) ^ (code_b == unstable)))
+    polish = (~by_sign & ~at_end & (code_a != ERROR_CODE) & (code_b != ERROR_CODE)
+              & ((code_a == unstable) ^ (code_b == unstable))) & lay.polish
     if polish.any():
         values[polish] = _polish_by_growth(evaluate, values[polish], q[polish],
                                            np.where(code_b[polish] == unstable, 1.0, -1.0), atol[polish])
-    closed, condition, tid = _closed_forms(closed_form, a, b, q, theorem, holds, rows, found, atol)
+    closed, condition, tid = _closed_forms(closed_form, a, b, q, theorem, holds, rows, found, atol, lay)
+    method = np.where(at_end, "endpoint", np.where(by_sign, lay.sign_method, np.where(polish, "growth", "verdict")))
     for k, (row, _, _) in enumerate(found):
+        cf = closed[k]
+        results[row].append(Threshold(
+            value=float(values[k]), below=_verdict(code_a[k], lay), above=_verdict(code_b[k], lay),
+            closed_form=None if np.isnan(cf) else float(cf),
+            difference=None if np.isnan(cf) else float(values[k] - cf),
+            theorem=tid[k], condition=condition[k], method=str(method[k]), tolerance=float(atol[k])))
+    return results
+
+
+rate(found):
         cf = closed[k]
         results[row].append(Threshold(
             value=float(values[k]), below=_verdict(code_a[k]), above=_verdict(code_b[k]),
@@ -207,7 +278,7 @@ def _polish_by_growth(evaluate: Callable, p0: Array, q: Array, direction: Array,
 
 
 def _closed_forms(evaluate: Callable, a: Array, b: Array, q: Array, theorem: NDArray[np.int64],
-                  holds: NDArray[np.bool_], rows: NDArray[np.int64], found: list, atol: Array):
+                  holds: NDArray[np.bool_], rows: NDArray[np.int64], found: list, atol: Array, layer: "Layer"):
     """Root of the theorem condition that flips across each bracket (NaN where none)."""
     n = len(a)
     closed = np.full(n, np.nan)
@@ -221,16 +292,16 @@ def _closed_forms(evaluate: Callable, a: Array, b: Array, q: Array, theorem: NDA
         flips = np.flatnonzero(holds[row, i] != holds[row, j])
         if len(flips):
             which[k] = flips[0]
-            tid[k] = THEOREM_IDS[t]
-            condition[k] = THEOREM_EXPRS[tid[k]][flips[0]]
+            tid[k] = layer.ids[t]
+            condition[k] = layer.exprs(tid[k])[flips[0]]
     sel = np.flatnonzero(which >= 0)
     if len(sel):
         holds_a = holds[rows[sel], [found[k][1] for k in sel], which[sel]]
 
         def side(p: Array, qq: Array) -> NDArray[np.bool_]:
-            batch = evaluate(p, qq)
+            _, _, lhs, rhs = evaluate(p, qq)
             c = which[sel]
-            diff = batch.theorem_lhs[np.arange(len(p)), c] - batch.theorem_rhs[np.arange(len(p)), c]
+            diff = lhs[np.arange(len(p)), c] - rhs[np.arange(len(p)), c]
             return (diff > 0) == holds_a
 
         closed[sel] = _bisect(side, a[sel], b[sel], q[sel], atol[sel] * 1e-3)

@@ -14,10 +14,32 @@ from vehstab.errors import ConfigError
 
 GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive, like linspace) or "
              "PARAM=v1,v2,...  PARAM: speed, spin, cg_offset, fluid_density, gravity, semiaxes.0|1|2, "
-             "inertia.0|1|2 (explicit inertia only), mass (numeric mass only).")
+             "inertia.0|1|2 (explicit inertia only), mass (numeric mass only); with a hydrodynamics key also "
+             "hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r; quote names with |..|) and "
+             "hydrodynamics.fins.N.area|x|lift_slope (fin N of the config, from 0).")
 
 
 MAX_GRIDDED_POINTS = 100_000_000
+LAYER_HELP = ("Whose verdicts --plot colours: ideal (Leonard's ideal-fluid model) or dissipative (the forced "
+              "system: damping, fins and the holding thrust; asymptotically stable, unstable or inconclusive). "
+              "Default: dissipative when the config has a hydrodynamics key, else ideal.")
+
+
+class Layer(str, Enum):
+    ideal = "ideal"
+    dissipative = "dissipative"
+
+
+def choose_layer(cfg: Any, layer: "Optional[Layer]", option: str) -> str:
+    """The verdict layer to use: the one asked for, or dissipative when the config has
+    hydrodynamics (the ideal one otherwise); dissipative without hydrodynamics is refused."""
+    has_hydro = cfg.vehicle.hydrodynamics is not None
+    if layer is None:
+        return "dissipative" if has_hydro else "ideal"
+    if layer is Layer.dissipative and not has_hydro:
+        raise ConfigError(f"{option} dissipative: {cfg.source} has no 'hydrodynamics' key, so there is no "
+                          "dissipative verdict; expected --layer ideal, or a config with hydrodynamics")
+    return layer.value
 
 
 class SweepFormat(str, Enum):
@@ -57,8 +79,11 @@ def _check_output(path: Optional[str], what: str) -> None:
         raise ConfigError(f"{what} {path!r}: is a directory; expected a file name")
 
 
-def _summary(counts: dict[str, int], n: int, seconds: float, engine: str, outputs: list[str]) -> str:
+def _summary(counts: dict[str, int], n: int, seconds: float, engine: str, outputs: list[str],
+             dissipative: Optional[dict[str, int]] = None) -> str:
     parts = ", ".join(f"{c:,} {name}" for name, c in counts.items() if c)
+    if dissipative is not None:
+        parts += "; dissipative: " + ", ".join(f"{c:,} {name}" for name, c in dissipative.items() if c)
     where = f"; wrote {', '.join(outputs)}" if outputs else ""
     return (f"vehstab: swept {n:,} points in {seconds:.2f} s ({n / max(seconds, 1e-9):,.0f} points/s, "
             f"{engine} engine): {parts}{where}")
@@ -76,6 +101,7 @@ def sweep(
                                          help="Write here (atomically) instead of stdout."),
     plot: Optional[str] = typer.Option(None, "--plot", metavar="PATH.png|.svg",
                                        help="Also draw a stability map (1 or 2 free parameters)."),
+    layer: Optional[Layer] = typer.Option(None, "--layer", help=LAYER_HELP),
     plot_slice: Optional[List[str]] = typer.Option(None, "--plot-slice", metavar="PARAM=VALUE",
                                                    help="Fix a swept parameter at its nearest grid value for "
                                                         "--plot (repeatable)."),
@@ -99,6 +125,12 @@ def sweep(
 
       vehstab sweep configs/remus100.yaml -e cruise-1.0 --grid speed=0:3:1000000 -f csv -o remus.csv
       --workers 4
+
+      vehstab sweep configs/remus100_finned.yaml -e cruise-1.0 --grid hydrodynamics.fins.0.area=0:0.03:61
+      --grid speed=0.1:3:59 --plot fin_map.png
+
+    With a hydrodynamics key, each row also gets dissipative_verdict and dissipative_growth_rate
+    (1/s), the verdict of the forced system; without it the rows are exactly Leonard's.
     """
 
     def body() -> int:
@@ -109,15 +141,17 @@ def sweep(
 
         cfg = load_config(config)
         sweep_grid = build_grid(cfg, grid, equilibrium)
+        map_layer = choose_layer(cfg, layer, "--layer")
         form = fmt or (SweepFormat.table if sys.stdout.isatty() and output is None else SweepFormat.jsonl)
         plan = _plan_outputs(sweep_grid, form, output, plot, plot_slice or [])
         chunks = chunk_bounds(sweep_grid.size, chunk_size)
         tol = Tolerances()
         gridded = GriddedResult(sweep_grid) if form is SweepFormat.netcdf or plot else None
         counts: dict[str, int] = {}
+        dissipative = {} if cfg.vehicle.hydrodynamics is not None else None
         t0 = time.perf_counter()
         with open_engine(workers, scheduler) as engine:
-            _stream(engine, sweep_grid, tol, chunks, form, output, gridded, counts, quiet)
+            _stream(engine, sweep_grid, tol, chunks, form, output, gridded, counts, quiet, dissipative)
         outputs = [output] if output not in (None, "-") else []
         if form is SweepFormat.netcdf:
             from vehstab.output.netcdf import sweep_dataset, write_netcdf
@@ -126,10 +160,11 @@ def sweep(
         if plot:
             from vehstab.output.maps import plot_map
 
-            plot_map(gridded, plan, plot)
+            plot_map(gridded, plan, plot, map_layer)
             outputs.append(plot)
         if not quiet:
-            typer.echo(_summary(counts, sweep_grid.size, time.perf_counter() - t0, engine.name, outputs), err=True)
+            typer.echo(_summary(counts, sweep_grid.size, time.perf_counter() - t0, engine.name, outputs,
+                                dissipative), err=True)
         return EXIT_OK
 
     run_guarded(body, debug)
@@ -161,16 +196,20 @@ def _plan_outputs(sweep_grid: Any, form: SweepFormat, output: Optional[str], plo
 
 
 def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFormat, output: Optional[str],
-            gridded: Any, counts: dict[str, int], quiet: bool) -> None:
-    """Run the chunks, feeding each to the row writer and/or the gridded result as it arrives."""
+            gridded: Any, counts: dict[str, int], quiet: bool, dissipative: Optional[dict[str, int]]) -> None:
+    """Run the chunks, feeding each to the row writer and/or the gridded result as it arrives;
+    ``counts`` (and ``dissipative``, with hydrodynamics) tally the verdicts."""
     import numpy as np
 
-    from vehstab.output.rows import ROW_WRITERS, VERDICT_NAMES, open_output
+    from vehstab.output.rows import DISSIPATIVE_NAMES, ROW_WRITERS, VERDICT_NAMES, open_output
 
     progress = _progress(sweep_grid.size, quiet)
     task = progress.add_task("sweep", total=sweep_grid.size) if progress else None
     names = {code: VERDICT_NAMES.get(code, "error") for code in (3, 2, 1, 0, -1)}
     counts.update({name: 0 for name in names.values()})
+    d_names = {code: DISSIPATIVE_NAMES.get(code, "error") for code in (2, 1, 0, -1)}
+    if dissipative is not None:
+        dissipative.update({name: 0 for name in d_names.values()})
 
     def consume(write: Any) -> None:
         for chunk in engine.run(sweep_grid, tol, chunks):
@@ -180,6 +219,9 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFor
                 gridded.add(chunk)
             for code, n in zip(*np.unique(chunk.verdict, return_counts=True)):
                 counts[names[int(code)]] += int(n)
+            if dissipative is not None:
+                for code, n in zip(*np.unique(chunk.dissipative_verdict, return_counts=True)):
+                    dissipative[d_names[int(code)]] += int(n)
             if progress:
                 progress.update(task, advance=len(chunk))
 
@@ -190,7 +232,8 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFor
             consume(None)
             return
         with open_output(output) as stream:
-            writer = ROW_WRITERS[form.value](stream, sweep_grid.names, sweep_grid.size)
+            writer = ROW_WRITERS[form.value](stream, sweep_grid.names, sweep_grid.size,
+                                             dissipative=dissipative is not None)
             consume(writer.write)
             writer.close()
     finally:

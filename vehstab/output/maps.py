@@ -4,6 +4,10 @@
 * 2-D: verdict regions (a discrete ``pcolormesh``), like the stability-region figures of
   Leonard (1997).
 
+``layer`` (``MAP_LAYERS``) picks whose verdicts are drawn: ``ideal`` (Leonard's model) or,
+for a vehicle with hydrodynamics, ``dissipative`` (the forced system), in its own colours
+and legend.
+
 Where one of Leonard's theorems applies, its boundary is overlaid: the zero set of the
 closed-form condition lhs - rhs (``BOUNDARIES``), evaluated from ``mass_properties`` on a
 fine mesh of the plotted plane (a contour) or, in 1-D, root-found along the axis.  The
@@ -25,6 +29,7 @@ from vehstab.analysis import THEOREM_IDS
 from vehstab.errors import ConfigError
 from vehstab.output.rows import atomic_path
 from vehstab.physics.mass_properties import MassProperties, mass_properties
+from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE
 from vehstab.sweep.grid import SweepGrid, apply_parameters, lookup_parameter
 
@@ -35,6 +40,30 @@ PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 CATEGORIES = {ERROR_CODE: ("error", "#9e9e9e"), 0: ("unstable", "#e4572e"), 1: ("inconclusive", "#a06cd5"),
               2: ("spectrally stable", "#f3b61f"), 3: ("Lyapunov stable", "#4daa57")}
 assert set(CATEGORIES) == {ERROR_CODE, *VERDICT_BY_CODE}
+DISSIPATIVE_CATEGORIES = {ERROR_CODE: ("error", "#9e9e9e"), 0: ("unstable (forced)", "#c2185b"),
+                          1: ("inconclusive (undamped mode)", "#8d99ae"),
+                          2: ("asymptotically stable", "#1f78b4")}
+assert set(DISSIPATIVE_CATEGORIES) == {ERROR_CODE, *DISSIPATIVE_BY_CODE}
+
+
+@dataclass(frozen=True)
+class MapLayer:
+    """Which gridded variables a map draws, in which colours, and whether Leonard's closed
+    forms (ideal-fluid theorems) belong on it."""
+
+    name: str
+    verdict: str
+    growth: str
+    categories: dict[int, tuple[str, str]]
+    theorems: bool
+    growth_label: str
+
+
+MAP_LAYERS = {
+    "ideal": MapLayer("ideal", "verdict", "growth_rate", CATEGORIES, True, "growth rate max Re λ"),
+    "dissipative": MapLayer("dissipative", "dissipative_verdict", "dissipative_growth_rate",
+                            DISSIPATIVE_CATEGORIES, False, "forced growth rate max Re λ"),
+}
 UNITS = {"kg/m^3": "kg/m³", "m/s^2": "m/s²", "kg m^2": "kg m²"}
 MESH = 300
 SAMPLES_1D = 2000
@@ -211,46 +240,48 @@ def _edges(values: Array) -> Array:
     return np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
 
 
-def _legend_handles() -> list[Any]:
+def _legend_handles(layer: MapLayer) -> list[Any]:
     from matplotlib.patches import Patch
 
     return [Patch(facecolor=colour, edgecolor="0.3", label=label)
-            for code, (label, colour) in sorted(CATEGORIES.items(), reverse=True)]
+            for code, (label, colour) in sorted(layer.categories.items(), reverse=True)]
 
 
-def _title(grid: SweepGrid, plan: PlotPlan, theorem: str | None) -> str:
+def _title(grid: SweepGrid, plan: PlotPlan, theorem: str | None, layer: MapLayer) -> str:
     fixed = ", ".join(f"{name} = {value:.4g} {UNITS.get(lookup_parameter(name).unit, lookup_parameter(name).unit)}"
                       for name, value in plan.fixed.items())
     lines = [grid.vehicle.name or "unnamed vehicle", grid.describe_motion()]
     if theorem:
         lines[0] += f"  ·  {theorem.replace('leonard1997-theorem', 'Leonard (1997) Theorem ')} applies"
+    if layer.name == "dissipative":
+        lines[0] += "  ·  dissipative verdict (damping, fins, holding thrust)"
     if fixed:
         lines.append(f"slice: {fixed}")
     return "\n".join(lines)
 
 
-def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str | None) -> list:
+def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str | None, layer: MapLayer) -> list:
     from matplotlib.lines import Line2D
 
     name = plan.free[0]
     x = grid.axes[grid.names.index(name)].values
     order = np.argsort(x)
     x = x[order]
-    verdict = np.asarray(result.gridded("verdict")[plan.index])[order]
-    growth = np.asarray(result.gridded("growth_rate")[plan.index])[order]
+    verdict = np.asarray(result.gridded(layer.verdict)[plan.index])[order]
+    growth = np.asarray(result.gridded(layer.growth)[plan.index])[order]
     edges = _edges(x)
     start = 0
     for i in range(1, len(x) + 1):
         if i == len(x) or verdict[i] != verdict[start]:
-            ax.axvspan(edges[start], edges[i], color=CATEGORIES[int(verdict[start])][1], alpha=0.45, lw=0)
+            ax.axvspan(edges[start], edges[i], color=layer.categories[int(verdict[start])][1], alpha=0.45, lw=0)
             start = i
     ax.plot(x, growth, color="black", lw=1.6, marker="o" if len(x) <= 40 else None, ms=3,
-            label="growth rate max Re λ")
+            label=layer.growth_label)
     ax.set_xlim(edges[0], edges[-1])
     ax.set_ylim(bottom=min(0.0, float(np.nanmin(growth, initial=0.0))))
     ax.set_xlabel(axis_label(name))
     ax.set_ylabel("growth rate, max Re λ (1/s)")
-    handles = [*_legend_handles(), *ax.get_legend_handles_labels()[0]]
+    handles = [*_legend_handles(layer), *ax.get_legend_handles_labels()[0]]
     if theorem:
         for label, style, roots in critical_values(grid, theorem, name, float(x[0]), float(x[-1]), plan.fixed):
             unit = UNITS.get(lookup_parameter(name).unit, lookup_parameter(name).unit)
@@ -263,7 +294,7 @@ def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
     return handles
 
 
-def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str | None) -> list:
+def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str | None, layer: MapLayer) -> list:
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.lines import Line2D
 
@@ -272,15 +303,15 @@ def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
     y = grid.axes[grid.names.index(yname)].values
     ox, oy = np.argsort(x), np.argsort(y)                               # list axes may be unsorted
     x, y = x[ox], y[oy]
-    verdict = np.asarray(result.gridded("verdict")[plan.index])[np.ix_(ox, oy)]     # (nx, ny)
-    codes = sorted(CATEGORIES)
-    cmap = ListedColormap([CATEGORIES[c][1] for c in codes])
+    verdict = np.asarray(result.gridded(layer.verdict)[plan.index])[np.ix_(ox, oy)]     # (nx, ny)
+    codes = sorted(layer.categories)
+    cmap = ListedColormap([layer.categories[c][1] for c in codes])
     norm = BoundaryNorm(np.arange(codes[0] - 0.5, codes[-1] + 1.0), cmap.N)
     xe, ye = _edges(x), _edges(y)
     ax.pcolormesh(xe, ye, verdict.T, cmap=cmap, norm=norm, shading="flat", rasterized=True)
     ax.set_xlabel(axis_label(xname))
     ax.set_ylabel(axis_label(yname))
-    handles = _legend_handles()
+    handles = _legend_handles(layer)
     if theorem:
         # x along columns, y along rows (contour's layout); broadcasting keeps the mass
         # properties at the size of the vehicle parameters that actually vary
@@ -314,22 +345,24 @@ def _theorem_summary(result: Any, plan: PlotPlan, theorem: str) -> Any:
     return Line2D([], [], ls="none", label=f"{text}; agrees with the numerics on {agree:.1%}")
 
 
-def plot_map(result: Any, plan: PlotPlan, path: str) -> None:
-    """Draw the stability map of ``result`` (a ``GriddedResult``) to ``path`` atomically."""
+def plot_map(result: Any, plan: PlotPlan, path: str, layer: str = "ideal") -> None:
+    """Draw the stability map of ``result`` (a ``GriddedResult``) to ``path`` atomically,
+    with the verdicts of ``layer`` (``MAP_LAYERS``)."""
     _matplotlib()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     grid = result.grid
-    theorem = dominant_theorem(result, plan)
+    chosen = MAP_LAYERS[layer]
+    theorem = dominant_theorem(result, plan) if chosen.theorems else None
     fig = Figure(figsize=(8.0, 6.4), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     draw = _map_1d if len(plan.free) == 1 else _map_2d
-    handles = draw(ax, result, grid, plan, theorem)
+    handles = draw(ax, result, grid, plan, theorem, chosen)
     if theorem:
         handles.append(_theorem_summary(result, plan, theorem))
-    ax.set_title(_title(grid, plan, theorem), fontsize=10)
+    ax.set_title(_title(grid, plan, theorem, chosen), fontsize=10)
     fig.legend(handles=handles, loc="outside lower center", ncol=3 if len(handles) <= 6 else 2,
                fontsize=8, frameon=False)
     ext = os.path.splitext(path)[1].lower().lstrip(".")

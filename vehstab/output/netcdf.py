@@ -15,6 +15,7 @@ from vehstab.analysis import THEOREM_IDS
 from vehstab.errors import ConfigError
 from vehstab.output.rows import ROW_SCHEMA_VERSION, atomic_path
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
+from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, Tolerances
 
 GRID_HINT = "pip install 'vehstab[grid]'"
@@ -42,9 +43,18 @@ def config_document(grid: Any) -> dict[str, Any]:
         "mass": "neutral" if v.mass is None else float(v.mass),
         "cg_offset": float(v.cg_offset),
         "inertia": "uniform" if v.inertia is None else [float(i) for i in v.inertia],
-        "equilibria": [motion_document(m)],
     })
+    if v.hydrodynamics is not None:
+        doc["hydrodynamics"] = hydrodynamics_document(v.hydrodynamics)
+    doc["equilibria"] = [motion_document(m)]
     return doc
+
+
+def hydrodynamics_document(hydro: Any) -> dict[str, Any]:
+    """A ``Hydrodynamics`` as the config's ``hydrodynamics`` mapping."""
+    return {"derivatives": {d.name: float(d.value) for d in hydro.derivatives},
+            "fins": [{"name": f.name, "plane": f.plane, "area": float(f.area), "x": float(f.x),
+                      "lift_slope": float(f.lift_slope)} for f in hydro.fins]}
 
 
 def motion_document(motion: Any) -> dict[str, Any]:
@@ -98,6 +108,8 @@ def sweep_dataset(result: Any, tolerances: Tolerances, source: str | None = None
                             {**_flags("theorem_verdict", VERDICT_FLAGS, ["none", *VERDICT_MEANINGS[1:]]),
                              "units": "1", "comment": "verdict of Leonard's closed form; -1 where none applies"}),
     }
+    if result.dissipative:
+        data.update(dissipative_variables(result, dims))
     attrs = {
         "title": f"vehstab sweep of {grid.vehicle.name or 'unnamed vehicle'}, {grid.describe_motion()}",
         "vehstab_version": __version__, "schema_version": ROW_SCHEMA_VERSION,
@@ -107,6 +119,19 @@ def sweep_dataset(result: Any, tolerances: Tolerances, source: str | None = None
         "coordinate_units": json.dumps({a.name: a.parameter.unit for a in grid.axes}),
     }
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def dissipative_variables(result: Any, dims: tuple[str, ...]) -> dict[str, Any]:
+    """The dissipative layer's variables (only for a vehicle with hydrodynamics)."""
+    flags = [ERROR_CODE, *sorted(DISSIPATIVE_BY_CODE)]
+    meanings = ["error", *(DISSIPATIVE_BY_CODE[c].value for c in sorted(DISSIPATIVE_BY_CODE))]
+    return {
+        "dissipative_verdict": (dims, result.gridded("dissipative_verdict"),
+                                {**_flags("dissipative_verdict", flags, meanings), "units": "1",
+                                 "comment": "verdict of the forced system (damping, fins, holding thrust)"}),
+        "dissipative_growth_rate": (dims, result.gridded("dissipative_growth_rate"),
+                                    {"long_name": "largest real part of the forced spectrum", "units": "1/s"}),
+    }
 
 
 def write_netcdf(dataset: Any, path: str | os.PathLike[str]) -> None:

@@ -26,6 +26,7 @@ from vehstab.sweep.grid import SweepGrid
 DEFAULT_CHUNK_SIZE = 50_000
 DASK_HINT = "pip install 'vehstab[dask]'"
 Chunk = tuple[int, int]
+DISSIPATIVE_VARIABLES = ("dissipative_verdict", "dissipative_growth_rate")
 
 
 @dataclass
@@ -35,6 +36,8 @@ class ChunkResult:
     ``theorem`` indexes ``analysis.THEOREM_IDS`` (-1: none applies) and
     ``theorem_verdict`` is a verdict code (-1 where no theorem applies).  ``verdict`` is
     -1 where the point failed; ``errors`` maps those local indices to messages.
+    ``dissipative_verdict`` (``stability.dissipative.DISSIPATIVE_CODES``, -1 failed) and
+    ``dissipative_growth_rate`` (1/s) are there only when the vehicle has hydrodynamics.
     """
 
     start: int
@@ -46,6 +49,8 @@ class ChunkResult:
     theorem: NDArray[np.int8]
     theorem_verdict: NDArray[np.int8]
     errors: dict[int, str] = field(default_factory=dict)
+    dissipative_verdict: NDArray[np.int8] | None = None
+    dissipative_growth_rate: NDArray[np.float64] | None = None
 
     def __len__(self) -> int:
         return self.stop - self.start
@@ -69,16 +74,21 @@ def _classified(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> Chun
         errors = {int(i): batch.error(int(i)) for i in np.flatnonzero(batch.error_code >= 0)}
     theorem = batch.theorem.astype(np.int8)
     t_verdict = np.where(theorem >= 0, batch.theorem_verdict, ERROR_CODE).astype(np.int8)
+    extra = {} if batch.dissipative is None else {
+        "dissipative_verdict": batch.dissipative.verdict.astype(np.int8),
+        "dissipative_growth_rate": batch.dissipative.growth_rate}
     return ChunkResult(start, stop, grid.values_at(start, stop), batch.verdict.astype(np.int8),
-                       batch.growth_rate, batch.margin, theorem, t_verdict, errors)
+                       batch.growth_rate, batch.margin, theorem, t_verdict, errors, **extra)
 
 
 def _failed(grid: SweepGrid, start: int, stop: int, message: str) -> ChunkResult:
     n = stop - start
     nan = np.full(n, np.nan)
     minus = np.full(n, ERROR_CODE, dtype=np.int8)
+    extra = {} if grid.vehicle.hydrodynamics is None else {
+        "dissipative_verdict": minus.copy(), "dissipative_growth_rate": nan.copy()}
     return ChunkResult(start, stop, grid.values_at(start, stop), minus.copy(), nan, nan.copy(),
-                       minus.copy(), minus.copy(), {i: message for i in range(n)})
+                       minus.copy(), minus.copy(), {i: message for i in range(n)}, **extra)
 
 
 def _concatenate(parts: list[ChunkResult]) -> ChunkResult:
@@ -86,11 +96,13 @@ def _concatenate(parts: list[ChunkResult]) -> ChunkResult:
     errors = {}
     for p in parts:
         errors.update({k + p.start - parts[0].start: v for k, v in p.errors.items()})
+    extra = {} if parts[0].dissipative_verdict is None else {
+        name: cat([getattr(p, name) for p in parts]) for name in DISSIPATIVE_VARIABLES}
     return ChunkResult(parts[0].start, parts[-1].stop,
                        {k: cat([p.values[k] for p in parts]) for k in parts[0].values},
                        cat([p.verdict for p in parts]), cat([p.growth_rate for p in parts]),
                        cat([p.margin for p in parts]), cat([p.theorem for p in parts]),
-                       cat([p.theorem_verdict for p in parts]), errors)
+                       cat([p.theorem_verdict for p in parts]), errors, **extra)
 
 
 def run_chunk(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:
@@ -202,8 +214,9 @@ def open_engine(workers: int | None = None, scheduler: str | None = None) -> Emb
 class GriddedResult:
     """The whole grid's results, filled chunk by chunk (for netCDF and maps).
 
-    Holds 4 arrays of the grid's size (about 26 bytes a point), so it is only built when
-    a gridded output is asked for; the row writers stream instead.
+    Holds 4 arrays of the grid's size (about 26 bytes a point; 35 with hydrodynamics, which
+    add the dissipative verdict and growth rate), so it is only built when a gridded output
+    is asked for; the row writers stream instead.
     """
 
     def __init__(self, grid: SweepGrid) -> None:
@@ -214,11 +227,19 @@ class GriddedResult:
         self.margin = np.full(n, np.nan)
         self.theorem = np.full(n, -1, dtype=np.int8)
         self.theorem_verdict = np.full(n, ERROR_CODE, dtype=np.int8)
+        self.dissipative = grid.vehicle.hydrodynamics is not None
+        if self.dissipative:
+            self.dissipative_verdict = np.full(n, ERROR_CODE, dtype=np.int8)
+            self.dissipative_growth_rate = np.full(n, np.nan)
 
     VARIABLES = ("verdict", "growth_rate", "margin", "theorem", "theorem_verdict")
 
+    @property
+    def variables(self) -> tuple[str, ...]:
+        return self.VARIABLES + (DISSIPATIVE_VARIABLES if self.dissipative else ())
+
     def add(self, chunk: ChunkResult) -> None:
-        for name in self.VARIABLES:
+        for name in self.variables:
             getattr(self, name)[chunk.start:chunk.stop] = getattr(chunk, name)
 
     def gridded(self, name: str) -> np.ndarray:
