@@ -138,7 +138,7 @@ def test_validate_names_the_hydrodynamics() -> None:
     assert res.exit_code == 0, res.stderr
     first, second = res.stdout.splitlines()
     assert first.startswith(f"{FINNED}: ok: ")
-    assert second.startswith(f"{FINNED}: hydrodynamics: 2 derivative(s)")
+    assert second.startswith(f"{FINNED}: hydrodynamics: 1 derivative: X_u|u| = -1.62 ")
     for needle in ("X_u|u| = -1.62", "rudder (vertical, 0.0133 m^2 at x = -0.6827 m", "elevator (horizontal"):
         assert needle in second, second
     assert len(invoke("validate", str(ROOT / "configs" / "remus100.yaml")).stdout.splitlines()) == 1

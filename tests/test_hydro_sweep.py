@@ -73,7 +73,7 @@ def term_unit_of(name: str) -> str:
 def test_available_names_follow_the_config() -> None:
     cfg = load_config(FINNED)
     names = available_parameters(cfg, cfg.motions[1])
-    assert "hydrodynamics.derivatives.K_p" in names and "hydrodynamics.fins.1.lift_slope" in names
+    assert "hydrodynamics.derivatives.X_u|u|" in names and "hydrodynamics.fins.1.lift_slope" in names
     plain = load_config(REMUS)
     assert not any(n.startswith("hydrodynamics") for n in available_parameters(plain, plain.motions[1]))
 
@@ -94,3 +94,102 @@ def test_bad_hydro_parameters_are_refused(config: str, spec: str, needles: tuple
         return                                  # a bad value, not a bad name: --solve takes the name
     res = invoke("boundary", config, "-e", "cruise-1.0", "--solve", spec.partition("=")[0])
     assert res.exit_code == 2 and len(res.stderr.splitlines()) == 1 and "Traceback" not in res.output
+
+
+# ----------------------------------------------------------------------------- the dissipative layer
+
+def _rudder_area_closed_form(cfg) -> float:
+    """Critical rudder area from the sway-yaw Routh-Hurwitz determinant with a vertical fin
+    (gain k = 1/2 rho S c_La at |u| = U, arm x < 0): Y_v = -kU, Y_r = N_v = -kUx,
+    N_r = -kUx^2, so Y_v N_r - (Y_r - m1 U)(N_v + (m1 - m2) U) = U^2 (m1 (m1 - m2) - k x m2),
+    and the determinant changes sign at k* = m1 (m2 - m1) / (m2 |x|), whatever U:
+    S* = 2 m1 (m2 - m1) / (rho c_La |x| m2)."""
+    from vehstab.physics.mass_properties import mass_properties
+
+    m1, m2, _ = mass_properties(cfg.vehicle).mass_diag
+    fin = cfg.vehicle.hydrodynamics.fins[0]
+    return float(2 * m1 * (m2 - m1) / (cfg.vehicle.fluid_density * fin.lift_slope * abs(fin.x) * m2))
+
+
+def test_critical_rudder_area_is_the_closed_form_at_every_speed() -> None:
+    """boundary --solve hydrodynamics.fins.0.area, in the dissipative layer, at three speeds
+    (one batched run over speed): the divergence threshold is speed-independent (fin lift and
+    the Munk moment both scale like U^2), and the CG offset's roll coupling does not move
+    it (at lambda = 0 the roll equation only fixes the roll angle)."""
+    import json
+
+    res = invoke("boundary", FINNED, "-e", "cruise-1.0", "--solve", "hydrodynamics.fins.0.area",
+                 "--over", "speed=0.5,1.0,1.5", "--format", "json")
+    assert res.exit_code == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["layer"] == "dissipative"
+    expected = _rudder_area_closed_form(load_config(FINNED))
+    for row in doc["thresholds"]:
+        (t,) = row
+        assert (t["below"], t["above"], t["method"]) == ("unstable", "asymptotically_stable", "growth-root")
+        assert abs(t["value"] - expected) <= 1e-8 * expected, (t["value"], expected)
+
+
+def test_ideal_layer_is_still_available_and_unchanged() -> None:
+    """--layer ideal on the finned config: the fins do not exist for Leonard's model, so the
+    verdict never changes with their area; on a config without hydrodynamics the document
+    has no 'layer' key (byte-identical to before)."""
+    import json
+
+    res = invoke("boundary", FINNED, "-e", "cruise-1.0", "--solve", "hydrodynamics.fins.0.area", "--layer",
+                 "ideal", "--format", "json")
+    doc = json.loads(res.stdout)
+    assert doc["layer"] == "ideal" and doc["thresholds"] == []
+    assert "no ideal verdict change" in doc["notes"][0]
+    plain = json.loads(invoke("boundary", REMUS, "-e", "cruise-1.0", "--solve", "cg_offset", "--format", "json").stdout)
+    assert "layer" not in plain
+    assert_refused(invoke("boundary", REMUS, "-e", "cruise-1.0", "--solve", "speed", "--layer", "dissipative"),
+                   None, None, ("--layer dissipative", "no 'hydrodynamics' key"))
+
+
+def test_sweep_rows_carry_the_dissipative_layer_only_with_hydrodynamics() -> None:
+    """Rows of the finned config gain dissipative_verdict and dissipative_growth_rate, equal
+    to classify's; the rows of remus100.yaml keep exactly their old columns."""
+    import csv
+    import io
+    import json
+
+    from vehstab.analysis import classify
+    from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE
+
+    res = invoke("sweep", FINNED, "-e", "cruise-1.0", "--grid", "hydrodynamics.fins.0.area=0.01,0.02",
+                 "--format", "jsonl", "--quiet")
+    rows = [json.loads(line) for line in res.stdout.splitlines()]
+    assert list(rows[0])[-3:] == ["dissipative_verdict", "dissipative_growth_rate", "error"]
+    assert [r["dissipative_verdict"] for r in rows] == ["unstable", "asymptotically_stable"]
+    cfg = load_config(FINNED)
+    grid = build_grid(cfg, ["hydrodynamics.fins.0.area=0.01,0.02"], "cruise-1.0")
+    batch = classify(*grid.batch(0, 2))
+    assert [r["dissipative_growth_rate"] for r in rows] == batch.dissipative.growth_rate.tolist()
+    assert [DISSIPATIVE_BY_CODE[c].value for c in batch.dissipative.verdict.tolist()] == \
+        [r["dissipative_verdict"] for r in rows]
+    plain = invoke("sweep", REMUS, "-e", "cruise-1.0", "--grid", "speed=0.5,1", "--format", "csv", "--quiet")
+    header = next(csv.reader(io.StringIO(plain.stdout)))
+    assert header == ["speed", "verdict", "growth_rate", "margin", "theorem", "theorem_verdict", "error"]
+
+
+def test_netcdf_holds_the_dissipative_layer_and_a_loadable_config(tmp_path: Path) -> None:
+    pytest.importorskip("xarray")
+    pytest.importorskip("netCDF4")
+    import xarray as xr
+
+    from vehstab.config import parse_config
+
+    out = tmp_path / "fins.nc"
+    res = invoke("sweep", FINNED, "-e", "cruise-1.0", "--grid", "hydrodynamics.fins.0.area=0.01:0.02:3",
+                 "--grid", "speed=0.5,1.5", "--format", "netcdf", "-o", str(out), "--quiet")
+    assert res.exit_code == 0, res.stderr
+    ds = xr.open_dataset(out)
+    assert ds["dissipative_verdict"].shape == (3, 2)
+    assert ds["dissipative_growth_rate"].attrs["units"] == "1/s"
+    # the growth rate is negative exactly where the verdict is asymptotically stable (code 2)
+    stable = ds["dissipative_verdict"].values == 2
+    assert np.array_equal(stable, ds["dissipative_growth_rate"].values < 0)
+    again = parse_config(ds.attrs["config"])
+    assert again.vehicle.hydrodynamics == load_config(FINNED).vehicle.hydrodynamics
+    ds.close()

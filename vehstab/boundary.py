@@ -103,7 +103,22 @@ def _brackets(codes: NDArray[np.int8], inconclusive: int = _INCONCLUSIVE) -> lis
     return out
 
 
-def _bisect(side: Callable[[Array, Arr@dataclass(frozen=True)
+def _bisect(side: Callable[[Array, Array], NDArray[np.bool_]], lo: Array, hi: Array, q: Array,
+            atol: Array) -> Array:
+    """Vectorised bisection: ``side(p, q)`` is True on the ``lo`` side of each root."""
+    lo, hi = lo.copy(), hi.copy()
+    for _ in range(_MAX_BISECTIONS):
+        active = np.abs(hi - lo) > atol
+        if not active.any():
+            break
+        mid = 0.5 * (lo + hi)
+        left = side(mid, q)
+        lo = np.where(active & left, mid, lo)
+        hi = np.where(active & ~left, mid, hi)
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
 class Layer:
     """How ``thresholds`` reads one verdict layer off a ``BatchAnalysis``.
 
@@ -249,17 +264,6 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
             closed_form=None if np.isnan(cf) else float(cf),
             difference=None if np.isnan(cf) else float(values[k] - cf),
             theorem=tid[k], condition=condition[k], method=str(method[k]), tolerance=float(atol[k])))
-    return results
-
-
-rate(found):
-        cf = closed[k]
-        results[row].append(Threshold(
-            value=float(values[k]), below=_verdict(code_a[k]), above=_verdict(code_b[k]),
-            closed_form=None if np.isnan(cf) else float(cf),
-            difference=None if np.isnan(cf) else float(values[k] - cf),
-            theorem=tid[k], condition=condition[k], method="endpoint" if at_end[k] else ("margin" if by_margin[k] else ("growth" if polish[k] else "verdict")),
-            tolerance=float(atol[k])))
     return results
 
 

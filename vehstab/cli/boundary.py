@@ -11,8 +11,12 @@ import numpy as np
 import typer
 
 from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, run_guarded
+from vehstab.cli.sweep import Layer, choose_layer
 from vehstab.errors import ConfigError
 
+LAYER_HELP = ("Whose verdict change to solve for: ideal (Leonard's ideal-fluid model) or dissipative (the "
+              "forced system: damping, fins and the holding thrust). Default: dissipative when the config has a "
+              "hydrodynamics key, else ideal.")
 SOLVE_HELP = ("The parameter to solve for: speed, spin, angle_deg (oblique), cg_offset, fluid_density, gravity, "
               "semiaxes.0|1|2, inertia.0|1|2 (explicit inertia), mass (numeric mass); with a hydrodynamics key: "
               "hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r; one the config lacks starts from 0) and "
@@ -76,6 +80,7 @@ def boundary(
     solve: str = typer.Option(..., "--solve", "-s", metavar="PARAM", help=SOLVE_HELP),
     equilibrium: Optional[str] = typer.Option(None, "--equilibrium", "-e", metavar="NAME",
                                               help="The config's equilibrium (needed when it has several)."),
+    layer: Optional[Layer] = typer.Option(None, "--layer", help=LAYER_HELP),
     within: Optional[str] = typer.Option(None, "--within", metavar="LO:HI",
                                          help="Search interval of PARAM (default: a wide range, printed)."),
     over: Optional[str] = typer.Option(None, "--over", metavar="PARAM2=START:STOP:NUM",
@@ -100,6 +105,14 @@ def boundary(
 
       vehstab boundary configs/triaxial_intermediate.yaml -e sway-slow --solve cg_offset --within 0.001:0.3
           --over speed=0.2:2:10 --plot critical_cg.png
+
+      vehstab boundary configs/remus100_finned.yaml -e cruise-1.0 --solve hydrodynamics.fins.0.area
+
+      vehstab boundary configs/remus100_finned.yaml -e cruise-1.0 --solve hydrodynamics.fins.1.area
+          --over speed=0.25:3:12
+
+    With a hydrodynamics key the dissipative verdict is solved for by default: the fin area, damping or
+    speed at which the forced system (fins, damping, holding thrust) turns asymptotically stable.
     """
 
     def body() -> int:
@@ -113,6 +126,7 @@ def boundary(
         if plot is not None and over is None:
             raise ConfigError("--plot draws the threshold as a curve over a second parameter; add --over PARAM2=...")
         cfg = load_config(config)
+        chosen_layer = choose_layer(cfg, layer, "--layer")
         motion = select_motion(cfg, equilibrium)
         param = _parse_as(f"{solve}=1", cfg, motion, "--solve", solve).parameter
         over_axis = None
@@ -132,8 +146,9 @@ def boundary(
             values = {solve: p, **({over_axis.name: q} if over_axis else {})}
             return apply_parameters(cfg.vehicle, motion, values)
 
-        rows = thresholds(build, lo, hi, q_values, samples=samples, rtol=rtol)
-        doc = boundary_document(cfg, motion, param, lo, hi, over_axis, rows, rtol, samples)
+        rows = thresholds(build, lo, hi, q_values, samples=samples, rtol=rtol, layer=chosen_layer)
+        doc = boundary_document(cfg, motion, param, lo, hi, over_axis, rows, rtol, samples,
+                                layer=chosen_layer if cfg.vehicle.hydrodynamics is not None else None)
         WRITERS[fmt.value](doc, sys.stdout)
         if fmt is not BoundaryFormat.table:
             for note in doc["notes"]:

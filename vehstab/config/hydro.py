@@ -114,5 +114,7 @@ def describe_hydrodynamics(hydro: Hydrodynamics) -> str:
     terms = ", ".join(f"{d.name} = {float(d.value):g} {term_unit(d.name)}" for d in hydro.derivatives)
     fins = ", ".join(f"{f.name} ({f.plane}, {float(f.area):g} m^2 at x = {float(f.x):g} m, "
                      f"lift slope {float(f.lift_slope):g}/rad)" for f in hydro.fins)
-    return (f"hydrodynamics: {len(hydro.derivatives)} derivative(s){': ' + terms if terms else ''}; "
-            f"{len(hydro.fins)} fin(s){': ' + fins if fins else ''}")
+    def count(n: int, word: str) -> str:
+        return f"{n} {word}{'' if n == 1 else 's'}"
+    return (f"hydrodynamics: {count(len(hydro.derivatives), 'derivative')}{': ' + terms if terms else ''}; "
+            f"{count(len(hydro.fins), 'fin')}{': ' + fins if fins else ''}")

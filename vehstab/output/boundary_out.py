@@ -8,16 +8,19 @@ from typing import Any
 
 
 def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, over: Any, rows: list, rtol: float,
-              samples: int) -> dict[str, Any]:
+              samples: int, layer: str | None = None) -> dict[str, Any]:
+    """The boundary document; ``layer`` ("ideal" or "dissipative") is recorded only for a
+    vehicle with hydrodynamics, so that ideal-fluid documents stay as they were."""
     from vehstab import __version__
     from vehstab.stability.result import SCHEMA_VERSION, finite_or_none
 
     lists = [[t.to_dict() for t in row] for row in rows]
     notes = []
     if not any(lists):
-        notes.append(f"no verdict change of {param.name} in [{lo:g}, {hi:g}] {param.unit}"
+        what = "verdict" if layer is None else f"{layer} verdict"
+        notes.append(f"no {what} change of {param.name} in [{lo:g}, {hi:g}] {param.unit}"
                      + (f" at any {over.name} on the grid" if over else ""))
-    return finite_or_none({
+    doc = {
         "schema_version": SCHEMA_VERSION, "vehstab_version": __version__, "source": cfg.source,
         "vehicle": cfg.vehicle.name, "equilibrium": motion.name, "family": motion.family,
         "parameter": {"name": param.name, "unit": param.unit, "within": [lo, hi]},
@@ -26,7 +29,11 @@ def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, o
         "settings": {"rtol": rtol, "samples": samples},
         "thresholds": lists if over is not None else lists[0],
         "notes": notes,
-    })
+    }
+    if layer is not None:
+        doc = {**{k: v for k, v in doc.items() if k != "thresholds" and k != "notes"}, "layer": layer,
+               "thresholds": doc["thresholds"], "notes": notes}
+    return finite_or_none(doc)
 
 
 def write_csv(doc: dict[str, Any], stream: Any) -> None:
@@ -50,6 +57,8 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
     console = Console(file=stream, highlight=False, width=None if stream.isatty() else 160)
     title = (f"{doc['vehicle'] or 'vehicle'} / {doc['equilibrium']}: thresholds of {p['name']} ({p['unit']}) "
              f"in [{p['within'][0]:g}, {p['within'][1]:g}]")
+    if "layer" in doc:
+        title += f", {doc['layer']} verdict"
     t = Table(title=title, title_justify="left")
     over = doc["over"]
     if over:
