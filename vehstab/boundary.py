@@ -40,7 +40,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.analysis import THEOREM_IDS, classify, theorem_checks
+from vehstab.analysis import ERROR_LABELS, THEOREM_IDS, classify, theorem_checks
 from vehstab.stability.dissipative import (CLOSED_FORM_IDS, DISSIPATIVE_BY_CODE, DISSIPATIVE_CODES as _D_CODES,
                                            DissipativeVerdict)
 from vehstab.stability.dissipative_closed_form import CLOSED_FORMS
@@ -59,8 +59,10 @@ _MAX_BISECTIONS = 200
 class Threshold:
     """One verdict change at p = value (SI units of the parameter).
 
-    ``below``/``above`` are the verdicts for p just below/above (None where no
-    equilibrium exists); ``closed_form`` is the theorem's threshold or None, and
+    ``below``/``above`` are the verdicts for p just below/above, None where the point has
+    no verdict; ``below_error``/``above_error`` then say why (``analysis.ERROR_LABELS``:
+    "no equilibrium", "non-physical: kinetic energy not positive definite", ...) and are
+    None otherwise.  ``closed_form`` is the theorem's threshold or None, and
     ``difference`` = value - closed_form.  ``method`` is "margin", "growth" (verdict
     bisection polished by the growth rate), "verdict", or "endpoint" (the change sits at
     an end of the interval, within the classification's resolution).
@@ -75,16 +77,29 @@ class Threshold:
     condition: str | None
     method: str
     tolerance: float
+    below_error: str | None = None
+    above_error: str | None = None
 
     def to_dict(self) -> dict[str, object]:
         return {"value": self.value, "below": self.below.value if self.below else None,
                 "above": self.above.value if self.above else None, "closed_form": self.closed_form,
                 "difference": self.difference, "theorem": self.theorem, "condition": self.condition,
-                "method": self.method, "tolerance": self.tolerance}
+                "method": self.method, "tolerance": self.tolerance, "below_error": self.below_error,
+                "above_error": self.above_error}
+
+
+def _status(batch) -> NDArray[np.int64]:
+    """The verdict code of each point, or -2 - error_code where it failed: a change from
+    "no equilibrium" to "non-physical" is a change too."""
+    return np.where(batch.verdict == ERROR_CODE, -2 - batch.error_code, batch.verdict)
 
 
 def _verdict(code: int, layer: "Layer") -> Verdict | DissipativeVerdict | None:
-    return None if code == ERROR_CODE else layer.by_code[int(code)]
+    return None if code < 0 else layer.by_code[int(code)]
+
+
+def _error_label(code: int) -> str | None:
+    return ERROR_LABELS[-2 - int(code)] if code <= -2 else None
 
 
 def _brackets(codes: NDArray[np.int8], inconclusive: int = _INCONCLUSIVE) -> list[tuple[int, int]]:
@@ -157,6 +172,12 @@ def _dissipative_by_sign(code_a: Array, code_b: Array, g_a: Array, g_b: Array) -
             & np.isfinite(g_a) & np.isfinite(g_b))
 
 
+def _dissipative_status(batch) -> NDArray[np.int64]:
+    """As ``_status``, for the dissipative verdict (a point the ideal layer failed fails here)."""
+    d = batch.dissipative.verdict
+    return np.where(d == ERROR_CODE, -2 - batch.error_code, d)
+
+
 def _dissipative_closed(batch) -> tuple:
     d = batch.dissipative
     return d.closed_form, d.cf_holds, d.cf_lhs, d.cf_rhs
@@ -164,14 +185,14 @@ def _dissipative_closed(batch) -> tuple:
 
 LAYERS: dict[str, Layer] = {
     "ideal": Layer("ideal", VERDICT_BY_CODE, VERDICT_CODES[Verdict.UNSTABLE], _INCONCLUSIVE,
-                   codes=lambda b: b.verdict, growth=lambda b: b.growth_rate, sign=lambda b: b.margin,
+                   codes=_status, growth=lambda b: b.growth_rate, sign=lambda b: b.margin,
                    by_sign=_ideal_by_sign,
                    closed=lambda b: (b.theorem, b.theorem_holds, b.theorem_lhs, b.theorem_rhs),
                    ids=THEOREM_IDS, exprs=lambda tid: THEOREM_EXPRS[tid], closed_eval=theorem_checks,
                    sign_method="margin", polish=True),
     "dissipative": Layer("dissipative", DISSIPATIVE_BY_CODE, _D_CODES[DissipativeVerdict.UNSTABLE],
                          _D_CODES[DissipativeVerdict.INCONCLUSIVE],
-                         codes=lambda b: b.dissipative.verdict, growth=lambda b: b.dissipative.growth_rate,
+                         codes=_dissipative_status, growth=lambda b: b.dissipative.growth_rate,
                          sign=lambda b: b.dissipative.growth_rate, by_sign=_dissipative_by_sign,
                          closed=_dissipative_closed, ids=CLOSED_FORM_IDS,
                          exprs=lambda cid: tuple(c.expr for c in CLOSED_FORMS[cid].conditions),
@@ -236,9 +257,16 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     sign_a = np.sign(s_a)
     atol = np.maximum(rtol * np.maximum(np.abs(a), np.abs(b)), 1e-15 * max(abs(lo), abs(hi)))
 
+    # Towards a failed side, bisect on that failure itself: near the edge of positive
+    # definiteness the spectrum diverges, its tolerance with it, and the verdict next to
+    # the edge is not the one a sample further in shows.
+    into_error = (code_b <= -2) & (code_a > -2)
+
     def side(p: Array, qq: Array) -> NDArray[np.bool_]:
         b_mid = evaluate(p, qq)
-        return np.where(by_sign, np.sign(lay.sign(b_mid)) == sign_a, lay.codes(b_mid) == code_a)
+        status = lay.codes(b_mid)
+        by_status = np.where(into_error, status != code_b, status == code_a)
+        return np.where(by_sign, np.sign(lay.sign(b_mid)) == sign_a, by_status)
 
     values = _bisect(side, a, b, q, atol)
     # A change that sits at an end of the interval within the classification's own
@@ -250,7 +278,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     values = np.where(np.abs(values) <= atol, 0.0, values)
     unstable = lay.unstable
     # Only between two classified verdicts: next to "no equilibrium" growth need not vanish.
-    polish = (~by_sign & ~at_end & (code_a != ERROR_CODE) & (code_b != ERROR_CODE)
+    polish = (~by_sign & ~at_end & (code_a >= 0) & (code_b >= 0)
               & ((code_a == unstable) ^ (code_b == unstable))) & lay.polish
     if polish.any():
         values[polish] = _polish_by_growth(evaluate, values[polish], q[polish],
@@ -263,7 +291,8 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
             value=float(values[k]), below=_verdict(code_a[k], lay), above=_verdict(code_b[k], lay),
             closed_form=None if np.isnan(cf) else float(cf),
             difference=None if np.isnan(cf) else float(values[k] - cf),
-            theorem=tid[k], condition=condition[k], method=str(method[k]), tolerance=float(atol[k])))
+            theorem=tid[k], condition=condition[k], method=str(method[k]),
+            tolerance=float(atol[k]), below_error=_error_label(code_a[k]), above_error=_error_label(code_b[k])))
     return results
 
 

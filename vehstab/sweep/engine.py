@@ -35,7 +35,8 @@ class ChunkResult:
 
     ``theorem`` indexes ``analysis.THEOREM_IDS`` (-1: none applies) and
     ``theorem_verdict`` is a verdict code (-1 where no theorem applies).  ``verdict`` is
-    -1 where the point failed; ``errors`` maps those local indices to messages.
+    -1 where the point failed; ``errors`` maps those local indices to messages, and
+    ``error_code`` gives their ``analysis.ERRORS`` index (-1: no error; None: not known).
     ``dissipative_verdict`` (``stability.dissipative.DISSIPATIVE_CODES``, -1 failed) and
     ``dissipative_growth_rate`` (1/s) are there only when the vehicle has hydrodynamics.
     """
@@ -49,6 +50,7 @@ class ChunkResult:
     theorem: NDArray[np.int8]
     theorem_verdict: NDArray[np.int8]
     errors: dict[int, str] = field(default_factory=dict)
+    error_code: NDArray[np.int8] | None = None
     dissipative_verdict: NDArray[np.int8] | None = None
     dissipative_growth_rate: NDArray[np.float64] | None = None
 
@@ -78,7 +80,8 @@ def _classified(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> Chun
         "dissipative_verdict": batch.dissipative.verdict.astype(np.int8),
         "dissipative_growth_rate": batch.dissipative.growth_rate}
     return ChunkResult(start, stop, grid.values_at(start, stop), batch.verdict.astype(np.int8),
-                       batch.growth_rate, batch.margin, theorem, t_verdict, errors, **extra)
+                       batch.growth_rate, batch.margin, theorem, t_verdict, errors, batch.error_code.astype(np.int8),
+                       **extra)
 
 
 def _failed(grid: SweepGrid, start: int, stop: int, message: str) -> ChunkResult:
@@ -102,7 +105,9 @@ def _concatenate(parts: list[ChunkResult]) -> ChunkResult:
                        {k: cat([p.values[k] for p in parts]) for k in parts[0].values},
                        cat([p.verdict for p in parts]), cat([p.growth_rate for p in parts]),
                        cat([p.margin for p in parts]), cat([p.theorem for p in parts]),
-                       cat([p.theorem_verdict for p in parts]), errors, **extra)
+                       cat([p.theorem_verdict for p in parts]), errors,
+                       None if any(p.error_code is None for p in parts) else cat([p.error_code for p in parts]),
+                       **extra)
 
 
 def run_chunk(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:
@@ -227,6 +232,7 @@ class GriddedResult:
         self.margin = np.full(n, np.nan)
         self.theorem = np.full(n, -1, dtype=np.int8)
         self.theorem_verdict = np.full(n, ERROR_CODE, dtype=np.int8)
+        self.error_code = np.full(n, -1, dtype=np.int8)    # for map legends; not a netCDF variable
         self.dissipative = grid.vehicle.hydrodynamics is not None
         if self.dissipative:
             self.dissipative_verdict = np.full(n, ERROR_CODE, dtype=np.int8)
@@ -241,6 +247,8 @@ class GriddedResult:
     def add(self, chunk: ChunkResult) -> None:
         for name in self.variables:
             getattr(self, name)[chunk.start:chunk.stop] = getattr(chunk, name)
+        if chunk.error_code is not None:
+            self.error_code[chunk.start:chunk.stop] = chunk.error_code
 
     def gridded(self, name: str) -> np.ndarray:
         """Variable ``name`` shaped like the grid (a view)."""
