@@ -77,6 +77,8 @@ class SimulationResult:
     ``max_amplification`` is max_t |mu(t) - mu_e|_d / |mu(0) - mu_e|_d; ``energy_drift``
     max_t |H(t) - H(0)| / max(|H(0)|, E_ref); ``casimir_drifts`` the same for each Casimir
     in scaled coordinates, normalised by max(|C(0)|, 1) (e.g. |P|^2 by max(|P|^2, P_ref^2)).
+    ``layer`` is "dissipative" for a run of the forced system (``simulation_forced``), whose
+    ``thrust`` is the holding (X, Y, Z, K, M, N) in N and N m.
     """
 
     name: str
@@ -100,6 +102,8 @@ class SimulationResult:
     stopped_early: bool
     notes: list[str] = field(default_factory=list)
     trajectory: Trajectory | None = field(default=None, repr=False, compare=False)
+    layer: str = "ideal"
+    thrust: tuple[float, ...] | None = None
 
     @property
     def max_casimir_drift(self) -> float:
@@ -119,6 +123,9 @@ class SimulationResult:
             "perturbation": self.perturbation, "on_level_set": self.on_level_set, "seed": self.seed,
             "initial_deviation": self.initial_deviation, "deviation_scale": self.deviation_scale,
         }, "", notes)
+        if self.layer != "ideal":
+            out["layer"] = self.layer
+            out["thrust"], out["torque"] = list(self.thrust[:3]), list(self.thrust[3:])
         out["notes"] = notes
         return out
 
@@ -438,6 +445,9 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
              duration: float | None = None, seed: int = 0, on_level_set: bool = True) -> SimulationResult:
     """Simulate one steady motion from a random perturbation and compare with its verdict.
 
+    A vehicle with hydrodynamics runs the forced system against the dissipative verdict
+    (``simulation_forced.simulate_forced``).
+
     Parameters
     ----------
     vehicle, motion
@@ -470,6 +480,10 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
     batch = classify(vehicle, motion)
     if len(batch) != 1:
         raise ModelError(f"simulate takes a single motion (got a batch of {len(batch)})")
+    if vehicle.hydrodynamics is not None:
+        from vehstab.simulation_forced import simulate_forced
+
+        return simulate_forced(vehicle, motion, perturbation, duration, seed, on_level_set)
     if int(batch.verdict[0]) == ERROR_CODE:
         bad_input = int(batch.error_code[0]) == NONFINITE_INPUT_ERROR
         raise (ModelError if bad_input else NumericalError)(f"{motion.name}: {batch.error(0)}")

@@ -42,6 +42,9 @@ def write_simulation_table(document: dict[str, Any], stream: IO[str]) -> None:
         t.add_row("growth rate: spectral, fitted",
                   f"{_g(r['spectral_growth_rate'])} 1/s, {_g(r['fitted_growth_rate'])} 1/s")
         t.add_row("max amplification", _g(r["max_amplification"]))
+        if "thrust" in r:
+            t.add_row("holding thrust, torque", f"({', '.join(_g(x) for x in r['thrust'])}) N, "
+                                                f"({', '.join(_g(x) for x in r['torque'])}) N m (body-fixed)")
         t.add_row("energy drift", _g(r["energy_drift"], ".2e"))
         cas = ", ".join(f"{k} {_g(v, '.2e')}" for k, v in r["casimir_drifts"].items())
         t.add_row("Casimir drift", f"{_g(r['max_casimir_drift'], '.2e')} ({cas})")

@@ -13,7 +13,10 @@ from typing import Sequence
 import numpy as np
 
 VERDICT_COLOUR = {"unstable": "tab:red", "lyapunov_stable": "tab:green",
-                  "spectrally_stable": "tab:olive", "inconclusive": "tab:purple"}
+                  "spectrally_stable": "tab:olive", "inconclusive": "tab:purple",
+                  "asymptotically_stable": "tab:cyan"}
+# verdicts whose run is checked against a rate: growth (unstable) or decay (forced, stable)
+RATE_VERDICTS = ("unstable", "asymptotically_stable")
 
 
 def _panel(ax, run, bound: float) -> None:
@@ -23,14 +26,15 @@ def _panel(ax, run, bound: float) -> None:
     d0 = run.initial_deviation
     colour = VERDICT_COLOUR.get(run.verdict, "tab:blue")
     ax.semilogy(t, dev, color=colour, lw=0.8, label="simulation")
-    if run.verdict == "unstable":
+    if run.verdict in RATE_VERDICTS:
         top = max(float(dev.max()), d0) * 3.0
         t_pred = t[d0 * np.exp(run.spectral_growth_rate * t) <= top]
         ax.semilogy(t_pred, d0 * np.exp(run.spectral_growth_rate * t_pred), "k--", lw=1.0,
                     label=f"spectral prediction d₀·e^(σt), σ = {run.spectral_growth_rate:.4g} 1/s")
         if run.fit_interval is not None:
             t0, t1 = run.fit_interval
-            ax.axvspan(t0, t1, color="0.88", zorder=0, label="fit window (linear regime)")
+            what = "linear regime" if run.verdict == "unstable" else "slowest mode"
+            ax.axvspan(t0, t1, color="0.88", zorder=0, label=f"fit window ({what})")
             t_fit = np.linspace(t0, t1, 50)
             anchor = float(np.interp(t0, t, dev))
             ax.semilogy(t_fit, anchor * np.exp(run.fitted_growth_rate * (t_fit - t0)), color="tab:blue",
@@ -39,7 +43,7 @@ def _panel(ax, run, bound: float) -> None:
         ax.axhline(d0, color="k", ls="--", lw=1.0, label=f"initial deviation d₀ = {d0:.3g}")
         ax.axhline(bound * d0, color="tab:red", ls=":", lw=1.0, label=f"consistency bound {bound:g}·d₀")
     lo = min(float(dev[dev > 0].min()) if np.any(dev > 0) else d0, d0)
-    hi = max(float(dev.max()), d0 * (bound if run.verdict != "unstable" else 1.0))
+    hi = max(float(dev.max()), d0 * (bound if run.verdict not in RATE_VERDICTS else 1.0))
     ax.set_ylim(lo / 3.0, hi * 3.0)
     ax.set_xlim(0.0, float(t[-1]))
     ax.set_xlabel("time t (s)")

@@ -1,0 +1,165 @@
+"""Direct simulation of the forced system: damping, fins and the holding thrust.
+
+For a vehicle with ``hydrodynamics`` the run integrates (physics.md, "Beyond the ideal
+fluid")
+
+    Pi_dot = Pi x Omega + P x v - m g l Gamma x e3 + tau(nu) + tau_c,
+    P_dot = P x Omega + f(nu) + f_c,    Gamma_dot = Gamma x Omega,
+
+through ``dynamics.vector_field(mp, mu, Forcing(hydro, rho, thrust))``, the code whose
+Jacobian gives the dissipative spectrum; (tau_c, f_c) = -F(nu_e) is the body-fixed thrust
+that holds the steady motion.  The run is compared with the *dissipative* verdict:
+
+* ``unstable``: the growth rate fitted over the linear window (``simulation.
+  fitted_growth_rate``) must match max Re(lambda) to ``GROWTH_MATCH_RTOL``;
+* ``asymptotically_stable``: the deviation must decay at sigma = max Re(lambda) < 0.  The
+  fit waits ``SETTLE_EFOLDS`` e-folds of the gap to the next decay rate, so that the
+  faster modes have died out, then fits log|mu - mu_e|_d over ``DECAY_FIT_EFOLDS``
+  e-folds of the slowest mode (over the peaks of the deviation when that mode oscillates);
+  the slope must match sigma to ``GROWTH_MATCH_RTOL``;
+* ``inconclusive``: reported only.
+
+Only |Gamma|^2 is conserved (the forces do work), so it is the conservation check; the
+energy's change is reported as what it is, the work of damping and thrust.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.errors import ModelError, NumericalError
+from vehstab.physics import dynamics
+from vehstab.physics.mass_properties import mass_properties
+from vehstab.physics.vehicle import Vehicle
+from vehstab.simulation import (AMPLIFICATION_BOUND, FIT_MIN_SAMPLES, GROWTH_MATCH_RTOL, LINEAR_LIMIT,
+                                MAX_DURATION_FROUDE, GrowthFit, SimulationResult, default_duration,
+                                default_perturbation, fitted_growth_rate, integrate, sample_count)
+from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE, ERROR_CODE
+from vehstab.stability.scaling import froude_time, state_scales
+
+Array = NDArray[np.float64]
+SETTLE_EFOLDS = 6.0        # faster modes decay by e^-6 relative to the slowest before the fit
+DECAY_FIT_EFOLDS = 3.0     # the fit window spans this many e-folds of the slowest mode
+MAX_TOTAL_EFOLDS = 15.0    # the slowest mode decays by at most e^-15 over the run (round-off floor)
+
+
+def _start(mu_e: Array, scales: Array, perturbation: float, seed: int, on_sphere: bool) -> Array:
+    """mu_e + delta, |delta|_d = perturbation * max(1, |mu_e|_d); in 9-D Gamma is put back on
+    the sphere |Gamma| = |Gamma_e| (the only invariant of the forced system) when asked."""
+    z_e = mu_e / scales
+    direction = np.random.default_rng(seed).standard_normal(z_e.shape)
+    z0 = z_e + direction * (perturbation * max(1.0, float(np.linalg.norm(z_e))) / np.linalg.norm(direction))
+    mu0 = z0 * scales
+    if on_sphere and mu0.shape[-1] == 9:
+        mu0[6:9] *= np.linalg.norm(mu_e[6:9]) / np.linalg.norm(mu0[6:9])
+    return mu0
+
+
+def decay_window(eigenvalues: NDArray[np.complex128], zero_tol: float) -> tuple[float, float, str]:
+    """(settle time, duration) in s for a stable run, and a note saying how they were chosen.
+
+    sigma_1 = -max Re(lambda); sigma_2 the next distinct decay rate.  Settle for
+    SETTLE_EFOLDS / (sigma_2 - sigma_1), then fit over DECAY_FIT_EFOLDS / sigma_1; the
+    settle time is capped so that the slowest mode decays by at most e^-MAX_TOTAL_EFOLDS.
+    """
+    rates = np.unique(np.round(-eigenvalues.real / zero_tol)) * zero_tol
+    sigma1 = float(rates[0])
+    faster = rates[rates > sigma1 + zero_tol]
+    settle = SETTLE_EFOLDS / float(faster[0] - sigma1) if faster.size else 0.0
+    cap = (MAX_TOTAL_EFOLDS - DECAY_FIT_EFOLDS) / sigma1
+    note = (f"settle {SETTLE_EFOLDS:g} e-folds of the gap to the next decay rate "
+            f"({float(faster[0]) if faster.size else math.nan:.4g} 1/s), then fit {DECAY_FIT_EFOLDS:g} e-folds "
+            f"of the slowest, {sigma1:.4g} 1/s")
+    if settle > cap:
+        settle, note = cap, note + f" (settling capped at {cap:.4g} s: the fit may see a mixture of modes)"
+    return settle, settle + DECAY_FIT_EFOLDS / sigma1, note
+
+
+def fitted_decay_rate(time: Array, deviation: Array, settle: float, oscillating: bool) -> GrowthFit:
+    """Least-squares slope of log(deviation) over t >= settle (1/s; negative for a decay),
+    over the local maxima of the deviation when the slowest mode oscillates."""
+    keep = time >= settle
+    t, y = time[keep], np.log(deviation[keep])
+    if oscillating:
+        peaks = np.flatnonzero((y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:])) + 1
+        t, y = t[peaks], y[peaks]
+    if t.size < (3 if oscillating else FIT_MIN_SAMPLES):
+        return GrowthFit(None, None, f"too few samples after t = {settle:.4g} s to fit a decay")
+    slope = float(np.polyfit(t, y, 1)[0])
+    what = "peaks of the deviation" if oscillating else "deviation"
+    return GrowthFit(slope, (float(t[0]), float(t[-1])),
+                     f"fitted over the {what} for t in [{t[0]:.4g}, {t[-1]:.4g}] s")
+
+
+def _consistency(verdict: str, fitted: float | None, sigma: float, fit_note: str,
+                 amplification: float) -> tuple[bool, str]:
+    """The run against the dissipative verdict (module docstring)."""
+    if verdict == "inconclusive":
+        return True, (f"verdict inconclusive: reported only (amplification {amplification:.4g}); a mode with "
+                      "no damping has no simulation test")
+    if fitted is None:
+        return False, f"no fit: {fit_note}"
+    ok = abs(fitted - sigma) <= GROWTH_MATCH_RTOL * abs(sigma)
+    word = "growth" if verdict == "unstable" else "decay"
+    return ok, (f"fitted {word} rate {fitted:.4g} 1/s vs spectral max Re λ {sigma:.4g} 1/s "
+                f"({'within' if ok else 'NOT within'} {GROWTH_MATCH_RTOL:.0%}); {fit_note}")
+
+
+def simulate_forced(vehicle: Vehicle, motion: object, perturbation: float | None = None,
+                    duration: float | None = None, seed: int = 0, on_level_set: bool = True) -> SimulationResult:
+    """Simulate the forced system from a perturbed steady motion; compare with the
+    dissipative verdict (module docstring).  Parameters as ``simulation.simulate``;
+    ``on_level_set`` keeps |Gamma| = 1, the forced system's only invariant."""
+    from vehstab.analysis import NONFINITE_INPUT_ERROR, classify
+
+    batch = classify(vehicle, motion)
+    d = batch.dissipative
+    if int(d.verdict[0]) == ERROR_CODE:
+        bad_input = int(batch.error_code[0]) == NONFINITE_INPUT_ERROR
+        raise (ModelError if bad_input else NumericalError)(f"{motion.name}: {batch.error(0)}")
+    mp = mass_properties(vehicle)
+    n = int(batch.model_dim[0])
+    mu_e = batch.state[0, :n]
+    scales, e_ref = state_scales(mp, n)
+    eig = d.eigenvalues[0, :int(d.n_eigenvalues[0])]
+    sigma, zero_tol = float(d.growth_rate[0]), float(d.growth_tol[0])
+    verdict = DISSIPATIVE_BY_CODE[int(d.verdict[0])].value
+    unstable, stable = verdict == "unstable", verdict == "asymptotically_stable"
+    forcing = dynamics.Forcing(vehicle.hydrodynamics, vehicle.fluid_density, d.thrust[0])
+    notes = ["forced system: damping, fins and the body-fixed holding thrust "
+             f"(X, Y, Z, K, M, N) = ({', '.join(f'{x:.4g}' for x in d.thrust[0])}); compared with the "
+             "dissipative verdict"]
+    perturbation = default_perturbation(unstable) if perturbation is None else perturbation
+    mu0 = _start(mu_e, scales, perturbation, seed, on_level_set)
+    settle, window, why = (decay_window(eig, zero_tol) if stable else
+                           (0.0,) + default_duration(eig, sigma, unstable, zero_tol, float(froude_time(mp)),
+                                                     perturbation))
+    if duration is None:
+        duration = min(window, MAX_DURATION_FROUDE * float(froude_time(mp)))
+        notes.append(f"duration {duration:.4g} s: {why}")
+    reference = max(1.0, float(np.linalg.norm(mu_e / scales)))
+    d0 = float(np.linalg.norm((mu0 - mu_e) / scales))
+    stop = LINEAR_LIMIT * reference if unstable else max(LINEAR_LIMIT * reference, 2 * AMPLIFICATION_BOUND * d0)
+    traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eig, duration), stop, forcing)
+    amplification = float(np.max(traj.deviation) / d0)
+    slowest = eig[np.argmax(eig.real)]
+    fit = (fitted_growth_rate(traj.time, traj.deviation, reference, 1.0 / sigma) if unstable else
+           fitted_decay_rate(traj.time, traj.deviation, settle, abs(slowest.imag) > zero_tol) if stable else
+           GrowthFit(None, None, ""))
+    ok, why = _consistency(verdict, fit.rate, sigma, fit.note, amplification)
+    h = dynamics.hamiltonian(mp, traj.state)
+    energy = float(np.max(np.abs(h - h[0])) / max(abs(float(h[0])), float(e_ref)))
+    gamma = {} if n == 6 else {"|Gamma|^2": float(np.max(np.abs(np.sum(traj.state[:, 6:9] ** 2, axis=-1)
+                                                                 - np.sum(traj.state[0, 6:9] ** 2))))}
+    notes.append("energy_drift is the change of H, the work of damping and thrust (not an integration error); "
+                 "only |Gamma|^2 is conserved by the forced system")
+    return SimulationResult(
+        name=motion.name, model=dynamics.MODELS[n], verdict=verdict, spectral_growth_rate=sigma,
+        duration=float(duration), final_time=float(traj.time[-1]), perturbation=float(perturbation),
+        on_level_set=bool(on_level_set), seed=int(seed), initial_deviation=d0, deviation_scale=reference,
+        max_amplification=amplification, energy_drift=energy, casimir_drifts=gamma, fitted_growth_rate=fit.rate,
+        fit_interval=fit.interval, consistent=bool(ok), consistency_note=why, stopped_early=traj.stopped_early,
+        notes=notes, trajectory=traj, layer="dissipative", thrust=tuple(float(x) for x in d.thrust[0]))
