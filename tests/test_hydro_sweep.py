@@ -193,3 +193,22 @@ def test_netcdf_holds_the_dissipative_layer_and_a_loadable_config(tmp_path: Path
     again = parse_config(ds.attrs["config"])
     assert again.vehicle.hydrodynamics == load_config(FINNED).vehicle.hydrodynamics
     ds.close()
+
+
+def test_boundary_without_equilibrium_solves_each_one() -> None:
+    """The command of README's "How much fin does it need?": every equilibrium in turn, one
+    JSON document, one CSV header; at rest no fin area changes anything (fins need speed)."""
+    import csv
+    import io
+    import json
+
+    args = ["boundary", FINNED, "--solve", "hydrodynamics.fins.0.area", "--samples", "41"]
+    doc = json.loads(invoke(*args, "--format", "json").stdout)
+    assert [b["equilibrium"] for b in doc["boundaries"]] == ["rest", "cruise-0.5", "cruise-1.0", "cruise-1.5"]
+    assert doc["boundaries"][0]["thresholds"] == [] and "no dissipative verdict change" in doc["boundaries"][0]["notes"][0]
+    expected = _rudder_area_closed_form(load_config(FINNED))
+    assert all(abs(b["thresholds"][0]["value"] - expected) <= 1e-8 * expected for b in doc["boundaries"][1:])
+    rows = list(csv.reader(io.StringIO(invoke(*args, "--format", "csv").stdout)))
+    assert rows[0][:2] == ["equilibrium", "value"] and [r[0] for r in rows[1:]] == ["cruise-0.5", "cruise-1.0",
+                                                                                    "cruise-1.5"]
+    assert_refused(invoke(*args, "--over", "speed=1,2", "--plot", "x.png"), None, None, ("--plot", "--equilibrium"))

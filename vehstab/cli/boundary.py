@@ -79,7 +79,7 @@ def boundary(
     config: str = typer.Argument(..., help=CONFIG_HELP, metavar="CONFIG"),
     solve: str = typer.Option(..., "--solve", "-s", metavar="PARAM", help=SOLVE_HELP),
     equilibrium: Optional[str] = typer.Option(None, "--equilibrium", "-e", metavar="NAME",
-                                              help="The config's equilibrium (needed when it has several)."),
+                                              help="The config's equilibrium; default: each in turn."),
     layer: Optional[Layer] = typer.Option(None, "--layer", help=LAYER_HELP),
     within: Optional[str] = typer.Option(None, "--within", metavar="LO:HI",
                                          help="Search interval of PARAM (default: a wide range, printed)."),
@@ -116,10 +116,9 @@ def boundary(
     """
 
     def body() -> int:
-        from vehstab.boundary import thresholds
         from vehstab.config import load_config
-        from vehstab.output.boundary_out import WRITERS, boundary_document
-        from vehstab.sweep.grid import apply_parameters, select_motion
+        from vehstab.output.boundary_out import MULTI_WRITERS, WRITERS
+        from vehstab.sweep.grid import select_motion
 
         if not (0 < rtol < 1e-2):
             raise ConfigError(f"--rtol must be in (0, 0.01) (got {rtol:g})")
@@ -127,32 +126,21 @@ def boundary(
             raise ConfigError("--plot draws the threshold as a curve over a second parameter; add --over PARAM2=...")
         cfg = load_config(config)
         chosen_layer = choose_layer(cfg, layer, "--layer")
-        motion = select_motion(cfg, equilibrium)
-        param = _parse_as(f"{solve}=1", cfg, motion, "--solve", solve).parameter
-        over_axis = None
-        if over is not None:
-            over_axis = _parse_as(over, cfg, motion, "--over", over)
-            if over_axis.name == solve:
-                raise ConfigError(f"--over {over!r}: the second parameter must differ from --solve {solve!r}")
-        base = param.value_in(cfg.vehicle, motion)
-        lo, hi = _interval(within, solve) if within else default_interval(solve, base, cfg.vehicle.semiaxes)
-        if param.positive and lo <= 0:
-            raise ConfigError(f"--within: {solve} must stay > 0 (got LO = {lo:g} {param.unit})")
-        if param.nonnegative and lo < 0:
-            raise ConfigError(f"--within: {solve} must stay >= 0 (got LO = {lo:g} {param.unit})")
-        q_values = over_axis.values if over_axis else np.array([np.nan])
-
-        def build(p: np.ndarray, q: np.ndarray) -> tuple:
-            values = {solve: p, **({over_axis.name: q} if over_axis else {})}
-            return apply_parameters(cfg.vehicle, motion, values)
-
-        rows = thresholds(build, lo, hi, q_values, samples=samples, rtol=rtol, layer=chosen_layer)
-        doc = boundary_document(cfg, motion, param, lo, hi, over_axis, rows, rtol, samples,
-                                layer=chosen_layer if cfg.vehicle.hydrodynamics is not None else None)
-        WRITERS[fmt.value](doc, sys.stdout)
+        every = equilibrium is None and len(cfg.motions) > 1
+        if every and plot is not None:
+            raise ConfigError(f"--plot draws one equilibrium's curve; {cfg.source} has {len(cfg.motions)}; "
+                              "expected --equilibrium NAME with --plot")
+        motions = cfg.motions if every else (select_motion(cfg, equilibrium),)
+        docs = [_solve(cfg, m, chosen_layer, solve, within, over, samples, rtol) for m in motions]
+        if every:
+            MULTI_WRITERS[fmt.value](docs, sys.stdout)
+        else:
+            WRITERS[fmt.value](docs[0], sys.stdout)
         if fmt is not BoundaryFormat.table:
-            for note in doc["notes"]:
-                typer.echo(f"vehstab: {note}", err=True)
+            for doc in docs:
+                for note in doc["notes"]:
+                    typer.echo(f"vehstab: {doc['equilibrium'] + ': ' if every else ''}{note}", err=True)
+        doc = docs[0]
         if plot:
             from vehstab.output.boundary_plot import plot_threshold_curves
 
@@ -160,3 +148,34 @@ def boundary(
         return EXIT_OK
 
     run_guarded(body, debug)
+
+
+def _solve(cfg: Any, motion: Any, layer: str, solve: str, within: Optional[str], over: Optional[str],
+           samples: int, rtol: float) -> dict:
+    """The boundary document of one equilibrium: parse --solve/--over against it, pick the
+    interval, find the thresholds."""
+    from vehstab.boundary import thresholds
+    from vehstab.output.boundary_out import boundary_document
+    from vehstab.sweep.grid import apply_parameters
+
+    param = _parse_as(f"{solve}=1", cfg, motion, "--solve", solve).parameter
+    over_axis = None
+    if over is not None:
+        over_axis = _parse_as(over, cfg, motion, "--over", over)
+        if over_axis.name == solve:
+            raise ConfigError(f"--over {over!r}: the second parameter must differ from --solve {solve!r}")
+    base = param.value_in(cfg.vehicle, motion)
+    lo, hi = _interval(within, solve) if within else default_interval(solve, base, cfg.vehicle.semiaxes)
+    if param.positive and lo <= 0:
+        raise ConfigError(f"--within: {solve} must stay > 0 (got LO = {lo:g} {param.unit})")
+    if param.nonnegative and lo < 0:
+        raise ConfigError(f"--within: {solve} must stay >= 0 (got LO = {lo:g} {param.unit})")
+    q_values = over_axis.values if over_axis else np.array([np.nan])
+
+    def build(p: np.ndarray, q: np.ndarray) -> tuple:
+        values = {solve: p, **({over_axis.name: q} if over_axis else {})}
+        return apply_parameters(cfg.vehicle, motion, values)
+
+    rows = thresholds(build, lo, hi, q_values, samples=samples, rtol=rtol, layer=layer)
+    return boundary_document(cfg, motion, param, lo, hi, over_axis, rows, rtol, samples,
+                             layer=layer if cfg.vehicle.hydrodynamics is not None else None)

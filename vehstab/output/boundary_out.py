@@ -102,3 +102,38 @@ def write_json(doc: dict[str, Any], stream: Any) -> None:
 
 
 WRITERS = {"table": write_table, "csv": write_csv, "json": write_json}
+
+
+# --- every equilibrium of a config (boundary without --equilibrium) ---------------------
+
+def boundaries_document(docs: list[dict[str, Any]]) -> dict[str, Any]:
+    """One document for several equilibria: the shared header, then each equilibrium's
+    boundary document (as for one) under "boundaries"."""
+    head = {k: docs[0][k] for k in ("schema_version", "vehstab_version", "source", "vehicle")}
+    return {**head, "boundaries": docs}
+
+
+def write_json_multi(docs: list[dict[str, Any]], stream: Any) -> None:
+    write_json(boundaries_document(docs), stream)
+
+
+def write_csv_multi(docs: list[dict[str, Any]], stream: Any) -> None:
+    """The CSV of each equilibrium, with an "equilibrium" column first and one header."""
+    import io
+
+    for i, doc in enumerate(docs):
+        buffer = io.StringIO()
+        write_csv(doc, buffer)
+        lines = buffer.getvalue().splitlines()
+        if i == 0:
+            stream.write("equilibrium," + lines[0] + "\n")
+        for line in lines[1:]:
+            stream.write(f"{doc['equilibrium']},{line}\n")
+
+
+def write_table_multi(docs: list[dict[str, Any]], stream: Any) -> None:
+    for doc in docs:
+        write_table(doc, stream)
+
+
+MULTI_WRITERS = {"table": write_table_multi, "csv": write_csv_multi, "json": write_json_multi}
