@@ -65,7 +65,7 @@ MAP_LAYERS = {
     "dissipative": MapLayer("dissipative", "dissipative_verdict", "dissipative_growth_rate",
                             DISSIPATIVE_CATEGORIES, False, "forced growth rate max Re λ"),
 }
-UNITS = {"kg/m^3": "kg/m³", "m/s^2": "m/s²", "kg m^2": "kg m²"}
+UNITS = {"kg/m^3": "kg/m³", "m/s^2": "m/s²", "kg m^2": "kg m²", "m^2": "m²", "kg m^2/s": "kg m²/s"}
 MESH = 300
 SAMPLES_1D = 2000
 LEGEND_WIDTH = 48                 # characters per legend line (3 columns fit 8 in at 8 pt)
@@ -229,9 +229,10 @@ def check_plot_path(path: str) -> None:
     _matplotlib()
 
 
-def axis_label(name: str) -> str:
+def axis_label(name: str, vehicle: Any = None) -> str:
     p = lookup_parameter(name)
-    return f"{p.label} ({UNITS.get(p.unit, p.unit)})"
+    label = p.label if vehicle is None else p.label_for(vehicle)
+    return f"{label} ({UNITS.get(p.unit, p.unit)})"
 
 
 def _edges(values: Array) -> Array:
@@ -293,7 +294,7 @@ def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
             label=layer.growth_label)
     ax.set_xlim(edges[0], edges[-1])
     ax.set_ylim(bottom=min(0.0, float(np.nanmin(growth, initial=0.0))))
-    ax.set_xlabel(axis_label(name))
+    ax.set_xlabel(axis_label(name, grid.vehicle))
     ax.set_ylabel("growth rate, max Re λ (1/s)")
     handles = [*_legend_handles(error_legend(result, plan), layer), *ax.get_legend_handles_labels()[0]]
     if theorem:
@@ -323,9 +324,11 @@ def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
     norm = BoundaryNorm(np.arange(codes[0] - 0.5, codes[-1] + 1.0), cmap.N)
     xe, ye = _edges(x), _edges(y)
     ax.pcolormesh(xe, ye, verdict.T, cmap=cmap, norm=norm, shading="flat", rasterized=True)
-    ax.set_xlabel(axis_label(xname))
-    ax.set_ylabel(axis_label(yname))
+    ax.set_xlabel(axis_label(xname, grid.vehicle))
+    ax.set_ylabel(axis_label(yname, grid.vehicle))
     handles = _legend_handles(error_legend(result, plan), layer)
+    if layer.name == "dissipative":
+        handles.append(_config_point(ax, grid, xname, yname))
     if theorem:
         # x along columns, y along rows (contour's layout); broadcasting keeps the mass
         # properties at the size of the vehicle parameters that actually vary
@@ -340,6 +343,15 @@ def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
                 ax.contour(gx, gy, f, levels=[0.0], colors="black", linewidths=1.8, linestyles=style)
                 handles.append(Line2D([], [], color="black", lw=1.8, ls=style, label=f"{label} (closed form)"))
     return handles
+
+
+def _config_point(ax: Any, grid: SweepGrid, xname: str, yname: str) -> Any:
+    """Mark the config's own values of the two plotted parameters (the design being judged)."""
+    x0, y0 = (lookup_parameter(n).value_in(grid.vehicle, grid.motion) for n in (xname, yname))
+    (marker,) = ax.plot([x0], [y0], marker="*", ms=14, color="white", mec="black", ls="none",
+                        label=f"the config: {x0:.4g} {UNITS.get(lookup_parameter(xname).unit, '')}, "
+                              f"{y0:.4g} {UNITS.get(lookup_parameter(yname).unit, lookup_parameter(yname).unit)}")
+    return marker
 
 
 def _theorem_summary(result: Any, plan: PlotPlan, theorem: str) -> Any:

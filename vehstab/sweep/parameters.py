@@ -56,6 +56,10 @@ class Parameter:
     needs: Needs = lambda cfg, motion: None
     nonnegative: bool = False
 
+    def label_for(self, vehicle: Vehicle) -> str:
+        """The label, with names the vehicle gives (a fin's) where the parameter has one."""
+        return self.label
+
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         """The parameter's value in the config's vehicle or motion (SI)."""
         base = np.asarray(getattr(vehicle if self.target == "vehicle" else motion, self.field), dtype=float)
@@ -99,6 +103,10 @@ class FinParameter(Parameter):
 
     index: int = 0
     attribute: str = "area"
+
+    def label_for(self, vehicle: Vehicle) -> str:
+        fin = vehicle.hydrodynamics.fins[self.index]
+        return f"{fin.name} ({fin.plane} fin {self.index}) {FIN_FIELDS[self.attribute][0]}"
 
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         return float(getattr(vehicle.hydrodynamics.fins[self.index], self.attribute))
