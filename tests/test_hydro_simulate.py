@@ -63,9 +63,10 @@ def test_ideal_runs_keep_their_document() -> None:
 
 def test_finned_remus_cruise_grows_at_the_spectral_rate_then_saturates() -> None:
     """The example config at 1.5 m/s: the yaw divergence the rudder cannot stop grows at the
-    dissipative spectrum's rate (within 10 %) from the default 1e-7 start.  The forced
-    system then saturates (the vehicle settles into a turn) below the ideal fluid's end of
-    the linear regime, so the run need not stop early."""
+    dissipative spectrum's rate (within 10 %) from the default 1e-7 start, and the holding
+    thrust is the drag.  (At 0.5 m/s the deviation levels off below the end of the linear
+    regime instead, so the run does not stop early there: the ideal fluid's default-duration
+    test in test_simulate.py does not carry over.)"""
     from pathlib import Path
 
     from vehstab.config import load_config
