@@ -106,9 +106,9 @@ def boundary(
       vehstab boundary configs/triaxial_intermediate.yaml -e sway-slow --solve cg_offset --within 0.001:0.3
           --over speed=0.2:2:10 --plot critical_cg.png
 
-      vehstab boundary configs/remus100_finned.yaml -e cruise-1.0 --solve hydrodynamics.fins.0.area
+      vehstab boundary configs/remus100_finned.yaml --solve hydrodynamics.fins.0.area
 
-      vehstab boundary configs/remus100_finned.yaml -e cruise-1.0 --solve hydrodynamics.fins.1.area
+      vehstab boundary configs/remus100_finned.yaml -e cruise-1.0 --solve hydrodynamics.fins.0.area
           --over speed=0.25:3:12
 
     With a hydrodynamics key the dissipative verdict is solved for by default: the fin area, damping or
