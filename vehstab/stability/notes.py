@@ -133,8 +133,8 @@ def dissipative_notes(block: dict[str, Any], layer, i: int, ideal: Verdict | Non
         kind = "a real eigenvalue" if abs(lead.imag) <= 1e-9 * abs(lead) else "an oscillatory mode"
         notes.append(f"unstable with the forces beyond the ideal fluid: {kind} grows at {_rate_text(growth)}")
     else:
-        mode = MODE_NAMES[int(layer.mode[i])] if layer.mode[i] >= 0 else "a"
-        notes.append(f"inconclusive: nothing damps the {mode} mode (largest Re lambda = {growth:.3g} 1/s, within "
+        mode = f"the {MODE_NAMES[int(layer.mode[i])]} mode" if layer.mode[i] >= 0 else "one mode"
+        notes.append(f"inconclusive: nothing damps {mode} (largest Re lambda = {growth:.3g} 1/s, within "
                      f"{tol:.3g} 1/s of zero); add a derivative that acts on it to decide")
     thrust = np.asarray(block["thrust"] + block["torque"], dtype=float)
     if ideal is Verdict.LYAPUNOV_STABLE and verdict == "unstable":
