@@ -56,7 +56,6 @@ AMPLIFICATION_BOUND = 50.0      # stable: max amplification must stay below this
 SAMPLES_PER_PERIOD = 32         # output samples per period of the fastest eigenvalue
 MIN_SAMPLES, MAX_SAMPLES = 2000, 200_000
 LEVEL_SET_RTOL = 1e-12          # an on-level-set start must match the Casimirs to this
-RHS_CHECK_RTOL = 1e-12          # quadratic_vector_field vs dynamics.vector_field, scaled
 DISTINCT_RATE_RTOL = 1e-6       # unstable rates closer than this (relative) count as one
 EXCITED_RTOL = 1e-3             # a linear mode is excited if its share of the start exceeds this x the largest
 
@@ -78,6 +77,8 @@ class SimulationResult:
     ``max_amplification`` is max_t |mu(t) - mu_e|_d / |mu(0) - mu_e|_d; ``energy_drift``
     max_t |H(t) - H(0)| / max(|H(0)|, E_ref); ``casimir_drifts`` the same for each Casimir
     in scaled coordinates, normalised by max(|C(0)|, 1) (e.g. |P|^2 by max(|P|^2, P_ref^2)).
+    ``layer`` is "dissipative" for a run of the forced system (``simulation_forced``), whose
+    ``thrust`` is the holding (X, Y, Z, K, M, N) in N and N m.
     """
 
     name: str
@@ -101,6 +102,8 @@ class SimulationResult:
     stopped_early: bool
     notes: list[str] = field(default_factory=list)
     trajectory: Trajectory | None = field(default=None, repr=False, compare=False)
+    layer: str = "ideal"
+    thrust: tuple[float, ...] | None = None
 
     @property
     def max_casimir_drift(self) -> float:
@@ -120,6 +123,9 @@ class SimulationResult:
             "perturbation": self.perturbation, "on_level_set": self.on_level_set, "seed": self.seed,
             "initial_deviation": self.initial_deviation, "deviation_scale": self.deviation_scale,
         }, "", notes)
+        if self.layer != "ideal":
+            out["layer"] = self.layer
+            out["thrust"], out["torque"] = list(self.thrust[:3]), list(self.thrust[3:])
         out["notes"] = notes
         return out
 
@@ -220,41 +226,19 @@ def initial_state(mu_e: Array, scales: Array, perturbation: float, rng: np.rando
 
 # --- integration ------------------------------------------------------------------------
 
-def quadratic_vector_field(mp: MassProperties, n: int) -> Callable[[float, Array], Array]:
-    """mu_dot = Lambda(mu) grad H(mu) as f(t, mu) = (mu (x) mu) . Q + mu . L, for batch shape ().
-
-    Lambda is linear in mu and H is quadratic plus linear (physics.md), so with the basis
-    tensors Lambda(e_k) = ``dynamics.poisson_tensor(eye)``, Hess H = ``dynamics.hessian``
-    and grad H(0) = ``dynamics.gradient(mp, 0)``, f_i = sum_kjm mu_k Lambda(e_k)_ij
-    (Hess_jm mu_m + grad_j(0)) exactly.  The same equations as ``dynamics.vector_field``
-    (``integrate`` checks that at the initial state), but ~25x cheaper per call, since
-    ``vector_field`` spends most of its time in numpy's per-call overhead of ``np.cross``
-    and a run takes up to ~10^5 calls.
-    """
-    basis = dynamics.poisson_tensor(np.eye(n))                      # (k, i, j)
-    hess = dynamics.hessian(mp, n)
-    grad0 = dynamics.gradient(mp, np.zeros(n))
-    quad = np.einsum("kij,jm->kmi", basis, hess).reshape(n * n, n)
-    lin = basis @ grad0                                              # (k, i)
-
-    def rhs(_t: float, y: Array) -> Array:
-        return np.outer(y, y).ravel() @ quad + y @ lin
-
-    return rhs
-
-
 def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
-              n_samples: int, stop_deviation: float) -> Trajectory:
+              n_samples: int, stop_deviation: float, forcing: dynamics.Forcing | None = None) -> Trajectory:
     """DOP853 from mu0 over [0, duration] (rtol RTOL, atol ATOL_FACTOR * d), sampled on a
-    uniform grid; stops early when |mu - mu_e|_d exceeds ``stop_deviation``."""
+    uniform grid; stops early when |mu - mu_e|_d exceeds ``stop_deviation``.
+
+    The right-hand side is ``dynamics.vector_field(mp, mu, forcing)``, the same code as the
+    analysis' residual and (through ``dynamics.jacobian``) its linearisation; ``forcing``
+    adds the forces beyond the ideal fluid and the constant thrust.
+    """
     from scipy.integrate import solve_ivp
 
-    rhs = quadratic_vector_field(mp, mu0.shape[-1])
-    # Same residual form as the analysis' equilibrium check: |f|_d * tau vs 1 + |mu|_d^2.
-    mismatch = np.linalg.norm((rhs(0.0, mu0) - dynamics.vector_field(mp, mu0)) / scales) * float(froude_time(mp))
-    if not mismatch <= RHS_CHECK_RTOL * (1.0 + float(np.sum((mu0 / scales) ** 2))):
-        raise NumericalError(f"the quadratic form of the vector field disagrees with dynamics.vector_field "
-                             f"(scaled mismatch {mismatch:.3g})")
+    def rhs(_t: float, y: Array) -> Array:
+        return dynamics.vector_field(mp, y, forcing)
 
     def escaped(_t: float, y: Array) -> float:
         return float(np.linalg.norm((y - mu_e) / scales)) - stop_deviation
@@ -461,6 +445,9 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
              duration: float | None = None, seed: int = 0, on_level_set: bool = True) -> SimulationResult:
     """Simulate one steady motion from a random perturbation and compare with its verdict.
 
+    A vehicle with hydrodynamics runs the forced system against the dissipative verdict
+    (``simulation_forced.simulate_forced``).
+
     Parameters
     ----------
     vehicle, motion
@@ -493,6 +480,10 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
     batch = classify(vehicle, motion)
     if len(batch) != 1:
         raise ModelError(f"simulate takes a single motion (got a batch of {len(batch)})")
+    if vehicle.hydrodynamics is not None:
+        from vehstab.simulation_forced import simulate_forced
+
+        return simulate_forced(vehicle, motion, perturbation, duration, seed, on_level_set)
     if int(batch.verdict[0]) == ERROR_CODE:
         bad_input = int(batch.error_code[0]) == NONFINITE_INPUT_ERROR
         raise (ModelError if bad_input else NumericalError)(f"{motion.name}: {batch.error(0)}")

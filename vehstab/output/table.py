@@ -69,8 +69,37 @@ NOTES_MIN_WIDTH = 48        # below this the "why" column wraps to a few words a
 DEFAULT_WIDTH = 160         # when stdout is not a terminal and COLUMNS is not set
 
 
-def _row_cells(r: dict[str, Any], short_form: bool = False) -> tuple[list[str], list[str]]:
-    """The cells of one motion (motion, verdict, growth, margin, closed form) and its notes."""
+DISSIPATIVE_STYLE = {"asymptotically_stable": "bold green", "unstable": "bold red", "inconclusive": "magenta",
+                     None: "red"}
+# (header, wraps) of every column but "why"; the two dissipative ones only for a vehicle
+# with hydrodynamics, beside the ideal verdict and growth.
+_BASE_COLUMNS = (("motion", True), ("verdict", False), ("growth\n1/s", False), ("E–C margin", False),
+                 ("closed form", True))
+_DAMPED_COLUMNS = (("with damping", False), ("damped\ngrowth 1/s", False))
+
+
+def _damped(results: list[dict[str, Any]]) -> bool:
+    return any("dissipative" in r for r in results)
+
+
+def _columns(results: list[dict[str, Any]]) -> tuple[tuple[str, bool], ...]:
+    if not _damped(results):
+        return _BASE_COLUMNS
+    return (*_BASE_COLUMNS[:3], *_DAMPED_COLUMNS, *_BASE_COLUMNS[3:])
+
+
+def _dissipative_cells(d: dict[str, Any] | None) -> list[str]:
+    """The dissipative verdict and growth rate, shown beside the ideal ones."""
+    if d is None:
+        return ["—", "—"]
+    return [f"[{DISSIPATIVE_STYLE.get(d['verdict'], 'red')}]{d['verdict'] or 'error'}[/]",
+            _num(d["growth_rate"], ".3g")]
+
+
+def _row_cells(r: dict[str, Any], short_form: bool = False,
+               damped: bool = False) -> tuple[list[str], list[str]]:
+    """The cells of one motion (motion, verdict, growth, [with damping, damped growth],
+    margin, closed form) and its notes (the dissipative ones prefixed "damped:")."""
     verdict = r["verdict"] or "error"
     # For an unstable motion the spectrum is the evidence; the failed certificate is noise.
     notes = ([] if verdict == "unstable" else [r["energy_casimir"]["note"]]) + r["notes"]
@@ -81,9 +110,14 @@ def _row_cells(r: dict[str, Any], short_form: bool = False) -> tuple[list[str], 
         growth_text = _num(growth, ".3g")
     margin = r["energy_casimir"]["margin"]
     margin_text = "∞" if margin is None and r["energy_casimir"]["certified"] else _num(margin, ".3g")
+    closed = _theorem(r["theorem"], short_form)
+    d = r.get("dissipative")
+    if d and d["closed_form"]:
+        closed += f"\nRouth–Hurwitz: {d['closed_form']['verdict']}"
+    notes += [f"damped: {n}" for n in (d["notes"] if d else [])]
     cells = [f"[bold]{r['name']}[/bold]\n{_motion(r)}\n{r['model']}",
-             f"[{VERDICT_STYLE.get(r['verdict'], 'red')}]{verdict}[/]", growth_text, margin_text,
-             _theorem(r["theorem"], short_form)]
+             f"[{VERDICT_STYLE.get(r['verdict'], 'red')}]{verdict}[/]", growth_text,
+             *(_dissipative_cells(d) if damped else []), margin_text, closed]
     return cells, notes
 
 
@@ -96,14 +130,15 @@ def results_table(results: list[dict[str, Any]], with_notes: bool = True,
     one the user came for); the motion and closed-form columns wrap instead.
     """
     t = Table(title="Steady motions", title_justify="left", show_lines=True)
-    for k, (col, kw) in enumerate([("motion", {}), ("verdict", {"no_wrap": True}),
-                                   ("growth\n1/s", {"justify": "right", "no_wrap": True}),
-                                   ("E–C margin", {"justify": "right", "no_wrap": True}), ("closed form", {})]):
+    for k, (col, wraps) in enumerate(_columns(results)):
+        numeric = "growth" in col or "margin" in col
+        kw = {"no_wrap": True, **({"justify": "right"} if numeric else {})} if not wraps else {}
         t.add_column(col, **kw, **({"width": widths[k]} if widths else {}))
     if with_notes:
         t.add_column("why", ratio=1)
+    damped = _damped(results)
     for r in results:
-        cells, notes = _row_cells(r, short_form=not with_notes)
+        cells, notes = _row_cells(r, short_form=not with_notes, damped=damped)
         t.add_row(*cells, *(["\n".join(f"• {n}" for n in notes)] if with_notes else []))
     return t
 
@@ -111,7 +146,7 @@ def results_table(results: list[dict[str, Any]], with_notes: bool = True,
 def print_notes(console: Console, results: list[dict[str, Any]]) -> None:
     """The notes of each motion under its name, as bullets with a hanging indent."""
     for r in results:
-        _, notes = _row_cells(r)
+        _, notes = _row_cells(r, damped=_damped(results))
         console.print(f"[bold]{r['name']}[/bold]")
         grid = Table.grid(padding=(0, 1))
         grid.add_column(no_wrap=True)
@@ -121,16 +156,14 @@ def print_notes(console: Console, results: list[dict[str, Any]]) -> None:
         console.print(grid)
 
 
-_HEADERS = ("motion", "verdict", "growth\n1/s", "E–C margin", "closed form")
-_WRAPS = (True, False, False, False, True)
-
-
 def _extents(results: list[dict[str, Any]], short_form: bool = True) -> list[tuple[int, int]]:
     """(narrowest, natural) width of each column of ``results_table(with_notes=False)``:
     a wrapping column can go down to its longest word, a no-wrap one not below its widest line."""
-    columns = zip(_HEADERS, *[_row_cells(r, short_form)[0] for r in results])
+    headers, wraps = zip(*_columns(results))
+    damped = _damped(results)
+    columns = zip(headers, *[_row_cells(r, short_form, damped)[0] for r in results])
     out = []
-    for wrap, texts in zip(_WRAPS, columns):
+    for wrap, texts in zip(wraps, columns):
         lines = [line for text in texts for line in Text.from_markup(text).plain.split("\n")]
         natural = max(cell_len(x) for x in lines)
         out.append((max(cell_len(w) for line in lines for w in line.split()) if wrap else natural, natural))
@@ -160,7 +193,7 @@ def print_results(console: Console, results: list[dict[str, Any]]) -> None:
     narrow even for the table without notes gets one block per motion instead, so that
     no verdict or growth rate is ever cut."""
     width = console.width
-    natural = sum(hi for _, hi in _extents(results, short_form=False)) + 3 * len(_HEADERS) + 1
+    natural = sum(hi for _, hi in _extents(results, short_form=False)) + 3 * len(_columns(results)) + 1
     if width - natural >= NOTES_MIN_WIDTH + 3:
         console.print(results_table(results))
         return
@@ -169,14 +202,16 @@ def print_results(console: Console, results: list[dict[str, Any]]) -> None:
         console.print(results_table(results, with_notes=False, widths=widths))
     else:
         console.print("Steady motions")
+        damped = _damped(results)
+        keys = ("  motion", "  verdict", "  growth", *(("  with damping", "  damped growth") if damped else ()),
+                "  E–C margin", "  closed form")
         for r in results:
-            cells, _ = _row_cells(r, short_form=True)
+            cells, _ = _row_cells(r, short_form=True, damped=damped)
             block = Table.grid(padding=(0, 1))
             block.add_column(no_wrap=True)
             block.add_column(ratio=1)
-            for key, value in zip(("  motion", "  verdict", "  growth", "  E–C margin", "  closed form"),
-                                  (" ".join(cells[0].splitlines()[1:]), *cells[1:])):
-                block.add_row(key, value + (" 1/s" if key == "  growth" else ""))
+            for key, value in zip(keys, (" ".join(cells[0].splitlines()[1:]), *cells[1:])):
+                block.add_row(key, value + (" 1/s" if key.endswith("growth") else ""))
             console.print(cells[0].splitlines()[0])
             console.print(block)
     console.print("[bold]Why[/bold]")
