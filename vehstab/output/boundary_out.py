@@ -82,7 +82,12 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
         t.add_column(f"{over['name']} ({over['unit']})", justify="right")
     for col in ("threshold", "below → above", "closed form", "difference", "condition", "mechanism"):
         t.add_column(col, justify="right" if col in ("threshold", "closed form", "difference") else "left")
-    rows = zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])]
+    rows = list(zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])])
+    # The mechanism is the ideal fluid's (how a Hamiltonian spectrum leaves the axis): the
+    # dissipative layer has none, and its table keeps its columns.
+    show_mechanism = any(th.get("mechanism") for _, ths in rows for th in ths)
+    if not show_mechanism:
+        t.columns.pop()
     for q, thresholds in rows:
         for th in thresholds:
             below = f"[{VERDICT_STYLE.get(th['below'], 'red')}]{side_label(th, 'below')}[/]"
@@ -90,7 +95,7 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
             cells = [f"{th['value']:.10g}", f"{below} → {above}",
                      "—" if th["closed_form"] is None else f"{th['closed_form']:.10g}",
                      "—" if th["difference"] is None else f"{th['difference']:.2e}",
-                     th["condition"] or "—", mechanism_text(th)]
+                     th["condition"] or "—"] + ([mechanism_text(th)] if show_mechanism else [])
             t.add_row(*([f"{q:g}"] if over else []), *cells)
     console.print(t)
     for note in doc["notes"]:
