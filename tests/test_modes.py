@@ -319,3 +319,26 @@ def test_modes_output_never_cuts_a_number(monkeypatch, width):
     for r in doc["results"]:
         for m in r["modes"]:
             assert f"{m['frequency']:.4g}" in section
+
+
+def test_roll_pitch_damping_destabilises_theorem1s_certified_spin_because_it_breaks_pi_dot_p():
+    """l = 0: a damping torque tau changes the Casimir Pi.P at the rate tau.P, so the
+    ideal-fluid certificate says nothing about it; the first-order growth is real (checked
+    against the damped spectrum), and the note says so."""
+    cfg = load_config(CONFIGS / "prolate_coincident.yaml")
+    r = next(x for x in analyze(cfg.vehicle, cfg.motions) if x.name == "fast-spin")
+    assert r.verdict is Verdict.LYAPUNOV_STABLE and r.dissipation["destabilised"] == ["surge-sway"]
+    assert any("although it is certified" in n for n in r.notes)
+    problem, modes, _ = modes_at(_batch(cfg.vehicle, _motion(cfg, "fast-spin")), 0)
+    hydro, _ = dis.default_probe(problem)
+    full = dynamics.jacobian(problem.mp, problem.mu[None], dynamics.Forcing(hydro, cfg.vehicle.fluid_density))[0]
+    w = np.linalg.eigvals(full)
+    predicted = max(row["growth_per_unit_damping"] for row in r.dissipation["modes"])
+    assert np.max(w.real) == pytest.approx(predicted, rel=1e-3)          # eps = 1 is already small
+    # d(Pi.P)/dt = tau . P along the damped flow, nonzero off the equilibrium
+    mu = problem.mu + 1e-3 * np.real(problem.d * (problem.kernel @ modes[0].vector))
+    f = dynamics.vector_field(problem.mp, mu[None], dynamics.Forcing(hydro, cfg.vehicle.fluid_density))[0]
+    rate = f[0:3] @ mu[3:6] + mu[0:3] @ f[3:6]
+    omega, _ = dynamics.velocities(problem.mp, mu[None])
+    tau = np.array([float(hydro.derivatives[0].value) * omega[0, 0], float(hydro.derivatives[1].value) * omega[0, 1], 0])
+    assert rate == pytest.approx(tau @ mu[3:6], rel=1e-9) and abs(rate) > 0
