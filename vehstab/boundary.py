@@ -79,13 +79,17 @@ class Threshold:
     tolerance: float
     below_error: str | None = None
     above_error: str | None = None
+    mechanism: dict | None = None
 
     def to_dict(self) -> dict[str, object]:
         return {"value": self.value, "below": self.below.value if self.below else None,
                 "above": self.above.value if self.above else None, "closed_form": self.closed_form,
                 "difference": self.difference, "theorem": self.theorem, "condition": self.condition,
                 "method": self.method, "tolerance": self.tolerance, "below_error": self.below_error,
-                "above_error": self.above_error}
+                "above_error": self.above_error,
+                "mechanism": None if self.mechanism is None else self.mechanism["mechanism"],
+                "colliding_modes": None if self.mechanism is None else self.mechanism["modes"],
+                "collision_frequency": None if self.mechanism is None else self.mechanism["frequency"]}
 
 
 def _status(batch) -> NDArray[np.int64]:
@@ -285,6 +289,9 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
                                            np.where(code_b[polish] == unstable, 1.0, -1.0), atol[polish])
     closed, condition, tid = _closed_forms(closed_form, a, b, q, theorem, holds, rows, found, atol, lay)
     method = np.where(at_end, "endpoint", np.where(by_sign, lay.sign_method, np.where(polish, "growth", "verdict")))
+    # How stability is lost is a question about the ideal fluid's Hamiltonian spectrum.
+    mechanisms = (_mechanisms(evaluate, values, q, 0.1 * (hi - lo) / max(samples - 1, 1), lo, hi)
+                  if lay.name == "ideal" else [None] * len(values))
     for k, (row, _, _) in enumerate(found):
         cf = closed[k]
         results[row].append(Threshold(
@@ -292,8 +299,29 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
             closed_form=None if np.isnan(cf) else float(cf),
             difference=None if np.isnan(cf) else float(values[k] - cf),
             theorem=tid[k], condition=condition[k], method=str(method[k]),
-            tolerance=float(atol[k]), below_error=_error_label(code_a[k]), above_error=_error_label(code_b[k])))
+            tolerance=float(atol[k]), below_error=_error_label(code_a[k]), above_error=_error_label(code_b[k]),
+            mechanism=mechanisms[k]))
     return results
+
+
+def _mechanisms(evaluate: Callable, values: Array, q: Array, delta: float, lo: float, hi: float) -> list[dict]:
+    """How each threshold is crossed (``mode_report.threshold_mechanism``), from the modes at
+    a tenth of a grid step on either side of it (one batched call per side), kept inside
+    [lo, hi]: at a threshold on an end of the interval the end itself is that side."""
+    from vehstab.stability.mode_report import threshold_mechanism
+
+    sides = [evaluate(np.maximum(values - delta, lo), q), evaluate(np.minimum(values + delta, hi), q)]
+    unstable = VERDICT_CODES[Verdict.UNSTABLE]
+    out = []
+    for k in range(len(values)):
+        codes = [int(side.verdict[k]) for side in sides]
+        if ERROR_CODE in codes:
+            out.append(threshold_mechanism(None, None))
+            continue
+        s = 0 if codes[1] == unstable else 1
+        u = 1 - s if unstable in codes and codes[s] != unstable else None
+        out.append(threshold_mechanism((sides[s], k), None if u is None else (sides[u], k)))
+    return out
 
 
 def _polish_by_growth(evaluate: Callable, p0: Array, q: Array, direction: Array, atol: Array) -> Array:

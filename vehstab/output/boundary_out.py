@@ -54,7 +54,7 @@ def side_label(threshold: dict[str, Any], side: str) -> str:
 
 def write_csv(doc: dict[str, Any], stream: Any) -> None:
     fields = ["value", "below", "above", "closed_form", "difference", "theorem", "condition", "method",
-              "below_error", "above_error"]
+              "below_error", "above_error", "mechanism"]
     over = doc["over"]
     writer = csv.writer(stream, lineterminator="\n")
     writer.writerow(([over["name"]] if over else []) + fields)
@@ -80,9 +80,14 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
     over = doc["over"]
     if over:
         t.add_column(f"{over['name']} ({over['unit']})", justify="right")
-    for col in ("threshold", "below → above", "closed form", "difference", "condition"):
+    for col in ("threshold", "below → above", "closed form", "difference", "condition", "mechanism"):
         t.add_column(col, justify="right" if col in ("threshold", "closed form", "difference") else "left")
-    rows = zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])]
+    rows = list(zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])])
+    # The mechanism is the ideal fluid's (how a Hamiltonian spectrum leaves the axis): the
+    # dissipative layer has none, and its table keeps its columns.
+    show_mechanism = any(th.get("mechanism") for _, ths in rows for th in ths)
+    if not show_mechanism:
+        t.columns.pop()
     for q, thresholds in rows:
         for th in thresholds:
             below = f"[{VERDICT_STYLE.get(th['below'], 'red')}]{side_label(th, 'below')}[/]"
@@ -90,11 +95,23 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
             cells = [f"{th['value']:.10g}", f"{below} → {above}",
                      "—" if th["closed_form"] is None else f"{th['closed_form']:.10g}",
                      "—" if th["difference"] is None else f"{th['difference']:.2e}",
-                     th["condition"] or "—"]
+                     th["condition"] or "—"] + ([mechanism_text(th)] if show_mechanism else [])
             t.add_row(*([f"{q:g}"] if over else []), *cells)
     console.print(t)
     for note in doc["notes"]:
         console.print(f"note: {note}")
+
+
+def mechanism_text(th: dict[str, Any]) -> str:
+    """e.g. 'hamiltonian_hopf: surge-sway(−) × roll-pitch(+) at 28.9 rad/s'."""
+    name = th.get("mechanism")
+    if not name:
+        return "—"
+    sign = {1: "+", -1: "−"}
+    modes = " × ".join(f"{m['label']}({sign.get(m['energy_sign'], '·')})" for m in th.get("colliding_modes") or [])
+    if name == "hamiltonian_hopf":
+        return f"{name}: {modes} at {th['collision_frequency']:.4g} rad/s"
+    return f"{name}: {modes}" if modes else name
 
 
 def write_json(doc: dict[str, Any], stream: Any) -> None:

@@ -329,6 +329,10 @@ def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
     handles = _legend_handles(error_legend(result, plan), layer)
     if layer.name == "dissipative":
         handles.append(_config_point(ax, grid, xname, yname))
+    if layer.name == "ideal":
+        from vehstab.output.mechanism_map import draw_mechanisms
+
+        handles += draw_mechanisms(ax, grid, plan, verdict, x, y, xe, ye)
     if theorem:
         # x along columns, y along rows (contour's layout); broadcasting keeps the mass
         # properties at the size of the vehicle parameters that actually vary
