@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
-from vehstab.physics.mass_properties import MassProperties, hat
+from vehstab.physics.mass_properties import MassProperties
 
 Array = NDArray[np.float64]
 AXIS_NAMES = ("b1", "b2", "b3")
@@ -85,14 +85,41 @@ def axial_state(mp: MassProperties, motion: AxialMotion) -> Array:
     unit = np.eye(3)[axis]                                   # (..., 3)
     omega = spin[..., None] * unit
     v = speed[..., None] * unit
-    ml = np.broadcast_to(mp.mass * mp.cg_offset, shape)[..., None, None]
-    d = ml * hat(np.array([0.0, 0.0, 1.0]))
-    j = np.broadcast_to(mp.inertia_diag, shape + (3,))
-    m = np.broadcast_to(mp.mass_diag, shape + (3,))
-    pi = j * omega + np.einsum("...ij,...j->...i", d, v)
-    p = m * v + np.einsum("...ji,...j->...i", d, omega)
+    momenta = np.einsum("...ij,...j->...i", np.broadcast_to(mp.inertia_matrix, shape + (6, 6)),
+                        np.concatenate([omega, v], axis=-1))
+    pi, p = momenta[..., 0:3], momenta[..., 3:6]
+    _check_axial_balance(pi, p, omega, v, axis)
     gamma = np.broadcast_to(np.array([0.0, 0.0, 1.0]), shape + (3,))
     return np.concatenate([pi, p, gamma], axis=-1)
+
+
+# Relative size below which a residual moment or force of a requested motion counts as
+# round-off.  In Leonard's diagonal case the residuals are exactly zero.
+COUPLING_RTOL = 1e-9
+
+
+def _check_axial_balance(pi: Array, p: Array, omega: Array, v: Array, axis: Array) -> None:
+    """Refuse an axial motion that added-mass couplings break (Gamma = e3 given).
+
+    Omega = omega e_k, v = U e_k is steady iff P x Omega = 0 and Pi x Omega + P x v = 0:
+    with couplings, P = D^T Omega + M v or Pi = J Omega + D v can leave b_k (M e_k not
+    parallel to e_k, say), and then a moment or force turns the body.
+    """
+    force = np.cross(p, omega)
+    moment = np.cross(pi, omega) + np.cross(p, v)
+    norm = lambda x: np.linalg.norm(x, axis=-1)                 # noqa: E731
+    bad_force = norm(force) > COUPLING_RTOL * norm(p) * norm(omega)
+    bad_moment = norm(moment) > COUPLING_RTOL * (norm(pi) * norm(omega) + norm(p) * norm(v))
+    for bad, what, value, unit in ((bad_force, "P x Omega", force, "N"),
+                                   (bad_moment, "Pi x Omega + P x v", moment, "N m")):
+        if np.any(bad):
+            i = np.argwhere(bad)[0] if bad.ndim else ()
+            raise ModelError(
+                f"the added-mass couplings break the axial motion along {AXIS_NAMES[int(axis[tuple(i)])]}: "
+                f"{what} = {np.array2string(value[tuple(i)], precision=4)} {unit} is not zero (P = D^T Omega + M v "
+                "and Pi = J Omega + D v must lie along the motion's axis, e.g. M e_k parallel to e_k); expected "
+                "a motion the couplings allow (e.g. spin 0), or family: state with refine: true for the nearby "
+                "steady motion")
 
 
 PLANE_NAMES = ("b1b3", "b2b3")
@@ -157,23 +184,37 @@ def oblique_state(mp: MassProperties, motion: ObliqueMotion) -> Array:
     branch = np.sign(np.broadcast_to(np.asarray(motion.branch, dtype=float), shape))
     unit = np.eye(3)[k]
     v = speed[..., None] * (cos[..., None] * unit + sin[..., None] * np.array([0, 0, 1.0]))
-    m = np.broadcast_to(mp.mass_diag, shape + (3,))
+    g = np.broadcast_to(mp.inertia_matrix, shape + (6, 6))
+    p = np.einsum("...ij,...j->...i", g[..., 3:6, 3:6], v)           # P = M v (Omega = 0)
+    pi = np.einsum("...ij,...j->...i", g[..., 0:3, 3:6], v)          # Pi = D v
     mgl = np.broadcast_to(mp.mgl, shape)
-    m_k = np.take_along_axis(m, k[..., None], axis=-1)[..., 0]
-    v_k = np.take_along_axis(v, k[..., None], axis=-1)[..., 0]
-    munk = (m_k - m[..., 2]) * v_k * v[..., 2]              # the moment gravity must balance, N m
-    # Gamma_1 = (m1 - m3) v1 v3 / mgl (plane b1b3); Gamma_2 = (m2 - m3) v2 v3 / mgl (plane b2b3).
+    munk = np.cross(p, v)                  # the moment gravity must balance: m g l Gamma x e3, N m
+    _check_oblique_yaw(munk, p, v, k)
+    # m g l Gamma x e3 = m g l (Gamma2, -Gamma1, 0) = P x v; Leonard's diagonal case reads
+    # Gamma1 = (m1 - m3) v1 v3 / m g l (plane b1b3), Gamma2 = (m2 - m3) v2 v3 / m g l (b2b3).
+    balance = np.stack([-munk[..., 1], munk[..., 0]], axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        tilt = np.where(mgl != 0, munk / np.where(mgl != 0, mgl, 1.0), np.where(munk == 0, 0.0, np.inf))
-        gamma3 = branch * np.sqrt(1.0 - tilt**2)
-    gamma = np.zeros(shape + (3,))
-    gamma[..., 2] = gamma3
-    np.put_along_axis(gamma, k[..., None], tilt[..., None], axis=-1)
-    ml = np.broadcast_to(mp.mass * mp.cg_offset, shape)[..., None, None]
-    pi = np.einsum("...ij,...j->...i", ml * hat(np.array([0.0, 0.0, 1.0])), v)
-    state = np.concatenate([pi, m * v, gamma], axis=-1)
-    state[~np.isfinite(gamma3) | (np.abs(tilt) > 1.0)] = np.nan
+        safe = np.where(mgl != 0, mgl, 1.0)[..., None]
+        tilt = np.where(mgl[..., None] != 0, balance / safe, np.where(balance == 0, 0.0, np.inf))
+        gamma3 = branch * np.sqrt(1.0 - np.sum(tilt**2, axis=-1))
+    gamma = np.concatenate([tilt, gamma3[..., None]], axis=-1)
+    state = np.concatenate([pi, p, gamma], axis=-1)
+    state[~np.isfinite(gamma3) | (np.sum(tilt**2, axis=-1) > 1.0)] = np.nan
     return state
+
+
+def _check_oblique_yaw(munk: Array, p: Array, v: Array, plane: Array) -> None:
+    """Refuse an oblique motion whose Munk moment P x v has a b3 (yaw) component:
+    gravity's moment m g l Gamma x e3 has none, so no tilt balances it.  Zero in
+    Leonard's diagonal case; added-mass couplings (M e_k not in the b_k-b3 plane) break it."""
+    bad = np.abs(munk[..., 2]) > COUPLING_RTOL * np.linalg.norm(p, axis=-1) * np.linalg.norm(v, axis=-1)
+    if np.any(bad):
+        i = tuple(np.argwhere(bad)[0]) if bad.ndim else ()
+        raise ModelError(
+            f"the added-mass couplings break the oblique motion in plane {PLANE_NAMES[int(plane[i])]}: the Munk "
+            f"moment P x v has a yaw component {munk[i][2]:.4g} N m about b3, which no tilt of gravity can "
+            "balance (M v must stay in the plane of v and e3); expected an angle or plane the couplings "
+            "allow, or family: state with refine: true for the nearby steady motion")
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,8 @@ class MassProperties:
     mass, displaced_mass
         m and m_f = rho (4/3) pi a1 a2 a3, kg, shape (...).
     added_masses, added_inertias
-        Lamb's (A, B, C) in kg and (P, Q, R) in kg m^2, shape (..., 3).
+        The diagonal of M_A: Lamb's (A, B, C) in kg and (P, Q, R) in kg m^2, or the
+        config's (-X_udot, -Y_vdot, -Z_wdot) and (-K_pdot, -M_qdot, -N_rdot), (..., 3).
     body_inertia
         diag of J_b about the CB, kg m^2, shape (..., 3).
     mass_diag, inertia_diag
@@ -37,6 +38,17 @@ class MassProperties:
     inv_a, inv_b, inv_c
         The blocks of [[J, D], [D^T, M]]^-1 = [[A, B^T], [B, C]], shape (..., 3, 3), so
         that Omega = A Pi + B^T P and v = B Pi + C P (physics.md, "Inverse").
+    added_mass_matrix
+        M_A in SNAME order (u, v, w, p, q, r), shape (..., 6, 6): Lamb's diag(A, B, C, P,
+        Q, R) or the config's -[[X_udot, ...], ...].  ``added_masses`` and
+        ``added_inertias`` are its diagonal.
+    inertia_matrix
+        The generalized inertia G = [[J, D], [D^T, M]] in (Omega, v) order, shape
+        (..., 6, 6): (Pi, P) = G (Omega, v), with J = J_b + M_A(pqr, pqr),
+        M = m I + M_A(uvw, uvw), D = m l hat(e3) + M_A(pqr, uvw).  ``mass_diag`` and
+        ``inertia_diag`` are the diagonals of M and J (all of them in Leonard's case).
+    kinetic_margin
+        ``kinetic_energy_margin`` of G: > 0 iff the kinetic energy is positive definite.
     """
 
     mass: Array
@@ -53,6 +65,9 @@ class MassProperties:
     inv_a: Array
     inv_b: Array
     inv_c: Array
+    added_mass_matrix: Array
+    inertia_matrix: Array
+    kinetic_margin: Array
 
     @property
     def batch_shape(self) -> tuple[int, ...]:
@@ -86,41 +101,94 @@ def hat(x: NDArray[np.float64]) -> Array:
     return out
 
 
-def inverse_blocks(inertia_diag: Array, mass_diag: Array, mass: Array, cg_offset: Array) -> tuple[Array, Array, Array]:
-    """A, B, C of [[J, D], [D^T, M]]^-1 with D = m l hat(e3) (physics.md).
+def sname_to_body(added_sname: Array) -> Array:
+    """A 6x6 matrix in SNAME order (u, v, w, p, q, r) -> the same in (Omega, v) order.
 
-    A = (J - D M^-1 D^T)^-1, C = (M - D^T J^-1 D)^-1, B = -M^-1 D^T A.  With J and M
-    diagonal, D couples only (Omega1, v2) and (Omega2, v1), so the inverse is solved in
-    closed form per 2x2 pair rather than by a batched 6x6 inversion.
+    With nu = (v, Omega), the blocks swap: [[X_vv, X_vO], [X_Ov, X_OO]] ->
+    [[X_OO, X_Ov], [X_vO, X_vv]]; its inverse is the same permutation.
     """
-    shape = mass.shape
-    ml = mass * cg_offset
-    i1, i2, i3 = np.moveaxis(inertia_diag, -1, 0)
-    m1, m2, m3 = np.moveaxis(mass_diag, -1, 0)
-    # D = ml * hat(e3) = ml [[0,-1,0],[1,0,0],[0,0,0]]:  Pi1 = I1 W1 - ml v2, P2 = -ml W1 + m2 v2,
-    # Pi2 = I2 W2 + ml v1, P1 = ml W2 + m1 v1.
-    det_12 = i1 * m2 - ml**2          # pair (Omega1, v2)
-    det_21 = i2 * m1 - ml**2          # pair (Omega2, v1)
-    a = np.zeros(shape + (3, 3))
-    b = np.zeros(shape + (3, 3))
-    c = np.zeros(shape + (3, 3))
-    a[..., 0, 0], a[..., 1, 1], a[..., 2, 2] = m2 / det_12, m1 / det_21, 1.0 / i3
-    c[..., 0, 0], c[..., 1, 1], c[..., 2, 2] = i2 / det_21, i1 / det_12, 1.0 / m3
-    # v = B Pi + C P:  v2 = (ml Pi1 + I1 P2)/det_12,  v1 = (-ml Pi2 + I2 P1)/det_21
-    b[..., 1, 0] = ml / det_12
-    b[..., 0, 1] = -ml / det_21
-    return a, b, c
+    return np.asarray(added_sname, dtype=float)[..., _SWAP, :][..., :, _SWAP]
+
+
+_SWAP = np.array([3, 4, 5, 0, 1, 2])
+
+
+def rigid_body_inertia(mass: Array, body_inertia: Array, cg_offset: Array) -> Array:
+    """[[J_b, m l hat(e3)], [(m l hat(e3))^T, m I]] in (Omega, v) order, shape (..., 6, 6).
+
+    SNAME's M_RB = [[m I, -m hat(r_G)], [m hat(r_G), J_b]] with r_G = l e3, permuted:
+    m l at (q, u) and -m l at (p, v) (physics.md, "Energy, momenta").
+    """
+    shape = np.broadcast_shapes(np.shape(mass), np.shape(cg_offset), np.shape(body_inertia)[:-1])
+    out = np.zeros(shape + (6, 6))
+    out[..., 0:3, 0:3] = np.asarray(body_inertia, dtype=float)[..., None, :] * np.eye(3)
+    out[..., 3:6, 3:6] = np.asarray(mass, dtype=float)[..., None, None] * np.eye(3)
+    d = (np.asarray(mass, dtype=float) * cg_offset)[..., None, None] * hat(np.array([0.0, 0.0, 1.0]))
+    out[..., 0:3, 3:6] = d
+    out[..., 3:6, 0:3] = np.swapaxes(d, -1, -2)
+    return out
+
+
+def _inv(x: Array) -> Array:
+    """Batched matrix inverse; singular or non-finite matrices give NaN instead of
+    failing the whole batch (the pipeline reports such points as failed)."""
+    flat = x.reshape((-1,) + x.shape[-2:])
+    out = np.full(flat.shape, np.nan)
+    ok = np.all(np.isfinite(flat), axis=(-2, -1))
+    try:
+        out[ok] = np.linalg.inv(flat[ok])
+    except np.linalg.LinAlgError:
+        for i in np.flatnonzero(ok):
+            try:
+                out[i] = np.linalg.inv(flat[i])
+            except np.linalg.LinAlgError:
+                pass
+    return out.reshape(x.shape)
+
+
+def _sym(x: Array) -> Array:
+    return 0.5 * (x + np.swapaxes(x, -1, -2))
+
+
+def inverse_blocks(inertia_matrix: Array) -> tuple[Array, Array, Array]:
+    """A, B, C of [[J, D], [D^T, M]]^-1 = [[A, B^T], [B, C]] for any symmetric positive
+    definite generalized inertia, shape (..., 6, 6) -> three (..., 3, 3) (physics.md).
+
+    A = (J - D M^-1 D^T)^-1, C = (M - D^T J^-1 D)^-1, B = -M^-1 D^T A (Schur complements).
+    Leonard's diagonal case is this formula on a diagonal J, M and D = m l hat(e3).
+    """
+    j, d, m = inertia_matrix[..., 0:3, 0:3], inertia_matrix[..., 0:3, 3:6], inertia_matrix[..., 3:6, 3:6]
+    dt = np.swapaxes(d, -1, -2)
+    m_inv = _inv(m)
+    a = _sym(_inv(j - d @ m_inv @ dt))
+    c = _sym(_inv(m - dt @ _inv(j) @ d))
+    return a, -m_inv @ dt @ a, c
+
+
+def kinetic_energy_margin(inertia_matrix: Array) -> Array:
+    """Smallest eigenvalue of S G S with S = diag(G)^-1/2, shape (...), dimensionless.
+
+    G = [[J, D], [D^T, M]] is positive definite (the kinetic energy is) iff this is > 0;
+    the diagonal scaling makes the number independent of units.  NaN for non-finite G.
+    """
+    flat = inertia_matrix.reshape((-1, 6, 6))
+    diag = np.diagonal(flat, axis1=-2, axis2=-1)
+    out = np.full(flat.shape[0], np.nan)
+    ok = np.all(np.isfinite(flat), axis=(-2, -1))
+    out[ok & np.any(diag <= 0, axis=-1)] = -np.inf
+    ok &= np.all(diag > 0, axis=-1)
+    s = 1.0 / np.sqrt(diag[ok])
+    out[ok] = np.linalg.eigvalsh(s[:, :, None] * flat[ok] * s[:, None, :])[:, 0]
+    return out.reshape(inertia_matrix.shape[:-2])
 
 
 def positive_kinetic_energy(mp: MassProperties) -> NDArray[np.bool_]:
-    """Whether [[J, D], [D^T, M]] is positive definite: (m l)^2 < I1 m2 and I2 m1.
+    """Whether [[J, D], [D^T, M]] is positive definite (``kinetic_energy_margin`` > 0).
 
-    J and M are positive, and D couples only the pairs (Omega1, v2) and (Omega2, v1), so
-    these two 2x2 determinants decide.  Without it the model is unphysical (a body whose
-    inertia about the CB lacks the parallel-axis term m l^2).
+    Without it the model is unphysical: e.g. a body whose inertia about the CB lacks the
+    parallel-axis term m l^2, or added-mass couplings larger than the masses they couple.
     """
-    ml2 = (mp.mass * mp.cg_offset) ** 2
-    return (mp.inertia_diag[..., 0] * mp.mass_diag[..., 1] > ml2) & (mp.inertia_diag[..., 1] * mp.mass_diag[..., 0] > ml2)
+    return mp.kinetic_margin > 0
 
 
 def mass_properties(vehicle: Vehicle) -> MassProperties:
@@ -142,26 +210,38 @@ def mass_properties(vehicle: Vehicle) -> MassProperties:
     rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape)
     m_f = displaced_mass(semiaxes, rho)
     mass = m_f if vehicle.mass is None else np.broadcast_to(np.asarray(vehicle.mass, dtype=float), shape)
-    # The added mass depends on the semiaxes and density only: compute it on their own
-    # (usually much smaller) broadcast shape, then broadcast, so that sweeping speed or
-    # cg_offset does not repeat the quadrature at every point.
-    own = np.broadcast_shapes(np.shape(vehicle.semiaxes)[:-1], np.shape(vehicle.fluid_density))
-    added_m, added_i = added_mass(np.broadcast_to(np.asarray(vehicle.semiaxes, dtype=float), own + (3,)),
-                                  np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), own))
-    added_m = np.broadcast_to(added_m, shape + (3,))
-    added_i = np.broadcast_to(added_i, shape + (3,))
+    added = _added_mass_matrix(vehicle, shape)
     if vehicle.inertia is None:
         body = uniform_inertia(semiaxes, mass)
     else:
         body = np.broadcast_to(np.asarray(vehicle.inertia, dtype=float), shape + (3,))
-    mass_diag = mass[..., None] + added_m
-    inertia_diag = body + added_i
     cg = np.broadcast_to(np.asarray(vehicle.cg_offset, dtype=float), shape)
     g = np.broadcast_to(np.asarray(vehicle.gravity, dtype=float), shape)
-    a, b, c = inverse_blocks(inertia_diag, mass_diag, mass, cg)
+    inertia = rigid_body_inertia(mass, body, cg) + sname_to_body(added)
+    a, b, c = inverse_blocks(inertia)
+    diag = np.diagonal(inertia, axis1=-2, axis2=-1)
     return MassProperties(
-        mass=np.array(mass), displaced_mass=np.array(m_f), added_masses=added_m, added_inertias=added_i,
-        body_inertia=np.array(body), mass_diag=mass_diag, inertia_diag=inertia_diag,
+        mass=np.array(mass), displaced_mass=np.array(m_f),
+        added_masses=np.diagonal(added[..., 0:3, 0:3], axis1=-2, axis2=-1).copy(),
+        added_inertias=np.diagonal(added[..., 3:6, 3:6], axis1=-2, axis2=-1).copy(),
+        body_inertia=np.array(body), mass_diag=diag[..., 3:6].copy(), inertia_diag=diag[..., 0:3].copy(),
         cg_offset=np.array(cg), mgl=mass * g * cg, gravity=np.array(g),
         length_scale=np.max(semiaxes, axis=-1), inv_a=a, inv_b=b, inv_c=c,
+        added_mass_matrix=added, inertia_matrix=inertia, kinetic_margin=kinetic_energy_margin(inertia),
     )
+
+
+def _added_mass_matrix(vehicle: Vehicle, shape: tuple[int, ...]) -> Array:
+    """M_A in SNAME order, (shape, 6, 6): the vehicle's, or Lamb's diag(A, B, C, P, Q, R).
+
+    Lamb's values depend on the semiaxes and density only: they are computed on their own
+    (usually much smaller) broadcast shape, then broadcast, so that sweeping speed or
+    cg_offset does not repeat the quadrature at every point.
+    """
+    if vehicle.added_mass is not None:
+        return np.broadcast_to(np.asarray(vehicle.added_mass, dtype=float), shape + (6, 6))
+    own = np.broadcast_shapes(np.shape(vehicle.semiaxes)[:-1], np.shape(vehicle.fluid_density))
+    added_m, added_i = added_mass(np.broadcast_to(np.asarray(vehicle.semiaxes, dtype=float), own + (3,)),
+                                  np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), own))
+    diag = np.concatenate([added_m, added_i], axis=-1)
+    return np.broadcast_to(diag[..., None, :] * np.eye(6), shape + (6, 6))

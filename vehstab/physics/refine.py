@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
 from vehstab.physics import dynamics
-from vehstab.physics.mass_properties import MassProperties, hat
+from vehstab.physics.mass_properties import MassProperties
 
 Array = NDArray[np.float64]
 
@@ -25,15 +25,8 @@ _BLOCKS = {"velocity": ("omega", "velocity", "gravity_direction"), "momentum": (
 
 
 def _coupling(mp: MassProperties) -> Array:
-    """[[J, D], [D^T, M]] with D = m l hat(e3): (Pi, P) = coupling @ (Omega, v)."""
-    shape = mp.batch_shape
-    out = np.zeros(shape + (6, 6))
-    d = (mp.mass * mp.cg_offset)[..., None, None] * hat(np.array([0.0, 0.0, 1.0]))
-    out[..., 0:3, 0:3] = mp.inertia_diag[..., None, :] * np.eye(3)
-    out[..., 3:6, 3:6] = mp.mass_diag[..., None, :] * np.eye(3)
-    out[..., 0:3, 3:6] = d
-    out[..., 3:6, 0:3] = np.swapaxes(d, -1, -2)
-    return out
+    """The generalized inertia [[J, D], [D^T, M]]: (Pi, P) = coupling @ (Omega, v)."""
+    return mp.inertia_matrix
 
 
 def state_from_velocities(mp: MassProperties, omega: Array, v: Array, gamma: Array) -> Array:

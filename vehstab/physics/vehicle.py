@@ -39,6 +39,11 @@ class Vehicle:
     hydrodynamics
         The forces beyond the ideal fluid (``physics.forces.Hydrodynamics``: SNAME
         derivatives and fins), or None for Leonard's ideal-fluid model alone.
+    added_mass
+        The added-mass matrix M_A in SNAME order (u, v, w, p, q, r), shape ``(..., 6, 6)``,
+        symmetric, in kg, kg m and kg m^2: M_A = -[[X_udot, X_vdot, ...], ..., [..., N_rdot]]
+        (physics.md, "Beyond the ideal fluid").  None for Lamb's ellipsoid values,
+        diag(A, B, C, P, Q, R).
     """
 
     semiaxes: ArrayLike
@@ -49,6 +54,7 @@ class Vehicle:
     inertia: ArrayLike | None = None
     name: str | None = None
     hydrodynamics: Hydrodynamics | None = None
+    added_mass: ArrayLike | None = None
 
     def batch_shape(self) -> tuple[int, ...]:
         """The broadcast batch shape of all fields (``()`` for a single vehicle)."""
@@ -58,6 +64,8 @@ class Vehicle:
             shapes.append(np.shape(self.mass))
         if self.inertia is not None:
             shapes.append(np.shape(self.inertia)[:-1])
+        if self.added_mass is not None:
+            shapes.append(np.shape(self.added_mass)[:-2])
         if self.hydrodynamics is not None:
             shapes.append(self.hydrodynamics.batch_shape())
         return np.broadcast_shapes(*shapes)

@@ -25,6 +25,11 @@ Array = NDArray[np.float64]
 
 _GOLDEN_ITERATIONS = 72          # shrinks the bracket by 0.618^72 ~ 1e-15
 _NULL_RTOL = 1e-10               # eigenvalues of S1 below this * ||S1|| are its kernel
+# Round-off in S0 is ~1e-16 * sigma (see ``energy_casimir_margin``): a margin this close to
+# zero is zero, and its sign is not reported (``definite`` 0).  Without this floor an
+# identically vanishing margin (a translating sphere) takes the sign of the last ulp of A,
+# B, C, which no physics fixes.
+_ROUNDOFF_MARGIN = 16 * np.finfo(float).eps
 
 
 @dataclass(frozen=True)
@@ -197,6 +202,7 @@ def energy_casimir_margin(hess_h: Array, kernel: Array, lam: Array, free: Array,
                 t_best[better] = 0.0
                 t_best[better, j] = t[better]
     margin = best / np.where(sigma > 0, sigma, 1.0)
+    margin = np.where(np.abs(margin) <= _ROUNDOFF_MARGIN, 0.0, margin)
     margin = np.where(in_span, margin, np.nan)
     definite = np.where(margin > 0, sign, 0).astype(np.int8)
     limit = np.any(~np.isfinite(t_best), axis=-1)

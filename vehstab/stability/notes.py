@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from vehstab.stability.theorems import leonard_structure
 from vehstab.stability.verdict import Verdict
 
 
@@ -93,6 +94,10 @@ def result_notes(result, batch, i: int) -> list[str]:
                      "tolerance; neither stability nor instability is proven (higher-order terms decide)")
     if result.theorem:
         notes.extend(_theorem_note(result.theorem, result))
+    elif not leonard_structure(batch.mp.take(np.array([i])), batch.tolerances.symmetry_rtol)[0]:
+        notes.append("no closed-form cross-check: Leonard's Theorems 1-3 assume diagonal J and M and "
+                     "D = m l hat(e3), which this vehicle's added-mass couplings break; the spectrum and the "
+                     "energy-Casimir test decide alone")
     if result.model == "leonard-9" and result.orbit_dimension < 6:
         notes.append(f"nongeneric (P parallel to Gamma): coadjoint orbit of dimension {result.orbit_dimension}; "
                      "sub-Casimirs are not used, since perturbations leave that stratum")

@@ -1,7 +1,9 @@
 """Leonard's closed-form stability conditions (Theorems 1-3), as cross-checks.
 
 ``THEOREMS`` maps an id to a function returning, for a batch, where the theorem's
-hypotheses hold and the two sides of each condition lhs > rhs.  Conditions and their
+hypotheses hold and the two sides of each condition lhs > rhs.  Every theorem needs
+Leonard's structure of the generalized inertia (``leonard_structure``): diagonal J and M,
+D = m l hat(e3).  Conditions and their
 corrected signs follow physics.md, which fixes the OCR text of Theorem 2.
 """
 
@@ -15,7 +17,7 @@ from numpy.typing import NDArray
 
 from vehstab.physics.dynamics import velocities
 from vehstab.physics.integrals import symmetry_axes
-from vehstab.physics.mass_properties import MassProperties
+from vehstab.physics.mass_properties import MassProperties, rigid_body_inertia
 from vehstab.stability.verdict import VERDICT_CODES, Verdict
 
 Array = NDArray[np.float64]
@@ -49,6 +51,18 @@ def _component(a: Array, idx: NDArray[np.int64]) -> Array:
 _AXIAL_RTOL = 1e-12
 
 
+def leonard_structure(mp: MassProperties, rtol: float) -> Mask:
+    """Where the generalized inertia has the structure Theorems 1-3 assume, (...) mask:
+    J and M diagonal and D = m l hat(e3), each other entry of G within rtol of
+    sqrt(G_aa G_bb).  Added-mass couplings (Y_rdot, Z_qdot, ...) break it; the theorems'
+    closed forms then do not apply, and the numerics alone decide."""
+    g = mp.inertia_matrix
+    leonard = rigid_body_inertia(mp.mass, np.zeros(mp.batch_shape + (3,)), mp.cg_offset)
+    diag = np.diagonal(g, axis1=-2, axis2=-1)
+    off = (g - leonard) * (1.0 - np.eye(6))
+    return np.all(np.abs(off) <= rtol * np.sqrt(np.abs(diag[..., :, None] * diag[..., None, :])), axis=(-2, -1))
+
+
 def axial_axis(mp: MassProperties, mu: Array) -> NDArray[np.int64]:
     """The body axis b_k (0, 1, 2) along which Omega and v both lie, with Gamma = e3 in
     9-D; -1 when the state is not of that form.  Read off the state, so the theorems
@@ -76,7 +90,7 @@ def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_r
     pi_k, p_k = _component(mu[..., 0:3], k), _component(mu[..., 3:6], k)
     # The same symmetry test that adds the integral Pi_k to the energy-Casimir test.
     symmetric = _component(symmetry_axes(mp, 6, symmetry_rtol), k)
-    applies = (mp.cg_offset == 0) & (axis >= 0) & symmetric & (p_k != 0)
+    applies = (mp.cg_offset == 0) & (axis >= 0) & symmetric & (p_k != 0) & leonard_structure(mp, symmetry_rtol)
     with np.errstate(divide="ignore", invalid="ignore"):
         lhs = np.where(p_k != 0, (pi_k / np.where(p_k != 0, p_k, 1.0)) ** 2, np.nan)
     rhs = 4.0 * i_j * (1.0 / m_k - 1.0 / m_j)
@@ -93,7 +107,8 @@ def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_r
     p_k = _component(mu[..., 3:6], k)
     omega, v = velocities(mp, mu)
     no_spin = np.linalg.norm(omega, axis=-1) * mp.length_scale <= _AXIAL_RTOL * np.linalg.norm(v, axis=-1)
-    applies = (mp.cg_offset != 0) & (axis >= 0) & (axis != 2) & (p_k != 0) & no_spin
+    applies = ((mp.cg_offset != 0) & (axis >= 0) & (axis != 2) & (p_k != 0) & no_spin
+               & leonard_structure(mp, symmetry_rtol))
     lhs = np.stack([m_k, mp.mgl, mp.mgl], axis=-1)
     rhs = np.stack([m_j, np.zeros_like(m_k), (1.0 / m_k - 1.0 / m3) * p_k**2], axis=-1)
     moment = mp.mass * mp.gravity * mp.length_scale                 # m g a, N m
@@ -117,7 +132,8 @@ def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_r
       not conserved off the stratum P || Gamma, that is not proven here.
     """
     m1, _, m3 = np.moveaxis(mp.mass_diag, -1, 0)
-    applies = (mp.cg_offset != 0) & (axis == 2) & symmetry_axes(mp, 9, symmetry_rtol)[..., 2]
+    applies = ((mp.cg_offset != 0) & (axis == 2) & symmetry_axes(mp, 9, symmetry_rtol)[..., 2]
+               & leonard_structure(mp, symmetry_rtol))
     i_eff = 1.0 / mp.inv_a[..., 0, 0]
     munk = (1.0 / m3 - 1.0 / m1) * mu[..., 5] ** 2
     spectral_rhs = munk - mu[..., 2] ** 2 / (4.0 * i_eff)
