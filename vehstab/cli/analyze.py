@@ -123,8 +123,9 @@ def validate(
 
         cfg = load_config(config)
         names = ", ".join(m.name for m in cfg.motions)
+        added = "" if cfg.vehicle.added_mass is None else "; added mass: SNAME coefficients from the config"
         typer.echo(f"{cfg.source}: ok: {cfg.vehicle.name or 'unnamed vehicle'}; "
-                   f"{len(cfg.motions)} equilibria ({names})")
+                   f"{len(cfg.motions)} equilibria ({names}){added}")
         for note in cfg.notes:
             typer.echo(f"note: {note}", err=True)
         return EXIT_OK

@@ -3,6 +3,7 @@
 * ``yaml_loader``: reading and composing YAML with positions, strict scalars, no duplicates;
 * ``checker``: validation helpers that raise positioned ``ConfigError``s;
 * ``motions``: the ``equilibria`` entries, one parser per motion family;
+* ``added_mass``: the optional SNAME added-mass coefficients;
 * this module: the vehicle keys, and the public ``load_config`` / ``parse_config``.
 
 Every failure is a ``ConfigError`` with file, line, column, key path and a message of the
@@ -19,10 +20,12 @@ import numpy as np
 from dataclasses import dataclass
 from typing import Any
 
+from vehstab.config.added_mass import parse_added_mass
 from vehstab.config.checker import Checker
 from vehstab.config.motions import MOTION_PARSERS, default_motions, parse_motion
 from vehstab.config.yaml_loader import decode_text, parse_tree, read_source
-from vehstab.errors import ConfigError
+from vehstab.errors import ConfigError, ModelError
+from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.mass_properties import mass_properties, positive_kinetic_energy
 from vehstab.physics.vehicle import Vehicle
 
@@ -33,7 +36,7 @@ SEMIAXIS_RANGE = (1e-6, 1e6)
 DENSITY_RANGE = (1e-3, 1e5)
 GRAVITY_RANGE = (1e-6, 1e3)
 TOP_KEYS = ("name", "fluid_density", "gravity", "semiaxes", "mass", "cg_offset",
-            "inertia", "equilibria")
+            "inertia", "added_mass", "equilibria")
 
 
 @dataclass(frozen=True)
@@ -125,9 +128,15 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
         seen: dict[str, str] = {}
         motions = tuple(parse_motion(chk, item, f"equilibria[{i}]", cg, seen)
                         for i, item in enumerate(items))
+    added = None
+    if "added_mass" in tree:
+        added, added_notes = parse_added_mass(chk, tree["added_mass"])
+        notes.extend(added_notes)
     vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass,
-                      cg_offset=cg, inertia=inertia, name=name)
+                      cg_offset=cg, inertia=inertia, name=name, added_mass=added)
     _check_physical(vehicle, chk, notes)
+    if added is not None:
+        _check_motions(vehicle, motions, chk)
     return VehicleConfig(vehicle, motions, source, tuple(notes), displaced)
 
 
@@ -136,6 +145,14 @@ def _check_physical(vehicle: Vehicle, chk: Checker, notes: list[str]) -> None:
     with np.errstate(all="ignore"):          # an overflow here just means "not positive"
         mp = mass_properties(vehicle)
         physical = bool(positive_kinetic_energy(mp))
+    if not physical and vehicle.added_mass is not None:
+        with np.errstate(all="ignore"):
+            smallest = float(np.linalg.eigvalsh(mp.inertia_matrix)[0]) if np.all(np.isfinite(mp.inertia_matrix)) else math.nan
+        raise chk.fail("added_mass", "makes the generalized inertia [[J, D], [D^T, M]] (body plus added mass) not "
+                       "positive definite", "coefficients whose total inertia is positive definite (diagonal "
+                       "ones such as X_udot are normally negative; a coupling must be smaller than the inertias "
+                       "it couples)", got=f"smallest eigenvalue {smallest:.4g} in SI units, "
+                       f"{float(mp.kinetic_margin):.4g} scaled by its diagonal")
     if not physical:
         with np.errstate(all="ignore"):
             limit = math.sqrt(min(mp.inertia_diag[0] * mp.mass_diag[1], mp.inertia_diag[1] * mp.mass_diag[0])) / float(mp.mass)
@@ -147,6 +164,21 @@ def _check_physical(vehicle: Vehicle, chk: Checker, notes: list[str]) -> None:
         notes.append(f"the CG ({float(vehicle.cg_offset):g} m from the CB) lies outside the hull (a3 = {a3:g} m)")
 
 
+
+
+def _check_motions(vehicle: Vehicle, motions: tuple[object, ...], chk: Checker) -> None:
+    """Refuse a requested motion that the added-mass couplings break (not an equilibrium)."""
+    mp = mass_properties(vehicle)
+    for i, motion in enumerate(motions):
+        if motion.family == "state":                  # an explicit state: the residual says
+            continue
+        try:
+            with np.errstate(all="ignore"):
+                FAMILIES[motion.family].build(mp, motion)
+        except ModelError as exc:
+            what, _, expected = str(exc).partition("; expected ")
+            raise chk.fail(f"equilibria[{i}]", what, expected or "an equilibrium of this vehicle",
+                           show_got=False) from None
 
 
 def parse_config(text: str, source: str = "<string>") -> VehicleConfig:

@@ -42,8 +42,12 @@ def config_document(grid: Any) -> dict[str, Any]:
         "mass": "neutral" if v.mass is None else float(v.mass),
         "cg_offset": float(v.cg_offset),
         "inertia": "uniform" if v.inertia is None else [float(i) for i in v.inertia],
-        "equilibria": [motion_document(m)],
     })
+    if v.added_mass is not None:
+        from vehstab.config.added_mass import coefficients
+
+        doc["added_mass"] = coefficients(v.added_mass)
+    doc["equilibria"] = [motion_document(m)]
     return doc
 
 

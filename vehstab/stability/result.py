@@ -86,6 +86,9 @@ def vehicle_dict(vehicle: Vehicle, mp: MassProperties) -> dict[str, Any]:
         "added_mass": mp.added_masses.tolist(), "added_inertia": mp.added_inertias.tolist(),
         "body_inertia": mp.body_inertia.tolist(), "mass_diag": mp.mass_diag.tolist(),
         "inertia_diag": mp.inertia_diag.tolist(),
+        # M_A in SNAME order (u, v, w, p, q, r): -[[X_udot, ...], ...]; Lamb's is diagonal.
+        "added_mass_matrix": np.asarray(mp.added_mass_matrix).tolist(),
+        "added_mass_source": "lamb" if vehicle.added_mass is None else "config",
     })
 
 
