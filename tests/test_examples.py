@@ -28,6 +28,10 @@ GOLDEN = Path(__file__).resolve().parent / "golden"
 EXPECTED = {
     "remus100": {"rest": "lyapunov_stable", "cruise-0.5": "unstable", "cruise-1.0": "unstable",
                  "cruise-1.5": "unstable"},
+    # Published mass properties and SNAME added mass (issue 9): no theorem applies, the
+    # numerics must still find the Munk yaw instability along the long axis.
+    "remus100_prestero": {"rest": "lyapunov_stable", "cruise-0.5": "unstable", "cruise-1.0": "unstable",
+                          "cruise-1.5": "unstable"},
     "sphere": {"rest": "lyapunov_stable", "drift": "inconclusive", "screw": "lyapunov_stable"},
     "oblate_coincident": {"broadside": "lyapunov_stable", "broadside-spinning": "lyapunov_stable"},
     "prolate_coincident": {"no-spin": "unstable", "slow-spin": "unstable", "fast-spin": "lyapunov_stable"},
