@@ -95,7 +95,7 @@ class BatchAnalysis:
     def input_error(self, i: int) -> bool:
         """Whether point i failed because of its inputs (not a numerical failure)."""
         return int(self.error_code[i]) in (NONFINITE_INPUT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR,
-                                           NONPHYSICAL_ERROR)
+                                           NONPHYSICAL_ERROR, NONPHYSICAL_ADDED_MASS_ERROR)
 
 
 THEOREM_IDS = tuple(THEOREMS)
@@ -104,8 +104,12 @@ ERRORS = ("non-finite mass properties (check the magnitudes of the inputs)",
           "the state is not a relative equilibrium",
           "no relative equilibrium of this family at these parameters",
           "the kinetic energy is not positive definite: (m l)^2 >= I1 m2 or I2 m1, i.e. the body inertia "
-          "about the CB is too small for this CG offset (it must include m l^2 about b1 and b2)")
+          "about the CB is too small for this CG offset (it must include m l^2 about b1 and b2)",
+          "the kinetic energy is not positive definite: the generalized inertia [[J, D], [D^T, M]] with these "
+          "added-mass coefficients has an eigenvalue <= 0 (a coupling too large for the inertias it couples, "
+          "a coefficient of the wrong sign, or a CG offset the body inertia cannot carry)")
 NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR, NONPHYSICAL_ERROR = 0, 1, 2, 3, 4
+NONPHYSICAL_ADDED_MASS_ERROR = 5
 MAX_CONSERVED = 5          # at most: Pi.P, |P|^2 and Pi1..3 (kirchhoff-6, a sphere)
 _EQUATIONS = ("Pi_dot = Pi x Omega + P x v - m g l Gamma x e3", "P_dot = P x Omega", "Gamma_dot = Gamma x Omega")
 
@@ -280,7 +284,7 @@ def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = 
     error_code[nonfinite & finite] = NONFINITE_RESULT_ERROR
     error_code[~state_ok] = INFEASIBLE_ERROR
     error_code[~props_ok] = NONFINITE_INPUT_ERROR
-    error_code[~physical] = NONPHYSICAL_ERROR
+    error_code[~physical] = NONPHYSICAL_ERROR if vehicle.added_mass is None else NONPHYSICAL_ADDED_MASS_ERROR
     verdict[error_code >= 0] = ERROR_CODE
     theorem, lhs, rhs, holds, t_verdict = _theorems(mp, state, model_dim, tol)
     theorem[error_code >= 0] = -1            # no cross-check of a point that failed

@@ -37,6 +37,14 @@ def vehicle_table(v: dict[str, Any]) -> Table:
     t.add_row("body inertia", f"{_vec(v['body_inertia'])} kg m²")
     t.add_row("m1, m2, m3", f"{_vec(v['mass_diag'])} kg")
     t.add_row("I1, I2, I3", f"{_vec(v['inertia_diag'])} kg m²")
+    if v.get("added_mass_source") == "config":
+        # Only the couplings: the diagonal is in the rows above (M_A = -SNAME coefficients).
+        from vehstab.config.added_mass import coefficient_index, coefficients
+
+        off = {k: x for k, x in coefficients(v["added_mass_matrix"]).items()
+               if len(set(coefficient_index(k))) == 2}
+        t.add_row("added mass from", "the config's SNAME coefficients (diagonal above)")
+        t.add_row("couplings", ", ".join(f"{k} = {_num(x)}" for k, x in off.items()) or "none")
     return t
 
 

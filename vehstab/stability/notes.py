@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from vehstab.stability.theorems import leonard_structure
+from vehstab.stability.theorems import axial_axis, leonard_structure
 from vehstab.stability.verdict import Verdict
 
 
@@ -94,7 +94,7 @@ def result_notes(result, batch, i: int) -> list[str]:
                      "tolerance; neither stability nor instability is proven (higher-order terms decide)")
     if result.theorem:
         notes.extend(_theorem_note(result.theorem, result))
-    elif not leonard_structure(batch.mp.take(np.array([i])), batch.tolerances.symmetry_rtol)[0]:
+    elif _theorem_blocked_by_couplings(batch, i):
         notes.append("no closed-form cross-check: Leonard's Theorems 1-3 assume diagonal J and M and "
                      "D = m l hat(e3), which this vehicle's added-mass couplings break; the spectrum and the "
                      "energy-Casimir test decide alone")
@@ -109,6 +109,17 @@ def result_notes(result, batch, i: int) -> list[str]:
         notes.append("not a streamlined motion (not along the major axis): the potential-flow model ignores "
                      "vortex shedding, which matters here (Leonard 1997, Remark 5)")
     return notes
+
+
+def _theorem_blocked_by_couplings(batch, i: int) -> bool:
+    """An axial motion with P != 0 (where Theorems 1-3 speak) of a vehicle whose added-mass
+    couplings break Leonard's structure."""
+    mp = batch.mp.take(np.array([i]))
+    n = int(batch.model_dim[i])
+    mu = np.zeros((1, 9))
+    mu[0, :n] = batch.state[i, :n]
+    return bool(not leonard_structure(mp, batch.tolerances.symmetry_rtol)[0] and np.any(mu[0, 3:6] != 0)
+                and axial_axis(mp, mu if n == 9 else mu[:, :6])[0] >= 0)
 
 
 def _is_major_axis(batch, i: int, axis: str) -> bool:

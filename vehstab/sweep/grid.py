@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from vehstab.config import (DENSITY_RANGE, GRAVITY_RANGE, MASS_TOLERANCE, SEMIAXIS_RANGE,
                             VehicleConfig)
+from vehstab.config.added_mass import COEFFICIENT_NAMES, NAME_PATTERN, coefficient_index, coefficient_unit
 from vehstab.errors import ConfigError
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES, AxialMotion
 from vehstab.physics.vehicle import Vehicle
@@ -33,8 +34,10 @@ class Parameter:
     """One sweepable quantity.
 
     ``field`` names the ``Vehicle`` or motion attribute (``target``); ``component``
-    picks an entry of a 3-vector field.  ``needs`` returns why the config and the chosen
-    motion do not allow sweeping it (None when they do).
+    picks an entry of a 3-vector field, ``entry`` the (row, column) of a coefficient of
+    the symmetric SNAME added-mass matrix (M_A = -coefficient, set at both (i, j) and
+    (j, i)).  ``needs`` returns why the config and the chosen motion do not allow
+    sweeping it (None when they do).
     """
 
     name: str
@@ -46,14 +49,25 @@ class Parameter:
     positive: bool = False
     bounds: tuple[float, float] | None = None
     needs: Callable[[VehicleConfig, object], str | None] = lambda cfg, motion: None
+    entry: tuple[int, int] | None = None
 
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         """The parameter's value in the config's vehicle or motion (SI)."""
         base = np.asarray(getattr(vehicle if self.target == "vehicle" else motion, self.field), dtype=float)
+        if self.entry is not None:
+            return float(-base[self.entry])
         return float(base[self.component] if self.component is not None else base)
 
     def apply(self, fields: dict[str, object], values: Array) -> None:
         """Override ``fields[self.field]`` (the dict of a vehicle or motion) by ``values``."""
+        if self.entry is not None:
+            base = np.asarray(fields[self.field], dtype=float)
+            shape = np.broadcast_shapes(base.shape[:-2], values.shape)
+            matrix = np.array(np.broadcast_to(base, shape + (6, 6)))
+            i, j = self.entry
+            matrix[..., i, j] = matrix[..., j, i] = -values
+            fields[self.field] = matrix
+            return
         if self.component is None:
             fields[self.field] = values
             return
@@ -74,6 +88,12 @@ def _numeric_mass(cfg: VehicleConfig, motion: object) -> str | None:
     return None if cfg.vehicle.mass is not None else (
         "the config's mass is 'neutral' (it follows the semiaxes and density); give a numeric "
         "mass in the config to sweep it")
+
+
+def _config_added_mass(cfg: VehicleConfig, motion: object) -> str | None:
+    return None if cfg.vehicle.added_mass is not None else (
+        "the config has no added_mass (Lamb's ellipsoid values follow the semiaxes); give "
+        "added_mass: {X_udot: ..., ...} in the config to sweep its SNAME coefficients")
 
 
 def _motion_field(field: str) -> Callable[[VehicleConfig, object], str | None]:
@@ -103,7 +123,19 @@ def _registry() -> dict[str, Parameter]:
                          positive=True, needs=_explicit_inertia) for k in range(3)]
     params.append(Parameter("mass", "mass m", "kg", "vehicle", "mass", positive=True,
                             needs=_numeric_mass))
+    params += [Parameter(f"added_mass.{name}", f"added mass {name}", coefficient_unit(*coefficient_index(name)),
+                         "vehicle", "added_mass", entry=coefficient_index(name), needs=_config_added_mass)
+               for name in COEFFICIENT_NAMES]
     return {p.name: p for p in params}
+
+
+ADDED_MASS_PARAMETERS = f"added_mass.{NAME_PATTERN}"
+
+
+def _listing(names: list[str]) -> str:
+    """Parameter names for a message, the 36 added-mass coefficients as one pattern."""
+    short = [n for n in names if not n.startswith("added_mass.")]
+    return ", ".join(short + ([ADDED_MASS_PARAMETERS] if len(short) < len(names) else []))
 
 
 PARAMETERS: dict[str, Parameter] = _registry()
@@ -177,10 +209,10 @@ def _unknown(name: str, spec: str, cfg: VehicleConfig, motion: object) -> Config
     valid = available_parameters(cfg, motion)
     if name in PARAMETERS:
         return _bad(spec, f"cannot sweep {name!r}: {PARAMETERS[name].needs(cfg, motion)}; "
-                          f"expected one of {', '.join(valid)}")
+                          f"expected one of {_listing(valid)}")
     close = difflib.get_close_matches(name, valid, n=1, cutoff=0.6)
     hint = f"did you mean {close[0]!r}? " if close else ""
-    return _bad(spec, f"unknown parameter {name!r}; {hint}expected one of {', '.join(valid)}")
+    return _bad(spec, f"unknown parameter {name!r}; {hint}expected one of {_listing(valid)}")
 
 
 def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
@@ -189,7 +221,7 @@ def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
     name = name.strip()
     if not sep or not name:
         raise _bad(spec, f"expected {GRID_SYNTAX}, e.g. speed=0:2:21; valid PARAM names: "
-                         f"{', '.join(available_parameters(cfg, motion))}")
+                         f"{_listing(available_parameters(cfg, motion))}")
     if name not in PARAMETERS or PARAMETERS[name].needs(cfg, motion) is not None:
         raise _unknown(name, spec, cfg, motion)
     values = _values(spec, rhs)
@@ -261,12 +293,18 @@ class SweepGrid:
 def apply_parameters(vehicle: Vehicle, motion: object, values: dict[str, Array]) -> tuple[Vehicle, object]:
     """``vehicle`` and ``motion`` with the named parameters overridden by (array) values."""
     fields = {"vehicle": {k: getattr(vehicle, k) for k in ("semiaxes", "fluid_density", "gravity",
-                                                            "mass", "cg_offset", "inertia")},
+                                                            "mass", "cg_offset", "inertia", "added_mass")},
               "motion": dict(motion.parameters())}
     for name, vals in values.items():
         p = PARAMETERS[name]
         p.apply(fields[p.target], np.asarray(vals, dtype=float))
     return replace(vehicle, **fields["vehicle"]), replace(motion, **fields["motion"])
+
+
+def same_quantity(a: str, b: str) -> bool:
+    """Whether two parameter names set the same number (Y_rdot and N_vdot are one entry)."""
+    ea, eb = PARAMETERS[a].entry, PARAMETERS[b].entry
+    return a == b or (ea is not None and eb is not None and sorted(ea) == sorted(eb))
 
 
 def _extremes(grid_axes: dict[str, GridAxis], vehicle: Vehicle, name: str) -> tuple[float, float]:
@@ -322,12 +360,14 @@ def build_grid(cfg: VehicleConfig, specs: Sequence[str], equilibrium: str | None
     motion = select_motion(cfg, equilibrium)
     if not specs:
         raise ConfigError(f"give at least one --grid {GRID_SYNTAX}; valid PARAM names: "
-                          f"{', '.join(available_parameters(cfg, motion))}")
+                          f"{_listing(available_parameters(cfg, motion))}")
     axes: dict[str, GridAxis] = {}
     for spec in specs:
         axis = parse_axis(spec, cfg, motion)
-        if axis.name in axes:
-            raise _bad(spec, f"{axis.name!r} is already swept by --grid {axes[axis.name].spec!r}; "
+        twin = next((a for a in axes.values() if same_quantity(a.name, axis.name)), None)
+        if twin is not None:
+            raise _bad(spec, f"{axis.name!r} is already swept by --grid {twin.spec!r}"
+                             f"{'' if twin.name == axis.name else ' (the matrix is symmetric: one entry, two names)'}; "
                              "expected each parameter once (merge the values into one --grid)")
         axes[axis.name] = axis
     _check_combinations(cfg, motion, axes)
