@@ -33,7 +33,11 @@ def default_interval(name: str, base: float, semiaxes: tuple[float, float, float
         return -89.0, 89.0
     if name == "cg_offset":
         return -0.5 * min(semiaxes), 1.0 * min(semiaxes)
-    return base / 10.0, base * 10.0
+    if base == 0:        # e.g. an added-mass coupling that the config leaves at zero: no scale to go by
+        raise ConfigError(f"--solve {name}: its value in the config is 0, so there is no default interval; "
+                          "expected --within LO:HI")
+    # A signed parameter (an added-mass coefficient is usually negative) keeps its sign.
+    return tuple(sorted((base / 10.0, base * 10.0)))
 
 
 def _interval(text: str, name: str) -> tuple[float, float]:
