@@ -25,7 +25,8 @@ from vehstab.errors import ModelError
 from vehstab.output.json_out import analysis_document, dumps
 from vehstab.physics import dynamics, integrals
 from vehstab.physics.equilibria import AxialMotion, ObliqueMotion, StateMotion
-from vehstab.physics.mass_properties import hat, mass_properties, rigid_body_inertia, sname_to_body
+from vehstab.physics.mass_properties import (hat, kinetic_energy_margin, mass_properties, rigid_body_inertia,
+                                              sname_to_body)
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.result import vehicle_dict
 from vehstab.stability.verdict import Tolerances
@@ -97,7 +98,7 @@ def test_inverse_blocks_are_the_inverse_of_the_full_matrix() -> None:
         mp = mass_properties(_random_coupled_vehicle(seed))
         inv = np.block([[mp.inv_a, mp.inv_b.T], [mp.inv_b, mp.inv_c]])
         np.testing.assert_allclose(inv @ mp.inertia_matrix, np.eye(6), rtol=0, atol=1e-10)
-        assert mp.kinetic_margin > 0
+        assert mp.positive_definite and kinetic_energy_margin(mp.inertia_matrix) > 0
 
 
 # ----------------------------------------------------------------------------- Lamb as SNAME
@@ -262,7 +263,7 @@ def test_families_refuse_what_the_couplings_break() -> None:
         classify(skewed, AxialMotion("cruise", 0, 1.0, 0.0))
     with pytest.raises(ModelError, match="yaw component"):
         classify(skewed, ObliqueMotion("glide", 0, 1.0, 20.0))
-    assert mp.kinetic_margin > 0
+    assert mp.positive_definite
 
 
 def test_oblique_balance_on_the_full_matrix_is_an_equilibrium() -> None:

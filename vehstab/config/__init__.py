@@ -26,7 +26,7 @@ from vehstab.config.motions import MOTION_PARSERS, default_motions, parse_motion
 from vehstab.config.yaml_loader import decode_text, parse_tree, read_source
 from vehstab.errors import ConfigError, ModelError
 from vehstab.physics.equilibria import FAMILIES
-from vehstab.physics.mass_properties import mass_properties, positive_kinetic_energy
+from vehstab.physics.mass_properties import kinetic_energy_margin, mass_properties, positive_kinetic_energy
 from vehstab.physics.vehicle import Vehicle
 
 __all__ = ["VehicleConfig", "load_config", "parse_config", "default_motions", "MOTION_PARSERS"]
@@ -152,7 +152,7 @@ def _check_physical(vehicle: Vehicle, chk: Checker, notes: list[str]) -> None:
                        "positive definite", "coefficients whose total inertia is positive definite (diagonal "
                        "ones such as X_udot are normally negative; a coupling must be smaller than the inertias "
                        "it couples)", got=f"smallest eigenvalue {smallest:.4g} in SI units, "
-                       f"{float(mp.kinetic_margin):.4g} scaled by its diagonal")
+                       f"{float(kinetic_energy_margin(mp.inertia_matrix)):.4g} scaled by its diagonal")
     if not physical:
         with np.errstate(all="ignore"):
             limit = math.sqrt(min(mp.inertia_diag[0] * mp.mass_diag[1], mp.inertia_diag[1] * mp.mass_diag[0])) / float(mp.mass)

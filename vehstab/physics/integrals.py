@@ -66,34 +66,16 @@ def symmetry_axes(mp: MassProperties, n: int, rtol: float = SYMMETRY_RTOL) -> ND
 
     Pi_i is conserved when H is invariant under rotations about b_i, i.e. when the
     generalized inertia G = [[J, D], [D^T, M]] commutes with diag(hat(e_i), hat(e_i)),
-    the generator of those rotations: each of J, D and M commutes with hat(e_i).  An entry
-    of a commutator counts as zero within ``rtol`` (``Tolerances.symmetry_rtol``) of its
-    block's scale: max(G_aa, G_bb) inside J and M, sqrt(max J_aa * max M_bb) in D.  In
-    Leonard's diagonal case this is m_j = m_k and I_j = I_k.  In 9-D (l != 0) only b3
-    counts: gravity's potential -m g l Gamma.e3 is invariant about b3 alone.
+    the generator of those rotations (``mass_properties.rotation_asymmetry``, computed
+    once per vehicle): every entry of the commutator within ``rtol``
+    (``Tolerances.symmetry_rtol``) of its block's scale.  In Leonard's diagonal case this
+    is m_j = m_k and I_j = I_k.  In 9-D (l != 0) only b3 counts: gravity's potential
+    -m g l Gamma.e3 is invariant about b3 alone.
     """
-    g = mp.inertia_matrix
-    diag = np.diagonal(g, axis1=-2, axis2=-1)
-    pair = np.maximum(diag[..., :, None], diag[..., None, :])
-    cross = np.sqrt(np.max(diag[..., 0:3], axis=-1) * np.max(diag[..., 3:6], axis=-1))[..., None, None]
-    scale = pair.copy()
-    scale[..., 0:3, 3:6] = cross
-    scale[..., 3:6, 0:3] = cross
-    out = np.zeros(mp.batch_shape + (3,), dtype=bool)
-    for i in range(3):
-        generator = np.kron(np.eye(2), _hat_unit(i))
-        commutator = g @ generator - generator @ g
-        out[..., i] = np.all(np.abs(commutator) <= rtol * scale, axis=(-2, -1))
+    out = mp.rotation_asymmetry <= rtol
     if n == 9:
+        out = out.copy()
         out[..., :2] = False
-    return out
-
-
-def _hat_unit(i: int) -> Array:
-    """hat(e_i), the generator of rotations about b_i."""
-    out = np.zeros((3, 3))
-    j, k = (i + 1) % 3, (i + 2) % 3
-    out[k, j], out[j, k] = 1.0, -1.0
     return out
 
 

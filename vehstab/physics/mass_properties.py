@@ -47,8 +47,12 @@ class MassProperties:
         (..., 6, 6): (Pi, P) = G (Omega, v), with J = J_b + M_A(pqr, pqr),
         M = m I + M_A(uvw, uvw), D = m l hat(e3) + M_A(pqr, uvw).  ``mass_diag`` and
         ``inertia_diag`` are the diagonals of M and J (all of them in Leonard's case).
-    kinetic_margin
-        ``kinetic_energy_margin`` of G: > 0 iff the kinetic energy is positive definite.
+    positive_definite
+        Whether G is positive definite (the kinetic energy is), bool (...).
+    rotation_asymmetry, leonard_coupling
+        ``rotation_asymmetry`` (..., 3) and ``leonard_coupling`` (...) of G, dimensionless:
+        computed once per vehicle, compared with ``Tolerances.symmetry_rtol`` by
+        ``integrals.symmetry_axes`` and ``theorems.leonard_structure``.
     """
 
     mass: Array
@@ -67,7 +71,9 @@ class MassProperties:
     inv_c: Array
     added_mass_matrix: Array
     inertia_matrix: Array
-    kinetic_margin: Array
+    positive_definite: NDArray[np.bool_]
+    rotation_asymmetry: Array
+    leonard_coupling: Array
 
     @property
     def batch_shape(self) -> tuple[int, ...]:
@@ -129,40 +135,101 @@ def rigid_body_inertia(mass: Array, body_inertia: Array, cg_offset: Array) -> Ar
     return out
 
 
-def _inv(x: Array) -> Array:
-    """Batched matrix inverse; singular or non-finite matrices give NaN instead of
-    failing the whole batch (the pipeline reports such points as failed)."""
-    flat = x.reshape((-1,) + x.shape[-2:])
-    out = np.full(flat.shape, np.nan)
-    ok = np.all(np.isfinite(flat), axis=(-2, -1))
-    try:
-        out[ok] = np.linalg.inv(flat[ok])
-    except np.linalg.LinAlgError:
-        for i in np.flatnonzero(ok):
-            try:
-                out[i] = np.linalg.inv(flat[i])
-            except np.linalg.LinAlgError:
-                pass
-    return out.reshape(x.shape)
+def _inv3(x: Array) -> Array:
+    """Batched inverse of 3x3 matrices by the adjugate, adj(X) / det(X): closed form, so a
+    batch of 1e5 costs a few array operations instead of 1e5 LAPACK calls; a singular
+    matrix gives inf/NaN at its own point (the pipeline reports it), never an exception."""
+    (a, b, c), (d, e, f), (g, h, i) = np.moveaxis(x, (-2, -1), (0, 1))
+    cof = np.empty((3, 3) + x.shape[:-2])        # components first: contiguous arithmetic
+    cof[0, 0], cof[0, 1], cof[0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
+    cof[1, 0], cof[1, 1], cof[1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
+    cof[2, 0], cof[2, 1], cof[2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cof /= a * cof[0, 0] + b * cof[1, 0] + c * cof[2, 0]
+    return np.moveaxis(cof, (0, 1), (-2, -1))
 
 
 def _sym(x: Array) -> Array:
     return 0.5 * (x + np.swapaxes(x, -1, -2))
 
 
-def inverse_blocks(inertia_matrix: Array) -> tuple[Array, Array, Array]:
-    """A, B, C of [[J, D], [D^T, M]]^-1 = [[A, B^T], [B, C]] for any symmetric positive
-    definite generalized inertia, shape (..., 6, 6) -> three (..., 3, 3) (physics.md).
+def _positive_definite3(x: Array) -> NDArray[np.bool_]:
+    """Sylvester's criterion on diag(x)^-1/2 x diag(x)^-1/2 (unit-free), batched 3x3."""
+    (a, b, c), (d, e, f), (g, h, i) = np.moveaxis(x, (-2, -1), (0, 1))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        # Scaled by the diagonal: y_jk = x_jk / sqrt(x_jj x_kk), so y_jj = 1.
+        b2, c2, f2 = b * d / (a * e), c * g / (a * i), f * h / (e * i)
+        minor2 = 1.0 - b2
+        det = 1.0 - b2 - c2 - f2 + (b * f * g + c * d * h) / (a * e * i)
+        return (a > 0) & (e > 0) & (i > 0) & (minor2 > 0) & (det > 0)
 
-    A = (J - D M^-1 D^T)^-1, C = (M - D^T J^-1 D)^-1, B = -M^-1 D^T A (Schur complements).
-    Leonard's diagonal case is this formula on a diagonal J, M and D = m l hat(e3).
+
+def inverse_blocks(inertia_matrix: Array) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+    """A, B, C of [[J, D], [D^T, M]]^-1 = [[A, B^T], [B, C]] for any symmetric generalized
+    inertia, shape (..., 6, 6) -> three (..., 3, 3), and whether it is positive definite.
+
+    A = (J - D M^-1 D^T)^-1, C = (M - D^T J^-1 D)^-1, B = -M^-1 D^T A (Schur complements;
+    physics.md).  G is positive definite iff M and its Schur complement J - D M^-1 D^T
+    are.  Leonard's diagonal case is this formula on a diagonal J, M and D = m l hat(e3).
     """
     j, d, m = inertia_matrix[..., 0:3, 0:3], inertia_matrix[..., 0:3, 3:6], inertia_matrix[..., 3:6, 3:6]
     dt = np.swapaxes(d, -1, -2)
-    m_inv = _inv(m)
-    a = _sym(_inv(j - d @ m_inv @ dt))
-    c = _sym(_inv(m - dt @ _inv(j) @ d))
-    return a, -m_inv @ dt @ a, c
+    m_inv = _inv3(m)
+    schur = _sym(j - d @ m_inv @ dt)
+    a = _sym(_inv3(schur))
+    c = _sym(_inv3(m - dt @ _inv3(j) @ d))
+    positive = _positive_definite3(m) & _positive_definite3(schur)
+    return a, -m_inv @ dt @ a, c, positive
+
+
+def rotation_asymmetry(inertia_matrix: Array) -> Array:
+    """How far G is from invariance under rotations about each body axis, (..., 3).
+
+    For b_i: max over entries of |[G, E_i]| / scale, with E_i = diag(hat(e_i), hat(e_i))
+    the generator of rotations about b_i, and scale max(G_aa, G_bb) inside J and M,
+    sqrt(max J_aa * max M_bb) in D.  Zero iff J, D and M all commute with hat(e_i); in
+    Leonard's diagonal case it is |m_j - m_k| / max(m_j, m_k) and the same for I.
+    """
+    g = inertia_matrix
+    diag = np.diagonal(g, axis1=-2, axis2=-1)
+    scale = np.maximum(diag[..., :, None], diag[..., None, :])
+    cross = np.sqrt(np.max(diag[..., 0:3], axis=-1) * np.max(diag[..., 3:6], axis=-1))[..., None, None]
+    scale[..., 0:3, 3:6] = cross
+    scale[..., 3:6, 0:3] = cross
+    out = np.empty(g.shape[:-2] + (3,))
+    for i in range(3):
+        # E_i is an antisymmetric signed permutation of 4 coordinates (E[src[b], b] = sign[b]),
+        # so G E and E G = -(G E)^T (G symmetric) are gathers of G's columns, not matmuls.
+        src, sign = _GENERATORS[i]
+        ge = g[..., :, src] * sign
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[..., i] = np.max(np.abs(ge + np.swapaxes(ge, -1, -2)) / scale, axis=(-2, -1))
+    return out
+
+
+def _generator_columns(i: int) -> tuple[NDArray[np.intp], Array]:
+    """For E = diag(hat(e_i), hat(e_i)): the row src[b] holding column b's entry, and its
+    sign (0 for the two columns of the axis itself)."""
+    e = np.kron(np.eye(2), hat(np.eye(3)[i]))
+    src = np.argmax(np.abs(e), axis=0)
+    return src, e[src, np.arange(6)]
+
+
+def leonard_coupling(inertia_matrix: Array, mass: Array, cg_offset: Array) -> Array:
+    """How far G is from Leonard's structure (diagonal J and M, D = m l hat(e3)), (...):
+    max over the other entries of |G_ab| / sqrt(G_aa G_bb).  Zero for Lamb's added mass;
+    the added-mass couplings (Y_rdot, Z_qdot, ...) make it positive."""
+    ml = np.asarray(mass * cg_offset, dtype=float)
+    dev = np.array(inertia_matrix)
+    # D = m l hat(e3): G[p, v] = -m l and G[q, u] = +m l (and their transposes).
+    dev[..., 0, 4] += ml
+    dev[..., 4, 0] += ml
+    dev[..., 1, 3] -= ml
+    dev[..., 3, 1] -= ml
+    diag = np.diagonal(inertia_matrix, axis1=-2, axis2=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.abs(dev * (1.0 - np.eye(6))) / np.sqrt(np.abs(diag[..., :, None] * diag[..., None, :]))
+    return np.max(np.where(ratio == ratio, ratio, np.inf), axis=(-2, -1))
 
 
 def kinetic_energy_margin(inertia_matrix: Array) -> Array:
@@ -183,12 +250,13 @@ def kinetic_energy_margin(inertia_matrix: Array) -> Array:
 
 
 def positive_kinetic_energy(mp: MassProperties) -> NDArray[np.bool_]:
-    """Whether [[J, D], [D^T, M]] is positive definite (``kinetic_energy_margin`` > 0).
+    """Whether [[J, D], [D^T, M]] is positive definite (M and J - D M^-1 D^T are).
 
     Without it the model is unphysical: e.g. a body whose inertia about the CB lacks the
     parallel-axis term m l^2, or added-mass couplings larger than the masses they couple.
+    ``kinetic_energy_margin`` gives the unit-free smallest eigenvalue, for messages.
     """
-    return mp.kinetic_margin > 0
+    return mp.positive_definite
 
 
 def mass_properties(vehicle: Vehicle) -> MassProperties:
@@ -218,7 +286,7 @@ def mass_properties(vehicle: Vehicle) -> MassProperties:
     cg = np.broadcast_to(np.asarray(vehicle.cg_offset, dtype=float), shape)
     g = np.broadcast_to(np.asarray(vehicle.gravity, dtype=float), shape)
     inertia = rigid_body_inertia(mass, body, cg) + sname_to_body(added)
-    a, b, c = inverse_blocks(inertia)
+    a, b, c, positive = inverse_blocks(inertia)
     diag = np.diagonal(inertia, axis1=-2, axis2=-1)
     return MassProperties(
         mass=np.array(mass), displaced_mass=np.array(m_f),
@@ -227,7 +295,8 @@ def mass_properties(vehicle: Vehicle) -> MassProperties:
         body_inertia=np.array(body), mass_diag=diag[..., 3:6].copy(), inertia_diag=diag[..., 0:3].copy(),
         cg_offset=np.array(cg), mgl=mass * g * cg, gravity=np.array(g),
         length_scale=np.max(semiaxes, axis=-1), inv_a=a, inv_b=b, inv_c=c,
-        added_mass_matrix=added, inertia_matrix=inertia, kinetic_margin=kinetic_energy_margin(inertia),
+        added_mass_matrix=added, inertia_matrix=inertia, positive_definite=positive,
+        rotation_asymmetry=rotation_asymmetry(inertia), leonard_coupling=leonard_coupling(inertia, mass, cg),
     )
 
 
@@ -245,3 +314,6 @@ def _added_mass_matrix(vehicle: Vehicle, shape: tuple[int, ...]) -> Array:
                                   np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), own))
     diag = np.concatenate([added_m, added_i], axis=-1)
     return np.broadcast_to(diag[..., None, :] * np.eye(6), shape + (6, 6))
+
+
+_GENERATORS = tuple(_generator_columns(i) for i in range(3))

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from vehstab.physics.dynamics import velocities
 from vehstab.physics.integrals import symmetry_axes
-from vehstab.physics.mass_properties import MassProperties, rigid_body_inertia
+from vehstab.physics.mass_properties import MassProperties
 from vehstab.stability.verdict import VERDICT_CODES, Verdict
 
 Array = NDArray[np.float64]
@@ -56,11 +56,7 @@ def leonard_structure(mp: MassProperties, rtol: float) -> Mask:
     J and M diagonal and D = m l hat(e3), each other entry of G within rtol of
     sqrt(G_aa G_bb).  Added-mass couplings (Y_rdot, Z_qdot, ...) break it; the theorems'
     closed forms then do not apply, and the numerics alone decide."""
-    g = mp.inertia_matrix
-    leonard = rigid_body_inertia(mp.mass, np.zeros(mp.batch_shape + (3,)), mp.cg_offset)
-    diag = np.diagonal(g, axis1=-2, axis2=-1)
-    off = (g - leonard) * (1.0 - np.eye(6))
-    return np.all(np.abs(off) <= rtol * np.sqrt(np.abs(diag[..., :, None] * diag[..., None, :])), axis=(-2, -1))
+    return mp.leonard_coupling <= rtol
 
 
 def axial_axis(mp: MassProperties, mu: Array) -> NDArray[np.int64]:
