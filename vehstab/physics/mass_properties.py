@@ -38,10 +38,6 @@ class MassProperties:
     inv_a, inv_b, inv_c
         The blocks of [[J, D], [D^T, M]]^-1 = [[A, B^T], [B, C]], shape (..., 3, 3), so
         that Omega = A Pi + B^T P and v = B Pi + C P (physics.md, "Inverse").
-    added_mass_matrix
-        M_A in SNAME order (u, v, w, p, q, r), shape (..., 6, 6): Lamb's diag(A, B, C, P,
-        Q, R) or the config's -[[X_udot, ...], ...].  ``added_masses`` and
-        ``added_inertias`` are its diagonal.
     inertia_matrix
         The generalized inertia G = [[J, D], [D^T, M]] in (Omega, v) order, shape
         (..., 6, 6): (Pi, P) = G (Omega, v), with J = J_b + M_A(pqr, pqr),
@@ -69,7 +65,6 @@ class MassProperties:
     inv_a: Array
     inv_b: Array
     inv_c: Array
-    added_mass_matrix: Array
     inertia_matrix: Array
     positive_definite: NDArray[np.bool_]
     rotation_asymmetry: Array
@@ -168,18 +163,21 @@ def inverse_blocks(inertia_matrix: Array) -> tuple[Array, Array, Array, NDArray[
     """A, B, C of [[J, D], [D^T, M]]^-1 = [[A, B^T], [B, C]] for any symmetric generalized
     inertia, shape (..., 6, 6) -> three (..., 3, 3), and whether it is positive definite.
 
-    A = (J - D M^-1 D^T)^-1, C = (M - D^T J^-1 D)^-1, B = -M^-1 D^T A (Schur complements;
-    physics.md).  G is positive definite iff M and its Schur complement J - D M^-1 D^T
-    are.  Leonard's diagonal case is this formula on a diagonal J, M and D = m l hat(e3).
+    A = (J - D M^-1 D^T)^-1, B = -M^-1 D^T A and C = (M - D^T J^-1 D)^-1, evaluated as
+    M^-1 + M^-1 D^T A D M^-1 = M^-1 - B (M^-1 D^T)^T (Schur complements and the block
+    inverse; physics.md).  G is positive definite iff M and its Schur complement
+    J - D M^-1 D^T are.  Leonard's diagonal case is this formula on a diagonal J, M and
+    D = m l hat(e3).
     """
     j, d, m = inertia_matrix[..., 0:3, 0:3], inertia_matrix[..., 0:3, 3:6], inertia_matrix[..., 3:6, 3:6]
-    dt = np.swapaxes(d, -1, -2)
-    m_inv = _inv3(m)
-    schur = _sym(j - d @ m_inv @ dt)
+    m_inv = _sym(_inv3(m))
+    m_inv_dt = m_inv @ np.swapaxes(d, -1, -2)                 # M^-1 D^T
+    schur = _sym(j - d @ m_inv_dt)
     a = _sym(_inv3(schur))
-    c = _sym(_inv3(m - dt @ _inv3(j) @ d))
+    b = -m_inv_dt @ a
+    c = _sym(m_inv - b @ np.swapaxes(m_inv_dt, -1, -2))
     positive = _positive_definite3(m) & _positive_definite3(schur)
-    return a, -m_inv @ dt @ a, c, positive
+    return a, b, c, positive
 
 
 def rotation_asymmetry(inertia_matrix: Array) -> Array:
@@ -215,20 +213,18 @@ def _generator_columns(i: int) -> tuple[NDArray[np.intp], Array]:
     return src, e[src, np.arange(6)]
 
 
-def leonard_coupling(inertia_matrix: Array, mass: Array, cg_offset: Array) -> Array:
+def leonard_coupling(inertia_matrix: Array, added_sname: Array) -> Array:
     """How far G is from Leonard's structure (diagonal J and M, D = m l hat(e3)), (...):
-    max over the other entries of |G_ab| / sqrt(G_aa G_bb).  Zero for Lamb's added mass;
-    the added-mass couplings (Y_rdot, Z_qdot, ...) make it positive."""
-    ml = np.asarray(mass * cg_offset, dtype=float)
-    dev = np.array(inertia_matrix)
-    # D = m l hat(e3): G[p, v] = -m l and G[q, u] = +m l (and their transposes).
-    dev[..., 0, 4] += ml
-    dev[..., 4, 0] += ml
-    dev[..., 1, 3] -= ml
-    dev[..., 3, 1] -= ml
+    max over the other entries of |G_ab| / sqrt(G_aa G_bb).  The rigid body has that
+    structure exactly, so only M_A's off-diagonal entries count; they are taken on M_A's
+    own (usually unbatched) shape, and Lamb's diagonal M_A gives 0 without batch work."""
+    off = np.abs(sname_to_body(added_sname)) * (1.0 - np.eye(6))
+    shape = inertia_matrix.shape[:-2]
+    if not np.any(off):
+        return np.zeros(shape)
     diag = np.diagonal(inertia_matrix, axis1=-2, axis2=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.abs(dev * (1.0 - np.eye(6))) / np.sqrt(np.abs(diag[..., :, None] * diag[..., None, :]))
+        ratio = off / np.sqrt(np.abs(diag[..., :, None] * diag[..., None, :]))
     return np.max(np.where(ratio == ratio, ratio, np.inf), axis=(-2, -1))
 
 
@@ -278,7 +274,7 @@ def mass_properties(vehicle: Vehicle) -> MassProperties:
     rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape)
     m_f = displaced_mass(semiaxes, rho)
     mass = m_f if vehicle.mass is None else np.broadcast_to(np.asarray(vehicle.mass, dtype=float), shape)
-    added = _added_mass_matrix(vehicle, shape)
+    added = added_mass_matrix(vehicle, shape)
     if vehicle.inertia is None:
         body = uniform_inertia(semiaxes, mass)
     else:
@@ -288,6 +284,7 @@ def mass_properties(vehicle: Vehicle) -> MassProperties:
     inertia = rigid_body_inertia(mass, body, cg) + sname_to_body(added)
     a, b, c, positive = inverse_blocks(inertia)
     diag = np.diagonal(inertia, axis1=-2, axis2=-1)
+    asymmetry, coupling = _structure(vehicle)
     return MassProperties(
         mass=np.array(mass), displaced_mass=np.array(m_f),
         added_masses=np.diagonal(added[..., 0:3, 0:3], axis1=-2, axis2=-1).copy(),
@@ -295,18 +292,52 @@ def mass_properties(vehicle: Vehicle) -> MassProperties:
         body_inertia=np.array(body), mass_diag=diag[..., 3:6].copy(), inertia_diag=diag[..., 0:3].copy(),
         cg_offset=np.array(cg), mgl=mass * g * cg, gravity=np.array(g),
         length_scale=np.max(semiaxes, axis=-1), inv_a=a, inv_b=b, inv_c=c,
-        added_mass_matrix=added, inertia_matrix=inertia, positive_definite=positive,
-        rotation_asymmetry=rotation_asymmetry(inertia), leonard_coupling=leonard_coupling(inertia, mass, cg),
+        inertia_matrix=inertia, positive_definite=positive,
+        rotation_asymmetry=np.broadcast_to(asymmetry, shape + (3,)).copy(),
+        leonard_coupling=np.broadcast_to(coupling, shape).copy(),
     )
 
 
-def _added_mass_matrix(vehicle: Vehicle, shape: tuple[int, ...]) -> Array:
-    """M_A in SNAME order, (shape, 6, 6): the vehicle's, or Lamb's diag(A, B, C, P, Q, R).
+def _structure(vehicle: Vehicle) -> tuple[Array, Array]:
+    """``rotation_asymmetry`` and ``leonard_coupling`` of G without the CG's m l hat(e3),
+    on the batch shape of what they depend on (mass, body inertia, M_A), not the CG
+    offset's: a sweep of cg_offset or speed computes them once.
+
+    Leaving out m l hat(e3) changes nothing that is used: it commutes with rotations about
+    b3, and it breaks the symmetry about b1 and b2 only when l != 0, where gravity breaks
+    it anyway (``integrals.symmetry_axes`` drops those axes in 9-D); it is part of
+    Leonard's structure by definition.
+    """
+    own = np.broadcast_shapes(np.shape(vehicle.semiaxes)[:-1], np.shape(vehicle.fluid_density),
+                              _own_added_shape(vehicle), *(() if vehicle.mass is None else (np.shape(vehicle.mass),)),
+                              *(() if vehicle.inertia is None else (np.shape(vehicle.inertia)[:-1],)))
+    semiaxes = np.broadcast_to(np.asarray(vehicle.semiaxes, dtype=float), own + (3,))
+    m_f = displaced_mass(semiaxes, np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), own))
+    mass = m_f if vehicle.mass is None else np.broadcast_to(np.asarray(vehicle.mass, dtype=float), own)
+    body = uniform_inertia(semiaxes, mass) if vehicle.inertia is None else np.broadcast_to(
+        np.asarray(vehicle.inertia, dtype=float), own + (3,))
+    added = added_mass_matrix(vehicle, own)
+    free = rigid_body_inertia(mass, body, np.zeros(own)) + sname_to_body(added)
+    return rotation_asymmetry(free), leonard_coupling(free, added)
+
+
+def _own_added_shape(vehicle: Vehicle) -> tuple[int, ...]:
+    """The batch shape M_A varies over: the config's matrix, or Lamb's semiaxes and density."""
+    if vehicle.added_mass is not None:
+        return np.shape(vehicle.added_mass)[:-2]
+    return np.broadcast_shapes(np.shape(vehicle.semiaxes)[:-1], np.shape(vehicle.fluid_density))
+
+
+def added_mass_matrix(vehicle: Vehicle, shape: tuple[int, ...] | None = None) -> Array:
+    """M_A in SNAME order (u, v, w, p, q, r), (shape, 6, 6), kg, kg m, kg m^2: the
+    vehicle's -[[X_udot, ...], ...], or Lamb's diag(A, B, C, P, Q, R).  ``shape``
+    defaults to the vehicle's batch shape.
 
     Lamb's values depend on the semiaxes and density only: they are computed on their own
     (usually much smaller) broadcast shape, then broadcast, so that sweeping speed or
     cg_offset does not repeat the quadrature at every point.
     """
+    shape = vehicle.batch_shape() if shape is None else shape
     if vehicle.added_mass is not None:
         return np.broadcast_to(np.asarray(vehicle.added_mass, dtype=float), shape + (6, 6))
     own = np.broadcast_shapes(np.shape(vehicle.semiaxes)[:-1], np.shape(vehicle.fluid_density))

@@ -15,7 +15,7 @@ import numpy as np
 
 from vehstab.physics.dynamics import MODELS
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
-from vehstab.physics.mass_properties import MassProperties
+from vehstab.physics.mass_properties import MassProperties, added_mass_matrix
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.notes import result_notes
 from vehstab.stability.theorems import THEOREM_EXPRS
@@ -87,7 +87,7 @@ def vehicle_dict(vehicle: Vehicle, mp: MassProperties) -> dict[str, Any]:
         "body_inertia": mp.body_inertia.tolist(), "mass_diag": mp.mass_diag.tolist(),
         "inertia_diag": mp.inertia_diag.tolist(),
         # M_A in SNAME order (u, v, w, p, q, r): -[[X_udot, ...], ...]; Lamb's is diagonal.
-        "added_mass_matrix": np.asarray(mp.added_mass_matrix).tolist(),
+        "added_mass_matrix": added_mass_matrix(vehicle).tolist(),
         "added_mass_source": "lamb" if vehicle.added_mass is None else "config",
     })
 
