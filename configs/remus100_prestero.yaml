@@ -1,4 +1,27 @@
-# REMUS 100 with its published mass properties and added-mass coefficients (Prestero 2001).
+# REMUS 100 with its published mass properties and SNAME added-mass coefficients
+# (Prestero 2001, MIT thesis; the coefficients of vehstab issue 9), instead of Lamb's
+# ellipsoid.  m = 30.48 kg, inertia [0.177, 3.45, 3.45] kg m^2 about the CB, CG 1.96 cm below
+# the CB.  The semiaxes are those of remus100.yaml: they give the displaced volume (31.03 kg,
+# so the 30.48 kg vehicle is accepted as neutral within 1.8 %) and the length scale; the
+# added mass no longer comes from them.  Fins are not modelled here (ideal fluid).
+#
+# What it shows, beside the Lamb-ellipsoid REMUS (remus100.yaml):
+#  - the sway-yaw (Y_rdot = N_vdot) and heave-pitch (Z_qdot = M_wdot) couplings break
+#    Leonard's diagonal structure, so no closed form (Theorems 1-3) applies: the spectrum
+#    and the energy-Casimir test decide alone;
+#  - rest: Lyapunov-stable, as for Lamb's REMUS (margin 0.0105 vs 0.0106).  Roll is slower,
+#    5.62 rad/s against 7.59, because the published roll inertia (0.177 + 0.0141 kg m^2) is
+#    1.7 times the uniform ellipsoid's 0.112; pitch 0.842 rad/s against 0.904 (I2 8.33 vs
+#    7.45 kg m^2, m g l 5.86 vs 6.09 N m);
+#  - cruise along b1: unstable at every speed, the Munk yaw divergence.  Growth 0.705, 1.409
+#    and 2.111 1/s at 0.5, 1.0, 1.5 m/s, against Lamb's 0.711, 1.421, 2.129: within 1 %.
+#    To leading order lambda^2 = m1 (m2 - m1) U^2 / (m2 I3 - Y_rdot^2): the larger
+#    Munk coefficient m2 - m1 (34.6 vs 28.6 kg) is almost cancelled by the larger yaw
+#    inertia I3 (8.33 vs 7.45 kg m^2) and sway mass m2 (66.0 vs 60.5 kg); the coupling
+#    Y_rdot adds +0.35 % (1.404 -> 1.409 1/s at 1 m/s), whatever its sign;
+#  - the second (pitch) divergence starts at 0.597 m/s instead of 0.636 m/s: m g l =
+#    (1/m1 - 1/m3) P1^2 with the heavier m3; Z_qdot does not move it (it is a static
+#    balance, inertia couplings do not enter).
 name: REMUS 100 (Prestero coefficients)
 fluid_density: 1026
 gravity: 9.81

@@ -401,3 +401,27 @@ def test_boundary_on_a_coefficient_finds_theorem_2s_pitch_threshold(tmp_path: Pa
     assert all(t["theorem"] == "leonard1997-theorem2" for t in doc["thresholds"])
     res = invoke("boundary", str(PRESTERO), "-e", "rest", "--solve", "added_mass.Y_wdot")
     assert_refused(res, None, None, ("expected --within LO:HI",))
+
+
+@pytest.mark.parametrize("y_rdot, z_qdot", [(1.93, -1.93), (-2.5, 0.7), (0.0, 3.1), (4.0, -4.0)])
+def test_munk_divergence_with_couplings_matches_its_closed_form(y_rdot: float, z_qdot: float) -> None:
+    """l = 0, cruise along b1 at U.  With x = (v, r) and c = -Y_rdot (M_A[v, r]):
+    (m2 v + c r)' = -m1 U r,  (c v + I3 r)' = (m1 - m2) U v - c U r, whose characteristic
+    polynomial is (m2 I3 - c^2) lambda^2 + m1 (m1 - m2) U^2 = 0 (the c U lambda terms
+    cancel): lambda^2 = m1 (m2 - m1) U^2 / (m2 I3 - Y_rdot^2).  Heave-pitch is the same
+    with (m3, I2, Z_qdot).  The spectrum must hold both real pairs."""
+    text = PRESTERO.read_text().replace("cg_offset: 0.0196", "cg_offset: 0").replace(
+        "Y_rdot: 1.93", f"Y_rdot: {y_rdot}").replace("N_vdot: 1.93", f"N_vdot: {y_rdot}").replace(
+        "Z_qdot: -1.93", f"Z_qdot: {z_qdot}").replace("M_wdot: -1.93", f"M_wdot: {z_qdot}")
+    cfg = parse_config(text)
+    mp = mass_properties(cfg.vehicle)
+    m1, m2, m3 = mp.mass_diag
+    _, i2, i3 = mp.inertia_diag
+    u = 1.3
+    sway_yaw = np.sqrt(m1 * (m2 - m1) / (m2 * i3 - y_rdot**2)) * u
+    heave_pitch = np.sqrt(m1 * (m3 - m1) / (m3 * i2 - z_qdot**2)) * u
+    batch = classify(cfg.vehicle, AxialMotion("cruise", 0, u))
+    eig = batch.eigenvalues[0, :batch.n_eigenvalues[0]]
+    positive = np.sort(eig.real[eig.real > 1e-9])
+    np.testing.assert_allclose(positive, np.sort([sway_yaw, heave_pitch]), rtol=1e-9)
+    assert batch.growth_rate[0] == pytest.approx(max(sway_yaw, heave_pitch), rel=1e-9)

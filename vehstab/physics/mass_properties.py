@@ -131,17 +131,21 @@ def rigid_body_inertia(mass: Array, body_inertia: Array, cg_offset: Array) -> Ar
 
 
 def _inv3(x: Array) -> Array:
-    """Batched inverse of 3x3 matrices by the adjugate, adj(X) / det(X): closed form, so a
-    batch of 1e5 costs a few array operations instead of 1e5 LAPACK calls; a singular
-    matrix gives inf/NaN at its own point (the pipeline reports it), never an exception."""
-    (a, b, c), (d, e, f), (g, h, i) = np.moveaxis(x, (-2, -1), (0, 1))
-    cof = np.empty((3, 3) + x.shape[:-2])        # components first: contiguous arithmetic
-    cof[0, 0], cof[0, 1], cof[0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
-    cof[1, 0], cof[1, 1], cof[1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
-    cof[2, 0], cof[2, 1], cof[2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
-    with np.errstate(divide="ignore", invalid="ignore"):
+    """Batched inverse of 3x3 matrices with a positive diagonal, by the adjugate of the
+    diagonally scaled y = S^-1 x S^-1 (S = diag(sqrt(x_jj))): x^-1 = S^-1 adj(y)/det(y) S^-1.
+    Closed form, so 1e5 matrices cost a few array operations instead of 1e5 LAPACK calls;
+    the scaling keeps the cofactors O(1) (an inertia of 1e-300 does not underflow); a
+    singular matrix gives inf/NaN at its own point, never an exception."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        s = 1.0 / np.sqrt(np.diagonal(x, axis1=-2, axis2=-1))
+        y = s[..., :, None] * x * s[..., None, :]
+        (a, b, c), (d, e, f), (g, h, i) = np.moveaxis(y, (-2, -1), (0, 1))
+        cof = np.empty((3, 3) + x.shape[:-2])        # components first: contiguous arithmetic
+        cof[0, 0], cof[0, 1], cof[0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
+        cof[1, 0], cof[1, 1], cof[1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
+        cof[2, 0], cof[2, 1], cof[2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
         cof /= a * cof[0, 0] + b * cof[1, 0] + c * cof[2, 0]
-    return np.moveaxis(cof, (0, 1), (-2, -1))
+        return s[..., :, None] * np.moveaxis(cof, (0, 1), (-2, -1)) * s[..., None, :]
 
 
 def _sym(x: Array) -> Array:
@@ -149,14 +153,18 @@ def _sym(x: Array) -> Array:
 
 
 def _positive_definite3(x: Array) -> NDArray[np.bool_]:
-    """Sylvester's criterion on diag(x)^-1/2 x diag(x)^-1/2 (unit-free), batched 3x3."""
-    (a, b, c), (d, e, f), (g, h, i) = np.moveaxis(x, (-2, -1), (0, 1))
+    """Sylvester's criterion on diag(x)^-1/2 x diag(x)^-1/2 (unit-free), batched symmetric 3x3."""
+    diag = np.diagonal(x, axis1=-2, axis2=-1)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        # Scaled by the diagonal: y_jk = x_jk / sqrt(x_jj x_kk), so y_jj = 1.
-        b2, c2, f2 = b * d / (a * e), c * g / (a * i), f * h / (e * i)
-        minor2 = 1.0 - b2
-        det = 1.0 - b2 - c2 - f2 + (b * f * g + c * d * h) / (a * e * i)
-        return (a > 0) & (e > 0) & (i > 0) & (minor2 > 0) & (det > 0)
+        # y_jk = x_jk / sqrt(x_jj) / sqrt(x_kk), so y_jj = 1 (no product of two diagonal
+        # entries, which would underflow for an inertia of 1e-300).
+        s = 1.0 / np.sqrt(diag)
+        y01 = x[..., 0, 1] * s[..., 0] * s[..., 1]
+        y02 = x[..., 0, 2] * s[..., 0] * s[..., 2]
+        y12 = x[..., 1, 2] * s[..., 1] * s[..., 2]
+        minor2 = 1.0 - y01 * y01
+        det = minor2 - y02 * y02 - y12 * y12 + 2.0 * y01 * y02 * y12
+    return np.all(diag > 0, axis=-1) & (minor2 > 0) & (det > 0)
 
 
 def inverse_blocks(inertia_matrix: Array) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
