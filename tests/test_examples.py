@@ -28,6 +28,8 @@ GOLDEN = Path(__file__).resolve().parent / "golden"
 EXPECTED = {
     "remus100": {"rest": "lyapunov_stable", "cruise-0.5": "unstable", "cruise-1.0": "unstable",
                  "cruise-1.5": "unstable"},
+    "remus100_finned": {"rest": "lyapunov_stable", "cruise-0.5": "unstable", "cruise-1.0": "unstable",
+                        "cruise-1.5": "unstable"},
     # Published mass properties and SNAME added mass (issue 9): no theorem applies, the
     # numerics must still find the Munk yaw instability along the long axis.
     "remus100_prestero": {"rest": "lyapunov_stable", "cruise-0.5": "unstable", "cruise-1.0": "unstable",

@@ -126,6 +126,10 @@ def validate(
         added = "" if cfg.vehicle.added_mass is None else "; added mass: SNAME coefficients from the config"
         typer.echo(f"{cfg.source}: ok: {cfg.vehicle.name or 'unnamed vehicle'}; "
                    f"{len(cfg.motions)} equilibria ({names}){added}")
+        if cfg.vehicle.hydrodynamics is not None:
+            from vehstab.config.hydro import describe_hydrodynamics
+
+            typer.echo(f"{cfg.source}: {describe_hydrodynamics(cfg.vehicle.hydrodynamics)}")
         for note in cfg.notes:
             typer.echo(f"note: {note}", err=True)
         return EXIT_OK

@@ -22,6 +22,7 @@ from typing import Any
 
 from vehstab.config.added_mass import parse_added_mass
 from vehstab.config.checker import Checker
+from vehstab.config.hydro import parse_hydrodynamics
 from vehstab.config.motions import MOTION_PARSERS, default_motions, parse_motion
 from vehstab.config.yaml_loader import decode_text, parse_tree, read_source
 from vehstab.errors import ConfigError, ModelError
@@ -36,7 +37,7 @@ SEMIAXIS_RANGE = (1e-6, 1e6)
 DENSITY_RANGE = (1e-3, 1e5)
 GRAVITY_RANGE = (1e-6, 1e3)
 TOP_KEYS = ("name", "fluid_density", "gravity", "semiaxes", "mass", "cg_offset",
-            "inertia", "added_mass", "equilibria")
+            "inertia", "hydrodynamics", "added_mass", "equilibria")
 
 
 @dataclass(frozen=True)
@@ -128,12 +129,13 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
         seen: dict[str, str] = {}
         motions = tuple(parse_motion(chk, item, f"equilibria[{i}]", cg, seen)
                         for i, item in enumerate(items))
+    hydro = parse_hydrodynamics(chk, tree["hydrodynamics"]) if "hydrodynamics" in tree else None
     added = None
     if "added_mass" in tree:
         added, added_notes = parse_added_mass(chk, tree["added_mass"])
         notes.extend(added_notes)
     vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass,
-                      cg_offset=cg, inertia=inertia, name=name, added_mass=added)
+                      cg_offset=cg, inertia=inertia, name=name, hydrodynamics=hydro, added_mass=added)
     _check_physical(vehicle, chk, notes)
     if added is not None:
         _check_motions(vehicle, motions, chk)
