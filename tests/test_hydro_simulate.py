@@ -51,7 +51,9 @@ def test_stable_finned_cruise_decays_at_the_spectral_rate() -> None:
     forcing = dynamics.Forcing(vehicle.hydrodynamics, vehicle.fluid_density, np.array(run.thrust))
     assert np.max(np.abs(dynamics.vector_field(mp, mu_e, forcing))) < 1e-12
     doc = run.to_dict()
-    assert doc["layer"] == "dissipative" and doc["thrust"] == [1.62, 0.0, 0.0] and doc["torque"] == [0.0, 0.0, 0.0]
+    # (the general 6x6 inverse leaves Omega ~ 1e-19 rad/s of round-off at the cruise, hence atol)
+    assert doc["layer"] == "dissipative"
+    np.testing.assert_allclose(doc["thrust"] + doc["torque"], [1.62, 0, 0, 0, 0, 0], rtol=1e-12, atol=1e-12)
 
 
 def test_ideal_runs_keep_their_document() -> None:

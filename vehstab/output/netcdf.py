@@ -46,6 +46,10 @@ def config_document(grid: Any) -> dict[str, Any]:
     })
     if v.hydrodynamics is not None:
         doc["hydrodynamics"] = hydrodynamics_document(v.hydrodynamics)
+    if v.added_mass is not None:
+        from vehstab.config.added_mass import coefficients
+
+        doc["added_mass"] = coefficients(v.added_mass)
     doc["equilibria"] = [motion_document(m)]
     return doc
 

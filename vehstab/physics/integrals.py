@@ -72,17 +72,17 @@ def momentum_integral(n: int, axis: int) -> Integral:
 def symmetry_axes(mp: MassProperties, n: int, rtol: float = SYMMETRY_RTOL) -> NDArray[np.bool_]:
     """(..., 3) mask of body axes b_i about which the vehicle is axisymmetric.
 
-    Requires m_j = m_k and I_j = I_k to ``rtol`` (``Tolerances.symmetry_rtol``); in 9-D
-    (l != 0) only b3 counts.
+    Pi_i is conserved when H is invariant under rotations about b_i, i.e. when the
+    generalized inertia G = [[J, D], [D^T, M]] commutes with diag(hat(e_i), hat(e_i)),
+    the generator of those rotations (``mass_properties.rotation_asymmetry``, computed
+    once per vehicle): every entry of the commutator within ``rtol``
+    (``Tolerances.symmetry_rtol``) of its block's scale.  In Leonard's diagonal case this
+    is m_j = m_k and I_j = I_k.  In 9-D (l != 0) only b3 counts: gravity's potential
+    -m g l Gamma.e3 is invariant about b3 alone.
     """
-    m, j = mp.mass_diag, mp.inertia_diag
-    out = np.zeros(mp.batch_shape + (3,), dtype=bool)
-    for i in range(3):
-        a, b = (i + 1) % 3, (i + 2) % 3
-        same_m = np.abs(m[..., a] - m[..., b]) <= rtol * np.maximum(m[..., a], m[..., b])
-        same_i = np.abs(j[..., a] - j[..., b]) <= rtol * np.maximum(j[..., a], j[..., b])
-        out[..., i] = same_m & same_i
+    out = mp.rotation_asymmetry <= rtol
     if n == 9:
+        out = out.copy()
         out[..., :2] = False
     return out
 

@@ -21,7 +21,7 @@ from vehstab.config import MASS_TOLERANCE, VehicleConfig
 from vehstab.errors import ConfigError
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES, AxialMotion
 from vehstab.physics.vehicle import Vehicle
-from vehstab.sweep.parameters import PARAMETERS, Parameter, available_parameters, lookup_parameter
+from vehstab.sweep.parameters import PARAMETERS, Parameter, available_parameters, lookup_parameter, same_quantity
 
 __all__ = ["PARAMETERS", "Parameter", "GridAxis", "SweepGrid", "apply_parameters", "available_parameters",
            "build_grid", "lookup_parameter", "parse_axis", "select_motion"]
@@ -184,7 +184,8 @@ class SweepGrid:
 def apply_parameters(vehicle: Vehicle, motion: object, values: dict[str, Array]) -> tuple[Vehicle, object]:
     """``vehicle`` and ``motion`` with the named parameters overridden by (array) values."""
     fields = {"vehicle": {k: getattr(vehicle, k) for k in ("semiaxes", "fluid_density", "gravity",
-                                                            "mass", "cg_offset", "inertia", "hydrodynamics")},
+                                                            "mass", "cg_offset", "inertia", "hydrodynamics",
+                                                            "added_mass")},
               "motion": dict(motion.parameters())}
     for name, vals in values.items():
         p = lookup_parameter(name)
@@ -249,8 +250,10 @@ def build_grid(cfg: VehicleConfig, specs: Sequence[str], equilibrium: str | None
     axes: dict[str, GridAxis] = {}
     for spec in specs:
         axis = parse_axis(spec, cfg, motion)
-        if axis.name in axes:
-            raise _bad(spec, f"{axis.name!r} is already swept by --grid {axes[axis.name].spec!r}; "
+        twin = next((a for a in axes.values() if same_quantity(a.name, axis.name)), None)
+        if twin is not None:
+            raise _bad(spec, f"{axis.name!r} is already swept by --grid {twin.spec!r}"
+                             f"{'' if twin.name == axis.name else ' (the matrix is symmetric: one entry, two names)'}; "
                              "expected each parameter once (merge the values into one --grid)")
         axes[axis.name] = axis
     _check_combinations(cfg, motion, axes)

@@ -9,7 +9,10 @@ Two kinds of entry:
 
   - ``hydrodynamics.derivatives.NAME``: the SNAME coefficient NAME (``Y_v``,
     ``X_u|u|``, ...); a NAME the config does not give starts from 0 (the term is added);
-  - ``hydrodynamics.fins.N.area|x|lift_slope``: a field of the config's fin N.
+  - ``hydrodynamics.fins.N.area|x|lift_slope``: a field of the config's fin N;
+  - ``added_mass.NAME``: the SNAME added-mass coefficient NAME (``Y_rdot``, ...) of the
+    config's ``added_mass``; one entry of the symmetric matrix has two names (Y_rdot,
+    N_vdot), and either sets both.
 
 Values become arrays in the ``Vehicle``'s fields (or the ``Derivative``/``Fin`` fields of
 its ``Hydrodynamics``), which broadcast over the batch: the core never sees a loop.
@@ -25,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.config import DENSITY_RANGE, GRAVITY_RANGE, SEMIAXIS_RANGE, VehicleConfig
+from vehstab.config.added_mass import NAME_PATTERN, coefficient_index, coefficient_unit, coefficients
 from vehstab.physics.forces import Derivative, Hydrodynamics, parse_term, term_unit
 from vehstab.physics.vehicle import Vehicle
 
@@ -202,7 +206,54 @@ def _fin(name: str) -> Parameter | None:
                         nonnegative=attribute != "x", index=index, attribute=attribute)
 
 
-PARAMETER_FAMILIES: tuple[Callable[[str], Parameter | None], ...] = (_derivative, _fin)
+ADDED_MASS_PREFIX = "added_mass."
+
+
+@dataclass(frozen=True)
+class AddedMassParameter(Parameter):
+    """SNAME coefficient ``entry`` = (row, column) of the symmetric added-mass matrix
+    (``field`` is ``"added_mass"``, M_A = -coefficient): a value sets (i, j) and (j, i)."""
+
+    entry: tuple[int, int] = (0, 0)
+
+    def value_in(self, vehicle: Vehicle, motion: object) -> float:
+        return float(-np.asarray(vehicle.added_mass, dtype=float)[self.entry])
+
+    def apply(self, fields: dict[str, object], values: Array) -> None:
+        base = np.asarray(fields["added_mass"], dtype=float)
+        shape = np.broadcast_shapes(base.shape[:-2], values.shape)
+        matrix = np.array(np.broadcast_to(base, shape + (6, 6)))
+        i, j = self.entry
+        matrix[..., i, j] = matrix[..., j, i] = -values
+        fields["added_mass"] = matrix
+
+
+def _added_mass(name: str) -> Parameter | None:
+    """``added_mass.NAME`` (None for another prefix)."""
+    if not name.startswith(ADDED_MASS_PREFIX):
+        return None
+    coefficient = name[len(ADDED_MASS_PREFIX):]
+    entry = coefficient_index(coefficient)
+    if entry is None:
+        why = f"{coefficient!r} is not an SNAME added-mass coefficient (a name is {NAME_PATTERN}, e.g. Y_rdot)"
+        return Parameter(name, coefficient, "", "vehicle", "added_mass", needs=lambda cfg, motion: why)
+
+    def needs(cfg: VehicleConfig, motion: object) -> str | None:
+        return None if cfg.vehicle.added_mass is not None else (
+            "the config has no added_mass (Lamb's ellipsoid values follow the semiaxes); give "
+            "added_mass: {X_udot: ..., ...} in the config to sweep its SNAME coefficients")
+    return AddedMassParameter(name, f"added mass {coefficient}", coefficient_unit(*entry), "vehicle", "added_mass",
+                              needs=needs, entry=entry)
+
+
+def same_quantity(a: str, b: str) -> bool:
+    """Whether two parameter names set the same number (Y_rdot and N_vdot are one entry)."""
+    pa, pb = lookup_parameter(a), lookup_parameter(b)
+    ea, eb = getattr(pa, "entry", None), getattr(pb, "entry", None)
+    return a == b or (ea is not None and eb is not None and sorted(ea) == sorted(eb))
+
+
+PARAMETER_FAMILIES: tuple[Callable[[str], Parameter | None], ...] = (_derivative, _fin, _added_mass)
 
 
 def lookup_parameter(name: str) -> Parameter | None:
@@ -224,4 +275,7 @@ def available_parameters(cfg: VehicleConfig, motion: object) -> list[str]:
     if hydro is not None:
         names += [DERIVATIVE_PREFIX + d.name for d in hydro.derivatives]
         names += [f"hydrodynamics.fins.{i}.{field}" for i in range(len(hydro.fins)) for field in FIN_FIELDS]
+    if cfg.vehicle.added_mass is not None:
+        # The config's coefficients; any other added_mass.NAME is accepted as well (it starts from 0).
+        names += [ADDED_MASS_PREFIX + n for n in coefficients(cfg.vehicle.added_mass)]
     return names
