@@ -342,3 +342,22 @@ def test_roll_pitch_damping_destabilises_theorem1s_certified_spin_because_it_bre
     omega, _ = dynamics.velocities(problem.mp, mu[None])
     tau = np.array([float(hydro.derivatives[0].value) * omega[0, 0], float(hydro.derivatives[1].value) * omega[0, 1], 0])
     assert rate == pytest.approx(tau @ mu[3:6], rel=1e-9) and abs(rate) > 0
+
+
+def test_degenerate_eigenspace_gets_one_basis_whatever_lapack_returns() -> None:
+    """The two tilts of an axisymmetric riser share a frequency: any unitary mix of their
+    eigenvectors is as good, so the reported modes (labels, shapes) must not depend on the
+    mix LAPACK returns.  Mixing the eigenspace by a random unitary gives the same modes."""
+    from vehstab.stability import modes as modes_mod
+
+    rng = np.random.default_rng(7)
+    block = rng.standard_normal((8, 2)) + 1j * rng.standard_normal((8, 2))
+    secondary = rng.standard_normal((8, 8))
+    secondary = secondary @ secondary.T
+    mix, _ = np.linalg.qr(rng.standard_normal((2, 2)) + 1j * rng.standard_normal((2, 2)))
+    a = modes_mod._canonical_basis(block, secondary)
+    b = modes_mod._canonical_basis(block @ mix, secondary)
+    for k in range(2):                       # equal up to a phase per vector
+        overlap = np.vdot(a[:, k], b[:, k])
+        assert abs(abs(overlap) - 1.0) < 1e-12
+        assert np.allclose(b[:, k] * np.conj(overlap) / abs(overlap), a[:, k], atol=1e-12)

@@ -159,30 +159,66 @@ def krein_energies(s: Array, y: CArray) -> Array:
     return np.real(np.einsum("im,ij,jm->m", y.conj(), s, y)) / np.where(norm > 0, norm, 1.0)
 
 
-def _on_axis_cluster(w: CArray, y: CArray, s: Array, members: NDArray[np.intp]) -> list[Mode]:
-    """Diagonalise the Krein form y* S y on one eigenspace of on-axis eigenvalues."""
+def _on_axis_cluster(w: CArray, y: CArray, s: Array, members: NDArray[np.intp], secondary: Array) -> list[Mode]:
+    """Diagonalise the Krein form y* S y on one eigenspace of on-axis eigenvalues (and,
+    where it leaves a choice, ``secondary``: see ``_diagonalised_cluster``)."""
     basis = y[:, members]
     if len(members) == 1:
         return [Mode(complex(w[members[0]]), basis[:, 0], float(krein_energies(s, basis)[0]), "oscillation")]
     try:
-        return _diagonalised_cluster(w[members], basis, s)
+        return _diagonalised_cluster(w[members], basis, s, secondary)
     except np.linalg.LinAlgError:
         # A defective eigenvalue (a collision exactly at this point): no basis to diagonalise.
         return [Mode(complex(w[members[k]]), basis[:, k], float(e), "oscillation")
                 for k, e in enumerate(krein_energies(s, basis))]
 
 
-def _diagonalised_cluster(w: CArray, basis: CArray, s: Array) -> list[Mode]:
+def _diagonalised_cluster(w: CArray, basis: CArray, s: Array, secondary: Array) -> list[Mode]:
+    """S-orthogonal modes of one eigenspace: the generalised Hermitian problem
+    form c = e gram c, then, inside each set of equal energies e (where any unitary mix is
+    as good, e.g. the two tilts of an axisymmetric vehicle), the eigenvectors of
+    ``secondary``, so that the basis (and so labels and shapes) does not depend on the
+    basis LAPACK happened to return."""
     form = basis.conj().T @ s @ basis
     form = 0.5 * (form + form.conj().T)
     gram = basis.conj().T @ basis
-    # Generalised Hermitian problem: form c = e gram c (gram is positive definite).
     chol = np.linalg.cholesky(gram)
     inv = np.linalg.inv(chol)
     vals, vecs = np.linalg.eigh(inv @ form @ inv.conj().T)
-    vectors = basis @ (inv.conj().T @ vecs)
+    vectors = basis @ (inv.conj().T @ vecs)          # gram-orthonormal: V* V = I
+    start, size = 0, max(float(np.max(np.abs(vals))), np.finfo(float).tiny)
+    while start < len(vals):
+        stop = start + 1
+        while stop < len(vals) and vals[stop] - vals[start] <= CLUSTER_RTOL * size:
+            stop += 1
+        if stop - start > 1:
+            vectors[:, start:stop] = _canonical_basis(vectors[:, start:stop], secondary)
+        start = stop
     energy = krein_energies(s, vectors)
     return [Mode(complex(np.mean(w)), vectors[:, k], float(energy[k]), "oscillation") for k in range(basis.shape[1])]
+
+
+def _canonical_basis(block: CArray, secondary: Array) -> CArray:
+    """An orthonormal basis of span(block) made of eigenvectors of the form ``secondary``
+    restricted to it: unique up to phases where those eigenvalues are distinct."""
+    q, _ = np.linalg.qr(block)
+    t = q.conj().T @ secondary @ q
+    _, rotation = np.linalg.eigh(0.5 * (t + t.conj().T))
+    return q @ rotation
+
+
+def dof_form(problem: PointProblem) -> Array:
+    """sum_k (k + 1) E_k: the kinetic energy of DOF k (SNAME order: m_i |dv_i|^2, then
+    I_i |dOmega_i|^2) weighted by its rank, as a symmetric form on restricted coordinates.
+    Its eigenvectors inside a degenerate eigenspace separate the DOFs as far as they go."""
+    n = problem.mu.shape[0]
+    inv_a, inv_b, inv_c = problem.mp.inv_a[0], problem.mp.inv_b[0], problem.mp.inv_c[0]
+    rows = np.zeros((6, n))
+    rows[0:3, 0:3], rows[0:3, 3:6] = inv_b, inv_c                   # dv = B dPi + C dP
+    rows[3:6, 0:3], rows[3:6, 3:6] = inv_a, inv_b.T                 # dOmega = A dPi + B^T dP
+    maps = rows @ (problem.d[:, None] * problem.kernel)            # (6, m): y -> (dv, dOmega)
+    weights = np.arange(1, 7) * np.concatenate([problem.mp.mass_diag[0], problem.mp.inertia_diag[0]])
+    return maps.T @ (weights[:, None] * maps)
 
 
 def _off_leaf(problem: PointProblem, y: CArray) -> Array:
@@ -214,10 +250,18 @@ def find_modes(problem: PointProblem, growth_tol: float, s: Array | None = None)
             continue
         members = np.flatnonzero(axis & ~done & (np.abs(w - w[i]) <= CLUSTER_RTOL * scale))
         done[members] = True
-        modes.extend(_on_axis_cluster(w, y, s, members))
-    for i in np.flatnonzero(~zero & ~off & (w.real > growth_tol) & (w.imag >= -growth_tol)):
+        modes.extend(_on_axis_cluster(w, y, s, members, dof_form(problem)))
+    growing = ~zero & ~off & (w.real > growth_tol) & (w.imag >= -growth_tol)
+    for i in np.flatnonzero(growing):
+        if done[i]:
+            continue
+        members = np.flatnonzero(growing & ~done & (np.abs(w - w[i]) <= CLUSTER_RTOL * scale))
+        done[members] = True
+        # A repeated root (e.g. the two tilts of an axisymmetric riser) has no preferred
+        # eigenvectors: take the canonical basis of its eigenspace.
+        basis = y[:, members] if len(members) == 1 else _canonical_basis(y[:, members], dof_form(problem))
         kind = "divergence" if abs(w[i].imag) <= growth_tol else "unstable_oscillation"
-        modes.append(Mode(complex(w[i].real, abs(w[i].imag)), y[:, i], None, kind))
+        modes.extend(Mode(complex(w[i].real, abs(w[i].imag)), basis[:, k], None, kind) for k in range(len(members)))
     neutral = max(int(zero.sum()) - max(expected - int(off.sum()), 0), 0)
     for i in np.flatnonzero(zero)[np.argsort(_off_leaf(problem, y[:, zero]))][:neutral]:
         modes.append(Mode(0j, y[:, i], None, "neutral"))
