@@ -22,6 +22,8 @@ from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
+from vehstab.stability.fast import analyse_fast
+from vehstab.stability.fast import applies as fast_applies
 from vehstab.stability.scaling import balanced_scales, froude_time, state_scales
 from vehstab.stability.spectrum import orbit_dimension, restricted_linearisation, spectrum
 from vehstab.stability.theorems import THEOREMS, axial_axis, theorem_verdicts
@@ -164,12 +166,14 @@ def _near_degenerate(mu: Array, s: Array, rank: NDArray[np.int64]) -> NDArray[np
 
 
 def _analyse_group(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances, out: dict,
-                   idx: NDArray[np.intp]) -> None:
-    """Spectrum and energy-Casimir test for points sharing a model and conserved set.
+                   idx: NDArray[np.intp], fast: bool = False) -> None:
+    """Residual, orbit dimension, spectrum and energy-Casimir test for points sharing a
+    model and conserved set.
 
-    Both run in the balanced coordinates of ``scaling.balanced_scales``; the residual and
-    the orbit test use the block scales of ``scaling.state_scales``, which keep P || Gamma
-    a parallelism.
+    The residual and the orbit test use the block scales of ``scaling.state_scales``,
+    which keep P || Gamma a parallelism.  With ``fast``, leonard-9 points go through
+    ``stability.fast.analyse_fast`` first; the points it cannot decide with margin (and
+    every other model) take the general path, ``_analyse_general``.
     """
     n = mu.shape[-1]
     d_block, _ = state_scales(mp, n)
@@ -177,6 +181,31 @@ def _analyse_group(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances,
     f = dynamics.vector_field(mp, mu) / d_block * froude_time(mp)[:, None]
     out["residual"][idx] = np.linalg.norm(f, axis=-1) / (1.0 + np.sum(mu_s**2, axis=-1))
     out["orbit_dim"][idx] = orbit_dimension(mu_s, tol.rank_tol)
+    rest = np.arange(idx.size)
+    if fast and fast_applies(group, n):
+        res = analyse_fast(mp, mu, group, tol)
+        where = idx[res.decided]
+        m = res.eigenvalues.shape[-1]
+        out["eigenvalues"][where, :m] = res.eigenvalues[res.decided]
+        out["n_eigenvalues"][where] = m
+        out["structural_zeros"][where] = n - m
+        for name in ("growth_rate", "growth_tol", "margin", "definite"):
+            out[name][where] = getattr(res, name)[res.decided]
+        out["multipliers"][where, :len(group)] = res.multipliers[res.decided]
+        # free_multipliers 0, exhaustive, no limit and near_degenerate False: _empty's values.
+        rest = np.flatnonzero(~res.decided)
+    if rest.size:
+        _analyse_general(mp.take(rest), mu[rest], group, tol, out, idx[rest])
+
+
+def _analyse_general(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances, out: dict,
+                     idx: NDArray[np.intp]) -> None:
+    """Spectrum and energy-Casimir test by the general path: SVD of the conserved
+    gradients (any rank), LAPACK spectrum of Z^T L Z, the full multiplier family.
+
+    Both run in the balanced coordinates of ``scaling.balanced_scales``.
+    """
+    n = mu.shape[-1]
     d, e_ref = balanced_scales(mp, n)
     dd = d[:, :, None] * d[:, None, :]
     jac = dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None]
@@ -210,17 +239,19 @@ def _analyse_group(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances,
         out["multipliers"][where, :quad.shape[0]] = ec.multipliers * e_ref[sel, None] / sizes[sel]
 
 
-def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> BatchAnalysis:
+def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,
+             fast: bool = False) -> BatchAnalysis:
     """Classify every relative equilibrium in a batch (see ``_classify``).
 
     Floating-point warnings are silenced here: overflow and invalid operations are
     detected and reported per point (``error_code``), not through warnings.
     """
     with np.errstate(all="ignore"):
-        return _classify(vehicle, motion, tolerances)
+        return _classify(vehicle, motion, tolerances, fast)
 
 
-def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> BatchAnalysis:
+def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,
+              fast: bool = False) -> BatchAnalysis:
     """Classify every relative equilibrium in a batch.
 
     Parameters
@@ -231,6 +262,11 @@ def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = 
         A motion of a registered family (e.g. ``AxialMotion``), fields possibly arrays.
     tolerances
         The decision tolerances; defaults to ``Tolerances()``.
+    fast
+        Use the structured fast path (``vehstab.stability.fast``) where it decides with
+        margin: the same verdicts, growth rates and margins to round-off, but the
+        eigenvalues come from the characteristic polynomial (in another order, and only
+        to ~1e-12 of their scale).  ``vehstab sweep`` uses it; ``analyze`` does not.
 
     Returns
     -------
@@ -268,7 +304,7 @@ def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = 
             group = integrals.conserved_set(n, tuple(bool(key >> b & 1) for b in range(3)))
             out["conserved_set"][idx] = len(names)
             names.append(tuple(item.name for item in group))
-            _analyse_group(mp.take(idx), state[idx, :n], group, tol, out, idx)
+            _analyse_group(mp.take(idx), state[idx, :n], group, tol, out, idx, fast)
     verdict = decide(out["growth_rate"], out["growth_tol"], out["margin"], tol.margin_tol)
     lyapunov = VERDICT_CODES[Verdict.LYAPUNOV_STABLE]
     verdict[out["near_degenerate"] & (verdict == lyapunov)] = VERDICT_CODES[Verdict.INCONCLUSIVE]

@@ -101,14 +101,101 @@ def gradients(integrals: tuple[Integral, ...], mu: Array) -> Array:
     return np.einsum("kij,...j->...ik", quad, mu) + lin.T
 
 
+def sparse_gradients(integrals: tuple[Integral, ...], mu: Array) -> Array:
+    """``gradients`` (Q_k mu + q_k) over the nonzero entries of Q_k only, (..., n, K):
+    the same numbers (up to the sign of a zero) without the dense (K, n, n) contraction."""
+    out = np.zeros(mu.shape + (len(integrals),))
+    for k, g in enumerate(integrals):
+        rows, cols = np.nonzero(g.quad)
+        for r, c in zip(rows.tolist(), cols.tolist()):
+            out[..., r, k] += g.quad[r, c] * mu[..., c]
+        out[..., k] += g.lin
+    return out
+
+
 def reference_sizes(integrals: tuple[Integral, ...], d: Array) -> Array:
     """The natural size of each g_k at scales d (..., n): max_ij |Q_ij| d_i d_j, or
-    max_i |q_i| d_i for a linear one; shape (..., K)."""
+    max_i |q_i| d_i for a linear one; shape (..., K).
+
+    Only the nonzero entries of Q_k and q_k are visited (the products are >= 0, so the
+    zeros never decide the maximum): the same numbers, bit for bit, as the maximum over
+    the whole (n, n) array, without an (N, K, n, n) temporary.  A non-finite scale gives
+    NaN, as 0 * inf does in the dense form.
+    """
+    out = np.zeros(d.shape[:-1] + (len(integrals),))
+    for k, g in enumerate(integrals):
+        rows, cols = np.nonzero(g.quad)
+        if rows.size:
+            out[..., k] = np.max(np.abs(g.quad[rows, cols]) * (d[..., rows] * d[..., cols]), axis=-1)
+        (lin,) = np.nonzero(g.lin)
+        if lin.size:
+            out[..., k] = np.maximum(out[..., k], np.max(np.abs(g.lin[lin]) * d[..., lin], axis=-1))
+    return np.where(np.all(np.isfinite(d), axis=-1)[..., None], out, np.nan)
+
+
+def hessian_norms(integrals: tuple[Integral, ...], d: Array) -> Array:
+    """||Q_k * outer(d, d)||_F over the nonzero entries of Q_k, shape (..., K): the
+    Frobenius norm of each Hessian in the coordinates mu / d."""
+    out = np.zeros(d.shape[:-1] + (len(integrals),))
+    for k, g in enumerate(integrals):
+        rows, cols = np.nonzero(g.quad)
+        if rows.size:
+            out[..., k] = np.sqrt(np.sum((g.quad[rows, cols] * (d[..., rows] * d[..., cols])) ** 2, axis=-1))
+    return out
+
+
+def dense_reference_sizes(integrals: tuple[Integral, ...], d: Array) -> Array:
+    """``reference_sizes`` over the whole dense (n, n) arrays: its definition, kept for
+    the test that shows the sparse form gives the same numbers."""
     quad, lin = stack(integrals)
     q_size = np.max(np.abs(quad)[None] * (d[..., None, :, None] * d[..., None, None, :]).reshape(
         d.shape[:-1] + (1,) + (d.shape[-1],) * 2), axis=(-2, -1))
     l_size = np.max(np.abs(lin) * d[..., None, :], axis=-1)
     return np.maximum(q_size, l_size)
+
+
+def _unit(x: Array) -> Array:
+    return x / np.linalg.norm(x, axis=-1, keepdims=True)
+
+
+def has_closed_kernel(integrals: tuple[Integral, ...]) -> bool:
+    """Whether ``closed_kernel`` applies: leonard-9's Casimirs plus momentum integrals."""
+    names = [g.name for g in integrals]
+    return names[:3] == ["P.Gamma", "|P|^2", "|Gamma|^2"] and all(n.startswith("Pi") for n in names[3:])
+
+
+def closed_kernel(integrals: tuple[Integral, ...], mu: Array, d: Array) -> Array:
+    """Orthonormal basis (..., 9, 9 - K) of ker G^T for leonard-9's conserved set, in the
+    coordinates mu / d, in closed form (no SVD); valid where P is not parallel to Gamma.
+
+    The scaled gradients span (0, d_P*Gamma, d_G*P), (0, d_P*P, 0), (0, 0, d_G*Gamma) and
+    e_i in the Pi block for each momentum integral Pi_i.  Writing p = d_P*P, g = d_P*Gamma
+    (P block) and p' = d_G*P, g' = d_G*Gamma (Gamma block), the complement is spanned by
+    the Pi axes without a momentum integral, (0, x, 0) with x = p x g, (0, 0, y) with
+    y = g' x p', and (0, a u, b w) with u = x x p (the part of g normal to p),
+    w = y x g' (the part of p' normal to g') and (a, b) ~ (w.p', -u.g): orthogonal to
+    every gradient and to each other, by construction.  It spans the same space as the
+    trailing left singular vectors of G (``vehstab.analysis``'s general path).
+    """
+    pi_axes = [i for i in range(3) if f"Pi{i + 1}" not in {g.name for g in integrals[3:]}]
+    d_p, d_g = d[..., 3:6], d[..., 6:9]
+    p, g = d_p * mu[..., 3:6], d_p * mu[..., 6:9]
+    p2, g2 = d_g * mu[..., 3:6], d_g * mu[..., 6:9]
+    x = _unit(np.cross(p, g))
+    y = _unit(np.cross(g2, p2))
+    u = _unit(np.cross(x, p))
+    w = _unit(np.cross(y, g2))
+    ab = np.stack([np.sum(w * p2, axis=-1), -np.sum(u * g, axis=-1)], axis=-1)
+    ab = ab / np.linalg.norm(ab, axis=-1, keepdims=True)
+    m = len(pi_axes) + 3
+    z = np.zeros(mu.shape[:-1] + (9, m))
+    for col, axis in enumerate(pi_axes):
+        z[..., axis, col] = 1.0
+    z[..., 3:6, m - 3] = x
+    z[..., 6:9, m - 2] = y
+    z[..., 3:6, m - 1] = ab[..., :1] * u
+    z[..., 6:9, m - 1] = ab[..., 1:] * w
+    return z
 
 
 def scaled(integrals: tuple[Integral, ...], mu: Array, d: Array) -> tuple[Array, Array]:

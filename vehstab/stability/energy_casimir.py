@@ -96,6 +96,13 @@ def _golden_max(a0: Array, a1: Array, lo: Array, hi: Array) -> tuple[Array, Arra
     return np.maximum(f1, f2), best
 
 
+def fixed_margin(s0: Array) -> tuple[Array, NDArray[np.int8]]:
+    """max(lambda_min(S0), -lambda_max(S0)) and its sign (+1 positive, -1 negative side),
+    for fixed multipliers: one symmetric eigenproblem decides both signs."""
+    w = np.linalg.eigvalsh(s0)
+    return np.maximum(w[:, 0], -w[:, -1]), np.where(w[:, 0] >= -w[:, -1], 1, -1).astype(np.int8)
+
+
 def pencil_sup(a0: Array, a1: Array) -> tuple[Array, Array]:
     """sup_t lambda_min(a0 + t a1) and the t attaining it (+-inf for a limit), batched.
 
@@ -180,10 +187,7 @@ def energy_casimir_margin(hess_h: Array, kernel: Array, lam: Array, free: Array,
     n = hess_h.shape[0]
     t_best = np.zeros((n, k))
     if k == 0:
-        # No free multiplier: one symmetric eigenproblem decides both signs.
-        w = np.linalg.eigvalsh(s0)
-        best = np.maximum(w[:, 0], -w[:, -1])
-        sign = np.where(w[:, 0] >= -w[:, -1], 1, -1).astype(np.int8)
+        best, sign = fixed_margin(s0)
     else:
         best = np.full(n, -np.inf)
         sign = np.zeros(n, dtype=np.int8)

@@ -64,3 +64,71 @@ def orbit_dimension(mu: Array, rank_tol: float) -> NDArray[np.int64]:
     p_norm = np.linalg.norm(p, axis=-1)
     pi_norm = np.linalg.norm(pi, axis=-1)
     return np.where(p_norm > rank_tol, 4, np.where(pi_norm > rank_tol, 2, 0))
+
+
+# Relative separation of two roots mu = lambda^2, in units of ||Z^T L Z||_F^2, below which
+# ``even_spectrum`` leaves a point to LAPACK: near a collision (Krein or at zero) the roots
+# of the characteristic polynomial are ill-conditioned.
+CLUSTER_RTOL = 1e-6
+
+
+def even_spectrum(restricted: Array) -> tuple[NDArray[np.complex128], Array, Array, NDArray[np.bool_]]:
+    """The spectrum of a restricted Hamiltonian linearisation A (N, m, m), m = 4, 5 or 6,
+    from its characteristic polynomial, which is even (eigenvalues come in pairs +-lambda;
+    physics.md): det(lambda I - A) = lambda^(m mod 2) q(lambda^2), q of degree k = m // 2.
+
+    The roots mu_j of q are the eigenvalues of A^2 (each twice, plus a 0 for odd m), so
+    the power sums of the mu_j are tr(A^(2i)) / 2, i = 1..k; Newton's identities turn them
+    into the coefficients of q, solved in closed form (quadratic, or Cardano).  Costs three
+    small matmuls instead of a nonsymmetric eigensolver.
+
+    Returns the eigenvalues (N, m) (+-sqrt(mu_j), then 0 for odd m), the largest real part
+    (N,), ||A||_F (N,), and ``clear`` (N,): False where the result may not match LAPACK's
+    to the growth tolerance (non-finite, or two roots mu within ``CLUSTER_RTOL``
+    ||A||_F^2 of each other); the caller computes those points with ``spectrum``.
+    """
+    m = restricted.shape[-1]
+    k = m // 2
+    scale = np.linalg.norm(restricted, axis=(-2, -1))
+    b = restricted @ restricted
+    bt = np.swapaxes(b, -1, -2)
+    s1 = 0.5 * np.trace(b, axis1=-2, axis2=-1)
+    s2 = 0.5 * np.sum(b * bt, axis=(-2, -1))
+    e1, e2 = s1, 0.5 * (s1 * s1 - s2)
+    if k == 2:
+        mu = _quadratic_roots(e1, e2)
+    else:
+        s3 = 0.5 * np.sum((b @ b) * bt, axis=(-2, -1))
+        e3 = (e2 * s1 - e1 * s2 + s3) / 3.0
+        mu = _cubic_roots(-e1, e2, -e3)
+    lam = np.sqrt(mu)
+    parts = [lam, -lam] + ([np.zeros(mu.shape[:-1] + (1,), complex)] if m % 2 else [])
+    eig = np.concatenate(parts, axis=-1)
+    growth = np.max(np.abs(lam.real), axis=-1)
+    gap = np.min(np.where(np.eye(k, dtype=bool), np.inf, np.abs(mu[..., :, None] - mu[..., None, :])), axis=(-2, -1))
+    clear = np.isfinite(growth) & np.isfinite(scale) & (gap > CLUSTER_RTOL * scale**2)
+    return eig, growth, scale, clear
+
+
+def _quadratic_roots(e1: Array, e2: Array) -> NDArray[np.complex128]:
+    """Roots of mu^2 - e1 mu + e2, without cancellation (the larger root first)."""
+    root = np.sqrt((0.25 * e1 * e1 - e2).astype(complex))
+    big = 0.5 * e1 + np.where(e1 >= 0, 1.0, -1.0) * root
+    small = np.where(big != 0, e2 / np.where(big != 0, big, 1.0), 0.0)
+    return np.stack([big, small], axis=-1)
+
+
+def _cubic_roots(a: Array, b: Array, c: Array) -> NDArray[np.complex128]:
+    """Roots (N, 3) of mu^3 + a mu^2 + b mu + c by Cardano's formula in complex
+    arithmetic, the cube root taken of the larger-magnitude branch (no cancellation)."""
+    shift = a / 3.0
+    p = b - a * shift
+    q = (2.0 * shift * shift - b) * shift + c
+    root = np.sqrt((0.25 * q * q + (p / 3.0) ** 3).astype(complex))
+    w = -0.5 * q + np.where(q <= 0, 1.0, -1.0) * root
+    cube = w ** (1.0 / 3.0)
+    turns = np.exp(2j * np.pi / 3.0 * np.arange(3))
+    c_k = cube[..., None] * turns
+    safe = np.where(c_k != 0, c_k, 1.0)
+    t = np.where(c_k != 0, c_k - (p[..., None] / 3.0) / safe, 0.0)
+    return t - shift[..., None]

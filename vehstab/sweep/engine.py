@@ -18,7 +18,7 @@ from typing import Iterable, Iterator
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.analysis import classify
+from vehstab import analysis
 from vehstab.errors import ConfigError, ModelError
 from vehstab.stability.verdict import ERROR_CODE, Tolerances
 from vehstab.sweep.grid import SweepGrid
@@ -56,6 +56,12 @@ def chunk_bounds(size: int, chunk_size: int = DEFAULT_CHUNK_SIZE) -> list[Chunk]
     if chunk_size < 1:
         raise ConfigError(f"--chunk-size must be >= 1 (got {chunk_size})")
     return [(s, min(s + chunk_size, size)) for s in range(0, size, chunk_size)]
+
+
+def classify(vehicle: object, motion: object, tol: Tolerances) -> analysis.BatchAnalysis:
+    """``analysis.classify`` with its fast path: the rows need no eigenvalue order, and
+    the verdicts, growth rates and margins are the general path's (tests/test_fast_path.py)."""
+    return analysis.classify(vehicle, motion, tol, fast=True)
 
 
 def _classified(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:

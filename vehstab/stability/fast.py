@@ -1,0 +1,179 @@
+"""The fast path of the stability tests, for the generic leonard-9 equilibrium.
+
+The general path (``vehstab.analysis``) takes an SVD of the conserved gradients, a
+nonsymmetric eigensolver on Z^T L Z and dense (n, n) products.  Where the structure is
+known it is not needed:
+
+* the conserved gradients of leonard-9 have a closed-form kernel
+  (``integrals.closed_kernel``), and where they are clearly independent (a lower bound on
+  their smallest singular value far above ``rank_tol``) the multipliers are the unique
+  least-squares solution, found by modified Gram-Schmidt (backward stable);
+* Z^T L Z is Hamiltonian, so its spectrum is even and comes from a cubic in lambda^2
+  (``spectrum.even_spectrum``);
+* the scalings act on Z (9 x m) rather than on the 9 x 9 matrices.
+
+Every quantity is the general path's, computed another way: the same verdict follows when
+the point is not near a decision threshold.  ``decided`` marks the points whose growth
+rate, margin, rank and span test are all far (a factor ``BAND``) from their thresholds;
+the caller sends the others through the general path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics import dynamics, integrals
+from vehstab.physics.mass_properties import MassProperties, hat
+from vehstab.stability.energy_casimir import fixed_margin
+from vehstab.stability.scaling import balanced_scales
+from vehstab.stability.spectrum import even_spectrum
+from vehstab.stability.verdict import Tolerances
+
+Array = NDArray[np.float64]
+
+# A fast result decides only when each tested quantity is at least this factor away from
+# its threshold: growth <= tol / BAND or >= BAND * tol, |margin| >= BAND * margin_tol, the
+# span residual outside [span_rtol / BAND, BAND * span_rtol], and the gradients' smallest
+# singular value above RANK_FLOOR.  The two paths agree to ~1e-12 of each scale, so a
+# factor 10 is many orders of magnitude of safety.
+BAND = 10.0
+RANK_FLOOR = 1e-5
+
+
+@dataclass
+class FastGroup:
+    """Per-point results of the fast path (shapes (N,) unless stated)."""
+
+    eigenvalues: NDArray[np.complex128]   # (N, m)
+    growth_rate: Array
+    growth_tol: Array
+    margin: Array
+    definite: NDArray[np.int8]
+    multipliers: Array                    # (N, K), SI
+    decided: NDArray[np.bool_]
+
+
+def full_rank_multipliers(grads: Array, grad_h: Array) -> tuple[Array, Array, Array]:
+    """Least-squares multipliers of grad H = G lambda for independent columns of G
+    (N, n, K), by modified Gram-Schmidt on [G | grad H].
+
+    Returns lambda (N, K), the relative residual |grad H - G lambda| / |grad H| (N,), and
+    a lower bound on G's smallest singular value (N,): with R's diagonal r_kk,
+    s_min^2 >= prod r_kk^2 / (||G||_F^2 / (K - 1))^(K - 1) (det G^T G = prod r_kk^2, and
+    the other K - 1 eigenvalues of G^T G have a sum <= ||G||_F^2).
+    """
+    k = grads.shape[-1]
+    q = np.array(grads, copy=True)
+    r = np.zeros(grads.shape[:-2] + (k, k))
+    b = np.array(grad_h, copy=True)
+    c = np.zeros(grads.shape[:-2] + (k,))
+    for j in range(k):
+        r[..., j, j] = np.linalg.norm(q[..., j], axis=-1)
+        q[..., j] /= r[..., j, j, None]
+        for i in range(j + 1, k):
+            r[..., j, i] = np.sum(q[..., j] * q[..., i], axis=-1)
+            q[..., i] -= r[..., j, i, None] * q[..., j]
+        c[..., j] = np.sum(q[..., j] * b, axis=-1)
+        b -= c[..., j, None] * q[..., j]
+    lam = np.zeros_like(c)
+    for j in range(k - 1, -1, -1):
+        lam[..., j] = (c[..., j] - np.sum(r[..., j, j + 1:] * lam[..., j + 1:], axis=-1)) / r[..., j, j]
+    norm = np.linalg.norm(grad_h, axis=-1)
+    residual = np.linalg.norm(b, axis=-1) / np.where(norm > 0, norm, 1.0)
+    diag2 = np.prod(np.diagonal(r, axis1=-2, axis2=-1) ** 2, axis=-1)
+    frob2 = np.sum(grads**2, axis=(-2, -1))
+    s_min = np.sqrt(diag2 / (frob2 / max(k - 1, 1)) ** (k - 1)) if k > 1 else np.sqrt(frob2)
+    return lam, residual, s_min
+
+
+def applies(group: tuple, n: int) -> bool:
+    """The fast path covers leonard-9 with the Casimirs alone (no symmetry integral): then
+    Lambda kills every conserved gradient, which ``_fixed_multiplier_tests`` uses."""
+    return n == 9 and [g.name for g in group] == ["P.Gamma", "|P|^2", "|Gamma|^2"]
+
+
+def analyse_fast(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances) -> FastGroup:
+    """Spectrum and energy-Casimir test at leonard-9 points with the Casimirs as the
+    conserved set (``applies``), where the multipliers are fixed (full rank).
+
+    Same scaled coordinates, tolerances and definitions as the general path.  Points whose
+    gradients are not clearly independent are not computed further (``decided`` False).
+    """
+    n_pts, m = mu.shape[0], 9 - len(group)
+    d, e_ref = balanced_scales(mp, 9)
+    sizes = integrals.reference_sizes(group, d)
+    grads = d[:, :, None] * integrals.sparse_gradients(group, mu) / sizes[:, None, :]
+    grad_h = dynamics.gradient(mp, mu) * d / e_ref[:, None]
+    lam, residual, s_min = full_rank_multipliers(grads, grad_h)
+    ok = np.flatnonzero((s_min > RANK_FLOOR) & np.all(np.isfinite(lam), axis=-1)
+                        & (residual <= tol.span_rtol / BAND))
+    res = FastGroup(np.full((n_pts, m), np.nan + 0j), *np.full((3, n_pts), np.nan), np.zeros(n_pts, np.int8),
+                    np.full(lam.shape, np.nan), np.zeros(n_pts, bool))
+    if ok.size:
+        sub = _fixed_multiplier_tests(mp.take(ok), mu[ok], group, tol, d[ok], e_ref[ok], sizes[ok], lam[ok])
+        for name in ("eigenvalues", "growth_rate", "growth_tol", "margin", "definite", "multipliers", "decided"):
+            getattr(res, name)[ok] = getattr(sub, name)
+    return res
+
+
+def _blocks(top_left: Array, top_right: Array, bottom_left: Array, bottom_right: Array) -> Array:
+    """[[top_left, top_right], [bottom_left, bottom_right]] for (N, 3, 3) blocks."""
+    out = np.empty(top_left.shape[:-2] + (6, 6))
+    out[:, 0:3, 0:3], out[:, 0:3, 3:6] = top_left, top_right
+    out[:, 3:6, 0:3], out[:, 3:6, 3:6] = bottom_left, bottom_right
+    return out
+
+
+def _fixed_multiplier_tests(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances, d: Array,
+                            e_ref: Array, sizes: Array, lam: Array) -> FastGroup:
+    """``analyse_fast`` at points in the span with independent gradients (multipliers lam).
+
+    With Z = diag(I3, Z') (``integrals.closed_kernel``: the Pi axes, then Z' = [Zp; Zg] in
+    the (P, Gamma) block), U_p = D_P Zp, U_g = D_G Zg, the restricted Hessian is
+
+        S0 = [[D_Pi A D_Pi / E, D_Pi B^T U_p / E], [., U_p^T C U_p / E - 2 c2 U_p^T U_p
+             - c1 (U_p^T U_g + U_g^T U_p) - 2 c3 U_g^T U_g]],   c_k = lambda_k / size_k,
+
+    and, at an equilibrium, L = Lambda Hess(H - sum lambda_k C_k) (physics.md) with
+    Lambda grad C_k = 0, so Z^T L_s Z = E (Z^T Lambda_s Z) S0, where
+    Z^T Lambda_s Z = [[X, Y], [-Y^T, 0]], X = D_Pi^-1 Pi^ D_Pi^-1 and
+    Y = D_Pi^-1 (P^ D_P^-1 Zp + Gamma^ D_G^-1 Zg): a 6 x 6 product of 3 x 3 blocks instead
+    of the 9 x 9 Jacobian.  (The tests check both identities against the general path.)
+    """
+    z = integrals.closed_kernel(group, mu, d)[:, 3:9, 3:6]
+    zp, zg = np.ascontiguousarray(z[:, 0:3]), np.ascontiguousarray(z[:, 3:6])
+    d_pi, d_p, d_g = d[:, 0:3], d[:, 3:6], d[:, 6:9]
+    up, ug = d_p[:, :, None] * zp, d_g[:, :, None] * zg
+    upt, ugt = np.ascontiguousarray(np.swapaxes(up, -1, -2)), np.ascontiguousarray(np.swapaxes(ug, -1, -2))
+    inv_e = (1.0 / e_ref)[:, None, None]
+    c = lam / sizes
+    s11 = d_pi[:, :, None] * mp.inv_a * d_pi[:, None, :] * inv_e
+    s12 = d_pi[:, :, None] * (np.swapaxes(mp.inv_b, -1, -2) @ up) * inv_e
+    cross = upt @ ug
+    c_r = (upt @ mp.inv_c @ up) * inv_e
+    s22 = c_r - 2.0 * c[:, 1, None, None] * (upt @ up) \
+        - c[:, 0, None, None] * (cross + np.swapaxes(cross, -1, -2)) - 2.0 * c[:, 2, None, None] * (ugt @ ug)
+    s0 = _blocks(s11, s12, np.swapaxes(s12, -1, -2), s22)
+    x = hat(mu[:, 0:3]) / (d_pi[:, :, None] * d_pi[:, None, :])
+    y = (hat(mu[:, 3:6]) @ (zp / d_p[:, :, None]) + hat(mu[:, 6:9]) @ (zg / d_g[:, :, None])) / d_pi[:, :, None]
+    poisson = _blocks(x, y, -np.swapaxes(y, -1, -2), np.zeros_like(x))
+    restricted = e_ref[:, None, None] * (poisson @ s0)
+    finite = np.all(np.isfinite(restricted), axis=(-2, -1)) & np.all(np.isfinite(s0), axis=(-2, -1))
+    restricted[~finite] = 0.0
+    s0[~finite] = 0.0
+    eig, growth, scale, clear = even_spectrum(restricted)
+    growth_tol = tol.growth_rtol * scale
+    q_norms = integrals.hessian_norms(group, d) / sizes
+    h_norm = np.sqrt(np.sum(s11**2, axis=(-2, -1)) + 2.0 * np.sum(s12**2, axis=(-2, -1))
+                     + np.sum(c_r**2, axis=(-2, -1)))
+    sigma = h_norm + np.sum(np.abs(lam) * q_norms, axis=-1)
+    best, sign = fixed_margin(s0)
+    margin = best / np.where(sigma > 0, sigma, 1.0)
+    definite = np.where(margin > 0, sign, 0).astype(np.int8)
+    decided = (finite & clear & ((growth <= growth_tol / BAND) | (growth >= BAND * growth_tol))
+               & (np.abs(margin) >= BAND * tol.margin_tol))
+    multipliers = lam * e_ref[:, None] / sizes
+    return FastGroup(eig, growth, growth_tol, margin, definite, multipliers, decided)
