@@ -9,6 +9,7 @@ every chunk.  JSON and CSV go through the standard library, never through rich.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -53,14 +54,53 @@ def chunk_rows(chunk: Any) -> list[dict[str, Any]]:
     return [dict(zip(names, values)) for values in zip(*columns.values())]
 
 
+def _float_cells(x: np.ndarray, null: str) -> list[str]:
+    """repr of every value (what json and csv write for a float: the shortest string that
+    round-trips), ``null`` for NaN and +-inf; one Python call a column, not a row."""
+    cells = list(map(float.__repr__, np.asarray(x, dtype=float).tolist()))
+    for i in np.flatnonzero(~np.isfinite(x)).tolist():
+        cells[i] = null
+    return cells
+
+
+def _code_cells(codes: np.ndarray, names: dict[int, str | None], encode: Any, null: str) -> list[str]:
+    """The cell of each integer code, from a table built once per chunk."""
+    table = {c: (null if names.get(c) is None else encode(names[c])) for c in np.unique(codes).tolist()}
+    return [table[c] for c in codes.tolist()]
+
+
+def _cells(chunk: Any, encode: Any, null: str) -> list[list[str]]:
+    """Every column of a chunk as text cells, in ``row_fields`` order (the same values as
+    ``chunk_rows``, already formatted)."""
+    theorems = {t: THEOREM_IDS[t] for t in range(len(THEOREM_IDS))}
+    errors = [null] * len(chunk)
+    for i, message in chunk.errors.items():
+        errors[i] = null if message is None else encode(message)
+    return [*(_float_cells(v, null) for v in chunk.values.values()),
+            _code_cells(chunk.verdict, VERDICT_NAMES, encode, null), _float_cells(chunk.growth_rate, null),
+            _float_cells(chunk.margin, null), _code_cells(chunk.theorem, theorems, encode, null),
+            _code_cells(chunk.theorem_verdict, VERDICT_NAMES, encode, null), errors]
+
+
+def _json_string(text: str) -> str:
+    return json.dumps(text, ensure_ascii=False)
+
+
 class JsonlWriter:
-    """One JSON object per line; flushed after every chunk so readers see rows early."""
+    """One JSON object per line; flushed after every chunk so readers see rows early.
+
+    The lines are exactly ``json.dumps(row, allow_nan=False, ensure_ascii=False)`` of each
+    ``chunk_rows`` row (tests/test_rows.py), formatted a column at a time: floats by their
+    repr, non-finite numbers as null.
+    """
 
     def __init__(self, stream: IO[str], parameters: Sequence[str], total: int) -> None:
         self.stream = stream
+        self.template = "{" + ", ".join(f"{_json_string(name)}: %s" for name in row_fields(parameters)) + "}"
 
     def write(self, chunk: Any) -> None:
-        lines = [json.dumps(row, allow_nan=False, ensure_ascii=False) for row in chunk_rows(chunk)]
+        template = self.template
+        lines = [template % row for row in zip(*_cells(chunk, _json_string, "null"))]
         self.stream.write("\n".join(lines) + "\n")
         self.stream.flush()
 
@@ -68,17 +108,29 @@ class JsonlWriter:
         self.stream.flush()
 
 
+def _csv_field(text: str) -> str:
+    """One field as ``csv.writer`` writes it (quoted only when it must be)."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([text, ""])
+    return buf.getvalue()[:-2]
+
+
 class CsvWriter:
-    """A header row, then one row a point; None is an empty field.  Flushed per chunk."""
+    """A header row, then one row a point; None is an empty field.  Flushed per chunk.
+
+    The rows are exactly what ``csv.writer`` writes for ``chunk_rows`` (floats by repr,
+    None empty, minimal quoting), formatted a column at a time.
+    """
 
     def __init__(self, stream: IO[str], parameters: Sequence[str], total: int) -> None:
         self.stream = stream
         self.fields = row_fields(parameters)
-        self.writer = csv.writer(stream, lineterminator="\n")
-        self.writer.writerow(self.fields)
+        csv.writer(stream, lineterminator="\n").writerow(self.fields)
 
     def write(self, chunk: Any) -> None:
-        self.writer.writerows([["" if v is None else v for v in row.values()] for row in chunk_rows(chunk)])
+        lines = [",".join(row) for row in zip(*_cells(chunk, _csv_field, ""))]
+        if lines:
+            self.stream.write("\n".join(lines) + "\n")
         self.stream.flush()
 
     def close(self) -> None:

@@ -1,0 +1,92 @@
+"""The JSONL and CSV row writers: the column-at-a-time formatting writes exactly the
+bytes of the row-at-a-time definition (``json.dumps`` / ``csv.writer`` of ``chunk_rows``),
+and every float reads back bit for bit; non-finite numbers are null (JSON) or empty (CSV)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import struct
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vehstab.output.rows import CsvWriter, JsonlWriter, chunk_rows, row_fields
+from vehstab.sweep.engine import ChunkResult
+
+SPECIAL = [0.0, -0.0, 1e-300, 5e-324, -1.7976931348623157e308, 0.1, 1 / 3, 2.0**60, 123456789.0, math.nan,
+           math.inf, -math.inf, 1e16, 1e-7]
+MESSAGES = ["the state is not a relative equilibrium: x, y", 'quoted "name"', "line\nbreak", "µ ≠ Γ", None]
+
+
+def make_chunk(floats: list[float], codes: list[int], theorems: list[int], messages: dict[int, str | None],
+               start: int = 7) -> ChunkResult:
+    n = len(floats)
+    x = np.array(floats, dtype=float)
+    return ChunkResult(start, start + n, {"speed": x, "semiaxes.0": x[::-1].copy()},
+                       np.array(codes, dtype=np.int8), np.roll(x, 1), np.roll(x, 2),
+                       np.array(theorems, dtype=np.int8), np.array(codes[::-1], dtype=np.int8), messages)
+
+
+def reference_jsonl(chunk: ChunkResult) -> str:
+    """The definition: one ``json.dumps`` a row."""
+    return "\n".join(json.dumps(r, allow_nan=False, ensure_ascii=False) for r in chunk_rows(chunk)) + "\n"
+
+
+def reference_csv(chunk: ChunkResult, parameters: list[str]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(row_fields(parameters))
+    writer.writerows([["" if v is None else v for v in row.values()] for row in chunk_rows(chunk)])
+    return buf.getvalue()
+
+
+def written(writer_type: type, chunk: ChunkResult) -> str:
+    buf = io.StringIO()
+    writer = writer_type(buf, list(chunk.values), len(chunk))
+    writer.write(chunk)
+    writer.close()
+    return buf.getvalue()
+
+
+def bits(x: float) -> bytes:
+    return struct.pack("<d", x)
+
+
+def check(chunk: ChunkResult) -> None:
+    jsonl = written(JsonlWriter, chunk)
+    assert jsonl == reference_jsonl(chunk)
+    assert written(CsvWriter, chunk) == reference_csv(chunk, list(chunk.values))
+    # Round trip: every finite float comes back bit for bit, every non-finite one as null.
+    for line, (speed, growth) in zip(jsonl.splitlines(), zip(chunk.values["speed"], chunk.growth_rate)):
+        row = json.loads(line)
+        for got, want in ((row["speed"], speed), (row["growth_rate"], growth)):
+            assert (got is None) if not math.isfinite(want) else bits(got) == bits(float(want))
+    rows = list(csv.DictReader(io.StringIO(written(CsvWriter, chunk))))
+    for row, margin, (i, message) in zip(rows, chunk.margin, enumerate(rows)):
+        assert (row["margin"] == "") if not math.isfinite(margin) else bits(float(row["margin"])) == bits(float(margin))
+        assert row["error"] == (chunk.errors.get(i) or "")
+
+
+def test_special_values_and_messages_match_the_definition() -> None:
+    n = len(SPECIAL)
+    codes = [(-1, 0, 1, 2, 3)[i % 5] for i in range(n)]
+    theorems = [(-1, 0, 1, 2)[i % 4] for i in range(n)]
+    messages = {i: MESSAGES[i % len(MESSAGES)] for i in range(0, n, 2)}
+    check(make_chunk(SPECIAL, codes, theorems, messages))
+
+
+def test_empty_chunk_writes_what_the_definition_writes() -> None:
+    check(make_chunk([], [], [], {}))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True), st.integers(-1, 3), st.integers(-1, 2),
+                          st.sampled_from(MESSAGES + [None] * 4)), min_size=1, max_size=40))
+def test_random_rows_match_the_definition_and_round_trip(rows: list) -> None:
+    floats, codes, theorems, messages = zip(*rows)
+    check(make_chunk(list(floats), list(codes), list(theorems),
+                     {i: m for i, m in enumerate(messages) if m is not None}))
