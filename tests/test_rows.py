@@ -90,3 +90,15 @@ def test_random_rows_match_the_definition_and_round_trip(rows: list) -> None:
     floats, codes, theorems, messages = zip(*rows)
     check(make_chunk(list(floats), list(codes), list(theorems),
                      {i: m for i, m in enumerate(messages) if m is not None}))
+
+
+def test_long_chunk_of_repeated_values_matches_the_definition() -> None:
+    """A grid axis repeats its values: the writers then format each distinct value once,
+    and must still tell -0.0 from 0.0 and write every NaN as null."""
+    rng = np.random.default_rng(5)
+    n = 500
+    floats = list(rng.choice(np.array(SPECIAL), n))
+    codes = list(rng.integers(-1, 4, n))
+    theorems = list(rng.integers(-1, 3, n))
+    check(make_chunk(floats, codes, theorems, {i: MESSAGES[i % 4] for i in range(0, n, 7)}))
+    check(make_chunk(list(rng.standard_normal(n)), codes, theorems, {}))

@@ -12,20 +12,43 @@ Not collected by pytest (the name is not ``test_*.py``); run by hand:
 (c) T_loop:  the scalar path, ``analyze(vehicle, [motion])`` called in a Python loop on
              2,000 points, scaled to N.
 
-Prints the median of ``--repeat`` runs of each, T_sweep/T_eig (target <= 2.0) and
-T_loop/T_sweep (target >= 10).
+(d) T_proc:  the whole ``vehstab sweep`` process on the N-point grid, JSONL to a file,
+             against T_bare, a bare process that computes eigvals of N stacked 9x9
+             matrices (target <= 1.0), run alternately so the two see the same load;
+(e) analyze: ``vehstab analyze configs/remus100.yaml`` against a bare
+             ``import numpy, scipy.linalg, yaml`` process (target <= 2.0);
+(f) peak RSS of the whole sweep process at 10^6 points (``--rss-points``, target
+             <= 600 MB), output to /dev/null;
+(g) python-control: ``nlsys`` + ``linearize`` + ``poles()`` on the same 9-D vector field,
+             per point, against vehstab's whole-process time per point (target >= 100x);
+             needs python-control, in this interpreter or in ``--control-python`` (e.g. a
+             throwaway venv: python -m venv /tmp/pcvenv && /tmp/pcvenv/bin/pip install
+             control numpy scipy); the line is skipped without it;
+and the share of the grid's points that the fast path (``vehstab.stability.fast``) sends
+back to the general path.
+
+Prints the median of ``--repeat`` runs of each, T_sweep/T_eig (target <= 2.0),
+T_loop/T_sweep (target >= 10) and the ratios above.  On a shared machine the absolute
+times are noisy; the ratios, measured side by side, are what to compare.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import shutil
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+import vehstab.analysis as analysis
 from vehstab.analysis import analyze
 from vehstab.config import parse_config
 from vehstab.physics.equilibria import AxialMotion
@@ -42,6 +65,33 @@ equilibria:
     speed: 0.5
 """
 LOOP_POINTS = 2_000
+CONTROL_POINTS = 100
+ROOT = Path(__file__).resolve().parents[2]
+BARE_EIG = ("import numpy as np; a = np.random.default_rng(0).standard_normal(({n}, 9, 9)); "
+            "np.linalg.eigvals(a)")
+BARE_IMPORT = "import numpy, scipy.linalg, yaml"
+PEAK_RSS = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True); "
+            "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+CONTROL = """
+import sys, time, numpy as np, control
+from vehstab.physics import dynamics
+from vehstab.physics.equilibria import AxialMotion, axial_state
+from vehstab.physics.mass_properties import mass_properties
+from vehstab.physics.vehicle import Vehicle
+cg, speed = np.linspace(0.001, 0.1, {k}), np.linspace(0.01, 2.0, {k})
+mp = mass_properties(Vehicle(semiaxes=(1.0, 0.5, 0.25), cg_offset=cg))
+states = axial_state(mp, AxialMotion("sway", 1, speed, 0.0))
+times = []
+for _ in range({repeat}):
+    t0 = time.perf_counter()
+    for i in range({k}):
+        one = mp.take(np.array([i]))
+        sys_i = control.nlsys(lambda t, x, u, params, one=one: dynamics.vector_field(one, x[None])[0],
+                              None, inputs=0, outputs=9, states=9)
+        control.linearize(sys_i, states[i], []).poles()
+    times.append((time.perf_counter() - t0) / {k})
+print(sorted(times)[len(times) // 2])
+"""
 
 
 def median_time(fn: Callable[[], object], repeat: int) -> float:
@@ -59,10 +109,70 @@ def grid_specs(n: int) -> list[str]:
     return [f"cg_offset=0.001:0.1:{rows}", f"speed=0:2:{n // rows}"]
 
 
+def process_time(argv: list[str], env: dict | None = None) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(argv, check=True, env=env, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def side_by_side(a: list[str], b: list[str], repeat: int, env: dict) -> tuple[float, float]:
+    """Medians of ``repeat`` alternating runs of two processes (the same load for both)."""
+    ta, tb = [], []
+    for _ in range(repeat):
+        ta.append(process_time(a, env))
+        tb.append(process_time(b, env))
+    return statistics.median(ta), statistics.median(tb)
+
+
+def sweep_argv(config: Path, n: int, output: str) -> list[str]:
+    grid = [arg for spec in grid_specs(n) for arg in ("--grid", spec)]
+    return [sys.executable, "-m", "vehstab", "sweep", str(config), *grid, "-f", "jsonl", "-o", output, "-q"]
+
+
+def peak_rss_mb(argv: list[str], env: dict) -> float:
+    out = subprocess.run([sys.executable, "-c", PEAK_RSS, *argv], check=True, env=env, capture_output=True,
+                         text=True).stdout
+    return int(out.split()[-1]) / 1024.0              # ru_maxrss is in kB on Linux
+
+
+def control_python(option: str | None) -> str | None:
+    """The interpreter that has python-control: --control-python, else this one if it can."""
+    if option:
+        return option
+    probe = subprocess.run([sys.executable, "-c", "import control"], capture_output=True)
+    return sys.executable if probe.returncode == 0 else None
+
+
+def fallback_share(grid, tol: Tolerances, chunks) -> float:
+    """Share of the grid's points that the fast path leaves to the general path."""
+    general, seen = analysis._analyse_general, []
+
+    def counting(mp, mu, group, tol_, out, idx):
+        seen.append(idx.size)
+        general(mp, mu, group, tol_, out, idx)
+
+    analysis._analyse_general = counting
+    try:
+        for _ in EmbeddedEngine().run(grid, tol, chunks):
+            pass
+    finally:
+        analysis._analyse_general = general
+    return sum(seen) / grid.size
+
+
+def verdict_line(name: str, value: float, target: str, met: bool) -> str:
+    return f"{name:<44s} {value:8.2f}   (target {target}: {'met' if met else 'NOT met'})"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=200_000, help="points (default 200000)")
     parser.add_argument("--repeat", type=int, default=5, help="runs per measurement (default 5)")
+    parser.add_argument("--rss-points", type=int, nargs="*", default=[1_000_000],
+                        help="grid sizes for the peak-RSS runs (default 1000000; e.g. 1000000 10000000)")
+    parser.add_argument("--control-python", default=None, metavar="PYTHON",
+                        help="an interpreter with python-control installed (default: this one, if it has it)")
+    parser.add_argument("--skip-processes", action="store_true", help="only the in-process measurements (a)-(c)")
     args = parser.parse_args()
     n, repeat = args.n, args.repeat
 
@@ -87,14 +197,48 @@ def main() -> None:
 
     t_loop = median_time(loop, repeat) * n / LOOP_POINTS
 
+    share = fallback_share(grid, tol, chunks)
+
     print(f"N = {n:,} points, median of {repeat} runs, chunk size {DEFAULT_CHUNK_SIZE:,}")
     print(f"(a) T_eig   eigvals of N stacked 9x9        {t_eig:9.3f} s")
     print(f"(b) T_sweep embedded sweep engine, N points  {t_sweep:9.3f} s  ({n / t_sweep:,.0f} points/s)")
     print(f"(c) T_loop  scalar analyze() loop, scaled     {t_loop:9.3f} s  "
           f"({LOOP_POINTS:,} points measured, {t_loop / n * 1e3:.3f} ms/point)")
-    print(f"T_sweep / T_eig  = {t_sweep / t_eig:6.2f}   (target <= 2.0: {'met' if t_sweep / t_eig <= 2.0 else 'NOT met'})")
-    print(f"T_loop / T_sweep = {t_loop / t_sweep:6.1f}   (target >= 10: {'met' if t_loop / t_sweep >= 10 else 'NOT met'})")
-
+    print(f"fast path: {share:.3%} of the grid's points fall back to the general path")
+    print(verdict_line("T_sweep / T_eig", t_sweep / t_eig, "<= 2.0", t_sweep / t_eig <= 2.0))
+    print(verdict_line("T_loop / T_sweep", t_loop / t_sweep, ">= 10", t_loop / t_sweep >= 10))
+    if args.skip_processes:
+        return
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    folder = Path(tempfile.mkdtemp(prefix="vehstab-bench-"))
+    try:
+        config = folder / "bench.yaml"
+        config.write_text(CONFIG)
+        t_proc, t_bare = side_by_side(sweep_argv(config, n, str(folder / "rows.jsonl")),
+                                      [sys.executable, "-c", BARE_EIG.format(n=n)], repeat, env)
+        print(f"(d) T_proc  whole `vehstab sweep`, JSONL file {t_proc:9.3f} s  ({t_proc / n * 1e6:.2f} us/point)")
+        print(f"    T_bare  bare process, eigvals of N 9x9   {t_bare:9.3f} s")
+        print(verdict_line("T_proc / T_bare", t_proc / t_bare, "<= 1.0", t_proc / t_bare <= 1.0))
+        t_an, t_imp = side_by_side([sys.executable, "-m", "vehstab", "analyze", str(ROOT / "configs/remus100.yaml")],
+                                   [sys.executable, "-c", BARE_IMPORT], repeat, env)
+        print(f"(e) analyze remus100.yaml {t_an:.3f} s, bare `{BARE_IMPORT}` {t_imp:.3f} s")
+        print(verdict_line("T_analyze / T_import", t_an / t_imp, "<= 2.0", t_an / t_imp <= 2.0))
+        for points in args.rss_points:
+            rss = peak_rss_mb(sweep_argv(config, points, os.devnull), env)
+            print(verdict_line(f"(f) peak RSS, {points:,} points (MB)", rss, "<= 600", rss <= 600))
+        python = control_python(args.control_python)
+        if python is None:
+            print("(g) python-control not importable: skipped (see --control-python)")
+        else:
+            code = CONTROL.format(k=CONTROL_POINTS, repeat=repeat)
+            per_point = float(subprocess.run([python, "-c", code], check=True, env=env, capture_output=True,
+                                             text=True).stdout.split()[-1])
+            ratio = per_point / (t_proc / n)
+            print(f"(g) python-control nlsys+linearize+poles  {per_point * 1e6:9.1f} us/point "
+                  f"({CONTROL_POINTS} points); vehstab whole process {t_proc / n * 1e6:.2f} us/point")
+            print(verdict_line("python-control / vehstab per point", ratio, ">= 100", ratio >= 100))
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
 
 if __name__ == "__main__":
     main()

@@ -56,8 +56,18 @@ def chunk_rows(chunk: Any) -> list[dict[str, Any]]:
 
 def _float_cells(x: np.ndarray, null: str) -> list[str]:
     """repr of every value (what json and csv write for a float: the shortest string that
-    round-trips), ``null`` for NaN and +-inf; one Python call a column, not a row."""
-    cells = list(map(float.__repr__, np.asarray(x, dtype=float).tolist()))
+    round-trips), ``null`` for NaN and +-inf; one Python call a column, not a row.
+
+    A grid axis repeats few values many times, so when most values repeat, each distinct
+    bit pattern (-0.0 is not 0.0) is formatted once.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.size > 64:
+        keys, first, inverse = np.unique(x.view(np.int64), return_index=True, return_inverse=True)
+        if 2 * keys.size < x.size:
+            table = _float_cells(x[first], null)
+            return [table[i] for i in inverse.tolist()]
+    cells = list(map(float.__repr__, x.tolist()))
     for i in np.flatnonzero(~np.isfinite(x)).tolist():
         cells[i] = null
     return cells
