@@ -304,7 +304,9 @@ def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = 
             group = integrals.conserved_set(n, tuple(bool(key >> b & 1) for b in range(3)))
             out["conserved_set"][idx] = len(names)
             names.append(tuple(item.name for item in group))
-            _analyse_group(mp.take(idx), state[idx, :n], group, tol, out, idx, fast)
+            whole = idx.size == n_pts                     # one group: no copies
+            _analyse_group(mp if whole else mp.take(idx), state[:, :n] if whole else state[idx, :n], group, tol,
+                           out, idx, fast)
     verdict = decide(out["growth_rate"], out["growth_tol"], out["margin"], tol.margin_tol)
     lyapunov = VERDICT_CODES[Verdict.LYAPUNOV_STABLE]
     verdict[out["near_degenerate"] & (verdict == lyapunov)] = VERDICT_CODES[Verdict.INCONCLUSIVE]

@@ -178,6 +178,17 @@ def closed_kernel(integrals: tuple[Integral, ...], mu: Array, d: Array) -> Array
     trailing left singular vectors of G (``vehstab.analysis``'s general path).
     """
     pi_axes = [i for i in range(3) if f"Pi{i + 1}" not in {g.name for g in integrals[3:]}]
+    m = len(pi_axes) + 3
+    z = np.zeros(mu.shape[:-1] + (9, m))
+    for col, axis in enumerate(pi_axes):
+        z[..., axis, col] = 1.0
+    z[..., 3:9, m - 3:] = casimir_kernel_block(mu, d)
+    return z
+
+
+def casimir_kernel_block(mu: Array, d: Array) -> Array:
+    """The (P, Gamma) block Z' (..., 6, 3) of ``closed_kernel``: columns (x, 0), (0, y)
+    and (a u, b w)."""
     d_p, d_g = d[..., 3:6], d[..., 6:9]
     p, g = d_p * mu[..., 3:6], d_p * mu[..., 6:9]
     p2, g2 = d_g * mu[..., 3:6], d_g * mu[..., 6:9]
@@ -187,14 +198,11 @@ def closed_kernel(integrals: tuple[Integral, ...], mu: Array, d: Array) -> Array
     w = _unit(np.cross(y, g2))
     ab = np.stack([np.sum(w * p2, axis=-1), -np.sum(u * g, axis=-1)], axis=-1)
     ab = ab / np.linalg.norm(ab, axis=-1, keepdims=True)
-    m = len(pi_axes) + 3
-    z = np.zeros(mu.shape[:-1] + (9, m))
-    for col, axis in enumerate(pi_axes):
-        z[..., axis, col] = 1.0
-    z[..., 3:6, m - 3] = x
-    z[..., 6:9, m - 2] = y
-    z[..., 3:6, m - 1] = ab[..., :1] * u
-    z[..., 6:9, m - 1] = ab[..., 1:] * w
+    z = np.zeros(mu.shape[:-1] + (6, 3))
+    z[..., 0:3, 0] = x
+    z[..., 3:6, 1] = y
+    z[..., 0:3, 2] = ab[..., :1] * u
+    z[..., 3:6, 2] = ab[..., 1:] * w
     return z
 
 

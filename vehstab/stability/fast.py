@@ -113,6 +113,8 @@ def analyse_fast(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances) -
     res = FastGroup(np.full((n_pts, m), np.nan + 0j), *np.full((3, n_pts), np.nan), np.zeros(n_pts, np.int8),
                     np.full(lam.shape, np.nan), np.zeros(n_pts, bool))
     if ok.size:
+        if ok.size == n_pts:
+            return _fixed_multiplier_tests(mp, mu, group, tol, d, e_ref, sizes, lam)
         sub = _fixed_multiplier_tests(mp.take(ok), mu[ok], group, tol, d[ok], e_ref[ok], sizes[ok], lam[ok])
         for name in ("eigenvalues", "growth_rate", "growth_tol", "margin", "definite", "multipliers", "decided"):
             getattr(res, name)[ok] = getattr(sub, name)
@@ -143,8 +145,8 @@ def _fixed_multiplier_tests(mp: MassProperties, mu: Array, group: tuple, tol: To
     Y = D_Pi^-1 (P^ D_P^-1 Zp + Gamma^ D_G^-1 Zg): a 6 x 6 product of 3 x 3 blocks instead
     of the 9 x 9 Jacobian.  (The tests check both identities against the general path.)
     """
-    z = integrals.closed_kernel(group, mu, d)[:, 3:9, 3:6]
-    zp, zg = np.ascontiguousarray(z[:, 0:3]), np.ascontiguousarray(z[:, 3:6])
+    z = integrals.casimir_kernel_block(mu, d)
+    zp, zg = z[:, 0:3], z[:, 3:6]
     d_pi, d_p, d_g = d[:, 0:3], d[:, 3:6], d[:, 6:9]
     up, ug = d_p[:, :, None] * zp, d_g[:, :, None] * zg
     upt, ugt = np.ascontiguousarray(np.swapaxes(up, -1, -2)), np.ascontiguousarray(np.swapaxes(ug, -1, -2))
