@@ -155,7 +155,14 @@ def dense_reference_sizes(integrals: tuple[Integral, ...], d: Array) -> Array:
 
 
 def _unit(x: Array) -> Array:
-    return x / np.linalg.norm(x, axis=-1, keepdims=True)
+    return x / np.sqrt(np.einsum("...i,...i->...", x, x))[..., None]
+
+
+def _cross(a: Array, b: Array) -> Array:
+    """a x b over the last axis, by components (np.cross's axis handling costs 4x)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def has_closed_kernel(integrals: tuple[Integral, ...]) -> bool:
@@ -192,12 +199,11 @@ def casimir_kernel_block(mu: Array, d: Array) -> Array:
     d_p, d_g = d[..., 3:6], d[..., 6:9]
     p, g = d_p * mu[..., 3:6], d_p * mu[..., 6:9]
     p2, g2 = d_g * mu[..., 3:6], d_g * mu[..., 6:9]
-    x = _unit(np.cross(p, g))
-    y = _unit(np.cross(g2, p2))
-    u = _unit(np.cross(x, p))
-    w = _unit(np.cross(y, g2))
-    ab = np.stack([np.sum(w * p2, axis=-1), -np.sum(u * g, axis=-1)], axis=-1)
-    ab = ab / np.linalg.norm(ab, axis=-1, keepdims=True)
+    x = _unit(_cross(p, g))
+    y = _unit(_cross(g2, p2))
+    u = _unit(_cross(x, p))
+    w = _unit(_cross(y, g2))
+    ab = _unit(np.stack([np.einsum("...i,...i->...", w, p2), -np.einsum("...i,...i->...", u, g)], axis=-1))
     z = np.zeros(mu.shape[:-1] + (6, 3))
     z[..., 0:3, 0] = x
     z[..., 3:6, 1] = y

@@ -66,25 +66,26 @@ def full_rank_multipliers(grads: Array, grad_h: Array) -> tuple[Array, Array, Ar
     the other K - 1 eigenvalues of G^T G have a sum <= ||G||_F^2).
     """
     k = grads.shape[-1]
-    q = np.array(grads, copy=True)
+    q = np.swapaxes(grads, -1, -2).copy(order="C")               # (N, K, n), an owned copy
     r = np.zeros(grads.shape[:-2] + (k, k))
     b = np.array(grad_h, copy=True)
     c = np.zeros(grads.shape[:-2] + (k,))
+    dot = lambda x, y: np.einsum("ni,ni->n", x, y)                # noqa: E731
     for j in range(k):
-        r[..., j, j] = np.linalg.norm(q[..., j], axis=-1)
-        q[..., j] /= r[..., j, j, None]
+        r[:, j, j] = np.sqrt(dot(q[:, j], q[:, j]))
+        q[:, j] /= r[:, j, j, None]
         for i in range(j + 1, k):
-            r[..., j, i] = np.sum(q[..., j] * q[..., i], axis=-1)
-            q[..., i] -= r[..., j, i, None] * q[..., j]
-        c[..., j] = np.sum(q[..., j] * b, axis=-1)
-        b -= c[..., j, None] * q[..., j]
+            r[:, j, i] = dot(q[:, j], q[:, i])
+            q[:, i] -= r[:, j, i, None] * q[:, j]
+        c[:, j] = dot(q[:, j], b)
+        b -= c[:, j, None] * q[:, j]
     lam = np.zeros_like(c)
     for j in range(k - 1, -1, -1):
-        lam[..., j] = (c[..., j] - np.sum(r[..., j, j + 1:] * lam[..., j + 1:], axis=-1)) / r[..., j, j]
-    norm = np.linalg.norm(grad_h, axis=-1)
-    residual = np.linalg.norm(b, axis=-1) / np.where(norm > 0, norm, 1.0)
+        lam[:, j] = (c[:, j] - np.sum(r[:, j, j + 1:] * lam[:, j + 1:], axis=-1)) / r[:, j, j]
+    norm = np.sqrt(dot(grad_h, grad_h))
+    residual = np.sqrt(dot(b, b)) / np.where(norm > 0, norm, 1.0)
     diag2 = np.prod(np.diagonal(r, axis1=-2, axis2=-1) ** 2, axis=-1)
-    frob2 = np.sum(grads**2, axis=(-2, -1))
+    frob2 = np.einsum("nij,nij->n", grads, grads)
     s_min = np.sqrt(diag2 / (frob2 / max(k - 1, 1)) ** (k - 1)) if k > 1 else np.sqrt(frob2)
     return lam, residual, s_min
 
@@ -119,6 +120,13 @@ def analyse_fast(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances) -
         for name in ("eigenvalues", "growth_rate", "growth_tol", "margin", "definite", "multipliers", "decided"):
             getattr(res, name)[ok] = getattr(sub, name)
     return res
+
+
+def _cross_columns(a: Array, m: Array) -> Array:
+    """hat(a) @ m for a (N, 3) and m (N, 3, 3): a x each column of m, by components."""
+    a0, a1, a2 = a[:, 0, None], a[:, 1, None], a[:, 2, None]
+    m0, m1, m2 = m[:, 0], m[:, 1], m[:, 2]
+    return np.stack([a1 * m2 - a2 * m1, a2 * m0 - a0 * m2, a0 * m1 - a1 * m0], axis=1)
 
 
 def _blocks(top_left: Array, top_right: Array, bottom_left: Array, bottom_right: Array) -> Array:
@@ -160,7 +168,8 @@ def _fixed_multiplier_tests(mp: MassProperties, mu: Array, group: tuple, tol: To
         - c[:, 0, None, None] * (cross + np.swapaxes(cross, -1, -2)) - 2.0 * c[:, 2, None, None] * (ugt @ ug)
     s0 = _blocks(s11, s12, np.swapaxes(s12, -1, -2), s22)
     x = hat(mu[:, 0:3]) / (d_pi[:, :, None] * d_pi[:, None, :])
-    y = (hat(mu[:, 3:6]) @ (zp / d_p[:, :, None]) + hat(mu[:, 6:9]) @ (zg / d_g[:, :, None])) / d_pi[:, :, None]
+    y = (_cross_columns(mu[:, 3:6], zp / d_p[:, :, None]) + _cross_columns(mu[:, 6:9], zg / d_g[:, :, None])) \
+        / d_pi[:, :, None]
     poisson = _blocks(x, y, -np.swapaxes(y, -1, -2), np.zeros_like(x))
     restricted = e_ref[:, None, None] * (poisson @ s0)
     finite = np.all(np.isfinite(restricted), axis=(-2, -1)) & np.all(np.isfinite(s0), axis=(-2, -1))
@@ -169,8 +178,8 @@ def _fixed_multiplier_tests(mp: MassProperties, mu: Array, group: tuple, tol: To
     eig, growth, scale, clear = even_spectrum(restricted)
     growth_tol = tol.growth_rtol * scale
     q_norms = integrals.hessian_norms(group, d) / sizes
-    h_norm = np.sqrt(np.sum(s11**2, axis=(-2, -1)) + 2.0 * np.sum(s12**2, axis=(-2, -1))
-                     + np.sum(c_r**2, axis=(-2, -1)))
+    sq = lambda a: np.einsum("nij,nij->n", a, a)                 # noqa: E731
+    h_norm = np.sqrt(sq(s11) + 2.0 * sq(s12) + sq(c_r))
     sigma = h_norm + np.sum(np.abs(lam) * q_norms, axis=-1)
     best, sign = fixed_margin(s0)
     margin = best / np.where(sigma > 0, sigma, 1.0)

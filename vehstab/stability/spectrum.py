@@ -89,23 +89,24 @@ def even_spectrum(restricted: Array) -> tuple[NDArray[np.complex128], Array, Arr
     """
     m = restricted.shape[-1]
     k = m // 2
-    scale = np.linalg.norm(restricted, axis=(-2, -1))
+    scale = np.sqrt(np.einsum("nij,nij->n", restricted, restricted))
     b = restricted @ restricted
-    bt = np.swapaxes(b, -1, -2)
-    s1 = 0.5 * np.trace(b, axis1=-2, axis2=-1)
-    s2 = 0.5 * np.sum(b * bt, axis=(-2, -1))
+    s1 = 0.5 * np.einsum("nii->n", b)
+    s2 = 0.5 * np.einsum("nij,nji->n", b, b)
     e1, e2 = s1, 0.5 * (s1 * s1 - s2)
     if k == 2:
         mu = _quadratic_roots(e1, e2)
+        gap = np.abs(mu[:, 0] - mu[:, 1])
     else:
-        s3 = 0.5 * np.sum((b @ b) * bt, axis=(-2, -1))
+        s3 = 0.5 * np.einsum("nij,nji->n", b @ b, b)
         e3 = (e2 * s1 - e1 * s2 + s3) / 3.0
         mu = _cubic_roots(-e1, e2, -e3)
+        gap = np.minimum(np.minimum(np.abs(mu[:, 0] - mu[:, 1]), np.abs(mu[:, 0] - mu[:, 2])),
+                         np.abs(mu[:, 1] - mu[:, 2]))
     lam = np.sqrt(mu)
     parts = [lam, -lam] + ([np.zeros(mu.shape[:-1] + (1,), complex)] if m % 2 else [])
     eig = np.concatenate(parts, axis=-1)
     growth = np.max(np.abs(lam.real), axis=-1)
-    gap = np.min(np.where(np.eye(k, dtype=bool), np.inf, np.abs(mu[..., :, None] - mu[..., None, :])), axis=(-2, -1))
     clear = np.isfinite(growth) & np.isfinite(scale) & (gap > CLUSTER_RTOL * scale**2)
     return eig, growth, scale, clear
 
