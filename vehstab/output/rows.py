@@ -58,19 +58,27 @@ def _float_cells(x: np.ndarray, null: str) -> list[str]:
     """repr of every value (what json and csv write for a float: the shortest string that
     round-trips), ``null`` for NaN and +-inf; one Python call a column, not a row.
 
-    A grid axis repeats few values many times, so when most values repeat, each distinct
-    bit pattern (-0.0 is not 0.0) is formatted once.
+    Each distinct bit pattern (-0.0 is not 0.0) is formatted once: a grid axis repeats a
+    few values many times, and a growth rate is often exactly 0.
     """
     x = np.asarray(x, dtype=float)
-    if x.size > 64:
-        keys, first, inverse = np.unique(x.view(np.int64), return_index=True, return_inverse=True)
-        if 2 * keys.size < x.size:
-            table = _float_cells(x[first], null)
-            return [table[i] for i in inverse.tolist()]
-    cells = list(map(float.__repr__, x.tolist()))
-    for i in np.flatnonzero(~np.isfinite(x)).tolist():
-        cells[i] = null
-    return cells
+    keys, first, inverse = np.unique(x.view(np.int64), return_index=True, return_inverse=True)
+    distinct = x[first]
+    table = list(map(float.__repr__, distinct.tolist()))
+    for i in np.flatnonzero(~np.isfinite(distinct)).tolist():
+        table[i] = null
+    return list(map(table.__getitem__, inverse.tolist()))
+
+
+def _lines(separators: list[str], columns: list[list[str]], end: str) -> str:
+    """separators[0] + columns[0][i] + separators[1] + ... + end, for every row i, joined:
+    the cells are interleaved by slice assignment and joined once (no per-row format)."""
+    n, width = len(columns[0]), 2 * len(columns)
+    flat: list[str] = [end] * (n * (width + 1))
+    for j, (separator, column) in enumerate(zip(separators, columns)):
+        flat[2 * j::width + 1] = [separator] * n
+        flat[2 * j + 1::width + 1] = column
+    return "".join(flat)
 
 
 def _code_cells(codes: np.ndarray, names: dict[int, str | None], encode: Any, null: str) -> list[str]:
@@ -106,12 +114,11 @@ class JsonlWriter:
 
     def __init__(self, stream: IO[str], parameters: Sequence[str], total: int) -> None:
         self.stream = stream
-        self.template = "{" + ", ".join(f"{_json_string(name)}: %s" for name in row_fields(parameters)) + "}"
+        keys = [f"{_json_string(name)}: " for name in row_fields(parameters)]
+        self.separators = ["{" + keys[0]] + [", " + key for key in keys[1:]]
 
     def write(self, chunk: Any) -> None:
-        template = self.template
-        lines = [template % row for row in zip(*_cells(chunk, _json_string, "null"))]
-        self.stream.write("\n".join(lines) + "\n")
+        self.stream.write(_lines(self.separators, _cells(chunk, _json_string, "null"), "}\n") if len(chunk) else "\n")
         self.stream.flush()
 
     def close(self) -> None:
@@ -138,9 +145,9 @@ class CsvWriter:
         csv.writer(stream, lineterminator="\n").writerow(self.fields)
 
     def write(self, chunk: Any) -> None:
-        lines = [",".join(row) for row in zip(*_cells(chunk, _csv_field, ""))]
-        if lines:
-            self.stream.write("\n".join(lines) + "\n")
+        if len(chunk):
+            columns = _cells(chunk, _csv_field, "")
+            self.stream.write(_lines([""] + [","] * (len(columns) - 1), columns, "\n"))
         self.stream.flush()
 
     def close(self) -> None:
