@@ -68,7 +68,8 @@ def compare(vehicle: Vehicle, motion: object) -> tuple[int, int]:
     np.testing.assert_allclose(quick.growth_tol[ok], full.growth_tol[ok], rtol=1e-12)
     np.testing.assert_array_equal(np.isnan(quick.margin[ok]), np.isnan(full.margin[ok]))
     finite = ok & np.isfinite(full.margin)
-    assert np.all(np.abs(quick.margin - full.margin)[finite] <= full.tolerances.margin_tol)
+    np.testing.assert_array_equal(quick.margin[ok & ~finite], full.margin[ok & ~finite])   # NaN or inf alike
+    assert np.all(np.abs(quick.margin[finite] - full.margin[finite]) <= full.tolerances.margin_tol)
     np.testing.assert_array_equal(quick.definite[finite], full.definite[finite])
     return len(full), len(full) - sum(calls)
 

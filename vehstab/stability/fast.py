@@ -41,6 +41,10 @@ Array = NDArray[np.float64]
 # factor 10 is many orders of magnitude of safety.
 BAND = 10.0
 RANK_FLOOR = 1e-5
+# The fast path's L = Lambda Hess(H - sum lambda_k C_k) holds at an equilibrium, where
+# grad H is in the span of the Casimir gradients; it is used only where the relative
+# residual of that fit is round-off (a built equilibrium has ~1e-16), far below span_rtol.
+SPAN_FLOOR = 1e-12
 
 
 @dataclass
@@ -110,7 +114,7 @@ def analyse_fast(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances) -
     grad_h = dynamics.gradient(mp, mu) * d / e_ref[:, None]
     lam, residual, s_min = full_rank_multipliers(grads, grad_h)
     ok = np.flatnonzero((s_min > RANK_FLOOR) & np.all(np.isfinite(lam), axis=-1)
-                        & (residual <= tol.span_rtol / BAND))
+                        & (residual <= min(SPAN_FLOOR, tol.span_rtol / BAND)))
     res = FastGroup(np.full((n_pts, m), np.nan + 0j), *np.full((3, n_pts), np.nan), np.zeros(n_pts, np.int8),
                     np.full(lam.shape, np.nan), np.zeros(n_pts, bool))
     if ok.size:
