@@ -20,7 +20,7 @@ Not collected by pytest (the name is not ``test_*.py``); run by hand:
 (f) peak RSS of the whole sweep process at 10^6 points (``--rss-points``, target
              <= 600 MB), output to /dev/null;
 (g) python-control: ``nlsys`` + ``linearize`` + ``poles()`` on the same 9-D vector field,
-             per point, against vehstab's whole-process time per point (target >= 100x);
+             per point (run alternately with (d)), against vehstab's whole-process time per point (target >= 100x);
              needs python-control, in this interpreter or in ``--control-python`` (e.g. a
              throwaway venv: python -m venv /tmp/pcvenv && /tmp/pcvenv/bin/pip install
              control numpy scipy); the line is skipped without it;
@@ -115,13 +115,19 @@ def process_time(argv: list[str], env: dict | None = None) -> float:
     return time.perf_counter() - t0
 
 
-def side_by_side(a: list[str], b: list[str], repeat: int, env: dict) -> tuple[float, float]:
-    """Medians of ``repeat`` alternating runs of two processes (the same load for both)."""
-    ta, tb = [], []
+def side_by_side(a: list[str], b: list[str], repeat: int, env: dict,
+                 reported: list[str] | None = None) -> tuple[float, ...]:
+    """Medians of ``repeat`` alternating runs of two processes (the same load for both),
+    and of a third, ``reported``, which prints its own time (s a point) on stdout."""
+    ta, tb, tc = [], [], []
     for _ in range(repeat):
         ta.append(process_time(a, env))
         tb.append(process_time(b, env))
-    return statistics.median(ta), statistics.median(tb)
+        if reported:
+            out = subprocess.run(reported, check=True, env=env, capture_output=True, text=True).stdout
+            tc.append(float(out.split()[-1]))
+    medians = (statistics.median(ta), statistics.median(tb))
+    return medians + ((statistics.median(tc),) if reported else ())
 
 
 def sweep_argv(config: Path, n: int, output: str) -> list[str]:
@@ -214,8 +220,10 @@ def main() -> None:
     try:
         config = folder / "bench.yaml"
         config.write_text(CONFIG)
-        t_proc, t_bare = side_by_side(sweep_argv(config, n, str(folder / "rows.jsonl")),
-                                      [sys.executable, "-c", BARE_EIG.format(n=n)], repeat, env)
+        python = control_python(args.control_python)
+        control = [python, "-c", CONTROL.format(k=CONTROL_POINTS, repeat=1)] if python else None
+        t_proc, t_bare, *t_control = side_by_side(sweep_argv(config, n, str(folder / "rows.jsonl")),
+                                                  [sys.executable, "-c", BARE_EIG.format(n=n)], repeat, env, control)
         print(f"(d) T_proc  whole `vehstab sweep`, JSONL file {t_proc:9.3f} s  ({t_proc / n * 1e6:.2f} us/point)")
         print(f"    T_bare  bare process, eigvals of N 9x9   {t_bare:9.3f} s")
         print(verdict_line("T_proc / T_bare", t_proc / t_bare, "<= 1.0", t_proc / t_bare <= 1.0))
@@ -226,16 +234,13 @@ def main() -> None:
         for points in args.rss_points:
             rss = peak_rss_mb(sweep_argv(config, points, os.devnull), env)
             print(verdict_line(f"(f) peak RSS, {points:,} points (MB)", rss, "<= 600", rss <= 600))
-        python = control_python(args.control_python)
-        if python is None:
+        if not t_control:
             print("(g) python-control not importable: skipped (see --control-python)")
         else:
-            code = CONTROL.format(k=CONTROL_POINTS, repeat=repeat)
-            per_point = float(subprocess.run([python, "-c", code], check=True, env=env, capture_output=True,
-                                             text=True).stdout.split()[-1])
-            ratio = per_point / (t_proc / n)
-            print(f"(g) python-control nlsys+linearize+poles  {per_point * 1e6:9.1f} us/point "
-                  f"({CONTROL_POINTS} points); vehstab whole process {t_proc / n * 1e6:.2f} us/point")
+            ratio = t_control[0] / (t_proc / n)
+            print(f"(g) python-control nlsys+linearize+poles  {t_control[0] * 1e6:9.1f} us/point "
+                  f"({CONTROL_POINTS} points, run alternately with (d)); vehstab whole process "
+                  f"{t_proc / n * 1e6:.2f} us/point")
             print(verdict_line("python-control / vehstab per point", ratio, ">= 100", ratio >= 100))
     finally:
         shutil.rmtree(folder, ignore_errors=True)
