@@ -141,6 +141,33 @@ def _blocks(top_left: Array, top_right: Array, bottom_left: Array, bottom_right:
     return out
 
 
+def _restricted_hessian(mp: MassProperties, z: Array, d: Array, e_ref: Array, c: Array) -> tuple[Array, Array]:
+    """S0 (N, 6, 6) on Z = diag(I3, Z') for multipliers c_k = lambda_k / size_k (see
+    ``_fixed_multiplier_tests``), and ||Z^T Hess H Z||_F / E, the scale of its H part."""
+    d_pi, d_p, d_g = d[:, 0:3], d[:, 3:6], d[:, 6:9]
+    up, ug = d_p[:, :, None] * z[:, 0:3], d_g[:, :, None] * z[:, 3:6]
+    upt, ugt = np.ascontiguousarray(np.swapaxes(up, -1, -2)), np.ascontiguousarray(np.swapaxes(ug, -1, -2))
+    inv_e = (1.0 / e_ref)[:, None, None]
+    s11 = d_pi[:, :, None] * mp.inv_a * d_pi[:, None, :] * inv_e
+    s12 = d_pi[:, :, None] * (np.swapaxes(mp.inv_b, -1, -2) @ up) * inv_e
+    cross = upt @ ug
+    c_r = (upt @ mp.inv_c @ up) * inv_e
+    s22 = c_r - 2.0 * c[:, 1, None, None] * (upt @ up) \
+        - c[:, 0, None, None] * (cross + np.swapaxes(cross, -1, -2)) - 2.0 * c[:, 2, None, None] * (ugt @ ug)
+    sq = lambda a: np.einsum("nij,nij->n", a, a)                 # noqa: E731
+    return _blocks(s11, s12, np.swapaxes(s12, -1, -2), s22), np.sqrt(sq(s11) + 2.0 * sq(s12) + sq(c_r))
+
+
+def _restricted_poisson(mu: Array, z: Array, d: Array) -> Array:
+    """Z^T Lambda_s Z = [[X, Y], [-Y^T, 0]] (N, 6, 6), Lambda_s = D^-1 Lambda(mu) D^-1 (see
+    ``_fixed_multiplier_tests``); Lambda's (P, Gamma) block is zero."""
+    d_pi, d_p, d_g = d[:, 0:3], d[:, 3:6], d[:, 6:9]
+    x = hat(mu[:, 0:3]) / (d_pi[:, :, None] * d_pi[:, None, :])
+    y = (_cross_columns(mu[:, 3:6], z[:, 0:3] / d_p[:, :, None])
+         + _cross_columns(mu[:, 6:9], z[:, 3:6] / d_g[:, :, None])) / d_pi[:, :, None]
+    return _blocks(x, y, -np.swapaxes(y, -1, -2), np.zeros_like(x))
+
+
 def _fixed_multiplier_tests(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances, d: Array,
                             e_ref: Array, sizes: Array, lam: Array) -> FastGroup:
     """``analyse_fast`` at points in the span with independent gradients (multipliers lam).
@@ -158,32 +185,14 @@ def _fixed_multiplier_tests(mp: MassProperties, mu: Array, group: tuple, tol: To
     of the 9 x 9 Jacobian.  (The tests check both identities against the general path.)
     """
     z = integrals.casimir_kernel_block(mu, d)
-    zp, zg = z[:, 0:3], z[:, 3:6]
-    d_pi, d_p, d_g = d[:, 0:3], d[:, 3:6], d[:, 6:9]
-    up, ug = d_p[:, :, None] * zp, d_g[:, :, None] * zg
-    upt, ugt = np.ascontiguousarray(np.swapaxes(up, -1, -2)), np.ascontiguousarray(np.swapaxes(ug, -1, -2))
-    inv_e = (1.0 / e_ref)[:, None, None]
-    c = lam / sizes
-    s11 = d_pi[:, :, None] * mp.inv_a * d_pi[:, None, :] * inv_e
-    s12 = d_pi[:, :, None] * (np.swapaxes(mp.inv_b, -1, -2) @ up) * inv_e
-    cross = upt @ ug
-    c_r = (upt @ mp.inv_c @ up) * inv_e
-    s22 = c_r - 2.0 * c[:, 1, None, None] * (upt @ up) \
-        - c[:, 0, None, None] * (cross + np.swapaxes(cross, -1, -2)) - 2.0 * c[:, 2, None, None] * (ugt @ ug)
-    s0 = _blocks(s11, s12, np.swapaxes(s12, -1, -2), s22)
-    x = hat(mu[:, 0:3]) / (d_pi[:, :, None] * d_pi[:, None, :])
-    y = (_cross_columns(mu[:, 3:6], zp / d_p[:, :, None]) + _cross_columns(mu[:, 6:9], zg / d_g[:, :, None])) \
-        / d_pi[:, :, None]
-    poisson = _blocks(x, y, -np.swapaxes(y, -1, -2), np.zeros_like(x))
-    restricted = e_ref[:, None, None] * (poisson @ s0)
+    s0, h_norm = _restricted_hessian(mp, z, d, e_ref, lam / sizes)
+    restricted = e_ref[:, None, None] * (_restricted_poisson(mu, z, d) @ s0)
     finite = np.all(np.isfinite(restricted), axis=(-2, -1)) & np.all(np.isfinite(s0), axis=(-2, -1))
     restricted[~finite] = 0.0
     s0[~finite] = 0.0
     eig, growth, scale, clear = even_spectrum(restricted)
     growth_tol = tol.growth_rtol * scale
     q_norms = integrals.hessian_norms(group, d) / sizes
-    sq = lambda a: np.einsum("nij,nij->n", a, a)                 # noqa: E731
-    h_norm = np.sqrt(sq(s11) + 2.0 * sq(s12) + sq(c_r))
     sigma = h_norm + np.sum(np.abs(lam) * q_norms, axis=-1)
     best, sign = fixed_margin(s0)
     margin = best / np.where(sigma > 0, sigma, 1.0)
