@@ -23,12 +23,14 @@ MESSAGES = ["the state is not a relative equilibrium: x, y", 'quoted "name"', "l
 
 
 def make_chunk(floats: list[float], codes: list[int], theorems: list[int], messages: dict[int, str | None],
-               start: int = 7) -> ChunkResult:
+               start: int = 7, dissipative: bool = False) -> ChunkResult:
     n = len(floats)
     x = np.array(floats, dtype=float)
+    extra = {"dissipative_verdict": np.array(codes, dtype=np.int8), "dissipative_growth_rate": np.roll(x, 3)} \
+        if dissipative else {}
     return ChunkResult(start, start + n, {"speed": x, "semiaxes.0": x[::-1].copy()},
                        np.array(codes, dtype=np.int8), np.roll(x, 1), np.roll(x, 2),
-                       np.array(theorems, dtype=np.int8), np.array(codes[::-1], dtype=np.int8), messages)
+                       np.array(theorems, dtype=np.int8), np.array(codes[::-1], dtype=np.int8), messages, **extra)
 
 
 def reference_jsonl(chunk: ChunkResult) -> str:
@@ -39,14 +41,14 @@ def reference_jsonl(chunk: ChunkResult) -> str:
 def reference_csv(chunk: ChunkResult, parameters: list[str]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(row_fields(parameters))
+    writer.writerow(row_fields(parameters, chunk.dissipative_verdict is not None))
     writer.writerows([["" if v is None else v for v in row.values()] for row in chunk_rows(chunk)])
     return buf.getvalue()
 
 
 def written(writer_type: type, chunk: ChunkResult) -> str:
     buf = io.StringIO()
-    writer = writer_type(buf, list(chunk.values), len(chunk))
+    writer = writer_type(buf, list(chunk.values), len(chunk), chunk.dissipative_verdict is not None)
     writer.write(chunk)
     writer.close()
     return buf.getvalue()
@@ -77,6 +79,7 @@ def test_special_values_and_messages_match_the_definition() -> None:
     theorems = [(-1, 0, 1, 2)[i % 4] for i in range(n)]
     messages = {i: MESSAGES[i % len(MESSAGES)] for i in range(0, n, 2)}
     check(make_chunk(SPECIAL, codes, theorems, messages))
+    check(make_chunk(SPECIAL, codes, theorems, messages, dissipative=True))   # the hydrodynamics columns
 
 
 def test_empty_chunk_writes_what_the_definition_writes() -> None:
@@ -102,3 +105,4 @@ def test_long_chunk_of_repeated_values_matches_the_definition() -> None:
     theorems = list(rng.integers(-1, 3, n))
     check(make_chunk(floats, codes, theorems, {i: MESSAGES[i % 4] for i in range(0, n, 7)}))
     check(make_chunk(list(rng.standard_normal(n)), codes, theorems, {}))
+    check(make_chunk(floats, codes, theorems, {i: MESSAGES[i % 4] for i in range(0, n, 5)}, dissipative=True))

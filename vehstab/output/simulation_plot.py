@@ -13,7 +13,10 @@ from typing import Sequence
 import numpy as np
 
 VERDICT_COLOUR = {"unstable": "tab:red", "lyapunov_stable": "tab:green",
-                  "spectrally_stable": "tab:olive", "inconclusive": "tab:purple"}
+                  "spectrally_stable": "tab:olive", "inconclusive": "tab:purple",
+                  "asymptotically_stable": "tab:cyan"}
+# verdicts whose run is checked against a rate: growth (unstable) or decay (forced, stable)
+RATE_VERDICTS = ("unstable", "asymptotically_stable")
 
 
 def _panel(ax, run, bound: float) -> None:
@@ -23,14 +26,15 @@ def _panel(ax, run, bound: float) -> None:
     d0 = run.initial_deviation
     colour = VERDICT_COLOUR.get(run.verdict, "tab:blue")
     ax.semilogy(t, dev, color=colour, lw=0.8, label="simulation")
-    if run.verdict == "unstable":
+    if run.verdict in RATE_VERDICTS:
         top = max(float(dev.max()), d0) * 3.0
         t_pred = t[d0 * np.exp(run.spectral_growth_rate * t) <= top]
         ax.semilogy(t_pred, d0 * np.exp(run.spectral_growth_rate * t_pred), "k--", lw=1.0,
                     label=f"spectral prediction d₀·e^(σt), σ = {run.spectral_growth_rate:.4g} 1/s")
         if run.fit_interval is not None:
             t0, t1 = run.fit_interval
-            ax.axvspan(t0, t1, color="0.88", zorder=0, label="fit window (linear regime)")
+            what = "linear regime" if run.verdict == "unstable" else "slowest mode"
+            ax.axvspan(t0, t1, color="0.88", zorder=0, label=f"fit window ({what})")
             t_fit = np.linspace(t0, t1, 50)
             anchor = float(np.interp(t0, t, dev))
             ax.semilogy(t_fit, anchor * np.exp(run.fitted_growth_rate * (t_fit - t0)), color="tab:blue",
@@ -39,7 +43,7 @@ def _panel(ax, run, bound: float) -> None:
         ax.axhline(d0, color="k", ls="--", lw=1.0, label=f"initial deviation d₀ = {d0:.3g}")
         ax.axhline(bound * d0, color="tab:red", ls=":", lw=1.0, label=f"consistency bound {bound:g}·d₀")
     lo = min(float(dev[dev > 0].min()) if np.any(dev > 0) else d0, d0)
-    hi = max(float(dev.max()), d0 * (bound if run.verdict != "unstable" else 1.0))
+    hi = max(float(dev.max()), d0 * (bound if run.verdict not in RATE_VERDICTS else 1.0))
     ax.set_ylim(lo / 3.0, hi * 3.0)
     ax.set_xlim(0.0, float(t[-1]))
     ax.set_xlabel("time t (s)")
@@ -53,9 +57,27 @@ def _panel(ax, run, bound: float) -> None:
     ax.legend(fontsize=8, loc="lower right" if run.verdict == "unstable" else "upper right", framealpha=0.9)
 
 
+def simulation_figure(runs: Sequence, vehicle_name: str | None, bound: float):
+    """The matplotlib Figure of ``write_simulation_plot`` (one panel per run), not saved."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    # Constrained layout reserves room for the suptitle; tight_layout does not, and with
+    # another font the figure title can run into the first panel's two-line title.
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8.0, 3.6 * len(runs) + 0.6), squeeze=False,
+                             layout="constrained")
+    for ax, run in zip(axes[:, 0], runs):
+        _panel(ax, run, bound)
+    fig.suptitle(f"{vehicle_name or 'unnamed vehicle'}: deviation from the steady motion\n"
+                 "(Π scaled by m a²/τ, P by m a/τ, Γ by 1; τ = √(a/g))", fontsize=10)
+    return fig
+
+
 def write_simulation_plot(runs: Sequence, path: str | os.PathLike[str], vehicle_name: str | None,
                           bound: float) -> None:
-    """Save one panel per run to ``path`` (PNG).
+    """Save one panel per run to ``path`` (PNG, PDF or SVG).
 
     Parameters
     ----------
@@ -68,19 +90,10 @@ def write_simulation_plot(runs: Sequence, path: str | os.PathLike[str], vehicle_
     bound
         The amplification bound of the stable verdicts (``simulation.AMPLIFICATION_BOUND``).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(runs), 1, figsize=(8.0, 3.6 * len(runs) + 0.6), squeeze=False)
-    for ax, run in zip(axes[:, 0], runs):
-        _panel(ax, run, bound)
-    fig.suptitle(f"{vehicle_name or 'unnamed vehicle'}: deviation from the steady motion\n"
-                 "(Π scaled by m a²/τ, P by m a/τ, Γ by 1; τ = √(a/g))", fontsize=10)
-    fig.tight_layout()
+    fig = simulation_figure(runs, vehicle_name, bound)
     try:
         fig.savefig(os.fspath(path), dpi=110)
     finally:
         plt.close(fig)
-

@@ -34,15 +34,30 @@ def _split(mu: Array) -> tuple[Array, Array, Array | None]:
 
 
 def _mv(m: Array, x: Array) -> Array:
-    return np.einsum("...ij,...j->...i", m, x)
+    """m x over the last axes, batched; matmul rather than einsum, which costs ~2x more per
+    call on a single state (``vector_field`` runs ~10^5 times in one simulation)."""
+    return (m @ x[..., None])[..., 0]
 
 
 def velocities(mp: MassProperties, mu: Array) -> tuple[Array, Array]:
     """Omega = A Pi + B^T P (rad/s) and v = B Pi + C P (m/s)."""
-    pi, p, _ = _split(mu)
+    pi, p = mu[..., 0:3], mu[..., 3:6]
     omega = _mv(mp.inv_a, pi) + _mv(np.swapaxes(mp.inv_b, -1, -2), p)
     v = _mv(mp.inv_b, pi) + _mv(mp.inv_c, p)
     return omega, v
+
+
+_NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])
+
+
+def cross(a: Array, b: Array) -> Array:
+    """a x b over the last axis, component-wise: (a x b)_i = a_{i+1} b_{i+2} - a_{i+2} b_{i+1}.
+
+    Batched over leading axes (which broadcast).  ``np.cross`` costs ~20 us per call on a
+    single 3-vector (argument checks, axis moves); this costs ~5 us, and ``vector_field``
+    calls it once for all of its products.
+    """
+    return a[..., _NEXT] * b[..., _AFTER] - a[..., _AFTER] * b[..., _NEXT]
 
 
 @dataclass(frozen=True)
@@ -71,27 +86,38 @@ def holding_thrust(mp: MassProperties, hydro: Hydrodynamics, rho: ArrayLike, mu:
     return -hydro_force(hydro, rho, sname_velocities(mp, mu))
 
 
-def force_term(mp: MassProperties, forcing: Forcing, mu: Array) -> Array:
-    """The forced part of mu_dot: (tau + tau_c, f + f_c) in the (Pi, P) rows, 0 for Gamma."""
-    total = hydro_force(forcing.hydro, forcing.rho, sname_velocities(mp, mu)) + np.asarray(forcing.thrust, dtype=float)
-    parts = [total[..., 3:6], total[..., 0:3]]
+_SNAME_TO_MU = np.array([3, 4, 5, 0, 1, 2])       # (X, Y, Z, K, M, N) -> the (Pi, P) rows (K, M, N, X, Y, Z)
+
+
+def force_term(mp: MassProperties, forcing: Forcing, mu: Array, nu: Array | None = None) -> Array:
+    """The forced part of mu_dot: (tau + tau_c, f + f_c) in the (Pi, P) rows, 0 for Gamma.
+
+    ``nu`` may pass ``sname_velocities(mp, mu)`` when the caller has it.
+    """
+    nu = sname_velocities(mp, mu) if nu is None else nu
+    total = hydro_force(forcing.hydro, forcing.rho, nu) + np.asarray(forcing.thrust, dtype=float)
+    rows = total[..., _SNAME_TO_MU]
     if mu.shape[-1] == 9:
-        parts.append(np.zeros_like(total[..., 0:3]))
-    return np.concatenate(parts, axis=-1)
+        rows = np.concatenate([rows, np.zeros_like(rows[..., 0:3])], axis=-1)
+    return rows
 
 
-def force_jacobian(mp: MassProperties, forcing: Forcing, mu: Array) -> Array:
+def force_jacobian(mp: MassProperties, forcing: Forcing, mu: Array, d_f: Array | None = None) -> Array:
     """d(force_term)/dmu = [[dtau/dnu], [df/dnu]] dnu/d(Pi, P), shape (..., n, n), 1/s.
 
     dnu/d(Pi, P) = [[B, C], [A, B^T]] (v = B Pi + C P over Omega = A Pi + B^T P); the
-    thrust is constant, and F does not depend on Gamma.
+    thrust is constant, and F does not depend on Gamma.  ``d_f`` may pass dF/dnu
+    (``hydro_force_jacobian`` at ``sname_velocities(mp, mu)``) when the caller has it.
     """
     n = mu.shape[-1]
-    d_f = hydro_force_jacobian(forcing.hydro, forcing.rho, sname_velocities(mp, mu))      # (..., 6, 6)
+    if d_f is None:
+        d_f = hydro_force_jacobian(forcing.hydro, forcing.rho, sname_velocities(mp, mu))    # (..., 6, 6)
     a, b, c = mp.inv_a, mp.inv_b, mp.inv_c
     dnu = np.concatenate([np.concatenate([b, c], axis=-1),
                           np.concatenate([a, np.swapaxes(b, -1, -2)], axis=-1)], axis=-2)
-    rows = np.concatenate([d_f[..., 3:6, :], d_f[..., 0:3, :]], axis=-2) @ dnu           # (..., 6, 6)
+    rows = d_f[..., _SNAME_TO_MU, :] @ dnu                                                # (..., 6, 6)
+    if n == 6:
+        return rows
     out = np.zeros(rows.shape[:-2] + (n, n))
     out[..., 0:6, 0:6] = rows
     return out
@@ -138,19 +164,38 @@ def poisson_tensor(mu: Array) -> Array:
     return out
 
 
+# The cross products of mu_dot, as (block of mu) x (block of w = (Omega, v)): Pi x Omega and
+# P x v feed Pi_dot; P x Omega is P_dot; Gamma x Omega is Gamma_dot.  As flat indices into
+# mu and w, rolled by one and two components, so that every product is one ``cross``
+# formula on gathered components: (a x b)_i = a_{i+1} b_{i+2} - a_{i+2} b_{i+1}.
+_PRODUCTS = {6: ((0, 0), (1, 1), (1, 0)), 9: ((0, 0), (1, 1), (1, 0), (2, 0))}
+_GATHER = {n: tuple(np.concatenate([3 * pair[side] + roll for pair in pairs])
+                    for side, roll in ((0, _NEXT), (0, _AFTER), (1, _NEXT), (1, _AFTER)))
+           for n, pairs in _PRODUCTS.items()}
+_GRAVITY_SIGNS = np.array([-1.0, 1.0])
+
+
 def vector_field(mp: MassProperties, mu: Array, forcing: Forcing | None = None) -> Array:
     """mu_dot = Lambda(mu) grad H: Pi_dot = Pi x Omega + P x v - m g l Gamma x e3,
     P_dot = P x Omega, Gamma_dot = Gamma x Omega (Leonard 1997, eq. (14)); with
-    ``forcing``, plus (tau(nu) + tau_c, f(nu) + f_c) (``force_term``)."""
-    pi, p, gamma = _split(mu)
+    ``forcing``, plus (tau(nu) + tau_c, f(nu) + f_c) (``force_term``).
+
+    All cross products are taken at once on gathered components (``_GATHER``), since a
+    simulation calls this ~10^5 times on a single state, where numpy's per-call overhead
+    dominates.  -m g l Gamma x e3 = m g l (-Gamma2, Gamma1, 0).
+    """
+    n = mu.shape[-1]
     omega, v = velocities(mp, mu)
-    pi_dot = np.cross(pi, omega) + np.cross(p, v)
-    parts = [pi_dot, np.cross(p, omega)]
-    if gamma is not None:
-        parts[0] = pi_dot - mp.mgl[..., None] * np.cross(gamma, E3)
-        parts.append(np.cross(gamma, omega))
-    out = np.concatenate(parts, axis=-1)
-    return out if forcing is None else out + force_term(mp, forcing, mu)
+    w = np.concatenate((omega, v), axis=-1)
+    left_next, left_after, right_next, right_after = _GATHER[n]
+    products = mu[..., left_next] * w[..., right_after] - mu[..., left_after] * w[..., right_next]
+    out = products[..., 3:].copy()
+    out[..., 0:3] += products[..., 0:3]
+    if n == 9:
+        out[..., 0:2] += mp.mgl[..., None] * (mu[..., 7:5:-1] * _GRAVITY_SIGNS)
+    if forcing is None:
+        return out
+    return out + force_term(mp, forcing, mu, np.concatenate((v, omega), axis=-1))
 
 
 def jacobian(mp: MassProperties, mu: Array, forcing: Forcing | None = None) -> Array:
