@@ -18,12 +18,15 @@ from typing import Iterable, Iterator
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.analysis import classify
+from vehstab import analysis
 from vehstab.errors import ConfigError, ModelError
 from vehstab.stability.verdict import ERROR_CODE, Tolerances
 from vehstab.sweep.grid import SweepGrid
 
 DEFAULT_CHUNK_SIZE = 50_000
+# Points per ``classify`` call inside a chunk: a chunk of 50,000 points makes (N, 6, 6)
+# temporaries of 14 MB, which fall out of cache; blocks of 8,192 ran ~30% faster.
+CLASSIFY_BLOCK = 8_192
 DASK_HINT = "pip install 'vehstab[dask]'"
 Chunk = tuple[int, int]
 DISSIPATIVE_VARIABLES = ("dissipative_verdict", "dissipative_growth_rate")
@@ -65,7 +68,22 @@ def chunk_bounds(size: int, chunk_size: int = DEFAULT_CHUNK_SIZE) -> list[Chunk]
     return [(s, min(s + chunk_size, size)) for s in range(0, size, chunk_size)]
 
 
+def classify(vehicle: object, motion: object, tol: Tolerances) -> analysis.BatchAnalysis:
+    """``analysis.classify`` with its fast path: the rows need no eigenvalue order, and
+    the verdicts, growth rates and margins are the general path's (tests/test_fast_path.py)."""
+    return analysis.classify(vehicle, motion, tol, fast=True)
+
+
 def _classified(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:
+    """Classify ``start..stop-1`` in blocks of ``CLASSIFY_BLOCK`` points (the results do
+    not depend on the blocking; small blocks keep the temporaries in cache)."""
+    if stop - start <= CLASSIFY_BLOCK:
+        return _classified_block(grid, tol, start, stop)
+    return _concatenate([_classified_block(grid, tol, s, min(s + CLASSIFY_BLOCK, stop))
+                         for s in range(start, stop, CLASSIFY_BLOCK)])
+
+
+def _classified_block(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:
     vehicle, motion = grid.batch(start, stop)
     # Overflow at extreme inputs is reported per point (error rows), not as a warning
     # repeated for every chunk of a long sweep.
