@@ -3,7 +3,8 @@
 # ellipsoid.  m = 30.48 kg, inertia [0.177, 3.45, 3.45] kg m^2 about the CB, CG 1.96 cm below
 # the CB.  The semiaxes are those of remus100.yaml: they give the displaced volume (31.03 kg,
 # so the 30.48 kg vehicle is accepted as neutral within 1.8 %) and the length scale; the
-# added mass no longer comes from them.  Fins are not modelled here (ideal fluid).
+# added mass no longer comes from them.  The tail fins and surge drag are those of
+# remus100_finned.yaml, for the dissipative verdict beside the ideal-fluid one.
 #
 # What it shows, beside the Lamb-ellipsoid REMUS (remus100.yaml):
 #  - the sway-yaw (Y_rdot = N_vdot) and heave-pitch (Z_qdot = M_wdot) couplings break
@@ -21,7 +22,12 @@
 #    Y_rdot adds +0.35 % (1.404 -> 1.409 1/s at 1 m/s), whatever its sign;
 #  - the second (pitch) divergence starts at 0.597 m/s instead of 0.636 m/s: m g l =
 #    (1/m1 - 1/m3) P1^2 with the heavier m3; Z_qdot does not move it (it is a static
-#    balance, inertia couplings do not enter).
+#    balance, inertia couplings do not enter);
+#  - with the REMUS fins (dissipative verdict): still unstable in sway-yaw, at 0.0955, 0.191
+#    and 0.286 1/s (Lamb's REMUS: 0.021, 0.042, 0.063).  The larger Munk coefficient needs a
+#    larger rudder: `vehstab boundary configs/remus100_prestero.yaml -e cruise-1.0 --solve
+#    hydrodynamics.fins.0.area` finds 0.01574 m^2 (Lamb's REMUS: 0.01379 m^2).  At 1.5 m/s no
+#    rudder area helps: heave-pitch is unstable there too, and it needs elevator area.
 name: REMUS 100 (Prestero coefficients)
 fluid_density: 1026
 gravity: 9.81
@@ -40,6 +46,20 @@ added_mass:
   N_vdot: 1.93
   Z_qdot: -1.93
   M_wdot: -1.93
+hydrodynamics:
+  derivatives:
+    X_u|u|: -1.62     # kg/m, surge drag
+  fins:
+    - name: rudder
+      plane: vertical
+      area: 0.0133    # m^2, upper + lower fin
+      x: -0.6827      # m
+      lift_slope: 3.12
+    - name: elevator
+      plane: horizontal
+      area: 0.0133    # m^2, port + starboard fin
+      x: -0.6827      # m
+      lift_slope: 3.12
 equilibria:
   - name: rest
     family: axial

@@ -23,7 +23,7 @@ from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.forces import Derivative, Fin, Hydrodynamics, hydro_force, hydro_force_jacobian, term_unit
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
-from vehstab.stability.dissipative import DISSIPATIVE_CODES, MODE_NAMES, DissipativeVerdict
+from vehstab.stability.dissipative import DISSIPATIVE_CODES, DissipativeVerdict, mode_name
 from vehstab.stability.scaling import state_scales
 
 STABLE = DISSIPATIVE_CODES[DissipativeVerdict.ASYMPTOTICALLY_STABLE]
@@ -240,7 +240,7 @@ def test_undamped_mode_is_named(missing: str, mode: str | None) -> None:
     if mode is None:
         assert d.verdict[0] == STABLE
         return
-    assert d.verdict[0] == INCONCLUSIVE and MODE_NAMES[d.mode[0]] == mode
+    assert d.verdict[0] == INCONCLUSIVE and mode_name(d.mode_shares[0]) == mode
     result = analyze(Vehicle(semiaxes=REMUS_AXES, cg_offset=0.02, hydrodynamics=hyd), [AxialMotion("rest", 0)])[0]
     assert f"nothing damps the {mode} mode" in result.to_dict()["dissipative"]["notes"][0]
 
@@ -249,7 +249,7 @@ def test_roll_undamped_at_l0_is_named() -> None:
     """physics.md's example: roll with no K_p and l = 0 (6-D system) has no damping."""
     hyd = model({k: v for k, v in {**DAMPED, "Y_v": -100.0, "N_r": -15.0}.items() if k != "K_p"})
     d = classify(Vehicle(semiaxes=REMUS_AXES, hydrodynamics=hyd), AxialMotion("c", 0, 1.0)).dissipative
-    assert d.verdict[0] == INCONCLUSIVE and MODE_NAMES[d.mode[0]] == "roll"
+    assert d.verdict[0] == INCONCLUSIVE and mode_name(d.mode_shares[0]) == "roll"
     assert d.closed_form[0] == 0 and d.cf_verdict[0] == INCONCLUSIVE
 
 
@@ -375,10 +375,14 @@ def test_result_has_the_dissipative_block_only_with_hydrodynamics() -> None:
 
 def test_fin_note_off_axis() -> None:
     hyd = model({**DAMPED, "Y_v": -30.0, "N_r": -5.0}, (Fin("r", "vertical", 0.0133, -0.6827, 3.12),))
-    along, across = analyze(Vehicle(semiaxes=REMUS_AXES, cg_offset=0.02, hydrodynamics=hyd),
-                            [AxialMotion("c", 0, 1.0), AxialMotion("s", 1, 1.0)])
-    assert not any("fin model" in n for n in along.to_dict()["dissipative"]["notes"])
+    along, across, rest = analyze(Vehicle(semiaxes=REMUS_AXES, cg_offset=0.02, hydrodynamics=hyd),
+                                  [AxialMotion("c", 0, 1.0), AxialMotion("s", 1, 1.0), AxialMotion("r", 0, 0.0)])
+    assert not any("fin" in n for n in along.to_dict()["dissipative"]["notes"])
     assert any("fin model is outside its range" in n for n in across.to_dict()["dissipative"]["notes"])
+    # At rest the formula is not stretched: it gives no lift, and a note says so.
+    rest_notes = rest.to_dict()["dissipative"]["notes"]
+    assert any(n.startswith("at rest the fins give no lift") for n in rest_notes)
+    assert not any("outside its range" in n for n in rest_notes)
 
 
 def test_roll_pitch_damping_destabilises_the_gyroscopic_band() -> None:

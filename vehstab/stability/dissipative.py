@@ -16,7 +16,7 @@ and the 6-D (Pi, P) system is used, which has no structural zero.  Verdicts:
   (Lyapunov's indirect method: nonlinear, local, exponential);
 * ``unstable``: one has Re > tol;
 * ``inconclusive``: the largest real part is within tol of 0; the mode that nothing
-  damps is named from its eigenvector's velocity components (``MODE_NAMES``).
+  damps (or that grows) is named from its eigenvector by the modes' labelling rule.
 
 Everything is batched over one flat axis N; SI units.
 """
@@ -33,6 +33,7 @@ from vehstab.physics import dynamics
 from vehstab.physics.forces import Hydrodynamics, hydro_force, hydro_force_jacobian, take_hydro
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.stability.dissipative_closed_form import CLOSED_FORMS, closed_form_verdicts
+from vehstab.stability.modes import dof_energy_shares, label_from_shares
 from vehstab.stability.scaling import balanced_scales, froude_time
 from vehstab.stability.spectrum import _eigvals
 
@@ -54,8 +55,6 @@ DISSIPATIVE_CODES: dict[DissipativeVerdict, int] = {
 }
 DISSIPATIVE_BY_CODE: dict[int, DissipativeVerdict] = {c: v for v, c in DISSIPATIVE_CODES.items()}
 ERROR_CODE = -1
-# The degrees of freedom in SNAME order nu = (u, v, w, p, q, r), then Gamma alone.
-MODE_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw", "orientation")
 
 
 @dataclass(frozen=True)
@@ -101,7 +100,8 @@ class DissipativeBatch:
 
     ``verdict`` holds ``DISSIPATIVE_CODES`` (-1: failed point); ``eigenvalues`` is (N, 9),
     NaN-padded beyond ``n_eigenvalues``; ``thrust`` (N, 6) is the holding (X, Y, Z, K, M, N)
-    in N and N m; ``mode`` indexes ``MODE_NAMES`` for inconclusive points (-1 otherwise);
+    in N and N m; ``mode_shares`` (N, 6) are the energy shares of the leading mode of unstable and
+    inconclusive points (``mode_name``; NaN otherwise);
     ``closed_form`` indexes ``CLOSED_FORM_IDS`` (-1: none applies), with its conditions'
     ``cf_lhs``/``cf_rhs``/``cf_holds`` (N, c) and ``cf_verdict``.
     """
@@ -113,8 +113,8 @@ class DissipativeBatch:
     n_eigenvalues: NDArray[np.int64]
     structural_zeros: NDArray[np.int64]
     thrust: Array
-    mode: NDArray[np.int64]
-    fin_out_of_range: NDArray[np.bool_]
+    mode_shares: Array
+    fin_out_of_range: NDArray[np.int8]
     closed_form: NDArray[np.int64]
     cf_lhs: Array
     cf_rhs: Array
@@ -183,16 +183,18 @@ def _restricted(mp: MassProperties, jac: Array, mu: Array) -> tuple[Array, Array
     return out, d, q
 
 
-def undamped_mode(mp: MassProperties, restricted: Array, d: Array, kernel: Array | None,
-                  mode_rtol: float) -> NDArray[np.int64]:
-    """``MODE_NAMES`` index of the eigenvector of the largest real part (N points).
+def leading_mode(mp: MassProperties, restricted: Array, d: Array, kernel: Array | None,
+                 mode_rtol: float) -> Array:
+    """Energy shares (N, 6) of the eigenvector of the largest real part, by the labelling
+    measure of the modes (``modes.dof_energy_shares``); NaN for a mode without velocity
+    (Gamma alone: ``orientation``).
 
-    The eigenvector is taken back to SI (delta mu = d * Z zeta), its velocities
-    (delta Omega, delta v) = dnu/dmu delta mu compared in Froude units (v tau / a,
-    Omega tau); a mode without velocity is ``orientation`` (Gamma alone).
+    The eigenvector is taken back to SI (delta mu = d * Z zeta) and its velocities
+    (delta Omega, delta v) = dnu/dmu delta mu compared in Froude units (v tau / a, Omega tau)
+    with its Gamma part, to tell an orientation mode.
     """
     if restricted.shape[0] == 0:
-        return np.zeros(0, dtype=np.int64)
+        return np.zeros((0, 6))
     eig, vec = np.linalg.eig(restricted)
     lead = np.argmax(eig.real, axis=-1)
     zeta = np.take_along_axis(vec, lead[:, None, None], axis=-1)[..., 0]
@@ -200,23 +202,36 @@ def undamped_mode(mp: MassProperties, restricted: Array, d: Array, kernel: Array
         zeta = np.concatenate([zeta[:, 0:6], np.einsum("nij,nj->ni", kernel, zeta[:, 6:8])], axis=-1)
     delta = zeta * d
     omega, v = dynamics.velocities(mp, delta)
-    tau, a = froude_time(mp), mp.length_scale
-    weight = np.abs(np.concatenate([v * (tau / a)[:, None], omega * tau[:, None]], axis=-1))
-    label = np.argmax(weight, axis=-1)
+    shares = dof_energy_shares(mp, omega, v)
     if delta.shape[-1] == 9:
+        tau, a = froude_time(mp), mp.length_scale
+        weight = np.abs(np.concatenate([v * (tau / a)[:, None], omega * tau[:, None]], axis=-1))
         gamma = np.linalg.norm(np.abs(delta[:, 6:9]), axis=-1)
-        label[np.max(weight, axis=-1) < mode_rtol * gamma] = MODE_NAMES.index("orientation")
-    return label
+        shares[np.max(weight, axis=-1) < mode_rtol * gamma] = np.nan
+    return shares
 
 
-def fin_out_of_range(mp: MassProperties, hydro: Hydrodynamics, mu: Array, rtol: float) -> NDArray[np.bool_]:
-    """Where a model with fins is used off its range: u = 0, or off-axis speed (v, w,
-    a Omega) above rtol |u| (physics.md: the fin formula is for motion along +-b1)."""
+def mode_name(shares: Array) -> str:
+    """The label of a mode from ``leading_mode``'s shares (as the modes are labelled)."""
+    return "orientation" if np.any(np.isnan(shares)) else label_from_shares(shares)
+
+
+FIN_IN_RANGE, FIN_NO_FLOW, FIN_OFF_AXIS = 0, 1, 2
+
+
+def fin_out_of_range(mp: MassProperties, hydro: Hydrodynamics, mu: Array, rtol: float) -> NDArray[np.int8]:
+    """Where a model with fins is used off its range (physics.md: the fin formula is for
+    motion along +-b1): ``FIN_NO_FLOW`` at rest (no lift, and none is missing),
+    ``FIN_OFF_AXIS`` where the off-axis speed (v, w, a Omega) is above rtol |u| (broadside
+    or spinning, where real fins would feel cross-flow the formula leaves out)."""
+    out = np.full(mu.shape[0], FIN_IN_RANGE, np.int8)
     if not hydro.fins:
-        return np.zeros(mu.shape[0], bool)
+        return out
     omega, v = dynamics.velocities(mp, mu)
     off = np.sqrt(v[:, 1] ** 2 + v[:, 2] ** 2 + np.sum(omega**2, axis=-1) * mp.length_scale**2)
-    return (v[:, 0] == 0) | (off > rtol * np.abs(v[:, 0]))
+    out[off > rtol * np.abs(v[:, 0])] = FIN_OFF_AXIS
+    out[(v[:, 0] == 0) & (off == 0)] = FIN_NO_FLOW
+    return out
 
 
 def _empty(n: int) -> dict:
@@ -224,7 +239,7 @@ def _empty(n: int) -> dict:
     return dict(verdict=np.full(n, ERROR_CODE, np.int8), growth_rate=np.full(n, np.nan),
                 growth_tol=np.full(n, np.nan), eigenvalues=np.full((n, 9), np.nan + 0j),
                 n_eigenvalues=np.zeros(n, np.int64), structural_zeros=np.zeros(n, np.int64),
-                thrust=np.full((n, 6), np.nan), mode=np.full(n, -1, np.int64), fin_out_of_range=np.zeros(n, bool),
+                thrust=np.full((n, 6), np.nan), mode_shares=np.full((n, 6), np.nan), fin_out_of_range=np.zeros(n, np.int8),
                 closed_form=np.full(n, -1, np.int64), cf_lhs=np.full((n, c), np.nan), cf_rhs=np.full((n, c), np.nan),
                 cf_holds=np.zeros((n, c), bool), cf_verdict=np.full(n, ERROR_CODE, np.int8))
 
@@ -264,10 +279,12 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
     out["n_eigenvalues"][idx] = m
     out["structural_zeros"][idx] = mu.shape[-1] - m
     out["growth_rate"][idx], out["growth_tol"][idx], out["verdict"][idx] = growth, growth_tol, codes
-    neutral = np.flatnonzero(codes == DISSIPATIVE_CODES[DissipativeVerdict.INCONCLUSIVE])
-    if neutral.size:
-        out["mode"][idx[neutral]] = undamped_mode(mp.take(neutral), restricted[neutral], d[neutral],
-                                                  None if kernel is None else kernel[neutral], tol.mode_rtol)
+    # The mode that grows, or that nothing damps, is named in the notes.
+    lead = np.flatnonzero((codes == DISSIPATIVE_CODES[DissipativeVerdict.INCONCLUSIVE])
+                          | (codes == DISSIPATIVE_CODES[DissipativeVerdict.UNSTABLE]))
+    if lead.size:
+        out["mode_shares"][idx[lead]] = leading_mode(mp.take(lead), restricted[lead], d[lead],
+                                                     None if kernel is None else kernel[lead], tol.mode_rtol)
     out["fin_out_of_range"][idx] = fin_out_of_range(mp, hydro, mu, tol.fin_axis_rtol)
     for k, check_fn in enumerate(CLOSED_FORMS.values()):
         check = check_fn(mp, mu, dnu, tol.structure_rtol)

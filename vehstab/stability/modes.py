@@ -305,20 +305,31 @@ def mode_velocities(problem: PointProblem, y: CArray) -> tuple[CArray, CArray, C
     return d_omega, d_v, (dmu[6:9] if dmu.shape[0] == 9 else None)
 
 
+def dof_energy_shares(mp: MassProperties, d_omega: CArray, d_v: CArray) -> Array:
+    """Kinetic-energy share of each DOF (surge, sway, heave, roll, pitch, yaw) of modes with
+    velocities (..., 3): m_i |dv_i|^2 and I_i |dOmega_i|^2 over their sum (0 where the
+    mode has no velocity).  Batched; the one labelling measure of both verdict layers."""
+    parts = np.concatenate([mp.mass_diag * np.abs(d_v) ** 2, mp.inertia_diag * np.abs(d_omega) ** 2], axis=-1)
+    total = parts.sum(axis=-1, keepdims=True)
+    return parts / np.where(total > 0, total, 1.0)
+
+
+def label_from_shares(shares: Array, names: tuple[str, ...] = DOF_NAMES) -> str:
+    """Every DOF carrying at least ``LABEL_SHARE`` of the energy, in SNAME order, joined by
+    '-' (e.g. 'sway-yaw'); the largest alone if none does."""
+    chosen = [k for k in range(6) if shares[k] >= LABEL_SHARE] or [int(np.argmax(shares))]
+    return "-".join(names[k] for k in chosen)
+
+
 def energy_shares(problem: PointProblem, y: CArray) -> Array:
-    """Kinetic-energy share of each DOF (surge, sway, heave, roll, pitch, yaw):
-    m_i |dv_i|^2 and I_i |dOmega_i|^2 over their sum."""
+    """``dof_energy_shares`` of one mode of ``problem``."""
     d_omega, d_v, _ = mode_velocities(problem, y)
-    parts = np.concatenate([problem.mp.mass_diag[0] * np.abs(d_v) ** 2,
-                            problem.mp.inertia_diag[0] * np.abs(d_omega) ** 2])
-    total = parts.sum()
-    return parts / total if total > 0 else parts
+    return dof_energy_shares(problem.mp, d_omega[None], d_v[None])[0]     # mp: a batch of one
 
 
 def mode_label(problem: PointProblem, y: CArray) -> str:
-    """Every DOF carrying at least ``LABEL_SHARE`` of the mode's kinetic energy, in SNAME
-    order (surge, sway, heave, roll, pitch, yaw), joined by '-' (e.g. 'sway-yaw').  Rotation
-    about the axis the motion spins about is called 'spin'."""
+    """``label_from_shares`` of the mode; rotation about the axis the motion spins about
+    is called 'spin'."""
     shares = energy_shares(problem, y)
     omega_e, _ = dynamics.velocities(problem.mp, problem.mu[None, :])
     names = list(DOF_NAMES)
@@ -326,8 +337,7 @@ def mode_label(problem: PointProblem, y: CArray) -> str:
     if np.abs(omega_e[0, spin_axis]) > 1e-9 * (1.0 + np.linalg.norm(omega_e[0])) and \
             np.sum(np.abs(omega_e[0]) > 1e-9 * np.linalg.norm(omega_e[0])) == 1:
         names[3 + spin_axis] = "spin"
-    chosen = [k for k in range(6) if shares[k] >= LABEL_SHARE] or [int(np.argmax(shares))]
-    return "-".join(names[k] for k in chosen)
+    return label_from_shares(shares, tuple(names))
 
 
 def mode_shape(problem: PointProblem, y: CArray) -> dict[str, list]:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from vehstab.stability.dissipative import MODE_NAMES
+from vehstab.stability.dissipative import FIN_NO_FLOW, FIN_OFF_AXIS, mode_name
 from vehstab.stability.theorems import axial_axis, leonard_structure
 from vehstab.stability.verdict import Verdict
 
@@ -147,9 +147,10 @@ def dissipative_notes(block: dict[str, Any], layer, i: int, ideal: Verdict | Non
     elif verdict == "unstable":
         lead = max((complex(*z) for z in block["eigenvalues"]), key=lambda z: z.real)
         kind = "a real eigenvalue" if abs(lead.imag) <= 1e-9 * abs(lead) else "an oscillatory mode"
-        notes.append(f"unstable with the forces beyond the ideal fluid: {kind} grows at {_rate_text(growth)}")
+        notes.append(f"unstable with the forces beyond the ideal fluid: {kind} ({mode_name(layer.mode_shares[i])}) "
+                     f"grows at {_rate_text(growth)}")
     else:
-        mode = f"the {MODE_NAMES[int(layer.mode[i])]} mode" if layer.mode[i] >= 0 else "one mode"
+        mode = f"the {mode_name(layer.mode_shares[i])} mode"
         notes.append(f"inconclusive: nothing damps {mode} (largest Re lambda = {growth:.3g} 1/s, within "
                      f"{tol:.3g} 1/s of zero); add a derivative that acts on it to decide")
     thrust = np.asarray(block["thrust"] + block["torque"], dtype=float)
@@ -162,7 +163,10 @@ def dissipative_notes(block: dict[str, Any], layer, i: int, ideal: Verdict | Non
         # but adds nothing to the linearisation (a world-fixed force would, through Gamma).
         notes.append("the holding thrust is body-fixed (a follower force): it holds the motion, and being constant "
                      "in the body frame it adds nothing to the linearisation")
-    if layer.fin_out_of_range[i]:
+    if layer.fin_out_of_range[i] == FIN_NO_FLOW:
+        notes.append("at rest the fins give no lift (their lift is proportional to |u|): they neither damp nor "
+                     "steer this motion")
+    elif layer.fin_out_of_range[i] == FIN_OFF_AXIS:
         notes.append("the fin model is outside its range: it holds for motion along +-b1 at small incidence "
                      "(physics.md), and this motion is not")
     cf = block["closed_form"]
