@@ -8,7 +8,6 @@ destabilisation checked by direct simulation, and Froude scaling.
 from __future__ import annotations
 
 import math
-import re
 
 import numpy as np
 import pytest
@@ -20,7 +19,7 @@ from scipy.optimize import brentq, linear_sum_assignment
 from vehstab.analysis import analyze, classify
 from vehstab.physics import dynamics
 from vehstab.physics.equilibria import AxialMotion
-from vehstab.physics.forces import Derivative, Fin, Hydrodynamics, hydro_force, hydro_force_jacobian, term_unit
+from vehstab.physics.forces import Derivative, Fin, Hydrodynamics, hydro_force, hydro_force_jacobian, term_exponents, term_unit
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.dissipative import DISSIPATIVE_CODES, DissipativeVerdict, mode_name
@@ -308,20 +307,13 @@ def test_damping_and_thrust_destabilise_a_certified_rise_checked_by_simulation()
 
 # --- Froude scaling -------------------------------------------------------------------------
 
-def unit_exponents(unit: str) -> tuple[int, int]:
-    """(alpha, beta) of kg m^alpha s^beta from ``term_unit``'s text."""
-    m = re.fullmatch(r"kg(?: m(?:\^(-?\d+))?)?(?:(/| )s(?:\^(\d+))?)?", unit)
-    assert m, unit
-    alpha = 0 if " m" not in unit else int(m.group(1) or 1)
-    beta = 0 if m.group(2) is None else (-1 if m.group(2) == "/" else 1) * int(m.group(3) or 1)
-    return alpha, beta
-
-
-@pytest.mark.parametrize("name, alpha, beta", [("Y_v", 0, -1), ("N_r", 2, -1), ("X_u|u|", -1, 0), ("N_uv", 0, 0),
-                                               ("Y_r", 1, -1), ("K_p|p|", 2, 0), ("X_uuu", -2, 1)])
-def test_term_units(name: str, alpha: int, beta: int) -> None:
+@pytest.mark.parametrize("name, alpha, beta, text", [
+    ("Y_v", 0, -1, "kg/s"), ("N_r", 2, -1, "kg m^2/s"), ("X_u|u|", -1, 0, "kg/m"), ("N_uv", 0, 0, "kg"),
+    ("Y_r", 1, -1, "kg m/s"), ("K_p|p|", 2, 0, "kg m^2"), ("X_uuu", -2, 1, "kg s/m^2"), ("Y_vvvv", -3, 2, "kg s^2/m^3")])
+def test_term_units(name: str, alpha: int, beta: int, text: str) -> None:
     """force / product of factors: N = kg m s^-2, speeds m/s, rates 1/s."""
-    assert unit_exponents(term_unit(name)) == (alpha, beta)
+    assert term_exponents(name) == (alpha, beta)
+    assert term_unit(name) == text
 
 
 @settings(max_examples=12, deadline=None)
@@ -336,7 +328,7 @@ def test_froude_scaling_preserves_dissipative_verdicts(system, s: float, speed: 
     spin = rng.uniform(-1.0, 1.0) / np.max(vehicle.semiaxes) if axis == 2 else 0.0
 
     def coefficient(d: Derivative) -> Derivative:
-        alpha, beta = unit_exponents(term_unit(d.name))
+        alpha, beta = term_exponents(d.name)
         return Derivative(d.name, d.value * s ** (3 + alpha + beta / 2))
 
     scaled = Vehicle(semiaxes=np.asarray(vehicle.semiaxes) * s, cg_offset=vehicle.cg_offset * s,

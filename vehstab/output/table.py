@@ -293,10 +293,20 @@ def print_modes(console: Console, results: list[dict[str, Any]]) -> None:
     if Measurement.get(console, console.options.update(max_width=10_000), table).maximum <= console.width:
         console.print(table)
         return
-    console.print(MODES_TITLE)
-    motion = ""
+    console.print(f"{MODES_TITLE}; dRe λ/dε: first-order growth under the probe damping")
+    grid = None
     for row in _mode_rows(results):
-        motion = row[0] or motion
+        if row[0]:
+            if grid is not None:
+                console.print(grid)
+            console.print(f"[bold]{row[0]}[/bold]")
+            grid = Table.grid(padding=(0, 1))
+            grid.add_column(no_wrap=True)
+            grid.add_column(ratio=1)
         label, freq, growth, kind, energy, damped = row[1:]
-        console.print(f"• {motion}: {label}, ω {freq} rad/s, Re λ {growth} 1/s, {kind}, energy {energy}, "
-                      f"damped dRe λ/dε {damped}")
+        # On the axis Re λ is 0 and the sign is known; off it there is a rate and no sign.
+        parts = [label, f"ω {freq} rad/s"] + (
+            [f"energy {energy}"] if kind == "oscillation" else [f"Re λ {growth} 1/s", kind])
+        grid.add_row("  •", ", ".join(parts + ([] if damped == "—" else [f"dRe λ/dε {damped}"])))
+    if grid is not None:
+        console.print(grid)

@@ -81,19 +81,23 @@ def _parse_term(name: str, expected: str) -> tuple[int, tuple[tuple[int, bool], 
     return FORCE_NAMES.index(letter), tuple(factors)
 
 
-def term_unit(name: str) -> str:
-    """The SI unit of a derivative's coefficient: the force's unit over its factors' units.
-
-    e.g. ``kg/s`` for Y_v, ``kg/m`` for X_u|u|, ``kg m^2/s`` for N_r.
-    """
+def term_exponents(name: str) -> tuple[int, int]:
+    """(alpha, beta) of a derivative's SI unit kg m^alpha s^beta: the force's unit (N = kg m
+    s^-2, or N m) over its factors' (m/s for u, v, w; 1/s for p, q, r)."""
     force, factors = parse_term(name)
-    metres = (1 if force < 3 else 2) - sum(1 for k, _ in factors if k < 3)
-    per_second = 2 - len(factors)                # kg m^a s^-b with b = per_second
-    unit = "kg" + ("" if metres == 0 else " m" if metres == 1 else f" m^{metres}")
-    if per_second > 0:
-        unit += "/s" if per_second == 1 else f"/s^{per_second}"
-    elif per_second < 0:
-        unit += " s" if per_second == -1 else f" s^{-per_second}"
+    return (1 if force < 3 else 2) - sum(1 for k, _ in factors if k < 3), len(factors) - 2
+
+
+def term_unit(name: str) -> str:
+    """The SI unit of a derivative's coefficient, as text: ``kg/s`` for Y_v, ``kg/m`` for
+    X_u|u|, ``kg m^2/s`` for N_r, ``kg s/m^2`` for X_uuu."""
+    alpha, beta = term_exponents(name)
+    power = lambda symbol, k: symbol if k == 1 else f"{symbol}^{k}"          # noqa: E731
+    above = ["kg"] + ([power("m", alpha)] if alpha > 0 else []) + ([power("s", beta)] if beta > 0 else [])
+    below = ([power("m", -alpha)] if alpha < 0 else []) + ([power("s", -beta)] if beta < 0 else [])
+    unit = " ".join(above)
+    if below:
+        unit += "/" + (below[0] if len(below) == 1 else "(" + " ".join(below) + ")")
     return unit
 
 
