@@ -441,6 +441,22 @@ def consistency(verdict: str | None, amplification: float, fitted: float | None,
                   f"{final_time:.4g} s); a boundary case has no simulation test")
 
 
+def classified_point(vehicle: Vehicle, motion: object) -> Any:
+    """``classify`` of one (unbatched) vehicle and motion; a point that failed raises
+    ModelError (its inputs) or NumericalError (the computation)."""
+    from vehstab.analysis import NONFINITE_INPUT_ERROR, classify
+
+    if vehicle.batch_shape() != ():
+        raise ModelError(f"simulate takes a single vehicle (got batch shape {vehicle.batch_shape()})")
+    batch = classify(vehicle, motion)
+    if len(batch) != 1:
+        raise ModelError(f"simulate takes a single motion (got a batch of {len(batch)})")
+    if int(batch.verdict[0]) == ERROR_CODE:
+        bad_input = int(batch.error_code[0]) == NONFINITE_INPUT_ERROR
+        raise (ModelError if bad_input else NumericalError)(f"{motion.name}: {batch.error(0)}")
+    return batch
+
+
 def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None,
              duration: float | None = None, seed: int = 0, on_level_set: bool = True) -> SimulationResult:
     """Simulate one steady motion from a random perturbation and compare with its verdict.
@@ -472,21 +488,12 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
     NumericalError
         The integration failed.
     """
-    from vehstab.analysis import NONFINITE_INPUT_ERROR, classify
-
     validate_settings(perturbation, duration)
-    if vehicle.batch_shape() != ():
-        raise ModelError(f"simulate takes a single vehicle (got batch shape {vehicle.batch_shape()})")
-    batch = classify(vehicle, motion)
-    if len(batch) != 1:
-        raise ModelError(f"simulate takes a single motion (got a batch of {len(batch)})")
+    batch = classified_point(vehicle, motion)
     if vehicle.hydrodynamics is not None:
         from vehstab.simulation_forced import simulate_forced
 
-        return simulate_forced(vehicle, motion, perturbation, duration, seed, on_level_set)
-    if int(batch.verdict[0]) == ERROR_CODE:
-        bad_input = int(batch.error_code[0]) == NONFINITE_INPUT_ERROR
-        raise (ModelError if bad_input else NumericalError)(f"{motion.name}: {batch.error(0)}")
+        return simulate_forced(vehicle, motion, batch, perturbation, duration, seed, on_level_set)
     mp = mass_properties(vehicle)
     n = int(batch.model_dim[0])
     mu_e = batch.state[0, :n]

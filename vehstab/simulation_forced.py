@@ -26,11 +26,12 @@ energy's change is reported as what it is, the work of damping and thrust.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.errors import ModelError, NumericalError
+from vehstab.errors import NumericalError
 from vehstab.physics import dynamics
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
@@ -108,18 +109,15 @@ def _consistency(verdict: str, fitted: float | None, sigma: float, fit_note: str
                 f"({'within' if ok else 'NOT within'} {GROWTH_MATCH_RTOL:.0%}); {fit_note}")
 
 
-def simulate_forced(vehicle: Vehicle, motion: object, perturbation: float | None = None,
+def simulate_forced(vehicle: Vehicle, motion: object, batch: Any, perturbation: float | None = None,
                     duration: float | None = None, seed: int = 0, on_level_set: bool = True) -> SimulationResult:
     """Simulate the forced system from a perturbed steady motion; compare with the
-    dissipative verdict (module docstring).  Parameters as ``simulation.simulate``;
+    dissipative verdict (module docstring).  ``batch`` is the motion's
+    ``simulation.classified_point``; the other parameters as ``simulation.simulate``;
     ``on_level_set`` keeps |Gamma| = 1, the forced system's only invariant."""
-    from vehstab.analysis import NONFINITE_INPUT_ERROR, classify
-
-    batch = classify(vehicle, motion)
     d = batch.dissipative
     if int(d.verdict[0]) == ERROR_CODE:
-        bad_input = int(batch.error_code[0]) == NONFINITE_INPUT_ERROR
-        raise (ModelError if bad_input else NumericalError)(f"{motion.name}: {batch.error(0)}")
+        raise NumericalError(f"{motion.name}: the dissipative layer failed (non-finite forced linearisation)")
     mp = mass_properties(vehicle)
     n = int(batch.model_dim[0])
     mu_e = batch.state[0, :n]
