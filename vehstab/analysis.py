@@ -285,16 +285,19 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     with np.errstate(all="ignore"):
         batch = _classify(vehicle, motion, tolerances, fast)
         if vehicle.hydrodynamics is not None:
-            batch.dissipative = _dissipative(vehicle, batch, dissipative_tolerances)
+            # A sweep's rows name no modes: only analyze's notes need the leading eigenvector.
+            batch.dissipative = _dissipative(vehicle, batch, dissipative_tolerances, name_modes=not fast)
         return batch
 
 
-def _dissipative(vehicle: Vehicle, batch: BatchAnalysis, tol: DissipativeTolerances | None) -> DissipativeBatch:
+def _dissipative(vehicle: Vehicle, batch: BatchAnalysis, tol: DissipativeTolerances | None,
+                 name_modes: bool) -> DissipativeBatch:
     """The dissipative layer at every point that the ideal layer did not fail."""
     shape = batch.batch_shape
     rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape).reshape(-1)
     hydro = broadcast_hydro(vehicle.hydrodynamics, shape)
-    return analyse_dissipative(batch.mp, hydro, rho, batch.state, batch.model_dim, batch.error_code < 0, tol)
+    return analyse_dissipative(batch.mp, hydro, rho, batch.state, batch.model_dim, batch.error_code < 0, tol,
+                               name_modes)
 
 
 def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,

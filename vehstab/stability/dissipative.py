@@ -246,23 +246,26 @@ def _empty(n: int) -> dict:
 
 def analyse_dissipative(mp: MassProperties, hydro: Hydrodynamics, rho: Array, state: Array,
                         model_dim: NDArray[np.int64], ok: NDArray[np.bool_],
-                        tol: DissipativeTolerances | None = None) -> DissipativeBatch:
+                        tol: DissipativeTolerances | None = None, name_modes: bool = True) -> DissipativeBatch:
     """The dissipative layer at N equilibria (``state`` (N, 9), 9-D or 6-D by ``model_dim``).
 
     ``mp``, ``rho`` (N,) and ``hydro`` (``forces.broadcast_hydro``) are flat over the same N;
-    points where ``ok`` is False (failed in the ideal layer) are left as errors.
+    points where ``ok`` is False (failed in the ideal layer) are left as errors.  With
+    ``name_modes`` the leading mode of unstable and inconclusive points is kept
+    (``mode_shares``; an eigenvector solve per point, which a sweep does without).
     """
     tol = tol or DissipativeTolerances()
     out = _empty(state.shape[0])
     for n in (6, 9):
         idx = np.flatnonzero(ok & (model_dim == n))
         if idx.size:
-            _analyse_model(mp.take(idx), take_hydro(hydro, idx), np.asarray(rho)[idx], state[idx, :n], idx, tol, out)
+            _analyse_model(mp.take(idx), take_hydro(hydro, idx), np.asarray(rho)[idx], state[idx, :n], idx, tol, out,
+                           name_modes)
     return DissipativeBatch(tolerances=tol, **out)
 
 
 def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array, idx: NDArray[np.intp],
-                   tol: DissipativeTolerances, out: dict) -> None:
+                   tol: DissipativeTolerances, out: dict, name_modes: bool) -> None:
     """Spectrum, verdict, undamped mode and closed form for points of one model."""
     thrust, jac, dnu = forced_linearisation(mp, hydro, rho, mu)
     restricted, d, kernel = _restricted(mp, jac, mu)
@@ -282,7 +285,7 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
     # The mode that grows, or that nothing damps, is named in the notes.
     lead = np.flatnonzero((codes == DISSIPATIVE_CODES[DissipativeVerdict.INCONCLUSIVE])
                           | (codes == DISSIPATIVE_CODES[DissipativeVerdict.UNSTABLE]))
-    if lead.size:
+    if lead.size and name_modes:
         out["mode_shares"][idx[lead]] = leading_mode(mp.take(lead), restricted[lead], d[lead],
                                                      None if kernel is None else kernel[lead], tol.mode_rtol)
     out["fin_out_of_range"][idx] = fin_out_of_range(mp, hydro, mu, tol.fin_axis_rtol)
