@@ -217,6 +217,7 @@ def mode_name(shares: Array) -> str:
 
 
 FIN_IN_RANGE, FIN_NO_FLOW, FIN_OFF_AXIS = 0, 1, 2
+THRUST_ROUNDOFF = 64 * np.finfo(float).eps    # relative to the largest holding component
 
 
 def fin_out_of_range(mp: MassProperties, hydro: Hydrodynamics, mu: Array, rtol: float) -> NDArray[np.int8]:
@@ -268,6 +269,10 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
                    tol: DissipativeTolerances, out: dict, name_modes: bool) -> None:
     """Spectrum, verdict, undamped mode and closed form for points of one model."""
     thrust, jac, dnu = forced_linearisation(mp, hydro, rho, mu)
+    # nu(mu_e) carries round-off (e.g. Omega2 ~ 1e-17 rad/s at a cruise, from a cancellation
+    # in A Pi + B^T P), and so does F(nu_e): a holding-thrust component at that level is 0.
+    size = np.max(np.abs(thrust), axis=-1, keepdims=True)
+    thrust = np.where(np.abs(thrust) <= THRUST_ROUNDOFF * size, 0.0, thrust)
     restricted, d, kernel = _restricted(mp, jac, mu)
     m = restricted.shape[-1]
     finite = np.all(np.isfinite(restricted), axis=(-2, -1))
