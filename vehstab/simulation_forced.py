@@ -37,7 +37,8 @@ from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.simulation import (AMPLIFICATION_BOUND, FIT_MIN_SAMPLES, GROWTH_MATCH_RTOL, LINEAR_LIMIT,
                                 MAX_DURATION_FROUDE, GrowthFit, SimulationResult, default_duration,
-                                default_perturbation, fitted_growth_rate, integrate, sample_count)
+                                default_perturbation, fitted_growth_rate, initial_state, integrate,
+                                sample_count)
 from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE, ERROR_CODE
 from vehstab.stability.scaling import froude_time, state_scales
 
@@ -48,12 +49,10 @@ MAX_TOTAL_EFOLDS = 15.0    # the slowest mode decays by at most e^-15 over the r
 
 
 def _start(mu_e: Array, scales: Array, perturbation: float, seed: int, on_sphere: bool) -> Array:
-    """mu_e + delta, |delta|_d = perturbation * max(1, |mu_e|_d); in 9-D Gamma is put back on
-    the sphere |Gamma| = |Gamma_e| (the only invariant of the forced system) when asked."""
-    z_e = mu_e / scales
-    direction = np.random.default_rng(seed).standard_normal(z_e.shape)
-    z0 = z_e + direction * (perturbation * max(1.0, float(np.linalg.norm(z_e))) / np.linalg.norm(direction))
-    mu0 = z0 * scales
+    """``simulation.initial_state`` off the Casimir level set (the forces do not keep it);
+    in 9-D Gamma is put back on the sphere |Gamma| = |Gamma_e|, the forced system's only
+    invariant, when asked."""
+    mu0 = initial_state(mu_e, scales, perturbation, np.random.default_rng(seed), on_level_set=False)
     if on_sphere and mu0.shape[-1] == 9:
         mu0[6:9] *= np.linalg.norm(mu_e[6:9]) / np.linalg.norm(mu0[6:9])
     return mu0

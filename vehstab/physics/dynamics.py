@@ -13,12 +13,10 @@ of gravity in body axes (dimensionless).  Every function is batched over leading
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import NDArray
-
 from dataclasses import dataclass
 
-from numpy.typing import ArrayLike
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from vehstab.physics.forces import Hydrodynamics, hydro_force, hydro_force_jacobian
 from vehstab.physics.mass_properties import MassProperties, hat
