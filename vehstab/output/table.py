@@ -151,17 +151,21 @@ def results_table(results: list[dict[str, Any]], with_notes: bool = True,
     return t
 
 
+def print_bullets(console: Console, heading: str, items: list[str]) -> None:
+    """``heading`` in bold, then one bullet per item with a hanging indent."""
+    console.print(f"[bold]{heading}[/bold]")
+    grid = Table.grid(padding=(0, 1))
+    grid.add_column(no_wrap=True)
+    grid.add_column(ratio=1)
+    for item in items:
+        grid.add_row("  •", item)
+    console.print(grid)
+
+
 def print_notes(console: Console, results: list[dict[str, Any]]) -> None:
     """The notes of each motion under its name, as bullets with a hanging indent."""
     for r in results:
-        _, notes = _row_cells(r, damped=_damped(results))
-        console.print(f"[bold]{r['name']}[/bold]")
-        grid = Table.grid(padding=(0, 1))
-        grid.add_column(no_wrap=True)
-        grid.add_column(ratio=1)
-        for note in notes:
-            grid.add_row("  •", note)
-        console.print(grid)
+        print_bullets(console, r["name"], _row_cells(r, damped=_damped(results))[1])
 
 
 def _extents(results: list[dict[str, Any]], short_form: bool = True) -> list[tuple[int, int]]:
@@ -294,19 +298,13 @@ def print_modes(console: Console, results: list[dict[str, Any]]) -> None:
         console.print(table)
         return
     console.print(f"{MODES_TITLE}; dRe λ/dε: first-order growth under the probe damping")
-    grid = None
-    for row in _mode_rows(results):
-        if row[0]:
-            if grid is not None:
-                console.print(grid)
-            console.print(f"[bold]{row[0]}[/bold]")
-            grid = Table.grid(padding=(0, 1))
-            grid.add_column(no_wrap=True)
-            grid.add_column(ratio=1)
-        label, freq, growth, kind, energy, damped = row[1:]
-        # On the axis Re λ is 0 and the sign is known; off it there is a rate and no sign.
-        parts = [label, f"ω {freq} rad/s"] + (
-            [f"energy {energy}"] if kind == "oscillation" else [f"Re λ {growth} 1/s", kind])
-        grid.add_row("  •", ", ".join(parts + ([] if damped == "—" else [f"dRe λ/dε {damped}"])))
-    if grid is not None:
-        console.print(grid)
+    for r in results:
+        lines = []
+        for k, m in enumerate(r.get("modes") or []):
+            label, freq, growth, kind, energy, damped = _mode_cells(r, m, k)
+            # On the axis Re λ is 0 and the sign is known; off it there is a rate and no sign.
+            parts = [label, f"ω {freq} rad/s"] + (
+                [f"energy {energy}"] if kind == "oscillation" else [f"Re λ {growth} 1/s", kind])
+            lines.append(", ".join(parts + ([] if damped == "—" else [f"dRe λ/dε {damped}"])))
+        if lines:
+            print_bullets(console, r["name"], lines)
