@@ -361,3 +361,15 @@ def test_degenerate_eigenspace_gets_one_basis_whatever_lapack_returns() -> None:
         overlap = np.vdot(a[:, k], b[:, k])
         assert abs(abs(overlap) - 1.0) < 1e-12
         assert np.allclose(b[:, k] * np.conj(overlap) / abs(overlap), a[:, k], atol=1e-12)
+
+
+def test_a_slow_mode_of_a_certified_motion_keeps_its_energy_sign() -> None:
+    """A near-sphere (a3 = 0.99999 a1) rising slowly with spin is certified; its tilt mode
+    is slow (6e-5 rad/s), so y* S y is tiny, but so is |S y|: the mode is not Krein-null and
+    must get the certificate's sign (hypothesis found this one: the energy had been
+    normalised by ||S|| |y|^2, which ties the sign threshold to the frequency)."""
+    r, = analyze(Vehicle(semiaxes=(0.5, 0.5, 0.499995), cg_offset=0.0), [AxialMotion("slow", 2, 0.05, 6.0)])
+    assert r.verdict is Verdict.LYAPUNOV_STABLE
+    slow = min(r.modes, key=lambda m: m["frequency"])
+    assert slow["frequency"] < 1e-4
+    assert [m["energy_sign"] for m in r.modes] == [1, 1]

@@ -40,7 +40,7 @@ CArray = NDArray[np.complex128]
 
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")      # SNAME order u v w p q r
 LABEL_SHARE = 0.25          # a DOF names the mode when it carries >= 25 % of its kinetic energy
-SIGN_RTOL = 1e-8            # |y* S y| below this * ||S|| * |y|^2: no sign (a collision)
+SIGN_RTOL = 1e-8            # |y* S y| below this * |S y| |y|: no sign (Krein-null: a collision)
 CLUSTER_RTOL = 1e-7         # eigenvalues closer than this * ||M|| share an eigenspace
 SHAPE_RTOL = 1e-10          # shape components below this * the block's largest are printed as 0
 LEAF_RTOL = 1e-6            # an eigenvector farther than this from range Lambda leaves the leaf
@@ -155,8 +155,14 @@ class Mode:
 
 
 def krein_energies(s: Array, y: CArray) -> Array:
-    norm = np.linalg.norm(s) * np.sum(np.abs(y) ** 2, axis=0)
-    return np.real(np.einsum("im,ij,jm->m", y.conj(), s, y)) / np.where(norm > 0, norm, 1.0)
+    """Re(y* S y) / (|S y| |y|) of each column of y, batched: s (..., n, n), y (..., n, m).
+
+    The cosine between y and S y, so the scale of the mode does not enter: a slow mode's
+    energy y* S y is proportional to its frequency, but so is |S y|; it vanishes only where
+    y is Krein-null (a collision), which ``SIGN_RTOL`` detects."""
+    sy = s @ y
+    norm = np.linalg.norm(sy, axis=-2) * np.linalg.norm(y, axis=-2)
+    return np.real(np.sum(y.conj() * sy, axis=-2)) / np.where(norm > 0, norm, 1.0)
 
 
 def _on_axis_cluster(w: CArray, y: CArray, s: Array, members: NDArray[np.intp], secondary: Array) -> list[Mode]:

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from vehstab.physics import dynamics
 from vehstab.stability.energy_casimir import multipliers
 from vehstab.stability.modes import (LEAF_RTOL, SIGN_RTOL, body_frame, group_from_names, integral_hessian,
-                                     scaled_pieces)
+                                     krein_energies, scaled_pieces)
 from vehstab.stability.spectrum import restricted_linearisation
 
 Array = NDArray[np.float64]
@@ -63,8 +63,7 @@ def krein_flags(batch: Any) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
         v = kernel @ y
         proj = lu @ (mask[:, :, None] * (np.swapaxes(lu, -1, -2) @ v))
         off = np.linalg.norm(v - proj, axis=-2) / np.linalg.norm(v, axis=-2)
-        energy = np.real(np.einsum("nim,nij,njm->nm", y.conj(), s, y))
-        energy /= np.linalg.norm(s, axis=(-2, -1))[:, None] * np.sum(np.abs(y) ** 2, axis=-2)
+        energy = krein_energies(s, y)
         axis = (np.abs(w.real) <= tol) & (w.imag > tol) & (off <= LEAF_RTOL)
         negative[idx] = np.any(axis & (energy > SIGN_RTOL), -1) & np.any(axis & (energy < -SIGN_RTOL), -1)
     return negative, complex_lead
