@@ -240,25 +240,24 @@ def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Arr
     return out
 
 
+def _map_coefficients(hydro: Hydrodynamics, fn) -> Hydrodynamics:
+    """The model with ``fn`` applied to every numeric field (derivative values, fin area,
+    x and lift slope)."""
+    return Hydrodynamics(
+        derivatives=tuple(Derivative(d.name, fn(d.value)) for d in hydro.derivatives),
+        fins=tuple(Fin(f.name, f.plane, fn(f.area), fn(f.x), fn(f.lift_slope)) for f in hydro.fins))
+
+
 def broadcast_hydro(hydro: Hydrodynamics, shape: tuple[int, ...]) -> Hydrodynamics:
     """Every coefficient broadcast to batch ``shape`` and flattened to one batch axis, so
     that it lines up with a flattened batch of states (a scalar model stays scalar)."""
     if hydro.batch_shape() == ():
         return hydro
-
-    def flat(x: ArrayLike) -> Array:
-        return np.broadcast_to(np.asarray(x, dtype=float), shape).reshape(-1)
-
-    return Hydrodynamics(
-        derivatives=tuple(Derivative(d.name, flat(d.value)) for d in hydro.derivatives),
-        fins=tuple(Fin(f.name, f.plane, flat(f.area), flat(f.x), flat(f.lift_slope)) for f in hydro.fins))
+    return _map_coefficients(hydro, lambda x: np.broadcast_to(np.asarray(x, dtype=float), shape).reshape(-1))
 
 
 def take_hydro(hydro: Hydrodynamics, index: NDArray[np.intp]) -> Hydrodynamics:
     """The sub-batch ``index`` of a flattened model (``broadcast_hydro``); scalar: itself."""
     if hydro.batch_shape() == ():
         return hydro
-    return Hydrodynamics(
-        derivatives=tuple(Derivative(d.name, np.asarray(d.value)[index]) for d in hydro.derivatives),
-        fins=tuple(Fin(f.name, f.plane, np.asarray(f.area)[index], np.asarray(f.x)[index],
-                       np.asarray(f.lift_slope)[index]) for f in hydro.fins))
+    return _map_coefficients(hydro, lambda x: np.asarray(x)[index])
