@@ -28,7 +28,7 @@ from vehstab.stability.dissipative import DissipativeBatch, DissipativeTolerance
 from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
 from vehstab.stability.fast import analyse_fast
 from vehstab.stability.fast import applies as fast_applies
-from vehstab.stability.scaling import balanced_scales, froude_time, state_scales
+from vehstab.stability.scaling import froude_time, scaled_pieces, state_scales
 from vehstab.stability.spectrum import orbit_dimension, restricted_linearisation, spectrum
 from vehstab.stability.theorems import THEOREMS, axial_axis, theorem_verdicts
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_CODES, Tolerances, Verdict, decide
@@ -242,14 +242,9 @@ def _analyse_general(mp: MassProperties, mu: Array, group: tuple, tol: Tolerance
     Both run in the balanced coordinates of ``scaling.balanced_scales``.
     """
     n = mu.shape[-1]
-    d, e_ref = balanced_scales(mp, n)
-    dd = d[:, :, None] * d[:, None, :]
-    jac = dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None]
-    grad_h = dynamics.gradient(mp, mu) * d / e_ref[:, None]
-    hess_h = dynamics.hessian(mp, n) * dd / e_ref[:, None, None]
-    grads, sizes = integrals.scaled(group, mu, d)                     # (N, n, K), (N, K)
-    quad, _ = integrals.stack(group)
-    u, s, vt = np.linalg.svd(grads, full_matrices=True)
+    pc = scaled_pieces(mp, mu, group)
+    e_ref, dd, jac, grad_h, hess_h = pc["e_ref"], pc["dd"], pc["jac"], pc["grad_h"], pc["hess_h"]
+    sizes, quad, u, s, vt = pc["sizes"], pc["quad"], pc["u"], pc["s"], pc["vt"]
     rank = np.sum(s > tol.rank_tol, axis=-1)
     out["near_degenerate"][idx] = _near_degenerate(mu, s, rank)
     for r in np.unique(rank):

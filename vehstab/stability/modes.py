@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from vehstab.physics import dynamics, integrals
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
-from vehstab.stability.scaling import balanced_scales
+from vehstab.stability.scaling import scaled_pieces
 from vehstab.stability.spectrum import restricted_linearisation
 
 Array = NDArray[np.float64]
@@ -85,21 +85,6 @@ def integral_hessian(c: Array, quad: Array, weights: Array, dd: Array) -> Array:
     return np.einsum("nk,kij->nij", c * weights, quad) * dd
 
 
-def scaled_pieces(mp: MassProperties, mu: Array, group: tuple) -> dict:
-    """The pipeline's scaled pieces for a batch (N, n) sharing a conserved set: the same
-    kernels as ``analysis._analyse_group`` (``dynamics.jacobian``, ``dynamics.gradient`` and
-    ``hessian``, ``integrals.scaled`` and the SVD of the conserved gradients)."""
-    n = mu.shape[-1]
-    d, e_ref = balanced_scales(mp, n)
-    dd = d[:, :, None] * d[:, None, :]
-    grads, sizes = integrals.scaled(group, mu, d)
-    u, s, vt = np.linalg.svd(grads, full_matrices=True)
-    return dict(d=d, e_ref=e_ref, dd=dd, sizes=sizes, quad=integrals.stack(group)[0], u=u, s=s, vt=vt,
-                jac=dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None],
-                grad_h=dynamics.gradient(mp, mu) * d / e_ref[:, None],
-                hess_h=dynamics.hessian(mp, n) * dd / e_ref[:, None, None])
-
-
 def body_frame(lam: Array, free: Array, group: tuple) -> Array:
     """Multipliers (N, K) of the body frame: along the free directions (N, K, k), cancel the
     symmetry integrals' multipliers in the least-squares sense (no rotating frame)."""
@@ -113,7 +98,7 @@ def body_frame(lam: Array, free: Array, group: tuple) -> Array:
 def point_problem(mp: MassProperties, mu: Array, group: tuple, rank_tol: float,
                   span_rtol: float = 1e-8) -> PointProblem:
     """Assemble ``PointProblem`` for one point (``mp`` a batch of one, ``mu`` (n,)) from
-    ``scaled_pieces``, the SVD kernel and ``energy_casimir.multipliers``."""
+    ``scaling.scaled_pieces``, the SVD kernel and ``energy_casimir.multipliers``."""
     mu2 = mu[None, :]
     pc = scaled_pieces(mp, mu2, group)
     d, dd, quad = pc["d"], pc["dd"], pc["quad"]

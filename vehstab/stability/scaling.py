@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.physics import dynamics, integrals
 from vehstab.physics.mass_properties import MassProperties
 
 Array = NDArray[np.float64]
@@ -50,3 +51,20 @@ def balanced_scales(mp: MassProperties, n: int) -> tuple[Array, Array]:
     blocks = [np.sqrt(mp.inertia_diag * energy[..., None]), np.sqrt(mp.mass_diag * energy[..., None]),
               np.ones_like(mp.mass_diag)][: n // 3]
     return np.concatenate(blocks, axis=-1), energy
+
+
+def scaled_pieces(mp: MassProperties, mu: Array, group: tuple) -> dict:
+    """Everything the stability tests need at a batch (N, n) sharing a conserved set, in
+    the balanced coordinates of ``balanced_scales``: scales ``d``, ``e_ref`` and ``dd`` =
+    d d^T; the Jacobian ``jac``, ``grad_h`` and ``hess_h`` of H; the conserved gradients'
+    sizes, Hessians ``quad`` and SVD ``u, s, vt`` (``integrals.scaled``).  One copy for
+    the pipeline's general path and the per-point modes."""
+    n = mu.shape[-1]
+    d, e_ref = balanced_scales(mp, n)
+    dd = d[:, :, None] * d[:, None, :]
+    grads, sizes = integrals.scaled(group, mu, d)                     # (N, n, K), (N, K)
+    u, s, vt = np.linalg.svd(grads, full_matrices=True)
+    return dict(d=d, e_ref=e_ref, dd=dd, sizes=sizes, quad=integrals.stack(group)[0], u=u, s=s, vt=vt,
+                jac=dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None],
+                grad_h=dynamics.gradient(mp, mu) * d / e_ref[:, None],
+                hess_h=dynamics.hessian(mp, n) * dd / e_ref[:, None, None])

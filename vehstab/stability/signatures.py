@@ -20,7 +20,8 @@ from numpy.typing import NDArray
 from vehstab.physics import dynamics
 from vehstab.stability.energy_casimir import multipliers
 from vehstab.stability.modes import (LEAF_RTOL, SIGN_RTOL, body_frame, group_from_names, integral_hessian,
-                                     krein_energies, scaled_pieces)
+                                     krein_energies)
+from vehstab.stability.scaling import scaled_pieces
 from vehstab.stability.spectrum import restricted_linearisation
 
 Array = NDArray[np.float64]
@@ -28,7 +29,7 @@ Array = NDArray[np.float64]
 
 def _body_frame_s(mp: Any, mu: Array, group: tuple, rank: int) -> tuple[Array, Array, Array, Array]:
     """Kernel Z, M = Z^T L Z, S_body and the scales d for points sharing group and rank
-    (``modes.scaled_pieces`` and ``modes.body_frame``, batched)."""
+    (``scaling.scaled_pieces`` and ``modes.body_frame``, batched)."""
     pc = scaled_pieces(mp, mu, group)
     kernel = pc["u"][..., rank:]
     lam, free, _ = multipliers(pc["grad_h"], pc["u"], pc["s"], pc["vt"], rank)
