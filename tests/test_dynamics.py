@@ -83,6 +83,40 @@ def test_mass_properties_definitions() -> None:
     assert mp.mass_diag[2] > mp.mass_diag[1] > mp.mass_diag[0] > mp.mass
 
 
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("case", ["cg", "cg-inertia-mass", "added-mass", "hydro-only", "all-distinct"])
+def test_mass_properties_of_distinct_vehicles_are_the_same_bits(case: str) -> None:
+    """A large flat batch is computed on its distinct vehicles and gathered
+    (``DISTINCT_MIN``): every field must be bit for bit what the direct computation gives."""
+    from dataclasses import fields, replace
+
+    from vehstab.physics import mass_properties as props
+    from vehstab.physics.forces import Derivative, Hydrodynamics
+
+    rng = np.random.default_rng(3)
+    n = 2 * props.DISTINCT_MIN
+    pick = lambda values: np.asarray(values)[rng.integers(0, len(values), n)]       # noqa: E731
+    base = Vehicle(semiaxes=(1.0, 0.5, 0.25), cg_offset=0.02)
+    vehicle = {
+        "cg": replace(base, cg_offset=pick(np.linspace(0.001, 0.1, 17))),
+        "cg-inertia-mass": replace(base, cg_offset=pick([0.01, 0.02, 0.05]), mass=pick([500.0, 540.0]),
+                                   inertia=pick(np.array([[30.0, 120.0, 130.0], [35.0, 125.0, 128.0]]))),
+        "added-mass": replace(base, added_mass=pick(np.array([np.diag([50.0, 200.0, 600.0, 5.0, 60.0, 50.0]),
+                                                              np.diag([60.0, 210.0, 640.0, 6.0, 65.0, 52.0])]))),
+        "hydro-only": replace(base, hydrodynamics=Hydrodynamics(derivatives=(Derivative("Y_v", pick([-3.0, -7.0])),))),
+        "all-distinct": replace(base, cg_offset=rng.uniform(0.001, 0.1, n)),
+    }[case]
+    fast, direct = props.mass_properties(vehicle), props._mass_properties(replace(vehicle, hydrodynamics=None))
+    assert fast.batch_shape == (n,)
+    for f in fields(fast):
+        got, want = getattr(fast, f.name), np.broadcast_to(getattr(direct, f.name),
+                                                           (n,) + getattr(fast, f.name).shape[1:])
+        assert _same_bits(got, np.ascontiguousarray(want)), f.name
+
+
 # --------------------------------------------------------------------------- vector field
 
 @pytest.mark.parametrize("n", [9, 6])

@@ -5,7 +5,7 @@ Batched over leading axes; SI units throughout (Leonard 1997, section 2).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -263,6 +263,12 @@ def positive_kinetic_energy(mp: MassProperties) -> NDArray[np.bool_]:
     return mp.positive_definite
 
 
+# A flat batch at least this large is first reduced to its distinct vehicles (see
+# ``mass_properties``): below it the bookkeeping costs more than it saves.
+DISTINCT_MIN = 256
+_MASS_FIELDS = ("semiaxes", "fluid_density", "gravity", "mass", "cg_offset", "inertia", "added_mass")
+
+
 def mass_properties(vehicle: Vehicle) -> MassProperties:
     """Compute the mass properties of ``vehicle`` (any batch shape).
 
@@ -276,7 +282,47 @@ def mass_properties(vehicle: Vehicle) -> MassProperties:
     -------
     MassProperties
         All fields broadcast to the vehicle's batch shape.
+
+    A flat batch of ``DISTINCT_MIN`` points or more that holds at most half as many
+    distinct vehicles (a sweep block over cg_offset x speed repeats each vehicle for every
+    speed) is computed on the distinct ones and gathered: the same elementwise arithmetic
+    on the same inputs, so the same bits (tests/test_dynamics.py).
     """
+    shape = vehicle.batch_shape()
+    if len(shape) == 1 and shape[0] >= DISTINCT_MIN:
+        distinct = _distinct(vehicle, shape[0])
+        if distinct is not None:
+            return _mass_properties(distinct[0]).take(distinct[1])
+    return _mass_properties(vehicle)
+
+
+def _distinct(vehicle: Vehicle, n: int) -> tuple[Vehicle, NDArray[np.intp]] | None:
+    """The distinct vehicles of a flat batch of n and the index of each point's, or None
+    when more than n / 2 are distinct.  Only the fields mass properties depend on count;
+    equal means the same bits."""
+    varying = {name: np.asarray(getattr(vehicle, name), dtype=float) for name in _MASS_FIELDS
+               if getattr(vehicle, name) is not None}
+    trailing = {"semiaxes": 1, "inertia": 1, "added_mass": 2}
+    varying = {name: v for name, v in varying.items() if v.ndim > trailing.get(name, 0)}
+    if not varying:                      # only the hydrodynamics vary: one vehicle
+        return replace(vehicle, hydrodynamics=None, cg_offset=np.reshape(vehicle.cg_offset, (1,))), \
+            np.zeros(n, np.intp)
+    columns = [np.broadcast_to(v, (n,) + v.shape[v.ndim - trailing.get(name, 0):]).reshape(n, -1)
+               for name, v in varying.items()]
+    rows = np.ascontiguousarray(np.concatenate(columns, axis=1)).view(np.int64)
+    if rows.shape[1] == 1:
+        keys, first, inverse = np.unique(rows[:, 0], return_index=True, return_inverse=True)
+    else:
+        keys, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    if 2 * first.size > n:
+        return None
+    fields = {name: np.broadcast_to(v, (n,) + v.shape[v.ndim - trailing.get(name, 0):])[first]
+              for name, v in varying.items()}
+    return replace(vehicle, hydrodynamics=None, **fields), inverse.reshape(-1)
+
+
+def _mass_properties(vehicle: Vehicle) -> MassProperties:
+    """``mass_properties`` on the vehicle's own batch shape."""
     shape = vehicle.batch_shape()
     semiaxes = np.broadcast_to(np.asarray(vehicle.semiaxes, dtype=float), shape + (3,))
     rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape)
