@@ -162,7 +162,10 @@ def residual_message(mp: MassProperties, mu: Array, rtol: float) -> str:
 
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
-    """``mp`` broadcast to ``shape`` and flattened to one batch axis (owned copies)."""
+    """``mp`` broadcast to ``shape`` and flattened to one batch axis (owned copies; a flat
+    batch of that shape is ``mass_properties``'s own fresh arrays, and is kept)."""
+    if mp.batch_shape == shape and len(shape) == 1:
+        return mp
     wide = mp.broadcast_to(shape)
     n = int(np.prod(shape))
     return MassProperties(**{name: value.reshape((n,) + value.shape[len(shape):]).copy()
