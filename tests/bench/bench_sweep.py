@@ -79,14 +79,15 @@ from vehstab.physics.equilibria import AxialMotion, axial_state
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
 cg, speed = np.linspace(0.001, 0.1, {k}), np.linspace(0.01, 2.0, {k})
-mp = mass_properties(Vehicle(semiaxes=(1.0, 0.5, 0.25), cg_offset=cg))
-states = axial_state(mp, AxialMotion("sway", 1, speed, 0.0))
+states = axial_state(mass_properties(Vehicle(semiaxes=(1.0, 0.5, 0.25), cg_offset=cg)), AxialMotion("sway", 1, speed, 0.0))
+# The peer gets the fastest field there is: one vehicle's mass properties (batch shape ())
+# and a 1-D state, vector_field's single-state path (~14 us a call here).
+vehicles = [mass_properties(Vehicle(semiaxes=(1.0, 0.5, 0.25), cg_offset=float(c))) for c in cg]
 times = []
 for _ in range({repeat}):
     t0 = time.perf_counter()
     for i in range({k}):
-        one = mp.take(np.array([i]))
-        sys_i = control.nlsys(lambda t, x, u, params, one=one: dynamics.vector_field(one, x[None])[0],
+        sys_i = control.nlsys(lambda t, x, u, params, one=vehicles[i]: dynamics.vector_field(one, x),
                               None, inputs=0, outputs=9, states=9)
         control.linearize(sys_i, states[i], []).poles()
     times.append((time.perf_counter() - t0) / {k})
