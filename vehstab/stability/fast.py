@@ -113,13 +113,18 @@ def analyse_fast(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances) -
     grads = d[:, :, None] * integrals.sparse_gradients(group, mu) / sizes[:, None, :]
     grad_h = dynamics.gradient(mp, mu) * d / e_ref[:, None]
     lam, residual, s_min = full_rank_multipliers(grads, grad_h)
-    ok = np.flatnonzero((s_min > RANK_FLOOR) & np.all(np.isfinite(lam), axis=-1)
-                        & (residual <= min(SPAN_FLOOR, tol.span_rtol / BAND)))
+    good = ((s_min > RANK_FLOOR) & np.all(np.isfinite(lam), axis=-1)
+            & (residual <= min(SPAN_FLOOR, tol.span_rtol / BAND)))
+    ok = np.flatnonzero(good)
+    if 2 * ok.size >= n_pts:
+        # Mostly good points: computing the few others too (their results are not used:
+        # ``decided`` is False there) is cheaper than gathering and scattering the rest.
+        res = _fixed_multiplier_tests(mp, mu, group, tol, d, e_ref, sizes, np.where(good[:, None], lam, 0.0))
+        res.decided &= good
+        return res
     res = FastGroup(np.full((n_pts, m), np.nan + 0j), *np.full((3, n_pts), np.nan), np.zeros(n_pts, np.int8),
                     np.full(lam.shape, np.nan), np.zeros(n_pts, bool))
     if ok.size:
-        if ok.size == n_pts:
-            return _fixed_multiplier_tests(mp, mu, group, tol, d, e_ref, sizes, lam)
         sub = _fixed_multiplier_tests(mp.take(ok), mu[ok], group, tol, d[ok], e_ref[ok], sizes[ok], lam[ok])
         for name in ("eigenvalues", "growth_rate", "growth_tol", "margin", "definite", "multipliers", "decided"):
             getattr(res, name)[ok] = getattr(sub, name)
