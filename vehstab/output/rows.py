@@ -64,14 +64,20 @@ def chunk_rows(chunk: Any) -> list[dict[str, Any]]:
     return [dict(zip(names, values)) for values in zip(*columns.values())]
 
 
-def _float_cells(x: np.ndarray, null: str) -> list[str]:
+def _float_cells(x: np.ndarray, null: str, repeats: bool = False) -> list[str]:
     """repr of every value (what json and csv write for a float: the shortest string that
     round-trips), ``null`` for NaN and +-inf; one Python call a column, not a row.
 
-    Each distinct bit pattern (-0.0 is not 0.0) is formatted once: a grid axis repeats a
-    few values many times, and a growth rate is often exactly 0.
+    With ``repeats`` (a grid axis, which repeats a few values many times), each distinct
+    bit pattern (-0.0 is not 0.0) is formatted once; results (growth rates, margins) are
+    mostly distinct, and sorting them would cost more than it saves.
     """
     x = np.asarray(x, dtype=float)
+    if not repeats:
+        cells = list(map(float.__repr__, x.tolist()))
+        for i in np.flatnonzero(~np.isfinite(x)).tolist():
+            cells[i] = null
+        return cells
     keys, first, inverse = np.unique(x.view(np.int64), return_index=True, return_inverse=True)
     distinct = x[first]
     table = list(map(float.__repr__, distinct.tolist()))
@@ -94,7 +100,7 @@ def _lines(separators: list[str], columns: list[list[str]], end: str) -> str:
 def _code_cells(codes: np.ndarray, names: dict[int, str | None], encode: Any, null: str) -> list[str]:
     """The cell of each integer code, from a table built once per chunk."""
     table = {c: (null if names.get(c) is None else encode(names[c])) for c in np.unique(codes).tolist()}
-    return [table[c] for c in codes.tolist()]
+    return list(map(table.__getitem__, codes.tolist()))
 
 
 def _cells(chunk: Any, encode: Any, null: str) -> list[list[str]]:
@@ -107,7 +113,7 @@ def _cells(chunk: Any, encode: Any, null: str) -> list[list[str]]:
     dissipative = [] if chunk.dissipative_verdict is None else [
         _code_cells(chunk.dissipative_verdict, DISSIPATIVE_NAMES, encode, null),
         _float_cells(chunk.dissipative_growth_rate, null)]
-    return [*(_float_cells(v, null) for v in chunk.values.values()),
+    return [*(_float_cells(v, null, repeats=True) for v in chunk.values.values()),
             _code_cells(chunk.verdict, VERDICT_NAMES, encode, null), _float_cells(chunk.growth_rate, null),
             _float_cells(chunk.margin, null), _code_cells(chunk.theorem, theorems, encode, null),
             _code_cells(chunk.theorem_verdict, VERDICT_NAMES, encode, null), *dissipative, errors]
