@@ -164,7 +164,7 @@ def test_sweep_rows_carry_the_dissipative_layer_only_with_hydrodynamics() -> Non
     assert [r["dissipative_verdict"] for r in rows] == ["unstable", "asymptotically_stable"]
     cfg = load_config(FINNED)
     grid = build_grid(cfg, ["hydrodynamics.fins.0.area=0.01,0.02"], "cruise-1.0")
-    batch = classify(*grid.batch(0, 2))
+    batch = classify(*grid.batch(0, 2), fast=True)       # the sweep's path (tests/test_dissipative_fast.py)
     assert [r["dissipative_growth_rate"] for r in rows] == batch.dissipative.growth_rate.tolist()
     assert [DISSIPATIVE_BY_CODE[c].value for c in batch.dissipative.verdict.tolist()] == \
         [r["dissipative_verdict"] for r in rows]

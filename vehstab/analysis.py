@@ -281,18 +281,19 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
         batch = _classify(vehicle, motion, tolerances, fast)
         if vehicle.hydrodynamics is not None:
             # A sweep's rows name no modes: only analyze's notes need the leading eigenvector.
-            batch.dissipative = _dissipative(vehicle, batch, dissipative_tolerances, name_modes=not fast)
+            batch.dissipative = _dissipative(vehicle, batch, dissipative_tolerances, name_modes=not fast, fast=fast)
         return batch
 
 
 def _dissipative(vehicle: Vehicle, batch: BatchAnalysis, tol: DissipativeTolerances | None,
-                 name_modes: bool) -> DissipativeBatch:
-    """The dissipative layer at every point that the ideal layer did not fail."""
+                 name_modes: bool, fast: bool = False) -> DissipativeBatch:
+    """The dissipative layer at every point that the ideal layer did not fail (with
+    ``fast``, through ``stability.dissipative_fast`` where it decides)."""
     shape = batch.batch_shape
     rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape).reshape(-1)
     hydro = broadcast_hydro(vehicle.hydrodynamics, shape)
     return analyse_dissipative(batch.mp, hydro, rho, batch.state, batch.model_dim, batch.error_code < 0, tol,
-                               name_modes)
+                               name_modes, fast)
 
 
 def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,

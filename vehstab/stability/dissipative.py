@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from vehstab.physics import dynamics
 from vehstab.physics.forces import Hydrodynamics, hydro_force, hydro_force_jacobian, take_hydro
 from vehstab.physics.mass_properties import MassProperties
+from vehstab.stability import dissipative_fast
 from vehstab.stability.dissipative_closed_form import CLOSED_FORMS, closed_form_verdicts
 from vehstab.stability.modes import dof_energy_shares, label_from_shares
 from vehstab.stability.scaling import balanced_scales, froude_time
@@ -247,13 +248,17 @@ def _empty(n: int) -> dict:
 
 def analyse_dissipative(mp: MassProperties, hydro: Hydrodynamics, rho: Array, state: Array,
                         model_dim: NDArray[np.int64], ok: NDArray[np.bool_],
-                        tol: DissipativeTolerances | None = None, name_modes: bool = True) -> DissipativeBatch:
+                        tol: DissipativeTolerances | None = None, name_modes: bool = True,
+                        fast: bool = False) -> DissipativeBatch:
     """The dissipative layer at N equilibria (``state`` (N, 9), 9-D or 6-D by ``model_dim``).
 
     ``mp``, ``rho`` (N,) and ``hydro`` (``forces.broadcast_hydro``) are flat over the same N;
     points where ``ok`` is False (failed in the ideal layer) are left as errors.  With
     ``name_modes`` the leading mode of unstable and inconclusive points is kept
-    (``mode_shares``; an eigenvector solve per point, which a sweep does without).
+    (``mode_shares``; an eigenvector solve per point, which a sweep does without).  With
+    ``fast`` the spectrum of points whose restricted linearisation splits by the x-z
+    reflection comes from ``dissipative_fast`` where it decides: the same verdicts and
+    growth rates to within growth_tol / BAND, the eigenvalues in another order.
     """
     tol = tol or DissipativeTolerances()
     out = _empty(state.shape[0])
@@ -261,12 +266,12 @@ def analyse_dissipative(mp: MassProperties, hydro: Hydrodynamics, rho: Array, st
         idx = np.flatnonzero(ok & (model_dim == n))
         if idx.size:
             _analyse_model(mp.take(idx), take_hydro(hydro, idx), np.asarray(rho)[idx], state[idx, :n], idx, tol, out,
-                           name_modes)
+                           name_modes, fast)
     return DissipativeBatch(tolerances=tol, **out)
 
 
 def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array, idx: NDArray[np.intp],
-                   tol: DissipativeTolerances, out: dict, name_modes: bool) -> None:
+                   tol: DissipativeTolerances, out: dict, name_modes: bool, fast: bool = False) -> None:
     """Spectrum, verdict, undamped mode and closed form for points of one model."""
     thrust, jac, dnu = forced_linearisation(mp, hydro, rho, mu)
     # nu(mu_e) carries round-off (e.g. Omega2 ~ 1e-17 rad/s at a cruise, from a cancellation
@@ -276,10 +281,18 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
     restricted, d, kernel = _restricted(mp, jac, mu)
     m = restricted.shape[-1]
     finite = np.all(np.isfinite(restricted), axis=(-2, -1))
-    eig = _eigvals(restricted)
-    growth = np.max(eig.real, axis=-1)
     frobenius = np.sqrt(np.einsum("nij,nij->n", restricted, restricted))
     growth_tol = tol.growth_rtol * np.where(finite, frobenius, np.nan)
+    if fast:
+        res = dissipative_fast.split_spectrum(restricted, kernel, frobenius, growth_tol)
+        eig, growth = res.eigenvalues, res.growth_rate
+        rest = np.flatnonzero(~res.decided)
+        if rest.size:
+            eig[rest] = _eigvals(restricted[rest])
+            growth[rest] = np.max(eig[rest].real, axis=-1)
+    else:
+        eig = _eigvals(restricted)
+        growth = np.max(eig.real, axis=-1)
     codes = decide_dissipative(growth, growth_tol)
     codes[~(finite & np.isfinite(growth))] = ERROR_CODE
     out["thrust"][idx] = thrust
