@@ -24,6 +24,9 @@ Not collected by pytest (the name is not ``test_*.py``); run by hand:
              needs python-control, in this interpreter or in ``--control-python`` (e.g. a
              throwaway venv: python -m venv /tmp/pcvenv && /tmp/pcvenv/bin/pip install
              control numpy scipy); the line is skipped without it;
+(h) T_hydro: the whole ``vehstab sweep`` of configs/remus100_finned.yaml (cruise-1.0 only)
+             on a cg_offset x speed grid of N points, against the same sweep of the same
+             config without its ``hydrodynamics:`` key (target <= 1.5), run alternately;
 and the share of the grid's points that the fast path (``vehstab.stability.fast``) sends
 back to the general path.
 
@@ -166,6 +169,24 @@ def fallback_share(grid, tol: Tolerances, chunks) -> float:
     return sum(seen) / grid.size
 
 
+def hydro_configs(folder: Path) -> tuple[Path, Path]:
+    """The finned REMUS with only its cruise-1.0, with and without ``hydrodynamics:``."""
+    lines = (ROOT / "configs/remus100_finned.yaml").read_text().split("equilibria:")[0].splitlines(True)
+    cruise = "equilibria:\n  - name: cruise-1.0\n    family: axial\n    axis: b1\n    speed: 1.0\n"
+    hydro, ideal = folder / "finned_cruise.yaml", folder / "finned_cruise_ideal.yaml"
+    hydro.write_text("".join(lines) + cruise)
+    start = next(i for i, line in enumerate(lines) if line.startswith("hydrodynamics:"))
+    stop = next((i for i in range(start + 1, len(lines)) if lines[i].strip() and not lines[i][0].isspace()), len(lines))
+    ideal.write_text("".join(lines[:start] + lines[stop:]) + cruise)
+    return hydro, ideal
+
+
+def hydro_sweep_argv(config: Path, n: int, output: str) -> list[str]:
+    rows = 400 if n % 400 == 0 else 1
+    grid = ["--grid", f"cg_offset=0.001:0.04:{rows}", "--grid", f"speed=0.1:2:{n // rows}"]
+    return [sys.executable, "-m", "vehstab", "sweep", str(config), *grid, "-f", "jsonl", "-o", output, "-q"]
+
+
 def verdict_line(name: str, value: float, target: str, met: bool) -> str:
     return f"{name:<44s} {value:8.2f}   (target {target}: {'met' if met else 'NOT met'})"
 
@@ -242,6 +263,12 @@ def main() -> None:
                   f"({CONTROL_POINTS} points, run alternately with (d)); vehstab whole process "
                   f"{t_proc / n * 1e6:.2f} us/point")
             print(verdict_line("python-control / vehstab per point", ratio, ">= 100", ratio >= 100))
+        hydro, ideal = hydro_configs(folder)
+        t_hydro, t_ideal = side_by_side(hydro_sweep_argv(hydro, n, str(folder / "hydro.jsonl")),
+                                        hydro_sweep_argv(ideal, n, str(folder / "ideal.jsonl")), repeat, env)
+        print(f"(h) T_hydro finned REMUS cruise sweep {t_hydro:9.3f} s, without hydrodynamics {t_ideal:.3f} s "
+              f"({(t_hydro - t_ideal) / n * 1e6:.2f} us/point extra)")
+        print(verdict_line("T_hydro / T_ideal", t_hydro / t_ideal, "<= 1.5", t_hydro / t_ideal <= 1.5))
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
