@@ -115,15 +115,21 @@ def force_jacobian(mp: MassProperties, forcing: Forcing, mu: Array, d_f: Array |
     n = mu.shape[-1]
     if d_f is None:
         d_f = hydro_force_jacobian(forcing.hydro, forcing.rho, sname_velocities(mp, mu))    # (..., 6, 6)
-    a, b, c = mp.inv_a, mp.inv_b, mp.inv_c
-    dnu = np.concatenate([np.concatenate([b, c], axis=-1),
-                          np.concatenate([a, np.swapaxes(b, -1, -2)], axis=-1)], axis=-2)
-    rows = d_f[..., _SNAME_TO_MU, :] @ dnu                                                # (..., 6, 6)
+    rows = force_rows(mp, d_f)
     if n == 6:
         return rows
     out = np.zeros(rows.shape[:-2] + (n, n))
     out[..., 0:6, 0:6] = rows
     return out
+
+
+def force_rows(mp: MassProperties, d_f: Array) -> Array:
+    """The (Pi, P) rows of ``force_jacobian``, (..., 6, 6): dF/dnu (rows X..N, columns
+    u..r) reordered to (K, M, N, X, Y, Z) and times dnu/d(Pi, P) = [[B, C], [A, B^T]]."""
+    a, b, c = mp.inv_a, mp.inv_b, mp.inv_c
+    dnu = np.concatenate([np.concatenate([b, c], axis=-1),
+                          np.concatenate([a, np.swapaxes(b, -1, -2)], axis=-1)], axis=-2)
+    return d_f[..., _SNAME_TO_MU, :] @ dnu
 
 
 def hamiltonian(mp: MassProperties, mu: Array) -> Array:

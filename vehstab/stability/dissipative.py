@@ -158,8 +158,9 @@ def forced_linearisation(mp: MassProperties, hydro: Hydrodynamics, rho: Array,
     nu = dynamics.sname_velocities(mp, mu)
     thrust = -hydro_force(hydro, rho, nu) + 0.0                # + 0.0: no -0.0 in the output
     d_f = hydro_force_jacobian(hydro, rho, nu)
-    forcing = dynamics.Forcing(hydro, rho, thrust)
-    return thrust, dynamics.jacobian(mp, mu) + dynamics.force_jacobian(mp, forcing, mu, d_f), d_f
+    jac = dynamics.jacobian(mp, mu)
+    jac[..., 0:6, 0:6] += dynamics.force_rows(mp, d_f)            # = force_jacobian, without its zero rows
+    return thrust, jac, d_f
 
 
 def _restricted(mp: MassProperties, jac: Array, mu: Array) -> tuple[Array, Array, Array | None]:
@@ -264,7 +265,9 @@ def analyse_dissipative(mp: MassProperties, hydro: Hydrodynamics, rho: Array, st
     out = _empty(state.shape[0])
     for n in (6, 9):
         idx = np.flatnonzero(ok & (model_dim == n))
-        if idx.size:
+        if idx.size == state.shape[0]:                    # one model everywhere: no copies
+            _analyse_model(mp, hydro, np.asarray(rho), state[:, :n], idx, tol, out, name_modes, fast)
+        elif idx.size:
             _analyse_model(mp.take(idx), take_hydro(hydro, idx), np.asarray(rho)[idx], state[idx, :n], idx, tol, out,
                            name_modes, fast)
     return DissipativeBatch(tolerances=tol, **out)

@@ -85,8 +85,10 @@ def split_blocks(restricted: Array, order: NDArray[np.intp], scale: Array) -> tu
     blocks (N..2N-1), of Z^T L Z (N, m, m), m = 2k, rows and columns in ``order`` (m,);
     component-major, so that each entry is one contiguous array.  And whether every
     off-block entry is at most ``SPLIT_RTOL`` times ``scale`` (= ||Z^T L Z||_F) (N,)."""
-    k = restricted.shape[-1] // 2
-    by_entry = np.ascontiguousarray(np.moveaxis(restricted, 0, -1))[np.ix_(order, order)]     # (m, m, N)
+    m = restricted.shape[-1]
+    k = m // 2
+    flat = (order[:, None] * m + order[None, :]).reshape(-1)                              # one gather
+    by_entry = np.ascontiguousarray(restricted.reshape(-1, m * m)[:, flat].T).reshape(m, m, -1)   # (m, m, N)
     off = np.maximum(np.max(np.abs(by_entry[:k, k:]), axis=(0, 1)), np.max(np.abs(by_entry[k:, :k]), axis=(0, 1)))
     return np.concatenate([by_entry[:k, :k], by_entry[k:, k:]], axis=-1), off <= SPLIT_RTOL * scale
 
