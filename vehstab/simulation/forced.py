@@ -35,10 +35,13 @@ from vehstab.errors import NumericalError
 from vehstab.physics import dynamics
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
-from vehstab.simulation import (AMPLIFICATION_BOUND, FIT_MIN_SAMPLES, GROWTH_MATCH_RTOL, LINEAR_LIMIT,
-                                MAX_DURATION_FROUDE, GrowthFit, SimulationResult, default_duration,
-                                default_perturbation, fitted_growth_rate, initial_state, integrate,
-                                sample_count)
+from vehstab.simulation.defaults import default_duration, default_perturbation, sample_count
+from vehstab.simulation.evidence import GrowthFit, fitted_growth_rate
+from vehstab.simulation.integration import integrate
+from vehstab.simulation.result import SimulationResult
+from vehstab.simulation.settings import (AMPLIFICATION_BOUND, FIT_MIN_SAMPLES, GROWTH_MATCH_RTOL, LINEAR_LIMIT,
+                                         MAX_DURATION_FROUDE)
+from vehstab.simulation.start import initial_state
 from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE, ERROR_CODE
 from vehstab.stability.scaling import froude_time, state_scales
 

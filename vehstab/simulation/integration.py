@@ -1,0 +1,51 @@
+"""The integration itself: DOP853 on the nonlinear Lie-Poisson equations, with early stop.
+
+``integrate`` is the one place the ODE solver is called, for the ideal and the forced
+run alike; its tolerances are ``settings.RTOL`` and ``settings.ATOL_FACTOR``.
+``scipy.integrate`` is imported inside it, so that importing ``vehstab.simulation``
+stays cheap.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.errors import NumericalError
+from vehstab.physics import dynamics
+from vehstab.physics.mass_properties import MassProperties
+from vehstab.simulation.result import Trajectory
+from vehstab.simulation.settings import ATOL_FACTOR, RTOL
+
+Array = NDArray[np.float64]
+
+
+def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
+              n_samples: int, stop_deviation: float, forcing: dynamics.Forcing | None = None) -> Trajectory:
+    """DOP853 from mu0 over [0, duration] (rtol RTOL, atol ATOL_FACTOR * d), sampled on a
+    uniform grid; stops early when |mu - mu_e|_d exceeds ``stop_deviation``.
+
+    The right-hand side is ``dynamics.vector_field(mp, mu, forcing)``, the same code as the
+    analysis' residual and (through ``dynamics.jacobian``) its linearisation; ``forcing``
+    adds the forces beyond the ideal fluid and the constant thrust.
+    """
+    from scipy.integrate import solve_ivp
+
+    def rhs(_t: float, y: Array) -> Array:
+        return dynamics.vector_field(mp, y, forcing)
+
+    def escaped(_t: float, y: Array) -> float:
+        return float(np.linalg.norm((y - mu_e) / scales)) - stop_deviation
+
+    escaped.terminal, escaped.direction = True, 1.0
+    t_eval = np.linspace(0.0, duration, n_samples)
+    sol = solve_ivp(rhs, (0.0, duration), mu0, method="DOP853", t_eval=t_eval, rtol=RTOL,
+                    atol=ATOL_FACTOR * scales, events=escaped)
+    if sol.status < 0:
+        raise NumericalError(f"integration failed at t = {sol.t[-1] if sol.t.size else 0.0:.6g} s: {sol.message}")
+    time, state = sol.t, sol.y.T
+    if sol.status == 1 and sol.t_events[0].size:
+        time = np.append(time, sol.t_events[0][0])
+        state = np.vstack([state, sol.y_events[0][0]])
+    deviation = np.linalg.norm((state - mu_e) / scales, axis=-1)
+    return Trajectory(time=time, state=state, deviation=deviation, stopped_early=sol.status == 1)

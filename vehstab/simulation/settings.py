@@ -1,0 +1,51 @@
+"""The named settings of a simulated run, and the check of the user's two choices.
+
+Every threshold the simulation uses (tolerances, default sizes and durations, the fit
+window, the consistency bounds) lives here, in one place, each documented in
+docs/simulate.md; the modules beside this one import them from here.
+``validate_settings`` checks the perturbation and duration a user may pass.
+"""
+
+from __future__ import annotations
+
+import math
+
+from vehstab.errors import ConfigError
+
+# Named settings, each documented in docs/simulate.md.
+DEFAULT_PERTURBATION = 1e-3     # |delta|_d / max(1, |mu_e|_d), unless the motion is unstable
+MAX_PERTURBATION = 0.1          # beyond this the run says nothing about the linear regime
+RTOL = 1e-12                    # solve_ivp rtol
+ATOL_FACTOR = 1e-14             # solve_ivp atol = ATOL_FACTOR * d, per component
+DURATION_MARGIN_EFOLDS = 4.0    # unstable: extra e-folds, for a start with little of the growing mode
+STABLE_PERIODS = 50.0           # default duration otherwise, in periods of the slowest time scale
+ZERO_SPECTRUM_FROUDE = 100.0    # default duration when every eigenvalue is zero, in tau
+MAX_DURATION_FROUDE = 1e4       # cap of the default duration, in tau
+LINEAR_LIMIT = 0.3              # unstable runs stop when |mu - mu_e|_d > LINEAR_LIMIT * ref
+FIT_LOWER_FACTOR = 10.0         # fit window starts at FIT_LOWER_FACTOR * initial deviation
+FIT_UPPER = 1e-2                # ... and ends at FIT_UPPER * ref
+FIT_MIN_EFOLDS = 1.0            # the window must span at least this much growth
+FIT_MIN_SAMPLES = 20
+TRANSIENT_SWING = 100.0         # allowance for (largest deviation over 1/growth) / initial deviation
+FIT_TARGET_EFOLDS = 4.0         # the default unstable start leaves a fit window of at least this
+# The largest power of ten d0 with FIT_LOWER_FACTOR * TRANSIENT_SWING * d0 * e^FIT_TARGET_EFOLDS
+# <= FIT_UPPER: 1e-7, which leaves ln(1e-2 / (10 * 100 * 1e-7)) = 4.6 e-folds (docs/simulate.md).
+UNSTABLE_PERTURBATION = 10.0 ** math.floor(math.log10(
+    FIT_UPPER / (FIT_LOWER_FACTOR * TRANSIENT_SWING * math.exp(FIT_TARGET_EFOLDS))))
+GROWTH_MATCH_RTOL = 0.1         # unstable: |fitted - spectral| <= 10 % of spectral
+AMPLIFICATION_BOUND = 50.0      # stable: max amplification must stay below this
+SAMPLES_PER_PERIOD = 32         # output samples per period of the fastest eigenvalue
+MIN_SAMPLES, MAX_SAMPLES = 2000, 200_000
+LEVEL_SET_RTOL = 1e-12          # an on-level-set start must match the Casimirs to this
+DISTINCT_RATE_RTOL = 1e-6       # unstable rates closer than this (relative) count as one
+EXCITED_RTOL = 1e-3             # a linear mode is excited if its share of the start exceeds this x the largest
+
+
+def validate_settings(perturbation: float | None, duration: float | None) -> None:
+    """Raise ConfigError unless 0 < perturbation <= MAX_PERTURBATION and duration > 0, finite
+    (None picks the default)."""
+    if perturbation is not None and not (math.isfinite(perturbation) and 0.0 < perturbation <= MAX_PERTURBATION):
+        raise ConfigError(f"must be finite and in (0, {MAX_PERTURBATION:g}] (got {perturbation!r})",
+                          key_path="perturbation")
+    if duration is not None and not (math.isfinite(duration) and duration > 0.0):
+        raise ConfigError(f"must be finite and > 0 s (got {duration!r})", key_path="duration")
