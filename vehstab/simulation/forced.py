@@ -35,12 +35,11 @@ from vehstab.errors import NumericalError
 from vehstab.physics import dynamics
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
-from vehstab.simulation.defaults import default_duration, default_perturbation, sample_count
+from vehstab.simulation.defaults import default_duration, default_perturbation
 from vehstab.simulation.evidence import GrowthFit, fitted_growth_rate
-from vehstab.simulation.integration import integrate
 from vehstab.simulation.result import SimulationResult
-from vehstab.simulation.settings import (AMPLIFICATION_BOUND, FIT_MIN_SAMPLES, GROWTH_MATCH_RTOL, LINEAR_LIMIT,
-                                         MAX_DURATION_FROUDE)
+from vehstab.simulation.run import perturbed_run, run_result
+from vehstab.simulation.settings import FIT_MIN_SAMPLES, GROWTH_MATCH_RTOL, MAX_DURATION_FROUDE
 from vehstab.simulation.start import initial_state
 from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE, ERROR_CODE
 from vehstab.stability.scaling import froude_time, state_scales
@@ -140,26 +139,20 @@ def simulate_forced(vehicle: Vehicle, motion: object, batch: Any, perturbation: 
     if duration is None:
         duration = min(window, MAX_DURATION_FROUDE * float(froude_time(mp)))
         notes.append(f"duration {duration:.4g} s: {why}")
-    reference = max(1.0, float(np.linalg.norm(mu_e / scales)))
-    d0 = float(np.linalg.norm((mu0 - mu_e) / scales))
-    stop = LINEAR_LIMIT * reference if unstable else max(LINEAR_LIMIT * reference, 2 * AMPLIFICATION_BOUND * d0)
-    traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eig, duration), stop, forcing)
-    amplification = float(np.max(traj.deviation) / d0)
+    run = perturbed_run(mp, mu0, mu_e, scales, duration, eig, unstable, forcing)
+    traj = run.trajectory
     slowest = eig[np.argmax(eig.real)]
-    fit = (fitted_growth_rate(traj.time, traj.deviation, reference, 1.0 / sigma) if unstable else
+    fit = (fitted_growth_rate(traj.time, traj.deviation, run.deviation_scale, 1.0 / sigma) if unstable else
            fitted_decay_rate(traj.time, traj.deviation, settle, abs(slowest.imag) > zero_tol) if stable else
            GrowthFit(None, None, ""))
-    ok, why = _consistency(verdict, fit.rate, sigma, fit.note, amplification)
+    ok, why = _consistency(verdict, fit.rate, sigma, fit.note, run.max_amplification)
     h = dynamics.hamiltonian(mp, traj.state)
     energy = float(np.max(np.abs(h - h[0])) / max(abs(float(h[0])), float(e_ref)))
     gamma = {} if n == 6 else {"|Gamma|^2": float(np.max(np.abs(np.sum(traj.state[:, 6:9] ** 2, axis=-1)
                                                                  - np.sum(traj.state[0, 6:9] ** 2))))}
     notes.append("energy_drift is the change of H, the work of damping and thrust (not an integration error); "
                  "only |Gamma|^2 is conserved by the forced system")
-    return SimulationResult(
-        name=motion.name, model=dynamics.MODELS[n], verdict=verdict, spectral_growth_rate=sigma,
-        duration=float(duration), final_time=float(traj.time[-1]), perturbation=float(perturbation),
-        on_level_set=bool(on_level_set), seed=int(seed), initial_deviation=d0, deviation_scale=reference,
-        max_amplification=amplification, energy_drift=energy, casimir_drifts=gamma, fitted_growth_rate=fit.rate,
-        fit_interval=fit.interval, consistent=bool(ok), consistency_note=why, stopped_early=traj.stopped_early,
-        notes=notes, trajectory=traj, layer="dissipative", thrust=tuple(float(x) for x in d.thrust[0]))
+    return run_result(motion, n, run, fit, verdict=verdict, growth=sigma, duration=duration,
+                      perturbation=perturbation, on_level_set=on_level_set, seed=seed, energy_drift=energy,
+                      casimir_drifts=gamma, consistent=ok, note=why, notes=notes, layer="dissipative",
+                      thrust=tuple(float(x) for x in d.thrust[0]))

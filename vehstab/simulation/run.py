@@ -2,28 +2,34 @@
 
 ``simulate`` classifies the motion (``classified_point``), picks the defaults, draws the
 start, integrates and weighs the evidence against the verdict; a vehicle with
-hydrodynamics goes to ``simulation.forced.simulate_forced`` instead.
+hydrodynamics goes to ``simulation.forced.simulate_forced`` instead.  The two drivers
+share ``perturbed_run``, the integration with its stopping rule, and ``run_result``, the
+result read off it, so that the ideal and the forced run report the same quantities the
+same way.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from vehstab.errors import ModelError, NumericalError
 from vehstab.physics import dynamics
-from vehstab.physics.mass_properties import mass_properties
+from vehstab.physics.mass_properties import MassProperties, mass_properties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.simulation.defaults import default_duration, default_perturbation, excited_eigenvalues, sample_count
 from vehstab.simulation.evidence import GrowthFit, consistency, drifts, fitted_growth_rate, unstable_rates
 from vehstab.simulation.integration import integrate
-from vehstab.simulation.result import SimulationResult
+from vehstab.simulation.result import SimulationResult, Trajectory
 from vehstab.simulation.settings import (AMPLIFICATION_BOUND, FIT_TARGET_EFOLDS, FIT_UPPER, LINEAR_LIMIT,
                                          validate_settings)
 from vehstab.simulation.start import initial_state
 from vehstab.stability.scaling import froude_time, state_scales
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE
+
+Array = NDArray[np.float64]
 
 
 def classified_point(vehicle: Vehicle, motion: object) -> Any:
@@ -40,6 +46,49 @@ def classified_point(vehicle: Vehicle, motion: object) -> Any:
         bad_input = int(batch.error_code[0]) == NONFINITE_INPUT_ERROR
         raise (ModelError if bad_input else NumericalError)(f"{motion.name}: {batch.error(0)}")
     return batch
+
+
+class Run(NamedTuple):
+    """One integration from a perturbed start, with the scales its checks are measured in."""
+
+    trajectory: Trajectory
+    deviation_scale: float      # max(1, |mu_e|_d), the reference of LINEAR_LIMIT and FIT_UPPER
+    initial_deviation: float    # |mu0 - mu_e|_d
+    stop: float                 # the scaled deviation at which the run stops early
+    max_amplification: float    # max_t |mu(t) - mu_e|_d / initial_deviation
+
+
+def perturbed_run(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
+                  eigenvalues: NDArray[np.complex128], unstable: bool,
+                  forcing: dynamics.Forcing | None = None) -> Run:
+    """``integrate`` from mu0 over ``duration``, sampled by ``sample_count(eigenvalues)``.
+
+    An unstable run stops at the end of the linear regime, LINEAR_LIMIT x deviation_scale;
+    any other at the larger of that and 2 AMPLIFICATION_BOUND x the initial deviation.
+    """
+    reference = max(1.0, float(np.linalg.norm(mu_e / scales)))
+    d0 = float(np.linalg.norm((mu0 - mu_e) / scales))
+    stop = LINEAR_LIMIT * reference if unstable else max(LINEAR_LIMIT * reference, 2 * AMPLIFICATION_BOUND * d0)
+    traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eigenvalues, duration), stop, forcing)
+    return Run(traj, reference, d0, stop, float(np.max(traj.deviation) / d0))
+
+
+def run_result(motion: object, n: int, run: Run, fit: GrowthFit, *, verdict: str, growth: float,
+               duration: float, perturbation: float, on_level_set: bool, seed: int, energy_drift: float,
+               casimir_drifts: dict[str, float], consistent: bool, note: str, notes: list[str],
+               **layer: Any) -> SimulationResult:
+    """The ``SimulationResult`` of ``run`` in the n-D model: the trajectory's fields read off
+    ``run`` and ``fit``, the others as given; ``layer`` holds a forced run's ``layer`` and
+    ``thrust``."""
+    traj = run.trajectory
+    return SimulationResult(
+        name=motion.name, model=dynamics.MODELS[n], verdict=verdict, spectral_growth_rate=growth,
+        duration=float(duration), final_time=float(traj.time[-1]), perturbation=float(perturbation),
+        on_level_set=bool(on_level_set), seed=int(seed), initial_deviation=run.initial_deviation,
+        deviation_scale=run.deviation_scale, max_amplification=run.max_amplification,
+        energy_drift=energy_drift, casimir_drifts=casimir_drifts, fitted_growth_rate=fit.rate,
+        fit_interval=fit.interval, consistent=bool(consistent), consistency_note=note,
+        stopped_early=traj.stopped_early, notes=notes, trajectory=traj, **layer)
 
 
 def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None,
@@ -99,26 +148,19 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
         excited = eig if unstable else excited_eigenvalues(mp, mu_e, mu0, scales)
         duration, why = default_duration(excited, growth, unstable, float(batch.growth_tol[0]), tau, perturbation)
         notes.append(f"duration {duration:.4g} s: {why}")
-    reference = max(1.0, float(np.linalg.norm(mu_e / scales)))
-    d0 = float(np.linalg.norm((mu0 - mu_e) / scales))
-    stop = LINEAR_LIMIT * reference if unstable else max(LINEAR_LIMIT * reference, 2 * AMPLIFICATION_BOUND * d0)
-    traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eig, duration), stop)
+    run = perturbed_run(mp, mu0, mu_e, scales, duration, eig, unstable)
+    traj = run.trajectory
     if traj.stopped_early:
         why = "beyond the linear regime" if unstable else f"over {AMPLIFICATION_BOUND:g} x the initial deviation"
-        notes.append(f"stopped at t = {traj.time[-1]:.4g} s: the scaled deviation passed {stop:.3g}, {why}")
+        notes.append(f"stopped at t = {traj.time[-1]:.4g} s: the scaled deviation passed {run.stop:.3g}, {why}")
     if not on_level_set:
         notes.append("off the level set: the Casimirs differ from mu_e's, so the run follows a "
                      "neighbouring level set, whose equilibria may behave differently")
-    amplification = float(np.max(traj.deviation) / d0)
-    fit = (fitted_growth_rate(traj.time, traj.deviation, reference, 1.0 / growth) if unstable
+    fit = (fitted_growth_rate(traj.time, traj.deviation, run.deviation_scale, 1.0 / growth) if unstable
            else GrowthFit(None, None, ""))
     energy, cas = drifts(mp, traj, scales, float(e_ref))
     rates = unstable_rates(eig, float(batch.growth_tol[0]), growth)
-    ok, why = consistency(verdict, amplification, fit.rate, rates, float(traj.time[-1]), fit.note)
-    return SimulationResult(
-        name=motion.name, model=dynamics.MODELS[n], verdict=verdict, spectral_growth_rate=growth,
-        duration=float(duration), final_time=float(traj.time[-1]), perturbation=float(perturbation),
-        on_level_set=bool(on_level_set), seed=int(seed), initial_deviation=d0, deviation_scale=reference,
-        max_amplification=amplification, energy_drift=energy, casimir_drifts=cas, fitted_growth_rate=fit.rate,
-        fit_interval=fit.interval, consistent=bool(ok), consistency_note=why, stopped_early=traj.stopped_early,
-        notes=notes, trajectory=traj)
+    ok, why = consistency(verdict, run.max_amplification, fit.rate, rates, float(traj.time[-1]), fit.note)
+    return run_result(motion, n, run, fit, verdict=verdict, growth=growth, duration=duration,
+                      perturbation=perturbation, on_level_set=on_level_set, seed=seed, energy_drift=energy,
+                      casimir_drifts=cas, consistent=ok, note=why, notes=notes)
