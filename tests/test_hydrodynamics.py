@@ -156,6 +156,34 @@ def test_forced_jacobian_is_central_differences(system) -> None:
     np.testing.assert_allclose(scaled, scaled_fd, rtol=0, atol=1e-6 * max(np.abs(scaled).max(), 1.0))
 
 
+@settings(max_examples=40, deadline=None)
+@given(system=forced_systems())
+def test_restricted_forced_linearisation_is_the_dense_product(system) -> None:
+    """The dissipative layer's Z^T L Z, assembled from the Jacobian's blocks and scaled
+    after the restriction, is D^-1 Z^T L Z D of the dense forced Jacobian (Z = diag(I6, Q))."""
+    from vehstab.stability.dissipative import restricted_forced_linearisation
+    from vehstab.stability.scaling import balanced_scales
+
+    vehicle, rng = system
+    mp = mass_properties(vehicle)
+    n = 6 if vehicle.cg_offset == 0 else 9
+    d, _ = state_scales(mp, n)
+    mu = (rng.normal(size=n) * d)[None]
+    hyd, rho = vehicle.hydrodynamics, vehicle.fluid_density
+    d_f = hydro_force_jacobian(hyd, rho, dynamics.sname_velocities(mp, mu))
+    got, scales, q = restricted_forced_linearisation(mp.broadcast_to((1,)), mu, d_f)
+    dense = dynamics.jacobian(mp, mu[0], dynamics.Forcing(hyd, rho))
+    bal, _ = balanced_scales(mp, n)
+    np.testing.assert_array_equal(scales[0], bal)
+    dense = dense * bal[None, :] / bal[:, None]
+    z = np.eye(n) if n == 6 else np.block([[np.eye(6), np.zeros((6, 2))], [np.zeros((3, 6)), q[0]]])
+    want = z.T @ dense @ z
+    np.testing.assert_allclose(got[0], want, rtol=0, atol=1e-13 * np.abs(want).max())
+    if n == 9:                                  # Q is an orthonormal basis of Gamma's normal plane
+        np.testing.assert_allclose(q[0].T @ q[0], np.eye(2), atol=1e-15)
+        np.testing.assert_allclose(mu[0, 6:9] @ q[0], 0.0, atol=1e-15 * np.linalg.norm(mu[0, 6:9]))
+
+
 @settings(max_examples=25, deadline=None)
 @given(system=forced_systems())
 def test_force_jacobian_is_central_differences_of_the_force(system) -> None:

@@ -207,29 +207,35 @@ def vector_field(mp: MassProperties, mu: Array, forcing: Forcing | None = None) 
     return out + force_term(mp, forcing, mu, np.concatenate((v, omega), axis=-1))
 
 
-def jacobian(mp: MassProperties, mu: Array, forcing: Forcing | None = None) -> Array:
-    """Analytic Jacobian D(Lambda grad H)(mu), shape (..., n, n), in 1/s, plus
-    ``force_jacobian`` with ``forcing``.
+def jacobian_blocks(mp: MassProperties, mu: Array) -> dict[tuple[int, int], Array]:
+    """The nonzero 3 x 3 blocks of D(Lambda grad H)(mu), keyed by (row, column) block:
+    0 = Pi, 1 = P, 2 = Gamma (the last only in 9-D); shapes (..., 3, 3), in 1/s.
 
     d(a x b) = -hat(b) da + hat(a) db with Omega, v linear in (Pi, P); gravity's term
-    -m g l Gamma x e3 contributes +m g l hat(e3) to dPi_dot/dGamma.
+    -m g l Gamma x e3 contributes +m g l hat(e3) to dPi_dot/dGamma.  ``jacobian``
+    assembles them; the dissipative layer restricts them to the sphere |Gamma| = 1
+    without the zero blocks.
     """
     pi, p, gamma = _split(mu)
-    n = mu.shape[-1]
     omega, v = velocities(mp, mu)
     a, b = mp.inv_a, mp.inv_b
     bt, c = np.swapaxes(b, -1, -2), mp.inv_c
     h_pi, h_p, h_om, h_v = hat(pi), hat(p), hat(omega), hat(v)
-    shape = np.broadcast_shapes(mu.shape[:-1], mp.batch_shape)
-    out = np.zeros(shape + (n, n))
-    out[..., 0:3, 0:3] = -h_om + h_pi @ a + h_p @ b
-    out[..., 0:3, 3:6] = h_pi @ bt - h_v + h_p @ c
-    out[..., 3:6, 0:3] = h_p @ a
-    out[..., 3:6, 3:6] = -h_om + h_p @ bt
+    blocks = {(0, 0): -h_om + h_pi @ a + h_p @ b, (0, 1): h_pi @ bt - h_v + h_p @ c,
+              (1, 0): h_p @ a, (1, 1): -h_om + h_p @ bt}
     if gamma is not None:
         h_g = hat(gamma)
-        out[..., 0:3, 6:9] = mp.mgl[..., None, None] * hat(E3)
-        out[..., 6:9, 0:3] = h_g @ a
-        out[..., 6:9, 3:6] = h_g @ bt
-        out[..., 6:9, 6:9] = -h_om
+        blocks[(0, 2)] = np.broadcast_to(mp.mgl[..., None, None] * hat(E3), h_g.shape)
+        blocks[(2, 0)], blocks[(2, 1)], blocks[(2, 2)] = h_g @ a, h_g @ bt, -h_om
+    return blocks
+
+
+def jacobian(mp: MassProperties, mu: Array, forcing: Forcing | None = None) -> Array:
+    """Analytic Jacobian D(Lambda grad H)(mu), shape (..., n, n), in 1/s, plus
+    ``force_jacobian`` with ``forcing``: the blocks of ``jacobian_blocks``."""
+    n = mu.shape[-1]
+    shape = np.broadcast_shapes(mu.shape[:-1], mp.batch_shape)
+    out = np.zeros(shape + (n, n))
+    for (i, j), block in jacobian_blocks(mp, mu).items():
+        out[..., 3 * i:3 * i + 3, 3 * j:3 * j + 3] = block
     return out if forcing is None else out + force_jacobian(mp, forcing, mu)

@@ -151,37 +151,45 @@ def sphere_tangent_basis(gamma: Array) -> Array:
     return np.stack([e1, dynamics.cross(unit, e1)], axis=-1)
 
 
-def forced_linearisation(mp: MassProperties, hydro: Hydrodynamics, rho: Array,
-                         mu: Array) -> tuple[Array, Array, Array]:
-    """The holding thrust (N, 6), the forced Jacobian (N, n, n) at equilibria mu (N, n),
-    and dF/dnu (N, 6, 6) there (rows X..N, columns u..r)."""
+def holding_forces(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array) -> tuple[Array, Array]:
+    """The holding thrust (N, 6), -F(nu_e), at equilibria mu (N, n), and dF/dnu (N, 6, 6)
+    there (rows X..N, columns u..r)."""
     nu = dynamics.sname_velocities(mp, mu)
     thrust = -hydro_force(hydro, rho, nu) + 0.0                # + 0.0: no -0.0 in the output
-    d_f = hydro_force_jacobian(hydro, rho, nu)
-    jac = dynamics.jacobian(mp, mu)
-    jac[..., 0:6, 0:6] += dynamics.force_rows(mp, d_f)            # = force_jacobian, without its zero rows
-    return thrust, jac, d_f
+    return thrust, hydro_force_jacobian(hydro, rho, nu)
 
 
-def _restricted(mp: MassProperties, jac: Array, mu: Array) -> tuple[Array, Array, Array | None]:
-    """Z^T L Z in balanced coordinates, the scales d (N, n), and Q of Z = diag(I6, Q)
-    (None in 6-D, where Z = I).
+def restricted_forced_linearisation(mp: MassProperties, mu: Array, d_f: Array) -> tuple[Array, Array, Array | None]:
+    """Z^T L Z of the forced linearisation L = ``dynamics.jacobian`` + ``force_jacobian``
+    in balanced coordinates, the scales d (N, n), and Q of Z = diag(I6, Q) (None in 6-D,
+    where Z = I).
 
-    Z = diag(I6, Q) with Q (N, 3, 2) spanning Gamma's normal plane, so the product is
-    taken blockwise: [[L_66, L_6G Q], [Q^T L_G6, Q^T L_GG Q]].
+    Assembled from ``dynamics.jacobian_blocks`` and ``dynamics.force_rows`` without the
+    (N, 9, 9) matrix: with Q (N, 3, 2) spanning Gamma's normal plane, Z^T L Z =
+    [[L_66, L_6G Q], [Q^T L_G6, Q^T L_GG Q]], and L_6G has only its Pi rows
+    (m g l hat(e3)).  The balanced scaling D^-1 (.) D is applied after the restriction:
+    Gamma's three scales are equal (``balanced_scales``: 1), so D commutes with Z.
+    (tests/test_hydrodynamics.py checks it against the product of the dense matrices.)
     """
     n = mu.shape[-1]
     d, _ = balanced_scales(mp, n)
-    scaled = jac * (d[:, None, :] / d[:, :, None])
-    if n == 6:
-        return scaled, d, None
-    q = sphere_tangent_basis(mu[:, 6:9])
-    qt = np.swapaxes(q, -1, -2)
-    out = np.empty(mu.shape[:-1] + (8, 8))
-    out[:, 0:6, 0:6] = scaled[:, 0:6, 0:6]
-    out[:, 0:6, 6:8] = scaled[:, 0:6, 6:9] @ q
-    out[:, 6:8, 0:6] = qt @ scaled[:, 6:9, 0:6]
-    out[:, 6:8, 6:8] = qt @ scaled[:, 6:9, 6:9] @ q
+    blocks = dynamics.jacobian_blocks(mp, mu)
+    m = 6 if n == 6 else 8
+    out = np.empty(mu.shape[:-1] + (m, m))
+    out[:, 0:3, 0:3], out[:, 0:3, 3:6] = blocks[(0, 0)], blocks[(0, 1)]
+    out[:, 3:6, 0:3], out[:, 3:6, 3:6] = blocks[(1, 0)], blocks[(1, 1)]
+    out[:, 0:6, 0:6] += dynamics.force_rows(mp, d_f)
+    q = None
+    scale = d
+    if n == 9:
+        q = sphere_tangent_basis(mu[:, 6:9])
+        qt = np.swapaxes(q, -1, -2)
+        out[:, 0:3, 6:8] = blocks[(0, 2)] @ q
+        out[:, 3:6, 6:8] = 0.0
+        out[:, 6:8, 0:3], out[:, 6:8, 3:6] = qt @ blocks[(2, 0)], qt @ blocks[(2, 1)]
+        out[:, 6:8, 6:8] = qt @ blocks[(2, 2)] @ q
+        scale = d[:, 0:8]                                     # (d_Pi, d_P, d_Gamma, d_Gamma)
+    out *= scale[:, None, :] / scale[:, :, None]
     return out, d, q
 
 
@@ -276,12 +284,12 @@ def analyse_dissipative(mp: MassProperties, hydro: Hydrodynamics, rho: Array, st
 def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array, idx: NDArray[np.intp],
                    tol: DissipativeTolerances, out: dict, name_modes: bool, fast: bool = False) -> None:
     """Spectrum, verdict, undamped mode and closed form for points of one model."""
-    thrust, jac, dnu = forced_linearisation(mp, hydro, rho, mu)
+    thrust, dnu = holding_forces(mp, hydro, rho, mu)
     # nu(mu_e) carries round-off (e.g. Omega2 ~ 1e-17 rad/s at a cruise, from a cancellation
     # in A Pi + B^T P), and so does F(nu_e): a holding-thrust component at that level is 0.
     size = np.max(np.abs(thrust), axis=-1, keepdims=True)
     thrust = np.where(np.abs(thrust) <= THRUST_ROUNDOFF * size, 0.0, thrust)
-    restricted, d, kernel = _restricted(mp, jac, mu)
+    restricted, d, kernel = restricted_forced_linearisation(mp, mu, dnu)
     m = restricted.shape[-1]
     finite = np.all(np.isfinite(restricted), axis=(-2, -1))
     frobenius = np.sqrt(np.einsum("nij,nij->n", restricted, restricted))
