@@ -25,8 +25,9 @@ Not collected by pytest (the name is not ``test_*.py``); run by hand:
              throwaway venv: python -m venv /tmp/pcvenv && /tmp/pcvenv/bin/pip install
              control numpy scipy); the line is skipped without it;
 (h) T_hydro: the whole ``vehstab sweep`` of configs/remus100_finned.yaml (cruise-1.0 only)
-             on a cg_offset x speed grid of N points, against the same sweep of the same
-             config without its ``hydrodynamics:`` key (target <= 1.5), run alternately;
+             on N points, a cg_offset x speed grid and a speed-only one, against the same
+             sweep of the same config without its ``hydrodynamics:`` key (target <= 1.5),
+             run alternately;
 and the share of the grid's points that the fast path (``vehstab.stability.fast``) sends
 back to the general path.
 
@@ -50,6 +51,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+import yaml
 
 import vehstab.analysis as analysis
 from vehstab.analysis import analyze
@@ -86,15 +88,23 @@ states = axial_state(mass_properties(Vehicle(semiaxes=(1.0, 0.5, 0.25), cg_offse
 # The peer gets the fastest field there is: one vehicle's mass properties (batch shape ())
 # and a 1-D state, vector_field's single-state path (~14 us a call here).
 vehicles = [mass_properties(Vehicle(semiaxes=(1.0, 0.5, 0.25), cg_offset=float(c))) for c in cg]
+calls = [0]
+def field(t, x, u, params, one):
+    calls[0] += 1
+    return dynamics.vector_field(one, x)
 times = []
 for _ in range({repeat}):
+    calls[0] = 0
     t0 = time.perf_counter()
     for i in range({k}):
-        sys_i = control.nlsys(lambda t, x, u, params, one=vehicles[i]: dynamics.vector_field(one, x),
+        sys_i = control.nlsys(lambda t, x, u, params, one=vehicles[i]: field(t, x, u, params, one),
                               None, inputs=0, outputs=9, states=9)
         control.linearize(sys_i, states[i], []).poles()
     times.append((time.perf_counter() - t0) / {k})
-print(sorted(times)[len(times) // 2])
+t0 = time.perf_counter()
+for _ in range(1000):
+    dynamics.vector_field(vehicles[0], states[0])
+print(calls[0] / {k}, (time.perf_counter() - t0) / 1000, sorted(times)[len(times) // 2])
 """
 
 
@@ -122,16 +132,17 @@ def process_time(argv: list[str], env: dict | None = None) -> float:
 def side_by_side(a: list[str], b: list[str], repeat: int, env: dict,
                  reported: list[str] | None = None) -> tuple[float, ...]:
     """Medians of ``repeat`` alternating runs of two processes (the same load for both),
-    and of a third, ``reported``, which prints its own time (s a point) on stdout."""
+    and of a third, ``reported``, which prints its own figures on stdout (medians of each of
+    its last three numbers)."""
     ta, tb, tc = [], [], []
     for _ in range(repeat):
         ta.append(process_time(a, env))
         tb.append(process_time(b, env))
         if reported:
             out = subprocess.run(reported, check=True, env=env, capture_output=True, text=True).stdout
-            tc.append(float(out.split()[-1]))
+            tc.append([float(x) for x in out.split()[-3:]])
     medians = (statistics.median(ta), statistics.median(tb))
-    return medians + ((statistics.median(tc),) if reported else ())
+    return medians + ((tuple(statistics.median(col) for col in zip(*tc)),) if reported else ())
 
 
 def sweep_argv(config: Path, n: int, output: str) -> list[str]:
@@ -172,20 +183,26 @@ def fallback_share(grid, tol: Tolerances, chunks) -> float:
 
 def hydro_configs(folder: Path) -> tuple[Path, Path]:
     """The finned REMUS with only its cruise-1.0, with and without ``hydrodynamics:``."""
-    lines = (ROOT / "configs/remus100_finned.yaml").read_text().split("equilibria:")[0].splitlines(True)
-    cruise = "equilibria:\n  - name: cruise-1.0\n    family: axial\n    axis: b1\n    speed: 1.0\n"
+    config = yaml.safe_load((ROOT / "configs/remus100_finned.yaml").read_text())
+    config["equilibria"] = [e for e in config["equilibria"] if e["name"] == "cruise-1.0"]
     hydro, ideal = folder / "finned_cruise.yaml", folder / "finned_cruise_ideal.yaml"
-    hydro.write_text("".join(lines) + cruise)
-    start = next(i for i, line in enumerate(lines) if line.startswith("hydrodynamics:"))
-    stop = next((i for i in range(start + 1, len(lines)) if lines[i].strip() and not lines[i][0].isspace()), len(lines))
-    ideal.write_text("".join(lines[:start] + lines[stop:]) + cruise)
+    hydro.write_text(yaml.safe_dump(config, sort_keys=False))
+    del config["hydrodynamics"]
+    ideal.write_text(yaml.safe_dump(config, sort_keys=False))
     return hydro, ideal
 
 
-def hydro_sweep_argv(config: Path, n: int, output: str) -> list[str]:
+def hydro_grids(n: int) -> dict[str, list[str]]:
+    """The two grids of (h): cg_offset x speed, and speed alone (where the ideal sweep is
+    cheapest: one vehicle, so the dissipative layer's share is largest)."""
     rows = 400 if n % 400 == 0 else 1
-    grid = ["--grid", f"cg_offset=0.001:0.04:{rows}", "--grid", f"speed=0.1:2:{n // rows}"]
-    return [sys.executable, "-m", "vehstab", "sweep", str(config), *grid, "-f", "jsonl", "-o", output, "-q"]
+    return {"cg_offset x speed": [f"cg_offset=0.001:0.04:{rows}", f"speed=0.1:2:{n // rows}"],
+            "speed": [f"speed=0.1:2:{n}"]}
+
+
+def hydro_sweep_argv(config: Path, grid: list[str], output: str) -> list[str]:
+    args = [arg for spec in grid for arg in ("--grid", spec)]
+    return [sys.executable, "-m", "vehstab", "sweep", str(config), *args, "-f", "jsonl", "-o", output, "-q"]
 
 
 def verdict_line(name: str, value: float, target: str, met: bool) -> str:
@@ -259,17 +276,21 @@ def main() -> None:
         if not t_control:
             print("(g) python-control not importable: skipped (see --control-python)")
         else:
-            ratio = t_control[0] / (t_proc / n)
-            print(f"(g) python-control nlsys+linearize+poles  {t_control[0] * 1e6:9.1f} us/point "
+            calls, per_call, per_point = t_control[0]
+            ratio = per_point / (t_proc / n)
+            print(f"(g) python-control nlsys+linearize+poles  {per_point * 1e6:9.1f} us/point "
                   f"({CONTROL_POINTS} points, run alternately with (d)); vehstab whole process "
                   f"{t_proc / n * 1e6:.2f} us/point")
+            print(f"    of which {calls:.0f} calls of vehstab's vector_field a point at {per_call * 1e6:.1f} us each "
+                  f"({calls * per_call / per_point:.0%} of its time)")
             print(verdict_line("python-control / vehstab per point", ratio, ">= 100", ratio >= 100))
         hydro, ideal = hydro_configs(folder)
-        t_hydro, t_ideal = side_by_side(hydro_sweep_argv(hydro, n, str(folder / "hydro.jsonl")),
-                                        hydro_sweep_argv(ideal, n, str(folder / "ideal.jsonl")), repeat, env)
-        print(f"(h) T_hydro finned REMUS cruise sweep {t_hydro:9.3f} s, without hydrodynamics {t_ideal:.3f} s "
-              f"({(t_hydro - t_ideal) / n * 1e6:.2f} us/point extra)")
-        print(verdict_line("T_hydro / T_ideal", t_hydro / t_ideal, "<= 1.5", t_hydro / t_ideal <= 1.5))
+        for label, grid_spec in hydro_grids(n).items():
+            t_hydro, t_ideal = side_by_side(hydro_sweep_argv(hydro, grid_spec, str(folder / "hydro.jsonl")),
+                                            hydro_sweep_argv(ideal, grid_spec, str(folder / "ideal.jsonl")), repeat, env)
+            print(f"(h) T_hydro finned REMUS cruise, {label} grid: {t_hydro:.3f} s, without hydrodynamics "
+                  f"{t_ideal:.3f} s ({(t_hydro - t_ideal) / n * 1e6:.2f} us/point extra)")
+            print(verdict_line(f"T_hydro / T_ideal ({label})", t_hydro / t_ideal, "<= 1.5", t_hydro / t_ideal <= 1.5))
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
