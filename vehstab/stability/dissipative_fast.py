@@ -20,9 +20,9 @@ zeroing them is a backward perturbation of the size of LAPACK's own backward err
 to first order it moves no eigenvalue at all (it only couples the blocks), so the blocks'
 eigenvalues are as good as the whole matrix's.
 
-Each block's eigenvalues are the roots of its characteristic polynomial (coefficients by
-Newton's identities from traces of A and A^2; roots in closed form, Cardano or Ferrari,
-then polished by Newton's method).  A root is trusted only through an a-posteriori
+Each block's eigenvalues are the roots of its characteristic polynomial (coefficients as
+sums of principal minors, ``characteristic_coefficients``; roots in closed form, Cardano or
+Ferrari, then polished by Newton's method).  A root is trusted only through an a-posteriori
 enclosure (``enclosure_radii``) that also covers the rounding of the coefficients and an
 eigensolver's backward error, so it bounds the distance to LAPACK's answer on the full
 matrix.  ``decided`` marks the points that split, whose enclosures are disjoint and
