@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from vehstab import AxialMotion, Vehicle, classify
 from vehstab.boundary import thresholds
 from vehstab.physics.mass_properties import mass_properties
-from vehstab.stability.verdict import Verdict
+from vehstab.stability.verdict import VERDICT_CODES, Verdict
 
 NONE = np.array([np.nan])
 RTOL = 1e-8
@@ -230,3 +230,29 @@ def test_cli_names_the_non_physical_side_and_its_fix() -> None:
     (note,) = doc["notes"]
     assert NONPHYSICAL in note and "fix: an explicit inertia that includes m l^2 about b1 and b2" in note
     assert f"above {t['value']:.4g} m" in note
+
+
+# Independent high-precision growth rates of REMUS cruising at 1 m/s, l = l* (1 - eps):
+# Leonard's 9-D field rebuilt in mpmath at 60 digits from the same I_i, m_i and m, its
+# Jacobian by central differences (step 1e-25), eigenvalues by mpmath.eig.  The yaw
+# divergence does not notice the edge; the roll frequency diverges, ~10.7 eps^-1/2 rad/s.
+EDGE_GROWTH = {1e-3: 1.4163778897229, 3e-5: 1.4163723682999, 1e-5: 1.41637225445581,
+               1e-6: 1.41637220322596, 1e-8: 1.41637219759068}
+
+
+@pytest.mark.parametrize("fast", [False, True], ids=["general", "fast"])
+def test_growth_next_to_the_kinetic_energy_edge_is_not_swamped(fast: bool) -> None:
+    """Just inside l* the inverse inertia diverges, and ||Z^T L Z||_F ~ (l* - l)^-1 with
+    it; growth_rtol * ||Z^T L Z||_F passed 1.4 1/s at l* - l = 2e-6 m, and a sliver of
+    points next to the edge came out spectrally_stable.  The yaw growth is simple and
+    well conditioned there, and is certain by its own condition number."""
+    vehicle = Vehicle(semiaxes=(0.8, 0.095, 0.095), fluid_density=1026.0, cg_offset=0.02)
+    edge = _critical_cg_offset(vehicle)
+    eps = np.array(sorted(EDGE_GROWTH, reverse=True))
+    fine = np.linspace(0.0838, 0.08387379, 400)                  # the sweep that showed it
+    cg = np.concatenate([edge * (1 - eps), fine])
+    batch = classify(dataclasses.replace(vehicle, cg_offset=cg), AxialMotion("x", 0, 1.0), fast=fast)
+    assert np.all(batch.error_code == -1)
+    unstable = VERDICT_CODES[Verdict.UNSTABLE]
+    assert np.all(batch.verdict == unstable), cg[batch.verdict != unstable]
+    np.testing.assert_allclose(batch.growth_rate[:eps.size], [EDGE_GROWTH[e] for e in eps], rtol=1e-8)

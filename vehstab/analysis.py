@@ -29,7 +29,8 @@ from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
 from vehstab.stability.fast import analyse_fast
 from vehstab.stability.fast import applies as fast_applies
 from vehstab.stability.scaling import froude_time, scaled_pieces, state_scales
-from vehstab.stability.spectrum import orbit_dimension, restricted_linearisation, spectrum
+from vehstab.stability.spectrum import (CONDITIONED_RTOL, conditioned_growth_tol, orbit_dimension,
+                                       restricted_linearisation, spectrum)
 from vehstab.stability.theorems import THEOREMS, axial_axis, theorem_verdicts
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_CODES, Tolerances, Verdict, decide
 
@@ -254,13 +255,19 @@ def _analyse_general(mp: MassProperties, mu: Array, group: tuple, tol: Tolerance
         sel = rank == r
         where = idx[sel]
         kernel = u[sel][..., r:]
-        eig, growth, scale = spectrum(restricted_linearisation(jac[sel], kernel))
+        restricted = restricted_linearisation(jac[sel], kernel)
+        eig, growth, scale = spectrum(restricted)
         m = n - r
         out["eigenvalues"][where, :m] = eig
         out["n_eigenvalues"][where] = m
         out["structural_zeros"][where] = r
         out["growth_rate"][where] = growth
-        out["growth_tol"][where] = tol.growth_rtol * scale
+        growth_tol = tol.growth_rtol * scale
+        # A growth under growth_tol, certain by its own conditioning (next to the edge of
+        # positive kinetic energy, where ||Z^T L Z||_F diverges): its bound is the tolerance.
+        conditioned = conditioned_growth_tol(restricted, scale, (growth <= growth_tol)
+                                             & (growth > CONDITIONED_RTOL * scale))
+        out["growth_tol"][where] = np.where(np.isnan(conditioned), growth_tol, conditioned)
         lam, free, resid = multipliers(grad_h[sel], u[sel], s[sel], vt[sel], int(r))
         in_span = resid <= tol.span_rtol
         ec = energy_casimir_margin(hess_h[sel], kernel, lam, free, quad, 1.0 / sizes[sel], dd[sel], in_span)

@@ -29,7 +29,7 @@ from vehstab.physics import dynamics, integrals
 from vehstab.physics.mass_properties import MassProperties, hat
 from vehstab.stability.energy_casimir import fixed_margin
 from vehstab.stability.scaling import balanced_scales
-from vehstab.stability.spectrum import even_spectrum
+from vehstab.stability.spectrum import CONDITIONED_RTOL, even_spectrum
 from vehstab.stability.verdict import Tolerances
 
 Array = NDArray[np.float64]
@@ -202,7 +202,10 @@ def _fixed_multiplier_tests(mp: MassProperties, mu: Array, group: tuple, tol: To
     best, sign = fixed_margin(s0)
     margin = best / np.where(sigma > 0, sigma, 1.0)
     definite = np.where(margin > 0, sign, 0).astype(np.int8)
-    decided = (finite & clear & ((growth <= growth_tol / BAND) | (growth >= BAND * growth_tol))
+    # Below growth_tol the general path may still find a growth certain by its own
+    # conditioning (``spectrum.conditioned_growth_tol``, never below CONDITIONED_RTOL * scale).
+    not_growing = (growth <= growth_tol / BAND) & (growth <= CONDITIONED_RTOL * scale / BAND)
+    decided = (finite & clear & (not_growing | (growth >= BAND * growth_tol))
                & (np.abs(margin) >= BAND * tol.margin_tol))
     multipliers = lam * e_ref[:, None] / sizes
     return FastGroup(eig, growth, growth_tol, margin, definite, multipliers, decided)

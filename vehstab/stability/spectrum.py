@@ -33,6 +33,47 @@ def spectrum(restricted: Array) -> tuple[NDArray[np.complex128], Array, Array]:
     return eig, np.max(eig.real, axis=-1), np.linalg.norm(restricted, axis=(-2, -1))
 
 
+# An eigenvalue whose real part exceeds CONDITIONED_RTOL * kappa * ||Z^T L Z||_F is a
+# growth even below ``Tolerances.growth_rtol`` * ||Z^T L Z||_F (``conditioned_growth_tol``).
+# kappa ||E|| bounds a simple eigenvalue's error to first order for an error E in the
+# matrix; round-off gives ||E|| ~ 1e-16 ||Z^T L Z||_F, so the bound is at most ~2e-6 of
+# Re(lambda), and of the distance 2 Re(lambda) to its mirror image -conj(lambda), which
+# it would have to meet to reach the imaginary axis (Hamiltonian spectra are symmetric).
+CONDITIONED_RTOL = 1e-10
+
+
+def conditioned_growth_tol(restricted: Array, scale: Array, candidate: NDArray[np.bool_]) -> Array:
+    """Where the growth tolerance growth_rtol * ||Z^T L Z||_F is the wrong scale: (N,)
+    tolerances, NaN except at points (among ``candidate``) with an eigenvalue lambda whose
+    real part is beyond CONDITIONED_RTOL * kappa(lambda) * ||Z^T L Z||_F; there the value
+    is that bound for the largest such real part.
+
+    kappa = |x| |y| / |y^H x| is lambda's condition number (x, y its right and left
+    eigenvectors; Y^H = X^-1).  ||Z^T L Z||_F measures round-off well when the matrix's
+    entries are of one size.  Next to the edge of positive definiteness of the kinetic
+    energy they are not: the inverse inertia diverges, and with it a roll oscillation
+    (|lambda| ~ (l* - l)^-1/2) and ||Z^T L Z||_F ~ (l* - l)^-1, while a yaw divergence
+    of 1.4 1/s stays well separated and well conditioned (kappa ~ 1.25), and falls under
+    growth_rtol * ||Z^T L Z||_F.  A defective or nearly colliding eigenvalue has a large
+    kappa, so this test does not fire there; the Jordan-block round-off that growth_rtol
+    is sized for is left to it.
+    """
+    out = np.full(restricted.shape[0], np.nan)
+    for i in np.flatnonzero(candidate):
+        try:
+            w, x = np.linalg.eig(restricted[i])
+            y = np.linalg.inv(x)
+        except np.linalg.LinAlgError:
+            continue
+        kappa = np.linalg.norm(x, axis=0) * np.linalg.norm(y, axis=1)
+        bound = CONDITIONED_RTOL * kappa * scale[i]
+        certain = np.isfinite(bound) & (w.real > bound)
+        if certain.any():
+            lead = np.flatnonzero(certain)[np.argmax(w.real[certain])]
+            out[i] = bound[lead]
+    return out
+
+
 def _eigvals(matrices: Array) -> NDArray[np.complex128]:
     """Batched eigenvalues; a matrix LAPACK cannot handle gets NaNs instead of failing
     the whole batch (the pipeline then reports that point as failed)."""
