@@ -59,19 +59,33 @@ def conditioned_growth_tol(restricted: Array, scale: Array, candidate: NDArray[n
     is sized for is left to it.
     """
     out = np.full(restricted.shape[0], np.nan)
-    for i in np.flatnonzero(candidate):
-        try:
-            w, x = np.linalg.eig(restricted[i])
-            y = np.linalg.inv(x)
-        except np.linalg.LinAlgError:
-            continue
-        kappa = np.linalg.norm(x, axis=0) * np.linalg.norm(y, axis=1)
-        bound = CONDITIONED_RTOL * kappa * scale[i]
+    idx = np.flatnonzero(candidate)
+    if idx.size == 0:
+        return out
+    try:                                     # all candidates at once; one by one if one fails
+        parts = [(idx, *_eig_and_inverse(restricted[idx]))]
+    except np.linalg.LinAlgError:
+        parts = []
+        for i in idx:
+            try:
+                parts.append((np.array([i]), *_eig_and_inverse(restricted[i:i + 1])))
+            except np.linalg.LinAlgError:
+                continue
+    for where, w, x, y in parts:
+        kappa = np.linalg.norm(x, axis=-2) * np.linalg.norm(y, axis=-1)            # (k, m)
+        bound = CONDITIONED_RTOL * kappa * scale[where, None]
         certain = np.isfinite(bound) & (w.real > bound)
-        if certain.any():
-            lead = np.flatnonzero(certain)[np.argmax(w.real[certain])]
-            out[i] = bound[lead]
+        lead = np.argmax(np.where(certain, w.real, -np.inf), axis=-1)
+        found = np.any(certain, axis=-1)
+        out[where[found]] = np.take_along_axis(bound, lead[:, None], axis=-1)[found, 0]
     return out
+
+
+def _eig_and_inverse(matrices: Array) -> tuple[NDArray[np.complex128], NDArray[np.complex128], NDArray[np.complex128]]:
+    """Eigenvalues, right eigenvectors X and X^-1 (whose rows are the left ones, y^H) of
+    stacked matrices; LinAlgError if any of them fails."""
+    w, x = np.linalg.eig(matrices)
+    return w, x, np.linalg.inv(x)
 
 
 def _eigvals(matrices: Array) -> NDArray[np.complex128]:
