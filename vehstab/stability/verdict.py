@@ -52,7 +52,9 @@ class Tolerances:
         An eigenvalue counts as unstable when Re(lambda) > growth_rtol * ||L||_F, where L
         is the linearisation restricted to the conserved-quantity level set, in scaled
         coordinates (1/s).  1e-6 sits above the ~1e-8 error of a defective (Jordan)
-        eigenvalue at a boundary and far below the sqrt growth just past one.
+        eigenvalue at a boundary and far below the sqrt growth just past one.  A simple,
+        well-conditioned eigenvalue below it still counts when its real part exceeds
+        ``spectrum.CONDITIONED_RTOL`` kappa ||L||_F (``spectrum.conditioned_growth_tol``).
     margin_tol
         The energy-Casimir margin (smallest eigenvalue of the restricted Hessian over the
         Hessian's scale, dimensionless) certifies definiteness when above this, and
