@@ -29,7 +29,11 @@ Two layers (``LAYERS``): ``ideal``, the verdict of Leonard's model above, and
 hydrodynamics).  In the dissipative layer the growth rate max Re(lambda) of the forced
 spectrum crosses zero linearly (a real eigenvalue or a Hopf pair crossing the axis), so a
 change between ``asymptotically_stable`` and ``unstable`` is bisected on its sign, exact to
-round-off ("growth-root"); the closed form is the Routh-Hurwitz cruise check.
+round-off ("growth-root"); the closed form is the Routh-Hurwitz cruise check
+(``dissipative_closed_form.CLOSED_FORMS``) and, where it does not apply, a threshold's own
+(``THRESHOLD_FORMS``): for a cruise along b1 with l != 0, the sway-yaw factor of
+Routh-Hurwitz's last coefficient det(-L), whose root is the critical rudder area (or
+derivative) where a real root crosses zero.
 """
 
 from __future__ import annotations
@@ -41,9 +45,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.analysis import ERROR_LABELS, THEOREM_IDS, classify, theorem_checks
+from vehstab.physics.forces import broadcast_hydro, take_hydro
 from vehstab.stability.dissipative import (CLOSED_FORM_IDS, DISSIPATIVE_BY_CODE, DISSIPATIVE_CODES as _D_CODES,
-                                           DissipativeVerdict)
-from vehstab.stability.dissipative_closed_form import CLOSED_FORMS
+                                           ERROR_CODE as _D_ERROR, DissipativeVerdict, holding_forces)
+from vehstab.stability.dissipative_closed_form import CLOSED_FORMS, THRESHOLD_FORMS, closed_form_verdicts
 from vehstab.stability.theorems import THEOREM_EXPRS
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, VERDICT_CODES, Tolerances, Verdict
 
@@ -143,8 +148,9 @@ class Layer:
 
     ``codes``/``growth`` give the verdict codes and growth rates (1/s); ``sign`` the
     quantity whose sign is bisected where ``by_sign`` says so (None: never); ``closed``
-    the closed form's index, holds, lhs and rhs; ``ids``/``exprs`` name a closed form and
-    its conditions; ``closed_eval`` evaluates the closed form alone (cheaper when it can).
+    the closed form's index, holds, lhs and rhs from a batch and the vehicle it was
+    computed for; ``ids``/``exprs`` name a closed form and its conditions; ``closed_eval``
+    evaluates the closed form alone (cheaper when it can).
     """
 
     name: str
@@ -155,7 +161,7 @@ class Layer:
     growth: Callable[[object], Array]
     sign: Callable[[object], Array]
     by_sign: Callable[[Array, Array, Array, Array], NDArray[np.bool_]]
-    closed: Callable[[object], tuple]
+    closed: Callable[[object, object], tuple]
     ids: tuple[str, ...]
     exprs: Callable[[str], tuple[str, ...]]
     closed_eval: Callable[..., object]
@@ -182,24 +188,54 @@ def _dissipative_status(batch) -> NDArray[np.int64]:
     return np.where(d == ERROR_CODE, -2 - batch.error_code, d)
 
 
-def _dissipative_closed(batch) -> tuple:
+_THRESHOLD_IDS = CLOSED_FORM_IDS + tuple(THRESHOLD_FORMS)
+_THRESHOLD_CONDITIONS = {**CLOSED_FORMS, **THRESHOLD_FORMS}
+
+
+def _dissipative_closed(batch, vehicle) -> tuple:
+    """The verdict's closed form (index into ``CLOSED_FORM_IDS``) and, at points where none
+    applies, the first of ``THRESHOLD_FORMS`` that does (indices after them): a condition
+    whose root is a threshold but which decides no verdict (e.g. det(-L)'s sway-yaw factor
+    with l != 0).  Its dF/dnu is that of the holding forces, as in the verdict."""
     d = batch.dissipative
-    return d.closed_form, d.cf_holds, d.cf_lhs, d.cf_rhs
+    index, holds, lhs, rhs = d.closed_form.copy(), d.cf_holds.copy(), d.cf_lhs.copy(), d.cf_rhs.copy()
+    todo = np.flatnonzero((index < 0) & (d.verdict != _D_ERROR))
+    if todo.size == 0:
+        return index, holds, lhs, rhs
+    shape = batch.batch_shape
+    mp, mu = batch.mp.take(todo), batch.state[todo]
+    hydro = take_hydro(broadcast_hydro(vehicle.hydrodynamics, shape), todo)
+    rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape).reshape(-1)[todo]
+    models = batch.model_dim[todo]
+    for k, form in enumerate(THRESHOLD_FORMS.values()):
+        for n in (6, 9):
+            sub = np.flatnonzero((models == n) & (index[todo] < 0))
+            if sub.size == 0:
+                continue
+            sub_mp, sub_mu = mp.take(sub), mu[sub, :n]
+            _, dnu = holding_forces(sub_mp, take_hydro(hydro, sub), rho[sub], sub_mu)
+            check = form(sub_mp, sub_mu, dnu, d.tolerances.structure_rtol)
+            _, ok = closed_form_verdicts(check, d.tolerances.condition_rtol)
+            where, c = todo[sub[check.applies]], check.lhs.shape[-1]
+            index[where] = len(CLOSED_FORM_IDS) + k
+            lhs[where, :c], rhs[where, :c], holds[where, :c] = (check.lhs[check.applies], check.rhs[check.applies],
+                                                                ok[check.applies])
+    return index, holds, lhs, rhs
 
 
 LAYERS: dict[str, Layer] = {
     "ideal": Layer("ideal", VERDICT_BY_CODE, VERDICT_CODES[Verdict.UNSTABLE], _INCONCLUSIVE,
                    codes=_status, growth=lambda b: b.growth_rate, sign=lambda b: b.margin,
                    by_sign=_ideal_by_sign,
-                   closed=lambda b: (b.theorem, b.theorem_holds, b.theorem_lhs, b.theorem_rhs),
+                   closed=lambda b, _: (b.theorem, b.theorem_holds, b.theorem_lhs, b.theorem_rhs),
                    ids=THEOREM_IDS, exprs=lambda tid: THEOREM_EXPRS[tid], closed_eval=theorem_checks,
                    sign_method="margin", polish=True),
     "dissipative": Layer("dissipative", DISSIPATIVE_BY_CODE, _D_CODES[DissipativeVerdict.UNSTABLE],
                          _D_CODES[DissipativeVerdict.INCONCLUSIVE],
                          codes=_dissipative_status, growth=lambda b: b.dissipative.growth_rate,
                          sign=lambda b: b.dissipative.growth_rate, by_sign=_dissipative_by_sign,
-                         closed=_dissipative_closed, ids=CLOSED_FORM_IDS,
-                         exprs=lambda cid: tuple(c.expr for c in CLOSED_FORMS[cid].conditions),
+                         closed=_dissipative_closed, ids=_THRESHOLD_IDS,
+                         exprs=lambda cid: tuple(c.expr for c in _THRESHOLD_CONDITIONS[cid].conditions),
                          closed_eval=classify, sign_method="growth-root", polish=False),
 }
 
@@ -233,17 +269,19 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
         return classify(*build(p, q), tolerances)
 
     def closed_form(p: Array, q: Array):
-        return lay.closed(lay.closed_eval(*build(p, q), tolerances))
+        vehicle, motion = build(p, q)
+        return lay.closed(lay.closed_eval(vehicle, motion, tolerances), vehicle)
 
     grid = np.linspace(lo, hi, samples)
     q_values = np.asarray(q_values, dtype=float)
     p_all = np.tile(grid, len(q_values))
     q_all = np.repeat(q_values, samples)
-    batch = evaluate(p_all, q_all)
+    vehicle, motion = build(p_all, q_all)
+    batch = classify(vehicle, motion, tolerances)
     shape = (len(q_values), samples)
     codes = lay.codes(batch).reshape(shape)
     signed = lay.sign(batch).reshape(shape)
-    theorem, holds, _, _ = lay.closed(batch)
+    theorem, holds, _, _ = lay.closed(batch, vehicle)
     theorem, holds = theorem.reshape(shape), holds.reshape(shape + (-1,))
     found: list[tuple[int, int, int]] = [(row, i, j) for row in range(len(q_values))
                                          for i, j in _brackets(codes[row], lay.inconclusive)]

@@ -99,7 +99,7 @@ def boundary(
 ) -> None:
     """Find every value of PARAM where the verdict changes: the smallest CG offset, the critical speed, the spin
     that stabilises a motion.  Each threshold comes with the verdicts on either side and, where one of
-    Leonard's theorems applies, its closed-form value.
+    Leonard's theorems (or, in the dissipative layer, a Routh-Hurwitz condition) applies, its closed-form value.
 
     Examples:
 
