@@ -1,5 +1,5 @@
-"""The core (vehstab.physics, vehstab.stability, vehstab.analysis, vehstab.boundary,
-vehstab.simulation and vehstab.simulation.forced) is pure numpy/scipy:
+"""The core (vehstab.physics, vehstab.stability, vehstab.analysis, vehstab.analysis_result,
+vehstab.boundary, vehstab.simulation and vehstab.simulation.forced) is pure numpy/scipy:
 importing it must not load the CLI, config or output layers, nor their libraries."""
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ for package in (vehstab.physics, vehstab.stability):
     for info in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
         importlib.import_module(info.name)
         imported.append(info.name)
-for name in ("vehstab.analysis", "vehstab.boundary", "vehstab.simulation", "vehstab.simulation.forced"):
+for name in ("vehstab.analysis", "vehstab.analysis_result", "vehstab.boundary", "vehstab.simulation",
+             "vehstab.simulation.forced"):
     importlib.import_module(name)
     imported.append(name)
 forbidden = %r
@@ -38,7 +39,7 @@ def test_core_imports_no_boundary_modules() -> None:
                  "vehstab.physics.integrals", "vehstab.physics.equilibria", "vehstab.physics.vehicle",
                  "vehstab.stability.spectrum", "vehstab.stability.energy_casimir", "vehstab.stability.theorems",
                  "vehstab.stability.verdict", "vehstab.stability.scaling", "vehstab.analysis",
-                 "vehstab.boundary", "vehstab.simulation", "vehstab.simulation.forced"):
+                 "vehstab.analysis_result", "vehstab.boundary", "vehstab.simulation", "vehstab.simulation.forced"):
         assert name in report["imported"], name
     assert report["loaded"] == [], f"core imports pulled in {report['loaded']}"
 

@@ -7,17 +7,25 @@ and closed form).  ``classify`` runs it on a whole batch with array operations;
 ``analyze`` is a batch of the config's motions turned into result objects, and
 ``vehstab sweep`` calls ``classify`` on chunks of its grid.  There is one copy of the
 physics: the scalar case is a batch of one.
+
+What it returns (``BatchAnalysis``, ``TheoremBatch``) and the per-point error codes, with
+their messages, labels and fixes, live in ``vehstab.analysis_result``; they are
+re-exported here, so ``from vehstab.analysis import ERROR_LABELS`` keeps working.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.analysis_result import (INFEASIBLE_ERROR, MAX_CONSERVED, NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR,
+                                     NONPHYSICAL_ADDED_MASS_ERROR, NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis,
+                                     TheoremBatch)
+# Re-exported: callers import the result names from here too.
+from vehstab.analysis_result import ERROR_FIXES, ERROR_LABELS, ERRORS, THEOREM_IDS, residual_message  # noqa: F401
 from vehstab.errors import ModelError
 from vehstab.physics import dynamics, integrals
 from vehstab.physics.equilibria import FAMILIES
@@ -35,131 +43,6 @@ from vehstab.stability.theorems import THEOREMS, axial_axis, theorem_verdicts
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_CODES, Tolerances, Verdict, decide
 
 Array = NDArray[np.float64]
-
-
-@dataclass
-class BatchAnalysis:
-    """Everything ``classify`` computed, as flat arrays over N points (SI units).
-
-    ``eigenvalues`` is (N, 9), padded with NaN beyond ``n_eigenvalues``; the structural
-    zeros are not in it but counted in ``structural_zeros``.  ``conserved_set`` indexes
-    ``conserved_names`` (the conserved quantities used); ``multipliers`` is (N, 5),
-    NaN-padded in the same order.  ``theorem`` indexes ``THEOREM_IDS`` (-1: none applies);
-    ``theorem_lhs``/``theorem_rhs``/``theorem_holds`` are (N, 3), NaN-padded.
-    ``error_code`` indexes ``ERRORS`` (-1: no error).  ``dissipative`` is the layer of
-    ``stability.dissipative`` when the vehicle has hydrodynamics, else None.  No per-point
-    Python objects, so chunks of a sweep stay array operations.
-    """
-
-    mp: MassProperties
-    state: Array
-    model_dim: NDArray[np.int64]
-    residual: Array
-    eigenvalues: NDArray[np.complex128]
-    n_eigenvalues: NDArray[np.int64]
-    structural_zeros: NDArray[np.int64]
-    orbit_dim: NDArray[np.int64]
-    growth_rate: Array
-    growth_tol: Array
-    margin: Array
-    definite: NDArray[np.int8]
-    free_multipliers: NDArray[np.int64]
-    exhaustive: NDArray[np.bool_]
-    multiplier_limit: NDArray[np.bool_]
-    near_degenerate: NDArray[np.bool_]
-    multipliers: Array
-    conserved_set: NDArray[np.int64]
-    conserved_names: list
-    infeasible: str
-    theorem: NDArray[np.int64]
-    theorem_lhs: Array
-    theorem_rhs: Array
-    theorem_holds: NDArray[np.bool_]
-    theorem_verdict: NDArray[np.int8]
-    verdict: NDArray[np.int8]
-    error_code: NDArray[np.int64]
-    tolerances: Tolerances = field(default_factory=Tolerances)
-    dissipative: DissipativeBatch | None = None
-    batch_shape: tuple[int, ...] = ()
-
-    def __len__(self) -> int:
-        return self.verdict.shape[0]
-
-    @property
-    def dissipative_verdict(self) -> NDArray[np.int8] | None:
-        """``dissipative.DISSIPATIVE_CODES`` per point (-1 failed); None without hydrodynamics."""
-        return None if self.dissipative is None else self.dissipative.verdict
-
-    @property
-    def dissipative_growth_rate(self) -> Array | None:
-        """Largest real part of the forced spectrum (1/s); None without hydrodynamics."""
-        return None if self.dissipative is None else self.dissipative.growth_rate
-
-    def conserved(self, i: int) -> tuple[str, ...]:
-        return self.conserved_names[self.conserved_set[i]] if self.conserved_set[i] >= 0 else ()
-
-    def theorem_id(self, i: int) -> str | None:
-        return THEOREM_IDS[self.theorem[i]] if self.theorem[i] >= 0 else None
-
-    def error(self, i: int) -> str | None:
-        code = int(self.error_code[i])
-        if code < 0:
-            return None
-        if code == RESIDUAL_ERROR:
-            return residual_message(self.mp.take(np.array([i])), self.state[i:i + 1, :int(self.model_dim[i])],
-                                    self.tolerances.residual_rtol)
-        if code == INFEASIBLE_ERROR:
-            return self.infeasible
-        return ERRORS[code]
-
-    def error_label(self, i: int) -> str | None:
-        """``ERROR_LABELS`` of point i, or None if it was classified."""
-        code = int(self.error_code[i])
-        return ERROR_LABELS[code] if code >= 0 else None
-
-    def input_error(self, i: int) -> bool:
-        """Whether point i failed because of its inputs (not a numerical failure)."""
-        return int(self.error_code[i]) in (NONFINITE_INPUT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR,
-                                           NONPHYSICAL_ERROR, NONPHYSICAL_ADDED_MASS_ERROR)
-
-
-THEOREM_IDS = tuple(THEOREMS)
-ERRORS = ("non-finite mass properties (check the magnitudes of the inputs)",
-          "non-finite linearisation or spectrum",
-          "the state is not a relative equilibrium",
-          "no relative equilibrium of this family at these parameters",
-          "non-physical: kinetic energy not positive definite: (m l)^2 >= I1 m2 or I2 m1, i.e. the body "
-          "inertia about the CB is too small for this CG offset; fix: an explicit inertia that includes m l^2 "
-          "about b1 and b2",
-          "non-physical: kinetic energy not positive definite: the generalized inertia [[J, D], [D^T, M]] with "
-          "these added-mass coefficients has an eigenvalue <= 0 (a coupling too large for the inertias it "
-          "couples, a coefficient of the wrong sign, or a CG offset the body inertia cannot carry)")
-NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR, NONPHYSICAL_ERROR = 0, 1, 2, 3, 4
-NONPHYSICAL_ADDED_MASS_ERROR = 5
-# What a failed point is, in a few words, where a verdict would stand (boundary's
-# "below -> above", map legends); and what fixes it, where that is known.
-ERROR_LABELS = ("non-finite mass properties", "computation failed", "no equilibrium", "no equilibrium",
-                "non-physical: kinetic energy not positive definite",
-                "non-physical: kinetic energy not positive definite with these added-mass coefficients")
-ERROR_FIXES = {NONPHYSICAL_ERROR: "an explicit inertia that includes m l^2 about b1 and b2 (inertia: uniform is "
-                                  "the ellipsoid's own inertia about the CB, which does not grow with the CG offset)",
-               NONPHYSICAL_ADDED_MASS_ERROR: "added-mass couplings smaller than the inertias they couple, and "
-                                             "diagonal coefficients of the physical (negative) sign"}
-MAX_CONSERVED = 5          # at most: Pi.P, |P|^2 and Pi1..3 (kirchhoff-6, a sphere)
-_EQUATIONS = ("Pi_dot = Pi x Omega + P x v - m g l Gamma x e3", "P_dot = P x Omega", "Gamma_dot = Gamma x Omega")
-
-
-def residual_message(mp: MassProperties, mu: Array, rtol: float) -> str:
-    """Which equation of motion fails at mu (one point), and by how much (scaled)."""
-    d, _ = state_scales(mp, mu.shape[-1])
-    f = (dynamics.vector_field(mp, mu) / d * froude_time(mp)[:, None])[0]
-    scale = 1.0 + float(np.sum((mu / d) ** 2))
-    blocks = [float(np.linalg.norm(f[3 * b:3 * b + 3])) / scale for b in range(mu.shape[-1] // 3)]
-    worst = int(np.argmax(blocks))
-    raw = dynamics.vector_field(mp, mu)[0, 3 * worst:3 * worst + 3]
-    return (f"the state is not a relative equilibrium: {_EQUATIONS[worst]} is not zero "
-            f"(got {np.array2string(raw, precision=4)} in SI units, {blocks[worst]:.3g} scaled; "
-            f"tolerance {rtol:g}); set refine: true to solve for the nearest equilibrium")
 
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
@@ -406,17 +289,6 @@ def _theorems(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], to
             lhs[sel, :c], rhs[sel, :c], holds[sel, :c] = check.lhs[sel], check.rhs[sel], ok[sel]
             verdict[sel] = codes[sel]
     return theorem, lhs, rhs, holds, verdict
-
-
-@dataclass
-class TheoremBatch:
-    """The closed-form checks alone, for points where the spectrum is not needed."""
-
-    theorem: NDArray[np.int64]
-    theorem_lhs: Array
-    theorem_rhs: Array
-    theorem_holds: NDArray[np.bool_]
-    theorem_verdict: NDArray[np.int8]
 
 
 def theorem_checks(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> TheoremBatch:

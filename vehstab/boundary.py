@@ -44,7 +44,8 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.analysis import ERROR_LABELS, THEOREM_IDS, classify, theorem_checks
+from vehstab.analysis import classify, theorem_checks
+from vehstab.analysis_result import ERROR_LABELS, THEOREM_IDS
 from vehstab.physics.forces import broadcast_hydro, take_hydro
 from vehstab.stability.dissipative import (CLOSED_FORM_IDS, DISSIPATIVE_BY_CODE, DISSIPATIVE_CODES as _D_CODES,
                                            ERROR_CODE as _D_ERROR, DissipativeVerdict, holding_forces)
@@ -65,7 +66,7 @@ class Threshold:
     """One verdict change at p = value (SI units of the parameter).
 
     ``below``/``above`` are the verdicts for p just below/above, None where the point has
-    no verdict; ``below_error``/``above_error`` then say why (``analysis.ERROR_LABELS``:
+    no verdict; ``below_error``/``above_error`` then say why (``analysis_result.ERROR_LABELS``:
     "no equilibrium", "non-physical: kinetic energy not positive definite", ...) and are
     None otherwise.  ``closed_form`` is the theorem's threshold or None, and
     ``difference`` = value - closed_form.  ``method`` is "margin", "growth" (verdict

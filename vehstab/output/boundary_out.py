@@ -14,7 +14,7 @@ def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, o
     from vehstab import __version__
     from vehstab.stability.result import SCHEMA_VERSION, finite_or_none
 
-    from vehstab.analysis import ERROR_FIXES, ERROR_LABELS
+    from vehstab.analysis_result import ERROR_FIXES, ERROR_LABELS
 
     lists = [[t.to_dict() for t in row] for row in rows]
     notes = []

@@ -26,7 +26,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.analysis import ERROR_FIXES, ERROR_LABELS, THEOREM_IDS
+from vehstab.analysis_result import ERROR_FIXES, ERROR_LABELS, THEOREM_IDS
 from vehstab.errors import ConfigError
 from vehstab.output.rows import atomic_path
 from vehstab.physics.mass_properties import MassProperties, mass_properties
@@ -245,7 +245,7 @@ def _edges(values: Array) -> Array:
 
 def error_legend(result: Any, plan: PlotPlan) -> str:
     """The legend text of the failed (grey) cells on the plotted slice: what failed, by
-    ``analysis.ERROR_LABELS``, and the fix where one is known (e.g. non-physical)."""
+    ``analysis_result.ERROR_LABELS``, and the fix where one is known (e.g. non-physical)."""
     codes = np.unique(np.asarray(result.error_code.reshape(result.grid.shape)[plan.index]))
     labels = sorted({ERROR_LABELS[int(c)] for c in codes if c >= 0})
     if not labels:

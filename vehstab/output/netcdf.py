@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from vehstab import __version__
-from vehstab.analysis import THEOREM_IDS
+from vehstab.analysis_result import THEOREM_IDS
 from vehstab.errors import ConfigError
 from vehstab.output.rows import ROW_SCHEMA_VERSION, atomic_path
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES

@@ -22,7 +22,7 @@ from typing import IO, Any, Iterator, Sequence
 
 import numpy as np
 
-from vehstab.analysis import THEOREM_IDS
+from vehstab.analysis_result import THEOREM_IDS
 from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE
 from vehstab.stability.verdict import VERDICT_BY_CODE
 

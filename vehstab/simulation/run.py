@@ -35,7 +35,8 @@ Array = NDArray[np.float64]
 def classified_point(vehicle: Vehicle, motion: object) -> Any:
     """``classify`` of one (unbatched) vehicle and motion; a point that failed raises
     ModelError (its inputs) or NumericalError (the computation)."""
-    from vehstab.analysis import NONFINITE_INPUT_ERROR, classify
+    from vehstab.analysis import classify
+    from vehstab.analysis_result import NONFINITE_INPUT_ERROR
 
     if vehicle.batch_shape() != ():
         raise ModelError(f"simulate takes a single vehicle (got batch shape {vehicle.batch_shape()})")

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab import analysis
+from vehstab.analysis_result import BatchAnalysis
 from vehstab.errors import ConfigError, ModelError
 from vehstab.stability.verdict import ERROR_CODE, Tolerances
 from vehstab.sweep.grid import SweepGrid
@@ -38,10 +39,10 @@ DISSIPATIVE_VARIABLES = ("dissipative_verdict", "dissipative_growth_rate")
 class ChunkResult:
     """Per-point results of one chunk (flat arrays of length ``stop - start``).
 
-    ``theorem`` indexes ``analysis.THEOREM_IDS`` (-1: none applies) and
+    ``theorem`` indexes ``analysis_result.THEOREM_IDS`` (-1: none applies) and
     ``theorem_verdict`` is a verdict code (-1 where no theorem applies).  ``verdict`` is
     -1 where the point failed; ``errors`` maps those local indices to messages, and
-    ``error_code`` gives their ``analysis.ERRORS`` index (-1: no error; None: not known).
+    ``error_code`` gives their ``analysis_result.ERRORS`` index (-1: no error; None: not known).
     ``dissipative_verdict`` (``stability.dissipative.DISSIPATIVE_CODES``, -1 failed) and
     ``dissipative_growth_rate`` (1/s) are there only when the vehicle has hydrodynamics.
     """
@@ -70,7 +71,7 @@ def chunk_bounds(size: int, chunk_size: int = DEFAULT_CHUNK_SIZE) -> list[Chunk]
     return [(s, min(s + chunk_size, size)) for s in range(0, size, chunk_size)]
 
 
-def classify(vehicle: object, motion: object, tol: Tolerances) -> analysis.BatchAnalysis:
+def classify(vehicle: object, motion: object, tol: Tolerances) -> BatchAnalysis:
     """``analysis.classify`` with its fast path: the rows need no eigenvalue order, and
     the verdicts, growth rates and margins are the general path's (tests/test_fast_path.py)."""
     return analysis.classify(vehicle, motion, tol, fast=True)
