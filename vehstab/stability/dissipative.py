@@ -36,7 +36,7 @@ from vehstab.stability import dissipative_fast
 from vehstab.stability.dissipative_closed_form import CLOSED_FORMS, closed_form_verdicts
 from vehstab.stability.modes import dof_energy_shares, label_from_shares
 from vehstab.stability.scaling import balanced_scales, froude_time
-from vehstab.stability.spectrum import _eigvals
+from vehstab.stability.spectrum import CONDITIONED_RTOL, _eigvals, conditioned_tols
 
 Array = NDArray[np.float64]
 
@@ -304,6 +304,13 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
     else:
         eig = _eigvals(restricted)
         growth = np.max(eig.real, axis=-1)
+    # Within growth_tol of 0, a real part certain in sign by its own conditioning still
+    # decides (next to the edge of positive kinetic energy ||Z^T L Z||_F diverges and
+    # growth_tol with it, while the slow modes stay well conditioned); the point then
+    # reports that eigenvalue's bound as its growth_tol, so modes and notes agree.
+    candidate = finite & (np.abs(growth) <= growth_tol) & (np.abs(growth) > CONDITIONED_RTOL * frobenius)
+    growing, decaying = conditioned_tols(restricted, frobenius, candidate, growth_tol)
+    growth_tol = np.where(np.isnan(growing), np.where(np.isnan(decaying), growth_tol, decaying), growing)
     codes = decide_dissipative(growth, growth_tol)
     codes[~(finite & np.isfinite(growth))] = ERROR_CODE
     out["thrust"][idx] = thrust

@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.stability.fast import BAND
+from vehstab.stability.spectrum import CONDITIONED_RTOL
 
 Array = NDArray[np.float64]
 EPS = np.finfo(float).eps
@@ -255,8 +256,10 @@ def split_spectrum(restricted: Array, kernel: Array | None, scale: Array, growth
     ``scale`` = ||Z^T L Z||_F and ``growth_tol`` the general path's tolerance (N,).
 
     ``decided`` is False where the matrix does not split, a root is not enclosed tightly
-    (radius above growth_tol / BAND, or overlapping disks: near a multiple eigenvalue), or
-    the growth rate is within a factor BAND of +-growth_tol.  Elsewhere the exact largest
+    (radius above growth_tol / BAND, or overlapping disks: near a multiple eigenvalue), the
+    growth rate is within a factor BAND of +-growth_tol, or it is below growth_tol / BAND
+    but not surely within CONDITIONED_RTOL * scale / BAND of 0 (there the general path's
+    conditioned rule, ``spectrum.conditioned_tols``, may decide).  Elsewhere the exact largest
     real part is within growth_tol / BAND of ``growth_rate`` and more than
     (BAND - 1 / BAND) growth_tol (or less than 2 growth_tol / BAND) from the thresholds;
     LAPACK's answer on the general path, accurate to round-off of ||Z^T L Z||_F (the
@@ -287,6 +290,10 @@ def _split_spectrum(restricted: Array, order: NDArray[np.intp], scale: Array, gr
     growth = np.max(eig.real, axis=-1)
     radius = np.maximum(np.max(radii[:, :n], axis=0), np.max(radii[:, n:], axis=0))
     tight = apart[:n] & apart[n:] & (radius <= growth_tol / BAND)
-    far = (np.abs(growth) >= BAND * growth_tol) | (np.abs(growth) <= growth_tol / BAND)
+    # Within growth_tol of 0 the general path may still find a real part certain in sign by
+    # its conditioning (``spectrum.conditioned_tols``), which never happens within
+    # CONDITIONED_RTOL * scale of 0: only points surely that close count as inconclusive here.
+    near_zero = (np.abs(growth) <= growth_tol / BAND) & (np.abs(growth) + radius <= CONDITIONED_RTOL * scale / BAND)
+    far = (np.abs(growth) >= BAND * growth_tol) | near_zero
     decided = split & tight & far & np.isfinite(growth) & np.isfinite(growth_tol)
     return SplitSpectrum(eig, growth, split, decided)

@@ -39,6 +39,10 @@ def spectrum(restricted: Array) -> tuple[NDArray[np.complex128], Array, Array]:
 # matrix; round-off gives ||E|| ~ 1e-16 ||Z^T L Z||_F, so the bound is at most ~2e-6 of
 # Re(lambda), and of the distance 2 Re(lambda) to its mirror image -conj(lambda), which
 # it would have to meet to reach the imaginary axis (Hamiltonian spectra are symmetric).
+# The forced spectrum of the dissipative layer is not symmetric, but the first argument
+# alone holds in either direction: a real part beyond the bound is certain in sign
+# (``conditioned_tols``; an eigenvalue would have to move by ~1e6 times its first-order
+# error bound to cross the imaginary axis).
 CONDITIONED_RTOL = 1e-10
 
 
@@ -58,10 +62,32 @@ def conditioned_growth_tol(restricted: Array, scale: Array, candidate: NDArray[n
     kappa, so this test does not fire there; the Jordan-block round-off that growth_rtol
     is sized for is left to it.
     """
-    out = np.full(restricted.shape[0], np.nan)
+    return conditioned_tols(restricted, scale, candidate)[0]
+
+
+def conditioned_tols(restricted: Array, scale: Array, candidate: NDArray[np.bool_],
+                     growth_tol: Array | None = None) -> tuple[Array, Array]:
+    """The conditioned rule of ``conditioned_growth_tol`` in both directions, for a
+    spectrum that need not be symmetric (the forced one of ``dissipative``): (growth,
+    decay), (N,) each, NaN except at points among ``candidate``.
+
+    With b(lambda) = CONDITIONED_RTOL * kappa(lambda) * ||Z^T L Z||_F, capped at
+    ``growth_tol`` (N,) when given (an eigenvalue below -growth_tol already counts as
+    decaying, whatever its kappa):
+
+    * ``growth``: where some eigenvalue has Re(lambda) > b(lambda), b of the largest such
+      real part (one certain growth makes the point unstable; as ``conditioned_growth_tol``);
+    * ``decay``: where every eigenvalue has Re(lambda) < -b(lambda), b of the eigenvalue
+      with the largest real part (asymptotic stability needs every one certain).
+
+    Either value t is a tolerance under which the largest real part decides as the
+    rule does (growth > t, or growth < -t).
+    """
+    growth_out = np.full(restricted.shape[0], np.nan)
+    decay_out = np.full(restricted.shape[0], np.nan)
     idx = np.flatnonzero(candidate)
     if idx.size == 0:
-        return out
+        return growth_out, decay_out
     try:                                     # all candidates at once; one by one if one fails
         parts = [(idx, *_eig_and_inverse(restricted[idx]))]
     except np.linalg.LinAlgError:
@@ -74,11 +100,17 @@ def conditioned_growth_tol(restricted: Array, scale: Array, candidate: NDArray[n
     for where, w, x, y in parts:
         kappa = np.linalg.norm(x, axis=-2) * np.linalg.norm(y, axis=-1)            # (k, m)
         bound = CONDITIONED_RTOL * kappa * scale[where, None]
+        if growth_tol is not None:
+            bound = np.minimum(bound, growth_tol[where, None])
+        valid = np.all(np.isfinite(bound), axis=-1, keepdims=True) & np.all(np.isfinite(w), axis=-1, keepdims=True)
         certain = np.isfinite(bound) & (w.real > bound)
         lead = np.argmax(np.where(certain, w.real, -np.inf), axis=-1)
         found = np.any(certain, axis=-1)
-        out[where[found]] = np.take_along_axis(bound, lead[:, None], axis=-1)[found, 0]
-    return out
+        growth_out[where[found]] = np.take_along_axis(bound, lead[:, None], axis=-1)[found, 0]
+        decaying = np.all(valid & (w.real < -bound), axis=-1)
+        top = np.argmax(w.real, axis=-1)
+        decay_out[where[decaying]] = np.take_along_axis(bound, top[:, None], axis=-1)[decaying, 0]
+    return growth_out, decay_out
 
 
 def _eig_and_inverse(matrices: Array) -> tuple[NDArray[np.complex128], NDArray[np.complex128], NDArray[np.complex128]]:
