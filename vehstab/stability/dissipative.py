@@ -69,7 +69,9 @@ class DissipativeTolerances:
         tol = growth_rtol * ||Z^T L Z||_F in the balanced coordinates of
         ``scaling.balanced_scales`` (1/s).  The forced spectrum is generically simple, with
         round-off ~1e-15 ||L||; 1e-7 still clears the ~1e-8 of a defective eigenvalue in
-        the zero-force limit (the ideal fluid's Jordan blocks at rest).
+        the zero-force limit (the ideal fluid's Jordan blocks at rest).  Within tol of 0 a
+        real part beyond ``spectrum.CONDITIONED_RTOL`` kappa ||Z^T L Z||_F is still certain
+        in sign (``spectrum.conditioned_tols``: next to the edge of positive kinetic energy).
     condition_rtol
         A closed-form condition lhs > rhs is an equality when |lhs - rhs| <= condition_rtol
         * max(|lhs|, |rhs|, scale), with scale the condition's natural size.
