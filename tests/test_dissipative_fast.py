@@ -60,9 +60,9 @@ def compare(vehicle: Vehicle, motion: object) -> tuple[int, int, int]:
     np.testing.assert_array_equal(quick.growth_tol[ok], full.growth_tol[ok])
     assert np.all(np.abs(quick.growth_rate - full.growth_rate)[ok] <= full.growth_tol[ok])
     np.testing.assert_array_equal(quick.n_eigenvalues, full.n_eigenvalues)
-    np.testing.assert_array_equal(quick.closed_form, full.closed_form)
-    np.testing.assert_array_equal(quick.cf_verdict, full.cf_verdict)
     np.testing.assert_array_equal(quick.thrust, full.thrust)
+    # The sweep computes only what its rows carry: no closed form, mode or fin-range flag.
+    assert np.all(quick.closed_form == -1) and np.all(np.isnan(quick.mode_shares))
     counts = np.sum(seen, axis=0) if seen else np.zeros(3, int)
     return len(full.verdict), int(counts[1]), int(counts[2])
 

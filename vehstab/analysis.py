@@ -173,20 +173,19 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     with np.errstate(all="ignore"):
         batch = _classify(vehicle, motion, tolerances, fast)
         if vehicle.hydrodynamics is not None:
-            # A sweep's rows name no modes: only analyze's notes need the leading eigenvector.
-            batch.dissipative = _dissipative(vehicle, batch, dissipative_tolerances, name_modes=not fast, fast=fast)
+            batch.dissipative = _dissipative(vehicle, batch, dissipative_tolerances, fast)
         return batch
 
 
 def _dissipative(vehicle: Vehicle, batch: BatchAnalysis, tol: DissipativeTolerances | None,
-                 name_modes: bool, fast: bool = False) -> DissipativeBatch:
+                 fast: bool = False) -> DissipativeBatch:
     """The dissipative layer at every point that the ideal layer did not fail (with
     ``fast``, through ``stability.dissipative_fast`` where it decides)."""
     shape = batch.batch_shape
     rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape).reshape(-1)
     hydro = broadcast_hydro(vehicle.hydrodynamics, shape)
     return analyse_dissipative(batch.mp, hydro, rho, batch.state, batch.model_dim, batch.error_code < 0, tol,
-                               name_modes, fast)
+                               fast)
 
 
 def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,
@@ -205,7 +204,10 @@ def _classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = 
         Use the structured fast path (``vehstab.stability.fast``) where it decides with
         margin: the same verdicts, growth rates and margins to round-off, but the
         eigenvalues come from the characteristic polynomial (in another order, and only
-        to ~1e-12 of their scale).  ``vehstab sweep`` uses it; ``analyze`` does not.
+        to ~1e-12 of their scale).  With hydrodynamics the dissipative layer likewise
+        (``stability.dissipative_fast``), and it computes only what a sweep's rows carry
+        (verdict and growth rate: no leading mode, fin-range flag or closed form).
+        ``vehstab sweep`` uses it; ``analyze`` and ``boundary`` do not.
 
     Returns
     -------

@@ -259,32 +259,33 @@ def _empty(n: int) -> dict:
 
 def analyse_dissipative(mp: MassProperties, hydro: Hydrodynamics, rho: Array, state: Array,
                         model_dim: NDArray[np.int64], ok: NDArray[np.bool_],
-                        tol: DissipativeTolerances | None = None, name_modes: bool = True,
-                        fast: bool = False) -> DissipativeBatch:
+                        tol: DissipativeTolerances | None = None, fast: bool = False) -> DissipativeBatch:
     """The dissipative layer at N equilibria (``state`` (N, 9), 9-D or 6-D by ``model_dim``).
 
     ``mp``, ``rho`` (N,) and ``hydro`` (``forces.broadcast_hydro``) are flat over the same N;
-    points where ``ok`` is False (failed in the ideal layer) are left as errors.  With
-    ``name_modes`` the leading mode of unstable and inconclusive points is kept
-    (``mode_shares``; an eigenvector solve per point, which a sweep does without).  With
-    ``fast`` the spectrum of points whose restricted linearisation splits by the x-z
-    reflection comes from ``dissipative_fast`` where it decides: the same verdicts and
-    growth rates to within growth_tol / BAND, the eigenvalues in another order.
+    points where ``ok`` is False (failed in the ideal layer) are left as errors.  The
+    leading mode of unstable and inconclusive points is kept (``mode_shares``; an
+    eigenvector solve per point, which a sweep does without).  With ``fast`` (the sweep) the spectrum of points whose restricted linearisation splits by
+    the x-z reflection comes from ``dissipative_fast`` where it decides: the same verdicts
+    and growth rates to within growth_tol / BAND, the eigenvalues in another order; and
+    only what a sweep's rows carry is computed (verdict, growth rate and its tolerance,
+    with the holding thrust they need): no leading mode, fin-range flag or closed form,
+    which keep their empty values (closed_form -1).
     """
     tol = tol or DissipativeTolerances()
     out = _empty(state.shape[0])
     for n in (6, 9):
         idx = np.flatnonzero(ok & (model_dim == n))
         if idx.size == state.shape[0]:                    # one model everywhere: no copies
-            _analyse_model(mp, hydro, np.asarray(rho), state[:, :n], idx, tol, out, name_modes, fast)
+            _analyse_model(mp, hydro, np.asarray(rho), state[:, :n], idx, tol, out, fast)
         elif idx.size:
             _analyse_model(mp.take(idx), take_hydro(hydro, idx), np.asarray(rho)[idx], state[idx, :n], idx, tol, out,
-                           name_modes, fast)
+                           fast)
     return DissipativeBatch(tolerances=tol, **out)
 
 
 def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array, idx: NDArray[np.intp],
-                   tol: DissipativeTolerances, out: dict, name_modes: bool, fast: bool = False) -> None:
+                   tol: DissipativeTolerances, out: dict, fast: bool = False) -> None:
     """Spectrum, verdict, undamped mode and closed form for points of one model."""
     thrust, dnu = holding_forces(mp, hydro, rho, mu)
     # nu(mu_e) carries round-off (e.g. Omega2 ~ 1e-17 rad/s at a cruise, from a cancellation
@@ -320,10 +321,12 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
     out["n_eigenvalues"][idx] = m
     out["structural_zeros"][idx] = mu.shape[-1] - m
     out["growth_rate"][idx], out["growth_tol"][idx], out["verdict"][idx] = growth, growth_tol, codes
+    if fast:
+        return          # a sweep's rows carry the verdict and growth rate, nothing below
     # The mode that grows, or that nothing damps, is named in the notes.
     lead = np.flatnonzero((codes == DISSIPATIVE_CODES[DissipativeVerdict.INCONCLUSIVE])
                           | (codes == DISSIPATIVE_CODES[DissipativeVerdict.UNSTABLE]))
-    if lead.size and name_modes:
+    if lead.size:
         out["mode_shares"][idx[lead]] = leading_mode(mp.take(lead), restricted[lead], d[lead],
                                                      None if kernel is None else kernel[lead], tol.mode_rtol)
     out["fin_out_of_range"][idx] = fin_out_of_range(mp, hydro, mu, tol.fin_axis_rtol)
