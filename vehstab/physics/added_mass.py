@@ -6,6 +6,8 @@ leading axes.  Lengths in m, densities in kg/m^3, masses in kg, inertias in kg m
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from vehstab.physics.elliptic import carlson_rd
@@ -74,6 +76,9 @@ def _k_integral(semiaxes: NDArray[np.float64], axis: int) -> NDArray[np.float64]
 def added_mass(semiaxes: ArrayLike, fluid_density: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Added masses (A, B, C) and added inertias (P, Q, R) of an ellipsoid.
 
+    One ellipsoid (semiaxes (3,), a scalar density) is computed once and remembered
+    (``_added_mass_of_one``): a sweep over speed or cg_offset asks for it in every block.
+
     A = alpha0 / (2 - alpha0) m_f and cyclically.  The added inertia about b1 is
     P = (m_f / 5) (a2^2 - a3^2) K1 / (2 - (a2^2 + a3^2) K1), the cancellation-free form of
     Lamb's (m_f/5)(a2^2-a3^2)^2 (gamma0-beta0) / (2(a2^2-a3^2) + (a2^2+a3^2)(beta0-gamma0)),
@@ -91,7 +96,21 @@ def added_mass(semiaxes: ArrayLike, fluid_density: ArrayLike) -> tuple[NDArray[n
     added_masses, added_inertias
         Each of shape (..., 3): (A, B, C) in kg and (P, Q, R) in kg m^2.
     """
-    a = np.asarray(semiaxes, dtype=float)
+    a, rho = np.asarray(semiaxes, dtype=float), np.asarray(fluid_density, dtype=float)
+    if a.shape == (3,) and rho.shape == ():
+        masses, inertias = _added_mass_of_one(*a.tolist(), float(rho))
+        return masses.copy(), inertias.copy()
+    return _added_mass(a, rho)
+
+
+@functools.lru_cache(maxsize=256)
+def _added_mass_of_one(a1: float, a2: float, a3: float, rho: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    return _added_mass(np.array([a1, a2, a3]), np.array(rho))
+
+
+def _added_mass(a: NDArray[np.float64], fluid_density: NDArray[np.float64]) -> tuple[NDArray[np.float64],
+                                                                                       NDArray[np.float64]]:
+    """``added_mass`` of a batch."""
     m_f = displaced_mass(a, fluid_density)
     coeff = lamb_coefficients(a)
     masses = coeff / (2.0 - coeff) * m_f[..., None]
