@@ -132,7 +132,8 @@ def process_time(argv: list[str], env: dict | None = None) -> float:
 def side_by_side(a: list[str], b: list[str], repeat: int, env: dict,
                  reported: list[str] | None = None) -> tuple[float, ...]:
     """Medians of ``repeat`` alternating runs of two processes (the same load for both),
-    and of a third, ``reported``, which prints its own figures on stdout (medians of each of
+    the median of their ratios run by run (steadier when the machine's speed drifts), and
+    of a third, ``reported``, which prints its own figures on stdout (medians of each of
     its last three numbers)."""
     ta, tb, tc = [], [], []
     for _ in range(repeat):
@@ -141,7 +142,7 @@ def side_by_side(a: list[str], b: list[str], repeat: int, env: dict,
         if reported:
             out = subprocess.run(reported, check=True, env=env, capture_output=True, text=True).stdout
             tc.append([float(x) for x in out.split()[-3:]])
-    medians = (statistics.median(ta), statistics.median(tb))
+    medians = (statistics.median(ta), statistics.median(tb), statistics.median(x / y for x, y in zip(ta, tb)))
     return medians + ((tuple(statistics.median(col) for col in zip(*tc)),) if reported else ())
 
 
@@ -255,18 +256,24 @@ def main() -> None:
     if args.skip_processes:
         return
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    # Byte-compile the package first, as an install does: with PYTHONDONTWRITEBYTECODE set
+    # (or a read-only tree) every process would otherwise recompile the modules changed
+    # since their .pyc, ~0.1 s here, which numpy's installed modules never pay.
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "vehstab")], check=True,
+                   stdout=subprocess.DEVNULL)
     folder = Path(tempfile.mkdtemp(prefix="vehstab-bench-"))
     try:
         config = folder / "bench.yaml"
         config.write_text(CONFIG)
         python = control_python(args.control_python)
         control = [python, "-c", CONTROL.format(k=CONTROL_POINTS, repeat=1)] if python else None
-        t_proc, t_bare, *t_control = side_by_side(sweep_argv(config, n, str(folder / "rows.jsonl")),
+        t_proc, t_bare, pairwise, *t_control = side_by_side(sweep_argv(config, n, str(folder / "rows.jsonl")),
                                                   [sys.executable, "-c", BARE_EIG.format(n=n)], repeat, env, control)
         print(f"(d) T_proc  whole `vehstab sweep`, JSONL file {t_proc:9.3f} s  ({t_proc / n * 1e6:.2f} us/point)")
         print(f"    T_bare  bare process, eigvals of N 9x9   {t_bare:9.3f} s")
-        print(verdict_line("T_proc / T_bare", t_proc / t_bare, "<= 1.0", t_proc / t_bare <= 1.0))
-        t_an, t_imp = side_by_side([sys.executable, "-m", "vehstab", "analyze", str(ROOT / "configs/remus100.yaml")],
+        print(verdict_line("T_proc / T_bare", t_proc / t_bare, "<= 1.0", t_proc / t_bare <= 1.0)
+              + f"; run by run {pairwise:.2f}")
+        t_an, t_imp, _ = side_by_side([sys.executable, "-m", "vehstab", "analyze", str(ROOT / "configs/remus100.yaml")],
                                    [sys.executable, "-c", BARE_IMPORT], repeat, env)
         print(f"(e) analyze remus100.yaml {t_an:.3f} s, bare `{BARE_IMPORT}` {t_imp:.3f} s")
         print(verdict_line("T_analyze / T_import", t_an / t_imp, "<= 2.0", t_an / t_imp <= 2.0))
@@ -286,11 +293,12 @@ def main() -> None:
             print(verdict_line("python-control / vehstab per point", ratio, ">= 100", ratio >= 100))
         hydro, ideal = hydro_configs(folder)
         for label, grid_spec in hydro_grids(n).items():
-            t_hydro, t_ideal = side_by_side(hydro_sweep_argv(hydro, grid_spec, str(folder / "hydro.jsonl")),
+            t_hydro, t_ideal, pairwise = side_by_side(hydro_sweep_argv(hydro, grid_spec, str(folder / "hydro.jsonl")),
                                             hydro_sweep_argv(ideal, grid_spec, str(folder / "ideal.jsonl")), repeat, env)
             print(f"(h) T_hydro finned REMUS cruise, {label} grid: {t_hydro:.3f} s, without hydrodynamics "
                   f"{t_ideal:.3f} s ({(t_hydro - t_ideal) / n * 1e6:.2f} us/point extra)")
-            print(verdict_line(f"T_hydro / T_ideal ({label})", t_hydro / t_ideal, "<= 1.5", t_hydro / t_ideal <= 1.5))
+            print(verdict_line(f"T_hydro / T_ideal ({label})", t_hydro / t_ideal, "<= 1.5", t_hydro / t_ideal <= 1.5)
+                  + f"; run by run {pairwise:.2f}")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
