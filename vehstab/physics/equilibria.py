@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
+from vehstab.physics.dynamics import cross
 from vehstab.physics.mass_properties import MassProperties
 
 Array = NDArray[np.float64]
@@ -105,8 +106,8 @@ def _check_axial_balance(pi: Array, p: Array, omega: Array, v: Array, axis: Arra
     with couplings, P = D^T Omega + M v or Pi = J Omega + D v can leave b_k (M e_k not
     parallel to e_k, say), and then a moment or force turns the body.
     """
-    force = np.cross(p, omega)
-    moment = np.cross(pi, omega) + np.cross(p, v)
+    force = cross(p, omega)
+    moment = cross(pi, omega) + cross(p, v)
     norm = lambda x: np.linalg.norm(x, axis=-1)                 # noqa: E731
     bad_force = norm(force) > COUPLING_RTOL * norm(p) * norm(omega)
     bad_moment = norm(moment) > COUPLING_RTOL * (norm(pi) * norm(omega) + norm(p) * norm(v))
@@ -188,7 +189,7 @@ def oblique_state(mp: MassProperties, motion: ObliqueMotion) -> Array:
     p = np.einsum("...ij,...j->...i", g[..., 3:6, 3:6], v)           # P = M v (Omega = 0)
     pi = np.einsum("...ij,...j->...i", g[..., 0:3, 3:6], v)          # Pi = D v
     mgl = np.broadcast_to(mp.mgl, shape)
-    munk = np.cross(p, v)                  # the moment gravity must balance: m g l Gamma x e3, N m
+    munk = cross(p, v)                  # the moment gravity must balance: m g l Gamma x e3, N m
     _check_oblique_yaw(munk, p, v, k)
     # m g l Gamma x e3 = m g l (Gamma2, -Gamma1, 0) = P x v; Leonard's diagonal case reads
     # Gamma1 = (m1 - m3) v1 v3 / m g l (plane b1b3), Gamma2 = (m2 - m3) v2 v3 / m g l (b2b3).

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.physics.dynamics import cross
 from vehstab.physics.mass_properties import MassProperties
 
 Array = NDArray[np.float64]
@@ -166,13 +167,6 @@ def _unit(x: Array) -> Array:
     return x / np.sqrt(np.einsum("...i,...i->...", x, x))[..., None]
 
 
-def _cross(a: Array, b: Array) -> Array:
-    """a x b over the last axis, by components (np.cross's axis handling costs 4x)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
 def has_closed_kernel(integrals: tuple[Integral, ...]) -> bool:
     """Whether ``closed_kernel`` applies: leonard-9's Casimirs plus momentum integrals."""
     names = [g.name for g in integrals]
@@ -207,10 +201,10 @@ def casimir_kernel_block(mu: Array, d: Array) -> Array:
     d_p, d_g = d[..., 3:6], d[..., 6:9]
     p, g = d_p * mu[..., 3:6], d_p * mu[..., 6:9]
     p2, g2 = d_g * mu[..., 3:6], d_g * mu[..., 6:9]
-    x = _unit(_cross(p, g))
-    y = _unit(_cross(g2, p2))
-    u = _unit(_cross(x, p))
-    w = _unit(_cross(y, g2))
+    x = _unit(cross(p, g))
+    y = _unit(cross(g2, p2))
+    u = _unit(cross(x, p))
+    w = _unit(cross(y, g2))
     ab = _unit(np.stack([np.einsum("...i,...i->...", w, p2), -np.einsum("...i,...i->...", u, g)], axis=-1))
     z = np.zeros(mu.shape[:-1] + (6, 3))
     z[..., 0:3, 0] = x
