@@ -27,7 +27,7 @@ from vehstab.sweep.grid import SweepGrid
 DEFAULT_CHUNK_SIZE = 50_000
 # Points per ``classify`` call inside a chunk: a chunk of 50,000 points makes (N, 6, 6)
 # temporaries of 14 MB, which fall out of cache; blocks of 8,192 ran ~30% faster, and
-# 4,096 another 4-8% (ideal fluid) and 14-16% (with hydrodynamics, whose (N, 8, 8)
+# 4,096 another 4-20% (ideal fluid) and 14-16% (with hydrodynamics, whose (N, 8, 8)
 # temporaries are larger), CPU time, medians of 5 alternated with 2,048 and 8,192.
 CLASSIFY_BLOCK = 4_096
 DASK_HINT = "pip install 'vehstab[dask]'"
