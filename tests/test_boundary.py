@@ -240,6 +240,21 @@ EDGE_GROWTH = {1e-3: 1.4163778897229, 3e-5: 1.4163723682999, 1e-5: 1.41637225445
                1e-6: 1.41637220322596, 1e-8: 1.41637219759068}
 
 
+def test_edge_growth_references_are_recomputed_in_mpmath() -> None:
+    """EDGE_GROWTH from the 9-D field in mpmath at 60 digits (tests/test_dissipative_edge.py's
+    reference builder, without forces)."""
+    mpmath = pytest.importorskip("mpmath")
+    from test_dissipative_edge import SPEED, _reference_spectrum
+
+    assert SPEED == 1.0
+    vehicle = Vehicle(semiaxes=(0.8, 0.095, 0.095), fluid_density=1026.0, cg_offset=0.02)
+    edge = _critical_cg_offset(vehicle)
+    with mpmath.workdps(60):
+        for eps, growth in EDGE_GROWTH.items():
+            ref = _reference_spectrum(mpmath, vehicle, float(edge * (1 - eps)))
+            assert float(mpmath.re(ref[0])) == pytest.approx(growth, rel=1e-10)
+
+
 @pytest.mark.parametrize("fast", [False, True], ids=["general", "fast"])
 def test_growth_next_to_the_kinetic_energy_edge_is_not_swamped(fast: bool) -> None:
     """Just inside l* the inverse inertia diverges, and ||Z^T L Z||_F ~ (l* - l)^-1 with

@@ -136,9 +136,10 @@ def _reference_spectrum(mp_math, vehicle, l: float) -> list:
     inertia = [M.mpf(float(x)) for x in mp.inertia_diag]
     masses = [M.mpf(float(x)) for x in mp.mass_diag]
     m, g, rho, l = M.mpf(float(mp.mass)), M.mpf(float(vehicle.gravity)), M.mpf(float(vehicle.fluid_density)), M.mpf(l)
-    hydro = vehicle.hydrodynamics
-    (drag,) = [M.mpf(float(d.value)) for d in hydro.derivatives if d.name == "X_u|u|"]
-    fins = [(f.plane, M.mpf(float(f.area)) * M.mpf(float(f.lift_slope)) * rho / 2, M.mpf(float(f.x))) for f in hydro.fins]
+    hydro = vehicle.hydrodynamics                      # None: the ideal fluid (tests/test_boundary.py)
+    drag = sum((M.mpf(float(d.value)) for d in (hydro.derivatives if hydro else ()) if d.name == "X_u|u|"), M.mpf(0))
+    fins = [(f.plane, M.mpf(float(f.area)) * M.mpf(float(f.lift_slope)) * rho / 2, M.mpf(float(f.x)))
+            for f in (hydro.fins if hydro else ())]
     big = M.zeros(6, 6)                                # [[J, m l hat(e3)], [., M]] in (Omega, v) order
     for i in range(3):
         big[i, i], big[3 + i, 3 + i] = inertia[i], masses[i]
