@@ -48,7 +48,7 @@ from vehstab.analysis import classify, theorem_checks
 from vehstab.analysis_result import ERROR_LABELS, THEOREM_IDS
 from vehstab.physics.forces import broadcast_hydro, take_hydro
 from vehstab.stability.dissipative import (CLOSED_FORM_IDS, DISSIPATIVE_BY_CODE, DISSIPATIVE_CODES as _D_CODES,
-                                           ERROR_CODE as _D_ERROR, DissipativeVerdict, holding_forces)
+                                           DissipativeVerdict, holding_forces)
 from vehstab.stability.dissipative_closed_form import CLOSED_FORMS, THRESHOLD_FORMS, closed_form_verdicts
 from vehstab.stability.theorems import THEOREM_EXPRS
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, VERDICT_CODES, Tolerances, Verdict
@@ -200,7 +200,7 @@ def _dissipative_closed(batch, vehicle) -> tuple:
     with l != 0).  Its dF/dnu is that of the holding forces, as in the verdict."""
     d = batch.dissipative
     index, holds, lhs, rhs = d.closed_form.copy(), d.cf_holds.copy(), d.cf_lhs.copy(), d.cf_rhs.copy()
-    todo = np.flatnonzero((index < 0) & (d.verdict != _D_ERROR))
+    todo = np.flatnonzero((index < 0) & (d.verdict != ERROR_CODE))
     if todo.size == 0:
         return index, holds, lhs, rhs
     shape = batch.batch_shape

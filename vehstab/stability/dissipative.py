@@ -37,6 +37,7 @@ from vehstab.stability.dissipative_closed_form import CLOSED_FORMS, closed_form_
 from vehstab.stability.modes import dof_energy_shares, label_from_shares
 from vehstab.stability.scaling import balanced_scales, froude_time
 from vehstab.stability.spectrum import CONDITIONED_RTOL, _eigvals, conditioned_tols
+from vehstab.stability.verdict import ERROR_CODE
 
 Array = NDArray[np.float64]
 
@@ -55,7 +56,7 @@ DISSIPATIVE_CODES: dict[DissipativeVerdict, int] = {
     DissipativeVerdict.ASYMPTOTICALLY_STABLE: 2,
 }
 DISSIPATIVE_BY_CODE: dict[int, DissipativeVerdict] = {c: v for v, c in DISSIPATIVE_CODES.items()}
-ERROR_CODE = -1
+# A failed point is -1 in both decision tables (``verdict.ERROR_CODE``).
 
 
 @dataclass(frozen=True)
