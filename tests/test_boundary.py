@@ -1,4 +1,4 @@
-"""Thresholds (vehstab.boundary) against Leonard's closed forms, on random vehicles."""
+"""Thresholds (vehstab.pipeline.boundary) against Leonard's closed forms, on random vehicles."""
 
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vehstab import AxialMotion, Vehicle, classify
-from vehstab.boundary import thresholds
+from vehstab.pipeline.boundary import thresholds
 from vehstab.physics.mass_properties import mass_properties
-from vehstab.stability.verdict import VERDICT_CODES, Verdict
+from vehstab.stability.ideal.layer import TABLE as IDEAL
+from vehstab.stability.verdicts import Verdict
 
 NONE = np.array([np.nan])
 RTOL = 1e-8
@@ -110,7 +111,7 @@ def test_remus_pitch_threshold_is_reported_with_its_theorem() -> None:
     though the pitch condition flips at 0.6355 m/s: the boundary is a verdict change."""
     vehicle = Vehicle(semiaxes=(0.8, 0.095, 0.095), fluid_density=1026.0, cg_offset=0.02)
     batch = classify(vehicle, AxialMotion("x", 0, np.array([0.6, 0.7])))
-    assert list(batch.theorem_holds[:, 2]) == [True, False]
+    assert list(batch.ideal.closed_form.holds[:, 2]) == [True, False]
     assert list(batch.verdict) == [0, 0]
 
 
@@ -268,6 +269,6 @@ def test_growth_next_to_the_kinetic_energy_edge_is_not_swamped(fast: bool) -> No
     cg = np.concatenate([edge * (1 - eps), fine])
     batch = classify(dataclasses.replace(vehicle, cg_offset=cg), AxialMotion("x", 0, 1.0), fast=fast)
     assert np.all(batch.error_code == -1)
-    unstable = VERDICT_CODES[Verdict.UNSTABLE]
+    unstable = IDEAL.code(Verdict.UNSTABLE)
     assert np.all(batch.verdict == unstable), cg[batch.verdict != unstable]
     np.testing.assert_allclose(batch.growth_rate[:eps.size], [EDGE_GROWTH[e] for e in eps], rtol=1e-8)

@@ -20,19 +20,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vehstab.analysis import classify
+from vehstab.pipeline.analysis import classify
 from vehstab.config import load_config
 from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.mass_properties import mass_properties
-from vehstab.stability import dissipative_fast
-from vehstab.stability.dissipative import DISSIPATIVE_CODES, DissipativeVerdict, decide_dissipative
-from vehstab.stability.fast import BAND
+from vehstab.stability.dissipative import fast as dissipative_fast
+from vehstab.stability.dissipative.layer import TABLE as DISSIPATIVE
+from vehstab.stability.dissipative.layer import decide as decide_forced
+from vehstab.stability.verdicts import Verdict
+from vehstab.stability.ideal.fast import BAND
 from vehstab.stability.spectrum import CONDITIONED_RTOL
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "remus100_finned.yaml"
-UNSTABLE = DISSIPATIVE_CODES[DissipativeVerdict.UNSTABLE]
-INCONCLUSIVE = DISSIPATIVE_CODES[DissipativeVerdict.INCONCLUSIVE]
-STABLE = DISSIPATIVE_CODES[DissipativeVerdict.ASYMPTOTICALLY_STABLE]
+UNSTABLE = DISSIPATIVE.code(Verdict.UNSTABLE)
+INCONCLUSIVE = DISSIPATIVE.code(Verdict.INCONCLUSIVE)
+STABLE = DISSIPATIVE.code(Verdict.ASYMPTOTICALLY_STABLE)
 SPEED = 1.0                                                    # cruise-1.0
 
 # Independent references, max Re lambda (1/s) of the forced linearisation at l = l* (1 - eps):
@@ -69,7 +71,7 @@ def _both_paths(vehicle, cg: np.ndarray):
     np.testing.assert_array_equal(quick.growth_tol, full.growth_tol)
     assert np.all(np.abs(quick.growth_rate - full.growth_rate) <= full.growth_tol)
     # The reported tolerance is the one the verdict was decided with.
-    np.testing.assert_array_equal(decide_dissipative(full.growth_rate, full.growth_tol), full.verdict)
+    np.testing.assert_array_equal(decide_forced(full.growth_rate, full.growth_tol), full.verdict)
     return full
 
 
@@ -204,7 +206,7 @@ def test_reference_values_against_mpmath(area: float) -> None:
         for k, e in enumerate(eps):
             ref = np.array([complex(z) for z in _reference_spectrum(mpmath, vehicle, float(edge * (1 - e)))])
             assert ref[0].real == pytest.approx(EDGE_GROWTH[area][e], rel=1e-10)
-            got = full.eigenvalues[k, :full.n_eigenvalues[k]]
+            got = full.spectrum.at(k)
             # Each eigenvalue within 1e-6 of the tolerance the verdict used (measured: <= 6.3e-8;
             # the double assembly of the nearly singular inverse inertia costs ~1e-9 of the slow
             # modes at eps = 1e-7), or within 1e-9 of itself (the diverging roll, <= 2.1e-10).

@@ -1,4 +1,4 @@
-"""The sweep's fast path of the dissipative layer (``vehstab.stability.dissipative_fast``)
+"""The sweep's fast path of the dissipative layer (``vehstab.stability.dissipative.fast``)
 against the general path.
 
 Where the restricted forced linearisation splits by the x-z reflection, the fast path
@@ -20,13 +20,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vehstab.analysis import classify
+from vehstab.pipeline.analysis import classify
 from vehstab.config import load_config
 from vehstab.physics.equilibria import AxialMotion, ObliqueMotion
 from vehstab.physics.forces import Derivative, Fin, Hydrodynamics
 from vehstab.physics.vehicle import Vehicle
-from vehstab.stability import dissipative_fast
-from vehstab.stability.dissipative import sphere_tangent_basis
+from vehstab.stability.dissipative import fast as dissipative_fast
+from vehstab.stability.dissipative.layer import sphere_tangent_basis
 from vehstab.sweep import build_grid
 
 CONFIGS = [p for p in sorted(Path(__file__).resolve().parents[1].joinpath("configs").glob("*.yaml"))
@@ -59,10 +59,10 @@ def compare(vehicle: Vehicle, motion: object) -> tuple[int, int, int]:
     ok = full.verdict >= 0
     np.testing.assert_array_equal(quick.growth_tol[ok], full.growth_tol[ok])
     assert np.all(np.abs(quick.growth_rate - full.growth_rate)[ok] <= full.growth_tol[ok])
-    np.testing.assert_array_equal(quick.n_eigenvalues, full.n_eigenvalues)
+    np.testing.assert_array_equal(quick.spectrum.count, full.spectrum.count)
     np.testing.assert_array_equal(quick.thrust, full.thrust)
     # The sweep computes only what its rows carry: no closed form, mode or fin-range flag.
-    assert np.all(quick.closed_form == -1) and np.all(np.isnan(quick.mode_shares))
+    assert quick.closed_form is None and np.all(np.isnan(quick.mode_shares))
     counts = np.sum(seen, axis=0) if seen else np.zeros(3, int)
     return len(full.verdict), int(counts[1]), int(counts[2])
 

@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import linear_sum_assignment
 
-from vehstab.analysis import classify
+from vehstab.pipeline.analysis import classify
 from vehstab.errors import ModelError
 from vehstab.physics import dynamics, integrals
 from vehstab.physics.equilibria import AxialMotion, axial_state
@@ -37,7 +37,7 @@ def random_vehicle(rng: np.random.Generator, cg: bool = True, explicit_inertia: 
 
 
 def scales(mp, n: int) -> np.ndarray:
-    """Froude scales (m a^2/tau, m a/tau, 1) per coordinate, as in vehstab.stability.scaling."""
+    """Froude scales (m a^2/tau, m a/tau, 1) per coordinate, as in vehstab.physics.scaling."""
     m, a = float(mp.mass), float(mp.length_scale)
     tau = np.sqrt(a / G)
     return np.repeat([m * a * a / tau, m * a / tau, 1.0], 3)[:n]
@@ -303,7 +303,7 @@ def test_axial_states_are_relative_equilibria() -> None:
         assert mu.shape == (9,)
         np.testing.assert_array_equal(mu[6:], E3)
         batch = classify(veh, motion)
-        assert batch.residual[0] < 1e-12
+        assert batch.points.residual[0] < 1e-12
         assert batch.error_code[0] == -1
         n = 6 if float(mp.cg_offset) == 0.0 else 9
         d = scales(mp, n)
@@ -343,13 +343,13 @@ def test_spectrum_hamiltonian_symmetry_and_restriction() -> None:
         assert match(eig, eig.conj()) <= tol
         batch = classify(veh, motion)
         assert batch.model_dim[0] == n
-        m, z = int(batch.n_eigenvalues[0]), int(batch.structural_zeros[0])
+        m, z = int(batch.ideal.spectrum.count[0]), int(batch.ideal.spectrum.structural_zeros[0])
         assert m + z == n
-        restricted = np.concatenate([batch.eigenvalues[0, :m], np.zeros(z)])
+        restricted = np.concatenate([batch.ideal.spectrum.eigenvalues[0, :m], np.zeros(z)])
         assert match(eig, restricted) <= tol
         # The restricted spectrum is Hamiltonian too, and decides the growth rate.
         assert match(restricted, -restricted) <= tol
-        np.testing.assert_allclose(batch.growth_rate[0], np.max(batch.eigenvalues[0, :m].real), rtol=0, atol=0)
+        np.testing.assert_allclose(batch.growth_rate[0], np.max(batch.ideal.spectrum.eigenvalues[0, :m].real), rtol=0, atol=0)
 
 
 def test_structural_zero_counts() -> None:
@@ -361,7 +361,7 @@ def test_structural_zero_counts() -> None:
     ]
     for veh, motion, rank in cases:
         batch = classify(veh, motion)
-        assert batch.structural_zeros[0] == rank, batch.conserved(0)
+        assert batch.ideal.spectrum.structural_zeros[0] == rank, batch.ideal.certificate.conserved(0)
 
 
 def test_spin_about_horizontal_axis_with_cg_offset_raises() -> None:

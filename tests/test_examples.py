@@ -13,12 +13,12 @@ from pathlib import Path
 
 import pytest
 
-from vehstab.analysis import analyze
+from vehstab.pipeline.analysis import analyze
 from vehstab.config import load_config
 from vehstab.output.json_out import analysis_document, dumps
 from vehstab.physics.mass_properties import mass_properties
-from vehstab.stability.result import vehicle_dict
-from vehstab.stability.verdict import Tolerances
+from vehstab.report.result import vehicle_dict
+from vehstab.stability.ideal.tolerances import Tolerances
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))

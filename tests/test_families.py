@@ -41,7 +41,7 @@ def test_oblique_states_are_equilibria_with_unit_gravity(plane: int, branch: int
     ok = batch.error_code < 0
     assert ok.sum() >= 10
     np.testing.assert_allclose(np.linalg.norm(batch.state[ok, 6:], axis=-1), 1.0, atol=1e-14)
-    assert np.all(batch.residual[ok] < 1e-14)
+    assert np.all(batch.points.residual[ok] < 1e-14)
     assert np.all(np.sign(batch.state[ok, 8]) == branch)
     # The balance P x v = m g l Gamma x e3 (physics.md), checked directly.
     mp = mass_properties(TRI)

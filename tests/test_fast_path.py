@@ -1,4 +1,4 @@
-"""The sweep's fast path (``vehstab.stability.fast``) against the general path.
+"""The sweep's fast path (``vehstab.stability.ideal.fast``) against the general path.
 
 The fast path replaces the SVD of the conserved gradients by their closed-form kernel,
 the nonsymmetric eigensolver by the even characteristic polynomial, and the 9 x 9 Jacobian
@@ -19,17 +19,19 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import vehstab.analysis as analysis
-from vehstab.analysis import classify
+import vehstab.pipeline.analysis as analysis
+import vehstab.stability.ideal.layer as ideal_layer
+from vehstab.stability.ideal.tolerances import Tolerances
+from vehstab.pipeline.analysis import classify
 from vehstab.config import load_config, parse_config
 from vehstab.errors import ConfigError
 from vehstab.physics import dynamics, integrals
 from vehstab.physics.equilibria import AxialMotion, ObliqueMotion
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
-from vehstab.stability import fast
+from vehstab.stability.ideal import fast
 from vehstab.stability.energy_casimir import multipliers
-from vehstab.stability.scaling import balanced_scales
+from vehstab.physics.scaling import balanced_scales
 from vehstab.stability.spectrum import even_spectrum, restricted_linearisation, spectrum
 from vehstab.sweep import build_grid
 
@@ -48,29 +50,29 @@ equilibria:
 def compare(vehicle: Vehicle, motion: object) -> tuple[int, int]:
     """Run both paths; assert they agree; return (points, points the fast path decided)."""
     calls = []
-    general = analysis._analyse_general
+    general = ideal_layer._analyse_general
 
-    def counting(mp, mu, group, tol, out, idx):
+    def counting(mp, mu, group, tol, spec, cert, idx):
         calls.append(idx.size)
-        general(mp, mu, group, tol, out, idx)
+        general(mp, mu, group, tol, spec, cert, idx)
 
-    analysis._analyse_general = counting
+    ideal_layer._analyse_general = counting
     try:
         quick = classify(vehicle, motion, fast=True)
     finally:
-        analysis._analyse_general = general
+        ideal_layer._analyse_general = general
     full = classify(vehicle, motion, fast=False)
     np.testing.assert_array_equal(quick.verdict, full.verdict)
     np.testing.assert_array_equal(quick.error_code, full.error_code)
-    np.testing.assert_array_equal(quick.theorem_verdict, full.theorem_verdict)
+    np.testing.assert_array_equal(quick.ideal.closed_form.verdict, full.ideal.closed_form.verdict)
     ok = full.error_code < 0
-    assert np.all(np.abs(quick.growth_rate - full.growth_rate)[ok] <= full.growth_tol[ok])
-    np.testing.assert_allclose(quick.growth_tol[ok], full.growth_tol[ok], rtol=1e-12)
+    assert np.all(np.abs(quick.growth_rate - full.growth_rate)[ok] <= full.ideal.growth_tol[ok])
+    np.testing.assert_allclose(quick.ideal.growth_tol[ok], full.ideal.growth_tol[ok], rtol=1e-12)
     np.testing.assert_array_equal(np.isnan(quick.margin[ok]), np.isnan(full.margin[ok]))
     finite = ok & np.isfinite(full.margin)
     np.testing.assert_array_equal(quick.margin[ok & ~finite], full.margin[ok & ~finite])   # NaN or inf alike
-    assert np.all(np.abs(quick.margin[finite] - full.margin[finite]) <= full.tolerances.margin_tol)
-    np.testing.assert_array_equal(quick.definite[finite], full.definite[finite])
+    assert np.all(np.abs(quick.margin[finite] - full.margin[finite]) <= full.ideal.tolerances.margin_tol)
+    np.testing.assert_array_equal(quick.ideal.certificate.definite[finite], full.ideal.certificate.definite[finite])
     return len(full), len(full) - sum(calls)
 
 
@@ -213,9 +215,9 @@ def test_restricted_linearisation_is_lambda_times_restricted_hessian_at_equilibr
     sizes = integrals.reference_sizes(group, d)
     grads = d[:, :, None] * integrals.gradients(group, mu) / sizes[:, None, :]
     lam, _, _ = fast.full_rank_multipliers(grads, dynamics.gradient(mp, mu) * d / e_ref[:, None])
-    res = fast._fixed_multiplier_tests(mp, mu, group, analysis.Tolerances(), d, e_ref, sizes, lam)
+    res = fast._fixed_multiplier_tests(mp, mu, group, Tolerances(), d, e_ref, sizes, lam)
     eig_ref, growth_ref, scale_ref = spectrum(restricted_linearisation(jac, z))
     np.testing.assert_allclose(res.growth_tol / 1e-6, scale_ref, rtol=1e-9)
     np.testing.assert_allclose(res.growth_rate, growth_ref, atol=1e-9 * scale_ref.max())
     np.testing.assert_allclose(res.margin, batch.margin, atol=1e-13)
-    np.testing.assert_array_equal(res.definite, batch.definite)
+    np.testing.assert_array_equal(res.definite, batch.ideal.certificate.definite)

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from tests.test_reliability import invoke
 from vehstab import AxialMotion, Vehicle
-from vehstab.boundary import thresholds
+from vehstab.pipeline.boundary import thresholds
 from vehstab.config import load_config
 from vehstab.physics.equilibria import ObliqueMotion
 from vehstab.physics.forces import Derivative, Fin, Hydrodynamics
@@ -173,7 +173,7 @@ def test_last_coefficient_factors_through_the_sway_yaw_determinant() -> None:
     """The derivation itself: det(Z^T L Z) / ((m g l)^2 (X_u' Z_w' - X_w' Z_u') D) does not
     depend on the rudder (nor on the speed's sign), on both REMUS configs."""
     from vehstab import classify
-    from vehstab.stability.dissipative import holding_forces, restricted_forced_linearisation
+    from vehstab.stability.dissipative.layer import holding_forces, restricted_forced_linearisation
 
     for path in (FINNED, PRESTERO):
         cfg = load_config(path)

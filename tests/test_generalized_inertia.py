@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from vehstab.analysis import analyze, classify
+from vehstab.pipeline.analysis import analyze, classify
 from vehstab.config import load_config, parse_config
 from vehstab.errors import ModelError
 from vehstab.output.json_out import analysis_document, dumps
@@ -28,8 +28,8 @@ from vehstab.physics.equilibria import AxialMotion, ObliqueMotion, StateMotion
 from vehstab.physics.mass_properties import (hat, kinetic_energy_margin, mass_properties, rigid_body_inertia,
                                               sname_to_body)
 from vehstab.physics.vehicle import Vehicle
-from vehstab.stability.result import vehicle_dict
-from vehstab.stability.verdict import Tolerances
+from vehstab.report.result import vehicle_dict
+from vehstab.stability.ideal.tolerances import Tolerances
 
 from test_examples import CONFIGS, assert_close
 from test_reliability import assert_refused, invoke
@@ -135,7 +135,7 @@ ROTATED_CASES = [("remus100", (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
 
 
 def _sorted_spectrum(batch) -> np.ndarray:
-    eig = batch.eigenvalues[0, :batch.n_eigenvalues[0]]
+    eig = batch.ideal.spectrum.at(0)
     return np.array(sorted(eig, key=lambda z: (round(z.imag, 8), round(z.real, 8))))
 
 
@@ -272,7 +272,7 @@ def test_oblique_balance_on_the_full_matrix_is_an_equilibrium() -> None:
     vehicle = load_config(PRESTERO).vehicle
     batch = classify(vehicle, ObliqueMotion("glide", 0, 0.5, np.array([-20.0, 10.0, 30.0])))
     assert np.all(batch.error_code == -1)
-    assert np.all(batch.residual < 1e-13)
+    assert np.all(batch.points.residual < 1e-13)
 
 
 def test_theorems_are_null_with_couplings_and_a_note_says_why() -> None:
@@ -421,7 +421,7 @@ def test_munk_divergence_with_couplings_matches_its_closed_form(y_rdot: float, z
     sway_yaw = np.sqrt(m1 * (m2 - m1) / (m2 * i3 - y_rdot**2)) * u
     heave_pitch = np.sqrt(m1 * (m3 - m1) / (m3 * i2 - z_qdot**2)) * u
     batch = classify(cfg.vehicle, AxialMotion("cruise", 0, u))
-    eig = batch.eigenvalues[0, :batch.n_eigenvalues[0]]
+    eig = batch.ideal.spectrum.at(0)
     positive = np.sort(eig.real[eig.real > 1e-9])
     np.testing.assert_allclose(positive, np.sort([sway_yaw, heave_pitch]), rtol=1e-9)
     assert batch.growth_rate[0] == pytest.approx(max(sway_yaw, heave_pitch), rel=1e-9)

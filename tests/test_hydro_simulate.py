@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vehstab.analysis import classify
+from vehstab.pipeline.analysis import classify
 from vehstab.config import parse_config
 from vehstab.physics import dynamics
 from vehstab.physics.mass_properties import mass_properties

@@ -154,8 +154,8 @@ def test_sweep_rows_carry_the_dissipative_layer_only_with_hydrodynamics() -> Non
     import io
     import json
 
-    from vehstab.analysis import classify
-    from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE
+    from vehstab.pipeline.analysis import classify
+    from vehstab.stability.dissipative.layer import TABLE as DISSIPATIVE
 
     res = invoke("sweep", FINNED, "-e", "cruise-1.0", "--grid", "hydrodynamics.fins.0.area=0.01,0.02",
                  "--format", "jsonl", "--quiet")
@@ -166,7 +166,7 @@ def test_sweep_rows_carry_the_dissipative_layer_only_with_hydrodynamics() -> Non
     grid = build_grid(cfg, ["hydrodynamics.fins.0.area=0.01,0.02"], "cruise-1.0")
     batch = classify(*grid.batch(0, 2), fast=True)       # the sweep's path (tests/test_dissipative_fast.py)
     assert [r["dissipative_growth_rate"] for r in rows] == batch.dissipative.growth_rate.tolist()
-    assert [DISSIPATIVE_BY_CODE[c].value for c in batch.dissipative.verdict.tolist()] == \
+    assert [DISSIPATIVE.by_code[c].value for c in batch.dissipative.verdict.tolist()] == \
         [r["dissipative_verdict"] for r in rows]
     plain = invoke("sweep", REMUS, "-e", "cruise-1.0", "--grid", "speed=0.5,1", "--format", "csv", "--quiet")
     header = next(csv.reader(io.StringIO(plain.stdout)))

@@ -16,18 +16,20 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, linear_sum_assignment
 
-from vehstab.analysis import analyze, classify
+from vehstab.pipeline.analysis import analyze, classify
 from vehstab.physics import dynamics
 from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.forces import Derivative, Fin, Hydrodynamics, hydro_force, hydro_force_jacobian, term_exponents, term_unit
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
-from vehstab.stability.dissipative import DISSIPATIVE_CODES, DissipativeVerdict, mode_name
-from vehstab.stability.scaling import state_scales
+from vehstab.stability.dissipative.layer import TABLE as DISSIPATIVE
+from vehstab.stability.dissipative.layer import mode_name
+from vehstab.stability.verdicts import Verdict
+from vehstab.physics.scaling import state_scales
 
-STABLE = DISSIPATIVE_CODES[DissipativeVerdict.ASYMPTOTICALLY_STABLE]
-UNSTABLE = DISSIPATIVE_CODES[DissipativeVerdict.UNSTABLE]
-INCONCLUSIVE = DISSIPATIVE_CODES[DissipativeVerdict.INCONCLUSIVE]
+STABLE = DISSIPATIVE.code(Verdict.ASYMPTOTICALLY_STABLE)
+UNSTABLE = DISSIPATIVE.code(Verdict.UNSTABLE)
+INCONCLUSIVE = DISSIPATIVE.code(Verdict.INCONCLUSIVE)
 LYAPUNOV = 3
 REMUS_AXES = [0.8, 0.095, 0.095]
 # Damping of every degree of freedom, strong enough for heave-pitch at the speeds used.
@@ -71,9 +73,9 @@ def test_sway_yaw_flip_where_yv_nr_equals_munk_term() -> None:
         return classify(Vehicle(semiaxes=REMUS_AXES, fluid_density=1026, hydrodynamics=hyd), AxialMotion("c", 0, u))
 
     d = batch(y_star * (1 + eps)).dissipative
-    assert np.all(d.closed_form == 0)
+    assert np.all(d.closed_form.index == 0)
     # |Y_v| smaller than critical: unstable; larger: asymptotically stable.
-    np.testing.assert_array_equal(d.cf_verdict, [UNSTABLE, UNSTABLE, STABLE, STABLE])
+    np.testing.assert_array_equal(d.closed_form.verdict, [UNSTABLE, UNSTABLE, STABLE, STABLE])
     np.testing.assert_array_equal(d.verdict[[0, 3]], [UNSTABLE, STABLE])
     assert d.growth_rate[1] > 0 > d.growth_rate[2]
     root = brentq(lambda y: float(batch(y).dissipative.growth_rate[0]), y_star * (1 - 1e-3), y_star * (1 + 1e-3),
@@ -96,7 +98,7 @@ def test_routh_hurwitz_with_fins_and_couplings_is_the_spectrum(seed: int) -> Non
     vehicle = Vehicle(semiaxes=axes, hydrodynamics=model(terms, fins))
     batch = classify(vehicle, AxialMotion("c", 0, u))
     d = batch.dissipative
-    assert d.closed_form[0] == 0
+    assert d.closed_form.index[0] == 0
     (m1, m2, m3), (i1, i2, i3) = masses(vehicle)
     jf = hydro_force_jacobian(vehicle.hydrodynamics, vehicle.fluid_density, np.array([u, 0, 0, 0, 0, 0.0]))
     sway_yaw = np.array([[jf[1, 1] / m2, (jf[1, 5] - m1 * u) / m2], [((m1 - m2) * u + jf[5, 1]) / i3, jf[5, 5] / i3]])
@@ -104,10 +106,10 @@ def test_routh_hurwitz_with_fins_and_couplings_is_the_spectrum(seed: int) -> Non
                             [((m3 - m1) * u + jf[4, 2]) / i2, jf[4, 4] / i2]])
     closed = np.concatenate([[jf[0, 0] / m1, jf[3, 3] / i1], np.linalg.eigvals(sway_yaw),
                              np.linalg.eigvals(heave_pitch)])
-    spectrum = d.eigenvalues[0, :d.n_eigenvalues[0]]
+    spectrum = d.spectrum.at(0)
     assert match(spectrum, closed) <= 1e-9 * np.abs(closed).max()
     stable = np.all(closed.real < 0)
-    assert d.cf_verdict[0] == (STABLE if stable else UNSTABLE) == d.verdict[0]
+    assert d.closed_form.verdict[0] == (STABLE if stable else UNSTABLE) == d.verdict[0]
 
 
 def test_closed_form_does_not_apply_off_its_hypotheses() -> None:
@@ -118,7 +120,7 @@ def test_closed_form_does_not_apply_off_its_hypotheses() -> None:
              (Vehicle(semiaxes=REMUS_AXES, hydrodynamics=hyd), AxialMotion("c", 0, 1.0, 0.5)),               # spin
              (Vehicle(semiaxes=REMUS_AXES, hydrodynamics=coupled), AxialMotion("c", 0, 1.0))]
     for vehicle, motion in cases:
-        assert classify(vehicle, motion).dissipative.closed_form[0] == -1
+        assert classify(vehicle, motion).dissipative.closed_form.index[0] == -1
 
 
 # --- the forced Jacobian --------------------------------------------------------------------
@@ -161,8 +163,8 @@ def test_forced_jacobian_is_central_differences(system) -> None:
 def test_restricted_forced_linearisation_is_the_dense_product(system) -> None:
     """The dissipative layer's Z^T L Z, assembled from the Jacobian's blocks and scaled
     after the restriction, is D^-1 Z^T L Z D of the dense forced Jacobian (Z = diag(I6, Q))."""
-    from vehstab.stability.dissipative import restricted_forced_linearisation
-    from vehstab.stability.scaling import balanced_scales
+    from vehstab.stability.dissipative.layer import restricted_forced_linearisation
+    from vehstab.physics.scaling import balanced_scales
 
     vehicle, rng = system
     mp = mass_properties(vehicle)
@@ -230,8 +232,8 @@ def test_zero_forces_give_the_ideal_spectrum(l: float, axis: int, speed: float, 
                  (Fin("r", "vertical", 0.0, -0.5, 3.0), Fin("e", "horizontal", 0.0, -0.5, 3.0)))
     batch = classify(Vehicle(semiaxes=REMUS_AXES, cg_offset=l, hydrodynamics=zero), AxialMotion("m", axis, speed, spin))
     d = batch.dissipative
-    ideal = np.concatenate([batch.eigenvalues[0, :batch.n_eigenvalues[0]], np.zeros(batch.structural_zeros[0])])
-    forced = np.concatenate([d.eigenvalues[0, :d.n_eigenvalues[0]], np.zeros(d.structural_zeros[0])])
+    ideal = np.concatenate([batch.ideal.spectrum.at(0), np.zeros(batch.ideal.spectrum.structural_zeros[0])])
+    forced = np.concatenate([d.spectrum.at(0), np.zeros(d.spectrum.structural_zeros[0])])
     assert forced.size == ideal.size
     assert match(forced, ideal) <= 1e-6 * max(np.abs(ideal).max(), 1e-300)
     np.testing.assert_array_equal(d.thrust[0], np.zeros(6))
@@ -277,7 +279,7 @@ def test_roll_undamped_at_l0_is_named() -> None:
     hyd = model({k: v for k, v in {**DAMPED, "Y_v": -100.0, "N_r": -15.0}.items() if k != "K_p"})
     d = classify(Vehicle(semiaxes=REMUS_AXES, hydrodynamics=hyd), AxialMotion("c", 0, 1.0)).dissipative
     assert d.verdict[0] == INCONCLUSIVE and mode_name(d.mode_shares[0]) == "roll"
-    assert d.closed_form[0] == 0 and d.cf_verdict[0] == INCONCLUSIVE
+    assert d.closed_form.index[0] == 0 and d.closed_form.verdict[0] == INCONCLUSIVE
 
 
 # --- damping plus thrust destabilises a certified motion --------------------------------------
@@ -299,7 +301,7 @@ def test_damping_and_thrust_destabilise_a_certified_rise_checked_by_simulation()
     motion = AxialMotion("rise", 2, 0.6)
     batch = classify(ZIEGLER, motion)
     d = batch.dissipative
-    assert batch.verdict[0] == LYAPUNOV and batch.theorem_id(0) == "leonard1997-theorem3"
+    assert batch.verdict[0] == LYAPUNOV and batch.ideal.closed_form.form(0).id == "leonard1997-theorem3"
     assert d.verdict[0] == UNSTABLE
     growth = float(d.growth_rate[0])
     mp, mu_e = mass_properties(ZIEGLER), batch.state[0]
@@ -366,9 +368,9 @@ def test_froude_scaling_preserves_dissipative_verdicts(system, s: float, speed: 
     base = classify(vehicle, AxialMotion("m", axis, speed, spin)).dissipative
     big = classify(scaled, AxialMotion("m", axis, speed * math.sqrt(s), spin / math.sqrt(s))).dissipative
     assert big.verdict[0] == base.verdict[0]
-    n = int(base.n_eigenvalues[0])
-    size = np.abs(base.eigenvalues[0, :n]).max()
-    assert match(big.eigenvalues[0, :n] * math.sqrt(s), base.eigenvalues[0, :n]) <= 1e-7 * size
+    n = int(base.spectrum.count[0])
+    size = np.abs(base.spectrum.eigenvalues[0, :n]).max()
+    assert match(big.spectrum.eigenvalues[0, :n] * math.sqrt(s), base.spectrum.eigenvalues[0, :n]) <= 1e-7 * size
     assert big.growth_rate[0] * math.sqrt(s) == pytest.approx(base.growth_rate[0], rel=1e-6, abs=1e-9 * size)
     want = base.thrust[0] * s**3 * np.repeat([1.0, s], 3)
     mp = mass_properties(scaled)                          # round-off is relative to m g and m g a
@@ -442,7 +444,7 @@ def test_critical_fin_area_is_speed_independent(l: float) -> None:
     growth = d.growth_rate.reshape(2, 3)
     assert np.all(growth[0] > 0) and np.all(growth[1] < 0)
     if l == 0.0:
-        np.testing.assert_array_equal(d.cf_verdict.reshape(2, 3), [[UNSTABLE] * 3, [STABLE] * 3])
+        np.testing.assert_array_equal(d.closed_form.verdict.reshape(2, 3), [[UNSTABLE] * 3, [STABLE] * 3])
 
 
 def test_table_shows_both_layers_side_by_side() -> None:

@@ -11,18 +11,18 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vehstab.analysis import analyze, classify
-from vehstab.boundary import thresholds
+from vehstab.pipeline.analysis import analyze, classify
+from vehstab.pipeline.boundary import thresholds
 from vehstab.config import load_config
 from vehstab.physics import dynamics
 from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.forces import Derivative, Hydrodynamics
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
-from vehstab.stability import dissipation as dis
-from vehstab.stability.mode_report import modes_at
-from vehstab.stability.modes import energy_sign, krein_energies
-from vehstab.stability.verdict import Verdict
+from vehstab.stability.modes import dissipation as dis
+from vehstab.stability.modes.mechanism import modes_at
+from vehstab.stability.modes.modes import energy_sign, krein_energies
+from vehstab.stability.verdicts import Verdict
 from vehstab.sweep.grid import apply_parameters
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
@@ -195,7 +195,7 @@ def test_config_hydrodynamics_is_the_probe():
 def test_stratum_margin_changes_sign_at_the_spectral_condition():
     """On P || Gamma, the sub-Casimir test is definite exactly where Theorem 3's spectral
     condition holds (Leonard's Fig. 4 condition, stability with drift)."""
-    from vehstab.stability.leaf import stratum_margin
+    from vehstab.stability.modes.leaf import stratum_margin
 
     cfg = load_config(CONFIGS / "rising_spinning.yaml")
     (t,) = _thresholds("rising_spinning.yaml", "rise-fast", "spin", 0.0, 100.0)
@@ -272,7 +272,7 @@ def test_every_hopf_threshold_joins_opposite_body_frame_signs(a, ratio, l_frac, 
 def test_batched_negative_energy_flags_mark_exactly_theorem3s_band():
     """The map's hatch: negative-energy modes exist exactly between eq. (46) and the spectral
     condition (closed forms), and the per-point report agrees with the batched flags."""
-    from vehstab.stability.signatures import krein_flags
+    from vehstab.stability.modes.signatures import krein_flags
 
     cfg = load_config(CONFIGS / "rising_spinning.yaml")
     speed, spin = np.meshgrid(np.linspace(0.05, 1.5, 9), np.linspace(0.0, 100.0, 9), indexing="ij")
@@ -305,7 +305,7 @@ def test_modes_output_never_cuts_a_number(monkeypatch, width):
 
     from vehstab.output.json_out import analysis_document, dumps
     from vehstab.output.table import write_table
-    from vehstab.stability.result import vehicle_dict
+    from vehstab.report.result import vehicle_dict
 
     cfg = load_config(CONFIGS / "rising_spinning.yaml")
     results = analyze(cfg.vehicle, cfg.motions)
@@ -348,7 +348,7 @@ def test_degenerate_eigenspace_gets_one_basis_whatever_lapack_returns() -> None:
     """The two tilts of an axisymmetric riser share a frequency: any unitary mix of their
     eigenvectors is as good, so the reported modes (labels, shapes) must not depend on the
     mix LAPACK returns.  Mixing the eigenspace by a random unitary gives the same modes."""
-    from vehstab.stability import modes as modes_mod
+    from vehstab.stability.modes import modes as modes_mod
 
     rng = np.random.default_rng(7)
     block = rng.standard_normal((8, 2)) + 1j * rng.standard_normal((8, 2))

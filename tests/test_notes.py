@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from vehstab.analysis import analyze
+from vehstab.pipeline.analysis import analyze
 from vehstab.config import load_config
 from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.mass_properties import mass_properties

@@ -15,6 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vehstab.output.rows import CsvWriter, JsonlWriter, chunk_rows, row_fields
+from vehstab.stability.layers import LAYERS
 from vehstab.sweep.engine import ChunkResult
 
 SPECIAL = [0.0, -0.0, 1e-300, 5e-324, -1.7976931348623157e308, 0.1, 1 / 3, 2.0**60, 123456789.0, math.nan,
@@ -26,29 +27,35 @@ def make_chunk(floats: list[float], codes: list[int], theorems: list[int], messa
                start: int = 7, dissipative: bool = False) -> ChunkResult:
     n = len(floats)
     x = np.array(floats, dtype=float)
-    extra = {"dissipative_verdict": np.array(codes, dtype=np.int8), "dissipative_growth_rate": np.roll(x, 3)} \
-        if dissipative else {}
-    return ChunkResult(start, start + n, {"speed": x, "semiaxes.0": x[::-1].copy()},
-                       np.array(codes, dtype=np.int8), np.roll(x, 1), np.roll(x, 2),
-                       np.array(theorems, dtype=np.int8), np.array(codes[::-1], dtype=np.int8), messages, **extra)
+    columns = {"verdict": np.array(codes, dtype=np.int8), "growth_rate": np.roll(x, 1), "margin": np.roll(x, 2),
+               "theorem": np.array(theorems, dtype=np.int8), "theorem_verdict": np.array(codes[::-1], dtype=np.int8)}
+    if dissipative:
+        columns.update({"dissipative_verdict": np.array([min(c, 2) for c in codes], dtype=np.int8),
+                        "dissipative_growth_rate": np.roll(x, 3)})
+    return ChunkResult(start, start + n, {"speed": x, "semiaxes.0": x[::-1].copy()}, columns, messages)
+
+
+def layers_of(chunk: ChunkResult) -> list:
+    return [LAYERS["ideal"], *([LAYERS["dissipative"]] if "dissipative_verdict" in chunk.columns else [])]
 
 
 def reference_jsonl(chunk: ChunkResult) -> str:
     """The definition: one ``json.dumps`` a row."""
-    return "\n".join(json.dumps(r, allow_nan=False, ensure_ascii=False) for r in chunk_rows(chunk)) + "\n"
+    return "\n".join(json.dumps(r, allow_nan=False, ensure_ascii=False)
+                     for r in chunk_rows(chunk, layers_of(chunk))) + "\n"
 
 
 def reference_csv(chunk: ChunkResult, parameters: list[str]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(row_fields(parameters, chunk.dissipative_verdict is not None))
-    writer.writerows([["" if v is None else v for v in row.values()] for row in chunk_rows(chunk)])
+    writer.writerow(row_fields(parameters, layers_of(chunk)))
+    writer.writerows([["" if v is None else v for v in row.values()] for row in chunk_rows(chunk, layers_of(chunk))])
     return buf.getvalue()
 
 
 def written(writer_type: type, chunk: ChunkResult) -> str:
     buf = io.StringIO()
-    writer = writer_type(buf, list(chunk.values), len(chunk), chunk.dissipative_verdict is not None)
+    writer = writer_type(buf, list(chunk.values), len(chunk), layers_of(chunk))
     writer.write(chunk)
     writer.close()
     return buf.getvalue()
@@ -63,12 +70,12 @@ def check(chunk: ChunkResult) -> None:
     assert jsonl == reference_jsonl(chunk)
     assert written(CsvWriter, chunk) == reference_csv(chunk, list(chunk.values))
     # Round trip: every finite float comes back bit for bit, every non-finite one as null.
-    for line, (speed, growth) in zip(jsonl.splitlines(), zip(chunk.values["speed"], chunk.growth_rate)):
+    for line, (speed, growth) in zip(jsonl.splitlines(), zip(chunk.values["speed"], chunk.columns["growth_rate"])):
         row = json.loads(line)
         for got, want in ((row["speed"], speed), (row["growth_rate"], growth)):
             assert (got is None) if not math.isfinite(want) else bits(got) == bits(float(want))
     rows = list(csv.DictReader(io.StringIO(written(CsvWriter, chunk))))
-    for row, margin, (i, message) in zip(rows, chunk.margin, enumerate(rows)):
+    for row, margin, (i, message) in zip(rows, chunk.columns["margin"], enumerate(rows)):
         assert (row["margin"] == "") if not math.isfinite(margin) else bits(float(row["margin"])) == bits(float(margin))
         assert row["error"] == (chunk.errors.get(i) or "")
 

@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from vehstab.analysis import classify
+from vehstab.pipeline.analysis import classify
 from vehstab.cli.app import app
 from vehstab.config import load_config
 from vehstab.errors import ConfigError
@@ -30,8 +30,8 @@ from vehstab.simulation import (
     AMPLIFICATION_BOUND, FIT_TARGET_EFOLDS, UNSTABLE_PERTURBATION, casimir_values, consistency, default_duration,
     excited_eigenvalues, initial_state, simulate, slowest_frequency, validate_settings,
 )
-from vehstab.stability.scaling import state_scales
-from vehstab.stability.verdict import VERDICT_BY_CODE
+from vehstab.physics.scaling import state_scales
+from vehstab.stability.ideal.layer import TABLE as IDEAL
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -65,9 +65,9 @@ def _assert_conserved(run) -> None:
 
 def _slowest_period(vehicle: Vehicle, motion: AxialMotion) -> float:
     b = classify(vehicle, motion)
-    eig = b.eigenvalues[0, :b.n_eigenvalues[0]]
+    eig = b.ideal.spectrum.at(0)
     freq = np.abs(eig.imag)
-    return 2.0 * math.pi / float(freq[freq > b.growth_tol[0]].min())
+    return 2.0 * math.pi / float(freq[freq > b.ideal.growth_tol[0]].min())
 
 
 # --- the physics of the runs -----------------------------------------------------------
@@ -108,7 +108,7 @@ def _config_motions(verdicts: set[str]) -> list:
         if cfg.vehicle.hydrodynamics is not None:
             continue
         for motion in cfg.motions:
-            verdict = VERDICT_BY_CODE.get(int(classify(cfg.vehicle, motion).verdict[0]))
+            verdict = IDEAL.by_code.get(int(classify(cfg.vehicle, motion).verdict[0]))
             if verdict is not None and verdict.value in verdicts:
                 found.append((path.name, motion.name))
     return found
@@ -162,7 +162,7 @@ def test_stable_default_duration_covers_the_beat_of_the_excited_modes() -> None:
     time scale is the beat 2 pi / (59.20 - 56.41); off the level set, 2 pi / (60 - 59.20)."""
     vehicle, motion = _config_motion("rising_spinning.yaml", "rise-fast-fast-spin")
     b = classify(vehicle, motion)
-    freq = np.unique(np.round(np.abs(b.eigenvalues[0, :b.n_eigenvalues[0]].imag), 6))
+    freq = np.unique(np.round(np.abs(b.ideal.spectrum.at(0).imag), 6))
     w1, w2, w3 = freq[freq > 1.0]
     assert w3 == pytest.approx(motion.spin, rel=1e-9)
     mu_e, scales = _equilibrium(vehicle, motion)
@@ -171,7 +171,7 @@ def test_stable_default_duration_covers_the_beat_of_the_excited_modes() -> None:
         mu0 = initial_state(mu_e, scales, 1e-3, np.random.default_rng(0), on_level_set)
         excited = excited_eigenvalues(mp, mu_e, mu0, scales)
         assert bool(np.any(np.isclose(np.abs(excited.imag), w3, atol=1e-6))) == (not on_level_set)
-        duration, why = default_duration(excited, 0.0, False, float(b.growth_tol[0]), 1.0, 1e-3)
+        duration, why = default_duration(excited, 0.0, False, float(b.ideal.growth_tol[0]), 1.0, 1e-3)
         assert duration == pytest.approx(50 * 2 * math.pi / beat, rel=1e-5)
         assert "beat" in why
     # The beat is what the deviation shows: the strongest line of its spectrum.

@@ -16,13 +16,14 @@ import pytest
 from scipy.optimize import brentq
 from typer.testing import CliRunner
 
-from vehstab.analysis import analyze
+from vehstab.pipeline.analysis import analyze
 from vehstab.cli.app import app
 from vehstab.config import load_config, parse_config
 from vehstab.errors import ConfigError
 from vehstab.output.rows import CsvWriter, JsonlWriter, chunk_rows, row_fields
+from vehstab.stability.layers import present_layers
 from vehstab.physics.mass_properties import mass_properties
-from vehstab.stability.verdict import Tolerances
+from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.sweep import DaskEngine, EmbeddedEngine, GriddedResult, build_grid, chunk_bounds
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,7 +62,7 @@ def sweep_all(grid, chunk_size: int = 50_000) -> list:
 
 
 def rows_of(grid, chunk_size: int = 50_000) -> list[dict]:
-    return [row for chunk in sweep_all(grid, chunk_size) for row in chunk_rows(chunk)]
+    return [row for chunk in sweep_all(grid, chunk_size) for row in chunk_rows(chunk, present_layers(grid.vehicle))]
 
 
 def invoke(*args: str):
@@ -146,9 +147,9 @@ def test_theorem2_speed_boundary_where_the_closed_form_says() -> None:
     u_star = math.sqrt(float(mp.mgl) / ((1 / m2 - 1 / m3) * m2**2))
     grid = build_grid(cfg, [f"speed=0.01:{2 * u_star:.6f}:97"])
     chunks = sweep_all(grid)
-    verdict = np.concatenate([c.verdict for c in chunks])
+    verdict = np.concatenate([c.columns["verdict"] for c in chunks])
     speeds = grid.axes[0].values
-    assert set(np.concatenate([c.theorem for c in chunks])) == {1}
+    assert set(np.concatenate([c.columns["theorem"] for c in chunks])) == {1}
     lo, hi = _last_before_first_after(speeds, verdict == 3)
     assert lo < u_star < hi and hi - lo == pytest.approx(speeds[1] - speeds[0])
     assert np.all(verdict[speeds > u_star] == 0)
@@ -172,7 +173,7 @@ def test_theorem3_cg_boundaries_where_the_closed_forms_say() -> None:
     l_spec = brentq(spectral, 1e-6, l_ec)
     assert 0 < l_spec < l_ec
     grid = build_grid(cfg, [f"cg_offset={l_spec / 2:.8f}:{1.5 * l_ec:.8f}:121"])
-    verdict = np.concatenate([c.verdict for c in sweep_all(grid)])
+    verdict = np.concatenate([c.columns["verdict"] for c in sweep_all(grid)])
     cg = grid.axes[0].values
     step = cg[1] - cg[0]
     lo, hi = _last_before_first_after(cg, verdict == 0)            # unstable below l_spec
@@ -195,7 +196,7 @@ def test_failing_point_becomes_an_error_row_not_a_dead_sweep(monkeypatch: pytest
 
     monkeypatch.setattr(engine, "classify", flaky)
     grid = build_grid(load_config(TRIAXIAL), ["speed=0.1,0.4,0.7,1.0,1.3"], "sway-slow")
-    rows = [r for c in engine.EmbeddedEngine().run(grid, Tolerances(), chunk_bounds(5, 5)) for r in chunk_rows(c)]
+    rows = [r for c in engine.EmbeddedEngine().run(grid, Tolerances(), chunk_bounds(5, 5)) for r in chunk_rows(c, present_layers(grid.vehicle))]
     assert [r["verdict"] is None for r in rows] == [False, False, True, False, False]
     assert "did not converge" in rows[2]["error"] and rows[2]["growth_rate"] is None
 
@@ -219,11 +220,11 @@ def test_dask_engine_equals_embedded_engine_on_a_local_cluster() -> None:
         distributed = list(engine.run(grid, Tolerances(), chunks))
     assert [(c.start, c.stop) for c in distributed] == chunks
     for a, b in zip(embedded, distributed):
-        np.testing.assert_array_equal(a.verdict, b.verdict)
-        np.testing.assert_array_equal(a.theorem, b.theorem)
-        np.testing.assert_array_equal(a.theorem_verdict, b.theorem_verdict)
-        np.testing.assert_allclose(a.growth_rate, b.growth_rate, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(a.margin, b.margin, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(a.columns["verdict"], b.columns["verdict"])
+        np.testing.assert_array_equal(a.columns["theorem"], b.columns["theorem"])
+        np.testing.assert_array_equal(a.columns["theorem_verdict"], b.columns["theorem_verdict"])
+        np.testing.assert_allclose(a.columns["growth_rate"], b.columns["growth_rate"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a.columns["margin"], b.columns["margin"], rtol=0, atol=1e-12)
         assert a.errors == b.errors
 
 
@@ -250,7 +251,7 @@ def test_jsonl_writer_flushes_every_chunk() -> None:
 
     grid = build_grid(load_config(TRIAXIAL), ["speed=0:1:10"], "sway-slow")
     stream = Recorder()
-    writer = JsonlWriter(stream, grid.names, grid.size)
+    writer = JsonlWriter(stream, grid.names, grid.size, present_layers(grid.vehicle))
     results = EmbeddedEngine().run(grid, Tolerances(), chunk_bounds(grid.size, 3))
     writer.write(next(results))
     # the first rows are readable while the rest of the grid is still uncomputed
@@ -264,11 +265,11 @@ def test_jsonl_writer_flushes_every_chunk() -> None:
 def test_csv_writer_header_and_flushes() -> None:
     grid = build_grid(load_config(TRIAXIAL), ["speed=0:1:4"], "sway-slow")
     stream = io.StringIO()
-    writer = CsvWriter(stream, grid.names, grid.size)
+    writer = CsvWriter(stream, grid.names, grid.size, present_layers(grid.vehicle))
     for chunk in sweep_all(grid, 2):
         writer.write(chunk)
     lines = stream.getvalue().splitlines()
-    assert lines[0] == ",".join(row_fields(grid.names)) and len(lines) == 5
+    assert lines[0] == ",".join(row_fields(grid.names, present_layers(grid.vehicle))) and len(lines) == 5
 
 
 def test_jsonl_and_csv_round_trip(tmp_path: Path) -> None:
@@ -352,16 +353,19 @@ def test_plot_writes_a_png(tmp_path: Path, path: str, args: list[str]) -> None:
 
 
 def test_closed_form_overlay_roots_match_theorem2() -> None:
-    from vehstab.output.maps import critical_values
+    """The 1-D overlay solves the theorems' registry itself: Theorem 2's pitch condition
+    crosses at +-U*, the others (axis, bottom-heavy) nowhere along the speed."""
+    from vehstab.sweep.overlays import theorem_roots
 
     cfg = parse_config(THEOREM2_CONFIG)
     mp = mass_properties(cfg.vehicle)
     _, m2, m3 = mp.mass_diag
     u_star = math.sqrt(float(mp.mgl) / ((1 / m2 - 1 / m3) * m2**2))
     grid = build_grid(cfg, ["speed=-2:2:5"])
-    [(label, _, roots)] = critical_values(grid, "leonard1997-theorem2", "speed", -2.0, 2.0, {})
-    assert "pitch" in label
-    np.testing.assert_allclose(roots, [-u_star, u_star], rtol=1e-10)
+    roots = {condition.id: found for condition, found in theorem_roots(grid, "leonard1997-theorem2", "speed", -2.0,
+                                                                        2.0, {})}
+    assert roots["axis"] == [] and roots["bottom-heavy"] == []
+    np.testing.assert_allclose(roots["pitch"], [-u_star, u_star], rtol=1e-10)
 
 
 def test_plot_needs_slices_beyond_two_parameters() -> None:
@@ -425,7 +429,8 @@ def test_non_physical_points_are_named_in_rows_and_map_legend() -> None:
     """Beyond (m l)^2 = min(I1 m2, I2 m1) the kinetic energy is indefinite: rows say
     "non-physical", with the fix, and so does the map legend of the failed cells; points
     inside stay classified."""
-    from vehstab.output.maps import error_legend, plan_plot
+    from vehstab.output.maps import error_legend
+    from vehstab.sweep.overlays import plan_plot
 
     cfg = load_config(REMUS)
     grid = build_grid(cfg, ["speed=0.5,1", "cg_offset=0.02,0.2"], "cruise-1.0")
@@ -437,7 +442,7 @@ def test_non_physical_points_are_named_in_rows_and_map_legend() -> None:
     rows = []
     for chunk in sweep_all(grid):
         result.add(chunk)
-        rows.extend(chunk_rows(chunk))
+        rows.extend(chunk_rows(chunk, present_layers(grid.vehicle)))
     for row in rows:
         if row["cg_offset"] > critical:
             assert row["verdict"] is None
@@ -453,19 +458,16 @@ def test_non_physical_points_are_named_in_rows_and_map_legend() -> None:
 def test_map_legend_fits_in_the_figure(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The non-physical label and the theorem summary are long; the legend (3 columns) must
     still lie inside the figure, not be clipped at its sides."""
-    from matplotlib.figure import Figure
+    from vehstab.output.maps import plot_map
+    from vehstab.stability.layers import LAYERS
+    from vehstab.sweep.overlays import map_overlay, plan_plot
 
-    from vehstab.output.maps import plan_plot, plot_map
-
-    saved = []
-    original = Figure.savefig
-    monkeypatch.setattr(Figure, "savefig", lambda self, *a, **k: (saved.append(self), original(self, *a, **k))[1])
     grid = build_grid(load_config(REMUS), ["speed=0:2:41", "cg_offset=0.01:0.12:41"], "cruise-1.0")
     result = GriddedResult(grid)
     for chunk in sweep_all(grid):
         result.add(chunk)
-    plot_map(result, plan_plot(grid), str(tmp_path / "map.png"))
-    (fig,) = saved
+    plan, layer = plan_plot(grid), LAYERS["ideal"]
+    fig = plot_map(result, plan, map_overlay(result, plan, layer), str(tmp_path / "map.png"), layer)
     renderer = fig.canvas.get_renderer()
     box, frame = fig.legends[0].get_window_extent(renderer), fig.bbox
     assert frame.x0 <= box.x0 and box.x1 <= frame.x1, (box, frame)

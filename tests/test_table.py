@@ -11,13 +11,13 @@ import pytest
 from rich.cells import cell_len
 from rich.console import Console
 
-from vehstab.analysis import analyze
+from vehstab.pipeline.analysis import analyze
 from vehstab.config import load_config
 from vehstab.output.json_out import analysis_document
 from vehstab.output.table import print_results, write_table
 from vehstab.physics.mass_properties import mass_properties
-from vehstab.stability.result import vehicle_dict
-from vehstab.stability.verdict import Tolerances
+from vehstab.report.result import vehicle_dict
+from vehstab.stability.ideal.tolerances import Tolerances
 
 CONFIGS = sorted((Path(__file__).resolve().parent.parent / "configs").glob("*.yaml"))
 

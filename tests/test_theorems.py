@@ -1,7 +1,7 @@
 """Leonard's Theorems 1-3 (physics.md, corrected) against the numerical verdict of ``classify``.
 
 Each closed form is computed here from the mass properties, independently of
-vehstab.stability.theorems, and compared with the verdict from the spectrum and the
+vehstab.stability.ideal.theorems, and compared with the verdict from the spectrum and the
 energy-Casimir test.  Random cases keep away from the boundaries (relative gap > 1e-3);
 deterministic tests then walk across each boundary at 1e-6 relative.
 
@@ -18,7 +18,8 @@ import pytest
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
-from vehstab.analysis import THEOREM_IDS, analyze, classify
+from vehstab.pipeline.analysis import analyze, classify
+from vehstab.stability.ideal.theorems import THEOREM_IDS
 from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
@@ -67,10 +68,10 @@ def test_theorem1_random(radius: float, ratio: float, speed: float, spin: float)
     expected = LYAPUNOV if lhs > rhs else UNSTABLE
     event(f"expected verdict {expected}")
     assert batch.verdict[0] == expected, (lhs, rhs, batch.margin[0], batch.growth_rate[0])
-    assert THEOREM_IDS[batch.theorem[0]] == "leonard1997-theorem1"
-    assert batch.theorem_verdict[0] == batch.verdict[0]
-    np.testing.assert_allclose(batch.theorem_lhs[0, 0], lhs, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(batch.theorem_rhs[0, 0], rhs, rtol=1e-12, atol=1e-300)
+    assert THEOREM_IDS[batch.ideal.closed_form.index[0]] == "leonard1997-theorem1"
+    assert batch.ideal.closed_form.verdict[0] == batch.verdict[0]
+    np.testing.assert_allclose(batch.ideal.closed_form.lhs[0, 0], lhs, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(batch.ideal.closed_form.rhs[0, 0], rhs, rtol=1e-12, atol=1e-300)
     # Oblate (c < a): m3 > m1, so the motion is stable at any spin.
     if c < a * (1 - 1e-6):
         assert expected == LYAPUNOV
@@ -126,10 +127,10 @@ def test_theorem2_random(size, ratios, order, cg, axis, speed, inertia) -> None:
         name for name, (lhs, rhs) in zip(("yaw", "top-heavy", "pitch"), conditions) if lhs < rhs))
     assert batch.verdict[0] == (LYAPUNOV if stable else UNSTABLE), (conditions, batch.margin[0],
                                                                    batch.growth_rate[0])
-    assert THEOREM_IDS[batch.theorem[0]] == "leonard1997-theorem2"
-    assert batch.theorem_verdict[0] == batch.verdict[0]
+    assert THEOREM_IDS[batch.ideal.closed_form.index[0]] == "leonard1997-theorem2"
+    assert batch.ideal.closed_form.verdict[0] == batch.verdict[0]
     # Generic point (P not parallel to Gamma): 3 Casimirs, no symmetry integral.
-    assert batch.orbit_dim[0] == 6 and batch.structural_zeros[0] == 3
+    assert batch.points.orbit_dim[0] == 6 and batch.ideal.spectrum.structural_zeros[0] == 3
 
 
 def _top_heavy_batch(seed: int, n: int, explicit_inertia: bool):
@@ -168,13 +169,13 @@ def test_theorem2_top_heavy_always_unstable(explicit_inertia: bool) -> None:
     assert np.sum((m[:, 0] > m[:, 1]) & (m[:, 1] > m[:, 2]) & (axis == 0)) >= 50
     assert np.all(batch.mp.mgl < 0)
     assert np.all(batch.verdict == UNSTABLE)
-    assert np.all(batch.growth_rate > 10 * batch.growth_tol)
-    assert np.all(batch.theorem_verdict == UNSTABLE)
+    assert np.all(batch.growth_rate > 10 * batch.ideal.growth_tol)
+    assert np.all(batch.ideal.closed_form.verdict == UNSTABLE)
     rows = np.arange(n)
     shorter = m[rows, axis] > m[rows, 1 - axis]
     assert shorter.sum() >= 100
     for i in np.flatnonzero(shorter):
-        eig = batch.eigenvalues[i, : batch.n_eigenvalues[i]]
+        eig = batch.ideal.spectrum.at(i)
         lead = eig[np.argmax(eig.real)]
         assert abs(lead.imag) <= 1e-9 * abs(lead), eig
         # ... and it comes with its partner -lambda (Hamiltonian symmetry).
@@ -219,13 +220,13 @@ def test_theorem3_random(radius: float, ratio: float, cg: float, speed: float, s
         expected = SPECTRAL
     event(f"expected verdict {expected}")
     assert batch.verdict[0] == expected, (mgl, spectral, certified, batch.margin[0], batch.growth_rate[0])
-    assert THEOREM_IDS[batch.theorem[0]] == "leonard1997-theorem3"
-    assert batch.theorem_verdict[0] == batch.verdict[0]
+    assert THEOREM_IDS[batch.ideal.closed_form.index[0]] == "leonard1997-theorem3"
+    assert batch.ideal.closed_form.verdict[0] == batch.verdict[0]
     # Nongeneric (P || Gamma): 4-D orbit; the certificate uses only Casimirs and Pi3.
-    assert batch.orbit_dim[0] == 4
-    assert batch.conserved(0) == ("P.Gamma", "|P|^2", "|Gamma|^2", "Pi3")
+    assert batch.points.orbit_dim[0] == 4
+    assert batch.ideal.certificate.conserved(0) == ("P.Gamma", "|P|^2", "|Gamma|^2", "Pi3")
     if expected == SPECTRAL:
-        assert batch.margin[0] < -batch.tolerances.margin_tol      # no certificate, honestly
+        assert batch.margin[0] < -batch.ideal.tolerances.margin_tol      # no certificate, honestly
 
 
 def test_theorem3_spectral_band_is_reached() -> None:
@@ -268,8 +269,8 @@ def test_boundary_theorem1_critical_spin() -> None:
     omega = float(m[2]) * u * np.sqrt(4 * float(i[0]) * (1 / float(m[2]) - 1 / float(m[0]))) / float(i[2])
     batch = sweep(vehicle, 2, u, omega * FACTORS)
     assert batch.verdict.tolist() == [UNSTABLE, INCONCLUSIVE, LYAPUNOV]
-    assert batch.theorem_verdict.tolist() == [UNSTABLE, INCONCLUSIVE, LYAPUNOV]
-    assert abs(batch.margin[1]) <= batch.tolerances.margin_tol
+    assert batch.ideal.closed_form.verdict.tolist() == [UNSTABLE, INCONCLUSIVE, LYAPUNOV]
+    assert abs(batch.margin[1]) <= batch.ideal.tolerances.margin_tol
     # Spin direction does not matter.
     assert sweep(vehicle, 2, -u, -omega * FACTORS).verdict.tolist() == [UNSTABLE, INCONCLUSIVE, LYAPUNOV]
 
@@ -285,7 +286,7 @@ def test_boundary_theorem2_critical_pitch_speed(axis: int, semiaxes: list[float]
     for sign in (1.0, -1.0):
         batch = sweep(vehicle, axis, sign * u_star * FACTORS, 0.0)
         assert batch.verdict.tolist() == [LYAPUNOV, INCONCLUSIVE, UNSTABLE]
-        assert batch.theorem_verdict.tolist() == [LYAPUNOV, INCONCLUSIVE, UNSTABLE]
+        assert batch.ideal.closed_form.verdict.tolist() == [LYAPUNOV, INCONCLUSIVE, UNSTABLE]
 
 
 def test_boundary_theorem2_yaw_equal_horizontal_axes() -> None:
@@ -313,8 +314,8 @@ def test_boundary_theorem3_spectral_critical_spin() -> None:
     omega = np.sqrt(4 * (certified - mgl) / float(mp.inv_a[0, 0])) / float(mp.inertia_diag[2])
     batch = sweep(vehicle, 2, u, omega * FACTORS)
     assert batch.verdict.tolist() == [UNSTABLE, SPECTRAL, SPECTRAL]
-    assert batch.theorem_verdict.tolist() == [UNSTABLE, INCONCLUSIVE, SPECTRAL]
-    assert batch.growth_rate[1] <= batch.growth_tol[1]
+    assert batch.ideal.closed_form.verdict.tolist() == [UNSTABLE, INCONCLUSIVE, SPECTRAL]
+    assert batch.growth_rate[1] <= batch.ideal.growth_tol[1]
     assert np.all(batch.margin < -1e-3)
 
 
@@ -328,10 +329,10 @@ def test_boundary_theorem3_energy_casimir_critical_speed() -> None:
     u_star = np.sqrt(float(mp.mgl) / ((1 / m3 - 1 / m1) * m3**2))
     spun = sweep(vehicle, 2, u_star * FACTORS, 3.0)
     assert spun.verdict.tolist() == [LYAPUNOV, INCONCLUSIVE, SPECTRAL]
-    assert spun.theorem_verdict.tolist() == [LYAPUNOV, INCONCLUSIVE, SPECTRAL]
+    assert spun.ideal.closed_form.verdict.tolist() == [LYAPUNOV, INCONCLUSIVE, SPECTRAL]
     still = sweep(vehicle, 2, -u_star * FACTORS, 0.0)
     assert still.verdict.tolist() == [LYAPUNOV, INCONCLUSIVE, UNSTABLE]
-    assert still.theorem_verdict.tolist() == [LYAPUNOV, INCONCLUSIVE, UNSTABLE]
+    assert still.ideal.closed_form.verdict.tolist() == [LYAPUNOV, INCONCLUSIVE, UNSTABLE]
 
 
 # --------------------------------------------------------------------------- degenerate cases
@@ -339,8 +340,8 @@ def test_boundary_theorem3_energy_casimir_critical_speed() -> None:
 def test_sphere_translating_is_inconclusive() -> None:
     batch = run(Vehicle(semiaxes=[0.8, 0.8, 0.8]), AxialMotion("sphere", axis=0, speed=1.0))
     assert batch.verdict[0] == INCONCLUSIVE
-    assert abs(batch.margin[0]) <= batch.tolerances.margin_tol
-    assert batch.growth_rate[0] <= batch.growth_tol[0]
+    assert abs(batch.margin[0]) <= batch.ideal.tolerances.margin_tol
+    assert batch.growth_rate[0] <= batch.ideal.growth_tol[0]
 
 
 def test_sphere_at_rest_is_lyapunov_stable() -> None:
@@ -357,9 +358,9 @@ def test_motionless_bottom_and_top_heavy(axis: int) -> None:
     assert bottom.verdict[0] == LYAPUNOV and bottom.margin[0] > 1e-4
     assert top.verdict[0] == UNSTABLE
     # The inverted pendulum: a real pair +-sigma.
-    eig = top.eigenvalues[0, : top.n_eigenvalues[0]]
+    eig = top.ideal.spectrum.at(0)
     lead = eig[np.argmax(eig.real)]
-    assert lead.real > 1e3 * top.growth_tol[0] and abs(lead.imag) <= 1e-9 * abs(lead)
+    assert lead.real > 1e3 * top.ideal.growth_tol[0] and abs(lead.imag) <= 1e-9 * abs(lead)
 
 
 # --------------------------------------------------------------------------- result objects
@@ -367,7 +368,7 @@ def test_motionless_bottom_and_top_heavy(axis: int) -> None:
 def test_analyze_reports_the_same_verdicts() -> None:
     """``analyze`` (result objects) agrees with ``classify`` on motions covering all four
     verdicts of one bottom-heavy prolate vehicle."""
-    from vehstab.stability.verdict import Verdict
+    from vehstab.stability.verdicts import Verdict
 
     vehicle = Vehicle(semiaxes=[0.5, 0.5, 1.2], cg_offset=0.02)
     motions = [AxialMotion("rest", axis=2),                                  # lyapunov_stable

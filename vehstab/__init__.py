@@ -11,18 +11,18 @@ from __future__ import annotations
 from importlib import import_module
 from typing import Any
 
-__version__ = "0.1.0"
+from vehstab.version import __version__
 
 _EXPORTS = {
     "Vehicle": "vehstab.physics.vehicle",
     "AxialMotion": "vehstab.physics.equilibria",
-    "analyze": "vehstab.analysis",
-    "classify": "vehstab.analysis",
+    "analyze": "vehstab.pipeline.analysis",
+    "classify": "vehstab.pipeline.analysis",
     "load_config": "vehstab.config",
     "parse_config": "vehstab.config",
-    "Verdict": "vehstab.stability.verdict",
-    "Tolerances": "vehstab.stability.verdict",
-    "StabilityResult": "vehstab.stability.result",
+    "Verdict": "vehstab.stability.verdicts",
+    "Tolerances": "vehstab.stability.verdicts",
+    "StabilityResult": "vehstab.report.result",
 }
 
 __all__ = ["__version__", *_EXPORTS]

@@ -28,7 +28,7 @@ Not collected by pytest (the name is not ``test_*.py``); run by hand:
              on N points, a cg_offset x speed grid and a speed-only one, against the same
              sweep of the same config without its ``hydrodynamics:`` key (target <= 1.5),
              run alternately;
-and the share of the grid's points that the fast path (``vehstab.stability.fast``) sends
+and the share of the grid's points that the fast path (``vehstab.stability.ideal.fast``) sends
 back to the general path.
 
 Prints the median of ``--repeat`` runs of each, T_sweep/T_eig (target <= 2.0),
@@ -53,11 +53,12 @@ from typing import Callable
 import numpy as np
 import yaml
 
-import vehstab.analysis as analysis
-from vehstab.analysis import analyze
+import vehstab.pipeline.analysis as analysis
+import vehstab.stability.ideal.layer as ideal_layer
+from vehstab.pipeline.analysis import analyze
 from vehstab.config import parse_config
 from vehstab.physics.equilibria import AxialMotion
-from vehstab.stability.verdict import Tolerances
+from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.sweep import DEFAULT_CHUNK_SIZE, EmbeddedEngine, build_grid, chunk_bounds
 
 CONFIG = """\
@@ -167,18 +168,18 @@ def control_python(option: str | None) -> str | None:
 
 def fallback_share(grid, tol: Tolerances, chunks) -> float:
     """Share of the grid's points that the fast path leaves to the general path."""
-    general, seen = analysis._analyse_general, []
+    general, seen = ideal_layer._analyse_general, []
 
-    def counting(mp, mu, group, tol_, out, idx):
+    def counting(mp, mu, group, tol_, spec, cert, idx):
         seen.append(idx.size)
-        general(mp, mu, group, tol_, out, idx)
+        general(mp, mu, group, tol_, spec, cert, idx)
 
-    analysis._analyse_general = counting
+    ideal_layer._analyse_general = counting
     try:
         for _ in EmbeddedEngine().run(grid, tol, chunks):
             pass
     finally:
-        analysis._analyse_general = general
+        ideal_layer._analyse_general = general
     return sum(seen) / grid.size
 
 

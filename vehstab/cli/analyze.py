@@ -88,12 +88,12 @@ def analyze(
     """
 
     def body() -> int:
-        from vehstab.analysis import analyze as run_analysis
+        from vehstab.pipeline.analysis import analyze as run_analysis
         from vehstab.config import load_config
         from vehstab.output.json_out import analysis_document, write_json
         from vehstab.physics.mass_properties import mass_properties
-        from vehstab.stability.result import vehicle_dict
-        from vehstab.stability.verdict import Tolerances
+        from vehstab.report.result import vehicle_dict
+        from vehstab.stability.ideal.tolerances import Tolerances
 
         cfg = load_config(config)
         motions = select_motions(cfg, equilibrium, axis, speed, spin)

@@ -22,7 +22,7 @@ _USAGE_ERRORS = (_click_exceptions.UsageError,)
 _NO_ARGS = (getattr(_click_exceptions, "NoArgsIsHelpError", _click_exceptions.UsageError),)
 _ABORTS = tuple({getattr(typer, "Abort", Exception), getattr(_click_exceptions, "Abort", typer.Exit)} - {typer.Exit})
 
-from vehstab import __version__
+from vehstab.version import __version__
 from vehstab.cli import analyze, boundary, simulate, sweep
 from vehstab.cli.common import EXIT_USAGE
 

@@ -154,12 +154,13 @@ def boundary(
     run_guarded(body, debug)
 
 
-def _solve(cfg: Any, motion: Any, layer: str, solve: str, within: Optional[str], over: Optional[str],
+def _solve(cfg: Any, motion: Any, layer: Any, solve: str, within: Optional[str], over: Optional[str],
            samples: int, rtol: float) -> dict:
     """The boundary document of one equilibrium: parse --solve/--over against it, pick the
     interval, find the thresholds."""
-    from vehstab.boundary import thresholds
     from vehstab.output.boundary_out import boundary_document
+    from vehstab.pipeline.boundary import thresholds
+    from vehstab.stability.layers import present_layers
     from vehstab.sweep.grid import apply_parameters
 
     param = _parse_as(f"{solve}=1", cfg, motion, "--solve", solve).parameter
@@ -180,6 +181,6 @@ def _solve(cfg: Any, motion: Any, layer: str, solve: str, within: Optional[str],
         values = {solve: p, **({over_axis.name: q} if over_axis else {})}
         return apply_parameters(cfg.vehicle, motion, values)
 
-    rows = thresholds(build, lo, hi, q_values, samples=samples, rtol=rtol, layer=layer)
+    rows = thresholds(build, lo, hi, q_values, samples=samples, rtol=rtol, layer=layer.name)
     return boundary_document(cfg, motion, param, lo, hi, over_axis, rows, rtol, samples,
-                             layer=layer if cfg.vehicle.hydrodynamics is not None else None)
+                             layer=layer.name if len(present_layers(cfg.vehicle)) > 1 else None)

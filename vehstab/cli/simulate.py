@@ -70,7 +70,7 @@ def simulate(
         from vehstab.output.simulation_out import simulation_document, write_simulation_table
         from vehstab.physics.mass_properties import mass_properties
         from vehstab.simulation import AMPLIFICATION_BOUND, simulate as run_simulation, validate_settings
-        from vehstab.stability.result import vehicle_dict
+        from vehstab.report.result import vehicle_dict
 
         try:
             validate_settings(perturbation, duration)

@@ -25,21 +25,30 @@ LAYER_HELP = ("Whose verdicts --plot colours: ideal (Leonard's ideal-fluid model
               "Default: dissipative when the config has a hydrodynamics key, else ideal.")
 
 
-class Layer(str, Enum):
-    ideal = "ideal"
-    dissipative = "dissipative"
+def _layer_names() -> list[str]:
+    from vehstab.stability.layers import LAYERS
+
+    return list(LAYERS)
 
 
-def choose_layer(cfg: Any, layer: "Optional[Layer]", option: str) -> str:
-    """The verdict layer to use: the one asked for, or dissipative when the config has
-    hydrodynamics (the ideal one otherwise); dissipative without hydrodynamics is refused."""
-    has_hydro = cfg.vehicle.hydrodynamics is not None
+# --layer's choices: the registry's layers (stability.layers.LAYERS).
+Layer = Enum("Layer", {name: name for name in _layer_names()}, type=str)
+
+
+def choose_layer(cfg: Any, layer: "Optional[Layer]", option: str) -> Any:
+    """The verdict layer to use (a ``stability.protocol.Layer``): the one asked for, or the
+    config's default (``layers.default_layer``: the forced system's when the config has
+    hydrodynamics); a layer the config does not have is refused."""
+    from vehstab.stability.layers import LAYERS, default_layer, present_layers
+
     if layer is None:
-        return "dissipative" if has_hydro else "ideal"
-    if layer is Layer.dissipative and not has_hydro:
-        raise ConfigError(f"{option} dissipative: {cfg.source} has no 'hydrodynamics' key, so there is no "
-                          "dissipative verdict; expected --layer ideal, or a config with hydrodynamics")
-    return layer.value
+        return default_layer(cfg.vehicle)
+    chosen = LAYERS[layer.value]
+    if not chosen.present(cfg.vehicle):
+        others = " or ".join(f"--layer {other.name}" for other in present_layers(cfg.vehicle))
+        raise ConfigError(f"{option} {chosen.name}: {cfg.source} has no '{chosen.needs}' key, so there is no "
+                          f"{chosen.name} verdict; expected {others}, or a config with {chosen.needs}")
+    return chosen
 
 
 class SweepFormat(str, Enum):
@@ -79,11 +88,10 @@ def _check_output(path: Optional[str], what: str) -> None:
         raise ConfigError(f"{what} {path!r}: is a directory; expected a file name")
 
 
-def _summary(counts: dict[str, int], n: int, seconds: float, engine: str, outputs: list[str],
-             dissipative: Optional[dict[str, int]] = None) -> str:
-    parts = ", ".join(f"{c:,} {name}" for name, c in counts.items() if c)
-    if dissipative is not None:
-        parts += "; dissipative: " + ", ".join(f"{c:,} {name}" for name, c in dissipative.items() if c)
+def _summary(counts: dict[str, dict[str, int]], n: int, seconds: float, engine: str, outputs: list[str]) -> str:
+    """The closing line: each layer's verdict counts (the first layer's unlabelled)."""
+    tallies = [", ".join(f"{c:,} {name}" for name, c in words.items() if c) for words in counts.values()]
+    parts = "; ".join([tallies[0], *(f"{layer}: {t}" for layer, t in zip(list(counts)[1:], tallies[1:]))])
     where = f"; wrote {', '.join(outputs)}" if outputs else ""
     return (f"vehstab: swept {n:,} points in {seconds:.2f} s ({n / max(seconds, 1e-9):,.0f} points/s, "
             f"{engine} engine): {parts}{where}")
@@ -135,7 +143,7 @@ def sweep(
 
     def body() -> int:
         from vehstab.config import load_config
-        from vehstab.stability.verdict import Tolerances
+        from vehstab.stability.ideal.tolerances import Tolerances
         from vehstab.sweep.engine import GriddedResult, chunk_bounds, open_engine
         from vehstab.sweep.grid import build_grid
 
@@ -147,11 +155,10 @@ def sweep(
         chunks = chunk_bounds(sweep_grid.size, chunk_size)
         tol = Tolerances()
         gridded = GriddedResult(sweep_grid) if form is SweepFormat.netcdf or plot else None
-        counts: dict[str, int] = {}
-        dissipative = {} if cfg.vehicle.hydrodynamics is not None else None
+        counts: dict[str, dict[str, int]] = {}
         t0 = time.perf_counter()
         with open_engine(workers, scheduler) as engine:
-            _stream(engine, sweep_grid, tol, chunks, form, output, gridded, counts, quiet, dissipative)
+            _stream(engine, sweep_grid, tol, chunks, form, output, gridded, counts, quiet)
         outputs = [output] if output not in (None, "-") else []
         if form is SweepFormat.netcdf:
             from vehstab.output.netcdf import sweep_dataset, write_netcdf
@@ -159,12 +166,12 @@ def sweep(
             write_netcdf(sweep_dataset(gridded, tol, cfg.source), output)
         if plot:
             from vehstab.output.maps import plot_map
+            from vehstab.sweep.overlays import map_overlay
 
-            plot_map(gridded, plan, plot, map_layer)
+            plot_map(gridded, plan, map_overlay(gridded, plan, map_layer), plot, map_layer)
             outputs.append(plot)
         if not quiet:
-            typer.echo(_summary(counts, sweep_grid.size, time.perf_counter() - t0, engine.name, outputs,
-                                dissipative), err=True)
+            typer.echo(_summary(counts, sweep_grid.size, time.perf_counter() - t0, engine.name, outputs), err=True)
         return EXIT_OK
 
     run_guarded(body, debug)
@@ -188,7 +195,8 @@ def _plan_outputs(sweep_grid: Any, form: SweepFormat, output: Optional[str], plo
         raise ConfigError("--plot-slice only applies with --plot PATH.png")
     if not plot:
         return None
-    from vehstab.output.maps import check_plot_path, plan_plot
+    from vehstab.output.maps import check_plot_path
+    from vehstab.sweep.overlays import plan_plot
 
     _check_output(plot, "--plot")
     check_plot_path(plot)
@@ -196,20 +204,19 @@ def _plan_outputs(sweep_grid: Any, form: SweepFormat, output: Optional[str], plo
 
 
 def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFormat, output: Optional[str],
-            gridded: Any, counts: dict[str, int], quiet: bool, dissipative: Optional[dict[str, int]]) -> None:
+            gridded: Any, counts: dict[str, dict[str, int]], quiet: bool) -> None:
     """Run the chunks, feeding each to the row writer and/or the gridded result as it arrives;
-    ``counts`` (and ``dissipative``, with hydrodynamics) tally the verdicts."""
+    ``counts`` tallies each layer's verdicts (layer name -> verdict word -> points)."""
     import numpy as np
 
-    from vehstab.output.rows import DISSIPATIVE_NAMES, ROW_WRITERS, VERDICT_NAMES, open_output
+    from vehstab.output.rows import ROW_WRITERS, open_output
+    from vehstab.stability.layers import present_layers
 
+    layers = present_layers(sweep_grid.vehicle)
     progress = _progress(sweep_grid.size, quiet)
     task = progress.add_task("sweep", total=sweep_grid.size) if progress else None
-    names = {code: VERDICT_NAMES.get(code, "error") for code in (3, 2, 1, 0, -1)}
-    counts.update({name: 0 for name in names.values()})
-    d_names = {code: DISSIPATIVE_NAMES.get(code, "error") for code in (2, 1, 0, -1)}
-    if dissipative is not None:
-        dissipative.update({name: 0 for name in d_names.values()})
+    words = {layer.name: {**dict(sorted(layer.table.words.items(), reverse=True)), -1: "error"} for layer in layers}
+    counts.update({name: {word: 0 for word in table.values()} for name, table in words.items()})
 
     def consume(write: Any) -> None:
         for chunk in engine.run(sweep_grid, tol, chunks):
@@ -217,11 +224,9 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFor
                 write(chunk)
             if gridded is not None:
                 gridded.add(chunk)
-            for code, n in zip(*np.unique(chunk.verdict, return_counts=True)):
-                counts[names[int(code)]] += int(n)
-            if dissipative is not None:
-                for code, n in zip(*np.unique(chunk.dissipative_verdict, return_counts=True)):
-                    dissipative[d_names[int(code)]] += int(n)
+            for layer in layers:
+                for code, n in zip(*np.unique(chunk.columns[layer.verdict_column], return_counts=True)):
+                    counts[layer.name][words[layer.name][int(code)]] += int(n)
             if progress:
                 progress.update(task, advance=len(chunk))
 
@@ -232,8 +237,7 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFor
             consume(None)
             return
         with open_output(output) as stream:
-            writer = ROW_WRITERS[form.value](stream, sweep_grid.names, sweep_grid.size,
-                                             dissipative=dissipative is not None)
+            writer = ROW_WRITERS[form.value](stream, sweep_grid.names, sweep_grid.size, layers)
             consume(writer.write)
             writer.close()
     finally:

@@ -15,9 +15,9 @@ import re
 from typing import Any
 
 from vehstab.config.checker import Checker
+from vehstab.physics.forces import FORCE_NAMES, VELOCITY_NAMES
 
-FORCES = "XYZKMN"
-VELOCITIES = "uvwpqr"
+FORCES, VELOCITIES = "".join(FORCE_NAMES), "".join(VELOCITY_NAMES)     # SNAME order
 COEFFICIENT_NAMES = tuple(f"{f}_{v}dot" for f in FORCES for v in VELOCITIES)
 NAME_PATTERN = "<X|Y|Z|K|M|N>_<u|v|w|p|q|r>dot"
 SYMMETRY_RTOL = 1e-9

@@ -11,10 +11,10 @@ def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, o
               samples: int, layer: str | None = None) -> dict[str, Any]:
     """The boundary document; ``layer`` ("ideal" or "dissipative") is recorded only for a
     vehicle with hydrodynamics, so that ideal-fluid documents stay as they were."""
-    from vehstab import __version__
-    from vehstab.stability.result import SCHEMA_VERSION, finite_or_none
+    from vehstab.version import __version__
+    from vehstab.report.result import SCHEMA_VERSION, finite_or_none
 
-    from vehstab.analysis_result import ERROR_FIXES, ERROR_LABELS
+    from vehstab.stability.results import ERROR_FIXES, ERROR_LABELS
 
     lists = [[t.to_dict() for t in row] for row in rows]
     notes = []

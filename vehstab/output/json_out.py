@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 from typing import IO, Any, Sequence
 
-from vehstab import __version__
-from vehstab.stability.result import SCHEMA_VERSION, StabilityResult, finite_or_none
+from vehstab.version import __version__
+from vehstab.report.result import SCHEMA_VERSION, StabilityResult, finite_or_none
 
 
 def analysis_document(vehicle: dict[str, Any], results: Sequence[StabilityResult], tolerances: dict[str, float],

@@ -4,213 +4,66 @@
 * 2-D: verdict regions (a discrete ``pcolormesh``), like the stability-region figures of
   Leonard (1997).
 
-``layer`` (``MAP_LAYERS``) picks whose verdicts are drawn: ``ideal`` (Leonard's model) or,
-for a vehicle with hydrodynamics, ``dissipative`` (the forced system), in its own colours
-and legend.
-
-Where one of Leonard's theorems applies, its boundary is overlaid: the zero set of the
-closed-form condition lhs - rhs (``BOUNDARIES``), evaluated from ``mass_properties`` on a
-fine mesh of the plotted plane (a contour) or, in 1-D, root-found along the axis.  The
-regions come from the spectrum and the energy-Casimir test, so the overlay is an
-independent check drawn on top of them.  ``plan_plot`` validates ``--plot-slice`` before
-any work and never imports matplotlib.
+``layer`` (a ``stability.protocol.Layer``) picks whose verdicts are drawn, in its own
+colours and legend (``PALETTES``; a layer without an entry gets ``DEFAULT_PALETTE``).
+Everything drawn over the verdicts comes from ``sweep.overlays.map_overlay``: the closed
+form of the theorem that applies (a contour of its conditions' lhs - rhs, or their roots in
+1-D), an independent check drawn on top of the numerics, and the mechanism of each
+boundary.  Nothing here computes physics.
 """
 
 from __future__ import annotations
 
 import os
 import textwrap
-from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.analysis_result import ERROR_FIXES, ERROR_LABELS, THEOREM_IDS
 from vehstab.errors import ConfigError
 from vehstab.output.rows import atomic_path
-from vehstab.physics.mass_properties import MassProperties, mass_properties
-from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE
-from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE
-from vehstab.sweep.grid import SweepGrid, apply_parameters, lookup_parameter
+from vehstab.stability.ideal.theorems import THEOREM_IDS
+from vehstab.stability.protocol import Layer
+from vehstab.stability.results import ERROR_FIXES, ERROR_LABELS
+from vehstab.stability.verdicts import ERROR_CODE, Verdict
+from vehstab.sweep.grid import SweepGrid, lookup_parameter
+from vehstab.sweep.overlays import MapOverlay, PlotPlan, cell_edges
 
 Array = NDArray[np.float64]
 PLOT_HINT = "pip install 'vehstab[plot]'"
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
-# verdict code -> (label, colour); error first so the codes -1..3 index the colormap
-CATEGORIES = {ERROR_CODE: ("error", "#9e9e9e"), 0: ("unstable", "#e4572e"), 1: ("inconclusive", "#a06cd5"),
-              2: ("spectrally stable", "#f3b61f"), 3: ("Lyapunov stable", "#4daa57")}
-assert set(CATEGORIES) == {ERROR_CODE, *VERDICT_BY_CODE}
-DISSIPATIVE_CATEGORIES = {ERROR_CODE: ("error", "#9e9e9e"), 0: ("unstable (forced)", "#c2185b"),
-                          1: ("inconclusive (undamped mode)", "#8d99ae"),
-                          2: ("asymptotically stable", "#1f78b4")}
-assert set(DISSIPATIVE_CATEGORIES) == {ERROR_CODE, *DISSIPATIVE_BY_CODE}
-
-
-@dataclass(frozen=True)
-class MapLayer:
-    """Which gridded variables a map draws, in which colours, and whether Leonard's closed
-    forms (ideal-fluid theorems) belong on it."""
-
-    name: str
-    verdict: str
-    growth: str
-    categories: dict[int, tuple[str, str]]
-    theorems: bool
-    growth_label: str
-
-
-MAP_LAYERS = {
-    "ideal": MapLayer("ideal", "verdict", "growth_rate", CATEGORIES, True, "growth rate max Re λ"),
-    "dissipative": MapLayer("dissipative", "dissipative_verdict", "dissipative_growth_rate",
-                            DISSIPATIVE_CATEGORIES, False, "forced growth rate max Re λ"),
-}
+ERROR_CATEGORY = ("error", "#9e9e9e")
+# verdict -> (label, colour), per layer.
+DEFAULT_PALETTE = {Verdict.UNSTABLE: ("unstable", "#e4572e"), Verdict.INCONCLUSIVE: ("inconclusive", "#a06cd5"),
+                   Verdict.SPECTRALLY_STABLE: ("spectrally stable", "#f3b61f"),
+                   Verdict.LYAPUNOV_STABLE: ("Lyapunov stable", "#4daa57"),
+                   Verdict.ASYMPTOTICALLY_STABLE: ("asymptotically stable", "#1f78b4")}
+PALETTES = {"ideal": DEFAULT_PALETTE,
+            "dissipative": {Verdict.UNSTABLE: ("unstable (forced)", "#c2185b"),
+                            Verdict.INCONCLUSIVE: ("inconclusive (undamped mode)", "#8d99ae"),
+                            Verdict.ASYMPTOTICALLY_STABLE: ("asymptotically stable", "#1f78b4")}}
+GROWTH_LABELS = {"dissipative": "forced growth rate max Re λ"}
 UNITS = {"kg/m^3": "kg/m³", "m/s^2": "m/s²", "kg m^2": "kg m²", "m^2": "m²", "kg m^2/s": "kg m²/s"}
-MESH = 300
-SAMPLES_1D = 2000
-LEGEND_WIDTH = {3: 48, 2: 90}     # characters per legend line, by legend columns (8 in wide, 8 pt)
+LEGEND_WIDTH = {3: 48, 2: 64}     # characters per legend line, by legend columns (8 in wide, 8 pt)
 
 
-@dataclass(frozen=True)
-class PlotPlan:
-    """What to draw: free axes (1 or 2, in ``--grid`` order), the index into the gridded
-    arrays, and the values of the parameters held fixed (slices and 1-value axes)."""
-
-    free: tuple[str, ...]
-    index: tuple[Any, ...]
-    fixed: dict[str, float]
+def categories(layer: Layer) -> dict[int, tuple[str, str]]:
+    """Code -> (label, colour) of every verdict of ``layer``, and of a failed point."""
+    palette = PALETTES.get(layer.name, DEFAULT_PALETTE)
+    return {ERROR_CODE: ERROR_CATEGORY, **{code: palette.get(v, DEFAULT_PALETTE[v])
+                                           for code, v in layer.table.by_code.items()}}
 
 
-def plan_plot(grid: SweepGrid, slice_specs: Sequence[str] = ()) -> PlotPlan:
-    """Resolve ``--plot-slice PARAM=VALUE`` (nearest grid value) against the grid.
-
-    Raises
-    ------
-    ConfigError
-        A slice names a parameter that is not swept, or is malformed; or more than two
-        (or no) swept parameters remain free.
-    """
-    swept = {a.name: a for a in grid.axes}
-    chosen: dict[str, int] = {}
-    for spec in slice_specs:
-        name, sep, text = spec.partition("=")
-        name = name.strip()
-        if not sep or name not in swept:
-            raise ConfigError(f"--plot-slice {spec!r}: expected PARAM=VALUE with PARAM one of the swept "
-                              f"parameters {', '.join(swept)}")
-        if name in chosen:
-            raise ConfigError(f"--plot-slice {spec!r}: {name} is already sliced; expected each parameter once")
-        try:
-            value = float(text)
-        except ValueError:
-            raise ConfigError(f"--plot-slice {spec!r}: VALUE is not a number (got {text!r})") from None
-        if not np.isfinite(value):
-            raise ConfigError(f"--plot-slice {spec!r}: VALUE must be finite")
-        chosen[name] = int(np.argmin(np.abs(swept[name].values - value)))
-    for a in grid.axes:
-        if len(a.values) == 1:
-            chosen.setdefault(a.name, 0)
-    free = tuple(a.name for a in grid.axes if a.name not in chosen)
-    if len(free) > 2:
-        raise ConfigError(f"--plot draws one or two parameters, but {len(free)} swept parameters are free "
-                          f"({', '.join(free)}); fix {len(free) - 2} of them with --plot-slice PARAM=VALUE "
-                          "(the nearest grid value is used)")
-    if not free:
-        raise ConfigError("--plot needs a swept parameter with more than one value left free; "
-                          "remove a --plot-slice or sweep more values")
-    index = tuple(slice(None) if a.name in free else chosen[a.name] for a in grid.axes)
-    fixed = {name: float(swept[name].values[i]) for name, i in chosen.items()}
-    return PlotPlan(free, index, fixed)
+def _style(condition: Any) -> Any:
+    """A condition that only suffices for stability is dashed; the others are solid."""
+    return "--" if condition.role == "sufficient" else "-"
 
 
-# --------------------------------------------------------------------------- closed forms
+def _label(theorem: str, condition: Any) -> str:
+    """e.g. 'Theorem 2: m g l = (1/m_k - 1/m3) P_k^2 (pitch)', the condition at equality."""
+    return f"{theorem.replace('leonard1997-theorem', 'Theorem ')}: {condition.expr.replace(' > ', ' = ', 1)}"
 
-Condition = tuple[str, str, Array]      # label, line style, lhs - rhs (> 0 on the stable side)
-
-
-def _take(x: Array, k: int) -> Array:
-    return x[..., k]
-
-
-def _theorem1(mp: MassProperties, k: int, speed: Array, spin: Array) -> list[Condition]:
-    """(Pi_k/P_k)^2 > 4 I_perp (1/m_k - 1/m_perp), times P_k^2 >= 0 so U = 0 is harmless."""
-    j = (k + 1) % 3
-    m, inertia = mp.mass_diag, mp.inertia_diag
-    pi_k, p_k = _take(inertia, k) * spin, _take(m, k) * speed
-    f = pi_k**2 - 4.0 * _take(inertia, j) * (1.0 / _take(m, k) - 1.0 / _take(m, j)) * p_k**2
-    return [("Theorem 1: (Πₖ/Pₖ)² = 4 I⊥ (1/mₖ − 1/m⊥)", "-", f)]
-
-
-def _theorem2(mp: MassProperties, k: int, speed: Array, spin: Array) -> list[Condition]:
-    """Pitch: m g l > (1/m_k - 1/m3) P_k^2; drawn where m_k > m_j and m g l > 0 (elsewhere
-    those conditions already make the motion unstable)."""
-    m = mp.mass_diag
-    p_k = _take(m, k) * speed
-    f = mp.mgl - (1.0 / _take(m, k) - 1.0 / m[..., 2]) * p_k**2
-    f = np.where((_take(m, k) > _take(m, 1 - k)) & (mp.mgl > 0), f, np.nan)
-    return [("Theorem 2 pitch: m g l = (1/mₖ − 1/m₃) Pₖ²", "-", f)]
-
-
-def _theorem3(mp: MassProperties, k: int, speed: Array, spin: Array) -> list[Condition]:
-    """Spectral: m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 I_eff), I_eff = 1/A11; and the
-    energy-Casimir condition m g l > (1/m3 - 1/m1) P3^2 (Leonard eq. (46))."""
-    m = mp.mass_diag
-    munk = (1.0 / m[..., 2] - 1.0 / m[..., 0]) * (m[..., 2] * speed) ** 2
-    gyro = (mp.inertia_diag[..., 2] * spin) ** 2 * mp.inv_a[..., 0, 0] / 4.0
-    return [("Theorem 3 spectral: m g l = (1/m₃ − 1/m₁) P₃² − Π₃²/(4 I_eff)", "-", mp.mgl - munk + gyro),
-            ("Theorem 3 energy–Casimir: m g l = (1/m₃ − 1/m₁) P₃²", "--", mp.mgl - munk)]
-
-
-BOUNDARIES: dict[str, Callable[[MassProperties, int, Array, Array], list[Condition]]] = {
-    "leonard1997-theorem1": _theorem1,
-    "leonard1997-theorem2": _theorem2,
-    "leonard1997-theorem3": _theorem3,
-}
-
-
-def boundary_conditions(grid: SweepGrid, theorem_id: str, values: dict[str, Array]) -> list[Condition]:
-    """The closed-form conditions of ``theorem_id`` at the given parameter values."""
-    vehicle, motion = apply_parameters(grid.vehicle, grid.motion, values)
-    with np.errstate(all="ignore"):
-        return BOUNDARIES[theorem_id](mass_properties(vehicle), int(grid.motion.axis),
-                                      np.asarray(motion.speed, float), np.asarray(motion.spin, float))
-
-
-def dominant_theorem(result: Any, plan: PlotPlan) -> str | None:
-    """The theorem that applies on most of the plotted points (None if under half)."""
-    codes = np.asarray(result.gridded("theorem")[plan.index]).ravel()
-    if result.grid.motion.family != "axial":       # the closed forms below are in U and ω
-        return None
-    counts = np.bincount(codes[codes >= 0], minlength=len(THEOREM_IDS))
-    if counts.sum() == 0 or counts.max() * 2 < codes.size:
-        return None
-    tid = THEOREM_IDS[int(np.argmax(counts))]
-    return tid if tid in BOUNDARIES else None
-
-
-def critical_values(grid: SweepGrid, theorem_id: str, name: str, lo: float, hi: float,
-                    fixed: dict[str, float]) -> list[tuple[str, str, list[float]]]:
-    """Roots in [lo, hi] of each closed-form condition along parameter ``name`` (1-D)."""
-    from scipy.optimize import brentq
-
-    x = np.linspace(lo, hi, SAMPLES_1D)
-    const = {k: np.full(x.shape, v) for k, v in fixed.items()}
-    out = []
-    for c, (label, style, f) in enumerate(boundary_conditions(grid, theorem_id, {**const, name: x})):
-        def at(t: float, c: int = c) -> float:
-            point = {k: np.array([v]) for k, v in fixed.items()}
-            return float(np.ravel(boundary_conditions(grid, theorem_id, {**point, name: np.array([t])})[c][2])[0])
-        f = np.broadcast_to(f, x.shape)
-        s = np.nan_to_num(np.sign(f))
-        roots = [brentq(at, x[i], x[i + 1], xtol=1e-14 * max(1.0, abs(x[i])))
-                 for i in np.flatnonzero(s[:-1] * s[1:] < 0)]
-        roots += [x[i] for i in np.flatnonzero(s[1:-1] == 0) + 1
-                  if s[i - 1] * s[i + 1] < 0 and np.isfinite(f[i])]
-        out.append((label, style, sorted(float(r) for r in roots)))
-    return out
-
-
-# --------------------------------------------------------------------------- drawing
 
 def _matplotlib() -> Any:
     """``matplotlib.lines`` after checking matplotlib is installed.  Figures are built with
@@ -235,81 +88,74 @@ def axis_label(name: str, vehicle: Any = None) -> str:
     return f"{label} ({UNITS.get(p.unit, p.unit)})"
 
 
-def _edges(values: Array) -> Array:
-    """Cell edges around (possibly unevenly spaced, possibly decreasing) grid values."""
-    if len(values) == 1:
-        return np.array([values[0] - 0.5, values[0] + 0.5])
-    mid = (values[1:] + values[:-1]) / 2.0
-    return np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
-
-
 def error_legend(result: Any, plan: PlotPlan) -> str:
     """The legend text of the failed (grey) cells on the plotted slice: what failed, by
-    ``analysis_result.ERROR_LABELS``, and the fix where one is known (e.g. non-physical)."""
+    ``stability.results.ERROR_LABELS``, and the fix where one is known (e.g. non-physical)."""
     codes = np.unique(np.asarray(result.error_code.reshape(result.grid.shape)[plan.index]))
     labels = sorted({ERROR_LABELS[int(c)] for c in codes if c >= 0})
     if not labels:
-        return CATEGORIES[ERROR_CODE][0]
+        return ERROR_CATEGORY[0]
     fixes = [ERROR_FIXES[int(c)].split(" (")[0] for c in codes if int(c) in ERROR_FIXES]
     text = "no verdict: " + "; ".join(labels) if len(labels) > 1 else labels[0]
     return text + "".join(f"\n(fix: {f})" for f in fixes)
 
 
-def _legend_handles(error_label: str, layer: MapLayer) -> list[Any]:
+def _legend_handles(error_label: str, layer: Layer) -> list[Any]:
     from matplotlib.patches import Patch
 
     return [Patch(facecolor=colour, edgecolor="0.3", label=error_label if code == ERROR_CODE else label)
-            for code, (label, colour) in sorted(layer.categories.items(), reverse=True)]
+            for code, (label, colour) in sorted(categories(layer).items(), reverse=True)]
 
 
-def _title(grid: SweepGrid, plan: PlotPlan, theorem: str | None, layer: MapLayer) -> str:
+def _title(grid: SweepGrid, plan: PlotPlan, theorem: str | None, layer: Layer) -> str:
     fixed = ", ".join(f"{name} = {value:.4g} {UNITS.get(lookup_parameter(name).unit, lookup_parameter(name).unit)}"
                       for name, value in plan.fixed.items())
     lines = [grid.vehicle.name or "unnamed vehicle", grid.describe_motion()]
     if theorem:
         lines[0] += f"  ·  {theorem.replace('leonard1997-theorem', 'Leonard (1997) Theorem ')} applies"
-    if layer.name == "dissipative":
-        lines[0] += "  ·  dissipative verdict (damping, fins, holding thrust)"
+    if not layer.hamiltonian:
+        lines[0] += f"  ·  {layer.title}"
     if fixed:
         lines.append(f"slice: {fixed}")
     return "\n".join(lines)
 
 
-def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str | None, layer: MapLayer) -> list:
+def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, overlay: MapOverlay, layer: Layer) -> list:
     from matplotlib.lines import Line2D
 
     name = plan.free[0]
     x = grid.axes[grid.names.index(name)].values
     order = np.argsort(x)
     x = x[order]
-    verdict = np.asarray(result.gridded(layer.verdict)[plan.index])[order]
-    growth = np.asarray(result.gridded(layer.growth)[plan.index])[order]
-    edges = _edges(x)
+    verdict = np.asarray(result.gridded(layer.verdict_column)[plan.index])[order]
+    growth = np.asarray(result.gridded(layer.growth_column)[plan.index])[order]
+    colours = categories(layer)
+    edges = cell_edges(x)
     start = 0
     for i in range(1, len(x) + 1):
         if i == len(x) or verdict[i] != verdict[start]:
-            ax.axvspan(edges[start], edges[i], color=layer.categories[int(verdict[start])][1], alpha=0.45, lw=0)
+            ax.axvspan(edges[start], edges[i], color=colours[int(verdict[start])][1], alpha=0.45, lw=0)
             start = i
     ax.plot(x, growth, color="black", lw=1.6, marker="o" if len(x) <= 40 else None, ms=3,
-            label=layer.growth_label)
+            label=GROWTH_LABELS.get(layer.name, "growth rate max Re λ"))
     ax.set_xlim(edges[0], edges[-1])
     ax.set_ylim(bottom=min(0.0, float(np.nanmin(growth, initial=0.0))))
     ax.set_xlabel(axis_label(name, grid.vehicle))
     ax.set_ylabel("growth rate, max Re λ (1/s)")
     handles = [*_legend_handles(error_legend(result, plan), layer), *ax.get_legend_handles_labels()[0]]
-    if theorem:
-        for label, style, roots in critical_values(grid, theorem, name, float(x[0]), float(x[-1]), plan.fixed):
-            unit = UNITS.get(lookup_parameter(name).unit, lookup_parameter(name).unit)
-            for r in roots:
-                ax.axvline(r, color="black", ls=style if style != "-" else (0, (5, 2)), lw=1.2)
-            if roots:
-                text = ", ".join(f"{r:.4g}" for r in roots)
-                handles.append(Line2D([], [], color="black", ls=style if style != "-" else (0, (5, 2)),
-                                          label=f"{label}\n(closed form: {name} = {text} {unit})"))
+    unit = UNITS.get(lookup_parameter(name).unit, lookup_parameter(name).unit)
+    for condition, roots in overlay.roots:
+        style = _style(condition) if _style(condition) != "-" else (0, (5, 2))
+        for r in roots:
+            ax.axvline(r, color="black", ls=style, lw=1.2)
+        if roots:
+            text = ", ".join(f"{r:.4g}" for r in roots)
+            handles.append(Line2D([], [], color="black", ls=style,
+                                  label=f"{_label(overlay.theorem, condition)}\n(closed form: {name} = {text} {unit})"))
     return handles
 
 
-def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str | None, layer: MapLayer) -> list:
+def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, overlay: MapOverlay, layer: Layer) -> list:
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.lines import Line2D
 
@@ -318,34 +164,29 @@ def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, theorem: str 
     y = grid.axes[grid.names.index(yname)].values
     ox, oy = np.argsort(x), np.argsort(y)                               # list axes may be unsorted
     x, y = x[ox], y[oy]
-    verdict = np.asarray(result.gridded(layer.verdict)[plan.index])[np.ix_(ox, oy)]     # (nx, ny)
-    codes = sorted(layer.categories)
-    cmap = ListedColormap([layer.categories[c][1] for c in codes])
+    verdict = np.asarray(result.gridded(layer.verdict_column)[plan.index])[np.ix_(ox, oy)]     # (nx, ny)
+    colours = categories(layer)
+    codes = sorted(colours)
+    cmap = ListedColormap([colours[c][1] for c in codes])
     norm = BoundaryNorm(np.arange(codes[0] - 0.5, codes[-1] + 1.0), cmap.N)
-    xe, ye = _edges(x), _edges(y)
+    xe, ye = cell_edges(x), cell_edges(y)
     ax.pcolormesh(xe, ye, verdict.T, cmap=cmap, norm=norm, shading="flat", rasterized=True)
     ax.set_xlabel(axis_label(xname, grid.vehicle))
     ax.set_ylabel(axis_label(yname, grid.vehicle))
     handles = _legend_handles(error_legend(result, plan), layer)
-    if layer.name == "dissipative":
+    if not layer.hamiltonian:
         handles.append(_config_point(ax, grid, xname, yname))
-    if layer.name == "ideal":
+    if overlay.flags is not None:
         from vehstab.output.mechanism_map import draw_mechanisms
 
-        handles += draw_mechanisms(ax, grid, plan, verdict, x, y, xe, ye)
-    if theorem:
-        # x along columns, y along rows (contour's layout); broadcasting keeps the mass
-        # properties at the size of the vehicle parameters that actually vary
-        xs = np.linspace(xe.min(), xe.max(), MESH)[None, :]
-        ys = np.linspace(ye.min(), ye.max(), MESH)[:, None]
-        values = {k: np.array(v) for k, v in plan.fixed.items()}
-        values.update({xname: xs, yname: ys})
-        gx, gy = np.broadcast_arrays(xs, ys)
-        for label, style, f in boundary_conditions(grid, theorem, values):
-            f = np.ma.masked_invalid(np.broadcast_to(f, gx.shape))
-            if f.count() and f.min() < 0 < f.max():
-                ax.contour(gx, gy, f, levels=[0.0], colors="black", linewidths=1.8, linestyles=style)
-                handles.append(Line2D([], [], color="black", lw=1.8, ls=style, label=f"{label} (closed form)"))
+        handles += draw_mechanisms(ax, overlay.flags, layer, verdict, x, y, xe, ye)
+    for curve in overlay.curves:
+        f = np.ma.masked_invalid(curve.values)
+        if f.count() and f.min() < 0 < f.max():
+            gx, gy = np.broadcast_arrays(curve.x, curve.y)
+            ax.contour(gx, gy, f, levels=[0.0], colors="black", linewidths=1.8, linestyles=_style(curve.condition))
+            handles.append(Line2D([], [], color="black", lw=1.8, ls=_style(curve.condition),
+                                  label=f"{_label(curve.theorem, curve.condition)} (closed form)"))
     return handles
 
 
@@ -358,7 +199,7 @@ def _config_point(ax: Any, grid: SweepGrid, xname: str, yname: str) -> Any:
     return marker
 
 
-def _theorem_summary(result: Any, plan: PlotPlan, theorem: str) -> Any:
+def _theorem_summary(result: Any, plan: PlotPlan, theorem: str, layer: Layer) -> Any:
     """A legend line saying what the closed form concludes where it applies (the curve
     alone cannot show "unstable everywhere", e.g. Theorem 2 along the long axis)."""
     from matplotlib.lines import Line2D
@@ -369,30 +210,29 @@ def _theorem_summary(result: Any, plan: PlotPlan, theorem: str) -> Any:
                      np.asarray(result.gridded("theorem_verdict")[plan.index]))[applies])
     name = theorem.replace("leonard1997-theorem", "Theorem ")
     if len(codes) == 1:
-        text = f"{name} (closed form): {CATEGORIES[int(codes[0])][0]} wherever it applies here"
+        text = f"{name} (closed form): {categories(layer)[int(codes[0])][0]} wherever it applies here"
     else:
         text = f"{name} (closed form) applies on {applies.mean():.0%} of the points"
     return Line2D([], [], ls="none", label=f"{text}; agrees with the numerics on {agree:.1%}")
 
 
-def plot_map(result: Any, plan: PlotPlan, path: str, layer: str = "ideal") -> None:
-    """Draw the stability map of ``result`` (a ``GriddedResult``) to ``path`` atomically,
-    with the verdicts of ``layer`` (``MAP_LAYERS``)."""
+def plot_map(result: Any, plan: PlotPlan, overlay: MapOverlay, path: str, layer: Layer) -> Any:
+    """Draw the stability map of ``result`` (a ``GriddedResult``) with the verdicts of
+    ``layer`` and ``overlay`` (``sweep.overlays.map_overlay``) to ``path`` atomically;
+    returns the Figure."""
     _matplotlib()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     grid = result.grid
-    chosen = MAP_LAYERS[layer]
-    theorem = dominant_theorem(result, plan) if chosen.theorems else None
     fig = Figure(figsize=(8.0, 6.4), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     draw = _map_1d if len(plan.free) == 1 else _map_2d
-    handles = draw(ax, result, grid, plan, theorem, chosen)
-    if theorem:
-        handles.append(_theorem_summary(result, plan, theorem))
-    ax.set_title(_title(grid, plan, theorem, chosen), fontsize=10)
+    handles = draw(ax, result, grid, plan, overlay, layer)
+    if overlay.theorem:
+        handles.append(_theorem_summary(result, plan, overlay.theorem, layer))
+    ax.set_title(_title(grid, plan, overlay.theorem, layer), fontsize=10)
     ncol = 3 if len(handles) <= 6 else 2
     for h in handles:             # a legend wider than the figure is clipped at both sides
         h.set_label("\n".join(textwrap.fill(line, LEGEND_WIDTH[ncol]) for line in h.get_label().split("\n")))
@@ -401,3 +241,4 @@ def plot_map(result: Any, plan: PlotPlan, path: str, layer: str = "ideal") -> No
     ext = os.path.splitext(path)[1].lower().lstrip(".")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=ext, dpi=150)
+    return fig

@@ -9,8 +9,8 @@ Between two adjacent grid cells of different verdicts, the shared cell edge is a
 * ``certificate`` between two cells on the imaginary axis (only the margin changes sign);
 * ``equilibrium`` next to a cell without an equilibrium.
 
-The flags come from ``stability.signatures.krein_flags`` on a re-classification of the
-plotted plane (the same ``classify`` the sweep ran).
+The flags are computed by ``sweep.overlays.mechanism_flags`` (``stability.modes.signatures.
+krein_flags`` on the plotted plane); this module only draws them.
 """
 
 from __future__ import annotations
@@ -19,10 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from vehstab.analysis import classify
-from vehstab.stability.signatures import krein_flags
-from vehstab.stability.verdict import ERROR_CODE, VERDICT_CODES, Verdict
-from vehstab.sweep.grid import apply_parameters
+from vehstab.stability.protocol import Layer
+from vehstab.stability.verdicts import ERROR_CODE
 
 STYLES = {
     "hamiltonian_hopf": dict(color="#1f4e9c", lw=2.2, ls="-", label="Hamiltonian–Hopf"),
@@ -30,49 +28,37 @@ STYLES = {
     "certificate": dict(color="#1b5e20", lw=3.2, ls=(0, (1, 1.5)), label="certificate only"),
     "equilibrium": dict(color="0.35", lw=1.6, ls="-", label="end of the family"),
 }
-_UNSTABLE = VERDICT_CODES[Verdict.UNSTABLE]
 
 
-def plane_flags(grid: Any, plan: Any, xname: str, yname: str, x: np.ndarray, y: np.ndarray):
-    """(negative_energy, complex_lead) on the plotted (x, y) plane, shape (nx, ny)."""
-    gx, gy = np.meshgrid(x, y, indexing="ij")
-    values = {k: np.full(gx.size, v) for k, v in plan.fixed.items()}
-    values.update({xname: gx.ravel(), yname: gy.ravel()})
-    vehicle, motion = apply_parameters(grid.vehicle, grid.motion, values)
-    negative, complex_lead = krein_flags(classify(vehicle, motion))
-    return negative.reshape(gx.shape), complex_lead.reshape(gx.shape)
-
-
-def _mechanism(a: int, b: int, lead_a: bool, lead_b: bool) -> str:
+def _mechanism(a: int, b: int, lead_a: bool, lead_b: bool, unstable: int) -> str:
     if ERROR_CODE in (a, b):
         return "equilibrium"
-    if (a == _UNSTABLE) == (b == _UNSTABLE):
+    if (a == unstable) == (b == unstable):
         return "certificate"
-    lead = lead_a if a == _UNSTABLE else lead_b
+    lead = lead_a if a == unstable else lead_b
     return "hamiltonian_hopf" if lead else "divergence"
 
 
-def _segments(verdict: np.ndarray, lead: np.ndarray, xe: np.ndarray, ye: np.ndarray) -> dict[str, list]:
+def _segments(verdict: np.ndarray, lead: np.ndarray, xe: np.ndarray, ye: np.ndarray, unstable: int) -> dict[str, list]:
     out: dict[str, list] = {name: [] for name in STYLES}
-    nx, ny = verdict.shape
     for i, j in zip(*np.nonzero(verdict[:-1, :] != verdict[1:, :])):
-        name = _mechanism(verdict[i, j], verdict[i + 1, j], lead[i, j], lead[i + 1, j])
+        name = _mechanism(verdict[i, j], verdict[i + 1, j], lead[i, j], lead[i + 1, j], unstable)
         out[name].append([(xe[i + 1], ye[j]), (xe[i + 1], ye[j + 1])])
     for i, j in zip(*np.nonzero(verdict[:, :-1] != verdict[:, 1:])):
-        name = _mechanism(verdict[i, j], verdict[i, j + 1], lead[i, j], lead[i, j + 1])
+        name = _mechanism(verdict[i, j], verdict[i, j + 1], lead[i, j], lead[i, j + 1], unstable)
         out[name].append([(xe[i], ye[j + 1]), (xe[i + 1], ye[j + 1])])
     return out
 
 
-def draw_mechanisms(ax: Any, grid: Any, plan: Any, verdict: np.ndarray, x: np.ndarray, y: np.ndarray,
-                    xe: np.ndarray, ye: np.ndarray) -> list:
-    """Draw the boundaries by mechanism and hatch the negative-energy band; legend handles."""
+def draw_mechanisms(ax: Any, flags: tuple[np.ndarray, np.ndarray], layer: Layer, verdict: np.ndarray, x: np.ndarray,
+                    y: np.ndarray, xe: np.ndarray, ye: np.ndarray) -> list:
+    """Draw the boundaries by mechanism and hatch the negative-energy band (``flags``:
+    negative_energy and complex_lead on the plotted plane); legend handles."""
     from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    xname, yname = plan.free
-    negative, lead = plane_flags(grid, plan, xname, yname, x, y)
+    negative, lead = flags
     handles = []
     if negative.any():
         hatched = ax.contourf(x, y, negative.T.astype(float), levels=[0.5, 1.5], colors="none", hatches=["///"],
@@ -81,7 +67,7 @@ def draw_mechanisms(ax: Any, grid: Any, plan: Any, verdict: np.ndarray, x: np.nd
         hatched.set_linewidth(0.0)
         handles.append(Patch(facecolor="none", edgecolor="0.15", hatch="///",
                              label="negative-energy modes"))
-    for name, segs in _segments(verdict, lead, xe, ye).items():
+    for name, segs in _segments(verdict, lead, xe, ye, layer.table.unstable).items():
         if segs:
             style = STYLES[name]
             ax.add_collection(LineCollection(segs, colors=style["color"], linewidths=style["lw"],

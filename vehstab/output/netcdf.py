@@ -10,17 +10,15 @@ from typing import Any
 
 import numpy as np
 
-from vehstab import __version__
-from vehstab.analysis_result import THEOREM_IDS
+from vehstab.version import __version__
 from vehstab.errors import ConfigError
 from vehstab.output.rows import ROW_SCHEMA_VERSION, atomic_path
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
-from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE
-from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, Tolerances
+from vehstab.stability.ideal.tolerances import Tolerances
+from vehstab.stability.protocol import Column
+from vehstab.stability.verdicts import ERROR_CODE
 
 GRID_HINT = "pip install 'vehstab[grid]'"
-VERDICT_FLAGS = [ERROR_CODE, *sorted(VERDICT_BY_CODE)]
-VERDICT_MEANINGS = ["error", *(VERDICT_BY_CODE[c].value for c in sorted(VERDICT_BY_CODE))]
 
 
 def require_xarray() -> Any:
@@ -90,30 +88,25 @@ def _flags(variable: str, flags: list[int], meanings: list[str]) -> dict[str, An
             "flag_meanings": " ".join(meanings), "legend": legend}
 
 
+def column_attrs(column: Column) -> dict[str, Any]:
+    """The netCDF attributes of a result column: flags for verdicts and closed forms (-1 is
+    ``column.missing``), then the column's own attributes."""
+    if column.kind == "float":
+        return dict(column.attrs)
+    codes = sorted(column.words)
+    return {**_flags(column.name, [ERROR_CODE, *codes], [column.missing, *(column.words[c] for c in codes)]),
+            **column.attrs}
+
+
 def sweep_dataset(result: Any, tolerances: Tolerances, source: str | None = None) -> Any:
-    """An ``xarray.Dataset`` of a ``GriddedResult``: dims = swept parameters in ``--grid`` order."""
+    """An ``xarray.Dataset`` of a ``GriddedResult``: dims = swept parameters in ``--grid``
+    order, one variable per result column of every layer the vehicle has."""
     xr = require_xarray()
     grid = result.grid
     dims = grid.names
     coords = {a.name: (a.name, a.values, {"units": a.parameter.unit, "long_name": a.parameter.label,
                                           "grid_spec": a.spec}) for a in grid.axes}
-    theorem_meanings = ["none", *THEOREM_IDS]
-    data = {
-        "verdict": (dims, result.gridded("verdict"),
-                    {**_flags("verdict", VERDICT_FLAGS, VERDICT_MEANINGS), "units": "1"}),
-        "growth_rate": (dims, result.gridded("growth_rate"),
-                        {"long_name": "largest real part of the restricted spectrum", "units": "1/s"}),
-        "margin": (dims, result.gridded("margin"),
-                   {"long_name": "energy-Casimir margin (smallest eigenvalue of the restricted Hessian "
-                                 "over its scale; > 0 certifies Lyapunov stability)", "units": "1"}),
-        "theorem": (dims, result.gridded("theorem"),
-                    {**_flags("theorem", list(range(-1, len(THEOREM_IDS))), theorem_meanings), "units": "1"}),
-        "theorem_verdict": (dims, result.gridded("theorem_verdict"),
-                            {**_flags("theorem_verdict", VERDICT_FLAGS, ["none", *VERDICT_MEANINGS[1:]]),
-                             "units": "1", "comment": "verdict of Leonard's closed form; -1 where none applies"}),
-    }
-    if result.dissipative:
-        data.update(dissipative_variables(result, dims))
+    data = {column.name: (dims, result.gridded(column.name), column_attrs(column)) for column in result.columns}
     attrs = {
         "title": f"vehstab sweep of {grid.vehicle.name or 'unnamed vehicle'}, {grid.describe_motion()}",
         "vehstab_version": __version__, "schema_version": ROW_SCHEMA_VERSION,
@@ -123,19 +116,6 @@ def sweep_dataset(result: Any, tolerances: Tolerances, source: str | None = None
         "coordinate_units": json.dumps({a.name: a.parameter.unit for a in grid.axes}),
     }
     return xr.Dataset(data, coords=coords, attrs=attrs)
-
-
-def dissipative_variables(result: Any, dims: tuple[str, ...]) -> dict[str, Any]:
-    """The dissipative layer's variables (only for a vehicle with hydrodynamics)."""
-    flags = [ERROR_CODE, *sorted(DISSIPATIVE_BY_CODE)]
-    meanings = ["error", *(DISSIPATIVE_BY_CODE[c].value for c in sorted(DISSIPATIVE_BY_CODE))]
-    return {
-        "dissipative_verdict": (dims, result.gridded("dissipative_verdict"),
-                                {**_flags("dissipative_verdict", flags, meanings), "units": "1",
-                                 "comment": "verdict of the forced system (damping, fins, holding thrust)"}),
-        "dissipative_growth_rate": (dims, result.gridded("dissipative_growth_rate"),
-                                    {"long_name": "largest real part of the forced spectrum", "units": "1/s"}),
-    }
 
 
 def write_netcdf(dataset: Any, path: str | os.PathLike[str]) -> None:

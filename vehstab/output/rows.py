@@ -1,8 +1,9 @@
 """Row writers for ``vehstab sweep``: JSONL, CSV and a rich table, plus atomic output.
 
-A row is one grid point: the swept parameter values, then ``verdict``, ``growth_rate``
+A row is one grid point: the swept parameter values, then the columns of every verdict
+layer the vehicle has (``Layer.columns``, in registry order: ``verdict``, ``growth_rate``
 (1/s), ``margin``, ``theorem``, ``theorem_verdict``, then -- only for a vehicle with
-hydrodynamics -- ``dissipative_verdict`` and ``dissipative_growth_rate`` (1/s), and
+hydrodynamics -- ``dissipative_verdict`` and ``dissipative_growth_rate`` (1/s)), and
 ``error`` (schema in docs/sweep.md).  Without hydrodynamics the rows are unchanged.
 Writers take ``ChunkResult`` objects in grid order and stream: JSONL and CSV flush after
 every chunk.  JSON and CSV go through the standard library, never through rich.
@@ -22,40 +23,34 @@ from typing import IO, Any, Iterator, Sequence
 
 import numpy as np
 
-from vehstab.analysis_result import THEOREM_IDS
-from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE
-from vehstab.stability.verdict import VERDICT_BY_CODE
+from vehstab.stability.protocol import Column, Layer
 
 ROW_SCHEMA_VERSION = 1
-RESULT_FIELDS = ("verdict", "growth_rate", "margin", "theorem", "theorem_verdict", "error")
-DISSIPATIVE_FIELDS = ("dissipative_verdict", "dissipative_growth_rate")
-VERDICT_NAMES = {code: v.value for code, v in VERDICT_BY_CODE.items()}
-DISSIPATIVE_NAMES = {code: v.value for code, v in DISSIPATIVE_BY_CODE.items()}
 TABLE_MAX_ROWS = 200
 
 
-def row_fields(parameters: Sequence[str], dissipative: bool = False) -> list[str]:
-    """Column names: the swept parameters in ``--grid`` order, then the results (with the
-    dissipative layer's before ``error`` when the vehicle has hydrodynamics)."""
-    results = [*RESULT_FIELDS[:-1], *(DISSIPATIVE_FIELDS if dissipative else ()), RESULT_FIELDS[-1]]
-    return [*parameters, *results]
+def result_columns(layers: Sequence[Layer]) -> list[Column]:
+    """The result columns of ``layers``, in order."""
+    return [column for layer in layers for column in layer.columns]
+
+
+def row_fields(parameters: Sequence[str], layers: Sequence[Layer]) -> list[str]:
+    """Column names: the swept parameters in ``--grid`` order, then each layer's columns,
+    then ``error``."""
+    return [*parameters, *(c.name for c in result_columns(layers)), "error"]
 
 
 def _floats(x: np.ndarray) -> list[float | None]:
     return [v if math.isfinite(v) else None for v in x.tolist()]
 
 
-def chunk_rows(chunk: Any) -> list[dict[str, Any]]:
+def chunk_rows(chunk: Any, layers: Sequence[Layer]) -> list[dict[str, Any]]:
     """The rows of a ``ChunkResult`` as JSON-ready dicts (non-finite numbers -> None)."""
     columns: dict[str, list[Any]] = {name: _floats(v) for name, v in chunk.values.items()}
-    columns["verdict"] = [VERDICT_NAMES.get(c) for c in chunk.verdict.tolist()]
-    columns["growth_rate"] = _floats(chunk.growth_rate)
-    columns["margin"] = _floats(chunk.margin)
-    columns["theorem"] = [THEOREM_IDS[t] if t >= 0 else None for t in chunk.theorem.tolist()]
-    columns["theorem_verdict"] = [VERDICT_NAMES.get(c) for c in chunk.theorem_verdict.tolist()]
-    if chunk.dissipative_verdict is not None:
-        columns["dissipative_verdict"] = [DISSIPATIVE_NAMES.get(c) for c in chunk.dissipative_verdict.tolist()]
-        columns["dissipative_growth_rate"] = _floats(chunk.dissipative_growth_rate)
+    for column in result_columns(layers):
+        values = chunk.columns[column.name]
+        columns[column.name] = (_floats(values) if column.kind == "float"
+                                else [column.words.get(c) for c in values.tolist()])
     errors = [None] * len(chunk)
     for i, message in chunk.errors.items():
         errors[i] = message
@@ -103,20 +98,15 @@ def _code_cells(codes: np.ndarray, names: dict[int, str | None], encode: Any, nu
     return list(map(table.__getitem__, codes.tolist()))
 
 
-def _cells(chunk: Any, encode: Any, null: str) -> list[list[str]]:
+def _cells(chunk: Any, layers: Sequence[Layer], encode: Any, null: str) -> list[list[str]]:
     """Every column of a chunk as text cells, in ``row_fields`` order (the same values as
     ``chunk_rows``, already formatted)."""
-    theorems = {t: THEOREM_IDS[t] for t in range(len(THEOREM_IDS))}
     errors = [null] * len(chunk)
     for i, message in chunk.errors.items():
         errors[i] = null if message is None else encode(message)
-    dissipative = [] if chunk.dissipative_verdict is None else [
-        _code_cells(chunk.dissipative_verdict, DISSIPATIVE_NAMES, encode, null),
-        _float_cells(chunk.dissipative_growth_rate, null)]
-    return [*(_float_cells(v, null, repeats=True) for v in chunk.values.values()),
-            _code_cells(chunk.verdict, VERDICT_NAMES, encode, null), _float_cells(chunk.growth_rate, null),
-            _float_cells(chunk.margin, null), _code_cells(chunk.theorem, theorems, encode, null),
-            _code_cells(chunk.theorem_verdict, VERDICT_NAMES, encode, null), *dissipative, errors]
+    results = [_float_cells(chunk.columns[c.name], null) if c.kind == "float"
+               else _code_cells(chunk.columns[c.name], c.words, encode, null) for c in result_columns(layers)]
+    return [*(_float_cells(v, null, repeats=True) for v in chunk.values.values()), *results, errors]
 
 
 def _json_string(text: str) -> str:
@@ -131,15 +121,15 @@ class JsonlWriter:
     repr, non-finite numbers as null.
     """
 
-    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, dissipative: bool = False) -> None:
-        self.stream = stream
+    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, layers: Sequence[Layer]) -> None:
+        self.stream, self.layers = stream, list(layers)
 
     def write(self, chunk: Any) -> None:
         # The keys follow the chunk, as chunk_rows's do.
-        keys = [f"{_json_string(name)}: " for name in row_fields(list(chunk.values),
-                                                                 chunk.dissipative_verdict is not None)]
+        keys = [f"{_json_string(name)}: " for name in row_fields(list(chunk.values), self.layers)]
         separators = ["{" + keys[0]] + [", " + key for key in keys[1:]]
-        self.stream.write(_lines(separators, _cells(chunk, _json_string, "null"), "}\n") if len(chunk) else "\n")
+        self.stream.write(_lines(separators, _cells(chunk, self.layers, _json_string, "null"), "}\n")
+                          if len(chunk) else "\n")
         self.stream.flush()
 
     def close(self) -> None:
@@ -160,14 +150,14 @@ class CsvWriter:
     None empty, minimal quoting), formatted a column at a time.
     """
 
-    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, dissipative: bool = False) -> None:
-        self.stream = stream
-        self.fields = row_fields(parameters, dissipative)
+    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, layers: Sequence[Layer]) -> None:
+        self.stream, self.layers = stream, list(layers)
+        self.fields = row_fields(parameters, self.layers)
         csv.writer(stream, lineterminator="\n").writerow(self.fields)
 
     def write(self, chunk: Any) -> None:
         if len(chunk):
-            columns = _cells(chunk, _csv_field, "")
+            columns = _cells(chunk, self.layers, _csv_field, "")
             self.stream.write(_lines([""] + [","] * (len(columns) - 1), columns, "\n"))
         self.stream.flush()
 
@@ -178,30 +168,27 @@ class CsvWriter:
 class TableWriter:
     """A rich table of every row for small grids; beyond ``TABLE_MAX_ROWS`` rows, a summary
     of each verdict's count and the parameter ranges its points occupy (bounded memory).
-    With hydrodynamics the summary counts each (ideal, dissipative) pair of verdicts."""
+    With several layers (hydrodynamics) the summary counts each tuple of their verdicts."""
 
-    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, dissipative: bool = False) -> None:
+    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, layers: Sequence[Layer]) -> None:
         self.stream, self.parameters, self.total = stream, list(parameters), total
-        self.dissipative = dissipative
+        self.layers = list(layers)
         self.rows: list[dict[str, Any]] = []
         self.counts: dict[tuple, int] = {}
         self.ranges: dict[tuple, list[tuple[float, float]]] = {}
 
     def _keys(self, chunk: Any) -> np.ndarray:
-        """Per point, the verdict code (and the dissipative one), as rows of an int array."""
-        keys = [chunk.verdict.astype(np.int64)]
-        if self.dissipative:
-            keys.append(chunk.dissipative_verdict.astype(np.int64))
-        return np.stack(keys, axis=-1)
+        """Per point, the verdict code of each layer, as rows of an int array."""
+        return np.stack([chunk.columns[layer.verdict_column].astype(np.int64) for layer in self.layers], axis=-1)
 
     def write(self, chunk: Any) -> None:
         if self.total <= TABLE_MAX_ROWS:
-            self.rows.extend(chunk_rows(chunk))
+            self.rows.extend(chunk_rows(chunk, self.layers))
             return
         keys = self._keys(chunk)
         for key in np.unique(keys, axis=0).tolist():
             sel = np.all(keys == key, axis=-1)
-            name = (VERDICT_NAMES.get(key[0]), *(DISSIPATIVE_NAMES.get(k) for k in key[1:]))
+            name = tuple(layer.table.words.get(k) for layer, k in zip(self.layers, key))
             self.counts[name] = self.counts.get(name, 0) + int(sel.sum())
             new = [(float(chunk.values[p][sel].min()), float(chunk.values[p][sel].max())) for p in self.parameters]
             old = self.ranges.get(name, new)
@@ -222,16 +209,18 @@ class TableWriter:
         from rich.text import Text
 
         t = Table(title="Sweep", title_justify="left")
-        numeric = (*self.parameters, "growth_rate", "margin", "dissipative_growth_rate")
-        for name in row_fields(self.parameters, self.dissipative):
+        kinds = {c.name: c.kind for c in result_columns(self.layers)}
+        numeric = (*self.parameters, *(name for name, kind in kinds.items() if kind == "float"))
+        headline = {layer.verdict_column for layer in self.layers}
+        for name in row_fields(self.parameters, self.layers):
             t.add_column(name, justify="right" if name in numeric else "left")
         for row in self.rows:
             cells = []
             for key, v in row.items():
                 text = "—" if v is None else (format(v, ".4g") if isinstance(v, float) else str(v))
-                if key == "theorem" and v:
+                if kinds.get(key) == "form" and v:
                     text = v.replace("leonard1997-theorem", "Thm ")
-                styled = key in ("verdict", "dissipative_verdict")
+                styled = key in headline
                 cells.append(Text(text, style=styles.get(v, "") if styled else ""))
             t.add_row(*cells)
         return t
@@ -243,9 +232,8 @@ class TableWriter:
         t = Table(title=f"Sweep summary: {self.total:,} grid points (more than {TABLE_MAX_ROWS}, so verdict "
                         "counts per region instead of rows; use --format jsonl, csv or netcdf for every row)",
                   title_justify="left")
-        t.add_column("verdict")
-        if self.dissipative:
-            t.add_column("dissipative verdict")
+        for k, layer in enumerate(self.layers):
+            t.add_column("verdict" if k == 0 else f"{layer.name} verdict")
         t.add_column("points", justify="right")
         t.add_column("share", justify="right")
         for p in self.parameters:

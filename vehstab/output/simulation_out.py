@@ -8,9 +8,9 @@ from typing import IO, Any
 def simulation_document(vehicle: dict[str, Any], runs: list[dict[str, Any]], notes: tuple[str, ...],
                         source: str) -> dict[str, Any]:
     """The whole run as one JSON-ready dict: ``{"schema_version": 1, "vehicle": ..., "runs": [...]}``."""
-    from vehstab import __version__
+    from vehstab.version import __version__
     from vehstab.simulation import SCHEMA_VERSION
-    from vehstab.stability.result import finite_or_none
+    from vehstab.report.result import finite_or_none
 
     return finite_or_none({"schema_version": SCHEMA_VERSION, "vehstab_version": __version__, "source": source,
                            "vehicle": vehicle, "notes": list(notes), "runs": runs})

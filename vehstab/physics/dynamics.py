@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vehstab.physics.forces import Hydrodynamics, hydro_force, hydro_force_jacobian
+from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics, hydro_force, hydro_force_jacobian
 from vehstab.physics.mass_properties import MassProperties, hat
 
 Array = NDArray[np.float64]
@@ -70,7 +70,7 @@ class Forcing:
     ``hydro`` gives F(nu); ``rho`` is the fluid density (kg/m^3) its fins need; ``thrust``
     is the constant body-fixed force and torque (X, Y, Z, K, M, N) of the propulsor, in N
     and N m, shape (..., 6): the one that holds a steady motion is -F(nu_e)
-    (``holding_thrust``).
+    (``stability.dissipative.layer.holding_forces``).
     """
 
     hydro: Hydrodynamics
@@ -84,14 +84,6 @@ def sname_velocities(mp: MassProperties, mu: Array) -> Array:
     return np.concatenate([v, omega], axis=-1)
 
 
-def holding_thrust(mp: MassProperties, hydro: Hydrodynamics, rho: ArrayLike, mu: Array) -> Array:
-    """The body-fixed (X, Y, Z, K, M, N) that holds mu as a steady motion: -F(nu(mu))."""
-    return -hydro_force(hydro, rho, sname_velocities(mp, mu))
-
-
-_SNAME_TO_MU = np.array([3, 4, 5, 0, 1, 2])       # (X, Y, Z, K, M, N) -> the (Pi, P) rows (K, M, N, X, Y, Z)
-
-
 def force_term(mp: MassProperties, forcing: Forcing, mu: Array, nu: Array | None = None) -> Array:
     """The forced part of mu_dot: (tau + tau_c, f + f_c) in the (Pi, P) rows, 0 for Gamma.
 
@@ -99,7 +91,7 @@ def force_term(mp: MassProperties, forcing: Forcing, mu: Array, nu: Array | None
     """
     nu = sname_velocities(mp, mu) if nu is None else nu
     total = hydro_force(forcing.hydro, forcing.rho, nu) + np.asarray(forcing.thrust, dtype=float)
-    rows = total[..., _SNAME_TO_MU]
+    rows = total[..., SNAME_TO_BODY]               # (X, Y, Z, K, M, N) -> the (Pi, P) rows
     if mu.shape[-1] == 9:
         rows = np.concatenate([rows, np.zeros_like(rows[..., 0:3])], axis=-1)
     return rows
@@ -123,13 +115,18 @@ def force_jacobian(mp: MassProperties, forcing: Forcing, mu: Array, d_f: Array |
     return out
 
 
+def velocity_jacobian(mp: MassProperties) -> Array:
+    """dnu/d(Pi, P) = [[B, C], [A, B^T]], (..., 6, 6): rows nu = (u, v, w, p, q, r) in SNAME
+    order (v = B Pi + C P over Omega = A Pi + B^T P), columns (Pi, P)."""
+    a, b, c = mp.inv_a, mp.inv_b, mp.inv_c
+    return np.concatenate([np.concatenate([b, c], axis=-1),
+                           np.concatenate([a, np.swapaxes(b, -1, -2)], axis=-1)], axis=-2)
+
+
 def force_rows(mp: MassProperties, d_f: Array) -> Array:
     """The (Pi, P) rows of ``force_jacobian``, (..., 6, 6): dF/dnu (rows X..N, columns
-    u..r) reordered to (K, M, N, X, Y, Z) and times dnu/d(Pi, P) = [[B, C], [A, B^T]]."""
-    a, b, c = mp.inv_a, mp.inv_b, mp.inv_c
-    dnu = np.concatenate([np.concatenate([b, c], axis=-1),
-                          np.concatenate([a, np.swapaxes(b, -1, -2)], axis=-1)], axis=-2)
-    return d_f[..., _SNAME_TO_MU, :] @ dnu
+    u..r) reordered to (K, M, N, X, Y, Z) and times dnu/d(Pi, P) (``velocity_jacobian``)."""
+    return d_f[..., SNAME_TO_BODY, :] @ velocity_jacobian(mp)
 
 
 def hamiltonian(mp: MassProperties, mu: Array) -> Array:
@@ -184,22 +181,32 @@ _GATHER = {n: tuple(np.concatenate([3 * pair[side] + roll for pair in pairs])
 _GRAVITY_SIGNS = np.array([-1.0, 1.0])
 
 
+def momentum_rates(mu: Array, omega: Array, v: Array) -> Array:
+    """The ideal-fluid terms of mu_dot without gravity, at the velocities (Omega, v):
+    (Pi x Omega + P x v, P x Omega), and Gamma x Omega in 9-D (Leonard 1997, eq. (14)).
+
+    All cross products are taken at once on gathered components (``_GATHER``).
+    """
+    w = np.concatenate((omega, v), axis=-1)
+    left_next, left_after, right_next, right_after = _GATHER[mu.shape[-1]]
+    products = mu[..., left_next] * w[..., right_after] - mu[..., left_after] * w[..., right_next]
+    out = products[..., 3:].copy()
+    out[..., 0:3] += products[..., 0:3]
+    return out
+
+
 def vector_field(mp: MassProperties, mu: Array, forcing: Forcing | None = None) -> Array:
     """mu_dot = Lambda(mu) grad H: Pi_dot = Pi x Omega + P x v - m g l Gamma x e3,
     P_dot = P x Omega, Gamma_dot = Gamma x Omega (Leonard 1997, eq. (14)); with
     ``forcing``, plus (tau(nu) + tau_c, f(nu) + f_c) (``force_term``).
 
-    All cross products are taken at once on gathered components (``_GATHER``), since a
-    simulation calls this ~10^5 times on a single state, where numpy's per-call overhead
+    The cross products are ``momentum_rates``, taken at once on gathered components, since
+    a simulation calls this ~10^5 times on a single state, where numpy's per-call overhead
     dominates.  -m g l Gamma x e3 = m g l (-Gamma2, Gamma1, 0).
     """
     n = mu.shape[-1]
     omega, v = velocities(mp, mu)
-    w = np.concatenate((omega, v), axis=-1)
-    left_next, left_after, right_next, right_after = _GATHER[n]
-    products = mu[..., left_next] * w[..., right_after] - mu[..., left_after] * w[..., right_next]
-    out = products[..., 3:].copy()
-    out[..., 0:3] += products[..., 0:3]
+    out = momentum_rates(mu, omega, v)
     if n == 9:
         out[..., 0:2] += mp.mgl[..., None] * (mu[..., 7:5:-1] * _GRAVITY_SIGNS)
     if forcing is None:

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
-from vehstab.physics.dynamics import cross
+from vehstab.physics.dynamics import cross, momentum_rates
 from vehstab.physics.mass_properties import MassProperties
 
 Array = NDArray[np.float64]
@@ -102,12 +102,12 @@ COUPLING_RTOL = 1e-9
 def _check_axial_balance(pi: Array, p: Array, omega: Array, v: Array, axis: Array) -> None:
     """Refuse an axial motion that added-mass couplings break (Gamma = e3 given).
 
-    Omega = omega e_k, v = U e_k is steady iff P x Omega = 0 and Pi x Omega + P x v = 0:
-    with couplings, P = D^T Omega + M v or Pi = J Omega + D v can leave b_k (M e_k not
-    parallel to e_k, say), and then a moment or force turns the body.
+    Omega = omega e_k, v = U e_k is steady iff P x Omega = 0 and Pi x Omega + P x v = 0
+    (``dynamics.momentum_rates``): with couplings, P = D^T Omega + M v or Pi = J Omega + D v
+    can leave b_k (M e_k not parallel to e_k, say), and then a moment or force turns the body.
     """
-    force = cross(p, omega)
-    moment = cross(pi, omega) + cross(p, v)
+    rates = momentum_rates(np.concatenate([pi, p], axis=-1), omega, v)
+    moment, force = rates[..., 0:3], rates[..., 3:6]
     norm = lambda x: np.linalg.norm(x, axis=-1)                 # noqa: E731
     bad_force = norm(force) > COUPLING_RTOL * norm(p) * norm(omega)
     bad_moment = norm(moment) > COUPLING_RTOL * (norm(pi) * norm(omega) + norm(p) * norm(v))

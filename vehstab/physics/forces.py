@@ -29,6 +29,10 @@ from numpy.typing import ArrayLike, NDArray
 Array = NDArray[np.float64]
 FORCE_NAMES = ("X", "Y", "Z", "K", "M", "N")
 VELOCITY_NAMES = ("u", "v", "w", "p", "q", "r")
+# SNAME orders forces (X, Y, Z, K, M, N) and velocities (u, v, w, p, q, r) = (v, Omega);
+# the body frame's state orders them (Pi, P) = (K, M, N, X, Y, Z) and (Omega, v).  This
+# permutation takes SNAME rows or columns to body order, and is its own inverse.
+SNAME_TO_BODY = np.array([3, 4, 5, 0, 1, 2])
 FIN_PLANES = ("vertical", "horizontal")
 
 

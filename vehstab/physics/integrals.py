@@ -184,7 +184,7 @@ def closed_kernel(integrals: tuple[Integral, ...], mu: Array, d: Array) -> Array
     y = g' x p', and (0, a u, b w) with u = x x p (the part of g normal to p),
     w = y x g' (the part of p' normal to g') and (a, b) ~ (w.p', -u.g): orthogonal to
     every gradient and to each other, by construction.  It spans the same space as the
-    trailing left singular vectors of G (``vehstab.analysis``'s general path).
+    trailing left singular vectors of G (``vehstab.pipeline.analysis``'s general path).
     """
     pi_axes = [i for i in range(3) if f"Pi{i + 1}" not in {g.name for g in integrals[3:]}]
     m = len(pi_axes) + 3

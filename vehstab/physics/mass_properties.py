@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics.added_mass import added_mass, displaced_mass
+from vehstab.physics.forces import SNAME_TO_BODY
 from vehstab.physics.vehicle import Vehicle
 
 Array = NDArray[np.float64]
@@ -108,10 +109,7 @@ def sname_to_body(added_sname: Array) -> Array:
     With nu = (v, Omega), the blocks swap: [[X_vv, X_vO], [X_Ov, X_OO]] ->
     [[X_OO, X_Ov], [X_vO, X_vv]]; its inverse is the same permutation.
     """
-    return np.asarray(added_sname, dtype=float)[..., _SWAP, :][..., :, _SWAP]
-
-
-_SWAP = np.array([3, 4, 5, 0, 1, 2])
+    return np.asarray(added_sname, dtype=float)[..., SNAME_TO_BODY, :][..., :, SNAME_TO_BODY]
 
 
 def rigid_body_inertia(mass: Array, body_inertia: Array, cg_offset: Array) -> Array:

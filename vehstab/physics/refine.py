@@ -3,7 +3,7 @@
 ``refine_state`` solves f(mu) = 0 together with |Gamma|^2 = 1 by Gauss-Newton with
 minimum-norm steps (pseudo-inverse), over the components the user did not fix.  Minimum
 -norm steps from the given state converge to a nearby equilibrium (to first order the
-nearest one in the scaled coordinates of ``vehstab.stability.scaling``).  Batched.
+nearest one in the scaled coordinates of ``vehstab.physics.scaling``).  Batched.
 """
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ def refine_state(mp: MassProperties, given: Array, fixed: tuple[str, ...], veloc
     is the state (Pi, P, Gamma).  Points that do not converge come back as NaN rows
     (reported as infeasible).
     """
-    from vehstab.stability.scaling import froude_time, state_scales
+    from vehstab.physics.scaling import froude_time, state_scales
 
     free = ~fixed_mask(fixed, velocity_form)
     shape = given.shape[:-1]

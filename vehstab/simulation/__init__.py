@@ -1,6 +1,6 @@
 """Direct simulation: integrate the nonlinear equations from a perturbed steady motion.
 
-The verdicts of ``vehstab.analysis`` come from the linearisation and the energy-Casimir
+The verdicts of ``vehstab.pipeline.analysis`` come from the linearisation and the energy-Casimir
 test.  This package checks them against the full nonlinear Lie-Poisson equations
 (Leonard 1997, eq. (14); ``dynamics.vector_field``): start at mu_e + delta, integrate with
 DOP853, and watch the scaled deviation |mu(t) - mu_e|_d, where d are the coordinate scales
@@ -19,9 +19,12 @@ Where each part lives:
 * ``integration``: ``integrate``, the DOP853 solve with its early stop;
 * ``defaults``: perturbation, duration and sample count chosen from the spectrum;
 * ``evidence``: the growth fit, the drifts and the consistency with the verdict;
-* ``run``: the driver ``simulate`` and the steps it shares with the forced run;
+* ``perturbed``: what the ideal and the forced run share: the classified point, the
+  perturbed run with its stopping rule, and the result read off it;
 * ``forced``: ``simulate_forced``, the run of a vehicle with hydrodynamics against the
-  dissipative verdict (imported by ``simulate`` when needed).
+  dissipative verdict;
+* ``run``: the driver ``simulate``, which runs the ideal fluid itself or hands a vehicle
+  with hydrodynamics to ``forced``.
 
 The public names are re-exported here: ``from vehstab.simulation import simulate``.
 """
@@ -31,7 +34,8 @@ from vehstab.simulation.defaults import (default_duration, default_perturbation,
 from vehstab.simulation.evidence import GrowthFit, consistency, drifts, fitted_growth_rate, unstable_rates
 from vehstab.simulation.integration import integrate
 from vehstab.simulation.result import SCHEMA_VERSION, SimulationResult, Trajectory
-from vehstab.simulation.run import classified_point, simulate
+from vehstab.simulation.perturbed import classified_point
+from vehstab.simulation.run import simulate
 from vehstab.simulation.settings import (AMPLIFICATION_BOUND, ATOL_FACTOR, DEFAULT_PERTURBATION,
                                          DISTINCT_RATE_RTOL, DURATION_MARGIN_EFOLDS, EXCITED_RTOL,
                                          FIT_LOWER_FACTOR, FIT_MIN_EFOLDS, FIT_MIN_SAMPLES, FIT_TARGET_EFOLDS,

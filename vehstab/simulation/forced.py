@@ -26,7 +26,6 @@ energy's change is reported as what it is, the work of damping and thrust.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,15 +33,15 @@ from numpy.typing import NDArray
 from vehstab.errors import NumericalError
 from vehstab.physics import dynamics
 from vehstab.physics.mass_properties import mass_properties
+from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
 from vehstab.simulation.defaults import default_duration, default_perturbation
 from vehstab.simulation.evidence import GrowthFit, fitted_growth_rate
+from vehstab.simulation.perturbed import perturbed_run, run_result
 from vehstab.simulation.result import SimulationResult
-from vehstab.simulation.run import perturbed_run, run_result
 from vehstab.simulation.settings import FIT_MIN_SAMPLES, GROWTH_MATCH_RTOL, MAX_DURATION_FROUDE
 from vehstab.simulation.start import initial_state
-from vehstab.stability.dissipative import DISSIPATIVE_BY_CODE, ERROR_CODE
-from vehstab.stability.scaling import froude_time, state_scales
+from vehstab.stability.results import BatchAnalysis
 
 Array = NDArray[np.float64]
 SETTLE_EFOLDS = 6.0        # faster modes decay by e^-6 relative to the slowest before the fit
@@ -110,22 +109,22 @@ def _consistency(verdict: str, fitted: float | None, sigma: float, fit_note: str
                 f"({'within' if ok else 'NOT within'} {GROWTH_MATCH_RTOL:.0%}); {fit_note}")
 
 
-def simulate_forced(vehicle: Vehicle, motion: object, batch: Any, perturbation: float | None = None,
+def simulate_forced(vehicle: Vehicle, motion: object, batch: BatchAnalysis, perturbation: float | None = None,
                     duration: float | None = None, seed: int = 0, on_level_set: bool = True) -> SimulationResult:
     """Simulate the forced system from a perturbed steady motion; compare with the
     dissipative verdict (module docstring).  ``batch`` is the motion's
-    ``simulation.classified_point``; the other parameters as ``simulation.simulate``;
+    ``simulation.perturbed.classified_point``; the other parameters as ``simulation.simulate``;
     ``on_level_set`` keeps |Gamma| = 1, the forced system's only invariant."""
     d = batch.dissipative
-    if int(d.verdict[0]) == ERROR_CODE:
+    if d.verdict_at(0) is None:
         raise NumericalError(f"{motion.name}: the dissipative layer failed (non-finite forced linearisation)")
     mp = mass_properties(vehicle)
     n = int(batch.model_dim[0])
     mu_e = batch.state[0, :n]
     scales, e_ref = state_scales(mp, n)
-    eig = d.eigenvalues[0, :int(d.n_eigenvalues[0])]
+    eig = d.spectrum.at(0)
     sigma, zero_tol = float(d.growth_rate[0]), float(d.growth_tol[0])
-    verdict = DISSIPATIVE_BY_CODE[int(d.verdict[0])].value
+    verdict = d.verdict_at(0).value
     unstable, stable = verdict == "unstable", verdict == "asymptotically_stable"
     forcing = dynamics.Forcing(vehicle.hydrodynamics, vehicle.fluid_density, d.thrust[0])
     notes = ["forced system: damping, fins and the body-fixed holding thrust "

@@ -1,8 +1,12 @@
 """Parameter sweeps: Cartesian grids of one steady motion, classified chunk by chunk.
 
-``grid`` parses ``--grid`` specs into a ``SweepGrid``; ``engine`` runs its chunks through
-``vehstab.analysis.classify`` (in process, or on Dask) and yields ``ChunkResult`` arrays
-in grid order.  Writers in ``vehstab.output`` turn those into rows, netCDF and maps.
+* ``parameters``: the registry of sweepable quantities;
+* ``grid``: ``--grid`` specs -> a ``SweepGrid``;
+* ``engine``: its chunks through ``pipeline.analysis.classify`` (in process, or on Dask),
+  yielding ``ChunkResult`` columns in grid order, and the ``GriddedResult`` of a whole grid;
+* ``overlays``: what a stability map shows besides the verdicts (closed forms, mechanisms).
+
+Writers in ``vehstab.output`` turn those into rows, netCDF and maps.
 """
 
 from vehstab.sweep.engine import (DEFAULT_CHUNK_SIZE, ChunkResult, DaskEngine, EmbeddedEngine,

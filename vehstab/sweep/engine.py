@@ -18,10 +18,13 @@ from typing import Iterable, Iterator
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab import analysis
-from vehstab.analysis_result import BatchAnalysis
 from vehstab.errors import ConfigError, ModelError
-from vehstab.stability.verdict import ERROR_CODE, Tolerances
+from vehstab.pipeline import analysis
+from vehstab.stability.ideal.tolerances import Tolerances
+from vehstab.stability.layers import present_layers
+from vehstab.stability.protocol import Column
+from vehstab.stability.results import BatchAnalysis
+from vehstab.stability.verdicts import ERROR_CODE
 from vehstab.sweep.grid import SweepGrid
 
 DEFAULT_CHUNK_SIZE = 50_000
@@ -32,33 +35,40 @@ DEFAULT_CHUNK_SIZE = 50_000
 CLASSIFY_BLOCK = 4_096
 DASK_HINT = "pip install 'vehstab[dask]'"
 Chunk = tuple[int, int]
-DISSIPATIVE_VARIABLES = ("dissipative_verdict", "dissipative_growth_rate")
+
+
+def sweep_columns(vehicle: object) -> list[Column]:
+    """The result columns of every layer the vehicle has, in registry order (the ideal
+    layer's verdict, growth_rate, margin, theorem, theorem_verdict; then, with
+    hydrodynamics, dissipative_verdict and dissipative_growth_rate)."""
+    return [column for layer in present_layers(vehicle) for column in layer.columns]
+
+
+def _dtype(column: Column) -> type:
+    return np.float64 if column.kind == "float" else np.int8
+
+
+def _missing(column: Column, n: int) -> NDArray:
+    """What a column holds at points that failed: NaN, or the error code -1."""
+    return np.full(n, np.nan) if column.kind == "float" else np.full(n, ERROR_CODE, dtype=np.int8)
 
 
 @dataclass
 class ChunkResult:
     """Per-point results of one chunk (flat arrays of length ``stop - start``).
 
-    ``theorem`` indexes ``analysis_result.THEOREM_IDS`` (-1: none applies) and
-    ``theorem_verdict`` is a verdict code (-1 where no theorem applies).  ``verdict`` is
-    -1 where the point failed; ``errors`` maps those local indices to messages, and
-    ``error_code`` gives their ``analysis_result.ERRORS`` index (-1: no error; None: not known).
-    ``dissipative_verdict`` (``stability.dissipative.DISSIPATIVE_CODES``, -1 failed) and
-    ``dissipative_growth_rate`` (1/s) are there only when the vehicle has hydrodynamics.
+    ``columns`` holds ``sweep_columns`` by name: verdict codes of the column's layer (-1
+    where the point failed), closed-form indices (-1: none applies) and floats.  ``errors``
+    maps the local indices of failed points to messages, and ``error_code`` gives their
+    ``stability.results.ERRORS`` index (-1: no error; None: not known).
     """
 
     start: int
     stop: int
     values: dict[str, NDArray[np.float64]]
-    verdict: NDArray[np.int8]
-    growth_rate: NDArray[np.float64]
-    margin: NDArray[np.float64]
-    theorem: NDArray[np.int8]
-    theorem_verdict: NDArray[np.int8]
+    columns: dict[str, NDArray]
     errors: dict[int, str] = field(default_factory=dict)
     error_code: NDArray[np.int8] | None = None
-    dissipative_verdict: NDArray[np.int8] | None = None
-    dissipative_growth_rate: NDArray[np.float64] | None = None
 
     def __len__(self) -> int:
         return self.stop - self.start
@@ -95,24 +105,15 @@ def _classified_block(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -
         batch = classify(vehicle, motion, tol)
         # a loop over failed points only, to keep the core's own messages
         errors = {int(i): batch.error(int(i)) for i in np.flatnonzero(batch.error_code >= 0)}
-    theorem = batch.theorem.astype(np.int8)
-    t_verdict = np.where(theorem >= 0, batch.theorem_verdict, ERROR_CODE).astype(np.int8)
-    extra = {} if batch.dissipative is None else {
-        "dissipative_verdict": batch.dissipative.verdict.astype(np.int8),
-        "dissipative_growth_rate": batch.dissipative.growth_rate}
-    return ChunkResult(start, stop, grid.values_at(start, stop), batch.verdict.astype(np.int8),
-                       batch.growth_rate, batch.margin, theorem, t_verdict, errors, batch.error_code.astype(np.int8),
-                       **extra)
+    columns = {column.name: column.get(batch.layers[layer.name]).astype(_dtype(column), copy=False)
+               for layer in present_layers(vehicle) for column in layer.columns}
+    return ChunkResult(start, stop, grid.values_at(start, stop), columns, errors, batch.error_code.astype(np.int8))
 
 
 def _failed(grid: SweepGrid, start: int, stop: int, message: str) -> ChunkResult:
     n = stop - start
-    nan = np.full(n, np.nan)
-    minus = np.full(n, ERROR_CODE, dtype=np.int8)
-    extra = {} if grid.vehicle.hydrodynamics is None else {
-        "dissipative_verdict": minus.copy(), "dissipative_growth_rate": nan.copy()}
-    return ChunkResult(start, stop, grid.values_at(start, stop), minus.copy(), nan, nan.copy(),
-                       minus.copy(), minus.copy(), {i: message for i in range(n)}, **extra)
+    columns = {column.name: _missing(column, n) for column in sweep_columns(grid.vehicle)}
+    return ChunkResult(start, stop, grid.values_at(start, stop), columns, {i: message for i in range(n)})
 
 
 def _concatenate(parts: list[ChunkResult]) -> ChunkResult:
@@ -120,15 +121,10 @@ def _concatenate(parts: list[ChunkResult]) -> ChunkResult:
     errors = {}
     for p in parts:
         errors.update({k + p.start - parts[0].start: v for k, v in p.errors.items()})
-    extra = {} if parts[0].dissipative_verdict is None else {
-        name: cat([getattr(p, name) for p in parts]) for name in DISSIPATIVE_VARIABLES}
     return ChunkResult(parts[0].start, parts[-1].stop,
                        {k: cat([p.values[k] for p in parts]) for k in parts[0].values},
-                       cat([p.verdict for p in parts]), cat([p.growth_rate for p in parts]),
-                       cat([p.margin for p in parts]), cat([p.theorem for p in parts]),
-                       cat([p.theorem_verdict for p in parts]), errors,
-                       None if any(p.error_code is None for p in parts) else cat([p.error_code for p in parts]),
-                       **extra)
+                       {k: cat([p.columns[k] for p in parts]) for k in parts[0].columns}, errors,
+                       None if any(p.error_code is None for p in parts) else cat([p.error_code for p in parts]))
 
 
 def run_chunk(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:
@@ -240,37 +236,29 @@ def open_engine(workers: int | None = None, scheduler: str | None = None) -> Emb
 class GriddedResult:
     """The whole grid's results, filled chunk by chunk (for netCDF and maps).
 
-    Holds 4 arrays of the grid's size (about 26 bytes a point; 35 with hydrodynamics, which
-    add the dissipative verdict and growth rate), so it is only built when a gridded output
-    is asked for; the row writers stream instead.
+    Holds one array of the grid's size per column of ``sweep_columns`` and the error codes
+    (about 26 bytes a point; 35 with hydrodynamics, which add the dissipative verdict and
+    growth rate), so it is only built when a gridded output is asked for; the row writers
+    stream instead.
     """
 
     def __init__(self, grid: SweepGrid) -> None:
         n = grid.size
         self.grid = grid
-        self.verdict = np.full(n, ERROR_CODE, dtype=np.int8)
-        self.growth_rate = np.full(n, np.nan)
-        self.margin = np.full(n, np.nan)
-        self.theorem = np.full(n, -1, dtype=np.int8)
-        self.theorem_verdict = np.full(n, ERROR_CODE, dtype=np.int8)
+        self.columns = sweep_columns(grid.vehicle)
+        self.data = {column.name: _missing(column, n) for column in self.columns}
         self.error_code = np.full(n, -1, dtype=np.int8)    # for map legends; not a netCDF variable
-        self.dissipative = grid.vehicle.hydrodynamics is not None
-        if self.dissipative:
-            self.dissipative_verdict = np.full(n, ERROR_CODE, dtype=np.int8)
-            self.dissipative_growth_rate = np.full(n, np.nan)
-
-    VARIABLES = ("verdict", "growth_rate", "margin", "theorem", "theorem_verdict")
 
     @property
     def variables(self) -> tuple[str, ...]:
-        return self.VARIABLES + (DISSIPATIVE_VARIABLES if self.dissipative else ())
+        return tuple(self.data)
 
     def add(self, chunk: ChunkResult) -> None:
-        for name in self.variables:
-            getattr(self, name)[chunk.start:chunk.stop] = getattr(chunk, name)
+        for name, values in self.data.items():
+            values[chunk.start:chunk.stop] = chunk.columns[name]
         if chunk.error_code is not None:
             self.error_code[chunk.start:chunk.stop] = chunk.error_code
 
     def gridded(self, name: str) -> np.ndarray:
         """Variable ``name`` shaped like the grid (a view)."""
-        return getattr(self, name).reshape(self.grid.shape)
+        return self.data[name].reshape(self.grid.shape)

@@ -19,9 +19,10 @@ from numpy.typing import NDArray
 
 from vehstab.physics import dynamics
 from vehstab.stability.energy_casimir import multipliers
-from vehstab.stability.modes import (LEAF_RTOL, SIGN_RTOL, body_frame, group_from_names, integral_hessian,
+from vehstab.stability.modes.modes import (LEAF_RTOL, SIGN_RTOL, body_frame, group_from_names, integral_hessian,
                                      krein_energies)
-from vehstab.stability.scaling import scaled_pieces
+from vehstab.physics.scaling import scaled_pieces
+from vehstab.stability.results import BatchAnalysis
 from vehstab.stability.spectrum import restricted_linearisation
 
 Array = NDArray[np.float64]
@@ -39,25 +40,27 @@ def _body_frame_s(mp: Any, mu: Array, group: tuple, rank: int) -> tuple[Array, A
     return kernel, restricted_linearisation(pc["jac"], kernel), s_body, pc["d"]
 
 
-def krein_flags(batch: Any) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """(negative_energy, complex_lead), shape (N,), for every point of ``batch``."""
+def krein_flags(batch: BatchAnalysis) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """(negative_energy, complex_lead), shape (N,), for every point of ``batch`` (its ideal layer)."""
+    points, ideal = batch.points, batch.ideal
+    cert, growth_tol = ideal.certificate, ideal.growth_tol
     n_pts = len(batch)
     negative = np.zeros(n_pts, bool)
     complex_lead = np.zeros(n_pts, bool)
-    ok = batch.error_code < 0
-    keys = np.stack([batch.model_dim, batch.conserved_set, batch.structural_zeros], axis=-1)
+    ok = points.ok
+    keys = np.stack([points.model_dim, cert.conserved_set, ideal.spectrum.structural_zeros], axis=-1)
     for key in np.unique(keys[ok], axis=0):
         n, cset, rank = (int(k) for k in key)
         idx = np.flatnonzero(ok & np.all(keys == key, axis=-1))
-        group = group_from_names(batch.conserved_names[cset], n)
-        mp, mu = batch.mp.take(idx), batch.state[idx, :n]
+        group = group_from_names(cert.conserved_names[cset], n)
+        mp, mu = points.mp.take(idx), points.state[idx, :n]
         kernel, m, s, d = _body_frame_s(mp, mu, group, rank)
         if not m.shape[-1]:
             continue
         w, y = np.linalg.eig(m)
-        tol = batch.growth_tol[idx][:, None]
+        tol = growth_tol[idx][:, None]
         lead = np.take_along_axis(w, np.argmax(w.real, axis=-1)[:, None], axis=-1)[:, 0]
-        complex_lead[idx] = np.abs(lead.imag) > batch.growth_tol[idx]
+        complex_lead[idx] = np.abs(lead.imag) > growth_tol[idx]
         # On the leaf: Z y in range(d^-1 Lambda).
         lu, ls, _ = np.linalg.svd(dynamics.poisson_tensor(mu) / d[:, :, None])
         mask = ls > LEAF_RTOL * np.maximum(ls[:, :1], np.finfo(float).tiny)

@@ -67,49 +67,19 @@ its threshold is a Hopf crossing (a complex pair), which the last coefficient do
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import dynamics
+from vehstab.physics.forces import FORCE_NAMES, VELOCITY_NAMES
 from vehstab.physics.mass_properties import MassProperties
-from vehstab.stability.scaling import froude_time
+from vehstab.physics.scaling import froude_time
+from vehstab.stability.closed_form import ClosedForm, ClosedFormCheck, Condition
+from vehstab.stability.verdicts import Verdict
 
 Array = NDArray[np.float64]
-
-# Codes shared with ``dissipative.DISSIPATIVE_CODES`` (unstable 0, inconclusive 1, stable 2).
-_UNSTABLE, _INCONCLUSIVE, _STABLE = 0, 1, 2
-
-
-@dataclass(frozen=True)
-class Condition:
-    """One condition lhs > rhs of a closed form: its id and its display text."""
-
-    id: str
-    expr: str
-
-
-@dataclass(frozen=True)
-class ClosedFormCheck:
-    """A closed form over N points: where it applies, and each condition's sides."""
-
-    applies: NDArray[np.bool_]
-    lhs: Array            # (N, c)
-    rhs: Array            # (N, c)
-    scale: Array          # (N, c), the natural size of each condition's terms
-
-
-@dataclass(frozen=True)
-class ClosedForm:
-    """A registered closed form: its conditions and the function that evaluates them."""
-
-    conditions: tuple[Condition, ...]
-    check: Callable[..., ClosedFormCheck]
-
-    def __call__(self, mp: MassProperties, mu: Array, dnu: Array, structure_rtol: float) -> ClosedFormCheck:
-        return self.check(mp, mu, dnu, structure_rtol)
 
 
 CRUISE_B1_CONDITIONS = (
@@ -165,7 +135,7 @@ def _sway_yaw_stiffness(f: Callable[[str, str], Array], m1: Array, m2: Array, u:
 
 
 def _entry(dnu: Array) -> Callable[[str, str], Array]:
-    return lambda row, col: dnu[:, "XYZKMN".index(row), "uvwpqr".index(col)]
+    return lambda row, col: dnu[:, FORCE_NAMES.index(row), VELOCITY_NAMES.index(col)]
 
 
 def cruise_b1(mp: MassProperties, mu: Array, dnu: Array, structure_rtol: float) -> ClosedFormCheck:
@@ -198,8 +168,13 @@ def cruise_b1(mp: MassProperties, mu: Array, dnu: Array, structure_rtol: float) 
     return ClosedFormCheck(applies, lhs, rhs, scale)
 
 
+def _routh_hurwitz(form_id: str, conditions: tuple[Condition, ...], check) -> ClosedForm:
+    # All conditions holding proves asymptotic stability; any failing, instability.
+    return ClosedForm(form_id, conditions, check, Verdict.ASYMPTOTICALLY_STABLE)
+
+
 CLOSED_FORMS: dict[str, ClosedForm] = {
-    "routh-hurwitz-cruise-b1": ClosedForm(CRUISE_B1_CONDITIONS, cruise_b1),
+    "routh-hurwitz-cruise-b1": _routh_hurwitz("routh-hurwitz-cruise-b1", CRUISE_B1_CONDITIONS, cruise_b1),
 }
 
 ZERO_ROOT_CONDITIONS = (
@@ -251,23 +226,5 @@ def cruise_b1_zero_root(mp: MassProperties, mu: Array, dnu: Array, structure_rto
 # Conditions whose sign change is a threshold, not a verdict: ``vehstab boundary`` solves
 # for their roots where no form of ``CLOSED_FORMS`` applies; ``analyze`` does not use them.
 THRESHOLD_FORMS: dict[str, ClosedForm] = {
-    "zero-root-cruise-b1": ClosedForm(ZERO_ROOT_CONDITIONS, cruise_b1_zero_root),
+    "zero-root-cruise-b1": _routh_hurwitz("zero-root-cruise-b1", ZERO_ROOT_CONDITIONS, cruise_b1_zero_root),
 }
-
-
-def closed_form_verdicts(check: ClosedFormCheck, rtol: float) -> tuple[NDArray[np.int8], NDArray[np.bool_]]:
-    """Verdict codes and, per condition, whether it holds strictly.
-
-    Any condition strictly false: unstable (a real root crosses, or a pair with positive
-    real part); all strictly true: asymptotically stable; else (an equality)
-    inconclusive.
-    """
-    size = np.maximum(np.maximum(np.abs(check.lhs), np.abs(check.rhs)), np.abs(check.scale))
-    with np.errstate(invalid="ignore"):
-        equal = np.abs(check.lhs - check.rhs) <= rtol * size
-    holds = (check.lhs > check.rhs) & ~equal
-    fails = (check.lhs < check.rhs) & ~equal
-    codes = np.full(check.applies.shape, _INCONCLUSIVE, dtype=np.int8)
-    codes[np.all(holds, axis=-1)] = _STABLE
-    codes[np.any(fails, axis=-1)] = _UNSTABLE
-    return codes, holds

@@ -1,45 +1,10 @@
-"""Verdicts, their integer codes, and the named tolerances that decide them."""
+"""The named tolerances of the ideal layer (``layer``), with the reasons for their defaults."""
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from enum import Enum
-
-import numpy as np
-from numpy.typing import NDArray
 
 from vehstab.physics.integrals import SYMMETRY_RTOL
-
-
-class Verdict(str, Enum):
-    """What vehstab concludes about a relative equilibrium (physics.md, "Stability").
-
-    * ``lyapunov_stable``: an energy-Casimir certificate exists (a definite restricted
-      Hessian), which proves Lyapunov stability in the reduced space.
-    * ``spectrally_stable``: every eigenvalue lies on the imaginary axis (within
-      tolerance) but no certificate was found; this does not prove Lyapunov stability.
-    * ``unstable``: an eigenvalue has a positive real part beyond tolerance; spectral
-      instability implies Lyapunov instability.
-    * ``inconclusive``: a boundary case, where the best definiteness margin and the
-      largest real part both vanish within tolerance (e.g. the paper's equality cases).
-    """
-
-    LYAPUNOV_STABLE = "lyapunov_stable"
-    SPECTRALLY_STABLE = "spectrally_stable"
-    UNSTABLE = "unstable"
-    INCONCLUSIVE = "inconclusive"
-
-
-# Integer codes for arrays and gridded output, ordered from worst to best; -1 marks a
-# point whose computation failed.
-VERDICT_CODES: dict[Verdict, int] = {
-    Verdict.UNSTABLE: 0,
-    Verdict.INCONCLUSIVE: 1,
-    Verdict.SPECTRALLY_STABLE: 2,
-    Verdict.LYAPUNOV_STABLE: 3,
-}
-ERROR_CODE = -1
-VERDICT_BY_CODE: dict[int, Verdict] = {code: v for v, code in VERDICT_CODES.items()}
 
 
 @dataclass(frozen=True)
@@ -87,20 +52,3 @@ class Tolerances:
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)
-
-
-def decide(growth: NDArray[np.float64], growth_tol: NDArray[np.float64], margin: NDArray[np.float64],
-           margin_tol: float) -> NDArray[np.int8]:
-    """Verdict codes from the largest real part and the energy-Casimir margin.
-
-    A NaN margin means no certificate could be attempted (grad H outside the span of the
-    conserved gradients); such a point is at best spectrally stable.
-    """
-    unstable = growth > growth_tol
-    certified = margin > margin_tol
-    boundary = np.abs(margin) <= margin_tol
-    codes = np.full(growth.shape, VERDICT_CODES[Verdict.SPECTRALLY_STABLE], dtype=np.int8)
-    codes[boundary] = VERDICT_CODES[Verdict.INCONCLUSIVE]
-    codes[certified] = VERDICT_CODES[Verdict.LYAPUNOV_STABLE]
-    codes[unstable] = VERDICT_CODES[Verdict.UNSTABLE]
-    return codes

@@ -1,6 +1,6 @@
 """The fast path of the stability tests, for the generic leonard-9 equilibrium.
 
-The general path (``vehstab.analysis``) takes an SVD of the conserved gradients, a
+The general path (``vehstab.pipeline.analysis``) takes an SVD of the conserved gradients, a
 nonsymmetric eigensolver on Z^T L Z and dense (n, n) products.  Where the structure is
 known it is not needed:
 
@@ -28,9 +28,9 @@ from numpy.typing import NDArray
 from vehstab.physics import dynamics, integrals
 from vehstab.physics.mass_properties import MassProperties, hat
 from vehstab.stability.energy_casimir import fixed_margin
-from vehstab.stability.scaling import balanced_scales
+from vehstab.physics.scaling import balanced_scales
 from vehstab.stability.spectrum import CONDITIONED_RTOL, even_spectrum
-from vehstab.stability.verdict import Tolerances
+from vehstab.stability.ideal.tolerances import Tolerances
 
 Array = NDArray[np.float64]
 

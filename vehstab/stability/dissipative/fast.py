@@ -39,7 +39,7 @@ from math import comb
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.stability.fast import BAND
+from vehstab.stability.ideal.fast import BAND
 from vehstab.stability.spectrum import CONDITIONED_RTOL
 
 Array = NDArray[np.float64]

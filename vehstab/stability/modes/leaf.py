@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from vehstab.physics import dynamics, integrals
 from vehstab.stability.energy_casimir import multipliers
-from vehstab.stability.modes import PointProblem, integral_hessian
+from vehstab.stability.modes.modes import PointProblem, integral_hessian
 
 Array = NDArray[np.float64]
 _SEARCH_ITERATIONS = 4000

@@ -1,9 +1,8 @@
 """The dissipative verdict: asymptotic stability of the forced system.
 
-A second, small decision table beside ``verdict.py`` (physics.md, "Beyond the ideal
-fluid").  At each relative equilibrium mu_e of the ideal fluid, the body-fixed thrust
-and torque (tau_c, f_c) = -F(nu_e) hold the motion (``dynamics.holding_thrust``), and the
-forced linearisation is
+The second verdict layer (docs/physics.md, "The dissipative verdict").  At each relative
+equilibrium mu_e of the ideal fluid, the body-fixed thrust and torque (tau_c, f_c) =
+-F(nu_e) hold the motion (``holding_forces``), and the forced linearisation is
 
     L = D(Lambda grad H)(mu_e) + [[dtau/dnu], [df/dnu]] dnu/dmu      (``dynamics.jacobian``).
 
@@ -24,39 +23,28 @@ Everything is batched over one flat axis N; SI units.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from enum import Enum
 
 import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import dynamics
-from vehstab.physics.forces import Hydrodynamics, hydro_force, hydro_force_jacobian, take_hydro
+from vehstab.physics.forces import Hydrodynamics, broadcast_hydro, hydro_force, hydro_force_jacobian, take_hydro
 from vehstab.physics.mass_properties import MassProperties
-from vehstab.stability import dissipative_fast
-from vehstab.stability.dissipative_closed_form import CLOSED_FORMS, closed_form_verdicts
-from vehstab.stability.modes import dof_energy_shares, label_from_shares
-from vehstab.stability.scaling import balanced_scales, froude_time
+from vehstab.physics.scaling import balanced_scales, froude_time
+from vehstab.physics.vehicle import Vehicle
+from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
+from vehstab.stability.dissipative import fast as dissipative_fast
+from vehstab.stability.dissipative.closed_form import CLOSED_FORMS, THRESHOLD_FORMS
+from vehstab.stability.modes.modes import dof_energy_shares, label_from_shares
+from vehstab.stability.protocol import Column, Layer
+from vehstab.stability.results import BatchAnalysis, LayerResult, Points, Spectrum
 from vehstab.stability.spectrum import CONDITIONED_RTOL, _eigvals, conditioned_tols
-from vehstab.stability.verdict import ERROR_CODE
+from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
 
 Array = NDArray[np.float64]
 
-
-class DissipativeVerdict(str, Enum):
-    """The verdict of the forced (damped, propelled) system; see the module docstring."""
-
-    ASYMPTOTICALLY_STABLE = "asymptotically_stable"
-    UNSTABLE = "unstable"
-    INCONCLUSIVE = "inconclusive"
-
-
-DISSIPATIVE_CODES: dict[DissipativeVerdict, int] = {
-    DissipativeVerdict.UNSTABLE: 0,
-    DissipativeVerdict.INCONCLUSIVE: 1,
-    DissipativeVerdict.ASYMPTOTICALLY_STABLE: 2,
-}
-DISSIPATIVE_BY_CODE: dict[int, DissipativeVerdict] = {c: v for v, c in DISSIPATIVE_CODES.items()}
-# A failed point is -1 in both decision tables (``verdict.ERROR_CODE``).
+# Codes worst to best (unstable 0, inconclusive 1, asymptotically_stable 2).
+TABLE = DecisionTable("dissipative", (Verdict.UNSTABLE, Verdict.INCONCLUSIVE, Verdict.ASYMPTOTICALLY_STABLE))
 
 
 @dataclass(frozen=True)
@@ -99,43 +87,24 @@ class DissipativeTolerances:
 
 
 @dataclass
-class DissipativeBatch:
-    """The dissipative layer over N points (flat arrays, SI units).
+class DissipativeResult(LayerResult):
+    """The dissipative layer over N points: ``LayerResult`` (its closed form is the
+    Routh-Hurwitz check, ``closed_form.CLOSED_FORMS``) plus ``thrust`` (N, 6), the holding
+    (X, Y, Z, K, M, N) in N and N m; ``mode_shares`` (N, 6), the energy shares of the
+    leading mode of unstable and inconclusive points (``mode_name``; NaN otherwise); and
+    ``fin_out_of_range`` (``FIN_*``)."""
 
-    ``verdict`` holds ``DISSIPATIVE_CODES`` (-1: failed point); ``eigenvalues`` is (N, 9),
-    NaN-padded beyond ``n_eigenvalues``; ``thrust`` (N, 6) is the holding (X, Y, Z, K, M, N)
-    in N and N m; ``mode_shares`` (N, 6) are the energy shares of the leading mode of unstable and
-    inconclusive points (``mode_name``; NaN otherwise);
-    ``closed_form`` indexes ``CLOSED_FORM_IDS`` (-1: none applies), with its conditions'
-    ``cf_lhs``/``cf_rhs``/``cf_holds`` (N, c) and ``cf_verdict``.
-    """
-
-    verdict: NDArray[np.int8]
-    growth_rate: Array
-    growth_tol: Array
-    eigenvalues: NDArray[np.complex128]
-    n_eigenvalues: NDArray[np.int64]
-    structural_zeros: NDArray[np.int64]
     thrust: Array
     mode_shares: Array
     fin_out_of_range: NDArray[np.int8]
-    closed_form: NDArray[np.int64]
-    cf_lhs: Array
-    cf_rhs: Array
-    cf_holds: NDArray[np.bool_]
-    cf_verdict: NDArray[np.int8]
-    tolerances: DissipativeTolerances
 
 
-CLOSED_FORM_IDS = tuple(CLOSED_FORMS)
-MAX_CONDITIONS = max(len(cf.conditions) for cf in CLOSED_FORMS.values())
-
-
-def decide_dissipative(growth: Array, growth_tol: Array) -> NDArray[np.int8]:
-    """Codes: Re_max > tol unstable, Re_max < -tol asymptotically stable, else inconclusive."""
-    codes = np.full(growth.shape, DISSIPATIVE_CODES[DissipativeVerdict.INCONCLUSIVE], dtype=np.int8)
-    codes[growth < -growth_tol] = DISSIPATIVE_CODES[DissipativeVerdict.ASYMPTOTICALLY_STABLE]
-    codes[growth > growth_tol] = DISSIPATIVE_CODES[DissipativeVerdict.UNSTABLE]
+def decide(growth: Array, growth_tol: Array) -> NDArray[np.int8]:
+    """Codes (``TABLE``): Re_max > tol unstable, Re_max < -tol asymptotically stable, else
+    inconclusive."""
+    codes = TABLE.full(growth.shape[0], Verdict.INCONCLUSIVE)
+    codes[growth < -growth_tol] = TABLE.code(Verdict.ASYMPTOTICALLY_STABLE)
+    codes[growth > growth_tol] = TABLE.unstable
     return codes
 
 
@@ -248,45 +217,39 @@ def fin_out_of_range(mp: MassProperties, hydro: Hydrodynamics, mu: Array, rtol: 
     return out
 
 
-def _empty(n: int) -> dict:
-    c = MAX_CONDITIONS
-    return dict(verdict=np.full(n, ERROR_CODE, np.int8), growth_rate=np.full(n, np.nan),
-                growth_tol=np.full(n, np.nan), eigenvalues=np.full((n, 9), np.nan + 0j),
-                n_eigenvalues=np.zeros(n, np.int64), structural_zeros=np.zeros(n, np.int64),
-                thrust=np.full((n, 6), np.nan), mode_shares=np.full((n, 6), np.nan), fin_out_of_range=np.zeros(n, np.int8),
-                closed_form=np.full(n, -1, np.int64), cf_lhs=np.full((n, c), np.nan), cf_rhs=np.full((n, c), np.nan),
-                cf_holds=np.zeros((n, c), bool), cf_verdict=np.full(n, ERROR_CODE, np.int8))
+def analyse(vehicle: Vehicle, points: Points, tol: DissipativeTolerances | None = None,
+            fast: bool = False) -> DissipativeResult:
+    """The dissipative layer at the points of ``points`` that have no error (9-D or 6-D by
+    ``model_dim``); the others are left as errors.
 
-
-def analyse_dissipative(mp: MassProperties, hydro: Hydrodynamics, rho: Array, state: Array,
-                        model_dim: NDArray[np.int64], ok: NDArray[np.bool_],
-                        tol: DissipativeTolerances | None = None, fast: bool = False) -> DissipativeBatch:
-    """The dissipative layer at N equilibria (``state`` (N, 9), 9-D or 6-D by ``model_dim``).
-
-    ``mp``, ``rho`` (N,) and ``hydro`` (``forces.broadcast_hydro``) are flat over the same N;
-    points where ``ok`` is False (failed in the ideal layer) are left as errors.  The
-    leading mode of unstable and inconclusive points is kept (``mode_shares``; an
-    eigenvector solve per point, which a sweep does without).  With ``fast`` (the sweep) the spectrum of points whose restricted linearisation splits by
-    the x-z reflection comes from ``dissipative_fast`` where it decides: the same verdicts
-    and growth rates to within growth_tol / BAND, the eigenvalues in another order; and
-    only what a sweep's rows carry is computed (verdict, growth rate and its tolerance,
-    with the holding thrust they need): no leading mode, fin-range flag or closed form,
-    which keep their empty values (closed_form -1).
+    The leading mode of unstable and inconclusive points is kept (``mode_shares``; an
+    eigenvector solve per point, which a sweep does without).  With ``fast`` (the sweep)
+    the spectrum of points whose restricted linearisation splits by the x-z reflection
+    comes from ``dissipative.fast`` where it decides: the same verdicts and growth rates to
+    within growth_tol / BAND, the eigenvalues in another order; and only what a sweep's
+    rows carry is computed (verdict, growth rate and its tolerance, with the holding thrust
+    they need): no leading mode, fin-range flag or closed form (``closed_form`` None).
     """
     tol = tol or DissipativeTolerances()
-    out = _empty(state.shape[0])
+    n_pts = len(points)
+    shape = points.batch_shape
+    rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape).reshape(-1)
+    hydro = broadcast_hydro(vehicle.hydrodynamics, shape)
+    out = DissipativeResult(TABLE, TABLE.full(n_pts), Spectrum.empty(n_pts),
+                            None if fast else ClosedFormResult.empty(tuple(CLOSED_FORMS.values()), n_pts), tol,
+                            np.full((n_pts, 6), np.nan), np.full((n_pts, 6), np.nan), np.zeros(n_pts, np.int8))
     for n in (6, 9):
-        idx = np.flatnonzero(ok & (model_dim == n))
-        if idx.size == state.shape[0]:                    # one model everywhere: no copies
-            _analyse_model(mp, hydro, np.asarray(rho), state[:, :n], idx, tol, out, fast)
+        idx = np.flatnonzero(points.ok & (points.model_dim == n))
+        if idx.size == n_pts:                         # one model everywhere: no copies
+            _analyse_model(points.mp, hydro, rho, points.state[:, :n], idx, tol, out, fast)
         elif idx.size:
-            _analyse_model(mp.take(idx), take_hydro(hydro, idx), np.asarray(rho)[idx], state[idx, :n], idx, tol, out,
-                           fast)
-    return DissipativeBatch(tolerances=tol, **out)
+            _analyse_model(points.mp.take(idx), take_hydro(hydro, idx), rho[idx], points.state[idx, :n], idx, tol,
+                           out, fast)
+    return out
 
 
 def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array, idx: NDArray[np.intp],
-                   tol: DissipativeTolerances, out: dict, fast: bool = False) -> None:
+                   tol: DissipativeTolerances, out: DissipativeResult, fast: bool = False) -> None:
     """Spectrum, verdict, undamped mode and closed form for points of one model."""
     thrust, dnu = holding_forces(mp, hydro, rho, mu)
     # nu(mu_e) carries round-off (e.g. Omega2 ~ 1e-17 rad/s at a cruise, from a cancellation
@@ -315,29 +278,105 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
     candidate = finite & (np.abs(growth) <= growth_tol) & (np.abs(growth) > CONDITIONED_RTOL * frobenius)
     growing, decaying = conditioned_tols(restricted, frobenius, candidate, growth_tol)
     growth_tol = np.where(np.isnan(growing), np.where(np.isnan(decaying), growth_tol, decaying), growing)
-    codes = decide_dissipative(growth, growth_tol)
+    codes = decide(growth, growth_tol)
     codes[~(finite & np.isfinite(growth))] = ERROR_CODE
-    out["thrust"][idx] = thrust
-    out["eigenvalues"][idx, :m] = eig
-    out["n_eigenvalues"][idx] = m
-    out["structural_zeros"][idx] = mu.shape[-1] - m
-    out["growth_rate"][idx], out["growth_tol"][idx], out["verdict"][idx] = growth, growth_tol, codes
+    out.thrust[idx] = thrust
+    out.spectrum.store(idx, eig, mu.shape[-1] - m, growth, growth_tol)
+    out.verdict[idx] = codes
     if fast:
         return          # a sweep's rows carry the verdict and growth rate, nothing below
     # The mode that grows, or that nothing damps, is named in the notes.
-    lead = np.flatnonzero((codes == DISSIPATIVE_CODES[DissipativeVerdict.INCONCLUSIVE])
-                          | (codes == DISSIPATIVE_CODES[DissipativeVerdict.UNSTABLE]))
+    lead = np.flatnonzero((codes == TABLE.inconclusive) | (codes == TABLE.unstable))
     if lead.size:
-        out["mode_shares"][idx[lead]] = leading_mode(mp.take(lead), restricted[lead], d[lead],
-                                                     None if kernel is None else kernel[lead], tol.mode_rtol)
-    out["fin_out_of_range"][idx] = fin_out_of_range(mp, hydro, mu, tol.fin_axis_rtol)
-    for k, check_fn in enumerate(CLOSED_FORMS.values()):
-        check = check_fn(mp, mu, dnu, tol.structure_rtol)
-        cf_codes, holds = closed_form_verdicts(check, tol.condition_rtol)
-        sel = check.applies & (codes != ERROR_CODE)
-        c = check.lhs.shape[-1]
-        where = idx[sel]
-        out["closed_form"][where] = k
-        out["cf_lhs"][where, :c], out["cf_rhs"][where, :c] = check.lhs[sel], check.rhs[sel]
-        out["cf_holds"][where, :c], out["cf_verdict"][where] = holds[sel], cf_codes[sel]
+        out.mode_shares[idx[lead]] = leading_mode(mp.take(lead), restricted[lead], d[lead],
+                                                  None if kernel is None else kernel[lead], tol.mode_rtol)
+    out.fin_out_of_range[idx] = fin_out_of_range(mp, hydro, mu, tol.fin_axis_rtol)
+    for k, form in enumerate(CLOSED_FORMS.values()):
+        check = form.check(mp, mu, dnu, tol.structure_rtol)
+        cf_codes, holds = decide_closed_form(form, check, tol.condition_rtol, TABLE)
+        out.closed_form.record(k, check, cf_codes, holds, check.applies & (codes != ERROR_CODE), idx)
 
+
+
+def _verdicts(result: DissipativeResult) -> NDArray[np.int8]:
+    return result.verdict
+
+
+def _growth(result: DissipativeResult) -> Array:
+    return result.growth_rate
+
+
+class DissipativeLayer(Layer):
+    """The dissipative layer in the registry (``stability.protocol.Layer``); present for a
+    vehicle with hydrodynamics."""
+
+    name = "dissipative"
+    table = TABLE
+    title = "dissipative verdict (damping, fins, holding thrust)"
+    needs = "hydrodynamics"
+    columns = (
+        Column("dissipative_verdict", "verdict", _verdicts,
+               {"units": "1", "comment": "verdict of the forced system (damping, fins, holding thrust)"}, TABLE.words),
+        Column("dissipative_growth_rate", "float", _growth,
+               {"long_name": "largest real part of the forced spectrum", "units": "1/s"}),
+    )
+    sign_method = "growth-root"
+    polish = False
+    hamiltonian = False
+
+    def present(self, vehicle: Vehicle) -> bool:
+        return vehicle.hydrodynamics is not None
+
+    def default_tolerances(self) -> DissipativeTolerances:
+        return DissipativeTolerances()
+
+    def analyse(self, vehicle: Vehicle, points: Points, tolerances: DissipativeTolerances | None,
+                fast: bool) -> DissipativeResult:
+        return analyse(vehicle, points, tolerances, fast)
+
+    def bisection_value(self, result: DissipativeResult) -> Array:
+        return result.growth_rate
+
+    def bisects_on_sign(self, code_a: NDArray[np.int64], code_b: NDArray[np.int64], value_a: Array,
+                        value_b: Array) -> NDArray[np.bool_]:
+        """Between asymptotically stable and unstable, the growth rate crosses zero."""
+        pair = [TABLE.code(Verdict.ASYMPTOTICALLY_STABLE), TABLE.unstable]
+        return (np.isin(code_a, pair) & np.isin(code_b, pair) & (code_a != code_b)
+                & np.isfinite(value_a) & np.isfinite(value_b))
+
+    def threshold_forms(self, batch: BatchAnalysis, vehicle: Vehicle) -> ClosedFormResult:
+        """The verdict's closed form and, at points where none applies, the first of
+        ``THRESHOLD_FORMS`` that does: a condition whose root is a threshold but which
+        decides no verdict (e.g. det(-L)'s sway-yaw factor with l != 0).  Its dF/dnu is that
+        of the holding forces, as in the verdict."""
+        d = batch.layers[self.name]
+        own = d.closed_form
+        n = len(batch)
+        forms = own.forms + tuple(THRESHOLD_FORMS.values())
+        out = ClosedFormResult.empty(forms, n)
+        out.index[:], out.verdict[:] = own.index, own.verdict
+        c = own.lhs.shape[-1]
+        out.lhs[:, :c], out.rhs[:, :c], out.holds[:, :c] = own.lhs, own.rhs, own.holds
+        todo = np.flatnonzero((out.index < 0) & (d.verdict != ERROR_CODE))
+        if todo.size == 0:
+            return out
+        shape = batch.batch_shape
+        points = batch.points
+        mp, mu = points.mp.take(todo), points.state[todo]
+        hydro = take_hydro(broadcast_hydro(vehicle.hydrodynamics, shape), todo)
+        rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape).reshape(-1)[todo]
+        models = points.model_dim[todo]
+        for k, form in enumerate(THRESHOLD_FORMS.values()):
+            for n_dim in (6, 9):
+                sub = np.flatnonzero((models == n_dim) & (out.index[todo] < 0))
+                if sub.size == 0:
+                    continue
+                sub_mp, sub_mu = mp.take(sub), mu[sub, :n_dim]
+                _, dnu = holding_forces(sub_mp, take_hydro(hydro, sub), rho[sub], sub_mu)
+                check = form.check(sub_mp, sub_mu, dnu, d.tolerances.structure_rtol)
+                codes, holds = decide_closed_form(form, check, d.tolerances.condition_rtol, TABLE)
+                out.record(len(own.forms) + k, check, codes, holds, check.applies, todo[sub])
+        return out
+
+
+LAYER = DissipativeLayer()

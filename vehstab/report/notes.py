@@ -7,9 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from vehstab.stability.dissipative import FIN_NO_FLOW, FIN_OFF_AXIS, mode_name
-from vehstab.stability.theorems import axial_axis, leonard_structure
-from vehstab.stability.verdict import Verdict
+from vehstab.stability.dissipative.layer import FIN_NO_FLOW, FIN_OFF_AXIS, DissipativeResult, mode_name
+from vehstab.stability.ideal.layer import IdealResult
+from vehstab.stability.ideal.theorems import axial_axis, leonard_structure
+from vehstab.stability.results import BatchAnalysis
+from vehstab.stability.verdicts import Verdict
 
 
 def _energy_casimir_note(ec: dict[str, Any], exhaustive: bool, near_degenerate: bool) -> str:
@@ -33,48 +35,52 @@ def _energy_casimir_note(ec: dict[str, Any], exhaustive: bool, near_degenerate: 
     return text
 
 
-def _theorem_note(theorem: dict[str, Any], result) -> list[str]:
+def _theorem_note(ideal: IdealResult, i: int, result: Any) -> list[str]:
+    """Why Leonard's theorem that applies at point i says what it says, by condition id."""
+    theorem = result.theorem
+    closed = ideal.closed_form
+    form = closed.form(i)
     notes = []
-    tid = theorem["id"]
     if theorem["verdict"] == Verdict.INCONCLUSIVE.value:
-        return [f"on the boundary of {tid}: a condition holds with equality, which the paper's analysis "
+        return [f"on the boundary of {form.id}: a condition holds with equality, which the paper's analysis "
                 "does not cover"]
-    failed = [c for c in theorem["conditions"] if not c["holds"]]
-    params = result.parameters
-    if tid.endswith("theorem2") and failed:
-        for c in failed:
-            if c["expr"].startswith("m_k > m_j"):
-                notes.append(f"translation along {params.get('axis')}, the longer horizontal axis: the Munk moment "
-                             "turns the body broadside (yaw), however far the CG is lowered (Leonard's Theorem 2)")
-            elif c["expr"].startswith("m g l > 0"):
-                notes.append("top-heavy: gravity's moment tips the vehicle over (a real eigenvalue pair)")
-            else:
-                notes.append(f"too fast for its bottom-heaviness: the Munk moment beats the righting moment in "
-                             f"pitch (needs m g l > {c['rhs']:.4g} N m; it has {c['lhs']:.4g} N m)")
-    elif tid.endswith("theorem1") and failed:
-        c = failed[0]
-        notes.append(f"not enough spin for the Munk moment (Leonard's Theorem 1): needs (Pi/P)^2 > "
-                     f"4 I_perp (1/m_k - 1/m_perp) = {c['rhs']:.4g} m^2; it has {c['lhs']:.4g} m^2")
-    elif tid.endswith("theorem3") and failed:
-        spectral, ec = theorem["conditions"]
-        if not spectral["holds"]:
-            notes.append("rising or falling too fast for its spin and bottom-heaviness (Leonard's Theorem 3): "
-                         f"needs m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 I_eff) = {spectral['rhs']:.4g} N m; "
-                         f"it has {spectral['lhs']:.4g} N m")
-        else:
-            notes.append("held by gyroscopic coupling only: the spectral condition of Theorem 3 holds, but the "
-                         "condition the genuine integrals can certify needs m g l > (1/m3 - 1/m1) P3^2 = "
-                         f"{ec['rhs']:.4g} N m; it has {ec['lhs']:.4g} N m")
+    sides = {c.id: (float(closed.lhs[i, k]), float(closed.rhs[i, k])) for k, c in enumerate(form.conditions)}
+    failed = [c.id for k, c in enumerate(form.conditions) if not closed.holds[i, k]]
+    axis = result.parameters.get("axis")
+    for cid in failed:
+        lhs, rhs = sides[cid]
+        if cid == "axis":                                              # Theorem 2
+            notes.append(f"translation along {axis}, the longer horizontal axis: the Munk moment "
+                         "turns the body broadside (yaw), however far the CG is lowered (Leonard's Theorem 2)")
+        elif cid == "bottom-heavy":
+            notes.append("top-heavy: gravity's moment tips the vehicle over (a real eigenvalue pair)")
+        elif cid == "pitch":
+            notes.append(f"too fast for its bottom-heaviness: the Munk moment beats the righting moment in "
+                         f"pitch (needs m g l > {rhs:.4g} N m; it has {lhs:.4g} N m)")
+        elif cid == "spin":                                            # Theorem 1
+            notes.append(f"not enough spin for the Munk moment (Leonard's Theorem 1): needs (Pi/P)^2 > "
+                         f"4 I_perp (1/m_k - 1/m_perp) = {rhs:.4g} m^2; it has {lhs:.4g} m^2")
+    if "spectral" in failed:                                           # Theorem 3
+        lhs, rhs = sides["spectral"]
+        notes.append("rising or falling too fast for its spin and bottom-heaviness (Leonard's Theorem 3): "
+                     f"needs m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 I_eff) = {rhs:.4g} N m; it has {lhs:.4g} N m")
+    elif "energy-casimir" in failed:
+        lhs, rhs = sides["energy-casimir"]
+        notes.append("held by gyroscopic coupling only: the spectral condition of Theorem 3 holds, but the "
+                     "condition the genuine integrals can certify needs m g l > (1/m3 - 1/m1) P3^2 = "
+                     f"{rhs:.4g} N m; it has {lhs:.4g} N m")
     if not theorem["agrees"]:
         notes.append(f"the closed form says {theorem['verdict']}, the numerics {result.verdict.value if result.verdict else 'error'}: "
                      "expected only within tolerance of a boundary")
     return notes
 
 
-def result_notes(result, batch, i: int) -> list[str]:
+def result_notes(result: Any, batch: BatchAnalysis, i: int) -> list[str]:
     """The energy-Casimir note first, then the verdict's explanation and caveats."""
     ec = result.energy_casimir
-    notes = [_energy_casimir_note(ec, bool(batch.exhaustive[i]), bool(batch.near_degenerate[i]))]
+    ideal = batch.ideal
+    cert = ideal.certificate
+    notes = [_energy_casimir_note(ec, bool(cert.exhaustive[i]), bool(cert.near_degenerate[i]))]
     if result.error:
         return notes + [f"computation failed: {result.error}"]
     growth = result.growth_rate
@@ -87,7 +93,7 @@ def result_notes(result, batch, i: int) -> list[str]:
         notes.append("every eigenvalue is on the imaginary axis but no energy-Casimir certificate exists: "
                      "this is linear (spectral) stability only, and dissipation can destabilise motions held by "
                      "gyroscopic effects (Bloch et al. 1994)")
-    elif verdict is Verdict.INCONCLUSIVE and batch.near_degenerate[i]:
+    elif verdict is Verdict.INCONCLUSIVE and cert.near_degenerate[i]:
         notes.append("within rank_tol of a degenerate state (e.g. nearly at rest) but not exactly at one: a "
                      "certificate of the degenerate state does not carry over, and the motion may be unstable at "
                      "an undetectably small rate")
@@ -95,7 +101,7 @@ def result_notes(result, batch, i: int) -> list[str]:
         notes.append("boundary case: the definiteness margin and the largest real part both vanish within "
                      "tolerance; neither stability nor instability is proven (higher-order terms decide)")
     if result.theorem:
-        notes.extend(_theorem_note(result.theorem, result))
+        notes.extend(_theorem_note(ideal, i, result))
     elif _theorem_blocked_by_couplings(batch, i):
         notes.append("no closed-form cross-check: Leonard's Theorems 1-3 assume diagonal J and M and "
                      "D = m l hat(e3), which this vehicle's added-mass couplings break; the spectrum and the "
@@ -113,29 +119,30 @@ def result_notes(result, batch, i: int) -> list[str]:
     return notes
 
 
-def _theorem_blocked_by_couplings(batch, i: int) -> bool:
+def _theorem_blocked_by_couplings(batch: BatchAnalysis, i: int) -> bool:
     """An axial motion with P != 0 (where Theorems 1-3 speak) of a vehicle whose added-mass
     couplings break Leonard's structure."""
-    mp = batch.mp.take(np.array([i]))
-    n = int(batch.model_dim[i])
+    points = batch.points
+    mp = points.mp.take(np.array([i]))
+    n = int(points.model_dim[i])
     mu = np.zeros((1, 9))
-    mu[0, :n] = batch.state[i, :n]
-    return bool(not leonard_structure(mp, batch.tolerances.symmetry_rtol)[0] and np.any(mu[0, 3:6] != 0)
+    mu[0, :n] = points.state[i, :n]
+    return bool(not leonard_structure(mp, batch.ideal.tolerances.symmetry_rtol)[0] and np.any(mu[0, 3:6] != 0)
                 and axial_axis(mp, mu if n == 9 else mu[:, :6])[0] >= 0)
 
 
-def _is_major_axis(batch, i: int, axis: str) -> bool:
+def _is_major_axis(batch: BatchAnalysis, i: int, axis: str) -> bool:
     k = ("b1", "b2", "b3").index(axis)
-    m = batch.mp.mass_diag[i]
+    m = batch.points.mp.mass_diag[i]
     # The major axis has the least added mass (a_i > a_j <=> m_i < m_j).
-    return bool(m[k] <= np.min(m) * (1 + batch.tolerances.symmetry_rtol))
+    return bool(m[k] <= np.min(m) * (1 + batch.ideal.tolerances.symmetry_rtol))
 
 
 def _rate_text(growth: float) -> str:
     return f"{growth:.4g} 1/s (time constant {1.0 / abs(growth):.3g} s)" if growth else f"{growth:.4g} 1/s"
 
 
-def dissipative_notes(block: dict[str, Any], layer, i: int, ideal: Verdict | None) -> list[str]:
+def dissipative_notes(block: dict[str, Any], layer: DissipativeResult, i: int, ideal: Verdict | None) -> list[str]:
     """Why the dissipative verdict is what it is, and where its model is stretched."""
     verdict, growth = block["verdict"], block["growth_rate"]
     tol = float(layer.growth_tol[i])

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from vehstab.physics import dynamics, integrals
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
-from vehstab.stability.scaling import scaled_pieces
+from vehstab.physics.scaling import scaled_pieces
 from vehstab.stability.spectrum import restricted_linearisation
 
 Array = NDArray[np.float64]
@@ -203,10 +203,8 @@ def dof_form(problem: PointProblem) -> Array:
     I_i |dOmega_i|^2) weighted by its rank, as a symmetric form on restricted coordinates.
     Its eigenvectors inside a degenerate eigenspace separate the DOFs as far as they go."""
     n = problem.mu.shape[0]
-    inv_a, inv_b, inv_c = problem.mp.inv_a[0], problem.mp.inv_b[0], problem.mp.inv_c[0]
     rows = np.zeros((6, n))
-    rows[0:3, 0:3], rows[0:3, 3:6] = inv_b, inv_c                   # dv = B dPi + C dP
-    rows[3:6, 0:3], rows[3:6, 3:6] = inv_a, inv_b.T                 # dOmega = A dPi + B^T dP
+    rows[:, 0:6] = dynamics.velocity_jacobian(problem.mp)[0]         # (dv, dOmega) = dnu/d(Pi, P) (dPi, dP)
     maps = rows @ (problem.d[:, None] * problem.kernel)            # (6, m): y -> (dv, dOmega)
     weights = np.arange(1, 7) * np.concatenate([problem.mp.mass_diag[0], problem.mp.inertia_diag[0]])
     return maps.T @ (weights[:, None] * maps)
@@ -290,10 +288,8 @@ def si_vector(problem: PointProblem, y: CArray) -> CArray:
 def mode_velocities(problem: PointProblem, y: CArray) -> tuple[CArray, CArray, CArray | None]:
     """(delta Omega, delta v, delta Gamma) of a mode; Omega and v are linear in (Pi, P)."""
     dmu = si_vector(problem, y)
-    inv_a, inv_b, inv_c = problem.mp.inv_a[0], problem.mp.inv_b[0], problem.mp.inv_c[0]
-    d_omega = inv_a @ dmu[0:3] + inv_b.T @ dmu[3:6]
-    d_v = inv_b @ dmu[0:3] + inv_c @ dmu[3:6]
-    return d_omega, d_v, (dmu[6:9] if dmu.shape[0] == 9 else None)
+    d_omega, d_v = dynamics.velocities(problem.mp, dmu[None, :])
+    return d_omega[0], d_v[0], (dmu[6:9] if dmu.shape[0] == 9 else None)
 
 
 def dof_energy_shares(mp: MassProperties, d_omega: CArray, d_v: CArray) -> Array:

@@ -1,7 +1,8 @@
 """Result objects: one ``StabilityResult`` per motion, with a single ``to_dict``.
 
-Every writer (table, JSON, CSV, ...) works from ``to_dict()``; nothing else formats a
-result.  Non-finite numbers become None there, with a note saying why.
+``results_from_batch`` reads point i of a ``BatchAnalysis`` into one; every writer (table,
+JSON, CSV, ...) works from ``to_dict()``; nothing else formats a result.  Non-finite
+numbers become None there, with a note saying why.
 """
 
 from __future__ import annotations
@@ -17,11 +18,13 @@ from vehstab.physics.dynamics import MODELS
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
 from vehstab.physics.mass_properties import MassProperties, added_mass_matrix
 from vehstab.physics.vehicle import Vehicle
-from vehstab.stability.dissipative import CLOSED_FORM_IDS, DISSIPATIVE_BY_CODE
-from vehstab.stability.dissipative_closed_form import CLOSED_FORMS
-from vehstab.stability.notes import dissipative_notes, result_notes
-from vehstab.stability.theorems import THEOREM_EXPRS
-from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, Tolerances, Verdict
+from vehstab.report.notes import dissipative_notes, result_notes
+from vehstab.stability.closed_form import ClosedFormResult
+from vehstab.stability.dissipative.layer import DissipativeResult
+from vehstab.stability.ideal.layer import IdealResult
+from vehstab.stability.ideal.tolerances import Tolerances
+from vehstab.stability.results import BatchAnalysis
+from vehstab.stability.verdicts import Verdict
 
 SCHEMA_VERSION = 1
 
@@ -101,86 +104,85 @@ def vehicle_dict(vehicle: Vehicle, mp: MassProperties) -> dict[str, Any]:
     })
 
 
-def _theorem_dict(batch, i: int) -> dict[str, Any] | None:
-    tid = batch.theorem_id(i)
-    if tid is None:
+def _theorem_dict(ideal: IdealResult, i: int) -> dict[str, Any] | None:
+    closed = ideal.closed_form
+    form = closed.form(i)
+    if form is None:
         return None
-    exprs = THEOREM_EXPRS[tid]
-    conditions = [{"expr": expr, "lhs": float(batch.theorem_lhs[i, c]), "rhs": float(batch.theorem_rhs[i, c]),
-                   "holds": bool(batch.theorem_holds[i, c])} for c, expr in enumerate(exprs)]
-    verdict = VERDICT_BY_CODE[int(batch.theorem_verdict[i])]
-    agrees = int(batch.theorem_verdict[i]) == int(batch.verdict[i])
-    return {"id": tid, "verdict": verdict.value, "agrees": agrees, "conditions": conditions}
+    conditions = [{"expr": c.expr, "lhs": float(closed.lhs[i, k]), "rhs": float(closed.rhs[i, k]),
+                   "holds": bool(closed.holds[i, k])} for k, c in enumerate(form.conditions)]
+    verdict = ideal.table.verdict(closed.verdict[i])
+    agrees = int(closed.verdict[i]) == int(ideal.verdict[i])
+    return {"id": form.id, "verdict": verdict.value, "agrees": agrees, "conditions": conditions}
 
 
-def _energy_casimir_dict(batch, i: int, tol: Tolerances) -> dict[str, Any]:
-    margin = float(batch.margin[i])
-    definite = {1: "positive", -1: "negative"}.get(int(batch.definite[i]))
+def _energy_casimir_dict(ideal: IdealResult, i: int, tol: Tolerances) -> dict[str, Any]:
+    cert = ideal.certificate
+    margin = float(cert.margin[i])
+    definite = {1: "positive", -1: "negative"}.get(int(cert.definite[i]))
     return {
         # A margin found at a point that is only near-degenerate is not a certificate.
-        "certified": bool(margin > tol.margin_tol and not batch.near_degenerate[i]),
+        "certified": cert.certified(i, tol.margin_tol),
         "margin": margin,
         "definite": definite,
-        "conserved": list(batch.conserved(i)),
-        "multipliers": [float(x) for x in batch.multipliers[i, :len(batch.conserved(i))]],
-        "free_multipliers": int(batch.free_multipliers[i]),
-        "multiplier_limit": bool(batch.multiplier_limit[i]),
+        "conserved": list(cert.conserved(i)),
+        "multipliers": [float(x) for x in cert.multipliers[i, :len(cert.conserved(i))]],
+        "free_multipliers": int(cert.free_multipliers[i]),
+        "multiplier_limit": bool(cert.multiplier_limit[i]),
         "gradient_in_span": bool(not math.isnan(margin)),
     }
 
 
-def _dissipative_closed_form(layer, i: int) -> dict[str, Any] | None:
-    k = int(layer.closed_form[i])
-    if k < 0:
+def closed_form_dict(closed: ClosedFormResult, table, i: int) -> dict[str, Any] | None:
+    """A layer's closed form at point i with its conditions by id, or None."""
+    form = closed.form(i) if closed is not None else None
+    if form is None:
         return None
-    cid = CLOSED_FORM_IDS[k]
-    conditions = [{"id": c.id, "expr": c.expr, "lhs": float(layer.cf_lhs[i, j]), "rhs": float(layer.cf_rhs[i, j]),
-                   "holds": bool(layer.cf_holds[i, j])} for j, c in enumerate(CLOSED_FORMS[cid].conditions)]
-    return {"id": cid, "verdict": DISSIPATIVE_BY_CODE[int(layer.cf_verdict[i])].value, "conditions": conditions}
+    conditions = [{"id": c.id, "expr": c.expr, "lhs": float(closed.lhs[i, k]), "rhs": float(closed.rhs[i, k]),
+                   "holds": bool(closed.holds[i, k])} for k, c in enumerate(form.conditions)]
+    return {"id": form.id, "verdict": table.verdict(closed.verdict[i]).value, "conditions": conditions}
 
 
-def dissipative_dict(batch, i: int, ideal: Verdict | None) -> dict[str, Any] | None:
-    """The ``dissipative`` block of point ``i`` (issue 8), or None without hydrodynamics."""
-    layer = batch.dissipative
+def dissipative_dict(layer: DissipativeResult | None, i: int, ideal: Verdict | None) -> dict[str, Any] | None:
+    """The ``dissipative`` block of point ``i``, or None without hydrodynamics."""
     if layer is None:
         return None
     code = int(layer.verdict[i])
-    m = int(layer.n_eigenvalues[i])
-    out = {"verdict": None if code < 0 else DISSIPATIVE_BY_CODE[code].value,
+    out = {"verdict": None if code < 0 else layer.table.verdict(code).value,
            "growth_rate": float(layer.growth_rate[i]),
-           "eigenvalues": [[z.real, z.imag] for z in layer.eigenvalues[i, :m]],
+           "eigenvalues": [[z.real, z.imag] for z in layer.spectrum.at(i)],
            "thrust": layer.thrust[i, 0:3].tolist(), "torque": layer.thrust[i, 3:6].tolist(),
-           "closed_form": _dissipative_closed_form(layer, i)}
+           "closed_form": closed_form_dict(layer.closed_form, layer.table, i)}
     out["notes"] = dissipative_notes(out, layer, i, ideal)
     return finite_or_none(out)
 
 
-def results_from_batch(batch, i: int, motion: object) -> StabilityResult:
+def results_from_batch(batch: BatchAnalysis, i: int, motion: object) -> StabilityResult:
     """Build the result object of point ``i`` of a ``BatchAnalysis``."""
-    n = int(batch.model_dim[i])
-    state = batch.state[i]
-    m = int(batch.n_eigenvalues[i])
-    code = int(batch.verdict[i])
+    points, ideal = batch.points, batch.ideal
+    n = int(points.model_dim[i])
+    state = points.state[i]
+    code = int(ideal.verdict[i])
     params = {key: np.asarray(value).tolist() for key, value in motion.parameters().items()}
     if "axis" in params:
         params["axis"] = AXIS_NAMES[int(params["axis"])]
     if "plane" in params:
         params["plane"] = PLANE_NAMES[int(params["plane"])]
         params["branch"] = "upright" if params["branch"] > 0 else "inverted"
-    tol = batch.tolerances
-    ec = _energy_casimir_dict(batch, i, tol)
-    theorem = _theorem_dict(batch, i)
+    tol = ideal.tolerances
+    ec = _energy_casimir_dict(ideal, i, tol)
+    theorem = _theorem_dict(ideal, i)
     ec["note"] = ""
     draft = StabilityResult(
         name=motion.name, family=motion.family, parameters=params,
         model=MODELS[n],
         state={"Pi": state[0:3].tolist(), "P": state[3:6].tolist(), "Gamma": state[6:9].tolist() if n == 9 else None},
-        verdict=None if code == ERROR_CODE else VERDICT_BY_CODE[code],
-        growth_rate=float(batch.growth_rate[i]), eigenvalues=list(batch.eigenvalues[i, :m]),
-        structural_zeros=int(batch.structural_zeros[i]), orbit_dimension=int(batch.orbit_dim[i]),
-        residual=float(batch.residual[i]), energy_casimir=ec, theorem=theorem,
-        tolerances={**tol.to_dict(), "growth_tol": float(batch.growth_tol[i])}, error=batch.error(i),
+        verdict=ideal.table.verdict(code),
+        growth_rate=float(ideal.growth_rate[i]), eigenvalues=list(ideal.spectrum.at(i)),
+        structural_zeros=int(ideal.spectrum.structural_zeros[i]), orbit_dimension=int(points.orbit_dim[i]),
+        residual=float(points.residual[i]), energy_casimir=ec, theorem=theorem,
+        tolerances={**tol.to_dict(), "growth_tol": float(ideal.growth_tol[i])}, error=points.error(i),
     )
     # The first note explains the energy-Casimir test; the rest explain the verdict.
     ec["note"], *notes = result_notes(draft, batch, i)
-    return dataclasses.replace(draft, notes=notes, dissipative=dissipative_dict(batch, i, draft.verdict))
+    return dataclasses.replace(draft, notes=notes, dissipative=dissipative_dict(batch.dissipative, i, draft.verdict))

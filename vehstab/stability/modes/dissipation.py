@@ -25,8 +25,8 @@ from numpy.typing import NDArray
 
 from vehstab.physics import dynamics
 from vehstab.physics.forces import Derivative, Hydrodynamics
-from vehstab.stability.modes import CLUSTER_RTOL, Mode, PointProblem
-from vehstab.stability.scaling import froude_time
+from vehstab.stability.modes.modes import CLUSTER_RTOL, Mode, PointProblem
+from vehstab.physics.scaling import froude_time
 
 Array = NDArray[np.float64]
 PROBE_FRACTION = 0.01          # default probe: 1 % of I_i / tau in roll and pitch

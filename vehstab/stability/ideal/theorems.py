@@ -1,16 +1,13 @@
-"""Leonard's closed-form stability conditions (Theorems 1-3), as cross-checks.
+"""Leonard's closed-form stability conditions (Theorems 1-3), as cross-checks of the ideal layer.
 
-``THEOREMS`` maps an id to a function returning, for a batch, where the theorem's
-hypotheses hold and the two sides of each condition lhs > rhs.  Every theorem needs
-Leonard's structure of the generalized inertia (``leonard_structure``): diagonal J and M,
-D = m l hat(e3).  Conditions and their
-corrected signs follow physics.md, which fixes the OCR text of Theorem 2.
+``THEOREMS`` maps an id to a ``closed_form.ClosedForm`` whose check returns, for a batch,
+where the theorem's hypotheses hold and the two sides of each condition lhs > rhs.  Every
+theorem needs Leonard's structure of the generalized inertia (``leonard_structure``):
+diagonal J and M, D = m l hat(e3).  Conditions and their corrected signs follow
+docs/physics.md ("Leonard's theorems"), which fixes the OCR text of Theorem 2.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,29 +15,11 @@ from numpy.typing import NDArray
 from vehstab.physics.dynamics import velocities
 from vehstab.physics.integrals import symmetry_axes
 from vehstab.physics.mass_properties import MassProperties
-from vehstab.stability.verdict import VERDICT_CODES, Verdict
+from vehstab.stability.closed_form import ClosedForm, ClosedFormCheck, Condition
+from vehstab.stability.verdicts import Verdict
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
-
-
-@dataclass(frozen=True)
-class TheoremCheck:
-    """A theorem evaluated on a batch: hypotheses mask and conditions (lhs > rhs)."""
-
-    id: str
-    applies: Mask                               # (N,)
-    exprs: tuple[str, ...]
-    lhs: Array                                  # (N, c)
-    rhs: Array                                  # (N, c)
-    # Per condition: "both" (holding proves Lyapunov stability, failing spectral
-    # instability), "lyapunov" (holding proves stability only) or "spectral" (failing
-    # proves instability only).
-    roles: tuple[str, ...] = ()
-    # Per condition, the natural size of its terms (same units as lhs): an equality is
-    # |lhs - rhs| <= rtol * max(|lhs|, |rhs|, scale), so a side that is exactly 0 (m g l
-    # at cg_offset 1e-15, a sphere's mass difference) still compares on a physical scale.
-    scale: Array | None = None
 
 
 def _component(a: Array, idx: NDArray[np.int64]) -> Array:
@@ -75,7 +54,7 @@ def axial_axis(mp: MassProperties, mu: Array) -> NDArray[np.int64]:
     return np.where(ok, k, -1)
 
 
-def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_rtol: float) -> TheoremCheck:
+def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_rtol: float) -> ClosedFormCheck:
     """Coincident centres, axisymmetric about the motion axis b_k, P_k != 0:
     stable if (Pi_k / P_k)^2 > 4 I_perp (1/m_k - 1/m_perp); unstable if reversed.
     Stated for b3 in the paper; any axis by relabelling."""
@@ -90,11 +69,10 @@ def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_r
     with np.errstate(divide="ignore", invalid="ignore"):
         lhs = np.where(p_k != 0, (pi_k / np.where(p_k != 0, p_k, 1.0)) ** 2, np.nan)
     rhs = 4.0 * i_j * (1.0 / m_k - 1.0 / m_j)
-    return TheoremCheck("leonard1997-theorem1", applies, THEOREM_EXPRS["leonard1997-theorem1"],
-                        lhs[..., None], rhs[..., None], ("both",), (4.0 * i_j / m_k)[..., None])
+    return ClosedFormCheck(applies, lhs[..., None], rhs[..., None], (4.0 * i_j / m_k)[..., None])
 
 
-def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_rtol: float) -> TheoremCheck:
+def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_rtol: float) -> ClosedFormCheck:
     """l != 0, Gamma = e3, translation along horizontal b_k (k = 1, 2) without spin:
     stable if m_k > m_j, m g l > 0 and m g l > (1/m_k - 1/m3) P_k^2 (physics.md)."""
     k = np.where(axis == 1, 1, 0)
@@ -109,11 +87,10 @@ def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_r
     rhs = np.stack([m_j, np.zeros_like(m_k), (1.0 / m_k - 1.0 / m3) * p_k**2], axis=-1)
     moment = mp.mass * mp.gravity * mp.length_scale                 # m g a, N m
     scale = np.stack([m_k, moment, np.maximum(moment, p_k**2 / m_k)], axis=-1)
-    return TheoremCheck("leonard1997-theorem2", applies, THEOREM_EXPRS["leonard1997-theorem2"], lhs, rhs,
-                        ("both",) * 3, scale)
+    return ClosedFormCheck(applies, lhs, rhs, scale)
 
 
-def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_rtol: float) -> TheoremCheck:
+def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_rtol: float) -> ClosedFormCheck:
     """l != 0, axisymmetric about b3, rising or falling along b3 with spin.
 
     Two conditions, because the spin enters only one of them:
@@ -135,45 +112,25 @@ def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_r
     spectral_rhs = munk - mu[..., 2] ** 2 / (4.0 * i_eff)
     moment = np.maximum.reduce([mp.mass * mp.gravity * mp.length_scale, mu[..., 5] ** 2 / m3,
                                 mu[..., 2] ** 2 / i_eff])
-    return TheoremCheck("leonard1997-theorem3", applies, THEOREM_EXPRS["leonard1997-theorem3"],
-                        np.stack([mp.mgl, mp.mgl], axis=-1), np.stack([spectral_rhs, munk], axis=-1),
-                        ("spectral", "lyapunov"), np.stack([moment, moment], axis=-1))
+    return ClosedFormCheck(applies, np.stack([mp.mgl, mp.mgl], axis=-1), np.stack([spectral_rhs, munk], axis=-1),
+                           np.stack([moment, moment], axis=-1))
 
 
-# The condition texts of each theorem, as they appear in results.
-THEOREM_EXPRS: dict[str, tuple[str, ...]] = {
-    "leonard1997-theorem1": ("(Pi_k/P_k)^2 > 4 I_perp (1/m_k - 1/m_perp)",),
-    "leonard1997-theorem2": ("m_k > m_j (not the longer horizontal axis)", "m g l > 0 (bottom-heavy)",
-                             "m g l > (1/m_k - 1/m3) P_k^2 (pitch)"),
-    "leonard1997-theorem3": ("m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 (I1 - m^2 l^2/m1)) (spectral)",
-                             "m g l > (1/m3 - 1/m1) P3^2 (energy-Casimir, eq. (46))"),
-}
-
-THEOREMS: dict[str, Callable[..., TheoremCheck]] = {
-    "leonard1997-theorem1": theorem_1,
-    "leonard1997-theorem2": theorem_2,
-    "leonard1997-theorem3": theorem_3,
-}
+def _theorem(number: int, check, *conditions: Condition) -> ClosedForm:
+    # A theorem proves Lyapunov stability when its conditions hold; where only a sufficient
+    # condition fails (Theorem 3's band) the motion is spectrally stable at best.
+    return ClosedForm(f"leonard1997-theorem{number}", conditions, check, Verdict.LYAPUNOV_STABLE,
+                      Verdict.SPECTRALLY_STABLE)
 
 
-def theorem_verdicts(check: TheoremCheck, rtol: float) -> tuple[NDArray[np.int8], NDArray[np.bool_]]:
-    """Verdict codes implied by a theorem (where it applies) and, per condition, holds.
-
-    Any instability condition strictly false: unstable; else every stability condition
-    strictly true: lyapunov_stable; else any equality: inconclusive; else (only a
-    stability-only condition fails): spectrally_stable.
-    """
-    size = np.maximum(np.abs(check.lhs), np.abs(check.rhs))
-    if check.scale is not None:
-        size = np.maximum(size, check.scale)
-    equal = np.abs(check.lhs - check.rhs) <= rtol * size
-    holds = (check.lhs > check.rhs) & ~equal
-    fails = (check.lhs < check.rhs) & ~equal
-    roles = np.array(check.roles)
-    proves_stable = np.isin(roles, ("both", "lyapunov"))
-    proves_unstable = np.isin(roles, ("both", "spectral"))
-    codes = np.full(check.applies.shape, VERDICT_CODES[Verdict.SPECTRALLY_STABLE], dtype=np.int8)
-    codes[np.any(equal, axis=-1)] = VERDICT_CODES[Verdict.INCONCLUSIVE]
-    codes[np.all(holds[..., proves_stable], axis=-1)] = VERDICT_CODES[Verdict.LYAPUNOV_STABLE]
-    codes[np.any(fails[..., proves_unstable], axis=-1)] = VERDICT_CODES[Verdict.UNSTABLE]
-    return codes, holds
+THEOREMS: dict[str, ClosedForm] = {form.id: form for form in (
+    _theorem(1, theorem_1, Condition("spin", "(Pi_k/P_k)^2 > 4 I_perp (1/m_k - 1/m_perp)")),
+    _theorem(2, theorem_2, Condition("axis", "m_k > m_j (not the longer horizontal axis)"),
+             Condition("bottom-heavy", "m g l > 0 (bottom-heavy)"),
+             Condition("pitch", "m g l > (1/m_k - 1/m3) P_k^2 (pitch)")),
+    _theorem(3, theorem_3,
+             Condition("spectral", "m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 (I1 - m^2 l^2/m1)) (spectral)",
+                       "necessary"),
+             Condition("energy-casimir", "m g l > (1/m3 - 1/m1) P3^2 (energy-Casimir, eq. (46))", "sufficient")),
+)}
+THEOREM_IDS = tuple(THEOREMS)

@@ -24,14 +24,14 @@ classification along one parameter p in [lo, hi]:
 parameter values (and, for a traced curve, values of a second parameter), so the caller
 decides how a parameter enters the vehicle or the motion.
 
-Two layers (``LAYERS``): ``ideal``, the verdict of Leonard's model above, and
-``dissipative``, the forced system's verdict (``stability.dissipative``, for a vehicle with
-hydrodynamics).  In the dissipative layer the growth rate max Re(lambda) of the forced
-spectrum crosses zero linearly (a real eigenvalue or a Hopf pair crossing the axis), so a
-change between ``asymptotically_stable`` and ``unstable`` is bisected on its sign, exact to
-round-off ("growth-root"); the closed form is the Routh-Hurwitz cruise check
-(``dissipative_closed_form.CLOSED_FORMS``) and, where it does not apply, a threshold's own
-(``THRESHOLD_FORMS``): for a cruise along b1 with l != 0, the sway-yaw factor of
+Any layer of the registry (``stability.layers.LAYERS``) can be solved, through its
+protocol (``stability.protocol.Layer``): what it bisects on the sign of, and when; its
+closed forms (``threshold_forms``); whether its verdict bisection is polished.  In the
+dissipative layer the growth rate max Re(lambda) of the forced spectrum crosses zero
+linearly (a real eigenvalue or a Hopf pair crossing the axis), so a change between
+``asymptotically_stable`` and ``unstable`` is bisected on its sign, exact to round-off
+("growth-root"); its closed forms are the Routh-Hurwitz cruise check and, where that does
+not apply, a threshold's own: for a cruise along b1 with l != 0, the sway-yaw factor of
 Routh-Hurwitz's last coefficient det(-L), whose root is the critical rudder area (or
 derivative) where a real root crosses zero.
 """
@@ -44,20 +44,18 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.analysis import classify, theorem_checks
-from vehstab.analysis_result import ERROR_LABELS, THEOREM_IDS
-from vehstab.physics.forces import broadcast_hydro, take_hydro
-from vehstab.stability.dissipative import (CLOSED_FORM_IDS, DISSIPATIVE_BY_CODE, DISSIPATIVE_CODES as _D_CODES,
-                                           DissipativeVerdict, holding_forces)
-from vehstab.stability.dissipative_closed_form import CLOSED_FORMS, THRESHOLD_FORMS, closed_form_verdicts
-from vehstab.stability.theorems import THEOREM_EXPRS
-from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE, VERDICT_CODES, Tolerances, Verdict
+from vehstab.pipeline.analysis import build_points, classify, closed_form_values
+from vehstab.stability.closed_form import ClosedFormResult, Condition
+from vehstab.stability.ideal.layer import TABLE as IDEAL_TABLE
+from vehstab.stability.ideal.tolerances import Tolerances
+from vehstab.stability.layers import LAYERS
+from vehstab.stability.protocol import Layer
+from vehstab.stability.results import ERROR_LABELS, BatchAnalysis
+from vehstab.stability.verdicts import ERROR_CODE, Verdict
 
 Array = NDArray[np.float64]
 Build = Callable[[Array, Array], tuple]           # (p values, q values) -> (Vehicle, motion)
 
-_LYAPUNOV = VERDICT_CODES[Verdict.LYAPUNOV_STABLE]
-_INCONCLUSIVE = VERDICT_CODES[Verdict.INCONCLUSIVE]
 _MAX_BISECTIONS = 200
 
 
@@ -66,7 +64,7 @@ class Threshold:
     """One verdict change at p = value (SI units of the parameter).
 
     ``below``/``above`` are the verdicts for p just below/above, None where the point has
-    no verdict; ``below_error``/``above_error`` then say why (``analysis_result.ERROR_LABELS``:
+    no verdict; ``below_error``/``above_error`` then say why (``stability.results.ERROR_LABELS``:
     "no equilibrium", "non-physical: kinetic energy not positive definite", ...) and are
     None otherwise.  ``closed_form`` is the theorem's threshold or None, and
     ``difference`` = value - closed_form.  ``method`` is "margin", "growth" (verdict
@@ -98,21 +96,23 @@ class Threshold:
                 "collision_frequency": None if self.mechanism is None else self.mechanism["frequency"]}
 
 
-def _status(batch) -> NDArray[np.int64]:
-    """The verdict code of each point, or -2 - error_code where it failed: a change from
-    "no equilibrium" to "non-physical" is a change too."""
-    return np.where(batch.verdict == ERROR_CODE, -2 - batch.error_code, batch.verdict)
+def _status(batch: BatchAnalysis, layer: Layer) -> NDArray[np.int64]:
+    """The layer's verdict code of each point, or -2 - error_code where it failed: a change
+    from "no equilibrium" to "non-physical" is a change too (a point the ideal layer
+    failed fails in every layer)."""
+    verdict = batch.layers[layer.name].verdict
+    return np.where(verdict == ERROR_CODE, -2 - batch.points.error_code, verdict)
 
 
-def _verdict(code: int, layer: "Layer") -> Verdict | DissipativeVerdict | None:
-    return None if code < 0 else layer.by_code[int(code)]
+def _verdict(code: int, layer: Layer) -> Verdict | None:
+    return None if code < 0 else layer.table.by_code[int(code)]
 
 
 def _error_label(code: int) -> str | None:
     return ERROR_LABELS[-2 - int(code)] if code <= -2 else None
 
 
-def _brackets(codes: NDArray[np.int8], inconclusive: int = _INCONCLUSIVE) -> list[tuple[int, int]]:
+def _brackets(codes: NDArray[np.int8], inconclusive: int = IDEAL_TABLE.inconclusive) -> list[tuple[int, int]]:
     """Index pairs (i, j), j > i, of adjacent samples whose verdicts differ, skipping
     isolated inconclusive samples between two different verdicts."""
     out = []
@@ -143,102 +143,14 @@ def _bisect(side: Callable[[Array, Array], NDArray[np.bool_]], lo: Array, hi: Ar
     return 0.5 * (lo + hi)
 
 
-@dataclass(frozen=True)
-class Layer:
-    """How ``thresholds`` reads one verdict layer off a ``BatchAnalysis``.
-
-    ``codes``/``growth`` give the verdict codes and growth rates (1/s); ``sign`` the
-    quantity whose sign is bisected where ``by_sign`` says so (None: never); ``closed``
-    the closed form's index, holds, lhs and rhs from a batch and the vehicle it was
-    computed for; ``ids``/``exprs`` name a closed form and its conditions; ``closed_eval``
-    evaluates the closed form alone (cheaper when it can).
-    """
-
-    name: str
-    by_code: dict
-    unstable: int
-    inconclusive: int
-    codes: Callable[[object], NDArray[np.int8]]
-    growth: Callable[[object], Array]
-    sign: Callable[[object], Array]
-    by_sign: Callable[[Array, Array, Array, Array], NDArray[np.bool_]]
-    closed: Callable[[object, object], tuple]
-    ids: tuple[str, ...]
-    exprs: Callable[[str], tuple[str, ...]]
-    closed_eval: Callable[..., object]
-    sign_method: str
-    polish: bool
-
-
-def _ideal_by_sign(code_a: Array, code_b: Array, m_a: Array, m_b: Array) -> NDArray[np.bool_]:
-    """The margin is linear in the distance to a boundary that a certified side has."""
-    return (((code_a == _LYAPUNOV) | (code_b == _LYAPUNOV)) & np.isfinite(m_a) & np.isfinite(m_b)
-            & (np.sign(m_a) != np.sign(m_b)))
-
-
-def _dissipative_by_sign(code_a: Array, code_b: Array, g_a: Array, g_b: Array) -> NDArray[np.bool_]:
-    """Between asymptotically stable and unstable, the growth rate crosses zero."""
-    pair = {int(_D_CODES[DissipativeVerdict.ASYMPTOTICALLY_STABLE]), int(_D_CODES[DissipativeVerdict.UNSTABLE])}
-    return (np.isin(code_a, list(pair)) & np.isin(code_b, list(pair)) & (code_a != code_b)
-            & np.isfinite(g_a) & np.isfinite(g_b))
-
-
-def _dissipative_status(batch) -> NDArray[np.int64]:
-    """As ``_status``, for the dissipative verdict (a point the ideal layer failed fails here)."""
-    d = batch.dissipative.verdict
-    return np.where(d == ERROR_CODE, -2 - batch.error_code, d)
-
-
-_THRESHOLD_IDS = CLOSED_FORM_IDS + tuple(THRESHOLD_FORMS)
-_THRESHOLD_CONDITIONS = {**CLOSED_FORMS, **THRESHOLD_FORMS}
-
-
-def _dissipative_closed(batch, vehicle) -> tuple:
-    """The verdict's closed form (index into ``CLOSED_FORM_IDS``) and, at points where none
-    applies, the first of ``THRESHOLD_FORMS`` that does (indices after them): a condition
-    whose root is a threshold but which decides no verdict (e.g. det(-L)'s sway-yaw factor
-    with l != 0).  Its dF/dnu is that of the holding forces, as in the verdict."""
-    d = batch.dissipative
-    index, holds, lhs, rhs = d.closed_form.copy(), d.cf_holds.copy(), d.cf_lhs.copy(), d.cf_rhs.copy()
-    todo = np.flatnonzero((index < 0) & (d.verdict != ERROR_CODE))
-    if todo.size == 0:
-        return index, holds, lhs, rhs
-    shape = batch.batch_shape
-    mp, mu = batch.mp.take(todo), batch.state[todo]
-    hydro = take_hydro(broadcast_hydro(vehicle.hydrodynamics, shape), todo)
-    rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape).reshape(-1)[todo]
-    models = batch.model_dim[todo]
-    for k, form in enumerate(THRESHOLD_FORMS.values()):
-        for n in (6, 9):
-            sub = np.flatnonzero((models == n) & (index[todo] < 0))
-            if sub.size == 0:
-                continue
-            sub_mp, sub_mu = mp.take(sub), mu[sub, :n]
-            _, dnu = holding_forces(sub_mp, take_hydro(hydro, sub), rho[sub], sub_mu)
-            check = form(sub_mp, sub_mu, dnu, d.tolerances.structure_rtol)
-            _, ok = closed_form_verdicts(check, d.tolerances.condition_rtol)
-            where, c = todo[sub[check.applies]], check.lhs.shape[-1]
-            index[where] = len(CLOSED_FORM_IDS) + k
-            lhs[where, :c], rhs[where, :c], holds[where, :c] = (check.lhs[check.applies], check.rhs[check.applies],
-                                                                ok[check.applies])
-    return index, holds, lhs, rhs
-
-
-LAYERS: dict[str, Layer] = {
-    "ideal": Layer("ideal", VERDICT_BY_CODE, VERDICT_CODES[Verdict.UNSTABLE], _INCONCLUSIVE,
-                   codes=_status, growth=lambda b: b.growth_rate, sign=lambda b: b.margin,
-                   by_sign=_ideal_by_sign,
-                   closed=lambda b, _: (b.theorem, b.theorem_holds, b.theorem_lhs, b.theorem_rhs),
-                   ids=THEOREM_IDS, exprs=lambda tid: THEOREM_EXPRS[tid], closed_eval=theorem_checks,
-                   sign_method="margin", polish=True),
-    "dissipative": Layer("dissipative", DISSIPATIVE_BY_CODE, _D_CODES[DissipativeVerdict.UNSTABLE],
-                         _D_CODES[DissipativeVerdict.INCONCLUSIVE],
-                         codes=_dissipative_status, growth=lambda b: b.dissipative.growth_rate,
-                         sign=lambda b: b.dissipative.growth_rate, by_sign=_dissipative_by_sign,
-                         closed=_dissipative_closed, ids=_THRESHOLD_IDS,
-                         exprs=lambda cid: tuple(c.expr for c in _THRESHOLD_CONDITIONS[cid].conditions),
-                         closed_eval=classify, sign_method="growth-root", polish=False),
-}
+def _closed(layer: Layer, vehicle: object, motion: object, tolerances: Tolerances | None) -> ClosedFormResult:
+    """The layer's threshold forms at a batch: from the closed forms alone where the layer
+    can evaluate them without a spectrum (the ideal layer's theorems), else from the whole
+    classification."""
+    tol = tolerances or Tolerances()
+    with np.errstate(all="ignore"):
+        quick = layer.forms_without_spectrum(build_points(vehicle, motion, tol), tol)
+    return quick if quick is not None else layer.threshold_forms(classify(vehicle, motion, tolerances), vehicle)
 
 
 def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: int = 201,
@@ -262,16 +174,15 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     tolerances
         The classification tolerances.
     layer
-        ``"ideal"`` or ``"dissipative"`` (``LAYERS``): whose verdict changes.
+        The name of a layer of ``stability.layers.LAYERS``: whose verdict changes.
     """
     lay = LAYERS[layer]
 
-    def evaluate(p: Array, q: Array):
+    def evaluate(p: Array, q: Array) -> BatchAnalysis:
         return classify(*build(p, q), tolerances)
 
-    def closed_form(p: Array, q: Array):
-        vehicle, motion = build(p, q)
-        return lay.closed(lay.closed_eval(vehicle, motion, tolerances), vehicle)
+    def closed_form(p: Array, q: Array) -> ClosedFormResult:
+        return _closed(lay, *build(p, q), tolerances)
 
     grid = np.linspace(lo, hi, samples)
     q_values = np.asarray(q_values, dtype=float)
@@ -280,12 +191,12 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     vehicle, motion = build(p_all, q_all)
     batch = classify(vehicle, motion, tolerances)
     shape = (len(q_values), samples)
-    codes = lay.codes(batch).reshape(shape)
-    signed = lay.sign(batch).reshape(shape)
-    theorem, holds, _, _ = lay.closed(batch, vehicle)
-    theorem, holds = theorem.reshape(shape), holds.reshape(shape + (-1,))
+    codes = _status(batch, lay).reshape(shape)
+    signed = lay.bisection_value(batch.layers[lay.name]).reshape(shape)
+    forms = lay.threshold_forms(batch, vehicle)
+    theorem, holds = forms.index.reshape(shape), forms.holds.reshape(shape + (-1,))
     found: list[tuple[int, int, int]] = [(row, i, j) for row in range(len(q_values))
-                                         for i, j in _brackets(codes[row], lay.inconclusive)]
+                                         for i, j in _brackets(codes[row], lay.table.inconclusive)]
     results: list[list[Threshold]] = [[] for _ in q_values]
     if not found:
         return results
@@ -296,7 +207,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     code_a = codes[rows, [f[1] for f in found]]
     code_b = codes[rows, [f[2] for f in found]]
     s_a, s_b = signed[rows, [f[1] for f in found]], signed[rows, [f[2] for f in found]]
-    by_sign = lay.by_sign(code_a, code_b, s_a, s_b)
+    by_sign = lay.bisects_on_sign(code_a, code_b, s_a, s_b)
     sign_a = np.sign(s_a)
     atol = np.maximum(rtol * np.maximum(np.abs(a), np.abs(b)), 1e-15 * max(abs(lo), abs(hi)))
 
@@ -307,9 +218,9 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
 
     def side(p: Array, qq: Array) -> NDArray[np.bool_]:
         b_mid = evaluate(p, qq)
-        status = lay.codes(b_mid)
+        status = _status(b_mid, lay)
         by_status = np.where(into_error, status != code_b, status == code_a)
-        return np.where(by_sign, np.sign(lay.sign(b_mid)) == sign_a, by_status)
+        return np.where(by_sign, np.sign(lay.bisection_value(b_mid.layers[lay.name])) == sign_a, by_status)
 
     values = _bisect(side, a, b, q, atol)
     # A change that sits at an end of the interval within the classification's own
@@ -319,18 +230,18 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     values = np.where(at_end, np.where(np.abs(values - lo) < np.abs(values - hi), lo, hi), values)
     # A threshold within its own tolerance of zero is zero (e.g. bottom-heavy vs top-heavy).
     values = np.where(np.abs(values) <= atol, 0.0, values)
-    unstable = lay.unstable
+    unstable = lay.table.unstable
     # Only between two classified verdicts: next to "no equilibrium" growth need not vanish.
     polish = (~by_sign & ~at_end & (code_a >= 0) & (code_b >= 0)
               & ((code_a == unstable) ^ (code_b == unstable))) & lay.polish
     if polish.any():
         values[polish] = _polish_by_growth(evaluate, values[polish], q[polish],
                                            np.where(code_b[polish] == unstable, 1.0, -1.0), atol[polish])
-    closed, condition, tid = _closed_forms(closed_form, a, b, q, theorem, holds, rows, found, atol, lay)
+    closed, condition, tid = _closed_forms(closed_form, a, b, q, theorem, holds, rows, found, atol, forms)
     method = np.where(at_end, "endpoint", np.where(by_sign, lay.sign_method, np.where(polish, "growth", "verdict")))
     # How stability is lost is a question about the ideal fluid's Hamiltonian spectrum.
     mechanisms = (_mechanisms(evaluate, values, q, 0.1 * (hi - lo) / max(samples - 1, 1), lo, hi)
-                  if lay.name == "ideal" else [None] * len(values))
+                  if lay.hamiltonian else [None] * len(values))
     for k, (row, _, _) in enumerate(found):
         cf = closed[k]
         results[row].append(Threshold(
@@ -344,13 +255,13 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
 
 
 def _mechanisms(evaluate: Callable, values: Array, q: Array, delta: float, lo: float, hi: float) -> list[dict]:
-    """How each threshold is crossed (``mode_report.threshold_mechanism``), from the modes at
+    """How each threshold is crossed (``stability.modes.mechanism.threshold_mechanism``), from the modes at
     a tenth of a grid step on either side of it (one batched call per side), kept inside
     [lo, hi]: at a threshold on an end of the interval the end itself is that side."""
-    from vehstab.stability.mode_report import threshold_mechanism
+    from vehstab.stability.modes.mechanism import threshold_mechanism
 
     sides = [evaluate(np.maximum(values - delta, lo), q), evaluate(np.minimum(values + delta, hi), q)]
-    unstable = VERDICT_CODES[Verdict.UNSTABLE]
+    unstable = IDEAL_TABLE.unstable
     out = []
     for k in range(len(values)):
         codes = [int(side.verdict[k]) for side in sides]
@@ -369,7 +280,7 @@ def _polish_by_growth(evaluate: Callable, p0: Array, q: Array, direction: Array,
     p1, p2 = p0 + step, p0 + 2.0 * step
     b1, b2 = evaluate(p1, q), evaluate(p2, q)
     g1, g2 = b1.growth_rate**2, b2.growth_rate**2
-    unstable = VERDICT_CODES[Verdict.UNSTABLE]
+    unstable = IDEAL_TABLE.unstable
     with np.errstate(divide="ignore", invalid="ignore"):
         root = p1 - g1 * (p2 - p1) / (g2 - g1)
     ok = ((b1.verdict == unstable) & (b2.verdict == unstable) & np.isfinite(root) & (g2 > g1)
@@ -378,7 +289,8 @@ def _polish_by_growth(evaluate: Callable, p0: Array, q: Array, direction: Array,
 
 
 def _closed_forms(evaluate: Callable, a: Array, b: Array, q: Array, theorem: NDArray[np.int64],
-                  holds: NDArray[np.bool_], rows: NDArray[np.int64], found: list, atol: Array, layer: "Layer"):
+                  holds: NDArray[np.bool_], rows: NDArray[np.int64], found: list, atol: Array,
+                  forms: ClosedFormResult):
     """Root of the theorem condition that flips across each bracket (NaN where none)."""
     n = len(a)
     closed = np.full(n, np.nan)
@@ -392,17 +304,39 @@ def _closed_forms(evaluate: Callable, a: Array, b: Array, q: Array, theorem: NDA
         flips = np.flatnonzero(holds[row, i] != holds[row, j])
         if len(flips):
             which[k] = flips[0]
-            tid[k] = layer.ids[t]
-            condition[k] = layer.exprs(tid[k])[flips[0]]
+            tid[k] = forms.forms[t].id
+            condition[k] = forms.forms[t].conditions[flips[0]].expr
     sel = np.flatnonzero(which >= 0)
     if len(sel):
         holds_a = holds[rows[sel], [found[k][1] for k in sel], which[sel]]
 
         def side(p: Array, qq: Array) -> NDArray[np.bool_]:
-            _, _, lhs, rhs = evaluate(p, qq)
+            result = evaluate(p, qq)
+            lhs, rhs = result.lhs, result.rhs
             c = which[sel]
             diff = lhs[np.arange(len(p)), c] - rhs[np.arange(len(p)), c]
             return (diff > 0) == holds_a
 
         closed[sel] = _bisect(side, a[sel], b[sel], q[sel], atol[sel] * 1e-3)
     return closed, condition, tid
+
+
+def condition_roots(build: Build, lo: float, hi: float, form_id: str,
+                    samples: int = 2000) -> list[tuple[Condition, list[float]]]:
+    """The roots in [lo, hi] of each condition lhs = rhs of Leonard's theorem ``form_id``
+    along p (``build(p, q)`` as for ``thresholds``; q unused): sign changes of lhs - rhs on
+    ``samples`` points, bisected to 1e-14 relative, and exact zeros between opposite signs."""
+    x = np.linspace(lo, hi, samples)
+    nan = np.full(x.shape, np.nan)
+    out = []
+    for c, (condition, f) in enumerate(closed_form_values(*build(x, nan), form_id)):
+        s = np.nan_to_num(np.sign(f))
+        cross = np.flatnonzero(s[:-1] * s[1:] < 0)
+
+        def side(p: Array, q: Array, c: int = c, left: Array = s[cross]) -> NDArray[np.bool_]:
+            return np.sign(closed_form_values(*build(p, q), form_id)[c][1]) == left
+
+        roots = _bisect(side, x[cross], x[cross + 1], nan[cross], 1e-14 * np.maximum(1.0, np.abs(x[cross])))
+        exact = [x[i] for i in np.flatnonzero(s[1:-1] == 0) + 1 if s[i - 1] * s[i + 1] < 0 and np.isfinite(f[i])]
+        out.append((condition, sorted(float(r) for r in [*roots, *exact])))
+    return out

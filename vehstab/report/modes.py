@@ -1,9 +1,8 @@
 """Per-motion mode report: modes, Krein frame, dissipation probe and leaf evidence.
 
-These are extras of ``analyze`` (and of ``boundary``'s mechanism), computed after
-``classify`` on the few points that need them, from the same kernels (``modes.point_problem``).
-``attach_modes`` returns the result with ``modes``, ``krein`` and ``dissipation`` set and
-the notes extended.
+These are extras of ``analyze``, computed after ``classify`` on the few points that need
+them, from the same kernels (``stability.modes``).  ``attach_modes`` returns the result
+with ``modes``, ``krein`` and ``dissipation`` set and the notes extended.
 """
 
 from __future__ import annotations
@@ -13,26 +12,15 @@ from typing import Any
 
 import numpy as np
 
-from vehstab.stability import dissipation as dis
-from vehstab.stability.leaf import stratum_margin
-from vehstab.stability.modes import (Mode, PointProblem, certificate_frame, energy_sign, find_modes, group_from_names,
-                                     krein_energies, mode_dict, mode_label, point_problem)
-from vehstab.stability.verdict import Verdict
+from vehstab.stability.modes import dissipation as dis
+from vehstab.stability.modes.leaf import stratum_margin
+from vehstab.stability.modes.mechanism import modes_at
+from vehstab.stability.modes.modes import (Mode, PointProblem, certificate_frame, energy_sign, krein_energies, mode_dict,
+                                           mode_label)
+from vehstab.stability.results import BatchAnalysis
+from vehstab.stability.verdicts import Verdict
 
 _ON_AXIS = (Verdict.LYAPUNOV_STABLE, Verdict.SPECTRALLY_STABLE, Verdict.INCONCLUSIVE)
-
-
-def problem_at(batch: Any, i: int) -> PointProblem:
-    """The ``PointProblem`` of point i of a ``BatchAnalysis``."""
-    n = int(batch.model_dim[i])
-    return point_problem(batch.mp.take(np.array([i])), batch.state[i, :n], group_from_names(batch.conserved(i), n),
-                         batch.tolerances.rank_tol, batch.tolerances.span_rtol)
-
-
-def modes_at(batch: Any, i: int) -> tuple[PointProblem, list[Mode], int]:
-    problem = problem_at(batch, i)
-    modes, transverse = find_modes(problem, float(batch.growth_tol[i]))
-    return problem, modes, transverse
 
 
 def _dissipation(problem: PointProblem, modes: list[Mode], hydro: Any, rho: float) -> dict[str, Any]:
@@ -79,13 +67,14 @@ def _krein(problem: PointProblem, modes: list[Mode], transverse: int, certified:
     return out
 
 
-def attach_modes(result: Any, batch: Any, i: int, hydro: Any = None, rho: float = 1025.0) -> Any:
+def attach_modes(result: Any, batch: BatchAnalysis, i: int, hydro: Any = None, rho: float = 1025.0) -> Any:
     """``result`` with its mode report (README "Modes"); unchanged for a failed point."""
     if result.verdict is None:
         return result
     problem, modes, transverse = modes_at(batch, i)
     ec = result.energy_casimir
-    krein = _krein(problem, modes, transverse, bool(ec["certified"]), batch.tolerances.margin_tol)
+    tol = batch.ideal.tolerances
+    krein = _krein(problem, modes, transverse, bool(ec["certified"]), tol.margin_tol)
     notes = list(result.notes)
     block = None
     if result.verdict in _ON_AXIS:
@@ -100,8 +89,8 @@ def attach_modes(result: Any, batch: Any, i: int, hydro: Any = None, rho: float 
                          + "; the certificate covers the ideal fluid, and this force does not conserve every "
                            "integral it used (or does work through the holding thrust)")
     if result.verdict is Verdict.SPECTRALLY_STABLE and result.model == "leonard-9" and result.orbit_dimension < 6:
-        margin = stratum_margin(problem, batch.tolerances.rank_tol)
-        if margin is not None and margin > batch.tolerances.margin_tol:
+        margin = stratum_margin(problem, tol.rank_tol)
+        if margin is not None and margin > tol.margin_tol:
             notes.append("stable for perturbations that keep P parallel to Gamma: with the sub-Casimirs Pi.P and "
                          f"Pi.Gamma, H - sum(lambda_k g_k) is definite on that invariant set (margin {margin:.3g}; "
                          "Birtea & Comanescu, arXiv 1411.4388); evidence only, not a certificate, since a general "
@@ -115,54 +104,3 @@ def attach_modes(result: Any, batch: Any, i: int, hydro: Any = None, rho: float 
                      "there" + (f"; in the body frame the {', '.join(body)} mode has negative energy" if body else ""))
     listed = [mode_dict(problem, m) for m in modes]
     return dataclasses.replace(result, modes=listed, krein=krein, dissipation=block, notes=notes)
-
-
-# --------------------------------------------------------------------------- threshold mechanisms
-
-MECHANISMS = ("hamiltonian_hopf", "divergence", "certificate", "equilibrium")
-_DIVERGENCE_RATIO = 5.0
-
-
-def _mode_brief(problem: PointProblem, mode: Mode) -> dict[str, Any]:
-    return {"label": mode_label(problem, mode.vector), "energy_sign": energy_sign(mode.energy),
-            "frequency": abs(mode.eigenvalue.imag)}
-
-
-def threshold_mechanism(stable: tuple[Any, int] | None, unstable: tuple[Any, int] | None) -> dict[str, Any]:
-    """How stability is lost at a threshold, from a point just on each side of it.
-
-    ``stable``/``unstable`` are (BatchAnalysis, index) of the side points (None where the
-    side has no equilibrium, or, for ``unstable``, where neither side is unstable).
-
-    * ``equilibrium``: a side has no equilibrium (the family ends);
-    * ``certificate``: neither side is unstable, only the energy-Casimir margin changes;
-    * ``divergence``: the fastest-growing mode on the unstable side is real (lambda^2 through
-      0); the mode is the stable side's slowest oscillation when its frequency is of the
-      size of that growth, else the diverging mode itself (born from a zero eigenvalue);
-    * ``hamiltonian_hopf``: it is a complex quartet: the two stable-side oscillations
-      nearest its frequency collided (their body-frame energy signs are reported).
-    """
-    if stable is None:
-        return {"mechanism": "equilibrium", "modes": [], "frequency": None}
-    if unstable is None:
-        return {"mechanism": "certificate", "modes": [], "frequency": None}
-    p_s, modes_s, _ = modes_at(*stable)
-    p_u, modes_u, _ = modes_at(*unstable)
-    growing = [m for m in modes_u if m.kind in ("divergence", "unstable_oscillation")]
-    oscillating = [m for m in modes_s if m.kind == "oscillation"]
-    if not growing:
-        return {"mechanism": "certificate", "modes": [], "frequency": None}
-    lead = max(growing, key=lambda m: m.eigenvalue.real)
-    if lead.kind == "divergence":
-        # Near lambda^2 = 0 the stable side's frequency and the unstable side's growth are of
-        # one size (both ~ sqrt(c |p - p*|)); a much faster slowest mode did not collide, and
-        # the diverging mode was born from a zero eigenvalue (e.g. at rest): report it instead.
-        slowest = min(oscillating, key=lambda m: abs(m.eigenvalue.imag)) if oscillating else None
-        if slowest is not None and abs(slowest.eigenvalue.imag) <= _DIVERGENCE_RATIO * lead.eigenvalue.real:
-            return {"mechanism": "divergence", "modes": [_mode_brief(p_s, slowest)], "frequency": 0.0}
-        return {"mechanism": "divergence", "modes": [_mode_brief(p_u, lead)], "frequency": 0.0}
-    if not oscillating:
-        return {"mechanism": "hamiltonian_hopf", "modes": [], "frequency": abs(lead.eigenvalue.imag)}
-    freq = abs(lead.eigenvalue.imag)
-    pair = sorted(oscillating, key=lambda m: abs(abs(m.eigenvalue.imag) - freq))[:2]
-    return {"mechanism": "hamiltonian_hopf", "modes": [_mode_brief(p_s, m) for m in pair], "frequency": freq}

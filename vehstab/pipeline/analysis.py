@@ -1,0 +1,196 @@
+"""The analysis pipeline: vehicle + motions -> verdicts with their evidence.
+
+added mass -> mass matrices -> relative equilibria (``build_points``) -> each verdict
+layer the vehicle has (``stability.layers``: the ideal fluid's spectrum, energy-Casimir
+test and closed form; for a vehicle with hydrodynamics, the forced system's) -> a
+``BatchAnalysis``.  ``classify`` runs it on a whole batch with array operations;
+``analyze`` is a batch of the config's motions turned into result objects, and
+``vehstab sweep`` calls ``classify`` on chunks of its grid.  There is one copy of the
+physics: the scalar case is a batch of one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Sequence
+
+import numpy as np
+
+from vehstab.errors import ModelError
+from vehstab.physics import dynamics
+from vehstab.physics.equilibria import FAMILIES
+from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
+from vehstab.physics.scaling import froude_time, state_scales
+from vehstab.physics.vehicle import Vehicle
+from vehstab.stability.closed_form import ClosedFormResult, Condition
+from vehstab.stability.dissipative.layer import DissipativeTolerances
+from vehstab.stability.ideal.layer import closed_forms
+from vehstab.stability.ideal.tolerances import Tolerances
+from vehstab.stability.layers import LAYERS
+from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, NONPHYSICAL_ADDED_MASS_ERROR,
+                                       NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis, Points)
+from vehstab.stability.spectrum import orbit_dimension
+
+
+def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
+    """``mp`` broadcast to ``shape`` and flattened to one batch axis (owned copies; a flat
+    batch of that shape is ``mass_properties``'s own fresh arrays, and is kept)."""
+    if mp.batch_shape == shape and len(shape) == 1:
+        return mp
+    wide = mp.broadcast_to(shape)
+    n = int(np.prod(shape))
+    return MassProperties(**{name: value.reshape((n,) + value.shape[len(shape):]).copy()
+                             for name, value in vars(wide).items()})
+
+
+def _family(motion: object) -> Any:
+    try:
+        return FAMILIES[motion.family]
+    except (AttributeError, KeyError):
+        raise ModelError(f"unknown motion family {getattr(motion, 'family', motion)!r}; "
+                         f"expected one of {sorted(FAMILIES)}") from None
+
+
+def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
+    """The relative equilibria of a batch, flat in C order, with the failures their inputs
+    already decide (non-physical or non-finite mass properties, no equilibrium of the
+    family, a state that is not an equilibrium) and, where the state is finite, its scaled
+    residual and the dimension of its coadjoint orbit.
+
+    The residual and the orbit test use the block scales of ``scaling.state_scales``,
+    which keep P || Gamma a parallelism.
+    """
+    family = _family(motion)
+    mp0 = mass_properties(vehicle)
+    with np.errstate(all="ignore"):
+        state = family.build(mp0, motion)
+    shape = state.shape[:-1]
+    mp = _broadcast_flat(mp0, shape)
+    state = state.reshape(-1, 9)
+    n_pts = state.shape[0]
+    model_dim = np.where(mp.cg_offset == 0, 6, 9)
+    physical = positive_kinetic_energy(mp)
+    props_ok = np.isfinite(mp.mgl) & np.all(np.isfinite(mp.inv_a), axis=(-2, -1)) & physical
+    state_ok = np.all(np.isfinite(state[:, :6]), axis=-1) & (np.all(np.isfinite(state[:, 6:]), axis=-1) | (mp.cg_offset == 0))
+    finite = props_ok & state_ok
+    residual, orbit_dim = np.full(n_pts, np.nan), np.zeros(n_pts, int)
+    for n in (6, 9):
+        idx = np.flatnonzero((model_dim == n) & finite)
+        if idx.size == 0:
+            continue
+        whole = idx.size == n_pts
+        sub, mu = (mp, state[:, :n]) if whole else (mp.take(idx), state[idx, :n])
+        d_block, _ = state_scales(sub, n)
+        mu_s = mu / d_block
+        f = dynamics.vector_field(sub, mu) / d_block * froude_time(sub)[:, None]
+        residual[idx] = np.linalg.norm(f, axis=-1) / (1.0 + np.sum(mu_s**2, axis=-1))
+        orbit_dim[idx] = orbit_dimension(mu_s, tol.rank_tol)
+    points = Points(mp=mp, state=state, model_dim=model_dim, residual=residual, orbit_dim=orbit_dim,
+                    error_code=np.full(n_pts, -1), infeasible=family.infeasible, residual_rtol=tol.residual_rtol,
+                    batch_shape=shape)
+    points.fail(residual > tol.residual_rtol, RESIDUAL_ERROR)
+    points.fail(~state_ok, INFEASIBLE_ERROR)
+    points.fail(~props_ok, NONFINITE_INPUT_ERROR)
+    points.fail(~physical, NONPHYSICAL_ERROR if vehicle.added_mass is None else NONPHYSICAL_ADDED_MASS_ERROR)
+    return points
+
+
+def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,
+             dissipative_tolerances: DissipativeTolerances | None = None, fast: bool = False) -> BatchAnalysis:
+    """Classify every relative equilibrium in a batch, in every layer the vehicle has.
+
+    Parameters
+    ----------
+    vehicle
+        A ``Vehicle`` whose fields may be arrays (batch axes broadcast with the motion's).
+    motion
+        A motion of a registered family (e.g. ``AxialMotion``), fields possibly arrays.
+    tolerances, dissipative_tolerances
+        The ideal and dissipative layers' decision tolerances (defaults when None).
+    fast
+        Use the structured fast paths (``stability.ideal.fast``, ``stability.dissipative.fast``)
+        where they decide with margin: the same verdicts, growth rates and margins to
+        round-off, but eigenvalues from characteristic polynomials (in another order, and
+        only to ~1e-12 of their scale), and only what a sweep's rows carry.  ``vehstab
+        sweep`` uses it; ``analyze`` and ``boundary`` do not.
+
+    Returns
+    -------
+    BatchAnalysis
+        The points and one ``LayerResult`` per layer, flat arrays in C order.
+
+    Floating-point warnings are silenced here: overflow and invalid operations are
+    detected and reported per point (``error_code``), not through warnings.
+    """
+    tol = tolerances or Tolerances()
+    given = {"ideal": tol, "dissipative": dissipative_tolerances}
+    with np.errstate(all="ignore"):
+        points = build_points(vehicle, motion, tol)
+        batch = BatchAnalysis(points)
+        for layer in LAYERS.values():
+            if layer.present(vehicle):
+                chosen = given.get(layer.name) or layer.default_tolerances()
+                batch.layers[layer.name] = layer.analyse(vehicle, points, chosen, fast)
+        return batch
+
+
+def theorem_checks(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> ClosedFormResult:
+    """Leonard's closed forms alone at a batch of equilibria (no spectrum, no energy-Casimir
+    test): the cheap part of ``classify``, used to solve the closed forms."""
+    tol = tolerances or Tolerances()
+    with np.errstate(all="ignore"):
+        points = build_points(vehicle, motion, tol)
+    return closed_forms(points.mp, points.state, points.model_dim, tol)
+
+
+def closed_form_values(vehicle: Vehicle, motion: object, form_id: str,
+                       tolerances: Tolerances | None = None) -> list[tuple[Condition, np.ndarray]]:
+    """Each condition of Leonard's theorem ``form_id`` as lhs - rhs (> 0 where it holds),
+    shaped like the broadcast batch, NaN where the theorem does not apply (for drawing its
+    zero set over a map, or solving it along an axis)."""
+    tol = tolerances or Tolerances()
+    with np.errstate(all="ignore"):
+        points = build_points(vehicle, motion, tol)
+        closed = closed_forms(points.mp, points.state, points.model_dim, tol)
+        k = closed.ids.index(form_id)
+        applies = closed.index == k
+        return [(condition, np.where(applies, closed.lhs[:, c] - closed.rhs[:, c], np.nan).reshape(points.batch_shape))
+                for c, condition in enumerate(closed.forms[k].conditions)]
+
+
+def _batchable(motions: Sequence[object], members: list[int]) -> list[list[int]]:
+    """Split one family's motions into batches that share their non-numeric settings
+    (e.g. a state motion's refine flag and fixed components) and parameter set."""
+    groups: dict[tuple, list[int]] = {}
+    for i in members:
+        m = motions[i]
+        settings = tuple((f.name, getattr(m, f.name)) for f in dataclasses.fields(m)
+                         if f.name != "name" and f.name not in m.parameters())
+        groups.setdefault((settings, tuple(m.parameters())), []).append(i)
+    return list(groups.values())
+
+
+def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances | None = None) -> list:
+    """Analyse each motion of one vehicle; returns ``StabilityResult`` objects in order.
+
+    Motions of the same family run as one batch through ``classify``.
+    """
+    from vehstab.report.modes import attach_modes
+    from vehstab.report.result import results_from_batch
+
+    results: list = [None] * len(motions)
+    by_family: dict[str, list[int]] = {}
+    for i, motion in enumerate(motions):
+        by_family.setdefault(getattr(motion, "family", "?"), []).append(i)
+    for family, members in by_family.items():
+        if family not in FAMILIES:
+            raise ModelError(f"unknown motion family {family!r}; expected one of {sorted(FAMILIES)}")
+        for chunk in _batchable(motions, members):
+            first = motions[chunk[0]]
+            fields = {key: np.array([getattr(motions[i], key) for i in chunk]) for key in first.parameters()}
+            batch_motion = dataclasses.replace(first, name="batch", **fields)
+            batch = classify(vehicle, batch_motion, tolerances)
+            for row, i in enumerate(chunk):
+                results[i] = attach_modes(results_from_batch(batch, row, motions[i]), batch, row,
+                                          getattr(vehicle, "hydrodynamics", None), float(vehicle.fluid_density))
+    return results

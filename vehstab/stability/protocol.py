@@ -1,0 +1,96 @@
+"""What a verdict layer is: the protocol every layer implements, and the columns it reports.
+
+A layer (``stability.layers.LAYERS``) is one module that decides one question with its own
+``DecisionTable`` and returns a ``results.LayerResult``.  Everything outside the core that
+handles layers (the pipeline, ``vehstab boundary``, the sweep's rows, netCDF variables and
+maps, the CLI's ``--layer``) goes through this protocol, never through a layer's name:
+
+* ``present``: whether the vehicle has this layer (the forced system needs ``needs``, its
+  hydrodynamics);
+* ``analyse``: the layer at a batch of points;
+* ``columns``: what a sweep row carries of it (names, kinds, netCDF attributes);
+* ``bisection_value`` and ``bisects_on_sign``: the quantity whose sign ``boundary``
+  bisects between two verdicts where it is exact to round-off, and when it may;
+* ``threshold_forms``: the closed forms ``boundary`` solves for a threshold's value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.stability.closed_form import ClosedFormResult
+from vehstab.stability.results import BatchAnalysis, LayerResult, Points
+from vehstab.stability.verdicts import DecisionTable
+
+Array = NDArray[np.float64]
+COLUMN_KINDS = ("verdict", "float", "form")
+
+
+@dataclass(frozen=True)
+class Column:
+    """One per-point quantity of a layer in sweep rows and netCDF files.
+
+    ``kind``: ``verdict`` (codes of the layer's table, written as words), ``float`` or
+    ``form`` (a closed form's index, written as its id); ``words`` maps the codes of those
+    two kinds to what is written (-1 is written as null).  ``attrs`` are the netCDF
+    variable's attributes; ``missing`` names the code -1 in its flag meanings.
+    """
+
+    name: str
+    kind: str
+    get: Callable[[LayerResult], NDArray[Any]]
+    attrs: dict[str, str] = field(default_factory=dict)
+    words: dict[int, str] = field(default_factory=dict)
+    missing: str = "error"
+
+
+class Layer:
+    """The protocol of a verdict layer (module docstring); one instance per layer."""
+
+    name: str
+    table: DecisionTable
+    title: str                       # e.g. "dissipative verdict (damping, fins, holding thrust)"
+    needs: str                       # the config key the layer needs ("" for none), for messages
+    columns: tuple[Column, ...]
+    sign_method: str                 # how boundary reports a sign bisection ("margin", "growth-root")
+    polish: bool                     # whether boundary polishes a verdict bisection by the growth rate
+    hamiltonian: bool                # a Hamiltonian spectrum: boundary reports how it loses stability, maps
+                                     # draw Leonard's theorems and the mechanisms
+
+    def present(self, vehicle: Any) -> bool:
+        raise NotImplementedError
+
+    def default_tolerances(self) -> Any:
+        raise NotImplementedError
+
+    def analyse(self, vehicle: Any, points: Points, tolerances: Any, fast: bool) -> LayerResult:
+        raise NotImplementedError
+
+    def bisection_value(self, result: LayerResult) -> Array:
+        raise NotImplementedError
+
+    def bisects_on_sign(self, code_a: NDArray[np.int64], code_b: NDArray[np.int64], value_a: Array,
+                        value_b: Array) -> NDArray[np.bool_]:
+        raise NotImplementedError
+
+    def threshold_forms(self, batch: BatchAnalysis, vehicle: Any) -> ClosedFormResult:
+        """The closed form at each point whose condition's root is a threshold (by default
+        the verdict's own closed form)."""
+        return batch.layers[self.name].closed_form
+
+    def forms_without_spectrum(self, points: Points, tolerances: Any) -> ClosedFormResult | None:
+        """``threshold_forms`` evaluated without the layer's spectrum, where the forms allow it
+        (cheaper, for solving a closed form alone); None where they need the whole layer."""
+        return None
+
+    @property
+    def verdict_column(self) -> str:
+        return self.columns[0].name
+
+    @property
+    def growth_column(self) -> str:
+        return self.columns[1].name

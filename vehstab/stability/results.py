@@ -1,0 +1,263 @@
+"""The typed results every verdict layer returns, and the batch that holds them.
+
+* ``Points``: the steady motions of a batch (mass properties, states, model, residual,
+  orbit dimension) and why a point has no verdict (``error_code``, an index into
+  ``ERRORS``, ``ERROR_LABELS`` and, where a fix is known, ``ERROR_FIXES``);
+* ``Spectrum``: one layer's eigenvalues, growth rate and its tolerance, structural zeros;
+* ``LayerResult``: one layer's verdict codes (in its ``DecisionTable``), its spectrum and
+  its closed-form check (``closed_form.ClosedFormResult``); each layer extends it with what
+  only it computes (the ideal layer's certificate, the forced system's thrust, ...);
+* ``BatchAnalysis``: the points and one result per layer, keyed by the layer's name.
+
+Everything is a flat array over N points (SI units), so that a chunk of a sweep stays
+array operations; ``batch_shape`` is the shape the caller's inputs broadcast to.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics import dynamics
+from vehstab.physics.mass_properties import MassProperties
+from vehstab.physics.scaling import froude_time, state_scales
+from vehstab.stability.closed_form import ClosedFormResult
+from vehstab.stability.verdicts import DecisionTable, Verdict
+
+Array = NDArray[np.float64]
+
+ERRORS = ("non-finite mass properties (check the magnitudes of the inputs)",
+          "non-finite linearisation or spectrum",
+          "the state is not a relative equilibrium",
+          "no relative equilibrium of this family at these parameters",
+          "non-physical: kinetic energy not positive definite: (m l)^2 >= I1 m2 or I2 m1, i.e. the body "
+          "inertia about the CB is too small for this CG offset; fix: an explicit inertia that includes m l^2 "
+          "about b1 and b2",
+          "non-physical: kinetic energy not positive definite: the generalized inertia [[J, D], [D^T, M]] with "
+          "these added-mass coefficients has an eigenvalue <= 0 (a coupling too large for the inertias it "
+          "couples, a coefficient of the wrong sign, or a CG offset the body inertia cannot carry)")
+NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR, NONPHYSICAL_ERROR = 0, 1, 2, 3, 4
+NONPHYSICAL_ADDED_MASS_ERROR = 5
+# What a failed point is, in a few words, where a verdict would stand (boundary's
+# "below -> above", map legends); and what fixes it, where that is known.
+ERROR_LABELS = ("non-finite mass properties", "computation failed", "no equilibrium", "no equilibrium",
+                "non-physical: kinetic energy not positive definite",
+                "non-physical: kinetic energy not positive definite with these added-mass coefficients")
+ERROR_FIXES = {NONPHYSICAL_ERROR: "an explicit inertia that includes m l^2 about b1 and b2 (inertia: uniform is "
+                                  "the ellipsoid's own inertia about the CB, which does not grow with the CG offset)",
+               NONPHYSICAL_ADDED_MASS_ERROR: "added-mass couplings smaller than the inertias they couple, and "
+                                             "diagonal coefficients of the physical (negative) sign"}
+# Which failure a point reports when several apply: the most basic one (a non-physical
+# inertia before a non-finite input, before no equilibrium, ...).
+_PRIORITY = {RESIDUAL_ERROR: 0, NONFINITE_RESULT_ERROR: 1, INFEASIBLE_ERROR: 2, NONFINITE_INPUT_ERROR: 3,
+             NONPHYSICAL_ERROR: 4, NONPHYSICAL_ADDED_MASS_ERROR: 4}
+INPUT_ERRORS = (NONFINITE_INPUT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR, NONPHYSICAL_ERROR,
+                NONPHYSICAL_ADDED_MASS_ERROR)
+_EQUATIONS = ("Pi_dot = Pi x Omega + P x v - m g l Gamma x e3", "P_dot = P x Omega", "Gamma_dot = Gamma x Omega")
+
+
+@dataclass
+class Points:
+    """The steady motions of a batch of N points.
+
+    ``state`` is (N, 9) (Gamma unused in 6-D), ``model_dim`` 6 (kirchhoff-6, l = 0) or 9
+    (leonard-9); ``residual`` the scaled |mu_dot| at the built state; ``orbit_dim`` the
+    coadjoint orbit's dimension; ``error_code`` indexes ``ERRORS`` (-1: no error), and
+    ``infeasible`` is the family's message for points it could not build.
+    """
+
+    mp: MassProperties
+    state: Array
+    model_dim: NDArray[np.int64]
+    residual: Array
+    orbit_dim: NDArray[np.int64]
+    error_code: NDArray[np.int64]
+    infeasible: str
+    residual_rtol: float
+    batch_shape: tuple[int, ...] = ()
+
+    def __len__(self) -> int:
+        return self.state.shape[0]
+
+    @property
+    def ok(self) -> NDArray[np.bool_]:
+        """The points that have no error (so far)."""
+        return self.error_code < 0
+
+    def fail(self, mask: NDArray[np.bool_], code: int) -> None:
+        """Mark the points of ``mask`` failed with ``code``, unless a more basic failure
+        (``_PRIORITY``) is already recorded there."""
+        current = np.array([_PRIORITY.get(int(c), -1) for c in range(-1, len(ERRORS))])[self.error_code + 1]
+        self.error_code[mask & (current < _PRIORITY[code])] = code
+
+    def error(self, i: int) -> str | None:
+        """Why point i has no verdict, or None."""
+        code = int(self.error_code[i])
+        if code < 0:
+            return None
+        if code == RESIDUAL_ERROR:
+            return residual_message(self.mp.take(np.array([i])), self.state[i:i + 1, :int(self.model_dim[i])],
+                                    self.residual_rtol)
+        if code == INFEASIBLE_ERROR:
+            return self.infeasible
+        return ERRORS[code]
+
+    def error_label(self, i: int) -> str | None:
+        """``ERROR_LABELS`` of point i, or None if it was classified."""
+        code = int(self.error_code[i])
+        return ERROR_LABELS[code] if code >= 0 else None
+
+    def input_error(self, i: int) -> bool:
+        """Whether point i failed because of its inputs (not a numerical failure)."""
+        return int(self.error_code[i]) in INPUT_ERRORS
+
+
+def residual_message(mp: MassProperties, mu: Array, rtol: float) -> str:
+    """Which equation of motion fails at mu (one point), and by how much (scaled)."""
+    d, _ = state_scales(mp, mu.shape[-1])
+    f = (dynamics.vector_field(mp, mu) / d * froude_time(mp)[:, None])[0]
+    scale = 1.0 + float(np.sum((mu / d) ** 2))
+    blocks = [float(np.linalg.norm(f[3 * b:3 * b + 3])) / scale for b in range(mu.shape[-1] // 3)]
+    worst = int(np.argmax(blocks))
+    raw = dynamics.vector_field(mp, mu)[0, 3 * worst:3 * worst + 3]
+    return (f"the state is not a relative equilibrium: {_EQUATIONS[worst]} is not zero "
+            f"(got {np.array2string(raw, precision=4)} in SI units, {blocks[worst]:.3g} scaled; "
+            f"tolerance {rtol:g}); set refine: true to solve for the nearest equilibrium")
+
+
+@dataclass
+class Spectrum:
+    """One layer's spectrum at N points, structural zeros removed (SI: 1/s).
+
+    ``eigenvalues`` is (N, 9), NaN-padded beyond ``count``; ``structural_zeros`` counts the
+    zeros the conserved quantities force, which are not in it; ``growth_rate`` is the
+    largest real part and ``growth_tol`` the tolerance it was compared with.
+    """
+
+    eigenvalues: NDArray[np.complex128]
+    count: NDArray[np.int64]
+    structural_zeros: NDArray[np.int64]
+    growth_rate: Array
+    growth_tol: Array
+
+    @classmethod
+    def empty(cls, n: int) -> "Spectrum":
+        return cls(np.full((n, 9), np.nan + 0j), np.zeros(n, np.int64), np.zeros(n, np.int64),
+                   np.full(n, np.nan), np.full(n, np.nan))
+
+    def at(self, i: int) -> NDArray[np.complex128]:
+        """The eigenvalues of point i."""
+        return self.eigenvalues[i, :int(self.count[i])]
+
+    def store(self, where: NDArray[np.intp], eigenvalues: NDArray[np.complex128], structural_zeros: Any,
+              growth_rate: Array, growth_tol: Array) -> None:
+        """Record the spectra of the points ``where`` (m eigenvalues each)."""
+        m = eigenvalues.shape[-1]
+        self.eigenvalues[where, :m] = eigenvalues
+        self.count[where] = m
+        self.structural_zeros[where] = structural_zeros
+        self.growth_rate[where] = growth_rate
+        self.growth_tol[where] = growth_tol
+
+
+@dataclass
+class LayerResult:
+    """One verdict layer over N points: verdict codes (its ``table``), spectrum and
+    closed form (None where the layer has none, or a sweep skipped it)."""
+
+    table: DecisionTable
+    verdict: NDArray[np.int8]
+    spectrum: Spectrum
+    closed_form: ClosedFormResult | None
+    tolerances: Any
+
+    @property
+    def layer(self) -> str:
+        return self.table.layer
+
+    @property
+    def growth_rate(self) -> Array:
+        """Largest real part of the layer's spectrum (1/s)."""
+        return self.spectrum.growth_rate
+
+    @property
+    def growth_tol(self) -> Array:
+        return self.spectrum.growth_tol
+
+    def verdict_at(self, i: int) -> Verdict | None:
+        """The verdict of point i (None where it failed)."""
+        return self.table.verdict(self.verdict[i])
+
+
+@dataclass
+class BatchAnalysis:
+    """What ``classify`` computed: the points, and one result per verdict layer that the
+    vehicle has (``layers``, in the registry's order; "ideal" always).
+
+    ``verdict``, ``growth_rate`` and ``margin`` are the ideal layer's, the headline of
+    Leonard's model; every layer is ``layers[name]`` (or ``batch.ideal``,
+    ``batch.dissipative``).
+    """
+
+    points: Points
+    layers: dict[str, LayerResult] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def layer(self, name: str) -> LayerResult | None:
+        return self.layers.get(name)
+
+    @property
+    def ideal(self) -> Any:
+        return self.layers["ideal"]
+
+    @property
+    def dissipative(self) -> Any:
+        """The forced system's layer, or None for a vehicle without hydrodynamics."""
+        return self.layers.get("dissipative")
+
+    # The headline (ideal-fluid) results, and the points, as documented for ``classify``.
+    @property
+    def verdict(self) -> NDArray[np.int8]:
+        return self.ideal.verdict
+
+    @property
+    def growth_rate(self) -> Array:
+        return self.ideal.growth_rate
+
+    @property
+    def margin(self) -> Array:
+        return self.ideal.certificate.margin
+
+    @property
+    def mp(self) -> MassProperties:
+        return self.points.mp
+
+    @property
+    def state(self) -> Array:
+        return self.points.state
+
+    @property
+    def model_dim(self) -> NDArray[np.int64]:
+        return self.points.model_dim
+
+    @property
+    def error_code(self) -> NDArray[np.int64]:
+        return self.points.error_code
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        return self.points.batch_shape
+
+    def error(self, i: int) -> str | None:
+        return self.points.error(i)
+
+    def error_label(self, i: int) -> str | None:
+        return self.points.error_label(i)
+
+    def input_error(self, i: int) -> bool:
+        return self.points.input_error(i)

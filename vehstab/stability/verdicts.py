@@ -1,0 +1,90 @@
+"""The verdict words of every layer, and the decision-table protocol each layer instantiates.
+
+A *verdict layer* (``stability.layers``) answers one question about a steady motion:
+the ideal fluid's (Leonard's model: Lyapunov or spectral stability), the forced system's
+(damping, fins and thrust: asymptotic stability), or the closed loop's.  Each layer reaches
+a subset of one vocabulary, ``Verdict``, and records its verdicts in arrays as the integer
+codes of its ``DecisionTable`` (worst to best; ``ERROR_CODE`` for a point that failed).
+docs/physics.md, "Stability and the verdicts", says what each word proves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+class Verdict(str, Enum):
+    """What vehstab concludes about a steady motion (docs/physics.md, "Stability and the verdicts").
+
+    * ``lyapunov_stable``: an energy-Casimir certificate exists (a definite restricted
+      Hessian), which proves Lyapunov stability in the reduced space;
+    * ``spectrally_stable``: every eigenvalue lies on the imaginary axis (within
+      tolerance) but no certificate was found; this does not prove Lyapunov stability;
+    * ``asymptotically_stable``: every eigenvalue of a forced (damped) linearisation has a
+      negative real part beyond tolerance: a local, exponential, nonlinear result
+      (Lyapunov's indirect method);
+    * ``unstable``: an eigenvalue has a positive real part beyond tolerance; spectral
+      instability implies Lyapunov instability;
+    * ``inconclusive``: the numbers cannot decide: a boundary case, where the margin and
+      the largest real part both vanish within tolerance, or a mode nothing damps.
+    """
+
+    LYAPUNOV_STABLE = "lyapunov_stable"
+    SPECTRALLY_STABLE = "spectrally_stable"
+    ASYMPTOTICALLY_STABLE = "asymptotically_stable"
+    UNSTABLE = "unstable"
+    INCONCLUSIVE = "inconclusive"
+
+
+ERROR_CODE = -1                # a point whose computation failed, in every table
+
+
+@dataclass(frozen=True)
+class DecisionTable:
+    """The verdicts one layer can reach and their integer codes, worst first.
+
+    ``verdicts[k]`` has code k; ``ERROR_CODE`` marks a failed point.  Arrays of codes are
+    what a batch carries (no per-point Python objects); ``verdict`` decodes one.
+    """
+
+    layer: str
+    verdicts: tuple[Verdict, ...]
+    codes: dict[Verdict, int] = field(init=False, repr=False)
+    by_code: dict[int, Verdict] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "codes", {v: k for k, v in enumerate(self.verdicts)})
+        object.__setattr__(self, "by_code", dict(enumerate(self.verdicts)))
+
+    def code(self, verdict: Verdict) -> int:
+        return self.codes[verdict]
+
+    def verdict(self, code: int) -> Verdict | None:
+        """The verdict of ``code``; None for ``ERROR_CODE``."""
+        return None if int(code) == ERROR_CODE else self.by_code[int(code)]
+
+    def names(self, codes: NDArray[np.integer]) -> list[str | None]:
+        """The verdict words of an array of codes (None where a point failed)."""
+        table = {c: (None if c == ERROR_CODE else self.by_code[c].value) for c in np.unique(codes).tolist()}
+        return [table[c] for c in np.asarray(codes).tolist()]
+
+    @property
+    def words(self) -> dict[int, str]:
+        """Code -> verdict word, for writers."""
+        return {code: v.value for code, v in self.by_code.items()}
+
+    @property
+    def unstable(self) -> int:
+        return self.codes[Verdict.UNSTABLE]
+
+    @property
+    def inconclusive(self) -> int:
+        return self.codes[Verdict.INCONCLUSIVE]
+
+    def full(self, n: int, verdict: Verdict | None = None) -> NDArray[np.int8]:
+        """An (n,) code array filled with ``verdict`` (None: ``ERROR_CODE``)."""
+        return np.full(n, ERROR_CODE if verdict is None else self.codes[verdict], dtype=np.int8)
