@@ -153,7 +153,7 @@ def test_the_same_vehicle_inside_its_hypotheses_has_it() -> None:
 
 
 def test_cli_outputs_carry_the_closed_form() -> None:
-    """The README's command, in JSON, CSV and the table."""
+    """The command of docs/fins.md, in JSON, CSV and the table."""
     args = ["boundary", FINNED, "-e", "cruise-1.0", "--solve", "hydrodynamics.fins.0.area", "--within", "0:0.05",
             "--layer", "dissipative"]
     cfg = load_config(FINNED)

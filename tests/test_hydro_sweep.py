@@ -196,7 +196,7 @@ def test_netcdf_holds_the_dissipative_layer_and_a_loadable_config(tmp_path: Path
 
 
 def test_boundary_without_equilibrium_solves_each_one() -> None:
-    """The command of README's "How much fin does it need?": every equilibrium in turn, one
+    """The command of docs/fins.md: every equilibrium in turn, one
     JSON document, one CSV header; at rest no fin area changes anything (fins need speed)."""
     import csv
     import io

@@ -69,7 +69,7 @@ def _finite(x: object) -> bool:
 
 
 def check_config(cfg: object) -> None:
-    """The documented rules hold for an accepted config (README, "Rules the validator enforces")."""
+    """The documented rules hold for an accepted config (docs/configuration.md)."""
     if not isinstance(cfg, config.VehicleConfig):
         raise ContractViolation(f"parse_config returned {type(cfg).__name__}, not a VehicleConfig")
     v = cfg.vehicle

@@ -18,7 +18,7 @@ from vehstab.errors import ConfigError, ModelError, VehstabError
 
 EXIT_OK, EXIT_FAIL_ON, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
 
-CONFIG_HELP = "Vehicle YAML file (schema in README.md), or - to read standard input."
+CONFIG_HELP = "Vehicle YAML file (schema in docs/configuration.md), or - to read standard input."
 DEBUG_HELP = "Show the Python traceback of an internal failure."
 
 

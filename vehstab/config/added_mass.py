@@ -3,7 +3,7 @@
 ``added_mass: {X_udot: -0.93, Y_vdot: -35.5, Y_rdot: 1.93, N_vdot: 1.93, ...}`` replaces
 Lamb's ellipsoid values as a whole: a coefficient that is not given is zero.  The matrix is
 M_A = -[[X_udot, X_vdot, ..., X_rdot], ..., [N_udot, ..., N_rdot]] in SNAME order
-(u, v, w, p, q, r) (physics.md, "Beyond the ideal fluid").  It must be symmetric; the
+(u, v, w, p, q, r) (docs/physics.md, "Hydrodynamic forces, fins and thrust").  It must be symmetric; the
 generalized inertia it makes with the body's must be positive definite (checked by the
 caller, which knows the body).
 """

@@ -1,6 +1,6 @@
 """The optional ``hydrodynamics`` key: SNAME derivatives and fins -> ``Hydrodynamics``.
 
-Schema (physics.md, "Beyond the ideal fluid")::
+Schema (docs/physics.md, "Hydrodynamic forces, fins and thrust")::
 
     hydrodynamics:
       derivatives:            # SNAME name -> coefficient in SI, physical sign

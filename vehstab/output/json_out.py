@@ -1,4 +1,4 @@
-"""JSON documents for ``vehstab analyze --format json`` (schema in README.md)."""
+"""JSON documents for ``vehstab analyze --format json`` (schema in docs/json.md)."""
 
 from __future__ import annotations
 

@@ -274,7 +274,7 @@ def _mode_rows(results: list[dict[str, Any]]) -> list[list[str]]:
 
 def modes_table(results: list[dict[str, Any]]) -> Table | None:
     """One row per mode: label, frequency, growth, kind, body-frame energy sign, and the
-    first-order growth under the dissipation probe (README "Modes")."""
+    first-order growth under the dissipation probe (docs/modes.md)."""
     rows = _mode_rows(results)
     if not rows:
         return None

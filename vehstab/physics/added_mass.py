@@ -50,7 +50,7 @@ def _k_integral(semiaxes: NDArray[np.float64], axis: int) -> NDArray[np.float64]
     """K_i = a1 a2 a3 int_0^inf dl / ((a_j^2 + l)(a_k^2 + l) Delta(l)) for axis i, scale free.
 
     This is (gamma0 - beta0) / (a2^2 - a3^2) for i = 1 without the cancellation of the
-    difference (physics.md, added inertia).  Evaluated by the trapezoid rule in log(l),
+    difference (docs/physics.md, "Added mass").  Evaluated by the trapezoid rule in log(l),
     which converges geometrically for this analytic integrand; semiaxes must be scaled so
     that max(a) = 1.  Every point uses nodes lo + h*i with the same step h, up to its own
     upper limit, so a point's value does not depend on the rest of the batch.

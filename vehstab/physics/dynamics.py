@@ -65,7 +65,7 @@ def cross(a: Array, b: Array) -> Array:
 
 @dataclass(frozen=True)
 class Forcing:
-    """Body-frame forces beyond the ideal fluid (physics.md, "Beyond the ideal fluid").
+    """Body-frame forces beyond the ideal fluid (docs/physics.md, "Hydrodynamic forces, fins and thrust").
 
     ``hydro`` gives F(nu); ``rho`` is the fluid density (kg/m^3) its fins need; ``thrust``
     is the constant body-fixed force and torque (X, Y, Z, K, M, N) of the propulsor, in N
@@ -130,7 +130,8 @@ def force_rows(mp: MassProperties, d_f: Array) -> Array:
 
 
 def hamiltonian(mp: MassProperties, mu: Array) -> Array:
-    """H = 1/2 (Pi.A Pi + 2 Pi.B^T P + P.C P) - m g l Gamma.e3, in J (physics.md)."""
+    """H = 1/2 (Pi.A Pi + 2 Pi.B^T P + P.C P) - m g l Gamma.e3, in J (docs/physics.md,
+    "Energy, momenta and equations")."""
     pi, p, gamma = _split(mu)
     omega, v = velocities(mp, mu)
     h = 0.5 * (np.sum(pi * omega, axis=-1) + np.sum(p * v, axis=-1))

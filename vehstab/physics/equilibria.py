@@ -61,7 +61,7 @@ def axial_state(mp: MassProperties, motion: AxialMotion) -> Array:
     """State of an axial relative equilibrium, shape (..., 9), with Gamma = e3.
 
     Omega = omega e_k and v = U e_k give Pi = J Omega + D v and P = M v + D^T Omega
-    (physics.md, "Momenta").  For l = 0 the first six entries are the Kirchhoff state.
+    (docs/physics.md, "Energy, momenta and equations").  For l = 0 the first six entries are the Kirchhoff state.
 
     Raises
     ------
@@ -133,7 +133,7 @@ class ObliqueMotion:
     v = U (cos(theta) e_k + sin(theta) e3), k = 1 (plane b1b3) or 2 (plane b2b3), theta
     from the horizontal body axis, positive toward +b3.  The body tilts so that gravity's
     moment balances the Munk moment: P x v = m g l Gamma x e3 with |Gamma| = 1
-    (physics.md: (m3 - m1) v1 v3 = -m g l Gamma1, (m2 - m3) v2 v3 = m g l Gamma2).
+    (docs/physics.md, "Steady motions": (m3 - m1) v1 v3 = -m g l Gamma1, (m2 - m3) v2 v3 = m g l Gamma2).
 
     Parameters
     ----------

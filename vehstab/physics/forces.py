@@ -4,7 +4,7 @@ The ideal-fluid (added-mass) forces, the Munk moment among them, come from the
 Lie-Poisson equations themselves; this module adds the rest as a body-frame force and
 moment F(nu) = (X, Y, Z, K, M, N), a polynomial in the velocities
 nu = (u, v, w, p, q, r) = (v1, v2, v3, Omega1, Omega2, Omega3) in SNAME order
-(physics.md, "Beyond the ideal fluid").
+(docs/physics.md, "Hydrodynamic forces, fins and thrust").
 
 * A derivative is named by a force letter, an underscore and a product of velocity
   symbols, each optionally in |..|: ``Y_v`` multiplies v, ``Y_uv`` multiplies u v,

@@ -5,8 +5,8 @@ its gradient is Q mu + q and its Hessian the constant Q.  ``scaled`` gives gradi
 Hessians in the per-component scaled coordinates of the stability tests
 (mu = d * mu_scaled, each g divided by its natural size).
 
-Casimirs (physics.md): leonard-9 has P.Gamma, |P|^2, |Gamma|^2; kirchhoff-6 has Pi.P and
-|P|^2.  Symmetry integrals: Pi_i when the vehicle is axisymmetric about b_i (m_j = m_k and
+Casimirs (docs/physics.md, "Casimirs and symmetry integrals"): leonard-9 has P.Gamma,
+|P|^2, |Gamma|^2; kirchhoff-6 has Pi.P and |P|^2.  Symmetry integrals: Pi_i when the vehicle is axisymmetric about b_i (m_j = m_k and
 I_j = I_k); with l != 0 only b3 qualifies, since gravity breaks the others.
 """
 

@@ -38,7 +38,7 @@ class MassProperties:
         g in m/s^2; the largest semiaxis in m (used only to scale coordinates).
     inv_a, inv_b, inv_c
         The blocks of [[J, D], [D^T, M]]^-1 = [[A, B^T], [B, C]], shape (..., 3, 3), so
-        that Omega = A Pi + B^T P and v = B Pi + C P (physics.md, "Inverse").
+        that Omega = A Pi + B^T P and v = B Pi + C P (docs/physics.md, "Energy, momenta and equations").
     inertia_matrix
         The generalized inertia G = [[J, D], [D^T, M]] in (Omega, v) order, shape
         (..., 6, 6): (Pi, P) = G (Omega, v), with J = J_b + M_A(pqr, pqr),
@@ -116,7 +116,7 @@ def rigid_body_inertia(mass: Array, body_inertia: Array, cg_offset: Array) -> Ar
     """[[J_b, m l hat(e3)], [(m l hat(e3))^T, m I]] in (Omega, v) order, shape (..., 6, 6).
 
     SNAME's M_RB = [[m I, -m hat(r_G)], [m hat(r_G), J_b]] with r_G = l e3, permuted:
-    m l at (q, u) and -m l at (p, v) (physics.md, "Energy, momenta").
+    m l at (q, u) and -m l at (p, v) (docs/physics.md, "Energy, momenta and equations").
     """
     shape = np.broadcast_shapes(np.shape(mass), np.shape(cg_offset), np.shape(body_inertia)[:-1])
     out = np.zeros(shape + (6, 6))
@@ -171,7 +171,7 @@ def inverse_blocks(inertia_matrix: Array) -> tuple[Array, Array, Array, NDArray[
 
     A = (J - D M^-1 D^T)^-1, B = -M^-1 D^T A and C = (M - D^T J^-1 D)^-1, evaluated as
     M^-1 + M^-1 D^T A D M^-1 = M^-1 - B (M^-1 D^T)^T (Schur complements and the block
-    inverse; physics.md).  G is positive definite iff M and its Schur complement
+    inverse; docs/physics.md, "Energy, momenta and equations").  G is positive definite iff M and its Schur complement
     J - D M^-1 D^T are.  Leonard's diagonal case is this formula on a diagonal J, M and
     D = m l hat(e3).
     """

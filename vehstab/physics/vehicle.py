@@ -42,7 +42,7 @@ class Vehicle:
     added_mass
         The added-mass matrix M_A in SNAME order (u, v, w, p, q, r), shape ``(..., 6, 6)``,
         symmetric, in kg, kg m and kg m^2: M_A = -[[X_udot, X_vdot, ...], ..., [..., N_rdot]]
-        (physics.md, "Beyond the ideal fluid").  None for Lamb's ellipsoid values,
+        (docs/physics.md, "Hydrodynamic forces, fins and thrust").  None for Lamb's ellipsoid values,
         diag(A, B, C, P, Q, R).
     """
 

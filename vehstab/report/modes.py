@@ -68,7 +68,7 @@ def _krein(problem: PointProblem, modes: list[Mode], transverse: int, certified:
 
 
 def attach_modes(result: Any, batch: BatchAnalysis, i: int, hydro: Any = None, rho: float = 1025.0) -> Any:
-    """``result`` with its mode report (README "Modes"); unchanged for a failed point."""
+    """``result`` with its mode report (docs/modes.md); unchanged for a failed point."""
     if result.verdict is None:
         return result
     problem, modes, transverse = modes_at(batch, i)

@@ -175,7 +175,7 @@ def dissipative_notes(block: dict[str, Any], layer: DissipativeResult, i: int, i
                      "steer this motion")
     elif layer.fin_out_of_range[i] == FIN_OFF_AXIS:
         notes.append("the fin model is outside its range: it holds for motion along +-b1 at small incidence "
-                     "(physics.md), and this motion is not")
+                     "(docs/physics.md), and this motion is not")
     cf = block["closed_form"]
     if cf is not None and cf["verdict"] != verdict:
         notes.append(f"the closed form {cf['id']} says {cf['verdict']}, the spectrum {verdict}: expected only "

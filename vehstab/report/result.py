@@ -70,7 +70,7 @@ class StabilityResult:
     dissipative: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict; the layout documented in README.md ("JSON output")."""
+        """JSON-ready dict; the layout documented in docs/json.md."""
         out: dict[str, Any] = {"name": self.name, "family": self.family, **self.parameters,
                                "model": self.model, "state": self.state,
                                "verdict": self.verdict.value if self.verdict else None,

@@ -1,7 +1,7 @@
 """Direct simulation of the forced system: damping, fins and the holding thrust.
 
-For a vehicle with ``hydrodynamics`` the run integrates (physics.md, "Beyond the ideal
-fluid")
+For a vehicle with ``hydrodynamics`` the run integrates (docs/physics.md, "Hydrodynamic
+forces, fins and thrust")
 
     Pi_dot = Pi x Omega + P x v - m g l Gamma x e3 + tau(nu) + tau_c,
     P_dot = P x Omega + f(nu) + f_c,    Gamma_dot = Gamma x Omega,

@@ -1,4 +1,5 @@
-"""The energy-Casimir test with exact handling of free multipliers (physics.md).
+"""The energy-Casimir test with exact handling of free multipliers (docs/physics.md,
+"Stability and the verdicts").
 
 Given the scaled Hessian of H, the scaled gradient of H, the gradients of the conserved
 quantities g_k and their (constant) Hessians Q_k, find multipliers with

@@ -162,7 +162,7 @@ CLUSTER_RTOL = 1e-6
 def even_spectrum(restricted: Array) -> tuple[NDArray[np.complex128], Array, Array, NDArray[np.bool_]]:
     """The spectrum of a restricted Hamiltonian linearisation A (N, m, m), m = 4, 5 or 6,
     from its characteristic polynomial, which is even (eigenvalues come in pairs +-lambda;
-    physics.md): det(lambda I - A) = lambda^(m mod 2) q(lambda^2), q of degree k = m // 2.
+    docs/physics.md, "Stability and the verdicts"): det(lambda I - A) = lambda^(m mod 2) q(lambda^2), q of degree k = m // 2.
 
     The roots mu_j of q are the eigenvalues of A^2 (each twice, plus a 0 for odd m), so
     the power sums of the mu_j are tr(A^(2i)) / 2, i = 1..k; Newton's identities turn them

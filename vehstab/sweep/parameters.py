@@ -166,8 +166,8 @@ def _registry() -> dict[str, Parameter]:
 
 PARAMETERS: dict[str, Parameter] = _registry()
 
-_NO_HYDRO = ("the config has no 'hydrodynamics' key; add one (derivatives and/or fins, see README "
-             "'YAML schema') to sweep its terms")
+_NO_HYDRO = ("the config has no 'hydrodynamics' key; add one (derivatives and/or fins, see "
+             "docs/configuration.md) to sweep its terms")
 
 
 def _derivative(name: str) -> Parameter | None:

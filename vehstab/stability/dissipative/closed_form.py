@@ -3,7 +3,7 @@
 With coincident centres (l = 0), a cruise along b1 at speed U (Omega = 0, v = U e1), a
 diagonal generalized inertia (M = diag(m_i), J = diag(I_i)) and forces whose Jacobian
 dF/dnu at nu_e = (U, 0, 0, 0, 0, 0) does not couple the groups {u}, {v, r}, {w, q}, {p},
-the linearisation of the 6-D system splits (physics.md, "Beyond the ideal fluid"):
+the linearisation of the 6-D system splits (docs/physics.md, "Hydrodynamic forces, fins and thrust"):
 
     m1 u_dot = X_u' u,                      I1 p_dot = K_p' p,
     m2 v_dot = Y_v' v + (Y_r' - m1 U) r,    I3 r_dot = ((m1 - m2) U + N_v') v + N_r' r,
@@ -17,7 +17,7 @@ trace < 0 and det > 0:
     -(m2 N_r' + I3 Y_v') > 0,   Y_v' N_r' > (Y_r' - m1 U)(N_v' + (m1 - m2) U),
     -(m3 M_q' + I2 Z_w') > 0,   Z_w' M_q' > (Z_q' + m1 U)(M_w' + (m3 - m1) U).
 
-With Y_r' = N_v' = 0 the sway-yaw one is physics.md's Y_v N_r > m1 (m2 - m1) U^2.
+With Y_r' = N_v' = 0 the sway-yaw one is docs/physics.md's Y_v N_r > m1 (m2 - m1) U^2.
 Conditions carry ids, so that notes and plots look them up by id.
 
 Thresholds: a real root through zero (``THRESHOLD_FORMS``)
@@ -58,7 +58,7 @@ entry of the block zero): D_0 = m1 (m1 - m2) U^2, w^T adj(A_0) w = U (m2 x - d),
 
     S* = 2 m1 (m2 - m1) / (rho c_La (m2 |x| + d))        (x < 0, U > 0),
 
-independent of U and of l; with d = 0 the README's 2 m1 (m2 - m1) / (rho c_La |x| m2).
+independent of U and of l; with d = 0 docs/fins.md's 2 m1 (m2 - m1) / (rho c_La |x| m2).
 Any derivative's value, and a fin's area or lift slope, enters D affinely as well.  A fin
 in the horizontal plane has no such threshold at l != 0: (w, q) feel gravity's pitch
 stiffness, the determinant's factor X_u' Z_w' does not change sign with the elevator, and

@@ -203,8 +203,8 @@ THRUST_ROUNDOFF = 64 * np.finfo(float).eps    # relative to the largest holding 
 
 
 def fin_out_of_range(mp: MassProperties, hydro: Hydrodynamics, mu: Array, rtol: float) -> NDArray[np.int8]:
-    """Where a model with fins is used off its range (physics.md: the fin formula is for
-    motion along +-b1): ``FIN_NO_FLOW`` at rest (no lift, and none is missing),
+    """Where a model with fins is used off its range (docs/physics.md, "Hydrodynamic forces,
+    fins and thrust": the fin formula is for motion along +-b1): ``FIN_NO_FLOW`` at rest (no lift, and none is missing),
     ``FIN_OFF_AXIS`` where the off-axis speed (v, w, a Omega) is above rtol |u| (broadside
     or spinning, where real fins would feel cross-flow the formula leaves out)."""
     out = np.full(mu.shape[0], FIN_IN_RANGE, np.int8)

@@ -183,7 +183,7 @@ def _fixed_multiplier_tests(mp: MassProperties, mu: Array, group: tuple, tol: To
         S0 = [[D_Pi A D_Pi / E, D_Pi B^T U_p / E], [., U_p^T C U_p / E - 2 c2 U_p^T U_p
              - c1 (U_p^T U_g + U_g^T U_p) - 2 c3 U_g^T U_g]],   c_k = lambda_k / size_k,
 
-    and, at an equilibrium, L = Lambda Hess(H - sum lambda_k C_k) (physics.md) with
+    and, at an equilibrium, L = Lambda Hess(H - sum lambda_k C_k) (docs/physics.md, "Stability and the verdicts") with
     Lambda grad C_k = 0, so Z^T L_s Z = E (Z^T Lambda_s Z) S0, where
     Z^T Lambda_s Z = [[X, Y], [-Y^T, 0]], X = D_Pi^-1 Pi^ D_Pi^-1 and
     Y = D_Pi^-1 (P^ D_P^-1 Zp + Gamma^ D_G^-1 Zg): a 6 x 6 product of 3 x 3 blocks instead

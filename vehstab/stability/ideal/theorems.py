@@ -74,7 +74,7 @@ def theorem_1(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_r
 
 def theorem_2(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_rtol: float) -> ClosedFormCheck:
     """l != 0, Gamma = e3, translation along horizontal b_k (k = 1, 2) without spin:
-    stable if m_k > m_j, m g l > 0 and m g l > (1/m_k - 1/m3) P_k^2 (physics.md)."""
+    stable if m_k > m_j, m g l > 0 and m g l > (1/m_k - 1/m3) P_k^2 (docs/physics.md, "Leonard's theorems")."""
     k = np.where(axis == 1, 1, 0)
     j = 1 - k
     m_k, m_j, m3 = _component(mp.mass_diag, k), _component(mp.mass_diag, j), mp.mass_diag[..., 2]
@@ -96,13 +96,14 @@ def theorem_3(mp: MassProperties, axis: NDArray[np.int64], mu: Array, symmetry_r
     Two conditions, because the spin enters only one of them:
 
     * spectral: m g l > (1/m3 - 1/m1) P3^2 - Pi3^2 / (4 (I1 - m^2 l^2 / m1)), with
-      I1 - m^2 l^2/m1 = 1/A11 (physics.md); reversed, the motion is spectrally unstable;
+      I1 - m^2 l^2/m1 = 1/A11 (docs/physics.md, "Leonard's theorems"); reversed, the motion
+      is spectrally unstable;
     * energy-Casimir: m g l > (1/m3 - 1/m1) P3^2 (Leonard's eq. (46)).  The genuine
       integrals (Casimirs and Pi3) have spin-independent Hessians at this nongeneric
       point, so this spin-free condition is all they certify; between the two the motion
-      is spectrally stable through gyroscopic coupling.  physics.md states the first
-      condition as sufficient for Lyapunov stability; without the sub-Casimirs, which are
-      not conserved off the stratum P || Gamma, that is not proven here.
+      is spectrally stable through gyroscopic coupling.  The paper's Fig. 4 states the
+      first condition as stability; without the sub-Casimirs, which are not conserved off
+      the stratum P || Gamma, that is not proven here ("Corrections to the paper").
     """
     m1, _, m3 = np.moveaxis(mp.mass_diag, -1, 0)
     applies = ((mp.cg_offset != 0) & (axis == 2) & symmetry_axes(mp, 9, symmetry_rtol)[..., 2]

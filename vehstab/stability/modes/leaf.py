@@ -2,8 +2,8 @@
 
 At a nongeneric equilibrium of leonard-9 (P || Gamma) the set N = {P x Gamma = 0} is
 invariant (P_dot = P x Omega and Gamma_dot = Gamma x Omega turn P and Gamma together),
-and on it the sub-Casimirs Pi.P and Pi.Gamma are conserved too (physics.md, "Energy,
-momenta, equations").  For perturbations that stay in N, the energy-Casimir test may use
+and on it the sub-Casimirs Pi.P and Pi.Gamma are conserved too (docs/physics.md,
+"Casimirs and symmetry integrals").  For perturbations that stay in N, the energy-Casimir test may use
 them: find lambda with grad H = sum_k lambda_k grad g_k over the Casimirs, the symmetry
 integrals and the sub-Casimirs, and ask whether Hess(H - sum lambda_k g_k) is definite on
 T_N cap ker(grad g_k^T), for some choice of the free multipliers.  With P = c Gamma at the

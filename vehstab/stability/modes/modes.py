@@ -1,6 +1,6 @@
 """Modes of a steady motion: frequency, growth, kind, Krein (energy) sign, label and shape.
 
-Everything is computed from the pieces the pipeline already forms (physics.md, "Modes and
+Everything is computed from the pieces the pipeline already forms (docs/physics.md, "Modes and
 Krein signatures"), in the balanced coordinates of ``scaling.balanced_scales``:
 
 * the restricted linearisation M = Z^T L Z on the common kernel Z of the conserved
@@ -347,7 +347,7 @@ def mode_shape(problem: PointProblem, y: CArray) -> dict[str, list]:
 
 
 def mode_dict(problem: PointProblem, mode: Mode) -> dict:
-    """The JSON layout of one mode (README "Modes")."""
+    """The JSON layout of one mode (docs/modes.md)."""
     growth = mode.eigenvalue.real if mode.kind != "oscillation" else 0.0
     out = {"frequency": abs(mode.eigenvalue.imag), "growth_rate": growth,
            "kind": mode.kind, "energy_sign": energy_sign(mode.energy),
