@@ -32,7 +32,7 @@ def test_stable_finned_cruise_decays_at_the_spectral_rate() -> None:
     vehicle, motion = cfg.vehicle, cfg.motions[0]
     batch = classify(vehicle, motion)
     sigma = float(batch.dissipative.growth_rate[0])
-    assert batch.dissipative.verdict[0] == 2 and sigma < 0            # asymptotically stable
+    assert batch.dissipative.verdict_at(0).value == "asymptotically_stable" and sigma < 0
     m1 = float(mass_properties(vehicle).mass_diag[0])
     # surge, m1 u_dot = 2 X_u|u| U u, to the coupling of surge and pitch through m l
     assert sigma == pytest.approx(2 * -1.62 * 1.0 / m1, rel=1e-3)

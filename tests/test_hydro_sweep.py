@@ -187,8 +187,12 @@ def test_netcdf_holds_the_dissipative_layer_and_a_loadable_config(tmp_path: Path
     ds = xr.open_dataset(out)
     assert ds["dissipative_verdict"].shape == (3, 2)
     assert ds["dissipative_growth_rate"].attrs["units"] == "1/s"
-    # the growth rate is negative exactly where the verdict is asymptotically stable (code 2)
-    stable = ds["dissipative_verdict"].values == 2
+    # the growth rate is negative exactly where the verdict is asymptotically stable: the code
+    # the file's flags give it (4 in the one table of every layer)
+    meanings = ds["dissipative_verdict"].attrs["flag_meanings"].split()
+    code = ds["dissipative_verdict"].attrs["flag_values"][meanings.index("asymptotically_stable")]
+    assert code == 4
+    stable = ds["dissipative_verdict"].values == code
     assert np.array_equal(stable, ds["dissipative_growth_rate"].values < 0)
     again = parse_config(ds.attrs["config"])
     assert again.vehicle.hydrodynamics == load_config(FINNED).vehicle.hydrodynamics

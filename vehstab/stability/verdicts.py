@@ -3,9 +3,11 @@
 A *verdict layer* (``stability.layers``) answers one question about a steady motion:
 the ideal fluid's (Leonard's model: Lyapunov or spectral stability), the forced system's
 (damping, fins and thrust: asymptotic stability), or the closed loop's.  Each layer reaches
-a subset of one vocabulary, ``Verdict``, and records its verdicts in arrays as the integer
-codes of its ``DecisionTable`` (worst to best; ``ERROR_CODE`` for a point that failed).
-docs/physics.md, "Stability and the verdicts", says what each word proves.
+a subset of one vocabulary, ``Verdict``, listed in its ``DecisionTable``, and records its
+verdicts in arrays as integer codes.  There is one code table for every layer
+(``VERDICT_CODES``; ``ERROR_CODE`` for a point that failed), so a code means the same
+verdict wherever it is read.  docs/physics.md, "Stability and the verdicts", says what
+each word proves.
 """
 
 from __future__ import annotations
@@ -40,15 +42,24 @@ class Verdict(str, Enum):
     INCONCLUSIVE = "inconclusive"
 
 
-ERROR_CODE = -1                # a point whose computation failed, in every table
+ERROR_CODE = -1                # a point whose computation failed, in every layer
+# The integer code of each verdict, in every layer (arrays, sweep grids, netCDF flags).
+VERDICT_CODES: dict[Verdict, int] = {Verdict.UNSTABLE: 0, Verdict.INCONCLUSIVE: 1, Verdict.SPECTRALLY_STABLE: 2,
+                                     Verdict.LYAPUNOV_STABLE: 3, Verdict.ASYMPTOTICALLY_STABLE: 4}
+VERDICT_BY_CODE: dict[int, Verdict] = {code: v for v, code in VERDICT_CODES.items()}
+
+
+def verdict_of(code: int) -> Verdict | None:
+    """The verdict of an integer code (``VERDICT_CODES``); None for ``ERROR_CODE``."""
+    return None if int(code) == ERROR_CODE else VERDICT_BY_CODE[int(code)]
 
 
 @dataclass(frozen=True)
 class DecisionTable:
-    """The verdicts one layer can reach and their integer codes, worst first.
+    """The verdicts one layer can reach, worst first, with their codes (``VERDICT_CODES``).
 
-    ``verdicts[k]`` has code k; ``ERROR_CODE`` marks a failed point.  Arrays of codes are
-    what a batch carries (no per-point Python objects); ``verdict`` decodes one.
+    ``ERROR_CODE`` marks a failed point.  Arrays of codes are what a batch carries (no
+    per-point Python objects); ``verdict`` decodes one.
     """
 
     layer: str
@@ -57,8 +68,8 @@ class DecisionTable:
     by_code: dict[int, Verdict] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "codes", {v: k for k, v in enumerate(self.verdicts)})
-        object.__setattr__(self, "by_code", dict(enumerate(self.verdicts)))
+        object.__setattr__(self, "codes", {v: VERDICT_CODES[v] for v in self.verdicts})
+        object.__setattr__(self, "by_code", {VERDICT_CODES[v]: v for v in self.verdicts})
 
     def code(self, verdict: Verdict) -> int:
         return self.codes[verdict]

@@ -43,7 +43,7 @@ from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
 
 Array = NDArray[np.float64]
 
-# Codes worst to best (unstable 0, inconclusive 1, asymptotically_stable 2).
+# Worst to best (codes: unstable 0, inconclusive 1, asymptotically_stable 4).
 TABLE = DecisionTable("dissipative", (Verdict.UNSTABLE, Verdict.INCONCLUSIVE, Verdict.ASYMPTOTICALLY_STABLE))
 
 

@@ -41,7 +41,7 @@ from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
 
 Array = NDArray[np.float64]
 
-# Codes worst to best (unstable 0 ... lyapunov_stable 3).
+# Worst to best (codes: unstable 0 ... lyapunov_stable 3).
 TABLE = DecisionTable("ideal", (Verdict.UNSTABLE, Verdict.INCONCLUSIVE, Verdict.SPECTRALLY_STABLE,
                                 Verdict.LYAPUNOV_STABLE))
 MAX_CONSERVED = 5          # at most: Pi.P, |P|^2 and Pi1..3 (kirchhoff-6, a sphere)
