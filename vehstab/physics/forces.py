@@ -137,6 +137,9 @@ class Fin:
         Position along b1 from the CB, m (negative: aft).
     lift_slope
         c_La, 1/rad.
+    deflection_slope
+        c_Ld, 1/rad: the lift per radian of the fin's own deflection when it is an actuator
+        (``physics.control``); None for an all-moving fin, whose c_Ld is c_La.
     """
 
     name: str
@@ -144,6 +147,7 @@ class Fin:
     area: ArrayLike
     x: ArrayLike
     lift_slope: ArrayLike
+    deflection_slope: ArrayLike | None = None
 
 
 @dataclass(frozen=True)
@@ -158,7 +162,8 @@ class Hydrodynamics:
         cached = self.__dict__.get("_batch_shape")
         if cached is None:
             shapes = [np.shape(d.value) for d in self.derivatives]
-            shapes += [np.broadcast_shapes(np.shape(f.area), np.shape(f.x), np.shape(f.lift_slope))
+            shapes += [np.broadcast_shapes(np.shape(f.area), np.shape(f.x), np.shape(f.lift_slope),
+                                           np.shape(f.deflection_slope) if f.deflection_slope is not None else ())
                        for f in self.fins]
             cached = np.broadcast_shapes(*shapes) if shapes else ()
             object.__setattr__(self, "_batch_shape", cached)
@@ -173,11 +178,18 @@ def _common_shape(*shapes: tuple[int, ...]) -> tuple[int, ...]:
     return np.broadcast_shapes(*shapes)
 
 
+def fin_gain(fin: Fin, rho: ArrayLike, deflection: bool = False) -> Array:
+    """k = 1/2 rho S c: with c the lift slope c_La, or, for the lift of the fin's own
+    deflection (``deflection``), its ``deflection_slope`` where given."""
+    slope = fin.deflection_slope if deflection and fin.deflection_slope is not None else fin.lift_slope
+    return 0.5 * np.asarray(rho, dtype=float) * np.asarray(fin.area, dtype=float) * np.asarray(slope, dtype=float)
+
+
 def _fin_rows(fin: Fin, rho: ArrayLike) -> tuple[int, int, Array, Array, Array]:
     """The fin's (force row, moment row, gain k = 1/2 rho S c_La, arm x, sign s) with
     cross-flow c = (lateral velocity) + s x (rotation): vertical (Y, N, v + x r, N = x Y),
     horizontal (Z, M, w - x q, M = -x Z)."""
-    k = 0.5 * np.asarray(rho, dtype=float) * np.asarray(fin.area, dtype=float) * np.asarray(fin.lift_slope, dtype=float)
+    k = fin_gain(fin, rho)
     x = np.asarray(fin.x, dtype=float)
     if fin.plane == "vertical":
         return 1, 5, k, x, np.ones_like(x)
@@ -249,7 +261,8 @@ def _map_coefficients(hydro: Hydrodynamics, fn) -> Hydrodynamics:
     x and lift slope)."""
     return Hydrodynamics(
         derivatives=tuple(Derivative(d.name, fn(d.value)) for d in hydro.derivatives),
-        fins=tuple(Fin(f.name, f.plane, fn(f.area), fn(f.x), fn(f.lift_slope)) for f in hydro.fins))
+        fins=tuple(Fin(f.name, f.plane, fn(f.area), fn(f.x), fn(f.lift_slope),
+                       None if f.deflection_slope is None else fn(f.deflection_slope)) for f in hydro.fins))
 
 
 def broadcast_hydro(hydro: Hydrodynamics, shape: tuple[int, ...]) -> Hydrodynamics:

@@ -303,7 +303,7 @@ def _distinct(vehicle: Vehicle, n: int) -> tuple[Vehicle, NDArray[np.intp]] | No
     trailing = {"semiaxes": 1, "inertia": 1, "added_mass": 2}
     varying = {name: v for name, v in varying.items() if v.ndim > trailing.get(name, 0)}
     if not varying:                      # only the hydrodynamics vary: one vehicle
-        return replace(vehicle, hydrodynamics=None, cg_offset=np.reshape(vehicle.cg_offset, (1,))), \
+        return replace(vehicle, hydrodynamics=None, control=None, cg_offset=np.reshape(vehicle.cg_offset, (1,))), \
             np.zeros(n, np.intp)
     columns = [np.broadcast_to(v, (n,) + v.shape[v.ndim - trailing.get(name, 0):]).reshape(n, -1)
                for name, v in varying.items()]
@@ -316,7 +316,7 @@ def _distinct(vehicle: Vehicle, n: int) -> tuple[Vehicle, NDArray[np.intp]] | No
         return None
     fields = {name: np.broadcast_to(v, (n,) + v.shape[v.ndim - trailing.get(name, 0):])[first]
               for name, v in varying.items()}
-    return replace(vehicle, hydrodynamics=None, **fields), inverse.reshape(-1)
+    return replace(vehicle, hydrodynamics=None, control=None, **fields), inverse.reshape(-1)
 
 
 def _mass_properties(vehicle: Vehicle) -> MassProperties:

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import dynamics, integrals
+from vehstab.physics.control import Shaping, shaping_gradient, shaping_hessian, shaping_torque_jacobian
 from vehstab.physics.mass_properties import MassProperties
 
 Array = NDArray[np.float64]
@@ -53,18 +54,26 @@ def balanced_scales(mp: MassProperties, n: int) -> tuple[Array, Array]:
     return np.concatenate(blocks, axis=-1), energy
 
 
-def scaled_pieces(mp: MassProperties, mu: Array, group: tuple) -> dict:
+def scaled_pieces(mp: MassProperties, mu: Array, group: tuple, shaping: Shaping | None = None) -> dict:
     """Everything the stability tests need at a batch (N, n) sharing a conserved set, in
     the balanced coordinates of ``balanced_scales``: scales ``d``, ``e_ref`` and ``dd`` =
     d d^T; the Jacobian ``jac``, ``grad_h`` and ``hess_h`` of H; the conserved gradients'
     sizes, Hessians ``quad`` and SVD ``u, s, vt`` (``integrals.scaled``).  One copy for
-    the pipeline's general path and the per-point modes."""
+    the pipeline's general path and the per-point modes.
+
+    With ``shaping`` (``control.Shaping``), H is the shaped Hamiltonian H_c = H + V + W and
+    the Jacobian that of the physical field plus the shaping torque (docs/physics.md,
+    "Feedback that keeps the structure"): the same bracket and Casimirs."""
     n = mu.shape[-1]
     d, e_ref = balanced_scales(mp, n)
     dd = d[:, :, None] * d[:, None, :]
     grads, sizes = integrals.scaled(group, mu, d)                     # (N, n, K), (N, K)
     u, s, vt = np.linalg.svd(grads, full_matrices=True)
+    jac, grad, hess = dynamics.jacobian(mp, mu), dynamics.gradient(mp, mu), dynamics.hessian(mp, n)
+    if shaping is not None:
+        jac[..., 0:3, :] += shaping_torque_jacobian(shaping, mu)
+        grad = grad + shaping_gradient(shaping, mu)
+        hess = hess + shaping_hessian(shaping, n, hess.shape[:-2])
     return dict(d=d, e_ref=e_ref, dd=dd, sizes=sizes, quad=integrals.stack(group)[0], u=u, s=s, vt=vt,
-                jac=dynamics.jacobian(mp, mu) * d[:, None, :] / d[:, :, None],
-                grad_h=dynamics.gradient(mp, mu) * d / e_ref[:, None],
-                hess_h=dynamics.hessian(mp, n) * dd / e_ref[:, None, None])
+                jac=jac * d[:, None, :] / d[:, :, None], grad_h=grad * d / e_ref[:, None],
+                hess_h=hess * dd / e_ref[:, None, None])

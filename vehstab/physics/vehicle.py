@@ -7,7 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from typing import TYPE_CHECKING
+
 from vehstab.physics.forces import Hydrodynamics
+
+if TYPE_CHECKING:
+    from vehstab.physics.control import Control
 
 
 @dataclass(frozen=True)
@@ -44,6 +49,9 @@ class Vehicle:
         symmetric, in kg, kg m and kg m^2: M_A = -[[X_udot, X_vdot, ...], ..., [..., N_rdot]]
         (docs/physics.md, "Hydrodynamic forces, fins and thrust").  None for Lamb's ellipsoid values,
         diag(A, B, C, P, Q, R).
+    control
+        The vehicle's controller (``physics.control.Control``: energy shaping, actuators,
+        gains), or None for the uncontrolled vehicle.
     """
 
     semiaxes: ArrayLike
@@ -55,6 +63,7 @@ class Vehicle:
     name: str | None = None
     hydrodynamics: Hydrodynamics | None = None
     added_mass: ArrayLike | None = None
+    control: "Control | None" = None
 
     def batch_shape(self) -> tuple[int, ...]:
         """The broadcast batch shape of all fields (``()`` for a single vehicle)."""
@@ -68,4 +77,6 @@ class Vehicle:
             shapes.append(np.shape(self.added_mass)[:-2])
         if self.hydrodynamics is not None:
             shapes.append(self.hydrodynamics.batch_shape())
+        if self.control is not None:
+            shapes.append(self.control.batch_shape())
         return np.broadcast_shapes(*shapes)

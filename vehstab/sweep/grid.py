@@ -185,7 +185,7 @@ def apply_parameters(vehicle: Vehicle, motion: object, values: dict[str, Array])
     """``vehicle`` and ``motion`` with the named parameters overridden by (array) values."""
     fields = {"vehicle": {k: getattr(vehicle, k) for k in ("semiaxes", "fluid_density", "gravity",
                                                             "mass", "cg_offset", "inertia", "hydrodynamics",
-                                                            "added_mass")},
+                                                            "added_mass", "control")},
               "motion": dict(motion.parameters())}
     for name, vals in values.items():
         p = lookup_parameter(name)

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import integrals
+from vehstab.physics.control import Shaping
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.scaling import scaled_pieces
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
@@ -129,7 +130,7 @@ def _near_degenerate(mu: Array, s: Array, rank: NDArray[np.int64]) -> NDArray[np
 
 
 def _analyse_group(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances, spec: Spectrum,
-                   cert: Certificate, idx: NDArray[np.intp], fast: bool = False) -> None:
+                   cert: Certificate, idx: NDArray[np.intp], fast: bool = False, shaping: Shaping | None = None) -> None:
     """Spectrum and energy-Casimir test for points sharing a model and conserved set.
 
     With ``fast``, leonard-9 points go through ``fast.analyse_fast`` first; the points it
@@ -137,7 +138,7 @@ def _analyse_group(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances,
     """
     n = mu.shape[-1]
     rest = np.arange(idx.size)
-    if fast and fast_applies(group, n):
+    if fast and shaping is None and fast_applies(group, n):
         res = analyse_fast(mp, mu, group, tol)
         where = idx[res.decided]
         spec.store(where, res.eigenvalues[res.decided], n - res.eigenvalues.shape[-1], res.growth_rate[res.decided],
@@ -147,16 +148,17 @@ def _analyse_group(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances,
         # free_multipliers 0, exhaustive, no limit and near_degenerate False: the empty values.
         rest = np.flatnonzero(~res.decided)
     if rest.size:
-        _analyse_general(mp.take(rest), mu[rest], group, tol, spec, cert, idx[rest])
+        _analyse_general(mp.take(rest), mu[rest], group, tol, spec, cert, idx[rest], shaping)
 
 
 def _analyse_general(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances, spec: Spectrum,
-                     cert: Certificate, idx: NDArray[np.intp]) -> None:
+                     cert: Certificate, idx: NDArray[np.intp], shaping: Shaping | None = None) -> None:
     """Spectrum and energy-Casimir test by the general path: SVD of the conserved
     gradients (any rank), LAPACK spectrum of Z^T L Z, the full multiplier family; both in
-    the balanced coordinates of ``scaling.balanced_scales``."""
+    the balanced coordinates of ``scaling.balanced_scales``.  With ``shaping``, of the
+    shaped Hamiltonian (``scaling.scaled_pieces``)."""
     n = mu.shape[-1]
-    pc = scaled_pieces(mp, mu, group)
+    pc = scaled_pieces(mp, mu, group, shaping)
     e_ref, dd, jac, grad_h, hess_h = pc["e_ref"], pc["dd"], pc["jac"], pc["grad_h"], pc["hess_h"]
     sizes, quad, u, s, vt = pc["sizes"], pc["quad"], pc["u"], pc["s"], pc["vt"]
     rank = np.sum(s > tol.rank_tol, axis=-1)

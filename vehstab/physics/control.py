@@ -1,0 +1,275 @@
+"""Control: energy shaping, actuators and the autopilot's law (docs/physics.md, "Feedback that
+keeps the structure" and "Actuators and autopilots").
+
+* **Energy shaping.**  The body torque T = P x grad V(P) + Gamma x grad W(Gamma), with
+  V = 1/2 P.K P (K symmetric, 1/kg) and W = w.Gamma + 1/2 Gamma.W_q Gamma (N m), keeps the
+  closed loop Lie-Poisson with the same bracket and Casimirs and the shaped Hamiltonian
+  H_c = H + V + W: grad H_c = (Omega, v + K P, -m g l e3 + w + W_q Gamma).
+* **Actuators.**  An all-moving fin (a fin of the ``hydrodynamics`` model) deflected by
+  delta (rad) lifts k u|u| delta, k = 1/2 rho S c_Ld (the fin's ``deflection_slope``, or its
+  lift slope): a vertical fin Y = -k u|u| delta, N = x Y; a horizontal one Z = +k u|u| delta,
+  M = -x Z, so an aft rudder's positive deflection yaws the nose to starboard (N > 0) and an
+  aft stern plane's pitches it up (M > 0).  A torque actuator applies a (K, M, N) per unit
+  command.
+* **The law.**  Each actuator's command is -sum gain (signal - its steady value).  Signals:
+  u v w p q r (body velocities), phi and theta (roll and pitch, from Gamma), psi (heading)
+  and z (depth), which the reduced state does not hold and the closed loop carries as
+  extra states (psi_dot = (q Gamma2 + r Gamma3) / (Gamma2^2 + Gamma3^2), z_dot = Gamma.v),
+  and int_X, the integral of signal X (one extra state each).
+
+Everything is batched over leading axes; SI units (angles in rad).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from vehstab.physics.dynamics import cross, velocities
+from vehstab.physics.forces import Hydrodynamics, fin_gain
+from vehstab.physics.mass_properties import MassProperties, hat
+
+Array = NDArray[np.float64]
+STATE_SIGNALS = ("u", "v", "w", "p", "q", "r", "phi", "theta")   # functions of the reduced state
+CARRIED = ("psi", "z")                                            # extra states of the closed loop
+SIGNALS = STATE_SIGNALS + CARRIED
+INTEGRAL_PREFIX = "int_"
+SIGNAL_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s", "phi": "rad",
+                "theta": "rad", "psi": "rad", "z": "m"}
+HEADING_RTOL = 1e-9          # heading is undefined where Gamma2^2 + Gamma3^2 <= this (b1 along gravity)
+
+
+def signal_unit(signal: str) -> str:
+    """The SI unit of a signal (an integral's is its signal's times s)."""
+    if signal.startswith(INTEGRAL_PREFIX):
+        return f"{SIGNAL_UNITS[signal[len(INTEGRAL_PREFIX):]]} s"
+    return SIGNAL_UNITS[signal]
+
+
+def is_signal(name: str) -> bool:
+    base = name[len(INTEGRAL_PREFIX):] if name.startswith(INTEGRAL_PREFIX) else name
+    return base in SIGNALS
+
+
+@dataclass(frozen=True)
+class Shaping:
+    """V(P) = 1/2 P.K P and W(Gamma) = w.Gamma + 1/2 Gamma.W_q Gamma: ``kinetic`` K (..., 3, 3)
+    in 1/kg, ``linear`` w (..., 3) and ``quadratic`` W_q (..., 3, 3) in N m (symmetric)."""
+
+    kinetic: ArrayLike = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    linear: ArrayLike = (0.0, 0.0, 0.0)
+    quadratic: ArrayLike = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+    def batch_shape(self) -> tuple[int, ...]:
+        return np.broadcast_shapes(np.shape(self.kinetic)[:-2], np.shape(self.linear)[:-1],
+                                   np.shape(self.quadratic)[:-2])
+
+    @property
+    def potential(self) -> bool:
+        """Whether W depends on Gamma at all (it then couples Gamma at l = 0 too)."""
+        return bool(np.any(np.asarray(self.linear) != 0) or np.any(np.asarray(self.quadratic) != 0))
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """One actuator: the hydrodynamics fin number ``fin`` deflected (rad), or a body torque
+    ``torque`` (K, M, N) in N m per unit command.  ``limit`` (rad, or N m) bounds the command
+    in a simulation; the linear analysis does not use it."""
+
+    name: str
+    fin: int | None = None
+    torque: ArrayLike | None = None
+    limit: float | None = None
+
+    @property
+    def kind(self) -> str:
+        return "fin" if self.fin is not None else "torque"
+
+
+@dataclass(frozen=True)
+class Gain:
+    """command of actuator number ``actuator`` += -value (signal - its steady value)."""
+
+    actuator: int
+    signal: str
+    value: ArrayLike
+
+
+@dataclass(frozen=True)
+class Control:
+    """A vehicle's controller: energy shaping, actuators and the gains of the law."""
+
+    shaping: Shaping | None = None
+    actuators: tuple[Actuator, ...] = ()
+    gains: tuple[Gain, ...] = ()
+
+    def batch_shape(self) -> tuple[int, ...]:
+        shapes = [np.shape(g.value) for g in self.gains]
+        if self.shaping is not None:
+            shapes.append(self.shaping.batch_shape())
+        return np.broadcast_shapes(*shapes) if shapes else ()
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """The signals the law uses, in ``SIGNALS`` order, each integral after its signal."""
+        used = {g.signal for g in self.gains}
+        order = [s for base in SIGNALS for s in (base, INTEGRAL_PREFIX + base) if s in used]
+        return tuple(order)
+
+    @property
+    def extra_states(self) -> tuple[str, ...]:
+        """The states the closed loop adds to the reduced one: psi and z where a signal needs
+        them (directly or integrated), then one integrator per integrated signal."""
+        bases = {s[len(INTEGRAL_PREFIX):] if s.startswith(INTEGRAL_PREFIX) else s for s in self.signals}
+        carried = tuple(c for c in CARRIED if c in bases)
+        return carried + tuple(s for s in self.signals if s.startswith(INTEGRAL_PREFIX))
+
+    @property
+    def controlled(self) -> tuple[int, ...]:
+        """The actuators that have gains (the loops), in actuator order."""
+        return tuple(sorted({g.actuator for g in self.gains}))
+
+    def gain_matrix(self, shape: tuple[int, ...] = ()) -> Array:
+        """The gains as (shape, n_actuators, n_signals), columns in ``signals`` order."""
+        signals = self.signals
+        out = np.zeros(shape + (len(self.actuators), len(signals)))
+        for g in self.gains:
+            out[..., g.actuator, signals.index(g.signal)] += np.broadcast_to(np.asarray(g.value, float), shape)
+        return out
+
+    @property
+    def uses_attitude(self) -> bool:
+        """Whether the law or the shaping depends on Gamma (then Gamma cannot be dropped at l = 0)."""
+        bases = {s[len(INTEGRAL_PREFIX):] if s.startswith(INTEGRAL_PREFIX) else s for s in self.signals}
+        return bool(bases & {"phi", "theta", "psi", "z"}) or (self.shaping is not None and self.shaping.potential)
+
+
+# --------------------------------------------------------------------------- energy shaping
+
+def _mv(m: Array, x: Array) -> Array:
+    return np.einsum("...ij,...j->...i", np.asarray(m, float), x)
+
+
+def shaping_gradient(shaping: Shaping, mu: Array) -> Array:
+    """grad (V + W) = (0, K P, w + W_q Gamma) (the last block only in 9-D), (..., n)."""
+    p = mu[..., 3:6]
+    parts = [np.zeros_like(p), _mv(shaping.kinetic, p)]
+    if mu.shape[-1] == 9:
+        parts.append(np.broadcast_to(np.asarray(shaping.linear, float), p.shape) + _mv(shaping.quadratic, mu[..., 6:9]))
+    return np.concatenate(parts, axis=-1)
+
+
+def shaping_hessian(shaping: Shaping, n: int, shape: tuple[int, ...]) -> Array:
+    """Hess (V + W) = blockdiag(0, K, W_q) (the last block only in 9-D), (shape, n, n)."""
+    out = np.zeros(shape + (n, n))
+    out[..., 3:6, 3:6] = np.asarray(shaping.kinetic, float)
+    if n == 9:
+        out[..., 6:9, 6:9] = np.asarray(shaping.quadratic, float)
+    return out
+
+
+def shaping_torque(shaping: Shaping, mu: Array) -> Array:
+    """T = P x K P + Gamma x (w + W_q Gamma), (..., 3), N m (Gamma's term only in 9-D)."""
+    grad = shaping_gradient(shaping, mu)
+    torque = cross(mu[..., 3:6], grad[..., 3:6])
+    if mu.shape[-1] == 9:
+        torque = torque + cross(mu[..., 6:9], grad[..., 6:9])
+    return torque
+
+
+def shaping_torque_jacobian(shaping: Shaping, mu: Array) -> Array:
+    """dT/dmu, (..., 3, n): dT/dP = P^ K - (K P)^, dT/dGamma = Gamma^ W_q - (w + W_q Gamma)^
+    (d(a x b) = a^ db - b^ da), dT/dPi = 0."""
+    n = mu.shape[-1]
+    grad = shaping_gradient(shaping, mu)
+    k = np.asarray(shaping.kinetic, float)
+    out = np.zeros(np.broadcast_shapes(mu.shape[:-1], k.shape[:-2]) + (3, n))
+    out[..., :, 3:6] = hat(mu[..., 3:6]) @ k - hat(grad[..., 3:6])
+    if n == 9:
+        out[..., :, 6:9] = hat(mu[..., 6:9]) @ np.asarray(shaping.quadratic, float) - hat(grad[..., 6:9])
+    return out
+
+
+# --------------------------------------------------------------------------- actuators
+
+def actuator_forces(control: Control, hydro: Hydrodynamics | None, rho: ArrayLike, nu: Array) -> Array:
+    """The body force and moment (X, Y, Z, K, M, N) per unit command of each actuator at the
+    velocities nu, (..., 6, n_actuators), in N (m) per rad or per unit command."""
+    nu = np.asarray(nu, float)
+    out = np.zeros(nu.shape[:-1] + (6, len(control.actuators)))
+    for j, act in enumerate(control.actuators):
+        if act.fin is None:
+            out[..., 3:6, j] = np.asarray(act.torque, float)
+            continue
+        fin = hydro.fins[act.fin]
+        k = fin_gain(fin, rho, deflection=True)
+        x = np.asarray(fin.x, float)
+        lift = k * nu[..., 0] * np.abs(nu[..., 0])
+        if fin.plane == "vertical":            # Y = -k u|u| delta, N = x Y
+            out[..., 1, j], out[..., 5, j] = -lift, -x * lift
+        else:                                   # Z = +k u|u| delta, M = -x Z
+            out[..., 2, j], out[..., 4, j] = lift, -x * lift
+    return out
+
+
+# --------------------------------------------------------------------------- signals
+
+def attitude(mu: Array) -> tuple[Array, Array]:
+    """Roll phi = atan2(Gamma2, Gamma3) and pitch theta = -asin(Gamma1), rad (Gamma: the
+    downward vertical in the body frame)."""
+    gamma = mu[..., 6:9]
+    norm = np.linalg.norm(gamma, axis=-1)
+    return np.arctan2(gamma[..., 1], gamma[..., 2]), -np.arcsin(np.clip(gamma[..., 0] / norm, -1.0, 1.0))
+
+
+def heading_defined(mu: Array) -> NDArray[np.bool_]:
+    """Where the heading exists: b1 not along gravity (Gamma2^2 + Gamma3^2 > HEADING_RTOL |Gamma|^2)."""
+    gamma = mu[..., 6:9]
+    return gamma[..., 1] ** 2 + gamma[..., 2] ** 2 > HEADING_RTOL * np.sum(gamma**2, axis=-1)
+
+
+def carried_rates(mp: MassProperties, mu: Array) -> tuple[Array, Array]:
+    """psi_dot = (q Gamma2 + r Gamma3) / (Gamma2^2 + Gamma3^2) (rad/s) and z_dot = Gamma.v
+    (m/s, positive down)."""
+    omega, v = velocities(mp, mu)
+    gamma = mu[..., 6:9]
+    horizontal = gamma[..., 1] ** 2 + gamma[..., 2] ** 2
+    psi_dot = (omega[..., 1] * gamma[..., 1] + omega[..., 2] * gamma[..., 2]) / horizontal
+    return psi_dot, np.sum(gamma * v, axis=-1)
+
+
+def state_signal_jacobian(mp: MassProperties, mu: Array) -> Array:
+    """d(u, v, w, p, q, r, phi, theta)/dmu at 9-D states mu, (..., 8, 9): the velocities
+    through dnu/d(Pi, P), the angles through Gamma
+    (dphi = (Gamma3 dGamma2 - Gamma2 dGamma3) / (Gamma2^2 + Gamma3^2),
+    dtheta = -dGamma1 / sqrt(|Gamma|^2 - Gamma1^2) on |Gamma| = 1)."""
+    from vehstab.physics.dynamics import velocity_jacobian
+
+    gamma = mu[..., 6:9]
+    out = np.zeros(np.broadcast_shapes(mu.shape[:-1], mp.batch_shape) + (8, 9))
+    out[..., 0:6, 0:6] = velocity_jacobian(mp)
+    horizontal = gamma[..., 1] ** 2 + gamma[..., 2] ** 2
+    out[..., 6, 7], out[..., 6, 8] = gamma[..., 2] / horizontal, -gamma[..., 1] / horizontal
+    out[..., 7, 6] = -1.0 / np.sqrt(horizontal)
+    return out
+
+
+def carried_jacobian(mp: MassProperties, mu: Array) -> Array:
+    """d(psi_dot, z_dot)/dmu at 9-D states, (..., 2, 9), from ``carried_rates``."""
+    from vehstab.physics.dynamics import velocity_jacobian
+
+    omega, v = velocities(mp, mu)
+    gamma = mu[..., 6:9]
+    g2, g3 = gamma[..., 1], gamma[..., 2]
+    horizontal = g2**2 + g3**2
+    num = omega[..., 1] * g2 + omega[..., 2] * g3
+    dnu = velocity_jacobian(mp)                          # rows u v w p q r, columns (Pi, P)
+    out = np.zeros(np.broadcast_shapes(mu.shape[:-1], mp.batch_shape) + (2, 9))
+    out[..., 0, 0:6] = (g2[..., None] * dnu[..., 4, :] + g3[..., None] * dnu[..., 5, :]) / horizontal[..., None]
+    out[..., 0, 7] = omega[..., 1] / horizontal - 2.0 * num * g2 / horizontal**2
+    out[..., 0, 8] = omega[..., 2] / horizontal - 2.0 * num * g3 / horizontal**2
+    out[..., 1, 0:6] = np.einsum("...i,...ij->...j", gamma, dnu[..., 0:3, :])
+    out[..., 1, 6:9] = v
+    return out
