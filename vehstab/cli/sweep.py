@@ -209,7 +209,7 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFor
     ``counts`` tallies each layer's verdicts (layer name -> verdict word -> points)."""
     import numpy as np
 
-    from vehstab.output.rows import ROW_WRITERS, open_output
+    from vehstab.output.rows import ROW_WRITERS, RowSchema, open_output
     from vehstab.stability.layers import present_layers
 
     layers = present_layers(sweep_grid.vehicle)
@@ -237,7 +237,8 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFor
             consume(None)
             return
         with open_output(output) as stream:
-            writer = ROW_WRITERS[form.value](stream, sweep_grid.names, sweep_grid.size, layers)
+            writer = ROW_WRITERS[form.value](stream, sweep_grid.names, sweep_grid.size,
+                                             RowSchema.of(layers, sweep_grid.vehicle))
             consume(writer.write)
             writer.close()
     finally:

@@ -19,6 +19,7 @@ import os
 import sys
 import tempfile
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import IO, Any, Iterator, Sequence
 
 import numpy as np
@@ -29,25 +30,33 @@ ROW_SCHEMA_VERSION = 1
 TABLE_MAX_ROWS = 200
 
 
-def result_columns(layers: Sequence[Layer]) -> list[Column]:
-    """The result columns of ``layers``, in order."""
-    return [column for layer in layers for column in layer.columns]
+@dataclass(frozen=True)
+class RowSchema:
+    """The result columns of a sweep's rows: every column of each layer the vehicle has, in
+    order, and those layers (whose verdict columns are the headlines a summary counts)."""
+
+    layers: tuple[Layer, ...]
+    columns: tuple[Column, ...]
+
+    @classmethod
+    def of(cls, layers: Sequence[Layer], vehicle: Any = None) -> "RowSchema":
+        return cls(tuple(layers), tuple(c for layer in layers for c in layer.columns(vehicle)))
 
 
-def row_fields(parameters: Sequence[str], layers: Sequence[Layer]) -> list[str]:
+def row_fields(parameters: Sequence[str], schema: RowSchema) -> list[str]:
     """Column names: the swept parameters in ``--grid`` order, then each layer's columns,
     then ``error``."""
-    return [*parameters, *(c.name for c in result_columns(layers)), "error"]
+    return [*parameters, *(c.name for c in schema.columns), "error"]
 
 
 def _floats(x: np.ndarray) -> list[float | None]:
     return [v if math.isfinite(v) else None for v in x.tolist()]
 
 
-def chunk_rows(chunk: Any, layers: Sequence[Layer]) -> list[dict[str, Any]]:
+def chunk_rows(chunk: Any, schema: RowSchema) -> list[dict[str, Any]]:
     """The rows of a ``ChunkResult`` as JSON-ready dicts (non-finite numbers -> None)."""
     columns: dict[str, list[Any]] = {name: _floats(v) for name, v in chunk.values.items()}
-    for column in result_columns(layers):
+    for column in schema.columns:
         values = chunk.columns[column.name]
         columns[column.name] = (_floats(values) if column.kind == "float"
                                 else [column.words.get(c) for c in values.tolist()])
@@ -98,14 +107,14 @@ def _code_cells(codes: np.ndarray, names: dict[int, str | None], encode: Any, nu
     return list(map(table.__getitem__, codes.tolist()))
 
 
-def _cells(chunk: Any, layers: Sequence[Layer], encode: Any, null: str) -> list[list[str]]:
+def _cells(chunk: Any, schema: RowSchema, encode: Any, null: str) -> list[list[str]]:
     """Every column of a chunk as text cells, in ``row_fields`` order (the same values as
     ``chunk_rows``, already formatted)."""
     errors = [null] * len(chunk)
     for i, message in chunk.errors.items():
         errors[i] = null if message is None else encode(message)
     results = [_float_cells(chunk.columns[c.name], null) if c.kind == "float"
-               else _code_cells(chunk.columns[c.name], c.words, encode, null) for c in result_columns(layers)]
+               else _code_cells(chunk.columns[c.name], c.words, encode, null) for c in schema.columns]
     return [*(_float_cells(v, null, repeats=True) for v in chunk.values.values()), *results, errors]
 
 
@@ -121,14 +130,14 @@ class JsonlWriter:
     repr, non-finite numbers as null.
     """
 
-    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, layers: Sequence[Layer]) -> None:
-        self.stream, self.layers = stream, list(layers)
+    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, schema: RowSchema) -> None:
+        self.stream, self.schema = stream, schema
 
     def write(self, chunk: Any) -> None:
         # The keys follow the chunk, as chunk_rows's do.
-        keys = [f"{_json_string(name)}: " for name in row_fields(list(chunk.values), self.layers)]
+        keys = [f"{_json_string(name)}: " for name in row_fields(list(chunk.values), self.schema)]
         separators = ["{" + keys[0]] + [", " + key for key in keys[1:]]
-        self.stream.write(_lines(separators, _cells(chunk, self.layers, _json_string, "null"), "}\n")
+        self.stream.write(_lines(separators, _cells(chunk, self.schema, _json_string, "null"), "}\n")
                           if len(chunk) else "\n")
         self.stream.flush()
 
@@ -150,14 +159,14 @@ class CsvWriter:
     None empty, minimal quoting), formatted a column at a time.
     """
 
-    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, layers: Sequence[Layer]) -> None:
-        self.stream, self.layers = stream, list(layers)
-        self.fields = row_fields(parameters, self.layers)
+    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, schema: RowSchema) -> None:
+        self.stream, self.schema = stream, schema
+        self.fields = row_fields(parameters, self.schema)
         csv.writer(stream, lineterminator="\n").writerow(self.fields)
 
     def write(self, chunk: Any) -> None:
         if len(chunk):
-            columns = _cells(chunk, self.layers, _csv_field, "")
+            columns = _cells(chunk, self.schema, _csv_field, "")
             self.stream.write(_lines([""] + [","] * (len(columns) - 1), columns, "\n"))
         self.stream.flush()
 
@@ -170,9 +179,9 @@ class TableWriter:
     of each verdict's count and the parameter ranges its points occupy (bounded memory).
     With several layers (hydrodynamics) the summary counts each tuple of their verdicts."""
 
-    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, layers: Sequence[Layer]) -> None:
+    def __init__(self, stream: IO[str], parameters: Sequence[str], total: int, schema: RowSchema) -> None:
         self.stream, self.parameters, self.total = stream, list(parameters), total
-        self.layers = list(layers)
+        self.schema, self.layers = schema, list(schema.layers)
         self.rows: list[dict[str, Any]] = []
         self.counts: dict[tuple, int] = {}
         self.ranges: dict[tuple, list[tuple[float, float]]] = {}
@@ -183,7 +192,7 @@ class TableWriter:
 
     def write(self, chunk: Any) -> None:
         if self.total <= TABLE_MAX_ROWS:
-            self.rows.extend(chunk_rows(chunk, self.layers))
+            self.rows.extend(chunk_rows(chunk, self.schema))
             return
         keys = self._keys(chunk)
         for key in np.unique(keys, axis=0).tolist():
@@ -209,10 +218,10 @@ class TableWriter:
         from rich.text import Text
 
         t = Table(title="Sweep", title_justify="left")
-        kinds = {c.name: c.kind for c in result_columns(self.layers)}
+        kinds = {c.name: c.kind for c in self.schema.columns}
         numeric = (*self.parameters, *(name for name, kind in kinds.items() if kind == "float"))
         headline = {layer.verdict_column for layer in self.layers}
-        for name in row_fields(self.parameters, self.layers):
+        for name in row_fields(self.parameters, self.schema):
             t.add_column(name, justify="right" if name in numeric else "left")
         for row in self.rows:
             cells = []

@@ -79,35 +79,42 @@ DEFAULT_WIDTH = 160         # when stdout is not a terminal and COLUMNS is not s
 
 DISSIPATIVE_STYLE = {"asymptotically_stable": "bold green", "unstable": "bold red", "inconclusive": "magenta",
                      None: "red"}
-# (header, wraps) of every column but "why"; the two dissipative ones only for a vehicle
-# with hydrodynamics, beside the ideal verdict and growth.
+# (header, wraps) of every column but "why"; each further layer's verdict and growth rate
+# come beside the ideal ones, only for a vehicle that has the layer.
 _BASE_COLUMNS = (("motion", True), ("verdict", False), ("growth\n1/s", False), ("E–C margin", False),
                  ("closed form", True))
-_DAMPED_COLUMNS = (("with damping", False), ("damped\ngrowth 1/s", False))
+# result key -> (its two columns, the prefix of its notes, the label of its columns in blocks)
+_LAYER_COLUMNS = {
+    "dissipative": ((("with damping", False), ("damped\ngrowth 1/s", False)), "damped", ("with damping", "damped growth")),
+    "closed_loop": ((("closed loop", False), ("loop\ngrowth 1/s", False)), "closed loop",
+                    ("closed loop", "loop growth")),
+}
 
 
-def _damped(results: list[dict[str, Any]]) -> bool:
-    return any("dissipative" in r for r in results)
+def _layers(results: list[dict[str, Any]]) -> tuple[str, ...]:
+    """The further layers the results have, in table order."""
+    return tuple(name for name in _LAYER_COLUMNS if any(name in r for r in results))
 
 
 def _columns(results: list[dict[str, Any]]) -> tuple[tuple[str, bool], ...]:
-    if not _damped(results):
-        return _BASE_COLUMNS
-    return (*_BASE_COLUMNS[:3], *_DAMPED_COLUMNS, *_BASE_COLUMNS[3:])
+    extra = tuple(col for name in _layers(results) for col in _LAYER_COLUMNS[name][0])
+    return (*_BASE_COLUMNS[:3], *extra, *_BASE_COLUMNS[3:])
 
 
-def _dissipative_cells(d: dict[str, Any] | None) -> list[str]:
-    """The dissipative verdict and growth rate, shown beside the ideal ones."""
+def _layer_cells(d: dict[str, Any] | None) -> list[str]:
+    """A further layer's verdict and growth rate, shown beside the ideal ones."""
     if d is None:
         return ["—", "—"]
-    return [f"[{DISSIPATIVE_STYLE.get(d['verdict'], 'red')}]{d['verdict'] or 'error'}[/]",
-            _num(d["growth_rate"], ".3g")]
+    style = DISSIPATIVE_STYLE.get(d["verdict"], VERDICT_STYLE.get(d["verdict"], "red"))
+    growth, tol = d["growth_rate"], d.get("growth_tol")
+    near_zero = growth is not None and tol is not None and abs(growth) <= tol
+    return [f"[{style}]{d['verdict'] or 'error'}[/]", "≈0" if near_zero else _num(growth, ".3g")]
 
 
 def _row_cells(r: dict[str, Any], short_form: bool = False,
-               damped: bool = False) -> tuple[list[str], list[str]]:
-    """The cells of one motion (motion, verdict, growth, [with damping, damped growth],
-    margin, closed form) and its notes (the dissipative ones prefixed "damped:")."""
+               layers: tuple[str, ...] = ()) -> tuple[list[str], list[str]]:
+    """The cells of one motion (motion, verdict, growth, [each further layer's verdict and
+    growth], margin, closed form) and its notes (a further layer's prefixed, e.g. "damped:")."""
     verdict = r["verdict"] or "error"
     # For an unstable motion the spectrum is the evidence; the failed certificate is noise.
     notes = ([] if verdict == "unstable" else [r["energy_casimir"]["note"]]) + r["notes"]
@@ -122,10 +129,14 @@ def _row_cells(r: dict[str, Any], short_form: bool = False,
     d = r.get("dissipative")
     if d and d["closed_form"]:
         closed += f"\nRouth–Hurwitz: {d['closed_form']['verdict']}"
-    notes += [f"damped: {n}" for n in (d["notes"] if d else [])]
+    loop = r.get("closed_loop")
+    if loop and loop["closed_form"]:
+        closed += f"\nshaped Thm 2: {loop['closed_form']['verdict']}"
+    for name in _LAYER_COLUMNS:
+        notes += [f"{_LAYER_COLUMNS[name][1]}: {n}" for n in (r[name]["notes"] if r.get(name) else [])]
     cells = [f"[bold]{r['name']}[/bold]\n{_motion(r)}\n{r['model']}",
              f"[{VERDICT_STYLE.get(r['verdict'], 'red')}]{verdict}[/]", growth_text,
-             *(_dissipative_cells(d) if damped else []), margin_text, closed]
+             *(cell for name in layers for cell in _layer_cells(r.get(name))), margin_text, closed]
     return cells, notes
 
 
@@ -144,9 +155,9 @@ def results_table(results: list[dict[str, Any]], with_notes: bool = True,
         t.add_column(col, **kw, **({"width": widths[k]} if widths else {}))
     if with_notes:
         t.add_column("why", ratio=1)
-    damped = _damped(results)
+    layers = _layers(results)
     for r in results:
-        cells, notes = _row_cells(r, short_form=not with_notes, damped=damped)
+        cells, notes = _row_cells(r, short_form=not with_notes, layers=layers)
         t.add_row(*cells, *(["\n".join(f"• {n}" for n in notes)] if with_notes else []))
     return t
 
@@ -165,15 +176,15 @@ def print_bullets(console: Console, heading: str, items: list[str]) -> None:
 def print_notes(console: Console, results: list[dict[str, Any]]) -> None:
     """The notes of each motion under its name, as bullets with a hanging indent."""
     for r in results:
-        print_bullets(console, r["name"], _row_cells(r, damped=_damped(results))[1])
+        print_bullets(console, r["name"], _row_cells(r, layers=_layers(results))[1])
 
 
 def _extents(results: list[dict[str, Any]], short_form: bool = True) -> list[tuple[int, int]]:
     """(narrowest, natural) width of each column of ``results_table(with_notes=False)``:
     a wrapping column can go down to its longest word, a no-wrap one not below its widest line."""
     headers, wraps = zip(*_columns(results))
-    damped = _damped(results)
-    columns = zip(headers, *[_row_cells(r, short_form, damped)[0] for r in results])
+    layers = _layers(results)
+    columns = zip(headers, *[_row_cells(r, short_form, layers)[0] for r in results])
     out = []
     for wrap, texts in zip(wraps, columns):
         lines = [line for text in texts for line in Text.from_markup(text).plain.split("\n")]
@@ -214,11 +225,12 @@ def print_results(console: Console, results: list[dict[str, Any]]) -> None:
         console.print(results_table(results, with_notes=False, widths=widths))
     else:
         console.print("Steady motions")
-        damped = _damped(results)
-        keys = ("  motion", "  verdict", "  growth", *(("  with damping", "  damped growth") if damped else ()),
-                "  E–C margin", "  closed form")
+        layers = _layers(results)
+        keys = ("  motion", "  verdict", "  growth",
+                *(f"  {label}" for name in layers for label in _LAYER_COLUMNS[name][2]), "  E–C margin",
+                "  closed form")
         for r in results:
-            cells, _ = _row_cells(r, short_form=True, damped=damped)
+            cells, _ = _row_cells(r, short_form=True, layers=layers)
             block = Table.grid(padding=(0, 1))
             block.add_column(no_wrap=True)
             block.add_column(ratio=1)

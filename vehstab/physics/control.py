@@ -273,3 +273,115 @@ def carried_jacobian(mp: MassProperties, mu: Array) -> Array:
     out[..., 1, 0:6] = np.einsum("...i,...ij->...j", gamma, dnu[..., 0:3, :])
     out[..., 1, 6:9] = v
     return out
+
+
+# --------------------------------------------------------------------------- batches
+
+def _map_control(control: Control, fn_scalar, fn_vector, fn_matrix) -> Control:
+    """The control with every numeric field mapped (gains, shaping's w, K and W_q)."""
+    shaping = control.shaping
+    if shaping is not None:
+        shaping = Shaping(fn_matrix(shaping.kinetic), fn_vector(shaping.linear), fn_matrix(shaping.quadratic))
+    gains = tuple(Gain(g.actuator, g.signal, fn_scalar(g.value)) for g in control.gains)
+    return Control(shaping, control.actuators, gains)
+
+
+def broadcast_control(control: Control, shape: tuple[int, ...]) -> Control:
+    """Every coefficient broadcast to batch ``shape`` and flattened to one batch axis, so
+    that it lines up with a flattened batch of states (a scalar control stays scalar)."""
+    if control.batch_shape() == ():
+        return control
+    n = int(np.prod(shape))
+
+    def flat(trailing: int):
+        return lambda x: np.broadcast_to(np.asarray(x, float), shape + np.shape(x)[np.ndim(x) - trailing:]) \
+            .reshape((n,) + np.shape(x)[np.ndim(x) - trailing:])
+    return _map_control(control, flat(0), flat(1), flat(2))
+
+
+def take_control(control: Control, index: NDArray[np.intp]) -> Control:
+    """The sub-batch ``index`` of a flattened control (``broadcast_control``); scalar: itself."""
+    if control.batch_shape() == ():
+        return control
+
+    def pick(trailing: int):
+        return lambda x: np.asarray(x)[index] if np.ndim(x) > trailing else x
+    return _map_control(control, pick(0), pick(1), pick(2))
+
+
+# --------------------------------------------------------------------------- the nonlinear closed loop
+
+@dataclass(frozen=True)
+class Setpoint:
+    """Where the law holds a motion: the steady state mu_e (n,) and the signals' steady
+    values y_e (``Control.signals``; an integral's is 0, psi's and z's the start's)."""
+
+    mu: Array
+    values: Array
+
+
+def signal_values(mp: MassProperties, mu: Array, extra: Array, control: Control) -> Array:
+    """The signals of the law (``Control.signals``) at state mu (..., n) and extra states
+    (..., k) (``Control.extra_states``), SI units (..., n_signals)."""
+    omega, v = velocities(mp, mu)
+    nu = np.concatenate([v, omega], axis=-1)
+    phi, theta = attitude(mu) if mu.shape[-1] == 9 else (np.zeros(mu.shape[:-1]),) * 2
+    state = {**{name: nu[..., k] for k, name in enumerate(STATE_SIGNALS[:6])}, "phi": phi, "theta": theta}
+    names = control.extra_states
+    cols = [state[s] if s in state else extra[..., names.index(s)] for s in control.signals]
+    return np.stack(cols, axis=-1) if cols else np.zeros(mu.shape[:-1] + (0,))
+
+
+def commands(mp: MassProperties, mu: Array, extra: Array, control: Control, setpoint: Setpoint,
+             offset: Array | None = None, saturate: bool = False) -> Array:
+    """The actuator commands -G (y - y_e - offset) (rad for fins, N m per unit for
+    torques), clipped to each actuator's ``limit`` with ``saturate``; ``offset`` (n_signals,)
+    steps a set-point."""
+    y = signal_values(mp, mu, extra, control) - setpoint.values
+    if offset is not None:
+        y = y - offset
+    u = -np.einsum("...as,...s->...a", control.gain_matrix(), y)
+    if saturate:
+        limits = np.array([np.inf if a.limit is None else a.limit for a in control.actuators])
+        u = np.clip(u, -limits, limits)
+    return u
+
+
+def closed_loop_rates(mp: MassProperties, mu: Array, extra: Array, control: Control, hydro: Hydrodynamics | None,
+                      rho: ArrayLike, thrust: ArrayLike, setpoint: Setpoint, offset: Array | None = None,
+                      saturate: bool = False) -> tuple[Array, Array, Array]:
+    """The nonlinear closed loop: (mu_dot, extra_dot, commands) of the physical vehicle
+    (``dynamics.vector_field`` with its hydrodynamics and holding thrust), the shaping torque
+    computed from the state, and the actuators driven by the law (module docstring).  This
+    is the physical field plus the torque law, not the shaped Hamiltonian: the two agree
+    (tests/test_closed_loop.py), which checks the equivalence."""
+    from vehstab.physics.dynamics import Forcing, vector_field
+
+    n = mu.shape[-1]
+    forcing = None if hydro is None else Forcing(hydro, rho, thrust)
+    mu_dot = vector_field(mp, mu, forcing)
+    if control.shaping is not None:
+        mu_dot = mu_dot.copy()
+        mu_dot[..., 0:3] += shaping_torque(control.shaping, mu)
+    u = commands(mp, mu, extra, control, setpoint, offset, saturate)
+    if control.actuators:
+        omega, v = velocities(mp, mu)
+        forces = np.einsum("...fa,...a->...f", actuator_forces(control, hydro, rho, np.concatenate([v, omega], -1)), u)
+        from vehstab.physics.forces import SNAME_TO_BODY
+
+        mu_dot = mu_dot.copy()
+        mu_dot[..., 0:6] += forces[..., SNAME_TO_BODY]
+    names = control.extra_states
+    rates = []
+    if names:
+        psi_dot, z_dot = carried_rates(mp, mu) if n == 9 else (np.zeros(mu.shape[:-1]),) * 2
+        y = signal_values(mp, mu, extra, control) - setpoint.values
+        for name in names:
+            if name == "psi":
+                rates.append(psi_dot)
+            elif name == "z":
+                rates.append(z_dot)
+            else:
+                rates.append(y[..., control.signals.index(name[len(INTEGRAL_PREFIX):])])
+    extra_dot = np.stack(rates, axis=-1) if rates else np.zeros(mu.shape[:-1] + (0,))
+    return mu_dot, extra_dot, u

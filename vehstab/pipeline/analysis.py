@@ -191,6 +191,6 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
             batch_motion = dataclasses.replace(first, name="batch", **fields)
             batch = classify(vehicle, batch_motion, tolerances)
             for row, i in enumerate(chunk):
-                results[i] = attach_modes(results_from_batch(batch, row, motions[i]), batch, row,
+                results[i] = attach_modes(results_from_batch(batch, row, motions[i], vehicle.control), batch, row,
                                           getattr(vehicle, "hydrodynamics", None), float(vehicle.fluid_density))
     return results

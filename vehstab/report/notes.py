@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from vehstab.report.numbers import rate_text
 from vehstab.stability.dissipative.layer import FIN_NO_FLOW, FIN_OFF_AXIS, DissipativeResult, mode_name
 from vehstab.stability.ideal.layer import IdealResult
 from vehstab.stability.ideal.theorems import axial_axis, leonard_structure
@@ -138,10 +139,6 @@ def _is_major_axis(batch: BatchAnalysis, i: int, axis: str) -> bool:
     return bool(m[k] <= np.min(m) * (1 + batch.ideal.tolerances.symmetry_rtol))
 
 
-def _rate_text(growth: float) -> str:
-    return f"{growth:.4g} 1/s (time constant {1.0 / abs(growth):.3g} s)" if growth else f"{growth:.4g} 1/s"
-
-
 def dissipative_notes(block: dict[str, Any], layer: DissipativeResult, i: int, ideal: Verdict | None) -> list[str]:
     """Why the dissipative verdict is what it is, and where its model is stretched."""
     verdict, growth = block["verdict"], block["growth_rate"]
@@ -150,12 +147,12 @@ def dissipative_notes(block: dict[str, Any], layer: DissipativeResult, i: int, i
     if verdict is None:
         return ["computation failed: the ideal-fluid layer failed at this point"]
     if verdict == "asymptotically_stable":
-        notes.append(f"asymptotically stable: every mode decays, the slowest at {_rate_text(growth)}")
+        notes.append(f"asymptotically stable: every mode decays, the slowest at {rate_text(growth)}")
     elif verdict == "unstable":
         lead = max((complex(*z) for z in block["eigenvalues"]), key=lambda z: z.real)
         kind = "a real eigenvalue" if abs(lead.imag) <= 1e-9 * abs(lead) else "an oscillatory mode"
         notes.append(f"unstable with the forces beyond the ideal fluid: {kind} ({mode_name(layer.mode_shares[i])}) "
-                     f"grows at {_rate_text(growth)}")
+                     f"grows at {rate_text(growth)}")
     else:
         mode = f"the {mode_name(layer.mode_shares[i])} mode"
         notes.append(f"inconclusive: nothing damps {mode} (largest Re lambda = {growth:.3g} 1/s, within "

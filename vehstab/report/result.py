@@ -18,7 +18,9 @@ from vehstab.physics.dynamics import MODELS
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
 from vehstab.physics.mass_properties import MassProperties, added_mass_matrix
 from vehstab.physics.vehicle import Vehicle
+from vehstab.report.closed_loop import closed_loop_dict
 from vehstab.report.notes import dissipative_notes, result_notes
+from vehstab.report.numbers import finite_or_none
 from vehstab.stability.closed_form import ClosedFormResult
 from vehstab.stability.dissipative.layer import DissipativeResult
 from vehstab.stability.ideal.layer import IdealResult
@@ -27,21 +29,6 @@ from vehstab.stability.results import BatchAnalysis
 from vehstab.stability.verdicts import Verdict
 
 SCHEMA_VERSION = 1
-
-
-def finite_or_none(x: Any) -> Any:
-    """A JSON-safe copy: floats that are NaN or infinite become None, recursively."""
-    if isinstance(x, dict):
-        return {k: finite_or_none(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [finite_or_none(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
 
 
 @dataclass(frozen=True)
@@ -68,6 +55,7 @@ class StabilityResult:
     krein: dict[str, Any] | None = None
     dissipation: dict[str, Any] | None = None
     dissipative: dict[str, Any] | None = None
+    closed_loop: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; the layout documented in docs/json.md."""
@@ -85,6 +73,8 @@ class StabilityResult:
                                "modes": self.modes, "krein": self.krein, "dissipation": self.dissipation}
         if self.dissipative is not None:          # only with hydrodynamics: other outputs are unchanged
             out["dissipative"] = self.dissipative
+        if self.closed_loop is not None:          # only with control
+            out["closed_loop"] = self.closed_loop
         return finite_or_none(out)
 
 
@@ -157,8 +147,9 @@ def dissipative_dict(layer: DissipativeResult | None, i: int, ideal: Verdict | N
     return finite_or_none(out)
 
 
-def results_from_batch(batch: BatchAnalysis, i: int, motion: object) -> StabilityResult:
-    """Build the result object of point ``i`` of a ``BatchAnalysis``."""
+def results_from_batch(batch: BatchAnalysis, i: int, motion: object, control: Any = None) -> StabilityResult:
+    """Build the result object of point ``i`` of a ``BatchAnalysis`` (``control``: the
+    vehicle's, for its closed-loop block)."""
     points, ideal = batch.points, batch.ideal
     n = int(points.model_dim[i])
     state = points.state[i]
@@ -185,4 +176,5 @@ def results_from_batch(batch: BatchAnalysis, i: int, motion: object) -> Stabilit
     )
     # The first note explains the energy-Casimir test; the rest explain the verdict.
     ec["note"], *notes = result_notes(draft, batch, i)
-    return dataclasses.replace(draft, notes=notes, dissipative=dissipative_dict(batch.dissipative, i, draft.verdict))
+    return dataclasses.replace(draft, notes=notes, dissipative=dissipative_dict(batch.dissipative, i, draft.verdict),
+                               closed_loop=closed_loop_dict(batch, i, control))

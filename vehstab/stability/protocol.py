@@ -8,7 +8,9 @@ maps, the CLI's ``--layer``) goes through this protocol, never through a layer's
 * ``present``: whether the vehicle has this layer (the forced system needs ``needs``, its
   hydrodynamics);
 * ``analyse``: the layer at a batch of points;
-* ``columns``: what a sweep row carries of it (names, kinds, netCDF attributes);
+* ``columns(vehicle)``: what a sweep row carries of it (names, kinds, netCDF attributes;
+  the closed loop's depend on the vehicle's actuators), the first being its verdict
+  (``verdict_column``) and the second its growth rate (``growth_column``);
 * ``bisection_value`` and ``bisects_on_sign``: the quantity whose sign ``boundary``
   bisects between two verdicts where it is exact to round-off, and when it may;
 * ``threshold_forms``: the closed forms ``boundary`` solves for a threshold's value.
@@ -55,13 +57,17 @@ class Layer:
     table: DecisionTable
     title: str                       # e.g. "dissipative verdict (damping, fins, holding thrust)"
     needs: str                       # the config key the layer needs ("" for none), for messages
-    columns: tuple[Column, ...]
+    verdict_column: str              # the name of its verdict column in sweep rows
+    growth_column: str               # and of its growth rate
     sign_method: str                 # how boundary reports a sign bisection ("margin", "growth-root")
     polish: bool                     # whether boundary polishes a verdict bisection by the growth rate
     hamiltonian: bool                # a Hamiltonian spectrum: boundary reports how it loses stability, maps
                                      # draw Leonard's theorems and the mechanisms
 
     def present(self, vehicle: Any) -> bool:
+        raise NotImplementedError
+
+    def columns(self, vehicle: Any) -> tuple[Column, ...]:
         raise NotImplementedError
 
     def default_tolerances(self) -> Any:
@@ -86,11 +92,3 @@ class Layer:
         """``threshold_forms`` evaluated without the layer's spectrum, where the forms allow it
         (cheaper, for solving a closed form alone); None where they need the whole layer."""
         return None
-
-    @property
-    def verdict_column(self) -> str:
-        return self.columns[0].name
-
-    @property
-    def growth_column(self) -> str:
-        return self.columns[1].name

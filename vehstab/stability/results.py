@@ -132,7 +132,7 @@ def residual_message(mp: MassProperties, mu: Array, rtol: float) -> str:
 class Spectrum:
     """One layer's spectrum at N points, structural zeros removed (SI: 1/s).
 
-    ``eigenvalues`` is (N, 9), NaN-padded beyond ``count``; ``structural_zeros`` counts the
+    ``eigenvalues`` is (N, 9) (more for a closed loop with extra states), NaN-padded beyond ``count``; ``structural_zeros`` counts the
     zeros the conserved quantities force, which are not in it; ``growth_rate`` is the
     largest real part and ``growth_tol`` the tolerance it was compared with.
     """
@@ -144,8 +144,8 @@ class Spectrum:
     growth_tol: Array
 
     @classmethod
-    def empty(cls, n: int) -> "Spectrum":
-        return cls(np.full((n, 9), np.nan + 0j), np.zeros(n, np.int64), np.zeros(n, np.int64),
+    def empty(cls, n: int, width: int = 9) -> "Spectrum":
+        return cls(np.full((n, width), np.nan + 0j), np.zeros(n, np.int64), np.zeros(n, np.int64),
                    np.full(n, np.nan), np.full(n, np.nan))
 
     def at(self, i: int) -> NDArray[np.complex128]:

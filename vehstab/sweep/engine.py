@@ -41,7 +41,7 @@ def sweep_columns(vehicle: object) -> list[Column]:
     """The result columns of every layer the vehicle has, in registry order (the ideal
     layer's verdict, growth_rate, margin, theorem, theorem_verdict; then, with
     hydrodynamics, dissipative_verdict and dissipative_growth_rate)."""
-    return [column for layer in present_layers(vehicle) for column in layer.columns]
+    return [column for layer in present_layers(vehicle) for column in layer.columns(vehicle)]
 
 
 def _dtype(column: Column) -> type:
@@ -106,7 +106,7 @@ def _classified_block(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -
         # a loop over failed points only, to keep the core's own messages
         errors = {int(i): batch.error(int(i)) for i in np.flatnonzero(batch.error_code >= 0)}
     columns = {column.name: column.get(batch.layers[layer.name]).astype(_dtype(column), copy=False)
-               for layer in present_layers(vehicle) for column in layer.columns}
+               for layer in present_layers(vehicle) for column in layer.columns(vehicle)}
     return ChunkResult(start, stop, grid.values_at(start, stop), columns, errors, batch.error_code.astype(np.int8))
 
 

@@ -314,7 +314,9 @@ class DissipativeLayer(Layer):
     table = TABLE
     title = "dissipative verdict (damping, fins, holding thrust)"
     needs = "hydrodynamics"
-    columns = (
+    verdict_column = "dissipative_verdict"
+    growth_column = "dissipative_growth_rate"
+    COLUMNS = (
         Column("dissipative_verdict", "verdict", _verdicts,
                {"units": "1", "comment": "verdict of the forced system (damping, fins, holding thrust)"}, TABLE.words),
         Column("dissipative_growth_rate", "float", _growth,
@@ -323,6 +325,9 @@ class DissipativeLayer(Layer):
     sign_method = "growth-root"
     polish = False
     hamiltonian = False
+
+    def columns(self, vehicle: object) -> tuple[Column, ...]:
+        return self.COLUMNS
 
     def present(self, vehicle: Vehicle) -> bool:
         return vehicle.hydrodynamics is not None

@@ -191,27 +191,41 @@ def analysable(points: Points) -> NDArray[np.bool_]:
     return points.ok | (points.error_code == RESIDUAL_ERROR)
 
 
-def analyse(points: Points, tol: Tolerances, fast: bool = False) -> IdealResult:
-    """The ideal layer at every analysable point; marks the points whose spectrum or
-    tolerance came out non-finite (``NONFINITE_RESULT_ERROR`` in ``points``)."""
-    n_pts = len(points)
-    mp, state = points.mp, points.state
+def certify(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], member: NDArray[np.bool_],
+            tol: Tolerances, fast: bool = False, shaping: Shaping | None = None,
+            symmetric: NDArray[np.bool_] | None = None) -> tuple[Spectrum, Certificate]:
+    """Spectrum and energy-Casimir test at the points of ``member``, grouped by model
+    (``model_dim``) and conserved set: the Casimirs and the momentum integral of each axis
+    about which the vehicle (and ``symmetric``, (N, 3), when given: e.g. the shaping) is
+    axisymmetric.  With ``shaping``, of the shaped Hamiltonian."""
+    n_pts = state.shape[0]
     spec, cert = Spectrum.empty(n_pts), Certificate.empty(n_pts)
-    finite = analysable(points)
     for n in (6, 9):
-        member = (points.model_dim == n) & finite
-        if not member.any():
+        inside = (model_dim == n) & member
+        if not inside.any():
             continue
+        axes = integrals.symmetry_axes(mp, n, tol.symmetry_rtol)
+        if symmetric is not None:
+            axes = axes & symmetric
         # Encode the symmetry-axes mask as 3 bits so grouping is a cheap integer unique.
-        code = integrals.symmetry_axes(mp, n, tol.symmetry_rtol) @ np.array([1, 2, 4])
-        for key in np.unique(code[member]):
-            idx = np.flatnonzero(member & (code == key))
+        code = axes @ np.array([1, 2, 4])
+        for key in np.unique(code[inside]):
+            idx = np.flatnonzero(inside & (code == key))
             group = integrals.conserved_set(n, tuple(bool(key >> b & 1) for b in range(3)))
             cert.conserved_set[idx] = len(cert.conserved_names)
             cert.conserved_names.append(tuple(item.name for item in group))
             whole = idx.size == n_pts                     # one group: no copies
             _analyse_group(mp if whole else mp.take(idx), state[:, :n] if whole else state[idx, :n], group, tol,
-                           spec, cert, idx, fast)
+                           spec, cert, idx, fast, shaping)
+    return spec, cert
+
+
+def analyse(points: Points, tol: Tolerances, fast: bool = False) -> IdealResult:
+    """The ideal layer at every analysable point; marks the points whose spectrum or
+    tolerance came out non-finite (``NONFINITE_RESULT_ERROR`` in ``points``)."""
+    mp, state = points.mp, points.state
+    finite = analysable(points)
+    spec, cert = certify(mp, state, points.model_dim, finite, tol, fast)
     verdict = decide(spec.growth_rate, spec.growth_tol, cert.margin, tol.margin_tol)
     verdict[cert.near_degenerate & (verdict == TABLE.code(Verdict.LYAPUNOV_STABLE))] = TABLE.inconclusive
     # An overflowed scale (e.g. a speed of 1e200) would make every tolerance infinite and
@@ -268,7 +282,9 @@ class IdealLayer(Layer):
     table = TABLE
     title = "ideal-fluid verdict"
     needs = ""
-    columns = (
+    verdict_column = "verdict"
+    growth_column = "growth_rate"
+    COLUMNS = (
         Column("verdict", "verdict", _verdicts, {"units": "1"}, TABLE.words),
         Column("growth_rate", "float", _growth,
                {"long_name": "largest real part of the restricted spectrum", "units": "1/s"}),
@@ -283,6 +299,9 @@ class IdealLayer(Layer):
     sign_method = "margin"
     polish = True
     hamiltonian = True
+
+    def columns(self, vehicle: object) -> tuple[Column, ...]:
+        return self.COLUMNS
 
     def present(self, vehicle: object) -> bool:
         return True

@@ -25,14 +25,15 @@ modes.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import dynamics, integrals
 from vehstab.physics.mass_properties import MassProperties
-from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
 from vehstab.physics.scaling import scaled_pieces
+from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
 from vehstab.stability.spectrum import restricted_linearisation
 
 Array = NDArray[np.float64]
@@ -96,11 +97,12 @@ def body_frame(lam: Array, free: Array, group: tuple) -> Array:
 
 
 def point_problem(mp: MassProperties, mu: Array, group: tuple, rank_tol: float,
-                  span_rtol: float = 1e-8) -> PointProblem:
+                  span_rtol: float = 1e-8, shaping: Any = None) -> PointProblem:
     """Assemble ``PointProblem`` for one point (``mp`` a batch of one, ``mu`` (n,)) from
-    ``scaling.scaled_pieces``, the SVD kernel and ``energy_casimir.multipliers``."""
+    ``scaling.scaled_pieces``, the SVD kernel and ``energy_casimir.multipliers`` (of the
+    shaped Hamiltonian with ``shaping``)."""
     mu2 = mu[None, :]
-    pc = scaled_pieces(mp, mu2, group)
+    pc = scaled_pieces(mp, mu2, group, shaping)
     d, dd, quad = pc["d"], pc["dd"], pc["quad"]
     r = int(np.sum(pc["s"] > rank_tol, axis=-1)[0])
     kernel = pc["u"][..., r:]

@@ -1,0 +1,374 @@
+"""The closed-loop verdict: the vehicle with its controller (``Vehicle.control``).
+
+Two cases (docs/physics.md, "Feedback that keeps the structure", "Actuators and autopilots"):
+
+* **Conservative** (energy shaping only: no hydrodynamics, no gains).  The closed loop is
+  Lie-Poisson with the shaped Hamiltonian H_c = H + V + W: the ideal layer's test
+  (``ideal.layer.certify`` with the shaping) gives the four-word verdict, with the
+  energy-Casimir certificate of H_c and the shaped Theorem 2 (``closed_form``) as its
+  cross-check.
+* **Forced** (hydrodynamics, or actuators with gains).  The spectrum of the closed loop's
+  linear model (``model``), restricted to |Gamma| = 1, decides as the dissipative layer
+  does: ``asymptotically_stable``, ``unstable`` or ``inconclusive`` (with a real part
+  certain in sign by its conditioning deciding next to the kinetic-energy edge).  The mode
+  that grows or that nothing damps is named (heading, depth, an integrator, or the body
+  modes' labels).  With shaping, the conservative part's certificate is reported as
+  evidence, and whether the damping present decreases H_c to first order
+  (``dissipation_rate``: the largest rate of the certificate's quadratic form under the
+  force Jacobian, projected on the level set; <= 0 means it decreases).
+
+Loop-at-a-time margins (``margins.loop_margins``) are computed for every actuator with
+gains where the closed loop is asymptotically stable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics.control import Control, Shaping, broadcast_control, take_control
+from vehstab.physics.forces import broadcast_hydro, take_hydro
+from vehstab.physics.mass_properties import MassProperties
+from vehstab.physics.vehicle import Vehicle
+from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
+from vehstab.stability.closed_loop.closed_form import SHAPED_THEOREMS
+from vehstab.stability.closed_loop.model import LinearModel, linear_model, model_dim
+from vehstab.stability.dissipative.layer import DissipativeTolerances, decide as decide_forced
+from vehstab.stability.ideal.layer import Certificate, analysable, certify, decide as decide_ideal
+from vehstab.stability.ideal.tolerances import Tolerances
+from vehstab.stability.modes.modes import dof_energy_shares, label_from_shares
+from vehstab.stability.protocol import Column, Layer
+from vehstab.stability.results import LayerResult, Points, Spectrum
+from vehstab.stability.spectrum import CONDITIONED_RTOL, _eigvals, conditioned_tols
+from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
+
+Array = NDArray[np.float64]
+TABLE = DecisionTable("closed_loop", (Verdict.UNSTABLE, Verdict.INCONCLUSIVE, Verdict.SPECTRALLY_STABLE,
+                                      Verdict.LYAPUNOV_STABLE, Verdict.ASYMPTOTICALLY_STABLE))
+EXTRA_MODE_RTOL = 0.5        # a mode with at least this share of its (balanced) norm in one extra state is that state's
+
+
+@dataclass(frozen=True)
+class ClosedLoopTolerances:
+    """The closed loop's tolerances: the ideal layer's for the conservative case and the
+    certificate, the dissipative layer's for the forced spectrum."""
+
+    conservative: Tolerances = Tolerances()
+    forced: DissipativeTolerances = DissipativeTolerances()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"conservative": self.conservative.to_dict(), "forced": self.forced.to_dict()}
+
+
+@dataclass
+class ClosedLoopResult(LayerResult):
+    """The closed-loop layer over N points: ``LayerResult`` plus what only it computes.
+
+    ``conservative`` (N,) True where the loop is the shaped Lie-Poisson system (four-word
+    verdict); ``certificate``: the energy-Casimir test of H_c (None without shaping);
+    ``model_dim`` (N,) 6 or 9; ``thrust`` (N, 6) the holding (X, Y, Z, K, M, N); ``mode``
+    (N,) object: the name of the mode that grows or that nothing damps (None elsewhere);
+    ``margins``: actuator name -> ``margins.LoopMargins`` (only where the loop is
+    asymptotically stable); ``dissipation_rate`` (N,) 1/s (NaN where it does not apply).
+    """
+
+    conservative: NDArray[np.bool_]
+    certificate: Certificate | None
+    model_dim: NDArray[np.int64]
+    thrust: Array
+    mode: NDArray[np.object_]
+    margins: dict[str, Any]
+    dissipation_rate: Array
+
+    @property
+    def bisection(self) -> Array:
+        """The quantity ``boundary`` bisects on: the certificate's margin where conservative,
+        the growth rate where forced."""
+        margin = self.certificate.margin if self.certificate is not None else np.full(len(self.verdict), np.nan)
+        return np.where(self.conservative, margin, self.growth_rate)
+
+
+def _shaping_symmetry(shaping: Shaping | None, count: int) -> NDArray[np.bool_] | None:
+    """(N, 3): the axes b_i about which V and W are invariant (K and W_q commute with
+    hat(e_i), w along e_i), so that Pi_i stays an integral of the shaped loop."""
+    if shaping is None:
+        return None
+    from vehstab.physics.mass_properties import hat
+
+    out = np.ones((count, 3), bool)
+    k = np.broadcast_to(np.asarray(shaping.kinetic, float), (count, 3, 3))
+    q = np.broadcast_to(np.asarray(shaping.quadratic, float), (count, 3, 3))
+    w = np.broadcast_to(np.asarray(shaping.linear, float), (count, 3))
+    for i in range(3):
+        e = hat(np.eye(3)[i])
+        for m in (k, q):
+            size = np.maximum(np.max(np.abs(m), axis=(-2, -1)), np.finfo(float).tiny)
+            out[:, i] &= np.max(np.abs(m @ e - e @ m), axis=(-2, -1)) <= 1e-12 * size
+        across = np.delete(w, i, axis=-1)
+        out[:, i] &= np.max(np.abs(across), axis=-1) <= 1e-12 * np.maximum(np.max(np.abs(w), axis=-1),
+                                                                             np.finfo(float).tiny)
+    return out
+
+
+def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None = None,
+            fast: bool = False) -> ClosedLoopResult:
+    """The closed-loop layer at the points of ``points`` that have no error."""
+    tol = tol or ClosedLoopTolerances()
+    n_pts = len(points)
+    control = broadcast_control(vehicle.control, points.batch_shape)
+    hydro = None if vehicle.hydrodynamics is None else broadcast_hydro(vehicle.hydrodynamics, points.batch_shape)
+    rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), points.batch_shape).reshape(-1)
+    dims = model_dim(points.mp.cg_offset, control)
+    conservative = np.full(n_pts, hydro is None and not control.gains)
+    ok = points.ok
+    certificate = None
+    spec = Spectrum.empty(n_pts, 9 + len(control.extra_states))
+    verdict = TABLE.full(n_pts)
+    closed = ClosedFormResult.empty(tuple(SHAPED_THEOREMS.values()), n_pts)
+    if control.shaping is not None:
+        spec_c, certificate = certify(points.mp, _state(points, dims), dims, analysable(points) & ok,
+                                      tol.conservative, shaping=control.shaping,
+                                      symmetric=_shaping_symmetry(control.shaping, n_pts))
+    if conservative.all():
+        spec = spec_c
+        verdict[:] = decide_ideal(spec.growth_rate, spec.growth_tol, certificate.margin, tol.conservative.margin_tol)
+        lyapunov = certificate.near_degenerate & (verdict == TABLE.code(Verdict.LYAPUNOV_STABLE))
+        verdict[lyapunov] = TABLE.inconclusive
+        _shaped_closed_forms(points, control.shaping, tol.conservative, closed, ok & (dims == 9))
+    thrust = np.where(ok[:, None], 0.0, np.nan) * np.ones((n_pts, 6))     # no forces: no thrust
+    out = ClosedLoopResult(TABLE, verdict, spec, closed, tol, conservative, certificate, dims,
+                           thrust, np.full(n_pts, None, object),
+                           {control.actuators[a].name: None for a in control.controlled}, np.full(n_pts, np.nan))
+    if not conservative.all():
+        for n in (6, 9):
+            idx = np.flatnonzero(ok & (dims == n))
+            if idx.size:
+                _forced(points, control, hydro, rho, n, idx, tol, out, fast)
+    if certificate is not None and hydro is not None and not fast:
+        _dissipation_rates(points, control, hydro, rho, tol, out)
+    out.verdict[~ok] = ERROR_CODE
+    out.closed_form.forget(~ok)
+    return out
+
+
+def _dissipation_rates(points: Points, control: Control, hydro: Any, rho: Array, tol: ClosedLoopTolerances,
+                       out: ClosedLoopResult) -> None:
+    """Whether the damping present decreases the shaped loop's certificate to first order.
+
+    At each certified point, with S the restricted second variation of H_c - sum lambda_k C_k
+    (definite; its sign made positive) and M_d = Z^T L_d Z the force Jacobian's part of the
+    linearisation, projected on the level set, d/dt (1/2 zeta^T S zeta) = zeta^T sym(S M_d)
+    zeta: the largest rate (1/s) of the generalised problem sym(S M_d) x = rate S x.  A rate
+    <= 0 means the forces decrease the certificate's energy in every direction, to first
+    order; a positive one that some perturbation feeds it (docs/physics.md, "Feedback that
+    keeps the structure": physical damping dissipates H, not H_c).
+    """
+    from vehstab.physics.dynamics import Forcing, force_jacobian
+    from vehstab.stability.modes.modes import group_from_names, point_problem
+
+    cert = out.certificate
+    certified = np.flatnonzero(points.ok & (cert.margin > tol.conservative.margin_tol) & ~cert.near_degenerate)
+    state = _state(points, out.model_dim)
+    for i in certified:
+        n = int(out.model_dim[i])
+        mp = points.mp.take(np.array([i]))
+        local = take_control(control, np.array([i]))
+        problem = point_problem(mp, state[i, :n], group_from_names(cert.conserved(i), n), tol.conservative.rank_tol,
+                                tol.conservative.span_rtol, local.shaping)
+        s = problem.s_body * np.sign(cert.definite[i] or 1)
+        jac = force_jacobian(mp, Forcing(take_hydro(hydro, np.array([i])), rho[i]), state[i:i + 1, :n])[0]
+        m_d = problem.kernel.T @ (jac * problem.d[None, :] / problem.d[:, None]) @ problem.kernel
+        w, v = np.linalg.eigh(s)
+        if w[0] <= 0:
+            continue                               # the body-frame form is not definite: no rate to report
+        root = v / np.sqrt(w)
+        sym = 0.5 * (s @ m_d + m_d.T @ s)
+        out.dissipation_rate[i] = float(np.linalg.eigvalsh(root.T @ sym @ root)[-1])
+
+
+def _state(points: Points, dims: NDArray[np.int64]) -> Array:
+    """The points' states, Gamma = e3 where the ideal layer's 6-D state has none (l = 0)."""
+    state = points.state.copy()
+    six = points.model_dim == 6
+    state[six, 6:9] = np.where(np.isfinite(state[six, 6:9]), state[six, 6:9], [0.0, 0.0, 1.0])
+    return state
+
+
+def _shaped_closed_forms(points: Points, shaping: Shaping, tol: Tolerances, closed: ClosedFormResult,
+                         member: NDArray[np.bool_]) -> None:
+    idx = np.flatnonzero(member)
+    if idx.size == 0:
+        return
+    mp, mu = points.mp.take(idx), _state(points, np.full(len(points), 9))[idx]
+    local = take_control(Control(shaping), idx).shaping
+    for k, form in enumerate(closed.forms):
+        with np.errstate(all="ignore"):
+            check = form.check(mp, mu, local, tol.symmetry_rtol)
+            codes, holds = decide_closed_form(form, check, tol.theorem_rtol, TABLE)
+        closed.record(k, check, codes, holds, check.applies, idx)
+
+
+def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, idx: NDArray[np.intp],
+            tol: ClosedLoopTolerances, out: ClosedLoopResult, fast: bool) -> None:
+    """The forced closed loop at the points ``idx`` of model dimension n."""
+    mp = points.mp.take(idx)
+    mu = _state(points, out.model_dim)[idx, :n]
+    local = take_control(control, idx)
+    model = linear_model(mp, mu, local, None if hydro is None else take_hydro(hydro, idx), rho[idx])
+    restricted = model.restricted(model.a_closed)
+    finite = np.all(np.isfinite(restricted), axis=(-2, -1))
+    frobenius = np.sqrt(np.einsum("nij,nij->n", restricted, restricted))
+    growth_tol = tol.forced.growth_rtol * np.where(finite, frobenius, np.nan)
+    eig = _eigvals(restricted)
+    growth = np.max(eig.real, axis=-1)
+    candidate = finite & (np.abs(growth) <= growth_tol) & (np.abs(growth) > CONDITIONED_RTOL * frobenius)
+    growing, decaying = conditioned_tols(restricted, frobenius, candidate, growth_tol)
+    growth_tol = np.where(np.isnan(growing), np.where(np.isnan(decaying), growth_tol, decaying), growing)
+    codes = decide_forced(growth, growth_tol)
+    codes[~(finite & np.isfinite(growth))] = ERROR_CODE
+    # The forced decision table's codes are the closed loop's (one code table for every layer).
+    out.verdict[idx] = codes
+    out.spectrum.store(idx, eig, n + len(model.extra) - restricted.shape[-1], growth, growth_tol)
+    out.thrust[idx] = model.thrust
+    if fast:
+        return
+    lead = np.flatnonzero((codes == TABLE.inconclusive) | (codes == TABLE.unstable))
+    if lead.size:
+        out.mode[idx[lead]] = _mode_names(mp.take(lead), model, restricted[lead], lead)
+    stable = np.flatnonzero(codes == TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
+    _margins(model, stable, idx, local, out)
+
+
+def _margins(model: LinearModel, stable: NDArray[np.intp], idx: NDArray[np.intp], control: Control,
+             out: ClosedLoopResult) -> None:
+    """Loop-at-a-time margins of every actuator with gains, at the asymptotically stable points."""
+    if stable.size == 0 or not control.controlled:
+        return
+    from vehstab.stability.closed_loop import margins as margin_kernel
+
+    a_closed = model.a_closed[stable]
+    for a in control.controlled:
+        name = control.actuators[a].name
+        b = model.b[stable, :, a]
+        c = np.einsum("ns,nsx->nx", model.gains[stable, a, :], model.c[stable])
+        out.margins[name] = _scatter(out.margins.get(name), margin_kernel.loop_margins(a_closed, b, c),
+                                     idx[stable], len(out.verdict))
+
+
+def _scatter(previous: Any, result: Any, rows: NDArray[np.intp], n: int) -> Any:
+    """``result`` (a ``LoopMargins`` of the points ``rows``) placed in one over all n points
+    (merged with ``previous``, another model dimension's), NaN elsewhere."""
+    fields = {}
+    for name, value in vars(result).items():
+        value = np.asarray(value)
+        old = None if previous is None else np.asarray(getattr(previous, name))
+        width = value.shape[1:] if old is None else tuple(max(a, b) for a, b in zip(value.shape[1:], old.shape[1:]))
+        full = np.full((n,) + width, np.nan if value.dtype.kind == "f" else False, dtype=value.dtype)
+        if old is not None:
+            full[(slice(None),) + tuple(slice(0, w) for w in old.shape[1:])] = old
+        full[(rows,) + tuple(slice(0, w) for w in value.shape[1:])] = value
+        fields[name] = full
+    return type(result)(**fields)
+
+
+def _mode_names(mp: MassProperties, model: LinearModel, restricted: Array, lead: NDArray[np.intp]) -> list[str]:
+    """The name of the eigenvector of the largest real part: an extra state (heading,
+    depth, an integrator) where it holds most of the mode, else the body modes' label."""
+    eig, vec = np.linalg.eig(restricted)
+    top = np.argmax(eig.real, axis=-1)
+    zeta = np.take_along_axis(vec, top[:, None, None], axis=-1)[..., 0]
+    z = model.tangent()[lead]
+    x = np.einsum("nij,nj->ni", z, zeta) * model.scales[lead]           # SI deviations
+    balanced = np.abs(np.einsum("nij,nj->ni", z, zeta))
+    share = balanced / np.maximum(np.linalg.norm(balanced, axis=-1, keepdims=True), np.finfo(float).tiny)
+    from vehstab.physics.dynamics import velocities
+
+    omega, v = velocities(mp, x[:, :model.n])
+    shares = dof_energy_shares(mp, omega, v)
+    names = []
+    for k in range(len(lead)):
+        extra = share[k, model.n:]
+        if extra.size and extra.max() >= EXTRA_MODE_RTOL:
+            state = model.extra[int(np.argmax(extra))]
+            names.append({"psi": "heading", "z": "depth"}.get(state, f"integrator {state}"))
+        elif np.all(shares[k] == 0):
+            names.append("orientation")
+        else:
+            names.append(label_from_shares(shares[k]))
+    return names
+
+
+def _verdicts(result: ClosedLoopResult) -> NDArray[np.int8]:
+    return result.verdict
+
+
+def _growth(result: ClosedLoopResult) -> Array:
+    return result.growth_rate
+
+
+def _margin_column(name: str, field: str) -> Any:
+    def get(result: ClosedLoopResult) -> Array:
+        margins = result.margins.get(name)
+        return np.full(len(result.verdict), np.nan) if margins is None else getattr(margins, field)
+    return get
+
+
+class ClosedLoopLayer(Layer):
+    """The closed-loop layer in the registry (``stability.protocol.Layer``); present for a
+    vehicle with a ``control`` key."""
+
+    name = "closed_loop"
+    table = TABLE
+    title = "closed-loop verdict (the vehicle with its controller)"
+    needs = "control"
+    sign_method = "closed-loop"
+    polish = True
+    hamiltonian = False
+    verdict_column = "closed_loop_verdict"
+    growth_column = "closed_loop_growth_rate"
+
+    def columns(self, vehicle: Vehicle) -> tuple[Column, ...]:
+        base = (Column("closed_loop_verdict", "verdict", _verdicts,
+                       {"units": "1", "comment": "verdict of the vehicle with its controller"}, TABLE.words),
+                Column("closed_loop_growth_rate", "float", _growth,
+                       {"long_name": "largest real part of the closed-loop spectrum", "units": "1/s"}))
+        control = vehicle.control
+        loops = [control.actuators[a].name for a in control.controlled]
+        extra = []
+        for name in loops:
+            extra += [Column(f"{name}_gain_margin_lower", "float", _margin_column(name, "gain_lower"),
+                             {"long_name": f"lower gain margin of the {name} loop (factor)", "units": "1"}),
+                      Column(f"{name}_gain_margin_upper", "float", _margin_column(name, "gain_upper"),
+                             {"long_name": f"upper gain margin of the {name} loop (factor)", "units": "1"}),
+                      Column(f"{name}_phase_margin", "float", _margin_column(name, "phase_margin"),
+                             {"long_name": f"phase margin of the {name} loop", "units": "degree"})]
+        return base + tuple(extra)
+
+    def present(self, vehicle: Vehicle) -> bool:
+        return vehicle.control is not None
+
+    def default_tolerances(self) -> ClosedLoopTolerances:
+        return ClosedLoopTolerances()
+
+    def analyse(self, vehicle: Vehicle, points: Points, tolerances: Any, fast: bool) -> ClosedLoopResult:
+        return analyse(vehicle, points, tolerances, fast)
+
+    def bisection_value(self, result: ClosedLoopResult) -> Array:
+        return result.bisection
+
+    def bisects_on_sign(self, code_a: NDArray[np.int64], code_b: NDArray[np.int64], value_a: Array,
+                        value_b: Array) -> NDArray[np.bool_]:
+        """A certified side's margin is linear in the distance to its boundary; between
+        asymptotically stable and unstable the growth rate crosses zero."""
+        lyapunov, asymptotic = TABLE.code(Verdict.LYAPUNOV_STABLE), TABLE.code(Verdict.ASYMPTOTICALLY_STABLE)
+        finite = np.isfinite(value_a) & np.isfinite(value_b) & (np.sign(value_a) != np.sign(value_b))
+        certified = (code_a == lyapunov) | (code_b == lyapunov)
+        forced = np.isin(code_a, [asymptotic, TABLE.unstable]) & np.isin(code_b, [asymptotic, TABLE.unstable]) \
+            & (code_a != code_b)
+        return finite & (certified | forced)
+
+
+LAYER = ClosedLoopLayer()

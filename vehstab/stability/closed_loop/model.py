@@ -1,0 +1,147 @@
+"""The closed loop's linear model at a batch of steady motions (docs/physics.md, "Actuators
+and autopilots").
+
+State x = (delta mu, e): the deviation of the reduced state mu = (Pi, P[, Gamma]) and the
+extra states ``Control.extra_states`` (heading, depth, integrators).  With the loops
+broken at the actuators (the plant):
+
+    delta mu_dot = L delta mu + B_mu delta u,   e_dot = R x,   y = C x,
+
+where L = D(Lambda grad H) + the force Jacobian (``dynamics.force_rows``, hydrodynamics
+with its holding thrust) + dT/dmu (the shaping torque, in the Pi rows), B_mu the force per
+unit command of each actuator at nu_e (``control.actuator_forces``), R the linearised
+heading and depth rates and the integrated signals, and C the signals the gains use.  The
+law delta u = -G y closes it: A_closed = A_open - B G C.  Every command is zero at the
+motion, so the motion stays the closed loop's equilibrium, and the thrust that holds it is
+the forced system's.
+
+The model is 9-D unless l = 0 and nothing in the controller depends on Gamma (then the 6-D
+(Pi, P) system, as the dissipative layer uses).  With 9 dimensions |Gamma|^2 stays
+conserved: ``restricted`` works on Z = diag(I6, Q, I_k), Q spanning Gamma's normal plane,
+in balanced coordinates (the state's ``scaling.balanced_scales``; 1 rad for heading and
+the angles, a (the length scale) for depth, the signal's scale times tau for an integrator).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics import dynamics
+from vehstab.physics.control import (CARRIED, INTEGRAL_PREFIX, STATE_SIGNALS, Control, actuator_forces,
+                                     carried_jacobian, shaping_torque_jacobian, state_signal_jacobian)
+from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics
+from vehstab.physics.mass_properties import MassProperties
+from vehstab.physics.scaling import balanced_scales, froude_time
+from vehstab.stability.dissipative.layer import holding_forces, sphere_tangent_basis
+
+Array = NDArray[np.float64]
+_SIGNAL_SCALE = {"u": "speed", "v": "speed", "w": "speed", "p": "rate", "q": "rate", "r": "rate", "phi": "angle",
+                 "theta": "angle", "psi": "angle", "z": "length"}
+
+
+def model_dim(cg_offset: Array, control: Control) -> NDArray[np.int64]:
+    """9 where l != 0 or the controller depends on Gamma, else 6."""
+    return np.where((np.asarray(cg_offset) == 0) & (not control.uses_attitude), 6, 9)
+
+
+@dataclass
+class LinearModel:
+    """The closed loop's linear model at N points of one dimension n (module docstring).
+
+    ``a_open`` (N, s, s), ``b`` (N, s, n_actuators), ``c`` (N, n_signals, s), ``gains``
+    (N, n_actuators, n_signals), s = n + len(extra); ``thrust`` (N, 6) the holding
+    (X, Y, Z, K, M, N); ``scales`` (N, s) the balanced scales of x.
+    """
+
+    n: int
+    extra: tuple[str, ...]
+    signals: tuple[str, ...]
+    a_open: Array
+    b: Array
+    c: Array
+    gains: Array
+    thrust: Array
+    scales: Array
+    gamma: Array | None          # Gamma_e (N, 3) in 9-D, for the restriction
+
+    @property
+    def a_closed(self) -> Array:
+        return self.a_open - self.b @ self.gains @ self.c
+
+    def tangent(self) -> Array:
+        """Z (N, s, s - 1) in 9-D (orthonormal basis of ker(0, 0, Gamma^T, 0)), identity in 6-D."""
+        s = self.a_open.shape[-1]
+        count = self.a_open.shape[0]
+        if self.n == 6:
+            return np.broadcast_to(np.eye(s), (count, s, s))
+        z = np.zeros((count, s, s - 1))
+        z[:, 0:6, 0:6] = np.eye(6)
+        z[:, 6:9, 6:8] = sphere_tangent_basis(self.gamma)
+        z[:, 9:, 8:] = np.eye(s - 9)
+        return z
+
+    def restricted(self, matrix: Array) -> Array:
+        """Z^T D^-1 matrix D Z: a state matrix in balanced coordinates on the tangent space."""
+        z = self.tangent()
+        balanced = matrix * self.scales[:, None, :] / self.scales[:, :, None]
+        return np.swapaxes(z, -1, -2) @ balanced @ z
+
+
+def _extra_scales(mp: MassProperties, extra: tuple[str, ...]) -> Array:
+    tau, a = froude_time(mp), mp.length_scale
+    units = {"speed": a / tau, "rate": 1.0 / tau, "angle": np.ones_like(a), "length": a}
+    cols = []
+    for name in extra:
+        integral = name.startswith(INTEGRAL_PREFIX)
+        base = name[len(INTEGRAL_PREFIX):] if integral else name
+        cols.append(units[_SIGNAL_SCALE[base]] * (tau if integral else 1.0))
+    return np.stack(cols, axis=-1) if cols else np.zeros(a.shape + (0,))
+
+
+def linear_model(mp: MassProperties, mu: Array, control: Control, hydro: Hydrodynamics | None,
+                 rho: Array) -> LinearModel:
+    """The closed loop's linear model at N equilibria mu (N, n) of one dimension."""
+    count, n = mu.shape
+    extra, signals = control.extra_states, control.signals
+    k, s = len(extra), n + len(extra)
+    a_open = np.zeros((count, s, s))
+    a_open[:, :n, :n] = dynamics.jacobian(mp, mu)
+    nu = dynamics.sname_velocities(mp, mu)
+    thrust = np.zeros((count, 6))
+    if hydro is not None:
+        thrust, d_f = holding_forces(mp, hydro, rho, mu)
+        a_open[:, 0:6, 0:6] += dynamics.force_rows(mp, d_f)
+    if control.shaping is not None:
+        a_open[:, 0:3, :n] += shaping_torque_jacobian(control.shaping, mu)
+    b = np.zeros((count, s, len(control.actuators)))
+    b[:, 0:6, :] = actuator_forces(control, hydro, rho, nu)[:, SNAME_TO_BODY, :]
+    if n == 9:
+        state_rows = state_signal_jacobian(mp, mu)                     # (N, 8, 9)
+        carried_rows = carried_jacobian(mp, mu)                        # (N, 2, 9)
+    else:
+        state_rows = np.zeros((count, 8, 6))
+        state_rows[:, 0:6, :] = dynamics.velocity_jacobian(mp)
+        carried_rows = np.zeros((count, 2, 6))
+
+    def row(signal: str) -> Array:
+        """d(signal)/dx, (N, s)."""
+        out = np.zeros((count, s))
+        if signal in STATE_SIGNALS:
+            out[:, :n] = state_rows[:, STATE_SIGNALS.index(signal), :]
+        else:
+            out[:, n + extra.index(signal)] = 1.0
+        return out
+
+    for j, name in enumerate(extra):                                  # e_dot = R x
+        if name in CARRIED:
+            a_open[:, n + j, :n] = carried_rows[:, CARRIED.index(name), :]
+        else:
+            a_open[:, n + j, :] = row(name[len(INTEGRAL_PREFIX):])
+    c = np.stack([row(signal) for signal in signals], axis=1) if signals else np.zeros((count, 0, s))
+    d, _ = balanced_scales(mp, n)
+    scales = np.concatenate([d, _extra_scales(mp, extra)], axis=-1)
+    return LinearModel(n, extra, signals, a_open, b, c, control.gain_matrix((count,)), thrust, scales,
+                       mu[:, 6:9] if n == 9 else None)
