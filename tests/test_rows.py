@@ -14,7 +14,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vehstab.output.rows import CsvWriter, JsonlWriter, chunk_rows, row_fields
+from vehstab.output.rows import CsvWriter, JsonlWriter, RowSchema, chunk_rows, row_fields
 from vehstab.stability.layers import LAYERS
 from vehstab.sweep.engine import ChunkResult
 
@@ -35,8 +35,8 @@ def make_chunk(floats: list[float], codes: list[int], theorems: list[int], messa
     return ChunkResult(start, start + n, {"speed": x, "semiaxes.0": x[::-1].copy()}, columns, messages)
 
 
-def layers_of(chunk: ChunkResult) -> list:
-    return [LAYERS["ideal"], *([LAYERS["dissipative"]] if "dissipative_verdict" in chunk.columns else [])]
+def layers_of(chunk: ChunkResult) -> RowSchema:
+    return RowSchema.of([LAYERS["ideal"], *([LAYERS["dissipative"]] if "dissipative_verdict" in chunk.columns else [])])
 
 
 def reference_jsonl(chunk: ChunkResult) -> str:

@@ -20,7 +20,7 @@ from vehstab.pipeline.analysis import analyze
 from vehstab.cli.app import app
 from vehstab.config import load_config, parse_config
 from vehstab.errors import ConfigError
-from vehstab.output.rows import CsvWriter, JsonlWriter, chunk_rows, row_fields
+from vehstab.output.rows import CsvWriter, JsonlWriter, RowSchema, chunk_rows, row_fields
 from vehstab.stability.layers import present_layers
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.stability.ideal.tolerances import Tolerances
@@ -62,7 +62,7 @@ def sweep_all(grid, chunk_size: int = 50_000) -> list:
 
 
 def rows_of(grid, chunk_size: int = 50_000) -> list[dict]:
-    return [row for chunk in sweep_all(grid, chunk_size) for row in chunk_rows(chunk, present_layers(grid.vehicle))]
+    return [row for chunk in sweep_all(grid, chunk_size) for row in chunk_rows(chunk, RowSchema.of(present_layers(grid.vehicle), grid.vehicle))]
 
 
 def invoke(*args: str):
@@ -196,7 +196,7 @@ def test_failing_point_becomes_an_error_row_not_a_dead_sweep(monkeypatch: pytest
 
     monkeypatch.setattr(engine, "classify", flaky)
     grid = build_grid(load_config(TRIAXIAL), ["speed=0.1,0.4,0.7,1.0,1.3"], "sway-slow")
-    rows = [r for c in engine.EmbeddedEngine().run(grid, Tolerances(), chunk_bounds(5, 5)) for r in chunk_rows(c, present_layers(grid.vehicle))]
+    rows = [r for c in engine.EmbeddedEngine().run(grid, Tolerances(), chunk_bounds(5, 5)) for r in chunk_rows(c, RowSchema.of(present_layers(grid.vehicle), grid.vehicle))]
     assert [r["verdict"] is None for r in rows] == [False, False, True, False, False]
     assert "did not converge" in rows[2]["error"] and rows[2]["growth_rate"] is None
 
@@ -251,7 +251,7 @@ def test_jsonl_writer_flushes_every_chunk() -> None:
 
     grid = build_grid(load_config(TRIAXIAL), ["speed=0:1:10"], "sway-slow")
     stream = Recorder()
-    writer = JsonlWriter(stream, grid.names, grid.size, present_layers(grid.vehicle))
+    writer = JsonlWriter(stream, grid.names, grid.size, RowSchema.of(present_layers(grid.vehicle), grid.vehicle))
     results = EmbeddedEngine().run(grid, Tolerances(), chunk_bounds(grid.size, 3))
     writer.write(next(results))
     # the first rows are readable while the rest of the grid is still uncomputed
@@ -265,11 +265,11 @@ def test_jsonl_writer_flushes_every_chunk() -> None:
 def test_csv_writer_header_and_flushes() -> None:
     grid = build_grid(load_config(TRIAXIAL), ["speed=0:1:4"], "sway-slow")
     stream = io.StringIO()
-    writer = CsvWriter(stream, grid.names, grid.size, present_layers(grid.vehicle))
+    writer = CsvWriter(stream, grid.names, grid.size, RowSchema.of(present_layers(grid.vehicle), grid.vehicle))
     for chunk in sweep_all(grid, 2):
         writer.write(chunk)
     lines = stream.getvalue().splitlines()
-    assert lines[0] == ",".join(row_fields(grid.names, present_layers(grid.vehicle))) and len(lines) == 5
+    assert lines[0] == ",".join(row_fields(grid.names, RowSchema.of(present_layers(grid.vehicle), grid.vehicle))) and len(lines) == 5
 
 
 def test_jsonl_and_csv_round_trip(tmp_path: Path) -> None:
@@ -442,7 +442,7 @@ def test_non_physical_points_are_named_in_rows_and_map_legend() -> None:
     rows = []
     for chunk in sweep_all(grid):
         result.add(chunk)
-        rows.extend(chunk_rows(chunk, present_layers(grid.vehicle)))
+        rows.extend(chunk_rows(chunk, RowSchema.of(present_layers(grid.vehicle), grid.vehicle)))
     for row in rows:
         if row["cg_offset"] > critical:
             assert row["verdict"] is None

@@ -1,0 +1,69 @@
+"""``vehstab linearize``: the linear model of one steady motion, open or closed loop."""
+
+from __future__ import annotations
+
+import sys
+from enum import Enum
+from typing import Optional
+
+import typer
+
+from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, run_guarded
+from vehstab.errors import ConfigError
+
+
+class LinearFormat(str, Enum):
+    json = "json"
+    npz = "npz"
+    mat = "mat"
+
+
+def linearize(
+    config: str = typer.Argument(..., help=CONFIG_HELP, metavar="CONFIG"),
+    equilibrium: Optional[str] = typer.Option(None, "--equilibrium", "-e", metavar="NAME",
+                                              help="The config's equilibrium (needed when it has several)."),
+    open_loop: bool = typer.Option(False, "--open-loop", help="The loops broken at the actuators (the plant), "
+                                                              "instead of the closed loop A - B G C."),
+    fmt: LinearFormat = typer.Option(LinearFormat.json, "--format", "-f",
+                                     help="json (stdout or --output), npz or mat (need --output)."),
+    output: Optional[str] = typer.Option(None, "--output", "-o", metavar="PATH", help="Write here (atomically)."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
+) -> None:
+    """The linear model x_dot = A x + B u, y = C x + D u of one steady motion, in the
+    coordinates control engineers use: deviations of u v w p q r (and phi theta in 9-D),
+    psi and z where the law uses them, and its integrators; inputs the actuators, outputs
+    the signals the gains use.  The closed loop's eigenvalues are the closed-loop verdict's
+    spectrum.
+
+    Examples:
+
+      vehstab linearize configs/remus100_autopilot.yaml -e cruise-1.0
+
+      vehstab linearize configs/remus100_autopilot.yaml -e cruise-1.0 --open-loop -f mat -o remus.mat
+    """
+
+    def body() -> int:
+        from vehstab.config import load_config
+        from vehstab.output.linear_out import linear_document, write_json, write_mat, write_npz
+        from vehstab.pipeline.linearize import linear_system
+        from vehstab.sweep.grid import select_motion
+
+        if fmt is not LinearFormat.json and output in (None, "-"):
+            raise ConfigError(f"--format {fmt.value} writes a binary file: give --output PATH.{fmt.value}")
+        cfg = load_config(config)
+        motion = select_motion(cfg, equilibrium)
+        system = linear_system(cfg.vehicle, motion, closed_loop=not open_loop)
+        if fmt is LinearFormat.json:
+            document = linear_document(system, cfg.source, cfg.vehicle.name)
+            if output in (None, "-"):
+                write_json(document, sys.stdout)
+            else:
+                from vehstab.output.rows import open_output
+
+                with open_output(output) as stream:
+                    write_json(document, stream)
+        else:
+            (write_npz if fmt is LinearFormat.npz else write_mat)(system, output)
+        return EXIT_OK
+
+    run_guarded(body, debug)

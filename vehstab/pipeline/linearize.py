@@ -1,0 +1,118 @@
+"""The linear model of a steady motion in the coordinates control engineers use
+(``vehstab linearize``).
+
+States: the deviations of the body velocities (u v w p q r, m/s and rad/s), of roll and
+pitch (phi, theta, rad; 9-D models only), then heading psi (rad) and depth z (m) where the
+law uses them, and one integrator per integrated signal.  Inputs: the actuators (rad for a
+fin's deflection, units of command for a torque actuator).  Outputs: the signals the gains
+use.  The closed loop (the default) is A - B G C of the open loop (``open_loop``: the loops
+broken at the actuators; the shaping torque, a law on the state, stays in A).
+
+The model is the closed-loop layer's (``stability.closed_loop.model``) on the tangent space
+of |Gamma| = 1, mapped to these coordinates by x_eng = T Z zeta, T = blockdiag(dnu/d(Pi, P),
+d(phi, theta)/dGamma, I): the same eigenvalues as the layer's spectrum.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.errors import ModelError
+from vehstab.physics import dynamics
+from vehstab.physics.control import Control, signal_unit, state_signal_jacobian
+from vehstab.physics.forces import VELOCITY_NAMES
+from vehstab.physics.vehicle import Vehicle
+from vehstab.pipeline.analysis import build_points
+from vehstab.stability.closed_loop.model import linear_model, model_dim
+from vehstab.stability.ideal.tolerances import Tolerances
+
+Array = NDArray[np.float64]
+STATE_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s", "phi": "rad",
+               "theta": "rad"}
+
+
+@dataclass
+class LinearSystem:
+    """x_dot = A x + B u, y = C x + D u at one steady motion (module docstring; SI units)."""
+
+    name: str
+    closed_loop: bool
+    states: list[str]
+    inputs: list[str]
+    outputs: list[str]
+    a: Array
+    b: Array
+    c: Array
+    d: Array
+    units: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def eigenvalues(self) -> NDArray[np.complex128]:
+        return np.linalg.eigvals(self.a)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"equilibrium": self.name, "loop": "closed" if self.closed_loop else "open", "states": self.states,
+                "inputs": self.inputs, "outputs": self.outputs, "units": self.units, "A": self.a.tolist(),
+                "B": self.b.tolist(), "C": self.c.tolist(), "D": self.d.tolist()}
+
+    def to_statespace(self) -> Any:
+        """A python-control ``StateSpace`` with named signals (python-control is optional)."""
+        try:
+            import control
+        except ImportError:
+            raise ModelError("to_statespace needs python-control, which is not installed (pip install control); "
+                             "the matrices are .a, .b, .c, .d") from None
+        return control.ss(self.a, self.b, self.c, self.d, states=self.states, inputs=self.inputs or None,
+                          outputs=self.outputs or None, name=self.name)
+
+
+def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
+                  tolerances: Tolerances | None = None) -> LinearSystem:
+    """The linear model of one (unbatched) steady motion (module docstring).
+
+    Raises
+    ------
+    ModelError
+        A batched vehicle or motion, or a motion that has no verdict (its error).
+    """
+    if vehicle.batch_shape() != ():
+        raise ModelError(f"linearize takes a single vehicle (got batch shape {vehicle.batch_shape()})")
+    tol = tolerances or Tolerances()
+    with np.errstate(all="ignore"):
+        points = build_points(vehicle, motion, tol)
+    if len(points) != 1:
+        raise ModelError(f"linearize takes a single motion (got a batch of {len(points)})")
+    if not points.ok[0]:
+        raise ModelError(f"{motion.name}: {points.error(0)}")
+    control = vehicle.control or Control()
+    n = int(model_dim(points.mp.cg_offset, control)[0])
+    mu = points.state[:, :n].copy()
+    if n == 9 and not np.all(np.isfinite(mu[:, 6:9])):
+        mu[:, 6:9] = [0.0, 0.0, 1.0]
+    rho = np.array([float(vehicle.fluid_density)])
+    model = linear_model(points.mp, mu, control, vehicle.hydrodynamics, rho)
+    z = model.tangent()[0]                                           # (s, m): x_mu = Z zeta
+    s = z.shape[0]
+    t = np.zeros((s - (1 if n == 9 else 0), s))                      # x_eng = T x_mu
+    if n == 9:
+        rows = state_signal_jacobian(points.mp, mu)[0]               # u v w p q r phi theta
+        t[0:8, 0:9] = rows
+    else:
+        t[0:6, 0:6] = dynamics.velocity_jacobian(points.mp)[0]
+    t[t.shape[0] - len(model.extra):, n:] = np.eye(len(model.extra))
+    tz = t @ z
+    inverse = np.linalg.inv(tz)
+    a_mu = model.a_closed[0] if closed_loop else model.a_open[0]
+    a = tz @ (z.T @ a_mu @ z) @ inverse
+    b = tz @ (z.T @ model.b[0])
+    c = model.c[0] @ z @ inverse
+    states = list(VELOCITY_NAMES) + (["phi", "theta"] if n == 9 else []) + list(model.extra)
+    inputs = [act.name for act in control.actuators]
+    units = {name: STATE_UNITS.get(name) or signal_unit(name) for name in states}
+    units.update({act.name: "rad" if act.fin is not None else "1" for act in control.actuators})
+    return LinearSystem(motion.name, closed_loop, states, inputs, list(model.signals), a, b, c,
+                        np.zeros((c.shape[0], b.shape[1])), units)
