@@ -1,10 +1,13 @@
 """Exception hierarchy shared by every layer of vehstab.
 
-The CLI maps these to exit codes: `ConfigError` and `ModelError` (bad input) to 2,
-`NumericalError` and anything unexpected to 3.
+The CLI maps these to exit codes: `ConfigError` and `ModelError` (bad input) and
+`OutputError` (the user's file system refused an output) to 2, `NumericalError` and
+anything unexpected to 3.
 """
 
 from __future__ import annotations
+
+import unicodedata
 
 
 class VehstabError(Exception):
@@ -77,3 +80,32 @@ class ModelError(VehstabError, ValueError):
 
 class NumericalError(VehstabError, ArithmeticError):
     """A computation failed numerically (non-finite result, failed convergence)."""
+
+
+class OutputError(VehstabError, OSError):
+    """An output could not be written for a reason of the user's environment.
+
+    An unwritable or missing directory, a full disk, a read-only file, a closed standard
+    output: not a bug of vehstab, so the CLI exits 2.  The message names the path the user
+    gave (never a temporary file's) and what the system said.
+    """
+
+    def __init__(self, message: str) -> None:
+        self.message = _one_line(message)
+        super().__init__(self.message)
+
+    def __str__(self) -> str:
+        return self.message
+
+
+def non_ascii_note(text: str, what: str = "the name") -> str:
+    """Which characters of ``text`` are not ASCII, e.g. ``in the key, character 5 is U+0430
+    CYRILLIC SMALL LETTER A (not ASCII); `` ('' if all are ASCII).  A look-alike letter
+    makes "did you mean 'semiaxes'?" read the same as the text on screen."""
+    odd = [(i + 1, c) for i, c in enumerate(text) if ord(c) > 127]
+    if not odd:
+        return ""
+    named = ", ".join(f"character {i} is U+{ord(c):04X} {unicodedata.name(c, 'UNNAMED CHARACTER')}"
+                      for i, c in odd[:3])
+    more = f" and {len(odd) - 3} more" if len(odd) > 3 else ""
+    return f"in {what}, {named}{more} (not ASCII); "

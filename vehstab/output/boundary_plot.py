@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
+from vehstab.output.atomic import atomic_path
 from vehstab.output.boundary_out import side_label
 from vehstab.output.table import VERDICT_STYLE
 
@@ -58,8 +60,12 @@ def plot_threshold_curves(doc: dict[str, Any], path: str) -> None:
     else:
         ax.text(0.5, 0.5, "no verdict change in range", transform=ax.transAxes, ha="center")
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        # Atomic, as every output: a full disk must not destroy an older plot.
+        with atomic_path(path, "--plot") as tmp:
+            fig.savefig(tmp, format=os.path.splitext(path)[1].lower().lstrip(".") or "png")
+    finally:
+        plt.close(fig)
 
 
 __all__ = ["plot_threshold_curves", "VERDICT_STYLE"]

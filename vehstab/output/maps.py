@@ -399,5 +399,5 @@ def plot_map(result: Any, plan: PlotPlan, path: str, layer: str = "ideal") -> No
     fig.legend(handles=handles, loc="outside lower center", ncol=ncol,
                fontsize=8, frameon=False)
     ext = os.path.splitext(path)[1].lower().lstrip(".")
-    with atomic_path(path) as tmp:
+    with atomic_path(path, "--plot") as tmp:
         fig.savefig(tmp, format=ext, dpi=150)

@@ -262,39 +262,5 @@ class TableWriter:
 ROW_WRITERS = {"jsonl": JsonlWriter, "csv": CsvWriter, "table": TableWriter}
 
 
-@contextmanager
-def atomic_path(path: str | os.PathLike[str]) -> Iterator[str]:
-    """A temporary file name beside ``path``; renamed onto ``path`` only on success.
-
-    Readers never see a half-written file, and a failed run leaves the old file alone.
-    Special files (``/dev/null``, FIFOs) are written in place.
-    """
-    target = os.path.abspath(os.fspath(path))
-    if os.path.exists(target) and not os.path.isfile(target):
-        yield target                      # /dev/null, a FIFO: nothing to replace
-        return
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(target), prefix=f".{os.path.basename(target)}.",
-                               suffix=".tmp")
-    os.close(fd)
-    try:
-        yield tmp
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)     # mkstemp's 0600 is not what a user expects
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-@contextmanager
-def open_output(path: str | None) -> Iterator[IO[str]]:
-    """A text stream: ``path`` written atomically, or stdout when ``path`` is None or ``-``."""
-    if path is None or path == "-":
-        yield sys.stdout
-        sys.stdout.flush()
-        return
-    with atomic_path(path) as tmp:
-        with open(tmp, "w", encoding="utf-8", newline="") as stream:
-            yield stream
+# Atomic output lives in output/atomic.py; these names stay importable from here.
+from vehstab.output.atomic import atomic_path, open_output  # noqa: E402,F401

@@ -92,8 +92,12 @@ def write_simulation_plot(runs: Sequence, path: str | os.PathLike[str], vehicle_
     """
     import matplotlib.pyplot as plt
 
+    from vehstab.output.atomic import atomic_path
+
     fig = simulation_figure(runs, vehicle_name, bound)
     try:
-        fig.savefig(os.fspath(path), dpi=110)
+        # Atomic, as every output: a full disk must not destroy an older plot.
+        with atomic_path(path, "--plot") as tmp:
+            fig.savefig(tmp, format=os.path.splitext(os.fspath(path))[1].lower().lstrip(".") or "png", dpi=110)
     finally:
         plt.close(fig)
