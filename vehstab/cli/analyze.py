@@ -95,10 +95,14 @@ def analyze(
         from vehstab.stability.result import vehicle_dict
         from vehstab.stability.verdict import Tolerances
 
+        from vehstab.cli.interrupt import Work, track
+
         cfg = load_config(config)
         motions = select_motions(cfg, equilibrium, axis, speed, spin)
+        work = track(Work(len(motions), "equilibria"))       # for the line an interruption prints
         tol = Tolerances()
         results = run_analysis(cfg.vehicle, motions, tol)
+        work.done = len(motions)
         document = analysis_document(vehicle_dict(cfg.vehicle, mass_properties(cfg.vehicle)), results,
                                      tol.to_dict(), cfg.notes, cfg.source)
         if fmt is AnalyzeFormat.json:

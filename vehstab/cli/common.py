@@ -2,19 +2,23 @@
 
 ``run_guarded`` is the only place that ends the process with a non-zero code: every
 command body runs inside it, so every error becomes one stderr line and an exit code.
-Exit codes: 0 the command ran (whatever the verdicts), 1 a verdict named by
-``--fail-on`` occurred, 2 bad input or usage, 3 an internal or numerical failure.
+Exit codes: 0 the command ran (whatever the verdicts; also when the reader of stdout went
+away), 1 a verdict named by ``--fail-on`` occurred, 2 bad input or usage, or an output the
+user's environment refused (``OutputError``), 3 an internal or numerical failure, and
+128 + N when signal N (SIGINT 130, SIGHUP 129, SIGTERM 143) interrupted the command.
 """
 
 from __future__ import annotations
 
+import errno
 import sys
 import traceback
 from typing import Callable
 
 import typer
 
-from vehstab.errors import ConfigError, ModelError, VehstabError
+from vehstab.cli import interrupt, streams
+from vehstab.errors import ConfigError, ModelError, OutputError, VehstabError
 
 EXIT_OK, EXIT_FAIL_ON, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -28,27 +32,59 @@ def fail(message: str, code: int) -> None:
     raise typer.Exit(code)
 
 
+# errnos of a file system that refuses a write: the user's environment, not a bug (exit 2)
+ENVIRONMENT_ERRNOS = frozenset(getattr(errno, name) for name in ("ENOSPC", "EDQUOT", "EFBIG", "EROFS", "EIO",
+                                                                 "EACCES", "EPERM") if hasattr(errno, name))
+
+
 def run_guarded(body: Callable[[], int | None], debug: bool) -> None:
-    """Run a command body, mapping exceptions to one stderr line and an exit code."""
-    try:
-        code = body() or EXIT_OK
-    except typer.Exit:
-        raise
-    except (ConfigError, ModelError) as exc:
-        if debug:
-            traceback.print_exc()
-        fail(f"error: {exc}", EXIT_USAGE)
-    except VehstabError as exc:
-        if debug:
-            traceback.print_exc()
-        fail(f"numerical failure: {exc} (re-run with --debug for the traceback)", EXIT_INTERNAL)
-    except BrokenPipeError:
-        sys.stderr.close()
-        raise typer.Exit(EXIT_OK)
-    except Exception as exc:  # noqa: BLE001 - the last line of defence before the user
-        if debug:
-            traceback.print_exc()
-        fail(f"internal error: {type(exc).__name__}: {exc} (re-run with --debug for the traceback)",
-             EXIT_INTERNAL)
-    else:
-        raise typer.Exit(code)
+    """Run a command body, mapping exceptions to one stderr line and an exit code.
+
+    Also makes the standard streams safe (``streams.prepare_streams``) and turns SIGINT,
+    SIGTERM and SIGHUP into one interruption (``interrupt``).
+    """
+    streams.prepare_streams()
+    interrupt.reset()
+    with interrupt.handle_signals():
+        try:
+            code = body() or EXIT_OK
+            sys.stdout.flush()                 # a broken pipe or a full disk shows here, not at exit
+        except typer.Exit:
+            raise
+        except KeyboardInterrupt as exc:
+            text, signal_code = interrupt.message(exc)
+            if debug:
+                traceback.print_exc()
+            fail(text, signal_code)
+        except (ConfigError, ModelError, OutputError) as exc:
+            if debug:
+                traceback.print_exc()
+            fail(f"error: {exc}", EXIT_USAGE)
+        except VehstabError as exc:
+            if debug:
+                traceback.print_exc()
+            fail(f"numerical failure: {exc} (re-run with --debug for the traceback)", EXIT_INTERNAL)
+        except (BrokenPipeError, SystemExit) as exc:
+            if not streams.is_broken_pipe(exc):
+                raise
+            streams.discard_stdout()           # the reader went away: not an error
+            raise typer.Exit(EXIT_OK)
+        except OSError as exc:
+            if exc.errno not in ENVIRONMENT_ERRNOS:
+                _internal(exc, debug)
+            if debug:
+                traceback.print_exc()
+            if exc.filename:
+                fail(f"error: {exc.filename!r}: {exc.strerror or exc}", EXIT_USAGE)
+            streams.discard_stdout()           # the rest of a failed stdout would fail again at exit
+            fail(f"error: cannot write standard output ({exc.strerror or exc})", EXIT_USAGE)
+        except Exception as exc:  # noqa: BLE001 - the last line of defence before the user
+            _internal(exc, debug)
+        else:
+            raise typer.Exit(code)
+
+
+def _internal(exc: Exception, debug: bool) -> None:
+    if debug:
+        traceback.print_exc()
+    fail(f"internal error: {type(exc).__name__}: {exc} (re-run with --debug for the traceback)", EXIT_INTERNAL)
