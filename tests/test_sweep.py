@@ -201,11 +201,18 @@ def test_failing_point_becomes_an_error_row_not_a_dead_sweep(monkeypatch: pytest
 
 
 def test_extreme_inputs_are_rows_with_errors_not_crashes() -> None:
-    res = invoke(TRIAXIAL, "-e", "sway-slow", "--grid", "speed=1,1e150,1e300", "-f", "jsonl", "-q")
+    """Speeds up to the grid's bound (1e8 m/s) are rows, with an error where a point fails;
+    beyond it (1e150, 1e300: meaningless, and overflowing into null columns) the grid is
+    refused before any work (issue 20, item 17)."""
+    res = invoke(TRIAXIAL, "-e", "sway-slow", "--grid", "speed=1,1e7,1e8", "--grid", "cg_offset=0.05,0.5",
+                 "-f", "jsonl", "-q")
     assert res.exit_code == 0, res.output
     rows = [json.loads(line) for line in res.stdout.splitlines()]
-    assert len(rows) == 3 and rows[0]["error"] is None
+    assert len(rows) == 6 and rows[0]["error"] is None and rows[1]["error"] is not None
     assert "NaN" not in res.stdout and "Infinity" not in res.stdout
+    res = invoke(TRIAXIAL, "-e", "sway-slow", "--grid", "speed=1,1e150,1e300", "-f", "jsonl", "-q")
+    assert res.exit_code == 2 and res.stdout == ""
+    assert "(got value 2 of the list = 1e+150)" in res.stderr
 
 
 # --------------------------------------------------------------------------- engines

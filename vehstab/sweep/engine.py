@@ -64,11 +64,12 @@ class ChunkResult:
         return self.stop - self.start
 
 
-def chunk_bounds(size: int, chunk_size: int = DEFAULT_CHUNK_SIZE) -> list[Chunk]:
-    """Split ``range(size)`` into consecutive ``(start, stop)`` chunks."""
-    if chunk_size < 1:
-        raise ConfigError(f"--chunk-size must be >= 1 (got {chunk_size})")
-    return [(s, min(s + chunk_size, size)) for s in range(0, size, chunk_size)]
+def chunk_bounds(size: int, chunk_size: int = DEFAULT_CHUNK_SIZE, first: int = 0) -> "ChunkBounds":
+    """Split ``range(first, size)`` into consecutive ``(start, stop)`` chunks, lazily
+    (``sweep.chunks.ChunkBounds``: a sequence computed on demand, not a list)."""
+    from vehstab.sweep.chunks import ChunkBounds
+
+    return ChunkBounds(size, chunk_size, first)
 
 
 def classify(vehicle: object, motion: object, tol: Tolerances) -> BatchAnalysis:
@@ -184,13 +185,18 @@ class DaskEngine:
         except ImportError:
             raise ConfigError(f"--workers/--scheduler need dask.distributed, which is not installed; "
                               f"{DASK_HINT}") from None
+        from vehstab.sweep.scheduler import HINT, not_a_scheduler, probe_scheduler, quiet_dask_logs
+
+        quiet_dask_logs()
         self.cluster = None
         if scheduler is not None:
+            probe_scheduler(scheduler)          # a web server would hang Client or make it allocate EiB
             try:
                 self.client = Client(scheduler, timeout="10s")
             except (OSError, TimeoutError, ValueError) as exc:
-                raise ConfigError(f"--scheduler: cannot connect to {scheduler!r} ({exc}); expected the "
-                                  "address of a running Dask scheduler, e.g. tcp://host:8786") from None
+                raise ConfigError(f"--scheduler: cannot connect to {scheduler!r} ({exc}); {HINT}") from None
+            except (MemoryError, EOFError, TypeError, KeyError) as exc:
+                raise not_a_scheduler(scheduler, f"{type(exc).__name__} reading its answer") from None
         else:
             self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                         dashboard_address=None)

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.config import MASS_TOLERANCE, VehicleConfig
-from vehstab.errors import ConfigError
+from vehstab.errors import ConfigError, non_ascii_note
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES, AxialMotion
 from vehstab.physics.vehicle import Vehicle
 from vehstab.sweep.parameters import PARAMETERS, Parameter, available_parameters, lookup_parameter, same_quantity
@@ -70,8 +70,9 @@ def _count(text: str, spec: str) -> int:
     return n
 
 
-def _values(spec: str, rhs: str) -> Array:
-    """The values of ``START:STOP:NUM`` or ``v1,v2,...``."""
+def _values(spec: str, rhs: str, p: Parameter | None = None) -> Array:
+    """The values of ``START:STOP:NUM`` or ``v1,v2,...`` (a range's ends checked against
+    ``p.bounds`` before the values are spaced)."""
     if ":" in rhs:
         parts = rhs.split(":")
         if len(parts) != 3:
@@ -82,6 +83,14 @@ def _values(spec: str, rhs: str) -> Array:
         if num > 1 and start == stop:
             raise _bad(spec, f"START and STOP are both {start:g}, so the {num} values would "
                              "coincide; expected START != STOP, or NUM = 1")
+        if p is not None and p.bounds:
+            for what, x in (("START", start), ("STOP", stop)):
+                wrong_sign = (p.positive and x <= 0) or (p.nonnegative and x < 0)   # said below, more plainly
+                if not wrong_sign and not p.bounds[0] <= x <= p.bounds[1]:
+                    raise _out_of_bounds(spec, p, f"{what} = {x:g}")
+        if not math.isfinite(stop - start):
+            raise _bad(spec, f"STOP - START overflows (got {start:g} to {stop:g}), so the values cannot be "
+                             "spaced; expected a range of representable width")
         return np.linspace(start, stop, num)
     items = rhs.split(",")
     if not rhs.strip() or any(not s.strip() for s in items):
@@ -99,7 +108,7 @@ def _unknown(name: str, spec: str, cfg: VehicleConfig, motion: object) -> Config
         return _bad(spec, f"cannot sweep {name!r}: {known.needs(cfg, motion)}; "
                           f"expected one of {', '.join(valid)}")
     close = difflib.get_close_matches(name, valid, n=1, cutoff=0.6)
-    hint = f"did you mean {close[0]!r}? " if close else ""
+    hint = non_ascii_note(name) + (f"did you mean {close[0]!r}? " if close else "")
     return _bad(spec, f"unknown parameter {name!r}; {hint}expected one of {', '.join(valid)}")
 
 
@@ -113,16 +122,21 @@ def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
     p = lookup_parameter(name)
     if p is None or p.needs(cfg, motion) is not None:
         raise _unknown(name, spec, cfg, motion)
-    values = _values(spec, rhs)
+    values = _values(spec, rhs, p)
     if p.positive and np.any(values <= 0):
         raise _bad(spec, f"{name} must be > 0 (got {values.min():g} {p.unit})")
     if p.nonnegative and np.any(values < 0):
         raise _bad(spec, f"{name} must be >= 0 (got {values.min():g} {p.unit}); expected values >= 0 "
                          "(0 switches the term off)")
     if p.bounds and (values.min() < p.bounds[0] or values.max() > p.bounds[1]):
-        raise _bad(spec, f"{name} must lie between {p.bounds[0]:g} and {p.bounds[1]:g} {p.unit}, "
-                         f"where the model is meaningful (got {values.min():g} to {values.max():g})")
+        k = int(np.flatnonzero((values < p.bounds[0]) | (values > p.bounds[1]))[0])
+        raise _out_of_bounds(spec, p, f"value {k + 1} of the list = {values[k]:g}")
     return GridAxis(name, values, spec)
+
+
+def _out_of_bounds(spec: str, p: Parameter, got: str) -> ConfigError:
+    return _bad(spec, f"{p.name} must lie between {p.bounds[0]:g} and {p.bounds[1]:g} {p.unit}, where the "
+                      f"model is meaningful (got {got}); expected values within those bounds")
 
 
 def select_motion(cfg: VehicleConfig, name: str | None) -> object:
@@ -158,7 +172,7 @@ class SweepGrid:
 
     @property
     def size(self) -> int:
-        return int(np.prod(self.shape, dtype=np.int64))
+        return math.prod(self.shape)          # a Python int: int64 would wrap for 3 axes of 10^8
 
     def values_at(self, start: int, stop: int) -> dict[str, Array]:
         """Parameter values of flat C-order grid points ``start <= i < stop``."""

@@ -33,6 +33,12 @@ from vehstab.physics.forces import Derivative, Hydrodynamics, parse_term, term_u
 from vehstab.physics.vehicle import Vehicle
 
 Array = NDArray[np.float64]
+# Magnitudes beyond which a swept value means nothing for a vehicle in water (a third of the
+# speed of light; a hull of 10^6 m, the semiaxes' own bound), well before the arithmetic
+# overflows: --grid speed=-1e308:1e308:3 used to give rows of nulls.
+SPEED_BOUNDS = (-1e8, 1e8)
+SPIN_BOUNDS = (-1e8, 1e8)
+CG_OFFSET_BOUNDS = (-SEMIAXIS_RANGE[1], SEMIAXIS_RANGE[1])
 Needs = Callable[[VehicleConfig, object], "str | None"]
 DERIVATIVE_PREFIX = "hydrodynamics.derivatives."
 FIN_PATTERN = re.compile(r"hydrodynamics\.fins\.(\d+)\.(\w+)$")
@@ -145,11 +151,11 @@ def _motion_field(field: str) -> Needs:
 
 def _registry() -> dict[str, Parameter]:
     params = [
-        Parameter("speed", "speed U", "m/s", "motion", "speed", needs=_motion_field("speed")),
-        Parameter("spin", "spin ω", "rad/s", "motion", "spin", needs=_motion_field("spin")),
+        Parameter("speed", "speed U", "m/s", "motion", "speed", bounds=SPEED_BOUNDS, needs=_motion_field("speed")),
+        Parameter("spin", "spin ω", "rad/s", "motion", "spin", bounds=SPIN_BOUNDS, needs=_motion_field("spin")),
         Parameter("angle_deg", "angle θ", "degrees", "motion", "angle_deg", bounds=(-360.0, 360.0),
                   needs=_motion_field("angle_deg")),
-        Parameter("cg_offset", "CG offset l", "m", "vehicle", "cg_offset"),
+        Parameter("cg_offset", "CG offset l", "m", "vehicle", "cg_offset", bounds=CG_OFFSET_BOUNDS),
         Parameter("fluid_density", "fluid density ρ", "kg/m^3", "vehicle", "fluid_density",
                   positive=True, bounds=DENSITY_RANGE),
         Parameter("gravity", "gravity g", "m/s^2", "vehicle", "gravity", positive=True,
