@@ -20,6 +20,7 @@ GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive
 
 
 MAX_GRIDDED_POINTS = 100_000_000
+MAX_SWEEP_POINTS = 1_000_000_000      # sweep.chunks.MAX_SWEEP_POINTS, without importing numpy at start-up
 LAYER_HELP = ("Whose verdicts --plot colours: ideal (Leonard's ideal-fluid model) or dissipative (the forced "
               "system: damping, fins and the holding thrust; asymptotically stable, unstable or inconclusive). "
               "Default: dissipative when the config has a hydrodynamics key, else ideal.")
@@ -67,20 +68,13 @@ def _progress(total: int, quiet: bool) -> Any:
                     transient=True, speed_estimate_period=10.0)
 
 
-def _check_output(path: Optional[str], what: str) -> None:
-    import os
-
-    if path is None or path == "-":
-        return
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise ConfigError(f"{what} {path!r}: directory {folder!r} does not exist")
-    if os.path.isdir(path):
-        raise ConfigError(f"{what} {path!r}: is a directory; expected a file name")
-
-
 def _summary(counts: dict[str, int], n: int, seconds: float, engine: str, outputs: list[str],
-             dissipative: Optional[dict[str, int]] = None) -> str:
+             dissipative: Optional[dict[str, int]] = None, resumed_from: int = 0) -> str:
+    if resumed_from:
+        run = n - resumed_from
+        return (f"vehstab: swept {n:,} points, {run:,} of them in this run ({resumed_from:,} before it), in "
+                f"{seconds:.2f} s ({run / max(seconds, 1e-9):,.0f} points/s, {engine} engine): "
+                + _summary(counts, n, seconds, engine, outputs, dissipative).split(" engine): ", 1)[1])
     parts = ", ".join(f"{c:,} {name}" for name, c in counts.items() if c)
     if dissipative is not None:
         parts += "; dissipative: " + ", ".join(f"{c:,} {name}" for name, c in dissipative.items() if c)
@@ -99,6 +93,9 @@ def sweep(
                                                    "table. Default: table on a terminal, else jsonl."),
     output: Optional[str] = typer.Option(None, "--output", "-o", metavar="PATH",
                                          help="Write here (atomically) instead of stdout."),
+    resume: bool = typer.Option(False, "--resume",
+                                help="Keep the rows of an interrupted --output run beside PATH, and continue such "
+                                     "a run of the same command from its last complete chunk (jsonl and csv)."),
     plot: Optional[str] = typer.Option(None, "--plot", metavar="PATH.png|.svg",
                                        help="Also draw a stability map (1 or 2 free parameters)."),
     layer: Optional[Layer] = typer.Option(None, "--layer", help=LAYER_HELP),
@@ -111,6 +108,9 @@ def sweep(
                                             help="Run on an existing Dask cluster, e.g. tcp://host:8786."),
     chunk_size: int = typer.Option(50_000, "--chunk-size", metavar="N",
                                    help="Grid points per chunk (bounds memory: about 10 kB a point)."),
+    allow_large: bool = typer.Option(False, "--allow-large",
+                                     help=f"Run a grid of more than {MAX_SWEEP_POINTS:,} points (refused otherwise, "
+                                          "with the time it would take)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary line on stderr."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ) -> None:
@@ -134,46 +134,68 @@ def sweep(
     """
 
     def body() -> int:
+        from vehstab.cli.interrupt import Work, track
         from vehstab.config import load_config
         from vehstab.stability.verdict import Tolerances
-        from vehstab.sweep.engine import GriddedResult, chunk_bounds, open_engine
+        from vehstab.sweep.chunks import check_sweep_size
+        from vehstab.sweep.engine import GriddedResult, chunk_bounds, open_engine, run_chunk
         from vehstab.sweep.grid import build_grid
 
         cfg = load_config(config)
         sweep_grid = build_grid(cfg, grid, equilibrium)
         map_layer = choose_layer(cfg, layer, "--layer")
         form = fmt or (SweepFormat.table if sys.stdout.isatty() and output is None else SweepFormat.jsonl)
-        plan = _plan_outputs(sweep_grid, form, output, plot, plot_slice or [])
-        chunks = chunk_bounds(sweep_grid.size, chunk_size)
+        plan = _plan_outputs(config, sweep_grid, form, output, plot, plot_slice or [], resume)
         tol = Tolerances()
+        n_workers = cap_workers(workers)
+        check_sweep_size(sweep_grid.size, lambda n: run_chunk(sweep_grid, tol, 0, n), n_workers or 1, allow_large)
+        chunk_bounds(sweep_grid.size, chunk_size)         # checks --chunk-size before any work
+        work = track(Work(sweep_grid.size, "points", [output, plot]))
         gridded = GriddedResult(sweep_grid) if form is SweepFormat.netcdf or plot else None
         counts: dict[str, int] = {}
         dissipative = {} if cfg.vehicle.hydrodynamics is not None else None
+        resumable = _resumable(output, sweep_grid, form, tol, quiet) if resume else None
         t0 = time.perf_counter()
-        with open_engine(workers, scheduler) as engine:
-            _stream(engine, sweep_grid, tol, chunks, form, output, gridded, counts, quiet, dissipative)
+        with open_engine(n_workers, scheduler) as engine:
+            _stream(engine, sweep_grid, tol, chunk_size, form, output, gridded, counts, quiet, dissipative,
+                    work, resumable)
         outputs = [output] if output not in (None, "-") else []
         if form is SweepFormat.netcdf:
             from vehstab.output.netcdf import sweep_dataset, write_netcdf
 
             write_netcdf(sweep_dataset(gridded, tol, cfg.source), output)
+        for path in outputs:
+            work.wrote(path)
         if plot:
             from vehstab.output.maps import plot_map
 
             plot_map(gridded, plan, plot, map_layer)
             outputs.append(plot)
+            work.wrote(plot)
+        if output not in (None, "-") and not resume:
+            from vehstab.sweep.resume import discard_stale
+
+            discard_stale(output)
         if not quiet:
             typer.echo(_summary(counts, sweep_grid.size, time.perf_counter() - t0, engine.name, outputs,
-                                dissipative), err=True)
+                                dissipative, resumable.first if resumable is not None else 0), err=True)
         return EXIT_OK
 
     run_guarded(body, debug)
 
 
-def _plan_outputs(sweep_grid: Any, form: SweepFormat, output: Optional[str], plot: Optional[str],
-                  slices: list[str]) -> Any:
+def _plan_outputs(config: str, sweep_grid: Any, form: SweepFormat, output: Optional[str], plot: Optional[str],
+                  slices: list[str], resume: bool = False) -> Any:
     """Check every output request before the sweep runs (so a bad one costs nothing)."""
-    _check_output(output, "--output")
+    from vehstab.cli.outputs import check_outputs
+
+    if resume:
+        _check_resume(form, output, plot)
+    if plot:
+        from vehstab.output.maps import check_plot_path
+
+        check_plot_path(plot)
+    check_outputs(config, {"--output": output, "--plot": plot})
     if (form is SweepFormat.netcdf or plot) and sweep_grid.size > MAX_GRIDDED_POINTS:
         raise ConfigError(f"--format netcdf and --plot hold the whole grid in memory (about 26 bytes a point); "
                           f"{sweep_grid.size:,} points is more than {MAX_GRIDDED_POINTS:,}: use jsonl or csv, "
@@ -188,31 +210,91 @@ def _plan_outputs(sweep_grid: Any, form: SweepFormat, output: Optional[str], plo
         raise ConfigError("--plot-slice only applies with --plot PATH.png")
     if not plot:
         return None
-    from vehstab.output.maps import check_plot_path, plan_plot
+    from vehstab.output.maps import plan_plot
 
-    _check_output(plot, "--plot")
-    check_plot_path(plot)
     return plan_plot(sweep_grid, slices)
 
 
-def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFormat, output: Optional[str],
-            gridded: Any, counts: dict[str, int], quiet: bool, dissipative: Optional[dict[str, int]]) -> None:
+def _check_resume(form: SweepFormat, output: Optional[str], plot: Optional[str]) -> None:
+    """--resume needs a row file that can be continued (docs/sweep.md, "Interrupting and resuming")."""
+    import os
+
+    from vehstab.output.atomic import resolve
+    from vehstab.sweep.resume import RESUMABLE_FORMATS
+
+    if output in (None, "-"):
+        raise ConfigError("--resume continues an interrupted --output file; expected --output PATH")
+    if form.value not in RESUMABLE_FORMATS:
+        raise ConfigError(f"--resume works with --format jsonl or csv (got {form.value}): a netCDF file and a table "
+                          "are built at the end from results held in memory, which an interrupted run does not "
+                          "keep; expected jsonl or csv, or no --resume (the run then starts over)")
+    if plot:
+        raise ConfigError("--resume cannot be combined with --plot: the map needs every point's result in memory, "
+                          "which an interrupted run does not keep; expected --resume without --plot")
+    target = resolve(output)
+    if os.path.exists(target) and not os.path.isfile(target):
+        raise ConfigError(f"--resume needs --output to be a regular file (got {output!r}); expected a file name")
+
+
+def _resumable(output: str, sweep_grid: Any, form: SweepFormat, tol: Any, quiet: bool) -> Any:
+    from vehstab.sweep.resume import ResumableOutput, run_fingerprint
+
+    resumable = ResumableOutput(output, run_fingerprint(sweep_grid, form.value, tol.to_dict()), sweep_grid.size)
+    resumable.open()
+    if not quiet:
+        what = (f"resuming {output} at point {resumable.done:,} of {sweep_grid.size:,}" if resumable.resumed else
+                f"no interrupted run of {output} to resume; starting at the first point")
+        typer.echo(f"vehstab: {what}", err=True)
+    return resumable
+
+
+def cap_workers(workers: Optional[int]) -> Optional[int]:
+    """--workers, at most the CPUs this process may use: a process per worker beyond
+    that only adds start-up time (1,000 of them never finish starting on 2 cores)."""
+    import os
+
+    if workers is None or workers < 1:
+        return workers
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    if workers <= cpus:
+        return workers
+    typer.echo(f"vehstab: --workers {workers}: this machine lets vehstab use {cpus} CPU{'s' if cpus > 1 else ''}; "
+               f"starting {cpus} worker{'s' if cpus > 1 else ''} (use --scheduler for a larger cluster)", err=True)
+    return cpus
+
+
+def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: SweepFormat, output: Optional[str],
+            gridded: Any, counts: dict[str, int], quiet: bool, dissipative: Optional[dict[str, int]],
+            work: Any = None, resumable: Any = None) -> None:
     """Run the chunks, feeding each to the row writer and/or the gridded result as it arrives;
-    ``counts`` (and ``dissipative``, with hydrodynamics) tally the verdicts."""
+    ``counts`` (and ``dissipative``, with hydrodynamics) tally the verdicts.  ``work``
+    counts the points done, for the line an interruption prints; ``resumable``
+    (``sweep --resume``) writes the rows beside the output and starts where they end."""
     import numpy as np
 
     from vehstab.output.rows import DISSIPATIVE_NAMES, ROW_WRITERS, VERDICT_NAMES, open_output
+    from vehstab.sweep.engine import chunk_bounds
 
+    first = resumable.done if resumable is not None else 0
     progress = _progress(sweep_grid.size, quiet)
-    task = progress.add_task("sweep", total=sweep_grid.size) if progress else None
+    task = progress.add_task("sweep", total=sweep_grid.size, completed=first) if progress else None
     names = {code: VERDICT_NAMES.get(code, "error") for code in (3, 2, 1, 0, -1)}
     counts.update({name: 0 for name in names.values()})
     d_names = {code: DISSIPATIVE_NAMES.get(code, "error") for code in (2, 1, 0, -1)}
     if dissipative is not None:
         dissipative.update({name: 0 for name in d_names.values()})
+    if resumable is not None:
+        counts.update(resumable.counts)
+        if dissipative is not None and resumable.dissipative is not None:
+            dissipative.update(resumable.dissipative)
+    if work is not None:
+        work.done = first
 
     def consume(write: Any) -> None:
-        for chunk in engine.run(sweep_grid, tol, chunks):
+        for chunk in engine.run(sweep_grid, tol, chunk_bounds(sweep_grid.size, chunk_size, first)):
             if write is not None:
                 write(chunk)
             if gridded is not None:
@@ -222,6 +304,10 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFor
             if dissipative is not None:
                 for code, n in zip(*np.unique(chunk.dissipative_verdict, return_counts=True)):
                     dissipative[d_names[int(code)]] += int(n)
+            if work is not None:
+                work.done = chunk.stop
+            if resumable is not None:
+                resumable.advance(chunk.stop, counts, dissipative)
             if progress:
                 progress.update(task, advance=len(chunk))
 
@@ -231,6 +317,9 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFor
         if form is SweepFormat.netcdf:
             consume(None)
             return
+        if resumable is not None:
+            _consume_resumable(resumable, form, sweep_grid, dissipative, consume, work)
+            return
         with open_output(output) as stream:
             writer = ROW_WRITERS[form.value](stream, sweep_grid.names, sweep_grid.size,
                                              dissipative=dissipative is not None)
@@ -239,3 +328,31 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunks: list, form: SweepFor
     finally:
         if progress:
             progress.stop()
+
+
+def _consume_resumable(resumable: Any, form: SweepFormat, sweep_grid: Any, dissipative: Any, consume: Any,
+                       work: Any) -> None:
+    """``consume`` into the partial rows of a resumable output; on any failure or
+    interruption the rows of the last complete chunk and their state are kept."""
+    import io
+
+    from vehstab.output.rows import ROW_WRITERS
+
+    # A continued run must not write the CSV header again: the writer starts on a scratch stream.
+    start = io.StringIO() if resumable.resumed else resumable.stream
+    writer = ROW_WRITERS[form.value](start, sweep_grid.names, sweep_grid.size, dissipative=dissipative is not None)
+    writer.stream = resumable.stream
+    try:
+        if not resumable.resumed:
+            resumable.advance(0, {}, None if dissipative is None else {})
+            resumable.checkpoint()
+        consume(writer.write)
+        writer.close()
+    except BaseException:
+        resumable.keep()
+        if work is not None:
+            work.done = resumable.recorded_points
+            work.note = (f"the rows of {work.done:,} points are kept beside {resumable.path}; "
+                         "run the same command again with --resume to continue")
+        raise
+    resumable.finish()

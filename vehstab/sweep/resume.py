@@ -1,0 +1,227 @@
+"""Resumable sweeps: ``vehstab sweep --resume -o PATH`` (docs/sweep.md, "Interrupting and resuming").
+
+Two files beside PATH, in its directory, for as long as the run is unfinished:
+
+* ``.NAME.partial``: the rows written so far, exactly as the finished file will hold them
+  (the CSV header included);
+* ``.NAME.resume.json``: the state, a small JSON document: the run's ``fingerprint``, the
+  number of ``points`` done, the ``bytes`` of the partial file that hold exactly their
+  rows, and the verdict ``counts`` so far.
+
+After a chunk is written, the rows are flushed and fsynced, then the state is replaced
+atomically (at most once a second, and whenever the run stops).  On ``--resume`` the
+partial file is cut back to the recorded bytes (rows written after the last checkpoint are
+dropped, so a run killed mid-chunk resumes cleanly) and the sweep continues at the
+recorded point.  Rows depend only on their point, not on the chunking, so the finished
+file is byte for byte the one an uninterrupted run writes.
+
+The fingerprint is a SHA-256 of everything the rows depend on: the vehicle and motion (as
+the config mapping ``output.netcdf.config_document`` writes, floats exact), each axis's
+spec and values, the format, the tolerances, the row schema and vehstab's version.  A
+state whose fingerprint differs is refused (exit 2): a changed run never resumes.  When
+the run completes, the partial file is renamed over PATH (keeping the old file's mode,
+``output.atomic.commit``) and the state removed.  A run without ``--resume`` that
+completes removes a stale partial file and state of PATH.
+
+Only JSONL and CSV resume: netCDF and ``--plot`` are built at the end from results held
+in memory, which an interrupted run does not keep.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from typing import Any, Optional
+
+import numpy as np
+
+from vehstab import __version__
+from vehstab.errors import ConfigError, OutputError
+from vehstab.output.atomic import GuardedStream, commit, reason, remove_quietly, resolve
+
+STATE_VERSION = 1
+CHECKPOINT_SECONDS = 1.0
+RESUMABLE_FORMATS = ("jsonl", "csv")
+
+
+def side_files(path: str) -> tuple[str, str]:
+    """The partial rows and the state file of output ``path`` (beside the file it resolves to)."""
+    target = resolve(path)
+    folder, name = os.path.split(target)
+    return os.path.join(folder, f".{name}.partial"), os.path.join(folder, f".{name}.resume.json")
+
+
+def run_fingerprint(grid: Any, form: str, tolerances: dict[str, float]) -> str:
+    """SHA-256 of everything a sweep's rows depend on (see the module docstring)."""
+    from vehstab.output.netcdf import config_document
+    from vehstab.output.rows import ROW_SCHEMA_VERSION
+
+    axes = [{"name": a.name, "spec": a.spec,
+             "values": hashlib.sha256(np.ascontiguousarray(a.values, dtype="<f8").tobytes()).hexdigest()}
+            for a in grid.axes]
+    document = {"vehstab": __version__, "row_schema": ROW_SCHEMA_VERSION, "format": form,
+                "config": config_document(grid), "axes": axes, "tolerances": tolerances}
+    return hashlib.sha256(json.dumps(document, sort_keys=True, default=repr).encode()).hexdigest()
+
+
+def _lock(fd: int, path: str) -> None:
+    try:
+        import fcntl
+    except ImportError:                    # pragma: no cover - not on this platform
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        raise OutputError(f"--output {path!r}: another vehstab sweep is writing it (its partial rows are "
+                          "locked); expected one run per output file") from None
+
+
+class ResumableOutput:
+    """The partial rows of ``path`` and their state; ``open`` starts or continues a run."""
+
+    def __init__(self, path: str, fingerprint: str, total: int) -> None:
+        self.path, self.fingerprint, self.total = path, fingerprint, int(total)
+        self.partial, self.state_path = side_files(path)
+        self.done = 0
+        self.counts: dict[str, int] = {}
+        self.dissipative: Optional[dict[str, int]] = None
+        self.resumed = False
+        self.first = 0                      # the point this run started at
+        self._recorded: Optional[tuple[int, int, dict, Optional[dict]]] = None
+        self._saved_at = 0.0
+        self.stream: Optional[GuardedStream] = None
+
+    # ---------------------------------------------------------------- opening
+
+    def open(self) -> "ResumableOutput":
+        """Open the partial file: cut back to the state's bytes when the state matches this
+        run, new (empty) when there is no state; a state of another run is refused."""
+        state = self._read_state()
+        if state is not None:
+            self._check(state)
+        try:
+            fd = os.open(self.partial, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise OutputError(f"--output {self.path!r}: cannot create its partial rows {self.partial!r} "
+                              f"({reason(exc)})") from None
+        try:
+            _lock(fd, self.path)
+            if state is not None:
+                self._continue(fd, state)
+            else:
+                os.ftruncate(fd, 0)
+        except BaseException:
+            os.close(fd)
+            raise
+        raw = os.fdopen(fd, "a", encoding="utf-8", newline="")
+        self.stream = GuardedStream(raw, self.path, "--output")
+        return self
+
+    def _read_state(self) -> Optional[dict]:
+        try:
+            with open(self.state_path, encoding="utf-8") as fh:
+                state = json.load(fh)
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f"--resume: cannot read the state of the interrupted run {self.state_path!r} "
+                              f"({exc}); expected a state vehstab wrote, or run without --resume to start "
+                              "over") from None
+        if not isinstance(state, dict) or state.get("state_version") != STATE_VERSION:
+            raise ConfigError(f"--resume: {self.state_path!r} is not a vehstab resume state of version "
+                              f"{STATE_VERSION}; expected the state of an interrupted run, or run without "
+                              "--resume to start over")
+        return state
+
+    def _check(self, state: dict) -> None:
+        if state.get("fingerprint") != self.fingerprint:
+            raise ConfigError(f"--resume: the interrupted run of {self.path!r} ({state.get('points', 0):,} of "
+                              f"{state.get('total', 0):,} points done) had another config, grid, format or "
+                              "vehstab version, so it cannot be continued; expected the same command as the "
+                              "interrupted run, or run without --resume to start over")
+
+    def _continue(self, fd: int, state: dict) -> None:
+        size = os.fstat(fd).st_size
+        wanted = int(state["bytes"])
+        if size < wanted:
+            raise ConfigError(f"--resume: the partial rows {self.partial!r} hold {size:,} bytes, fewer than the "
+                              f"{wanted:,} its state records, so they cannot be continued; expected them "
+                              "untouched, or run without --resume to start over")
+        os.ftruncate(fd, wanted)
+        self.done = int(state["points"])
+        self.counts = {k: int(v) for k, v in state["counts"].items()}
+        self.dissipative = None if state.get("dissipative") is None else {
+            k: int(v) for k, v in state["dissipative"].items()}
+        self.resumed = True
+        self.first = self.done
+        self._recorded = (self.done, wanted, dict(self.counts),
+                          None if self.dissipative is None else dict(self.dissipative))
+
+    # ---------------------------------------------------------------- progress
+
+    def advance(self, done: int, counts: dict[str, int], dissipative: Optional[dict[str, int]]) -> None:
+        """Record that the rows of the first ``done`` points are written (call right after a
+        chunk's write returned); saves the state at most once a CHECKPOINT_SECONDS."""
+        assert self.stream is not None
+        self.stream.flush()
+        size = os.fstat(self.stream.fileno()).st_size
+        self._recorded = (int(done), size, dict(counts), None if dissipative is None else dict(dissipative))
+        if time.monotonic() - self._saved_at >= CHECKPOINT_SECONDS:
+            self.checkpoint()
+
+    def checkpoint(self) -> None:
+        """Make the recorded rows durable, then replace the state that points at them."""
+        if self._recorded is None or self.stream is None:
+            return
+        done, size, counts, dissipative = self._recorded
+        self.stream.sync()
+        state = {"state_version": STATE_VERSION, "fingerprint": self.fingerprint, "output": self.path,
+                 "points": done, "total": self.total, "bytes": size, "counts": counts,
+                 "dissipative": dissipative, "vehstab": __version__}
+        tmp = self.state_path + ".tmp"
+        try:
+            with open(tmp, "w", encoding="utf-8") as fh:
+                json.dump(state, fh)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, self.state_path)
+        except OSError as exc:
+            remove_quietly(tmp)
+            raise OutputError(f"--output {self.path!r}: cannot save the resume state {self.state_path!r} "
+                              f"({reason(exc)})") from None
+        self._saved_at = time.monotonic()
+
+    @property
+    def recorded_points(self) -> int:
+        return 0 if self._recorded is None else self._recorded[0]
+
+    # ---------------------------------------------------------------- ending
+
+    def finish(self) -> None:
+        """The run is complete: rename the partial rows over PATH and remove the state."""
+        assert self.stream is not None
+        self.stream.sync()
+        self.stream.close()
+        commit(self.partial, resolve(self.path), self.path, "--output")
+        remove_quietly(self.state_path)
+
+    def keep(self) -> None:
+        """The run stopped early: save the state of the last complete chunk, keep both files."""
+        try:
+            self.checkpoint()
+        finally:
+            if self.stream is not None:
+                try:
+                    self.stream.close()
+                except OSError:
+                    pass
+
+
+def discard_stale(path: str) -> None:
+    """Remove the partial rows and state of an earlier run of ``path`` (a run without
+    ``--resume`` just replaced the file)."""
+    for side in side_files(path):
+        if os.path.isfile(side):
+            remove_quietly(side)
