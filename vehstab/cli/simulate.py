@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import sys
+import time
 from enum import Enum
 from pathlib import Path
-from typing import List, Optional
+from typing import Any, List, Optional
 
 import typer
 
@@ -20,7 +21,11 @@ class SimulateFormat(str, Enum):
     json = "json"
 
 
-def _check_plot_path(plot: Optional[Path]) -> None:
+MAX_SEED = 2 ** 128 - 1          # numpy's SeedSequence takes any int >= 0; a bound keeps the echo short
+PROGRESS_DELAY = 1.0             # s: a run shorter than this shows no progress bar
+
+
+def _check_plot_path(plot: Optional[Path], config: str) -> None:
     if plot is None:
         return
     if plot.suffix.lower() not in PLOT_SUFFIXES:
@@ -28,6 +33,51 @@ def _check_plot_path(plot: Optional[Path]) -> None:
                           f"{', '.join(PLOT_SUFFIXES)}")
     if not plot.parent.is_dir():
         raise ConfigError(f"--plot: directory does not exist (got {str(plot.parent)!r})")
+    from vehstab.cli.outputs import check_outputs
+
+    check_outputs(config, {"--plot": str(plot)})
+
+
+def _check_seed(seed: int) -> None:
+    if not 0 <= seed <= MAX_SEED:
+        raise ConfigError(f"--seed: must be a whole number between 0 and 2**128 - 1 (got {seed}); "
+                          "expected e.g. --seed 0")
+
+
+class RunProgress:
+    """A progress bar on stderr for the run in progress: only on a terminal, not with
+    --quiet, and only once a run has lasted PROGRESS_DELAY s (short runs show nothing)."""
+
+    def __init__(self, quiet: bool) -> None:
+        self.enabled = not quiet and sys.stderr.isatty()
+        self.bar: Any = None
+        self.task: Any = None
+        self.name = ""
+        self.started = 0.0
+
+    def start(self, name: str) -> None:
+        self.name, self.started = name, time.monotonic()
+
+    def __call__(self, fraction: float) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if time.monotonic() - self.started < PROGRESS_DELAY:
+                return
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeRemainingColumn
+
+            self.bar = Progress(TextColumn("simulate {task.description}"), BarColumn(), TaskProgressColumn(),
+                                TextColumn("ETA"), TimeRemainingColumn(), console=Console(stderr=True),
+                                transient=True)
+            self.task = self.bar.add_task(self.name, total=1.0)
+            self.bar.start()
+        self.bar.update(self.task, completed=fraction, description=self.name)
+
+    def stop(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
 
 
 def simulate(
@@ -48,6 +98,7 @@ def simulate(
                                        help="table for people, json (one document on stdout) for scripts."),
     plot: Optional[Path] = typer.Option(None, "--plot", metavar="PATH.png",
                                         help="Also save deviation against time as a plot (.png, .pdf, .svg)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar on stderr for a long run."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ) -> None:
     """Integrate the full nonlinear equations from a perturbed steady motion and check its verdict.
@@ -65,31 +116,55 @@ def simulate(
 
     def body() -> int:
         from vehstab.cli.analyze import select_motions
+        from vehstab.cli.interrupt import Work, track
         from vehstab.config import load_config
         from vehstab.output.json_out import write_json
         from vehstab.output.simulation_out import simulation_document, write_simulation_table
         from vehstab.physics.mass_properties import mass_properties
         from vehstab.simulation import AMPLIFICATION_BOUND, simulate as run_simulation, validate_settings
+        from vehstab.simulation.integration import PROGRESS
+        from vehstab.simulation.settings import check_duration
         from vehstab.stability.result import vehicle_dict
+        from vehstab.stability.scaling import froude_time
 
         try:
             validate_settings(perturbation, duration)
         except ConfigError as exc:
             raise ConfigError(f"--{exc.key_path}: {exc.message}") from None
-        _check_plot_path(plot)
+        _check_seed(seed)
+        _check_plot_path(plot, config)
         cfg = load_config(config)
+        try:
+            check_duration(duration, float(froude_time(mass_properties(cfg.vehicle))))
+        except ConfigError as exc:
+            raise ConfigError(f"--{exc.key_path}: {exc.message}") from None
         motions = select_motions(cfg, equilibrium, None, None, None)
-        runs = [run_simulation(cfg.vehicle, m, perturbation, duration, seed, on_level_set) for m in motions]
+        work = track(Work(len(motions), "runs", [str(plot) if plot is not None else None]))
+        progress = RunProgress(quiet)
+        token = PROGRESS.set(progress)
+        runs = []
+        try:
+            for m in motions:
+                progress.start(m.name)
+                runs.append(run_simulation(cfg.vehicle, m, perturbation, duration, seed, on_level_set))
+                progress.stop()
+                work.done = len(runs)
+        finally:
+            progress.stop()
+            PROGRESS.reset(token)
         document = simulation_document(vehicle_dict(cfg.vehicle, mass_properties(cfg.vehicle)),
                                        [r.to_dict() for r in runs], cfg.notes, cfg.source)
+        if plot is not None:
+            # Before the data on stdout: a plot that cannot be written leaves stdout empty (exit 2).
+            from vehstab.output.simulation_plot import write_simulation_plot
+
+            write_simulation_plot(runs, plot, cfg.vehicle.name, AMPLIFICATION_BOUND)
+            work.wrote(str(plot))
         if fmt is SimulateFormat.json:
             write_json(document, sys.stdout)
         else:
             write_simulation_table(document, sys.stdout)
         if plot is not None:
-            from vehstab.output.simulation_plot import write_simulation_plot
-
-            write_simulation_plot(runs, plot, cfg.vehicle.name, AMPLIFICATION_BOUND)
             typer.echo(f"vehstab: wrote {plot}", err=True)
         return EXIT_OK
 

@@ -8,6 +8,9 @@ stays cheap.
 
 from __future__ import annotations
 
+import contextvars
+from typing import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -18,6 +21,10 @@ from vehstab.simulation.result import Trajectory
 from vehstab.simulation.settings import ATOL_FACTOR, RTOL
 
 Array = NDArray[np.float64]
+
+# Called with the fraction of the run integrated so far (0..1) while a run is in progress,
+# when the caller set one (the CLI's progress bar); ``reporting_progress`` sets it.
+PROGRESS: contextvars.ContextVar[Callable[[float], None] | None] = contextvars.ContextVar("progress", default=None)
 
 
 def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
@@ -31,8 +38,15 @@ def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, durati
     """
     from scipy.integrate import solve_ivp
 
+    report = PROGRESS.get()
+
     def rhs(_t: float, y: Array) -> Array:
         return dynamics.vector_field(mp, y, forcing)
+
+    if report is not None:
+        def rhs(t: float, y: Array, _field: Callable = rhs) -> Array:  # noqa: F811 - the same, reporting
+            report(min(1.0, t / duration))
+            return _field(t, y)
 
     def escaped(_t: float, y: Array) -> float:
         return float(np.linalg.norm((y - mu_e) / scales)) - stop_deviation

@@ -24,7 +24,7 @@ from vehstab.simulation.evidence import GrowthFit, consistency, drifts, fitted_g
 from vehstab.simulation.integration import integrate
 from vehstab.simulation.result import SimulationResult, Trajectory
 from vehstab.simulation.settings import (AMPLIFICATION_BOUND, FIT_TARGET_EFOLDS, FIT_UPPER, LINEAR_LIMIT,
-                                         validate_settings)
+                                         check_duration, validate_settings)
 from vehstab.simulation.start import initial_state
 from vehstab.stability.scaling import froude_time, state_scales
 from vehstab.stability.verdict import ERROR_CODE, VERDICT_BY_CODE
@@ -117,13 +117,15 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
     Raises
     ------
     ConfigError
-        Bad perturbation or duration.
+        Bad perturbation or duration (at most ``MAX_DURATION_FROUDE`` Froude times, the cap of
+        the default).
     ModelError
         A batched vehicle or motion, or a motion that is not a relative equilibrium.
     NumericalError
         The integration failed.
     """
     validate_settings(perturbation, duration)
+    check_duration(duration, float(froude_time(mass_properties(vehicle))))
     batch = classified_point(vehicle, motion)
     if vehicle.hydrodynamics is not None:
         from vehstab.simulation.forced import simulate_forced

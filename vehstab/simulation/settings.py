@@ -49,3 +49,14 @@ def validate_settings(perturbation: float | None, duration: float | None) -> Non
                           key_path="perturbation")
     if duration is not None and not (math.isfinite(duration) and duration > 0.0):
         raise ConfigError(f"must be finite and > 0 s (got {duration!r})", key_path="duration")
+
+
+def check_duration(duration: float | None, tau: float) -> None:
+    """Raise ConfigError if ``duration`` (s) exceeds the cap of the default duration,
+    MAX_DURATION_FROUDE Froude times tau = sqrt(a/g) (s): beyond it a run is hours of
+    integration that the default would never choose."""
+    cap = MAX_DURATION_FROUDE * tau
+    if duration is not None and duration > cap:
+        raise ConfigError(f"must be at most {MAX_DURATION_FROUDE:g} Froude times, {cap:.4g} s for this vehicle "
+                          f"(tau = sqrt(a/g) = {tau:.4g} s), the cap of the default duration (got {duration:g} s)",
+                          key_path="duration")
