@@ -23,6 +23,11 @@ SOLVE_HELP = ("The parameter to solve for: speed, spin, angle_deg (oblique), cg_
               "hydrodynamics.fins.N.area|x|lift_slope (fin N of the config, from 0).")
 
 
+MAX_OVER_VALUES = 10_000        # each is a whole boundary search (~25 ms at 201 samples)
+BLOCK_POINTS = 20_000           # bracketing points classified at once (about 9 kB each)
+COARSE_STEP_FACTOR = 1e3        # a step this many default intervals wide gets a warning
+
+
 class BoundaryFormat(str, Enum):
     table = "table"
     json = "json"
@@ -120,6 +125,7 @@ def boundary(
     """
 
     def body() -> int:
+        from vehstab.cli.interrupt import Work, track
         from vehstab.config import load_config
         from vehstab.output.boundary_out import MULTI_WRITERS, WRITERS
         from vehstab.sweep.grid import select_motion
@@ -128,6 +134,12 @@ def boundary(
             raise ConfigError(f"--rtol must be in (0, 0.01) (got {rtol:g})")
         if plot is not None and over is None:
             raise ConfigError("--plot draws the threshold as a curve over a second parameter; add --over PARAM2=...")
+        if plot is not None:
+            from vehstab.cli.outputs import check_outputs
+            from vehstab.output.maps import check_plot_path
+
+            check_plot_path(plot)
+            check_outputs(config, {"--plot": plot})
         cfg = load_config(config)
         chosen_layer = choose_layer(cfg, layer, "--layer")
         every = equilibrium is None and len(cfg.motions) > 1
@@ -135,7 +147,18 @@ def boundary(
             raise ConfigError(f"--plot draws one equilibrium's curve; {cfg.source} has {len(cfg.motions)}; "
                               "expected --equilibrium NAME with --plot")
         motions = cfg.motions if every else (select_motion(cfg, equilibrium),)
-        docs = [_solve(cfg, m, chosen_layer, solve, within, over, samples, rtol) for m in motions]
+        work = track(Work(len(motions), "equilibria", [plot]))
+        docs = []
+        for m in motions:
+            docs.append(_solve(cfg, m, chosen_layer, solve, within, over, samples, rtol))
+            work.done = len(docs)
+        doc = docs[0]
+        if plot:
+            # Before the data on stdout: a plot that cannot be written leaves stdout empty (exit 2).
+            from vehstab.output.boundary_plot import plot_threshold_curves
+
+            plot_threshold_curves(doc, plot)
+            work.wrote(plot)
         if every:
             MULTI_WRITERS[fmt.value](docs, sys.stdout)
         else:
@@ -144,11 +167,6 @@ def boundary(
             for doc in docs:
                 for note in doc["notes"]:
                     typer.echo(f"vehstab: {doc['equilibrium'] + ': ' if every else ''}{note}", err=True)
-        doc = docs[0]
-        if plot:
-            from vehstab.output.boundary_plot import plot_threshold_curves
-
-            plot_threshold_curves(doc, plot)
         return EXIT_OK
 
     run_guarded(body, debug)
@@ -174,12 +192,57 @@ def _solve(cfg: Any, motion: Any, layer: str, solve: str, within: Optional[str],
         raise ConfigError(f"--within: {solve} must stay > 0 (got LO = {lo:g} {param.unit})")
     if param.nonnegative and lo < 0:
         raise ConfigError(f"--within: {solve} must stay >= 0 (got LO = {lo:g} {param.unit})")
+    _check_within_bounds(param, lo, hi, within)
     q_values = over_axis.values if over_axis else np.array([np.nan])
+    if len(q_values) > MAX_OVER_VALUES:
+        raise ConfigError(f"--over {over!r}: at most {MAX_OVER_VALUES:,} values (got {len(q_values):,}): each is a "
+                          f"whole search of {samples:,} samples and its bisections; expected a coarser curve")
 
     def build(p: np.ndarray, q: np.ndarray) -> tuple:
         values = {solve: p, **({over_axis.name: q} if over_axis else {})}
         return apply_parameters(cfg.vehicle, motion, values)
 
-    rows = thresholds(build, lo, hi, q_values, samples=samples, rtol=rtol, layer=layer)
-    return boundary_document(cfg, motion, param, lo, hi, over_axis, rows, rtol, samples,
-                             layer=layer if cfg.vehicle.hydrodynamics is not None else None)
+    # The curve is solved a block of --over values at a time: the bracketing classifies
+    # len(q) x samples points at once, about 9 kB each (100,000 values x 201 samples was
+    # 24 GB); a block of BLOCK_POINTS keeps it near 200 MB.  Each value's thresholds do not
+    # depend on the others', so the blocks give the same rows.
+    block = max(1, BLOCK_POINTS // samples)
+    rows = []
+    for k in range(0, len(q_values), block):
+        rows += thresholds(build, lo, hi, q_values[k:k + block], samples=samples, rtol=rtol, layer=layer)
+    doc = boundary_document(cfg, motion, param, lo, hi, over_axis, rows, rtol, samples,
+                            layer=layer if cfg.vehicle.hydrodynamics is not None else None)
+    note = _coarse_step_note(solve, param, base, lo, hi, samples, cfg.vehicle.semiaxes)
+    if note:
+        doc["notes"].append(note)
+    return doc
+
+
+def _check_within_bounds(param: Any, lo: float, hi: float, within: Optional[str]) -> None:
+    """--within must stay where the model is meaningful, as --grid values must."""
+    if not param.bounds:
+        return
+    for what, x in (("LO", lo), ("HI", hi)):
+        if not param.bounds[0] <= x <= param.bounds[1]:
+            raise ConfigError(f"--within {within!r}: {param.name} must lie between {param.bounds[0]:g} and "
+                              f"{param.bounds[1]:g} {param.unit}, where the model is meaningful (got {what} = "
+                              f"{x:g}); expected an interval within those bounds")
+
+
+def _coarse_step_note(solve: str, param: Any, base: float, lo: float, hi: float, samples: int,
+                      semiaxes: tuple[float, float, float]) -> Optional[str]:
+    """A warning when the sample step dwarfs the parameter's natural range (the default
+    interval): changes inside one step are merged or missed, and a threshold placed in such
+    a step (e.g. 'at 0') may be false."""
+    try:
+        natural_lo, natural_hi = default_interval(solve, base, semiaxes)
+    except ConfigError:
+        return None
+    step = (hi - lo) / max(samples - 1, 1)
+    natural = natural_hi - natural_lo
+    if not (natural > 0 and step > COARSE_STEP_FACTOR * natural):
+        return None
+    return (f"warning: the sample step, {step:.3g} {param.unit}, is {step / natural:.2g} times the whole default "
+            f"interval of {solve} ({natural_lo:g} to {natural_hi:g} {param.unit}): verdict changes within a step "
+            "are merged or missed, and a threshold placed in one may be false; expected a narrower --within or "
+            "more --samples")
