@@ -15,6 +15,7 @@ import re
 from typing import Any
 
 from vehstab.config.checker import Checker
+from vehstab.errors import non_ascii_note
 
 FORCES = "XYZKMN"
 VELOCITIES = "uvwpqr"
@@ -62,7 +63,8 @@ def parse_added_mass(chk: Checker, value: Any) -> tuple[tuple[tuple[float, ...],
         if index is None:
             guess = _suggestion(str(key))
             raise chk.fail(path, "not an SNAME added-mass coefficient", f"a name {NAME_PATTERN}, such as "
-                           "X_udot or Y_rdot", key=True, hint=f"did you mean {guess!r}? " if guess else "")
+                           "X_udot or Y_rdot", key=True,
+                           hint=non_ascii_note(str(key)) + (f"did you mean {guess!r}? " if guess else ""))
         unit = coefficient_unit(*index)
         coeff[index] = chk.number(raw, path, f"a coefficient in {unit}")
         names[index] = str(key)

@@ -7,7 +7,7 @@ import math
 from typing import Any
 
 from vehstab.config.yaml_loader import Loader, got_text, positioned_error
-from vehstab.errors import ConfigError
+from vehstab.errors import ConfigError, non_ascii_note
 
 RANGE_WHY = ("is outside the range where the model is meaningful and floating-point "
              "arithmetic is safe")
@@ -42,7 +42,7 @@ class Checker:
         for key in mapping:
             if key not in allowed:
                 close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
-                hint = f"did you mean {close[0]!r}? " if close else ""
+                hint = non_ascii_note(str(key), "the key") + (f"did you mean {close[0]!r}? " if close else "")
                 raise self.fail(join_path(prefix, key), "unknown key",
                                 f"one of {', '.join(allowed)}", key=True, hint=hint)
 
@@ -96,7 +96,8 @@ class Checker:
         """One of a fixed set of words."""
         if not isinstance(value, str) or value not in options:
             close = difflib.get_close_matches(str(value), options, n=1, cutoff=0.6) if isinstance(value, str) else []
-            hint = f"did you mean {close[0]!r}? " if close else ""
+            hint = (non_ascii_note(value, "the value") if isinstance(value, str) else "") + (
+                f"did you mean {close[0]!r}? " if close else "")
             raise self.fail(path, "unknown value", f"one of {', '.join(options)}", hint=hint)
         return value
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 from typing import Any
 
 from vehstab.config.checker import Checker, join_path
+from vehstab.errors import non_ascii_note
 from vehstab.physics.forces import FIN_PLANES, Derivative, Fin, Hydrodynamics, parse_term, term_unit
 
 HYDRO_KEYS = ("derivatives", "fins")
@@ -45,15 +46,17 @@ def suggest_term(name: str) -> str | None:
 def _derivative(chk: Checker, name: str, value: Any, path: str) -> Derivative:
     """One ``NAME: value`` entry; the name is checked first, at its key."""
     if name.endswith("dot"):
-        raise chk.fail(path, "an acceleration derivative is added mass, which vehstab takes from "
-                       "the ellipsoid (Lamb's coefficients), not a hydrodynamic force",
-                       "a velocity derivative such as Y_v, N_r or X_u|u|", key=True, got=repr(name))
+        raise chk.fail(path, "an acceleration derivative is added mass, not a hydrodynamic force: give it "
+                       "under the top-level added_mass key (without that key vehstab takes the added mass "
+                       "from the ellipsoid, Lamb's coefficients)",
+                       f"a velocity derivative such as Y_v, N_r or X_u|u| here, and added_mass: {{{name}: ...}}",
+                       key=True, got=repr(name))
     try:
         parse_term(name)
     except ValueError as exc:
         what, _, expected = str(exc).partition("; expected ")
         close = suggest_term(name)
-        hint = f"did you mean {close!r}? " if close else ""
+        hint = non_ascii_note(name) + (f"did you mean {close!r}? " if close else "")
         raise chk.fail(path, what, expected or "a derivative name such as Y_v", key=True,
                        got=repr(name), hint=hint) from None
     x = chk.number(value, path, f"a coefficient in {term_unit(name)} (signs as published: damping < 0)")

@@ -19,7 +19,8 @@ import yaml
 from vehstab.errors import ConfigError
 
 _MAX_DEPTH = 32
-_MAX_NODES = 100_000
+_MAX_NODES = 100_000             # values after alias expansion
+_MAX_COMPOSED = 20_000           # nodes in the text itself: PyYAML composes ~12,000 a second
 MAX_BYTES = 10_000_000
 
 _T = "tag:yaml.org,2002:"
@@ -75,6 +76,17 @@ class Loader(yaml.SafeLoader):
         self.key_nodes: dict[str, yaml.Node] = {}
         self._count = 0
 
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        # Counted as composed, so that a huge document stops at its 20,001st node (under two
+        # seconds) instead of after composing all of it (43 s for 238k equilibria).
+        self._composed = getattr(self, "_composed", 0) + 1
+        if self._composed > _MAX_COMPOSED:
+            raise positioned_error(f"the document has more than {_MAX_COMPOSED:,} YAML values, keys and list "
+                                   "items (this is the next); a vehicle config has a few hundred, about 10 per "
+                                   "equilibrium; expected fewer equilibria (to analyse one motion over many "
+                                   "parameter values, use vehstab sweep)", self.source, self.peek_event(), "")
+        return super().compose_node(parent, index)
+
     def load_tree(self) -> Any:
         """Compose the single document and return it as dicts, lists and scalars."""
         root = self.get_single_node()
@@ -85,9 +97,13 @@ class Loader(yaml.SafeLoader):
 
     def _walk(self, node: yaml.Node, path: str, depth: int) -> Any:
         self._count += 1
-        if depth > _MAX_DEPTH or self._count > _MAX_NODES:
-            raise positioned_error("document nests too deeply or expands too many aliases; "
+        if depth > _MAX_DEPTH:
+            raise positioned_error(f"document nests too deeply (more than {_MAX_DEPTH} levels); "
                          "expected a plain configuration mapping", self.source, node, path)
+        if self._count > _MAX_NODES:
+            # Composition stops at _MAX_NODES nodes, so only aliases can get here.
+            raise positioned_error(f"document expands too many aliases (to more than {_MAX_NODES:,} values); "
+                         "expected a plain configuration mapping (few or no aliases)", self.source, node, path)
         if not isinstance(node, yaml.ScalarNode) and node.tag not in (_SEQ, _MAP):
             raise positioned_error(f"unsupported YAML tag (got {node.tag}); expected plain lists and "
                          "mappings without tags", self.source, node, path)
@@ -216,10 +232,15 @@ def _read_stdin() -> str:
         if stream is None:
             raise OSError("no standard input")
         buffer = getattr(stream, "buffer", None)
-        data = buffer.read() if buffer is not None else stream.read()
+        # At most one byte more than the limit, as for a file: `yes | vehstab analyze -`
+        # must stop at 10 MB, not grow until the machine gives out.
+        data = buffer.read(MAX_BYTES + 1) if buffer is not None else stream.read(MAX_BYTES + 1)
     except (OSError, ValueError) as exc:
         raise ConfigError(f"cannot read standard input ({exc}); expected YAML text on "
                           "stdin", source="<stdin>") from None
+    if len(data) > MAX_BYTES:
+        raise ConfigError(f"standard input holds more than {MAX_BYTES:,} bytes; expected a YAML vehicle config "
+                          f"(a few kB; at most {MAX_BYTES:,} bytes)", source="<stdin>")
     return decode_text(bytes(data), "<stdin>") if not isinstance(data, str) else data
 
 
