@@ -1,0 +1,171 @@
+"""``sweep --resume`` (issue 20, item 12): an interrupted -o run continues from its last
+complete chunk, and the finished file is byte for byte an uninterrupted run's.
+
+The interruptions here are real signals in one subprocess test, and in-process ones (the
+engine raises the ``Interrupted`` a signal would, after a few chunks) everywhere else.
+Used to: an interrupted sweep lost everything; there was no --resume.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from vehstab.cli.app import app
+from vehstab.cli.interrupt import Interrupted
+from vehstab.sweep.engine import EmbeddedEngine
+
+ROOT = Path(__file__).resolve().parent.parent
+TRIAXIAL = str(ROOT / "configs" / "triaxial_intermediate.yaml")
+FINNED = str(ROOT / "configs" / "remus100_finned.yaml")
+runner = CliRunner()
+GRID = ("--grid", "speed=0:2:9", "--grid", "cg_offset=0.001:0.1:7", "--chunk-size", "5")     # 63 points
+CASES = {"jsonl": (TRIAXIAL, "sway-slow", GRID),
+         "csv": (FINNED, "cruise-1.0", ("--grid", "speed=0.1:3:12", "--grid", "hydrodynamics.fins.0.area=0:0.03:4",
+                                        "--chunk-size", "5"))}
+
+
+def sweep(cfg: str, eq: str, grid: tuple[str, ...], fmt: str, out: Path, *extra: str):
+    return runner.invoke(app, ["sweep", cfg, "-e", eq, *grid, "-f", fmt, "-o", str(out), *extra])
+
+
+def side_files(out: Path) -> tuple[Path, Path]:
+    return out.parent / f".{out.name}.partial", out.parent / f".{out.name}.resume.json"
+
+
+def interrupt_after(monkeypatch: pytest.MonkeyPatch, chunks: int) -> None:
+    """The embedded engine delivers ``chunks`` chunks, then a SIGTERM arrives."""
+    original = EmbeddedEngine.run
+
+    def run(self, grid, tol, bounds):
+        for k, chunk in enumerate(original(self, grid, tol, bounds)):
+            if k == chunks:
+                raise Interrupted(signal.SIGTERM)
+            yield chunk
+
+    monkeypatch.setattr(EmbeddedEngine, "run", run)
+
+
+@pytest.mark.parametrize("fmt", ["jsonl", "csv"])
+def test_resumed_file_is_byte_identical(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fmt: str) -> None:
+    cfg, eq, grid = CASES[fmt]
+    reference = tmp_path / f"reference.{fmt}"
+    assert sweep(cfg, eq, grid, fmt, reference).exit_code == 0
+    out = tmp_path / f"rows.{fmt}"
+    out.write_text("old\n")
+    with monkeypatch.context() as m:
+        interrupt_after(m, 3)
+        res = sweep(cfg, eq, grid, fmt, out, "--resume")
+    assert res.exit_code == 143
+    total = 63 if fmt == "jsonl" else 48
+    assert res.stderr.splitlines()[-1] == (
+        f"vehstab: interrupted after 15 of {total} points; {out} unchanged; the rows of 15 points are kept beside "
+        f"{out}; run the same command again with --resume to continue (SIGTERM, exit 143)")
+    partial, state = side_files(out)
+    assert out.read_text() == "old\n" and partial.exists()
+    assert json.loads(state.read_text())["points"] == 15
+    res = sweep(cfg, eq, grid, fmt, out, "--resume")
+    assert res.exit_code == 0, res.stderr
+    assert f"resuming {out} at point 15 of {total}" in res.stderr
+    assert out.read_bytes() == reference.read_bytes()
+    assert not partial.exists() and not state.exists()
+    # The summary counts every point, the earlier run's too.
+    plain = sweep(cfg, eq, grid, fmt, tmp_path / f"again.{fmt}")
+    assert plain.stderr.split("engine): ")[1].split("; wrote")[0] == res.stderr.split("engine): ")[1].split("; wrote")[0]
+
+
+def test_rows_after_the_last_checkpoint_are_dropped(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run killed mid-chunk (SIGKILL, a power cut) leaves rows past the state's byte count."""
+    cfg, eq, grid = CASES["jsonl"]
+    reference = tmp_path / "reference.jsonl"
+    sweep(cfg, eq, grid, "jsonl", reference)
+    out = tmp_path / "rows.jsonl"
+    with monkeypatch.context() as m:
+        interrupt_after(m, 2)
+        sweep(cfg, eq, grid, "jsonl", out, "--resume")
+    partial, _ = side_files(out)
+    with open(partial, "a") as fh:
+        fh.write('{"speed": 1.0, "cg_offs')
+    assert sweep(cfg, eq, grid, "jsonl", out, "--resume").exit_code == 0
+    assert out.read_bytes() == reference.read_bytes()
+
+
+@pytest.mark.parametrize("change", ["grid", "config", "format"])
+def test_a_changed_run_never_resumes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, change: str) -> None:
+    cfg_path = tmp_path / "v.yaml"
+    cfg_path.write_text(Path(TRIAXIAL).read_text())
+    out = tmp_path / "rows.jsonl"
+    with monkeypatch.context() as m:
+        interrupt_after(m, 2)
+        sweep(str(cfg_path), "sway-slow", GRID, "jsonl", out, "--resume")
+    grid, fmt = GRID, "jsonl"
+    if change == "grid":
+        grid = ("--grid", "speed=0:2:10", *GRID[2:])
+    elif change == "config":
+        cfg_path.write_text(cfg_path.read_text().replace("cg_offset:", "cg_offset: 0.0011 #", 1))
+    else:
+        fmt = "csv"
+    res = sweep(str(cfg_path), "sway-slow", grid, fmt, out, "--resume")
+    assert res.exit_code == 2, res.stderr
+    assert res.stderr.splitlines() == [
+        f"vehstab: error: --resume: the interrupted run of {str(out)!r} (10 of 63 points done) had another config, "
+        "grid, format or vehstab version, so it cannot be continued; expected the same command as the interrupted "
+        "run, or run without --resume to start over"]
+    partial, state = side_files(out)
+    assert partial.exists() and state.exists()
+    # Starting over (no --resume) replaces the file and clears the stale state.
+    assert sweep(str(cfg_path), "sway-slow", grid, fmt, out).exit_code == 0
+    assert not partial.exists() and not state.exists()
+
+
+@pytest.mark.parametrize("args, needle", [
+    (("-q",), "expected --output PATH"),
+    (("-f", "netcdf", "-o", "{d}/g.nc"), "--resume works with --format jsonl or csv (got netcdf)"),
+    (("-o", "{d}/r.jsonl", "--plot", "{d}/m.png"), "--resume cannot be combined with --plot"),
+    (("-o", "/dev/null"), "--resume needs --output to be a regular file"),
+], ids=["no-output", "netcdf", "plot", "device"])
+def test_resume_refusals(tmp_path: Path, args: tuple[str, ...], needle: str) -> None:
+    res = runner.invoke(app, ["sweep", TRIAXIAL, "-e", "sway-slow", *GRID, "--resume",
+                              *(a.format(d=tmp_path) for a in args)])
+    assert res.exit_code == 2 and needle in res.stderr, res.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_resume_after_a_real_signal(tmp_path: Path) -> None:
+    """The whole protocol through a process: SIGINT mid-run, then --resume to the end."""
+    grid = ("--grid", "speed=0:2:200", "--grid", "cg_offset=0.001:0.1:200", "--chunk-size", "1000")
+    out, reference = tmp_path / "rows.csv", tmp_path / "reference.csv"
+    command = [sys.executable, "-m", "vehstab", "sweep", TRIAXIAL, "-e", "sway-slow", *grid, "-f", "csv",
+               "-o", str(out), "--resume"]
+    environ = {**os.environ, "NO_COLOR": "1"}
+    proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env=environ)
+    partial, _ = side_files(out)
+    header = len("speed,cg_offset,verdict,growth_rate,margin,theorem,theorem_verdict,error\n")
+    try:
+        deadline = time.monotonic() + 60
+        while not (partial.exists() and partial.stat().st_size > header):       # a chunk's rows are written
+            assert proc.poll() is None and time.monotonic() < deadline, "the sweep ended before the signal"
+            time.sleep(0.005)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert re.search(r"interrupted after [\d,]+ of 40,000 points; .* not written; the rows of [\d,]+ points are "
+                     r"kept beside", err), err
+    assert not out.exists()
+    done = subprocess.run(command, capture_output=True, text=True, env=environ, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "resuming" in done.stderr
+    assert sweep(TRIAXIAL, "sway-slow", grid, "csv", reference).exit_code == 0
+    assert out.read_bytes() == reference.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["reference.csv", "rows.csv"]
