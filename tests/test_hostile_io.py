@@ -406,3 +406,22 @@ def test_plot_is_atomic_on_a_full_disk(tmp_path: Path, monkeypatch: pytest.Monke
     assert old.read_bytes() == b"old png" and hidden_temps(tmp_path) == []
     if command != "sweep":
         assert res.stdout == ""                       # the plot is written before the data
+
+
+def test_netcdf_on_a_full_disk_keeps_the_old_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Used to: a netCDF write that failed after the sweep was exit 3 naming the temp file."""
+    pytest.importorskip("xarray")
+    import xarray
+
+    def to_netcdf(self, path, *args, **kwargs):
+        Path(path).write_bytes(b"CDF half")
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), path)
+
+    monkeypatch.setattr(xarray.Dataset, "to_netcdf", to_netcdf)
+    old = tmp_path / "grid.nc"
+    old.write_bytes(b"old grid")
+    res = invoke(*SWEEP, "-f", "netcdf", "-o", str(old))
+    assert res.exit_code == 2
+    assert res.stderr.splitlines() == [f"vehstab: error: --output {str(old)!r}: cannot write (No space left on "
+                                       "device); the old file is unchanged"]
+    assert old.read_bytes() == b"old grid" and hidden_temps(tmp_path) == []
