@@ -52,9 +52,9 @@ def compare(vehicle: Vehicle, motion: object) -> tuple[int, int]:
     calls = []
     general = ideal_layer._analyse_general
 
-    def counting(mp, mu, group, tol, spec, cert, idx):
+    def counting(mp, mu, group, tol, spec, cert, idx, *rest):
         calls.append(idx.size)
-        general(mp, mu, group, tol, spec, cert, idx)
+        general(mp, mu, group, tol, spec, cert, idx, *rest)
 
     ideal_layer._analyse_general = counting
     try:

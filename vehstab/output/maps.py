@@ -241,6 +241,6 @@ def plot_map(result: Any, plan: PlotPlan, overlay: MapOverlay, path: str, layer:
     fig.legend(handles=handles, loc="outside lower center", ncol=ncol,
                fontsize=8, frameon=False)
     ext = os.path.splitext(path)[1].lower().lstrip(".")
-    with atomic_path(path) as tmp:
+    with atomic_path(path, "--plot") as tmp:
         fig.savefig(tmp, format=ext, dpi=150)
     return fig

@@ -20,7 +20,8 @@ from vehstab.simulation.evidence import GrowthFit, consistency, drifts, fitted_g
 from vehstab.simulation.forced import simulate_forced
 from vehstab.simulation.perturbed import classified_point, perturbed_run, run_result
 from vehstab.simulation.result import SimulationResult
-from vehstab.simulation.settings import AMPLIFICATION_BOUND, FIT_TARGET_EFOLDS, FIT_UPPER, validate_settings
+from vehstab.simulation.settings import (AMPLIFICATION_BOUND, FIT_TARGET_EFOLDS, FIT_UPPER, check_duration,
+                                         validate_settings)
 from vehstab.simulation.start import initial_state
 
 Array = NDArray[np.float64]
@@ -51,13 +52,15 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
     Raises
     ------
     ConfigError
-        Bad perturbation or duration.
+        Bad perturbation or duration (at most ``MAX_DURATION_FROUDE`` Froude times, the cap of
+        the default).
     ModelError
         A batched vehicle or motion, or a motion that is not a relative equilibrium.
     NumericalError
         The integration failed.
     """
     validate_settings(perturbation, duration)
+    check_duration(duration, float(froude_time(mass_properties(vehicle))))
     batch = classified_point(vehicle, motion)
     if vehicle.hydrodynamics is not None:
         return simulate_forced(vehicle, motion, batch, perturbation, duration, seed, on_level_set)
