@@ -11,6 +11,8 @@ Schema (docs/physics.md, "Hydrodynamic forces, fins and thrust")::
           area: 0.0133        # m^2, >= 0
           x: -0.6827          # m along b1 from the CB
           lift_slope: 3.12    # 1/rad, >= 0
+          deflection_slope: 3.12  # optional, 1/rad, >= 0: lift per radian of deflection when
+                                  # the fin is an actuator (control.actuators); default lift_slope
 
 Names are checked by ``physics.forces.parse_term``, whose message says what is accepted;
 a near miss (``y_v``, ``Yv``, ``Y_V``) gets a suggestion, as unknown keys do.
@@ -24,10 +26,12 @@ from vehstab.config.checker import Checker, join_path
 from vehstab.physics.forces import FIN_PLANES, Derivative, Fin, Hydrodynamics, parse_term, term_unit
 
 HYDRO_KEYS = ("derivatives", "fins")
-FIN_KEYS = ("name", "plane", "area", "x", "lift_slope")
+FIN_KEYS = ("name", "plane", "area", "x", "lift_slope", "deflection_slope")
 FIN_FIELDS = (("area", "m^2", "a planform area in m^2, >= 0 (0: no fin)"),
               ("x", "m", "a signed position along b1 from the CB in m (negative: aft)"),
               ("lift_slope", "1/rad", "a lift-curve slope in 1/rad, >= 0 (about 2 pi for a thin wing)"))
+DEFLECTION_EXPECTED = ("a lift slope per radian of the fin's deflection in 1/rad, >= 0 (omit it for an "
+                       "all-moving fin: it is then lift_slope)")
 
 
 def suggest_term(name: str) -> str | None:
@@ -81,6 +85,11 @@ def _fin(chk: Checker, item: Any, path: str, index: int, seen: dict[str, str]) -
         if key != "x" and x < 0:
             raise chk.fail(where, "must be >= 0", expected)
         values[key] = x
+    if "deflection_slope" in item:
+        where = f"{path}.deflection_slope"
+        values["deflection_slope"] = chk.number(item["deflection_slope"], where, DEFLECTION_EXPECTED)
+        if values["deflection_slope"] < 0:
+            raise chk.fail(where, "must be >= 0", DEFLECTION_EXPECTED)
     return Fin(name=name, plane=plane, **values)
 
 
@@ -113,7 +122,9 @@ def describe_hydrodynamics(hydro: Hydrodynamics) -> str:
     """One line for ``vehstab validate``: every derivative with its unit, every fin."""
     terms = ", ".join(f"{d.name} = {float(d.value):g} {term_unit(d.name)}" for d in hydro.derivatives)
     fins = ", ".join(f"{f.name} ({f.plane}, {float(f.area):g} m^2 at x = {float(f.x):g} m, "
-                     f"lift slope {float(f.lift_slope):g}/rad)" for f in hydro.fins)
+                     f"lift slope {float(f.lift_slope):g}/rad"
+                     + ("" if f.deflection_slope is None else f", deflection slope {float(f.deflection_slope):g}/rad")
+                     + ")" for f in hydro.fins)
     def count(n: int, word: str) -> str:
         return f"{n} {word}{'' if n == 1 else 's'}"
     return (f"hydrodynamics: {count(len(hydro.derivatives), 'derivative')}{': ' + terms if terms else ''}; "
