@@ -130,6 +130,10 @@ def validate(
             from vehstab.config.hydro import describe_hydrodynamics
 
             typer.echo(f"{cfg.source}: {describe_hydrodynamics(cfg.vehicle.hydrodynamics)}")
+        if cfg.vehicle.control is not None:
+            from vehstab.config.control_checks import describe_control
+
+            typer.echo(f"{cfg.source}: {describe_control(cfg.vehicle.control, cfg.vehicle.hydrodynamics)}")
         for note in cfg.notes:
             typer.echo(f"note: {note}", err=True)
         return EXIT_OK

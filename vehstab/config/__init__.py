@@ -4,6 +4,9 @@
 * ``checker``: validation helpers that raise positioned ``ConfigError``s;
 * ``motions``: the ``equilibria`` entries, one parser per motion family;
 * ``added_mass``: the optional SNAME added-mass coefficients;
+* ``hydro``: the optional hydrodynamic derivatives and fins;
+* ``control``, ``control_checks``: the optional controller (shaping, actuators, gains), and
+  the motions it cannot hold;
 * this module: the vehicle keys, and the public ``load_config`` / ``parse_config``.
 
 Every failure is a ``ConfigError`` with file, line, column, key path and a message of the
@@ -22,6 +25,8 @@ from typing import Any
 
 from vehstab.config.added_mass import parse_added_mass
 from vehstab.config.checker import Checker
+from vehstab.config.control import parse_control
+from vehstab.config.control_checks import check_control_motions
 from vehstab.config.hydro import parse_hydrodynamics
 from vehstab.config.motions import MOTION_PARSERS, default_motions, parse_motion
 from vehstab.config.yaml_loader import decode_text, parse_tree, read_source
@@ -37,7 +42,7 @@ SEMIAXIS_RANGE = (1e-6, 1e6)
 DENSITY_RANGE = (1e-3, 1e5)
 GRAVITY_RANGE = (1e-6, 1e3)
 TOP_KEYS = ("name", "fluid_density", "gravity", "semiaxes", "mass", "cg_offset",
-            "inertia", "hydrodynamics", "added_mass", "equilibria")
+            "inertia", "hydrodynamics", "added_mass", "control", "equilibria")
 
 
 @dataclass(frozen=True)
@@ -134,11 +139,14 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
     if "added_mass" in tree:
         added, added_notes = parse_added_mass(chk, tree["added_mass"])
         notes.extend(added_notes)
-    vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass,
-                      cg_offset=cg, inertia=inertia, name=name, hydrodynamics=hydro, added_mass=added)
+    control = parse_control(chk, tree["control"], hydro) if "control" in tree else None
+    vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass, cg_offset=cg, inertia=inertia,
+                      name=name, hydrodynamics=hydro, added_mass=added, control=control)
     _check_physical(vehicle, chk, notes)
     if added is not None:
         _check_motions(vehicle, motions, chk)
+    if control is not None:
+        check_control_motions(vehicle, motions, chk, defaults="equilibria" not in tree)
     return VehicleConfig(vehicle, motions, source, tuple(notes), displaced)
 
 

@@ -1,0 +1,228 @@
+"""The optional ``control`` key: energy shaping, actuators and gains -> ``physics.control.Control``.
+
+Schema (docs/configuration.md, "Control"; the model is docs/physics.md, "Feedback that keeps
+the structure" and "Actuators and autopilots")::
+
+    control:
+      shaping:
+        kinetic: [k1, k2, k3]          # 1/kg: the diagonal of K, or a symmetric 3x3 list
+        potential:
+          linear: [w1, w2, w3]         # N m
+          quadratic: [q1, q2, q3]      # N m: the diagonal of W_q, or a symmetric 3x3 list
+      actuators:
+        - {name: rudder, fin: rudder, limit: 30}       # a hydrodynamics fin; limit in deg
+        - {name: rotor, torque: [0, 0, 1], limit: 2}   # a body torque axis; limit in N m
+      gains:
+        rudder: {psi: 0.8, r: 4, int_psi: 0.04}        # command = -sum gain (signal - steady)
+
+Every part is optional; ``control: {}`` is a controller with nothing in it (the closed loop
+is the open loop), so that a sweep can add shaping entries to it from 0.  A motion of the
+config at which the controller cannot hold (the shaping torque does not vanish, a heading
+gain where the heading is undefined or turns, a depth gain where the depth changes) is
+refused at the key that causes it (``config.control_checks``).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from typing import Any
+
+from vehstab.config.checker import Checker, join_path
+from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Shaping, is_signal, signal_unit
+from vehstab.physics.forces import Hydrodynamics
+
+CONTROL_KEYS = ("shaping", "actuators", "gains")
+SHAPING_KEYS = ("kinetic", "potential")
+POTENTIAL_KEYS = ("linear", "quadratic")
+ACTUATOR_KEYS = ("name", "fin", "torque", "limit")
+SYMMETRY_RTOL = 1e-9          # |K_ij - K_ji| <= this * max(|K_ij|, |K_ji|) counts as symmetric
+EQUILIBRIUM_RTOL = 1e-9       # a torque or rate below this times its scale is round-off
+MAX_FIN_LIMIT_DEG = 90.0
+SIGNAL_LIST = (f"one of {', '.join(SIGNALS)}, or int_ and one of them for its integral (e.g. int_psi)")
+EULER_ANGLES = ("phi", "theta", "psi")
+MATRIX_FORMS = {"kinetic": ("K", "1/kg"), "quadratic": ("W_q", "N m")}
+
+
+def actuator_unit(actuator: Actuator) -> str:
+    """The unit of an actuator's command: a fin's deflection in rad, a torque actuator's N m
+    (its axis is in N m per unit command)."""
+    return "rad" if actuator.fin is not None else "N m"
+
+
+def gain_unit(actuator: Actuator, signal: str) -> str:
+    """The unit of a gain: the command's unit per the signal's, e.g. ``rad/(rad/s)``."""
+    below = signal_unit(signal)
+    return f"{actuator_unit(actuator)}/{f'({below})' if ' ' in below or '/' in below else below}"
+
+
+# --------------------------------------------------------------------------- shaping
+
+def _matrix(chk: Checker, value: Any, path: str, part: str) -> tuple[tuple[float, ...], ...]:
+    """A symmetric 3x3 matrix from its diagonal [a, b, c] or from a 3x3 list of rows."""
+    symbol, unit = MATRIX_FORMS[part]
+    expected = (f"[d1, d2, d3] (the diagonal of {symbol}) or a symmetric 3x3 list [[..], [..], [..]], "
+                f"in {unit}")
+    if not isinstance(value, list) or len(value) != 3:
+        raise chk.fail(path, "must be 3 numbers or a 3x3 list", expected)
+    if not any(isinstance(row, list) for row in value):
+        diag = [chk.number(x, f"{path}[{i}]", f"an entry of {symbol} in {unit}") for i, x in enumerate(value)]
+        return tuple(tuple(diag[i] if i == j else 0.0 for j in range(3)) for i in range(3))
+    rows = []
+    for i, row in enumerate(value):
+        if not isinstance(row, list) or len(row) != 3:
+            raise chk.fail(f"{path}[{i}]", "must be a row of 3 numbers", f"{expected} (every row a list of 3)")
+        rows.append([chk.number(x, f"{path}[{i}][{j}]", f"an entry of {symbol} in {unit}") for j, x in enumerate(row)])
+    for i in range(3):
+        for j in range(i + 1, 3):
+            a, b = rows[i][j], rows[j][i]
+            if abs(a - b) > SYMMETRY_RTOL * max(abs(a), abs(b)):
+                name = path.rsplit(".", 1)[-1]
+                raise chk.fail(f"{path}[{j}][{i}]", f"{symbol} must be symmetric, but {name}[{i}][{j}] = {a:g} and "
+                               f"{name}[{j}][{i}] = {b:g}", f"{name}[{j}][{i}]: {a:g} as well ({symbol} = "
+                               f"{symbol}^T; only its symmetric part enters the energy)", show_got=False)
+    return tuple(tuple(0.5 * (rows[i][j] + rows[j][i]) for j in range(3)) for i in range(3))
+
+
+def _shaping(chk: Checker, tree: Any, path: str) -> Shaping:
+    if not isinstance(tree, dict):
+        raise chk.fail(path, "must be a mapping", "kinetic: [k1, k2, k3] and/or potential: {linear: [..], "
+                       "quadratic: [..]}")
+    chk.check_keys(tree, path, SHAPING_KEYS)
+    parts: dict[str, Any] = {}
+    if "kinetic" in tree:
+        parts["kinetic"] = _matrix(chk, tree["kinetic"], f"{path}.kinetic", "kinetic")
+    if "potential" in tree:
+        where = f"{path}.potential"
+        potential = tree["potential"]
+        if not isinstance(potential, dict):
+            raise chk.fail(where, "must be a mapping", "linear: [w1, w2, w3] and/or quadratic: [q1, q2, q3], in N m")
+        chk.check_keys(potential, where, POTENTIAL_KEYS)
+        if "linear" in potential:
+            parts["linear"] = chk.vector(potential["linear"], f"{where}.linear", "[w1, w2, w3], the linear "
+                                         "potential w in N m (w = [0, 0, -c]: a synthetic bottom-heaviness c)")
+        if "quadratic" in potential:
+            parts["quadratic"] = _matrix(chk, potential["quadratic"], f"{where}.quadratic", "quadratic")
+    return Shaping(**parts)
+
+
+# --------------------------------------------------------------------------- actuators
+
+def _fin_index(chk: Checker, name: Any, path: str, hydro: Hydrodynamics | None) -> int:
+    if not isinstance(name, str):
+        raise chk.fail(path, "must be the name of a hydrodynamics fin", 'a fin name such as rudder (quote it: "...")')
+    if hydro is None or not hydro.fins:
+        where = "the config has no 'hydrodynamics' key" if hydro is None else "the hydrodynamics key has no fins"
+        raise chk.fail(path, f"fin actuators need the hydrodynamics key's fins, and {where}",
+                       f"hydrodynamics: fins: [{{name: {name}, plane: ..., area: ..., x: ..., lift_slope: ...}}], or "
+                       "a torque actuator torque: [a1, a2, a3]")
+    names = [f.name for f in hydro.fins]
+    if name not in names:
+        close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
+        raise chk.fail(path, "no hydrodynamics fin has this name", f"one of {', '.join(names)}",
+                       hint=f"did you mean {close[0]!r}? " if close else "")
+    return names.index(name)
+
+
+def _actuator(chk: Checker, item: Any, path: str, hydro: Hydrodynamics | None, seen: dict[str, str],
+              fins_used: dict[int, str]) -> Actuator:
+    """One actuator: ``{name, fin: FIN}`` or ``{name, torque: [a1, a2, a3]}``, optional ``limit``."""
+    if not isinstance(item, dict):
+        raise chk.fail(path, "an actuator must be a mapping", "{name: rudder, fin: rudder} or {name: rotor, "
+                       "torque: [0, 0, 1]}, with an optional limit")
+    chk.check_keys(item, path, ACTUATOR_KEYS)
+    name = chk.require(item, path, "name", "a unique label, used by control.gains")
+    if not isinstance(name, str) or not name.strip():
+        raise chk.fail(f"{path}.name", "must be a non-empty string", 'a label (quote it: "...")')
+    if name in seen:
+        raise chk.fail(f"{path}.name", "duplicate actuator name", f"a name not already used by {seen[name]}")
+    seen[name] = path
+    if ("fin" in item) == ("torque" in item):
+        both = "fin" in item
+        raise chk.fail(f"{path}.torque" if both else path,
+                       f"an actuator {'has both fin and torque' if both else 'has neither fin nor torque'}",
+                       "exactly one of fin: FIN (a hydrodynamics fin, deflected in rad) or torque: [a1, a2, a3] "
+                       "(a body torque axis, N m per unit command)", key=both, show_got=False)
+    fin = torque = None
+    if "fin" in item:
+        fin = _fin_index(chk, item["fin"], f"{path}.fin", hydro)
+        if fin in fins_used:
+            raise chk.fail(f"{path}.fin", f"fin {item['fin']!r} is already the actuator at {fins_used[fin]}",
+                           "each fin in one actuator (give all its gains under that actuator's name)")
+        fins_used[fin] = path
+    else:
+        where = f"{path}.torque"
+        torque = chk.vector(item["torque"], where, "[a1, a2, a3], a body torque axis in N m per unit command")
+        if not any(torque):
+            raise chk.fail(where, "a zero torque axis applies no torque", "a non-zero axis, e.g. [0, 0, 1] for a "
+                           "yaw torque of 1 N m per unit command", got=f"[{', '.join(f'{x:g}' for x in torque)}]")
+    limit = None
+    if "limit" in item:
+        where = f"{path}.limit"
+        if fin is not None:
+            expected = f"a deflection limit in degrees, > 0 and <= {MAX_FIN_LIMIT_DEG:g}"
+            degrees = chk.number(item["limit"], where, expected, positive=True)
+            if degrees > MAX_FIN_LIMIT_DEG:
+                raise chk.fail(where, f"a fin cannot deflect beyond {MAX_FIN_LIMIT_DEG:g} degrees", expected)
+            limit = math.radians(degrees)
+        else:
+            limit = chk.number(item["limit"], where, "a torque limit in N m, > 0", positive=True)
+    return Actuator(name=name, fin=fin, torque=torque, limit=limit)
+
+
+# --------------------------------------------------------------------------- gains
+
+def _gains(chk: Checker, tree: Any, path: str, actuators: tuple[Actuator, ...]) -> tuple[Gain, ...]:
+    """``ACTUATOR: {SIGNAL: gain}`` -> Gain(actuator index, signal, value), in file order."""
+    if not isinstance(tree, dict):
+        raise chk.fail(path, "must be a mapping of actuator names to gains", "e.g. {rudder: {psi: 0.8, r: 4}}")
+    names = [a.name for a in actuators]
+    out: list[Gain] = []
+    for key, law in tree.items():
+        key = str(key)
+        where = join_path(path, key)
+        if key not in names:
+            if not names:
+                raise chk.fail(where, "gains for an actuator that does not exist: the control key has no "
+                               "actuators", "control: actuators: [{name: " + key + ", fin: FIN}] (or torque: "
+                               "[a1, a2, a3]) first", key=True, got=repr(key))
+            close = difflib.get_close_matches(key, names, n=1, cutoff=0.6)
+            raise chk.fail(where, "no actuator has this name", f"one of the actuators: {', '.join(names)}",
+                           key=True, got=repr(key), hint=f"did you mean {close[0]!r}? " if close else "")
+        actuator = actuators[names.index(key)]
+        if not isinstance(law, dict):
+            raise chk.fail(where, "must be a mapping of signals to gains", "e.g. {psi: 0.8, r: 4, int_psi: 0.04}")
+        for signal, value in law.items():
+            signal = str(signal)
+            at = join_path(where, signal)
+            if not is_signal(signal):
+                options = SIGNALS + tuple(INTEGRAL_PREFIX + s for s in SIGNALS)
+                close = difflib.get_close_matches(signal.lower(), options, n=1, cutoff=0.6)
+                raise chk.fail(at, "unknown signal", SIGNAL_LIST, key=True, got=repr(signal),
+                               hint=f"did you mean {close[0]!r}? " if close else "")
+            x = chk.number(value, at, f"a gain in {gain_unit(actuator, signal)} (command = -gain (signal - "
+                           "its steady value))")
+            out.append(Gain(names.index(key), signal, x))
+    return tuple(out)
+
+
+def parse_control(chk: Checker, tree: Any, hydro: Hydrodynamics | None, prefix: str = "control") -> Control:
+    """Validate the ``control`` mapping (module docstring) into ``Control``."""
+    if not isinstance(tree, dict):
+        raise chk.fail(prefix, "must be a mapping", "shaping: {...}, actuators: [...] and/or gains: {...} "
+                       "(or {} for no controller)")
+    chk.check_keys(tree, prefix, CONTROL_KEYS)
+    shaping = _shaping(chk, tree["shaping"], f"{prefix}.shaping") if "shaping" in tree else None
+    actuators: tuple[Actuator, ...] = ()
+    if "actuators" in tree:
+        where = f"{prefix}.actuators"
+        items = tree["actuators"]
+        if not isinstance(items, list):
+            raise chk.fail(where, "must be a list of actuators", "- {name, fin: FIN} or - {name, torque: [..]} "
+                           "per actuator")
+        seen: dict[str, str] = {}
+        fins_used: dict[int, str] = {}
+        actuators = tuple(_actuator(chk, item, f"{where}[{i}]", hydro, seen, fins_used)
+                          for i, item in enumerate(items))
+    gains = _gains(chk, tree["gains"], f"{prefix}.gains", actuators) if "gains" in tree else ()
+    return Control(shaping=shaping, actuators=actuators, gains=gains)
