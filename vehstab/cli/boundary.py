@@ -20,7 +20,11 @@ LAYER_HELP = ("Whose verdict change to solve for: ideal (Leonard's ideal-fluid m
 SOLVE_HELP = ("The parameter to solve for: speed, spin, angle_deg (oblique), cg_offset, fluid_density, gravity, "
               "semiaxes.0|1|2, inertia.0|1|2 (explicit inertia), mass (numeric mass); with a hydrodynamics key: "
               "hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r; one the config lacks starts from 0) and "
-              "hydrodynamics.fins.N.area|x|lift_slope (fin N of the config, from 0).")
+              "hydrodynamics.fins.N.area|x|lift_slope|deflection_slope (fin N of the config, from 0; deflection_slope for a fin "
+              "actuator); with a control key: control.shaping.kinetic.N, control.shaping.potential.linear.N and "
+              "control.shaping.potential.quadratic.N (the diagonal entry N of K or W_q, entry N of w; from 0 where the "
+              "config gives none) and control.gains.ACTUATOR.SIGNAL (e.g. control.gains.rudder.psi; one the config "
+              "lacks starts from 0).")
 
 
 class BoundaryFormat(str, Enum):
@@ -29,13 +33,18 @@ class BoundaryFormat(str, Enum):
     csv = "csv"
 
 
-def default_interval(name: str, base: float, semiaxes: tuple[float, float, float]) -> tuple[float, float]:
+def default_interval(name: str, base: float, semiaxes: tuple[float, float, float],
+                     vehicle: Any = None) -> tuple[float, float]:
     """A search interval when --within is not given (printed in every output).
 
-    A hydrodynamic coefficient or a fin's area or lift slope is searched from 0 (the term
-    switched off) to 10 times the config's value; a fin's position over the hull, -a1..a1.
+    A hydrodynamic coefficient, a fin's area or lift (or deflection) slope, a gain or a
+    shaping entry is searched from 0 (switched off) to 10 times the config's value; a fin's
+    position over the hull, -a1..a1.  A shaping entry the config leaves at 0 gets the
+    vehicle's own scale (``shaping_interval``); a gain at 0 has none (--within is needed).
     """
-    if name.startswith("hydrodynamics."):
+    if name.startswith("control.shaping.") and base == 0 and vehicle is not None:
+        return shaping_interval(name, vehicle)
+    if name.startswith(("hydrodynamics.", "control.")):
         if name.endswith(".x"):
             return -float(semiaxes[0]), float(semiaxes[0])
         if base == 0:
@@ -55,6 +64,25 @@ def default_interval(name: str, base: float, semiaxes: tuple[float, float, float
                           "expected --within LO:HI")
     # A signed parameter (an added-mass coefficient is usually negative) keeps its sign.
     return tuple(sorted((base / 10.0, base * 10.0)))
+
+
+def shaping_interval(name: str, vehicle: Any) -> tuple[float, float]:
+    """The search interval of a shaping entry the config leaves at 0, from the vehicle's scales.
+
+    K_NN: 0..1/min(m_i) (1/kg; a critical K is a difference of inverse masses, e.g.
+    1/m1 - 1/m2 for the cruise along b1, and no such difference exceeds 1/min(m_i));
+    w_N and W_q,NN: -m g a_min..m g a_min (N m; w3 = -m g l is a CG offset l, searched over
+    |l| <= a_min as cg_offset is).
+    """
+    from dataclasses import replace
+
+    from vehstab.physics.mass_properties import mass_properties
+
+    mp = mass_properties(replace(vehicle, hydrodynamics=None, control=None))
+    if ".kinetic." in name:
+        return 0.0, float(1.0 / np.min(np.asarray(mp.mass_diag, dtype=float)))
+    moment = float(mp.mass) * float(vehicle.gravity) * float(min(vehicle.semiaxes))
+    return -moment, moment
 
 
 def _interval(text: str, name: str) -> tuple[float, float]:
@@ -170,7 +198,7 @@ def _solve(cfg: Any, motion: Any, layer: Any, solve: str, within: Optional[str],
         if over_axis.name == solve:
             raise ConfigError(f"--over {over!r}: the second parameter must differ from --solve {solve!r}")
     base = param.value_in(cfg.vehicle, motion)
-    lo, hi = _interval(within, solve) if within else default_interval(solve, base, cfg.vehicle.semiaxes)
+    lo, hi = _interval(within, solve) if within else default_interval(solve, base, cfg.vehicle.semiaxes, cfg.vehicle)
     if param.positive and lo <= 0:
         raise ConfigError(f"--within: {solve} must stay > 0 (got LO = {lo:g} {param.unit})")
     if param.nonnegative and lo < 0:

@@ -194,7 +194,8 @@ def control_document(control: Control, hydro: Hydrodynamics | None) -> dict[str,
             else:
                 entry["torque"] = np.asarray(a.torque, dtype=float).tolist()
             if a.limit is not None:
-                entry["limit"] = math.degrees(float(a.limit)) if a.fin is not None else float(a.limit)
+                # 12 digits: the degrees read back to the same radians, without 29.999999999999996
+                entry["limit"] = float(f"{math.degrees(float(a.limit)):.12g}") if a.fin is not None else float(a.limit)
             doc["actuators"].append(entry)
     if control.gains:
         doc["gains"] = {}

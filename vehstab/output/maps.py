@@ -82,8 +82,14 @@ def check_plot_path(path: str) -> None:
     _matplotlib()
 
 
+def _unit(grid: SweepGrid, name: str) -> str:
+    """The display unit of a swept parameter, as the grid's vehicle decides it (a gain's)."""
+    unit = lookup_parameter(name).bind(grid.vehicle).unit
+    return UNITS.get(unit, unit)
+
+
 def axis_label(name: str, vehicle: Any = None) -> str:
-    p = lookup_parameter(name)
+    p = lookup_parameter(name) if vehicle is None else lookup_parameter(name).bind(vehicle)
     label = p.label if vehicle is None else p.label_for(vehicle)
     return f"{label} ({UNITS.get(p.unit, p.unit)})"
 
@@ -108,8 +114,7 @@ def _legend_handles(error_label: str, layer: Layer) -> list[Any]:
 
 
 def _title(grid: SweepGrid, plan: PlotPlan, theorem: str | None, layer: Layer) -> str:
-    fixed = ", ".join(f"{name} = {value:.4g} {UNITS.get(lookup_parameter(name).unit, lookup_parameter(name).unit)}"
-                      for name, value in plan.fixed.items())
+    fixed = ", ".join(f"{name} = {value:.4g} {_unit(grid, name)}" for name, value in plan.fixed.items())
     lines = [grid.vehicle.name or "unnamed vehicle", grid.describe_motion()]
     if theorem:
         lines[0] += f"  ·  {theorem.replace('leonard1997-theorem', 'Leonard (1997) Theorem ')} applies"
@@ -143,7 +148,7 @@ def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, overlay: MapO
     ax.set_xlabel(axis_label(name, grid.vehicle))
     ax.set_ylabel("growth rate, max Re λ (1/s)")
     handles = [*_legend_handles(error_legend(result, plan), layer), *ax.get_legend_handles_labels()[0]]
-    unit = UNITS.get(lookup_parameter(name).unit, lookup_parameter(name).unit)
+    unit = _unit(grid, name)
     for condition, roots in overlay.roots:
         style = _style(condition) if _style(condition) != "-" else (0, (5, 2))
         for r in roots:
@@ -196,8 +201,7 @@ def _config_point(ax: Any, grid: SweepGrid, xname: str, yname: str) -> Any:
     """Mark the config's own values of the two plotted parameters (the design being judged)."""
     x0, y0 = (lookup_parameter(n).value_in(grid.vehicle, grid.motion) for n in (xname, yname))
     (marker,) = ax.plot([x0], [y0], marker="*", ms=14, color="white", mec="black", ls="none",
-                        label=f"the config: {x0:.4g} {UNITS.get(lookup_parameter(xname).unit, '')}, "
-                              f"{y0:.4g} {UNITS.get(lookup_parameter(yname).unit, lookup_parameter(yname).unit)}")
+                        label=f"the config: {x0:.4g} {_unit(grid, xname)}, {y0:.4g} {_unit(grid, yname)}")
     return marker
 
 

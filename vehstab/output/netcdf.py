@@ -48,6 +48,10 @@ def config_document(grid: Any) -> dict[str, Any]:
         from vehstab.config.added_mass import coefficients
 
         doc["added_mass"] = coefficients(v.added_mass)
+    if v.control is not None:
+        from vehstab.config.control_checks import control_document
+
+        doc["control"] = control_document(v.control, v.hydrodynamics)
     doc["equilibria"] = [motion_document(m)]
     return doc
 
@@ -56,7 +60,9 @@ def hydrodynamics_document(hydro: Any) -> dict[str, Any]:
     """A ``Hydrodynamics`` as the config's ``hydrodynamics`` mapping."""
     return {"derivatives": {d.name: float(d.value) for d in hydro.derivatives},
             "fins": [{"name": f.name, "plane": f.plane, "area": float(f.area), "x": float(f.x),
-                      "lift_slope": float(f.lift_slope)} for f in hydro.fins]}
+                      "lift_slope": float(f.lift_slope),
+                      **({} if f.deflection_slope is None else {"deflection_slope": float(f.deflection_slope)})}
+                     for f in hydro.fins]}
 
 
 def motion_document(motion: Any) -> dict[str, Any]:

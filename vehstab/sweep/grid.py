@@ -10,6 +10,7 @@ which is all the engine hands to ``classify``.  Every refusal is a ``ConfigError
 from __future__ import annotations
 
 import difflib
+import itertools
 import math
 from dataclasses import dataclass, replace
 from typing import Sequence
@@ -18,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.config import MASS_TOLERANCE, VehicleConfig
+from vehstab.config.control_checks import control_problems
 from vehstab.errors import ConfigError
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES, AxialMotion
 from vehstab.physics.vehicle import Vehicle
@@ -33,14 +35,18 @@ GRID_SYNTAX = "PARAM=START:STOP:NUM (inclusive, like linspace) or PARAM=v1,v2,..
 
 @dataclass(frozen=True)
 class GridAxis:
-    """One swept parameter and its values (SI units, distinct, in the order given)."""
+    """One swept parameter and its values (SI units, distinct, in the order given);
+    ``bound``: the parameter bound to the config's vehicle (``Parameter.bind``)."""
 
     name: str
     values: Array
     spec: str
+    bound: Parameter | None = None
 
     @property
     def parameter(self) -> Parameter:
+        if self.bound is not None:
+            return self.bound
         found = lookup_parameter(self.name)
         assert found is not None, self.name        # parse_axis only builds known names
         return found
@@ -113,6 +119,7 @@ def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
     p = lookup_parameter(name)
     if p is None or p.needs(cfg, motion) is not None:
         raise _unknown(name, spec, cfg, motion)
+    p = p.bind(cfg.vehicle)
     values = _values(spec, rhs)
     if p.positive and np.any(values <= 0):
         raise _bad(spec, f"{name} must be > 0 (got {values.min():g} {p.unit})")
@@ -122,7 +129,7 @@ def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
     if p.bounds and (values.min() < p.bounds[0] or values.max() > p.bounds[1]):
         raise _bad(spec, f"{name} must lie between {p.bounds[0]:g} and {p.bounds[1]:g} {p.unit}, "
                          f"where the model is meaningful (got {values.min():g} to {values.max():g})")
-    return GridAxis(name, values, spec)
+    return GridAxis(name, values, spec, p)
 
 
 def select_motion(cfg: VehicleConfig, name: str | None) -> object:
@@ -234,6 +241,30 @@ def _check_combinations(cfg: VehicleConfig, motion: object, axes: dict[str, Grid
                     "moments of a physical body at every grid point")
 
 
+MAX_CHECKED_CORNERS = 256
+
+
+def _check_control(cfg: VehicleConfig, motion: object, axes: dict[str, GridAxis]) -> None:
+    """Refuse a grid at whose corners the controller cannot hold the motion (the shaping
+    torque does not vanish, a heading gain where the heading turns, ...; config.control_checks).
+    The corners are where a sweep reaches such points first: they are the extremes of every
+    swept gain, shaping entry, speed and spin (at most MAX_CHECKED_CORNERS of them)."""
+    if cfg.vehicle.control is None:
+        return
+    names = list(axes)
+    ends = [sorted({float(axes[n].values.min()), float(axes[n].values.max())}) for n in names]
+    for corner in itertools.islice(itertools.product(*ends), MAX_CHECKED_CORNERS):
+        values = {n: np.asarray(x) for n, x in zip(names, corner)}
+        with np.errstate(all="ignore"):
+            vehicle, point = apply_parameters(cfg.vehicle, motion, values)
+            problems = control_problems(vehicle, point)
+        if problems:
+            p = problems[0]
+            where = ", ".join(f"{n} = {x:g}" for n, x in zip(names, corner))
+            raise ConfigError(f"the grid reaches points where the controller cannot hold {motion.name!r} ({where}): "
+                              f"{p.path}: {p.what} (got {p.got}); expected {p.expected}, or a grid without such points")
+
+
 def build_grid(cfg: VehicleConfig, specs: Sequence[str], equilibrium: str | None = None) -> SweepGrid:
     """Parse the ``--grid`` specs and check the whole grid against the config.
 
@@ -257,4 +288,5 @@ def build_grid(cfg: VehicleConfig, specs: Sequence[str], equilibrium: str | None
                              "expected each parameter once (merge the values into one --grid)")
         axes[axis.name] = axis
     _check_combinations(cfg, motion, axes)
+    _check_control(cfg, motion, axes)
     return SweepGrid(cfg.vehicle, motion, tuple(axes.values()))

@@ -9,13 +9,21 @@ Two kinds of entry:
 
   - ``hydrodynamics.derivatives.NAME``: the SNAME coefficient NAME (``Y_v``,
     ``X_u|u|``, ...); a NAME the config does not give starts from 0 (the term is added);
-  - ``hydrodynamics.fins.N.area|x|lift_slope``: a field of the config's fin N;
+  - ``hydrodynamics.fins.N.area|x|lift_slope|deflection_slope``: a field of the config's
+    fin N (a deflection slope the config does not give starts from the lift slope);
   - ``added_mass.NAME``: the SNAME added-mass coefficient NAME (``Y_rdot``, ...) of the
     config's ``added_mass``; one entry of the symmetric matrix has two names (Y_rdot,
-    N_vdot), and either sets both.
+    N_vdot), and either sets both;
+  - ``control.shaping.kinetic.N``, ``control.shaping.potential.linear.N`` and
+    ``control.shaping.potential.quadratic.N``: the diagonal entry N of K or W_q (the rest
+    of the matrix kept), or entry N of w; shaping the config does not give starts from 0;
+  - ``control.gains.ACTUATOR.SIGNAL``: one gain of the law; a gain the config does not give
+    starts from 0.
 
 Values become arrays in the ``Vehicle``'s fields (or the ``Derivative``/``Fin`` fields of
-its ``Hydrodynamics``), which broadcast over the batch: the core never sees a loop.
+its ``Hydrodynamics``, the ``Shaping`` and ``Gain`` fields of its ``Control``), which
+broadcast over the batch: the core never sees a loop.  A parameter whose unit depends on the
+config (a gain's, on its actuator) is ``bind``-ed to the vehicle once the config is known.
 """
 
 from __future__ import annotations
@@ -29,6 +37,8 @@ from numpy.typing import NDArray
 
 from vehstab.config import DENSITY_RANGE, GRAVITY_RANGE, SEMIAXIS_RANGE, VehicleConfig
 from vehstab.config.added_mass import NAME_PATTERN, coefficient_index, coefficient_unit, coefficients
+from vehstab.config.control import SIGNAL_LIST, gain_unit
+from vehstab.physics.control import Control, Gain, Shaping, is_signal, signal_unit
 from vehstab.physics.forces import Derivative, Hydrodynamics, parse_term, term_unit
 from vehstab.physics.vehicle import Vehicle
 
@@ -36,7 +46,8 @@ Array = NDArray[np.float64]
 Needs = Callable[[VehicleConfig, object], "str | None"]
 DERIVATIVE_PREFIX = "hydrodynamics.derivatives."
 FIN_PATTERN = re.compile(r"hydrodynamics\.fins\.(\d+)\.(\w+)$")
-FIN_FIELDS = {"area": ("area S", "m^2"), "x": ("position x", "m"), "lift_slope": ("lift slope c_Lα", "1/rad")}
+FIN_FIELDS = {"area": ("area S", "m^2"), "x": ("position x", "m"), "lift_slope": ("lift slope c_Lα", "1/rad"),
+              "deflection_slope": ("deflection slope c_Lδ", "1/rad")}
 
 
 @dataclass(frozen=True)
@@ -63,6 +74,11 @@ class Parameter:
     def label_for(self, vehicle: Vehicle) -> str:
         """The label, with names the vehicle gives (a fin's) where the parameter has one."""
         return self.label
+
+    def bind(self, vehicle: Vehicle) -> "Parameter":
+        """This parameter with what the vehicle decides filled in (a gain's unit); most
+        parameters do not depend on it and return themselves."""
+        return self
 
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         """The parameter's value in the config's vehicle or motion (SI)."""
@@ -113,7 +129,10 @@ class FinParameter(Parameter):
         return f"{fin.name} ({fin.plane} fin {self.index}) {FIN_FIELDS[self.attribute][0]}"
 
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
-        return float(getattr(vehicle.hydrodynamics.fins[self.index], self.attribute))
+        fin = vehicle.hydrodynamics.fins[self.index]
+        if self.attribute == "deflection_slope" and fin.deflection_slope is None:
+            return float(fin.lift_slope)           # an all-moving fin's c_Ld is its c_La
+        return float(getattr(fin, self.attribute))
 
     def apply(self, fields: dict[str, object], values: Array) -> None:
         hydro: Hydrodynamics = fields["hydrodynamics"]
@@ -201,6 +220,9 @@ def _fin(name: str) -> Parameter | None:
             return _NO_HYDRO
         if index >= len(hydro.fins):
             return f"the config has {len(hydro.fins)} fin(s), numbered from 0; there is no fin {index}"
+        if attribute == "deflection_slope" and index not in _fin_actuators(cfg.vehicle):
+            return (f"fin {index} ({hydro.fins[index].name}) is not an actuator, and its deflection slope acts only "
+                    f"through one: add control: actuators: [{{name: ..., fin: {hydro.fins[index].name}}}] to sweep it")
         return None
     return FinParameter(name, f"fin {index} {label}", unit, "vehicle", "hydrodynamics", needs=needs,
                         nonnegative=attribute != "x", index=index, attribute=attribute)
@@ -253,7 +275,131 @@ def same_quantity(a: str, b: str) -> bool:
     return a == b or (ea is not None and eb is not None and sorted(ea) == sorted(eb))
 
 
-PARAMETER_FAMILIES: tuple[Callable[[str], Parameter | None], ...] = (_derivative, _fin, _added_mass)
+def _fin_actuators(vehicle: Vehicle) -> set[int]:
+    control = vehicle.control
+    return set() if control is None else {a.fin for a in control.actuators if a.fin is not None}
+
+
+CONTROL_PREFIX = "control."
+SHAPING_PATTERN = re.compile(r"control\.shaping\.(kinetic|potential\.linear|potential\.quadratic)\.(\w+)$")
+SHAPING_PARTS = {"kinetic": ("kinetic shaping K", "1/kg", True), "potential.linear": ("potential shaping w", "N m", False),
+                 "potential.quadratic": ("potential shaping W_q", "N m", True)}
+GAIN_PREFIX = "control.gains."
+_NO_CONTROL = ("the config has no 'control' key; add one (control: {{}} at least, or shaping, actuators and "
+               "gains, see docs/configuration.md) to sweep its {what}")
+
+
+@dataclass(frozen=True)
+class ShapingParameter(Parameter):
+    """Diagonal entry ``index`` of K or W_q, or entry ``index`` of w (``part``: the
+    ``Shaping`` field kinetic, linear or quadratic; ``field`` is ``"control"``)."""
+
+    part: str = "kinetic"
+    index: int = 0
+
+    def value_in(self, vehicle: Vehicle, motion: object) -> float:
+        shaping = vehicle.control.shaping or Shaping()
+        value = np.asarray(getattr(shaping, self.part), dtype=float)
+        return float(value[..., self.index] if self.part == "linear" else value[..., self.index, self.index])
+
+    def apply(self, fields: dict[str, object], values: Array) -> None:
+        control: Control = fields["control"]
+        shaping = control.shaping or Shaping()
+        base = np.asarray(getattr(shaping, self.part), dtype=float)
+        trailing = 1 if self.part == "linear" else 2
+        shape = np.broadcast_shapes(base.shape[:-trailing], values.shape)
+        swept = np.array(np.broadcast_to(base, shape + base.shape[-trailing:]))
+        if self.part == "linear":
+            swept[..., self.index] = values
+        else:
+            swept[..., self.index, self.index] = values
+        fields["control"] = replace(control, shaping=replace(shaping, **{self.part: swept}))
+
+
+def _shaping(name: str) -> Parameter | None:
+    """``control.shaping.kinetic.N`` and ``control.shaping.potential.linear|quadratic.N``."""
+    match = SHAPING_PATTERN.match(name)
+    if match is None:
+        return None
+    part, n = match.groups()
+    symbol, unit, matrix = SHAPING_PARTS[part]
+    if n not in ("0", "1", "2"):
+        why = (f"{n!r} is not an entry: N is 0, 1 or 2, the {'diagonal entry K_NN' if matrix else 'component'} "
+               f"of {symbol.rsplit(' ', 1)[-1]} (from 0)")
+        return Parameter(name, f"{symbol}", unit, "vehicle", "control", needs=lambda cfg, motion: why)
+    index = int(n)
+
+    def needs(cfg: VehicleConfig, motion: object) -> str | None:
+        return _NO_CONTROL.format(what="shaping") if cfg.vehicle.control is None else None
+    label = f"{symbol}{index + 1}{index + 1 if matrix else ''}"
+    return ShapingParameter(name, label, unit, "vehicle", "control", needs=needs,
+                            part=part.rsplit(".", 1)[-1], index=index)
+
+
+@dataclass(frozen=True)
+class GainParameter(Parameter):
+    """The gain of actuator ``actuator`` (a name) on ``signal`` (``field`` is ``"control"``);
+    a gain the control does not have is added, starting from 0."""
+
+    actuator: str = ""
+    signal: str = ""
+
+    def _index(self, control: Control) -> int:
+        return [a.name for a in control.actuators].index(self.actuator)
+
+    def bind(self, vehicle: Vehicle) -> Parameter:
+        control = vehicle.control
+        names = [] if control is None else [a.name for a in control.actuators]
+        if self.actuator not in names:
+            return self
+        return replace(self, unit=gain_unit(control.actuators[names.index(self.actuator)], self.signal))
+
+    def value_in(self, vehicle: Vehicle, motion: object) -> float:
+        control = vehicle.control
+        j = self._index(control)
+        found = [g for g in control.gains if g.actuator == j and g.signal == self.signal]
+        return float(found[0].value) if found else 0.0
+
+    def apply(self, fields: dict[str, object], values: Array) -> None:
+        control: Control = fields["control"]
+        j = self._index(control)
+        swept = Gain(j, self.signal, values)
+        kept = tuple(swept if (g.actuator, g.signal) == (j, self.signal) else g for g in control.gains)
+        if all((g.actuator, g.signal) != (j, self.signal) for g in control.gains):
+            kept += (swept,)
+        fields["control"] = replace(control, gains=kept)
+
+
+def _gain(name: str) -> Parameter | None:
+    """``control.gains.ACTUATOR.SIGNAL`` (an actuator's name may hold dots; a signal does not)."""
+    if not name.startswith(GAIN_PREFIX):
+        return None
+    actuator, dot, signal = name[len(GAIN_PREFIX):].rpartition(".")
+    if not dot or not actuator:
+        why = f"{name!r} names no actuator and signal (a gain is control.gains.ACTUATOR.SIGNAL, e.g. control.gains.rudder.psi)"
+        return Parameter(name, name, "", "vehicle", "control", needs=lambda cfg, motion: why)
+    if not is_signal(signal):
+        why = f"{signal!r} is not a signal (a signal is {SIGNAL_LIST})"
+        return Parameter(name, name, "", "vehicle", "control", needs=lambda cfg, motion: why)
+
+    def needs(cfg: VehicleConfig, motion: object) -> str | None:
+        control = cfg.vehicle.control
+        if control is None:
+            return _NO_CONTROL.format(what="gains")
+        names = [a.name for a in control.actuators]
+        if not names:
+            return ("the config's control key has no actuators; add control: actuators: [{name: ..., fin: FIN}] "
+                    "(or torque: [a1, a2, a3]) to sweep their gains")
+        if actuator not in names:
+            return f"the config has no actuator named {actuator!r} (its actuators: {', '.join(names)})"
+        return None
+    below = signal_unit(signal)
+    unit = f"(rad | N m)/{f'({below})' if ' ' in below or '/' in below else below}"     # bind() picks one
+    return GainParameter(name, f"{actuator} gain on {signal}", unit, "vehicle", "control", needs=needs,
+                         actuator=actuator, signal=signal)
+
+
+PARAMETER_FAMILIES: tuple[Callable[[str], Parameter | None], ...] = (_derivative, _fin, _added_mass, _shaping, _gain)
 
 
 def lookup_parameter(name: str) -> Parameter | None:
@@ -269,13 +415,22 @@ def lookup_parameter(name: str) -> Parameter | None:
 
 def available_parameters(cfg: VehicleConfig, motion: object) -> list[str]:
     """The names this config and motion allow sweeping: the fixed ones in registry order,
-    then each configured derivative and each fin's fields."""
+    then each configured derivative, each fin's fields, the added-mass coefficients, the
+    shaping entries and the configured gains."""
     names = [name for name, p in PARAMETERS.items() if p.needs(cfg, motion) is None]
     hydro = cfg.vehicle.hydrodynamics
     if hydro is not None:
         names += [DERIVATIVE_PREFIX + d.name for d in hydro.derivatives]
-        names += [f"hydrodynamics.fins.{i}.{field}" for i in range(len(hydro.fins)) for field in FIN_FIELDS]
+        actuated = _fin_actuators(cfg.vehicle)
+        names += [f"hydrodynamics.fins.{i}.{field}" for i in range(len(hydro.fins)) for field in FIN_FIELDS
+                  if field != "deflection_slope" or i in actuated]
     if cfg.vehicle.added_mass is not None:
         # The config's coefficients; any other added_mass.NAME is accepted as well (it starts from 0).
         names += [ADDED_MASS_PREFIX + n for n in coefficients(cfg.vehicle.added_mass)]
+    control = cfg.vehicle.control
+    if control is not None:
+        # Every shaping entry (from 0 where the config gives none) and the configured gains; any other
+        # control.gains.ACTUATOR.SIGNAL of a configured actuator is accepted as well (it starts from 0).
+        names += [f"control.shaping.{part}.{k}" for part in SHAPING_PARTS for k in range(3)]
+        names += [f"{GAIN_PREFIX}{control.actuators[g.actuator].name}.{g.signal}" for g in control.gains]
     return names
