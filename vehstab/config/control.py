@@ -1,7 +1,6 @@
 """The optional ``control`` key: energy shaping, actuators and gains -> ``physics.control.Control``.
 
-Schema (docs/configuration.md, "Control"; the model is docs/physics.md, "Feedback that keeps
-the structure" and "Actuators and autopilots")::
+Schema (docs/configuration.md, section "control"; the model it builds is ``physics.control``)::
 
     control:
       shaping:
