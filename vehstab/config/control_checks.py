@@ -115,19 +115,19 @@ def control_problems(vehicle: Any, motion: Any) -> list[Problem]:
     control: Control | None = vehicle.control
     if control is None or (control.shaping is None and not control.gains):
         return []
-    mp = mass_properties(vehicle)
-    try:
-        with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"):          # an overflow in extreme (validated) inputs: no problem found
+        mp = mass_properties(vehicle)
+        try:
             mu = np.asarray(FAMILIES[motion.family].build(mp, motion), dtype=float)
-    except ModelError:
-        return []
-    if mu.shape != (9,) or not np.all(np.isfinite(mu)):
-        return []
-    out = []
-    if control.shaping is not None:
-        found = shaping_problem(control.shaping, mu, motion.name)
-        out += [found] if found is not None else []
-    return out + gain_problems(control, mp, mu, motion.name)
+        except ModelError:
+            return []
+        if mu.shape != (9,) or not np.all(np.isfinite(mu)):
+            return []
+        out = []
+        if control.shaping is not None:
+            found = shaping_problem(control.shaping, mu, motion.name)
+            out += [found] if found is not None else []
+        return out + gain_problems(control, mp, mu, motion.name)
 
 
 def check_control_motions(vehicle: Any, motions: tuple[object, ...], chk: Checker, defaults: bool = False) -> None:
