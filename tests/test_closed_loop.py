@@ -15,8 +15,8 @@ import pytest
 
 from vehstab.config import load_config
 from vehstab.physics import dynamics
-from vehstab.physics.control import (Actuator, Control, Gain, Setpoint, Shaping, closed_loop_rates,
-                                     shaping_gradient, shaping_torque, signal_values)
+from vehstab.physics.control import Actuator, Control, Gain, Shaping
+from vehstab.physics.feedback import Setpoint, closed_loop_rates, shaping_gradient, shaping_torque, signal_values
 from vehstab.physics.equilibria import AxialMotion, axial_state
 from vehstab.physics.forces import Derivative, Hydrodynamics, fin_gain
 from vehstab.physics.mass_properties import mass_properties
@@ -183,7 +183,7 @@ def test_linear_model_is_the_nonlinear_closed_loop_differentiated(speed: float) 
 def test_fin_deflection_sign_convention() -> None:
     """A positive deflection of an aft rudder yaws the nose to starboard (N > 0), of an aft
     stern plane pitches it up (M > 0), with lift k u|u| per radian, k = 1/2 rho S c."""
-    from vehstab.physics.control import actuator_forces
+    from vehstab.physics.feedback import actuator_forces
 
     hydro = FINNED.hydrodynamics
     forces = actuator_forces(AUTOPILOT, hydro, FINNED.fluid_density, np.array([1.0, 0, 0, 0, 0, 0]))

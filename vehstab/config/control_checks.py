@@ -21,7 +21,8 @@ import numpy as np
 from vehstab.config.checker import Checker
 from vehstab.config.control import EQUILIBRIUM_RTOL, EULER_ANGLES
 from vehstab.errors import ModelError
-from vehstab.physics.control import INTEGRAL_PREFIX, Control, Shaping, carried_rates, heading_defined
+from vehstab.physics.control import INTEGRAL_PREFIX, Control, Shaping
+from vehstab.physics.feedback import carried_rates, heading_defined
 from vehstab.physics.dynamics import cross, velocities
 from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.forces import Hydrodynamics

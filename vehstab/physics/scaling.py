@@ -17,7 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import dynamics, integrals
-from vehstab.physics.control import Shaping, shaping_gradient, shaping_hessian, shaping_torque_jacobian
+from vehstab.physics.control import Shaping
+from vehstab.physics.feedback import shaping_gradient, shaping_hessian, shaping_torque_jacobian
 from vehstab.physics.mass_properties import MassProperties
 
 Array = NDArray[np.float64]

@@ -23,7 +23,8 @@ from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
 from vehstab.physics import dynamics
-from vehstab.physics.control import Control, signal_unit, state_signal_jacobian
+from vehstab.physics.control import Control, signal_unit
+from vehstab.physics.feedback import state_signal_jacobian
 from vehstab.physics.forces import VELOCITY_NAMES
 from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline.analysis import build_points

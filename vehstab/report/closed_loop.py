@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from vehstab.physics.control import shaping_torque_jacobian, take_control
+from vehstab.physics.control import take_control
+from vehstab.physics.feedback import shaping_torque_jacobian
 from vehstab.physics.forces import SNAME_TO_BODY, VELOCITY_NAMES
 from vehstab.physics.scaling import state_scales
 from vehstab.report.numbers import finite_or_none, rate_text

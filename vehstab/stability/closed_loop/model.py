@@ -30,8 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import dynamics
-from vehstab.physics.control import (CARRIED, INTEGRAL_PREFIX, STATE_SIGNALS, Control, actuator_forces,
-                                     carried_jacobian, shaping_torque_jacobian, state_signal_jacobian)
+from vehstab.physics.control import CARRIED, INTEGRAL_PREFIX, STATE_SIGNALS, Control
+from vehstab.physics.feedback import actuator_forces, carried_jacobian, shaping_torque_jacobian, state_signal_jacobian
 from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.scaling import balanced_scales, froude_time
