@@ -46,6 +46,17 @@ EXPECTED = {
     "top_heavy_spinning": {"rise": "unstable", "rise-spinning": "spectrally_stable"},
     "oblique_glide": {"level": "lyapunov_stable", "glide-20": "lyapunov_stable", "glide-20-inverted": "unstable",
                       "glide-20-refined": "lyapunov_stable"},
+    # The same cruises with a controller: the ideal verdict is still Leonard's.
+    "remus100_shaped": {"cruise-0.5": "unstable", "cruise-1.0": "unstable", "cruise-1.5": "unstable"},
+    "remus100_autopilot": {"cruise-0.5": "unstable", "cruise-1.0": "unstable", "cruise-1.5": "unstable"},
+}
+# And the closed loop's: kinetic shaping K = diag(0, 0.02, 0.02) 1/kg clears 1/m1 - 1/m2 =
+# 0.0148 1/kg (certified, docs/stabilising.md); the autopilot's spectrum decays.
+EXPECTED_CLOSED_LOOP = {
+    "remus100_shaped": {"cruise-0.5": "lyapunov_stable", "cruise-1.0": "lyapunov_stable",
+                        "cruise-1.5": "lyapunov_stable"},
+    "remus100_autopilot": {"cruise-0.5": "asymptotically_stable", "cruise-1.0": "asymptotically_stable",
+                           "cruise-1.5": "asymptotically_stable"},
 }
 
 # Keys that depend on the machine or the path, not on the physics.
@@ -97,10 +108,15 @@ def test_verdicts_match_the_paper(path: Path) -> None:
     doc = document_for(path)
     got = {r["name"]: r["verdict"] for r in doc["results"]}
     assert got == EXPECTED[path.stem]
+    loops = {r["name"]: r["closed_loop"]["verdict"] for r in doc["results"] if "closed_loop" in r}
+    assert loops == EXPECTED_CLOSED_LOOP.get(path.stem, {})
     for r in doc["results"]:
         assert r["error"] is None
         if r["theorem"] is not None:
             assert r["theorem"]["agrees"], (r["name"], r["theorem"])
+        form = r.get("closed_loop", {}).get("closed_form")
+        if form is not None:
+            assert form["verdict"] == r["closed_loop"]["verdict"], (r["name"], form)
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)

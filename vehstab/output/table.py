@@ -131,7 +131,10 @@ def _row_cells(r: dict[str, Any], short_form: bool = False,
         closed += f"\nRouth–Hurwitz: {d['closed_form']['verdict']}"
     loop = r.get("closed_loop")
     if loop and loop["closed_form"]:
-        closed += f"\nshaped Thm 2: {loop['closed_form']['verdict']}"
+        form = loop["closed_form"]["verdict"]
+        agrees = form == loop["verdict"]
+        closed += "\nshaped Thm 2 " + ("(agrees)" if short_form and agrees
+                                      else f"{form} ({'agrees' if agrees else 'DIFFERS'})")
     for name in _LAYER_COLUMNS:
         notes += [f"{_LAYER_COLUMNS[name][1]}: {n}" for n in (r[name]["notes"] if r.get(name) else [])]
     cells = [f"[bold]{r['name']}[/bold]\n{_motion(r)}\n{r['model']}",

@@ -309,6 +309,11 @@ def _growth(result: ClosedLoopResult) -> Array:
     return result.growth_rate
 
 
+def _certificate_margin(result: ClosedLoopResult) -> Array:
+    cert = result.certificate
+    return np.full(len(result.verdict), np.nan) if cert is None else cert.margin
+
+
 def _margin_column(name: str, field: str) -> Any:
     def get(result: ClosedLoopResult) -> Array:
         margins = result.margins.get(name)
@@ -336,6 +341,10 @@ class ClosedLoopLayer(Layer):
                 Column("closed_loop_growth_rate", "float", _growth,
                        {"long_name": "largest real part of the closed-loop spectrum", "units": "1/s"}))
         control = vehicle.control
+        if control.shaping is not None:
+            base += (Column("closed_loop_margin", "float", _certificate_margin,
+                            {"long_name": "energy-Casimir margin of the shaped Hamiltonian H_c "
+                                          "(> 0: certified; evidence only where forces act)", "units": "1"}),)
         loops = [control.actuators[a].name for a in control.controlled]
         extra = []
         for name in loops:
