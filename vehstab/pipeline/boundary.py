@@ -238,7 +238,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
         values[polish] = _polish_by_growth(evaluate, values[polish], q[polish],
                                            np.where(code_b[polish] == unstable, 1.0, -1.0), atol[polish])
     closed, condition, tid = _closed_forms(closed_form, a, b, q, theorem, holds, rows, found, atol, forms)
-    method = np.where(at_end, "endpoint", np.where(by_sign, lay.sign_method, np.where(polish, "growth", "verdict")))
+    method = np.where(at_end, "endpoint", np.where(by_sign, lay.sign_methods(code_a, code_b), np.where(polish, "growth", "verdict")))
     # How stability is lost is a question about the ideal fluid's Hamiltonian spectrum.
     mechanisms = (_mechanisms(evaluate, values, q, 0.1 * (hi - lo) / max(samples - 1, 1), lo, hi)
                   if lay.hamiltonian else [None] * len(values))

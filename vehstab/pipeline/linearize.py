@@ -32,8 +32,6 @@ from vehstab.stability.closed_loop.model import linear_model, model_dim
 from vehstab.stability.ideal.tolerances import Tolerances
 
 Array = NDArray[np.float64]
-STATE_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s", "phi": "rad",
-               "theta": "rad"}
 
 
 @dataclass
@@ -68,7 +66,7 @@ class LinearSystem:
             raise ModelError("to_statespace needs python-control, which is not installed (pip install control); "
                              "the matrices are .a, .b, .c, .d") from None
         return control.ss(self.a, self.b, self.c, self.d, states=self.states, inputs=self.inputs or None,
-                          outputs=self.outputs or None, name=self.name)
+                          outputs=self.outputs or None, name=self.name.replace(".", "_"))   # '.' is not allowed
 
 
 def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
@@ -113,7 +111,7 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
     c = model.c[0] @ z @ inverse
     states = list(VELOCITY_NAMES) + (["phi", "theta"] if n == 9 else []) + list(model.extra)
     inputs = [act.name for act in control.actuators]
-    units = {name: STATE_UNITS.get(name) or signal_unit(name) for name in states}
+    units = {name: signal_unit(name) for name in states}
     units.update({act.name: "rad" if act.fin is not None else "1" for act in control.actuators})
     return LinearSystem(motion.name, closed_loop, states, inputs, list(model.signals), a, b, c,
                         np.zeros((c.shape[0], b.shape[1])), units)

@@ -59,7 +59,8 @@ class Layer:
     needs: str                       # the config key the layer needs ("" for none), for messages
     verdict_column: str              # the name of its verdict column in sweep rows
     growth_column: str               # and of its growth rate
-    sign_method: str                 # how boundary reports a sign bisection ("margin", "growth-root")
+    sign_method: str                 # how boundary reports a sign bisection ("margin", "growth-root";
+                                     # ``sign_methods`` where it depends on the pair of verdicts)
     polish: bool                     # whether boundary polishes a verdict bisection by the growth rate
     hamiltonian: bool                # a Hamiltonian spectrum: boundary reports how it loses stability, maps
                                      # draw Leonard's theorems and the mechanisms
@@ -82,6 +83,11 @@ class Layer:
     def bisects_on_sign(self, code_a: NDArray[np.int64], code_b: NDArray[np.int64], value_a: Array,
                         value_b: Array) -> NDArray[np.bool_]:
         raise NotImplementedError
+
+    def sign_methods(self, code_a: NDArray[np.int64], code_b: NDArray[np.int64]) -> NDArray[np.str_]:
+        """How boundary names each sign bisection between verdicts ``code_a`` and ``code_b``
+        (``sign_method`` for every pair, by default)."""
+        return np.full(np.shape(code_a), self.sign_method)
 
     def threshold_forms(self, batch: BatchAnalysis, vehicle: Any) -> ClosedFormResult:
         """The closed form at each point whose condition's root is a threshold (by default

@@ -329,7 +329,7 @@ class ClosedLoopLayer(Layer):
     table = TABLE
     title = "closed-loop verdict (the vehicle with its controller)"
     needs = "control"
-    sign_method = "closed-loop"
+    sign_method = "growth-root"
     polish = True
     hamiltonian = False
     verdict_column = "closed_loop_verdict"
@@ -367,6 +367,12 @@ class ClosedLoopLayer(Layer):
 
     def bisection_value(self, result: ClosedLoopResult) -> Array:
         return result.bisection
+
+    def sign_methods(self, code_a: NDArray[np.int64], code_b: NDArray[np.int64]) -> NDArray[np.str_]:
+        """The certificate's margin next to a Lyapunov-stable side (the conservative loop), the
+        growth rate's root between asymptotically stable and unstable (the forced one)."""
+        lyapunov = TABLE.code(Verdict.LYAPUNOV_STABLE)
+        return np.where((code_a == lyapunov) | (code_b == lyapunov), "margin", "growth-root")
 
     def bisects_on_sign(self, code_a: NDArray[np.int64], code_b: NDArray[np.int64], value_a: Array,
                         value_b: Array) -> NDArray[np.bool_]:
