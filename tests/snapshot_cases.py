@@ -47,6 +47,10 @@ def _cases() -> dict[str, tuple[list[str], dict[str, str]]]:
         "glide-angle": ["configs/oblique_glide.yaml", "-e", "glide-20", "--grid", "angle_deg=-60:60:9"],
         "prestero-coupling": ["configs/remus100_prestero.yaml", "-e", "cruise-1.0", "--grid",
                               "added_mass.Y_rdot=-4:4:5", "--grid", "hydrodynamics.derivatives.N_r=-10:0:3"],
+        "shaped-k33-speed": ["configs/remus100_shaped.yaml", "-e", "cruise-1.0", "--grid",
+                             "control.shaping.kinetic.2=0:0.03:4", "--grid", "speed=0.5,1.5"],
+        "autopilot-gain-speed": ["configs/remus100_autopilot.yaml", "-e", "cruise-1.0", "--grid",
+                                 "control.gains.rudder.psi=0,0.02,0.8,8", "--grid", "speed=0.5,1.5"],
     }
     for name, args in sweeps.items():
         for fmt in ("jsonl", "csv", "table"):
@@ -56,7 +60,7 @@ def _cases() -> dict[str, tuple[list[str], dict[str, str]]]:
     cases["sweep-finned-summary.table"] = (["sweep", "configs/remus100_finned.yaml", "-e", "cruise-1.0", "--grid",
                                             "hydrodynamics.fins.0.area=0:0.03:31", "--grid", "speed=0.5:1.5:11",
                                             "-f", "table", "-q"], {"COLUMNS": "200"})
-    for name in ("finned-area-speed", "triaxial-speed", "riser-spin"):
+    for name in ("finned-area-speed", "triaxial-speed", "riser-spin", "shaped-k33-speed"):
         cases[f"sweep-{name}.nc.json"] = (["sweep", *sweeps[name], "-f", "netcdf", "-q", "-o", "{tmp}/out.nc"],
                                           {"NETCDF": "{tmp}/out.nc"})
     boundaries = {
@@ -69,6 +73,11 @@ def _cases() -> dict[str, tuple[list[str], dict[str, str]]]:
         "prolate-spin": ["configs/prolate_coincident.yaml", "-e", "slow-spin", "--solve", "spin"],
         "prestero-nr": ["configs/remus100_prestero.yaml", "-e", "cruise-1.0", "--solve",
                         "hydrodynamics.derivatives.N_r", "--within", "-20:0"],
+        "shaped-k22": ["configs/remus100_shaped.yaml", "-e", "cruise-1.0", "--solve", "control.shaping.kinetic.1"],
+        "shaped-k33-over-speed": ["configs/remus100_shaped.yaml", "-e", "cruise-1.0", "--solve",
+                                  "control.shaping.kinetic.2", "--within", "0:0.03", "--over", "speed=0.7:2:3"],
+        "autopilot-rudder-psi": ["configs/remus100_autopilot.yaml", "-e", "cruise-1.0", "--solve",
+                                 "control.gains.rudder.psi", "--within", "0:10"],
     }
     for name, args in boundaries.items():
         for fmt in ("table", "json", "csv"):

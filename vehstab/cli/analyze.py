@@ -9,7 +9,7 @@ from typing import List, Optional
 
 import typer
 
-from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_FAIL_ON, EXIT_OK, run_guarded
+from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_FAIL_ON, EXIT_OK, Layer, choose_layer, layer_help, run_guarded
 from vehstab.errors import ConfigError
 
 
@@ -23,6 +23,7 @@ class FailOn(str, Enum):
     inconclusive = "inconclusive"
     spectrally_stable = "spectrally_stable"
     lyapunov_stable = "lyapunov_stable"
+    asymptotically_stable = "asymptotically_stable"
 
 
 def _flag_number(value: Optional[float], flag: str, unit: str) -> float:
@@ -71,7 +72,9 @@ def analyze(
     speed: Optional[float] = typer.Option(None, help="Ad-hoc motion: speed along the axis, m/s."),
     spin: Optional[float] = typer.Option(None, help="Ad-hoc motion: spin about the axis, rad/s."),
     fail_on: Optional[List[FailOn]] = typer.Option(None, "--fail-on", metavar="VERDICT",
-                                                   help="Exit 1 if any motion gets this verdict (repeatable)."),
+                                                   help="Exit 1 if any motion gets this verdict of --layer "
+                                                        "(repeatable)."),
+    layer: Optional[Layer] = typer.Option(None, "--layer", help=layer_help("Whose verdict --fail-on checks")),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ) -> None:
     """Classify each steady motion of a vehicle: verdict, growth rate, margin and why.
@@ -98,6 +101,7 @@ def analyze(
         from vehstab.cli.interrupt import Work, track
 
         cfg = load_config(config)
+        gate = choose_layer(cfg, layer, "--layer")
         motions = select_motions(cfg, equilibrium, axis, speed, spin)
         work = track(Work(len(motions), "equilibria"))       # for the line an interruption prints
         tol = Tolerances()
@@ -111,7 +115,9 @@ def analyze(
             from vehstab.output.table import write_table
             write_table(document, sys.stdout)
         wanted = {f.value for f in (fail_on or [])}
-        return EXIT_FAIL_ON if any(r["verdict"] in wanted for r in document["results"]) else EXIT_OK
+        gated = [r["verdict"] if gate.name == "ideal" else (r.get(gate.name) or {}).get("verdict")
+                 for r in document["results"]]
+        return EXIT_FAIL_ON if wanted & set(gated) else EXIT_OK
 
     run_guarded(body, debug)
 

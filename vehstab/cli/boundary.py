@@ -11,12 +11,10 @@ import numpy as np
 import typer
 
 from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, run_guarded
-from vehstab.cli.sweep import Layer, choose_layer
+from vehstab.cli.common import Layer, choose_layer, layer_help
 from vehstab.errors import ConfigError
 
-LAYER_HELP = ("Whose verdict change to solve for: ideal (Leonard's ideal-fluid model) or dissipative (the "
-              "forced system: damping, fins and the holding thrust). Default: dissipative when the config has a "
-              "hydrodynamics key, else ideal.")
+LAYER_HELP = layer_help("Whose verdict change to solve for")
 SOLVE_HELP = ("The parameter to solve for: speed, spin, angle_deg (oblique), cg_offset, fluid_density, gravity, "
               "semiaxes.0|1|2, inertia.0|1|2 (explicit inertia), mass (numeric mass); with a hydrodynamics key: "
               "hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r; one the config lacks starts from 0) and "

@@ -13,7 +13,8 @@ from __future__ import annotations
 import errno
 import sys
 import traceback
-from typing import Callable
+from enum import Enum
+from typing import Any, Callable, Optional
 
 import typer
 
@@ -88,3 +89,39 @@ def _internal(exc: Exception, debug: bool) -> None:
     if debug:
         traceback.print_exc()
     fail(f"internal error: {type(exc).__name__}: {exc} (re-run with --debug for the traceback)", EXIT_INTERNAL)
+
+
+# --------------------------------------------------------------------------- --layer
+
+def _layer_names() -> list[str]:
+    from vehstab.stability.layers import LAYERS
+
+    return list(LAYERS)
+
+
+# --layer's choices: the registry's layers (stability.layers.LAYERS).
+Layer = Enum("Layer", {name: name for name in _layer_names()}, type=str)
+
+
+def choose_layer(cfg: Any, layer: "Optional[Layer]", option: str) -> Any:
+    """The verdict layer to use (a ``stability.protocol.Layer``): the one asked for, or the
+    config's default (``layers.default_layer``: the closed loop's when the config has a
+    controller, else the forced system's when it has hydrodynamics); a layer the config
+    does not have is refused."""
+    from vehstab.stability.layers import LAYERS, default_layer, present_layers
+
+    if layer is None:
+        return default_layer(cfg.vehicle)
+    chosen = LAYERS[layer.value]
+    if not chosen.present(cfg.vehicle):
+        others = " or ".join(f"--layer {other.name}" for other in present_layers(cfg.vehicle))
+        raise ConfigError(f"{option} {chosen.name}: {cfg.source} has no '{chosen.needs}' key, so there is no "
+                          f"{chosen.name} verdict; expected {others}, or a config with {chosen.needs}")
+    return chosen
+
+
+def layer_help(what: str) -> str:
+    """The help of a command's --layer, starting with what it chooses."""
+    return (f"{what}: ideal (Leonard's ideal-fluid model), dissipative (the forced system: damping, fins and the "
+            "holding thrust) or closed_loop (the vehicle with its controller). Default: the most complete model "
+            "the config has: closed_loop with a control key, else dissipative with a hydrodynamics key, else ideal.")

@@ -9,7 +9,7 @@ from typing import Any, List, Optional
 
 import typer
 
-from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, run_guarded
+from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, Layer, choose_layer, layer_help, run_guarded
 from vehstab.errors import ConfigError
 
 GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive, like linspace) or "
@@ -25,36 +25,7 @@ GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive
 
 MAX_GRIDDED_POINTS = 100_000_000
 MAX_SWEEP_POINTS = 1_000_000_000      # sweep.chunks.MAX_SWEEP_POINTS, without importing numpy at start-up
-LAYER_HELP = ("Whose verdicts --plot colours: ideal (Leonard's ideal-fluid model) or dissipative (the forced "
-              "system: damping, fins and the holding thrust; asymptotically stable, unstable or inconclusive). "
-              "Default: dissipative when the config has a hydrodynamics key, else ideal.")
-
-
-def _layer_names() -> list[str]:
-    from vehstab.stability.layers import LAYERS
-
-    return list(LAYERS)
-
-
-# --layer's choices: the registry's layers (stability.layers.LAYERS).
-Layer = Enum("Layer", {name: name for name in _layer_names()}, type=str)
-
-
-def choose_layer(cfg: Any, layer: "Optional[Layer]", option: str) -> Any:
-    """The verdict layer to use (a ``stability.protocol.Layer``): the one asked for, or the
-    config's default (``layers.default_layer``: the closed loop's when the config has a
-    controller, else the forced system's when it has hydrodynamics); a layer the config
-    does not have is refused."""
-    from vehstab.stability.layers import LAYERS, default_layer, present_layers
-
-    if layer is None:
-        return default_layer(cfg.vehicle)
-    chosen = LAYERS[layer.value]
-    if not chosen.present(cfg.vehicle):
-        others = " or ".join(f"--layer {other.name}" for other in present_layers(cfg.vehicle))
-        raise ConfigError(f"{option} {chosen.name}: {cfg.source} has no '{chosen.needs}' key, so there is no "
-                          f"{chosen.name} verdict; expected {others}, or a config with {chosen.needs}")
-    return chosen
+LAYER_HELP = layer_help("Whose verdicts --plot colours")
 
 
 class SweepFormat(str, Enum):
