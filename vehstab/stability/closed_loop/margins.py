@@ -80,7 +80,10 @@ CANDIDATE_RTOL = 1e-4
 CANDIDATE_RTOL_DIRECT = 1e-2
 # A Newton iterate is a root where |f| <= ROOT_RTOL times the sum of the magnitudes of f's terms.
 ROOT_RTOL = 1e-11
-NEWTON_STEPS = 5
+# The direct path evaluates L by solves whose round-off near a lightly damped pole of A0 can
+# reach ~1e-10 of |L|^2: its roots are accepted at this looser level.
+ROOT_RTOL_DIRECT = 1e-8
+NEWTON_STEPS = 10
 # Two refined roots closer than DUPLICATE_RTOL (relative) are one.
 DUPLICATE_RTOL = 1e-9
 # The direct path's Newton on L(jw) settles anywhere on a crossing flattened by round-off.
@@ -296,35 +299,49 @@ def _pairs_ok(q: CArray) -> NDArray[np.bool_]:
     return ok
 
 
-def _rational(z: Array, zeta: CArray, w: CArray, d: Array | float, order: int = 1,
+def _rational(z: Array, zeta: CArray, w: CArray, d: Array, order: int = 1,
               size: bool = False) -> tuple[list[Array], Array | None]:
-    """f = d + Re sum w_i / (z - zeta_i) at real z (P, K) (a half form), its derivatives up
-    to ``order`` and, if asked, the sum of the magnitudes of its terms (its round-off scale)."""
-    inv = 1.0 / (z[:, :, None] - zeta[:, None, :])
-    d = np.asarray(d, float)
-    d = d[:, None] if d.ndim else d
-    col = w[:, :, None]
-    power = inv
-    out = [d + (power @ col)[..., 0].real]
+    """f = d + Re sum_i w_i / (z - zeta_i) at F real z (F,), with zeta, w (F, h) and d (F,)
+    (a half form), its derivatives up to ``order`` and, if asked, the sum of the magnitudes
+    of its terms (the scale of its round-off)."""
+    inv = 1.0 / (z[:, None] - zeta)
+    power = inv * w
+    out = [d + power.sum(axis=1).real]
     for k in range(1, order + 1):
         power = power * inv
-        out.append((-1) ** k * float(np.prod(np.arange(1, k + 1))) * (power @ col)[..., 0].real)
-    scale = np.abs(d) + (np.abs(inv) @ np.abs(col))[..., 0] if size else None
+        out.append((-1) ** k * float(np.prod(np.arange(1, k + 1))) * power.sum(axis=1).real)
+    scale = np.abs(d) + np.abs(inv * w).sum(axis=1) if size else None
     return out, scale
 
 
+def _flat(z: Array, d: Array | float) -> tuple[NDArray[np.intp], NDArray[np.intp], Array, Array]:
+    """The finite entries of z (P, K): their rows, columns and values, and d per entry."""
+    rows, cols = np.nonzero(np.isfinite(z))
+    d = np.broadcast_to(np.asarray(d, float), (z.shape[0],))[rows]
+    return rows, cols, z[rows, cols], d
+
+
 def _newton_z(z: Array, zeta: CArray, w: CArray, d: Array | float) -> Array:
-    """Newton's method on f(z) = d + Re sum w_i / (z - zeta_i) from each finite z; the roots
-    z <= 0 it converges to (|f| within ROOT_RTOL of its terms), NaN elsewhere."""
-    ok = np.isfinite(z)
-    z = np.where(ok, z, 0.0)
+    """Newton's method on f(z) = d + Re sum w_i / (z - zeta_i) (half form, per row of z) from
+    each finite z; the roots z <= 0 it converges to (|f| within ROOT_RTOL of its terms), NaN
+    elsewhere.  An iterate whose step falls to round-off stops early."""
+    rows, cols, x, dd = _flat(z, d)
+    live = np.arange(len(x))
     with np.errstate(all="ignore"):
         for _ in range(NEWTON_STEPS):
-            (f, df), _ = _rational(z, zeta, w, d)
+            if not len(live):
+                break
+            r = rows[live]
+            (f, df), _ = _rational(x[live], zeta[r], w[r], dd[live])
             step = f / df
-            z = np.where(ok & np.isfinite(step), z - step, z)
-        (f,), size = _rational(z, zeta, w, d, order=0, size=True)
-    return np.where(ok & (np.abs(f) <= ROOT_RTOL * size) & (z <= 0), z, np.nan)
+            good = np.isfinite(step)
+            x[live[good]] -= step[good]
+            live = live[good & (np.abs(step) > 4 * EPS * np.abs(x[live]))]
+        (f,), size = _rational(x, zeta[rows], w[rows], dd, order=0, size=True)
+    out = np.full(z.shape, np.nan)
+    root = (np.abs(f) <= ROOT_RTOL * size) & (x <= 0)
+    out[rows[root], cols[root]] = x[root]
+    return out
 
 
 def _real_roots_modal(modal: _Modal, mu: CArray, w: CArray, d: Array | float) -> Array:
@@ -338,19 +355,32 @@ def _real_roots_modal(modal: _Modal, mu: CArray, w: CArray, d: Array | float) ->
 
 def _polish_max(z: Array, modal: _Modal, v: CArray) -> Array:
     """From each finite z (<= 0), Newton steps on D'(z) = 0 while D is concave, D(z) =
-    1/4 + Re sum v / (z - zeta_half) (half form); the largest D met on z <= 0, per row."""
-    ok = np.isfinite(z)
-    z = np.where(ok, np.minimum(z, 0.0), 0.0)
-    best = np.full(z.shape[0], -np.inf)
+    1/4 + Re sum v / (z - zeta_half) (half form, per row of z); the largest D met on z <= 0,
+    per row (-inf for a row with no start)."""
+    rows, _, x, dd = _flat(z, 0.25)
+    x = np.minimum(x, 0.0)
+    zeta, w = modal.zeta_half[rows], v[rows]
+    best = np.full(len(x), -np.inf)
     with np.errstate(all="ignore"):
         for step in range(POLISH_STEPS + 1):
-            (f, d1, d2), _ = _rational(z, modal.zeta_half, v, 0.25, order=2)
-            best = np.maximum(best, np.max(np.where(ok, f, -np.inf), axis=1, initial=-np.inf))
+            (f, d1, d2), _ = _rational(x, zeta, w, dd, order=2)
+            best = np.maximum(best, np.where(np.isfinite(f), f, -np.inf))
             if step == POLISH_STEPS:
                 break
             newton = -d1 / d2
-            z = np.where(ok & (d2 < 0) & np.isfinite(newton), np.minimum(z + newton, 0.0), z)
-    return best
+            x = np.where((d2 < 0) & np.isfinite(newton), np.minimum(x + newton, 0.0), x)
+    out = np.full(z.shape[0], -np.inf)
+    np.maximum.at(out, rows, best)
+    return out
+
+
+def _evaluate(z: Array, modal: _Modal, w: CArray) -> Array:
+    """Re sum w / (z - zeta_half) (half form) at the finite entries of z (P, K); NaN elsewhere."""
+    rows, cols, x, dd = _flat(z, 0.0)
+    (f,), _ = _rational(x, modal.zeta_half[rows], w[rows], dd, order=0)
+    out = np.full(z.shape, np.nan)
+    out[rows, cols] = f
+    return out
 
 
 def _phase_margin(y: Array) -> Array:
@@ -392,16 +422,14 @@ def _modal_margins(q: CArray, t: CArray) -> tuple[Array, Array, Array, Array, Ar
     with np.errstate(invalid="ignore"):
         w_c = np.sqrt(-z_c)
     w_c = np.where(w_c > 0, w_c, np.nan)
-    (f_j,), _ = _rational(np.where(np.isfinite(z_c), z_c, 0.0), modal.zeta_half, half_j, 0.0, order=0)
-    w_c, pm_c = _deduplicate(w_c, _phase_margin(w_c * f_j))
+    w_c, pm_c = _deduplicate(w_c, _phase_margin(w_c * _evaluate(z_c, modal, half_j)))
 
     # Phase crossings: w = 0 and the roots of J.
     z_p = _real_roots_modal(modal, _zeros_strict(modal.z_matrix, modal.b_z, modal.c_z(w_j)), w_j, 0.0)
     z_p = np.concatenate([np.zeros((p, 1)), np.where(z_p < 0, z_p, np.nan)], axis=1)
-    (t_p,), _ = _rational(np.where(np.isfinite(z_p), z_p, 0.0), modal.zeta_half, half_r, 0.0, order=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         w_p = np.sqrt(-z_p)
-        k_p = 1.0 - 1.0 / t_p
+        k_p = 1.0 - 1.0 / _evaluate(z_p, modal, half_r)
     w_p, k_p = _deduplicate(w_p, np.where(np.isfinite(w_p), k_p, np.nan))
 
     best = _level_set_modal(modal, half_d, c_d, best, mu_d)
@@ -470,7 +498,7 @@ def _newton_w(a0: Array, b: Array, c: Array, w: Array, kind: str) -> Array:
             w = np.where(ok & np.isfinite(step), w - step, w)
         el, _ = _transfer(a0, b, c, w)
         f, size = (np.abs(el) ** 2 - 1, np.abs(el) ** 2 + 1) if kind == "gain" else (el.imag, np.abs(el))
-    return np.where(ok & (np.abs(f) <= ROOT_RTOL * size) & (w > 0), w, np.nan)
+    return np.where(ok & (np.abs(f) <= ROOT_RTOL_DIRECT * size) & (w > 0), w, np.nan)
 
 
 def _level_matrix(a: Array, b: Array, c: Array, dg: float, gamma2: Array) -> Array:
