@@ -142,17 +142,18 @@ def _vm(x: Array, a: Array) -> Array:
 
 
 def _compact(key: Array, *others: Array) -> tuple[Array, ...]:
-    """Rows of ``key`` sorted ascending with NaN last, and ``others`` in the same order; the
-    columns trimmed to the largest count of finite keys."""
+    """Rows of ``key`` sorted ascending with NaN last, and ``others`` in the same order (NaN
+    beside a NaN key); the columns trimmed to the largest count of finite keys."""
     order = np.argsort(key, axis=1)
     key = np.take_along_axis(key, order, axis=1)
-    others = tuple(np.take_along_axis(o, order, axis=1) for o in others)
+    others = tuple(np.where(np.isfinite(key), np.take_along_axis(o, order, axis=1), np.nan) for o in others)
     width = int(np.isfinite(key).sum(axis=1).max(initial=0))
     return (key[:, :width],) + tuple(o[:, :width] for o in others)
 
 
 def _deduplicate(key: Array, *others: Array, rtol: float = DUPLICATE_RTOL) -> tuple[Array, ...]:
-    """``_compact`` after removing keys within ``rtol`` of the previous one."""
+    """``_compact`` after removing keys within ``rtol`` of the previous one (and the entries
+    of ``others`` beside them)."""
     key, *others = _compact(key, *others)
     if key.shape[1] > 1:
         prev = key[:, :-1]
@@ -161,6 +162,7 @@ def _deduplicate(key: Array, *others: Array, rtol: float = DUPLICATE_RTOL) -> tu
             dup[:, 1:] = np.abs(key[:, 1:] - prev) <= rtol * np.maximum(np.abs(key[:, 1:]),
                                                                                    np.abs(prev))
         key = np.where(dup, np.nan, key)
+        others = [np.where(dup, np.nan, o) for o in others]
     return _compact(key, *others)
 
 
@@ -428,7 +430,7 @@ def _modal_margins(q: CArray, t: CArray) -> tuple[Array, Array, Array, Array, Ar
     z_p = _real_roots_modal(modal, _zeros_strict(modal.z_matrix, modal.b_z, modal.c_z(w_j)), w_j, 0.0)
     z_p = np.concatenate([np.zeros((p, 1)), np.where(z_p < 0, z_p, np.nan)], axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        w_p = np.sqrt(-z_p)
+        w_p = np.sqrt(-z_p) + 0.0                       # + 0.0: w = +0, not -0
         k_p = 1.0 - 1.0 / _evaluate(z_p, modal, half_r)
     w_p, k_p = _deduplicate(w_p, np.where(np.isfinite(w_p), k_p, np.nan))
 
@@ -638,6 +640,7 @@ def _assemble(n: int, results: list[tuple], max_factor: float, stable, has_loop,
         k = w_c.shape[1]
         crossovers[idx, :k] = w_c
         phase_margins[idx, :k] = pm_c
+        factor = np.where(np.isfinite(w_p), factor, np.nan)
         lower = np.isfinite(factor) & (factor >= 1.0 / max_factor) & (factor < 1.0)
         upper = np.isfinite(factor) & (factor > 1.0) & (factor <= max_factor)
         for col, mask, pick in ((0, lower, np.argmax), (1, upper, np.argmin)):
