@@ -306,7 +306,7 @@ def test_a_batch_is_its_points(random_batch):
     for i in (0, 5, 17):
         one = margins_of(loops[i])
         k = one.crossovers.shape[1]
-        np.testing.assert_array_equal(one.crossovers[0], r.crossovers[i, :k])
+        np.testing.assert_allclose(one.crossovers[0], r.crossovers[i, :k], rtol=1e-13)
         assert np.isnan(r.crossovers[i, k:]).all()
         for name in ("gain_lower", "gain_upper", "phase_margin", "disk_alpha"):
             np.testing.assert_allclose(getattr(one, name)[0], getattr(r, name)[i], rtol=1e-12)

@@ -91,7 +91,10 @@ DUPLICATE_RTOL_DIRECT = 1e-7
 # The level-set test of the disk margin is at max D found * (1 + LEVEL_RTOL).
 LEVEL_RTOL = 1e-9
 LEVEL_ITERATIONS = 30
-POLISH_STEPS = 6
+POLISH_STEPS = 8
+POLISH_STRIDE = 0.5           # the largest step of the polish in log w
+POLISH_STARTS = 3             # polished starts for the disk margin's first lower bound
+COARSE_GRID = 16              # log-spaced frequencies for it, from min|q|/10 to 10 max|q|
 
 
 @dataclass
@@ -355,23 +358,29 @@ def _real_roots_modal(modal: _Modal, mu: CArray, w: CArray, d: Array | float) ->
     return roots
 
 
-def _polish_max(z: Array, modal: _Modal, v: CArray) -> Array:
-    """From each finite z (<= 0), Newton steps on D'(z) = 0 while D is concave, D(z) =
-    1/4 + Re sum v / (z - zeta_half) (half form, per row of z); the largest D met on z <= 0,
-    per row (-inf for a row with no start)."""
-    rows, _, x, dd = _flat(z, 0.25)
-    x = np.minimum(x, 0.0)
-    zeta, w = modal.zeta_half[rows], v[rows]
+def _polish_max(w: Array, modal: _Modal, v: CArray) -> Array:
+    """From each finite w > 0 (rad/s), Newton steps on dD/dx = 0 in x = log w, D = 1/4 +
+    Re sum v / (z - zeta_half) at z = -w^2 (half form, per row of w), a step of POLISH_STRIDE
+    uphill where D is not concave in x; the largest D met, per row (-inf for a row with no
+    start).  log w, not z: the structure of D is spread over decades of w."""
+    rows, _, x, dd = _flat(np.where(w > 0, w, np.nan), 0.25)
+    x = np.log(x)
+    zeta, wt = modal.zeta_half[rows], v[rows]
     best = np.full(len(x), -np.inf)
     with np.errstate(all="ignore"):
         for step in range(POLISH_STEPS + 1):
-            (f, d1, d2), _ = _rational(x, zeta, w, dd, order=2)
+            z = -np.exp(2 * x)
+            (f, d1, d2), _ = _rational(z, zeta, wt, dd, order=2)
             best = np.maximum(best, np.where(np.isfinite(f), f, -np.inf))
             if step == POLISH_STEPS:
                 break
-            newton = -d1 / d2
-            x = np.where((d2 < 0) & np.isfinite(newton), np.minimum(x + newton, 0.0), x)
-    out = np.full(z.shape[0], -np.inf)
+            g1 = 2 * z * d1                                # dD/dx
+            g2 = 4 * z * z * d2 + 4 * z * d1               # d2D/dx2
+            newton = -g1 / g2
+            move = np.where((g2 < 0) & np.isfinite(newton), np.clip(newton, -POLISH_STRIDE, POLISH_STRIDE),
+                            POLISH_STRIDE * np.sign(g1))
+            x = x + np.where(np.isfinite(move), move, 0.0)
+    out = np.full(w.shape[0], -np.inf)
     np.maximum.at(out, rows, best)
     return out
 
@@ -406,10 +415,16 @@ def _modal_margins(q: CArray, t: CArray) -> tuple[Array, Array, Array, Array, Ar
     w_d = modal.symmetric(qs * ts * (2 * t_minus - 1))
     half_r, half_j, half_d = modal.half(w_r), modal.half(w_j), modal.half(w_d)
 
-    # Disk margin: a lower bound from the maxima near each pole's frequency and at w = 0.
-    starts = np.concatenate([np.zeros((p, 1)), np.where(modal.factor == 2, -np.take_along_axis(
-        qs.imag ** 2, modal.order, axis=1), np.nan)], axis=1)
-    best = np.maximum(_polish_max(starts, modal, half_d), 0.25)
+    # Disk margin: a lower bound, D at w = 0 and at infinity (1/4), and the maxima polished
+    # from the best POLISH_STARTS of each pole's frequency and a coarse log grid.
+    (at_zero,), _ = _rational(np.zeros(p), modal.zeta_half, half_d, np.full(p, 0.25), order=0)
+    span = np.abs(qs)
+    grid = np.exp(np.linspace(np.log(span.min(axis=1) / 10), np.log(span.max(axis=1) * 10), COARSE_GRID, axis=1))
+    starts = np.concatenate([grid, np.abs(qs.imag), span], axis=1)
+    starts = np.where(starts > 0, starts, np.nan)
+    values = _evaluate(-starts ** 2, modal, half_d)
+    pick = np.argsort(np.where(np.isfinite(values), -values, np.inf), axis=1)[:, :POLISH_STARTS]
+    best = np.maximum(np.maximum(_polish_max(np.take_along_axis(starts, pick, axis=1), modal, half_d), at_zero), 0.25)
 
     # Gain crossovers and the first level set in one stacked eigenvalue call.
     c_r, c_d = modal.c_z(w_r), modal.c_z(w_d)
@@ -449,11 +464,11 @@ def _level_set_modal(modal: _Modal, half_d: CArray, c_d: Array, best: Array, mu:
         active, z = active[crossing], z[crossing]
         if not len(active):
             break
-        # Candidate maxima: between consecutive crossings and between the last one and 0.
-        edges = np.sort(np.concatenate([np.where(np.isfinite(z), z, np.inf), np.zeros((len(active), 1))],
-                                       axis=1), axis=1)
-        mid = 0.5 * (edges[:, 1:] + edges[:, :-1])
-        mid = np.where(np.isfinite(mid), mid, np.nan)
+        # Candidate maxima: from the geometric mean of the frequencies of consecutive
+        # crossings (Bruinsma-Steinbuch), and below the lowest one.
+        with np.errstate(invalid="ignore"):
+            w = np.sort(np.sqrt(-z), axis=1)
+        mid = np.concatenate([np.sqrt(w[:, 1:] * w[:, :-1]), w[:, :1] / 4], axis=1)
         sub = modal.sub(active)
         new = _polish_max(mid, sub, half_d[active])
         grew = new > best[active] * (1 + 0.5 * LEVEL_RTOL)
@@ -603,15 +618,37 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
         loop = loop_scale > 0
         loop &= ~(invertible & np.all(np.abs(t) <= LOOP_RTOL * kappa * loop_scale[:, None], axis=1))
         has_loop[idx] = loop
-        idx, q, t, kappa = idx[loop], q[loop], t[loop], kappa[loop]
-        use_modal = (kappa.max(axis=1, initial=0) <= KAPPA_MODAL) & _pairs_ok(q)
-        if use_modal.any():
-            results.append((idx[use_modal], _modal_margins(q[use_modal], t[use_modal])))
+        idx, q, t, kappa, loop_scale = idx[loop], q[loop], t[loop], kappa[loop], loop_scale[loop]
+        seen = np.abs(t) > LOOP_RTOL * kappa * loop_scale[:, None]
+        use_modal = (np.where(seen, kappa, 0).max(axis=1, initial=0) <= KAPPA_MODAL) & _pairs_ok(q)
+        # The modal path, by the number of modes the loop sees (the size of its problems).
+        seen = _pairs_together(q, seen)
+        count = seen.sum(axis=1)
+        for k in np.unique(count[use_modal]):
+            sel = use_modal & (count == k)
+            qm, tm = _seen_modes(q[sel], t[sel], seen[sel])
+            results.append((idx[sel], _modal_margins(qm, tm)))
         if (~use_modal).any():
             sel = idx[~use_modal]
             results.append((sel, _direct_margins(a[sel], b[sel], c[sel], q[~use_modal])))
         modal[idx[use_modal]] = True
     return _assemble(n, results, max_factor, stable, has_loop, modal)
+
+
+def _pairs_together(q: CArray, seen: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """``seen`` with each conjugate pair's members both seen if either is."""
+    return seen | np.roll(seen, 1, axis=1) & (q.imag < 0) | np.roll(seen, -1, axis=1) & (q.imag > 0)
+
+
+def _seen_modes(q: CArray, t: CArray, seen: NDArray[np.bool_]) -> tuple[CArray, CArray]:
+    """The modes the loop sees (a residue above round-off; ``_pairs_together``), in LAPACK's
+    order (so each conjugate pair stays adjacent), at points that see as many.  The others
+    are dropped: their share of T is round-off.  An autopilot's loop at a steady cruise sees
+    only its plane (a rudder loop, the lateral states), so this about halves m for every
+    m x m problem that follows."""
+    order = np.argsort(~seen, axis=1, kind="stable")[:, :max(int(seen[0].sum()), 1)]
+    return np.take_along_axis(q, order, axis=1), np.where(np.take_along_axis(seen, order, axis=1),
+                                                          np.take_along_axis(t, order, axis=1), 0.0)
 
 
 def _inverse(v: CArray) -> tuple[CArray, NDArray[np.bool_]]:
