@@ -191,6 +191,47 @@ def test_high_frequency_crossover_and_relative_degree():
     assert r.gain_frequencies[0, 1] == pytest.approx(np.sqrt(3), rel=1e-12)
 
 
+def test_defective_closed_loop_takes_the_direct_path():
+    """K/(s(s+1)(s+2)) with K = a^2 (3 - 2a), a = 1 - 1/sqrt(3): the closed loop
+    s^3 + 3s^2 + 2s + K = (s + a)^2 (s + 3 - 2a) has a double pole, a Jordan block in the
+    companion form, whose eigenvectors are (numerically) parallel: the modal form is not to
+    be trusted and the 2m x 2m path gives the closed forms."""
+    a = 1 - 1 / np.sqrt(3)
+    k = a * a * (3 - 2 * a)
+    r = margins_of(realisation([k], [1, 3, 2, 0]))
+    assert r.stable[0] and not r.modal[0]
+    assert r.gain_upper[0] == pytest.approx(6.0 / k, rel=1e-9)
+    assert r.gain_frequencies[0, 1] == pytest.approx(np.sqrt(2.0), rel=1e-9)
+    x = max(root.real for root in np.roots([1, 5, 4, -k * k]) if abs(root.imag) < 1e-12)
+    wc = np.sqrt(x)
+    assert finite(r.crossovers[0]) == pytest.approx([wc], rel=1e-9)
+    assert r.phase_margin[0] == pytest.approx(90.0 - np.degrees(np.arctan(wc) + np.arctan(wc / 2)), rel=1e-9)
+
+
+def test_a_decoupled_plane_is_dropped_exactly(monkeypatch):
+    """A rudder-like loop on 4 states of a 10-state closed loop whose other 6 states are
+    decoupled (up to 1e-16 round-off): the margins are the 4-state loop's, and the modes the
+    loop cannot see are dropped (the m x m problems are 4 x 4)."""
+    rng = np.random.default_rng(3)
+    lat, b4, c4 = random_loop(rng, 4)
+    lon = random_loop(rng, 6)[0]
+    states = np.array([1, 3, 5, 8])
+    others = np.setdiff1d(np.arange(10), states)
+    a = 1e-16 * np.linalg.norm(lat) * rng.standard_normal((10, 10))
+    a[np.ix_(states, states)], a[np.ix_(others, others)] = lat, lon
+    b, c = np.zeros(10), np.zeros(10)
+    b[states], c[states] = b4, c4
+    full, small = margins_of((a, b, c)), margins_of((lat, b4, c4))
+    for name in ("gain_lower", "gain_upper", "phase_margin", "delay_margin", "disk_alpha"):
+        np.testing.assert_allclose(getattr(full, name), getattr(small, name), rtol=1e-9, err_msg=name)
+    np.testing.assert_allclose(finite(full.crossovers[0]), finite(small.crossovers[0]), rtol=1e-10)
+    seen = []
+    real = margins._modal_margins
+    monkeypatch.setattr(margins, "_modal_margins", lambda q, t: seen.append(q.shape[1]) or real(q, t))
+    margins_of((a, b, c))
+    assert seen == [4]
+
+
 # --------------------------------------------------------------------------- (b) random loops
 
 def random_loop(rng, m):

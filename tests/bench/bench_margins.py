@@ -50,16 +50,17 @@ warnings.simplefilter("ignore")
 data = np.load(sys.argv[1])
 a0, b, c = data["a0"], data["b"], data["c"]
 which = json.loads(sys.argv[3])
-out = {"gm": [], "pm": [], "sm": [], "wpc": [], "wgc": [], "wms": [], "time": [], "error": []}
+out = {"gm": [], "pm": [], "sm": [], "wpc": [], "wgc": [], "wms": [], "time": [], "cpu": [], "error": []}
 for i in which:
     sys_ = control.ss(a0[i], b[i][:, None], c[i][None, :], 0)
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     try:
         res = control.stability_margins(sys_, returnall=True)
         err = ""
     except Exception as e:   # recorded, not fatal
         res, err = [np.array([])] * 6, repr(e)
     out["time"].append(time.perf_counter() - t)
+    out["cpu"].append(time.process_time() - cpu)
     out["error"].append(err)
     for key, val in zip(("gm", "pm", "sm", "wpc", "wgc", "wms"), res):
         out[key].append(np.atleast_1d(np.asarray(val, float)).tolist())
@@ -143,25 +144,29 @@ def open_loop(a0: np.ndarray, b: np.ndarray, c: np.ndarray, w) -> np.ndarray:
 
 
 def modulus_reference(a0, b, c, n=20000) -> float:
-    """min over w >= 0 of |1 + L(jw)| (python-control's sm), grid + bounded optimiser."""
-    lam = np.linalg.eigvals(a0)
+    """min over w >= 0 of |1 + L(jw)| (python-control's sm): a log grid (L from the
+    eigen-decomposition of A0), its minimum refined by a bounded optimiser on L from solves."""
+    lam, vec = np.linalg.eig(a0)
+    res = (c @ vec) * np.linalg.solve(vec, b)
     mags = np.abs(lam[np.abs(lam) > 0])
     w = np.concatenate([[0.0], np.logspace(np.log10(mags.min() * 1e-3), np.log10(mags.max() * 1e3), n)])
-    d = np.abs(1 + open_loop(a0, b, c, w))
+    d = np.abs(1 + (res / (1j * w[:, None] - lam)).sum(axis=1))
     i = int(np.argmin(d))
     lo, hi = w[max(i - 1, 0)], w[min(i + 1, len(w) - 1)]
     opt = minimize_scalar(lambda x: abs(1 + open_loop(a0, b, c, x)[0]), bounds=(lo, hi), method="bounded",
                           options={"xatol": 1e-12 * max(w[i], 1e-300)})
-    return float(min(opt.fun, d.min(), 1.0))       # |1 + L| -> 1 as w -> inf (strictly proper)
+    return float(min(opt.fun, abs(1 + open_loop(a0, b, c, 0.0)[0]), 1.0))   # |1 + L| -> 1 as w -> inf
 
 
-def time_vehstab(a, b, c, repeat: int) -> tuple[float, object]:
-    times, res = [], None
+def time_vehstab(a, b, c, repeat: int) -> tuple[float, float, object]:
+    """Median wall and CPU time of ``repeat`` runs on all N, and the result."""
+    times, cpus, res = [], [], None
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), time.process_time()
         res = loop_margins(a, b, c)
         times.append(time.perf_counter() - t)
-    return statistics.median(times), res
+        cpus.append(time.process_time() - cpu)
+    return statistics.median(times), statistics.median(cpus), res
 
 
 def run_control(python: str, npz: Path, which: list[int]) -> dict:
@@ -273,28 +278,31 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     a, b, c = remus_like_loops(args.n, rng, args.m, args.shape)
     loop_margins(a[:10], b[:10], c[:10])                        # warm-up
-    t_med, r = time_vehstab(a, b, c, args.repeat)
+    t_med, cpu_med, r = time_vehstab(a, b, c, args.repeat)
     print(f"loops: N={args.n}, m={args.m}, shape {args.shape}; stable {r.stable.mean():.3f}, modal path {r.modal.mean():.4f}, "
           f"crossovers per loop {np.isfinite(r.crossovers).sum(1).mean():.2f} (max {np.isfinite(r.crossovers).sum(1).max()})")
-    print(f"vehstab loop_margins: median of {args.repeat} runs {t_med:.3f} s for N={args.n} "
-          f"= {t_med / args.n * 1e6:.1f} us per point")
+    print(f"vehstab loop_margins: median of {args.repeat} runs {t_med:.3f} s wall ({cpu_med:.3f} s CPU) for "
+          f"N={args.n} = {t_med / args.n * 1e6:.1f} us per point ({cpu_med / args.n * 1e6:.1f} us CPU)")
 
     with tempfile.TemporaryDirectory() as tmp:
         npz = Path(tmp) / "loops.npz"
         np.savez(npz, a0=a + b[:, :, None] * c[:, None, :], b=b, c=c)
-        ratios = []
+        ratios, cpu_ratios = [], []
         for k in range(args.rounds):
             which = rng.choice(args.n, size=min(args.subset, args.n), replace=False).tolist()
-            t = time.perf_counter()
+            t, cpu = time.perf_counter(), time.process_time()
             loop_margins(a, b, c)
-            per_point = (time.perf_counter() - t) / args.n
+            per_point, cpu_point = (time.perf_counter() - t) / args.n, (time.process_time() - cpu) / args.n
             pc = run_control(args.control_python, npz, which)
-            per_call = statistics.median(pc["time"])
+            per_call, cpu_call = statistics.median(pc["time"]), statistics.median(pc["cpu"])
             ratios.append(per_call / per_point)
-            print(f"run {k + 1}: vehstab {per_point * 1e6:.1f} us/point, python-control {per_call * 1e3:.3f} ms/call "
-                  f"(median of {len(which)}), ratio {ratios[-1]:.1f}x")
-        print(f"per-point speed ratio python-control / vehstab: median of {len(ratios)} runs {statistics.median(ratios):.1f}x "
-              f"(runs {', '.join(f'{x:.1f}' for x in ratios)}; target >= 20)")
+            cpu_ratios.append(cpu_call / cpu_point)
+            print(f"run {k + 1}: vehstab {per_point * 1e6:.1f} us/point ({cpu_point * 1e6:.1f} CPU), python-control "
+                  f"{per_call * 1e3:.3f} ms/call ({cpu_call * 1e3:.3f} CPU; median of {len(which)}), "
+                  f"ratio {ratios[-1]:.1f}x wall, {cpu_ratios[-1]:.1f}x CPU")
+        print(f"per-point speed ratio python-control / vehstab, median of {len(ratios)} runs: "
+              f"{statistics.median(ratios):.1f}x wall (runs {', '.join(f'{x:.1f}' for x in ratios)}), "
+              f"{statistics.median(cpu_ratios):.1f}x CPU (runs {', '.join(f'{x:.1f}' for x in cpu_ratios)}); target >= 20")
 
         which = list(range(args.n if args.compare is None else min(args.compare, args.n)))
         t = time.perf_counter()

@@ -94,7 +94,7 @@ LEVEL_ITERATIONS = 30
 POLISH_STEPS = 8
 POLISH_STRIDE = 0.5           # the largest step of the polish in log w
 POLISH_STARTS = 3             # polished starts for the disk margin's first lower bound
-COARSE_GRID = 16              # log-spaced frequencies for it, from min|q|/10 to 10 max|q|
+COARSE_GRID = 12              # log-spaced frequencies for it, from min|q|/10 to 10 max|q|, and every |q|
 
 
 @dataclass
@@ -420,10 +420,10 @@ def _modal_margins(q: CArray, t: CArray) -> tuple[Array, Array, Array, Array, Ar
     (at_zero,), _ = _rational(np.zeros(p), modal.zeta_half, half_d, np.full(p, 0.25), order=0)
     span = np.abs(qs)
     grid = np.exp(np.linspace(np.log(span.min(axis=1) / 10), np.log(span.max(axis=1) * 10), COARSE_GRID, axis=1))
-    starts = np.concatenate([grid, np.abs(qs.imag), span], axis=1)
-    starts = np.where(starts > 0, starts, np.nan)
-    values = _evaluate(-starts ** 2, modal, half_d)
-    pick = np.argsort(np.where(np.isfinite(values), -values, np.inf), axis=1)[:, :POLISH_STARTS]
+    starts = np.concatenate([grid, span], axis=1)
+    inv = 1.0 / (-(starts ** 2)[:, :, None] - modal.zeta_half[:, None, :])
+    values = (inv @ half_d[:, :, None])[..., 0].real
+    pick = np.argsort(-values, axis=1)[:, :POLISH_STARTS]
     best = np.maximum(np.maximum(_polish_max(np.take_along_axis(starts, pick, axis=1), modal, half_d), at_zero), 0.25)
 
     # Gain crossovers and the first level set in one stacked eigenvalue call.
