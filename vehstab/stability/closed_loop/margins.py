@@ -33,24 +33,33 @@ roots are the eigenvalues of Z - b_z c_z / d (``_zeros_proper``), or for J (d = 
 zeros of a strictly proper SISO system (``_zeros_strict``: relative degree, the basis of
 ker [c; cA; ...; cA^(r-1)] and the zero dynamics).  So the gain crossovers, the phase
 crossings and each level set of |S - 1/2| are the real non-positive eigenvalues of an m x m
-real matrix, not of a 2m x 2m Hamiltonian: half the size, a quarter of the flops.  Every
+real matrix, not of a 2m x 2m Hamiltonian: half the size, an eighth of the flops.  Every
 candidate (real, or a near-real pair, which is split into its two real neighbours) is then
 refined by Newton's method on the scalar function in z (``_newton_z``) and kept only if it
 converges to a root; the roots are therefore exact roots of the modal T to round-off.
+Modes whose residue is round-off (states the loop cannot see: at a steady cruise a rudder
+loop does not see the vertical plane) are dropped first (``_seen_modes``), which shrinks
+every m x m problem to the modes that matter.
 
-The disk margin is the Bruinsma-Steinbuch level-set iteration on D(z): a lower bound from
-the local maxima near each pole's frequency (Newton on D' = 0), then the level set of
-D = bound (1 + LEVEL_RTOL) (m x m, as above); no crossing certifies the bound; otherwise
-the maxima between crossings raise the bound and the test repeats.
+The disk margin is the Bruinsma-Steinbuch level-set iteration on D(z): a lower bound (D at
+w = 0 and at infinity, and the local maxima polished by Newton in log w from the best
+points of a coarse log grid and the poles' frequencies), then the level set of
+D = bound (1 + LEVEL_RTOL) (m x m, as above): no crossing certifies the bound; otherwise
+the maxima polished from the geometric means of consecutive crossings raise the bound and
+the test repeats.
 
-The direct path.  Where V is ill-conditioned (a nearly defective A_cl: an eigenvalue
-condition number above KAPPA_MODAL) the modal T is not to be trusted, and the same
-quantities come from the 2m x 2m problems of (A_cl, b, c) itself: the zeros of
+The direct path.  Where V is ill-conditioned (a nearly defective A_cl: the condition
+number of a seen eigenvalue above KAPPA_MODAL) the modal T is not to be trusted, and the
+same quantities come from the 2m x 2m problems of (A_cl, b, c) itself: the zeros of
 T(s) + T(-s) - 1 and of T(s) - T(-s), the Hamiltonian of (A_cl, b, -c, 1/2) for the level
-sets, with every root refined by Newton on T(jw) evaluated by linear solves.
+sets, with every root refined by Newton on L(jw) evaluated by linear solves with A0.
 
-Everything is batched over the leading axis; only the level-set iteration loops, over the
-points that still need it, and the zero computation loops over the relative degrees present.
+Accuracy: a crossing is a root of the modal T to ~1e-15; measured against L(jw) evaluated
+by solves with A0 (tests/test_margins.py), |L| - 1 and Im L / |L| are below 1e-10.
+
+Everything is batched over the leading axis; the only loops are over the distinct numbers
+of seen modes, the relative degrees present, and the level-set iterations of the points
+that still need one.
 """
 
 from __future__ import annotations
@@ -111,7 +120,9 @@ class LoopMargins:
     * ``delay_margin`` (N,): min over crossovers with positive phase margin of PM / w (s).
     * ``disk_alpha`` (N,): the balanced disk margin 1 / ||S - 1/2||_inf; ``disk_gain`` (N, 2)
       the gain interval it guarantees, [(1 - a/2)/(1 + a/2), (1 + a/2)/(1 - a/2)], upper
-      inf for alpha >= 2; ``disk_phase`` (N,) the phase +-2 atan(alpha/2) it guarantees (deg).
+      inf for alpha >= 2 (the lower is then <= 0); ``disk_phase`` (N,) the phase
+      +-2 atan(alpha/2) it guarantees (deg).  Seiler, Packard and Gahinet, "An Introduction
+      to Disk Margins", IEEE Control Systems 40(5), 2020, skew sigma = 0.
     * ``stable`` (N,): A_cl is asymptotically stable (else every margin is NaN);
       ``has_loop`` (N,): b and c make a loop at all (T is not identically zero).
     * ``modal`` (N,): the point went through the modal path (else the direct one).
