@@ -101,6 +101,12 @@ DUPLICATE_RTOL_DIRECT = 1e-7
 LEVEL_RTOL = 1e-9
 LEVEL_ITERATIONS = 30
 POLISH_STEPS = 8
+# The modal form is accurate to ~ eps kappa_i ||A_cl||_F / |q_i| (the relative error of a
+# pole); above REFINE_EST, the crossings are polished by Newton on T from refined solves.
+REFINE_EST = 1e-10
+REFINE_STEPS = 2
+REFINE_NEWTON = 2
+REFINE_RTOL = 1e-9
 POLISH_STRIDE = 0.5           # the largest step of the polish in log w
 POLISH_STARTS = 3             # polished starts for the disk margin's first lower bound
 COARSE_GRID = 12              # log-spaced frequencies for it, from min|q|/10 to 10 max|q|, and every |q|
@@ -510,6 +516,60 @@ def _transfer(a: Array, b: Array, c: Array, w: Array) -> tuple[CArray, CArray]:
     return t, dt
 
 
+def _transfer_refined(a: Array, b: Array, c: Array, w: Array) -> tuple[CArray, CArray]:
+    """As ``_transfer``, T refined by REFINE_STEPS steps of iterative refinement with the
+    residual in extended precision (np.longdouble: 80-bit on x86; where it is only double,
+    the refinement does nothing and T is a plain solve's): T to ~1e-19 cond(jwI - A).  One
+    inverse serves every solve (its backward error is a solve's times cond, which the
+    refinement removes)."""
+    p, k = w.shape
+    m = b.shape[1]
+    s = 1j * np.where(np.isfinite(w), w, 0.0)
+    mat = s[:, :, None, None] * np.eye(m) - a[:, None, :, :]
+    inv = np.linalg.inv(mat)
+    rhs = np.broadcast_to(b[:, None, :, None], (p, k, m, 1)).astype(complex)
+    x = inv @ rhs
+    wide = mat.astype(np.clongdouble)
+    xl = x.astype(np.clongdouble)
+    for _ in range(REFINE_STEPS):
+        xl = xl + inv @ (rhs - wide @ xl).astype(complex)
+    t = np.einsum("pj,pkj->pk", c.astype(np.longdouble), xl[..., 0]).astype(complex)
+    dt = -np.einsum("pj,pkj->pk", c, (inv @ x)[..., 0])
+    return t, dt
+
+
+def _polish_crossings(a: Array, b: Array, c: Array, result: tuple) -> tuple:
+    """Newton on Re T(jw) - 1/2 at each gain crossover and on Im T(jw) at each phase
+    crossing w > 0, T from ``_transfer_refined``, then the phase margins and gain factors
+    from that T: for points whose modal form is accurate only to ~eps kappa ||A|| / |q|
+    (above REFINE_EST).  A crossing that does not converge keeps its modal value."""
+    w_c, pm_c, w_p, k_p, best = result
+    for kind, w in (("gain", w_c), ("phase", w_p)):
+        x = w.copy()
+        live = np.isfinite(x) & (x > 0)
+        with np.errstate(all="ignore"):
+            for _ in range(REFINE_NEWTON):
+                t, dt = _transfer_refined(a, b, c, x)
+                f, df = (t.real - 0.5, -dt.imag) if kind == "gain" else (t.imag, dt.real)
+                step = np.where(live, f / df, 0.0)
+                x = np.where(np.isfinite(step) & (np.abs(step) < 1e-3 * x), x - step, x)
+            t, _ = _transfer_refined(a, b, c, x)
+        f = t.real - 0.5 if kind == "gain" else t.imag
+        good = live & (np.abs(f) <= REFINE_RTOL * np.abs(t))
+        x = np.where(good, x, w)
+        if kind == "gain":
+            w_c = x
+            pm_c = np.where(good, _phase_margin(t.imag), pm_c)
+        else:
+            t, _ = _transfer_refined(a, b, c, x)              # also at w = 0
+            w_p = x
+            with np.errstate(divide="ignore", invalid="ignore"):
+                k_p = np.where(np.isfinite(x) & (good | (x == 0)), 1.0 - 1.0 / t.real, k_p)
+    w_c, pm_c = _deduplicate(w_c, pm_c)
+    w_p, k_p = _deduplicate(w_p, k_p)
+    return w_c, pm_c, w_p, k_p, best
+
+
 def _newton_w(a0: Array, b: Array, c: Array, w: Array, kind: str) -> Array:
     """Newton on |L(jw)|^2 - 1 (kind 'gain') or Im L(jw) (kind 'phase') from each finite w,
     L by linear solves with the open loop A0; the roots w > 0 it converges to, NaN elsewhere.
@@ -635,10 +695,20 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
         # The modal path, by the number of modes the loop sees (the size of its problems).
         seen = _pairs_together(q, seen)
         count = seen.sum(axis=1)
+        estimate = EPS * np.linalg.norm(a[idx], axis=(1, 2)) * np.where(seen, kappa / np.abs(q), 0).max(axis=1)
         for k in np.unique(count[use_modal]):
             sel = use_modal & (count == k)
             qm, tm = _seen_modes(q[sel], t[sel], seen[sel])
-            results.append((idx[sel], _modal_margins(qm, tm)))
+            result = _modal_margins(qm, tm)
+            rough = estimate[sel] > REFINE_EST
+            if rough.any():
+                pts = idx[sel][rough]
+                part = _polish_crossings(a[pts], b[pts], c[pts], tuple(x[rough] for x in result))
+                results.append((pts, part))
+                result = tuple(x[~rough] for x in result)
+                sel = sel.copy()
+                sel[np.flatnonzero(sel)[rough]] = False
+            results.append((idx[sel], result))
         if (~use_modal).any():
             sel = idx[~use_modal]
             results.append((sel, _direct_margins(a[sel], b[sel], c[sel], q[~use_modal])))
