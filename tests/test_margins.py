@@ -208,6 +208,49 @@ def test_defective_closed_loop_takes_the_direct_path():
     assert r.phase_margin[0] == pytest.approx(90.0 - np.degrees(np.arctan(wc) + np.arctan(wc / 2)), rel=1e-9)
 
 
+def open_loop_exact(a_cl, b, c, w, digits=25):
+    """L(jw) of the float64 data, by an mpmath solve at ``digits`` digits."""
+    import mpmath
+
+    mpmath.mp.dps = digits
+    m = len(b)
+    mat = mpmath.matrix(m, m)
+    for i in range(m):
+        for j in range(m):
+            mat[i, j] = (1j * mpmath.mpf(w) if i == j else 0) - mpmath.mpf(a_cl[i, j])
+    x = mpmath.lu_solve(mat, mpmath.matrix([mpmath.mpf(v) for v in b]))
+    t = sum(mpmath.mpf(c[i]) * x[i] for i in range(m))
+    return complex(t / (1 - t))
+
+
+def test_an_ill_conditioned_eigenbasis_is_polished(monkeypatch):
+    """Closed loops in coordinates of condition ~3e3 (eps kappa ||A|| / |q| ~ 1e-7: the modal
+    form alone is good to ~1e-7): the crossings are polished by Newton on T from refined
+    solves, and match the exact L of the float64 data (mpmath) to 1e-9."""
+    polished = []
+    real = margins._polish_crossings
+    monkeypatch.setattr(margins, "_polish_crossings", lambda *args: polished.append(1) or real(*args))
+    rng = np.random.default_rng(7)
+    m, checked = 6, 0
+    for trial in range(3):
+        lam = random_loop(rng, m)[0]
+        u = np.linalg.qr(rng.standard_normal((m, m)))[0]
+        v = np.linalg.qr(rng.standard_normal((m, m)))[0]
+        s = u @ np.diag(np.logspace(0, -3.5, m)) @ v.T
+        a, b, c = s @ lam @ np.linalg.inv(s), rng.standard_normal(m), rng.standard_normal(m)
+        r = margins_of((a, b, c))
+        for w in finite(r.crossovers[0]):
+            assert abs(abs(open_loop_exact(a, b, c, w)) - 1) < 1e-9
+            checked += 1
+        for j, w in enumerate(r.gain_frequencies[0]):
+            if np.isfinite(w) and w > 0:
+                el = open_loop_exact(a, b, c, w)
+                assert abs(el.imag) < 1e-9 * abs(el)
+                assert [r.gain_lower[0], r.gain_upper[0]][j] == pytest.approx(-1 / el.real, rel=1e-9)
+                checked += 1
+    assert checked >= 5 and len(polished) == 3
+
+
 def test_a_decoupled_plane_is_dropped_exactly(monkeypatch):
     """A rudder-like loop on 4 states of a 10-state closed loop whose other 6 states are
     decoupled (up to 1e-16 round-off): the margins are the 4-state loop's, and the modes the
