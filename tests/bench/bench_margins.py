@@ -21,8 +21,9 @@ subprocess that reads the loops from an .npz and writes its answers to another.
       python-control on a ``--subset`` of the loops), is reported as the median of the runs;
 (iv)  the values: gain crossovers and their phase margins, the gain margins nearest 1 and
       their frequencies, to ``--rtol`` relative where both report them, every
-      disagreement printed with a verdict from L(jw) evaluated by a linear solve (the
-      residual |L| - 1 or Im L / |L| at each side's frequency); and python-control's
+      disagreement printed with a verdict from the exact L(jw) of the float64 data (an
+      mpmath solve at 30 digits: |L| - 1, Im L / |L|, the phase, -1/L at each side's
+      frequency); and python-control's
       ``sm`` (min |1 + L(jw)|) against a dense grid refined by a scalar optimiser.
 """
 
@@ -176,13 +177,35 @@ def run_control(python: str, npz: Path, which: list[int]) -> dict:
         return json.loads(out.read_text())
 
 
+def exact_open_loop(a0, b, c, w, digits=30) -> complex:
+    """L(jw) of the float64 data by an mpmath solve (the referee of every disagreement)."""
+    import mpmath
+
+    mpmath.mp.dps = digits
+    m = len(b)
+    mat = mpmath.matrix(m, m)
+    for i in range(m):
+        for j in range(m):
+            mat[i, j] = (1j * mpmath.mpf(float(w)) if i == j else 0) - mpmath.mpf(a0[i, j])
+    x = mpmath.lu_solve(mat, mpmath.matrix([mpmath.mpf(v) for v in b]))
+    return complex(sum(mpmath.mpf(c[i]) * x[i] for i in range(m)))
+
+
 def residual_gain(a0, b, c, w) -> float:
-    return abs(abs(open_loop(a0, b, c, w)[0]) - 1)
+    """| |L(jw)| - 1 |, L exact."""
+    return abs(abs(exact_open_loop(a0, b, c, w)) - 1)
 
 
 def residual_phase(a0, b, c, w) -> float:
-    el = open_loop(a0, b, c, w)[0]
+    """|Im L(jw)| / |L(jw)|, L exact."""
+    el = exact_open_loop(a0, b, c, w)
     return abs(el.imag) / abs(el)
+
+
+def factor_error(a0, b, c, w, k) -> float:
+    """|k - (-1/Re L(jw))| / k, L exact: how far a reported gain factor is from the one at its
+    own frequency."""
+    return abs(k + 1 / exact_open_loop(a0, b, c, w).real) / abs(k)
 
 
 def compare(a_cl, b, c, r, pc, which, rtol) -> dict:
@@ -214,7 +237,13 @@ def compare(a_cl, b, c, r, pc, which, rtol) -> dict:
                 compared["phase_margins"] += 1
                 d = abs(((theirs_pm[k] - pm) + 180) % 360 - 180)
                 if d > rtol * max(abs(pm), 1.0):
-                    note("pm", f"loop {i} w={w:.10g}: vehstab PM {pm:.10g}, control {theirs_pm[k]:.10g}")
+                    exact = 180 + np.degrees(np.angle(exact_open_loop(a0[i], b[i], c[i], w)))
+                    exact = exact - 360 if exact > 180 else exact
+                    d_ours = abs(((exact - pm) + 180) % 360 - 180)
+                    d_theirs = abs(((exact - theirs_pm[k]) + 180) % 360 - 180)
+                    note("pm", f"loop {i} w={w:.10g}: vehstab PM {pm:.10g}, control {theirs_pm[k]:.10g}, exact at "
+                         f"this w {exact:.10g}; verdict: {'vehstab' if d_ours < d_theirs else 'control'} is right "
+                         f"(errors {d_ours:.1e} and {d_theirs:.1e} deg)")
             else:
                 res = residual_gain(a0[i], b[i], c[i], w)
                 near = f", control nearest {theirs[k]:.10g} (|L|-1 there {residual_gain(a0[i], b[i], c[i], theirs[k]):.1e})" \
@@ -243,11 +272,16 @@ def compare(a_cl, b, c, r, pc, which, rtol) -> dict:
                 continue
             rm = residual_phase(a0[i], b[i], c[i], wmine) if np.isfinite(wmine) and wmine > 0 else 0.0
             rt = residual_phase(a0[i], b[i], c[i], wwant) if np.isfinite(wwant) and wwant > 0 else 0.0
-            verdict = ("vehstab" if rm <= rt else "control") + " is right (smaller Im L/|L| at its frequency)"
-            if np.isnan(want) and np.isfinite(mine):
-                verdict = f"control missed it; vehstab's crossing has Im L/|L| = {rm:.1e}"
-            note(f"gm-{name}", f"loop {i}: vehstab {mine:.12g} at w={wmine:.10g} (Im L/|L| {rm:.1e}); control "
-                 f"{want:.12g} at w={wwant:.10g} (Im L/|L| {rt:.1e}); {verdict}")
+            em = factor_error(a0[i], b[i], c[i], wmine, mine) if np.isfinite(mine) else np.nan
+            et = factor_error(a0[i], b[i], c[i], wwant, want) if np.isfinite(want) else np.nan
+            if np.isnan(want):
+                verdict = f"control missed it (vehstab: Im L/|L| {rm:.1e}, k error {em:.1e})"
+            elif np.isnan(mine):
+                verdict = f"vehstab missed it (control: Im L/|L| {rt:.1e}, k error {et:.1e})"
+            else:
+                verdict = ("vehstab" if max(rm, em) <= max(rt, et) else "control") + " is right"
+            note(f"gm-{name}", f"loop {i}: vehstab {mine:.12g} at w={wmine:.10g} (exact Im L/|L| {rm:.1e}, k error "
+                 f"{em:.1e}); control {want:.12g} at w={wwant:.10g} (Im L/|L| {rt:.1e}, k error {et:.1e}); {verdict}")
         # sm: min |1 + L| against the reference.
         sm = np.array(pc["sm"][j])
         sm = sm[np.isfinite(sm)]
