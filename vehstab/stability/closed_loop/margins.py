@@ -104,7 +104,7 @@ POLISH_STEPS = 8
 # The modal form is accurate to ~ eps kappa_i ||A_cl||_F / |q_i| (the relative error of a
 # pole); above REFINE_EST, the crossings are polished by Newton on T from refined solves.
 REFINE_EST = 1e-10
-REFINE_STEPS = 2
+REFINE_STEPS = 1
 REFINE_NEWTON = 2
 REFINE_RTOL = 1e-9
 POLISH_STRIDE = 0.5           # the largest step of the polish in log w
@@ -538,53 +538,65 @@ def _transfer_refined(a: Array, b: Array, c: Array, w: Array) -> tuple[CArray, C
     return t, dt
 
 
-def _polish_crossings(a: Array, b: Array, c: Array, result: tuple) -> tuple:
-    """Newton on Re T(jw) - 1/2 at each gain crossover and on Im T(jw) at each phase
-    crossing w > 0, T from ``_transfer_refined``, then the phase margins and gain factors
-    from that T: for points whose modal form is accurate only to ~eps kappa ||A|| / |q|
-    (above REFINE_EST).  A crossing that does not converge keeps its modal value."""
+def _refined_newton(a: Array, b: Array, c: Array, w: Array, kind: str) -> tuple[Array, CArray, Array]:
+    """REFINE_NEWTON Newton steps on Re T(jw) - 1/2 (kind 'gain') or Im T(jw) ('phase') from
+    each finite w > 0, T from ``_transfer_refined``: the iterates, T there (at w = 0 too),
+    and where they converged (to REFINE_RTOL of |T|)."""
+    x = w.copy()
+    live = np.isfinite(x) & (x > 0)
+    with np.errstate(all="ignore"):
+        for _ in range(REFINE_NEWTON):
+            t, dt = _transfer_refined(a, b, c, x)
+            f, df = (t.real - 0.5, -dt.imag) if kind == "gain" else (t.imag, dt.real)
+            step = np.where(live, f / df, 0.0)
+            x = np.where(np.isfinite(step) & (np.abs(step) < 1e-3 * x), x - step, x)
+        t, _ = _transfer_refined(a, b, c, x)
+    f = t.real - 0.5 if kind == "gain" else t.imag
+    return x, t, live & (np.abs(f) <= REFINE_RTOL * np.abs(t))
+
+
+def _polish_crossings(a: Array, b: Array, c: Array, result: tuple, max_factor: float) -> tuple:
+    """For points whose modal form is accurate only to ~eps kappa ||A|| / |q| (above
+    REFINE_EST): Newton on T from refined solves (``_refined_newton``) at each gain crossover
+    and at the two phase crossings that give the gain margins, then the phase margins and
+    gain factors from that T.  A crossing that does not converge keeps its modal value."""
     w_c, pm_c, w_p, k_p, best = result
-    for kind, w in (("gain", w_c), ("phase", w_p)):
-        x = w.copy()
-        live = np.isfinite(x) & (x > 0)
-        with np.errstate(all="ignore"):
-            for _ in range(REFINE_NEWTON):
-                t, dt = _transfer_refined(a, b, c, x)
-                f, df = (t.real - 0.5, -dt.imag) if kind == "gain" else (t.imag, dt.real)
-                step = np.where(live, f / df, 0.0)
-                x = np.where(np.isfinite(step) & (np.abs(step) < 1e-3 * x), x - step, x)
-            t, _ = _transfer_refined(a, b, c, x)
-        f = t.real - 0.5 if kind == "gain" else t.imag
-        good = live & (np.abs(f) <= REFINE_RTOL * np.abs(t))
-        x = np.where(good, x, w)
-        if kind == "gain":
-            w_c = x
-            pm_c = np.where(good, _phase_margin(t.imag), pm_c)
-        else:
-            t, _ = _transfer_refined(a, b, c, x)              # also at w = 0
-            w_p = x
-            with np.errstate(divide="ignore", invalid="ignore"):
-                k_p = np.where(np.isfinite(x) & (good | (x == 0)), 1.0 - 1.0 / t.real, k_p)
-    w_c, pm_c = _deduplicate(w_c, pm_c)
+    x, t, good = _refined_newton(a, b, c, w_c, "gain")
+    w_c, pm_c = _deduplicate(np.where(good, x, w_c), np.where(good, _phase_margin(t.imag), pm_c))
+    with np.errstate(invalid="ignore"):
+        lower = (k_p >= 1.0 / max_factor) & (k_p < 1.0)
+        upper = (k_p > 1.0) & (k_p <= max_factor)
+    cols = np.stack([np.argmax(np.where(lower, k_p, -np.inf), axis=1),
+                     np.argmin(np.where(upper, k_p, np.inf), axis=1)], axis=1)
+    has = np.stack([lower.any(axis=1), upper.any(axis=1)], axis=1)
+    w2 = np.where(has, np.take_along_axis(w_p, cols, axis=1), np.nan)
+    x, t, good = _refined_newton(a, b, c, w2, "phase")
+    keep = has & (good | (w2 == 0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k2 = 1.0 - 1.0 / t.real
+    rows = np.arange(len(w_p))[:, None]
+    w_p, k_p = w_p.copy(), k_p.copy()
+    w_p[rows, cols] = np.where(keep, x, w_p[rows, cols])
+    k_p[rows, cols] = np.where(keep, k2, k_p[rows, cols])
     w_p, k_p = _deduplicate(w_p, k_p)
     return w_c, pm_c, w_p, k_p, best
 
 
 def _newton_w(a0: Array, b: Array, c: Array, w: Array, kind: str) -> Array:
     """Newton on |L(jw)|^2 - 1 (kind 'gain') or Im L(jw) (kind 'phase') from each finite w,
-    L by linear solves with the open loop A0; the roots w > 0 it converges to, NaN elsewhere.
+    L by refined solves with the open loop A0; the roots w > 0 it converges to, NaN elsewhere.
     (L, not T: near a crossover with L ~ -1, T = L / (1 + L) is huge and its real part is
     lost in its round-off.)"""
     ok = np.isfinite(w)
     w = np.where(ok, w, 0.0)
     with np.errstate(all="ignore"):
         for _ in range(NEWTON_STEPS):
-            el, dl = _transfer(a0, b, c, w)
+            el, dl = _transfer_refined(a0, b, c, w)
             dl = 1j * dl                                   # d/dw
             f, df = (np.abs(el) ** 2 - 1, 2 * (np.conj(el) * dl).real) if kind == "gain" else (el.imag, dl.imag)
             step = f / df
             w = np.where(ok & np.isfinite(step), w - step, w)
-        el, _ = _transfer(a0, b, c, w)
+        el, _ = _transfer_refined(a0, b, c, w)
         f, size = (np.abs(el) ** 2 - 1, np.abs(el) ** 2 + 1) if kind == "gain" else (el.imag, np.abs(el))
     return np.where(ok & (np.abs(f) <= ROOT_RTOL_DIRECT * size) & (w > 0), w, np.nan)
 
@@ -612,7 +624,7 @@ def _direct_margins(a: Array, b: Array, c: Array, q: CArray) -> tuple[Array, Arr
     mu = _zeros_proper(a2, b2, np.concatenate([c, -c], axis=1), np.full(p, -1.0))
     (starts,) = _compact(_near_axis_starts(mu, scale, axis="imag", rtol=CANDIDATE_RTOL_DIRECT))
     (w_c,) = _deduplicate(_newton_w(a0, b, c, starts, "gain"), rtol=DUPLICATE_RTOL_DIRECT)
-    el, _ = _transfer(a0, b, c, w_c)
+    el, _ = _transfer_refined(a0, b, c, w_c)
     pm = 180.0 + np.degrees(np.angle(el))
     pm_c = np.where(np.isfinite(w_c), np.where(pm > 180.0, pm - 360.0, pm), np.nan)
 
@@ -622,7 +634,7 @@ def _direct_margins(a: Array, b: Array, c: Array, q: CArray) -> tuple[Array, Arr
     w_p = _newton_w(a0, b, c, starts, "phase")
     w_p = np.where(w_p > 1e-8 * scale[:, None], w_p, np.nan)
     t0 = -np.sum(c * np.linalg.solve(a, b[:, :, None])[..., 0], axis=1)     # T(0), finite
-    el, _ = _transfer(a0, b, c, w_p)
+    el, _ = _transfer_refined(a0, b, c, w_p)
     with np.errstate(invalid="ignore", divide="ignore"):
         k_p = np.concatenate([(1.0 - 1.0 / t0)[:, None], -1.0 / el.real], axis=1)
     w_p = np.concatenate([np.zeros((p, 1)), w_p], axis=1)
@@ -703,7 +715,7 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
             rough = estimate[sel] > REFINE_EST
             if rough.any():
                 pts = idx[sel][rough]
-                part = _polish_crossings(a[pts], b[pts], c[pts], tuple(x[rough] for x in result))
+                part = _polish_crossings(a[pts], b[pts], c[pts], tuple(x[rough] for x in result), max_factor)
                 results.append((pts, part))
                 result = tuple(x[~rough] for x in result)
                 sel = sel.copy()
