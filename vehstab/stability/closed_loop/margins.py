@@ -54,8 +54,14 @@ same quantities come from the 2m x 2m problems of (A_cl, b, c) itself: the zeros
 T(s) + T(-s) - 1 and of T(s) - T(-s), the Hamiltonian of (A_cl, b, -c, 1/2) for the level
 sets, with every root refined by Newton on L(jw) evaluated by linear solves with A0.
 
-Accuracy: a crossing is a root of the modal T to ~1e-15; measured against L(jw) evaluated
-by solves with A0 (tests/test_margins.py), |L| - 1 and Im L / |L| are below 1e-10.
+Accuracy: a crossing is a root of the modal T to ~1e-15, and the modal T is that of the
+data to ~eps kappa_i ||A_cl|| / |q_i| (the relative error of a pole).  Where that estimate
+exceeds REFINE_EST the crossovers and the two phase crossings that give the gain margins
+are polished by Newton on T from solves refined in extended precision
+(``_polish_crossings``), which brings them to ~1e-19 cond(jwI - A_cl).  Against the exact L
+of the float64 data (mpmath; tests/test_margins.py, tests/bench/bench_margins.py), |L| - 1
+and Im L / |L| at the reported frequencies are ~1e-13 for ordinary loops and below 1e-9
+for eigenbases of condition ~1e4.
 
 Everything is batched over the leading axis; the only loops are over the distinct numbers
 of seen modes, the relative degrees present, and the level-set iterations of the points
