@@ -191,3 +191,40 @@ def test_fin_deflection_sign_convention() -> None:
     k = fin_gain(hydro.fins[0], FINNED.fluid_density, deflection=True)
     assert rudder[1] == pytest.approx(-k) and rudder[5] > 0 and stern[2] == pytest.approx(k) and stern[4] > 0
     assert hydro.fins[0].x < 0 and hydro.fins[1].x < 0
+
+
+def test_autopilot_loop_margins_match_an_independent_computation() -> None:
+    """Loop-at-a-time margins of the autopilot (each loop broken at its actuator, the other
+    closed), against a second implementation (complex-step Jacobians, a dense frequency
+    grid polished by Newton, python-control's margin() on its own state space): the rudder
+    loop's lower gain margin, phase margin, delay margin and disk margin, the stern loop's
+    phase and disk margins (it has no gain margin), and the rudder's three crossovers at
+    1 m/s."""
+    layer = closed(dataclasses.replace(FINNED, control=AUTOPILOT))
+    rudder, stern = layer.margins["rudder"], layer.margins["stern"]
+    np.testing.assert_allclose(rudder.gain_lower, [0.0668324615, 0.0252255506, 0.0145103874], rtol=1e-8)
+    assert np.all(np.isnan(rudder.gain_upper)) and np.all(np.isnan(stern.gain_lower))
+    assert np.all(np.isnan(stern.gain_upper))
+    np.testing.assert_allclose(rudder.phase_margin, [97.708064, 93.6377941, 94.0552534], rtol=1e-7)
+    np.testing.assert_allclose(rudder.delay_margin, [0.950378141, 0.208075087, 0.0943215058], rtol=1e-7)
+    np.testing.assert_allclose(rudder.disk_alpha, [1.569229593, 1.831835220, 1.906331859], rtol=1e-8)
+    np.testing.assert_allclose(stern.phase_margin, [60.544971, 77.8370902, 84.6377102], rtol=1e-7)
+    np.testing.assert_allclose(stern.disk_alpha, [1.156449800, 1.534952690, 1.742871367], rtol=1e-8)
+    crossings = rudder.crossovers[1][np.isfinite(rudder.crossovers[1])]
+    np.testing.assert_allclose(crossings, [7.401622901, 7.568908893, 7.854317580], rtol=1e-8)
+
+
+def test_a_gain_margin_is_where_the_closed_loop_loses_stability() -> None:
+    """The rudder loop's lower gain margin k*: scaling every rudder gain by k* puts the
+    closed loop's slowest eigenvalue on the imaginary axis, and the loop is unstable below."""
+    layer = closed(dataclasses.replace(FINNED, control=AUTOPILOT))
+    k_star = layer.margins["rudder"].gain_lower
+    for i, speed in enumerate(SPEEDS):
+        rates = []
+        for factor in (0.999, 1.001):
+            gains = tuple(dataclasses.replace(g, value=g.value * k_star[i] * factor) if g.actuator == 0 else g
+                          for g in AUTOPILOT.gains)
+            scaled = dataclasses.replace(AUTOPILOT, gains=gains)
+            at = closed(dataclasses.replace(FINNED, control=scaled), AxialMotion("c", 0, speed))
+            rates.append(float(at.growth_rate[0]))
+        assert rates[0] > 0 > rates[1], (speed, rates)

@@ -261,6 +261,7 @@ def write_table(document: dict[str, Any], stream: IO[str]) -> None:
         console.print(f"[dim]note: {note}[/dim]")
     print_results(console, document["results"])
     print_modes(console, document["results"])
+    print_margins(console, document["results"])
     tol = ", ".join(f"{k}={v:g}" for k, v in document["tolerances"].items())
     console.print(f"[dim]tolerances: {tol}[/dim]")
 
@@ -323,3 +324,66 @@ def print_modes(console: Console, results: list[dict[str, Any]]) -> None:
             lines.append(", ".join(parts + ([] if damped == "—" else [f"dRe λ/dε {damped}"])))
         if lines:
             print_bullets(console, r["name"], lines)
+
+
+MARGINS_TITLE = "Loop margins (one loop broken at its actuator, the others closed)"
+MARGIN_COLUMNS = ("motion", "loop", "gain down to", "gain up to", "phase margin", "at ω rad/s", "delay margin",
+                  "disk α", "disk gain", "disk phase")
+
+
+def _factor(x: float | None, none: str) -> str:
+    """A gain factor with its dB: '×0.0668 (−23.5 dB)'; ``none`` where there is no margin."""
+    if x is None:
+        return none
+    import math
+
+    return f"×{x:.3g} ({20 * math.log10(x):+.1f} dB)" if x > 0 else f"×{x:.3g}"
+
+
+def _margin_cells(m: dict[str, Any]) -> list[str]:
+    """The cells of one loop's margins (docs/autopilot.md): ``any`` where the loop keeps its
+    stability for every gain factor down to 10^-6 or up to 10^6."""
+    if m["phase_margin"] is None and m["gain_margin"]["lower"] is None and m["gain_margin"]["upper"] is None:
+        return [m["actuator"], "—", "—", "—", "—", "—", "—", "—", "—"]
+    pm = m["phase_margin"]
+    at = "—" if m.get("phase_margin_frequency") is None else f"{m['phase_margin_frequency']:.4g}"
+    disk = m["disk_margin"]
+    low, high = disk["gain"]
+    gain = "—" if disk["alpha"] is None else f"{_num(low, '.3g')} – {'∞' if high is None else _num(high, '.3g')}"
+    return [m["actuator"], _factor(m["gain_margin"]["lower"], "any"), _factor(m["gain_margin"]["upper"], "any"),
+            "no crossover" if pm is None else f"{pm:.3g}°", at,
+            "—" if m["delay_margin"] is None else f"{m['delay_margin']:.3g} s",
+            _num(disk["alpha"], ".3g"), gain, "—" if disk["phase"] is None else f"±{disk['phase']:.3g}°"]
+
+
+def _margin_rows(results: list[dict[str, Any]]) -> list[list[str]]:
+    rows = []
+    for r in results:
+        loops = (r.get("closed_loop") or {}).get("margins") or []
+        rows += [[r["name"] if k == 0 else "", *_margin_cells(m)] for k, m in enumerate(loops)]
+    return rows
+
+
+def print_margins(console: Console, results: list[dict[str, Any]]) -> None:
+    """The loop-at-a-time margins of an autopilot's loops, where the closed loop is
+    asymptotically stable; one line per loop where the table does not fit."""
+    from rich.measure import Measurement
+
+    rows = _margin_rows(results)
+    if not rows:
+        return
+    t = Table(title=MARGINS_TITLE, title_justify="left")
+    for c, col in enumerate(MARGIN_COLUMNS):
+        t.add_column(col, justify="left" if c < 2 else "right", no_wrap=True)
+    for row in rows:
+        t.add_row(*row)
+    if Measurement.get(console, console.options.update(max_width=10_000), t).maximum <= console.width:
+        console.print(t)
+        return
+    console.print(MARGINS_TITLE)
+    motion = ""
+    for row in rows:
+        motion = row[0] or motion
+        cells = dict(zip(MARGIN_COLUMNS[2:], row[2:]))
+        text = ", ".join(f"{k} {v}" for k, v in cells.items() if v != "—")
+        print_bullets(console, f"{motion} / {row[1]}", [text or "no margins (not asymptotically stable)"])

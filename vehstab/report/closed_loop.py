@@ -26,13 +26,16 @@ def _margins(layer: ClosedLoopResult, i: int) -> list[dict[str, Any]]:
     for name, m in layer.margins.items():
         if m is None or not bool(np.asarray(m.stable)[i]):
             rows.append({"actuator": name, "gain_margin": {"lower": None, "upper": None}, "phase_margin": None,
-                         "crossover_frequencies": [], "delay_margin": None,
+                         "crossover_frequencies": [], "phase_margin_frequency": None, "delay_margin": None,
                          "disk_margin": {"alpha": None, "gain": [None, None], "phase": None}})
             continue
         crossings = [float(w) for w in np.asarray(m.crossovers)[i] if math.isfinite(w)]
+        phases = np.asarray(m.phase_margins)[i]
+        at = np.flatnonzero(phases == m.phase_margin[i])           # the crossover that sets the margin
         rows.append({"actuator": name,
                      "gain_margin": {"lower": float(m.gain_lower[i]), "upper": float(m.gain_upper[i])},
                      "phase_margin": float(m.phase_margin[i]), "crossover_frequencies": crossings,
+                     "phase_margin_frequency": float(np.asarray(m.crossovers)[i][at[0]]) if at.size else None,
                      "delay_margin": float(m.delay_margin[i]),
                      "disk_margin": {"alpha": float(m.disk_alpha[i]), "gain": [float(g) for g in m.disk_gain[i]],
                                      "phase": float(m.disk_phase[i])}})

@@ -233,27 +233,32 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     out.verdict[idx] = codes
     out.spectrum.store(idx, eig, n + len(model.extra) - restricted.shape[-1], growth, growth_tol)
     out.thrust[idx] = model.thrust
+    # The margins are sweep columns, so they are computed on the fast path too; the names of
+    # the growing modes only in the report.
+    stable = np.flatnonzero(codes == TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
+    _margins(model, restricted[stable], stable, idx, local, out)
     if fast:
         return
     lead = np.flatnonzero((codes == TABLE.inconclusive) | (codes == TABLE.unstable))
     if lead.size:
         out.mode[idx[lead]] = _mode_names(mp.take(lead), model, restricted[lead], lead)
-    stable = np.flatnonzero(codes == TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
-    _margins(model, stable, idx, local, out)
 
 
-def _margins(model: LinearModel, stable: NDArray[np.intp], idx: NDArray[np.intp], control: Control,
-             out: ClosedLoopResult) -> None:
-    """Loop-at-a-time margins of every actuator with gains, at the asymptotically stable points."""
+def _margins(model: LinearModel, restricted: Array, stable: NDArray[np.intp], idx: NDArray[np.intp],
+             control: Control, out: ClosedLoopResult) -> None:
+    """Loop-at-a-time margins of every actuator with gains, at the asymptotically stable points
+    (``restricted``: the closed loop's restricted state matrices there)."""
     if stable.size == 0 or not control.controlled:
         return
     from vehstab.stability.closed_loop import margins as margin_kernel
 
-    a_closed = model.a_closed[stable]
+    # On the tangent space of |Gamma| = 1 (balanced): the full model's structural zero would
+    # read as a closed loop that is not asymptotically stable.
+    a_closed = restricted
     for a in control.controlled:
         name = control.actuators[a].name
-        b = model.b[stable, :, a]
-        c = np.einsum("ns,nsx->nx", model.gains[stable, a, :], model.c[stable])
+        b = model.restricted_input(model.b[:, :, a])[stable]
+        c = model.restricted_output(np.einsum("ns,nsx->nx", model.gains[:, a, :], model.c))[stable]
         out.margins[name] = _scatter(out.margins.get(name), margin_kernel.loop_margins(a_closed, b, c),
                                      idx[stable], len(out.verdict))
 

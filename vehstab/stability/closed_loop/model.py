@@ -89,6 +89,19 @@ class LinearModel:
         balanced = matrix * self.scales[:, None, :] / self.scales[:, :, None]
         return np.swapaxes(z, -1, -2) @ balanced @ z
 
+    def restricted_input(self, column: Array) -> Array:
+        """Z^T D^-1 b for input columns b (N, s) or (N, s, k), as ``restricted`` maps A."""
+        z = self.tangent()
+        if column.ndim == 2:
+            return np.einsum("nsj,ns->nj", z, column / self.scales)
+        return np.swapaxes(z, -1, -2) @ (column / self.scales[:, :, None])
+
+    def restricted_output(self, row: Array) -> Array:
+        """c D Z for output rows c (N, s): the same map on the other side.  With
+        n = (0, 0, Gamma^T, 0) a left null vector of A and of B (nothing changes |Gamma|),
+        c (sI - A)^-1 b = c D Z (sI - A_r)^-1 Z^T D^-1 b: the restricted loop is the loop."""
+        return np.einsum("ns,nsj->nj", row * self.scales, self.tangent())
+
 
 def _extra_scales(mp: MassProperties, extra: tuple[str, ...]) -> Array:
     tau, a = froude_time(mp), mp.length_scale
