@@ -113,13 +113,19 @@ def _legend_handles(error_label: str, layer: Layer) -> list[Any]:
             for code, (label, colour) in sorted(categories(layer).items(), reverse=True)]
 
 
+TITLE_WIDTH = 95        # characters of a 10-point title line across the default figure
+
+
 def _title(grid: SweepGrid, plan: PlotPlan, theorem: str | None, layer: Layer) -> str:
     fixed = ", ".join(f"{name} = {value:.4g} {_unit(grid, name)}" for name, value in plan.fixed.items())
-    lines = [grid.vehicle.name or "unnamed vehicle", grid.describe_motion()]
+    head = [grid.vehicle.name or "unnamed vehicle"]
     if theorem:
-        lines[0] += f"  ·  {theorem.replace('leonard1997-theorem', 'Leonard (1997) Theorem ')} applies"
+        head.append(f"{theorem.replace('leonard1997-theorem', 'Leonard (1997) Theorem ')} applies")
     if not layer.hamiltonian:
-        lines[0] += f"  ·  {layer.title}"
+        head.append(layer.title)
+    joined = "  ·  ".join(head)
+    lines = [joined] if len(joined) <= TITLE_WIDTH else head       # one line while it fits the figure
+    lines.append(grid.describe_motion())
     if fixed:
         lines.append(f"slice: {fixed}")
     return "\n".join(lines)
@@ -199,9 +205,16 @@ def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, overlay: MapO
 
 def _config_point(ax: Any, grid: SweepGrid, xname: str, yname: str) -> Any:
     """Mark the config's own values of the two plotted parameters (the design being judged)."""
+    from matplotlib.lines import Line2D
+
     x0, y0 = (lookup_parameter(n).value_in(grid.vehicle, grid.motion) for n in (xname, yname))
-    (marker,) = ax.plot([x0], [y0], marker="*", ms=14, color="white", mec="black", ls="none",
-                        label=f"the config: {x0:.4g} {_unit(grid, xname)}, {y0:.4g} {_unit(grid, yname)}")
+    label = f"the config: {x0:.4g} {_unit(grid, xname)}, {y0:.4g} {_unit(grid, yname)}"
+    (xs, ys) = (grid.axes[grid.names.index(n)].values for n in (xname, yname))
+    if not (xs.min() <= x0 <= xs.max() and ys.min() <= y0 <= ys.max()):
+        # Outside the grid: named, not drawn, so that the map keeps the grid's extent.
+        return Line2D([], [], marker="*", ms=14, color="white", mec="black", ls="none",
+                      label=f"{label} (outside the map)")
+    (marker,) = ax.plot([x0], [y0], marker="*", ms=14, color="white", mec="black", ls="none", label=label)
     return marker
 
 

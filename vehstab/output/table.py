@@ -280,6 +280,13 @@ def _mode_cells(r: dict[str, Any], m: dict[str, Any], k: int) -> list[str]:
 
 
 MODES_TITLE = "Modes (energy sign in the body frame; − marks a negative-energy mode)"
+
+
+def _modes_title(results: list[dict[str, Any]]) -> str:
+    """The modes table's title; it says whose modes they are when other layers are shown."""
+    if any(r.get(name) for r in results for name in _LAYER_COLUMNS):
+        return MODES_TITLE.replace("Modes (", "Modes of the ideal fluid (")
+    return MODES_TITLE
 MODE_COLUMNS = ("motion", "mode", "ω rad/s", "Re λ 1/s", "kind", "energy", "damped dRe λ/dε")
 
 
@@ -294,7 +301,7 @@ def modes_table(results: list[dict[str, Any]]) -> Table | None:
     rows = _mode_rows(results)
     if not rows:
         return None
-    t = Table(title=MODES_TITLE, title_justify="left")
+    t = Table(title=_modes_title(results), title_justify="left")
     for c, col in enumerate(MODE_COLUMNS):
         t.add_column(col, justify="right" if c in (2, 3, 6) else "left", no_wrap=True)
     for row in rows:
@@ -313,7 +320,7 @@ def print_modes(console: Console, results: list[dict[str, Any]]) -> None:
     if Measurement.get(console, console.options.update(max_width=10_000), table).maximum <= console.width:
         console.print(table)
         return
-    console.print(f"{MODES_TITLE}; dRe λ/dε: first-order growth under the probe damping")
+    console.print(f"{_modes_title(results)}; dRe λ/dε: first-order growth under the probe damping")
     for r in results:
         lines = []
         for k, m in enumerate(r.get("modes") or []):
