@@ -73,7 +73,15 @@ def handles(pid: int, sig: int) -> bool:
 
 
 def rows_started(folder: Path) -> bool:
-    return any(p.stat().st_size > 0 for p in folder.glob(".out.jsonl.*.tmp"))
+    """Whether the sweep's temporary output has rows. The writability probe (an empty
+    temporary file created and removed at once) may vanish between glob and stat."""
+    for p in folder.glob(".out.jsonl.*.tmp"):
+        try:
+            if p.stat().st_size > 0:
+                return True
+        except FileNotFoundError:
+            pass
+    return False
 
 
 # ----------------------------------------------------------------------------- item 11: signals

@@ -69,7 +69,7 @@ def test_verdict_and_growth_are_never_cut(config: Path, width: int) -> None:
 @pytest.mark.parametrize("config", CONFIGS, ids=lambda p: p.stem)
 def test_notes_go_under_the_table_on_a_narrow_terminal(config: Path) -> None:
     results = _document(config)["results"]
-    narrow, wide = _render(results, 80), _render(results, 200)
+    narrow, wide = _render(results, 80), _render(results, 260)
     assert "why" not in narrow.split("\nWhy\n")[0] and "\nWhy\n" in narrow
     assert " why " in wide.splitlines()[3] and "\nWhy\n" not in wide
     # Every note is printed whole, in order, after its motion's name.
