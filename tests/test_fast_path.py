@@ -52,9 +52,9 @@ def compare(vehicle: Vehicle, motion: object) -> tuple[int, int]:
     calls = []
     general = ideal_layer._analyse_general
 
-    def counting(mp, mu, group, tol, spec, cert, idx):
+    def counting(mp, mu, group, tol, spec, cert, idx, *rest):
         calls.append(idx.size)
-        general(mp, mu, group, tol, spec, cert, idx)
+        general(mp, mu, group, tol, spec, cert, idx, *rest)
 
     ideal_layer._analyse_general = counting
     try:
@@ -65,6 +65,7 @@ def compare(vehicle: Vehicle, motion: object) -> tuple[int, int]:
     np.testing.assert_array_equal(quick.verdict, full.verdict)
     np.testing.assert_array_equal(quick.error_code, full.error_code)
     np.testing.assert_array_equal(quick.ideal.closed_form.verdict, full.ideal.closed_form.verdict)
+    np.testing.assert_array_equal(quick.ideal.spectrum.ill_conditioned, full.ideal.spectrum.ill_conditioned)
     ok = full.error_code < 0
     assert np.all(np.abs(quick.growth_rate - full.growth_rate)[ok] <= full.ideal.growth_tol[ok])
     np.testing.assert_allclose(quick.ideal.growth_tol[ok], full.ideal.growth_tol[ok], rtol=1e-12)

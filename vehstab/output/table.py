@@ -112,7 +112,7 @@ def _row_cells(r: dict[str, Any], short_form: bool = False,
     # For an unstable motion the spectrum is the evidence; the failed certificate is noise.
     notes = ([] if verdict == "unstable" else [r["energy_casimir"]["note"]]) + r["notes"]
     growth = r["growth_rate"]
-    if growth is not None and growth <= r.get("growth_tol", 0.0):
+    if growth is not None and growth <= r.get("growth_tol", 0.0) and not r.get("conditioning"):
         growth_text = "≈0"
     else:
         growth_text = _num(growth, ".3g")

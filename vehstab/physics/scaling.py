@@ -28,6 +28,43 @@ def froude_time(mp: MassProperties) -> Array:
     return np.sqrt(mp.length_scale / mp.gravity)
 
 
+def motion_rate(mp: MassProperties, omega: Array, v: Array) -> Array:
+    """The motion's own rate rho (1/s), (...): the largest of
+
+    * |v| / a, the time a body length takes to pass (a the largest semiaxis),
+    * |Omega|, the spin, and
+    * sqrt(|m g l| / min(I1, I2)), the pendulum frequency of the CG offset about the
+      horizontal axis with the smaller inertia (I_i the diagonal of J: body plus added
+      inertia).
+
+    These are the rates the steady motion imposes on its perturbations, read off the
+    motion and the diagonal of the generalized inertia alone, never its inverse.  So they
+    do not notice a nearly singular inertia: next to the edge of positive kinetic energy
+    the effective roll inertia I1 - (m l)^2 / m2 tends to 0 and the linearisation gains a
+    roll mode of ~(l* - l)^-1/2 rad/s, which sets ||Z^T L Z||_F and every tolerance scaled
+    by it, while rho stays at the motion's own scale.  The verdict layers compare what
+    their tolerances could hide with rho (``stability.spectrum.RATE_RTOL``).
+    """
+    a = mp.length_scale
+    translation = np.sqrt(np.sum(v * v, axis=-1)) / a
+    spin = np.sqrt(np.sum(omega * omega, axis=-1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pendulum = np.sqrt(np.abs(mp.mgl) / np.min(mp.inertia_diag[..., 0:2], axis=-1))
+    return np.maximum(np.maximum(translation, spin), np.where(mp.mgl != 0, pendulum, 0.0))
+
+
+def force_rate(mp: MassProperties, d_f: Array) -> Array:
+    """The rate scale (1/s), (...), of the forces beyond the ideal fluid: ||W||_F with
+    W_ij = (dF/dnu)_ij / sqrt(g_i g_j), g the diagonal of the generalized inertia in SNAME
+    order (m1, m2, m3, I1, I2, I3): the damping rates -X_u / m1, -N_r / I3, ... and the
+    fins' |u| k / m_i, with their couplings.  With ``motion_rate``, the forced system's own
+    rate."""
+    g = np.concatenate([mp.mass_diag, mp.inertia_diag], axis=-1)
+    root = np.sqrt(g)
+    w = d_f / (root[..., :, None] * root[..., None, :])
+    return np.sqrt(np.einsum("...ij,...ij->...", w, w))
+
+
 def state_scales(mp: MassProperties, n: int) -> tuple[Array, Array]:
     """Per-coordinate scales d (..., n) and the energy scale E_ref (...), SI units."""
     tau = froude_time(mp)

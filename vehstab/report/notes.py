@@ -69,7 +69,10 @@ def _theorem_note(ideal: IdealResult, i: int, result: Any) -> list[str]:
         notes.append("held by gyroscopic coupling only: the spectral condition of Theorem 3 holds, but the "
                      "condition the genuine integrals can certify needs m g l > (1/m3 - 1/m1) P3^2 = "
                      f"{rhs:.4g} N m; it has {lhs:.4g} N m")
-    if not theorem["agrees"]:
+    if not theorem["agrees"] and result.conditioning:
+        notes.append(f"the closed form says {theorem['verdict']}; the numerics cannot decide at this conditioning "
+                     "(ill-conditioned, above)")
+    elif not theorem["agrees"]:
         notes.append(f"the closed form says {theorem['verdict']}, the numerics {result.verdict.value if result.verdict else 'error'}: "
                      "expected only within tolerance of a boundary")
     return notes
@@ -93,6 +96,10 @@ def result_notes(result: Any, batch: BatchAnalysis, i: int) -> list[str]:
         notes.append("every eigenvalue is on the imaginary axis but no energy-Casimir certificate exists: "
                      "this is linear (spectral) stability only, and dissipation can destabilise motions held by "
                      "gyroscopic effects (Bloch et al. 1994)")
+    elif verdict is Verdict.INCONCLUSIVE and result.conditioning:
+        notes.append(ill_conditioned_note(result.conditioning, growth, result.tolerances["growth_tol"],
+                                          result.eigenvalues,
+                                          "a certificate" if ec["certified"] else "the spectrum"))
     elif verdict is Verdict.INCONCLUSIVE and cert.near_degenerate[i]:
         notes.append("within rank_tol of a degenerate state (e.g. nearly at rest) but not exactly at one: a "
                      "certificate of the degenerate state does not carry over, and the motion may be unstable at "
@@ -117,6 +124,20 @@ def result_notes(result: Any, batch: BatchAnalysis, i: int) -> list[str]:
         notes.append("not a streamlined motion (not along the major axis): the potential-flow model ignores "
                      "vortex shedding, which matters here (Leonard 1997, Remark 5)")
     return notes
+
+
+def ill_conditioned_note(conditioning: dict[str, Any], growth: float, growth_tol: float, eigenvalues: list,
+                         evidence: str) -> str:
+    """Why a point is inconclusive for ill-conditioning: the growth its tolerances cannot
+    see against the motion's own rate (``spectrum.hidden_growth``, ``scaling.motion_rate``)."""
+    hidden, rate, rtol = conditioning["hidden_growth"], conditioning["rate_scale"], conditioning["rate_rtol"]
+    stiff = max((abs(complex(*z)) if isinstance(z, (list, tuple)) else abs(z) for z in eigenvalues), default=0.0)
+    return (f"ill-conditioned: a growth of up to {hidden:.3g} 1/s would go unseen here, and that is not small "
+            f"against the motion's own rate, {rate:.3g} 1/s (the largest of |v|/a, |Omega| and sqrt(|m g l| / I); "
+            f"a stable verdict needs at most {rtol:g} of it). The linearisation is stiff (|lambda| up to "
+            f"{stiff:.3g} 1/s, growth_tol {growth_tol:.3g} 1/s), as next to the edge of positive kinetic energy, "
+            f"where the inverse inertia diverges; the largest real part computed, {growth:.4g} 1/s, is neither "
+            f"confirmed nor excluded, and {evidence} at this conditioning is not claimed as stability")
 
 
 def _theorem_blocked_by_couplings(batch: BatchAnalysis, i: int) -> bool:
@@ -156,6 +177,9 @@ def dissipative_notes(block: dict[str, Any], layer: DissipativeResult, i: int, i
         kind = "a real eigenvalue" if abs(lead.imag) <= 1e-9 * abs(lead) else "an oscillatory mode"
         notes.append(f"unstable with the forces beyond the ideal fluid: {kind} ({mode_name(layer.mode_shares[i])}) "
                      f"grows at {_rate_text(growth)}")
+    elif block.get("conditioning"):
+        notes.append("inconclusive: " + ill_conditioned_note(block["conditioning"], growth, tol, block["eigenvalues"],
+                                                             "the spectrum"))
     else:
         mode = f"the {mode_name(layer.mode_shares[i])} mode"
         notes.append(f"inconclusive: nothing damps {mode} (largest Re lambda = {growth:.3g} 1/s, within "

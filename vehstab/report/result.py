@@ -24,6 +24,7 @@ from vehstab.stability.dissipative.layer import DissipativeResult
 from vehstab.stability.ideal.layer import IdealResult
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.results import BatchAnalysis
+from vehstab.stability.spectrum import RATE_RTOL
 from vehstab.stability.verdicts import Verdict
 
 SCHEMA_VERSION = 1
@@ -68,6 +69,7 @@ class StabilityResult:
     krein: dict[str, Any] | None = None
     dissipation: dict[str, Any] | None = None
     dissipative: dict[str, Any] | None = None
+    conditioning: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; the layout documented in docs/json.md."""
@@ -85,6 +87,8 @@ class StabilityResult:
                                "modes": self.modes, "krein": self.krein, "dissipation": self.dissipation}
         if self.dissipative is not None:          # only with hydrodynamics: other outputs are unchanged
             out["dissipative"] = self.dissipative
+        if self.conditioning is not None:         # only where ill-conditioning made the verdict inconclusive
+            out["conditioning"] = self.conditioning
         return finite_or_none(out)
 
 
@@ -133,6 +137,16 @@ def _energy_casimir_dict(ideal: IdealResult, i: int, tol: Tolerances) -> dict[st
     }
 
 
+def conditioning_dict(layer: Any, i: int) -> dict[str, Any] | None:
+    """Why point i of a layer is inconclusive for ill-conditioning (``spectrum.hidden_growth``
+    against ``spectrum.RATE_RTOL`` times the motion's own rate), or None where it is not."""
+    spec = layer.spectrum
+    if not spec.ill_conditioned[i]:
+        return None
+    return {"hidden_growth": float(spec.hidden_growth[i]), "rate_scale": float(spec.rate_scale[i]),
+            "rate_rtol": RATE_RTOL}
+
+
 def closed_form_dict(closed: ClosedFormResult, table, i: int) -> dict[str, Any] | None:
     """A layer's closed form at point i with its conditions by id, or None."""
     form = closed.form(i) if closed is not None else None
@@ -153,6 +167,9 @@ def dissipative_dict(layer: DissipativeResult | None, i: int, ideal: Verdict | N
            "eigenvalues": [[z.real, z.imag] for z in layer.spectrum.at(i)],
            "thrust": layer.thrust[i, 0:3].tolist(), "torque": layer.thrust[i, 3:6].tolist(),
            "closed_form": closed_form_dict(layer.closed_form, layer.table, i)}
+    conditioning = conditioning_dict(layer, i)
+    if conditioning is not None:
+        out["conditioning"] = conditioning
     out["notes"] = dissipative_notes(out, layer, i, ideal)
     return finite_or_none(out)
 
@@ -182,6 +199,7 @@ def results_from_batch(batch: BatchAnalysis, i: int, motion: object) -> Stabilit
         structural_zeros=int(ideal.spectrum.structural_zeros[i]), orbit_dimension=int(points.orbit_dim[i]),
         residual=float(points.residual[i]), energy_casimir=ec, theorem=theorem,
         tolerances={**tol.to_dict(), "growth_tol": float(ideal.growth_tol[i])}, error=points.error(i),
+        conditioning=conditioning_dict(ideal, i),
     )
     # The first note explains the energy-Casimir test; the rest explain the verdict.
     ec["note"], *notes = result_notes(draft, batch, i)

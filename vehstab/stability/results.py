@@ -135,6 +135,12 @@ class Spectrum:
     ``eigenvalues`` is (N, 9), NaN-padded beyond ``count``; ``structural_zeros`` counts the
     zeros the conserved quantities force, which are not in it; ``growth_rate`` is the
     largest real part and ``growth_tol`` the tolerance it was compared with.
+
+    ``rate_scale`` is the motion's own rate rho (``scaling.motion_rate``; the forced
+    system's adds ``scaling.force_rate``) and ``hidden_growth`` the largest growth the
+    tolerances cannot see (``spectrum.hidden_growth``; NaN where growth_tol alone is
+    already at most ``spectrum.RATE_RTOL`` rho); ``ill_conditioned`` marks the points where
+    hidden_growth exceeds RATE_RTOL rho, which the layer makes inconclusive.
     """
 
     eigenvalues: NDArray[np.complex128]
@@ -142,11 +148,15 @@ class Spectrum:
     structural_zeros: NDArray[np.int64]
     growth_rate: Array
     growth_tol: Array
+    rate_scale: Array = field(default_factory=lambda: np.zeros(0))
+    hidden_growth: Array = field(default_factory=lambda: np.zeros(0))
+    ill_conditioned: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
 
     @classmethod
     def empty(cls, n: int) -> "Spectrum":
         return cls(np.full((n, 9), np.nan + 0j), np.zeros(n, np.int64), np.zeros(n, np.int64),
-                   np.full(n, np.nan), np.full(n, np.nan))
+                   np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan),
+                   np.zeros(n, bool))
 
     def at(self, i: int) -> NDArray[np.complex128]:
         """The eigenvalues of point i."""

@@ -113,6 +113,49 @@ def conditioned_tols(restricted: Array, scale: Array, candidate: NDArray[np.bool
     return growth_out, decay_out
 
 
+# A stable verdict needs margin: the largest growth its tolerances cannot see
+# (``hidden_growth``) must be at most RATE_RTOL times the motion's own rate rho
+# (``scaling.motion_rate``), or the point is inconclusive (ill-conditioned).  A hidden growth
+# of 1e-3 rho would take over a thousand of the motion's shortest time scales 1/rho to
+# e-fold.  The example motions hide at most 1e-6 to 1.4e-5 rho (growth_rtol times a spectral
+# scale of about rho), two orders below; 1e-3 is reached where a nearly singular inertia
+# makes the spectrum stiff: at the REMUS cruise 1e-9 (relative) inside the edge of positive
+# kinetic energy, ||Z^T L Z||_F = 4.3e10 1/s against rho = 15 1/s.
+RATE_RTOL = 1e-3
+
+
+def hidden_growth(restricted: Array, scale: Array, growth_tol: Array, candidate: NDArray[np.bool_]) -> Array:
+    """The largest growth rate (1/s), (N,), that the verdict's tolerances cannot tell from
+    zero, at the points of ``candidate`` (NaN elsewhere).
+
+    Each eigenvalue lambda is resolved to t(lambda) = min(growth_tol, CONDITIONED_RTOL
+    kappa(lambda) ||Z^T L Z||_F): a real part beyond either bound is certain in sign
+    (``conditioned_tols``).  A growth can hide only in an eigenvalue whose real part is
+    within its t of zero, so the result is the largest t(lambda) over those (0 where every
+    eigenvalue is certain in sign, as at an asymptotically stable point).  A well-conditioned
+    eigenvalue is resolved far below growth_tol, a defective one only to growth_tol; where
+    the eigenvectors cannot be computed, growth_tol.  ``scale`` is ||Z^T L Z||_F (N,) and
+    ``growth_tol`` (N,) the tolerance before the conditioned rule.
+    """
+    out = np.full(restricted.shape[0], np.nan)
+    idx = np.flatnonzero(candidate)
+    if idx.size == 0 or restricted.shape[-1] == 0:
+        out[idx] = 0.0
+        return out
+    for part in np.array_split(idx, max(1, idx.size // 4096)):
+        try:
+            w, x, y = _eig_and_inverse(restricted[part])
+        except np.linalg.LinAlgError:
+            out[part] = growth_tol[part]
+            continue
+        kappa = np.linalg.norm(x, axis=-2) * np.linalg.norm(y, axis=-1)
+        bound = np.minimum(CONDITIONED_RTOL * kappa * scale[part, None], growth_tol[part, None])
+        bound = np.where(np.isfinite(bound) & np.isfinite(w), bound, growth_tol[part, None])
+        undecided = np.abs(w.real) <= bound
+        out[part] = np.max(np.where(undecided, bound, 0.0), axis=-1)
+    return out
+
+
 def _eig_and_inverse(matrices: Array) -> tuple[NDArray[np.complex128], NDArray[np.complex128], NDArray[np.complex128]]:
     """Eigenvalues, right eigenvectors X and X^-1 (whose rows are the left ones, y^H) of
     stacked matrices; LinAlgError if any of them fails."""

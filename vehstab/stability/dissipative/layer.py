@@ -16,6 +16,10 @@ and the 6-D (Pi, P) system is used, which has no structural zero.  Verdicts:
 * ``unstable``: one has Re > tol;
 * ``inconclusive``: the largest real part is within tol of 0; the mode that nothing
   damps (or that grows) is named from its eigenvector by the modes' labelling rule.
+  Points where a growth the tolerances cannot see exceeds ``spectrum.RATE_RTOL`` times the
+  forced motion's own rate are marked ill-conditioned (``Spectrum.ill_conditioned``); an
+  asymptotically stable point never is, since each of its eigenvalues is below minus its
+  own tolerance.
 
 Everything is batched over one flat axis N; SI units.
 """
@@ -30,7 +34,7 @@ from numpy.typing import NDArray
 from vehstab.physics import dynamics
 from vehstab.physics.forces import Hydrodynamics, broadcast_hydro, hydro_force, hydro_force_jacobian, take_hydro
 from vehstab.physics.mass_properties import MassProperties
-from vehstab.physics.scaling import balanced_scales, froude_time
+from vehstab.physics.scaling import balanced_scales, force_rate, froude_time, motion_rate
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.dissipative import fast as dissipative_fast
@@ -38,7 +42,7 @@ from vehstab.stability.dissipative.closed_form import CLOSED_FORMS, THRESHOLD_FO
 from vehstab.stability.modes.modes import dof_energy_shares, label_from_shares
 from vehstab.stability.protocol import Column, Layer
 from vehstab.stability.results import BatchAnalysis, LayerResult, Points, Spectrum
-from vehstab.stability.spectrum import CONDITIONED_RTOL, _eigvals, conditioned_tols
+from vehstab.stability.spectrum import CONDITIONED_RTOL, RATE_RTOL, _eigvals, conditioned_tols, hidden_growth
 from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
 
 Array = NDArray[np.float64]
@@ -279,9 +283,21 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
     growing, decaying = conditioned_tols(restricted, frobenius, candidate, growth_tol)
     growth_tol = np.where(np.isnan(growing), np.where(np.isnan(decaying), growth_tol, decaying), growing)
     codes = decide(growth, growth_tol)
+    # No stable verdict without margin (as in the ideal layer): where a growth the
+    # tolerances cannot see is not small against the forced motion's own rate, the point is
+    # inconclusive (``spectrum.RATE_RTOL``).
+    rate = np.maximum(motion_rate(mp, *dynamics.velocities(mp, mu)), force_rate(mp, dnu))
+    base_tol = tol.growth_rtol * frobenius
+    # (hidden_growth is 0 at an asymptotically stable point: every eigenvalue is certain.)
+    hidden = hidden_growth(restricted, frobenius, base_tol, finite & (codes == TABLE.inconclusive)
+                           & (base_tol > RATE_RTOL * rate))
+    ill = (codes != TABLE.unstable) & (hidden > RATE_RTOL * rate)
+    codes[ill] = TABLE.inconclusive
     codes[~(finite & np.isfinite(growth))] = ERROR_CODE
     out.thrust[idx] = thrust
     out.spectrum.store(idx, eig, mu.shape[-1] - m, growth, growth_tol)
+    out.spectrum.rate_scale[idx], out.spectrum.hidden_growth[idx] = rate, hidden
+    out.spectrum.ill_conditioned[idx] = ill & (codes != ERROR_CODE)
     out.verdict[idx] = codes
     if fast:
         return          # a sweep's rows carry the verdict and growth rate, nothing below

@@ -10,7 +10,9 @@ Theorems 1-3 (``theorems``) cross-check the result where they apply.  The decisi
 * ``unstable``: the largest real part exceeds its tolerance;
 * ``lyapunov_stable``: otherwise, a certificate with margin above ``margin_tol``;
 * ``inconclusive``: |margin| within ``margin_tol`` (a boundary), or a certificate found
-  only because ``rank_tol`` treats the state as degenerate;
+  only because ``rank_tol`` treats the state as degenerate, or a stable verdict without
+  margin: a growth the tolerances cannot see (``spectrum.hidden_growth``) above
+  ``spectrum.RATE_RTOL`` times the motion's own rate (``scaling.motion_rate``);
 * ``spectrally_stable``: otherwise (no certificate exists or none was found).
 
 Points sharing a model and a conserved set are computed together; with ``fast`` (the
@@ -24,20 +26,20 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.physics import integrals
+from vehstab.physics import dynamics, integrals
 from vehstab.physics.control import Shaping
 from vehstab.physics.mass_properties import MassProperties
-from vehstab.physics.scaling import scaled_pieces
+from vehstab.physics.scaling import motion_rate, scaled_pieces
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
-from vehstab.stability.ideal.fast import analyse_fast
+from vehstab.stability.ideal.fast import BAND, analyse_fast
 from vehstab.stability.ideal.fast import applies as fast_applies
 from vehstab.stability.ideal.theorems import THEOREMS, axial_axis
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.protocol import Column, Layer
 from vehstab.stability.results import NONFINITE_RESULT_ERROR, RESIDUAL_ERROR, LayerResult, Points, Spectrum
-from vehstab.stability.spectrum import (CONDITIONED_RTOL, conditioned_growth_tol, restricted_linearisation,
-                                        spectrum)
+from vehstab.stability.spectrum import (CONDITIONED_RTOL, RATE_RTOL, conditioned_growth_tol, hidden_growth,
+                                        restricted_linearisation, spectrum)
 from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
 
 Array = NDArray[np.float64]
@@ -134,12 +136,17 @@ def _analyse_group(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances,
     """Spectrum and energy-Casimir test for points sharing a model and conserved set.
 
     With ``fast``, leonard-9 points go through ``fast.analyse_fast`` first; the points it
-    cannot decide with margin (and every other model) take the general path.
+    cannot decide with margin (and every other model) take the general path, and so do the
+    points whose growth_tol is not clearly below RATE_RTOL times the motion's own rate: only
+    the general path has the eigenvectors that ``spectrum.hidden_growth`` needs.
     """
     n = mu.shape[-1]
     rest = np.arange(idx.size)
+    rate = motion_rate(mp, *dynamics.velocities(mp, mu))
+    spec.rate_scale[idx] = rate
     if fast and shaping is None and fast_applies(group, n):
         res = analyse_fast(mp, mu, group, tol)
+        res.decided &= (res.growth_rate >= BAND * res.growth_tol) | (res.growth_tol <= RATE_RTOL * rate / BAND)
         where = idx[res.decided]
         spec.store(where, res.eigenvalues[res.decided], n - res.eigenvalues.shape[-1], res.growth_rate[res.decided],
                    res.growth_tol[res.decided])
@@ -148,11 +155,11 @@ def _analyse_group(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances,
         # free_multipliers 0, exhaustive, no limit and near_degenerate False: the empty values.
         rest = np.flatnonzero(~res.decided)
     if rest.size:
-        _analyse_general(mp.take(rest), mu[rest], group, tol, spec, cert, idx[rest], shaping)
+        _analyse_general(mp.take(rest), mu[rest], group, tol, spec, cert, idx[rest], rate[rest], shaping)
 
 
 def _analyse_general(mp: MassProperties, mu: Array, group: tuple, tol: Tolerances, spec: Spectrum,
-                     cert: Certificate, idx: NDArray[np.intp], shaping: Shaping | None = None) -> None:
+                     cert: Certificate, idx: NDArray[np.intp], rate: Array, shaping: Shaping | None = None) -> None:
     """Spectrum and energy-Casimir test by the general path: SVD of the conserved
     gradients (any rank), LAPACK spectrum of Z^T L Z, the full multiplier family; both in
     the balanced coordinates of ``scaling.balanced_scales``.  With ``shaping``, of the
@@ -174,7 +181,12 @@ def _analyse_general(mp: MassProperties, mu: Array, group: tuple, tol: Tolerance
         # positive kinetic energy, where ||Z^T L Z||_F diverges): its bound is the tolerance.
         conditioned = conditioned_growth_tol(restricted, scale, (growth <= growth_tol)
                                              & (growth > CONDITIONED_RTOL * scale))
-        spec.store(where, eig, r, growth, np.where(np.isnan(conditioned), growth_tol, conditioned))
+        used = np.where(np.isnan(conditioned), growth_tol, conditioned)
+        spec.store(where, eig, r, growth, used)
+        # What the tolerances could hide, where growth_tol alone is not small against the
+        # motion's own rate (``analyse`` makes such a point inconclusive if it is not).
+        spec.hidden_growth[where] = hidden_growth(restricted, scale, growth_tol,
+                                                  (growth <= used) & (growth_tol > RATE_RTOL * rate[sel]))
         lam, free, resid = multipliers(grad_h[sel], u[sel], s[sel], vt[sel], int(r))
         in_span = resid <= tol.span_rtol
         ec = energy_casimir_margin(hess_h[sel], kernel, lam, free, quad, 1.0 / sizes[sel], dd[sel], in_span)
@@ -214,12 +226,18 @@ def analyse(points: Points, tol: Tolerances, fast: bool = False) -> IdealResult:
                            spec, cert, idx, fast)
     verdict = decide(spec.growth_rate, spec.growth_tol, cert.margin, tol.margin_tol)
     verdict[cert.near_degenerate & (verdict == TABLE.code(Verdict.LYAPUNOV_STABLE))] = TABLE.inconclusive
+    # No stable verdict without margin: where a growth the tolerances cannot see is not
+    # small against the motion's own rate, neither a spectrum nor a certificate computed at
+    # that conditioning decides (``spectrum.RATE_RTOL``).
+    spec.ill_conditioned[:] = (verdict != TABLE.unstable) & (spec.hidden_growth > RATE_RTOL * spec.rate_scale)
+    verdict[spec.ill_conditioned] = TABLE.inconclusive
     # An overflowed scale (e.g. a speed of 1e200) would make every tolerance infinite and
     # every verdict vacuous: that is a failed point, not a stable one.
     nonfinite = ~np.isfinite(spec.growth_rate) | ~np.isfinite(spec.growth_tol) | np.isnan(points.residual)
     points.fail(nonfinite & finite, NONFINITE_RESULT_ERROR)
     failed = ~points.ok
     verdict[failed] = ERROR_CODE
+    spec.ill_conditioned[failed] = False
     closed = closed_forms(mp, state, points.model_dim, tol)
     closed.forget(failed)                    # no cross-check of a point that failed
     return IdealResult(TABLE, verdict, spec, closed, tol, cert)
