@@ -57,8 +57,26 @@ class AxialMotion:
         return {"axis": self.axis, "speed": self.speed, "spin": self.spin}
 
 
+@dataclass(frozen=True)
+class SteadyState:
+    """What a family builds: the state mu_e = (Pi, P, Gamma), (..., 9), and, where the
+    family knows them exactly, the velocities (Omega, v) of the motion, (..., 6) (None
+    otherwise).  (Omega, v) rebuilt from mu_e through the inverse inertia carry round-off
+    (u ~ 1e-18 m/s where the motion has u = 0), and a force that is not differentiable at
+    u = 0, such as a fin's lift -k |u| (w - x q), must know whether u is zero."""
+
+    state: Array
+    velocities: Array | None
+
+
 def axial_state(mp: MassProperties, motion: AxialMotion) -> Array:
-    """State of an axial relative equilibrium, shape (..., 9), with Gamma = e3.
+    """State of an axial relative equilibrium, shape (..., 9), with Gamma = e3."""
+    return axial_steady(mp, motion).state
+
+
+def axial_steady(mp: MassProperties, motion: AxialMotion) -> SteadyState:
+    """State of an axial relative equilibrium, shape (..., 9), with Gamma = e3, and its
+    velocities Omega = omega e_k, v = U e_k.
 
     Omega = omega e_k and v = U e_k give Pi = J Omega + D v and P = M v + D^T Omega
     (docs/physics.md, "Energy, momenta and equations").  For l = 0 the first six entries are the Kirchhoff state.
@@ -91,7 +109,7 @@ def axial_state(mp: MassProperties, motion: AxialMotion) -> Array:
     pi, p = momenta[..., 0:3], momenta[..., 3:6]
     _check_axial_balance(pi, p, omega, v, axis)
     gamma = np.broadcast_to(np.array([0.0, 0.0, 1.0]), shape + (3,))
-    return np.concatenate([pi, p, gamma], axis=-1)
+    return SteadyState(np.concatenate([pi, p, gamma], axis=-1), np.concatenate([omega, v], axis=-1))
 
 
 # Relative size below which a residual moment or force of a requested motion counts as
@@ -173,9 +191,15 @@ def _cos_sin_degrees(angle: Array) -> tuple[Array, Array]:
 
 
 def oblique_state(mp: MassProperties, motion: ObliqueMotion) -> Array:
-    """State of an oblique translation, shape (..., 9); NaN rows where no tilt balances
-    the Munk moment (|(m_k - m3) v_k v3| > |m g l|).  With l = 0 it exists only where
-    (m_k - m3) v_k v3 = 0, i.e. along an axis or for equal masses, and Gamma = e3."""
+    """State of an oblique translation, shape (..., 9) (``oblique_steady``)."""
+    return oblique_steady(mp, motion).state
+
+
+def oblique_steady(mp: MassProperties, motion: ObliqueMotion) -> SteadyState:
+    """State of an oblique translation, shape (..., 9), and its velocities (0, v); NaN
+    rows where no tilt balances the Munk moment (|(m_k - m3) v_k v3| > |m g l|).  With l = 0
+    it exists only where (m_k - m3) v_k v3 = 0, i.e. along an axis or for equal masses,
+    and Gamma = e3."""
     shape = np.broadcast_shapes(mp.batch_shape, *(np.shape(x) for x in motion.parameters().values()))
     k = np.broadcast_to(np.asarray(motion.plane, dtype=int), shape)
     if np.any((k < 0) | (k > 1)):
@@ -201,7 +225,7 @@ def oblique_state(mp: MassProperties, motion: ObliqueMotion) -> Array:
     gamma = np.concatenate([tilt, gamma3[..., None]], axis=-1)
     state = np.concatenate([pi, p, gamma], axis=-1)
     state[~np.isfinite(gamma3) | (np.sum(tilt**2, axis=-1) > 1.0)] = np.nan
-    return state
+    return SteadyState(state, np.concatenate([np.zeros_like(v), v], axis=-1))
 
 
 def _check_oblique_yaw(munk: Array, p: Array, v: Array, plane: Array) -> None:
@@ -256,6 +280,12 @@ class StateMotion:
 
 def state_state(mp: MassProperties, motion: StateMotion) -> Array:
     """The given state as (Pi, P, Gamma), refined to an equilibrium if asked."""
+    return state_steady(mp, motion).state
+
+
+def state_steady(mp: MassProperties, motion: StateMotion) -> SteadyState:
+    """The given state as (Pi, P, Gamma), refined to an equilibrium if asked; its
+    velocities are known exactly only when given and not refined."""
     from vehstab.physics.refine import refine_state, state_from_velocities
 
     params = motion.parameters()
@@ -268,28 +298,35 @@ def state_state(mp: MassProperties, motion: StateMotion) -> Array:
     given = np.concatenate([np.broadcast_to(np.asarray(x, dtype=float), shape + (3,)) for x in (first, second)]
                            + [gamma], axis=-1)
     if motion.refine:
-        return refine_state(mp, given, motion.fixed, velocity_form)
-    return state_from_velocities(mp, given[..., 0:3], given[..., 3:6], gamma) if velocity_form else given
+        return SteadyState(refine_state(mp, given, motion.fixed, velocity_form), None)
+    if velocity_form:
+        return SteadyState(state_from_velocities(mp, given[..., 0:3], given[..., 3:6], gamma), given[..., 0:6])
+    return SteadyState(given, None)
 
 
-StateBuilder = Callable[[MassProperties, object], Array]
+StateBuilder = Callable[[MassProperties, object], SteadyState]
 
 
 @dataclass(frozen=True)
 class Family:
-    """A registered family: its request type, batched builder, and the reason shown for
-    points where the builder found no equilibrium (NaN rows)."""
+    """A registered family: its request type, batched builder (``solve``: the state and,
+    where known, the exact velocities), and the reason shown for points where the builder
+    found no equilibrium (NaN rows)."""
 
     request: type
-    build: StateBuilder
+    solve: StateBuilder
     infeasible: str
+
+    def build(self, mp: MassProperties, motion: object) -> Array:
+        """The states (..., 9) alone."""
+        return self.solve(mp, motion).state
 
 
 FAMILIES: dict[str, Family] = {
-    "axial": Family(AxialMotion, axial_state, "no axial equilibrium at these parameters"),
-    "oblique": Family(ObliqueMotion, oblique_state,
+    "axial": Family(AxialMotion, axial_steady, "no axial equilibrium at these parameters"),
+    "oblique": Family(ObliqueMotion, oblique_steady,
                       "no tilt can balance the Munk moment: |m g l| is too small for this speed and angle "
                       "(an oblique translation needs |(m_k - m3) v_k v3| <= |m g l|; with cg_offset 0, only "
                       "angle 0 or 90 degrees)"),
-    "state": Family(StateMotion, state_state, "refinement found no relative equilibrium near the given state"),
+    "state": Family(StateMotion, state_steady, "refinement found no relative equilibrium near the given state"),
 }

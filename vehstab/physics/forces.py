@@ -224,11 +224,15 @@ def hydro_force(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Array:
     return out
 
 
-def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Array:
+def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array, zero_sign: float = 0.0) -> Array:
     """dF/dnu, shape (..., 6, 6): rows (X, Y, Z, K, M, N), columns (u, v, w, p, q, r).
 
-    Product rule on each monomial, with d|x|/dx = sign(x) (0 at x = 0, where a term such
-    as |v| alone has no derivative; u|u| and the fins' |u| (v + x r) are C^1 there).
+    Product rule on each monomial, with d|x|/dx = sign(x), and ``zero_sign`` at x = 0.
+    The default 0 is the derivative wherever F is differentiable at x = 0: u|u| is C^1
+    there, and so is a fin's -k |u| c (c its cross-flow, v + x r or w - x q) where c = 0.
+    Where F is not differentiable (``kinks``: a fin with cross-flow at u = 0, whose one-sided
+    derivatives dF/du are -+k c, or |v| alone times a nonzero factor at v = 0), ``zero_sign``
+    +1 or -1 gives the one-sided Jacobians, for x -> 0+ and x -> 0-.
     """
     nu = np.asarray(nu, dtype=float)
     shape = _common_shape(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
@@ -238,7 +242,7 @@ def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Arr
         c = np.asarray(d.value, dtype=float)
         values = [np.abs(nu[..., k]) if absolute else nu[..., k] for k, absolute in factors]
         for j, (k, absolute) in enumerate(factors):
-            partial = c * (np.sign(nu[..., k]) if absolute else 1.0)
+            partial = c * (_sign(nu[..., k], zero_sign) if absolute else 1.0)
             for i, value in enumerate(values):
                 if i != j:
                     partial = partial * value
@@ -248,12 +252,58 @@ def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Arr
         lateral, rotation = _FIN_COLUMNS[row]
         speed = np.abs(nu[..., 0])
         grad = np.zeros(shape + (6,))
-        grad[..., 0] = -gain * np.sign(nu[..., 0]) * (nu[..., lateral] + s * x * nu[..., rotation])
+        grad[..., 0] = -gain * _sign(nu[..., 0], zero_sign) * (nu[..., lateral] + s * x * nu[..., rotation])
         grad[..., lateral] = -gain * speed
         grad[..., rotation] = -gain * speed * s * x
         out[..., row, :] += grad
         out[..., moment, :] += (s * x)[..., None] * grad
     return out
+
+
+def _sign(x: Array, zero_sign: float) -> Array:
+    """sign(x), with ``zero_sign`` where x = 0."""
+    return np.where(x == 0, zero_sign, np.sign(x)) if zero_sign else np.sign(x)
+
+
+def kinks(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> tuple[NDArray[np.bool_], list[tuple[str, int, Array]]]:
+    """Where F is not differentiable at nu (..., 6): (mask (...), the terms that kink, each
+    as (description, the velocity k whose |nu_k| kinks, mask)).
+
+    A monomial c |x_k| R (x_k in it once) at x_k = 0 has the one-sided derivatives +-c R in
+    x_k: a kink wherever c R != 0.  A fin's lift -k |u| c_f, with cross-flow c_f = v + x r
+    (vertical) or w - x q (horizontal), kinks at u = 0 wherever c_f != 0: its one-sided
+    dF/du are -+k c_f (docs/physics.md, "Hydrodynamic forces, fins and thrust").  x_k |x_k|
+    and |x_k|^2 are C^1 at 0.  ``nu`` is taken as it is: a component the caller knows to be
+    zero must be exactly 0.
+    """
+    nu = np.asarray(nu, dtype=float)
+    shape = _common_shape(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
+    out = np.zeros(shape, bool)
+    terms: list[tuple[str, int, Array]] = []
+    for d in hydro.derivatives:
+        _, factors = parse_term(d.name)
+        c = np.asarray(d.value, dtype=float)
+        for k, absolute in factors:
+            if not absolute or sum(1 for j, _ in factors if j == k) != 1:
+                continue
+            rest = c * np.ones(shape)
+            for j, a in factors:
+                if j != k:
+                    rest = rest * (np.abs(nu[..., j]) if a else nu[..., j])
+            here = (nu[..., k] == 0) & (rest != 0)
+            if np.any(here):
+                terms.append((f"{d.name} at {VELOCITY_NAMES[k]} = 0", k, here))
+                out |= here
+    for fin in hydro.fins:
+        row, _, gain, x, s = _fin_rows(fin, rho)
+        lateral, rotation = _FIN_COLUMNS[row]
+        cross_flow = nu[..., lateral] + s * x * nu[..., rotation]
+        here = np.broadcast_to((nu[..., 0] == 0) & (gain != 0) & (cross_flow != 0), shape)
+        if np.any(here):
+            flow = f"{VELOCITY_NAMES[lateral]} {'+' if fin.plane == 'vertical' else '-'} x {VELOCITY_NAMES[rotation]}"
+            terms.append((f"the {fin.name} fin's lift -k |u| ({flow}) at u = 0 with cross-flow", 0, here))
+            out |= here
+    return out, terms
 
 
 def _map_coefficients(hydro: Hydrodynamics, fn) -> Hydrodynamics:

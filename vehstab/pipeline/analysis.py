@@ -63,10 +63,18 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
     family = _family(motion)
     mp0 = mass_properties(vehicle)
     with np.errstate(all="ignore"):
-        state = family.build(mp0, motion)
+        built = family.solve(mp0, motion)
+    state = built.state
     shape = state.shape[:-1]
     mp = _broadcast_flat(mp0, shape)
     state = state.reshape(-1, 9)
+    if built.velocities is not None:
+        velocities = np.broadcast_to(built.velocities, shape + (6,)).reshape(-1, 6).copy()
+        exact = np.ones(state.shape[0], bool)
+    else:
+        with np.errstate(all="ignore"):
+            velocities = np.concatenate(dynamics.velocities(mp, state[:, :6]), axis=-1)
+        exact = np.zeros(state.shape[0], bool)
     n_pts = state.shape[0]
     model_dim = np.where(mp.cg_offset == 0, 6, 9)
     physical = positive_kinetic_energy(mp)
@@ -87,7 +95,7 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
         orbit_dim[idx] = orbit_dimension(mu_s, tol.rank_tol)
     points = Points(mp=mp, state=state, model_dim=model_dim, residual=residual, orbit_dim=orbit_dim,
                     error_code=np.full(n_pts, -1), infeasible=family.infeasible, residual_rtol=tol.residual_rtol,
-                    batch_shape=shape)
+                    batch_shape=shape, velocities=velocities, exact_velocities=exact)
     points.fail(residual > tol.residual_rtol, RESIDUAL_ERROR)
     points.fail(~state_ok, INFEASIBLE_ERROR)
     points.fail(~props_ok, NONFINITE_INPUT_ERROR)

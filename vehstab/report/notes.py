@@ -140,6 +140,20 @@ def ill_conditioned_note(conditioning: dict[str, Any], growth: float, growth_tol
             f"confirmed nor excluded, and {evidence} at this conditioning is not claimed as stability")
 
 
+def kink_note(kink: dict[str, Any], verdict: str, growth: float) -> str:
+    """Why a motion where the forces are not differentiable is unstable or inconclusive
+    (``stability.dissipative.smoothness``)."""
+    up, down = kink["one_sided_growth_rates"]
+    what = (f"the forces are not differentiable at this motion ({'; '.join(kink['terms'])}), so it has no "
+            "linearisation; the one-sided ones (d|x|/dx = +1 and -1 at the kink) have largest real parts "
+            f"{up:.4g} and {down:.4g} 1/s")
+    if verdict == "unstable":
+        side = f"{', '.join(kink['velocities'])} {'>' if kink['unstable_side'] > 0 else '<'} 0"
+        return (f"unstable: {what}. On the side {side}, a real mode grows at "
+                f"{growth:.4g} 1/s and stays on that side, where the field is smooth: perturbations along it grow")
+    return f"inconclusive: {what}, and neither side has a growing real mode that stays on its own side"
+
+
 def _theorem_blocked_by_couplings(batch: BatchAnalysis, i: int) -> bool:
     """An axial motion with P != 0 (where Theorems 1-3 speak) of a vehicle whose added-mass
     couplings break Leonard's structure."""
@@ -170,7 +184,9 @@ def dissipative_notes(block: dict[str, Any], layer: DissipativeResult, i: int, i
     notes = []
     if verdict is None:
         return ["computation failed: the ideal-fluid layer failed at this point"]
-    if verdict == "asymptotically_stable":
+    if block.get("nondifferentiable"):
+        notes.append(kink_note(block["nondifferentiable"], verdict, growth))
+    elif verdict == "asymptotically_stable":
         notes.append(f"asymptotically stable: every mode decays, the slowest at {_rate_text(growth)}")
     elif verdict == "unstable":
         lead = max((complex(*z) for z in block["eigenvalues"]), key=lambda z: z.real)

@@ -16,6 +16,7 @@ import numpy as np
 
 from vehstab.physics.dynamics import MODELS
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
+from vehstab.physics.forces import VELOCITY_NAMES
 from vehstab.physics.mass_properties import MassProperties, added_mass_matrix
 from vehstab.physics.vehicle import Vehicle
 from vehstab.report.notes import dissipative_notes, result_notes
@@ -170,6 +171,12 @@ def dissipative_dict(layer: DissipativeResult | None, i: int, ideal: Verdict | N
     conditioning = conditioning_dict(layer, i)
     if conditioning is not None:
         out["conditioning"] = conditioning
+    if layer.kinked[i]:                   # only where the forces are not differentiable at nu_e
+        here = [(what, k) for what, k, where in layer.kink_terms if i in where]
+        out["nondifferentiable"] = {"terms": [what for what, _ in here],
+                                    "velocities": [VELOCITY_NAMES[k] for k in sorted({k for _, k in here})],
+                                    "one_sided_growth_rates": layer.one_sided[i].tolist(),
+                                    "unstable_side": int(layer.kink_unstable[i]) or None}
     out["notes"] = dissipative_notes(out, layer, i, ideal)
     return finite_or_none(out)
 

@@ -67,6 +67,10 @@ class Points:
     (leonard-9); ``residual`` the scaled |mu_dot| at the built state; ``orbit_dim`` the
     coadjoint orbit's dimension; ``error_code`` indexes ``ERRORS`` (-1: no error), and
     ``infeasible`` is the family's message for points it could not build.
+
+    ``velocities`` (N, 6) are (Omega, v) in rad/s and m/s: the motion's own where the family
+    knows them (``exact_velocities``), else rebuilt from the state through the inverse
+    inertia (with its round-off).
     """
 
     mp: MassProperties
@@ -78,6 +82,8 @@ class Points:
     infeasible: str
     residual_rtol: float
     batch_shape: tuple[int, ...] = ()
+    velocities: Array | None = None
+    exact_velocities: NDArray[np.bool_] | None = None
 
     def __len__(self) -> int:
         return self.state.shape[0]

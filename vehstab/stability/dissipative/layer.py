@@ -26,19 +26,20 @@ Everything is batched over one flat axis N; SI units.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import dynamics
-from vehstab.physics.forces import Hydrodynamics, broadcast_hydro, hydro_force, hydro_force_jacobian, take_hydro
+from vehstab.physics.forces import Hydrodynamics, broadcast_hydro, hydro_force, hydro_force_jacobian, kinks, take_hydro
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.scaling import balanced_scales, force_rate, froude_time, motion_rate
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.dissipative import fast as dissipative_fast
 from vehstab.stability.dissipative.closed_form import CLOSED_FORMS, THRESHOLD_FORMS
+from vehstab.stability.dissipative.smoothness import one_sided, points_nu
 from vehstab.stability.modes.modes import dof_energy_shares, label_from_shares
 from vehstab.stability.protocol import Column, Layer
 from vehstab.stability.results import BatchAnalysis, LayerResult, Points, Spectrum
@@ -96,11 +97,20 @@ class DissipativeResult(LayerResult):
     Routh-Hurwitz check, ``closed_form.CLOSED_FORMS``) plus ``thrust`` (N, 6), the holding
     (X, Y, Z, K, M, N) in N and N m; ``mode_shares`` (N, 6), the energy shares of the
     leading mode of unstable and inconclusive points (``mode_name``; NaN otherwise); and
-    ``fin_out_of_range`` (``FIN_*``)."""
+    ``fin_out_of_range`` (``FIN_*``).  ``kinked`` marks the points where the forces are not
+    differentiable at nu_e (``forces.kinks``); ``kink_terms`` lists (what kinks, the velocity
+    whose |.| kinks, the indices of its points), ``one_sided`` (N, 2) the largest real parts of the one-sided
+    linearisations there, and ``kink_unstable`` the side (+1: the kinked velocities
+    positive, -1: negative) that proves instability at a kinked point, 0 where none does
+    (``smoothness.one_sided``): the first are unstable, the others inconclusive."""
 
     thrust: Array
     mode_shares: Array
     fin_out_of_range: NDArray[np.int8]
+    kinked: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
+    kink_terms: list = field(default_factory=list)
+    one_sided: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    kink_unstable: NDArray[np.int8] = field(default_factory=lambda: np.zeros(0, np.int8))
 
 
 def decide(growth: Array, growth_tol: Array) -> NDArray[np.int8]:
@@ -127,10 +137,12 @@ def sphere_tangent_basis(gamma: Array) -> Array:
     return np.stack([e1, dynamics.cross(unit, e1)], axis=-1)
 
 
-def holding_forces(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array) -> tuple[Array, Array]:
+def holding_forces(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array,
+                   nu: Array | None = None) -> tuple[Array, Array]:
     """The holding thrust (N, 6), -F(nu_e), at equilibria mu (N, n), and dF/dnu (N, 6, 6)
-    there (rows X..N, columns u..r)."""
-    nu = dynamics.sname_velocities(mp, mu)
+    there (rows X..N, columns u..r); nu_e (N, 6) is the motion's own (``smoothness.motion_nu``)
+    where given, else rebuilt from mu."""
+    nu = dynamics.sname_velocities(mp, mu) if nu is None else nu
     thrust = -hydro_force(hydro, rho, nu) + 0.0                # + 0.0: no -0.0 in the output
     return thrust, hydro_force_jacobian(hydro, rho, nu)
 
@@ -206,15 +218,16 @@ FIN_IN_RANGE, FIN_NO_FLOW, FIN_OFF_AXIS = 0, 1, 2
 THRUST_ROUNDOFF = 64 * np.finfo(float).eps    # relative to the largest holding component
 
 
-def fin_out_of_range(mp: MassProperties, hydro: Hydrodynamics, mu: Array, rtol: float) -> NDArray[np.int8]:
+def fin_out_of_range(mp: MassProperties, hydro: Hydrodynamics, nu: Array, rtol: float) -> NDArray[np.int8]:
     """Where a model with fins is used off its range (docs/physics.md, "Hydrodynamic forces,
     fins and thrust": the fin formula is for motion along +-b1): ``FIN_NO_FLOW`` at rest (no lift, and none is missing),
     ``FIN_OFF_AXIS`` where the off-axis speed (v, w, a Omega) is above rtol |u| (broadside
-    or spinning, where real fins would feel cross-flow the formula leaves out)."""
-    out = np.full(mu.shape[0], FIN_IN_RANGE, np.int8)
+    or spinning, where real fins would feel cross-flow the formula leaves out).  ``nu`` is
+    nu_e (N, 6) in SNAME order."""
+    out = np.full(nu.shape[0], FIN_IN_RANGE, np.int8)
     if not hydro.fins:
         return out
-    omega, v = dynamics.velocities(mp, mu)
+    v, omega = nu[:, 0:3], nu[:, 3:6]
     off = np.sqrt(v[:, 1] ** 2 + v[:, 2] ** 2 + np.sum(omega**2, axis=-1) * mp.length_scale**2)
     out[off > rtol * np.abs(v[:, 0])] = FIN_OFF_AXIS
     out[(v[:, 0] == 0) & (off == 0)] = FIN_NO_FLOW
@@ -241,23 +254,26 @@ def analyse(vehicle: Vehicle, points: Points, tol: DissipativeTolerances | None 
     hydro = broadcast_hydro(vehicle.hydrodynamics, shape)
     out = DissipativeResult(TABLE, TABLE.full(n_pts), Spectrum.empty(n_pts),
                             None if fast else ClosedFormResult.empty(tuple(CLOSED_FORMS.values()), n_pts), tol,
-                            np.full((n_pts, 6), np.nan), np.full((n_pts, 6), np.nan), np.zeros(n_pts, np.int8))
+                            np.full((n_pts, 6), np.nan), np.full((n_pts, 6), np.nan), np.zeros(n_pts, np.int8),
+                            np.zeros(n_pts, bool), [], np.full((n_pts, 2), np.nan), np.zeros(n_pts, np.int8))
+    nu = points_nu(points)
     for n in (6, 9):
         idx = np.flatnonzero(points.ok & (points.model_dim == n))
         if idx.size == n_pts:                         # one model everywhere: no copies
-            _analyse_model(points.mp, hydro, rho, points.state[:, :n], idx, tol, out, fast)
+            _analyse_model(points.mp, hydro, rho, points.state[:, :n], nu, idx, tol, out, fast)
         elif idx.size:
-            _analyse_model(points.mp.take(idx), take_hydro(hydro, idx), rho[idx], points.state[idx, :n], idx, tol,
-                           out, fast)
+            _analyse_model(points.mp.take(idx), take_hydro(hydro, idx), rho[idx], points.state[idx, :n], nu[idx],
+                           idx, tol, out, fast)
     return out
 
 
-def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array, idx: NDArray[np.intp],
-                   tol: DissipativeTolerances, out: DissipativeResult, fast: bool = False) -> None:
+def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Array, nu: Array,
+                   idx: NDArray[np.intp], tol: DissipativeTolerances, out: DissipativeResult,
+                   fast: bool = False) -> None:
     """Spectrum, verdict, undamped mode and closed form for points of one model."""
-    thrust, dnu = holding_forces(mp, hydro, rho, mu)
-    # nu(mu_e) carries round-off (e.g. Omega2 ~ 1e-17 rad/s at a cruise, from a cancellation
-    # in A Pi + B^T P), and so does F(nu_e): a holding-thrust component at that level is 0.
+    thrust, dnu = holding_forces(mp, hydro, rho, mu, nu)
+    # F(nu_e) carries round-off (its terms cancel, and a rebuilt nu_e has ~1e-17 of it):
+    # a holding-thrust component at that level is 0.
     size = np.max(np.abs(thrust), axis=-1, keepdims=True)
     thrust = np.where(np.abs(thrust) <= THRUST_ROUNDOFF * size, 0.0, thrust)
     restricted, d, kernel = restricted_forced_linearisation(mp, mu, dnu)
@@ -293,11 +309,29 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
                            & (base_tol > RATE_RTOL * rate))
     ill = (codes != TABLE.unstable) & (hidden > RATE_RTOL * rate)
     codes[ill] = TABLE.inconclusive
+    # Where the forces are not differentiable at nu_e, no linearisation exists: the point is
+    # inconclusive unless one side proves instability (``smoothness``).
+    kinked, terms = kinks(hydro, rho, nu)
+    codes[kinked] = TABLE.inconclusive
+    sub = np.flatnonzero(kinked & finite)
+    if sub.size:
+        sub_mp = mp.take(sub)
+        sides = one_sided(lambda d_f: restricted_forced_linearisation(sub_mp, mu[sub], d_f),
+                          dynamics.velocity_jacobian(sub_mp), take_hydro(hydro, sub), rho[sub], nu[sub],
+                          [(k, where[sub]) for _, k, where in terms], tol.growth_rtol)
+        out.one_sided[idx[sub]] = sides.growth
+        out.kink_unstable[idx[sub]] = sides.side
+        proven = sub[sides.proven]
+        codes[proven] = TABLE.unstable
+        growth[proven] = sides.growth_rate[sides.proven]
+        eig[proven] = sides.eigenvalues[sides.proven, :eig.shape[-1]]
     codes[~(finite & np.isfinite(growth))] = ERROR_CODE
     out.thrust[idx] = thrust
     out.spectrum.store(idx, eig, mu.shape[-1] - m, growth, growth_tol)
     out.spectrum.rate_scale[idx], out.spectrum.hidden_growth[idx] = rate, hidden
     out.spectrum.ill_conditioned[idx] = ill & (codes != ERROR_CODE)
+    out.kinked[idx] = kinked & (codes != ERROR_CODE)
+    out.kink_terms.extend((what, k, idx[where & (codes != ERROR_CODE)]) for what, k, where in terms)
     out.verdict[idx] = codes
     if fast:
         return          # a sweep's rows carry the verdict and growth rate, nothing below
@@ -306,7 +340,7 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
     if lead.size:
         out.mode_shares[idx[lead]] = leading_mode(mp.take(lead), restricted[lead], d[lead],
                                                   None if kernel is None else kernel[lead], tol.mode_rtol)
-    out.fin_out_of_range[idx] = fin_out_of_range(mp, hydro, mu, tol.fin_axis_rtol)
+    out.fin_out_of_range[idx] = fin_out_of_range(mp, hydro, nu, tol.fin_axis_rtol)
     for k, form in enumerate(CLOSED_FORMS.values()):
         check = form.check(mp, mu, dnu, tol.structure_rtol)
         cf_codes, holds = decide_closed_form(form, check, tol.condition_rtol, TABLE)
@@ -378,7 +412,7 @@ class DissipativeLayer(Layer):
             return out
         shape = batch.batch_shape
         points = batch.points
-        mp, mu = points.mp.take(todo), points.state[todo]
+        mp, mu, nu = points.mp.take(todo), points.state[todo], points_nu(points)[todo]
         hydro = take_hydro(broadcast_hydro(vehicle.hydrodynamics, shape), todo)
         rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), shape).reshape(-1)[todo]
         models = points.model_dim[todo]
@@ -388,7 +422,7 @@ class DissipativeLayer(Layer):
                 if sub.size == 0:
                     continue
                 sub_mp, sub_mu = mp.take(sub), mu[sub, :n_dim]
-                _, dnu = holding_forces(sub_mp, take_hydro(hydro, sub), rho[sub], sub_mu)
+                _, dnu = holding_forces(sub_mp, take_hydro(hydro, sub), rho[sub], sub_mu, nu[sub])
                 check = form.check(sub_mp, sub_mu, dnu, d.tolerances.structure_rtol)
                 codes, holds = decide_closed_form(form, check, d.tolerances.condition_rtol, TABLE)
                 out.record(len(own.forms) + k, check, codes, holds, check.applies, todo[sub])
