@@ -258,7 +258,7 @@ class StateMotion:
     gravity_direction
         Gamma, a unit vector (..., 3); may be None when cg_offset = 0.
     refine
-        Newton-solve for the nearest relative equilibrium before classifying.
+        Newton-solve for a relative equilibrium near the given state before classifying (refused when none is found near it).
     fixed
         Components held fixed while refining, e.g. ("velocity", "gravity_direction[2]").
     """
@@ -328,5 +328,9 @@ FAMILIES: dict[str, Family] = {
                       "no tilt can balance the Munk moment: |m g l| is too small for this speed and angle "
                       "(an oblique translation needs |(m_k - m3) v_k v3| <= |m g l|; with cg_offset 0, only "
                       "angle 0 or 90 degrees)"),
-    "state": Family(StateMotion, state_steady, "refinement found no relative equilibrium near the given state"),
+    "state": Family(StateMotion, state_steady,
+                    "refinement found no relative equilibrium near the given state (it converges to a relative "
+                    "residual of 1e-12 only far from it, moving the velocities by more than half their size, e.g. "
+                    "towards rest, or not at all); expected a state closer to a steady motion, or fewer fixed "
+                    "components"),
 }

@@ -4,6 +4,20 @@
 minimum-norm steps (pseudo-inverse), over the components the user did not fix.  Minimum
 -norm steps from the given state converge to a nearby equilibrium (to first order the
 nearest one in the scaled coordinates of ``vehstab.physics.scaling``).  Batched.
+
+Rest is an equilibrium too, and the field is quadratic in the velocities: with l = 0 (and
+the fixed velocities zero) f(s x) = s^2 f(x), so every equilibrium lies on a ray, and a
+Gauss-Newton step may as well shrink the state as turn it (x -> x / 2 solves the linearised
+equations exactly); the same holds with Gamma held along e3.  An absolute residual test
+then stops at a state shrunk 2^18 times, an equilibrium of nothing.  So:
+
+* convergence is tested on the relative residual (``relative_residual``: the residual over
+  the size of the terms that cancel in it);
+* in that homogeneous case each step is solved within the hyperplane normal to the ray
+  through the current state, and the state is put back on the sphere of the start's size;
+* no step changes the velocities by more than ``_STEP`` of their size (a trust region);
+* a result whose velocities moved by more than ``_NEAR`` of the start's is refused: no
+  equilibrium near the start (NaN rows, reported as infeasible).
 """
 
 from __future__ import annotations
@@ -20,7 +34,16 @@ from vehstab.physics.mass_properties import MassProperties
 Array = NDArray[np.float64]
 
 _MAX_STEPS = 60
-_TOL = 1e-14          # scaled residual at which the iteration stops
+# Relative residual (``relative_residual``: |mu_dot| over the size of the terms that cancel in
+# it) at which the iteration stops, and the most a refined state may keep.  Gauss-Newton
+# converges quadratically, to the ~1e-16 round-off of those terms.
+_RTOL = 1e-14
+_TOL = 1e-14          # the scaled residual at round-off
+_ACCEPT_RTOL = 1e-12
+# A refined state is "near the start" when its velocities moved by at most this fraction of
+# the start's (Froude-scaled): a collapse towards rest moves them by all of it.
+_NEAR = 0.5
+_STEP = 0.1           # the longest step of (Omega, v), as a fraction of their scaled size
 _BLOCKS = {"velocity": ("omega", "velocity", "gravity_direction"), "momentum": ("Pi", "P", "gravity_direction")}
 
 
@@ -52,16 +75,43 @@ def fixed_mask(fixed: tuple[str, ...], velocity_form: bool) -> NDArray[np.bool_]
     return mask
 
 
+def relative_residual(mp: MassProperties, mu: Array, weight: Array) -> Array:
+    """|mu_dot| over the size of the terms that cancel in it, (...), both block-scaled
+    (``scaling.state_scales``, times tau): for Pi_dot = Pi x Omega + P x v - m g l Gamma x e3
+    the size is |Pi| |Omega| + |P| |v| + |m g l| |Gamma|, for P_dot = P x Omega |P| |Omega|,
+    for Gamma_dot = Gamma x Omega |Gamma| |Omega| (and |Gamma|^2 - 1 relative to 1).
+    Unlike the scaled residual it does not vanish as the state shrinks towards rest; it is
+    0 where both are 0."""
+    from vehstab.physics.scaling import froude_time, state_scales
+
+    d, _ = state_scales(mp, 9)
+    tau = froude_time(mp)[..., None]
+    omega, v = dynamics.velocities(mp, mu)
+    size = lambda x: np.sqrt(np.sum(x * x, axis=-1, keepdims=True))          # noqa: E731
+    pi, p, gamma = mu[..., 0:3], mu[..., 3:6], mu[..., 6:9]
+    terms = np.concatenate([
+        np.repeat(size(pi) * size(omega) + size(p) * size(v) + np.abs(mp.mgl)[..., None] * size(gamma), 3, -1),
+        np.repeat(size(p) * size(omega), 3, -1), np.repeat(size(gamma) * size(omega), 3, -1)], axis=-1) / d * tau
+    f = dynamics.vector_field(mp, mu) / d * tau
+    norm_resid = np.sum(gamma**2, axis=-1, keepdims=True) - 1.0
+    num = np.sqrt(np.sum((f * weight[..., :9]) ** 2, axis=-1) + (norm_resid[..., 0] * weight[..., 9]) ** 2)
+    den = np.sqrt(np.sum((terms * weight[..., :9]) ** 2, axis=-1) + weight[..., 9] ** 2)
+    return np.where(num == 0, 0.0, num / np.where(den > 0, den, 1.0))
+
+
 def refine_state(mp: MassProperties, given: Array, fixed: tuple[str, ...], velocity_form: bool) -> Array:
-    """Gauss-Newton on the free components until f(mu) = 0 and |Gamma| = 1 (scaled).
+    """Gauss-Newton on the free components until f(mu) = 0 and |Gamma| = 1, to a relative
+    residual of ``_RTOL`` (``relative_residual``).
 
     ``given`` holds the user's variables, (Omega, v, Gamma) or (Pi, P, Gamma); the result
-    is the state (Pi, P, Gamma).  Points that do not converge come back as NaN rows
-    (reported as infeasible).
+    is the state (Pi, P, Gamma).  Points that do not converge, or converge to an
+    equilibrium that is not near the start (velocities moved by more than ``_NEAR`` of
+    theirs), come back as NaN rows (reported as infeasible: no equilibrium near the start).
     """
     from vehstab.physics.scaling import froude_time, state_scales
 
-    free = ~fixed_mask(fixed, velocity_form)
+    mask = fixed_mask(fixed, velocity_form)
+    free = ~mask
     shape = given.shape[:-1]
     mp_b = mp.broadcast_to(shape)
     d, _ = state_scales(mp_b, 9)
@@ -79,24 +129,65 @@ def refine_state(mp: MassProperties, given: Array, fixed: tuple[str, ...], veloc
     to_state = np.zeros(shape + (9, 9))
     to_state[..., 6:, 6:] = np.eye(3)
     to_state[..., :6, :6] = coupling if velocity_form else np.eye(6)
+    # Where every fixed (Omega, v) component is zero and gravity's moment drops out (l = 0,
+    # or Gamma held with Gamma x e3 = 0), the equilibria form a cone: f(s x) has the terms
+    # s^2 (Pi_dot, P_dot) and s Gamma x Omega, which vanish together.  The Newton step then
+    # prefers to rescale along the ray through x (x -> x / 2 solves the linearised
+    # equations exactly at l = 0), which leads to rest.
+    fixed_motion = np.where(mask[:6], given[..., :6], 0.0)
+    level = np.all(mask[6:]) & (given[..., 6] == 0) & (given[..., 7] == 0)
+    homogeneous = ((six[..., 0] | level) & np.all(fixed_motion == 0, axis=-1))[..., None]
+    ray = np.r_[np.ones(6), np.zeros(3)] * free
+    start_size = np.sqrt(np.sum((x / x_scale * ray) ** 2, axis=-1, keepdims=True))
     for _ in range(_MAX_STEPS):
         mu = np.einsum("...ij,...j->...i", to_state, x)
         resid = np.concatenate([dynamics.vector_field(mp_b, mu) / d * tau,
                                 (np.sum(mu[..., 6:] ** 2, axis=-1, keepdims=True) - 1.0)], axis=-1) * weight
-        if np.all(np.linalg.norm(resid, axis=-1) < _TOL):
+        # Converged: relatively at round-off, or absolutely (scaled) at round-off and
+        # relatively acceptable (a state shrunk towards rest is only the second half of that).
+        relative = relative_residual(mp_b, mu, weight)
+        if np.all((relative < _RTOL) | ((np.linalg.norm(resid, axis=-1) < _TOL) & (relative < _ACCEPT_RTOL))):
             break
         jac = dynamics.jacobian(mp_b, mu) / d[..., :, None] * tau[..., None] @ to_state
         norm_row = np.einsum("...i,...ij->...j", np.concatenate([np.zeros(shape + (6,)), 2.0 * mu[..., 6:]], axis=-1),
                              to_state)
         jac = np.concatenate([jac, norm_row[..., None, :]], axis=-2) * weight[..., None]
         jac_free = jac * x_scale[..., None, :] * free
+        # Homogeneous: solve within the hyperplane normal to the ray through x (J P, with P
+        # the projector onto it), where the equilibrium nearest the start is isolated.
+        radial = x / x_scale * ray
+        length = np.sqrt(np.sum(radial * radial, axis=-1, keepdims=True))
+        unit = np.where(homogeneous & (length > 0), radial / np.where(length > 0, length, 1.0), 0.0)
+        jac_free = jac_free - np.einsum("...ij,...j,...k->...ik", jac_free, unit, unit)
         step = -np.einsum("...ij,...j->...i", np.linalg.pinv(jac_free, rcond=1e-10), resid)
+        # A trust region on the motion: no step changes the scaled (Omega, v) by more than
+        # _STEP of their size, so that a far equilibrium (a fast screw motion from a slow
+        # start) is not jumped to.  Gamma, on its sphere, may tilt freely.
+        motion = np.r_[np.ones(6), np.zeros(3)]
+        reach = _STEP * np.sqrt(np.sum((x / x_scale * motion) ** 2, axis=-1, keepdims=True))
+        length = np.sqrt(np.sum((step * motion) ** 2, axis=-1, keepdims=True))
+        step = step * np.where((length > reach) & (reach > 0), reach / np.where(length > 0, length, 1.0), 1.0)
         # Zeroed columns give (numerically) zero rows of the pseudo-inverse, but not
         # exactly: mask the step so fixed components keep their given values bit for bit.
         x = x + step * x_scale * free
+        # Homogeneous: back onto the sphere of the start's size (the steps are normal to the
+        # ray, so they only grow it), where the cone of equilibria is met near the start.
+        moving = x / x_scale * ray
+        size = np.sqrt(np.sum(moving * moving, axis=-1, keepdims=True))
+        x = np.where(homogeneous & (size > 0), x - moving * x_scale + moving * x_scale * start_size
+                     / np.where(size > 0, size, 1.0), x)
     mu = np.einsum("...ij,...j->...i", to_state, x)
-    resid = np.linalg.norm(np.concatenate([dynamics.vector_field(mp_b, mu) / d * tau,
-                                           np.sum(mu[..., 6:] ** 2, axis=-1, keepdims=True) - 1.0], axis=-1)
-                           * weight, axis=-1)
-    mu[resid > 1e3 * _TOL] = np.nan
+    start = np.einsum("...ij,...j->...i", to_state, given)
+    moved = _velocity_distance(mp_b, mu, start)
+    size = _velocity_distance(mp_b, start, np.zeros_like(start))
+    mu[(relative_residual(mp_b, mu, weight) > _ACCEPT_RTOL) | (moved > _NEAR * size)] = np.nan
     return mu
+
+
+def _velocity_distance(mp: MassProperties, a: Array, b: Array) -> Array:
+    """|(Omega, v)(a) - (Omega, v)(b)| in Froude units (Omega tau, v tau / a), (...)."""
+    from vehstab.physics.scaling import froude_time
+
+    tau = froude_time(mp)[..., None]
+    omega, v = dynamics.velocities(mp, a - b)
+    return np.sqrt(np.sum((omega * tau) ** 2, axis=-1) + np.sum((v * tau / mp.length_scale[..., None]) ** 2, axis=-1))
