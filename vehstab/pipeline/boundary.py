@@ -5,7 +5,8 @@ classification along one parameter p in [lo, hi]:
 
 1. **Bracket.** Classify a grid of ``samples`` values (one batched ``classify`` call) and
    take every adjacent pair whose verdicts differ.  An isolated ``inconclusive`` sample
-   (a grid point that lands on the boundary itself) is merged into its neighbours' change.
+   (a grid point that may land on the boundary itself) is merged into its neighbours'
+   change, and that change is looked into (step 3).
 2. **Refine.** Bisect every bracket at once (one batched call per step):
    - on the sign of the energy-Casimir margin when one side is certified
      (``lyapunov_stable``) and the margin changes sign: the margin is linear in the
@@ -13,10 +14,20 @@ classification along one parameter p in [lo, hi]:
    - otherwise on the verdict itself.  Where one side is unstable, the growth rate leaves
      zero like sqrt(|p - p*|), so the verdict can only resolve p* to about the square of
      the growth tolerance; the bisected value is then polished by extrapolating growth^2,
-     which is linear in p near p*, from two points just inside the unstable side.
+     which is linear in p near p*, from two points just inside the unstable side.  In the
+     dissipative layer, from the side the growth rate decides (unstable or
+     asymptotically stable), with the power read off the two points (a damped mode
+     crosses linearly, an undamped one like a square root).
    Bisection stops when the bracket is narrower than ``rtol`` times the magnitude of its
    ends (with a floor of 1e-15 * max(|lo|, |hi|) for a threshold at p = 0).
-3. **Closed form.** Where one of Leonard's theorems applies on both sides, the condition
+3. **Look between.** Where a change skips a verdict of the layer's table (unstable ->
+   lyapunov_stable, unstable -> asymptotically_stable) or steps over a lone inconclusive
+   sample, the end of the lower verdict's region and the start of the upper one's are
+   found by bisection on the verdict (polished by the growth rate where it decides; the
+   sign root where it bounds a side exactly, as the margin does the certified one).  A
+   band between them wider than ``brackets._BAND_ATOL`` tolerances is a verdict of its own,
+   narrower than a sample step perhaps, and gets its two thresholds (``brackets.split_bands``).
+4. **Closed form.** Where one of Leonard's theorems applies on both sides, the condition
    whose truth flips is solved for p the same way, on the sign of lhs - rhs of the closed
    form alone, and the two values are compared.
 
@@ -45,6 +56,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.pipeline.analysis import build_points, classify, closed_form_values
+from vehstab.pipeline.brackets import (Build, Changes, bisect, brackets, layer_status, polish_by_growth, polish_side,
+                                       skips, split_bands)
 from vehstab.stability.closed_form import ClosedFormResult, Condition
 from vehstab.stability.ideal.layer import TABLE as IDEAL_TABLE
 from vehstab.stability.ideal.tolerances import Tolerances
@@ -54,9 +67,6 @@ from vehstab.stability.results import ERROR_LABELS, BatchAnalysis
 from vehstab.stability.verdicts import ERROR_CODE, Verdict
 
 Array = NDArray[np.float64]
-Build = Callable[[Array, Array], tuple]           # (p values, q values) -> (Vehicle, motion)
-
-_MAX_BISECTIONS = 200
 
 
 @dataclass(frozen=True)
@@ -96,51 +106,12 @@ class Threshold:
                 "collision_frequency": None if self.mechanism is None else self.mechanism["frequency"]}
 
 
-def _status(batch: BatchAnalysis, layer: Layer) -> NDArray[np.int64]:
-    """The layer's verdict code of each point, or -2 - error_code where it failed: a change
-    from "no equilibrium" to "non-physical" is a change too (a point the ideal layer
-    failed fails in every layer)."""
-    verdict = batch.layers[layer.name].verdict
-    return np.where(verdict == ERROR_CODE, -2 - batch.points.error_code, verdict)
-
-
 def _verdict(code: int, layer: Layer) -> Verdict | None:
     return None if code < 0 else layer.table.by_code[int(code)]
 
 
 def _error_label(code: int) -> str | None:
     return ERROR_LABELS[-2 - int(code)] if code <= -2 else None
-
-
-def _brackets(codes: NDArray[np.int8], inconclusive: int = IDEAL_TABLE.inconclusive) -> list[tuple[int, int]]:
-    """Index pairs (i, j), j > i, of adjacent samples whose verdicts differ, skipping
-    isolated inconclusive samples between two different verdicts."""
-    out = []
-    i = 0
-    n = len(codes)
-    while i < n - 1:
-        j = i + 1
-        if codes[j] == inconclusive and codes[i] != inconclusive and j + 1 < n and codes[j + 1] != inconclusive:
-            j += 1
-        if codes[j] != codes[i]:
-            out.append((i, j))
-        i = j
-    return out
-
-
-def _bisect(side: Callable[[Array, Array], NDArray[np.bool_]], lo: Array, hi: Array, q: Array,
-            atol: Array) -> Array:
-    """Vectorised bisection: ``side(p, q)`` is True on the ``lo`` side of each root."""
-    lo, hi = lo.copy(), hi.copy()
-    for _ in range(_MAX_BISECTIONS):
-        active = np.abs(hi - lo) > atol
-        if not active.any():
-            break
-        mid = 0.5 * (lo + hi)
-        left = side(mid, q)
-        lo = np.where(active & left, mid, lo)
-        hi = np.where(active & ~left, mid, hi)
-    return 0.5 * (lo + hi)
 
 
 def _closed(layer: Layer, vehicle: object, motion: object, tolerances: Tolerances | None) -> ClosedFormResult:
@@ -191,22 +162,20 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     vehicle, motion = build(p_all, q_all)
     batch = classify(vehicle, motion, tolerances)
     shape = (len(q_values), samples)
-    codes = _status(batch, lay).reshape(shape)
+    codes = layer_status(batch, lay).reshape(shape)
     signed = lay.bisection_value(batch.layers[lay.name]).reshape(shape)
     forms = lay.threshold_forms(batch, vehicle)
     theorem, holds = forms.index.reshape(shape), forms.holds.reshape(shape + (-1,))
     found: list[tuple[int, int, int]] = [(row, i, j) for row in range(len(q_values))
-                                         for i, j in _brackets(codes[row], lay.table.inconclusive)]
+                                         for i, j in brackets(codes[row], lay.table.inconclusive)]
     results: list[list[Threshold]] = [[] for _ in q_values]
     if not found:
         return results
     rows = np.array([f[0] for f in found])
-    a = grid[[f[1] for f in found]]
-    b = grid[[f[2] for f in found]]
-    q = q_values[rows]
-    code_a = codes[rows, [f[1] for f in found]]
-    code_b = codes[rows, [f[2] for f in found]]
-    s_a, s_b = signed[rows, [f[1] for f in found]], signed[rows, [f[2] for f in found]]
+    ia, ib = np.array([f[1] for f in found]), np.array([f[2] for f in found])
+    a, b, q = grid[ia], grid[ib], q_values[rows]
+    code_a, code_b = codes[rows, ia], codes[rows, ib]
+    s_a, s_b = signed[rows, ia], signed[rows, ib]
     by_sign = lay.bisects_on_sign(code_a, code_b, s_a, s_b)
     sign_a = np.sign(s_a)
     atol = np.maximum(rtol * np.maximum(np.abs(a), np.abs(b)), 1e-15 * max(abs(lo), abs(hi)))
@@ -218,11 +187,11 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
 
     def side(p: Array, qq: Array) -> NDArray[np.bool_]:
         b_mid = evaluate(p, qq)
-        status = _status(b_mid, lay)
+        status = layer_status(b_mid, lay)
         by_status = np.where(into_error, status != code_b, status == code_a)
         return np.where(by_sign, np.sign(lay.bisection_value(b_mid.layers[lay.name])) == sign_a, by_status)
 
-    values = _bisect(side, a, b, q, atol)
+    values = bisect(side, a, b, q, atol)
     # A change that sits at an end of the interval within the classification's own
     # resolution (e.g. rest -> moving: the rank tolerance) is reported at the end itself.
     span = hi - lo
@@ -230,26 +199,37 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     values = np.where(at_end, np.where(np.abs(values - lo) < np.abs(values - hi), lo, hi), values)
     # A threshold within its own tolerance of zero is zero (e.g. bottom-heavy vs top-heavy).
     values = np.where(np.abs(values) <= atol, 0.0, values)
-    unstable = lay.table.unstable
     # Only between two classified verdicts: next to "no equilibrium" growth need not vanish.
-    polish = (~by_sign & ~at_end & (code_a >= 0) & (code_b >= 0)
-              & ((code_a == unstable) ^ (code_b == unstable))) & lay.polish
+    toward = polish_side(lay, code_a, code_b)
+    polish = ~by_sign & ~at_end & (code_a >= 0) & (code_b >= 0) & (toward != 0)
     if polish.any():
-        values[polish] = _polish_by_growth(evaluate, values[polish], q[polish],
-                                           np.where(code_b[polish] == unstable, 1.0, -1.0), atol[polish])
-    closed, condition, tid = _closed_forms(closed_form, a, b, q, theorem, holds, rows, found, atol, forms)
+        values[polish], polished = polish_by_growth(evaluate, lay, values[polish], q[polish], toward[polish],
+                                                     atol[polish], np.where(toward[polish] > 0, code_b[polish],
+                                                                            code_a[polish]))
+        # The ideal layer's Hamiltonian crossings always bear the polish out; a forced one
+        # that does not (growth vanishing faster than a root) keeps the verdict's value.
+        polish[np.flatnonzero(polish)] = polished | (lay.polish_power != 0)
     method = np.where(at_end, "endpoint", np.where(by_sign, lay.sign_method, np.where(polish, "growth", "verdict")))
+    changes = Changes(rows, q, a, b, code_a, code_b, values, method, atol, theorem[rows, ia], theorem[rows, ib],
+                       holds[rows, ia], holds[rows, ib])
+    # Where a change skips a verdict (unstable -> lyapunov_stable, unstable ->
+    # asymptotically_stable), or steps over a lone inconclusive sample, look between: a band
+    # of the verdict between, narrower than a sample step, has its own two thresholds.
+    look = ((skips(lay, code_a, code_b) | (ib - ia == 2)) & (code_a >= 0) & (code_b >= 0) & ~at_end)
+    if look.any():
+        changes = split_bands(changes, look, evaluate, build, lay, tolerances)
+    closed, condition, tid = _closed_forms(closed_form, changes, forms)
     # How stability is lost is a question about the ideal fluid's Hamiltonian spectrum.
-    mechanisms = (_mechanisms(evaluate, values, q, 0.1 * (hi - lo) / max(samples - 1, 1), lo, hi)
-                  if lay.hamiltonian else [None] * len(values))
-    for k, (row, _, _) in enumerate(found):
-        cf = closed[k]
-        results[row].append(Threshold(
-            value=float(values[k]), below=_verdict(code_a[k], lay), above=_verdict(code_b[k], lay),
+    mechanisms = (_mechanisms(evaluate, changes.value, q_values[changes.row], 0.1 * (hi - lo) / max(samples - 1, 1),
+                              lo, hi) if lay.hamiltonian else [None] * len(changes.value))
+    for k in range(len(changes.value)):
+        cf, below, above = closed[k], changes.code_a[k], changes.code_b[k]
+        results[changes.row[k]].append(Threshold(
+            value=float(changes.value[k]), below=_verdict(below, lay), above=_verdict(above, lay),
             closed_form=None if np.isnan(cf) else float(cf),
-            difference=None if np.isnan(cf) else float(values[k] - cf),
-            theorem=tid[k], condition=condition[k], method=str(method[k]),
-            tolerance=float(atol[k]), below_error=_error_label(code_a[k]), above_error=_error_label(code_b[k]),
+            difference=None if np.isnan(cf) else float(changes.value[k] - cf),
+            theorem=tid[k], condition=condition[k], method=str(changes.method[k]),
+            tolerance=float(changes.atol[k]), below_error=_error_label(below), above_error=_error_label(above),
             mechanism=mechanisms[k]))
     return results
 
@@ -274,50 +254,34 @@ def _mechanisms(evaluate: Callable, values: Array, q: Array, delta: float, lo: f
     return out
 
 
-def _polish_by_growth(evaluate: Callable, p0: Array, q: Array, direction: Array, atol: Array) -> Array:
-    """p* from growth^2 = c (p - p*) through two points on the unstable side of p0."""
-    step = 1e3 * atol * direction
-    p1, p2 = p0 + step, p0 + 2.0 * step
-    b1, b2 = evaluate(p1, q), evaluate(p2, q)
-    g1, g2 = b1.growth_rate**2, b2.growth_rate**2
-    unstable = IDEAL_TABLE.unstable
-    with np.errstate(divide="ignore", invalid="ignore"):
-        root = p1 - g1 * (p2 - p1) / (g2 - g1)
-    ok = ((b1.verdict == unstable) & (b2.verdict == unstable) & np.isfinite(root) & (g2 > g1)
-          & (np.abs(root - p0) <= 2e3 * atol))
-    return np.where(ok, root, p0)
-
-
-def _closed_forms(evaluate: Callable, a: Array, b: Array, q: Array, theorem: NDArray[np.int64],
-                  holds: NDArray[np.bool_], rows: NDArray[np.int64], found: list, atol: Array,
-                  forms: ClosedFormResult):
-    """Root of the theorem condition that flips across each bracket (NaN where none)."""
-    n = len(a)
+def _closed_forms(evaluate: Callable, c: Changes, forms: ClosedFormResult):
+    """Root of the theorem condition that flips across each change's bracket (NaN where none)."""
+    n = len(c.value)
     closed = np.full(n, np.nan)
     condition: list[str | None] = [None] * n
     tid: list[str | None] = [None] * n
     which = np.full(n, -1)
-    for k, (row, i, j) in enumerate(found):
-        t = theorem[row, i]
-        if t < 0 or t != theorem[row, j]:
+    for k in range(n):
+        t = c.theorem_a[k]
+        if t < 0 or t != c.theorem_b[k]:
             continue
-        flips = np.flatnonzero(holds[row, i] != holds[row, j])
+        flips = np.flatnonzero(c.holds_a[k] != c.holds_b[k])
         if len(flips):
             which[k] = flips[0]
             tid[k] = forms.forms[t].id
             condition[k] = forms.forms[t].conditions[flips[0]].expr
     sel = np.flatnonzero(which >= 0)
     if len(sel):
-        holds_a = holds[rows[sel], [found[k][1] for k in sel], which[sel]]
+        holds_a = c.holds_a[sel, which[sel]]
 
         def side(p: Array, qq: Array) -> NDArray[np.bool_]:
             result = evaluate(p, qq)
             lhs, rhs = result.lhs, result.rhs
-            c = which[sel]
-            diff = lhs[np.arange(len(p)), c] - rhs[np.arange(len(p)), c]
+            w = which[sel]
+            diff = lhs[np.arange(len(p)), w] - rhs[np.arange(len(p)), w]
             return (diff > 0) == holds_a
 
-        closed[sel] = _bisect(side, a[sel], b[sel], q[sel], atol[sel] * 1e-3)
+        closed[sel] = bisect(side, c.a[sel], c.b[sel], c.q[sel], c.atol[sel] * 1e-3)
     return closed, condition, tid
 
 
@@ -336,7 +300,7 @@ def condition_roots(build: Build, lo: float, hi: float, form_id: str,
         def side(p: Array, q: Array, c: int = c, left: Array = s[cross]) -> NDArray[np.bool_]:
             return np.sign(closed_form_values(*build(p, q), form_id)[c][1]) == left
 
-        roots = _bisect(side, x[cross], x[cross + 1], nan[cross], 1e-14 * np.maximum(1.0, np.abs(x[cross])))
+        roots = bisect(side, x[cross], x[cross + 1], nan[cross], 1e-14 * np.maximum(1.0, np.abs(x[cross])))
         exact = [x[i] for i in np.flatnonzero(s[1:-1] == 0) + 1 if s[i - 1] * s[i + 1] < 0 and np.isfinite(f[i])]
         out.append((condition, sorted(float(r) for r in [*roots, *exact])))
     return out

@@ -11,6 +11,8 @@ maps, the CLI's ``--layer``) goes through this protocol, never through a layer's
 * ``columns``: what a sweep row carries of it (names, kinds, netCDF attributes);
 * ``bisection_value`` and ``bisects_on_sign``: the quantity whose sign ``boundary``
   bisects between two verdicts where it is exact to round-off, and when it may;
+  ``polish``, ``polish_from`` and ``polish_power``: how a verdict bisection next to a
+  verdict the growth rate decides is moved to where the growth rate reaches zero;
 * ``threshold_forms``: the closed forms ``boundary`` solves for a threshold's value.
 """
 
@@ -57,7 +59,12 @@ class Layer:
     needs: str                       # the config key the layer needs ("" for none), for messages
     columns: tuple[Column, ...]
     sign_method: str                 # how boundary reports a sign bisection ("margin", "growth-root")
+    sign_edge: Any                   # the verdict whose region a sign bisection's root bounds exactly (the
+                                     # certified side's margin), or None (a growth root inside a band)
     polish: bool                     # whether boundary polishes a verdict bisection by the growth rate
+    polish_from: tuple               # the verdicts decided by the growth rate, from whose side it polishes
+    polish_power: int                # growth^power is linear in p at a threshold (2: a Hamiltonian
+                                     # spectrum's sqrt); 0: estimated at each threshold
     hamiltonian: bool                # a Hamiltonian spectrum: boundary reports how it loses stability, maps
                                      # draw Leonard's theorems and the mechanisms
 

@@ -371,7 +371,10 @@ class DissipativeLayer(Layer):
                {"long_name": "largest real part of the forced spectrum", "units": "1/s"}),
     )
     sign_method = "growth-root"
-    polish = False
+    sign_edge = None
+    polish = True
+    polish_from = (Verdict.UNSTABLE, Verdict.ASYMPTOTICALLY_STABLE)
+    polish_power = 0                  # estimated: linear at a damped mode, sqrt at an undamped one
     hamiltonian = False
 
     def present(self, vehicle: Vehicle) -> bool:

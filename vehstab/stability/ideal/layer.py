@@ -299,7 +299,10 @@ class IdealLayer(Layer):
                missing="none"),
     )
     sign_method = "margin"
+    sign_edge = Verdict.LYAPUNOV_STABLE
     polish = True
+    polish_from = (Verdict.UNSTABLE,)
+    polish_power = 2
     hamiltonian = True
 
     def present(self, vehicle: object) -> bool:
