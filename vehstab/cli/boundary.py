@@ -175,6 +175,10 @@ def _solve(cfg: Any, motion: Any, layer: Any, solve: str, within: Optional[str],
         raise ConfigError(f"--within: {solve} must stay > 0 (got LO = {lo:g} {param.unit})")
     if param.nonnegative and lo < 0:
         raise ConfigError(f"--within: {solve} must stay >= 0 (got LO = {lo:g} {param.unit})")
+    bounds = param.bounds_for(cfg.vehicle)
+    if bounds and (lo < bounds[0] or hi > bounds[1]):
+        raise ConfigError(f"--within: {solve} must lie between {bounds[0]:.3g} and {bounds[1]:.3g} {param.unit}, "
+                          f"where the model is meaningful (got {lo:g} to {hi:g})")
     q_values = over_axis.values if over_axis else np.array([np.nan])
 
     def build(p: np.ndarray, q: np.ndarray) -> tuple:

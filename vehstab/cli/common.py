@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sys
 import traceback
+import warnings
 from typing import Callable
 
 import typer
@@ -29,9 +30,17 @@ def fail(message: str, code: int) -> None:
 
 
 def run_guarded(body: Callable[[], int | None], debug: bool) -> None:
-    """Run a command body, mapping exceptions to one stderr line and an exit code."""
+    """Run a command body, mapping exceptions to one stderr line and an exit code.
+
+    No floating-point warning reaches stderr: overflow and invalid operations are detected
+    in the results (non-finite numbers become errors or nulls with a note), and numpy's or
+    scipy's RuntimeWarning (e.g. the integrator's step-size estimate on a diverging run)
+    would only be noise beside them.
+    """
     try:
-        code = body() or EXIT_OK
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            code = body() or EXIT_OK
     except typer.Exit:
         raise
     except (ConfigError, ModelError) as exc:

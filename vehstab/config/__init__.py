@@ -23,6 +23,7 @@ from typing import Any
 from vehstab.config.added_mass import parse_added_mass
 from vehstab.config.checker import Checker
 from vehstab.config.hydro import parse_hydrodynamics
+from vehstab.config.magnitudes import VehicleUnits
 from vehstab.config.motions import MOTION_PARSERS, default_motions, parse_motion
 from vehstab.config.yaml_loader import decode_text, parse_tree, read_source
 from vehstab.errors import ConfigError, ModelError
@@ -129,10 +130,11 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
         seen: dict[str, str] = {}
         motions = tuple(parse_motion(chk, item, f"equilibria[{i}]", cg, seen)
                         for i, item in enumerate(items))
-    hydro = parse_hydrodynamics(chk, tree["hydrodynamics"]) if "hydrodynamics" in tree else None
+    units = VehicleUnits.of(semi, rho, g)                 # the coefficients' bounds (config.magnitudes)
+    hydro = parse_hydrodynamics(chk, tree["hydrodynamics"], units=units) if "hydrodynamics" in tree else None
     added = None
     if "added_mass" in tree:
-        added, added_notes = parse_added_mass(chk, tree["added_mass"])
+        added, added_notes = parse_added_mass(chk, tree["added_mass"], units)
         notes.extend(added_notes)
     vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass,
                       cg_offset=cg, inertia=inertia, name=name, hydrodynamics=hydro, added_mass=added)

@@ -15,6 +15,7 @@ import re
 from typing import Any
 
 from vehstab.config.checker import Checker
+from vehstab.config.magnitudes import VehicleUnits
 from vehstab.physics.forces import FORCE_NAMES, VELOCITY_NAMES
 
 FORCES, VELOCITIES = "".join(FORCE_NAMES), "".join(VELOCITY_NAMES)     # SNAME order
@@ -44,12 +45,14 @@ def _suggestion(key: str) -> str:
     return close[0] if close else ""
 
 
-def parse_added_mass(chk: Checker, value: Any) -> tuple[tuple[tuple[float, ...], ...], list[str]]:
+def parse_added_mass(chk: Checker, value: Any, units: VehicleUnits | None = None
+                     ) -> tuple[tuple[tuple[float, ...], ...], list[str]]:
     """The ``added_mass`` mapping -> (M_A as a 6x6 tuple, notes).
 
     Raises ConfigError (positioned) for a value that is not a mapping, a name that is not
-    ``NAME_PATTERN`` (with a suggestion), a value that is not a finite number, or a
-    non-symmetric matrix (naming the two entries that differ).
+    ``NAME_PATTERN`` (with a suggestion), a value that is not a finite number (or, with
+    ``units``, beyond ``config.magnitudes``' bound), or a non-symmetric matrix (naming the
+    two entries that differ).
     """
     if not isinstance(value, dict):
         raise chk.fail("added_mass", "must be a mapping of SNAME coefficients",
@@ -65,6 +68,9 @@ def parse_added_mass(chk: Checker, value: Any) -> tuple[tuple[tuple[float, ...],
                            "X_udot or Y_rdot", key=True, hint=f"did you mean {guess!r}? " if guess else "")
         unit = coefficient_unit(*index)
         coeff[index] = chk.number(raw, path, f"a coefficient in {unit}")
+        if units is not None:              # kg m^k: k = 0, 1, 2 rotational indices (config.magnitudes)
+            chk.bounded(coeff[index], path, f"a coefficient in {unit}",
+                        units.limit(1, (index[0] >= 3) + (index[1] >= 3), 0), unit)
         names[index] = str(key)
     _check_symmetric(chk, coeff, names)
     matrix = tuple(tuple(-0.5 * (coeff.get((i, j), 0.0) + coeff.get((j, i), 0.0)) for j in range(6))

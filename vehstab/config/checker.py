@@ -76,6 +76,15 @@ class Checker:
                             f"{expected} between {bounds[0]:g} and {bounds[1]:g} {unit}")
         return x
 
+    def bounded(self, x: float, path: str, expected: str, limit: float, unit: str) -> float:
+        """``x`` (already a finite number) if |x| <= ``limit``, else a positioned refusal
+        (``config.magnitudes``)."""
+        from vehstab.config.magnitudes import limit_text
+
+        if abs(x) > limit:
+            raise self.fail(path, RANGE_WHY, f"{expected}, {limit_text(limit, unit)}")
+        return x
+
     def triple(self, value: Any, path: str, expected: str, item: str,
                bounds: tuple[float, float] | None = None) -> tuple[float, float, float]:
         """A list of exactly 3 positive finite numbers."""

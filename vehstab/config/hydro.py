@@ -21,13 +21,15 @@ from __future__ import annotations
 from typing import Any
 
 from vehstab.config.checker import Checker, join_path
-from vehstab.physics.forces import FIN_PLANES, Derivative, Fin, Hydrodynamics, parse_term, term_unit
+from vehstab.config.magnitudes import VehicleUnits
+from vehstab.physics.forces import FIN_PLANES, Derivative, Fin, Hydrodynamics, parse_term, term_exponents, term_unit
 
 HYDRO_KEYS = ("derivatives", "fins")
 FIN_KEYS = ("name", "plane", "area", "x", "lift_slope")
 FIN_FIELDS = (("area", "m^2", "a planform area in m^2, >= 0 (0: no fin)"),
               ("x", "m", "a signed position along b1 from the CB in m (negative: aft)"),
               ("lift_slope", "1/rad", "a lift-curve slope in 1/rad, >= 0 (about 2 pi for a thin wing)"))
+FIN_POWERS = {"area": 2, "x": 1, "lift_slope": 0}        # of the length in the field's unit
 
 
 def suggest_term(name: str) -> str | None:
@@ -42,7 +44,7 @@ def suggest_term(name: str) -> str | None:
     return candidate if candidate != name else None
 
 
-def _derivative(chk: Checker, name: str, value: Any, path: str) -> Derivative:
+def _derivative(chk: Checker, name: str, value: Any, path: str, units: VehicleUnits | None) -> Derivative:
     """One ``NAME: value`` entry; the name is checked first, at its key."""
     if name.endswith("dot"):
         raise chk.fail(path, "an acceleration derivative is added mass, which vehstab takes from "
@@ -56,11 +58,14 @@ def _derivative(chk: Checker, name: str, value: Any, path: str) -> Derivative:
         hint = f"did you mean {close!r}? " if close else ""
         raise chk.fail(path, what, expected or "a derivative name such as Y_v", key=True,
                        got=repr(name), hint=hint) from None
-    x = chk.number(value, path, f"a coefficient in {term_unit(name)} (signs as published: damping < 0)")
+    expected = f"a coefficient in {term_unit(name)} (signs as published: damping < 0)"
+    x = chk.number(value, path, expected)
+    if units is not None:
+        chk.bounded(x, path, expected, units.limit(1, *term_exponents(name)), term_unit(name))
     return Derivative(name, x)
 
 
-def _fin(chk: Checker, item: Any, path: str, index: int, seen: dict[str, str]) -> Fin:
+def _fin(chk: Checker, item: Any, path: str, index: int, seen: dict[str, str], units: VehicleUnits | None) -> Fin:
     """One fin entry: a mapping with plane, area, x, lift_slope (and an optional name)."""
     if not isinstance(item, dict):
         raise chk.fail(path, "a fin must be a mapping",
@@ -80,12 +85,16 @@ def _fin(chk: Checker, item: Any, path: str, index: int, seen: dict[str, str]) -
         x = chk.number(chk.require(item, path, key, expected), where, expected)
         if key != "x" and x < 0:
             raise chk.fail(where, "must be >= 0", expected)
+        if units is not None:
+            chk.bounded(x, where, expected, units.limit(0, FIN_POWERS[key], 0), unit)
         values[key] = x
     return Fin(name=name, plane=plane, **values)
 
 
-def parse_hydrodynamics(chk: Checker, tree: Any, prefix: str = "hydrodynamics") -> Hydrodynamics:
-    """Validate the ``hydrodynamics`` mapping (module docstring) into ``Hydrodynamics``."""
+def parse_hydrodynamics(chk: Checker, tree: Any, prefix: str = "hydrodynamics",
+                        units: VehicleUnits | None = None) -> Hydrodynamics:
+    """Validate the ``hydrodynamics`` mapping (module docstring) into ``Hydrodynamics``;
+    with ``units``, every coefficient within ``config.magnitudes``' bound."""
     if not isinstance(tree, dict):
         raise chk.fail(prefix, "must be a mapping", "derivatives: {NAME: value, ...} and/or "
                        "fins: [{name, plane, area, x, lift_slope}, ...]")
@@ -97,7 +106,7 @@ def parse_hydrodynamics(chk: Checker, tree: Any, prefix: str = "hydrodynamics") 
         if not isinstance(table, dict):
             raise chk.fail(where, "must be a mapping of SNAME names to numbers",
                            "e.g. {X_u|u|: -1.62, N_r: -2.0}")
-        derivatives = tuple(_derivative(chk, str(k), v, join_path(where, str(k))) for k, v in table.items())
+        derivatives = tuple(_derivative(chk, str(k), v, join_path(where, str(k)), units) for k, v in table.items())
     fins: tuple[Fin, ...] = ()
     if tree.get("fins") is not None:
         where = join_path(prefix, "fins")
@@ -105,7 +114,7 @@ def parse_hydrodynamics(chk: Checker, tree: Any, prefix: str = "hydrodynamics") 
         if not isinstance(items, list):
             raise chk.fail(where, "must be a list of fins", "- {name, plane, area, x, lift_slope} per fin")
         seen: dict[str, str] = {}
-        fins = tuple(_fin(chk, item, f"{where}[{i}]", i, seen) for i, item in enumerate(items))
+        fins = tuple(_fin(chk, item, f"{where}[{i}]", i, seen, units) for i, item in enumerate(items))
     return Hydrodynamics(derivatives=derivatives, fins=fins)
 
 

@@ -182,8 +182,12 @@ def dissipative_notes(block: dict[str, Any], layer: DissipativeResult, i: int, i
     verdict, growth = block["verdict"], block["growth_rate"]
     tol = float(layer.growth_tol[i])
     notes = []
-    if verdict is None:
+    if verdict is None and ideal is None:
         return ["computation failed: the ideal-fluid layer failed at this point"]
+    if verdict is None:
+        return ["computation failed: the forced linearisation, or its scale, is not finite at this point (the "
+                "hydrodynamic coefficients are too large for floating-point arithmetic at this motion; the "
+                "ideal-fluid layer did not fail)"]
     if block.get("nondifferentiable"):
         notes.append(kink_note(block["nondifferentiable"], verdict, growth))
     elif verdict == "asymptotically_stable":

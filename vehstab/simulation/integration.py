@@ -39,8 +39,11 @@ def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, durati
 
     escaped.terminal, escaped.direction = True, 1.0
     t_eval = np.linspace(0.0, duration, n_samples)
-    sol = solve_ivp(rhs, (0.0, duration), mu0, method="DOP853", t_eval=t_eval, rtol=RTOL,
-                    atol=ATOL_FACTOR * scales, events=escaped)
+    # Overflow on a diverging run shows as a failed or non-finite solution, handled below
+    # and by the caller; numpy's warnings about it would only be noise.
+    with np.errstate(all="ignore"):
+        sol = solve_ivp(rhs, (0.0, duration), mu0, method="DOP853", t_eval=t_eval, rtol=RTOL,
+                        atol=ATOL_FACTOR * scales, events=escaped)
     if sol.status < 0:
         raise NumericalError(f"integration failed at t = {sol.t[-1] if sol.t.size else 0.0:.6g} s: {sol.message}")
     time, state = sol.t, sol.y.T

@@ -119,8 +119,10 @@ def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
     if p.nonnegative and np.any(values < 0):
         raise _bad(spec, f"{name} must be >= 0 (got {values.min():g} {p.unit}); expected values >= 0 "
                          "(0 switches the term off)")
-    if p.bounds and (values.min() < p.bounds[0] or values.max() > p.bounds[1]):
-        raise _bad(spec, f"{name} must lie between {p.bounds[0]:g} and {p.bounds[1]:g} {p.unit}, "
+    bounds = p.bounds_for(cfg.vehicle)
+    if bounds and (values.min() < bounds[0] or values.max() > bounds[1]):
+        fmt = "g" if p.bounds else ".3g"
+        raise _bad(spec, f"{name} must lie between {bounds[0]:{fmt}} and {bounds[1]:{fmt}} {p.unit}, "
                          f"where the model is meaningful (got {values.min():g} to {values.max():g})")
     return GridAxis(name, values, spec)
 

@@ -29,7 +29,9 @@ from numpy.typing import NDArray
 
 from vehstab.config import DENSITY_RANGE, GRAVITY_RANGE, SEMIAXIS_RANGE, VehicleConfig
 from vehstab.config.added_mass import NAME_PATTERN, coefficient_index, coefficient_unit, coefficients
-from vehstab.physics.forces import Derivative, Hydrodynamics, parse_term, term_unit
+from vehstab.config.hydro import FIN_POWERS
+from vehstab.config.magnitudes import vehicle_units
+from vehstab.physics.forces import Derivative, Hydrodynamics, parse_term, term_exponents, term_unit
 from vehstab.physics.vehicle import Vehicle
 
 Array = NDArray[np.float64]
@@ -64,6 +66,11 @@ class Parameter:
         """The label, with names the vehicle gives (a fin's) where the parameter has one."""
         return self.label
 
+    def bounds_for(self, vehicle: Vehicle) -> tuple[float, float] | None:
+        """The range the values must lie in, for this vehicle (``bounds`` by default; a
+        coefficient's is set in the vehicle's own units, ``config.magnitudes``)."""
+        return self.bounds
+
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         """The parameter's value in the config's vehicle or motion (SI)."""
         base = np.asarray(getattr(vehicle if self.target == "vehicle" else motion, self.field), dtype=float)
@@ -86,6 +93,10 @@ class DerivativeParameter(Parameter):
     """The coefficient of SNAME term ``term`` (``field`` is ``"hydrodynamics"``)."""
 
     term: str = ""
+
+    def bounds_for(self, vehicle: Vehicle) -> tuple[float, float]:
+        limit = vehicle_units(vehicle).limit(1, *term_exponents(self.term))
+        return -limit, limit
 
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         hydro = vehicle.hydrodynamics
@@ -111,6 +122,10 @@ class FinParameter(Parameter):
     def label_for(self, vehicle: Vehicle) -> str:
         fin = vehicle.hydrodynamics.fins[self.index]
         return f"{fin.name} ({fin.plane} fin {self.index}) {FIN_FIELDS[self.attribute][0]}"
+
+    def bounds_for(self, vehicle: Vehicle) -> tuple[float, float]:
+        limit = vehicle_units(vehicle).limit(0, FIN_POWERS[self.attribute], 0)
+        return -limit, limit
 
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         return float(getattr(vehicle.hydrodynamics.fins[self.index], self.attribute))
@@ -215,6 +230,10 @@ class AddedMassParameter(Parameter):
     (``field`` is ``"added_mass"``, M_A = -coefficient): a value sets (i, j) and (j, i)."""
 
     entry: tuple[int, int] = (0, 0)
+
+    def bounds_for(self, vehicle: Vehicle) -> tuple[float, float]:
+        limit = vehicle_units(vehicle).limit(1, (self.entry[0] >= 3) + (self.entry[1] >= 3), 0)
+        return -limit, limit
 
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         return float(-np.asarray(vehicle.added_mass, dtype=float)[self.entry])

@@ -325,7 +325,9 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
         codes[proven] = TABLE.unstable
         growth[proven] = sides.growth_rate[sides.proven]
         eig[proven] = sides.eigenvalues[sides.proven, :eig.shape[-1]]
-    codes[~(finite & np.isfinite(growth))] = ERROR_CODE
+    # An overflowed scale (||Z^T L Z||_F = inf from coefficients of 1e155) makes every
+    # tolerance infinite and the verdict vacuous: a failed point, as in the ideal layer.
+    codes[~(finite & np.isfinite(growth) & np.isfinite(growth_tol))] = ERROR_CODE
     out.thrust[idx] = thrust
     out.spectrum.store(idx, eig, mu.shape[-1] - m, growth, growth_tol)
     out.spectrum.rate_scale[idx], out.spectrum.hidden_growth[idx] = rate, hidden
