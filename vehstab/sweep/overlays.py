@@ -6,7 +6,7 @@
 * ``theorem_curves`` (2-D): each of its conditions' lhs - rhs on a fine mesh of the plotted
   plane (``pipeline.analysis.closed_form_values``: the theorems' registry itself, so the
   overlay is the same closed form the results are checked against), whose zero set the
-  map draws as a contour;
+  map draws as a contour; computed in blocks of rows, so memory stays bounded;
 * ``theorem_roots`` (1-D): the roots of each condition along the axis
   (``pipeline.boundary.condition_roots``);
 * ``mechanism_flags`` (2-D, ideal layer): per cell, whether negative-energy modes exist
@@ -124,14 +124,25 @@ def dominant_theorem(theorem: NDArray[np.integer], family: str) -> str | None:
 
 def theorem_curves(grid: SweepGrid, theorem: str, fixed: dict[str, float], xname: str, yname: str,
                    x_range: tuple[float, float], y_range: tuple[float, float]) -> list[Curve]:
-    """Each condition of ``theorem`` on a MESH x MESH mesh of the plotted plane."""
+    """Each condition of ``theorem`` on a MESH x MESH mesh of the plotted plane, evaluated
+    a block of rows (about ``engine.CLASSIFY_BLOCK`` points) at a time: the whole mesh at
+    once built the mass properties and states of 90,000 vehicles, ~140 MB."""
     xs = np.linspace(*x_range, MESH)[None, :]
     ys = np.linspace(*y_range, MESH)[:, None]
-    values = {k: np.array(v) for k, v in fixed.items()}
-    values.update({xname: xs, yname: ys})
-    vehicle, motion = apply_parameters(grid.vehicle, grid.motion, values)
-    return [Curve(theorem, condition, xs, ys, np.broadcast_to(margin, (MESH, MESH)))
-            for condition, margin in closed_form_values(vehicle, motion, theorem)]
+    rows = max(1, CLASSIFY_BLOCK // MESH)
+    conditions: list[Condition] = []
+    out: list[Array] = []
+    for start in range(0, MESH, rows):
+        band = ys[start:start + rows]
+        values = {k: np.array(v) for k, v in fixed.items()}
+        values.update({xname: xs, yname: band})
+        vehicle, motion = apply_parameters(grid.vehicle, grid.motion, values)
+        for k, (condition, margin) in enumerate(closed_form_values(vehicle, motion, theorem)):
+            if start == 0:
+                conditions.append(condition)
+                out.append(np.full((MESH, MESH), np.nan))
+            out[k][start:start + band.shape[0]] = np.broadcast_to(margin, (band.shape[0], MESH))
+    return [Curve(theorem, condition, xs, ys, values) for condition, values in zip(conditions, out)]
 
 
 def theorem_roots(grid: SweepGrid, theorem: str, name: str, lo: float, hi: float,
@@ -145,17 +156,18 @@ def theorem_roots(grid: SweepGrid, theorem: str, name: str, lo: float, hi: float
 
 def mechanism_flags(grid: SweepGrid, fixed: dict[str, float], xname: str, yname: str, x: Array,
                     y: Array) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """(negative_energy, complex_lead) on the plotted (x, y) plane, shape (nx, ny)."""
-    gx, gy = np.meshgrid(x, y, indexing="ij")
-    flat_x, flat_y = gx.ravel(), gy.ravel()
-    negative, complex_lead = np.zeros(flat_x.size, bool), np.zeros(flat_x.size, bool)
-    for start in range(0, flat_x.size, CLASSIFY_BLOCK):
-        block = slice(start, start + CLASSIFY_BLOCK)
-        values = {k: np.full(flat_x[block].size, v) for k, v in fixed.items()}
-        values.update({xname: flat_x[block], yname: flat_y[block]})
+    """(negative_energy, complex_lead) on the plotted (x, y) plane, shape (nx, ny): one
+    byte a cell each, the plane's coordinates made a block at a time."""
+    nx, ny = len(x), len(y)
+    negative, complex_lead = np.zeros(nx * ny, bool), np.zeros(nx * ny, bool)
+    for start in range(0, nx * ny, CLASSIFY_BLOCK):
+        cells = np.arange(start, min(start + CLASSIFY_BLOCK, nx * ny))
+        values = {k: np.full(cells.size, v) for k, v in fixed.items()}
+        values.update({xname: x[cells // ny], yname: y[cells % ny]})
+        block = slice(start, start + cells.size)
         negative[block], complex_lead[block] = krein_flags(classify(*apply_parameters(grid.vehicle, grid.motion,
                                                                                       values)))
-    return negative.reshape(gx.shape), complex_lead.reshape(gx.shape)
+    return negative.reshape(nx, ny), complex_lead.reshape(nx, ny)
 
 
 @dataclass(frozen=True)
