@@ -219,7 +219,7 @@ def _solve(cfg: Any, motion: Any, layer: Any, solve: str, within: Optional[str],
         raise ConfigError(f"--within: {solve} must stay > 0 (got LO = {lo:g} {param.unit})")
     if param.nonnegative and lo < 0:
         raise ConfigError(f"--within: {solve} must stay >= 0 (got LO = {lo:g} {param.unit})")
-    _check_within_bounds(param, lo, hi, within)
+    _check_within_bounds(param, lo, hi, within, param.bounds_for(cfg.vehicle))
     q_values = over_axis.values if over_axis else np.array([np.nan])
     if len(q_values) > MAX_OVER_VALUES:
         raise ConfigError(f"--over {over!r}: at most {MAX_OVER_VALUES:,} values (got {len(q_values):,}): each is a "
@@ -245,14 +245,17 @@ def _solve(cfg: Any, motion: Any, layer: Any, solve: str, within: Optional[str],
     return doc
 
 
-def _check_within_bounds(param: Any, lo: float, hi: float, within: Optional[str]) -> None:
-    """--within must stay where the model is meaningful, as --grid values must."""
-    if not param.bounds:
+def _check_within_bounds(param: Any, lo: float, hi: float, within: Optional[str],
+                         bounds: Optional[tuple[float, float]]) -> None:
+    """--within must stay where the model is meaningful (``bounds``, the vehicle's), as
+    --grid values must."""
+    if not bounds:
         return
+    fmt = "g" if bounds == param.bounds else ".3g"
     for what, x in (("LO", lo), ("HI", hi)):
-        if not param.bounds[0] <= x <= param.bounds[1]:
-            raise ConfigError(f"--within {within!r}: {param.name} must lie between {param.bounds[0]:g} and "
-                              f"{param.bounds[1]:g} {param.unit}, where the model is meaningful (got {what} = "
+        if not bounds[0] <= x <= bounds[1]:
+            raise ConfigError(f"--within {within!r}: {param.name} must lie between {bounds[0]:{fmt}} and "
+                              f"{bounds[1]:{fmt}} {param.unit}, where the model is meaningful (got {what} = "
                               f"{x:g}); expected an interval within those bounds")
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import errno
 import sys
 import traceback
+import warnings
 from enum import Enum
 from typing import Any, Callable, Optional
 
@@ -43,10 +44,16 @@ def run_guarded(body: Callable[[], int | None], debug: bool) -> None:
 
     Also makes the standard streams safe (``streams.prepare_streams``) and turns SIGINT,
     SIGTERM and SIGHUP into one interruption (``interrupt``).
+
+    No floating-point warning reaches stderr: overflow and invalid operations are detected
+    in the results (non-finite numbers become errors or nulls with a note), and numpy's or
+    scipy's RuntimeWarning (e.g. the integrator's step-size estimate on a diverging run)
+    would only be noise beside them.
     """
     streams.prepare_streams()
     interrupt.reset()
-    with interrupt.handle_signals():
+    with interrupt.handle_signals(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
         try:
             code = body() or EXIT_OK
             sys.stdout.flush()                 # a broken pipe or a full disk shows here, not at exit

@@ -16,6 +16,7 @@ import numpy as np
 
 from vehstab.physics.dynamics import MODELS
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
+from vehstab.physics.forces import VELOCITY_NAMES
 from vehstab.physics.mass_properties import MassProperties, added_mass_matrix
 from vehstab.physics.vehicle import Vehicle
 from vehstab.report.closed_loop import closed_loop_dict
@@ -26,6 +27,7 @@ from vehstab.stability.dissipative.layer import DissipativeResult
 from vehstab.stability.ideal.layer import IdealResult
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.results import BatchAnalysis
+from vehstab.stability.spectrum import RATE_RTOL
 from vehstab.stability.verdicts import Verdict
 
 SCHEMA_VERSION = 1
@@ -56,6 +58,7 @@ class StabilityResult:
     dissipation: dict[str, Any] | None = None
     dissipative: dict[str, Any] | None = None
     closed_loop: dict[str, Any] | None = None
+    conditioning: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; the layout documented in docs/json.md."""
@@ -75,6 +78,8 @@ class StabilityResult:
             out["dissipative"] = self.dissipative
         if self.closed_loop is not None:          # only with control
             out["closed_loop"] = self.closed_loop
+        if self.conditioning is not None:         # only where ill-conditioning made the verdict inconclusive
+            out["conditioning"] = self.conditioning
         return finite_or_none(out)
 
 
@@ -123,6 +128,16 @@ def _energy_casimir_dict(ideal: IdealResult, i: int, tol: Tolerances) -> dict[st
     }
 
 
+def conditioning_dict(layer: Any, i: int) -> dict[str, Any] | None:
+    """Why point i of a layer is inconclusive for ill-conditioning (``spectrum.hidden_growth``
+    against ``spectrum.RATE_RTOL`` times the motion's own rate), or None where it is not."""
+    spec = layer.spectrum
+    if not spec.ill_conditioned[i]:
+        return None
+    return {"hidden_growth": float(spec.hidden_growth[i]), "rate_scale": float(spec.rate_scale[i]),
+            "rate_rtol": RATE_RTOL}
+
+
 def closed_form_dict(closed: ClosedFormResult, table, i: int) -> dict[str, Any] | None:
     """A layer's closed form at point i with its conditions by id, or None."""
     form = closed.form(i) if closed is not None else None
@@ -143,6 +158,15 @@ def dissipative_dict(layer: DissipativeResult | None, i: int, ideal: Verdict | N
            "eigenvalues": [[z.real, z.imag] for z in layer.spectrum.at(i)],
            "thrust": layer.thrust[i, 0:3].tolist(), "torque": layer.thrust[i, 3:6].tolist(),
            "closed_form": closed_form_dict(layer.closed_form, layer.table, i)}
+    conditioning = conditioning_dict(layer, i)
+    if conditioning is not None:
+        out["conditioning"] = conditioning
+    if layer.kinked[i]:                   # only where the forces are not differentiable at nu_e
+        here = [(what, k) for what, k, where in layer.kink_terms if i in where]
+        out["nondifferentiable"] = {"terms": [what for what, _ in here],
+                                    "velocities": [VELOCITY_NAMES[k] for k in sorted({k for _, k in here})],
+                                    "one_sided_growth_rates": layer.one_sided[i].tolist(),
+                                    "unstable_side": int(layer.kink_unstable[i]) or None}
     out["notes"] = dissipative_notes(out, layer, i, ideal)
     return finite_or_none(out)
 
@@ -173,6 +197,7 @@ def results_from_batch(batch: BatchAnalysis, i: int, motion: object, control: An
         structural_zeros=int(ideal.spectrum.structural_zeros[i]), orbit_dimension=int(points.orbit_dim[i]),
         residual=float(points.residual[i]), energy_casimir=ec, theorem=theorem,
         tolerances={**tol.to_dict(), "growth_tol": float(ideal.growth_tol[i])}, error=points.error(i),
+        conditioning=conditioning_dict(ideal, i),
     )
     # The first note explains the energy-Casimir test; the rest explain the verdict.
     ec["note"], *notes = result_notes(draft, batch, i)

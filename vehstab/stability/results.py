@@ -67,6 +67,10 @@ class Points:
     (leonard-9); ``residual`` the scaled |mu_dot| at the built state; ``orbit_dim`` the
     coadjoint orbit's dimension; ``error_code`` indexes ``ERRORS`` (-1: no error), and
     ``infeasible`` is the family's message for points it could not build.
+
+    ``velocities`` (N, 6) are (Omega, v) in rad/s and m/s: the motion's own where the family
+    knows them (``exact_velocities``), else rebuilt from the state through the inverse
+    inertia (with its round-off).
     """
 
     mp: MassProperties
@@ -78,6 +82,8 @@ class Points:
     infeasible: str
     residual_rtol: float
     batch_shape: tuple[int, ...] = ()
+    velocities: Array | None = None
+    exact_velocities: NDArray[np.bool_] | None = None
 
     def __len__(self) -> int:
         return self.state.shape[0]
@@ -135,6 +141,12 @@ class Spectrum:
     ``eigenvalues`` is (N, 9) (more for a closed loop with extra states), NaN-padded beyond ``count``; ``structural_zeros`` counts the
     zeros the conserved quantities force, which are not in it; ``growth_rate`` is the
     largest real part and ``growth_tol`` the tolerance it was compared with.
+
+    ``rate_scale`` is the motion's own rate rho (``scaling.motion_rate``; the forced
+    system's adds ``scaling.force_rate``) and ``hidden_growth`` the largest growth the
+    tolerances cannot see (``spectrum.hidden_growth``; NaN where growth_tol alone is
+    already at most ``spectrum.RATE_RTOL`` rho); ``ill_conditioned`` marks the points where
+    hidden_growth exceeds RATE_RTOL rho, which the layer makes inconclusive.
     """
 
     eigenvalues: NDArray[np.complex128]
@@ -142,11 +154,15 @@ class Spectrum:
     structural_zeros: NDArray[np.int64]
     growth_rate: Array
     growth_tol: Array
+    rate_scale: Array = field(default_factory=lambda: np.zeros(0))
+    hidden_growth: Array = field(default_factory=lambda: np.zeros(0))
+    ill_conditioned: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
 
     @classmethod
     def empty(cls, n: int, width: int = 9) -> "Spectrum":
         return cls(np.full((n, width), np.nan + 0j), np.zeros(n, np.int64), np.zeros(n, np.int64),
-                   np.full(n, np.nan), np.full(n, np.nan))
+                   np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan),
+                   np.zeros(n, bool))
 
     def at(self, i: int) -> NDArray[np.complex128]:
         """The eigenvalues of point i."""

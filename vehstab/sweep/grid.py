@@ -135,14 +135,18 @@ def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
     if p.nonnegative and np.any(values < 0):
         raise _bad(spec, f"{name} must be >= 0 (got {values.min():g} {p.unit}); expected values >= 0 "
                          "(0 switches the term off)")
-    if p.bounds and (values.min() < p.bounds[0] or values.max() > p.bounds[1]):
-        k = int(np.flatnonzero((values < p.bounds[0]) | (values > p.bounds[1]))[0])
-        raise _out_of_bounds(spec, p, f"value {k + 1} of the list = {values[k]:g}")
+    bounds = p.bounds_for(cfg.vehicle)
+    if bounds and (values.min() < bounds[0] or values.max() > bounds[1]):
+        k = int(np.flatnonzero((values < bounds[0]) | (values > bounds[1]))[0])
+        raise _out_of_bounds(spec, p, f"value {k + 1} of the list = {values[k]:g}", bounds)
     return GridAxis(name, values, spec, p)
 
 
-def _out_of_bounds(spec: str, p: Parameter, got: str) -> ConfigError:
-    return _bad(spec, f"{p.name} must lie between {p.bounds[0]:g} and {p.bounds[1]:g} {p.unit}, where the "
+def _out_of_bounds(spec: str, p: Parameter, got: str, bounds: tuple[float, float] | None = None) -> ConfigError:
+    """``bounds``: the vehicle's (``Parameter.bounds_for``), by default the parameter's own."""
+    lo, hi = bounds or p.bounds
+    fmt = "g" if bounds is None or bounds == p.bounds else ".3g"
+    return _bad(spec, f"{p.name} must lie between {lo:{fmt}} and {hi:{fmt}} {p.unit}, where the "
                       f"model is meaningful (got {got}); expected values within those bounds")
 
 

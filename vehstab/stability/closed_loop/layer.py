@@ -335,7 +335,13 @@ class ClosedLoopLayer(Layer):
     title = "closed-loop verdict (the vehicle with its controller)"
     needs = "control"
     sign_method = "growth-root"
+    sign_edge = Verdict.LYAPUNOV_STABLE   # the conservative loop's certified side, bounded by the margin
     polish = True
+    # The growth rate decides unstable (either loop) and asymptotically stable (the forced
+    # one); it leaves zero like a square root in the conservative loop and linearly at a
+    # damped mode of the forced one, so the power is read off at each threshold.
+    polish_from = (Verdict.UNSTABLE, Verdict.ASYMPTOTICALLY_STABLE)
+    polish_power = 0
     hamiltonian = False
     verdict_column = "closed_loop_verdict"
     growth_column = "closed_loop_growth_rate"
