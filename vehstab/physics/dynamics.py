@@ -196,17 +196,19 @@ def momentum_rates(mu: Array, omega: Array, v: Array) -> Array:
     return out
 
 
-def vector_field(mp: MassProperties, mu: Array, forcing: Forcing | None = None) -> Array:
+def vector_field(mp: MassProperties, mu: Array, forcing: Forcing | None = None,
+                 at: tuple[Array, Array] | None = None) -> Array:
     """mu_dot = Lambda(mu) grad H: Pi_dot = Pi x Omega + P x v - m g l Gamma x e3,
     P_dot = P x Omega, Gamma_dot = Gamma x Omega (Leonard 1997, eq. (14)); with
     ``forcing``, plus (tau(nu) + tau_c, f(nu) + f_c) (``force_term``).
 
     The cross products are ``momentum_rates``, taken at once on gathered components, since
     a simulation calls this ~10^5 times on a single state, where numpy's per-call overhead
-    dominates.  -m g l Gamma x e3 = m g l (-Gamma2, Gamma1, 0).
+    dominates.  -m g l Gamma x e3 = m g l (-Gamma2, Gamma1, 0).  ``at`` may pass
+    ``velocities(mp, mu)`` when the caller has them (the closed loop needs them too).
     """
     n = mu.shape[-1]
-    omega, v = velocities(mp, mu)
+    omega, v = velocities(mp, mu) if at is None else at
     out = momentum_rates(mu, omega, v)
     if n == 9:
         out[..., 0:2] += mp.mgl[..., None] * (mu[..., 7:5:-1] * _GRAVITY_SIGNS)

@@ -7,13 +7,14 @@ rad).  docs/physics.md, "Feedback that keeps the structure" and "Actuators and a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vehstab.physics.control import HEADING_RTOL, INTEGRAL_PREFIX, STATE_SIGNALS, Control, Shaping
-from vehstab.physics.dynamics import cross, velocities
-from vehstab.physics.forces import Hydrodynamics, fin_gain
+from vehstab.physics.control import CARRIED, HEADING_RTOL, INTEGRAL_PREFIX, STATE_SIGNALS, Control, Shaping
+from vehstab.physics.dynamics import Forcing, cross, vector_field, velocities
+from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics, fin_gain
 from vehstab.physics.mass_properties import MassProperties, hat
 
 Array = NDArray[np.float64]
@@ -107,7 +108,11 @@ def carried_rates(mp: MassProperties, mu: Array) -> tuple[Array, Array]:
     """psi_dot = (q Gamma2 + r Gamma3) / (Gamma2^2 + Gamma3^2) (rad/s) and z_dot = Gamma.v
     (m/s, positive down)."""
     omega, v = velocities(mp, mu)
-    gamma = mu[..., 6:9]
+    return _carried(omega, v, mu[..., 6:9])
+
+
+def _carried(omega: Array, v: Array, gamma: Array) -> tuple[Array, Array]:
+    """``carried_rates`` at the velocities (Omega, v) and the vertical Gamma."""
     horizontal = gamma[..., 1] ** 2 + gamma[..., 2] ** 2
     psi_dot = (omega[..., 1] * gamma[..., 1] + omega[..., 2] * gamma[..., 2]) / horizontal
     return psi_dot, np.sum(gamma * v, axis=-1)
@@ -171,19 +176,136 @@ def signal_values(mp: MassProperties, mu: Array, extra: Array, control: Control)
     return np.stack(cols, axis=-1) if cols else np.zeros(mu.shape[:-1] + (0,))
 
 
+def _column(signal: str, extra: tuple[str, ...]) -> int:
+    """Where a signal's value sits in ``ClosedLoop.values``: (u v w p q r phi theta, extra states)."""
+    return STATE_SIGNALS.index(signal) if signal in STATE_SIGNALS else len(STATE_SIGNALS) + extra.index(signal)
+
+
+class ClosedLoop:
+    """The nonlinear closed loop of one controller held at one set-point, prepared once for
+    the many evaluations of a simulation (~10^5, on a single state, where numpy's per-call
+    overhead dominates): the signals' places, the gains, limits and references, and the
+    actuators' forces per unit command are bound here; ``rates`` is ``closed_loop_rates``.
+
+    The law is u = -G (y - y_e - offset), clipped to each actuator's ``limit`` with
+    ``saturate``: ``offset`` (n_signals,) steps the set-points, or a mapping {signal: step}
+    names the steps (of signals the law uses, or integrates).  An integrator int_X
+    integrates X's error to its set-point, X - X_e - offset_X (the offset of X, where the
+    law uses X), so that a loop with integral action settles on a stepped set-point.  X_e is
+    X's value in ``setpoint.values`` where the law uses X itself, else X at ``setpoint.mu``
+    (0 for psi and z, whose set-point is the start).
+
+    A fin's force per unit deflection is k u|u| times a constant column and a torque
+    actuator's is constant (``actuator_forces``), so both are taken from
+    ``actuator_forces`` once, at u = 1 and at rest.  Batched over leading axes of the
+    states (and of ``mp``, ``rho`` and ``thrust``); the control itself is a single one.
+    """
+
+    def __init__(self, mp: MassProperties, control: Control, hydro: Hydrodynamics | None, rho: ArrayLike,
+                 thrust: ArrayLike, setpoint: Setpoint, offset: Array | Mapping[str, float] | None = None,
+                 saturate: bool = False) -> None:
+        signals, extra = control.signals, control.extra_states
+        self.mp, self.control, self.shaping, self.saturate = mp, control, control.shaping, saturate
+        self.forcing = None if hydro is None else Forcing(hydro, rho, thrust)
+        self.names = STATE_SIGNALS + extra                  # the columns of ``values``
+        self.extra = extra
+        steps: dict[str, Any] = {}
+        if isinstance(offset, Mapping):
+            steps = dict(offset)
+            offset = np.array([float(steps.get(s, 0.0)) for s in signals])
+        elif offset is not None:
+            offset = np.asarray(offset, dtype=float)
+            steps = {s: offset[..., i] for i, s in enumerate(signals)}
+        else:
+            offset = np.zeros(len(signals))
+        self.columns = np.array([_column(s, extra) for s in signals], dtype=np.intp)
+        self.reference = np.asarray(setpoint.values, dtype=float) + offset
+        self.gain = control.gain_matrix()
+        self.limits = np.array([np.inf if a.limit is None else float(a.limit) for a in control.actuators])
+        self.carried = tuple(s for s in extra if s in CARRIED)
+        bases = [s[len(INTEGRAL_PREFIX):] for s in extra if s.startswith(INTEGRAL_PREFIX)]
+        self.integrated = np.array([_column(b, extra) for b in bases], dtype=np.intp)
+        self.angles = bool({"phi", "theta"} & (set(signals) | set(bases)))
+        at_rest = None
+        if any(b not in signals and b in STATE_SIGNALS for b in bases):
+            omega, v = velocities(mp, np.asarray(setpoint.mu, dtype=float))
+            at_rest = self._values(np.asarray(setpoint.mu, dtype=float), np.zeros(len(extra)), omega, v)
+        refs = []
+        for b in bases:
+            if b in signals:
+                refs.append(self.reference[..., signals.index(b)])
+            else:
+                steady = at_rest[..., STATE_SIGNALS.index(b)] if b in STATE_SIGNALS else np.zeros(())
+                refs.append(steady + np.asarray(steps.get(b, 0.0), dtype=float))
+        self.integrated_reference = np.stack(np.broadcast_arrays(*refs), axis=-1) if refs else np.zeros(0)
+        self.b_fin = self.b_torque = None
+        if control.actuators and (hydro is not None or all(a.fin is None for a in control.actuators)):
+            unit = np.zeros(6)
+            unit[0] = 1.0
+            still = actuator_forces(control, hydro, rho, np.zeros(6))[..., SNAME_TO_BODY, :]
+            self.b_torque = still
+            self.b_fin = actuator_forces(control, hydro, rho, unit)[..., SNAME_TO_BODY, :] - still
+
+    def _values(self, mu: Array, extra: Array, omega: Array, v: Array) -> Array:
+        lead = v.shape[:-1]
+        if self.angles:
+            phi, theta = attitude(mu)
+            angles = [np.broadcast_to(phi[..., None], lead + (1,)), np.broadcast_to(theta[..., None], lead + (1,))]
+        else:
+            angles = [np.zeros(lead + (2,))]
+        extra = np.asarray(extra, dtype=float)
+        if extra.shape[:-1] != lead:
+            extra = np.broadcast_to(extra, lead + extra.shape[-1:])
+        return np.concatenate([v, omega, *angles, extra], axis=-1)
+
+    def values(self, mu: Array, extra: Array) -> Array:
+        """Every signal the law can use, (..., 8 + k) in the order of ``names``: u v w p q r
+        (SNAME), phi and theta (rad; 0 in 6-D), then the extra states."""
+        omega, v = velocities(self.mp, mu)
+        return self._values(mu, extra, omega, v)
+
+    def _law(self, values: Array) -> Array:
+        y = values[..., self.columns] - self.reference
+        u = -(self.gain @ y[..., None])[..., 0]
+        return np.minimum(np.maximum(u, -self.limits), self.limits) if self.saturate else u
+
+    def commands(self, mu: Array, extra: Array) -> Array:
+        """The actuator commands (..., n_actuators): rad for fins, N m per unit for torques."""
+        return self._law(self.values(mu, extra))
+
+    def rates(self, mu: Array, extra: Array) -> tuple[Array, Array, Array]:
+        """(mu_dot, extra_dot, commands) at states mu (..., n) and extra states (..., k)."""
+        omega, v = velocities(self.mp, mu)
+        mu_dot = vector_field(self.mp, mu, self.forcing, (omega, v))        # a new array
+        if self.shaping is not None:
+            mu_dot[..., 0:3] += shaping_torque(self.shaping, mu)
+        values = self._values(mu, extra, omega, v)
+        u = self._law(values)
+        if self.control.actuators:
+            if self.b_fin is None:
+                raise ValueError("a fin actuator needs the hydrodynamics its fin belongs to")
+            lift = (v[..., 0] * np.abs(v[..., 0]))[..., None]
+            mu_dot[..., 0:6] += lift * (self.b_fin @ u[..., None])[..., 0] + (self.b_torque @ u[..., None])[..., 0]
+        if not self.extra:
+            return mu_dot, np.zeros(mu_dot.shape[:-1] + (0,)), u
+        parts = []
+        if self.carried:
+            psi_dot, z_dot = _carried(omega, v, mu[..., 6:9])
+            parts.append(np.stack([{"psi": psi_dot, "z": z_dot}[c] for c in self.carried], axis=-1))
+        if self.integrated.size:
+            parts.append(values[..., self.integrated] - self.integrated_reference)
+        lead = mu_dot.shape[:-1]
+        extra_dot = np.concatenate([p if p.shape[:-1] == lead else np.broadcast_to(p, lead + p.shape[-1:])
+                                    for p in parts], axis=-1)
+        return mu_dot, extra_dot, u
+
+
 def commands(mp: MassProperties, mu: Array, extra: Array, control: Control, setpoint: Setpoint,
              offset: Array | None = None, saturate: bool = False) -> Array:
     """The actuator commands -G (y - y_e - offset) (rad for fins, N m per unit for
     torques), clipped to each actuator's ``limit`` with ``saturate``; ``offset`` (n_signals,)
     steps a set-point."""
-    y = signal_values(mp, mu, extra, control) - setpoint.values
-    if offset is not None:
-        y = y - offset
-    u = -np.einsum("...as,...s->...a", control.gain_matrix(), y)
-    if saturate:
-        limits = np.array([np.inf if a.limit is None else a.limit for a in control.actuators])
-        u = np.clip(u, -limits, limits)
-    return u
+    return ClosedLoop(mp, control, None, 0.0, 0.0, setpoint, offset, saturate).commands(mu, extra)
 
 
 def closed_loop_rates(mp: MassProperties, mu: Array, extra: Array, control: Control, hydro: Hydrodynamics | None,
@@ -191,36 +313,8 @@ def closed_loop_rates(mp: MassProperties, mu: Array, extra: Array, control: Cont
                       saturate: bool = False) -> tuple[Array, Array, Array]:
     """The nonlinear closed loop: (mu_dot, extra_dot, commands) of the physical vehicle
     (``dynamics.vector_field`` with its hydrodynamics and holding thrust), the shaping torque
-    computed from the state, and the actuators driven by the law (module docstring).  This
-    is the physical field plus the torque law, not the shaped Hamiltonian: the two agree
+    computed from the state, and the actuators driven by the law (module docstring;
+    ``ClosedLoop`` for the set-point, its steps and the integrators).  This is the physical
+    field plus the torque law, not the shaped Hamiltonian: the two agree
     (tests/test_closed_loop.py), which checks the equivalence."""
-    from vehstab.physics.dynamics import Forcing, vector_field
-
-    n = mu.shape[-1]
-    forcing = None if hydro is None else Forcing(hydro, rho, thrust)
-    mu_dot = vector_field(mp, mu, forcing)
-    if control.shaping is not None:
-        mu_dot = mu_dot.copy()
-        mu_dot[..., 0:3] += shaping_torque(control.shaping, mu)
-    u = commands(mp, mu, extra, control, setpoint, offset, saturate)
-    if control.actuators:
-        omega, v = velocities(mp, mu)
-        forces = np.einsum("...fa,...a->...f", actuator_forces(control, hydro, rho, np.concatenate([v, omega], -1)), u)
-        from vehstab.physics.forces import SNAME_TO_BODY
-
-        mu_dot = mu_dot.copy()
-        mu_dot[..., 0:6] += forces[..., SNAME_TO_BODY]
-    names = control.extra_states
-    rates = []
-    if names:
-        psi_dot, z_dot = carried_rates(mp, mu) if n == 9 else (np.zeros(mu.shape[:-1]),) * 2
-        y = signal_values(mp, mu, extra, control) - setpoint.values
-        for name in names:
-            if name == "psi":
-                rates.append(psi_dot)
-            elif name == "z":
-                rates.append(z_dot)
-            else:
-                rates.append(y[..., control.signals.index(name[len(INTEGRAL_PREFIX):])])
-    extra_dot = np.stack(rates, axis=-1) if rates else np.zeros(mu.shape[:-1] + (0,))
-    return mu_dot, extra_dot, u
+    return ClosedLoop(mp, control, hydro, rho, thrust, setpoint, offset, saturate).rates(mu, extra)
