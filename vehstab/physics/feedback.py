@@ -23,7 +23,11 @@ Array = NDArray[np.float64]
 # --------------------------------------------------------------------------- energy shaping
 
 def _mv(m: Array, x: Array) -> Array:
-    return np.einsum("...ij,...j->...i", np.asarray(m, float), x)
+    """m x over the last axes: einsum on a batch of states, matmul on one (a simulation's
+    call, where einsum's overhead doubles the cost; ``dynamics._mv`` says why)."""
+    if x.ndim >= 2:
+        return np.einsum("...ij,...j->...i", np.asarray(m, float), x)
+    return (np.asarray(m, float) @ x[..., None])[..., 0]
 
 
 def shaping_gradient(shaping: Shaping, mu: Array) -> Array:
@@ -44,12 +48,26 @@ def shaping_hessian(shaping: Shaping, n: int, shape: tuple[int, ...]) -> Array:
     return out
 
 
-def shaping_torque(shaping: Shaping, mu: Array) -> Array:
-    """T = P x K P + Gamma x (w + W_q Gamma), (..., 3), N m (Gamma's term only in 9-D)."""
-    grad = shaping_gradient(shaping, mu)
-    torque = cross(mu[..., 3:6], grad[..., 3:6])
+def shaping_energy(shaping: Shaping, mu: Array) -> Array:
+    """V + W = 1/2 P.K P + w.Gamma + 1/2 Gamma.W_q Gamma (J; W only in 9-D), (...): with H
+    the shaped Hamiltonian H_c = H + V + W that the conservative closed loop conserves."""
+    p = mu[..., 3:6]
+    out = 0.5 * np.sum(p * _mv(shaping.kinetic, p), axis=-1)
     if mu.shape[-1] == 9:
-        torque = torque + cross(mu[..., 6:9], grad[..., 6:9])
+        gamma = mu[..., 6:9]
+        out = out + np.sum(gamma * (np.asarray(shaping.linear, float) + 0.5 * _mv(shaping.quadratic, gamma)), axis=-1)
+    return out
+
+
+def shaping_torque(shaping: Shaping, mu: Array) -> Array:
+    """T = P x K P + Gamma x (w + W_q Gamma), (..., 3), N m (Gamma's term only in 9-D): the
+    gradient's blocks (``shaping_gradient``) crossed with P and Gamma, without assembling it
+    (a simulation calls this once per step of the field)."""
+    p = mu[..., 3:6]
+    torque = cross(p, _mv(shaping.kinetic, p))
+    if mu.shape[-1] == 9:
+        gamma = mu[..., 6:9]
+        torque = torque + cross(gamma, np.asarray(shaping.linear, float) + _mv(shaping.quadratic, gamma))
     return torque
 
 
@@ -238,6 +256,9 @@ class ClosedLoop:
                 steady = at_rest[..., STATE_SIGNALS.index(b)] if b in STATE_SIGNALS else np.zeros(())
                 refs.append(steady + np.asarray(steps.get(b, 0.0), dtype=float))
         self.integrated_reference = np.stack(np.broadcast_arrays(*refs), axis=-1) if refs else np.zeros(0)
+        # Without actuators or extra states the law does nothing: rates skips it.
+        self.active = bool(control.actuators or extra)
+        self.idle, self.idle_commands = np.zeros(len(extra)), np.zeros(len(control.actuators))
         self.b_fin = self.b_torque = None
         if control.actuators and (hydro is not None or all(a.fin is None for a in control.actuators)):
             unit = np.zeros(6)
@@ -264,14 +285,17 @@ class ClosedLoop:
         omega, v = velocities(self.mp, mu)
         return self._values(mu, extra, omega, v)
 
-    def _law(self, values: Array) -> Array:
+    def law(self, values: Array, saturate: bool | None = None) -> Array:
+        """The commands -G (y - y_e - offset) at signal ``values`` (``values``), clipped at
+        the limits with ``saturate`` (None: the loop's own setting), (..., n_actuators)."""
         y = values[..., self.columns] - self.reference
         u = -(self.gain @ y[..., None])[..., 0]
-        return np.minimum(np.maximum(u, -self.limits), self.limits) if self.saturate else u
+        clip = self.saturate if saturate is None else saturate
+        return np.minimum(np.maximum(u, -self.limits), self.limits) if clip else u
 
     def commands(self, mu: Array, extra: Array) -> Array:
         """The actuator commands (..., n_actuators): rad for fins, N m per unit for torques."""
-        return self._law(self.values(mu, extra))
+        return self.law(self.values(mu, extra))
 
     def rates(self, mu: Array, extra: Array) -> tuple[Array, Array, Array]:
         """(mu_dot, extra_dot, commands) at states mu (..., n) and extra states (..., k)."""
@@ -279,8 +303,10 @@ class ClosedLoop:
         mu_dot = vector_field(self.mp, mu, self.forcing, (omega, v))        # a new array
         if self.shaping is not None:
             mu_dot[..., 0:3] += shaping_torque(self.shaping, mu)
+        if not self.active:
+            return mu_dot, self.idle + mu_dot[..., :0], self.idle_commands + mu_dot[..., :0]
         values = self._values(mu, extra, omega, v)
-        u = self._law(values)
+        u = self.law(values)
         if self.control.actuators:
             if self.b_fin is None:
                 raise ValueError("a fin actuator needs the hydrodynamics its fin belongs to")

@@ -129,7 +129,7 @@ def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None =
     verdict = TABLE.full(n_pts)
     closed = ClosedFormResult.empty(tuple(SHAPED_THEOREMS.values()), n_pts)
     if control.shaping is not None:
-        spec_c, certificate = certify(points.mp, _state(points, dims), dims, analysable(points) & ok,
+        spec_c, certificate = certify(points.mp, loop_states(points, dims), dims, analysable(points) & ok,
                                       tol.conservative, shaping=control.shaping,
                                       symmetric=_shaping_symmetry(control.shaping, n_pts))
     if conservative.all():
@@ -171,7 +171,7 @@ def _dissipation_rates(points: Points, control: Control, hydro: Any, rho: Array,
 
     cert = out.certificate
     certified = np.flatnonzero(points.ok & (cert.margin > tol.conservative.margin_tol) & ~cert.near_degenerate)
-    state = _state(points, out.model_dim)
+    state = loop_states(points, out.model_dim)
     for i in certified:
         n = int(out.model_dim[i])
         mp = points.mp.take(np.array([i]))
@@ -189,7 +189,7 @@ def _dissipation_rates(points: Points, control: Control, hydro: Any, rho: Array,
         out.dissipation_rate[i] = float(np.linalg.eigvalsh(root.T @ sym @ root)[-1])
 
 
-def _state(points: Points, dims: NDArray[np.int64]) -> Array:
+def loop_states(points: Points, dims: NDArray[np.int64]) -> Array:
     """The points' states, Gamma = e3 where the ideal layer's 6-D state has none (l = 0)."""
     state = points.state.copy()
     six = points.model_dim == 6
@@ -202,7 +202,7 @@ def _shaped_closed_forms(points: Points, shaping: Shaping, tol: Tolerances, clos
     idx = np.flatnonzero(member)
     if idx.size == 0:
         return
-    mp, mu = points.mp.take(idx), _state(points, np.full(len(points), 9))[idx]
+    mp, mu = points.mp.take(idx), loop_states(points, np.full(len(points), 9))[idx]
     local = take_control(Control(shaping), idx).shaping
     for k, form in enumerate(closed.forms):
         with np.errstate(all="ignore"):
@@ -215,7 +215,7 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
             tol: ClosedLoopTolerances, out: ClosedLoopResult, fast: bool) -> None:
     """The forced closed loop at the points ``idx`` of model dimension n."""
     mp = points.mp.take(idx)
-    mu = _state(points, out.model_dim)[idx, :n]
+    mu = loop_states(points, out.model_dim)[idx, :n]
     local = take_control(control, idx)
     model = linear_model(mp, mu, local, None if hydro is None else take_hydro(hydro, idx), rho[idx])
     restricted = model.restricted(model.a_closed)

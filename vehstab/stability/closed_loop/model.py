@@ -90,7 +90,9 @@ class LinearModel:
         return np.swapaxes(z, -1, -2) @ balanced @ z
 
 
-def _extra_scales(mp: MassProperties, extra: tuple[str, ...]) -> Array:
+def extra_scales(mp: MassProperties, extra: tuple[str, ...]) -> Array:
+    """The balanced scales of the extra states (..., k): 1 rad for heading, a for depth, an
+    integrator's signal scale times tau (module docstring)."""
     tau, a = froude_time(mp), mp.length_scale
     units = {"speed": a / tau, "rate": 1.0 / tau, "angle": np.ones_like(a), "length": a}
     cols = []
@@ -142,6 +144,6 @@ def linear_model(mp: MassProperties, mu: Array, control: Control, hydro: Hydrody
             a_open[:, n + j, :] = row(name[len(INTEGRAL_PREFIX):])
     c = np.stack([row(signal) for signal in signals], axis=1) if signals else np.zeros((count, 0, s))
     d, _ = balanced_scales(mp, n)
-    scales = np.concatenate([d, _extra_scales(mp, extra)], axis=-1)
+    scales = np.concatenate([d, extra_scales(mp, extra)], axis=-1)
     return LinearModel(n, extra, signals, a_open, b, c, control.gain_matrix((count,)), thrust, scales,
                        mu[:, 6:9] if n == 9 else None)
