@@ -100,12 +100,13 @@ def test_lyapunov_stable_deviation_stays_small(case: str) -> None:
 def _config_motions(verdicts: set[str]) -> list:
     """(config file, motion name) of every motion in configs/ whose verdict is in ``verdicts``.
 
-    Configs with hydrodynamics are left out: simulate runs their forced system against the
-    dissipative verdict (tests/test_hydro_simulate.py), not the ideal fluid's."""
+    Configs with hydrodynamics or a controller are left out: simulate runs their forced
+    system or closed loop against the dissipative or closed-loop verdict
+    (tests/test_hydro_simulate.py, tests/test_closed_loop_simulate.py), not the ideal fluid's."""
     found = []
     for path in sorted(CONFIGS.glob("*.yaml")):
         cfg = load_config(str(path))
-        if cfg.vehicle.hydrodynamics is not None:
+        if cfg.vehicle.hydrodynamics is not None or cfg.vehicle.control is not None:
             continue
         for motion in cfg.motions:
             verdict = IDEAL.by_code.get(int(classify(cfg.vehicle, motion).verdict[0]))

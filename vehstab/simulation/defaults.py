@@ -24,16 +24,18 @@ from vehstab.simulation.settings import (DEFAULT_PERTURBATION, DURATION_MARGIN_E
 Array = NDArray[np.float64]
 
 
-def excited_eigenvalues(mp: MassProperties, mu_e: Array, mu0: Array, scales: Array) -> NDArray[np.complex128]:
+def excited_eigenvalues(mp: MassProperties, mu_e: Array, mu0: Array, scales: Array,
+                        jacobian: Array | None = None) -> NDArray[np.complex128]:
     """Eigenvalues of the linearisation whose modes the start mu0 excites.
 
     Writes the scaled start (mu0 - mu_e) / d = sum_i c_i v_i in the eigenvectors v_i of the
     scaled Jacobian D^-1 L D (least squares, so a near-defective basis errs towards
     counting a mode) and keeps lambda_i with |c_i| |v_i| > EXCITED_RTOL * max_j |c_j| |v_j|.
     On the Casimir level set this drops, e.g., the modes that leave it: at a rise with
-    spin the mode at the spin rate, which only moves |Gamma|^2.
+    spin the mode at the spin rate, which only moves |Gamma|^2.  L is
+    ``dynamics.jacobian`` at mu_e, or ``jacobian`` (SI) when given: the shaped loop's.
     """
-    jac = dynamics.jacobian(mp, mu_e) * scales[None, :] / scales[:, None]
+    jac = (dynamics.jacobian(mp, mu_e) if jacobian is None else jacobian) * scales[None, :] / scales[:, None]
     lam, vec = np.linalg.eig(jac)
     coef = np.linalg.lstsq(vec, ((mu0 - mu_e) / scales).astype(complex), rcond=None)[0]
     share = np.abs(coef) * np.linalg.norm(vec, axis=0)

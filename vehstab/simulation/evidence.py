@@ -10,7 +10,7 @@ system's checks, against the dissipative verdict, are in ``simulation.forced``.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -67,11 +67,16 @@ def fitted_growth_rate(time: Array, deviation: Array, reference: float, settle_t
                      f"{math.exp(y[-1]):.3g}")
 
 
-def drifts(mp: MassProperties, traj: Trajectory, scales: Array, e_ref: float) -> tuple[float, dict[str, float]]:
-    """Relative drift of H and of each Casimir along the trajectory (see SimulationResult)."""
-    h = dynamics.hamiltonian(mp, traj.state)
+def drifts(mp: MassProperties, traj: Trajectory, scales: Array, e_ref: float,
+           energy_of: Callable[[Array], Array] | None = None) -> tuple[float, dict[str, float]]:
+    """Relative drift of H and of each Casimir along the trajectory (see SimulationResult).
+
+    ``energy_of`` (states -> J) replaces H: the shaped loop's H_c.  Only the first
+    len(scales) components of the state count (a closed loop appends its extra states)."""
+    mu = traj.state[:, :scales.shape[-1]]
+    h = dynamics.hamiltonian(mp, mu) if energy_of is None else energy_of(mu)
     energy = float(np.max(np.abs(h - h[0])) / max(abs(float(h[0])), e_ref))
-    cas = casimir_values(traj.state / scales)
+    cas = casimir_values(mu / scales)
     return energy, {k: float(np.max(np.abs(v - v[0])) / max(abs(float(v[0])), 1.0)) for k, v in cas.items()}
 
 

@@ -32,12 +32,12 @@ from numpy.typing import NDArray
 
 from vehstab.errors import NumericalError
 from vehstab.physics import dynamics
-from vehstab.physics.mass_properties import mass_properties
+from vehstab.physics.mass_properties import MassProperties, mass_properties
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
 from vehstab.simulation.defaults import default_duration, default_perturbation
 from vehstab.simulation.evidence import GrowthFit, fitted_growth_rate
-from vehstab.simulation.perturbed import perturbed_run, run_result
+from vehstab.simulation.perturbed import Run, perturbed_run, run_result
 from vehstab.simulation.result import SimulationResult
 from vehstab.simulation.settings import FIT_MIN_SAMPLES, GROWTH_MATCH_RTOL, MAX_DURATION_FROUDE
 from vehstab.simulation.start import initial_state
@@ -47,9 +47,11 @@ Array = NDArray[np.float64]
 SETTLE_EFOLDS = 6.0        # faster modes decay by e^-6 relative to the slowest before the fit
 DECAY_FIT_EFOLDS = 3.0     # the fit window spans this many e-folds of the slowest mode
 MAX_TOTAL_EFOLDS = 15.0    # the slowest mode decays by at most e^-15 over the run (round-off floor)
+WORK_NOTE = ("energy_drift is the change of H, the work of damping and thrust (not an integration error); "
+             "only |Gamma|^2 is conserved by the forced system")
 
 
-def _start(mu_e: Array, scales: Array, perturbation: float, seed: int, on_sphere: bool) -> Array:
+def forced_start(mu_e: Array, scales: Array, perturbation: float, seed: int, on_sphere: bool) -> Array:
     """``simulation.initial_state`` off the Casimir level set (the forces do not keep it);
     in 9-D Gamma is put back on the sphere |Gamma| = |Gamma_e|, the forced system's only
     invariant, when asked."""
@@ -95,9 +97,9 @@ def fitted_decay_rate(time: Array, deviation: Array, settle: float, oscillating:
                      f"fitted over the {what} for t in [{t[0]:.4g}, {t[-1]:.4g}] s")
 
 
-def _consistency(verdict: str, fitted: float | None, sigma: float, fit_note: str,
-                 amplification: float) -> tuple[bool, str]:
-    """The run against the dissipative verdict (module docstring)."""
+def forced_consistency(verdict: str, fitted: float | None, sigma: float, fit_note: str,
+                       amplification: float) -> tuple[bool, str]:
+    """The run against a forced verdict, the dissipative or the closed loop's (module docstring)."""
     if verdict == "inconclusive":
         return True, (f"verdict inconclusive: reported only (amplification {amplification:.4g}); a mode with "
                       "no damping has no simulation test")
@@ -107,6 +109,38 @@ def _consistency(verdict: str, fitted: float | None, sigma: float, fit_note: str
     word = "growth" if verdict == "unstable" else "decay"
     return ok, (f"fitted {word} rate {fitted:.4g} 1/s vs spectral max Re λ {sigma:.4g} 1/s "
                 f"({'within' if ok else 'NOT within'} {GROWTH_MATCH_RTOL:.0%}); {fit_note}")
+
+
+def forced_plan(eigenvalues: NDArray[np.complex128], sigma: float, zero_tol: float, verdict: str, tau: float,
+                perturbation: float) -> tuple[float, float, str]:
+    """(settle time, default duration, why) of a forced run: ``decay_window`` when it is
+    asymptotically stable, else ``default_duration`` (no settling)."""
+    if verdict == "asymptotically_stable":
+        return decay_window(eigenvalues, zero_tol)
+    return (0.0,) + default_duration(eigenvalues, sigma, verdict == "unstable", zero_tol, tau, perturbation)
+
+
+def forced_fit(run: Run, eigenvalues: NDArray[np.complex128], sigma: float, zero_tol: float, verdict: str,
+               settle: float) -> GrowthFit:
+    """The growth fit of an unstable forced run, the decay fit of an asymptotically stable
+    one (over the peaks when the slowest mode oscillates), none otherwise."""
+    traj = run.trajectory
+    if verdict == "unstable":
+        return fitted_growth_rate(traj.time, traj.deviation, run.deviation_scale, 1.0 / sigma)
+    if verdict == "asymptotically_stable":
+        slowest = eigenvalues[np.argmax(eigenvalues.real)]
+        return fitted_decay_rate(traj.time, traj.deviation, settle, abs(slowest.imag) > zero_tol)
+    return GrowthFit(None, None, "")
+
+
+def work_and_sphere(mp: MassProperties, states: Array, n: int, e_ref: float) -> tuple[float, dict[str, float]]:
+    """The relative change of H along a forced run (the work of the forces, not an
+    integration error) and the drift of |Gamma|^2, its one invariant in 9-D."""
+    h = dynamics.hamiltonian(mp, states[:, :n])
+    energy = float(np.max(np.abs(h - h[0])) / max(abs(float(h[0])), float(e_ref)))
+    gamma = {} if n == 6 else {"|Gamma|^2": float(np.max(np.abs(np.sum(states[:, 6:9] ** 2, axis=-1)
+                                                                 - np.sum(states[0, 6:9] ** 2))))}
+    return energy, gamma
 
 
 def simulate_forced(vehicle: Vehicle, motion: object, batch: BatchAnalysis, perturbation: float | None = None,
@@ -125,32 +159,22 @@ def simulate_forced(vehicle: Vehicle, motion: object, batch: BatchAnalysis, pert
     eig = d.spectrum.at(0)
     sigma, zero_tol = float(d.growth_rate[0]), float(d.growth_tol[0])
     verdict = d.verdict_at(0).value
-    unstable, stable = verdict == "unstable", verdict == "asymptotically_stable"
+    unstable = verdict == "unstable"
     forcing = dynamics.Forcing(vehicle.hydrodynamics, vehicle.fluid_density, d.thrust[0])
     notes = ["forced system: damping, fins and the body-fixed holding thrust "
              f"(X, Y, Z, K, M, N) = ({', '.join(f'{x:.4g}' for x in d.thrust[0])}); compared with the "
              "dissipative verdict"]
     perturbation = default_perturbation(unstable) if perturbation is None else perturbation
-    mu0 = _start(mu_e, scales, perturbation, seed, on_level_set)
-    settle, window, why = (decay_window(eig, zero_tol) if stable else
-                           (0.0,) + default_duration(eig, sigma, unstable, zero_tol, float(froude_time(mp)),
-                                                     perturbation))
+    mu0 = forced_start(mu_e, scales, perturbation, seed, on_level_set)
+    settle, window, why = forced_plan(eig, sigma, zero_tol, verdict, float(froude_time(mp)), perturbation)
     if duration is None:
         duration = min(window, MAX_DURATION_FROUDE * float(froude_time(mp)))
         notes.append(f"duration {duration:.4g} s: {why}")
     run = perturbed_run(mp, mu0, mu_e, scales, duration, eig, unstable, forcing)
-    traj = run.trajectory
-    slowest = eig[np.argmax(eig.real)]
-    fit = (fitted_growth_rate(traj.time, traj.deviation, run.deviation_scale, 1.0 / sigma) if unstable else
-           fitted_decay_rate(traj.time, traj.deviation, settle, abs(slowest.imag) > zero_tol) if stable else
-           GrowthFit(None, None, ""))
-    ok, why = _consistency(verdict, fit.rate, sigma, fit.note, run.max_amplification)
-    h = dynamics.hamiltonian(mp, traj.state)
-    energy = float(np.max(np.abs(h - h[0])) / max(abs(float(h[0])), float(e_ref)))
-    gamma = {} if n == 6 else {"|Gamma|^2": float(np.max(np.abs(np.sum(traj.state[:, 6:9] ** 2, axis=-1)
-                                                                 - np.sum(traj.state[0, 6:9] ** 2))))}
-    notes.append("energy_drift is the change of H, the work of damping and thrust (not an integration error); "
-                 "only |Gamma|^2 is conserved by the forced system")
+    fit = forced_fit(run, eig, sigma, zero_tol, verdict, settle)
+    ok, why = forced_consistency(verdict, fit.rate, sigma, fit.note, run.max_amplification)
+    energy, gamma = work_and_sphere(mp, run.trajectory.state, n, float(e_ref))
+    notes.append(WORK_NOTE)
     return run_result(motion, n, run, fit, verdict=verdict, growth=sigma, duration=duration,
                       perturbation=perturbation, on_level_set=on_level_set, seed=seed, energy_drift=energy,
                       casimir_drifts=gamma, consistent=ok, note=why, notes=notes, layer="dissipative",

@@ -28,20 +28,27 @@ PROGRESS: contextvars.ContextVar[Callable[[float], None] | None] = contextvars.C
 
 
 def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
-              n_samples: int, stop_deviation: float, forcing: dynamics.Forcing | None = None) -> Trajectory:
+              n_samples: int, stop_deviation: float, forcing: dynamics.Forcing | None = None,
+              field: Callable[[Array], Array] | None = None) -> Trajectory:
     """DOP853 from mu0 over [0, duration] (rtol RTOL, atol ATOL_FACTOR * d), sampled on a
     uniform grid; stops early when |mu - mu_e|_d exceeds ``stop_deviation``.
 
     The right-hand side is ``dynamics.vector_field(mp, mu, forcing)``, the same code as the
     analysis' residual and (through ``dynamics.jacobian``) its linearisation; ``forcing``
-    adds the forces beyond the ideal fluid and the constant thrust.
+    adds the forces beyond the ideal fluid and the constant thrust.  ``field`` replaces it
+    with another right-hand side of the state: the closed loop's (``simulation.closed_loop``),
+    whose state has the extra states appended (mu0, mu_e and scales then include them).
     """
     from scipy.integrate import solve_ivp
 
     report = PROGRESS.get()
 
-    def rhs(_t: float, y: Array) -> Array:
-        return dynamics.vector_field(mp, y, forcing)
+    if field is None:
+        def rhs(_t: float, y: Array) -> Array:
+            return dynamics.vector_field(mp, y, forcing)
+    else:
+        def rhs(_t: float, y: Array) -> Array:
+            return field(y)
 
     if report is not None:
         def rhs(t: float, y: Array, _field: Callable = rhs) -> Array:  # noqa: F811 - the same, reporting

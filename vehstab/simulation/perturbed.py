@@ -1,12 +1,12 @@
-"""What the ideal and the forced run share: the classified point, the perturbed run with its
-stopping rule, and the ``SimulationResult`` read off it, so that both drivers
-(``simulation.run.simulate`` and ``simulation.forced.simulate_forced``) report the same
-quantities the same way.
+"""What the drivers share: the classified point, the perturbed run with its stopping rule,
+the ``SimulationResult`` read off it, and the whole run of a conservative (Lie-Poisson)
+system, so that every driver (``simulation.run.simulate``, ``simulation.forced.simulate_forced``
+and ``simulation.closed_loop.simulate_closed_loop``) reports the same quantities the same way.
 """
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,11 +15,12 @@ from vehstab.errors import ModelError, NumericalError
 from vehstab.physics import dynamics
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
-from vehstab.simulation.defaults import sample_count
-from vehstab.simulation.evidence import GrowthFit
+from vehstab.simulation.defaults import default_duration, default_perturbation, excited_eigenvalues, sample_count
+from vehstab.simulation.evidence import GrowthFit, consistency, drifts, fitted_growth_rate, unstable_rates
 from vehstab.simulation.integration import integrate
 from vehstab.simulation.result import SimulationResult, Trajectory
-from vehstab.simulation.settings import AMPLIFICATION_BOUND, LINEAR_LIMIT
+from vehstab.simulation.settings import AMPLIFICATION_BOUND, FIT_TARGET_EFOLDS, FIT_UPPER, LINEAR_LIMIT
+from vehstab.simulation.start import initial_state
 from vehstab.stability.results import BatchAnalysis
 
 Array = NDArray[np.float64]
@@ -54,16 +55,18 @@ class Run(NamedTuple):
 
 def perturbed_run(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
                   eigenvalues: NDArray[np.complex128], unstable: bool,
-                  forcing: dynamics.Forcing | None = None) -> Run:
+                  forcing: dynamics.Forcing | None = None, field: Callable[[Array], Array] | None = None) -> Run:
     """``integrate`` from mu0 over ``duration``, sampled by ``sample_count(eigenvalues)``.
 
     An unstable run stops at the end of the linear regime, LINEAR_LIMIT x deviation_scale;
     any other at the larger of that and 2 AMPLIFICATION_BOUND x the initial deviation.
+    ``field`` is ``integrate``'s: the closed loop's right-hand side, on the state with its
+    extra states appended (mu0, mu_e, scales with them).
     """
     reference = max(1.0, float(np.linalg.norm(mu_e / scales)))
     d0 = float(np.linalg.norm((mu0 - mu_e) / scales))
     stop = LINEAR_LIMIT * reference if unstable else max(LINEAR_LIMIT * reference, 2 * AMPLIFICATION_BOUND * d0)
-    traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eigenvalues, duration), stop, forcing)
+    traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eigenvalues, duration), stop, forcing, field)
     return Run(traj, reference, d0, stop, float(np.max(traj.deviation) / d0))
 
 
@@ -83,3 +86,43 @@ def run_result(motion: object, n: int, run: Run, fit: GrowthFit, *, verdict: str
         energy_drift=energy_drift, casimir_drifts=casimir_drifts, fitted_growth_rate=fit.rate,
         fit_interval=fit.interval, consistent=bool(consistent), consistency_note=note,
         stopped_early=traj.stopped_early, notes=notes, trajectory=traj, **layer)
+
+
+def conservative_run(mp: MassProperties, motion: object, n: int, mu_e: Array, scales: Array, e_ref: float,
+                     tau: float, eigenvalues: NDArray[np.complex128], growth: float, zero_tol: float, verdict: str,
+                     perturbation: float | None, duration: float | None, seed: int, on_level_set: bool, *,
+                     field: Callable[[Array], Array] | None = None, jacobian: Array | None = None,
+                     energy_of: Callable[[Array], Array] | None = None, **layer: Any) -> SimulationResult:
+    """The run of a Lie-Poisson system against its four-word verdict: the ideal fluid
+    (``simulation.run``), or the shaped closed loop with its ``field``, ``jacobian`` at mu_e
+    and conserved ``energy_of`` (H_c).  The defaults, the start on the Casimir level set, the
+    growth fit, the drifts and the consistency are docs/simulate.md's; ``layer`` as
+    ``run_result``'s."""
+    unstable = verdict == "unstable"
+    notes = []
+    if perturbation is None:
+        perturbation = default_perturbation(unstable)
+        if unstable:
+            notes.append(f"perturbation {perturbation:g}: the default for an unstable motion, which leaves a fit "
+                         f"window of at least {FIT_TARGET_EFOLDS:g} e-folds below {FIT_UPPER:g} x deviation_scale")
+    mu0 = initial_state(mu_e, scales, perturbation, np.random.default_rng(seed), on_level_set)
+    if duration is None:
+        excited = eigenvalues if unstable else excited_eigenvalues(mp, mu_e, mu0, scales, jacobian)
+        duration, why = default_duration(excited, growth, unstable, zero_tol, tau, perturbation)
+        notes.append(f"duration {duration:.4g} s: {why}")
+    run = perturbed_run(mp, mu0, mu_e, scales, duration, eigenvalues, unstable, field=field)
+    traj = run.trajectory
+    if traj.stopped_early:
+        why = "beyond the linear regime" if unstable else f"over {AMPLIFICATION_BOUND:g} x the initial deviation"
+        notes.append(f"stopped at t = {traj.time[-1]:.4g} s: the scaled deviation passed {run.stop:.3g}, {why}")
+    if not on_level_set:
+        notes.append("off the level set: the Casimirs differ from mu_e's, so the run follows a "
+                     "neighbouring level set, whose equilibria may behave differently")
+    fit = (fitted_growth_rate(traj.time, traj.deviation, run.deviation_scale, 1.0 / growth) if unstable
+           else GrowthFit(None, None, ""))
+    energy, cas = drifts(mp, traj, scales, e_ref, energy_of)
+    rates = unstable_rates(eigenvalues, zero_tol, growth)
+    ok, why = consistency(verdict, run.max_amplification, fit.rate, rates, float(traj.time[-1]), fit.note)
+    return run_result(motion, n, run, fit, verdict=verdict, growth=growth, duration=duration,
+                      perturbation=perturbation, on_level_set=on_level_set, seed=seed, energy_drift=energy,
+                      casimir_drifts=cas, consistent=ok, note=why, notes=notes, **layer)

@@ -1,4 +1,5 @@
-"""What a simulated run returns: the sampled ``Trajectory`` and the ``SimulationResult``.
+"""What a simulated run returns: the sampled ``Trajectory`` and the ``SimulationResult``
+(with a closed loop's ``ClosedLoopRun``).
 
 The result types are shared by the ideal run (``simulation.run``) and the forced one
 (``simulation.forced``), and by the writers in ``vehstab.output``.  ``to_dict`` is the
@@ -30,14 +31,32 @@ class Trajectory:
 
 
 @dataclass(frozen=True)
+class ClosedLoopRun:
+    """What a run of the closed loop adds (``simulation.closed_loop``): ``summary``, the
+    JSON ``closed_loop`` block (docs/simulate.md), and the series the plot draws, sampled
+    at ``Trajectory.time``: per actuator (``actuators``: name, kind "fin" or "torque",
+    limit or None, SI) the applied ``commands`` and the law's ``demand`` before clipping,
+    (K, n_actuators) in rad or N m, and per stepped signal its response (K,) and target, SI."""
+
+    summary: dict[str, Any]
+    actuators: tuple[tuple[str, str, float | None], ...] = ()
+    commands: Array | None = None
+    demand: Array | None = None
+    responses: dict[str, Array] = field(default_factory=dict)
+    targets: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class SimulationResult:
     """The outcome of one simulated run, with the verdict it was compared with (SI units).
 
     ``max_amplification`` is max_t |mu(t) - mu_e|_d / |mu(0) - mu_e|_d; ``energy_drift``
     max_t |H(t) - H(0)| / max(|H(0)|, E_ref); ``casimir_drifts`` the same for each Casimir
     in scaled coordinates, normalised by max(|C(0)|, 1) (e.g. |P|^2 by max(|P|^2, P_ref^2)).
-    ``layer`` is "dissipative" for a run of the forced system (``simulation_forced``), whose
-    ``thrust`` is the holding (X, Y, Z, K, M, N) in N and N m.
+    ``layer`` is "dissipative" for a run of the forced system (``simulation_forced``) and
+    "closed_loop" for a vehicle with its controller (``simulation.closed_loop``), whose
+    ``thrust`` is the holding (X, Y, Z, K, M, N) in N and N m; ``closed_loop`` is the
+    latter's ``ClosedLoopRun`` (its extra states are in the trajectory's last columns).
     """
 
     name: str
@@ -63,6 +82,7 @@ class SimulationResult:
     trajectory: Trajectory | None = field(default=None, repr=False, compare=False)
     layer: str = "ideal"
     thrust: tuple[float, ...] | None = None
+    closed_loop: ClosedLoopRun | None = field(default=None, repr=False, compare=False)
 
     @property
     def max_casimir_drift(self) -> float:
@@ -85,6 +105,8 @@ class SimulationResult:
         if self.layer != "ideal":
             out["layer"] = self.layer
             out["thrust"], out["torque"] = list(self.thrust[:3]), list(self.thrust[3:])
+        if self.closed_loop is not None:
+            out["closed_loop"] = _json_safe(self.closed_loop.summary, "closed_loop", notes)
         out["notes"] = notes
         return out
 

@@ -39,6 +39,9 @@ MIN_SAMPLES, MAX_SAMPLES = 2000, 200_000
 LEVEL_SET_RTOL = 1e-12          # an on-level-set start must match the Casimirs to this
 DISTINCT_RATE_RTOL = 1e-6       # unstable rates closer than this (relative) count as one
 EXCITED_RTOL = 1e-3             # a linear mode is excited if its share of the start exceeds this x the largest
+STEP_BAND = 0.02                # a stepped signal has settled within this fraction of its step
+STEP_EFOLDS = 10.0              # a step run's default duration, in e-folds of the slowest mode the signal shows
+STEP_TAIL = 0.25                # ... and it must stay settled over this last fraction of the run
 
 
 def validate_settings(perturbation: float | None, duration: float | None) -> None:

@@ -1,0 +1,487 @@
+"""Direct simulation of the closed loop: the vehicle with its controller (``Vehicle.control``).
+
+The run integrates the physical vehicle with its controller, ``physics.feedback.ClosedLoop``:
+``dynamics.vector_field`` with its hydrodynamics and holding thrust, the shaping torque
+T(mu) computed from the state, and the actuators driven by the law, each command clipped at
+its actuator's ``limit`` (the linear analysis does not clip).  Never the shaped
+Hamiltonian's gradient: the two agree (tests/test_closed_loop.py), which checks both.  The
+extra states (heading psi, depth z, the integrators; ``Control.extra_states``) are appended
+to the state, x = (mu, e); they start at their set-point 0 and count in the deviation
+|x - x_e|_d with the closed-loop model's scales (1 rad, the length scale a, a signal's
+scale times tau; ``stability.closed_loop.model.extra_scales``).
+
+The run is compared with the closed-loop layer's verdict (``stability.closed_loop``):
+
+* **conservative** (shaping, no hydrodynamics, no gains): the ideal run's rules
+  (``perturbed.conservative_run``) with H_c = H + V + W in place of H: the start on the
+  Casimir level set, the growth fit or the amplification bound.  H_c and the Casimirs are
+  conserved and their drifts reported; H's change, the work of the shaping torque, is
+  reported beside them (``hamiltonian_drift``).
+* **forced** (hydrodynamics or gains): the forced run's rules (``simulation.forced``): the
+  growth or decay rate against max Re(lambda) of the closed-loop spectrum; |Gamma|^2 is the
+  conserved quantity.
+* **a step** (``steps``, {signal: step}): the set-points step at t = 0 (the law's
+  ``offset``).  The run starts on the motion (perturbed only when a perturbation is given)
+  and its deviation is measured from x_ss, where the linear closed loop settles
+  (``step_target``).  Each stepped signal's response is summarised (``step_summary``: final
+  error, overshoot, 2 % settling time, peak command) and the consistency is its
+  convergence: onto the new set-point with integral action on the signal, to a steady
+  offset without (reported, not an inconsistency).
+
+Every run reports, per actuator, its peak command, the law's peak demand and the fraction
+of the run it spent saturated, and the peak shaping torque where there is shaping
+(``command_summary``); a stable verdict with a saturated actuator says that the linear
+verdict assumes no saturation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Callable, Mapping, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.errors import ConfigError, NumericalError
+from vehstab.physics import dynamics
+from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Control, signal_unit
+from vehstab.physics.feedback import (ClosedLoop, Setpoint, shaping_energy, shaping_torque,
+                                      shaping_torque_jacobian, signal_values)
+from vehstab.physics.mass_properties import MassProperties, mass_properties
+from vehstab.physics.scaling import froude_time, state_scales
+from vehstab.physics.vehicle import Vehicle
+from vehstab.simulation.evidence import GrowthFit
+from vehstab.simulation.forced import (forced_consistency, forced_fit, forced_plan, forced_start,
+                                       work_and_sphere)
+from vehstab.simulation.perturbed import Run, conservative_run, perturbed_run, run_result
+from vehstab.simulation.result import ClosedLoopRun, SimulationResult
+from vehstab.simulation.settings import (EXCITED_RTOL, MAX_DURATION_FROUDE, MAX_PERTURBATION, STEP_BAND,
+                                         STEP_EFOLDS, STEP_TAIL)
+from vehstab.simulation.defaults import default_perturbation
+from vehstab.stability.closed_loop.layer import ClosedLoopResult, loop_states
+from vehstab.stability.closed_loop.model import LinearModel, extra_scales, linear_model
+from vehstab.stability.results import BatchAnalysis
+
+Array = NDArray[np.float64]
+ANGLES = ("phi", "theta", "psi")
+STABLE_VERDICTS = ("asymptotically_stable", "lyapunov_stable", "spectrally_stable")
+WORK_NOTE = ("energy_drift is the change of H, the work of the forces, the actuators and the shaping torque (not "
+             "an integration error); only |Gamma|^2 is conserved by the forced closed loop")
+
+
+# --------------------------------------------------------------------------- the loop of one motion
+
+class Loop(NamedTuple):
+    """A motion's closed loop as the run integrates it (SI units): the layer's result, the
+    model dimension n (6 or 9), the motion mu_e (n,), the law's set-point, the holding
+    thrust (6,), the scales of x = (mu, extra) (n + k,) and the energy scale."""
+
+    result: ClosedLoopResult
+    control: Control
+    mp: MassProperties
+    n: int
+    mu_e: Array
+    setpoint: Setpoint
+    thrust: Array
+    scales: Array
+    e_ref: float
+
+    @property
+    def k(self) -> int:
+        return len(self.control.extra_states)
+
+    @property
+    def x_e(self) -> Array:
+        return np.concatenate([self.mu_e, np.zeros(self.k)])
+
+    @property
+    def verdict(self) -> str:
+        return self.result.verdict_at(0).value
+
+
+def motion_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis) -> Loop:
+    """The closed loop at the classified motion (``perturbed.classified_point``)."""
+    layer = batch.layers["closed_loop"]
+    if layer.verdict_at(0) is None:
+        raise NumericalError(f"{motion.name}: the closed-loop layer failed (non-finite closed-loop linearisation)")
+    control = vehicle.control
+    mp = mass_properties(vehicle)
+    n = int(layer.model_dim[0])
+    mu_e = loop_states(batch.points, layer.model_dim)[0, :n]
+    k = len(control.extra_states)
+    setpoint = Setpoint(mu_e, signal_values(mp, mu_e, np.zeros(k), control))
+    d, e_ref = state_scales(mp, n)
+    scales = np.concatenate([d, extra_scales(mp, control.extra_states)])
+    return Loop(layer, control, mp, n, mu_e, setpoint, np.asarray(layer.thrust[0], float), scales, float(e_ref))
+
+
+def loop_of(vehicle: Vehicle, loop: Loop, steps: Mapping[str, float] | None = None,
+            saturate: bool = True) -> ClosedLoop:
+    """The ``ClosedLoop`` a run integrates: stepped by ``steps``, clipped with ``saturate``."""
+    return ClosedLoop(loop.mp, loop.control, vehicle.hydrodynamics, vehicle.fluid_density, loop.thrust,
+                      loop.setpoint, dict(steps) if steps else None, saturate)
+
+
+def state_field(closed: ClosedLoop, n: int) -> Callable[[Array], Array]:
+    """x_dot(x) of x = (mu, extra), the right-hand side ``integrate`` takes as ``field``."""
+    if not closed.extra:
+        return lambda x: closed.rates(x, x[n:])[0]
+
+    def field(x: Array) -> Array:
+        mu_dot, extra_dot, _ = closed.rates(x[:n], x[n:])
+        return np.concatenate([mu_dot, extra_dot])
+    return field
+
+
+# --------------------------------------------------------------------------- steps
+
+def step_signals(control: Control | None) -> tuple[str, ...]:
+    """The signals whose set-point can step: those the gains use, directly or integrated."""
+    if control is None:
+        return ()
+    used = set(control.signals)
+    return tuple(s for s in SIGNALS if s in used or INTEGRAL_PREFIX + s in used)
+
+
+def check_steps(control: Control | None, steps: Mapping[str, float] | None) -> dict[str, float]:
+    """The steps as {signal: float}; ConfigError (key_path "step") for a step the controller
+    cannot take: no controller, an unknown signal, an integrator's state, a signal no gain
+    uses, or a value that is not finite and nonzero."""
+    if not steps:
+        return {}
+    if control is None:
+        raise ConfigError("the vehicle has no controller (no control key), so there is no set-point to step",
+                          key_path="step")
+    usable = step_signals(control)
+    accepted = (f"steps are accepted on {', '.join(usable)}" if usable else
+                "the controller has no gains (energy shaping alone), so no set-point can step")
+    out = {}
+    for name, value in steps.items():
+        if name.startswith(INTEGRAL_PREFIX):
+            raise ConfigError(f"{name} is an integrator's state, not a set-point; step "
+                              f"{name[len(INTEGRAL_PREFIX):]} instead ({accepted})", key_path="step")
+        if name not in SIGNALS:
+            raise ConfigError(f"unknown signal {name!r}; expected one of {', '.join(SIGNALS)} ({accepted})",
+                              key_path="step")
+        if name not in usable:
+            raise ConfigError(f"no gain of the controller uses {name} (nor {INTEGRAL_PREFIX}{name}); {accepted}",
+                              key_path="step")
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value != 0.0):
+            raise ConfigError(f"the step of {name} must be finite and nonzero (got {value!r})", key_path="step")
+        out[name] = float(value)
+    return out
+
+
+def step_input(model: LinearModel, steps: Mapping[str, float]) -> Array:
+    """f (s,) of the stepped linear loop x_dot = A_closed x + f: the law's B G r (r the
+    steps of the signals it uses) and -r_X in the row of each integrator int_X."""
+    r = np.array([steps.get(s, 0.0) for s in model.signals])
+    f = model.b[0] @ (model.gains[0] @ r)
+    for j, name in enumerate(model.extra):
+        if name.startswith(INTEGRAL_PREFIX):
+            f[model.n + j] -= steps.get(name[len(INTEGRAL_PREFIX):], 0.0)
+    return f
+
+
+class StepTarget(NamedTuple):
+    """Where the linear stepped loop settles: dx_ss (s,) SI, from the motion; and the decay
+    rates (1/s, > 0 where stable) of the modes each stepped signal shows."""
+
+    dx: Array
+    rates: dict[str, Array]
+
+
+def signal_row(model: LinearModel, name: str) -> Array:
+    """d(signal)/dx (s,) of a signal the law uses, or integrates (the integrator's rate row)."""
+    if name in model.signals:
+        return model.c[0, model.signals.index(name)]
+    return model.a_open[0, model.n + model.extra.index(INTEGRAL_PREFIX + name)]
+
+
+def step_target(model: LinearModel, steps: Mapping[str, float]) -> StepTarget:
+    """Solve A_closed dx + f = 0 on |Gamma| = 1's tangent space, in balanced coordinates
+    (least squares, should A be singular), and write the response x(t) - x_ss =
+    D Z exp(A_r t) zeta_0 (zeta_0 = -zeta_ss: the run starts on the motion) in A_r's
+    eigenvectors: a mode shows in a signal when its share there exceeds EXCITED_RTOL x
+    the largest."""
+    z, d = model.tangent()[0], model.scales[0]
+    a = model.restricted(model.a_closed)[0]
+    rhs = z.T @ (step_input(model, steps) / d)
+    zeta = -np.linalg.lstsq(a, rhs, rcond=None)[0]
+    lam, vec = np.linalg.eig(a)
+    coef = np.linalg.lstsq(vec, (-zeta).astype(complex), rcond=None)[0]
+    rates = {}
+    for name in steps:
+        share = np.abs(coef) * np.abs((signal_row(model, name) * d) @ z @ vec)
+        rates[name] = -lam.real[share > EXCITED_RTOL * share.max()] if share.max() > 0 else np.zeros(0)
+    return StepTarget(d * (z @ zeta), rates)
+
+
+def _display(name: str, value: float) -> float:
+    """A signal's value as the closed_loop block shows it: angles in degrees, else SI."""
+    return math.degrees(value) if name in ANGLES else value
+
+
+def _display_unit(name: str) -> str:
+    return "deg" if name in ANGLES else signal_unit(name)
+
+
+def step_summary(name: str, time: Array, response: Array, target: float, step: float, integral: bool,
+                 peak_commands: dict[str, float]) -> tuple[dict[str, Any], bool, str]:
+    """A stepped signal's response: its final error (to the new set-point), overshoot (%),
+    2 % settling time and the peak commands of the actuators whose gains use it; whether it
+    settled, and the sentence that says so (module docstring).
+
+    The response settles onto its reference, the new set-point with integral action on the
+    signal and its final value without: it has settled when it stays within STEP_BAND x
+    |step| of it over the last STEP_TAIL of the run; the settling time is the first sample
+    after its last excursion from that band.  The overshoot is the largest excursion beyond
+    the reference, as a percentage of the reference's distance from the start.
+    """
+    reference = target if integral else float(response[-1])
+    band = STEP_BAND * abs(step)
+    error = response - reference
+    tail = time >= (1.0 - STEP_TAIL) * time[-1]
+    settled = bool(np.all(np.abs(error[tail]) <= band))
+    outside = np.flatnonzero(np.abs(error) > band)
+    settling = (None if not settled else 0.0 if outside.size == 0 else float(time[min(outside[-1] + 1, time.size - 1)]))
+    travel = reference - float(response[0])
+    overshoot = (100.0 * max(0.0, float(np.max(np.sign(travel) * error))) / abs(travel) if travel != 0.0 else None)
+    final_error = float(response[-1]) - target
+    unit = _display_unit(name)
+    summary = {"signal": name, "unit": unit, "step": _display(name, step), "target": _display(name, target),
+               "integral_action": integral, "final_error": _display(name, final_error),
+               "overshoot_percent": overshoot, "settling_time": settling, "settled": settled,
+               "steady_offset": None if integral else _display(name, final_error),
+               "peak_command": peak_commands}
+    percent = 100.0 * abs(final_error) / abs(step)
+    error_text = f"{_display(name, final_error):.3g} {unit} ({percent:.3g}% of the step)"
+    if not settled:
+        return summary, False, (f"{name} has not settled within {STEP_BAND:.0%} of the step over the last "
+                                f"{STEP_TAIL:.0%} of the run (final error {error_text}); a longer --duration may "
+                                "show it settle")
+    when = f"within {STEP_BAND:.0%} from t = {settling:.4g} s"
+    if integral:
+        return summary, True, (f"{name} settles on its new set-point, as integral action requires: final error "
+                               f"{error_text}, {when}")
+    return summary, True, (f"{name} settles {when} at a steady offset of {error_text} from its set-point: without "
+                           f"integral action on {name} a proportional loop leaves one (not an inconsistency)")
+
+
+# --------------------------------------------------------------------------- commands
+
+def command_summary(closed: ClosedLoop, control: Control, time: Array, states: Array,
+                    n: int) -> tuple[list[dict[str, Any]], Array, Array, float | None]:
+    """Per actuator: the peak applied |command| and the law's peak |demand| (deg for fins,
+    N m for torques), its limit, and the fraction of the run it spent saturated (demand
+    beyond the limit; each sample weighted by the time to the next); the applied commands
+    and demands (K, n_actuators) in SI; and the peak shaping torque |T| (N m) or None."""
+    mu, extra = states[:, :n], states[:, n:]
+    values = closed.values(mu, extra)
+    demand = closed.law(values, saturate=False)
+    applied = closed.law(values, saturate=True)
+    span = float(time[-1] - time[0])
+    weights = np.append(np.diff(time), 0.0) / span if span > 0 else np.full(time.size, 1.0 / time.size)
+    rows = []
+    for j, act in enumerate(control.actuators):
+        fin = act.kind == "fin"
+        show = math.degrees if fin else float
+        saturated = np.abs(demand[:, j]) > (np.inf if act.limit is None else act.limit)
+        rows.append({"actuator": act.name, "kind": act.kind, "unit": "deg" if fin else "N m",
+                     "limit": None if act.limit is None else show(float(act.limit)),
+                     "peak_command": show(float(np.max(np.abs(applied[:, j])))),
+                     "peak_demand": show(float(np.max(np.abs(demand[:, j])))),
+                     "saturated_fraction": float(np.sum(weights[saturated]))})
+    torque = None
+    if control.shaping is not None:
+        torque = float(np.max(np.linalg.norm(shaping_torque(control.shaping, mu), axis=-1)))
+    return rows, applied, demand, torque
+
+
+def _saturation_note(verdict: str, rows: list[dict[str, Any]]) -> list[str]:
+    hit = [r for r in rows if r["saturated_fraction"] > 0]
+    if not hit or verdict not in STABLE_VERDICTS:
+        return []
+    which = ", ".join(f"{r['actuator']} {100 * r['saturated_fraction']:.3g}% of the run (demand up to "
+                      f"{r['peak_demand']:.4g} {r['unit']}, limit {r['limit']:.4g} {r['unit']})" for r in hit)
+    return [f"saturated: {which}; the {verdict} verdict is the linear closed loop's, which assumes no saturation"]
+
+
+# --------------------------------------------------------------------------- the run
+
+def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis, perturbation: float | None = None,
+                         duration: float | None = None, seed: int = 0, on_level_set: bool = True,
+                         steps: Mapping[str, float] | None = None) -> SimulationResult:
+    """Simulate the closed loop from a perturbed steady motion, or its response to set-point
+    ``steps``, and compare with the closed-loop verdict (module docstring).  ``batch`` is the
+    motion's ``perturbed.classified_point``; the other parameters as ``simulation.simulate``
+    (``steps`` checked by ``check_steps``)."""
+    loop = motion_loop(vehicle, motion, batch)
+    steps = check_steps(vehicle.control, steps)
+    closed = loop_of(vehicle, loop, steps)
+    field = state_field(closed, loop.n)
+    tau = float(froude_time(loop.mp))
+    layer = loop.result
+    eig, growth, zero_tol = layer.spectrum.at(0), float(layer.growth_rate[0]), float(layer.growth_tol[0])
+    thrust = tuple(float(x) for x in loop.thrust)
+    shaping = loop.control.shaping
+    extra: dict[str, Any] = {}
+    if bool(layer.conservative[0]):
+        jac = dynamics.jacobian(loop.mp, loop.mu_e)
+        energy_of = None
+        if shaping is not None:
+            jac[0:3, :] += shaping_torque_jacobian(shaping, loop.mu_e)
+
+            def energy_of(mu: Array) -> Array:
+                return dynamics.hamiltonian(loop.mp, mu) + shaping_energy(shaping, mu)
+        result = conservative_run(loop.mp, motion, loop.n, loop.mu_e, loop.scales, loop.e_ref, tau, eig, growth,
+                                  zero_tol, loop.verdict, perturbation, duration, seed, on_level_set, field=field,
+                                  jacobian=jac, energy_of=energy_of, layer="closed_loop", thrust=thrust)
+        h = dynamics.hamiltonian(loop.mp, result.trajectory.state[:, :loop.n])
+        extra["hamiltonian_drift"] = float(np.max(np.abs(h - h[0])) / max(abs(float(h[0])), loop.e_ref))
+        notes = ["closed loop, conservative: the physical field plus the shaping torque T = P x K P + Gamma x grad W "
+                 "computed from the state; energy_drift is that of the shaped Hamiltonian H_c = H + V + W, which "
+                 "the loop conserves with the Casimirs; H itself changes by hamiltonian_drift, the torque's work"]
+    elif steps:
+        result, notes, extra = _step_run(vehicle, motion, batch, loop, closed, field, steps, perturbation,
+                                         duration, seed, on_level_set, tau, eig, growth, zero_tol, thrust)
+    else:
+        result, notes = _forced_run(motion, loop, field, perturbation, duration, seed, on_level_set, tau, eig,
+                                    growth, zero_tol, thrust)
+    traj = result.trajectory
+    rows, applied, demand, torque = command_summary(closed, loop.control, traj.time, traj.state, loop.n)
+    summary = {"verdict": loop.verdict, "case": "conservative" if bool(layer.conservative[0]) else "forced",
+               "extra_states": list(loop.control.extra_states),
+               "energy": "H_c = H + V + W" if bool(layer.conservative[0]) and shaping is not None else "H",
+               "hamiltonian_drift": extra.get("hamiltonian_drift"), "commands": rows,
+               "shaping_torque_peak": torque, "steps": extra.get("steps", [])}
+    record = ClosedLoopRun(summary, tuple((a.name, a.kind, a.limit) for a in loop.control.actuators), applied, demand,
+                           extra.get("responses", {}), extra.get("targets", {}))
+    notes = notes + list(result.notes) + _saturation_note(loop.verdict, rows)
+    return dataclasses.replace(result, notes=notes, closed_loop=record)
+
+
+def _what(loop: Loop, thrust: tuple[float, ...]) -> str:
+    parts = []
+    if loop.control.shaping is not None:
+        parts.append("the shaping torque computed from the state")
+    if loop.control.gains:
+        parts.append("the actuators driven by the law (commands clipped at their limits)")
+    return (f"closed loop: the physical field with its forces and the holding thrust (X, Y, Z, K, M, N) = "
+            f"({', '.join(f'{x:.4g}' for x in thrust)}), {' and '.join(parts) or 'no controller action'}; "
+            "compared with the closed-loop verdict")
+
+
+def _forced_run(motion: object, loop: Loop, field: Callable[[Array], Array], perturbation: float | None,
+                duration: float | None, seed: int, on_level_set: bool, tau: float, eig: NDArray[np.complex128],
+                sigma: float, zero_tol: float, thrust: tuple[float, ...]) -> tuple[SimulationResult, list[str]]:
+    """The forced closed loop from a perturbed motion, by the forced run's rules."""
+    verdict = loop.verdict
+    notes = [_what(loop, thrust)]
+    perturbation = default_perturbation(verdict == "unstable") if perturbation is None else perturbation
+    mu0 = forced_start(loop.mu_e, loop.scales[:loop.n], perturbation, seed, on_level_set)
+    settle, window, why = forced_plan(eig, sigma, zero_tol, verdict, tau, perturbation)
+    if duration is None:
+        duration = min(window, MAX_DURATION_FROUDE * tau)
+        notes.append(f"duration {duration:.4g} s: {why}")
+    x0 = np.concatenate([mu0, np.zeros(loop.k)])
+    run = perturbed_run(loop.mp, x0, loop.x_e, loop.scales, duration, eig, verdict == "unstable", field=field)
+    _stopped(run, notes)
+    fit = forced_fit(run, eig, sigma, zero_tol, verdict, settle)
+    ok, why = forced_consistency(verdict, fit.rate, sigma, fit.note, run.max_amplification)
+    energy, gamma = work_and_sphere(loop.mp, run.trajectory.state, loop.n, loop.e_ref)
+    notes.append(WORK_NOTE)
+    return run_result(motion, loop.n, run, fit, verdict=verdict, growth=sigma, duration=duration,
+                      perturbation=perturbation, on_level_set=on_level_set, seed=seed, energy_drift=energy,
+                      casimir_drifts=gamma, consistent=ok, note=why, notes=[], layer="closed_loop",
+                      thrust=thrust), notes
+
+
+def _stopped(run: Run, notes: list[str]) -> None:
+    traj = run.trajectory
+    if traj.stopped_early:
+        notes.append(f"stopped at t = {traj.time[-1]:.4g} s: the scaled deviation passed {run.stop:.3g}")
+
+
+def _step_run(vehicle: Vehicle, motion: object, batch: BatchAnalysis, loop: Loop, closed: ClosedLoop,
+              field: Callable[[Array], Array], steps: dict[str, float], perturbation: float | None,
+              duration: float | None, seed: int, on_level_set: bool, tau: float, eig: NDArray[np.complex128],
+              sigma: float, zero_tol: float,
+              thrust: tuple[float, ...]) -> tuple[SimulationResult, list[str], dict[str, Any]]:
+    """The response to set-point steps, from the motion (or a perturbation of it when one
+    is given), its deviation measured from x_ss (module docstring)."""
+    verdict = loop.verdict
+    rho = np.atleast_1d(np.asarray(vehicle.fluid_density, dtype=float))
+    model = linear_model(batch.points.mp, loop.mu_e[None, :], loop.control, vehicle.hydrodynamics, rho)
+    target = step_target(model, steps)
+    x_target = loop.x_e + target.dx
+    listed = ", ".join(f"{name} by {_display(name, v):.4g} {_display_unit(name)}" for name, v in steps.items())
+    notes = [_what(loop, thrust), f"step: the set-point of {listed} at t = 0; the deviation is measured from where "
+             "the linear closed loop settles"]
+    if perturbation is None:
+        x0, used = loop.x_e, 0.0
+        notes.append("start: on the motion (no perturbation with a step unless one is given)")
+    else:
+        x0 = np.concatenate([forced_start(loop.mu_e, loop.scales[:loop.n], perturbation, seed, on_level_set),
+                             np.zeros(loop.k)])
+        used = perturbation
+    reference = max(1.0, float(np.linalg.norm(x_target / loop.scales)))
+    d0 = float(np.linalg.norm((x0 - x_target) / loop.scales))
+    if duration is None:
+        duration, why = _step_duration(target, verdict, eig, sigma, zero_tol, tau, d0 / reference)
+        notes.append(f"duration {duration:.4g} s: {why}")
+    run = perturbed_run(loop.mp, x0, x_target, loop.scales, duration, eig, verdict == "unstable", field=field)
+    _stopped(run, notes)
+    traj = run.trajectory
+    values = closed.values(traj.state[:, :loop.n], traj.state[:, loop.n:])
+    steady = closed.values(loop.mu_e, np.zeros(loop.k))
+    applied = closed.law(values, saturate=True)
+    summaries, responses, targets, verdicts = [], {}, {}, []
+    for name, step in steps.items():
+        response = values[:, closed.names.index(name)]
+        goal = float(steady[closed.names.index(name)]) + step
+        users = sorted({g.actuator for g in loop.control.gains if g.signal in (name, INTEGRAL_PREFIX + name)})
+        peaks = {}
+        for j in users:
+            act = loop.control.actuators[j]
+            peak = float(np.max(np.abs(applied[:, j])))
+            peaks[act.name] = math.degrees(peak) if act.kind == "fin" else peak
+        integral = INTEGRAL_PREFIX + name in loop.control.signals
+        summary, ok, why = step_summary(name, traj.time, response, goal, step, integral, peaks)
+        summaries.append(summary)
+        responses[name], targets[name] = response, goal
+        verdicts.append((ok, why))
+    if verdict == "asymptotically_stable":
+        ok = all(v[0] for v in verdicts)
+        why = "; ".join(v[1] for v in verdicts)
+    else:
+        ok, why = True, (f"verdict {verdict}: a step on a loop that is not asymptotically stable is reported only "
+                         "(the run without --step tests the verdict); " + "; ".join(v[1] for v in verdicts))
+    energy, gamma = work_and_sphere(loop.mp, traj.state, loop.n, loop.e_ref)
+    notes.append(WORK_NOTE)
+    result = run_result(motion, loop.n, run, GrowthFit(None, None, ""), verdict=verdict, growth=sigma,
+                        duration=duration, perturbation=used, on_level_set=on_level_set, seed=seed,
+                        energy_drift=energy, casimir_drifts=gamma, consistent=ok, note=why, notes=[],
+                        layer="closed_loop", thrust=thrust)
+    return result, notes, {"steps": summaries, "responses": responses, "targets": targets}
+
+
+def _step_duration(target: StepTarget, verdict: str, eig: NDArray[np.complex128], sigma: float, zero_tol: float,
+                   tau: float, relative: float) -> tuple[float, str]:
+    """STEP_EFOLDS e-folds of the slowest mode the stepped signals show, for an
+    asymptotically stable loop; the forced run's default otherwise; capped at
+    MAX_DURATION_FROUDE Froude times."""
+    cap = MAX_DURATION_FROUDE * tau
+    shown = np.concatenate(list(target.rates.values())) if target.rates else np.zeros(0)
+    shown = shown[shown > 0]
+    if verdict == "asymptotically_stable" and shown.size:
+        slowest = float(shown.min())
+        t = STEP_EFOLDS / slowest
+        why = (f"{STEP_EFOLDS:g} e-folds of the slowest mode the stepped signal shows, {slowest:.4g} 1/s "
+               f"(time constant {1 / slowest:.4g} s)")
+    else:
+        _, t, why = forced_plan(eig, sigma, zero_tol, verdict, tau, min(max(relative, 1e-12), MAX_PERTURBATION))
+    if t > cap:
+        return cap, f"{why} would be {t:.3g} s; capped at {MAX_DURATION_FROUDE:g} Froude times"
+    return t, why
