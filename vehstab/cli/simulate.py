@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import re
 import sys
 import time
 from enum import Enum
@@ -36,6 +38,39 @@ def _check_plot_path(plot: Optional[Path], config: str) -> None:
     from vehstab.cli.outputs import check_outputs
 
     check_outputs(config, {"--plot": str(plot)})
+
+
+STEP_EXAMPLE = "e.g. --step psi=10deg or --step z=2"
+_NUMBER = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*$")
+
+
+def parse_steps(texts: Optional[List[str]]) -> dict[str, float]:
+    """``--step SIGNAL=VALUE`` options as {signal: step in SI}.  VALUE is in the signal's SI
+    unit (rad, m, m/s, rad/s), which may be written after it; angles (phi, theta, psi) also
+    take ``deg``, rates (p, q, r) ``deg/s``.  Whether the controller can take the step is
+    ``simulation.closed_loop.check_steps``'s to say."""
+    from vehstab.physics.control import SIGNAL_UNITS
+
+    steps: dict[str, float] = {}
+    for text in texts or []:
+        name, sep, value = text.partition("=")
+        name = name.strip()
+        match = _NUMBER.match(value) if sep else None
+        if not name or match is None:
+            raise ConfigError(f"--step: expected SIGNAL=VALUE with a number, {STEP_EXAMPLE} (got {text!r})")
+        if name in steps:
+            raise ConfigError(f"--step: {name} is stepped twice (got {text!r}); give each signal once")
+        number, unit = float(match.group(1)), match.group(2)
+        si = SIGNAL_UNITS.get(name)
+        if unit and si is not None and unit != si:
+            degrees = {"rad": "deg", "rad/s": "deg/s"}.get(si)
+            if unit != degrees:
+                accepted = f"{si} or {degrees}" if degrees else si
+                raise ConfigError(f"--step {name}: unknown unit {unit!r} (got {text!r}); {name} is in {accepted}, "
+                                  f"{STEP_EXAMPLE}")
+            number = math.radians(number)
+        steps[name] = number
+    return steps
 
 
 def _check_seed(seed: int) -> None:
@@ -96,8 +131,14 @@ def simulate(
                                       help="Project the perturbed start back onto the Casimir level set."),
     fmt: SimulateFormat = typer.Option(SimulateFormat.table, "--format", "-f",
                                        help="table for people, json (one document on stdout) for scripts."),
+    step: Optional[List[str]] = typer.Option(
+        None, "--step", metavar="SIGNAL=VALUE",
+        help="Step a set-point of the controller at t = 0 (repeatable), e.g. psi=10deg or z=2: VALUE in the "
+             "signal's SI unit, deg accepted for angles; the run then starts on the motion (no perturbation "
+             "unless --perturbation is given) and reports the response's settling."),
     plot: Optional[Path] = typer.Option(None, "--plot", metavar="PATH.png",
-                                        help="Also save deviation against time as a plot (.png, .pdf, .svg)."),
+                                        help="Also save deviation against time as a plot (.png, .pdf, .svg); "
+                                             "with a controller, its commands and any stepped signal too."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar on stderr for a long run."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ) -> None:
@@ -112,6 +153,8 @@ def simulate(
       vehstab simulate configs/remus100.yaml -e rest --plot rest.png
 
       vehstab simulate configs/remus100.yaml --format json | jq '.runs[] | {name, consistent}'
+
+      vehstab simulate configs/remus100_autopilot.yaml -e cruise-1.0 --step psi=10deg --plot step.png
     """
 
     def body() -> int:
@@ -125,6 +168,7 @@ def simulate(
         from vehstab.physics.scaling import froude_time
         from vehstab.report.result import vehicle_dict
         from vehstab.simulation.integration import PROGRESS
+        from vehstab.simulation.closed_loop import check_steps
         from vehstab.simulation.settings import check_duration
 
         try:
@@ -132,10 +176,12 @@ def simulate(
         except ConfigError as exc:
             raise ConfigError(f"--{exc.key_path}: {exc.message}") from None
         _check_seed(seed)
+        steps = parse_steps(step)
         _check_plot_path(plot, config)
         cfg = load_config(config)
         try:
             check_duration(duration, float(froude_time(mass_properties(cfg.vehicle))))
+            steps = check_steps(cfg.vehicle.control, steps)
         except ConfigError as exc:
             raise ConfigError(f"--{exc.key_path}: {exc.message}") from None
         motions = select_motions(cfg, equilibrium, None, None, None)
@@ -146,7 +192,7 @@ def simulate(
         try:
             for m in motions:
                 progress.start(m.name)
-                runs.append(run_simulation(cfg.vehicle, m, perturbation, duration, seed, on_level_set))
+                runs.append(run_simulation(cfg.vehicle, m, perturbation, duration, seed, on_level_set, steps))
                 progress.stop()
                 work.done = len(runs)
         finally:

@@ -45,14 +45,51 @@ def write_simulation_table(document: dict[str, Any], stream: IO[str]) -> None:
         if "thrust" in r:
             t.add_row("holding thrust, torque", f"({', '.join(_g(x) for x in r['thrust'])}) N, "
                                                 f"({', '.join(_g(x) for x in r['torque'])}) N m (body-fixed)")
-        t.add_row("energy drift", _g(r["energy_drift"], ".2e"))
+        loop = r.get("closed_loop")
+        shaped = loop is not None and loop["energy"] != "H"
+        t.add_row("energy drift (H_c)" if shaped else "energy drift", _g(r["energy_drift"], ".2e"))
+        if shaped:
+            t.add_row("H change (not conserved)", f"{_g(loop['hamiltonian_drift'], '.2e')} (the shaping torque's work)")
         cas = ", ".join(f"{k} {_g(v, '.2e')}" for k, v in r["casimir_drifts"].items())
         t.add_row("Casimir drift", f"{_g(r['max_casimir_drift'], '.2e')} ({cas})")
+        if loop is not None:
+            _closed_loop_rows(t, loop)
         where = "on" if r["on_level_set"] else "off"
-        t.add_row("start", f"perturbation {_g(r['perturbation'])} {where} the Casimir level set, seed {r['seed']}; "
-                           f"scaled deviation {_g(r['initial_deviation'], '.3g')}")
+        if loop is not None and loop["steps"] and not r["perturbation"]:
+            t.add_row("start", f"on the motion, the set-point stepped; scaled deviation from where the linear loop "
+                               f"settles {_g(r['initial_deviation'], '.3g')}")
+        else:
+            t.add_row("start", f"perturbation {_g(r['perturbation'])} {where} the Casimir level set, seed "
+                               f"{r['seed']}; scaled deviation {_g(r['initial_deviation'], '.3g')}")
         t.add_row("time", f"{_g(r['final_time'])} s of {_g(r['duration'])} s"
                           + (" (stopped early)" if r["stopped_early"] else ""))
         if r["notes"]:
             t.add_row("notes", "\n".join(f"• {n}" for n in r["notes"]))
         console.print(t)
+
+
+def _closed_loop_rows(t: Any, loop: dict[str, Any]) -> None:
+    """The closed loop's rows: its case, extra states, commands, shaping torque and steps."""
+    extra = ", ".join(loop["extra_states"]) or "none"
+    t.add_row("closed loop", f"{loop['case']}; extra states: {extra}")
+    for c in loop["commands"]:
+        unit, limit = c["unit"], c["limit"]
+        bound = "no limit" if limit is None else f"limit {_g(limit)} {unit}"
+        demand = "" if c["peak_demand"] == c["peak_command"] else f" (the law asked {_g(c['peak_demand'])} {unit})"
+        t.add_row(f"command {c['actuator']}", f"peak {_g(c['peak_command'])} {unit}{demand}, {bound}, saturated "
+                                             f"{_g(100 * c['saturated_fraction'], '.3g')}% of the run")
+    if loop["shaping_torque_peak"] is not None:
+        t.add_row("shaping torque", f"peak |T| {_g(loop['shaping_torque_peak'])} N m")
+    for s in loop["steps"]:
+        unit = s["unit"]
+        settling = "not settled" if s["settling_time"] is None else f"{_g(s['settling_time'])} s"
+        offset = "" if s["integral_action"] else " (no integral action: a steady offset)"
+        peaks = ", ".join(f"{name} {_g(v)} {'N m' if _torque(loop, name) else 'deg'}"
+                          for name, v in s["peak_command"].items())
+        t.add_row(f"step {s['signal']}", f"{_g(s['step'])} {unit}: final error {_g(s['final_error'], '.3g')} "
+                                         f"{unit}{offset}, overshoot {_g(s['overshoot_percent'], '.3g')}%, 2% "
+                                         f"settling {settling}; peak command {peaks or '—'}")
+
+
+def _torque(loop: dict[str, Any], actuator: str) -> bool:
+    return any(c["actuator"] == actuator and c["kind"] == "torque" for c in loop["commands"])
