@@ -28,6 +28,7 @@ from vehstab.physics.feedback import (ClosedLoop, Setpoint, actuator_forces, clo
                                       signal_values)
 from vehstab.physics.forces import SNAME_TO_BODY
 from vehstab.physics.mass_properties import mass_properties
+from vehstab.simulation import simulate
 from vehstab.stability.dissipative.layer import holding_forces
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -127,3 +128,253 @@ def test_an_integral_only_gain_integrates_its_signal() -> None:
     mu = mu_e.copy()
     mu[6:9] = [-np.sin(0.02), 0.0, np.cos(0.02)]                 # pitched up by 0.02 rad
     assert loop.rates(mu, np.zeros(1))[1][0] == pytest.approx(0.02 - 0.05, rel=1e-12)
+
+
+def test_shaping_energy_is_the_potential_of_the_shaping_gradient() -> None:
+    """grad (V + W) by central differences of shaping_energy is shaping_gradient."""
+    from vehstab.physics.feedback import shaping_energy, shaping_gradient
+
+    rng = np.random.default_rng(5)
+    k, q = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+    s = Shaping(k + k.T, rng.normal(size=3), q + q.T)
+    mu = rng.normal(size=9)
+    h = 1e-6
+    grad = [(shaping_energy(s, mu + h * e) - shaping_energy(s, mu - h * e)) / (2 * h) for e in np.eye(9)]
+    np.testing.assert_allclose(grad, shaping_gradient(s, mu), rtol=0, atol=1e-8)
+
+
+# --------------------------------------------------------------------------- runs through the physics
+
+def direct_run(vehicle, speed: float, steps: dict, duration: float, samples: int = 3000):
+    """Integrate the autopilot's closed loop from the cruise with set-point ``steps`` the way
+    the simulation does (its integrate, field and summaries), without classifying the
+    motion (which needs the loop margins)."""
+    from vehstab.physics.scaling import state_scales
+    from vehstab.simulation import integrate
+    from vehstab.simulation.closed_loop import command_summary, state_field
+    from vehstab.stability.closed_loop.model import extra_scales
+
+    closed, mu_e, k = loop_at(vehicle, speed, steps, saturate=True)
+    x_e = np.concatenate([mu_e, np.zeros(k)])
+    scales = np.concatenate([state_scales(closed.mp, 9)[0], extra_scales(closed.mp, closed.extra)])
+    traj = integrate(closed.mp, x_e, x_e, scales, duration, samples, np.inf, field=state_field(closed, 9))
+    rows = command_summary(closed, vehicle.control, traj.time, traj.state, 9)[0]
+    values = closed.values(traj.state[:, :9], traj.state[:, 9:])
+    return closed, traj, values, {r["actuator"]: r for r in rows}
+
+
+def test_a_heading_step_settles_on_the_new_heading_with_integral_action() -> None:
+    """psi steps by 10 deg at 1 m/s: psi settles on 10 deg (int_psi drives the error to 0),
+    the rudder never reaches its 30 deg limit, and the vertical plane stays put."""
+    from vehstab.simulation.closed_loop import step_summary
+
+    step = np.radians(10)
+    closed, traj, values, rows = direct_run(AUTOPILOT, 1.0, {"psi": step}, 120.0)
+    psi = values[:, closed.names.index("psi")]
+    summary, settled, note = step_summary("psi", traj.time, psi, step, step, True, {})
+    assert settled and "settles on its new set-point" in note
+    assert abs(psi[-1] - step) < 1e-3 * step                         # final error -> 0
+    assert 5 < summary["overshoot_percent"] < 30 and 20 < summary["settling_time"] < 120
+    assert rows["rudder"]["saturated_fraction"] == 0.0
+    assert rows["rudder"]["peak_command"] == pytest.approx(0.8 * 10)   # the first command: K_psi x the step, deg
+    z = values[:, closed.names.index("z")]
+    assert np.abs(z).max() < 1e-3                                    # depth held within a millimetre
+
+
+def test_a_large_heading_step_saturates_the_rudder_at_its_limit() -> None:
+    """psi steps by 90 deg: the law asks 0.8 x 90 = 72 deg of rudder, the simulation
+    clips it at the 30 deg limit for a while, and the heading still settles on 90 deg."""
+    from vehstab.simulation.closed_loop import step_summary
+
+    step = np.radians(90)
+    closed, traj, values, rows = direct_run(AUTOPILOT, 1.0, {"psi": step}, 120.0, samples=24000)
+    rudder = rows["rudder"]
+    assert rudder["peak_demand"] == pytest.approx(72.0, rel=1e-9)
+    assert rudder["peak_command"] == pytest.approx(30.0, rel=1e-12)
+    assert rudder["saturated_fraction"] > 0
+    psi = values[:, closed.names.index("psi")]
+    _, settled, _ = step_summary("psi", traj.time, psi, step, step, True, {})
+    assert settled and abs(psi[-1] - step) < 1e-3 * step
+    applied = closed.law(values, saturate=True)
+    assert np.abs(applied[:, 0]).max() <= np.radians(30) * (1 + 1e-15)
+
+
+def test_without_integral_action_a_step_leaves_a_steady_offset() -> None:
+    """A pitch step of 2 deg on the autopilot at 1 m/s: theta has no integrator, and the
+    depth loop (with int_z) brings the vehicle back level, so theta settles at an offset of
+    about the whole step.  Reported as a steady offset, and consistent."""
+    from vehstab.simulation.closed_loop import step_summary
+
+    step = np.radians(2)
+    closed, traj, values, _ = direct_run(AUTOPILOT, 1.0, {"theta": step}, 600.0, samples=6000)
+    theta = values[:, closed.names.index("theta")]
+    summary, settled, note = step_summary("theta", traj.time, theta, step, step, False, {})
+    assert settled and "steady offset" in note and "not an inconsistency" in note
+    assert summary["steady_offset"] == pytest.approx(-2.0, abs=0.05)          # deg: back to level
+    assert abs(values[-1, closed.names.index("z")]) < 1e-3                    # at its depth
+
+
+def test_a_tiny_heading_step_follows_the_linear_model() -> None:
+    """psi(t) after a 1e-4 rad step equals the linear closed loop's step response,
+    x(t) = int_0^t exp(A (t - s)) f ds with f = B G r - r e_int_psi (the law's and the
+    integrator's parts of the step), from expm of the augmented matrix [[A, f], [0, 0]],
+    to 1e-3 of the step."""
+    from scipy.linalg import expm
+
+    from vehstab.stability.closed_loop.model import linear_model
+
+    step = 1e-4
+    closed, traj, values, _ = direct_run(AUTOPILOT, 1.0, {"psi": step}, 60.0, samples=601)
+    vehicle = dataclasses.replace(AUTOPILOT, cg_offset=np.array([AUTOPILOT.cg_offset]))
+    mp = mass_properties(vehicle)
+    mu = axial_state(mp, AxialMotion("c", 0, 1.0))
+    model = linear_model(mp, mu, AUTOPILOT.control, AUTOPILOT.hydrodynamics, np.array([AUTOPILOT.fluid_density]))
+    a = model.a_closed[0]
+    r = np.array([step if s == "psi" else 0.0 for s in model.signals])
+    f = model.b[0] @ model.gains[0] @ r
+    f[9 + model.extra.index("int_psi")] -= step
+    aug = np.zeros((a.shape[0] + 1,) * 2)
+    aug[:-1, :-1], aug[:-1, -1] = a, f
+    psi_index = 9 + model.extra.index("psi")
+    linear = np.array([expm(aug * t)[psi_index, -1] for t in traj.time])
+    nonlinear = values[:, closed.names.index("psi")]
+    assert np.abs(linear).max() > 1.1 * step                                     # it overshoots
+    np.testing.assert_allclose(nonlinear, linear, rtol=0, atol=1e-3 * step)
+
+
+# --------------------------------------------------------------------------- simulate, end to end
+
+def test_the_shaped_ideal_loop_conserves_h_c_and_the_casimirs_not_h() -> None:
+    """remus100_shaped at 1 m/s: the run (physical field + shaping torque) keeps
+    H_c = H + 1/2 P.K P and the Casimirs to round-off, while H changes by the torque's
+    work; energy_drift is H_c's, checked here from the trajectory itself."""
+    run = simulate(SHAPED, motion(SHAPED_CFG, "cruise-1.0"), duration=60.0)
+    assert run.layer == "closed_loop" and run.verdict == "lyapunov_stable" and run.consistent
+    block = run.to_dict()["closed_loop"]
+    assert block["case"] == "conservative" and block["energy"] == "H_c = H + V + W" and block["extra_states"] == []
+    mp = mass_properties(SHAPED)
+    states = run.trajectory.state
+    p = states[:, 3:6]
+    h = dynamics.hamiltonian(mp, states)
+    h_c = h + 0.5 * np.einsum("ki,ij,kj->k", p, np.diag([0.0, 0.02, 0.02]), p)
+    tau = np.sqrt(0.8 / 9.81)
+    e_ref = max(abs(h_c[0]), float(mp.mass) * 0.8**2 / tau**2)
+    assert np.max(np.abs(h_c - h_c[0])) / e_ref < 1e-10
+    assert run.energy_drift < 1e-10 and run.max_casimir_drift < 1e-10
+    assert np.max(np.abs(h - h[0])) / e_ref > 1e4 * max(run.energy_drift, 1e-16)     # H is not conserved
+    assert block["hamiltonian_drift"] == pytest.approx(np.max(np.abs(h - h[0])) / e_ref, rel=1e-9)
+    assert block["shaping_torque_peak"] > 0 and block["commands"] == [] and block["steps"] == []
+
+
+def test_the_certified_shaped_cruise_stays_bounded_where_the_bare_vehicle_grows() -> None:
+    """The same REMUS at 1 m/s: with K = diag(0, 0.02, 0.02) the run stays within the
+    amplification bound (lyapunov_stable); without the controller the cruise grows at
+    Leonard's yaw rate, 1.4207 1/s, and the run fits it."""
+    from vehstab.simulation import AMPLIFICATION_BOUND
+
+    cruise = motion(SHAPED_CFG, "cruise-1.0")
+    shaped = simulate(SHAPED, cruise, duration=100.0)
+    assert shaped.verdict == "lyapunov_stable" and shaped.consistent
+    assert shaped.max_amplification < AMPLIFICATION_BOUND and not shaped.stopped_early
+    bare = simulate(dataclasses.replace(SHAPED, control=None), cruise)
+    assert bare.layer == "ideal" and bare.verdict == "unstable" and bare.consistent
+    assert bare.spectral_growth_rate == pytest.approx(1.4207, rel=1e-4)
+    assert bare.fitted_growth_rate == pytest.approx(1.4207, rel=0.02)
+
+
+def test_an_unstable_shaped_loop_grows_at_the_layers_rate() -> None:
+    """K22 = 0.01 1/kg (below 1/m1 - 1/m2 = 0.01484) on remus100_shaped at 1 m/s: the
+    closed loop grows at 0.811399059 1/s (independent), and the run, from the default 1e-7
+    start, fits that rate."""
+    control = Control(Shaping(np.diag([0.0, 0.01, 0.02])))
+    run = simulate(dataclasses.replace(SHAPED, control=control), motion(SHAPED_CFG, "cruise-1.0"))
+    assert run.layer == "closed_loop" and run.verdict == "unstable" and run.consistent, run.consistency_note
+    assert run.spectral_growth_rate == pytest.approx(0.811399059, rel=1e-8)
+    assert run.fitted_growth_rate == pytest.approx(0.811399059, rel=0.02)
+    assert run.energy_drift < 1e-10 and run.max_casimir_drift < 1e-10
+
+
+@needs_margins
+def test_simulate_a_heading_step_of_the_autopilot_end_to_end() -> None:
+    """simulate with a 10 deg heading step: the closed-loop verdict, the step's summary
+    (settled on the new heading), the commands, strict JSON."""
+    import json
+
+    run = simulate(AUTOPILOT, motion(AUTOPILOT_CFG, "cruise-1.0"), steps={"psi": np.radians(10)})
+    assert run.layer == "closed_loop" and run.verdict == "asymptotically_stable" and run.consistent
+    assert run.perturbation == 0.0 and run.initial_deviation == pytest.approx(np.radians(10), rel=1e-9)
+    doc = run.to_dict()
+    json.dumps(doc, allow_nan=False)
+    block = doc["closed_loop"]
+    assert block["extra_states"] == ["psi", "z", "int_psi", "int_z"] and block["case"] == "forced"
+    (step,) = block["steps"]
+    assert step["signal"] == "psi" and step["unit"] == "deg" and step["integral_action"] and step["settled"]
+    assert abs(step["final_error"]) < 1e-2 and step["peak_command"]["rudder"] == pytest.approx(8.0)
+    rudder = next(c for c in block["commands"] if c["actuator"] == "rudder")
+    assert rudder["unit"] == "deg" and rudder["limit"] == pytest.approx(30) and rudder["saturated_fraction"] == 0
+
+
+# --------------------------------------------------------------------------- the command line
+
+def cli(*args: str):
+    from typer.testing import CliRunner
+
+    from vehstab.cli.app import app
+
+    return CliRunner().invoke(app, list(args))
+
+
+@pytest.mark.parametrize("config, step, says", [
+    ("remus100_autopilot.yaml", "phi=5deg", "no gain of the controller uses phi (nor int_phi); steps are accepted "
+                                            "on w, q, r, theta, psi, z"),
+    ("remus100_autopilot.yaml", "int_psi=1", "int_psi is an integrator's state, not a set-point; step psi instead"),
+    ("remus100_autopilot.yaml", "yaw=1", "unknown signal 'yaw'"),
+    ("remus100_autopilot.yaml", "psi", "expected SIGNAL=VALUE with a number"),
+    ("remus100_autopilot.yaml", "z=2deg", "--step z: unknown unit 'deg'"),
+    ("remus100_autopilot.yaml", "psi=0", "the step of psi must be finite and nonzero"),
+    ("remus100_shaped.yaml", "psi=10deg", "the controller has no gains (energy shaping alone)"),
+    ("remus100.yaml", "psi=10deg", "the vehicle has no controller"),
+])
+def test_a_step_the_controller_cannot_take_is_refused_in_one_line(config: str, step: str, says: str) -> None:
+    result = cli("simulate", str(CONFIGS / config), "-e", "cruise-1.0", "--step", step)
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0] and lines[0].startswith("vehstab: ") and "--step" in lines[0]
+
+
+def test_step_values_take_si_units_and_degrees() -> None:
+    from vehstab.cli.simulate import parse_steps
+
+    got = parse_steps(["psi=10deg", "z=2", "r=0.5deg/s", "u=0.1m/s", "theta=-0.01 rad"])
+    assert got == {"psi": pytest.approx(np.radians(10)), "z": 2.0, "r": pytest.approx(np.radians(0.5)), "u": 0.1,
+                   "theta": -0.01}
+    with pytest.raises(Exception, match="stepped twice"):
+        parse_steps(["z=1", "z=2"])
+
+
+@needs_margins
+def test_cli_a_large_heading_step_reports_the_saturated_rudder(tmp_path: Path) -> None:
+    """--step psi=90deg: the rudder is clipped at 30 deg, the report says for how long and
+    that the linear verdict assumes no saturation; the plot gains the commands and the
+    heading panels."""
+    import json
+
+    from vehstab.output.simulation_out import write_simulation_table
+
+    plot = tmp_path / "step.png"
+    result = cli("simulate", str(CONFIGS / "remus100_autopilot.yaml"), "-e", "cruise-1.0", "--step", "psi=90deg",
+                 "--duration", "100", "-f", "json", "--plot", str(plot))
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    (run,) = doc["runs"]
+    rudder = next(c for c in run["closed_loop"]["commands"] if c["actuator"] == "rudder")
+    assert rudder["peak_command"] == pytest.approx(30.0) and rudder["peak_demand"] == pytest.approx(72.0)
+    assert rudder["saturated_fraction"] > 0 and run["consistent"]
+    assert any("assumes no saturation" in n for n in run["notes"])
+    assert plot.stat().st_size > 10_000
+    import io
+
+    out = io.StringIO()
+    write_simulation_table(doc, out)
+    text = out.getvalue()
+    assert "command rudder" in text and "the law asked 72 deg" in text and "step psi" in text
