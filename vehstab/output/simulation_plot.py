@@ -88,8 +88,9 @@ def _commands_panel(ax, run) -> None:
         colour = colours[j % len(colours)]
         fraction = rows[name]["saturated_fraction"]
         saturated = f", saturated {100 * fraction:.3g}% of the run" if fraction > 0 else ""
+        peak = f"{rows[name]['peak_command']:.3g}{'°' if kind == 'fin' else ' N m'}"
         handles += target.plot(t, loop.commands[:, j] * scale, color=colour, lw=1.0,
-                               label=f"{name} command{saturated}")
+                               label=f"{name} command (peak {peak}{saturated})")
         if limit is not None:
             over = np.abs(loop.demand[:, j]) > limit
             if np.any(over):
@@ -98,11 +99,29 @@ def _commands_panel(ax, run) -> None:
                                        label=f"{name}: the law's demand beyond the limit "
                                              f"(peak {rows[name]['peak_demand']:.3g}{'°' if kind == 'fin' else ' N m'})")
             limits.setdefault((kind, round(limit * scale, 9)), []).append(name)
-    for (kind, value), names in limits.items():
-        for sign in (1.0, -1.0):
-            line = axes[kind].axhline(sign * value, color="0.4", ls=":", lw=0.9)
-        line.set_label(f"limit ±{value:.3g}{'°' if kind == 'fin' else ' N m'} ({', '.join(names)})")
-        handles.append(line)
+    # Each axis spans what its commands reach (the law's demand, which the command equals
+    # unless it is clipped, and which is drawn where it is); a limit far beyond that is named
+    # in the legend rather than drawn, so that it does not flatten the commands.
+    for kind in sorted({a[1] for a in loop.actuators}):
+        cols = [j for j, a in enumerate(loop.actuators) if a[1] == kind]
+        scale = 180.0 / np.pi if kind == "fin" else 1.0
+        reach = float(np.max(np.abs(loop.demand[:, cols]))) * scale or 1.0     # 1 deg or N m when idle
+        unit = "°" if kind == "fin" else " N m"
+        top = reach
+        for (k, value), names in limits.items():
+            if k != kind:
+                continue
+            if value <= 1.5 * reach:
+                for sign in (1.0, -1.0):
+                    line = axes[kind].axhline(sign * value, color="0.4", ls=":", lw=0.9)
+                line.set_label(f"limit ±{value:.3g}{unit} ({', '.join(names)})")
+                handles.append(line)
+                top = max(top, value)
+            else:
+                handles += axes[kind].plot([], [], color="none", label=f"limit ±{value:.3g}{unit} "
+                                                                       f"({', '.join(names)}): not reached")
+        top *= 1.15
+        axes[kind].set_ylim(-top, top)
     ax.set_ylabel("fin deflection (deg)" if fins else "torque command (N m)")
     if fins and torques:
         axes["torque"].set_ylabel("torque command (N m)")
