@@ -32,7 +32,10 @@ def random_vehicle(rng: np.random.Generator, cg: bool = True, explicit_inertia: 
     inertia = None
     if explicit_inertia:
         m = 1025.0 * 4.0 / 3.0 * np.pi * np.prod(a)
-        inertia = m * a.max() ** 2 * rng.uniform(0.05, 0.6, size=3)
+        # I1 = s2 + s3 etc. from random second moments: the principal moments of a body (a
+        # Vehicle refuses moments that violate the triangle inequality, as the config does)
+        s = rng.uniform(0.025, 0.3, size=3)
+        inertia = m * a.max() ** 2 * (s.sum() - s)
     return Vehicle(semiaxes=a, fluid_density=rng.uniform(990.0, 1030.0), gravity=G, cg_offset=l, inertia=inertia)
 
 
@@ -102,7 +105,7 @@ def test_mass_properties_of_distinct_vehicles_are_the_same_bits(case: str) -> No
     base = Vehicle(semiaxes=(1.0, 0.5, 0.25), cg_offset=0.02)
     vehicle = {
         "cg": replace(base, cg_offset=pick(np.linspace(0.001, 0.1, 17))),
-        "cg-inertia-mass": replace(base, cg_offset=pick([0.01, 0.02, 0.05]), mass=pick([500.0, 540.0]),
+        "cg-inertia-mass": replace(base, cg_offset=pick([0.01, 0.02, 0.05]), mass=pick([530.0, 540.0]),
                                    inertia=pick(np.array([[30.0, 120.0, 130.0], [35.0, 125.0, 128.0]]))),
         "added-mass": replace(base, added_mass=pick(np.array([np.diag([50.0, 200.0, 600.0, 5.0, 60.0, 50.0]),
                                                               np.diag([60.0, 210.0, 640.0, 6.0, 65.0, 52.0])]))),

@@ -83,8 +83,9 @@ inertia_strategy = st.one_of(
     st.none(),                                                       # homogeneous ellipsoid
     # second moments s_i >= 0: I1 = s2+s3 etc. satisfy the triangle inequalities
     st.tuples(*[st.floats(0.03, 0.3)] * 3).map(lambda s: ("triangle", s)),
-    # arbitrary positive principal values (not always physical)
-    st.tuples(*[st.floats(0.05, 0.6)] * 3).map(lambda s: ("any", s)),
+    # arbitrary positive principal values, kept where they are a body's (a Vehicle refuses
+    # moments that violate the triangle inequality, as the config does)
+    st.tuples(*[st.floats(0.05, 0.6)] * 3).filter(lambda s: 2 * max(s) <= sum(s)).map(lambda s: ("any", s)),
 )
 
 
@@ -146,7 +147,10 @@ def _top_heavy_batch(seed: int, n: int, explicit_inertia: bool):
     inertia = None
     if explicit_inertia:
         m = 1025.0 * 4.0 / 3.0 * np.pi * a.prod(axis=1)
-        inertia = (m * a.max(axis=1) ** 2)[:, None] * rng.uniform(0.05, 0.6, size=(n, 3))
+        # I1 = s2 + s3 etc. from random second moments: principal moments of a body (a Vehicle
+        # refuses moments that violate the triangle inequality)
+        s = rng.uniform(0.025, 0.3, size=(n, 3))
+        inertia = (m * a.max(axis=1) ** 2)[:, None] * (s.sum(axis=1, keepdims=True) - s)
     batch = run(Vehicle(semiaxes=a, cg_offset=cg, inertia=inertia), AxialMotion("top", axis=axis, speed=speed))
     return batch, a, axis
 

@@ -74,8 +74,27 @@ class ModelError(VehstabError, ValueError):
     """The request is well formed but is not a valid model input.
 
     Example: spin about a horizontal axis of a bottom-heavy vehicle, which is not a
-    relative equilibrium.
+    relative equilibrium; or a field of a directly built ``Vehicle`` that the config would
+    refuse, e.g. ``Vehicle(..., inertia=(-1, 40, 40))``.
+
+    Parameters
+    ----------
+    message
+        What is wrong and what would be accepted.
+    key_path
+        The field it is about, as the config spells it (``"inertia[0]"``,
+        ``"hydrodynamics.fins[1].area"``), or None; the message then begins with it.
+    what, got, expected
+        The parts of the message (``what (got X); expected Y``), where the check that raised
+        it knows them, so that a caller can re-position the error (the config does).
     """
+
+    def __init__(self, message: str, *, key_path: str | None = None, what: str | None = None,
+                 got: str | None = None, expected: str | None = None) -> None:
+        self.message = message
+        self.key_path = key_path
+        self.what, self.got, self.expected = what, got, expected
+        super().__init__(message)
 
 
 class NumericalError(VehstabError, ArithmeticError):

@@ -31,16 +31,14 @@ from vehstab.config.hydro import parse_hydrodynamics
 from vehstab.config.motions import MOTION_PARSERS, default_motions, parse_motion
 from vehstab.config.yaml_loader import decode_text, parse_tree, read_source
 from vehstab.errors import ConfigError, ModelError
+from vehstab.physics import checks
+from vehstab.physics.checks import DENSITY_RANGE, GRAVITY_RANGE, MASS_TOLERANCE, SEMIAXIS_RANGE
 from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.mass_properties import kinetic_energy_margin, mass_properties, positive_kinetic_energy
 from vehstab.physics.vehicle import Vehicle
 
-__all__ = ["VehicleConfig", "load_config", "parse_config", "default_motions", "MOTION_PARSERS"]
-
-MASS_TOLERANCE = 0.02
-SEMIAXIS_RANGE = (1e-6, 1e6)
-DENSITY_RANGE = (1e-3, 1e5)
-GRAVITY_RANGE = (1e-6, 1e3)
+__all__ = ["VehicleConfig", "load_config", "parse_config", "default_motions", "MOTION_PARSERS",
+           "MASS_TOLERANCE", "SEMIAXIS_RANGE", "DENSITY_RANGE", "GRAVITY_RANGE"]
 TOP_KEYS = ("name", "fluid_density", "gravity", "semiaxes", "mass", "cg_offset",
             "inertia", "hydrodynamics", "added_mass", "control", "equilibria")
 
@@ -77,50 +75,38 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
     notes: list[str] = []
     name = tree.get("name")
     if "name" in tree and not isinstance(name, str):
-        raise chk.fail("name", "must be a string", 'a label (quote it: "...")')
-    rho = chk.number(tree.get("fluid_density", 1025.0), "fluid_density",
-                     "a positive density in kg/m^3", positive=True, bounds=DENSITY_RANGE,
-                     unit="kg/m^3")
-    g = chk.number(tree.get("gravity", 9.81), "gravity", "a positive acceleration in m/s^2",
-                   positive=True, bounds=GRAVITY_RANGE, unit="m/s^2")
-    semi = chk.triple(chk.require(tree, "", "semiaxes", "[a1, a2, a3] in m"), "semiaxes",
-                      "[a1, a2, a3], three positive lengths in m", "a positive length in m",
-                      SEMIAXIS_RANGE)
-    displaced = rho * (4.0 / 3.0) * math.pi * semi[0] * semi[1] * semi[2]
+        raise chk.fail("name", checks.NOT_STRING, checks.LABEL)
+    rho = chk.number(tree.get("fluid_density", 1025.0), "fluid_density", checks.FLUID_DENSITY, positive=True,
+                     bounds=DENSITY_RANGE, unit="kg/m^3")
+    g = chk.number(tree.get("gravity", 9.81), "gravity", checks.GRAVITY, positive=True, bounds=GRAVITY_RANGE,
+                   unit="m/s^2")
+    semi = chk.triple(chk.require(tree, "", "semiaxes", "[a1, a2, a3] in m"), "semiaxes", checks.SEMIAXES,
+                      checks.SEMIAXIS, SEMIAXIS_RANGE)
+    displaced = float(checks.displaced_mass(semi, rho))
     mass: float | None = None
     if tree.get("mass", "neutral") != "neutral":
         if isinstance(tree["mass"], str):
             raise chk.fail("mass", "must be 'neutral' or a number", "neutral, or a mass in kg")
-        mass = chk.number(tree["mass"], "mass", "neutral, or a positive mass in kg",
-                          positive=True)
+        mass = chk.number(tree["mass"], "mass", checks.MASS, positive=True)
+        problem = checks.neutral_buoyancy_problem(mass, displaced)
+        if problem is not None:
+            raise chk.refuse(problem, show_got=False)
         rel = (mass - displaced) / displaced
-        lo, hi = displaced * (1 - MASS_TOLERANCE), displaced * (1 + MASS_TOLERANCE)
-        if abs(rel) > MASS_TOLERANCE:
-            raise chk.fail("mass", f"{mass:g} kg is {abs(rel) * 100:.1f} % from the "
-                           f"displaced mass {displaced:.4g} kg; the model assumes neutral "
-                           f"buoyancy (within {MASS_TOLERANCE * 100:g} %)",
-                           f"mass: neutral, or between {lo:.4g} and {hi:.4g} kg",
-                           show_got=False)
         if mass != displaced:
             notes.append(f"mass {mass:g} kg differs from the displaced mass "
                          f"{displaced:.6g} kg by {rel * 100:+.3g} % ({mass - displaced:+.3g}"
                          f" kg); accepted as neutrally buoyant (within "
                          f"{MASS_TOLERANCE * 100:g} %)")
-    cg = chk.number(tree.get("cg_offset", 0.0), "cg_offset", "a signed length in m")
+    cg = chk.number(tree.get("cg_offset", 0.0), "cg_offset", checks.CG_OFFSET)
     inertia: tuple[float, float, float] | None = None
     if tree.get("inertia", "uniform") != "uniform":
         if not isinstance(tree["inertia"], list):
             raise chk.fail("inertia", "must be 'uniform' or a list of 3 numbers",
                            "uniform, or [I1, I2, I3] in kg m^2")
-        inertia = chk.triple(tree["inertia"], "inertia", "uniform, or [I1, I2, I3] in kg m^2",
-                             "a positive moment of inertia in kg m^2")
-        for i, j, k in ((0, 1, 2), (1, 2, 0), (0, 2, 1)):
-            if inertia[i] + inertia[j] < inertia[k] * (1 - 1e-9):
-                raise chk.fail("inertia", f"violates the triangle inequality I{i + 1} + "
-                               f"I{j + 1} >= I{k + 1}", "principal moments of a physical "
-                               "body (each at most the sum of the other two)",
-                               got=f"I{i + 1} + I{j + 1} = {inertia[i] + inertia[j]:g} < "
-                               f"I{k + 1} = {inertia[k]:g}")
+        inertia = chk.triple(tree["inertia"], "inertia", checks.INERTIA, checks.MOMENT)
+        problem = checks.triangle_problem(inertia)
+        if problem is not None:
+            raise chk.refuse(problem)
     if "equilibria" not in tree:
         motions = default_motions(cg)
         notes.append("no equilibria given: analysing the default set rest, surge, sway, "
@@ -140,8 +126,12 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
         added, added_notes = parse_added_mass(chk, tree["added_mass"])
         notes.extend(added_notes)
     control = parse_control(chk, tree["control"], hydro) if "control" in tree else None
-    vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass, cg_offset=cg, inertia=inertia,
-                      name=name, hydrodynamics=hydro, added_mass=added, control=control)
+    try:
+        vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass, cg_offset=cg, inertia=inertia,
+                          name=name, hydrodynamics=hydro, added_mass=added, control=control)
+    except ModelError as exc:           # the checks above are the constructor's, so this is not expected
+        raise chk.fail(exc.key_path or "", exc.what or str(exc), exc.expected or "a valid vehicle",
+                       got=exc.got, show_got=False) from None
     _check_physical(vehicle, chk, notes)
     if added is not None:
         _check_motions(vehicle, motions, chk)

@@ -8,9 +8,8 @@ from typing import Any
 
 from vehstab.config.yaml_loader import Loader, got_text, positioned_error
 from vehstab.errors import ConfigError, non_ascii_note
-
-RANGE_WHY = ("is outside the range where the model is meaningful and floating-point "
-             "arithmetic is safe")
+from vehstab.physics.checks import (MISSING, NOT_BOOLEAN, NOT_FINITE, NOT_NUMBER, NOT_POSITIVE, NOT_TRIPLE, RANGE_WHY,
+                                    TOO_LARGE, Problem, message)
 
 
 class Checker:
@@ -33,8 +32,13 @@ class Checker:
                 at = at[:cut] if cut > 0 else ""
         if got is None and show_got and at == path:
             got = got_text(node)
-        return positioned_error(f"{what}{f' (got {got})' if got else ''}; {hint}expected {expected}",
-                      self.source, node, path)
+        return positioned_error(message(what, expected, got, hint), self.source, node, path)
+
+    def refuse(self, problem: Problem, path: str | None = None, show_got: bool = True) -> ConfigError:
+        """A ``physics.checks.Problem`` (what a constructor refuses) positioned at ``path``
+        (default: the problem's own field)."""
+        return self.fail(problem.path if path is None else path, problem.what, problem.expected,
+                         got=problem.got, show_got=show_got, hint=problem.hint)
 
     def check_keys(self, mapping: dict[str, Any], prefix: str,
                    allowed: tuple[str, ...]) -> None:
@@ -58,19 +62,19 @@ class Checker:
         """A finite float (ints accepted, bools and text refused), optionally > 0 and in
         `bounds`."""
         if isinstance(value, bool):
-            raise self.fail(path, "must be a number, not a boolean", expected)
+            raise self.fail(path, NOT_BOOLEAN, expected)
         if value is None:
-            raise self.fail(path, "missing value", expected)
+            raise self.fail(path, MISSING, expected)
         if not isinstance(value, (int, float)):
-            raise self.fail(path, "must be a number", expected)
+            raise self.fail(path, NOT_NUMBER, expected)
         try:
             x = float(value)
         except OverflowError:
-            raise self.fail(path, "is too large to be a float", expected) from None
+            raise self.fail(path, TOO_LARGE, expected) from None
         if not math.isfinite(x):
-            raise self.fail(path, "must be finite", expected)
+            raise self.fail(path, NOT_FINITE, expected)
         if positive and x <= 0:
-            raise self.fail(path, "must be > 0", expected)
+            raise self.fail(path, NOT_POSITIVE, expected)
         if bounds and not bounds[0] <= x <= bounds[1]:
             raise self.fail(path, RANGE_WHY,
                             f"{expected} between {bounds[0]:g} and {bounds[1]:g} {unit}")
@@ -80,7 +84,7 @@ class Checker:
                bounds: tuple[float, float] | None = None) -> tuple[float, float, float]:
         """A list of exactly 3 positive finite numbers."""
         if not isinstance(value, list) or len(value) != 3:
-            raise self.fail(path, "must be a list of exactly 3 numbers", expected)
+            raise self.fail(path, NOT_TRIPLE, expected)
         a, b, c = (self.number(v, f"{path}[{i}]", item, positive=True, bounds=bounds,
                                unit=item.rsplit(" ", 1)[-1]) for i, v in enumerate(value))
         return a, b, c
@@ -88,7 +92,7 @@ class Checker:
     def vector(self, value: Any, path: str, expected: str) -> tuple[float, float, float]:
         """A list of exactly 3 finite numbers of any sign."""
         if not isinstance(value, list) or len(value) != 3:
-            raise self.fail(path, "must be a list of exactly 3 numbers", expected)
+            raise self.fail(path, NOT_TRIPLE, expected)
         a, b, c = (self.number(v, f"{path}[{i}]", expected) for i, v in enumerate(value))
         return a, b, c
 

@@ -24,27 +24,13 @@ from typing import Any
 
 from vehstab.config.checker import Checker, join_path
 from vehstab.errors import non_ascii_note
-from vehstab.physics.forces import FIN_PLANES, Derivative, Fin, Hydrodynamics, parse_term, term_unit
+from vehstab.physics.checks import DEFLECTION_EXPECTED, FIN_FIELDS
+from vehstab.physics.forces import FIN_PLANES, Derivative, Fin, Hydrodynamics, parse_term, suggest_term, term_unit
 
 HYDRO_KEYS = ("derivatives", "fins")
 FIN_KEYS = ("name", "plane", "area", "x", "lift_slope", "deflection_slope")
-FIN_FIELDS = (("area", "m^2", "a planform area in m^2, >= 0 (0: no fin)"),
-              ("x", "m", "a signed position along b1 from the CB in m (negative: aft)"),
-              ("lift_slope", "1/rad", "a lift-curve slope in 1/rad, >= 0 (about 2 pi for a thin wing)"))
-DEFLECTION_EXPECTED = ("a lift slope per radian of the fin's deflection in 1/rad, >= 0 (omit it for an "
-                       "all-moving fin: it is then lift_slope)")
-
-
-def suggest_term(name: str) -> str | None:
-    """A valid derivative name close to ``name`` (letter case, a missing '_'), or None."""
-    if not isinstance(name, str) or len(name) < 2:
-        return None
-    candidate = f"{name[0].upper()}_{name[1:].lstrip('_').lower()}"
-    try:
-        parse_term(candidate)
-    except ValueError:
-        return None
-    return candidate if candidate != name else None
+__all__ = ["DEFLECTION_EXPECTED", "FIN_FIELDS", "FIN_KEYS", "HYDRO_KEYS", "describe_hydrodynamics",
+           "parse_hydrodynamics", "suggest_term"]
 
 
 def _derivative(chk: Checker, name: str, value: Any, path: str) -> Derivative:

@@ -10,10 +10,11 @@ import math
 from typing import Any, Callable
 
 from vehstab.config.checker import Checker, join_path
+from vehstab.physics import checks
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES, AxialMotion, ObliqueMotion, StateMotion
 
 _COMMON = ("name", "family")
-_UNIT_RTOL = 1e-6          # |gravity_direction| must be 1 to this, then it is normalised
+_UNIT_RTOL = checks.UNIT_RTOL          # |gravity_direction| must be 1 to this, then it is normalised
 
 
 def default_motions(cg_offset: float) -> tuple[AxialMotion, ...]:
@@ -29,8 +30,8 @@ def _axial(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset
     if not isinstance(axis_name, str) or axis_name not in AXIS_NAMES:
         raise chk.fail(f"{prefix}.axis", "unknown axis", f"one of {', '.join(AXIS_NAMES)}")
     axis = AXIS_NAMES.index(axis_name)
-    speed = chk.number(item.get("speed", 0.0), f"{prefix}.speed", "a signed speed in m/s")
-    spin = chk.number(item.get("spin", 0.0), f"{prefix}.spin", "a signed spin rate in rad/s")
+    speed = chk.number(item.get("speed", 0.0), f"{prefix}.speed", checks.SPEED)
+    spin = chk.number(item.get("spin", 0.0), f"{prefix}.spin", checks.SPIN)
     if cg_offset != 0 and axis != 2 and spin != 0:
         raise chk.fail(f"{prefix}.spin", f"spin about horizontal axis {axis_name} "
                        "with cg_offset != 0 is not a relative equilibrium",
@@ -40,11 +41,9 @@ def _axial(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset
 
 def _oblique(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset: float) -> ObliqueMotion:
     plane = chk.choice(chk.require(item, prefix, "plane", "b1b3 or b2b3"), f"{prefix}.plane", PLANE_NAMES)
-    speed = chk.number(chk.require(item, prefix, "speed", "a speed in m/s"), f"{prefix}.speed",
-                       "a signed speed in m/s")
-    angle = chk.number(item.get("angle_deg", 0.0), f"{prefix}.angle_deg",
-                       "an angle in degrees from the horizontal body axis, positive toward +b3",
-                       bounds=(-360.0, 360.0), unit="degrees")
+    speed = chk.number(chk.require(item, prefix, "speed", "a speed in m/s"), f"{prefix}.speed", checks.SPEED)
+    angle = chk.number(item.get("angle_deg", 0.0), f"{prefix}.angle_deg", checks.ANGLE, bounds=checks.ANGLE_BOUNDS,
+                       unit="degrees")
     branch = chk.choice(item.get("branch", "upright"), f"{prefix}.branch", ("upright", "inverted"))
     return ObliqueMotion(name, PLANE_NAMES.index(plane), speed, angle, 1 if branch == "upright" else -1)
 
@@ -110,8 +109,7 @@ def parse_motion(chk: Checker, item: Any, prefix: str, cg_offset: float, seen: d
     chk.check_keys(item, prefix, allowed)
     name = chk.require(item, prefix, "name", "a unique label such as cruise")
     if not isinstance(name, str) or not name.strip():
-        raise chk.fail(f"{prefix}.name", "must be a non-empty string",
-                       'a label (quote it if it looks like a number: "1")')
+        raise chk.fail(f"{prefix}.name", checks.NOT_NAME, checks.MOTION_LABEL)
     if name in seen:
         raise chk.fail(f"{prefix}.name", "duplicate equilibrium name",
                        f"a unique name ({name!r} is already used by {seen[name]})")

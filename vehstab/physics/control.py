@@ -30,6 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vehstab.physics import checks
+
 Array = NDArray[np.float64]
 STATE_SIGNALS = ("u", "v", "w", "p", "q", "r", "phi", "theta")   # functions of the reduced state
 CARRIED = ("psi", "z")                                            # extra states of the closed loop
@@ -61,6 +63,16 @@ class Shaping:
     linear: ArrayLike = (0.0, 0.0, 0.0)
     quadratic: ArrayLike = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 
+    def __post_init__(self) -> None:
+        for key, symbol, unit in (("kinetic", "K", "1/kg"), ("quadratic", "W_q", "N m")):
+            matrix = checks.numbers(getattr(self, key), key, f"a symmetric 3x3 {symbol} in {unit}", (3, 3))
+            checks.check_values(matrix, key, f"finite entries of {symbol} in {unit}")
+            problem = checks.symmetric_problem(matrix, key, expected=f"{symbol} = {symbol}^T (only its symmetric "
+                                               "part enters the energy)")
+            if problem is not None:
+                raise problem.error()
+        checks.vector(self.linear, "linear", "[w1, w2, w3], the linear potential w in N m")
+
     def batch_shape(self) -> tuple[int, ...]:
         return np.broadcast_shapes(np.shape(self.kinetic)[:-2], np.shape(self.linear)[:-1],
                                    np.shape(self.quadratic)[:-2])
@@ -82,6 +94,27 @@ class Actuator:
     torque: ArrayLike | None = None
     limit: float | None = None
 
+    def __post_init__(self) -> None:
+        checks.label(self.name, "name", optional=False, nonempty=True)
+        if (self.fin is None) == (self.torque is None):
+            raise checks.fail("", f"an actuator {'has both fin and torque' if self.fin is not None else 'has neither fin nor torque'}",
+                              "exactly one of fin=N (the index of a hydrodynamics fin, deflected in rad) or torque=[a1, "
+                              "a2, a3] (a body torque axis, N m per unit command)")
+        if self.fin is not None and (isinstance(self.fin, bool) or not isinstance(self.fin, (int, np.integer))
+                                     or self.fin < 0):
+            raise checks.fail("fin", "must be the index of a hydrodynamics fin", "an int >= 0", checks.show(self.fin))
+        if self.torque is not None:
+            axis = checks.vector(self.torque, "torque", "[a1, a2, a3], a body torque axis in N m per unit command")
+            if not np.all(np.any(axis != 0, axis=-1)):
+                raise checks.fail("torque", "a zero torque axis applies no torque", "a non-zero axis, e.g. [0, 0, 1] "
+                                  "for a yaw torque of 1 N m per unit command", checks.show(self.torque))
+        if self.limit is not None:
+            expected = ("a deflection limit in rad, > 0 and <= pi/2" if self.fin is not None
+                        else "a torque limit in N m, > 0")
+            x = checks.number(self.limit, "limit", expected, positive=True)
+            if self.fin is not None and np.any(x > np.pi / 2):
+                raise checks.fail("limit", "a fin cannot deflect beyond 90 degrees", expected, checks.show(self.limit))
+
     @property
     def kind(self) -> str:
         return "fin" if self.fin is not None else "torque"
@@ -95,6 +128,15 @@ class Gain:
     signal: str
     value: ArrayLike
 
+    def __post_init__(self) -> None:
+        if isinstance(self.actuator, bool) or not isinstance(self.actuator, (int, np.integer)) or self.actuator < 0:
+            raise checks.fail("actuator", "must be the index of an actuator", "an int >= 0 (the actuator's place in "
+                              "Control.actuators)", checks.show(self.actuator))
+        if not isinstance(self.signal, str) or not is_signal(self.signal):
+            raise checks.fail("signal", "unknown signal", f"one of {', '.join(SIGNALS)}, or int_ and one of them for "
+                              "its integral (e.g. int_psi)", checks.show(self.signal))
+        checks.number(self.value, "value", f"a gain on {self.signal} (command = -gain (signal - its steady value))")
+
 
 @dataclass(frozen=True)
 class Control:
@@ -103,6 +145,33 @@ class Control:
     shaping: Shaping | None = None
     actuators: tuple[Actuator, ...] = ()
     gains: tuple[Gain, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.shaping is not None:
+            checks.instance(self.shaping, "shaping", Shaping, "a Shaping")
+        for key, kind in (("actuators", Actuator), ("gains", Gain)):
+            items = getattr(self, key)
+            if not isinstance(items, (tuple, list)) or not all(isinstance(x, kind) for x in items):
+                raise checks.fail(key, f"must be a list of {kind.__name__} objects", f"e.g. {key}=[{kind.__name__}(...)]",
+                                  checks.show(items))
+            object.__setattr__(self, key, tuple(items))
+        names: dict[str, int] = {}
+        fins: dict[int, int] = {}
+        for k, a in enumerate(self.actuators):
+            if a.name in names:
+                raise checks.fail(f"actuators[{k}].name", "duplicate actuator name",
+                                  f"a name not already used by actuators[{names[a.name]}]", repr(a.name))
+            names[a.name] = k
+            if a.fin is not None:
+                if a.fin in fins:
+                    raise checks.fail(f"actuators[{k}].fin", f"fin {a.fin} is already the actuator at actuators"
+                                      f"[{fins[a.fin]}]", "each fin in one actuator", str(a.fin))
+                fins[a.fin] = k
+        for k, g in enumerate(self.gains):
+            if g.actuator >= len(self.actuators):
+                raise checks.fail(f"gains[{k}].actuator", "no actuator has this index",
+                                  f"an index below {len(self.actuators)} (the actuators: {', '.join(names) or 'none'})",
+                                  str(g.actuator))
 
     def batch_shape(self) -> tuple[int, ...]:
         shapes = [np.shape(g.value) for g in self.gains]

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
+from vehstab.physics import checks
 from vehstab.physics.dynamics import cross, momentum_rates
 from vehstab.physics.mass_properties import MassProperties
 
@@ -39,11 +40,18 @@ class AxialMotion:
     name
         Unique label of the motion.
     axis
-        0, 1 or 2 for b1, b2, b3 (an int, or an int array for a batch).
+        ``"b1"``, ``"b2"`` or ``"b3"`` as configs spell it, or 0, 1, 2 (an int, or an int
+        array for a batch); stored as the number.
     speed
         Signed speed U along the axis, m/s.
     spin
         Signed spin rate omega about the axis, rad/s.
+
+    Raises
+    ------
+    ModelError
+        A name that is not a non-empty string, an axis that is not one of those, or a speed
+        or spin that is not a finite number (the config's words, naming the field).
     """
 
     name: str
@@ -51,6 +59,12 @@ class AxialMotion:
     speed: object = 0.0
     spin: object = 0.0
     family: ClassVar[str] = "axial"
+
+    def __post_init__(self) -> None:
+        checks.label(self.name, "name", checks.MOTION_LABEL, optional=False, nonempty=True)
+        object.__setattr__(self, "axis", _axis(self.axis))
+        checks.number(self.speed, "speed", checks.SPEED)
+        checks.number(self.spin, "spin", checks.SPIN)
 
     def parameters(self) -> dict[str, object]:
         """The numeric inputs of this motion, by the names a sweep uses."""
@@ -124,6 +138,12 @@ def _check_axial_balance(pi: Array, p: Array, omega: Array, v: Array, axis: Arra
 
 
 PLANE_NAMES = ("b1b3", "b2b3")
+BRANCH_NAMES = ("upright", "inverted")
+
+
+def _axis(value: object) -> object:
+    """An axis as configs spell it (b1, b2, b3) or as its number; whole numbers only."""
+    return checks.choice(value, "axis", AXIS_NAMES, (0, 1, 2), " (or 0, 1, 2)", what="unknown axis")
 
 
 @dataclass(frozen=True)
@@ -146,7 +166,16 @@ class ObliqueMotion:
     angle_deg
         theta in degrees.
     branch
-        +1 for the upright branch (Gamma3 > 0), -1 for the inverted one.
+        +1 (or ``"upright"``) for the upright branch (Gamma3 > 0), -1 (``"inverted"``) for
+        the inverted one.
+
+    ``plane`` may also be spelled as configs do, ``"b1b3"`` or ``"b2b3"``; the numbers are
+    stored.
+
+    Raises
+    ------
+    ModelError
+        A field the config would refuse (the config's words, naming the field).
     """
 
     name: str
@@ -155,6 +184,14 @@ class ObliqueMotion:
     angle_deg: object = 0.0
     branch: object = 1
     family: ClassVar[str] = "oblique"
+
+    def __post_init__(self) -> None:
+        checks.label(self.name, "name", checks.MOTION_LABEL, optional=False, nonempty=True)
+        object.__setattr__(self, "plane", checks.choice(self.plane, "plane", PLANE_NAMES, (0, 1), " (or 0, 1)"))
+        checks.number(self.speed, "speed", checks.SPEED)
+        checks.number(self.angle_deg, "angle_deg", checks.ANGLE, bounds=checks.ANGLE_BOUNDS, unit="degrees")
+        object.__setattr__(self, "branch", checks.choice(self.branch, "branch", BRANCH_NAMES, (1, -1),
+                                                         " (or 1, -1)"))
 
     def parameters(self) -> dict[str, object]:
         return {"plane": self.plane, "speed": self.speed, "angle_deg": self.angle_deg, "branch": self.branch}
@@ -237,6 +274,15 @@ class StateMotion:
         Newton-solve for the nearest relative equilibrium before classifying.
     fixed
         Components held fixed while refining, e.g. ("velocity", "gravity_direction[2]").
+
+    Raises
+    ------
+    ModelError
+        Neither or both of (omega, velocity) and (pi, p); a vector that is not 3 finite
+        numbers; a gravity direction that is not a unit vector (to 1e-6; it is then
+        normalised, as the config does; with ``refine`` it is a starting guess, and only
+        zero is refused); a refine flag that is not a bool; or an unknown
+        fixed component.
     """
 
     name: str
@@ -248,6 +294,43 @@ class StateMotion:
     refine: bool = False
     fixed: tuple[str, ...] = ()
     family: ClassVar[str] = "state"
+
+    def __post_init__(self) -> None:
+        checks.label(self.name, "name", checks.MOTION_LABEL, optional=False, nonempty=True)
+        by_velocity = self.omega is not None or self.velocity is not None
+        by_momentum = self.pi is not None or self.p is not None
+        if by_velocity == by_momentum:
+            raise checks.fail("", "a state needs either omega and velocity, or Pi and P (not both)",
+                              "StateMotion(name, omega=[..], velocity=[..], gravity_direction=[..]) or "
+                              "StateMotion(name, pi=[..], p=[..], ...)")
+        if not isinstance(self.refine, (bool, np.bool_)):
+            raise checks.fail("refine", "must be true or false", "refine=True or False", checks.show(self.refine))
+        keys = ("omega", "velocity") if by_velocity else ("pi", "p")
+        units = ("rad/s", "m/s") if by_velocity else ("kg m^2/s", "kg m/s")
+        for key, unit in zip(keys, units):
+            checks.vector(getattr(self, key), key, f"[x, y, z] in {unit}")
+        if self.gravity_direction is not None:
+            gamma = checks.vector(self.gravity_direction, "gravity_direction", "a unit vector in body axes")
+            norm = np.linalg.norm(gamma, axis=-1)
+            # A refinement's starting guess may be off the unit sphere; a state as given may not.
+            bad = (norm == 0) if self.refine else np.abs(norm - 1.0) > checks.UNIT_RTOL
+            if np.any(bad):
+                first = float(norm[tuple(np.argwhere(bad)[0])] if bad.ndim else norm)
+                raise checks.fail("gravity_direction", "must be a unit vector", "|gravity_direction| = 1, e.g. "
+                                  "[0, 0, 1]", f"length {first:.6g}")
+            if not self.refine and np.any(np.abs(norm - 1.0) > 1e-15):    # (a config's is normalised already)
+                object.__setattr__(self, "gravity_direction", gamma / norm[..., None])
+        fixed = (self.fixed,) if isinstance(self.fixed, str) else self.fixed
+        if not isinstance(fixed, (tuple, list)) or not all(isinstance(f, str) for f in fixed):
+            raise checks.fail("fixed", "must be a list of component names", f"e.g. ({keys[1]!r}, "
+                              "'gravity_direction[2]')", checks.show(self.fixed))
+        allowed = ("omega", "velocity", "gravity_direction") if by_velocity else ("Pi", "P", "gravity_direction")
+        for j, f in enumerate(fixed):
+            base = f.split("[", 1)[0]
+            if base not in allowed or (f != base and f not in {f"{base}[{i}]" for i in range(3)}):
+                raise checks.fail(f"fixed[{j}]", "unknown component",
+                                  f"one of {', '.join(allowed)}, optionally indexed [0], [1] or [2]", repr(f))
+        object.__setattr__(self, "fixed", tuple(fixed))
 
     def parameters(self) -> dict[str, object]:
         return {key: getattr(self, key) for key in ("omega", "velocity", "pi", "p", "gravity_direction")

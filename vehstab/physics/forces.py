@@ -26,6 +26,9 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vehstab.errors import non_ascii_note
+from vehstab.physics import checks
+
 Array = NDArray[np.float64]
 FORCE_NAMES = ("X", "Y", "Z", "K", "M", "N")
 VELOCITY_NAMES = ("u", "v", "w", "p", "q", "r")
@@ -85,6 +88,18 @@ def _parse_term(name: str, expected: str) -> tuple[int, tuple[tuple[int, bool], 
     return FORCE_NAMES.index(letter), tuple(factors)
 
 
+def suggest_term(name: str) -> str | None:
+    """A valid derivative name close to ``name`` (letter case, a missing '_'), or None."""
+    if not isinstance(name, str) or len(name) < 2:
+        return None
+    candidate = f"{name[0].upper()}_{name[1:].lstrip('_').lower()}"
+    try:
+        parse_term(candidate)
+    except ValueError:
+        return None
+    return candidate if candidate != name else None
+
+
 def term_exponents(name: str) -> tuple[int, int]:
     """(alpha, beta) of a derivative's SI unit kg m^alpha s^beta: the force's unit (N = kg m
     s^-2, or N m) over its factors' (m/s for u, v, w; 1/s for p, q, r)."""
@@ -107,10 +122,27 @@ def term_unit(name: str) -> str:
 
 @dataclass(frozen=True)
 class Derivative:
-    """One SNAME term: ``value`` times the product of the factors of ``name`` (SI)."""
+    """One SNAME term: ``value`` times the product of the factors of ``name`` (SI).
+
+    Parameters
+    ----------
+    name
+        e.g. ``"Y_v"``, ``"N_uv"``, ``"X_u|u|"`` (``parse_term``).
+    value
+        The coefficient in SI, with its physical sign (damping < 0); a number or an array.
+
+    Raises
+    ------
+    ModelError
+        A name that is not a velocity derivative (with a suggestion), or a value that is not
+        a finite number, in the config's words.
+    """
 
     name: str
     value: ArrayLike
+
+    def __post_init__(self) -> None:
+        check_derivative(self)
 
     @property
     def force(self) -> int:
@@ -140,6 +172,12 @@ class Fin:
     deflection_slope
         c_Ld, 1/rad: the lift per radian of the fin's own deflection when it is an actuator
         (``physics.control``); None for an all-moving fin, whose c_Ld is c_La.
+
+    Raises
+    ------
+    ModelError
+        A name that is not a string, an unknown plane, or an area, position, lift slope or
+        deflection slope that is not a finite number (>= 0 but for x), in the config's words.
     """
 
     name: str
@@ -149,13 +187,33 @@ class Fin:
     lift_slope: ArrayLike
     deflection_slope: ArrayLike | None = None
 
+    def __post_init__(self) -> None:
+        check_fin(self)
+
 
 @dataclass(frozen=True)
 class Hydrodynamics:
-    """The force model beyond the ideal fluid: SNAME derivatives and fins."""
+    """The force model beyond the ideal fluid: SNAME derivatives and fins.
+
+    Parameters
+    ----------
+    derivatives
+        ``Derivative`` terms, each name at most once (a list is stored as a tuple).
+    fins
+        ``Fin`` objects, each name at most once.
+
+    Raises
+    ------
+    ModelError
+        An item that is not a ``Derivative`` or ``Fin``, or a repeated name, naming the item
+        (``fins[1].name: duplicate fin name ...``).
+    """
 
     derivatives: tuple[Derivative, ...] = ()
     fins: tuple[Fin, ...] = ()
+
+    def __post_init__(self) -> None:
+        check_hydrodynamics(self)
 
     def batch_shape(self) -> tuple[int, ...]:
         """The broadcast shape of every coefficient (memoised: a simulation asks ~10^5 times)."""
@@ -168,6 +226,57 @@ class Hydrodynamics:
             cached = np.broadcast_shapes(*shapes) if shapes else ()
             object.__setattr__(self, "_batch_shape", cached)
         return cached
+
+
+def check_derivative(d: Derivative) -> None:
+    """``Derivative``'s Raises, in the config's words (``config.hydro``)."""
+    if not isinstance(d.name, str):
+        raise checks.fail("name", checks.NOT_STRING, "a derivative name such as Y_v", checks.show(d.name))
+    if d.name.endswith("dot"):
+        raise checks.fail("name", "an acceleration derivative is added mass, not a hydrodynamic force: give it as "
+                          "the vehicle's added_mass matrix", "a velocity derivative such as Y_v, N_r or X_u|u|",
+                          repr(d.name))
+    try:
+        parse_term(d.name)
+    except ValueError as exc:
+        what, _, expected = str(exc).partition("; expected ")
+        close = suggest_term(d.name)
+        raise checks.fail("name", what, expected or "a derivative name such as Y_v", repr(d.name),
+                          non_ascii_note(d.name) + (f"did you mean {close!r}? " if close else "")) from None
+    checks.number(d.value, "value", f"a coefficient of {d.name} in {term_unit(d.name)} (signs as published: damping < 0)")
+
+
+def check_fin(fin: Fin) -> None:
+    """``Fin``'s Raises, in the config's words (``config.hydro``)."""
+    checks.label(fin.name, "name", optional=False)
+    if fin.plane not in FIN_PLANES:
+        raise checks.fail("plane", "unknown value", f"one of {', '.join(FIN_PLANES)}", checks.show(fin.plane))
+    for key, _, expected in checks.FIN_FIELDS:
+        checks.number(getattr(fin, key), key, expected, nonnegative=key != "x")
+    if fin.deflection_slope is not None:
+        checks.number(fin.deflection_slope, "deflection_slope", checks.DEFLECTION_EXPECTED, nonnegative=True)
+
+
+def check_hydrodynamics(hydro: Hydrodynamics) -> None:
+    """``Hydrodynamics``'s Raises; lists become tuples (the dataclass is frozen and hashed)."""
+    for key, kind in (("derivatives", Derivative), ("fins", Fin)):
+        items = getattr(hydro, key)
+        if isinstance(items, kind):
+            items = (items,)
+        if not isinstance(items, (tuple, list)):
+            raise checks.fail(key, f"must be a list of {kind.__name__} objects",
+                              f"e.g. {key}=[{kind.__name__}(...), ...]", checks.show(items))
+        seen: dict[str, int] = {}
+        for i, item in enumerate(items):
+            if not isinstance(item, kind):
+                raise checks.fail(f"{key}[{i}]", f"must be a {kind.__name__}", f"{kind.__name__}(...) objects",
+                                  checks.show(item))
+            if item.name in seen:
+                what = "fin" if kind is Fin else "derivative"
+                raise checks.fail(f"{key}[{i}].name", f"duplicate {what} name",
+                                  f"a name not already used by {key}[{seen[item.name]}]", repr(item.name))
+            seen[item.name] = i
+        object.__setattr__(hydro, key, tuple(items))
 
 
 def _common_shape(*shapes: tuple[int, ...]) -> tuple[int, ...]:

@@ -1,4 +1,8 @@
-"""The vehicle description the core works on: plain floats (or arrays) in SI units."""
+"""The vehicle description the core works on: plain floats (or arrays) in SI units.
+
+A ``Vehicle`` checks its fields when it is built (``physics.checks``: the config's rules and
+words), so that one built directly is refused where the config would refuse it.
+"""
 
 from __future__ import annotations
 
@@ -7,12 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from typing import TYPE_CHECKING
-
+from vehstab.physics import checks
+from vehstab.physics.control import Control
 from vehstab.physics.forces import Hydrodynamics
-
-if TYPE_CHECKING:
-    from vehstab.physics.control import Control
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,20 @@ class Vehicle:
     control
         The vehicle's controller (``physics.control.Control``: energy shaping, actuators,
         gains), or None for the uncontrolled vehicle.
+
+    Raises
+    ------
+    ModelError
+        A field the config would refuse, with the config's words and the field's name
+        (``inertia[0]: must be > 0 (got -1); expected a positive moment of inertia in kg
+        m^2``): text or booleans for numbers; a non-finite value; a semiaxis, density or
+        gravity that is not positive or is outside the config's range; a mass that is not
+        positive or not within 2 % of the displaced mass (neutral buoyancy); moments of
+        inertia that are not positive or violate the triangle inequality; an added-mass
+        matrix that is not 6x6, finite and symmetric; a fin actuator without its fin; or
+        batch shapes that do not broadcast.  A kinetic energy that is not positive definite
+        (a CG offset the inertia cannot carry) is a property of the point, not of a field:
+        the result reports it (``error``), as a sweep does at the points where it occurs.
     """
 
     semiaxes: ArrayLike
@@ -63,7 +78,10 @@ class Vehicle:
     name: str | None = None
     hydrodynamics: Hydrodynamics | None = None
     added_mass: ArrayLike | None = None
-    control: "Control | None" = None
+    control: Control | None = None
+
+    def __post_init__(self) -> None:
+        check_vehicle(self)
 
     def batch_shape(self) -> tuple[int, ...]:
         """The broadcast batch shape of all fields (``()`` for a single vehicle)."""
@@ -80,3 +98,50 @@ class Vehicle:
         if self.control is not None:
             shapes.append(self.control.batch_shape())
         return np.broadcast_shapes(*shapes)
+
+
+def check_vehicle(v: Vehicle) -> None:
+    """Refuse a field the config would refuse (``Vehicle``'s Raises), in the config's order."""
+    checks.label(v.name, "name")
+    rho = checks.number(v.fluid_density, "fluid_density", checks.FLUID_DENSITY, positive=True,
+                        bounds=checks.DENSITY_RANGE, unit="kg/m^3")
+    checks.number(v.gravity, "gravity", checks.GRAVITY, positive=True, bounds=checks.GRAVITY_RANGE, unit="m/s^2")
+    semi = checks.vector(v.semiaxes, "semiaxes", checks.SEMIAXES, checks.SEMIAXIS, positive=True,
+                         bounds=checks.SEMIAXIS_RANGE, unit="m")
+    if v.mass is not None:
+        mass = checks.number(v.mass, "mass", checks.MASS, positive=True)
+        problem = checks.neutral_buoyancy_problem(mass, checks.displaced_mass(semi, rho))
+        if problem is not None:
+            raise problem.error()
+    checks.number(v.cg_offset, "cg_offset", checks.CG_OFFSET)
+    if v.inertia is not None:
+        inertia = checks.vector(v.inertia, "inertia", checks.INERTIA, checks.MOMENT, positive=True)
+        problem = checks.triangle_problem(inertia)
+        if problem is not None:
+            raise problem.error()
+    if v.hydrodynamics is not None:
+        checks.instance(v.hydrodynamics, "hydrodynamics", Hydrodynamics, "a Hydrodynamics (derivatives and fins)")
+    if v.added_mass is not None:
+        matrix = checks.numbers(v.added_mass, "added_mass", "the 6x6 added-mass matrix M_A in SNAME order, in SI",
+                                (6, 6))
+        checks.check_values(matrix, "added_mass", "finite added-mass coefficients in SI")
+        problem = checks.symmetric_problem(matrix, "added_mass", expected="M_A = M_A^T (e.g. Y_rdot = N_vdot)")
+        if problem is not None:
+            raise problem.error()
+    if v.control is not None:
+        checks.instance(v.control, "control", Control, "a Control (shaping, actuators, gains)")
+        fins = () if v.hydrodynamics is None else v.hydrodynamics.fins
+        for k, actuator in enumerate(v.control.actuators):
+            if actuator.fin is not None and actuator.fin >= len(fins):
+                raise checks.fail(f"control.actuators[{k}].fin", f"fin actuators need the hydrodynamics' fins, and "
+                                  f"there are {len(fins)}", "the index of a fin of hydrodynamics.fins, or a torque "
+                                  "actuator", str(actuator.fin))
+    try:
+        v.batch_shape()
+    except ValueError:
+        shapes = {name: np.shape(getattr(v, name)) for name in ("semiaxes", "fluid_density", "gravity", "mass",
+                                                                 "cg_offset", "inertia", "added_mass")
+                  if getattr(v, name) is not None}
+        raise checks.fail("", "the fields' batch shapes do not broadcast against each other",
+                          "array fields whose leading (batch) axes broadcast (semiaxes and inertia have a trailing "
+                          "axis of 3, added_mass two of 6)", ", ".join(f"{k} {s}" for k, s in shapes.items())) from None

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import dynamics
+from vehstab.physics.checks import check_tolerances
 from vehstab.physics.forces import Hydrodynamics, broadcast_hydro, hydro_force, hydro_force_jacobian, take_hydro
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.scaling import balanced_scales, froude_time
@@ -81,6 +82,9 @@ class DissipativeTolerances:
     structure_rtol: float = 1e-12
     fin_axis_rtol: float = 1e-6
     mode_rtol: float = 1e-6
+
+    def __post_init__(self) -> None:
+        check_tolerances(self)          # a number in (0, 1) each (physics.checks)
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)

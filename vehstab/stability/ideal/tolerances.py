@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+from vehstab.physics.checks import check_tolerances
 from vehstab.physics.integrals import SYMMETRY_RTOL
 
 
@@ -40,6 +41,11 @@ class Tolerances:
     theorem_rtol
         A closed-form condition lhs > rhs is an equality (boundary) when
         |lhs - rhs| <= theorem_rtol * max(|lhs|, |rhs|).
+
+    Raises
+    ------
+    ModelError
+        A tolerance that is not a number in (0, 1), naming it.
     """
 
     growth_rtol: float = 1e-6
@@ -49,6 +55,9 @@ class Tolerances:
     residual_rtol: float = 1e-10
     symmetry_rtol: float = SYMMETRY_RTOL
     theorem_rtol: float = 1e-9
+
+    def __post_init__(self) -> None:
+        check_tolerances(self)
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)
