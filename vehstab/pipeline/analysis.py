@@ -12,13 +12,15 @@ physics: the scalar case is a batch of one.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
-from vehstab.errors import ModelError
+from vehstab.errors import ModelError, NumericalError
 from vehstab.physics import dynamics
+from vehstab.physics.control import broadcast_control, take_control
 from vehstab.physics.equilibria import FAMILIES
+from vehstab.physics.forces import broadcast_hydro, take_hydro
 from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
@@ -30,6 +32,9 @@ from vehstab.stability.layers import LAYERS
 from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, NONPHYSICAL_ADDED_MASS_ERROR,
                                        NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis, Points)
 from vehstab.stability.spectrum import orbit_dimension
+
+if TYPE_CHECKING:
+    from vehstab.report.result import StabilityResult
 
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
@@ -91,7 +96,11 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
     points.fail(residual > tol.residual_rtol, RESIDUAL_ERROR)
     points.fail(~state_ok, INFEASIBLE_ERROR)
     points.fail(~props_ok, NONFINITE_INPUT_ERROR)
-    points.fail(~physical, NONPHYSICAL_ERROR if vehicle.added_mass is None else NONPHYSICAL_ADDED_MASS_ERROR)
+    # Where the generalized inertia itself is not finite (inputs that overflow), it has no
+    # definiteness to speak of: the point is non-finite, not non-physical.
+    inputs_finite = np.all(np.isfinite(mp.inertia_matrix), axis=(-2, -1)) & np.isfinite(mp.mgl)
+    points.fail(~physical & inputs_finite,
+                NONPHYSICAL_ERROR if vehicle.added_mass is None else NONPHYSICAL_ADDED_MASS_ERROR)
     return points
 
 
@@ -117,7 +126,18 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     Returns
     -------
     BatchAnalysis
-        The points and one ``LayerResult`` per layer, flat arrays in C order.
+        The points and one ``LayerResult`` per layer, flat arrays in C order;
+        ``BatchAnalysis.shape`` is the broadcast batch shape, and ``verdicts()``,
+        ``values()``, ``to_xarray()`` and ``to_dataframe()`` give the results shaped to it.
+
+    Raises
+    ------
+    ModelError
+        A motion of no registered family, or one that is not a relative equilibrium of
+        this vehicle at all (e.g. spin about a horizontal axis with cg_offset != 0).
+    NumericalError
+        The linear algebra failed outright (LAPACK did not converge); a point whose
+        numbers are merely non-finite is reported in its ``error`` instead.
 
     Floating-point warnings are silenced here: overflow and invalid operations are
     detected and reported per point (``error_code``), not through warnings.
@@ -125,13 +145,37 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     tol = tolerances or Tolerances()
     given = {"ideal": tol, "dissipative": dissipative_tolerances}
     with np.errstate(all="ignore"):
-        points = build_points(vehicle, motion, tol)
-        batch = BatchAnalysis(points)
-        for layer in LAYERS.values():
-            if layer.present(vehicle):
-                chosen = given.get(layer.name) or layer.default_tolerances()
-                batch.layers[layer.name] = layer.analyse(vehicle, points, chosen, fast)
+        try:
+            points = build_points(vehicle, motion, tol)
+            batch = BatchAnalysis(points)
+            for layer in LAYERS.values():
+                if layer.present(vehicle):
+                    chosen = given.get(layer.name) or layer.default_tolerances()
+                    batch.layers[layer.name] = layer.analyse(vehicle, points, chosen, fast)
+        except np.linalg.LinAlgError as exc:
+            raise NumericalError(f"the linear algebra failed ({exc}); the inputs are likely at the edge of what "
+                                 "floating-point arithmetic resolves") from exc
+        batch.inputs = _inputs(vehicle, motion)
+        batch.columns = {layer.name: layer.columns(vehicle) for layer in LAYERS.values() if layer.name in batch.layers}
         return batch
+
+
+def _inputs(vehicle: Vehicle, motion: object) -> dict[str, Any]:
+    """The numeric inputs of a batch by the names a sweep uses (the motion's parameters and
+    the vehicle's scalar fields), as given: what ``BatchAnalysis.to_xarray`` labels its
+    axes and coordinates with."""
+    out: dict[str, Any] = dict(getattr(motion, "parameters", dict)())
+    for name in ("cg_offset", "fluid_density", "gravity", "mass"):
+        value = getattr(vehicle, name)
+        if value is not None:
+            out[name] = value
+    for name in ("semiaxes", "inertia"):
+        value = getattr(vehicle, name)
+        if value is not None:
+            arr = np.asarray(value)
+            for k in range(3):
+                out[f"{name}.{k}"] = arr[..., k]
+    return out
 
 
 def theorem_checks(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None) -> ClosedFormResult:
@@ -170,21 +214,54 @@ def _batchable(motions: Sequence[object], members: list[int]) -> list[list[int]]
     return list(groups.values())
 
 
-def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances | None = None) -> list:
-    """Analyse each motion of one vehicle; returns ``StabilityResult`` objects in order.
+def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances | None = None) -> list[StabilityResult]:
+    """Analyse steady motions of one vehicle, with every layer's verdict and its evidence.
 
-    Motions of the same family run as one batch through ``classify``.
+    Parameters
+    ----------
+    vehicle
+        A ``Vehicle``; its numeric fields may be arrays (a batch of vehicles).
+    motions
+        Motions of the registered families (``AxialMotion``, ``ObliqueMotion``,
+        ``StateMotion``); their numeric fields may be arrays.
+    tolerances
+        The ideal layer's decision tolerances (defaults when None).
+
+    Returns
+    -------
+    list[StabilityResult]
+        One result per point, in order: a motion with scalar fields (and a scalar vehicle)
+        is one point; a motion or vehicle with array fields is a batch, whose points come
+        in C order of the broadcast shape, each named ``name[i]`` (``name[i,j]`` for
+        several axes) with its own scalar parameters, and agree point by point with
+        ``classify``.
+
+    Raises
+    ------
+    ModelError
+        A motion of an unknown family, or one that is not a relative equilibrium of this
+        vehicle (the message says why).
+    NumericalError
+        The linear algebra failed outright.
+
+    Motions of the same family run as one batch through ``classify``.  For grids, use
+    ``classify`` (arrays) or ``vehstab.sweep_grid`` (an ``xarray.Dataset``): building a
+    result object per point is the slow part.
     """
     from vehstab.report.modes import attach_modes
     from vehstab.report.result import results_from_batch
 
+    for motion in motions:
+        if getattr(motion, "family", None) not in FAMILIES:
+            family = getattr(motion, "family", motion)
+            raise ModelError(f"unknown motion family {family!r}; expected one of {sorted(FAMILIES)}")
+    if vehicle.batch_shape() != () or any(_motion_shape(m) != () for m in motions):
+        return [result for motion in motions for result in _analyze_batch(vehicle, motion, tolerances)]
     results: list = [None] * len(motions)
     by_family: dict[str, list[int]] = {}
     for i, motion in enumerate(motions):
-        by_family.setdefault(getattr(motion, "family", "?"), []).append(i)
+        by_family.setdefault(motion.family, []).append(i)
     for family, members in by_family.items():
-        if family not in FAMILIES:
-            raise ModelError(f"unknown motion family {family!r}; expected one of {sorted(FAMILIES)}")
         for chunk in _batchable(motions, members):
             first = motions[chunk[0]]
             fields = {key: np.array([getattr(motions[i], key) for i in chunk]) for key in first.parameters()}
@@ -194,3 +271,57 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
                 results[i] = attach_modes(results_from_batch(batch, row, motions[i], vehicle.control), batch, row,
                                           getattr(vehicle, "hydrodynamics", None), float(vehicle.fluid_density))
     return results
+
+
+_VECTOR_FAMILIES = ("state",)            # families whose parameters are 3-vectors (a trailing axis)
+
+
+def _motion_shape(motion: object) -> tuple[int, ...]:
+    """The batch shape of a motion's parameters (``()`` for one point)."""
+    trailing = 1 if motion.family in _VECTOR_FAMILIES else 0
+    shapes = [np.shape(x)[:np.ndim(x) - trailing] for x in motion.parameters().values()]
+    return np.broadcast_shapes(*shapes) if shapes else ()
+
+
+def _analyze_batch(vehicle: Vehicle, motion: object, tolerances: Tolerances | None) -> list[StabilityResult]:
+    """One motion over a batch (array fields in the vehicle or the motion): one classify
+    call, then a result per point, with the point's own motion and vehicle."""
+    from vehstab.report.modes import attach_modes
+    from vehstab.report.result import results_from_batch
+
+    batch = classify(vehicle, motion, tolerances)
+    shape = batch.batch_shape
+    trailing = 1 if motion.family in _VECTOR_FAMILIES else 0
+    params = {key: np.broadcast_to(np.asarray(value), shape + np.shape(value)[np.ndim(value) - trailing:])
+              for key, value in motion.parameters().items()}
+    batched_vehicle = vehicle.batch_shape() != ()
+    out = []
+    for j, index in enumerate(np.ndindex(*shape)):
+        label = ",".join(map(str, index))
+        fields = {key: (tuple(value[index].tolist()) if trailing else value[index].item())
+                  for key, value in params.items()}
+        point = dataclasses.replace(motion, name=f"{motion.name}[{label}]", **fields)
+        here = vehicle_at(vehicle, shape, j) if batched_vehicle else vehicle
+        out.append(attach_modes(results_from_batch(batch, j, point, here.control), batch, j, here.hydrodynamics,
+                                float(here.fluid_density)))
+    return out
+
+
+def vehicle_at(vehicle: Vehicle, shape: tuple[int, ...], j: int) -> Vehicle:
+    """The single vehicle at flat C-order index ``j`` of a batch of ``shape``."""
+    n = int(np.prod(shape))
+    trailing = {"semiaxes": 1, "inertia": 1, "added_mass": 2}
+    fields: dict[str, Any] = {}
+    for name in ("semiaxes", "fluid_density", "gravity", "mass", "cg_offset", "inertia", "added_mass"):
+        value = getattr(vehicle, name)
+        if value is None:
+            continue
+        arr = np.asarray(value)
+        tail = arr.shape[arr.ndim - trailing.get(name, 0):]
+        flat = np.broadcast_to(arr, shape + tail).reshape((n,) + tail)[j]
+        fields[name] = flat.item() if flat.ndim == 0 else flat
+    if vehicle.hydrodynamics is not None:
+        fields["hydrodynamics"] = take_hydro(broadcast_hydro(vehicle.hydrodynamics, shape), j)
+    if vehicle.control is not None:
+        fields["control"] = take_control(broadcast_control(vehicle.control, shape), j)
+    return dataclasses.replace(vehicle, **fields)
