@@ -101,6 +101,27 @@ class NumericalError(VehstabError, ArithmeticError):
     """A computation failed numerically (non-finite result, failed convergence)."""
 
 
+class MissingDependencyError(VehstabError, ImportError):
+    """An optional library that a function needs (xarray, pandas, matplotlib) is not
+    installed; the message names the extra that installs it."""
+
+
+EXTRA_HINTS = {"xarray": "pip install 'vehstab[grid]'",
+               "pandas": "pip install pandas (or 'vehstab[grid]', which brings it with xarray)",
+               "matplotlib": "pip install 'vehstab[plot]'"}
+
+
+def optional_import(module: str, what: str) -> object:
+    """Import an optional dependency, or raise ``MissingDependencyError`` saying how to get it."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise MissingDependencyError(f"{what} needs {module}, which is not installed; "
+                                     f"{EXTRA_HINTS.get(module, f'pip install {module}')}") from None
+
+
 class OutputError(VehstabError, OSError):
     """An output could not be written for a reason of the user's environment.
 

@@ -16,7 +16,6 @@ from vehstab.output.rows import ROW_SCHEMA_VERSION, atomic_path
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.protocol import Column
-from vehstab.stability.verdicts import ERROR_CODE
 
 GRID_HINT = "pip install 'vehstab[grid]'"
 
@@ -88,26 +87,17 @@ def config_yaml(grid: Any) -> str:
     return yaml.safe_dump(config_document(grid), sort_keys=False, allow_unicode=True)
 
 
-def _flags(variable: str, flags: list[int], meanings: list[str]) -> dict[str, Any]:
-    legend = ", ".join(f"{f}: {m}" for f, m in zip(flags, meanings))
-    return {"long_name": variable, "flag_values": np.array(flags, dtype=np.int8),
-            "flag_meanings": " ".join(meanings), "legend": legend}
-
-
 def column_attrs(column: Column) -> dict[str, Any]:
-    """The netCDF attributes of a result column: flags for verdicts and closed forms (-1 is
-    ``column.missing``), then the column's own attributes."""
-    if column.kind == "float":
-        return dict(column.attrs)
-    codes = sorted(column.words)
-    return {**_flags(column.name, [ERROR_CODE, *codes], [column.missing, *(column.words[c] for c in codes)]),
-            **column.attrs}
+    """The netCDF attributes of a result column (``Column.netcdf_attrs``: flags for verdicts and
+    closed forms, -1 being ``column.missing``, then the column's own attributes)."""
+    return column.netcdf_attrs()
 
 
-def sweep_dataset(result: Any, tolerances: Tolerances, source: str | None = None) -> Any:
+def sweep_dataset(result: Any, tolerances: Tolerances, source: str | None = None, xr: Any = None) -> Any:
     """An ``xarray.Dataset`` of a ``GriddedResult``: dims = swept parameters in ``--grid``
-    order, one variable per result column of every layer the vehicle has."""
-    xr = require_xarray()
+    order, one variable per result column of every layer the vehicle has (``xr``: the xarray
+    module, when the caller imported it; else netCDF's ``require_xarray``)."""
+    xr = xr or require_xarray()
     grid = result.grid
     dims = grid.names
     coords = {a.name: (a.name, a.values, {"units": a.parameter.unit, "long_name": a.parameter.label,

@@ -32,8 +32,48 @@ SCHEMA_VERSION = 1
 
 
 @dataclass(frozen=True)
+class LayerVerdict:
+    """One layer's verdict at one motion, typed: the same form in every layer.
+
+    Attributes
+    ----------
+    layer
+        ``ideal``, ``dissipative`` or ``closed_loop`` (``stability.layers``).
+    verdict
+        A ``Verdict`` (None where the point failed).
+    growth_rate, growth_tol
+        The largest real part of the layer's spectrum and the tolerance it was compared
+        with, 1/s.
+    margin
+        The energy-Casimir margin of the layer's certificate (dimensionless), or None for a
+        layer without one (the dissipative layer; a closed loop without shaping).
+    eigenvalues
+        The layer's spectrum, structural zeros removed: a complex ``ndarray``, 1/s.
+    """
+
+    layer: str
+    verdict: Verdict | None
+    growth_rate: float
+    growth_tol: float
+    margin: float | None
+    eigenvalues: np.ndarray = field(compare=False)
+
+    def __repr__(self) -> str:
+        verdict = self.verdict.value if self.verdict is not None else None
+        return f"LayerVerdict({self.layer!r}, {verdict}, growth_rate={self.growth_rate:.4g})"
+
+
+@dataclass(frozen=True)
 class StabilityResult:
-    """Verdict and evidence for one relative equilibrium (SI units)."""
+    """Verdict and evidence for one relative equilibrium (SI units).
+
+    The headline (``verdict``, ``growth_rate``, ``growth_tol``, ``margin``,
+    ``eigenvalues``) is the ideal fluid's, Leonard's model; ``layers`` holds every layer the
+    vehicle has as a ``LayerVerdict`` (``result.layers["dissipative"].verdict`` is a
+    ``Verdict`` too), and ``dissipative`` and ``closed_loop`` their JSON blocks.
+    ``eigenvalues`` is a complex ``ndarray`` (1/s), as in every layer; ``to_dict()`` is
+    the JSON layout of docs/json.md.
+    """
 
     name: str
     family: str
@@ -42,7 +82,7 @@ class StabilityResult:
     state: dict[str, list[float] | None]
     verdict: Verdict | None
     growth_rate: float
-    eigenvalues: list[complex]
+    eigenvalues: np.ndarray = field(compare=False)
     structural_zeros: int
     orbit_dimension: int
     residual: float
@@ -56,6 +96,39 @@ class StabilityResult:
     dissipation: dict[str, Any] | None = None
     dissipative: dict[str, Any] | None = None
     closed_loop: dict[str, Any] | None = None
+    layers: dict[str, LayerVerdict] = field(default_factory=dict, compare=False)
+
+    @property
+    def growth_tol(self) -> float:
+        """The tolerance the growth rate was compared with, 1/s (NaN where the point failed)."""
+        return float(self.tolerances.get("growth_tol", math.nan))
+
+    @property
+    def margin(self) -> float:
+        """The energy-Casimir margin (dimensionless; > margin_tol certifies; NaN where the
+        point failed or the gradient of H is outside the span of the conserved quantities)."""
+        value = self.energy_casimir.get("margin")
+        return math.nan if value is None else float(value)
+
+    def layer(self, name: str) -> LayerVerdict:
+        """The ``LayerVerdict`` of layer ``name`` (``ideal``, ``dissipative``, ``closed_loop``).
+
+        Raises
+        ------
+        KeyError
+            The vehicle has no such layer (e.g. ``dissipative`` without hydrodynamics).
+        """
+        if name not in self.layers:
+            raise KeyError(f"{self.name}: no {name!r} layer; this result has {', '.join(self.layers) or 'none'}")
+        return self.layers[name]
+
+    def __repr__(self) -> str:
+        verdict = self.verdict.value if self.verdict is not None else None
+        others = "".join(f", {name}={lv.verdict.value if lv.verdict else None}" for name, lv in self.layers.items()
+                         if name != "ideal")
+        error = f", error={self.error[:60]!r}" if self.error else ""
+        return (f"StabilityResult({self.name!r}, {verdict}, growth_rate={self.growth_rate:.4g}, "
+                f"margin={self.margin:.4g}{others}{error})")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; the layout documented in docs/json.md."""
@@ -64,7 +137,7 @@ class StabilityResult:
                                "verdict": self.verdict.value if self.verdict else None,
                                "growth_rate": self.growth_rate,
                                "growth_tol": self.tolerances.get("growth_tol"),
-                               "eigenvalues": [[z.real, z.imag] for z in self.eigenvalues],
+                               "eigenvalues": [[z.real, z.imag] for z in np.asarray(self.eigenvalues).tolist()],
                                "structural_zeros": self.structural_zeros,
                                "orbit_dimension": self.orbit_dimension,
                                "generic": self.orbit_dimension == (6 if self.model == "leonard-9" else 4),
@@ -169,7 +242,7 @@ def results_from_batch(batch: BatchAnalysis, i: int, motion: object, control: An
         model=MODELS[n],
         state={"Pi": state[0:3].tolist(), "P": state[3:6].tolist(), "Gamma": state[6:9].tolist() if n == 9 else None},
         verdict=ideal.table.verdict(code),
-        growth_rate=float(ideal.growth_rate[i]), eigenvalues=list(ideal.spectrum.at(i)),
+        growth_rate=float(ideal.growth_rate[i]), eigenvalues=ideal.spectrum.at(i).copy(),
         structural_zeros=int(ideal.spectrum.structural_zeros[i]), orbit_dimension=int(points.orbit_dim[i]),
         residual=float(points.residual[i]), energy_casimir=ec, theorem=theorem,
         tolerances={**tol.to_dict(), "growth_tol": float(ideal.growth_tol[i])}, error=points.error(i),
@@ -177,4 +250,15 @@ def results_from_batch(batch: BatchAnalysis, i: int, motion: object, control: An
     # The first note explains the energy-Casimir test; the rest explain the verdict.
     ec["note"], *notes = result_notes(draft, batch, i)
     return dataclasses.replace(draft, notes=notes, dissipative=dissipative_dict(batch.dissipative, i, draft.verdict),
-                               closed_loop=closed_loop_dict(batch, i, control))
+                               closed_loop=closed_loop_dict(batch, i, control), layers=layer_verdicts(batch, i))
+
+
+def layer_verdicts(batch: BatchAnalysis, i: int) -> dict[str, LayerVerdict]:
+    """Every layer's ``LayerVerdict`` at point i, in the registry's order."""
+    out = {}
+    for name, layer in batch.layers.items():
+        certificate = getattr(layer, "certificate", None)
+        out[name] = LayerVerdict(name, layer.verdict_at(i), float(layer.growth_rate[i]), float(layer.growth_tol[i]),
+                                 None if certificate is None else float(certificate.margin[i]),
+                                 layer.spectrum.at(i).copy())
+    return out

@@ -10,22 +10,26 @@
 * ``BatchAnalysis``: the points and one result per layer, keyed by the layer's name.
 
 Everything is a flat array over N points (SI units), so that a chunk of a sweep stays
-array operations; ``batch_shape`` is the shape the caller's inputs broadcast to.
+array operations; ``batch_shape`` is the shape the caller's inputs broadcast to.  For a
+caller, ``BatchAnalysis`` gives the results shaped to that batch (``verdicts``, ``values``,
+``errors``), as an ``xarray.Dataset`` (``to_xarray``) or a ``pandas.DataFrame``
+(``to_dataframe``); xarray and pandas are optional and imported only there.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.errors import optional_import
 from vehstab.physics import dynamics
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.stability.closed_form import ClosedFormResult
-from vehstab.stability.verdicts import DecisionTable, Verdict
+from vehstab.stability.verdicts import VERDICT_BY_CODE, DecisionTable, Verdict
 
 Array = NDArray[np.float64]
 
@@ -191,6 +195,9 @@ class LayerResult:
         """The verdict of point i (None where it failed)."""
         return self.table.verdict(self.verdict[i])
 
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.layer!r}, {_tally(self.verdict)})"
+
 
 @dataclass
 class BatchAnalysis:
@@ -204,9 +211,158 @@ class BatchAnalysis:
 
     points: Points
     layers: dict[str, LayerResult] = field(default_factory=dict)
+    # Set by ``pipeline.analysis.classify``: the inputs by the names a sweep uses (what
+    # ``to_xarray`` labels its axes with) and each layer's sweep columns (``Layer.columns``).
+    inputs: dict[str, Any] = field(default_factory=dict, repr=False)
+    columns: dict[str, Sequence[Any]] = field(default_factory=dict, repr=False)
 
     def __len__(self) -> int:
         return len(self.points)
+
+    def __repr__(self) -> str:
+        layers = "; ".join(f"{name}: {_tally(result.verdict)}" for name, result in self.layers.items())
+        failed = int(np.count_nonzero(self.points.error_code >= 0))
+        return (f"BatchAnalysis({len(self):,} point{'s' if len(self) != 1 else ''}, shape {self.shape}; {layers}"
+                f"{f'; {failed:,} failed' if failed else ''})")
+
+    # --- results shaped to the batch ---------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The broadcast shape of the inputs; every shaped result has it."""
+        return self.points.batch_shape
+
+    def _layer(self, layer: str) -> LayerResult:
+        if layer not in self.layers:
+            from vehstab.errors import ModelError
+
+            raise ModelError(f"layer: this batch has no {layer!r} layer; expected one of {', '.join(self.layers)}")
+        return self.layers[layer]
+
+    def codes(self, layer: str = "ideal") -> NDArray[np.int8]:
+        """The verdict codes of ``layer``, shaped to the batch (``Verdict.from_code``
+        decodes them; -1 where a point failed)."""
+        return self._layer(layer).verdict.reshape(self.shape)
+
+    def verdicts(self, layer: str = "ideal") -> NDArray[np.object_]:
+        """The ``Verdict`` of every point of ``layer`` (None where it failed), shaped to the batch."""
+        result = self._layer(layer)
+        table = np.array([None] + [result.table.by_code.get(c) for c in range(max(VERDICT_BY_CODE) + 1)], dtype=object)
+        return table[result.verdict.astype(np.int64) + 1].reshape(self.shape)
+
+    def values(self, quantity: str, layer: str = "ideal") -> NDArray[Any]:
+        """One quantity of ``layer``, shaped to the batch: ``growth_rate`` and ``growth_tol``
+        (1/s), ``margin`` (the energy-Casimir margin, dimensionless; NaN where the layer has
+        no certificate), or ``eigenvalues`` (complex, 1/s, shape + (k,), NaN-padded)."""
+        result = self._layer(layer)
+        if quantity == "eigenvalues":
+            eig = result.spectrum.eigenvalues
+            return eig.reshape(self.shape + eig.shape[-1:])
+        if quantity == "margin":
+            certificate = getattr(result, "certificate", None)
+            flat = np.full(len(self), np.nan) if certificate is None else certificate.margin
+            return flat.reshape(self.shape)
+        if quantity in ("growth_rate", "growth_tol"):
+            return getattr(result, quantity).reshape(self.shape)
+        from vehstab.errors import ModelError
+
+        raise ModelError(f"quantity: unknown quantity {quantity!r}; expected growth_rate, growth_tol, margin or "
+                         "eigenvalues")
+
+    def errors(self) -> NDArray[np.object_]:
+        """Why each point has no verdict (None where it has one), shaped to the batch."""
+        out = np.full(len(self), None, dtype=object)
+        for i in np.flatnonzero(self.points.error_code >= 0):
+            out[i] = self.points.error(int(i))
+        return out.reshape(self.shape)
+
+    def _named_inputs(self) -> tuple[tuple[str, ...], dict[str, NDArray[Any]]]:
+        """Dimension names and the varying inputs broadcast to the batch: an axis is named
+        after the input that varies along it alone with distinct values (``speed``), else
+        ``dim_k``."""
+        shape = self.shape
+        varying: dict[str, NDArray[Any]] = {}
+        for name, value in self.inputs.items():
+            arr = np.asarray(value)
+            if arr.dtype.kind not in "iuf" or arr.ndim == 0 or name in ("pi", "p", "omega", "velocity",
+                                                                        "gravity_direction"):
+                continue
+            try:
+                wide = np.broadcast_to(arr, shape)
+            except ValueError:
+                continue
+            if wide.size and np.ptp(wide) > 0:
+                varying[name] = wide
+        dims = [f"dim_{k}" for k in range(len(shape))]
+        for name, wide in varying.items():
+            along = [k for k in range(len(shape)) if shape[k] > 1 and np.ptp(wide, axis=k).max() > 0]
+            if len(along) == 1 and dims[along[0]].startswith("dim_"):
+                line = np.moveaxis(wide, along[0], 0).reshape(shape[along[0]], -1)[:, 0]
+                if len(np.unique(line)) == len(line):
+                    dims[along[0]] = name
+        return tuple(dims), varying
+
+    def to_xarray(self) -> Any:
+        """The batch as an ``xarray.Dataset``: one dimension per batch axis (named after the
+        input that varies along it, e.g. ``speed``), the sweep's variables (``verdict``,
+        ``growth_rate``, ``margin``, ..., ``dissipative_verdict``, ...; verdicts as the one
+        code table's integers with CF ``flag_values``/``flag_meanings``), each layer's
+        ``eigenvalues`` (complex, over a ``mode`` dimension) and ``error_code``; the varying
+        inputs are coordinates.
+
+        Raises
+        ------
+        ImportError
+            xarray is not installed (``pip install 'vehstab[grid]'``).
+        """
+        from vehstab.stability.protocol import flag_attrs
+
+        xr = optional_import("xarray", "BatchAnalysis.to_xarray")
+        dims, varying = self._named_inputs()
+        shape = self.shape
+        data: dict[str, Any] = {}
+        for name, result in self.layers.items():
+            columns = self.columns.get(name, ())
+            for column in columns:
+                values = np.asarray(column.get(result))          # the dtypes a sweep's rows have
+                values = values.astype(np.float64 if column.kind == "float" else np.int8, copy=False)
+                data[column.name] = (dims, values.reshape(shape), column.netcdf_attrs())
+            prefix = columns[0].name[:-len("verdict")] if columns else f"{name}_"
+            eig = result.spectrum.eigenvalues
+            data[f"{prefix}eigenvalues"] = (dims + ("mode",), eig.reshape(shape + eig.shape[-1:]),
+                                            {"long_name": f"{name} eigenvalues (NaN-padded)", "units": "1/s"})
+        labels = ["none"] + [label.replace(" ", "_").replace(":", "") for label in ERROR_LABELS]
+        data["error_code"] = (dims, self.points.error_code.astype(np.int8).reshape(shape),
+                              flag_attrs("error_code", list(range(-1, len(ERROR_LABELS))), labels))
+        coords = {name: (dims if name not in dims else (name,),
+                         wide if name not in dims else np.moveaxis(wide, dims.index(name), 0).reshape(
+                             shape[dims.index(name)], -1)[:, 0]) for name, wide in varying.items()}
+        return xr.Dataset(data, coords=coords, attrs={"layers": ", ".join(self.layers)})
+
+    def to_dataframe(self) -> Any:
+        """The batch as a ``pandas.DataFrame``, one row a point in C order: the varying
+        inputs, then the sweep's columns with verdicts and closed forms as words (as
+        ``vehstab sweep`` writes its CSV rows), then ``error`` (why a point has no verdict).
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install pandas``).
+        """
+        pd = optional_import("pandas", "BatchAnalysis.to_dataframe")
+        dims, varying = self._named_inputs()
+        order = [name for name in dims if name in varying] + [name for name in varying if name not in dims]
+        table: dict[str, Any] = {name: varying[name].reshape(-1) for name in order}
+        for name, result in self.layers.items():
+            for column in self.columns.get(name, ()):
+                values = np.asarray(column.get(result))
+                if column.kind == "float":
+                    table[column.name] = values
+                else:
+                    words = column.words
+                    table[column.name] = pd.Categorical([words.get(int(c)) for c in values.tolist()],
+                                                        categories=list(dict.fromkeys(words.values())))
+        table["error"] = self.errors().reshape(-1)
+        return pd.DataFrame(table)
 
     def layer(self, name: str) -> LayerResult | None:
         return self.layers.get(name)
@@ -261,3 +417,10 @@ class BatchAnalysis:
 
     def input_error(self, i: int) -> bool:
         return self.points.input_error(i)
+
+
+def _tally(codes: NDArray[np.integer]) -> str:
+    """``3 lyapunov_stable, 1 unstable, 2 failed``: a verdict count, for reprs."""
+    values, counts = np.unique(np.asarray(codes), return_counts=True)
+    words = {int(v): (VERDICT_BY_CODE[int(v)].value if int(v) in VERDICT_BY_CODE else "failed") for v in values}
+    return ", ".join(f"{int(n):,} {words[int(v)]}" for v, n in zip(values[::-1], counts[::-1])) or "no points"

@@ -41,6 +41,19 @@ class Verdict(str, Enum):
     UNSTABLE = "unstable"
     INCONCLUSIVE = "inconclusive"
 
+    @property
+    def code(self) -> int:
+        """The integer code of this verdict in arrays, sweep grids and netCDF files, the same
+        in every layer (``VERDICT_CODES``: unstable 0, inconclusive 1, spectrally_stable 2,
+        lyapunov_stable 3, asymptotically_stable 4)."""
+        return VERDICT_CODES[self]
+
+    @classmethod
+    def from_code(cls, code: object) -> "Verdict | None":
+        """The verdict of an integer code of any layer; None for ``ERROR_CODE`` (-1, a point
+        that failed).  ``df["verdict"].map(Verdict.from_code)`` decodes a column of codes."""
+        return verdict_of(int(code))  # type: ignore[arg-type]
+
 
 ERROR_CODE = -1                # a point whose computation failed, in every layer
 # The integer code of each verdict, in every layer (arrays, sweep grids, netCDF flags).
