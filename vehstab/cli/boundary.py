@@ -27,9 +27,7 @@ SOLVE_HELP = ("The parameter to solve for: speed, spin, angle_deg (oblique), cg_
               "lacks starts from 0).")
 
 
-MAX_OVER_VALUES = 10_000        # each is a whole boundary search (~25 ms at 201 samples)
-BLOCK_POINTS = 20_000           # bracketing points classified at once (about 9 kB each)
-COARSE_STEP_FACTOR = 1e3        # a step this many default intervals wide gets a warning
+BLOCK_POINTS = 20_000           # bracketing points classified at once (sweep.solve.solve's blocks)
 
 
 class BoundaryFormat(str, Enum):
@@ -40,54 +38,10 @@ class BoundaryFormat(str, Enum):
 
 def default_interval(name: str, base: float, semiaxes: tuple[float, float, float],
                      vehicle: Any = None) -> tuple[float, float]:
-    """A search interval when --within is not given (printed in every output).
+    """A search interval when --within is not given (``sweep.solve.default_interval``)."""
+    from vehstab.sweep.solve import default_interval as interval
 
-    A hydrodynamic coefficient, a fin's area or lift (or deflection) slope, a gain or a
-    shaping entry is searched from 0 (switched off) to 10 times the config's value; a fin's
-    position over the hull, -a1..a1.  A shaping entry the config leaves at 0 gets the
-    vehicle's own scale (``shaping_interval``); a gain at 0 has none (--within is needed).
-    """
-    if name.startswith("control.shaping.") and base == 0 and vehicle is not None:
-        return shaping_interval(name, vehicle)
-    if name.startswith(("hydrodynamics.", "control.")):
-        if name.endswith(".x"):
-            return -float(semiaxes[0]), float(semiaxes[0])
-        if base == 0:
-            raise ConfigError(f"--solve {name}: the config's value is 0, so there is no default search interval; "
-                              "expected --within LO:HI")
-        return (0.0, 10.0 * base) if base > 0 else (10.0 * base, 0.0)
-    if name == "speed":
-        return 0.0, max(5.0, 4.0 * abs(base))
-    if name == "spin":
-        return 0.0, max(100.0, 4.0 * abs(base))
-    if name == "angle_deg":
-        return -89.0, 89.0
-    if name == "cg_offset":
-        return -0.5 * min(semiaxes), 1.0 * min(semiaxes)
-    if base == 0:        # e.g. an added-mass coupling that the config leaves at zero: no scale to go by
-        raise ConfigError(f"--solve {name}: its value in the config is 0, so there is no default interval; "
-                          "expected --within LO:HI")
-    # A signed parameter (an added-mass coefficient is usually negative) keeps its sign.
-    return tuple(sorted((base / 10.0, base * 10.0)))
-
-
-def shaping_interval(name: str, vehicle: Any) -> tuple[float, float]:
-    """The search interval of a shaping entry the config leaves at 0, from the vehicle's scales.
-
-    K_NN: 0..1/min(m_i) (1/kg; a critical K is a difference of inverse masses, e.g.
-    1/m1 - 1/m2 for the cruise along b1, and no such difference exceeds 1/min(m_i));
-    w_N and W_q,NN: -m g a_min..m g a_min (N m; w3 = -m g l is a CG offset l, searched over
-    |l| <= a_min as cg_offset is).
-    """
-    from dataclasses import replace
-
-    from vehstab.physics.mass_properties import mass_properties
-
-    mp = mass_properties(replace(vehicle, hydrodynamics=None, control=None))
-    if ".kinetic." in name:
-        return 0.0, float(1.0 / np.min(np.asarray(mp.mass_diag, dtype=float)))
-    moment = float(mp.mass) * float(vehicle.gravity) * float(min(vehicle.semiaxes))
-    return -moment, moment
+    return interval(name, base, semiaxes, vehicle)
 
 
 def _interval(text: str, name: str) -> tuple[float, float]:
@@ -203,75 +157,24 @@ def boundary(
 def _solve(cfg: Any, motion: Any, layer: Any, solve: str, within: Optional[str], over: Optional[str],
            samples: int, rtol: float) -> dict:
     """The boundary document of one equilibrium: parse --solve/--over against it, pick the
-    interval, find the thresholds."""
+    interval, find the thresholds (``sweep.solve``, which ``vehstab.find_thresholds`` shares)."""
     from vehstab.output.boundary_out import boundary_document
-    from vehstab.pipeline.boundary import thresholds
     from vehstab.stability.layers import present_layers
-    from vehstab.sweep.grid import apply_parameters
+    from vehstab.sweep import solve as solver
 
-    param = _parse_as(f"{solve}=1", cfg, motion, "--solve", solve).parameter
+    param = solver.solved_parameter(cfg, motion, solve, shown=solve)
     over_axis = None
     if over is not None:
         over_axis = _parse_as(over, cfg, motion, "--over", over)
         if over_axis.name == solve:
             raise ConfigError(f"--over {over!r}: the second parameter must differ from --solve {solve!r}")
-    base = param.value_in(cfg.vehicle, motion)
-    lo, hi = _interval(within, solve) if within else default_interval(solve, base, cfg.vehicle.semiaxes, cfg.vehicle)
-    if param.positive and lo <= 0:
-        raise ConfigError(f"--within: {solve} must stay > 0 (got LO = {lo:g} {param.unit})")
-    if param.nonnegative and lo < 0:
-        raise ConfigError(f"--within: {solve} must stay >= 0 (got LO = {lo:g} {param.unit})")
-    _check_within_bounds(param, lo, hi, within)
-    q_values = over_axis.values if over_axis else np.array([np.nan])
-    if len(q_values) > MAX_OVER_VALUES:
-        raise ConfigError(f"--over {over!r}: at most {MAX_OVER_VALUES:,} values (got {len(q_values):,}): each is a "
-                          f"whole search of {samples:,} samples and its bisections; expected a coarser curve")
-
-    def build(p: np.ndarray, q: np.ndarray) -> tuple:
-        values = {solve: p, **({over_axis.name: q} if over_axis else {})}
-        return apply_parameters(cfg.vehicle, motion, values)
-
-    # The curve is solved a block of --over values at a time: the bracketing classifies
-    # len(q) x samples points at once, about 9 kB each (100,000 values x 201 samples was
-    # 24 GB); a block of BLOCK_POINTS keeps it near 200 MB.  Each value's thresholds do not
-    # depend on the others', so the blocks give the same rows.
-    block = max(1, BLOCK_POINTS // samples)
-    rows = []
-    for k in range(0, len(q_values), block):
-        rows += thresholds(build, lo, hi, q_values[k:k + block], samples=samples, rtol=rtol, layer=layer.name)
+    lo, hi = solver.search_interval(cfg, motion, param, _interval(within, solve) if within else None, shown=within)
+    rows = solver.solve(cfg, motion, layer.name, param, lo, hi, over_axis, samples, rtol, shown=over,
+                        block_points=BLOCK_POINTS)
     doc = boundary_document(cfg, motion, param, lo, hi, over_axis, rows, rtol, samples,
                             layer=layer.name if len(present_layers(cfg.vehicle)) > 1 else None)
-    note = _coarse_step_note(solve, param, base, lo, hi, samples, cfg.vehicle.semiaxes)
+    note = solver.coarse_step_note(solve, param, param.value_in(cfg.vehicle, motion), lo, hi, samples,
+                                   cfg.vehicle.semiaxes)
     if note:
         doc["notes"].append(note)
     return doc
-
-
-def _check_within_bounds(param: Any, lo: float, hi: float, within: Optional[str]) -> None:
-    """--within must stay where the model is meaningful, as --grid values must."""
-    if not param.bounds:
-        return
-    for what, x in (("LO", lo), ("HI", hi)):
-        if not param.bounds[0] <= x <= param.bounds[1]:
-            raise ConfigError(f"--within {within!r}: {param.name} must lie between {param.bounds[0]:g} and "
-                              f"{param.bounds[1]:g} {param.unit}, where the model is meaningful (got {what} = "
-                              f"{x:g}); expected an interval within those bounds")
-
-
-def _coarse_step_note(solve: str, param: Any, base: float, lo: float, hi: float, samples: int,
-                      semiaxes: tuple[float, float, float]) -> Optional[str]:
-    """A warning when the sample step dwarfs the parameter's natural range (the default
-    interval): changes inside one step are merged or missed, and a threshold placed in such
-    a step (e.g. 'at 0') may be false."""
-    try:
-        natural_lo, natural_hi = default_interval(solve, base, semiaxes)
-    except ConfigError:
-        return None
-    step = (hi - lo) / max(samples - 1, 1)
-    natural = natural_hi - natural_lo
-    if not (natural > 0 and step > COARSE_STEP_FACTOR * natural):
-        return None
-    return (f"warning: the sample step, {step:.3g} {param.unit}, is {step / natural:.2g} times the whole default "
-            f"interval of {solve} ({natural_lo:g} to {natural_hi:g} {param.unit}): verdict changes within a step "
-            "are merged or missed, and a threshold placed in one may be false; expected a narrower --within or "
-            "more --samples")

@@ -13,7 +13,7 @@ import difflib
 import itertools
 import math
 from dataclasses import dataclass, replace
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,11 +26,12 @@ from vehstab.physics.vehicle import Vehicle
 from vehstab.sweep.parameters import PARAMETERS, Parameter, available_parameters, lookup_parameter, same_quantity
 
 __all__ = ["PARAMETERS", "Parameter", "GridAxis", "SweepGrid", "apply_parameters", "available_parameters",
-           "build_grid", "lookup_parameter", "parse_axis", "select_motion"]
+           "build_grid", "checked_axis", "grid_of", "lookup_parameter", "parse_axis", "select_motion", "sweepable"]
 
 Array = NDArray[np.float64]
 MAX_AXIS_POINTS = 100_000_000
 GRID_SYNTAX = "PARAM=START:STOP:NUM (inclusive, like linspace) or PARAM=v1,v2,..."
+Bad = Callable[[str], Exception]          # a message -> the error to raise (``--grid``'s, or the API's)
 
 
 @dataclass(frozen=True)
@@ -107,15 +108,24 @@ def _values(spec: str, rhs: str, p: Parameter | None = None) -> Array:
     return values
 
 
-def _unknown(name: str, spec: str, cfg: VehicleConfig, motion: object) -> ConfigError:
+def _unknown(name: str, spec: str, cfg: VehicleConfig, motion: object, bad: Bad | None = None) -> Exception:
+    bad = bad or (lambda message: _bad(spec, message))
     valid = available_parameters(cfg, motion)
     known = lookup_parameter(name)
     if known is not None:
-        return _bad(spec, f"cannot sweep {name!r}: {known.needs(cfg, motion)}; "
-                          f"expected one of {', '.join(valid)}")
+        return bad(f"cannot sweep {name!r}: {known.needs(cfg, motion)}; expected one of {', '.join(valid)}")
     close = difflib.get_close_matches(name, valid, n=1, cutoff=0.6)
     hint = non_ascii_note(name) + (f"did you mean {close[0]!r}? " if close else "")
-    return _bad(spec, f"unknown parameter {name!r}; {hint}expected one of {', '.join(valid)}")
+    return bad(f"unknown parameter {name!r}; {hint}expected one of {', '.join(valid)}")
+
+
+def sweepable(name: str, cfg: VehicleConfig, motion: object, spec: str = "", bad: Bad | None = None) -> Parameter:
+    """The parameter ``name``, bound to the config's vehicle, if this config and motion let it
+    be swept (else ``bad``'s error: unknown, with a suggestion, or why it is not available)."""
+    p = lookup_parameter(name)
+    if p is None or p.needs(cfg, motion) is not None:
+        raise _unknown(name, spec, cfg, motion, bad)
+    return p.bind(cfg.vehicle)
 
 
 def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
@@ -125,25 +135,32 @@ def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
     if not sep or not name:
         raise _bad(spec, f"expected {GRID_SYNTAX}, e.g. speed=0:2:21; valid PARAM names: "
                          f"{', '.join(available_parameters(cfg, motion))}")
-    p = lookup_parameter(name)
-    if p is None or p.needs(cfg, motion) is not None:
-        raise _unknown(name, spec, cfg, motion)
-    p = p.bind(cfg.vehicle)
+    p = sweepable(name, cfg, motion, spec)
     values = _values(spec, rhs, p)
+    return checked_axis(name, values, spec, p, lambda message: _bad(spec, message))
+
+
+def checked_axis(name: str, values: Array, spec: str, p: Parameter, bad: Bad) -> GridAxis:
+    """An axis of ``values`` of parameter ``p``, refused (by ``bad``) where a value is not
+    physical for it (``--grid`` and ``vehstab.sweep_grid`` say the same)."""
     if p.positive and np.any(values <= 0):
-        raise _bad(spec, f"{name} must be > 0 (got {values.min():g} {p.unit})")
+        raise bad(f"{name} must be > 0 (got {values.min():g} {p.unit})")
     if p.nonnegative and np.any(values < 0):
-        raise _bad(spec, f"{name} must be >= 0 (got {values.min():g} {p.unit}); expected values >= 0 "
-                         "(0 switches the term off)")
+        raise bad(f"{name} must be >= 0 (got {values.min():g} {p.unit}); expected values >= 0 "
+                  "(0 switches the term off)")
     if p.bounds and (values.min() < p.bounds[0] or values.max() > p.bounds[1]):
         k = int(np.flatnonzero((values < p.bounds[0]) | (values > p.bounds[1]))[0])
-        raise _out_of_bounds(spec, p, f"value {k + 1} of the list = {values[k]:g}")
+        raise bad(_out_of_bounds_text(p, f"value {k + 1} of the list = {values[k]:g}"))
     return GridAxis(name, values, spec, p)
 
 
 def _out_of_bounds(spec: str, p: Parameter, got: str) -> ConfigError:
-    return _bad(spec, f"{p.name} must lie between {p.bounds[0]:g} and {p.bounds[1]:g} {p.unit}, where the "
-                      f"model is meaningful (got {got}); expected values within those bounds")
+    return _bad(spec, _out_of_bounds_text(p, got))
+
+
+def _out_of_bounds_text(p: Parameter, got: str) -> str:
+    return (f"{p.name} must lie between {p.bounds[0]:g} and {p.bounds[1]:g} {p.unit}, where the "
+            f"model is meaningful (got {got}); expected values within those bounds")
 
 
 def select_motion(cfg: VehicleConfig, name: str | None) -> object:
@@ -292,15 +309,24 @@ def build_grid(cfg: VehicleConfig, specs: Sequence[str], equilibrium: str | None
     if not specs:
         raise ConfigError(f"give at least one --grid {GRID_SYNTAX}; valid PARAM names: "
                           f"{', '.join(available_parameters(cfg, motion))}")
-    axes: dict[str, GridAxis] = {}
-    for spec in specs:
-        axis = parse_axis(spec, cfg, motion)
-        twin = next((a for a in axes.values() if same_quantity(a.name, axis.name)), None)
+    axes = [parse_axis(spec, cfg, motion) for spec in specs]
+    return grid_of(cfg, motion, axes, lambda axis, twin, why: _bad(
+        axis.spec, f"{axis.name!r} is already swept by --grid {twin.spec!r}{why}; expected each parameter once "
+                   "(merge the values into one --grid)"))
+
+
+def grid_of(cfg: VehicleConfig, motion: object, axes: Sequence[GridAxis],
+            repeated: Callable[[GridAxis, GridAxis, str], Exception]) -> SweepGrid:
+    """The grid of ``axes`` over the config's vehicle and ``motion``, checked as a whole: no
+    quantity twice (``repeated(axis, twin, why)`` says so), no combination that is not a
+    valid model input, no point the controller cannot hold (``ConfigError``)."""
+    chosen: dict[str, GridAxis] = {}
+    for axis in axes:
+        twin = next((a for a in chosen.values() if same_quantity(a.name, axis.name)), None)
         if twin is not None:
-            raise _bad(spec, f"{axis.name!r} is already swept by --grid {twin.spec!r}"
-                             f"{'' if twin.name == axis.name else ' (the matrix is symmetric: one entry, two names)'}; "
-                             "expected each parameter once (merge the values into one --grid)")
-        axes[axis.name] = axis
-    _check_combinations(cfg, motion, axes)
-    _check_control(cfg, motion, axes)
-    return SweepGrid(cfg.vehicle, motion, tuple(axes.values()))
+            raise repeated(axis, twin, "" if twin.name == axis.name else
+                           " (the matrix is symmetric: one entry, two names)")
+        chosen[axis.name] = axis
+    _check_combinations(cfg, motion, chosen)
+    _check_control(cfg, motion, chosen)
+    return SweepGrid(cfg.vehicle, motion, tuple(chosen.values()))
