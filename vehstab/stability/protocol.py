@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from vehstab.stability.closed_form import ClosedFormResult
 from vehstab.stability.results import BatchAnalysis, LayerResult, Points
-from vehstab.stability.verdicts import ERROR_CODE, DecisionTable
+from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, flag_attrs
 
 Array = NDArray[np.float64]
 COLUMN_KINDS = ("verdict", "float", "form")
@@ -58,14 +58,6 @@ class Column:
         codes = sorted(self.words)
         return {**flag_attrs(self.name, [ERROR_CODE, *codes], [self.missing, *(self.words[c] for c in codes)]),
                 **self.attrs}
-
-
-def flag_attrs(variable: str, flags: list[int], meanings: list[str]) -> dict[str, Any]:
-    """CF flag attributes of an integer-coded variable: ``flag_values``, the space-separated
-    ``flag_meanings`` and a readable ``legend`` ("-1: error, 0: unstable, ...")."""
-    legend = ", ".join(f"{f}: {m}" for f, m in zip(flags, meanings))
-    return {"long_name": variable, "flag_values": np.array(flags, dtype=np.int8),
-            "flag_meanings": " ".join(meanings), "legend": legend}
 
 
 class Layer:

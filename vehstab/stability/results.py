@@ -29,7 +29,7 @@ from vehstab.physics import dynamics
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.stability.closed_form import ClosedFormResult
-from vehstab.stability.verdicts import VERDICT_BY_CODE, DecisionTable, Verdict
+from vehstab.stability.verdicts import VERDICT_BY_CODE, DecisionTable, Verdict, flag_attrs
 
 Array = NDArray[np.float64]
 
@@ -314,8 +314,6 @@ class BatchAnalysis:
         ImportError
             xarray is not installed (``pip install 'vehstab[grid]'``).
         """
-        from vehstab.stability.protocol import flag_attrs
-
         xr = optional_import("xarray", "BatchAnalysis.to_xarray")
         dims, varying = self._named_inputs()
         shape = self.shape

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -112,3 +113,11 @@ class DecisionTable:
     def full(self, n: int, verdict: Verdict | None = None) -> NDArray[np.int8]:
         """An (n,) code array filled with ``verdict`` (None: ``ERROR_CODE``)."""
         return np.full(n, ERROR_CODE if verdict is None else self.codes[verdict], dtype=np.int8)
+
+
+def flag_attrs(variable: str, flags: list[int], meanings: list[str]) -> dict[str, Any]:
+    """CF flag attributes of an integer-coded variable: ``flag_values``, the space-separated
+    ``flag_meanings`` and a readable ``legend`` ("-1: error, 0: unstable, ...")."""
+    legend = ", ".join(f"{f}: {m}" for f, m in zip(flags, meanings))
+    return {"long_name": variable, "flag_values": np.array(flags, dtype=np.int8),
+            "flag_meanings": " ".join(meanings), "legend": legend}
