@@ -21,7 +21,7 @@ import os
 
 import numpy as np
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Mapping
 
 from vehstab.config.added_mass import parse_added_mass
 from vehstab.config.checker import Checker
@@ -181,15 +181,18 @@ def _check_motions(vehicle: Vehicle, motions: tuple[object, ...], chk: Checker) 
                            show_got=False) from None
 
 
-def parse_config(text: str, source: str = "<string>") -> VehicleConfig:
-    """Parse and validate configuration text.
+def parse_config(text: str | bytes | Mapping[str, Any], source: str | None = None) -> VehicleConfig:
+    """Parse and validate a configuration: YAML text, or the same mapping as a dict.
 
     Parameters
     ----------
     text
-        YAML text (UTF-8 bytes are accepted too).
+        YAML text (UTF-8 bytes are accepted too), or a mapping with the config's keys
+        (``{"semiaxes": [1.0, 0.5, 0.3], "equilibria": [...]}``; numpy numbers and arrays,
+        and tuples, are accepted as values).
     source
-        Name used in error messages and stored in the result.
+        Name used in error messages and stored in the result (default ``"<string>"``, or
+        ``"<dict>"`` for a mapping).
 
     Returns
     -------
@@ -198,13 +201,16 @@ def parse_config(text: str, source: str = "<string>") -> VehicleConfig:
     Raises
     ------
     ConfigError
-        For any invalid input, with position and key path where known.
+        For any invalid input, with the key path (and, for text, the line and column).
     """
+    if isinstance(text, Mapping):
+        return _parse_mapping(text, "<dict>" if source is None else source)
+    source = "<string>" if source is None else source
     if isinstance(text, (bytes, bytearray)):
         text = decode_text(bytes(text), source)
     if not isinstance(text, str):
-        raise ConfigError(f"configuration must be text (got {type(text).__name__}); "
-                          "expected a YAML string", source=source)
+        raise ConfigError(f"configuration must be text or a mapping (got {type(text).__name__}); "
+                          "expected a YAML string or a dict", source=source)
     if not text.strip():
         raise ConfigError("empty configuration (got no text); expected a YAML mapping "
                           "with at least 'semiaxes'", source=source)
@@ -214,6 +220,37 @@ def parse_config(text: str, source: str = "<string>") -> VehicleConfig:
         raise chk.fail("", "the top level must be a mapping",
                        "keys such as 'semiaxes: [a1, a2, a3]'")
     return _build(tree, chk, source)
+
+
+def _plain(value: Any, path: str, source: str) -> Any:
+    """A mapping's values as YAML can write them: numpy numbers and arrays as Python ones,
+    tuples as lists; anything else YAML has no form for is refused at its key."""
+    if isinstance(value, Mapping):
+        return {k if isinstance(k, str) else str(k): _plain(v, f"{path}.{k}" if path else str(k), source)
+                for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist(), path, source)
+    if isinstance(value, (list, tuple)):
+        return [_plain(v, f"{path}[{i}]", source) for i, v in enumerate(value)]
+    if isinstance(value, np.generic):
+        return value.item()
+    if value is None or isinstance(value, (str, bool, int, float)):
+        return value
+    raise ConfigError(f"a config holds no Python {type(value).__name__} (got {str(value)[:40]!r}); expected "
+                      "numbers, text, lists and mappings", source=source, key_path=path or None)
+
+
+def _parse_mapping(tree: Mapping[str, Any], source: str) -> VehicleConfig:
+    """A mapping validated as its YAML would be: written out, read back with the same
+    checks; the errors keep their key paths (a line of the written text means nothing to
+    the caller, so it is dropped)."""
+    import yaml
+
+    text = yaml.safe_dump(_plain(tree, "", source), sort_keys=False, allow_unicode=True)
+    try:
+        return parse_config(text, source)
+    except ConfigError as exc:
+        raise ConfigError(exc.message, source=source, key_path=exc.key_path) from None
 
 
 def load_config(path: str | os.PathLike[str]) -> VehicleConfig:

@@ -1,0 +1,470 @@
+"""The Python API's high-level functions: what the commands do, with numpy arguments.
+
+Each function takes a ``config`` as a path, YAML text, a dict or a loaded
+``VehicleConfig``, and runs the command line's own engine (no second copy):
+
+* ``sweep_grid``: ``vehstab sweep`` as an ``xarray.Dataset``, one dimension per axis;
+* ``find_thresholds``: ``vehstab boundary``'s thresholds with their closed forms;
+* ``simulate``: ``vehstab simulate``'s run of one motion;
+* ``linearize``: ``vehstab linearize``'s linear model of one motion;
+* ``example``: the path of a shipped example config (``example_names`` lists them).
+
+A bad argument (an empty axis, lo >= hi, a layer the config lacks, an unknown equilibrium
+or parameter) raises ``ModelError`` naming the argument; a bad config raises the config's
+positioned ``ConfigError``.  Nothing prints and nothing warns.  xarray is imported only by
+``sweep_grid`` (``pip install 'vehstab[grid]'``).
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from vehstab.config import VehicleConfig, load_config, parse_config
+from vehstab.errors import ConfigError, ModelError, optional_import
+from vehstab.physics.vehicle import Vehicle
+from vehstab.pipeline.boundary import Threshold
+from vehstab.pipeline.linearize import LinearSystem, linear_system
+from vehstab.simulation import SimulationResult
+from vehstab.stability.ideal.tolerances import Tolerances
+from vehstab.stability.layers import LAYERS, default_layer, present_layers
+from vehstab.sweep import solve as solver
+from vehstab.sweep.grid import GridAxis, checked_axis, grid_of, sweepable
+
+__all__ = ["Thresholds", "as_config", "example", "example_names", "find_thresholds", "linearize", "simulate",
+           "sweep_grid"]
+
+MAX_GRID_POINTS = 100_000_000          # held in memory as a Dataset, as a netCDF sweep is
+_API = solver.Options(solve="parameter", within="within", within_syntax="within=(lo, hi)", error=ModelError)
+EXAMPLES = Path(__file__).resolve().parent / "examples"
+
+
+# --------------------------------------------------------------------------- configs
+
+def as_config(config: Any) -> VehicleConfig:
+    """A ``VehicleConfig`` from a path, YAML text, a dict or a ``VehicleConfig``.
+
+    A string is a path when it has no line break and names a file or ends in ``.yaml`` or
+    ``.yml``; otherwise it is YAML text.
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read, or the config is invalid (positioned).
+    ModelError
+        ``config`` is none of those.
+    """
+    if isinstance(config, VehicleConfig):
+        return config
+    if isinstance(config, Mapping):
+        return parse_config(config)
+    if isinstance(config, os.PathLike):
+        return load_config(config)
+    if isinstance(config, str):
+        if "\n" not in config and (config == "-" or os.path.isfile(config)
+                                   or config.lower().endswith((".yaml", ".yml"))):
+            return load_config(config)
+        return parse_config(config)
+    raise ModelError(f"config: expected a path, YAML text, a dict or a VehicleConfig (got a "
+                     f"{type(config).__name__})", key_path="config")
+
+
+def _motion(cfg: VehicleConfig, equilibrium: Any) -> Any:
+    """The config's motion named ``equilibrium`` (or its only one; a motion object as is)."""
+    names = [m.name for m in cfg.motions]
+    listed = ", ".join(repr(n) for n in names)
+    if equilibrium is None:
+        if len(cfg.motions) == 1:
+            return cfg.motions[0]
+        raise ModelError(f"equilibrium: {cfg.source} has {len(cfg.motions)} equilibria; expected equilibrium= one "
+                         f"of {listed}", key_path="equilibrium")
+    if not isinstance(equilibrium, str):
+        if hasattr(equilibrium, "family") and hasattr(equilibrium, "parameters"):
+            return equilibrium
+        raise ModelError(f"equilibrium: expected the name of one of the config's equilibria or a motion (got a "
+                         f"{type(equilibrium).__name__})", key_path="equilibrium")
+    if equilibrium in names:
+        return cfg.motions[names.index(equilibrium)]
+    close = difflib.get_close_matches(equilibrium, names, n=1, cutoff=0.6)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    raise ModelError(f"equilibrium: no equilibrium named {equilibrium!r} in {cfg.source}; {hint}expected one of "
+                     f"{listed}", key_path="equilibrium")
+
+
+def _layer(cfg: VehicleConfig, layer: str | None) -> Any:
+    """The verdict layer asked for (or the config's default: the most complete model)."""
+    if layer is None:
+        return default_layer(cfg.vehicle)
+    present = [lay.name for lay in present_layers(cfg.vehicle)]
+    if layer not in LAYERS:
+        raise ModelError(f"layer: unknown layer {layer!r}; expected one of {', '.join(present)}", key_path="layer")
+    chosen = LAYERS[layer]
+    if not chosen.present(cfg.vehicle):
+        raise ModelError(f"layer: {cfg.source} has no '{chosen.needs}' key, so there is no {layer} verdict; expected "
+                         f"one of {', '.join(present)}, or a config with {chosen.needs}", key_path="layer")
+    return chosen
+
+
+def _model_error(exc: ConfigError) -> ModelError:
+    """A refusal of the sweep's grid checks (a ``ConfigError`` without a position) as the
+    API's ``ModelError``, with the same words."""
+    return ModelError(exc.message, key_path=exc.key_path)
+
+
+# --------------------------------------------------------------------------- sweep_grid
+
+def _axis(name: str, values: Any, cfg: VehicleConfig, motion: Any) -> GridAxis:
+    def bad(message: str) -> ModelError:
+        return ModelError(f"{name}: {message}", key_path=name)
+
+    p = sweepable(name, cfg, motion, bad=bad)
+    if isinstance(values, (str, bytes)) or np.ndim(values) > 1:
+        raise bad(f"expected a 1-D sequence of numbers (got {values!r:.60})")
+    try:
+        array = np.atleast_1d(np.asarray(values, dtype=float))
+    except (TypeError, ValueError):
+        raise bad(f"expected a 1-D sequence of numbers (got {values!r:.60})") from None
+    if array.size == 0:
+        raise bad("an axis needs at least one value (got an empty sequence)")
+    if not np.all(np.isfinite(array)):
+        raise bad(f"values must be finite (got {array[~np.isfinite(array)][0]:g})")
+    if len(np.unique(array)) != len(array):
+        raise bad("values must be distinct (a repeated value would repeat grid points)")
+    return checked_axis(name, array, _spec(name, array), p, bad)
+
+
+def _spec(name: str, values: np.ndarray) -> str:
+    """The ``--grid`` text of an axis (``START:STOP:NUM`` where the values are that linspace,
+    else the list), recorded in the Dataset's ``grid`` attribute: the command that repeats it."""
+    n = len(values)
+    if n > 2 and np.array_equal(values, np.linspace(values[0], values[-1], n)):
+        return f"{name}={float(values[0])!r}:{float(values[-1])!r}:{n}"
+    return f"{name}=" + ",".join(repr(float(x)) for x in values)
+
+
+def sweep_grid(config: Any, equilibrium: Any = None, layer: str | None = None, **axes: Any) -> Any:
+    """Classify one motion of a config over a Cartesian grid: ``vehstab sweep`` as an
+    ``xarray.Dataset``.
+
+    Parameters
+    ----------
+    config
+        A path, YAML text, a dict or a ``VehicleConfig``.
+    equilibrium
+        The name of the config's motion to sweep (needed when it has several), or a motion.
+    layer
+        Keep only this layer's variables (``ideal``, ``dissipative``, ``closed_loop``); None
+        keeps every layer the config has, as ``vehstab sweep`` writes them.
+    **axes
+        One keyword per axis, in order: ``speed=np.linspace(0, 2, 41)``,
+        ``cg_offset=[0.01, 0.02]``; a dotted name through a dict,
+        ``**{"hydrodynamics.fins.0.area": np.linspace(0, 0.03, 31)}``.  The names and the
+        values they accept are ``vehstab sweep --grid``'s (docs/configuration.md).
+
+    Returns
+    -------
+    xarray.Dataset
+        One dimension per axis, in the order given, with the axis values as coordinates
+        (units in ``attrs``); the variables of ``vehstab sweep``'s netCDF file with the same
+        values (``verdict`` codes of ``Verdict.code`` with CF flag attributes,
+        ``growth_rate``, ``margin``, ``theorem``, ``theorem_verdict``, then
+        ``dissipative_*`` and ``closed_loop_*`` where the config has those layers), and
+        ``error_code`` (why a point has no verdict, with flag attributes).  The config and
+        tolerances are in ``attrs``.
+
+    Raises
+    ------
+    ModelError
+        No axis, an empty axis, a repeated one, a value a parameter does not take, an
+        unknown parameter or equilibrium, a layer the config lacks, or a grid the model
+        refuses (e.g. leaving neutral buoyancy).
+    ConfigError
+        The config itself is invalid.
+    MissingDependencyError
+        xarray is not installed (``pip install 'vehstab[grid]'``).
+    """
+    from vehstab.output.netcdf import sweep_dataset
+    from vehstab.stability.verdicts import flag_attrs
+    from vehstab.stability.results import ERROR_LABELS
+    from vehstab.sweep.engine import EmbeddedEngine, GriddedResult, chunk_bounds
+
+    xr = optional_import("xarray", "sweep_grid")
+    cfg = as_config(config)
+    motion = _motion(cfg, equilibrium)
+    chosen = None if layer is None else _layer(cfg, layer)
+    if not axes:
+        from vehstab.sweep.parameters import available_parameters
+
+        raise ModelError(f"axes: give at least one axis, e.g. speed=np.linspace(0, 2, 21); the names this config "
+                         f"and motion allow: {', '.join(available_parameters(cfg, motion))}", key_path="axes")
+    built = [_axis(name, values, cfg, motion) for name, values in axes.items()]
+    try:
+        grid = grid_of(cfg, motion, built, lambda axis, twin, why: ModelError(
+            f"{axis.name}: {axis.name!r} is already swept by {twin.name!r}{why}; expected each parameter once",
+            key_path=axis.name))
+    except ConfigError as exc:
+        raise _model_error(exc) from None
+    if grid.size > MAX_GRID_POINTS:
+        raise ModelError(f"axes: the grid has {grid.size:,} points, more than the {MAX_GRID_POINTS:,} a Dataset in "
+                         "memory holds (about 26 bytes a point); expected a coarser grid, or vehstab sweep with "
+                         "--format csv for rows on disk", key_path="axes")
+    tol = Tolerances()
+    gridded = GriddedResult(grid)
+    with EmbeddedEngine() as engine:
+        for chunk in engine.run(grid, tol, chunk_bounds(grid.size)):
+            gridded.add(chunk)
+    ds = sweep_dataset(gridded, tol, cfg.source, xr=xr)
+    labels = ["none"] + [label.replace(" ", "_").replace(":", "") for label in ERROR_LABELS]
+    ds["error_code"] = (grid.names, gridded.error_code.reshape(grid.shape),
+                        flag_attrs("error_code", list(range(-1, len(ERROR_LABELS))), labels))
+    if chosen is not None:
+        keep = {column.name for column in chosen.columns(cfg.vehicle)} | {"error_code"}
+        ds = ds[[name for name in ds.data_vars if name in keep]]
+    ds.attrs["layer"] = (chosen or default_layer(cfg.vehicle)).name
+    return ds
+
+
+# --------------------------------------------------------------------------- find_thresholds
+
+class Thresholds(list):
+    """The thresholds of one parameter (a list of ``Threshold``, in increasing value), with
+    what ``vehstab boundary`` prints around them: ``parameter``, ``unit``, ``within``,
+    ``layer``, ``equilibrium`` and ``notes``."""
+
+    def __init__(self, items: Iterable[Threshold], *, parameter: str, unit: str, within: tuple[float, float],
+                 layer: str, equilibrium: str, notes: Sequence[str]) -> None:
+        super().__init__(items)
+        self.parameter, self.unit, self.within = parameter, unit, within
+        self.layer, self.equilibrium, self.notes = layer, equilibrium, list(notes)
+
+    def __repr__(self) -> str:
+        found = ", ".join(f"{t.value:.6g} ({t.below.value if t.below else t.below_error} -> "
+                          f"{t.above.value if t.above else t.above_error})" for t in self)
+        return (f"Thresholds({self.parameter} in [{self.within[0]:g}, {self.within[1]:g}] {self.unit}, "
+                f"{self.layer}: {found or 'none'})")
+
+    def to_dicts(self) -> list[dict[str, Any]]:
+        """Each threshold as ``vehstab boundary --format json`` writes it."""
+        return [t.to_dict() for t in self]
+
+
+def _within(within: Any) -> tuple[float, float] | None:
+    if within is None:
+        return None
+    try:
+        lo, hi = (float(x) for x in within)
+    except (TypeError, ValueError):
+        raise ModelError(f"within: expected (lo, hi), two numbers (got {within!r:.60})", key_path="within") from None
+    if not (np.isfinite(lo) and np.isfinite(hi)) or lo >= hi:
+        raise ModelError(f"within: expected finite lo < hi (got ({lo:g}, {hi:g}))", key_path="within")
+    return lo, hi
+
+
+def find_thresholds(config: Any, parameter: str, within: Any = None, equilibrium: Any = None,
+                    layer: str | None = None, *, samples: int = 201, rtol: float = 1e-9) -> Thresholds:
+    """Every value of ``parameter`` where the verdict of one motion changes, with its closed
+    form: ``vehstab boundary --solve``.
+
+    Parameters
+    ----------
+    config
+        A path, YAML text, a dict or a ``VehicleConfig``.
+    parameter
+        A parameter name as ``vehstab boundary --solve`` takes it: ``speed``, ``spin``,
+        ``cg_offset``, ``hydrodynamics.fins.0.area``, ``control.gains.rudder.psi``, ...
+    within
+        The search interval ``(lo, hi)``, lo < hi, in the parameter's SI unit; None for the
+        command's default (``Thresholds.within`` says which).
+    equilibrium
+        The config's motion (its name, needed when it has several), or a motion object.
+    layer
+        Whose verdict changes: ``ideal``, ``dissipative`` or ``closed_loop``; None for the
+        config's most complete layer, as the command's default.
+    samples, rtol
+        Bracketing samples (changes closer together than the sample step can be missed)
+        and the relative tolerance of each threshold, as ``--samples`` and ``--rtol``.
+
+    Returns
+    -------
+    Thresholds
+        A list of ``Threshold`` (``value``, ``below`` and ``above`` as ``Verdict``, the
+        ``closed_form`` value and its ``theorem`` and ``condition``, the ``difference``,
+        the ``method``, and for the ideal layer the ``mechanism``), with the interval, the
+        layer and the notes the command prints.
+
+    Raises
+    ------
+    ModelError
+        An unknown or unavailable parameter, a bad interval (lo >= hi, outside where the
+        model is meaningful, or where the vehicle is not a valid input), no default interval
+        (a coefficient the config leaves at 0), an unknown equilibrium or layer, or bad
+        samples or rtol.
+    ConfigError
+        The config itself is invalid.
+    """
+    from vehstab.output.boundary_out import boundary_document
+
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 3 <= samples <= 100_000:
+        raise ModelError(f"samples: expected a whole number from 3 to 100,000 (got {samples!r})", key_path="samples")
+    if not isinstance(rtol, (int, float)) or not 0 < rtol < 1e-2:
+        raise ModelError(f"rtol: expected a number in (0, 0.01) (got {rtol!r})", key_path="rtol")
+    if not isinstance(parameter, str):
+        raise ModelError(f"parameter: expected a parameter name such as 'speed' (got {parameter!r:.60})",
+                         key_path="parameter")
+    cfg = as_config(config)
+    motion = _motion(cfg, equilibrium)
+    chosen = _layer(cfg, layer)
+    param = solver.solved_parameter(cfg, motion, parameter, _API)
+    lo, hi = solver.search_interval(cfg, motion, param, _within(within), _API, shown=within)
+    (rows,) = solver.solve(cfg, motion, chosen.name, param, lo, hi, None, int(samples), float(rtol), _API)
+    doc = boundary_document(cfg, motion, param, lo, hi, None, [rows], rtol, samples, layer=chosen.name)
+    note = solver.coarse_step_note(parameter, param, param.value_in(cfg.vehicle, motion), lo, hi, samples,
+                                   cfg.vehicle.semiaxes)
+    notes = [*doc["notes"], *([note.replace("--within", "within").replace("--samples", "samples")] if note else [])]
+    return Thresholds(rows, parameter=param.name, unit=param.unit, within=(lo, hi), layer=chosen.name,
+                      equilibrium=motion.name, notes=notes)
+
+
+# --------------------------------------------------------------------------- simulate, linearize
+
+def _vehicle_and_motion(target: Any, motion: Any) -> tuple[Vehicle, Any, VehicleConfig | None]:
+    if isinstance(target, Vehicle):
+        if isinstance(motion, str) or motion is None:
+            raise ModelError("motion: with a Vehicle, give the motion itself (e.g. AxialMotion('cruise', 'b1', "
+                             "speed=1.0)); a name needs a config", key_path="motion")
+        return target, motion, None
+    cfg = as_config(target)
+    return cfg.vehicle, _motion(cfg, motion), cfg
+
+
+def simulate(config_or_vehicle: Any, motion_or_name: Any = None, perturbation: float | None = None,
+             duration: float | None = None, seed: int = 0, on_level_set: bool = True,
+             **options: Any) -> SimulationResult:
+    """Integrate the nonlinear equations from a perturbed steady motion and weigh the run
+    against its verdict: ``vehstab simulate`` for one motion.
+
+    Parameters
+    ----------
+    config_or_vehicle
+        A path, YAML text, a dict or a ``VehicleConfig``; or a ``Vehicle``.
+    motion_or_name
+        The config's motion by name (or None for its only one), or a motion object (needed
+        with a ``Vehicle``).
+    perturbation
+        Relative size of the initial perturbation in scaled coordinates, in (0, 0.1]; None
+        for the default (1e-7 if unstable, else 1e-3).
+    duration
+        Length of the run in s; None picks it from the spectrum.
+    seed
+        Seed of the random perturbation direction (a whole number >= 0).
+    on_level_set
+        Project the perturbed start back onto the Casimir level set.
+    **options
+        Passed on to ``vehstab.simulation.simulate``.
+
+    Returns
+    -------
+    SimulationResult
+        The trajectory, the fitted growth rate or amplification, the drifts and whether the
+        run is ``consistent`` with the verdict; ``to_dict()`` is the command's JSON run.
+
+    Raises
+    ------
+    ModelError
+        A bad perturbation, duration or seed (naming it), an unknown motion, a batched
+        vehicle or motion, or a motion that is not a relative equilibrium.
+    ConfigError
+        The config itself is invalid.
+    NumericalError
+        The integration failed.
+    """
+    from vehstab.physics import checks
+    from vehstab.simulation import simulate as run
+
+    vehicle, motion, _ = _vehicle_and_motion(config_or_vehicle, motion_or_name)
+    for name, value in (("perturbation", perturbation), ("duration", duration)):
+        if value is not None:
+            x = checks.number(value, name, "a number, or None for the default")
+            if x.ndim:
+                raise checks.fail(name, "must be a single number", "a number, or None for the default",
+                                  checks.show(value))
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ModelError(f"seed: expected a whole number >= 0 (got {seed!r})", key_path="seed")
+    try:
+        return run(vehicle, motion, None if perturbation is None else float(perturbation),
+                   None if duration is None else float(duration), int(seed), bool(on_level_set), **options)
+    except ConfigError as exc:
+        if exc.source is None and exc.key_path in ("perturbation", "duration"):
+            raise ModelError(f"{exc.key_path}: {exc.message}", key_path=exc.key_path) from None
+        raise
+
+
+def linearize(config_or_vehicle: Any, motion_or_name: Any = None, closed_loop: bool = True) -> LinearSystem:
+    """The linear model x_dot = A x + B u, y = C x + D u of one steady motion in the
+    coordinates control engineers use: ``vehstab linearize`` (docs/linearize.md).
+
+    Parameters
+    ----------
+    config_or_vehicle
+        A path, YAML text, a dict or a ``VehicleConfig``; or a ``Vehicle``.
+    motion_or_name
+        The config's motion by name (or None for its only one), or a motion object.
+    closed_loop
+        The closed loop A - B G C (default), or the loops broken at the actuators.
+
+    Returns
+    -------
+    LinearSystem
+        ``a``, ``b``, ``c``, ``d`` (numpy arrays), the names of the ``states``, ``inputs``
+        and ``outputs`` with their ``units``, ``eigenvalues``, ``to_dict()`` and
+        ``to_statespace()`` (python-control, optional).
+
+    Raises
+    ------
+    ModelError
+        An unknown motion, a batched vehicle or motion, or a motion with no verdict.
+    ConfigError
+        The config itself is invalid.
+    """
+    vehicle, motion, _ = _vehicle_and_motion(config_or_vehicle, motion_or_name)
+    return linear_system(vehicle, motion, closed_loop=bool(closed_loop))
+
+
+# --------------------------------------------------------------------------- examples
+
+def example_names() -> list[str]:
+    """The names of the example configs that ship with the package (``example(name)``)."""
+    return sorted(p.stem for p in EXAMPLES.glob("*.yaml"))
+
+
+def example(name: str) -> Path:
+    """The absolute path of a shipped example config, e.g. ``example("remus100")``, which
+    ``load_config`` reads from any working directory.
+
+    Parameters
+    ----------
+    name
+        The config's name without ``.yaml`` (``example_names()`` lists them; the README's
+        table says what each shows).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    ModelError
+        No example has that name (with the closest one).
+    """
+    names = example_names()
+    stem = name[:-5] if isinstance(name, str) and name.endswith(".yaml") else name
+    if stem not in names:
+        close = difflib.get_close_matches(str(stem), names, n=1, cutoff=0.6)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        raise ModelError(f"name: no example config named {name!r}; {hint}expected one of {', '.join(names)}",
+                         key_path="name")
+    return EXAMPLES / f"{stem}.yaml"
