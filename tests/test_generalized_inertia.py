@@ -231,7 +231,9 @@ def test_pi3_integral_is_used_exactly_when_h_is_invariant_about_b3(symmetric: bo
     vehicle = _random_coupled_vehicle(11, cg=0.03)
     mp = mass_properties(vehicle)
     g = _b3_invariant(mp.inertia_matrix) if symmetric else mp.inertia_matrix
-    coupled = _with_inertia_matrix(vehicle, g, np.diag(g)[0:3])
+    # Equal body moments (a physical body: the triangle inequality holds), half the smallest
+    # rotational inertia, so that M_A carries the rest of g.
+    coupled = _with_inertia_matrix(vehicle, g, np.full(3, 0.5 * np.diag(g)[0:3].min()))
     mp_c = mass_properties(coupled)
     assert bool(integrals.symmetry_axes(mp_c, 9)[2]) is symmetric
     rng = np.random.default_rng(5)

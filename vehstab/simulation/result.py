@@ -45,6 +45,11 @@ class ClosedLoopRun:
     responses: dict[str, Array] = field(default_factory=dict)
     targets: dict[str, float] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        samples = 0 if self.commands is None else len(self.commands)
+        return (f"ClosedLoopRun(case={self.summary.get('case')!r}, actuators={[a[0] for a in self.actuators]}, "
+                f"steps={list(self.targets)}, samples={samples})")
+
 
 @dataclass(frozen=True)
 class SimulationResult:

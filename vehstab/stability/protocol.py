@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from vehstab.stability.closed_form import ClosedFormResult
 from vehstab.stability.results import BatchAnalysis, LayerResult, Points
-from vehstab.stability.verdicts import DecisionTable
+from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, flag_attrs
 
 Array = NDArray[np.float64]
 COLUMN_KINDS = ("verdict", "float", "form")
@@ -50,6 +50,16 @@ class Column:
     attrs: dict[str, str] = field(default_factory=dict)
     words: dict[int, str] = field(default_factory=dict)
     missing: str = "error"
+
+    def netcdf_attrs(self) -> dict[str, Any]:
+        """The variable's attributes in a netCDF file or an ``xarray.Dataset``: CF flags for
+        verdicts and closed forms (``flag_values``, ``flag_meanings``, a ``legend``; -1 is
+        ``missing``), then the column's own attributes."""
+        if self.kind == "float":
+            return dict(self.attrs)
+        codes = sorted(self.words)
+        return {**flag_attrs(self.name, [ERROR_CODE, *codes], [self.missing, *(self.words[c] for c in codes)]),
+                **self.attrs}
 
 
 class Layer:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +41,19 @@ class Verdict(str, Enum):
     ASYMPTOTICALLY_STABLE = "asymptotically_stable"
     UNSTABLE = "unstable"
     INCONCLUSIVE = "inconclusive"
+
+    @property
+    def code(self) -> int:
+        """The integer code of this verdict in arrays, sweep grids and netCDF files, the same
+        in every layer (``VERDICT_CODES``: unstable 0, inconclusive 1, spectrally_stable 2,
+        lyapunov_stable 3, asymptotically_stable 4)."""
+        return VERDICT_CODES[self]
+
+    @classmethod
+    def from_code(cls, code: object) -> "Verdict | None":
+        """The verdict of an integer code of any layer; None for ``ERROR_CODE`` (-1, a point
+        that failed).  ``df["verdict"].map(Verdict.from_code)`` decodes a column of codes."""
+        return verdict_of(int(code))  # type: ignore[arg-type]
 
 
 ERROR_CODE = -1                # a point whose computation failed, in every layer
@@ -99,3 +113,11 @@ class DecisionTable:
     def full(self, n: int, verdict: Verdict | None = None) -> NDArray[np.int8]:
         """An (n,) code array filled with ``verdict`` (None: ``ERROR_CODE``)."""
         return np.full(n, ERROR_CODE if verdict is None else self.codes[verdict], dtype=np.int8)
+
+
+def flag_attrs(variable: str, flags: list[int], meanings: list[str]) -> dict[str, Any]:
+    """CF flag attributes of an integer-coded variable: ``flag_values``, the space-separated
+    ``flag_meanings`` and a readable ``legend`` ("-1: error, 0: unstable, ...")."""
+    legend = ", ".join(f"{f}: {m}" for f, m in zip(flags, meanings))
+    return {"long_name": variable, "flag_values": np.array(flags, dtype=np.int8),
+            "flag_meanings": " ".join(meanings), "legend": legend}
