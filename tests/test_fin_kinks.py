@@ -241,3 +241,17 @@ def test_kinks_of_derivative_terms() -> None:
     assert kinks(fin, 1025.0, w)[0][0]
     assert hydro_force_jacobian(fin, 1025.0, w, 1.0)[0, 2, 0] == pytest.approx(-k * 2.2)
     assert hydro_force_jacobian(fin, 1025.0, w, -1.0)[0, 2, 0] == pytest.approx(k * 2.2)
+
+
+def test_the_closed_loop_has_no_linearisation_at_a_kink_either() -> None:
+    """A controller does not make the kink differentiable: the closed loop of the rise (kinetic
+    shaping, whose torque P x K P vanishes along b3, with the forces) used to take the
+    round-off's side like the forced layer; it is now inconclusive and says why."""
+    text = CONFIG.replace("FINS", ELEVATOR) + "control:\n  shaping: {kinetic: [0.0, 0.001, 0.001]}\n"
+    cfg = parse_config(text)
+    by_name = {r.name: r for r in analyze(cfg.vehicle, cfg.motions)}
+    for name in ("rise", "sink"):
+        loop = by_name[name].closed_loop
+        assert by_name[name].dissipative["nondifferentiable"]["terms"]
+        assert loop["verdict"] == "inconclusive" and loop["nondifferentiable"] is True
+        assert loop["notes"][0].startswith("inconclusive: the forces are not differentiable at this motion")

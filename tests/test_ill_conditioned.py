@@ -25,7 +25,7 @@ from vehstab.config import load_config
 from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle
-from vehstab.pipeline.analysis import classify
+from vehstab.pipeline.analysis import analyze, classify
 from vehstab.stability.ideal.layer import TABLE as IDEAL
 from vehstab.stability.spectrum import CONDITIONED_RTOL, RATE_RTOL, hidden_growth
 from vehstab.stability.verdicts import Verdict
@@ -189,3 +189,27 @@ def test_dissipative_layer_names_its_ill_conditioned_points() -> None:
     assert block["verdict"] == "inconclusive"
     assert block["conditioning"]["hidden_growth"] > RATE_RTOL * block["conditioning"]["rate_scale"]
     assert block["notes"][0].startswith("inconclusive: ill-conditioned: a growth of up to")
+
+
+# ----------------------------------------------------------------------------- the closed loop
+
+
+@pytest.mark.parametrize("name, far", [("remus100_shaped", "lyapunov_stable"),
+                                       ("remus100_autopilot", "asymptotically_stable")])
+def test_the_closed_loop_takes_the_same_rule(name: str, far: str) -> None:
+    """Same rule in the closed-loop layer.  At l* (1 - 1e-6) the shaped loop used to be
+    certified lyapunov_stable with growth_tol 33 1/s (cruise-1.0); the forced autopilot loop
+    was inconclusive only because its growth, -0.00265 1/s, sat inside a tolerance of 3.3 1/s.
+    Both are now inconclusive for the reason, with a conditioning block; at 0.99 l* neither
+    the certificate nor the decay is touched."""
+    cfg = load_config(str(ROOT / "configs" / f"{name}.yaml"))
+    edge = _edge(cfg.vehicle)
+    (cruise,) = [m for m in cfg.motions if m.name == "cruise-1.0"]
+    (near,) = analyze(dataclasses.replace(cfg.vehicle, cg_offset=edge * (1 - 1e-6)), [cruise])
+    loop = near.closed_loop
+    assert loop["verdict"] == "inconclusive"
+    cond = loop["conditioning"]
+    assert cond["hidden_growth"] > RATE_RTOL * cond["rate_scale"] > 0
+    assert any(n.startswith("inconclusive: ill-conditioned: a growth of up to") for n in loop["notes"])
+    (away,) = analyze(dataclasses.replace(cfg.vehicle, cg_offset=0.99 * edge), [cruise])
+    assert away.closed_loop["verdict"] == far and "conditioning" not in away.closed_loop

@@ -29,6 +29,7 @@ from vehstab.physics.forces import VELOCITY_NAMES
 from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline.analysis import build_points
 from vehstab.stability.closed_loop.model import linear_model, model_dim
+from vehstab.stability.dissipative.smoothness import points_nu
 from vehstab.stability.ideal.tolerances import Tolerances
 
 Array = NDArray[np.float64]
@@ -93,7 +94,7 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
     if n == 9 and not np.all(np.isfinite(mu[:, 6:9])):
         mu[:, 6:9] = [0.0, 0.0, 1.0]
     rho = np.array([float(vehicle.fluid_density)])
-    model = linear_model(points.mp, mu, control, vehicle.hydrodynamics, rho)
+    model = linear_model(points.mp, mu, control, vehicle.hydrodynamics, rho, points_nu(points))
     z = model.tangent()[0]                                           # (s, m): x_mu = Z zeta
     s = z.shape[0]
     t = np.zeros((s - (1 if n == 9 else 0), s))                      # x_eng = T x_mu

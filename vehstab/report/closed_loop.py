@@ -11,6 +11,7 @@ from vehstab.physics.control import take_control
 from vehstab.physics.feedback import shaping_torque_jacobian
 from vehstab.physics.forces import SNAME_TO_BODY, VELOCITY_NAMES
 from vehstab.physics.scaling import state_scales
+from vehstab.report.notes import conditioning_dict, ill_conditioned_note
 from vehstab.report.numbers import finite_or_none, rate_text
 from vehstab.stability.closed_loop.layer import ClosedLoopResult
 from vehstab.stability.results import BatchAnalysis
@@ -120,6 +121,11 @@ def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, An
            "margins": _margins(layer, i),
            "dissipation": None if math.isnan(rate) else {"rate": rate, "decreases_energy": rate <= 0.0},
            "mode": layer.mode[i], "modes": shaped_modes(batch, layer, i, control)}
+    conditioning = conditioning_dict(layer, i)
+    if conditioning is not None:                  # only where ill-conditioning made it inconclusive
+        out["conditioning"] = conditioning
+    if layer.kinked[i]:                           # only where the forces are not differentiable
+        out["nondifferentiable"] = True
     out["notes"] = closed_loop_notes(out, layer, i)
     return finite_or_none(out)
 
@@ -139,6 +145,12 @@ def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int) ->
     elif verdict == Verdict.SPECTRALLY_STABLE.value:
         notes.append("every eigenvalue of the shaped closed loop is on the imaginary axis, but H_c has no "
                      "certificate: linear stability only")
+    elif block.get("nondifferentiable"):
+        notes.append("inconclusive: the forces are not differentiable at this motion (a fin at u = 0 with "
+                     "cross-flow; the dissipative block names the terms), so the closed loop has no linearisation")
+    elif block.get("conditioning"):
+        notes.append("inconclusive: " + ill_conditioned_note(block["conditioning"], growth, block["growth_tol"],
+                                                             block["eigenvalues"], "the closed-loop spectrum"))
     elif verdict == Verdict.ASYMPTOTICALLY_STABLE.value:
         notes.append(f"asymptotically stable with its controller: every mode decays, the slowest at "
                      f"{rate_text(growth)}")

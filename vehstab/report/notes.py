@@ -12,6 +12,7 @@ from vehstab.stability.dissipative.layer import FIN_NO_FLOW, FIN_OFF_AXIS, Dissi
 from vehstab.stability.ideal.layer import IdealResult
 from vehstab.stability.ideal.theorems import axial_axis, leonard_structure
 from vehstab.stability.results import BatchAnalysis
+from vehstab.stability.spectrum import RATE_RTOL
 from vehstab.stability.verdicts import Verdict
 
 
@@ -125,6 +126,16 @@ def result_notes(result: Any, batch: BatchAnalysis, i: int) -> list[str]:
         notes.append("not a streamlined motion (not along the major axis): the potential-flow model ignores "
                      "vortex shedding, which matters here (Leonard 1997, Remark 5)")
     return notes
+
+
+def conditioning_dict(layer: Any, i: int) -> dict[str, Any] | None:
+    """Why point i of a layer is inconclusive for ill-conditioning (``spectrum.hidden_growth``
+    against ``spectrum.RATE_RTOL`` times the motion's own rate), or None where it is not."""
+    spec = layer.spectrum
+    if not spec.ill_conditioned[i]:
+        return None
+    return {"hidden_growth": float(spec.hidden_growth[i]), "rate_scale": float(spec.rate_scale[i]),
+            "rate_rtol": RATE_RTOL}
 
 
 def ill_conditioned_note(conditioning: dict[str, Any], growth: float, growth_tol: float, eigenvalues: list,

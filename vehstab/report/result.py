@@ -20,14 +20,13 @@ from vehstab.physics.forces import VELOCITY_NAMES
 from vehstab.physics.mass_properties import MassProperties, added_mass_matrix
 from vehstab.physics.vehicle import Vehicle
 from vehstab.report.closed_loop import closed_loop_dict
-from vehstab.report.notes import dissipative_notes, result_notes
+from vehstab.report.notes import conditioning_dict, dissipative_notes, result_notes
 from vehstab.report.numbers import finite_or_none
 from vehstab.stability.closed_form import ClosedFormResult
 from vehstab.stability.dissipative.layer import DissipativeResult
 from vehstab.stability.ideal.layer import IdealResult
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.results import BatchAnalysis
-from vehstab.stability.spectrum import RATE_RTOL
 from vehstab.stability.verdicts import Verdict
 
 SCHEMA_VERSION = 1
@@ -199,16 +198,6 @@ def _energy_casimir_dict(ideal: IdealResult, i: int, tol: Tolerances) -> dict[st
         "multiplier_limit": bool(cert.multiplier_limit[i]),
         "gradient_in_span": bool(not math.isnan(margin)),
     }
-
-
-def conditioning_dict(layer: Any, i: int) -> dict[str, Any] | None:
-    """Why point i of a layer is inconclusive for ill-conditioning (``spectrum.hidden_growth``
-    against ``spectrum.RATE_RTOL`` times the motion's own rate), or None where it is not."""
-    spec = layer.spectrum
-    if not spec.ill_conditioned[i]:
-        return None
-    return {"hidden_growth": float(spec.hidden_growth[i]), "rate_scale": float(spec.rate_scale[i]),
-            "rate_rtol": RATE_RTOL}
 
 
 def closed_form_dict(closed: ClosedFormResult, table, i: int) -> dict[str, Any] | None:

@@ -23,26 +23,27 @@ gains where the closed loop is asymptotically stable.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics.control import Control, Shaping, broadcast_control, take_control
-from vehstab.physics.forces import broadcast_hydro, take_hydro
+from vehstab.physics.forces import broadcast_hydro, kinks, take_hydro
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.closed_loop.closed_form import SHAPED_THEOREMS
 from vehstab.stability.closed_loop.model import LinearModel, linear_model, model_dim
-from vehstab.stability.dissipative.layer import DissipativeTolerances, decide as decide_forced
-from vehstab.stability.ideal.layer import Certificate, analysable, certify, decide as decide_ideal
+from vehstab.stability.dissipative.layer import DissipativeTolerances, decide_spectrum
+from vehstab.stability.dissipative.smoothness import points_nu
+from vehstab.stability.ideal.layer import Certificate, analysable, certify, decide_certified
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.modes.modes import dof_energy_shares, label_from_shares
 from vehstab.stability.protocol import Column, Layer
 from vehstab.stability.results import LayerResult, Points, Spectrum
-from vehstab.stability.spectrum import CONDITIONED_RTOL, _eigvals, conditioned_tols
+from vehstab.stability.spectrum import _eigvals
 from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
 
 Array = NDArray[np.float64]
@@ -72,7 +73,8 @@ class ClosedLoopResult(LayerResult):
     ``model_dim`` (N,) 6 or 9; ``thrust`` (N, 6) the holding (X, Y, Z, K, M, N); ``mode``
     (N,) object: the name of the mode that grows or that nothing damps (None elsewhere);
     ``margins``: actuator name -> ``margins.LoopMargins`` (only where the loop is
-    asymptotically stable); ``dissipation_rate`` (N,) 1/s (NaN where it does not apply).
+    asymptotically stable); ``dissipation_rate`` (N,) 1/s (NaN where it does not apply);
+    ``kinked`` (N,) True where a fin's force is not differentiable at the motion (inconclusive).
     """
 
     conservative: NDArray[np.bool_]
@@ -82,6 +84,7 @@ class ClosedLoopResult(LayerResult):
     mode: NDArray[np.object_]
     margins: dict[str, Any]
     dissipation_rate: Array
+    kinked: NDArray[np.bool_]
 
     @property
     def bisection(self) -> Array:
@@ -134,14 +137,13 @@ def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None =
                                       symmetric=_shaping_symmetry(control.shaping, n_pts))
     if conservative.all():
         spec = spec_c
-        verdict[:] = decide_ideal(spec.growth_rate, spec.growth_tol, certificate.margin, tol.conservative.margin_tol)
-        lyapunov = certificate.near_degenerate & (verdict == TABLE.code(Verdict.LYAPUNOV_STABLE))
-        verdict[lyapunov] = TABLE.inconclusive
+        verdict[:] = decide_certified(spec, certificate, tol.conservative)
         _shaped_closed_forms(points, control.shaping, tol.conservative, closed, ok & (dims == 9))
     thrust = np.where(ok[:, None], 0.0, np.nan) * np.ones((n_pts, 6))     # no forces: no thrust
     out = ClosedLoopResult(TABLE, verdict, spec, closed, tol, conservative, certificate, dims,
                            thrust, np.full(n_pts, None, object),
-                           {control.actuators[a].name: None for a in control.controlled}, np.full(n_pts, np.nan))
+                           {control.actuators[a].name: None for a in control.controlled}, np.full(n_pts, np.nan),
+                           np.zeros(n_pts, bool))
     if not conservative.all():
         for n in (6, 9):
             idx = np.flatnonzero(ok & (dims == n))
@@ -217,21 +219,29 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     mp = points.mp.take(idx)
     mu = loop_states(points, out.model_dim)[idx, :n]
     local = take_control(control, idx)
-    model = linear_model(mp, mu, local, None if hydro is None else take_hydro(hydro, idx), rho[idx])
+    local_hydro = None if hydro is None else take_hydro(hydro, idx)
+    nu = points_nu(points)[idx]                   # the motion's own velocities, not rebuilt from mu
+    model = linear_model(mp, mu, local, local_hydro, rho[idx], nu)
     restricted = model.restricted(model.a_closed)
     finite = np.all(np.isfinite(restricted), axis=(-2, -1))
     frobenius = np.sqrt(np.einsum("nij,nij->n", restricted, restricted))
-    growth_tol = tol.forced.growth_rtol * np.where(finite, frobenius, np.nan)
     eig = _eigvals(restricted)
     growth = np.max(eig.real, axis=-1)
-    candidate = finite & (np.abs(growth) <= growth_tol) & (np.abs(growth) > CONDITIONED_RTOL * frobenius)
-    growing, decaying = conditioned_tols(restricted, frobenius, candidate, growth_tol)
-    growth_tol = np.where(np.isnan(growing), np.where(np.isnan(decaying), growth_tol, decaying), growing)
-    codes = decide_forced(growth, growth_tol)
-    codes[~(finite & np.isfinite(growth))] = ERROR_CODE
-    # The forced decision table's codes are the closed loop's (one code table for every layer).
+    # The forced system's rule, and its codes (one code table for every layer); the rate is
+    # the motion's and its forces' (the feedback's own, through B, would grow with the
+    # inverse inertia that ill-conditioning makes large).
+    codes, growth_tol, hidden, ill = decide_spectrum(restricted, growth, finite, frobenius, tol.forced.growth_rtol,
+                                                     model.rate)
+    # Where a fin's lift is not differentiable at nu_e (u = 0 with cross-flow), the closed
+    # loop has no linearisation either: inconclusive (``dissipative.smoothness``).
+    kinked = np.zeros(len(idx), bool) if local_hydro is None else kinks(local_hydro, rho[idx], nu)[0]
+    codes[kinked] = TABLE.inconclusive
+    codes[~(finite & np.isfinite(growth) & np.isfinite(growth_tol))] = ERROR_CODE
     out.verdict[idx] = codes
     out.spectrum.store(idx, eig, n + len(model.extra) - restricted.shape[-1], growth, growth_tol)
+    out.spectrum.rate_scale[idx], out.spectrum.hidden_growth[idx] = model.rate, hidden
+    out.spectrum.ill_conditioned[idx] = ill & (codes != ERROR_CODE)
+    out.kinked[idx] = kinked & (codes != ERROR_CODE)
     out.thrust[idx] = model.thrust
     # The margins are sweep columns, so they are computed on the fast path too; the names of
     # the growing modes only in the report.

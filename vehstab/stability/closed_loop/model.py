@@ -34,7 +34,7 @@ from vehstab.physics.control import CARRIED, INTEGRAL_PREFIX, STATE_SIGNALS, Con
 from vehstab.physics.feedback import actuator_forces, carried_jacobian, shaping_torque_jacobian, state_signal_jacobian
 from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics
 from vehstab.physics.mass_properties import MassProperties
-from vehstab.physics.scaling import balanced_scales, froude_time
+from vehstab.physics.scaling import balanced_scales, force_rate, froude_time, motion_rate
 from vehstab.stability.dissipative.layer import holding_forces, sphere_tangent_basis
 
 Array = NDArray[np.float64]
@@ -53,7 +53,8 @@ class LinearModel:
 
     ``a_open`` (N, s, s), ``b`` (N, s, n_actuators), ``c`` (N, n_signals, s), ``gains``
     (N, n_actuators, n_signals), s = n + len(extra); ``thrust`` (N, 6) the holding
-    (X, Y, Z, K, M, N); ``scales`` (N, s) the balanced scales of x.
+    (X, Y, Z, K, M, N); ``scales`` (N, s) the balanced scales of x; ``rate`` (N,) the rate
+    the verdict's ill-conditioning test compares with.
     """
 
     n: int
@@ -66,6 +67,7 @@ class LinearModel:
     thrust: Array
     scales: Array
     gamma: Array | None          # Gamma_e (N, 3) in 9-D, for the restriction
+    rate: Array                  # (N,) the motion's and its forces' own rate, 1/s (``scaling``)
 
     @property
     def a_closed(self) -> Array:
@@ -117,18 +119,21 @@ def extra_scales(mp: MassProperties, extra: tuple[str, ...]) -> Array:
 
 
 def linear_model(mp: MassProperties, mu: Array, control: Control, hydro: Hydrodynamics | None,
-                 rho: Array) -> LinearModel:
-    """The closed loop's linear model at N equilibria mu (N, n) of one dimension."""
+                 rho: Array, nu: Array | None = None) -> LinearModel:
+    """The closed loop's linear model at N equilibria mu (N, n) of one dimension; ``nu`` (N, 6)
+    the motions' own velocities (``dissipative.smoothness.points_nu``), else rebuilt from mu."""
     count, n = mu.shape
     extra, signals = control.extra_states, control.signals
     k, s = len(extra), n + len(extra)
     a_open = np.zeros((count, s, s))
     a_open[:, :n, :n] = dynamics.jacobian(mp, mu)
-    nu = dynamics.sname_velocities(mp, mu)
+    nu = dynamics.sname_velocities(mp, mu) if nu is None else nu
     thrust = np.zeros((count, 6))
+    rate = motion_rate(mp, *dynamics.velocities(mp, mu))
     if hydro is not None:
-        thrust, d_f = holding_forces(mp, hydro, rho, mu)
+        thrust, d_f = holding_forces(mp, hydro, rho, mu, nu)
         a_open[:, 0:6, 0:6] += dynamics.force_rows(mp, d_f)
+        rate = np.maximum(rate, force_rate(mp, d_f))
     if control.shaping is not None:
         a_open[:, 0:3, :n] += shaping_torque_jacobian(control.shaping, mu)
     b = np.zeros((count, s, len(control.actuators)))
@@ -159,4 +164,4 @@ def linear_model(mp: MassProperties, mu: Array, control: Control, hydro: Hydrody
     d, _ = balanced_scales(mp, n)
     scales = np.concatenate([d, extra_scales(mp, extra)], axis=-1)
     return LinearModel(n, extra, signals, a_open, b, c, control.gain_matrix((count,)), thrust, scales,
-                       mu[:, 6:9] if n == 9 else None)
+                       mu[:, 6:9] if n == 9 else None, rate)

@@ -126,6 +126,36 @@ def decide(growth: Array, growth_tol: Array) -> NDArray[np.int8]:
     return codes
 
 
+def decide_spectrum(restricted: Array, growth: Array, finite: NDArray[np.bool_], frobenius: Array,
+                    growth_rtol: float, rate: Array) -> tuple[NDArray[np.int8], Array, Array, NDArray[np.bool_]]:
+    """The forced verdict (``TABLE``) of restricted state matrices (N, m, m) whose largest
+    real part is ``growth``, with the tolerance it was decided by, the hidden growth and
+    where ill-conditioning made it inconclusive; the forced system's and the forced closed
+    loop's one rule.
+
+    * Re_max beyond growth_rtol ||Z^T L Z||_F of zero decides (``decide``); within it, a
+      real part certain in sign by its own conditioning still decides (next to the edge of
+      positive kinetic energy ||Z^T L Z||_F diverges and the tolerance with it, while the
+      slow modes stay well conditioned), and the point reports that eigenvalue's bound as
+      its growth_tol, so that modes and notes agree.
+    * No stable verdict without margin (as in the ideal layer): where a growth the
+      tolerances cannot see (``spectrum.hidden_growth``; 0 at an asymptotically stable
+      point, whose every eigenvalue is certain) exceeds ``spectrum.RATE_RTOL`` times the
+      system's own ``rate`` (1/s), the point is inconclusive.
+    """
+    growth_tol = growth_rtol * np.where(finite, frobenius, np.nan)
+    candidate = finite & (np.abs(growth) <= growth_tol) & (np.abs(growth) > CONDITIONED_RTOL * frobenius)
+    growing, decaying = conditioned_tols(restricted, frobenius, candidate, growth_tol)
+    decided_tol = np.where(np.isnan(growing), np.where(np.isnan(decaying), growth_tol, decaying), growing)
+    codes = decide(growth, decided_tol)
+    base_tol = growth_rtol * frobenius
+    hidden = hidden_growth(restricted, frobenius, base_tol, finite & (codes == TABLE.inconclusive)
+                           & (base_tol > RATE_RTOL * rate))
+    ill = (codes != TABLE.unstable) & (hidden > RATE_RTOL * rate)
+    codes[ill] = TABLE.inconclusive
+    return codes, decided_tol, hidden, ill
+
+
 def sphere_tangent_basis(gamma: Array) -> Array:
     """Orthonormal Q (N, 3, 2) of the plane normal to Gamma; Z = diag(I6, Q) is then an
     orthonormal basis of ker(0, 0, Gamma^T) in R^9.
@@ -295,24 +325,8 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
     else:
         eig = _eigvals(restricted)
         growth = np.max(eig.real, axis=-1)
-    # Within growth_tol of 0, a real part certain in sign by its own conditioning still
-    # decides (next to the edge of positive kinetic energy ||Z^T L Z||_F diverges and
-    # growth_tol with it, while the slow modes stay well conditioned); the point then
-    # reports that eigenvalue's bound as its growth_tol, so modes and notes agree.
-    candidate = finite & (np.abs(growth) <= growth_tol) & (np.abs(growth) > CONDITIONED_RTOL * frobenius)
-    growing, decaying = conditioned_tols(restricted, frobenius, candidate, growth_tol)
-    growth_tol = np.where(np.isnan(growing), np.where(np.isnan(decaying), growth_tol, decaying), growing)
-    codes = decide(growth, growth_tol)
-    # No stable verdict without margin (as in the ideal layer): where a growth the
-    # tolerances cannot see is not small against the forced motion's own rate, the point is
-    # inconclusive (``spectrum.RATE_RTOL``).
     rate = np.maximum(motion_rate(mp, *dynamics.velocities(mp, mu)), force_rate(mp, dnu))
-    base_tol = tol.growth_rtol * frobenius
-    # (hidden_growth is 0 at an asymptotically stable point: every eigenvalue is certain.)
-    hidden = hidden_growth(restricted, frobenius, base_tol, finite & (codes == TABLE.inconclusive)
-                           & (base_tol > RATE_RTOL * rate))
-    ill = (codes != TABLE.unstable) & (hidden > RATE_RTOL * rate)
-    codes[ill] = TABLE.inconclusive
+    codes, growth_tol, hidden, ill = decide_spectrum(restricted, growth, finite, frobenius, tol.growth_rtol, rate)
     # Where the forces are not differentiable at nu_e, no linearisation exists: the point is
     # inconclusive unless one side proves instability (``smoothness``).
     kinked, terms = kinks(hydro, rho, nu)

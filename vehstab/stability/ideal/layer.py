@@ -232,19 +232,27 @@ def certify(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], memb
     return spec, cert
 
 
+def decide_certified(spec: Spectrum, cert: Certificate, tol: Tolerances) -> NDArray[np.int8]:
+    """The four-word verdict (``TABLE``) of a spectrum and its energy-Casimir test (``certify``),
+    the ideal fluid's and the shaped loop's one rule: ``decide``, then inconclusive where a
+    certificate holds only at a nearly degenerate state (the rank tolerance made it), and
+    where ill-conditioning leaves no margin: where a growth the tolerances cannot see is not
+    small against the motion's own rate, neither a spectrum nor a certificate computed at
+    that conditioning decides (``spectrum.RATE_RTOL``; sets ``spec.ill_conditioned``)."""
+    verdict = decide(spec.growth_rate, spec.growth_tol, cert.margin, tol.margin_tol)
+    verdict[cert.near_degenerate & (verdict == TABLE.code(Verdict.LYAPUNOV_STABLE))] = TABLE.inconclusive
+    spec.ill_conditioned[:] = (verdict != TABLE.unstable) & (spec.hidden_growth > RATE_RTOL * spec.rate_scale)
+    verdict[spec.ill_conditioned] = TABLE.inconclusive
+    return verdict
+
+
 def analyse(points: Points, tol: Tolerances, fast: bool = False) -> IdealResult:
     """The ideal layer at every analysable point; marks the points whose spectrum or
     tolerance came out non-finite (``NONFINITE_RESULT_ERROR`` in ``points``)."""
     mp, state = points.mp, points.state
     finite = analysable(points)
     spec, cert = certify(mp, state, points.model_dim, finite, tol, fast)
-    verdict = decide(spec.growth_rate, spec.growth_tol, cert.margin, tol.margin_tol)
-    verdict[cert.near_degenerate & (verdict == TABLE.code(Verdict.LYAPUNOV_STABLE))] = TABLE.inconclusive
-    # No stable verdict without margin: where a growth the tolerances cannot see is not
-    # small against the motion's own rate, neither a spectrum nor a certificate computed at
-    # that conditioning decides (``spectrum.RATE_RTOL``).
-    spec.ill_conditioned[:] = (verdict != TABLE.unstable) & (spec.hidden_growth > RATE_RTOL * spec.rate_scale)
-    verdict[spec.ill_conditioned] = TABLE.inconclusive
+    verdict = decide_certified(spec, cert, tol)
     # An overflowed scale (e.g. a speed of 1e200) would make every tolerance infinite and
     # every verdict vacuous: that is a failed point, not a stable one.
     nonfinite = ~np.isfinite(spec.growth_rate) | ~np.isfinite(spec.growth_tol) | np.isnan(points.residual)
