@@ -58,7 +58,7 @@ def linearize(
             if output in (None, "-"):
                 write_json(document, sys.stdout)
             else:
-                from vehstab.output.rows import open_output
+                from vehstab.output.atomic import open_output
 
                 with open_output(output) as stream:
                     write_json(document, stream)

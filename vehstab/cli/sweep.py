@@ -259,7 +259,8 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: Sweep
     (``sweep --resume``) writes the rows beside the output and starts where they end."""
     import numpy as np
 
-    from vehstab.output.rows import ROW_WRITERS, RowSchema, open_output
+    from vehstab.output.atomic import open_output
+    from vehstab.output.rows import ROW_WRITERS, RowSchema
     from vehstab.stability.layers import present_layers
     from vehstab.sweep.engine import chunk_bounds
 

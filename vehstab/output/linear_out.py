@@ -8,7 +8,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from vehstab.output.rows import atomic_path
+from vehstab.output.atomic import atomic_path
 from vehstab.report.numbers import finite_or_none
 from vehstab.version import __version__
 

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.errors import ConfigError
-from vehstab.output.rows import atomic_path
+from vehstab.output.atomic import atomic_path
 from vehstab.stability.ideal.theorems import THEOREM_IDS
 from vehstab.stability.protocol import Layer
 from vehstab.stability.results import ERROR_FIXES, ERROR_LABELS

@@ -12,7 +12,8 @@ import numpy as np
 
 from vehstab.version import __version__
 from vehstab.errors import ConfigError
-from vehstab.output.rows import ROW_SCHEMA_VERSION, atomic_path
+from vehstab.output.atomic import atomic_path
+from vehstab.output.rows import ROW_SCHEMA_VERSION
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.protocol import Column

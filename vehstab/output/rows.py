@@ -15,12 +15,8 @@ import csv
 import io
 import json
 import math
-import os
-import sys
-import tempfile
-from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import IO, Any, Iterator, Sequence
+from typing import IO, Any, Sequence
 
 import numpy as np
 
@@ -257,7 +253,3 @@ class TableWriter:
 
 
 ROW_WRITERS = {"jsonl": JsonlWriter, "csv": CsvWriter, "table": TableWriter}
-
-
-# Atomic output lives in output/atomic.py; these names stay importable from here.
-from vehstab.output.atomic import atomic_path, open_output  # noqa: E402,F401
