@@ -378,3 +378,22 @@ def test_cli_a_large_heading_step_reports_the_saturated_rudder(tmp_path: Path) -
     write_simulation_table(doc, out)
     text = out.getvalue()
     assert "command rudder" in text and "the law asked 72 deg" in text and "step psi" in text
+
+
+def test_a_signal_that_comes_back_has_no_overshoot() -> None:
+    """Without integral action a signal may return to where it started (a 2 deg pitch step
+    under the depth loop): its overshoot used to be divided by ~0 (711,118 %).  Checked on
+    closed-form responses: 1 - e^-t (1 + t), no overshoot; 1 - e^(-t/2) cos t, whose peak is at
+    tan t = -1/2, t* = pi - atan(1/2), overshooting by e^(-t*/2) 2/sqrt(5) = 23.44 %; and a
+    pulse that returns to 0."""
+    from vehstab.simulation.closed_loop import step_summary
+
+    t = np.linspace(0.0, 40.0, 40001)
+    plain, _, _ = step_summary("z", t, 1.0 - np.exp(-t) * (1.0 + t), 1.0, 1.0, True, {})
+    assert plain["overshoot_percent"] == 0.0
+    ringing, _, _ = step_summary("z", t, 1.0 - np.exp(-0.5 * t) * np.cos(t), 1.0, 1.0, True, {})
+    peak = np.pi - np.arctan(0.5)
+    assert ringing["overshoot_percent"] == pytest.approx(100.0 * np.exp(-peak / 2) * 2 / np.sqrt(5), rel=1e-6)
+    back, _, _ = step_summary("theta", t, np.radians(2.0) * t * np.exp(-t), np.radians(2.0), np.radians(2.0),
+                              False, {})
+    assert back["overshoot_percent"] is None and back["steady_offset"] == pytest.approx(-2.0, abs=1e-9)

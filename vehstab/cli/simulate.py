@@ -125,7 +125,8 @@ def simulate(
                    "1e-7 if the motion is unstable (room to fit the growth rate), else 1e-3."),
     duration: Optional[float] = typer.Option(
         None, help="Length of each run in s; default: from the spectrum (to the end of the linear regime "
-                   "if unstable, else 50 periods of the slowest time scale, beats included)."),
+                   "if unstable, else 50 periods of the slowest time scale, beats included; with --step, "
+                   "10 e-folds of the slowest mode the stepped signal shows)."),
     seed: int = typer.Option(0, help="Seed of the random perturbation direction."),
     on_level_set: bool = typer.Option(True, "--on-level-set/--off-level-set",
                                       help="Project the perturbed start back onto the Casimir level set."),

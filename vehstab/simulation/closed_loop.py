@@ -237,7 +237,8 @@ def step_summary(name: str, time: Array, response: Array, target: float, step: f
     signal and its final value without: it has settled when it stays within STEP_BAND x
     |step| of it over the last STEP_TAIL of the run; the settling time is the first sample
     after its last excursion from that band.  The overshoot is the largest excursion beyond
-    the reference, as a percentage of the reference's distance from the start.
+    the reference, as a percentage of the reference's distance from the start (None where
+    that distance is within the band: the signal comes back to its start).
     """
     reference = target if integral else float(response[-1])
     band = STEP_BAND * abs(step)
@@ -247,7 +248,10 @@ def step_summary(name: str, time: Array, response: Array, target: float, step: f
     outside = np.flatnonzero(np.abs(error) > band)
     settling = (None if not settled else 0.0 if outside.size == 0 else float(time[min(outside[-1] + 1, time.size - 1)]))
     travel = reference - float(response[0])
-    overshoot = (100.0 * max(0.0, float(np.max(np.sign(travel) * error))) / abs(travel) if travel != 0.0 else None)
+    # A signal that returns to where it started (no integral action on it, e.g. theta under
+    # a pitch-rate loop) has no travel to overshoot: a percentage of ~0 would be noise.
+    overshoot = (100.0 * max(0.0, float(np.max(np.sign(travel) * error))) / abs(travel)
+                 if abs(travel) > band else None)
     final_error = float(response[-1]) - target
     unit = _display_unit(name)
     summary = {"signal": name, "unit": unit, "step": _display(name, step), "target": _display(name, target),
@@ -286,7 +290,8 @@ def command_summary(closed: ClosedLoop, control: Control, time: Array, states: A
     rows = []
     for j, act in enumerate(control.actuators):
         fin = act.kind == "fin"
-        show = math.degrees if fin else float
+        # Degrees to 12 digits: a 30 deg limit comes back from radians as 29.999999999999996.
+        show = (lambda x: float(f"{math.degrees(x):.12g}")) if fin else float   # noqa: E731
         saturated = np.abs(demand[:, j]) > (np.inf if act.limit is None else act.limit)
         rows.append({"actuator": act.name, "kind": act.kind, "unit": "deg" if fin else "N m",
                      "limit": None if act.limit is None else show(float(act.limit)),
