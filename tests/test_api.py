@@ -444,6 +444,18 @@ def test_simulate_and_linearize_are_the_commands() -> None:
     assert str(refusal(lambda: vehstab.simulate(cfg.vehicle, "cruise-1.0"))).startswith("motion: with a Vehicle")
 
 
+def test_simulate_steps_are_the_commands_step() -> None:
+    """``steps={"z": 0.5}`` is ``--step z=0.5`` (SI in both), and a step no gain uses is a
+    ``ModelError`` with the command's words."""
+    path = str(ROOT / "configs" / "remus100_autopilot.yaml")
+    run = vehstab.simulate(path, "cruise-1.0", duration=20.0, steps={"z": 0.5})
+    doc = json.loads(_cli("simulate", path, "-e", "cruise-1.0", "--step", "z=0.5", "--duration", "20", "-f", "json"))
+    assert json.loads(json.dumps(run.to_dict())) == doc["runs"][0]
+    assert run.closed_loop.summary["steps"][0]["signal"] == "z"
+    error = refusal(lambda: vehstab.simulate(path, "cruise-1.0", steps={"v": 0.1}))
+    assert str(error).startswith("step: no gain of the controller uses v")
+
+
 # --------------------------------------------------------------------------- names, examples, docs
 
 PUBLIC = ("Vehicle", "AxialMotion", "ObliqueMotion", "StateMotion", "Hydrodynamics", "Fin", "Derivative", "Control",
