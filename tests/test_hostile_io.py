@@ -72,12 +72,16 @@ def handles(pid: int, sig: int) -> bool:
     return bool(mask >> (sig - 1) & 1)
 
 
-def rows_started(folder: Path) -> bool:
-    """Whether the sweep's temporary output has rows. The writability probe (an empty
-    temporary file created and removed at once) may vanish between glob and stat."""
+def rows_started(folder: Path, chunk: int = 5000) -> bool:
+    """Whether the sweep's temporary output has gone past its first chunk (``chunk`` rows, the
+    ``--chunk-size`` of LONG_GRID): the second chunk is written only after the first is
+    counted done, so the interruption then reports at least one chunk.  (Rows alone would
+    not do: a chunk's write reaches the file in buffer-sized pieces before it is counted.)
+    The writability probe (an empty temporary file created and removed at once) may vanish
+    between glob and read."""
     for p in folder.glob(".out.jsonl.*.tmp"):
         try:
-            if p.stat().st_size > 0:
+            if p.read_bytes().count(b"\n") > chunk:
                 return True
         except FileNotFoundError:
             pass

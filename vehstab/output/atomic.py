@@ -66,16 +66,22 @@ def check_writable(path: str, option: str) -> None:
         raise OutputError(f"{option} {path!r}: is a directory; expected a file name")
     if _is_special(target):
         return
+    os.unlink(_temporary(path, target, option))
+
+
+def _temporary(shown: str, target: str, option: str) -> str:
+    """A new empty ``.NAME.XXXXXXXX.tmp`` beside ``target``, or an ``OutputError`` saying why
+    none can be made there (a missing folder, a read-only target, a folder that refuses)."""
     folder = os.path.dirname(target)
     if not os.path.isdir(folder):
-        raise OutputError(f"{option} {path!r}: {_missing_folder(folder)}")
-    _refuse_read_only(path, target, option)
+        raise OutputError(f"{option} {shown!r}: {_missing_folder(folder)}")
+    _refuse_read_only(shown, target, option)
     try:
-        fd, probe = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp")
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp")
     except OSError as exc:
-        raise OutputError(f"{option} {path!r}: cannot create a file in {folder!r} ({reason(exc)})") from None
+        raise OutputError(f"{option} {shown!r}: cannot create a file in {folder!r} ({reason(exc)})") from None
     os.close(fd)
-    os.unlink(probe)
+    return tmp
 
 
 def _refuse_read_only(path: str, target: str, option: str) -> None:
@@ -138,15 +144,7 @@ def atomic_path(path: str | os.PathLike[str], option: str = "--output", *,
                 raise OutputError(f"{option} {shown!r}: cannot write ({reason(exc)})") from None
             raise
         return
-    folder = os.path.dirname(target)
-    if not os.path.isdir(folder):
-        raise OutputError(f"{option} {shown!r}: {_missing_folder(folder)}")
-    _refuse_read_only(shown, target, option)
-    try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp")
-    except OSError as exc:
-        raise OutputError(f"{option} {shown!r}: cannot create a file in {folder!r} ({reason(exc)})") from None
-    os.close(fd)
+    tmp = _temporary(shown, target, option)
     LIVE_TEMPS.add(tmp)
     committed = False
     try:
