@@ -334,7 +334,7 @@ def print_modes(console: Console, results: list[dict[str, Any]]) -> None:
 
 
 MARGINS_TITLE = "Loop margins (one loop broken at its actuator, the others closed)"
-MARGIN_COLUMNS = ("motion", "loop", "gain down to", "gain up to", "phase margin", "at ω rad/s", "delay margin",
+MARGIN_COLUMNS = ("motion", "loop", "gain down to", "gain up to", "phase margin", "at ω", "delay margin",
                   "disk α", "disk gain", "disk phase")
 
 
@@ -353,7 +353,7 @@ def _margin_cells(m: dict[str, Any]) -> list[str]:
     if m["phase_margin"] is None and m["gain_margin"]["lower"] is None and m["gain_margin"]["upper"] is None:
         return [m["actuator"], "—", "—", "—", "—", "—", "—", "—", "—"]
     pm = m["phase_margin"]
-    at = "—" if m.get("phase_margin_frequency") is None else f"{m['phase_margin_frequency']:.4g}"
+    at = "—" if m.get("phase_margin_frequency") is None else f"{m['phase_margin_frequency']:.4g} rad/s"
     disk = m["disk_margin"]
     low, high = disk["gain"]
     gain = "—" if disk["alpha"] is None else f"{_num(low, '.3g')} – {'∞' if high is None else _num(high, '.3g')}"
