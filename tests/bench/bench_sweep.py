@@ -170,9 +170,9 @@ def fallback_share(grid, tol: Tolerances, chunks) -> float:
     """Share of the grid's points that the fast path leaves to the general path."""
     general, seen = ideal_layer._analyse_general, []
 
-    def counting(mp, mu, group, tol_, spec, cert, idx):
+    def counting(mp, mu, group, tol_, spec, cert, idx, *rest):
         seen.append(idx.size)
-        general(mp, mu, group, tol_, spec, cert, idx)
+        general(mp, mu, group, tol_, spec, cert, idx, *rest)
 
     ideal_layer._analyse_general = counting
     try:
