@@ -309,7 +309,9 @@ def _decode(da, code: int) -> str | None:
     ("remus100", "cruise-1.0", {"speed": np.linspace(0, 2, 11), "cg_offset": [0.01, 0.02, 0.05]},
      ["speed=0:2:11", "cg_offset=0.01,0.02,0.05"]),
     ("oblique_glide", "glide-20", {"angle_deg": np.linspace(-60, 60, 9)}, ["angle_deg=-60:60:9"]),
-], ids=["finned", "remus", "glide"])
+    ("remus100_autopilot", "cruise-1.0", {"control.gains.rudder.psi": [0.005, 0.02, 0.8], "speed": [0.5, 1.5]},
+     ["control.gains.rudder.psi=0.005,0.02,0.8", "speed=0.5,1.5"]),
+], ids=["finned", "remus", "glide", "autopilot"])
 def test_sweep_grid_equals_the_clis_rows(config: str, equilibrium: str, axes: dict, grid: list[str]) -> None:
     pytest.importorskip("xarray")
     ds = vehstab.sweep_grid(ROOT / "configs" / f"{config}.yaml", equilibrium, **axes)
