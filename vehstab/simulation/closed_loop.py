@@ -61,6 +61,7 @@ from vehstab.simulation.settings import (EXCITED_RTOL, MAX_DURATION_FROUDE, MAX_
 from vehstab.simulation.defaults import default_perturbation
 from vehstab.stability.closed_loop.layer import ClosedLoopResult, loop_states
 from vehstab.stability.closed_loop.model import LinearModel, extra_scales, linear_model
+from vehstab.stability.dissipative.smoothness import points_nu
 from vehstab.stability.results import BatchAnalysis
 
 Array = NDArray[np.float64]
@@ -418,7 +419,8 @@ def _step_run(vehicle: Vehicle, motion: object, batch: BatchAnalysis, loop: Loop
     is given), its deviation measured from x_ss (module docstring)."""
     verdict = loop.verdict
     rho = np.atleast_1d(np.asarray(vehicle.fluid_density, dtype=float))
-    model = linear_model(batch.points.mp, loop.mu_e[None, :], loop.control, vehicle.hydrodynamics, rho)
+    model = linear_model(batch.points.mp, loop.mu_e[None, :], loop.control, vehicle.hydrodynamics, rho,
+                         points_nu(batch.points))
     target = step_target(model, steps)
     x_target = loop.x_e + target.dx
     listed = ", ".join(f"{name} by {_display(name, v):.4g} {_display_unit(name)}" for name, v in steps.items())
