@@ -62,6 +62,16 @@ class Column:
                 **self.attrs}
 
 
+def layer_verdicts(result: LayerResult) -> NDArray[np.int8]:
+    """A layer's verdict codes: the ``get`` of every layer's verdict column."""
+    return result.verdict
+
+
+def layer_growth(result: LayerResult) -> Array:
+    """A layer's growth rates: the ``get`` of every layer's growth-rate column."""
+    return result.growth_rate
+
+
 class Layer:
     """The protocol of a verdict layer (module docstring); one instance per layer."""
 

@@ -41,7 +41,7 @@ from vehstab.stability.dissipative.smoothness import points_nu
 from vehstab.stability.ideal.layer import Certificate, analysable, certify, decide_certified
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.modes.modes import dof_energy_shares, label_from_shares
-from vehstab.stability.protocol import Column, Layer
+from vehstab.stability.protocol import Column, Layer, layer_growth, layer_verdicts
 from vehstab.stability.results import LayerResult, Points, Spectrum
 from vehstab.stability.spectrum import _eigvals
 from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
@@ -316,14 +316,6 @@ def _mode_names(mp: MassProperties, model: LinearModel, restricted: Array, lead:
     return names
 
 
-def _verdicts(result: ClosedLoopResult) -> NDArray[np.int8]:
-    return result.verdict
-
-
-def _growth(result: ClosedLoopResult) -> Array:
-    return result.growth_rate
-
-
 def _certificate_margin(result: ClosedLoopResult) -> Array:
     cert = result.certificate
     return np.full(len(result.verdict), np.nan) if cert is None else cert.margin
@@ -357,9 +349,9 @@ class ClosedLoopLayer(Layer):
     growth_column = "closed_loop_growth_rate"
 
     def columns(self, vehicle: Vehicle) -> tuple[Column, ...]:
-        base = (Column("closed_loop_verdict", "verdict", _verdicts,
+        base = (Column("closed_loop_verdict", "verdict", layer_verdicts,
                        {"units": "1", "comment": "verdict of the vehicle with its controller"}, TABLE.words),
-                Column("closed_loop_growth_rate", "float", _growth,
+                Column("closed_loop_growth_rate", "float", layer_growth,
                        {"long_name": "largest real part of the closed-loop spectrum", "units": "1/s"}))
         control = vehicle.control
         if control.shaping is not None:

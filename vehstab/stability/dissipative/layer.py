@@ -42,7 +42,7 @@ from vehstab.stability.dissipative import fast as dissipative_fast
 from vehstab.stability.dissipative.closed_form import CLOSED_FORMS, THRESHOLD_FORMS
 from vehstab.stability.dissipative.smoothness import one_sided, points_nu
 from vehstab.stability.modes.modes import dof_energy_shares, label_from_shares
-from vehstab.stability.protocol import Column, Layer
+from vehstab.stability.protocol import Column, Layer, layer_growth, layer_verdicts
 from vehstab.stability.results import BatchAnalysis, LayerResult, Points, Spectrum
 from vehstab.stability.spectrum import CONDITIONED_RTOL, RATE_RTOL, _eigvals, conditioned_tols, hidden_growth
 from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
@@ -368,14 +368,6 @@ def _analyse_model(mp: MassProperties, hydro: Hydrodynamics, rho: Array, mu: Arr
 
 
 
-def _verdicts(result: DissipativeResult) -> NDArray[np.int8]:
-    return result.verdict
-
-
-def _growth(result: DissipativeResult) -> Array:
-    return result.growth_rate
-
-
 class DissipativeLayer(Layer):
     """The dissipative layer in the registry (``stability.protocol.Layer``); present for a
     vehicle with hydrodynamics."""
@@ -387,9 +379,9 @@ class DissipativeLayer(Layer):
     verdict_column = "dissipative_verdict"
     growth_column = "dissipative_growth_rate"
     COLUMNS = (
-        Column("dissipative_verdict", "verdict", _verdicts,
+        Column("dissipative_verdict", "verdict", layer_verdicts,
                {"units": "1", "comment": "verdict of the forced system (damping, fins, holding thrust)"}, TABLE.words),
-        Column("dissipative_growth_rate", "float", _growth,
+        Column("dissipative_growth_rate", "float", layer_growth,
                {"long_name": "largest real part of the forced spectrum", "units": "1/s"}),
     )
     sign_method = "growth-root"

@@ -36,7 +36,7 @@ from vehstab.stability.ideal.fast import BAND, analyse_fast
 from vehstab.stability.ideal.fast import applies as fast_applies
 from vehstab.stability.ideal.theorems import THEOREMS, axial_axis
 from vehstab.stability.ideal.tolerances import Tolerances
-from vehstab.stability.protocol import Column, Layer
+from vehstab.stability.protocol import Column, Layer, layer_growth, layer_verdicts
 from vehstab.stability.results import NONFINITE_RESULT_ERROR, RESIDUAL_ERROR, LayerResult, Points, Spectrum
 from vehstab.stability.spectrum import (CONDITIONED_RTOL, RATE_RTOL, conditioned_growth_tol, hidden_growth,
                                         restricted_linearisation, spectrum)
@@ -281,14 +281,6 @@ def closed_forms(mp: MassProperties, state: Array, model_dim: NDArray[np.int64],
     return out
 
 
-def _verdicts(result: IdealResult) -> NDArray[np.int8]:
-    return result.verdict
-
-
-def _growth(result: IdealResult) -> Array:
-    return result.growth_rate
-
-
 def _margin(result: IdealResult) -> Array:
     return result.certificate.margin
 
@@ -311,8 +303,8 @@ class IdealLayer(Layer):
     verdict_column = "verdict"
     growth_column = "growth_rate"
     COLUMNS = (
-        Column("verdict", "verdict", _verdicts, {"units": "1"}, TABLE.words),
-        Column("growth_rate", "float", _growth,
+        Column("verdict", "verdict", layer_verdicts, {"units": "1"}, TABLE.words),
+        Column("growth_rate", "float", layer_growth,
                {"long_name": "largest real part of the restricted spectrum", "units": "1/s"}),
         Column("margin", "float", _margin,
                {"long_name": "energy-Casimir margin (smallest eigenvalue of the restricted Hessian "
