@@ -26,6 +26,7 @@ from vehstab.config import parse_config
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.pipeline.analysis import classify
 from vehstab.pipeline.boundary import thresholds
+from vehstab.stability.spectrum import CONDITIONED_RTOL
 from vehstab.stability.verdicts import Verdict
 from vehstab.sweep.grid import apply_parameters
 
@@ -76,7 +77,13 @@ def test_a_lone_inconclusive_sample_is_a_band_not_a_round_off_threshold() -> Non
     # The default grid agrees.
     (default,) = thresholds(_build(SWAY, "cg_offset"), -0.0745, 0.149, np.array([np.nan]), layer="dissipative")
     assert [(t.below, t.above) for t in default] == [(U, I), (I, A)]
-    assert default[1].value == pytest.approx(found[1].value, rel=1e-8)
+    # ... to the accuracy this change is defined to.  It is bisected to 1e-9 of its bracket
+    # (``tolerance``), but the change itself is where the leading real part, which grows
+    # like l from 0, meets its resolution CONDITIONED_RTOL kappa ||M||; round-off in that
+    # real part is up to eps kappa ||M||, so the point where the verdict flips is defined
+    # to eps / CONDITIONED_RTOL = 2.2e-6 of its value.  Two kernels put it 1.1e-8 apart
+    # (0.0030963499442 and 0.0030963499789): within that, and outside the bisection's.
+    assert default[1].value == pytest.approx(found[1].value, rel=np.finfo(float).eps / CONDITIONED_RTOL)
 
 
 def _theorem3_speeds(cfg) -> tuple[float, float]:

@@ -7,11 +7,12 @@ Regenerate the golden files after an intended change with
 from __future__ import annotations
 
 import json
-import math
 import os
 from pathlib import Path
 
 import pytest
+
+from comparison import assert_document_close
 
 from vehstab.pipeline.analysis import analyze
 from vehstab.config import load_config
@@ -59,10 +60,6 @@ EXPECTED_CLOSED_LOOP = {
                            "cruise-1.5": "asymptotically_stable"},
 }
 
-# Keys that depend on the machine or the path, not on the physics.
-_IGNORED = {"vehstab_version", "source"}
-
-
 def document_for(path: Path) -> dict:
     cfg = load_config(path)
     tol = Tolerances()
@@ -70,33 +67,6 @@ def document_for(path: Path) -> dict:
     doc = analysis_document(vehicle_dict(cfg.vehicle, mass_properties(cfg.vehicle)), results, tol.to_dict(),
                             cfg.notes, cfg.source)
     return json.loads(dumps(doc))
-
-
-def _sorted_eigenvalues(pairs: list) -> list:
-    return sorted(pairs, key=lambda z: (round(z[1], 6), round(z[0], 6)))
-
-
-def assert_close(actual, expected, path: str = "") -> None:
-    """Structural equality with float tolerances (rtol 1e-6, atol 1e-9; 1e-6 for spectra)."""
-    if isinstance(expected, dict):
-        assert set(actual) == set(expected), f"{path}: keys differ"
-        for key in expected:
-            if key not in _IGNORED:
-                assert_close(actual[key], expected[key], f"{path}.{key}")
-    elif isinstance(expected, list):
-        assert len(actual) == len(expected), f"{path}: length {len(actual)} != {len(expected)}"
-        if path.endswith("eigenvalues"):
-            actual, expected = _sorted_eigenvalues(actual), _sorted_eigenvalues(expected)
-        for i, (a, e) in enumerate(zip(actual, expected)):
-            assert_close(a, e, f"{path}[{i}]")
-    elif isinstance(expected, float) and not isinstance(expected, bool):
-        # Spectra near defective eigenvalues and multipliers along flat directions of the
-        # pencil carry ~1e-8 of round-off; everything else is pinned to 1e-9.
-        atol = 1e-6 if ("eigenvalues" in path or "multipliers" in path) else 1e-9
-        assert isinstance(actual, (int, float)), f"{path}: {actual!r} is not a number"
-        assert math.isclose(actual, expected, rel_tol=1e-6, abs_tol=atol), f"{path}: {actual} != {expected}"
-    else:
-        assert actual == expected, f"{path}: {actual!r} != {expected!r}"
 
 
 def test_every_config_has_expectations() -> None:
@@ -126,7 +96,7 @@ def test_golden_json(path: Path) -> None:
     if os.environ.get("VEHSTAB_REGENERATE_GOLDEN"):
         golden.write_text(json.dumps(doc, indent=1) + "\n")
     assert golden.exists(), f"missing {golden}; regenerate (see module docstring)"
-    assert_close(doc, json.loads(golden.read_text()))
+    assert_document_close(doc, json.loads(golden.read_text()))
 
 
 def test_remus_cruise_unstable_at_every_speed() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import pty
 import select
 import socket
@@ -99,9 +100,15 @@ def test_absurd_sweep_is_refused_with_its_time() -> None:
                             "--grid", "cg_offset=0:0.01:1000000", "-o", os.devnull))
     assert time.perf_counter() - t0 < 10
     assert body.startswith("the grid has 1,000,000,000,000 points: at the "), body
-    assert "points/s measured on its first 2,048, the sweep would take about " in body
-    assert body.endswith("years; expected at most 1,000,000,000 points (a coarser grid), or --allow-large to run "
-                         "it anyway")
+    # The estimate is what this machine measured, so the test checks it is the grid's size
+    # over the rate it states, in the unit it names, not what one machine's speed gives.
+    found = re.search(r"at the ([\d,.]+) points/s measured on its first 2,048, the sweep would take about "
+                      r"([\d,.]+) (s|min|hours|days|years); expected at most 1,000,000,000 points "
+                      r"\(a coarser grid\), or --allow-large to run it anyway$", body)
+    assert found, body
+    rate, amount, unit = float(found[1].replace(",", "")), float(found[2].replace(",", "")), found[3]
+    seconds = {"s": 1, "min": 60, "hours": 3600, "days": 86400, "years": 365.25 * 86400}[unit]
+    assert amount * seconds == pytest.approx(1e12 / rate, rel=0.05)
 
 
 def test_allow_large_lets_a_large_sweep_run(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -184,9 +191,16 @@ def test_simulate_core_refuses_a_duration_beyond_the_cap() -> None:
         simulate(cfg.vehicle, cfg.motions[0], duration=1e9)
 
 
+# The bar waits PROGRESS_DELAY (1 s) before it shows, so whether a real run shows one
+# depends on the machine's speed: the child runs the command with no delay, so the test
+# decides what it is about (a terminal, --quiet), not how fast the machine is.
+_NO_DELAY = ("import vehstab.cli.simulate as s; s.PROGRESS_DELAY = 0.0; "
+             "from vehstab.cli.app import app; app(prog_name='vehstab')")
+
+
 def _stderr_on_a_terminal(args: list[str]) -> tuple[int, bytes]:
     master, slave = pty.openpty()
-    proc = subprocess.Popen([sys.executable, "-m", "vehstab", *args], stdout=subprocess.DEVNULL, stderr=slave,
+    proc = subprocess.Popen([sys.executable, "-c", _NO_DELAY, *args], stdout=subprocess.DEVNULL, stderr=slave,
                             env={**os.environ, "NO_COLOR": "1", "TERM": "xterm"})
     os.close(slave)
     received = bytearray()
@@ -211,7 +225,7 @@ def _stderr_on_a_terminal(args: list[str]) -> tuple[int, bytes]:
 def test_long_simulation_shows_progress_on_a_terminal(quiet: bool) -> None:
     """Used to: a long run showed nothing for minutes.  Now a progress bar on stderr, once a
     run has lasted a second, only on a terminal, and not with --quiet."""
-    code, err = _stderr_on_a_terminal(["simulate", REMUS, "-e", "rest", "--duration", "25",
+    code, err = _stderr_on_a_terminal(["simulate", REMUS, "-e", "rest", "--duration", "5",
                                        *(["--quiet"] if quiet else [])])
     assert code == 0, err
     assert (b"simulate rest" in err) is not quiet, err[-300:]

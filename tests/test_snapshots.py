@@ -1,40 +1,41 @@
 """Every output of the snapshot corpus (``tests/snapshot_cases.py``) is unchanged.
 
-The text must be the same; numbers are compared to 1e-10 relative (1e-13 absolute), so a
-machine whose LAPACK rounds the last bit differently still passes, while a changed
-verdict, column, note or digit that a user reads does not.  On the machine that wrote the
-snapshots the outputs are byte-identical, which ``VEHSTAB_SNAPSHOT_EXACT=1`` asserts.
+Words, keys and orders must be the same; numbers are compared at the accuracy they carry
+(``tests/comparison.py``): JSON documents by structure, at the spectral floor of each
+result, and text, CSV and JSONL rows by their words with numbers at a floor set by the
+largest number printed.  So a machine whose BLAS kernel rounds differently still passes,
+while a changed verdict, column, note, order or digit that a user reads does not.  On the
+machine that wrote the snapshots the outputs are byte-identical, which
+``VEHSTAB_SNAPSHOT_EXACT=1`` asserts.
 """
 
 from __future__ import annotations
 
-import math
+import json
 import os
-import re
 from pathlib import Path
 
 import pytest
 
+from comparison import assert_document_close, assert_text_close
 from snapshot_cases import CASES, SNAPSHOTS, snapshot_text
-
-_NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
-
-
-def _tokens(text: str) -> tuple[list[str], list[str]]:
-    """The text with every number replaced by a marker, and the numbers."""
-    return _NUMBER.split(text), _NUMBER.findall(text)
 
 
 def assert_same_output(actual: str, expected: str, name: str, exact: bool = False) -> None:
     if actual == expected or exact:
         assert actual == expected, f"{name}: output differs from tests/snapshots/{name}"
         return
-    text_a, nums_a = _tokens(actual)
-    text_e, nums_e = _tokens(expected)
-    assert text_a == text_e, f"{name}: the text differs from tests/snapshots/{name}"
-    for a, e in zip(nums_a, nums_e):
-        if a != e:
-            assert math.isclose(float(a), float(e), rel_tol=1e-10, abs_tol=1e-13), f"{name}: {a} != {e}"
+    head_a, _, body_a = actual.partition("\n")
+    head_e, _, body_e = expected.partition("\n")
+    assert head_a == head_e, f"{name}: {head_a} != {head_e}"          # the exit code
+    if name.endswith(".json") and not name.endswith(".nc.json") and body_e.strip():   # netCDF: values by repr
+        try:
+            parsed = json.loads(body_a)
+        except json.JSONDecodeError:
+            raise AssertionError(f"{name}: the output is not JSON") from None
+        assert_document_close(parsed, json.loads(body_e), name)
+    else:
+        assert_text_close(body_a, body_e, name)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -49,9 +50,22 @@ def test_every_snapshot_has_a_case() -> None:
 
 
 def test_comparison_can_fail() -> None:
-    """A changed word or number is caught; a last-bit difference is not."""
-    assert_same_output("growth 1.0000000000000002 1/s", "growth 1.0 1/s", "x")
+    """A changed word, number or order is caught; a last-bit difference is not."""
+    assert_same_output("exit 0\ngrowth 1.0000000000000002 1/s", "exit 0\ngrowth 1.0 1/s", "x")
+    assert_same_output("exit 0\n| 1 | 1e-15 |", "exit 0\n| 1 |     0 |", "x")             # round-off at scale 1
     with pytest.raises(AssertionError):
-        assert_same_output("growth 1.1 1/s", "growth 1.0 1/s", "x")
+        assert_same_output("exit 0\n| 1 | 1e-11 |", "exit 0\n| 1 |     0 |", "x")
     with pytest.raises(AssertionError):
-        assert_same_output("unstable 1.0", "inconclusive 1.0", "x")
+        assert_same_output("exit 0\ngrowth 1.000001 1/s", "exit 0\ngrowth 1.0 1/s", "x")
+    with pytest.raises(AssertionError):
+        assert_same_output("exit 0\nunstable 1.0", "exit 0\ninconclusive 1.0", "x")
+    with pytest.raises(AssertionError):
+        assert_same_output("exit 1\nunstable 1.0", "exit 0\nunstable 1.0", "x")
+    doc = {"eigenvalues": [[1e-3, 0.0], [0.0, 5.0], [0.0, -5.0]], "growth_rate": 1e-3}
+    moved = {"eigenvalues": [[1e-3 * (1 + 1e-6), 0.0], [4e-16, 5.0], [4e-16, -5.0]], "growth_rate": 1e-3}
+    assert_same_output("exit 0\n" + json.dumps(doc | {"growth_rate": 1e-3 + 1e-16}), "exit 0\n" + json.dumps(doc), "x.json")
+    with pytest.raises(AssertionError):                      # a growth rate moved by 1e-6 relative
+        assert_same_output("exit 0\n" + json.dumps(moved), "exit 0\n" + json.dumps(doc), "x.json")
+    swapped = doc | {"eigenvalues": [doc["eigenvalues"][i] for i in (0, 2, 1)]}
+    with pytest.raises(AssertionError):                      # a swapped pair
+        assert_same_output("exit 0\n" + json.dumps(swapped), "exit 0\n" + json.dumps(doc), "x.json")

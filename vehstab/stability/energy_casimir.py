@@ -11,8 +11,8 @@ the affine family lambda_p + N t.  The test asks whether
 restricted to the common kernel Z of the gradients, is definite for some t.  That is
 sufficient for Lyapunov stability (energy-Casimir with a quadratic Phi, by Finsler's
 lemma).  lambda_min(S0 + t S1) is concave in t, so the one-parameter pencil is solved
-exactly: by the kernel compression limit when S1 is semidefinite, and by golden-section
-search over a provable bracket when S1 is indefinite.  No random search is used.
+exactly: by the kernel compression limit when S1 is semidefinite, and by bisection on the
+slope over a provable bracket when S1 is indefinite.  No random search is used.
 """
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
-_GOLDEN_ITERATIONS = 72          # shrinks the bracket by 0.618^72 ~ 1e-15
+_BISECTIONS = 64                 # halves the bracket 64 times: 5e-20 of it, below an ulp of t
+_SLOPE_RTOL = 64 * np.finfo(float).eps    # a slope below this * ||S1|| is zero (round-off)
 _NULL_RTOL = 1e-10               # eigenvalues of S1 below this * ||S1|| are its kernel
 # Round-off in S0 is ~1e-16 * sigma (see ``energy_casimir_margin``): a margin this close to
 # zero is zero, and its sign is not reported (``definite`` 0).  Without this floor an
@@ -83,23 +84,26 @@ def _compression_limit(a0: Array, a1: Array, vals: Array, vecs: Array) -> Array:
     return out
 
 
-def _golden_max(a0: Array, a1: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
-    """Maximise the concave lambda_min(a0 + t a1) over [lo, hi], batched."""
-    inv_phi = (np.sqrt(5.0) - 1.0) / 2.0
-    x1 = hi - inv_phi * (hi - lo)
-    x2 = lo + inv_phi * (hi - lo)
-    f1 = _lambda_min(a0 + x1[:, None, None] * a1)
-    f2 = _lambda_min(a0 + x2[:, None, None] * a1)
-    for _ in range(_GOLDEN_ITERATIONS):
-        left = f1 > f2                                  # the maximum lies in [lo, x2]
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        x_new = np.where(left, hi - inv_phi * (hi - lo), lo + inv_phi * (hi - lo))
-        f_new = _lambda_min(a0 + x_new[:, None, None] * a1)
-        x1, x2, f1, f2 = (np.where(left, x_new, x2), np.where(left, x1, x_new),
-                          np.where(left, f_new, f2), np.where(left, f1, f_new))
-    best = np.where(f1 > f2, x1, x2)
-    return np.maximum(f1, f2), best
+def _concave_max(a0: Array, a1: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
+    """Maximise the concave lambda_min(a0 + t a1) over [lo, hi], batched.
+
+    Bisection on the sign of the slope v^T a1 v (v the eigenvector of lambda_min), which
+    is the derivative where lambda_min is simple and jumps from + to - at a kink.  The
+    root of the slope is well-conditioned (at a smooth maximum the slope crosses zero at
+    the rate of the curvature; at a kink it jumps), whereas comparing values, as a golden
+    section does, locates a smooth maximum only to ~sqrt(eps): the multipliers reported
+    would be wherever the search stopped, and differ between BLAS kernels at 1e-8.  A
+    slope within round-off of zero counts as zero, so a flat top gives its left end.
+    """
+    floor = _SLOPE_RTOL * np.linalg.norm(a1, axis=(-2, -1))
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        _, vecs = np.linalg.eigh(a0 + mid[:, None, None] * a1)
+        v = vecs[..., :, 0]
+        rising = np.einsum("ni,nij,nj->n", v, a1, v) > floor
+        lo, hi = np.where(rising, mid, lo), np.where(rising, hi, mid)
+    best = 0.5 * (lo + hi)
+    return _lambda_min(a0 + best[:, None, None] * a1), best
 
 
 def fixed_margin(s0: Array) -> tuple[Array, NDArray[np.int8]]:
@@ -140,7 +144,7 @@ def pencil_sup(a0: Array, a1: Array) -> tuple[Array, Array]:
         spread = w0[indefinite, -1] - w0[indefinite, 0]
         lo = -spread / w1[indefinite, -1] - 1.0 / w1[indefinite, -1]
         hi = spread / -w1[indefinite, 0] + 1.0 / -w1[indefinite, 0]
-        value[indefinite], best_t[indefinite] = _golden_max(a0[indefinite], a1[indefinite], lo, hi)
+        value[indefinite], best_t[indefinite] = _concave_max(a0[indefinite], a1[indefinite], lo, hi)
     return value, best_t
 
 

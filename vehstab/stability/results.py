@@ -29,6 +29,7 @@ from vehstab.physics import dynamics
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.stability.closed_form import ClosedFormResult
+from vehstab.stability.spectrum import canonical_order
 from vehstab.stability.verdicts import VERDICT_BY_CODE, DecisionTable, Verdict, flag_attrs
 
 Array = NDArray[np.float64]
@@ -174,9 +175,10 @@ class Spectrum:
 
     def store(self, where: NDArray[np.intp], eigenvalues: NDArray[np.complex128], structural_zeros: Any,
               growth_rate: Array, growth_tol: Array) -> None:
-        """Record the spectra of the points ``where`` (m eigenvalues each)."""
+        """Record the spectra of the points ``where`` (m eigenvalues each), in the
+        canonical order of ``spectrum.canonical_order`` (not LAPACK's)."""
         m = eigenvalues.shape[-1]
-        self.eigenvalues[where, :m] = eigenvalues
+        self.eigenvalues[where, :m] = canonical_order(np.asarray(eigenvalues))
         self.count[where] = m
         self.structural_zeros[where] = structural_zeros
         self.growth_rate[where] = growth_rate

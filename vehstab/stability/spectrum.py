@@ -179,6 +179,39 @@ def _eigvals(matrices: Array) -> NDArray[np.complex128]:
     return out
 
 
+# Eigenvalues are listed in a canonical order, not LAPACK's (which depends on the BLAS
+# kernel): by decreasing real part, then by decreasing imaginary part.  Real parts within
+# ORDER_RTOL * max|lambda| of each other count as one for the ordering (the values are not
+# changed), and so do an imaginary part and zero: round-off puts an on-axis eigenvalue's
+# real part, or a real pair's imaginary part, on either side of zero, and near a defective
+# eigenvalue it is of order sqrt(eps) |lambda| ~ 1.5e-8 |lambda|, well below this.
+ORDER_RTOL = 1e-6
+
+
+def canonical_order(eigenvalues: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """``eigenvalues`` (..., m) sorted along the last axis in the canonical order above
+    (NaN padding last).  Eigenvalues equal to round-off may come in either order, but they
+    are then equal at the accuracy they carry, so the list is."""
+    if eigenvalues.shape[-1] < 2:
+        return eigenvalues
+    finite = np.isfinite(eigenvalues)
+    size = np.max(np.where(finite, np.abs(eigenvalues), 0.0), axis=-1, keepdims=True)
+    floor = ORDER_RTOL * size
+    re = np.where(finite, eigenvalues.real, -np.inf)
+    im = np.where(finite, np.where(np.abs(eigenvalues.imag) <= floor, 0.0, eigenvalues.imag), -np.inf)
+    by_re = np.argsort(-re, axis=-1, kind="stable")
+    sorted_re = np.take_along_axis(re, by_re, axis=-1)
+    gap = sorted_re[..., :-1] - sorted_re[..., 1:]
+    breaks = ~(gap <= floor)                                       # inf - inf is NaN: a break
+    group_sorted = np.concatenate([np.zeros(breaks.shape[:-1] + (1,), np.int64), np.cumsum(breaks, axis=-1)], -1)
+    group = np.empty_like(group_sorted)
+    np.put_along_axis(group, by_re, group_sorted, axis=-1)
+    order = np.argsort(-im, axis=-1, kind="stable")                # within a group, by imaginary part
+    order = np.take_along_axis(order, np.argsort(np.take_along_axis(group, order, axis=-1), axis=-1,
+                                                 kind="stable"), axis=-1)
+    return np.take_along_axis(eigenvalues, order, axis=-1)
+
+
 def orbit_dimension(mu: Array, rank_tol: float) -> NDArray[np.int64]:
     """Dimension of the coadjoint orbit through mu (Leonard 1997, Appendix A).
 

@@ -44,6 +44,7 @@ LABEL_SHARE = 0.25          # a DOF names the mode when it carries >= 25 % of it
 SIGN_RTOL = 1e-8            # |y* S y| below this * |S y| |y|: no sign (Krein-null: a collision)
 CLUSTER_RTOL = 1e-7         # eigenvalues closer than this * ||M|| share an eigenspace
 SHAPE_RTOL = 1e-10          # shape components below this * the block's largest are printed as 0
+LEAD_RTOL = 1e-6            # energy shares within this of the largest tie: the first (SNAME order) leads
 LEAF_RTOL = 1e-6            # an eigenvector farther than this from range Lambda leaves the leaf
 
 
@@ -332,11 +333,16 @@ def mode_label(problem: PointProblem, y: CArray) -> str:
 def mode_shape(problem: PointProblem, y: CArray) -> dict[str, list]:
     """The eigenvector in the body frame, {Omega (rad/s), v (m/s), Gamma}, as [re, im] pairs,
     scaled to a kinetic energy 1/2 Re(dPi* dOmega + dP* dv) of 1 J and rotated in phase so
-    that the velocity component with the largest energy share is real and positive."""
+    that the velocity component with the largest energy share is real and positive.
+
+    Shares within ``LEAD_RTOL`` of the largest tie (a circular mode of an axisymmetric
+    vehicle shares its energy equally between two DOFs, and round-off picks either), and
+    the first of them in SNAME order leads, so the phase does not depend on the BLAS."""
     d_omega, d_v, d_gamma = mode_velocities(problem, y)
     dmu = si_vector(problem, y)
     energy = 0.5 * float(np.real(np.vdot(dmu[0:3], d_omega) + np.vdot(dmu[3:6], d_v)))
-    k = int(np.argmax(energy_shares(problem, y)))
+    shares = energy_shares(problem, y)
+    k = int(np.flatnonzero(shares >= (1.0 - LEAD_RTOL) * np.max(shares))[0])
     lead = np.concatenate([d_v, d_omega])[k]
     factor = (np.conj(lead) / abs(lead) if abs(lead) > 0 else 1.0) / np.sqrt(max(energy, np.finfo(float).tiny))
     def pairs(z: CArray) -> list[list[float]]:
