@@ -6,8 +6,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from vehstab import AxialMotion, Vehicle, classify
 from vehstab.pipeline.boundary import thresholds
@@ -28,62 +26,92 @@ def rel(a: float, b: float) -> float:
     return abs(a - b) / abs(b)
 
 
-@settings(max_examples=25, deadline=None)
-@given(a1=st.floats(0.5, 3.0), r2=st.floats(0.3, 0.9), r3=st.floats(0.2, 0.9), fl=st.floats(0.02, 0.5))
-def test_theorem2_pitch_threshold_in_speed(a1: float, r2: float, r3: float, fl: float) -> None:
+# The theorems are checked on many random vehicles at once: each vehicle is a row (a value
+# of the second parameter q, its index) of one batched solve, with the solved parameter
+# in units of the closed form's critical value, so that one bracket [0.2, 3] (or [0.05, 3])
+# holds every row.  One solve of 40 rows costs about what one row did alone, where a
+# hypothesis run of 25 single-row examples took 23 to 53 s.  The draws are seeded, and the
+# corners of each range are among them.
+VEHICLES = 40
+
+
+def _draws(seed: int, *ranges: tuple[float, float]) -> np.ndarray:
+    """(VEHICLES, len(ranges)) values: every corner of the box first, then uniform draws."""
+    lows, highs = np.array(ranges).T
+    corners = np.array(np.meshgrid(*[[0.0, 1.0]] * len(ranges), indexing="ij")).reshape(len(ranges), -1).T
+    u = np.vstack([corners, np.random.default_rng(seed).uniform(size=(VEHICLES - len(corners), len(ranges)))])
+    return lows + u[:VEHICLES] * (highs - lows)
+
+
+def _solve_rows(vehicles: Vehicle, motion, lo: float, hi: float):
+    """The thresholds of ``motion(p, rows)`` for p in [lo, hi], one list per vehicle (row)."""
+    rows = np.arange(vehicles.semiaxes.shape[0], dtype=float)
+
+    def build(p, q):
+        k = q.astype(int)
+        v = dataclasses.replace(vehicles, semiaxes=vehicles.semiaxes[k],
+                                cg_offset=np.broadcast_to(vehicles.cg_offset, rows.shape)[k])
+        return v, motion(p, k)
+    return thresholds(build, lo, hi, rows)
+
+
+def test_theorem2_pitch_threshold_in_speed() -> None:
     """Along the intermediate axis b2 (a1 > a2 > a3) the stable range ends where
     (1/m2 - 1/m3) P2^2 = m g l (physics.md).  The CG is inside the hull (l = fl a3)."""
-    a2 = a1 * r2
-    a3 = a2 * r3
-    vehicle = Vehicle(semiaxes=(a1, a2, a3), cg_offset=fl * a3)
-    mp = mass_properties(vehicle)
-    m1, m2, m3 = mp.mass_diag
-    u_star = float(np.sqrt(mp.mgl / ((1 / m2 - 1 / m3) * m2**2)))
-    (t,) = _one(thresholds(lambda p, q: (vehicle, AxialMotion("x", 1, p)), 0.05 * u_star, 3 * u_star, NONE))
-    assert (t.below.value, t.above.value) == ("lyapunov_stable", "unstable")
-    assert rel(t.value, u_star) < RTOL
-    assert rel(t.closed_form, u_star) < RTOL
-    assert t.theorem == "leonard1997-theorem2"
-    # The identity at the threshold itself.
-    p2 = m2 * t.value
-    assert rel((1 / m2 - 1 / m3) * p2**2, float(mp.mgl)) < RTOL
+    a1, r2, r3, fl = _draws(2, (0.5, 3.0), (0.3, 0.9), (0.2, 0.9), (0.02, 0.5)).T
+    semiaxes = np.stack([a1, a1 * r2, a1 * r2 * r3], axis=-1)
+    vehicles = Vehicle(semiaxes=semiaxes, cg_offset=fl * semiaxes[:, 2])
+    mp = mass_properties(vehicles)
+    m2, m3 = mp.mass_diag[:, 1], mp.mass_diag[:, 2]
+    u_star = np.sqrt(mp.mgl / ((1 / m2 - 1 / m3) * m2**2))
+    found = _solve_rows(vehicles, lambda p, k: AxialMotion("x", 1, p * u_star[k]), 0.05, 3.0)
+    for k, row in enumerate(found):
+        (t,) = row
+        assert (t.below.value, t.above.value) == ("lyapunov_stable", "unstable"), k
+        assert rel(t.value, 1.0) < RTOL and rel(t.closed_form, 1.0) < RTOL, k
+        assert t.theorem == "leonard1997-theorem2"
+        # The identity at the threshold itself.
+        p2 = m2[k] * t.value * u_star[k]
+        assert rel((1 / m2[k] - 1 / m3[k]) * p2**2, float(mp.mgl[k])) < RTOL
 
 
-@settings(max_examples=25, deadline=None)
-@given(a=st.floats(0.1, 1.0), ratio=st.floats(1.5, 8.0), speed=st.floats(0.2, 3.0))
-def test_theorem1_critical_spin(a: float, ratio: float, speed: float) -> None:
-    vehicle = Vehicle(semiaxes=(a, a, a * ratio))
-    mp = mass_properties(vehicle)
-    m1, _, m3 = mp.mass_diag
-    i1, _, i3 = mp.inertia_diag
-    w_star = float(2 * m3 * speed * np.sqrt(i1 * (1 / m3 - 1 / m1)) / i3)
-    (t,) = _one(thresholds(lambda p, q: (vehicle, AxialMotion("x", 2, speed, p)), 0.2 * w_star, 3 * w_star,
-                           NONE))
-    assert (t.below.value, t.above.value) == ("unstable", "lyapunov_stable")
-    assert rel(t.value, w_star) < RTOL and rel(t.closed_form, w_star) < RTOL
+def test_theorem1_critical_spin() -> None:
+    a, ratio, speed = _draws(1, (0.1, 1.0), (1.5, 8.0), (0.2, 3.0)).T
+    vehicles = Vehicle(semiaxes=np.stack([a, a, a * ratio], axis=-1))
+    mp = mass_properties(vehicles)
+    m1, m3 = mp.mass_diag[:, 0], mp.mass_diag[:, 2]
+    i1, i3 = mp.inertia_diag[:, 0], mp.inertia_diag[:, 2]
+    w_star = 2 * m3 * speed * np.sqrt(i1 * (1 / m3 - 1 / m1)) / i3
+    found = _solve_rows(vehicles, lambda p, k: AxialMotion("x", 2, speed[k], p * w_star[k]), 0.2, 3.0)
+    for k, row in enumerate(found):
+        (t,) = row
+        assert (t.below.value, t.above.value) == ("unstable", "lyapunov_stable"), k
+        assert rel(t.value, 1.0) < RTOL and rel(t.closed_form, 1.0) < RTOL, k
 
 
-@settings(max_examples=20, deadline=None)
-@given(a=st.floats(0.1, 0.5), ratio=st.floats(2.0, 6.0), l=st.floats(0.002, 0.05), speed=st.floats(0.8, 2.0))
-def test_theorem3_spin_and_speed_thresholds(a: float, ratio: float, l: float, speed: float) -> None:
-    vehicle = Vehicle(semiaxes=(a, a, a * ratio), cg_offset=l)
-    mp = mass_properties(vehicle)
-    m1, _, m3 = mp.mass_diag
-    i3 = mp.inertia_diag[2]
-    i_eff = 1.0 / mp.inv_a[0, 0]
+def test_theorem3_spin_and_speed_thresholds() -> None:
+    a, ratio, l, speed = _draws(3, (0.1, 0.5), (2.0, 6.0), (0.002, 0.05), (0.8, 2.0)).T
+    vehicles = Vehicle(semiaxes=np.stack([a, a, a * ratio], axis=-1), cg_offset=l)
+    mp = mass_properties(vehicles)
+    m1, m3 = mp.mass_diag[:, 0], mp.mass_diag[:, 2]
+    i3 = mp.inertia_diag[:, 2]
+    i_eff = 1.0 / mp.inv_a[:, 0, 0]
     munk = (1 / m3 - 1 / m1) * (m3 * speed) ** 2
-    u_ec = float(np.sqrt(mp.mgl / ((1 / m3 - 1 / m1) * m3**2)))
-    if munk <= mp.mgl * 1.5:
-        return                                        # this draw is stable without spin
-    w_star = float(np.sqrt(4 * i_eff * (munk - mp.mgl)) / i3)
-    (t,) = _one(thresholds(lambda p, q: (vehicle, AxialMotion("x", 2, speed, p)), 0.2 * w_star, 3 * w_star,
-                           NONE))
-    assert (t.below.value, t.above.value) == ("unstable", "spectrally_stable")
-    assert rel(t.value, w_star) < RTOL and rel(t.closed_form, w_star) < RTOL
+    u_ec = np.sqrt(mp.mgl / ((1 / m3 - 1 / m1) * m3**2))
+    spun = munk > mp.mgl * 1.5                        # the others are stable without spin
+    assert spun.sum() >= 10
+    w_star = np.sqrt(4 * i_eff * np.maximum(munk - mp.mgl, 0.0)) / i3
+    found = _solve_rows(vehicles, lambda p, k: AxialMotion("x", 2, speed[k], p * w_star[k]), 0.2, 3.0)
+    for k in np.flatnonzero(spun):
+        (t,) = found[k]
+        assert (t.below.value, t.above.value) == ("unstable", "spectrally_stable"), k
+        assert rel(t.value, 1.0) < RTOL and rel(t.closed_form, 1.0) < RTOL, k
     # Without spin, the energy-Casimir and spectral boundaries coincide at u_ec.
-    (t0,) = _one(thresholds(lambda p, q: (vehicle, AxialMotion("x", 2, p, 0.0)), 0.2 * u_ec, 3 * u_ec, NONE))
-    assert (t0.below.value, t0.above.value) == ("lyapunov_stable", "unstable")
-    assert rel(t0.value, u_ec) < RTOL
+    found = _solve_rows(vehicles, lambda p, k: AxialMotion("x", 2, p * u_ec[k], 0.0), 0.2, 3.0)
+    for k, row in enumerate(found):
+        (t0,) = row
+        assert (t0.below.value, t0.above.value) == ("lyapunov_stable", "unstable"), k
+        assert rel(t0.value, 1.0) < RTOL, k
 
 
 def test_critical_cg_offset_traced_over_speed() -> None:
