@@ -15,8 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
-from hypothesis import strategies as st
 
 from tests.test_reliability import invoke
 from vehstab import AxialMotion, Vehicle
@@ -83,42 +81,66 @@ def test_rudder_threshold_is_its_closed_form_at_every_speed(path: str, speeds: l
         assert rel(critical_area(cfg.vehicle, fin, float(speed), {}), s_star) < 1e-12
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
-@given(a1=st.floats(0.4, 2.0), r2=st.floats(0.08, 0.3), r3=st.floats(0.7, 1.0), fl=st.floats(0.05, 0.3),
-       speed=st.floats(0.3, 3.0), yv=st.floats(0.0, 0.5), nr=st.floats(0.0, 0.5), yr=st.floats(-0.3, 0.3),
-       nv=st.floats(-0.3, 0.3), fx=st.floats(0.6, 0.95))
-def test_random_vehicles_with_sway_yaw_derivatives(a1, r2, r3, fl, speed, yv, nr, yr, nv, fx) -> None:
-    """Random prolate vehicles (l = fl a3 != 0) with linear Y_v, N_r and the cross terms Y_r,
-    N_v, roll, heave and pitch damped, a large elevator: the rudder threshold the verdict
-    gives is the root of det(-L)'s sway-yaw factor, and that root is the matrix determinant
-    lemma's (``critical_area``)."""
-    a2 = a1 * r2
-    a3 = a2 * r3
-    probe = Vehicle(semiaxes=(a1, a2, a3), cg_offset=fl * a3)
-    mp = mass_properties(probe)
-    m, (m1, m2, _) = float(mp.mass), mp.mass_diag
+# Many random vehicles in one batched solve (a row each, the fin area in units of the
+# row's own bracket hi), where a hypothesis run of 20 single-row examples, most of them
+# filtered out after their solve, took 60 to 145 s.  The draws are seeded.
+RANDOM_VEHICLES = 48
+
+
+def _random_fin_vehicles(seed: int) -> dict[str, np.ndarray]:
+    """Prolate vehicles (l = fl a3 != 0) with linear Y_v, N_r and the cross terms Y_r, N_v
+    as fractions of the Munk scale at 1 m/s (Y_v ~ m, N_r ~ m a1^2, Y_r, N_v ~ m a1), roll,
+    heave and pitch damped, a rudder at x = -fx a1 and a large elevator; the draws whose
+    S* lies inside (0.05, 0.95) of the bracket [0, hi]."""
+    rng = np.random.default_rng(seed)
+    names = ("a1", "r2", "r3", "fl", "speed", "yv", "nr", "yr", "nv", "fx")
+    ranges = ((0.4, 2.0), (0.08, 0.3), (0.7, 1.0), (0.05, 0.3), (0.3, 3.0), (0.0, 0.5), (0.0, 0.5), (-0.3, 0.3),
+              (-0.3, 0.3), (0.6, 0.95))
+    d = {n: rng.uniform(lo, hi, RANDOM_VEHICLES) for n, (lo, hi) in zip(names, ranges)}
+    d["semiaxes"] = np.stack([d["a1"], d["a1"] * d["r2"], d["a1"] * d["r2"] * d["r3"]], axis=-1)
+    mp = mass_properties(Vehicle(semiaxes=d["semiaxes"], cg_offset=d["fl"] * d["semiaxes"][:, 2]))
+    m, m1, m2 = mp.mass, mp.mass_diag[:, 0], mp.mass_diag[:, 1]
     munk = m1 * (m2 - m1)                                   # kg^2: the Munk moment's size per U^2
-    # Derivatives as fractions of the Munk scale at 1 m/s: Y_v ~ m, N_r ~ m a1^2, Y_r, N_v ~ m a1.
-    terms = {"Y_v": -yv * m, "N_r": -nr * munk / m, "Y_r": yr * m * a1, "N_v": nv * m * a1}
-    damping = {"X_u|u|": -0.05 * m / a1, "K_p": -0.5 * m * a2**2, "Z_w": -2.0 * m, "M_q": -2.0 * m * a1**2}
-    rudder = Fin("rudder", "vertical", 0.0, -fx * a1, 3.0)
-    hi = 4.0 * munk / (1026.0 * 3.0 * fx * a1 * m2)          # ~4 times the fins-alone S*
-    elevator = Fin("elevator", "horizontal", 2 * hi, -fx * a1, 3.0)
-    s_star = critical_area(probe, rudder, speed, terms)
-    assume(0.05 * hi < s_star < 0.95 * hi)
-    derivs = tuple(Derivative(k, v) for k, v in {**damping, **terms}.items())
+    d["terms"] = {"Y_v": -d["yv"] * m, "N_r": -d["nr"] * munk / m, "Y_r": d["yr"] * m * d["a1"],
+                  "N_v": d["nv"] * m * d["a1"]}
+    d["damping"] = {"X_u|u|": -0.05 * m / d["a1"], "K_p": -0.5 * m * d["semiaxes"][:, 1] ** 2, "Z_w": -2.0 * m,
+                    "M_q": -2.0 * m * d["a1"] ** 2}
+    d["hi"] = 4.0 * munk / (1026.0 * 3.0 * d["fx"] * d["a1"] * m2)        # ~4 times the fins-alone S*
+    d["s_star"] = np.array([critical_area(Vehicle(semiaxes=tuple(d["semiaxes"][k]), cg_offset=d["fl"][k] * d["semiaxes"][k, 2]),
+                                          Fin("rudder", "vertical", 0.0, -d["fx"][k] * d["a1"][k], 3.0), d["speed"][k],
+                                          {n: v[k] for n, v in d["terms"].items()}) for k in range(RANDOM_VEHICLES)])
+    keep = (0.05 * d["hi"] < d["s_star"]) & (d["s_star"] < 0.95 * d["hi"])
+    return {n: ({t: v[keep] for t, v in x.items()} if isinstance(x, dict) else x[keep]) for n, x in d.items()}
+
+
+def test_random_vehicles_with_sway_yaw_derivatives() -> None:
+    """The rudder threshold the verdict gives is the root of det(-L)'s sway-yaw factor, and
+    that root is the matrix determinant lemma's (``critical_area``), on random vehicles."""
+    d = _random_fin_vehicles(7)
+    n = len(d["hi"])
+    assert n >= 15
 
     def build(p, q):
-        hyd = Hydrodynamics(derivs, (replace(rudder, area=p), elevator))
-        return replace(probe, hydrodynamics=hyd), AxialMotion("c", 0, speed)
+        k = q.astype(int)
+        derivs = tuple(Derivative(name, v[k]) for name, v in {**d["damping"], **d["terms"]}.items())
+        x = -d["fx"][k] * d["a1"][k]
+        fins = (Fin("rudder", "vertical", p * d["hi"][k], x, 3.0), Fin("elevator", "horizontal", 2 * d["hi"][k], x, 3.0))
+        vehicle = Vehicle(semiaxes=d["semiaxes"][k], cg_offset=d["fl"][k] * d["semiaxes"][k, 2],
+                          hydrodynamics=Hydrodynamics(derivs, fins))
+        return vehicle, AxialMotion("c", 0, d["speed"][k])
 
-    (row,) = thresholds(build, 0.0, hi, NONE, layer="dissipative")
-    at = [t for t in row if t.closed_form is not None]
-    assume(at)                     # the verdict may also change where another mode goes first
-    (t,) = at
-    assert t.theorem == ZERO_ROOT
-    assert rel(t.closed_form, s_star) < 1e-10
-    assert rel(t.value, t.closed_form) < RTOL
+    rows = thresholds(build, 0.0, 1.0, np.arange(n, dtype=float), layer="dissipative")
+    checked = 0
+    for k, row in enumerate(rows):
+        at = [t for t in row if t.closed_form is not None]
+        if not at:
+            continue               # the verdict may also change where another mode goes first
+        (t,) = at
+        assert t.theorem == ZERO_ROOT
+        assert rel(t.closed_form * d["hi"][k], d["s_star"][k]) < 1e-10, k
+        assert rel(t.value, t.closed_form) < RTOL, k
+        checked += 1
+    assert checked >= 10
 
 
 def _finned_with(extra: dict[str, float] | None = None, angle_deg: float = 0.0):

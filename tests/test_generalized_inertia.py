@@ -31,7 +31,8 @@ from vehstab.physics.vehicle import Vehicle
 from vehstab.report.result import vehicle_dict
 from vehstab.stability.ideal.tolerances import Tolerances
 
-from test_examples import CONFIGS, assert_close
+from comparison import assert_document_close
+from test_examples import CONFIGS
 from test_reliability import assert_refused, invoke
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -121,7 +122,7 @@ def test_lamb_coefficients_given_as_sname_give_the_lamb_outputs(path: Path) -> N
     added_note = [n for n in sname.pop("notes") if n.startswith("added mass:")]
     assert len(added_note) == 1
     lamb.pop("notes")
-    assert_close(sname, lamb)
+    assert_document_close(sname, lamb)
     # The theorems still apply: the structure is Leonard's.
     assert [r["theorem"] is None for r in sname["results"]] == [r["theorem"] is None for r in lamb["results"]]
 
