@@ -284,6 +284,61 @@ def test_output_onto_the_config_is_refused(tmp_path: Path) -> None:
     assert cfg.read_text() == Path(REMUS).read_text()
 
 
+AUTOPILOT = str(ROOT / "configs" / "remus100_autopilot.yaml")
+# The arguments that bring each command to its output check, and a file name each output accepts.
+WRITING_COMMANDS = {
+    ("sweep", "--output"): (("-e", "cruise-1.0", "--grid", "speed=0:1:3"), "rows.jsonl"),
+    ("sweep", "--plot"): (("-e", "cruise-1.0", "--grid", "speed=0:1:3"), "map.png"),
+    ("simulate", "--plot"): (("-e", "cruise-1.0"), "run.png"),
+    ("boundary", "--plot"): (("-e", "cruise-1.0", "--solve", "speed", "--over", "spin=0:1:3"), "curve.png"),
+    ("linearize", "--output"): (("-e", "cruise-1.0"), "model.json"),
+    ("linearize", "--output", "npz"): (("-e", "cruise-1.0", "-f", "npz"), "model.npz"),
+}
+
+
+def _output_options() -> set[tuple[str, str]]:
+    """Every (command, option) of the CLI that names a file to write."""
+    import typer.main
+
+    group = typer.main.get_command(app)
+    return {(name, option) for name, command in group.commands.items() for param in command.params
+            for option in param.opts if option in ("--output", "--plot")}
+
+
+def test_every_output_option_is_checked_against_the_config() -> None:
+    """A new command or output option must join the test below."""
+    assert {key[:2] for key in WRITING_COMMANDS} == _output_options()
+
+
+@pytest.mark.parametrize("how", ["same path", "symlink", "hard link", "config through a symlink"])
+@pytest.mark.parametrize("key", list(WRITING_COMMANDS), ids=lambda k: " ".join(k))
+def test_no_output_is_written_onto_the_config(tmp_path: Path, key: tuple[str, ...], how: str) -> None:
+    """Used to: `linearize ap.yaml -o ap.yaml` (json or npz, also through a symlink) exited 0
+    and replaced the config with the model (issue 27, section 3 item 1)."""
+    extra, name = WRITING_COMMANDS[key]
+    command, option = key[:2]
+    original = Path(AUTOPILOT).read_text()
+    # Named like the output so that no check of the file type answers first.
+    cfg = tmp_path / (name if how in ("same path", "config through a symlink") else "ap.yaml")
+    cfg.write_text(original)
+    given, target = str(cfg), cfg
+    if how == "symlink":
+        target = tmp_path / name
+        target.symlink_to(cfg.name)
+    elif how == "hard link":
+        target = tmp_path / name
+        os.link(cfg, target)
+    elif how == "config through a symlink":
+        link = tmp_path / "link.yaml"
+        link.symlink_to(cfg.name)
+        given = str(link)
+    res = invoke(command, given, *extra, option, str(target))
+    assert res.exit_code == 2, (res.exit_code, res.stderr)
+    assert res.stderr.strip() == (f"vehstab: error: {option} {str(target)!r}: is the input config {given!r}, which "
+                                  "writing would destroy; expected another file name")
+    assert cfg.read_text() == original and hidden_temps(tmp_path) == []
+
+
 def test_output_and_plot_on_one_file_is_refused(tmp_path: Path) -> None:
     """Used to: `-o x.png --plot x.png` wrote the rows, then the plot over them."""
     out = tmp_path / "x.png"

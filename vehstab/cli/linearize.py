@@ -43,6 +43,7 @@ def linearize(
     """
 
     def body() -> int:
+        from vehstab.cli.outputs import check_outputs
         from vehstab.config import load_config
         from vehstab.output.linear_out import linear_document, write_json, write_mat, write_npz
         from vehstab.pipeline.linearize import linear_system
@@ -50,6 +51,7 @@ def linearize(
 
         if fmt is not LinearFormat.json and output in (None, "-"):
             raise ConfigError(f"--format {fmt.value} writes a binary file: give --output PATH.{fmt.value}")
+        check_outputs(config, {"--output": output})
         cfg = load_config(config)
         motion = select_motion(cfg, equilibrium)
         system = linear_system(cfg.vehicle, motion, closed_loop=not open_loop)

@@ -1,5 +1,9 @@
 """The output files of a command, checked before any work is done.
 
+Every command that writes a file (``sweep``, ``simulate``, ``boundary``, ``linearize``)
+passes all its output paths here; ``tests/test_hostile_io.py`` finds every ``--output``
+and ``--plot`` option of the CLI and checks that each is refused onto the config.
+
 ``check_outputs`` refuses, with exit 2 and the user's own path in the message:
 
 * an output that is the input config (``-o`` onto the config would overwrite it), or the
