@@ -169,3 +169,47 @@ def test_resume_after_a_real_signal(tmp_path: Path) -> None:
     assert sweep(TRIAXIAL, "sway-slow", grid, "csv", reference).exit_code == 0
     assert out.read_bytes() == reference.read_bytes()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["reference.csv", "rows.csv"]
+
+
+def test_a_plain_run_leaves_a_running_resume_alone(tmp_path: Path) -> None:
+    """Used to: a plain `sweep -o rows.jsonl` that finished while a `--resume` run of the same
+    file was going removed that run's partial rows and state, ignoring its lock; the resumed
+    run then failed at its end (exit 2) and its work was lost (issue 27, section 3 item 2)."""
+    grid = ("--grid", "speed=0:2:200", "--grid", "cg_offset=0.001:0.1:200", "--chunk-size", "1000")
+    out, reference = tmp_path / "rows.jsonl", tmp_path / "reference.jsonl"
+    command = [sys.executable, "-m", "vehstab", "sweep", TRIAXIAL, "-e", "sway-slow", *grid, "-o", str(out),
+               "--resume", "-q"]
+    proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env={**os.environ, "NO_COLOR": "1"})
+    partial, state = side_files(out)
+    try:
+        deadline = time.monotonic() + 60
+        while not state.exists():                 # written once the partial rows are locked
+            assert proc.poll() is None and time.monotonic() < deadline, "the sweep ended before the plain run"
+            time.sleep(0.005)
+        proc.send_signal(signal.SIGSTOP)          # still running, holding its lock, for as long as we need
+        plain = sweep(TRIAXIAL, "sway-slow", ("--grid", "speed=0:1:3"), "jsonl", out, "-q")
+        assert plain.exit_code == 0, plain.stderr
+        assert out.read_text().count("\n") == 3
+        assert partial.exists() and state.exists()
+        proc.send_signal(signal.SIGCONT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.send_signal(signal.SIGCONT)
+        proc.kill()
+    assert proc.returncode == 0, err
+    assert sweep(TRIAXIAL, "sway-slow", grid, "jsonl", reference).exit_code == 0
+    assert out.read_bytes() == reference.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["reference.jsonl", "rows.jsonl"]
+
+
+def test_a_plain_run_removes_the_files_of_a_stopped_resume(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The lock is the process's: once the `--resume` run has stopped, its files are stale."""
+    cfg, eq, grid = CASES["jsonl"]
+    out = tmp_path / "rows.jsonl"
+    with monkeypatch.context() as m:
+        interrupt_after(m, 2)
+        assert sweep(cfg, eq, grid, "jsonl", out, "--resume").exit_code == 143
+    partial, state = side_files(out)
+    assert partial.exists() and state.exists()
+    assert sweep(cfg, eq, grid, "jsonl", out).exit_code == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rows.jsonl"]

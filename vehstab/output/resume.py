@@ -21,7 +21,8 @@ spec and values, the format, the tolerances, the row schema and vehstab's versio
 state whose fingerprint differs is refused (exit 2): a changed run never resumes.  When
 the run completes, the partial file is renamed over PATH (keeping the old file's mode,
 ``output.atomic.commit``) and the state removed.  A run without ``--resume`` that
-completes removes a stale partial file and state of PATH.
+completes removes a stale partial file and state of PATH, but never those of a run that
+still holds the partial file's lock (a ``--resume`` run in progress).
 
 Only JSONL and CSV resume: netCDF and ``--plot`` are built at the end from results held
 in memory, which an interrupted run does not keep.
@@ -66,16 +67,32 @@ def run_fingerprint(grid: Any, form: str, tolerances: dict[str, float]) -> str:
     return hashlib.sha256(json.dumps(document, sort_keys=True, default=repr).encode()).hexdigest()
 
 
-def _lock(fd: int, path: str) -> None:
+def _try_lock(fd: int) -> bool:
+    """Take the partial file's exclusive lock without waiting; False if another run holds it."""
     try:
         import fcntl
     except ImportError:                    # pragma: no cover - not on this platform
-        return
+        return True
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
+        return False
+    return True
+
+
+def _lock(fd: int, path: str) -> None:
+    if not _try_lock(fd):
         raise OutputError(f"--output {path!r}: another vehstab sweep is writing it (its partial rows are "
-                          "locked); expected one run per output file") from None
+                          "locked); expected one run per output file")
+
+
+def _names_the_file(fd: int, name: str) -> bool:
+    """Whether ``name`` still names the file open as ``fd`` (not removed or replaced since)."""
+    try:
+        here, there = os.fstat(fd), os.stat(name)
+    except OSError:
+        return False
+    return (here.st_dev, here.st_ino) == (there.st_dev, there.st_ino)
 
 
 def _copy(counts: dict[str, dict[str, int]]) -> dict[str, dict[str, int]]:
@@ -102,26 +119,45 @@ class ResumableOutput:
     def open(self) -> "ResumableOutput":
         """Open the partial file: cut back to the state's bytes when the state matches this
         run, new (empty) when there is no state; a state of another run is refused."""
-        state = self._read_state()
-        if state is not None:
-            self._check(state)
+        existed = os.path.exists(self.partial)
+        fd = self._open_locked()
         try:
-            fd = os.open(self.partial, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
-            raise OutputError(f"--output {self.path!r}: cannot create its partial rows {self.partial!r} "
-                              f"({reason(exc)})") from None
-        try:
-            _lock(fd, self.path)
+            # Read under the lock: a run without --resume removes the state only while it
+            # holds the lock itself (``discard_stale``).
+            state = self._read_state()
             if state is not None:
+                self._check(state)
                 self._continue(fd, state)
             else:
                 os.ftruncate(fd, 0)
         except BaseException:
+            if not existed:
+                remove_quietly(self.partial)      # a refused run leaves the folder as it found it
             os.close(fd)
             raise
         raw = os.fdopen(fd, "a", encoding="utf-8", newline="")
         self.stream = GuardedStream(raw, self.path, "--output")
         return self
+
+    def _open_locked(self) -> int:
+        """The partial file, created if missing, open and locked; reopened when a cleanup
+        removed it between the open and the lock (the lock would then guard nothing)."""
+        for _ in range(3):
+            try:
+                fd = os.open(self.partial, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise OutputError(f"--output {self.path!r}: cannot create its partial rows {self.partial!r} "
+                                  f"({reason(exc)})") from None
+            try:
+                _lock(fd, self.path)
+            except BaseException:
+                os.close(fd)
+                raise
+            if _names_the_file(fd, self.partial):
+                return fd
+            os.close(fd)
+        raise OutputError(f"--output {self.path!r}: its partial rows {self.partial!r} keep being removed by "
+                          "another vehstab sweep; expected one run per output file")
 
     def _read_state(self) -> Optional[dict]:
         try:
@@ -219,9 +255,30 @@ class ResumableOutput:
                     pass
 
 
-def discard_stale(path: str) -> None:
-    """Remove the partial rows and state of an earlier run of ``path`` (a run without
-    ``--resume`` just replaced the file)."""
-    for side in side_files(path):
-        if os.path.isfile(side):
-            remove_quietly(side)
+def discard_stale(path: str) -> bool:
+    """Remove the partial rows and state of an earlier, stopped run of ``path`` (a run
+    without ``--resume`` just replaced the file); False, and both left alone, while a
+    ``--resume`` run holds the partial file's lock (it is still running).
+
+    The files are removed under the lock, so that a run starting meanwhile either sees
+    them whole or not at all (``ResumableOutput.open``).
+    """
+    partial, state = side_files(path)
+    try:
+        fd = os.open(partial, os.O_RDWR)
+    except FileNotFoundError:
+        fd = None
+    except OSError:
+        return False                       # not ours to judge: leave it
+    try:
+        if fd is not None:
+            if not _try_lock(fd):
+                return False
+            if _names_the_file(fd, partial):
+                remove_quietly(partial)
+        if os.path.isfile(state):
+            remove_quietly(state)
+    finally:
+        if fd is not None:
+            os.close(fd)
+    return True
