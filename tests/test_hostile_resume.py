@@ -213,3 +213,104 @@ def test_a_plain_run_removes_the_files_of_a_stopped_resume(tmp_path: Path, monke
     assert partial.exists() and state.exists()
     assert sweep(cfg, eq, grid, "jsonl", out).exit_code == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rows.jsonl"]
+
+
+def _interrupted_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fmt: str = "jsonl") -> tuple[Path, Path, Path]:
+    """The output, partial rows and state of a run stopped after 15 points (3 chunks)."""
+    cfg, eq, grid = CASES[fmt]
+    out = tmp_path / f"rows.{fmt}"
+    with monkeypatch.context() as m:
+        interrupt_after(m, 3)
+        assert sweep(cfg, eq, grid, fmt, out, "--resume").exit_code == 143
+    return (out, *side_files(out))
+
+
+DAMAGED = "--resume: the state of the interrupted run {state!r} is damaged: "
+CHANGED = "--resume: the partial rows {partial!r} do not match the state {state!r}: "
+STATE_EDITS = {                          # edit -> what the refusal says is wrong
+    "bytes -1": ({"bytes": -1}, DAMAGED + "'bytes' must be a whole number from 0 (got -1)"),
+    "bytes abc": ({"bytes": "abc"}, DAMAGED + "'bytes' must be a whole number from 0 (got 'abc')"),
+    "bytes null": ({"bytes": None}, DAMAGED + "'bytes' must be a whole number from 0 (got None)"),
+    "points -5": ({"points": -5}, DAMAGED + "'points' must be a whole number from 0 (got -5)"),
+    "points 1.5": ({"points": 1.5}, DAMAGED + "'points' must be a whole number from 0 (got 1.5)"),
+    "points true": ({"points": True}, DAMAGED + "'points' must be a whole number from 0 (got True)"),
+    "points above total": ({"points": 100}, DAMAGED + "'points' must be a whole number from 0 to 63 (got 100)"),
+    "total": ({"total": 7}, DAMAGED + "'total' is 7, but the grid has 63 points"),
+    "points alone": ({"points": 10}, DAMAGED + "the counts of ideal add up to 15, not to the 10 points done"),
+    "negative count": ({"counts": {"ideal": {"unstable": -3}}},
+                       DAMAGED + "'counts' of ideal unstable must be a whole number from 0 (got -3)"),
+    "unknown verdict": ({"counts": {"ideal": {"wobbly": 15}}},
+                        DAMAGED + "'counts' of ideal has a verdict 'wobbly' that layer does not have"),
+    "no checksum": ({"sha256": None}, DAMAGED + "it has no 'sha256'"),
+    "bad checksum": ({"sha256": "x" * 64}, DAMAGED + "'sha256' must be 64 hexadecimal digits (got '" + "x" * 64 + "')"),
+    "points and counts": ({"points": 10, "counts": {"ideal": {"lyapunov_stable": 10}}},
+                          CHANGED + "their first {bytes:,} bytes hold 15 complete rows, not the 10 points the state "
+                                    "records"),
+    "bytes shorter": ({"bytes": -100}, CHANGED + "their first {bytes:,} bytes are not the ones the run kept (their "
+                                                 "SHA-256 differs from the state's)"),
+}
+
+
+@pytest.mark.parametrize("edit", list(STATE_EDITS))
+def test_a_damaged_state_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, edit: str) -> None:
+    """Used to: `bytes` -1, "abc" or null and `points` -5 exited 3; `points` above the total
+    exited 0 with the rows of 15 points written as complete; `points` 1.5 duplicated rows
+    (issue 27, section 3 item 3).  Each field is checked, and nothing is touched."""
+    out, partial, state = _interrupted_run(tmp_path, monkeypatch)
+    changes, expected = STATE_EDITS[edit]
+    document = json.loads(state.read_text())
+    for key, value in changes.items():
+        if key == "sha256" and value is None:
+            del document[key]
+        elif key == "bytes" and value == -100:
+            document[key] += value
+        else:
+            document[key] = value
+    state.write_text(json.dumps(document))
+    rows, saved = partial.read_bytes(), state.read_text()
+    cfg, eq, grid = CASES["jsonl"]
+    res = sweep(cfg, eq, grid, "jsonl", out, "--resume")
+    assert res.exit_code == 2, res.stderr
+    what = expected.format(state=str(state), partial=str(partial), bytes=document["bytes"])
+    tail = ("cannot be continued; expected the state vehstab wrote, or run without --resume to start over"
+            if expected.startswith(DAMAGED) else
+            "cannot be continued; expected them untouched, or run without --resume to start over")
+    assert res.stderr.splitlines()[-1].startswith(f"vehstab: error: {what}, so "), res.stderr
+    assert res.stderr.strip().endswith(tail), res.stderr
+    assert partial.read_bytes() == rows and state.read_text() == saved and not out.exists()
+    # Starting over works and clears the damaged files.
+    assert sweep(cfg, eq, grid, "jsonl", out).exit_code == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]
+
+
+@pytest.mark.parametrize("fmt", ["jsonl", "csv"])
+def test_rows_changed_in_place_are_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fmt: str) -> None:
+    """Used to: a partial file corrupted in place at the same size (a digit changed) was
+    merged into the finished file silently; the state now holds the SHA-256 of the kept rows."""
+    out, partial, state = _interrupted_run(tmp_path, monkeypatch, fmt)
+    rows = bytearray(partial.read_bytes())
+    at = rows.index(b"0.", len(rows) // 2) + 2
+    rows[at] = ord("7") if rows[at] != ord("7") else ord("3")
+    partial.write_bytes(bytes(rows))
+    cfg, eq, grid = CASES[fmt]
+    res = sweep(cfg, eq, grid, fmt, out, "--resume")
+    assert res.exit_code == 2, res.stderr
+    assert "are not the ones the run kept (their SHA-256 differs from the state's)" in res.stderr, res.stderr
+    assert partial.read_bytes() == bytes(rows) and not out.exists()
+
+
+def test_the_checksum_follows_a_resumed_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run resumed, interrupted and resumed again: the second state's checksum covers the
+    rows of both runs (the hash continues from the verified prefix)."""
+    out, partial, state = _interrupted_run(tmp_path, monkeypatch)
+    cfg, eq, grid = CASES["jsonl"]
+    with monkeypatch.context() as m:
+        interrupt_after(m, 2)
+        assert sweep(cfg, eq, grid, "jsonl", out, "--resume").exit_code == 143
+    document = json.loads(state.read_text())
+    assert document["points"] == 25
+    import hashlib
+
+    assert document["sha256"] == hashlib.sha256(partial.read_bytes()[:document["bytes"]]).hexdigest()
+    assert sweep(cfg, eq, grid, "jsonl", out, "--resume").exit_code == 0
+    assert out.read_text().count("\n") == 63

@@ -222,8 +222,11 @@ def _check_resume(form: SweepFormat, output: Optional[str], plot: Optional[str])
 
 def _resumable(output: str, sweep_grid: Any, form: SweepFormat, tol: Any, quiet: bool) -> Any:
     from vehstab.output.resume import ResumableOutput, run_fingerprint
+    from vehstab.stability.layers import present_layers
 
-    resumable = ResumableOutput(output, run_fingerprint(sweep_grid, form.value, tol.to_dict()), sweep_grid.size)
+    words = {layer.name: {*layer.table.words.values(), "error"} for layer in present_layers(sweep_grid.vehicle)}
+    resumable = ResumableOutput(output, run_fingerprint(sweep_grid, form.value, tol.to_dict()), sweep_grid.size,
+                                form.value, words)
     resumable.open()
     if not quiet:
         what = (f"resuming {output} at point {resumable.done:,} of {sweep_grid.size:,}" if resumable.resumed else

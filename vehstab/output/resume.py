@@ -6,7 +6,8 @@ Two files beside PATH, in its directory, for as long as the run is unfinished:
   (the CSV header included);
 * ``.NAME.resume.json``: the state, a small JSON document: the run's ``fingerprint``, the
   number of ``points`` done, the ``bytes`` of the partial file that hold exactly their
-  rows, and the verdict ``counts`` so far.
+  rows and those bytes' ``sha256``, and the verdict ``counts`` so far.  Nothing in it is
+  trusted before it is checked (``output.resume_state``).
 
 After a chunk is written, the rows are flushed and fsynced, then the state is replaced
 atomically (at most once a second, and whenever the run stops).  On ``--resume`` the
@@ -34,17 +35,18 @@ import hashlib
 import json
 import os
 import time
-from typing import Any, Optional
+from typing import Any, Collection, Mapping, Optional
 
 import numpy as np
 
 from vehstab.version import __version__
 from vehstab.errors import ConfigError, OutputError
 from vehstab.output.atomic import GuardedStream, commit, reason, remove_quietly, resolve
+from vehstab.output.resume_state import (HEADER_LINES, STATE_VERSION, StateCheck, check_fields, parse_state,
+                                         verify_partial)
 
-STATE_VERSION = 2                  # 2: counts per verdict layer
 CHECKPOINT_SECONDS = 1.0
-RESUMABLE_FORMATS = ("jsonl", "csv")
+RESUMABLE_FORMATS = tuple(HEADER_LINES)
 
 
 def side_files(path: str) -> tuple[str, str]:
@@ -103,14 +105,21 @@ def _copy(counts: dict[str, dict[str, int]]) -> dict[str, dict[str, int]]:
 class ResumableOutput:
     """The partial rows of ``path`` and their state; ``open`` starts or continues a run."""
 
-    def __init__(self, path: str, fingerprint: str, total: int) -> None:
+    def __init__(self, path: str, fingerprint: str, total: int, form: str = "jsonl",
+                 words: Optional[Mapping[str, Collection[str]]] = None) -> None:
+        """``form``: jsonl or csv; ``words``: each layer's verdict words, which the counts
+        of a state must use (None: not checked)."""
         self.path, self.fingerprint, self.total = path, fingerprint, int(total)
+        self.form, self.words = form, words
         self.partial, self.state_path = side_files(path)
+        self._check_state = StateCheck(self.state_path, self.partial)
+        self._digest = hashlib.sha256()     # of the partial file's first self._hashed bytes
+        self._hashed = 0
         self.done = 0
         self.counts: dict[str, dict[str, int]] = {}
         self.resumed = False
         self.first = 0                      # the point this run started at
-        self._recorded: Optional[tuple[int, int, dict]] = None
+        self._recorded: Optional[tuple[int, int, str, dict]] = None
         self._saved_at = 0.0
         self.stream: Optional[GuardedStream] = None
 
@@ -176,25 +185,25 @@ class ResumableOutput:
         return state
 
     def _check(self, state: dict) -> None:
-        if state.get("fingerprint") != self.fingerprint:
+        check_fields(state, self._check_state)
+        if state["fingerprint"] != self.fingerprint:
             raise ConfigError(f"--resume: the interrupted run of {self.path!r} ({state.get('points', 0):,} of "
                               f"{state.get('total', 0):,} points done) had another config, grid, format or "
                               "vehstab version, so it cannot be continued; expected the same command as the "
                               "interrupted run, or run without --resume to start over")
 
     def _continue(self, fd: int, state: dict) -> None:
-        size = os.fstat(fd).st_size
-        wanted = int(state["bytes"])
-        if size < wanted:
-            raise ConfigError(f"--resume: the partial rows {self.partial!r} hold {size:,} bytes, fewer than the "
-                              f"{wanted:,} its state records, so they cannot be continued; expected them "
-                              "untouched, or run without --resume to start over")
-        os.ftruncate(fd, wanted)
-        self.done = int(state["points"])
-        self.counts = {layer: {k: int(v) for k, v in tally.items()} for layer, tally in state["counts"].items()}
+        """Trust the state only once it and the rows it points at check out
+        (``output.resume_state``), then cut the rows back to it."""
+        checked = parse_state(state, self._check_state, self.total, self.words)
+        self._digest = verify_partial(checked, self.form, self._check_state)
+        self._hashed = checked.bytes
+        os.ftruncate(fd, checked.bytes)
+        self.done = checked.points
+        self.counts = checked.counts
         self.resumed = True
         self.first = self.done
-        self._recorded = (self.done, wanted, _copy(self.counts))
+        self._recorded = (self.done, checked.bytes, checked.sha256, _copy(self.counts))
 
     # ---------------------------------------------------------------- progress
 
@@ -204,7 +213,7 @@ class ResumableOutput:
         assert self.stream is not None
         self.stream.flush()
         size = os.fstat(self.stream.fileno()).st_size
-        self._recorded = (int(done), size, _copy(counts))
+        self._recorded = (int(done), size, self._hash_to(size), _copy(counts))
         if time.monotonic() - self._saved_at >= CHECKPOINT_SECONDS:
             self.checkpoint()
 
@@ -212,10 +221,11 @@ class ResumableOutput:
         """Make the recorded rows durable, then replace the state that points at them."""
         if self._recorded is None or self.stream is None:
             return
-        done, size, counts = self._recorded
+        done, size, sha256, counts = self._recorded
         self.stream.sync()
         state = {"state_version": STATE_VERSION, "fingerprint": self.fingerprint, "output": self.path,
-                 "points": done, "total": self.total, "bytes": size, "counts": counts, "vehstab": __version__}
+                 "points": done, "total": self.total, "bytes": size, "sha256": sha256, "counts": counts,
+                 "vehstab": __version__}
         tmp = self.state_path + ".tmp"
         try:
             with open(tmp, "w", encoding="utf-8") as fh:
@@ -228,6 +238,25 @@ class ResumableOutput:
             raise OutputError(f"--output {self.path!r}: cannot save the resume state {self.state_path!r} "
                               f"({reason(exc)})") from None
         self._saved_at = time.monotonic()
+
+    def _hash_to(self, size: int) -> str:
+        """The SHA-256 of the partial file's first ``size`` bytes, hashing only the bytes
+        written since the last call (read back from the file: what the state vouches for
+        is what is on disk)."""
+        if self._hashed < size:
+            try:
+                with open(self.partial, "rb") as source:    # not the writer's fd: its offset is the writes'
+                    source.seek(self._hashed)
+                    while self._hashed < size:
+                        block = source.read(min(size - self._hashed, 1 << 20))
+                        if not block:
+                            raise OSError(0, "the file shrank while being written")
+                        self._digest.update(block)
+                        self._hashed += len(block)
+            except OSError as exc:
+                raise OutputError(f"--output {self.path!r}: cannot read back its partial rows {self.partial!r} "
+                                  f"({reason(exc)})") from None
+        return self._digest.hexdigest()
 
     @property
     def recorded_points(self) -> int:
