@@ -80,6 +80,7 @@ def test_chunks_are_lazy() -> None:
     """Used to: chunk_bounds built a list of every chunk up front (10^12 points grew at 300 MB/s)."""
     import tracemalloc
 
+    import vehstab.sweep.chunks  # noqa: F401 - imported before tracing: the test measures the chunks, not an import
     from vehstab.sweep.engine import chunk_bounds
 
     tracemalloc.start()

@@ -18,12 +18,11 @@ import numpy as np
 
 from vehstab.errors import ModelError, NumericalError
 from vehstab.physics import dynamics
-from vehstab.physics.control import broadcast_control, take_control
 from vehstab.physics.equilibria import FAMILIES
-from vehstab.physics.forces import broadcast_hydro, take_hydro
 from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
+from vehstab.pipeline.blocks import CLASSIFY_BLOCK, VECTOR_FAMILIES, Blocks, FlatBatch, motion_shape
 from vehstab.stability.closed_form import ClosedFormResult, Condition
 from vehstab.stability.dissipative.layer import DissipativeTolerances
 from vehstab.stability.ideal.layer import closed_forms
@@ -32,6 +31,7 @@ from vehstab.stability.layers import LAYERS
 from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, NONPHYSICAL_ADDED_MASS_ERROR,
                                        NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis, Points)
 from vehstab.stability.spectrum import orbit_dimension
+from vehstab.stability.stacking import stack_batches
 
 if TYPE_CHECKING:
     from vehstab.report.result import StabilityResult
@@ -149,7 +149,28 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
 
     Floating-point warnings are silenced here: overflow and invalid operations are
     detected and reported per point (``error_code``), not through warnings.
+
+    A batch of more than ``blocks.CLASSIFY_BLOCK`` points is classified in blocks of that
+    many, whose results are joined (``stability.stacking``): the memory beyond the results
+    (about 2.5 kB a point) stays that of one block, whatever the batch's size.
     """
+    _family(motion)
+    try:
+        flat = FlatBatch.of(vehicle, motion)
+    except ValueError:
+        flat = None                     # shapes that do not broadcast: the unblocked path says so
+    if flat is None or flat.size <= CLASSIFY_BLOCK:
+        return _classify_block(vehicle, motion, tolerances, dissipative_tolerances, fast)
+    parts = [_classify_block(*flat.take(start, stop), tolerances, dissipative_tolerances, fast)
+             for start, stop in Blocks(flat.size, CLASSIFY_BLOCK)]
+    batch = stack_batches(parts, flat.shape)
+    batch.inputs = _inputs(vehicle, motion)
+    return batch
+
+
+def _classify_block(vehicle: Vehicle, motion: object, tolerances: Tolerances | None,
+                    dissipative_tolerances: DissipativeTolerances | None, fast: bool) -> BatchAnalysis:
+    """``classify`` of one block, all at once."""
     tol = tolerances or Tolerances()
     given = {"ideal": tol, "dissipative": dissipative_tolerances}
     with np.errstate(all="ignore"):
@@ -263,7 +284,7 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
         if getattr(motion, "family", None) not in FAMILIES:
             family = getattr(motion, "family", motion)
             raise ModelError(f"unknown motion family {family!r}; expected one of {sorted(FAMILIES)}")
-    if vehicle.batch_shape() != () or any(_motion_shape(m) != () for m in motions):
+    if vehicle.batch_shape() != () or any(motion_shape(m) != () for m in motions):
         return [result for motion in motions for result in _analyze_batch(vehicle, motion, tolerances)]
     results: list = [None] * len(motions)
     by_family: dict[str, list[int]] = {}
@@ -281,55 +302,28 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
     return results
 
 
-_VECTOR_FAMILIES = ("state",)            # families whose parameters are 3-vectors (a trailing axis)
-
-
-def _motion_shape(motion: object) -> tuple[int, ...]:
-    """The batch shape of a motion's parameters (``()`` for one point)."""
-    trailing = 1 if motion.family in _VECTOR_FAMILIES else 0
-    shapes = [np.shape(x)[:np.ndim(x) - trailing] for x in motion.parameters().values()]
-    return np.broadcast_shapes(*shapes) if shapes else ()
-
-
 def _analyze_batch(vehicle: Vehicle, motion: object, tolerances: Tolerances | None) -> list[StabilityResult]:
-    """One motion over a batch (array fields in the vehicle or the motion): one classify
-    call, then a result per point, with the point's own motion and vehicle."""
+    """One motion over a batch (array fields in the vehicle or the motion): ``classify`` a
+    block (``blocks.CLASSIFY_BLOCK`` points) at a time, then a result per point, with the
+    point's own motion and vehicle (only the results are kept)."""
     from vehstab.report.modes import attach_modes
     from vehstab.report.result import results_from_batch
 
-    batch = classify(vehicle, motion, tolerances)
-    shape = batch.batch_shape
-    trailing = 1 if motion.family in _VECTOR_FAMILIES else 0
-    params = {key: np.broadcast_to(np.asarray(value), shape + np.shape(value)[np.ndim(value) - trailing:])
-              for key, value in motion.parameters().items()}
+    flat = FlatBatch.of(vehicle, motion)
+    shape = flat.shape
+    trailing = 1 if motion.family in VECTOR_FAMILIES else 0
     batched_vehicle = vehicle.batch_shape() != ()
+    indices = np.ndindex(*shape)
     out = []
-    for j, index in enumerate(np.ndindex(*shape)):
-        label = ",".join(map(str, index))
-        fields = {key: (tuple(value[index].tolist()) if trailing else value[index].item())
-                  for key, value in params.items()}
-        point = dataclasses.replace(motion, name=f"{motion.name}[{label}]", **fields)
-        here = vehicle_at(vehicle, shape, j) if batched_vehicle else vehicle
-        out.append(attach_modes(results_from_batch(batch, j, point, here.control), batch, j, here.hydrodynamics,
-                                float(here.fluid_density)))
+    for start, stop in Blocks(flat.size, CLASSIFY_BLOCK):
+        batch = classify(*flat.take(start, stop), tolerances)
+        for j in range(stop - start):
+            label = ",".join(map(str, next(indices)))
+            fields = {key: (tuple(np.asarray(value).tolist()) if trailing else np.asarray(value).item())
+                      for key, value in flat.motion_at(start + j).parameters().items()}
+            point = dataclasses.replace(motion, name=f"{motion.name}[{label}]", **fields)
+            here = flat.vehicle_at(start + j) if batched_vehicle else vehicle
+            out.append(attach_modes(results_from_batch(batch, j, point, here.control), batch, j, here.hydrodynamics,
+                                    float(here.fluid_density)))
     return out
 
-
-def vehicle_at(vehicle: Vehicle, shape: tuple[int, ...], j: int) -> Vehicle:
-    """The single vehicle at flat C-order index ``j`` of a batch of ``shape``."""
-    n = int(np.prod(shape))
-    trailing = {"semiaxes": 1, "inertia": 1, "added_mass": 2}
-    fields: dict[str, Any] = {}
-    for name in ("semiaxes", "fluid_density", "gravity", "mass", "cg_offset", "inertia", "added_mass"):
-        value = getattr(vehicle, name)
-        if value is None:
-            continue
-        arr = np.asarray(value)
-        tail = arr.shape[arr.ndim - trailing.get(name, 0):]
-        flat = np.broadcast_to(arr, shape + tail).reshape((n,) + tail)[j]
-        fields[name] = flat.item() if flat.ndim == 0 else flat
-    if vehicle.hydrodynamics is not None:
-        fields["hydrodynamics"] = take_hydro(broadcast_hydro(vehicle.hydrodynamics, shape), j)
-    if vehicle.control is not None:
-        fields["control"] = take_control(broadcast_control(vehicle.control, shape), j)
-    return dataclasses.replace(vehicle, **fields)

@@ -1,9 +1,10 @@
 """The chunks of a sweep, generated lazily, and the size a sweep may have.
 
 ``ChunkBounds`` is the sequence of ``(start, stop)`` ranges of flat grid indices that a
-sweep runs through.  It is computed on demand, like ``range``, so a grid of 10^12 points
-costs nothing until its chunks run (a list of them would take tens of GB before the first
-point).  ``check_sweep_size`` refuses a grid larger than ``MAX_SWEEP_POINTS`` with the time
+sweep runs through: the one blocking of ``pipeline.blocks`` (which the array API uses
+too), with ``--chunk-size``'s checks.  It is computed on demand, like ``range``, so a grid
+of 10^12 points costs nothing until its chunks run (a list of them would take tens of GB
+before the first point).  ``check_sweep_size`` refuses a grid larger than ``MAX_SWEEP_POINTS`` with the time
 it would take, measured on a probe of its first points, unless the user asks for it
 (``sweep --allow-large``).
 """
@@ -11,9 +12,10 @@ it would take, measured on a probe of its first points, unless the user asks for
 from __future__ import annotations
 
 import time
-from typing import Callable, Iterator, Sequence, overload
+from typing import Callable
 
 from vehstab.errors import ConfigError
+from vehstab.pipeline.blocks import Blocks
 
 Chunk = tuple[int, int]
 MAX_CHUNK_SIZE = 10_000_000        # a chunk's arrays are held at once: ~1 GB at this size
@@ -21,9 +23,10 @@ MAX_SWEEP_POINTS = 1_000_000_000   # beyond this, sweep asks for --allow-large (
 PROBE_POINTS = 2_048
 
 
-class ChunkBounds(Sequence[Chunk]):
+class ChunkBounds(Blocks):
     """Consecutive ``(start, stop)`` chunks of ``range(first, size)``, ``chunk_size`` long
-    (the last one shorter), computed on demand."""
+    (the last one shorter), computed on demand: ``pipeline.blocks.Blocks``, with the
+    ``--chunk-size`` checks."""
 
     def __init__(self, size: int, chunk_size: int, first: int = 0) -> None:
         if chunk_size < 1:
@@ -31,35 +34,11 @@ class ChunkBounds(Sequence[Chunk]):
         if chunk_size > MAX_CHUNK_SIZE:
             raise ConfigError(f"--chunk-size must be at most {MAX_CHUNK_SIZE:,} (got {chunk_size:,}): a chunk's "
                               "results are held in memory at once; expected a smaller chunk")
-        self.size, self.chunk_size, self.first = int(size), int(chunk_size), int(first)
-        self._starts = range(self.first, self.size, self.chunk_size)
+        super().__init__(size, chunk_size, first)
 
-    def __len__(self) -> int:
-        return len(self._starts)
-
-    @overload
-    def __getitem__(self, index: int) -> Chunk: ...
-
-    @overload
-    def __getitem__(self, index: slice) -> list[Chunk]: ...
-
-    def __getitem__(self, index: int | slice) -> Chunk | list[Chunk]:
-        if isinstance(index, slice):
-            return [self._chunk(s) for s in self._starts[index]]
-        return self._chunk(self._starts[index])
-
-    def _chunk(self, start: int) -> Chunk:
-        return start, min(start + self.chunk_size, self.size)
-
-    def __iter__(self) -> Iterator[Chunk]:
-        return (self._chunk(s) for s in self._starts)
-
-    def __eq__(self, other: object) -> bool:
-        if isinstance(other, ChunkBounds):
-            return (self.size, self.chunk_size, self.first) == (other.size, other.chunk_size, other.first)
-        if isinstance(other, (list, tuple)):
-            return len(self) == len(other) and all(a == tuple(b) for a, b in zip(self, other))
-        return NotImplemented
+    @property
+    def chunk_size(self) -> int:
+        return self.block
 
     def __repr__(self) -> str:
         return f"ChunkBounds(size={self.size}, chunk_size={self.chunk_size}, first={self.first})"

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from vehstab.errors import ConfigError, ModelError
 from vehstab.pipeline import analysis
+from vehstab.pipeline.blocks import CLASSIFY_BLOCK, Blocks      # points per classify call (why: there)
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.layers import present_layers
 from vehstab.stability.protocol import Column
@@ -28,11 +29,6 @@ from vehstab.stability.verdicts import ERROR_CODE
 from vehstab.sweep.grid import SweepGrid
 
 DEFAULT_CHUNK_SIZE = 50_000
-# Points per ``classify`` call inside a chunk: a chunk of 50,000 points makes (N, 6, 6)
-# temporaries of 14 MB, which fall out of cache; blocks of 8,192 ran ~30% faster, and
-# 4,096 another 4-20% (ideal fluid) and 14-16% (with hydrodynamics, whose (N, 8, 8)
-# temporaries are larger), CPU time, medians of 5 alternated with 2,048 and 8,192.
-CLASSIFY_BLOCK = 4_096
 DASK_HINT = "pip install 'vehstab[dask]'"
 Chunk = tuple[int, int]
 
@@ -93,8 +89,7 @@ def _classified(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> Chun
     not depend on the blocking; small blocks keep the temporaries in cache)."""
     if stop - start <= CLASSIFY_BLOCK:
         return _classified_block(grid, tol, start, stop)
-    return _concatenate([_classified_block(grid, tol, s, min(s + CLASSIFY_BLOCK, stop))
-                         for s in range(start, stop, CLASSIFY_BLOCK)])
+    return _concatenate([_classified_block(grid, tol, s, e) for s, e in Blocks(stop, CLASSIFY_BLOCK, start)])
 
 
 def _classified_block(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -> ChunkResult:

@@ -11,7 +11,7 @@
   (``pipeline.boundary.condition_roots``);
 * ``mechanism_flags`` (2-D, ideal layer): per cell, whether negative-energy modes exist
   and whether the fastest growth is complex (``stability.modes.signatures.krein_flags``),
-  classified in blocks of ``engine.CLASSIFY_BLOCK`` points so memory stays bounded.
+  classified in blocks of ``pipeline.blocks.CLASSIFY_BLOCK`` points so memory stays bounded.
 
 ``map_overlay`` gathers them for one map; ``output.maps`` only draws what it returns.
 """
@@ -29,7 +29,7 @@ from vehstab.stability.closed_form import Condition
 from vehstab.stability.ideal.theorems import THEOREM_IDS
 from vehstab.stability.modes.signatures import krein_flags
 from vehstab.stability.protocol import Layer
-from vehstab.sweep.engine import CLASSIFY_BLOCK
+from vehstab.pipeline.blocks import CLASSIFY_BLOCK, Blocks
 from vehstab.sweep.grid import SweepGrid, apply_parameters
 
 Array = NDArray[np.float64]
@@ -125,7 +125,7 @@ def dominant_theorem(theorem: NDArray[np.integer], family: str) -> str | None:
 def theorem_curves(grid: SweepGrid, theorem: str, fixed: dict[str, float], xname: str, yname: str,
                    x_range: tuple[float, float], y_range: tuple[float, float]) -> list[Curve]:
     """Each condition of ``theorem`` on a MESH x MESH mesh of the plotted plane, evaluated
-    a block of rows (about ``engine.CLASSIFY_BLOCK`` points) at a time: the whole mesh at
+    a block of rows (about ``pipeline.blocks.CLASSIFY_BLOCK`` points) at a time: the whole mesh at
     once built the mass properties and states of 90,000 vehicles, ~140 MB."""
     xs = np.linspace(*x_range, MESH)[None, :]
     ys = np.linspace(*y_range, MESH)[:, None]
@@ -160,11 +160,11 @@ def mechanism_flags(grid: SweepGrid, fixed: dict[str, float], xname: str, yname:
     byte a cell each, the plane's coordinates made a block at a time."""
     nx, ny = len(x), len(y)
     negative, complex_lead = np.zeros(nx * ny, bool), np.zeros(nx * ny, bool)
-    for start in range(0, nx * ny, CLASSIFY_BLOCK):
-        cells = np.arange(start, min(start + CLASSIFY_BLOCK, nx * ny))
+    for start, stop in Blocks(nx * ny, CLASSIFY_BLOCK):
+        cells = np.arange(start, stop)
         values = {k: np.full(cells.size, v) for k, v in fixed.items()}
         values.update({xname: x[cells // ny], yname: y[cells % ny]})
-        block = slice(start, start + cells.size)
+        block = slice(start, stop)
         negative[block], complex_lead[block] = krein_flags(classify(*apply_parameters(grid.vehicle, grid.motion,
                                                                                       values)))
     return negative.reshape(nx, ny), complex_lead.reshape(nx, ny)
