@@ -63,8 +63,15 @@ def _cases() -> dict[str, tuple[Any, Any]]:
     semiaxes = np.stack([np.linspace(0.9, 1.2, 5), np.full(5, 0.5), np.full(5, 0.3)], axis=-1)[:, None, :]
     state = StateMotion("spin", omega=np.stack([np.zeros(11), np.zeros(11), np.linspace(-1, 1, 11)], -1),
                         velocity=(0.0, 0.0, 0.0), gravity_direction=(0.0, 0.0, 1.0))
+    from vehstab.sweep.grid import apply_parameters
+
+    ap_vehicle, ap_motion = _speeds("remus100_autopilot", 1)
+    gains = apply_parameters(ap_vehicle, dataclasses.replace(ap_motion, speed=1.0), {
+        "control.gains.rudder.psi": np.linspace(0.0, 3.0, 4)[:, None],
+        "hydrodynamics.fins.0.area": np.linspace(0.005, 0.03, 3)[None, :]})
     return {
         "ideal": (vehicle, motion),
+        "batched gains and fins": gains,
         "dissipative, kinks": _speeds("remus100_finned", 23, -0.5, 2.0),
         "closed loop, margins": _speeds("remus100_autopilot", 23, 0.0, 3.0),
         "closed loop, shaping": _speeds("remus100_shaped", 13),

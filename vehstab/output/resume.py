@@ -294,7 +294,7 @@ def discard_stale(path: str) -> bool:
     """
     partial, state = side_files(path)
     try:
-        fd = os.open(partial, os.O_RDWR)
+        fd = os.open(partial, os.O_RDONLY)        # enough to take the lock
     except FileNotFoundError:
         fd = None
     except OSError:
