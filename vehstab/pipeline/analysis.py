@@ -22,7 +22,7 @@ from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
-from vehstab.pipeline.blocks import CLASSIFY_BLOCK, VECTOR_FAMILIES, Blocks, FlatBatch, motion_shape
+from vehstab.pipeline.blocks import CLASSIFY_BLOCK, VECTOR_FAMILIES, Blocks, FlatBatch, batch_shape, motion_shape
 from vehstab.stability.closed_form import ClosedFormResult, Condition
 from vehstab.stability.dissipative.layer import DissipativeTolerances
 from vehstab.stability.ideal.layer import closed_forms
@@ -156,11 +156,12 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     """
     _family(motion)
     try:
-        flat = FlatBatch.of(vehicle, motion)
+        size = int(np.prod(batch_shape(vehicle, motion), dtype=np.int64))
     except ValueError:
-        flat = None                     # shapes that do not broadcast: the unblocked path says so
-    if flat is None or flat.size <= CLASSIFY_BLOCK:
+        size = 0                        # shapes that do not broadcast: the unblocked path says so
+    if size <= CLASSIFY_BLOCK:
         return _classify_block(vehicle, motion, tolerances, dissipative_tolerances, fast)
+    flat = FlatBatch.of(vehicle, motion)
     parts = [_classify_block(*flat.take(start, stop), tolerances, dissipative_tolerances, fast)
              for start, stop in Blocks(flat.size, CLASSIFY_BLOCK)]
     batch = stack_batches(parts, flat.shape)

@@ -86,6 +86,12 @@ def motion_shape(motion: Any) -> tuple[int, ...]:
     return np.broadcast_shapes(*shapes) if shapes else ()
 
 
+def batch_shape(vehicle: Vehicle, motion: Any) -> tuple[int, ...]:
+    """The shape a vehicle's and a motion's fields broadcast to (a ValueError where they
+    do not), without broadcasting anything."""
+    return tuple(np.broadcast_shapes(vehicle.batch_shape(), motion_shape(motion)))
+
+
 def _flat(value: Any, shape: tuple[int, ...], trailing: int) -> Any:
     """A field broadcast to ``shape`` and flattened to one batch axis; a field without a
     batch of its own stays as it is (no copy per point of a shared value)."""
@@ -121,7 +127,7 @@ class FlatBatch:
     def of(cls, vehicle: Vehicle, motion: Any) -> "FlatBatch":
         """Broadcast once: the blocks then cost no copies (a ValueError where the
         shapes do not broadcast)."""
-        shape = np.broadcast_shapes(vehicle.batch_shape(), motion_shape(motion))
+        shape = batch_shape(vehicle, motion)
         fields: dict[str, Any] = {name: _flat(getattr(vehicle, name), shape, trailing)
                                   for name, trailing in VEHICLE_FIELDS.items() if getattr(vehicle, name) is not None}
         if vehicle.hydrodynamics is not None:
