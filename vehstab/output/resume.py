@@ -6,7 +6,8 @@ Two files beside PATH, in its directory, for as long as the run is unfinished:
   (the CSV header included);
 * ``.NAME.resume.json``: the state, a small JSON document: the run's ``fingerprint``, the
   number of ``points`` done, the ``bytes`` of the partial file that hold exactly their
-  rows, and the verdict ``counts`` so far.
+  rows and those bytes' ``sha256``, and the verdict ``counts`` so far.  Nothing in it is
+  trusted before it is checked (``output.resume_state``).
 
 After a chunk is written, the rows are flushed and fsynced, then the state is replaced
 atomically (at most once a second, and whenever the run stops).  On ``--resume`` the
@@ -21,7 +22,8 @@ spec and values, the format, the tolerances, the row schema and vehstab's versio
 state whose fingerprint differs is refused (exit 2): a changed run never resumes.  When
 the run completes, the partial file is renamed over PATH (keeping the old file's mode,
 ``output.atomic.commit``) and the state removed.  A run without ``--resume`` that
-completes removes a stale partial file and state of PATH.
+completes removes a stale partial file and state of PATH, but never those of a run that
+still holds the partial file's lock (a ``--resume`` run in progress).
 
 Only JSONL and CSV resume: netCDF and ``--plot`` are built at the end from results held
 in memory, which an interrupted run does not keep.
@@ -33,17 +35,18 @@ import hashlib
 import json
 import os
 import time
-from typing import Any, Optional
+from typing import Any, Collection, Mapping, Optional
 
 import numpy as np
 
 from vehstab.version import __version__
 from vehstab.errors import ConfigError, OutputError
 from vehstab.output.atomic import GuardedStream, commit, reason, remove_quietly, resolve
+from vehstab.output.resume_state import (HEADER_LINES, STATE_VERSION, StateCheck, check_fields, parse_state,
+                                         verify_partial)
 
-STATE_VERSION = 2                  # 2: counts per verdict layer
 CHECKPOINT_SECONDS = 1.0
-RESUMABLE_FORMATS = ("jsonl", "csv")
+RESUMABLE_FORMATS = tuple(HEADER_LINES)
 
 
 def side_files(path: str) -> tuple[str, str]:
@@ -66,16 +69,32 @@ def run_fingerprint(grid: Any, form: str, tolerances: dict[str, float]) -> str:
     return hashlib.sha256(json.dumps(document, sort_keys=True, default=repr).encode()).hexdigest()
 
 
-def _lock(fd: int, path: str) -> None:
+def _try_lock(fd: int) -> bool:
+    """Take the partial file's exclusive lock without waiting; False if another run holds it."""
     try:
         import fcntl
     except ImportError:                    # pragma: no cover - not on this platform
-        return
+        return True
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
+        return False
+    return True
+
+
+def _lock(fd: int, path: str) -> None:
+    if not _try_lock(fd):
         raise OutputError(f"--output {path!r}: another vehstab sweep is writing it (its partial rows are "
-                          "locked); expected one run per output file") from None
+                          "locked); expected one run per output file")
+
+
+def _names_the_file(fd: int, name: str) -> bool:
+    """Whether ``name`` still names the file open as ``fd`` (not removed or replaced since)."""
+    try:
+        here, there = os.fstat(fd), os.stat(name)
+    except OSError:
+        return False
+    return (here.st_dev, here.st_ino) == (there.st_dev, there.st_ino)
 
 
 def _copy(counts: dict[str, dict[str, int]]) -> dict[str, dict[str, int]]:
@@ -86,14 +105,21 @@ def _copy(counts: dict[str, dict[str, int]]) -> dict[str, dict[str, int]]:
 class ResumableOutput:
     """The partial rows of ``path`` and their state; ``open`` starts or continues a run."""
 
-    def __init__(self, path: str, fingerprint: str, total: int) -> None:
+    def __init__(self, path: str, fingerprint: str, total: int, form: str = "jsonl",
+                 words: Optional[Mapping[str, Collection[str]]] = None) -> None:
+        """``form``: jsonl or csv; ``words``: each layer's verdict words, which the counts
+        of a state must use (None: not checked)."""
         self.path, self.fingerprint, self.total = path, fingerprint, int(total)
+        self.form, self.words = form, words
         self.partial, self.state_path = side_files(path)
+        self._check_state = StateCheck(self.state_path, self.partial)
+        self._digest = hashlib.sha256()     # of the partial file's first self._hashed bytes
+        self._hashed = 0
         self.done = 0
         self.counts: dict[str, dict[str, int]] = {}
         self.resumed = False
         self.first = 0                      # the point this run started at
-        self._recorded: Optional[tuple[int, int, dict]] = None
+        self._recorded: Optional[tuple[int, int, str, dict]] = None
         self._saved_at = 0.0
         self.stream: Optional[GuardedStream] = None
 
@@ -102,26 +128,45 @@ class ResumableOutput:
     def open(self) -> "ResumableOutput":
         """Open the partial file: cut back to the state's bytes when the state matches this
         run, new (empty) when there is no state; a state of another run is refused."""
-        state = self._read_state()
-        if state is not None:
-            self._check(state)
+        existed = os.path.exists(self.partial)
+        fd = self._open_locked()
         try:
-            fd = os.open(self.partial, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
-            raise OutputError(f"--output {self.path!r}: cannot create its partial rows {self.partial!r} "
-                              f"({reason(exc)})") from None
-        try:
-            _lock(fd, self.path)
+            # Read under the lock: a run without --resume removes the state only while it
+            # holds the lock itself (``discard_stale``).
+            state = self._read_state()
             if state is not None:
+                self._check(state)
                 self._continue(fd, state)
             else:
                 os.ftruncate(fd, 0)
         except BaseException:
+            if not existed:
+                remove_quietly(self.partial)      # a refused run leaves the folder as it found it
             os.close(fd)
             raise
         raw = os.fdopen(fd, "a", encoding="utf-8", newline="")
         self.stream = GuardedStream(raw, self.path, "--output")
         return self
+
+    def _open_locked(self) -> int:
+        """The partial file, created if missing, open and locked; reopened when a cleanup
+        removed it between the open and the lock (the lock would then guard nothing)."""
+        for _ in range(3):
+            try:
+                fd = os.open(self.partial, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise OutputError(f"--output {self.path!r}: cannot create its partial rows {self.partial!r} "
+                                  f"({reason(exc)})") from None
+            try:
+                _lock(fd, self.path)
+            except BaseException:
+                os.close(fd)
+                raise
+            if _names_the_file(fd, self.partial):
+                return fd
+            os.close(fd)
+        raise OutputError(f"--output {self.path!r}: its partial rows {self.partial!r} keep being removed by "
+                          "another vehstab sweep; expected one run per output file")
 
     def _read_state(self) -> Optional[dict]:
         try:
@@ -140,25 +185,25 @@ class ResumableOutput:
         return state
 
     def _check(self, state: dict) -> None:
-        if state.get("fingerprint") != self.fingerprint:
+        check_fields(state, self._check_state)
+        if state["fingerprint"] != self.fingerprint:
             raise ConfigError(f"--resume: the interrupted run of {self.path!r} ({state.get('points', 0):,} of "
                               f"{state.get('total', 0):,} points done) had another config, grid, format or "
                               "vehstab version, so it cannot be continued; expected the same command as the "
                               "interrupted run, or run without --resume to start over")
 
     def _continue(self, fd: int, state: dict) -> None:
-        size = os.fstat(fd).st_size
-        wanted = int(state["bytes"])
-        if size < wanted:
-            raise ConfigError(f"--resume: the partial rows {self.partial!r} hold {size:,} bytes, fewer than the "
-                              f"{wanted:,} its state records, so they cannot be continued; expected them "
-                              "untouched, or run without --resume to start over")
-        os.ftruncate(fd, wanted)
-        self.done = int(state["points"])
-        self.counts = {layer: {k: int(v) for k, v in tally.items()} for layer, tally in state["counts"].items()}
+        """Trust the state only once it and the rows it points at check out
+        (``output.resume_state``), then cut the rows back to it."""
+        checked = parse_state(state, self._check_state, self.total, self.words)
+        self._digest = verify_partial(checked, self.form, self._check_state)
+        self._hashed = checked.bytes
+        os.ftruncate(fd, checked.bytes)
+        self.done = checked.points
+        self.counts = checked.counts
         self.resumed = True
         self.first = self.done
-        self._recorded = (self.done, wanted, _copy(self.counts))
+        self._recorded = (self.done, checked.bytes, checked.sha256, _copy(self.counts))
 
     # ---------------------------------------------------------------- progress
 
@@ -168,7 +213,7 @@ class ResumableOutput:
         assert self.stream is not None
         self.stream.flush()
         size = os.fstat(self.stream.fileno()).st_size
-        self._recorded = (int(done), size, _copy(counts))
+        self._recorded = (int(done), size, self._hash_to(size), _copy(counts))
         if time.monotonic() - self._saved_at >= CHECKPOINT_SECONDS:
             self.checkpoint()
 
@@ -176,10 +221,11 @@ class ResumableOutput:
         """Make the recorded rows durable, then replace the state that points at them."""
         if self._recorded is None or self.stream is None:
             return
-        done, size, counts = self._recorded
+        done, size, sha256, counts = self._recorded
         self.stream.sync()
         state = {"state_version": STATE_VERSION, "fingerprint": self.fingerprint, "output": self.path,
-                 "points": done, "total": self.total, "bytes": size, "counts": counts, "vehstab": __version__}
+                 "points": done, "total": self.total, "bytes": size, "sha256": sha256, "counts": counts,
+                 "vehstab": __version__}
         tmp = self.state_path + ".tmp"
         try:
             with open(tmp, "w", encoding="utf-8") as fh:
@@ -192,6 +238,25 @@ class ResumableOutput:
             raise OutputError(f"--output {self.path!r}: cannot save the resume state {self.state_path!r} "
                               f"({reason(exc)})") from None
         self._saved_at = time.monotonic()
+
+    def _hash_to(self, size: int) -> str:
+        """The SHA-256 of the partial file's first ``size`` bytes, hashing only the bytes
+        written since the last call (read back from the file: what the state vouches for
+        is what is on disk)."""
+        if self._hashed < size:
+            try:
+                with open(self.partial, "rb") as source:    # not the writer's fd: its offset is the writes'
+                    source.seek(self._hashed)
+                    while self._hashed < size:
+                        block = source.read(min(size - self._hashed, 1 << 20))
+                        if not block:
+                            raise OSError(0, "the file shrank while being written")
+                        self._digest.update(block)
+                        self._hashed += len(block)
+            except OSError as exc:
+                raise OutputError(f"--output {self.path!r}: cannot read back its partial rows {self.partial!r} "
+                                  f"({reason(exc)})") from None
+        return self._digest.hexdigest()
 
     @property
     def recorded_points(self) -> int:
@@ -219,9 +284,30 @@ class ResumableOutput:
                     pass
 
 
-def discard_stale(path: str) -> None:
-    """Remove the partial rows and state of an earlier run of ``path`` (a run without
-    ``--resume`` just replaced the file)."""
-    for side in side_files(path):
-        if os.path.isfile(side):
-            remove_quietly(side)
+def discard_stale(path: str) -> bool:
+    """Remove the partial rows and state of an earlier, stopped run of ``path`` (a run
+    without ``--resume`` just replaced the file); False, and both left alone, while a
+    ``--resume`` run holds the partial file's lock (it is still running).
+
+    The files are removed under the lock, so that a run starting meanwhile either sees
+    them whole or not at all (``ResumableOutput.open``).
+    """
+    partial, state = side_files(path)
+    try:
+        fd = os.open(partial, os.O_RDONLY)        # enough to take the lock
+    except FileNotFoundError:
+        fd = None
+    except OSError:
+        return False                       # not ours to judge: leave it
+    try:
+        if fd is not None:
+            if not _try_lock(fd):
+                return False
+            if _names_the_file(fd, partial):
+                remove_quietly(partial)
+        if os.path.isfile(state):
+            remove_quietly(state)
+    finally:
+        if fd is not None:
+            os.close(fd)
+    return True
