@@ -7,6 +7,7 @@ import io
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 from rich.cells import cell_len
 from rich.console import Console
@@ -61,6 +62,10 @@ def test_verdict_and_growth_are_never_cut(config: Path, width: int) -> None:
             growth = next(ln for ln in lines[k:] if ln.startswith("  growth "))
             assert re.fullmatch(rf"\s+verdict\s+{r['verdict']}\s*", verdict), verdict
             assert re.fullmatch(rf"\s+growth\s+{re.escape(_growth_text(r))} 1/s\s*", growth), growth
+        elif " ideal fluid " in text.split("\nWhy\n")[0]:
+            # the stacked layout: each layer's verdict, its growth rate on the line below
+            assert re.search(rf"│ {r['verdict']}\s+│", lines[k]), lines[k]
+            assert re.match(rf"│[^│]*│ {re.escape(_growth_text(r))} 1/s\s+│", lines[k + 1]), lines[k + 1]
         else:
             assert re.search(rf"│ {r['verdict']}\s+│", lines[k]), lines[k]
             assert re.search(rf"\s{re.escape(_growth_text(r))} │", lines[k]), lines[k]
@@ -89,3 +94,31 @@ def test_write_table_honours_columns_when_not_a_terminal(monkeypatch: pytest.Mon
         out = io.StringIO()
         write_table(doc, out)
         assert max(cell_len(line) for line in out.getvalue().splitlines()) <= width
+
+
+@pytest.mark.parametrize("width", [80, 120])
+def test_a_multi_layer_config_is_a_table_at_80_and_120_columns(width: int) -> None:
+    """Used to: at 120 columns the autopilot's steady motions became a vertical list and
+    its margins prose ("disk α ⏎ 1.57").  Now both are tables, and every layer's verdict
+    stands in its own column with its growth rate under it."""
+    from vehstab.output.margins_table import print_margins
+
+    doc = _document(Path(CONFIGS[0]).parent / "remus100_autopilot.yaml")
+    out = io.StringIO()
+    console = Console(file=out, width=width, highlight=False, soft_wrap=False, color_system=None)
+    print_results(console, doc["results"])
+    print_margins(console, doc["results"])
+    text = out.getvalue()
+    assert max(cell_len(line) for line in text.splitlines()) <= width
+    assert "┃ motion " in text and " ideal fluid " in text and " closed loop " in text
+    assert "\n  motion " not in text                                        # no vertical list
+    assert "Loop margins" in text and " • " not in text.split("Loop margins", 1)[1]   # no prose
+    margins = text.split("Loop margins", 1)[1]
+    for r in doc["results"]:
+        for m in r["closed_loop"]["margins"]:
+            lower = m["gain_margin"]["lower"]
+            cell = "−∞" if lower is None else f"{20 * np.log10(lower):+.1f}".replace("-", "−")
+            assert f"{cell} / +∞" in margins
+            assert f"{m['phase_margin']:.3g}° at {m['phase_margin_frequency']:.4g} rad/s" in margins
+            assert f"±{m['disk_margin']['phase']:.3g}°" in margins
+    assert " any " not in margins and "deg" not in margins                   # one unit style

@@ -143,24 +143,52 @@ def _row_cells(r: dict[str, Any], short_form: bool = False,
     return cells, notes
 
 
+# How the steady motions are laid out, widest first (``print_results`` takes the first
+# that fits): "wide", a verdict and a growth column per layer; "stacked", one column per
+# layer with the growth under the verdict; "stacked-bare", the same without the closed-form
+# column, whose text then leads the motion's notes.
+LAYOUTS = ("wide", "stacked", "stacked-bare")
+
+
+def _layout(results: list[dict[str, Any]], layout: str,
+            short_form: bool = True) -> tuple[tuple[tuple[str, bool], ...], list[list[str]]]:
+    """The (header, wraps) columns and the rows of cells of ``layout`` (without notes)."""
+    layers = _layers(results)
+    rows = [_row_cells(r, short_form, layers)[0] for r in results]
+    if layout == "wide":
+        return _columns(results), rows
+    headers = [("motion", True), ("ideal fluid", False),
+               *((_LAYER_COLUMNS[name][2][0], False) for name in layers), ("E–C\nmargin", False)]
+    stacked = []
+    for cells in rows:
+        pairs = [cells[k:k + 2] for k in range(1, 2 + 2 * len(layers), 2)]
+        stacked.append([cells[0], *(f"{v}\n{g} 1/s" if g != "—" else v for v, g in pairs), cells[-2],
+                        *([cells[-1]] if layout == "stacked" else [])])
+    if layout == "stacked":
+        headers.append(("closed form", True))
+    return tuple(headers), stacked
+
+
 def results_table(results: list[dict[str, Any]], with_notes: bool = True,
-                  widths: list[int] | None = None) -> Table:
+                  widths: list[int] | None = None, layout: str = "wide") -> Table:
     """The steady motions as a table; ``with_notes`` adds the "why" column (without it,
-    the closed-form column is in its short form, to fit an 80-column terminal).
+    the closed-form column is in its short form, to fit an 80-column terminal).  ``layout``
+    is one of ``LAYOUTS``.
 
     The verdict, growth and margin columns never wrap (a verdict is one word, and the
     one the user came for); the motion and closed-form columns wrap instead.
     """
     t = Table(title="Steady motions", title_justify="left", show_lines=True)
-    for k, (col, wraps) in enumerate(_columns(results)):
-        numeric = "growth" in col or "margin" in col
+    columns, rows = _layout(results, layout, short_form=not with_notes)
+    for k, (col, wraps) in enumerate(columns):
+        numeric = layout == "wide" and ("growth" in col or "margin" in col) or "margin" in col
         kw = {"no_wrap": True, **({"justify": "right"} if numeric else {})} if not wraps else {}
         t.add_column(col, **kw, **({"width": widths[k]} if widths else {}))
     if with_notes:
         t.add_column("why", ratio=1)
     layers = _layers(results)
-    for r in results:
-        cells, notes = _row_cells(r, short_form=not with_notes, layers=layers)
+    for r, cells in zip(results, rows):
+        notes = _row_cells(r, short_form=not with_notes, layers=layers)[1]
         t.add_row(*cells, *(["\n".join(f"• {n}" for n in notes)] if with_notes else []))
     return t
 
@@ -176,32 +204,37 @@ def print_bullets(console: Console, heading: str, items: list[str]) -> None:
     console.print(grid)
 
 
-def print_notes(console: Console, results: list[dict[str, Any]]) -> None:
-    """The notes of each motion under its name, as bullets with a hanging indent."""
-    for r in results:
-        print_bullets(console, r["name"], _row_cells(r, layers=_layers(results))[1])
-
-
-def _extents(results: list[dict[str, Any]], short_form: bool = True) -> list[tuple[int, int]]:
-    """(narrowest, natural) width of each column of ``results_table(with_notes=False)``:
-    a wrapping column can go down to its longest word, a no-wrap one not below its widest line."""
-    headers, wraps = zip(*_columns(results))
+def print_notes(console: Console, results: list[dict[str, Any]], closed_form: bool = False) -> None:
+    """The notes of each motion under its name, as bullets with a hanging indent
+    (``closed_form``: led by the closed-form check, which the table did not show)."""
     layers = _layers(results)
-    columns = zip(headers, *[_row_cells(r, short_form, layers)[0] for r in results])
+    for r in results:
+        cells, notes = _row_cells(r, layers=layers)
+        lead = [f"closed form: {' / '.join(cells[-1].splitlines())}"] if closed_form and cells[-1] != "—" else []
+        print_bullets(console, r["name"], lead + notes)
+
+
+def _extents(results: list[dict[str, Any]], short_form: bool = True,
+             layout: str = "wide") -> list[tuple[int, int]]:
+    """(narrowest, natural) width of each column of ``results_table(with_notes=False,
+    layout=layout)``: a wrapping column can go down to its longest word, a no-wrap one not
+    below its widest line."""
+    columns, rows = _layout(results, layout, short_form)
+    headers, wraps = zip(*columns)
     out = []
-    for wrap, texts in zip(wraps, columns):
+    for wrap, texts in zip(wraps, zip(headers, *rows)):
         lines = [line for text in texts for line in Text.from_markup(text).plain.split("\n")]
         natural = max(cell_len(x) for x in lines)
         out.append((max(cell_len(w) for line in lines for w in line.split()) if wrap else natural, natural))
     return out
 
 
-def _column_widths(results: list[dict[str, Any]], width: int) -> list[int] | None:
+def _column_widths(results: list[dict[str, Any]], width: int, layout: str = "wide") -> list[int] | None:
     """Widths (without padding) that fit the table in ``width`` columns and cut no word:
     each column at its narrowest, then the spare room to the wrapping columns up to their
     natural widths, smallest need first; None if no such widths exist.  (rich's own
     shrinking can cut a long word with an ellipsis.)"""
-    extents = _extents(results)
+    extents = _extents(results, layout=layout)
     room = width - (3 * len(extents) + 1) - sum(lo for lo, _ in extents)
     if room < 0:
         return None
@@ -215,32 +248,35 @@ def _column_widths(results: list[dict[str, Any]], width: int) -> list[int] | Non
 
 def print_results(console: Console, results: list[dict[str, Any]]) -> None:
     """The results table, with its notes in a column when that column gets at least
-    NOTES_MIN_WIDTH characters, and otherwise as a list after the table.  A terminal too
-    narrow even for the table without notes gets one block per motion instead, so that
-    no verdict or growth rate is ever cut."""
+    NOTES_MIN_WIDTH characters, and otherwise as a list after the table, in the first of
+    ``LAYOUTS`` that fits.  A terminal too narrow even for those gets one block per motion
+    instead, so that no verdict or growth rate is ever cut."""
     width = console.width
     natural = sum(hi for _, hi in _extents(results, short_form=False)) + 3 * len(_columns(results)) + 1
     if width - natural >= NOTES_MIN_WIDTH + 3:
         console.print(results_table(results))
         return
-    widths = _column_widths(results, width)
-    if widths is not None:
-        console.print(results_table(results, with_notes=False, widths=widths))
-    else:
-        console.print("Steady motions")
-        layers = _layers(results)
-        keys = ("  motion", "  verdict", "  growth",
-                *(f"  {label}" for name in layers for label in _LAYER_COLUMNS[name][2]), "  E–C margin",
-                "  closed form")
-        for r in results:
-            cells, _ = _row_cells(r, short_form=True, layers=layers)
-            block = Table.grid(padding=(0, 1))
-            block.add_column(no_wrap=True)
-            block.add_column(ratio=1)
-            for key, value in zip(keys, (" ".join(cells[0].splitlines()[1:]), *cells[1:])):
-                block.add_row(key, value + (" 1/s" if key.endswith("growth") else ""))
-            console.print(cells[0].splitlines()[0])
-            console.print(block)
+    for layout in LAYOUTS if _layers(results) else LAYOUTS[:1]:
+        widths = _column_widths(results, width, layout)
+        if widths is not None:
+            console.print(results_table(results, with_notes=False, widths=widths, layout=layout))
+            console.print("[bold]Why[/bold]")
+            print_notes(console, results, closed_form=layout == "stacked-bare")
+            return
+    console.print("Steady motions")
+    layers = _layers(results)
+    keys = ("  motion", "  verdict", "  growth",
+            *(f"  {label}" for name in layers for label in _LAYER_COLUMNS[name][2]), "  E–C margin",
+            "  closed form")
+    for r in results:
+        cells, _ = _row_cells(r, short_form=True, layers=layers)
+        block = Table.grid(padding=(0, 1))
+        block.add_column(no_wrap=True)
+        block.add_column(ratio=1)
+        for key, value in zip(keys, (" ".join(cells[0].splitlines()[1:]), *cells[1:])):
+            block.add_row(key, value + (" 1/s" if key.endswith("growth") else ""))
+        console.print(cells[0].splitlines()[0])
+        console.print(block)
     console.print("[bold]Why[/bold]")
     print_notes(console, results)
 
@@ -333,64 +369,4 @@ def print_modes(console: Console, results: list[dict[str, Any]]) -> None:
             print_bullets(console, r["name"], lines)
 
 
-MARGINS_TITLE = "Loop margins (one loop broken at its actuator, the others closed)"
-MARGIN_COLUMNS = ("motion", "loop", "gain down to", "gain up to", "phase margin", "at ω", "delay margin",
-                  "disk α", "disk gain", "disk phase")
-
-
-def _factor(x: float | None, none: str) -> str:
-    """A gain factor with its dB: '×0.0668 (−23.5 dB)'; ``none`` where there is no margin."""
-    if x is None:
-        return none
-    import math
-
-    return f"×{x:.3g} ({20 * math.log10(x):+.1f} dB)" if x > 0 else f"×{x:.3g}"
-
-
-def _margin_cells(m: dict[str, Any]) -> list[str]:
-    """The cells of one loop's margins (docs/autopilot.md): ``any`` where the loop keeps its
-    stability for every gain factor down to 10^-6 or up to 10^6."""
-    if m["phase_margin"] is None and m["gain_margin"]["lower"] is None and m["gain_margin"]["upper"] is None:
-        return [m["actuator"], "—", "—", "—", "—", "—", "—", "—", "—"]
-    pm = m["phase_margin"]
-    at = "—" if m.get("phase_margin_frequency") is None else f"{m['phase_margin_frequency']:.4g} rad/s"
-    disk = m["disk_margin"]
-    low, high = disk["gain"]
-    gain = "—" if disk["alpha"] is None else f"{_num(low, '.3g')} – {'∞' if high is None else _num(high, '.3g')}"
-    return [m["actuator"], _factor(m["gain_margin"]["lower"], "any"), _factor(m["gain_margin"]["upper"], "any"),
-            "no crossover" if pm is None else f"{pm:.3g}°", at,
-            "—" if m["delay_margin"] is None else f"{m['delay_margin']:.3g} s",
-            _num(disk["alpha"], ".3g"), gain, "—" if disk["phase"] is None else f"±{disk['phase']:.3g}°"]
-
-
-def _margin_rows(results: list[dict[str, Any]]) -> list[list[str]]:
-    rows = []
-    for r in results:
-        loops = (r.get("closed_loop") or {}).get("margins") or []
-        rows += [[r["name"] if k == 0 else "", *_margin_cells(m)] for k, m in enumerate(loops)]
-    return rows
-
-
-def print_margins(console: Console, results: list[dict[str, Any]]) -> None:
-    """The loop-at-a-time margins of an autopilot's loops, where the closed loop is
-    asymptotically stable; one line per loop where the table does not fit."""
-    from rich.measure import Measurement
-
-    rows = _margin_rows(results)
-    if not rows:
-        return
-    t = Table(title=MARGINS_TITLE, title_justify="left")
-    for c, col in enumerate(MARGIN_COLUMNS):
-        t.add_column(col, justify="left" if c < 2 else "right", no_wrap=True)
-    for row in rows:
-        t.add_row(*row)
-    if Measurement.get(console, console.options.update(max_width=10_000), t).maximum <= console.width:
-        console.print(t)
-        return
-    console.print(MARGINS_TITLE)
-    motion = ""
-    for row in rows:
-        motion = row[0] or motion
-        cells = dict(zip(MARGIN_COLUMNS[2:], row[2:]))
-        text = ", ".join(f"{k} {v}" for k, v in cells.items() if v != "—")
-        print_bullets(console, f"{motion} / {row[1]}", [text or "no margins (not asymptotically stable)"])
+from vehstab.output.margins_table import print_margins  # noqa: E402  (the margins' own module)

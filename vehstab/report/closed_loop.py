@@ -189,6 +189,6 @@ def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int) ->
             continue
         if len(m["crossover_frequencies"]) > 1:
             freqs = ", ".join(f"{w:.4g}" for w in m["crossover_frequencies"])
-            notes.append(f"the {m['actuator']} loop crosses |L| = 1 {len(m['crossover_frequencies'])} times ({freqs} "
-                         f"rad/s); its phase margin is the smallest, {m['phase_margin']:.4g} deg")
+            notes.append(f"the {m['actuator']} loop crosses |L| = 1 at {len(m['crossover_frequencies'])} frequencies "
+                         f"({freqs} rad/s); its phase margin is the smallest there, {m['phase_margin']:.4g}°")
     return notes
