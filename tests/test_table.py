@@ -122,3 +122,21 @@ def test_a_multi_layer_config_is_a_table_at_80_and_120_columns(width: int) -> No
             assert f"{m['phase_margin']:.3g}° at {m['phase_margin_frequency']:.4g} rad/s" in margins
             assert f"±{m['disk_margin']['phase']:.3g}°" in margins
     assert " any " not in margins and "deg" not in margins                   # one unit style
+
+
+@pytest.mark.parametrize("width", ["80", "120"])
+def test_ascii_tables_spell_units_in_words(width: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Used to: on an ASCII stream each character was spelled by one ('±85°' read '~85o',
+    '∞' read '8').  Now the tables' text is spelled in words before it is laid out, so the
+    columns still fit and line up."""
+    from typer.testing import CliRunner
+
+    from vehstab.cli.app import app
+
+    monkeypatch.setenv("COLUMNS", width)
+    res = CliRunner(charset="ascii").invoke(app, ["analyze", str(Path(CONFIGS[0]).parent / "remus100_autopilot.yaml")])
+    assert res.exit_code == 0, res.stderr
+    out = res.stdout_bytes.decode("ascii")
+    assert max(len(line) for line in out.splitlines()) <= int(width)
+    assert "+/-85 deg" in out and "/ +inf" in out and "kg/m^3" in out
+    assert not re.search(r"~\d|\do\b|[-+]8\b", out), out

@@ -16,6 +16,8 @@ from rich.console import Console
 from rich.measure import Measurement
 from rich.table import Table
 
+from vehstab.output.console import spell
+
 MARGINS_TITLE = "Loop margins (one loop broken at its actuator, the others closed)"
 DISK_TITLE = "Disk margins (the gain and phase the loop tolerates together)"
 LOOP_COLUMNS = ("motion", "loop", "gain margin dB\ndown / up", "phase margin", "delay margin")
@@ -67,6 +69,7 @@ def _table(title: str, columns: tuple[str, ...], body: list[list[str]]) -> Table
 
 
 def _fits(console: Console, table: Table) -> bool:
+    spell(console, table)
     return Measurement.get(console, console.options.update(max_width=10_000), table).maximum <= console.width
 
 

@@ -22,12 +22,12 @@ def _g(x: Any, fmt: str = ".4g") -> str:
 
 def write_simulation_table(document: dict[str, Any], stream: IO[str]) -> None:
     """One small rich table per run."""
-    from rich.console import Console
     from rich.table import Table
 
+    from vehstab.output.console import table_console
     from vehstab.output.table import VERDICT_STYLE
 
-    console = Console(file=stream, highlight=False, soft_wrap=False, width=None if stream.isatty() else 120)
+    console = table_console(stream, None if stream.isatty() else 120, soft_wrap=False)
     console.print(f"[bold]Vehicle:[/bold] {document['vehicle'].get('name') or '(unnamed)'}")
     for note in document["notes"]:
         console.print(f"[dim]note: {note}[/dim]")

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import os
-from typing import IO, Any
+from typing import IO, Any, Callable
 
 from rich.console import Console
 from rich.cells import cell_len
 from rich.table import Table
 from rich.text import Text
+
+from vehstab.output.console import table_console, words
 
 VERDICT_STYLE = {
     "lyapunov_stable": "bold green",
@@ -214,12 +216,14 @@ def print_notes(console: Console, results: list[dict[str, Any]], closed_form: bo
         print_bullets(console, r["name"], lead + notes)
 
 
-def _extents(results: list[dict[str, Any]], short_form: bool = True,
-             layout: str = "wide") -> list[tuple[int, int]]:
+def _extents(results: list[dict[str, Any]], short_form: bool = True, layout: str = "wide",
+             spelled: Callable[[str], str] = str) -> list[tuple[int, int]]:
     """(narrowest, natural) width of each column of ``results_table(with_notes=False,
-    layout=layout)``: a wrapping column can go down to its longest word, a no-wrap one not
-    below its widest line."""
+    layout=layout)``, its text ``spelled`` as the console will print it: a wrapping column
+    can go down to its longest word, a no-wrap one not below its widest line."""
     columns, rows = _layout(results, layout, short_form)
+    columns = tuple((spelled(h), wrap) for h, wrap in columns)
+    rows = [[spelled(cell) for cell in cells] for cells in rows]
     headers, wraps = zip(*columns)
     out = []
     for wrap, texts in zip(wraps, zip(headers, *rows)):
@@ -229,12 +233,13 @@ def _extents(results: list[dict[str, Any]], short_form: bool = True,
     return out
 
 
-def _column_widths(results: list[dict[str, Any]], width: int, layout: str = "wide") -> list[int] | None:
+def _column_widths(results: list[dict[str, Any]], width: int, layout: str = "wide",
+                   spelled: Callable[[str], str] = str) -> list[int] | None:
     """Widths (without padding) that fit the table in ``width`` columns and cut no word:
     each column at its narrowest, then the spare room to the wrapping columns up to their
     natural widths, smallest need first; None if no such widths exist.  (rich's own
     shrinking can cut a long word with an ellipsis.)"""
-    extents = _extents(results, layout=layout)
+    extents = _extents(results, layout=layout, spelled=spelled)
     room = width - (3 * len(extents) + 1) - sum(lo for lo, _ in extents)
     if room < 0:
         return None
@@ -251,13 +256,13 @@ def print_results(console: Console, results: list[dict[str, Any]]) -> None:
     NOTES_MIN_WIDTH characters, and otherwise as a list after the table, in the first of
     ``LAYOUTS`` that fits.  A terminal too narrow even for those gets one block per motion
     instead, so that no verdict or growth rate is ever cut."""
-    width = console.width
-    natural = sum(hi for _, hi in _extents(results, short_form=False)) + 3 * len(_columns(results)) + 1
+    width, spelled = console.width, words(console)
+    natural = sum(hi for _, hi in _extents(results, short_form=False, spelled=spelled)) + 3 * len(_columns(results)) + 1
     if width - natural >= NOTES_MIN_WIDTH + 3:
         console.print(results_table(results))
         return
     for layout in LAYOUTS if _layers(results) else LAYOUTS[:1]:
-        widths = _column_widths(results, width, layout)
+        widths = _column_widths(results, width, layout, spelled)
         if widths is not None:
             console.print(results_table(results, with_notes=False, widths=widths, layout=layout))
             console.print("[bold]Why[/bold]")
@@ -291,7 +296,7 @@ def console_width(stream: IO[str]) -> int | None:
 
 def write_table(document: dict[str, Any], stream: IO[str]) -> None:
     """Render the analysis document as rich tables on ``stream``."""
-    console = Console(file=stream, highlight=False, soft_wrap=False, width=console_width(stream))
+    console = table_console(stream, console_width(stream), soft_wrap=False)
     console.print(vehicle_table(document["vehicle"]))
     for note in document.get("notes", []):
         console.print(f"[dim]note: {note}[/dim]")

@@ -1,0 +1,79 @@
+"""The rich console every table is printed through.
+
+On a stream whose encoding is not UTF-8 (``PYTHONIOENCODING=ascii``, a Windows console)
+the streams' error handler (``cli.streams``) spells each character it cannot encode by one
+ASCII character, so that a table laid out for the original keeps its columns; but one
+character cannot say "±85°" ("~85o").  So on such a stream the tables' own text is spelled
+in ASCII words *before* rich lays them out (``ASCII_WORDS``: "+/-85 deg", "inf", "->"),
+and what is left falls to the one-character spellings.
+"""
+
+from __future__ import annotations
+
+from typing import IO, Any, Callable
+
+from rich.console import Console, RenderHook
+from rich.table import Table
+
+ASCII_WORDS = {"±": "+/-", "°": " deg", "∞": "inf", "→": "->", "←": "<-", "≥": ">=", "≤": "<=", "≠": "!=",
+               "²": "^2", "³": "^3", "√": "sqrt", "×": "x", "−": "-", "–": "-", "—": "-", "…": "..."}
+
+
+def ascii_words(text: str) -> str:
+    """``text`` with each character of ``ASCII_WORDS`` spelled in ASCII."""
+    for char, word in ASCII_WORDS.items():
+        text = text.replace(char, word)
+    return text
+
+
+def _spelled(cell: Any) -> Any:
+    return ascii_words(cell) if isinstance(cell, str) else cell
+
+
+class _AsciiTables(RenderHook):
+    """Spells every table's title, headers and cells (nested tables too) in ASCII words."""
+
+    def process_renderables(self, renderables: list) -> list:
+        for renderable in renderables:
+            self._spell(renderable)
+        return renderables
+
+    def _spell(self, table: Any) -> None:
+        if not isinstance(table, Table):
+            return
+        table.title = _spelled(table.title)
+        for column in table.columns:
+            column.header = _spelled(column.header)
+            column._cells = [_spelled(cell) for cell in column._cells]     # noqa: SLF001 (rich keeps them here)
+            for cell in column._cells:                                    # noqa: SLF001
+                self._spell(cell)
+
+
+def spell(console: Console, table: Any) -> Any:
+    """``table`` spelled as ``console`` will print it: to measure it before it is printed
+    (a width decided on the original text would not hold for the spelled one)."""
+    for hook in getattr(console, "_render_hooks", []):
+        if isinstance(hook, _AsciiTables):
+            hook._spell(table)                                             # noqa: SLF001
+    return table
+
+
+def words(console: Console) -> Callable[[str], str]:
+    """How ``console`` spells a cell's text (``ascii_words``, or as it is)."""
+    return ascii_words if any(isinstance(h, _AsciiTables) for h in getattr(console, "_render_hooks", [])) \
+        else (lambda text: text)
+
+
+def _is_utf(stream: IO[str]) -> bool:
+    encoding = (getattr(stream, "encoding", None) or "utf-8").lower().replace("_", "-")
+    return encoding.startswith("utf")
+
+
+def table_console(stream: IO[str], width: int | None, **options: Any) -> Console:
+    """A console on ``stream`` of ``width`` columns (None: the terminal's) for tables,
+    spelling them in ASCII words where the stream cannot encode them."""
+    console = Console(file=stream, highlight=False, width=width, **options)
+    if not _is_utf(stream):
+        console.push_render_hook(_AsciiTables())
+    return console
+
