@@ -11,11 +11,12 @@ user's environment refused (``OutputError``), 3 an internal or numerical failure
 from __future__ import annotations
 
 import errno
+import os
 import sys
 import traceback
 import warnings
 from enum import Enum
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Mapping, Optional, TypeVar
 
 import typer
 
@@ -26,6 +27,33 @@ EXIT_OK, EXIT_FAIL_ON, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
 
 CONFIG_HELP = "Vehicle YAML file (schema in docs/configuration.md), or - to read standard input."
 DEBUG_HELP = "Show the Python traceback of an internal failure."
+
+
+FormatT = TypeVar("FormatT", bound=Enum)
+
+
+def output_format(chosen: Optional[FormatT], output: Optional[str], suffixes: Mapping[str, FormatT],
+                  default: FormatT) -> FormatT:
+    """The format a command writes: ``--format`` as given, else the one ``--output``'s
+    extension names (``suffixes``, e.g. ``{".npz": LinearFormat.npz}``, compared without
+    case), else ``default``.
+
+    Raises
+    ------
+    ConfigError
+        ``--format`` names another format than a known extension of ``--output`` (``-f mat
+        -o x.npz``): the file would not be what its name says.
+    """
+    extension = os.path.splitext(output)[1].lower() if output not in (None, "-") else ""
+    implied = suffixes.get(extension)
+    if chosen is None:
+        return implied if implied is not None else default
+    if implied is not None and implied is not chosen:
+        own = [suffix for suffix, form in suffixes.items() if form is chosen]
+        other = f"an --output ending in {own[0]}" if own else "an --output with another extension"
+        raise ConfigError(f"--format {chosen.value} contradicts --output {output!r}, whose extension {extension} "
+                          f"means {implied.value}; expected --format {implied.value} (or no --format), or {other}")
+    return chosen
 
 
 def fail(message: str, code: int) -> None:

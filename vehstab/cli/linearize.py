@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, run_guarded
+from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, output_format, run_guarded
 from vehstab.errors import ConfigError
 
 
@@ -18,14 +18,19 @@ class LinearFormat(str, Enum):
     mat = "mat"
 
 
+LINEAR_SUFFIXES = {".json": LinearFormat.json, ".npz": LinearFormat.npz, ".mat": LinearFormat.mat}
+
+
 def linearize(
     config: str = typer.Argument(..., help=CONFIG_HELP, metavar="CONFIG"),
     equilibrium: Optional[str] = typer.Option(None, "--equilibrium", "-e", metavar="NAME",
                                               help="The config's equilibrium (needed when it has several)."),
     open_loop: bool = typer.Option(False, "--open-loop", help="The loops broken at the actuators (the plant), "
                                                               "instead of the closed loop A - B G C."),
-    fmt: LinearFormat = typer.Option(LinearFormat.json, "--format", "-f",
-                                     help="json (stdout or --output), npz or mat (need --output)."),
+    fmt: Optional[LinearFormat] = typer.Option(None, "--format", "-f",
+                                               help="json (stdout or --output), npz or mat (need --output). "
+                                                    "Default: the one --output's extension names (.json, .npz, "
+                                                    ".mat), else json."),
     output: Optional[str] = typer.Option(None, "--output", "-o", metavar="PATH", help="Write here (atomically)."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ) -> None:
@@ -39,7 +44,7 @@ def linearize(
 
       vehstab linearize configs/remus100_autopilot.yaml -e cruise-1.0
 
-      vehstab linearize configs/remus100_autopilot.yaml -e cruise-1.0 --open-loop -f mat -o remus.mat
+      vehstab linearize configs/remus100_autopilot.yaml -e cruise-1.0 --open-loop -o remus.mat
     """
 
     def body() -> int:
@@ -48,13 +53,14 @@ def linearize(
         from vehstab.pipeline.linearize import linear_system
         from vehstab.sweep.grid import select_motion
 
-        if fmt is not LinearFormat.json and output in (None, "-"):
-            raise ConfigError(f"--format {fmt.value} writes a binary file: give --output PATH.{fmt.value}")
+        form = output_format(fmt, output, LINEAR_SUFFIXES, LinearFormat.json)
+        if form is not LinearFormat.json and output in (None, "-"):
+            raise ConfigError(f"--format {form.value} writes a binary file: give --output PATH.{form.value}")
         cfg = load_config(config)
         motion = select_motion(cfg, equilibrium)
         system = linear_system(cfg.vehicle, motion, closed_loop=not open_loop)
-        if fmt is LinearFormat.json:
-            document = linear_document(system, cfg.source, cfg.vehicle.name)
+        document = linear_document(system, cfg.source, cfg.vehicle.name)
+        if form is LinearFormat.json:
             if output in (None, "-"):
                 write_json(document, sys.stdout)
             else:
@@ -63,7 +69,7 @@ def linearize(
                 with open_output(output) as stream:
                     write_json(document, stream)
         else:
-            (write_npz if fmt is LinearFormat.npz else write_mat)(system, output)
+            (write_npz if form is LinearFormat.npz else write_mat)(document, output)
         return EXIT_OK
 
     run_guarded(body, debug)

@@ -9,7 +9,8 @@ from typing import Any, List, Optional
 
 import typer
 
-from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, Layer, choose_layer, layer_help, run_guarded
+from vehstab.cli.common import (CONFIG_HELP, DEBUG_HELP, EXIT_OK, Layer, choose_layer, layer_help, output_format,
+                                run_guarded)
 from vehstab.errors import ConfigError
 
 GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive, like linspace) or "
@@ -33,6 +34,9 @@ class SweepFormat(str, Enum):
     csv = "csv"
     netcdf = "netcdf"
     table = "table"
+
+
+SWEEP_SUFFIXES = {".jsonl": SweepFormat.jsonl, ".csv": SweepFormat.csv, ".nc": SweepFormat.netcdf}
 
 
 def _progress(total: int, quiet: bool) -> Any:
@@ -75,7 +79,8 @@ def sweep(
                                               help="The config's equilibrium to sweep (needed when it has several)."),
     fmt: Optional[SweepFormat] = typer.Option(None, "--format", "-f",
                                               help="Rows as jsonl or csv, a netcdf grid (needs --output), or a "
-                                                   "table. Default: table on a terminal, else jsonl."),
+                                                   "table. Default: the one --output's extension names (.jsonl, "
+                                                   ".csv, .nc), else table on a terminal, else jsonl."),
     output: Optional[str] = typer.Option(None, "--output", "-o", metavar="PATH",
                                          help="Write here (atomically) instead of stdout."),
     resume: bool = typer.Option(False, "--resume",
@@ -129,7 +134,8 @@ def sweep(
         cfg = load_config(config)
         sweep_grid = build_grid(cfg, grid, equilibrium)
         map_layer = choose_layer(cfg, layer, "--layer")
-        form = fmt or (SweepFormat.table if sys.stdout.isatty() and output is None else SweepFormat.jsonl)
+        default = SweepFormat.table if sys.stdout.isatty() and output is None else SweepFormat.jsonl
+        form = output_format(fmt, output, SWEEP_SUFFIXES, default)
         plan = _plan_outputs(config, sweep_grid, form, output, plot, plot_slice or [], resume)
         tol = Tolerances()
         n_workers = cap_workers(workers)

@@ -6,7 +6,11 @@ pitch (phi, theta, rad; 9-D models only), then heading psi (rad) and depth z (m)
 law uses them, and one integrator per integrated signal.  Inputs: the actuators (rad for a
 fin's deflection, units of command for a torque actuator).  Outputs: the signals the gains
 use.  The closed loop (the default) is A - B G C of the open loop (``open_loop``: the loops
-broken at the actuators; the shaping torque, a law on the state, stays in A).
+broken at the actuators; the shaping torque, a law on the state, stays in A).  The law as a
+state feedback is u = -K (x - x_e), K = G C (actuators x states); x_e holds the steady values
+of the states (the motion's velocities and attitude; 0 for heading, depth and the
+integrators, whose set-point is where the motion starts) and u_e = 0 (every command is zero
+at the motion).
 
 The model is the closed-loop layer's (``stability.closed_loop.model``) on the tangent space
 of |Gamma| = 1, mapped to these coordinates by x_eng = T Z zeta, T = blockdiag(dnu/d(Pi, P),
@@ -24,20 +28,26 @@ from numpy.typing import NDArray
 from vehstab.errors import ModelError
 from vehstab.physics import dynamics
 from vehstab.physics.control import Control, signal_unit
-from vehstab.physics.feedback import state_signal_jacobian
+from vehstab.physics.feedback import attitude, state_signal_jacobian
 from vehstab.physics.forces import VELOCITY_NAMES
 from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline.analysis import build_points
 from vehstab.stability.closed_loop.model import linear_model, model_dim
 from vehstab.stability.dissipative.smoothness import points_nu
 from vehstab.stability.ideal.tolerances import Tolerances
+from vehstab.stability.spectrum import canonical_order
 
 Array = NDArray[np.float64]
 
 
 @dataclass
 class LinearSystem:
-    """x_dot = A x + B u, y = C x + D u at one steady motion (module docstring; SI units)."""
+    """x_dot = A x + B u, y = C x + D u at one steady motion (module docstring; SI units).
+
+    ``gain`` K (actuators x states): the law u = -K (x - x_e), None without actuators;
+    ``steady_state`` x_e (states,) and ``steady_input`` u_e (inputs,): the steady values, in
+    the states' and inputs' ``units``.
+    """
 
     name: str
     closed_loop: bool
@@ -49,15 +59,29 @@ class LinearSystem:
     c: Array
     d: Array
     units: dict[str, str] = field(default_factory=dict)
+    gain: Array | None = None
+    steady_state: Array | None = None
+    steady_input: Array | None = None
 
     @property
     def eigenvalues(self) -> NDArray[np.complex128]:
-        return np.linalg.eigvals(self.a)
+        """The eigenvalues of A (1/s), in the canonical order (``stability.spectrum``)."""
+        return canonical_order(np.linalg.eigvals(self.a))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"equilibrium": self.name, "loop": "closed" if self.closed_loop else "open", "states": self.states,
-                "inputs": self.inputs, "outputs": self.outputs, "units": self.units, "A": self.a.tolist(),
-                "B": self.b.tolist(), "C": self.c.tolist(), "D": self.d.tolist()}
+        """Names, units, the matrices, K (where there is a law), x_e, u_e and the eigenvalues
+        as [re, im] pairs: plain lists, the one source of every export (``output.linear_out``)."""
+        out: dict[str, Any] = {
+            "equilibrium": self.name, "loop": "closed" if self.closed_loop else "open", "states": self.states,
+            "inputs": self.inputs, "outputs": self.outputs, "units": self.units, "A": self.a.tolist(),
+            "B": self.b.tolist(), "C": self.c.tolist(), "D": self.d.tolist()}
+        if self.gain is not None:
+            out["K"] = self.gain.tolist()
+        x_e, u_e = self.steady_state, self.steady_input
+        out["x_e"] = (np.zeros(len(self.states)) if x_e is None else x_e).tolist()
+        out["u_e"] = (np.zeros(len(self.inputs)) if u_e is None else u_e).tolist()
+        out["eigenvalues"] = [[z.real, z.imag] for z in self.eigenvalues]
+        return out
 
     def to_statespace(self) -> Any:
         """A python-control ``StateSpace`` with named signals (python-control is optional)."""
@@ -94,7 +118,8 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
     if n == 9 and not np.all(np.isfinite(mu[:, 6:9])):
         mu[:, 6:9] = [0.0, 0.0, 1.0]
     rho = np.array([float(vehicle.fluid_density)])
-    model = linear_model(points.mp, mu, control, vehicle.hydrodynamics, rho, points_nu(points))
+    velocities = points_nu(points)
+    model = linear_model(points.mp, mu, control, vehicle.hydrodynamics, rho, velocities)
     z = model.tangent()[0]                                           # (s, m): x_mu = Z zeta
     s = z.shape[0]
     t = np.zeros((s - (1 if n == 9 else 0), s))                      # x_eng = T x_mu
@@ -114,5 +139,17 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
     inputs = [act.name for act in control.actuators]
     units = {name: signal_unit(name) for name in states}
     units.update({act.name: "rad" if act.fin is not None else "1" for act in control.actuators})
+    gain = model.gains[0] @ c if control.actuators else None
+    steady = _steady_state(mu[0], velocities[0], len(states))
     return LinearSystem(motion.name, closed_loop, states, inputs, list(model.signals), a, b, c,
-                        np.zeros((c.shape[0], b.shape[1])), units)
+                        np.zeros((c.shape[0], b.shape[1])), units, gain, steady, np.zeros(len(inputs)))
+
+
+def _steady_state(mu: Array, nu: Array, count: int) -> Array:
+    """x_e: the motion's u v w p q r (``nu``, SNAME order), its roll and pitch in 9-D, and 0 for
+    heading, depth and the integrators (module docstring)."""
+    steady = np.zeros(count)
+    steady[0:6] = nu
+    if mu.shape[-1] == 9:
+        steady[6:8] = attitude(mu)
+    return steady + 0.0                                              # no -0.0 in the exports
