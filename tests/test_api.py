@@ -304,9 +304,10 @@ def _decode(da, code: int) -> str | None:
 
 
 @pytest.mark.parametrize("config, equilibrium, axes, grid", [
-    ("remus100_finned", "cruise-1.0", {"hydrodynamics.fins.0.area": np.linspace(0, 0.03, 7), "speed": [0.5, 1.0]},
+    # a range's values are the decimals it names (k / 200, k / 5: one rounding), not linspace's
+    ("remus100_finned", "cruise-1.0", {"hydrodynamics.fins.0.area": np.arange(7) / 200, "speed": [0.5, 1.0]},
      ["hydrodynamics.fins.0.area=0:0.03:7", "speed=0.5,1"]),
-    ("remus100", "cruise-1.0", {"speed": np.linspace(0, 2, 11), "cg_offset": [0.01, 0.02, 0.05]},
+    ("remus100", "cruise-1.0", {"speed": np.arange(11) / 5, "cg_offset": [0.01, 0.02, 0.05]},
      ["speed=0:2:11", "cg_offset=0.01,0.02,0.05"]),
     ("oblique_glide", "glide-20", {"angle_deg": np.linspace(-60, 60, 9)}, ["angle_deg=-60:60:9"]),
     ("remus100_autopilot", "cruise-1.0", {"control.gains.rudder.psi": [0.005, 0.02, 0.8], "speed": [0.5, 1.5]},
@@ -315,7 +316,9 @@ def _decode(da, code: int) -> str | None:
 def test_sweep_grid_equals_the_clis_rows(config: str, equilibrium: str, axes: dict, grid: list[str]) -> None:
     pytest.importorskip("xarray")
     ds = vehstab.sweep_grid(ROOT / "configs" / f"{config}.yaml", equilibrium, **axes)
-    assert list(ds["verdict"].dims) == list(axes)
+    dims = {name: name.replace(".", "_") for name in axes}           # Python names (output.netcdf.dimension_name)
+    assert list(ds["verdict"].dims) == list(dims.values())
+    assert [ds[dim].attrs["parameter"] for dim in ds["verdict"].dims] == list(axes)
     args = [a for spec in grid for a in ("--grid", spec)]
     rows = [json.loads(line) for line in _cli("sweep", str(ROOT / "configs" / f"{config}.yaml"), "-e", equilibrium,
                                               *args, "-f", "jsonl", "-q").splitlines()]
@@ -323,7 +326,7 @@ def test_sweep_grid_equals_the_clis_rows(config: str, equilibrium: str, axes: di
     flat = {name: ds[name].values.reshape(-1) for name in ds.data_vars}
     for i, row in enumerate(rows):
         for name in axes:
-            assert row[name] == ds[name].values[np.unravel_index(i, ds["verdict"].shape)[list(axes).index(name)]]
+            assert row[name] == ds[dims[name]].values[np.unravel_index(i, ds["verdict"].shape)[list(axes).index(name)]]
         for name, value in row.items():
             if name in axes or name == "error":
                 continue

@@ -169,7 +169,8 @@ def sweep_grid(config: Any, equilibrium: Any = None, layer: str | None = None, *
     -------
     xarray.Dataset
         One dimension per axis, in the order given, with the axis values as coordinates
-        (units in ``attrs``); the variables of ``vehstab sweep``'s netCDF file with the same
+        (units in ``attrs``), named by the axis with ``_`` for ``.`` (``control_gains_rudder_psi``,
+        the name given in the coordinate's ``parameter`` attribute); the variables of ``vehstab sweep``'s netCDF file with the same
         values (``verdict`` codes of ``Verdict.code`` with CF flag attributes,
         ``growth_rate``, ``margin``, ``theorem``, ``theorem_verdict``, then
         ``dissipative_*`` and ``closed_loop_*`` where the config has those layers), and
@@ -187,7 +188,7 @@ def sweep_grid(config: Any, equilibrium: Any = None, layer: str | None = None, *
     MissingDependencyError
         xarray is not installed (``pip install 'vehstab[grid]'``).
     """
-    from vehstab.output.netcdf import sweep_dataset
+    from vehstab.output.netcdf import dimension_names, sweep_dataset
     from vehstab.stability.verdicts import flag_attrs
     from vehstab.stability.results import ERROR_LABELS
     from vehstab.sweep.engine import EmbeddedEngine, GriddedResult, chunk_bounds
@@ -219,7 +220,7 @@ def sweep_grid(config: Any, equilibrium: Any = None, layer: str | None = None, *
             gridded.add(chunk)
     ds = sweep_dataset(gridded, tol, cfg.source, xr=xr)
     labels = ["none"] + [label.replace(" ", "_").replace(":", "") for label in ERROR_LABELS]
-    ds["error_code"] = (grid.names, gridded.error_code.reshape(grid.shape),
+    ds["error_code"] = (dimension_names(grid), gridded.error_code.reshape(grid.shape),
                         flag_attrs("error_code", list(range(-1, len(ERROR_LABELS))), labels))
     if chosen is not None:
         keep = {column.name for column in chosen.columns(cfg.vehicle)} | {"error_code"}

@@ -106,11 +106,15 @@ def error_legend(result: Any, plan: PlotPlan) -> str:
     return text + "".join(f"\n(fix: {f})" for f in fixes)
 
 
-def _legend_handles(error_label: str, layer: Layer) -> list[Any]:
+def _legend_handles(error_label: str, layer: Layer, verdicts: Any) -> list[Any]:
+    """A patch for each verdict code that occurs in ``verdicts`` (the plotted slice), the
+    failed points' among them: a legend lists what the map shows, not every verdict the
+    layer has."""
     from matplotlib.patches import Patch
 
+    present = set(np.unique(np.asarray(verdicts)).tolist())
     return [Patch(facecolor=colour, edgecolor="0.3", label=error_label if code == ERROR_CODE else label)
-            for code, (label, colour) in sorted(categories(layer).items(), reverse=True)]
+            for code, (label, colour) in sorted(categories(layer).items(), reverse=True) if code in present]
 
 
 TITLE_WIDTH = 95        # characters of a 10-point title line across the default figure
@@ -153,7 +157,7 @@ def _map_1d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, overlay: MapO
     ax.set_ylim(bottom=min(0.0, float(np.nanmin(growth, initial=0.0))))
     ax.set_xlabel(axis_label(name, grid.vehicle))
     ax.set_ylabel("growth rate, max Re λ (1/s)")
-    handles = [*_legend_handles(error_legend(result, plan), layer), *ax.get_legend_handles_labels()[0]]
+    handles = [*_legend_handles(error_legend(result, plan), layer, verdict), *ax.get_legend_handles_labels()[0]]
     unit = _unit(grid, name)
     for condition, roots in overlay.roots:
         style = _style(condition) if _style(condition) != "-" else (0, (5, 2))
@@ -186,7 +190,7 @@ def _map_2d(ax: Any, result: Any, grid: SweepGrid, plan: PlotPlan, overlay: MapO
     ax.pcolormesh(xe, ye, rank.T, cmap=cmap, norm=norm, shading="flat", rasterized=True)
     ax.set_xlabel(axis_label(xname, grid.vehicle))
     ax.set_ylabel(axis_label(yname, grid.vehicle))
-    handles = _legend_handles(error_legend(result, plan), layer)
+    handles = _legend_handles(error_legend(result, plan), layer, verdict)
     if not layer.hamiltonian:
         handles.append(_config_point(ax, grid, xname, yname))
     if overlay.flags is not None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from typing import Any
 
 import numpy as np
@@ -94,15 +95,44 @@ def column_attrs(column: Column) -> dict[str, Any]:
     return column.netcdf_attrs()
 
 
+_NOT_IDENTIFIER = re.compile(r"[^A-Za-z0-9_]+")
+
+
+def dimension_name(parameter: str) -> str:
+    """The dimension (and coordinate) name of a swept parameter: its path with each run of
+    characters other than letters, digits and ``_`` as one ``_``, none at the end
+    (``control.gains.rudder.psi`` -> ``control_gains_rudder_psi``,
+    ``hydrodynamics.derivatives.X_u|u|`` -> ``hydrodynamics_derivatives_X_u_u``).  A Python
+    identifier, so ``ds.sel(control_gains_rudder_psi=0.8)`` and ``ds.control_gains_rudder_psi``
+    work; the path itself is the coordinate's ``parameter`` attribute."""
+    name = _NOT_IDENTIFIER.sub("_", parameter).rstrip("_")
+    return name if name.isidentifier() else f"p_{name}"
+
+
+def dimension_names(grid: Any) -> tuple[str, ...]:
+    """``dimension_name`` of each axis of ``grid``, in ``--grid`` order (a name two different
+    paths would share gets a suffix, _2, _3, ..., so that no two axes merge)."""
+    names: list[str] = []
+    for axis in grid.axes:
+        base = name = dimension_name(axis.name)
+        k = 1
+        while name in names:
+            k += 1
+            name = f"{base}_{k}"
+        names.append(name)
+    return tuple(names)
+
+
 def sweep_dataset(result: Any, tolerances: Tolerances, source: str | None = None, xr: Any = None) -> Any:
     """An ``xarray.Dataset`` of a ``GriddedResult``: dims = swept parameters in ``--grid``
-    order, one variable per result column of every layer the vehicle has (``xr``: the xarray
-    module, when the caller imported it; else netCDF's ``require_xarray``)."""
+    order (``dimension_names``), one variable per result column of every layer the vehicle
+    has (``xr``: the xarray module, when the caller imported it; else netCDF's
+    ``require_xarray``)."""
     xr = xr or require_xarray()
     grid = result.grid
-    dims = grid.names
-    coords = {a.name: (a.name, a.values, {"units": a.parameter.unit, "long_name": a.parameter.label,
-                                          "grid_spec": a.spec}) for a in grid.axes}
+    dims = dimension_names(grid)
+    coords = {dim: (dim, a.values, {"units": a.parameter.unit, "long_name": a.parameter.label,
+                                    "parameter": a.name, "grid_spec": a.spec}) for dim, a in zip(dims, grid.axes)}
     data = {column.name: (dims, result.gridded(column.name), column_attrs(column)) for column in result.columns}
     attrs = {
         "title": f"vehstab sweep of {grid.vehicle.name or 'unnamed vehicle'}, {grid.describe_motion()}",
@@ -110,7 +140,8 @@ def sweep_dataset(result: Any, tolerances: Tolerances, source: str | None = None
         "source": source or "", "equilibrium": grid.motion.name,
         "config": config_yaml(grid), "tolerances": json.dumps(tolerances.to_dict()),
         "grid": json.dumps([a.spec for a in grid.axes]),
-        "coordinate_units": json.dumps({a.name: a.parameter.unit for a in grid.axes}),
+        "coordinate_units": json.dumps({dim: a.parameter.unit for dim, a in zip(dims, grid.axes)}),
+        "parameters": json.dumps(dict(zip(dims, grid.names))),
     }
     return xr.Dataset(data, coords=coords, attrs=attrs)
 

@@ -45,6 +45,16 @@ def row_fields(parameters: Sequence[str], schema: RowSchema) -> list[str]:
     return [*parameters, *(c.name for c in schema.columns), "error"]
 
 
+def grid_value_text(value: float) -> str:
+    """A grid value as text: its repr, the shortest decimal that reads back as the same
+    double, which is the decimal the ``--grid`` spec names (``sweep.grid.decimal_range``;
+    docs/sweep.md, "Grid values").  The table writes it as JSON and CSV do, never cut to
+    4 significant digits, so a table's row names the same grid point as the file's; a
+    whole number without its ".0" (60, not 60.0), as the table writes numbers."""
+    text = repr(float(value))
+    return text[:-2] if text.endswith(".0") else text
+
+
 def _floats(x: np.ndarray) -> list[float | None]:
     return [v if math.isfinite(v) else None for v in x.tolist()]
 
@@ -222,7 +232,8 @@ class TableWriter:
         for row in self.rows:
             cells = []
             for key, v in row.items():
-                text = "—" if v is None else (format(v, ".4g") if isinstance(v, float) else str(v))
+                text = "—" if v is None else (grid_value_text(v) if key in self.parameters else
+                                              format(v, ".4g") if isinstance(v, float) else str(v))
                 if kinds.get(key) == "form" and v:
                     text = v.replace("leonard1997-theorem", "Thm ")
                 styled = key in headline
@@ -246,7 +257,7 @@ class TableWriter:
         order = ["lyapunov_stable", "spectrally_stable", "asymptotically_stable", "inconclusive", "unstable", None]
         for key in sorted(self.counts, key=lambda k: [order.index(v) for v in k]):
             n = self.counts[key]
-            ranges = [f"{lo:.4g} … {hi:.4g}" for lo, hi in self.ranges[key]]
+            ranges = [f"{grid_value_text(lo)} … {grid_value_text(hi)}" for lo, hi in self.ranges[key]]
             names = [Text(v or "error", style=styles.get(v, "")) for v in key]
             t.add_row(*names, f"{n:,}", f"{n / self.total:.1%}", *ranges)
         return t

@@ -13,6 +13,7 @@ import difflib
 import itertools
 import math
 from dataclasses import dataclass, replace
+from fractions import Fraction
 from typing import Callable, Sequence
 
 import numpy as np
@@ -67,6 +68,39 @@ def _number(text: str, spec: str, what: str) -> float:
     return x
 
 
+def _exact(text: str) -> Fraction:
+    """The number exactly as typed (``0.1`` is 1/10, not the double nearest it)."""
+    try:
+        return Fraction(text.strip())
+    except ValueError:                       # a form float() reads and Fraction does not
+        return Fraction(float(text))
+
+
+EXACT_INTEGER = 2 ** 53                      # integers below this are exact doubles
+
+
+def decimal_range(start: Fraction, stop: Fraction, num: int) -> Array:
+    """``num`` values from ``start`` to ``stop`` inclusive, each the double nearest the exact
+    value start + k (stop - start) / (num - 1) (docs/sweep.md, "Grid values").
+
+    ``np.linspace`` rounds the step before scaling it, so ``0.1:0.5:5`` gives
+    0.30000000000000004; here the k-th value is the ratio of two exact integers N_k / C,
+    divided once (IEEE division is correctly rounded, and so is Python's int division),
+    which is the double nearest 3/10: 0.3.
+    """
+    if num == 1:
+        return np.array([float(start)])
+    q = math.lcm(start.denominator, stop.denominator)
+    a, b = start.numerator * (q // start.denominator), stop.numerator * (q // stop.denominator)
+    offset, step, scale = a * (num - 1), b - a, q * (num - 1)      # value k = (offset + k step) / scale
+    g = math.gcd(math.gcd(offset, step), scale)
+    offset, step, scale = offset // g, step // g, scale // g
+    if max(abs(offset), abs(offset + (num - 1) * step), scale) < EXACT_INTEGER:
+        k = np.arange(num, dtype=np.int64)
+        return (offset + k * step).astype(np.float64) / float(scale)
+    return np.fromiter(((offset + k * step) / scale for k in range(num)), dtype=np.float64, count=num)
+
+
 def _count(text: str, spec: str) -> int:
     try:
         n = int(text.strip())
@@ -98,7 +132,7 @@ def _values(spec: str, rhs: str, p: Parameter | None = None) -> Array:
         if not math.isfinite(stop - start):
             raise _bad(spec, f"STOP - START overflows (got {start:g} to {stop:g}), so the values cannot be "
                              "spaced; expected a range of representable width")
-        return np.linspace(start, stop, num)
+        return decimal_range(_exact(parts[0]), _exact(parts[1]), num)
     items = rhs.split(",")
     if not rhs.strip() or any(not s.strip() for s in items):
         raise _bad(spec, f"empty value in the list; expected {GRID_SYNTAX}")
@@ -213,15 +247,24 @@ class SweepGrid:
         return apply_parameters(self.vehicle, self.motion, self.values_at(start, stop))
 
     def describe_motion(self) -> str:
-        """The motion in words, leaving out what the grid sweeps."""
+        """The motion in words, with "swept" in place of the value of what the grid sweeps.
+
+        A motion's name often carries a value (``cruise-1.0``), so where the grid sweeps one
+        of the motion's own parameters the name is given as where the motion comes from,
+        not as the motion: "along b1, U swept, ω = 0 rad/s, l = 0.02 m (from the config's
+        cruise-1.0)".
+        """
         m, swept = self.motion, set(self.names)
         params = {**m.parameters(), "cg_offset": self.vehicle.cg_offset}
-        fixed = [f"{sym} = {params[key]:g} {unit}" for key, sym, unit in
-                 (("speed", "U", "m/s"), ("spin", "ω", "rad/s"), ("angle_deg", "θ", "°"),
-                  ("cg_offset", "l", "m")) if key not in swept and key in params]
+        values = [f"{sym} swept" if key in swept else f"{sym} = {params[key]:g} {unit}" for key, sym, unit in
+                  (("speed", "U", "m/s"), ("spin", "ω", "rad/s"), ("angle_deg", "θ", "°"),
+                   ("cg_offset", "l", "m")) if key in params]
         where = {"axial": lambda: f"along {AXIS_NAMES[int(m.axis)]}",
                  "oblique": lambda: f"oblique in plane {PLANE_NAMES[int(m.plane)]}"}.get(m.family, lambda: m.family)
-        return f"{m.name}: {where()}" + "".join(f", {f}" for f in fixed)
+        text = ", ".join([where(), *values])
+        if swept & set(m.parameters()):
+            return f"{text} (from the config's {m.name})"
+        return f"{m.name}: {text}"
 
 
 def apply_parameters(vehicle: Vehicle, motion: object, values: dict[str, Array]) -> tuple[Vehicle, object]:
