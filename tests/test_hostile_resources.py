@@ -358,9 +358,14 @@ def test_meaningless_grid_magnitudes_are_refused(grid: str, got: str) -> None:
 
 
 def test_overflowing_range_of_an_unbounded_parameter_is_refused() -> None:
+    prestero = str(ROOT / "configs" / "remus100_prestero.yaml")          # explicit inertia: no bound of its own
+    body = one_error(invoke("sweep", prestero, "-e", "cruise-1.0", "--grid", "inertia.0=-1e308:1e308:3"))
+    assert "STOP - START overflows (got -1e+308 to 1e+308)" in body
+    # a derivative is bounded in the vehicle's units: its range's ends are refused by name first
     body = one_error(invoke("sweep", FINNED, "-e", "cruise-1.0", "--grid",
                             "hydrodynamics.derivatives.N_r=-1e308:1e308:3"))
-    assert "STOP - START overflows (got -1e+308 to 1e+308)" in body
+    assert ("hydrodynamics.derivatives.N_r must lie between -6.95e+07 and 6.95e+07 kg m^2/s, where the model is "
+            "meaningful (got START = -1e+308)") in body
 
 
 def test_look_alike_letter_is_named(tmp_path: Path) -> None:

@@ -10,19 +10,12 @@ from typing import Any, Optional
 import numpy as np
 import typer
 
-from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, run_guarded
+from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, PARAMETER_HELP, run_guarded
 from vehstab.cli.common import Layer, choose_layer, layer_help
 from vehstab.errors import ConfigError
 
 LAYER_HELP = layer_help("Whose verdict change to solve for")
-SOLVE_HELP = ("The parameter to solve for: speed, spin, angle_deg (oblique), cg_offset, fluid_density, gravity, "
-              "semiaxes.0|1|2, inertia.0|1|2 (explicit inertia), mass (numeric mass); with a hydrodynamics key: "
-              "hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r; one the config lacks starts from 0) and "
-              "hydrodynamics.fins.N.area|x|lift_slope|deflection_slope (fin N of the config, from 0; deflection_slope for a fin "
-              "actuator); with a control key: control.shaping.kinetic.N, control.shaping.potential.linear.N and "
-              "control.shaping.potential.quadratic.N (the diagonal entry N of K or W_q, entry N of w; from 0 where the "
-              "config gives none) and control.gains.ACTUATOR.SIGNAL (e.g. control.gains.rudder.psi; one the config "
-              "lacks starts from 0).")
+SOLVE_HELP = f"The parameter to solve for: {PARAMETER_HELP} Table: docs/sweep.md."
 
 
 BLOCK_POINTS = 20_000           # bracketing points classified at once (sweep.solve.solve's blocks)

@@ -27,6 +27,19 @@ EXIT_OK, EXIT_FAIL_ON, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
 
 CONFIG_HELP = "Vehicle YAML file (schema in docs/configuration.md), or - to read standard input."
 DEBUG_HELP = "Show the Python traceback of an internal failure."
+# The parameters of sweep.parameters, for --grid and --solve.  No word may be longer than
+# the 46 columns click gives an option's help at 80: click cuts a longer one wherever the
+# line ends ("and h" / "ydrodynamics.fins..."), so a path has a placeholder (FIELD) and its
+# choices are listed apart (tests/test_docs.py checks every command's help).
+PARAMETER_HELP = ("speed, spin, angle_deg (for the motions that have them), cg_offset, fluid_density, gravity, "
+                  "semiaxes.0|1|2, inertia.0|1|2 (explicit inertia only), mass (numeric mass only); with a "
+                  "hydrodynamics key also hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r or X_u|u|, quoted "
+                  "in a shell) and hydrodynamics.fins.N.FIELD (fin N of the config, from 0; FIELD: area, x, "
+                  "lift_slope, or deflection_slope for a fin actuator); with an added_mass key also added_mass.NAME "
+                  "(e.g. Y_rdot); with a control key also control.shaping.kinetic.N, "
+                  "control.shaping.potential.linear.N, control.shaping.potential.quadratic.N (N: 0, 1 or 2; the "
+                  "diagonal entry of K or W_q, the entry of w) and control.gains.ACTUATOR.SIGNAL (e.g. "
+                  "control.gains.rudder.psi). A term, entry or gain the config lacks starts from 0.")
 
 
 FormatT = TypeVar("FormatT", bound=Enum)

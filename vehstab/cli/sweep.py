@@ -9,19 +9,12 @@ from typing import Any, List, Optional
 
 import typer
 
-from vehstab.cli.common import (CONFIG_HELP, DEBUG_HELP, EXIT_OK, Layer, choose_layer, layer_help, output_format,
-                                run_guarded)
+from vehstab.cli.common import (CONFIG_HELP, DEBUG_HELP, EXIT_OK, PARAMETER_HELP, Layer, choose_layer, layer_help,
+                                output_format, run_guarded)
 from vehstab.errors import ConfigError
 
-GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive, like linspace) or "
-             "PARAM=v1,v2,...  PARAM: speed, spin, cg_offset, fluid_density, gravity, semiaxes.0|1|2, "
-             "inertia.0|1|2 (explicit inertia only), mass (numeric mass only); with a hydrodynamics key also "
-             "hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r; quote names with |..|) and "
-             "hydrodynamics.fins.N.area|x|lift_slope|deflection_slope (fin N of the config, from 0; deflection_slope "
-             "for a fin actuator); with a control key also control.shaping.kinetic.N, "
-             "control.shaping.potential.linear.N, control.shaping.potential.quadratic.N (diagonal entry N of K or "
-             "W_q, entry N of w) and control.gains.ACTUATOR.SIGNAL (e.g. control.gains.rudder.psi; one the config "
-             "lacks starts from 0).")
+GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive, like linspace, each value the "
+             f"decimal it names) or PARAM=v1,v2,...  PARAM: {PARAMETER_HELP} Table: docs/sweep.md.")
 
 
 MAX_GRIDDED_POINTS = 100_000_000

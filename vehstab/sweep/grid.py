@@ -111,9 +111,10 @@ def _count(text: str, spec: str) -> int:
     return n
 
 
-def _values(spec: str, rhs: str, p: Parameter | None = None) -> Array:
+def _values(spec: str, rhs: str, p: Parameter | None = None, bounds: tuple[float, float] | None = None) -> Array:
     """The values of ``START:STOP:NUM`` or ``v1,v2,...`` (a range's ends checked against
-    ``p.bounds`` before the values are spaced)."""
+    ``bounds``, the vehicle's ``p.bounds_for``, before the values are spaced: a refusal
+    names START or STOP, the numbers the user typed)."""
     if ":" in rhs:
         parts = rhs.split(":")
         if len(parts) != 3:
@@ -124,11 +125,11 @@ def _values(spec: str, rhs: str, p: Parameter | None = None) -> Array:
         if num > 1 and start == stop:
             raise _bad(spec, f"START and STOP are both {start:g}, so the {num} values would "
                              "coincide; expected START != STOP, or NUM = 1")
-        if p is not None and p.bounds:
+        if p is not None and bounds:
             for what, x in (("START", start), ("STOP", stop)):
                 wrong_sign = (p.positive and x <= 0) or (p.nonnegative and x < 0)   # said below, more plainly
-                if not wrong_sign and not p.bounds[0] <= x <= p.bounds[1]:
-                    raise _out_of_bounds(spec, p, f"{what} = {x:g}")
+                if not wrong_sign and not bounds[0] <= x <= bounds[1]:
+                    raise _bad(spec, _out_of_bounds_text(p, f"{what} = {x:g}", bounds))
         if not math.isfinite(stop - start):
             raise _bad(spec, f"STOP - START overflows (got {start:g} to {stop:g}), so the values cannot be "
                              "spaced; expected a range of representable width")
@@ -170,8 +171,9 @@ def parse_axis(spec: str, cfg: VehicleConfig, motion: object) -> GridAxis:
         raise _bad(spec, f"expected {GRID_SYNTAX}, e.g. speed=0:2:21; valid PARAM names: "
                          f"{', '.join(available_parameters(cfg, motion))}")
     p = sweepable(name, cfg, motion, spec)
-    values = _values(spec, rhs, p)
-    return checked_axis(name, values, spec, p, lambda message: _bad(spec, message), p.bounds_for(cfg.vehicle))
+    bounds = p.bounds_for(cfg.vehicle)
+    values = _values(spec, rhs, p, bounds)
+    return checked_axis(name, values, spec, p, lambda message: _bad(spec, message), bounds)
 
 
 def checked_axis(name: str, values: Array, spec: str, p: Parameter, bad: Bad,
@@ -190,16 +192,10 @@ def checked_axis(name: str, values: Array, spec: str, p: Parameter, bad: Bad,
     return GridAxis(name, values, spec, p)
 
 
-def _out_of_bounds(spec: str, p: Parameter, got: str) -> ConfigError:
-    return _bad(spec, _out_of_bounds_text(p, got))
-
-
 def _out_of_bounds_text(p: Parameter, got: str, bounds: tuple[float, float] | None = None) -> str:
     """``bounds``: the vehicle's (``Parameter.bounds_for``), by default the parameter's own."""
-    lo, hi = bounds or p.bounds
-    fmt = "g" if bounds is None or bounds == p.bounds else ".3g"
-    return (f"{p.name} must lie between {lo:{fmt}} and {hi:{fmt}} {p.unit}, where the "
-            f"model is meaningful (got {got}); expected values within those bounds")
+    return (f"{p.name} {p.bounds_phrase(bounds)}, where the model is meaningful (got {got}); expected values "
+            "within those bounds")
 
 
 def select_motion(cfg: VehicleConfig, name: str | None) -> object:

@@ -93,6 +93,18 @@ class Parameter:
         coefficient's is set in the vehicle's own units, ``config.magnitudes``)."""
         return self.bounds
 
+    def bounds_phrase(self, bounds: tuple[float, float] | None = None) -> str:
+        """The values it may take, as the predicate of a refusal: ``bounds`` (the vehicle's,
+        ``bounds_for``; by default its own) with its sign condition, so that a fin's
+        deflection slope "must lie between 0 and 1e+06 1/rad", not between -1e+06 and 1e+06."""
+        lo, hi = bounds or self.bounds
+        fmt = "g" if bounds is None or bounds == self.bounds else ".3g"
+        if self.positive and lo <= 0:
+            return f"must be > 0 and at most {hi:{fmt}} {self.unit}"
+        if self.nonnegative and lo < 0:
+            lo = 0.0
+        return f"must lie between {lo:{fmt}} and {hi:{fmt}} {self.unit}"
+
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         """The parameter's value in the config's vehicle or motion (SI)."""
         base = np.asarray(getattr(vehicle if self.target == "vehicle" else motion, self.field), dtype=float)

@@ -143,13 +143,11 @@ def search_interval(cfg: Any, motion: Any, param: Parameter, within: tuple[float
         raise options.error(f"{options.within}: {param.name} must stay >= 0 (got LO = {lo:g} {param.unit})")
     bounds = param.bounds_for(cfg.vehicle)         # a coefficient's: in the vehicle's own units
     if bounds:
-        fmt = "g" if bounds == param.bounds else ".3g"
         for what, x in (("LO", lo), ("HI", hi)):
             if not bounds[0] <= x <= bounds[1]:
                 raise options.error(
-                    f"{options.within} {shown!r}: {param.name} must lie between {bounds[0]:{fmt}} and "
-                    f"{bounds[1]:{fmt}} {param.unit}, where the model is meaningful (got {what} = {x:g}); "
-                    "expected an interval within those bounds")
+                    f"{options.within} {shown!r}: {param.name} {param.bounds_phrase(bounds)}, where the model is "
+                    f"meaningful (got {what} = {x:g}); expected an interval within those bounds")
     _check_ends(cfg, motion, param, lo, hi, options)
     return lo, hi
 
