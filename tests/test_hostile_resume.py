@@ -103,7 +103,7 @@ def test_rows_after_the_last_checkpoint_are_dropped(tmp_path: Path, monkeypatch:
 def test_a_changed_run_never_resumes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, change: str) -> None:
     cfg_path = tmp_path / "v.yaml"
     cfg_path.write_text(Path(TRIAXIAL).read_text())
-    out = tmp_path / "rows.jsonl"
+    out = tmp_path / "rows.out"              # no extension that names a format: --format alone decides it
     with monkeypatch.context() as m:
         interrupt_after(m, 2)
         sweep(str(cfg_path), "sway-slow", GRID, "jsonl", out, "--resume")
