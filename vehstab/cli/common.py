@@ -11,11 +11,12 @@ user's environment refused (``OutputError``), 3 an internal or numerical failure
 from __future__ import annotations
 
 import errno
+import os
 import sys
 import traceback
 import warnings
 from enum import Enum
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Mapping, Optional, TypeVar
 
 import typer
 
@@ -26,6 +27,46 @@ EXIT_OK, EXIT_FAIL_ON, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
 
 CONFIG_HELP = "Vehicle YAML file (schema in docs/configuration.md), or - to read standard input."
 DEBUG_HELP = "Show the Python traceback of an internal failure."
+# The parameters of sweep.parameters, for --grid and --solve.  No word may be longer than
+# the 46 columns click gives an option's help at 80: click cuts a longer one wherever the
+# line ends ("and h" / "ydrodynamics.fins..."), so a path has a placeholder (FIELD) and its
+# choices are listed apart (tests/test_docs.py checks every command's help).
+PARAMETER_HELP = ("speed, spin, angle_deg (for the motions that have them), cg_offset, fluid_density, gravity, "
+                  "semiaxes.0|1|2, inertia.0|1|2 (explicit inertia only), mass (numeric mass only); with a "
+                  "hydrodynamics key also hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r or X_u|u|, quoted "
+                  "in a shell) and hydrodynamics.fins.N.FIELD (fin N of the config, from 0; FIELD: area, x, "
+                  "lift_slope, or deflection_slope for a fin actuator); with an added_mass key also added_mass.NAME "
+                  "(e.g. Y_rdot); with a control key also control.shaping.kinetic.N, "
+                  "control.shaping.potential.linear.N, control.shaping.potential.quadratic.N (N: 0, 1 or 2; the "
+                  "diagonal entry of K or W_q, the entry of w) and control.gains.ACTUATOR.SIGNAL (e.g. "
+                  "control.gains.rudder.psi). A term, entry or gain the config lacks starts from 0.")
+
+
+FormatT = TypeVar("FormatT", bound=Enum)
+
+
+def output_format(chosen: Optional[FormatT], output: Optional[str], suffixes: Mapping[str, FormatT],
+                  default: FormatT) -> FormatT:
+    """The format a command writes: ``--format`` as given, else the one ``--output``'s
+    extension names (``suffixes``, e.g. ``{".npz": LinearFormat.npz}``, compared without
+    case), else ``default``.
+
+    Raises
+    ------
+    ConfigError
+        ``--format`` names another format than a known extension of ``--output`` (``-f mat
+        -o x.npz``): the file would not be what its name says.
+    """
+    extension = os.path.splitext(output)[1].lower() if output not in (None, "-") else ""
+    implied = suffixes.get(extension)
+    if chosen is None:
+        return implied if implied is not None else default
+    if implied is not None and implied is not chosen:
+        own = [suffix for suffix, form in suffixes.items() if form is chosen]
+        other = f"an --output ending in {own[0]}" if own else "an --output with another extension"
+        raise ConfigError(f"--format {chosen.value} contradicts --output {output!r}, whose extension {extension} "
+                          f"means {implied.value}; expected --format {implied.value} (or no --format), or {other}")
+    return chosen
 
 
 def fail(message: str, code: int) -> None:

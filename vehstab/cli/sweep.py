@@ -9,18 +9,12 @@ from typing import Any, List, Optional
 
 import typer
 
-from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, Layer, choose_layer, layer_help, run_guarded
+from vehstab.cli.common import (CONFIG_HELP, DEBUG_HELP, EXIT_OK, PARAMETER_HELP, Layer, choose_layer, layer_help,
+                                output_format, run_guarded)
 from vehstab.errors import ConfigError
 
-GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive, like linspace) or "
-             "PARAM=v1,v2,...  PARAM: speed, spin, cg_offset, fluid_density, gravity, semiaxes.0|1|2, "
-             "inertia.0|1|2 (explicit inertia only), mass (numeric mass only); with a hydrodynamics key also "
-             "hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r; quote names with |..|) and "
-             "hydrodynamics.fins.N.area|x|lift_slope|deflection_slope (fin N of the config, from 0; deflection_slope "
-             "for a fin actuator); with a control key also control.shaping.kinetic.N, "
-             "control.shaping.potential.linear.N, control.shaping.potential.quadratic.N (diagonal entry N of K or "
-             "W_q, entry N of w) and control.gains.ACTUATOR.SIGNAL (e.g. control.gains.rudder.psi; one the config "
-             "lacks starts from 0).")
+GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive, like linspace, each value the "
+             f"decimal it names) or PARAM=v1,v2,...  PARAM: {PARAMETER_HELP} Table: docs/sweep.md.")
 
 
 MAX_GRIDDED_POINTS = 100_000_000
@@ -33,6 +27,9 @@ class SweepFormat(str, Enum):
     csv = "csv"
     netcdf = "netcdf"
     table = "table"
+
+
+SWEEP_SUFFIXES = {".jsonl": SweepFormat.jsonl, ".csv": SweepFormat.csv, ".nc": SweepFormat.netcdf}
 
 
 def _progress(total: int, quiet: bool) -> Any:
@@ -75,7 +72,8 @@ def sweep(
                                               help="The config's equilibrium to sweep (needed when it has several)."),
     fmt: Optional[SweepFormat] = typer.Option(None, "--format", "-f",
                                               help="Rows as jsonl or csv, a netcdf grid (needs --output), or a "
-                                                   "table. Default: table on a terminal, else jsonl."),
+                                                   "table. Default: the one --output's extension names (.jsonl, "
+                                                   ".csv, .nc), else table on a terminal, else jsonl."),
     output: Optional[str] = typer.Option(None, "--output", "-o", metavar="PATH",
                                          help="Write here (atomically) instead of stdout."),
     resume: bool = typer.Option(False, "--resume",
@@ -129,7 +127,8 @@ def sweep(
         cfg = load_config(config)
         sweep_grid = build_grid(cfg, grid, equilibrium)
         map_layer = choose_layer(cfg, layer, "--layer")
-        form = fmt or (SweepFormat.table if sys.stdout.isatty() and output is None else SweepFormat.jsonl)
+        default = SweepFormat.table if sys.stdout.isatty() and output is None else SweepFormat.jsonl
+        form = output_format(fmt, output, SWEEP_SUFFIXES, default)
         plan = _plan_outputs(config, sweep_grid, form, output, plot, plot_slice or [], resume)
         tol = Tolerances()
         n_workers = cap_workers(workers)
