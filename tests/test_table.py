@@ -140,3 +140,23 @@ def test_ascii_tables_spell_units_in_words(width: str, monkeypatch: pytest.Monke
     assert max(len(line) for line in out.splitlines()) <= int(width)
     assert "+/-85 deg" in out and "/ +inf" in out and "kg/m^3" in out
     assert not re.search(r"~\d|\do\b|[-+]8\b", out), out
+
+
+@pytest.mark.parametrize("command", [
+    ["boundary", "remus100_autopilot.yaml", "-e", "cruise-1.0", "--solve", "control.gains.rudder.psi", "--within", "0:10"],
+    ["simulate", "remus100.yaml", "-e", "rest", "--duration", "2"],
+])
+def test_every_table_honours_columns(command: list[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    """Used to: boundary (and simulate) ignored COLUMNS, 155 wide at COLUMNS=80 with the
+    verdict cut to 'lyapunov_stab…'.  Now every table takes its width from one place
+    (output.console.console_width)."""
+    from typer.testing import CliRunner
+
+    from vehstab.cli.app import app
+
+    monkeypatch.setenv("COLUMNS", "80")
+    command = [str(Path(CONFIGS[0]).parent / a) if a.endswith(".yaml") else a for a in command]
+    res = CliRunner().invoke(app, command)
+    assert res.exit_code == 0, res.output
+    assert max(cell_len(line) for line in res.stdout.splitlines()) <= 80
+    assert "…" not in res.stdout

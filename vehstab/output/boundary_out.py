@@ -67,11 +67,11 @@ def write_csv(doc: dict[str, Any], stream: Any) -> None:
 def write_table(doc: dict[str, Any], stream: Any) -> None:
     from rich.table import Table
 
-    from vehstab.output.console import table_console
+    from vehstab.output.console import console_width, table_console
     from vehstab.output.table import VERDICT_STYLE
 
     p = doc["parameter"]
-    console = table_console(stream, None if stream.isatty() else 160)
+    console = table_console(stream, console_width(stream))
     title = (f"{doc['vehicle'] or 'vehicle'} / {doc['equilibrium']}: thresholds of {p['name']} ({p['unit']}) "
              f"in [{p['within'][0]:g}, {p['within'][1]:g}]")
     if "layer" in doc:

@@ -10,6 +10,7 @@ and what is left falls to the one-character spellings.
 
 from __future__ import annotations
 
+import os
 from typing import IO, Any, Callable
 
 from rich.console import Console, RenderHook
@@ -67,6 +68,17 @@ def words(console: Console) -> Callable[[str], str]:
 def _is_utf(stream: IO[str]) -> bool:
     encoding = (getattr(stream, "encoding", None) or "utf-8").lower().replace("_", "-")
     return encoding.startswith("utf")
+
+
+DEFAULT_WIDTH = 160         # when stdout is not a terminal and COLUMNS is not set
+
+
+def console_width(stream: IO[str], default: int = DEFAULT_WIDTH) -> int | None:
+    """The terminal's width (None: rich asks the terminal); else COLUMNS, else ``default``."""
+    if stream.isatty():
+        return None
+    columns = os.environ.get("COLUMNS", "")
+    return int(columns) if columns.isdigit() and int(columns) > 0 else default
 
 
 def table_console(stream: IO[str], width: int | None, **options: Any) -> Console:

@@ -210,10 +210,10 @@ class TableWriter:
             self.ranges[name] = [(min(a[0], b[0]), max(a[1], b[1])) for a, b in zip(old, new)]
 
     def close(self) -> None:
-        from vehstab.output.console import table_console
+        from vehstab.output.console import console_width, table_console
         from vehstab.output.table import VERDICT_STYLE
 
-        console = table_console(self.stream, None if self.stream.isatty() else 160, soft_wrap=False)
+        console = table_console(self.stream, console_width(self.stream), soft_wrap=False)
         console.print(self._rows_table(VERDICT_STYLE) if self.total <= TABLE_MAX_ROWS
                       else self._summary_table(VERDICT_STYLE))
 

@@ -24,10 +24,10 @@ def write_simulation_table(document: dict[str, Any], stream: IO[str]) -> None:
     """One small rich table per run."""
     from rich.table import Table
 
-    from vehstab.output.console import table_console
+    from vehstab.output.console import console_width, table_console
     from vehstab.output.table import VERDICT_STYLE
 
-    console = table_console(stream, None if stream.isatty() else 120, soft_wrap=False)
+    console = table_console(stream, console_width(stream, 120), soft_wrap=False)
     console.print(f"[bold]Vehicle:[/bold] {document['vehicle'].get('name') or '(unnamed)'}")
     for note in document["notes"]:
         console.print(f"[dim]note: {note}[/dim]")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from typing import IO, Any, Callable
 
 from rich.console import Console
@@ -10,7 +9,7 @@ from rich.cells import cell_len
 from rich.table import Table
 from rich.text import Text
 
-from vehstab.output.console import table_console, words
+from vehstab.output.console import console_width, table_console, words
 
 VERDICT_STYLE = {
     "lyapunov_stable": "bold green",
@@ -76,7 +75,6 @@ def _theorem(th: dict[str, Any] | None, short_form: bool = False) -> str:
 
 
 NOTES_MIN_WIDTH = 48        # below this the "why" column wraps to a few words a line
-DEFAULT_WIDTH = 160         # when stdout is not a terminal and COLUMNS is not set
 
 
 DISSIPATIVE_STYLE = {"asymptotically_stable": "bold green", "unstable": "bold red", "inconclusive": "magenta",
@@ -284,14 +282,6 @@ def print_results(console: Console, results: list[dict[str, Any]]) -> None:
         console.print(block)
     console.print("[bold]Why[/bold]")
     print_notes(console, results)
-
-
-def console_width(stream: IO[str]) -> int | None:
-    """The terminal's width (None: rich asks the terminal); else COLUMNS, else DEFAULT_WIDTH."""
-    if stream.isatty():
-        return None
-    columns = os.environ.get("COLUMNS", "")
-    return int(columns) if columns.isdigit() and int(columns) > 0 else DEFAULT_WIDTH
 
 
 def write_table(document: dict[str, Any], stream: IO[str]) -> None:
