@@ -399,7 +399,7 @@ def test_find_thresholds_is_what_boundary_reports(config: str, args: dict) -> No
 
 
 THRESHOLD_REFUSALS = {
-    "lo > hi": (dict(parameter="speed", within=(3, 1)), "within: expected finite lo < hi (got (3, 1))"),
+    "lo > hi": (dict(parameter="speed", within=(3, 1)), "within: must have lo < hi (got (3, 1))"),
     "negative density": (dict(parameter="fluid_density", within=(-1, 2000)),
                          "within: fluid_density must stay > 0 (got LO = -1 kg/m^3)"),
     "unknown parameter": (dict(parameter="sped"), "parameter 'sped': unknown parameter 'sped'; did you mean 'speed'?"),
@@ -408,7 +408,8 @@ THRESHOLD_REFUSALS = {
     "layer": (dict(parameter="speed", layer="dissipative"), "layer: "),
     "no default interval": (dict(parameter="hydrodynamics.derivatives.N_r"), "parameter 'hydrodynamics.derivatives"
                                                                              ".N_r': cannot sweep"),
-    "samples": (dict(parameter="speed", samples=2), "samples: expected a whole number from 3 to 100,000 (got 2)"),
+    "samples": (dict(parameter="speed", samples=2), "samples: is out of range (got 2); expected a whole number from 3 to "
+                                                 "100,000"),
 }
 
 
@@ -455,7 +456,7 @@ def test_simulate_steps_are_the_commands_step() -> None:
     assert json.loads(json.dumps(run.to_dict())) == doc["runs"][0]
     assert run.closed_loop.summary["steps"][0]["signal"] == "z"
     error = refusal(lambda: vehstab.simulate(path, "cruise-1.0", steps={"v": 0.1}))
-    assert str(error).startswith("step: no gain of the controller uses v")
+    assert str(error).startswith("steps: no gain of the controller uses v")
 
 
 # --------------------------------------------------------------------------- names, examples, docs

@@ -27,6 +27,7 @@ import numpy as np
 from vehstab.config import VehicleConfig, load_config, parse_config
 from vehstab.errors import ConfigError, ModelError, optional_import
 from vehstab.physics.vehicle import Vehicle
+from vehstab.pipeline import arguments
 from vehstab.pipeline.boundary import Threshold
 from vehstab.pipeline.linearize import LinearSystem, linear_system
 from vehstab.simulation import SimulationResult
@@ -122,12 +123,7 @@ def _axis(name: str, values: Any, cfg: VehicleConfig, motion: Any) -> GridAxis:
         return ModelError(f"{name}: {message}", key_path=name)
 
     p = sweepable(name, cfg, motion, bad=bad)
-    if isinstance(values, (str, bytes)) or np.ndim(values) > 1:
-        raise bad(f"expected a 1-D sequence of numbers (got {values!r:.60})")
-    try:
-        array = np.atleast_1d(np.asarray(values, dtype=float))
-    except (TypeError, ValueError):
-        raise bad(f"expected a 1-D sequence of numbers (got {values!r:.60})") from None
+    array = arguments.number_list(values, name, f"a 1-D sequence of numbers in {p.unit}")
     if array.size == 0:
         raise bad("an axis needs at least one value (got an empty sequence)")
     if not np.all(np.isfinite(array)):
@@ -252,18 +248,6 @@ class Thresholds(list):
         return [t.to_dict() for t in self]
 
 
-def _within(within: Any) -> tuple[float, float] | None:
-    if within is None:
-        return None
-    try:
-        lo, hi = (float(x) for x in within)
-    except (TypeError, ValueError):
-        raise ModelError(f"within: expected (lo, hi), two numbers (got {within!r:.60})", key_path="within") from None
-    if not (np.isfinite(lo) and np.isfinite(hi)) or lo >= hi:
-        raise ModelError(f"within: expected finite lo < hi (got ({lo:g}, {hi:g}))", key_path="within")
-    return lo, hi
-
-
 def find_thresholds(config: Any, parameter: str, within: Any = None, equilibrium: Any = None,
                     layer: str | None = None, *, samples: int = 201, rtol: float = 1e-9) -> Thresholds:
     """Every value of ``parameter`` where the verdict of one motion changes, with its closed
@@ -308,19 +292,18 @@ def find_thresholds(config: Any, parameter: str, within: Any = None, equilibrium
     """
     from vehstab.output.boundary_out import boundary_document
 
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 3 <= samples <= 100_000:
-        raise ModelError(f"samples: expected a whole number from 3 to 100,000 (got {samples!r})", key_path="samples")
-    if not isinstance(rtol, (int, float)) or not 0 < rtol < 1e-2:
-        raise ModelError(f"rtol: expected a number in (0, 0.01) (got {rtol!r})", key_path="rtol")
+    samples = arguments.whole_number(samples, "samples", 3, 100_000)
+    rtol = arguments.real(rtol, "rtol", "a relative tolerance, a number in (0, 0.01)", 0.0, 1e-2)
     if not isinstance(parameter, str):
         raise ModelError(f"parameter: expected a parameter name such as 'speed' (got {parameter!r:.60})",
                          key_path="parameter")
+    interval = arguments.interval(within, "within", "the parameter's SI unit")
     cfg = as_config(config)
     motion = _motion(cfg, equilibrium)
     chosen = _layer(cfg, layer)
     param = solver.solved_parameter(cfg, motion, parameter, _API)
-    lo, hi = solver.search_interval(cfg, motion, param, _within(within), _API, shown=within)
-    (rows,) = solver.solve(cfg, motion, chosen.name, param, lo, hi, None, int(samples), float(rtol), _API)
+    lo, hi = solver.search_interval(cfg, motion, param, interval, _API, shown=within)
+    (rows,) = solver.solve(cfg, motion, chosen.name, param, lo, hi, None, samples, rtol, _API)
     doc = boundary_document(cfg, motion, param, lo, hi, None, [rows], rtol, samples, layer=chosen.name)
     note = solver.coarse_step_note(parameter, param, param.value_in(cfg.vehicle, motion), lo, hi, samples,
                                    cfg.vehicle.semiaxes)
@@ -339,6 +322,10 @@ def _vehicle_and_motion(target: Any, motion: Any) -> tuple[Vehicle, Any, Vehicle
         return target, motion, None
     cfg = as_config(target)
     return cfg.vehicle, _motion(cfg, motion), cfg
+
+
+# The simulation's refusals (``ConfigError`` at these keys, the CLI's options) by this API's argument names.
+_SIMULATE_KEYS = {"perturbation": "perturbation", "duration": "duration", "step": "steps"}
 
 
 def simulate(config_or_vehicle: Any, motion_or_name: Any = None, perturbation: float | None = None,
@@ -385,24 +372,22 @@ def simulate(config_or_vehicle: Any, motion_or_name: Any = None, perturbation: f
     NumericalError
         The integration failed.
     """
-    from vehstab.physics import checks
     from vehstab.simulation import simulate as run
 
     vehicle, motion, _ = _vehicle_and_motion(config_or_vehicle, motion_or_name)
-    for name, value in (("perturbation", perturbation), ("duration", duration)):
-        if value is not None:
-            x = checks.number(value, name, "a number, or None for the default")
-            if x.ndim:
-                raise checks.fail(name, "must be a single number", "a number, or None for the default",
-                                  checks.show(value))
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ModelError(f"seed: expected a whole number >= 0 (got {seed!r})", key_path="seed")
+    perturbation, duration = (None if value is None else arguments.real(value, name, "a number, or None for the "
+                                                                            "default")
+                              for name, value in (("perturbation", perturbation), ("duration", duration)))
+    seed = arguments.whole_number(seed, "seed", 0)
+    on_level_set = arguments.flag(on_level_set, "on_level_set")
+    stepped = arguments.number_map(steps, "steps", "{signal: step in the signal's SI unit}, e.g. "
+                                   "{'psi': np.radians(10)} or {'z': 2.0}")
     try:
-        return run(vehicle, motion, None if perturbation is None else float(perturbation),
-                   None if duration is None else float(duration), int(seed), bool(on_level_set), steps)
+        return run(vehicle, motion, perturbation, duration, seed, on_level_set, stepped)
     except ConfigError as exc:
-        if exc.source is None and exc.key_path in ("perturbation", "duration", "step"):
-            raise ModelError(f"{exc.key_path}: {exc.message}", key_path=exc.key_path) from None
+        if exc.source is None and exc.key_path in _SIMULATE_KEYS:
+            name = _SIMULATE_KEYS[exc.key_path]
+            raise ModelError(f"{name}: {exc.message}", key_path=name) from None
         raise
 
 
@@ -434,7 +419,7 @@ def linearize(config_or_vehicle: Any, motion_or_name: Any = None, closed_loop: b
         The config itself is invalid.
     """
     vehicle, motion, _ = _vehicle_and_motion(config_or_vehicle, motion_or_name)
-    return linear_system(vehicle, motion, closed_loop=bool(closed_loop))
+    return linear_system(vehicle, motion, closed_loop=arguments.flag(closed_loop, "closed_loop"))
 
 
 # --------------------------------------------------------------------------- examples

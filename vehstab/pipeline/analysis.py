@@ -24,6 +24,7 @@ from vehstab.physics.forces import broadcast_hydro, take_hydro
 from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
+from vehstab.pipeline import arguments
 from vehstab.stability.closed_form import ClosedFormResult, Condition
 from vehstab.stability.dissipative.layer import DissipativeTolerances
 from vehstab.stability.ideal.layer import closed_forms
@@ -141,8 +142,11 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     Raises
     ------
     ModelError
-        A motion of no registered family, or one that is not a relative equilibrium of
-        this vehicle at all (e.g. spin about a horizontal axis with cg_offset != 0).
+        An argument of the wrong kind (a vehicle that is not a ``Vehicle``, a motion of no
+        registered family, tolerances that are not ``Tolerances``), batch fields whose
+        shapes do not broadcast or that are empty (``pipeline.arguments``), naming it; or a
+        motion that is not a relative equilibrium of this vehicle at all (e.g. spin about
+        a horizontal axis with cg_offset != 0).
     NumericalError
         The linear algebra failed outright (LAPACK did not converge); a point whose
         numbers are merely non-finite is reported in its ``error`` instead.
@@ -150,7 +154,11 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     Floating-point warnings are silenced here: overflow and invalid operations are
     detected and reported per point (``error_code``), not through warnings.
     """
-    tol = tolerances or Tolerances()
+    arguments.batch_shape(arguments.vehicle(vehicle), arguments.motion(motion))
+    tol = arguments.instance_or_none(tolerances, "tolerances", Tolerances, "Tolerances(growth_rtol=1e-6)") \
+        or Tolerances()
+    dissipative_tolerances = arguments.instance_or_none(dissipative_tolerances, "dissipative_tolerances",
+                                                        DissipativeTolerances, "DissipativeTolerances()")
     given = {"ideal": tol, "dissipative": dissipative_tolerances}
     with np.errstate(all="ignore"):
         try:
@@ -247,8 +255,11 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
     Raises
     ------
     ModelError
-        A motion of an unknown family, or one that is not a relative equilibrium of this
-        vehicle (the message says why).
+        An argument of the wrong kind, naming it (``vehicle``, ``motions``, ``motions[i]``,
+        ``tolerances``; one motion or a motion's name where the list goes), batch fields
+        that do not broadcast or are empty (``motions[0].spin: has a shape that does not
+        broadcast ...``), or a motion that is not a relative equilibrium of this vehicle
+        (the message says why).
     NumericalError
         The linear algebra failed outright.
 
@@ -259,10 +270,11 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
     from vehstab.report.modes import attach_modes
     from vehstab.report.result import results_from_batch
 
-    for motion in motions:
-        if getattr(motion, "family", None) not in FAMILIES:
-            family = getattr(motion, "family", motion)
-            raise ModelError(f"unknown motion family {family!r}; expected one of {sorted(FAMILIES)}")
+    arguments.vehicle(vehicle)
+    motions = arguments.motions(motions)
+    for i, motion in enumerate(motions):
+        arguments.batch_shape(vehicle, motion, motion_path=f"motions[{i}]")
+    arguments.instance_or_none(tolerances, "tolerances", Tolerances, "Tolerances(growth_rtol=1e-6)")
     if vehicle.batch_shape() != () or any(_motion_shape(m) != () for m in motions):
         return [result for motion in motions for result in _analyze_batch(vehicle, motion, tolerances)]
     results: list = [None] * len(motions)
@@ -281,12 +293,9 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
     return results
 
 
-_VECTOR_FAMILIES = ("state",)            # families whose parameters are 3-vectors (a trailing axis)
-
-
 def _motion_shape(motion: object) -> tuple[int, ...]:
     """The batch shape of a motion's parameters (``()`` for one point)."""
-    trailing = 1 if motion.family in _VECTOR_FAMILIES else 0
+    trailing = 1 if motion.family in arguments.VECTOR_FAMILIES else 0
     shapes = [np.shape(x)[:np.ndim(x) - trailing] for x in motion.parameters().values()]
     return np.broadcast_shapes(*shapes) if shapes else ()
 
@@ -299,7 +308,7 @@ def _analyze_batch(vehicle: Vehicle, motion: object, tolerances: Tolerances | No
 
     batch = classify(vehicle, motion, tolerances)
     shape = batch.batch_shape
-    trailing = 1 if motion.family in _VECTOR_FAMILIES else 0
+    trailing = 1 if motion.family in arguments.VECTOR_FAMILIES else 0
     params = {key: np.broadcast_to(np.asarray(value), shape + np.shape(value)[np.ndim(value) - trailing:])
               for key, value in motion.parameters().items()}
     batched_vehicle = vehicle.batch_shape() != ()
