@@ -73,6 +73,10 @@ CASES = {
                        "steps.psi: must be a number, not a boolean", "SI unit"),
     "a text step": (lambda c: vehstab.simulate(c, "cruise-1.0", steps={"psi": "10deg"}),
                     "steps.psi: must be a number (got '10deg')", "SI unit"),
+    "an overflowing step": (lambda c: vehstab.simulate(c, "cruise-1.0", steps={"psi": 1e300}),
+                            "steps: the step of psi is too large (got 1e+300 rad", "at most 3.142 rad (180 deg)"),
+    "a step round-off swamps": (lambda c: vehstab.simulate(c, "cruise-1.0", steps={"psi": 1e-300}),
+                                "steps: the step of psi is too small to resolve", "at least 1.065e-08 rad"),
     "on_level_set as text": (lambda c: vehstab.simulate(c, "cruise-1.0", on_level_set="no"),
                              "on_level_set: must be True or False (got 'no')", "True or False"),
     "a boolean seed": (lambda c: vehstab.simulate(c, "cruise-1.0", seed=True), "seed: must be a whole number",
@@ -98,7 +102,7 @@ def test_a_bad_argument_is_a_model_error_naming_it(case: str, autopilot) -> None
     call, start, accepted = CASES[case]
     message = _refused(lambda: call(autopilot))
     assert message.startswith(start), message
-    assert "expected" in message and accepted in message.split("expected", 1)[1] + message, message
+    assert "expected" in message and accepted in message, message
 
 
 def test_good_arguments_still_pass(autopilot) -> None:

@@ -332,6 +332,15 @@ def cli(*args: str):
     ("remus100_autopilot.yaml", "psi", "expected SIGNAL=VALUE with a number"),
     ("remus100_autopilot.yaml", "z=2deg", "--step z: unknown unit 'deg'"),
     ("remus100_autopilot.yaml", "psi=0", "the step of psi must be finite and nonzero"),
+    # issue 27 §3.10 and issue 23 item 1: steps are bounded in the signal's unit
+    ("remus100_autopilot.yaml", "psi=1e200", "the step of psi is too large (got 1e+200 rad (5.73e+201 deg)); "
+                                             "expected at most 3.142 rad (180 deg) in magnitude"),
+    ("remus100_autopilot.yaml", "psi=10", "if 10 was meant in degrees, it is 0.1745 rad"),
+    ("remus100_autopilot.yaml", "theta=100deg", "expected at most 1.571 rad (90 deg) in magnitude"),
+    ("remus100_autopilot.yaml", "w=1e9", "expected at most 28.01 m/s in magnitude: 10 x the speed scale a/tau"),
+    ("remus100_autopilot.yaml", "z=1e5", "expected at most 8000 m in magnitude"),
+    ("remus100_autopilot.yaml", "psi=1e-300", "cruise-1.0: the step of psi is too small to resolve (got 1e-300 rad"),
+    ("remus100_autopilot.yaml", "w=1e-9", "expected at least 2.984e-08 m/s in magnitude"),
     ("remus100_shaped.yaml", "psi=10deg", "the controller has no gains (energy shaping alone)"),
     ("remus100.yaml", "psi=10deg", "the vehicle has no controller"),
 ])

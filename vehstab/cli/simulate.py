@@ -48,7 +48,7 @@ def parse_steps(texts: Optional[List[str]]) -> dict[str, float]:
     """``--step SIGNAL=VALUE`` options as {signal: step in SI}.  VALUE is in the signal's SI
     unit (rad, m, m/s, rad/s), which may be written after it; angles (phi, theta, psi) also
     take ``deg``, rates (p, q, r) ``deg/s``.  Whether the controller can take the step is
-    ``simulation.closed_loop.check_steps``'s to say."""
+    ``simulation.steps.check_steps``'s to say."""
     from vehstab.physics.control import SIGNAL_UNITS
 
     steps: dict[str, float] = {}
@@ -169,7 +169,7 @@ def simulate(
         from vehstab.physics.scaling import froude_time
         from vehstab.report.result import vehicle_dict
         from vehstab.simulation.integration import PROGRESS
-        from vehstab.simulation.closed_loop import check_steps
+        from vehstab.simulation.steps import check_steps
         from vehstab.simulation.settings import check_duration
 
         try:
@@ -182,7 +182,7 @@ def simulate(
         cfg = load_config(config)
         try:
             check_duration(duration, float(froude_time(mass_properties(cfg.vehicle))))
-            steps = check_steps(cfg.vehicle.control, steps)
+            steps = check_steps(cfg.vehicle.control, steps, mass_properties(cfg.vehicle))
         except ConfigError as exc:
             raise ConfigError(f"--{exc.key_path}: {exc.message}") from None
         motions = select_motions(cfg, equilibrium, None, None, None)
@@ -193,7 +193,12 @@ def simulate(
         try:
             for m in motions:
                 progress.start(m.name)
-                runs.append(run_simulation(cfg.vehicle, m, perturbation, duration, seed, on_level_set, steps))
+                try:
+                    runs.append(run_simulation(cfg.vehicle, m, perturbation, duration, seed, on_level_set, steps))
+                except ConfigError as exc:
+                    if exc.source is not None or exc.key_path is None:
+                        raise
+                    raise ConfigError(f"--{exc.key_path}: {m.name}: {exc.message}") from None
                 progress.stop()
                 work.done = len(runs)
         finally:

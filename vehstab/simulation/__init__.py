@@ -21,6 +21,7 @@ Where each part lives:
 * ``evidence``: the growth fit, the drifts and the consistency with the verdict;
 * ``perturbed``: what the ideal and the forced run share: the classified point, the
   perturbed run with its stopping rule, and the result read off it;
+* ``steps``: the set-point steps of a closed-loop run, their bounds and their responses;
 * ``forced``: ``simulate_forced``, the run of a vehicle with hydrodynamics against the
   dissipative verdict;
 * ``run``: the driver ``simulate``, which runs the ideal fluid itself or hands a vehicle

@@ -43,9 +43,9 @@ from typing import Any, Callable, Mapping, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.errors import ConfigError, NumericalError
+from vehstab.errors import NumericalError
 from vehstab.physics import dynamics
-from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Control, signal_unit
+from vehstab.physics.control import INTEGRAL_PREFIX, Control
 from vehstab.physics.feedback import (ClosedLoop, Setpoint, shaping_energy, shaping_torque,
                                       shaping_torque_jacobian, signal_values)
 from vehstab.physics.mass_properties import MassProperties, mass_properties
@@ -56,16 +56,16 @@ from vehstab.simulation.forced import (forced_consistency, forced_fit, forced_pl
                                        work_and_sphere)
 from vehstab.simulation.perturbed import Run, conservative_run, perturbed_run, run_result
 from vehstab.simulation.result import ClosedLoopRun, SimulationResult
-from vehstab.simulation.settings import (EXCITED_RTOL, MAX_DURATION_FROUDE, MAX_PERTURBATION, STEP_BAND,
-                                         STEP_EFOLDS, STEP_TAIL)
+from vehstab.simulation.settings import MAX_DURATION_FROUDE
+from vehstab.simulation.steps import (check_step_resolution, check_steps, display, display_unit,  # noqa: F401
+                                      step_duration, step_signals, step_summary, step_target)
 from vehstab.simulation.defaults import default_perturbation
 from vehstab.stability.closed_loop.layer import ClosedLoopResult, loop_states
-from vehstab.stability.closed_loop.model import LinearModel, extra_scales, linear_model
+from vehstab.stability.closed_loop.model import extra_scales, linear_model
 from vehstab.stability.dissipative.smoothness import points_nu
 from vehstab.stability.results import BatchAnalysis
 
 Array = NDArray[np.float64]
-ANGLES = ("phi", "theta", "psi")
 STABLE_VERDICTS = ("asymptotically_stable", "lyapunov_stable", "spectrally_stable")
 WORK_NOTE = ("energy_drift is the change of H, the work of the forces, the actuators and the shaping torque (not "
              "an integration error); only |Gamma|^2 is conserved by the forced closed loop")
@@ -135,145 +135,6 @@ def state_field(closed: ClosedLoop, n: int) -> Callable[[Array], Array]:
     return field
 
 
-# --------------------------------------------------------------------------- steps
-
-def step_signals(control: Control | None) -> tuple[str, ...]:
-    """The signals whose set-point can step: those the gains use, directly or integrated."""
-    if control is None:
-        return ()
-    used = set(control.signals)
-    return tuple(s for s in SIGNALS if s in used or INTEGRAL_PREFIX + s in used)
-
-
-def check_steps(control: Control | None, steps: Mapping[str, float] | None) -> dict[str, float]:
-    """The steps as {signal: float}; ConfigError (key_path "step") for a step the controller
-    cannot take: no controller, an unknown signal, an integrator's state, a signal no gain
-    uses, or a value that is not finite and nonzero."""
-    if not steps:
-        return {}
-    if control is None:
-        raise ConfigError("the vehicle has no controller (no control key), so there is no set-point to step",
-                          key_path="step")
-    usable = step_signals(control)
-    accepted = (f"steps are accepted on {', '.join(usable)}" if usable else
-                "the controller has no gains (energy shaping alone), so no set-point can step")
-    out = {}
-    for name, value in steps.items():
-        if name.startswith(INTEGRAL_PREFIX):
-            raise ConfigError(f"{name} is an integrator's state, not a set-point; step "
-                              f"{name[len(INTEGRAL_PREFIX):]} instead ({accepted})", key_path="step")
-        if name not in SIGNALS:
-            raise ConfigError(f"unknown signal {name!r}; expected one of {', '.join(SIGNALS)} ({accepted})",
-                              key_path="step")
-        if name not in usable:
-            raise ConfigError(f"no gain of the controller uses {name} (nor {INTEGRAL_PREFIX}{name}); {accepted}",
-                              key_path="step")
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value != 0.0):
-            raise ConfigError(f"the step of {name} must be finite and nonzero (got {value!r})", key_path="step")
-        out[name] = float(value)
-    return out
-
-
-def step_input(model: LinearModel, steps: Mapping[str, float]) -> Array:
-    """f (s,) of the stepped linear loop x_dot = A_closed x + f: the law's B G r (r the
-    steps of the signals it uses) and -r_X in the row of each integrator int_X."""
-    r = np.array([steps.get(s, 0.0) for s in model.signals])
-    f = model.b[0] @ (model.gains[0] @ r)
-    for j, name in enumerate(model.extra):
-        if name.startswith(INTEGRAL_PREFIX):
-            f[model.n + j] -= steps.get(name[len(INTEGRAL_PREFIX):], 0.0)
-    return f
-
-
-class StepTarget(NamedTuple):
-    """Where the linear stepped loop settles: dx_ss (s,) SI, from the motion; and the decay
-    rates (1/s, > 0 where stable) of the modes each stepped signal shows."""
-
-    dx: Array
-    rates: dict[str, Array]
-
-
-def signal_row(model: LinearModel, name: str) -> Array:
-    """d(signal)/dx (s,) of a signal the law uses, or integrates (the integrator's rate row)."""
-    if name in model.signals:
-        return model.c[0, model.signals.index(name)]
-    return model.a_open[0, model.n + model.extra.index(INTEGRAL_PREFIX + name)]
-
-
-def step_target(model: LinearModel, steps: Mapping[str, float]) -> StepTarget:
-    """Solve A_closed dx + f = 0 on |Gamma| = 1's tangent space, in balanced coordinates
-    (least squares, should A be singular), and write the response x(t) - x_ss =
-    D Z exp(A_r t) zeta_0 (zeta_0 = -zeta_ss: the run starts on the motion) in A_r's
-    eigenvectors: a mode shows in a signal when its share there exceeds EXCITED_RTOL x
-    the largest."""
-    z, d = model.tangent()[0], model.scales[0]
-    a = model.restricted(model.a_closed)[0]
-    rhs = z.T @ (step_input(model, steps) / d)
-    zeta = -np.linalg.lstsq(a, rhs, rcond=None)[0]
-    lam, vec = np.linalg.eig(a)
-    coef = np.linalg.lstsq(vec, (-zeta).astype(complex), rcond=None)[0]
-    rates = {}
-    for name in steps:
-        share = np.abs(coef) * np.abs((signal_row(model, name) * d) @ z @ vec)
-        rates[name] = -lam.real[share > EXCITED_RTOL * share.max()] if share.max() > 0 else np.zeros(0)
-    return StepTarget(d * (z @ zeta), rates)
-
-
-def _display(name: str, value: float) -> float:
-    """A signal's value as the closed_loop block shows it: angles in degrees, else SI."""
-    return math.degrees(value) if name in ANGLES else value
-
-
-def _display_unit(name: str) -> str:
-    return "deg" if name in ANGLES else signal_unit(name)
-
-
-def step_summary(name: str, time: Array, response: Array, target: float, step: float, integral: bool,
-                 peak_commands: dict[str, float]) -> tuple[dict[str, Any], bool, str]:
-    """A stepped signal's response: its final error (to the new set-point), overshoot (%),
-    2 % settling time and the peak commands of the actuators whose gains use it; whether it
-    settled, and the sentence that says so (module docstring).
-
-    The response settles onto its reference, the new set-point with integral action on the
-    signal and its final value without: it has settled when it stays within STEP_BAND x
-    |step| of it over the last STEP_TAIL of the run; the settling time is the first sample
-    after its last excursion from that band.  The overshoot is the largest excursion beyond
-    the reference, as a percentage of the reference's distance from the start (None where
-    that distance is within the band: the signal comes back to its start).
-    """
-    reference = target if integral else float(response[-1])
-    band = STEP_BAND * abs(step)
-    error = response - reference
-    tail = time >= (1.0 - STEP_TAIL) * time[-1]
-    settled = bool(np.all(np.abs(error[tail]) <= band))
-    outside = np.flatnonzero(np.abs(error) > band)
-    settling = (None if not settled else 0.0 if outside.size == 0 else float(time[min(outside[-1] + 1, time.size - 1)]))
-    travel = reference - float(response[0])
-    # A signal that returns to where it started (no integral action on it, e.g. theta under
-    # a pitch-rate loop) has no travel to overshoot: a percentage of ~0 would be noise.
-    overshoot = (100.0 * max(0.0, float(np.max(np.sign(travel) * error))) / abs(travel)
-                 if abs(travel) > band else None)
-    final_error = float(response[-1]) - target
-    unit = _display_unit(name)
-    summary = {"signal": name, "unit": unit, "step": _display(name, step), "target": _display(name, target),
-               "integral_action": integral, "final_error": _display(name, final_error),
-               "overshoot_percent": overshoot, "settling_time": settling, "settled": settled,
-               "steady_offset": None if integral else _display(name, final_error),
-               "peak_command": peak_commands}
-    percent = 100.0 * abs(final_error) / abs(step)
-    error_text = f"{_display(name, final_error):.3g} {unit} ({percent:.3g}% of the step)"
-    if not settled:
-        return summary, False, (f"{name} has not settled within {STEP_BAND:.0%} of the step over the last "
-                                f"{STEP_TAIL:.0%} of the run (final error {error_text}); a longer --duration may "
-                                "show it settle")
-    when = f"within {STEP_BAND:.0%} from t = {settling:.4g} s"
-    if integral:
-        return summary, True, (f"{name} settles on its new set-point, as integral action requires: final error "
-                               f"{error_text}, {when}")
-    return summary, True, (f"{name} settles {when} at a steady offset of {error_text} from its set-point: without "
-                           f"integral action on {name} a proportional loop leaves one (not an inconsistency)")
-
-
 # --------------------------------------------------------------------------- commands
 
 def command_summary(closed: ClosedLoop, control: Control, time: Array, states: Array,
@@ -324,7 +185,7 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
     motion's ``perturbed.classified_point``; the other parameters as ``simulation.simulate``
     (``steps`` checked by ``check_steps``)."""
     loop = motion_loop(vehicle, motion, batch)
-    steps = check_steps(vehicle.control, steps)
+    steps = check_steps(vehicle.control, steps, loop.mp)
     closed = loop_of(vehicle, loop, steps)
     field = state_field(closed, loop.n)
     tau = float(froude_time(loop.mp))
@@ -418,12 +279,13 @@ def _step_run(vehicle: Vehicle, motion: object, batch: BatchAnalysis, loop: Loop
     """The response to set-point steps, from the motion (or a perturbation of it when one
     is given), its deviation measured from x_ss (module docstring)."""
     verdict = loop.verdict
+    check_step_resolution(steps, loop.mp, max(1.0, float(np.linalg.norm(loop.x_e / loop.scales))))
     rho = np.atleast_1d(np.asarray(vehicle.fluid_density, dtype=float))
     model = linear_model(batch.points.mp, loop.mu_e[None, :], loop.control, vehicle.hydrodynamics, rho,
                          points_nu(batch.points))
     target = step_target(model, steps)
     x_target = loop.x_e + target.dx
-    listed = ", ".join(f"{name} by {_display(name, v):.4g} {_display_unit(name)}" for name, v in steps.items())
+    listed = ", ".join(f"{name} by {display(name, v):.4g} {display_unit(name)}" for name, v in steps.items())
     notes = [_what(loop, thrust), f"step: the set-point of {listed} at t = 0; the deviation is measured from where "
              "the linear closed loop settles"]
     if perturbation is None:
@@ -436,7 +298,7 @@ def _step_run(vehicle: Vehicle, motion: object, batch: BatchAnalysis, loop: Loop
     reference = max(1.0, float(np.linalg.norm(x_target / loop.scales)))
     d0 = float(np.linalg.norm((x0 - x_target) / loop.scales))
     if duration is None:
-        duration, why = _step_duration(target, verdict, eig, sigma, zero_tol, tau, d0 / reference)
+        duration, why = step_duration(target, verdict, eig, sigma, zero_tol, tau, d0 / reference)
         notes.append(f"duration {duration:.4g} s: {why}")
     run = perturbed_run(loop.mp, x0, x_target, loop.scales, duration, eig, verdict == "unstable", field=field)
     _stopped(run, notes)
@@ -472,23 +334,3 @@ def _step_run(vehicle: Vehicle, motion: object, batch: BatchAnalysis, loop: Loop
                         energy_drift=energy, casimir_drifts=gamma, consistent=ok, note=why, notes=[],
                         layer="closed_loop", thrust=thrust)
     return result, notes, {"steps": summaries, "responses": responses, "targets": targets}
-
-
-def _step_duration(target: StepTarget, verdict: str, eig: NDArray[np.complex128], sigma: float, zero_tol: float,
-                   tau: float, relative: float) -> tuple[float, str]:
-    """STEP_EFOLDS e-folds of the slowest mode the stepped signals show, for an
-    asymptotically stable loop; the forced run's default otherwise; capped at
-    MAX_DURATION_FROUDE Froude times."""
-    cap = MAX_DURATION_FROUDE * tau
-    shown = np.concatenate(list(target.rates.values())) if target.rates else np.zeros(0)
-    shown = shown[shown > 0]
-    if verdict == "asymptotically_stable" and shown.size:
-        slowest = float(shown.min())
-        t = STEP_EFOLDS / slowest
-        why = (f"{STEP_EFOLDS:g} e-folds of the slowest mode the stepped signal shows, {slowest:.4g} 1/s "
-               f"(time constant {1 / slowest:.4g} s)")
-    else:
-        _, t, why = forced_plan(eig, sigma, zero_tol, verdict, tau, min(max(relative, 1e-12), MAX_PERTURBATION))
-    if t > cap:
-        return cap, f"{why} would be {t:.3g} s; capped at {MAX_DURATION_FROUDE:g} Froude times"
-    return t, why

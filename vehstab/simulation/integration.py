@@ -29,7 +29,7 @@ PROGRESS: contextvars.ContextVar[Callable[[float], None] | None] = contextvars.C
 
 def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
               n_samples: int, stop_deviation: float, forcing: dynamics.Forcing | None = None,
-              field: Callable[[Array], Array] | None = None) -> Trajectory:
+              field: Callable[[Array], Array] | None = None, method: str = "DOP853") -> Trajectory:
     """DOP853 from mu0 over [0, duration] (rtol RTOL, atol ATOL_FACTOR * d), sampled on a
     uniform grid; stops early when |mu - mu_e|_d exceeds ``stop_deviation``.
 
@@ -63,10 +63,12 @@ def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, durati
     # Overflow on a diverging run shows as a failed or non-finite solution, handled below
     # and by the caller; numpy's warnings about it would only be noise.
     with np.errstate(all="ignore"):
-        sol = solve_ivp(rhs, (0.0, duration), mu0, method="DOP853", t_eval=t_eval, rtol=RTOL,
+        sol = solve_ivp(rhs, (0.0, duration), mu0, method=method, t_eval=t_eval, rtol=RTOL,
                         atol=ATOL_FACTOR * scales, events=escaped)
     if sol.status < 0:
-        raise NumericalError(f"integration failed at t = {sol.t[-1] if sol.t.size else 0.0:.6g} s: {sol.message}")
+        # A solver that fails leaves sol.t as the list of sample arrays it had built.
+        reached = np.concatenate([np.atleast_1d(np.asarray(t, float)) for t in sol.t]) if len(sol.t) else [0.0]
+        raise NumericalError(f"integration failed at t = {float(reached[-1]):.6g} s: {sol.message}")
     time, state = sol.t, sol.y.T
     if sol.status == 1 and sol.t_events[0].size:
         time = np.append(time, sol.t_events[0][0])

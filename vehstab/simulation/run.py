@@ -18,11 +18,12 @@ from numpy.typing import NDArray
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
-from vehstab.simulation.closed_loop import check_steps, simulate_closed_loop
+from vehstab.simulation.closed_loop import simulate_closed_loop
 from vehstab.simulation.forced import simulate_forced
 from vehstab.simulation.perturbed import classified_point, conservative_run
 from vehstab.simulation.result import SimulationResult
 from vehstab.simulation.settings import check_duration, validate_settings
+from vehstab.simulation.steps import check_steps
 from vehstab.stability.layers import default_layer
 
 Array = NDArray[np.float64]
@@ -55,7 +56,7 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
         Project the perturbed state back onto the Casimir level set of mu_e.
     steps
         Set-point steps at t = 0, {signal: step in the signal's SI unit}, for a vehicle whose
-        controller's gains use the signal (``simulation.closed_loop.check_steps``); the run
+        controller's gains use the signal (``simulation.steps.check_steps``); the run
         then starts on the motion unless a perturbation is given.
 
     Raises
@@ -70,7 +71,7 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
     """
     validate_settings(perturbation, duration)
     check_duration(duration, float(froude_time(mass_properties(vehicle))))
-    steps = check_steps(vehicle.control, steps)
+    steps = check_steps(vehicle.control, steps, mass_properties(vehicle))
     layer = default_layer(vehicle).name
     batch = classified_point(vehicle, motion)
     if layer == "closed_loop":

@@ -42,6 +42,13 @@ EXCITED_RTOL = 1e-3             # a linear mode is excited if its share of the s
 STEP_BAND = 0.02                # a stepped signal has settled within this fraction of its step
 STEP_EFOLDS = 10.0              # a step run's default duration, in e-folds of the slowest mode the signal shows
 STEP_TAIL = 0.25                # ... and it must stay settled over this last fraction of the run
+# A step's bounds, in the signal's unit: an angle's own range (rad); any other signal at most
+# this many of the closed-loop model's scale of it (a for depth, a/tau for a speed, 1/tau for
+# a rate); and at least STEP_FLOOR_FACTOR x RTOL x max(1, |x_e|_d) of that scale, the
+# integrator's floor (below 1e4 x it, the response of REMUS's heading loop drifts in the 5th digit).
+STEP_ANGLE_LIMITS = {"phi": math.pi, "theta": math.pi / 2, "psi": math.pi}
+STEP_MAX_SCALES = {"speed": 10.0, "rate": 10.0, "depth": 1e4}
+STEP_FLOOR_FACTOR = 1e4
 
 
 def validate_settings(perturbation: float | None, duration: float | None) -> None:
