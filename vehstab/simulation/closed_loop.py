@@ -52,7 +52,7 @@ from vehstab.physics.mass_properties import MassProperties, mass_properties
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
 from vehstab.simulation.evidence import GrowthFit
-from vehstab.simulation.forced import (forced_consistency, forced_fit, forced_plan, forced_start,
+from vehstab.simulation.forced import (forced_consistency, forced_fit, forced_plan, forced_start, run_rtol,
                                        work_and_sphere)
 from vehstab.simulation.perturbed import Run, conservative_run, perturbed_run, run_result
 from vehstab.simulation.result import ClosedLoopRun, SimulationResult
@@ -253,7 +253,8 @@ def _forced_run(motion: object, loop: Loop, field: Callable[[Array], Array], per
         duration = min(window, MAX_DURATION_FROUDE * tau)
         notes.append(f"duration {duration:.4g} s: {why}")
     x0 = np.concatenate([mu0, np.zeros(loop.k)])
-    run = perturbed_run(loop.mp, x0, loop.x_e, loop.scales, duration, eig, verdict == "unstable", field=field)
+    run = perturbed_run(loop.mp, x0, loop.x_e, loop.scales, duration, eig, verdict == "unstable", field=field,
+                        rtol=run_rtol(verdict, perturbation))
     _stopped(run, notes)
     fit = forced_fit(run, eig, sigma, zero_tol, verdict, settle)
     ok, why = forced_consistency(verdict, fit.rate, sigma, fit.note, run.max_amplification)

@@ -39,7 +39,8 @@ from vehstab.simulation.defaults import default_duration, default_perturbation
 from vehstab.simulation.evidence import GrowthFit, fitted_growth_rate
 from vehstab.simulation.perturbed import Run, perturbed_run, run_result
 from vehstab.simulation.result import SimulationResult
-from vehstab.simulation.settings import FIT_MIN_SAMPLES, GROWTH_MATCH_RTOL, MAX_DURATION_FROUDE
+from vehstab.simulation.settings import (DECAY_FLOOR_FACTOR, DEFAULT_PERTURBATION, FIT_MIN_SAMPLES,
+                                         GROWTH_MATCH_RTOL, MAX_DURATION_FROUDE, RTOL, decay_rtol)
 from vehstab.simulation.start import initial_state
 from vehstab.stability.results import BatchAnalysis
 
@@ -61,18 +62,22 @@ def forced_start(mu_e: Array, scales: Array, perturbation: float, seed: int, on_
     return mu0
 
 
-def decay_window(eigenvalues: NDArray[np.complex128], zero_tol: float) -> tuple[float, float, str]:
+def decay_window(eigenvalues: NDArray[np.complex128], zero_tol: float,
+                 perturbation: float = DEFAULT_PERTURBATION) -> tuple[float, float, str]:
     """(settle time, duration) in s for a stable run, and a note saying how they were chosen.
 
     sigma_1 = -max Re(lambda); sigma_2 the next distinct decay rate.  Settle for
     SETTLE_EFOLDS / (sigma_2 - sigma_1), then fit over DECAY_FIT_EFOLDS / sigma_1; the
-    settle time is capped so that the slowest mode decays by at most e^-MAX_TOTAL_EFOLDS.
+    settle time is capped so that the slowest mode decays by at most e^-E, E =
+    min(MAX_TOTAL_EFOLDS, ln(perturbation / (DECAY_FLOOR_FACTOR x decay_rtol(perturbation)))):
+    the deviation stays above the integrator's floor (15 at the default perturbation).
     """
+    total = min(MAX_TOTAL_EFOLDS, math.log(perturbation / (DECAY_FLOOR_FACTOR * decay_rtol(perturbation))))
     rates = np.unique(np.round(-eigenvalues.real / zero_tol)) * zero_tol
     sigma1 = float(rates[0])
     faster = rates[rates > sigma1 + zero_tol]
     settle = SETTLE_EFOLDS / float(faster[0] - sigma1) if faster.size else 0.0
-    cap = (MAX_TOTAL_EFOLDS - DECAY_FIT_EFOLDS) / sigma1
+    cap = max(0.0, total - DECAY_FIT_EFOLDS) / sigma1
     note = (f"settle {SETTLE_EFOLDS:g} e-folds of the gap to the next decay rate "
             f"({float(faster[0]) if faster.size else math.nan:.4g} 1/s), then fit {DECAY_FIT_EFOLDS:g} e-folds "
             f"of the slowest, {sigma1:.4g} 1/s")
@@ -116,8 +121,13 @@ def forced_plan(eigenvalues: NDArray[np.complex128], sigma: float, zero_tol: flo
     """(settle time, default duration, why) of a forced run: ``decay_window`` when it is
     asymptotically stable, else ``default_duration`` (no settling)."""
     if verdict == "asymptotically_stable":
-        return decay_window(eigenvalues, zero_tol)
+        return decay_window(eigenvalues, zero_tol, perturbation)
     return (0.0,) + default_duration(eigenvalues, sigma, verdict == "unstable", zero_tol, tau, perturbation)
+
+
+def run_rtol(verdict: str, perturbation: float) -> float:
+    """The integrator's rtol for a forced run: ``decay_rtol`` for a decaying one, else RTOL."""
+    return decay_rtol(perturbation) if verdict == "asymptotically_stable" else RTOL
 
 
 def forced_fit(run: Run, eigenvalues: NDArray[np.complex128], sigma: float, zero_tol: float, verdict: str,
@@ -170,7 +180,7 @@ def simulate_forced(vehicle: Vehicle, motion: object, batch: BatchAnalysis, pert
     if duration is None:
         duration = min(window, MAX_DURATION_FROUDE * float(froude_time(mp)))
         notes.append(f"duration {duration:.4g} s: {why}")
-    run = perturbed_run(mp, mu0, mu_e, scales, duration, eig, unstable, forcing)
+    run = perturbed_run(mp, mu0, mu_e, scales, duration, eig, unstable, forcing, rtol=run_rtol(verdict, perturbation))
     fit = forced_fit(run, eig, sigma, zero_tol, verdict, settle)
     ok, why = forced_consistency(verdict, fit.rate, sigma, fit.note, run.max_amplification)
     energy, gamma = work_and_sphere(mp, run.trajectory.state, n, float(e_ref))

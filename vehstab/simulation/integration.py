@@ -1,7 +1,10 @@
 """The integration itself: DOP853 on the nonlinear Lie-Poisson equations, with early stop.
 
 ``integrate`` is the one place the ODE solver is called, for the ideal and the forced
-run alike; its tolerances are ``settings.RTOL`` and ``settings.ATOL_FACTOR``.
+run alike; its tolerances are ``settings.RTOL`` and ``settings.ATOL_FACTOR``.  A stiff
+linearisation (``integration_method``: a mode that decays so fast that DOP853's stability,
+not its accuracy, would set the step) is integrated by LSODA instead, whose BDF steps are
+not bounded by that mode.
 ``scipy.integrate`` is imported inside it, so that importing ``vehstab.simulation``
 stays cheap.
 """
@@ -18,7 +21,7 @@ from vehstab.errors import NumericalError
 from vehstab.physics import dynamics
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.simulation.result import Trajectory
-from vehstab.simulation.settings import ATOL_FACTOR, RTOL
+from vehstab.simulation.settings import ATOL_FACTOR, EXPLICIT_STABILITY, RTOL, STIFF_RATIO
 
 Array = NDArray[np.float64]
 
@@ -27,10 +30,32 @@ Array = NDArray[np.float64]
 PROGRESS: contextvars.ContextVar[Callable[[float], None] | None] = contextvars.ContextVar("progress", default=None)
 
 
+def integration_method(eigenvalues: NDArray[np.complex128], duration: float) -> tuple[str, str]:
+    """The solver of a run over ``duration`` (s) near a linearisation with ``eigenvalues``
+    (1/s), and the note that says why when it is not DOP853.
+
+    DOP853 is explicit: its step h must keep h |Re lambda| within its stability interval,
+    about EXPLICIT_STABILITY, for the fastest decaying mode, however little that mode
+    matters to the run.  With s = max(-Re lambda) x duration above STIFF_RATIO (more than
+    STIFF_RATIO / EXPLICIT_STABILITY steps for stability alone; the example configs stay
+    below 6e4 even at the longest default duration), the loop is stiff: LSODA then
+    integrates it, switching to BDF, whose step follows the slow modes.
+    """
+    finite = eigenvalues[np.isfinite(eigenvalues)]
+    fastest = float(np.max(-finite.real)) if finite.size else 0.0
+    ratio = fastest * duration
+    if not ratio > STIFF_RATIO:
+        return "DOP853", ""
+    return "LSODA", (f"stiff loop: its fastest mode decays at {fastest:.4g} 1/s, {ratio:.3g} e-folds over the "
+                     f"{duration:.4g} s run, so DOP853 would need about {ratio / EXPLICIT_STABILITY:.2g} steps for "
+                     "stability alone; integrated by LSODA (BDF while stiff) with the same tolerances")
+
+
 def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
               n_samples: int, stop_deviation: float, forcing: dynamics.Forcing | None = None,
-              field: Callable[[Array], Array] | None = None, method: str = "DOP853") -> Trajectory:
-    """DOP853 from mu0 over [0, duration] (rtol RTOL, atol ATOL_FACTOR * d), sampled on a
+              field: Callable[[Array], Array] | None = None,
+              eigenvalues: NDArray[np.complex128] | None = None, rtol: float = RTOL) -> Trajectory:
+    """DOP853 from mu0 over [0, duration] (rtol, RTOL by default; atol ATOL_FACTOR * d), sampled on a
     uniform grid; stops early when |mu - mu_e|_d exceeds ``stop_deviation``.
 
     The right-hand side is ``dynamics.vector_field(mp, mu, forcing)``, the same code as the
@@ -38,10 +63,12 @@ def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, durati
     adds the forces beyond the ideal fluid and the constant thrust.  ``field`` replaces it
     with another right-hand side of the state: the closed loop's (``simulation.closed_loop``),
     whose state has the extra states appended (mu0, mu_e and scales then include them).
+    ``eigenvalues`` of the linearisation, when given, pick the solver (``integration_method``).
     """
     from scipy.integrate import solve_ivp
 
     report = PROGRESS.get()
+    method, why = ("DOP853", "") if eigenvalues is None else integration_method(eigenvalues, duration)
 
     if field is None:
         def rhs(_t: float, y: Array) -> Array:
@@ -63,7 +90,7 @@ def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, durati
     # Overflow on a diverging run shows as a failed or non-finite solution, handled below
     # and by the caller; numpy's warnings about it would only be noise.
     with np.errstate(all="ignore"):
-        sol = solve_ivp(rhs, (0.0, duration), mu0, method=method, t_eval=t_eval, rtol=RTOL,
+        sol = solve_ivp(rhs, (0.0, duration), mu0, method=method, t_eval=t_eval, rtol=rtol,
                         atol=ATOL_FACTOR * scales, events=escaped)
     if sol.status < 0:
         # A solver that fails leaves sol.t as the list of sample arrays it had built.
@@ -74,4 +101,4 @@ def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, durati
         time = np.append(time, sol.t_events[0][0])
         state = np.vstack([state, sol.y_events[0][0]])
     deviation = np.linalg.norm((state - mu_e) / scales, axis=-1)
-    return Trajectory(time=time, state=state, deviation=deviation, stopped_early=sol.status == 1)
+    return Trajectory(time=time, state=state, deviation=deviation, stopped_early=sol.status == 1, integrator=why)

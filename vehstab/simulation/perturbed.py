@@ -19,7 +19,7 @@ from vehstab.simulation.defaults import default_duration, default_perturbation, 
 from vehstab.simulation.evidence import GrowthFit, consistency, drifts, fitted_growth_rate, unstable_rates
 from vehstab.simulation.integration import integrate
 from vehstab.simulation.result import SimulationResult, Trajectory
-from vehstab.simulation.settings import AMPLIFICATION_BOUND, FIT_TARGET_EFOLDS, FIT_UPPER, LINEAR_LIMIT
+from vehstab.simulation.settings import AMPLIFICATION_BOUND, FIT_TARGET_EFOLDS, FIT_UPPER, LINEAR_LIMIT, RTOL
 from vehstab.simulation.start import initial_state
 from vehstab.stability.results import BatchAnalysis
 
@@ -55,18 +55,21 @@ class Run(NamedTuple):
 
 def perturbed_run(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
                   eigenvalues: NDArray[np.complex128], unstable: bool,
-                  forcing: dynamics.Forcing | None = None, field: Callable[[Array], Array] | None = None) -> Run:
+                  forcing: dynamics.Forcing | None = None, field: Callable[[Array], Array] | None = None,
+                  rtol: float = RTOL) -> Run:
     """``integrate`` from mu0 over ``duration``, sampled by ``sample_count(eigenvalues)``.
 
     An unstable run stops at the end of the linear regime, LINEAR_LIMIT x deviation_scale;
     any other at the larger of that and 2 AMPLIFICATION_BOUND x the initial deviation.
     ``field`` is ``integrate``'s: the closed loop's right-hand side, on the state with its
-    extra states appended (mu0, mu_e, scales with them).
+    extra states appended (mu0, mu_e, scales with them); ``rtol`` the integrator's
+    (``settings.decay_rtol`` for a decaying run).
     """
     reference = max(1.0, float(np.linalg.norm(mu_e / scales)))
     d0 = float(np.linalg.norm((mu0 - mu_e) / scales))
     stop = LINEAR_LIMIT * reference if unstable else max(LINEAR_LIMIT * reference, 2 * AMPLIFICATION_BOUND * d0)
-    traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eigenvalues, duration), stop, forcing, field)
+    traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eigenvalues, duration), stop, forcing, field,
+                     eigenvalues, rtol)
     return Run(traj, reference, d0, stop, float(np.max(traj.deviation) / d0))
 
 
@@ -85,7 +88,8 @@ def run_result(motion: object, n: int, run: Run, fit: GrowthFit, *, verdict: str
         deviation_scale=run.deviation_scale, max_amplification=run.max_amplification,
         energy_drift=energy_drift, casimir_drifts=casimir_drifts, fitted_growth_rate=fit.rate,
         fit_interval=fit.interval, consistent=bool(consistent), consistency_note=note,
-        stopped_early=traj.stopped_early, notes=notes, trajectory=traj, **layer)
+        stopped_early=traj.stopped_early, notes=notes + ([traj.integrator] if traj.integrator else []),
+        trajectory=traj, **layer)
 
 
 def conservative_run(mp: MassProperties, motion: object, n: int, mu_e: Array, scales: Array, e_ref: float,

@@ -22,12 +22,14 @@ SCHEMA_VERSION = 1
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Samples of one run: times (s), states (SI, (K, n)) and scaled deviations (K,)."""
+    """Samples of one run: times (s), states (SI, (K, n)) and scaled deviations (K,); and
+    ``integrator``, the note that says why a stiff loop was not integrated by DOP853 ("" when it was)."""
 
     time: Array
     state: Array
     deviation: Array
     stopped_early: bool
+    integrator: str = ""
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,10 @@ DEFAULT_PERTURBATION = 1e-3     # |delta|_d / max(1, |mu_e|_d), unless the motio
 MAX_PERTURBATION = 0.1          # beyond this the run says nothing about the linear regime
 RTOL = 1e-12                    # solve_ivp rtol
 ATOL_FACTOR = 1e-14             # solve_ivp atol = ATOL_FACTOR * d, per component
+RTOL_FLOOR = 100 * 2.0 ** -52   # the smallest rtol solve_ivp takes (100 eps)
+DECAY_FLOOR_FACTOR = 300.0      # a decay is fitted only above this x rtol x max(1, |mu_e|_d), see decay_rtol
+STIFF_RATIO = 1e5               # max(-Re lambda) x duration above this: stiff, integrated by LSODA
+EXPLICIT_STABILITY = 6.0        # h |lambda| DOP853 keeps on a fast real mode (measured on y' = -1000 y + cos t: 6.3)
 DURATION_MARGIN_EFOLDS = 4.0    # unstable: extra e-folds, for a start with little of the growing mode
 STABLE_PERIODS = 50.0           # default duration otherwise, in periods of the slowest time scale
 ZERO_SPECTRUM_FROUDE = 100.0    # default duration when every eigenvalue is zero, in tau
@@ -49,6 +53,17 @@ STEP_TAIL = 0.25                # ... and it must stay settled over this last fr
 STEP_ANGLE_LIMITS = {"phi": math.pi, "theta": math.pi / 2, "psi": math.pi}
 STEP_MAX_SCALES = {"speed": 10.0, "rate": 10.0, "depth": 1e4}
 STEP_FLOOR_FACTOR = 1e4
+
+
+def decay_rtol(perturbation: float) -> float:
+    """The rtol of a decaying (asymptotically stable) run from ``perturbation``: RTOL scaled
+    down with the perturbation below DEFAULT_PERTURBATION, to at least RTOL_FLOOR.
+
+    The integrator's error floor is about rtol x max(1, |mu_e|_d) in scaled units, and a
+    decay fit needs the deviation well above it: the default (1e-3, RTOL) fits down to
+    1e-3 e^-15 = 306 RTOL, so DECAY_FLOOR_FACTOR x rtol is the floor of every decay window
+    (``forced.decay_window``).  At perturbation 1e-9 a fixed rtol would leave no window."""
+    return max(RTOL_FLOOR, RTOL * min(1.0, perturbation / DEFAULT_PERTURBATION))
 
 
 def validate_settings(perturbation: float | None, duration: float | None) -> None:
