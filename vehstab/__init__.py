@@ -16,8 +16,7 @@ docs/api.md is the reference.  ``dir(vehstab)`` lists every public name.
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import Any
+import importlib as _importlib
 
 from vehstab.version import __version__
 
@@ -71,13 +70,16 @@ _EXPORTS = {
 __all__ = ["__version__", *_EXPORTS]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     if name in _EXPORTS:
-        value = getattr(import_module(_EXPORTS[name]), name)
+        value = getattr(_importlib.import_module(_EXPORTS[name]), name)
         globals()[name] = value           # looked up once
         return value
     raise AttributeError(f"module 'vehstab' has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+    """The public names (``__all__``) and the submodules loaded so far, not this module's
+    own helpers."""
+    loaded = {name for name, value in globals().items() if type(value).__name__ == "module" and not name.startswith("_")}
+    return sorted(set(__all__) | loaded)

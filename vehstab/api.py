@@ -20,7 +20,7 @@ from __future__ import annotations
 import difflib
 import os
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -35,6 +35,13 @@ from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.layers import LAYERS, default_layer, present_layers
 from vehstab.sweep import solve as solver
 from vehstab.sweep.grid import GridAxis, checked_axis, grid_of, sweepable
+
+if TYPE_CHECKING:
+    from xarray import Dataset
+else:
+    # xarray is optional and imported by sweep_grid alone: type checkers see the class, and
+    # typing.get_type_hints resolves this name without importing it.
+    Dataset = Any
 
 __all__ = ["Thresholds", "as_config", "example", "example_names", "find_thresholds", "linearize", "simulate",
            "sweep_grid"]
@@ -142,7 +149,8 @@ def _spec(name: str, values: np.ndarray) -> str:
     return f"{name}=" + ",".join(repr(float(x)) for x in values)
 
 
-def sweep_grid(config: Any, equilibrium: Any = None, layer: str | None = None, **axes: Any) -> Any:
+def sweep_grid(config: str | os.PathLike[str] | Mapping[str, Any] | VehicleConfig, equilibrium: str | object | None = None,
+               layer: str | None = None, **axes: Sequence[float] | np.ndarray) -> Dataset:
     """Classify one motion of a config over a Cartesian grid: ``vehstab sweep`` as an
     ``xarray.Dataset``.
 

@@ -57,7 +57,9 @@ def is_signal(name: str) -> bool:
 @dataclass(frozen=True)
 class Shaping:
     """V(P) = 1/2 P.K P and W(Gamma) = w.Gamma + 1/2 Gamma.W_q Gamma: ``kinetic`` K (..., 3, 3)
-    in 1/kg, ``linear`` w (..., 3) and ``quadratic`` W_q (..., 3, 3) in N m (symmetric)."""
+    in 1/kg, ``linear`` w (..., 3) and ``quadratic`` W_q (..., 3, 3) in N m (symmetric).  As
+    in the config, ``kinetic`` and ``quadratic`` may be three numbers, the diagonal
+    (``Shaping(kinetic=[0, 0.02, 0.02])``); the matrix is stored."""
 
     kinetic: ArrayLike = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     linear: ArrayLike = (0.0, 0.0, 0.0)
@@ -65,7 +67,14 @@ class Shaping:
 
     def __post_init__(self) -> None:
         for key, symbol, unit in (("kinetic", "K", "1/kg"), ("quadratic", "W_q", "N m")):
-            matrix = checks.numbers(getattr(self, key), key, f"a symmetric 3x3 {symbol} in {unit}", (3, 3))
+            value = getattr(self, key)
+            if np.ndim(value) == 1 and np.shape(value) == (3,):
+                # [k1, k2, k3], the diagonal, as the config takes it
+                diagonal = checks.numbers(value, key, f"[{symbol}11, {symbol}22, {symbol}33] in {unit}, the diagonal")
+                value = diagonal[:, None] * np.eye(3)
+                object.__setattr__(self, key, value)
+            matrix = checks.numbers(value, key, f"a symmetric 3x3 {symbol} in {unit}, or its diagonal [d1, d2, d3]",
+                                    (3, 3))
             checks.check_values(matrix, key, f"finite entries of {symbol} in {unit}")
             problem = checks.symmetric_problem(matrix, key, expected=f"{symbol} = {symbol}^T (only its symmetric "
                                                "part enters the energy)")
@@ -85,12 +94,14 @@ class Shaping:
 
 @dataclass(frozen=True)
 class Actuator:
-    """One actuator: the hydrodynamics fin number ``fin`` deflected (rad), or a body torque
+    """One actuator: the hydrodynamics fin ``fin`` deflected (rad), or a body torque
     ``torque`` (K, M, N) in N m per unit command.  ``limit`` (rad, or N m) bounds the command
-    in a simulation; the linear analysis does not use it."""
+    in a simulation; the linear analysis does not use it.  ``fin`` is the fin's name, as the
+    config takes it (``fin="rudder"``), or its index in ``hydrodynamics.fins``; the
+    ``Vehicle`` resolves a name to the index (``resolve_fins``)."""
 
     name: str
-    fin: int | None = None
+    fin: int | str | None = None
     torque: ArrayLike | None = None
     limit: float | None = None
 
@@ -100,9 +111,12 @@ class Actuator:
             raise checks.fail("", f"an actuator {'has both fin and torque' if self.fin is not None else 'has neither fin nor torque'}",
                               "exactly one of fin=N (the index of a hydrodynamics fin, deflected in rad) or torque=[a1, "
                               "a2, a3] (a body torque axis, N m per unit command)")
-        if self.fin is not None and (isinstance(self.fin, bool) or not isinstance(self.fin, (int, np.integer))
-                                     or self.fin < 0):
-            raise checks.fail("fin", "must be the index of a hydrodynamics fin", "an int >= 0", checks.show(self.fin))
+        if isinstance(self.fin, str):
+            checks.label(self.fin, "fin", "the name of a hydrodynamics fin, or its index", nonempty=True)
+        elif self.fin is not None and (isinstance(self.fin, bool) or not isinstance(self.fin, (int, np.integer))
+                                       or self.fin < 0):
+            raise checks.fail("fin", "must be the name or index of a hydrodynamics fin", "a fin name such as "
+                              "'rudder', or an int >= 0", checks.show(self.fin))
         if self.torque is not None:
             axis = checks.vector(self.torque, "torque", "[a1, a2, a3], a body torque axis in N m per unit command")
             if not np.all(np.any(axis != 0, axis=-1)):
@@ -122,16 +136,20 @@ class Actuator:
 
 @dataclass(frozen=True)
 class Gain:
-    """command of actuator number ``actuator`` += -value (signal - its steady value)."""
+    """command of actuator ``actuator`` += -value (signal - its steady value).  ``actuator``
+    is the actuator's name, as the config's gains are keyed (``Gain("rudder", "psi", 0.8)``),
+    or its index in ``Control.actuators``; the ``Control`` resolves a name to the index."""
 
-    actuator: int
+    actuator: int | str
     signal: str
     value: ArrayLike
 
     def __post_init__(self) -> None:
-        if isinstance(self.actuator, bool) or not isinstance(self.actuator, (int, np.integer)) or self.actuator < 0:
-            raise checks.fail("actuator", "must be the index of an actuator", "an int >= 0 (the actuator's place in "
-                              "Control.actuators)", checks.show(self.actuator))
+        if isinstance(self.actuator, str):
+            checks.label(self.actuator, "actuator", "an actuator's name, or its index", nonempty=True)
+        elif isinstance(self.actuator, bool) or not isinstance(self.actuator, (int, np.integer)) or self.actuator < 0:
+            raise checks.fail("actuator", "must be the name or index of an actuator", "an actuator's name such as "
+                              "'rudder', or an int >= 0 (its place in Control.actuators)", checks.show(self.actuator))
         if not isinstance(self.signal, str) or not is_signal(self.signal):
             raise checks.fail("signal", "unknown signal", f"one of {', '.join(SIGNALS)}, or int_ and one of them for "
                               "its integral (e.g. int_psi)", checks.show(self.signal))
@@ -167,6 +185,15 @@ class Control:
                     raise checks.fail(f"actuators[{k}].fin", f"fin {a.fin} is already the actuator at actuators"
                                       f"[{fins[a.fin]}]", "each fin in one actuator", str(a.fin))
                 fins[a.fin] = k
+        gains = []
+        for k, g in enumerate(self.gains):
+            if isinstance(g.actuator, str):
+                if g.actuator not in names:
+                    raise checks.fail(f"gains[{k}].actuator", "no actuator has this name",
+                                      f"one of {', '.join(names) or '(no actuators)'}", repr(g.actuator))
+                g = Gain(names[g.actuator], g.signal, g.value)
+            gains.append(g)
+        object.__setattr__(self, "gains", tuple(gains))
         for k, g in enumerate(self.gains):
             if g.actuator >= len(self.actuators):
                 raise checks.fail(f"gains[{k}].actuator", "no actuator has this index",
@@ -215,6 +242,24 @@ class Control:
 
 
 # --------------------------------------------------------------------------- batches
+
+def resolve_fins(control: Control, fin_names: tuple[str, ...]) -> Control:
+    """``control`` with each actuator's fin given by name replaced by its index in
+    ``fin_names`` (the hydrodynamics' fins, in order); ModelError for a name no fin has."""
+    if not any(isinstance(a.fin, str) for a in control.actuators):
+        return control
+    actuators = []
+    for k, a in enumerate(control.actuators):
+        if isinstance(a.fin, str):
+            if a.fin not in fin_names:
+                where = f"the fins are {', '.join(fin_names)}" if fin_names else "the vehicle has no hydrodynamics fins"
+                raise checks.fail(f"control.actuators[{k}].fin", "no hydrodynamics fin has this name",
+                                  f"the name of a fin of hydrodynamics.fins ({where}), or a torque actuator",
+                                  repr(a.fin))
+            a = Actuator(a.name, fin_names.index(a.fin), a.torque, a.limit)
+        actuators.append(a)
+    return Control(control.shaping, tuple(actuators), control.gains)
+
 
 def _map_control(control: Control, fn_scalar, fn_vector, fn_matrix) -> Control:
     """The control with every numeric field mapped (gains, shaping's w, K and W_q)."""

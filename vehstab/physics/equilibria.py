@@ -70,6 +70,10 @@ class AxialMotion:
         """The numeric inputs of this motion, by the names a sweep uses."""
         return {"axis": self.axis, "speed": self.speed, "spin": self.spin}
 
+    def __repr__(self) -> str:
+        return (f"AxialMotion(name={self.name!r}, axis={_names(self.axis, AXIS_NAMES)!r}, speed={self.speed!r}, "
+                f"spin={self.spin!r})")
+
 
 @dataclass(frozen=True)
 class SteadyState:
@@ -159,6 +163,13 @@ PLANE_NAMES = ("b1b3", "b2b3")
 BRANCH_NAMES = ("upright", "inverted")
 
 
+def _names(code: object, names: tuple[str, ...]) -> object:
+    """A stored code (or an array of them) as the config spells it, for a repr: 0 -> 'b1'."""
+    if np.ndim(code) == 0:
+        return names[int(code)]
+    return np.asarray(names, dtype=object)[np.asarray(code, dtype=int)].tolist()
+
+
 def _axis(value: object) -> object:
     """An axis as configs spell it (b1, b2, b3) or as its number; whole numbers only."""
     return checks.choice(value, "axis", AXIS_NAMES, (0, 1, 2), " (or 0, 1, 2)", what="unknown axis")
@@ -213,6 +224,12 @@ class ObliqueMotion:
 
     def parameters(self) -> dict[str, object]:
         return {"plane": self.plane, "speed": self.speed, "angle_deg": self.angle_deg, "branch": self.branch}
+
+    def __repr__(self) -> str:
+        branch = _names(np.where(np.asarray(self.branch) == 1, 0, 1) if np.ndim(self.branch) else
+                        (0 if self.branch == 1 else 1), BRANCH_NAMES)
+        return (f"ObliqueMotion(name={self.name!r}, plane={_names(self.plane, PLANE_NAMES)!r}, speed={self.speed!r}, "
+                f"angle_deg={self.angle_deg!r}, branch={branch!r})")
 
 
 def _cos_sin_degrees(angle: Array) -> tuple[Array, Array]:

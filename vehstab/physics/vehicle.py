@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from vehstab.physics import checks
-from vehstab.physics.control import Control
+from vehstab.physics.control import Control, resolve_fins
 from vehstab.physics.forces import Hydrodynamics
 
 
@@ -131,6 +131,7 @@ def check_vehicle(v: Vehicle) -> None:
     if v.control is not None:
         checks.instance(v.control, "control", Control, "a Control (shaping, actuators, gains)")
         fins = () if v.hydrodynamics is None else v.hydrodynamics.fins
+        object.__setattr__(v, "control", resolve_fins(v.control, tuple(f.name for f in fins)))
         for k, actuator in enumerate(v.control.actuators):
             if actuator.fin is not None and actuator.fin >= len(fins):
                 raise checks.fail(f"control.actuators[{k}].fin", f"fin actuators need the hydrodynamics' fins, and "

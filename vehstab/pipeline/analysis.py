@@ -12,7 +12,7 @@ physics: the scalar case is a batch of one.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from vehstab.physics.mass_properties import MassProperties, mass_properties, pos
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline import arguments
+from vehstab.report.result import StabilityResult
 from vehstab.stability.closed_form import ClosedFormResult, Condition
 from vehstab.stability.dissipative.layer import DissipativeTolerances
 from vehstab.stability.ideal.layer import closed_forms
@@ -33,9 +34,6 @@ from vehstab.stability.layers import LAYERS
 from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, NONPHYSICAL_ADDED_MASS_ERROR,
                                        NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis, Points)
 from vehstab.stability.spectrum import orbit_dimension
-
-if TYPE_CHECKING:
-    from vehstab.report.result import StabilityResult
 
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
