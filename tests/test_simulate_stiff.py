@@ -89,3 +89,13 @@ def test_a_tiny_perturbation_of_a_stable_loop_is_consistent() -> None:
     assert run.verdict == "asymptotically_stable"
     assert run.consistent, run.consistency_note
     assert run.fitted_growth_rate == pytest.approx(run.spectral_growth_rate, rel=1e-2)
+
+
+def test_a_failed_integration_is_a_numerical_error_saying_when() -> None:
+    """A solver that gives up leaves ``sol.t`` a list: the message read ``sol.t.size`` and
+    the run exited 3 with an AttributeError (``--step psi=1e200`` before steps were bounded)."""
+    from vehstab.errors import NumericalError
+
+    with pytest.raises(NumericalError, match=r"integration failed at t = 0 s: Required step size"):
+        integration.integrate(None, np.ones(3), np.zeros(3), np.ones(3), 10.0, 100, 1e300,
+                              field=lambda x: x ** 3 * 1e3)
