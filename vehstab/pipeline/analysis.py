@@ -12,7 +12,7 @@ physics: the scalar case is a batch of one.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -22,7 +22,9 @@ from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
-from vehstab.pipeline.blocks import CLASSIFY_BLOCK, VECTOR_FAMILIES, Blocks, FlatBatch, batch_shape, motion_shape
+from vehstab.pipeline import arguments
+from vehstab.pipeline.blocks import CLASSIFY_BLOCK, VECTOR_FAMILIES, Blocks, FlatBatch, motion_shape
+from vehstab.report.result import StabilityResult
 from vehstab.stability.closed_form import ClosedFormResult, Condition
 from vehstab.stability.dissipative.layer import DissipativeTolerances
 from vehstab.stability.ideal.layer import closed_forms
@@ -32,9 +34,6 @@ from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, 
                                        NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis, Points)
 from vehstab.stability.spectrum import orbit_dimension
 from vehstab.stability.stacking import stack_batches
-
-if TYPE_CHECKING:
-    from vehstab.report.result import StabilityResult
 
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
@@ -141,8 +140,11 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     Raises
     ------
     ModelError
-        A motion of no registered family, or one that is not a relative equilibrium of
-        this vehicle at all (e.g. spin about a horizontal axis with cg_offset != 0).
+        An argument of the wrong kind (a vehicle that is not a ``Vehicle``, a motion of no
+        registered family, tolerances that are not ``Tolerances``), batch fields whose
+        shapes do not broadcast or that are empty (``pipeline.arguments``), naming it; or a
+        motion that is not a relative equilibrium of this vehicle at all (e.g. spin about
+        a horizontal axis with cg_offset != 0).
     NumericalError
         The linear algebra failed outright (LAPACK did not converge); a point whose
         numbers are merely non-finite is reported in its ``error`` instead.
@@ -154,12 +156,11 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     many, whose results are joined (``stability.stacking``): the memory beyond the results
     (about 2.5 kB a point) stays that of one block, whatever the batch's size.
     """
-    _family(motion)
-    try:
-        size = int(np.prod(batch_shape(vehicle, motion), dtype=np.int64))
-    except ValueError:
-        size = 0                        # shapes that do not broadcast: the unblocked path says so
-    if size <= CLASSIFY_BLOCK:
+    shape = arguments.batch_shape(arguments.vehicle(vehicle), arguments.motion(motion))
+    tolerances = arguments.instance_or_none(tolerances, "tolerances", Tolerances, "Tolerances(growth_rtol=1e-6)")
+    dissipative_tolerances = arguments.instance_or_none(dissipative_tolerances, "dissipative_tolerances",
+                                                        DissipativeTolerances, "DissipativeTolerances()")
+    if int(np.prod(shape, dtype=np.int64)) <= CLASSIFY_BLOCK:
         return _classify_block(vehicle, motion, tolerances, dissipative_tolerances, fast)
     flat = FlatBatch.of(vehicle, motion)
     parts = [_classify_block(*flat.take(start, stop), tolerances, dissipative_tolerances, fast)
@@ -171,7 +172,8 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
 
 def _classify_block(vehicle: Vehicle, motion: object, tolerances: Tolerances | None,
                     dissipative_tolerances: DissipativeTolerances | None, fast: bool) -> BatchAnalysis:
-    """``classify`` of one block, all at once."""
+    """``classify`` of one block, all at once (its arguments already checked)."""
+    _family(motion)
     tol = tolerances or Tolerances()
     given = {"ideal": tol, "dissipative": dissipative_tolerances}
     with np.errstate(all="ignore"):
@@ -269,8 +271,11 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
     Raises
     ------
     ModelError
-        A motion of an unknown family, or one that is not a relative equilibrium of this
-        vehicle (the message says why).
+        An argument of the wrong kind, naming it (``vehicle``, ``motions``, ``motions[i]``,
+        ``tolerances``; one motion or a motion's name where the list goes), batch fields
+        that do not broadcast or are empty (``motions[0].spin: has a shape that does not
+        broadcast ...``), or a motion that is not a relative equilibrium of this vehicle
+        (the message says why).
     NumericalError
         The linear algebra failed outright.
 
@@ -281,10 +286,11 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
     from vehstab.report.modes import attach_modes
     from vehstab.report.result import results_from_batch
 
-    for motion in motions:
-        if getattr(motion, "family", None) not in FAMILIES:
-            family = getattr(motion, "family", motion)
-            raise ModelError(f"unknown motion family {family!r}; expected one of {sorted(FAMILIES)}")
+    arguments.vehicle(vehicle)
+    motions = arguments.motions(motions)
+    for i, motion in enumerate(motions):
+        arguments.batch_shape(vehicle, motion, motion_path=f"motions[{i}]")
+    arguments.instance_or_none(tolerances, "tolerances", Tolerances, "Tolerances(growth_rtol=1e-6)")
     if vehicle.batch_shape() != () or any(motion_shape(m) != () for m in motions):
         return [result for motion in motions for result in _analyze_batch(vehicle, motion, tolerances)]
     results: list = [None] * len(motions)
