@@ -89,3 +89,13 @@ def table_console(stream: IO[str], width: int | None, **options: Any) -> Console
         console.push_render_hook(_AsciiTables())
     return console
 
+
+def print_bullets(console: Console, heading: str, items: list[str]) -> None:
+    """``heading`` in bold, then one bullet per item with a hanging indent."""
+    console.print(f"[bold]{heading}[/bold]")
+    grid = Table.grid(padding=(0, 1))
+    grid.add_column(no_wrap=True)
+    grid.add_column(ratio=1)
+    for item in items:
+        grid.add_row("  •", item)
+    console.print(grid)

@@ -16,7 +16,7 @@ from rich.console import Console
 from rich.measure import Measurement
 from rich.table import Table
 
-from vehstab.output.console import spell
+from vehstab.output.console import print_bullets, spell
 
 MARGINS_TITLE = "Loop margins (one loop broken at its actuator, the others closed)"
 DISK_TITLE = "Disk margins (the gain and phase the loop tolerates together)"
@@ -91,8 +91,6 @@ def print_margins(console: Console, results: list[dict[str, Any]]) -> None:
         for t in split:
             console.print(t)
         return
-    from vehstab.output.table import print_bullets
-
     console.print(MARGINS_TITLE)
     headers = [h.replace("\n", " ") for h in LOOP_COLUMNS[2:] + DISK_COLUMNS]
     motion = ""

@@ -9,7 +9,8 @@ from rich.cells import cell_len
 from rich.table import Table
 from rich.text import Text
 
-from vehstab.output.console import console_width, table_console, words
+from vehstab.output.console import console_width, print_bullets, table_console, words
+from vehstab.output.margins_table import print_margins
 
 VERDICT_STYLE = {
     "lyapunov_stable": "bold green",
@@ -193,17 +194,6 @@ def results_table(results: list[dict[str, Any]], with_notes: bool = True,
     return t
 
 
-def print_bullets(console: Console, heading: str, items: list[str]) -> None:
-    """``heading`` in bold, then one bullet per item with a hanging indent."""
-    console.print(f"[bold]{heading}[/bold]")
-    grid = Table.grid(padding=(0, 1))
-    grid.add_column(no_wrap=True)
-    grid.add_column(ratio=1)
-    for item in items:
-        grid.add_row("  •", item)
-    console.print(grid)
-
-
 def print_notes(console: Console, results: list[dict[str, Any]], closed_form: bool = False) -> None:
     """The notes of each motion under its name, as bullets with a hanging indent
     (``closed_form``: led by the closed-form check, which the table did not show)."""
@@ -364,4 +354,3 @@ def print_modes(console: Console, results: list[dict[str, Any]]) -> None:
             print_bullets(console, r["name"], lines)
 
 
-from vehstab.output.margins_table import print_margins  # noqa: E402  (the margins' own module)
