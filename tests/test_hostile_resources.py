@@ -180,6 +180,10 @@ def test_simulate_duration_is_capped_like_the_default() -> None:
     body = one_error(invoke("simulate", REMUS, "-e", "rest", "--duration", "1e9"))
     assert body == ("--duration: must be at most 10000 Froude times, 2856 s for this vehicle (tau = sqrt(a/g) = "
                     "0.2856 s), the cap of the default duration (got 1e+09 s)")
+    # Just over the cap, the two numbers are printed to as many digits as tell them apart
+    # (it used to read "at most ... 2856 s ... (got 2856 s)").
+    body = one_error(invoke("simulate", REMUS, "-e", "rest", "--duration", "2856"))
+    assert "2855.7 s for this vehicle" in body and body.endswith("(got 2856 s)"), body
 
 
 def test_simulate_core_refuses_a_duration_beyond_the_cap() -> None:

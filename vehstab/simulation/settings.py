@@ -82,6 +82,9 @@ def check_duration(duration: float | None, tau: float) -> None:
     integration that the default would never choose."""
     cap = MAX_DURATION_FROUDE * tau
     if duration is not None and duration > cap:
-        raise ConfigError(f"must be at most {MAX_DURATION_FROUDE:g} Froude times, {cap:.4g} s for this vehicle "
-                          f"(tau = sqrt(a/g) = {tau:.4g} s), the cap of the default duration (got {duration:g} s)",
-                          key_path="duration")
+        # As many digits as tell the two apart: 2856 s is over a cap of 2855.6 s, which
+        # four digits would also print as 2856.
+        digits = next((d for d in range(4, 18) if f"{cap:.{d}g}" != f"{duration:.{d}g}"), 17)
+        raise ConfigError(f"must be at most {MAX_DURATION_FROUDE:g} Froude times, {cap:.{digits}g} s for this vehicle "
+                          f"(tau = sqrt(a/g) = {tau:.4g} s), the cap of the default duration (got "
+                          f"{duration:.{digits}g} s)", key_path="duration")
