@@ -32,6 +32,11 @@ BARE = "semiaxes: [0.8, 0.095, 0.095]\n"                                        
 ACTS = "  actuators:\n    - {name: rudder, fin: rudder}\n    - {name: rotor, torque: [0, 0, 1]}\n"     # gains: line 10
 ROTOR = "control:\n  actuators:\n    - {name: rotor, torque: [0, 0, 1]}\n  gains:\n    rotor: "     # after BARE: line 6
 SIGNALS = "u, v, w, p, q, r, phi, theta, psi, z, or int_"
+# issue 27's reproducer: l = 0, damping, roll and pitch torques reading phi and theta       # gains: line 9
+ROLL_PITCH_AT_L0 = ("fluid_density: 1000\nsemiaxes: [1.1, .2, .2]\nhydrodynamics:\n  derivatives: {X_u|u|: -12, "
+                    "K_p: -3, Y_v: -275, Z_w: -100, M_q: -67, N_r: -67}\ncontrol:\n  actuators:\n"
+                    "    - {name: roll, torque: [1, 0, 0]}\n    - {name: pitch, torque: [0, 1, 0]}\n  gains:\n"
+                    "    roll: {phi: 143, p: 4.7}\n    pitch: {theta: 50, q: 10}\n")
 
 CASES = [
     # id, text, (line, column), key path, what the message must say
@@ -132,6 +137,19 @@ CASES = [
      "control.gains.rotor.z", ("'rise', whose depth changes", "(got z_dot = -0.5 m/s)", "no z or int_z gain")),
     ("depth-changes-default-set", BARE + ROTOR + "{int_z: 1}\n", (6, 13), "control.gains.rotor.int_z",
      ("'heave'", "(got z_dot = 1 m/s)", "in the default set of motions")),
+    # issue 27: at l = 0, a horizontal spin turns Gamma (Gamma_dot = Gamma x Omega); a law or a
+    # potential that reads Gamma has no steady value there, as gravity has none at l != 0
+    ("attitude-turns-roll-gain", ROLL_PITCH_AT_L0 + "equilibria:\n  - {name: spin, family: axial, axis: b1, speed: 0.5, "
+     "spin: 0.62}\n", (13, 61), "equilibria[0].spin",
+     ("spin about horizontal axis b1 with control.gains.roll.phi", "not a relative equilibrium of the closed loop",
+      "Gamma_dot = Gamma x Omega", "(got 0.62 rad/s)", "feed back p, q, r")),
+    ("attitude-turns-shaping", BARE + "control:\n  shaping:\n    potential: {linear: [0, 0, -2]}\nequilibria:\n"
+     "  - {name: spin, axis: b1, speed: 0.5, spin: 1}\n", (6, 46), "equilibria[0].spin",
+     ("with control.shaping.potential", "not a relative equilibrium of the closed loop")),
+    ("attitude-turns-state", ROLL_PITCH_AT_L0 + "equilibria:\n  - {name: spin, family: state, omega: [0.62, 0, 0], "
+     "velocity: [0.5, 0, 0]}\n", (10, 12), "control.gains.roll.phi",
+     ("equilibrium 'spin' with control.gains.roll.phi", "(got Gamma_dot = (0, 0.62, 0) rad/s)",
+      "Omega is parallel to Gamma")),
 ]
 
 
@@ -148,7 +166,7 @@ def test_bad_control_is_refused_at_its_key(case_id: str, text: str, position: tu
 
 
 @pytest.mark.parametrize("case_id", ["unknown-fin", "kinetic-not-symmetric", "unknown-signal", "heading-undefined",
-                                     "gain-text", "depth-changes"])
+                                     "gain-text", "depth-changes", "attitude-turns-roll-gain"])
 def test_refusals_through_the_cli(tmp_path: Path, case_id: str) -> None:
     _, text, (line, column), key, needles = next(c for c in CASES if c[0] == case_id)
     path = tmp_path / "vehicle.yaml"
@@ -293,3 +311,30 @@ def test_default_search_intervals() -> None:
     assert default_interval("control.shaping.potential.linear.0", 0.0, v.semiaxes, v) == pytest.approx((-moment, moment))
     with pytest.raises(ConfigError, match="--within LO:HI"):
         default_interval("control.gains.rotor.p", 0.0, v.semiaxes, v)
+
+
+def test_a_turning_attitude_is_refused_only_where_gamma_is_read() -> None:
+    """Issue 27: Gamma_dot = Gamma x Omega != 0 is no equilibrium of a loop that reads Gamma,
+    at l = 0 as at l != 0 (the API and a grid refuse it too); a spin about Gamma (b3), or a
+    law on the body rates alone, keeps the motion an equilibrium and is analysed."""
+    from vehstab.errors import ModelError
+    from vehstab.physics.control import Control
+    from vehstab.physics.equilibria import AxialMotion
+    from vehstab.pipeline.analysis import classify
+
+    spin_b3 = parse_config(ROLL_PITCH_AT_L0 + "equilibria:\n  - {name: s, axis: b3, speed: 0.5, spin: 0.62}\n")
+    assert classify(spin_b3.vehicle, spin_b3.motions[0]).layers["closed_loop"].verdict[0] >= 0
+    rates = ROLL_PITCH_AT_L0.replace("phi: 143, ", "").replace("theta: 50, ", "")
+    spin_b1 = parse_config(rates + "equilibria:\n  - {name: s, axis: b1, speed: 0.5, spin: 0.62}\n")
+    assert spin_b1.vehicle.control.attitude_readers == ()
+    assert classify(spin_b1.vehicle, spin_b1.motions[0]).layers["closed_loop"].verdict[0] >= 0
+    vehicle = spin_b3.vehicle
+    with pytest.raises(ModelError, match=r"control.gains.roll.phi .*Gamma_dot = Gamma x Omega"):
+        classify(vehicle, AxialMotion("s", 0, 0.5, 0.62))
+    with pytest.raises(ConfigError, match=r"spin = 1\b.*control.gains.roll.phi.*closed loop"):
+        build_grid(parse_config(ROLL_PITCH_AT_L0 + "equilibria:\n  - {name: s, axis: b1, speed: 0.5}\n"),
+                   ["spin=0,1"])
+    zero = Control(vehicle.control.shaping, vehicle.control.actuators,
+                   tuple(Gain(g.actuator, g.signal, 0.0 if g.signal in ("phi", "theta") else g.value)
+                         for g in vehicle.control.gains))
+    assert zero.attitude_readers == ()                     # a zero gain reads nothing

@@ -108,19 +108,6 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
         problem = checks.triangle_problem(inertia)
         if problem is not None:
             raise chk.refuse(problem)
-    if "equilibria" not in tree:
-        motions = default_motions(cg)
-        notes.append("no equilibria given: analysing the default set rest, surge, sway, "
-                     "heave (axial motions along b1, b1, b2, b3 at 0, 1, 1, 1 m/s, no spin)")
-    else:
-        items = tree["equilibria"]
-        if not isinstance(items, list) or not items:
-            raise chk.fail("equilibria", "must be a non-empty list of equilibria",
-                           "a list of {name, family, ...} mappings, or omit "
-                           "'equilibria' to analyse the default set")
-        seen: dict[str, str] = {}
-        motions = tuple(parse_motion(chk, item, f"equilibria[{i}]", cg, seen)
-                        for i, item in enumerate(items))
     units = VehicleUnits.of(semi, rho, g)                 # the coefficients' bounds (config.magnitudes)
     hydro = parse_hydrodynamics(chk, tree["hydrodynamics"], units=units) if "hydrodynamics" in tree else None
     added = None
@@ -128,6 +115,8 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
         added, added_notes = parse_added_mass(chk, tree["added_mass"], units)
         notes.extend(added_notes)
     control = parse_control(chk, tree["control"], hydro) if "control" in tree else None
+    readers = () if control is None else control.attitude_readers
+    motions = _parse_motions(tree, chk, cg, notes, readers)
     try:
         vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass, cg_offset=cg, inertia=inertia,
                           name=name, hydrodynamics=hydro, added_mass=added, control=control)
@@ -140,6 +129,23 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
     if control is not None:
         check_control_motions(vehicle, motions, chk, defaults="equilibria" not in tree)
     return VehicleConfig(vehicle, motions, source, tuple(notes), displaced)
+
+
+def _parse_motions(tree: dict[str, Any], chk: Checker, cg: float, notes: list[str],
+                   readers: tuple[str, ...]) -> tuple[object, ...]:
+    """The ``equilibria`` entries (or the default set, noted); ``readers``: the controller's
+    keys that read Gamma (a motion that turns Gamma is then refused at its spin)."""
+    if "equilibria" not in tree:
+        notes.append("no equilibria given: analysing the default set rest, surge, sway, "
+                     "heave (axial motions along b1, b1, b2, b3 at 0, 1, 1, 1 m/s, no spin)")
+        return default_motions(cg)
+    items = tree["equilibria"]
+    if not isinstance(items, list) or not items:
+        raise chk.fail("equilibria", "must be a non-empty list of equilibria",
+                       "a list of {name, family, ...} mappings, or omit "
+                       "'equilibria' to analyse the default set")
+    seen: dict[str, str] = {}
+    return tuple(parse_motion(chk, item, f"equilibria[{i}]", cg, seen, readers) for i, item in enumerate(items))
 
 
 def _check_physical(vehicle: Vehicle, chk: Checker, notes: list[str]) -> None:

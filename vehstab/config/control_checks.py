@@ -23,7 +23,8 @@ from vehstab.config.control import EQUILIBRIUM_RTOL, EULER_ANGLES
 from vehstab.errors import ModelError
 from vehstab.physics.control import INTEGRAL_PREFIX, Control, Shaping
 from vehstab.physics.feedback import carried_rates, heading_defined
-from vehstab.physics.dynamics import cross, velocities
+from vehstab.physics import checks
+from vehstab.physics.dynamics import attitude_turns, cross, velocities
 from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.forces import Hydrodynamics
 from vehstab.physics.mass_properties import mass_properties
@@ -109,6 +110,19 @@ def gain_problems(control: Control, mp: Any, mu: np.ndarray, name: str) -> list[
     return out
 
 
+def attitude_problem(control: Control, mp: Any, mu: np.ndarray, name: str) -> Problem | None:
+    """A law or potential that reads Gamma at a motion whose attitude turns (Gamma_dot =
+    Gamma x Omega != 0, ``dynamics.attitude_turns``): Gamma has no steady value there."""
+    readers = control.attitude_readers
+    omega, _ = velocities(mp, mu)
+    if not readers or not bool(attitude_turns(omega, mu[6:9])):
+        return None
+    what, expected = checks.turning_attitude(readers[0], f"equilibrium {name!r}")
+    return Problem(f"control.{readers[0]}", what, f"Gamma_dot = {_vector(cross(mu[6:9], omega), np.linalg.norm(omega))} "
+                   "rad/s", expected.replace("spin: 0, or axis: b3", "a motion whose Omega is parallel to Gamma"),
+                   key=True)
+
+
 def control_problems(vehicle: Any, motion: Any) -> list[Problem]:
     """Every reason the vehicle's controller cannot hold ``motion`` (a scalar vehicle and
     motion); empty when it can, or when the motion is no equilibrium at all (the analysis
@@ -124,7 +138,8 @@ def control_problems(vehicle: Any, motion: Any) -> list[Problem]:
             return []
         if mu.shape != (9,) or not np.all(np.isfinite(mu)):
             return []
-        out = []
+        turning = attitude_problem(control, mp, mu, motion.name)
+        out = [] if turning is None else [turning]
         if control.shaping is not None:
             found = shaping_problem(control.shaping, mu, motion.name)
             out += [found] if found is not None else []

@@ -9,8 +9,11 @@ from __future__ import annotations
 import math
 from typing import Any, Callable
 
+import numpy as np
+
 from vehstab.config.checker import Checker, join_path
 from vehstab.physics import checks
+from vehstab.physics.dynamics import attitude_turns
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES, AxialMotion, ObliqueMotion, StateMotion
 
 _COMMON = ("name", "family")
@@ -25,21 +28,26 @@ def default_motions(cg_offset: float) -> tuple[AxialMotion, ...]:
             AxialMotion("sway", 1, 1.0, 0.0), AxialMotion("heave", 2, 1.0, 0.0))
 
 
-def _axial(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset: float) -> AxialMotion:
+def _axial(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset: float,
+           readers: tuple[str, ...] = ()) -> AxialMotion:
+    """An axial motion; refused where it spins about a horizontal axis while something reads
+    Gamma (``readers``: gravity's moment for cg_offset != 0, the controller's attitude
+    gains or potential shaping), since Gamma_dot = Gamma x Omega is then not zero."""
     axis_name = chk.require(item, prefix, "axis", "b1, b2 or b3")
     if not isinstance(axis_name, str) or axis_name not in AXIS_NAMES:
         raise chk.fail(f"{prefix}.axis", "unknown axis", f"one of {', '.join(AXIS_NAMES)}")
     axis = AXIS_NAMES.index(axis_name)
     speed = chk.number(item.get("speed", 0.0), f"{prefix}.speed", checks.SPEED)
     spin = chk.number(item.get("spin", 0.0), f"{prefix}.spin", checks.SPIN)
-    if cg_offset != 0 and axis != 2 and spin != 0:
-        raise chk.fail(f"{prefix}.spin", f"spin about horizontal axis {axis_name} "
-                       "with cg_offset != 0 is not a relative equilibrium",
-                       "spin: 0, or axis: b3 (or cg_offset: 0)", got=f"{spin:g} rad/s")
+    readers = (("cg_offset",) if cg_offset != 0 else ()) + tuple(readers)
+    if readers and bool(attitude_turns(spin * np.eye(3)[axis], np.array([0.0, 0.0, 1.0]))):
+        what, expected = checks.turning_attitude(readers[0], f"spin about horizontal axis {axis_name}")
+        raise chk.fail(f"{prefix}.spin", what, expected, got=f"{spin:g} rad/s")
     return AxialMotion(name, axis, speed, spin)
 
 
-def _oblique(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset: float) -> ObliqueMotion:
+def _oblique(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset: float,
+             readers: tuple[str, ...] = ()) -> ObliqueMotion:
     plane = chk.choice(chk.require(item, prefix, "plane", "b1b3 or b2b3"), f"{prefix}.plane", PLANE_NAMES)
     speed = chk.number(chk.require(item, prefix, "speed", "a speed in m/s"), f"{prefix}.speed", checks.SPEED)
     angle = chk.number(item.get("angle_deg", 0.0), f"{prefix}.angle_deg", checks.ANGLE, bounds=checks.ANGLE_BOUNDS,
@@ -48,7 +56,8 @@ def _oblique(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offs
     return ObliqueMotion(name, PLANE_NAMES.index(plane), speed, angle, 1 if branch == "upright" else -1)
 
 
-def _state(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset: float) -> StateMotion:
+def _state(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset: float,
+           readers: tuple[str, ...] = ()) -> StateMotion:
     by_velocity = "omega" in item or "velocity" in item
     by_momentum = "Pi" in item or "P" in item
     if by_velocity == by_momentum:
@@ -87,7 +96,7 @@ def _state(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset
     return StateMotion(name, pi=first, p=second, gravity_direction=gamma, refine=refine, fixed=tuple(fixed))
 
 
-Parser = Callable[[Checker, dict[str, Any], str, str, float], object]
+Parser = Callable[[Checker, dict[str, Any], str, str, float, tuple[str, ...]], object]
 
 MOTION_PARSERS: dict[str, tuple[tuple[str, ...], Parser]] = {
     "axial": (_COMMON + ("axis", "speed", "spin"), _axial),
@@ -96,8 +105,10 @@ MOTION_PARSERS: dict[str, tuple[tuple[str, ...], Parser]] = {
 }
 
 
-def parse_motion(chk: Checker, item: Any, prefix: str, cg_offset: float, seen: dict[str, str]) -> object:
-    """One entry of ``equilibria``: common keys, then the family's own parser."""
+def parse_motion(chk: Checker, item: Any, prefix: str, cg_offset: float, seen: dict[str, str],
+                 readers: tuple[str, ...] = ()) -> object:
+    """One entry of ``equilibria``: common keys, then the family's own parser (``readers``:
+    the config keys of the controller that read Gamma, ``Control.attitude_readers``)."""
     if not isinstance(item, dict):
         raise chk.fail(prefix, "each equilibrium must be a mapping",
                        "name: ..., family: axial|oblique|state, and the family's keys")
@@ -114,4 +125,4 @@ def parse_motion(chk: Checker, item: Any, prefix: str, cg_offset: float, seen: d
         raise chk.fail(f"{prefix}.name", "duplicate equilibrium name",
                        f"a unique name ({name!r} is already used by {seen[name]})")
     seen[name] = prefix
-    return parser(chk, item, prefix, name, cg_offset)
+    return parser(chk, item, prefix, name, cg_offset, readers)

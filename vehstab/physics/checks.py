@@ -105,6 +105,22 @@ class Problem:
         return Problem(path, self.what, self.expected, self.got, self.hint)
 
 
+ATTITUDE_READERS_HINT = ("a law that reads no attitude (no phi, theta, psi or z gains nor their integrals, no potential "
+                         "shaping; feed back p, q, r instead)")
+
+
+def turning_attitude(reader: str, motion: str) -> tuple[str, str]:
+    """What and expected of a refused motion whose attitude turns (Gamma_dot = Gamma x Omega
+    != 0) while ``reader`` (``"cg_offset"``: gravity's moment; else a config key of the
+    controller, ``Control.attitude_readers``) reads Gamma: no equilibrium there."""
+    if reader == "cg_offset":
+        return (f"{motion} with cg_offset != 0 is not a relative equilibrium",
+                "spin: 0, or axis: b3 (or cg_offset: 0)")
+    return (f"{motion} with control.{reader} (which reads the attitude Gamma) is not a relative equilibrium of the "
+            "closed loop: Gamma_dot = Gamma x Omega != 0, so Gamma has no steady value",
+            f"spin: 0, or axis: b3, or {ATTITUDE_READERS_HINT}")
+
+
 def fail(path: str, what: str, expected: str, got: str | None = None, hint: str = "") -> ModelError:
     return Problem(path, what, expected, got, hint).error()
 

@@ -40,6 +40,7 @@ INTEGRAL_PREFIX = "int_"
 SIGNAL_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s", "phi": "rad",
                 "theta": "rad", "psi": "rad", "z": "m"}
 HEADING_RTOL = 1e-9          # heading is undefined where Gamma2^2 + Gamma3^2 <= this (b1 along gravity)
+ATTITUDE_SIGNALS = ("phi", "theta", "psi", "z")                   # functions of Gamma (z: z_dot = Gamma.v)
 
 
 def signal_unit(signal: str) -> str:
@@ -206,6 +207,20 @@ class Control:
         for g in self.gains:
             out[..., g.actuator, signals.index(g.signal)] += np.broadcast_to(np.asarray(g.value, float), shape)
         return out
+
+    @property
+    def attitude_readers(self) -> tuple[str, ...]:
+        """What in the law reads Gamma, as config keys: ``gains.<actuator>.<signal>`` for each
+        gain on phi, theta, psi or z (or an integral of one) that is non-zero somewhere in the
+        batch, and ``shaping.potential`` where W depends on Gamma.  Where it is empty, the
+        closed loop's equilibria need no steady Gamma (Gamma_dot = Gamma x Omega may be
+        non-zero at l = 0)."""
+        out = [f"gains.{self.actuators[g.actuator].name}.{g.signal}" for g in self.gains
+               if (g.signal[len(INTEGRAL_PREFIX):] if g.signal.startswith(INTEGRAL_PREFIX) else g.signal)
+               in ATTITUDE_SIGNALS and np.any(np.asarray(g.value) != 0)]
+        if self.shaping is not None and self.shaping.potential:
+            out.append("shaping.potential")
+        return tuple(out)
 
     @property
     def uses_attitude(self) -> bool:

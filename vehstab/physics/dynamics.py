@@ -78,6 +78,34 @@ class Forcing:
     thrust: ArrayLike = 0.0
 
 
+# Gamma_dot = Gamma x Omega counts as zero below this times |Gamma| |Omega| (round-off of
+# a state given to ~1e-16; the same threshold the controller's psi_dot test uses).
+ATTITUDE_RTOL = 1e-9
+
+
+def attitude_turns(omega: Array, gamma: Array) -> NDArray[np.bool_]:
+    """Where Gamma_dot = Gamma x Omega (Leonard 1997, eq. (14)) is not zero beyond
+    ATTITUDE_RTOL |Gamma| |Omega|: the body turns relative to gravity, so anything that
+    reads Gamma (gravity's moment for l != 0, a controller's phi, theta, psi or z, a
+    potential shaping W(Gamma)) has no steady value there and the motion is no equilibrium.
+
+    Parameters
+    ----------
+    omega
+        Body angular velocity Omega, rad/s, (..., 3).
+    gamma
+        Direction of gravity in body axes, (..., 3).
+
+    Returns
+    -------
+    NDArray[bool]
+        (...), True where the attitude turns.
+    """
+    omega, gamma = np.asarray(omega, dtype=float), np.asarray(gamma, dtype=float)
+    rate = np.linalg.norm(cross(gamma, omega), axis=-1)
+    return rate > ATTITUDE_RTOL * np.linalg.norm(gamma, axis=-1) * np.linalg.norm(omega, axis=-1)
+
+
 def sname_velocities(mp: MassProperties, mu: Array) -> Array:
     """nu = (u, v, w, p, q, r) = (v, Omega), shape (..., 6)."""
     omega, v = velocities(mp, mu)

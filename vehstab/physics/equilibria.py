@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
 from vehstab.physics import checks
-from vehstab.physics.dynamics import cross, momentum_rates
+from vehstab.physics.dynamics import attitude_turns, cross, momentum_rates
 from vehstab.physics.mass_properties import MassProperties
 
 Array = NDArray[np.float64]
@@ -109,20 +109,22 @@ def axial_steady(mp: MassProperties, motion: AxialMotion) -> SteadyState:
     if np.any((axis < 0) | (axis > 2)):
         raise ModelError(f"axis must be 0, 1 or 2 (b1, b2, b3); got {np.unique(axis).tolist()}")
     cg = np.broadcast_to(mp.cg_offset, shape)
-    bad = (axis != 2) & (cg != 0.0) & (spin != 0.0)
+    unit = np.eye(3)[axis]                                   # (..., 3)
+    omega = spin[..., None] * unit
+    gamma = np.broadcast_to(np.array([0.0, 0.0, 1.0]), shape + (3,))
+    # Gravity reads Gamma where l != 0; a controller that reads it is refused by the
+    # closed loop's own check (``pipeline.analysis``), the same rule.
+    bad = (cg != 0.0) & attitude_turns(omega, gamma)
     if np.any(bad):
         raise ModelError(
             f"spin about horizontal axis {AXIS_NAMES[int(axis[bad].flat[0])]} with cg_offset != 0 "
             "is not a relative equilibrium: gravity's moment would turn the body; "
             "use spin 0, axis b3, or cg_offset 0")
-    unit = np.eye(3)[axis]                                   # (..., 3)
-    omega = spin[..., None] * unit
     v = speed[..., None] * unit
     momenta = np.einsum("...ij,...j->...i", np.broadcast_to(mp.inertia_matrix, shape + (6, 6)),
                         np.concatenate([omega, v], axis=-1))
     pi, p = momenta[..., 0:3], momenta[..., 3:6]
     _check_axial_balance(pi, p, omega, v, axis)
-    gamma = np.broadcast_to(np.array([0.0, 0.0, 1.0]), shape + (3,))
     return SteadyState(np.concatenate([pi, p, gamma], axis=-1), np.concatenate([omega, v], axis=-1))
 
 

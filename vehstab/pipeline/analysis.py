@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 
 from vehstab.errors import ModelError, NumericalError
-from vehstab.physics import dynamics
+from vehstab.physics import checks, dynamics
+from vehstab.physics.dynamics import attitude_turns
 from vehstab.physics.control import broadcast_control, take_control
 from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.forces import broadcast_hydro, take_hydro
@@ -80,6 +81,7 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
         with np.errstate(all="ignore"):
             velocities = np.concatenate(dynamics.velocities(mp, state[:, :6]), axis=-1)
         exact = np.zeros(state.shape[0], bool)
+    _refuse_turning_attitude(vehicle, state, velocities)
     n_pts = state.shape[0]
     model_dim = np.where(mp.cg_offset == 0, 6, 9)
     physical = positive_kinetic_energy(mp)
@@ -110,6 +112,23 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
     points.fail(~physical & inputs_finite,
                 NONPHYSICAL_ERROR if vehicle.added_mass is None else NONPHYSICAL_ADDED_MASS_ERROR)
     return points
+
+
+def _refuse_turning_attitude(vehicle: Vehicle, state: np.ndarray, velocities: np.ndarray) -> None:
+    """Refuse points whose attitude turns (Gamma_dot = Gamma x Omega != 0) where the
+    controller reads Gamma: the closed loop has no equilibrium there, at l = 0 as much as
+    the bare vehicle has none at l != 0 (``equilibria.axial_steady``; the config says so at
+    the key, ``config.control_checks``)."""
+    readers = () if vehicle.control is None else vehicle.control.attitude_readers
+    if not readers:
+        return
+    finite = np.all(np.isfinite(state[:, 6:9]), axis=-1) & np.all(np.isfinite(velocities[:, :3]), axis=-1)
+    turns = finite & attitude_turns(velocities[:, :3], state[:, 6:9])
+    if np.any(turns):
+        k = int(np.flatnonzero(turns)[0])
+        what, expected = checks.turning_attitude(readers[0], "this motion")
+        raise checks.fail("", what, expected.replace("spin: 0, or axis: b3", "a motion whose Omega is parallel "
+                          "to Gamma"), got=f"Gamma_dot = {np.array2string(dynamics.cross(state[k, 6:9], velocities[k, :3]), precision=4)} rad/s")
 
 
 def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,
