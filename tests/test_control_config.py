@@ -334,6 +334,9 @@ def test_a_turning_attitude_is_refused_only_where_gamma_is_read() -> None:
     with pytest.raises(ConfigError, match=r"spin = 1\b.*control.gains.roll.phi.*closed loop"):
         build_grid(parse_config(ROLL_PITCH_AT_L0 + "equilibria:\n  - {name: s, axis: b1, speed: 0.5}\n"),
                    ["spin=0,1"])
+    # A cruise at l != 0: Omega recovered from the momenta is round-off (1e-17 rad/s), no turning.
+    autopilot = parse_config((Path(__file__).parents[1] / "configs" / "remus100_autopilot.yaml").read_text())
+    assert autopilot.vehicle.control.attitude_readers and len(autopilot.motions) == 3
     zero = Control(vehicle.control.shaping, vehicle.control.actuators,
                    tuple(Gain(g.actuator, g.signal, 0.0 if g.signal in ("phi", "theta") else g.value)
                          for g in vehicle.control.gains))

@@ -114,8 +114,8 @@ def attitude_problem(control: Control, mp: Any, mu: np.ndarray, name: str) -> Pr
     """A law or potential that reads Gamma at a motion whose attitude turns (Gamma_dot =
     Gamma x Omega != 0, ``dynamics.attitude_turns``): Gamma has no steady value there."""
     readers = control.attitude_readers
-    omega, _ = velocities(mp, mu)
-    if not readers or not bool(attitude_turns(omega, mu[6:9])):
+    omega, v = velocities(mp, mu)
+    if not readers or not bool(attitude_turns(omega, mu[6:9], np.linalg.norm(v) / float(mp.length_scale))):
         return None
     what, expected = checks.turning_attitude(readers[0], f"equilibrium {name!r}")
     return Problem(f"control.{readers[0]}", what, f"Gamma_dot = {_vector(cross(mu[6:9], omega), np.linalg.norm(omega))} "

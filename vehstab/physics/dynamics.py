@@ -83,11 +83,12 @@ class Forcing:
 ATTITUDE_RTOL = 1e-9
 
 
-def attitude_turns(omega: Array, gamma: Array) -> NDArray[np.bool_]:
+def attitude_turns(omega: Array, gamma: Array, rate: ArrayLike = 0.0) -> NDArray[np.bool_]:
     """Where Gamma_dot = Gamma x Omega (Leonard 1997, eq. (14)) is not zero beyond
-    ATTITUDE_RTOL |Gamma| |Omega|: the body turns relative to gravity, so anything that
-    reads Gamma (gravity's moment for l != 0, a controller's phi, theta, psi or z, a
-    potential shaping W(Gamma)) has no steady value there and the motion is no equilibrium.
+    ATTITUDE_RTOL |Gamma| max(|Omega|, rate): the body turns relative to gravity, so
+    anything that reads Gamma (gravity's moment for l != 0, a controller's phi, theta, psi
+    or z, a potential shaping W(Gamma)) has no steady value there and the motion is no
+    equilibrium.
 
     Parameters
     ----------
@@ -95,6 +96,9 @@ def attitude_turns(omega: Array, gamma: Array) -> NDArray[np.bool_]:
         Body angular velocity Omega, rad/s, (..., 3).
     gamma
         Direction of gravity in body axes, (..., 3).
+    rate
+        The motion's own rate, 1/s (e.g. |v| / a): an Omega recovered from momenta carries
+        round-off of that size (a cruise's 1e-17 rad/s), which is no turning.
 
     Returns
     -------
@@ -102,8 +106,9 @@ def attitude_turns(omega: Array, gamma: Array) -> NDArray[np.bool_]:
         (...), True where the attitude turns.
     """
     omega, gamma = np.asarray(omega, dtype=float), np.asarray(gamma, dtype=float)
-    rate = np.linalg.norm(cross(gamma, omega), axis=-1)
-    return rate > ATTITUDE_RTOL * np.linalg.norm(gamma, axis=-1) * np.linalg.norm(omega, axis=-1)
+    turning = np.linalg.norm(cross(gamma, omega), axis=-1)
+    scale = np.maximum(np.linalg.norm(omega, axis=-1), np.asarray(rate, dtype=float))
+    return turning > ATTITUDE_RTOL * np.linalg.norm(gamma, axis=-1) * scale
 
 
 def sname_velocities(mp: MassProperties, mu: Array) -> Array:

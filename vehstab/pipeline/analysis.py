@@ -81,7 +81,7 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
         with np.errstate(all="ignore"):
             velocities = np.concatenate(dynamics.velocities(mp, state[:, :6]), axis=-1)
         exact = np.zeros(state.shape[0], bool)
-    _refuse_turning_attitude(vehicle, state, velocities)
+    _refuse_turning_attitude(vehicle, mp, state, velocities)
     n_pts = state.shape[0]
     model_dim = np.where(mp.cg_offset == 0, 6, 9)
     physical = positive_kinetic_energy(mp)
@@ -114,7 +114,7 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
     return points
 
 
-def _refuse_turning_attitude(vehicle: Vehicle, state: np.ndarray, velocities: np.ndarray) -> None:
+def _refuse_turning_attitude(vehicle: Vehicle, mp: MassProperties, state: np.ndarray, velocities: np.ndarray) -> None:
     """Refuse points whose attitude turns (Gamma_dot = Gamma x Omega != 0) where the
     controller reads Gamma: the closed loop has no equilibrium there, at l = 0 as much as
     the bare vehicle has none at l != 0 (``equilibria.axial_steady``; the config says so at
@@ -123,7 +123,8 @@ def _refuse_turning_attitude(vehicle: Vehicle, state: np.ndarray, velocities: np
     if not readers:
         return
     finite = np.all(np.isfinite(state[:, 6:9]), axis=-1) & np.all(np.isfinite(velocities[:, :3]), axis=-1)
-    turns = finite & attitude_turns(velocities[:, :3], state[:, 6:9])
+    rate = np.linalg.norm(velocities[:, 3:], axis=-1) / np.broadcast_to(mp.length_scale, (len(state),))
+    turns = finite & attitude_turns(velocities[:, :3], state[:, 6:9], rate)
     if np.any(turns):
         k = int(np.flatnonzero(turns)[0])
         what, expected = checks.turning_attitude(readers[0], "this motion")
