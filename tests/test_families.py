@@ -97,7 +97,10 @@ def test_refine_finds_the_oblique_equilibrium_with_velocity_fixed() -> None:
 
 
 def test_refine_respects_fixed_components() -> None:
-    (r,) = analyze(TRI, [StateMotion("s", omega=(0.01, 0, 0.02), velocity=(0.3, 0.0, 0.0),
+    # Gamma tilted by 5.7 degrees: the glide beside the start has w = 0.077 m/s (refine
+    # refuses a start that far from it, issue 27); the start gives w near it, and a spin
+    # that is a perturbation of it.
+    (r,) = analyze(TRI, [StateMotion("s", omega=(0.001, 0, 0.002), velocity=(0.3, 0.0, 0.07),
                                      gravity_direction=(0.1, 0, 0.995), refine=True,
                                      fixed=("velocity[0]",))])
     assert r.error is None and r.residual < 1e-13

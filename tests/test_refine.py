@@ -10,10 +10,13 @@ equations of motion itself, with (Omega, v) from a dense solve of the generalize
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from vehstab.config import parse_config
+from vehstab.errors import ModelError
 from vehstab.physics.equilibria import AxialMotion, StateMotion
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.refine import refine_state, relative_residual
@@ -98,10 +101,14 @@ def test_relative_residual_does_not_vanish_towards_rest() -> None:
 
 def test_refined_states_are_equilibria_near_their_starts() -> None:
     """120 starts near axial motions (l = 0 and 0.02, with and without fixed components):
-    every state refine accepts is an equilibrium to 1e-12 by the dense recomputation and
-    within half the start's velocities of it; most are accepted."""
+    every state refine accepts is an equilibrium to 1e-12 by the dense recomputation, and
+    no component of (Omega, v) moved by more than a fifth of its own scale (the size of its
+    vector, Omega or v, in Froude units, or a tenth of the whole start's); the others are
+    refused with a ModelError that names the component.  Most are accepted; at l = 0 the
+    refused ones are the cone's far members (a spin ten times the start's, at a third of
+    its speed), which one norm over all six components used to accept."""
     rng = np.random.default_rng(3)
-    accepted = 0
+    accepted = refused = 0
     for cg in (0.0, 0.02):
         vehicle = Vehicle(semiaxes=(1.0, 0.3, 0.2), cg_offset=cg)
         mp = mass_properties(vehicle)
@@ -116,14 +123,53 @@ def test_refined_states_are_equilibria_near_their_starts() -> None:
                 gamma = gamma + rng.normal(size=(n, 3)) * 0.01
                 gamma /= np.linalg.norm(gamma, axis=-1, keepdims=True)
             given = np.concatenate([omega, v, gamma], axis=-1)
-            with np.errstate(all="ignore"):
-                out = refine_state(mp, given, fixed, True)
-            for k in np.flatnonzero(~np.isnan(out).any(axis=-1)):
+            for k in range(n):
+                try:
+                    with np.errstate(all="ignore"):
+                        out = refine_state(mp, given[k], fixed, True)
+                except ModelError as exc:
+                    assert "refinement found no relative equilibrium near the given state" in str(exc)
+                    assert re.search(r"moves (omega|velocity)\[[0-2]\] from ", str(exc)), str(exc)
+                    refused += 1
+                    continue
+                if np.isnan(out).any():
+                    continue
                 accepted += 1
-                w, u, worst = _equations(vehicle, out[k, 0:3], out[k, 3:6], out[k, 6:9] if cg else None)
+                w, u, worst = _equations(vehicle, out[0:3], out[3:6], out[6:9] if cg else None)
                 assert worst < 1e-12, (cg, fixed, given[k])
                 tau = np.sqrt(1.0 / 9.81)
-                moved = np.hypot(np.linalg.norm(w - omega[k]) * tau, np.linalg.norm(u - v[k]) * tau)
-                size = np.hypot(np.linalg.norm(omega[k]) * tau, np.linalg.norm(v[k]) * tau)
-                assert moved <= 0.5 * size
-    assert accepted >= 75
+                start, end = np.r_[omega[k], v[k]] * tau, np.r_[w, u] * tau
+                own = np.repeat([np.linalg.norm(start[:3]), np.linalg.norm(start[3:])], 3)
+                scale = np.maximum(own, 0.1 * np.linalg.norm(start))
+                assert np.all(np.abs(end - start) <= 0.2 * scale), (cg, fixed, given[k], end / tau)
+    assert accepted >= 65 and refused >= 20, (accepted, refused)
+
+
+def test_a_refinement_that_lands_far_is_refused(tmp_path) -> None:
+    """Issue 27: a spin of -7.59 rad/s at 0.604 m/s (the exact axial equilibrium 2.6e-4
+    away is unstable) refined to u = 3.42 m/s and was called lyapunov_stable, because one
+    norm over (Omega, v) let the spin hide a 5.7-fold change of surge.  Now exit 2, naming
+    the component; the exact equilibrium beside it is analysed (unstable)."""
+    from tests.test_reliability import assert_refused, invoke
+
+    path = tmp_path / "far.yaml"
+    path.write_text(FAR, encoding="utf-8")
+    message = assert_refused(invoke("analyze", str(path)))
+    assert "moves velocity[0] from 0.604393 to 3.4" in message, message
+    assert "refinement found no relative equilibrium near the given state" in message
+    cfg = parse_config(FAR.replace("refine: true", "refine: false"))
+    exact = classify(cfg.vehicle, AxialMotion("a", 0, 0.6043934613211155, -7.594261928985389))
+    assert exact.verdict[0] == 0                         # unstable
+
+
+FAR = """
+fluid_density: 1000
+semiaxes: [0.12198655999546779, 1.2389992618997194, 0.15854803396033518]
+inertia: [37.71860965361195, 1.0755944981961507, 38.41971277204688]
+equilibria:
+  - name: given
+    family: state
+    omega: [-7.594261928985389, -0.0019605255344113037, 0.0015539199231597847]
+    velocity: [0.6043934613211155, 0.00016097885273893317, -0.00024462564984280673]
+    refine: true
+"""

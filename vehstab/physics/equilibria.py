@@ -414,8 +414,7 @@ FAMILIES: dict[str, Family] = {
                       "(an oblique translation needs |(m_k - m3) v_k v3| <= |m g l|; with cg_offset 0, only "
                       "angle 0 or 90 degrees)"),
     "state": Family(StateMotion, state_steady,
-                    "refinement found no relative equilibrium near the given state (it converges to a relative "
-                    "residual of 1e-12 only far from it, moving the velocities by more than half their size, e.g. "
-                    "towards rest, or not at all); expected a state closer to a steady motion, or fewer fixed "
-                    "components"),
+                    "refinement found no relative equilibrium near the given state (it does not converge to a "
+                    "relative residual of 1e-12 from there); expected a state closer to a steady motion, or fewer "
+                    "fixed components"),
 }

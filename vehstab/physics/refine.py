@@ -16,8 +16,9 @@ then stops at a state shrunk 2^18 times, an equilibrium of nothing.  So:
 * in that homogeneous case each step is solved within the hyperplane normal to the ray
   through the current state, and the state is put back on the sphere of the start's size;
 * no step changes the velocities by more than ``_STEP`` of their size (a trust region);
-* a result whose velocities moved by more than ``_NEAR`` of the start's is refused: no
-  equilibrium near the start (NaN rows, reported as infeasible).
+* a result that converged but moved a component of (Omega, v) by more than ``_NEAR`` of
+  that component's own scale (``moved_fraction``) is refused with a ``ModelError`` naming
+  it; one that did not converge comes back as a NaN row (reported as infeasible).
 """
 
 from __future__ import annotations
@@ -40,9 +41,15 @@ _MAX_STEPS = 60
 _RTOL = 1e-14
 _TOL = 1e-14          # the scaled residual at round-off
 _ACCEPT_RTOL = 1e-12
-# A refined state is "near the start" when its velocities moved by at most this fraction of
-# the start's (Froude-scaled): a collapse towards rest moves them by all of it.
-_NEAR = 0.5
+# A refined state is "near the start" when no component of (Omega, v) moved by more than
+# _NEAR of its own scale: its start value, in Froude units (Omega tau, v tau / a), but at
+# least _FLOOR of the whole start (a component that is a perturbation, e.g. v2 = 1e-4 of a
+# cruise, may be driven to 0).  One norm over all six would let the spin hide a 5.7-fold
+# change of surge (issue 27); a collapse towards rest moves every component by all of it.
+_NEAR = 0.2
+_FLOOR = 0.1
+COMPONENTS = ("omega[0]", "omega[1]", "omega[2]", "velocity[0]", "velocity[1]", "velocity[2]")
+_UNITS = ("rad/s",) * 3 + ("m/s",) * 3
 _STEP = 0.1           # the longest step of (Omega, v), as a fraction of their scaled size
 _BLOCKS = {"velocity": ("omega", "velocity", "gravity_direction"), "momentum": ("Pi", "P", "gravity_direction")}
 
@@ -104,9 +111,14 @@ def refine_state(mp: MassProperties, given: Array, fixed: tuple[str, ...], veloc
     residual of ``_RTOL`` (``relative_residual``).
 
     ``given`` holds the user's variables, (Omega, v, Gamma) or (Pi, P, Gamma); the result
-    is the state (Pi, P, Gamma).  Points that do not converge, or converge to an
-    equilibrium that is not near the start (velocities moved by more than ``_NEAR`` of
-    theirs), come back as NaN rows (reported as infeasible: no equilibrium near the start).
+    is the state (Pi, P, Gamma).  Points that do not converge come back as NaN rows
+    (reported as infeasible: no equilibrium near the start).
+
+    Raises
+    ------
+    ModelError
+        If a point converged to an equilibrium that is not near its start: some component
+        of (Omega, v) moved by more than ``_NEAR`` of its own scale (``moved_fraction``).
     """
     from vehstab.physics.scaling import froude_time, state_scales
 
@@ -178,16 +190,45 @@ def refine_state(mp: MassProperties, given: Array, fixed: tuple[str, ...], veloc
                      / np.where(size > 0, size, 1.0), x)
     mu = np.einsum("...ij,...j->...i", to_state, x)
     start = np.einsum("...ij,...j->...i", to_state, given)
-    moved = _velocity_distance(mp_b, mu, start)
-    size = _velocity_distance(mp_b, start, np.zeros_like(start))
-    mu[(relative_residual(mp_b, mu, weight) > _ACCEPT_RTOL) | (moved > _NEAR * size)] = np.nan
+    converged = relative_residual(mp_b, mu, weight) <= _ACCEPT_RTOL
+    fraction = moved_fraction(mp_b, mu, start)
+    far = converged & np.any(~(fraction <= _NEAR), axis=-1)
+    if np.any(far):
+        raise ModelError(_far_message(mp_b, mu, start, fraction, far))
+    mu[~converged] = np.nan
     return mu
 
 
-def _velocity_distance(mp: MassProperties, a: Array, b: Array) -> Array:
-    """|(Omega, v)(a) - (Omega, v)(b)| in Froude units (Omega tau, v tau / a), (...)."""
+def _froude_velocities(mp: MassProperties, mu: Array) -> Array:
+    """(Omega tau, v tau / a) of states mu, (..., 6), dimensionless (``scaling.froude_time``)."""
     from vehstab.physics.scaling import froude_time
 
     tau = froude_time(mp)[..., None]
-    omega, v = dynamics.velocities(mp, a - b)
-    return np.sqrt(np.sum((omega * tau) ** 2, axis=-1) + np.sum((v * tau / mp.length_scale[..., None]) ** 2, axis=-1))
+    omega, v = dynamics.velocities(mp, mu)
+    return np.concatenate([omega * tau, v * tau / mp.length_scale[..., None]], axis=-1)
+
+
+def moved_fraction(mp: MassProperties, mu: Array, start: Array) -> Array:
+    """How far each component of (Omega, v) moved from ``start`` to ``mu``, as a fraction of
+    its own scale, (..., 6): |x_i - x0_i| / max(|x0_i|, _FLOOR |x0|), x = (Omega tau,
+    v tau / a) in Froude units.  inf where the start is rest and the state is not."""
+    x, x0 = _froude_velocities(mp, mu), _froude_velocities(mp, start)
+    whole = np.linalg.norm(x0, axis=-1, keepdims=True)
+    blocks = np.repeat(np.stack([np.linalg.norm(x0[..., :3], axis=-1), np.linalg.norm(x0[..., 3:], axis=-1)], -1), 3, -1)
+    scale = np.maximum(blocks, _FLOOR * whole)
+    moved = np.abs(x - x0)
+    return np.where(scale > 0, moved / np.where(scale > 0, scale, 1.0), np.where(moved > 0, np.inf, 0.0))
+
+
+def _far_message(mp: MassProperties, mu: Array, start: Array, fraction: Array, far: NDArray[np.bool_]) -> str:
+    """The refusal of the first far point: its component that moved most, from and to."""
+    index = tuple(int(i) for i in np.argwhere(far)[0]) if far.ndim else ()
+    where = f" at batch point {index}" if far.size > 1 else ""
+    k = int(np.argmax(np.where(np.isfinite(fraction[index]), fraction[index], np.finfo(float).max)))
+    before = np.concatenate(dynamics.velocities(mp, start), axis=-1)[index]
+    after = np.concatenate(dynamics.velocities(mp, mu), axis=-1)[index]
+    return (f"refinement found no relative equilibrium near the given state{where}: the equilibrium it converged "
+            f"to moves {COMPONENTS[k]} from {before[k]:.6g} to {after[k]:.6g} {_UNITS[k]} ({fraction[index][k]:.3g} "
+            f"of that component's scale, at most {_NEAR:g} allowed: its start value in Froude units, or "
+            f"{_FLOOR:g} of the whole start's); expected a state closer to a steady motion (e.g. the axial family "
+            "for a translation with spin along one axis), or the components to keep in fixed")
