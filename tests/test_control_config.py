@@ -137,6 +137,18 @@ CASES = [
      "control.gains.rotor.z", ("'rise', whose depth changes", "(got z_dot = -0.5 m/s)", "no z or int_z gain")),
     ("depth-changes-default-set", BARE + ROTOR + "{int_z: 1}\n", (6, 13), "control.gains.rotor.int_z",
      ("'heave'", "(got z_dot = 1 m/s)", "in the default set of motions")),
+    # issue 27: gains and shaping entries within 1e6 in the vehicle's own units (as coefficients)
+    ("gain-beyond-range", FINS + "control:\n" + ACTS + "  gains:\n    rudder: {psi: 1e300}\n", (11, 19),
+     "control.gains.rudder.psi", ("outside the range where the model is meaningful", "(got 1e300)",
+                                  "|value| <= 1e+06 rad/rad")),
+    ("gain-beyond-range-negative", FINS + "control:\n" + ACTS + "  gains:\n    rudder: {psi: -1e20}\n", (11, 19),
+     "control.gains.rudder.psi", ("(got -1e20)", "|value| <= 1e+06 rad/rad")),
+    ("torque-gain-beyond-range", BARE + "control:\n  actuators:\n    - {name: rotor, torque: [0, 0, 1000]}\n"
+     "  gains:\n    rotor: {r: 1e6}\n", (6, 16), "control.gains.rotor.r", ("(got 1e6)", "|value| <= 6.95e+04 N m/(rad/s)")),
+    ("kinetic-beyond-range", FINS + "control:\n  shaping:\n    kinetic: [0, 1e10, 0]\n", (8, 18),
+     "control.shaping.kinetic[1]", ("(got 1e10)", "1/kg")),
+    ("linear-beyond-range", FINS + "control:\n  shaping:\n    potential:\n      linear: [0, 0, -1e15]\n", (9, 22),
+     "control.shaping.potential.linear[2]", ("(got -1e15)", "|value| <= 2.43e+08 N m")),
     # issue 27: at l = 0, a horizontal spin turns Gamma (Gamma_dot = Gamma x Omega); a law or a
     # potential that reads Gamma has no steady value there, as gravity has none at l != 0
     ("attitude-turns-roll-gain", ROLL_PITCH_AT_L0 + "equilibria:\n  - {name: spin, family: axial, axis: b1, speed: 0.5, "
@@ -341,3 +353,45 @@ def test_a_turning_attitude_is_refused_only_where_gamma_is_read() -> None:
                    tuple(Gain(g.actuator, g.signal, 0.0 if g.signal in ("phi", "theta") else g.value)
                          for g in vehicle.control.gains))
     assert zero.attitude_readers == ()                     # a zero gain reads nothing
+
+
+AUTOPILOT = (Path(__file__).parents[1] / "configs" / "remus100_autopilot.yaml").read_text()
+
+
+def _autopilot(tmp_path: Path, psi: str) -> str:
+    path = tmp_path / "ap.yaml"
+    path.write_text(AUTOPILOT.replace("rudder: {psi: 0.8,", f"rudder: {{psi: {psi},"), encoding="utf-8")
+    return str(path)
+
+
+def test_an_absurd_gain_is_refused_and_the_bound_is_analysable(tmp_path: Path) -> None:
+    """Issue 27: psi = 1e300 gave a null closed-loop verdict with exit 0, psi = -1e20 (growth
+    1.4e10 1/s) 'inconclusive'; both are now refused at the key (exit 2), and at the bound,
+    psi = -1e6 rad/rad, positive feedback is found unstable (--fail-on unstable exits 1)."""
+    import json
+
+    for psi in ("1e300", "-1e20"):
+        assert_refused(invoke("analyze", _autopilot(tmp_path, psi)), None, "control.gains.rudder.psi",
+                       (f"(got {psi})", "|value| <= 1e+06 rad/rad"))
+    res = invoke("analyze", _autopilot(tmp_path, "-1e6"), "-e", "cruise-1.0", "-f", "json", "--fail-on", "unstable")
+    assert res.exit_code == 1, res.output
+    loop = json.loads(res.stdout)["results"][0]["closed_loop"]
+    assert loop["verdict"] == "unstable" and loop["growth_rate"] > 1e3
+
+
+def test_a_failed_closed_loop_exits_3_and_does_not_blame_the_ideal_layer(tmp_path: Path, monkeypatch) -> None:
+    """Issue 27: a closed-loop computation that fails (here psi = 1e300 with the bound lifted)
+    exits 3 with a message naming the layer and the point, not 0 with a note blaming the
+    ideal layer; the output keeps the other verdicts and a null growth rate."""
+    import json
+
+    import vehstab.config.magnitudes as magnitudes
+
+    monkeypatch.setattr(magnitudes, "COEFFICIENT_RANGE", math.inf)
+    res = invoke("analyze", _autopilot(tmp_path, "1e300"), "-e", "cruise-1.0", "-f", "json")
+    assert res.exit_code == 3, res.output
+    assert "the closed-loop layer failed at 'cruise-1.0'" in res.stderr and "--debug" in res.stderr
+    (row,) = json.loads(res.stdout)["results"]
+    assert row["verdict"] == "unstable" and row["dissipative"]["verdict"] == "unstable"
+    assert row["closed_loop"]["verdict"] is None and row["closed_loop"]["growth_rate"] is None
+    assert "ideal-fluid layer did not fail" in row["closed_loop"]["notes"][0]

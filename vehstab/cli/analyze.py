@@ -10,7 +10,7 @@ from typing import List, Optional
 import typer
 
 from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_FAIL_ON, EXIT_OK, Layer, choose_layer, layer_help, run_guarded
-from vehstab.errors import ConfigError
+from vehstab.errors import ConfigError, NumericalError
 
 
 class AnalyzeFormat(str, Enum):
@@ -114,12 +114,35 @@ def analyze(
         else:
             from vehstab.output.table import write_table
             write_table(document, sys.stdout)
+        failed = layer_failures(document["results"])
+        if failed:
+            raise NumericalError(f"{failed[0]}; the output holds every other verdict"
+                                 + (f" ({len(failed) - 1} more such failure{'s' if len(failed) > 2 else ''})"
+                                    if len(failed) > 1 else ""))
         wanted = {f.value for f in (fail_on or [])}
         gated = [r["verdict"] if gate.name == "ideal" else (r.get(gate.name) or {}).get("verdict")
                  for r in document["results"]]
         return EXIT_FAIL_ON if wanted & set(gated) else EXIT_OK
 
     run_guarded(body, debug)
+
+
+LAYER_BLOCKS = {"dissipative": "dissipative", "closed_loop": "closed-loop"}
+
+
+def layer_failures(results: List[dict]) -> List[str]:
+    """Where a layer's computation failed at a point the ideal layer analysed: a verdict
+    of null beside a verdict, which must not pass as a successful run (exit 3; issue 27)."""
+    out = []
+    for r in results:
+        if r.get("verdict") is None:
+            continue                                  # the point itself failed: its error says why
+        for key, title in LAYER_BLOCKS.items():
+            block = r.get(key)
+            if block is not None and block.get("verdict") is None:
+                why = (block.get("notes") or ["computation failed"])[0]
+                out.append(f"the {title} layer failed at {r.get('name')!r}: {why}")
+    return out
 
 
 def validate(

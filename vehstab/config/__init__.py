@@ -114,7 +114,7 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
     if "added_mass" in tree:
         added, added_notes = parse_added_mass(chk, tree["added_mass"], units)
         notes.extend(added_notes)
-    control = parse_control(chk, tree["control"], hydro) if "control" in tree else None
+    control = parse_control(chk, tree["control"], hydro, units=units) if "control" in tree else None
     readers = () if control is None else control.attitude_readers
     motions = _parse_motions(tree, chk, cg, notes, readers)
     try:

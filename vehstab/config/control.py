@@ -28,6 +28,7 @@ import math
 from typing import Any
 
 from vehstab.config.checker import Checker, join_path
+from vehstab.config.magnitudes import VehicleUnits, gain_limit, shaping_limit
 from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Shaping, is_signal, signal_unit
 from vehstab.physics.forces import Hydrodynamics
 
@@ -57,7 +58,16 @@ def gain_unit(actuator: Actuator, signal: str) -> str:
 
 # --------------------------------------------------------------------------- shaping
 
-def _matrix(chk: Checker, value: Any, path: str, part: str) -> tuple[tuple[float, ...], ...]:
+def _entry(chk: Checker, x: Any, path: str, part: str, symbol: str, unit: str, units: VehicleUnits | None) -> float:
+    """One finite shaping entry, within ``config.magnitudes``' bound where ``units`` is given."""
+    value = chk.number(x, path, f"an entry of {symbol} in {unit}")
+    if units is not None:
+        chk.bounded(value, path, f"an entry of {symbol} in {unit}", shaping_limit(units, part), unit)
+    return value
+
+
+def _matrix(chk: Checker, value: Any, path: str, part: str,
+            units: VehicleUnits | None = None) -> tuple[tuple[float, ...], ...]:
     """A symmetric 3x3 matrix from its diagonal [a, b, c] or from a 3x3 list of rows."""
     symbol, unit = MATRIX_FORMS[part]
     expected = (f"[d1, d2, d3] (the diagonal of {symbol}) or a symmetric 3x3 list [[..], [..], [..]], "
@@ -65,13 +75,13 @@ def _matrix(chk: Checker, value: Any, path: str, part: str) -> tuple[tuple[float
     if not isinstance(value, list) or len(value) != 3:
         raise chk.fail(path, "must be 3 numbers or a 3x3 list", expected)
     if not any(isinstance(row, list) for row in value):
-        diag = [chk.number(x, f"{path}[{i}]", f"an entry of {symbol} in {unit}") for i, x in enumerate(value)]
+        diag = [_entry(chk, x, f"{path}[{i}]", part, symbol, unit, units) for i, x in enumerate(value)]
         return tuple(tuple(diag[i] if i == j else 0.0 for j in range(3)) for i in range(3))
     rows = []
     for i, row in enumerate(value):
         if not isinstance(row, list) or len(row) != 3:
             raise chk.fail(f"{path}[{i}]", "must be a row of 3 numbers", f"{expected} (every row a list of 3)")
-        rows.append([chk.number(x, f"{path}[{i}][{j}]", f"an entry of {symbol} in {unit}") for j, x in enumerate(row)])
+        rows.append([_entry(chk, x, f"{path}[{i}][{j}]", part, symbol, unit, units) for j, x in enumerate(row)])
     for i in range(3):
         for j in range(i + 1, 3):
             a, b = rows[i][j], rows[j][i]
@@ -83,14 +93,14 @@ def _matrix(chk: Checker, value: Any, path: str, part: str) -> tuple[tuple[float
     return tuple(tuple(0.5 * (rows[i][j] + rows[j][i]) for j in range(3)) for i in range(3))
 
 
-def _shaping(chk: Checker, tree: Any, path: str) -> Shaping:
+def _shaping(chk: Checker, tree: Any, path: str, units: VehicleUnits | None = None) -> Shaping:
     if not isinstance(tree, dict):
         raise chk.fail(path, "must be a mapping", "kinetic: [k1, k2, k3] and/or potential: {linear: [..], "
                        "quadratic: [..]}")
     chk.check_keys(tree, path, SHAPING_KEYS)
     parts: dict[str, Any] = {}
     if "kinetic" in tree:
-        parts["kinetic"] = _matrix(chk, tree["kinetic"], f"{path}.kinetic", "kinetic")
+        parts["kinetic"] = _matrix(chk, tree["kinetic"], f"{path}.kinetic", "kinetic", units)
     if "potential" in tree:
         where = f"{path}.potential"
         potential = tree["potential"]
@@ -98,10 +108,12 @@ def _shaping(chk: Checker, tree: Any, path: str) -> Shaping:
             raise chk.fail(where, "must be a mapping", "linear: [w1, w2, w3] and/or quadratic: [q1, q2, q3], in N m")
         chk.check_keys(potential, where, POTENTIAL_KEYS)
         if "linear" in potential:
-            parts["linear"] = chk.vector(potential["linear"], f"{where}.linear", "[w1, w2, w3], the linear "
-                                         "potential w in N m (w = [0, 0, -c]: a synthetic bottom-heaviness c)")
+            expected = "[w1, w2, w3], the linear potential w in N m (w = [0, 0, -c]: a synthetic bottom-heaviness c)"
+            parts["linear"] = chk.vector(potential["linear"], f"{where}.linear", expected)
+            for i, x in enumerate(parts["linear"] if units is not None else ()):
+                chk.bounded(x, f"{where}.linear[{i}]", "an entry of w in N m", shaping_limit(units, "linear"), "N m")
         if "quadratic" in potential:
-            parts["quadratic"] = _matrix(chk, potential["quadratic"], f"{where}.quadratic", "quadratic")
+            parts["quadratic"] = _matrix(chk, potential["quadratic"], f"{where}.quadratic", "quadratic", units)
     return Shaping(**parts)
 
 
@@ -171,7 +183,8 @@ def _actuator(chk: Checker, item: Any, path: str, hydro: Hydrodynamics | None, s
 
 # --------------------------------------------------------------------------- gains
 
-def _gains(chk: Checker, tree: Any, path: str, actuators: tuple[Actuator, ...]) -> tuple[Gain, ...]:
+def _gains(chk: Checker, tree: Any, path: str, actuators: tuple[Actuator, ...],
+           units: VehicleUnits | None = None) -> tuple[Gain, ...]:
     """``ACTUATOR: {SIGNAL: gain}`` -> Gain(actuator index, signal, value), in file order."""
     if not isinstance(tree, dict):
         raise chk.fail(path, "must be a mapping of actuator names to gains", "e.g. {rudder: {psi: 0.8, r: 4}}")
@@ -199,19 +212,29 @@ def _gains(chk: Checker, tree: Any, path: str, actuators: tuple[Actuator, ...]) 
                 close = difflib.get_close_matches(signal.lower(), options, n=1, cutoff=0.6)
                 raise chk.fail(at, "unknown signal", SIGNAL_LIST, key=True, got=repr(signal),
                                hint=f"did you mean {close[0]!r}? " if close else "")
-            x = chk.number(value, at, f"a gain in {gain_unit(actuator, signal)} (command = -gain (signal - "
-                           "its steady value))")
+            expected = f"a gain in {gain_unit(actuator, signal)} (command = -gain (signal - its steady value))"
+            x = chk.number(value, at, expected)
+            if units is not None:
+                chk.bounded(x, at, expected, actuator_gain_limit(units, actuator, signal), gain_unit(actuator, signal))
             out.append(Gain(names.index(key), signal, x))
     return tuple(out)
 
 
-def parse_control(chk: Checker, tree: Any, hydro: Hydrodynamics | None, prefix: str = "control") -> Control:
-    """Validate the ``control`` mapping (module docstring) into ``Control``."""
+def actuator_gain_limit(units: VehicleUnits, actuator: Actuator, signal: str) -> float:
+    """The largest |gain| of ``actuator`` on ``signal`` (``magnitudes.gain_limit``)."""
+    size = 1.0 if actuator.torque is None else float(max(abs(float(x)) for x in actuator.torque))
+    return gain_limit(units, actuator.kind, signal, size)
+
+
+def parse_control(chk: Checker, tree: Any, hydro: Hydrodynamics | None, prefix: str = "control",
+                  units: VehicleUnits | None = None) -> Control:
+    """Validate the ``control`` mapping (module docstring) into ``Control``; with ``units``,
+    every gain and shaping entry within ``config.magnitudes``' bound."""
     if not isinstance(tree, dict):
         raise chk.fail(prefix, "must be a mapping", "shaping: {...}, actuators: [...] and/or gains: {...} "
                        "(or {} for no controller)")
     chk.check_keys(tree, prefix, CONTROL_KEYS)
-    shaping = _shaping(chk, tree["shaping"], f"{prefix}.shaping") if "shaping" in tree else None
+    shaping = _shaping(chk, tree["shaping"], f"{prefix}.shaping", units) if "shaping" in tree else None
     actuators: tuple[Actuator, ...] = ()
     if "actuators" in tree:
         where = f"{prefix}.actuators"
@@ -223,5 +246,5 @@ def parse_control(chk: Checker, tree: Any, hydro: Hydrodynamics | None, prefix: 
         fins_used: dict[int, str] = {}
         actuators = tuple(_actuator(chk, item, f"{where}[{i}]", hydro, seen, fins_used)
                           for i, item in enumerate(items))
-    gains = _gains(chk, tree["gains"], f"{prefix}.gains", actuators) if "gains" in tree else ()
+    gains = _gains(chk, tree["gains"], f"{prefix}.gains", actuators, units) if "gains" in tree else ()
     return Control(shaping=shaping, actuators=actuators, gains=gains)

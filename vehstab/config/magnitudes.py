@@ -48,3 +48,37 @@ def vehicle_units(vehicle: object) -> VehicleUnits:
     """``VehicleUnits`` of a (single) ``Vehicle``."""
     semi = tuple(float(x) for x in vehicle.semiaxes)
     return VehicleUnits.of(semi, float(vehicle.fluid_density), float(vehicle.gravity))
+
+
+# The SI exponents (kg, m, s) of a controller's numbers (docs/configuration.md, "control"):
+# a signal's, an actuator command's (a fin's deflection in rad, a torque actuator's N m), and
+# a shaping entry's (K in 1/kg, w and W_q in N m).  A gain's is its command's minus its
+# signal's; an integral's signal has one more power of s.
+SIGNAL_EXPONENTS = {"u": (0, 1, -1), "v": (0, 1, -1), "w": (0, 1, -1), "p": (0, 0, -1), "q": (0, 0, -1),
+                    "r": (0, 0, -1), "phi": (0, 0, 0), "theta": (0, 0, 0), "psi": (0, 0, 0), "z": (0, 1, 0)}
+COMMAND_EXPONENTS = {"fin": (0, 0, 0), "torque": (1, 2, -2)}
+SHAPING_EXPONENTS = {"kinetic": (-1, 0, 0), "linear": (1, 2, -2), "quadratic": (1, 2, -2)}
+INTEGRAL_PREFIX = "int_"
+
+
+def gain_exponents(kind: str, signal: str) -> tuple[int, int, int]:
+    """(kg, m, s) exponents of a gain of an actuator of ``kind`` ("fin" or "torque") on
+    ``signal`` (``int_X``: X's, times s): the command's unit over the signal's."""
+    integral = signal.startswith(INTEGRAL_PREFIX)
+    base = SIGNAL_EXPONENTS[signal[len(INTEGRAL_PREFIX):] if integral else signal]
+    below = (base[0], base[1], base[2] + (1 if integral else 0))
+    return tuple(c - s for c, s in zip(COMMAND_EXPONENTS[kind], below))
+
+
+def gain_limit(units: VehicleUnits, kind: str, signal: str, axis_size: float = 1.0) -> float:
+    """The largest |gain| of an actuator of ``kind`` on ``signal``: COEFFICIENT_RANGE in the
+    vehicle's units; a torque actuator's over the size of its axis (N m per unit command),
+    so that the torque per unit signal is what is bounded.  A gain of 1e300 overflowed the
+    closed loop's matrix (issue 27); real autopilot gains are within 1e2 of these units."""
+    return units.limit(*gain_exponents(kind, signal)) / (axis_size if kind == "torque" else 1.0)
+
+
+def shaping_limit(units: VehicleUnits, part: str) -> float:
+    """The largest magnitude of an entry of the shaping's ``part`` (kinetic K, linear w or
+    quadratic W_q): COEFFICIENT_RANGE in the vehicle's units (1/m_f; m_f a g)."""
+    return units.limit(*SHAPING_EXPONENTS[part])

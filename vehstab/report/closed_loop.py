@@ -88,6 +88,11 @@ def shaped_modes(batch: BatchAnalysis, layer: ClosedLoopResult, i: int, control:
     return [{key: value for key, value in mode_dict(problem, m).items() if key != "shape"} for m in modes]
 
 
+CLOSED_LOOP_FAILURE = ("computation failed: the closed loop's linear model, or its spectrum, is not finite at this point "
+                       "(gains or shaping too large for floating-point arithmetic at this motion; the ideal-fluid layer "
+                       "did not fail)")
+
+
 def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, Any] | None:
     """The ``closed_loop`` block of point ``i``, or None for a vehicle without control."""
     layer = batch.layers.get("closed_loop")
@@ -110,7 +115,8 @@ def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, An
                                   "holds": bool(cf.holds[i, k])} for k, c in enumerate(form.conditions)]}
     rate = float(layer.dissipation_rate[i])
     out = {"verdict": None if verdict is None else verdict.value,
-           "growth_rate": float(layer.growth_rate[i]), "growth_tol": float(layer.growth_tol[i]),
+           "growth_rate": math.nan if verdict is None else float(layer.growth_rate[i]),
+           "growth_tol": float(layer.growth_tol[i]),
            "margin": None if certificate is None else certificate["margin"],
            "eigenvalues": [[z.real, z.imag] for z in layer.spectrum.at(i)],
            "model": "leonard-9" if int(layer.model_dim[i]) == 9 else "kirchhoff-6",
@@ -126,16 +132,19 @@ def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, An
         out["conditioning"] = conditioning
     if layer.kinked[i]:                           # only where the forces are not differentiable
         out["nondifferentiable"] = True
-    out["notes"] = closed_loop_notes(out, layer, i)
+    out["notes"] = closed_loop_notes(out, layer, i, ideal_failed=not bool(batch.points.ok[i]))
     return finite_or_none(out)
 
 
-def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int) -> list[str]:
-    """Why the closed-loop verdict is what it is."""
+def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int, ideal_failed: bool = True) -> list[str]:
+    """Why the closed-loop verdict is what it is (``ideal_failed``: the point itself failed,
+    so no layer has a verdict there)."""
     verdict, growth, mode = block["verdict"], block["growth_rate"], block["mode"]
     notes: list[str] = []
-    if verdict is None:
+    if verdict is None and ideal_failed:
         return ["computation failed: the ideal-fluid layer failed at this point"]
+    if verdict is None:
+        return [CLOSED_LOOP_FAILURE]
     certificate = block["certificate"]
     conservative = bool(layer.conservative[i])
     if verdict == Verdict.LYAPUNOV_STABLE.value:

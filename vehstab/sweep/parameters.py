@@ -37,9 +37,9 @@ from numpy.typing import NDArray
 
 from vehstab.config import DENSITY_RANGE, GRAVITY_RANGE, SEMIAXIS_RANGE, VehicleConfig
 from vehstab.config.added_mass import NAME_PATTERN, coefficient_index, coefficient_unit, coefficients
-from vehstab.config.control import SIGNAL_LIST, gain_unit
+from vehstab.config.control import SIGNAL_LIST, actuator_gain_limit, gain_unit
 from vehstab.config.hydro import FIN_POWERS
-from vehstab.config.magnitudes import vehicle_units
+from vehstab.config.magnitudes import shaping_limit, vehicle_units
 from vehstab.physics.control import Control, Gain, Shaping, is_signal, signal_unit
 from vehstab.physics.forces import Derivative, Hydrodynamics, parse_term, term_exponents, term_unit
 from vehstab.physics.vehicle import Vehicle
@@ -322,6 +322,10 @@ class ShapingParameter(Parameter):
     part: str = "kinetic"
     index: int = 0
 
+    def bounds_for(self, vehicle: Vehicle) -> tuple[float, float]:
+        limit = shaping_limit(vehicle_units(vehicle), self.part)
+        return -limit, limit
+
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         shaping = vehicle.control.shaping or Shaping()
         value = np.asarray(getattr(shaping, self.part), dtype=float)
@@ -378,6 +382,13 @@ class GainParameter(Parameter):
         if self.actuator not in names:
             return self
         return replace(self, unit=gain_unit(control.actuators[names.index(self.actuator)], self.signal))
+
+    def bounds_for(self, vehicle: Vehicle) -> tuple[float, float] | None:
+        control = vehicle.control
+        if control is None or self.actuator not in [a.name for a in control.actuators]:
+            return None                              # ``needs`` refuses such a parameter
+        limit = actuator_gain_limit(vehicle_units(vehicle), control.actuators[self._index(control)], self.signal)
+        return -limit, limit
 
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         control = vehicle.control
