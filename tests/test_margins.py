@@ -429,3 +429,67 @@ def test_empty_and_bad_shapes():
         loop_margins(np.zeros((2, 3, 3)), np.zeros((2, 4)), np.zeros((2, 3)))
     with pytest.raises(ValueError):
         loop_margins(np.zeros((1, 2, 2)), np.zeros((1, 2)), np.zeros((1, 2)), max_factor=1.0)
+
+
+# --------------------------------------------------------------------------- issue 27, item 5
+
+def _autopilot_with(gains: str):
+    from pathlib import Path
+
+    from vehstab.config import parse_config
+
+    text = (Path(__file__).parents[1] / "configs" / "remus100_autopilot.yaml").read_text()
+    return parse_config(text.replace("rudder: {psi: 0.8, r: 4, int_psi: 0.04}", f"rudder: {{{gains}}}"))
+
+
+def test_a_gain_on_surge_keeps_the_margins_of_the_decoupled_loop() -> None:
+    """A rudder gain on u (u: 40) crashed analyze with 'Singular matrix': absent crossings
+    were evaluated at s = 0, where the open loop's heading integrator has a pole.  At a
+    straight cruise surge is decoupled from sway-yaw to first order, so the rudder's loop
+    and the closed-loop spectrum are those without the gain: 93.6 deg at 1 m/s
+    (docs/physics.md, "Actuators and autopilots")."""
+    from vehstab.pipeline.analysis import classify
+
+    base = _autopilot_with("psi: 0.8, r: 4, int_psi: 0.04")
+    surge = _autopilot_with("psi: 0.8, r: 4, int_psi: 0.04, u: 40")
+    motion = base.motions[1]
+    a, b = (classify(cfg.vehicle, motion).layers["closed_loop"] for cfg in (base, surge))
+    assert a.verdict[0] == b.verdict[0] == 4                      # asymptotically stable
+    assert float(b.growth_rate[0]) == pytest.approx(float(a.growth_rate[0]), rel=1e-9)
+    for loop in ("rudder", "stern"):
+        for field in ("gain_lower", "phase_margin"):
+            x, y = (float(np.asarray(getattr(r.margins[loop], field))[0]) for r in (a, b))
+            assert y == pytest.approx(x, rel=1e-8, abs=1e-12, nan_ok=True), (loop, field)   # NaN: "any"
+    assert float(np.asarray(b.margins["rudder"].phase_margin)[0]) == pytest.approx(93.64, abs=0.01)
+
+
+def test_a_layer_that_fails_at_one_point_keeps_every_other_verdict(monkeypatch) -> None:
+    """A failure in one layer never erases another's verdict, nor the same layer's at other
+    points: the margins kernel made to raise at the largest psi only leaves that point
+    without a closed-loop verdict; the ideal and dissipative verdicts stay everywhere."""
+    from vehstab.physics.control import Control, Gain
+    from vehstab.pipeline.analysis import classify
+    import dataclasses
+
+    cfg = _autopilot_with("psi: 0.8, r: 4, int_psi: 0.04")
+    control = cfg.vehicle.control
+    psi = np.array([0.5, 0.8, 2.0])
+    gains = tuple(Gain(g.actuator, g.signal, psi) if g.signal == "psi" else g for g in control.gains)
+    vehicle = dataclasses.replace(cfg.vehicle, control=Control(control.shaping, control.actuators, gains))
+    real = margins.loop_margins
+    seen: list[float] = []
+
+    def failing(a, b, c, **kw):
+        seen.extend(np.linalg.norm(c, axis=1))
+        if np.max(np.linalg.norm(c, axis=1)) >= limit:    # the psi = 2 point's rudder row
+            raise np.linalg.LinAlgError("Singular matrix")
+        return real(a, b, c, **kw)
+    limit = np.inf
+    monkeypatch.setattr(margins, "loop_margins", failing)
+    classify(vehicle, cfg.motions[1])
+    limit = seen[2]                                   # the rudder loop's row at psi = 2
+    assert limit > max(seen[:2])
+    batch = classify(vehicle, cfg.motions[1])
+    loop = batch.layers["closed_loop"]
+    assert list(loop.verdict[:2] >= 0) == [True, True] and loop.verdict[2] < 0
+    assert np.all(batch.layers["ideal"].verdict >= 0) and np.all(batch.layers["dissipative"].verdict >= 0)

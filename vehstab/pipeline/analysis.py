@@ -30,8 +30,9 @@ from vehstab.stability.dissipative.layer import DissipativeTolerances
 from vehstab.stability.ideal.layer import closed_forms
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.layers import LAYERS
-from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, NONPHYSICAL_ADDED_MASS_ERROR,
-                                       NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis, Points)
+from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR,
+                                       NONPHYSICAL_ADDED_MASS_ERROR, NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis,
+                                       Points)
 from vehstab.stability.spectrum import orbit_dimension
 
 if TYPE_CHECKING:
@@ -179,13 +180,46 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
             for layer in LAYERS.values():
                 if layer.present(vehicle):
                     chosen = given.get(layer.name) or layer.default_tolerances()
-                    batch.layers[layer.name] = layer.analyse(vehicle, points, chosen, fast)
+                    batch.layers[layer.name] = analyse_isolated(layer, vehicle, points, chosen, fast)
         except np.linalg.LinAlgError as exc:
             raise NumericalError(f"the linear algebra failed ({exc}); the inputs are likely at the edge of what "
                                  "floating-point arithmetic resolves") from exc
         batch.inputs = _inputs(vehicle, motion)
         batch.columns = {layer.name: layer.columns(vehicle) for layer in LAYERS.values() if layer.name in batch.layers}
         return batch
+
+
+def analyse_isolated(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fast: bool) -> Any:
+    """``layer.analyse``, with the points where its linear algebra fails outright isolated:
+    they get no verdict in this layer alone (``computation failed``), and every other
+    point and every other layer keeps its own (issue 27: a margins failure at some gains
+    erased the ideal and dissipative verdicts of a whole sweep chunk).  The failing points
+    are found by bisection of the ok points.  A layer that raises with every point masked
+    fails for another reason, and then ``classify``'s NumericalError stands."""
+    try:
+        return layer.analyse(vehicle, points, tol, fast)
+    except np.linalg.LinAlgError:
+        bad = _failing_points(layer, vehicle, points, tol, fast, np.flatnonzero(points.ok))
+    masked = dataclasses.replace(points, error_code=points.error_code.copy())
+    masked.error_code[bad] = NONFINITE_RESULT_ERROR
+    return layer.analyse(vehicle, masked, tol, fast)
+
+
+def _failing_points(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fast: bool,
+                    candidates: np.ndarray) -> np.ndarray:
+    """The points of ``candidates`` at which ``layer.analyse`` raises LinAlgError, alone or
+    in halves (the others masked as failed, which every layer skips)."""
+    masked = dataclasses.replace(points, error_code=points.error_code.copy())
+    masked.error_code[np.setdiff1d(np.flatnonzero(points.ok), candidates)] = NONFINITE_RESULT_ERROR
+    try:
+        layer.analyse(vehicle, masked, tol, fast)
+        return np.zeros(0, int)
+    except np.linalg.LinAlgError:
+        if candidates.size <= 1:
+            return candidates
+    half = candidates.size // 2
+    return np.concatenate([_failing_points(layer, vehicle, points, tol, fast, part)
+                           for part in (candidates[:half], candidates[half:])])
 
 
 def _inputs(vehicle: Vehicle, motion: object) -> dict[str, Any]:

@@ -508,18 +508,39 @@ def _level_set_modal(modal: _Modal, half_d: CArray, c_d: Array, best: Array, mu:
 
 # --------------------------------------------------------------------------- the direct path
 
+def _shifted(a: Array, w: Array) -> tuple[CArray, NDArray[np.bool_]]:
+    """jw I - A at the frequencies w (P, K), (P, K, m, m), and where w is present (finite).
+
+    An absent frequency (NaN: no crossing) gets the identity, not s = 0: an open loop's
+    integrators (a heading, a depth) put poles there, and one singular matrix made the
+    whole batch's solve fail (issue 27, a rudder gain on u)."""
+    live = np.isfinite(w)
+    m = a.shape[-1]
+    mat = 1j * np.where(live, w, 0.0)[:, :, None, None] * np.eye(m) - a[:, None, :, :]
+    return np.where(live[:, :, None, None], mat, np.eye(m)), live
+
+
+def _inverse_or_nan(mat: CArray) -> CArray:
+    """mat^-1 over the leading axes; NaN where mat is singular (a pole on the axis at a
+    present frequency), so that the others keep their values."""
+    flat = mat.reshape((-1,) + mat.shape[-2:])
+    inv, ok = _inverse(flat)
+    inv[~ok] = np.nan
+    return inv.reshape(mat.shape)
+
+
 def _transfer(a: Array, b: Array, c: Array, w: Array) -> tuple[CArray, CArray]:
-    """T(jw) and dT/ds at s = jw by linear solves, w (P, K) real (NaN allowed)."""
+    """T(jw) and dT/ds at s = jw, w (P, K) real (NaN allowed: NaN out)."""
     p, k = w.shape
     m = b.shape[1]
-    s = 1j * np.where(np.isfinite(w), w, 0.0)
-    mat = s[:, :, None, None] * np.eye(m) - a[:, None, :, :]
+    mat, live = _shifted(a, w)
+    inv = _inverse_or_nan(mat)
     rhs = np.broadcast_to(b[:, None, :, None], (p, k, m, 1)).astype(complex)
-    x = np.linalg.solve(mat, rhs)
-    y = np.linalg.solve(mat, x)
+    x = inv @ rhs
+    y = inv @ x
     t = np.einsum("pj,pkj->pk", c, x[..., 0])
     dt = -np.einsum("pj,pkj->pk", c, y[..., 0])
-    return t, dt
+    return np.where(live, t, np.nan), np.where(live, dt, np.nan)
 
 
 def _transfer_refined(a: Array, b: Array, c: Array, w: Array) -> tuple[CArray, CArray]:
@@ -530,9 +551,8 @@ def _transfer_refined(a: Array, b: Array, c: Array, w: Array) -> tuple[CArray, C
     refinement removes)."""
     p, k = w.shape
     m = b.shape[1]
-    s = 1j * np.where(np.isfinite(w), w, 0.0)
-    mat = s[:, :, None, None] * np.eye(m) - a[:, None, :, :]
-    inv = np.linalg.inv(mat)
+    mat, live = _shifted(a, w)
+    inv = _inverse_or_nan(mat)
     rhs = np.broadcast_to(b[:, None, :, None], (p, k, m, 1)).astype(complex)
     x = inv @ rhs
     wide = mat.astype(np.clongdouble)
@@ -541,7 +561,7 @@ def _transfer_refined(a: Array, b: Array, c: Array, w: Array) -> tuple[CArray, C
         xl = xl + inv @ (rhs - wide @ xl).astype(complex)
     t = np.einsum("pj,pkj->pk", c.astype(np.longdouble), xl[..., 0]).astype(complex)
     dt = -np.einsum("pj,pkj->pk", c, (inv @ x)[..., 0])
-    return t, dt
+    return np.where(live, t, np.nan), np.where(live, dt, np.nan)
 
 
 def _refined_newton(a: Array, b: Array, c: Array, w: Array, kind: str) -> tuple[Array, CArray, Array]:
@@ -594,7 +614,6 @@ def _newton_w(a0: Array, b: Array, c: Array, w: Array, kind: str) -> Array:
     (L, not T: near a crossover with L ~ -1, T = L / (1 + L) is huge and its real part is
     lost in its round-off.)"""
     ok = np.isfinite(w)
-    w = np.where(ok, w, 0.0)
     with np.errstate(all="ignore"):
         for _ in range(NEWTON_STEPS):
             el, dl = _transfer_refined(a0, b, c, w)
