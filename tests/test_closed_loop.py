@@ -228,3 +228,42 @@ def test_a_gain_margin_is_where_the_closed_loop_loses_stability() -> None:
             at = closed(dataclasses.replace(FINNED, control=scaled), AxialMotion("c", 0, speed))
             rates.append(float(at.growth_rate[0]))
         assert rates[0] > 0 > rates[1], (speed, rates)
+
+
+# --------------------------------------------------------------------------- issue 27, item 6
+
+RATES_ONLY = (ROOT / "configs" / "remus100_autopilot.yaml").read_text().replace(
+    "rudder: {psi: 0.8, r: 4, int_psi: 0.04}", "rudder: {r: 4}").replace(
+    "stern: {theta: 5, q: 2, w: 5, z: -0.5, int_z: -0.005}", "stern: {q: 2}")
+
+
+def test_a_zero_gain_is_no_gain(tmp_path: Path) -> None:
+    """Rudder {r: 4}, stern {q: 2} is asymptotically stable at 1 m/s; a psi (or int_z) gain
+    of 0 is the same controller: it carried a heading state whose zero eigenvalue made the
+    sweep's psi = 0 point inconclusive and boundary report a threshold at 2.7e-8.  Now the
+    answer at a zero gain is bit for bit the answer without it, batched or not."""
+    import json
+
+    from tests.test_reliability import invoke
+    from vehstab.config import parse_config
+
+    docs = []
+    for text in (RATES_ONLY, RATES_ONLY.replace("rudder: {r: 4}", "rudder: {r: 4, psi: 0, int_z: 0}")):
+        path = tmp_path / "v.yaml"
+        path.write_text(text, encoding="utf-8")
+        res = invoke("analyze", str(path), "-e", "cruise-1.0", "-f", "json")
+        assert res.exit_code == 0, res.output
+        docs.append(json.loads(res.stdout)["results"])
+    assert docs[0] == docs[1]
+    assert docs[0][0]["closed_loop"]["verdict"] == "asymptotically_stable"
+    cfg = parse_config(RATES_ONLY)
+    control = cfg.vehicle.control
+    swept = dataclasses.replace(cfg.vehicle, control=Control(control.shaping, control.actuators,
+                                                             control.gains + (Gain(0, "psi", np.array([0.0, 0.5])),)))
+    one, many = classify(cfg.vehicle, cfg.motions[1]), classify(swept, cfg.motions[1])
+    loop, loops = one.layers["closed_loop"], many.layers["closed_loop"]
+    assert loops.verdict[0] == loop.verdict[0] == loops.verdict[1]
+    assert loops.growth_rate[0] == loop.growth_rate[0]
+    path.write_text(RATES_ONLY, encoding="utf-8")
+    res = invoke("boundary", str(path), "-e", "cruise-1.0", "--solve", "control.gains.rudder.psi", "--within", "0:1")
+    assert res.exit_code == 0 and "no closed_loop verdict change" in res.output, res.output

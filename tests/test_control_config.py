@@ -302,7 +302,8 @@ def test_a_grid_the_controller_cannot_hold_is_refused() -> None:
     cfg = parse_config(BARE + "control:\n  actuators:\n    - {name: rotor, torque: [0, 0, 1]}\n"
                        "equilibria:\n  - {name: rise, axis: b3, speed: 0.5}\n")
     build_grid(cfg, ["control.gains.rotor.r=0,1"])
-    with pytest.raises(ConfigError, match=r"spin = 1, control.gains.rotor.psi = 0\).*heading turns"):
+    # (spin 1, psi 0) is no problem: a zero gain is no gain (issue 27); (spin 1, psi 1) is
+    with pytest.raises(ConfigError, match=r"spin = 1, control.gains.rotor.psi = 1\).*heading turns"):
         build_grid(cfg, ["spin=0,1", "control.gains.rotor.psi=0,1"])
     with pytest.raises(ConfigError, match=r"depth changes"):
         build_grid(cfg, ["control.gains.rotor.int_z=0,1"])

@@ -85,6 +85,8 @@ def gain_problems(control: Control, mp: Any, mu: np.ndarray, name: str) -> list[
     out = []
     omega, v = (float(np.linalg.norm(x)) for x in velocities(mp, mu))
     for gain in control.gains:
+        if not np.any(np.asarray(gain.value) != 0):
+            continue                                   # a zero gain is no gain: it regulates nothing
         base, act = _base(gain.signal), control.actuators[gain.actuator].name
         path = f"control.gains.{act}.{gain.signal}"
         if base in EULER_ANGLES and not bool(heading_defined(mu)):

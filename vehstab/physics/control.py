@@ -25,7 +25,7 @@ Everything is batched over leading axes; SI units (angles in rad).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -227,6 +227,12 @@ class Control:
         """Whether the law or the shaping depends on Gamma (then Gamma cannot be dropped at l = 0)."""
         bases = {s[len(INTEGRAL_PREFIX):] if s.startswith(INTEGRAL_PREFIX) else s for s in self.signals}
         return bool(bases & {"phi", "theta", "psi", "z"}) or (self.shaping is not None and self.shaping.potential)
+
+
+def nonzero_gains(control: Control) -> Control:
+    """``control`` without the gains that are zero at every point of its batch: a zero
+    gain is no gain (no signal, no carried state, no integrator)."""
+    return replace(control, gains=tuple(g for g in control.gains if np.any(np.asarray(g.value) != 0)))
 
 
 # --------------------------------------------------------------------------- batches

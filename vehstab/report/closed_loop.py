@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from vehstab.physics.control import take_control
+from vehstab.physics.control import nonzero_gains, take_control
 from vehstab.physics.feedback import shaping_torque_jacobian
 from vehstab.physics.forces import SNAME_TO_BODY, VELOCITY_NAMES
 from vehstab.physics.scaling import state_scales
@@ -88,9 +88,9 @@ def shaped_modes(batch: BatchAnalysis, layer: ClosedLoopResult, i: int, control:
     return [{key: value for key, value in mode_dict(problem, m).items() if key != "shape"} for m in modes]
 
 
-CLOSED_LOOP_FAILURE = ("computation failed: the closed loop's linear model, or its spectrum, is not finite at this point "
-                       "(gains or shaping too large for floating-point arithmetic at this motion; the ideal-fluid layer "
-                       "did not fail)")
+CLOSED_LOOP_FAILURE = ("computation failed: the closed loop's linear model, its spectrum or its margins could not be "
+                       "computed at this point (e.g. gains or shaping too large for floating-point arithmetic at this "
+                       "motion); the ideal-fluid layer did not fail")
 
 
 def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, Any] | None:
@@ -120,7 +120,7 @@ def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, An
            "margin": None if certificate is None else certificate["margin"],
            "eigenvalues": [[z.real, z.imag] for z in layer.spectrum.at(i)],
            "model": "leonard-9" if int(layer.model_dim[i]) == 9 else "kirchhoff-6",
-           "extra_states": list(control.extra_states),
+           "extra_states": list(nonzero_gains(control).extra_states),
            "certificate": certificate, "closed_form": closed,
            "torque_law": torque_law(batch, layer, i, control),
            "thrust": layer.thrust[i, 0:3].tolist(), "torque": layer.thrust[i, 3:6].tolist(),

@@ -23,7 +23,7 @@ gains where the closed loop is asymptotically stable.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -116,44 +116,74 @@ def _shaping_symmetry(shaping: Shaping | None, count: int) -> NDArray[np.bool_] 
     return out
 
 
+def gain_groups(control: Control, n: int) -> list[tuple[NDArray[np.intp], Control]]:
+    """The n points grouped by which gains are non-zero there, each group with the control
+    (still over all n points) without the gains that are zero on it: a zero gain is no
+    gain.  It adds no signal, no carried heading or depth, no integrator and so no zero
+    eigenvalue, and it reads no attitude: psi = 0 beside r = 4 is the loop of r = 4 alone
+    (issue 27)."""
+    if not control.gains:
+        return [(np.arange(n), control)]
+    nonzero = np.stack([np.broadcast_to(np.asarray(g.value, float) != 0, (n,)) for g in control.gains], axis=-1)
+    patterns, inverse = np.unique(nonzero, axis=0, return_inverse=True)
+    return [(np.flatnonzero(inverse.reshape(-1) == k),
+             replace(control, gains=tuple(g for g, keep in zip(control.gains, pattern) if keep)))
+            for k, pattern in enumerate(patterns)]
+
+
 def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None = None,
             fast: bool = False) -> ClosedLoopResult:
-    """The closed-loop layer at the points of ``points`` that have no error."""
+    """The closed-loop layer at the points of ``points`` that have no error, each group of
+    ``gain_groups`` with its own non-zero gains."""
     tol = tol or ClosedLoopTolerances()
     n_pts = len(points)
     control = broadcast_control(vehicle.control, points.batch_shape)
     hydro = None if vehicle.hydrodynamics is None else broadcast_hydro(vehicle.hydrodynamics, points.batch_shape)
     rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), points.batch_shape).reshape(-1)
-    dims = model_dim(points.mp.cg_offset, control)
-    conservative = np.full(n_pts, hydro is None and not control.gains)
+    groups = gain_groups(control, n_pts)
+    dims, conservative = np.zeros(n_pts, np.int64), np.zeros(n_pts, bool)
+    for idx, local in groups:
+        dims[idx] = model_dim(points.mp.cg_offset[idx], local)
+        conservative[idx] = hydro is None and not local.gains
     ok = points.ok
     certificate = None
     spec = Spectrum.empty(n_pts, 9 + len(control.extra_states))
     verdict = TABLE.full(n_pts)
     closed = ClosedFormResult.empty(tuple(SHAPED_THEOREMS.values()), n_pts)
-    if control.shaping is not None:
+    if control.shaping is not None or conservative.any():
         spec_c, certificate = certify(points.mp, loop_states(points, dims), dims, analysable(points) & ok,
                                       tol.conservative, shaping=control.shaping,
                                       symmetric=_shaping_symmetry(control.shaping, n_pts))
-    if conservative.all():
-        spec = spec_c
-        verdict[:] = decide_certified(spec, certificate, tol.conservative)
-        _shaped_closed_forms(points, control.shaping, tol.conservative, closed, ok & (dims == 9))
+    if conservative.any():
+        spec = spec_c if conservative.all() else _rows(spec, spec_c, conservative)
+        verdict[conservative] = decide_certified(spec_c, certificate, tol.conservative)[conservative]
+        if control.shaping is not None:
+            _shaped_closed_forms(points, control.shaping, tol.conservative, closed, ok & (dims == 9) & conservative)
     thrust = np.where(ok[:, None], 0.0, np.nan) * np.ones((n_pts, 6))     # no forces: no thrust
     out = ClosedLoopResult(TABLE, verdict, spec, closed, tol, conservative, certificate, dims,
                            thrust, np.full(n_pts, None, object),
                            {control.actuators[a].name: None for a in control.controlled}, np.full(n_pts, np.nan),
                            np.zeros(n_pts, bool))
-    if not conservative.all():
+    for group, local in groups:
         for n in (6, 9):
-            idx = np.flatnonzero(ok & (dims == n))
+            idx = group[ok[group] & (dims[group] == n) & ~conservative[group]]
             if idx.size:
-                _forced(points, control, hydro, rho, n, idx, tol, out, fast)
-    if certificate is not None and hydro is not None and not fast:
+                _forced(points, local, hydro, rho, n, idx, tol, out, fast)
+    if certificate is not None and control.shaping is not None and hydro is not None and not fast:
         _dissipation_rates(points, control, hydro, rho, tol, out)
     out.verdict[~ok] = ERROR_CODE
     out.closed_form.forget(~ok)
     return out
+
+
+def _rows(spec: Spectrum, other: Spectrum, rows: NDArray[np.bool_]) -> Spectrum:
+    """``spec`` with the ``rows`` of ``other`` (a narrower spectrum) copied in."""
+    width = other.eigenvalues.shape[1]
+    spec.eigenvalues[rows, :width] = other.eigenvalues[rows]
+    for name in ("count", "structural_zeros", "growth_rate", "growth_tol", "rate_scale", "hidden_growth",
+                 "ill_conditioned"):
+        getattr(spec, name)[rows] = getattr(other, name)[rows]
+    return spec
 
 
 def _dissipation_rates(points: Points, control: Control, hydro: Any, rho: Array, tol: ClosedLoopTolerances,
