@@ -272,3 +272,48 @@ def test_growth_next_to_the_kinetic_energy_edge_is_not_swamped(fast: bool) -> No
     unstable = IDEAL.code(Verdict.UNSTABLE)
     assert np.all(batch.verdict == unstable), cg[batch.verdict != unstable]
     np.testing.assert_allclose(batch.growth_rate[:eps.size], [EDGE_GROWTH[e] for e in eps], rtol=1e-8)
+
+
+# --------------------------------------------------------------------------- issue 27, item 8
+
+def _psi_thresholds(*within: str) -> list[dict]:
+    import json
+
+    from tests.test_reliability import invoke
+
+    res = invoke("boundary", str(Path(__file__).parents[1] / "configs" / "remus100_autopilot.yaml"), "-e",
+                 "cruise-1.0", "--solve", "control.gains.rudder.psi", "--within", *within, "-f", "json")
+    assert res.exit_code == 0, res.output
+    return json.loads(res.stdout)["thresholds"]
+
+
+@pytest.mark.parametrize("within", [("0:1e6", "--samples", "21"), ("0.01:1e6",)], ids=["coarse", "lo-near"])
+def test_thresholds_lie_inside_within_and_are_found(within: tuple[str, ...]) -> None:
+    """Issue 27: with a sample step over both changes of the rudder's psi (unstable ->
+    asymptotically stable at 0.0132, -> inconclusive at 32292), boundary reported one
+    change 'unstable -> inconclusive'; with --within 0.01:1e6 it put 0.0132 on the end
+    0.01 ('endpoint'), a tolerance of 1e-8 of the whole span.  Both are found now, inside
+    --within, each to its own tolerance."""
+    found = _psi_thresholds(*within)
+    lo, hi = (float(x) for x in within[0].split(":"))
+    assert [(t["below"], t["above"]) for t in found] == [("unstable", "asymptotically_stable"),
+                                                         ("asymptotically_stable", "inconclusive")]
+    assert all(lo <= t["value"] <= hi and t["method"] != "endpoint" for t in found)
+    assert found[0]["value"] == pytest.approx(0.013206, rel=1e-4)
+    assert found[1]["value"] == pytest.approx(32292.556, rel=1e-7)
+
+
+def test_a_wide_bracket_is_bisected_to_the_threshold_s_own_tolerance() -> None:
+    """The bisection of a bracket [1, 5e27] (a sample step of --within 1:1e30) stops at
+    rtol of the threshold, not of the bracket's end: 32292 to 1e-9 of itself, where one
+    pass stopped within 5e18 and the end snap then reported 0 outside --within."""
+    from vehstab.pipeline.boundary import _bisect_relative
+
+    root = np.array([32292.556, 7.0])
+    a, b = np.array([1.0, 0.0]), np.array([5e27, 8.0])
+
+    def side_of(k):
+        return lambda p, q: p < root[k]
+    values, atol = _bisect_relative(side_of, a, b, np.zeros(2), 1e-9 * np.maximum(np.abs(a), np.abs(b)), 1e-9, 1e-15)
+    np.testing.assert_allclose(values, root, rtol=2e-9)
+    assert np.all(atol <= 2e-9 * root)

@@ -185,27 +185,34 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     # the edge is not the one a sample further in shows.
     into_error = (code_b <= -2) & (code_a > -2)
 
-    def side(p: Array, qq: Array) -> NDArray[np.bool_]:
-        b_mid = evaluate(p, qq)
-        status = layer_status(b_mid, lay)
-        by_status = np.where(into_error, status != code_b, status == code_a)
-        return np.where(by_sign, np.sign(lay.bisection_value(b_mid.layers[lay.name])) == sign_a, by_status)
+    def side_of(k: NDArray[np.intp]) -> Callable[[Array, Array], NDArray[np.bool_]]:
+        def side(p: Array, qq: Array) -> NDArray[np.bool_]:
+            b_mid = evaluate(p, qq)
+            status = layer_status(b_mid, lay)
+            by_status = np.where(into_error[k], status != code_b[k], status == code_a[k])
+            return np.where(by_sign[k], np.sign(lay.bisection_value(b_mid.layers[lay.name])) == sign_a[k], by_status)
+        return side
 
-    values = bisect(side, a, b, q, atol)
-    # A change that sits at an end of the interval within the classification's own
-    # resolution (e.g. rest -> moving: the rank tolerance) is reported at the end itself.
-    span = hi - lo
-    at_end = np.minimum(np.abs(values - lo), np.abs(values - hi)) <= 1e-8 * span
+    coarse = atol
+    values, atol = _bisect_relative(side_of, a, b, q, atol, rtol, 1e-15 * max(abs(lo), abs(hi)))
+    # A change that sits at an end of the interval within its own tolerance (e.g. rest ->
+    # moving: the rank tolerance) is reported at the end itself; never further (a tolerance
+    # of the whole span put the change at psi = 0.0132 on the end 0.01 of --within 0.01:1e6).
+    at_end = np.minimum(np.abs(values - lo), np.abs(values - hi)) <= atol
     values = np.where(at_end, np.where(np.abs(values - lo) < np.abs(values - hi), lo, hi), values)
-    # A threshold within its own tolerance of zero is zero (e.g. bottom-heavy vs top-heavy).
-    values = np.where(np.abs(values) <= atol, 0.0, values)
+    # A threshold within its bracket's tolerance of zero is zero (e.g. bottom-heavy vs
+    # top-heavy: the growth sqrt(-l) is polished only to round-off), where zero is inside
+    # the interval.
+    values = np.where((np.abs(values) <= coarse) & (lo <= 0.0) & (0.0 <= hi), 0.0, values)
     # Only between two classified verdicts: next to "no equilibrium" growth need not vanish.
     toward = polish_side(lay, code_a, code_b)
-    polish = ~by_sign & ~at_end & (code_a >= 0) & (code_b >= 0) & (toward != 0)
+    hidden = _hidden_band(evaluate, lay, q, a, b, code_a, code_b, values)
+    polish = ~by_sign & ~at_end & (code_a >= 0) & (code_b >= 0) & (toward != 0) & ~hidden
     if polish.any():
         values[polish], polished = polish_by_growth(evaluate, lay, values[polish], q[polish], toward[polish],
-                                                     atol[polish], np.where(toward[polish] > 0, code_b[polish],
-                                                                            code_a[polish]))
+                                                     coarse[polish], np.where(toward[polish] > 0, code_b[polish],
+                                                                              code_a[polish]))
+        atol = np.where(polish, coarse, atol)        # the polish works to the bracket's tolerance
         # The ideal layer's Hamiltonian crossings always bear the polish out; a forced one
         # that does not (growth vanishing faster than a root) keeps the verdict's value.
         polish[np.flatnonzero(polish)] = polished | (lay.polish_power != 0)
@@ -215,9 +222,13 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     # Where a change skips a verdict (unstable -> lyapunov_stable, unstable ->
     # asymptotically_stable), or steps over a lone inconclusive sample, look between: a band
     # of the verdict between, narrower than a sample step, has its own two thresholds.
-    look = ((skips(lay, code_a, code_b) | (ib - ia == 2)) & (code_a >= 0) & (code_b >= 0) & ~at_end)
+    look = ((skips(lay, code_a, code_b) | (ib - ia == 2) | hidden)
+            & (code_a >= 0) & (code_b >= 0) & ~at_end)
     if look.any():
         changes = split_bands(changes, look, evaluate, build, lay, tolerances)
+        # As above: a band's edge within its bracket's tolerance of zero is zero.
+        near_zero = np.abs(changes.value) <= rtol * np.maximum(np.abs(changes.a), np.abs(changes.b))
+        changes.value = np.where(near_zero & (lo <= 0.0) & (0.0 <= hi), 0.0, changes.value)
     closed, condition, tid = _closed_forms(closed_form, changes, forms)
     # How stability is lost is a question about the ideal fluid's Hamiltonian spectrum.
     mechanisms = (_mechanisms(evaluate, changes.value, q_values[changes.row], 0.1 * (hi - lo) / max(samples - 1, 1),
@@ -232,6 +243,46 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
             tolerance=float(changes.atol[k]), below_error=_error_label(below), above_error=_error_label(above),
             mechanism=mechanisms[k]))
     return results
+
+
+_REFINE_PASSES = 6
+
+
+def _bisect_relative(side_of: Callable, a: Array, b: Array, q: Array, atol: Array, rtol: float,
+                     floor: float) -> tuple[Array, Array]:
+    """Bisection of each bracket [a, b] (``side_of(k)``: the side test of changes k) to
+    ``rtol`` of the threshold itself, not of the bracket's ends: a first pass to ``atol``
+    (rtol times the larger end), then passes in [value - atol, value + atol] to rtol |value|
+    (at least ``floor``) while that is finer.  A threshold at 32292 in a sample step of
+    5e27 is then found to 1e-9 of 32292, not to 5e18.  Returns the values and the
+    tolerance each was found to."""
+    every = np.arange(len(a))
+    values = bisect(side_of(every), a, b, q, atol)
+    for _ in range(_REFINE_PASSES):
+        finer = np.maximum(rtol * np.abs(values), floor)
+        k = np.flatnonzero(finer < 0.5 * atol)
+        if not k.size:
+            break
+        lo_k, hi_k = np.maximum(a[k], values[k] - atol[k]), np.minimum(b[k], values[k] + atol[k])
+        values[k] = bisect(side_of(k), lo_k, hi_k, q[k], finer[k])
+        atol = atol.copy()
+        atol[k] = finer[k]
+    return values, atol
+
+
+def _hidden_band(evaluate: Callable, lay: Layer, q: Array, a: Array, b: Array, code_a: NDArray[np.int64],
+                 code_b: NDArray[np.int64], values: Array) -> NDArray[np.bool_]:
+    """Changes whose bracket [a, b] hides another verdict on either side of the threshold
+    bisected: a sample step over two changes (unstable -> asymptotically_stable ->
+    inconclusive in one step of --within 0:1e6 --samples 21, the change at 32292) bisects
+    to one of them, and halfway to the bracket's end the verdict is not that end's.  One
+    batched classification at the two midpoints."""
+    if not len(values):
+        return np.zeros(0, bool)
+    status = layer_status(evaluate(np.concatenate([0.5 * (a + values), 0.5 * (values + b)]),
+                                   np.concatenate([q, q])), lay)
+    n = len(values)
+    return ((status[:n] >= 0) & (status[:n] != code_a)) | ((status[n:] >= 0) & (status[n:] != code_b))
 
 
 def _mechanisms(evaluate: Callable, values: Array, q: Array, delta: float, lo: float, hi: float) -> list[dict]:

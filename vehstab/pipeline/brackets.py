@@ -217,7 +217,7 @@ def polish_by_growth(evaluate: Callable, lay: Layer, p0: Array, q: Array, direct
     p1, p2 = p0 + step, p0 + 2.0 * step
     b1, b2 = (evaluate(p, q).layers[lay.name] for p in (p1, p2))
     g1, g2 = np.abs(b1.growth_rate), np.abs(b2.growth_rate)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # g1 ~ g2: rejected below
         power = np.full(p0.shape, float(lay.polish_power)) if lay.polish_power else 1.0 / np.log2(g2 / g1)
         h1, h2 = g1**power, g2**power
         root = p1 - h1 * (p2 - p1) / (h2 - h1)
