@@ -267,3 +267,53 @@ def test_a_zero_gain_is_no_gain(tmp_path: Path) -> None:
     path.write_text(RATES_ONLY, encoding="utf-8")
     res = invoke("boundary", str(path), "-e", "cruise-1.0", "--solve", "control.gains.rudder.psi", "--within", "0:1")
     assert res.exit_code == 0 and "no closed_loop verdict change" in res.output, res.output
+
+
+# --------------------------------------------------------------------------- issue 27, item 9
+
+GIMBAL = """
+fluid_density: 1000
+semiaxes: [1.1, .2, .2]
+hydrodynamics:
+  derivatives: {X_u|u|: -12, K_p: -3, Y_v: -275, Z_w: -100, M_q: -67, N_r: -67}
+control:
+  actuators:
+    - {name: roll, torque: [1, 0, 0]}
+    - {name: pitch, torque: [0, 1, 0]}
+    - {name: yaw, torque: [0, 0, 1]}
+  gains:
+    roll: {phi: 143, p: 4.7}
+    pitch: {theta: 50, q: 10}
+    yaw: {psi: 20, r: 10}
+equilibria:
+  - {name: dive, family: state, omega: [0, 0, 0], velocity: [0.5, 0, 0], gravity_direction: [GAMMA]}
+"""
+
+
+@pytest.mark.parametrize("h, verdict", [(1e-4, "inconclusive"), (1e-7, "inconclusive"), (0.05, "asymptotically_stable")])
+def test_next_to_gimbal_lock_the_verdict_says_so(h: float, verdict: str) -> None:
+    """Issue 27: l = 0, torque actuators with phi/theta/psi gains, b1 0.0057 deg from the
+    vertical (h = Gamma3 = 1e-4): 'asymptotically stable' with no warning, while simulate
+    diverged.  The law's angles are ill-conditioned there (d(phi, theta)/dGamma ~ 1/h), so
+    below h = 0.01 the verdict is inconclusive and says why; the refusal starts only where
+    psi_dot has no correct digit (h^2 <= eps), not at h^2 = 1e-9; at 2.9 deg it is decided."""
+    from vehstab.config import parse_config
+
+    gamma = f"{float(np.sqrt(1 - h * h))!r}, 0, {h!r}"
+    cfg = parse_config(GIMBAL.replace("GAMMA", gamma))
+    (r,) = analyze(cfg.vehicle, list(cfg.motions))
+    block = r.closed_loop
+    assert block["verdict"] == verdict
+    if verdict == "inconclusive":
+        assert block["near_gimbal_lock"]["distance"] == pytest.approx(h, rel=1e-9)
+        assert "gimbal lock" in block["notes"][0] and "feed back the body rates" in block["notes"][0]
+    else:
+        assert "near_gimbal_lock" not in block
+
+
+def test_gimbal_lock_itself_is_refused() -> None:
+    from vehstab.config import parse_config
+    from vehstab.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="b1 points along gravity"):
+        parse_config(GIMBAL.replace("GAMMA", "1, 0, 1e-9"))

@@ -39,7 +39,18 @@ SIGNALS = STATE_SIGNALS + CARRIED
 INTEGRAL_PREFIX = "int_"
 SIGNAL_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s", "phi": "rad",
                 "theta": "rad", "psi": "rad", "z": "m"}
-HEADING_RTOL = 1e-9          # heading is undefined where Gamma2^2 + Gamma3^2 <= this (b1 along gravity)
+# The Euler angles' distance from gimbal lock is h = sqrt(Gamma2^2 + Gamma3^2) (|Gamma| = 1),
+# the sine of b1's angle from the vertical: d(phi, theta)/dGamma ~ 1/h and
+# psi_dot = (q Gamma2 + r Gamma3) / h^2.
+# * Undefined (refused) where h^2 <= HEADING_RTOL = eps: psi_dot's relative round-off,
+#   eps / h^2, is then 1, no digit of it is right.
+# * Ill-conditioned (the verdict is inconclusive) where h < GIMBAL_MARGIN: the angles'
+#   second-order term is ~ delta / h of the first for an attitude deviation delta, so a
+#   linear verdict that is to hold within 10 % for the 1e-3 deviations simulate checks it
+#   at (simulation.settings.DEFAULT_PERTURBATION) needs h >= 1e-3 / 0.1.
+HEADING_RTOL = float(np.finfo(float).eps)
+GIMBAL_MARGIN = 1e-2
+EULER_ANGLES = ("phi", "theta", "psi")
 ATTITUDE_SIGNALS = ("phi", "theta", "psi", "z")                   # functions of Gamma (z: z_dot = Gamma.v)
 
 
@@ -233,6 +244,21 @@ def nonzero_gains(control: Control) -> Control:
     """``control`` without the gains that are zero at every point of its batch: a zero
     gain is no gain (no signal, no carried state, no integrator)."""
     return replace(control, gains=tuple(g for g in control.gains if np.any(np.asarray(g.value) != 0)))
+
+
+def gain_groups(control: Control, n: int) -> list[tuple[NDArray[np.intp], Control]]:
+    """The n points grouped by which gains are non-zero there, each group with the control
+    (still over all n points) without the gains that are zero on it: a zero gain is no
+    gain.  It adds no signal, no carried heading or depth, no integrator and so no zero
+    eigenvalue, and it reads no attitude: psi = 0 beside r = 4 is the loop of r = 4 alone
+    (issue 27)."""
+    if not control.gains:
+        return [(np.arange(n), control)]
+    nonzero = np.stack([np.broadcast_to(np.asarray(g.value, float) != 0, (n,)) for g in control.gains], axis=-1)
+    patterns, inverse = np.unique(nonzero, axis=0, return_inverse=True)
+    return [(np.flatnonzero(inverse.reshape(-1) == k),
+             replace(control, gains=tuple(g for g, keep in zip(control.gains, pattern) if keep)))
+            for k, pattern in enumerate(patterns)]
 
 
 # --------------------------------------------------------------------------- batches

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from vehstab.physics.control import nonzero_gains, take_control
+from vehstab.physics.control import GIMBAL_MARGIN, nonzero_gains, take_control
 from vehstab.physics.feedback import shaping_torque_jacobian
 from vehstab.physics.forces import SNAME_TO_BODY, VELOCITY_NAMES
 from vehstab.physics.scaling import state_scales
@@ -132,6 +132,9 @@ def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, An
         out["conditioning"] = conditioning
     if layer.kinked[i]:                           # only where the forces are not differentiable
         out["nondifferentiable"] = True
+    h = float(layer.gimbal_distance[i])
+    if h < GIMBAL_MARGIN:                         # only where the law's Euler angles are ill-conditioned
+        out["near_gimbal_lock"] = {"distance": h, "margin": GIMBAL_MARGIN}
     out["notes"] = closed_loop_notes(out, layer, i, ideal_failed=not bool(batch.points.ok[i]))
     return finite_or_none(out)
 
@@ -154,6 +157,14 @@ def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int, id
     elif verdict == Verdict.SPECTRALLY_STABLE.value:
         notes.append("every eigenvalue of the shaped closed loop is on the imaginary axis, but H_c has no "
                      "certificate: linear stability only")
+    elif block.get("near_gimbal_lock") and verdict == Verdict.INCONCLUSIVE.value:
+        h = block["near_gimbal_lock"]["distance"]
+        notes.append(f"inconclusive: b1 is {math.degrees(math.asin(min(h, 1.0))):.3g} deg from the vertical (h = "
+                     f"sqrt(Gamma2^2 + Gamma3^2) = {h:.3g}), next to the gimbal lock of the law's Euler angles: "
+                     "they and the heading rate are ill-conditioned there (d(phi, theta)/dGamma ~ 1/h), so the "
+                     f"linearisation holds only for attitude deviations well below {h:.2g} rad; its spectrum "
+                     f"(largest Re lambda = {growth:.3g} 1/s) decides nothing below h = {GIMBAL_MARGIN:g}; feed "
+                     "back the body rates p, q, r instead")
     elif block.get("nondifferentiable"):
         notes.append("inconclusive: the forces are not differentiable at this motion (a fin at u = 0 with "
                      "cross-flow; the dissipative block names the terms), so the closed loop has no linearisation")

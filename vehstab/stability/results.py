@@ -172,6 +172,14 @@ class Spectrum:
         """The eigenvalues of point i."""
         return self.eigenvalues[i, :int(self.count[i])]
 
+    def with_rows(self, other: "Spectrum", rows: NDArray[np.bool_]) -> "Spectrum":
+        """This spectrum with the ``rows`` of ``other`` (as wide or narrower) copied in."""
+        self.eigenvalues[rows, :other.eigenvalues.shape[1]] = other.eigenvalues[rows]
+        for name in ("count", "structural_zeros", "growth_rate", "growth_tol", "rate_scale", "hidden_growth",
+                     "ill_conditioned"):
+            getattr(self, name)[rows] = getattr(other, name)[rows]
+        return self
+
     def store(self, where: NDArray[np.intp], eigenvalues: NDArray[np.complex128], structural_zeros: Any,
               growth_rate: Array, growth_tol: Array) -> None:
         """Record the spectra of the points ``where`` (m eigenvalues each)."""

@@ -23,13 +23,14 @@ gains where the closed loop is asymptotically stable.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.physics.control import Control, Shaping, broadcast_control, take_control
+from vehstab.physics.control import (EULER_ANGLES, GIMBAL_MARGIN, INTEGRAL_PREFIX, Control, Shaping,
+                                     broadcast_control, gain_groups, take_control)
 from vehstab.physics.forces import broadcast_hydro, kinks, take_hydro
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
@@ -74,7 +75,9 @@ class ClosedLoopResult(LayerResult):
     (N,) object: the name of the mode that grows or that nothing damps (None elsewhere);
     ``margins``: actuator name -> ``margins.LoopMargins`` (only where the loop is
     asymptotically stable); ``dissipation_rate`` (N,) 1/s (NaN where it does not apply);
-    ``kinked`` (N,) True where a fin's force is not differentiable at the motion (inconclusive).
+    ``kinked`` (N,) True where a fin's force is not differentiable at the motion (inconclusive);
+    ``gimbal_distance`` (N,) h = sqrt(Gamma2^2 + Gamma3^2) where the law reads an Euler
+    angle (NaN elsewhere): below ``control.GIMBAL_MARGIN`` the verdict is inconclusive.
     """
 
     conservative: NDArray[np.bool_]
@@ -85,6 +88,7 @@ class ClosedLoopResult(LayerResult):
     margins: dict[str, Any]
     dissipation_rate: Array
     kinked: NDArray[np.bool_]
+    gimbal_distance: Array
 
     @property
     def bisection(self) -> Array:
@@ -116,21 +120,6 @@ def _shaping_symmetry(shaping: Shaping | None, count: int) -> NDArray[np.bool_] 
     return out
 
 
-def gain_groups(control: Control, n: int) -> list[tuple[NDArray[np.intp], Control]]:
-    """The n points grouped by which gains are non-zero there, each group with the control
-    (still over all n points) without the gains that are zero on it: a zero gain is no
-    gain.  It adds no signal, no carried heading or depth, no integrator and so no zero
-    eigenvalue, and it reads no attitude: psi = 0 beside r = 4 is the loop of r = 4 alone
-    (issue 27)."""
-    if not control.gains:
-        return [(np.arange(n), control)]
-    nonzero = np.stack([np.broadcast_to(np.asarray(g.value, float) != 0, (n,)) for g in control.gains], axis=-1)
-    patterns, inverse = np.unique(nonzero, axis=0, return_inverse=True)
-    return [(np.flatnonzero(inverse.reshape(-1) == k),
-             replace(control, gains=tuple(g for g, keep in zip(control.gains, pattern) if keep)))
-            for k, pattern in enumerate(patterns)]
-
-
 def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None = None,
             fast: bool = False) -> ClosedLoopResult:
     """The closed-loop layer at the points of ``points`` that have no error, each group of
@@ -155,7 +144,7 @@ def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None =
                                       tol.conservative, shaping=control.shaping,
                                       symmetric=_shaping_symmetry(control.shaping, n_pts))
     if conservative.any():
-        spec = spec_c if conservative.all() else _rows(spec, spec_c, conservative)
+        spec = spec_c if conservative.all() else spec.with_rows(spec_c, conservative)
         verdict[conservative] = decide_certified(spec_c, certificate, tol.conservative)[conservative]
         if control.shaping is not None:
             _shaped_closed_forms(points, control.shaping, tol.conservative, closed, ok & (dims == 9) & conservative)
@@ -163,7 +152,7 @@ def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None =
     out = ClosedLoopResult(TABLE, verdict, spec, closed, tol, conservative, certificate, dims,
                            thrust, np.full(n_pts, None, object),
                            {control.actuators[a].name: None for a in control.controlled}, np.full(n_pts, np.nan),
-                           np.zeros(n_pts, bool))
+                           np.zeros(n_pts, bool), np.full(n_pts, np.nan))
     for group, local in groups:
         for n in (6, 9):
             idx = group[ok[group] & (dims[group] == n) & ~conservative[group]]
@@ -174,16 +163,6 @@ def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None =
     out.verdict[~ok] = ERROR_CODE
     out.closed_form.forget(~ok)
     return out
-
-
-def _rows(spec: Spectrum, other: Spectrum, rows: NDArray[np.bool_]) -> Spectrum:
-    """``spec`` with the ``rows`` of ``other`` (a narrower spectrum) copied in."""
-    width = other.eigenvalues.shape[1]
-    spec.eigenvalues[rows, :width] = other.eigenvalues[rows]
-    for name in ("count", "structural_zeros", "growth_rate", "growth_tol", "rate_scale", "hidden_growth",
-                 "ill_conditioned"):
-        getattr(spec, name)[rows] = getattr(other, name)[rows]
-    return spec
 
 
 def _dissipation_rates(points: Points, control: Control, hydro: Any, rho: Array, tol: ClosedLoopTolerances,
@@ -266,6 +245,12 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     # loop has no linearisation either: inconclusive (``dissipative.smoothness``).
     kinked = np.zeros(len(idx), bool) if local_hydro is None else kinks(local_hydro, rho[idx], nu)[0]
     codes[kinked] = TABLE.inconclusive
+    # Next to gimbal lock the law's Euler angles are ill-conditioned: the linearisation holds
+    # only for attitude deviations well below h (``control.GIMBAL_MARGIN``).
+    if n == 9 and any(g.signal.removeprefix(INTEGRAL_PREFIX) in EULER_ANGLES for g in local.gains):
+        h = np.hypot(mu[:, 7], mu[:, 8]) / np.linalg.norm(mu[:, 6:9], axis=-1)
+        out.gimbal_distance[idx] = h
+        codes[h < GIMBAL_MARGIN] = TABLE.inconclusive
     codes[~(finite & np.isfinite(growth) & np.isfinite(growth_tol))] = ERROR_CODE
     out.verdict[idx] = codes
     out.spectrum.store(idx, eig, n + len(model.extra) - restricted.shape[-1], growth, growth_tol)
