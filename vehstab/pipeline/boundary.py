@@ -125,7 +125,8 @@ def _closed(layer: Layer, vehicle: object, motion: object, tolerances: Tolerance
 
 
 def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: int = 201,
-               rtol: float = 1e-9, tolerances: Tolerances | None = None, layer: str = "ideal") -> list[list[Threshold]]:
+               rtol: float = 1e-9, tolerances: Tolerances | None = None, layer: str = "ideal",
+               resolution: float | None = None) -> list[list[Threshold]]:
     """Every verdict change of p in [lo, hi], for each value of the second parameter q.
 
     Parameters
@@ -146,6 +147,11 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
         The classification tolerances.
     layer
         The name of a layer of ``stability.layers.LAYERS``: whose verdict changes.
+    resolution
+        How close to an end of [lo, hi] a change is that end itself (the classification's
+        own resolution, e.g. rest -> moving at the rank tolerance): END_RTOL times the
+        parameter's natural range (``sweep.solve`` passes it), by default END_RTOL (hi - lo).
+        Never less than the threshold's own tolerance.
     """
     lay = LAYERS[layer]
 
@@ -195,10 +201,12 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
 
     coarse = atol
     values, atol = _bisect_relative(side_of, a, b, q, atol, rtol, 1e-15 * max(abs(lo), abs(hi)))
-    # A change that sits at an end of the interval within its own tolerance (e.g. rest ->
-    # moving: the rank tolerance) is reported at the end itself; never further (a tolerance
-    # of the whole span put the change at psi = 0.0132 on the end 0.01 of --within 0.01:1e6).
-    at_end = np.minimum(np.abs(values - lo), np.abs(values - hi)) <= atol
+    # A change that sits at an end of the interval within the classification's resolution
+    # (e.g. rest -> moving: the rank tolerance) is reported at the end itself; the
+    # resolution is the parameter's own, not the span's (1e-8 of the span put the change at
+    # psi = 0.0132 on the end 0.01 of --within 0.01:1e6).
+    near = END_RTOL * (hi - lo) if resolution is None else resolution
+    at_end = np.minimum(np.abs(values - lo), np.abs(values - hi)) <= np.maximum(atol, near)
     values = np.where(at_end, np.where(np.abs(values - lo) < np.abs(values - hi), lo, hi), values)
     # A threshold within its bracket's tolerance of zero is zero (e.g. bottom-heavy vs
     # top-heavy: the growth sqrt(-l) is polished only to round-off), where zero is inside
@@ -246,6 +254,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
 
 
 _REFINE_PASSES = 6
+END_RTOL = 1e-8          # ``thresholds``' resolution at an end, relative to the parameter's range
 
 
 def _bisect_relative(side_of: Callable, a: Array, b: Array, q: Array, atol: Array, rtol: float,

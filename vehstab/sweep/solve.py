@@ -191,10 +191,27 @@ def solve(cfg: Any, motion: Any, layer: str, param: Parameter, lo: float, hi: fl
     # 24 GB); a block of BLOCK_POINTS keeps it near 200 MB.  Each value's thresholds do not
     # depend on the others', so the blocks give the same rows.
     block = max(1, block_points // samples)
+    resolution = end_resolution(cfg, motion, param, lo, hi)
     rows: list[list[Any]] = []
     for k in range(0, len(q_values), block):
-        rows += thresholds(build, lo, hi, q_values[k:k + block], samples=samples, rtol=rtol, layer=layer)
+        rows += thresholds(build, lo, hi, q_values[k:k + block], samples=samples, rtol=rtol, layer=layer,
+                           resolution=resolution)
     return rows
+
+
+def end_resolution(cfg: Any, motion: Any, param: Parameter, lo: float, hi: float) -> float:
+    """How close to an end of --within a change is that end (``pipeline.boundary``'s
+    ``resolution``): END_RTOL of the parameter's natural range (its default interval), not
+    of --within's span, which may be 1e8 times wider; the span's where there is none."""
+    from vehstab.pipeline.boundary import END_RTOL
+
+    try:
+        natural_lo, natural_hi = default_interval(param.name, param.value_in(cfg.vehicle, motion),
+                                                  cfg.vehicle.semiaxes)
+    except ConfigError:
+        return END_RTOL * (hi - lo)
+    natural = natural_hi - natural_lo
+    return END_RTOL * min(natural, hi - lo) if natural > 0 else END_RTOL * (hi - lo)
 
 
 def coarse_step_note(name: str, param: Parameter, base: float, lo: float, hi: float, samples: int,
