@@ -32,6 +32,11 @@ BARE = "semiaxes: [0.8, 0.095, 0.095]\n"                                        
 ACTS = "  actuators:\n    - {name: rudder, fin: rudder}\n    - {name: rotor, torque: [0, 0, 1]}\n"     # gains: line 10
 ROTOR = "control:\n  actuators:\n    - {name: rotor, torque: [0, 0, 1]}\n  gains:\n    rotor: "     # after BARE: line 6
 SIGNALS = "u, v, w, p, q, r, phi, theta, psi, z, or int_"
+# issue 27's reproducer: l = 0, damping, roll and pitch torques reading phi and theta       # gains: line 9
+ROLL_PITCH_AT_L0 = ("fluid_density: 1000\nsemiaxes: [1.1, .2, .2]\nhydrodynamics:\n  derivatives: {X_u|u|: -12, "
+                    "K_p: -3, Y_v: -275, Z_w: -100, M_q: -67, N_r: -67}\ncontrol:\n  actuators:\n"
+                    "    - {name: roll, torque: [1, 0, 0]}\n    - {name: pitch, torque: [0, 1, 0]}\n  gains:\n"
+                    "    roll: {phi: 143, p: 4.7}\n    pitch: {theta: 50, q: 10}\n")
 
 CASES = [
     # id, text, (line, column), key path, what the message must say
@@ -132,6 +137,31 @@ CASES = [
      "control.gains.rotor.z", ("'rise', whose depth changes", "(got z_dot = -0.5 m/s)", "no z or int_z gain")),
     ("depth-changes-default-set", BARE + ROTOR + "{int_z: 1}\n", (6, 13), "control.gains.rotor.int_z",
      ("'heave'", "(got z_dot = 1 m/s)", "in the default set of motions")),
+    # issue 27: gains and shaping entries within 1e6 in the vehicle's own units (as coefficients)
+    ("gain-beyond-range", FINS + "control:\n" + ACTS + "  gains:\n    rudder: {psi: 1e300}\n", (11, 19),
+     "control.gains.rudder.psi", ("outside the range where the model is meaningful", "(got 1e300)",
+                                  "|value| <= 1e+06 rad/rad")),
+    ("gain-beyond-range-negative", FINS + "control:\n" + ACTS + "  gains:\n    rudder: {psi: -1e20}\n", (11, 19),
+     "control.gains.rudder.psi", ("(got -1e20)", "|value| <= 1e+06 rad/rad")),
+    ("torque-gain-beyond-range", BARE + "control:\n  actuators:\n    - {name: rotor, torque: [0, 0, 1000]}\n"
+     "  gains:\n    rotor: {r: 1e6}\n", (6, 16), "control.gains.rotor.r", ("(got 1e6)", "|value| <= 6.95e+04 N m/(rad/s)")),
+    ("kinetic-beyond-range", FINS + "control:\n  shaping:\n    kinetic: [0, 1e10, 0]\n", (8, 18),
+     "control.shaping.kinetic[1]", ("(got 1e10)", "1/kg")),
+    ("linear-beyond-range", FINS + "control:\n  shaping:\n    potential:\n      linear: [0, 0, -1e15]\n", (9, 22),
+     "control.shaping.potential.linear[2]", ("(got -1e15)", "|value| <= 2.43e+08 N m")),
+    # issue 27: at l = 0, a horizontal spin turns Gamma (Gamma_dot = Gamma x Omega); a law or a
+    # potential that reads Gamma has no steady value there, as gravity has none at l != 0
+    ("attitude-turns-roll-gain", ROLL_PITCH_AT_L0 + "equilibria:\n  - {name: spin, family: axial, axis: b1, speed: 0.5, "
+     "spin: 0.62}\n", (13, 61), "equilibria[0].spin",
+     ("spin about horizontal axis b1 with control.gains.roll.phi", "not a relative equilibrium of the closed loop",
+      "Gamma_dot = Gamma x Omega", "(got 0.62 rad/s)", "feed back p, q, r")),
+    ("attitude-turns-shaping", BARE + "control:\n  shaping:\n    potential: {linear: [0, 0, -2]}\nequilibria:\n"
+     "  - {name: spin, axis: b1, speed: 0.5, spin: 1}\n", (6, 46), "equilibria[0].spin",
+     ("with control.shaping.potential", "not a relative equilibrium of the closed loop")),
+    ("attitude-turns-state", ROLL_PITCH_AT_L0 + "equilibria:\n  - {name: spin, family: state, omega: [0.62, 0, 0], "
+     "velocity: [0.5, 0, 0]}\n", (10, 12), "control.gains.roll.phi",
+     ("equilibrium 'spin' with control.gains.roll.phi", "(got Gamma_dot = (0, 0.62, 0) rad/s)",
+      "Omega is parallel to Gamma")),
 ]
 
 
@@ -148,7 +178,7 @@ def test_bad_control_is_refused_at_its_key(case_id: str, text: str, position: tu
 
 
 @pytest.mark.parametrize("case_id", ["unknown-fin", "kinetic-not-symmetric", "unknown-signal", "heading-undefined",
-                                     "gain-text", "depth-changes"])
+                                     "gain-text", "depth-changes", "attitude-turns-roll-gain"])
 def test_refusals_through_the_cli(tmp_path: Path, case_id: str) -> None:
     _, text, (line, column), key, needles = next(c for c in CASES if c[0] == case_id)
     path = tmp_path / "vehicle.yaml"
@@ -272,7 +302,8 @@ def test_a_grid_the_controller_cannot_hold_is_refused() -> None:
     cfg = parse_config(BARE + "control:\n  actuators:\n    - {name: rotor, torque: [0, 0, 1]}\n"
                        "equilibria:\n  - {name: rise, axis: b3, speed: 0.5}\n")
     build_grid(cfg, ["control.gains.rotor.r=0,1"])
-    with pytest.raises(ConfigError, match=r"spin = 1, control.gains.rotor.psi = 0\).*heading turns"):
+    # (spin 1, psi 0) is no problem: a zero gain is no gain (issue 27); (spin 1, psi 1) is
+    with pytest.raises(ConfigError, match=r"spin = 1, control.gains.rotor.psi = 1\).*heading turns"):
         build_grid(cfg, ["spin=0,1", "control.gains.rotor.psi=0,1"])
     with pytest.raises(ConfigError, match=r"depth changes"):
         build_grid(cfg, ["control.gains.rotor.int_z=0,1"])
@@ -293,3 +324,75 @@ def test_default_search_intervals() -> None:
     assert default_interval("control.shaping.potential.linear.0", 0.0, v.semiaxes, v) == pytest.approx((-moment, moment))
     with pytest.raises(ConfigError, match="--within LO:HI"):
         default_interval("control.gains.rotor.p", 0.0, v.semiaxes, v)
+
+
+def test_a_turning_attitude_is_refused_only_where_gamma_is_read() -> None:
+    """Issue 27: Gamma_dot = Gamma x Omega != 0 is no equilibrium of a loop that reads Gamma,
+    at l = 0 as at l != 0 (the API and a grid refuse it too); a spin about Gamma (b3), or a
+    law on the body rates alone, keeps the motion an equilibrium and is analysed."""
+    from vehstab.errors import ModelError
+    from vehstab.physics.control import Control
+    from vehstab.physics.equilibria import AxialMotion
+    from vehstab.pipeline.analysis import classify
+
+    spin_b3 = parse_config(ROLL_PITCH_AT_L0 + "equilibria:\n  - {name: s, axis: b3, speed: 0.5, spin: 0.62}\n")
+    assert classify(spin_b3.vehicle, spin_b3.motions[0]).layers["closed_loop"].verdict[0] >= 0
+    rates = ROLL_PITCH_AT_L0.replace("phi: 143, ", "").replace("theta: 50, ", "")
+    spin_b1 = parse_config(rates + "equilibria:\n  - {name: s, axis: b1, speed: 0.5, spin: 0.62}\n")
+    assert spin_b1.vehicle.control.attitude_readers == ()
+    assert classify(spin_b1.vehicle, spin_b1.motions[0]).layers["closed_loop"].verdict[0] >= 0
+    vehicle = spin_b3.vehicle
+    with pytest.raises(ModelError, match=r"control.gains.roll.phi .*Gamma_dot = Gamma x Omega"):
+        classify(vehicle, AxialMotion("s", 0, 0.5, 0.62))
+    with pytest.raises(ConfigError, match=r"spin = 1\b.*control.gains.roll.phi.*closed loop"):
+        build_grid(parse_config(ROLL_PITCH_AT_L0 + "equilibria:\n  - {name: s, axis: b1, speed: 0.5}\n"),
+                   ["spin=0,1"])
+    # A cruise at l != 0: Omega recovered from the momenta is round-off (1e-17 rad/s), no turning.
+    autopilot = parse_config((Path(__file__).parents[1] / "configs" / "remus100_autopilot.yaml").read_text())
+    assert autopilot.vehicle.control.attitude_readers and len(autopilot.motions) == 3
+    zero = Control(vehicle.control.shaping, vehicle.control.actuators,
+                   tuple(Gain(g.actuator, g.signal, 0.0 if g.signal in ("phi", "theta") else g.value)
+                         for g in vehicle.control.gains))
+    assert zero.attitude_readers == ()                     # a zero gain reads nothing
+
+
+AUTOPILOT = (Path(__file__).parents[1] / "configs" / "remus100_autopilot.yaml").read_text()
+
+
+def _autopilot(tmp_path: Path, psi: str) -> str:
+    path = tmp_path / "ap.yaml"
+    path.write_text(AUTOPILOT.replace("rudder: {psi: 0.8,", f"rudder: {{psi: {psi},"), encoding="utf-8")
+    return str(path)
+
+
+def test_an_absurd_gain_is_refused_and_the_bound_is_analysable(tmp_path: Path) -> None:
+    """Issue 27: psi = 1e300 gave a null closed-loop verdict with exit 0, psi = -1e20 (growth
+    1.4e10 1/s) 'inconclusive'; both are now refused at the key (exit 2), and at the bound,
+    psi = -1e6 rad/rad, positive feedback is found unstable (--fail-on unstable exits 1)."""
+    import json
+
+    for psi in ("1e300", "-1e20"):
+        assert_refused(invoke("analyze", _autopilot(tmp_path, psi)), None, "control.gains.rudder.psi",
+                       (f"(got {psi})", "|value| <= 1e+06 rad/rad"))
+    res = invoke("analyze", _autopilot(tmp_path, "-1e6"), "-e", "cruise-1.0", "-f", "json", "--fail-on", "unstable")
+    assert res.exit_code == 1, res.output
+    loop = json.loads(res.stdout)["results"][0]["closed_loop"]
+    assert loop["verdict"] == "unstable" and loop["growth_rate"] > 1e3
+
+
+def test_a_failed_closed_loop_exits_3_and_does_not_blame_the_ideal_layer(tmp_path: Path, monkeypatch) -> None:
+    """Issue 27: a closed-loop computation that fails (here psi = 1e300 with the bound lifted)
+    exits 3 with a message naming the layer and the point, not 0 with a note blaming the
+    ideal layer; the output keeps the other verdicts and a null growth rate."""
+    import json
+
+    import vehstab.config.magnitudes as magnitudes
+
+    monkeypatch.setattr(magnitudes, "COEFFICIENT_RANGE", math.inf)
+    res = invoke("analyze", _autopilot(tmp_path, "1e300"), "-e", "cruise-1.0", "-f", "json")
+    assert res.exit_code == 3, res.output
+    assert "the closed-loop layer failed at 'cruise-1.0'" in res.stderr and "--debug" in res.stderr
+    (row,) = json.loads(res.stdout)["results"]
+    assert row["verdict"] == "unstable" and row["dissipative"]["verdict"] == "unstable"
+    assert row["closed_loop"]["verdict"] is None and row["closed_loop"]["growth_rate"] is None
+    assert "ideal-fluid layer did not fail" in row["closed_loop"]["notes"][0]

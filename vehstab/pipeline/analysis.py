@@ -17,7 +17,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from vehstab.errors import ModelError, NumericalError
-from vehstab.physics import dynamics
+from vehstab.physics import checks, dynamics
+from vehstab.physics.dynamics import attitude_turns
 from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.scaling import froude_time, state_scales
@@ -30,8 +31,9 @@ from vehstab.stability.dissipative.layer import DissipativeTolerances
 from vehstab.stability.ideal.layer import closed_forms
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.layers import LAYERS
-from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, NONPHYSICAL_ADDED_MASS_ERROR,
-                                       NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis, Points)
+from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR,
+                                       NONPHYSICAL_ADDED_MASS_ERROR, NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis,
+                                       Points)
 from vehstab.stability.spectrum import orbit_dimension
 from vehstab.stability.stacking import stack_batches
 
@@ -79,6 +81,7 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
         with np.errstate(all="ignore"):
             velocities = np.concatenate(dynamics.velocities(mp, state[:, :6]), axis=-1)
         exact = np.zeros(state.shape[0], bool)
+    _refuse_turning_attitude(vehicle, mp, state, velocities)
     n_pts = state.shape[0]
     model_dim = np.where(mp.cg_offset == 0, 6, 9)
     physical = positive_kinetic_energy(mp)
@@ -109,6 +112,24 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
     points.fail(~physical & inputs_finite,
                 NONPHYSICAL_ERROR if vehicle.added_mass is None else NONPHYSICAL_ADDED_MASS_ERROR)
     return points
+
+
+def _refuse_turning_attitude(vehicle: Vehicle, mp: MassProperties, state: np.ndarray, velocities: np.ndarray) -> None:
+    """Refuse points whose attitude turns (Gamma_dot = Gamma x Omega != 0) where the
+    controller reads Gamma: the closed loop has no equilibrium there, at l = 0 as much as
+    the bare vehicle has none at l != 0 (``equilibria.axial_steady``; the config says so at
+    the key, ``config.control_checks``)."""
+    readers = () if vehicle.control is None else vehicle.control.attitude_readers
+    if not readers:
+        return
+    finite = np.all(np.isfinite(state[:, 6:9]), axis=-1) & np.all(np.isfinite(velocities[:, :3]), axis=-1)
+    rate = np.linalg.norm(velocities[:, 3:], axis=-1) / np.broadcast_to(mp.length_scale, (len(state),))
+    turns = finite & attitude_turns(velocities[:, :3], state[:, 6:9], rate)
+    if np.any(turns):
+        k = int(np.flatnonzero(turns)[0])
+        what, expected = checks.turning_attitude(readers[0], "this motion")
+        raise checks.fail("", what, expected.replace("spin: 0, or axis: b3", "a motion whose Omega is parallel "
+                          "to Gamma"), got=f"Gamma_dot = {np.array2string(dynamics.cross(state[k, 6:9], velocities[k, :3]), precision=4)} rad/s")
 
 
 def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,
@@ -183,13 +204,46 @@ def _classify_block(vehicle: Vehicle, motion: object, tolerances: Tolerances | N
             for layer in LAYERS.values():
                 if layer.present(vehicle):
                     chosen = given.get(layer.name) or layer.default_tolerances()
-                    batch.layers[layer.name] = layer.analyse(vehicle, points, chosen, fast)
+                    batch.layers[layer.name] = analyse_isolated(layer, vehicle, points, chosen, fast)
         except np.linalg.LinAlgError as exc:
             raise NumericalError(f"the linear algebra failed ({exc}); the inputs are likely at the edge of what "
                                  "floating-point arithmetic resolves") from exc
         batch.inputs = _inputs(vehicle, motion)
         batch.columns = {layer.name: layer.columns(vehicle) for layer in LAYERS.values() if layer.name in batch.layers}
         return batch
+
+
+def analyse_isolated(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fast: bool) -> Any:
+    """``layer.analyse``, with the points where its linear algebra fails outright isolated:
+    they get no verdict in this layer alone (``computation failed``), and every other
+    point and every other layer keeps its own (issue 27: a margins failure at some gains
+    erased the ideal and dissipative verdicts of a whole sweep chunk).  The failing points
+    are found by bisection of the ok points.  A layer that raises with every point masked
+    fails for another reason, and then ``classify``'s NumericalError stands."""
+    try:
+        return layer.analyse(vehicle, points, tol, fast)
+    except np.linalg.LinAlgError:
+        bad = _failing_points(layer, vehicle, points, tol, fast, np.flatnonzero(points.ok))
+    masked = dataclasses.replace(points, error_code=points.error_code.copy())
+    masked.error_code[bad] = NONFINITE_RESULT_ERROR
+    return layer.analyse(vehicle, masked, tol, fast)
+
+
+def _failing_points(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fast: bool,
+                    candidates: np.ndarray) -> np.ndarray:
+    """The points of ``candidates`` at which ``layer.analyse`` raises LinAlgError, alone or
+    in halves (the others masked as failed, which every layer skips)."""
+    masked = dataclasses.replace(points, error_code=points.error_code.copy())
+    masked.error_code[np.setdiff1d(np.flatnonzero(points.ok), candidates)] = NONFINITE_RESULT_ERROR
+    try:
+        layer.analyse(vehicle, masked, tol, fast)
+        return np.zeros(0, int)
+    except np.linalg.LinAlgError:
+        if candidates.size <= 1:
+            return candidates
+    half = candidates.size // 2
+    return np.concatenate([_failing_points(layer, vehicle, points, tol, fast, part)
+                           for part in (candidates[:half], candidates[half:])])
 
 
 def _inputs(vehicle: Vehicle, motion: object) -> dict[str, Any]:

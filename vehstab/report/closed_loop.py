@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from vehstab.physics.control import take_control
+from vehstab.physics.control import GIMBAL_MARGIN, nonzero_gains, take_control
 from vehstab.physics.feedback import shaping_torque_jacobian
 from vehstab.physics.forces import SNAME_TO_BODY, VELOCITY_NAMES
 from vehstab.physics.scaling import state_scales
@@ -88,6 +88,11 @@ def shaped_modes(batch: BatchAnalysis, layer: ClosedLoopResult, i: int, control:
     return [{key: value for key, value in mode_dict(problem, m).items() if key != "shape"} for m in modes]
 
 
+CLOSED_LOOP_FAILURE = ("computation failed: the closed loop's linear model, its spectrum or its margins could not be "
+                       "computed at this point (e.g. gains or shaping too large for floating-point arithmetic at this "
+                       "motion); the ideal-fluid layer did not fail")
+
+
 def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, Any] | None:
     """The ``closed_loop`` block of point ``i``, or None for a vehicle without control."""
     layer = batch.layers.get("closed_loop")
@@ -110,11 +115,12 @@ def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, An
                                   "holds": bool(cf.holds[i, k])} for k, c in enumerate(form.conditions)]}
     rate = float(layer.dissipation_rate[i])
     out = {"verdict": None if verdict is None else verdict.value,
-           "growth_rate": float(layer.growth_rate[i]), "growth_tol": float(layer.growth_tol[i]),
+           "growth_rate": math.nan if verdict is None else float(layer.growth_rate[i]),
+           "growth_tol": float(layer.growth_tol[i]),
            "margin": None if certificate is None else certificate["margin"],
            "eigenvalues": [[z.real, z.imag] for z in layer.spectrum.at(i)],
            "model": "leonard-9" if int(layer.model_dim[i]) == 9 else "kirchhoff-6",
-           "extra_states": list(control.extra_states),
+           "extra_states": list(nonzero_gains(control).extra_states),
            "certificate": certificate, "closed_form": closed,
            "torque_law": torque_law(batch, layer, i, control),
            "thrust": layer.thrust[i, 0:3].tolist(), "torque": layer.thrust[i, 3:6].tolist(),
@@ -126,16 +132,22 @@ def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, An
         out["conditioning"] = conditioning
     if layer.kinked[i]:                           # only where the forces are not differentiable
         out["nondifferentiable"] = True
-    out["notes"] = closed_loop_notes(out, layer, i)
+    h = float(layer.gimbal_distance[i])
+    if h < GIMBAL_MARGIN:                         # only where the law's Euler angles are ill-conditioned
+        out["near_gimbal_lock"] = {"distance": h, "margin": GIMBAL_MARGIN}
+    out["notes"] = closed_loop_notes(out, layer, i, ideal_failed=not bool(batch.points.ok[i]))
     return finite_or_none(out)
 
 
-def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int) -> list[str]:
-    """Why the closed-loop verdict is what it is."""
+def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int, ideal_failed: bool = True) -> list[str]:
+    """Why the closed-loop verdict is what it is (``ideal_failed``: the point itself failed,
+    so no layer has a verdict there)."""
     verdict, growth, mode = block["verdict"], block["growth_rate"], block["mode"]
     notes: list[str] = []
-    if verdict is None:
+    if verdict is None and ideal_failed:
         return ["computation failed: the ideal-fluid layer failed at this point"]
+    if verdict is None:
+        return [CLOSED_LOOP_FAILURE]
     certificate = block["certificate"]
     conservative = bool(layer.conservative[i])
     if verdict == Verdict.LYAPUNOV_STABLE.value:
@@ -145,6 +157,14 @@ def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int) ->
     elif verdict == Verdict.SPECTRALLY_STABLE.value:
         notes.append("every eigenvalue of the shaped closed loop is on the imaginary axis, but H_c has no "
                      "certificate: linear stability only")
+    elif block.get("near_gimbal_lock") and verdict == Verdict.INCONCLUSIVE.value:
+        h = block["near_gimbal_lock"]["distance"]
+        notes.append(f"inconclusive: b1 is {math.degrees(math.asin(min(h, 1.0))):.3g} deg from the vertical (h = "
+                     f"sqrt(Gamma2^2 + Gamma3^2) = {h:.3g}), next to the gimbal lock of the law's Euler angles: "
+                     "they and the heading rate are ill-conditioned there (d(phi, theta)/dGamma ~ 1/h), so the "
+                     f"linearisation holds only for attitude deviations well below {h:.2g} rad; its spectrum "
+                     f"(largest Re lambda = {growth:.3g} 1/s) decides nothing below h = {GIMBAL_MARGIN:g}; feed "
+                     "back the body rates p, q, r instead")
     elif block.get("nondifferentiable"):
         notes.append("inconclusive: the forces are not differentiable at this motion (a fin at u = 0 with "
                      "cross-flow; the dissipative block names the terms), so the closed loop has no linearisation")

@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.physics.control import Control, Shaping, broadcast_control, take_control
+from vehstab.physics.control import (EULER_ANGLES, GIMBAL_MARGIN, INTEGRAL_PREFIX, Control, Shaping,
+                                     broadcast_control, gain_groups, take_control)
 from vehstab.physics.forces import broadcast_hydro, kinks, take_hydro
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
@@ -74,7 +75,9 @@ class ClosedLoopResult(LayerResult):
     (N,) object: the name of the mode that grows or that nothing damps (None elsewhere);
     ``margins``: actuator name -> ``margins.LoopMargins`` (only where the loop is
     asymptotically stable); ``dissipation_rate`` (N,) 1/s (NaN where it does not apply);
-    ``kinked`` (N,) True where a fin's force is not differentiable at the motion (inconclusive).
+    ``kinked`` (N,) True where a fin's force is not differentiable at the motion (inconclusive);
+    ``gimbal_distance`` (N,) h = sqrt(Gamma2^2 + Gamma3^2) where the law reads an Euler
+    angle (NaN elsewhere): below ``control.GIMBAL_MARGIN`` the verdict is inconclusive.
     """
 
     conservative: NDArray[np.bool_]
@@ -85,6 +88,7 @@ class ClosedLoopResult(LayerResult):
     margins: dict[str, Any]
     dissipation_rate: Array
     kinked: NDArray[np.bool_]
+    gimbal_distance: Array
 
     @property
     def bisection(self) -> Array:
@@ -118,38 +122,43 @@ def _shaping_symmetry(shaping: Shaping | None, count: int) -> NDArray[np.bool_] 
 
 def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None = None,
             fast: bool = False) -> ClosedLoopResult:
-    """The closed-loop layer at the points of ``points`` that have no error."""
+    """The closed-loop layer at the points of ``points`` that have no error, each group of
+    ``gain_groups`` with its own non-zero gains."""
     tol = tol or ClosedLoopTolerances()
     n_pts = len(points)
     control = broadcast_control(vehicle.control, points.batch_shape)
     hydro = None if vehicle.hydrodynamics is None else broadcast_hydro(vehicle.hydrodynamics, points.batch_shape)
     rho = np.broadcast_to(np.asarray(vehicle.fluid_density, dtype=float), points.batch_shape).reshape(-1)
-    dims = model_dim(points.mp.cg_offset, control)
-    conservative = np.full(n_pts, hydro is None and not control.gains)
+    groups = gain_groups(control, n_pts)
+    dims, conservative = np.zeros(n_pts, np.int64), np.zeros(n_pts, bool)
+    for idx, local in groups:
+        dims[idx] = model_dim(points.mp.cg_offset[idx], local)
+        conservative[idx] = hydro is None and not local.gains
     ok = points.ok
     certificate = None
     spec = Spectrum.empty(n_pts, 9 + len(control.extra_states))
     verdict = TABLE.full(n_pts)
     closed = ClosedFormResult.empty(tuple(SHAPED_THEOREMS.values()), n_pts)
-    if control.shaping is not None:
+    if control.shaping is not None or conservative.any():
         spec_c, certificate = certify(points.mp, loop_states(points, dims), dims, analysable(points) & ok,
                                       tol.conservative, shaping=control.shaping,
                                       symmetric=_shaping_symmetry(control.shaping, n_pts))
-    if conservative.all():
-        spec = spec_c
-        verdict[:] = decide_certified(spec, certificate, tol.conservative)
-        _shaped_closed_forms(points, control.shaping, tol.conservative, closed, ok & (dims == 9))
+    if conservative.any():
+        spec = spec_c if conservative.all() else spec.with_rows(spec_c, conservative)
+        verdict[conservative] = decide_certified(spec_c, certificate, tol.conservative)[conservative]
+        if control.shaping is not None:
+            _shaped_closed_forms(points, control.shaping, tol.conservative, closed, ok & (dims == 9) & conservative)
     thrust = np.where(ok[:, None], 0.0, np.nan) * np.ones((n_pts, 6))     # no forces: no thrust
     out = ClosedLoopResult(TABLE, verdict, spec, closed, tol, conservative, certificate, dims,
                            thrust, np.full(n_pts, None, object),
                            {control.actuators[a].name: None for a in control.controlled}, np.full(n_pts, np.nan),
-                           np.zeros(n_pts, bool))
-    if not conservative.all():
+                           np.zeros(n_pts, bool), np.full(n_pts, np.nan))
+    for group, local in groups:
         for n in (6, 9):
-            idx = np.flatnonzero(ok & (dims == n))
+            idx = group[ok[group] & (dims[group] == n) & ~conservative[group]]
             if idx.size:
-                _forced(points, control, hydro, rho, n, idx, tol, out, fast)
-    if certificate is not None and hydro is not None and not fast:
+                _forced(points, local, hydro, rho, n, idx, tol, out, fast)
+    if certificate is not None and control.shaping is not None and hydro is not None and not fast:
         _dissipation_rates(points, control, hydro, rho, tol, out)
     out.verdict[~ok] = ERROR_CODE
     out.closed_form.forget(~ok)
@@ -236,6 +245,12 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     # loop has no linearisation either: inconclusive (``dissipative.smoothness``).
     kinked = np.zeros(len(idx), bool) if local_hydro is None else kinks(local_hydro, rho[idx], nu)[0]
     codes[kinked] = TABLE.inconclusive
+    # Next to gimbal lock the law's Euler angles are ill-conditioned: the linearisation holds
+    # only for attitude deviations well below h (``control.GIMBAL_MARGIN``).
+    if n == 9 and any(g.signal.removeprefix(INTEGRAL_PREFIX) in EULER_ANGLES for g in local.gains):
+        h = np.hypot(mu[:, 7], mu[:, 8]) / np.linalg.norm(mu[:, 6:9], axis=-1)
+        out.gimbal_distance[idx] = h
+        codes[h < GIMBAL_MARGIN] = TABLE.inconclusive
     codes[~(finite & np.isfinite(growth) & np.isfinite(growth_tol))] = ERROR_CODE
     out.verdict[idx] = codes
     out.spectrum.store(idx, eig, n + len(model.extra) - restricted.shape[-1], growth, growth_tol)
