@@ -290,6 +290,7 @@ WRITING_COMMANDS = {
     ("sweep", "--output"): (("-e", "cruise-1.0", "--grid", "speed=0:1:3"), "rows.jsonl"),
     ("sweep", "--plot"): (("-e", "cruise-1.0", "--grid", "speed=0:1:3"), "map.png"),
     ("simulate", "--plot"): (("-e", "cruise-1.0"), "run.png"),
+    ("simulate", "--output"): (("-e", "cruise-1.0"), "run.csv"),
     ("boundary", "--plot"): (("-e", "cruise-1.0", "--solve", "speed", "--over", "spin=0:1:3"), "curve.png"),
     ("linearize", "--output"): (("-e", "cruise-1.0"), "model.json"),
     ("linearize", "--output", "npz"): (("-e", "cruise-1.0", "-f", "npz"), "model.npz"),

@@ -140,6 +140,11 @@ def simulate(
     plot: Optional[Path] = typer.Option(None, "--plot", metavar="PATH.png",
                                         help="Also save deviation against time as a plot (.png, .pdf, .svg); "
                                              "with a controller, its commands and any stepped signal too."),
+    output: Optional[str] = typer.Option(
+        None, "--output", "-o", metavar="PATH.csv",
+        help="Also write every run's time series there (.csv, .jsonl or .nc): t, the deviation, u v w p q r, "
+             "the state, and with a controller its extra states, commands and stepped signals, in SI units "
+             "(docs/simulate.md)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar on stderr for a long run."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ) -> None:
@@ -156,6 +161,8 @@ def simulate(
       vehstab simulate configs/remus100.yaml --format json | jq '.runs[] | {name, consistent}'
 
       vehstab simulate configs/remus100_autopilot.yaml -e cruise-1.0 --step psi=10deg --plot step.png
+
+      vehstab simulate configs/remus100_autopilot.yaml -e cruise-1.0 --step psi=10deg -o step.csv
     """
 
     def body() -> int:
@@ -179,6 +186,12 @@ def simulate(
         _check_seed(seed)
         steps = parse_steps(step)
         _check_plot_path(plot, config)
+        if output is not None:
+            from vehstab.cli.outputs import check_outputs
+            from vehstab.output.simulation_series import series_format
+
+            check_outputs(config, {"--plot": None if plot is None else str(plot), "--output": output})
+            series_format(output)
         cfg = load_config(config)
         try:
             check_duration(duration, float(froude_time(mass_properties(cfg.vehicle))))
@@ -186,7 +199,7 @@ def simulate(
         except ConfigError as exc:
             raise ConfigError(f"--{exc.key_path}: {exc.message}") from None
         motions = select_motions(cfg, equilibrium, None, None, None)
-        work = track(Work(len(motions), "runs", [str(plot) if plot is not None else None]))
+        work = track(Work(len(motions), "runs", [str(plot) if plot is not None else None, output]))
         progress = RunProgress(quiet)
         token = PROGRESS.set(progress)
         runs = []
@@ -212,12 +225,18 @@ def simulate(
 
             write_simulation_plot(runs, plot, cfg.vehicle.name, AMPLIFICATION_BOUND)
             work.wrote(str(plot))
+        if output is not None:
+            from vehstab.output.simulation_series import write_series
+
+            write_series(runs, output)
+            work.wrote(output)
         if fmt is SimulateFormat.json:
             write_json(document, sys.stdout)
         else:
             write_simulation_table(document, sys.stdout)
-        if plot is not None:
-            typer.echo(f"vehstab: wrote {plot}", err=True)
+        for written in (plot, output):
+            if written is not None:
+                typer.echo(f"vehstab: wrote {written}", err=True)
         return EXIT_OK
 
     run_guarded(body, debug)

@@ -101,4 +101,6 @@ def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, durati
         time = np.append(time, sol.t_events[0][0])
         state = np.vstack([state, sol.y_events[0][0]])
     deviation = np.linalg.norm((state - mu_e) / scales, axis=-1)
-    return Trajectory(time=time, state=state, deviation=deviation, stopped_early=sol.status == 1, integrator=why)
+    omega, v = dynamics.velocities(mp, state[:, :6])
+    return Trajectory(time=time, state=state, deviation=deviation, stopped_early=sol.status == 1, integrator=why,
+                      velocity=np.concatenate([v, omega], axis=-1))

@@ -22,14 +22,17 @@ SCHEMA_VERSION = 1
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Samples of one run: times (s), states (SI, (K, n)) and scaled deviations (K,); and
-    ``integrator``, the note that says why a stiff loop was not integrated by DOP853 ("" when it was)."""
+    """Samples of one run: times (s), states (SI, (K, n)) and scaled deviations (K,);
+    ``integrator``, the note that says why a stiff loop was not integrated by DOP853 ("" when
+    it was); and ``velocity`` (K, 6), the body velocities (u, v, w) in m/s and (p, q, r) in
+    rad/s of each sample (SNAME order), which the momenta in ``state`` determine."""
 
     time: Array
     state: Array
     deviation: Array
     stopped_early: bool
     integrator: str = ""
+    velocity: Array | None = None
 
 
 @dataclass(frozen=True)
