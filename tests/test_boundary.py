@@ -345,3 +345,40 @@ def test_a_wide_bracket_is_bisected_to_the_threshold_s_own_tolerance() -> None:
     values, atol = _bisect_relative(side_of, a, b, np.zeros(2), 1e-9 * np.maximum(np.abs(a), np.abs(b)), 1e-9, 1e-15)
     np.testing.assert_allclose(values, root, rtol=2e-9)
     assert np.all(atol <= 2e-9 * root)
+
+
+def test_a_closed_loop_threshold_says_how_and_which_mode_crosses() -> None:
+    """Used to: closed-loop thresholds had mechanism null.  The critical heading gain of
+    the shipped autopilot at 1 m/s is a Hopf crossing: checked against the closed loop's
+    own eigenvalues at that gain, from the linear model linearize exports, where a pair
+    sits on the imaginary axis at the frequency the mechanism names."""
+    from vehstab.config import load_config
+    from vehstab.pipeline.linearize import linear_system
+
+    args = ["boundary", str(ROOT / "configs" / "remus100_autopilot.yaml"), "-e", "cruise-1.0", "--solve",
+            "control.gains.rudder.psi", "--within", "0:1", "-f", "json"]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    (t,) = _json.loads(res.stdout)["thresholds"]
+    assert (t["below"], t["above"], t["mechanism"]) == ("unstable", "asymptotically_stable", "hopf")
+    assert [m["label"] for m in t["colliding_modes"]] == ["integrator int_psi"]
+    cfg = load_config(ROOT / "configs" / "remus100_autopilot.yaml")
+    control = cfg.vehicle.control
+    gains = tuple(dataclasses.replace(g, value=t["value"]) if (g.actuator, g.signal) == (0, "psi") else g
+                  for g in control.gains)
+    vehicle = dataclasses.replace(cfg.vehicle, control=dataclasses.replace(control, gains=gains))
+    motion = next(m for m in cfg.motions if m.name == "cruise-1.0")
+    eig = np.linalg.eigvals(np.array(linear_system(vehicle, motion).to_dict()["A"]))
+    on_axis = eig[np.argmin(np.abs(eig.real) + 1e3 * (np.abs(eig.imag) < 1e-6))]
+    assert abs(on_axis.real) < 1e-6 and t["collision_frequency"] == pytest.approx(abs(on_axis.imag), rel=1e-4)
+
+
+def test_a_fin_area_threshold_is_a_divergence_of_sway() -> None:
+    """The rudder-area threshold of the finned REMUS is the root of det(-L) (a real
+    eigenvalue through zero): the mechanism says divergence, of the sway mode."""
+    res = runner.invoke(app, ["boundary", str(ROOT / "configs" / "remus100_finned.yaml"), "-e", "cruise-1.0",
+                              "--solve", "hydrodynamics.fins.0.area", "-f", "json"])
+    assert res.exit_code == 0, res.output
+    (t,) = _json.loads(res.stdout)["thresholds"]
+    assert t["theorem"] == "zero-root-cruise-b1" and t["mechanism"] == "divergence"
+    assert [m["label"] for m in t["colliding_modes"]] == ["sway"] and t["collision_frequency"] == 0.0

@@ -83,7 +83,7 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
     for col in ("threshold", "below → above", "closed form", "difference", "condition", "mechanism"):
         t.add_column(col, justify="right" if col in ("threshold", "closed form", "difference") else "left")
     rows = list(zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])])
-    # The mechanism is the ideal fluid's (how a Hamiltonian spectrum leaves the axis): the
+    # The mechanism (how a spectrum leaves the stable side): the
     # dissipative layer has none, and its table keeps its columns.
     show_mechanism = any(th.get("mechanism") for _, ths in rows for th in ths)
     if not show_mechanism:
@@ -103,11 +103,16 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
 
 
 def mechanism_text(th: dict[str, Any]) -> str:
-    """e.g. 'hamiltonian_hopf: surge-sway(−) × roll-pitch(+) at 28.9 rad/s'."""
+    """e.g. 'hamiltonian_hopf: surge-sway(−) × roll-pitch(+) at 28.9 rad/s', or a forced
+    spectrum's 'hopf: integrator int_psi at 0.1005 rad/s'."""
     name = th.get("mechanism")
     if not name:
         return "—"
     sign = {1: "+", -1: "−"}
+    if name in ("hopf", "divergence"):
+        modes = " × ".join(m["label"] for m in th.get("colliding_modes") or [])
+        at = f" at {th['collision_frequency']:.4g} rad/s" if name == "hopf" else ""
+        return f"{name}: {modes}{at}" if modes else f"{name}{at}"
     modes = " × ".join(f"{m['label']}({sign.get(m['energy_sign'], '·')})" for m in th.get("colliding_modes") or [])
     if name == "hamiltonian_hopf":
         return f"{name}: {modes} at {th['collision_frequency']:.4g} rad/s"

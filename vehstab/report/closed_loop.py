@@ -170,7 +170,7 @@ def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int, id
                      "cross-flow; the dissipative block names the terms), so the closed loop has no linearisation")
     elif block.get("conditioning"):
         notes.append("inconclusive: " + ill_conditioned_note(block["conditioning"], growth, block["growth_tol"],
-                                                             block["eigenvalues"], "the closed-loop spectrum"))
+                                                             block["eigenvalues"], "the closed-loop spectrum", "gains"))
     elif verdict == Verdict.ASYMPTOTICALLY_STABLE.value:
         notes.append(f"asymptotically stable with its controller: every mode decays, the slowest at "
                      f"{rate_text(growth)}")
@@ -178,10 +178,17 @@ def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int, id
         where = f" ({mode})" if mode else ""
         notes.append(f"unstable with its controller: a mode{where} grows at {rate_text(growth)}")
     else:
-        what = {"heading": "the heading is not regulated (no gain on psi makes it return)",
-                "depth": "the depth is not regulated: a continuum of equilibria in z"}.get(mode)
-        if what is None and mode and mode.startswith("integrator"):
-            what = f"the {mode} has no restoring term: the closed loop keeps a continuum of equilibria"
+        lead = max((complex(*z) for z in block["eigenvalues"]), key=lambda z: z.real, default=0j)
+        if abs(lead.imag) > block["growth_tol"]:
+            # A pair on the axis, not a zero: an oscillation neither damped nor growing (as at
+            # the gain where the loop changes stability, a Hopf crossing), not a continuum.
+            what = (f"an oscillation at {abs(lead.imag):.4g} rad/s is on the imaginary axis to within the tolerance, "
+                    "as where a gain or parameter takes the loop through a Hopf crossing")
+        else:
+            what = {"heading": "the heading is not regulated (no gain on psi makes it return)",
+                    "depth": "the depth is not regulated: a continuum of equilibria in z"}.get(mode)
+            if what is None and mode and mode.startswith("integrator"):
+                what = f"the {mode} has no restoring term: the closed loop keeps a continuum of equilibria"
         notes.append(f"inconclusive: nothing damps the {mode or 'slowest'} mode (largest Re lambda = {growth:.3g} "
                      f"1/s, within {block['growth_tol']:.3g} 1/s of zero)" + (f"; {what}" if what else ""))
     if certificate is not None and not conservative:

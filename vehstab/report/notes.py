@@ -138,18 +138,28 @@ def conditioning_dict(layer: Any, i: int) -> dict[str, Any] | None:
             "rate_rtol": RATE_RTOL}
 
 
+# What makes a spectrum stiff, by whose spectrum it is: next to the edge of positive kinetic
+# energy the inverse inertia diverges; a closed loop is stiff when its gains are large.
+STIFF_BECAUSE = {
+    "inertia": "as next to the edge of positive kinetic energy, where the inverse inertia diverges",
+    "gains": "as when the controller's gains are large against the vehicle's own time scales, or next to the "
+             "edge of positive kinetic energy",
+}
+
+
 def ill_conditioned_note(conditioning: dict[str, Any], growth: float, growth_tol: float, eigenvalues: list,
-                         evidence: str) -> str:
+                         evidence: str, cause: str = "inertia") -> str:
     """Why a point is inconclusive for ill-conditioning: the growth its tolerances cannot
-    see against the motion's own rate (``spectrum.hidden_growth``, ``scaling.motion_rate``)."""
+    see against the motion's own rate (``spectrum.hidden_growth``, ``scaling.motion_rate``);
+    ``cause`` (a key of ``STIFF_BECAUSE``) says what makes such a spectrum stiff."""
     hidden, rate, rtol = conditioning["hidden_growth"], conditioning["rate_scale"], conditioning["rate_rtol"]
     stiff = max((abs(complex(*z)) if isinstance(z, (list, tuple)) else abs(z) for z in eigenvalues), default=0.0)
     return (f"ill-conditioned: a growth of up to {hidden:.3g} 1/s would go unseen here, and that is not small "
             f"against the motion's own rate, {rate:.3g} 1/s (the largest of |v|/a, |Omega| and sqrt(|m g l| / I); "
             f"a stable verdict needs at most {rtol:g} of it). The linearisation is stiff (|lambda| up to "
-            f"{stiff:.3g} 1/s, growth_tol {growth_tol:.3g} 1/s), as next to the edge of positive kinetic energy, "
-            f"where the inverse inertia diverges; the largest real part computed, {growth:.4g} 1/s, is neither "
-            f"confirmed nor excluded, and {evidence} at this conditioning is not claimed as stability")
+            f"{stiff:.3g} 1/s, growth_tol {growth_tol:.3g} 1/s), {STIFF_BECAUSE[cause]}; the largest real part "
+            f"computed, {growth:.4g} 1/s, is neither confirmed nor excluded, and {evidence} at this conditioning "
+            "is not claimed as stability")
 
 
 def kink_note(kink: dict[str, Any], verdict: str, growth: float) -> str:
