@@ -11,6 +11,8 @@ Schema (docs/configuration.md, section "control"; the model it builds is ``physi
       actuators:
         - {name: rudder, fin: rudder, limit: 30}       # a hydrodynamics fin; limit in deg
         - {name: rotor, torque: [0, 0, 1], limit: 2}   # a body torque axis; limit in N m
+        - {name: stern, fin: elevator, servo: {bandwidth: 10}}   # first-order servo, W in rad/s
+        - {name: aux, fin: aux, servo: {bandwidth: 20, damping: 0.7}}   # second order
       gains:
         rudder: {psi: 0.8, r: 4, int_psi: 0.04}        # command = -sum gain (signal - steady)
 
@@ -28,13 +30,15 @@ import math
 from typing import Any
 
 from vehstab.config.checker import Checker, join_path
-from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Shaping, is_signal, signal_unit
+from vehstab.physics.control import (INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Servo, Shaping, is_signal,
+                                     signal_unit)
 from vehstab.physics.forces import Hydrodynamics
 
 CONTROL_KEYS = ("shaping", "actuators", "gains")
 SHAPING_KEYS = ("kinetic", "potential")
 POTENTIAL_KEYS = ("linear", "quadratic")
-ACTUATOR_KEYS = ("name", "fin", "torque", "limit")
+ACTUATOR_KEYS = ("name", "fin", "torque", "limit", "servo")
+SERVO_KEYS = ("bandwidth", "damping")
 SYMMETRY_RTOL = 1e-9          # |K_ij - K_ji| <= this * max(|K_ij|, |K_ji|) counts as symmetric
 EQUILIBRIUM_RTOL = 1e-9       # a torque or rate below this times its scale is round-off
 MAX_FIN_LIMIT_DEG = 90.0
@@ -166,7 +170,23 @@ def _actuator(chk: Checker, item: Any, path: str, hydro: Hydrodynamics | None, s
             limit = math.radians(degrees)
         else:
             limit = chk.number(item["limit"], where, "a torque limit in N m, > 0", positive=True)
-    return Actuator(name=name, fin=fin, torque=torque, limit=limit)
+    servo = _servo(chk, item["servo"], f"{path}.servo") if "servo" in item else None
+    return Actuator(name=name, fin=fin, torque=torque, limit=limit, servo=servo)
+
+
+def _servo(chk: Checker, tree: Any, path: str) -> Servo:
+    """``{bandwidth: W}`` (first order) or ``{bandwidth: W, damping: Z}`` (second order)."""
+    if not isinstance(tree, dict):
+        raise chk.fail(path, "must be a mapping", "{bandwidth: W} (rad/s, a first-order servo) or {bandwidth: W, "
+                       "damping: Z} (a second-order one)")
+    chk.check_keys(tree, path, SERVO_KEYS)
+    bandwidth = chk.number(chk.require(tree, path, "bandwidth", "the servo's bandwidth W in rad/s, > 0"),
+                           f"{path}.bandwidth", "the servo's bandwidth W in rad/s, > 0", positive=True)
+    damping = None
+    if "damping" in tree:
+        damping = chk.number(tree["damping"], f"{path}.damping", "the servo's damping ratio Z, > 0 (leave it out "
+                             "for a first-order servo)", positive=True)
+    return Servo(bandwidth, damping)
 
 
 # --------------------------------------------------------------------------- gains

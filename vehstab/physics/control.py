@@ -19,13 +19,18 @@ one.
   and z (depth), which the reduced state does not hold and the closed loop carries as
   extra states (psi_dot = (q Gamma2 + r Gamma3) / (Gamma2^2 + Gamma3^2), z_dot = Gamma.v),
   and int_X, the integral of signal X (one extra state each).
+* **Servos.**  An actuator's ``servo`` lags its deflection delta behind the command:
+  first order delta_dot = W (delta_cmd - delta), or second order
+  delta_ddot = W^2 (delta_cmd - delta) - 2 Z W delta_dot (docs/physics.md, "Real loops").
+  Its states (``servo_NAME``, and ``servo_NAME_rate`` for the second order) are extra
+  states of the closed loop, after the integrators, for every actuator that a gain drives.
 
 Everything is batched over leading axes; SI units (angles in rad).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,6 +44,8 @@ SIGNALS = STATE_SIGNALS + CARRIED
 INTEGRAL_PREFIX = "int_"
 SIGNAL_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s", "phi": "rad",
                 "theta": "rad", "psi": "rad", "z": "m"}
+SERVO_PREFIX = "servo_"
+SERVO_RATE_SUFFIX = "_rate"
 HEADING_RTOL = 1e-9          # heading is undefined where Gamma2^2 + Gamma3^2 <= this (b1 along gravity)
 
 
@@ -84,15 +91,46 @@ class Shaping:
 
 
 @dataclass(frozen=True)
+class Servo:
+    """An actuator's servo: ``bandwidth`` W (rad/s, > 0) and, for a second-order servo,
+    ``damping`` Z (> 0; None: first order).  First order delta_dot = W (delta_cmd - delta);
+    second order delta_ddot = W^2 (delta_cmd - delta) - 2 Z W delta_dot (unit DC gain both)."""
+
+    bandwidth: ArrayLike
+    damping: ArrayLike | None = None
+
+    def __post_init__(self) -> None:
+        checks.number(self.bandwidth, "bandwidth", "a servo bandwidth W in rad/s, > 0 and finite", positive=True)
+        if self.damping is not None:
+            checks.number(self.damping, "damping", "a servo damping ratio Z, > 0 and finite (or none for a "
+                          "first-order servo)", positive=True)
+
+    @property
+    def order(self) -> int:
+        return 1 if self.damping is None else 2
+
+    def batch_shape(self) -> tuple[int, ...]:
+        return np.broadcast_shapes(np.shape(self.bandwidth), np.shape(self.damping if self.damping is not None else 0))
+
+
+def servo_state_names(actuator: str, order: int) -> tuple[str, ...]:
+    """The closed loop's states of an actuator's servo: its deflection, then its rate (second order)."""
+    first = f"{SERVO_PREFIX}{actuator}"
+    return (first,) if order == 1 else (first, first + SERVO_RATE_SUFFIX)
+
+
+@dataclass(frozen=True)
 class Actuator:
     """One actuator: the hydrodynamics fin number ``fin`` deflected (rad), or a body torque
     ``torque`` (K, M, N) in N m per unit command.  ``limit`` (rad, or N m) bounds the command
-    in a simulation; the linear analysis does not use it."""
+    in a simulation (and the servo's output, where there is one); the linear analysis does
+    not use it.  ``servo``: the actuator's dynamics (None: it follows its command at once)."""
 
     name: str
     fin: int | None = None
     torque: ArrayLike | None = None
     limit: float | None = None
+    servo: Servo | None = None
 
     def __post_init__(self) -> None:
         checks.label(self.name, "name", optional=False, nonempty=True)
@@ -114,6 +152,8 @@ class Actuator:
             x = checks.number(self.limit, "limit", expected, positive=True)
             if self.fin is not None and np.any(x > np.pi / 2):
                 raise checks.fail("limit", "a fin cannot deflect beyond 90 degrees", expected, checks.show(self.limit))
+        if self.servo is not None:
+            checks.instance(self.servo, "servo", Servo, "a Servo(bandwidth=W) or Servo(bandwidth=W, damping=Z)")
 
     @property
     def kind(self) -> str:
@@ -175,6 +215,7 @@ class Control:
 
     def batch_shape(self) -> tuple[int, ...]:
         shapes = [np.shape(g.value) for g in self.gains]
+        shapes += [a.servo.batch_shape() for a in self.actuators if a.servo is not None]
         if self.shaping is not None:
             shapes.append(self.shaping.batch_shape())
         return np.broadcast_shapes(*shapes) if shapes else ()
@@ -189,10 +230,32 @@ class Control:
     @property
     def extra_states(self) -> tuple[str, ...]:
         """The states the closed loop adds to the reduced one: psi and z where a signal needs
-        them (directly or integrated), then one integrator per integrated signal."""
+        them (directly or integrated), then one integrator per integrated signal, then the
+        servo states (``servo_states``)."""
         bases = {s[len(INTEGRAL_PREFIX):] if s.startswith(INTEGRAL_PREFIX) else s for s in self.signals}
         carried = tuple(c for c in CARRIED if c in bases)
-        return carried + tuple(s for s in self.signals if s.startswith(INTEGRAL_PREFIX))
+        return carried + tuple(s for s in self.signals if s.startswith(INTEGRAL_PREFIX)) + self.servo_states
+
+    @property
+    def servos(self) -> tuple[int, ...]:
+        """The actuators whose servo is a state of the closed loop: those with a servo that a
+        gain drives (one that no gain drives has no command, and its servo stays at rest)."""
+        return tuple(a for a in self.controlled if self.actuators[a].servo is not None)
+
+    def servo_columns(self) -> dict[int, int]:
+        """Actuator index -> the place of its servo's deflection in ``extra_states`` (its rate,
+        for a second-order servo, is next)."""
+        out, k = {}, len(self.extra_states) - len(self.servo_states)
+        for a in self.servos:
+            out[a] = k
+            k += self.actuators[a].servo.order
+        return out
+
+    @property
+    def servo_states(self) -> tuple[str, ...]:
+        """The servos' states (``servo_state_names``), in actuator order."""
+        return tuple(name for a in self.servos
+                     for name in servo_state_names(self.actuators[a].name, self.actuators[a].servo.order))
 
     @property
     def controlled(self) -> tuple[int, ...]:
@@ -222,7 +285,10 @@ def _map_control(control: Control, fn_scalar, fn_vector, fn_matrix) -> Control:
     if shaping is not None:
         shaping = Shaping(fn_matrix(shaping.kinetic), fn_vector(shaping.linear), fn_matrix(shaping.quadratic))
     gains = tuple(Gain(g.actuator, g.signal, fn_scalar(g.value)) for g in control.gains)
-    return Control(shaping, control.actuators, gains)
+    actuators = tuple(a if a.servo is None else replace(a, servo=Servo(
+        fn_scalar(a.servo.bandwidth), None if a.servo.damping is None else fn_scalar(a.servo.damping)))
+        for a in control.actuators)
+    return Control(shaping, actuators, gains)
 
 
 def broadcast_control(control: Control, shape: tuple[int, ...]) -> Control:

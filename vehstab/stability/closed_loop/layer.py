@@ -35,7 +35,7 @@ from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.closed_loop.closed_form import SHAPED_THEOREMS
-from vehstab.stability.closed_loop.model import LinearModel, linear_model, model_dim
+from vehstab.stability.closed_loop.model import LinearModel, extra_state_label, linear_model, model_dim
 from vehstab.stability.dissipative.layer import DissipativeTolerances, decide_spectrum
 from vehstab.stability.dissipative.smoothness import points_nu
 from vehstab.stability.ideal.layer import Certificate, analysable, certify, decide_certified
@@ -308,7 +308,7 @@ def _mode_names(mp: MassProperties, model: LinearModel, restricted: Array, lead:
         extra = share[k, model.n:]
         if extra.size and extra.max() >= EXTRA_MODE_RTOL:
             state = model.extra[int(np.argmax(extra))]
-            names.append({"psi": "heading", "z": "depth"}.get(state, f"integrator {state}"))
+            names.append(extra_state_label(state))
         elif np.all(shares[k] == 0):
             names.append("orientation")
         else:

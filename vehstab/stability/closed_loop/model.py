@@ -2,15 +2,20 @@
 and autopilots").
 
 State x = (delta mu, e): the deviation of the reduced state mu = (Pi, P[, Gamma]) and the
-extra states ``Control.extra_states`` (heading, depth, integrators).  With the loops
-broken at the actuators (the plant):
+extra states ``Control.extra_states`` (heading, depth, integrators, servos).  With the loops
+broken at the actuators' commands (the plant):
 
     delta mu_dot = L delta mu + B_mu delta u,   e_dot = R x,   y = C x,
 
 where L = D(Lambda grad H) + the force Jacobian (``dynamics.force_rows``, hydrodynamics
 with its holding thrust) + dT/dmu (the shaping torque, in the Pi rows), B_mu the force per
 unit command of each actuator at nu_e (``control.actuator_forces``), R the linearised
-heading and depth rates and the integrated signals, and C the signals the gains use.  The
+heading and depth rates and the integrated signals, and C the signals the gains use.  An
+actuator with a servo (``Control.servos``) moves its force column from B to the columns of
+its deflection delta, and its command drives the servo block instead (docs/physics.md,
+"Real loops"): first order delta_dot = W (u - delta), second order delta_ddot =
+W^2 (u - delta) - 2 Z W delta_dot; so u stays the input, and a loop broken at u (the
+margins) has the servo inside it.  The
 law delta u = -G y closes it: A_closed = A_open - B G C.  Every command is zero at the
 motion, so the motion stays the closed loop's equilibrium, and the thrust that holds it is
 the forced system's.
@@ -30,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.physics import dynamics
-from vehstab.physics.control import CARRIED, INTEGRAL_PREFIX, STATE_SIGNALS, Control
+from vehstab.physics.control import CARRIED, INTEGRAL_PREFIX, SERVO_PREFIX, SERVO_RATE_SUFFIX, STATE_SIGNALS, Control
 from vehstab.physics.feedback import actuator_forces, carried_jacobian, shaping_torque_jacobian, state_signal_jacobian
 from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics
 from vehstab.physics.mass_properties import MassProperties
@@ -105,13 +110,26 @@ class LinearModel:
         return np.einsum("ns,nsj->nj", row * self.scales, self.tangent())
 
 
+def extra_state_label(state: str) -> str:
+    """The name of a mode that lives mostly in one extra state: heading, depth, the
+    integrator int_X, or the servo of an actuator."""
+    if state.startswith(SERVO_PREFIX):
+        base = state[len(SERVO_PREFIX):]
+        return f"servo {base[:-len(SERVO_RATE_SUFFIX)] if base.endswith(SERVO_RATE_SUFFIX) else base}"
+    return {"psi": "heading", "z": "depth"}.get(state, f"integrator {state}")
+
+
 def extra_scales(mp: MassProperties, extra: tuple[str, ...]) -> Array:
     """The balanced scales of the extra states (..., k): 1 rad for heading, a for depth, an
-    integrator's signal scale times tau (module docstring)."""
+    integrator's signal scale times tau, 1 (rad, or unit command) for a servo's deflection and
+    1/tau for its rate (module docstring)."""
     tau, a = froude_time(mp), mp.length_scale
     units = {"speed": a / tau, "rate": 1.0 / tau, "angle": np.ones_like(a), "length": a}
     cols = []
     for name in extra:
+        if name.startswith(SERVO_PREFIX):
+            cols.append(units["rate" if name.endswith(SERVO_RATE_SUFFIX) else "angle"])
+            continue
         integral = name.startswith(INTEGRAL_PREFIX)
         base = name[len(INTEGRAL_PREFIX):] if integral else name
         cols.append(units[_SIGNAL_SCALE[base]] * (tau if integral else 1.0))
@@ -137,7 +155,7 @@ def linear_model(mp: MassProperties, mu: Array, control: Control, hydro: Hydrody
     if control.shaping is not None:
         a_open[:, 0:3, :n] += shaping_torque_jacobian(control.shaping, mu)
     b = np.zeros((count, s, len(control.actuators)))
-    b[:, 0:6, :] = actuator_forces(control, hydro, rho, nu)[:, SNAME_TO_BODY, :]
+    _actuator_blocks(a_open, b, actuator_forces(control, hydro, rho, nu)[:, SNAME_TO_BODY, :], control, n)
     if n == 9:
         state_rows = state_signal_jacobian(mp, mu)                     # (N, 8, 9)
         carried_rows = carried_jacobian(mp, mu)                        # (N, 2, 9)
@@ -156,6 +174,8 @@ def linear_model(mp: MassProperties, mu: Array, control: Control, hydro: Hydrody
         return out
 
     for j, name in enumerate(extra):                                  # e_dot = R x
+        if name.startswith(SERVO_PREFIX):
+            continue                                                  # set by _actuator_blocks
         if name in CARRIED:
             a_open[:, n + j, :n] = carried_rows[:, CARRIED.index(name), :]
         else:
@@ -165,3 +185,27 @@ def linear_model(mp: MassProperties, mu: Array, control: Control, hydro: Hydrody
     scales = np.concatenate([d, extra_scales(mp, extra)], axis=-1)
     return LinearModel(n, extra, signals, a_open, b, c, control.gain_matrix((count,)), thrust, scales,
                        mu[:, 6:9] if n == 9 else None, rate)
+
+
+def _actuator_blocks(a_open: Array, b: Array, forces: Array, control: Control, n: int) -> None:
+    """Each actuator's force per unit deflection ``forces`` (N, 6, n_actuators), body order:
+    into B where it follows its command at once, else into A's columns of its servo's
+    deflection, with the servo block in A and its command column in B (module docstring)."""
+    count = a_open.shape[0]
+    columns = control.servo_columns()
+    for j, act in enumerate(control.actuators):
+        if j not in columns:
+            b[:, 0:6, j] = forces[:, :, j]
+            continue
+        i = n + columns[j]
+        w = np.broadcast_to(np.asarray(act.servo.bandwidth, float), (count,))
+        a_open[:, 0:6, i] = forces[:, :, j]
+        if act.servo.damping is None:                                 # delta_dot = W (u - delta)
+            a_open[:, i, i] = -w
+            b[:, i, j] = w
+        else:                                                         # delta_ddot = W^2 (u - delta) - 2 Z W delta_dot
+            z = np.broadcast_to(np.asarray(act.servo.damping, float), (count,))
+            a_open[:, i, i + 1] = 1.0
+            a_open[:, i + 1, i] = -w * w
+            a_open[:, i + 1, i + 1] = -2.0 * z * w
+            b[:, i + 1, j] = w * w
