@@ -213,6 +213,11 @@ class ClosedLoop:
     X's value in ``setpoint.values`` where the law uses X itself, else X at ``setpoint.mu``
     (0 for psi and z, whose set-point is the start).
 
+    An actuator with a servo (``Control.servos``) applies its servo's deflection delta, an
+    extra state, not the command: the servo is driven by the command (clipped at the limit
+    with ``saturate``: it cannot be told to go beyond it), and its output deflection is
+    clipped at the limit as well (a second-order servo can overshoot its command).
+
     A fin's force per unit deflection is k u|u| times a constant column and a torque
     actuator's is constant (``actuator_forces``), so both are taken from
     ``actuator_forces`` once, at u = 1 and at rest.  Batched over leading axes of the
@@ -256,6 +261,10 @@ class ClosedLoop:
                 steady = at_rest[..., STATE_SIGNALS.index(b)] if b in STATE_SIGNALS else np.zeros(())
                 refs.append(steady + np.asarray(steps.get(b, 0.0), dtype=float))
         self.integrated_reference = np.stack(np.broadcast_arrays(*refs), axis=-1) if refs else np.zeros(0)
+        columns = control.servo_columns()
+        self.servo_actuators = np.array(sorted(columns), dtype=np.intp)
+        self.servo_columns = np.array([len(STATE_SIGNALS) + columns[a] for a in sorted(columns)], dtype=np.intp)
+        self.servos = tuple((a, columns[a], control.actuators[a].servo) for a in sorted(columns))
         # Without actuators or extra states the law does nothing: rates skips it.
         self.active = bool(control.actuators or extra)
         self.idle, self.idle_commands = np.zeros(len(extra)), np.zeros(len(control.actuators))
@@ -293,6 +302,33 @@ class ClosedLoop:
         clip = self.saturate if saturate is None else saturate
         return np.minimum(np.maximum(u, -self.limits), self.limits) if clip else u
 
+    def applied(self, values: Array, u: Array, saturate: bool | None = None) -> Array:
+        """What the actuators apply, (..., n_actuators): the command ``u``, or for an actuator
+        with a servo its deflection (in ``values``), clipped at the limit with ``saturate``."""
+        if not self.servos:
+            return u
+        out = np.array(np.broadcast_to(u, np.broadcast_shapes(u.shape, values.shape[:-1] + u.shape[-1:])))
+        delta = values[..., self.servo_columns]
+        clip = self.saturate if saturate is None else saturate
+        if clip:
+            limit = self.limits[self.servo_actuators]
+            delta = np.minimum(np.maximum(delta, -limit), limit)
+        out[..., self.servo_actuators] = delta
+        return out
+
+    def _servo_rates(self, extra: Array, u: Array) -> list[Array]:
+        """The servos' state rates: W (u - delta), or delta_dot and W^2 (u - delta) - 2 Z W delta_dot."""
+        parts = []
+        for a, k, servo in self.servos:
+            w, delta = float(servo.bandwidth), extra[..., k]
+            if servo.damping is None:
+                parts.append((w * (u[..., a] - delta))[..., None])
+            else:
+                rate = extra[..., k + 1]
+                parts.append(np.stack([rate, w * w * (u[..., a] - delta) - 2.0 * float(servo.damping) * w * rate],
+                                      axis=-1))
+        return parts
+
     def commands(self, mu: Array, extra: Array) -> Array:
         """The actuator commands (..., n_actuators): rad for fins, N m per unit for torques."""
         return self.law(self.values(mu, extra))
@@ -311,7 +347,8 @@ class ClosedLoop:
             if self.b_fin is None:
                 raise ValueError("a fin actuator needs the hydrodynamics its fin belongs to")
             lift = (v[..., 0] * np.abs(v[..., 0]))[..., None]
-            mu_dot[..., 0:6] += lift * (self.b_fin @ u[..., None])[..., 0] + (self.b_torque @ u[..., None])[..., 0]
+            act = self.applied(values, u)
+            mu_dot[..., 0:6] += lift * (self.b_fin @ act[..., None])[..., 0] + (self.b_torque @ act[..., None])[..., 0]
         if not self.extra:
             return mu_dot, np.zeros(mu_dot.shape[:-1] + (0,)), u
         parts = []
@@ -320,6 +357,7 @@ class ClosedLoop:
             parts.append(np.stack([{"psi": psi_dot, "z": z_dot}[c] for c in self.carried], axis=-1))
         if self.integrated.size:
             parts.append(values[..., self.integrated] - self.integrated_reference)
+        parts += self._servo_rates(np.asarray(extra, dtype=float), u)
         lead = mu_dot.shape[:-1]
         extra_dot = np.concatenate([p if p.shape[:-1] == lead else np.broadcast_to(p, lead + p.shape[-1:])
                                     for p in parts], axis=-1)

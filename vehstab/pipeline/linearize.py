@@ -3,8 +3,10 @@
 
 States: the deviations of the body velocities (u v w p q r, m/s and rad/s), of roll and
 pitch (phi, theta, rad; 9-D models only), then heading psi (rad) and depth z (m) where the
-law uses them, and one integrator per integrated signal.  Inputs: the actuators (rad for a
-fin's deflection, units of command for a torque actuator).  Outputs: the signals the gains
+law uses them, one integrator per integrated signal, and the servos' deflections (and rates)
+of the actuators that have one.  Inputs: the actuators' commands (rad for a fin's
+deflection, units of command for a torque actuator); with a servo, the command drives the
+servo, which stays part of the plant in the open loop.  Outputs: the signals the gains
 use.  The closed loop (the default) is A - B G C of the open loop (``open_loop``: the loops
 broken at the actuators; the shaping torque, a law on the state, stays in A).
 
@@ -23,7 +25,7 @@ from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
 from vehstab.physics import dynamics
-from vehstab.physics.control import Control, signal_unit
+from vehstab.physics.control import Control, servo_state_names, signal_unit
 from vehstab.physics.feedback import state_signal_jacobian
 from vehstab.physics.forces import VELOCITY_NAMES
 from vehstab.physics.vehicle import Vehicle
@@ -70,6 +72,17 @@ class LinearSystem:
                           outputs=self.outputs or None, name=self.name.replace(".", "_"))   # '.' is not allowed
 
 
+def _servo_units(control: Control) -> dict[str, str]:
+    """The servos' states' units: a deflection in rad (1 for a torque actuator's command), a rate per s."""
+    out = {}
+    for a in control.servos:
+        act = control.actuators[a]
+        base = "rad" if act.fin is not None else "1"
+        for name, unit in zip(servo_state_names(act.name, act.servo.order), (base, f"{base}/s")):
+            out[name] = unit
+    return out
+
+
 def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
                   tolerances: Tolerances | None = None) -> LinearSystem:
     """The linear model of one (unbatched) steady motion (module docstring).
@@ -112,7 +125,8 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
     c = model.c[0] @ z @ inverse
     states = list(VELOCITY_NAMES) + (["phi", "theta"] if n == 9 else []) + list(model.extra)
     inputs = [act.name for act in control.actuators]
-    units = {name: signal_unit(name) for name in states}
+    servo_units = _servo_units(control)
+    units = {name: servo_units[name] if name in servo_units else signal_unit(name) for name in states}
     units.update({act.name: "rad" if act.fin is not None else "1" for act in control.actuators})
     return LinearSystem(motion.name, closed_loop, states, inputs, list(model.signals), a, b, c,
                         np.zeros((c.shape[0], b.shape[1])), units)

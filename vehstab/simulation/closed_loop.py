@@ -285,7 +285,7 @@ def command_summary(closed: ClosedLoop, control: Control, time: Array, states: A
     mu, extra = states[:, :n], states[:, n:]
     values = closed.values(mu, extra)
     demand = closed.law(values, saturate=False)
-    applied = closed.law(values, saturate=True)
+    applied = closed.applied(values, closed.law(values, saturate=True), saturate=True)
     span = float(time[-1] - time[0])
     weights = np.append(np.diff(time), 0.0) / span if span > 0 else np.full(time.size, 1.0 / time.size)
     rows = []

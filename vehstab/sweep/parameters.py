@@ -18,7 +18,9 @@ Two kinds of entry:
     ``control.shaping.potential.quadratic.N``: the diagonal entry N of K or W_q (the rest
     of the matrix kept), or entry N of w; shaping the config does not give starts from 0;
   - ``control.gains.ACTUATOR.SIGNAL``: one gain of the law; a gain the config does not give
-    starts from 0.
+    starts from 0;
+  - ``control.actuators.N.servo.bandwidth|damping``: the servo of the config's actuator N
+    (which must have a servo; damping, a second-order one).
 
 Values become arrays in the ``Vehicle``'s fields (or the ``Derivative``/``Fin`` fields of
 its ``Hydrodynamics``, the ``Shaping`` and ``Gain`` fields of its ``Control``), which
@@ -424,7 +426,62 @@ def _gain(name: str) -> Parameter | None:
                          actuator=actuator, signal=signal)
 
 
-PARAMETER_FAMILIES: tuple[Callable[[str], Parameter | None], ...] = (_derivative, _fin, _added_mass, _shaping, _gain)
+SERVO_PATTERN = re.compile(r"control\.actuators\.(\d+)\.servo\.(\w+)$")
+SERVO_FIELDS = {"bandwidth": ("servo bandwidth W", "rad/s"), "damping": ("servo damping ratio Z", "1")}
+SERVO_BOUNDS = {"bandwidth": (0.0, 1e9), "damping": (0.0, 1e6)}      # > 0; far beyond any servo, short of overflow
+
+
+@dataclass(frozen=True)
+class ServoParameter(Parameter):
+    """Field ``attribute`` (bandwidth, damping) of the servo of actuator number ``index``
+    (``field`` is ``"control"``)."""
+
+    index: int = 0
+    attribute: str = "bandwidth"
+
+    def label_for(self, vehicle: Vehicle) -> str:
+        return f"{vehicle.control.actuators[self.index].name} {SERVO_FIELDS[self.attribute][0]}"
+
+    def value_in(self, vehicle: Vehicle, motion: object) -> float:
+        return float(getattr(vehicle.control.actuators[self.index].servo, self.attribute))
+
+    def apply(self, fields: dict[str, object], values: Array) -> None:
+        control: Control = fields["control"]
+        actuators = list(control.actuators)
+        act = actuators[self.index]
+        actuators[self.index] = replace(act, servo=replace(act.servo, **{self.attribute: values}))
+        fields["control"] = replace(control, actuators=tuple(actuators))
+
+
+def _servo(name: str) -> Parameter | None:
+    """``control.actuators.N.servo.bandwidth|damping`` (None for another prefix)."""
+    match = SERVO_PATTERN.match(name)
+    if not name.startswith("control.actuators.") or match is None or match.group(2) not in SERVO_FIELDS:
+        return None
+    index, attribute = int(match.group(1)), match.group(2)
+    label, unit = SERVO_FIELDS[attribute]
+
+    def needs(cfg: VehicleConfig, motion: object) -> str | None:
+        control = cfg.vehicle.control
+        if control is None:
+            return _NO_CONTROL.format(what="servos")
+        if index >= len(control.actuators):
+            return (f"the config has {len(control.actuators)} actuator(s), numbered from 0; there is no actuator "
+                    f"{index}")
+        act = control.actuators[index]
+        if act.servo is None:
+            return (f"actuator {index} ({act.name}) has no servo; give it servo: {{bandwidth: W}} in the config to "
+                    f"sweep its {attribute}")
+        if attribute == "damping" and act.servo.damping is None:
+            return (f"actuator {index} ({act.name}) has a first-order servo, which has no damping; give it servo: "
+                    "{bandwidth: W, damping: Z} (second order) to sweep its damping")
+        return None
+    return ServoParameter(name, f"actuator {index} {label}", unit, "vehicle", "control", positive=True,
+                          bounds=SERVO_BOUNDS[attribute], needs=needs, index=index, attribute=attribute)
+
+
+PARAMETER_FAMILIES: tuple[Callable[[str], Parameter | None], ...] = (_derivative, _fin, _added_mass, _shaping, _gain,
+                                                                     _servo)
 
 
 def lookup_parameter(name: str) -> Parameter | None:
@@ -458,4 +515,6 @@ def available_parameters(cfg: VehicleConfig, motion: object) -> list[str]:
         # control.gains.ACTUATOR.SIGNAL of a configured actuator is accepted as well (it starts from 0).
         names += [f"control.shaping.{part}.{k}" for part in SHAPING_PARTS for k in range(3)]
         names += [f"{GAIN_PREFIX}{control.actuators[g.actuator].name}.{g.signal}" for g in control.gains]
+        names += [f"control.actuators.{i}.servo.{field}" for i, a in enumerate(control.actuators)
+                  if a.servo is not None for field in SERVO_FIELDS if field == "bandwidth" or a.servo.damping is not None]
     return names
