@@ -34,6 +34,7 @@ _EXPORTS = {
     "Shaping": "vehstab.physics.control",
     "Actuator": "vehstab.physics.control",
     "Gain": "vehstab.physics.control",
+    "Servo": "vehstab.physics.control",
     # configs
     "load_config": "vehstab.config",
     "parse_config": "vehstab.config",

@@ -169,6 +169,9 @@ def describe_control(control: Control, hydro: Hydrodynamics | None) -> str:
         else:
             what = "torque (" + ", ".join(f"{float(x):g}" for x in np.asarray(a.torque)) + ") N m per unit command"
             limit = f", limit {float(a.limit):g} N m" if a.limit is not None else ""
+        if a.servo is not None:
+            limit += f", servo {float(a.servo.bandwidth):g} rad/s" + (
+                "" if a.servo.damping is None else f" damping {float(a.servo.damping):g}")
         actuators.append(f"{a.name} ({what}{limit})")
     text += "; " + ("actuators " + ", ".join(actuators) if actuators else "no actuators")
     laws = []
@@ -197,6 +200,10 @@ def control_document(control: Control, hydro: Hydrodynamics | None) -> dict[str,
             if a.limit is not None:
                 # 12 digits: the degrees read back to the same radians, without 29.999999999999996
                 entry["limit"] = float(f"{math.degrees(float(a.limit)):.12g}") if a.fin is not None else float(a.limit)
+            if a.servo is not None:
+                entry["servo"] = {"bandwidth": float(a.servo.bandwidth)}
+                if a.servo.damping is not None:
+                    entry["servo"]["damping"] = float(a.servo.damping)
             doc["actuators"].append(entry)
     if control.gains:
         doc["gains"] = {}

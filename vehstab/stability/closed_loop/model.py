@@ -183,8 +183,40 @@ def linear_model(mp: MassProperties, mu: Array, control: Control, hydro: Hydrody
     c = np.stack([row(signal) for signal in signals], axis=1) if signals else np.zeros((count, 0, s))
     d, _ = balanced_scales(mp, n)
     scales = np.concatenate([d, extra_scales(mp, extra)], axis=-1)
-    return LinearModel(n, extra, signals, a_open, b, c, control.gain_matrix((count,)), thrust, scales,
+    gains = control.gain_matrix((count,))
+    scales = _servo_scales(scales, a_open, gains @ c, control, n)
+    return LinearModel(n, extra, signals, a_open, b, c, gains, thrust, scales,
                        mu[:, 6:9] if n == 9 else None, rate)
+
+
+def _servo_scales(scales: Array, a_open: Array, law: Array, control: Control, n: int) -> Array:
+    """``scales`` (N, s) with each servo's states balanced: the deflection's scale
+    s_d with s_d^2 = W |G_j C D| / |F_j / D| (D the other states' scales, F_j the force
+    column, G_j C the law's row), so that the servo's row, W G_j C D / s_d, and its column,
+    F_j s_d / D, are of one size; a rate's scale is W s_d.  Otherwise the law's row grows
+    like W, and with it ||A||_F, the size the verdict's tolerances are relative to: a
+    1e6 rad/s servo would hide the slow modes' decay.  Where either side is zero (no loop,
+    no lift at rest), the scale stays the unit one of ``extra_scales``."""
+    count = a_open.shape[0]
+    columns = control.servo_columns()
+    if not columns:
+        return scales
+    scales = np.array(np.broadcast_to(scales, (count, a_open.shape[-1])))
+    for j, k in columns.items():
+        servo = control.actuators[j].servo
+        w = np.broadcast_to(np.asarray(servo.bandwidth, float), (count,))
+        i = n + k
+        other = np.ones(scales.shape[-1], bool)
+        other[n + k:n + k + servo.order] = False
+        row = np.linalg.norm(law[:, j, :] * np.where(other, scales, 0.0), axis=-1)
+        column = np.linalg.norm(a_open[:, :, i] / scales * other, axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s_d = np.sqrt(w * row / column)
+        s_d = np.where(np.isfinite(s_d) & (s_d > 0), s_d, scales[:, i])
+        scales[:, i] = s_d
+        if servo.order == 2:
+            scales[:, i + 1] = w * s_d
+    return scales
 
 
 def _actuator_blocks(a_open: Array, b: Array, forces: Array, control: Control, n: int) -> None:
