@@ -21,7 +21,7 @@ one.
   and int_X, the integral of signal X (one extra state each).
 * **Servos.**  An actuator's ``servo`` lags its deflection delta behind the command:
   first order delta_dot = W (delta_cmd - delta), or second order
-  delta_ddot = W^2 (delta_cmd - delta) - 2 Z W delta_dot (docs/physics.md, "Real loops").
+  delta_ddot = W^2 (delta_cmd - delta) - 2 Z W delta_dot (docs/physics.md, "Servos").
   Its states (``servo_NAME``, and ``servo_NAME_rate`` for the second order) are extra
   states of the closed loop, after the integrators, for every actuator that a gain drives.
 

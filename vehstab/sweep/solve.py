@@ -50,7 +50,11 @@ def default_interval(name: str, base: float, semiaxes: tuple[float, float, float
     shaping entry is searched from 0 (switched off) to 10 times the config's value; a fin's
     position over the hull, -a1..a1.  A shaping entry the config leaves at 0 gets the
     vehicle's own scale (``shaping_interval``); a gain at 0 has none (an interval is needed).
+    A servo's bandwidth or damping, which must stay > 0, is searched over two decades either
+    side of the config's value.
     """
+    if name.startswith("control.actuators.") and base > 0:
+        return base / 100.0, base * 100.0        # a servo's bandwidth or damping: > 0, two decades either way
     if name.startswith("control.shaping.") and base == 0 and vehicle is not None:
         return shaping_interval(name, vehicle)
     if name.startswith(("hydrodynamics.", "control.")):

@@ -13,7 +13,7 @@ unit command of each actuator at nu_e (``control.actuator_forces``), R the linea
 heading and depth rates and the integrated signals, and C the signals the gains use.  An
 actuator with a servo (``Control.servos``) moves its force column from B to the columns of
 its deflection delta, and its command drives the servo block instead (docs/physics.md,
-"Real loops"): first order delta_dot = W (u - delta), second order delta_ddot =
+"Servos"): first order delta_dot = W (u - delta), second order delta_ddot =
 W^2 (u - delta) - 2 Z W delta_dot; so u stays the input, and a loop broken at u (the
 margins) has the servo inside it.  The
 law delta u = -G y closes it: A_closed = A_open - B G C.  Every command is zero at the
