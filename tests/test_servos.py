@@ -382,3 +382,10 @@ def test_the_servo_reads_back_and_sweeps() -> None:
     assert "first-order servo" in param.needs(first, first.motions[0])
     assert "no actuator 3" in lookup_parameter("control.actuators.3.servo.bandwidth").needs(first, first.motions[0])
     assert param.positive and lookup_parameter("control.actuators.0.servo.bandwidth").unit == "rad/s"
+
+
+def test_a_mode_that_lives_in_a_servo_is_named_after_its_actuator() -> None:
+    from vehstab.stability.closed_loop.model import extra_state_label
+
+    assert extra_state_label("servo_rudder") == extra_state_label("servo_rudder_rate") == "servo rudder"
+    assert extra_state_label("int_psi") == "integrator int_psi" and extra_state_label("psi") == "heading"
