@@ -301,6 +301,22 @@ def test_the_servo_output_is_clipped_at_the_limit() -> None:
     assert rates[control.servo_columns()[0]] == pytest.approx(10.0 * np.radians(30))
 
 
+@pytest.mark.slow
+def test_a_heading_step_through_lagging_fins_settles_and_the_fin_lags_its_demand() -> None:
+    """simulate --step psi=10deg with a 10 rad/s second-order servo (Z = 0.7) on the rudder:
+    the heading settles on its new set-point (integral action), and the fin's peak deflection
+    is below the law's peak demand, the step's kick filtered by the servo; the run's extra
+    states end with the servo's."""
+    vehicle = with_servos(Servo(10.0, 0.7), Servo(10.0))
+    run = vehstab.simulate(vehicle, CRUISE, steps={"psi": np.radians(10)})
+    assert run.consistent, run.note if hasattr(run, "note") else run
+    summary = run.closed_loop.summary
+    assert summary["extra_states"][-3:] == ["servo_rudder", "servo_rudder_rate", "servo_stern"]
+    rudder = summary["commands"][0]
+    assert rudder["peak_command"] < 0.9 * rudder["peak_demand"]
+    assert summary["steps"][0]["settled"] and abs(summary["steps"][0]["final_error"]) < 0.01
+
+
 # --------------------------------------------------------------------------- input
 
 FINS = ("semiaxes: [0.8, 0.095, 0.095]\nhydrodynamics:\n  fins:\n"
