@@ -324,8 +324,8 @@ FINS = ("semiaxes: [0.8, 0.095, 0.095]\nhydrodynamics:\n  fins:\n"
         "control:\n  actuators:\n")                                       # the actuator on line 7
 
 BAD = [
-    ("bandwidth-zero", "    - {name: r, fin: rudder, servo: {bandwidth: 0}}\n", (7, 49), "control.actuators[0].servo.bandwidth",
-     ("must be > 0", "(got 0)", "rad/s")),
+    ("bandwidth-zero", "    - {name: r, fin: rudder, servo: {bandwidth: 0}}\n", (7, 49),
+     "control.actuators[0].servo.bandwidth", ("must be > 0", "(got 0)", "rad/s")),
     ("bandwidth-negative", "    - {name: r, fin: rudder, servo: {bandwidth: -3}}\n", (7, 49),
      "control.actuators[0].servo.bandwidth", ("must be > 0", "(got -3)")),
     ("bandwidth-nan", "    - {name: r, fin: rudder, servo: {bandwidth: .nan}}\n", (7, 49),
@@ -338,8 +338,8 @@ BAD = [
      "control.actuators[0].servo.damping", ("must be > 0", "(got 0)")),
     ("damping-negative", "    - {name: r, fin: rudder, servo: {bandwidth: 10, damping: -0.5}}\n", (7, 62),
      "control.actuators[0].servo.damping", ("must be > 0",)),
-    ("unknown-key", "    - {name: r, fin: rudder, servo: {bandwith: 10}}\n", (7, 38), "control.actuators[0].servo.bandwith",
-     ("unknown key", "did you mean 'bandwidth'?")),
+    ("unknown-key", "    - {name: r, fin: rudder, servo: {bandwith: 10}}\n", (7, 38),
+     "control.actuators[0].servo.bandwith", ("unknown key", "did you mean 'bandwidth'?")),
     ("not-a-mapping", "    - {name: r, fin: rudder, servo: 10}\n", (7, 37), "control.actuators[0].servo",
      ("must be a mapping", "{bandwidth: W}")),
 ]

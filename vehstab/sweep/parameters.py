@@ -516,5 +516,6 @@ def available_parameters(cfg: VehicleConfig, motion: object) -> list[str]:
         names += [f"control.shaping.{part}.{k}" for part in SHAPING_PARTS for k in range(3)]
         names += [f"{GAIN_PREFIX}{control.actuators[g.actuator].name}.{g.signal}" for g in control.gains]
         names += [f"control.actuators.{i}.servo.{field}" for i, a in enumerate(control.actuators)
-                  if a.servo is not None for field in SERVO_FIELDS if field == "bandwidth" or a.servo.damping is not None]
+                  if a.servo is not None for field in SERVO_FIELDS
+                  if field == "bandwidth" or a.servo.damping is not None]
     return names
