@@ -61,43 +61,63 @@ PLANT = vehstab.linearize(CFG, "cruise-1.0", closed_loop=False)
 LAW = VEHICLE.control.gain_matrix() @ PLANT.c            # u = -LAW x
 
 
-def hand_loop(w: np.ndarray, loop: int, bandwidth: float) -> np.ndarray:
+def servo_block(bandwidth: float, damping: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A_s, b_s, c_s) of a servo from command to deflection: W/(s + W) or
+    W^2/(s^2 + 2 Z W s + W^2)."""
+    if damping is None:
+        return np.array([[-bandwidth]]), np.array([bandwidth]), np.array([1.0])
+    return (np.array([[0.0, 1.0], [-bandwidth**2, -2 * damping * bandwidth]]), np.array([0.0, bandwidth**2]),
+            np.array([1.0, 0.0]))
+
+
+def servo_gain(s: np.ndarray, bandwidth: float, damping: float | None) -> np.ndarray:
+    return bandwidth / (s + bandwidth) if damping is None else bandwidth**2 / (s**2 + 2 * damping * bandwidth * s
+                                                                                + bandwidth**2)
+
+
+def hand_loop(w: np.ndarray, loop: int, bandwidth: float, damping: float | None = None) -> np.ndarray:
     """L(jw) of actuator ``loop`` broken at its command, the other closed through its own
-    first-order servo: K (jwI - A_o)^-1 B W / (jw + W), A_o = [[A, B_o], [-W K_o, -W]]."""
+    servo: K (jwI - A_o)^-1 B W / (jw + W) (or the second-order servo's W^2 / (...)),
+    A_o the plant with the other loop closed through its servo."""
     other = 1 - loop
     a, n = PLANT.a, PLANT.a.shape[0]
-    a_o = np.zeros((n + 1, n + 1))
-    a_o[:n, :n], a_o[:n, n], a_o[n, :n], a_o[n, n] = a, PLANT.b[:, other], -bandwidth * LAW[other], -bandwidth
-    b = np.concatenate([PLANT.b[:, loop], [0.0]])
-    k = np.concatenate([LAW[loop], [0.0]])
+    a_s, b_s, c_s = servo_block(bandwidth, damping)
+    k = len(b_s)
+    a_o = np.zeros((n + k, n + k))
+    a_o[:n, :n], a_o[n:, n:] = a, a_s
+    a_o[:n, n:] = np.outer(PLANT.b[:, other], c_s)              # the other fin's force from its deflection
+    a_o[n:, :n] = -np.outer(b_s, LAW[other])                     # its servo driven by its law
+    b = np.concatenate([PLANT.b[:, loop], np.zeros(k)])
+    gain = np.concatenate([LAW[loop], np.zeros(k)])
     s = 1j * np.atleast_1d(np.asarray(w, float))
-    x = np.linalg.solve(s[:, None, None] * np.eye(n + 1) - a_o, np.broadcast_to(b, (len(s), n + 1))[..., None]
+    x = np.linalg.solve(s[:, None, None] * np.eye(n + k) - a_o, np.broadcast_to(b, (len(s), n + k))[..., None]
                         .astype(complex))[..., 0]
-    return (x @ k) * bandwidth / (s + bandwidth)
+    return (x @ gain) * servo_gain(s, bandwidth, damping)
 
 
-def hand_phase_margin(loop: int, bandwidth: float) -> tuple[float, np.ndarray]:
+def hand_phase_margin(loop: int, bandwidth: float, damping: float | None = None) -> tuple[float, np.ndarray]:
     """The phase margin of smallest magnitude over the gain crossovers (|L| = 1, from sign
     changes on a dense log grid refined by brentq), and the crossovers."""
     grid = np.logspace(-4, 3, 100_001)
-    mag = np.abs(hand_loop(grid, loop, bandwidth)) - 1.0
+    mag = np.abs(hand_loop(grid, loop, bandwidth, damping)) - 1.0
     cross = np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))
-    roots = np.array([brentq(lambda w: abs(hand_loop(w, loop, bandwidth)[0]) - 1.0, grid[i], grid[i + 1],
+    roots = np.array([brentq(lambda w: abs(hand_loop(w, loop, bandwidth, damping)[0]) - 1.0, grid[i], grid[i + 1],
                              xtol=1e-14, rtol=1e-15) for i in cross])
-    pm = 180.0 + np.degrees(np.angle(hand_loop(roots, loop, bandwidth)))
+    pm = 180.0 + np.degrees(np.angle(hand_loop(roots, loop, bandwidth, damping)))
     pm = np.where(pm > 180.0, pm - 360.0, pm)
     return float(pm[np.argmin(np.abs(pm))]), roots
 
 
 # --------------------------------------------------------------------------- (a) margins by hand
 
-@pytest.mark.parametrize("bandwidth", [5.0, 10.0])
-def test_margins_with_a_servo_match_the_loop_built_by_hand(bandwidth: float) -> None:
+@pytest.mark.parametrize("bandwidth, damping", [(5.0, None), (10.0, None), (12.0, 0.7)])
+def test_margins_with_a_servo_match_the_loop_built_by_hand(bandwidth: float, damping: float | None) -> None:
     """Each loop broken at its command (before its servo): vehstab's phase margin and
-    crossovers against L(jw) = K (jwI - A)^-1 B W/(jw + W) of linearize's open-loop plant."""
-    layer = layer_of(with_servos(Servo(bandwidth), Servo(bandwidth)))
+    crossovers against L(jw) = K (jwI - A)^-1 B W/(jw + W) of linearize's open-loop plant
+    (and W^2/((jw)^2 + 2 Z W jw + W^2) for a second-order servo)."""
+    layer = layer_of(with_servos(Servo(bandwidth, damping), Servo(bandwidth, damping)))
     for loop, name in enumerate(("rudder", "stern")):
-        pm, crossovers = hand_phase_margin(loop, bandwidth)
+        pm, crossovers = hand_phase_margin(loop, bandwidth, damping)
         margins = layer.margins[name]
         assert abs(float(margins.phase_margin[0]) - pm) <= 1e-6, (name, margins.phase_margin, pm)
         found = margins.crossovers[0][np.isfinite(margins.crossovers[0])]

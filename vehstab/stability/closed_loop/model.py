@@ -194,9 +194,12 @@ def _servo_scales(scales: Array, a_open: Array, law: Array, control: Control, n:
     s_d with s_d^2 = W |G_j C D| / |F_j / D| (D the other states' scales, F_j the force
     column, G_j C the law's row), so that the servo's row, W G_j C D / s_d, and its column,
     F_j s_d / D, are of one size; a rate's scale is W s_d.  Otherwise the law's row grows
-    like W, and with it ||A||_F, the size the verdict's tolerances are relative to: a
-    1e6 rad/s servo would hide the slow modes' decay.  Where either side is zero (no loop,
-    no lift at rest), the scale stays the unit one of ``extra_scales``."""
+    like W |G_j C D|, and with it ||A||_F, the size the verdict's tolerances are relative
+    to; balanced, ||A||_F grows only like W itself (the servo's own pole).  So the REMUS
+    autopilot keeps its verdict up to W ~ 1e5 rad/s; at 1e6 the tolerance, growth_rtol
+    ||A||_F, exceeds its slowest decay and the verdict is inconclusive (tests/test_servos.py).
+    Where either side is zero (no loop, no lift at rest), the scale stays the unit one of
+    ``extra_scales``."""
     count = a_open.shape[0]
     columns = control.servo_columns()
     if not columns:
