@@ -30,9 +30,9 @@ import math
 from typing import Any
 
 from vehstab.config.checker import Checker, join_path
-from vehstab.physics.control import (INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Servo, Shaping, is_signal,
-                                     signal_unit)
+from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Shaping, is_signal, signal_unit
 from vehstab.physics.forces import Hydrodynamics
+from vehstab.physics.control import Servo
 
 CONTROL_KEYS = ("shaping", "actuators", "gains")
 SHAPING_KEYS = ("kinetic", "potential")

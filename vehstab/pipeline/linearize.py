@@ -3,16 +3,18 @@
 
 States: the deviations of the body velocities (u v w p q r, m/s and rad/s), of roll and
 pitch (phi, theta, rad; 9-D models only), then heading psi (rad) and depth z (m) where the
-law uses them, one integrator per integrated signal, and the servos' deflections (and rates)
-of the actuators that have one.  Inputs: the actuators' commands (rad for a fin's
-deflection, units of command for a torque actuator); with a servo, the command drives the
-servo, which stays part of the plant in the open loop.  Outputs: the signals the gains
+law uses them, and one integrator per integrated signal.  Inputs: the actuators (rad for a
+fin's deflection, units of command for a torque actuator).  Outputs: the signals the gains
 use.  The closed loop (the default) is A - B G C of the open loop (``open_loop``: the loops
 broken at the actuators; the shaping torque, a law on the state, stays in A).
 
 The model is the closed-loop layer's (``stability.closed_loop.model``) on the tangent space
 of |Gamma| = 1, mapped to these coordinates by x_eng = T Z zeta, T = blockdiag(dnu/d(Pi, P),
 d(phi, theta)/dGamma, I): the same eigenvalues as the layer's spectrum.
+
+Servos: an actuator with a servo adds its deflection (and rate) to the states, after the
+integrators (``servo_NAME``, ``servo_NAME_rate``); its input is then the command, which drives
+the servo, and the servo stays part of the plant in the open loop.
 """
 
 from __future__ import annotations
@@ -25,10 +27,11 @@ from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
 from vehstab.physics import dynamics
-from vehstab.physics.control import Control, servo_state_names, signal_unit
+from vehstab.physics.control import Control, signal_unit
 from vehstab.physics.feedback import state_signal_jacobian
 from vehstab.physics.forces import VELOCITY_NAMES
 from vehstab.physics.vehicle import Vehicle
+from vehstab.physics.control import servo_state_names
 from vehstab.pipeline.analysis import build_points
 from vehstab.stability.closed_loop.model import linear_model, model_dim
 from vehstab.stability.dissipative.smoothness import points_nu
