@@ -425,3 +425,13 @@ def test_a_mode_that_lives_in_a_servo_is_named_after_its_actuator() -> None:
 
     assert extra_state_label("servo_rudder") == extra_state_label("servo_rudder_rate") == "servo rudder"
     assert extra_state_label("int_psi") == "integrator int_psi" and extra_state_label("psi") == "heading"
+
+
+def test_a_fin_given_by_name_keeps_its_servo() -> None:
+    """The Vehicle resolves a fin's name to its index (``resolve_fins``) without dropping the servo."""
+    acts = tuple(dataclasses.replace(a, fin=VEHICLE.hydrodynamics.fins[a.fin].name, servo=Servo(10.0))
+                 for a in VEHICLE.control.actuators)
+    vehicle = dataclasses.replace(VEHICLE, control=dataclasses.replace(VEHICLE.control, actuators=acts))
+    assert [a.fin for a in vehicle.control.actuators] == [0, 1]
+    assert all(a.servo == Servo(10.0) for a in vehicle.control.actuators)
+    assert float(layer_of(vehicle).margins["rudder"].phase_margin[0]) == pytest.approx(50.2146323, abs=1e-6)

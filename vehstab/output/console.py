@@ -10,6 +10,7 @@ and what is left falls to the one-character spellings.
 
 from __future__ import annotations
 
+import os
 from typing import IO, Any, Callable
 
 from rich.console import Console, RenderHook
@@ -69,6 +70,17 @@ def _is_utf(stream: IO[str]) -> bool:
     return encoding.startswith("utf")
 
 
+DEFAULT_WIDTH = 160         # when stdout is not a terminal and COLUMNS is not set
+
+
+def console_width(stream: IO[str], default: int = DEFAULT_WIDTH) -> int | None:
+    """The terminal's width (None: rich asks the terminal); else COLUMNS, else ``default``."""
+    if stream.isatty():
+        return None
+    columns = os.environ.get("COLUMNS", "")
+    return int(columns) if columns.isdigit() and int(columns) > 0 else default
+
+
 def table_console(stream: IO[str], width: int | None, **options: Any) -> Console:
     """A console on ``stream`` of ``width`` columns (None: the terminal's) for tables,
     spelling them in ASCII words where the stream cannot encode them."""
@@ -77,3 +89,13 @@ def table_console(stream: IO[str], width: int | None, **options: Any) -> Console
         console.push_render_hook(_AsciiTables())
     return console
 
+
+def print_bullets(console: Console, heading: str, items: list[str]) -> None:
+    """``heading`` in bold, then one bullet per item with a hanging indent."""
+    console.print(f"[bold]{heading}[/bold]")
+    grid = Table.grid(padding=(0, 1))
+    grid.add_column(no_wrap=True)
+    grid.add_column(ratio=1)
+    for item in items:
+        grid.add_row("  •", item)
+    console.print(grid)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from typing import IO, Any, Callable
 
 from rich.console import Console
@@ -10,7 +9,8 @@ from rich.cells import cell_len
 from rich.table import Table
 from rich.text import Text
 
-from vehstab.output.console import table_console, words
+from vehstab.output.console import console_width, print_bullets, table_console, words
+from vehstab.output.margins_table import print_margins
 
 VERDICT_STYLE = {
     "lyapunov_stable": "bold green",
@@ -76,7 +76,6 @@ def _theorem(th: dict[str, Any] | None, short_form: bool = False) -> str:
 
 
 NOTES_MIN_WIDTH = 48        # below this the "why" column wraps to a few words a line
-DEFAULT_WIDTH = 160         # when stdout is not a terminal and COLUMNS is not set
 
 
 DISSIPATIVE_STYLE = {"asymptotically_stable": "bold green", "unstable": "bold red", "inconclusive": "magenta",
@@ -195,17 +194,6 @@ def results_table(results: list[dict[str, Any]], with_notes: bool = True,
     return t
 
 
-def print_bullets(console: Console, heading: str, items: list[str]) -> None:
-    """``heading`` in bold, then one bullet per item with a hanging indent."""
-    console.print(f"[bold]{heading}[/bold]")
-    grid = Table.grid(padding=(0, 1))
-    grid.add_column(no_wrap=True)
-    grid.add_column(ratio=1)
-    for item in items:
-        grid.add_row("  •", item)
-    console.print(grid)
-
-
 def print_notes(console: Console, results: list[dict[str, Any]], closed_form: bool = False) -> None:
     """The notes of each motion under its name, as bullets with a hanging indent
     (``closed_form``: led by the closed-form check, which the table did not show)."""
@@ -284,14 +272,6 @@ def print_results(console: Console, results: list[dict[str, Any]]) -> None:
         console.print(block)
     console.print("[bold]Why[/bold]")
     print_notes(console, results)
-
-
-def console_width(stream: IO[str]) -> int | None:
-    """The terminal's width (None: rich asks the terminal); else COLUMNS, else DEFAULT_WIDTH."""
-    if stream.isatty():
-        return None
-    columns = os.environ.get("COLUMNS", "")
-    return int(columns) if columns.isdigit() and int(columns) > 0 else DEFAULT_WIDTH
 
 
 def write_table(document: dict[str, Any], stream: IO[str]) -> None:
@@ -374,4 +354,3 @@ def print_modes(console: Console, results: list[dict[str, Any]]) -> None:
             print_bullets(console, r["name"], lines)
 
 
-from vehstab.output.margins_table import print_margins  # noqa: E402  (the margins' own module)

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
 from vehstab.physics import checks
-from vehstab.physics.dynamics import cross, momentum_rates
+from vehstab.physics.dynamics import attitude_turns, cross, momentum_rates
 from vehstab.physics.mass_properties import MassProperties
 
 Array = NDArray[np.float64]
@@ -70,6 +70,10 @@ class AxialMotion:
         """The numeric inputs of this motion, by the names a sweep uses."""
         return {"axis": self.axis, "speed": self.speed, "spin": self.spin}
 
+    def __repr__(self) -> str:
+        return (f"AxialMotion(name={self.name!r}, axis={_names(self.axis, AXIS_NAMES)!r}, speed={self.speed!r}, "
+                f"spin={self.spin!r})")
+
 
 @dataclass(frozen=True)
 class SteadyState:
@@ -109,20 +113,22 @@ def axial_steady(mp: MassProperties, motion: AxialMotion) -> SteadyState:
     if np.any((axis < 0) | (axis > 2)):
         raise ModelError(f"axis must be 0, 1 or 2 (b1, b2, b3); got {np.unique(axis).tolist()}")
     cg = np.broadcast_to(mp.cg_offset, shape)
-    bad = (axis != 2) & (cg != 0.0) & (spin != 0.0)
+    unit = np.eye(3)[axis]                                   # (..., 3)
+    omega = spin[..., None] * unit
+    gamma = np.broadcast_to(np.array([0.0, 0.0, 1.0]), shape + (3,))
+    # Gravity reads Gamma where l != 0; a controller that reads it is refused by the
+    # closed loop's own check (``pipeline.analysis``), the same rule.
+    bad = (cg != 0.0) & attitude_turns(omega, gamma)
     if np.any(bad):
         raise ModelError(
             f"spin about horizontal axis {AXIS_NAMES[int(axis[bad].flat[0])]} with cg_offset != 0 "
             "is not a relative equilibrium: gravity's moment would turn the body; "
             "use spin 0, axis b3, or cg_offset 0")
-    unit = np.eye(3)[axis]                                   # (..., 3)
-    omega = spin[..., None] * unit
     v = speed[..., None] * unit
     momenta = np.einsum("...ij,...j->...i", np.broadcast_to(mp.inertia_matrix, shape + (6, 6)),
                         np.concatenate([omega, v], axis=-1))
     pi, p = momenta[..., 0:3], momenta[..., 3:6]
     _check_axial_balance(pi, p, omega, v, axis)
-    gamma = np.broadcast_to(np.array([0.0, 0.0, 1.0]), shape + (3,))
     return SteadyState(np.concatenate([pi, p, gamma], axis=-1), np.concatenate([omega, v], axis=-1))
 
 
@@ -157,6 +163,13 @@ def _check_axial_balance(pi: Array, p: Array, omega: Array, v: Array, axis: Arra
 
 PLANE_NAMES = ("b1b3", "b2b3")
 BRANCH_NAMES = ("upright", "inverted")
+
+
+def _names(code: object, names: tuple[str, ...]) -> object:
+    """A stored code (or an array of them) as the config spells it, for a repr: 0 -> 'b1'."""
+    if np.ndim(code) == 0:
+        return names[int(code)]
+    return np.asarray(names, dtype=object)[np.asarray(code, dtype=int)].tolist()
 
 
 def _axis(value: object) -> object:
@@ -213,6 +226,12 @@ class ObliqueMotion:
 
     def parameters(self) -> dict[str, object]:
         return {"plane": self.plane, "speed": self.speed, "angle_deg": self.angle_deg, "branch": self.branch}
+
+    def __repr__(self) -> str:
+        branch = _names(np.where(np.asarray(self.branch) == 1, 0, 1) if np.ndim(self.branch) else
+                        (0 if self.branch == 1 else 1), BRANCH_NAMES)
+        return (f"ObliqueMotion(name={self.name!r}, plane={_names(self.plane, PLANE_NAMES)!r}, speed={self.speed!r}, "
+                f"angle_deg={self.angle_deg!r}, branch={branch!r})")
 
 
 def _cos_sin_degrees(angle: Array) -> tuple[Array, Array]:
@@ -412,8 +431,7 @@ FAMILIES: dict[str, Family] = {
                       "(an oblique translation needs |(m_k - m3) v_k v3| <= |m g l|; with cg_offset 0, only "
                       "angle 0 or 90 degrees)"),
     "state": Family(StateMotion, state_steady,
-                    "refinement found no relative equilibrium near the given state (it converges to a relative "
-                    "residual of 1e-12 only far from it, moving the velocities by more than half their size, e.g. "
-                    "towards rest, or not at all); expected a state closer to a steady motion, or fewer fixed "
-                    "components"),
+                    "refinement found no relative equilibrium near the given state (it does not converge to a "
+                    "relative residual of 1e-12 from there); expected a state closer to a steady motion, or fewer "
+                    "fixed components"),
 }

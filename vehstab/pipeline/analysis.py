@@ -12,29 +12,30 @@ physics: the scalar case is a batch of one.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from vehstab.errors import ModelError, NumericalError
-from vehstab.physics import dynamics
+from vehstab.physics import checks, dynamics
+from vehstab.physics.dynamics import attitude_turns
 from vehstab.physics.equilibria import FAMILIES
 from vehstab.physics.mass_properties import MassProperties, mass_properties, positive_kinetic_energy
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
-from vehstab.pipeline.blocks import CLASSIFY_BLOCK, VECTOR_FAMILIES, Blocks, FlatBatch, batch_shape, motion_shape
+from vehstab.pipeline import arguments
+from vehstab.pipeline.blocks import CLASSIFY_BLOCK, VECTOR_FAMILIES, Blocks, FlatBatch, motion_shape
+from vehstab.report.result import StabilityResult
 from vehstab.stability.closed_form import ClosedFormResult, Condition
 from vehstab.stability.dissipative.layer import DissipativeTolerances
 from vehstab.stability.ideal.layer import closed_forms
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.layers import LAYERS
-from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, NONPHYSICAL_ADDED_MASS_ERROR,
-                                       NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis, Points)
+from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, NONFINITE_RESULT_ERROR,
+                                       NONPHYSICAL_ADDED_MASS_ERROR, NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis,
+                                       Points)
 from vehstab.stability.spectrum import orbit_dimension
 from vehstab.stability.stacking import stack_batches
-
-if TYPE_CHECKING:
-    from vehstab.report.result import StabilityResult
 
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
@@ -80,6 +81,7 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
         with np.errstate(all="ignore"):
             velocities = np.concatenate(dynamics.velocities(mp, state[:, :6]), axis=-1)
         exact = np.zeros(state.shape[0], bool)
+    _refuse_turning_attitude(vehicle, mp, state, velocities)
     n_pts = state.shape[0]
     model_dim = np.where(mp.cg_offset == 0, 6, 9)
     physical = positive_kinetic_energy(mp)
@@ -112,6 +114,24 @@ def build_points(vehicle: Vehicle, motion: object, tol: Tolerances) -> Points:
     return points
 
 
+def _refuse_turning_attitude(vehicle: Vehicle, mp: MassProperties, state: np.ndarray, velocities: np.ndarray) -> None:
+    """Refuse points whose attitude turns (Gamma_dot = Gamma x Omega != 0) where the
+    controller reads Gamma: the closed loop has no equilibrium there, at l = 0 as much as
+    the bare vehicle has none at l != 0 (``equilibria.axial_steady``; the config says so at
+    the key, ``config.control_checks``)."""
+    readers = () if vehicle.control is None else vehicle.control.attitude_readers
+    if not readers:
+        return
+    finite = np.all(np.isfinite(state[:, 6:9]), axis=-1) & np.all(np.isfinite(velocities[:, :3]), axis=-1)
+    rate = np.linalg.norm(velocities[:, 3:], axis=-1) / np.broadcast_to(mp.length_scale, (len(state),))
+    turns = finite & attitude_turns(velocities[:, :3], state[:, 6:9], rate)
+    if np.any(turns):
+        k = int(np.flatnonzero(turns)[0])
+        what, expected = checks.turning_attitude(readers[0], "this motion")
+        raise checks.fail("", what, expected.replace("spin: 0, or axis: b3", "a motion whose Omega is parallel "
+                          "to Gamma"), got=f"Gamma_dot = {np.array2string(dynamics.cross(state[k, 6:9], velocities[k, :3]), precision=4)} rad/s")
+
+
 def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,
              dissipative_tolerances: DissipativeTolerances | None = None, fast: bool = False) -> BatchAnalysis:
     """Classify every relative equilibrium in a batch, in every layer the vehicle has.
@@ -141,8 +161,11 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     Raises
     ------
     ModelError
-        A motion of no registered family, or one that is not a relative equilibrium of
-        this vehicle at all (e.g. spin about a horizontal axis with cg_offset != 0).
+        An argument of the wrong kind (a vehicle that is not a ``Vehicle``, a motion of no
+        registered family, tolerances that are not ``Tolerances``), batch fields whose
+        shapes do not broadcast or that are empty (``pipeline.arguments``), naming it; or a
+        motion that is not a relative equilibrium of this vehicle at all (e.g. spin about
+        a horizontal axis with cg_offset != 0).
     NumericalError
         The linear algebra failed outright (LAPACK did not converge); a point whose
         numbers are merely non-finite is reported in its ``error`` instead.
@@ -154,12 +177,11 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     many, whose results are joined (``stability.stacking``): the memory beyond the results
     (about 2.5 kB a point) stays that of one block, whatever the batch's size.
     """
-    _family(motion)
-    try:
-        size = int(np.prod(batch_shape(vehicle, motion), dtype=np.int64))
-    except ValueError:
-        size = 0                        # shapes that do not broadcast: the unblocked path says so
-    if size <= CLASSIFY_BLOCK:
+    shape = arguments.batch_shape(arguments.vehicle(vehicle), arguments.motion(motion))
+    tolerances = arguments.instance_or_none(tolerances, "tolerances", Tolerances, "Tolerances(growth_rtol=1e-6)")
+    dissipative_tolerances = arguments.instance_or_none(dissipative_tolerances, "dissipative_tolerances",
+                                                        DissipativeTolerances, "DissipativeTolerances()")
+    if int(np.prod(shape, dtype=np.int64)) <= CLASSIFY_BLOCK:
         return _classify_block(vehicle, motion, tolerances, dissipative_tolerances, fast)
     flat = FlatBatch.of(vehicle, motion)
     parts = [_classify_block(*flat.take(start, stop), tolerances, dissipative_tolerances, fast)
@@ -171,7 +193,8 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
 
 def _classify_block(vehicle: Vehicle, motion: object, tolerances: Tolerances | None,
                     dissipative_tolerances: DissipativeTolerances | None, fast: bool) -> BatchAnalysis:
-    """``classify`` of one block, all at once."""
+    """``classify`` of one block, all at once (its arguments already checked)."""
+    _family(motion)
     tol = tolerances or Tolerances()
     given = {"ideal": tol, "dissipative": dissipative_tolerances}
     with np.errstate(all="ignore"):
@@ -181,13 +204,46 @@ def _classify_block(vehicle: Vehicle, motion: object, tolerances: Tolerances | N
             for layer in LAYERS.values():
                 if layer.present(vehicle):
                     chosen = given.get(layer.name) or layer.default_tolerances()
-                    batch.layers[layer.name] = layer.analyse(vehicle, points, chosen, fast)
+                    batch.layers[layer.name] = analyse_isolated(layer, vehicle, points, chosen, fast)
         except np.linalg.LinAlgError as exc:
             raise NumericalError(f"the linear algebra failed ({exc}); the inputs are likely at the edge of what "
                                  "floating-point arithmetic resolves") from exc
         batch.inputs = _inputs(vehicle, motion)
         batch.columns = {layer.name: layer.columns(vehicle) for layer in LAYERS.values() if layer.name in batch.layers}
         return batch
+
+
+def analyse_isolated(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fast: bool) -> Any:
+    """``layer.analyse``, with the points where its linear algebra fails outright isolated:
+    they get no verdict in this layer alone (``computation failed``), and every other
+    point and every other layer keeps its own (issue 27: a margins failure at some gains
+    erased the ideal and dissipative verdicts of a whole sweep chunk).  The failing points
+    are found by bisection of the ok points.  A layer that raises with every point masked
+    fails for another reason, and then ``classify``'s NumericalError stands."""
+    try:
+        return layer.analyse(vehicle, points, tol, fast)
+    except np.linalg.LinAlgError:
+        bad = _failing_points(layer, vehicle, points, tol, fast, np.flatnonzero(points.ok))
+    masked = dataclasses.replace(points, error_code=points.error_code.copy())
+    masked.error_code[bad] = NONFINITE_RESULT_ERROR
+    return layer.analyse(vehicle, masked, tol, fast)
+
+
+def _failing_points(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fast: bool,
+                    candidates: np.ndarray) -> np.ndarray:
+    """The points of ``candidates`` at which ``layer.analyse`` raises LinAlgError, alone or
+    in halves (the others masked as failed, which every layer skips)."""
+    masked = dataclasses.replace(points, error_code=points.error_code.copy())
+    masked.error_code[np.setdiff1d(np.flatnonzero(points.ok), candidates)] = NONFINITE_RESULT_ERROR
+    try:
+        layer.analyse(vehicle, masked, tol, fast)
+        return np.zeros(0, int)
+    except np.linalg.LinAlgError:
+        if candidates.size <= 1:
+            return candidates
+    half = candidates.size // 2
+    return np.concatenate([_failing_points(layer, vehicle, points, tol, fast, part)
+                           for part in (candidates[:half], candidates[half:])])
 
 
 def _inputs(vehicle: Vehicle, motion: object) -> dict[str, Any]:
@@ -269,8 +325,11 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
     Raises
     ------
     ModelError
-        A motion of an unknown family, or one that is not a relative equilibrium of this
-        vehicle (the message says why).
+        An argument of the wrong kind, naming it (``vehicle``, ``motions``, ``motions[i]``,
+        ``tolerances``; one motion or a motion's name where the list goes), batch fields
+        that do not broadcast or are empty (``motions[0].spin: has a shape that does not
+        broadcast ...``), or a motion that is not a relative equilibrium of this vehicle
+        (the message says why).
     NumericalError
         The linear algebra failed outright.
 
@@ -281,10 +340,11 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
     from vehstab.report.modes import attach_modes
     from vehstab.report.result import results_from_batch
 
-    for motion in motions:
-        if getattr(motion, "family", None) not in FAMILIES:
-            family = getattr(motion, "family", motion)
-            raise ModelError(f"unknown motion family {family!r}; expected one of {sorted(FAMILIES)}")
+    arguments.vehicle(vehicle)
+    motions = arguments.motions(motions)
+    for i, motion in enumerate(motions):
+        arguments.batch_shape(vehicle, motion, motion_path=f"motions[{i}]")
+    arguments.instance_or_none(tolerances, "tolerances", Tolerances, "Tolerances(growth_rtol=1e-6)")
     if vehicle.batch_shape() != () or any(motion_shape(m) != () for m in motions):
         return [result for motion in motions for result in _analyze_batch(vehicle, motion, tolerances)]
     results: list = [None] * len(motions)

@@ -39,9 +39,9 @@ from numpy.typing import NDArray
 
 from vehstab.config import DENSITY_RANGE, GRAVITY_RANGE, SEMIAXIS_RANGE, VehicleConfig
 from vehstab.config.added_mass import NAME_PATTERN, coefficient_index, coefficient_unit, coefficients
-from vehstab.config.control import SIGNAL_LIST, gain_unit
+from vehstab.config.control import SIGNAL_LIST, actuator_gain_limit, gain_unit
 from vehstab.config.hydro import FIN_POWERS
-from vehstab.config.magnitudes import vehicle_units
+from vehstab.config.magnitudes import shaping_limit, vehicle_units
 from vehstab.physics.control import Control, Gain, Shaping, is_signal, signal_unit
 from vehstab.physics.forces import Derivative, Hydrodynamics, parse_term, term_exponents, term_unit
 from vehstab.physics.vehicle import Vehicle
@@ -94,6 +94,18 @@ class Parameter:
         """The range the values must lie in, for this vehicle (``bounds`` by default; a
         coefficient's is set in the vehicle's own units, ``config.magnitudes``)."""
         return self.bounds
+
+    def bounds_phrase(self, bounds: tuple[float, float] | None = None) -> str:
+        """The values it may take, as the predicate of a refusal: ``bounds`` (the vehicle's,
+        ``bounds_for``; by default its own) with its sign condition, so that a fin's
+        deflection slope "must lie between 0 and 1e+06 1/rad", not between -1e+06 and 1e+06."""
+        lo, hi = bounds or self.bounds
+        fmt = "g" if bounds is None or bounds == self.bounds else ".3g"
+        if self.positive and lo <= 0:
+            return f"must be > 0 and at most {hi:{fmt}} {self.unit}"
+        if self.nonnegative and lo < 0:
+            lo = 0.0
+        return f"must lie between {lo:{fmt}} and {hi:{fmt}} {self.unit}"
 
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         """The parameter's value in the config's vehicle or motion (SI)."""
@@ -324,6 +336,10 @@ class ShapingParameter(Parameter):
     part: str = "kinetic"
     index: int = 0
 
+    def bounds_for(self, vehicle: Vehicle) -> tuple[float, float]:
+        limit = shaping_limit(vehicle_units(vehicle), self.part)
+        return -limit, limit
+
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         shaping = vehicle.control.shaping or Shaping()
         value = np.asarray(getattr(shaping, self.part), dtype=float)
@@ -380,6 +396,13 @@ class GainParameter(Parameter):
         if self.actuator not in names:
             return self
         return replace(self, unit=gain_unit(control.actuators[names.index(self.actuator)], self.signal))
+
+    def bounds_for(self, vehicle: Vehicle) -> tuple[float, float] | None:
+        control = vehicle.control
+        if control is None or self.actuator not in [a.name for a in control.actuators]:
+            return None                              # ``needs`` refuses such a parameter
+        limit = actuator_gain_limit(vehicle_units(vehicle), control.actuators[self._index(control)], self.signal)
+        return -limit, limit
 
     def value_in(self, vehicle: Vehicle, motion: object) -> float:
         control = vehicle.control
