@@ -247,6 +247,17 @@ def test_the_shipped_autopilot_with_a_10_rad_s_servo() -> None:
     assert float(lagged.growth_rate[0]) == pytest.approx(float(ideal.growth_rate[0]), abs=1e-6)
 
 
+@pytest.mark.parametrize("motion, bandwidth, rudder, stern", [
+    ("cruise-1.0", 5.0, 40.51, 32.21), ("cruise-1.5", 10.0, 47.33, 39.37), ("cruise-1.5", 5.0, 37.51, 25.11)])
+def test_the_autopilot_margins_with_servos_match_the_independent_table(motion: str, bandwidth: float, rudder: float,
+                                                                      stern: float) -> None:
+    """docs/physics.md's table (python-control on the augmented model, both fins with the
+    same first-order servo), to the two decimals it gives."""
+    layer = layer_of(with_servos(Servo(bandwidth), Servo(bandwidth)), next(m for m in CFG.motions if m.name == motion))
+    assert float(layer.margins["rudder"].phase_margin[0]) == pytest.approx(rudder, abs=0.006)
+    assert float(layer.margins["stern"].phase_margin[0]) == pytest.approx(stern, abs=0.006)
+
+
 def test_the_stern_servo_bandwidth_below_which_the_loop_is_lost() -> None:
     """boundary on control.actuators.1.servo.bandwidth (rudder servo at 10 rad/s): the
     closed loop is lost below W = 1.022 rad/s (docs/physics.md: about 1.02), and the growth
