@@ -373,6 +373,9 @@ BAD = [
      "control.actuators[0].servo.bandwith", ("unknown key", "did you mean 'bandwidth'?")),
     ("not-a-mapping", "    - {name: r, fin: rudder, servo: 10}\n", (7, 37), "control.actuators[0].servo",
      ("must be a mapping", "{bandwidth: W}")),
+    ("state-names-clash", "    - {name: a, fin: rudder, servo: {bandwidth: 10, damping: 0.7}}\n"
+     "    - {name: a_rate, torque: [0, 0, 1], servo: {bandwidth: 10}}\n", (8, 14), "control.actuators[1].name",
+     ("its servo's state servo_a_rate is already a state of the servo of control.actuators[0]",)),
 ]
 
 
@@ -403,6 +406,9 @@ def test_the_python_api_checks_a_servo_in_the_same_words() -> None:
         assert says in str(info.value), (kwargs, str(info.value))
     with pytest.raises(ModelError, match="servo"):
         Actuator("r", fin=0, servo=10.0)
+    with pytest.raises(ModelError, match="servo_a_rate is already a state"):
+        vehstab.Control(actuators=(Actuator("a", fin=0, servo=Servo(5.0, 0.5)),
+                                   Actuator("a_rate", torque=(0, 0, 1), servo=Servo(5.0))))
     servo = Servo(10.0, 0.7)
     assert servo.order == 2 and Servo(10.0).order == 1
     assert vehstab.Servo is Servo

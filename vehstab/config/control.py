@@ -33,7 +33,7 @@ from vehstab.config.checker import Checker, join_path
 from vehstab.config.magnitudes import VehicleUnits, gain_limit, shaping_limit
 from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Shaping, is_signal, signal_unit
 from vehstab.physics.forces import Hydrodynamics
-from vehstab.physics.control import Servo
+from vehstab.physics.control import Servo, servo_state_names
 
 CONTROL_KEYS = ("shaping", "actuators", "gains")
 SHAPING_KEYS = ("kinetic", "potential")
@@ -186,6 +186,19 @@ def _actuator(chk: Checker, item: Any, path: str, hydro: Hydrodynamics | None, s
     return Actuator(name=name, fin=fin, torque=torque, limit=limit, servo=servo)
 
 
+def _check_servo_states(chk: Checker, actuators: tuple[Actuator, ...], where: str) -> None:
+    """Every servo state named once (``a`` with a second-order servo has ``servo_a_rate``,
+    which is also the deflection of a servo on an actuator named ``a_rate``)."""
+    owner: dict[str, int] = {}
+    for i, act in enumerate(actuators):
+        for name in servo_state_names(act.name, act.servo.order) if act.servo is not None else ():
+            if name in owner:
+                raise chk.fail(f"{where}[{i}].name", f"its servo's state {name} is already a state of the servo of "
+                               f"{where}[{owner[name]}]", "a name whose servo states (servo_NAME, servo_NAME_rate) "
+                               "no other servo has")
+            owner[name] = i
+
+
 def _servo(chk: Checker, tree: Any, path: str) -> Servo:
     """``{bandwidth: W}`` (first order) or ``{bandwidth: W, damping: Z}`` (second order)."""
     if not isinstance(tree, dict):
@@ -266,5 +279,6 @@ def parse_control(chk: Checker, tree: Any, hydro: Hydrodynamics | None, prefix: 
         fins_used: dict[int, str] = {}
         actuators = tuple(_actuator(chk, item, f"{where}[{i}]", hydro, seen, fins_used)
                           for i, item in enumerate(items))
+        _check_servo_states(chk, actuators, where)
     gains = _gains(chk, tree["gains"], f"{prefix}.gains", actuators, units) if "gains" in tree else ()
     return Control(shaping=shaping, actuators=actuators, gains=gains)

@@ -227,11 +227,13 @@ class Control:
             object.__setattr__(self, key, tuple(items))
         names: dict[str, int] = {}
         fins: dict[int, int] = {}
+        states: dict[str, int] = {}
         for k, a in enumerate(self.actuators):
             if a.name in names:
                 raise checks.fail(f"actuators[{k}].name", "duplicate actuator name",
                                   f"a name not already used by actuators[{names[a.name]}]", repr(a.name))
             names[a.name] = k
+            self._check_servo_states(k, a, states)
             if a.fin is not None:
                 if a.fin in fins:
                     raise checks.fail(f"actuators[{k}].fin", f"fin {a.fin} is already the actuator at actuators"
@@ -251,6 +253,19 @@ class Control:
                 raise checks.fail(f"gains[{k}].actuator", "no actuator has this index",
                                   f"an index below {len(self.actuators)} (the actuators: {', '.join(names) or 'none'})",
                                   str(g.actuator))
+
+    @staticmethod
+    def _check_servo_states(k: int, actuator: Actuator, states: dict[str, int]) -> None:
+        """Refuse an actuator whose servo's state names another servo's (``a`` with a
+        second-order servo has ``servo_a_rate``, the deflection of an actuator ``a_rate``)."""
+        if actuator.servo is None:
+            return
+        for name in servo_state_names(actuator.name, actuator.servo.order):
+            if name in states:
+                raise checks.fail(f"actuators[{k}].name", f"its servo's state {name} is already a state of the servo "
+                                  f"of actuators[{states[name]}]", "a name whose servo states (servo_NAME, "
+                                  "servo_NAME_rate) no other servo has", repr(actuator.name))
+            states[name] = k
 
     def batch_shape(self) -> tuple[int, ...]:
         shapes = [np.shape(g.value) for g in self.gains]
