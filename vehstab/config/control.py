@@ -11,6 +11,8 @@ Schema (docs/configuration.md, section "control"; the model it builds is ``physi
       actuators:
         - {name: rudder, fin: rudder, limit: 30}       # a hydrodynamics fin; limit in deg
         - {name: rotor, torque: [0, 0, 1], limit: 2}   # a body torque axis; limit in N m
+        - {name: stern, fin: elevator, servo: {bandwidth: 10}}   # first-order servo, W in rad/s
+        - {name: aux, fin: aux, servo: {bandwidth: 20, damping: 0.7}}   # second order
       gains:
         rudder: {psi: 0.8, r: 4, int_psi: 0.04}        # command = -sum gain (signal - steady)
 
@@ -31,11 +33,13 @@ from vehstab.config.checker import Checker, join_path
 from vehstab.config.magnitudes import VehicleUnits, gain_limit, shaping_limit
 from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Shaping, is_signal, signal_unit
 from vehstab.physics.forces import Hydrodynamics
+from vehstab.physics.control import Servo, servo_state_names
 
 CONTROL_KEYS = ("shaping", "actuators", "gains")
 SHAPING_KEYS = ("kinetic", "potential")
 POTENTIAL_KEYS = ("linear", "quadratic")
-ACTUATOR_KEYS = ("name", "fin", "torque", "limit")
+ACTUATOR_KEYS = ("name", "fin", "torque", "limit", "servo")
+SERVO_KEYS = ("bandwidth", "damping")
 SYMMETRY_RTOL = 1e-9          # |K_ij - K_ji| <= this * max(|K_ij|, |K_ji|) counts as symmetric
 EQUILIBRIUM_RTOL = 1e-9       # a torque or rate below this times its scale is round-off
 MAX_FIN_LIMIT_DEG = 90.0
@@ -178,7 +182,36 @@ def _actuator(chk: Checker, item: Any, path: str, hydro: Hydrodynamics | None, s
             limit = math.radians(degrees)
         else:
             limit = chk.number(item["limit"], where, "a torque limit in N m, > 0", positive=True)
-    return Actuator(name=name, fin=fin, torque=torque, limit=limit)
+    servo = _servo(chk, item["servo"], f"{path}.servo") if "servo" in item else None
+    return Actuator(name=name, fin=fin, torque=torque, limit=limit, servo=servo)
+
+
+def _check_servo_states(chk: Checker, actuators: tuple[Actuator, ...], where: str) -> None:
+    """Every servo state named once (``a`` with a second-order servo has ``servo_a_rate``,
+    which is also the deflection of a servo on an actuator named ``a_rate``)."""
+    owner: dict[str, int] = {}
+    for i, act in enumerate(actuators):
+        for name in servo_state_names(act.name, act.servo.order) if act.servo is not None else ():
+            if name in owner:
+                raise chk.fail(f"{where}[{i}].name", f"its servo's state {name} is already a state of the servo of "
+                               f"{where}[{owner[name]}]", "a name whose servo states (servo_NAME, servo_NAME_rate) "
+                               "no other servo has")
+            owner[name] = i
+
+
+def _servo(chk: Checker, tree: Any, path: str) -> Servo:
+    """``{bandwidth: W}`` (first order) or ``{bandwidth: W, damping: Z}`` (second order)."""
+    if not isinstance(tree, dict):
+        raise chk.fail(path, "must be a mapping", "{bandwidth: W} (rad/s, a first-order servo) or {bandwidth: W, "
+                       "damping: Z} (a second-order one)")
+    chk.check_keys(tree, path, SERVO_KEYS)
+    bandwidth = chk.number(chk.require(tree, path, "bandwidth", "the servo's bandwidth W in rad/s, > 0"),
+                           f"{path}.bandwidth", "the servo's bandwidth W in rad/s, > 0", positive=True)
+    damping = None
+    if "damping" in tree:
+        damping = chk.number(tree["damping"], f"{path}.damping", "the servo's damping ratio Z, > 0 (leave it out "
+                             "for a first-order servo)", positive=True)
+    return Servo(bandwidth, damping)
 
 
 # --------------------------------------------------------------------------- gains
@@ -246,5 +279,6 @@ def parse_control(chk: Checker, tree: Any, hydro: Hydrodynamics | None, prefix: 
         fins_used: dict[int, str] = {}
         actuators = tuple(_actuator(chk, item, f"{where}[{i}]", hydro, seen, fins_used)
                           for i, item in enumerate(items))
+        _check_servo_states(chk, actuators, where)
     gains = _gains(chk, tree["gains"], f"{prefix}.gains", actuators, units) if "gains" in tree else ()
     return Control(shaping=shaping, actuators=actuators, gains=gains)
