@@ -144,6 +144,7 @@ def test_ascii_tables_spell_units_in_words(width: str, monkeypatch: pytest.Monke
 
 @pytest.mark.parametrize("command", [
     ["boundary", "remus100_autopilot.yaml", "-e", "cruise-1.0", "--solve", "control.gains.rudder.psi", "--within", "0:10"],
+    ["boundary", "rising_spinning.yaml", "-e", "rise-fast", "--solve", "spin", "--within", "0:100"],
     ["simulate", "remus100.yaml", "-e", "rest", "--duration", "2"],
 ])
 def test_every_table_honours_columns(command: list[str], monkeypatch: pytest.MonkeyPatch) -> None:

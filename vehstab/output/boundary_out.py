@@ -66,6 +66,7 @@ def write_csv(doc: dict[str, Any], stream: Any) -> None:
 
 def write_table(doc: dict[str, Any], stream: Any) -> None:
     from rich.table import Table
+    from rich.text import Text
 
     from vehstab.output.console import console_width, table_console
     from vehstab.output.table import VERDICT_STYLE
@@ -78,25 +79,40 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
         title += f", {doc['layer']} verdict"
     t = Table(title=title, title_justify="left")
     over = doc["over"]
-    if over:
-        t.add_column(f"{over['name']} ({over['unit']})", justify="right")
-    for col in ("threshold", "below → above", "closed form", "difference", "condition", "mechanism"):
-        t.add_column(col, justify="right" if col in ("threshold", "closed form", "difference") else "left")
     rows = list(zip(over["values"], doc["thresholds"]) if over else [(None, doc["thresholds"])])
-    # The mechanism (how a spectrum leaves the stable side): the
-    # dissipative layer has none, and its table keeps its columns.
-    show_mechanism = any(th.get("mechanism") for _, ths in rows for th in ths)
-    if not show_mechanism:
-        t.columns.pop()
+    body = []
     for q, thresholds in rows:
         for th in thresholds:
             below = f"[{VERDICT_STYLE.get(th['below'], 'red')}]{side_label(th, 'below')}[/]"
             above = f"[{VERDICT_STYLE.get(th['above'], 'red')}]{side_label(th, 'above')}[/]"
-            cells = [f"{th['value']:.10g}", f"{below} → {above}",
-                     "—" if th["closed_form"] is None else f"{th['closed_form']:.10g}",
-                     "—" if th["difference"] is None else f"{th['difference']:.2e}",
-                     th["condition"] or "—"] + ([mechanism_text(th)] if show_mechanism else [])
-            t.add_row(*([f"{q:g}"] if over else []), *cells)
+            body.append({"q": "" if q is None else f"{q:g}", "threshold": f"{th['value']:.10g}", "below → above": f"{below} → {above}",
+                         "closed form": "—" if th["closed_form"] is None else f"{th['closed_form']:.10g}",
+                         "difference": "—" if th["difference"] is None else f"{th['difference']:.2e}",
+                         "condition": th["condition"] or "—", "mechanism": mechanism_text(th)})
+    # A column that is "—" in every row says nothing (no closed form, no mechanism): left out,
+    # so that the threshold and its verdicts keep their width on a narrow terminal.
+    columns = ["threshold", "below → above"] + [c for c in ("closed form", "difference", "condition", "mechanism")
+                                                  if any(row[c] != "—" for row in body)]
+    words = [w for row in body for w in Text.from_markup(row["below → above"]).plain.split()]
+    if over:
+        t.add_column(f"{over['name']} ({over['unit']})", justify="right", no_wrap=True)
+    for col in columns:
+        numeric = col in ("threshold", "closed form", "difference")
+        t.add_column(col, justify="right" if numeric else "left", no_wrap=numeric,
+                     min_width=max(map(len, words), default=None) if col == "below → above" else None)
+    for row in body:
+        t.add_row(*([row["q"]] if over else []), *(row[c] for c in columns))
+    if _narrowest(body, columns, over is not None) > console.width:
+        # Too narrow for the table without cutting a number or a verdict: a block per threshold.
+        from vehstab.output.console import print_bullets
+
+        console.print(title)
+        for row in body:
+            head = (f"{over['name']} = {row['q']}: " if over else "") + f"threshold {row['threshold']}"
+            print_bullets(console, head, [f"{c}: {row[c]}" for c in columns[1:]])
+        for note in doc["notes"]:
+            console.print(f"note: {note}")
+        return
     console.print(t)
     for note in doc["notes"]:
         console.print(f"note: {note}")
@@ -117,6 +133,21 @@ def mechanism_text(th: dict[str, Any]) -> str:
     if name == "hamiltonian_hopf":
         return f"{name}: {modes} at {th['collision_frequency']:.4g} rad/s"
     return f"{name}: {modes}" if modes else name
+
+
+def _narrowest(body: list[dict[str, str]], columns: list[str], over: bool) -> int:
+    """The width of the table at its narrowest without cutting a word: each column at its
+    longest cell (a number) or its longest word (text), plus rich's borders and padding."""
+    from rich.cells import cell_len
+    from rich.text import Text
+
+    names = (["q"] if over else []) + columns
+    widths = []
+    for name in names:
+        texts = [Text.from_markup(row[name]).plain for row in body] + [name]
+        whole = name in ("q", "threshold", "closed form", "difference")
+        widths.append(max(cell_len(x) if whole else max(map(cell_len, x.split() or [""])) for x in texts))
+    return sum(widths) + 3 * len(widths) + 1
 
 
 def write_json(doc: dict[str, Any], stream: Any) -> None:
