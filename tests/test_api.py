@@ -257,6 +257,7 @@ def test_verdict_codes_are_public_and_the_same_in_every_layer() -> None:
     assert Verdict.from_code(3) is Verdict.LYAPUNOV_STABLE and Verdict.from_code(-1) is None
 
 
+@pytest.mark.slow
 def test_to_xarray_and_to_dataframe() -> None:
     pytest.importorskip("xarray")
     pytest.importorskip("pandas")
@@ -303,6 +304,7 @@ def _decode(da, code: int) -> str | None:
     return None if code == -1 else meanings[code]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config, equilibrium, axes, grid", [
     # a range's values are the decimals it names (k / 200, k / 5: one rounding), not linspace's
     ("remus100_finned", "cruise-1.0", {"hydrodynamics.fins.0.area": np.arange(7) / 200, "speed": [0.5, 1.0]},
@@ -384,6 +386,7 @@ def test_sweep_grid_refuses_a_layer_the_config_lacks_and_an_unknown_equilibrium(
     assert set(finned.data_vars) == {"dissipative_verdict", "dissipative_growth_rate", "error_code"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config, args", [
     ("triaxial_intermediate", dict(parameter="speed", equilibrium="sway-slow")),
     ("rising_spinning", dict(parameter="spin", equilibrium="rise-fast", within=(0, 100))),
@@ -431,6 +434,7 @@ def test_an_interval_where_the_vehicle_is_not_valid_is_refused_before_the_search
                                  "the displaced mass 31.03 kg"), str(error)
 
 
+@pytest.mark.slow
 def test_simulate_and_linearize_are_the_commands() -> None:
     path = str(ROOT / "configs" / "remus100.yaml")
     run = vehstab.simulate(path, "cruise-1.0")
@@ -450,6 +454,7 @@ def test_simulate_and_linearize_are_the_commands() -> None:
     assert str(refusal(lambda: vehstab.simulate(cfg.vehicle, "cruise-1.0"))).startswith("motion: with a Vehicle")
 
 
+@pytest.mark.slow
 def test_simulate_steps_are_the_commands_step() -> None:
     """``steps={"z": 0.5}`` is ``--step z=0.5`` (SI in both), and a step no gain uses is a
     ``ModelError`` with the command's words."""
@@ -521,6 +526,7 @@ def _run_from(tmp_path: Path, code: str) -> subprocess.CompletedProcess:
                           timeout=600)
 
 
+@pytest.mark.slow
 def test_the_readmes_python_runs_outside_the_repository(tmp_path: Path) -> None:
     pytest.importorskip("xarray")
     code = _python_blocks(ROOT / "README.md", "Python API")
@@ -530,6 +536,7 @@ def test_the_readmes_python_runs_outside_the_repository(tmp_path: Path) -> None:
     assert "0.98" in done.stdout
 
 
+@pytest.mark.slow
 def test_the_api_pages_worked_example_runs(tmp_path: Path) -> None:
     pytest.importorskip("xarray")
     pytest.importorskip("matplotlib")

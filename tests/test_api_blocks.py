@@ -111,6 +111,7 @@ def _block_sizes(monkeypatch: pytest.MonkeyPatch, block: int) -> list[int]:
     return sizes
 
 
+@pytest.mark.slow
 def test_classify_and_analyze_use_the_block_size(monkeypatch: pytest.MonkeyPatch) -> None:
     vehicle, motion = _speeds("remus100_autopilot", 50, 0.0, 3.0)
     whole = [r.to_dict() for r in analyze(vehicle, [motion])]
@@ -133,6 +134,7 @@ def _peak(vehicle: Any, motion: Any) -> int:
         tracemalloc.stop()
 
 
+@pytest.mark.slow
 def test_the_memory_of_a_batch_is_bounded_by_its_block(monkeypatch: pytest.MonkeyPatch) -> None:
     """The temporaries (~30 kB a point with a closed loop's margins) are a block's: eight
     times the points cost far less than eight times the peak memory.  (Unblocked the

@@ -55,6 +55,7 @@ def _solve_rows(vehicles: Vehicle, motion, lo: float, hi: float):
     return thresholds(build, lo, hi, rows)
 
 
+@pytest.mark.slow
 def test_theorem2_pitch_threshold_in_speed() -> None:
     """Along the intermediate axis b2 (a1 > a2 > a3) the stable range ends where
     (1/m2 - 1/m3) P2^2 = m g l (physics.md).  The CG is inside the hull (l = fl a3)."""
@@ -75,6 +76,7 @@ def test_theorem2_pitch_threshold_in_speed() -> None:
         assert rel((1 / m2[k] - 1 / m3[k]) * p2**2, float(mp.mgl[k])) < RTOL
 
 
+@pytest.mark.slow
 def test_theorem1_critical_spin() -> None:
     a, ratio, speed = _draws(1, (0.1, 1.0), (1.5, 8.0), (0.2, 3.0)).T
     vehicles = Vehicle(semiaxes=np.stack([a, a, a * ratio], axis=-1))
@@ -89,6 +91,7 @@ def test_theorem1_critical_spin() -> None:
         assert rel(t.value, 1.0) < RTOL and rel(t.closed_form, 1.0) < RTOL, k
 
 
+@pytest.mark.slow
 def test_theorem3_spin_and_speed_thresholds() -> None:
     a, ratio, l, speed = _draws(3, (0.1, 0.5), (2.0, 6.0), (0.002, 0.05), (0.8, 2.0)).T
     vehicles = Vehicle(semiaxes=np.stack([a, a, a * ratio], axis=-1), cg_offset=l)
@@ -157,6 +160,7 @@ TRIAXIAL = str(ROOT / "configs" / "triaxial_intermediate.yaml")
 runner = CliRunner()
 
 
+@pytest.mark.slow
 def test_cli_json_thresholds_schema() -> None:
     res = runner.invoke(app, ["boundary", TRIAXIAL, "-e", "sway-slow", "--solve", "speed", "-f", "json"])
     assert res.exit_code == 0, res.output
@@ -168,6 +172,7 @@ def test_cli_json_thresholds_schema() -> None:
     assert abs(t["difference"]) < 1e-8 * t["value"]
 
 
+@pytest.mark.slow
 def test_cli_over_gives_one_list_per_value_and_a_plot(tmp_path: Path) -> None:
     png = tmp_path / "curve.png"
     res = runner.invoke(app, ["boundary", TRIAXIAL, "-e", "sway-slow", "--solve", "cg_offset", "--within",
@@ -188,6 +193,7 @@ def test_cli_no_threshold_says_so_and_exits_0() -> None:
     assert "no verdict change" in res.stderr
 
 
+@pytest.mark.slow
 def test_cli_csv_has_a_header() -> None:
     res = runner.invoke(app, ["boundary", TRIAXIAL, "-e", "sway-slow", "--solve", "speed", "-f", "csv"])
     lines = res.stdout.splitlines()
@@ -315,6 +321,7 @@ def _psi_thresholds(*within: str) -> list[dict]:
     return json.loads(res.stdout)["thresholds"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("within", [("0:1e6", "--samples", "21"), ("0.01:1e6",)], ids=["coarse", "lo-near"])
 def test_thresholds_lie_inside_within_and_are_found(within: tuple[str, ...]) -> None:
     """Issue 27: with a sample step over both changes of the rudder's psi (unstable ->
@@ -347,6 +354,7 @@ def test_a_wide_bracket_is_bisected_to_the_threshold_s_own_tolerance() -> None:
     assert np.all(atol <= 2e-9 * root)
 
 
+@pytest.mark.slow
 def test_a_closed_loop_threshold_says_how_and_which_mode_crosses() -> None:
     """Used to: closed-loop thresholds had mechanism null.  The critical heading gain of
     the shipped autopilot at 1 m/s is a Hopf crossing: checked against the closed loop's
@@ -373,6 +381,7 @@ def test_a_closed_loop_threshold_says_how_and_which_mode_crosses() -> None:
     assert abs(on_axis.real) < 1e-6 and t["collision_frequency"] == pytest.approx(abs(on_axis.imag), rel=1e-4)
 
 
+@pytest.mark.slow
 def test_a_fin_area_threshold_is_a_divergence_of_sway() -> None:
     """The rudder-area threshold of the finned REMUS is the root of det(-L) (a real
     eigenvalue through zero): the mechanism says divergence, of the sway mode."""

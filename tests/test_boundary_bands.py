@@ -62,6 +62,7 @@ def _dense_changes(cfg, name: str, lo: float, hi: float, n: int, layer: str):
     return [(0.5 * (p[k] + p[k + 1]), words[k], words[k + 1]) for k in range(n - 1) if words[k] != words[k + 1]]
 
 
+@pytest.mark.slow
 def test_a_lone_inconclusive_sample_is_a_band_not_a_round_off_threshold() -> None:
     lo, hi = -0.003, 0.0045
     (found,) = thresholds(_build(SWAY, "cg_offset"), lo, hi, np.array([np.nan]), samples=4, layer="dissipative")
@@ -99,6 +100,7 @@ def _theorem3_speeds(cfg) -> tuple[float, float]:
     return float(certified), float(spectral)
 
 
+@pytest.mark.slow
 def test_a_spectral_band_narrower_than_a_step_has_its_two_thresholds() -> None:
     """At spin 8 rad/s the riser is spectrally stable for 0.4656 < U < 0.4900 m/s only; on a
     grid of step 0.4 m/s both thresholds are found, each with its own condition."""
@@ -116,6 +118,7 @@ def test_a_spectral_band_narrower_than_a_step_has_its_two_thresholds() -> None:
     np.testing.assert_allclose([t.value for t in fine], [t.value for t in found], rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_change_without_a_band_stays_one() -> None:
     """Theorem 2's pitch boundary (unstable -> lyapunov_stable, skipping two verdicts) has no
     band: it stays one threshold, at the closed form."""
@@ -129,6 +132,7 @@ equilibria: [{name: sway, axis: b2, speed: 1.0}]
     assert found[0].difference == pytest.approx(0.0, abs=1e-9 * found[0].value)
 
 
+@pytest.mark.slow
 def test_dissipative_thresholds_are_polished_to_the_growth_root() -> None:
     """The finned REMUS at l = 0 (elevator 0.03 m^2), cruising: the rudder area where the
     sway-yaw growth crosses zero (unstable -> inconclusive: roll is undamped at l = 0),

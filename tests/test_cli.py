@@ -94,6 +94,7 @@ def test_validate() -> None:
     assert run("validate", "does-not-exist.yaml").exit_code == 2
 
 
+@pytest.mark.slow
 def test_subprocess_json_and_exit_codes(tmp_path: Path) -> None:
     env = {**os.environ, "NO_COLOR": "1"}
     ok = subprocess.run([sys.executable, "-m", "vehstab", "analyze", REMUS, "--format", "json"],
@@ -110,6 +111,7 @@ def test_subprocess_json_and_exit_codes(tmp_path: Path) -> None:
     assert len(err.stderr.strip().splitlines()) == 1 and "Traceback" not in err.stderr
 
 
+@pytest.mark.slow
 def test_analyze_imports_no_heavy_optional_modules() -> None:
     """Start-up stays fast: analyze must not import scipy.integrate, matplotlib, xarray or dask."""
     code = ("import sys\nfrom typer.testing import CliRunner\nfrom vehstab.cli.app import app\n"

@@ -72,6 +72,7 @@ def test_kinetic_shaping_certifies_the_remus_cruise_above_the_mass_difference() 
     assert real[1] == pytest.approx(0.817589700, rel=1e-8)
 
 
+@pytest.mark.slow
 def test_shaped_theorem_2_agrees_with_the_numerics_on_random_loops() -> None:
     """The closed form (shaped masses, pitch and roll stiffnesses, the roll-sway-yaw
     quartic) and the spectrum-plus-certificate verdict agree on random bottom- and

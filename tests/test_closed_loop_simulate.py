@@ -163,6 +163,7 @@ def direct_run(vehicle, speed: float, steps: dict, duration: float, samples: int
     return closed, traj, values, {r["actuator"]: r for r in rows}
 
 
+@pytest.mark.slow
 def test_a_heading_step_settles_on_the_new_heading_with_integral_action() -> None:
     """psi steps by 10 deg at 1 m/s: psi settles on 10 deg (int_psi drives the error to 0),
     the rudder never reaches its 30 deg limit, and the vertical plane stays put."""
@@ -181,6 +182,7 @@ def test_a_heading_step_settles_on_the_new_heading_with_integral_action() -> Non
     assert np.abs(z).max() < 1e-3                                    # depth held within a millimetre
 
 
+@pytest.mark.slow
 def test_a_large_heading_step_saturates_the_rudder_at_its_limit() -> None:
     """psi steps by 90 deg: the law asks 0.8 x 90 = 72 deg of rudder, the simulation
     clips it at the 30 deg limit for a while, and the heading still settles on 90 deg."""
@@ -199,6 +201,7 @@ def test_a_large_heading_step_saturates_the_rudder_at_its_limit() -> None:
     assert np.abs(applied[:, 0]).max() <= np.radians(30) * (1 + 1e-15)
 
 
+@pytest.mark.slow
 def test_without_integral_action_a_step_leaves_a_steady_offset() -> None:
     """A pitch step of 2 deg on the autopilot at 1 m/s: theta has no integrator, and the
     depth loop (with int_z) brings the vehicle back level, so theta settles at an offset of
@@ -214,6 +217,7 @@ def test_without_integral_action_a_step_leaves_a_steady_offset() -> None:
     assert abs(values[-1, closed.names.index("z")]) < 1e-3                    # at its depth
 
 
+@pytest.mark.slow
 def test_a_tiny_heading_step_follows_the_linear_model() -> None:
     """psi(t) after a 1e-4 rad step equals the linear closed loop's step response,
     x(t) = int_0^t exp(A (t - s)) f ds with f = B G r - r e_int_psi (the law's and the
@@ -244,6 +248,7 @@ def test_a_tiny_heading_step_follows_the_linear_model() -> None:
 
 # --------------------------------------------------------------------------- simulate, end to end
 
+@pytest.mark.slow
 def test_the_shaped_ideal_loop_conserves_h_c_and_the_casimirs_not_h() -> None:
     """remus100_shaped at 1 m/s: the run (physical field + shaping torque) keeps
     H_c = H + 1/2 P.K P and the Casimirs to round-off, while H changes by the torque's
@@ -266,6 +271,7 @@ def test_the_shaped_ideal_loop_conserves_h_c_and_the_casimirs_not_h() -> None:
     assert block["shaping_torque_peak"] > 0 and block["commands"] == [] and block["steps"] == []
 
 
+@pytest.mark.slow
 def test_the_certified_shaped_cruise_stays_bounded_where_the_bare_vehicle_grows() -> None:
     """The same REMUS at 1 m/s: with K = diag(0, 0.02, 0.02) the run stays within the
     amplification bound (lyapunov_stable); without the controller the cruise grows at
@@ -282,6 +288,7 @@ def test_the_certified_shaped_cruise_stays_bounded_where_the_bare_vehicle_grows(
     assert bare.fitted_growth_rate == pytest.approx(1.4207, rel=0.02)
 
 
+@pytest.mark.slow
 def test_an_unstable_shaped_loop_grows_at_the_layers_rate() -> None:
     """K22 = 0.01 1/kg (below 1/m1 - 1/m2 = 0.01484) on remus100_shaped at 1 m/s: the
     closed loop grows at 0.811399059 1/s (independent), and the run, from the default 1e-7
@@ -294,6 +301,7 @@ def test_an_unstable_shaped_loop_grows_at_the_layers_rate() -> None:
     assert run.energy_drift < 1e-10 and run.max_casimir_drift < 1e-10
 
 
+@pytest.mark.slow
 @needs_margins
 def test_simulate_a_heading_step_of_the_autopilot_end_to_end() -> None:
     """simulate with a 10 deg heading step: the closed-loop verdict, the step's summary
@@ -361,6 +369,7 @@ def test_step_values_take_si_units_and_degrees() -> None:
         parse_steps(["z=1", "z=2"])
 
 
+@pytest.mark.slow
 @needs_margins
 def test_cli_a_large_heading_step_reports_the_saturated_rudder(tmp_path: Path) -> None:
     """--step psi=90deg: the rudder is clipped at 30 deg, the report says for how long and

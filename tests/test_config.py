@@ -273,6 +273,7 @@ def test_empty_text(text: str) -> None:
     assert err.source == "vehicle.yaml" and "empty configuration" in err.message
 
 
+@pytest.mark.slow
 def test_alias_bomb_and_recursion_rejected() -> None:
     bomb = "a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + "".join(
         f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
@@ -574,6 +575,7 @@ def _mutated(draw: st.DrawFn) -> str | bytes:
     return "".join(lines)
 
 
+@pytest.mark.slow
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_mutated())
 def test_mutations_only_raise_config_error(tmp_path_factory, text: str | bytes) -> None:

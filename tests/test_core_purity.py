@@ -23,6 +23,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 PACKAGE = Path(__file__).resolve().parent.parent / "vehstab"
 FORBIDDEN = ("typer", "rich", "yaml", "pydantic", "click", "vehstab.cli", "vehstab.config", "vehstab.output")
 CORE = ("vehstab.physics", "vehstab.stability", "vehstab.report", "vehstab.pipeline", "vehstab.simulation")
@@ -118,10 +120,12 @@ def import_cycles(sources: dict[str, str]) -> list[list[str]]:
     return out
 
 
+@pytest.mark.slow
 def test_no_module_imports_a_layer_above_it() -> None:
     assert upward_imports(module_sources()) == []
 
 
+@pytest.mark.slow
 def test_no_import_cycle() -> None:
     assert import_cycles(module_sources()) == []
 
@@ -130,6 +134,7 @@ def test_every_module_has_a_layer() -> None:
     assert [name for name in module_sources() if _rank(name, RANKS) is None] == []
 
 
+@pytest.mark.slow
 def test_the_checks_can_fail() -> None:
     """A planted upward import (function-level, as the one that hid in physics/refine.py)
     and a planted cycle are both found."""
@@ -157,6 +162,7 @@ print(json.dumps({"imported": names, "loaded": loaded}))
 """
 
 
+@pytest.mark.slow
 def test_core_imports_no_boundary_modules() -> None:
     core = [name for name in module_sources() if name.startswith(CORE)]
     assert "vehstab.stability.ideal.theorems" in core and "vehstab.simulation.forced" in core
@@ -191,6 +197,7 @@ def _imported_top_level_modules() -> set[str]:
     return names
 
 
+@pytest.mark.slow
 def test_every_declared_dependency_is_imported() -> None:
     """A dependency in [project].dependencies that no module imports is dead weight for every
     install (pydantic was listed and never used)."""

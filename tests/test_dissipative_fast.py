@@ -71,6 +71,7 @@ def _report(label: str, n: int, split: int, decided: int) -> None:
     print(f"{label}: {n} points, {split / n:.1%} split, {decided / n:.1%} decided by the fast path")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
 def test_every_hydro_config_sweep(path: Path) -> None:
     """speed x fin area and speed x cg_offset (through 0: the 6-D model) on every motion;
@@ -141,6 +142,7 @@ def forced_vehicles(draw):
     return vehicle, motion
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(system=forced_vehicles())
 def test_random_vehicles_and_forces(system) -> None:

@@ -420,6 +420,7 @@ def _motions_for(cg: float):
         lambda rows: [axial(k, u, w if (cg == 0 or k == 2) else 0.0, name=f"m{i}") for i, (k, u, w) in enumerate(rows)])
 
 
+@pytest.mark.slow
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_random_valid_inputs_give_strict_json(data: st.DataObject) -> None:
@@ -431,6 +432,7 @@ def test_random_valid_inputs_give_strict_json(data: st.DataObject) -> None:
         assert_evidence(d)
 
 
+@pytest.mark.slow
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(a=st.tuples(*[st.floats(0.05, 5.0) for _ in range(3)]), f=_signed(0.01, 1.0), zero=st.booleans(),
        data=st.data())
@@ -543,6 +545,7 @@ def _strict_json(text: str):
     return json.loads(text, parse_constant=refuse)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=valid_config_text())
 def test_random_valid_configs_through_the_cli(case: tuple[str, int | None]) -> None:
@@ -595,6 +598,7 @@ def mutated_example(draw: st.DrawFn) -> str:
     return "".join(lines)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(text=mutated_example())
 def test_mutated_examples_never_crash_the_cli(text: str) -> None:

@@ -152,6 +152,7 @@ def test_state_config_requires_a_unit_gravity_direction() -> None:
     assert err.value.key_path == "equilibria[1].gravity_direction" and "unit vector" in err.value.message
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("branch, verdict", [(1, "lyapunov_stable"), (-1, "unstable")])
 def test_oblique_glide_simulation_agrees_with_its_verdict(branch: int, verdict: str) -> None:
     """The nonlinear run from a perturbed glide: bounded on the upright branch, growing at

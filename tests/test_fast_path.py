@@ -95,6 +95,7 @@ def _specs(cfg, name: str) -> list[list[str]]:
             [f"cg_offset={l / 2}:{2 * l}:5", f"semiaxes.0={0.8 * a}:{1.2 * a}:5"]]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
 def test_every_example_config_sweep(path: Path) -> None:
     cfg = load_config(str(path))
@@ -112,6 +113,7 @@ def test_every_example_config_sweep(path: Path) -> None:
     assert swept == len(cfg.motions)
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.floats(0.05, 3.0), min_size=3, max_size=3), st.floats(-0.3, 0.3), st.integers(0, 2),
        st.sampled_from(["axial", "oblique"]), st.integers(0, 2**31 - 1))

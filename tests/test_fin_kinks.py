@@ -153,6 +153,7 @@ def test_a_fin_with_cross_flow_at_u_0_is_a_kink(elevator, name: str) -> None:
         assert up == pytest.approx(RISE_ROUNDOFF, abs=5e-5)
 
 
+@pytest.mark.slow
 def test_the_rise_grows_from_the_side_u_positive(elevator) -> None:
     """The nonlinear forced field, integrated from the rise displaced by 1e-7 of its state
     along the u > 0 side's growing mode (into u > 0), grows at that mode's rate, and u stays

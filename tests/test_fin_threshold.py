@@ -59,6 +59,7 @@ def _rudder_build(cfg, motion):
 
 
 # Each REMUS loses pitch at its elevator's Hopf threshold: near 3 m/s (Lamb), 1.2 m/s (Prestero).
+@pytest.mark.slow
 @pytest.mark.parametrize("path, speeds", [(FINNED, [0.25, 0.5, 1.0, 1.5, 2.5]), (PRESTERO, [0.25, 0.5, 0.75, 1.0])])
 def test_rudder_threshold_is_its_closed_form_at_every_speed(path: str, speeds: list[float]) -> None:
     """On both REMUS configs (l != 0; Prestero's with the added-mass coupling Y_rdot and a
@@ -113,6 +114,7 @@ def _random_fin_vehicles(seed: int) -> dict[str, np.ndarray]:
     return {n: ({t: v[keep] for t, v in x.items()} if isinstance(x, dict) else x[keep]) for n, x in d.items()}
 
 
+@pytest.mark.slow
 def test_random_vehicles_with_sway_yaw_derivatives() -> None:
     """The rudder threshold the verdict gives is the root of det(-L)'s sway-yaw factor, and
     that root is the matrix determinant lemma's (``critical_area``), on random vehicles."""
@@ -157,6 +159,7 @@ def _finned_with(extra: dict[str, float] | None = None, angle_deg: float = 0.0):
     return build
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("extra, angle_deg", [({"N_w": 3.0}, 0.0),      # couples yaw to heave
                                               ({"Y_u": 2.0}, 0.0),      # sway to surge
                                               ({}, 5.0)])               # a glide in the b1-b3 plane: w != 0
@@ -168,12 +171,14 @@ def test_no_closed_form_outside_its_hypotheses(extra, angle_deg) -> None:
     assert all(t.closed_form is None and t.difference is None and t.theorem is None for t in row)
 
 
+@pytest.mark.slow
 def test_the_same_vehicle_inside_its_hypotheses_has_it() -> None:
     """The control for the test above: a coupling inside the block (N_v) keeps it."""
     (t,) = thresholds(_finned_with({"N_v": 3.0}), 0.0, 0.05, NONE, layer="dissipative")[0]
     assert t.theorem == ZERO_ROOT and rel(t.value, t.closed_form) < RTOL
 
 
+@pytest.mark.slow
 def test_cli_outputs_carry_the_closed_form() -> None:
     """The command of docs/fins.md, in JSON, CSV and the table."""
     args = ["boundary", FINNED, "-e", "cruise-1.0", "--solve", "hydrodynamics.fins.0.area", "--within", "0:0.05",

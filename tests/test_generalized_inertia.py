@@ -381,6 +381,7 @@ def test_sweeping_a_coefficient_equals_editing_the_config(tmp_path: Path) -> Non
     assert lamb.exit_code == 2 and "has no added_mass" in lamb.stderr
 
 
+@pytest.mark.slow
 def test_boundary_on_a_coefficient_finds_theorem_2s_pitch_threshold(tmp_path: Path) -> None:
     """Lamb's coefficients as SNAME keep Leonard's structure, so Theorem 2 applies while
     Y_vdot (that is, m2) moves: the pitch threshold m g l = (1/m2 - 1/m3) (m2 U)^2 solved

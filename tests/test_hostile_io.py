@@ -91,6 +91,7 @@ def rows_started(folder: Path, chunk: int = 5000) -> bool:
 # ----------------------------------------------------------------------------- item 11: signals
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["SIGINT", "SIGTERM", "SIGHUP"])
 def test_signal_keeps_old_file_removes_temp_and_says_so(tmp_path: Path, name: str) -> None:
     """Used to: SIGTERM and SIGHUP killed the process outright (exit -15/-1), leaving a hidden
@@ -118,6 +119,7 @@ def test_signal_keeps_old_file_removes_temp_and_says_so(tmp_path: Path, name: st
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.jsonl"]
 
 
+@pytest.mark.slow
 def test_signal_restores_the_cursor_of_the_progress_bar(tmp_path: Path) -> None:
     """Used to: the progress bar hides the cursor (ESC[?25l); SIGTERM left it hidden."""
     master, slave = pty.openpty()
@@ -158,6 +160,7 @@ def test_signal_restores_the_cursor_of_the_progress_bar(tmp_path: Path) -> None:
     assert hidden_temps(tmp_path) == [] and not out.exists()
 
 
+@pytest.mark.slow
 def test_interrupted_simulate_names_its_runs_and_plot(tmp_path: Path) -> None:
     """The same line for another command: runs instead of points, the plot not written."""
     plot = tmp_path / "run.png"
@@ -178,6 +181,7 @@ def test_interrupted_simulate_names_its_runs_and_plot(tmp_path: Path) -> None:
 # ----------------------------------------------------------------------------- item 15: streams
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fail_on", [[], ["--fail-on", "unstable"]], ids=["plain", "fail-on"])
 def test_closed_pipe_exits_zero_quietly(fail_on: list[str]) -> None:
     """Used to: `vehstab analyze ... | head -1` exited 1 (rich turns a broken pipe into
@@ -188,6 +192,7 @@ def test_closed_pipe_exits_zero_quietly(fail_on: list[str]) -> None:
     assert proc.stderr == "" and len(proc.stdout.splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_closed_pipe_of_a_streaming_sweep_exits_zero() -> None:
     cmd = " ".join(vehstab("sweep", REMUS, "-e", "cruise-1.0", "--grid", "speed=0:3:20000", "-q")) \
         + " | head -1 > /dev/null; exit ${PIPESTATUS[0]}"
@@ -195,6 +200,7 @@ def test_closed_pipe_of_a_streaming_sweep_exits_zero() -> None:
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
 
 
+@pytest.mark.slow
 def test_closed_stdout_is_one_line_exit_2_and_files_still_work(tmp_path: Path) -> None:
     """Used to: `vehstab analyze ... >&-` was exit 3, "internal error: AttributeError:
     'NoneType' object has no attribute 'isatty'"."""
@@ -221,6 +227,7 @@ def _assert_ascii_tables(text: str) -> None:
     assert boxes and len(widths) <= 3, widths            # one width per table
 
 
+@pytest.mark.slow
 def test_tables_fall_back_to_ascii_in_a_process() -> None:
     """Used to: PYTHONIOENCODING=ascii crashed the tables, exit 3 "UnicodeEncodeError: 'ascii'
     codec can't encode character '\xb3'"."""
@@ -238,6 +245,7 @@ ENCODED = [("latin-1", ("analyze", REMUS)),
                       "-f", "table", "-q"))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("encoding, args", ENCODED, ids=["analyze-latin-1", "simulate", "boundary", "sweep"])
 def test_tables_fall_back_to_ascii(encoding: str, args: tuple[str, ...]) -> None:
     """The same for every table, on a stream of that encoding (in-process)."""
@@ -257,6 +265,7 @@ def test_ascii_spelling_keeps_width() -> None:
     assert ascii_spelling("中") == "??"
 
 
+@pytest.mark.slow
 def test_full_stdout_is_exit_2_naming_standard_output() -> None:
     """Used to: `vehstab sweep ... > /dev/full` was exit 3 (internal error) or 120."""
     with open("/dev/full", "w") as full:
@@ -406,6 +415,7 @@ def assert_refused_before_work(res, needle: str) -> None:
 HUGE = ("sweep", TRIAXIAL, "-e", "sway-slow", "--grid", "speed=0:2:10000000", "-q")
 
 
+@pytest.mark.slow
 def test_output_under_a_regular_file_is_refused_before_work(tmp_path: Path) -> None:
     """Root-proof unwritable directory: a path whose directory is a regular file."""
     plain = tmp_path / "plain"
@@ -468,6 +478,7 @@ def _failing_savefig(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(Figure, "savefig", savefig)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["simulate", "boundary", "sweep"])
 def test_plot_is_atomic_on_a_full_disk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, command: str) -> None:
     """Used to: simulate --plot and boundary --plot wrote the PNG in place, so a full disk
@@ -488,6 +499,7 @@ def test_plot_is_atomic_on_a_full_disk(tmp_path: Path, monkeypatch: pytest.Monke
         assert res.stdout == ""                       # the plot is written before the data
 
 
+@pytest.mark.slow
 def test_netcdf_on_a_full_disk_keeps_the_old_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Used to: a netCDF write that failed after the sweep was exit 3 naming the temp file."""
     pytest.importorskip("xarray")

@@ -42,6 +42,7 @@ def one_error(res, code: int = 2) -> str:
 # ----------------------------------------------------------------------------- item 7: boundary --over
 
 
+@pytest.mark.slow
 def test_boundary_over_is_solved_in_bounded_blocks(monkeypatch: pytest.MonkeyPatch) -> None:
     """Used to: `boundary --over speed=0:2:100000` classified 100,000 x 201 points at once and
     was killed by the OOM killer at 24 GB.  Now a block of BLOCK_POINTS at a time, with the
@@ -147,6 +148,7 @@ def test_grid_size_is_a_python_int() -> None:
 # ----------------------------------------------------------------------------- item 9: stdin and huge YAML
 
 
+@pytest.mark.slow
 def test_stdin_is_limited_like_a_file() -> None:
     """Used to: `yes | vehstab analyze -` read stdin whole (5.4 GB before it was stopped)."""
     t0 = time.perf_counter()
@@ -158,6 +160,7 @@ def test_stdin_is_limited_like_a_file() -> None:
                                         "expected a YAML vehicle config (a few kB; at most 10,000,000 bytes)"]
 
 
+@pytest.mark.slow
 def test_too_many_equilibria_gives_the_real_reason_quickly(tmp_path: Path) -> None:
     """Used to: a 9.9 MB file of 238k equilibria failed after 43 s with "nests too deeply or
     expands too many aliases", which it does not."""
@@ -226,6 +229,7 @@ def _stderr_on_a_terminal(args: list[str]) -> tuple[int, bytes]:
     return proc.returncode, bytes(received)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("quiet", [False, True])
 def test_long_simulation_shows_progress_on_a_terminal(quiet: bool) -> None:
     """Used to: a long run showed nothing for minutes.  Now a progress bar on stderr, once a
@@ -236,6 +240,7 @@ def test_long_simulation_shows_progress_on_a_terminal(quiet: bool) -> None:
     assert (b"simulate rest" in err) is not quiet, err[-300:]
 
 
+@pytest.mark.slow
 def test_too_many_workers_are_capped_and_shut_down_quietly(tmp_path: Path) -> None:
     """Used to: `--workers 1000` on 2 cores never started; Dask's shutdown printed warnings."""
     out = tmp_path / "rows.jsonl"
@@ -293,6 +298,7 @@ class FakeServer:
             conn.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["silent", "http400"])
 def test_not_a_dask_scheduler_is_exit_2_within_10_s(kind: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """Used to: a server that keeps the connection hung sweep forever; one that answers 400
@@ -384,6 +390,7 @@ def test_look_alike_letter_is_named(tmp_path: Path) -> None:
     assert "in the name, character 3 is U+0435 CYRILLIC SMALL LETTER IE (not ASCII); did you mean 'speed'?" in body
 
 
+@pytest.mark.slow
 def test_boundary_within_beyond_the_model_is_refused_and_a_coarse_step_warned() -> None:
     """Used to: `boundary --within 0:1e300` reported a threshold at 0, false where the step
     (5e297 m/s) hid everything between."""

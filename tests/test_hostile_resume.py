@@ -55,6 +55,7 @@ def interrupt_after(monkeypatch: pytest.MonkeyPatch, chunks: int) -> None:
     monkeypatch.setattr(EmbeddedEngine, "run", run)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmt", ["jsonl", "csv"])
 def test_resumed_file_is_byte_identical(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fmt: str) -> None:
     cfg, eq, grid = CASES[fmt]
@@ -140,6 +141,7 @@ def test_resume_refusals(tmp_path: Path, args: tuple[str, ...], needle: str) -> 
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_resume_after_a_real_signal(tmp_path: Path) -> None:
     """The whole protocol through a process: SIGINT mid-run, then --resume to the end."""
     grid = ("--grid", "speed=0:2:200", "--grid", "cg_offset=0.001:0.1:200", "--chunk-size", "1000")
@@ -171,6 +173,7 @@ def test_resume_after_a_real_signal(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["reference.csv", "rows.csv"]
 
 
+@pytest.mark.slow
 def test_a_plain_run_leaves_a_running_resume_alone(tmp_path: Path) -> None:
     """Used to: a plain `sweep -o rows.jsonl` that finished while a `--resume` run of the same
     file was going removed that run's partial rows and state, ignoring its lock; the resumed

@@ -27,6 +27,7 @@ equilibria:
 """
 
 
+@pytest.mark.slow
 def test_stable_finned_cruise_decays_at_the_spectral_rate() -> None:
     cfg = parse_config(STABLE)
     vehicle, motion = cfg.vehicle, cfg.motions[0]
@@ -63,6 +64,7 @@ def test_ideal_runs_keep_their_document() -> None:
     assert not {"layer", "thrust", "torque"} & set(doc)
 
 
+@pytest.mark.slow
 def test_finned_remus_cruise_grows_at_the_spectral_rate_then_saturates() -> None:
     """The example config at 1.5 m/s: the yaw divergence the rudder cannot stop grows at the
     dissipative spectrum's rate (within 10 %) from the default 1e-7 start, and the holding

@@ -111,6 +111,7 @@ def _rudder_area_closed_form(cfg) -> float:
     return float(2 * m1 * (m2 - m1) / (cfg.vehicle.fluid_density * fin.lift_slope * abs(fin.x) * m2))
 
 
+@pytest.mark.slow
 def test_critical_rudder_area_is_the_closed_form_at_every_speed() -> None:
     """boundary --solve hydrodynamics.fins.0.area, in the dissipative layer, at three speeds
     (one batched run over speed): the divergence threshold is speed-independent (fin lift and
@@ -173,6 +174,7 @@ def test_sweep_rows_carry_the_dissipative_layer_only_with_hydrodynamics() -> Non
     assert header == ["speed", "verdict", "growth_rate", "margin", "theorem", "theorem_verdict", "error"]
 
 
+@pytest.mark.slow
 def test_netcdf_holds_the_dissipative_layer_and_a_loadable_config(tmp_path: Path) -> None:
     pytest.importorskip("xarray")
     pytest.importorskip("netCDF4")
@@ -199,6 +201,7 @@ def test_netcdf_holds_the_dissipative_layer_and_a_loadable_config(tmp_path: Path
     ds.close()
 
 
+@pytest.mark.slow
 def test_boundary_without_equilibrium_solves_each_one() -> None:
     """The command of docs/fins.md: every equilibrium in turn, one
     JSON document, one CSV header; at rest no fin area changes anything (fins need speed)."""

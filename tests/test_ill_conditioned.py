@@ -121,6 +121,7 @@ def test_no_stable_sliver_across_the_edge(fast: bool, motion: str) -> None:
     assert np.all(hidden[standing] <= RATE_RTOL * ideal.spectrum.rate_scale[inside][standing])
 
 
+@pytest.mark.slow
 def test_every_example_motion_has_margin() -> None:
     """The rule changes no example's verdict: nothing there is ill-conditioned, and the
     tolerance that could hide a growth is at most 1.5e-5 of the motion's own rate."""

@@ -341,6 +341,7 @@ def random_batch():
     return padded, margins_of(*padded)
 
 
+@pytest.mark.slow
 def test_random_loops_against_the_grid(random_batch):
     loops, r = random_batch
     assert r.stable.all() and r.modal.all()

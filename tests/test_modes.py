@@ -88,6 +88,7 @@ def test_mode_shape_is_normalised_to_unit_kinetic_energy():
 
 # --------------------------------------------------------------------------- mechanisms
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config, motion, lo, hi", [
     ("prolate_coincident.yaml", "fast-spin", 0.0, 100.0),      # Theorem 1's spin threshold
     ("rising_spinning.yaml", "rise-fast", 0.0, 100.0),         # Theorem 3's spectral boundary
@@ -103,6 +104,7 @@ def test_spin_thresholds_are_krein_collisions_of_opposite_signs(config, motion, 
     assert t.value == pytest.approx(t.closed_form, rel=1e-7)
 
 
+@pytest.mark.slow
 def test_theorem3_speed_thresholds_are_certificate_then_hopf():
     cert, hopf = _thresholds("rising_spinning.yaml", "rise-fast-fast-spin", "speed", 0.0, 2.0)
     mp = mass_properties(load_config(CONFIGS / "rising_spinning.yaml").vehicle)
@@ -114,6 +116,7 @@ def test_theorem3_speed_thresholds_are_certificate_then_hopf():
     assert sorted(m["energy_sign"] for m in hopf.mechanism["modes"]) == [-1, 1]
 
 
+@pytest.mark.slow
 def test_theorem2_pitch_threshold_is_a_divergence():
     (t,) = _thresholds("triaxial_intermediate.yaml", "sway-slow", "speed", 0.0, 5.0)
     assert t.mechanism["mechanism"] == "divergence" and t.mechanism["frequency"] == 0.0
@@ -122,6 +125,7 @@ def test_theorem2_pitch_threshold_is_a_divergence():
     assert "heave" in t.mechanism["modes"][0]["label"]
 
 
+@pytest.mark.slow
 def test_family_end_is_equilibrium():
     ts = _thresholds("oblique_glide.yaml", "glide-20", "speed", 0.0, 5.0)
     assert ts[-1].above is None and ts[-1].mechanism["mechanism"] == "equilibrium"
@@ -192,6 +196,7 @@ def test_config_hydrodynamics_is_the_probe():
         assert shift == pytest.approx(row["growth_per_unit_damping"], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_stratum_margin_changes_sign_at_the_spectral_condition():
     """On P || Gamma, the sub-Casimir test is definite exactly where Theorem 3's spectral
     condition holds (Leonard's Fig. 4 condition, stability with drift)."""
@@ -235,6 +240,7 @@ def test_a_free_pi3_multiplier_is_a_rotating_frame():
 _settings = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
+@pytest.mark.slow
 @_settings
 @given(a=st.floats(0.05, 0.5), r2=st.sampled_from([1.0, 0.6, 1.4]), r3=st.floats(0.3, 4.0),
        l_frac=st.sampled_from([0.0, 0.02, 0.1]), speed=st.floats(0.1, 2.0), spin=st.floats(0.0, 80.0))
@@ -254,6 +260,7 @@ def test_signs_are_uniform_at_certified_points_in_the_certificate_frame(a, r2, r
     assert certified or l == 0          # bottom-heavy at rest is always certified
 
 
+@pytest.mark.slow
 @_settings
 @given(a=st.floats(0.05, 0.3), ratio=st.floats(1.5, 5.0), l_frac=st.sampled_from([0.0, 0.01, 0.05]),
        speed=st.floats(0.3, 2.0))

@@ -13,6 +13,7 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import vehstab.sweep.overlays as overlays
 from vehstab.config import load_config
@@ -33,6 +34,7 @@ def _peak(fn):
         tracemalloc.stop()
 
 
+@pytest.mark.slow
 def test_theorem_curves_are_blocked_and_identical(monkeypatch) -> None:
     monkeypatch.setattr(overlays, "MESH", 160)
     monkeypatch.setattr(overlays, "CLASSIFY_BLOCK", 480)              # three rows a block

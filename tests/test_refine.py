@@ -99,6 +99,7 @@ def test_relative_residual_does_not_vanish_towards_rest() -> None:
     assert rel[0] > 1e-3
 
 
+@pytest.mark.slow
 def test_refined_states_are_equilibria_near_their_starts() -> None:
     """120 starts near axial motions (l = 0 and 0.02, with and without fixed components):
     every state refine accepts is an equilibrium to 1e-12 by the dense recomputation, and

@@ -378,6 +378,7 @@ def test_tiny_explicit_inertia_is_refused_or_analysed(tmp_path: Path) -> None:
         assert body.startswith(f"{path}:2:") and ": inertia" in body
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("warnings", ["default", "error"])
 def test_huge_cg_offset_gives_one_line(tmp_path: Path, warnings: str) -> None:
     """Regression: squaring m*l overflowed in the kinetic-energy check: numpy printed 3
@@ -412,28 +413,34 @@ def _assert_refused_process(proc: subprocess.CompletedProcess, where: str | None
     assert needle in lines[0]
 
 
+@pytest.mark.slow
 def test_subprocess_not_yaml(tmp_path: Path) -> None:
     path = _write(tmp_path, "semiaxes: [1, 1\n")
     _assert_refused_process(_run("analyze", str(path)), f"{path}:2:1", "invalid YAML")
 
 
+@pytest.mark.slow
 def test_subprocess_missing_file_and_relative_name(tmp_path: Path) -> None:
     _assert_refused_process(_run("validate", "missing.yaml", cwd=tmp_path), "missing.yaml", "file not found")
 
 
+@pytest.mark.slow
 def test_subprocess_empty_stdin() -> None:
     _assert_refused_process(_run("analyze", "-", stdin=""), "<stdin>", "empty configuration")
 
 
+@pytest.mark.slow
 def test_subprocess_bad_value_through_stdin() -> None:
     _assert_refused_process(_run("analyze", "-", "-f", "json", stdin="semiaxes: [1, .nan, 1]\n"),
                             "<stdin>:1:15", "semiaxes[1]: must be finite")
 
 
+@pytest.mark.slow
 def test_subprocess_ad_hoc_axis() -> None:
     _assert_refused_process(_run("analyze", REMUS, "--axis", "b7"), None, "--axis: unknown axis (got 'b7')")
 
 
+@pytest.mark.slow
 def test_subprocess_sweep_writes_no_output(tmp_path: Path) -> None:
     path = _write(tmp_path, "semiaxes: [1, 1, 1]\nmass: 1000\n")
     out = tmp_path / "rows.csv"
@@ -442,6 +449,7 @@ def test_subprocess_sweep_writes_no_output(tmp_path: Path) -> None:
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_subprocess_exponent_accepted(tmp_path: Path) -> None:
     path = _write(tmp_path, "semiaxes: [1e-3, 2e-3, 1.5e-3]\ncg_offset: 1e-4\n")
     proc = _run("analyze", str(path), "--format", "json")

@@ -110,6 +110,7 @@ def hand_phase_margin(loop: int, bandwidth: float, damping: float | None = None)
 
 # --------------------------------------------------------------------------- (a) margins by hand
 
+@pytest.mark.slow
 @pytest.mark.parametrize("bandwidth, damping", [(5.0, None), (10.0, None), (12.0, 0.7)])
 def test_margins_with_a_servo_match_the_loop_built_by_hand(bandwidth: float, damping: float | None) -> None:
     """Each loop broken at its command (before its servo): vehstab's phase margin and
@@ -258,6 +259,7 @@ def test_the_autopilot_margins_with_servos_match_the_independent_table(motion: s
     assert float(layer.margins["stern"].phase_margin[0]) == pytest.approx(stern, abs=0.006)
 
 
+@pytest.mark.slow
 def test_the_stern_servo_bandwidth_below_which_the_loop_is_lost() -> None:
     """boundary on control.actuators.1.servo.bandwidth (rudder servo at 10 rad/s): the
     closed loop is lost below W = 1.022 rad/s (docs/physics.md: about 1.02), and the growth

@@ -84,6 +84,7 @@ def test_unstable_growth_matches_spectrum(case: str) -> None:
     _assert_conserved(run)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(LYAPUNOV))
 def test_lyapunov_stable_deviation_stays_small(case: str) -> None:
     vehicle, motion = LYAPUNOV[case]
@@ -120,6 +121,7 @@ def _config_motion(config: str, name: str):
     return cfg.vehicle, next(m for m in cfg.motions if m.name == name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config, name", _config_motions({"unstable"}))
 def test_every_unstable_config_motion_fits_its_growth_rate_with_the_defaults(config: str, name: str) -> None:
     run = simulate(*_config_motion(config, name))
@@ -157,6 +159,7 @@ def test_slowest_frequency_counts_beats() -> None:
     assert math.isnan(slowest_frequency(np.zeros(3, complex), 1e-6)[0])
 
 
+@pytest.mark.slow
 def test_stable_default_duration_covers_the_beat_of_the_excited_modes() -> None:
     """rise-fast-fast-spin: +-i w for w = 56.41, 59.20 and the spin rate 60 rad/s.  The
     mode at the spin rate moves only |Gamma|^2 off the level set, so on it the slowest
@@ -183,6 +186,7 @@ def test_stable_default_duration_covers_the_beat_of_the_excited_modes() -> None:
     assert peak == pytest.approx(w2 - w1, abs=2 * math.pi / 20.0)
 
 
+@pytest.mark.slow
 def test_plot_title_clears_the_first_panel_title() -> None:
     import matplotlib.pyplot as plt
 
@@ -348,6 +352,7 @@ def test_cli_bad_config_exits_2(tmp_path) -> None:
     assert CliRunner().invoke(app, ["simulate", str(path)]).exit_code == 2
 
 
+@pytest.mark.slow
 def test_cli_plot_writes_png(config_path: str, tmp_path) -> None:
     png = tmp_path / "run.png"
     result = CliRunner().invoke(app, ["simulate", config_path, "--duration", "3", "--perturbation", "1e-6",

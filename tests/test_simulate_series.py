@@ -37,6 +37,7 @@ def step_rows(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[str], list
     return reader.fieldnames, rows, [json.loads(line) for line in out["jsonl"].splitlines()]
 
 
+@pytest.mark.slow
 def test_the_series_has_every_state_command_and_signal(step_rows) -> None:
     header, rows, lines = step_rows
     assert header == ["run", "t", "deviation", "u", "v", "w", "p", "q", "r", "Pi1", "Pi2", "Pi3", "P1", "P2", "P3",
@@ -48,6 +49,7 @@ def test_the_series_has_every_state_command_and_signal(step_rows) -> None:
         assert all(float(row[k]) == line[k] for k in header[1:])
 
 
+@pytest.mark.slow
 def test_velocities_are_the_momenta_through_the_mass_matrices(step_rows) -> None:
     _, rows, _ = step_rows
     inertia = mass_properties(load_config(AUTOPILOT).vehicle).inertia_matrix      # (Pi, P) = G (Omega, v)

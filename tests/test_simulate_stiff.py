@@ -41,6 +41,7 @@ def test_the_solver_follows_the_stiffness_of_the_spectrum() -> None:
     assert 18.91 * 2856.0 < STIFF_RATIO < 1950.66 * 2856.0
 
 
+@pytest.mark.slow
 def test_lsoda_agrees_with_dop853_on_the_stiff_loop(stiff_config: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """Over 2 s, where DOP853 can still afford the stiff mode, both solvers give the same run."""
     cfg = vehstab.parse_config(stiff_config)
@@ -82,6 +83,7 @@ def test_the_decay_window_keeps_above_the_integrators_floor() -> None:
         assert p * np.exp(-0.01242 * duration) >= DECAY_FLOOR_FACTOR * decay_rtol(p) * (1 - 1e-9)
 
 
+@pytest.mark.slow
 def test_a_tiny_perturbation_of_a_stable_loop_is_consistent() -> None:
     """--perturbation 1e-9 on the autopilot's cruise: the decay rate fitted at a fixed rtol
     1e-12 was -0.00991 1/s against -0.01242 (consistent: false); it now matches."""

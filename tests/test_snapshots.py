@@ -38,6 +38,7 @@ def assert_same_output(actual: str, expected: str, name: str, exact: bool = Fals
         assert_text_close(body_a, body_e, name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_snapshot(name: str, tmp_path: Path) -> None:
     expected = (SNAPSHOTS / name).read_text()

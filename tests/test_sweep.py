@@ -218,6 +218,7 @@ def test_extreme_inputs_are_rows_with_errors_not_crashes() -> None:
 
 # --------------------------------------------------------------------------- engines
 
+@pytest.mark.slow
 def test_dask_engine_equals_embedded_engine_on_a_local_cluster() -> None:
     grid = build_grid(load_config(TRIAXIAL), ["cg_offset=0,0.01,0.05", "speed=0:1.5:12"], "sway-slow")
     chunks = chunk_bounds(grid.size, 7)
@@ -235,6 +236,7 @@ def test_dask_engine_equals_embedded_engine_on_a_local_cluster() -> None:
         assert a.errors == b.errors
 
 
+@pytest.mark.slow
 def test_embedded_engine_imports_no_dask_xarray_or_matplotlib() -> None:
     code = ("import sys\nfrom typer.testing import CliRunner\nfrom vehstab.cli.app import app\n"
             f"r = CliRunner().invoke(app, ['sweep', {TRIAXIAL!r}, '-e', 'sway-slow', '--grid', 'speed=0:1:3', '-q'])\n"
@@ -345,6 +347,7 @@ def test_table_small_grid_and_summary_for_large(tmp_path: Path) -> None:
 
 # --------------------------------------------------------------------------- maps
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path, args", [
     (TRIAXIAL, ["-e", "sway-slow", "--grid", "speed=0:2:41"]),
     (TRIAXIAL, ["-e", "sway-slow", "--grid", "speed=0:2:30", "--grid", "cg_offset=0:0.1:25"]),
@@ -423,6 +426,7 @@ def test_build_grid_raises_config_error() -> None:
         build_grid(load_config(TRIAXIAL), ["foo=1,2"], "sway-slow")
 
 
+@pytest.mark.slow
 def test_bad_grid_via_subprocess() -> None:
     out = subprocess.run([sys.executable, "-m", "vehstab", "sweep", REMUS, "-e", "rest", "--grid", "speed=0:1:-4"],
                          capture_output=True, text=True, timeout=60)
@@ -462,6 +466,7 @@ def test_non_physical_points_are_named_in_rows_and_map_legend() -> None:
     assert "fix: an explicit inertia that includes m l^2 about b1 and b2" in legend
 
 
+@pytest.mark.slow
 def test_map_legend_fits_in_the_figure(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The non-physical label and the theorem summary are long; the legend (3 columns) must
     still lie inside the figure, not be clipped at its sides."""

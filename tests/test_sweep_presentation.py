@@ -122,6 +122,7 @@ def _map(specs: list[str], config: str, tmp_path: Path):
     return verdicts, fig.axes[0].get_title()
 
 
+@pytest.mark.slow
 def test_map_title_says_what_is_swept_and_the_legend_only_what_occurs(tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
     legend, title = _map(["control.gains.rudder.psi=0:0.1:6", "speed=0.2:1.5:6"], AUTOPILOT, tmp_path)

@@ -142,6 +142,7 @@ def test_ascii_tables_spell_units_in_words(width: str, monkeypatch: pytest.Monke
     assert not re.search(r"~\d|\do\b|[-+]8\b", out), out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", [
     ["boundary", "remus100_autopilot.yaml", "-e", "cruise-1.0", "--solve", "control.gains.rudder.psi", "--within", "0:10"],
     ["boundary", "rising_spinning.yaml", "-e", "rise-fast", "--solve", "spin", "--within", "0:100"],

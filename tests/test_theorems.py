@@ -50,6 +50,7 @@ signed = lambda lo, hi: st.tuples(log_uniform(lo, hi), st.sampled_from([-1.0, 1.
 
 # --------------------------------------------------------------------------- Theorem 1
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(radius=log_uniform(0.05, 5.0), ratio=log_uniform(0.2, 5.0), speed=signed(0.01, 10.0),
        spin=st.one_of(st.just(0.0), signed(1e-3, 30.0)))
@@ -109,6 +110,7 @@ def theorem2_conditions(mp, k: int, u: float) -> list[tuple[float, float]]:
     return [(mk, mj), (mgl, 0.0), (mgl, (1.0 / mk - 1.0 / m3) * pk**2)]
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(size=log_uniform(0.1, 10.0), ratios=st.tuples(log_uniform(0.2, 1.0), log_uniform(0.2, 1.0)),
        order=st.permutations([0, 1, 2]), cg=signed(0.002, 0.2), axis=st.sampled_from([0, 1]),
@@ -204,6 +206,7 @@ def test_theorem3_effective_inertia() -> None:
     np.testing.assert_allclose(1.0 / mp.inv_a[0, 0], i1 - ml**2 / m1, rtol=1e-14, atol=0)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(radius=log_uniform(0.05, 5.0), ratio=log_uniform(0.2, 5.0), cg=signed(0.002, 0.2),
        speed=signed(0.01, 5.0), spin=st.floats(-20.0, 20.0))
