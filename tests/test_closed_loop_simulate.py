@@ -97,6 +97,30 @@ def test_prepared_loop_is_the_physical_field_plus_the_law() -> None:
     np.testing.assert_allclose(batched[0][1], loop.rates(mu, np.zeros(k))[0], rtol=0, atol=1e-13)
 
 
+def test_the_heading_error_turns_the_short_way() -> None:
+    """Used to: a heading 350 deg past its set-point was a 350 deg error (the rudder hard
+    over the long way round).  The law and int_psi see the error wrapped to (-180, 180]:
+    350 deg past is 10 deg short, and a heading 10 deg off gives the same commands either
+    way it is written; near 0 the law is unchanged, so the linearisation is too."""
+    closed, mu_e, k = loop_at(AUTOPILOT, 1.0)
+    psi = closed.names.index("psi")
+    base = closed.values(mu_e[None, :], np.zeros((1, k)))
+    turned = base.copy()
+    turned[0, psi] += np.radians(350)
+    short = base.copy()
+    short[0, psi] -= np.radians(10)
+    np.testing.assert_allclose(closed.law(turned), closed.law(short), rtol=1e-12, atol=1e-15)
+    assert closed.law(short)[0, 0] == pytest.approx(0.8 * np.radians(10), rel=1e-12)   # K_psi x 10 deg, rudder
+    extra_t = np.zeros((1, k))
+    extra_t[0, closed.extra.index("psi")] = np.radians(350)
+    extra_s = np.zeros((1, k))
+    extra_s[0, closed.extra.index("psi")] = -np.radians(10)
+    i = closed.extra.index("int_psi")
+    rate_t = closed.rates(mu_e[None, :], extra_t)[1][0, i]
+    rate_s = closed.rates(mu_e[None, :], extra_s)[1][0, i]
+    assert rate_t == pytest.approx(rate_s, rel=1e-12) and rate_s == pytest.approx(-np.radians(10), rel=1e-12)
+
+
 def test_an_integrator_integrates_the_error_to_the_stepped_set_point() -> None:
     """With a heading step the integrator of psi integrates psi - (psi_e + step): the
     stepped motion (psi at its new set-point, every other state at the cruise) is an

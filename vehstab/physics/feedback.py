@@ -22,6 +22,13 @@ Array = NDArray[np.float64]
 
 # --------------------------------------------------------------------------- energy shaping
 
+
+def heading_error(error: Array) -> Array:
+    """A heading error (rad) wrapped to (-pi, pi]: a heading 350 deg past its set-point is
+    10 deg short of it, and the law turns the short way.  The identity near 0, so the
+    linearisation (and every margin) is unchanged."""
+    return np.pi - np.mod(np.pi - error, 2.0 * np.pi)
+
 def _mv(m: Array, x: Array) -> Array:
     """m x over the last axes: einsum on a batch of states, matmul on one (a simulation's
     call, where einsum's overhead doubles the cost; ``dynamics._mv`` says why)."""
@@ -243,11 +250,14 @@ class ClosedLoop:
             offset = np.zeros(len(signals))
         self.columns = np.array([_column(s, extra) for s in signals], dtype=np.intp)
         self.reference = np.asarray(setpoint.values, dtype=float) + offset
+        # The heading error is an angle: the law turns the short way ((-180, 180] deg).
+        self.headings = np.array([s == "psi" for s in signals], dtype=bool)
         self.gain = control.gain_matrix()
         self.limits = np.array([np.inf if a.limit is None else float(a.limit) for a in control.actuators])
         self.carried = tuple(s for s in extra if s in CARRIED)
         bases = [s[len(INTEGRAL_PREFIX):] for s in extra if s.startswith(INTEGRAL_PREFIX)]
         self.integrated = np.array([_column(b, extra) for b in bases], dtype=np.intp)
+        self.integrated_headings = np.array([b == "psi" for b in bases], dtype=bool)
         self.angles = bool({"phi", "theta"} & (set(signals) | set(bases)))
         at_rest = None
         if any(b not in signals and b in STATE_SIGNALS for b in bases):
@@ -298,6 +308,8 @@ class ClosedLoop:
         """The commands -G (y - y_e - offset) at signal ``values`` (``values``), clipped at
         the limits with ``saturate`` (None: the loop's own setting), (..., n_actuators)."""
         y = values[..., self.columns] - self.reference
+        if self.headings.any():
+            y = np.where(self.headings, heading_error(y), y)
         u = -(self.gain @ y[..., None])[..., 0]
         clip = self.saturate if saturate is None else saturate
         return np.minimum(np.maximum(u, -self.limits), self.limits) if clip else u
@@ -356,7 +368,9 @@ class ClosedLoop:
             psi_dot, z_dot = _carried(omega, v, mu[..., 6:9])
             parts.append(np.stack([{"psi": psi_dot, "z": z_dot}[c] for c in self.carried], axis=-1))
         if self.integrated.size:
-            parts.append(values[..., self.integrated] - self.integrated_reference)
+            error = values[..., self.integrated] - self.integrated_reference
+            parts.append(np.where(self.integrated_headings, heading_error(error), error)
+                         if self.integrated_headings.any() else error)
         parts += self._servo_rates(np.asarray(extra, dtype=float), u)
         lead = mu_dot.shape[:-1]
         extra_dot = np.concatenate([p if p.shape[:-1] == lead else np.broadcast_to(p, lead + p.shape[-1:])
