@@ -328,7 +328,8 @@ def test_the_servo_output_is_clipped_at_the_limit() -> None:
     assert applied[0] == pytest.approx(np.radians(30)) and applied[1] == loop.law(values)[1]
     heading = mu.copy()
     extra = np.zeros(k)
-    extra[list(control.extra_states).index("psi")] = -10.0       # a huge heading error: a command beyond the limit
+    extra[list(control.extra_states).index("psi")] = -3.0        # -172 deg (the law wraps the heading error to
+    #                                                               (-180, 180] deg): 0.8 x 3 rad, beyond the limit
     _, rates, command = loop.rates(heading, extra)
     assert command[0] == pytest.approx(np.radians(30))
     assert rates[control.servo_columns()[0]] == pytest.approx(10.0 * np.radians(30))
