@@ -391,3 +391,27 @@ def test_a_fin_area_threshold_is_a_divergence_of_sway() -> None:
     (t,) = _json.loads(res.stdout)["thresholds"]
     assert t["theorem"] == "zero-root-cruise-b1" and t["mechanism"] == "divergence"
     assert [m["label"] for m in t["colliding_modes"]] == ["sway"] and t["collision_frequency"] == 0.0
+
+
+def test_a_tolerance_band_at_a_degenerate_end_is_not_a_threshold() -> None:
+    """Used to: --solve speed on the autopilot reported first 1.2e-7 m/s (inconclusive ->
+    unstable), where the closed loop's growth rate, 0 at U = 0 (no fin force without flow),
+    passes its tolerance.  Now the first threshold is the useful one, 0.4614 m/s, and a note
+    says what the band at U = 0 is."""
+    res = runner.invoke(app, ["boundary", str(ROOT / "configs" / "remus100_autopilot.yaml"), "-e", "cruise-1.0",
+                              "--solve", "speed", "-f", "json"])
+    assert res.exit_code == 0, res.output
+    doc = _json.loads(res.stdout)
+    (t,) = doc["thresholds"]
+    assert (t["below"], t["above"]) == ("unstable", "asymptotically_stable")
+    assert t["value"] == pytest.approx(0.4613842, rel=1e-6)
+    (note,) = doc["notes"]
+    assert note.startswith("speed from 0 to 1.207e-07 m/s is inconclusive and then unstable, which is not a threshold")
+    # The band is the tolerance's: just past its end the growth rate is a few times it.
+    from vehstab.config import load_config
+    from vehstab.pipeline.analysis import classify
+
+    cfg = load_config(ROOT / "configs" / "remus100_autopilot.yaml")
+    batch = classify(cfg.vehicle, AxialMotion("c", 0, np.array([0.0, 2.4e-7])))
+    spectrum = batch.layers["closed_loop"].spectrum
+    assert spectrum.growth_rate[0] == 0.0 and spectrum.growth_rate[1] > spectrum.growth_tol[1]

@@ -27,6 +27,14 @@ def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, o
                          f"there; fix: {fix}")
         elif sides:
             notes.append(f"{label} on one side of {len(sides)} thresholds, so no verdict there; fix: {fix}")
+    for row, q in zip(rows, over.values if over is not None else [None]):
+        for band in getattr(row, "end_bands", []):
+            at = "" if q is None else f" at {over.name} = {q:g}"
+            notes.append(f"{param.name} from {band['end']:g} to {band['to']:.4g} {param.unit}{at} is inconclusive and "
+                         f"then {band['verdict']}, which is not a threshold: the growth rate is 0 at {param.name} = "
+                         f"{band['end']:g}, where the model degenerates (fins, for one, give no force without flow), "
+                         f"and passes its tolerance ({band['growth_tol']:.3g} 1/s) at {band['to']:.4g} {param.unit}; "
+                         f"read it as {band['verdict']} from {param.name} = {band['end']:g} on")
     if not any(lists):
         what = "verdict" if layer is None else f"{layer} verdict"
         notes.append(f"no {what} change of {param.name} in [{lo:g}, {hi:g}] {param.unit}"

@@ -62,7 +62,8 @@ from vehstab.stability.closed_form import ClosedFormResult, Condition
 from vehstab.stability.ideal.layer import TABLE as IDEAL_TABLE
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.layers import LAYERS
-from vehstab.stability.protocol import Layer
+from vehstab.pipeline.crossing import forced_mechanisms, without_end_bands
+from vehstab.stability.protocol import Layer, layer_growth
 from vehstab.stability.results import ERROR_LABELS, BatchAnalysis
 from vehstab.stability.verdicts import ERROR_CODE, Verdict
 
@@ -175,8 +176,10 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     found: list[tuple[int, int, int]] = [(row, i, j) for row in range(len(q_values))
                                          for i, j in brackets(codes[row], lay.table.inconclusive)]
     results: list[list[Threshold]] = [[] for _ in q_values]
+    growth = layer_growth(batch.layers[lay.name]).reshape(shape)
+    tol = batch.layers[lay.name].spectrum.growth_tol.reshape(shape)
     if not found:
-        return results
+        return without_end_bands(results, lay, codes, growth, tol, lo, hi)
     rows = np.array([f[0] for f in found])
     ia, ib = np.array([f[1] for f in found]), np.array([f[2] for f in found])
     a, b, q = grid[ia], grid[ib], q_values[rows]
@@ -241,7 +244,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     # How stability is lost: a Hamiltonian spectrum's collisions, or a forced one's crossing.
     delta = 0.1 * (hi - lo) / max(samples - 1, 1)
     mechanisms = (_mechanisms(evaluate, changes.value, q_values[changes.row], delta, lo, hi) if lay.hamiltonian
-                  else _forced_mechanisms(evaluate, lay, changes.value, q_values[changes.row], delta, lo, hi))
+                  else forced_mechanisms(evaluate, lay, changes.value, q_values[changes.row], delta, lo, hi))
     for k in range(len(changes.value)):
         cf, below, above = closed[k], changes.code_a[k], changes.code_b[k]
         results[changes.row[k]].append(Threshold(
@@ -251,7 +254,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
             theorem=tid[k], condition=condition[k], method=str(changes.method[k]),
             tolerance=float(changes.atol[k]), below_error=_error_label(below), above_error=_error_label(above),
             mechanism=mechanisms[k]))
-    return results
+    return without_end_bands(results, lay, codes, growth, tol, lo, hi)
 
 
 _REFINE_PASSES = 6
@@ -312,51 +315,6 @@ def _mechanisms(evaluate: Callable, values: Array, q: Array, delta: float, lo: f
         s = 0 if codes[1] == unstable else 1
         u = 1 - s if unstable in codes and codes[s] != unstable else None
         out.append(threshold_mechanism((sides[s], k), None if u is None else (sides[u], k)))
-    return out
-
-
-def _growing_mode(result: object, k: int) -> str | None:
-    """The name a forced layer gives the leading mode of point k: the closed loop's
-    ``mode`` (heading, depth, an integrator or a body mode), the dissipative layer's from
-    its ``mode_shares``."""
-    names = getattr(result, "mode", None)
-    if names is not None and isinstance(names[k], str):
-        return names[k]
-    shares = getattr(result, "mode_shares", None)
-    if shares is not None and np.all(np.isfinite(shares[k])):
-        from vehstab.stability.dissipative.layer import mode_name
-
-        return mode_name(shares[k])
-    return None
-
-
-def _forced_mechanisms(evaluate: Callable, lay: Layer, values: Array, q: Array, delta: float, lo: float,
-                       hi: float) -> list[dict | None]:
-    """How a forced spectrum (dissipative, closed loop) crosses at each threshold, from the
-    side point that is unstable (a tenth of a grid step away, inside [lo, hi]): its leading
-    eigenvalue real, a ``divergence`` (an eigenvalue through 0), or complex, a ``hopf`` pair
-    through the imaginary axis at its frequency; with the name of the mode that grows.
-    None where neither side is unstable (the change is between stable and inconclusive)."""
-    if not len(values):
-        return []
-    sides = [evaluate(np.maximum(values - delta, lo), q), evaluate(np.minimum(values + delta, hi), q)]
-    results = [side.layers.get(lay.name) for side in sides]
-    out: list[dict | None] = []
-    for k in range(len(values)):
-        side = next((s for s in (0, 1) if results[s] is not None and int(results[s].verdict[k]) == lay.table.unstable),
-                    None)
-        if side is None:
-            out.append(None)
-            continue
-        eig = results[side].spectrum.at(k)
-        lead = complex(eig[int(np.argmax(eig.real))]) if len(eig) else 0j
-        tol = float(results[side].spectrum.growth_tol[k])
-        hopf = abs(lead.imag) > max(tol, abs(lead.real))
-        label = _growing_mode(results[side], k)
-        out.append({"mechanism": "hopf" if hopf else "divergence",
-                    "modes": [] if label is None else [{"label": label, "energy_sign": None,
-                                                        "frequency": abs(lead.imag)}],
-                    "frequency": abs(lead.imag) if hopf else 0.0})
     return out
 
 
