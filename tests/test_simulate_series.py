@@ -87,3 +87,21 @@ def test_a_bad_output_is_refused_before_any_run(tmp_path: Path, name: str, says:
     config.write_text(Path(AUTOPILOT).read_text())
     res = _run(str(config), "-e", "cruise-1.0", "-o", str(config) if name == "{config}" else str(tmp_path / name))
     assert res.exit_code == 2 and says in res.output, res.output
+
+
+def test_the_peak_deviation_of_each_signal_is_the_series_own(step_rows, tmp_path: Path) -> None:
+    """Used to: only 'max amplification' of a scaled norm (13 for a well-behaved 10 deg
+    heading step).  Now each signal's largest |x(t) - x_e|, in SI in the JSON, the same as
+    the time series shows.  A step run is measured from where it settles: the cruise's
+    velocities (u = 1 m/s, the rest 0) at the new heading, 10 deg from the start."""
+    _, rows, _ = step_rows
+    res = _run(AUTOPILOT, "-e", "cruise-1.0", "--step", "psi=10deg", "--duration", "5", "-f", "json")
+    assert res.exit_code == 0, res.output
+    (run,) = json.loads(res.stdout)["runs"]
+    peaks = run["peak_deviation"]
+    assert list(peaks) == ["u", "v", "w", "p", "q", "r", "psi", "z", "int_psi", "int_z"]
+    steady = {"u": 1.0, "psi": np.radians(10)}
+    for name in ("u", "v", "w", "p", "q", "r", "psi"):
+        series = max(abs(float(r[name]) - steady.get(name, 0.0)) for r in rows)
+        assert peaks[name] == pytest.approx(series, rel=1e-9, abs=1e-15), name
+    assert peaks["psi"] == pytest.approx(np.radians(10), rel=1e-12)         # the start, 10 deg from the new heading

@@ -41,7 +41,10 @@ def write_simulation_table(document: dict[str, Any], stream: IO[str]) -> None:
         t.add_row("consistent", f"{mark}: {r['consistency_note']}")
         t.add_row("growth rate: spectral, fitted",
                   f"{_g(r['spectral_growth_rate'])} 1/s, {_g(r['fitted_growth_rate'])} 1/s")
-        t.add_row("max amplification", _g(r["max_amplification"]))
+        peaks = _peaks(r.get("peak_deviation") or {})
+        if peaks:
+            t.add_row("peak deviation", peaks)
+        t.add_row("max amplification", f"{_g(r['max_amplification'])} (of the scaled deviation)")
         if "thrust" in r:
             t.add_row("holding thrust, torque", f"({', '.join(_g(x) for x in r['thrust'])}) N, "
                                                 f"({', '.join(_g(x) for x in r['torque'])}) N m (body-fixed)")
@@ -66,6 +69,35 @@ def write_simulation_table(document: dict[str, Any], stream: IO[str]) -> None:
         if r["notes"]:
             t.add_row("notes", "\n".join(f"• {n}" for n in r["notes"]))
         console.print(t)
+
+
+# How each signal's peak deviation is shown: its unit, and the factor from SI.
+_SHOWN = {"u": ("m/s", 1.0), "v": ("m/s", 1.0), "w": ("m/s", 1.0), "p": ("deg/s", 57.29577951308232),
+          "q": ("deg/s", 57.29577951308232), "r": ("deg/s", 57.29577951308232), "psi": ("deg", 57.29577951308232),
+          "z": ("m", 1.0)}
+
+
+def _shown(name: str) -> tuple[str, float]:
+    """The unit a signal's deviation is shown in, and its factor from SI: an integral's is
+    its signal's times s, a servo's a deflection (deg) or its rate (deg/s)."""
+    if name.startswith("int_"):
+        unit, factor = _shown(name[4:])
+        return f"{unit} s", factor
+    if name.startswith("servo_"):
+        return ("deg/s", _SHOWN["p"][1]) if name.endswith("_rate") else ("deg", _SHOWN["psi"][1])
+    return _SHOWN.get(name, ("", 1.0))
+
+
+def _peaks(peaks: dict[str, float]) -> str:
+    """The peak |x(t) - x_e| of each velocity and extra state, in its own unit, those above
+    1e-12 of the largest velocity one (the rest are round-off of a decoupled plane)."""
+    scale = max((v for k, v in peaks.items() if k in "uvwpqr"), default=0.0)
+    parts = []
+    for name, value in peaks.items():
+        unit, factor = _shown(name)
+        if value > 1e-12 * scale:
+            parts.append(f"{name} {_g(value * factor, '.3g')}{' ' + unit if unit else ''}")
+    return ", ".join(parts)
 
 
 def _closed_loop_rows(t: Any, loop: dict[str, Any]) -> None:

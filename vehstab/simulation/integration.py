@@ -102,5 +102,7 @@ def integrate(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, durati
         state = np.vstack([state, sol.y_events[0][0]])
     deviation = np.linalg.norm((state - mu_e) / scales, axis=-1)
     omega, v = dynamics.velocities(mp, state[:, :6])
+    omega_e, v_e = dynamics.velocities(mp, mu_e[None, :6])
+    steady = np.concatenate([v_e[0], omega_e[0], mu_e])
     return Trajectory(time=time, state=state, deviation=deviation, stopped_early=sol.status == 1, integrator=why,
-                      velocity=np.concatenate([v, omega], axis=-1))
+                      velocity=np.concatenate([v, omega], axis=-1), steady=steady)

@@ -25,7 +25,8 @@ class Trajectory:
     """Samples of one run: times (s), states (SI, (K, n)) and scaled deviations (K,);
     ``integrator``, the note that says why a stiff loop was not integrated by DOP853 ("" when
     it was); and ``velocity`` (K, 6), the body velocities (u, v, w) in m/s and (p, q, r) in
-    rad/s of each sample (SNAME order), which the momenta in ``state`` determine."""
+    rad/s of each sample (SNAME order), which the momenta in ``state`` determine; ``steady``
+    the steady motion's (u, v, w, p, q, r) followed by its state (SI), extra states included."""
 
     time: Array
     state: Array
@@ -33,6 +34,20 @@ class Trajectory:
     stopped_early: bool
     integrator: str = ""
     velocity: Array | None = None
+    steady: Array | None = None
+
+    def peak_deviation(self, extra_names: tuple[str, ...] | list[str] = ()) -> dict[str, float]:
+        """The largest |x(t) - x_e| over the run of each body velocity (u, v, w in m/s, p, q, r
+        in rad/s) and of each extra state named in ``extra_names`` (the trajectory's last
+        columns, SI), x_e the steady motion the run was measured from."""
+        if self.velocity is None or self.steady is None:
+            return {}
+        out = {name: float(np.max(np.abs(self.velocity[:, k] - self.steady[k]))) for k, name in
+               enumerate(("u", "v", "w", "p", "q", "r"))}
+        n = self.state.shape[1] - len(extra_names)
+        for k, name in enumerate(extra_names):
+            out[name] = float(np.max(np.abs(self.state[:, n + k] - self.steady[6 + n + k])))
+        return out
 
 
 @dataclass(frozen=True)
@@ -111,6 +126,9 @@ class SimulationResult:
             "duration": self.duration, "final_time": self.final_time, "stopped_early": self.stopped_early,
             "perturbation": self.perturbation, "on_level_set": self.on_level_set, "seed": self.seed,
             "initial_deviation": self.initial_deviation, "deviation_scale": self.deviation_scale,
+            "peak_deviation": self.trajectory.peak_deviation(
+                (self.closed_loop.summary.get("extra_states") or []) if self.closed_loop is not None else [])
+            if self.trajectory is not None else {},
         }, "", notes)
         if self.layer != "ideal":
             out["layer"] = self.layer
