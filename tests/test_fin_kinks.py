@@ -256,3 +256,31 @@ def test_the_closed_loop_has_no_linearisation_at_a_kink_either() -> None:
         assert by_name[name].dissipative["nondifferentiable"]["terms"]
         assert loop["verdict"] == "inconclusive" and loop["nondifferentiable"] is True
         assert loop["notes"][0].startswith("inconclusive: the forces are not differentiable at this motion")
+
+
+def test_linearize_refuses_a_motion_at_a_fins_kink(tmp_path) -> None:
+    """Used to: linearize exported matrices (exit 0, no flag) for a sway of the autopilot's
+    REMUS at u = 0, where the fins' lift -k |u| (v + x r) has no derivative in u and analyze
+    says there is no linearisation.  Now exit 2, naming the term; the same ModelError
+    from the Python API; and a motion off the kink still exports."""
+    from pathlib import Path
+
+    import yaml
+    from typer.testing import CliRunner
+
+    from vehstab.cli.app import app
+    from vehstab.config import load_config
+    from vehstab.errors import ModelError
+    from vehstab.pipeline.linearize import linear_system
+
+    source = Path(__file__).resolve().parent.parent / "configs" / "remus100_autopilot.yaml"
+    tree = yaml.safe_load(source.read_text())
+    tree["equilibria"] = [{"name": "sway", "axis": "b2", "speed": 0.3}, {"name": "cruise", "axis": "b1", "speed": 1.0}]
+    path = tmp_path / "sway.yaml"
+    path.write_text(yaml.safe_dump(tree))
+    res = CliRunner().invoke(app, ["linearize", str(path), "-e", "sway"])
+    assert res.exit_code == 2 and "not differentiable" in res.output and "rudder fin's lift" in res.output, res.output
+    cfg = load_config(path)
+    with pytest.raises(ModelError, match="no linearisation to export"):
+        linear_system(cfg.vehicle, cfg.motions[0])
+    assert CliRunner().invoke(app, ["linearize", str(path), "-e", "cruise"]).exit_code == 0

@@ -33,7 +33,7 @@ from vehstab.errors import ModelError
 from vehstab.physics import dynamics
 from vehstab.physics.control import Control, signal_unit
 from vehstab.physics.feedback import attitude, state_signal_jacobian
-from vehstab.physics.forces import VELOCITY_NAMES
+from vehstab.physics.forces import VELOCITY_NAMES, kinks
 from vehstab.physics.vehicle import Vehicle
 from vehstab.physics.control import servo_state_names
 from vehstab.pipeline.analysis import build_points
@@ -117,7 +117,8 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
     Raises
     ------
     ModelError
-        A batched vehicle or motion, or a motion that has no verdict (its error).
+        A batched vehicle or motion, a motion that has no verdict (its error), or one where
+        the forces are not differentiable (a fin at u = 0 with cross-flow: no linearisation).
     """
     if vehicle.batch_shape() != ():
         raise ModelError(f"linearize takes a single vehicle (got batch shape {vehicle.batch_shape()})")
@@ -135,6 +136,12 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
         mu[:, 6:9] = [0.0, 0.0, 1.0]
     rho = np.array([float(vehicle.fluid_density)])
     velocities = points_nu(points)
+    if vehicle.hydrodynamics is not None:
+        kinked, terms = kinks(vehicle.hydrodynamics, rho, velocities)
+        if kinked[0]:
+            raise ModelError(f"{motion.name}: the forces are not differentiable at this motion "
+                             f"({'; '.join(term for term, _, mask in terms if np.any(mask))}), so it has no "
+                             "linearisation to export; analyze gives its one-sided ones and the verdict they decide")
     model = linear_model(points.mp, mu, control, vehicle.hydrodynamics, rho, velocities)
     z = model.tangent()[0]                                           # (s, m): x_mu = Z zeta
     s = z.shape[0]
