@@ -74,9 +74,8 @@ def write_csv(doc: dict[str, Any], stream: Any) -> None:
 
 def write_table(doc: dict[str, Any], stream: Any) -> None:
     from rich.table import Table
-    from rich.text import Text
 
-    from vehstab.output.console import console_width, table_console
+    from vehstab.output.console import column_extents, console_width, print_bullets, table_console, words
     from vehstab.output.table import VERDICT_STYLE
 
     p = doc["parameter"]
@@ -101,29 +100,34 @@ def write_table(doc: dict[str, Any], stream: Any) -> None:
     # so that the threshold and its verdicts keep their width on a narrow terminal.
     columns = ["threshold", "below → above"] + [c for c in ("closed form", "difference", "condition", "mechanism")
                                                   if any(row[c] != "—" for row in body)]
-    words = [w for row in body for w in Text.from_markup(row["below → above"]).plain.split()]
-    if over:
-        t.add_column(f"{over['name']} ({over['unit']})", justify="right", no_wrap=True)
-    for col in columns:
-        numeric = col in ("threshold", "closed form", "difference")
-        t.add_column(col, justify="right" if numeric else "left", no_wrap=numeric,
-                     min_width=max(map(len, words), default=None) if col == "below → above" else None)
-    for row in body:
-        t.add_row(*([row["q"]] if over else []), *(row[c] for c in columns))
-    if _narrowest(body, columns, over is not None) > console.width:
+    names = (["q"] if over else []) + columns
+    headers = {"q": f"{over['name']} ({over['unit']})" if over else "", **{c: c for c in columns}}
+    spelled = words(console)
+    extents = column_extents([(spelled(headers[n]), n not in NUMBER_COLUMNS) for n in names],
+                             [[spelled(row[n]) for n in names] for row in body])
+    if sum(lo for lo, _ in extents) + 3 * len(extents) + 1 > console.width:
         # Too narrow for the table without cutting a number or a verdict: a block per threshold.
-        from vehstab.output.console import print_bullets
-
         console.print(title)
         for row in body:
             head = (f"{over['name']} = {row['q']}: " if over else "") + f"threshold {row['threshold']}"
             print_bullets(console, head, [f"{c}: {row[c]}" for c in columns[1:]])
-        for note in doc["notes"]:
-            console.print(f"note: {note}")
-        return
-    console.print(t)
+    else:
+        if over:
+            t.add_column(headers["q"], justify="right", no_wrap=True)
+        verdict_words = max(lo for (lo, _), n in zip(extents, names) if n == "below → above")
+        for col in columns:
+            numeric = col in NUMBER_COLUMNS
+            t.add_column(col, justify="right" if numeric else "left", no_wrap=numeric,
+                         min_width=verdict_words if col == "below → above" else None)
+        for row in body:
+            t.add_row(*([row["q"]] if over else []), *(row[c] for c in columns))
+        console.print(t)
     for note in doc["notes"]:
         console.print(f"note: {note}")
+
+
+# The boundary table's columns that hold one number each, never wrapped.
+NUMBER_COLUMNS = ("q", "threshold", "closed form", "difference")
 
 
 def mechanism_text(th: dict[str, Any]) -> str:
@@ -141,21 +145,6 @@ def mechanism_text(th: dict[str, Any]) -> str:
     if name == "hamiltonian_hopf":
         return f"{name}: {modes} at {th['collision_frequency']:.4g} rad/s"
     return f"{name}: {modes}" if modes else name
-
-
-def _narrowest(body: list[dict[str, str]], columns: list[str], over: bool) -> int:
-    """The width of the table at its narrowest without cutting a word: each column at its
-    longest cell (a number) or its longest word (text), plus rich's borders and padding."""
-    from rich.cells import cell_len
-    from rich.text import Text
-
-    names = (["q"] if over else []) + columns
-    widths = []
-    for name in names:
-        texts = [Text.from_markup(row[name]).plain for row in body] + [name]
-        whole = name in ("q", "threshold", "closed form", "difference")
-        widths.append(max(cell_len(x) if whole else max(map(cell_len, x.split() or [""])) for x in texts))
-    return sum(widths) + 3 * len(widths) + 1
 
 
 def write_json(doc: dict[str, Any], stream: Any) -> None:

@@ -14,7 +14,9 @@ import os
 from typing import IO, Any, Callable
 
 from rich.console import Console, RenderHook
+from rich.cells import cell_len
 from rich.table import Table
+from rich.text import Text
 
 ASCII_WORDS = {"±": "+/-", "°": " deg", "∞": "inf", "→": "->", "←": "<-", "≥": ">=", "≤": "<=", "≠": "!=",
                "²": "^2", "³": "^3", "√": "sqrt", "×": "x", "−": "-", "–": "-", "—": "-", "…": "..."}
@@ -88,6 +90,20 @@ def table_console(stream: IO[str], width: int | None, **options: Any) -> Console
     if not _is_utf(stream):
         console.push_render_hook(_AsciiTables())
     return console
+
+
+def column_extents(columns: list[tuple[str, bool]] | tuple[tuple[str, bool], ...],
+                   rows: list[list[str]]) -> list[tuple[int, int]]:
+    """(narrowest, natural) width of each column of a table, from its (header, wraps) and its
+    rows of cells (rich markup): a wrapping column can go down to its longest word, a no-wrap
+    one not below its widest line.  A table fits ``width`` without cutting a word where the
+    narrowest widths, plus 3 per column and 1 for rich's borders and padding, do."""
+    out = []
+    for k, (header, wrap) in enumerate(columns):
+        lines = [line for text in (header, *(row[k] for row in rows)) for line in Text.from_markup(text).plain.split("\n")]
+        natural = max(cell_len(x) for x in lines)
+        out.append((max(cell_len(w) for line in lines for w in line.split() or [""]) if wrap else natural, natural))
+    return out
 
 
 def print_bullets(console: Console, heading: str, items: list[str]) -> None:

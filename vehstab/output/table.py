@@ -5,11 +5,9 @@ from __future__ import annotations
 from typing import IO, Any, Callable
 
 from rich.console import Console
-from rich.cells import cell_len
 from rich.table import Table
-from rich.text import Text
 
-from vehstab.output.console import console_width, print_bullets, table_console, words
+from vehstab.output.console import column_extents, console_width, print_bullets, table_console, words
 from vehstab.output.margins_table import print_margins
 
 VERDICT_STYLE = {
@@ -182,7 +180,7 @@ def results_table(results: list[dict[str, Any]], with_notes: bool = True,
     t = Table(title="Steady motions", title_justify="left", show_lines=True)
     columns, rows = _layout(results, layout, short_form=not with_notes)
     for k, (col, wraps) in enumerate(columns):
-        numeric = layout == "wide" and ("growth" in col or "margin" in col) or "margin" in col
+        numeric = "margin" in col or (layout == "wide" and "growth" in col)
         kw = {"no_wrap": True, **({"justify": "right"} if numeric else {})} if not wraps else {}
         t.add_column(col, **kw, **({"width": widths[k]} if widths else {}))
     if with_notes:
@@ -206,19 +204,11 @@ def print_notes(console: Console, results: list[dict[str, Any]], closed_form: bo
 
 def _extents(results: list[dict[str, Any]], short_form: bool = True, layout: str = "wide",
              spelled: Callable[[str], str] = str) -> list[tuple[int, int]]:
-    """(narrowest, natural) width of each column of ``results_table(with_notes=False,
-    layout=layout)``, its text ``spelled`` as the console will print it: a wrapping column
-    can go down to its longest word, a no-wrap one not below its widest line."""
+    """``console.column_extents`` of ``results_table(with_notes=False, layout=layout)``, its
+    text ``spelled`` as the console will print it."""
     columns, rows = _layout(results, layout, short_form)
-    columns = tuple((spelled(h), wrap) for h, wrap in columns)
-    rows = [[spelled(cell) for cell in cells] for cells in rows]
-    headers, wraps = zip(*columns)
-    out = []
-    for wrap, texts in zip(wraps, zip(headers, *rows)):
-        lines = [line for text in texts for line in Text.from_markup(text).plain.split("\n")]
-        natural = max(cell_len(x) for x in lines)
-        out.append((max(cell_len(w) for line in lines for w in line.split()) if wrap else natural, natural))
-    return out
+    return column_extents([(spelled(h), wrap) for h, wrap in columns],
+                          [[spelled(cell) for cell in cells] for cells in rows])
 
 
 def _column_widths(results: list[dict[str, Any]], width: int, layout: str = "wide",
