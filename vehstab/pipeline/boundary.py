@@ -242,10 +242,10 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
         changes.value = np.where(near_zero & (lo <= 0.0) & (0.0 <= hi), 0.0, changes.value)
     closed, condition, tid = _closed_forms(closed_form, changes, forms)
     # How stability is lost: a Hamiltonian spectrum's collisions, or a forced one's crossing.
-    delta = 0.1 * (hi - lo) / max(samples - 1, 1)
-    mechanisms = (_mechanisms(evaluate, changes.value, q_values[changes.row], delta, lo, hi) if lay.hamiltonian
-                  else forced_mechanisms(evaluate, lay, changes.value, q_values[changes.row], delta, lo, hi))
-    for k in range(len(changes.value)):
+    n = len(changes.value)
+    sides = _side_points(evaluate, changes.value, q_values[changes.row], 0.1 * (hi - lo) / max(samples - 1, 1), lo, hi)
+    mechanisms = _mechanisms(sides, n) if lay.hamiltonian else forced_mechanisms(sides, lay, n)
+    for k in range(n):
         cf, below, above = closed[k], changes.code_a[k], changes.code_b[k]
         results[changes.row[k]].append(Threshold(
             value=float(changes.value[k]), below=_verdict(below, lay), above=_verdict(above, lay),
@@ -298,16 +298,24 @@ def _hidden_band(evaluate: Callable, lay: Layer, q: Array, a: Array, b: Array, c
     return ((status[:n] >= 0) & (status[:n] != code_a)) | ((status[n:] >= 0) & (status[n:] != code_b))
 
 
-def _mechanisms(evaluate: Callable, values: Array, q: Array, delta: float, lo: float, hi: float) -> list[dict]:
-    """How each threshold is crossed (``stability.modes.mechanism.threshold_mechanism``), from the modes at
-    a tenth of a grid step on either side of it (one batched call per side), kept inside
-    [lo, hi]: at a threshold on an end of the interval the end itself is that side."""
+def _side_points(evaluate: Callable, values: Array, q: Array, delta: float, lo: float,
+                 hi: float) -> list[BatchAnalysis]:
+    """The classifications at a tenth of a grid step below and above each threshold (one
+    batched call per side), kept inside [lo, hi]: at a threshold on an end of the interval
+    the end itself is that side.  How each threshold is crossed is read from them."""
+    if not len(values):
+        return []
+    return [evaluate(np.maximum(values - delta, lo), q), evaluate(np.minimum(values + delta, hi), q)]
+
+
+def _mechanisms(sides: list[BatchAnalysis], n: int) -> list[dict]:
+    """How each of the n thresholds is crossed in the ideal fluid
+    (``stability.modes.mechanism.threshold_mechanism``), from the modes on its two sides."""
     from vehstab.stability.modes.mechanism import threshold_mechanism
 
-    sides = [evaluate(np.maximum(values - delta, lo), q), evaluate(np.minimum(values + delta, hi), q)]
     unstable = IDEAL_TABLE.unstable
     out = []
-    for k in range(len(values)):
+    for k in range(n):
         codes = [int(side.verdict[k]) for side in sides]
         if ERROR_CODE in codes:
             out.append(threshold_mechanism(None, None))

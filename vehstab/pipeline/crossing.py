@@ -11,7 +11,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -78,19 +78,16 @@ def growing_mode(result: object, k: int) -> str | None:
     return None
 
 
-def forced_mechanisms(evaluate: Callable, lay: Layer, values: Array, q: Array, delta: float, lo: float,
-                       hi: float) -> list[dict | None]:
-    """How a forced spectrum (dissipative, closed loop) crosses at each threshold, from the
-    side point that is unstable (a tenth of a grid step away, inside [lo, hi]): its leading
-    eigenvalue real, a ``divergence`` (an eigenvalue through 0), or complex, a ``hopf`` pair
-    through the imaginary axis at its frequency; with the name of the mode that grows.
-    None where neither side is unstable (the change is between stable and inconclusive)."""
-    if not len(values):
-        return []
-    sides = [evaluate(np.maximum(values - delta, lo), q), evaluate(np.minimum(values + delta, hi), q)]
+def forced_mechanisms(sides: list[Any], lay: Layer, n: int) -> list[dict | None]:
+    """How a forced spectrum (dissipative, closed loop) crosses at each of the n thresholds,
+    from the side point that is unstable (``sides``: the classifications just below and just
+    above each, ``boundary._side_points``): its leading eigenvalue real, a ``divergence`` (an
+    eigenvalue through 0), or complex, a ``hopf`` pair through the imaginary axis at its
+    frequency; with the name of the mode that grows.  None where neither side is unstable
+    (the change is between stable and inconclusive)."""
     results = [side.layers.get(lay.name) for side in sides]
     out: list[dict | None] = []
-    for k in range(len(values)):
+    for k in range(n):
         side = next((s for s in (0, 1) if results[s] is not None and int(results[s].verdict[k]) == lay.table.unstable),
                     None)
         if side is None:
