@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from typing import IO, Any
+
+from vehstab.physics.control import signal_unit
+from vehstab.physics.forces import VELOCITY_NAMES
 
 
 def simulation_document(vehicle: dict[str, Any], runs: list[dict[str, Any]], notes: tuple[str, ...],
@@ -41,7 +45,7 @@ def write_simulation_table(document: dict[str, Any], stream: IO[str]) -> None:
         t.add_row("consistent", f"{mark}: {r['consistency_note']}")
         t.add_row("growth rate: spectral, fitted",
                   f"{_g(r['spectral_growth_rate'])} 1/s, {_g(r['fitted_growth_rate'])} 1/s")
-        peaks = _peaks(r.get("peak_deviation") or {})
+        peaks = _peaks(r.get("peak_deviation") or {}, (r.get("closed_loop") or {}).get("extra_state_units") or {})
         if peaks:
             t.add_row("peak deviation", peaks)
         t.add_row("max amplification", f"{_g(r['max_amplification'])} (of the scaled deviation)")
@@ -71,32 +75,19 @@ def write_simulation_table(document: dict[str, Any], stream: IO[str]) -> None:
         console.print(t)
 
 
-# How each signal's peak deviation is shown: its unit, and the factor from SI.
-_SHOWN = {"u": ("m/s", 1.0), "v": ("m/s", 1.0), "w": ("m/s", 1.0), "p": ("deg/s", 57.29577951308232),
-          "q": ("deg/s", 57.29577951308232), "r": ("deg/s", 57.29577951308232), "psi": ("deg", 57.29577951308232),
-          "z": ("m", 1.0)}
-
-
-def _shown(name: str) -> tuple[str, float]:
-    """The unit a signal's deviation is shown in, and its factor from SI: an integral's is
-    its signal's times s, a servo's a deflection (deg) or its rate (deg/s)."""
-    if name.startswith("int_"):
-        unit, factor = _shown(name[4:])
-        return f"{unit} s", factor
-    if name.startswith("servo_"):
-        return ("deg/s", _SHOWN["p"][1]) if name.endswith("_rate") else ("deg", _SHOWN["psi"][1])
-    return _SHOWN.get(name, ("", 1.0))
-
-
-def _peaks(peaks: dict[str, float]) -> str:
-    """The peak |x(t) - x_e| of each velocity and extra state, in its own unit, those above
-    1e-12 of the largest velocity one (the rest are round-off of a decoupled plane)."""
-    scale = max((v for k, v in peaks.items() if k in "uvwpqr"), default=0.0)
+def _peaks(peaks: dict[str, float], units: dict[str, str]) -> str:
+    """The peak |x(t) - x_e| of each velocity and extra state (``units``: the extra states'
+    SI units), angles in deg, those above 1e-12 of the largest velocity one (the rest are
+    round-off of a decoupled plane)."""
+    units = {**{name: signal_unit(name) for name in VELOCITY_NAMES}, **units}
+    scale = max((peaks.get(name, 0.0) for name in VELOCITY_NAMES), default=0.0)
     parts = []
     for name, value in peaks.items():
-        unit, factor = _shown(name)
+        unit = units.get(name, "")
+        if "rad" in unit:
+            unit, value = unit.replace("rad", "deg"), math.degrees(value)
         if value > 1e-12 * scale:
-            parts.append(f"{name} {_g(value * factor, '.3g')}{' ' + unit if unit else ''}")
+            parts.append(f"{name} {_g(value, '.3g')}{' ' + unit if unit else ''}")
     return ", ".join(parts)
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from vehstab.errors import ConfigError
 from vehstab.output.atomic import atomic_path, open_output
-from vehstab.physics.control import is_signal, signal_unit
+from vehstab.physics.control import signal_unit
 from vehstab.simulation.result import SimulationResult
 
 Column = tuple[str, str, np.ndarray]
@@ -56,9 +56,8 @@ def series_columns(run: SimulationResult) -> list[Column]:
         cols += [(f"{name}{i + 1}", unit, traj.state[:, 3 * block + i]) for i in range(3)]
     loop = run.closed_loop
     if loop is not None:
-        extra = loop.summary.get("extra_states") or []
-        cols += [(name, signal_unit(name) if is_signal(name) else "", traj.state[:, n + k])
-                 for k, name in enumerate(extra)]
+        extra, units = loop.summary.get("extra_states") or [], loop.summary.get("extra_state_units") or {}
+        cols += [(name, units.get(name, ""), traj.state[:, n + k]) for k, name in enumerate(extra)]
         for k, (name, kind, _) in enumerate(loop.actuators):
             unit = "rad" if kind == "fin" else "1"
             if loop.commands is not None:

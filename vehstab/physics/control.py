@@ -296,6 +296,17 @@ class Control:
         gain drives (one that no gain drives has no command, and its servo stays at rest)."""
         return tuple(a for a in self.controlled if self.actuators[a].servo is not None)
 
+    def extra_state_units(self) -> dict[str, str]:
+        """The SI unit of each of ``extra_states``: a signal's for psi, z and the integrators
+        (``signal_unit``); a servo's deflection in rad (a torque actuator's in its unit of
+        command, 1), its rate per s."""
+        units = {name: signal_unit(name) for name in self.extra_states if is_signal(name)}
+        for a in self.servos:
+            act = self.actuators[a]
+            base = "rad" if act.fin is not None else "1"
+            units.update(zip(servo_state_names(act.name, act.servo.order), (base, f"{base}/s")))
+        return units
+
     def servo_columns(self) -> dict[int, int]:
         """Actuator index -> the place of its servo's deflection in ``extra_states`` (its rate,
         for a second-order servo, is next)."""

@@ -35,7 +35,6 @@ from vehstab.physics.control import Control, signal_unit
 from vehstab.physics.feedback import attitude, state_signal_jacobian
 from vehstab.physics.forces import VELOCITY_NAMES, kinks
 from vehstab.physics.vehicle import Vehicle
-from vehstab.physics.control import servo_state_names
 from vehstab.pipeline.analysis import build_points
 from vehstab.stability.closed_loop.model import linear_model, model_dim
 from vehstab.stability.dissipative.smoothness import points_nu
@@ -99,17 +98,6 @@ class LinearSystem:
                           outputs=self.outputs or None, name=self.name.replace(".", "_"))   # '.' is not allowed
 
 
-def _servo_units(control: Control) -> dict[str, str]:
-    """The servos' states' units: a deflection in rad (1 for a torque actuator's command), a rate per s."""
-    out = {}
-    for a in control.servos:
-        act = control.actuators[a]
-        base = "rad" if act.fin is not None else "1"
-        for name, unit in zip(servo_state_names(act.name, act.servo.order), (base, f"{base}/s")):
-            out[name] = unit
-    return out
-
-
 def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
                   tolerances: Tolerances | None = None) -> LinearSystem:
     """The linear model of one (unbatched) steady motion (module docstring).
@@ -160,8 +148,8 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
     c = model.c[0] @ z @ inverse
     states = list(VELOCITY_NAMES) + (["phi", "theta"] if n == 9 else []) + list(model.extra)
     inputs = [act.name for act in control.actuators]
-    servo_units = _servo_units(control)
-    units = {name: servo_units[name] if name in servo_units else signal_unit(name) for name in states}
+    extra_units = control.extra_state_units()
+    units = {name: extra_units[name] if name in extra_units else signal_unit(name) for name in states}
     units.update({act.name: "rad" if act.fin is not None else "1" for act in control.actuators})
     gain = model.gains[0] @ c if control.actuators else None
     steady = _steady_state(mu[0], velocities[0], len(states))

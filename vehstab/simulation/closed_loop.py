@@ -57,8 +57,8 @@ from vehstab.simulation.forced import (forced_consistency, forced_fit, forced_pl
 from vehstab.simulation.perturbed import Run, conservative_run, perturbed_run, run_result
 from vehstab.simulation.result import ClosedLoopRun, SimulationResult
 from vehstab.simulation.settings import MAX_DURATION_FROUDE
-from vehstab.simulation.steps import (check_step_resolution, check_steps, display, display_unit,  # noqa: F401
-                                      step_duration, step_signals, step_summary, step_target)
+from vehstab.simulation.steps import (check_step_resolution, check_steps, display, display_unit, step_duration,
+                                      step_summary, step_target)
 from vehstab.simulation.defaults import default_perturbation
 from vehstab.stability.closed_loop.layer import ClosedLoopResult, loop_states
 from vehstab.stability.closed_loop.model import extra_scales, linear_model
@@ -220,6 +220,7 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
     rows, applied, demand, torque = command_summary(closed, loop.control, traj.time, traj.state, loop.n)
     summary = {"verdict": loop.verdict, "case": "conservative" if bool(layer.conservative[0]) else "forced",
                "extra_states": list(loop.control.extra_states),
+               "extra_state_units": loop.control.extra_state_units(),
                "energy": "H_c = H + V + W" if bool(layer.conservative[0]) and shaping is not None else "H",
                "hamiltonian_drift": extra.get("hamiltonian_drift"), "commands": rows,
                "shaping_torque_peak": torque, "steps": extra.get("steps", [])}
