@@ -191,7 +191,7 @@ def direct_run(vehicle, speed: float, steps: dict, duration: float, samples: int
 def test_a_heading_step_settles_on_the_new_heading_with_integral_action() -> None:
     """psi steps by 10 deg at 1 m/s: psi settles on 10 deg (int_psi drives the error to 0),
     the rudder never reaches its 30 deg limit, and the vertical plane stays put."""
-    from vehstab.simulation.closed_loop import step_summary
+    from vehstab.simulation.steps import step_summary
 
     step = np.radians(10)
     closed, traj, values, rows = direct_run(AUTOPILOT, 1.0, {"psi": step}, 120.0)
@@ -210,7 +210,7 @@ def test_a_heading_step_settles_on_the_new_heading_with_integral_action() -> Non
 def test_a_large_heading_step_saturates_the_rudder_at_its_limit() -> None:
     """psi steps by 90 deg: the law asks 0.8 x 90 = 72 deg of rudder, the simulation
     clips it at the 30 deg limit for a while, and the heading still settles on 90 deg."""
-    from vehstab.simulation.closed_loop import step_summary
+    from vehstab.simulation.steps import step_summary
 
     step = np.radians(90)
     closed, traj, values, rows = direct_run(AUTOPILOT, 1.0, {"psi": step}, 120.0, samples=24000)
@@ -230,7 +230,7 @@ def test_without_integral_action_a_step_leaves_a_steady_offset() -> None:
     """A pitch step of 2 deg on the autopilot at 1 m/s: theta has no integrator, and the
     depth loop (with int_z) brings the vehicle back level, so theta settles at an offset of
     about the whole step.  Reported as a steady offset, and consistent."""
-    from vehstab.simulation.closed_loop import step_summary
+    from vehstab.simulation.steps import step_summary
 
     step = np.radians(2)
     closed, traj, values, _ = direct_run(AUTOPILOT, 1.0, {"theta": step}, 600.0, samples=6000)
@@ -428,7 +428,7 @@ def test_a_signal_that_comes_back_has_no_overshoot() -> None:
     closed-form responses: 1 - e^-t (1 + t), no overshoot; 1 - e^(-t/2) cos t, whose peak is at
     tan t = -1/2, t* = pi - atan(1/2), overshooting by e^(-t*/2) 2/sqrt(5) = 23.44 %; and a
     pulse that returns to 0."""
-    from vehstab.simulation.closed_loop import step_summary
+    from vehstab.simulation.steps import step_summary
 
     t = np.linspace(0.0, 40.0, 40001)
     plain, _, _ = step_summary("z", t, 1.0 - np.exp(-t) * (1.0 + t), 1.0, 1.0, True, {})

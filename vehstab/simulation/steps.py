@@ -220,8 +220,6 @@ def step_summary(name: str, time: Array, response: Array, target: float, step: f
                            f"integral action on {name} a proportional loop leaves one (not an inconsistency)")
 
 
-
-
 def step_duration(target: StepTarget, verdict: str, eig: NDArray[np.complex128], sigma: float, zero_tol: float,
                    tau: float, relative: float) -> tuple[float, str]:
     """STEP_EFOLDS e-folds of the slowest mode the stepped signals show, for an
