@@ -18,7 +18,7 @@ ones (tests/test_api.py).
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Iterator, Sequence, overload
+from typing import Any, Callable, Iterator, Sequence, overload
 
 import numpy as np
 
@@ -110,6 +110,19 @@ def _take(value: Any, trailing: int, index: slice | int) -> Any:
     return picked.item() if picked.ndim == 0 else picked
 
 
+def _map_vehicle(vehicle: Vehicle, field: Callable[[Any, int], Any], hydro: Callable[[Any], Any],
+                 control: Callable[[Any], Any]) -> Vehicle:
+    """``vehicle`` with ``field(value, trailing)`` applied to each array field of
+    ``VEHICLE_FIELDS``, ``hydro`` to its hydrodynamics and ``control`` to its control."""
+    fields: dict[str, Any] = {name: field(getattr(vehicle, name), trailing)
+                              for name, trailing in VEHICLE_FIELDS.items() if getattr(vehicle, name) is not None}
+    if vehicle.hydrodynamics is not None:
+        fields["hydrodynamics"] = hydro(vehicle.hydrodynamics)
+    if vehicle.control is not None:
+        fields["control"] = control(vehicle.control)
+    return dataclasses.replace(vehicle, **fields)
+
+
 @dataclasses.dataclass(frozen=True)
 class FlatBatch:
     """A vehicle and a motion broadcast together and flattened (C order) to ``size``
@@ -128,15 +141,11 @@ class FlatBatch:
         """Broadcast once: the blocks then cost no copies (a ValueError where the
         shapes do not broadcast)."""
         shape = batch_shape(vehicle, motion)
-        fields: dict[str, Any] = {name: _flat(getattr(vehicle, name), shape, trailing)
-                                  for name, trailing in VEHICLE_FIELDS.items() if getattr(vehicle, name) is not None}
-        if vehicle.hydrodynamics is not None:
-            fields["hydrodynamics"] = broadcast_hydro(vehicle.hydrodynamics, shape)
-        if vehicle.control is not None:
-            fields["control"] = broadcast_control(vehicle.control, shape)
+        flat = _map_vehicle(vehicle, lambda value, trailing: _flat(value, shape, trailing),
+                            lambda hydro: broadcast_hydro(hydro, shape), lambda control: broadcast_control(control, shape))
         trailing = 1 if motion.family in VECTOR_FAMILIES else 0
         params = {key: _flat(value, shape, trailing) for key, value in motion.parameters().items()}
-        return cls(tuple(shape), dataclasses.replace(vehicle, **fields), dataclasses.replace(motion, **params))
+        return cls(tuple(shape), flat, dataclasses.replace(motion, **params))
 
     def take(self, start: int, stop: int) -> tuple[Vehicle, Any]:
         """The vehicle and motion of points ``start..stop-1``."""
@@ -144,14 +153,8 @@ class FlatBatch:
 
     def vehicle_at(self, index: slice | int) -> Vehicle:
         """The vehicle of a block (a slice) or of one point (an int: scalar fields)."""
-        vehicle = self.vehicle
-        fields: dict[str, Any] = {name: _take(getattr(vehicle, name), trailing, index)
-                                  for name, trailing in VEHICLE_FIELDS.items() if getattr(vehicle, name) is not None}
-        if vehicle.hydrodynamics is not None:
-            fields["hydrodynamics"] = take_hydro(vehicle.hydrodynamics, index)
-        if vehicle.control is not None:
-            fields["control"] = take_control(vehicle.control, index)
-        return dataclasses.replace(vehicle, **fields)
+        return _map_vehicle(self.vehicle, lambda value, trailing: _take(value, trailing, index),
+                            lambda hydro: take_hydro(hydro, index), lambda control: take_control(control, index))
 
     def motion_at(self, index: slice | int) -> Any:
         trailing = 1 if self.motion.family in VECTOR_FAMILIES else 0
