@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from vehstab.config.added_mass import parse_added_mass
-from vehstab.config.checker import Checker
+from vehstab.config.checker import Checker, join_path
 from vehstab.config.control import parse_control
 from vehstab.config.control_checks import check_control_motions
 from vehstab.config.hydro import parse_hydrodynamics
@@ -41,7 +41,7 @@ from vehstab.physics.vehicle import Vehicle
 __all__ = ["VehicleConfig", "load_config", "parse_config", "default_motions", "MOTION_PARSERS",
            "MASS_TOLERANCE", "SEMIAXIS_RANGE", "DENSITY_RANGE", "GRAVITY_RANGE"]
 TOP_KEYS = ("name", "fluid_density", "gravity", "semiaxes", "mass", "cg_offset",
-            "inertia", "hydrodynamics", "added_mass", "control", "equilibria")
+            "inertia", "hydrodynamics", "added_mass", "control", "equilibria", "uncertainty")
 
 
 @dataclass(frozen=True)
@@ -68,6 +68,7 @@ class VehicleConfig:
     source: str
     notes: tuple[str, ...]
     displaced_mass: float
+    uncertainty: tuple[tuple[str, str, int | None, int | None], ...] = ()
 
 
 def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
@@ -128,7 +129,25 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
         _check_motions(vehicle, motions, chk)
     if control is not None:
         check_control_motions(vehicle, motions, chk, defaults="equilibria" not in tree)
-    return VehicleConfig(vehicle, motions, source, tuple(notes), displaced)
+    uncertainty = _parse_uncertainty(tree["uncertainty"], chk) if "uncertainty" in tree else ()
+    return VehicleConfig(vehicle, motions, source, tuple(notes), displaced, uncertainty)
+
+
+def _parse_uncertainty(tree: Any, chk: Checker) -> tuple[tuple[str, str, int | None, int | None], ...]:
+    """``uncertainty: {PARAM: SPEC}`` as (name, spec, line, column): the specs need the motion
+    to be checked (``robust.spec``, which refuses them at these positions); here only their
+    shape is."""
+    expected = "a mapping PARAM: SPEC, e.g. {hydrodynamics.fins.0.area: ±25%} (SPEC: LOW:HIGH, ±P% or N(MEAN,SD))"
+    if not isinstance(tree, dict) or not tree:
+        raise chk.fail("uncertainty", "must be a non-empty mapping", expected)
+    out = []
+    for name, spec in tree.items():
+        path = join_path("uncertainty", str(name))
+        if not isinstance(spec, str):
+            raise chk.fail(path, "must be a text spec (quote it)", "LOW:HIGH, ±P% or N(MEAN,SD), e.g. '0.8:1.2'")
+        mark = getattr(chk.nodes.get(path), "start_mark", None)
+        out.append((str(name), spec, mark.line + 1 if mark else None, mark.column + 1 if mark else None))
+    return tuple(out)
 
 
 def _parse_motions(tree: dict[str, Any], chk: Checker, cg: float, notes: list[str],

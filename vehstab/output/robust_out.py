@@ -1,0 +1,64 @@
+"""The ``vehstab robust`` table and JSON, from ``RobustResult.to_dict()`` (docs/json.md)."""
+
+from __future__ import annotations
+
+from typing import IO, Any
+
+from vehstab.output.json_out import dumps
+
+
+def _num(x: Any, fmt: str = ".4g") -> str:
+    return "-" if x is None else format(x, fmt)
+
+
+def robust_table(doc: dict[str, Any]) -> str:
+    """Plain text: the box, the verdict probabilities, the worst case, the sensitivities, the outcome."""
+    lines = [f"{doc['equilibrium']}: {doc['layer']} verdict over {doc['samples']['count']:,} scrambled Sobol samples "
+             f"(seed {doc['samples']['seed']})"]
+    if doc["samples"]["count"] != doc["samples"]["requested"]:
+        lines.append(f"note: {doc['samples']['requested']:,} samples rounded up to {doc['samples']['count']:,}, "
+                     "a power of 2 (Sobol points are balanced only then)")
+    lines.append("")
+    lines.append("uncertain parameters")
+    for u in doc["uncertain"]:
+        dist = (f"uniform [{u['low']:.6g}, {u['high']:.6g}]" if u["distribution"] == "uniform" else
+                f"normal({u['mean']:.6g}, {u['sd']:.6g}) cut to [{u['low']:.6g}, {u['high']:.6g}]")
+        lines.append(f"  {u['name']:<40} {dist} {u['unit']} (nominal {u['nominal']:.6g})")
+    lines += ["", f"  {'verdict':<24}{'samples':>10}{'P':>10}   95 % interval (as if independent)"]
+    for word, p in doc["probabilities"].items():
+        if p["count"] or word != "error":
+            lo, hi = p["interval"]
+            lines.append(f"  {word:<24}{p['count']:>10,}{p['probability']:>10.4f}   [{lo:.4f}, {hi:.4f}]")
+    lines.append("")
+    for title, key in (("nominal", "nominal"), ("worst sample", "worst_sample"), ("worst case", "worst_case")):
+        point = doc[key]
+        lines.append(f"{title}: {point['verdict'] or 'error'}, growth rate {_num(point['growth_rate'])} 1/s")
+        for name, value in point["parameters"].items():
+            lines.append(f"  {name} = {value:.10g}")
+        for loop, m in point["loops"].items():
+            lines.append(f"  {loop} loop: gain margin {_num(m['gain_margin_db'], '.3g')} dB, phase margin "
+                         f"{_num(m['phase_margin_deg'], '.4g')} deg, disk margin {_num(m['disk_margin'], '.3g')}")
+    search = doc["worst_case"]["search"]
+    lines.append(f"  (local search: {search['evaluations']:,} points in {search['rounds']} rounds from the "
+                 f"{search['starts']} worst samples)")
+    for loop, m in doc["worst_margins"].items():
+        lines.append(f"smallest margins of the {loop} loop over the samples: gain "
+                     f"{_num(m['gain_margin_db']['value'], '.3g')} dB (sample {m['gain_margin_db']['sample']}), phase "
+                     f"{_num(m['phase_margin_deg']['value'], '.4g')} deg (sample {m['phase_margin_deg']['sample']})")
+    sens = doc["sensitivities"]
+    lines += ["", "sensitivity of the growth rate at the nominal point (exact, from the deciding mode's eigenvectors)"]
+    if sens["not_differentiated"]:
+        lines.append(f"  not differentiated: {sens['not_differentiated']}")
+    lines.append(f"  {'parameter':<40}{'d growth/dp':>14}{'x range (1/s)':>15}{'tornado low':>13}{'high (1/s)':>12}")
+    bars = {b["parameter"]: b for b in doc["tornado"]}
+    rows = {r["parameter"]: r for r in sens["parameters"]}
+    for name in bars:                                   # tornado order: largest swing first
+        r, b = rows[name], bars[name]
+        lines.append(f"  {name:<40}{_num(r['derivative'], '.4g'):>14}{_num(r['range_effect'], '.4g'):>15}"
+                     f"{_num(b['growth_rate_low'], '.4g'):>13}{_num(b['growth_rate_high'], '.4g'):>12}")
+    lines += ["", doc["outcome"]]
+    return "\n".join(lines) + "\n"
+
+
+def write_robust(doc: dict[str, Any], form: str, stream: IO[str]) -> None:
+    stream.write(dumps(doc) + "\n" if form == "json" else robust_table(doc))
