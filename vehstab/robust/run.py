@@ -68,6 +68,7 @@ class Samples:
     codes: NDArray[np.int8]
     growth: Array
     margins: dict[str, Array]
+    first_error: str | None = None
 
 
 def run_samples(points: SobolPoints, layer: Layer, tol: Tolerances, engine: Any = None,
@@ -82,6 +83,9 @@ def run_samples(points: SobolPoints, layer: Layer, tol: Tolerances, engine: Any 
         out.growth[chunk.start:chunk.stop] = chunk.columns[layer.growth_column]
         for c in columns:
             out.margins[c][chunk.start:chunk.stop] = chunk.columns[c]
+        if chunk.errors and out.first_error is None:
+            k = min(chunk.errors)
+            out.first_error = f"sample {chunk.start + k}: {chunk.errors[k]}"
         if advance is not None:
             advance(len(chunk))
     return out
@@ -184,9 +188,15 @@ class RobustResult:
             where = ", ".join(f"{k} = {v:.6g}" for k, v in self.worst.values.items())
             return (f"counterexample: {self.worst.verdict} at {where} (growth rate {self.worst.growth:.4g} 1/s, "
                     f"re-analysed); {self.unstable_count:,} of {n:,} samples unstable")
+        failed = int(np.count_nonzero(self.samples.codes == ERROR_CODE))
+        inconclusive = n - self.stable_count - failed
+        why = f" (the first: {self.samples.first_error})" if failed and self.samples.first_error else ""
+        if self.stable_count == 0:
+            return (f"no verdict of stability: of {n:,} samples, {inconclusive:,} inconclusive and {failed:,} failed"
+                    f"{why}; no unstable one found")
         p = lower_bound(self.stable_count, n)
-        other = n - self.stable_count
-        rest = f"; {other:,} samples inconclusive or failed" if other else ""
+        rest = "".join([f"; {inconclusive:,} samples inconclusive" if inconclusive else "",
+                        f"; {failed:,} samples failed{why}" if failed else ""])
         return (f"no instability found in {n:,} samples and a local search from the {starts} worst; P(stable) >= "
                 f"{p:.4f} at 95 % (one-sided Clopper-Pearson, as if the samples were independent){rest}. "
                 "Evidence, not a proof.")

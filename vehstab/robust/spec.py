@@ -226,7 +226,7 @@ def build_box(cfg: VehicleConfig, motion: object, options: Sequence[str]) -> Unc
             f"--uncertain {axis.spec!r}: {axis.name!r} is already uncertain ({twin.spec!r}){why}; expected each "
             "parameter once"))
     except ConfigError as exc:          # the corners of the box are a grid's: say box, not grid
-        raise ConfigError(exc.message.replace("the grid", "the uncertainty box").replace(
-            "a grid without", "a box without").replace("on the grid", "in the box"), source=exc.source,
+        raise ConfigError(exc.message.replace("on the grid", "in the box").replace("the grid", "the uncertainty box")
+                          .replace("a grid without", "a box without"), source=exc.source,
             line=exc.line, column=exc.column, key_path=exc.key_path) from None
     return UncertaintyBox(tuple(entries))
