@@ -32,7 +32,7 @@ CORE = ("vehstab.physics", "vehstab.stability", "vehstab.report", "vehstab.pipel
 # objects and needs nothing above the physics.
 RANKS = {"vehstab.errors": 0, "vehstab.version": 0, "vehstab.physics": 1, "vehstab.stability": 2, "vehstab.config": 3,
          "vehstab.report": 3, "vehstab.pipeline": 4, "vehstab.analysis": 4, "vehstab.simulation": 5,
-         "vehstab.sweep": 6, "vehstab.output": 7, "vehstab.api": 8, "vehstab.cli": 9, "vehstab.__main__": 10,
+         "vehstab.sweep": 6, "vehstab.robust": 6, "vehstab.output": 7, "vehstab.api": 8, "vehstab.cli": 9, "vehstab.__main__": 10,
          "vehstab": 10}
 STABILITY_RANKS = {"vehstab.stability.modes": 1, "vehstab.stability.ideal": 2, "vehstab.stability.dissipative": 2,
                    "vehstab.stability.closed_loop": 3, "vehstab.stability.layers": 4}

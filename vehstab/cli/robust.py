@@ -118,6 +118,7 @@ def robust(
         from vehstab.output.robust_out import write_robust
 
         write_robust(doc, fmt.value, sys.stdout)
+        sys.stdout.flush()                                   # the data before the summary line
         if plot:
             from vehstab.output.robust_plot import plot_robust
 

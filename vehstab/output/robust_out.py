@@ -8,7 +8,7 @@ from vehstab.output.json_out import dumps
 
 
 def _num(x: Any, fmt: str = ".4g") -> str:
-    return "-" if x is None else format(x, fmt)
+    return "-" if x is None else format(x + 0.0, fmt)           # + 0.0: no "-0"
 
 
 def robust_table(doc: dict[str, Any]) -> str:

@@ -116,25 +116,30 @@ class PointAnalysis:
                 "error": self.error, "loops": self.loops}
 
 
-def reanalyse(vehicle: Any, motion: Any, box: UncertaintyBox, values: Array, layer: Layer) -> PointAnalysis:
-    """``analyze``'s numbers at one parameter vector (the general path, not the fast one)."""
-    v, m = apply_parameters(vehicle, motion, {n: np.asarray(x) for n, x in zip(box.names, values)})
+def reanalyse(vehicle: Any, motion: Any, box: UncertaintyBox, values: Array, layer: Layer) -> list[PointAnalysis]:
+    """``analyze``'s numbers at each parameter vector of ``values`` (k, d), in one batch of the
+    general path (not the fast one)."""
+    values = np.atleast_2d(values)
+    v, m = apply_parameters(vehicle, motion, {n: values[:, j] for j, n in enumerate(box.names)})
     with np.errstate(all="ignore"):
         batch = analysis.classify(v, m)
     result = batch.layers[layer.name]
-    code = int(result.verdict[0])
-    loops = {}
-    for name in loop_names(vehicle, layer):
-        lm = result.margins.get(name)
-        if lm is None:
-            continue
-        lo, up = float(lm.gain_lower[0]), float(lm.gain_upper[0])
-        loops[name] = {"gain_margin_lower": lo, "gain_margin_upper": up,
-                       "gain_margin_db": float(gain_margin_db(np.array([lo]), np.array([up]))[0]),
-                       "phase_margin_deg": float(lm.phase_margin[0]), "disk_margin": float(lm.disk_alpha[0])}
-    verdict = None if code == ERROR_CODE else layer.table.verdict(code).value
-    return PointAnalysis({n: float(x) for n, x in zip(box.names, values)}, verdict, float(result.growth_rate[0]),
-                         batch.error(0), loops)
+    out = []
+    for i in range(len(values)):
+        code = int(result.verdict[i])
+        loops = {}
+        for name in loop_names(vehicle, layer):
+            lm = result.margins.get(name)
+            if lm is None:
+                continue
+            lo, up = float(lm.gain_lower[i]), float(lm.gain_upper[i])
+            loops[name] = {"gain_margin_lower": lo, "gain_margin_upper": up,
+                           "gain_margin_db": float(gain_margin_db(np.array([lo]), np.array([up]))[0]),
+                           "phase_margin_deg": float(lm.phase_margin[i]), "disk_margin": float(lm.disk_alpha[i])}
+        verdict = None if code == ERROR_CODE else layer.table.verdict(code).value
+        out.append(PointAnalysis({n: float(x) for n, x in zip(box.names, values[i])}, verdict,
+                                 float(result.growth_rate[i]), batch.error(i), loops))
+    return out
 
 
 @dataclass
@@ -265,11 +270,10 @@ def robust_analysis(vehicle: Any, motion: Any, box: UncertaintyBox, layer: Layer
     span = np.where(box.upper > box.lower, box.upper - box.lower, 1.0)
     starts = np.clip((start_values - box.lower) / span, 0.0, 1.0)
     search = local_search(vehicle, motion, box, layer, tol, starts, g[order])
-    worst = reanalyse(vehicle, motion, box, search.values, layer)
-    worst_sample = reanalyse(vehicle, motion, box, start_values[0], layer)
+    worst, worst_sample, nominal = reanalyse(vehicle, motion, box, np.array([search.values, start_values[0],
+                                                                             box.nominal]), layer)
     if search.growth <= g[order[0]]:                           # the search found nothing worse
         worst = worst_sample
-    nominal = reanalyse(vehicle, motion, box, box.nominal, layer)
     sens = growth_sensitivity(vehicle, motion, box, layer)
     loops = loop_names(vehicle, layer)
     columns = [f"{name}_{kind}" for name in loops for kind in MARGIN_KINDS]

@@ -2,11 +2,14 @@
 
 Samples alone miss a small unstable corner of a box.  From each of the ``starts`` worst
 samples, a compass search (Kolda, Lewis and Torczon, SIAM Review 45, 2003) climbs the
-chosen layer's growth rate in box coordinates x in [0, 1]^d: it tries x ± s e_k for every
-parameter k (clipped to the box, so corners are reached), moves to the best point that
-raises the growth rate by more than ``improve_atol``, and halves s when none does, until
-s < ``MIN_STEP`` or ``MAX_ROUNDS`` rounds.  Each round's candidates of every start are one
-batch of ``sweep.engine.run_chunk``: the same classify as the samples.  Points that fail
+chosen layer's growth rate in box coordinates x in [0, 1]^d: it tries x ± s e_k and
+x ± (s/2) e_k for every parameter k (clipped to the box, so corners are reached), moves to
+the best point that raises the growth rate by more than ``improve_atol`` (keeping the step
+that found it), and divides s by 4 when none does, until s < ``MIN_STEP`` or
+``MAX_ROUNDS`` rounds.  Each round's candidates of every start are one batch of
+``sweep.engine.run_chunk``: the same classify as the samples.  (Trying two steps at once
+halves the rounds; a classify call costs some 30 ms whatever its size, so rounds, not
+points, are what the search spends.)  Points that fail
 count as -inf.  The search is local and bounded: it finds a worse point near a bad sample,
 not a proof that none is worse.
 """
@@ -61,7 +64,8 @@ def local_search(vehicle: object, motion: object, box: UncertaintyBox, layer: La
     x = np.array(starts, dtype=float)
     f = np.array(start_growth, dtype=float)
     d = box.dimension
-    directions = np.concatenate([np.eye(d), -np.eye(d)])
+    directions = np.concatenate([np.eye(d), -np.eye(d), np.eye(d) / 2, -np.eye(d) / 2])
+    m = len(directions)
     step = np.full(len(x), FIRST_STEP)
     finite = f[np.isfinite(f)]
     improve_atol = 1e-9 * max(float(np.max(np.abs(finite))) if finite.size else 0.0, 1e-6)
@@ -73,14 +77,15 @@ def local_search(vehicle: object, motion: object, box: UncertaintyBox, layer: La
         rounds += 1
         cand = np.clip(x[active, None, :] + step[active, None, None] * directions[None], 0.0, 1.0)
         values = box.to_box(cand.reshape(-1, d))
-        fc = growth_of(evaluate(vehicle, motion, box, values, tol), layer).reshape(len(active), 2 * d)
+        fc = growth_of(evaluate(vehicle, motion, box, values, tol), layer).reshape(len(active), m)
         evaluations += values.shape[0]
         best = np.argmax(fc, axis=1)                         # the first of equals: deterministic
         gain = fc[np.arange(len(active)), best]
         moved = gain > f[active] + improve_atol
         x[active[moved]] = cand[moved, best[moved]]
         f[active[moved]] = gain[moved]
-        step[active[~moved]] /= 2
+        step[active[moved & (best >= 2 * d)]] /= 2           # the half step found it: keep that one
+        step[active[~moved]] /= 4
     k = int(np.argmax(f))
     return SearchResult(x[k], box.to_box(x[k][None])[0], float(f[k]), float(np.max(start_growth)),
                         evaluations, rounds)

@@ -1,6 +1,6 @@
 """First-order sensitivities at the nominal point, and the tornado of the box's ranges.
 
-Growth rate (docs/physics.md, "Real loops": eigenvalue sensitivity).  For the forced layers
+Growth rate (docs/physics.md, "Uncertainty and sensitivities").  For the forced layers
 the verdict is decided by the spectrum of the restricted linear model A (the layers' own,
 ``pipeline.linearize.linear_system``: the tangent space of |Gamma| = 1, so no structural
 zero can be the deciding mode).  For the deciding eigenvalue lambda (largest real part; of
