@@ -77,7 +77,7 @@ def robust(
       vehstab robust configs/remus100_finned.yaml -e cruise-1.0 -u hydrodynamics.fins.0.lift_slope=±25%
       -u hydrodynamics.fins.1.lift_slope=±25% -u 'hydrodynamics.derivatives.X_u|u|=±25%'
 
-      vehstab robust configs/remus100_autopilot.yaml -e cruise-1.0 -u control.gains.rudder.psi=N(1.5,0.2)
+      vehstab robust configs/remus100_autopilot.yaml -e cruise-1.0 -u 'control.gains.rudder.psi=N(0.8,0.1)'
       --samples 65536 --workers 2 -f json --fail-on unstable
     """
 

@@ -41,5 +41,9 @@ def plot_robust(doc: dict[str, Any], growth: np.ndarray, path: str) -> None:
     right.set_ylabel("samples")
     right.set_title(f"{doc['samples']['count']:,} samples, {doc['layer']} layer")
     right.legend(fontsize=8)
+    from matplotlib.ticker import MaxNLocator
+
+    for ax in (left, right):
+        ax.xaxis.set_major_locator(MaxNLocator(5))
     fig.savefig(path, dpi=110)
     plt.close(fig)
