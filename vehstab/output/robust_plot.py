@@ -45,5 +45,12 @@ def plot_robust(doc: dict[str, Any], growth: np.ndarray, path: str) -> None:
 
     for ax in (left, right):
         ax.xaxis.set_major_locator(MaxNLocator(5))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    import os
+
+    from vehstab.output.atomic import atomic_path
+
+    try:
+        with atomic_path(path, "--plot") as tmp:
+            fig.savefig(tmp, format=os.path.splitext(path)[1].lower().lstrip(".") or "png", dpi=110)
+    finally:
+        plt.close(fig)

@@ -15,7 +15,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -281,7 +280,3 @@ def robust_analysis(vehicle: Any, motion: Any, box: UncertaintyBox, layer: Layer
     bars = tornado(vehicle, motion, box, layer, tol)
     return RobustResult(motion.name, layer.name, box, samples, seed, requested or count, nominal, worst,
                         worst_sample, search, sens, margins, bars, layer.table.words, loops)
-
-
-def finite(x: float) -> bool:
-    return x is not None and math.isfinite(x)

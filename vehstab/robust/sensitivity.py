@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.errors import ModelError
 from vehstab.pipeline.linearize import linear_system
 from vehstab.robust.search import evaluate, growth_of
 from vehstab.robust.spec import UncertaintyBox
@@ -92,22 +93,27 @@ def growth_sensitivity(vehicle: Any, motion: Any, box: UncertaintyBox, layer: La
     """d growth / dp at the nominal point for every uncertain parameter (module docstring)."""
     d = box.dimension
     steps = np.array([_step(box, k) for k in range(d)])
-    if layer.hamiltonian:
-        why = ("the ideal fluid's spectrum is Hamiltonian (lambda with -lambda), so its growth rate is not "
-               "differentiable where the motion is stable; see the tornado")
+    conservative = (layer.name == "closed_loop" and vehicle.hydrodynamics is None
+                    and not vehicle.control.gains)          # the shaped loop is Lie-Poisson too
+    if layer.hamiltonian or conservative:
+        why = ("the spectrum is Hamiltonian (lambda with -lambda), so the growth rate is not differentiable "
+               "where the motion is stable; see the tornado")
         return Sensitivity(np.full(d, np.nan), complex(np.nan), why, steps)
     p0 = box.nominal
-    lam, v, w, why = deciding_mode(restricted_matrix(vehicle, motion, box.names, p0, layer))
     out = np.full(d, np.nan)
-    if why is None:
-        denominator = np.vdot(w, v)
-        for k in range(d):
-            up, down = p0.copy(), p0.copy()
-            up[k] += steps[k]
-            down[k] -= steps[k]
-            da = (restricted_matrix(vehicle, motion, box.names, up, layer)
-                  - restricted_matrix(vehicle, motion, box.names, down, layer)) / (2 * steps[k])
-            out[k] = float((np.vdot(w, da @ v) / denominator).real)
+    try:
+        lam, v, w, why = deciding_mode(restricted_matrix(vehicle, motion, box.names, p0, layer))
+        if why is None:
+            denominator = np.vdot(w, v)
+            for k in range(d):
+                up, down = p0.copy(), p0.copy()
+                up[k] += steps[k]
+                down[k] -= steps[k]
+                da = (restricted_matrix(vehicle, motion, box.names, up, layer)
+                      - restricted_matrix(vehicle, motion, box.names, down, layer)) / (2 * steps[k])
+                out[k] = float((np.vdot(w, da @ v) / denominator).real)
+    except ModelError as exc:          # no linearisation there (a fin's kink at u = 0, a point that fails)
+        return Sensitivity(out, complex(np.nan), f"no linear model at the nominal point or beside it: {exc}", steps)
     return Sensitivity(out, lam, why, steps)
 
 
