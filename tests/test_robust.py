@@ -160,3 +160,33 @@ def test_a_repeated_deciding_eigenvalue_is_said() -> None:
     assert lam == 0.5 and why is not None and "repeated" in why
     lam, v, w, why = deciding_mode(np.array([[0.0, 1.0], [-4.0, -0.2]]))
     assert why is None and lam.imag > 0 and lam.real == pytest.approx(-0.1)
+
+
+def test_margin_search_finds_a_smaller_margin_that_analyze_confirms() -> None:
+    """The autopilot's rudder loop over a gain box: the search ends at a phase and a gain
+    margin no larger than the samples' smallest, and ``analyze`` of a config carrying those
+    gains gives the same margins (its closed_loop block, the independent route)."""
+    import math
+
+    import vehstab
+
+    specs = ["control.gains.rudder.psi=±50%", "control.gains.rudder.r=±50%"]
+    cfg = parse_config(AUTOPILOT, "ap.yaml")
+    motion = select_motion(cfg, "cruise-1.0")
+    result = robust_analysis(cfg.vehicle, motion, build_box(cfg, motion, specs), CLOSED, 32, seed=1)
+    margins = result.worst_margins()["rudder"]
+    for key in ("gain_margin_db", "phase_margin_deg"):
+        found = margins[key]["search"]
+        assert found["value"] <= margins[key]["value"] + 1e-12, key
+        psi, r = found["parameters"]["control.gains.rudder.psi"], found["parameters"]["control.gains.rudder.r"]
+        text = AUTOPILOT.replace("rudder: {psi: 0.8, r: 4,", f"rudder: {{psi: {psi!r}, r: {r!r},")
+        again = parse_config(text, "worst.yaml")
+        block = vehstab.analyze(again.vehicle, [select_motion(again, "cruise-1.0")])[0].closed_loop
+        loop = next(m for m in block["margins"] if m["actuator"] == "rudder")
+        if key == "phase_margin_deg":
+            assert loop["phase_margin"] == pytest.approx(found["value"], rel=1e-9)
+        else:
+            lower, upper = loop["gain_margin"]["lower"], loop["gain_margin"]["upper"]
+            db = min(20 * math.log10(upper) if upper else math.inf, -20 * math.log10(lower) if lower else math.inf)
+            assert db == pytest.approx(found["value"], rel=1e-9)
+    assert margins["gain_margin_db"]["search"]["value"] < margins["gain_margin_db"]["value"] - 0.1   # it did move

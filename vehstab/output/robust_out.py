@@ -42,9 +42,18 @@ def robust_table(doc: dict[str, Any]) -> str:
     lines.append(f"  (local search: {search['evaluations']:,} points in {search['rounds']} rounds from the "
                  f"{search['starts']} worst samples)")
     for loop, m in doc["worst_margins"].items():
-        lines.append(f"smallest margins of the {loop} loop over the samples: gain "
-                     f"{_num(m['gain_margin_db']['value'], '.3g')} dB (sample {m['gain_margin_db']['sample']}), phase "
-                     f"{_num(m['phase_margin_deg']['value'], '.4g')} deg (sample {m['phase_margin_deg']['sample']})")
+        for key, what, unit in (("gain_margin_db", "gain margin", "dB"), ("phase_margin_deg", "phase margin", "deg")):
+            entry = m[key]
+            if entry["value"] is None:
+                lines.append(f"smallest {what} of the {loop} loop: none in any sample (the loop has no such margin)")
+                continue
+            line = (f"smallest {what} of the {loop} loop: {entry['value']:.4g} {unit} in the samples (sample "
+                    f"{entry['sample']})")
+            found = entry["search"]
+            if found is not None and found["value"] is not None:
+                where = ", ".join(f"{k} = {v:.6g}" for k, v in found["parameters"].items())
+                line += f", {found['value']:.4g} {unit} after the search (re-analysed), at {where}"
+            lines.append(line)
     sens = doc["sensitivities"]
     lines += ["", "sensitivity of the growth rate at the nominal point (exact, from the deciding mode's eigenvectors)"]
     if sens["not_differentiated"]:

@@ -98,6 +98,39 @@ def gain_margin_db(lower: Array, upper: Array) -> Array:
     return np.fmin(up, down)
 
 
+def margin_values(columns: dict[str, Array], name: str) -> dict[str, Array]:
+    """Loop ``name``'s smaller gain margin (dB) and its phase margin (deg) from margin columns."""
+    return {"gain_margin_db": gain_margin_db(columns[f"{name}_gain_margin_lower"], columns[f"{name}_gain_margin_upper"]),
+            "phase_margin_deg": np.asarray(columns[f"{name}_phase_margin"], dtype=float)}
+
+
+def search_margins(vehicle: Any, motion: Any, box: UncertaintyBox, layer: Layer, tol: Tolerances,
+                   points: SobolPoints, samples: Samples) -> dict[tuple[str, str], PointAnalysis]:
+    """For each loop and margin, the compass search for the smallest value from the samples
+    where it is smallest (``robust.search``, maximising minus the margin), re-analysed."""
+    targets, vectors = [], []
+    for name in loop_names(vehicle, layer):
+        for key, values in margin_values(samples.margins, name).items():
+            score = np.where(np.isfinite(values), -values, -np.inf)
+            if not np.isfinite(score).any():
+                continue
+            order = np.lexsort((np.arange(len(score)), -score))[:DEFAULT_STARTS]
+            order = order[np.isfinite(score[order])]
+            start = np.array([box.from_unit(points.unit_at(int(i), int(i) + 1))[0] for i in order])
+            span = np.where(box.upper > box.lower, box.upper - box.lower, 1.0)
+
+            def objective(chunk: Any, name: str = name, key: str = key) -> Array:
+                v = margin_values(chunk.columns, name)[key]
+                return np.where(np.isfinite(v), -v, -np.inf)
+            found = local_search(vehicle, motion, box, layer, tol, np.clip((start - box.lower) / span, 0, 1),
+                                 score[order], objective)
+            targets.append((name, key))
+            vectors.append(found.values)
+    if not vectors:
+        return {}
+    return dict(zip(targets, reanalyse(vehicle, motion, box, np.array(vectors), layer)))
+
+
 @dataclass
 class PointAnalysis:
     """One parameter vector re-analysed with the general path: the layer's verdict, growth
@@ -160,6 +193,7 @@ class RobustResult:
     bars: list[TornadoBar]
     words: dict[int, str]
     loops: list[str]
+    margin_search: dict[tuple[str, str], PointAnalysis] = field(default_factory=dict)
 
     @property
     def count(self) -> int:
@@ -206,20 +240,18 @@ class RobustResult:
                 "Evidence, not a proof.")
 
     def worst_margins(self) -> dict[str, dict[str, Any]]:
-        """Per loop: the smallest gain margin (dB) and phase margin (deg) over the samples."""
-        out = {}
+        """Per loop: the smallest gain margin (dB) and phase margin (deg) over the samples,
+        and where the search from the smallest ones ended, re-analysed."""
+        out: dict[str, dict[str, Any]] = {}
         for name in self.loops:
-            gm = gain_margin_db(self.samples.margins[f"{name}_gain_margin_lower"],
-                                self.samples.margins[f"{name}_gain_margin_upper"])
-            pm = self.samples.margins[f"{name}_phase_margin"]
             entry: dict[str, Any] = {}
-            for key, values in (("gain_margin_db", gm), ("phase_margin_deg", pm)):
+            for key, values in margin_values(self.samples.margins, name).items():
                 ok = np.isfinite(values)
-                if ok.any():
-                    i = int(np.flatnonzero(ok)[np.argmin(values[ok])])
-                    entry[key] = {"value": float(values[i]), "sample": i}
-                else:
-                    entry[key] = {"value": None, "sample": None}
+                i = int(np.flatnonzero(ok)[np.argmin(values[ok])]) if ok.any() else None
+                found = self.margin_search.get((name, key))
+                entry[key] = {"value": None if i is None else float(values[i]), "sample": i,
+                              "search": None if found is None else {**found.to_dict(),
+                                                                    "value": found.loops.get(name, {}).get(key)}}
             out[name] = entry
         return out
 
@@ -278,5 +310,6 @@ def robust_analysis(vehicle: Any, motion: Any, box: UncertaintyBox, layer: Layer
     columns = [f"{name}_{kind}" for name in loops for kind in MARGIN_KINDS]
     margins = margin_sensitivity(vehicle, motion, box, columns, tol)
     bars = tornado(vehicle, motion, box, layer, tol)
+    found = search_margins(vehicle, motion, box, layer, tol, points, samples)
     return RobustResult(motion.name, layer.name, box, samples, seed, requested or count, nominal, worst,
-                        worst_sample, search, sens, margins, bars, layer.table.words, loops)
+                        worst_sample, search, sens, margins, bars, layer.table.words, loops, found)

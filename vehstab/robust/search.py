@@ -17,6 +17,7 @@ not a proof that none is worse.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,10 +60,14 @@ class SearchResult:
 
 
 def local_search(vehicle: object, motion: object, box: UncertaintyBox, layer: Layer, tol: Tolerances,
-                 starts: Array, start_growth: Array) -> SearchResult:
-    """Compass search from each row of ``starts`` (box coordinates, growth ``start_growth``)."""
+                 starts: Array, start_growth: Array,
+                 objective: Callable[[ChunkResult], Array] | None = None) -> SearchResult:
+    """Compass search from each row of ``starts`` (box coordinates, values ``start_growth`` of
+    the objective there) for the largest ``objective(chunk)`` (default: the layer's growth
+    rate, ``growth_of``; a margin's search maximises minus the margin, -inf where undefined)."""
+    objective = objective or (lambda chunk: growth_of(chunk, layer))
     x = np.array(starts, dtype=float)
-    f = np.array(start_growth, dtype=float)
+    f = np.where(np.isfinite(start_growth), np.asarray(start_growth, dtype=float), -np.inf)
     d = box.dimension
     directions = np.concatenate([np.eye(d), -np.eye(d), np.eye(d) / 2, -np.eye(d) / 2])
     m = len(directions)
@@ -77,7 +82,7 @@ def local_search(vehicle: object, motion: object, box: UncertaintyBox, layer: La
         rounds += 1
         cand = np.clip(x[active, None, :] + step[active, None, None] * directions[None], 0.0, 1.0)
         values = box.to_box(cand.reshape(-1, d))
-        fc = growth_of(evaluate(vehicle, motion, box, values, tol), layer).reshape(len(active), m)
+        fc = objective(evaluate(vehicle, motion, box, values, tol)).reshape(len(active), m)
         evaluations += values.shape[0]
         best = np.argmax(fc, axis=1)                         # the first of equals: deterministic
         gain = fc[np.arange(len(active)), best]
