@@ -190,3 +190,43 @@ def test_margin_search_finds_a_smaller_margin_that_analyze_confirms() -> None:
             db = min(20 * math.log10(upper) if upper else math.inf, -20 * math.log10(lower) if lower else math.inf)
             assert db == pytest.approx(found["value"], rel=1e-9)
     assert margins["gain_margin_db"]["search"]["value"] < margins["gain_margin_db"]["value"] - 0.1   # it did move
+
+
+def test_margin_derivatives_equal_central_differences_of_analyze() -> None:
+    """The exact (implicit) derivatives of the autopilot's phase and gain margins against
+    central differences of the margins ``analyze`` reports in its closed_loop block, for
+    gains, a fin's lift slope and the speed."""
+    import vehstab
+    from vehstab.robust.margin_sensitivity import margin_derivatives
+
+    cfg = parse_config(AUTOPILOT, "ap.yaml")
+    motion = select_motion(cfg, "cruise-1.0")
+    specs = ["control.gains.rudder.psi=±50%", "hydrodynamics.fins.0.lift_slope=±25%", "control.gains.stern.theta=±50%",
+             "speed=±20%"]
+    box = build_box(cfg, motion, specs)
+    exact = margin_derivatives(cfg.vehicle, motion, box, np.array([1e-6 * abs(e.nominal) for e in box.entries]))
+    assert set(exact) == {"rudder_phase_margin", "rudder_gain_margin_lower", "stern_phase_margin"}
+
+    def margins_at(values: np.ndarray) -> dict[str, float]:
+        from vehstab.sweep.grid import apply_parameters
+
+        v, m = apply_parameters(cfg.vehicle, motion, dict(zip(box.names, map(np.asarray, values))))
+        block = vehstab.analyze(v, [m])[0].closed_loop
+        out = {}
+        for loop in block["margins"]:
+            out[f"{loop['actuator']}_phase_margin"] = loop["phase_margin"]
+            out[f"{loop['actuator']}_gain_margin_lower"] = loop["gain_margin"]["lower"]
+        return out
+
+    checked = 0
+    for k, e in enumerate(box.entries):
+        h = 1e-4 * abs(e.nominal)
+        up, down = box.nominal.copy(), box.nominal.copy()
+        up[k] += h
+        down[k] -= h
+        hi, lo = margins_at(up), margins_at(down)
+        for column, derivative in exact.items():
+            fd = (hi[column] - lo[column]) / (2 * h)
+            assert derivative[k] == pytest.approx(fd, rel=1e-5, abs=1e-8 * max(1.0, abs(hi[column]))), (column, e.name)
+            checked += abs(fd) > 1e-3
+    assert checked >= 6                                 # most pairs move: not a comparison of zeros

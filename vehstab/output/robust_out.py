@@ -65,6 +65,13 @@ def robust_table(doc: dict[str, Any]) -> str:
         r, b = rows[name], bars[name]
         lines.append(f"  {name:<40}{_num(r['derivative'], '.4g'):>14}{_num(r['range_effect'], '.4g'):>15}"
                      f"{_num(b['growth_rate_low'], '.4g'):>13}{_num(b['growth_rate_high'], '.4g'):>12}")
+    columns = sorted({c for r in sens["parameters"] for c in r["margins"]})
+    if columns:
+        lines += ["", "sensitivity of the margins at the nominal point (exact: implicit differentiation of L(jw))"]
+        for c in columns:
+            parts = [f"{r['parameter']} {_num(r['margins'][c], '.4g')}" for r in sens["parameters"]]
+            unit = "deg" if c.endswith("phase_margin") else "factor"
+            lines.append(f"  d {c} ({unit} per unit): " + ", ".join(parts))
     lines += ["", doc["outcome"]]
     return "\n".join(lines) + "\n"
 

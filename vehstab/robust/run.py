@@ -194,6 +194,7 @@ class RobustResult:
     words: dict[int, str]
     loops: list[str]
     margin_search: dict[tuple[str, str], PointAnalysis] = field(default_factory=dict)
+    margin_exact: dict[str, Array] = field(default_factory=dict)
 
     @property
     def count(self) -> int:
@@ -262,6 +263,7 @@ class RobustResult:
         ranges = {e.name: e.high - e.low for e in self.box.entries}
         rows = [{"parameter": name, "derivative": float(sens.growth[k]), "step": float(sens.steps[k]),
                  "range_effect": float(sens.growth[k] * ranges[name]),
+                 "margins": {c: float(v[k]) for c, v in self.margin_exact.items()},
                  "margins_fd": {c: float(v[k]) for c, v in self.margin_sensitivity.items()}}
                 for k, name in enumerate(self.box.names)]
         return finite_or_none({
@@ -311,5 +313,14 @@ def robust_analysis(vehicle: Any, motion: Any, box: UncertaintyBox, layer: Layer
     margins = margin_sensitivity(vehicle, motion, box, columns, tol)
     bars = tornado(vehicle, motion, box, layer, tol)
     found = search_margins(vehicle, motion, box, layer, tol, points, samples)
+    exact = {}
+    if loops:
+        from vehstab.errors import ModelError
+        from vehstab.robust.margin_sensitivity import margin_derivatives
+
+        try:
+            exact = margin_derivatives(vehicle, motion, box, sens.steps)
+        except ModelError:              # no linear model at the nominal point: the FD columns stand alone
+            exact = {}
     return RobustResult(motion.name, layer.name, box, samples, seed, requested or count, nominal, worst,
-                        worst_sample, search, sens, margins, bars, layer.table.words, loops, found)
+                        worst_sample, search, sens, margins, bars, layer.table.words, loops, found, exact)

@@ -16,8 +16,9 @@ Hamiltonian (lambda and -lambda; zero at every stable point), so its growth rate
 derivative to report.
 
 Margins: a loop's gain and phase margins come from root finding in frequency, not from
-one eigenvalue; their derivatives are central differences of the layer's margins (step
-``MARGIN_STEP`` times the scale), and are labelled so.
+one eigenvalue.  Their exact derivatives are ``robust.margin_sensitivity``'s (implicit
+differentiation of L(jw)); ``margin_sensitivity`` here gives central differences of the
+layer's margins (step ``MARGIN_STEP`` times the scale) beside them, labelled so.
 
 Tornado: each parameter at its low and high end with the others nominal, classified (not
 extrapolated); ranked by the swing of the growth rate.
