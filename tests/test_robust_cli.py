@@ -157,3 +157,14 @@ def test_another_openblas_kernel_gives_the_same_samples_and_answer() -> None:
             assert x == pytest.approx(y, rel=1e-5, abs=1e-9), key
         elif not isinstance(x, float):
             assert x == y, key
+
+
+def test_fail_on_inconclusive() -> None:
+    """At rest nothing damps the finned REMUS linearly (docs/fins.md): every sample is
+    inconclusive, which --fail-on inconclusive gates and --fail-on unstable does not."""
+    args = [FINNED, "-e", "rest", "-u", "hydrodynamics.fins.0.area=±25%", "-n", "4", "-q", "-f", "json"]
+    doc = _strict(run(*args).output)
+    assert doc["probabilities"]["inconclusive"]["count"] == 4
+    assert doc["outcome"].startswith("no verdict of stability: of 4 samples, 4 inconclusive")
+    assert run(*args, "--fail-on", "unstable").exit_code == 0
+    assert run(*args, "--fail-on", "inconclusive").exit_code == 1
