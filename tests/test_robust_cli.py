@@ -168,3 +168,17 @@ def test_fail_on_inconclusive() -> None:
     assert doc["outcome"].startswith("no verdict of stability: of 4 samples, 4 inconclusive")
     assert run(*args, "--fail-on", "unstable").exit_code == 0
     assert run(*args, "--fail-on", "inconclusive").exit_code == 1
+
+
+@pytest.mark.slow
+def test_docs_robust_shows_the_output_the_command_gives() -> None:
+    """docs/robust.md's two REMUS runs, re-run: their tables are in the page as printed."""
+    page = (Path(__file__).resolve().parent.parent / "docs" / "robust.md").read_text()
+    text = Path(FINNED).read_text().replace("area: 0.0133    # m^2, upper + lower fin", "area: 0.02", 1)
+    drag = "hydrodynamics.derivatives.X_u|u|=±25%"
+    first = CliRunner().invoke(app, ["robust", "-", "-e", "cruise-1.0", "-u", "hydrodynamics.fins.0.lift_slope=±25%",
+                                     "-u", "hydrodynamics.fins.1.lift_slope=±25%", "-u", drag, "-q"], input=text)
+    second = run(FINNED, "-e", "cruise-1.0", "-u", "hydrodynamics.fins.0.area=±25%", "-u",
+                 "hydrodynamics.fins.0.lift_slope=±25%", "-u", drag, "--fail-on", "unstable", "-q")
+    assert first.exit_code == 0 and second.exit_code == 1
+    assert first.output.rstrip() in page and second.output.rstrip() in page
