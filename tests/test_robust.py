@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vehstab.config import load_config, parse_config
+from vehstab.config import parse_config
 from vehstab.robust import build_box, robust_analysis
 from vehstab.robust.run import proportion_interval, run_samples
 from vehstab.robust.sampling import SobolPoints, sample_count

@@ -4,10 +4,8 @@ strict; --fail-on gates CI; the answer does not depend on the chunks or the engi
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
-import numpy as np
 import pytest
 from typer.testing import CliRunner
 

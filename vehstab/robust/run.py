@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from vehstab.pipeline import analysis
 from vehstab.robust.sampling import DEFAULT_SEED, SobolPoints
-from vehstab.robust.search import DEFAULT_STARTS, SearchResult, growth_of, local_search
+from vehstab.robust.search import DEFAULT_STARTS, SearchResult, local_search
 from vehstab.robust.sensitivity import Sensitivity, TornadoBar, growth_sensitivity, margin_sensitivity, tornado
 from vehstab.robust.spec import UncertaintyBox
 from vehstab.stability.ideal.tolerances import Tolerances
