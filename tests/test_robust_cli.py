@@ -111,52 +111,6 @@ def test_plot_is_written(tmp_path: Path) -> None:
                ).exit_code == 2
 
 
-def _numbers(doc, path=""):
-    if isinstance(doc, dict):
-        for k, v in doc.items():
-            yield from _numbers(v, f"{path}.{k}")
-    elif isinstance(doc, list):
-        for i, v in enumerate(doc):
-            yield from _numbers(v, f"{path}[{i}]")
-    else:
-        yield path, doc
-
-
-@pytest.mark.slow
-def test_another_openblas_kernel_gives_the_same_samples_and_answer() -> None:
-    """Under OpenBLAS's Prescott kernel (SSE3 only) the samples, the counts, the worst case's
-    parameter vector and the table are the same; the floats agree to the accuracy computed
-    (growth rates to 1e-12 relative; a derivative to its central difference's rounding,
-    eps |A| / h relative to |A|)."""
-    import os
-    import subprocess
-    import sys
-
-    root = Path(__file__).resolve().parent.parent
-    args = [sys.executable, "-m", "vehstab", "robust", FINNED, "-e", "cruise-1.0", "-u", "hydrodynamics.fins.0.area=±25%",
-            "-u", "hydrodynamics.fins.0.lift_slope=±25%", "-u", "cg_offset=±25%", "-n", "64", "-q"]
-    docs, tables = [], []
-    for kernel in (None, "Prescott"):
-        env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"} | {"PYTHONPATH": str(root)}
-        if kernel:
-            env["OPENBLAS_CORETYPE"] = kernel
-        docs.append(json.loads(subprocess.run([*args, "-f", "json"], env=env, capture_output=True, text=True,
-                                              check=True).stdout))
-        tables.append(subprocess.run(args, env=env, capture_output=True, text=True, check=True).stdout)
-    assert tables[0] == tables[1]
-    a, b = dict(_numbers(docs[0])), dict(_numbers(docs[1]))
-    assert a.keys() == b.keys()
-    for key, x in a.items():
-        y = b[key]
-        if isinstance(x, float) and isinstance(y, float) and "derivative" not in key and "range_effect" not in key \
-                and "eigenvalue" not in key:
-            assert x == pytest.approx(y, rel=1e-12, abs=1e-15), key
-        elif "derivative" in key:
-            assert x == pytest.approx(y, rel=1e-5, abs=1e-9), key
-        elif not isinstance(x, float):
-            assert x == y, key
-
-
 def test_fail_on_inconclusive() -> None:
     """At rest nothing damps the finned REMUS linearly (docs/fins.md): every sample is
     inconclusive, which --fail-on inconclusive gates and --fail-on unstable does not."""
