@@ -90,7 +90,8 @@ def loop_responses(vehicle: Vehicle, motion: Any, loops: list[str] | None = None
     batch = classify(vehicle, motion)
     layer = batch.layers["closed_loop"]
     verdict = layer.verdict_at(0)
-    if not layer.margins or not all(bool(np.asarray(layer.margins[n].stable)[0]) for n in names if n in layer.margins):
+    found = [layer.margins.get(n) for n in names]
+    if any(m is None or not bool(np.asarray(m.stable)[0]) for m in found):
         raise ModelError(f"{motion.name}: the closed loop is {verdict.value if verdict else 'not analysed'}, not "
                          "asymptotically stable: its loops have no margins and no frequency response to mark")
     system = linear_system(vehicle, motion, closed_loop=True)
