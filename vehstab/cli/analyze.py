@@ -24,6 +24,7 @@ class FailOn(str, Enum):
     spectrally_stable = "spectrally_stable"
     lyapunov_stable = "lyapunov_stable"
     asymptotically_stable = "asymptotically_stable"
+    requirement = "requirement"
 
 
 def _flag_number(value: Optional[float], flag: str, unit: str) -> float:
@@ -73,7 +74,8 @@ def analyze(
     spin: Optional[float] = typer.Option(None, help="Ad-hoc motion: spin about the axis, rad/s."),
     fail_on: Optional[List[FailOn]] = typer.Option(None, "--fail-on", metavar="VERDICT",
                                                    help="Exit 1 if any motion gets this verdict of --layer "
-                                                        "(repeatable)."),
+                                                        "(repeatable); 'requirement': if any of the config's "
+                                                        "control.requirements fails at any motion (for CI)."),
     layer: Optional[Layer] = typer.Option(None, "--layer", help=layer_help("Whose verdict --fail-on checks")),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ) -> None:
@@ -88,6 +90,8 @@ def analyze(
       vehstab analyze configs/remus100.yaml --axis b1 --speed 2
 
       cat vehicle.yaml | vehstab analyze - --fail-on unstable
+
+      vehstab analyze autopilot.yaml --fail-on requirement
     """
 
     def body() -> int:
@@ -101,6 +105,11 @@ def analyze(
         from vehstab.cli.interrupt import Work, track
 
         cfg = load_config(config)
+        wanted = {f.value for f in (fail_on or [])}
+        if FailOn.requirement.value in wanted and not (cfg.vehicle.control and cfg.vehicle.control.requirements):
+            raise ConfigError(f"--fail-on requirement: {cfg.source} states no control.requirements (got --fail-on "
+                              "requirement); expected a config with control: requirements: {all: {phase_margin_deg: "
+                              "45}} or similar (docs/autopilot.md)")
         gate = choose_layer(cfg, layer, "--layer")
         motions = select_motions(cfg, equilibrium, axis, speed, spin)
         work = track(Work(len(motions), "equilibria"))       # for the line an interruption prints
@@ -119,10 +128,11 @@ def analyze(
             raise NumericalError(f"{failed[0]}; the output holds every other verdict"
                                  + (f" ({len(failed) - 1} more such failure{'s' if len(failed) > 2 else ''})"
                                     if len(failed) > 1 else ""))
-        wanted = {f.value for f in (fail_on or [])}
         gated = [r["verdict"] if gate.name == "ideal" else (r.get(gate.name) or {}).get("verdict")
                  for r in document["results"]]
-        return EXIT_FAIL_ON if wanted & set(gated) else EXIT_OK
+        missed = FailOn.requirement.value in wanted and any(
+            not c["passed"] for r in document["results"] for c in (r.get("closed_loop") or {}).get("requirements", []))
+        return EXIT_FAIL_ON if wanted & set(gated) or missed else EXIT_OK
 
     run_guarded(body, debug)
 

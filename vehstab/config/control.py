@@ -15,6 +15,9 @@ Schema (docs/configuration.md, section "control"; the model it builds is ``physi
         - {name: aux, fin: aux, servo: {bandwidth: 20, damping: 0.7}}   # second order
       gains:
         rudder: {psi: 0.8, r: 4, int_psi: 0.04}        # command = -sum gain (signal - steady)
+      requirements:                                    # checked against the margins (docs/autopilot.md)
+        all: {gain_margin_db: 6, phase_margin_deg: 45, min_decay_rate: 0.005}
+        rudder: {delay_margin_s: 0.15}                 # a loop's own entry replaces all's
 
 Every part is optional; ``control: {}`` is a controller with nothing in it (the closed loop
 is the open loop), so that a sweep can add shaping entries to it from 0.  A motion of the
@@ -33,9 +36,9 @@ from vehstab.config.checker import Checker, join_path
 from vehstab.config.magnitudes import VehicleUnits, gain_limit, shaping_limit
 from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Shaping, is_signal, signal_unit
 from vehstab.physics.forces import Hydrodynamics
-from vehstab.physics.control import Servo, servo_state_names
+from vehstab.physics.control import ALL_LOOPS, REQUIREMENT_QUANTITIES, Requirement, Servo, servo_state_names
 
-CONTROL_KEYS = ("shaping", "actuators", "gains")
+CONTROL_KEYS = ("shaping", "actuators", "gains", "requirements")
 SHAPING_KEYS = ("kinetic", "potential")
 POTENTIAL_KEYS = ("linear", "quadratic")
 ACTUATOR_KEYS = ("name", "fin", "torque", "limit", "servo")
@@ -253,6 +256,42 @@ def _gains(chk: Checker, tree: Any, path: str, actuators: tuple[Actuator, ...],
     return tuple(out)
 
 
+REQUIREMENT_EXAMPLE = "e.g. {all: {gain_margin_db: 6, phase_margin_deg: 45}, rudder: {delay_margin_s: 0.15}}"
+
+
+def _requirements(chk: Checker, tree: Any, path: str, actuators: tuple[Actuator, ...],
+                  gains: tuple[Gain, ...]) -> tuple[Requirement, ...]:
+    """``LOOP: {QUANTITY: value}`` (LOOP ``all`` or a loop's actuator) -> Requirement, in
+    file order; ``min_decay_rate`` only under ``all`` (it is the whole closed loop's)."""
+    if not isinstance(tree, dict):
+        raise chk.fail(path, "must be a mapping of loops to requirements", REQUIREMENT_EXAMPLE)
+    loops = [actuators[k].name for k in sorted({g.actuator for g in gains})]
+    out: list[Requirement] = []
+    for key, entries in tree.items():
+        key = str(key)
+        where = join_path(path, key)
+        if key != ALL_LOOPS and key not in loops:
+            close = difflib.get_close_matches(key, loops + [ALL_LOOPS], n=1, cutoff=0.6)
+            raise chk.fail(where, "unknown loop (a loop is an actuator with gains)",
+                           f"{ALL_LOOPS!r} or one of the loops: {', '.join(loops) or '(none: no gains)'}", key=True,
+                           got=repr(key), hint=f"did you mean {close[0]!r}? " if close else "")
+        if not isinstance(entries, dict):
+            raise chk.fail(where, "must be a mapping of quantities to required values", REQUIREMENT_EXAMPLE)
+        chk.check_keys(entries, where, tuple(REQUIREMENT_QUANTITIES))
+        for quantity, value in entries.items():
+            at = join_path(where, str(quantity))
+            unit, scope = REQUIREMENT_QUANTITIES[quantity]
+            if scope == "closed_loop" and key != ALL_LOOPS:
+                raise chk.fail(at, f"{quantity} is a requirement on the whole closed loop, not on one loop",
+                               f"{path}.{ALL_LOOPS}.{quantity}", key=True, show_got=False)
+            expected = f"the least acceptable {quantity} in {unit}, > 0"
+            x = chk.number(value, at, expected, positive=True)
+            if quantity == "phase_margin_deg" and x > 180:
+                raise chk.fail(at, "a phase margin is at most 180 degrees", f"{expected} and <= 180")
+            out.append(Requirement(key, quantity, x))
+    return tuple(out)
+
+
 def actuator_gain_limit(units: VehicleUnits, actuator: Actuator, signal: str) -> float:
     """The largest |gain| of ``actuator`` on ``signal`` (``magnitudes.gain_limit``)."""
     size = 1.0 if actuator.torque is None else float(max(abs(float(x)) for x in actuator.torque))
@@ -281,4 +320,6 @@ def parse_control(chk: Checker, tree: Any, hydro: Hydrodynamics | None, prefix: 
                           for i, item in enumerate(items))
         _check_servo_states(chk, actuators, where)
     gains = _gains(chk, tree["gains"], f"{prefix}.gains", actuators, units) if "gains" in tree else ()
-    return Control(shaping=shaping, actuators=actuators, gains=gains)
+    requirements = (_requirements(chk, tree["requirements"], f"{prefix}.requirements", actuators, gains)
+                    if "requirements" in tree else ())
+    return Control(shaping=shaping, actuators=actuators, gains=gains, requirements=requirements)

@@ -22,6 +22,7 @@ MARGINS_TITLE = "Loop margins (one loop broken at its actuator, the others close
 DISK_TITLE = "Disk margins (the gain and phase the loop tolerates together)"
 LOOP_COLUMNS = ("motion", "loop", "gain margin dB\ndown / up", "phase margin", "delay margin")
 DISK_COLUMNS = ("disk α", "disk gain", "disk phase")
+REQUIREMENT_COLUMN = ("requirements",)       # only where the config states control.requirements
 
 
 def _db(x: float | None, sign: str) -> str:
@@ -51,11 +52,39 @@ def _disk_cells(m: dict[str, Any]) -> list[str]:
     return [f"{disk['alpha']:.3g}", gain, "—" if disk["phase"] is None else f"±{disk['phase']:.3g}°"]
 
 
+REQUIREMENT_SHORT = {"gain_margin_db": ("GM", " dB"), "phase_margin_deg": ("PM", "°"), "delay_margin_s": ("delay", " s"),
+                     "disk_alpha": ("α", ""), "min_decay_rate": ("decay", " 1/s")}
+
+
+def _requirement_cell(checks: list[dict[str, Any]]) -> str:
+    """"pass", or "fail" and each failed requirement: "fail: PM 40.1° < 45°"."""
+    failed = [c for c in checks if not c["passed"]]
+    if not checks:
+        return "—"
+    if not failed:
+        return "pass"
+    parts = []
+    for c in failed:
+        name, unit = REQUIREMENT_SHORT[c["quantity"]]
+        name = name if c["loop"] is not None else f"closed-loop {name}"
+        actual = "undefined" if c["actual"] is None else f"{c['actual']:.3g}{unit}"
+        parts.append(f"{name} " + f"{actual} < {c['required']:g}{unit}".replace("-", "−"))
+    return "fail: " + ", ".join(parts)
+
+
 def _rows(results: list[dict[str, Any]]) -> list[tuple[str, dict[str, Any]]]:
+    """(motion name on its first row, the loop's margins with its requirements under
+    ``_requirements``: its own, and the whole closed loop's on the motion's first row)."""
     rows = []
     for r in results:
-        loops = (r.get("closed_loop") or {}).get("margins") or []
-        rows += [(r["name"] if k == 0 else "", m) for k, m in enumerate(loops)]
+        block = r.get("closed_loop") or {}
+        loops = block.get("margins") or []
+        checks = block.get("requirements")
+        for k, m in enumerate(loops):
+            if checks is not None:
+                own = [c for c in checks if c["loop"] == m["actuator"] or (k == 0 and c["loop"] is None)]
+                m = {**m, "_requirements": own}
+            rows.append((r["name"] if k == 0 else "", m))
     return rows
 
 
@@ -80,19 +109,24 @@ def print_margins(console: Console, results: list[dict[str, Any]]) -> None:
     rows = _rows(results)
     if not rows:
         return
-    loops = [[name, m["actuator"], *_loop_cells(m)] for name, m in rows]
+    required = any("_requirements" in m for _, m in rows)
+    columns = LOOP_COLUMNS + (REQUIREMENT_COLUMN if required else ())
+    loops = [[name, m["actuator"], *_loop_cells(m)] + ([_requirement_cell(m.get("_requirements", []))] if required else [])
+             for name, m in rows]
     disks = [[name, m["actuator"], *_disk_cells(m)] for name, m in rows]
-    whole = _table(MARGINS_TITLE, LOOP_COLUMNS + DISK_COLUMNS, [a + b[2:] for a, b in zip(loops, disks)])
+    tail = len(REQUIREMENT_COLUMN) if required else 0                # the requirements last in one table
+    whole = _table(MARGINS_TITLE, LOOP_COLUMNS + DISK_COLUMNS + columns[len(LOOP_COLUMNS):],
+                   [a[:len(a) - tail] + b[2:] + a[len(a) - tail:] for a, b in zip(loops, disks)])
     if _fits(console, whole):
         console.print(whole)
         return
-    split = [_table(MARGINS_TITLE, LOOP_COLUMNS, loops), _table(DISK_TITLE, LOOP_COLUMNS[:2] + DISK_COLUMNS, disks)]
+    split = [_table(MARGINS_TITLE, columns, loops), _table(DISK_TITLE, LOOP_COLUMNS[:2] + DISK_COLUMNS, disks)]
     if all(_fits(console, t) for t in split):
         for t in split:
             console.print(t)
         return
     console.print(MARGINS_TITLE)
-    headers = [h.replace("\n", " ") for h in LOOP_COLUMNS[2:] + DISK_COLUMNS]
+    headers = [h.replace("\n", " ") for h in columns[2:] + DISK_COLUMNS]
     motion = ""
     for loop, disk in zip(loops, disks):
         motion = loop[0] or motion

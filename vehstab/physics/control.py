@@ -208,6 +208,41 @@ class Gain:
         checks.number(self.value, "value", f"a gain on {self.signal} (command = -gain (signal - its steady value))")
 
 
+# Design requirements on the loops (``Control.requirements``; docs/autopilot.md,
+# "Requirements"): quantity -> (unit, whether it is one loop's or the whole closed loop's).
+REQUIREMENT_QUANTITIES = {"gain_margin_db": ("dB", "loop"), "phase_margin_deg": ("deg", "loop"),
+                          "delay_margin_s": ("s", "loop"), "disk_alpha": ("1", "loop"),
+                          "min_decay_rate": ("1/s", "closed_loop")}
+ALL_LOOPS = "all"
+
+
+@dataclass(frozen=True)
+class Requirement:
+    """A requirement on the loop of actuator ``loop`` (its name; ``"all"``: every loop, and
+    for ``min_decay_rate`` the whole closed loop): ``quantity`` (``REQUIREMENT_QUANTITIES``)
+    at least ``value`` (> 0, in the quantity's unit).  A gain margin of g dB asks for both
+    sides: the loop stays stable for every gain factor in [10^(-g/20), 10^(g/20)]."""
+
+    loop: str
+    quantity: str
+    value: float
+
+    def __post_init__(self) -> None:
+        checks.label(self.loop, "loop", "an actuator's name, or 'all'", optional=False, nonempty=True)
+        if self.quantity not in REQUIREMENT_QUANTITIES:
+            raise checks.fail("quantity", "unknown requirement", f"one of {', '.join(REQUIREMENT_QUANTITIES)}",
+                              repr(self.quantity))
+        if REQUIREMENT_QUANTITIES[self.quantity][1] == "closed_loop" and self.loop != ALL_LOOPS:
+            raise checks.fail("loop", f"{self.quantity} is a requirement on the whole closed loop",
+                              f"loop={ALL_LOOPS!r}", repr(self.loop))
+        unit = REQUIREMENT_QUANTITIES[self.quantity][0]
+        x = float(checks.number(self.value, "value", f"a {self.quantity} in {unit}, > 0", positive=True))
+        if self.quantity == "phase_margin_deg" and x > 180:
+            raise checks.fail("value", "a phase margin is at most 180 degrees", "a phase margin in deg, "
+                              "0 < value <= 180", checks.show(self.value))
+        object.__setattr__(self, "value", x)
+
+
 @dataclass(frozen=True)
 class Control:
     """A vehicle's controller: energy shaping, actuators and the gains of the law."""
@@ -215,11 +250,12 @@ class Control:
     shaping: Shaping | None = None
     actuators: tuple[Actuator, ...] = ()
     gains: tuple[Gain, ...] = ()
+    requirements: tuple[Requirement, ...] = ()
 
     def __post_init__(self) -> None:
         if self.shaping is not None:
             checks.instance(self.shaping, "shaping", Shaping, "a Shaping")
-        for key, kind in (("actuators", Actuator), ("gains", Gain)):
+        for key, kind in (("actuators", Actuator), ("gains", Gain), ("requirements", Requirement)):
             items = getattr(self, key)
             if not isinstance(items, (tuple, list)) or not all(isinstance(x, kind) for x in items):
                 raise checks.fail(key, f"must be a list of {kind.__name__} objects", f"e.g. {key}=[{kind.__name__}(...)]",
@@ -253,6 +289,12 @@ class Control:
                 raise checks.fail(f"gains[{k}].actuator", "no actuator has this index",
                                   f"an index below {len(self.actuators)} (the actuators: {', '.join(names) or 'none'})",
                                   str(g.actuator))
+        # An actuator's name, not only a loop's: a requirement on a loop whose gains are zero at
+        # some points of a batch (``gain_groups`` drops them there) simply fails there.
+        for k, r in enumerate(self.requirements):
+            if r.loop != ALL_LOOPS and r.loop not in names:
+                raise checks.fail(f"requirements[{k}].loop", "no actuator has this name",
+                                  f"'{ALL_LOOPS}' or one of {', '.join(names) or '(no actuators)'}", repr(r.loop))
 
     @staticmethod
     def _check_servo_states(k: int, actuator: Actuator, states: dict[str, int]) -> None:
@@ -394,7 +436,7 @@ def resolve_fins(control: Control, fin_names: tuple[str, ...]) -> Control:
                                   repr(a.fin))
             a = replace(a, fin=fin_names.index(a.fin))
         actuators.append(a)
-    return Control(control.shaping, tuple(actuators), control.gains)
+    return replace(control, actuators=tuple(actuators))
 
 
 def _map_control(control: Control, fn_scalar, fn_vector, fn_matrix) -> Control:
@@ -406,7 +448,7 @@ def _map_control(control: Control, fn_scalar, fn_vector, fn_matrix) -> Control:
     actuators = tuple(a if a.servo is None else replace(a, servo=Servo(
         fn_scalar(a.servo.bandwidth), None if a.servo.damping is None else fn_scalar(a.servo.damping)))
         for a in control.actuators)
-    return Control(shaping, actuators, gains)
+    return replace(control, shaping=shaping, actuators=actuators, gains=gains)
 
 
 def broadcast_control(control: Control, shape: tuple[int, ...]) -> Control:

@@ -43,6 +43,19 @@ def _margins(layer: ClosedLoopResult, i: int) -> list[dict[str, Any]]:
     return rows
 
 
+def requirement_rows(layer: ClosedLoopResult, i: int, control: Any) -> list[dict[str, Any]]:
+    """``closed_loop.requirements``: {loop, quantity, required, actual, passed} per requirement
+    (loop null for the whole closed loop's; actual null where it is unbounded, passed true,
+    or undefined, passed false: docs/json.md)."""
+    from vehstab.stability.closed_loop.layer import TABLE
+    from vehstab.stability.closed_loop.requirements import result_checks
+    from vehstab.stability.verdicts import Verdict
+
+    checks = result_checks(layer, control, TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
+    return [{"loop": c.loop, "quantity": c.quantity, "required": c.required, "actual": float(c.actual[i]),
+             "passed": bool(c.passed[i])} for c in checks]
+
+
 def torque_law(batch: BatchAnalysis, layer: ClosedLoopResult, i: int, control: Any) -> dict[str, Any] | None:
     """The shaping torque's gain matrix dT/d(nu, Gamma) at the motion, N m per (m/s, rad/s,
     1): rows K, M, N; columns u v w p q r and Gamma1..3 (Gamma only in 9-D); and the largest
@@ -127,6 +140,8 @@ def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, An
            "margins": _margins(layer, i),
            "dissipation": None if math.isnan(rate) else {"rate": rate, "decreases_energy": rate <= 0.0},
            "mode": layer.mode[i], "modes": shaped_modes(batch, layer, i, control)}
+    if control is not None and control.requirements:      # only where the config states requirements
+        out["requirements"] = requirement_rows(layer, i, control)
     conditioning = conditioning_dict(layer, i)
     if conditioning is not None:                  # only where ill-conditioning made it inconclusive
         out["conditioning"] = conditioning

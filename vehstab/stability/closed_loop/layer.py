@@ -36,6 +36,7 @@ from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.closed_loop.closed_form import SHAPED_THEOREMS
+from vehstab.stability.closed_loop.requirements import requirement_columns
 from vehstab.stability.closed_loop.model import LinearModel, extra_state_label, linear_model, model_dim
 from vehstab.stability.dissipative.layer import DissipativeTolerances, decide_spectrum
 from vehstab.stability.dissipative.smoothness import points_nu
@@ -382,6 +383,8 @@ class ClosedLoopLayer(Layer):
                              {"long_name": f"upper gain margin of the {name} loop (factor)", "units": "1"}),
                       Column(f"{name}_phase_margin", "float", _margin_column(name, "phase_margin"),
                              {"long_name": f"phase margin of the {name} loop", "units": "degree"})]
+        if control.requirements:
+            extra += requirement_columns(control, TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
         return base + tuple(extra)
 
     def present(self, vehicle: Vehicle) -> bool:
