@@ -1,0 +1,198 @@
+"""Benchmark: a gain-schedule sweep with margins, against python-control's
+``stability_margins`` on the same broken loops (issue 24, item 7).
+
+Not collected by pytest; run by hand (python-control is not a dependency; give its
+interpreter, which must see vehstab and this directory only through PYTHONPATH):
+
+    PYTHONPATH=$PWD python tests/bench/bench_schedule.py [--speeds 100] [--gains 100] [--repeat 3] \
+        [--subset 300] [--control-python /work/venv-control/bin/python]
+
+For each variant of ``configs/remus100_autopilot.yaml`` (the ideal fins, and a first-order
+10 rad/s servo on both fins: every loop one state larger per actuator), on the grid speed
+0.5..1.5 m/s x rudder heading gain 0.2..2 (``--speeds`` x ``--gains`` points, 10^4 by default)
+of cruise-1.0:
+
+(a) T_proc: the whole ``vehstab sweep`` process, CSV to a file (median of ``--repeat``);
+(b) T_sweep, T_kernel: the same sweep in this process, and the time spent inside
+    ``margins.loop_margins`` (wrapped, so it also records every broken loop (A_cl, b, c)
+    the sweep hands it, two per point);
+(c) python-control: ``stability_margins(ss(A0, b, c, 0), returnall=True)`` on a random
+    ``--subset`` of those loops, per call (median), times the loops per point;
+(d) the ratios per point: T_proc / N and T_kernel / N against (c) (the issue's target is
+    vehstab <= 1/20 of python-control's cost), and the values compared on the subset
+    (``bench_margins.compare``: every disagreement with a verdict from the exact L).
+
+Without python-control (``--control-python`` missing or failing to import control) the
+python-control lines are skipped with a message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+sys.path.insert(0, str(HERE))
+
+import bench_margins  # noqa: E402
+from bench_margins import compare, run_control  # noqa: E402
+
+from vehstab.stability.closed_loop import margins as margin_kernel  # noqa: E402
+
+CONFIG = ROOT / "configs" / "remus100_autopilot.yaml"
+SERVO_LINES = (("{name: rudder, fin: rudder, limit: 30}", "{name: rudder, fin: rudder, limit: 30, servo: {bandwidth: 10}}"),
+               ("{name: stern, fin: elevator, limit: 30}", "{name: stern, fin: elevator, limit: 30, servo: {bandwidth: 10}}"))
+
+
+def _no_modulus_reference(a0, b, c) -> float:
+    """python-control's sm (min |1 + L|) is not a vehstab quantity, and the reference of
+    ``bench_margins`` assumes L(0) finite (these loops have integrators): not compared."""
+    return float("nan")
+
+
+bench_margins.modulus_reference = _no_modulus_reference
+
+
+def variant(tmp: Path, servo: bool) -> Path:
+    text = CONFIG.read_text()
+    if servo:
+        for old, new in SERVO_LINES:
+            assert old in text
+            text = text.replace(old, new)
+    path = tmp / ("servo.yaml" if servo else "ideal.yaml")
+    path.write_text(text)
+    return path
+
+
+def sweep_args(config: Path, out: Path, speeds: int, gains: int) -> list[str]:
+    return ["sweep", str(config), "-e", "cruise-1.0", "--grid", f"speed=0.5:1.5:{speeds}",
+            "--grid", f"control.gains.rudder.psi=0.2:2:{gains}", "-f", "csv", "-o", str(out), "--quiet"]
+
+
+class Recorder:
+    """Wraps ``loop_margins``: the time inside it and the loops it was given."""
+
+    def __init__(self) -> None:
+        self.inner = margin_kernel.loop_margins
+        self.seconds = 0.0
+        self.loops: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    def __call__(self, a, b, c, **kw):
+        t = time.perf_counter()
+        out = self.inner(a, b, c, **kw)
+        self.seconds += time.perf_counter() - t
+        self.loops.append((np.array(a), np.array(b), np.array(c)))
+        return out
+
+
+def in_process(args: list[str]) -> tuple[float, Recorder]:
+    from typer.testing import CliRunner
+
+    from vehstab.cli.app import app
+
+    recorder = Recorder()
+    margin_kernel.loop_margins = recorder
+    try:
+        t = time.perf_counter()
+        res = CliRunner().invoke(app, args)
+        elapsed = time.perf_counter() - t
+    finally:
+        margin_kernel.loop_margins = recorder.inner
+    assert res.exit_code == 0, res.output
+    return elapsed, recorder
+
+
+def whole_process(args: list[str]) -> float:
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "vehstab", *args], check=True, cwd=ROOT)
+    return time.perf_counter() - t
+
+
+def control_available(python: str) -> bool:
+    try:
+        subprocess.run([python, "-c", "import control, numpy"], check=True, capture_output=True)
+        return True
+    except (OSError, subprocess.CalledProcessError):
+        return False
+
+
+def bench(config: Path, args: argparse.Namespace, rng: np.random.Generator, label: str) -> None:
+    n = args.speeds * args.gains
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "rows.csv"
+        argv = sweep_args(config, out, args.speeds, args.gains)
+        procs, sweeps, kernels, recorder = [], [], [], None
+        for _ in range(args.repeat):
+            procs.append(whole_process(argv))
+            elapsed, recorder = in_process(argv)
+            sweeps.append(elapsed)
+            kernels.append(recorder.seconds)
+    a = np.concatenate([x[0] for x in recorder.loops])
+    b = np.concatenate([x[1] for x in recorder.loops])
+    c = np.concatenate([x[2] for x in recorder.loops])
+    per_point = len(a) / n
+    if args.save_loops:
+        np.savez(f"{args.save_loops}-{'servo' if 'servo' in label else 'ideal'}.npz", a=a, b=b, c=c)
+    t_proc, t_sweep, t_kernel = (statistics.median(x) for x in (procs, sweeps, kernels))
+    print(f"[{label}] N = {n} points, {len(a)} broken loops of {a.shape[1]} states ({per_point:g} per point)")
+    print(f"[{label}] whole process {t_proc:.2f} s ({t_proc / n * 1e6:.0f} us/point); in-process sweep {t_sweep:.2f} s; "
+          f"margins kernel {t_kernel:.2f} s ({t_kernel / n * 1e6:.0f} us/point, {t_kernel / t_sweep:.0%} of the sweep); "
+          f"medians of {args.repeat} (runs: {', '.join(f'{x:.2f}' for x in procs)} / {', '.join(f'{x:.2f}' for x in kernels)})")
+    if not control_available(args.control_python):
+        print(f"[{label}] python-control: skipped ({args.control_python} cannot import control)")
+        return
+    which = rng.choice(len(a), size=min(args.subset, len(a)), replace=False).tolist()
+    with tempfile.TemporaryDirectory() as tmp:
+        npz = Path(tmp) / "loops.npz"
+        np.savez(npz, a0=a + b[:, :, None] * c[:, None, :], b=b, c=c)
+        calls = []
+        for _ in range(args.repeat):
+            pc = run_control(args.control_python, npz, which)
+            calls.append(statistics.median(pc["time"]))
+    pc_point = statistics.median(calls) * per_point
+    print(f"[{label}] python-control stability_margins: {statistics.median(calls) * 1e3:.3f} ms/call (median of "
+          f"{len(which)} loops, median of {args.repeat} runs), {pc_point * 1e3:.3f} ms/point")
+    print(f"[{label}] per point, vehstab / python-control: whole process {t_proc / n / pc_point:.3f} "
+          f"(1/{pc_point * n / t_proc:.1f}), margins kernel {t_kernel / n / pc_point:.3f} "
+          f"(1/{pc_point * n / t_kernel:.1f}); target <= 1/20")
+    sub = np.array(which)
+    result = margin_kernel.loop_margins(a[sub], b[sub], c[sub])
+    report = compare(a[sub], b[sub], c[sub], result, pc, list(range(len(sub))), args.rtol)
+    report["compared"].pop("sm", None)
+    report["counts"].pop("sm", None)
+    lines = [line for line in report["lines"] if not line.startswith("[sm]")]
+    print(f"[{label}] values on the subset (rtol {args.rtol:g}): compared {report['compared']}; "
+          f"disagreements {report['counts'] or 'none'}")
+    for line in lines[:20]:
+        print(f"[{label}]   {line}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--speeds", type=int, default=100)
+    parser.add_argument("--gains", type=int, default=100)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--subset", type=int, default=300, help="loops given to python-control")
+    parser.add_argument("--rtol", type=float, default=1e-6)
+    parser.add_argument("--seed", type=int, default=20241225)
+    parser.add_argument("--control-python", default="/work/venv-control/bin/python")
+    parser.add_argument("--save-loops", default=None, metavar="PREFIX",
+                        help="save the recorded loops to PREFIX-ideal.npz / PREFIX-servo.npz (for profiling)")
+    parser.add_argument("--variant", choices=("both", "ideal", "servo"), default="both")
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        for servo in ((False, True) if args.variant == "both" else (args.variant == "servo",)):
+            bench(variant(Path(tmp), servo), args, rng, "servos W=10" if servo else "ideal fins")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
