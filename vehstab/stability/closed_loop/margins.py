@@ -548,20 +548,32 @@ def _transfer_refined(a: Array, b: Array, c: Array, w: Array) -> tuple[CArray, C
     residual in extended precision (np.longdouble: 80-bit on x86; where it is only double,
     the refinement does nothing and T is a plain solve's): T to ~1e-19 cond(jwI - A).  One
     inverse serves every solve (its backward error is a solve's times cond, which the
-    refinement removes)."""
+    refinement removes).
+
+    Only the present frequencies are computed: the columns of w are NaN-padded to the
+    largest count of crossings in the batch (a rudder loop's three crossovers beside the
+    others' one), and the padding's identity matrices cost as much in ``inv`` and in the
+    extended-precision products (no BLAS for long doubles) as the real ones, about 2/3 of
+    the polish at a REMUS gain schedule.  Each matrix is inverted and multiplied on its own,
+    so the values are those of the padded computation (to the last bits of a sum's order)."""
     p, k = w.shape
     m = b.shape[1]
-    mat, live = _shifted(a, w)
+    t = np.full((p, k), np.nan + 0j)
+    dt = np.full((p, k), np.nan + 0j)
+    rows, cols = np.nonzero(np.isfinite(w))
+    if not rows.size:
+        return t, dt
+    mat = 1j * w[rows, cols][:, None, None, None] * np.eye(m) - a[rows][:, None, :, :]    # (L, 1, m, m)
     inv = _inverse_or_nan(mat)
-    rhs = np.broadcast_to(b[:, None, :, None], (p, k, m, 1)).astype(complex)
+    rhs = np.broadcast_to(b[rows][:, None, :, None], mat.shape[:2] + (m, 1)).astype(complex)
     x = inv @ rhs
     wide = mat.astype(np.clongdouble)
     xl = x.astype(np.clongdouble)
     for _ in range(REFINE_STEPS):
         xl = xl + inv @ (rhs - wide @ xl).astype(complex)
-    t = np.einsum("pj,pkj->pk", c.astype(np.longdouble), xl[..., 0]).astype(complex)
-    dt = -np.einsum("pj,pkj->pk", c, (inv @ x)[..., 0])
-    return np.where(live, t, np.nan), np.where(live, dt, np.nan)
+    t[rows, cols] = np.einsum("pj,pkj->pk", c[rows].astype(np.longdouble), xl[..., 0]).astype(complex)[:, 0]
+    dt[rows, cols] = -np.einsum("pj,pkj->pk", c[rows], (inv @ x)[..., 0])[:, 0]
+    return t, dt
 
 
 def _refined_newton(a: Array, b: Array, c: Array, w: Array, kind: str) -> tuple[Array, CArray, Array]:
