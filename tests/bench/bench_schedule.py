@@ -83,13 +83,22 @@ class Recorder:
     def __init__(self) -> None:
         self.inner = margin_kernel.loop_margins
         self.seconds = 0.0
+        self.shared: list = []
         self.loops: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     def __call__(self, a, b, c, **kw):
+        if kw.get("eig") is not None and not any(kw["eig"] is seen for seen in self.shared):
+            # The layer decomposes the closed loop once for all its loops, outside this call:
+            # its cost is the kernel's too, so it is timed here on the same matrices.
+            self.shared.append(kw["eig"])
+            t = time.perf_counter()
+            np.linalg.eig(a)
+            self.seconds += time.perf_counter() - t
         t = time.perf_counter()
         out = self.inner(a, b, c, **kw)
         self.seconds += time.perf_counter() - t
         self.loops.append((np.array(a), np.array(b), np.array(c)))
+        self.shared = self.shared[-1:]                 # the layer's current eig only
         return out
 
 

@@ -281,11 +281,13 @@ def _margins(model: LinearModel, restricted: Array, stable: NDArray[np.intp], id
     # On the tangent space of |Gamma| = 1 (balanced): the full model's structural zero would
     # read as a closed loop that is not asymptotically stable.
     a_closed = restricted
+    # One eigendecomposition for every loop: they are all broken from this closed loop.
+    eig = np.linalg.eig(a_closed) if len(control.controlled) > 1 and np.isfinite(a_closed).all() else None
     for a in control.controlled:
         name = control.actuators[a].name
         b = model.restricted_input(model.b[:, :, a])[stable]
         c = model.restricted_output(np.einsum("ns,nsx->nx", model.gains[:, a, :], model.c))[stable]
-        out.margins[name] = _scatter(out.margins.get(name), margin_kernel.loop_margins(a_closed, b, c),
+        out.margins[name] = _scatter(out.margins.get(name), margin_kernel.loop_margins(a_closed, b, c, eig=eig),
                                      idx[stable], len(out.verdict))
 
 

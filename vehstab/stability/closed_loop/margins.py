@@ -706,10 +706,16 @@ def _direct_margins(a: Array, b: Array, c: Array, q: CArray) -> tuple[Array, Arr
 
 # --------------------------------------------------------------------------- the interface
 
-def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6) -> LoopMargins:
+def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6,
+                 eig: tuple[CArray, CArray] | None = None) -> LoopMargins:
     """Margins of the loop of input column ``b`` and law row ``c`` (u = -c x), the other loops
     closed, at each of N points: ``a_closed`` (N, m, m) with every loop closed, ``b``, ``c``
-    (N, m).  See ``LoopMargins`` and the module's docstring."""
+    (N, m).  See ``LoopMargins`` and the module's docstring.
+
+    ``eig``: ``np.linalg.eig(a_closed)`` if the caller has it.  Every loop of an autopilot
+    is broken from the same closed loop, whose eigendecomposition is then a third of the
+    kernel's time for the second and later loops; LAPACK decomposes each matrix on its own,
+    so the result is the same bit for bit."""
     a = np.asarray(a_closed, float)
     b = np.asarray(b, float)
     c = np.asarray(c, float)
@@ -726,7 +732,7 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
     finite = np.isfinite(a).all(axis=(1, 2)) & np.isfinite(b).all(axis=1) & np.isfinite(c).all(axis=1)
     idx = np.flatnonzero(finite)
     if m and len(idx):
-        q, vecs = np.linalg.eig(a[idx])
+        q, vecs = np.linalg.eig(a[idx]) if eig is None else (eig[0][idx], eig[1][idx])
         scale = np.linalg.norm(a[idx], axis=(1, 2))
         stable[idx] = q.real.max(axis=1) < -STABLE_RTOL * scale
         keep = stable[idx]
