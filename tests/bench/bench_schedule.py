@@ -83,6 +83,7 @@ class Recorder:
     def __init__(self) -> None:
         self.inner = margin_kernel.loop_margins
         self.seconds = 0.0
+        self.cpu = 0.0
         self.shared: list = []
         self.loops: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
@@ -91,12 +92,14 @@ class Recorder:
             # The layer decomposes the closed loop once for all its loops, outside this call:
             # its cost is the kernel's too, so it is timed here on the same matrices.
             self.shared.append(kw["eig"])
-            t = time.perf_counter()
+            t, cpu = time.perf_counter(), time.process_time()
             np.linalg.eig(a)
             self.seconds += time.perf_counter() - t
-        t = time.perf_counter()
+            self.cpu += time.process_time() - cpu
+        t, cpu = time.perf_counter(), time.process_time()
         out = self.inner(a, b, c, **kw)
         self.seconds += time.perf_counter() - t
+        self.cpu += time.process_time() - cpu
         self.loops.append((np.array(a), np.array(b), np.array(c)))
         self.shared = self.shared[-1:]                 # the layer's current eig only
         return out
@@ -119,10 +122,16 @@ def in_process(args: list[str]) -> tuple[float, Recorder]:
     return elapsed, recorder
 
 
-def whole_process(args: list[str]) -> float:
+def whole_process(args: list[str]) -> tuple[float, float]:
+    """Wall and CPU time (user + system, of the child) of one ``vehstab`` process."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run([sys.executable, "-m", "vehstab", *args], check=True, cwd=ROOT)
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def control_available(python: str) -> bool:
@@ -134,51 +143,59 @@ def control_available(python: str) -> bool:
 
 
 def bench(config: Path, args: argparse.Namespace, rng: np.random.Generator, label: str) -> None:
+    """Round by round: the whole process, the in-process sweep (kernel timed), then
+    python-control on a fresh random subset of the loops; each ratio is taken within a
+    round (the same load on a shared machine) and the medians over rounds are printed."""
     n = args.speeds * args.gains
+    has_control = control_available(args.control_python)
+    if not has_control:
+        print(f"[{label}] python-control: skipped ({args.control_python} cannot import control)")
+    rounds = []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "rows.csv"
         argv = sweep_args(config, out, args.speeds, args.gains)
-        procs, sweeps, kernels, recorder = [], [], [], None
-        for _ in range(args.repeat):
-            procs.append(whole_process(argv))
-            elapsed, recorder = in_process(argv)
-            sweeps.append(elapsed)
-            kernels.append(recorder.seconds)
-    a = np.concatenate([x[0] for x in recorder.loops])
-    b = np.concatenate([x[1] for x in recorder.loops])
-    c = np.concatenate([x[2] for x in recorder.loops])
-    per_point = len(a) / n
+        for k in range(args.repeat):
+            proc, proc_cpu = whole_process(argv)
+            sweep, recorder = in_process(argv)
+            a = np.concatenate([x[0] for x in recorder.loops])
+            b = np.concatenate([x[1] for x in recorder.loops])
+            c = np.concatenate([x[2] for x in recorder.loops])
+            per_point = len(a) / n
+            row = {"proc": proc, "proc_cpu": proc_cpu, "sweep": sweep, "kernel": recorder.seconds,
+                   "kernel_cpu": recorder.cpu}
+            if has_control:
+                which = rng.choice(len(a), size=min(args.subset, len(a)), replace=False).tolist()
+                npz = Path(tmp) / "loops.npz"
+                np.savez(npz, a0=a + b[:, :, None] * c[:, None, :], b=b, c=c)
+                pc = run_control(args.control_python, npz, which)
+                row["pc"] = statistics.median(pc["time"]) * per_point
+                row["pc_cpu"] = statistics.median(pc["cpu"]) * per_point
+            rounds.append(row)
+            print(f"[{label}] round {k + 1}: process {proc:.2f} s ({proc_cpu:.2f} CPU), sweep {sweep:.2f} s, kernel "
+                  f"{recorder.seconds:.2f} s ({recorder.cpu:.2f} CPU)" + (
+                      f", python-control {row['pc'] * 1e3:.3f} ms/point ({row['pc_cpu'] * 1e3:.3f} CPU)"
+                      if has_control else ""))
     if args.save_loops:
         np.savez(f"{args.save_loops}-{'servo' if 'servo' in label else 'ideal'}.npz", a=a, b=b, c=c)
-    t_proc, t_sweep, t_kernel = (statistics.median(x) for x in (procs, sweeps, kernels))
-    print(f"[{label}] N = {n} points, {len(a)} broken loops of {a.shape[1]} states ({per_point:g} per point)")
-    print(f"[{label}] whole process {t_proc:.2f} s ({t_proc / n * 1e6:.0f} us/point); in-process sweep {t_sweep:.2f} s; "
-          f"margins kernel {t_kernel:.2f} s ({t_kernel / n * 1e6:.0f} us/point, {t_kernel / t_sweep:.0%} of the sweep); "
-          f"medians of {args.repeat} (runs: {', '.join(f'{x:.2f}' for x in procs)} / {', '.join(f'{x:.2f}' for x in kernels)})")
-    if not control_available(args.control_python):
-        print(f"[{label}] python-control: skipped ({args.control_python} cannot import control)")
+    med = {key: statistics.median(r[key] for r in rounds) for key in rounds[0]}
+    print(f"[{label}] N = {n} points, {len(a)} broken loops of {a.shape[1]} states ({per_point:g} per point); "
+          f"medians of {args.repeat} rounds: whole process {med['proc']:.2f} s ({med['proc'] / n * 1e6:.0f} us/point), "
+          f"in-process sweep {med['sweep']:.2f} s, margins kernel {med['kernel']:.2f} s "
+          f"({med['kernel'] / n * 1e6:.0f} us/point, {med['kernel'] / med['sweep']:.0%} of the sweep)")
+    if not has_control:
         return
-    which = rng.choice(len(a), size=min(args.subset, len(a)), replace=False).tolist()
-    with tempfile.TemporaryDirectory() as tmp:
-        npz = Path(tmp) / "loops.npz"
-        np.savez(npz, a0=a + b[:, :, None] * c[:, None, :], b=b, c=c)
-        calls = []
-        for _ in range(args.repeat):
-            pc = run_control(args.control_python, npz, which)
-            calls.append(statistics.median(pc["time"]))
-    pc_point = statistics.median(calls) * per_point
-    print(f"[{label}] python-control stability_margins: {statistics.median(calls) * 1e3:.3f} ms/call (median of "
-          f"{len(which)} loops, median of {args.repeat} runs), {pc_point * 1e3:.3f} ms/point")
-    print(f"[{label}] per point, vehstab / python-control: whole process {t_proc / n / pc_point:.3f} "
-          f"(1/{pc_point * n / t_proc:.1f}), margins kernel {t_kernel / n / pc_point:.3f} "
-          f"(1/{pc_point * n / t_kernel:.1f}); target <= 1/20")
+    for what, key in (("whole process", "proc"), ("margins kernel", "kernel")):
+        wall = statistics.median(r[key] / n / r["pc"] for r in rounds)
+        cpu = statistics.median(r[key + "_cpu"] / n / r["pc_cpu"] for r in rounds)
+        print(f"[{label}] per point, vehstab {what} / python-control stability_margins: {wall:.3f} wall "
+              f"(1/{1 / wall:.1f}), {cpu:.3f} CPU (1/{1 / cpu:.1f}); median over rounds; target <= 1/20")
     sub = np.array(which)
     result = margin_kernel.loop_margins(a[sub], b[sub], c[sub])
     report = compare(a[sub], b[sub], c[sub], result, pc, list(range(len(sub))), args.rtol)
     report["compared"].pop("sm", None)
     report["counts"].pop("sm", None)
     lines = [line for line in report["lines"] if not line.startswith("[sm]")]
-    print(f"[{label}] values on the subset (rtol {args.rtol:g}): compared {report['compared']}; "
+    print(f"[{label}] values on the last subset (rtol {args.rtol:g}): compared {report['compared']}; "
           f"disagreements {report['counts'] or 'none'}")
     for line in lines[:20]:
         print(f"[{label}]   {line}")

@@ -30,19 +30,25 @@ def _bode(ax_mag: Any, ax_phase: Any, loop: dict[str, Any]) -> None:
     ax_mag.axhline(0.0, color="0.5", lw=0.6)
     phase = _array(loop["L"]["phase_deg"])
     ax_phase.semilogx(w, phase, color="tab:blue", lw=1.4, label="arg L")
+    def on_curve(frequency: float, value: float) -> float:
+        """``value`` + 360 k nearest the unwrapped curve at ``frequency``."""
+        here = np.interp(np.log(frequency), np.log(w), phase)
+        return value + 360.0 * np.round((here - value) / 360.0)
+
     for c in m["gain_crossovers"]:
         ax_mag.plot(c["frequency"], 0.0, "o", color="tab:red", ms=5, zorder=5)
-        ax_phase.plot(c["frequency"], c["phase_deg"], "o", color="tab:red", ms=5, zorder=5)
+        ax_phase.plot(c["frequency"], on_curve(c["frequency"], c["phase_deg"]), "o", color="tab:red", ms=5, zorder=5)
     if m["phase_margin_frequency"] is not None:              # the text for the crossover analyze quotes
         others = len(m["gain_crossovers"]) - 1
         more = f"\n({others} more crossover{'s' if others > 1 else ''} nearby)" if others else ""
         ax_phase.annotate(f"PM {m['phase_margin']:.1f}° at {m['phase_margin_frequency']:.4g} rad/s{more}",
-                          (m["phase_margin_frequency"], m["phase_margin"] - 180.0), textcoords="offset points",
+                          (m["phase_margin_frequency"], on_curve(m["phase_margin_frequency"], m["phase_margin"] - 180.0)),
+                          textcoords="offset points",
                           xytext=(-170, -34), fontsize=7, color="tab:red")
     for c in m["phase_crossings"]:
         if not c["frequency"]:
             continue                                      # a crossing at w = 0 is off a log axis
-        level = -180.0 + 360.0 * np.round((np.interp(np.log(c["frequency"]), np.log(w), phase) + 180.0) / 360.0)
+        level = on_curve(c["frequency"], -180.0)
         ax_phase.axhline(level, color="0.6", lw=0.6, ls=":")
         ax_phase.plot(c["frequency"], level, "s", color="tab:purple", ms=5, zorder=5)
         ax_mag.plot(c["frequency"], c["magnitude_db"], "s", color="tab:purple", ms=5, zorder=5)
