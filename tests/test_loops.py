@@ -167,3 +167,27 @@ def test_plot_is_written(tmp_path: Path) -> None:
     res = run("loops", AUTOPILOT, "-e", "cruise-1.0", "--plot", str(out))
     assert res.exit_code == 0, res.output
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("alpha", [0.3, 1.0, 1.83, 2.5, 3.9])
+def test_disk_geometry_is_the_level_set_of_S(alpha: float) -> None:
+    """The excluded region of ``frequency.disk_exclusion`` is {L : |1/(1+L) - 1/2| >= 1/alpha}
+    (the definition the margins kernel uses): its circle is that level set, and a point on
+    the excluded side is beyond it (the centre for alpha < 2; for alpha > 2 a far point and
+    L = 0, so that a strictly proper loop, L -> 0, always has alpha <= 2), one on the other
+    side within it (L = 0 for alpha < 2, the centre for alpha > 2)."""
+    from vehstab.stability.closed_loop.frequency import disk_diameter, disk_exclusion
+
+    centre, radius, inside = (float(x) for x in disk_exclusion(np.array(alpha)))
+    assert bool(inside) == (alpha < 2)
+    circle = centre + radius * np.exp(1j * np.linspace(0, 2 * np.pi, 181))
+    assert np.allclose(np.abs(1 / (1 + circle) - 0.5), 1 / alpha, rtol=1e-12)
+    left, right = (float(x) for x in disk_diameter(np.array(alpha)))
+    assert {round(left, 12), round(right, 12)} == {round(centre - radius, 12), round(centre + radius, 12)}
+
+    def level(el: complex) -> float:
+        return abs(1 / (1 + el) - 0.5)
+    if alpha < 2:
+        assert level(centre) >= 1 / alpha and level(0.0) < 1 / alpha
+    else:
+        assert level(-1e6) >= 1 / alpha and level(0.0) >= 1 / alpha and level(centre) < 1 / alpha

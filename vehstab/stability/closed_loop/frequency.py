@@ -16,7 +16,9 @@ Systems 40(5), 2020, balanced skew sigma = 0): the loop tolerates every factor f
 the disk whose diameter on the real axis runs from -(1 + alpha/2)/(1 - alpha/2) to
 -(1 - alpha/2)/(1 + alpha/2): centre -(1 + h^2)/(1 - h^2), radius 2h/(1 - h^2), h = alpha/2;
 for alpha > 2 it is the outside of the circle of the same formula (centre and the two
-endpoints on the positive real axis), and for alpha = 2 the half-plane Re L < -1/2.
+endpoints on the positive real axis; L = 0 is then excluded, so a strictly proper loop,
+L -> 0 at high frequency, always has alpha <= 2), and for alpha = 2 the half-plane
+Re L < -1/2.
 Equivalently |S - 1/2| < 1/alpha at every frequency, the definition the margins kernel uses.
 
 Units: frequencies in rad/s.  No I/O.
