@@ -45,9 +45,9 @@ def loops(
 
       vehstab loops configs/remus100_autopilot.yaml -e cruise-1.0
 
-      vehstab loops configs/remus100_autopilot.yaml -e cruise-1.0 --plot loops.png
+      vehstab loops autopilot.yaml -e cruise-1.0 --plot loops.png
 
-      vehstab loops configs/remus100_autopilot.yaml -e cruise-1.0 --loop rudder -f json
+      vehstab loops autopilot.yaml -e cruise-1.0 --loop rudder -f json
     """
 
     def body() -> int:
