@@ -36,6 +36,7 @@ from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.closed_loop.closed_form import SHAPED_THEOREMS
+from vehstab.stability.closed_loop.requirements import requirement_columns
 from vehstab.stability.closed_loop.model import LinearModel, extra_state_label, linear_model, model_dim
 from vehstab.stability.dissipative.layer import DissipativeTolerances, decide_spectrum
 from vehstab.stability.dissipative.smoothness import points_nu
@@ -280,11 +281,13 @@ def _margins(model: LinearModel, restricted: Array, stable: NDArray[np.intp], id
     # On the tangent space of |Gamma| = 1 (balanced): the full model's structural zero would
     # read as a closed loop that is not asymptotically stable.
     a_closed = restricted
+    # One eigendecomposition for every loop: they are all broken from this closed loop.
+    eig = np.linalg.eig(a_closed) if len(control.controlled) > 1 and np.isfinite(a_closed).all() else None
     for a in control.controlled:
         name = control.actuators[a].name
         b = model.restricted_input(model.b[:, :, a])[stable]
         c = model.restricted_output(np.einsum("ns,nsx->nx", model.gains[:, a, :], model.c))[stable]
-        out.margins[name] = _scatter(out.margins.get(name), margin_kernel.loop_margins(a_closed, b, c),
+        out.margins[name] = _scatter(out.margins.get(name), margin_kernel.loop_margins(a_closed, b, c, eig=eig),
                                      idx[stable], len(out.verdict))
 
 
@@ -382,6 +385,8 @@ class ClosedLoopLayer(Layer):
                              {"long_name": f"upper gain margin of the {name} loop (factor)", "units": "1"}),
                       Column(f"{name}_phase_margin", "float", _margin_column(name, "phase_margin"),
                              {"long_name": f"phase margin of the {name} loop", "units": "degree"})]
+        if control.requirements:
+            extra += requirement_columns(control, TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
         return base + tuple(extra)
 
     def present(self, vehicle: Vehicle) -> bool:

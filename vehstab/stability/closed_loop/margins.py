@@ -548,20 +548,32 @@ def _transfer_refined(a: Array, b: Array, c: Array, w: Array) -> tuple[CArray, C
     residual in extended precision (np.longdouble: 80-bit on x86; where it is only double,
     the refinement does nothing and T is a plain solve's): T to ~1e-19 cond(jwI - A).  One
     inverse serves every solve (its backward error is a solve's times cond, which the
-    refinement removes)."""
+    refinement removes).
+
+    Only the present frequencies are computed: the columns of w are NaN-padded to the
+    largest count of crossings in the batch (a rudder loop's three crossovers beside the
+    others' one), and the padding's identity matrices cost as much in ``inv`` and in the
+    extended-precision products (no BLAS for long doubles) as the real ones, about 2/3 of
+    the polish at a REMUS gain schedule.  Each matrix is inverted and multiplied on its own,
+    so the values are those of the padded computation (to the last bits of a sum's order)."""
     p, k = w.shape
     m = b.shape[1]
-    mat, live = _shifted(a, w)
+    t = np.full((p, k), np.nan + 0j)
+    dt = np.full((p, k), np.nan + 0j)
+    rows, cols = np.nonzero(np.isfinite(w))
+    if not rows.size:
+        return t, dt
+    mat = 1j * w[rows, cols][:, None, None, None] * np.eye(m) - a[rows][:, None, :, :]    # (L, 1, m, m)
     inv = _inverse_or_nan(mat)
-    rhs = np.broadcast_to(b[:, None, :, None], (p, k, m, 1)).astype(complex)
+    rhs = np.broadcast_to(b[rows][:, None, :, None], mat.shape[:2] + (m, 1)).astype(complex)
     x = inv @ rhs
     wide = mat.astype(np.clongdouble)
     xl = x.astype(np.clongdouble)
     for _ in range(REFINE_STEPS):
         xl = xl + inv @ (rhs - wide @ xl).astype(complex)
-    t = np.einsum("pj,pkj->pk", c.astype(np.longdouble), xl[..., 0]).astype(complex)
-    dt = -np.einsum("pj,pkj->pk", c, (inv @ x)[..., 0])
-    return np.where(live, t, np.nan), np.where(live, dt, np.nan)
+    t[rows, cols] = np.einsum("pj,pkj->pk", c[rows].astype(np.longdouble), xl[..., 0]).astype(complex)[:, 0]
+    dt[rows, cols] = -np.einsum("pj,pkj->pk", c[rows], (inv @ x)[..., 0])[:, 0]
+    return t, dt
 
 
 def _refined_newton(a: Array, b: Array, c: Array, w: Array, kind: str) -> tuple[Array, CArray, Array]:
@@ -694,10 +706,16 @@ def _direct_margins(a: Array, b: Array, c: Array, q: CArray) -> tuple[Array, Arr
 
 # --------------------------------------------------------------------------- the interface
 
-def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6) -> LoopMargins:
+def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6,
+                 eig: tuple[CArray, CArray] | None = None) -> LoopMargins:
     """Margins of the loop of input column ``b`` and law row ``c`` (u = -c x), the other loops
     closed, at each of N points: ``a_closed`` (N, m, m) with every loop closed, ``b``, ``c``
-    (N, m).  See ``LoopMargins`` and the module's docstring."""
+    (N, m).  See ``LoopMargins`` and the module's docstring.
+
+    ``eig``: ``np.linalg.eig(a_closed)`` if the caller has it.  Every loop of an autopilot
+    is broken from the same closed loop, whose eigendecomposition is then a third of the
+    kernel's time for the second and later loops; LAPACK decomposes each matrix on its own,
+    so the result is the same bit for bit."""
     a = np.asarray(a_closed, float)
     b = np.asarray(b, float)
     c = np.asarray(c, float)
@@ -714,7 +732,7 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
     finite = np.isfinite(a).all(axis=(1, 2)) & np.isfinite(b).all(axis=1) & np.isfinite(c).all(axis=1)
     idx = np.flatnonzero(finite)
     if m and len(idx):
-        q, vecs = np.linalg.eig(a[idx])
+        q, vecs = np.linalg.eig(a[idx]) if eig is None else (eig[0][idx], eig[1][idx])
         scale = np.linalg.norm(a[idx], axis=(1, 2))
         stable[idx] = q.real.max(axis=1) < -STABLE_RTOL * scale
         keep = stable[idx]
