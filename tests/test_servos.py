@@ -441,10 +441,10 @@ def test_the_servo_reads_back_and_sweeps() -> None:
 
 
 def test_a_mode_that_lives_in_a_servo_is_named_after_its_actuator() -> None:
-    from vehstab.stability.closed_loop.model import extra_state_label
+    from vehstab.stability.closed_loop.modes import state_group
 
-    assert extra_state_label("servo_rudder") == extra_state_label("servo_rudder_rate") == "servo rudder"
-    assert extra_state_label("int_psi") == "integrator int_psi" and extra_state_label("psi") == "heading"
+    assert state_group("servo_rudder") == state_group("servo_rudder_rate") == "servo rudder"
+    assert state_group("int_psi") == "int_psi" and state_group("psi") == "heading" and state_group("z") == "depth"
 
 
 def test_a_fin_given_by_name_keeps_its_servo() -> None:

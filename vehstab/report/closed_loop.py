@@ -11,6 +11,7 @@ from vehstab.physics.control import GIMBAL_MARGIN, nonzero_gains, take_control
 from vehstab.physics.feedback import shaping_torque_jacobian
 from vehstab.physics.forces import SNAME_TO_BODY, VELOCITY_NAMES
 from vehstab.physics.scaling import state_scales
+from vehstab.report.closed_loop_modes import mode_phrase, named_modes
 from vehstab.report.notes import conditioning_dict, ill_conditioned_note
 from vehstab.report.numbers import finite_or_none, rate_text
 from vehstab.stability.closed_loop.layer import ClosedLoopResult
@@ -127,6 +128,9 @@ def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, An
            "margins": _margins(layer, i),
            "dissipation": None if math.isnan(rate) else {"rate": rate, "decreases_energy": rate <= 0.0},
            "mode": layer.mode[i], "modes": shaped_modes(batch, layer, i, control)}
+    if not bool(layer.conservative[i]):         # the forced loop's named modes (additive keys)
+        out["modes"] = named_modes(layer, i)
+        out["mode_loop"] = None if layer.mode_loop is None else layer.mode_loop[i]
     conditioning = conditioning_dict(layer, i)
     if conditioning is not None:                  # only where ill-conditioning made it inconclusive
         out["conditioning"] = conditioning
@@ -172,10 +176,13 @@ def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int, id
         notes.append("inconclusive: " + ill_conditioned_note(block["conditioning"], growth, block["growth_tol"],
                                                              block["eigenvalues"], "the closed-loop spectrum", "gains"))
     elif verdict == Verdict.ASYMPTOTICALLY_STABLE.value:
-        notes.append(f"asymptotically stable with its controller: every mode decays, the slowest at "
-                     f"{rate_text(growth)}")
+        lead = (block.get("modes") or [None])[0]
+        slowest = f"; the slowest is {mode_phrase(lead)}" if lead else f", the slowest at {rate_text(growth)}"
+        notes.append(f"asymptotically stable with its controller: every mode decays{slowest}")
     elif verdict == Verdict.UNSTABLE.value:
         where = f" ({mode})" if mode else ""
+        lead = (block.get("modes") or [None])[0]
+        where = f" ({mode}{', ' + block['mode_loop'] + ' loop' if block.get('mode_loop') else ''})" if mode else ""
         notes.append(f"unstable with its controller: a mode{where} grows at {rate_text(growth)}")
     else:
         lead = max((complex(*z) for z in block["eigenvalues"]), key=lambda z: z.real, default=0j)
@@ -187,7 +194,7 @@ def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int, id
         else:
             what = {"heading": "the heading is not regulated (no gain on psi makes it return)",
                     "depth": "the depth is not regulated: a continuum of equilibria in z"}.get(mode)
-            if what is None and mode and mode.startswith("integrator"):
+            if what is None and mode and mode.startswith("int_"):
                 what = f"the {mode} has no restoring term: the closed loop keeps a continuum of equilibria"
         notes.append(f"inconclusive: nothing damps the {mode or 'slowest'} mode (largest Re lambda = {growth:.3g} "
                      f"1/s, within {block['growth_tol']:.3g} 1/s of zero)" + (f"; {what}" if what else ""))

@@ -194,6 +194,14 @@ def canonical_order(eigenvalues: NDArray[np.complex128]) -> NDArray[np.complex12
     are then equal at the accuracy they carry, so the list is."""
     if eigenvalues.shape[-1] < 2:
         return eigenvalues
+    return np.take_along_axis(eigenvalues, canonical_indices(eigenvalues), axis=-1)
+
+
+def canonical_indices(eigenvalues: NDArray[np.complex128]) -> NDArray[np.intp]:
+    """The permutation (..., m) that ``canonical_order`` applies, so that eigenvectors can
+    follow their eigenvalues."""
+    if eigenvalues.shape[-1] < 2:
+        return np.broadcast_to(np.arange(eigenvalues.shape[-1]), eigenvalues.shape).copy()
     finite = np.isfinite(eigenvalues)
     size = np.max(np.where(finite, np.abs(eigenvalues), 0.0), axis=-1, keepdims=True)
     floor = ORDER_RTOL * size
@@ -207,9 +215,8 @@ def canonical_order(eigenvalues: NDArray[np.complex128]) -> NDArray[np.complex12
     group = np.empty_like(group_sorted)
     np.put_along_axis(group, by_re, group_sorted, axis=-1)
     order = np.argsort(-im, axis=-1, kind="stable")                # within a group, by imaginary part
-    order = np.take_along_axis(order, np.argsort(np.take_along_axis(group, order, axis=-1), axis=-1,
-                                                 kind="stable"), axis=-1)
-    return np.take_along_axis(eigenvalues, order, axis=-1)
+    return np.take_along_axis(order, np.argsort(np.take_along_axis(group, order, axis=-1), axis=-1,
+                                                kind="stable"), axis=-1)
 
 
 def orbit_dimension(mu: Array, rank_tol: float) -> NDArray[np.int64]:

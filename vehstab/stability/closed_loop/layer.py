@@ -36,12 +36,11 @@ from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.closed_loop.closed_form import SHAPED_THEOREMS
-from vehstab.stability.closed_loop.model import LinearModel, extra_state_label, linear_model, model_dim
+from vehstab.stability.closed_loop.model import LinearModel, linear_model, model_dim
 from vehstab.stability.dissipative.layer import DissipativeTolerances, decide_spectrum
 from vehstab.stability.dissipative.smoothness import points_nu
 from vehstab.stability.ideal.layer import Certificate, analysable, certify, decide_certified
 from vehstab.stability.ideal.tolerances import Tolerances
-from vehstab.stability.modes.modes import dof_energy_shares, label_from_shares
 from vehstab.stability.protocol import Column, Layer, layer_growth, layer_verdicts
 from vehstab.stability.results import LayerResult, Points, Spectrum
 from vehstab.stability.spectrum import _eigvals
@@ -50,7 +49,6 @@ from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
 Array = NDArray[np.float64]
 TABLE = DecisionTable("closed_loop", (Verdict.UNSTABLE, Verdict.INCONCLUSIVE, Verdict.SPECTRALLY_STABLE,
                                       Verdict.LYAPUNOV_STABLE, Verdict.ASYMPTOTICALLY_STABLE))
-EXTRA_MODE_RTOL = 0.5        # a mode with at least this share of its (balanced) norm in one extra state is that state's
 
 
 @dataclass(frozen=True)
@@ -72,7 +70,8 @@ class ClosedLoopResult(LayerResult):
     ``conservative`` (N,) True where the loop is the shaped Lie-Poisson system (four-word
     verdict); ``certificate``: the energy-Casimir test of H_c (None without shaping);
     ``model_dim`` (N,) 6 or 9; ``thrust`` (N, 6) the holding (X, Y, Z, K, M, N); ``mode``
-    (N,) object: the name of the mode that grows or that nothing damps (None elsewhere);
+    (N,) object: the name of the mode that sets the growth rate, the first of the forced loop's
+    named modes (``closed_loop.modes``; None for a conservative loop or an error);
     ``margins``: actuator name -> ``margins.LoopMargins`` (only where the loop is
     asymptotically stable); ``dissipation_rate`` (N,) 1/s (NaN where it does not apply);
     ``kinked`` (N,) True where a fin's force is not differentiable at the motion (inconclusive);
@@ -89,6 +88,8 @@ class ClosedLoopResult(LayerResult):
     dissipation_rate: Array
     kinked: NDArray[np.bool_]
     gimbal_distance: Array
+    mode_loop: NDArray[np.object_] | None = None      # (N,) the loop that carries ``mode`` (None: no loop moves it)
+    modes: NDArray[np.object_] | None = None          # (N,) ``modes.ClosedLoopModes`` of one point (report only)
 
     @property
     def bisection(self) -> Array:
@@ -152,7 +153,8 @@ def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None =
     out = ClosedLoopResult(TABLE, verdict, spec, closed, tol, conservative, certificate, dims,
                            thrust, np.full(n_pts, None, object),
                            {control.actuators[a].name: None for a in control.controlled}, np.full(n_pts, np.nan),
-                           np.zeros(n_pts, bool), np.full(n_pts, np.nan))
+                           np.zeros(n_pts, bool), np.full(n_pts, np.nan), np.full(n_pts, None, object),
+                           np.full(n_pts, None, object))
     for group, local in groups:
         for n in (6, 9):
             idx = group[ok[group] & (dims[group] == n) & ~conservative[group]]
@@ -258,15 +260,30 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     out.spectrum.ill_conditioned[idx] = ill & (codes != ERROR_CODE)
     out.kinked[idx] = kinked & (codes != ERROR_CODE)
     out.thrust[idx] = model.thrust
-    # The margins are sweep columns, so they are computed on the fast path too; the names of
-    # the growing modes only in the report.
+    # The margins and the deciding mode's name are sweep columns, so they are computed on the
+    # fast path too; the full list of named modes only for the report.
     stable = np.flatnonzero(codes == TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
     _margins(model, restricted[stable], stable, idx, local, out)
-    if fast:
+    _named_modes(mp, model, restricted, codes != ERROR_CODE, idx, local, out, fast)
+
+
+def _named_modes(mp: MassProperties, model: LinearModel, restricted: Array, named: NDArray[np.bool_],
+                 idx: NDArray[np.intp], control: Control, out: ClosedLoopResult, fast: bool) -> None:
+    """The deciding mode's name and loop at the points ``named`` (``out.mode``,
+    ``out.mode_loop``), and every named mode there unless ``fast`` (``out.modes``)."""
+    if not named.any():
         return
-    lead = np.flatnonzero((codes == TABLE.inconclusive) | (codes == TABLE.unstable))
-    if lead.size:
-        out.mode[idx[lead]] = _mode_names(mp.take(lead), model, restricted[lead], lead)
+    from vehstab.stability.closed_loop.modes import closed_loop_modes
+
+    safe = np.where(named[:, None, None], restricted, 0.0)
+    found = closed_loop_modes(mp, model, safe, tuple(control.controlled), tuple(a.name for a in control.actuators),
+                              lead_only=fast)
+    rows = np.flatnonzero(named)
+    out.mode[idx[rows]] = found.names[rows, 0]
+    out.mode_loop[idx[rows]] = found.loop[rows, 0]
+    if not fast:
+        for r in rows:
+            out.modes[idx[r]] = found.at(int(r))
 
 
 def _margins(model: LinearModel, restricted: Array, stable: NDArray[np.intp], idx: NDArray[np.intp],
@@ -302,33 +319,6 @@ def _scatter(previous: Any, result: Any, rows: NDArray[np.intp], n: int) -> Any:
         full[(rows,) + tuple(slice(0, w) for w in value.shape[1:])] = value
         fields[name] = full
     return type(result)(**fields)
-
-
-def _mode_names(mp: MassProperties, model: LinearModel, restricted: Array, lead: NDArray[np.intp]) -> list[str]:
-    """The name of the eigenvector of the largest real part: an extra state (heading,
-    depth, an integrator) where it holds most of the mode, else the body modes' label."""
-    eig, vec = np.linalg.eig(restricted)
-    top = np.argmax(eig.real, axis=-1)
-    zeta = np.take_along_axis(vec, top[:, None, None], axis=-1)[..., 0]
-    z = model.tangent()[lead]
-    x = np.einsum("nij,nj->ni", z, zeta) * model.scales[lead]           # SI deviations
-    balanced = np.abs(np.einsum("nij,nj->ni", z, zeta))
-    share = balanced / np.maximum(np.linalg.norm(balanced, axis=-1, keepdims=True), np.finfo(float).tiny)
-    from vehstab.physics.dynamics import velocities
-
-    omega, v = velocities(mp, x[:, :model.n])
-    shares = dof_energy_shares(mp, omega, v)
-    names = []
-    for k in range(len(lead)):
-        extra = share[k, model.n:]
-        if extra.size and extra.max() >= EXTRA_MODE_RTOL:
-            state = model.extra[int(np.argmax(extra))]
-            names.append(extra_state_label(state))
-        elif np.all(shares[k] == 0):
-            names.append("orientation")
-        else:
-            names.append(label_from_shares(shares[k]))
-    return names
 
 
 def _certificate_margin(result: ClosedLoopResult) -> Array:

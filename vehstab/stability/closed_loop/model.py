@@ -110,15 +110,6 @@ class LinearModel:
         return np.einsum("ns,nsj->nj", row * self.scales, self.tangent())
 
 
-def extra_state_label(state: str) -> str:
-    """The name of a mode that lives mostly in one extra state: heading, depth, the
-    integrator int_X, or the servo of an actuator."""
-    if state.startswith(SERVO_PREFIX):
-        base = state[len(SERVO_PREFIX):]
-        return f"servo {base[:-len(SERVO_RATE_SUFFIX)] if base.endswith(SERVO_RATE_SUFFIX) else base}"
-    return {"psi": "heading", "z": "depth"}.get(state, f"integrator {state}")
-
-
 def extra_scales(mp: MassProperties, extra: tuple[str, ...]) -> Array:
     """The balanced scales of the extra states (..., k): 1 rad for heading, a for depth, an
     integrator's signal scale times tau, 1 (rad, or unit command) for a servo's deflection and

@@ -1,0 +1,212 @@
+"""Named closed-loop modes: every eigenvalue of the forced closed loop (a conjugate pair once)
+with its natural frequency, damping ratio, time constant and period, the participation of
+each state and of each actuator loop, and a name (docs/autopilot.md, "Closed-loop modes").
+
+Participation of states (Perez-Arriaga, Verghese & Schweppe 1982).  With right eigenvectors
+V and left ones W = V^-1 of the closed loop's state matrix, the participation of state k in
+mode i is p_ki = V_ki W_ik: it sums to 1 over k, it does not change when an eigenvector is
+rescaled (W's row rescales inversely) and it is the sensitivity d lambda_i / d A_kk, so no
+unit decides it (a diagonal change of units cancels in V_ki W_ik).  It is computed in the
+physical coordinates xi = (u, v, w, p, q, r[, phi, theta], extra states): the balanced,
+restricted eigenvectors y are mapped by K = d xi / dy (the velocities nu = dnu/d(Pi, P), the
+roll and pitch angles phi = atan2(Gamma2, Gamma3), theta = -asin Gamma1 on |Gamma| = 1), and
+W by K^-1, so that sum_k p_ki = 1 still holds exactly.  The share of state k is
+|p_ki| / sum_j |p_ji|.  A group (roll = p and phi, a servo's deflection and rate) sums its
+states' shares; a group's complex sum, unlike its members', is the same in any coordinates
+of the group.
+
+Participation of loops.  Scaling actuator j's gains by kappa_j moves lambda_i by
+s_ij = d lambda_i / d kappa_j = -(W b_j)_i (c_j V)_i at kappa = 1 (b_j the actuator's input
+column, c_j = G_j C its law's row: the residue of the loop broken at j), in 1/s per unit
+relative gain.  The loop's share is |s_ij| / sum_l |s_il|, and the mode's ``loop`` the loop
+of the largest share (None where no loop moves the mode).
+
+Name (``mode_names``): the group of largest share (ties: the first in the order surge, sway,
+heave, roll, pitch, yaw, then the extra states in ``Control.extra_states`` order) names the
+mode when it is an extra state: "heading" (psi), "depth" (z), "int_X" (an integrator),
+"servo NAME"; a body group joins every body group holding at least ``LABEL_SHARE`` of the
+participation, in that order ("sway-yaw", "heave-pitch"), or is named alone.
+
+Order and determinism: modes come in ``spectrum.canonical_order`` (largest real part
+first), a pair once with its positive imaginary part, so the first mode is the one that sets
+the growth rate.  Nothing depends on LAPACK's order or on an eigenvector's phase or size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.physics import dynamics
+from vehstab.physics.control import INTEGRAL_PREFIX, SERVO_PREFIX, SERVO_RATE_SUFFIX
+from vehstab.physics.mass_properties import MassProperties
+from vehstab.stability.closed_loop.model import LinearModel
+from vehstab.stability.modes.modes import DOF_NAMES, LABEL_SHARE, LEAD_RTOL
+from vehstab.stability.spectrum import ORDER_RTOL, canonical_indices
+
+Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
+BODY_STATES = ("u", "v", "w", "p", "q", "r", "phi", "theta")
+_BODY_GROUP = {"u": "surge", "v": "sway", "w": "heave", "p": "roll", "q": "pitch", "r": "yaw", "phi": "roll",
+               "theta": "pitch"}
+# A loop moves a mode when its sensitivity exceeds this fraction of |lambda| + ||A||_F.
+LOOP_RTOL = 1e-9
+
+
+def state_names(model: LinearModel) -> tuple[str, ...]:
+    """The physical coordinates xi of the restricted model (module docstring)."""
+    return BODY_STATES[:6 if model.n == 6 else 8] + model.extra
+
+
+def state_group(state: str) -> str:
+    """The group a state of ``state_names`` belongs to: a body DOF (``DOF_NAMES``), heading,
+    depth, an integrator int_X, or "servo NAME" (its deflection and rate)."""
+    if state in _BODY_GROUP:
+        return _BODY_GROUP[state]
+    if state.startswith(SERVO_PREFIX):
+        base = state[len(SERVO_PREFIX):]
+        return f"servo {base[:-len(SERVO_RATE_SUFFIX)] if base.endswith(SERVO_RATE_SUFFIX) else base}"
+    if state.startswith(INTEGRAL_PREFIX):
+        return state
+    return {"psi": "heading", "z": "depth"}[state]
+
+
+def group_names(states: tuple[str, ...]) -> tuple[str, ...]:
+    """The groups of ``states`` in canonical order: body DOFs in SNAME order, then the extra
+    states' groups in their order."""
+    groups = [state_group(s) for s in states]
+    body = [g for g in DOF_NAMES if g in groups]
+    return tuple(body + list(dict.fromkeys(g for g in groups if g not in DOF_NAMES)))
+
+
+def physical_map(mp: MassProperties, model: LinearModel) -> Array:
+    """K = d xi / dy (N, m, m): from the balanced restricted coordinates y (x = D Z y) to
+    xi = (nu, [phi, theta,] extras) (module docstring)."""
+    z = model.tangent() * model.scales[:, :, None]                          # x = D Z y, (N, s, m)
+    n, m = model.n, z.shape[-1]
+    count = z.shape[0]
+    rows = np.zeros((count, m, model.a_open.shape[-1]))
+    rows[:, 0:6, 0:6] = dynamics.velocity_jacobian(mp)
+    if n == 9:
+        g = model.gamma / np.linalg.norm(model.gamma, axis=-1, keepdims=True)
+        h2 = g[:, 1] ** 2 + g[:, 2] ** 2
+        rows[:, 6, 7], rows[:, 6, 8] = g[:, 2] / h2, -g[:, 1] / h2          # d phi = (G3 dG2 - G2 dG3) / h^2
+        rows[:, 7, 6] = -1.0 / np.sqrt(h2)                                   # d theta = -dG1 / sqrt(1 - G1^2)
+    rows[:, m - len(model.extra):, n:] = np.eye(len(model.extra))
+    return rows @ z
+
+
+@dataclass
+class ClosedLoopModes:
+    """The modes of the closed loop at N points, padded to m (the restricted dimension).
+
+    ``eigenvalues`` (N, m) complex, canonical order, a pair once (NaN padding after the
+    ``count`` (N,) listed); ``states``, ``groups`` the names of the participation's axes;
+    ``participation`` (N, m, len(states)) state shares, each mode's summing to 1;
+    ``group_shares`` (N, m, len(groups)); ``loops`` the actuator names; ``loop_sensitivity``
+    (N, m, len(loops)) complex d lambda / d kappa (1/s per unit relative gain);
+    ``loop_shares`` (N, m, len(loops)); ``names`` (N, m) and ``loop`` (N, m) object;
+    ``pair`` (N, m) True for a complex pair (|Im lambda| above ``spectrum.ORDER_RTOL`` max |lambda|,
+    the floor below which the canonical order counts an eigenvalue as real).
+    """
+
+    eigenvalues: CArray
+    count: NDArray[np.int64]
+    states: tuple[str, ...]
+    groups: tuple[str, ...]
+    participation: Array
+    group_shares: Array
+    loops: tuple[str, ...]
+    loop_sensitivity: CArray
+    loop_shares: Array
+    names: NDArray[np.object_]
+    loop: NDArray[np.object_]
+    pair: NDArray[np.bool_]
+
+    def at(self, i: int) -> "ClosedLoopModes":
+        """Point i alone (a batch of one), its padding cut off."""
+        k = int(self.count[i])
+        return ClosedLoopModes(self.eigenvalues[i:i + 1, :k], self.count[i:i + 1], self.states, self.groups,
+                               self.participation[i:i + 1, :k], self.group_shares[i:i + 1, :k], self.loops,
+                               self.loop_sensitivity[i:i + 1, :k], self.loop_shares[i:i + 1, :k],
+                               self.names[i:i + 1, :k], self.loop[i:i + 1, :k], self.pair[i:i + 1, :k])
+
+
+def _leading(shares: Array) -> NDArray[np.intp]:
+    """The first index (last axis) whose share is within LEAD_RTOL of the largest."""
+    top = np.max(shares, axis=-1, keepdims=True)
+    return np.argmax(shares >= (1.0 - LEAD_RTOL) * top, axis=-1)
+
+
+def mode_names(group_shares: Array, groups: tuple[str, ...]) -> NDArray[np.object_]:
+    """The name of each mode from its group shares (..., len(groups)): the rule of the module
+    docstring."""
+    lead = _leading(group_shares)
+    body = np.array([g in DOF_NAMES for g in groups], bool)
+    out = np.empty(lead.shape, object)
+    for index in np.ndindex(lead.shape):
+        k = int(lead[index])
+        if not body[k]:
+            out[index] = groups[k]
+            continue
+        chosen = [j for j in range(len(groups)) if body[j] and group_shares[index][j] >= LABEL_SHARE] or [k]
+        out[index] = "-".join(groups[j] for j in chosen)
+    return out
+
+
+def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array, controlled: tuple[int, ...],
+                      actuator_names: tuple[str, ...], lead_only: bool = False) -> ClosedLoopModes:
+    """The named modes of the closed loops ``restricted`` (N, m, m), the balanced restricted
+    state matrices of ``model`` (``LinearModel.restricted(a_closed)``), with the loops of the
+    actuators ``controlled`` (indices into the model's inputs, named ``actuator_names``);
+    ``lead_only``: name and place only the first (deciding) mode (a sweep's column)."""
+    count, m = restricted.shape[0], restricted.shape[-1]
+    w, v = np.linalg.eig(restricted)
+    order = canonical_indices(w)
+    w = np.take_along_axis(w, order, axis=-1)
+    v = np.take_along_axis(v, order[:, None, :], axis=-1)
+    left = np.linalg.inv(v)                                                   # rows: W V = I
+    k = physical_map(mp, model)
+    right_xi, left_xi = k @ v, left @ np.linalg.inv(k)
+    p = np.abs(right_xi * np.swapaxes(left_xi, -1, -2))                       # (N, states, modes)
+    shares = np.swapaxes(p / np.maximum(p.sum(axis=-2, keepdims=True), np.finfo(float).tiny), -1, -2)
+    states = state_names(model)
+    groups = group_names(states)
+    member = np.array([[state_group(s) == g for g in groups] for s in states], float)
+    group_shares = shares @ member
+    sens = np.zeros((count, m, len(controlled)), complex)
+    for j, a in enumerate(controlled):
+        b = model.restricted_input(model.b[:, :, a])
+        c = model.restricted_output(np.einsum("ns,nsx->nx", model.gains[:, a, :], model.c))
+        sens[:, :, j] = -np.einsum("nij,nj->ni", left, b) * np.einsum("nj,nji->ni", c, v)
+    size = np.abs(sens).sum(axis=-1, keepdims=True)
+    scale = np.abs(w)[..., None] + np.linalg.norm(restricted, axis=(-2, -1))[:, None, None]
+    moved = size > LOOP_RTOL * scale
+    loop_shares = np.where(moved, np.abs(sens) / np.where(moved, size, 1.0), 0.0)
+    loops = tuple(actuator_names[a] for a in controlled)
+    # A pair once: drop the member of negative imaginary part (canonical order puts it right
+    # after its partner), then pack the listed modes first.
+    floor = ORDER_RTOL * np.max(np.abs(w), axis=-1, keepdims=True)
+    keep = w.imag >= -floor
+    pack = np.argsort(~keep, axis=-1, kind="stable")
+
+    def take(x: np.ndarray) -> np.ndarray:
+        return np.take_along_axis(x, pack.reshape(pack.shape + (1,) * (x.ndim - 2)), axis=1)
+
+    listed = np.take_along_axis(keep, pack, axis=-1)
+    group_shares, loop_shares, moved = take(group_shares), take(loop_shares), take(moved)[..., 0]
+    named = listed.copy()
+    if lead_only:
+        named[:, 1:] = False
+    names = np.full((count, m), None, object)
+    names[:, :1 if lead_only else m] = mode_names(group_shares[:, :1 if lead_only else m], groups)
+    loop = np.full((count, m), None, object)
+    if loops:
+        lead = _leading(loop_shares)
+        for i, j in zip(*np.nonzero(named & moved)):
+            loop[i, j] = loops[int(lead[i, j])]
+    return ClosedLoopModes(np.where(listed, take(w), np.nan + 0j), listed.sum(axis=-1), states, groups,
+                           take(shares), group_shares, loops, take(sens), loop_shares,
+                           np.where(named, names, None), loop, listed & (take(w).imag > floor))
