@@ -120,4 +120,4 @@ def flag_attrs(variable: str, flags: list[int], meanings: list[str]) -> dict[str
     ``flag_meanings`` and a readable ``legend`` ("-1: error, 0: unstable, ...")."""
     legend = ", ".join(f"{f}: {m}" for f, m in zip(flags, meanings))
     return {"long_name": variable, "flag_values": np.array(flags, dtype=np.int8),
-            "flag_meanings": " ".join(meanings), "legend": legend}
+            "flag_meanings": " ".join(m.replace(" ", "_") for m in meanings), "legend": legend}

@@ -36,6 +36,7 @@ from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.closed_loop.closed_form import SHAPED_THEOREMS
+from vehstab.stability.closed_loop.columns import loop_margin_columns, mode_columns
 from vehstab.stability.closed_loop.model import LinearModel, linear_model, model_dim
 from vehstab.stability.dissipative.layer import DissipativeTolerances, decide_spectrum
 from vehstab.stability.dissipative.smoothness import points_nu
@@ -371,8 +372,9 @@ class ClosedLoopLayer(Layer):
                       Column(f"{name}_gain_margin_upper", "float", _margin_column(name, "gain_upper"),
                              {"long_name": f"upper gain margin of the {name} loop (factor)", "units": "1"}),
                       Column(f"{name}_phase_margin", "float", _margin_column(name, "phase_margin"),
-                             {"long_name": f"phase margin of the {name} loop", "units": "degree"})]
-        return base + tuple(extra)
+                             {"long_name": f"phase margin of the {name} loop", "units": "degree"}),
+                      *loop_margin_columns(name)]
+        return base + mode_columns(control) + tuple(extra)
 
     def present(self, vehicle: Vehicle) -> bool:
         return vehicle.control is not None
