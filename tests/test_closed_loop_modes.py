@@ -214,3 +214,41 @@ def test_the_name_rule() -> None:
              (0, 0, 0.5, 0, 0.5, 0, 0, 0, 0): "heave-pitch"}
     shares = np.array(list(cases), float)
     assert mode_names(shares, groups).tolist() == list(cases.values())
+
+
+def test_sweep_rows_say_the_depth_loop_sets_the_growth_below_045_m_s() -> None:
+    """Issue 23 item 5: over speed x rudder psi gain the closed loop is unstable below
+    0.45 m/s whatever the rudder gain, and the rows say why: the growing mode is the depth
+    mode of the stern loop.  Checked on the hand-built loop at 0.4 m/s: its growing eigenvalue
+    is real, holds its largest participation in z (d lambda/d A_zz), and scaling the rudder's
+    gains does not move it (so no rudder gain can help).  Per loop, the delay margin is
+    PM / w at the crossover that sets the phase margin where the loop crosses once."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from vehstab.cli.app import app
+
+    res = CliRunner().invoke(app, ["sweep", str(CONFIG), "-e", "cruise-0.5", "--grid", "speed=0.4,0.5",
+                                   "--grid", "control.gains.rudder.psi=0.2,3", "-f", "jsonl"])
+    assert res.exit_code == 0, res.output
+    rows = [json.loads(line) for line in res.stdout.splitlines() if line.strip()]
+    slow = [r for r in rows if r["speed"] == 0.4]
+    assert [r["closed_loop_verdict"] for r in slow] == ["unstable"] * 2
+    assert [(r["closed_loop_mode"], r["closed_loop_mode_loop"]) for r in slow] == [("depth", "stern")] * 2
+    assert slow[0]["closed_loop_growth_rate"] == pytest.approx(slow[1]["closed_loop_growth_rate"], rel=1e-9)
+    a_xi, _, _ = hand_built(0.4)
+    reference = np.linalg.eigvals(a_xi)
+    grow = complex(reference[np.argmax(reference.real)])
+    assert grow.real == pytest.approx(slow[0]["closed_loop_growth_rate"], rel=1e-5) and abs(grow.imag) < 1e-9
+    eps = 1e-7
+    sens = [abs(nearest(np.linalg.eigvals(a_xi + eps * np.diag(e)), grow) - grow) for e in np.eye(12)]
+    assert int(np.argmax(sens)) == 9                                             # z
+    rudder = nearest(np.linalg.eigvals(hand_built(0.4, scaled(CONTROL, 0, 1.5))[0]), grow)
+    assert abs(rudder - grow) < 1e-9
+    for r in (x for x in rows if x["speed"] == 0.5):
+        assert r["closed_loop_mode"] == "int_z"
+        for loop in ("rudder", "stern"):
+            pm = np.radians(r[f"{loop}_phase_margin"])
+            assert r[f"{loop}_delay_margin"] == pytest.approx(pm / r[f"{loop}_phase_margin_frequency"], rel=1e-9)
+            assert 0 < r[f"{loop}_disk_margin"] < 2
