@@ -359,7 +359,10 @@ def test_a_closed_loop_threshold_says_how_and_which_mode_crosses() -> None:
     """Used to: closed-loop thresholds had mechanism null.  The critical heading gain of
     the shipped autopilot at 1 m/s is a Hopf crossing: checked against the closed loop's
     own eigenvalues at that gain, from the linear model linearize exports, where a pair
-    sits on the imaginary axis at the frequency the mechanism names."""
+    sits on the imaginary axis at the frequency the mechanism names.  The crossing mode is
+    the heading PI loop's psi-int_psi oscillation (heading holds the largest participation,
+    by 0.05 %), and the rudder loop carries it: scaling the rudder's gains moves the pair,
+    scaling the stern's barely does (finite differences of linearize's A)."""
     from vehstab.config import load_config
     from vehstab.pipeline.linearize import linear_system
 
@@ -369,7 +372,7 @@ def test_a_closed_loop_threshold_says_how_and_which_mode_crosses() -> None:
     assert res.exit_code == 0, res.output
     (t,) = _json.loads(res.stdout)["thresholds"]
     assert (t["below"], t["above"], t["mechanism"]) == ("unstable", "asymptotically_stable", "hopf")
-    assert [m["label"] for m in t["colliding_modes"]] == ["integrator int_psi"]
+    assert [(m["label"], m["loop"]) for m in t["colliding_modes"]] == [("heading", "rudder")]
     cfg = load_config(ROOT / "configs" / "remus100_autopilot.yaml")
     control = cfg.vehicle.control
     gains = tuple(dataclasses.replace(g, value=t["value"]) if (g.actuator, g.signal) == (0, "psi") else g
@@ -379,6 +382,13 @@ def test_a_closed_loop_threshold_says_how_and_which_mode_crosses() -> None:
     eig = np.linalg.eigvals(np.array(linear_system(vehicle, motion).to_dict()["A"]))
     on_axis = eig[np.argmin(np.abs(eig.real) + 1e3 * (np.abs(eig.imag) < 1e-6))]
     assert abs(on_axis.real) < 1e-6 and t["collision_frequency"] == pytest.approx(abs(on_axis.imag), rel=1e-4)
+    shift = {}
+    for actuator in (0, 1):
+        scaled = tuple(dataclasses.replace(g, value=g.value * 1.01) if g.actuator == actuator else g for g in gains)
+        at = dataclasses.replace(vehicle, control=dataclasses.replace(control, gains=scaled))
+        moved = np.linalg.eigvals(np.array(linear_system(at, motion).to_dict()["A"]))
+        shift[actuator] = float(np.min(np.abs(moved - on_axis)))
+    assert shift[0] > 10 * shift[1]
 
 
 @pytest.mark.slow

@@ -132,13 +132,15 @@ NUMBER_COLUMNS = ("q", "threshold", "closed form", "difference")
 
 def mechanism_text(th: dict[str, Any]) -> str:
     """e.g. 'hamiltonian_hopf: surge-sway(−) × roll-pitch(+) at 28.9 rad/s', or a forced
-    spectrum's 'hopf: integrator int_psi at 0.1005 rad/s'."""
+    spectrum's 'hopf: int_psi (rudder loop) at 0.1005 rad/s' (the closed loop names the loop
+    that carries the mode)."""
     name = th.get("mechanism")
     if not name:
         return "—"
     sign = {1: "+", -1: "−"}
     if name in ("hopf", "divergence"):
-        modes = " × ".join(m["label"] for m in th.get("colliding_modes") or [])
+        modes = " × ".join(m["label"] + (f" ({m['loop']} loop)" if m.get("loop") else "")
+                           for m in th.get("colliding_modes") or [])
         at = f" at {th['collision_frequency']:.4g} rad/s" if name == "hopf" else ""
         return f"{name}: {modes}{at}" if modes else f"{name}{at}"
     modes = " × ".join(f"{m['label']}({sign.get(m['energy_sign'], '·')})" for m in th.get("colliding_modes") or [])

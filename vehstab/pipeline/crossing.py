@@ -65,7 +65,7 @@ def without_end_bands(results: list[list[Any]], lay: Layer, codes: NDArray[np.in
 
 def growing_mode(result: object, k: int) -> str | None:
     """The name a forced layer gives the leading mode of point k: the closed loop's
-    ``mode`` (heading, depth, an integrator or a body mode), the dissipative layer's from
+    ``mode`` (heading, depth, an integrator int_X, a servo or a body mode), the dissipative layer's from
     its ``mode_shares``."""
     names = getattr(result, "mode", None)
     if names is not None and isinstance(names[k], str):
@@ -83,7 +83,9 @@ def forced_mechanisms(sides: list[Any], lay: Layer, n: int) -> list[dict | None]
     from the side point that is unstable (``sides``: the classifications just below and just
     above each, ``boundary._side_points``): its leading eigenvalue real, a ``divergence`` (an
     eigenvalue through 0), or complex, a ``hopf`` pair through the imaginary axis at its
-    frequency; with the name of the mode that grows.  None where neither side is unstable
+    frequency; with the name of the mode that grows and, for the closed loop, the actuator
+    loop that carries it (``closed_loop.modes``: the largest share of d lambda / d gain
+    scale; None where no loop moves it).  None where neither side is unstable
     (the change is between stable and inconclusive)."""
     results = [side.layers.get(lay.name) for side in sides]
     out: list[dict | None] = []
@@ -98,9 +100,12 @@ def forced_mechanisms(sides: list[Any], lay: Layer, n: int) -> list[dict | None]
         tol = float(results[side].spectrum.growth_tol[k])
         hopf = abs(lead.imag) > max(tol, abs(lead.real))
         label = growing_mode(results[side], k)
+        entry = {"label": label, "energy_sign": None, "frequency": abs(lead.imag)}
+        loops = getattr(results[side], "mode_loop", None)
+        if loops is not None:                # the closed loop says which actuator loop carries it
+            entry["loop"] = loops[k]
         out.append({"mechanism": "hopf" if hopf else "divergence",
-                    "modes": [] if label is None else [{"label": label, "energy_sign": None,
-                                                        "frequency": abs(lead.imag)}],
+                    "modes": [] if label is None else [entry],
                     "frequency": abs(lead.imag) if hopf else 0.0})
     return out
 
