@@ -8,6 +8,7 @@ from rich.console import Console
 from rich.table import Table
 
 from vehstab.output.console import column_extents, console_width, print_bullets, table_console, words
+from vehstab.output.closed_loop_modes_table import print_closed_loop_modes
 from vehstab.output.margins_table import print_margins
 
 VERDICT_STYLE = {
@@ -272,6 +273,7 @@ def write_table(document: dict[str, Any], stream: IO[str]) -> None:
         console.print(f"[dim]note: {note}[/dim]")
     print_results(console, document["results"])
     print_modes(console, document["results"])
+    print_closed_loop_modes(console, document["results"])
     print_margins(console, document["results"])
     tol = ", ".join(f"{k}={v:g}" for k, v in document["tolerances"].items())
     console.print(f"[dim]tolerances: {tol}[/dim]")
