@@ -88,6 +88,12 @@ def analyze(
       vehstab analyze configs/remus100.yaml --axis b1 --speed 2
 
       cat vehicle.yaml | vehstab analyze - --fail-on unstable
+
+      vehstab analyze configs/remus100_autopilot.yaml --format json | jq '.results[].closed_loop.modes[0]'
+
+    With a control key the table adds the closed loop's verdict, its slowest named modes
+    ("Closed-loop modes": which state and which loop each lives in, its damping, period and
+    time constant) and each loop's margins (docs/autopilot.md).
     """
 
     def body() -> int:

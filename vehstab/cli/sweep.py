@@ -112,8 +112,15 @@ def sweep(
       vehstab sweep configs/remus100_finned.yaml -e cruise-1.0 --grid hydrodynamics.fins.0.area=0:0.03:61
       --grid speed=0.1:3:59 --plot fin_map.png
 
+      vehstab sweep configs/remus100_autopilot.yaml -e cruise-0.5 --grid speed=0.3:0.6:7
+      --grid control.gains.rudder.psi=0.2,0.8,3 -f csv
+
     With a hydrodynamics key, each row also gets dissipative_verdict and dissipative_growth_rate
-    (1/s), the verdict of the forced system; without it the rows are exactly Leonard's.
+    (1/s), the verdict of the forced system; without it the rows are exactly Leonard's. With a
+    control key, closed_loop_verdict and closed_loop_growth_rate, closed_loop_mode (the named
+    mode that sets the growth: depth, int_z, heading, sway-yaw, ...) and closed_loop_mode_loop
+    (the actuator loop that carries it), and per loop its gain, phase, delay and disk margins
+    and the crossover frequency that sets the phase margin (docs/sweep.md).
     """
 
     def body() -> int:
