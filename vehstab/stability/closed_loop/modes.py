@@ -98,7 +98,7 @@ def physical_map(mp: MassProperties, model: LinearModel) -> Array:
     return rows @ z
 
 
-@dataclass
+@dataclass(eq=False)
 class ClosedLoopModes:
     """The modes of the closed loop at N points, padded to m (the restricted dimension).
 
@@ -124,6 +124,21 @@ class ClosedLoopModes:
     names: NDArray[np.object_]
     loop: NDArray[np.object_]
     pair: NDArray[np.bool_]
+
+    def __eq__(self, other: object) -> bool:
+        """Equal field by field, arrays exactly (NaN padding equal to NaN padding)."""
+        if not isinstance(other, ClosedLoopModes):
+            return NotImplemented
+        for name in vars(self):
+            a, b = getattr(self, name), getattr(other, name)
+            if isinstance(a, np.ndarray):
+                same = a.shape == np.shape(b) and (a.tolist() == b.tolist() if a.dtype == object
+                                                   else np.array_equal(a, b, equal_nan=True))
+            else:
+                same = a == b
+            if not same:
+                return False
+        return True
 
     def at(self, i: int) -> "ClosedLoopModes":
         """Point i alone (a batch of one), its padding cut off."""
