@@ -252,3 +252,23 @@ def test_sweep_rows_say_the_depth_loop_sets_the_growth_below_045_m_s() -> None:
             pm = np.radians(r[f"{loop}_phase_margin"])
             assert r[f"{loop}_delay_margin"] == pytest.approx(pm / r[f"{loop}_phase_margin_frequency"], rel=1e-9)
             assert 0 < r[f"{loop}_disk_margin"] < 2
+
+
+def test_at_rest_the_repeated_zero_modes_are_left_unnamed() -> None:
+    """At U = 0 the fins give no force: the heading, depth, integrators, surge and sway have no
+    restoring term, and the hand-built loop has a repeated (defective) zero eigenvalue, whose
+    eigenvectors are no basis to apportion participation by: those modes get no name and
+    no participation; the roll and pitch pendulum pairs are named and are the hand-built
+    loop's eigenvalues."""
+    a_xi, _, _ = hand_built(0.0)
+    reference = np.linalg.eigvals(a_xi)
+    assert np.sum(np.abs(reference) < 1e-6) >= 8
+    modes, _, _, _ = layer_modes(0.0)
+    named = [(modes.names[0, i], complex(modes.eigenvalues[0, i])) for i in range(int(modes.count[0]))]
+    assert [n for n, lam in named if abs(lam) > 1e-6] == ["roll", "pitch"]
+    assert all(n is None for n, lam in named if abs(lam) <= 1e-6)
+    for name, lam in named:
+        if name is not None:
+            assert abs(nearest(reference, lam) - lam) <= 1e-6 * abs(lam)
+    zero = [i for i, (n, lam) in enumerate(named) if n is None]
+    assert np.all(np.isnan(modes.participation[0, zero]))

@@ -33,7 +33,7 @@ def eigenvalue_text(mode: dict[str, Any]) -> str:
 def mode_cells(mode: dict[str, Any]) -> list[str]:
     """name, loop, eigenvalue, damping ratio, period (s), time constant (s)."""
     zeta = mode["damping_ratio"]
-    return [mode["name"], mode["loop"] or "—", eigenvalue_text(mode), "—" if zeta is None else f"{zeta:.2g}",
+    return [mode["name"] or "(defective)", mode["loop"] or "—", eigenvalue_text(mode), "—" if zeta is None else f"{zeta:.2g}",
             seconds(mode["period"]), seconds(mode["time_constant"])]
 
 

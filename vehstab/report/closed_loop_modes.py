@@ -52,5 +52,7 @@ def mode_phrase(mode: dict[str, Any]) -> str:
         parts.append(f"ζ {mode['damping_ratio']:.3g}, period {mode['period']:.4g} s")
     elif mode["time_constant"] is not None:
         parts.append(f"time constant {mode['time_constant']:.3g} s")
+    if mode["name"] is None:                    # defective: no participation, no name
+        return f"a defective {'pair' if mode['kind'] == 'pair' else 'mode'} ({', '.join(parts)})"
     loop = f" of the {mode['loop']} loop" if mode["loop"] else ", moved by no loop"
     return f"the {mode['name']} {'pair' if mode['kind'] == 'pair' else 'mode'} ({', '.join(parts)}){loop}"

@@ -43,7 +43,7 @@ from vehstab.physics import dynamics
 from vehstab.physics.control import INTEGRAL_PREFIX, SERVO_PREFIX, SERVO_RATE_SUFFIX
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.stability.closed_loop.model import LinearModel
-from vehstab.stability.modes.modes import DOF_NAMES, LABEL_SHARE, LEAD_RTOL
+from vehstab.stability.modes.modes import CLUSTER_RTOL, DOF_NAMES, LABEL_SHARE, LEAD_RTOL
 from vehstab.stability.spectrum import ORDER_RTOL, canonical_indices
 
 Array = NDArray[np.float64]
@@ -53,6 +53,10 @@ _BODY_GROUP = {"u": "surge", "v": "sway", "w": "heave", "p": "roll", "q": "pitch
                "theta": "pitch"}
 # A loop moves a mode when its sensitivity exceeds this fraction of |lambda| + ||A||_F.
 LOOP_RTOL = 1e-9
+# A mode whose eigenvalue condition number |v| |w| (w v = 1) exceeds this is (nearly) defective
+# (a Jordan block: heading and depth at rest, where nothing restores them): its eigenvector is
+# not determined to better than ~eps * kappa^2, so it gets no participation and no name.
+DEFECTIVE_COND = 1e6
 
 
 def state_names(model: LinearModel) -> tuple[str, ...]:
@@ -155,6 +159,31 @@ def _leading(shares: Array) -> NDArray[np.intp]:
     return np.argmax(shares >= (1.0 - LEAD_RTOL) * top, axis=-1)
 
 
+def _left_vectors(a: Array, w: CArray, v: CArray) -> tuple[CArray, NDArray[np.bool_]]:
+    """Left eigenvectors W (N, m, m), rows normalised to W_i V_i = 1, and where V is singular
+    (a defective eigenvalue): V^-1 where V is regular, else each row the left null vector of
+    A - lambda_i I (the last left singular vector); (N,) True at the singular points."""
+    out = np.empty_like(v)
+    cond = np.linalg.cond(v) if v.shape[-1] else np.ones(v.shape[0])
+    regular = np.isfinite(cond) & (cond < 1.0 / np.finfo(float).eps)
+    if regular.any():
+        out[regular] = np.linalg.inv(v[regular])
+    for n in np.flatnonzero(~regular):
+        for i, lam in enumerate(w[n]):
+            u, _, _ = np.linalg.svd(a[n] - lam * np.eye(a.shape[-1]))
+            row = u[:, -1].conj()
+            dot = row @ v[n, :, i]
+            out[n, i] = row / dot if dot != 0 else np.full(a.shape[-1], np.nan)
+    return out, ~regular
+
+
+def _clusters(w: CArray, scale: Array) -> NDArray[np.intp]:
+    """(N, m): the index of each eigenvalue's cluster (consecutive in canonical order, within
+    ``modes.CLUSTER_RTOL`` ||A||_F of the previous one)."""
+    step = np.abs(np.diff(w, axis=-1)) > CLUSTER_RTOL * scale[:, None]
+    return np.concatenate([np.zeros((w.shape[0], 1), np.intp), np.cumsum(step, axis=-1)], axis=-1)
+
+
 def mode_names(group_shares: Array, groups: tuple[str, ...]) -> NDArray[np.object_]:
     """The name of each mode from its group shares (..., len(groups)): the rule of the module
     docstring."""
@@ -182,11 +211,32 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
     order = canonical_indices(w)
     w = np.take_along_axis(w, order, axis=-1)
     v = np.take_along_axis(v, order[:, None, :], axis=-1)
-    left = np.linalg.inv(v)                                                   # rows: W V = I
+    left, singular = _left_vectors(restricted, w, v)                          # rows: W V = I
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = np.linalg.norm(v, axis=-2) * np.linalg.norm(left, axis=-1)
+    # A repeated eigenvalue has no preferred eigenvectors: its members share the participation
+    # of its eigenspace (the diagonal of its spectral projector, sum_i V_ki W_ik, the same in
+    # any basis of it).  Defective ones (ill-conditioned), or repeated ones where V is singular
+    # (no basis to trust), get none.
+    norm = np.linalg.norm(restricted, axis=(-2, -1))
+    cluster = _clusters(w, norm)
+    repeated = np.zeros_like(singular[:, None] & (cluster >= 0))
+    defective = ~(kappa <= DEFECTIVE_COND)
+    for n in range(count):
+        ids, sizes = np.unique(cluster[n], return_counts=True)
+        for c in ids[sizes > 1]:
+            members = cluster[n] == c
+            repeated[n, members] = True
+            if singular[n] or defective[n, members].any():
+                defective[n, members] = True
     k = physical_map(mp, model)
     right_xi, left_xi = k @ v, left @ np.linalg.inv(k)
-    p = np.abs(right_xi * np.swapaxes(left_xi, -1, -2))                       # (N, states, modes)
+    p = right_xi * np.swapaxes(left_xi, -1, -2)                               # (N, states, modes)
+    for n, i in zip(*np.nonzero(repeated & ~defective)):
+        p[n, :, i] = p[n][:, cluster[n] == cluster[n, i]].sum(axis=-1)
+    p = np.abs(p)
     shares = np.swapaxes(p / np.maximum(p.sum(axis=-2, keepdims=True), np.finfo(float).tiny), -1, -2)
+    shares[defective] = np.nan
     states = state_names(model)
     groups = group_names(states)
     member = np.array([[state_group(s) == g for g in groups] for s in states], float)
@@ -198,8 +248,10 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
         sens[:, :, j] = -np.einsum("nij,nj->ni", left, b) * np.einsum("nj,nji->ni", c, v)
     size = np.abs(sens).sum(axis=-1, keepdims=True)
     scale = np.abs(w)[..., None] + np.linalg.norm(restricted, axis=(-2, -1))[:, None, None]
-    moved = size > LOOP_RTOL * scale
+    moved = (size > LOOP_RTOL * scale) & ~defective[..., None]
     loop_shares = np.where(moved, np.abs(sens) / np.where(moved, size, 1.0), 0.0)
+    loop_shares[defective] = np.nan
+    sens[defective] = np.nan
     loops = tuple(actuator_names[a] for a in controlled)
     # A pair once: drop the member of negative imaginary part (canonical order puts it right
     # after its partner), then pack the listed modes first.
@@ -212,11 +264,13 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
 
     listed = np.take_along_axis(keep, pack, axis=-1)
     group_shares, loop_shares, moved = take(group_shares), take(loop_shares), take(moved)[..., 0]
-    named = listed.copy()
+    named = listed & ~take(defective)
     if lead_only:
         named[:, 1:] = False
     names = np.full((count, m), None, object)
-    names[:, :1 if lead_only else m] = mode_names(group_shares[:, :1 if lead_only else m], groups)
+    with np.errstate(invalid="ignore"):
+        names[:, :1 if lead_only else m] = mode_names(np.nan_to_num(group_shares[:, :1 if lead_only else m]),
+                                                      groups)
     loop = np.full((count, m), None, object)
     if loops:
         lead = _leading(loop_shares)
