@@ -277,8 +277,11 @@ def _named_modes(mp: MassProperties, model: LinearModel, restricted: Array, name
     from vehstab.stability.closed_loop.modes import closed_loop_modes
 
     safe = np.where(named[:, None, None], restricted, 0.0)
-    found = closed_loop_modes(mp, model, safe, tuple(control.controlled), tuple(a.name for a in control.actuators),
-                              lead_only=fast)
+    try:
+        found = closed_loop_modes(mp, model, safe, tuple(control.controlled),
+                                  tuple(a.name for a in control.actuators), lead_only=fast)
+    except np.linalg.LinAlgError:
+        return                    # names are evidence: their failure must not cost the verdict
     rows = np.flatnonzero(named)
     out.mode[idx[rows]] = found.names[rows, 0]
     out.mode_loop[idx[rows]] = found.loop[rows, 0]
