@@ -272,3 +272,22 @@ def test_at_rest_the_repeated_zero_modes_are_left_unnamed() -> None:
             assert abs(nearest(reference, lam) - lam) <= 1e-6 * abs(lam)
     zero = [i for i, (n, lam) in enumerate(named) if n is None]
     assert np.all(np.isnan(modes.participation[0, zero]))
+
+
+@pytest.mark.parametrize("width", [60, 80, 120])
+def test_the_closed_loop_modes_block_fits_the_terminal(width: int) -> None:
+    """The analyze table's "Closed-loop modes" block names the slowest mode of each motion
+    (int_z at every cruise speed, as the JSON says), within COLUMNS; a table from 80
+    columns, one line per mode below."""
+    from rich.cells import cell_len
+    from typer.testing import CliRunner
+
+    from vehstab.cli.app import app
+
+    res = CliRunner().invoke(app, ["analyze", str(CONFIG)], env={"COLUMNS": str(width)})
+    assert res.exit_code == 0, res.output
+    text = res.stdout
+    assert max(cell_len(line) for line in text.splitlines()) <= width
+    block = text[text.index("Closed-loop modes"):text.index("Loop margins")]
+    assert block.count("int_z") >= 3 and ("┃ mode" in block) == (width >= 80)
+    assert "the slowest is the int_z pair" in " ".join(text.split())
