@@ -163,11 +163,17 @@ def _left_vectors(a: Array, w: CArray, v: CArray) -> tuple[CArray, NDArray[np.bo
     """Left eigenvectors W (N, m, m), rows normalised to W_i V_i = 1, and where V is singular
     (a defective eigenvalue): V^-1 where V is regular, else each row the left null vector of
     A - lambda_i I (the last left singular vector); (N,) True at the singular points."""
-    out = np.empty_like(v)
-    cond = np.linalg.cond(v) if v.shape[-1] else np.ones(v.shape[0])
-    regular = np.isfinite(cond) & (cond < 1.0 / np.finfo(float).eps)
-    if regular.any():
-        out[regular] = np.linalg.inv(v[regular])
+    try:
+        out = np.linalg.inv(v)
+        regular = np.ones(v.shape[0], bool)
+    except np.linalg.LinAlgError:
+        out, regular = np.empty_like(v), np.ones(v.shape[0], bool)
+        for n in range(v.shape[0]):
+            try:
+                out[n] = np.linalg.inv(v[n])
+            except np.linalg.LinAlgError:
+                regular[n] = False
+    regular &= np.all(np.isfinite(out), axis=(-2, -1))
     for n in np.flatnonzero(~regular):
         for i, lam in enumerate(w[n]):
             u, _, _ = np.linalg.svd(a[n] - lam * np.eye(a.shape[-1]))
@@ -220,15 +226,16 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
     # (no basis to trust), get none.
     norm = np.linalg.norm(restricted, axis=(-2, -1))
     cluster = _clusters(w, norm)
-    repeated = np.zeros_like(singular[:, None] & (cluster >= 0))
-    defective = ~(kappa <= DEFECTIVE_COND)
-    for n in range(count):
-        ids, sizes = np.unique(cluster[n], return_counts=True)
-        for c in ids[sizes > 1]:
-            members = cluster[n] == c
-            repeated[n, members] = True
-            if singular[n] or defective[n, members].any():
-                defective[n, members] = True
+    same = cluster[:, 1:] == cluster[:, :-1]                                   # neighbours in one cluster
+    repeated = np.zeros(cluster.shape, bool)
+    repeated[:, 1:] |= same
+    repeated[:, :-1] |= same
+    defective = ~(kappa <= DEFECTIVE_COND) | (repeated & singular[:, None])
+    for _ in range(2):                              # a defective member makes its whole cluster so
+        for j in range(1, cluster.shape[1]):
+            defective[:, j] |= same[:, j - 1] & defective[:, j - 1]
+        for j in range(cluster.shape[1] - 2, -1, -1):
+            defective[:, j] |= same[:, j] & defective[:, j + 1]
     k = physical_map(mp, model)
     right_xi, left_xi = k @ v, left @ np.linalg.inv(k)
     p = right_xi * np.swapaxes(left_xi, -1, -2)                               # (N, states, modes)
