@@ -27,6 +27,12 @@ mode when it is an extra state: "heading" (psi), "depth" (z), "int_X" (an integr
 "servo NAME"; a body group joins every body group holding at least ``LABEL_SHARE`` of the
 participation, in that order ("sway-yaw", "heave-pitch"), or is named alone.
 
+Repeated and defective eigenvalues: the members of a repeated eigenvalue (within
+``modes.CLUSTER_RTOL`` ||A||_F) share the participation of their eigenspace, sum_i V_ki W_ik
+over the members (the diagonal of its spectral projector: the same in every basis of it, so
+no LAPACK choice enters); a defective one (condition number above ``DEFECTIVE_COND``, or V
+singular) has no participation, no loop and no name.
+
 Order and determinism: modes come in ``spectrum.canonical_order`` (largest real part
 first), a pair once with its positive imaginary part, so the first mode is the one that sets
 the growth rate.  Nothing depends on LAPACK's order or on an eigenvector's phase or size.
