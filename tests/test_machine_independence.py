@@ -123,7 +123,8 @@ def _document(path: Path, ulps: int = 0) -> dict:
     return json.loads(dumps(doc))
 
 
-@pytest.mark.parametrize("stem", ["oblate_coincident", "prolate_coincident", "rising_spinning", "remus100"])
+@pytest.mark.parametrize("stem", ["oblate_coincident", "prolate_coincident", "rising_spinning", "remus100",
+                                  "remus100_autopilot"])
 def test_a_few_ulps_change_nothing(stem: str) -> None:
     path = ROOT / "configs" / f"{stem}.yaml"
     reference = _document(path)
