@@ -23,7 +23,7 @@ _NO_ARGS = (getattr(_click_exceptions, "NoArgsIsHelpError", _click_exceptions.Us
 _ABORTS = tuple({getattr(typer, "Abort", Exception), getattr(_click_exceptions, "Abort", typer.Exit)} - {typer.Exit})
 
 from vehstab.version import __version__
-from vehstab.cli import analyze, boundary, linearize, simulate, sweep
+from vehstab.cli import analyze, boundary, design, linearize, simulate, sweep
 from vehstab.cli.common import EXIT_USAGE
 
 
@@ -78,3 +78,4 @@ app.command("sweep")(sweep.sweep)
 app.command("simulate")(simulate.simulate)
 app.command("boundary")(boundary.boundary)
 app.command("linearize")(linearize.linearize)
+app.command("design")(design.design)

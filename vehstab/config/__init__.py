@@ -117,6 +117,7 @@ def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
     control = parse_control(chk, tree["control"], hydro, units=units) if "control" in tree else None
     readers = () if control is None else control.attitude_readers
     motions = _parse_motions(tree, chk, cg, notes, readers)
+    _note_held(control, motions, notes)
     try:
         vehicle = Vehicle(semiaxes=semi, fluid_density=rho, gravity=g, mass=mass, cg_offset=cg, inertia=inertia,
                           name=name, hydrodynamics=hydro, added_mass=added, control=control)
@@ -146,6 +147,19 @@ def _parse_motions(tree: dict[str, Any], chk: Checker, cg: float, notes: list[st
                        "'equilibria' to analyse the default set")
     seen: dict[str, str] = {}
     return tuple(parse_motion(chk, item, f"equilibria[{i}]", cg, seen, readers) for i, item in enumerate(items))
+
+
+def _note_held(control: Any, motions: tuple[object, ...], notes: list[str]) -> None:
+    """Note each motion whose speed lies beyond the gain schedule's (its gains are held)."""
+    if control is None or control.schedule is None:
+        return
+    schedule = control.schedule
+    for motion in motions:
+        held = schedule.held(float(getattr(motion, "speed", 0.0)))
+        if held is not None:
+            notes.append(f"{motion.name}: speed {abs(float(motion.speed)):g} m/s is outside the gain schedule's "
+                         f"{schedule.speed[0]:g} to {schedule.speed[-1]:g} m/s: its gains are held at those of "
+                         f"{held:g} m/s")
 
 
 def _check_physical(vehicle: Vehicle, chk: Checker, notes: list[str]) -> None:

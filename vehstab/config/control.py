@@ -34,8 +34,10 @@ from vehstab.config.magnitudes import VehicleUnits, gain_limit, shaping_limit
 from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Shaping, is_signal, signal_unit
 from vehstab.physics.forces import Hydrodynamics
 from vehstab.physics.control import Servo, servo_state_names
+from vehstab.physics.schedule import GainSchedule, ScheduledGain
 
-CONTROL_KEYS = ("shaping", "actuators", "gains")
+CONTROL_KEYS = ("shaping", "actuators", "gains", "schedule")
+SCHEDULE_KEYS = ("speed", "gains")
 SHAPING_KEYS = ("kinetic", "potential")
 POTENTIAL_KEYS = ("linear", "quadratic")
 ACTUATOR_KEYS = ("name", "fin", "torque", "limit", "servo")
@@ -281,4 +283,52 @@ def parse_control(chk: Checker, tree: Any, hydro: Hydrodynamics | None, prefix: 
                           for i, item in enumerate(items))
         _check_servo_states(chk, actuators, where)
     gains = _gains(chk, tree["gains"], f"{prefix}.gains", actuators, units) if "gains" in tree else ()
-    return Control(shaping=shaping, actuators=actuators, gains=gains)
+    schedule = None
+    if "schedule" in tree:
+        if "gains" in tree:
+            raise chk.fail(f"{prefix}.schedule", "a gain schedule beside fixed gains", "either control.gains or "
+                           "control.schedule (put every gain into the schedule)", key=True, show_got=False)
+        schedule = _schedule(chk, tree["schedule"], f"{prefix}.schedule", actuators, units)
+    return Control(shaping=shaping, actuators=actuators, gains=gains, schedule=schedule)
+
+
+def _schedule(chk: Checker, tree: Any, path: str, actuators: tuple[Actuator, ...],
+              units: VehicleUnits | None) -> GainSchedule:
+    """``{speed: [U1, ..., Un], gains: {ACTUATOR: {SIGNAL: [g1, ..., gn]}}}`` (physics.schedule)."""
+    expected = "{speed: [U1, ..., Un], gains: {ACTUATOR: {SIGNAL: [g1, ..., gn]}}} (speeds in m/s, increasing)"
+    if not isinstance(tree, dict):
+        raise chk.fail(path, "must be a mapping", expected)
+    chk.check_keys(tree, path, SCHEDULE_KEYS)
+    raw = chk.require(tree, path, "speed", "the design speeds [U1, ..., Un] in m/s, increasing")
+    where = f"{path}.speed"
+    if not isinstance(raw, list) or len(raw) < 2:
+        raise chk.fail(where, "must be a list of at least 2 speeds", "[U1, ..., Un] in m/s, increasing, >= 0")
+    speeds = [chk.number(x, f"{where}[{i}]", "a design speed in m/s, >= 0") for i, x in enumerate(raw)]
+    for i in range(len(speeds)):
+        if speeds[i] < 0 or (i and speeds[i] <= speeds[i - 1]):
+            raise chk.fail(f"{where}[{i}]", "the design speeds must be >= 0 and increasing",
+                           f"a speed above {speeds[i - 1]:g} m/s" if i else "a speed >= 0 m/s")
+    table = chk.require(tree, path, "gains", "{ACTUATOR: {SIGNAL: [g1, ..., gn]}}, one gain per speed")
+    if not isinstance(table, dict):
+        raise chk.fail(f"{path}.gains", "must be a mapping of actuator names to gains",
+                       "e.g. {rudder: {psi: [0.8, 0.6], r: [4, 3]}}")
+    flat = {act: {signal: 0.0 for signal in (law if isinstance(law, dict) else {})} for act, law in table.items()}
+    _gains(chk, flat, f"{path}.gains", actuators)                     # names and signals, positioned
+    entries = []
+    for act, law in table.items():
+        actuator = next(a for a in actuators if a.name == str(act))
+        for signal, values in law.items():
+            at = join_path(join_path(f"{path}.gains", str(act)), str(signal))
+            unit = gain_unit(actuator, str(signal))
+            if not isinstance(values, list) or len(values) != len(speeds):
+                raise chk.fail(at, f"must be a list of {len(speeds)} gains, one per design speed",
+                               f"[g1, ..., g{len(speeds)}] in {unit}")
+            row = []
+            for i, x in enumerate(values):
+                value = chk.number(x, f"{at}[{i}]", f"a gain in {unit}")
+                if units is not None:
+                    chk.bounded(value, f"{at}[{i}]", f"a gain in {unit}",
+                                actuator_gain_limit(units, actuator, str(signal)), unit)
+                row.append(value)
+            entries.append(ScheduledGain(str(act), str(signal), tuple(row)))
+    return GainSchedule(tuple(speeds), tuple(entries))

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vehstab.physics import checks
+from vehstab.physics.schedule import GainSchedule
 
 Array = NDArray[np.float64]
 STATE_SIGNALS = ("u", "v", "w", "p", "q", "r", "phi", "theta")   # functions of the reduced state
@@ -215,6 +216,7 @@ class Control:
     shaping: Shaping | None = None
     actuators: tuple[Actuator, ...] = ()
     gains: tuple[Gain, ...] = ()
+    schedule: GainSchedule | None = None      # gains by speed, resolved by ``scheduled``
 
     def __post_init__(self) -> None:
         if self.shaping is not None:
@@ -248,11 +250,33 @@ class Control:
                 g = Gain(names[g.actuator], g.signal, g.value)
             gains.append(g)
         object.__setattr__(self, "gains", tuple(gains))
+        if self.schedule is not None:
+            self._resolve_schedule(names)
         for k, g in enumerate(self.gains):
             if g.actuator >= len(self.actuators):
                 raise checks.fail(f"gains[{k}].actuator", "no actuator has this index",
                                   f"an index below {len(self.actuators)} (the actuators: {', '.join(names) or 'none'})",
                                   str(g.actuator))
+
+    def _resolve_schedule(self, names: dict[str, int]) -> None:
+        """The schedule's actuators by index; a schedule beside fixed gains is refused."""
+        checks.instance(self.schedule, "schedule", GainSchedule, "a GainSchedule")
+        if self.gains:
+            raise checks.fail("schedule", "a gain schedule and fixed gains together", "either gains or schedule "
+                              "(put every gain into the schedule)", "both")
+        entries = []
+        for k, g in enumerate(self.schedule.gains):
+            a = g.actuator
+            if isinstance(a, str):
+                if a not in names:
+                    raise checks.fail(f"schedule.gains[{k}].actuator", "no actuator has this name",
+                                      f"one of {', '.join(names) or '(no actuators)'}", repr(a))
+                a = names[a]
+            if not is_signal(g.signal):
+                raise checks.fail(f"schedule.gains[{k}].signal", "unknown signal", f"one of {', '.join(SIGNALS)}, "
+                                  "or int_ and one of them", checks.show(g.signal))
+            entries.append(replace(g, actuator=a))
+        object.__setattr__(self, "schedule", replace(self.schedule, gains=tuple(entries)))
 
     @staticmethod
     def _check_servo_states(k: int, actuator: Actuator, states: dict[str, int]) -> None:
@@ -324,8 +348,9 @@ class Control:
 
     @property
     def controlled(self) -> tuple[int, ...]:
-        """The actuators that have gains (the loops), in actuator order."""
-        return tuple(sorted({g.actuator for g in self.gains}))
+        """The actuators that have gains (the loops; a schedule's too), in actuator order."""
+        scheduled = {g.actuator for g in self.schedule.gains} if self.schedule is not None else set()
+        return tuple(sorted({g.actuator for g in self.gains} | scheduled))
 
     def gain_matrix(self, shape: tuple[int, ...] = ()) -> Array:
         """The gains as (shape, n_actuators, n_signals), columns in ``signals`` order."""
@@ -345,6 +370,10 @@ class Control:
         out = [f"gains.{self.actuators[g.actuator].name}.{g.signal}" for g in self.gains
                if (g.signal[len(INTEGRAL_PREFIX):] if g.signal.startswith(INTEGRAL_PREFIX) else g.signal)
                in ATTITUDE_SIGNALS and np.any(np.asarray(g.value) != 0)]
+        out += [f"schedule.gains.{self.actuators[g.actuator].name}.{g.signal}" for g in
+                (self.schedule.gains if self.schedule is not None else ())
+                if (g.signal[len(INTEGRAL_PREFIX):] if g.signal.startswith(INTEGRAL_PREFIX) else g.signal)
+                in ATTITUDE_SIGNALS and any(v != 0 for v in g.values)]
         if self.shaping is not None and self.shaping.potential:
             out.append("shaping.potential")
         return tuple(out)
@@ -394,7 +423,7 @@ def resolve_fins(control: Control, fin_names: tuple[str, ...]) -> Control:
                                   repr(a.fin))
             a = replace(a, fin=fin_names.index(a.fin))
         actuators.append(a)
-    return Control(control.shaping, tuple(actuators), control.gains)
+    return replace(control, actuators=tuple(actuators))
 
 
 def _map_control(control: Control, fn_scalar, fn_vector, fn_matrix) -> Control:
@@ -406,7 +435,19 @@ def _map_control(control: Control, fn_scalar, fn_vector, fn_matrix) -> Control:
     actuators = tuple(a if a.servo is None else replace(a, servo=Servo(
         fn_scalar(a.servo.bandwidth), None if a.servo.damping is None else fn_scalar(a.servo.damping)))
         for a in control.actuators)
-    return Control(shaping, actuators, gains)
+    return Control(shaping, actuators, gains, control.schedule)
+
+
+def scheduled(control: Control, speed: ArrayLike) -> Control:
+    """``control`` with its schedule's gains at ``speed`` (m/s, any shape: the motions'
+    speeds) as ordinary gains (``physics.schedule``); a control without one is itself."""
+    if control.schedule is None:
+        return control
+    values = control.schedule.values_at(speed)
+    shape = np.shape(speed)
+    gains = tuple(Gain(g.actuator, g.signal, values[..., k] if shape else float(values[k]))
+                  for k, g in enumerate(control.schedule.gains))
+    return Control(control.shaping, control.actuators, gains)
 
 
 def broadcast_control(control: Control, shape: tuple[int, ...]) -> Control:

@@ -24,6 +24,7 @@ from vehstab.physics.mass_properties import MassProperties, mass_properties, pos
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline import arguments
+from vehstab.pipeline.scheduling import at_motion
 from vehstab.pipeline.blocks import CLASSIFY_BLOCK, VECTOR_FAMILIES, Blocks, FlatBatch, motion_shape
 from vehstab.report.result import StabilityResult
 from vehstab.stability.closed_form import ClosedFormResult, Condition
@@ -177,7 +178,9 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     many, whose results are joined (``stability.stacking``): the memory beyond the results
     (about 2.5 kB a point) stays that of one block, whatever the batch's size.
     """
-    shape = arguments.batch_shape(arguments.vehicle(vehicle), arguments.motion(motion))
+    arguments.vehicle(vehicle)
+    vehicle = at_motion(vehicle, arguments.motion(motion))
+    shape = arguments.batch_shape(vehicle, motion)
     tolerances = arguments.instance_or_none(tolerances, "tolerances", Tolerances, "Tolerances(growth_rtol=1e-6)")
     dissipative_tolerances = arguments.instance_or_none(dissipative_tolerances, "dissipative_tolerances",
                                                         DissipativeTolerances, "DissipativeTolerances()")
@@ -358,7 +361,8 @@ def analyze(vehicle: Vehicle, motions: Sequence[object], tolerances: Tolerances 
             batch_motion = dataclasses.replace(first, name="batch", **fields)
             batch = classify(vehicle, batch_motion, tolerances)
             for row, i in enumerate(chunk):
-                results[i] = attach_modes(results_from_batch(batch, row, motions[i], vehicle.control), batch, row,
+                here = at_motion(vehicle, motions[i])
+                results[i] = attach_modes(results_from_batch(batch, row, motions[i], here.control), batch, row,
                                           getattr(vehicle, "hydrodynamics", None), float(vehicle.fluid_density))
     return results
 
@@ -370,6 +374,7 @@ def _analyze_batch(vehicle: Vehicle, motion: object, tolerances: Tolerances | No
     from vehstab.report.modes import attach_modes
     from vehstab.report.result import results_from_batch
 
+    vehicle = at_motion(vehicle, motion)
     flat = FlatBatch.of(vehicle, motion)
     shape = flat.shape
     trailing = 1 if motion.family in VECTOR_FAMILIES else 0

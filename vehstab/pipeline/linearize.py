@@ -36,6 +36,7 @@ from vehstab.physics.feedback import attitude, state_signal_jacobian
 from vehstab.physics.forces import VELOCITY_NAMES, kinks
 from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline.analysis import build_points
+from vehstab.pipeline.scheduling import at_motion
 from vehstab.stability.closed_loop.model import linear_model, model_dim
 from vehstab.stability.dissipative.smoothness import points_nu
 from vehstab.stability.ideal.tolerances import Tolerances
@@ -110,6 +111,7 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
     """
     if vehicle.batch_shape() != ():
         raise ModelError(f"linearize takes a single vehicle (got batch shape {vehicle.batch_shape()})")
+    vehicle = at_motion(vehicle, motion)
     tol = tolerances or Tolerances()
     with np.errstate(all="ignore"):
         points = build_points(vehicle, motion, tol)

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.scaling import froude_time, state_scales
 from vehstab.physics.vehicle import Vehicle
+from vehstab.pipeline.scheduling import at_motion
 from vehstab.simulation.closed_loop import simulate_closed_loop
 from vehstab.simulation.forced import simulate_forced
 from vehstab.simulation.perturbed import classified_point, conservative_run
@@ -70,6 +71,7 @@ def simulate(vehicle: Vehicle, motion: object, perturbation: float | None = None
         The integration failed.
     """
     validate_settings(perturbation, duration)
+    vehicle = at_motion(vehicle, motion)
     check_duration(duration, float(froude_time(mass_properties(vehicle))))
     steps = check_steps(vehicle.control, steps, mass_properties(vehicle))
     layer = default_layer(vehicle).name
