@@ -30,14 +30,17 @@ def parse_maximum(option: str, text: str, unit_of) -> tuple[str, float]:
         raise ConfigError(f"{option} {text!r}: expected NAME=MAX, e.g. {option} psi=5deg")
     match = _VALUE.match(value)
     if match is None:
-        raise ConfigError(f"{option} {text!r}: MAX must be a number, optionally followed by deg or rad "
-                          f"(got {value!r})")
+        raise ConfigError(f"{option} {text!r}: MAX must be a number (got {value!r}); expected a number, "
+                          "optionally followed by deg or rad")
     number, suffix = float(match.group(1)), match.group(2)
+    if not number > 0 or not math.isfinite(number):
+        raise ConfigError(f"{option} {text!r}: MAX, the largest acceptable value, must be > 0 "
+                          f"(got {value.strip()}); expected e.g. {name}=5deg or {name}=0.5")
     unit = unit_of(name)
     if suffix == "deg":
         if unit is not None and not unit.startswith("rad"):
-            raise ConfigError(f"{option} {text!r}: {name} is in {unit}, not an angle; give MAX in {unit} "
-                              "without deg")
+            raise ConfigError(f"{option} {text!r}: {name} is in {unit}, not an angle; expected MAX in "
+                              f"{unit}, without deg")
         number = math.radians(number)
     return name, number
 
@@ -50,10 +53,11 @@ def parse_speeds(text: str) -> list[float]:
         if len(parts) != 3:
             raise ValueError
     except (ValueError, IndexError):
-        raise ConfigError(f"--speeds {text!r}: expected START:STOP:NUM, e.g. 0.5:2:4 (m/s)") from None
+        raise ConfigError(f"--speeds {text!r}: not three numbers; expected START:STOP:NUM, e.g. 0.5:2:4 "
+                          "(m/s)") from None
     if count < 2 or not (math.isfinite(start) and math.isfinite(stop)) or not 0 < start < stop:
-        raise ConfigError(f"--speeds {text!r}: expected 0 < START < STOP and NUM >= 2 (got {start:g}, {stop:g}, "
-                          f"{count})")
+        raise ConfigError(f"--speeds {text!r}: the speeds must increase from above 0 (got {start:g}, {stop:g}, "
+                          f"{count}); expected 0 < START < STOP and NUM >= 2")
     return [float(f"{x:.12g}") for x in (start + (stop - start) * k / (count - 1) for k in range(count))]
 
 

@@ -89,8 +89,8 @@ def _check_request(control: Control, states: tuple[str, ...], request: DesignReq
         if not is_signal(signal) or signal not in states:
             hint = (f" (add --integral {signal[len(INTEGRAL_PREFIX):]})" if signal.startswith(INTEGRAL_PREFIX)
                     and is_signal(signal) else "")
-            raise ModelError(f"--weight {signal}: not a state of the design model{hint}; its states are "
-                             f"{', '.join(states)}")
+            raise ModelError(f"--weight {signal}: not a state of the design model{hint}; expected one of its "
+                             f"states, {', '.join(states)}")
         _positive(f"--weight {signal}", most, signal_unit(signal))
     for actuator, most in request.efforts.items():
         if actuator not in names:
@@ -101,12 +101,13 @@ def _check_request(control: Control, states: tuple[str, ...], request: DesignReq
     for act in control.actuators:
         if act.name not in request.efforts and act.limit is None:
             raise ModelError(f"--effort {act.name}: actuator {act.name} has no limit to take as its largest "
-                             f"command; give --effort {act.name}=MAX")
+                             f"command; expected --effort {act.name}=MAX")
 
 
 def _positive(option: str, value: float, unit: str) -> None:
     if not np.isfinite(value) or value <= 0:
-        raise ModelError(f"{option}: the largest acceptable value must be > 0 and finite (got {value:g} {unit})")
+        raise ModelError(f"{option}: the largest acceptable value must be > 0 and finite (got {value:g} {unit}); "
+                         "expected a positive number")
 
 
 def _placeholder(control: Control, states: tuple[str, ...]) -> Control:
@@ -141,9 +142,9 @@ def describe(obstruction: Obstruction, states: list[str], actuators: list[str]) 
     top = [states[i] for i in np.argsort(-shape, kind="stable")[:3] if shape[i] >= 0.1 * shape.max()]
     if obstruction.kind == "unreachable":
         return (f"the {kind} mode at {value} (mostly {', '.join(top)}) is reached by no actuator "
-                f"({', '.join(actuators)}): no gain can stabilise it; add an actuator that moves it")
+                f"({', '.join(actuators)}), so no gain stabilises it; expected a config with an actuator that moves it")
     return (f"the {kind} mode at {value} (mostly {', '.join(top)}) is seen by no weight: LQR would leave it "
-            f"as it is; give --weight to one of {', '.join(top)}")
+            f"as it is; expected a --weight on one of {', '.join(top)}")
 
 
 def design(vehicle: Vehicle, motion: object, request: DesignRequest) -> Design:
@@ -158,7 +159,7 @@ def design(vehicle: Vehicle, motion: object, request: DesignRequest) -> Design:
     """
     control = vehicle.control
     if control is None or not control.actuators:
-        raise ModelError("design needs actuators: the config's control key has none (control: actuators: [...])")
+        raise ModelError("design needs actuators, and the config has none; expected control: actuators: [...]")
     states = design_states(vehicle, request)
     _check_request(control, states, request)
     plant = linear_system(dataclasses.replace(vehicle, control=_placeholder(control, states)), motion,
@@ -174,7 +175,8 @@ def design(vehicle: Vehicle, motion: object, request: DesignRequest) -> Design:
     try:
         lqr = regulator(plant.a, plant.b, q, r)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ModelError(f"{motion.name}: the Riccati equation has no stabilising solution ({exc})") from None
+        raise ModelError(f"{motion.name}: the Riccati equation has no stabilising solution ({exc}); expected "
+                         "other weights") from None
     gains = written_gains(lqr.gain, plant.states, names, scales)
     table = tuple(Gain(names.index(act), signal, value) for act, row in gains.items() for signal, value in row.items())
     return Design(plant, q, r, lqr.gain, lqr.riccati, lqr.closed_eigenvalues,

@@ -18,7 +18,7 @@ def motion_speed(motion: object) -> np.ndarray:
     its state, which has no speed parameter to schedule on."""
     if not hasattr(motion, "speed"):
         raise ModelError(f"{getattr(motion, 'name', motion)}: a gain schedule needs a motion with a speed (axial or "
-                         "oblique); this one is given by its state")
+                         "oblique), and this one is given by its state; expected control.gains for it")
     return np.abs(np.asarray(motion.speed, float))
 
 
