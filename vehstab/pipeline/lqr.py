@@ -1,5 +1,4 @@
-"""Linear-quadratic regulator on an exported linear model (docs/physics.md, "Real loops:
-servos, delays, design, uncertainty").
+"""Linear-quadratic regulator on an exported linear model (docs/physics.md, "Design by LQR").
 
 For x_dot = A x + B u and the cost  integral of x^T Q x + u^T R u,  the law u = -K x with
 K = R^-1 B^T P, P the stabilising solution of the continuous algebraic Riccati equation
