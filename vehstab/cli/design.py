@@ -95,10 +95,9 @@ def design(
 
     Examples:
 
-      vehstab design configs/remus100_autopilot.yaml -e cruise-1.0 -w psi=5deg -w r=5deg
-      -w theta=5deg -w z=0.5 -i psi -i z -w int_psi=1 -w int_z=2 -o designed.yaml
+      vehstab design remus.yaml -e cruise-1.0 -w psi=5deg -w r=5deg -i psi
 
-      vehstab design configs/remus100_autopilot.yaml -e cruise-1.0 ... --speeds 0.5:2:4 -f json
+      vehstab design remus.yaml -e cruise-1.0 -w psi=5deg -i psi --speeds 0.5:2:4
     """
 
     def body() -> int:

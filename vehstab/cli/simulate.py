@@ -176,6 +176,7 @@ def simulate(
         from vehstab.physics.scaling import froude_time
         from vehstab.report.result import vehicle_dict
         from vehstab.simulation.integration import PROGRESS
+        from vehstab.pipeline.scheduling import at_motion
         from vehstab.simulation.steps import check_steps
         from vehstab.simulation.settings import check_duration
 
@@ -193,12 +194,14 @@ def simulate(
             check_outputs(config, {"--plot": None if plot is None else str(plot), "--output": output})
             series_format(output)
         cfg = load_config(config)
+        motions = select_motions(cfg, equilibrium, None, None, None)
         try:
             check_duration(duration, float(froude_time(mass_properties(cfg.vehicle))))
-            steps = check_steps(cfg.vehicle.control, steps, mass_properties(cfg.vehicle))
+            for motion in motions:          # a schedule's gains are the motion's (pipeline.scheduling)
+                checked = check_steps(at_motion(cfg.vehicle, motion).control, steps, mass_properties(cfg.vehicle))
+            steps = checked
         except ConfigError as exc:
             raise ConfigError(f"--{exc.key_path}: {exc.message}") from None
-        motions = select_motions(cfg, equilibrium, None, None, None)
         work = track(Work(len(motions), "runs", [str(plot) if plot is not None else None, output]))
         progress = RunProgress(quiet)
         token = PROGRESS.set(progress)
