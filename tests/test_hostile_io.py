@@ -303,6 +303,7 @@ WRITING_COMMANDS = {
     ("boundary", "--plot"): (("-e", "cruise-1.0", "--solve", "speed", "--over", "spin=0:1:3"), "curve.png"),
     ("linearize", "--output"): (("-e", "cruise-1.0"), "model.json"),
     ("linearize", "--output", "npz"): (("-e", "cruise-1.0", "-f", "npz"), "model.npz"),
+    ("design", "--output"): (("-e", "cruise-1.0", "-w", "psi=5deg", "-w", "r=5deg"), "designed.yaml"),
 }
 
 
