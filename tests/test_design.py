@@ -339,3 +339,29 @@ def test_design_speeds_writes_the_schedule_of_single_designs():
     # between design points: the written schedule's verdict is the hand-interpolated one
     cfg = parse_config(res.stdout)
     assert analyze(cfg.vehicle, [motion_at(0.7)])[0].to_dict()["closed_loop"]["verdict"] == "asymptotically_stable"
+
+
+@pytest.mark.slow
+def test_boundary_solves_along_the_schedule(tmp_path):
+    """boundary --solve speed moves along the schedule: on either side of the threshold it
+    finds, the hand-interpolated (here: held) gains give the two verdicts it reports."""
+    import csv
+    import io
+
+    path = tmp_path / "scheduled.yaml"
+    path.write_text(SCHEDULED)
+    res = invoke("boundary", str(path), "-e", "cruise-1.0", "--solve", "speed", "--within", "0.3:3", "-f", "csv")
+    assert res.exit_code == 0, res.stderr
+    row = next(csv.DictReader(io.StringIO(res.stdout)))
+    value = float(row["value"])
+    for speed, verdict in ((value * (1 - 1e-4), row["below"]), (value * (1 + 1e-4), row["above"])):
+        got = analyze(by_hand(speed).vehicle, [motion_at(speed)])[0].to_dict()["closed_loop"]["verdict"]
+        assert got == verdict
+
+
+def test_validate_reads_the_schedule_back(tmp_path):
+    path = tmp_path / "scheduled.yaml"
+    path.write_text(SCHEDULED)
+    res = invoke("validate", str(path))
+    assert res.exit_code == 0, res.stderr
+    assert "gains scheduled at 0.5, 1, 2 m/s: rudder: psi [1.2, 0.8, 0.5], r [6, 4, 2]" in res.stdout

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import math
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,7 +22,7 @@ import numpy as np
 from vehstab.config.checker import Checker
 from vehstab.config.control import EQUILIBRIUM_RTOL, EULER_ANGLES
 from vehstab.errors import ModelError
-from vehstab.physics.control import INTEGRAL_PREFIX, Control, Shaping
+from vehstab.physics.control import INTEGRAL_PREFIX, Control, Shaping, scheduled
 from vehstab.physics.feedback import carried_rates, heading_defined
 from vehstab.physics import checks
 from vehstab.physics.dynamics import attitude_turns, cross, velocities
@@ -152,7 +153,10 @@ def check_control_motions(vehicle: Any, motions: tuple[object, ...], chk: Checke
     """Refuse, at the control key that causes it, a motion the controller cannot hold
     (``defaults``: the motions are the default set, which the config does not list)."""
     for motion in motions:
-        for problem in control_problems(vehicle, motion):
+        here = vehicle
+        if vehicle.control is not None and vehicle.control.schedule is not None and hasattr(motion, "speed"):
+            here = dataclasses.replace(vehicle, control=scheduled(vehicle.control, abs(float(motion.speed))))
+        for problem in control_problems(here, motion):
             listed = (f" ({motion.name!r} is in the default set of motions: list the ones to analyse under "
                       "equilibria)") if defaults else ""
             raise chk.fail(problem.path, problem.what, problem.expected + listed, key=problem.key, got=problem.got)
@@ -192,10 +196,16 @@ def describe_control(control: Control, hydro: Hydrodynamics | None) -> str:
         actuators.append(f"{a.name} ({what}{limit})")
     text += "; " + ("actuators " + ", ".join(actuators) if actuators else "no actuators")
     laws = []
+    schedule = control.schedule
     for j in control.controlled:
-        terms = ", ".join(f"{g.signal} {float(g.value):g}" for g in control.gains if g.actuator == j)
+        if schedule is None:
+            terms = ", ".join(f"{g.signal} {float(g.value):g}" for g in control.gains if g.actuator == j)
+        else:
+            terms = ", ".join(f"{g.signal} [{', '.join(f'{x:g}' for x in g.values)}]" for g in schedule.gains
+                              if g.actuator == j)
         laws.append(f"{control.actuators[j].name}: {terms}")
-    return "control: " + text + "; " + ("gains " + "; ".join(laws) if laws else "no gains")
+    head = ("gains scheduled at " + ", ".join(f"{u:g}" for u in schedule.speed) + " m/s: ") if schedule else "gains "
+    return "control: " + text + "; " + (head + "; ".join(laws) if laws else "no gains")
 
 
 def control_document(control: Control, hydro: Hydrodynamics | None) -> dict[str, Any]:
@@ -226,6 +236,11 @@ def control_document(control: Control, hydro: Hydrodynamics | None) -> dict[str,
         doc["gains"] = {}
         for g in control.gains:
             doc["gains"].setdefault(control.actuators[g.actuator].name, {})[g.signal] = float(g.value)
+    if control.schedule is not None:
+        gains: dict[str, dict[str, list[float]]] = {}
+        for g in control.schedule.gains:
+            gains.setdefault(control.actuators[g.actuator].name, {})[g.signal] = [float(x) for x in g.values]
+        doc["schedule"] = {"speed": list(control.schedule.speed), "gains": gains}
     return doc
 
 
