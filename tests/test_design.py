@@ -365,3 +365,17 @@ def test_validate_reads_the_schedule_back(tmp_path):
     res = invoke("validate", str(path))
     assert res.exit_code == 0, res.stderr
     assert "gains scheduled at 0.5, 1, 2 m/s: rudder: psi [1.2, 0.8, 0.5], r [6, 4, 2]" in res.stdout
+
+
+def test_an_actuator_the_weights_do_not_need_is_left_out():
+    """Only lateral weights: the stern plane's row of K is round-off (the lateral and the
+    longitudinal dynamics decouple at an axial cruise), so no stern gains are written; the
+    rudder's are K's own."""
+    request = DesignRequest({"r": math.radians(5), "v": 0.1, "psi": math.radians(5)})
+    d = design(VEHICLE, CRUISE["cruise-1.0"], request)
+    p = hamiltonian_riccati(d.system.a, d.system.b, d.q, d.r)
+    k = np.linalg.solve(d.r, d.system.b.T @ p)
+    assert np.abs(k[1]).max() <= 1e-9 * np.abs(k[0]).max()
+    assert list(d.gains) == ["rudder"]
+    for signal, value in d.gains["rudder"].items():
+        assert value == pytest.approx(k[0, d.system.states.index(signal)], rel=1e-8)

@@ -34,9 +34,9 @@ from vehstab.pipeline.linearize import LinearSystem, linear_system
 from vehstab.pipeline.lqr import Obstruction, bryson, obstructions, regulator
 
 Array = NDArray[np.float64]
-# A gain whose share of its actuator's command, |K_ij| s_j / max_j |K_ij| s_j (s_j the
-# state's scale), is below this is round-off of a decoupled loop (the stern plane on yaw),
-# and is left out of the config.
+# A gain whose share of a command, |K_ij| s_j / u_max_i (s_j the state's size, u_max_i the
+# actuator's largest command), is below this times the largest share is round-off of a
+# decoupled loop (the stern plane on yaw), and is left out of the config.
 ZERO_GAIN_RTOL = 1e-9
 GAIN_DIGITS = 10              # significant digits written: identical on every BLAS kernel
 
@@ -177,25 +177,28 @@ def design(vehicle: Vehicle, motion: object, request: DesignRequest) -> Design:
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ModelError(f"{motion.name}: the Riccati equation has no stabilising solution ({exc}); expected "
                          "other weights") from None
-    gains = written_gains(lqr.gain, plant.states, names, scales)
+    gains = written_gains(lqr.gain, plant.states, names, scales, 1.0 / np.sqrt(np.diag(r)))
     table = tuple(Gain(names.index(act), signal, value) for act, row in gains.items() for signal, value in row.items())
     return Design(plant, q, r, lqr.gain, lqr.riccati, lqr.closed_eigenvalues,
                   Control(control.shaping, control.actuators, table), gains)
 
 
-def written_gains(k: Array, states: list[str], actuators: list[str], scales: Array) -> dict[str, dict[str, float]]:
-    """K as {actuator: {signal: gain}} without the round-off entries (``ZERO_GAIN_RTOL``) and
-    without empty rows, each to ``GAIN_DIGITS`` significant digits."""
+def written_gains(k: Array, states: list[str], actuators: list[str], scales: Array,
+                  efforts: Array) -> dict[str, dict[str, float]]:
+    """K as {actuator: {signal: gain}} without the round-off entries and without empty rows,
+    each to ``GAIN_DIGITS`` significant digits.  An entry is round-off where its share of a
+    command, |K_ij| s_j / u_max_i (s_j the state's size, u_max_i the actuator's largest
+    command), is below ``ZERO_GAIN_RTOL`` of the largest share: a loop decoupled by symmetry
+    (the stern plane on yaw), or an actuator the weights do not need."""
+    share = np.abs(k) * scales[None, :] / np.asarray(efforts, float)[:, None]
+    top = share.max() if share.size else 0.0
     out: dict[str, dict[str, float]] = {}
     for i, actuator in enumerate(actuators):
-        share = np.abs(k[i]) * scales
-        top = share.max()
         row = {states[j]: float(f"{k[i, j]:.{GAIN_DIGITS}g}") for j in range(len(states))
-               if top > 0 and share[j] > ZERO_GAIN_RTOL * top}
+               if top > 0 and share[i, j] > ZERO_GAIN_RTOL * top}
         if row:
             out[actuator] = row
     return out
-
 
 def judged(vehicle: Vehicle, control: Control, motion: object) -> dict[str, Any]:
     """The closed-loop layer's verdict on ``control`` at ``motion`` (servos as the config has
