@@ -379,3 +379,10 @@ def test_an_actuator_the_weights_do_not_need_is_left_out():
     assert list(d.gains) == ["rudder"]
     for signal, value in d.gains["rudder"].items():
         assert value == pytest.approx(k[0, d.system.states.index(signal)], rel=1e-8)
+
+
+def test_design_reads_standard_input():
+    res = invoke("design", "-", "-e", "cruise-1.0", "-w", "r=5deg", "-w", "psi=5deg", stdin=CONFIG.read_text())
+    assert res.exit_code == 0, res.stderr
+    d = design(VEHICLE, CRUISE["cruise-1.0"], DesignRequest({"r": math.radians(5), "psi": math.radians(5)}))
+    assert yaml.safe_load(res.stdout)["control"]["gains"] == d.gains

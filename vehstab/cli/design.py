@@ -102,7 +102,7 @@ def design(
 
     def body() -> int:
         from vehstab.cli.outputs import check_outputs
-        from vehstab.config import load_config
+        from vehstab.config import parse_config
         from vehstab.config.yaml_loader import read_source
         from vehstab.output.atomic import open_output
         from vehstab.output import design_out
@@ -113,8 +113,8 @@ def design(
         from vehstab.sweep.grid import select_motion
 
         check_outputs(config, {"--output": output})
-        text, _ = read_source(config)
-        cfg = load_config(config)
+        text, name = read_source(config)                          # once: '-' is stdin
+        cfg = parse_config(text, name)
         motion = select_motion(cfg, equilibrium)
         actuators = {a.name: a for a in (cfg.vehicle.control.actuators if cfg.vehicle.control else ())}
         weights = dict(parse_maximum("--weight", w, lambda s: signal_unit(s) if is_signal(s) else None)
