@@ -97,6 +97,11 @@ def test_written_gains_close_the_lqr_loop():
     d = design(VEHICLE, CRUISE["cruise-1.0"], REQUEST)
     designed = dataclasses.replace(VEHICLE, control=d.control)
     closed = linear_system(designed, CRUISE["cruise-1.0"], closed_loop=True)
+    exported = linear_system(designed, CRUISE["cruise-1.0"], closed_loop=False)   # linearize --open-loop
+    assert exported.states == d.system.states
+    np.testing.assert_allclose(exported.a, d.system.a, rtol=0, atol=1e-12 * np.abs(d.system.a).max())
+    np.testing.assert_allclose(exported.b, d.system.b, rtol=0, atol=1e-12 * np.abs(d.system.b).max())
+    np.testing.assert_allclose(exported.gain, d.gain, rtol=0, atol=1e-9 * np.abs(d.gain).max())
     lqr = d.closed_eigenvalues
     np.testing.assert_allclose(canonical_order(np.linalg.eigvals(closed.a)), lqr, rtol=0, atol=1e-7 * np.abs(lqr).max())
     k = gain_matrix(d.gains, d.system.states, d.system.inputs)

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from vehstab.errors import ModelError
 from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Control
 from vehstab.physics.schedule import GainSchedule, ScheduledGain
 from vehstab.physics.vehicle import Vehicle
@@ -71,6 +72,9 @@ def worst_margins(speeds: list[float], blocks: list[dict[str, Any]]) -> dict[str
 def design_over(vehicle: Vehicle, motion: object, request: DesignRequest,
                 speeds: list[float]) -> tuple[GainSchedule, dict[str, dict[str, list[float]]], dict[str, Any]]:
     """One design per speed, the schedule, and the dense check (module docstring)."""
+    if not hasattr(motion, "speed"):
+        raise ModelError(f"--speeds: {motion.name} is given by its state and has no speed to vary; expected an "
+                         "axial or oblique motion")
     control = vehicle.control
     names = [a.name for a in control.actuators] if control is not None else []
     bodies = [design_body(vehicle, at_speed(motion, u, f"{motion.name}@{u:g}"), request)[1] for u in speeds]
