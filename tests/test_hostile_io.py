@@ -305,6 +305,7 @@ WRITING_COMMANDS = {
     ("linearize", "--output", "npz"): (("-e", "cruise-1.0", "-f", "npz"), "model.npz"),
     ("robust", "--plot"): (("-e", "cruise-1.0", "-u", "control.gains.rudder.psi=±10%", "-n", "4"), "tornado.png"),
     ("loops", "--plot"): (("-e", "cruise-1.0"), "loops.png"),
+    ("design", "--output"): (("-e", "cruise-1.0", "-w", "psi=5deg", "-w", "r=5deg"), "designed.yaml"),
 }
 
 
