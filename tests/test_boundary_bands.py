@@ -17,7 +17,6 @@ closed forms recomputed here from the mass properties.
 
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 import pytest

@@ -11,7 +11,6 @@ replacement is checked against what it replaces.
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +18,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import vehstab.pipeline.analysis as analysis
 import vehstab.stability.ideal.layer as ideal_layer
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.pipeline.analysis import classify
@@ -89,7 +87,7 @@ def _specs(cfg, name: str) -> list[list[str]]:
     u = abs(float(getattr(motion, "speed", 0.0) or 0.0)) or 1.0
     l = abs(float(cfg.vehicle.cg_offset)) or 0.05
     speed = f"speed={-u}:{2 * u}:31"
-    extra = [f"angle_deg=-60:60:7"] if motion.family == "oblique" else []
+    extra = ["angle_deg=-60:60:7"] if motion.family == "oblique" else []
     a = float(cfg.vehicle.semiaxes[0])
     return [[speed, f"cg_offset={-l}:{2 * l}:7", *extra], [speed, *extra],
             [f"cg_offset={l / 2}:{2 * l}:5", f"semiaxes.0={0.8 * a}:{1.2 * a}:5"]]

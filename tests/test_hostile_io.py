@@ -11,7 +11,6 @@ unwritable-directory cases then use root-proof stand-ins (a path under a regular
 from __future__ import annotations
 
 import errno
-import json
 import os
 import pty
 import re

@@ -356,7 +356,6 @@ def test_random_loops_against_the_grid(random_batch):
         assert finite(r.phase_margins[i]) == pytest.approx(np.where(pm > 180, pm - 360, pm), rel=1e-9, abs=1e-9)
         crossings += len(wc)
         # Gain margins: the nearest factors below and above 1 among the grid's phase crossings.
-        wp = np.concatenate([[0.0], ref["phase"]])
         lp = np.concatenate([[ref["L0"]], open_loop(a, b, c, ref["phase"]).real]) if len(ref["phase"]) else np.array([ref["L0"]])
         k = -1 / lp
         lower, upper = k[(k >= 1e-6) & (k < 1)], k[(k > 1) & (k <= 1e6)]

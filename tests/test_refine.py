@@ -17,7 +17,7 @@ import pytest
 
 from vehstab.config import parse_config
 from vehstab.errors import ModelError
-from vehstab.physics.equilibria import AxialMotion, StateMotion
+from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.refine import refine_state, relative_residual
 from vehstab.physics.vehicle import Vehicle

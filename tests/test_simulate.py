@@ -22,7 +22,6 @@ from vehstab.pipeline.analysis import classify
 from vehstab.cli.app import app
 from vehstab.config import load_config
 from vehstab.errors import ConfigError
-from vehstab.physics import dynamics
 from vehstab.physics.equilibria import AxialMotion
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.physics.vehicle import Vehicle

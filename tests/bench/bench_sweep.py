@@ -53,7 +53,6 @@ from typing import Callable
 import numpy as np
 import yaml
 
-import vehstab.pipeline.analysis as analysis
 import vehstab.stability.ideal.layer as ideal_layer
 from vehstab.pipeline.analysis import analyze
 from vehstab.config import parse_config

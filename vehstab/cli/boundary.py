@@ -7,7 +7,6 @@ import sys
 from enum import Enum
 from typing import Any, Optional
 
-import numpy as np
 import typer
 
 from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, PARAMETER_HELP, run_guarded

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import re
-import sys
 from enum import Enum
 from typing import Optional
 

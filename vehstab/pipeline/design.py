@@ -116,7 +116,7 @@ def _placeholder(control: Control, states: tuple[str, ...]) -> Control:
     they are; only their pattern matters)."""
     actuators = tuple(dataclasses.replace(a, servo=None) for a in control.actuators)
     gains = tuple(Gain(j, s, 1.0) for j in range(len(actuators)) for s in states)
-    return Control(control.shaping, actuators, gains)
+    return Control(shaping=control.shaping, actuators=actuators, gains=gains)
 
 
 def state_scales(vehicle: Vehicle, speed: float, states: list[str], units: dict[str, str]) -> Array:
@@ -180,7 +180,7 @@ def design(vehicle: Vehicle, motion: object, request: DesignRequest) -> Design:
     gains = written_gains(lqr.gain, plant.states, names, scales, 1.0 / np.sqrt(np.diag(r)))
     table = tuple(Gain(names.index(act), signal, value) for act, row in gains.items() for signal, value in row.items())
     return Design(plant, q, r, lqr.gain, lqr.riccati, lqr.closed_eigenvalues,
-                  Control(control.shaping, control.actuators, table), gains)
+                  dataclasses.replace(control, gains=table, schedule=None), gains)
 
 
 def written_gains(k: Array, states: list[str], actuators: list[str], scales: Array,

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from vehstab.errors import ModelError
-from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Control
+from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS
 from vehstab.physics.schedule import GainSchedule, ScheduledGain
 from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline.design import DesignRequest, design_body
@@ -81,7 +81,7 @@ def design_over(vehicle: Vehicle, motion: object, request: DesignRequest,
     table = schedule_of(speeds, [b["gains"] for b in bodies], names)
     schedule = GainSchedule(tuple(speeds), tuple(ScheduledGain(a, s, tuple(v)) for a, row in table.items()
                                                  for s, v in row.items()))
-    scheduled = dataclasses.replace(vehicle, control=Control(control.shaping, control.actuators, (), schedule))
+    scheduled = dataclasses.replace(vehicle, control=dataclasses.replace(control, gains=(), schedule=schedule))
     dense = checked_speeds(speeds)
     from vehstab.pipeline.analysis import analyze
 

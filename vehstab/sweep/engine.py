@@ -26,7 +26,9 @@ from vehstab.stability.layers import present_layers
 from vehstab.stability.protocol import Column
 from vehstab.stability.results import BatchAnalysis
 from vehstab.stability.verdicts import ERROR_CODE
+from vehstab.sweep.chunks import ChunkBounds
 from vehstab.sweep.grid import SweepGrid
+
 
 DEFAULT_CHUNK_SIZE = 50_000
 DASK_HINT = "pip install 'vehstab[dask]'"
@@ -70,11 +72,9 @@ class ChunkResult:
         return self.stop - self.start
 
 
-def chunk_bounds(size: int, chunk_size: int = DEFAULT_CHUNK_SIZE, first: int = 0) -> "ChunkBounds":
+def chunk_bounds(size: int, chunk_size: int = DEFAULT_CHUNK_SIZE, first: int = 0) -> ChunkBounds:
     """Split ``range(first, size)`` into consecutive ``(start, stop)`` chunks, lazily
     (``sweep.chunks.ChunkBounds``: a sequence computed on demand, not a list)."""
-    from vehstab.sweep.chunks import ChunkBounds
-
     return ChunkBounds(size, chunk_size, first)
 
 

@@ -18,7 +18,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 

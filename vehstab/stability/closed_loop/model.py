@@ -133,7 +133,7 @@ def linear_model(mp: MassProperties, mu: Array, control: Control, hydro: Hydrody
     the motions' own velocities (``dissipative.smoothness.points_nu``), else rebuilt from mu."""
     count, n = mu.shape
     extra, signals = control.extra_states, control.signals
-    k, s = len(extra), n + len(extra)
+    s = n + len(extra)
     a_open = np.zeros((count, s, s))
     a_open[:, :n, :n] = dynamics.jacobian(mp, mu)
     nu = dynamics.sname_velocities(mp, mu) if nu is None else nu

@@ -164,7 +164,6 @@ def _analyse_general(mp: MassProperties, mu: Array, group: tuple, tol: Tolerance
     gradients (any rank), LAPACK spectrum of Z^T L Z, the full multiplier family; both in
     the balanced coordinates of ``scaling.balanced_scales``.  With ``shaping``, of the
     shaped Hamiltonian (``scaling.scaled_pieces``)."""
-    n = mu.shape[-1]
     pc = scaled_pieces(mp, mu, group, shaping)
     e_ref, dd, jac, grad_h, hess_h = pc["e_ref"], pc["dd"], pc["jac"], pc["grad_h"], pc["hess_h"]
     sizes, quad, u, s, vt = pc["sizes"], pc["quad"], pc["u"], pc["s"], pc["vt"]
