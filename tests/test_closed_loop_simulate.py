@@ -365,13 +365,21 @@ def cli(*args: str):
     ("remus100_autopilot.yaml", "z=2deg", "--step z: unknown unit 'deg'"),
     ("remus100_autopilot.yaml", "psi=0", "the step of psi must be finite and nonzero"),
     # issue 27 §3.10 and issue 23 item 1: steps are bounded in the signal's unit
-    ("remus100_autopilot.yaml", "psi=1e200", "the step of psi is too large (got 1e+200 rad (5.73e+201 deg)); "
+    ("remus100_autopilot.yaml", "psi=1e200rad", "the step of psi is too large (got 1e+200 rad (5.73e+201 deg)); "
                                              "expected at most 3.142 rad (180 deg) in magnitude"),
-    ("remus100_autopilot.yaml", "psi=10", "if 10 was meant in degrees, it is 0.1745 rad"),
+    ("remus100_autopilot.yaml", "psi=10rad", "if 10 was meant in degrees, it is 0.1745 rad"),
+    ("remus100_autopilot.yaml", "psi=200", "expected at most 3.142 rad (180 deg) in magnitude"),
+    # issue 23 item 1: a bare angle is in degrees; one that earlier versions read in rad is refused
+    ("remus100_autopilot.yaml", "psi=2", "a bare angle is in degrees, but earlier vehstab read it in radians "
+                                         "(2 rad = 114.6 deg), so 2 is ambiguous (got 'psi=2'); write the unit: "
+                                         "psi=2deg or psi=2rad"),
+    ("remus100_autopilot.yaml", "theta=-1.5", "theta=-1.5deg or theta=-1.5rad"),
+    ("remus100_autopilot.yaml", "psi=3furlongs", "--step psi: unknown unit 'furlongs'"),
+    ("remus100_autopilot.yaml", "r=5deg", "--step r: unknown unit 'deg'"),
     ("remus100_autopilot.yaml", "theta=100deg", "expected at most 1.571 rad (90 deg) in magnitude"),
     ("remus100_autopilot.yaml", "w=1e9", "expected at most 28.01 m/s in magnitude: 10 x the speed scale a/tau"),
     ("remus100_autopilot.yaml", "z=1e5", "expected at most 8000 m in magnitude"),
-    ("remus100_autopilot.yaml", "psi=1e-300", "cruise-1.0: the step of psi is too small to resolve (got 1e-300 rad"),
+    ("remus100_autopilot.yaml", "psi=1e-300rad", "cruise-1.0: the step of psi is too small to resolve (got 1e-300 rad"),
     ("remus100_autopilot.yaml", "w=1e-9", "expected at least 2.984e-08 m/s in magnitude"),
     ("remus100_shaped.yaml", "psi=10deg", "the controller has no gains (energy shaping alone)"),
     ("remus100.yaml", "psi=10deg", "the vehicle has no controller"),

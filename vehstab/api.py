@@ -337,6 +337,27 @@ def _vehicle_and_motion(target: Any, motion: Any) -> tuple[Vehicle, Any, Vehicle
 _SIMULATE_KEYS = {"perturbation": "perturbation", "duration": "duration", "step": "steps"}
 
 
+def _steps_in_si(steps: Any) -> Any:
+    """``simulate``'s steps with an angle (or rate) written with its unit (``"10deg"``,
+    ``"5deg/s"``) in SI; every other value as given, for ``number_map`` to check."""
+    from vehstab.physics.angles import angle_text
+    from vehstab.physics.control import SIGNAL_UNITS
+
+    if not isinstance(steps, Mapping):
+        return steps
+    out = dict(steps)
+    for key, value in steps.items():
+        si = SIGNAL_UNITS.get(key) if isinstance(key, str) else None
+        if isinstance(value, str) and si in ("rad", "rad/s"):
+            converted = angle_text(value, si)
+            if converted is None:
+                raise ModelError(f"steps.{key}: not {'a rate' if si == 'rad/s' else 'an angle'} with its unit (got "
+                                 f"{value!r}); expected a number in {si}, or e.g. "
+                                 f"{'5deg/s' if si == 'rad/s' else '10deg'!r}", key_path=f"steps.{key}")
+            out[key] = converted
+    return out
+
+
 def simulate(config_or_vehicle: Any, motion_or_name: Any = None, perturbation: float | None = None,
              duration: float | None = None, seed: int = 0, on_level_set: bool = True,
              steps: Any = None) -> SimulationResult:
@@ -361,7 +382,8 @@ def simulate(config_or_vehicle: Any, motion_or_name: Any = None, perturbation: f
         Project the perturbed start back onto the Casimir level set.
     steps
         Set-point steps at t = 0 of a vehicle with a controller, ``{signal: step}`` in the
-        signal's SI unit (``{"psi": np.radians(10)}``, ``{"z": 2.0}``), as ``--step``; the run
+        signal's SI unit (``{"psi": np.radians(10)}``, ``{"z": 2.0}``), or an angle or rate as a
+        text with its unit (``{"psi": "10deg"}``, ``{"r": "5deg/s"}``), as ``--step``; the run
         then starts on the motion (no perturbation unless one is given) and reports the
         response (``result.closed_loop``: final error, overshoot, 2 % settling time).
 
@@ -389,8 +411,8 @@ def simulate(config_or_vehicle: Any, motion_or_name: Any = None, perturbation: f
                               for name, value in (("perturbation", perturbation), ("duration", duration)))
     seed = arguments.whole_number(seed, "seed", 0)
     on_level_set = arguments.flag(on_level_set, "on_level_set")
-    stepped = arguments.number_map(steps, "steps", "{signal: step in the signal's SI unit}, e.g. "
-                                   "{'psi': np.radians(10)} or {'z': 2.0}")
+    stepped = arguments.number_map(_steps_in_si(steps), "steps", "{signal: step in the signal's SI unit, or an "
+                                   "angle with its unit}, e.g. {'psi': '10deg'}, {'psi': np.radians(10)} or {'z': 2.0}")
     try:
         return run(vehicle, motion, perturbation, duration, seed, on_level_set, stepped)
     except ConfigError as exc:

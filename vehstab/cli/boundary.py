@@ -37,6 +37,10 @@ def default_interval(name: str, base: float, semiaxes: tuple[float, float, float
 
 def _interval(text: str, name: str) -> tuple[float, float]:
     parts = text.split(":")
+    if name == "angle_deg" and len(parts) == 2:          # the angle rule: bare degrees, or its unit written
+        from vehstab.sweep.grid import angles_in_degrees
+
+        parts = angles_in_degrees(text, text, lambda m: ConfigError(f"--within {text!r}: {m}")).split(":")
     try:
         lo, hi = (float(x) for x in parts)
     except ValueError:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import re
 import sys
 import time
 from enum import Enum
@@ -41,36 +40,56 @@ def _check_plot_path(plot: Optional[Path], config: str) -> None:
 
 
 STEP_EXAMPLE = "e.g. --step psi=10deg or --step z=2"
-_NUMBER = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*$")
 
 
 def parse_steps(texts: Optional[List[str]]) -> dict[str, float]:
-    """``--step SIGNAL=VALUE`` options as {signal: step in SI}.  VALUE is in the signal's SI
-    unit (rad, m, m/s, rad/s), which may be written after it; angles (phi, theta, psi) also
-    take ``deg``, rates (p, q, r) ``deg/s``.  Whether the controller can take the step is
-    ``simulation.steps.check_steps``'s to say."""
+    """``--step SIGNAL=VALUE`` options as {signal: step in SI}.
+
+    The angle rule (docs/configuration.md, "Angles"): an angle (phi, theta, psi) is in
+    degrees unless its unit is written (``10deg``, ``10°``, ``0.17rad``).  Earlier versions
+    read a bare angle in radians, so a bare angle they would have taken (within
+    ``STEP_ANGLE_LIMITS`` in rad) is refused rather than silently read anew: the user writes
+    the unit.  Other signals are in their SI unit (m, m/s, rad/s), which may be written
+    after the number; rates also take ``deg/s``.  Whether the controller can take the step
+    is ``simulation.steps.check_steps``'s to say."""
+    from vehstab.physics.angles import si_factor, split_number
     from vehstab.physics.control import SIGNAL_UNITS
 
     steps: dict[str, float] = {}
     for text in texts or []:
         name, sep, value = text.partition("=")
         name = name.strip()
-        match = _NUMBER.match(value) if sep else None
-        if not name or match is None:
+        parts = split_number(value) if sep else None
+        if not name or parts is None:
             raise ConfigError(f"--step: expected SIGNAL=VALUE with a number, {STEP_EXAMPLE} (got {text!r})")
         if name in steps:
             raise ConfigError(f"--step: {name} is stepped twice (got {text!r}); give each signal once")
-        number, unit = float(match.group(1)), match.group(2)
-        si = SIGNAL_UNITS.get(name)
-        if unit and si is not None and unit != si:
-            degrees = {"rad": "deg", "rad/s": "deg/s"}.get(si)
-            if unit != degrees:
-                accepted = f"{si} or {degrees}" if degrees else si
-                raise ConfigError(f"--step {name}: unknown unit {unit!r} (got {text!r}); {name} is in {accepted}, "
-                                  f"{STEP_EXAMPLE}")
-            number = math.radians(number)
-        steps[name] = number
+        number, unit = float(parts[0]), parts[1]
+        steps[name] = _step_in_si(name, number, unit, text, SIGNAL_UNITS.get(name), si_factor)
     return steps
+
+
+def _step_in_si(name: str, number: float, unit: str, text: str, si: Optional[str], si_factor: Any) -> float:
+    """One step's value in SI (``parse_steps``); an unknown signal passes through for
+    ``check_steps`` to name."""
+    from vehstab.simulation.settings import STEP_ANGLE_LIMITS
+
+    if si is None:
+        return number
+    if not unit:
+        if si != "rad":
+            return number
+        if 0 < abs(number) <= STEP_ANGLE_LIMITS[name]:
+            raise ConfigError(f"--step {name}: a bare angle is in degrees, but earlier vehstab read it in radians "
+                              f"({number:g} rad = {math.degrees(number):.4g} deg), so {number:g} is ambiguous (got "
+                              f"{text!r}); write the unit: {name}={number:g}deg or {name}={number:g}rad")
+        return math.radians(number)
+    factor = si_factor(unit, si) if si in ("rad", "rad/s") else (1.0 if unit == si else None)
+    if factor is None:
+        accepted = {"rad": "deg, ° or rad", "rad/s": "deg/s, °/s or rad/s"}.get(si, si)
+        raise ConfigError(f"--step {name}: unknown unit {unit!r} (got {text!r}); {name} is in {accepted}, "
+                          f"{STEP_EXAMPLE}")
+    return number * factor
 
 
 def _check_seed(seed: int) -> None:
@@ -134,8 +153,9 @@ def simulate(
                                        help="table for people, json (one document on stdout) for scripts."),
     step: Optional[List[str]] = typer.Option(
         None, "--step", metavar="SIGNAL=VALUE",
-        help="Step a set-point of the controller at t = 0 (repeatable), e.g. psi=10deg or z=2: VALUE in the "
-             "signal's SI unit, deg accepted for angles; the run then starts on the motion (no perturbation "
+        help="Step a set-point of the controller at t = 0 (repeatable), e.g. psi=10deg or z=2: an angle (phi, "
+             "theta, psi) in degrees unless its unit is written (10deg, 0.17rad; a bare one of at most pi, which "
+             "earlier versions read in rad, is refused), others in SI (m, m/s, rad/s; deg/s accepted); the run then starts on the motion (no perturbation "
              "unless --perturbation is given) and reports the response's settling."),
     plot: Optional[Path] = typer.Option(None, "--plot", metavar="PATH.png",
                                         help="Also save deviation against time as a plot (.png, .pdf, .svg); "

@@ -80,6 +80,20 @@ class Checker:
                             f"{expected} between {bounds[0]:g} and {bounds[1]:g} {unit}")
         return x
 
+    def angle(self, value: Any, path: str, expected: str, **limits: Any) -> float:
+        """An angle in degrees: a bare number is in degrees (the config's rule, docs/
+        configuration.md "Angles"), a text with its unit (``30deg``, ``30°``, ``0.5rad``) in
+        that unit; then ``number``'s checks (``positive``, ``bounds``) on the degrees."""
+        if isinstance(value, str):
+            from vehstab.physics.angles import ANGLE_EXAMPLE, angle_text
+
+            radians = angle_text(value)
+            if radians is None:
+                raise self.fail(path, "not an angle (a number, or a number and its unit)",
+                                f"{expected}: a number in degrees, or with its unit, {ANGLE_EXAMPLE}")
+            value = math.degrees(radians)
+        return self.number(value, path, expected, **limits)
+
     def bounded(self, x: float, path: str, expected: str, limit: float, unit: str) -> float:
         """``x`` (already a finite number) if |x| <= ``limit``, else a positioned refusal
         (``config.magnitudes``)."""

@@ -9,7 +9,7 @@ Schema (docs/configuration.md, section "control"; the model it builds is ``physi
           linear: [w1, w2, w3]         # N m
           quadratic: [q1, q2, q3]      # N m: the diagonal of W_q, or a symmetric 3x3 list
       actuators:
-        - {name: rudder, fin: rudder, limit: 30}       # a hydrodynamics fin; limit in deg
+        - {name: rudder, fin: rudder, limit: 30}       # a hydrodynamics fin; limit in deg (or 30deg, 0.52rad)
         - {name: rotor, torque: [0, 0, 1], limit: 2}   # a body torque axis; limit in N m
         - {name: stern, fin: elevator, servo: {bandwidth: 10}}   # first-order servo, W in rad/s
         - {name: aux, fin: aux, servo: {bandwidth: 20, damping: 0.7}}   # second order
@@ -43,6 +43,7 @@ SERVO_KEYS = ("bandwidth", "damping")
 SYMMETRY_RTOL = 1e-9          # |K_ij - K_ji| <= this * max(|K_ij|, |K_ji|) counts as symmetric
 EQUILIBRIUM_RTOL = 1e-9       # a torque or rate below this times its scale is round-off
 MAX_FIN_LIMIT_DEG = 90.0
+RADIAN_LOOKING_LIMIT = math.pi / 2   # a bare fin limit (deg) at most this reads as radians
 SIGNAL_LIST = (f"one of {', '.join(SIGNALS)}, or int_ and one of them for its integral (e.g. int_psi)")
 EULER_ANGLES = ("phi", "theta", "psi")
 MATRIX_FORMS = {"kinetic": ("K", "1/kg"), "quadratic": ("W_q", "N m")}
@@ -175,15 +176,26 @@ def _actuator(chk: Checker, item: Any, path: str, hydro: Hydrodynamics | None, s
     if "limit" in item:
         where = f"{path}.limit"
         if fin is not None:
-            expected = f"a deflection limit in degrees, > 0 and <= {MAX_FIN_LIMIT_DEG:g}"
-            degrees = chk.number(item["limit"], where, expected, positive=True)
+            expected = f"a deflection limit in degrees, > 0 and <= {MAX_FIN_LIMIT_DEG:g} (or with its unit: 30deg, 0.5rad)"
+            degrees = chk.angle(item["limit"], where, expected, positive=True)
             if degrees > MAX_FIN_LIMIT_DEG:
                 raise chk.fail(where, f"a fin cannot deflect beyond {MAX_FIN_LIMIT_DEG:g} degrees", expected)
+            _refuse_radian_looking_limit(chk, item["limit"], where)
             limit = math.radians(degrees)
         else:
             limit = chk.number(item["limit"], where, "a torque limit in N m, > 0", positive=True)
     servo = _servo(chk, item["servo"], f"{path}.servo") if "servo" in item else None
     return Actuator(name=name, fin=fin, torque=torque, limit=limit, servo=servo)
+
+
+def _refuse_radian_looking_limit(chk: Checker, value: Any, where: str) -> None:
+    """A bare fin limit of at most pi/2 reads as radians (0.5 is 29 deg in rad, a fin limit no
+    one sets in degrees); refused rather than guessed: the user writes the unit."""
+    if not isinstance(value, str) and float(value) <= RADIAN_LOOKING_LIMIT:
+        x = float(value)
+        raise chk.fail(where, f"a bare fin limit is in degrees, and {x:g} deg looks like a limit in radians "
+                       f"({x:g} rad = {math.degrees(x):.4g} deg)", f"the unit written with it: {x:g}rad, or "
+                       f"{x:g}deg if {x:g} degrees is meant")
 
 
 def _check_servo_states(chk: Checker, actuators: tuple[Actuator, ...], where: str) -> None:

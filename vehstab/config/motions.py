@@ -50,8 +50,8 @@ def _oblique(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offs
              readers: tuple[str, ...] = ()) -> ObliqueMotion:
     plane = chk.choice(chk.require(item, prefix, "plane", "b1b3 or b2b3"), f"{prefix}.plane", PLANE_NAMES)
     speed = chk.number(chk.require(item, prefix, "speed", "a speed in m/s"), f"{prefix}.speed", checks.SPEED)
-    angle = chk.number(item.get("angle_deg", 0.0), f"{prefix}.angle_deg", checks.ANGLE, bounds=checks.ANGLE_BOUNDS,
-                       unit="degrees")
+    angle = chk.angle(item.get("angle_deg", 0.0), f"{prefix}.angle_deg", checks.ANGLE, bounds=checks.ANGLE_BOUNDS,
+                      unit="degrees")
     branch = chk.choice(item.get("branch", "upright"), f"{prefix}.branch", ("upright", "inverted"))
     return ObliqueMotion(name, PLANE_NAMES.index(plane), speed, angle, 1 if branch == "upright" else -1)
 

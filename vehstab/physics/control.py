@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vehstab.physics import checks
+from vehstab.physics.angles import angle_text
 
 Array = NDArray[np.float64]
 STATE_SIGNALS = ("u", "v", "w", "p", "q", "r", "phi", "theta")   # functions of the reduced state
@@ -173,11 +174,21 @@ class Actuator:
                 raise checks.fail("torque", "a zero torque axis applies no torque", "a non-zero axis, e.g. [0, 0, 1] "
                                   "for a yaw torque of 1 N m per unit command", checks.show(self.torque))
         if self.limit is not None:
-            expected = ("a deflection limit in rad, > 0 and <= pi/2" if self.fin is not None
-                        else "a torque limit in N m, > 0")
+            expected = ("a deflection limit in rad, > 0 and <= pi/2, or a text with its unit ('30deg', '0.5rad')"
+                        if self.fin is not None else "a torque limit in N m, > 0")
+            if isinstance(self.limit, str) and self.fin is not None:
+                radians = angle_text(self.limit)
+                if radians is None:
+                    raise checks.fail("limit", "not an angle (a number in rad, or a number and its unit)", expected,
+                                      checks.show(self.limit))
+                object.__setattr__(self, "limit", radians)
             x = checks.number(self.limit, "limit", expected, positive=True)
             if self.fin is not None and np.any(x > np.pi / 2):
-                raise checks.fail("limit", "a fin cannot deflect beyond 90 degrees", expected, checks.show(self.limit))
+                biggest = float(np.max(x))
+                hint = (f"if {biggest:g} was meant in degrees, give limit='{biggest:g}deg' (or "
+                        f"np.radians({biggest:g})); " if biggest <= 90 else "")
+                raise checks.fail("limit", "a fin cannot deflect beyond 90 degrees (pi/2 rad)", expected,
+                                  checks.show(self.limit), hint)
         if self.servo is not None:
             checks.instance(self.servo, "servo", Servo, "a Servo(bandwidth=W) or Servo(bandwidth=W, damping=Z)")
 

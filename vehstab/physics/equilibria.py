@@ -12,6 +12,7 @@ on with the other points.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, ClassVar
 
@@ -20,6 +21,7 @@ from numpy.typing import NDArray
 
 from vehstab.errors import ModelError
 from vehstab.physics import checks
+from vehstab.physics.angles import angle_text
 from vehstab.physics.dynamics import attitude_turns, cross, momentum_rates
 from vehstab.physics.mass_properties import MassProperties
 
@@ -220,6 +222,12 @@ class ObliqueMotion:
         checks.label(self.name, "name", checks.MOTION_LABEL, optional=False, nonempty=True)
         object.__setattr__(self, "plane", checks.choice(self.plane, "plane", PLANE_NAMES, (0, 1), " (or 0, 1)"))
         checks.number(self.speed, "speed", checks.SPEED)
+        if isinstance(self.angle_deg, str):          # the unit written with it: '20deg', '0.35rad'
+            radians = angle_text(self.angle_deg)
+            if radians is None:
+                raise checks.fail("angle_deg", "not an angle (a number in degrees, or a number and its unit)",
+                                  f"{checks.ANGLE}, e.g. 20 or '0.35rad'", checks.show(self.angle_deg))
+            object.__setattr__(self, "angle_deg", math.degrees(radians))
         checks.number(self.angle_deg, "angle_deg", checks.ANGLE, bounds=checks.ANGLE_BOUNDS, unit="degrees")
         object.__setattr__(self, "branch", checks.choice(self.branch, "branch", BRANCH_NAMES, (1, -1),
                                                          " (or 1, -1)"))

@@ -68,8 +68,8 @@ def check_steps(control: Control | None, steps: Mapping[str, float] | None,
         if mp is not None:
             limit, why = step_limit(mp, name)
             if abs(value) > limit:
-                meant = (f"; if {value:g} was meant in degrees, it is {math.radians(value):.4g} rad (10deg on the "
-                         "command line)" if SIGNAL_UNITS[name] == "rad" and abs(math.radians(value)) <= limit else "")
+                meant = (f"; if {value:g} was meant in degrees, it is {math.radians(value):.4g} rad: write "
+                         f"'{value:g}deg' (Python) or {name}={value:g}deg (--step)" if SIGNAL_UNITS[name] == "rad" and abs(math.radians(value)) <= limit else "")
                 raise ConfigError(f"the step of {name} is too large (got {_shown(name, float(value))}){meant}; "
                                   f"expected at most {_shown(name, limit)} in magnitude: {why}", key_path="step")
         out[name] = float(value)

@@ -111,10 +111,32 @@ def _count(text: str, spec: str) -> int:
     return n
 
 
+def angles_in_degrees(spec: str, rhs: str, bad: Bad | None = None) -> str:
+    """The values of an angle parameter (bare: degrees, the angle rule of docs/configuration.md)
+    with any written unit (``20deg``, ``20°``, ``0.35rad``) turned into degrees; a range's NUM
+    is left alone.  A degree value keeps its digits, so that the range stays exact."""
+    from vehstab.physics.angles import si_factor, split_number
+
+    sep = ":" if ":" in rhs else ","
+    fields = rhs.split(sep)
+    for i, field in enumerate(fields[:2] if sep == ":" else fields):
+        parts = split_number(field)
+        if parts is None or not parts[1]:
+            continue
+        factor = si_factor(parts[1], "rad")
+        if factor is None:
+            raise (bad or (lambda m: _bad(spec, m)))(f"unknown unit {parts[1]!r} (got {field.strip()!r}); an angle is in degrees, or "
+                             "written with its unit: 20deg, 20° or 0.35rad")
+        fields[i] = parts[0] if factor != 1.0 else repr(math.degrees(float(parts[0])))
+    return sep.join(fields)
+
+
 def _values(spec: str, rhs: str, p: Parameter | None = None, bounds: tuple[float, float] | None = None) -> Array:
     """The values of ``START:STOP:NUM`` or ``v1,v2,...`` (a range's ends checked against
     ``bounds``, the vehicle's ``p.bounds_for``, before the values are spaced: a refusal
     names START or STOP, the numbers the user typed)."""
+    if p is not None and p.unit == "degrees":
+        rhs = angles_in_degrees(spec, rhs)
     if ":" in rhs:
         parts = rhs.split(":")
         if len(parts) != 3:
