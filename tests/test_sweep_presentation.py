@@ -133,3 +133,31 @@ def test_map_title_says_what_is_swept_and_the_legend_only_what_occurs(tmp_path: 
     assert "U swept" in title and legend == ["unstable"]
     legend, title = _map(["cg_offset=0.01,0.02"], REMUS, tmp_path)                # the motion's own values kept
     assert "cruise-1.0: along b1, U = 1 m/s, ω = 0 rad/s, l swept" in title and legend == ["unstable"]
+
+
+def test_sweep_grid_dataframe_shows_the_words_the_csv_rows_show() -> None:
+    """Issue 23 §7: ``sweep_grid(...).to_dataframe()`` gave int8 codes where
+    ``BatchAnalysis.to_dataframe()`` and the CSV rows give words.  The Dataset keeps its CF
+    flags; its DataFrame shows the words, a missing code (-1) as missing."""
+    import csv
+    import io
+
+    pd = pytest.importorskip("pandas")
+    import vehstab
+
+    gains = [0.0, 0.02, 0.8]
+    ds = vehstab.sweep_grid(AUTOPILOT, "cruise-1.0", **{"control.gains.rudder.psi": gains, "speed": [0.5, 1.5]})
+    assert ds["closed_loop_verdict"].dtype == np.int8 and "flag_meanings" in ds["closed_loop_verdict"].attrs
+    frame = ds.to_dataframe()
+    res = sweep(AUTOPILOT, "-e", "cruise-1.0", "--grid", "control.gains.rudder.psi=0,0.02,0.8", "--grid",
+                "speed=0.5,1.5", "-f", "csv")
+    assert res.exit_code == 0, res.output
+    rows = list(csv.DictReader(io.StringIO(res.stdout)))
+    for column in ("verdict", "theorem", "theorem_verdict", "dissipative_verdict", "closed_loop_verdict"):
+        assert isinstance(frame[column].dtype, pd.CategoricalDtype), column
+        got = ["" if pd.isna(x) else x for x in frame[column].tolist()]
+        assert got == [row[column] for row in rows], column
+    assert set(frame["closed_loop_verdict"]) >= {"unstable", "asymptotically_stable"}
+    assert frame["error_code"].isna().all()
+    selected = ds.sel(speed=[1.5]).to_dataframe()
+    assert selected["closed_loop_verdict"].tolist() == frame.xs(1.5, level="speed")["closed_loop_verdict"].tolist()

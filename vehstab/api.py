@@ -179,7 +179,9 @@ def sweep_grid(config: str | os.PathLike[str] | Mapping[str, Any] | VehicleConfi
         ``growth_rate``, ``margin``, ``theorem``, ``theorem_verdict``, then
         ``dissipative_*`` and ``closed_loop_*`` where the config has those layers), and
         ``error_code`` (why a point has no verdict, with flag attributes).  The config and
-        tolerances are in ``attrs``.
+        tolerances are in ``attrs``.  ``to_dataframe()`` shows the flagged variables as
+        words (a ``pandas.Categorical``; -1 is missing), as ``BatchAnalysis.to_dataframe``
+        and the CSV rows do; the Dataset keeps the codes.
 
     Raises
     ------
@@ -192,7 +194,7 @@ def sweep_grid(config: str | os.PathLike[str] | Mapping[str, Any] | VehicleConfi
     MissingDependencyError
         xarray is not installed (``pip install 'vehstab[grid]'``).
     """
-    from vehstab.output.netcdf import dimension_names, sweep_dataset
+    from vehstab.output.netcdf import dimension_names, sweep_dataset, words_dataset
     from vehstab.stability.verdicts import flag_attrs
     from vehstab.stability.results import ERROR_LABELS
     from vehstab.sweep.engine import EmbeddedEngine, GriddedResult, chunk_bounds
@@ -230,7 +232,7 @@ def sweep_grid(config: str | os.PathLike[str] | Mapping[str, Any] | VehicleConfi
         keep = {column.name for column in chosen.columns(cfg.vehicle)} | {"error_code"}
         ds = ds[[name for name in ds.data_vars if name in keep]]
     ds.attrs["layer"] = (chosen or default_layer(cfg.vehicle)).name
-    return ds
+    return words_dataset(ds, xr)
 
 
 # --------------------------------------------------------------------------- find_thresholds

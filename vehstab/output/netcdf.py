@@ -151,3 +151,41 @@ def write_netcdf(dataset: Any, path: str | os.PathLike[str]) -> None:
     encoding = {name: {"zlib": True, "complevel": 4} for name in dataset.data_vars}
     with atomic_path(path) as tmp:
         dataset.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
+
+
+def flags_as_words(frame: Any, dataset: Any) -> Any:
+    """``frame`` (``dataset.to_dataframe()``) with every CF-flagged column (``flag_values``
+    and ``flag_meanings``) as a ``pandas.Categorical`` of its words, the missing code -1
+    as a missing value: the words ``BatchAnalysis.to_dataframe`` and the CSV rows show."""
+    import pandas as pd
+
+    for name in frame.columns:
+        attrs = dataset[name].attrs if name in dataset.variables else {}
+        if "flag_values" not in attrs or "flag_meanings" not in attrs:
+            continue
+        words = {int(code): word for code, word in zip(np.asarray(attrs["flag_values"]).tolist(),
+                                                        str(attrs["flag_meanings"]).split()) if int(code) >= 0}
+        frame[name] = pd.Categorical([words.get(int(c)) for c in frame[name].tolist()],
+                                     categories=list(dict.fromkeys(words.values())))
+    return frame
+
+
+_WORDS_DATASET: dict[int, type] = {}
+
+
+def words_dataset(dataset: Any, xr: Any) -> Any:
+    """``dataset`` as an ``xarray.Dataset`` whose ``to_dataframe`` shows flagged variables as
+    words (``flags_as_words``); the variables keep their int8 codes and CF flag attributes,
+    and selections (``sel``, ``isel``, ``ds[[...]]``) keep the behaviour."""
+    cls = _WORDS_DATASET.get(id(xr))
+    if cls is None:
+        class SweepDataset(xr.Dataset):
+            """A sweep's Dataset: CF flags in the variables, words in ``to_dataframe``."""
+
+            __slots__ = ()
+
+            def to_dataframe(self, dim_order: Any = None) -> Any:
+                return flags_as_words(super().to_dataframe(dim_order), self)
+
+        cls = _WORDS_DATASET[id(xr)] = SweepDataset
+    return cls(dataset.data_vars, coords=dataset.coords, attrs=dataset.attrs)
