@@ -70,6 +70,47 @@ def _panel(ax, run, bound: float) -> None:
     ax.legend(fontsize=8, loc="lower right" if run.verdict == "unstable" else "upper right", framealpha=0.9)
 
 
+SPIKE_RATIO = 3.0           # a start spike this many times the motion after it is drawn off scale
+START_FRACTION = 0.01       # a peak within this share of the run (from its start) is a start spike
+
+
+def motion_reach(time: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    """The scale that shows a command's motion: (reach, end of the initial transient).
+
+    ``values`` (n, k) are commands against ``time`` (n,).  A set-point step makes the law
+    demand -K (step) at once, a spike at t = 0 that over a long run flattens everything after
+    it.  The initial transient runs from that start peak to the first minimum of the envelope
+    max_j |values| (the command turns back).  When the peak is at the start (within
+    START_FRACTION of the run) and is more than SPIKE_RATIO times the largest |value| after
+    the transient, the reach is that largest value, and the plot marks the spike off scale;
+    otherwise the reach is the peak and the transient ends at the start.
+    """
+    envelope = np.max(np.abs(np.asarray(values, dtype=float)).reshape(len(time), -1), axis=1)
+    peak = float(envelope.max()) if envelope.size else 0.0
+    i = int(np.argmax(envelope)) if envelope.size else 0
+    span = float(time[-1] - time[0]) if len(time) > 1 else 0.0
+    if peak == 0.0 or time[i] - time[0] > START_FRACTION * span:
+        return peak, float(time[0]) if len(time) else 0.0
+    rising = np.flatnonzero(np.diff(envelope[i:]) > 0)
+    if not rising.size:
+        return peak, float(time[0])
+    k = i + int(rising[0])
+    reach = float(envelope[k:].max())
+    if SPIKE_RATIO * reach >= peak or reach == 0.0:
+        return peak, float(time[0])
+    return reach, float(time[k])
+
+
+def _mark_off_scale(ax, t: np.ndarray, shown: np.ndarray, top: float, colour: str) -> str:
+    """A triangle at the panel's edge where a command's spike leaves the scale; the legend's
+    words for it."""
+    j = int(np.argmax(np.abs(shown)))
+    edge = top if shown[j] > 0 else -top
+    ax.plot([t[j]], [0.97 * edge], marker="^" if edge > 0 else "v", color=colour, ms=7, clip_on=False,
+            ls="none")
+    return f" at t = {t[j]:.3g} s, off scale ▲"
+
+
 def _commands_panel(ax, run) -> None:
     """The actuators' commands against time: fins in degrees (left axis), torques in N m (a
     right axis when both kinds act); the law's demand dashed where it passes the limit,
@@ -82,6 +123,10 @@ def _commands_panel(ax, run) -> None:
     colours = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
     rows = {r["actuator"]: r for r in loop.summary["commands"]}
     handles, limits = [], {}
+    reach = {}                # kind -> (reach, transient end): motion_reach of its demands, in the axis's unit
+    for kind in {a[1] for a in loop.actuators}:
+        cols = [j for j, a in enumerate(loop.actuators) if a[1] == kind]
+        reach[kind] = motion_reach(t, loop.demand[:, cols] * (180.0 / np.pi if kind == "fin" else 1.0))
     for j, (name, kind, limit) in enumerate(loop.actuators):
         scale = 180.0 / np.pi if kind == "fin" else 1.0
         target = axes[kind]
@@ -89,8 +134,12 @@ def _commands_panel(ax, run) -> None:
         fraction = rows[name]["saturated_fraction"]
         saturated = f", saturated {100 * fraction:.3g}% of the run" if fraction > 0 else ""
         peak = f"{rows[name]['peak_command']:.3g}{'°' if kind == 'fin' else ' N m'}"
+        off = ""
+        top = 1.15 * reach[kind][0]
+        if reach[kind][1] > t[0] and np.max(np.abs(loop.commands[:, j] * scale)) > top:
+            off = _mark_off_scale(target, t, loop.commands[:, j] * scale, top, colour)
         handles += target.plot(t, loop.commands[:, j] * scale, color=colour, lw=1.0,
-                               label=f"{name} command (peak {peak}{saturated})")
+                               label=f"{name} command (peak {peak}{off}{saturated})")
         if limit is not None:
             over = np.abs(loop.demand[:, j]) > limit
             if np.any(over):
@@ -99,19 +148,17 @@ def _commands_panel(ax, run) -> None:
                                        label=f"{name}: the law's demand beyond the limit "
                                              f"(peak {rows[name]['peak_demand']:.3g}{'°' if kind == 'fin' else ' N m'})")
             limits.setdefault((kind, round(limit * scale, 9)), []).append(name)
-    # Each axis spans what its commands reach (the law's demand, which the command equals
-    # unless it is clipped, and which is drawn where it is); a limit far beyond that is named
-    # in the legend rather than drawn, so that it does not flatten the commands.
+    # Each axis spans what its commands reach after the initial transient (motion_reach of
+    # the law's demand, which the command equals unless it is clipped, and which is drawn
+    # where it is; a start spike beyond it is marked off scale); a limit far beyond that is
+    # named in the legend rather than drawn, so that it does not flatten the commands.
     for kind in sorted({a[1] for a in loop.actuators}):
-        cols = [j for j, a in enumerate(loop.actuators) if a[1] == kind]
-        scale = 180.0 / np.pi if kind == "fin" else 1.0
-        reach = float(np.max(np.abs(loop.demand[:, cols]))) * scale or 1.0     # 1 deg or N m when idle
         unit = "°" if kind == "fin" else " N m"
-        top = reach
+        top = reach[kind][0] or 1.0                                         # 1 deg or N m when idle
         for (k, value), names in limits.items():
             if k != kind:
                 continue
-            if value <= 1.5 * reach:
+            if value <= 1.5 * (reach[kind][0] or 1.0):
                 for sign in (1.0, -1.0):
                     line = axes[kind].axhline(sign * value, color="0.4", ls=":", lw=0.9)
                 line.set_label(f"limit ±{value:.3g}{unit} ({', '.join(names)})")
@@ -127,8 +174,11 @@ def _commands_panel(ax, run) -> None:
         axes["torque"].set_ylabel("torque command (N m)")
     ax.set_xlim(0.0, float(t[-1]))
     ax.set_xlabel("time t (s)")
-    ax.set_title("actuator commands (clipped at their limits in the simulation; the linear verdict does not clip)",
-                 fontsize=9)
+    clipped = [f"{reach[k][1]:.3g} s" for k in sorted(reach) if reach[k][1] > t[0]]
+    scale_note = (f"\nscale: the motion after the initial transient (to t = {', '.join(clipped)}); the start spike "
+                  "is off scale, marked ▲" if clipped else "")
+    ax.set_title("actuator commands (clipped at their limits in the simulation; the linear verdict does not clip)"
+                 + scale_note, fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(handles=handles, fontsize=8, loc="upper right", framealpha=0.9)
 
