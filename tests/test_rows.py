@@ -11,6 +11,7 @@ import math
 import struct
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -113,3 +114,53 @@ def test_long_chunk_of_repeated_values_matches_the_definition() -> None:
     check(make_chunk(floats, codes, theorems, {i: MESSAGES[i % 4] for i in range(0, n, 7)}))
     check(make_chunk(list(rng.standard_normal(n)), codes, theorems, {}))
     check(make_chunk(floats, codes, theorems, {i: MESSAGES[i % 4] for i in range(0, n, 5)}, dissipative=True))
+
+
+def _sweep_table(width: int, charset: str, config: str, *grid: str) -> tuple[str, str]:
+    """The sweep's rows table at ``width`` columns on a ``charset`` stream, and its CSV rows."""
+    import os
+
+    from typer.testing import CliRunner
+
+    from vehstab.cli.app import app
+
+    path = os.path.join(os.path.dirname(__file__), "..", "configs", config)
+    args = ["sweep", path, "-e", "cruise-1.0", *(x for g in grid for x in ("--grid", g)), "-q"]
+    old = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = str(width)
+    try:
+        table = CliRunner(charset=charset).invoke(app, [*args, "-f", "table"])
+        rows = CliRunner().invoke(app, [*args, "-f", "csv"])
+    finally:
+        if old is None:
+            del os.environ["COLUMNS"]
+        else:
+            os.environ["COLUMNS"] = old
+    assert table.exit_code == 0 and rows.exit_code == 0, (table.output, rows.output)
+    return table.stdout_bytes.decode(charset), rows.stdout
+
+
+@pytest.mark.parametrize("width", [60, 80, 120])
+@pytest.mark.parametrize("charset", ["utf-8", "ascii"])
+def test_the_rows_table_cuts_no_word_at_any_width(width: int, charset: str) -> None:
+    """Issue 23 §5: at 80 columns a rows table of many columns ellipsized its verdict words
+    ("asymptotically_stable" as "a…").  A table that does not fit its natural widths is
+    laid out as a block per grid point; every word of the CSV rows is then printed whole."""
+    out, rows = _sweep_table(width, charset, "remus100_autopilot.yaml", "control.gains.rudder.psi=0,0.02,0.8")
+    assert max(len(line) for line in out.splitlines()) <= width
+    assert "…" not in out and "..." not in out
+    words = {w for line in out.splitlines() for w in line.replace(",", " ").replace("=", " ").split()}
+    for row in csv.DictReader(io.StringIO(rows)):
+        for key in ("verdict", "closed_loop_verdict", "dissipative_verdict", "theorem_verdict"):
+            assert row[key] in words, (key, row[key], out)
+        for key in ("closed_loop_growth_rate", "rudder_phase_margin"):
+            if row[key]:
+                assert format(float(row[key]), ".4g") in words, (key, out)
+        assert "closed_loop_verdict" in words and "rudder_phase_margin" in words
+
+
+def test_a_rows_table_that_fits_stays_a_table() -> None:
+    out, rows = _sweep_table(80, "utf-8", "remus100.yaml", "speed=0.5,1")
+    header = next(line for line in out.splitlines() if "verdict" in line)
+    assert all(name in header for name in ("speed", "verdict", "growth_rate", "margin", "theorem_verdict"))
+    assert len(out.splitlines()) == 7                  # title, 3 rule/header lines, 2 rows, bottom rule

@@ -214,8 +214,64 @@ class TableWriter:
         from vehstab.output.table import VERDICT_STYLE
 
         console = table_console(self.stream, console_width(self.stream), soft_wrap=False)
-        console.print(self._rows_table(VERDICT_STYLE) if self.total <= TABLE_MAX_ROWS
-                      else self._summary_table(VERDICT_STYLE))
+        if self.total > TABLE_MAX_ROWS:
+            console.print(self._summary_table(VERDICT_STYLE))
+        elif self._fits(console):
+            console.print(self._rows_table(VERDICT_STYLE))
+        else:
+            self._print_blocks(console, VERDICT_STYLE)
+
+    def _cell_texts(self) -> list[dict[str, str]]:
+        """Each row's cells as the table shows them: grid values as decimals, floats to 4
+        significant digits, a theorem as ``Thm 2``, a missing value as an em dash."""
+        kinds = {c.name: c.kind for c in self.schema.columns}
+        out = []
+        for row in self.rows:
+            cells = {}
+            for key, v in row.items():
+                text = "—" if v is None else (grid_value_text(v) if key in self.parameters else
+                                              format(v, ".4g") if isinstance(v, float) else str(v))
+                if kinds.get(key) == "form" and v:
+                    text = v.replace("leonard1997-theorem", "Thm ")
+                cells[key] = text
+            out.append(cells)
+        return out
+
+    def _fits(self, console: Any) -> bool:
+        """Whether the rows table fits the console without cutting a word: every cell and
+        header but an error's is one word (a name, a number, a verdict) that rich would
+        ellipsize rather than wrap, so each column needs its natural width; the error
+        column wraps, down to its longest word (``console.column_extents``)."""
+        from vehstab.output.console import column_extents, words
+
+        spelled = words(console)
+        names = row_fields(self.parameters, self.schema)
+        extents = column_extents([(spelled(n), n == "error") for n in names],
+                                 [[spelled(cells[n]) for n in names] for cells in self._cell_texts()])
+        need = [low if name == "error" else natural for name, (low, natural) in zip(names, extents)]
+        return sum(need) + 3 * len(extents) + 1 <= console.width
+
+    def _print_blocks(self, console: Any, styles: dict) -> None:
+        """The narrow layout: a block per grid point, its parameter values as the heading and
+        one bullet per layer (``name=value`` pairs, which wrap between pairs, never inside
+        one), then the error."""
+        from vehstab.output.console import print_bullets
+
+        headline = {layer.verdict_column for layer in self.layers}
+        starts = {layer.verdict_column: layer.name for layer in self.layers}
+        console.print("Sweep")
+        for row, cells in zip(self.rows, self._cell_texts()):
+            head = ", ".join(f"{p} = {cells[p]}" for p in self.parameters)
+            groups: list[tuple[str, list[str]]] = []
+            for c in self.schema.columns:
+                if c.name in starts or not groups:
+                    groups.append((starts.get(c.name, ""), []))
+                text = str(row[c.name]) if c.kind == "form" and row[c.name] else cells[c.name]   # one word
+                if c.name in headline and styles.get(row[c.name]):
+                    text = f"[{styles[row[c.name]]}]{text}[/]"
+                groups[-1][1].append(f"{c.name}={text}")
+            items = [f"{name}: {', '.join(pairs)}" for name, pairs in groups]
+            print_bullets(console, head, items + [f"error: {cells['error']}"])
 
     def _rows_table(self, styles: dict) -> Any:
         from rich.table import Table
@@ -226,17 +282,10 @@ class TableWriter:
         numeric = (*self.parameters, *(name for name, kind in kinds.items() if kind == "float"))
         headline = {layer.verdict_column for layer in self.layers}
         for name in row_fields(self.parameters, self.schema):
-            t.add_column(name, justify="right" if name in numeric else "left")
-        for row in self.rows:
-            cells = []
-            for key, v in row.items():
-                text = "—" if v is None else (grid_value_text(v) if key in self.parameters else
-                                              format(v, ".4g") if isinstance(v, float) else str(v))
-                if kinds.get(key) == "form" and v:
-                    text = v.replace("leonard1997-theorem", "Thm ")
-                styled = key in headline
-                cells.append(Text(text, style=styles.get(v, "") if styled else ""))
-            t.add_row(*cells)
+            t.add_column(name, justify="right" if name in numeric else "left", no_wrap=name != "error")
+        for row, cells in zip(self.rows, self._cell_texts()):
+            t.add_row(*(Text(cells[key], style=styles.get(v, "") if key in headline else "")
+                        for key, v in row.items()))
         return t
 
     def _summary_table(self, styles: dict) -> Any:
