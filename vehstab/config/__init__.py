@@ -69,6 +69,11 @@ class VehicleConfig:
     notes: tuple[str, ...]
     displaced_mass: float
 
+    def to_yaml(self) -> str:
+        """The config as YAML that ``load_config`` reads back to an equal vehicle and motions
+        (``Vehicle.to_yaml`` with every motion written out)."""
+        return self.vehicle.to_yaml(self.motions)
+
 
 def _build(tree: dict[str, Any], chk: Checker, source: str) -> VehicleConfig:
     """Validate the top-level mapping and assemble the config."""

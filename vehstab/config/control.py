@@ -32,6 +32,7 @@ from typing import Any
 from vehstab.config.checker import Checker, join_path
 from vehstab.config.magnitudes import VehicleUnits, gain_limit, shaping_limit
 from vehstab.physics.control import INTEGRAL_PREFIX, SIGNALS, Actuator, Control, Gain, Shaping, is_signal, signal_unit
+from vehstab.physics.angles import angle_text
 from vehstab.physics.forces import Hydrodynamics
 from vehstab.physics.control import Servo, servo_state_names
 
@@ -181,7 +182,8 @@ def _actuator(chk: Checker, item: Any, path: str, hydro: Hydrodynamics | None, s
             if degrees > MAX_FIN_LIMIT_DEG:
                 raise chk.fail(where, f"a fin cannot deflect beyond {MAX_FIN_LIMIT_DEG:g} degrees", expected)
             _refuse_radian_looking_limit(chk, item["limit"], where)
-            limit = math.radians(degrees)
+            # a written unit is converted once (0.5rad is 0.5 exactly, not via degrees)
+            limit = angle_text(item["limit"]) if isinstance(item["limit"], str) else math.radians(degrees)
         else:
             limit = chk.number(item["limit"], where, "a torque limit in N m, > 0", positive=True)
     servo = _servo(chk, item["servo"], f"{path}.servo") if "servo" in item else None

@@ -21,6 +21,7 @@ import numpy as np
 from vehstab.config.checker import Checker
 from vehstab.config.control import EQUILIBRIUM_RTOL, EULER_ANGLES
 from vehstab.errors import ModelError
+from vehstab.physics.config_document import control_document
 from vehstab.physics.control import INTEGRAL_PREFIX, Control, Shaping
 from vehstab.physics.feedback import carried_rates, heading_defined
 from vehstab.physics import checks
@@ -196,37 +197,6 @@ def describe_control(control: Control, hydro: Hydrodynamics | None) -> str:
         terms = ", ".join(f"{g.signal} {float(g.value):g}" for g in control.gains if g.actuator == j)
         laws.append(f"{control.actuators[j].name}: {terms}")
     return "control: " + text + "; " + ("gains " + "; ".join(laws) if laws else "no gains")
-
-
-def control_document(control: Control, hydro: Hydrodynamics | None) -> dict[str, Any]:
-    """A ``Control`` as the config's ``control`` mapping (``parse_control`` reads it back)."""
-    doc: dict[str, Any] = {}
-    if control.shaping is not None:
-        s = control.shaping
-        doc["shaping"] = {"kinetic": np.asarray(s.kinetic, dtype=float).tolist(),
-                          "potential": {"linear": np.asarray(s.linear, dtype=float).tolist(),
-                                        "quadratic": np.asarray(s.quadratic, dtype=float).tolist()}}
-    if control.actuators:
-        doc["actuators"] = []
-        for a in control.actuators:
-            entry: dict[str, Any] = {"name": a.name}
-            if a.fin is not None:
-                entry["fin"] = hydro.fins[a.fin].name
-            else:
-                entry["torque"] = np.asarray(a.torque, dtype=float).tolist()
-            if a.limit is not None:
-                # 12 digits: the degrees read back to the same radians, without 29.999999999999996
-                entry["limit"] = float(f"{math.degrees(float(a.limit)):.12g}") if a.fin is not None else float(a.limit)
-            if a.servo is not None:
-                entry["servo"] = {"bandwidth": float(a.servo.bandwidth)}
-                if a.servo.damping is not None:
-                    entry["servo"]["damping"] = float(a.servo.damping)
-            doc["actuators"].append(entry)
-    if control.gains:
-        doc["gains"] = {}
-        for g in control.gains:
-            doc["gains"].setdefault(control.actuators[g.actuator].name, {})[g.signal] = float(g.value)
-    return doc
 
 
 __all__ = ["Problem", "check_control_motions", "control_document", "control_problems", "describe_control"]

@@ -15,7 +15,6 @@ from vehstab.version import __version__
 from vehstab.errors import ConfigError
 from vehstab.output.atomic import atomic_path
 from vehstab.output.rows import ROW_SCHEMA_VERSION
-from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.protocol import Column
 
@@ -33,54 +32,11 @@ def require_xarray() -> Any:
 
 
 def config_document(grid: Any) -> dict[str, Any]:
-    """The swept vehicle and motion as a vehstab config mapping (loadable by ``load_config``)."""
-    v, m = grid.vehicle, grid.motion
-    doc: dict[str, Any] = {"name": v.name} if v.name is not None else {}
-    doc.update({
-        "fluid_density": float(v.fluid_density), "gravity": float(v.gravity),
-        "semiaxes": [float(a) for a in v.semiaxes],
-        "mass": "neutral" if v.mass is None else float(v.mass),
-        "cg_offset": float(v.cg_offset),
-        "inertia": "uniform" if v.inertia is None else [float(i) for i in v.inertia],
-    })
-    if v.hydrodynamics is not None:
-        doc["hydrodynamics"] = hydrodynamics_document(v.hydrodynamics)
-    if v.added_mass is not None:
-        from vehstab.config.added_mass import coefficients
+    """The swept vehicle and motion as a vehstab config mapping (loadable by ``load_config``;
+    ``physics.config_document``)."""
+    from vehstab.physics.config_document import vehicle_document
 
-        doc["added_mass"] = coefficients(v.added_mass)
-    if v.control is not None:
-        from vehstab.config.control_checks import control_document
-
-        doc["control"] = control_document(v.control, v.hydrodynamics)
-    doc["equilibria"] = [motion_document(m)]
-    return doc
-
-
-def hydrodynamics_document(hydro: Any) -> dict[str, Any]:
-    """A ``Hydrodynamics`` as the config's ``hydrodynamics`` mapping."""
-    return {"derivatives": {d.name: float(d.value) for d in hydro.derivatives},
-            "fins": [{"name": f.name, "plane": f.plane, "area": float(f.area), "x": float(f.x),
-                      "lift_slope": float(f.lift_slope),
-                      **({} if f.deflection_slope is None else {"deflection_slope": float(f.deflection_slope)})}
-                     for f in hydro.fins]}
-
-
-def motion_document(motion: Any) -> dict[str, Any]:
-    """A motion as a config ``equilibria`` entry (names for axis/plane/branch codes)."""
-    import dataclasses
-
-    names = {"axis": lambda x: AXIS_NAMES[int(x)], "plane": lambda x: PLANE_NAMES[int(x)],
-             "branch": lambda x: "upright" if x > 0 else "inverted"}
-    keys = {"pi": "Pi", "p": "P"}
-    out: dict[str, Any] = {"name": motion.name, "family": motion.family}
-    for f in dataclasses.fields(motion):
-        value = getattr(motion, f.name)
-        if f.name == "name" or value is None:
-            continue
-        value = names[f.name](value) if f.name in names else value
-        out[keys.get(f.name, f.name)] = np.asarray(value).tolist() if not isinstance(value, (str, bool)) else value
-    return out
+    return vehicle_document(grid.vehicle, [grid.motion])
 
 
 def config_yaml(grid: Any) -> str:

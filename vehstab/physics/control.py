@@ -170,6 +170,8 @@ class Actuator:
                               "'rudder', or an int >= 0", checks.show(self.fin))
         if self.torque is not None:
             axis = checks.vector(self.torque, "torque", "[a1, a2, a3], a body torque axis in N m per unit command")
+            if isinstance(self.torque, (list, tuple)) and axis.shape == (3,):    # as the config stores it
+                object.__setattr__(self, "torque", tuple(float(x) for x in axis))
             if not np.all(np.any(axis != 0, axis=-1)):
                 raise checks.fail("torque", "a zero torque axis applies no torque", "a non-zero axis, e.g. [0, 0, 1] "
                                   "for a yaw torque of 1 N m per unit command", checks.show(self.torque))

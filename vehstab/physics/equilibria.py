@@ -24,9 +24,9 @@ from vehstab.physics import checks
 from vehstab.physics.angles import angle_text
 from vehstab.physics.dynamics import attitude_turns, cross, momentum_rates
 from vehstab.physics.mass_properties import MassProperties
+from vehstab.physics.motion_names import AXIS_NAMES, BRANCH_NAMES, PLANE_NAMES
 
 Array = NDArray[np.float64]
-AXIS_NAMES = ("b1", "b2", "b3")
 
 
 @dataclass(frozen=True)
@@ -163,8 +163,6 @@ def _check_axial_balance(pi: Array, p: Array, omega: Array, v: Array, axis: Arra
                 "steady motion")
 
 
-PLANE_NAMES = ("b1b3", "b2b3")
-BRANCH_NAMES = ("upright", "inverted")
 
 
 def _names(code: object, names: tuple[str, ...]) -> object:

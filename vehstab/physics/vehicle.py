@@ -7,6 +7,7 @@ words), so that one built directly is refused where the config would refuse it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -82,6 +83,18 @@ class Vehicle:
 
     def __post_init__(self) -> None:
         check_vehicle(self)
+
+    def to_yaml(self, motions: Sequence[object] | None = None) -> str:
+        """The vehicle (and ``motions``, its ``equilibria``; None: none, the config's default
+        set) as config YAML that ``load_config`` reads back to an equal vehicle, in the
+        config's units and spellings (a fin's limit in degrees, fins and actuators by name;
+        ``physics.config_document``).  A batched vehicle is refused: a config is one vehicle."""
+        from vehstab.physics.config_document import vehicle_document, yaml_text
+
+        if self.batch_shape() != ():
+            raise checks.fail("", "a batched vehicle has no single config", "a Vehicle of scalar fields (take one "
+                              "point of the batch first)", f"batch shape {self.batch_shape()}")
+        return yaml_text(vehicle_document(self, motions))
 
     def batch_shape(self) -> tuple[int, ...]:
         """The broadcast batch shape of all fields (``()`` for a single vehicle)."""
