@@ -31,7 +31,7 @@ DEBUG_HELP = "Show the Python traceback of an internal failure."
 # the 46 columns click gives an option's help at 80: click cuts a longer one wherever the
 # line ends ("and h" / "ydrodynamics.fins..."), so a path has a placeholder (FIELD) and its
 # choices are listed apart (tests/test_docs.py checks every command's help).
-PARAMETER_HELP = ("speed, spin, angle_deg (for the motions that have them), cg_offset, fluid_density, gravity, "
+PARAMETER_HELP = ("speed, spin, angle_deg (for the motions that have them; degrees, or with a unit: 0.35rad), cg_offset, fluid_density, gravity, "
                   "semiaxes.0|1|2, inertia.0|1|2 (explicit inertia only), mass (numeric mass only); with a "
                   "hydrodynamics key also hydrodynamics.derivatives.NAME (an SNAME term, e.g. N_r or X_u|u|, quoted "
                   "in a shell) and hydrodynamics.fins.N.FIELD (fin N of the config, from 0; FIELD: area, x, "
