@@ -15,7 +15,6 @@ from vehstab.version import __version__
 from vehstab.errors import ConfigError
 from vehstab.output.atomic import atomic_path
 from vehstab.output.rows import ROW_SCHEMA_VERSION
-from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.protocol import Column
 
@@ -33,54 +32,11 @@ def require_xarray() -> Any:
 
 
 def config_document(grid: Any) -> dict[str, Any]:
-    """The swept vehicle and motion as a vehstab config mapping (loadable by ``load_config``)."""
-    v, m = grid.vehicle, grid.motion
-    doc: dict[str, Any] = {"name": v.name} if v.name is not None else {}
-    doc.update({
-        "fluid_density": float(v.fluid_density), "gravity": float(v.gravity),
-        "semiaxes": [float(a) for a in v.semiaxes],
-        "mass": "neutral" if v.mass is None else float(v.mass),
-        "cg_offset": float(v.cg_offset),
-        "inertia": "uniform" if v.inertia is None else [float(i) for i in v.inertia],
-    })
-    if v.hydrodynamics is not None:
-        doc["hydrodynamics"] = hydrodynamics_document(v.hydrodynamics)
-    if v.added_mass is not None:
-        from vehstab.config.added_mass import coefficients
+    """The swept vehicle and motion as a vehstab config mapping (loadable by ``load_config``;
+    ``physics.config_document``)."""
+    from vehstab.physics.config_document import vehicle_document
 
-        doc["added_mass"] = coefficients(v.added_mass)
-    if v.control is not None:
-        from vehstab.config.control_checks import control_document
-
-        doc["control"] = control_document(v.control, v.hydrodynamics)
-    doc["equilibria"] = [motion_document(m)]
-    return doc
-
-
-def hydrodynamics_document(hydro: Any) -> dict[str, Any]:
-    """A ``Hydrodynamics`` as the config's ``hydrodynamics`` mapping."""
-    return {"derivatives": {d.name: float(d.value) for d in hydro.derivatives},
-            "fins": [{"name": f.name, "plane": f.plane, "area": float(f.area), "x": float(f.x),
-                      "lift_slope": float(f.lift_slope),
-                      **({} if f.deflection_slope is None else {"deflection_slope": float(f.deflection_slope)})}
-                     for f in hydro.fins]}
-
-
-def motion_document(motion: Any) -> dict[str, Any]:
-    """A motion as a config ``equilibria`` entry (names for axis/plane/branch codes)."""
-    import dataclasses
-
-    names = {"axis": lambda x: AXIS_NAMES[int(x)], "plane": lambda x: PLANE_NAMES[int(x)],
-             "branch": lambda x: "upright" if x > 0 else "inverted"}
-    keys = {"pi": "Pi", "p": "P"}
-    out: dict[str, Any] = {"name": motion.name, "family": motion.family}
-    for f in dataclasses.fields(motion):
-        value = getattr(motion, f.name)
-        if f.name == "name" or value is None:
-            continue
-        value = names[f.name](value) if f.name in names else value
-        out[keys.get(f.name, f.name)] = np.asarray(value).tolist() if not isinstance(value, (str, bool)) else value
-    return out
+    return vehicle_document(grid.vehicle, [grid.motion])
 
 
 def config_yaml(grid: Any) -> str:
@@ -151,3 +107,41 @@ def write_netcdf(dataset: Any, path: str | os.PathLike[str]) -> None:
     encoding = {name: {"zlib": True, "complevel": 4} for name in dataset.data_vars}
     with atomic_path(path) as tmp:
         dataset.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
+
+
+def flags_as_words(frame: Any, dataset: Any) -> Any:
+    """``frame`` (``dataset.to_dataframe()``) with every CF-flagged column (``flag_values``
+    and ``flag_meanings``) as a ``pandas.Categorical`` of its words, the missing code -1
+    as a missing value: the words ``BatchAnalysis.to_dataframe`` and the CSV rows show."""
+    import pandas as pd
+
+    for name in frame.columns:
+        attrs = dataset[name].attrs if name in dataset.variables else {}
+        if "flag_values" not in attrs or "flag_meanings" not in attrs:
+            continue
+        words = {int(code): word for code, word in zip(np.asarray(attrs["flag_values"]).tolist(),
+                                                        str(attrs["flag_meanings"]).split()) if int(code) >= 0}
+        frame[name] = pd.Categorical([words.get(int(c)) for c in frame[name].tolist()],
+                                     categories=list(dict.fromkeys(words.values())))
+    return frame
+
+
+_WORDS_DATASET: dict[int, type] = {}
+
+
+def words_dataset(dataset: Any, xr: Any) -> Any:
+    """``dataset`` as an ``xarray.Dataset`` whose ``to_dataframe`` shows flagged variables as
+    words (``flags_as_words``); the variables keep their int8 codes and CF flag attributes,
+    and selections (``sel``, ``isel``, ``ds[[...]]``) keep the behaviour."""
+    cls = _WORDS_DATASET.get(id(xr))
+    if cls is None:
+        class SweepDataset(xr.Dataset):
+            """A sweep's Dataset: CF flags in the variables, words in ``to_dataframe``."""
+
+            __slots__ = ()
+
+            def to_dataframe(self, dim_order: Any = None) -> Any:
+                return flags_as_words(super().to_dataframe(dim_order), self)
+
+        cls = _WORDS_DATASET[id(xr)] = SweepDataset
+    return cls(dataset.data_vars, coords=dataset.coords, attrs=dataset.attrs)
