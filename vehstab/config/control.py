@@ -13,6 +13,8 @@ Schema (docs/configuration.md, section "control"; the model it builds is ``physi
         - {name: rotor, torque: [0, 0, 1], limit: 2}   # a body torque axis; limit in N m
         - {name: stern, fin: elevator, servo: {bandwidth: 10}}   # first-order servo, W in rad/s
         - {name: aux, fin: aux, servo: {bandwidth: 20, damping: 0.7}}   # second order
+        - {name: bow, fin: bow, delay: 0.05, servo: {bandwidth: 10}, rate_limit: 60}
+                                       # command delay in s; servo rate limit in deg/s (simulate only)
       gains:
         rudder: {psi: 0.8, r: 4, int_psi: 0.04}        # command = -sum gain (signal - steady)
 
@@ -38,7 +40,7 @@ from vehstab.physics.control import Servo, servo_state_names
 CONTROL_KEYS = ("shaping", "actuators", "gains")
 SHAPING_KEYS = ("kinetic", "potential")
 POTENTIAL_KEYS = ("linear", "quadratic")
-ACTUATOR_KEYS = ("name", "fin", "torque", "limit", "servo")
+ACTUATOR_KEYS = ("name", "fin", "torque", "limit", "servo", "delay", "rate_limit")
 SERVO_KEYS = ("bandwidth", "damping")
 SYMMETRY_RTOL = 1e-9          # |K_ij - K_ji| <= this * max(|K_ij|, |K_ji|) counts as symmetric
 EQUILIBRIUM_RTOL = 1e-9       # a torque or rate below this times its scale is round-off
@@ -183,7 +185,23 @@ def _actuator(chk: Checker, item: Any, path: str, hydro: Hydrodynamics | None, s
         else:
             limit = chk.number(item["limit"], where, "a torque limit in N m, > 0", positive=True)
     servo = _servo(chk, item["servo"], f"{path}.servo") if "servo" in item else None
-    return Actuator(name=name, fin=fin, torque=torque, limit=limit, servo=servo)
+    delay = 0.0
+    if "delay" in item:
+        expected = "the command's delay T in s, >= 0 (0: none)"
+        delay = chk.number(item["delay"], f"{path}.delay", expected)
+        if delay < 0:
+            raise chk.fail(f"{path}.delay", "a delay cannot be negative", expected)
+    rate_limit = None
+    if "rate_limit" in item:
+        where = f"{path}.rate_limit"
+        expected = ("a servo rate limit in degrees/s, > 0" if fin is not None else "a servo rate limit in N m/s, > 0")
+        if servo is None:
+            raise chk.fail(where, "a rate limit bounds the servo's rate, and this actuator has no servo",
+                           f"servo: {{bandwidth: W}} beside it, or no rate_limit ({expected})", key=True,
+                           show_got=False)
+        rate = chk.number(item["rate_limit"], where, expected, positive=True)
+        rate_limit = math.radians(rate) if fin is not None else rate
+    return Actuator(name=name, fin=fin, torque=torque, limit=limit, servo=servo, delay=delay, rate_limit=rate_limit)
 
 
 def _check_servo_states(chk: Checker, actuators: tuple[Actuator, ...], where: str) -> None:

@@ -189,6 +189,11 @@ def describe_control(control: Control, hydro: Hydrodynamics | None) -> str:
         if a.servo is not None:
             limit += f", servo {float(a.servo.bandwidth):g} rad/s" + (
                 "" if a.servo.damping is None else f" damping {float(a.servo.damping):g}")
+        if a.delayed:
+            limit += f", delay {float(a.delay):g} s"
+        if a.rate_limit is not None:
+            limit += (f", rate limit {math.degrees(float(a.rate_limit)):g} deg/s" if a.fin is not None
+                      else f", rate limit {float(a.rate_limit):g} N m/s")
         actuators.append(f"{a.name} ({what}{limit})")
     text += "; " + ("actuators " + ", ".join(actuators) if actuators else "no actuators")
     laws = []
@@ -221,6 +226,11 @@ def control_document(control: Control, hydro: Hydrodynamics | None) -> dict[str,
                 entry["servo"] = {"bandwidth": float(a.servo.bandwidth)}
                 if a.servo.damping is not None:
                     entry["servo"]["damping"] = float(a.servo.damping)
+            if a.delayed:
+                entry["delay"] = float(a.delay)
+            if a.rate_limit is not None:
+                entry["rate_limit"] = (float(f"{math.degrees(float(a.rate_limit)):.12g}") if a.fin is not None
+                                       else float(a.rate_limit))
             doc["actuators"].append(entry)
     if control.gains:
         doc["gains"] = {}

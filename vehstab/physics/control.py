@@ -24,6 +24,11 @@ one.
   delta_ddot = W^2 (delta_cmd - delta) - 2 Z W delta_dot (docs/physics.md, "Servos").
   Its states (``servo_NAME``, and ``servo_NAME_rate`` for the second order) are extra
   states of the closed loop, after the integrators, for every actuator that a gain drives.
+* **Delays.**  An actuator's ``delay`` T (s) delivers its command T later, to its servo if it
+  has one: u_applied(t) = u_cmd(t - T).  The linear closed loop is then a delay-differential
+  equation x_dot = A0 x + sum_k A_k x(t - T_k) (``stability.closed_loop.delayed``), and each
+  loop broken at its command is L(s) e^{-sT}.  ``rate_limit`` (rad/s for a fin) bounds the
+  servo's rate |delta_dot| in a simulation only (as ``limit`` bounds the deflection).
 
 Everything is batched over leading axes; SI units (angles in rad).
 """
@@ -154,6 +159,8 @@ class Actuator:
     torque: ArrayLike | None = None
     limit: float | None = None
     servo: Servo | None = None
+    delay: ArrayLike = 0.0
+    rate_limit: float | None = None
 
     def __post_init__(self) -> None:
         checks.label(self.name, "name", optional=False, nonempty=True)
@@ -180,6 +187,19 @@ class Actuator:
                 raise checks.fail("limit", "a fin cannot deflect beyond 90 degrees", expected, checks.show(self.limit))
         if self.servo is not None:
             checks.instance(self.servo, "servo", Servo, "a Servo(bandwidth=W) or Servo(bandwidth=W, damping=Z)")
+        checks.number(self.delay, "delay", "a command delay T in s, >= 0 and finite (0: none)", nonnegative=True)
+        if self.rate_limit is not None:
+            unit = "rad/s" if self.fin is not None else "N m/s"
+            if self.servo is None:
+                raise checks.fail("rate_limit", "a rate limit bounds a servo's rate, and this actuator has no servo",
+                                  f"a servo=Servo(bandwidth=W) with the rate limit, or no rate_limit",
+                                  checks.show(self.rate_limit))
+            checks.number(self.rate_limit, "rate_limit", f"a servo rate limit in {unit}, > 0", positive=True)
+
+    @property
+    def delayed(self) -> bool:
+        """Whether the delay is non-zero anywhere in the batch."""
+        return bool(np.any(np.asarray(self.delay, float) > 0))
 
     @property
     def kind(self) -> str:
@@ -270,6 +290,7 @@ class Control:
     def batch_shape(self) -> tuple[int, ...]:
         shapes = [np.shape(g.value) for g in self.gains]
         shapes += [a.servo.batch_shape() for a in self.actuators if a.servo is not None]
+        shapes += [np.shape(a.delay) for a in self.actuators]
         if self.shaping is not None:
             shapes.append(self.shaping.batch_shape())
         return np.broadcast_shapes(*shapes) if shapes else ()
@@ -321,6 +342,17 @@ class Control:
         """The servos' states (``servo_state_names``), in actuator order."""
         return tuple(name for a in self.servos
                      for name in servo_state_names(self.actuators[a].name, self.actuators[a].servo.order))
+
+    @property
+    def delayed(self) -> tuple[int, ...]:
+        """The loops (``controlled``) whose command is delayed somewhere in the batch."""
+        return tuple(a for a in self.controlled if self.actuators[a].delayed)
+
+    def delays(self, shape: tuple[int, ...] = ()) -> Array:
+        """Each actuator's delay T (s) as (shape, n_actuators)."""
+        if not self.actuators:
+            return np.zeros(shape + (0,))
+        return np.stack([np.broadcast_to(np.asarray(a.delay, float), shape) for a in self.actuators], axis=-1)
 
     @property
     def controlled(self) -> tuple[int, ...]:
@@ -403,9 +435,10 @@ def _map_control(control: Control, fn_scalar, fn_vector, fn_matrix) -> Control:
     if shaping is not None:
         shaping = Shaping(fn_matrix(shaping.kinetic), fn_vector(shaping.linear), fn_matrix(shaping.quadratic))
     gains = tuple(Gain(g.actuator, g.signal, fn_scalar(g.value)) for g in control.gains)
-    actuators = tuple(a if a.servo is None else replace(a, servo=Servo(
-        fn_scalar(a.servo.bandwidth), None if a.servo.damping is None else fn_scalar(a.servo.damping)))
-        for a in control.actuators)
+    actuators = tuple(replace(a, delay=fn_scalar(a.delay)) if a.servo is None else replace(a, delay=fn_scalar(a.delay),
+                      servo=Servo(fn_scalar(a.servo.bandwidth), None if a.servo.damping is None
+                                  else fn_scalar(a.servo.damping)))
+                      for a in control.actuators)
     return Control(shaping, actuators, gains)
 
 

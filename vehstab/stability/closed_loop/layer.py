@@ -36,8 +36,9 @@ from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.closed_loop.closed_form import SHAPED_THEOREMS
+from vehstab.stability.closed_loop.delayed_loop import DelayedLoops, delayed_margins, delayed_verdicts
 from vehstab.stability.closed_loop.model import LinearModel, extra_state_label, linear_model, model_dim
-from vehstab.stability.dissipative.layer import DissipativeTolerances, decide_spectrum
+from vehstab.stability.dissipative.layer import DissipativeTolerances, decide, decide_spectrum
 from vehstab.stability.dissipative.smoothness import points_nu
 from vehstab.stability.ideal.layer import Certificate, analysable, certify, decide_certified
 from vehstab.stability.ideal.tolerances import Tolerances
@@ -78,6 +79,8 @@ class ClosedLoopResult(LayerResult):
     ``kinked`` (N,) True where a fin's force is not differentiable at the motion (inconclusive);
     ``gimbal_distance`` (N,) h = sqrt(Gamma2^2 + Gamma3^2) where the law reads an Euler
     angle (NaN elsewhere): below ``control.GIMBAL_MARGIN`` the verdict is inconclusive.
+    ``delay_decision`` (N,) object: where a command is delayed, how the delay equation was
+    decided (``delayed_loop``; its rightmost roots are then the spectrum), None elsewhere.
     """
 
     conservative: NDArray[np.bool_]
@@ -89,6 +92,7 @@ class ClosedLoopResult(LayerResult):
     dissipation_rate: Array
     kinked: NDArray[np.bool_]
     gimbal_distance: Array
+    delay_decision: NDArray[np.object_] | None = None
 
     @property
     def bisection(self) -> Array:
@@ -152,7 +156,7 @@ def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None =
     out = ClosedLoopResult(TABLE, verdict, spec, closed, tol, conservative, certificate, dims,
                            thrust, np.full(n_pts, None, object),
                            {control.actuators[a].name: None for a in control.controlled}, np.full(n_pts, np.nan),
-                           np.zeros(n_pts, bool), np.full(n_pts, np.nan))
+                           np.zeros(n_pts, bool), np.full(n_pts, np.nan), np.full(n_pts, None, object))
     for group, local in groups:
         for n in (6, 9):
             idx = group[ok[group] & (dims[group] == n) & ~conservative[group]]
@@ -241,6 +245,16 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     # inverse inertia that ill-conditioning makes large).
     codes, growth_tol, hidden, ill = decide_spectrum(restricted, growth, finite, frobenius, tol.forced.growth_rtol,
                                                      model.rate)
+    loops = _loops(model, local) if local.delayed else None
+    if loops is not None:
+        # Delayed commands: the delay equation's rightmost roots decide (``delayed_loop``).
+        rows = np.flatnonzero(loops.delayed_at() & finite & np.isfinite(growth))
+        if rows.size:
+            roots, growth[rows], growth_tol[rows], converged, how = delayed_verdicts(
+                loops, rows, restricted.shape[-1], tol.forced.growth_rtol, frobenius)
+            codes[rows] = np.where(converged, decide(growth[rows], growth_tol[rows]), TABLE.inconclusive)
+            eig[rows], hidden[rows], ill[rows] = roots, 0.0, False
+            out.delay_decision[idx[rows]] = how
     # Where a fin's lift is not differentiable at nu_e (u = 0 with cross-flow), the closed
     # loop has no linearisation either: inconclusive (``dissipative.smoothness``).
     kinked = np.zeros(len(idx), bool) if local_hydro is None else kinks(local_hydro, rho[idx], nu)[0]
@@ -261,7 +275,7 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     # The margins are sweep columns, so they are computed on the fast path too; the names of
     # the growing modes only in the report.
     stable = np.flatnonzero(codes == TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
-    _margins(model, restricted[stable], stable, idx, local, out)
+    _margins(model, restricted[stable], stable, idx, local, out, loops)
     if fast:
         return
     lead = np.flatnonzero((codes == TABLE.inconclusive) | (codes == TABLE.unstable))
@@ -269,14 +283,39 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
         out.mode[idx[lead]] = _mode_names(mp.take(lead), model, restricted[lead], lead)
 
 
+def _loops(model: LinearModel, control: Control) -> DelayedLoops:
+    """The restricted loops of ``model`` with their delays (``delayed_loop``)."""
+    loops = control.controlled
+    b = np.stack([model.restricted_input(model.b[:, :, a]) for a in loops], axis=-1)
+    c = np.stack([model.restricted_output(np.einsum("ns,nsx->nx", model.gains[:, a, :], model.c)) for a in loops],
+                 axis=1)
+    delays = control.delays((model.a_open.shape[0],))[:, list(loops)]
+    return DelayedLoops(model.restricted(model.a_open), b, c, delays)
+
+
 def _margins(model: LinearModel, restricted: Array, stable: NDArray[np.intp], idx: NDArray[np.intp],
-             control: Control, out: ClosedLoopResult) -> None:
+             control: Control, out: ClosedLoopResult, loops: DelayedLoops | None = None) -> None:
     """Loop-at-a-time margins of every actuator with gains, at the asymptotically stable points
-    (``restricted``: the closed loop's restricted state matrices there)."""
+    (``restricted``: the closed loop's restricted state matrices there); where a command is
+    delayed, from the frequency grid (``delayed_loop.delayed_margins``)."""
     if stable.size == 0 or not control.controlled:
         return
     from vehstab.stability.closed_loop import margins as margin_kernel
 
+    if loops is not None:
+        at = loops.delayed_at()[stable]
+        if at.any():
+            grid, rest = stable[at], stable[~at]
+            mask = np.zeros(len(model.a_open), bool)
+            mask[grid] = True
+            for j, a in enumerate(control.controlled):
+                name = control.actuators[a].name
+                found = delayed_margins(loops, j, mask)
+                found = type(found)(**{k: np.asarray(v)[grid] for k, v in vars(found).items()})
+                out.margins[name] = _scatter(out.margins.get(name), found, idx[grid], len(out.verdict))
+            restricted, stable = restricted[~at], rest
+            if stable.size == 0:
+                return
     # On the tangent space of |Gamma| = 1 (balanced): the full model's structural zero would
     # read as a closed loop that is not asymptotically stable.
     a_closed = restricted

@@ -138,6 +138,8 @@ class LoopMargins:
     * ``stable`` (N,): A_cl is asymptotically stable (else every margin is NaN);
       ``has_loop`` (N,): b and c make a loop at all (T is not identically zero).
     * ``modal`` (N,): the point went through the modal path (else the direct one).
+    * ``frequency_grid`` (N,): the margins were computed from L(jw) e^{-jwT} on a refined
+      frequency grid (a delayed command, ``delay_margins``), not by this exact kernel.
     """
 
     gain_lower: Array
@@ -153,6 +155,7 @@ class LoopMargins:
     stable: NDArray[np.bool_]
     has_loop: NDArray[np.bool_]
     modal: NDArray[np.bool_]
+    frequency_grid: NDArray[np.bool_]
 
 
 # --------------------------------------------------------------------------- small helpers
@@ -819,4 +822,4 @@ def _assemble(n: int, results: list[tuple], max_factor: float, stable, has_loop,
         disk_gain[~np.isfinite(alpha)] = np.nan
         disk_phase = np.degrees(2 * np.arctan(half))
     return LoopMargins(gain[:, 0], gain[:, 1], gain_w, crossovers, phase_margins, phase_margin, delay, alpha,
-                       disk_gain, disk_phase, stable, has_loop, modal)
+                       disk_gain, disk_phase, stable, has_loop, modal, np.zeros(n, bool))

@@ -1,0 +1,211 @@
+"""Loop-at-a-time margins where commands are delayed: on a frequency grid, refined locally.
+
+With delays T_k on the loops' commands, the loop broken at loop j's command (before its delay
+and its servo), the others closed with their own delays, is no longer rational:
+
+    M(s) = C (sI - A_open)^-1 B diag(e^{-s T_k})          (all loops open; u = -C x),
+    L_j(s) = M_jj - M_jo (I + M_oo)^-1 M_oj                 (o: the other loops, closed).
+
+With only loop j delayed this is L_j(s) e^{-s T_j}, L_j the delay-free loop: the gain
+crossovers (|L_j| = 1) do not move, the phase margin at each drops by w_c T_j (rad), and the
+phase crossings (so the gain margins) move.  The state-space kernel (``margins``) cannot hold
+e^{-sT}, so here every quantity comes from L_j(jw) itself on a grid: log-spaced from below the
+slowest to above the fastest pole of the loop (GRID_LOW, GRID_HIGH times), dense enough that
+the delay's phase w T_max moves by at most PHASE_STEP rad between points.  Each sign change of
+log|L| (crossovers) and of Im L / |L| (phase crossings) is refined by the Illinois variant of
+regula falsi to BRACKET_RTOL; the disk margin's peak of |1/(1 + L) - 1/2| by golden-section
+search about the grid's largest local maxima.  At w = 0 every e^{-sT} is 1, so the gain factor
+there is the delay-free one, 1 - 1/T(0) with T(0) = c (-A_cl)^-1 b.
+
+What the grid cannot see: a crossing narrower than the grid's spacing (two sign changes between
+neighbours), and crossings above GRID_HIGH times the fastest pole, where |L| is small and their
+gain factors large.  The result marks every such point as ``frequency_grid``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.stability.closed_loop.margins import LoopMargins
+
+Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
+GRID_LOW = 1e-3              # the grid starts at this times the slowest non-zero pole
+GRID_HIGH = 1e2              # and ends at this times the fastest pole (or 1e2 / T_min)
+PER_DECADE = 200             # log-spaced points per decade, at least
+PHASE_STEP = 0.05            # the delay's phase w T_max moves at most this (rad) between points
+MAX_POINTS = 60000
+BRACKET_STEPS = 60
+BRACKET_RTOL = 1e-13
+GOLDEN_STEPS = 80
+PEAKS = 4                    # local maxima of the disk margin's function refined
+STABLE_RTOL = 1e-10
+
+
+def frequency_grid(poles: CArray, delays: Array) -> Array:
+    """The grid (rad/s) for one point: ``poles`` of the loop (open and closed), ``delays`` (s)."""
+    size = np.abs(poles[np.isfinite(poles)])
+    size = size[size > 1e-12 * max(size.max(initial=0.0), 1e-300)]
+    low = GRID_LOW * (size.min() if size.size else 1.0)
+    t_max = float(np.max(delays, initial=0.0))
+    high = GRID_HIGH * max(size.max() if size.size else 1.0, 1.0 / t_max if t_max > 0 else 0.0)
+    # log-spaced with relative step min(ln10 / PER_DECADE, PHASE_STEP / (w T_max))
+    w, grid = low, [low]
+    base = np.log(10.0) / PER_DECADE
+    while w < high and len(grid) < MAX_POINTS:
+        step = base if t_max == 0 else min(base, PHASE_STEP / (w * t_max))
+        w = w * np.exp(step)
+        grid.append(w)
+    return np.asarray(grid)
+
+
+def loop_response(a_open: Array, b: Array, c: Array, delays: Array, j: int, w: Array) -> CArray:
+    """L_j(jw) (module docstring) at frequencies ``w`` (k,) for one point: ``a_open`` (m, m)
+    with every loop open, ``b`` (m, K) the loops' input columns, ``c`` (K, m) their law rows,
+    ``delays`` (K,) in s.  Batched over w by one stacked solve."""
+    m = a_open.shape[0]
+    k = b.shape[1]
+    s = 1j * np.asarray(w, float)
+    shifted = s[:, None, None] * np.eye(m) - a_open
+    with np.errstate(all="ignore"):
+        x = np.linalg.solve(shifted, np.broadcast_to(b.astype(complex), (len(s), m, k)))
+        mm = np.einsum("km,wmj->wkj", c, x) * np.exp(-s[:, None] * delays[None, :])[:, None, :]
+        others = [i for i in range(k) if i != j]
+        if not others:
+            return mm[:, j, j]
+        moo = mm[:, others][:, :, others]
+        moj = mm[:, others, j]
+        mjo = mm[:, j, others]
+        y = np.linalg.solve(np.eye(len(others)) + moo, moj[..., None])[..., 0]
+        return mm[:, j, j] - np.einsum("wo,wo->w", mjo, y)
+
+
+def _brackets(f: Array) -> NDArray[np.intp]:
+    """The indices i where f changes sign between grid points i and i + 1."""
+    ok = np.isfinite(f[:-1]) & np.isfinite(f[1:])
+    return np.flatnonzero(ok & (np.sign(f[:-1]) * np.sign(f[1:]) < 0))
+
+
+def _illinois(fn, lo: Array, hi: Array, f_lo: Array, f_hi: Array) -> Array:
+    """Roots of fn in the brackets [lo, hi] (batched; fn maps frequencies to values)."""
+    lo, hi, f_lo, f_hi = lo.copy(), hi.copy(), f_lo.copy(), f_hi.copy()
+    side = np.zeros(len(lo), int)
+    for _ in range(BRACKET_STEPS):
+        x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        x = np.where(np.isfinite(x) & (x > lo) & (x < hi), x, 0.5 * (lo + hi))
+        fx = fn(x)
+        left = np.sign(fx) == np.sign(f_lo)
+        lo, f_lo = np.where(left, x, lo), np.where(left, fx, f_lo)
+        hi, f_hi = np.where(left, hi, x), np.where(left, f_hi, fx)
+        f_hi = np.where(left & (side == 1), 0.5 * f_hi, f_hi)     # Illinois: halve the stale end
+        f_lo = np.where(~left & (side == -1), 0.5 * f_lo, f_lo)
+        side = np.where(left, 1, -1)
+        if np.all(hi - lo <= BRACKET_RTOL * hi):
+            break
+    return np.where(np.abs(f_lo) <= np.abs(f_hi), lo, hi)
+
+
+def _golden_max(fn, lo: Array, hi: Array) -> Array:
+    """The maxima of fn on [lo, hi] (log w; batched), by golden-section search."""
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    a, b = np.log(lo), np.log(hi)
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = fn(np.exp(c)), fn(np.exp(d))
+    for _ in range(GOLDEN_STEPS):
+        left = fc > fd
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        c_new, d_new = b - g * (b - a), a + g * (b - a)
+        fc, fd = np.where(left, fn(np.exp(c_new)), fd), np.where(left, fc, fn(np.exp(d_new)))
+        c, d = c_new, d_new
+    return np.maximum(fc, fd)
+
+
+def point_margins(a_open: Array, a_closed: Array, b: Array, c: Array, delays: Array, j: int,
+                  max_factor: float = 1e6) -> dict[str, object]:
+    """The margins of loop j at one point (``LoopMargins``' fields, unbatched)."""
+    def response(w: Array) -> CArray:
+        return loop_response(a_open, b, c, delays, j, w)
+
+    poles = np.concatenate([np.linalg.eigvals(a_open), np.linalg.eigvals(a_closed)])
+    w = frequency_grid(poles, delays)
+    el = response(w)
+    # gain crossovers: log|L| = 0
+    f = np.log(np.abs(el))
+    i = _brackets(f)
+    w_c = _illinois(lambda x: np.log(np.abs(response(x))), w[i], w[i + 1], f[i], f[i + 1]) if i.size else np.zeros(0)
+    l_c = response(w_c)
+    pm = 180.0 + np.degrees(np.angle(l_c))
+    pm = np.where(pm > 180.0, pm - 360.0, pm)
+    # phase crossings: Im L / |L| = 0, gain factor -1 / Re L there; and w = 0
+    g = el.imag / np.abs(el)
+    i = _brackets(g)
+    w_p = _illinois(lambda x: (lambda v: v.imag / np.abs(v))(response(x)), w[i], w[i + 1], g[i], g[i + 1]) \
+        if i.size else np.zeros(0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_p = -1.0 / response(w_p).real
+        t0 = -c[j] @ np.linalg.solve(a_closed, b[:, j])
+        k0 = 1.0 - 1.0 / t0
+    w_p, k_p = np.concatenate([[0.0], w_p]), np.concatenate([[k0], k_p])
+    lower = np.isfinite(k_p) & (k_p >= 1.0 / max_factor) & (k_p < 1.0)
+    upper = np.isfinite(k_p) & (k_p > 1.0) & (k_p <= max_factor)
+    gain = [np.nan, np.nan]
+    gain_w = [np.nan, np.nan]
+    if lower.any():
+        q = np.flatnonzero(lower)[np.argmax(k_p[lower])]
+        gain[0], gain_w[0] = k_p[q], w_p[q]
+    if upper.any():
+        q = np.flatnonzero(upper)[np.argmin(k_p[upper])]
+        gain[1], gain_w[1] = k_p[q], w_p[q]
+    # disk margin: the peak of |S - 1/2|, S = 1 / (1 + L)
+
+    def level(x: Array) -> Array:
+        return np.abs(1.0 / (1.0 + response(x)) - 0.5)
+
+    h = np.abs(1.0 / (1.0 + el) - 0.5)
+    # at w = 0, S = 1 - T(0); at infinity L -> 0 and S = 1
+    peak = max(float(np.nanmax(h, initial=0.5)), 0.5, abs(0.5 - t0) if np.isfinite(t0) else 0.5)
+    inner = np.flatnonzero((h[1:-1] >= h[:-2]) & (h[1:-1] >= h[2:])) + 1
+    if inner.size:
+        top = inner[np.argsort(-h[inner])[:PEAKS]]
+        peak = max(peak, float(np.max(_golden_max(level, w[top - 1], w[top + 1]))))
+    return {"crossovers": w_c, "phase_margins": pm, "gain": gain, "gain_w": gain_w, "peak": peak}
+
+
+def delayed_loop_margins(a_open: Array, a_closed: Array, b: Array, c: Array, delays: Array, j: int,
+                         stable: NDArray[np.bool_], *, max_factor: float = 1e6) -> LoopMargins:
+    """``LoopMargins`` of loop j at N points, on the frequency grid (module docstring):
+    ``a_open``, ``a_closed`` (N, m, m) with every loop open and every loop closed without
+    delay, ``b`` (N, m, K), ``c`` (N, K, m), ``delays`` (N, K) in s, ``stable`` (N,) where the
+    delayed closed loop is asymptotically stable (elsewhere every margin is NaN)."""
+    n = a_open.shape[0]
+    rows = [point_margins(a_open[p], a_closed[p], b[p], c[p], delays[p], j, max_factor) if stable[p] else None
+            for p in range(n)]
+    width = max([len(r["crossovers"]) for r in rows if r is not None], default=0)
+    crossovers = np.full((n, width), np.nan)
+    phase_margins = np.full((n, width), np.nan)
+    gain = np.full((n, 2), np.nan)
+    gain_w = np.full((n, 2), np.nan)
+    peak = np.full(n, np.nan)
+    has_loop = np.zeros(n, bool)
+    for p, r in enumerate(rows):
+        if r is None:
+            continue
+        k = len(r["crossovers"])
+        crossovers[p, :k], phase_margins[p, :k] = r["crossovers"], r["phase_margins"]
+        gain[p], gain_w[p], peak[p] = r["gain"], r["gain_w"], r["peak"]
+        has_loop[p] = np.linalg.norm(b[p][:, j]) * np.linalg.norm(c[p][j]) > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        smallest = np.argmin(np.where(np.isfinite(phase_margins), np.abs(phase_margins), np.inf), axis=1) \
+            if width else np.zeros(n, int)
+        phase_margin = phase_margins[np.arange(n), smallest] if width else np.full(n, np.nan)
+        delays_left = np.where(phase_margins > 0, np.radians(phase_margins) / crossovers, np.inf)
+        delay = delays_left.min(axis=1, initial=np.inf)
+        delay = np.where(np.isfinite(delay), delay, np.nan)
+        alpha = 1.0 / peak
+        half = alpha / 2
+        disk_gain = np.stack([(1 - half) / (1 + half), np.where(alpha < 2, (1 + half) / (1 - half), np.inf)], axis=1)
+        disk_gain[~np.isfinite(alpha)] = np.nan
+        disk_phase = np.degrees(2 * np.arctan(half))
+    return LoopMargins(gain[:, 0], gain[:, 1], gain_w, crossovers, phase_margins, phase_margin, delay, alpha,
+                       disk_gain, disk_phase, stable.copy(), has_loop, np.zeros(n, bool), stable.copy())

@@ -1,0 +1,188 @@
+"""The rightmost characteristic roots of a linear delay-differential equation
+
+    x_dot(t) = A0 x(t) + sum_k A_k x(t - T_k),      T_k > 0,
+
+whose characteristic equation is det Delta(s) = 0, Delta(s) = sI - A0 - sum_k A_k e^{-s T_k}
+(docs/physics.md, "Real loops: servos, delays"; the closed loop with delayed commands).
+
+The equation is retarded (no delayed derivative), so only finitely many roots lie right of any
+vertical line, and the rightmost decide stability.  They are found in two steps:
+
+* **Candidates**: the eigenvalues of the spectral (Chebyshev collocation) discretisation of the
+  equation's infinitesimal generator on C([-tau, 0]), tau = max T_k (Breda, Maset & Vermiglio,
+  "Pseudospectral differencing methods for characteristic roots of delay differential
+  equations", SIAM J. Sci. Comput. 27(2), 2005).  With the N + 1 Chebyshev extremal nodes
+  theta_j = tau (cos(j pi / N) - 1) / 2 (theta_0 = 0), the generator's matrix has the block rows
+  A0 e_0 + sum_k A_k (l(-T_k) kron I) (the equation at theta = 0, l the Lagrange basis, so
+  x(-T_k) is interpolated exactly from the nodes) and (D kron I)_j for j >= 1 (the derivative
+  of the history).  Its rightmost eigenvalues converge spectrally to the rightmost roots.
+* **Refinement**: Newton's method on det Delta(s), s <- s - 1 / tr(Delta(s)^-1 Delta'(s)),
+  Delta'(s) = I + sum_k T_k A_k e^{-s T_k}; a root is accepted where the smallest singular
+  value of Delta(s) is below ROOT_RTOL times the size of its terms (|s| + ||A0|| + sum ||A_k||).
+
+Convergence: the rightmost refined root of N = NODES[0] and of the next N must agree (to
+AGREE_RTOL of the scale); otherwise N doubles, up to NODES[-1].  Where they never agree, or the
+rightmost root does not refine, the result says so and the verdict is inconclusive.
+
+Pure numpy; SI units (1/s); one point at a time (each point has its own delays).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.stability.spectrum import canonical_order
+
+Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
+NODES = (16, 32, 64)         # collocation degrees tried in turn
+NEWTON_STEPS = 30
+ROOT_RTOL = 1e-11            # sigma_min(Delta(s)) / (|s| + ||A0|| + sum ||A_k||) of an accepted root
+AGREE_RTOL = 1e-8            # two discretisations agree where their rightmost roots are this close (x scale)
+DUPLICATE_RTOL = 1e-7        # two refined roots this close (x scale) are one
+
+
+@dataclass
+class DelayRoots:
+    """The rightmost characteristic roots of one delay equation.
+
+    ``roots`` (count,) the rightmost refined roots in canonical order (NaN-padded where fewer
+    refine), ``residual`` (count,) each one's sigma_min(Delta) / scale, ``converged``: the
+    discretisations agreed and the rightmost root refined, ``nodes`` the collocation degree N
+    that decided, ``reason`` why it did not converge (None where it did)."""
+
+    roots: CArray
+    residual: Array
+    converged: bool
+    nodes: int
+    reason: str | None
+
+
+def chebyshev(n: int) -> tuple[Array, Array]:
+    """The Chebyshev extremal nodes x_j = cos(j pi / n) on [-1, 1] and their differentiation
+    matrix (Trefethen, Spectral Methods in MATLAB, ``cheb``)."""
+    x = np.cos(np.pi * np.arange(n + 1) / n)
+    c = np.ones(n + 1)
+    c[0] = c[-1] = 2.0
+    c *= (-1.0) ** np.arange(n + 1)
+    dx = x[:, None] - x[None, :] + np.eye(n + 1)
+    d = np.outer(c, 1.0 / c) / dx
+    d -= np.diag(d.sum(axis=1))
+    return x, d
+
+
+def lagrange_row(x: Array, point: float) -> Array:
+    """The Lagrange basis of the nodes ``x`` (Chebyshev extremal) at ``point`` (barycentric form)."""
+    n = len(x) - 1
+    w = (-1.0) ** np.arange(n + 1)
+    w[0] *= 0.5
+    w[-1] *= 0.5
+    diff = point - x
+    hit = np.flatnonzero(diff == 0)
+    if hit.size:
+        out = np.zeros(n + 1)
+        out[hit[0]] = 1.0
+        return out
+    terms = w / diff
+    return terms / terms.sum()
+
+
+def generator_matrix(a0: Array, delayed: Array, delays: Array, n: int) -> Array:
+    """The ((n + 1) d)^2 collocation matrix of the generator (module docstring)."""
+    d = a0.shape[0]
+    tau = float(np.max(delays))
+    x, dmat = chebyshev(n)
+    dmat = dmat * (2.0 / tau)                  # d/dtheta, theta = tau (x - 1) / 2
+    out = np.kron(dmat, np.eye(d))
+    out[:d, :] = 0.0
+    out[:d, :d] = a0
+    for a_k, t_k in zip(delayed, delays):
+        row = lagrange_row(x, 1.0 - 2.0 * float(t_k) / tau)
+        out[:d, :] += np.kron(row[None, :], a_k)
+    return out
+
+
+def characteristic_matrix(s: complex, a0: Array, delayed: Array, delays: Array) -> CArray:
+    """Delta(s) = sI - A0 - sum_k A_k e^{-s T_k}."""
+    return s * np.eye(a0.shape[0]) - a0 - np.einsum("k,kij->ij", np.exp(-s * delays), delayed)
+
+
+def residual(s: complex, a0: Array, delayed: Array, delays: Array) -> float:
+    """sigma_min(Delta(s)) / (|s| + ||A0||_2 + sum ||A_k||_2): zero at a root."""
+    scale = abs(s) + np.linalg.norm(a0, 2) + sum(np.linalg.norm(a, 2) for a in delayed)
+    return float(np.linalg.svd(characteristic_matrix(s, a0, delayed, delays), compute_uv=False)[-1] / scale)
+
+
+def newton_root(s: complex, a0: Array, delayed: Array, delays: Array) -> tuple[complex, float]:
+    """Newton on det Delta from ``s``: the iterate and its residual (``residual``)."""
+    eye = np.eye(a0.shape[0])
+    for _ in range(NEWTON_STEPS):
+        e = np.exp(-s * delays)
+        delta = s * eye - a0 - np.einsum("k,kij->ij", e, delayed)
+        slope = eye + np.einsum("k,kij->ij", delays * e, delayed)
+        try:
+            trace = np.trace(np.linalg.solve(delta, slope))
+        except np.linalg.LinAlgError:
+            break                                   # Delta singular: s is a root
+        if not np.isfinite(trace) or trace == 0:
+            break
+        step = 1.0 / trace
+        s = s - step
+        if abs(step) <= 1e-15 * max(abs(s), 1.0):
+            break
+    if abs(s.imag) <= 1e-13 * max(abs(s), 1.0):
+        s = complex(s.real, 0.0)
+    return s, residual(s, a0, delayed, delays)
+
+
+def _refined(a0: Array, delayed: Array, delays: Array, n: int, count: int) -> tuple[CArray, Array]:
+    """The ``count`` rightmost refined roots from the collocation of degree n (NaN where fewer)."""
+    candidates = np.linalg.eigvals(generator_matrix(a0, delayed, delays, n))
+    candidates = candidates[np.argsort(-candidates.real, kind="stable")][:2 * count]
+    scale = np.linalg.norm(a0, 2) + sum(np.linalg.norm(a, 2) for a in delayed) + 1.0 / float(np.max(delays))
+    roots: list[complex] = []
+    for c in candidates:
+        if c.imag < -1e-12 * scale:
+            continue                                # its conjugate stands for the pair
+        r, res = newton_root(complex(c), a0, delayed, delays)
+        if res > ROOT_RTOL or any(abs(r - q) <= DUPLICATE_RTOL * scale for q in roots):
+            continue
+        roots.append(r)
+        if abs(r.imag) > 0:
+            roots.append(np.conj(r))
+    out = np.full(count, np.nan + 0j)
+    res_out = np.full(count, np.nan)
+    if roots:
+        r = np.asarray(roots)
+        order = np.argsort(-r.real, kind="stable")[:count]
+        out[:len(order)] = r[order]
+        out = canonical_order(out)
+        res_out = np.array([residual(complex(v), a0, delayed, delays) if np.isfinite(v) else np.nan for v in out])
+    return out, res_out
+
+
+def rightmost_roots(a0: Array, delayed: Array, delays: Array, count: int) -> DelayRoots:
+    """The ``count`` rightmost characteristic roots of x_dot = A0 x + sum_k A_k x(t - T_k)
+    (module docstring): ``a0`` (d, d), ``delayed`` (K, d, d), ``delays`` (K,) in s, all > 0."""
+    a0 = np.asarray(a0, float)
+    delayed = np.asarray(delayed, float)
+    delays = np.asarray(delays, float)
+    if delayed.shape[0] == 0 or not np.all(delays > 0):
+        raise ValueError("rightmost_roots needs at least one delay, every one > 0")
+    scale = np.linalg.norm(a0, 2) + sum(np.linalg.norm(a, 2) for a in delayed) + 1.0 / float(np.max(delays))
+    previous = None
+    for n in NODES:
+        roots, res = _refined(a0, delayed, delays, n, count)
+        if previous is not None and np.isfinite(roots[0]) and np.isfinite(previous[0]) \
+                and abs(roots[0].real - previous[0].real) <= AGREE_RTOL * scale:
+            return DelayRoots(roots, res, True, n, None)
+        previous = roots
+    if not np.isfinite(previous[0]):
+        reason = f"no candidate of the collocation (N up to {NODES[-1]}) refined to a characteristic root"
+    else:
+        reason = (f"the rightmost characteristic root did not settle between collocations of degree "
+                  f"{NODES[-2]} and {NODES[-1]}")
+    return DelayRoots(previous, res, False, NODES[-1], reason)

@@ -1,0 +1,81 @@
+"""The closed loop with delayed commands: its verdict and its margins (docs/physics.md, "Real
+loops: servos, delays"; docs/autopilot.md, "Delays").
+
+An actuator with delay T_k acts on its command T_k late: with the restricted open loop A
+(every loop open), each loop's input column b_k and law row c_k (u_k = -c_k x),
+
+    x_dot = (A - sum_{T_k = 0} b_k c_k) x + sum_{T > 0} (-sum_{T_k = T} b_k c_k) x(t - T),
+
+a delay-differential equation ``delayed.rightmost_roots`` decides by its rightmost
+characteristic roots (Chebyshev collocation of the generator, Newton on det Delta).  Its
+margins, each loop broken at its command, come from the frequency grid
+(``delay_margins``).  Points with no delay keep the delay-free verdict and the exact kernel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vehstab.stability.closed_loop.delay_margins import delayed_loop_margins
+from vehstab.stability.closed_loop.delayed import rightmost_roots
+
+Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
+DECIDED_BY = "rightmost characteristic roots of the delay equation (Chebyshev collocation, Newton-refined)"
+
+
+@dataclass
+class DelayedLoops:
+    """The restricted loops of N points: ``a_open`` (N, m, m) every loop open, ``b`` (N, m, K)
+    and ``c`` (N, K, m) the K loops' input columns and law rows, ``delays`` (N, K) in s."""
+
+    a_open: Array
+    b: Array
+    c: Array
+    delays: Array
+
+    @property
+    def a_closed(self) -> Array:
+        """Every loop closed, without delay."""
+        return self.a_open - self.b @ self.c
+
+    def delayed_at(self) -> NDArray[np.bool_]:
+        return np.any(self.delays > 0, axis=1)
+
+    def equation(self, p: int) -> tuple[Array, Array, Array]:
+        """(A0, A_k stacked, T_k) of point p, the loops of equal delay together."""
+        t = self.delays[p]
+        a0 = self.a_open[p] - sum((np.outer(self.b[p][:, k], self.c[p][k]) for k in np.flatnonzero(t == 0)),
+                                  np.zeros_like(self.a_open[p]))
+        values = np.unique(t[t > 0])
+        delayed = np.stack([-sum(np.outer(self.b[p][:, k], self.c[p][k]) for k in np.flatnonzero(t == v))
+                            for v in values])
+        return a0, delayed, values
+
+
+def delayed_verdicts(loops: DelayedLoops, rows: NDArray[np.intp], count: int, growth_rtol: float,
+                     frobenius: Array) -> tuple[CArray, Array, Array, NDArray[np.bool_], list[str]]:
+    """At the points ``rows`` (each with a delay): the ``count`` rightmost roots, the growth
+    (their largest real part), its tolerance growth_rtol ||A_cl||_F, whether the roots
+    converged, and how each was decided (text)."""
+    roots = np.full((len(rows), count), np.nan + 0j)
+    growth = np.full(len(rows), np.nan)
+    converged = np.zeros(len(rows), bool)
+    how = []
+    for i, p in enumerate(rows):
+        a0, delayed, values = loops.equation(int(p))
+        found = rightmost_roots(a0, delayed, values, count)
+        roots[i] = found.roots
+        growth[i] = found.roots[0].real
+        converged[i] = found.converged
+        how.append(f"{DECIDED_BY}: N = {found.nodes}, residual {np.nanmax(found.residual):.1e}" if found.converged
+                   else f"inconclusive: {found.reason}")
+    return roots, growth, growth_rtol * frobenius[rows], converged, how
+
+
+def delayed_margins(loops: DelayedLoops, j: int, stable: NDArray[np.bool_]):
+    """``LoopMargins`` of loop j (its index among the K loops) at every point of ``loops``."""
+    return delayed_loop_margins(loops.a_open, loops.a_closed, loops.b, loops.c, loops.delays, j, stable)
