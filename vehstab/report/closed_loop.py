@@ -33,7 +33,8 @@ def _margins(layer: ClosedLoopResult, i: int) -> list[dict[str, Any]]:
         crossings = [float(w) for w in np.asarray(m.crossovers)[i] if math.isfinite(w)]
         phases = np.asarray(m.phase_margins)[i]
         at = np.flatnonzero(phases == m.phase_margin[i])           # the crossover that sets the margin
-        rows.append({"actuator": name,
+        extra = {"frequency_grid": True} if bool(np.asarray(m.frequency_grid)[i]) else {}
+        rows.append({"actuator": name, **extra,
                      "gain_margin": {"lower": float(m.gain_lower[i]), "upper": float(m.gain_upper[i])},
                      "phase_margin": float(m.phase_margin[i]), "crossover_frequencies": crossings,
                      "phase_margin_frequency": float(np.asarray(m.crossovers)[i][at[0]]) if at.size else None,
@@ -135,8 +136,27 @@ def closed_loop_dict(batch: BatchAnalysis, i: int, control: Any) -> dict[str, An
     h = float(layer.gimbal_distance[i])
     if h < GIMBAL_MARGIN:                         # only where the law's Euler angles are ill-conditioned
         out["near_gimbal_lock"] = {"distance": h, "margin": GIMBAL_MARGIN}
+    delayed = delay_dict(layer, i, control)
+    if delayed is not None:                       # only where a command is delayed
+        out["delay"] = delayed
     out["notes"] = closed_loop_notes(out, layer, i, ideal_failed=not bool(batch.points.ok[i]))
     return finite_or_none(out)
+
+
+def delay_dict(layer: ClosedLoopResult, i: int, control: Any) -> dict[str, Any] | None:
+    """The ``delay`` block: each delayed actuator's delay (s) and how the delay equation was
+    decided (``stability.closed_loop.delayed_loop``); None where no command is delayed."""
+    decision = None if layer.delay_decision is None else layer.delay_decision[i]
+    if decision is None:
+        return None
+    delays = {}
+    for a in control.actuators:
+        d = np.asarray(a.delay, float)
+        value = float(d.reshape(-1)[i]) if d.size > 1 else float(d)
+        if value > 0:
+            delays[a.name] = value
+    converged = not decision.startswith("inconclusive")
+    return {"delays": delays, "decided_by": "delay_equation_roots", "converged": converged, "method": decision}
 
 
 def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int, ideal_failed: bool = True) -> list[str]:
@@ -165,6 +185,8 @@ def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int, id
                      f"linearisation holds only for attitude deviations well below {h:.2g} rad; its spectrum "
                      f"(largest Re lambda = {growth:.3g} 1/s) decides nothing below h = {GIMBAL_MARGIN:g}; feed "
                      "back the body rates p, q, r instead")
+    elif block.get("delay") and not block["delay"]["converged"]:
+        notes.append(block["delay"]["method"] + "; the delayed closed loop's verdict is inconclusive")
     elif block.get("nondifferentiable"):
         notes.append("inconclusive: the forces are not differentiable at this motion (a fin at u = 0 with "
                      "cross-flow; the dissipative block names the terms), so the closed loop has no linearisation")
@@ -191,6 +213,12 @@ def closed_loop_notes(block: dict[str, Any], layer: ClosedLoopResult, i: int, id
                 what = f"the {mode} has no restoring term: the closed loop keeps a continuum of equilibria"
         notes.append(f"inconclusive: nothing damps the {mode or 'slowest'} mode (largest Re lambda = {growth:.3g} "
                      f"1/s, within {block['growth_tol']:.3g} 1/s of zero)" + (f"; {what}" if what else ""))
+    if block.get("delay") and block["delay"]["converged"]:
+        which = ", ".join(f"{name} {t:.4g} s" for name, t in block["delay"]["delays"].items())
+        margins = ("; the margins come from L(jw) e^(-jwT) on a refined frequency grid, each loop broken at its "
+                   "command before its delay" if verdict == Verdict.ASYMPTOTICALLY_STABLE.value else "")
+        notes.append(f"delayed commands ({which}): decided by the {block['delay']['method']}; the eigenvalues listed "
+                     f"are those roots{margins}")
     if certificate is not None and not conservative:
         word = "certifies" if certificate["certified"] else "does not certify"
         notes.append(f"the conservative part (the shaped ideal fluid) {word} the motion: energy-Casimir margin "

@@ -21,6 +21,7 @@ Two kinds of entry:
     starts from 0;
   - ``control.actuators.N.servo.bandwidth|damping``: the servo of the config's actuator N
     (which must have a servo; damping, a second-order one).
+  - ``control.actuators.N.delay``: the command delay T (s, >= 0) of the config's actuator N.
 
 Values become arrays in the ``Vehicle``'s fields (or the ``Derivative``/``Fin`` fields of
 its ``Hydrodynamics``, the ``Shaping`` and ``Gain`` fields of its ``Control``), which
@@ -503,8 +504,50 @@ def _servo(name: str) -> Parameter | None:
                           bounds=SERVO_BOUNDS[attribute], needs=needs, index=index, attribute=attribute)
 
 
+DELAY_PATTERN = re.compile(r"control\.actuators\.(\d+)\.delay$")
+DELAY_BOUNDS = (0.0, 1e3)     # s; >= 0, far beyond any actuator's
+
+
+@dataclass(frozen=True)
+class DelayParameter(Parameter):
+    """The command delay T (s) of actuator number ``index`` (``field`` is ``"control"``)."""
+
+    index: int = 0
+
+    def label_for(self, vehicle: Vehicle) -> str:
+        return f"{vehicle.control.actuators[self.index].name} command delay T"
+
+    def value_in(self, vehicle: Vehicle, motion: object) -> float:
+        return float(vehicle.control.actuators[self.index].delay)
+
+    def apply(self, fields: dict[str, object], values: Array) -> None:
+        control: Control = fields["control"]
+        actuators = list(control.actuators)
+        actuators[self.index] = replace(actuators[self.index], delay=values)
+        fields["control"] = replace(control, actuators=tuple(actuators))
+
+
+def _delay(name: str) -> Parameter | None:
+    """``control.actuators.N.delay`` (None for another name)."""
+    match = DELAY_PATTERN.match(name)
+    if match is None:
+        return None
+    index = int(match.group(1))
+
+    def needs(cfg: VehicleConfig, motion: object) -> str | None:
+        control = cfg.vehicle.control
+        if control is None:
+            return _NO_CONTROL.format(what="delays")
+        if index >= len(control.actuators):
+            return (f"the config has {len(control.actuators)} actuator(s), numbered from 0; there is no actuator "
+                    f"{index}")
+        return None
+    return DelayParameter(name, f"actuator {index} command delay T", "s", "vehicle", "control", nonnegative=True,
+                          bounds=DELAY_BOUNDS, needs=needs, index=index)
+
+
 PARAMETER_FAMILIES: tuple[Callable[[str], Parameter | None], ...] = (_derivative, _fin, _added_mass, _shaping, _gain,
-                                                                     _servo)
+                                                                     _servo, _delay)
 
 
 def lookup_parameter(name: str) -> Parameter | None:
@@ -541,4 +584,5 @@ def available_parameters(cfg: VehicleConfig, motion: object) -> list[str]:
         names += [f"control.actuators.{i}.servo.{field}" for i, a in enumerate(control.actuators)
                   if a.servo is not None for field in SERVO_FIELDS
                   if field == "bandwidth" or a.servo.damping is not None]
+        names += [f"control.actuators.{i}.delay" for i in range(len(control.actuators))]
     return names

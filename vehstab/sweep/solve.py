@@ -51,8 +51,13 @@ def default_interval(name: str, base: float, semiaxes: tuple[float, float, float
     position over the hull, -a1..a1.  A shaping entry the config leaves at 0 gets the
     vehicle's own scale (``shaping_interval``); a gain at 0 has none (an interval is needed).
     A servo's bandwidth or damping, which must stay > 0, is searched over two decades either
-    side of the config's value.
+    side of the config's value; a command delay from 0 to ten times the config's.
     """
+    if name.startswith("control.actuators.") and name.endswith(".delay"):
+        if base > 0:
+            return 0.0, 10.0 * base              # a delay: from none to ten times the config's
+        raise options.error(f"{options.solve} {name}: the config's delay is 0, so there is no default search "
+                            f"interval; expected {options.within_syntax}, e.g. --within 0:0.5")
     if name.startswith("control.actuators.") and base > 0:
         return base / 100.0, base * 100.0        # a servo's bandwidth or damping: > 0, two decades either way
     if name.startswith("control.shaping.") and base == 0 and vehicle is not None:

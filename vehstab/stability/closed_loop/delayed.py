@@ -9,13 +9,16 @@ The equation is retarded (no delayed derivative), so only finitely many roots li
 vertical line, and the rightmost decide stability.  They are found in two steps:
 
 * **Candidates**: the eigenvalues of the spectral (Chebyshev collocation) discretisation of the
-  equation's infinitesimal generator on C([-tau, 0]), tau = max T_k (Breda, Maset & Vermiglio,
-  "Pseudospectral differencing methods for characteristic roots of delay differential
-  equations", SIAM J. Sci. Comput. 27(2), 2005).  With the N + 1 Chebyshev extremal nodes
-  theta_j = tau (cos(j pi / N) - 1) / 2 (theta_0 = 0), the generator's matrix has the block rows
-  A0 e_0 + sum_k A_k (l(-T_k) kron I) (the equation at theta = 0, l the Lagrange basis, so
-  x(-T_k) is interpolated exactly from the nodes) and (D kron I)_j for j >= 1 (the derivative
-  of the history).  Its rightmost eigenvalues converge spectrally to the rightmost roots.
+  equation's infinitesimal generator (Breda, Maset & Vermiglio, "Pseudospectral differencing
+  methods for characteristic roots of delay differential equations", SIAM J. Sci. Comput.
+  27(2), 2005).  The history enters only through A_k x(t - T_k), and a closed loop's A_k =
+  -b_k c_k has rank one, so the generator is discretised on the state x(t) and the histories
+  y_k(theta) = Q_k x(t + theta), theta in [-T_k, 0], of the factors A_k = P_k Q_k (a transport
+  equation dy/dt = dy/dtheta with y_k(0) = Q_k x): with the N + 1 Chebyshev extremal nodes
+  theta_j = T_k (cos(j pi / N) - 1) / 2 on each delay's own interval, x_dot = A0 x + sum_k
+  P_k y_k(theta_N) and the nodes j >= 1 move by the differentiation matrix D.  Its
+  eigenvalues are the characteristic roots of the same det Delta(s) discretised; the
+  rightmost converge spectrally.  Size d + N sum rank(A_k), not (N + 1) d.
 * **Refinement**: Newton's method on det Delta(s), s <- s - 1 / tr(Delta(s)^-1 Delta'(s)),
   Delta'(s) = I + sum_k T_k A_k e^{-s T_k}; a root is accepted where the smallest singular
   value of Delta(s) is below ROOT_RTOL times the size of its terms (|s| + ||A0|| + sum ||A_k||).
@@ -43,6 +46,7 @@ NEWTON_STEPS = 30
 ROOT_RTOL = 1e-11            # sigma_min(Delta(s)) / (|s| + ||A0|| + sum ||A_k||) of an accepted root
 AGREE_RTOL = 1e-8            # two discretisations agree where their rightmost roots are this close (x scale)
 DUPLICATE_RTOL = 1e-7        # two refined roots this close (x scale) are one
+FACTOR_RTOL = 1e-13          # singular values of A_k below this (relative) are round-off
 
 
 @dataclass
@@ -59,6 +63,11 @@ class DelayRoots:
     converged: bool
     nodes: int
     reason: str | None
+
+    def mode(self, a0: Array, delayed: Array, delays: Array) -> CArray:
+        """The mode of the rightmost root: the null vector of Delta(roots[0]) (d,)."""
+        _, _, vh = np.linalg.svd(characteristic_matrix(complex(self.roots[0]), a0, delayed, delays))
+        return np.conj(vh[-1])
 
 
 def chebyshev(n: int) -> tuple[Array, Array]:
@@ -91,17 +100,32 @@ def lagrange_row(x: Array, point: float) -> Array:
 
 
 def generator_matrix(a0: Array, delayed: Array, delays: Array, n: int) -> Array:
-    """The ((n + 1) d)^2 collocation matrix of the generator (module docstring)."""
+    """The collocation matrix of the generator on the delayed terms' histories (module
+    docstring): A_k = P_k Q_k (rank r_k, from its SVD), y_k(theta) = Q_k x(t + theta) on
+    [-T_k, 0] at the Chebyshev nodes theta_j = T_k (x_j - 1) / 2 (y_k(0) = Q_k x), so
+    x_dot = A0 x + sum_k P_k y_k(-T_k) and y_k's nodes j >= 1 move by the differentiation
+    matrix.  Size d + n sum r_k."""
     d = a0.shape[0]
-    tau = float(np.max(delays))
     x, dmat = chebyshev(n)
-    dmat = dmat * (2.0 / tau)                  # d/dtheta, theta = tau (x - 1) / 2
-    out = np.kron(dmat, np.eye(d))
-    out[:d, :] = 0.0
+    factors = []
+    for a_k in delayed:
+        u, sv, vt = np.linalg.svd(a_k)
+        r = max(int(np.sum(sv > FACTOR_RTOL * sv[0])), 1) if sv[0] > 0 else 0
+        factors.append((u[:, :r] * sv[:r], vt[:r]))
+    size = d + n * sum(q.shape[0] for _, q in factors)
+    out = np.zeros((size, size))
     out[:d, :d] = a0
-    for a_k, t_k in zip(delayed, delays):
-        row = lagrange_row(x, 1.0 - 2.0 * float(t_k) / tau)
-        out[:d, :] += np.kron(row[None, :], a_k)
+    at = d
+    for (p_k, q_k), t_k in zip(factors, delays):
+        r = q_k.shape[0]
+        if r == 0:
+            continue
+        scaled = dmat * (2.0 / float(t_k))        # d/dtheta, theta = T_k (x - 1) / 2
+        block = slice(at, at + n * r)
+        out[:d, at + (n - 1) * r:at + n * r] = p_k        # y_k at theta_n = -T_k
+        out[block, :d] = np.kron(scaled[1:, 0:1], q_k)     # the node theta_0 = 0 is Q_k x
+        out[block, block] = np.kron(scaled[1:, 1:], np.eye(r))
+        at += n * r
     return out
 
 

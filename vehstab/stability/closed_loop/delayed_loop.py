@@ -57,23 +57,26 @@ class DelayedLoops:
 
 
 def delayed_verdicts(loops: DelayedLoops, rows: NDArray[np.intp], count: int, growth_rtol: float,
-                     frobenius: Array) -> tuple[CArray, Array, Array, NDArray[np.bool_], list[str]]:
+                     frobenius: Array) -> tuple[CArray, Array, Array, NDArray[np.bool_], list[str], CArray]:
     """At the points ``rows`` (each with a delay): the ``count`` rightmost roots, the growth
     (their largest real part), its tolerance growth_rtol ||A_cl||_F, whether the roots
-    converged, and how each was decided (text)."""
+    converged, how each was decided (text), and the rightmost root's mode (len(rows), d)."""
     roots = np.full((len(rows), count), np.nan + 0j)
     growth = np.full(len(rows), np.nan)
     converged = np.zeros(len(rows), bool)
     how = []
+    modes = np.full((len(rows), loops.a_open.shape[-1]), np.nan + 0j)
     for i, p in enumerate(rows):
         a0, delayed, values = loops.equation(int(p))
         found = rightmost_roots(a0, delayed, values, count)
         roots[i] = found.roots
         growth[i] = found.roots[0].real
         converged[i] = found.converged
+        if np.isfinite(found.roots[0]):
+            modes[i] = found.mode(a0, delayed, values)
         how.append(f"{DECIDED_BY}: N = {found.nodes}, residual {np.nanmax(found.residual):.1e}" if found.converged
                    else f"inconclusive: {found.reason}")
-    return roots, growth, growth_rtol * frobenius[rows], converged, how
+    return roots, growth, growth_rtol * frobenius[rows], converged, how, modes
 
 
 def delayed_margins(loops: DelayedLoops, j: int, stable: NDArray[np.bool_]):

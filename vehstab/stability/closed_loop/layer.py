@@ -246,15 +246,18 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     codes, growth_tol, hidden, ill = decide_spectrum(restricted, growth, finite, frobenius, tol.forced.growth_rtol,
                                                      model.rate)
     loops = _loops(model, local) if local.delayed else None
+    delayed_modes = None
     if loops is not None:
         # Delayed commands: the delay equation's rightmost roots decide (``delayed_loop``).
         rows = np.flatnonzero(loops.delayed_at() & finite & np.isfinite(growth))
         if rows.size:
-            roots, growth[rows], growth_tol[rows], converged, how = delayed_verdicts(
+            roots, growth[rows], growth_tol[rows], converged, how, modes = delayed_verdicts(
                 loops, rows, restricted.shape[-1], tol.forced.growth_rtol, frobenius)
             codes[rows] = np.where(converged, decide(growth[rows], growth_tol[rows]), TABLE.inconclusive)
             eig[rows], hidden[rows], ill[rows] = roots, 0.0, False
             out.delay_decision[idx[rows]] = how
+            delayed_modes = np.full((len(idx), restricted.shape[-1]), np.nan + 0j)
+            delayed_modes[rows] = modes
     # Where a fin's lift is not differentiable at nu_e (u = 0 with cross-flow), the closed
     # loop has no linearisation either: inconclusive (``dissipative.smoothness``).
     kinked = np.zeros(len(idx), bool) if local_hydro is None else kinks(local_hydro, rho[idx], nu)[0]
@@ -280,7 +283,8 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
         return
     lead = np.flatnonzero((codes == TABLE.inconclusive) | (codes == TABLE.unstable))
     if lead.size:
-        out.mode[idx[lead]] = _mode_names(mp.take(lead), model, restricted[lead], lead)
+        out.mode[idx[lead]] = _mode_names(mp.take(lead), model, restricted[lead], lead,
+                                          None if delayed_modes is None else delayed_modes[lead])
 
 
 def _loops(model: LinearModel, control: Control) -> DelayedLoops:
@@ -343,12 +347,16 @@ def _scatter(previous: Any, result: Any, rows: NDArray[np.intp], n: int) -> Any:
     return type(result)(**fields)
 
 
-def _mode_names(mp: MassProperties, model: LinearModel, restricted: Array, lead: NDArray[np.intp]) -> list[str]:
+def _mode_names(mp: MassProperties, model: LinearModel, restricted: Array, lead: NDArray[np.intp],
+                modes: Any = None) -> list[str]:
     """The name of the eigenvector of the largest real part: an extra state (heading,
-    depth, an integrator) where it holds most of the mode, else the body modes' label."""
+    depth, an integrator) where it holds most of the mode, else the body modes' label.
+    ``modes`` (len(lead), d): where finite, the delay equation's rightmost mode instead."""
     eig, vec = np.linalg.eig(restricted)
     top = np.argmax(eig.real, axis=-1)
     zeta = np.take_along_axis(vec, top[:, None, None], axis=-1)[..., 0]
+    if modes is not None:
+        zeta = np.where(np.all(np.isfinite(modes), axis=-1, keepdims=True), modes, zeta)
     z = model.tangent()[lead]
     x = np.einsum("nij,nj->ni", z, zeta) * model.scales[lead]           # SI deviations
     balanced = np.abs(np.einsum("nij,nj->ni", z, zeta))
