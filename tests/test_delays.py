@@ -1,0 +1,261 @@
+"""Actuator delays (issue 24 item 2): ``delay: T`` per actuator, the command reaching the
+actuator T later (docs/physics.md, "Real loops"; docs/autopilot.md, "Delays").
+
+Every number is checked against a second computation done here:
+
+(a) the scalar DDE x_dot = -a x(t - T): its rightmost roots are W_0(-aT)/T (Lambert W, scipy),
+    and it is stable iff aT < pi/2;
+(b) the delay equation's rightmost roots of the shipped autopilot satisfy det Delta(s) = 0 for
+    Delta(s) = sI - A + sum_k b_k K_k e^{-sT_k} built here from linearize's open-loop plant
+    (A, B, C and the gains: other coordinates, no restriction, no balancing);
+(c) with the rudder alone delayed at 1.5 m/s: stable just below its delay-free delay margin,
+    unstable just above, and at T = that margin a root pair at +-j w_c of the delay-free loop;
+(d) the margins with delays against L(jw) e^{-jwT} built here from the same plant (the other
+    loop closed, and delayed where it is): the phase margin PM - w_c T at unchanged crossovers,
+    the gain margins from a dense grid + brentq of its phase crossings, the disk margin from
+    its peak of |1/(1 + L) - 1/2| on a dense grid;
+and the config's refusals, the parameter for sweep/boundary.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq, minimize_scalar
+from scipy.special import lambertw
+
+import vehstab
+from tests.test_reliability import assert_refused, invoke
+from vehstab.config import load_config, parse_config
+from vehstab.errors import ConfigError, ModelError
+from vehstab.physics.control import Actuator, Servo
+from vehstab.pipeline.analysis import classify
+from vehstab.stability.closed_loop.delayed import rightmost_roots
+
+ROOT = Path(__file__).resolve().parent.parent
+CFG = load_config(ROOT / "configs" / "remus100_autopilot.yaml")
+VEHICLE = CFG.vehicle
+MOTIONS = {m.name: m for m in CFG.motions}
+PLANTS = {name: vehstab.linearize(CFG, name, closed_loop=False) for name in ("cruise-1.0", "cruise-1.5")}
+
+
+def with_delays(*delays: float, servo: Servo | None = None):
+    acts = tuple(dataclasses.replace(a, delay=t, servo=servo) for a, t in zip(VEHICLE.control.actuators, delays))
+    return dataclasses.replace(VEHICLE, control=dataclasses.replace(VEHICLE.control, actuators=acts))
+
+
+def layer_of(vehicle, motion: str = "cruise-1.5"):
+    return classify(vehicle, MOTIONS[motion]).layers["closed_loop"]
+
+
+def law(motion: str) -> np.ndarray:
+    return VEHICLE.control.gain_matrix() @ PLANTS[motion].c         # u = -law x
+
+
+def delta(s: complex, motion: str, delays) -> np.ndarray:
+    """Delta(s) = sI - A + sum_k b_k law_k e^{-s T_k}, from linearize's plant (no servo)."""
+    p = PLANTS[motion]
+    k = law(motion)
+    return s * np.eye(p.a.shape[0]) - p.a + sum(np.outer(p.b[:, j], k[j]) * np.exp(-s * t)
+                                                 for j, t in enumerate(delays))
+
+
+def hand_loop(w, loop: int, motion: str, delays) -> np.ndarray:
+    """L(jw) of ``loop`` broken at its command (before its delay), the other loop closed with
+    its own delay: law_l (jwI - A + b_o law_o e^{-jw T_o})^-1 b_l e^{-jw T_l}."""
+    p = PLANTS[motion]
+    k = law(motion)
+    other = 1 - loop
+    out = []
+    for x in np.atleast_1d(np.asarray(w, float)):
+        s = 1j * x
+        a_o = p.a - np.outer(p.b[:, other], k[other]) * np.exp(-s * delays[other])
+        out.append(k[loop] @ np.linalg.solve(s * np.eye(len(a_o)) - a_o, p.b[:, loop]) * np.exp(-s * delays[loop]))
+    return np.asarray(out)
+
+
+# --------------------------------------------------------------------------- (a) the scalar DDE
+
+@pytest.mark.parametrize("a, t", [(1.0, 0.5), (1.0, 1.5), (2.0, 0.3), (0.7, 3.0)])
+def test_scalar_dde_roots_are_lambert_w(a: float, t: float) -> None:
+    found = rightmost_roots(np.zeros((1, 1)), -a * np.ones((1, 1, 1)), np.array([t]), 4)
+    assert found.converged
+    exact = lambertw(-a * t, 0) / t          # the principal branch holds the rightmost roots
+    lead = found.roots[0]
+    assert abs(lead.real - exact.real) <= 1e-12 and abs(abs(lead.imag) - abs(exact.imag)) <= 1e-12
+    for r in found.roots[np.isfinite(found.roots)]:                 # every root found is one: r + a e^{-rT} = 0
+        assert abs(r + a * np.exp(-r * t)) <= 1e-12 * (abs(r) + a)
+
+
+@pytest.mark.parametrize("offset", [-1e-4, 1e-4])
+def test_scalar_dde_is_stable_iff_a_t_below_half_pi(offset: float) -> None:
+    t = np.pi / 2 * (1 + offset)
+    found = rightmost_roots(np.zeros((1, 1)), -np.ones((1, 1, 1)), np.array([t]), 2)
+    assert np.sign(found.roots[0].real) == np.sign(offset)
+    at = rightmost_roots(np.zeros((1, 1)), -np.ones((1, 1, 1)), np.array([np.pi / 2]), 2)
+    assert abs(at.roots[0].real) <= 1e-13 and abs(abs(at.roots[0].imag) - 1.0) <= 1e-13
+
+
+# --------------------------------------------------------------------------- (b) the autopilot's roots
+
+@pytest.mark.parametrize("motion, delays", [("cruise-1.5", (0.05, 0.05)), ("cruise-1.0", (0.05, 0.05)),
+                                            ("cruise-1.5", (0.1, 0.0))])
+def test_the_delayed_autopilot_roots_solve_the_characteristic_equation(motion: str, delays) -> None:
+    layer = layer_of(with_delays(*delays), motion)
+    assert layer.delay_decision[0].startswith("rightmost characteristic roots")
+    roots = layer.spectrum.at(0)
+    size = np.linalg.norm(PLANTS[motion].a, 2) + np.linalg.norm(PLANTS[motion].b @ law(motion), 2)
+    for r in roots[:6]:
+        sigma = np.linalg.svd(delta(complex(r), motion, delays), compute_uv=False)[-1]
+        assert sigma <= 1e-9 * (abs(r) + size), (r, sigma)
+    assert float(layer.growth_rate[0]) == pytest.approx(roots[0].real, abs=0)
+
+
+# --------------------------------------------------------------------------- (c) the delay margin
+
+def test_stable_exactly_while_the_delay_is_below_the_delay_margin() -> None:
+    free = layer_of(VEHICLE)
+    margin = float(free.margins["rudder"].delay_margin[0])
+    assert margin == pytest.approx(0.0943, abs=5e-5)                 # docs/physics.md
+    words = {}
+    for factor in (0.99, 1.01):
+        layer = layer_of(with_delays(margin * factor, 0.0))
+        words[factor] = layer.table.verdict(layer.verdict[0]).value
+    assert words == {0.99: "asymptotically_stable", 1.01: "unstable"}
+    # at T = the margin a root pair sits on the axis at the crossover that sets it
+    crossovers = free.margins["rudder"].crossovers[0]
+    pm = free.margins["rudder"].phase_margins[0]
+    w_c = crossovers[np.nanargmin(np.where(pm > 0, np.radians(pm) / crossovers, np.inf))]
+    layer = layer_of(with_delays(margin, 0.0))
+    roots = layer.spectrum.at(0)
+    lead = roots[np.argmin(np.abs(roots - 1j * w_c))]
+    assert abs(lead.real) <= 1e-8 * w_c and abs(lead.imag - w_c) <= 1e-8 * w_c, (lead, w_c)
+
+
+# --------------------------------------------------------------------------- (d) margins by hand
+
+def hand_margins(loop: int, motion: str, delays) -> dict[str, float]:
+    grid = np.logspace(-3, 3, 60_001)
+    el = hand_loop(grid, loop, motion, delays)
+    mag = np.log(np.abs(el))
+    cross = np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))
+    w_c = np.array([brentq(lambda w: np.log(abs(hand_loop(w, loop, motion, delays)[0])), grid[i], grid[i + 1],
+                           xtol=1e-13, rtol=1e-14) for i in cross])
+    pm = 180.0 + np.degrees(np.angle(hand_loop(w_c, loop, motion, delays)))
+    pm = np.where(pm > 180.0, pm - 360.0, pm)
+    phase = el.imag
+    turn = np.flatnonzero((np.sign(phase[:-1]) != np.sign(phase[1:])))
+    w_p = [brentq(lambda w: hand_loop(w, loop, motion, delays)[0].imag, grid[i], grid[i + 1], xtol=1e-13,
+                  rtol=1e-14) for i in turn]
+    k = np.array([-1.0 / hand_loop(w, loop, motion, delays)[0].real for w in w_p])
+    upper = k[(k > 1) & (k < 1e6)].min(initial=np.inf)
+    h = np.abs(1.0 / (1.0 + el) - 0.5)
+    top = int(np.argmax(h))
+    res = minimize_scalar(lambda x: -abs(1.0 / (1.0 + hand_loop(np.exp(x), loop, motion, delays)[0]) - 0.5),
+                          bounds=(np.log(grid[top - 1]), np.log(grid[top + 1])), method="bounded",
+                          options={"xatol": 1e-12})
+    return {"crossovers": w_c, "pm": float(pm[np.argmin(np.abs(pm))]), "upper": float(upper),
+            "alpha": 1.0 / max(-res.fun, h.max(), 0.5),
+            "delay": float(np.min(np.where(pm > 0, np.radians(pm) / w_c, np.inf)))}
+
+
+@pytest.mark.parametrize("motion", ["cruise-1.0", "cruise-1.5"])
+def test_margins_with_delays_match_the_loop_built_by_hand(motion: str) -> None:
+    delays = (0.05, 0.05)
+    layer = layer_of(with_delays(*delays), motion)
+    free = layer_of(VEHICLE, motion)
+    for loop, name in enumerate(("rudder", "stern")):
+        m = layer.margins[name]
+        assert bool(m.frequency_grid[0])
+        hand = hand_margins(loop, motion, delays)
+        found = m.crossovers[0][np.isfinite(m.crossovers[0])]
+        np.testing.assert_allclose(found, hand["crossovers"], rtol=1e-9)
+        assert float(m.phase_margin[0]) == pytest.approx(hand["pm"], abs=1e-7)
+        assert float(m.delay_margin[0]) == pytest.approx(hand["delay"], rel=1e-8)
+        assert float(m.gain_upper[0]) == pytest.approx(hand["upper"], rel=1e-8)
+        assert float(m.disk_alpha[0]) == pytest.approx(hand["alpha"], rel=1e-6)
+        if name == "rudder":
+            # the rudder loop alone delayed: the crossovers stay, each margin drops by w_c T
+            alone = layer_of(with_delays(0.05, 0.0), motion).margins[name]
+            w = free.margins[name].crossovers[0]
+            w = w[np.isfinite(w)]
+            np.testing.assert_allclose(alone.crossovers[0][np.isfinite(alone.crossovers[0])], w, rtol=1e-9)
+            drop = free.margins[name].phase_margins[0][:len(w)] - np.degrees(w * 0.05)
+            np.testing.assert_allclose(alone.phase_margins[0][:len(w)], drop, atol=1e-7)
+
+
+# --------------------------------------------------------------------------- config and API
+
+FINS = ("semiaxes: [0.8, 0.095, 0.095]\nhydrodynamics:\n  fins:\n"
+        "    - {name: rudder, plane: vertical, area: 0.0133, x: -0.6827, lift_slope: 3.12}\n"
+        "control:\n  actuators:\n")                                       # the actuator on line 7
+
+BAD = [
+    ("delay-negative", "    - {name: r, fin: rudder, delay: -0.1}\n", (7, 37), "control.actuators[0].delay",
+     ("a delay cannot be negative", "(got -0.1)", "in s, >= 0")),
+    ("delay-text", "    - {name: r, fin: rudder, delay: fast}\n", (7, 37), "control.actuators[0].delay",
+     ("must be a number", "'fast'")),
+    ("delay-inf", "    - {name: r, fin: rudder, delay: .inf}\n", (7, 37), "control.actuators[0].delay",
+     ("must be finite",)),
+    ("rate-without-servo", "    - {name: r, fin: rudder, rate_limit: 60}\n", (7, 30),
+     "control.actuators[0].rate_limit", ("has no servo", "servo: {bandwidth: W}")),
+    ("rate-zero", "    - {name: r, fin: rudder, servo: {bandwidth: 10}, rate_limit: 0}\n", (7, 66),
+     "control.actuators[0].rate_limit", ("must be > 0", "degrees/s")),
+]
+
+
+@pytest.mark.parametrize("case_id, line, position, key, needles", BAD, ids=[c[0] for c in BAD])
+def test_bad_delay_is_refused_at_its_key(case_id, line, position, key, needles) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_config(FINS + line, "v.yaml")
+    err = info.value
+    assert (err.key_path, (err.line, err.column)) == (key, position), str(err)
+    for needle in needles:
+        assert needle in err.message, (needle, err.message)
+
+
+def test_bad_delay_exits_2_with_a_positioned_message(tmp_path: Path) -> None:
+    _, line, (row, column), key, needles = BAD[0]
+    path = tmp_path / "vehicle.yaml"
+    path.write_text(FINS + line, encoding="utf-8")
+    assert_refused(invoke("validate", str(path)), f"{path}:{row}:{column}", key, needles)
+
+
+def test_the_python_api_checks_a_delay_in_the_same_words() -> None:
+    with pytest.raises(ModelError, match="delay: must be >= 0|delay: .*negative"):
+        Actuator("r", fin=0, delay=-0.1)
+    with pytest.raises(ModelError, match="must be a number"):
+        Actuator("r", fin=0, delay="fast")
+    with pytest.raises(ModelError, match="has no servo"):
+        Actuator("r", fin=0, rate_limit=1.0)
+    assert not Actuator("r", fin=0).delayed and Actuator("r", fin=0, delay=0.05).delayed
+
+
+def test_the_delay_reads_back_and_sweeps() -> None:
+    from vehstab.config.control_checks import control_document
+    from vehstab.sweep.parameters import available_parameters, lookup_parameter
+
+    cfg = parse_config(FINS + "    - {name: r, fin: rudder, delay: 0.05, servo: {bandwidth: 10}, rate_limit: 60}\n")
+    act = cfg.vehicle.control.actuators[0]
+    assert float(act.delay) == 0.05 and act.rate_limit == pytest.approx(np.radians(60.0), rel=1e-15)
+    doc = control_document(cfg.vehicle.control, cfg.vehicle.hydrodynamics)
+    assert doc["actuators"][0]["delay"] == 0.05 and doc["actuators"][0]["rate_limit"] == 60.0
+    assert "control.actuators.0.delay" in available_parameters(cfg, cfg.motions[0])
+    param = lookup_parameter("control.actuators.0.delay")
+    assert param.unit == "s" and param.nonnegative and not param.positive
+
+
+def test_a_delay_sweep_is_the_points_one_at_a_time() -> None:
+    values = [0.0, 0.05, 0.09, 0.1]
+    ds = vehstab.sweep_grid(CFG, "cruise-1.5", **{"control.actuators.0.delay": values})
+    column = np.asarray(ds["rudder_phase_margin"]).ravel()
+    verdicts = np.asarray(ds["closed_loop_verdict"]).ravel()
+    for t, value, verdict in zip(values, column, verdicts):
+        one = layer_of(with_delays(t, 0.0))
+        assert one.table.verdict(one.verdict[0]).value == str(verdict) or int(verdict) == int(one.verdict[0])
+        m = one.margins["rudder"]
+        expected = np.nan if m is None else float(m.phase_margin[0])
+        assert (np.isnan(value) and np.isnan(expected)) or value == pytest.approx(expected, abs=1e-9)
