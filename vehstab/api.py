@@ -400,7 +400,8 @@ def simulate(config_or_vehicle: Any, motion_or_name: Any = None, perturbation: f
         raise
 
 
-def linearize(config_or_vehicle: Any, motion_or_name: Any = None, closed_loop: bool = True) -> LinearSystem:
+def linearize(config_or_vehicle: Any, motion_or_name: Any = None, closed_loop: bool = True,
+              pade: int | None = None) -> LinearSystem:
     """The linear model x_dot = A x + B u, y = C x + D u of one steady motion in the
     coordinates control engineers use: ``vehstab linearize`` (docs/linearize.md).
 
@@ -412,6 +413,9 @@ def linearize(config_or_vehicle: Any, motion_or_name: Any = None, closed_loop: b
         The config's motion by name (or None for its only one), or a motion object.
     closed_loop
         The closed loop A - B G C (default), or the loops broken at the actuators.
+    pade
+        N: each delayed actuator's delay as its [N/N] Pade approximant, N states
+        ``pade_NAME_k`` appended (1 <= N <= 12); None (default): the delay-free model.
 
     Returns
     -------
@@ -428,7 +432,10 @@ def linearize(config_or_vehicle: Any, motion_or_name: Any = None, closed_loop: b
         The config itself is invalid.
     """
     vehicle, motion, _ = _vehicle_and_motion(config_or_vehicle, motion_or_name)
-    return linear_system(vehicle, motion, closed_loop=arguments.flag(closed_loop, "closed_loop"))
+    if pade is not None and (isinstance(pade, bool) or not isinstance(pade, (int, np.integer)) or not 1 <= pade <= 12):
+        raise ModelError(f"pade: must be an int from 1 to 12, the Pade order of each delay (got {pade!r})")
+    return linear_system(vehicle, motion, closed_loop=arguments.flag(closed_loop, "closed_loop"),
+                         pade=None if pade is None else int(pade))
 
 
 # --------------------------------------------------------------------------- examples

@@ -32,6 +32,11 @@ def linearize(
                                                     "Default: the one --output's extension names (.json, .npz, "
                                                     ".mat), else json."),
     output: Optional[str] = typer.Option(None, "--output", "-o", metavar="PATH", help="Write here (atomically)."),
+    pade: Optional[int] = typer.Option(None, "--pade", metavar="N", min=1, max=12,
+                                       help="Each actuator's delay (control.actuators[].delay) as its [N/N] Pade "
+                                            "approximant, N states pade_NAME_1..N appended, so that the model is "
+                                            "rational (1-12; 6 is accurate to ~1e-9 up to w T = 2). Without it "
+                                            "the model has no delay."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ) -> None:
     """The linear model x_dot = A x + B u, y = C x + D u of one steady motion, in the
@@ -45,6 +50,8 @@ def linearize(
       vehstab linearize configs/remus100_autopilot.yaml -e cruise-1.0
 
       vehstab linearize configs/remus100_autopilot.yaml -e cruise-1.0 --open-loop -o remus.mat
+
+      vehstab linearize delayed.yaml -e cruise-1.5 --pade 6
     """
 
     def body() -> int:
@@ -60,7 +67,11 @@ def linearize(
         check_outputs(config, {"--output": output})
         cfg = load_config(config)
         motion = select_motion(cfg, equilibrium)
-        system = linear_system(cfg.vehicle, motion, closed_loop=not open_loop)
+        system = linear_system(cfg.vehicle, motion, closed_loop=not open_loop, pade=pade)
+        delayed = [a.name for a in (cfg.vehicle.control.actuators if cfg.vehicle.control else ()) if a.delayed]
+        if delayed and pade is None:
+            print(f"vehstab: note: {', '.join(delayed)} delayed: this model has no delay; --pade N appends a Pade "
+                  "approximant of each", file=sys.stderr)
         document = linear_document(system, cfg.source, cfg.vehicle.name)
         if form is LinearFormat.json:
             if output in (None, "-"):

@@ -275,6 +275,8 @@ class ClosedLoop:
         self.servo_actuators = np.array(sorted(columns), dtype=np.intp)
         self.servo_columns = np.array([len(STATE_SIGNALS) + columns[a] for a in sorted(columns)], dtype=np.intp)
         self.servos = tuple((a, columns[a], control.actuators[a].servo) for a in sorted(columns))
+        self.rate_limits = {a: float(control.actuators[a].rate_limit) for a in sorted(columns)
+                            if control.actuators[a].rate_limit is not None}
         # Without actuators or extra states the law does nothing: rates skips it.
         self.active = bool(control.actuators or extra)
         self.idle, self.idle_commands = np.zeros(len(extra)), np.zeros(len(control.actuators))
@@ -329,17 +331,34 @@ class ClosedLoop:
         return out
 
     def _servo_rates(self, extra: Array, u: Array) -> list[Array]:
-        """The servos' state rates: W (u - delta), or delta_dot and W^2 (u - delta) - 2 Z W delta_dot."""
+        """The servos' state rates: W (u - delta), or delta_dot and W^2 (u - delta) - 2 Z W delta_dot.
+        With a ``rate_limit`` R and ``saturate``, delta_dot is clipped to [-R, R] (a second-order
+        servo's rate state stops growing outward at the bound, so it does not wind up)."""
         parts = []
         for a, k, servo in self.servos:
             w, delta = float(servo.bandwidth), extra[..., k]
+            bound = self.rate_limits.get(a) if self.saturate else None
             if servo.damping is None:
-                parts.append((w * (u[..., a] - delta))[..., None])
+                rate = w * (u[..., a] - delta)
+                parts.append((rate if bound is None else np.clip(rate, -bound, bound))[..., None])
             else:
                 rate = extra[..., k + 1]
-                parts.append(np.stack([rate, w * w * (u[..., a] - delta) - 2.0 * float(servo.damping) * w * rate],
-                                      axis=-1))
+                accel = w * w * (u[..., a] - delta) - 2.0 * float(servo.damping) * w * rate
+                if bound is not None:
+                    accel = np.where((np.abs(rate) >= bound) & (np.sign(accel) == np.sign(rate)), 0.0, accel)
+                    rate = np.clip(rate, -bound, bound)
+                parts.append(np.stack([rate, accel], axis=-1))
         return parts
+
+    def servo_rates(self, mu: Array, extra: Array) -> Array:
+        """Each servo's deflection rate delta_dot before any rate limit, (..., n_servos) in the
+        order of ``servos`` (the simulation's record of when a rate limit was active)."""
+        u = self.law(self.values(mu, extra))
+        out = []
+        for a, k, servo in self.servos:
+            out.append(float(servo.bandwidth) * (u[..., a] - extra[..., k]) if servo.damping is None
+                       else extra[..., k + 1])
+        return np.stack(out, axis=-1) if out else np.zeros(np.shape(mu)[:-1] + (0,))
 
     def commands(self, mu: Array, extra: Array) -> Array:
         """The actuator commands (..., n_actuators): rad for fins, N m per unit for torques."""

@@ -19,6 +19,12 @@ d(phi, theta)/dGamma, I): the same eigenvalues as the layer's spectrum.
 Servos: an actuator with a servo adds its deflection (and rate) to the states, after the
 integrators (``servo_NAME``, ``servo_NAME_rate``); its input is then the command, which drives
 the servo, and the servo stays part of the plant in the open loop.
+
+Delays: the linear model has no delay (a delayed loop is not rational).  With ``pade`` N,
+each delayed actuator's command passes through the [N/N] Pade approximant of e^{-sT}
+(``stability.closed_loop.pade``) before it reaches the vehicle (or its servo): N states
+``pade_NAME_1..N`` per delayed actuator, appended last, in the command's unit; the input
+stays the command.  Without ``pade`` the model is the delay-free one, and a note says so.
 """
 
 from __future__ import annotations
@@ -99,7 +105,7 @@ class LinearSystem:
 
 
 def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
-                  tolerances: Tolerances | None = None) -> LinearSystem:
+                  tolerances: Tolerances | None = None, pade: int | None = None) -> LinearSystem:
     """The linear model of one (unbatched) steady motion (module docstring).
 
     Raises
@@ -142,7 +148,8 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
     t[t.shape[0] - len(model.extra):, n:] = np.eye(len(model.extra))
     tz = t @ z
     inverse = np.linalg.inv(tz)
-    a_mu = model.a_closed[0] if closed_loop else model.a_open[0]
+    delayed = pade is not None and any(act.delayed for act in control.actuators)
+    a_mu = model.a_closed[0] if closed_loop and not delayed else model.a_open[0]
     a = tz @ (z.T @ a_mu @ z) @ inverse
     b = tz @ (z.T @ model.b[0])
     c = model.c[0] @ z @ inverse
@@ -151,10 +158,43 @@ def linear_system(vehicle: Vehicle, motion: object, closed_loop: bool = True,
     extra_units = control.extra_state_units()
     units = {name: extra_units[name] if name in extra_units else signal_unit(name) for name in states}
     units.update({act.name: "rad" if act.fin is not None else "1" for act in control.actuators})
-    gain = model.gains[0] @ c if control.actuators else None
     steady = _steady_state(mu[0], velocities[0], len(states))
+    if delayed:
+        a, b, c, states, steady = _with_pade(control, a, b, c, states, units, steady, pade)
+    gain = model.gains[0] @ c if control.actuators else None
+    if closed_loop and delayed and gain is not None:
+        a = a - b @ gain                                             # A - B G C of the augmented plant
     return LinearSystem(motion.name, closed_loop, states, inputs, list(model.signals), a, b, c,
                         np.zeros((c.shape[0], b.shape[1])), units, gain, steady, np.zeros(len(inputs)))
+
+
+def _with_pade(control: Control, a: Array, b: Array, c: Array, states: list[str], units: dict[str, str],
+               steady: Array, order: int) -> tuple[Array, Array, Array, list[str], Array]:
+    """The open loop with each delayed actuator's command through its Pade block (module
+    docstring): x_dot = A x + b_j (c_p z_j + d_p u_j), z_j_dot = A_p z_j + b_p u_j."""
+    from vehstab.stability.closed_loop.pade import pade_block
+
+    for j, act in enumerate(control.actuators):
+        delay = float(act.delay)
+        if delay <= 0:
+            continue
+        a_p, b_p, c_p, d_p = pade_block(delay, order)
+        m = a.shape[0]
+        grown = np.zeros((m + order, m + order))
+        grown[:m, :m] = a
+        grown[:m, m:] = np.outer(b[:, j], c_p)
+        grown[m:, m:] = a_p
+        inputs = np.zeros((m + order, b.shape[1]))
+        inputs[:m] = b
+        inputs[:m, j] = b[:, j] * d_p
+        inputs[m:, j] = b_p
+        a, b = grown, inputs
+        c = np.concatenate([c, np.zeros((c.shape[0], order))], axis=1)
+        names = [f"pade_{act.name}_{k + 1}" for k in range(order)]
+        states = states + names
+        units.update({name: "rad" if act.fin is not None else "1" for name in names})
+        steady = np.concatenate([steady, np.zeros(order)])
+    return a, b, c, states, steady
 
 
 def _steady_state(mu: Array, nu: Array, count: int) -> Array:

@@ -43,7 +43,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.errors import NumericalError
+from vehstab.errors import ModelError, NumericalError
 from vehstab.physics import dynamics
 from vehstab.physics.control import INTEGRAL_PREFIX, Control
 from vehstab.physics.feedback import (ClosedLoop, Setpoint, shaping_energy, shaping_torque,
@@ -150,6 +150,7 @@ def command_summary(closed: ClosedLoop, control: Control, time: Array, states: A
     span = float(time[-1] - time[0])
     weights = np.append(np.diff(time), 0.0) / span if span > 0 else np.full(time.size, 1.0 / time.size)
     rows = []
+    servo_rates = closed.servo_rates(mu, extra) if closed.rate_limits else None
     for j, act in enumerate(control.actuators):
         fin = act.kind == "fin"
         # Degrees to 12 digits: a 30 deg limit comes back from radians as 29.999999999999996.
@@ -160,10 +161,27 @@ def command_summary(closed: ClosedLoop, control: Control, time: Array, states: A
                      "peak_command": show(float(np.max(np.abs(applied[:, j])))),
                      "peak_demand": show(float(np.max(np.abs(demand[:, j])))),
                      "saturated_fraction": float(np.sum(weights[saturated]))})
+        if servo_rates is not None and j in closed.rate_limits:
+            column = [a for a, _, _ in closed.servos].index(j)
+            limited = np.abs(servo_rates[:, column]) > closed.rate_limits[j]
+            rows[-1]["rate_limit"] = show(closed.rate_limits[j])
+            rows[-1]["peak_rate_demand"] = show(float(np.max(np.abs(servo_rates[:, column]))))
+            rows[-1]["rate_limited_fraction"] = float(np.sum(weights[limited]))
     torque = None
     if control.shaping is not None:
         torque = float(np.max(np.linalg.norm(shaping_torque(control.shaping, mu), axis=-1)))
     return rows, applied, demand, torque
+
+
+def _rate_note(verdict: str, rows: list[dict[str, Any]]) -> list[str]:
+    hit = [r for r in rows if r.get("rate_limited_fraction", 0) > 0]
+    if not hit:
+        return []
+    which = ", ".join(f"{r['actuator']} {100 * r['rate_limited_fraction']:.3g}% of the run (rate demand up to "
+                      f"{r['peak_rate_demand']:.4g} {r['unit']}/s, limit {r['rate_limit']:.4g} {r['unit']}/s)"
+                      for r in hit)
+    return [f"rate-limited: {which}; the {verdict} verdict and the margins are the linear closed loop's, which "
+            "has no rate limit"]
 
 
 def _saturation_note(verdict: str, rows: list[dict[str, Any]]) -> list[str]:
@@ -184,6 +202,12 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
     ``steps``, and compare with the closed-loop verdict (module docstring).  ``batch`` is the
     motion's ``perturbed.classified_point``; the other parameters as ``simulation.simulate``
     (``steps`` checked by ``check_steps``)."""
+    delayed = [f"control.actuators[{k}].delay = {float(a.delay):g} s" for k, a in enumerate(vehicle.control.actuators)
+               if a.delayed]
+    if delayed:
+        raise ModelError(f"simulate does not model command delays yet ({', '.join(delayed)}); analyze decides the "
+                         "delayed closed loop (its verdict and margins include them), linearize --pade N exports "
+                         "a rational model of it; set delay: 0 to simulate the loop without it")
     loop = motion_loop(vehicle, motion, batch)
     steps = check_steps(vehicle.control, steps, loop.mp)
     closed = loop_of(vehicle, loop, steps)
@@ -226,7 +250,7 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
                "shaping_torque_peak": torque, "steps": extra.get("steps", [])}
     record = ClosedLoopRun(summary, tuple((a.name, a.kind, a.limit) for a in loop.control.actuators), applied, demand,
                            extra.get("responses", {}), extra.get("targets", {}))
-    notes = notes + list(result.notes) + _saturation_note(loop.verdict, rows)
+    notes = notes + list(result.notes) + _saturation_note(loop.verdict, rows) + _rate_note(loop.verdict, rows)
     return dataclasses.replace(result, notes=notes, closed_loop=record)
 
 
