@@ -259,3 +259,73 @@ def test_a_delay_sweep_is_the_points_one_at_a_time() -> None:
         m = one.margins["rudder"]
         expected = np.nan if m is None else float(m.phase_margin[0])
         assert (np.isnan(value) and np.isnan(expected)) or value == pytest.approx(expected, abs=1e-9)
+
+
+# --------------------------------------------------------------------------- linearize --pade
+
+def test_pade_models_approach_the_delay_equations_roots() -> None:
+    """The closed loop with each delay as its [N/N] Pade block: the eigenvalue nearest each of
+    the delay equation's rightmost roots converges to it as N grows (the error falls by orders)."""
+    vehicle = with_delays(0.09, 0.05)
+    cfg = dataclasses.replace(CFG, vehicle=vehicle)
+    roots = layer_of(vehicle).spectrum.at(0)[:6]
+    errors = []
+    for order in (1, 2, 4, 8):
+        system = vehstab.linearize(cfg, "cruise-1.5", pade=order)
+        assert system.states[-2 * order:] == [f"pade_{n}_{k}" for n in ("rudder", "stern") for k in range(1, order + 1)]
+        assert all(system.units[s] == "rad" for s in system.states[-2 * order:])
+        eig = system.eigenvalues
+        errors.append(max(np.min(np.abs(eig - r)) / max(abs(r), 1e-3) for r in roots))
+    # 3.6e-5, 2.9e-7, 1.8e-12, then round-off: falls by orders until it reaches round-off
+    assert errors[0] > 100 * errors[1] > 1e4 * errors[2] and max(errors[2:]) <= 1e-10, errors
+    # the rudder's loop broken at its command through its Pade block: |e^{-jwT} - pade| at w T = 1
+    from vehstab.stability.closed_loop.pade import pade_block
+    a, b, c, d = pade_block(0.09, 6)
+    w = 1.0 / 0.09
+    assert abs(c @ np.linalg.solve(1j * w * np.eye(6) - a, b) + d - np.exp(-1j)) <= 1e-10
+
+
+def test_pade_refuses_a_bad_order_and_changes_nothing_without_delays() -> None:
+    with pytest.raises(ModelError, match="pade"):
+        vehstab.linearize(CFG, "cruise-1.5", pade=0)
+    plain = vehstab.linearize(CFG, "cruise-1.5")
+    padded = vehstab.linearize(CFG, "cruise-1.5", pade=4)
+    assert plain.states == padded.states and np.array_equal(plain.a, padded.a)
+    res = invoke("linearize", str(ROOT / "configs" / "remus100_autopilot.yaml"), "-e", "cruise-1.5", "--pade", "13")
+    assert res.exit_code == 2
+
+
+# --------------------------------------------------------------------------- simulate
+
+def test_simulate_refuses_delayed_commands(tmp_path: Path) -> None:
+    text = (ROOT / "configs" / "remus100_autopilot.yaml").read_text()
+    path = tmp_path / "delayed.yaml"
+    path.write_text(text.replace("{name: rudder, fin: rudder, limit: 30}",
+                                 "{name: rudder, fin: rudder, limit: 30, delay: 0.05}"))
+    res = invoke("simulate", str(path), "-e", "cruise-1.0")
+    assert res.exit_code == 2 and "does not model command delays" in res.stderr
+
+
+def test_the_rate_limit_clips_the_servo_rate_and_only_in_simulate() -> None:
+    """A 5 deg/s rate limit on a 10 rad/s rudder servo: the servo's rate along the run (by
+    finite differences of its state) never exceeds it, the run says it was active, and the
+    linear verdict and margins are those without it."""
+    from vehstab.simulation import simulate
+
+    rate = np.radians(5.0)
+    acts = list(VEHICLE.control.actuators)
+    acts[0] = dataclasses.replace(acts[0], servo=Servo(10.0), rate_limit=rate)
+    vehicle = dataclasses.replace(VEHICLE, control=dataclasses.replace(VEHICLE.control, actuators=tuple(acts)))
+    free = dataclasses.replace(vehicle, control=dataclasses.replace(vehicle.control, actuators=(
+        dataclasses.replace(acts[0], rate_limit=None), acts[1])))
+    one, two = layer_of(vehicle, "cruise-1.0"), layer_of(free, "cruise-1.0")
+    assert one.verdict[0] == two.verdict[0]
+    assert float(one.margins["rudder"].phase_margin[0]) == float(two.margins["rudder"].phase_margin[0])
+    run = simulate(vehicle, MOTIONS["cruise-1.0"], steps={"psi": np.radians(30.0)}, duration=20.0)
+    k = 9 + list(vehicle.control.extra_states).index("servo_rudder")
+    t, delta = run.trajectory.time, run.trajectory.state[:, k]
+    slopes = np.diff(delta) / np.diff(t)
+    assert np.max(np.abs(slopes)) <= rate * (1 + 1e-6)
+    row = run.closed_loop.summary["commands"][0]
+    assert row["rate_limited_fraction"] > 0 and row["rate_limit"] == pytest.approx(5.0)
+    assert any(n.startswith("rate-limited: rudder") for n in run.notes)
