@@ -63,17 +63,19 @@ def delta(s: complex, motion: str, delays) -> np.ndarray:
                                                  for j, t in enumerate(delays))
 
 
-def hand_loop(w, loop: int, motion: str, delays) -> np.ndarray:
-    """L(jw) of ``loop`` broken at its command (before its delay), the other loop closed with
-    its own delay: law_l (jwI - A + b_o law_o e^{-jw T_o})^-1 b_l e^{-jw T_l}."""
+def hand_loop(w, loop: int, motion: str, delays, bandwidth: float | None = None) -> np.ndarray:
+    """L(jw) of ``loop`` broken at its command (before its delay and servo), the other loop
+    closed through its own: law_l (jwI - A + b_o h_o law_o)^-1 b_l h_l, with each actuator's
+    h(s) = e^{-sT} W / (s + W) (W / (s + W) = 1 without a servo)."""
     p = PLANTS[motion]
     k = law(motion)
     other = 1 - loop
     out = []
     for x in np.atleast_1d(np.asarray(w, float)):
         s = 1j * x
-        a_o = p.a - np.outer(p.b[:, other], k[other]) * np.exp(-s * delays[other])
-        out.append(k[loop] @ np.linalg.solve(s * np.eye(len(a_o)) - a_o, p.b[:, loop]) * np.exp(-s * delays[loop]))
+        h = [np.exp(-s * t) * (1.0 if bandwidth is None else bandwidth / (s + bandwidth)) for t in delays]
+        a_o = p.a - np.outer(p.b[:, other], k[other]) * h[other]
+        out.append(k[loop] @ np.linalg.solve(s * np.eye(len(a_o)) - a_o, p.b[:, loop]) * h[loop])
     return np.asarray(out)
 
 
@@ -137,7 +139,10 @@ def test_stable_exactly_while_the_delay_is_below_the_delay_margin() -> None:
 
 # --------------------------------------------------------------------------- (d) margins by hand
 
-def hand_margins(loop: int, motion: str, delays) -> dict[str, float]:
+def hand_margins(loop: int, motion: str, delays, bandwidth: float | None = None) -> dict[str, float]:
+    def hand_loop(w, loop, motion, delays):
+        return globals()["hand_loop"](w, loop, motion, delays, bandwidth)
+
     grid = np.logspace(-3, 3, 60_001)
     el = hand_loop(grid, loop, motion, delays)
     mag = np.log(np.abs(el))
@@ -162,22 +167,24 @@ def hand_margins(loop: int, motion: str, delays) -> dict[str, float]:
             "delay": float(np.min(np.where(pm > 0, np.radians(pm) / w_c, np.inf)))}
 
 
-@pytest.mark.parametrize("motion", ["cruise-1.0", "cruise-1.5"])
-def test_margins_with_delays_match_the_loop_built_by_hand(motion: str) -> None:
+@pytest.mark.parametrize("motion, bandwidth", [("cruise-1.0", None), ("cruise-1.5", None), ("cruise-1.0", 10.0)])
+def test_margins_with_delays_match_the_loop_built_by_hand(motion: str, bandwidth: float | None) -> None:
+    """With a 10 rad/s servo at cruise-1.0 the rudder loop crosses |L| = 1 three times, two of
+    them 0.05 rad/s apart beside the roll mode (7.583, 7.631 rad/s): the grid must see them."""
     delays = (0.05, 0.05)
-    layer = layer_of(with_delays(*delays), motion)
+    layer = layer_of(with_delays(*delays, servo=None if bandwidth is None else Servo(bandwidth)), motion)
     free = layer_of(VEHICLE, motion)
     for loop, name in enumerate(("rudder", "stern")):
         m = layer.margins[name]
         assert bool(m.frequency_grid[0])
-        hand = hand_margins(loop, motion, delays)
+        hand = hand_margins(loop, motion, delays, bandwidth)
         found = m.crossovers[0][np.isfinite(m.crossovers[0])]
         np.testing.assert_allclose(found, hand["crossovers"], rtol=1e-9)
         assert float(m.phase_margin[0]) == pytest.approx(hand["pm"], abs=1e-7)
         assert float(m.delay_margin[0]) == pytest.approx(hand["delay"], rel=1e-8)
         assert float(m.gain_upper[0]) == pytest.approx(hand["upper"], rel=1e-8)
         assert float(m.disk_alpha[0]) == pytest.approx(hand["alpha"], rel=1e-6)
-        if name == "rudder":
+        if name == "rudder" and bandwidth is None:
             # the rudder loop alone delayed: the crossovers stay, each margin drops by w_c T
             alone = layer_of(with_delays(0.05, 0.0), motion).margins[name]
             w = free.margins[name].crossovers[0]

@@ -11,7 +11,9 @@ crossovers (|L_j| = 1) do not move, the phase margin at each drops by w_c T_j (r
 phase crossings (so the gain margins) move.  The state-space kernel (``margins``) cannot hold
 e^{-sT}, so here every quantity comes from L_j(jw) itself on a grid: log-spaced from below the
 slowest to above the fastest pole of the loop (GRID_LOW, GRID_HIGH times), dense enough that
-the delay's phase w T_max moves by at most PHASE_STEP rad between points.  Each sign change of
+the delay's phase w T_max moves by at most PHASE_STEP rad between points, and dense beside
+every pole's frequency (geometric offsets, POLE_OFFSETS), where |L| and arg L turn within a
+band as wide as the pole's damping.  Each sign change of
 log|L| (crossovers) and of Im L / |L| (phase crossings) is refined by the Illinois variant of
 regula falsi to BRACKET_RTOL; the disk margin's peak of |1/(1 + L) - 1/2| by golden-section
 search about the grid's largest local maxima.  At w = 0 every e^{-sT} is 1, so the gain factor
@@ -36,6 +38,8 @@ GRID_HIGH = 1e2              # and ends at this times the fastest pole (or 1e2 /
 PER_DECADE = 200             # log-spaced points per decade, at least
 PHASE_STEP = 0.05            # the delay's phase w T_max moves at most this (rad) between points
 MAX_POINTS = 60000
+POLE_OFFSETS = (1e-6, 0.2)   # the local grid beside each pole: relative offsets from its frequency
+POLE_POINTS = 120            # a side, geometrically spaced (~ 11 % apart)
 BRACKET_STEPS = 60
 BRACKET_RTOL = 1e-13
 GOLDEN_STEPS = 80
@@ -57,7 +61,16 @@ def frequency_grid(poles: CArray, delays: Array) -> Array:
         step = base if t_max == 0 else min(base, PHASE_STEP / (w * t_max))
         w = w * np.exp(step)
         grid.append(w)
-    return np.asarray(grid)
+    # Beside a lightly damped pole |L| and arg L turn within a band as wide as its damping,
+    # which the log grid can step over (the REMUS roll mode at 7.6 rad/s puts two rudder
+    # crossovers 0.05 rad/s apart), and the loop's own poles (the others closed, with their
+    # delays) are near, not at, those of A_open and A_cl: geometric offsets from each pole's
+    # frequency, POLE_OFFSETS relative, POLE_POINTS a side, resolve a band of any such width.
+    pair = poles[np.isfinite(poles) & (poles.imag > 0)]
+    offsets = np.geomspace(*POLE_OFFSETS, POLE_POINTS)
+    local = pair.imag[:, None] * (1.0 + np.concatenate([-offsets, [0.0], offsets])[None, :])
+    local = local[(local > low) & (local < high)]
+    return np.unique(np.concatenate([np.asarray(grid), local.ravel()]))
 
 
 def loop_response(a_open: Array, b: Array, c: Array, delays: Array, j: int, w: Array) -> CArray:
