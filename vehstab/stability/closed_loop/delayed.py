@@ -3,7 +3,7 @@
     x_dot(t) = A0 x(t) + sum_k A_k x(t - T_k),      T_k > 0,
 
 whose characteristic equation is det Delta(s) = 0, Delta(s) = sI - A0 - sum_k A_k e^{-s T_k}
-(docs/physics.md, "Real loops: servos, delays"; the closed loop with delayed commands).
+(docs/physics.md, "Delays"; the closed loop with delayed commands).
 
 The equation is retarded (no delayed derivative), so only finitely many roots lie right of any
 vertical line, and the rightmost decide stability.  They are found in two steps:

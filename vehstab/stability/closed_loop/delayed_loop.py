@@ -1,5 +1,5 @@
-"""The closed loop with delayed commands: its verdict and its margins (docs/physics.md, "Real
-loops: servos, delays"; docs/autopilot.md, "Delays").
+"""The closed loop with delayed commands: its verdict and its margins (docs/physics.md,
+"Delays"; docs/autopilot.md, "Delays").
 
 An actuator with delay T_k acts on its command T_k late: with the restricted open loop A
 (every loop open), each loop's input column b_k and law row c_k (u_k = -c_k x),
