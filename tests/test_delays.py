@@ -336,3 +336,35 @@ def test_the_rate_limit_clips_the_servo_rate_and_only_in_simulate() -> None:
     row = run.closed_loop.summary["commands"][0]
     assert row["rate_limited_fraction"] > 0 and row["rate_limit"] == pytest.approx(5.0)
     assert any(n.startswith("rate-limited: rudder") for n in run.notes)
+
+
+def test_the_json_says_how_a_delayed_loop_was_decided(tmp_path: Path) -> None:
+    import json
+
+    text = (ROOT / "configs" / "remus100_autopilot.yaml").read_text()
+    path = tmp_path / "delayed.yaml"
+    path.write_text(text.replace("{name: rudder, fin: rudder, limit: 30}",
+                                 "{name: rudder, fin: rudder, limit: 30, delay: 0.1}"))
+    res = invoke("analyze", str(path), "-e", "cruise-1.5", "--format", "json")
+    assert res.exit_code == 0, res.stderr
+    block = json.loads(res.stdout)["results"][0]["closed_loop"]
+    assert block["delay"]["delays"] == {"rudder": 0.1} and block["delay"]["converged"]
+    assert block["verdict"] == "unstable" and block["mode"] == "yaw"        # 0.1 s > the 0.0943 s margin
+    lead = complex(*block["eigenvalues"][0])
+    sigma = np.linalg.svd(delta(lead, "cruise-1.5", (0.1, 0.0)), compute_uv=False)[-1]
+    assert lead.real == pytest.approx(block["growth_rate"], abs=0) and sigma <= 1e-9 * (abs(lead) + 1e3)
+    assert any("delayed commands (rudder 0.1 s)" in n for n in block["notes"])
+    plain = invoke("analyze", str(ROOT / "configs" / "remus100_autopilot.yaml"), "-e", "cruise-1.5", "--format", "json")
+    assert "delay" not in json.loads(plain.stdout)["results"][0]["closed_loop"]
+
+
+def test_a_collocation_that_does_not_settle_is_inconclusive_with_its_reason(monkeypatch) -> None:
+    """One collocation degree only: nothing to compare the rightmost root with, so the delay
+    equation is not decided, and the verdict says so rather than trusting it."""
+    from vehstab.stability.closed_loop import delayed
+
+    monkeypatch.setattr(delayed, "NODES", (16,))
+    layer = layer_of(with_delays(0.05, 0.05))
+    assert layer.table.verdict(layer.verdict[0]).value == "inconclusive"
+    assert layer.delay_decision[0].startswith("inconclusive: the rightmost characteristic root did not settle")
+    assert layer.margins["rudder"] is None or not bool(np.asarray(layer.margins["rudder"].stable)[0])

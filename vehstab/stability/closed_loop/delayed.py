@@ -208,5 +208,5 @@ def rightmost_roots(a0: Array, delayed: Array, delays: Array, count: int) -> Del
         reason = f"no candidate of the collocation (N up to {NODES[-1]}) refined to a characteristic root"
     else:
         reason = (f"the rightmost characteristic root did not settle between collocations of degree "
-                  f"{NODES[-2]} and {NODES[-1]}")
+                  f"{', '.join(map(str, NODES))}")
     return DelayRoots(previous, res, False, NODES[-1], reason)
