@@ -304,12 +304,27 @@ def test_pade_refuses_a_bad_order_and_changes_nothing_without_delays() -> None:
 
 # --------------------------------------------------------------------------- simulate
 
-def test_simulate_refuses_delayed_commands(tmp_path: Path) -> None:
+@pytest.mark.slow
+def test_the_delayed_simulation_grows_at_the_delay_equations_rate() -> None:
+    """A 0.1 s rudder delay at 1.5 m/s (beyond its 0.0943 s margin; the delay-free loop decays):
+    the nonlinear run with the delayed command (method of steps) from a small perturbation
+    grows at the delay equation's rightmost rate, 0.3986 1/s, to within 5 %."""
+    from vehstab.simulation import simulate
+
+    vehicle = with_delays(0.1, 0.0)
+    sigma = float(layer_of(vehicle).growth_rate[0])
+    assert sigma > 0.3
+    run = simulate(vehicle, MOTIONS["cruise-1.5"])
+    assert run.fitted_growth_rate == pytest.approx(sigma, rel=0.05) and run.consistent
+    assert any("method of steps" in n for n in run.notes)
+
+
+def test_simulate_refuses_a_step_with_delayed_commands(tmp_path: Path) -> None:
     text = (ROOT / "configs" / "remus100_autopilot.yaml").read_text()
     path = tmp_path / "delayed.yaml"
     path.write_text(text.replace("{name: rudder, fin: rudder, limit: 30}",
                                  "{name: rudder, fin: rudder, limit: 30, delay: 0.05}"))
-    res = invoke("simulate", str(path), "-e", "cruise-1.0")
+    res = invoke("simulate", str(path), "-e", "cruise-1.0", "--step", "psi=10deg")
     assert res.exit_code == 2 and "does not model command delays" in res.stderr
 
 

@@ -364,8 +364,10 @@ class ClosedLoop:
         """The actuator commands (..., n_actuators): rad for fins, N m per unit for torques."""
         return self.law(self.values(mu, extra))
 
-    def rates(self, mu: Array, extra: Array) -> tuple[Array, Array, Array]:
-        """(mu_dot, extra_dot, commands) at states mu (..., n) and extra states (..., k)."""
+    def rates(self, mu: Array, extra: Array, delayed: Mapping[int, Array] | None = None) -> tuple[Array, Array, Array]:
+        """(mu_dot, extra_dot, commands) at states mu (..., n) and extra states (..., k);
+        ``delayed``: actuator index -> the command it receives now (its law's command of T
+        ago, for an actuator with a delay), in place of the law's present one."""
         omega, v = velocities(self.mp, mu)
         mu_dot = vector_field(self.mp, mu, self.forcing, (omega, v))        # a new array
         if self.shaping is not None:
@@ -374,6 +376,10 @@ class ClosedLoop:
             return mu_dot, self.idle + mu_dot[..., :0], self.idle_commands + mu_dot[..., :0]
         values = self._values(mu, extra, omega, v)
         u = self.law(values)
+        if delayed:
+            u = np.array(u)
+            for j, command in delayed.items():
+                u[..., j] = command
         if self.control.actuators:
             if self.b_fin is None:
                 raise ValueError("a fin actuator needs the hydrodynamics its fin belongs to")

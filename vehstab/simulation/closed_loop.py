@@ -28,6 +28,10 @@ The run is compared with the closed-loop layer's verdict (``stability.closed_loo
   convergence: onto the new set-point with integral action on the signal, to a steady
   offset without (reported, not an inconsistency).
 
+Delayed commands (``Actuator.delay``): the run from a perturbation integrates the loop by the
+method of steps (``simulation.delayed``), against the delay equation's verdict; a step with
+a delay is refused.
+
 Every run reports, per actuator, its peak command, the law's peak demand and the fraction
 of the run it spent saturated, and the peak shaping torque where there is shaping
 (``command_summary``); a stable verdict with a saturated actuator says that the linear
@@ -204,10 +208,9 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
     (``steps`` checked by ``check_steps``)."""
     delayed = [f"control.actuators[{k}].delay = {float(a.delay):g} s" for k, a in enumerate(vehicle.control.actuators)
                if a.delayed]
-    if delayed:
-        raise ModelError(f"simulate does not model command delays yet ({', '.join(delayed)}); analyze decides the "
-                         "delayed closed loop (its verdict and margins include them), linearize --pade N exports "
-                         "a rational model of it; set delay: 0 to simulate the loop without it")
+    if delayed and steps:
+        raise ModelError(f"simulate --step does not model command delays yet ({', '.join(delayed)}); the run from "
+                         "a perturbation (without --step) does; set delay: 0 to step the loop without it")
     loop = motion_loop(vehicle, motion, batch)
     steps = check_steps(vehicle.control, steps, loop.mp)
     closed = loop_of(vehicle, loop, steps)
@@ -239,7 +242,7 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
                                          duration, seed, on_level_set, tau, eig, growth, zero_tol, thrust)
     else:
         result, notes = _forced_run(motion, loop, field, perturbation, duration, seed, on_level_set, tau, eig,
-                                    growth, zero_tol, thrust)
+                                    growth, zero_tol, thrust, _delayed_integrator(closed, loop))
     traj = result.trajectory
     rows, applied, demand, torque = command_summary(closed, loop.control, traj.time, traj.state, loop.n)
     summary = {"verdict": loop.verdict, "case": "conservative" if bool(layer.conservative[0]) else "forced",
@@ -267,8 +270,10 @@ def _what(loop: Loop, thrust: tuple[float, ...]) -> str:
 
 def _forced_run(motion: object, loop: Loop, field: Callable[[Array], Array], perturbation: float | None,
                 duration: float | None, seed: int, on_level_set: bool, tau: float, eig: NDArray[np.complex128],
-                sigma: float, zero_tol: float, thrust: tuple[float, ...]) -> tuple[SimulationResult, list[str]]:
-    """The forced closed loop from a perturbed motion, by the forced run's rules."""
+                sigma: float, zero_tol: float, thrust: tuple[float, ...],
+                integrator: Callable[..., Any] | None = None) -> tuple[SimulationResult, list[str]]:
+    """The forced closed loop from a perturbed motion, by the forced run's rules (``integrator``:
+    the delayed loop's, ``_delayed_integrator``)."""
     verdict = loop.verdict
     notes = [_what(loop, thrust)]
     perturbation = default_perturbation(verdict == "unstable") if perturbation is None else perturbation
@@ -279,7 +284,7 @@ def _forced_run(motion: object, loop: Loop, field: Callable[[Array], Array], per
         notes.append(f"duration {duration:.4g} s: {why}")
     x0 = np.concatenate([mu0, np.zeros(loop.k)])
     run = perturbed_run(loop.mp, x0, loop.x_e, loop.scales, duration, eig, verdict == "unstable", field=field,
-                        rtol=run_rtol(verdict, perturbation))
+                        rtol=run_rtol(verdict, perturbation), integrator=integrator)
     _stopped(run, notes)
     fit = forced_fit(run, eig, sigma, zero_tol, verdict, settle)
     ok, why = forced_consistency(verdict, fit.rate, sigma, fit.note, run.max_amplification)
@@ -289,6 +294,20 @@ def _forced_run(motion: object, loop: Loop, field: Callable[[Array], Array], per
                       perturbation=perturbation, on_level_set=on_level_set, seed=seed, energy_drift=energy,
                       casimir_drifts=gamma, consistent=ok, note=why, notes=[], layer="closed_loop",
                       thrust=thrust), notes
+
+
+def _delayed_integrator(closed: ClosedLoop, loop: Loop) -> Callable[..., Any] | None:
+    """``integrate``'s stand-in for a loop with delayed commands (``simulation.delayed``), None
+    without delays.  The verdict it is compared with is the delay equation's (its rightmost
+    roots are the layer's spectrum), so the fitted rate checks the delayed linear loop."""
+    delays = {j: float(a.delay) for j, a in enumerate(loop.control.actuators) if a.delayed}
+    if not delays:
+        return None
+    from vehstab.simulation.delayed import integrate_delayed
+
+    def run(mp, x0, x_e, scales, duration, n_samples, stop, _forcing, _field, _eigenvalues, rtol):
+        return integrate_delayed(mp, closed, loop.n, delays, x0, x_e, scales, duration, n_samples, stop, rtol)
+    return run
 
 
 def _stopped(run: Run, notes: list[str]) -> None:

@@ -56,20 +56,21 @@ class Run(NamedTuple):
 def perturbed_run(mp: MassProperties, mu0: Array, mu_e: Array, scales: Array, duration: float,
                   eigenvalues: NDArray[np.complex128], unstable: bool,
                   forcing: dynamics.Forcing | None = None, field: Callable[[Array], Array] | None = None,
-                  rtol: float = RTOL) -> Run:
+                  rtol: float = RTOL, integrator: Callable[..., Any] | None = None) -> Run:
     """``integrate`` from mu0 over ``duration``, sampled by ``sample_count(eigenvalues)``.
 
     An unstable run stops at the end of the linear regime, LINEAR_LIMIT x deviation_scale;
     any other at the larger of that and 2 AMPLIFICATION_BOUND x the initial deviation.
     ``field`` is ``integrate``'s: the closed loop's right-hand side, on the state with its
     extra states appended (mu0, mu_e, scales with them); ``rtol`` the integrator's
-    (``settings.decay_rtol`` for a decaying run).
+    (``settings.decay_rtol`` for a decaying run); ``integrator`` replaces ``integrate`` (same
+    arguments: the delayed closed loop's method of steps, ``simulation.delayed``).
     """
     reference = max(1.0, float(np.linalg.norm(mu_e / scales)))
     d0 = float(np.linalg.norm((mu0 - mu_e) / scales))
     stop = LINEAR_LIMIT * reference if unstable else max(LINEAR_LIMIT * reference, 2 * AMPLIFICATION_BOUND * d0)
-    traj = integrate(mp, mu0, mu_e, scales, duration, sample_count(eigenvalues, duration), stop, forcing, field,
-                     eigenvalues, rtol)
+    traj = (integrator or integrate)(mp, mu0, mu_e, scales, duration, sample_count(eigenvalues, duration), stop,
+                                     forcing, field, eigenvalues, rtol)
     return Run(traj, reference, d0, stop, float(np.max(traj.deviation) / d0))
 
 
