@@ -194,6 +194,11 @@ def describe_control(control: Control, hydro: Hydrodynamics | None) -> str:
         if a.servo is not None:
             limit += f", servo {float(a.servo.bandwidth):g} rad/s" + (
                 "" if a.servo.damping is None else f" damping {float(a.servo.damping):g}")
+        if a.delayed:
+            limit += f", delay {float(a.delay):g} s"
+        if a.rate_limit is not None:
+            limit += (f", rate limit {math.degrees(float(a.rate_limit)):g} deg/s" if a.fin is not None
+                      else f", rate limit {float(a.rate_limit):g} N m/s")
         actuators.append(f"{a.name} ({what}{limit})")
     text += "; " + ("actuators " + ", ".join(actuators) if actuators else "no actuators")
     laws = []

@@ -64,6 +64,12 @@ def control_document(control: Any, hydro: Any) -> dict[str, Any]:
                 entry["servo"] = {"bandwidth": float(a.servo.bandwidth)}
                 if a.servo.damping is not None:
                     entry["servo"]["damping"] = float(a.servo.damping)
+            if a.delayed:
+                entry["delay"] = float(a.delay)
+            if a.rate_limit is not None:
+                # deg/s, a bare number (a rate is not an angle: no unit rule applies)
+                entry["rate_limit"] = (float(f"{math.degrees(float(a.rate_limit)):.12g}") if a.fin is not None
+                                       else float(a.rate_limit))
             doc["actuators"].append(entry)
     if control.gains:
         doc["gains"] = {}

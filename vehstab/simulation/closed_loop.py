@@ -28,6 +28,10 @@ The run is compared with the closed-loop layer's verdict (``stability.closed_loo
   convergence: onto the new set-point with integral action on the signal, to a steady
   offset without (reported, not an inconsistency).
 
+Delayed commands (``Actuator.delay``): the run from a perturbation integrates the loop by the
+method of steps (``simulation.delayed``), against the delay equation's verdict; a step with
+a delay is refused.
+
 Every run reports, per actuator, its peak command, the law's peak demand and the fraction
 of the run it spent saturated, and the peak shaping torque where there is shaping
 (``command_summary``); a stable verdict with a saturated actuator says that the linear
@@ -43,7 +47,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.errors import NumericalError
+from vehstab.errors import ModelError, NumericalError
 from vehstab.physics import dynamics
 from vehstab.physics.control import INTEGRAL_PREFIX, Control
 from vehstab.physics.feedback import (ClosedLoop, Setpoint, shaping_energy, shaping_torque,
@@ -150,6 +154,7 @@ def command_summary(closed: ClosedLoop, control: Control, time: Array, states: A
     span = float(time[-1] - time[0])
     weights = np.append(np.diff(time), 0.0) / span if span > 0 else np.full(time.size, 1.0 / time.size)
     rows = []
+    servo_rates = closed.servo_rates(mu, extra) if closed.rate_limits else None
     for j, act in enumerate(control.actuators):
         fin = act.kind == "fin"
         # Degrees to 12 digits: a 30 deg limit comes back from radians as 29.999999999999996.
@@ -160,10 +165,27 @@ def command_summary(closed: ClosedLoop, control: Control, time: Array, states: A
                      "peak_command": show(float(np.max(np.abs(applied[:, j])))),
                      "peak_demand": show(float(np.max(np.abs(demand[:, j])))),
                      "saturated_fraction": float(np.sum(weights[saturated]))})
+        if servo_rates is not None and j in closed.rate_limits:
+            column = [a for a, _, _ in closed.servos].index(j)
+            limited = np.abs(servo_rates[:, column]) > closed.rate_limits[j]
+            rows[-1]["rate_limit"] = show(closed.rate_limits[j])
+            rows[-1]["peak_rate_demand"] = show(float(np.max(np.abs(servo_rates[:, column]))))
+            rows[-1]["rate_limited_fraction"] = float(np.sum(weights[limited]))
     torque = None
     if control.shaping is not None:
         torque = float(np.max(np.linalg.norm(shaping_torque(control.shaping, mu), axis=-1)))
     return rows, applied, demand, torque
+
+
+def _rate_note(verdict: str, rows: list[dict[str, Any]]) -> list[str]:
+    hit = [r for r in rows if r.get("rate_limited_fraction", 0) > 0]
+    if not hit:
+        return []
+    which = ", ".join(f"{r['actuator']} {100 * r['rate_limited_fraction']:.3g}% of the run (rate demand up to "
+                      f"{r['peak_rate_demand']:.4g} {r['unit']}/s, limit {r['rate_limit']:.4g} {r['unit']}/s)"
+                      for r in hit)
+    return [f"rate-limited: {which}; the {verdict} verdict and the margins are the linear closed loop's, which "
+            "has no rate limit"]
 
 
 def _saturation_note(verdict: str, rows: list[dict[str, Any]]) -> list[str]:
@@ -184,6 +206,11 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
     ``steps``, and compare with the closed-loop verdict (module docstring).  ``batch`` is the
     motion's ``perturbed.classified_point``; the other parameters as ``simulation.simulate``
     (``steps`` checked by ``check_steps``)."""
+    delayed = [f"control.actuators[{k}].delay = {float(a.delay):g} s" for k, a in enumerate(vehicle.control.actuators)
+               if a.delayed]
+    if delayed and steps:
+        raise ModelError(f"simulate --step does not model command delays yet ({', '.join(delayed)}); the run from "
+                         "a perturbation (without --step) does; set delay: 0 to step the loop without it")
     loop = motion_loop(vehicle, motion, batch)
     steps = check_steps(vehicle.control, steps, loop.mp)
     closed = loop_of(vehicle, loop, steps)
@@ -215,7 +242,7 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
                                          duration, seed, on_level_set, tau, eig, growth, zero_tol, thrust)
     else:
         result, notes = _forced_run(motion, loop, field, perturbation, duration, seed, on_level_set, tau, eig,
-                                    growth, zero_tol, thrust)
+                                    growth, zero_tol, thrust, _delayed_integrator(closed, loop))
     traj = result.trajectory
     rows, applied, demand, torque = command_summary(closed, loop.control, traj.time, traj.state, loop.n)
     summary = {"verdict": loop.verdict, "case": "conservative" if bool(layer.conservative[0]) else "forced",
@@ -226,7 +253,7 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
                "shaping_torque_peak": torque, "steps": extra.get("steps", [])}
     record = ClosedLoopRun(summary, tuple((a.name, a.kind, a.limit) for a in loop.control.actuators), applied, demand,
                            extra.get("responses", {}), extra.get("targets", {}))
-    notes = notes + list(result.notes) + _saturation_note(loop.verdict, rows)
+    notes = notes + list(result.notes) + _saturation_note(loop.verdict, rows) + _rate_note(loop.verdict, rows)
     return dataclasses.replace(result, notes=notes, closed_loop=record)
 
 
@@ -243,8 +270,10 @@ def _what(loop: Loop, thrust: tuple[float, ...]) -> str:
 
 def _forced_run(motion: object, loop: Loop, field: Callable[[Array], Array], perturbation: float | None,
                 duration: float | None, seed: int, on_level_set: bool, tau: float, eig: NDArray[np.complex128],
-                sigma: float, zero_tol: float, thrust: tuple[float, ...]) -> tuple[SimulationResult, list[str]]:
-    """The forced closed loop from a perturbed motion, by the forced run's rules."""
+                sigma: float, zero_tol: float, thrust: tuple[float, ...],
+                integrator: Callable[..., Any] | None = None) -> tuple[SimulationResult, list[str]]:
+    """The forced closed loop from a perturbed motion, by the forced run's rules (``integrator``:
+    the delayed loop's, ``_delayed_integrator``)."""
     verdict = loop.verdict
     notes = [_what(loop, thrust)]
     perturbation = default_perturbation(verdict == "unstable") if perturbation is None else perturbation
@@ -255,7 +284,7 @@ def _forced_run(motion: object, loop: Loop, field: Callable[[Array], Array], per
         notes.append(f"duration {duration:.4g} s: {why}")
     x0 = np.concatenate([mu0, np.zeros(loop.k)])
     run = perturbed_run(loop.mp, x0, loop.x_e, loop.scales, duration, eig, verdict == "unstable", field=field,
-                        rtol=run_rtol(verdict, perturbation))
+                        rtol=run_rtol(verdict, perturbation), integrator=integrator)
     _stopped(run, notes)
     fit = forced_fit(run, eig, sigma, zero_tol, verdict, settle)
     ok, why = forced_consistency(verdict, fit.rate, sigma, fit.note, run.max_amplification)
@@ -265,6 +294,20 @@ def _forced_run(motion: object, loop: Loop, field: Callable[[Array], Array], per
                       perturbation=perturbation, on_level_set=on_level_set, seed=seed, energy_drift=energy,
                       casimir_drifts=gamma, consistent=ok, note=why, notes=[], layer="closed_loop",
                       thrust=thrust), notes
+
+
+def _delayed_integrator(closed: ClosedLoop, loop: Loop) -> Callable[..., Any] | None:
+    """``integrate``'s stand-in for a loop with delayed commands (``simulation.delayed``), None
+    without delays.  The verdict it is compared with is the delay equation's (its rightmost
+    roots are the layer's spectrum), so the fitted rate checks the delayed linear loop."""
+    delays = {j: float(a.delay) for j, a in enumerate(loop.control.actuators) if a.delayed}
+    if not delays:
+        return None
+    from vehstab.simulation.delayed import integrate_delayed
+
+    def run(mp, x0, x_e, scales, duration, n_samples, stop, _forcing, _field, _eigenvalues, rtol):
+        return integrate_delayed(mp, closed, loop.n, delays, x0, x_e, scales, duration, n_samples, stop, rtol)
+    return run
 
 
 def _stopped(run: Run, notes: list[str]) -> None:

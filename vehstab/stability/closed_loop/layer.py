@@ -37,9 +37,11 @@ from vehstab.physics.vehicle import Vehicle
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.closed_loop.closed_form import SHAPED_THEOREMS
 from vehstab.stability.closed_loop.columns import loop_margin_columns, mode_columns
+from vehstab.stability.closed_loop.delayed_loop import DelayedLoops, delayed_margins, delayed_verdicts
 from vehstab.stability.closed_loop.model import LinearModel, linear_model, model_dim
+from vehstab.stability.closed_loop.modes import delayed_mode_names
 from vehstab.stability.closed_loop.requirements import requirement_columns
-from vehstab.stability.dissipative.layer import DissipativeTolerances, decide_spectrum
+from vehstab.stability.dissipative.layer import DissipativeTolerances, decide, decide_spectrum
 from vehstab.stability.dissipative.smoothness import points_nu
 from vehstab.stability.ideal.layer import Certificate, analysable, certify, decide_certified
 from vehstab.stability.ideal.tolerances import Tolerances
@@ -79,6 +81,8 @@ class ClosedLoopResult(LayerResult):
     ``kinked`` (N,) True where a fin's force is not differentiable at the motion (inconclusive);
     ``gimbal_distance`` (N,) h = sqrt(Gamma2^2 + Gamma3^2) where the law reads an Euler
     angle (NaN elsewhere): below ``control.GIMBAL_MARGIN`` the verdict is inconclusive.
+    ``delay_decision`` (N,) object: where a command is delayed, how the delay equation was
+    decided (``delayed_loop``; its rightmost roots are then the spectrum), None elsewhere.
     """
 
     conservative: NDArray[np.bool_]
@@ -92,6 +96,7 @@ class ClosedLoopResult(LayerResult):
     gimbal_distance: Array
     mode_loop: NDArray[np.object_] | None = None      # (N,) the loop that carries ``mode`` (None: no loop moves it)
     modes: NDArray[np.object_] | None = None          # (N,) ``modes.ClosedLoopModes`` of one point (report only)
+    delay_decision: NDArray[np.object_] | None = None  # (N,) how a delayed point's verdict was decided
 
     @property
     def bisection(self) -> Array:
@@ -156,7 +161,7 @@ def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None =
                            thrust, np.full(n_pts, None, object),
                            {control.actuators[a].name: None for a in control.controlled}, np.full(n_pts, np.nan),
                            np.zeros(n_pts, bool), np.full(n_pts, np.nan), np.full(n_pts, None, object),
-                           np.full(n_pts, None, object))
+                           np.full(n_pts, None, object), np.full(n_pts, None, object))
     for group, local in groups:
         for n in (6, 9):
             idx = group[ok[group] & (dims[group] == n) & ~conservative[group]]
@@ -245,6 +250,18 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     # inverse inertia that ill-conditioning makes large).
     codes, growth_tol, hidden, ill = decide_spectrum(restricted, growth, finite, frobenius, tol.forced.growth_rtol,
                                                      model.rate)
+    loops = _loops(model, local) if local.delayed else None
+    delayed_modes = None
+    if loops is not None:
+        # Delayed commands: the delay equation's rightmost roots decide (``delayed_loop``).
+        rows = np.flatnonzero(loops.delayed_at() & finite & np.isfinite(growth))
+        if rows.size:
+            roots, growth[rows], growth_tol[rows], converged, how, right, left = delayed_verdicts(
+                loops, rows, restricted.shape[-1], tol.forced.growth_rtol, frobenius)
+            codes[rows] = np.where(converged, decide(growth[rows], growth_tol[rows]), TABLE.inconclusive)
+            eig[rows], hidden[rows], ill[rows] = roots, 0.0, False
+            out.delay_decision[idx[rows]] = how
+            delayed_modes = (rows, right, left, roots[:, 0])
     # Where a fin's lift is not differentiable at nu_e (u = 0 with cross-flow), the closed
     # loop has no linearisation either: inconclusive (``dissipative.smoothness``).
     kinked = np.zeros(len(idx), bool) if local_hydro is None else kinks(local_hydro, rho[idx], nu)[0]
@@ -265,9 +282,20 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     # The margins and the deciding mode's name are sweep columns, so they are computed on the
     # fast path too; the full list of named modes only for the report.
     stable = np.flatnonzero(codes == TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
-    _margins(model, restricted[stable], stable, idx, local, out)
-    _named_modes(mp, model, restricted, codes != ERROR_CODE, idx, local, out, fast)
-
+    _margins(model, restricted[stable], stable, idx, local, out, loops)
+    delayed = np.zeros(len(idx), bool)
+    if delayed_modes is not None:
+        delayed[delayed_modes[0]] = True
+    _named_modes(mp, model, restricted, (codes != ERROR_CODE) & ~delayed, idx, local, out, fast)
+    if delayed_modes is not None:
+        # The delay equation's rightmost root decides there: its mode is named by the same rule,
+        # from the null vectors of Delta(s) (``modes.delayed_mode_names``); the delay-free
+        # eigenvalues are not the loop's modes, so no list of named modes is given there.
+        rows, right, left, root = delayed_modes
+        keep = np.all(np.isfinite(right), axis=-1)
+        names, loop = delayed_mode_names(mp, model, rows[keep], right[keep], left[keep], root[keep], loops,
+                                         tuple(local.actuators[a].name for a in local.controlled))
+        out.mode[idx[rows[keep]]], out.mode_loop[idx[rows[keep]]] = names, loop
 
 def _named_modes(mp: MassProperties, model: LinearModel, restricted: Array, named: NDArray[np.bool_],
                  idx: NDArray[np.intp], control: Control, out: ClosedLoopResult, fast: bool) -> None:
@@ -291,14 +319,39 @@ def _named_modes(mp: MassProperties, model: LinearModel, restricted: Array, name
             out.modes[idx[r]] = found.at(int(r))
 
 
+def _loops(model: LinearModel, control: Control) -> DelayedLoops:
+    """The restricted loops of ``model`` with their delays (``delayed_loop``)."""
+    loops = control.controlled
+    b = np.stack([model.restricted_input(model.b[:, :, a]) for a in loops], axis=-1)
+    c = np.stack([model.restricted_output(np.einsum("ns,nsx->nx", model.gains[:, a, :], model.c)) for a in loops],
+                 axis=1)
+    delays = control.delays((model.a_open.shape[0],))[:, list(loops)]
+    return DelayedLoops(model.restricted(model.a_open), b, c, delays)
+
+
 def _margins(model: LinearModel, restricted: Array, stable: NDArray[np.intp], idx: NDArray[np.intp],
-             control: Control, out: ClosedLoopResult) -> None:
+             control: Control, out: ClosedLoopResult, loops: DelayedLoops | None = None) -> None:
     """Loop-at-a-time margins of every actuator with gains, at the asymptotically stable points
-    (``restricted``: the closed loop's restricted state matrices there)."""
+    (``restricted``: the closed loop's restricted state matrices there); where a command is
+    delayed, from the frequency grid (``delayed_loop.delayed_margins``)."""
     if stable.size == 0 or not control.controlled:
         return
     from vehstab.stability.closed_loop import margins as margin_kernel
 
+    if loops is not None:
+        at = loops.delayed_at()[stable]
+        if at.any():
+            grid, rest = stable[at], stable[~at]
+            mask = np.zeros(len(model.a_open), bool)
+            mask[grid] = True
+            for j, a in enumerate(control.controlled):
+                name = control.actuators[a].name
+                found = delayed_margins(loops, j, mask)
+                found = type(found)(**{k: np.asarray(v)[grid] for k, v in vars(found).items()})
+                out.margins[name] = _scatter(out.margins.get(name), found, idx[grid], len(out.verdict))
+            restricted, stable = restricted[~at], rest
+            if stable.size == 0:
+                return
     # On the tangent space of |Gamma| = 1 (balanced): the full model's structural zero would
     # read as a closed loop that is not asymptotically stable.
     a_closed = restricted

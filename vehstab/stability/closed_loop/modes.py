@@ -41,6 +41,7 @@ the growth rate.  Nothing depends on LAPACK's order or on an eigenvector's phase
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -292,3 +293,36 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
     return ClosedLoopModes(np.where(listed, take(w), np.nan + 0j), listed.sum(axis=-1), states, groups,
                            take(shares), group_shares, loops, take(sens), loop_shares,
                            np.where(named, names, None), loop, listed & (take(w).imag > floor))
+
+
+def delayed_mode_names(mp: MassProperties, model: LinearModel, rows: NDArray[np.intp], right: CArray, left: CArray,
+                       root: CArray, loops: Any, loop_names: tuple[str, ...]) -> tuple[list[Any], list[Any]]:
+    """The name and loop of the rightmost root of the delay equation at the points ``rows`` of
+    ``model``: the rule of ``closed_loop_modes``, with the right and left null vectors v, w of
+    Delta(s) (w Delta = 0 = Delta v, ``delayed.RightmostRoots.mode``) in place of the
+    eigenvectors.  Without delays Delta(s) = sI - A and they are the eigenvectors, so the
+    participation (K v)_k (w K^-1)_k is the same; a loop's share is that of
+    |d s / d kappa_j| ~ |w b_j| |c_j v| e^(-Re s T_j) (its gains scaled by kappa_j)."""
+    if rows.size == 0:
+        return [], []
+    k = physical_map(mp.take(rows), _rows_of(model, rows))
+    p = np.abs(np.einsum("nij,nj->ni", k, right) * np.einsum("ni,nij->nj", left, np.linalg.inv(k)))
+    shares = p / np.maximum(p.sum(axis=-1, keepdims=True), np.finfo(float).tiny)
+    states = state_names(model)
+    groups = group_names(states)
+    member = np.array([[state_group(s) == g for g in groups] for s in states], float)
+    names = list(mode_names(shares @ member, groups))
+    b, c, t = loops.b[rows], loops.c[rows], loops.delays[rows]
+    size = (np.abs(np.einsum("ni,nik->nk", left, b)) * np.abs(np.einsum("nki,ni->nk", c, right))
+            * np.exp(-root.real[:, None] * t))
+    scale = np.abs(root) + np.linalg.norm(loops.a_open[rows], axis=(-2, -1))
+    lead = _leading(size)
+    loop = [loop_names[int(lead[i])] if size[i].sum() > LOOP_RTOL * scale[i] else None for i in range(len(rows))]
+    return names, loop
+
+
+def _rows_of(model: LinearModel, rows: NDArray[np.intp]) -> LinearModel:
+    """The points ``rows`` of ``model`` (its per-point arrays taken, the rest shared)."""
+    fields = {f: (v[rows] if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == model.a_open.shape[0] else v)
+              for f, v in vars(model).items()}
+    return type(model)(**fields)
