@@ -137,6 +137,33 @@ def test_stable_exactly_while_the_delay_is_below_the_delay_margin() -> None:
     assert abs(lead.real) <= 1e-8 * w_c and abs(lead.imag - w_c) <= 1e-8 * w_c, (lead, w_c)
 
 
+@pytest.mark.parametrize("motion", ["cruise-1.0", "cruise-1.5"])
+def test_the_delayed_deciding_mode_is_named_as_without_delay_in_the_limit(motion: str) -> None:
+    """The delay equation's mode is named from the null vectors of Delta(s); as T -> 0 they
+    are the eigenvectors, so a 1e-7 s delay names the same mode and loop as none."""
+    free, tiny = layer_of(VEHICLE, motion), layer_of(with_delays(1e-7, 1e-7), motion)
+    assert tiny.delay_decision[0] is not None and free.delay_decision[0] is None
+    assert (tiny.mode[0], tiny.mode_loop[0]) == (free.mode[0], free.mode_loop[0])
+    assert free.mode[0] == "int_z" and free.mode_loop[0] == "stern"
+
+
+def test_the_mode_a_rudder_delay_destabilises_is_carried_by_the_rudder_loop() -> None:
+    """0.1 s on the rudder at 1.5 m/s (beyond its 0.0943 s delay margin): the growing root is
+    a lateral mode the rudder loop carries; the root's participation, checked here from the
+    null vectors of Delta(s) built by hand from linearize's plant, is mostly lateral."""
+    layer = layer_of(with_delays(0.1, 0.0))
+    root = layer.spectrum.at(0)[0]
+    assert root.real > 0 and layer.mode_loop[0] == "rudder"
+    u, sv, vh = np.linalg.svd(delta(root, "cruise-1.5", (0.1, 0.0)))
+    assert sv[-1] <= 1e-8 * sv[0]
+    right, left = np.conj(vh[-1]), np.conj(u[:, -1])
+    share = np.abs(right * left) / np.abs(right * left).sum()
+    names = list(PLANTS["cruise-1.5"].states)
+    lateral = sum(share[names.index(x)] for x in ("v", "p", "r", "phi", "psi", "int_psi"))
+    assert lateral > 0.9
+    assert all(part in ("sway", "roll", "yaw", "heading", "int_psi") for part in layer.mode[0].split("-"))
+
+
 # --------------------------------------------------------------------------- (d) margins by hand
 
 def hand_margins(loop: int, motion: str, delays, bandwidth: float | None = None) -> dict[str, float]:

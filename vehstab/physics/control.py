@@ -206,7 +206,7 @@ class Actuator:
             unit = "rad/s" if self.fin is not None else "N m/s"
             if self.servo is None:
                 raise checks.fail("rate_limit", "a rate limit bounds a servo's rate, and this actuator has no servo",
-                                  f"a servo=Servo(bandwidth=W) with the rate limit, or no rate_limit",
+                                  "a servo=Servo(bandwidth=W) with the rate limit, or no rate_limit",
                                   checks.show(self.rate_limit))
             checks.number(self.rate_limit, "rate_limit", f"a servo rate limit in {unit}, > 0", positive=True)
 
