@@ -45,7 +45,10 @@ def _coded(words: tuple[str, ...], field: str) -> Any:
 
 def mode_columns(control: Control) -> tuple[Column, ...]:
     """``closed_loop_mode`` and ``closed_loop_mode_loop``: the mode that sets the growth rate
-    (the slowest decay, or the growth) and the actuator loop that carries it."""
+    (the slowest decay, or the growth) and the actuator loop that carries it; none without
+    loops (energy shaping alone names no mode: its stable loop is conservative)."""
+    if not control.controlled:
+        return ()
     names = mode_codebook(control)
     loops = tuple(control.actuators[a].name for a in control.controlled)
     return (Column("closed_loop_mode", "form", _coded(names, "mode"),
