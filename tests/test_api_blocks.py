@@ -125,11 +125,14 @@ def test_classify_and_analyze_use_the_block_size(monkeypatch: pytest.MonkeyPatch
     assert [r.to_dict() for r in results] == whole
 
 
-def _peak(vehicle: Any, motion: Any) -> int:
+def _peak(vehicle: Any, motion: Any) -> tuple[int, int]:
+    """(peak, kept) bytes of a classify call: its peak, and what its result keeps."""
     tracemalloc.start()
     try:
-        classify(vehicle, motion)
-        return tracemalloc.get_traced_memory()[1]
+        result = classify(vehicle, motion)
+        kept, peak = tracemalloc.get_traced_memory()
+        del result
+        return peak, kept
     finally:
         tracemalloc.stop()
 
@@ -143,4 +146,8 @@ def test_the_memory_of_a_batch_is_bounded_by_its_block(monkeypatch: pytest.Monke
     monkeypatch.setattr(analysis, "CLASSIFY_BLOCK", 128, raising=False)
     small = _peak(*_speeds("remus100_autopilot", 256, 0.1, 3.0))
     large = _peak(*_speeds("remus100_autopilot", 2048, 0.1, 3.0))
-    assert large / small < 4.0, (small, large)
+    # Beyond what the result keeps (its named closed-loop modes, ~7 kB a point), the
+    # temporaries are about one block's whatever the batch: measured 1.8 times for 8 times the
+    # points, and 7.9 times with the batch in one block.
+    temporaries = (small[0] - small[1], large[0] - large[1])
+    assert temporaries[1] / temporaries[0] < 3.0, (small, large)
