@@ -191,3 +191,32 @@ def test_disk_geometry_is_the_level_set_of_S(alpha: float) -> None:
         assert level(centre) >= 1 / alpha and level(0.0) < 1 / alpha
     else:
         assert level(-1e6) >= 1 / alpha and level(0.0) >= 1 / alpha and level(centre) < 1 / alpha
+
+
+def test_a_delayed_loop_is_L_times_its_delay_and_its_marks_sit_on_it(tmp_path: Path) -> None:
+    """Only the rudder delayed (0.05 s): with the stern loop closed without delay the rudder's
+    broken loop is exactly e^(-jwT) L(jw) of the delay-free loop (built here from linearize's
+    open-loop plant); its crossovers keep |L| = 1 and sit at PM - 180 deg, and the phase
+    crossings the delay makes sit at -180 deg with k = -1/L."""
+    text = Path(AUTOPILOT).read_text()
+    assert text.count("{name: rudder, fin: rudder, limit: 30}") == 1
+    cfg = tmp_path / "delayed.yaml"
+    cfg.write_text(text.replace("{name: rudder, fin: rudder, limit: 30}", "{name: rudder, fin: rudder, limit: 30, "
+                                "delay: 0.05}"))
+    doc = _json("loops", str(cfg), "-e", "cruise-1.0", "-f", "json", "--loop", "rudder")
+    el = _loop_function(_json("linearize", AUTOPILOT, "-e", "cruise-1.0", "--open-loop"), "rudder")
+    (loop,) = doc["loops"]
+    w = np.array(loop["frequency"])
+    curve = np.array(loop["L"]["real"]) + 1j * np.array(loop["L"]["imag"])
+    hand = np.array([el(x) for x in w]) * np.exp(-0.05j * w)
+    assert np.max(np.abs(curve - hand) / np.abs(hand)) <= 1e-8
+    marks = loop["marks"]
+    assert any(c["side"] == "upper" for c in marks["phase_crossings"])       # the delay makes one
+    for c in marks["gain_crossovers"]:
+        value = el(c["frequency"]) * np.exp(-0.05j * c["frequency"])
+        assert abs(abs(value) - 1.0) <= 1e-9
+        assert abs((math.degrees(math.atan2(value.imag, value.real)) - c["phase_deg"] + 180) % 360 - 180) <= 1e-7
+    for c in marks["phase_crossings"]:
+        value = el(c["frequency"]) * np.exp(-0.05j * c["frequency"])
+        assert abs(value.imag) <= 1e-7 * abs(value) and value.real < 0
+        assert -1.0 / value.real == pytest.approx(c["gain_factor"], rel=1e-7)

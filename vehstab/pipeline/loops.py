@@ -24,7 +24,7 @@ from vehstab.errors import ModelError
 from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline.analysis import classify
 from vehstab.pipeline.linearize import linear_system
-from vehstab.stability.closed_loop import frequency
+from vehstab.stability.closed_loop import delay_margins, frequency
 from vehstab.stability.closed_loop.frequency import LoopResponse
 
 Array = NDArray[np.float64]
@@ -96,6 +96,10 @@ def loop_responses(vehicle: Vehicle, motion: Any, loops: list[str] | None = None
                          "asymptotically stable: its loops have no margins and no frequency response to mark")
     system = linear_system(vehicle, motion, closed_loop=True)
     poles = np.linalg.eigvals(system.a)
+    rows = [system.inputs.index(n) for n in names]
+    delays = control.delays()[list(control.controlled)]
+    delayed = bool(np.any(delays > 0))
+    a_open = system.a + system.b[:, rows] @ system.gain[rows]          # every loop open
     out = []
     for name in loops or names:
         j = system.inputs.index(name)
@@ -105,7 +109,15 @@ def loop_responses(vehicle: Vehicle, motion: Any, loops: list[str] | None = None
         open_poles = np.linalg.eigvals(system.a + np.outer(b, c))
         w = frequency.frequency_grid(np.concatenate([marks.crossovers, marks.gain_frequencies]),
                                      np.concatenate([poles, open_poles]))
-        response = frequency.loop_response(system.a, b, c, w)
+        if delayed:
+            # Each command reaches its actuator T_k late: L_j(jw) of the delay equation with the
+            # other loops closed through their own delays, as the margins are (delay_margins).
+            loop = delay_margins.loop_response(a_open, system.b[:, rows], system.gain[rows], delays,
+                                               rows.index(j), w)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                response = LoopResponse(np.asarray(w, float), loop, 1.0 / (1.0 + loop), loop / (1.0 + loop))
+        else:
+            response = frequency.loop_response(system.a, b, c, w)
         out.append(LoopFrequencyResponse(motion.name, name, response, marks, poles))
     return out
 
