@@ -153,6 +153,22 @@ def test_sensitivities_equal_central_differences_of_analyze(text, specs, layer) 
     assert np.any(np.abs(sens.growth) > 1e-6)           # not a vacuous comparison of zeros
 
 
+def test_a_parameter_the_deciding_mode_does_not_feel_has_derivative_zero() -> None:
+    """At the shipped autopilot's 1 m/s cruise the slowest mode is the stern loop's depth
+    integrator; the longitudinal and lateral dynamics of an axial motion decouple, so the
+    rudder's gain and lift slope do not move it: the derivative is 0 (not round-off such as
+    1e-31), and the lateral parameters' central differences of analyze agree."""
+    cfg = parse_config(AUTOPILOT, "x.yaml")
+    motion = select_motion(cfg, "cruise-1.0")
+    box = build_box(cfg, motion, ["control.gains.rudder.psi=±50%", "hydrodynamics.fins.0.lift_slope=±25%",
+                                  "control.gains.stern.z=±50%"])
+    sens = growth_sensitivity(cfg.vehicle, motion, box, CLOSED)
+    assert sens.growth[0] == 0.0 and sens.growth[1] == 0.0
+    assert _fd_growth(cfg, motion, box, 0, CLOSED, 1e-3) == pytest.approx(0.0, abs=1e-12)
+    fd = _fd_growth(cfg, motion, box, 2, CLOSED, 1e-5)
+    assert sens.growth[2] != 0.0 and sens.growth[2] == pytest.approx(fd, rel=1e-5)
+
+
 def test_a_repeated_deciding_eigenvalue_is_said() -> None:
     from vehstab.robust.sensitivity import deciding_mode
 

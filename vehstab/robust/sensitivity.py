@@ -44,6 +44,7 @@ Array = NDArray[np.float64]
 REPEATED_RTOL = 1e-6          # of the spectrum's scale, max(1, |lambda|_max)
 FD_STEP = np.finfo(float).eps ** (1 / 3)
 MARGIN_STEP = 1e-4
+ROUNDOFF_FACTOR = 10.0     # a growth derivative within this many round-offs of the difference is 0
 
 
 @dataclass
@@ -103,9 +104,15 @@ def growth_sensitivity(vehicle: Any, motion: Any, box: UncertaintyBox, layer: La
     p0 = box.nominal
     out = np.full(d, np.nan)
     try:
-        lam, v, w, why = deciding_mode(restricted_matrix(vehicle, motion, box.names, p0, layer))
+        a0 = restricted_matrix(vehicle, motion, box.names, p0, layer)
+        lam, v, w, why = deciding_mode(a0)
         if why is None:
             denominator = np.vdot(w, v)
+            # A central difference of A carries round-off ~eps |A| / h, which the eigenvalue's
+            # condition number kappa amplifies: a derivative below that is no derivative (the
+            # deciding mode does not depend on the parameter) and is reported as 0.
+            kappa = float(np.linalg.norm(w) * np.linalg.norm(v) / abs(denominator))
+            noise = ROUNDOFF_FACTOR * np.finfo(float).eps * float(np.linalg.norm(a0)) * kappa / steps
             for k in range(d):
                 up, down = p0.copy(), p0.copy()
                 up[k] += steps[k]
@@ -113,6 +120,7 @@ def growth_sensitivity(vehicle: Any, motion: Any, box: UncertaintyBox, layer: La
                 da = (restricted_matrix(vehicle, motion, box.names, up, layer)
                       - restricted_matrix(vehicle, motion, box.names, down, layer)) / (2 * steps[k])
                 out[k] = float((np.vdot(w, da @ v) / denominator).real)
+            out[np.abs(out) <= noise] = 0.0
     except ModelError as exc:          # no linearisation there (a fin's kink at u = 0, a point that fails)
         return Sensitivity(out, complex(np.nan), f"no linear model at the nominal point or beside it: {exc}", steps)
     return Sensitivity(out, lam, why, steps)
