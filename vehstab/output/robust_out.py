@@ -36,7 +36,10 @@ def robust_table(doc: dict[str, Any]) -> str:
         for name, value in point["parameters"].items():
             lines.append(f"  {name} = {value:.10g}")
         for loop, m in point["loops"].items():
-            lines.append(f"  {loop} loop: gain margin {_num(m['gain_margin_db'], '.3g')} dB, phase margin "
+            # a stable loop without a gain margin tolerates any gain: its margin is unbounded
+            gain = "inf" if m["gain_margin_db"] is None and m["phase_margin_deg"] is not None else \
+                _num(m["gain_margin_db"], ".3g")
+            lines.append(f"  {loop} loop: gain margin {gain} dB, phase margin "
                          f"{_num(m['phase_margin_deg'], '.4g')} deg, disk margin {_num(m['disk_margin'], '.3g')}")
     search = doc["worst_case"]["search"]
     lines.append(f"  (local search: {search['evaluations']:,} points in {search['rounds']} rounds from the "
