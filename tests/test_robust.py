@@ -179,8 +179,8 @@ def test_a_repeated_deciding_eigenvalue_is_said() -> None:
 
 
 def test_margin_search_finds_a_smaller_margin_that_analyze_confirms() -> None:
-    """The autopilot's rudder loop over a gain box: the search ends at a phase and a gain
-    margin no larger than the samples' smallest, and ``analyze`` of a config carrying those
+    """The autopilot's rudder loop over a gain box: the search ends at a phase, a gain and a
+    disk margin no larger than the samples' smallest, and ``analyze`` of a config carrying those
     gains gives the same margins (its closed_loop block, the independent route)."""
     import math
 
@@ -191,7 +191,7 @@ def test_margin_search_finds_a_smaller_margin_that_analyze_confirms() -> None:
     motion = select_motion(cfg, "cruise-1.0")
     result = robust_analysis(cfg.vehicle, motion, build_box(cfg, motion, specs), CLOSED, 32, seed=1)
     margins = result.worst_margins()["rudder"]
-    for key in ("gain_margin_db", "phase_margin_deg"):
+    for key in ("gain_margin_db", "phase_margin_deg", "disk_margin"):
         found = margins[key]["search"]
         assert found["value"] <= margins[key]["value"] + 1e-12, key
         psi, r = found["parameters"]["control.gains.rudder.psi"], found["parameters"]["control.gains.rudder.r"]
@@ -201,6 +201,8 @@ def test_margin_search_finds_a_smaller_margin_that_analyze_confirms() -> None:
         loop = next(m for m in block["margins"] if m["actuator"] == "rudder")
         if key == "phase_margin_deg":
             assert loop["phase_margin"] == pytest.approx(found["value"], rel=1e-9)
+        elif key == "disk_margin":
+            assert loop["disk_margin"]["alpha"] == pytest.approx(found["value"], rel=1e-9)
         else:
             lower, upper = loop["gain_margin"]["lower"], loop["gain_margin"]["upper"]
             db = min(20 * math.log10(upper) if upper else math.inf, -20 * math.log10(lower) if lower else math.inf)

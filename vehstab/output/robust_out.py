@@ -45,7 +45,8 @@ def robust_table(doc: dict[str, Any]) -> str:
     lines.append(f"  (local search: {search['evaluations']:,} points in {search['rounds']} rounds from the "
                  f"{search['starts']} worst samples)")
     for loop, m in doc["worst_margins"].items():
-        for key, what, unit in (("gain_margin_db", "gain margin", "dB"), ("phase_margin_deg", "phase margin", "deg")):
+        for key, what, unit in (("gain_margin_db", "gain margin", "dB"), ("phase_margin_deg", "phase margin", "deg"),
+                                ("disk_margin", "disk margin", "(alpha)")):
             entry = m[key]
             if entry["value"] is None:
                 lines.append(f"smallest {what} of the {loop} loop: none in any sample (the loop has no such margin)")

@@ -35,7 +35,7 @@ from vehstab.sweep.grid import apply_parameters
 Array = NDArray[np.float64]
 CONFIDENCE = 0.95
 STABLE = {Verdict.ASYMPTOTICALLY_STABLE, Verdict.LYAPUNOV_STABLE, Verdict.SPECTRALLY_STABLE}
-MARGIN_KINDS = ("gain_margin_lower", "gain_margin_upper", "phase_margin")
+MARGIN_KINDS = ("gain_margin_lower", "gain_margin_upper", "phase_margin", "disk_margin")
 
 
 def proportion_interval(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
@@ -99,9 +99,11 @@ def gain_margin_db(lower: Array, upper: Array) -> Array:
 
 
 def margin_values(columns: dict[str, Array], name: str) -> dict[str, Array]:
-    """Loop ``name``'s smaller gain margin (dB) and its phase margin (deg) from margin columns."""
+    """Loop ``name``'s smaller gain margin (dB), its phase margin (deg) and its balanced disk
+    margin alpha from margin columns."""
     return {"gain_margin_db": gain_margin_db(columns[f"{name}_gain_margin_lower"], columns[f"{name}_gain_margin_upper"]),
-            "phase_margin_deg": np.asarray(columns[f"{name}_phase_margin"], dtype=float)}
+            "phase_margin_deg": np.asarray(columns[f"{name}_phase_margin"], dtype=float),
+            "disk_margin": np.asarray(columns[f"{name}_disk_margin"], dtype=float)}
 
 
 def search_margins(vehicle: Any, motion: Any, box: UncertaintyBox, layer: Layer, tol: Tolerances,
@@ -241,7 +243,7 @@ class RobustResult:
                 "Evidence, not a proof.")
 
     def worst_margins(self) -> dict[str, dict[str, Any]]:
-        """Per loop: the smallest gain margin (dB) and phase margin (deg) over the samples,
+        """Per loop: the smallest gain margin (dB), phase margin (deg) and disk margin over the samples,
         and where the search from the smallest ones ended, re-analysed."""
         out: dict[str, dict[str, Any]] = {}
         for name in self.loops:
