@@ -112,12 +112,12 @@ def test_cli_step_in_degrees_runs_the_same_step_as_the_api_in_radians() -> None:
     import vehstab
 
     res = invoke("simulate", str(CONFIGS / "remus100_autopilot.yaml"), "-e", "cruise-1.0", "--step", "psi=10",
-                 "--duration", "60", "-f", "json")
+                 "--duration", "20", "-f", "json")
     assert res.exit_code == 0, res.output
     cli_step = json.loads(res.stdout)["runs"][0]["closed_loop"]["steps"][0]
-    api = vehstab.simulate(CONFIGS / "remus100_autopilot.yaml", "cruise-1.0", duration=60,
+    api = vehstab.simulate(CONFIGS / "remus100_autopilot.yaml", "cruise-1.0", duration=20,
                            steps={"psi": np.radians(10)}).to_dict()["closed_loop"]["steps"][0]
-    text = vehstab.simulate(CONFIGS / "remus100_autopilot.yaml", "cruise-1.0", duration=60,
+    text = vehstab.simulate(CONFIGS / "remus100_autopilot.yaml", "cruise-1.0", duration=20,
                             steps={"psi": "10deg"}).to_dict()["closed_loop"]["steps"][0]
     assert cli_step["step"] == pytest.approx(10.0, rel=1e-12)
     assert cli_step["overshoot_percent"] == pytest.approx(api["overshoot_percent"], rel=1e-9)

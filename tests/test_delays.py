@@ -170,7 +170,7 @@ def hand_margins(loop: int, motion: str, delays, bandwidth: float | None = None)
     def hand_loop(w, loop, motion, delays):
         return globals()["hand_loop"](w, loop, motion, delays, bandwidth)
 
-    grid = np.logspace(-3, 3, 60_001)
+    grid = np.logspace(-3, 3, 20_001)      # 0.005 rad/s apart at the roll mode (7.6 rad/s, width 0.04)
     el = hand_loop(grid, loop, motion, delays)
     mag = np.log(np.abs(el))
     cross = np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))
@@ -341,7 +341,7 @@ def test_the_delayed_simulation_grows_at_the_delay_equations_rate() -> None:
     vehicle = with_delays(0.1, 0.0)
     sigma = float(layer_of(vehicle).growth_rate[0])
     assert sigma > 0.3
-    run = simulate(vehicle, MOTIONS["cruise-1.5"])
+    run = simulate(vehicle, MOTIONS["cruise-1.5"], duration=30.0)      # 12 e-foldings
     assert run.fitted_growth_rate == pytest.approx(sigma, rel=0.05) and run.consistent
     assert any("method of steps" in n for n in run.notes)
 
