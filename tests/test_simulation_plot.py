@@ -58,7 +58,7 @@ def test_the_long_heading_step_panel_shows_the_rudder_swing(tmp_path: Path) -> N
     from vehstab.output.simulation_plot import simulation_figure
     from vehstab.simulation import AMPLIFICATION_BOUND
 
-    run = vehstab.simulate(CONFIGS / "remus100_autopilot.yaml", "cruise-0.5", duration=150, steps={"psi": "10deg"})
+    run = vehstab.simulate(CONFIGS / "remus100_autopilot.yaml", "cruise-0.5", duration=100, steps={"psi": "10deg"})
     fig = simulation_figure([run], "REMUS", AMPLIFICATION_BOUND)
     try:
         ax = fig.axes[1]
