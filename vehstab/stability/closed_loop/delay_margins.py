@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.stability.closed_loop.margins import LoopMargins
+from vehstab.stability.closed_loop.margins import LoopMargins, assemble
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
@@ -208,17 +208,7 @@ def delayed_loop_margins(a_open: Array, a_closed: Array, b: Array, c: Array, del
         crossovers[p, :k], phase_margins[p, :k] = r["crossovers"], r["phase_margins"]
         gain[p], gain_w[p], peak[p] = r["gain"], r["gain_w"], r["peak"]
         has_loop[p] = np.linalg.norm(b[p][:, j]) * np.linalg.norm(c[p][j]) > 0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        smallest = np.argmin(np.where(np.isfinite(phase_margins), np.abs(phase_margins), np.inf), axis=1) \
-            if width else np.zeros(n, int)
-        phase_margin = phase_margins[np.arange(n), smallest] if width else np.full(n, np.nan)
-        delays_left = np.where(phase_margins > 0, np.radians(phase_margins) / crossovers, np.inf)
-        delay = delays_left.min(axis=1, initial=np.inf)
-        delay = np.where(np.isfinite(delay), delay, np.nan)
+    with np.errstate(divide="ignore"):
         alpha = 1.0 / peak
-        half = alpha / 2
-        disk_gain = np.stack([(1 - half) / (1 + half), np.where(alpha < 2, (1 + half) / (1 - half), np.inf)], axis=1)
-        disk_gain[~np.isfinite(alpha)] = np.nan
-        disk_phase = np.degrees(2 * np.arctan(half))
-    return LoopMargins(gain[:, 0], gain[:, 1], gain_w, crossovers, phase_margins, phase_margin, delay, alpha,
-                       disk_gain, disk_phase, stable.copy(), has_loop, np.zeros(n, bool), stable.copy())
+    return assemble(gain, gain_w, crossovers, phase_margins, alpha, stable.copy(), has_loop, np.zeros(n, bool),
+                    stable.copy())

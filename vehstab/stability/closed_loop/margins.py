@@ -827,6 +827,20 @@ def _assemble(n: int, results: list[tuple], max_factor: float, stable, has_loop,
             gain[idx, col] = np.where(found, factor[rows, j], np.nan)
             gain_w[idx, col] = np.where(found, w_p[rows, j], np.nan)
         peak[idx] = best
+    with np.errstate(divide="ignore"):
+        alpha = 1.0 / np.sqrt(peak)
+    return assemble(gain, gain_w, crossovers, phase_margins, alpha, stable, has_loop, modal, np.zeros(n, bool))
+
+
+def assemble(gain: Array, gain_w: Array, crossovers: Array, phase_margins: Array, alpha: Array,
+             stable: NDArray[np.bool_], has_loop: NDArray[np.bool_], modal: NDArray[np.bool_],
+             grid: NDArray[np.bool_]) -> LoopMargins:
+    """``LoopMargins`` from each point's gain margins ``gain`` (N, 2) at ``gain_w``, its
+    crossovers (N, K) with their phase margins, and its disk margin ``alpha`` (N,): the phase
+    margin (smallest in magnitude), the delay margin (min PM / w over the positive ones) and
+    the disk's gain interval and phase (the class docstring), for the exact kernel and the
+    delayed loops' frequency grid alike."""
+    n, width = len(alpha), crossovers.shape[1]
     with np.errstate(invalid="ignore", divide="ignore"):
         smallest = np.argmin(np.where(np.isfinite(phase_margins), np.abs(phase_margins), np.inf), axis=1) \
             if width else np.zeros(n, int)
@@ -834,10 +848,9 @@ def _assemble(n: int, results: list[tuple], max_factor: float, stable, has_loop,
         delays = np.where(phase_margins > 0, np.radians(phase_margins) / crossovers, np.inf)
         delay = delays.min(axis=1, initial=np.inf)
         delay = np.where(np.isfinite(delay), delay, np.nan)
-        alpha = 1.0 / np.sqrt(peak)
         half = alpha / 2
         disk_gain = np.stack([(1 - half) / (1 + half), np.where(alpha < 2, (1 + half) / (1 - half), np.inf)], axis=1)
         disk_gain[~np.isfinite(alpha)] = np.nan
         disk_phase = np.degrees(2 * np.arctan(half))
     return LoopMargins(gain[:, 0], gain[:, 1], gain_w, crossovers, phase_margins, phase_margin, delay, alpha,
-                       disk_gain, disk_phase, stable, has_loop, modal, np.zeros(n, bool))
+                       disk_gain, disk_phase, stable, has_loop, modal, grid)
