@@ -73,3 +73,33 @@ def test_a_fin_limit_reads_back_to_the_same_radians(limit: float) -> None:
 def test_a_batched_vehicle_is_refused() -> None:
     with pytest.raises(vehstab.ModelError, match="batched vehicle"):
         vehstab.Vehicle(semiaxes=np.array([[0.8, 0.1, 0.1], [0.9, 0.1, 0.1]])).to_yaml()
+
+
+def test_delays_rate_limits_schedules_and_requirements_round_trip() -> None:
+    """The keys of the real-loop issues (a servo's rate limit, a command delay, a gain
+    schedule and requirements) are written back and read to an equal vehicle, whose
+    analysis (scheduled gains at 1.25 m/s, delayed verdict, requirement rows) is the same."""
+    text = (CONFIGS / "remus100_autopilot.yaml").read_text()
+    old_gains = text[text.index("  gains:"):]
+    old_gains = old_gains[:old_gains.index("\n", old_gains.index("stern:")) + 1]
+    assert "{name: rudder, fin: rudder, limit: 30}" in text
+    text = text.replace("{name: rudder, fin: rudder, limit: 30}",
+                        "{name: rudder, fin: rudder, limit: 30, delay: 0.05, servo: {bandwidth: 10}, rate_limit: 40}")
+    text = text.replace(old_gains, """  schedule:
+    speed: [1.0, 1.5]
+    gains:
+      rudder: {psi: [0.8, 0.6], r: [4, 3], int_psi: [0.04, 0.03]}
+      stern: {theta: [5, 4], q: [2, 2], w: [5, 5], z: [-0.5, -0.5], int_z: [-0.005, -0.005]}
+  requirements: {all: {phase_margin_deg: 30}, rudder: {delay_margin_s: 0.05}}
+""")
+    cfg = parse_config(text, "loops.yaml")
+    again = parse_config(cfg.to_yaml())
+    assert again.vehicle == cfg.vehicle
+    rudder = again.vehicle.control.actuators[0]
+    assert rudder.delay == 0.05 and rudder.rate_limit == pytest.approx(math.radians(40), rel=1e-12)
+    motion = next(m for m in cfg.motions if m.name == "cruise-1.0")
+    import dataclasses
+
+    at = dataclasses.replace(motion, name="cruise-1.25", speed=1.25)
+    first, second = (vehstab.analyze(c.vehicle, [at])[0].closed_loop for c in (cfg, again))
+    assert first == second and first["requirements"] and first["delay"]["decided_by"]
