@@ -346,13 +346,25 @@ def test_the_delayed_simulation_grows_at_the_delay_equations_rate() -> None:
     assert any("method of steps" in n for n in run.notes)
 
 
-def test_simulate_refuses_a_step_with_delayed_commands(tmp_path: Path) -> None:
-    text = (ROOT / "configs" / "remus100_autopilot.yaml").read_text()
-    path = tmp_path / "delayed.yaml"
-    path.write_text(text.replace("{name: rudder, fin: rudder, limit: 30}",
-                                 "{name: rudder, fin: rudder, limit: 30, delay: 0.05}"))
-    res = invoke("simulate", str(path), "-e", "cruise-1.0", "--step", "psi=10deg")
-    assert res.exit_code == 2 and "does not model command delays" in res.stderr
+@pytest.mark.slow
+def test_a_step_reaches_a_delayed_rudder_its_delay_later() -> None:
+    """A 10 deg heading step with 0.05 s on the rudder command: nothing turns the vehicle
+    until the step arrives (yaw rate exactly 0 for t < T, the state at rest on the motion),
+    then it turns; and as T -> 0 the response tends to the undelayed one (T = 0.01 s over the
+    first 3 s: within twice the delay's own shift, T max |r_dot|)."""
+    from vehstab.simulation import simulate
+
+    def run(delay: float, duration: float):
+        return simulate(with_delays(delay, 0.0), MOTIONS["cruise-1.0"], steps={"psi": np.radians(10)},
+                        duration=duration)
+    delayed, tiny, free = run(0.05, 1.0), run(0.01, 3.0), run(0.0, 3.0)
+    t, r = delayed.trajectory.time, delayed.trajectory.velocity[:, 5]
+    assert np.all(r[t < 0.05] == 0.0) and abs(r[np.argmin(np.abs(t - 0.1))]) > 1e-3
+    assert "method of steps" in delayed.trajectory.integrator
+    time, rate = free.trajectory.time, free.trajectory.velocity[:, 5]
+    shift = 0.01 * np.max(np.abs(np.gradient(rate, time)))
+    at = np.interp(time, tiny.trajectory.time, tiny.trajectory.velocity[:, 5])
+    assert np.max(np.abs(at - rate)) <= 2 * shift and shift < 0.1 * np.abs(rate).max()
 
 
 def test_the_rate_limit_clips_the_servo_rate_and_only_in_simulate() -> None:

@@ -206,11 +206,6 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
     ``steps``, and compare with the closed-loop verdict (module docstring).  ``batch`` is the
     motion's ``perturbed.classified_point``; the other parameters as ``simulation.simulate``
     (``steps`` checked by ``check_steps``)."""
-    delayed = [f"control.actuators[{k}].delay = {float(a.delay):g} s" for k, a in enumerate(vehicle.control.actuators)
-               if a.delayed]
-    if delayed and steps:
-        raise ModelError(f"simulate --step does not model command delays yet ({', '.join(delayed)}); the run from "
-                         "a perturbation (without --step) does; set delay: 0 to step the loop without it")
     loop = motion_loop(vehicle, motion, batch)
     steps = check_steps(vehicle.control, steps, loop.mp)
     closed = loop_of(vehicle, loop, steps)
@@ -296,7 +291,7 @@ def _forced_run(motion: object, loop: Loop, field: Callable[[Array], Array], per
                       thrust=thrust), notes
 
 
-def _delayed_integrator(closed: ClosedLoop, loop: Loop) -> Callable[..., Any] | None:
+def _delayed_integrator(closed: ClosedLoop, loop: Loop, before: Array | None = None) -> Callable[..., Any] | None:
     """``integrate``'s stand-in for a loop with delayed commands (``simulation.delayed``), None
     without delays.  The verdict it is compared with is the delay equation's (its rightmost
     roots are the layer's spectrum), so the fitted rate checks the delayed linear loop."""
@@ -306,7 +301,8 @@ def _delayed_integrator(closed: ClosedLoop, loop: Loop) -> Callable[..., Any] | 
     from vehstab.simulation.delayed import integrate_delayed
 
     def run(mp, x0, x_e, scales, duration, n_samples, stop, _forcing, _field, _eigenvalues, rtol):
-        return integrate_delayed(mp, closed, loop.n, delays, x0, x_e, scales, duration, n_samples, stop, rtol)
+        return integrate_delayed(mp, closed, loop.n, delays, x0, x_e, scales, duration, n_samples, stop, rtol,
+                                 before)
     return run
 
 
@@ -345,7 +341,12 @@ def _step_run(vehicle: Vehicle, motion: object, batch: BatchAnalysis, loop: Loop
     if duration is None:
         duration, why = step_duration(target, verdict, eig, sigma, zero_tol, tau, d0 / reference)
         notes.append(f"duration {duration:.4g} s: {why}")
-    run = perturbed_run(loop.mp, x0, x_target, loop.scales, duration, eig, verdict == "unstable", field=field)
+    # A delayed actuator receives the step T late: until then, the command the law gave
+    # before the step (its own, at the start, without the new set-point).
+    unstepped = loop_of(vehicle, loop, {})
+    before = unstepped.law(unstepped.values(x0[:loop.n], x0[loop.n:]))
+    run = perturbed_run(loop.mp, x0, x_target, loop.scales, duration, eig, verdict == "unstable", field=field,
+                        integrator=_delayed_integrator(closed, loop, before))
     _stopped(run, notes)
     traj = run.trajectory
     values = closed.values(traj.state[:, :loop.n], traj.state[:, loop.n:])

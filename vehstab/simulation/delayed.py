@@ -5,7 +5,8 @@ the smallest delay, on each interval [t_i, t_i + T_min] every delayed command re
 state at times already integrated, so the delay-differential equation is an ordinary one
 there: ``solve_ivp`` (DOP853, the run's tolerances) integrates it interval by interval,
 and the history x(s), s < t, is read from the intervals' dense output (exact to the
-integrator's own accuracy; before t = 0 the history is the start, x(s) = x(0)).  The run's
+integrator's own accuracy; before t = 0 the history is the start, x(s) = x(0), and for a
+set-point step the commands sent before it are the law's without the step).  The run's
 samples, its early stop and its trajectory are as ``integration.integrate``'s.
 """
 
@@ -46,12 +47,17 @@ class History:
         return self.pieces[max(k, 0)](s)
 
 
-def delayed_field(closed: ClosedLoop, n: int, delays: dict[int, float],
-                  history: History) -> Callable[[float, Array], Array]:
-    """x_dot(t, x) with each delayed actuator's command its law's at t - T (from ``history``)."""
+def delayed_field(closed: ClosedLoop, n: int, delays: dict[int, float], history: History,
+                  before: Array | None = None) -> Callable[[float, Array], Array]:
+    """x_dot(t, x) with each delayed actuator's command its law's at t - T (from ``history``);
+    ``before``: the commands sent before t = 0, where they differ from the law's at the start
+    (a set-point step at t = 0 reaches a delayed actuator T later)."""
     def field(t: float, x: Array) -> Array:
         commands = {}
         for j, delay in delays.items():
+            if before is not None and t - delay < 0:
+                commands[j] = before[j]
+                continue
             past = history(t - delay)
             commands[j] = closed.law(closed.values(past[:n], past[n:]))[..., j]
         mu_dot, extra_dot, _ = closed.rates(x[:n], x[n:], commands)
@@ -61,13 +67,14 @@ def delayed_field(closed: ClosedLoop, n: int, delays: dict[int, float],
 
 def integrate_delayed(mp: MassProperties, closed: ClosedLoop, n: int, delays: dict[int, float], x0: Array,
                       x_e: Array, scales: Array, duration: float, n_samples: int, stop_deviation: float,
-                      rtol: float = RTOL) -> Trajectory:
+                      rtol: float = RTOL, before: Array | None = None) -> Trajectory:
     """The run of ``integration.integrate`` for the closed loop with ``delays`` (actuator
-    index -> T > 0, s), by the method of steps (module docstring)."""
+    index -> T > 0, s), by the method of steps (module docstring); ``before`` as
+    ``delayed_field``'s."""
     from scipy.integrate import solve_ivp
 
     history = History(x0)
-    rhs = delayed_field(closed, n, delays, history)
+    rhs = delayed_field(closed, n, delays, history, before)
     step = min(delays.values())
 
     def escaped(_t: float, y: Array) -> float:
@@ -86,8 +93,9 @@ def integrate_delayed(mp: MassProperties, closed: ClosedLoop, n: int, delays: di
         if sol.status < 0:
             raise NumericalError(f"integration failed at t = {t:.6g} s: {sol.message}")
         history.add(t, sol.sol)
-        times.append(sol.t)
-        states.append(sol.y.T)
+        if len(sol.t):                    # an interval shorter than the sampling holds no sample
+            times.append(sol.t)
+            states.append(np.asarray(sol.y).T)
         if sol.status == 1 and sol.t_events[0].size:
             times.append(sol.t_events[0][:1])
             states.append(sol.y_events[0][:1])
