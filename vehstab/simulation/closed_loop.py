@@ -47,7 +47,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.errors import ModelError, NumericalError
+from vehstab.errors import NumericalError
 from vehstab.physics import dynamics
 from vehstab.physics.control import INTEGRAL_PREFIX, Control
 from vehstab.physics.feedback import (ClosedLoop, Setpoint, shaping_energy, shaping_torque,

@@ -450,6 +450,17 @@ def _gain(name: str) -> Parameter | None:
                          actuator=actuator, signal=signal)
 
 
+def _actuator_missing(cfg: VehicleConfig, index: int, what: str) -> str | None:
+    """Why actuator number ``index`` of ``cfg`` cannot carry ``what`` (no controller, no
+    such actuator), or None."""
+    control = cfg.vehicle.control
+    if control is None:
+        return _NO_CONTROL.format(what=what)
+    if index >= len(control.actuators):
+        return f"the config has {len(control.actuators)} actuator(s), numbered from 0; there is no actuator {index}"
+    return None
+
+
 SERVO_PATTERN = re.compile(r"control\.actuators\.(\d+)\.servo\.(\w+)$")
 SERVO_FIELDS = {"bandwidth": ("servo bandwidth W", "rad/s"), "damping": ("servo damping ratio Z", "1")}
 SERVO_BOUNDS = {"bandwidth": (0.0, 1e9), "damping": (0.0, 1e6)}      # > 0; far beyond any servo, short of overflow
@@ -486,13 +497,10 @@ def _servo(name: str) -> Parameter | None:
     label, unit = SERVO_FIELDS[attribute]
 
     def needs(cfg: VehicleConfig, motion: object) -> str | None:
-        control = cfg.vehicle.control
-        if control is None:
-            return _NO_CONTROL.format(what="servos")
-        if index >= len(control.actuators):
-            return (f"the config has {len(control.actuators)} actuator(s), numbered from 0; there is no actuator "
-                    f"{index}")
-        act = control.actuators[index]
+        missing = _actuator_missing(cfg, index, "servos")
+        if missing is not None:
+            return missing
+        act = cfg.vehicle.control.actuators[index]
         if act.servo is None:
             return (f"actuator {index} ({act.name}) has no servo; give it servo: {{bandwidth: W}} in the config to "
                     f"sweep its {attribute}")
@@ -535,13 +543,7 @@ def _delay(name: str) -> Parameter | None:
     index = int(match.group(1))
 
     def needs(cfg: VehicleConfig, motion: object) -> str | None:
-        control = cfg.vehicle.control
-        if control is None:
-            return _NO_CONTROL.format(what="delays")
-        if index >= len(control.actuators):
-            return (f"the config has {len(control.actuators)} actuator(s), numbered from 0; there is no actuator "
-                    f"{index}")
-        return None
+        return _actuator_missing(cfg, index, "delays")
     return DelayParameter(name, f"actuator {index} command delay T", "s", "vehicle", "control", nonnegative=True,
                           bounds=DELAY_BOUNDS, needs=needs, index=index)
 
