@@ -106,6 +106,7 @@ def test_cli_step_bare_angle_is_degrees() -> None:
     assert parse_steps(["psi=0.17rad"]) == {"psi": 0.17}
 
 
+@pytest.mark.slow
 def test_cli_step_in_degrees_runs_the_same_step_as_the_api_in_radians() -> None:
     import json
 

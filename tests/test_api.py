@@ -340,6 +340,7 @@ def test_sweep_grid_equals_the_clis_rows(config: str, equilibrium: str, axes: di
         assert (row["error"] is None) == (flat["error_code"][i] == -1)
 
 
+@pytest.mark.slow
 def test_sweep_grid_takes_every_kind_of_config() -> None:
     pytest.importorskip("xarray")
     path = ROOT / "configs" / "triaxial_intermediate.yaml"

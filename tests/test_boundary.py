@@ -117,6 +117,7 @@ def test_theorem3_spin_and_speed_thresholds() -> None:
         assert rel(t0.value, 1.0) < RTOL, k
 
 
+@pytest.mark.slow
 def test_critical_cg_offset_traced_over_speed() -> None:
     """The boundary curve of the paper's figures: critical l as a function of speed."""
     base = Vehicle(semiaxes=(1.0, 0.5, 0.3), cg_offset=0.05)
@@ -403,6 +404,7 @@ def test_a_fin_area_threshold_is_a_divergence_of_sway() -> None:
     assert [m["label"] for m in t["colliding_modes"]] == ["sway"] and t["collision_frequency"] == 0.0
 
 
+@pytest.mark.slow
 def test_a_tolerance_band_at_a_degenerate_end_is_not_a_threshold() -> None:
     """Used to: --solve speed on the autopilot reported first 1.2e-7 m/s (inconclusive ->
     unstable), where the closed loop's growth rate, 0 at U = 0 (no fin force without flow),

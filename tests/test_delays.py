@@ -195,6 +195,7 @@ def hand_margins(loop: int, motion: str, delays, bandwidth: float | None = None)
 
 
 @pytest.mark.parametrize("motion, bandwidth", [("cruise-1.0", None), ("cruise-1.5", None), ("cruise-1.0", 10.0)])
+@pytest.mark.slow
 def test_margins_with_delays_match_the_loop_built_by_hand(motion: str, bandwidth: float | None) -> None:
     """With a 10 rad/s servo at cruise-1.0 the rudder loop crosses |L| = 1 three times, two of
     them 0.05 rad/s apart beside the roll mode (7.583, 7.631 rad/s): the grid must see them."""
@@ -282,6 +283,7 @@ def test_the_delay_reads_back_and_sweeps() -> None:
     assert param.unit == "s" and param.nonnegative and not param.positive
 
 
+@pytest.mark.slow
 def test_a_delay_sweep_is_the_points_one_at_a_time() -> None:
     values = [0.0, 0.05, 0.09, 0.1]
     ds = vehstab.sweep_grid(CFG, "cruise-1.5", **{"control.actuators.0.delay": values})
@@ -367,6 +369,7 @@ def test_a_step_reaches_a_delayed_rudder_its_delay_later() -> None:
     assert np.max(np.abs(at - rate)) <= 2 * shift and shift < 0.1 * np.abs(rate).max()
 
 
+@pytest.mark.slow
 def test_the_rate_limit_clips_the_servo_rate_and_only_in_simulate() -> None:
     """A 5 deg/s rate limit on a 10 rad/s rudder servo: the servo's rate along the run (by
     finite differences of its state) never exceeds it, the run says it was active, and the

@@ -194,6 +194,7 @@ def _reference_spectrum(mp_math, vehicle, l: float) -> list:
 
 
 @pytest.mark.parametrize("area", sorted(EDGE_GROWTH), ids=["unstable", "stable"])
+@pytest.mark.slow
 def test_reference_values_against_mpmath(area: float) -> None:
     """EDGE_GROWTH recomputed in mpmath at 50 digits, and the package's whole spectrum
     against it at the reference points."""

@@ -430,6 +430,7 @@ def test_output_under_a_regular_file_is_refused_before_work(tmp_path: Path) -> N
     assert time.perf_counter() - t0 < 20
 
 
+@pytest.mark.slow
 def test_unwritable_system_directory_is_refused_before_work(tmp_path: Path) -> None:
     """/sys refuses new files even to root (EACCES): netCDF and --plot used to fail only after
     the whole sweep, with an internal error naming the temporary file."""

@@ -288,6 +288,7 @@ ZIEGLER = Vehicle(semiaxes=[0.18, 0.18, 0.32], cg_offset=0.019,
                   hydrodynamics=model({"Y_v": -7.8, "Z_w": -1.2, "N_r": -1.0}))
 
 
+@pytest.mark.slow
 def test_damping_and_thrust_destabilise_a_certified_rise_checked_by_simulation() -> None:
     """Rising along b3, bottom-heavy: the ideal fluid certifies it (Theorem 3, eq. (46)).
     Sway, heave and yaw damping plus the body-fixed thrust that holds the rise make it

@@ -161,6 +161,7 @@ def test_unstable_closed_loop_is_refused(tmp_path: Path) -> None:
     assert "not asymptotically stable" in res.stderr
 
 
+@pytest.mark.slow
 def test_plot_is_written(tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
     out = tmp_path / "loops.png"
@@ -193,6 +194,7 @@ def test_disk_geometry_is_the_level_set_of_S(alpha: float) -> None:
         assert level(-1e6) >= 1 / alpha and level(0.0) >= 1 / alpha and level(centre) < 1 / alpha
 
 
+@pytest.mark.slow
 def test_a_delayed_loop_is_L_times_its_delay_and_its_marks_sit_on_it(tmp_path: Path) -> None:
     """Only the rudder delayed (0.05 s): with the stern loop closed without delay the rudder's
     broken loop is exactly e^(-jwT) L(jw) of the delay-free loop (built here from linearize's

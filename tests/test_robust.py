@@ -41,6 +41,7 @@ def test_sample_count_is_a_power_of_two() -> None:
     assert [sample_count(n) for n in (2, 3, 1000, 1024, 1025)] == [2, 4, 1024, 1024, 2048]
 
 
+@pytest.mark.slow
 def test_samples_do_not_depend_on_the_chunks() -> None:
     cfg, motion = _finned()
     box = build_box(cfg, motion, ["hydrodynamics.fins.0.area=±25%", "hydrodynamics.fins.0.lift_slope=N(3.12,0.3)"])
@@ -68,6 +69,7 @@ def test_scattered_points_are_grid_points() -> None:
         assert np.array_equal(a.columns[name], b.columns[name], equal_nan=True), name
 
 
+@pytest.mark.slow
 def test_probability_agrees_with_a_dense_grid() -> None:
     """P(unstable) from 1,024 samples of a uniform box contains the dense grid's fraction."""
     cfg, motion = _finned()
@@ -94,6 +96,7 @@ def _with_values(text: str, values: dict[str, float]) -> str:
     return head + "  fins:" + rudder + "    - name: elevator" + rest
 
 
+@pytest.mark.slow
 def test_small_unstable_corner_is_found_by_the_search_and_reanalyses() -> None:
     """A 0.02 m^2 rudder (docs/fins.md) is stable; the box's unstable region is the corner of
     small area and lift slope (area x slope below the critical product), a tiny share of
@@ -178,6 +181,7 @@ def test_a_repeated_deciding_eigenvalue_is_said() -> None:
     assert why is None and lam.imag > 0 and lam.real == pytest.approx(-0.1)
 
 
+@pytest.mark.slow
 def test_margin_search_finds_a_smaller_margin_that_analyze_confirms() -> None:
     """The autopilot's rudder loop over a gain box: the search ends at a phase, a gain and a
     disk margin no larger than the samples' smallest, and ``analyze`` of a config carrying those

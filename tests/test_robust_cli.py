@@ -50,6 +50,7 @@ def test_config_uncertainty_errors_are_positioned(tmp_path: Path) -> None:
     assert "uncertainty.hydrodynamics.fins.0.lift_slope: LOW must be < HIGH (got 4:3)" in result.output
 
 
+@pytest.mark.slow
 def test_config_uncertainty_runs_and_the_option_overrides_it(tmp_path: Path) -> None:
     path = tmp_path / "u.yaml"
     path.write_text(Path(FINNED).read_text() + "uncertainty:\n  hydrodynamics.fins.0.area: 0.0125:0.0135\n")
@@ -86,6 +87,7 @@ def test_json_and_fail_on() -> None:
     assert "robustly stable" not in good.output
 
 
+@pytest.mark.slow
 def test_rounding_is_said_and_the_seed_fixes_the_answer() -> None:
     args = [FINNED, "-e", "cruise-1.0", "-u", "hydrodynamics.fins.0.area=±25%", "-n", "20", "-q", "--seed", "5"]
     a, b = run(*args), run(*args, "--chunk-size", "3")
@@ -103,6 +105,7 @@ def test_dask_engine_gives_the_same_answer() -> None:
     assert a.output == b.output
 
 
+@pytest.mark.slow
 def test_plot_is_written(tmp_path: Path) -> None:
     out = tmp_path / "r.png"
     result = run(FINNED, "-e", "cruise-1.0", "-u", "hydrodynamics.fins.0.area=±25%", "-n", "16", "-q", "--plot", str(out))

@@ -273,6 +273,7 @@ def test_the_stern_servo_bandwidth_below_which_the_loop_is_lost() -> None:
         assert np.sign(layer_of(with_servos(Servo(10.0), Servo(w))).growth_rate[0]) == sign
 
 
+@pytest.mark.slow
 def test_a_bandwidth_sweep_is_the_points_one_at_a_time() -> None:
     cfg = dataclasses.replace(CFG, vehicle=with_servos(Servo(10.0), Servo(10.0)))
     ds = vehstab.sweep_grid(cfg, "cruise-1.0", **{"control.actuators.0.servo.bandwidth": [3.0, 10.0, 30.0]})

@@ -318,6 +318,7 @@ def config_path(tmp_path):
     return str(path)
 
 
+@pytest.mark.slow
 def test_cli_json(config_path: str) -> None:
     result = CliRunner().invoke(app, ["simulate", config_path, "--format", "json", "--duration", "2",
                                       "--off-level-set", "--seed", "3"])

@@ -60,6 +60,7 @@ def test_velocities_are_the_momenta_through_the_mass_matrices(step_rows) -> None
         np.testing.assert_allclose(got, omega_v, rtol=1e-10, atol=1e-14)
 
 
+@pytest.mark.slow
 def test_the_first_command_is_the_gain_times_the_step(step_rows) -> None:
     """At t = 0 the heading error is the whole step, so the rudder is asked K_psi x 10 deg
     (K_psi = 0.8 rad/rad in the config), in rad, and psi's target is the step."""
@@ -70,6 +71,7 @@ def test_the_first_command_is_the_gain_times_the_step(step_rows) -> None:
     assert float(first["u"]) == pytest.approx(1.0, rel=1e-12)               # the cruise's surge speed
 
 
+@pytest.mark.slow
 def test_netcdf_has_a_group_per_run_with_units(tmp_path: Path) -> None:
     xr = pytest.importorskip("xarray")
     path = tmp_path / "runs.nc"
@@ -89,6 +91,7 @@ def test_a_bad_output_is_refused_before_any_run(tmp_path: Path, name: str, says:
     assert res.exit_code == 2 and says in res.output, res.output
 
 
+@pytest.mark.slow
 def test_the_peak_deviation_of_each_signal_is_the_series_own(step_rows, tmp_path: Path) -> None:
     """Used to: only 'max amplification' of a scaled norm (13 for a well-behaved 10 deg
     heading step).  Now each signal's largest |x(t) - x_e|, in SI in the JSON, the same as

@@ -60,6 +60,7 @@ def test_a_vehicle_built_in_python_round_trips_in_the_configs_units() -> None:
 
 @settings(max_examples=200, deadline=None)
 @given(limit=st.floats(min_value=1e-6, max_value=math.pi / 2))
+@pytest.mark.slow
 def test_a_fin_limit_reads_back_to_the_same_radians(limit: float) -> None:
     from vehstab.config import parse_config as parse
 
