@@ -28,9 +28,10 @@ from scipy.optimize import brentq, minimize_scalar
 from scipy.special import lambertw
 
 import vehstab
-from tests.test_reliability import assert_refused, invoke
+from tests.test_reliability import invoke
+from tests.test_servos import FINS, assert_refused_at, assert_validate_refuses
 from vehstab.config import load_config, parse_config
-from vehstab.errors import ConfigError, ModelError
+from vehstab.errors import ModelError
 from vehstab.physics.control import Actuator, Servo
 from vehstab.pipeline.analysis import classify
 from vehstab.stability.closed_loop.delayed import rightmost_roots
@@ -224,9 +225,7 @@ def test_margins_with_delays_match_the_loop_built_by_hand(motion: str, bandwidth
 
 # --------------------------------------------------------------------------- config and API
 
-FINS = ("semiaxes: [0.8, 0.095, 0.095]\nhydrodynamics:\n  fins:\n"
-        "    - {name: rudder, plane: vertical, area: 0.0133, x: -0.6827, lift_slope: 3.12}\n"
-        "control:\n  actuators:\n")                                       # the actuator on line 7
+# FINS (from test_servos): a finned vehicle whose actuator is on line 7
 
 BAD = [
     ("delay-negative", "    - {name: r, fin: rudder, delay: -0.1}\n", (7, 37), "control.actuators[0].delay",
@@ -244,19 +243,11 @@ BAD = [
 
 @pytest.mark.parametrize("case_id, line, position, key, needles", BAD, ids=[c[0] for c in BAD])
 def test_bad_delay_is_refused_at_its_key(case_id, line, position, key, needles) -> None:
-    with pytest.raises(ConfigError) as info:
-        parse_config(FINS + line, "v.yaml")
-    err = info.value
-    assert (err.key_path, (err.line, err.column)) == (key, position), str(err)
-    for needle in needles:
-        assert needle in err.message, (needle, err.message)
+    assert_refused_at(line, position, key, needles)
 
 
 def test_bad_delay_exits_2_with_a_positioned_message(tmp_path: Path) -> None:
-    _, line, (row, column), key, needles = BAD[0]
-    path = tmp_path / "vehicle.yaml"
-    path.write_text(FINS + line, encoding="utf-8")
-    assert_refused(invoke("validate", str(path)), f"{path}:{row}:{column}", key, needles)
+    assert_validate_refuses(tmp_path, BAD[0])
 
 
 def test_the_python_api_checks_a_delay_in_the_same_words() -> None:

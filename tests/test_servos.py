@@ -383,9 +383,9 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize("case_id, line, position, key, needles", BAD, ids=[c[0] for c in BAD])
-def test_bad_servo_is_refused_at_its_key(case_id: str, line: str, position: tuple[int, int], key: str,
-                                         needles: tuple[str, ...]) -> None:
+def assert_refused_at(line: str, position: tuple[int, int], key: str, needles: tuple[str, ...]) -> None:
+    """``FINS`` with the actuator ``line`` is a ConfigError at ``key``, line and column
+    ``position``, whose message holds every needle (shared with test_delays)."""
     with pytest.raises(ConfigError) as info:
         parse_config(FINS + line, "v.yaml")
     err = info.value
@@ -394,11 +394,22 @@ def test_bad_servo_is_refused_at_its_key(case_id: str, line: str, position: tupl
         assert needle in err.message, (needle, err.message)
 
 
-def test_bad_servo_exits_2_with_a_positioned_message(tmp_path: Path) -> None:
-    _, line, (row, column), key, needles = BAD[0]
+def assert_validate_refuses(tmp_path: Path, case: tuple) -> None:
+    """``vehstab validate`` of that file exits 2 with the positioned message."""
+    _, line, (row, column), key, needles = case
     path = tmp_path / "vehicle.yaml"
     path.write_text(FINS + line, encoding="utf-8")
     assert_refused(invoke("validate", str(path)), f"{path}:{row}:{column}", key, needles)
+
+
+@pytest.mark.parametrize("case_id, line, position, key, needles", BAD, ids=[c[0] for c in BAD])
+def test_bad_servo_is_refused_at_its_key(case_id: str, line: str, position: tuple[int, int], key: str,
+                                         needles: tuple[str, ...]) -> None:
+    assert_refused_at(line, position, key, needles)
+
+
+def test_bad_servo_exits_2_with_a_positioned_message(tmp_path: Path) -> None:
+    assert_validate_refuses(tmp_path, BAD[0])
 
 
 def test_the_python_api_checks_a_servo_in_the_same_words() -> None:
