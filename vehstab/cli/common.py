@@ -173,3 +173,23 @@ def layer_help(what: str) -> str:
     return (f"{what}: ideal (Leonard's ideal-fluid model), dissipative (the forced system: damping, fins and the "
             "holding thrust) or closed_loop (the vehicle with its controller). Default: the most complete model "
             "the config has: closed_loop with a control key, else dissipative with a hydrodynamics key, else ideal.")
+
+
+def points_progress(label: str, quiet: bool, rate: bool = True) -> Any:
+    """A rich progress bar over points on stderr (``label``, a bar, done/total, with ``rate``
+    the points a second, and the ETA), or None when stderr is not a terminal or --quiet."""
+    if quiet or not sys.stderr.isatty():
+        return None
+    from rich.console import Console
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn,
+                               TimeRemainingColumn)
+    from rich.text import Text
+
+    class Rate(ProgressColumn):
+        def render(self, task: Any) -> Text:
+            return Text(f"{task.speed:,.0f} points/s" if task.speed else "… points/s", style="cyan")
+
+    columns = [TextColumn(label), BarColumn(), MofNCompleteColumn(), *([Rate()] if rate else []),
+               TextColumn("ETA"), TimeRemainingColumn()]
+    return Progress(*columns, console=Console(stderr=True), transient=True,
+                    **({"speed_estimate_period": 10.0} if rate else {}))

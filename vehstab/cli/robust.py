@@ -6,12 +6,12 @@ from __future__ import annotations
 import sys
 import time
 from enum import Enum
-from typing import Any, List, Optional
+from typing import List, Optional
 
 import typer
 
 from vehstab.cli.common import (CONFIG_HELP, DEBUG_HELP, EXIT_FAIL_ON, EXIT_OK, PARAMETER_HELP, Layer, choose_layer,
-                                layer_help, run_guarded)
+                                layer_help, points_progress, run_guarded)
 
 UNCERTAIN_HELP = ("An uncertain parameter (repeatable): PARAM=LOW:HIGH (uniform), PARAM=±P% (uniform within P % "
                   "of the config's value; +-P% too) or PARAM=N(MEAN,SD) (normal, truncated to the model's valid "
@@ -27,16 +27,6 @@ class RobustFormat(str, Enum):
 class RobustFailOn(str, Enum):
     unstable = "unstable"
     inconclusive = "inconclusive"
-
-
-def _progress(total: int, quiet: bool) -> Any:
-    if quiet or not sys.stderr.isatty():
-        return None
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    return Progress(TextColumn("robust"), BarColumn(), MofNCompleteColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                    console=Console(stderr=True), transient=True)
 
 
 def robust(
@@ -102,7 +92,7 @@ def robust(
             check_outputs(config, {"--plot": plot})
         from vehstab.cli.sweep import cap_workers
 
-        progress = _progress(count, quiet)
+        progress = points_progress("robust", quiet, rate=False)
         task = progress.add_task("robust", total=count) if progress else None
         t0 = time.perf_counter()
         with open_engine(cap_workers(workers), scheduler) as engine:

@@ -10,7 +10,7 @@ from typing import Any, List, Optional
 import typer
 
 from vehstab.cli.common import (CONFIG_HELP, DEBUG_HELP, EXIT_OK, PARAMETER_HELP, Layer, choose_layer, layer_help,
-                                output_format, run_guarded)
+                                output_format, points_progress, run_guarded)
 from vehstab.errors import ConfigError
 
 GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive, like linspace, each value the "
@@ -30,24 +30,6 @@ class SweepFormat(str, Enum):
 
 
 SWEEP_SUFFIXES = {".jsonl": SweepFormat.jsonl, ".csv": SweepFormat.csv, ".nc": SweepFormat.netcdf}
-
-
-def _progress(total: int, quiet: bool) -> Any:
-    """A rich progress bar on stderr, or None when stderr is not a terminal or --quiet."""
-    if quiet or not sys.stderr.isatty():
-        return None
-    from rich.console import Console
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn,
-                               TimeRemainingColumn)
-    from rich.text import Text
-
-    class Rate(ProgressColumn):
-        def render(self, task: Any) -> Text:
-            return Text(f"{task.speed:,.0f} points/s" if task.speed else "… points/s", style="cyan")
-
-    return Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), Rate(),
-                    TextColumn("ETA"), TimeRemainingColumn(), console=Console(stderr=True),
-                    transient=True, speed_estimate_period=10.0)
 
 
 def _summary(counts: dict[str, dict[str, int]], n: int, seconds: float, engine: str, outputs: list[str],
@@ -276,7 +258,7 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: Sweep
     layers = present_layers(sweep_grid.vehicle)
     schema = RowSchema.of(layers, sweep_grid.vehicle)
     first = resumable.done if resumable is not None else 0
-    progress = _progress(sweep_grid.size, quiet)
+    progress = points_progress("sweep", quiet)
     task = progress.add_task("sweep", total=sweep_grid.size, completed=first) if progress else None
     words = {layer.name: {**dict(sorted(layer.table.words.items(), reverse=True)), -1: "error"} for layer in layers}
     counts.update({name: {word: 0 for word in table.values()} for name, table in words.items()})
