@@ -21,18 +21,17 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.config import MASS_TOLERANCE, VehicleConfig
 from vehstab.errors import ConfigError
-from vehstab.sweep.grid import GridAxis, grid_of, sweepable
+from vehstab.sweep.grid import Bad, GridAxis, finite_number, grid_of, sweepable
 from vehstab.sweep.parameters import Parameter, available_parameters
 
 Array = NDArray[np.float64]
-Bad = Callable[[str], Exception]
 SYNTAX = "PARAM=LOW:HIGH, PARAM=±P% (of the config's value) or PARAM=N(MEAN,SD)"
 NORMAL_CUT = 4.0          # a normal is cut at MEAN ± 4 SD (probability 6.3e-5 beyond)
 _NUMBER = r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*"
@@ -119,13 +118,7 @@ class UncertaintyBox:
 
 
 def _number(text: str, what: str, bad: Bad) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise bad(f"{what} is not a number (got {text.strip()!r}); expected {SYNTAX}") from None
-    if not math.isfinite(x):
-        raise bad(f"{what} must be finite (got {text.strip()!r})")
-    return x
+    return finite_number(text, what, bad, SYNTAX)
 
 
 def valid_interval(p: Parameter, cfg: VehicleConfig) -> tuple[float, float]:

@@ -58,14 +58,20 @@ def _bad(spec: str, message: str) -> ConfigError:
     return ConfigError(f"--grid {spec!r}: {message}")
 
 
-def _number(text: str, spec: str, what: str) -> float:
+def finite_number(text: str, what: str, fail: Bad, syntax: str) -> float:
+    """``text`` as a finite float; else ``fail(message)`` raised, the message naming ``what``
+    and the value typed (and, for a text that is no number, the ``syntax`` expected)."""
     try:
         x = float(text)
     except ValueError:
-        raise _bad(spec, f"{what} is not a number (got {text.strip()!r}); expected {GRID_SYNTAX}") from None
+        raise fail(f"{what} is not a number (got {text.strip()!r}); expected {syntax}") from None
     if not math.isfinite(x):
-        raise _bad(spec, f"{what} must be finite (got {text.strip()!r})")
+        raise fail(f"{what} must be finite (got {text.strip()!r})")
     return x
+
+
+def _number(text: str, spec: str, what: str) -> float:
+    return finite_number(text, what, lambda message: _bad(spec, message), GRID_SYNTAX)
 
 
 def _exact(text: str) -> Fraction:
