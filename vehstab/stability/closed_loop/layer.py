@@ -39,7 +39,7 @@ from vehstab.stability.closed_loop.closed_form import SHAPED_THEOREMS
 from vehstab.stability.closed_loop.columns import loop_margin_columns, mode_columns
 from vehstab.stability.closed_loop.delayed_loop import DelayedLoops, delayed_margins, delayed_verdicts
 from vehstab.stability.closed_loop.model import LinearModel, linear_model, model_dim
-from vehstab.stability.closed_loop.modes import delayed_mode_names
+from vehstab.stability.closed_loop.modes import closed_loop_modes, delayed_mode_names
 from vehstab.stability.closed_loop.requirements import requirement_columns
 from vehstab.stability.dissipative.layer import DissipativeTolerances, decide, decide_spectrum
 from vehstab.stability.dissipative.smoothness import points_nu
@@ -303,8 +303,6 @@ def _named_modes(mp: MassProperties, model: LinearModel, restricted: Array, name
     ``out.mode_loop``), and every named mode there unless ``fast`` (``out.modes``)."""
     if not named.any():
         return
-    from vehstab.stability.closed_loop.modes import closed_loop_modes
-
     safe = np.where(named[:, None, None], restricted, 0.0)
     try:
         found = closed_loop_modes(mp, model, safe, tuple(control.controlled),
