@@ -320,9 +320,9 @@ def _named_modes(mp: MassProperties, model: LinearModel, restricted: Array, name
 def _loops(model: LinearModel, control: Control) -> DelayedLoops:
     """The restricted loops of ``model`` with their delays (``delayed_loop``)."""
     loops = control.controlled
-    b = np.stack([model.restricted_input(model.b[:, :, a]) for a in loops], axis=-1)
-    c = np.stack([model.restricted_output(np.einsum("ns,nsx->nx", model.gains[:, a, :], model.c)) for a in loops],
-                 axis=1)
+    pairs = [model.restricted_loop(a) for a in loops]
+    b = np.stack([bc[0] for bc in pairs], axis=-1)
+    c = np.stack([bc[1] for bc in pairs], axis=1)
     delays = control.delays((model.a_open.shape[0],))[:, list(loops)]
     return DelayedLoops(model.restricted(model.a_open), b, c, delays)
 
@@ -357,8 +357,7 @@ def _margins(model: LinearModel, restricted: Array, stable: NDArray[np.intp], id
     eig = np.linalg.eig(a_closed) if len(control.controlled) > 1 and np.isfinite(a_closed).all() else None
     for a in control.controlled:
         name = control.actuators[a].name
-        b = model.restricted_input(model.b[:, :, a])[stable]
-        c = model.restricted_output(np.einsum("ns,nsx->nx", model.gains[:, a, :], model.c))[stable]
+        b, c = (x[stable] for x in model.restricted_loop(a))
         out.margins[name] = _scatter(out.margins.get(name), margin_kernel.loop_margins(a_closed, b, c, eig=eig),
                                      idx[stable], len(out.verdict))
 

@@ -109,6 +109,13 @@ class LinearModel:
         c (sI - A)^-1 b = c D Z (sI - A_r)^-1 Z^T D^-1 b: the restricted loop is the loop."""
         return np.einsum("ns,nsj->nj", row * self.scales, self.tangent())
 
+    def restricted_loop(self, actuator: int) -> tuple[Array, Array]:
+        """(b, c) of the loop of ``actuator`` broken at its command, restricted: its input
+        column (N, m) and its law row c = G_a C (N, m), u_a = -c x (the margins', the modes'
+        and the delayed loops' one loop)."""
+        return (self.restricted_input(self.b[:, :, actuator]),
+                self.restricted_output(np.einsum("ns,nsx->nx", self.gains[:, actuator, :], self.c)))
+
 
 def extra_scales(mp: MassProperties, extra: tuple[str, ...]) -> Array:
     """The balanced scales of the extra states (..., k): 1 rad for heading, a for depth, an

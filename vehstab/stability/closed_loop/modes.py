@@ -257,8 +257,7 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
     group_shares = shares @ member
     sens = np.zeros((count, m, len(controlled)), complex)
     for j, a in enumerate(controlled):
-        b = model.restricted_input(model.b[:, :, a])
-        c = model.restricted_output(np.einsum("ns,nsx->nx", model.gains[:, a, :], model.c))
+        b, c = model.restricted_loop(a)
         sens[:, :, j] = -np.einsum("nij,nj->ni", left, b) * np.einsum("nj,nji->ni", c, v)
     size = np.abs(sens).sum(axis=-1, keepdims=True)
     scale = np.abs(w)[..., None] + np.linalg.norm(restricted, axis=(-2, -1))[:, None, None]
