@@ -46,6 +46,7 @@ import bench_margins  # noqa: E402
 from bench_margins import compare, run_control  # noqa: E402
 
 from vehstab.stability.closed_loop import margins as margin_kernel  # noqa: E402
+from vehstab.stability.eigensystem import eigensystem  # noqa: E402
 
 CONFIG = ROOT / "configs" / "remus100_autopilot.yaml"
 SERVO_LINES = (("{name: rudder, fin: rudder, limit: 30}", "{name: rudder, fin: rudder, limit: 30, servo: {bandwidth: 10}}"),
@@ -89,11 +90,12 @@ class Recorder:
 
     def __call__(self, a, b, c, **kw):
         if kw.get("eig") is not None and not any(kw["eig"] is seen for seen in self.shared):
-            # The layer decomposes the closed loop once for all its loops, outside this call:
-            # its cost is the kernel's too, so it is timed here on the same matrices.
+            # The layer decomposes the closed loop once for its verdict, its modes and all its
+            # loops, outside this call: its cost is the kernel's too, so it is timed here on
+            # the same matrices.
             self.shared.append(kw["eig"])
             t, cpu = time.perf_counter(), time.process_time()
-            np.linalg.eig(a)
+            eigensystem(a)
             self.seconds += time.perf_counter() - t
             self.cpu += time.process_time() - cpu
         t, cpu = time.perf_counter(), time.process_time()

@@ -47,7 +47,7 @@ from vehstab.stability.ideal.layer import Certificate, analysable, certify, deci
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.protocol import Column, Layer, layer_growth, layer_verdicts
 from vehstab.stability.results import LayerResult, Points, Spectrum
-from vehstab.stability.spectrum import _eigvals
+from vehstab.stability.eigensystem import Eigensystem, eigensystem
 from vehstab.stability.verdicts import ERROR_CODE, DecisionTable, Verdict
 
 Array = NDArray[np.float64]
@@ -243,7 +243,9 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     restricted = model.restricted(model.a_closed)
     finite = np.all(np.isfinite(restricted), axis=(-2, -1))
     frobenius = np.sqrt(np.einsum("nij,nij->n", restricted, restricted))
-    eig = _eigvals(restricted)
+    # One decomposition for the verdict, the named modes and every loop's margins.
+    system = eigensystem(restricted)
+    eig = system.values.copy()
     growth = np.max(eig.real, axis=-1)
     # The forced system's rule, and its codes (one code table for every layer); the rate is
     # the motion's and its forces' (the feedback's own, through B, would grow with the
@@ -282,11 +284,11 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     # The margins and the deciding mode's name are sweep columns, so they are computed on the
     # fast path too; the full list of named modes only for the report.
     stable = np.flatnonzero(codes == TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
-    _margins(model, restricted[stable], stable, idx, local, out, loops)
+    _margins(model, restricted[stable], system.take(stable), stable, idx, local, out, loops)
     delayed = np.zeros(len(idx), bool)
     if delayed_modes is not None:
         delayed[delayed_modes[0]] = True
-    _named_modes(mp, model, restricted, (codes != ERROR_CODE) & ~delayed, idx, local, out, fast)
+    _named_modes(mp, model, restricted, system, (codes != ERROR_CODE) & ~delayed, idx, local, out, fast)
     if delayed_modes is not None:
         # The delay equation's rightmost root decides there: its mode is named by the same rule,
         # from the null vectors of Delta(s) (``modes.delayed_mode_names``); the delay-free
@@ -297,16 +299,22 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
                                          tuple(local.actuators[a].name for a in local.controlled))
         out.mode[idx[rows[keep]]], out.mode_loop[idx[rows[keep]]] = names, loop
 
-def _named_modes(mp: MassProperties, model: LinearModel, restricted: Array, named: NDArray[np.bool_],
-                 idx: NDArray[np.intp], control: Control, out: ClosedLoopResult, fast: bool) -> None:
+def _named_modes(mp: MassProperties, model: LinearModel, restricted: Array, system: Eigensystem,
+                 named: NDArray[np.bool_], idx: NDArray[np.intp], control: Control, out: ClosedLoopResult,
+                 fast: bool) -> None:
     """The deciding mode's name and loop at the points ``named`` (``out.mode``,
-    ``out.mode_loop``), and every named mode there unless ``fast`` (``out.modes``)."""
+    ``out.mode_loop``), and every named mode there unless ``fast`` (``out.modes``);
+    ``system``: ``restricted``'s ``eigensystem``."""
+    named = named & np.all(np.isfinite(system.values), axis=-1)
     if not named.any():
         return
-    safe = np.where(named[:, None, None], restricted, 0.0)
+    # The other points get the zero matrix's decomposition (V = I): no work, no failure.
+    eye, at = np.eye(restricted.shape[-1]), named[:, None, None]
+    safe = Eigensystem(np.where(named[:, None], system.values, 0.0), np.where(at, system.right, eye),
+                       np.where(at, system.left, eye), system.regular | ~named)
     try:
-        found = closed_loop_modes(mp, model, safe, tuple(control.controlled),
-                                  tuple(a.name for a in control.actuators), lead_only=fast)
+        found = closed_loop_modes(mp, model, np.where(at, restricted, 0.0), tuple(control.controlled),
+                                  tuple(a.name for a in control.actuators), lead_only=fast, system=safe)
     except np.linalg.LinAlgError:
         return                    # names are evidence: their failure must not cost the verdict
     rows = np.flatnonzero(named)
@@ -327,11 +335,13 @@ def _loops(model: LinearModel, control: Control) -> DelayedLoops:
     return DelayedLoops(model.restricted(model.a_open), b, c, delays)
 
 
-def _margins(model: LinearModel, restricted: Array, stable: NDArray[np.intp], idx: NDArray[np.intp],
-             control: Control, out: ClosedLoopResult, loops: DelayedLoops | None = None) -> None:
+def _margins(model: LinearModel, restricted: Array, system: Eigensystem, stable: NDArray[np.intp],
+             idx: NDArray[np.intp], control: Control, out: ClosedLoopResult,
+             loops: DelayedLoops | None = None) -> None:
     """Loop-at-a-time margins of every actuator with gains, at the asymptotically stable points
-    (``restricted``: the closed loop's restricted state matrices there); where a command is
-    delayed, from the frequency grid (``delayed_loop.delayed_margins``)."""
+    (``restricted``: the closed loop's restricted state matrices there, ``system`` their
+    ``eigensystem``); where a command is delayed, from the frequency grid
+    (``delayed_loop.delayed_margins``)."""
     if stable.size == 0 or not control.controlled:
         return
     from vehstab.stability.closed_loop import margins as margin_kernel
@@ -347,18 +357,17 @@ def _margins(model: LinearModel, restricted: Array, stable: NDArray[np.intp], id
                 found = delayed_margins(loops, j, mask)
                 found = type(found)(**{k: np.asarray(v)[grid] for k, v in vars(found).items()})
                 out.margins[name] = _scatter(out.margins.get(name), found, idx[grid], len(out.verdict))
-            restricted, stable = restricted[~at], rest
+            restricted, system, stable = restricted[~at], system.take(np.flatnonzero(~at)), rest
             if stable.size == 0:
                 return
     # On the tangent space of |Gamma| = 1 (balanced): the full model's structural zero would
-    # read as a closed loop that is not asymptotically stable.
-    a_closed = restricted
-    # One eigendecomposition for every loop: they are all broken from this closed loop.
-    eig = np.linalg.eig(a_closed) if len(control.controlled) > 1 and np.isfinite(a_closed).all() else None
+    # read as a closed loop that is not asymptotically stable.  Every loop is broken from
+    # this closed loop, so all read its one decomposition.
     for a in control.controlled:
         name = control.actuators[a].name
         b, c = (x[stable] for x in model.restricted_loop(a))
-        out.margins[name] = _scatter(out.margins.get(name), margin_kernel.loop_margins(a_closed, b, c, eig=eig),
+        out.margins[name] = _scatter(out.margins.get(name),
+                                     margin_kernel.loop_margins(restricted, b, c, eig=system),
                                      idx[stable], len(out.verdict))
 
 

@@ -75,6 +75,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.stability.eigensystem import Eigensystem, eigensystem
+
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
 EPS = np.finfo(float).eps
@@ -112,6 +114,9 @@ POLISH_STEPS = 8
 REFINE_EST = 1e-10
 REFINE_STEPS = 1
 REFINE_NEWTON = 2
+# A first Newton step of the polish at most LINEAR_STEP w is taken with T extrapolated
+# (``_refined_newton``): no second solve.
+LINEAR_STEP = 1e-8
 REFINE_RTOL = 1e-9
 POLISH_STRIDE = 0.5           # the largest step of the polish in log w
 POLISH_STARTS = 3             # polished starts for the disk margin's first lower bound
@@ -580,20 +585,48 @@ def _transfer_refined(a: Array, b: Array, c: Array, w: Array) -> tuple[CArray, C
 
 
 def _refined_newton(a: Array, b: Array, c: Array, w: Array, kind: str) -> tuple[Array, CArray, Array]:
-    """REFINE_NEWTON Newton steps on Re T(jw) - 1/2 (kind 'gain') or Im T(jw) ('phase') from
-    each finite w > 0, T from ``_transfer_refined``: the iterates, T there (at w = 0 too),
-    and where they converged (to REFINE_RTOL of |T|)."""
+    """Newton on Re T(jw) - 1/2 (kind 'gain') or Im T(jw) ('phase') from each finite w > 0, T
+    from ``_transfer_refined``: the iterates, T there (at w = 0 too), and where they converged
+    (to REFINE_RTOL of |T|).
+
+    The modal roots are close to the refined ones (on a REMUS gain schedule the polish moves
+    them by at most 6e-13 relative), so the first step is tiny: where it is at most LINEAR_STEP w, T at the new iterate is T + step dT/dw, exact to
+    second order in the step (~LINEAR_STEP^2 times T's curvature (w / |jw - q|)^2 near a pole,
+    far below REFINE_RTOL), and that iterate is the root to the same order.  One refined solve
+    a crossing instead of three; the rest (a step above LINEAR_STEP w) iterate REFINE_NEWTON
+    times, each with fresh solves, and are checked at the last."""
     x = w.copy()
     live = np.isfinite(x) & (x > 0)
     with np.errstate(all="ignore"):
-        for _ in range(REFINE_NEWTON):
-            t, dt = _transfer_refined(a, b, c, x)
-            f, df = (t.real - 0.5, -dt.imag) if kind == "gain" else (t.imag, dt.real)
-            step = np.where(live, f / df, 0.0)
-            x = np.where(np.isfinite(step) & (np.abs(step) < 1e-3 * x), x - step, x)
-        t, _ = _transfer_refined(a, b, c, x)
+        t, dt = _transfer_refined(a, b, c, x)
+        f, df = (t.real - 0.5, -dt.imag) if kind == "gain" else (t.imag, dt.real)
+        step = np.where(live, f / df, 0.0)
+        linear = live & np.isfinite(step) & (np.abs(step) <= LINEAR_STEP * x)
+        x = np.where(linear, x - step, x)
+        t = np.where(linear, t - 1j * dt * step, t)              # dT/dw = j dT/ds
+        rest = live & ~linear
+        rows = np.flatnonzero(rest.any(axis=1))
+        if rows.size:
+            start = np.where(rest[rows], x[rows], np.nan)
+            x_rest, t_rest = _newton_refined_steps(a[rows], b[rows], c[rows], start, kind)
+            x[rows] = np.where(rest[rows], x_rest, x[rows])
+            t[rows] = np.where(rest[rows], t_rest, t[rows])
     f = t.real - 0.5 if kind == "gain" else t.imag
     return x, t, live & (np.abs(f) <= REFINE_RTOL * np.abs(t))
+
+
+def _newton_refined_steps(a: Array, b: Array, c: Array, w: Array, kind: str) -> tuple[Array, CArray]:
+    """REFINE_NEWTON Newton steps of ``_refined_newton`` from w (NaN: none), with T refined
+    afresh at each iterate and at the last."""
+    x = w.copy()
+    live = np.isfinite(x)
+    for _ in range(REFINE_NEWTON):
+        t, dt = _transfer_refined(a, b, c, x)
+        f, df = (t.real - 0.5, -dt.imag) if kind == "gain" else (t.imag, dt.real)
+        step = np.where(live, f / df, 0.0)
+        x = np.where(np.isfinite(step) & (np.abs(step) < 1e-3 * x), x - step, x)
+    t, _ = _transfer_refined(a, b, c, x)
+    return x, t
 
 
 def _polish_crossings(a: Array, b: Array, c: Array, result: tuple, max_factor: float) -> tuple:
@@ -710,15 +743,15 @@ def _direct_margins(a: Array, b: Array, c: Array, q: CArray) -> tuple[Array, Arr
 # --------------------------------------------------------------------------- the interface
 
 def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6,
-                 eig: tuple[CArray, CArray] | None = None) -> LoopMargins:
+                 eig: Eigensystem | None = None) -> LoopMargins:
     """Margins of the loop of input column ``b`` and law row ``c`` (u = -c x), the other loops
     closed, at each of N points: ``a_closed`` (N, m, m) with every loop closed, ``b``, ``c``
     (N, m).  See ``LoopMargins`` and the module's docstring.
 
-    ``eig``: ``np.linalg.eig(a_closed)`` if the caller has it.  Every loop of an autopilot
-    is broken from the same closed loop, whose eigendecomposition is then a third of the
-    kernel's time for the second and later loops; LAPACK decomposes each matrix on its own,
-    so the result is the same bit for bit."""
+    ``eig``: ``eigensystem(a_closed)`` if the caller has it.  Every loop of an autopilot
+    is broken from the same closed loop, whose verdict and named modes read the same
+    decomposition, which with V^-1 is about half of the kernel's time; LAPACK decomposes
+    each matrix on its own, so the result is the same bit for bit."""
     a = np.asarray(a_closed, float)
     b = np.asarray(b, float)
     c = np.asarray(c, float)
@@ -735,12 +768,14 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
     finite = np.isfinite(a).all(axis=(1, 2)) & np.isfinite(b).all(axis=1) & np.isfinite(c).all(axis=1)
     idx = np.flatnonzero(finite)
     if m and len(idx):
-        q, vecs = np.linalg.eig(a[idx]) if eig is None else (eig[0][idx], eig[1][idx])
+        system = eigensystem(a[idx]) if eig is None else eig.take(idx)
         scale = np.linalg.norm(a[idx], axis=(1, 2))
-        stable[idx] = q.real.max(axis=1) < -STABLE_RTOL * scale
+        with np.errstate(invalid="ignore"):
+            stable[idx] = system.values.real.max(axis=1) < -STABLE_RTOL * scale
         keep = stable[idx]
-        idx, q, vecs = idx[keep], q[keep], vecs[keep]
-        left, invertible = _inverse(vecs)
+        idx, system = idx[keep], system.take(np.flatnonzero(keep))
+        q, vecs, invertible = system.values, system.right, system.regular
+        left = np.where(invertible[:, None, None], system.left, 0.0)   # a singular V: the direct path
         kappa = np.where(invertible[:, None], np.linalg.norm(left, axis=2), np.inf)   # |v_i| = 1
         t = _vm(c[idx].astype(complex), vecs) * _mv(left, b[idx].astype(complex))
         loop_scale = np.linalg.norm(b[idx], axis=1) * np.linalg.norm(c[idx], axis=1)
@@ -749,7 +784,7 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
         has_loop[idx] = loop
         idx, q, t, kappa, loop_scale = idx[loop], q[loop], t[loop], kappa[loop], loop_scale[loop]
         seen = np.abs(t) > LOOP_RTOL * kappa * loop_scale[:, None]
-        use_modal = (np.where(seen, kappa, 0).max(axis=1, initial=0) <= KAPPA_MODAL) & _pairs_ok(q)
+        use_modal = (np.where(seen, kappa, 0).max(axis=1, initial=0) <= KAPPA_MODAL) & _pairs_ok(q) & invertible[loop]
         # The modal path, by the number of modes the loop sees (the size of its problems).
         seen = _pairs_together(q, seen)
         count = seen.sum(axis=1)

@@ -50,6 +50,7 @@ from vehstab.physics import dynamics
 from vehstab.physics.control import INTEGRAL_PREFIX, SERVO_PREFIX, SERVO_RATE_SUFFIX
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.stability.closed_loop.model import LinearModel
+from vehstab.stability.eigensystem import Eigensystem, eigensystem
 from vehstab.stability.modes.modes import CLUSTER_RTOL, DOF_NAMES, LABEL_SHARE, LEAD_RTOL
 from vehstab.stability.spectrum import ORDER_RTOL, canonical_indices
 
@@ -166,21 +167,13 @@ def _leading(shares: Array) -> NDArray[np.intp]:
     return np.argmax(shares >= (1.0 - LEAD_RTOL) * top, axis=-1)
 
 
-def _left_vectors(a: Array, w: CArray, v: CArray) -> tuple[CArray, NDArray[np.bool_]]:
+def _left_vectors(a: Array, w: CArray, v: CArray, inverse: CArray,
+                  regular: NDArray[np.bool_]) -> tuple[CArray, NDArray[np.bool_]]:
     """Left eigenvectors W (N, m, m), rows normalised to W_i V_i = 1, and where V is singular
-    (a defective eigenvalue): V^-1 where V is regular, else each row the left null vector of
-    A - lambda_i I (the last left singular vector); (N,) True at the singular points."""
-    try:
-        out = np.linalg.inv(v)
-        regular = np.ones(v.shape[0], bool)
-    except np.linalg.LinAlgError:
-        out, regular = np.empty_like(v), np.ones(v.shape[0], bool)
-        for n in range(v.shape[0]):
-            try:
-                out[n] = np.linalg.inv(v[n])
-            except np.linalg.LinAlgError:
-                regular[n] = False
-    regular &= np.all(np.isfinite(out), axis=(-2, -1))
+    (a defective eigenvalue): V^-1 (``inverse``) where V is ``regular``, else each row the
+    left null vector of A - lambda_i I (the last left singular vector); (N,) True at the
+    singular points."""
+    out = inverse.copy()
     for n in np.flatnonzero(~regular):
         for i, lam in enumerate(w[n]):
             u, _, _ = np.linalg.svd(a[n] - lam * np.eye(a.shape[-1]))
@@ -214,17 +207,20 @@ def mode_names(group_shares: Array, groups: tuple[str, ...]) -> NDArray[np.objec
 
 
 def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array, controlled: tuple[int, ...],
-                      actuator_names: tuple[str, ...], lead_only: bool = False) -> ClosedLoopModes:
+                      actuator_names: tuple[str, ...], lead_only: bool = False,
+                      system: Eigensystem | None = None) -> ClosedLoopModes:
     """The named modes of the closed loops ``restricted`` (N, m, m), the balanced restricted
     state matrices of ``model`` (``LinearModel.restricted(a_closed)``), with the loops of the
     actuators ``controlled`` (indices into the model's inputs, named ``actuator_names``);
-    ``lead_only``: name and place only the first (deciding) mode (a sweep's column)."""
+    ``lead_only``: name and place only the first (deciding) mode (a sweep's column);
+    ``system``: ``eigensystem(restricted)`` if the caller has it."""
     count, m = restricted.shape[0], restricted.shape[-1]
-    w, v = np.linalg.eig(restricted)
-    order = canonical_indices(w)
-    w = np.take_along_axis(w, order, axis=-1)
-    v = np.take_along_axis(v, order[:, None, :], axis=-1)
-    left, singular = _left_vectors(restricted, w, v)                          # rows: W V = I
+    system = eigensystem(restricted) if system is None else system
+    order = canonical_indices(system.values)
+    w = np.take_along_axis(system.values, order, axis=-1)
+    v = np.take_along_axis(system.right, order[:, None, :], axis=-1)
+    left, singular = _left_vectors(restricted, w, v, np.take_along_axis(system.left, order[:, :, None], axis=-2),
+                                   system.regular)                            # rows: W V = I
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.linalg.norm(v, axis=-2) * np.linalg.norm(left, axis=-1)
     # A repeated eigenvalue has no preferred eigenvectors: its members share the participation
