@@ -214,10 +214,17 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
     actuators ``controlled`` (indices into the model's inputs, named ``actuator_names``);
     ``lead_only``: name and place only the first (deciding) mode (a sweep's column);
     ``system``: ``eigensystem(restricted)`` if the caller has it."""
-    count, m = restricted.shape[0], restricted.shape[-1]
+    count = restricted.shape[0]
     system = eigensystem(restricted) if system is None else system
     order = canonical_indices(system.values)
     w = np.take_along_axis(system.values, order, axis=-1)
+    norm = np.linalg.norm(restricted, axis=(-2, -1))
+    cluster = _clusters(w, norm)
+    if lead_only:
+        # Only the first mode is named: the eigenvectors of its cluster are all it needs.
+        width = int(np.max(np.sum(cluster == cluster[:, :1], axis=-1), initial=1))
+        order, w, cluster = order[:, :width], w[:, :width], cluster[:, :width]
+    m = w.shape[-1]
     v = np.take_along_axis(system.right, order[:, None, :], axis=-1)
     left, singular = _left_vectors(restricted, w, v, np.take_along_axis(system.left, order[:, :, None], axis=-2),
                                    system.regular)                            # rows: W V = I
@@ -227,8 +234,6 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
     # of its eigenspace (the diagonal of its spectral projector, sum_i V_ki W_ik, the same in
     # any basis of it).  Defective ones (ill-conditioned), or repeated ones where V is singular
     # (no basis to trust), get none.
-    norm = np.linalg.norm(restricted, axis=(-2, -1))
-    cluster = _clusters(w, norm)
     same = cluster[:, 1:] == cluster[:, :-1]                                   # neighbours in one cluster
     repeated = np.zeros(cluster.shape, bool)
     repeated[:, 1:] |= same
@@ -240,8 +245,8 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
         for j in range(cluster.shape[1] - 2, -1, -1):
             defective[:, j] |= same[:, j] & defective[:, j + 1]
     k = physical_map(mp, model)
-    right_xi, left_xi = k @ v, left @ np.linalg.inv(k)
-    p = right_xi * np.swapaxes(left_xi, -1, -2)                               # (N, states, modes)
+    # V_xi = K V and W_xi = W K^-1, whose transpose is the solve K^T \ W^T.
+    p = (k @ v) * np.linalg.solve(np.swapaxes(k, -1, -2), np.swapaxes(left, -1, -2))   # (N, states, modes)
     for n, i in zip(*np.nonzero(repeated & ~defective)):
         p[n, :, i] = p[n][:, cluster[n] == cluster[n, i]].sum(axis=-1)
     p = np.abs(p)
