@@ -408,8 +408,11 @@ def _polish_max(w: Array, modal: _Modal, v: CArray) -> Array:
             g1 = 2 * z * d1                                # dD/dx
             g2 = 4 * z * z * d2 + 4 * z * d1               # d2D/dx2
             newton = -g1 / g2
-            move = np.where((g2 < 0) & np.isfinite(newton), np.clip(newton, -POLISH_STRIDE, POLISH_STRIDE),
-                            POLISH_STRIDE * np.sign(g1))
+            # No step wider than the nearest pole's structure: |z - zeta| / |z| ~ 2 |jw - q| / w,
+            # the width in x of a resonance of q (a lightly damped roll mode's is ~1e-3; a
+            # stride of POLISH_STRIDE stepped over its peak).
+            stride = np.minimum(POLISH_STRIDE, 0.25 * np.min(np.abs(z[:, None] - zeta), axis=1) / np.abs(z))
+            move = np.where((g2 < 0) & np.isfinite(newton), np.clip(newton, -stride, stride), stride * np.sign(g1))
             x = x + np.where(np.isfinite(move), move, 0.0)
     out = np.full(w.shape[0], -np.inf)
     np.maximum.at(out, rows, best)
