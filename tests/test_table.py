@@ -162,3 +162,33 @@ def test_every_table_honours_columns(command: list[str], monkeypatch: pytest.Mon
     assert res.exit_code == 0, res.output
     assert max(cell_len(line) for line in res.stdout.splitlines()) <= 80
     assert "…" not in res.stdout
+
+
+def test_bullet_lines_end_where_their_words_end() -> None:
+    """print_bullets: rich pads a grid's cells to the column width; no bullet line (first,
+    wrapped or short) may end in blanks, and the words and the hanging indent survive."""
+    from vehstab.output.console import print_bullets, table_console
+
+    out = io.StringIO()
+    long = "the depth loop's integrator pair is lightly damped " * 3
+    print_bullets(table_console(out, 50), "cruise-1.0", ["short", long.strip(), "±5° of pitch"])
+    lines = out.getvalue().split("\n")
+    assert lines[-1] == "" and lines[0] == "cruise-1.0"
+    body = lines[1:-1]
+    assert len(body) >= 5                                   # the long item wrapped
+    assert [line for line in body if line != line.rstrip()] == []
+    assert body[0] == "  • short" and body[-1] == "  • ±5° of pitch"
+    assert all(line.startswith(("  • ", "    ")) for line in body)
+    assert _squash(" ".join(line[4:] for line in body[1:-1])) == _squash(long.strip())
+
+
+def test_analyze_table_bullets_have_no_trailing_blanks() -> None:
+    """The notes under the analyze table of every shipped config (the path users see)."""
+    seen = 0
+    for config in CONFIGS:
+        out = io.StringIO()
+        write_table(_document(config), out)
+        bullets = [line for line in out.getvalue().split("\n") if line.startswith(("  • ", "    "))]
+        seen += len(bullets)
+        assert [line for line in bullets if line.endswith(" ")] == [], config.name
+    assert seen > 20                 # the configs' notes, margins and closed-loop modes are bullets

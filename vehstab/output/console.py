@@ -14,6 +14,7 @@ import os
 from typing import IO, Any, Callable
 
 from rich.console import Console, RenderHook
+from rich.segment import Segment, Segments
 from rich.cells import cell_len
 from rich.table import Table
 from rich.text import Text
@@ -108,11 +109,30 @@ def column_extents(columns: list[tuple[str, bool]] | tuple[tuple[str, bool], ...
 
 
 def print_bullets(console: Console, heading: str, items: list[str]) -> None:
-    """``heading`` in bold, then one bullet per item with a hanging indent."""
+    """``heading`` in bold, then one bullet per item with a hanging indent.
+
+    rich pads every cell of a grid to its column's width, so each line is rendered here
+    and its trailing blanks dropped: a bullet list ends its lines where its words end
+    (a diff, a golden file or an editor that shows trailing spaces sees none)."""
     console.print(f"[bold]{heading}[/bold]")
     grid = Table.grid(padding=(0, 1))
     grid.add_column(no_wrap=True)
     grid.add_column(ratio=1)
     for item in items:
         grid.add_row("  •", item)
-    console.print(grid)
+    segments: list[Segment] = []
+    for line in console.render_lines(spell(console, grid), pad=False):
+        segments.extend(_without_trailing_blanks(line))
+        segments.append(Segment.line())
+    console.print(Segments(segments), end="")
+
+
+def _without_trailing_blanks(line: list[Segment]) -> list[Segment]:
+    """One rendered line without the blanks at its end (the styles of what is left kept)."""
+    out = list(line)
+    while out and not out[-1].control and not out[-1].text.rstrip(" "):
+        out.pop()
+    if out and not out[-1].control:
+        text, style, control = out[-1]
+        out[-1] = Segment(text.rstrip(" "), style, control)
+    return out
