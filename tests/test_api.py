@@ -274,6 +274,55 @@ def test_to_xarray_and_to_dataframe() -> None:
     assert list(df["verdict"].astype(str)) == [v.value for v in batch.verdicts().reshape(-1)]
 
 
+@pytest.mark.slow
+def test_to_xarray_names_dimensions_as_the_netcdf_file_does(tmp_path: Path) -> None:
+    """A batch over a semiaxis and the speed has the dimensions, coordinates and values of
+    ``vehstab sweep``'s netCDF file of the same grid: ``semiaxes_0``, not ``semiaxes.0`` (a
+    name neither ``ds.sel`` nor ``ds.NAME`` can take), its path in ``parameter``."""
+    import dataclasses
+
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("netCDF4")
+    config = str(ROOT / "configs" / "triaxial_intermediate.yaml")
+    path = tmp_path / "a1.nc"
+    res = CliRunner().invoke(app, ["sweep", config, "-e", "sway-slow", "--grid", "semiaxes.0=0.8:1.2:5",
+                                   "--grid", "speed=0.5,1.5", "-o", str(path), "-q"])
+    assert res.exit_code == 0, res.output
+    cfg = vehstab.load_config(config)
+    a1 = np.array([0.8, 0.9, 1.0, 1.1, 1.2])
+    semiaxes = np.stack(np.broadcast_arrays(a1, 0.5, 0.3), axis=-1)[:, None, :]       # (5, 1, 3)
+    motion = dataclasses.replace(cfg.motions[0], speed=np.array([0.5, 1.5]))
+    ds = classify(dataclasses.replace(cfg.vehicle, semiaxes=semiaxes), motion).to_xarray()
+    with xr.open_dataset(path) as file:
+        assert ds["verdict"].dims == file["verdict"].dims == ("semiaxes_0", "speed")
+        assert ds["semiaxes_0"].attrs["parameter"] == file["semiaxes_0"].attrs["parameter"] == "semiaxes.0"
+        np.testing.assert_array_equal(ds["semiaxes_0"].values, file["semiaxes_0"].values)
+        np.testing.assert_array_equal(ds["speed"].values, file["speed"].values)
+        for name in ("verdict", "theorem", "theorem_verdict"):
+            np.testing.assert_array_equal(ds[name].values, file[name].values)
+        for name in ("growth_rate", "margin"):               # the sweep's fast path: round-off apart
+            np.testing.assert_allclose(ds[name].values, file[name].values, rtol=1e-9, atol=1e-12)
+    codes = ds["verdict"].sel(semiaxes_0=1.0).values
+    assert [Verdict.from_code(int(c)) for c in codes] == [Verdict.LYAPUNOV_STABLE, Verdict.UNSTABLE]   # Theorem 2
+    # a name-safe Dataset goes to netCDF as it is (the complex eigenvalues aside)
+    ds.drop_vars("eigenvalues").to_netcdf(tmp_path / "batch.nc")
+    with xr.open_dataset(tmp_path / "batch.nc") as back:
+        assert back["verdict"].dims == ("semiaxes_0", "speed")
+
+
+def test_to_xarray_input_varying_along_two_axes_is_a_named_coordinate() -> None:
+    """An input that varies along several axes is a coordinate over them, named by the
+    same rule (``semiaxes_2``), its path kept in ``parameter``; the axes fall back to dim_k."""
+    pytest.importorskip("xarray")
+    a3 = np.array([[0.25, 0.3], [0.3, 0.35]])
+    semiaxes = np.stack(np.broadcast_arrays(1.0, 0.5, a3), axis=-1)                      # (2, 2, 3)
+    ds = classify(Vehicle(semiaxes=semiaxes, cg_offset=0.05), AxialMotion("s", "b2", speed=0.5)).to_xarray()
+    assert ds["verdict"].dims == ("dim_0", "dim_1")
+    assert ds["semiaxes_2"].dims == ("dim_0", "dim_1") and ds["semiaxes_2"].attrs["parameter"] == "semiaxes.2"
+    np.testing.assert_array_equal(ds["semiaxes_2"].values, a3)
+    assert not [name for name in ds.variables if not str(name).isidentifier()]
+
+
 def test_a_stability_result_is_typed_in_every_layer() -> None:
     cfg = vehstab.load_config(vehstab.example("remus100_finned"))
     r = analyze(cfg.vehicle, cfg.motions)[2]

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 from typing import Any
 
 import numpy as np
@@ -17,6 +16,7 @@ from vehstab.output.atomic import atomic_path
 from vehstab.output.rows import ROW_SCHEMA_VERSION
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.protocol import Column
+from vehstab.stability.results import dimension_name  # noqa: F401 - the one rule, shared with to_xarray
 
 GRID_HINT = "pip install 'vehstab[grid]'"
 
@@ -49,20 +49,6 @@ def column_attrs(column: Column) -> dict[str, Any]:
     """The netCDF attributes of a result column (``Column.netcdf_attrs``: flags for verdicts and
     closed forms, -1 being ``column.missing``, then the column's own attributes)."""
     return column.netcdf_attrs()
-
-
-_NOT_IDENTIFIER = re.compile(r"[^A-Za-z0-9_]+")
-
-
-def dimension_name(parameter: str) -> str:
-    """The dimension (and coordinate) name of a swept parameter: its path with each run of
-    characters other than letters, digits and ``_`` as one ``_``, none at the end
-    (``control.gains.rudder.psi`` -> ``control_gains_rudder_psi``,
-    ``hydrodynamics.derivatives.X_u|u|`` -> ``hydrodynamics_derivatives_X_u_u``).  A Python
-    identifier, so ``ds.sel(control_gains_rudder_psi=0.8)`` and ``ds.control_gains_rudder_psi``
-    work; the path itself is the coordinate's ``parameter`` attribute."""
-    name = _NOT_IDENTIFIER.sub("_", parameter).rstrip("_")
-    return name if name.isidentifier() else f"p_{name}"
 
 
 def dimension_names(grid: Any) -> tuple[str, ...]:

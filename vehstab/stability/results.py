@@ -18,6 +18,7 @@ caller, ``BatchAnalysis`` gives the results shaped to that batch (``verdicts``, 
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -61,7 +62,20 @@ _PRIORITY = {RESIDUAL_ERROR: 0, NONFINITE_RESULT_ERROR: 1, INFEASIBLE_ERROR: 2, 
              NONPHYSICAL_ERROR: 4, NONPHYSICAL_ADDED_MASS_ERROR: 4}
 INPUT_ERRORS = (NONFINITE_INPUT_ERROR, RESIDUAL_ERROR, INFEASIBLE_ERROR, NONPHYSICAL_ERROR,
                 NONPHYSICAL_ADDED_MASS_ERROR)
+_NOT_IDENTIFIER = re.compile(r"[^A-Za-z0-9_]+")
 _EQUATIONS = ("Pi_dot = Pi x Omega + P x v - m g l Gamma x e3", "P_dot = P x Omega", "Gamma_dot = Gamma x Omega")
+
+
+def dimension_name(parameter: str) -> str:
+    """The xarray/netCDF dimension (and coordinate) name of a parameter: its path with each
+    run of characters other than letters, digits and ``_`` as one ``_``, none at the end
+    (``semiaxes.0`` -> ``semiaxes_0``, ``control.gains.rudder.psi`` ->
+    ``control_gains_rudder_psi``, ``hydrodynamics.derivatives.X_u|u|`` ->
+    ``hydrodynamics_derivatives_X_u_u``).  A Python identifier, so ``ds.sel(semiaxes_0=1.0)``
+    and ``ds.semiaxes_0`` work; the path itself is the coordinate's ``parameter`` attribute.
+    ``vehstab sweep``'s netCDF file and ``BatchAnalysis.to_xarray`` both name by it."""
+    name = _NOT_IDENTIFIER.sub("_", parameter).rstrip("_")
+    return name if name.isidentifier() else f"p_{name}"
 
 
 @dataclass
@@ -329,11 +343,14 @@ class BatchAnalysis:
 
     def to_xarray(self) -> Any:
         """The batch as an ``xarray.Dataset``: one dimension per batch axis (named after the
-        input that varies along it, e.g. ``speed``), the sweep's variables (``verdict``,
-        ``growth_rate``, ``margin``, ..., ``dissipative_verdict``, ...; verdicts as the one
+        input that varies along it, as ``vehstab sweep``'s netCDF file names it:
+        ``dimension_name``, e.g. ``speed``, ``semiaxes_0``; else ``dim_k``), the sweep's
+        variables (``verdict``, ``growth_rate``, ``margin``, ..., ``dissipative_verdict``,
+        ...; verdicts as the one
         code table's integers with CF ``flag_values``/``flag_meanings``), each layer's
         ``eigenvalues`` (complex, over a ``mode`` dimension) and ``error_code``; the varying
-        inputs are coordinates.
+        inputs are coordinates, each with its path as the ``parameter`` attribute (as in
+        the netCDF file).
 
         Raises
         ------
@@ -341,7 +358,8 @@ class BatchAnalysis:
             xarray is not installed (``pip install 'vehstab[grid]'``).
         """
         xr = optional_import("xarray", "BatchAnalysis.to_xarray")
-        dims, varying = self._named_inputs()
+        inputs_dims, varying = self._named_inputs()
+        dims = tuple(dimension_name(name) if name in varying else name for name in inputs_dims)
         shape = self.shape
         data: dict[str, Any] = {}
         for name, result in self.layers.items():
@@ -357,9 +375,14 @@ class BatchAnalysis:
         labels = ["none"] + [label.replace(" ", "_").replace(":", "") for label in ERROR_LABELS]
         data["error_code"] = (dims, self.points.error_code.astype(np.int8).reshape(shape),
                               flag_attrs("error_code", list(range(-1, len(ERROR_LABELS))), labels))
-        coords = {name: (dims if name not in dims else (name,),
-                         wide if name not in dims else np.moveaxis(wide, dims.index(name), 0).reshape(
-                             shape[dims.index(name)], -1)[:, 0]) for name, wide in varying.items()}
+        coords = {}
+        for name, wide in varying.items():
+            if name in inputs_dims:
+                k = inputs_dims.index(name)
+                coords[dimension_name(name)] = ((dims[k],), np.moveaxis(wide, k, 0).reshape(shape[k], -1)[:, 0],
+                                                {"parameter": name})
+            else:
+                coords[dimension_name(name)] = (dims, wide, {"parameter": name})
         return xr.Dataset(data, coords=coords, attrs={"layers": ", ".join(self.layers)})
 
     def to_dataframe(self) -> Any:
