@@ -9,22 +9,14 @@ from typing import List, Optional
 
 import typer
 
-from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_FAIL_ON, EXIT_OK, Layer, choose_layer, layer_help, run_guarded
+from vehstab.cli.common import (CONFIG_HELP, DEBUG_HELP, EXIT_FAIL_ON, EXIT_OK, FailOn, Layer, checked_fail_on,
+                                choose_layer, fail_on_help, fail_on_matched, layer_help, run_guarded)
 from vehstab.errors import ConfigError, NumericalError
 
 
 class AnalyzeFormat(str, Enum):
     table = "table"
     json = "json"
-
-
-class FailOn(str, Enum):
-    unstable = "unstable"
-    inconclusive = "inconclusive"
-    spectrally_stable = "spectrally_stable"
-    lyapunov_stable = "lyapunov_stable"
-    asymptotically_stable = "asymptotically_stable"
-    requirement = "requirement"
 
 
 def _flag_number(value: Optional[float], flag: str, unit: str) -> float:
@@ -72,10 +64,7 @@ def analyze(
     axis: Optional[str] = typer.Option(None, help="Ad-hoc axial motion instead of the file's: b1, b2 or b3."),
     speed: Optional[float] = typer.Option(None, help="Ad-hoc motion: speed along the axis, m/s."),
     spin: Optional[float] = typer.Option(None, help="Ad-hoc motion: spin about the axis, rad/s."),
-    fail_on: Optional[List[FailOn]] = typer.Option(None, "--fail-on", metavar="VERDICT",
-                                                   help="Exit 1 if any motion gets this verdict of --layer "
-                                                        "(repeatable); 'requirement': if any of the config's "
-                                                        "control.requirements fails at any motion (for CI)."),
+    fail_on: Optional[List[FailOn]] = typer.Option(None, "--fail-on", metavar="VERDICT", help=fail_on_help("motion")),
     layer: Optional[Layer] = typer.Option(None, "--layer", help=layer_help("Whose verdict --fail-on checks")),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ) -> None:
@@ -111,11 +100,7 @@ def analyze(
         from vehstab.cli.interrupt import Work, track
 
         cfg = load_config(config)
-        wanted = {f.value for f in (fail_on or [])}
-        if FailOn.requirement.value in wanted and not (cfg.vehicle.control and cfg.vehicle.control.requirements):
-            raise ConfigError(f"--fail-on requirement: {cfg.source} states no control.requirements (got --fail-on "
-                              "requirement); expected a config with control: requirements: {all: {phase_margin_deg: "
-                              "45}} or similar (docs/autopilot.md)")
+        wanted = checked_fail_on(cfg, fail_on)
         gate = choose_layer(cfg, layer, "--layer")
         motions = select_motions(cfg, equilibrium, axis, speed, spin)
         work = track(Work(len(motions), "equilibria"))       # for the line an interruption prints
@@ -136,9 +121,9 @@ def analyze(
                                     if len(failed) > 1 else ""))
         gated = [r["verdict"] if gate.name == "ideal" else (r.get(gate.name) or {}).get("verdict")
                  for r in document["results"]]
-        missed = FailOn.requirement.value in wanted and any(
-            not c["passed"] for r in document["results"] for c in (r.get("closed_loop") or {}).get("requirements", []))
-        return EXIT_FAIL_ON if wanted & set(gated) or missed else EXIT_OK
+        missed = any(not c["passed"] for r in document["results"]
+                     for c in (r.get("closed_loop") or {}).get("requirements", []))
+        return EXIT_FAIL_ON if fail_on_matched(wanted, gated, missed) else EXIT_OK
 
     run_guarded(body, debug)
 

@@ -11,7 +11,7 @@ import typer
 
 from vehstab.cli.common import CONFIG_HELP, DEBUG_HELP, EXIT_OK, PARAMETER_HELP, run_guarded
 from vehstab.cli.common import Layer, choose_layer, layer_help
-from vehstab.errors import ConfigError
+from vehstab.errors import ConfigError, NumericalError
 
 LAYER_HELP = layer_help("Whose verdict change to solve for")
 SOLVE_HELP = f"The parameter to solve for: {PARAMETER_HELP} Table: docs/sweep.md."
@@ -124,9 +124,11 @@ def boundary(
                               "expected --equilibrium NAME with --plot")
         motions = cfg.motions if every else (select_motion(cfg, equilibrium),)
         work = track(Work(len(motions), "equilibria", [plot]))
-        docs = []
+        docs, failed = [], []
         for m in motions:
-            docs.append(_solve(cfg, m, chosen_layer, solve, within, over, samples, rtol))
+            doc, row_failures = _solve(cfg, m, chosen_layer, solve, within, over, samples, rtol)
+            docs.append(doc)
+            failed += [f"{m.name}: {text}" if every else text for text in row_failures]
             work.done = len(docs)
         doc = docs[0]
         if plot:
@@ -143,15 +145,19 @@ def boundary(
             for doc in docs:
                 for note in doc["notes"]:
                     typer.echo(f"vehstab: {doc['equilibrium'] + ': ' if every else ''}{note}", err=True)
+        if failed:
+            more = f" ({len(failed) - 1} more such row{'s' if len(failed) > 2 else ''})" if len(failed) > 1 else ""
+            raise NumericalError(f"{failed[0]}{more}; the output holds every threshold found")
         return EXIT_OK
 
     run_guarded(body, debug)
 
 
 def _solve(cfg: Any, motion: Any, layer: Any, solve: str, within: Optional[str], over: Optional[str],
-           samples: int, rtol: float) -> dict:
+           samples: int, rtol: float) -> tuple[dict, list[str]]:
     """The boundary document of one equilibrium: parse --solve/--over against it, pick the
-    interval, find the thresholds (``sweep.solve``, which ``vehstab.find_thresholds`` shares)."""
+    interval, find the thresholds (``sweep.solve``, which ``vehstab.find_thresholds`` shares);
+    and where the computation failed at bracketing samples, the sentence of each such row."""
     from vehstab.output.boundary_out import boundary_document
     from vehstab.stability.layers import present_layers
     from vehstab.sweep import solve as solver
@@ -171,4 +177,8 @@ def _solve(cfg: Any, motion: Any, layer: Any, solve: str, within: Optional[str],
                                    cfg.vehicle.semiaxes)
     if note:
         doc["notes"].append(note)
-    return doc
+    from vehstab.output.boundary_out import failed_note
+
+    failed = [failed_note(f, param, over_axis, q, short=True) for row, q in zip(rows, over_axis.values if over_axis else [None])
+              for f in row.failed]
+    return doc, failed

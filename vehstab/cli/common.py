@@ -16,7 +16,7 @@ import sys
 import traceback
 import warnings
 from enum import Enum
-from typing import Any, Callable, Mapping, Optional, TypeVar
+from typing import Any, Callable, Collection, Iterable, List, Mapping, Optional, TypeVar
 
 import typer
 
@@ -193,3 +193,40 @@ def points_progress(label: str, quiet: bool, rate: bool = True) -> Any:
                TextColumn("ETA"), TimeRemainingColumn()]
     return Progress(*columns, console=Console(stderr=True), transient=True,
                     **({"speed_estimate_period": 10.0} if rate else {}))
+
+
+# --------------------------------------------------------------------------- --fail-on
+
+class FailOn(str, Enum):
+    """The words of ``analyze --fail-on`` and ``sweep --fail-on``: a verdict of --layer, or
+    ``requirement`` (any of the config's control.requirements failed)."""
+
+    unstable = "unstable"
+    inconclusive = "inconclusive"
+    spectrally_stable = "spectrally_stable"
+    lyapunov_stable = "lyapunov_stable"
+    asymptotically_stable = "asymptotically_stable"
+    requirement = "requirement"
+
+
+def fail_on_help(each: str) -> str:
+    """The help of a command's --fail-on, for results called ``each`` ("motion", "grid point")."""
+    return (f"Exit 1 if any {each} gets this verdict of --layer (repeatable); 'requirement': if any of the "
+            f"config's control.requirements fails at any {each} (for CI).")
+
+
+def checked_fail_on(cfg: Any, fail_on: "Optional[List[FailOn]]") -> frozenset[str]:
+    """The words --fail-on asked for; ``requirement`` is refused for a config that states
+    no control.requirements (it could never fail, so the gate would be silently open)."""
+    wanted = frozenset(f.value for f in (fail_on or []))
+    if FailOn.requirement.value in wanted and not (cfg.vehicle.control and cfg.vehicle.control.requirements):
+        raise ConfigError(f"--fail-on requirement: {cfg.source} states no control.requirements (got --fail-on "
+                          "requirement); expected a config with control: requirements: {all: {phase_margin_deg: "
+                          "45}} or similar (docs/autopilot.md)")
+    return wanted
+
+
+def fail_on_matched(wanted: Collection[str], verdicts: Iterable[Optional[str]], requirement_failed: bool) -> bool:
+    """Whether --fail-on's gate closes: one of ``verdicts`` (the --layer verdicts that
+    occurred) is wanted, or ``requirement`` is and a requirement failed somewhere."""
+    return bool(set(wanted) & set(verdicts)) or (FailOn.requirement.value in wanted and requirement_failed)

@@ -5,13 +5,14 @@ from __future__ import annotations
 import sys
 import time
 from enum import Enum
-from typing import Any, List, Optional
+from typing import Any, Callable, List, Optional, Sequence
 
 import typer
 
-from vehstab.cli.common import (CONFIG_HELP, DEBUG_HELP, EXIT_OK, PARAMETER_HELP, Layer, choose_layer, layer_help,
+from vehstab.cli.common import (CONFIG_HELP, DEBUG_HELP, EXIT_FAIL_ON, EXIT_OK, PARAMETER_HELP, FailOn, Layer,
+                                checked_fail_on, choose_layer, fail_on_help, fail_on_matched, layer_help,
                                 output_format, points_progress, run_guarded)
-from vehstab.errors import ConfigError
+from vehstab.errors import ConfigError, NumericalError
 
 GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive, like linspace, each value the "
              f"decimal it names) or PARAM=v1,v2,...  PARAM: {PARAMETER_HELP} Table: docs/sweep.md.")
@@ -19,7 +20,7 @@ GRID_HELP = ("One axis of the grid (repeatable): PARAM=START:STOP:NUM (inclusive
 
 MAX_GRIDDED_POINTS = 100_000_000
 MAX_SWEEP_POINTS = 1_000_000_000      # sweep.chunks.MAX_SWEEP_POINTS, without importing numpy at start-up
-LAYER_HELP = layer_help("Whose verdicts --plot colours")
+LAYER_HELP = layer_help("Whose verdicts --plot colours and --fail-on checks")
 
 
 class SweepFormat(str, Enum):
@@ -64,6 +65,8 @@ def sweep(
     plot: Optional[str] = typer.Option(None, "--plot", metavar="PATH.png|.svg",
                                        help="Also draw a stability map (1 or 2 free parameters)."),
     layer: Optional[Layer] = typer.Option(None, "--layer", help=LAYER_HELP),
+    fail_on: Optional[List[FailOn]] = typer.Option(None, "--fail-on", metavar="VERDICT",
+                                                   help=fail_on_help("grid point")),
     plot_slice: Optional[List[str]] = typer.Option(None, "--plot-slice", metavar="PARAM=VALUE",
                                                    help="Fix a swept parameter at its nearest grid value for "
                                                         "--plot (repeatable)."),
@@ -97,25 +100,35 @@ def sweep(
       vehstab sweep configs/remus100_autopilot.yaml -e cruise-0.5 --grid speed=0.3:0.6:7
       --grid control.gains.rudder.psi=0.2,0.8,3 -f csv
 
+      vehstab sweep configs/remus100_autopilot.yaml -e cruise-1.0 --grid speed=0.6:1.5:10 -o rows.csv
+      --fail-on unstable --fail-on inconclusive
+
     With a hydrodynamics key, each row also gets dissipative_verdict and dissipative_growth_rate
     (1/s), the verdict of the forced system; without it the rows are exactly Leonard's. With a
     control key, closed_loop_verdict and closed_loop_growth_rate, closed_loop_mode (the named
     mode that sets the growth: depth, int_z, heading, sway-yaw, ...) and closed_loop_mode_loop
     (the actuator loop that carries it), and per loop its gain, phase, delay and disk margins
     and the crossover frequency that sets the phase margin (docs/sweep.md).
+
+    A point that fails for its inputs (non-physical inertia, no equilibrium) is a row with
+    its error, and one stderr line counts them (exit 0); a computation that fails at a valid
+    point exits 3 once every output is written. --fail-on then exits 1 (docs/sweep.md).
     """
 
     def body() -> int:
         from vehstab.cli.interrupt import Work, track
         from vehstab.config import load_config
         from vehstab.stability.ideal.tolerances import Tolerances
+        from vehstab.stability.layers import present_layers
         from vehstab.sweep.chunks import check_sweep_size
         from vehstab.sweep.engine import GriddedResult, chunk_bounds, open_engine, run_chunk
+        from vehstab.sweep.failures import FailureTally
         from vehstab.sweep.grid import build_grid
 
         cfg = load_config(config)
         sweep_grid = build_grid(cfg, grid, equilibrium)
         map_layer = choose_layer(cfg, layer, "--layer")
+        wanted = checked_fail_on(cfg, fail_on)
         default = SweepFormat.table if sys.stdout.isatty() and output is None else SweepFormat.jsonl
         form = output_format(fmt, output, SWEEP_SUFFIXES, default)
         plan = _plan_outputs(config, sweep_grid, form, output, plot, plot_slice or [], resume)
@@ -127,9 +140,12 @@ def sweep(
         gridded = GriddedResult(sweep_grid) if form is SweepFormat.netcdf or plot else None
         counts: dict[str, dict[str, int]] = {}
         resumable = _resumable(output, sweep_grid, form, tol, quiet) if resume else None
+        tally = FailureTally(present_layers(cfg.vehicle))
+        requirements = RequirementWatch()
         t0 = time.perf_counter()
         with open_engine(n_workers, scheduler) as engine:
-            _stream(engine, sweep_grid, tol, chunk_size, form, output, gridded, counts, quiet, work, resumable)
+            _stream(engine, sweep_grid, tol, chunk_size, form, output, gridded, counts, quiet, work, resumable,
+                    [tally.add, requirements.add])
         outputs = [output] if output not in (None, "-") else []
         if form is SweepFormat.netcdf:
             from vehstab.output.netcdf import sweep_dataset, write_netcdf
@@ -151,9 +167,46 @@ def sweep(
         if not quiet:
             typer.echo(_summary(counts, sweep_grid.size, time.perf_counter() - t0, engine.name, outputs,
                                 resumable.first if resumable is not None else 0), err=True)
-        return EXIT_OK
+        if tally.numerical:
+            raise NumericalError(f"{failure_text(tally, sweep_grid)}; every output was written, with null "
+                                 "where a verdict failed")
+        if tally.failures and not quiet:
+            typer.echo(f"vehstab: {failure_text(tally, sweep_grid)}; their rows hold the error and no verdict",
+                       err=True)
+        occurred = [word for word, n in counts.get(map_layer.name, {}).items() if n]
+        return EXIT_FAIL_ON if fail_on_matched(wanted, occurred, requirements.failed > 0) else EXIT_OK
 
     run_guarded(body, debug)
+
+
+class RequirementWatch:
+    """Counts the grid points at which ``requirements_passed`` is ``fail`` (a config with
+    control.requirements; ``--fail-on requirement``)."""
+
+    def __init__(self) -> None:
+        from vehstab.stability.closed_loop.requirements import REQUIREMENT_WORDS
+
+        self.fail_code = next(code for code, word in REQUIREMENT_WORDS.items() if word == "fail")
+        self.failed = 0
+
+    def add(self, chunk: Any) -> None:
+        column = chunk.columns.get("requirements_passed")
+        if column is not None:
+            self.failed += int((column == self.fail_code).sum())
+
+
+def failure_text(tally: Any, sweep_grid: Any) -> str:
+    """``N of M points failed: LABEL at K points, first at PARAM=V, ...[: why]; ...`` of a
+    ``sweep.failures.FailureTally``, each way of failing with its first point."""
+    from vehstab.output.rows import grid_value_text
+
+    parts = []
+    for f in tally.failures:
+        values = sweep_grid.values_at(f.first, f.first + 1)
+        where = ", ".join(f"{name}={grid_value_text(float(v[0]))}" for name, v in values.items())
+        why = (f.message[len(f.label):] if f.message.startswith(f.label) else f": {f.message}") if f.message else ""
+        parts.append(f"{f.label} at {f.count:,} point{'s' if f.count != 1 else ''}, first at {where}{why}")
+    return f"{tally.points:,} of {sweep_grid.size:,} points failed: " + "; ".join(parts)
 
 
 def _plan_outputs(config: str, sweep_grid: Any, form: SweepFormat, output: Optional[str], plot: Optional[str],
@@ -243,11 +296,12 @@ def cap_workers(workers: Optional[int]) -> Optional[int]:
 
 def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: SweepFormat, output: Optional[str],
             gridded: Any, counts: dict[str, dict[str, int]], quiet: bool, work: Any = None,
-            resumable: Any = None) -> None:
+            resumable: Any = None, observers: Sequence[Callable[[Any], None]] = ()) -> None:
     """Run the chunks, feeding each to the row writer and/or the gridded result as it arrives;
     ``counts`` tallies each layer's verdicts (layer name -> verdict word -> points).  ``work``
     counts the points done, for the line an interruption prints; ``resumable``
-    (``sweep --resume``) writes the rows beside the output and starts where they end."""
+    (``sweep --resume``) writes the rows beside the output and starts where they end;
+    each of ``observers`` sees every chunk (the failure tally, the requirements)."""
     import numpy as np
 
     from vehstab.output.atomic import open_output
@@ -274,6 +328,8 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: Sweep
                 write(chunk)
             if gridded is not None:
                 gridded.add(chunk)
+            for observe in observers:
+                observe(chunk)
             for layer in layers:
                 for code, n in zip(*np.unique(chunk.columns[layer.verdict_column], return_counts=True)):
                     counts[layer.name][words[layer.name][int(code)]] += int(n)

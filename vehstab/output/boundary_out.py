@@ -7,6 +7,18 @@ import json
 from typing import Any
 
 
+def failed_note(failed: dict[str, Any], param: Any, over: Any = None, q: float | None = None,
+                short: bool = False) -> str:
+    """The sentence of a row's failed samples (``ThresholdList.failed``); ``short``: only
+    where and how many (for the exit-3 line)."""
+    at = "" if q is None else f" at {over.name} = {q:g}"
+    first = f"{failed['first']:.6g} {param.unit}".rstrip()
+    head = (f"{failed['label']} at {failed['count']:,} of {failed['samples']:,} samples of {param.name}{at}, the "
+            f"first at {first}")
+    return head if short else (f"{head}: no verdict there, so a change near them may be missed or misplaced; the "
+                               "thresholds found elsewhere stand")
+
+
 def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, over: Any, rows: list, rtol: float,
               samples: int, layer: str | None = None) -> dict[str, Any]:
     """The boundary document; ``layer`` ("ideal" or "dissipative") is recorded only for a
@@ -35,6 +47,9 @@ def boundary_document(cfg: Any, motion: Any, param: Any, lo: float, hi: float, o
                          f"{band['end']:g}, where the model degenerates (fins, for one, give no force without flow), "
                          f"and passes its tolerance ({band['growth_tol']:.3g} 1/s) at {band['to']:.4g} {param.unit}; "
                          f"read it as {band['verdict']} from {param.name} = {band['end']:g} on")
+    for row, q in zip(rows, over.values if over is not None else [None]):
+        for failed in getattr(row, "failed", []):
+            notes.append(failed_note(failed, param, over, q))
     if not any(lists):
         what = "verdict" if layer is None else f"{layer} verdict"
         notes.append(f"no {what} change of {param.name} in [{lo:g}, {hi:g}] {param.unit}"

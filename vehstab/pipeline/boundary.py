@@ -64,7 +64,7 @@ from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.layers import LAYERS
 from vehstab.pipeline.crossing import forced_mechanisms, without_end_bands
 from vehstab.stability.protocol import Layer, layer_growth
-from vehstab.stability.results import ERROR_LABELS, BatchAnalysis
+from vehstab.stability.results import ERROR_LABELS, NONFINITE_RESULT_ERROR, BatchAnalysis
 from vehstab.stability.verdicts import ERROR_CODE, Verdict
 
 Array = NDArray[np.float64]
@@ -112,6 +112,10 @@ def _verdict(code: int, layer: Layer) -> Verdict | None:
 
 
 def _error_label(code: int) -> str | None:
+    """Why a side has no verdict: its point's error, or (status -1) the layer's own failed
+    computation; None where it has a verdict."""
+    if code == ERROR_CODE:
+        return ERROR_LABELS[NONFINITE_RESULT_ERROR]
     return ERROR_LABELS[-2 - int(code)] if code <= -2 else None
 
 
@@ -179,7 +183,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     growth = layer_growth(batch.layers[lay.name]).reshape(shape)
     tol = batch.layers[lay.name].spectrum.growth_tol.reshape(shape)
     if not found:
-        return without_end_bands(results, lay, codes, growth, tol, lo, hi)
+        return failed_samples(without_end_bands(results, lay, codes, growth, tol, lo, hi), lay, codes, grid)
     rows = np.array([f[0] for f in found])
     ia, ib = np.array([f[1] for f in found]), np.array([f[2] for f in found])
     a, b, q = grid[ia], grid[ib], q_values[rows]
@@ -254,7 +258,24 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
             theorem=tid[k], condition=condition[k], method=str(changes.method[k]),
             tolerance=float(changes.atol[k]), below_error=_error_label(below), above_error=_error_label(above),
             mechanism=mechanisms[k]))
-    return without_end_bands(results, lay, codes, growth, tol, lo, hi)
+    return failed_samples(without_end_bands(results, lay, codes, growth, tol, lo, hi), lay, codes, grid)
+
+
+def failed_samples(rows: list[Any], lay: Layer, codes: NDArray[np.int64], grid: Array) -> list[Any]:
+    """``rows`` with, on each, the bracketing samples at which the computation failed
+    (``ThresholdList.failed``): the layer alone (status -1: its verdict is null where the
+    point has none of the errors of its inputs) or the point's own linear algebra
+    (``computation failed``).  A sample that fails for its inputs (non-physical, no
+    equilibrium) is not one: its side of a threshold says why, and the notes give the fix."""
+    computation = -2 - NONFINITE_RESULT_ERROR
+    for row, found in enumerate(rows):
+        for status, label in ((ERROR_CODE, f"the {lay.name} layer's computation failed"),
+                              (computation, ERROR_LABELS[NONFINITE_RESULT_ERROR])):
+            where = np.flatnonzero(codes[row] == status)
+            if where.size:
+                found.failed.append({"label": label, "count": int(where.size), "samples": int(codes.shape[1]),
+                                     "first": float(grid[where[0]])})
+    return rows
 
 
 _REFINE_PASSES = 6

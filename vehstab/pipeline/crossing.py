@@ -29,11 +29,14 @@ END_GROWTH_RTOL = 1e-6
 class ThresholdList(list):
     """The thresholds of one row (a value of the second parameter), in order; ``end_bands``
     holds the changes ``without_end_bands`` took out: {"end", "to", "verdict"} each, the
-    interval [end, to] (or [to, end]) inconclusive and ``verdict`` beyond it."""
+    interval [end, to] (or [to, end]) inconclusive and ``verdict`` beyond it; ``failed``
+    the bracketing samples at which the computation failed (``pipeline.boundary``'s
+    ``failed_samples``: {"label", "count", "samples", "first"}), not the inputs."""
 
     def __init__(self, items: Any = ()) -> None:
         super().__init__(items)
         self.end_bands: list[dict[str, Any]] = []
+        self.failed: list[dict[str, Any]] = []
 
 
 def without_end_bands(results: list[list[Any]], lay: Layer, codes: NDArray[np.int64], growth: Array, tol: Array,

@@ -24,7 +24,7 @@ from vehstab.pipeline.blocks import CLASSIFY_BLOCK, Blocks      # points per cla
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.layers import present_layers
 from vehstab.stability.protocol import Column
-from vehstab.stability.results import BatchAnalysis
+from vehstab.stability.results import NONFINITE_RESULT_ERROR, BatchAnalysis
 from vehstab.stability.verdicts import ERROR_CODE
 from vehstab.sweep.chunks import ChunkBounds
 from vehstab.sweep.grid import SweepGrid
@@ -107,9 +107,13 @@ def _classified_block(grid: SweepGrid, tol: Tolerances, start: int, stop: int) -
 
 
 def _failed(grid: SweepGrid, start: int, stop: int, message: str) -> ChunkResult:
+    """A point at which ``classify`` raised: no verdict in any layer, the exception as its
+    error, and the error code of a failed computation (not "no error", which the netCDF
+    ``error_code``, the map legend and the failure tally would read as a verdict)."""
     n = stop - start
     columns = {column.name: _missing(column, n) for column in sweep_columns(grid.vehicle)}
-    return ChunkResult(start, stop, grid.values_at(start, stop), columns, {i: message for i in range(n)})
+    return ChunkResult(start, stop, grid.values_at(start, stop), columns, {i: message for i in range(n)},
+                       np.full(n, NONFINITE_RESULT_ERROR, dtype=np.int8))
 
 
 def _concatenate(parts: list[ChunkResult]) -> ChunkResult:
