@@ -20,7 +20,7 @@ AUTOPILOT = ROOT / "configs" / "remus100_autopilot.yaml"
 
 
 @pytest.mark.parametrize("name", ["analyze", "classify", "simulate", "linearize", "find_thresholds", "example",
-                                  "sweep_grid"])
+                                  "sweep_grid", "robustness"])
 def test_type_hints_resolve(name: str) -> None:
     hints = typing.get_type_hints(getattr(vehstab, name))
     assert "return" in hints

@@ -47,6 +47,7 @@ _EXPORTS = {
     "find_thresholds": "vehstab.api",
     "simulate": "vehstab.api",
     "linearize": "vehstab.api",
+    "robustness": "vehstab.api",
     # results and verdicts
     "Verdict": "vehstab.stability.verdicts",
     "VERDICT_CODES": "vehstab.stability.verdicts",
@@ -59,6 +60,7 @@ _EXPORTS = {
     "Thresholds": "vehstab.api",
     "SimulationResult": "vehstab.simulation.result",
     "LinearSystem": "vehstab.pipeline.linearize",
+    "RobustResult": "vehstab.robust.run",
     # errors
     "VehstabError": "vehstab.errors",
     "ConfigError": "vehstab.errors",

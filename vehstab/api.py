@@ -7,6 +7,7 @@ Each function takes a ``config`` as a path, YAML text, a dict or a loaded
 * ``find_thresholds``: ``vehstab boundary``'s thresholds with their closed forms;
 * ``simulate``: ``vehstab simulate``'s run of one motion;
 * ``linearize``: ``vehstab linearize``'s linear model of one motion;
+* ``robustness``: ``vehstab robust``'s probabilities, worst case and sensitivities;
 * ``example``: the path of a shipped example config (``example_names`` lists them).
 
 A bad argument (an empty axis, lo >= hi, a layer the config lacks, an unknown equilibrium
@@ -30,6 +31,7 @@ from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline import arguments
 from vehstab.pipeline.boundary import Threshold
 from vehstab.pipeline.linearize import LinearSystem, linear_system
+from vehstab.robust.run import RobustResult
 from vehstab.simulation import SimulationResult
 from vehstab.stability.ideal.tolerances import Tolerances
 from vehstab.stability.layers import LAYERS, default_layer, present_layers
@@ -43,8 +45,8 @@ else:
     # typing.get_type_hints resolves this name without importing it.
     Dataset = Any
 
-__all__ = ["Thresholds", "as_config", "example", "example_names", "find_thresholds", "linearize", "simulate",
-           "sweep_grid"]
+__all__ = ["Thresholds", "as_config", "example", "example_names", "find_thresholds", "linearize", "robustness",
+           "simulate", "sweep_grid"]
 
 MAX_GRID_POINTS = 100_000_000          # held in memory as a Dataset, as a netCDF sweep is
 _API = solver.Options(solve="parameter", within="within", within_syntax="within=(lo, hi)", error=ModelError)
@@ -460,6 +462,99 @@ def linearize(config_or_vehicle: Any, motion_or_name: Any = None, closed_loop: b
         raise ModelError(f"pade: must be an int from 1 to 12, the Pade order of each delay (got {pade!r})")
     return linear_system(vehicle, motion, closed_loop=arguments.flag(closed_loop, "closed_loop"),
                          pade=None if pade is None else int(pade))
+
+
+# --------------------------------------------------------------------------- robustness
+
+def _uncertain_spec(name: Any, value: Any) -> str:
+    """``uncertain``'s value for ``name`` as ``--uncertain``'s text: a spec string as is
+    (``"±25%"``, ``"N(0.8,0.1)"``, ``"0.01:0.02"``), a (low, high) pair as ``LOW:HIGH``."""
+    from vehstab.robust.spec import SYNTAX
+
+    if not isinstance(name, str):
+        raise ModelError(f"uncertain: the keys are parameter names such as 'speed' (got {name!r:.60})",
+                         key_path="uncertain")
+    if isinstance(value, str):
+        return value
+    pair = arguments.number_list(value, f"uncertain[{name!r}]", "a spec such as '±25%', 'N(MEAN,SD)' or "
+                                 "'LOW:HIGH', or a (low, high) pair in the parameter's SI unit")
+    if pair.size != 2:
+        raise ModelError(f"uncertain[{name!r}]: a (low, high) pair has 2 numbers (got {pair.size}); expected "
+                         f"{SYNTAX.replace('PARAM=', '')}, or (low, high)", key_path=f"uncertain.{name}")
+    return f"{float(pair[0])!r}:{float(pair[1])!r}"
+
+
+def robustness(config: Any, uncertain: Mapping[str, Any] | None = None, equilibrium: Any = None,
+               layer: str | None = None, *, samples: int = 4096, seed: int = 0) -> RobustResult:
+    """How likely one motion is stable when parameters are uncertain, the worst case in the
+    box and which parameter matters most: ``vehstab robust`` (docs/robust.md).
+
+    Parameters
+    ----------
+    config
+        A path, YAML text, a dict or a ``VehicleConfig``.
+    uncertain
+        ``{PARAM: SPEC}``, ``--uncertain PARAM=SPEC`` as a mapping: SPEC ``"±25%"`` (uniform
+        within 25 % of the config's value), ``"N(0.8,0.1)"`` (normal, truncated to the valid
+        range and to 4 SD), ``"0.01:0.02"`` or a ``(low, high)`` pair (uniform, SI units).
+        Added to the config's ``uncertainty:`` key, replacing its entries by name; None: the
+        config's alone.
+    equilibrium
+        The config's motion (its name, needed when it has several), or a motion object.
+    layer
+        Whose verdict is sampled: ``ideal``, ``dissipative`` or ``closed_loop``; None for the
+        config's most complete layer, as the command's default.
+    samples, seed
+        Scrambled Sobol samples (rounded up to a power of 2; ``result.count`` says how many,
+        ``result.requested`` what was asked) and the seed of the scrambling, as ``--samples``
+        and ``--seed``: the same seed, the same samples and the same answer on every machine.
+
+    Returns
+    -------
+    RobustResult
+        ``to_dict()`` is the command's JSON document (docs/json.md): each verdict's
+        probability with its 95 % Clopper-Pearson interval (``tally()``), the worst sample
+        and the worst case found by the local search from the worst samples (``worst``,
+        re-analysed with ``analyze``'s path), the sensitivities of the growth rate (1/s per
+        unit of each parameter), the tornado, per loop the smallest margins, and
+        ``sentence()``, the outcome in words.  Evidence, not a proof, when it finds no
+        instability.
+
+    Raises
+    ------
+    ModelError
+        A bad spec (naming ``uncertain[PARAM]``), an unknown or unavailable parameter,
+        nothing uncertain, a box the model refuses (e.g. leaving neutral buoyancy), an
+        unknown equilibrium or layer, or bad samples or seed.
+    ConfigError
+        The config itself, or its ``uncertainty:`` key, is invalid (positioned).
+    """
+    from vehstab.robust import robust_analysis, sample_count
+    from vehstab.robust.sampling import MAX_SAMPLES
+    from vehstab.robust.spec import SYNTAX, box_of, parse_uncertain
+
+    samples = arguments.whole_number(samples, "samples", 2, MAX_SAMPLES)
+    seed = arguments.whole_number(seed, "seed", 0)
+    if uncertain is not None and not isinstance(uncertain, Mapping):
+        raise ModelError(f"uncertain: expected a mapping {{PARAM: SPEC}}, e.g. {{'hydrodynamics.fins.0.area': "
+                         f"'±25%'}} (got a {type(uncertain).__name__})", key_path="uncertain")
+    cfg = as_config(config)
+    motion = _motion(cfg, equilibrium)
+    chosen = _layer(cfg, layer)
+    given = []
+    for name, value in (uncertain or {}).items():
+        text = _uncertain_spec(name, value)
+        given.append(parse_uncertain(name, text, cfg, motion, lambda message, name=name: ModelError(
+            f"uncertain[{name!r}]: {message}", key_path=f"uncertain.{name}")))
+    try:
+        box = box_of(cfg, motion, given, option="uncertain",
+                     syntax=f"uncertain={{PARAM: SPEC}} ({SYNTAX.replace('PARAM=', '')})")
+    except ConfigError as exc:
+        if exc.source is not None:
+            raise
+        message = exc.message if exc.message.startswith("uncertain") else f"uncertain: {exc.message}"
+        raise ModelError(message, key_path="uncertain") from None
+    return robust_analysis(cfg.vehicle, motion, box, chosen, sample_count(samples), seed, requested=samples)
 
 
 # --------------------------------------------------------------------------- examples

@@ -207,16 +207,25 @@ def config_entries(cfg: VehicleConfig, motion: object) -> list[Uncertain]:
 def build_box(cfg: VehicleConfig, motion: object, options: Sequence[str]) -> UncertaintyBox:
     """The box of the config's ``uncertainty:`` and the ``--uncertain`` options (an option
     replaces the config's entry of the same parameter), checked as a whole."""
-    given = [parse_option(spec, cfg, motion) for spec in options]
+    return box_of(cfg, motion, [parse_option(spec, cfg, motion) for spec in options])
+
+
+def box_of(cfg: VehicleConfig, motion: object, given: Sequence[Uncertain], option: str = "--uncertain",
+           syntax: str = f"--uncertain {SYNTAX} (repeatable)") -> UncertaintyBox:
+    """The box of the config's ``uncertainty:`` entries and ``given`` (which replace the
+    config's entries of the same parameters), its corners checked as a grid's.  ``option``
+    and ``syntax`` name the caller's argument in a refusal (``ConfigError``, positioned
+    where the config's entries are at fault): ``--uncertain`` for the command line,
+    ``uncertain`` for ``vehstab.robustness``."""
     mine = {u.name for u in given}
-    entries = [u for u in config_entries(cfg, motion) if u.name not in mine] + given
+    entries = [u for u in config_entries(cfg, motion) if u.name not in mine] + list(given)
     if not entries:
-        raise ConfigError(f"nothing is uncertain: give --uncertain {SYNTAX} (repeatable), or an uncertainty: key in "
+        raise ConfigError(f"nothing is uncertain: give {syntax}, or an uncertainty: key in "
                           f"{cfg.source}; valid PARAM names: {', '.join(available_parameters(cfg, motion))}")
     axes = [GridAxis(u.name, np.array([u.low, u.high]), u.spec, u.parameter) for u in entries]
     try:
         grid_of(cfg, motion, axes, lambda axis, twin, why: ConfigError(
-            f"--uncertain {axis.spec!r}: {axis.name!r} is already uncertain ({twin.spec!r}){why}; expected each "
+            f"{option} {axis.spec!r}: {axis.name!r} is already uncertain ({twin.spec!r}){why}; expected each "
             "parameter once"))
     except ConfigError as exc:          # the corners of the box are a grid's: say box, not grid
         raise ConfigError(exc.message.replace("on the grid", "in the box").replace("the grid", "the uncertainty box")
