@@ -130,8 +130,9 @@ def test_a_layer_that_fails_at_some_rows_exits_3_after_every_row(monkeypatch: py
     assert [r["verdict"] for r in got] == ["unstable"] * 3 and got[1]["dissipative_verdict"] == "unstable"
     assert got[1]["error"] is None                         # the point is valid: the closed loop alone failed
     last = res.stderr.strip().splitlines()[-1]
-    assert last.startswith("vehstab: numerical failure: 1 of 3 points failed: closed-loop layer: computation failed "
-                           "at 1 point, first at control.gains.rudder.psi=1e+300")
+    assert last.startswith("vehstab: numerical failure: 1 of 3 points failed: the closed_loop layer's computation "
+                           "failed at 1 point, first at control.gains.rudder.psi=1e+300 (its closed_loop_verdict is "
+                           "null; the other layers' verdicts are kept)")
     assert "every output was written" in last and "--debug" in last
     assert "closed_loop: 2 asymptotically_stable, 1 error" in res.stderr      # the summary line came first
 

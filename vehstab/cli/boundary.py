@@ -98,6 +98,10 @@ def boundary(
 
     With a hydrodynamics key the dissipative verdict is solved for by default: the fin area, damping or
     speed at which the forced system (fins, damping, holding thrust) turns asymptotically stable.
+
+    An edge where the inputs stop making a vehicle (non-physical, no equilibrium) is a threshold like
+    any other (exit 0); where the computation failed at some samples, a note counts them and the command
+    exits 3 after its output (docs/boundary.md).
     """
 
     def body() -> int:

@@ -112,7 +112,7 @@ def sweep(
 
     A point that fails for its inputs (non-physical inertia, no equilibrium) is a row with
     its error, and one stderr line counts them (exit 0); a computation that fails at a valid
-    point exits 3 once every output is written. --fail-on then exits 1 (docs/sweep.md).
+    point exits 3 once every output is written. Else a --fail-on verdict exits 1 (docs/sweep.md).
     """
 
     def body() -> int:

@@ -33,9 +33,9 @@ COMPUTATION_FAILED = ERROR_LABELS[NONFINITE_RESULT_ERROR]          # "computatio
 
 @dataclass
 class Failure:
-    """One way points failed: ``label`` (an ``ERROR_LABELS`` entry, or ``LAYER layer:
-    computation failed``), whether it is ``numerical``, how many points, and the first of
-    them (its flat grid index and its message)."""
+    """One way points failed: ``label`` (an ``ERROR_LABELS`` entry, or ``the LAYER layer's
+    computation failed``, as ``boundary`` says it), whether it is ``numerical``, how many
+    points, and the first of them (its flat grid index and its message)."""
 
     label: str
     numerical: bool
@@ -47,11 +47,6 @@ class Failure:
         if self.first < 0 or index < self.first:
             self.first, self.message = index, message
         self.count += count
-
-
-def layer_title(layer: Layer) -> str:
-    """A layer as the messages name it: ``closed-loop``, ``dissipative``, ``ideal-fluid``."""
-    return {"ideal": "ideal-fluid"}.get(layer.name, layer.name.replace("_", "-"))
 
 
 class FailureTally:
@@ -86,7 +81,7 @@ class FailureTally:
             any_failure |= alone
             if alone.any():
                 where = np.flatnonzero(alone)
-                label = f"{layer_title(layer)} layer: computation failed"
+                label = f"the {layer.name} layer's computation failed"
                 self._failure(label, True).note(chunk.start + int(where[0]), f"{label} (its {layer.verdict_column} "
                                                 "is null; the other layers' verdicts are kept)", len(where))
         self.points += int(np.count_nonzero(any_failure))
