@@ -180,3 +180,28 @@ def test_boundary_into_a_non_physical_region_is_an_answer_exit_0() -> None:
     (t,) = json.loads(res.stdout)["thresholds"]
     assert t["below"] == "unstable" and t["above_error"] == "non-physical: kinetic energy not positive definite"
     assert t["value"] == pytest.approx(0.08387379727810623, rel=1e-8)        # sqrt(min(I1 m2, I2 m1)) / m
+
+
+def test_the_tally_counts_a_point_once_and_tells_inputs_from_computations() -> None:
+    """One chunk of 5 points: a non-physical point (every layer null), a point whose two
+    forced layers failed alone, one whose closed loop failed alone, an exception's point
+    (error code of a failed computation), and a clean one."""
+    from vehstab.config import load_config
+    from vehstab.stability.layers import present_layers
+    from vehstab.stability.results import NONFINITE_RESULT_ERROR, NONPHYSICAL_ERROR
+    from vehstab.sweep.engine import ChunkResult
+    from vehstab.sweep.failures import FailureTally
+
+    layers = present_layers(load_config(str(AUTOPILOT)).vehicle)
+    verdicts = {"ideal": [-1, 0, 0, -1, 0], "dissipative": [-1, -1, 0, -1, 0], "closed_loop": [-1, -1, -1, -1, 4]}
+    columns = {layer.verdict_column: np.array(verdicts[layer.name], np.int8) for layer in layers}
+    codes = np.array([NONPHYSICAL_ERROR, -1, -1, NONFINITE_RESULT_ERROR, -1], np.int8)
+    tally = FailureTally(layers)
+    tally.add(ChunkResult(10, 15, {}, columns, {0: "non-physical: ...", 3: "LinAlgError: x"}, codes))
+    assert tally.points == 4
+    found = {f.label: (f.numerical, f.count, f.first) for f in tally.failures}
+    assert found == {"non-physical: kinetic energy not positive definite": (False, 1, 10),
+                     "computation failed": (True, 1, 13),
+                     "the dissipative layer's computation failed": (True, 1, 11),
+                     "the closed_loop layer's computation failed": (True, 2, 11)}
+    assert {f.label for f in tally.numerical} == {label for label, (numerical, _, _) in found.items() if numerical}

@@ -122,7 +122,7 @@ def sweep(
         from vehstab.stability.layers import present_layers
         from vehstab.sweep.chunks import check_sweep_size
         from vehstab.sweep.engine import GriddedResult, chunk_bounds, open_engine, run_chunk
-        from vehstab.sweep.failures import FailureTally
+        from vehstab.sweep.failures import FailureTally, RequirementTally
         from vehstab.sweep.grid import build_grid
 
         cfg = load_config(config)
@@ -141,7 +141,7 @@ def sweep(
         counts: dict[str, dict[str, int]] = {}
         resumable = _resumable(output, sweep_grid, form, tol, quiet) if resume else None
         tally = FailureTally(present_layers(cfg.vehicle))
-        requirements = RequirementWatch()
+        requirements = RequirementTally()
         t0 = time.perf_counter()
         with open_engine(n_workers, scheduler) as engine:
             _stream(engine, sweep_grid, tol, chunk_size, form, output, gridded, counts, quiet, work, resumable,
@@ -177,22 +177,6 @@ def sweep(
         return EXIT_FAIL_ON if fail_on_matched(wanted, occurred, requirements.failed > 0) else EXIT_OK
 
     run_guarded(body, debug)
-
-
-class RequirementWatch:
-    """Counts the grid points at which ``requirements_passed`` is ``fail`` (a config with
-    control.requirements; ``--fail-on requirement``)."""
-
-    def __init__(self) -> None:
-        from vehstab.stability.closed_loop.requirements import REQUIREMENT_WORDS
-
-        self.fail_code = next(code for code, word in REQUIREMENT_WORDS.items() if word == "fail")
-        self.failed = 0
-
-    def add(self, chunk: Any) -> None:
-        column = chunk.columns.get("requirements_passed")
-        if column is not None:
-            self.failed += int((column == self.fail_code).sum())
 
 
 def failure_text(tally: Any, sweep_grid: Any) -> str:

@@ -14,7 +14,8 @@ codes"):
   not an answer, as it is for ``analyze`` (exit 3, once every output is written).
 
 ``FailureTally.add`` looks only at failed points (one ``np.unique`` a chunk), so a clean
-sweep pays nothing for it.
+sweep pays nothing for it.  ``RequirementTally`` counts the points at which one of the
+config's control.requirements failed (``sweep --fail-on requirement``).
 """
 
 from __future__ import annotations
@@ -93,3 +94,19 @@ class FailureTally:
     @property
     def numerical(self) -> list[Failure]:
         return [f for f in self.by_label.values() if f.numerical]
+
+
+class RequirementTally:
+    """The points so far at which ``requirements_passed`` is ``fail`` (a config with
+    control.requirements; none without)."""
+
+    def __init__(self) -> None:
+        from vehstab.stability.closed_loop.requirements import REQUIREMENT_WORDS
+
+        self.fail_code = next(code for code, word in REQUIREMENT_WORDS.items() if word == "fail")
+        self.failed = 0
+
+    def add(self, chunk: Any) -> None:
+        column = chunk.columns.get("requirements_passed")
+        if column is not None:
+            self.failed += int(np.count_nonzero(column == self.fail_code))
