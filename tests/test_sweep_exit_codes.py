@@ -129,6 +129,7 @@ def test_a_layer_that_fails_at_some_rows_exits_3_after_every_row(monkeypatch: py
     assert [r["closed_loop_verdict"] for r in got] == ["asymptotically_stable", None, "asymptotically_stable"]
     assert [r["verdict"] for r in got] == ["unstable"] * 3 and got[1]["dissipative_verdict"] == "unstable"
     assert got[1]["error"] is None                         # the point is valid: the closed loop alone failed
+    assert got[1]["closed_loop_growth_rate"] is None       # no rate where the verdict failed (it read 0.0)
     last = res.stderr.strip().splitlines()[-1]
     assert last.startswith("vehstab: numerical failure: 1 of 3 points failed: the closed_loop layer's computation "
                            "failed at 1 point, first at control.gains.rudder.psi=1e+300 (its closed_loop_verdict is "

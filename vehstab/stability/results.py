@@ -198,12 +198,14 @@ class Spectrum:
     def store(self, where: NDArray[np.intp], eigenvalues: NDArray[np.complex128], structural_zeros: Any,
               growth_rate: Array, growth_tol: Array) -> None:
         """Record the spectra of the points ``where`` (m eigenvalues each), in the
-        canonical order of ``spectrum.canonical_order`` (not LAPACK's)."""
+        canonical order of ``spectrum.canonical_order`` (not LAPACK's).  Where the tolerance
+        is not finite the point has failed (an overflowed ||A||: a gain of 1e300), and its
+        largest real part, even when LAPACK returned one (0 of 0 + 1.4e150j), is no rate."""
         m = eigenvalues.shape[-1]
         self.eigenvalues[where, :m] = canonical_order(np.asarray(eigenvalues))
         self.count[where] = m
         self.structural_zeros[where] = structural_zeros
-        self.growth_rate[where] = growth_rate
+        self.growth_rate[where] = np.where(np.isfinite(growth_tol), growth_rate, np.nan)
         self.growth_tol[where] = growth_tol
 
 
