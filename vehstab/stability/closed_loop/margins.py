@@ -119,6 +119,7 @@ REFINE_NEWTON = 2
 LINEAR_STEP = 1e-8
 REFINE_RTOL = 1e-9
 POLISH_STRIDE = 0.5           # the largest step of the polish in log w
+POLISH_DONE = 1e-9            # a concave Newton step this small in log w ends that start's polish
 POLISH_STARTS = 3             # polished starts for the disk margin's first lower bound
 COARSE_GRID = 12              # log-spaced frequencies for it, from min|q|/10 to 10 max|q|, and every |q|
 
@@ -396,13 +397,14 @@ def _polish_max(w: Array, modal: _Modal, v: CArray) -> Array:
     start).  log w, not z: the structure of D is spread over decades of w."""
     rows, _, x, dd = _flat(np.where(w > 0, w, np.nan), 0.25)
     x = np.log(x)
-    zeta, wt = modal.zeta_half[rows], v[rows]
     best = np.full(len(x), -np.inf)
+    live = np.arange(len(x))                      # the starts still moving
     with np.errstate(all="ignore"):
         for step in range(POLISH_STEPS + 1):
-            z = -np.exp(2 * x)
-            (f, d1, d2), _ = _rational(z, zeta, wt, dd, order=2)
-            best = np.maximum(best, np.where(np.isfinite(f), f, -np.inf))
+            zeta = modal.zeta_half[rows[live]]
+            z = -np.exp(2 * x[live])
+            (f, d1, d2), _ = _rational(z, zeta, v[rows[live]], dd[live], order=2)
+            best[live] = np.maximum(best[live], np.where(np.isfinite(f), f, -np.inf))
             if step == POLISH_STEPS:
                 break
             g1 = 2 * z * d1                                # dD/dx
@@ -412,8 +414,14 @@ def _polish_max(w: Array, modal: _Modal, v: CArray) -> Array:
             # the width in x of a resonance of q (a lightly damped roll mode's is ~1e-3; a
             # stride of POLISH_STRIDE stepped over its peak).
             stride = np.minimum(POLISH_STRIDE, 0.25 * np.min(np.abs(z[:, None] - zeta), axis=1) / np.abs(z))
-            move = np.where((g2 < 0) & np.isfinite(newton), np.clip(newton, -stride, stride), stride * np.sign(g1))
-            x = x + np.where(np.isfinite(move), move, 0.0)
+            concave = (g2 < 0) & np.isfinite(newton)
+            move = np.where(concave, np.clip(newton, -stride, stride), stride * np.sign(g1))
+            move = np.where(np.isfinite(move), move, 0.0)
+            x[live] += move
+            # A Newton step below POLISH_DONE in x changes D by ~ its square: that start is done.
+            live = live[~(concave & (np.abs(move) <= POLISH_DONE))]
+            if not live.size:
+                break
     out = np.full(w.shape[0], -np.inf)
     np.maximum.at(out, rows, best)
     return out
