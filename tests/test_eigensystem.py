@@ -1,0 +1,73 @@
+"""stability.eigensystem: the one decomposition the closed loop's verdict, modes and margins
+share.  Identities (A V = V diag(q), W V = I), the bit-for-bit claim that a point's
+decomposition does not depend on the batch it is in, and the failures it must isolate."""
+
+import numpy as np
+
+from vehstab.stability.closed_loop.margins import loop_margins
+from vehstab.stability.eigensystem import eigensystem
+
+
+def _batch(rng, n=40, m=7):
+    return rng.standard_normal((n, m, m)) - 3 * np.eye(m)
+
+
+def test_values_vectors_and_inverse_are_a_decomposition():
+    a = _batch(np.random.default_rng(1))
+    s = eigensystem(a)
+    assert s.regular.all()
+    av = a @ s.right
+    vq = s.right * s.values[:, None, :]
+    assert np.max(np.abs(av - vq)) < 1e-12 * np.max(np.abs(a))
+    eye = np.broadcast_to(np.eye(a.shape[-1]), a.shape)
+    assert np.max(np.abs(s.left @ s.right - eye)) < 1e-12
+    np.testing.assert_allclose(np.linalg.norm(s.right, axis=-2), 1.0, rtol=1e-14)     # unit columns
+
+
+def test_a_point_is_decomposed_the_same_whatever_its_batch():
+    """LAPACK decomposes each matrix of a stack alone: a subset taken from the shared
+    decomposition is bit for bit the subset's own, and so are the margins read from it."""
+    rng = np.random.default_rng(2)
+    a = _batch(rng)
+    whole, part = eigensystem(a), eigensystem(a[5:9])
+    for field in ("values", "right", "left"):
+        assert np.array_equal(getattr(whole.take(np.arange(5, 9)), field), getattr(part, field))
+    b, c = rng.standard_normal(a.shape[:2]), rng.standard_normal(a.shape[:2])
+    shared, alone = loop_margins(a, b, c, eig=whole), loop_margins(a, b, c)
+    for field in ("phase_margin", "gain_lower", "gain_upper", "disk_alpha", "crossovers"):
+        assert np.array_equal(np.asarray(getattr(shared, field)), np.asarray(getattr(alone, field)), equal_nan=True)
+
+
+def test_take_of_every_point_is_the_same_object():
+    s = eigensystem(_batch(np.random.default_rng(3), n=4))
+    assert s.take(np.arange(4)) is s
+    assert s.take(np.array([1, 0, 2, 3])) is not s
+
+
+def test_a_non_finite_matrix_fails_alone():
+    a = _batch(np.random.default_rng(4), n=5)
+    a[2, 0, 0] = np.nan
+    a[3, 1, 1] = np.inf
+    s = eigensystem(a)
+    assert np.isnan(s.values[[2, 3]]).all() and not s.regular[[2, 3]].any()
+    assert np.isfinite(s.values[[0, 1, 4]]).all() and s.regular[[0, 1, 4]].all()
+    np.testing.assert_array_equal(s.values[4], eigensystem(a[4:5]).values[0])
+
+
+def test_a_defective_matrix_has_no_inverse_of_its_eigenvectors_and_the_margins_take_the_direct_path():
+    """A Jordan block: LAPACK returns two parallel eigenvectors, V is singular (or its
+    inverse not finite), so ``regular`` is False there; the margins of a loop around it
+    then come from the direct path, and still equal those of the same loop slightly
+    perturbed off the defective point."""
+    jordan = np.array([[-1.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -2.0]])
+    s = eigensystem(jordan[None])
+    kappa = np.linalg.norm(s.left, axis=-1) if s.regular[0] else np.inf
+    assert not s.regular[0] or np.max(kappa) > 1e7
+    b, c = np.array([[0.0, 1.0, 1.0]]), np.array([[2.0, 0.5, 1.0]])
+    r = loop_margins(jordan[None], b, c)
+    assert not r.modal[0]
+    near = jordan.copy()
+    near[1, 0] = -1e-6                                 # eigenvalues -1 +- 1e-3 i: simple, kappa ~ 1e3
+    r2 = loop_margins(near[None], b, c)
+    np.testing.assert_allclose(r.phase_margin, r2.phase_margin, rtol=1e-4)
+    np.testing.assert_allclose(r.disk_alpha, r2.disk_alpha, rtol=1e-4)
