@@ -71,3 +71,43 @@ def test_a_defective_matrix_has_no_inverse_of_its_eigenvectors_and_the_margins_t
     r2 = loop_margins(near[None], b, c)
     np.testing.assert_allclose(r.phase_margin, r2.phase_margin, rtol=1e-4)
     np.testing.assert_allclose(r.disk_alpha, r2.disk_alpha, rtol=1e-4)
+
+
+def _two_planes(rng, n):
+    """Closed loops whose states {0, 2, 4} and {1, 3} have no entry between them (the
+    lateral and vertical planes of a straight cruise, interleaved)."""
+    a = np.zeros((n, 5, 5))
+    for plane in ([0, 2, 4], [1, 3]):
+        a[np.ix_(range(n), plane, plane)] = rng.standard_normal((n, len(plane), len(plane))) - 2 * np.eye(len(plane))
+    return a
+
+
+def test_decoupled_planes_are_decomposed_apart_and_exactly():
+    """The blocks' eigenvalues are those of the whole matrix (to round-off), and each
+    eigenvector is exactly zero on the other plane: a mode of one plane has no
+    participation in the other, not 1e-31 of it."""
+    rng = np.random.default_rng(5)
+    a = _two_planes(rng, 30)
+    s = eigensystem(a)
+    full = np.linalg.eigvals(a)
+    for i in range(len(a)):
+        np.testing.assert_allclose(np.sort_complex(s.values[i]), np.sort_complex(full[i]), rtol=1e-12, atol=1e-13)
+    lateral = np.array([0, 2, 4])
+    for i in range(len(a)):
+        for k in range(5):
+            on = np.abs(s.right[i, :, k]) > 0
+            assert set(np.flatnonzero(on)) <= set(lateral) or not (set(np.flatnonzero(on)) & set(lateral))
+    eye = np.broadcast_to(np.eye(5), a.shape)
+    assert np.max(np.abs(s.left @ s.right - eye)) < 1e-12
+    assert np.max(np.abs(a @ s.right - s.right * s.values[:, None, :])) < 1e-12
+
+
+def test_points_with_different_patterns_in_one_batch_are_each_decomposed_as_alone():
+    rng = np.random.default_rng(6)
+    a = np.concatenate([_two_planes(rng, 3), rng.standard_normal((3, 5, 5)) - 2 * np.eye(5)])
+    a = a[[0, 3, 1, 4, 2, 5]]
+    whole = eigensystem(a)
+    for i in range(len(a)):
+        alone = eigensystem(a[i:i + 1])
+        for field in ("values", "right", "left"):
+            assert np.array_equal(getattr(whole, field)[i], getattr(alone, field)[0])

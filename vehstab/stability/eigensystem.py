@@ -40,25 +40,85 @@ class Eigensystem:
 
 
 def eigensystem(matrices: Array) -> Eigensystem:
-    """The ``Eigensystem`` of stacked real matrices (N, m, m); one batched LAPACK call each
-    for the eigenvectors and the inverse, matrix by matrix only where the batch fails."""
+    """The ``Eigensystem`` of stacked real matrices (N, m, m).
+
+    A matrix whose states fall into groups with no entry between them (exact zeros: at a
+    straight cruise the lateral and the vertical plane of an autopilot, two 6 x 6 blocks of
+    its 12 x 12 closed loop) is decomposed block by block: the union of the blocks'
+    eigenvalues, and V and V^-1 block-diagonal in those states, at about half the cost, and
+    with the eigenvectors of one plane exactly zero on the other (not round-off).  The
+    blocks are each point's own (points are grouped by their pattern of zeros), so a point's
+    decomposition still does not depend on its batch.  One batched LAPACK call per group and
+    block for the eigenvectors and one for the inverse, matrix by matrix only where a batch
+    fails."""
     n, m = matrices.shape[0], matrices.shape[-1]
     values = np.full((n, m), np.nan + 0j)
     right = np.full((n, m, m), np.nan + 0j)
     left = np.full((n, m, m), np.nan + 0j)
     regular = np.zeros(n, bool)
-    done = np.flatnonzero(np.all(np.isfinite(matrices), axis=(-2, -1)))
+    finite = np.flatnonzero(np.all(np.isfinite(matrices), axis=(-2, -1)))
+    if not finite.size or not m:
+        return Eigensystem(values, right, left, regular)
+    pattern = matrices[finite] != 0
+    keys, group = np.unique(np.packbits(pattern.reshape(len(finite), -1), axis=1), axis=0, return_inverse=True)
+    for g in range(len(keys)):
+        rows = finite[group.reshape(-1) == g]
+        blocks = _decoupled(pattern[np.flatnonzero(group.reshape(-1) == g)[0]])
+        if len(blocks) > 1:
+            right[rows] = 0.0
+            left[rows] = 0.0
+        ok = np.ones(len(rows), bool)
+        start = 0
+        for states in blocks:
+            cols = np.arange(start, start + len(states))
+            start += len(states)
+            sub = matrices[np.ix_(rows, states, states)]
+            w, v, inverse, fine = _decompose(sub)
+            values[np.ix_(rows, cols)] = w
+            right[np.ix_(rows, states, cols)] = v
+            left[np.ix_(rows, cols, states)] = inverse
+            ok &= fine
+        regular[rows] = ok
+    failed = np.isnan(values).any(axis=-1)
+    values[failed], right[failed] = np.nan, np.nan
+    left[~regular | failed], regular[failed] = np.nan, False
+    return Eigensystem(values, right, left, regular)
+
+
+def _decoupled(pattern: NDArray[np.bool_]) -> list[NDArray[np.intp]]:
+    """The groups of states (ascending) between which ``pattern`` (m, m), the non-zero
+    entries, has none either way: the connected components of its graph."""
+    linked = pattern | pattern.T
+    seen = np.zeros(len(linked), bool)
+    out = []
+    for first in range(len(linked)):
+        if seen[first]:
+            continue
+        members, frontier = {first}, [first]
+        while frontier:
+            new = set(np.flatnonzero(linked[frontier].any(axis=0)).tolist()) - members
+            members |= new
+            frontier = list(new)
+        seen[list(members)] = True
+        out.append(np.array(sorted(members), np.intp))
+    return out
+
+
+def _decompose(matrices: Array) -> tuple[CArray, CArray, CArray, NDArray[np.bool_]]:
+    """Eigenvalues, unit eigenvectors, their inverse and where it exists, of stacked finite
+    matrices: batched, matrix by matrix where the batch fails (NaN where LAPACK cannot)."""
+    n, m = matrices.shape[0], matrices.shape[-1]
+    values, right = np.full((n, m), np.nan + 0j), np.full((n, m, m), np.nan + 0j)
     try:
-        values[done], right[done] = np.linalg.eig(matrices[done])
+        values[:], right[:] = np.linalg.eig(matrices)
     except np.linalg.LinAlgError:
-        ok = []
-        for i in done:
+        for i in range(n):
             try:
                 values[i], right[i] = np.linalg.eig(matrices[i])
-                ok.append(i)
             except np.linalg.LinAlgError:
                 pass
-        done = np.array(ok, np.intp)
+    done = np.flatnonzero(np.isfinite(values).all(axis=-1))
+    left, regular = np.full((n, m, m), np.nan + 0j), np.zeros(n, bool)
     try:
         left[done] = np.linalg.inv(right[done])
         regular[done] = True
@@ -69,6 +129,5 @@ def eigensystem(matrices: Array) -> Eigensystem:
                 regular[i] = True
             except np.linalg.LinAlgError:
                 pass
-    bad = regular & ~np.all(np.isfinite(left), axis=(-2, -1))
-    left[bad], regular[bad] = np.nan, False
-    return Eigensystem(values, right, left, regular)
+    regular &= np.all(np.isfinite(left), axis=(-2, -1))
+    return values, right, left, regular
