@@ -372,6 +372,8 @@ class Control:
         shapes += [np.shape(a.delay) for a in self.actuators]
         if self.shaping is not None:
             shapes.append(self.shaping.batch_shape())
+        if self.schedule is not None:
+            shapes.append(self.schedule.batch_shape())
         return np.broadcast_shapes(*shapes) if shapes else ()
 
     @property
@@ -460,7 +462,7 @@ class Control:
         out += [f"schedule.gains.{self.actuators[g.actuator].name}.{g.signal}" for g in
                 (self.schedule.gains if self.schedule is not None else ())
                 if (g.signal[len(INTEGRAL_PREFIX):] if g.signal.startswith(INTEGRAL_PREFIX) else g.signal)
-                in ATTITUDE_SIGNALS and any(v != 0 for v in g.values)]
+                in ATTITUDE_SIGNALS and any(np.any(np.asarray(v) != 0) for v in g.values)]
         if self.shaping is not None and self.shaping.potential:
             out.append("shaping.potential")
         return tuple(out)
@@ -514,7 +516,8 @@ def resolve_fins(control: Control, fin_names: tuple[str, ...]) -> Control:
 
 
 def _map_control(control: Control, fn_scalar, fn_vector, fn_matrix) -> Control:
-    """The control with every numeric field mapped (gains, shaping's w, K and W_q)."""
+    """The control with every numeric field mapped (gains, a schedule's values, shaping's w,
+    K and W_q, the actuators' delays and servos)."""
     shaping = control.shaping
     if shaping is not None:
         shaping = Shaping(fn_matrix(shaping.kinetic), fn_vector(shaping.linear), fn_matrix(shaping.quadratic))
@@ -523,17 +526,21 @@ def _map_control(control: Control, fn_scalar, fn_vector, fn_matrix) -> Control:
                       servo=Servo(fn_scalar(a.servo.bandwidth), None if a.servo.damping is None
                                   else fn_scalar(a.servo.damping)))
                       for a in control.actuators)
-    return replace(control, shaping=shaping, actuators=actuators, gains=gains)
+    schedule = control.schedule
+    if schedule is not None:
+        schedule = replace(schedule, gains=tuple(replace(g, values=tuple(fn_scalar(v) for v in g.values))
+                                                 for g in schedule.gains))
+    return replace(control, shaping=shaping, actuators=actuators, gains=gains, schedule=schedule)
 
 
 def scheduled(control: Control, speed: ArrayLike) -> Control:
     """``control`` with its schedule's gains at ``speed`` (m/s, any shape: the motions'
-    speeds) as ordinary gains (``physics.schedule``); a control without one is itself."""
+    speeds) as ordinary gains (``physics.schedule``), batched over the speeds and over any
+    batch of the schedule's own values; a control without one is itself."""
     if control.schedule is None:
         return control
     values = control.schedule.values_at(speed)
-    shape = np.shape(speed)
-    gains = tuple(Gain(g.actuator, g.signal, values[..., k] if shape else float(values[k]))
+    gains = tuple(Gain(g.actuator, g.signal, values[..., k] if values.ndim > 1 else float(values[k]))
                   for k, g in enumerate(control.schedule.gains))
     return replace(control, gains=gains, schedule=None)
 

@@ -7,8 +7,10 @@ between the two design speeds around it and held at the end values outside [U_1,
 
     g(U) = g_k + (g_{k+1} - g_k) (U - U_k) / (U_{k+1} - U_k),   U_k <= U <= U_{k+1}.
 
-``at`` returns the gains at a batch of speeds (``Gain`` values shaped like ``speed``), so a
-scheduled controller at a batch of motions is an ordinary batched controller.
+``values_at`` returns the gains at a batch of speeds (``Gain`` values shaped like ``speed``), so a
+scheduled controller at a batch of motions is an ordinary batched controller.  A gain at one
+design speed may itself be an array over a batch (a sweep of it, ``control.schedule.gains.
+ACTUATOR.SIGNAL.K``): each point then interpolates its own values, broadcast with ``speed``.
 """
 
 from __future__ import annotations
@@ -26,11 +28,12 @@ Array = NDArray[np.float64]
 @dataclass(frozen=True)
 class ScheduledGain:
     """One entry of a schedule: ``actuator`` (name or index), ``signal``, ``values`` (n,),
-    the gain at each design speed, in the gain's SI unit."""
+    the gain at each design speed, in the gain's SI unit (each a float, or an array over a
+    batch)."""
 
     actuator: int | str
     signal: str
-    values: tuple[float, ...]
+    values: tuple[ArrayLike, ...]
 
 
 @dataclass(frozen=True)
@@ -51,14 +54,31 @@ class GainSchedule:
                 raise checks.fail(f"gains[{k}].values", f"must hold one gain per design speed ({speed.size})",
                                   f"{speed.size} numbers", checks.show(g.values))
 
+    def batch_shape(self) -> tuple[int, ...]:
+        return np.broadcast_shapes(*(np.shape(v) for g in self.gains for v in g.values))
+
     def values_at(self, speed: ArrayLike) -> Array:
-        """The scheduled gains at ``speed`` (...,): (..., n_entries), linear between design
-        speeds and held outside them (module docstring)."""
+        """The scheduled gains at ``speed`` (...,): (..., n_entries), the batch shape that of
+        ``speed`` broadcast with the gains' (module docstring).
+
+        The formula and its order are ``np.interp``'s, so that the result is bit for bit the
+        same: with U_k <= u < U_{k+1}, g = (g_{k+1} - g_k) / (U_{k+1} - U_k) (u - U_k) + g_k,
+        and exactly g_1 for u <= U_1, g_n for u >= U_n.
+        """
         u = np.abs(np.asarray(speed, float))
-        table = np.array([g.values for g in self.gains], float).reshape(len(self.gains), -1)
+        if not self.gains:
+            return np.zeros(u.shape + (0,))
+        values = [np.asarray(v, float) for g in self.gains for v in g.values]
+        shape = np.broadcast_shapes(u.shape, *(v.shape for v in values))
+        n = len(self.speed)
+        table = np.stack([np.broadcast_to(v, shape) for v in values], axis=-1).reshape(shape + (len(self.gains), n))
         knots = np.array(self.speed)
-        return np.stack([np.interp(u, knots, row) for row in table], axis=-1) if len(table) else \
-            np.zeros(u.shape + (0,))
+        k = np.broadcast_to(np.clip(np.searchsorted(knots, u, side="right") - 1, 0, n - 2), shape)[..., None, None]
+        low, high = np.take_along_axis(table, k, -1)[..., 0], np.take_along_axis(table, k + 1, -1)[..., 0]
+        at = np.broadcast_to(u, shape)[..., None]
+        slope = (high - low) / (knots[k[..., 0] + 1] - knots[k[..., 0]])
+        inside = slope * (at - knots[k[..., 0]]) + low
+        return np.where(at <= knots[0], table[..., 0], np.where(at >= knots[-1], table[..., -1], inside))
 
     def held(self, speed: float) -> float | None:
         """The end speed at which the gains are held for ``speed`` beyond the range, else None."""

@@ -24,6 +24,7 @@ from vehstab.config.control_checks import control_problems
 from vehstab.errors import ConfigError, non_ascii_note
 from vehstab.physics.equilibria import AXIS_NAMES, PLANE_NAMES, AxialMotion
 from vehstab.physics.vehicle import Vehicle
+from vehstab.pipeline.scheduling import at_motion
 from vehstab.sweep.parameters import PARAMETERS, Parameter, available_parameters, lookup_parameter, same_quantity
 
 __all__ = ["PARAMETERS", "Parameter", "GridAxis", "SweepGrid", "apply_parameters", "available_parameters",
@@ -351,7 +352,8 @@ def _check_control(cfg: VehicleConfig, motion: object, axes: dict[str, GridAxis]
     """Refuse a grid at whose corners the controller cannot hold the motion (the shaping
     torque does not vanish, a heading gain where the heading turns, ...; config.control_checks).
     The corners are where a sweep reaches such points first: they are the extremes of every
-    swept gain, shaping entry, speed and spin (at most MAX_CHECKED_CORNERS of them)."""
+    swept gain, shaping entry, speed and spin (at most MAX_CHECKED_CORNERS of them); a
+    schedule's gains are those at the corner's speed."""
     if cfg.vehicle.control is None:
         return
     names = list(axes)
@@ -360,7 +362,7 @@ def _check_control(cfg: VehicleConfig, motion: object, axes: dict[str, GridAxis]
         values = {n: np.asarray(x) for n, x in zip(names, corner)}
         with np.errstate(all="ignore"):
             vehicle, point = apply_parameters(cfg.vehicle, motion, values)
-            problems = control_problems(vehicle, point)
+            problems = control_problems(at_motion(vehicle, point) if hasattr(point, "speed") else vehicle, point)
         if problems:
             p = problems[0]
             where = ", ".join(f"{n} = {x:g}" for n, x in zip(names, corner))

@@ -18,7 +18,9 @@ Two kinds of entry:
     ``control.shaping.potential.quadratic.N``: the diagonal entry N of K or W_q (the rest
     of the matrix kept), or entry N of w; shaping the config does not give starts from 0;
   - ``control.gains.ACTUATOR.SIGNAL``: one gain of the law; a gain the config does not give
-    starts from 0;
+    starts from 0 (a config that schedules its gains has none: it is refused);
+  - ``control.schedule.gains.ACTUATOR.SIGNAL.K``: the gain of a schedule's entry at design
+    speed number K (``sweep.schedule_parameters``);
   - ``control.actuators.N.servo.bandwidth|damping``: the servo of the config's actuator N
     (which must have a servo; damping, a second-order one).
   - ``control.actuators.N.delay``: the command delay T (s, >= 0) of the config's actuator N.
@@ -430,8 +432,7 @@ def _gain(name: str) -> Parameter | None:
         why = f"{name!r} names no actuator and signal (a gain is control.gains.ACTUATOR.SIGNAL, e.g. control.gains.rudder.psi)"
         return Parameter(name, name, "", "vehicle", "control", needs=lambda cfg, motion: why)
     if not is_signal(signal):
-        why = f"{signal!r} is not a signal (a signal is {SIGNAL_LIST})"
-        return Parameter(name, name, "", "vehicle", "control", needs=lambda cfg, motion: why)
+        return Parameter(name, name, "", "vehicle", "control", needs=lambda cfg, motion: not_a_signal(signal))
 
     def needs(cfg: VehicleConfig, motion: object) -> str | None:
         control = cfg.vehicle.control
@@ -443,11 +444,33 @@ def _gain(name: str) -> Parameter | None:
                     "(or torque: [a1, a2, a3]) to sweep their gains")
         if actuator not in names:
             return f"the config has no actuator named {actuator!r} (its actuators: {', '.join(names)})"
+        if control.schedule is not None:
+            from vehstab.sweep.schedule_parameters import schedule_speeds
+
+            return (f"the config schedules its gains over speed (control.schedule), so it has no fixed gain "
+                    f"{actuator}.{signal}; sweep control.schedule.gains.{actuator}.{signal}.K instead, "
+                    f"{schedule_speeds(control)}")
         return None
+    return GainParameter(name, f"{actuator} gain on {signal}", unbound_gain_unit(signal), "vehicle", "control",
+                         needs=needs, actuator=actuator, signal=signal)
+
+
+def not_a_signal(signal: str) -> str:
+    return f"{signal!r} is not a signal (a signal is {SIGNAL_LIST})"
+
+
+def unbound_gain_unit(signal: str) -> str:
+    """A gain's unit before the config names its actuator's (``GainParameter.bind`` picks one)."""
     below = signal_unit(signal)
-    unit = f"(rad | N m)/{f'({below})' if ' ' in below or '/' in below else below}"     # bind() picks one
-    return GainParameter(name, f"{actuator} gain on {signal}", unit, "vehicle", "control", needs=needs,
-                         actuator=actuator, signal=signal)
+    return f"(rad | N m)/{f'({below})' if ' ' in below or '/' in below else below}"
+
+
+def _schedule_gain(name: str) -> Parameter | None:
+    """``control.schedule.gains.ACTUATOR.SIGNAL.K`` (``sweep.schedule_parameters``, imported here
+    when asked for: it builds on this module's ``GainParameter``)."""
+    from vehstab.sweep.schedule_parameters import schedule_gain
+
+    return schedule_gain(name)
 
 
 def _actuator_missing(cfg: VehicleConfig, index: int, what: str) -> str | None:
@@ -549,7 +572,7 @@ def _delay(name: str) -> Parameter | None:
 
 
 PARAMETER_FAMILIES: tuple[Callable[[str], Parameter | None], ...] = (_derivative, _fin, _added_mass, _shaping, _gain,
-                                                                     _servo, _delay)
+                                                                     _schedule_gain, _servo, _delay)
 
 
 def lookup_parameter(name: str) -> Parameter | None:
@@ -566,7 +589,7 @@ def lookup_parameter(name: str) -> Parameter | None:
 def available_parameters(cfg: VehicleConfig, motion: object) -> list[str]:
     """The names this config and motion allow sweeping: the fixed ones in registry order,
     then each configured derivative, each fin's fields, the added-mass coefficients, the
-    shaping entries and the configured gains."""
+    shaping entries, the configured gains and every knot of a gain schedule."""
     names = [name for name, p in PARAMETERS.items() if p.needs(cfg, motion) is None]
     hydro = cfg.vehicle.hydrodynamics
     if hydro is not None:
@@ -583,6 +606,9 @@ def available_parameters(cfg: VehicleConfig, motion: object) -> list[str]:
         # control.gains.ACTUATOR.SIGNAL of a configured actuator is accepted as well (it starts from 0).
         names += [f"control.shaping.{part}.{k}" for part in SHAPING_PARTS for k in range(3)]
         names += [f"{GAIN_PREFIX}{control.actuators[g.actuator].name}.{g.signal}" for g in control.gains]
+        if control.schedule is not None:
+            names += [f"control.schedule.gains.{control.actuators[g.actuator].name}.{g.signal}.{k}"
+                      for g in control.schedule.gains for k in range(len(control.schedule.speed))]
         names += [f"control.actuators.{i}.servo.{field}" for i, a in enumerate(control.actuators)
                   if a.servo is not None for field in SERVO_FIELDS
                   if field == "bandwidth" or a.servo.damping is not None]
