@@ -17,7 +17,7 @@ import numpy as np
 from vehstab.config import VehicleConfig
 from vehstab.physics.control import Control, is_signal
 from vehstab.physics.vehicle import Vehicle
-from vehstab.sweep.parameters import _NO_CONTROL, GainParameter, Parameter, not_a_signal, unbound_gain_unit
+from vehstab.sweep.parameters import _NO_CONTROL, GainParameter, Needs, Parameter, not_a_signal, unbound_gain_unit
 
 SCHEDULE_PREFIX = "control.schedule.gains."
 SCHEDULE_FORM = "control.schedule.gains.ACTUATOR.SIGNAL.K"
@@ -62,7 +62,7 @@ class ScheduleGainParameter(GainParameter):
         fields["control"] = replace(control, schedule=replace(control.schedule, gains=tuple(entries)))
 
 
-def _schedule_needs(actuator: str, signal: str, knot: int):
+def _schedule_needs(actuator: str, signal: str, knot: int) -> Needs:
     def needs(cfg: VehicleConfig, motion: object) -> str | None:
         control = cfg.vehicle.control
         if control is None:
