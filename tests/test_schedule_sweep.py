@@ -103,6 +103,9 @@ def assert_point_is(ds, i: int, expected: dict) -> None:
     meanings = ds["closed_loop_verdict"].attrs["flag_meanings"].split()
     codes = list(ds["closed_loop_verdict"].attrs["flag_values"])
     assert meanings[codes.index(int(ds["closed_loop_verdict"].values[i]))] == expected["verdict"]
+    mode = ds["closed_loop_mode"]
+    legend = dict(item.split(": ", 1) for item in mode.attrs["legend"].split(", "))
+    assert legend[str(int(mode.values[i]))] == expected["mode"]          # heading, roll, ... as by hand
     assert float(ds["closed_loop_growth_rate"].values[i]) == pytest.approx(expected["growth_rate"], abs=1e-12, rel=0)
     for loop in expected["margins"]:
         values = {"gain_margin_lower": loop["gain_margin"]["lower"], "phase_margin": loop["phase_margin"],
@@ -170,14 +173,14 @@ def test_a_batched_schedule_is_mapped_like_every_other_batched_field(schedule_cf
 
 @pytest.mark.slow
 def test_a_knot_swept_at_its_design_speed_is_the_gain_written_by_hand(schedule_cfg) -> None:
-    swept = [2.0, 6.54796299, 12.0]
+    swept = [0.02, 2.0, 6.54796299, 12.0]           # unstable in the heading mode at 0.02
     ds = vehstab.sweep_grid(schedule_cfg, "cruise-1.0", **{PSI_1: swept})
     for i, x in enumerate(swept):
         assert_point_is(ds, i, closed_loop(fixed_at(1.0, x), "cruise-1.0"))
 
 
 def test_between_design_speeds_the_knot_enters_with_its_weight(schedule_cfg) -> None:
-    u, swept = 1.2, [2.0, 12.0]
+    u, swept = 1.2, [0.02, 2.0, 12.0]
     weight = (SPEEDS[2] - u) / (SPEEDS[2] - SPEEDS[1])          # 0.6 at 1.2 m/s
     here = motion(schedule_cfg, "cruise-1.2")
     vehicle, point = apply_parameters(schedule_cfg.vehicle, here, {PSI_1: np.array(swept)})

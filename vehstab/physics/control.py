@@ -378,8 +378,9 @@ class Control:
 
     @property
     def signals(self) -> tuple[str, ...]:
-        """The signals the law uses, in ``SIGNALS`` order, each integral after its signal."""
-        used = {g.signal for g in self.gains}
+        """The signals the law uses (a schedule's too: it gives the same law at every speed), in
+        ``SIGNALS`` order, each integral after its signal."""
+        used = {g.signal for g in self.gains} | {g.signal for g in (self.schedule.gains if self.schedule else ())}
         order = [s for base in SIGNALS for s in (base, INTEGRAL_PREFIX + base) if s in used]
         return tuple(order)
 
