@@ -24,8 +24,8 @@ ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
 AUTOPILOT = str(ROOT / "configs" / "remus100_autopilot.yaml")
 runner = CliRunner()
-PLACEHOLDERS = {"N": r"\d+", "NAME": r"\S+", "ACTUATOR": r"\S+", "SIGNAL": r"\w+"}
-EXAMPLES = {"N": "0", "NAME": "Y_rdot", "ACTUATOR": "rudder", "SIGNAL": "psi"}
+PLACEHOLDERS = {"N": r"\d+", "NAME": r"\S+", "ACTUATOR": r"\S+", "SIGNAL": r"\w+", "K": r"\d+"}
+EXAMPLES = {"N": "0", "NAME": "Y_rdot", "ACTUATOR": "rudder", "SIGNAL": "psi", "K": "0"}
 
 
 def table_names(page: str) -> list[str]:

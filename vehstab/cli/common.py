@@ -39,7 +39,9 @@ PARAMETER_HELP = ("speed, spin, angle_deg (for the motions that have them; degre
                   "(e.g. Y_rdot); with a control key also control.shaping.kinetic.N, "
                   "control.shaping.potential.linear.N, control.shaping.potential.quadratic.N (N: 0, 1 or 2; the "
                   "diagonal entry of K or W_q, the entry of w) and control.gains.ACTUATOR.SIGNAL (e.g. "
-                  "control.gains.rudder.psi). A term, entry or gain the config lacks starts from 0.")
+                  "control.gains.rudder.psi), or with a control.schedule "
+                  "control.schedule.gains.ACTUATOR.SIGNAL.K (the gain at design speed K, from 0). A term, "
+                  "entry or fixed gain the config lacks starts from 0.")
 
 
 FormatT = TypeVar("FormatT", bound=Enum)
