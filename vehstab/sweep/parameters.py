@@ -445,14 +445,18 @@ def _gain(name: str) -> Parameter | None:
         if actuator not in names:
             return f"the config has no actuator named {actuator!r} (its actuators: {', '.join(names)})"
         if control.schedule is not None:
-            from vehstab.sweep.schedule_parameters import schedule_speeds
-
             return (f"the config schedules its gains over speed (control.schedule), so it has no fixed gain "
                     f"{actuator}.{signal}; sweep control.schedule.gains.{actuator}.{signal}.K instead, "
                     f"{schedule_speeds(control)}")
         return None
     return GainParameter(name, f"{actuator} gain on {signal}", unbound_gain_unit(signal), "vehicle", "control",
                          needs=needs, actuator=actuator, signal=signal)
+
+
+def schedule_speeds(control: Control) -> str:
+    """``K = 0..n-1 at U = U_0, ..., U_n-1 m/s``: the knots a schedule's gains may be swept at."""
+    speeds = control.schedule.speed
+    return f"K = 0..{len(speeds) - 1} at U = {', '.join(f'{u:g}' for u in speeds)} m/s"
 
 
 def not_a_signal(signal: str) -> str:

@@ -17,16 +17,11 @@ import numpy as np
 from vehstab.config import VehicleConfig
 from vehstab.physics.control import Control, is_signal
 from vehstab.physics.vehicle import Vehicle
-from vehstab.sweep.parameters import _NO_CONTROL, GainParameter, Needs, Parameter, not_a_signal, unbound_gain_unit
+from vehstab.sweep.parameters import (_NO_CONTROL, GainParameter, Needs, Parameter, not_a_signal, schedule_speeds,
+                                      unbound_gain_unit)
 
 SCHEDULE_PREFIX = "control.schedule.gains."
 SCHEDULE_FORM = "control.schedule.gains.ACTUATOR.SIGNAL.K"
-
-
-def schedule_speeds(control: Control) -> str:
-    """``K = 0..n-1 at U = U_0, ..., U_n-1 m/s``: the knots a schedule's gains may be swept at."""
-    speeds = control.schedule.speed
-    return f"K = 0..{len(speeds) - 1} at U = {', '.join(f'{u:g}' for u in speeds)} m/s"
 
 
 def schedule_entries(control: Control) -> list[str]:
