@@ -483,3 +483,16 @@ def test_map_legend_fits_in_the_figure(tmp_path: Path, monkeypatch: pytest.Monke
     renderer = fig.canvas.get_renderer()
     box, frame = fig.legends[0].get_window_extent(renderer), fig.bbox
     assert frame.x0 <= box.x0 and box.x1 <= frame.x1, (box, frame)
+
+
+def test_a_refusal_lists_each_indexed_family_once():
+    """A scheduled config has 48 knots: the list of what can be swept writes each run of
+    indices once (control.schedule.gains.rudder.psi.0..3, semiaxes.0..2), and no name is lost."""
+    from vehstab.sweep.grid import compact_names
+
+    assert compact_names(["speed", "semiaxes.0", "semiaxes.1", "semiaxes.2", "fins.0.area", "fins.1.area",
+                          "g.psi.0", "g.psi.1", "g.r.0", "g.r.2", "delay.3"]) == (
+        "speed, semiaxes.0..2, fins.0.area, fins.1.area, g.psi.0..1, g.r.0, g.r.2, delay.3")
+    res = runner.invoke(app, ["sweep", REMUS, "-e", "cruise-1.0", "--grid", "bogus=0:1:3"])
+    assert res.exit_code == 2
+    assert "expected one of speed, spin, cg_offset, fluid_density, gravity, semiaxes.0..2" in res.output

@@ -12,6 +12,7 @@ from __future__ import annotations
 import difflib
 import itertools
 import math
+import re
 from dataclasses import dataclass, replace
 from fractions import Fraction
 from typing import Callable, Sequence
@@ -177,10 +178,43 @@ def _unknown(name: str, spec: str, cfg: VehicleConfig, motion: object, bad: Bad 
     valid = available_parameters(cfg, motion)
     known = lookup_parameter(name)
     if known is not None:
-        return bad(f"cannot sweep {name!r}: {known.needs(cfg, motion)}; expected one of {', '.join(valid)}")
+        return bad(f"cannot sweep {name!r}: {known.needs(cfg, motion)}; expected one of {compact_names(valid)}")
     close = difflib.get_close_matches(name, valid, n=1, cutoff=0.6)
     hint = non_ascii_note(name) + (f"did you mean {close[0]!r}? " if close else "")
-    return bad(f"unknown parameter {name!r}; {hint}expected one of {', '.join(valid)}")
+    return bad(f"unknown parameter {name!r}; {hint}expected one of {compact_names(valid)}")
+
+
+_INDEXED = re.compile(r"^(.*)\.(\d+)$")
+
+
+def compact_names(names: list[str]) -> str:
+    """``names`` joined by commas, each run of names that differ only in a last index 0, 1,
+    ..., n written once as ``PREFIX.0..n`` (``semiaxes.0..2``; a schedule's
+    ``control.schedule.gains.rudder.psi.0..3``): the list a refusal shows stays readable."""
+    out: list[str] = []
+    runs: dict[str, list[int]] = {}
+    for name in names:
+        m = _INDEXED.match(name)
+        if m is None:
+            out.append(name)
+            continue
+        prefix = m.group(1)
+        if prefix not in runs:
+            runs[prefix] = []
+            out.append(prefix + ".\0")                    # a placeholder, filled below
+        runs[prefix].append(int(m.group(2)))
+    text = []
+    for item in out:
+        if not item.endswith(".\0"):
+            text.append(item)
+            continue
+        prefix = item[:-2]
+        index = runs[prefix]
+        if len(index) > 1 and index == list(range(len(index))):
+            text.append(f"{prefix}.0..{len(index) - 1}")
+        else:
+            text.extend(f"{prefix}.{k}" for k in index)
+    return ", ".join(text)
 
 
 def sweepable(name: str, cfg: VehicleConfig, motion: object, spec: str = "", bad: Bad | None = None) -> Parameter:
