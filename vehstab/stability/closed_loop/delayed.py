@@ -135,14 +135,21 @@ def characteristic_matrix(s: complex, a0: Array, delayed: Array, delays: Array) 
     return s * np.eye(a0.shape[0]) - a0 - np.einsum("k,kij->ij", np.exp(-s * delays), delayed)
 
 
-def residual(s: complex, a0: Array, delayed: Array, delays: Array) -> float:
-    """sigma_min(Delta(s)) / (|s| + ||A0||_2 + sum ||A_k||_2): zero at a root."""
-    scale = abs(s) + np.linalg.norm(a0, 2) + sum(np.linalg.norm(a, 2) for a in delayed)
+def residual(s: complex, a0: Array, delayed: Array, delays: Array, size: float | None = None) -> float:
+    """sigma_min(Delta(s)) / (|s| + ||A0||_2 + sum ||A_k||_2): zero at a root; ``size`` the
+    sum of norms if the caller has it (``matrix_size``)."""
+    scale = abs(s) + (matrix_size(a0, delayed) if size is None else size)
     return float(np.linalg.svd(characteristic_matrix(s, a0, delayed, delays), compute_uv=False)[-1] / scale)
 
 
-def newton_root(s: complex, a0: Array, delayed: Array, delays: Array) -> tuple[complex, float]:
-    """Newton on det Delta from ``s``: the iterate and its residual (``residual``)."""
+def matrix_size(a0: Array, delayed: Array) -> float:
+    """||A0||_2 + sum ||A_k||_2, the scale of ``residual``."""
+    return float(np.linalg.norm(a0, 2) + sum(np.linalg.norm(a, 2) for a in delayed))
+
+
+def newton_root(s: complex, a0: Array, delayed: Array, delays: Array,
+                size: float | None = None) -> tuple[complex, float]:
+    """Newton on det Delta from ``s``: the iterate and its residual (``residual``; ``size`` as there)."""
     eye = np.eye(a0.shape[0])
     for _ in range(NEWTON_STEPS):
         e = np.exp(-s * delays)
@@ -160,19 +167,20 @@ def newton_root(s: complex, a0: Array, delayed: Array, delays: Array) -> tuple[c
             break
     if abs(s.imag) <= 1e-13 * max(abs(s), 1.0):
         s = complex(s.real, 0.0)
-    return s, residual(s, a0, delayed, delays)
+    return s, residual(s, a0, delayed, delays, size)
 
 
 def _refined(a0: Array, delayed: Array, delays: Array, n: int, count: int) -> tuple[CArray, Array]:
     """The ``count`` rightmost refined roots from the collocation of degree n (NaN where fewer)."""
     candidates = np.linalg.eigvals(generator_matrix(a0, delayed, delays, n))
     candidates = candidates[np.argsort(-candidates.real, kind="stable")][:2 * count]
-    scale = np.linalg.norm(a0, 2) + sum(np.linalg.norm(a, 2) for a in delayed) + 1.0 / float(np.max(delays))
+    size = matrix_size(a0, delayed)
+    scale = size + 1.0 / float(np.max(delays))
     roots: list[complex] = []
     for c in candidates:
         if c.imag < -1e-12 * scale:
             continue                                # its conjugate stands for the pair
-        r, res = newton_root(complex(c), a0, delayed, delays)
+        r, res = newton_root(complex(c), a0, delayed, delays, size)
         if res > ROOT_RTOL or any(abs(r - q) <= DUPLICATE_RTOL * scale for q in roots):
             continue
         roots.append(r)
@@ -185,7 +193,7 @@ def _refined(a0: Array, delayed: Array, delays: Array, n: int, count: int) -> tu
         order = np.argsort(-r.real, kind="stable")[:count]
         out[:len(order)] = r[order]
         out = canonical_order(out)
-        res_out = np.array([residual(complex(v), a0, delayed, delays) if np.isfinite(v) else np.nan for v in out])
+        res_out = np.array([residual(complex(v), a0, delayed, delays, size) if np.isfinite(v) else np.nan for v in out])
     return out, res_out
 
 
@@ -197,7 +205,7 @@ def rightmost_roots(a0: Array, delayed: Array, delays: Array, count: int) -> Del
     delays = np.asarray(delays, float)
     if delayed.shape[0] == 0 or not np.all(delays > 0):
         raise ValueError("rightmost_roots needs at least one delay, every one > 0")
-    scale = np.linalg.norm(a0, 2) + sum(np.linalg.norm(a, 2) for a in delayed) + 1.0 / float(np.max(delays))
+    scale = matrix_size(a0, delayed) + 1.0 / float(np.max(delays))
     previous = None
     for n in NODES:
         roots, res = _refined(a0, delayed, delays, n, count)
