@@ -184,17 +184,24 @@ def test_theorem3_cg_boundaries_where_the_closed_forms_say() -> None:
     assert np.all(stable[cg[cg > l_spec] > l_ec] == 3)
 
 
-def test_failing_point_becomes_an_error_row_not_a_dead_sweep(monkeypatch: pytest.MonkeyPatch) -> None:
+def fail_at_speed(monkeypatch: pytest.MonkeyPatch, speed: float) -> None:
+    """The sweep engine's classify raises LinAlgError for a chunk holding ``speed``."""
     import vehstab.sweep.engine as engine
 
     real = engine.classify
 
     def flaky(vehicle, motion, tol):
-        if np.any(np.asarray(motion.speed) == 0.7):
+        if np.any(np.asarray(motion.speed) == speed):
             raise np.linalg.LinAlgError("eigenvalues did not converge")
         return real(vehicle, motion, tol)
 
     monkeypatch.setattr(engine, "classify", flaky)
+
+
+def test_failing_point_becomes_an_error_row_not_a_dead_sweep(monkeypatch: pytest.MonkeyPatch) -> None:
+    import vehstab.sweep.engine as engine
+
+    fail_at_speed(monkeypatch, 0.7)
     grid = build_grid(load_config(TRIAXIAL), ["speed=0.1,0.4,0.7,1.0,1.3"], "sway-slow")
     rows = [r for c in engine.EmbeddedEngine().run(grid, Tolerances(), chunk_bounds(5, 5)) for r in chunk_rows(c, RowSchema.of(present_layers(grid.vehicle), grid.vehicle))]
     assert [r["verdict"] is None for r in rows] == [False, False, True, False, False]

@@ -141,16 +141,9 @@ def test_a_layer_that_fails_at_some_rows_exits_3_after_every_row(monkeypatch: py
 def test_a_point_whose_computation_raises_exits_3(monkeypatch: pytest.MonkeyPatch) -> None:
     """The engine isolates a point at which classify raises (its row has the exception);
     that is a failed computation, not an answer: exit 3, naming the point."""
-    import vehstab.sweep.engine as engine
+    from test_sweep import fail_at_speed
 
-    real = engine.classify
-
-    def flaky(vehicle, motion, tol):
-        if np.any(np.asarray(motion.speed) == 0.7):
-            raise np.linalg.LinAlgError("eigenvalues did not converge")
-        return real(vehicle, motion, tol)
-
-    monkeypatch.setattr(engine, "classify", flaky)
+    fail_at_speed(monkeypatch, 0.7)
     res = sweep(TRIAXIAL, "-e", "sway-slow", "--grid", "speed=0.1,0.4,0.7,1.0", "-f", "csv")
     assert res.exit_code == 3, res.output
     assert [r["verdict"] or None for r in rows(res)] == ["lyapunov_stable", "lyapunov_stable", None, "unstable"]
