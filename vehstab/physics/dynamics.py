@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics, hydro_force, hydro_force_jacobian
+from vehstab.physics.forces import SNAME_TO_BODY, ForceModel, Hydrodynamics, force_model, hydro_force_jacobian
 from vehstab.physics.mass_properties import MassProperties, hat
 
 Array = NDArray[np.float64]
@@ -39,7 +39,7 @@ def _mv(m: Array, x: Array) -> Array:
     ~10^5 times in one simulation."""
     if x.ndim >= 2:
         return np.einsum("...ij,...j->...i", m, x)
-    return (m @ x[..., None])[..., 0]
+    return m @ x
 
 
 def velocities(mp: MassProperties, mu: Array) -> tuple[Array, Array]:
@@ -76,6 +76,16 @@ class Forcing:
     hydro: Hydrodynamics
     rho: ArrayLike
     thrust: ArrayLike = 0.0
+
+    @property
+    def force(self) -> ForceModel:
+        """F(nu) of ``hydro`` at ``rho`` (``forces.force_model``), laid out on first use and
+        kept: a simulation evaluates it ~10^5 times."""
+        cached = self.__dict__.get("_force")
+        if cached is None:
+            cached = force_model(self.hydro, self.rho)
+            object.__setattr__(self, "_force", cached)
+        return cached
 
 
 # Gamma_dot = Gamma x Omega counts as zero below this times |Gamma| |Omega| (round-off of
@@ -123,8 +133,8 @@ def force_term(mp: MassProperties, forcing: Forcing, mu: Array, nu: Array | None
     ``nu`` may pass ``sname_velocities(mp, mu)`` when the caller has it.
     """
     nu = sname_velocities(mp, mu) if nu is None else nu
-    total = hydro_force(forcing.hydro, forcing.rho, nu) + np.asarray(forcing.thrust, dtype=float)
-    rows = total[..., SNAME_TO_BODY]               # (X, Y, Z, K, M, N) -> the (Pi, P) rows
+    total = forcing.force(nu) + np.asarray(forcing.thrust, dtype=float)
+    rows = total.take(SNAME_TO_BODY, axis=-1)      # (X, Y, Z, K, M, N) -> the (Pi, P) rows
     if mu.shape[-1] == 9:
         rows = np.concatenate([rows, np.zeros_like(rows[..., 0:3])], axis=-1)
     return rows
@@ -223,7 +233,8 @@ def momentum_rates(mu: Array, omega: Array, v: Array) -> Array:
     """
     w = np.concatenate((omega, v), axis=-1)
     left_next, left_after, right_next, right_after = _GATHER[mu.shape[-1]]
-    products = mu[..., left_next] * w[..., right_after] - mu[..., left_after] * w[..., right_next]
+    products = (mu.take(left_next, axis=-1) * w.take(right_after, axis=-1)
+                - mu.take(left_after, axis=-1) * w.take(right_next, axis=-1))
     out = products[..., 3:].copy()
     out[..., 0:3] += products[..., 0:3]
     return out

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -310,27 +311,66 @@ def _fin_rows(fin: Fin, rho: ArrayLike) -> tuple[int, int, Array, Array, Array]:
 _FIN_COLUMNS = {1: (1, 5), 2: (2, 4)}            # force row -> (lateral velocity, rotation) in nu
 
 
+def components(x: Array) -> list:
+    """The components of x along its last axis: numpy scalars for a single vector, whose
+    arithmetic costs ~0.06 us an operation against ~0.5 us for a 0-d array's (a
+    simulation's right-hand side is a few hundred such operations, ~10^5 times), else
+    views (...).  The same IEEE operations either way, so the same bits."""
+    return list(x) if x.ndim == 1 else [x[..., k] for k in range(x.shape[-1])]
+
+
+class ForceModel(NamedTuple):
+    """``hydro_force``'s terms at one fluid density, laid out once (``force_model``): a
+    simulation evaluates F ~10^5 times on a single state, where each term's set-up (its
+    name parsed, the fin's gain 1/2 rho S c_La) would cost more than its arithmetic.
+
+    ``shape`` is the coefficients' broadcast shape; each derivative is (force row,
+    factors, coefficient) as ``parse_term`` gives them; each fin is (force row, moment
+    row, lateral and rotation columns of nu, -k, s x): lift = -k |u| (nu_lat + s x nu_rot),
+    and the moment s x lift (``_fin_rows``).
+    """
+
+    shape: tuple[int, ...]
+    derivatives: tuple[tuple[int, tuple[tuple[int, bool], ...], Array], ...]
+    fins: tuple[tuple[int, int, int, int, Array, Array], ...]
+
+    def __call__(self, nu: Array) -> Array:
+        """F(nu), (..., 6): ``hydro_force``, each row summed from 0 in the terms' order."""
+        nu = np.asarray(nu, dtype=float)
+        velocity = components(nu)
+        rows = [0.0] * 6
+        for force, factors, term in self.derivatives:
+            for k, absolute in factors:
+                term = term * (abs(velocity[k]) if absolute else velocity[k])
+            rows[force] = rows[force] + term
+        speed = abs(velocity[0])
+        for row, moment, lateral, rotation, minus_gain, arm in self.fins:
+            lift = minus_gain * speed * (velocity[lateral] + arm * velocity[rotation])
+            rows[row] = rows[row] + lift
+            rows[moment] = rows[moment] + arm * lift
+        out = np.empty(_common_shape(nu.shape[:-1], self.shape) + (6,))
+        for k, value in enumerate(rows):
+            out[..., k] = value
+        return out
+
+
+def force_model(hydro: Hydrodynamics, rho: ArrayLike) -> ForceModel:
+    """The ``ForceModel`` of ``hydro`` in a fluid of density ``rho`` (kg/m^3)."""
+    derivatives = tuple(parse_term(d.name) + (np.asarray(d.value, dtype=float)[()],) for d in hydro.derivatives)
+    fins = []
+    for fin in hydro.fins:
+        row, moment, gain, x, s = _fin_rows(fin, rho)
+        fins.append((row, moment, *_FIN_COLUMNS[row], (-gain)[()], (s * x)[()]))
+    return ForceModel(_common_shape(hydro.batch_shape(), np.shape(rho)), derivatives, tuple(fins))
+
+
 def hydro_force(hydro: Hydrodynamics, rho: ArrayLike, nu: Array) -> Array:
     """F(nu) = (X, Y, Z, K, M, N) in N and N m, shape (..., 6), for nu = (u, v, w, p, q, r).
 
-    The sum of every derivative's term and every fin's lift (module docstring).
+    The sum of every derivative's term and every fin's lift (module docstring), in that
+    order (``ForceModel``; ``dynamics.Forcing`` keeps one for its many calls).
     """
-    nu = np.asarray(nu, dtype=float)
-    shape = _common_shape(nu.shape[:-1], hydro.batch_shape(), np.shape(rho))
-    out = np.zeros(shape + (6,))
-    for d in hydro.derivatives:
-        force, factors = parse_term(d.name)
-        term = np.asarray(d.value, dtype=float)
-        for k, absolute in factors:
-            term = term * (np.abs(nu[..., k]) if absolute else nu[..., k])
-        out[..., force] += term
-    for fin in hydro.fins:
-        row, moment, gain, x, s = _fin_rows(fin, rho)
-        lateral, rotation = _FIN_COLUMNS[row]
-        lift = -gain * np.abs(nu[..., 0]) * (nu[..., lateral] + s * x * nu[..., rotation])
-        out[..., row] += lift
-        out[..., moment] += s * x * lift
-    return out
+    return force_model(hydro, rho)(nu)
 
 
 def hydro_force_jacobian(hydro: Hydrodynamics, rho: ArrayLike, nu: Array, zero_sign: float = 0.0) -> Array:
