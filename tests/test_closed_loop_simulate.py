@@ -181,7 +181,7 @@ def direct_run(vehicle, speed: float, steps: dict, duration: float, samples: int
     closed, mu_e, k = loop_at(vehicle, speed, steps, saturate=True)
     x_e = np.concatenate([mu_e, np.zeros(k)])
     scales = np.concatenate([state_scales(closed.mp, 9)[0], extra_scales(closed.mp, closed.extra)])
-    traj = integrate(closed.mp, x_e, x_e, scales, duration, samples, np.inf, field=state_field(closed, 9))
+    traj = integrate(closed.mp, x_e, x_e, scales, duration, samples, np.inf, field=state_field(closed))
     rows = command_summary(closed, vehicle.control, traj.time, traj.state, 9)[0]
     values = closed.values(traj.state[:, :9], traj.state[:, 9:])
     return closed, traj, values, {r["actuator"]: r for r in rows}

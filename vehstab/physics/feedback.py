@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from vehstab.physics.control import CARRIED, HEADING_RTOL, INTEGRAL_PREFIX, STATE_SIGNALS, Control, Shaping
 from vehstab.physics.dynamics import Forcing, cross, vector_field, velocities
-from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics, fin_gain
+from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics, components, fin_gain
 from vehstab.physics.mass_properties import MassProperties, hat
 
 Array = NDArray[np.float64]
@@ -118,9 +118,16 @@ def actuator_forces(control: Control, hydro: Hydrodynamics | None, rho: ArrayLik
 def attitude(mu: Array) -> tuple[Array, Array]:
     """Roll phi = atan2(Gamma2, Gamma3) and pitch theta = -asin(Gamma1), rad (Gamma: the
     downward vertical in the body frame)."""
-    gamma = mu[..., 6:9]
-    norm = np.linalg.norm(gamma, axis=-1)
-    return np.arctan2(gamma[..., 1], gamma[..., 2]), -np.arcsin(np.clip(gamma[..., 0] / norm, -1.0, 1.0))
+    angles = _angles(mu[..., 6:9])
+    return angles[..., 0], angles[..., 1]
+
+
+def _angles(gamma: Array) -> Array:
+    """(phi, theta) of ``attitude`` at the vertical Gamma, (..., 2): the closed loop's
+    columns of them, in a few calls (theta by Gamma1 / |Gamma|, clipped to [-1, 1])."""
+    norm = np.sqrt(np.add.reduce(gamma * gamma, axis=-1, keepdims=True))
+    sine = np.minimum(np.maximum(gamma[..., 0:1] / norm, -1.0), 1.0)
+    return np.concatenate([np.arctan2(gamma[..., 1:2], gamma[..., 2:3]), -np.arcsin(sine)], axis=-1)
 
 
 def heading_defined(mu: Array) -> NDArray[np.bool_]:
@@ -138,9 +145,9 @@ def carried_rates(mp: MassProperties, mu: Array) -> tuple[Array, Array]:
 
 def _carried(omega: Array, v: Array, gamma: Array) -> tuple[Array, Array]:
     """``carried_rates`` at the velocities (Omega, v) and the vertical Gamma."""
-    horizontal = gamma[..., 1] ** 2 + gamma[..., 2] ** 2
-    psi_dot = (omega[..., 1] * gamma[..., 1] + omega[..., 2] * gamma[..., 2]) / horizontal
-    return psi_dot, np.sum(gamma * v, axis=-1)
+    (_, q, r), (_, g2, g3) = components(omega), components(gamma)
+    horizontal = g2 ** 2 + g3 ** 2
+    return (q * g2 + r * g3) / horizontal, np.add.reduce(gamma * v, axis=-1)
 
 
 def state_signal_jacobian(mp: MassProperties, mu: Array) -> Array:
@@ -279,7 +286,17 @@ class ClosedLoop:
                             if control.actuators[a].rate_limit is not None}
         # Without actuators or extra states the law does nothing: rates skips it.
         self.active = bool(control.actuators or extra)
-        self.idle, self.idle_commands = np.zeros(len(extra)), np.zeros(len(control.actuators))
+        self.n = int(np.shape(setpoint.mu)[-1])
+        # The law as its ~10^5 calls take it, each a few array operations: the errors of the
+        # law's signals and of the integrators in one gather, then u = y (-G)^T.
+        self.error_columns = np.concatenate([self.columns, self.integrated])
+        lead = np.broadcast_shapes(self.reference.shape[:-1], self.integrated_reference.shape[:-1])
+        self.error_reference = np.concatenate([np.broadcast_to(r, lead + r.shape[-1:]) for r in
+                                               (self.reference, self.integrated_reference)], axis=-1)
+        self.error_headings = np.concatenate([self.headings, self.integrated_headings])
+        self.wraps = bool(self.error_headings.any())
+        self.minus_gain_t = -self.gain.T
+        self.torques = any(a.fin is None for a in control.actuators)
         self.b_fin = self.b_torque = None
         if control.actuators and (hydro is not None or all(a.fin is None for a in control.actuators)):
             unit = np.zeros(6)
@@ -290,15 +307,10 @@ class ClosedLoop:
 
     def _values(self, mu: Array, extra: Array, omega: Array, v: Array) -> Array:
         lead = v.shape[:-1]
-        if self.angles:
-            phi, theta = attitude(mu)
-            angles = [np.broadcast_to(phi[..., None], lead + (1,)), np.broadcast_to(theta[..., None], lead + (1,))]
-        else:
-            angles = [np.zeros(lead + (2,))]
+        angles = _angles(mu[..., 6:9]) if self.angles else np.zeros(lead + (2,))
         extra = np.asarray(extra, dtype=float)
-        if extra.shape[:-1] != lead:
-            extra = np.broadcast_to(extra, lead + extra.shape[-1:])
-        return np.concatenate([v, omega, *angles, extra], axis=-1)
+        return np.concatenate([v, omega, *(x if x.shape[:-1] == lead else np.broadcast_to(x, lead + x.shape[-1:])
+                                           for x in (angles, extra))], axis=-1)
 
     def values(self, mu: Array, extra: Array) -> Array:
         """Every signal the law can use, (..., 8 + k) in the order of ``names``: u v w p q r
@@ -309,10 +321,17 @@ class ClosedLoop:
     def law(self, values: Array, saturate: bool | None = None) -> Array:
         """The commands -G (y - y_e - offset) at signal ``values`` (``values``), clipped at
         the limits with ``saturate`` (None: the loop's own setting), (..., n_actuators)."""
-        y = values[..., self.columns] - self.reference
-        if self.headings.any():
-            y = np.where(self.headings, heading_error(y), y)
-        u = -(self.gain @ y[..., None])[..., 0]
+        return self._command(self._errors(values), saturate)
+
+    def _errors(self, values: Array) -> Array:
+        """y - y_e - offset of the law's signals, then each integrator's error (its rate),
+        (..., n_signals + n_integrators), heading errors wrapped (``heading_error``)."""
+        error = values.take(self.error_columns, axis=-1) - self.error_reference
+        return np.where(self.error_headings, heading_error(error), error) if self.wraps else error
+
+    def _command(self, errors: Array, saturate: bool | None = None) -> Array:
+        """The law's commands from ``_errors``, clipped with ``saturate`` as ``law``'s."""
+        u = errors[..., :self.columns.size] @ self.minus_gain_t
         clip = self.saturate if saturate is None else saturate
         return np.minimum(np.maximum(u, -self.limits), self.limits) if clip else u
 
@@ -368,14 +387,26 @@ class ClosedLoop:
         """(mu_dot, extra_dot, commands) at states mu (..., n) and extra states (..., k);
         ``delayed``: actuator index -> the command it receives now (its law's command of T
         ago, for an actuator with a delay), in place of the law's present one."""
+        x_dot, u = self._rates(mu, extra, delayed)
+        n = np.shape(mu)[-1]
+        return x_dot[..., :n], x_dot[..., n:], u
+
+    def state_rates(self, x: Array, delayed: Mapping[int, Array] | None = None) -> tuple[Array, Array]:
+        """(x_dot, commands) of x = (mu, extra) (..., n + k): ``rates`` without splitting x_dot,
+        the right-hand side a simulation integrates."""
+        return self._rates(x[..., :self.n], x[..., self.n:], delayed)
+
+    def _rates(self, mu: Array, extra: Array, delayed: Mapping[int, Array] | None) -> tuple[Array, Array]:
         omega, v = velocities(self.mp, mu)
         mu_dot = vector_field(self.mp, mu, self.forcing, (omega, v))        # a new array
         if self.shaping is not None:
             mu_dot[..., 0:3] += shaping_torque(self.shaping, mu)
+        lead = mu_dot.shape[:-1]
         if not self.active:
-            return mu_dot, self.idle + mu_dot[..., :0], self.idle_commands + mu_dot[..., :0]
+            return mu_dot, np.zeros(lead + (0,))
         values = self._values(mu, extra, omega, v)
-        u = self.law(values)
+        errors = self._errors(values)
+        u = self._command(errors)
         if delayed:
             u = np.array(u)
             for j, command in delayed.items():
@@ -383,24 +414,21 @@ class ClosedLoop:
         if self.control.actuators:
             if self.b_fin is None:
                 raise ValueError("a fin actuator needs the hydrodynamics its fin belongs to")
-            lift = (v[..., 0] * np.abs(v[..., 0]))[..., None]
-            act = self.applied(values, u)
-            mu_dot[..., 0:6] += lift * (self.b_fin @ act[..., None])[..., 0] + (self.b_torque @ act[..., None])[..., 0]
+            act = self.applied(values, u)[..., None]
+            speed = components(v)[0]
+            force = (speed * abs(speed))[..., None] * (self.b_fin @ act)[..., 0]
+            mu_dot[..., 0:6] += force + (self.b_torque @ act)[..., 0] if self.torques else force
         if not self.extra:
-            return mu_dot, np.zeros(mu_dot.shape[:-1] + (0,)), u
-        parts = []
+            return mu_dot, u
+        parts = [mu_dot]
         if self.carried:
             psi_dot, z_dot = _carried(omega, v, mu[..., 6:9])
-            parts.append(np.stack([{"psi": psi_dot, "z": z_dot}[c] for c in self.carried], axis=-1))
+            parts += [{"psi": psi_dot, "z": z_dot}[c][..., None] for c in self.carried]
         if self.integrated.size:
-            error = values[..., self.integrated] - self.integrated_reference
-            parts.append(np.where(self.integrated_headings, heading_error(error), error)
-                         if self.integrated_headings.any() else error)
+            parts.append(errors[..., self.columns.size:])
         parts += self._servo_rates(np.asarray(extra, dtype=float), u)
-        lead = mu_dot.shape[:-1]
-        extra_dot = np.concatenate([p if p.shape[:-1] == lead else np.broadcast_to(p, lead + p.shape[-1:])
-                                    for p in parts], axis=-1)
-        return mu_dot, extra_dot, u
+        return np.concatenate([p if p.shape[:-1] == lead else np.broadcast_to(p, lead + p.shape[-1:])
+                               for p in parts], axis=-1), u
 
 
 def commands(mp: MassProperties, mu: Array, extra: Array, control: Control, setpoint: Setpoint,

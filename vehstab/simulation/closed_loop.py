@@ -128,15 +128,9 @@ def loop_of(vehicle: Vehicle, loop: Loop, steps: Mapping[str, float] | None = No
                       loop.setpoint, dict(steps) if steps else None, saturate)
 
 
-def state_field(closed: ClosedLoop, n: int) -> Callable[[Array], Array]:
+def state_field(closed: ClosedLoop) -> Callable[[Array], Array]:
     """x_dot(x) of x = (mu, extra), the right-hand side ``integrate`` takes as ``field``."""
-    if not closed.extra:
-        return lambda x: closed.rates(x, x[n:])[0]
-
-    def field(x: Array) -> Array:
-        mu_dot, extra_dot, _ = closed.rates(x[:n], x[n:])
-        return np.concatenate([mu_dot, extra_dot])
-    return field
+    return lambda x: closed.state_rates(x)[0]
 
 
 # --------------------------------------------------------------------------- commands
@@ -209,7 +203,7 @@ def simulate_closed_loop(vehicle: Vehicle, motion: object, batch: BatchAnalysis,
     loop = motion_loop(vehicle, motion, batch)
     steps = check_steps(vehicle.control, steps, loop.mp)
     closed = loop_of(vehicle, loop, steps)
-    field = state_field(closed, loop.n)
+    field = state_field(closed)
     tau = float(froude_time(loop.mp))
     layer = loop.result
     eig, growth, zero_tol = layer.spectrum.at(0), float(layer.growth_rate[0]), float(layer.growth_tol[0])
