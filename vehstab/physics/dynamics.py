@@ -235,9 +235,7 @@ def momentum_rates(mu: Array, omega: Array, v: Array) -> Array:
     left_next, left_after, right_next, right_after = _GATHER[mu.shape[-1]]
     products = (mu.take(left_next, axis=-1) * w.take(right_after, axis=-1)
                 - mu.take(left_after, axis=-1) * w.take(right_next, axis=-1))
-    out = products[..., 3:].copy()
-    out[..., 0:3] += products[..., 0:3]
-    return out
+    return np.concatenate((products[..., 3:6] + products[..., 0:3], products[..., 6:]), axis=-1)
 
 
 def vector_field(mp: MassProperties, mu: Array, forcing: Forcing | None = None,

@@ -12,6 +12,7 @@ samples, its early stop and its trajectory are as ``integration.integrate``'s.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from typing import Callable
 
 import numpy as np
@@ -43,8 +44,8 @@ class History:
     def __call__(self, s: float) -> Array:
         if s <= 0 or not self.pieces:
             return self.x0
-        k = int(np.searchsorted(self.starts, s, side="right")) - 1
-        return self.pieces[max(k, 0)](s)
+        # bisect on the list: np.searchsorted would turn the list into an array at every call.
+        return self.pieces[max(bisect_right(self.starts, s) - 1, 0)](s)
 
 
 def delayed_field(closed: ClosedLoop, n: int, delays: dict[int, float], history: History,
@@ -53,15 +54,16 @@ def delayed_field(closed: ClosedLoop, n: int, delays: dict[int, float], history:
     ``before``: the commands sent before t = 0, where they differ from the law's at the start
     (a set-point step at t = 0 reaches a delayed actuator T later)."""
     def field(t: float, x: Array) -> Array:
-        commands = {}
+        commands, laws = {}, {}                    # laws: the law's commands at t - T, once per delay
         for j, delay in delays.items():
             if before is not None and t - delay < 0:
                 commands[j] = before[j]
                 continue
-            past = history(t - delay)
-            commands[j] = closed.law(closed.values(past[:n], past[n:]))[..., j]
-        mu_dot, extra_dot, _ = closed.rates(x[:n], x[n:], commands)
-        return np.concatenate([mu_dot, extra_dot])
+            if delay not in laws:
+                past = history(t - delay)
+                laws[delay] = closed.law(closed.values(past[:n], past[n:]))
+            commands[j] = laws[delay][..., j]
+        return closed.state_rates(x, commands)[0]
     return field
 
 
