@@ -35,11 +35,12 @@ def _mv(m: Array, x: Array) -> Array:
     """m x over the last axes, batched.  On a batch of states, einsum, whose inner loop is
     ~4x faster per 3 x 3 product than a stacked matmul, and gives the same bits at a point
     whatever the batch around it (chunks of a sweep agree bit for bit).  On one state
-    (x of shape (3,)), matmul: einsum's call costs ~2x more, and ``vector_field`` runs
-    ~10^5 times in one simulation."""
+    (x of shape (3,)), ``ndarray.dot``, matmul's gemv without its ~0.6 us of dispatch
+    (einsum's call costs ~2x more), since ``vector_field`` runs ~10^5 times in one
+    simulation."""
     if x.ndim >= 2:
         return np.einsum("...ij,...j->...i", m, x)
-    return m @ x
+    return m.dot(x)
 
 
 def velocities(mp: MassProperties, mu: Array) -> tuple[Array, Array]:

@@ -30,11 +30,11 @@ def heading_error(error: Array) -> Array:
     return np.pi - np.mod(np.pi - error, 2.0 * np.pi)
 
 def _mv(m: Array, x: Array) -> Array:
-    """m x over the last axes: einsum on a batch of states, matmul on one (a simulation's
-    call, where einsum's overhead doubles the cost; ``dynamics._mv`` says why)."""
+    """m x over the last axes: einsum on a batch of states, ``ndarray.dot`` on one (a
+    simulation's call, where einsum's overhead doubles the cost; ``dynamics._mv`` says why)."""
     if x.ndim >= 2:
         return np.einsum("...ij,...j->...i", np.asarray(m, float), x)
-    return (np.asarray(m, float) @ x[..., None])[..., 0]
+    return np.asarray(m, float).dot(x)
 
 
 def shaping_gradient(shaping: Shaping, mu: Array) -> Array:
@@ -331,7 +331,7 @@ class ClosedLoop:
 
     def _command(self, errors: Array, saturate: bool | None = None) -> Array:
         """The law's commands from ``_errors``, clipped with ``saturate`` as ``law``'s."""
-        u = errors[..., :self.columns.size] @ self.minus_gain_t
+        u = errors[..., :self.columns.size].dot(self.minus_gain_t)
         clip = self.saturate if saturate is None else saturate
         return np.minimum(np.maximum(u, -self.limits), self.limits) if clip else u
 
