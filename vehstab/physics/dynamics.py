@@ -46,7 +46,7 @@ def _mv(m: Array, x: Array) -> Array:
 def velocities(mp: MassProperties, mu: Array) -> tuple[Array, Array]:
     """Omega = A Pi + B^T P (rad/s) and v = B Pi + C P (m/s)."""
     pi, p = mu[..., 0:3], mu[..., 3:6]
-    omega = _mv(mp.inv_a, pi) + _mv(np.swapaxes(mp.inv_b, -1, -2), p)
+    omega = _mv(mp.inv_a, pi) + _mv(mp.inv_b.swapaxes(-1, -2), p)
     v = _mv(mp.inv_b, pi) + _mv(mp.inv_c, p)
     return omega, v
 
@@ -217,11 +217,12 @@ def poisson_tensor(mu: Array) -> Array:
 
 # The cross products of mu_dot, as (block of mu) x (block of w = (Omega, v)): Pi x Omega and
 # P x v feed Pi_dot; P x Omega is P_dot; Gamma x Omega is Gamma_dot.  As flat indices into
-# mu and w, rolled by one and two components, so that every product is one ``cross``
-# formula on gathered components: (a x b)_i = a_{i+1} b_{i+2} - a_{i+2} b_{i+1}.
+# z = (mu, w), rolled by one and two components, so that every product is one ``cross``
+# formula on gathered components, (a x b)_i = a_{i+1} b_{i+2} - a_{i+2} b_{i+1}: the rows
+# (a_{i+1}, a_{i+2}, b_{i+2}, b_{i+1}), one gather for all of them.
 _PRODUCTS = {6: ((0, 0), (1, 1), (1, 0)), 9: ((0, 0), (1, 1), (1, 0), (2, 0))}
-_GATHER = {n: tuple(np.concatenate([3 * pair[side] + roll for pair in pairs])
-                    for side, roll in ((0, _NEXT), (0, _AFTER), (1, _NEXT), (1, _AFTER)))
+_GATHER = {n: np.stack([np.concatenate([offset + 3 * pair[side] + roll for pair in pairs])
+                        for side, roll, offset in ((0, _NEXT, 0), (0, _AFTER, 0), (1, _AFTER, n), (1, _NEXT, n))])
            for n, pairs in _PRODUCTS.items()}
 _GRAVITY_SIGNS = np.array([-1.0, 1.0])
 
@@ -232,10 +233,12 @@ def momentum_rates(mu: Array, omega: Array, v: Array) -> Array:
 
     All cross products are taken at once on gathered components (``_GATHER``).
     """
-    w = np.concatenate((omega, v), axis=-1)
-    left_next, left_after, right_next, right_after = _GATHER[mu.shape[-1]]
-    products = (mu.take(left_next, axis=-1) * w.take(right_after, axis=-1)
-                - mu.take(left_after, axis=-1) * w.take(right_next, axis=-1))
+    if mu.shape[:-1] != omega.shape[:-1]:           # one state of a batch of vehicles
+        mu = np.broadcast_to(mu, np.broadcast_shapes(mu.shape[:-1], omega.shape[:-1]) + mu.shape[-1:])
+        omega, v = (np.broadcast_to(x, mu.shape[:-1] + (3,)) for x in (omega, v))
+    z = np.concatenate((mu, omega, v), axis=-1).take(_GATHER[mu.shape[-1]], axis=-1)
+    pairs = z[..., 0:2, :] * z[..., 2:4, :]
+    products = pairs[..., 0, :] - pairs[..., 1, :]
     return np.concatenate((products[..., 3:6] + products[..., 0:3], products[..., 6:]), axis=-1)
 
 
