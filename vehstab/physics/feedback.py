@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from vehstab.physics.control import CARRIED, HEADING_RTOL, INTEGRAL_PREFIX, STATE_SIGNALS, Control, Shaping
 from vehstab.physics.dynamics import Forcing, cross, vector_field, velocities
-from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics, components, fin_gain
+from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics, components, fin_gain, stacked
 from vehstab.physics.mass_properties import MassProperties, hat
 
 Array = NDArray[np.float64]
@@ -124,10 +124,10 @@ def attitude(mu: Array) -> tuple[Array, Array]:
 
 def _angles(gamma: Array) -> Array:
     """(phi, theta) of ``attitude`` at the vertical Gamma, (..., 2): the closed loop's
-    columns of them, in a few calls (theta by Gamma1 / |Gamma|, clipped to [-1, 1])."""
-    norm = np.sqrt(np.add.reduce(gamma * gamma, axis=-1, keepdims=True))
-    sine = np.minimum(np.maximum(gamma[..., 0:1] / norm, -1.0), 1.0)
-    return np.concatenate([np.arctan2(gamma[..., 1:2], gamma[..., 2:3]), -np.arcsin(sine)], axis=-1)
+    columns of them, on the components (theta by Gamma1 / |Gamma|, clipped to [-1, 1])."""
+    g1, g2, g3 = components(gamma)
+    sine = np.minimum(np.maximum(g1 / np.sqrt(g1 * g1 + g2 * g2 + g3 * g3), -1.0), 1.0)
+    return stacked([np.arctan2(g2, g3), -np.arcsin(sine)], gamma.shape[:-1])
 
 
 def heading_defined(mu: Array) -> NDArray[np.bool_]:
@@ -414,10 +414,10 @@ class ClosedLoop:
         if self.control.actuators:
             if self.b_fin is None:
                 raise ValueError("a fin actuator needs the hydrodynamics its fin belongs to")
-            act = self.applied(values, u)[..., None]
+            act = self.applied(values, u)
             speed = components(v)[0]
-            force = (speed * abs(speed))[..., None] * (self.b_fin @ act)[..., 0]
-            mu_dot[..., 0:6] += force + (self.b_torque @ act)[..., 0] if self.torques else force
+            force = (speed * abs(speed))[..., None] * _mv(self.b_fin, act)
+            mu_dot[..., 0:6] += force + _mv(self.b_torque, act) if self.torques else force
         if not self.extra:
             return mu_dot, u
         parts = [mu_dot]

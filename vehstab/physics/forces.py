@@ -319,6 +319,15 @@ def components(x: Array) -> list:
     return list(x) if x.ndim == 1 else [x[..., k] for k in range(x.shape[-1])]
 
 
+def stacked(parts: list, shape: tuple[int, ...]) -> Array:
+    """``components``' inverse: ``parts`` (each broadcasting to ``shape``) along a new last
+    axis, (shape, len(parts))."""
+    out = np.empty(shape + (len(parts),))
+    for k, part in enumerate(parts):
+        out[..., k] = part
+    return out
+
+
 class ForceModel(NamedTuple):
     """``hydro_force``'s terms at one fluid density, laid out once (``force_model``): a
     simulation evaluates F ~10^5 times on a single state, where each term's set-up (its
@@ -348,10 +357,7 @@ class ForceModel(NamedTuple):
             lift = minus_gain * speed * (velocity[lateral] + arm * velocity[rotation])
             rows[row] = rows[row] + lift
             rows[moment] = rows[moment] + arm * lift
-        out = np.empty(_common_shape(nu.shape[:-1], self.shape) + (6,))
-        for k, value in enumerate(rows):
-            out[..., k] = value
-        return out
+        return stacked(rows, _common_shape(nu.shape[:-1], self.shape))
 
 
 def force_model(hydro: Hydrodynamics, rho: ArrayLike) -> ForceModel:
