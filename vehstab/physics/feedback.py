@@ -340,8 +340,9 @@ class ClosedLoop:
         with a servo its deflection (in ``values``), clipped at the limit with ``saturate``."""
         if not self.servos:
             return u
-        out = np.array(np.broadcast_to(u, np.broadcast_shapes(u.shape, values.shape[:-1] + u.shape[-1:])))
-        delta = values[..., self.servo_columns]
+        shape = values.shape[:-1] + u.shape[-1:]
+        out = u.copy() if u.shape == shape else np.array(np.broadcast_to(u, np.broadcast_shapes(u.shape, shape)))
+        delta = values.take(self.servo_columns, axis=-1)
         clip = self.saturate if saturate is None else saturate
         if clip:
             limit = self.limits[self.servo_actuators]
@@ -350,23 +351,25 @@ class ClosedLoop:
         return out
 
     def _servo_rates(self, extra: Array, u: Array) -> list[Array]:
-        """The servos' state rates: W (u - delta), or delta_dot and W^2 (u - delta) - 2 Z W delta_dot.
-        With a ``rate_limit`` R and ``saturate``, delta_dot is clipped to [-R, R] (a second-order
-        servo's rate state stops growing outward at the bound, so it does not wind up)."""
+        """The servos' state rates, as components (``forces.components``): W (u - delta), or
+        delta_dot and W^2 (u - delta) - 2 Z W delta_dot.  With a ``rate_limit`` R and
+        ``saturate``, delta_dot is clipped to [-R, R] (a second-order servo's rate state stops
+        growing outward at the bound, so it does not wind up)."""
+        states, commands = components(extra), components(u)
         parts = []
         for a, k, servo in self.servos:
-            w, delta = float(servo.bandwidth), extra[..., k]
+            w, delta = float(servo.bandwidth), states[k]
             bound = self.rate_limits.get(a) if self.saturate else None
             if servo.damping is None:
-                rate = w * (u[..., a] - delta)
-                parts.append((rate if bound is None else np.clip(rate, -bound, bound))[..., None])
+                rate = w * (commands[a] - delta)
+                parts.append(rate if bound is None else np.minimum(np.maximum(rate, -bound), bound))
             else:
-                rate = extra[..., k + 1]
-                accel = w * w * (u[..., a] - delta) - 2.0 * float(servo.damping) * w * rate
+                rate = states[k + 1]
+                accel = w * w * (commands[a] - delta) - 2.0 * float(servo.damping) * w * rate
                 if bound is not None:
-                    accel = np.where((np.abs(rate) >= bound) & (np.sign(accel) == np.sign(rate)), 0.0, accel)
-                    rate = np.clip(rate, -bound, bound)
-                parts.append(np.stack([rate, accel], axis=-1))
+                    accel = np.where((abs(rate) >= bound) & (np.sign(accel) == np.sign(rate)), 0.0, accel)
+                    rate = np.minimum(np.maximum(rate, -bound), bound)
+                parts += [rate, accel]
         return parts
 
     def servo_rates(self, mu: Array, extra: Array) -> Array:
@@ -423,10 +426,11 @@ class ClosedLoop:
         parts = [mu_dot]
         if self.carried:
             psi_dot, z_dot = _carried(omega, v, mu[..., 6:9])
-            parts += [{"psi": psi_dot, "z": z_dot}[c][..., None] for c in self.carried]
+            parts.append(stacked([{"psi": psi_dot, "z": z_dot}[c] for c in self.carried], lead))
         if self.integrated.size:
             parts.append(errors[..., self.columns.size:])
-        parts += self._servo_rates(np.asarray(extra, dtype=float), u)
+        if self.servos:
+            parts.append(stacked(self._servo_rates(np.asarray(extra, dtype=float), u), lead))
         return np.concatenate([p if p.shape[:-1] == lead else np.broadcast_to(p, lead + p.shape[-1:])
                                for p in parts], axis=-1), u
 
