@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vehstab.physics.forces import SNAME_TO_BODY, Hydrodynamics, hydro_force, hydro_force_jacobian
+from vehstab.physics.forces import SNAME_TO_BODY, ForceModel, Hydrodynamics, force_model, hydro_force_jacobian
 from vehstab.physics.mass_properties import MassProperties, hat
 
 Array = NDArray[np.float64]
@@ -35,17 +35,18 @@ def _mv(m: Array, x: Array) -> Array:
     """m x over the last axes, batched.  On a batch of states, einsum, whose inner loop is
     ~4x faster per 3 x 3 product than a stacked matmul, and gives the same bits at a point
     whatever the batch around it (chunks of a sweep agree bit for bit).  On one state
-    (x of shape (3,)), matmul: einsum's call costs ~2x more, and ``vector_field`` runs
-    ~10^5 times in one simulation."""
+    (x of shape (3,)), ``ndarray.dot``, matmul's gemv without its ~0.6 us of dispatch
+    (einsum's call costs ~2x more), since ``vector_field`` runs ~10^5 times in one
+    simulation."""
     if x.ndim >= 2:
         return np.einsum("...ij,...j->...i", m, x)
-    return (m @ x[..., None])[..., 0]
+    return m.dot(x)
 
 
 def velocities(mp: MassProperties, mu: Array) -> tuple[Array, Array]:
     """Omega = A Pi + B^T P (rad/s) and v = B Pi + C P (m/s)."""
     pi, p = mu[..., 0:3], mu[..., 3:6]
-    omega = _mv(mp.inv_a, pi) + _mv(np.swapaxes(mp.inv_b, -1, -2), p)
+    omega = _mv(mp.inv_a, pi) + _mv(mp.inv_b.swapaxes(-1, -2), p)
     v = _mv(mp.inv_b, pi) + _mv(mp.inv_c, p)
     return omega, v
 
@@ -76,6 +77,16 @@ class Forcing:
     hydro: Hydrodynamics
     rho: ArrayLike
     thrust: ArrayLike = 0.0
+
+    @property
+    def force(self) -> ForceModel:
+        """F(nu) of ``hydro`` at ``rho`` (``forces.force_model``), laid out on first use and
+        kept: a simulation evaluates it ~10^5 times."""
+        cached = self.__dict__.get("_force")
+        if cached is None:
+            cached = force_model(self.hydro, self.rho)
+            object.__setattr__(self, "_force", cached)
+        return cached
 
 
 # Gamma_dot = Gamma x Omega counts as zero below this times |Gamma| |Omega| (round-off of
@@ -123,8 +134,8 @@ def force_term(mp: MassProperties, forcing: Forcing, mu: Array, nu: Array | None
     ``nu`` may pass ``sname_velocities(mp, mu)`` when the caller has it.
     """
     nu = sname_velocities(mp, mu) if nu is None else nu
-    total = hydro_force(forcing.hydro, forcing.rho, nu) + np.asarray(forcing.thrust, dtype=float)
-    rows = total[..., SNAME_TO_BODY]               # (X, Y, Z, K, M, N) -> the (Pi, P) rows
+    total = forcing.force(nu) + np.asarray(forcing.thrust, dtype=float)
+    rows = total.take(SNAME_TO_BODY, axis=-1)      # (X, Y, Z, K, M, N) -> the (Pi, P) rows
     if mu.shape[-1] == 9:
         rows = np.concatenate([rows, np.zeros_like(rows[..., 0:3])], axis=-1)
     return rows
@@ -206,11 +217,12 @@ def poisson_tensor(mu: Array) -> Array:
 
 # The cross products of mu_dot, as (block of mu) x (block of w = (Omega, v)): Pi x Omega and
 # P x v feed Pi_dot; P x Omega is P_dot; Gamma x Omega is Gamma_dot.  As flat indices into
-# mu and w, rolled by one and two components, so that every product is one ``cross``
-# formula on gathered components: (a x b)_i = a_{i+1} b_{i+2} - a_{i+2} b_{i+1}.
+# z = (mu, w), rolled by one and two components, so that every product is one ``cross``
+# formula on gathered components, (a x b)_i = a_{i+1} b_{i+2} - a_{i+2} b_{i+1}: the rows
+# (a_{i+1}, a_{i+2}, b_{i+2}, b_{i+1}), one gather for all of them.
 _PRODUCTS = {6: ((0, 0), (1, 1), (1, 0)), 9: ((0, 0), (1, 1), (1, 0), (2, 0))}
-_GATHER = {n: tuple(np.concatenate([3 * pair[side] + roll for pair in pairs])
-                    for side, roll in ((0, _NEXT), (0, _AFTER), (1, _NEXT), (1, _AFTER)))
+_GATHER = {n: np.stack([np.concatenate([offset + 3 * pair[side] + roll for pair in pairs])
+                        for side, roll, offset in ((0, _NEXT, 0), (0, _AFTER, 0), (1, _AFTER, n), (1, _NEXT, n))])
            for n, pairs in _PRODUCTS.items()}
 _GRAVITY_SIGNS = np.array([-1.0, 1.0])
 
@@ -221,12 +233,13 @@ def momentum_rates(mu: Array, omega: Array, v: Array) -> Array:
 
     All cross products are taken at once on gathered components (``_GATHER``).
     """
-    w = np.concatenate((omega, v), axis=-1)
-    left_next, left_after, right_next, right_after = _GATHER[mu.shape[-1]]
-    products = mu[..., left_next] * w[..., right_after] - mu[..., left_after] * w[..., right_next]
-    out = products[..., 3:].copy()
-    out[..., 0:3] += products[..., 0:3]
-    return out
+    if mu.shape[:-1] != omega.shape[:-1]:           # one state of a batch of vehicles
+        mu = np.broadcast_to(mu, np.broadcast_shapes(mu.shape[:-1], omega.shape[:-1]) + mu.shape[-1:])
+        omega, v = (np.broadcast_to(x, mu.shape[:-1] + (3,)) for x in (omega, v))
+    z = np.concatenate((mu, omega, v), axis=-1).take(_GATHER[mu.shape[-1]], axis=-1)
+    pairs = z[..., 0:2, :] * z[..., 2:4, :]
+    products = pairs[..., 0, :] - pairs[..., 1, :]
+    return np.concatenate((products[..., 3:6] + products[..., 0:3], products[..., 6:]), axis=-1)
 
 
 def vector_field(mp: MassProperties, mu: Array, forcing: Forcing | None = None,
