@@ -310,6 +310,7 @@ def test_to_xarray_names_dimensions_as_the_netcdf_file_does(tmp_path: Path) -> N
         assert back["verdict"].dims == ("semiaxes_0", "speed")
 
 
+@pytest.mark.slow
 def test_to_xarray_input_varying_along_two_axes_is_a_named_coordinate() -> None:
     """An input that varies along several axes is a coordinate over them, named by the
     same rule (``semiaxes_2``), its path kept in ``parameter``; the axes fall back to dim_k."""

@@ -67,6 +67,7 @@ def _strict(text: str) -> dict:
     return json.loads(text, parse_constant=refuse)
 
 
+@pytest.mark.slow
 def test_json_and_fail_on() -> None:
     """A box around the REMUS rudder (just short of the critical area, docs/fins.md) has
     unstable samples: --fail-on unstable exits 1; a box of large rudders does not."""

@@ -179,6 +179,7 @@ def test_a_knot_swept_at_its_design_speed_is_the_gain_written_by_hand(schedule_c
         assert_point_is(ds, i, closed_loop(fixed_at(1.0, x), "cruise-1.0"))
 
 
+@pytest.mark.slow
 def test_between_design_speeds_the_knot_enters_with_its_weight(schedule_cfg) -> None:
     u, swept = 1.2, [0.02, 2.0, 12.0]
     weight = (SPEEDS[2] - u) / (SPEEDS[2] - SPEEDS[1])          # 0.6 at 1.2 m/s

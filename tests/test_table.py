@@ -182,6 +182,7 @@ def test_bullet_lines_end_where_their_words_end() -> None:
     assert _squash(" ".join(line[4:] for line in body[1:-1])) == _squash(long.strip())
 
 
+@pytest.mark.slow
 def test_analyze_table_bullets_have_no_trailing_blanks() -> None:
     """The notes under the analyze table of every shipped config (the path users see)."""
     seen = 0
