@@ -132,42 +132,62 @@ def generator_matrix(a0: Array, delayed: Array, delays: Array, n: int) -> Array:
 
 def characteristic_matrix(s: complex, a0: Array, delayed: Array, delays: Array) -> CArray:
     """Delta(s) = sI - A0 - sum_k A_k e^{-s T_k}."""
-    return s * np.eye(a0.shape[0]) - a0 - np.einsum("k,kij->ij", np.exp(-s * delays), delayed)
+    return characteristic_matrices(np.array([s], complex), a0, delayed, delays)[0]
 
 
-def residual(s: complex, a0: Array, delayed: Array, delays: Array, size: float | None = None) -> float:
-    """sigma_min(Delta(s)) / (|s| + ||A0||_2 + sum ||A_k||_2): zero at a root; ``size`` the
-    sum of norms if the caller has it (``matrix_size``)."""
-    scale = abs(s) + (matrix_size(a0, delayed) if size is None else size)
-    return float(np.linalg.svd(characteristic_matrix(s, a0, delayed, delays), compute_uv=False)[-1] / scale)
+def residuals(s: CArray, a0: Array, delayed: Array, delays: Array, size: float) -> Array:
+    """sigma_min(Delta(s)) / (|s| + ||A0||_2 + sum ||A_k||_2) at each s (n,): zero at a root;
+    ``size`` the sum of norms (``matrix_size``)."""
+    s = np.asarray(s, complex)
+    out = np.full(s.shape, np.nan)
+    live = np.isfinite(s)
+    if live.any():
+        sigma = np.linalg.svd(characteristic_matrices(s[live], a0, delayed, delays), compute_uv=False)[:, -1]
+        out[live] = sigma / (np.abs(s[live]) + size)
+    return out
 
 
 def matrix_size(a0: Array, delayed: Array) -> float:
-    """||A0||_2 + sum ||A_k||_2, the scale of ``residual``."""
+    """||A0||_2 + sum ||A_k||_2, the scale of ``residuals``."""
     return float(np.linalg.norm(a0, 2) + sum(np.linalg.norm(a, 2) for a in delayed))
 
 
-def newton_root(s: complex, a0: Array, delayed: Array, delays: Array,
-                size: float | None = None) -> tuple[complex, float]:
-    """Newton on det Delta from ``s``: the iterate and its residual (``residual``; ``size`` as there)."""
+def characteristic_matrices(s: CArray, a0: Array, delayed: Array, delays: Array) -> CArray:
+    """Delta(s) (n, d, d) at each s (n,)."""
+    e = np.exp(-s[:, None] * delays[None, :])
+    return s[:, None, None] * np.eye(a0.shape[0]) - a0 - np.einsum("nk,kij->nij", e, delayed)
+
+
+def newton_roots(s: CArray, a0: Array, delayed: Array, delays: Array, size: float) -> tuple[CArray, Array]:
+    """Newton on det Delta from each start of ``s`` (n,), all at once: the iterates and their
+    residuals (``residuals``).  A start stops where its step falls to round-off, where
+    Delta(s) is singular (s is a root) or where the step is not finite."""
+    s = np.array(s, complex)
     eye = np.eye(a0.shape[0])
+    live = np.ones(len(s), bool)
     for _ in range(NEWTON_STEPS):
-        e = np.exp(-s * delays)
-        delta = s * eye - a0 - np.einsum("k,kij->ij", e, delayed)
-        slope = eye + np.einsum("k,kij->ij", delays * e, delayed)
+        idx = np.flatnonzero(live)
+        if not idx.size:
+            break
+        e = np.exp(-s[idx, None] * delays[None, :])
+        delta = characteristic_matrices(s[idx], a0, delayed, delays)
+        slope = eye + np.einsum("nk,kij->nij", delays[None, :] * e, delayed)
+        trace = np.full(len(idx), np.nan + 0j)
         try:
-            trace = np.trace(np.linalg.solve(delta, slope))
+            trace[:] = np.trace(np.linalg.solve(delta, slope), axis1=-2, axis2=-1)
         except np.linalg.LinAlgError:
-            break                                   # Delta singular: s is a root
-        if not np.isfinite(trace) or trace == 0:
-            break
-        step = 1.0 / trace
-        s = s - step
-        if abs(step) <= 1e-15 * max(abs(s), 1.0):
-            break
-    if abs(s.imag) <= 1e-13 * max(abs(s), 1.0):
-        s = complex(s.real, 0.0)
-    return s, residual(s, a0, delayed, delays, size)
+            for i in range(len(idx)):
+                try:
+                    trace[i] = np.trace(np.linalg.solve(delta[i], slope[i]))
+                except np.linalg.LinAlgError:
+                    pass                                # Delta singular: s is a root
+        moving = np.isfinite(trace) & (trace != 0)
+        step = np.where(moving, 1.0 / np.where(moving, trace, 1.0), 0.0)
+        s[idx] = s[idx] - step
+        live[idx] = moving & (np.abs(step) > 1e-15 * np.maximum(np.abs(s[idx]), 1.0))
+    real = np.abs(s.imag) <= 1e-13 * np.maximum(np.abs(s), 1.0)
+    s[real] = s[real].real
+    return s, residuals(s, a0, delayed, delays, size)
 
 
 def _refined(a0: Array, delayed: Array, delays: Array, n: int, count: int) -> tuple[CArray, Array]:
@@ -176,16 +196,15 @@ def _refined(a0: Array, delayed: Array, delays: Array, n: int, count: int) -> tu
     candidates = candidates[np.argsort(-candidates.real, kind="stable")][:2 * count]
     size = matrix_size(a0, delayed)
     scale = size + 1.0 / float(np.max(delays))
+    candidates = candidates[candidates.imag >= -1e-12 * scale]     # a conjugate stands for its pair
+    refined, res = newton_roots(candidates, a0, delayed, delays, size)
     roots: list[complex] = []
-    for c in candidates:
-        if c.imag < -1e-12 * scale:
-            continue                                # its conjugate stands for the pair
-        r, res = newton_root(complex(c), a0, delayed, delays, size)
-        if res > ROOT_RTOL or any(abs(r - q) <= DUPLICATE_RTOL * scale for q in roots):
+    for r, rr in zip(refined, res):
+        if not rr <= ROOT_RTOL or any(abs(r - q) <= DUPLICATE_RTOL * scale for q in roots):
             continue
-        roots.append(r)
+        roots.append(complex(r))
         if abs(r.imag) > 0:
-            roots.append(np.conj(r))
+            roots.append(complex(np.conj(r)))
     out = np.full(count, np.nan + 0j)
     res_out = np.full(count, np.nan)
     if roots:
@@ -193,7 +212,7 @@ def _refined(a0: Array, delayed: Array, delays: Array, n: int, count: int) -> tu
         order = np.argsort(-r.real, kind="stable")[:count]
         out[:len(order)] = r[order]
         out = canonical_order(out)
-        res_out = np.array([residual(complex(v), a0, delayed, delays, size) if np.isfinite(v) else np.nan for v in out])
+        res_out = residuals(out, a0, delayed, delays, size)
     return out, res_out
 
 
