@@ -382,7 +382,7 @@ def test_a_closed_loop_threshold_says_how_and_which_mode_crosses() -> None:
     motion = next(m for m in cfg.motions if m.name == "cruise-1.0")
     eig = np.linalg.eigvals(np.array(linear_system(vehicle, motion).to_dict()["A"]))
     on_axis = eig[np.argmin(np.abs(eig.real) + 1e3 * (np.abs(eig.imag) < 1e-6))]
-    assert abs(on_axis.real) < 1e-6 and t["collision_frequency"] == pytest.approx(abs(on_axis.imag), rel=1e-4)
+    assert abs(on_axis.real) < 1e-6 and t["collision_frequency"] == pytest.approx(abs(on_axis.imag), rel=1e-6)
     shift = {}
     for actuator in (0, 1):
         scaled = tuple(dataclasses.replace(g, value=g.value * 1.01) if g.actuator == actuator else g for g in gains)

@@ -416,3 +416,22 @@ def test_a_collocation_that_does_not_settle_is_inconclusive_with_its_reason(monk
     assert layer.table.verdict(layer.verdict[0]).value == "inconclusive"
     assert layer.delay_decision[0].startswith("inconclusive: the rightmost characteristic root did not settle")
     assert layer.margins["rudder"] is None or not bool(np.asarray(layer.margins["rudder"].stable)[0])
+
+
+@pytest.mark.slow
+def test_the_delay_boundary_is_the_delay_margin_crossed_at_the_crossover() -> None:
+    """boundary --solve control.actuators.0.delay at 1.5 m/s: the threshold is the rudder's
+    delay-free delay margin, a Hopf crossing of the delay equation at the rudder's gain
+    crossover (the pair's frequency interpolated to the axis between the two sides; read at
+    a side, a tenth of a grid step away, it was 17.37 rad/s against 17.404)."""
+    import json
+
+    res = invoke("boundary", str(ROOT / "configs" / "remus100_autopilot.yaml"), "-e", "cruise-1.5", "--solve",
+                 "control.actuators.0.delay", "--within", "0:0.5", "-f", "json")
+    assert res.exit_code == 0, res.stderr
+    (t,) = json.loads(res.stdout)["thresholds"]
+    margins = layer_of(VEHICLE).margins["rudder"]
+    assert t["value"] == pytest.approx(float(margins.delay_margin[0]), rel=1e-8)
+    assert t["mechanism"] == "hopf" and [(m["label"], m["loop"]) for m in t["colliding_modes"]] == [("yaw", "rudder")]
+    (crossover,) = np.asarray(margins.crossovers[0])[np.isfinite(margins.crossovers[0])]
+    assert t["collision_frequency"] == pytest.approx(float(crossover), rel=1e-5)

@@ -102,14 +102,33 @@ def forced_mechanisms(sides: list[Any], lay: Layer, n: int) -> list[dict | None]
         lead = complex(eig[int(np.argmax(eig.real))]) if len(eig) else 0j
         tol = float(results[side].spectrum.growth_tol[k])
         hopf = abs(lead.imag) > max(tol, abs(lead.real))
+        frequency = _axis_frequency(lead, results[1 - side], k) if hopf else 0.0
         label = growing_mode(results[side], k)
-        entry = {"label": label, "energy_sign": None, "frequency": abs(lead.imag)}
+        entry = {"label": label, "energy_sign": None, "frequency": frequency}
         loops = getattr(results[side], "mode_loop", None)
         if loops is not None:                # the closed loop says which actuator loop carries it
             entry["loop"] = loops[k]
         out.append({"mechanism": "hopf" if hopf else "divergence",
                     "modes": [] if label is None else [entry],
-                    "frequency": abs(lead.imag) if hopf else 0.0})
+                    "frequency": frequency})
     return out
+
+
+def _axis_frequency(lead: complex, other: Any, k: int) -> float:
+    """Where the growing pair ``lead`` (of the unstable side) crosses the imaginary axis: its
+    frequency interpolated linearly, to zero real part, with the same pair on the other side
+    (the eigenvalue there nearest to it, on the decaying side of the axis); the side's own
+    |Im lead| where the other side has no such eigenvalue.  The sides lie a tenth of a grid
+    step from the threshold, where a delay moves a crossing pair's frequency: the REMUS
+    rudder's at 1.5 m/s read 17.37 rad/s at the side, 17.404 at the threshold."""
+    eig = np.asarray(other.spectrum.at(k)) if other is not None and int(other.verdict[k]) >= 0 else np.zeros(0)
+    eig = eig[np.isfinite(eig)]
+    if not eig.size:
+        return abs(lead.imag)
+    near = complex(eig[int(np.argmin(np.abs(eig - lead)))])
+    if not (near.real < 0 < lead.real) or abs(near - lead) > 0.1 * abs(lead):
+        return abs(lead.imag)
+    t = lead.real / (lead.real - near.real)
+    return abs(lead.imag + t * (near.imag - lead.imag))
 
 
