@@ -456,3 +456,44 @@ def test_subprocess_exponent_accepted(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert doc["vehicle"]["semiaxes"] == [1e-3, 2e-3, 1.5e-3] and doc["vehicle"]["cg_offset"] == 1e-4
+
+
+def test_a_motion_beyond_the_speed_bound_is_refused_at_its_key(tmp_path: Path) -> None:
+    """A speed of 1e200 m/s overflowed ||A|| and analyze printed "computation failed" with
+    exit 0; the config now refuses |U| > 1e8 m/s (as sweep's grid does), at the key, and so
+    do the ad-hoc --speed and the Python motion."""
+    from vehstab.errors import ModelError
+    from vehstab.physics.equilibria import AxialMotion
+
+    path = _write(tmp_path, "semiaxes: [0.8, 0.095, 0.095]\ncg_offset: 0.02\nequilibria:\n  - name: x\n"
+                            "    axis: b1\n    speed: 1e200\n")
+    res = invoke("analyze", str(path))
+    assert res.exit_code == 2
+    assert_refused(res, f"{path}:6:12", "equilibria[0].speed", ("between -1e+08 and 1e+08 m/s",))
+    res = invoke("analyze", str(ROOT / "configs" / "remus100.yaml"), "--axis", "b1", "--speed", "1e9")
+    assert res.exit_code == 2 and "speed" in res.stderr and "between -1e+08 and 1e+08 m/s" in res.stderr
+    with pytest.raises(ModelError, match="between -1e\\+08 and 1e\\+08 rad/s"):
+        AxialMotion("x", 0, 1.0, 1e9)
+
+
+def test_a_motion_whose_own_computation_fails_exits_3(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A point whose spectrum or tolerance is not finite is a numerical failure, not an
+    answer: analyze writes its document, then exits 3 naming the motion (sweep exits 3 for
+    the same points).  Made to happen here by an overflowing tolerance at one motion."""
+    import numpy as np
+
+    import vehstab.stability.ideal.layer as ideal
+
+    real = ideal.certify
+
+    def overflowing(*args, **kwargs):
+        spec, cert = real(*args, **kwargs)
+        spec.growth_tol[1] = np.inf
+        return spec, cert
+
+    monkeypatch.setattr(ideal, "certify", overflowing)
+    res = invoke("analyze", str(ROOT / "configs" / "remus100.yaml"), "-e", "rest", "-e", "cruise-1.0", "-f", "json")
+    assert res.exit_code == 3, res.output
+    results = json.loads(res.stdout)["results"]
+    assert results[0]["verdict"] is not None and results[1]["verdict"] is None
+    assert "the computation failed at 'cruise-1.0': non-finite linearisation or spectrum" in res.stderr

@@ -132,12 +132,19 @@ LAYER_BLOCKS = {"dissipative": "dissipative", "closed_loop": "closed-loop"}
 
 
 def layer_failures(results: List[dict]) -> List[str]:
-    """Where a layer's computation failed at a point the ideal layer analysed: a verdict
-    of null beside a verdict, which must not pass as a successful run (exit 3; issue 27)."""
+    """Where a computation failed: a layer's at a point the ideal layer analysed (a verdict of
+    null beside a verdict, issue 27), or the point's own (its linearisation or spectrum not
+    finite: a speed of 1e200 overflows ||A||).  Neither may pass as a successful run (exit
+    3, as ``sweep`` exits for the same points); a point that failed for its inputs (no
+    equilibrium, non-physical) is an answer, and its error says why."""
+    from vehstab.stability.results import ERRORS, NONFINITE_RESULT_ERROR
+
     out = []
     for r in results:
         if r.get("verdict") is None:
-            continue                                  # the point itself failed: its error says why
+            if r.get("error") == ERRORS[NONFINITE_RESULT_ERROR]:
+                out.append(f"the computation failed at {r.get('name')!r}: {r['error']}")
+            continue
         for key, title in LAYER_BLOCKS.items():
             block = r.get(key)
             if block is not None and block.get("verdict") is None:

@@ -37,8 +37,8 @@ def _axial(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset
     if not isinstance(axis_name, str) or axis_name not in AXIS_NAMES:
         raise chk.fail(f"{prefix}.axis", "unknown axis", f"one of {', '.join(AXIS_NAMES)}")
     axis = AXIS_NAMES.index(axis_name)
-    speed = chk.number(item.get("speed", 0.0), f"{prefix}.speed", checks.SPEED)
-    spin = chk.number(item.get("spin", 0.0), f"{prefix}.spin", checks.SPIN)
+    speed = chk.number(item.get("speed", 0.0), f"{prefix}.speed", checks.SPEED, bounds=checks.SPEED_BOUNDS, unit="m/s")
+    spin = chk.number(item.get("spin", 0.0), f"{prefix}.spin", checks.SPIN, bounds=checks.SPIN_BOUNDS, unit="rad/s")
     readers = (("cg_offset",) if cg_offset != 0 else ()) + tuple(readers)
     if readers and bool(attitude_turns(spin * np.eye(3)[axis], np.array([0.0, 0.0, 1.0]))):
         what, expected = checks.turning_attitude(readers[0], f"spin about horizontal axis {axis_name}")
@@ -49,7 +49,8 @@ def _axial(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset
 def _oblique(chk: Checker, item: dict[str, Any], prefix: str, name: str, cg_offset: float,
              readers: tuple[str, ...] = ()) -> ObliqueMotion:
     plane = chk.choice(chk.require(item, prefix, "plane", "b1b3 or b2b3"), f"{prefix}.plane", PLANE_NAMES)
-    speed = chk.number(chk.require(item, prefix, "speed", "a speed in m/s"), f"{prefix}.speed", checks.SPEED)
+    speed = chk.number(chk.require(item, prefix, "speed", "a speed in m/s"), f"{prefix}.speed", checks.SPEED,
+                       bounds=checks.SPEED_BOUNDS, unit="m/s")
     angle = chk.angle(item.get("angle_deg", 0.0), f"{prefix}.angle_deg", checks.ANGLE, bounds=checks.ANGLE_BOUNDS,
                       unit="degrees")
     branch = chk.choice(item.get("branch", "upright"), f"{prefix}.branch", ("upright", "inverted"))

@@ -64,6 +64,11 @@ INERTIA = "uniform, or [I1, I2, I3] in kg m^2"
 MOMENT = "a positive moment of inertia in kg m^2"
 SPEED = "a signed speed in m/s"
 SPIN = "a signed spin rate in rad/s"
+# Magnitudes beyond which a speed or spin means nothing for a vehicle in water (a third of the
+# speed of light), well before the arithmetic overflows: a motion at 1e200 m/s overflowed
+# ||A|| and came out "computation failed" instead of refused.
+SPEED_BOUNDS = (-1e8, 1e8)
+SPIN_BOUNDS = (-1e8, 1e8)
 ANGLE = "an angle in degrees from the horizontal body axis, positive toward +b3"
 ANGLE_BOUNDS = (-360.0, 360.0)
 # A fin's fields: (name, unit, expected).

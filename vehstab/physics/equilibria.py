@@ -65,8 +65,8 @@ class AxialMotion:
     def __post_init__(self) -> None:
         checks.label(self.name, "name", checks.MOTION_LABEL, optional=False, nonempty=True)
         object.__setattr__(self, "axis", _axis(self.axis))
-        checks.number(self.speed, "speed", checks.SPEED)
-        checks.number(self.spin, "spin", checks.SPIN)
+        checks.number(self.speed, "speed", checks.SPEED, bounds=checks.SPEED_BOUNDS, unit="m/s")
+        checks.number(self.spin, "spin", checks.SPIN, bounds=checks.SPIN_BOUNDS, unit="rad/s")
 
     def parameters(self) -> dict[str, object]:
         """The numeric inputs of this motion, by the names a sweep uses."""
@@ -219,7 +219,7 @@ class ObliqueMotion:
     def __post_init__(self) -> None:
         checks.label(self.name, "name", checks.MOTION_LABEL, optional=False, nonempty=True)
         object.__setattr__(self, "plane", checks.choice(self.plane, "plane", PLANE_NAMES, (0, 1), " (or 0, 1)"))
-        checks.number(self.speed, "speed", checks.SPEED)
+        checks.number(self.speed, "speed", checks.SPEED, bounds=checks.SPEED_BOUNDS, unit="m/s")
         if isinstance(self.angle_deg, str):          # the unit written with it: '20deg', '0.35rad'
             radians = angle_text(self.angle_deg)
             if radians is None:

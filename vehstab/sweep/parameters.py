@@ -46,17 +46,17 @@ from vehstab.config import DENSITY_RANGE, GRAVITY_RANGE, SEMIAXIS_RANGE, Vehicle
 from vehstab.config.added_mass import NAME_PATTERN, coefficient_index, coefficient_unit, coefficients
 from vehstab.config.hydro import FIN_POWERS
 from vehstab.config.magnitudes import vehicle_units
+from vehstab.physics import checks
 from vehstab.physics.forces import Derivative, Hydrodynamics, parse_term, term_exponents, term_unit
 from vehstab.physics.vehicle import Vehicle
 from vehstab.sweep.control_parameters import (GAIN_PREFIX, SERVO_FIELDS, SHAPING_PARTS, _delay, _gain, _servo,
                                               _shaping, schedule_gain)
 from vehstab.sweep.parameter import Array, Needs, Parameter
 
-# Magnitudes beyond which a swept value means nothing for a vehicle in water (a third of the
-# speed of light; a hull of 10^6 m, the semiaxes' own bound), well before the arithmetic
-# overflows: --grid speed=-1e308:1e308:3 used to give rows of nulls.
-SPEED_BOUNDS = (-1e8, 1e8)
-SPIN_BOUNDS = (-1e8, 1e8)
+# Magnitudes beyond which a swept value means nothing for a vehicle in water (a motion's, as
+# the config's: ``checks.SPEED_BOUNDS``; a hull of 10^6 m, the semiaxes' own bound), well
+# before the arithmetic overflows: --grid speed=-1e308:1e308:3 used to give rows of nulls.
+SPEED_BOUNDS, SPIN_BOUNDS = checks.SPEED_BOUNDS, checks.SPIN_BOUNDS
 CG_OFFSET_BOUNDS = (-SEMIAXIS_RANGE[1], SEMIAXIS_RANGE[1])
 DERIVATIVE_PREFIX = "hydrodynamics.derivatives."
 FIN_PATTERN = re.compile(r"hydrodynamics\.fins\.(\d+)\.(\w+)$")
