@@ -155,29 +155,41 @@ def test_autopilot_closed_loop_spectrum() -> None:
     assert layer.spectrum.count.tolist() == [12, 12, 12]       # 8 on |Gamma| = 1, psi, z, two integrators
 
 
+def nonlinear_closed_loop(vehicle, control, speed: float):
+    """The nonlinear closed loop (``feedback.closed_loop_rates``: the vehicle with its fins,
+    drag and holding thrust, the actuators driven by ``control``'s law) at the axial cruise
+    along b1 at ``speed``: its field x -> x_dot on x = (Pi, P, Gamma, extra states), the
+    motion x0, and the batch-of-one mass properties and state."""
+    vehicle = dataclasses.replace(vehicle, control=control, cg_offset=np.array([vehicle.cg_offset]))
+    mp = mass_properties(vehicle)
+    mu = axial_state(mp, AxialMotion("c", 0, speed))
+    rho = np.array([vehicle.fluid_density])
+    thrust, _ = holding_forces(mp, vehicle.hydrodynamics, rho, mu)
+    k = len(control.extra_states)
+    setpoint = Setpoint(mu[0], signal_values(mp, mu, np.zeros((1, k)), control)[0])
+
+    def field(x: np.ndarray) -> np.ndarray:
+        a, b, _ = closed_loop_rates(mp, x[None, :9], x[None, 9:], control, vehicle.hydrodynamics, rho, thrust,
+                                    setpoint)
+        return np.concatenate([a[0], b[0]])
+
+    return field, np.concatenate([mu[0], np.zeros(k)]), mp, mu
+
+
+def central_jacobian(fun, at: np.ndarray, h: float = 1e-7) -> np.ndarray:
+    """d fun / dx at ``at`` by central differences of step h, columns by coordinate."""
+    return np.stack([(fun(at + h * e) - fun(at - h * e)) / (2 * h) for e in np.eye(len(at))], axis=-1)
+
+
 @pytest.mark.parametrize("speed", [0.5, 1.5])
 def test_linear_model_is_the_nonlinear_closed_loop_differentiated(speed: float) -> None:
     """A_closed of the model equals central differences of the nonlinear closed loop (the
     physical field with its fins, drag and holding thrust, the actuators driven by the law,
     heading, depth and integrators) at the motion, and the motion is its equilibrium."""
-    vehicle = dataclasses.replace(FINNED, control=AUTOPILOT, cg_offset=np.array([FINNED.cg_offset]))
-    mp = mass_properties(vehicle)
-    mu = axial_state(mp, AxialMotion("c", 0, speed))
-    rho = np.array([FINNED.fluid_density])
-    thrust, _ = holding_forces(mp, FINNED.hydrodynamics, rho, mu)
-    k = len(AUTOPILOT.extra_states)
-    setpoint = Setpoint(mu[0], signal_values(mp, mu, np.zeros((1, k)), AUTOPILOT)[0])
-
-    def field(x: np.ndarray) -> np.ndarray:
-        a, b, _ = closed_loop_rates(mp, x[None, :9], x[None, 9:], AUTOPILOT, FINNED.hydrodynamics, rho, thrust,
-                                    setpoint)
-        return np.concatenate([a[0], b[0]])
-
-    x0 = np.concatenate([mu[0], np.zeros(k)])
+    field, x0, mp, mu = nonlinear_closed_loop(FINNED, AUTOPILOT, speed)
     assert np.abs(field(x0)).max() <= 1e-12
-    h = 1e-7
-    jac = np.stack([(field(x0 + h * e) - field(x0 - h * e)) / (2 * h) for e in np.eye(9 + k)], axis=-1)
-    model = linear_model(mp, mu, AUTOPILOT, FINNED.hydrodynamics, rho)
+    model = linear_model(mp, mu, AUTOPILOT, FINNED.hydrodynamics, np.array([FINNED.fluid_density]))
+    jac = central_jacobian(field, x0)
     np.testing.assert_allclose(model.a_closed[0], jac, rtol=0, atol=1e-7 * np.abs(jac).max())
 
 

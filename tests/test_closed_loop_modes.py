@@ -21,12 +21,12 @@ import pytest
 
 from vehstab.config import load_config
 from vehstab.physics.equilibria import AxialMotion, axial_state
-from vehstab.physics.feedback import Setpoint, closed_loop_rates, signal_values
 from vehstab.physics.forces import SNAME_TO_BODY
 from vehstab.physics.mass_properties import mass_properties
 from vehstab.pipeline.analysis import analyze
 from vehstab.stability.closed_loop.model import linear_model
 from vehstab.stability.closed_loop.modes import closed_loop_modes, mode_names
+from tests.test_closed_loop import central_jacobian, nonlinear_closed_loop
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "configs" / "remus100_autopilot.yaml"
@@ -42,21 +42,8 @@ def scaled(control, actuator: int, factor: float):
 
 def hand_built(speed: float, control=CONTROL) -> tuple[np.ndarray, object, np.ndarray]:
     """A_xi (12, 12) of the nonlinear closed loop at the cruise, by central differences."""
-    vehicle = dataclasses.replace(VEHICLE, cg_offset=np.array([VEHICLE.cg_offset]))
-    mp = mass_properties(vehicle)
-    mu = axial_state(mp, AxialMotion("c", 0, speed))
-    rho = np.array([VEHICLE.fluid_density])
-    from vehstab.stability.dissipative.layer import holding_forces
-
-    thrust, _ = holding_forces(mp, VEHICLE.hydrodynamics, rho, mu)
-    k = len(control.extra_states)
-    setpoint = Setpoint(mu[0], signal_values(mp, mu, np.zeros((1, k)), control)[0])
+    field, x0, mp, mu = nonlinear_closed_loop(VEHICLE, control, speed)
     inertia = mp.inertia_matrix[0][:, SNAME_TO_BODY]            # (Pi, P) = G nu, nu in SNAME order
-
-    def field(x: np.ndarray) -> np.ndarray:
-        a, b, _ = closed_loop_rates(mp, x[None, :9], x[None, 9:], control, VEHICLE.hydrodynamics, rho, thrust,
-                                    setpoint)
-        return np.concatenate([a[0], b[0]])
 
     def x_of(xi: np.ndarray) -> np.ndarray:
         phi, theta = xi[6], xi[7]
@@ -67,15 +54,8 @@ def hand_built(speed: float, control=CONTROL) -> tuple[np.ndarray, object, np.nd
         g = x[6:9] / np.linalg.norm(x[6:9])
         return np.concatenate([np.linalg.solve(inertia, x[0:6]), [np.arctan2(g[1], g[2]), -np.arcsin(g[0])], x[9:]])
 
-    x0 = np.concatenate([mu[0], np.zeros(k)])
-    xi0 = xi_of(x0)
-    h = 1e-7
-
-    def jacobian(fun, at: np.ndarray) -> np.ndarray:
-        return np.stack([(fun(at + h * e) - fun(at - h * e)) / (2 * h) for e in np.eye(len(at))], axis=-1)
-
     # f(x0) = 0, so d/dxi [dxi/dx(x) f(x(xi))] = dxi/dx . df/dx . dx/dxi at the motion.
-    a_xi = jacobian(xi_of, x0) @ jacobian(field, x0) @ jacobian(x_of, xi0)
+    a_xi = central_jacobian(xi_of, x0) @ central_jacobian(field, x0) @ central_jacobian(x_of, xi_of(x0))
     return a_xi, mp, mu
 
 
