@@ -119,15 +119,23 @@ def _decompose(matrices: Array) -> tuple[CArray, CArray, CArray, NDArray[np.bool
                 pass
     done = np.flatnonzero(np.isfinite(values).all(axis=-1))
     left, regular = np.full((n, m, m), np.nan + 0j), np.zeros(n, bool)
-    try:
-        left[done] = np.linalg.inv(right[done])
-        regular[done] = True
-    except np.linalg.LinAlgError:
-        for i in done:
-            try:
-                left[i] = np.linalg.inv(right[i])
-                regular[i] = True
-            except np.linalg.LinAlgError:
-                pass
+    left[done], regular[done] = batched_inverse(right[done])
+    left[done[~regular[done]]] = np.nan
     regular &= np.all(np.isfinite(left), axis=(-2, -1))
     return values, right, left, regular
+
+
+def batched_inverse(v: CArray) -> tuple[CArray, NDArray[np.bool_]]:
+    """v^-1 of stacked matrices, and where it exists: one batched LAPACK call, matrix by
+    matrix only where the batch fails (zeros at a singular matrix)."""
+    try:
+        return np.linalg.inv(v), np.ones(len(v), bool)
+    except np.linalg.LinAlgError:
+        out = np.zeros_like(v)
+        ok = np.ones(len(v), bool)
+        for i in range(len(v)):
+            try:
+                out[i] = np.linalg.inv(v[i])
+            except np.linalg.LinAlgError:
+                ok[i] = False
+        return out, ok

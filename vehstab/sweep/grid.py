@@ -191,29 +191,18 @@ def compact_names(names: list[str]) -> str:
     """``names`` joined by commas, each run of names that differ only in a last index 0, 1,
     ..., n written once as ``PREFIX.0..n`` (``semiaxes.0..2``; a schedule's
     ``control.schedule.gains.rudder.psi.0..3``): the list a refusal shows stays readable."""
-    out: list[str] = []
-    runs: dict[str, list[int]] = {}
+    runs: dict[str, list[int]] = {}          # a plain name, or an indexed run's "PREFIX.", in order
     for name in names:
         m = _INDEXED.match(name)
-        if m is None:
-            out.append(name)
-            continue
-        prefix = m.group(1)
-        if prefix not in runs:
-            runs[prefix] = []
-            out.append(prefix + ".\0")                    # a placeholder, filled below
-        runs[prefix].append(int(m.group(2)))
+        runs.setdefault(name if m is None else m.group(1) + ".", []).extend([] if m is None else [int(m.group(2))])
     text = []
-    for item in out:
-        if not item.endswith(".\0"):
-            text.append(item)
-            continue
-        prefix = item[:-2]
-        index = runs[prefix]
-        if len(index) > 1 and index == list(range(len(index))):
-            text.append(f"{prefix}.0..{len(index) - 1}")
+    for key, index in runs.items():
+        if not index:
+            text.append(key)
+        elif len(index) > 1 and index == list(range(len(index))):
+            text.append(f"{key}0..{len(index) - 1}")
         else:
-            text.extend(f"{prefix}.{k}" for k in index)
+            text.extend(f"{key}{k}" for k in index)
     return ", ".join(text)
 
 

@@ -53,10 +53,10 @@ from vehstab.sweep.control_parameters import (GAIN_PREFIX, SERVO_FIELDS, SHAPING
                                               _shaping, schedule_gain)
 from vehstab.sweep.parameter import Array, Needs, Parameter
 
-# Magnitudes beyond which a swept value means nothing for a vehicle in water (a motion's, as
-# the config's: ``checks.SPEED_BOUNDS``; a hull of 10^6 m, the semiaxes' own bound), well
-# before the arithmetic overflows: --grid speed=-1e308:1e308:3 used to give rows of nulls.
-SPEED_BOUNDS, SPIN_BOUNDS = checks.SPEED_BOUNDS, checks.SPIN_BOUNDS
+# Magnitudes beyond which a swept value means nothing for a vehicle in water (a motion's
+# speed and spin: the config's own ``checks.SPEED_BOUNDS``, ``SPIN_BOUNDS``; a hull of 10^6 m,
+# the semiaxes' own bound), well before the arithmetic overflows: --grid speed=-1e308:1e308:3
+# used to give rows of nulls.
 CG_OFFSET_BOUNDS = (-SEMIAXIS_RANGE[1], SEMIAXIS_RANGE[1])
 DERIVATIVE_PREFIX = "hydrodynamics.derivatives."
 FIN_PATTERN = re.compile(r"hydrodynamics\.fins\.(\d+)\.(\w+)$")
@@ -139,8 +139,8 @@ def _motion_field(field: str) -> Needs:
 
 def _registry() -> dict[str, Parameter]:
     params = [
-        Parameter("speed", "speed U", "m/s", "motion", "speed", bounds=SPEED_BOUNDS, needs=_motion_field("speed")),
-        Parameter("spin", "spin ω", "rad/s", "motion", "spin", bounds=SPIN_BOUNDS, needs=_motion_field("spin")),
+        Parameter("speed", "speed U", "m/s", "motion", "speed", bounds=checks.SPEED_BOUNDS, needs=_motion_field("speed")),
+        Parameter("spin", "spin ω", "rad/s", "motion", "spin", bounds=checks.SPIN_BOUNDS, needs=_motion_field("spin")),
         Parameter("angle_deg", "angle θ", "degrees", "motion", "angle_deg", bounds=(-360.0, 360.0),
                   needs=_motion_field("angle_deg")),
         Parameter("cg_offset", "CG offset l", "m", "vehicle", "cg_offset", bounds=CG_OFFSET_BOUNDS),

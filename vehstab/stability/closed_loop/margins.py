@@ -75,7 +75,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.stability.eigensystem import Eigensystem, eigensystem
+from vehstab.stability.eigensystem import Eigensystem, batched_inverse, eigensystem
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
@@ -543,7 +543,7 @@ def _inverse_or_nan(mat: CArray) -> CArray:
     """mat^-1 over the leading axes; NaN where mat is singular (a pole on the axis at a
     present frequency), so that the others keep their values."""
     flat = mat.reshape((-1,) + mat.shape[-2:])
-    inv, ok = _inverse(flat)
+    inv, ok = batched_inverse(flat)
     inv[~ok] = np.nan
     return inv.reshape(mat.shape)
 
@@ -834,21 +834,6 @@ def _seen_modes(q: CArray, t: CArray, seen: NDArray[np.bool_]) -> tuple[CArray, 
     order = np.argsort(~seen, axis=1, kind="stable")[:, :max(int(seen[0].sum()), 1)]
     return np.take_along_axis(q, order, axis=1), np.where(np.take_along_axis(seen, order, axis=1),
                                                           np.take_along_axis(t, order, axis=1), 0.0)
-
-
-def _inverse(v: CArray) -> tuple[CArray, NDArray[np.bool_]]:
-    """V^-1 batched, and where it exists (a singular V is left to the direct path)."""
-    try:
-        return np.linalg.inv(v), np.ones(len(v), bool)
-    except np.linalg.LinAlgError:
-        out = np.zeros_like(v)
-        ok = np.ones(len(v), bool)
-        for i in range(len(v)):
-            try:
-                out[i] = np.linalg.inv(v[i])
-            except np.linalg.LinAlgError:
-                ok[i] = False
-        return out, ok
 
 
 def _assemble(n: int, results: list[tuple], max_factor: float, stable, has_loop, modal) -> LoopMargins:
