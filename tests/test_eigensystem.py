@@ -5,7 +5,7 @@ decomposition does not depend on the batch it is in, and the failures it must is
 import numpy as np
 
 from vehstab.stability.closed_loop.margins import loop_margins
-from vehstab.stability.eigensystem import eigensystem
+from vehstab.stability.eigensystem import eigensystem, same_rows
 
 
 def _batch(rng, n=40, m=7):
@@ -111,3 +111,16 @@ def test_points_with_different_patterns_in_one_batch_are_each_decomposed_as_alon
         alone = eigensystem(a[i:i + 1])
         for field in ("values", "right", "left"):
             assert np.array_equal(getattr(whole, field)[i], getattr(alone, field)[0])
+
+
+def test_same_rows_groups_as_unique_does():
+    """One group per distinct row, each ascending, together every row once: as
+    ``np.unique(axis=0, return_inverse=True)`` groups them (which cost ~10 ms a block)."""
+    rng = np.random.default_rng(8)
+    for keys in (rng.integers(0, 3, (500, 4)).astype(np.uint8), np.zeros((7, 3), np.uint8),
+                 np.array([[1, 0], [0, 1], [1, 0]], np.uint8)):
+        groups = same_rows(keys)
+        distinct, inverse = np.unique(keys, axis=0, return_inverse=True)
+        expected = sorted(np.flatnonzero(inverse.reshape(-1) == g).tolist() for g in range(len(distinct)))
+        assert sorted(g.tolist() for g in groups) == expected
+        assert all(np.all(np.diff(g) > 0) for g in groups)

@@ -275,6 +275,41 @@ def test_a_decoupled_plane_is_dropped_exactly(monkeypatch):
     assert seen == [4]
 
 
+def test_the_polish_solves_only_the_states_that_carry_the_loop(monkeypatch):
+    """An ill-conditioned 4-state loop (its crossings are polished) inside a 10-state closed
+    loop with exact zeros: 3 states driven by the loop's states that never reach its output,
+    3 that drive them but are never reached from its input.  T is the 4-state loop's
+    exactly, so the refined solves are 4 x 4, and the margins are the 4-state loop's and
+    match the exact L of the float64 data."""
+    rng = np.random.default_rng(7)
+    lam = random_loop(rng, 4)[0]
+    u = np.linalg.qr(rng.standard_normal((4, 4)))[0]
+    v = np.linalg.qr(rng.standard_normal((4, 4)))[0]
+    s = u @ np.diag(np.logspace(0, -3.5, 4)) @ v.T
+    lat, b4, c4 = s @ lam @ np.linalg.inv(s), rng.standard_normal(4), rng.standard_normal(4)
+    states, driven, driving = np.array([1, 3, 5, 8]), np.array([0, 2, 4]), np.array([6, 7, 9])
+    a = np.zeros((10, 10))
+    a[np.ix_(states, states)] = lat
+    a[np.ix_(driven, driven)] = random_loop(rng, 3)[0]
+    a[np.ix_(driving, driving)] = random_loop(rng, 3)[0]
+    a[np.ix_(driven, states)] = rng.standard_normal((3, 4))       # the loop drives them ...
+    a[np.ix_(states, driving)] = rng.standard_normal((4, 3))      # ... and they drive the loop
+    b, c = np.zeros(10), np.zeros(10)
+    b[states], c[states] = b4, c4
+    assert [(m.tolist(), k.tolist()) for m, k in margins._coupled_states(a[None], b[None], c[None])] == \
+        [([0], states.tolist())]
+    sizes = []
+    real = margins._polish_crossings
+    monkeypatch.setattr(margins, "_polish_crossings", lambda a, *rest: sizes.append(a.shape[-1]) or real(a, *rest))
+    full = margins_of((a, b, c))
+    assert sizes == [4]
+    small = margins_of((lat, b4, c4))
+    for name in ("gain_lower", "gain_upper", "phase_margin", "delay_margin", "disk_alpha"):
+        np.testing.assert_allclose(getattr(full, name), getattr(small, name), rtol=1e-9, err_msg=name)
+    for w in finite(full.crossovers[0]):
+        assert abs(abs(open_loop_exact(a, b, c, w)) - 1) < 1e-9
+
+
 # --------------------------------------------------------------------------- (b) random loops
 
 def random_loop(rng, m):

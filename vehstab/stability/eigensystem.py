@@ -60,10 +60,9 @@ def eigensystem(matrices: Array) -> Eigensystem:
     if not finite.size or not m:
         return Eigensystem(values, right, left, regular)
     pattern = matrices[finite] != 0
-    keys, group = np.unique(np.packbits(pattern.reshape(len(finite), -1), axis=1), axis=0, return_inverse=True)
-    for g in range(len(keys)):
-        rows = finite[group.reshape(-1) == g]
-        blocks = _decoupled(pattern[np.flatnonzero(group.reshape(-1) == g)[0]])
+    for members in same_rows(np.packbits(pattern.reshape(len(finite), -1), axis=1)):
+        rows = finite[members]
+        blocks = _decoupled(pattern[members[0]])
         if len(blocks) > 1:
             right[rows] = 0.0
             left[rows] = 0.0
@@ -83,6 +82,19 @@ def eigensystem(matrices: Array) -> Eigensystem:
     values[failed], right[failed] = np.nan, np.nan
     left[~regular | failed], regular[failed] = np.nan, False
     return Eigensystem(values, right, left, regular)
+
+
+def same_rows(keys: NDArray[np.uint8]) -> list[NDArray[np.intp]]:
+    """The rows of ``keys`` (N, k) grouped by value: one ascending index array per distinct
+    row.  A sweep's points mostly share one pattern, which is checked first; otherwise one
+    lexicographic sort (``np.unique(axis=0)`` sorted the rows as structured records, about
+    10 ms a 4,096-point block)."""
+    if (keys == keys[0]).all():
+        return [np.arange(len(keys))]
+    order = np.lexsort(keys.T[::-1])
+    ordered = keys[order]
+    starts = np.flatnonzero(np.any(ordered[1:] != ordered[:-1], axis=1)) + 1
+    return [np.sort(part) for part in np.split(order, starts)]
 
 
 def _decoupled(pattern: NDArray[np.bool_]) -> list[NDArray[np.intp]]:

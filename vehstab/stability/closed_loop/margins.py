@@ -75,7 +75,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.stability.eigensystem import Eigensystem, batched_inverse, eigensystem
+from vehstab.stability.eigensystem import Eigensystem, batched_inverse, eigensystem, same_rows
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
@@ -108,7 +108,10 @@ DUPLICATE_RTOL_DIRECT = 1e-7
 # The level-set test of the disk margin is at max D found * (1 + LEVEL_RTOL).
 LEVEL_RTOL = 1e-9
 LEVEL_ITERATIONS = 30
-POLISH_STEPS = 8
+# Steps of the disk margin's polish (each start stops at POLISH_DONE).  With 8 a start on a
+# servo's roll resonance could stop short of the peak by ~1e-10 in D, which the level set's
+# own polish used to make up; it polishes only above the level now, and 10 reach the peak.
+POLISH_STEPS = 10
 # The modal form is accurate to ~ eps kappa_i ||A_cl||_F / |q_i| (the relative error of a
 # pole); above REFINE_EST, the crossings are polished by Newton on T from refined solves.
 REFINE_EST = 1e-10
@@ -507,12 +510,20 @@ def _level_set_modal(modal: _Modal, half_d: CArray, c_d: Array, best: Array, mu:
         if not len(active):
             break
         # Candidate maxima: from the geometric mean of the frequencies of consecutive
-        # crossings (Bruinsma-Steinbuch), and below the lowest one.
+        # crossings (Bruinsma-Steinbuch), and below the lowest one.  D - level keeps its
+        # sign between crossings, so only a start above the level is polished.  The first
+        # level's crossings are mostly the tangency at the maximum already found (the
+        # level, best (1 + LEVEL_RTOL), splits that double root into a near-axis pair), and
+        # D at their mean is below the level.  On the REMUS schedule's sweep about half the
+        # loops have first-level crossings, and 2 % of those (5 % with servos) a start above
+        # it: the rest were polished for nothing.  A region above the level narrower than
+        # the crossings' error (~1e-8 relative for a near-double root) exceeds it by ~1e-16.
         with np.errstate(invalid="ignore"):
             w = np.sort(np.sqrt(-z), axis=1)
         mid = np.concatenate([np.sqrt(w[:, 1:] * w[:, :-1]), w[:, :1] / 4], axis=1)
         sub = modal.sub(active)
-        new = _polish_max(mid, sub, half_d[active])
+        above = 0.25 + _evaluate(-(mid ** 2), sub, half_d[active]) > (best[active] * (1 + LEVEL_RTOL))[:, None]
+        new = _polish_max(np.where(above, mid, np.nan), sub, half_d[active])
         grew = new > best[active] * (1 + 0.5 * LEVEL_RTOL)
         best[active] = np.maximum(best[active], new)
         active = active[grew]
@@ -807,8 +818,12 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
             rough = estimate[sel] > REFINE_EST
             if rough.any():
                 pts = idx[sel][rough]
-                part = _polish_crossings(a[pts], b[pts], c[pts], tuple(x[rough] for x in result), max_factor)
-                results.append((pts, part))
+                rough_result = tuple(x[rough] for x in result)
+                for members, states in _coupled_states(a[pts], b[pts], c[pts]):
+                    sub = np.ix_(pts[members], states)
+                    part = _polish_crossings(a[np.ix_(pts[members], states, states)], b[sub], c[sub],
+                                             tuple(x[members] for x in rough_result), max_factor)
+                    results.append((pts[members], part))
                 result = tuple(x[~rough] for x in result)
                 sel = sel.copy()
                 sel[np.flatnonzero(sel)[rough]] = False
@@ -818,6 +833,29 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
             results.append((sel, _direct_margins(a[sel], b[sel], c[sel], q[~use_modal])))
         modal[idx[use_modal]] = True
     return _assemble(n, results, max_factor, stable, has_loop, modal)
+
+
+def _coupled_states(a: Array, b: Array, c: Array) -> list[tuple[NDArray[np.intp], NDArray[np.intp]]]:
+    """The points grouped by the states that carry the loop: those on a path from its input
+    (b) to its output (c) through the non-zero entries of A.  T(s) = c (sI - A)^-1 b =
+    sum_k c A^k b / s^(k+1) is the same function of the subsystem on these states, exactly
+    (a path that leaves them never returns to c), and a smaller one to solve: a rudder
+    loop at a straight cruise is the lateral plane, 6 of the autopilot's 12 states, and its
+    refined solves (inverse, extended-precision products) cost about a quarter.  One
+    (members, states) pair per distinct set, grouped as ``eigensystem`` groups its
+    patterns; all the states where none is found (no path: T is round-off)."""
+    pattern = a != 0
+    forward, backward = b != 0, c != 0
+    for _ in range(a.shape[-1]):
+        wider = forward | (pattern @ forward[:, :, None])[..., 0]
+        deeper = backward | (np.swapaxes(pattern, 1, 2) @ backward[:, :, None])[..., 0]
+        if np.array_equal(wider, forward) and np.array_equal(deeper, backward):
+            break
+        forward, backward = wider, deeper
+    carried = forward & backward
+    carried[~carried.any(axis=1)] = True
+    return [(members, np.flatnonzero(carried[members[0]]))
+            for members in same_rows(np.packbits(carried, axis=1))]
 
 
 def _pairs_together(q: CArray, seen: NDArray[np.bool_]) -> NDArray[np.bool_]:
