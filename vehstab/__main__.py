@@ -1,5 +1,5 @@
 """``python -m vehstab``: the same as the ``vehstab`` command."""
 
-from vehstab.cli.app import app
+from vehstab.cli.entry import main
 
-app(prog_name="vehstab")
+main()

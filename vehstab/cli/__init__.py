@@ -1,4 +1,4 @@
-"""Command-line interface; the entry point is ``vehstab.cli.app:app``.
+"""Command-line interface; the entry point is ``vehstab.cli.entry:main`` (the app: ``vehstab.cli.app:app``).
 
 One BLAS thread per process unless the user sets it.  Every matrix vehstab factors is
 small (6x6 to a few hundred), so LAPACK does them one at a time and OpenBLAS's extra
