@@ -29,7 +29,7 @@ the angles, a (the length scale) for depth, the signal's scale times tau for an 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -73,6 +73,17 @@ class LinearModel:
     scales: Array
     gamma: Array | None          # Gamma_e (N, 3) in 9-D, for the restriction
     rate: Array                  # (N,) the motion's and its forces' own rate, 1/s (``scaling``)
+    # tangent() and restricted_loop(k), made once (read-only): the verdict, the margins and
+    # the modes each restrict with them.
+    _made: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def _once(self, key: object, make) -> object:
+        if key not in self._made:
+            value = make()
+            for array in value if isinstance(value, tuple) else (value,):
+                array.flags.writeable = False
+            self._made[key] = value
+        return self._made[key]
 
     @property
     def a_closed(self) -> Array:
@@ -80,6 +91,9 @@ class LinearModel:
 
     def tangent(self) -> Array:
         """Z (N, s, s - 1) in 9-D (orthonormal basis of ker(0, 0, Gamma^T, 0)), identity in 6-D."""
+        return self._once("tangent", self._tangent)
+
+    def _tangent(self) -> Array:
         s = self.a_open.shape[-1]
         count = self.a_open.shape[0]
         if self.n == 6:
@@ -113,8 +127,9 @@ class LinearModel:
         """(b, c) of the loop of ``actuator`` broken at its command, restricted: its input
         column (N, m) and its law row c = G_a C (N, m), u_a = -c x (the margins', the modes'
         and the delayed loops' one loop)."""
-        return (self.restricted_input(self.b[:, :, actuator]),
-                self.restricted_output(np.einsum("ns,nsx->nx", self.gains[:, actuator, :], self.c)))
+        return self._once(("loop", actuator), lambda: (
+            self.restricted_input(self.b[:, :, actuator]),
+            self.restricted_output(np.einsum("ns,nsx->nx", self.gains[:, actuator, :], self.c))))
 
 
 def extra_scales(mp: MassProperties, extra: tuple[str, ...]) -> Array:

@@ -40,6 +40,8 @@ the growth rate.  Nothing depends on LAPACK's order or on an eigenvector's phase
 
 from __future__ import annotations
 
+import dataclasses
+
 from dataclasses import dataclass
 from typing import Any
 
@@ -192,18 +194,24 @@ def _clusters(w: CArray, scale: Array) -> NDArray[np.intp]:
 
 def mode_names(group_shares: Array, groups: tuple[str, ...]) -> NDArray[np.object_]:
     """The name of each mode from its group shares (..., len(groups)): the rule of the module
-    docstring."""
+    docstring.  Each distinct choice of groups is named once (a sweep's 10^4 lead modes have a
+    handful), not each mode."""
     lead = _leading(group_shares)
     body = np.array([g in DOF_NAMES for g in groups], bool)
-    out = np.empty(lead.shape, object)
-    for index in np.ndindex(lead.shape):
-        k = int(lead[index])
-        if not body[k]:
-            out[index] = groups[k]
-            continue
-        chosen = [j for j in range(len(groups)) if body[j] and group_shares[index][j] >= LABEL_SHARE] or [k]
-        out[index] = "-".join(groups[j] for j in chosen)
-    return out
+    chosen = body & (group_shares >= LABEL_SHARE)
+    alone = ~body[lead] | ~chosen.any(axis=-1)
+    chosen = np.where(alone[..., None], np.arange(len(groups)) == lead[..., None], chosen)
+    flat = chosen.reshape(-1, len(groups))
+    if len(groups) < 63:                                   # one integer a choice: a 1-D unique
+        keys, first, inverse = np.unique(flat @ (1 << np.arange(len(groups), dtype=np.int64)),
+                                         return_index=True, return_inverse=True)
+    else:
+        keys, first, inverse = np.unique(np.packbits(flat, axis=-1), axis=0, return_index=True,
+                                         return_inverse=True)
+    table = np.empty(len(keys), object)
+    for i, row in enumerate(first):
+        table[i] = "-".join(g for g, on in zip(groups, flat[row]) if on)
+    return table[inverse.reshape(-1)].reshape(lead.shape)
 
 
 def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array, controlled: tuple[int, ...],
@@ -323,6 +331,7 @@ def delayed_mode_names(mp: MassProperties, model: LinearModel, rows: NDArray[np.
 
 def _rows_of(model: LinearModel, rows: NDArray[np.intp]) -> LinearModel:
     """The points ``rows`` of ``model`` (its per-point arrays taken, the rest shared)."""
+    values = {f.name: getattr(model, f.name) for f in dataclasses.fields(model) if f.init}
     fields = {f: (v[rows] if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == model.a_open.shape[0] else v)
-              for f, v in vars(model).items()}
+              for f, v in values.items()}
     return type(model)(**fields)
