@@ -196,6 +196,30 @@ def test_the_name_rule() -> None:
     assert mode_names(shares, groups).tolist() == list(cases.values())
 
 
+def test_the_name_rule_per_mode_and_batched_agree() -> None:
+    """mode_names names each distinct choice of groups once; every mode of a random batch
+    (with ties: all shares equal) gets the name the rule gives it alone."""
+    from vehstab.stability.modes.modes import DOF_NAMES, LABEL_SHARE, LEAD_RTOL
+
+    groups = ("surge", "sway", "heave", "roll", "pitch", "yaw", "heading", "int_psi", "servo rudder")
+    body = [g in DOF_NAMES for g in groups]
+
+    def one(shares: np.ndarray) -> str:
+        top = max(shares)
+        lead = next(j for j, x in enumerate(shares) if x >= (1 - LEAD_RTOL) * top)
+        if not body[lead]:
+            return groups[lead]
+        chosen = [j for j, x in enumerate(shares) if body[j] and x >= LABEL_SHARE] or [lead]
+        return "-".join(groups[j] for j in chosen)
+
+    rng = np.random.default_rng(4)
+    shares = rng.dirichlet(np.full(len(groups), 0.5), size=(60, 5))
+    shares[rng.random((60, 5)) < 0.2] = 1 / len(groups)
+    names = mode_names(shares, groups)
+    assert names.shape == (60, 5)
+    assert all(names[i, j] == one(shares[i, j]) for i in range(60) for j in range(5))
+
+
 def test_sweep_rows_say_the_depth_loop_sets_the_growth_below_045_m_s() -> None:
     """Issue 23 item 5: over speed x rudder psi gain the closed loop is unstable below
     0.45 m/s whatever the rudder gain, and the rows say why: the growing mode is the depth

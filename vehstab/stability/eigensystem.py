@@ -84,11 +84,13 @@ def eigensystem(matrices: Array) -> Eigensystem:
     return Eigensystem(values, right, left, regular)
 
 
-def same_rows(keys: NDArray[np.uint8]) -> list[NDArray[np.intp]]:
+def same_rows(keys: NDArray[np.generic]) -> list[NDArray[np.intp]]:
     """The rows of ``keys`` (N, k) grouped by value: one ascending index array per distinct
     row.  A sweep's points mostly share one pattern, which is checked first; otherwise one
     lexicographic sort (``np.unique(axis=0)`` sorted the rows as structured records, about
     10 ms a 4,096-point block)."""
+    if not len(keys):
+        return []
     if (keys == keys[0]).all():
         return [np.arange(len(keys))]
     order = np.lexsort(keys.T[::-1])

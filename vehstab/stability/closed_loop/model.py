@@ -30,6 +30,7 @@ the angles, a (the length scale) for depth, the signal's scale times tau for an 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -77,7 +78,7 @@ class LinearModel:
     # the modes each restrict with them.
     _made: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
-    def _once(self, key: object, make) -> object:
+    def _once(self, key: object, make: Callable[[], Any]) -> Any:
         if key not in self._made:
             value = make()
             for array in value if isinstance(value, tuple) else (value,):

@@ -40,9 +40,7 @@ the growth rate.  Nothing depends on LAPACK's order or on an eigenvector's phase
 
 from __future__ import annotations
 
-import dataclasses
-
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -52,7 +50,7 @@ from vehstab.physics import dynamics
 from vehstab.physics.control import INTEGRAL_PREFIX, SERVO_PREFIX, SERVO_RATE_SUFFIX
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.stability.closed_loop.model import LinearModel
-from vehstab.stability.eigensystem import Eigensystem, eigensystem
+from vehstab.stability.eigensystem import Eigensystem, eigensystem, same_rows
 from vehstab.stability.modes.modes import CLUSTER_RTOL, DOF_NAMES, LABEL_SHARE, LEAD_RTOL
 from vehstab.stability.spectrum import ORDER_RTOL, canonical_indices
 
@@ -202,16 +200,10 @@ def mode_names(group_shares: Array, groups: tuple[str, ...]) -> NDArray[np.objec
     alone = ~body[lead] | ~chosen.any(axis=-1)
     chosen = np.where(alone[..., None], np.arange(len(groups)) == lead[..., None], chosen)
     flat = chosen.reshape(-1, len(groups))
-    if len(groups) < 63:                                   # one integer a choice: a 1-D unique
-        keys, first, inverse = np.unique(flat @ (1 << np.arange(len(groups), dtype=np.int64)),
-                                         return_index=True, return_inverse=True)
-    else:
-        keys, first, inverse = np.unique(np.packbits(flat, axis=-1), axis=0, return_index=True,
-                                         return_inverse=True)
-    table = np.empty(len(keys), object)
-    for i, row in enumerate(first):
-        table[i] = "-".join(g for g, on in zip(groups, flat[row]) if on)
-    return table[inverse.reshape(-1)].reshape(lead.shape)
+    out = np.empty(len(flat), object)
+    for members in same_rows(flat):
+        out[members] = "-".join(g for g, on in zip(groups, flat[members[0]]) if on)
+    return out.reshape(lead.shape)
 
 
 def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array, controlled: tuple[int, ...],
@@ -331,7 +323,7 @@ def delayed_mode_names(mp: MassProperties, model: LinearModel, rows: NDArray[np.
 
 def _rows_of(model: LinearModel, rows: NDArray[np.intp]) -> LinearModel:
     """The points ``rows`` of ``model`` (its per-point arrays taken, the rest shared)."""
-    values = {f.name: getattr(model, f.name) for f in dataclasses.fields(model) if f.init}
-    fields = {f: (v[rows] if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == model.a_open.shape[0] else v)
-              for f, v in values.items()}
-    return type(model)(**fields)
+    count = model.a_open.shape[0]
+    values = {f.name: getattr(model, f.name) for f in fields(model) if f.init}
+    return type(model)(**{name: (v[rows] if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == count else v)
+                          for name, v in values.items()})
