@@ -74,14 +74,26 @@ def eigensystem(matrices: Array) -> Eigensystem:
             sub = matrices[np.ix_(rows, states, states)]
             w, v, inverse, fine = _decompose(sub)
             values[np.ix_(rows, cols)] = w
-            right[np.ix_(rows, states, cols)] = v
-            left[np.ix_(rows, cols, states)] = inverse
+            _put(right, rows, states, cols, v)
+            _put(left, rows, cols, states, inverse)
             ok &= fine
         regular[rows] = ok
     failed = np.isnan(values).any(axis=-1)
     values[failed], right[failed] = np.nan, np.nan
     left[~regular | failed], regular[failed] = np.nan, False
     return Eigensystem(values, right, left, regular)
+
+
+def _put(out: CArray, rows: NDArray[np.intp], down: NDArray[np.intp], across: NDArray[np.intp], block: CArray) -> None:
+    """out[rows][:, down, across] = block, through the flat (N, m m) view of ``out``: one
+    2-D assignment, about a third of the time of the 3-D ``np.ix_`` one."""
+    m = out.shape[-1]
+    flat = (down[:, None] * m + across[None, :]).ravel()
+    view = out.reshape(len(out), m * m)
+    if len(rows) == len(out):                       # rows: distinct indices, so every point in order
+        view[:, flat] = block.reshape(len(rows), -1)
+    else:
+        view[rows[:, None], flat[None, :]] = block.reshape(len(rows), -1)
 
 
 def same_rows(keys: NDArray[np.generic]) -> list[NDArray[np.intp]]:

@@ -416,7 +416,8 @@ def _polish_max(w: Array, modal: _Modal, v: CArray) -> Array:
             # No step wider than the nearest pole's structure: |z - zeta| / |z| ~ 2 |jw - q| / w,
             # the width in x of a resonance of q (a lightly damped roll mode's is ~1e-3; a
             # stride of POLISH_STRIDE stepped over its peak).
-            stride = np.minimum(POLISH_STRIDE, 0.25 * np.min(np.abs(z[:, None] - zeta), axis=1) / np.abs(z))
+            near = np.min((z[:, None] - zeta.real) ** 2 + zeta.imag ** 2, axis=1)      # min |z - zeta|^2
+            stride = np.minimum(POLISH_STRIDE, 0.25 * np.sqrt(near) / np.abs(z))
             concave = (g2 < 0) & np.isfinite(newton)
             move = np.where(concave, np.clip(newton, -stride, stride), stride * np.sign(g1))
             move = np.where(np.isfinite(move), move, 0.0)
