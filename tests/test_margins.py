@@ -228,8 +228,8 @@ def test_an_ill_conditioned_eigenbasis_is_polished(monkeypatch):
     form alone is good to ~1e-7): the crossings are polished by Newton on T from refined
     solves, and match the exact L of the float64 data (mpmath) to 1e-9."""
     polished = []
-    real = margins._polish_crossings
-    monkeypatch.setattr(margins, "_polish_crossings", lambda *args: polished.append(1) or real(*args))
+    real = margins.polish_crossings
+    monkeypatch.setattr(margins, "polish_crossings", lambda *args: polished.append(1) or real(*args))
     rng = np.random.default_rng(7)
     m, checked = 6, 0
     for trial in range(3):
@@ -269,8 +269,8 @@ def test_a_decoupled_plane_is_dropped_exactly(monkeypatch):
         np.testing.assert_allclose(getattr(full, name), getattr(small, name), rtol=1e-9, err_msg=name)
     np.testing.assert_allclose(finite(full.crossovers[0]), finite(small.crossovers[0]), rtol=1e-10)
     seen = []
-    real = margins._modal_margins
-    monkeypatch.setattr(margins, "_modal_margins", lambda q, t: seen.append(q.shape[1]) or real(q, t))
+    real = margins.modal_margins
+    monkeypatch.setattr(margins, "modal_margins", lambda q, t: seen.append(q.shape[1]) or real(q, t))
     margins_of((a, b, c))
     assert seen == [4]
 
@@ -299,8 +299,8 @@ def test_the_polish_solves_only_the_states_that_carry_the_loop(monkeypatch):
     assert [(m.tolist(), k.tolist()) for m, k in margins._coupled_states(a[None], b[None], c[None])] == \
         [([0], states.tolist())]
     sizes = []
-    real = margins._polish_crossings
-    monkeypatch.setattr(margins, "_polish_crossings", lambda a, *rest: sizes.append(a.shape[-1]) or real(a, *rest))
+    real = margins.polish_crossings
+    monkeypatch.setattr(margins, "polish_crossings", lambda a, *rest: sizes.append(a.shape[-1]) or real(a, *rest))
     full = margins_of((a, b, c))
     assert sizes == [4]
     small = margins_of((lat, b4, c4))
