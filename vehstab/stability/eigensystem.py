@@ -11,6 +11,7 @@ subset would have given alone.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +31,14 @@ class Eigensystem:
     right: CArray
     left: CArray
     regular: NDArray[np.bool_]
+
+    @cached_property
+    def conditioned(self) -> tuple[CArray, NDArray[np.float64]]:
+        """V^-1 with zero rows where V is singular, and each eigenvalue's condition number
+        |W_i| (the eigenvectors are unit vectors; inf where V is singular), made once for
+        every loop broken from these matrices (``margins.loop_margins``)."""
+        left = np.where(self.regular[:, None, None], self.left, 0.0)
+        return left, np.where(self.regular[:, None], np.linalg.norm(left, axis=2), np.inf)
 
     def take(self, idx: NDArray[np.intp]) -> "Eigensystem":
         """The points ``idx`` (integer indices); itself, uncopied, where that is every point

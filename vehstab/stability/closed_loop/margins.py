@@ -140,22 +140,21 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
         with np.errstate(invalid="ignore"):
             stable[idx] = system.values.real.max(axis=1) < -STABLE_RTOL * scale
         keep = stable[idx]
-        idx, system = idx[keep], system.take(np.flatnonzero(keep))
+        idx, system, scale = idx[keep], system.take(np.flatnonzero(keep)), scale[keep]
         q, vecs, invertible = system.values, system.right, system.regular
-        left = np.where(invertible[:, None, None], system.left, 0.0)   # a singular V: the direct path
-        kappa = np.where(invertible[:, None], np.linalg.norm(left, axis=2), np.inf)   # |v_i| = 1
+        left, kappa = system.conditioned                   # a singular V: zero rows (the direct path)
         t = vm(c[idx].astype(complex), vecs) * mv(left, b[idx].astype(complex))
         loop_scale = np.linalg.norm(b[idx], axis=1) * np.linalg.norm(c[idx], axis=1)
         loop = loop_scale > 0
         loop &= ~(invertible & np.all(np.abs(t) <= LOOP_RTOL * kappa * loop_scale[:, None], axis=1))
         has_loop[idx] = loop
-        idx, q, t, kappa, loop_scale = idx[loop], q[loop], t[loop], kappa[loop], loop_scale[loop]
+        idx, q, t, kappa, loop_scale, scale = idx[loop], q[loop], t[loop], kappa[loop], loop_scale[loop], scale[loop]
         seen = np.abs(t) > LOOP_RTOL * kappa * loop_scale[:, None]
         use_modal = (np.where(seen, kappa, 0).max(axis=1, initial=0) <= KAPPA_MODAL) & _pairs_ok(q) & invertible[loop]
         # The modal path, by the number of modes the loop sees (the size of its problems).
         seen = _pairs_together(q, seen)
         count = seen.sum(axis=1)
-        estimate = EPS * np.linalg.norm(a[idx], axis=(1, 2)) * np.where(seen, kappa / np.abs(q), 0).max(axis=1)
+        estimate = EPS * scale * np.where(seen, kappa / np.abs(q), 0).max(axis=1)
         for k in np.unique(count[use_modal]):
             sel = use_modal & (count == k)
             qm, tm = _seen_modes(q[sel], t[sel], seen[sel])
