@@ -16,12 +16,16 @@ codes"):
 ``FailureTally.add`` looks only at failed points (one ``np.unique`` a chunk), so a clean
 sweep pays nothing for it.  ``RequirementTally`` counts the points at which one of the
 config's control.requirements failed (``sweep --fail-on requirement``).
+
+Both tallies are part of a resumable sweep's state (``output.resume``): ``state()`` is what a
+checkpoint saves, ``restore`` what a resumed run starts from, so that its failure lines and
+exit code are those of the whole grid, not of the points after the interruption.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -30,6 +34,11 @@ from vehstab.stability.results import ERROR_LABELS, INPUT_ERRORS, NONFINITE_RESU
 from vehstab.stability.verdicts import ERROR_CODE
 
 COMPUTATION_FAILED = ERROR_LABELS[NONFINITE_RESULT_ERROR]          # "computation failed"
+
+
+def layer_failed_label(layer: Layer) -> str:
+    """The label of points at which ``layer`` alone failed."""
+    return f"the {layer.name} layer's computation failed"
 
 
 @dataclass
@@ -58,6 +67,23 @@ class FailureTally:
         self.by_label: dict[str, Failure] = {}
         self.points = 0                        # points with any failure, each counted once
 
+    @staticmethod
+    def labels(layers: Sequence[Layer]) -> dict[str, bool]:
+        """Every label a tally of ``layers`` may record, and whether it is numerical."""
+        known = {label: code not in INPUT_ERRORS for code, label in enumerate(ERROR_LABELS)}
+        return {**known, **{layer_failed_label(layer): True for layer in layers}}
+
+    def state(self) -> dict[str, Any]:
+        """The tally as JSON data: ``points`` and each way of failing (``kinds``, in the
+        order first met) with its label, numerical flag, count, first index and message."""
+        return {"points": self.points, "kinds": [asdict(f) for f in self.by_label.values()]}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Continue from ``state()`` of an earlier run (a checked resume state)."""
+        self.points = int(state["points"])
+        self.by_label = {k["label"]: Failure(k["label"], bool(k["numerical"]), int(k["count"]), int(k["first"]),
+                                             k["message"]) for k in state["kinds"]}
+
     def _failure(self, label: str, numerical: bool) -> Failure:
         return self.by_label.setdefault(label, Failure(label, numerical))
 
@@ -82,7 +108,7 @@ class FailureTally:
             any_failure |= alone
             if alone.any():
                 where = np.flatnonzero(alone)
-                label = f"the {layer.name} layer's computation failed"
+                label = layer_failed_label(layer)
                 self._failure(label, True).note(chunk.start + int(where[0]), f"{label} (its {layer.verdict_column} "
                                                 "is null; the other layers' verdicts are kept)", len(where))
         self.points += int(np.count_nonzero(any_failure))
