@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 from enum import Enum
-from typing import Any, Callable, List, Optional, Sequence
+from typing import Any, List, Optional
 
 import typer
 
@@ -145,7 +145,7 @@ def sweep(
         t0 = time.perf_counter()
         with open_engine(n_workers, scheduler) as engine:
             _stream(engine, sweep_grid, tol, chunk_size, form, output, gridded, counts, quiet, work, resumable,
-                    [tally.add, requirements.add])
+                    tally, requirements)
         outputs = [output] if output not in (None, "-") else []
         if form is SweepFormat.netcdf:
             from vehstab.output.netcdf import sweep_dataset, write_netcdf
@@ -248,10 +248,12 @@ def _check_resume(form: SweepFormat, output: Optional[str], plot: Optional[str])
 def _resumable(output: str, sweep_grid: Any, form: SweepFormat, tol: Any, quiet: bool) -> Any:
     from vehstab.output.resume import ResumableOutput, run_fingerprint
     from vehstab.stability.layers import present_layers
+    from vehstab.sweep.failures import FailureTally
 
-    words = {layer.name: {*layer.table.words.values(), "error"} for layer in present_layers(sweep_grid.vehicle)}
+    layers = present_layers(sweep_grid.vehicle)
+    words = {layer.name: {*layer.table.words.values(), "error"} for layer in layers}
     resumable = ResumableOutput(output, run_fingerprint(sweep_grid, form.value, tol.to_dict()), sweep_grid.size,
-                                form.value, words)
+                                form.value, words, FailureTally.labels(layers))
     resumable.open()
     if not quiet:
         what = (f"resuming {output} at point {resumable.done:,} of {sweep_grid.size:,}" if resumable.resumed else
@@ -280,12 +282,15 @@ def cap_workers(workers: Optional[int]) -> Optional[int]:
 
 def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: SweepFormat, output: Optional[str],
             gridded: Any, counts: dict[str, dict[str, int]], quiet: bool, work: Any = None,
-            resumable: Any = None, observers: Sequence[Callable[[Any], None]] = ()) -> None:
+            resumable: Any = None, failures: Any = None, requirements: Any = None) -> None:
     """Run the chunks, feeding each to the row writer and/or the gridded result as it arrives;
-    ``counts`` tallies each layer's verdicts (layer name -> verdict word -> points).  ``work``
-    counts the points done, for the line an interruption prints; ``resumable``
-    (``sweep --resume``) writes the rows beside the output and starts where they end;
-    each of ``observers`` sees every chunk (the failure tally, the requirements)."""
+    ``counts`` tallies each layer's verdicts (layer name -> verdict word -> points),
+    ``failures`` (a ``sweep.failures.FailureTally``) the failed points and ``requirements``
+    (a ``RequirementTally``) the points that failed a requirement.  ``work`` counts the
+    points done, for the line an interruption prints; ``resumable`` (``sweep --resume``)
+    writes the rows beside the output and starts where they end, with the three tallies of
+    the points before it, and saves them with the rows at each checkpoint."""
+    from vehstab.sweep.failures import FailureTally, RequirementTally
     import numpy as np
 
     from vehstab.output.atomic import open_output
@@ -295,6 +300,8 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: Sweep
 
     layers = present_layers(sweep_grid.vehicle)
     schema = RowSchema.of(layers, sweep_grid.vehicle)
+    failures = FailureTally(layers) if failures is None else failures
+    requirements = RequirementTally() if requirements is None else requirements
     first = resumable.done if resumable is not None else 0
     progress = points_progress("sweep", quiet)
     task = progress.add_task("sweep", total=sweep_grid.size, completed=first) if progress else None
@@ -303,6 +310,8 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: Sweep
     if resumable is not None:
         for name, tally in resumable.counts.items():
             counts.setdefault(name, {}).update(tally)
+        failures.restore(resumable.failures)
+        requirements.failed = resumable.requirements_failed
     if work is not None:
         work.done = first
 
@@ -312,15 +321,15 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: Sweep
                 write(chunk)
             if gridded is not None:
                 gridded.add(chunk)
-            for observe in observers:
-                observe(chunk)
+            failures.add(chunk)
+            requirements.add(chunk)
             for layer in layers:
                 for code, n in zip(*np.unique(chunk.columns[layer.verdict_column], return_counts=True)):
                     counts[layer.name][words[layer.name][int(code)]] += int(n)
             if work is not None:
                 work.done = chunk.stop
             if resumable is not None:
-                resumable.advance(chunk.stop, counts)
+                resumable.advance(chunk.stop, counts, failures.state(), requirements.failed)
             if progress:
                 progress.update(task, advance=len(chunk))
 
@@ -348,6 +357,7 @@ def _consume_resumable(resumable: Any, form: SweepFormat, sweep_grid: Any, schem
     interruption the rows of the last complete chunk and their state are kept."""
     import io
 
+    from vehstab.output.resume_state import NO_FAILURES
     from vehstab.output.rows import ROW_WRITERS
 
     # A continued run must not write the CSV header again: the writer starts on a scratch stream.
@@ -356,7 +366,7 @@ def _consume_resumable(resumable: Any, form: SweepFormat, sweep_grid: Any, schem
     writer.stream = resumable.stream
     try:
         if not resumable.resumed:
-            resumable.advance(0, {})
+            resumable.advance(0, {}, NO_FAILURES, 0)
             resumable.checkpoint()
         consume(writer.write)
         writer.close()

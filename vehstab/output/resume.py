@@ -6,8 +6,10 @@ Two files beside PATH, in its directory, for as long as the run is unfinished:
   (the CSV header included);
 * ``.NAME.resume.json``: the state, a small JSON document: the run's ``fingerprint``, the
   number of ``points`` done, the ``bytes`` of the partial file that hold exactly their
-  rows and those bytes' ``sha256``, and the verdict ``counts`` so far.  Nothing in it is
-  trusted before it is checked (``output.resume_state``).
+  rows and those bytes' ``sha256``, and what the run's answer depends on so far: the
+  verdict ``counts``, the ``failures`` (the failed points, by way of failing, with the
+  first of each) and ``requirements_failed``.  Nothing in it is trusted before it is
+  checked (``output.resume_state``).
 
 After a chunk is written, the rows are flushed and fsynced, then the state is replaced
 atomically (at most once a second, and whenever the run stops).  On ``--resume`` the
@@ -42,8 +44,8 @@ import numpy as np
 from vehstab.version import __version__
 from vehstab.errors import ConfigError, OutputError
 from vehstab.output.atomic import GuardedStream, commit, reason, remove_quietly, resolve
-from vehstab.output.resume_state import (HEADER_LINES, STATE_VERSION, StateCheck, check_fields, parse_state,
-                                         verify_partial)
+from vehstab.output.resume_state import (HEADER_LINES, NO_FAILURES, START_OVER, STATE_VERSION, StateCheck,
+                                         check_fields, parse_state, verify_partial)
 
 CHECKPOINT_SECONDS = 1.0
 RESUMABLE_FORMATS = tuple(HEADER_LINES)
@@ -102,24 +104,33 @@ def _copy(counts: dict[str, dict[str, int]]) -> dict[str, dict[str, int]]:
     return {layer: dict(tally) for layer, tally in counts.items()}
 
 
+def _copy_failures(failures: Mapping[str, Any]) -> dict[str, Any]:
+    """A failure tally's state (``FailureTally.state``), copied."""
+    return {"points": int(failures["points"]), "kinds": [dict(kind) for kind in failures["kinds"]]}
+
+
 class ResumableOutput:
     """The partial rows of ``path`` and their state; ``open`` starts or continues a run."""
 
     def __init__(self, path: str, fingerprint: str, total: int, form: str = "jsonl",
-                 words: Optional[Mapping[str, Collection[str]]] = None) -> None:
+                 words: Optional[Mapping[str, Collection[str]]] = None,
+                 labels: Optional[Mapping[str, bool]] = None) -> None:
         """``form``: jsonl or csv; ``words``: each layer's verdict words, which the counts
-        of a state must use (None: not checked)."""
+        of a state must use, and ``labels`` the failure labels (label -> numerical) its
+        failures may have (None: not checked)."""
         self.path, self.fingerprint, self.total = path, fingerprint, int(total)
-        self.form, self.words = form, words
+        self.form, self.words, self.labels = form, words, labels
         self.partial, self.state_path = side_files(path)
         self._check_state = StateCheck(self.state_path, self.partial)
         self._digest = hashlib.sha256()     # of the partial file's first self._hashed bytes
         self._hashed = 0
         self.done = 0
         self.counts: dict[str, dict[str, int]] = {}
+        self.failures: dict[str, Any] = _copy_failures(NO_FAILURES)
+        self.requirements_failed = 0
         self.resumed = False
         self.first = 0                      # the point this run started at
-        self._recorded: Optional[tuple[int, int, str, dict]] = None
+        self._recorded: Optional[tuple[int, int, str, dict, dict, int]] = None
         self._saved_at = 0.0
         self.stream: Optional[GuardedStream] = None
 
@@ -178,7 +189,12 @@ class ResumableOutput:
             raise ConfigError(f"--resume: cannot read the state of the interrupted run {self.state_path!r} "
                               f"({exc}); expected a state vehstab wrote, or run without --resume to start "
                               "over") from None
-        if not isinstance(state, dict) or state.get("state_version") != STATE_VERSION:
+        version = state.get("state_version") if isinstance(state, dict) else None
+        if isinstance(version, int) and not isinstance(version, bool) and 1 <= version < STATE_VERSION:
+            raise ConfigError(f"--resume: {self.state_path!r} is the state of a run by an older vehstab (state "
+                              f"version {version}, which does not keep the failed points; this vehstab reads "
+                              f"version {STATE_VERSION}), so the run cannot be continued; {START_OVER}")
+        if version != STATE_VERSION:
             raise ConfigError(f"--resume: {self.state_path!r} is not a vehstab resume state of version "
                               f"{STATE_VERSION}; expected the state of an interrupted run, or run without "
                               "--resume to start over")
@@ -195,25 +211,31 @@ class ResumableOutput:
     def _continue(self, fd: int, state: dict) -> None:
         """Trust the state only once it and the rows it points at check out
         (``output.resume_state``), then cut the rows back to it."""
-        checked = parse_state(state, self._check_state, self.total, self.words)
+        checked = parse_state(state, self._check_state, self.total, self.words, self.labels)
         self._digest = verify_partial(checked, self.form, self._check_state)
         self._hashed = checked.bytes
         os.ftruncate(fd, checked.bytes)
         self.done = checked.points
         self.counts = checked.counts
+        self.failures, self.requirements_failed = checked.failures, checked.requirements_failed
         self.resumed = True
         self.first = self.done
-        self._recorded = (self.done, checked.bytes, checked.sha256, _copy(self.counts))
+        self._recorded = (self.done, checked.bytes, checked.sha256, _copy(self.counts),
+                          _copy_failures(self.failures), self.requirements_failed)
 
     # ---------------------------------------------------------------- progress
 
-    def advance(self, done: int, counts: dict[str, dict[str, int]]) -> None:
+    def advance(self, done: int, counts: dict[str, dict[str, int]], failures: Mapping[str, Any],
+                requirements_failed: int) -> None:
         """Record that the rows of the first ``done`` points are written (call right after a
-        chunk's write returned); saves the state at most once a CHECKPOINT_SECONDS."""
+        chunk's write returned), with the tallies of those points: verdict ``counts``,
+        ``failures`` (``FailureTally.state``) and ``requirements_failed``; saves the state
+        at most once a CHECKPOINT_SECONDS."""
         assert self.stream is not None
         self.stream.flush()
         size = os.fstat(self.stream.fileno()).st_size
-        self._recorded = (int(done), size, self._hash_to(size), _copy(counts))
+        self._recorded = (int(done), size, self._hash_to(size), _copy(counts), _copy_failures(failures),
+                          int(requirements_failed))
         if time.monotonic() - self._saved_at >= CHECKPOINT_SECONDS:
             self.checkpoint()
 
@@ -221,11 +243,11 @@ class ResumableOutput:
         """Make the recorded rows durable, then replace the state that points at them."""
         if self._recorded is None or self.stream is None:
             return
-        done, size, sha256, counts = self._recorded
+        done, size, sha256, counts, failures, requirements_failed = self._recorded
         self.stream.sync()
         state = {"state_version": STATE_VERSION, "fingerprint": self.fingerprint, "output": self.path,
                  "points": done, "total": self.total, "bytes": size, "sha256": sha256, "counts": counts,
-                 "vehstab": __version__}
+                 "failures": failures, "requirements_failed": requirements_failed, "vehstab": __version__}
         tmp = self.state_path + ".tmp"
         try:
             with open(tmp, "w", encoding="utf-8") as fh:

@@ -7,7 +7,14 @@ at (``verify_partial``):
 
 * types and ranges: ``points`` a whole number from 0 to the grid's size, ``bytes`` a whole
   number from 0, ``sha256`` 64 hexadecimal digits, ``counts`` whole numbers from 0 per
-  layer and verdict word of this run (booleans are not numbers);
+  layer and verdict word of this run (booleans are not numbers), ``requirements_failed``
+  a whole number from 0 to ``points``;
+* ``failures``, the failed points so far (``sweep.failures.FailureTally.state``): their
+  number ``points``, from 0 to the state's ``points``, and each way of failing (``kinds``):
+  a ``label`` this run can record (once each), its ``numerical`` flag as that label has
+  it, a ``count`` from 1 to the failed points, the ``first`` failed point's flat index
+  (below the state's ``points``) and its ``message``; the failed points no more than the
+  counts' sum and no fewer than any one count, and none without a kind;
 * the run: the fingerprint, the grid's size, every layer's counts adding up to ``points``;
 * the partial rows: at least ``bytes`` long, their first ``bytes`` bytes ending a row,
   holding exactly ``points`` rows (and a CSV header), and hashing to ``sha256``, the
@@ -29,11 +36,15 @@ from typing import Any, BinaryIO, Collection, Mapping, Optional
 
 from vehstab.errors import ConfigError
 
-STATE_VERSION = 3                  # 2: counts per verdict layer; 3: a checksum of the kept rows
+STATE_VERSION = 4                  # 2: counts per verdict layer; 3: a checksum of the kept rows;
+#                                    4: the failed points and the points that failed requirements
 # The formats that resume, and the header lines their rows start with.
 HEADER_LINES = {"jsonl": 0, "csv": 1}
 START_OVER = "run without --resume to start over"
-_FIELDS = ("state_version", "fingerprint", "output", "points", "total", "bytes", "sha256", "counts", "vehstab")
+_FIELDS = ("state_version", "fingerprint", "output", "points", "total", "bytes", "sha256", "counts", "failures",
+           "requirements_failed", "vehstab")
+_KIND_FIELDS = ("label", "numerical", "count", "first", "message")
+NO_FAILURES: Mapping[str, Any] = {"points": 0, "kinds": []}       # the failures of no points
 _HEX64 = re.compile(r"[0-9a-f]{64}")
 _BLOCK = 1 << 20
 
@@ -41,12 +52,16 @@ _BLOCK = 1 << 20
 @dataclass(frozen=True)
 class ResumeState:
     """What a checked state says: the first ``points`` points' rows are the partial file's
-    first ``bytes`` bytes, whose SHA-256 is ``sha256``; ``counts`` tallies their verdicts."""
+    first ``bytes`` bytes, whose SHA-256 is ``sha256``; ``counts`` tallies their verdicts,
+    ``failures`` their failed points (``FailureTally.state``) and ``requirements_failed``
+    the points at which a control requirement failed."""
 
     points: int
     bytes: int
     sha256: str
     counts: dict[str, dict[str, int]]
+    failures: dict[str, Any]
+    requirements_failed: int
 
 
 def _whole(value: Any) -> bool:
@@ -95,15 +110,19 @@ def check_fields(state: Mapping[str, Any], check: StateCheck) -> None:
 
 
 def parse_state(state: Mapping[str, Any], check: StateCheck, total: int,
-                words: Optional[Mapping[str, Collection[str]]]) -> ResumeState:
+                words: Optional[Mapping[str, Collection[str]]],
+                labels: Optional[Mapping[str, bool]] = None) -> ResumeState:
     """A state of this run (fingerprint already compared) as a ``ResumeState``: the grid's
-    size, ``points`` within it and the counts of ``words`` (layer -> its verdict words;
-    None: not checked) adding up to ``points`` in every layer."""
+    size, ``points`` within it, the counts of ``words`` (layer -> its verdict words;
+    None: not checked) adding up to ``points`` in every layer, and failures of ``labels``
+    (label -> whether it is numerical; None: not checked) among those points."""
     if state["total"] != total:
         raise check.damaged(f"'total' is {state['total']:,}, but the grid has {total:,} points")
     points = check.whole(state, "points", total)
     counts = _counts(state["counts"], check, points, words)
-    return ResumeState(points, check.whole(state, "bytes"), state["sha256"], counts)
+    failures = _failures(state["failures"], check, points, labels)
+    return ResumeState(points, check.whole(state, "bytes"), state["sha256"], counts, failures,
+                       check.whole(state, "requirements_failed", points))
 
 
 def _counts(counts: Any, check: StateCheck, points: int,
@@ -124,6 +143,45 @@ def _counts(counts: Any, check: StateCheck, points: int,
     if points and words is not None and set(counts) != set(words):
         raise check.damaged(f"'counts' has no layer {sorted(set(words) - set(counts))[0]!r}")
     return {layer: dict(tally) for layer, tally in counts.items()}
+
+
+def _failures(failures: Any, check: StateCheck, points: int,
+              labels: Optional[Mapping[str, bool]]) -> dict[str, Any]:
+    if not isinstance(failures, dict) or set(failures) != {"points", "kinds"} or not isinstance(failures["kinds"], list):
+        raise check.damaged(f"'failures' must hold the failed 'points' and the list of their 'kinds' (got "
+                            f"{failures!r})")
+    failed = failures["points"]
+    if not _whole(failed) or failed < 0 or failed > points:
+        raise check.damaged(f"'failures' 'points' must be a whole number from 0 to the {points:,} points done "
+                            f"(got {failed!r})")
+    kinds, seen = failures["kinds"], set()
+    for kind in kinds:
+        if not isinstance(kind, dict) or set(kind) != set(_KIND_FIELDS):
+            raise check.damaged(f"each of the 'failures' 'kinds' must hold {', '.join(map(repr, _KIND_FIELDS))} "
+                                f"(got {kind!r})")
+        label = kind["label"]
+        if not isinstance(label, str) or (labels is not None and label not in labels):
+            raise check.damaged(f"'failures' has a label {label!r} this run does not have")
+        if label in seen:
+            raise check.damaged(f"'failures' has the label {label!r} twice")
+        seen.add(label)
+        numerical = labels[label] if labels is not None else kind["numerical"]
+        if not isinstance(kind["numerical"], bool) or kind["numerical"] != numerical:
+            raise check.damaged(f"'failures' of {label!r}: 'numerical' must be {str(numerical).lower()} (got "
+                                f"{kind['numerical']!r})")
+        count, first = kind["count"], kind["first"]
+        if not _whole(count) or not 1 <= count <= failed:
+            raise check.damaged(f"'failures' of {label!r}: 'count' must be a whole number from 1 to the {failed:,} "
+                                f"failed points (got {count!r})")
+        if not _whole(first) or not 0 <= first < points:
+            raise check.damaged(f"'failures' of {label!r}: 'first' must be the index of one of the {points:,} "
+                                f"points done (got {first!r})")
+        if not isinstance(kind["message"], str):
+            raise check.damaged(f"'failures' of {label!r}: 'message' must be a string (got {kind['message']!r})")
+    if failed > sum(kind["count"] for kind in kinds):
+        raise check.damaged(f"'failures' counts {failed:,} failed points, more than its kinds hold "
+                            f"({sum(kind['count'] for kind in kinds):,})")
+    return {"points": failed, "kinds": [dict(kind) for kind in kinds]}
 
 
 class _Prefix(io.RawIOBase):
