@@ -290,13 +290,13 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: Sweep
     points done, for the line an interruption prints; ``resumable`` (``sweep --resume``)
     writes the rows beside the output and starts where they end, with the three tallies of
     the points before it, and saves them with the rows at each checkpoint."""
-    from vehstab.sweep.failures import FailureTally, RequirementTally
     import numpy as np
 
     from vehstab.output.atomic import open_output
     from vehstab.output.rows import ROW_WRITERS, RowSchema
     from vehstab.stability.layers import present_layers
     from vehstab.sweep.engine import chunk_bounds
+    from vehstab.sweep.failures import FailureTally, RequirementTally
 
     layers = present_layers(sweep_grid.vehicle)
     schema = RowSchema.of(layers, sweep_grid.vehicle)
