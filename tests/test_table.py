@@ -183,13 +183,25 @@ def test_bullet_lines_end_where_their_words_end() -> None:
 
 
 @pytest.mark.slow
-def test_analyze_table_bullets_have_no_trailing_blanks() -> None:
-    """The notes under the analyze table of every shipped config (the path users see)."""
+def test_analyze_tables_have_no_trailing_blanks() -> None:
+    """No line of the analyze table of any shipped config ends in a blank: not the notes'
+    bullets, nor a table's title (rich pads it to the table's width), nor the wrapped
+    tolerances line (the path users see, and the text a diff or a golden file holds)."""
     seen = 0
     for config in CONFIGS:
         out = io.StringIO()
         write_table(_document(config), out)
-        bullets = [line for line in out.getvalue().split("\n") if line.startswith(("  • ", "    "))]
-        seen += len(bullets)
-        assert [line for line in bullets if line.endswith(" ")] == [], config.name
+        lines = out.getvalue().split("\n")
+        seen += len([line for line in lines if line.startswith(("  • ", "    "))])
+        assert [line for line in lines if line.endswith(" ")] == [], config.name
     assert seen > 20                 # the configs' notes, margins and closed-loop modes are bullets
+
+
+def test_trimmed_lines_drop_only_the_blanks_that_end_a_line() -> None:
+    from vehstab.output.console import _TrimmedLines
+
+    out = io.StringIO()
+    stream = _TrimmedLines(out)
+    for piece in ("title   ", "\nab  ", "cd   ", "\n", "  x  y  \n\n", "end  "):
+        stream.write(piece)
+    assert out.getvalue() == "title\nab  cd\n  x  y\n\nend"

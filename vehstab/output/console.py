@@ -85,9 +85,34 @@ def console_width(stream: IO[str], default: int = DEFAULT_WIDTH) -> int | None:
     return int(columns) if columns.isdigit() and int(columns) > 0 else default
 
 
+class _TrimmedLines:
+    """A text stream that drops the blanks ending each line written to it.  rich pads a
+    table's title and a wrapped line to the table's or the console's width; in a file, a
+    diff or a golden test those blanks are noise.  Blanks at the end of a write wait for
+    what follows them: only those before a newline (or at the end) are dropped."""
+
+    def __init__(self, stream: IO[str]) -> None:
+        self.stream = stream
+        self._blanks = ""
+
+    def write(self, text: str) -> int:
+        whole = self._blanks + text
+        lines = whole.split("\n")
+        last = lines[-1].rstrip(" ")
+        self._blanks = lines[-1][len(last):]
+        self.stream.write("\n".join([line.rstrip(" ") for line in lines[:-1]] + [last]))
+        return len(text)
+
+    def __getattr__(self, name: str) -> Any:          # isatty, encoding, flush, fileno, ...
+        return getattr(self.stream, name)
+
+
 def table_console(stream: IO[str], width: int | None, **options: Any) -> Console:
     """A console on ``stream`` of ``width`` columns (None: the terminal's) for tables,
-    spelling them in ASCII words where the stream cannot encode them."""
+    spelling them in ASCII words where the stream cannot encode them, and with no blanks
+    at the ends of its lines where the stream is not a terminal."""
+    if not stream.isatty():
+        stream = _TrimmedLines(stream)
     console = Console(file=stream, highlight=False, width=width, **options)
     if not _is_utf(stream):
         console.push_render_hook(_AsciiTables())
