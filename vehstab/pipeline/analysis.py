@@ -134,7 +134,8 @@ def _refuse_turning_attitude(vehicle: Vehicle, mp: MassProperties, state: np.nda
 
 
 def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = None,
-             dissipative_tolerances: DissipativeTolerances | None = None, fast: bool = False) -> BatchAnalysis:
+             dissipative_tolerances: DissipativeTolerances | None = None, fast: bool = False,
+             margins: bool = True) -> BatchAnalysis:
     """Classify every relative equilibrium in a batch, in every layer the vehicle has.
 
     Parameters
@@ -151,6 +152,13 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
         round-off, but eigenvalues from characteristic polynomials (in another order, and
         only to ~1e-12 of their scale), and only what a sweep's rows carry.  ``vehstab
         sweep`` uses it; ``analyze`` and ``boundary`` do not.
+    margins
+        False: leave out the closed loop's loop-at-a-time margins (gain, phase, delay, disk),
+        for a caller that reads only verdicts, growth rates and modes (``boundary``).  Every
+        verdict, spectrum and mode is the same; the margins are None for every loop, and
+        ``columns`` has no margin or requirement columns (the requirements are checked
+        against the margins).  The one difference: a point where the margins' own linear
+        algebra would fail keeps its verdict instead of losing it (``analyse_isolated``).
 
     Returns
     -------
@@ -185,9 +193,9 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
     dissipative_tolerances = arguments.instance_or_none(dissipative_tolerances, "dissipative_tolerances",
                                                         DissipativeTolerances, "DissipativeTolerances()")
     if int(np.prod(shape, dtype=np.int64)) <= CLASSIFY_BLOCK:
-        return _classify_block(vehicle, motion, tolerances, dissipative_tolerances, fast)
+        return _classify_block(vehicle, motion, tolerances, dissipative_tolerances, fast, margins)
     flat = FlatBatch.of(vehicle, motion)
-    parts = [_classify_block(*flat.take(start, stop), tolerances, dissipative_tolerances, fast)
+    parts = [_classify_block(*flat.take(start, stop), tolerances, dissipative_tolerances, fast, margins)
              for start, stop in Blocks(flat.size, CLASSIFY_BLOCK)]
     batch = stack_batches(parts, flat.shape)
     batch.inputs = _inputs(vehicle, motion)
@@ -195,7 +203,8 @@ def classify(vehicle: Vehicle, motion: object, tolerances: Tolerances | None = N
 
 
 def _classify_block(vehicle: Vehicle, motion: object, tolerances: Tolerances | None,
-                    dissipative_tolerances: DissipativeTolerances | None, fast: bool) -> BatchAnalysis:
+                    dissipative_tolerances: DissipativeTolerances | None, fast: bool,
+                    margins: bool = True) -> BatchAnalysis:
     """``classify`` of one block, all at once (its arguments already checked)."""
     _family(motion)
     tol = tolerances or Tolerances()
@@ -207,16 +216,18 @@ def _classify_block(vehicle: Vehicle, motion: object, tolerances: Tolerances | N
             for layer in LAYERS.values():
                 if layer.present(vehicle):
                     chosen = given.get(layer.name) or layer.default_tolerances()
-                    batch.layers[layer.name] = analyse_isolated(layer, vehicle, points, chosen, fast)
+                    batch.layers[layer.name] = analyse_isolated(layer, vehicle, points, chosen, fast, margins)
         except np.linalg.LinAlgError as exc:
             raise NumericalError(f"the linear algebra failed ({exc}); the inputs are likely at the edge of what "
                                  "floating-point arithmetic resolves") from exc
         batch.inputs = _inputs(vehicle, motion)
-        batch.columns = {layer.name: layer.columns(vehicle) for layer in LAYERS.values() if layer.name in batch.layers}
+        batch.columns = {layer.name: layer.columns(vehicle, margins) for layer in LAYERS.values()
+                         if layer.name in batch.layers}
         return batch
 
 
-def analyse_isolated(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fast: bool) -> Any:
+def analyse_isolated(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fast: bool,
+                     margins: bool = True) -> Any:
     """``layer.analyse``, with the points where its linear algebra fails outright isolated:
     they get no verdict in this layer alone (``computation failed``), and every other
     point and every other layer keeps its own (issue 27: a margins failure at some gains
@@ -224,28 +235,28 @@ def analyse_isolated(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fas
     are found by bisection of the ok points.  A layer that raises with every point masked
     fails for another reason, and then ``classify``'s NumericalError stands."""
     try:
-        return layer.analyse(vehicle, points, tol, fast)
+        return layer.analyse(vehicle, points, tol, fast, margins)
     except np.linalg.LinAlgError:
-        bad = _failing_points(layer, vehicle, points, tol, fast, np.flatnonzero(points.ok))
+        bad = _failing_points(layer, vehicle, points, tol, fast, np.flatnonzero(points.ok), margins)
     masked = dataclasses.replace(points, error_code=points.error_code.copy())
     masked.error_code[bad] = NONFINITE_RESULT_ERROR
-    return layer.analyse(vehicle, masked, tol, fast)
+    return layer.analyse(vehicle, masked, tol, fast, margins)
 
 
 def _failing_points(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fast: bool,
-                    candidates: np.ndarray) -> np.ndarray:
+                    candidates: np.ndarray, margins: bool = True) -> np.ndarray:
     """The points of ``candidates`` at which ``layer.analyse`` raises LinAlgError, alone or
     in halves (the others masked as failed, which every layer skips)."""
     masked = dataclasses.replace(points, error_code=points.error_code.copy())
     masked.error_code[np.setdiff1d(np.flatnonzero(points.ok), candidates)] = NONFINITE_RESULT_ERROR
     try:
-        layer.analyse(vehicle, masked, tol, fast)
+        layer.analyse(vehicle, masked, tol, fast, margins)
         return np.zeros(0, int)
     except np.linalg.LinAlgError:
         if candidates.size <= 1:
             return candidates
     half = candidates.size // 2
-    return np.concatenate([_failing_points(layer, vehicle, points, tol, fast, part)
+    return np.concatenate([_failing_points(layer, vehicle, points, tol, fast, part, margins)
                            for part in (candidates[:half], candidates[half:])])
 
 

@@ -119,19 +119,21 @@ def _error_label(code: int) -> str | None:
     return ERROR_LABELS[-2 - int(code)] if code <= -2 else None
 
 
-def _closed(layer: Layer, vehicle: object, motion: object, tolerances: Tolerances | None) -> ClosedFormResult:
+def _closed(layer: Layer, vehicle: object, motion: object, tolerances: Tolerances | None,
+            margins: bool = False) -> ClosedFormResult:
     """The layer's threshold forms at a batch: from the closed forms alone where the layer
     can evaluate them without a spectrum (the ideal layer's theorems), else from the whole
-    classification."""
+    classification (with the loop margins only if ``margins``)."""
     tol = tolerances or Tolerances()
     with np.errstate(all="ignore"):
         quick = layer.forms_without_spectrum(build_points(vehicle, motion, tol), tol)
-    return quick if quick is not None else layer.threshold_forms(classify(vehicle, motion, tolerances), vehicle)
+    return quick if quick is not None else layer.threshold_forms(classify(vehicle, motion, tolerances,
+                                                                          margins=margins), vehicle)
 
 
 def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: int = 201,
                rtol: float = 1e-9, tolerances: Tolerances | None = None, layer: str = "ideal",
-               resolution: float | None = None) -> list[list[Threshold]]:
+               resolution: float | None = None, margins: bool = False) -> list[list[Threshold]]:
     """Every verdict change of p in [lo, hi], for each value of the second parameter q.
 
     Parameters
@@ -157,21 +159,25 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
         own resolution, e.g. rest -> moving at the rank tolerance): END_RTOL times the
         parameter's natural range (``sweep.solve`` passes it), by default END_RTOL (hi - lo).
         Never less than the threshold's own tolerance.
+    margins
+        Whether the classifications compute the closed loop's loop margins too.  Nothing
+        here reads them (verdicts, growth rates, spectra, closed forms and modes only), and
+        they were about 40 % of a delay's solve: False, the same thresholds.
     """
     lay = LAYERS[layer]
 
     def evaluate(p: Array, q: Array) -> BatchAnalysis:
-        return classify(*build(p, q), tolerances)
+        return classify(*build(p, q), tolerances, margins=margins)
 
     def closed_form(p: Array, q: Array) -> ClosedFormResult:
-        return _closed(lay, *build(p, q), tolerances)
+        return _closed(lay, *build(p, q), tolerances, margins)
 
     grid = np.linspace(lo, hi, samples)
     q_values = np.asarray(q_values, dtype=float)
     p_all = np.tile(grid, len(q_values))
     q_all = np.repeat(q_values, samples)
     vehicle, motion = build(p_all, q_all)
-    batch = classify(vehicle, motion, tolerances)
+    batch = classify(vehicle, motion, tolerances, margins=margins)
     shape = (len(q_values), samples)
     codes = layer_status(batch, lay).reshape(shape)
     signed = lay.bisection_value(batch.layers[lay.name]).reshape(shape)
@@ -240,7 +246,7 @@ def thresholds(build: Build, lo: float, hi: float, q_values: Array, *, samples: 
     look = ((skips(lay, code_a, code_b) | (ib - ia == 2) | hidden)
             & (code_a >= 0) & (code_b >= 0) & ~at_end)
     if look.any():
-        changes = split_bands(changes, look, evaluate, build, lay, tolerances)
+        changes = split_bands(changes, look, evaluate, build, lay, tolerances, margins)
         # As above: a band's edge within its bracket's tolerance of zero is zero.
         near_zero = np.abs(changes.value) <= rtol * np.maximum(np.abs(changes.a), np.abs(changes.b))
         changes.value = np.where(near_zero & (lo <= 0.0) & (0.0 <= hi), 0.0, changes.value)

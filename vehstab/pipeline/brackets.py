@@ -112,13 +112,14 @@ _BAND_ATOL = 100.0
 
 
 def split_bands(c: Changes, look: NDArray[np.bool_], evaluate: Callable, build: Build, lay: Layer,
-                 tolerances: Tolerances | None) -> Changes:
+                 tolerances: Tolerances | None, margins: bool = True) -> Changes:
     """Where the change of a bracket (``look``) hides a band of another verdict, the two
     thresholds of the band instead of the one: the end of the lower side's verdict in
     (a, value] and the start of the upper side's in [value, b), each by bisection on the
     verdict and polished by the growth rate (``polish_by_growth``) where that decides.  A
     band wider than _BAND_ATOL tolerances is reported, with its verdict at its middle; a
-    narrower one is the tolerance's own, and the change stays one."""
+    narrower one is the tolerance's own, and the change stays one.  ``margins``: whether the
+    classification at a band's middle computes the loop margins (``evaluate``'s choice)."""
     k = np.flatnonzero(look)
     q, atol = c.q[k], c.atol[k]
     lower = _edge(evaluate, lay, c.a[k], c.value[k], q, c.code_a[k], atol, upper=False)
@@ -138,7 +139,7 @@ def split_bands(c: Changes, look: NDArray[np.bool_], evaluate: Callable, build: 
     k, lower, upper = k[wide], (lower[0][wide], lower[1][wide]), (upper[0][wide], upper[1][wide])
     mid = 0.5 * (lower[0] + upper[0])
     vehicle, motion = build(mid, c.q[k])
-    batch = classify(vehicle, motion, tolerances)
+    batch = classify(vehicle, motion, tolerances, margins=margins)
     code_mid = layer_status(batch, lay)
     forms = lay.threshold_forms(batch, vehicle)
     # Only a third verdict makes a band (a side's own verdict there would be a second change).

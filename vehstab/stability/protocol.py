@@ -7,10 +7,13 @@ maps, the CLI's ``--layer``) goes through this protocol, never through a layer's
 
 * ``present``: whether the vehicle has this layer (the forced system needs ``needs``, its
   hydrodynamics);
-* ``analyse``: the layer at a batch of points;
+* ``analyse``: the layer at a batch of points; with ``margins=False`` (``vehstab
+  boundary``, which reads verdicts, growth rates and modes only) a layer leaves out the
+  loop-at-a-time stability margins (the closed loop's; no verdict depends on them);
 * ``columns(vehicle)``: what a sweep row carries of it (names, kinds, netCDF attributes;
   the closed loop's depend on the vehicle's actuators), the first being its verdict
   (``verdict_column``) and the second its growth rate (``growth_column``);
+  ``columns(vehicle, margins=False)``: those of a result analysed without margins;
 * ``bisection_value`` and ``bisects_on_sign``: the quantity whose sign ``boundary``
   bisects between two verdicts where it is exact to round-off, and when it may;
   ``polish``, ``polish_from`` and ``polish_power``: how a verdict bisection next to a
@@ -95,13 +98,14 @@ class Layer:
     def present(self, vehicle: Any) -> bool:
         raise NotImplementedError
 
-    def columns(self, vehicle: Any) -> tuple[Column, ...]:
+    def columns(self, vehicle: Any, margins: bool = True) -> tuple[Column, ...]:
         raise NotImplementedError
 
     def default_tolerances(self) -> Any:
         raise NotImplementedError
 
-    def analyse(self, vehicle: Any, points: Points, tolerances: Any, fast: bool) -> LayerResult:
+    def analyse(self, vehicle: Any, points: Points, tolerances: Any, fast: bool,
+                margins: bool = True) -> LayerResult:
         raise NotImplementedError
 
     def bisection_value(self, result: LayerResult) -> Array:

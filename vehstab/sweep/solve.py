@@ -177,10 +177,11 @@ def _check_ends(cfg: Any, motion: Any, param: Parameter, lo: float, hi: float, o
 
 def solve(cfg: Any, motion: Any, layer: str, param: Parameter, lo: float, hi: float, over_axis: GridAxis | None,
           samples: int, rtol: float, options: Options = CLI, shown: str | None = None,
-          block_points: int = BLOCK_POINTS) -> list[list[Any]]:
+          block_points: int = BLOCK_POINTS, margins: bool = False) -> list[list[Any]]:
     """Every verdict change of ``param`` in [lo, hi] for ``motion``, in ``layer``: one list of
     ``pipeline.boundary.Threshold`` per value of the second parameter (``over_axis``; one list
-    without it)."""
+    without it).  The classifications leave out the closed loop's loop margins unless
+    ``margins`` (a threshold is a change of verdict, and no verdict reads them)."""
     from vehstab.pipeline.boundary import thresholds
 
     q_values = over_axis.values if over_axis else np.array([np.nan])
@@ -202,7 +203,7 @@ def solve(cfg: Any, motion: Any, layer: str, param: Parameter, lo: float, hi: fl
     rows: list[list[Any]] = []
     for k in range(0, len(q_values), block):
         rows += thresholds(build, lo, hi, q_values[k:k + block], samples=samples, rtol=rtol, layer=layer,
-                           resolution=resolution)
+                           resolution=resolution, margins=margins)
     return rows
 
 

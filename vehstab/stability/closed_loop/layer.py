@@ -18,7 +18,9 @@ Two cases (docs/physics.md, "Feedback that keeps the structure", "Actuators and 
   force Jacobian, projected on the level set; <= 0 means it decreases).
 
 Loop-at-a-time margins (``margins.loop_margins``) are computed for every actuator with
-gains where the closed loop is asymptotically stable.
+gains where the closed loop is asymptotically stable, unless the caller asks for the verdicts
+alone (``margins=False``: ``vehstab boundary``); nothing of the verdict, the spectrum or the
+mode's name depends on them.
 """
 
 from __future__ import annotations
@@ -77,7 +79,7 @@ class ClosedLoopResult(LayerResult):
     (N,) object: the name of the mode that sets the growth rate, the first of the forced loop's
     named modes (``closed_loop.modes``; None for a conservative loop or an error);
     ``margins``: actuator name -> ``margins.LoopMargins`` (only where the loop is
-    asymptotically stable); ``dissipation_rate`` (N,) 1/s (NaN where it does not apply);
+    asymptotically stable; None for every loop where ``analyse`` was given ``margins=False``); ``dissipation_rate`` (N,) 1/s (NaN where it does not apply);
     ``kinked`` (N,) True where a fin's force is not differentiable at the motion (inconclusive);
     ``gimbal_distance`` (N,) h = sqrt(Gamma2^2 + Gamma3^2) where the law reads an Euler
     angle (NaN elsewhere): below ``control.GIMBAL_MARGIN`` the verdict is inconclusive.
@@ -129,9 +131,9 @@ def _shaping_symmetry(shaping: Shaping | None, count: int) -> NDArray[np.bool_] 
 
 
 def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None = None,
-            fast: bool = False) -> ClosedLoopResult:
+            fast: bool = False, margins: bool = True) -> ClosedLoopResult:
     """The closed-loop layer at the points of ``points`` that have no error, each group of
-    ``gain_groups`` with its own non-zero gains."""
+    ``gain_groups`` with its own non-zero gains; without ``margins``, no loop's margins."""
     tol = tol or ClosedLoopTolerances()
     n_pts = len(points)
     control = broadcast_control(vehicle.control, points.batch_shape)
@@ -166,7 +168,7 @@ def analyse(vehicle: Vehicle, points: Points, tol: ClosedLoopTolerances | None =
         for n in (6, 9):
             idx = group[ok[group] & (dims[group] == n) & ~conservative[group]]
             if idx.size:
-                _forced(points, local, hydro, rho, n, idx, tol, out, fast)
+                _forced(points, local, hydro, rho, n, idx, tol, out, fast, margins)
     if certificate is not None and control.shaping is not None and hydro is not None and not fast:
         _dissipation_rates(points, control, hydro, rho, tol, out)
     out.verdict[~ok] = ERROR_CODE
@@ -232,7 +234,7 @@ def _shaped_closed_forms(points: Points, shaping: Shaping, tol: Tolerances, clos
 
 
 def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, idx: NDArray[np.intp],
-            tol: ClosedLoopTolerances, out: ClosedLoopResult, fast: bool) -> None:
+            tol: ClosedLoopTolerances, out: ClosedLoopResult, fast: bool, margins: bool = True) -> None:
     """The forced closed loop at the points ``idx`` of model dimension n."""
     mp = points.mp.take(idx)
     mu = loop_states(points, out.model_dim)[idx, :n]
@@ -282,9 +284,11 @@ def _forced(points: Points, control: Control, hydro: Any, rho: Array, n: int, id
     out.kinked[idx] = kinked & (codes != ERROR_CODE)
     out.thrust[idx] = model.thrust
     # The margins and the deciding mode's name are sweep columns, so they are computed on the
-    # fast path too; the full list of named modes only for the report.
-    stable = np.flatnonzero(codes == TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
-    _margins(model, restricted[stable], system.take(stable), stable, idx, local, out, loops)
+    # fast path too (the margins unless the caller wants verdicts alone); the full list of
+    # named modes only for the report.
+    if margins:
+        stable = np.flatnonzero(codes == TABLE.code(Verdict.ASYMPTOTICALLY_STABLE))
+        _margins(model, restricted[stable], system.take(stable), stable, idx, local, out, loops)
     delayed = np.zeros(len(idx), bool)
     if delayed_modes is not None:
         delayed[delayed_modes[0]] = True
@@ -419,7 +423,9 @@ class ClosedLoopLayer(Layer):
     verdict_column = "closed_loop_verdict"
     growth_column = "closed_loop_growth_rate"
 
-    def columns(self, vehicle: Vehicle) -> tuple[Column, ...]:
+    def columns(self, vehicle: Vehicle, margins: bool = True) -> tuple[Column, ...]:
+        """Verdict, growth rate, the shaping's margin, the named mode; then, unless ``margins``
+        is False (a classification without them), each loop's margins and the requirements."""
         base = (Column("closed_loop_verdict", "verdict", layer_verdicts,
                        {"units": "1", "comment": "verdict of the vehicle with its controller"}, TABLE.words),
                 Column("closed_loop_growth_rate", "float", layer_growth,
@@ -429,6 +435,8 @@ class ClosedLoopLayer(Layer):
             base += (Column("closed_loop_margin", "float", _certificate_margin,
                             {"long_name": "energy-Casimir margin of the shaped Hamiltonian H_c "
                                           "(> 0: certified; evidence only where forces act)", "units": "1"}),)
+        if not margins:
+            return base + mode_columns(control)
         loops = [control.actuators[a].name for a in control.controlled]
         extra = []
         for name in loops:
@@ -449,8 +457,9 @@ class ClosedLoopLayer(Layer):
     def default_tolerances(self) -> ClosedLoopTolerances:
         return ClosedLoopTolerances()
 
-    def analyse(self, vehicle: Vehicle, points: Points, tolerances: Any, fast: bool) -> ClosedLoopResult:
-        return analyse(vehicle, points, tolerances, fast)
+    def analyse(self, vehicle: Vehicle, points: Points, tolerances: Any, fast: bool,
+                margins: bool = True) -> ClosedLoopResult:
+        return analyse(vehicle, points, tolerances, fast, margins)
 
     def bisection_value(self, result: ClosedLoopResult) -> Array:
         return result.bisection

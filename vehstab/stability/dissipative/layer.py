@@ -391,8 +391,8 @@ class DissipativeLayer(Layer):
     polish_power = 0                  # estimated: linear at a damped mode, sqrt at an undamped one
     hamiltonian = False
 
-    def columns(self, vehicle: object) -> tuple[Column, ...]:
-        return self.COLUMNS
+    def columns(self, vehicle: object, margins: bool = True) -> tuple[Column, ...]:
+        return self.COLUMNS                        # no loop margins among them
 
     def present(self, vehicle: Vehicle) -> bool:
         return vehicle.hydrodynamics is not None
@@ -401,8 +401,8 @@ class DissipativeLayer(Layer):
         return DissipativeTolerances()
 
     def analyse(self, vehicle: Vehicle, points: Points, tolerances: DissipativeTolerances | None,
-                fast: bool) -> DissipativeResult:
-        return analyse(vehicle, points, tolerances, fast)
+                fast: bool, margins: bool = True) -> DissipativeResult:
+        return analyse(vehicle, points, tolerances, fast)   # no loop margins to leave out
 
     def bisection_value(self, result: DissipativeResult) -> Array:
         return result.growth_rate

@@ -320,8 +320,8 @@ class IdealLayer(Layer):
     polish_power = 2
     hamiltonian = True
 
-    def columns(self, vehicle: object) -> tuple[Column, ...]:
-        return self.COLUMNS
+    def columns(self, vehicle: object, margins: bool = True) -> tuple[Column, ...]:
+        return self.COLUMNS                        # no loop margins among them
 
     def present(self, vehicle: object) -> bool:
         return True
@@ -329,8 +329,9 @@ class IdealLayer(Layer):
     def default_tolerances(self) -> Tolerances:
         return Tolerances()
 
-    def analyse(self, vehicle: object, points: Points, tolerances: Tolerances, fast: bool) -> IdealResult:
-        return analyse(points, tolerances, fast)
+    def analyse(self, vehicle: object, points: Points, tolerances: Tolerances, fast: bool,
+                margins: bool = True) -> IdealResult:
+        return analyse(points, tolerances, fast)   # no loop margins to leave out
 
     def bisection_value(self, result: IdealResult) -> Array:
         return result.certificate.margin
