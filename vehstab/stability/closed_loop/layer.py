@@ -79,7 +79,8 @@ class ClosedLoopResult(LayerResult):
     (N,) object: the name of the mode that sets the growth rate, the first of the forced loop's
     named modes (``closed_loop.modes``; None for a conservative loop or an error);
     ``margins``: actuator name -> ``margins.LoopMargins`` (only where the loop is
-    asymptotically stable; None for every loop where ``analyse`` was given ``margins=False``); ``dissipation_rate`` (N,) 1/s (NaN where it does not apply);
+    asymptotically stable; None for every loop where ``analyse`` was given ``margins=False``);
+    ``dissipation_rate`` (N,) 1/s (NaN where it does not apply);
     ``kinked`` (N,) True where a fin's force is not differentiable at the motion (inconclusive);
     ``gimbal_distance`` (N,) h = sqrt(Gamma2^2 + Gamma3^2) where the law reads an Euler
     angle (NaN elsewhere): below ``control.GIMBAL_MARGIN`` the verdict is inconclusive.
