@@ -276,16 +276,24 @@ def test_the_delay_reads_back_and_sweeps() -> None:
 
 @pytest.mark.slow
 def test_a_delay_sweep_is_the_points_one_at_a_time() -> None:
+    """The delayed margins refine every point's brackets together (one stacked solve a step),
+    each point's as if alone: a sweep's margins are those of its points one at a time, bit
+    for bit, with both fins delayed (so both loops have a grid and brackets)."""
     values = [0.0, 0.05, 0.09, 0.1]
-    ds = vehstab.sweep_grid(CFG, "cruise-1.5", **{"control.actuators.0.delay": values})
-    column = np.asarray(ds["rudder_phase_margin"]).ravel()
+    ds = vehstab.sweep_grid(CFG, "cruise-1.5", **{"control.actuators.0.delay": values,
+                                                  "control.actuators.1.delay": [0.02]})
     verdicts = np.asarray(ds["closed_loop_verdict"]).ravel()
-    for t, value, verdict in zip(values, column, verdicts):
-        one = layer_of(with_delays(t, 0.0))
-        assert one.table.verdict(one.verdict[0]).value == str(verdict) or int(verdict) == int(one.verdict[0])
-        m = one.margins["rudder"]
-        expected = np.nan if m is None else float(m.phase_margin[0])
-        assert (np.isnan(value) and np.isnan(expected)) or value == pytest.approx(expected, abs=1e-9)
+    fields = {"phase_margin": "phase_margin", "delay_margin": "delay_margin", "disk_margin": "disk_alpha",
+              "gain_margin_lower": "gain_lower", "gain_margin_upper": "gain_upper"}
+    for i, t in enumerate(values):
+        one = layer_of(with_delays(t, 0.02))
+        assert one.table.verdict(one.verdict[0]).value == str(verdicts[i]) or int(verdicts[i]) == int(one.verdict[0])
+        for loop in ("rudder", "stern"):
+            m = one.margins[loop]
+            for column, field in fields.items():
+                value = float(np.asarray(ds[f"{loop}_{column}"]).ravel()[i])
+                expected = np.nan if m is None else float(getattr(m, field)[0])
+                assert value == expected or (np.isnan(value) and np.isnan(expected)), (t, loop, column)
 
 
 # --------------------------------------------------------------------------- linearize --pade

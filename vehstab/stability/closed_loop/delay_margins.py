@@ -15,7 +15,8 @@ the delay's phase w T_max moves by at most PHASE_STEP rad between points, and de
 every pole's frequency (geometric offsets, POLE_OFFSETS), where |L| and arg L turn within a
 band as wide as the pole's damping.  The grid is evaluated from the modal form of the
 delay-free closed loop (``scan_response``), which only places the brackets and the peaks; each
-is then refined on solves with A_open (``loop_response``).  Each sign change of
+is then refined on solves with A_open (``responses``: every point's brackets at once, each
+point's as if alone).  Each sign change of
 log|L| (crossovers) and of Im L / |L| (phase crossings) is refined by the Illinois variant of
 regula falsi to BRACKET_RTOL; the disk margin's peak of |1/(1 + L) - 1/2| by nested grids
 about the grid's largest local maxima (``_grid_max``).  At w = 0 every e^{-sT} is 1, so the gain factor
@@ -27,6 +28,8 @@ gain factors large.  The result marks every such point as ``frequency_grid``.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -83,14 +86,21 @@ def frequency_grid(poles: CArray, delays: Array) -> Array:
 def loop_response(a_open: Array, b: Array, c: Array, delays: Array, j: int, w: Array) -> CArray:
     """L_j(jw) (module docstring) at frequencies ``w`` (k,) for one point: ``a_open`` (m, m)
     with every loop open, ``b`` (m, K) the loops' input columns, ``c`` (K, m) their law rows,
-    ``delays`` (K,) in s.  Batched over w by one stacked solve."""
-    m = a_open.shape[0]
-    k = b.shape[1]
+    ``delays`` (K,) in s."""
+    w = np.asarray(w, float)
+    return responses(a_open[None], b[None], c[None], delays[None], j, np.zeros(len(w), np.intp), w)
+
+
+def responses(a_open: Array, b: Array, c: Array, delays: Array, j: int, owner: NDArray[np.intp],
+              w: Array) -> CArray:
+    """L_j(jw_i) at the point owner_i of N (``loop_response``'s arrays with a leading axis N)
+    for each i: one stacked solve for every (point, frequency) pair, each matrix on its own."""
+    m = a_open.shape[-1]
     s = 1j * np.asarray(w, float)
-    shifted = s[:, None, None] * np.eye(m) - a_open
+    shifted = s[:, None, None] * np.eye(m) - a_open[owner]
     with np.errstate(all="ignore"):
-        x = np.linalg.solve(shifted, np.broadcast_to(b.astype(complex), (len(s), m, k)))
-        return _broken(np.einsum("km,wmj->wkj", c, x) * np.exp(-s[:, None] * delays[None, :])[:, None, :], j)
+        x = np.linalg.solve(shifted, b[owner].astype(complex))
+        return _broken(np.einsum("lkm,lmj->lkj", c[owner], x) * np.exp(-s[:, None] * delays[owner])[:, None, :], j)
 
 
 def _broken(mm: CArray, j: int) -> CArray:
@@ -154,29 +164,39 @@ def _brackets(f: Array) -> NDArray[np.intp]:
     return np.flatnonzero(ok & (np.sign(f[:-1]) * np.sign(f[1:]) < 0))
 
 
-def _illinois(fn, lo: Array, hi: Array, f_lo: Array, f_hi: Array) -> Array:
-    """Roots of fn in the brackets [lo, hi] (batched; fn maps frequencies to values)."""
+def _illinois(fn, lo: Array, hi: Array, f_lo: Array, f_hi: Array,
+              owner: NDArray[np.intp] | None = None) -> Array:
+    """Roots of fn in the brackets [lo, hi] (batched; fn maps the brackets ``live`` and their
+    frequencies to values).  The brackets of one point (``owner``; None: all one point) are
+    refined together until every one of them is within BRACKET_RTOL, as if that point were
+    alone: its roots do not depend on the other points of the batch."""
     lo, hi, f_lo, f_hi = lo.copy(), hi.copy(), f_lo.copy(), f_hi.copy()
+    owner = np.zeros(len(lo), np.intp) if owner is None else owner
     side = np.zeros(len(lo), int)
+    live = np.arange(len(lo))
     for _ in range(BRACKET_STEPS):
-        x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-        x = np.where(np.isfinite(x) & (x > lo) & (x < hi), x, 0.5 * (lo + hi))
-        fx = fn(x)
-        left = np.sign(fx) == np.sign(f_lo)
-        lo, f_lo = np.where(left, x, lo), np.where(left, fx, f_lo)
-        hi, f_hi = np.where(left, hi, x), np.where(left, f_hi, fx)
-        f_hi = np.where(left & (side == 1), 0.5 * f_hi, f_hi)     # Illinois: halve the stale end
-        f_lo = np.where(~left & (side == -1), 0.5 * f_lo, f_lo)
-        side = np.where(left, 1, -1)
-        if np.all(hi - lo <= BRACKET_RTOL * hi):
+        if not live.size:
             break
+        l, h, fl, fh = lo[live], hi[live], f_lo[live], f_hi[live]
+        x = (l * fh - h * fl) / (fh - fl)
+        x = np.where(np.isfinite(x) & (x > l) & (x < h), x, 0.5 * (l + h))
+        fx = fn(live, x)
+        left = np.sign(fx) == np.sign(fl)
+        lo[live], f_lo[live] = np.where(left, x, l), np.where(left, fx, fl)
+        hi[live], f_hi[live] = np.where(left, h, x), np.where(left, fh, fx)
+        f_hi[live] = np.where(left & (side[live] == 1), 0.5 * f_hi[live], f_hi[live])   # Illinois: halve the stale end
+        f_lo[live] = np.where(~left & (side[live] == -1), 0.5 * f_lo[live], f_lo[live])
+        side[live] = np.where(left, 1, -1)
+        open_ = hi[live] - lo[live] > BRACKET_RTOL * hi[live]
+        live = live[np.isin(owner[live], owner[live][open_])]
     return np.where(np.abs(f_lo) <= np.abs(f_hi), lo, hi)
 
 
 def _grid_max(fn, lo: Array, hi: Array) -> Array:
     """The maxima of fn on [lo, hi] (batched): PEAK_ROUNDS rounds of a PEAK_GRID-point grid in
     log w, each on the two cells beside the previous round's best, all brackets in one call
-    of fn a round.  The interval shrinks by (PEAK_GRID - 1) / 2 a round (4e-8 of its width
+    of fn a round (fn maps a (brackets, PEAK_GRID) array of frequencies to values).  The
+    interval shrinks by (PEAK_GRID - 1) / 2 a round (4e-8 of its width
     after 8), so the peak's value is exact to second order in that, ~1e-15 relative; a
     golden-section search to the same width took 40 calls of fn on 4 frequencies each."""
     a, b = np.log(lo), np.log(hi)
@@ -184,7 +204,7 @@ def _grid_max(fn, lo: Array, hi: Array) -> Array:
     steps = np.linspace(0.0, 1.0, PEAK_GRID)
     for _ in range(PEAK_ROUNDS):
         x = a[:, None] + (b - a)[:, None] * steps[None, :]
-        f = fn(np.exp(x).ravel()).reshape(x.shape)
+        f = fn(np.exp(x))
         f = np.where(np.isfinite(f), f, -np.inf)
         k = np.argmax(f, axis=1)
         rows = np.arange(len(a))
@@ -193,57 +213,37 @@ def _grid_max(fn, lo: Array, hi: Array) -> Array:
     return best
 
 
-def point_margins(a_open: Array, a_closed: Array, b: Array, c: Array, delays: Array, j: int,
-                  max_factor: float = 1e6) -> dict[str, object]:
-    """The margins of loop j at one point (``LoopMargins``' fields, unbatched)."""
-    def response(w: Array) -> CArray:
-        return loop_response(a_open, b, c, delays, j, w)
+@dataclass
+class _Scan:
+    """What the grid of each point gives: its brackets (the point of each, its ends and the
+    function's values there) of the gain crossovers (``gain``) and the phase crossings
+    (``phase``), the cells about its largest local maxima of the disk margin's function
+    (``peaks``: point, lower and upper frequency), the grid's two ends (``ends``: point,
+    frequency) and T(0) of each point."""
 
-    poles = np.concatenate([np.linalg.eigvals(a_open), np.linalg.eigvals(a_closed)])
-    w = frequency_grid(poles, delays)
-    el = (scan_response(a_closed, b, c, delays, j) or response)(w)
-    # gain crossovers: log|L| = 0
-    f = np.log(np.abs(el))
-    i = _brackets(f)
-    w_c = _illinois(lambda x: np.log(np.abs(response(x))), w[i], w[i + 1], f[i], f[i + 1]) if i.size else np.zeros(0)
-    l_c = response(w_c)
-    pm = 180.0 + np.degrees(np.angle(l_c))
-    pm = np.where(pm > 180.0, pm - 360.0, pm)
-    # phase crossings: Im L / |L| = 0, gain factor -1 / Re L there; and w = 0
-    g = el.imag / np.abs(el)
-    i = _brackets(g)
-    w_p = _illinois(lambda x: (lambda v: v.imag / np.abs(v))(response(x)), w[i], w[i + 1], g[i], g[i + 1]) \
-        if i.size else np.zeros(0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k_p = -1.0 / response(w_p).real
-        t0 = -c[j] @ np.linalg.solve(a_closed, b[:, j])
-        k0 = 1.0 - 1.0 / t0
-    w_p, k_p = np.concatenate([[0.0], w_p]), np.concatenate([[k0], k_p])
-    lower = np.isfinite(k_p) & (k_p >= 1.0 / max_factor) & (k_p < 1.0)
-    upper = np.isfinite(k_p) & (k_p > 1.0) & (k_p <= max_factor)
-    gain = [np.nan, np.nan]
-    gain_w = [np.nan, np.nan]
-    if lower.any():
-        q = np.flatnonzero(lower)[np.argmax(k_p[lower])]
-        gain[0], gain_w[0] = k_p[q], w_p[q]
-    if upper.any():
-        q = np.flatnonzero(upper)[np.argmin(k_p[upper])]
-        gain[1], gain_w[1] = k_p[q], w_p[q]
-    # disk margin: the peak of |S - 1/2|, S = 1 / (1 + L)
+    gain: list = field(default_factory=list)
+    phase: list = field(default_factory=list)
+    peaks: list = field(default_factory=list)
+    ends: list = field(default_factory=list)
+    t0: dict = field(default_factory=dict)
 
-    def level(x: Array) -> Array:
-        return np.abs(1.0 / (1.0 + response(x)) - 0.5)
-
-    h = np.abs(1.0 / (1.0 + el) - 0.5)
-    # at w = 0, S = 1 - T(0); at infinity L -> 0 and S = 1; the grid's ends and its local
-    # maxima from solves (the grid itself may be the modal scan's)
-    ends = level(w[[0, -1]])
-    peak = max(float(np.nanmax(ends, initial=0.5)), 0.5, abs(0.5 - t0) if np.isfinite(t0) else 0.5)
-    inner = np.flatnonzero((h[1:-1] >= h[:-2]) & (h[1:-1] >= h[2:])) + 1
-    if inner.size:
+    def add(self, p: int, w: Array, el: CArray, t0: complex) -> None:
+        f = np.log(np.abs(el))
+        i = _brackets(f)
+        self.gain.append((np.full(i.size, p), w[i], w[i + 1], f[i], f[i + 1]))
+        g = el.imag / np.abs(el)
+        i = _brackets(g)
+        self.phase.append((np.full(i.size, p), w[i], w[i + 1], g[i], g[i + 1]))
+        h = np.abs(1.0 / (1.0 + el) - 0.5)
+        inner = np.flatnonzero((h[1:-1] >= h[:-2]) & (h[1:-1] >= h[2:])) + 1
         top = inner[np.argsort(-h[inner])[:PEAKS]]
-        peak = max(peak, float(np.max(_grid_max(level, w[top - 1], w[top + 1]))))
-    return {"crossovers": w_c, "phase_margins": pm, "gain": gain, "gain_w": gain_w, "peak": peak}
+        self.peaks.append((np.full(top.size, p), w[top - 1], w[top + 1]))
+        self.ends.append((np.full(2, p), w[[0, -1]]))
+        self.t0[p] = t0
+
+
+def _stacked(parts: list, width: int) -> list[Array]:
+    return [np.concatenate([part[k] for part in parts]) if parts else np.zeros(0) for k in range(width)]
 
 
 def delayed_loop_margins(a_open: Array, a_closed: Array, b: Array, c: Array, delays: Array, j: int,
@@ -251,25 +251,97 @@ def delayed_loop_margins(a_open: Array, a_closed: Array, b: Array, c: Array, del
     """``LoopMargins`` of loop j at N points, on the frequency grid (module docstring):
     ``a_open``, ``a_closed`` (N, m, m) with every loop open and every loop closed without
     delay, ``b`` (N, m, K), ``c`` (N, K, m), ``delays`` (N, K) in s, ``stable`` (N,) where the
-    delayed closed loop is asymptotically stable (elsewhere every margin is NaN)."""
+    delayed closed loop is asymptotically stable (elsewhere every margin is NaN).
+
+    Each point's grid and its brackets are its own; the refinements of every point's
+    brackets run together (one stacked solve a step for all of them), each point's as if
+    alone."""
     n = a_open.shape[0]
-    rows = [point_margins(a_open[p], a_closed[p], b[p], c[p], delays[p], j, max_factor) if stable[p] else None
-            for p in range(n)]
-    width = max([len(r["crossovers"]) for r in rows if r is not None], default=0)
-    crossovers = np.full((n, width), np.nan)
-    phase_margins = np.full((n, width), np.nan)
+
+    def response(owner: NDArray[np.intp], w: Array) -> CArray:
+        return responses(a_open, b, c, delays, j, owner, w)
+
+    scan = _Scan()
+    for p in np.flatnonzero(stable).tolist():
+        poles = np.concatenate([np.linalg.eigvals(a_open[p]), np.linalg.eigvals(a_closed[p])])
+        w = frequency_grid(poles, delays[p])
+        modal = scan_response(a_closed[p], b[p], c[p], delays[p], j)
+        el = modal(w) if modal is not None else response(np.full(len(w), p), w)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t0 = -c[p][j] @ np.linalg.solve(a_closed[p], b[p][:, j])
+        scan.add(p, w, el, t0)
+
+    # gain crossovers: log|L| = 0, and the phase margin there
+    own_c, lo, hi, f_lo, f_hi = _stacked(scan.gain, 5)
+    own_c = own_c.astype(np.intp)
+    w_c = _illinois(lambda live, x: np.log(np.abs(response(own_c[live], x))), lo, hi, f_lo, f_hi, own_c)
+    pm = 180.0 + np.degrees(np.angle(response(own_c, w_c)))
+    pm = np.where(pm > 180.0, pm - 360.0, pm)
+    # phase crossings: Im L / |L| = 0, the gain factor -1 / Re L there; and w = 0
+    own_p, lo, hi, g_lo, g_hi = _stacked(scan.phase, 5)
+    own_p = own_p.astype(np.intp)
+    w_p = _illinois(lambda live, x: (lambda v: v.imag / np.abs(v))(response(own_p[live], x)), lo, hi, g_lo, g_hi,
+                    own_p)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_p = -1.0 / response(own_p, w_p).real
+
+    # disk margin: the peak of |S - 1/2|, S = 1 / (1 + L): at w = 0, S = 1 - T(0); at infinity
+    # L -> 0 and S = 1; the grid's ends and its local maxima from solves (the grid itself may
+    # be the modal scan's)
+    def level(owner: NDArray[np.intp], x: Array) -> Array:
+        return np.abs(1.0 / (1.0 + response(owner, x)) - 0.5)
+
+    own_e, w_e = _stacked(scan.ends, 2)
+    ends = level(own_e.astype(np.intp), w_e)
+    own_k, lo, hi = _stacked(scan.peaks, 3)
+    own_k = own_k.astype(np.intp)
+    tops = _grid_max(lambda x: level(np.repeat(own_k, x.shape[1]), x.ravel()).reshape(x.shape), lo, hi) \
+        if own_k.size else np.zeros(0)
+
+    crossovers, phase_margins = _per_point(n, own_c, w_c, pm)
     gain = np.full((n, 2), np.nan)
     gain_w = np.full((n, 2), np.nan)
     peak = np.full(n, np.nan)
     has_loop = np.zeros(n, bool)
-    for p, r in enumerate(rows):
-        if r is None:
-            continue
-        k = len(r["crossovers"])
-        crossovers[p, :k], phase_margins[p, :k] = r["crossovers"], r["phase_margins"]
-        gain[p], gain_w[p], peak[p] = r["gain"], r["gain_w"], r["peak"]
+    for p, t0 in scan.t0.items():
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k0 = 1.0 - 1.0 / t0
+        mine = own_p == p
+        gain[p], gain_w[p] = _gain_pair(np.concatenate([[k0], k_p[mine]]), np.concatenate([[0.0], w_p[mine]]),
+                                        max_factor)
+        value = max(float(np.nanmax(ends[own_e == p], initial=0.5)), 0.5, abs(0.5 - t0) if np.isfinite(t0) else 0.5)
+        if (own_k == p).any():
+            value = max(value, float(np.max(tops[own_k == p])))
+        peak[p] = value
         has_loop[p] = np.linalg.norm(b[p][:, j]) * np.linalg.norm(c[p][j]) > 0
     with np.errstate(divide="ignore"):
         alpha = 1.0 / peak
     return assemble(gain, gain_w, crossovers, phase_margins, alpha, stable.copy(), has_loop, np.zeros(n, bool),
                     stable.copy())
+
+
+def _gain_pair(factors: Array, at: Array, max_factor: float) -> tuple[list[float], list[float]]:
+    """The gain margins (the largest factor in [1/max_factor, 1), the smallest in
+    (1, max_factor]; NaN where none) and their frequencies, of one point's phase crossings."""
+    gain, gain_w = [np.nan, np.nan], [np.nan, np.nan]
+    lower = np.isfinite(factors) & (factors >= 1.0 / max_factor) & (factors < 1.0)
+    upper = np.isfinite(factors) & (factors > 1.0) & (factors <= max_factor)
+    if lower.any():
+        q = np.flatnonzero(lower)[np.argmax(factors[lower])]
+        gain[0], gain_w[0] = factors[q], at[q]
+    if upper.any():
+        q = np.flatnonzero(upper)[np.argmin(factors[upper])]
+        gain[1], gain_w[1] = factors[q], at[q]
+    return gain, gain_w
+
+
+def _per_point(n: int, owner: NDArray[np.intp], w: Array, value: Array) -> tuple[Array, Array]:
+    """(n, K) arrays of each point's ``w`` and ``value`` in their order, NaN-padded."""
+    counts = np.bincount(owner, minlength=n)
+    width = int(counts.max(initial=0))
+    out_w, out_v = np.full((n, width), np.nan), np.full((n, width), np.nan)
+    order = np.argsort(owner, kind="stable")
+    column = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts)
+    out_w[owner[order], column] = w[order]
+    out_v[owner[order], column] = value[order]
+    return out_w, out_v
