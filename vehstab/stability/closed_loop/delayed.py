@@ -190,11 +190,11 @@ def newton_roots(s: CArray, a0: Array, delayed: Array, delays: Array, size: floa
     return s, residuals(s, a0, delayed, delays, size)
 
 
-def _refined(a0: Array, delayed: Array, delays: Array, n: int, count: int) -> tuple[CArray, Array]:
-    """The ``count`` rightmost refined roots from the collocation of degree n (NaN where fewer)."""
+def _refined(a0: Array, delayed: Array, delays: Array, n: int, count: int, size: float) -> tuple[CArray, Array]:
+    """The ``count`` rightmost refined roots from the collocation of degree n (NaN where fewer);
+    ``size`` is ``matrix_size(a0, delayed)``."""
     candidates = np.linalg.eigvals(generator_matrix(a0, delayed, delays, n))
     candidates = candidates[np.argsort(-candidates.real, kind="stable")][:2 * count]
-    size = matrix_size(a0, delayed)
     scale = size + 1.0 / float(np.max(delays))
     candidates = candidates[candidates.imag >= -1e-12 * scale]     # a conjugate stands for its pair
     refined, res = newton_roots(candidates, a0, delayed, delays, size)
@@ -224,10 +224,11 @@ def rightmost_roots(a0: Array, delayed: Array, delays: Array, count: int) -> Del
     delays = np.asarray(delays, float)
     if delayed.shape[0] == 0 or not np.all(delays > 0):
         raise ValueError("rightmost_roots needs at least one delay, every one > 0")
-    scale = matrix_size(a0, delayed) + 1.0 / float(np.max(delays))
+    size = matrix_size(a0, delayed)                   # two SVDs of d x d a point: made once
+    scale = size + 1.0 / float(np.max(delays))
     previous = None
     for n in NODES:
-        roots, res = _refined(a0, delayed, delays, n, count)
+        roots, res = _refined(a0, delayed, delays, n, count, size)
         if previous is not None and np.isfinite(roots[0]) and np.isfinite(previous[0]) \
                 and abs(roots[0].real - previous[0].real) <= AGREE_RTOL * scale:
             return DelayRoots(roots, res, True, n, None)
