@@ -93,6 +93,32 @@ def test_scalar_dde_roots_are_lambert_w(a: float, t: float) -> None:
         assert abs(r + a * np.exp(-r * t)) <= 1e-12 * (abs(r) + a)
 
 
+def test_roots_of_many_systems_are_each_systems_alone() -> None:
+    """rightmost_roots_many refines every system's starts together; each system's roots,
+    residuals, degree and verdict are bit for bit those of rightmost_roots on it alone: the
+    autopilot with one and with both loops delayed (one or two delays), and scalar equations
+    (another dimension), one of them unsettled at every degree's tolerance or not."""
+    from vehstab.stability.closed_loop.delayed import rightmost_roots_many
+
+    def equation(motion: str, delays: tuple[float, float]):
+        p, k = PLANTS[motion], law(motion)
+        a0 = p.a - sum(np.outer(p.b[:, j], k[j]) for j, t in enumerate(delays) if t == 0)
+        values = sorted({t for t in delays if t > 0})
+        return a0, np.stack([-sum(np.outer(p.b[:, j], k[j]) for j, t in enumerate(delays) if t == v)
+                             for v in values]), np.array(values)
+
+    systems = [(np.array([[-1.0]]), np.array([[[a]]]), np.array([t])) for a, t in ((-0.5, 1.0), (-2.0, 1.0), (-1.2, 0.4))]
+    systems += [equation("cruise-1.5", (0.05, 0.0)), equation("cruise-1.0", (0.1, 0.03)),
+                equation("cruise-1.5", (0.2, 0.0))]
+    many = rightmost_roots_many(systems, 6)
+    for system, found in zip(systems, many):
+        alone = rightmost_roots(*system, 6)
+        assert np.array_equal(found.roots, alone.roots, equal_nan=True)
+        assert np.array_equal(found.residual, alone.residual, equal_nan=True)
+        assert (found.converged, found.nodes, found.reason) == (alone.converged, alone.nodes, alone.reason)
+    assert {s[1].shape for s in systems} == {(1, 1, 1), (1, 12, 12), (2, 12, 12)}
+
+
 @pytest.mark.parametrize("offset", [-1e-4, 1e-4])
 def test_scalar_dde_is_stable_iff_a_t_below_half_pi(offset: float) -> None:
     t = np.pi / 2 * (1 + offset)

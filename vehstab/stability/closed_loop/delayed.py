@@ -27,7 +27,8 @@ Convergence: the rightmost refined root of N = NODES[0] and of the next N must a
 AGREE_RTOL of the scale); otherwise N doubles, up to NODES[-1].  Where they never agree, or the
 rightmost root does not refine, the result says so and the verdict is inconclusive.
 
-Pure numpy; SI units (1/s); one point at a time (each point has its own delays).
+Pure numpy; SI units (1/s).  Each point has its own delays and degrees; the Newton refinements
+of a batch of points (``rightmost_roots_many``) run together, each point's as if alone.
 """
 
 from __future__ import annotations
@@ -139,11 +140,23 @@ def residuals(s: CArray, a0: Array, delayed: Array, delays: Array, size: float) 
     """sigma_min(Delta(s)) / (|s| + ||A0||_2 + sum ||A_k||_2) at each s (n,): zero at a root;
     ``size`` the sum of norms (``matrix_size``)."""
     s = np.asarray(s, complex)
+    return _residuals(s, *_each(len(s), a0, delayed, delays), np.full(len(s), float(size)))
+
+
+def _each(n: int, a0: Array, delayed: Array, delays: Array) -> tuple[Array, Array, Array]:
+    """One system's matrices as those of each of n starts (views, no copies)."""
+    return (np.broadcast_to(a0, (n,) + a0.shape), np.broadcast_to(delayed, (n,) + delayed.shape),
+            np.broadcast_to(delays, (n,) + delays.shape))
+
+
+def _residuals(s: CArray, a0: Array, delayed: Array, delays: Array, size: Array) -> Array:
+    """``residuals`` with a system per s: ``a0`` (n, d, d), ``delayed`` (n, K, d, d),
+    ``delays`` (n, K), ``size`` (n,)."""
     out = np.full(s.shape, np.nan)
     live = np.isfinite(s)
     if live.any():
-        sigma = np.linalg.svd(characteristic_matrices(s[live], a0, delayed, delays), compute_uv=False)[:, -1]
-        out[live] = sigma / (np.abs(s[live]) + size)
+        sigma = np.linalg.svd(_deltas(s[live], a0[live], delayed[live], delays[live]), compute_uv=False)[:, -1]
+        out[live] = sigma / (np.abs(s[live]) + size[live])
     return out
 
 
@@ -154,8 +167,13 @@ def matrix_size(a0: Array, delayed: Array) -> float:
 
 def characteristic_matrices(s: CArray, a0: Array, delayed: Array, delays: Array) -> CArray:
     """Delta(s) (n, d, d) at each s (n,)."""
-    e = np.exp(-s[:, None] * delays[None, :])
-    return s[:, None, None] * np.eye(a0.shape[0]) - a0 - np.einsum("nk,kij->nij", e, delayed)
+    return _deltas(s, *_each(len(s), a0, delayed, delays))
+
+
+def _deltas(s: CArray, a0: Array, delayed: Array, delays: Array) -> CArray:
+    """Delta(s_i) of system i (``_residuals``' arrays) at each s_i."""
+    e = np.exp(-s[:, None] * delays)
+    return s[:, None, None] * np.eye(a0.shape[-1]) - a0 - np.einsum("nk,nkij->nij", e, delayed)
 
 
 def newton_roots(s: CArray, a0: Array, delayed: Array, delays: Array, size: float) -> tuple[CArray, Array]:
@@ -163,15 +181,22 @@ def newton_roots(s: CArray, a0: Array, delayed: Array, delays: Array, size: floa
     residuals (``residuals``).  A start stops where its step falls to round-off, where
     Delta(s) is singular (s is a root) or where the step is not finite."""
     s = np.array(s, complex)
-    eye = np.eye(a0.shape[0])
+    return _newton(s, *_each(len(s), a0, delayed, delays), np.full(len(s), float(size)))
+
+
+def _newton(s: CArray, a0: Array, delayed: Array, delays: Array, size: Array) -> tuple[CArray, Array]:
+    """``newton_roots`` with a system per start (``_residuals``' arrays): each start's
+    iterates are those of its system alone (every matrix is solved on its own)."""
+    s = np.array(s, complex)
+    eye = np.eye(a0.shape[-1])
     live = np.ones(len(s), bool)
     for _ in range(NEWTON_STEPS):
         idx = np.flatnonzero(live)
         if not idx.size:
             break
-        e = np.exp(-s[idx, None] * delays[None, :])
-        delta = characteristic_matrices(s[idx], a0, delayed, delays)
-        slope = eye + np.einsum("nk,kij->nij", delays[None, :] * e, delayed)
+        e = np.exp(-s[idx, None] * delays[idx])
+        delta = _deltas(s[idx], a0[idx], delayed[idx], delays[idx])
+        slope = eye + np.einsum("nk,nkij->nij", delays[idx] * e, delayed[idx])
         trace = np.full(len(idx), np.nan + 0j)
         try:
             trace[:] = np.trace(np.linalg.solve(delta, slope), axis1=-2, axis2=-1)
@@ -187,17 +212,21 @@ def newton_roots(s: CArray, a0: Array, delayed: Array, delays: Array, size: floa
         live[idx] = moving & (np.abs(step) > 1e-15 * np.maximum(np.abs(s[idx]), 1.0))
     real = np.abs(s.imag) <= 1e-13 * np.maximum(np.abs(s), 1.0)
     s[real] = s[real].real
-    return s, residuals(s, a0, delayed, delays, size)
+    return s, _residuals(s, a0, delayed, delays, size)
 
 
-def _refined(a0: Array, delayed: Array, delays: Array, n: int, count: int, size: float) -> tuple[CArray, Array]:
-    """The ``count`` rightmost refined roots from the collocation of degree n (NaN where fewer);
-    ``size`` is ``matrix_size(a0, delayed)``."""
+def _candidates(a0: Array, delayed: Array, delays: Array, n: int, count: int, scale: float) -> CArray:
+    """The starts of the collocation of degree n: its 2 count rightmost eigenvalues, a
+    conjugate pair by its member of positive imaginary part."""
     candidates = np.linalg.eigvals(generator_matrix(a0, delayed, delays, n))
     candidates = candidates[np.argsort(-candidates.real, kind="stable")][:2 * count]
-    scale = size + 1.0 / float(np.max(delays))
-    candidates = candidates[candidates.imag >= -1e-12 * scale]     # a conjugate stands for its pair
-    refined, res = newton_roots(candidates, a0, delayed, delays, size)
+    return candidates[candidates.imag >= -1e-12 * scale]
+
+
+def _collected(refined: CArray, res: Array, system: tuple[Array, Array, Array], count: int, size: float,
+               scale: float) -> tuple[CArray, Array]:
+    """The ``count`` rightmost of the refined starts that are roots (NaN where fewer), each
+    once, with its conjugate, in canonical order, and their residuals."""
     roots: list[complex] = []
     for r, rr in zip(refined, res):
         if not rr <= ROOT_RTOL or any(abs(r - q) <= DUPLICATE_RTOL * scale for q in roots):
@@ -212,30 +241,73 @@ def _refined(a0: Array, delayed: Array, delays: Array, n: int, count: int, size:
         order = np.argsort(-r.real, kind="stable")[:count]
         out[:len(order)] = r[order]
         out = canonical_order(out)
-        res_out = residuals(out, a0, delayed, delays, size)
+        res_out = residuals(out, *system, size)
     return out, res_out
+
+
+def _refined_many(systems: list[tuple[Array, Array, Array]], n: int, count: int, sizes: list[float],
+                  scales: list[float]) -> list[tuple[CArray, Array]]:
+    """``_collected`` of each system from the collocation of degree n, the Newton refinement
+    of every system's starts in one batch per shape (number of delays, dimension; each start's
+    iterates are its system's alone)."""
+    starts = [_candidates(*system, n, count, scale) for system, scale in zip(systems, scales)]
+    out: list[tuple[CArray, Array]] = [None] * len(systems)          # type: ignore[list-item]
+    for shape in dict.fromkeys(system[1].shape for system in systems):
+        group = [i for i, system in enumerate(systems) if system[1].shape == shape]
+        owner = np.concatenate([np.full(len(starts[i]), j, np.intp) for j, i in enumerate(group)])
+        stacked = [np.stack([systems[i][part] for i in group])[owner] for part in range(3)]
+        size = np.array([sizes[i] for i in group])[owner]
+        refined, res = _newton(np.concatenate([starts[i] for i in group]), *stacked, size)
+        for j, i in enumerate(group):
+            mine = owner == j
+            out[i] = _collected(refined[mine], res[mine], systems[i], count, sizes[i], scales[i])
+    return out
+
+
+def _checked(a0: Array, delayed: Array, delays: Array) -> tuple[Array, Array, Array]:
+    a0, delayed, delays = np.asarray(a0, float), np.asarray(delayed, float), np.asarray(delays, float)
+    if delayed.shape[0] == 0 or not np.all(delays > 0):
+        raise ValueError("rightmost_roots needs at least one delay, every one > 0")
+    return a0, delayed, delays
 
 
 def rightmost_roots(a0: Array, delayed: Array, delays: Array, count: int) -> DelayRoots:
     """The ``count`` rightmost characteristic roots of x_dot = A0 x + sum_k A_k x(t - T_k)
     (module docstring): ``a0`` (d, d), ``delayed`` (K, d, d), ``delays`` (K,) in s, all > 0."""
-    a0 = np.asarray(a0, float)
-    delayed = np.asarray(delayed, float)
-    delays = np.asarray(delays, float)
-    if delayed.shape[0] == 0 or not np.all(delays > 0):
-        raise ValueError("rightmost_roots needs at least one delay, every one > 0")
-    size = matrix_size(a0, delayed)                   # two SVDs of d x d a point: made once
-    scale = size + 1.0 / float(np.max(delays))
-    previous = None
+    return rightmost_roots_many([(a0, delayed, delays)], count)[0]
+
+
+def rightmost_roots_many(systems: list[tuple[Array, Array, Array]], count: int) -> list[DelayRoots]:
+    """``rightmost_roots`` of each (a0, delayed, delays) of ``systems``: each system's
+    degrees and roots are its own, and the Newton refinements of all the
+    systems still unsettled run together at each degree."""
+    systems = [_checked(*system) for system in systems]
+    sizes = [matrix_size(a0, delayed) for a0, delayed, _ in systems]   # two SVDs of d x d a system: once
+    scales = [size + 1.0 / float(np.max(delays)) for size, (_, _, delays) in zip(sizes, systems)]
+    out: list[DelayRoots | None] = [None] * len(systems)
+    previous: list[tuple[CArray, Array] | None] = [None] * len(systems)
+    pending = list(range(len(systems)))
     for n in NODES:
-        roots, res = _refined(a0, delayed, delays, n, count, size)
-        if previous is not None and np.isfinite(roots[0]) and np.isfinite(previous[0]) \
-                and abs(roots[0].real - previous[0].real) <= AGREE_RTOL * scale:
-            return DelayRoots(roots, res, True, n, None)
-        previous = roots
-    if not np.isfinite(previous[0]):
-        reason = f"no candidate of the collocation (N up to {NODES[-1]}) refined to a characteristic root"
-    else:
-        reason = (f"the rightmost characteristic root did not settle between collocations of degree "
-                  f"{', '.join(map(str, NODES))}")
-    return DelayRoots(previous, res, False, NODES[-1], reason)
+        if not pending:
+            break
+        found = _refined_many([systems[i] for i in pending], n, count, [sizes[i] for i in pending],
+                              [scales[i] for i in pending])
+        still = []
+        for i, (roots, res) in zip(pending, found):
+            last = previous[i]
+            if last is not None and np.isfinite(roots[0]) and np.isfinite(last[0][0]) \
+                    and abs(roots[0].real - last[0][0].real) <= AGREE_RTOL * scales[i]:
+                out[i] = DelayRoots(roots, res, True, n, None)
+            else:
+                previous[i] = (roots, res)
+                still.append(i)
+        pending = still
+    for i in pending:
+        roots, res = previous[i]
+        if not np.isfinite(roots[0]):
+            reason = f"no candidate of the collocation (N up to {NODES[-1]}) refined to a characteristic root"
+        else:
+            reason = (f"the rightmost characteristic root did not settle between collocations of degree "
+                      f"{', '.join(map(str, NODES))}")
+        out[i] = DelayRoots(roots, res, False, NODES[-1], reason)
+    return out                                                          # type: ignore[return-value]

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vehstab.stability.closed_loop.delay_margins import delayed_loop_margins
-from vehstab.stability.closed_loop.delayed import rightmost_roots
+from vehstab.stability.closed_loop.delayed import rightmost_roots_many
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
@@ -68,9 +68,8 @@ def delayed_verdicts(loops: DelayedLoops, rows: NDArray[np.intp], count: int, gr
     how = []
     modes = np.full((len(rows), loops.a_open.shape[-1]), np.nan + 0j)
     lefts = modes.copy()
-    for i, p in enumerate(rows):
-        a0, delayed, values = loops.equation(int(p))
-        found = rightmost_roots(a0, delayed, values, count)
+    equations = [loops.equation(int(p)) for p in rows]
+    for i, (found, (a0, delayed, values)) in enumerate(zip(rightmost_roots_many(equations, count), equations)):
         roots[i] = found.roots
         growth[i] = found.roots[0].real
         converged[i] = found.converged
