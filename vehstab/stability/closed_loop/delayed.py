@@ -133,7 +133,7 @@ def generator_matrix(a0: Array, delayed: Array, delays: Array, n: int) -> Array:
 
 def characteristic_matrix(s: complex, a0: Array, delayed: Array, delays: Array) -> CArray:
     """Delta(s) = sI - A0 - sum_k A_k e^{-s T_k}."""
-    return characteristic_matrices(np.array([s], complex), a0, delayed, delays)[0]
+    return _deltas(np.array([s], complex), *_each(1, a0, delayed, delays))[0]
 
 
 def residuals(s: CArray, a0: Array, delayed: Array, delays: Array, size: float) -> Array:
@@ -165,28 +165,18 @@ def matrix_size(a0: Array, delayed: Array) -> float:
     return float(np.linalg.norm(a0, 2) + sum(np.linalg.norm(a, 2) for a in delayed))
 
 
-def characteristic_matrices(s: CArray, a0: Array, delayed: Array, delays: Array) -> CArray:
-    """Delta(s) (n, d, d) at each s (n,)."""
-    return _deltas(s, *_each(len(s), a0, delayed, delays))
-
-
 def _deltas(s: CArray, a0: Array, delayed: Array, delays: Array) -> CArray:
     """Delta(s_i) of system i (``_residuals``' arrays) at each s_i."""
     e = np.exp(-s[:, None] * delays)
     return s[:, None, None] * np.eye(a0.shape[-1]) - a0 - np.einsum("nk,nkij->nij", e, delayed)
 
 
-def newton_roots(s: CArray, a0: Array, delayed: Array, delays: Array, size: float) -> tuple[CArray, Array]:
-    """Newton on det Delta from each start of ``s`` (n,), all at once: the iterates and their
-    residuals (``residuals``).  A start stops where its step falls to round-off, where
-    Delta(s) is singular (s is a root) or where the step is not finite."""
-    s = np.array(s, complex)
-    return _newton(s, *_each(len(s), a0, delayed, delays), np.full(len(s), float(size)))
-
-
 def _newton(s: CArray, a0: Array, delayed: Array, delays: Array, size: Array) -> tuple[CArray, Array]:
-    """``newton_roots`` with a system per start (``_residuals``' arrays): each start's
-    iterates are those of its system alone (every matrix is solved on its own)."""
+    """Newton on det Delta from each start of ``s`` (n,), all at once, with a system per
+    start (``_residuals``' arrays): the iterates and their residuals (``residuals``).  A
+    start stops where its step falls to round-off, where Delta(s) is singular (s is a root)
+    or where the step is not finite; its iterates are those of its system alone (every
+    matrix is solved on its own)."""
     s = np.array(s, complex)
     eye = np.eye(a0.shape[-1])
     live = np.ones(len(s), bool)
