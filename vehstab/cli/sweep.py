@@ -281,8 +281,8 @@ def cap_workers(workers: Optional[int]) -> Optional[int]:
 
 
 def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: SweepFormat, output: Optional[str],
-            gridded: Any, counts: dict[str, dict[str, int]], quiet: bool, work: Any = None,
-            resumable: Any = None, failures: Any = None, requirements: Any = None) -> None:
+            gridded: Any, counts: dict[str, dict[str, int]], quiet: bool, work: Any, resumable: Any,
+            failures: Any, requirements: Any) -> None:
     """Run the chunks, feeding each to the row writer and/or the gridded result as it arrives;
     ``counts`` tallies each layer's verdicts (layer name -> verdict word -> points),
     ``failures`` (a ``sweep.failures.FailureTally``) the failed points and ``requirements``
@@ -296,12 +296,9 @@ def _stream(engine: Any, sweep_grid: Any, tol: Any, chunk_size: int, form: Sweep
     from vehstab.output.rows import ROW_WRITERS, RowSchema
     from vehstab.stability.layers import present_layers
     from vehstab.sweep.engine import chunk_bounds
-    from vehstab.sweep.failures import FailureTally, RequirementTally
 
     layers = present_layers(sweep_grid.vehicle)
     schema = RowSchema.of(layers, sweep_grid.vehicle)
-    failures = FailureTally(layers) if failures is None else failures
-    requirements = RequirementTally() if requirements is None else requirements
     first = resumable.done if resumable is not None else 0
     progress = points_progress("sweep", quiet)
     task = progress.add_task("sweep", total=sweep_grid.size, completed=first) if progress else None
