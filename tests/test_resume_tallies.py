@@ -181,50 +181,57 @@ FIELD_EDITS = {                          # edit -> what the refusal says is wron
 }
 
 
-@pytest.mark.parametrize("edit", list(FIELD_EDITS))
-def test_a_damaged_tally_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, edit: str) -> None:
-    """The new fields are checked as the counts are: one line, exit 2, nothing touched."""
-    out = tmp_path / "rows.csv"
+def refused_resume(out: Path, monkeypatch: pytest.MonkeyPatch, edit) -> tuple[Path, list[str]]:
+    """Interrupt the input-failure sweep after its first chunk, ``edit`` its state (a JSON
+    document, in place), resume: refused with exit 2 and nothing touched.  The state's path
+    and the stderr lines."""
     interrupted(out, monkeypatch, 1, *INPUTS)
     partial, state = side_files(out)
     document = json.loads(state.read_text())
-    assert document["points"] == 2 and document["failures"]["kinds"][0]["label"] == INPUT_LABEL
-    changes, expected = FIELD_EDITS[edit]
-    for key, value in changes.items():
-        if value is None:
-            del document[key]
-        else:
-            document[key] = value
+    edit(document)
     state.write_text(json.dumps(document))
     rows, saved = partial.read_bytes(), state.read_text()
     res = sweep(out, *INPUTS, "--resume")
     assert res.exit_code == 2, res.output
-    assert res.stderr.splitlines() == [
+    assert partial.read_bytes() == rows and state.read_text() == saved and not out.exists()
+    return state, res.stderr.splitlines()
+
+
+@pytest.mark.parametrize("edit", list(FIELD_EDITS))
+def test_a_damaged_tally_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, edit: str) -> None:
+    """The new fields are checked as the counts are: one line, exit 2, nothing touched."""
+    changes, expected = FIELD_EDITS[edit]
+
+    def edit_state(document: dict) -> None:
+        assert document["points"] == 2 and document["failures"]["kinds"][0]["label"] == INPUT_LABEL
+        for key, value in changes.items():
+            if value is None:
+                del document[key]
+            else:
+                document[key] = value
+
+    out = tmp_path / "rows.csv"
+    state, stderr = refused_resume(out, monkeypatch, edit_state)
+    assert stderr == [
         f"vehstab: error: {DAMAGED.format(state=str(state))}{expected}, so the run cannot be continued; expected "
         "the state vehstab wrote, or run without --resume to start over"]
-    assert partial.read_bytes() == rows and state.read_text() == saved and not out.exists()
 
 
 def test_a_state_of_an_older_vehstab_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A version-3 state (vehstab before the tallies were kept) cannot say which points
     failed, so it is refused (exit 2, nothing touched; old code resumed it and forgot the
     two failed points); a run without --resume starts over and clears it."""
+    def older(document: dict) -> None:
+        for key in ("failures", "requirements_failed"):
+            document.pop(key, None)
+        document["state_version"] = 3
+
     out = tmp_path / "rows.csv"
-    interrupted(out, monkeypatch, 1, *INPUTS)
-    partial, state = side_files(out)
-    document = json.loads(state.read_text())
-    for key in ("failures", "requirements_failed"):
-        document.pop(key, None)
-    document["state_version"] = 3
-    state.write_text(json.dumps(document))
-    rows, saved = partial.read_bytes(), state.read_text()
-    res = sweep(out, *INPUTS, "--resume")
-    assert res.exit_code == 2, res.output
-    assert res.stderr.splitlines() == [
+    state, stderr = refused_resume(out, monkeypatch, older)
+    assert stderr == [
         f"vehstab: error: --resume: {str(state)!r} is the state of a run by an older vehstab (state version 3, "
         "which does not keep the failed points; this vehstab reads version 4), so the run cannot be continued; "
         "run without --resume to start over"]
-    assert partial.read_bytes() == rows and state.read_text() == saved and not out.exists()
     res = sweep(out, *INPUTS)
     assert res.exit_code == 0 and "2 of 4 points failed" in res.stderr, res.output
     assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]
