@@ -5,7 +5,8 @@ decomposition does not depend on the batch it is in, and the failures it must is
 import numpy as np
 
 from vehstab.stability.closed_loop.margins import loop_margins
-from vehstab.stability.eigensystem import eigensystem, same_rows
+from vehstab.stability import eigensystem as eigensystem_module
+from vehstab.stability.eigensystem import distinct_rows, eigensystem, same_rows
 
 
 def _batch(rng, n=40, m=7):
@@ -124,3 +125,65 @@ def test_same_rows_groups_as_unique_does():
         expected = sorted(np.flatnonzero(inverse.reshape(-1) == g).tolist() for g in range(len(distinct)))
         assert sorted(g.tolist() for g in groups) == expected
         assert all(np.all(np.diff(g) > 0) for g in groups)
+
+
+def test_distinct_rows_groups_rows_by_their_bits():
+    """first holds the lowest index of each distinct row, x[first][inverse] is x for every
+    array given, and a row repeats only where all its arrays repeat; -0.0 is not 0.0 (a
+    repeat decomposed twice costs time, never a wrong row), NaN rows repeat by their bits;
+    None where nothing repeats."""
+    rng = np.random.default_rng(9)
+    base = rng.standard_normal((6, 4))
+    pick = rng.integers(0, 6, 200)
+    x = base[pick]
+    z = (base[:, :2] + 1j * base[:, 2:])[pick]
+    first, inverse = distinct_rows(x, z)
+    assert np.array_equal(x[first][inverse], x) and np.array_equal(z[first][inverse], z)
+    assert len(first) == len(np.unique(pick))
+    assert all(first[g] == np.flatnonzero(inverse == g)[0] for g in range(len(first)))
+    other = z.copy()
+    other[7] += 1.0                                   # row 7 differs in its second array only
+    first2, inverse2 = distinct_rows(x, other)
+    assert len(first2) == len(first) + (np.sum(pick == pick[7]) > 1)
+    assert np.array_equal(other[first2][inverse2], other)
+    assert distinct_rows(base) is None and distinct_rows(base[:1]) is None
+    signed = np.array([[0.0, 1.0], [-0.0, 1.0], [np.nan, 2.0], [np.nan, 2.0]])
+    first, inverse = distinct_rows(signed)
+    assert sorted(first.tolist()) == [0, 1, 2] and len(set(inverse[:3].tolist())) == 3 and inverse[3] == inverse[2]
+
+
+def test_a_hash_collision_shares_nothing(monkeypatch):
+    """Every row hashed alike (all multipliers 0): the exact comparison refuses the groups."""
+    monkeypatch.setattr(eigensystem_module, "_HASH", np.zeros_like(eigensystem_module._HASH))
+    x = np.array([[1.0, 2.0], [1.0, 2.0], [3.0, 4.0]])
+    assert distinct_rows(x) is None
+    monkeypatch.undo()
+    assert distinct_rows(x)[1].tolist() == [0, 0, 1]
+
+
+def test_repeated_matrices_are_decomposed_once_and_as_alone(monkeypatch):
+    """A batch in which matrices repeat (a schedule's depth plane at every heading gain):
+    LAPACK sees each distinct one once, and every point's values, vectors, inverse and
+    margins are bit for bit those of its matrix alone."""
+    rng = np.random.default_rng(10)
+    a = _batch(rng, n=5, m=6)[rng.integers(0, 5, 60)]
+    b, c = rng.standard_normal((5, 6))[rng.integers(0, 5, 60)], rng.standard_normal((5, 6))[rng.integers(0, 5, 60)]
+    seen = []
+    eig = np.linalg.eig
+
+    def counted(m):
+        seen.append(len(m))
+        return eig(m)
+
+    monkeypatch.setattr(np.linalg, "eig", counted)
+    whole = eigensystem(a)
+    assert seen == [len(np.unique(a.reshape(60, -1), axis=0))]
+    monkeypatch.undo()
+    shared = loop_margins(a, b, c, eig=whole)
+    for i in range(0, 60, 7):
+        alone = eigensystem(a[i:i + 1])
+        for field in ("values", "right", "left"):
+            assert np.array_equal(getattr(whole, field)[i], getattr(alone, field)[0])
+        own = loop_margins(a[i:i + 1], b[i:i + 1], c[i:i + 1])
+        for field in ("phase_margin", "gain_lower", "gain_upper", "disk_alpha", "delay_margin"):
+            assert np.array_equal(getattr(shared, field)[i:i + 1], getattr(own, field), equal_nan=True), (i, field)

@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 from vehstab.stability.closed_loop.margins_direct import direct_margins, polish_crossings
 from vehstab.stability.closed_loop.margins_modal import modal_margins
 from vehstab.stability.closed_loop.margins_roots import EPS, Array, CArray, mv, vm
-from vehstab.stability.eigensystem import Eigensystem, eigensystem, same_rows
+from vehstab.stability.eigensystem import Eigensystem, distinct_rows, eigensystem, same_rows
 
 # A_cl counts as unstable where its largest real part is >= -STABLE_RTOL ||A_cl||_F.
 STABLE_RTOL = 1e-10
@@ -158,7 +158,7 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
         for k in np.unique(count[use_modal]):
             sel = use_modal & (count == k)
             qm, tm = _seen_modes(q[sel], t[sel], seen[sel])
-            result = modal_margins(qm, tm)
+            result = _modal_once(qm, tm)
             rough = estimate[sel] > REFINE_EST
             if rough.any():
                 pts = idx[sel][rough]
@@ -177,6 +177,18 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
             results.append((sel, direct_margins(a[sel], b[sel], c[sel], q[~use_modal])))
         modal[idx[use_modal]] = True
     return _assemble(n, results, max_factor, stable, has_loop, modal)
+
+
+def _modal_once(q: CArray, t: CArray) -> tuple[Array, ...]:
+    """``modal_margins`` once for each distinct (q, t): a loop's margins are a function of
+    its poles and residues alone, and in a gain schedule most repeat (a heading gain leaves
+    the depth loop as it was; ``distinct_rows``).  Each point is on its own in
+    ``modal_margins``, so the rows are the same bit for bit."""
+    repeated = distinct_rows(q, t)
+    if repeated is None:
+        return modal_margins(q, t)
+    first, inverse = repeated
+    return tuple(x[inverse] for x in modal_margins(q[first], t[first]))
 
 
 def _coupled_states(a: Array, b: Array, c: Array) -> list[tuple[NDArray[np.intp], NDArray[np.intp]]]:
