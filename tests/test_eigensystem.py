@@ -5,8 +5,9 @@ decomposition does not depend on the batch it is in, and the failures it must is
 import numpy as np
 
 from vehstab.stability.closed_loop.margins import loop_margins
-from vehstab.stability import eigensystem as eigensystem_module
-from vehstab.stability.eigensystem import distinct_rows, eigensystem, same_rows
+from vehstab import repeats
+from vehstab.repeats import distinct_rows, same_rows
+from vehstab.stability.eigensystem import eigensystem
 
 
 def _batch(rng, n=40, m=7):
@@ -154,7 +155,7 @@ def test_distinct_rows_groups_rows_by_their_bits():
 
 def test_a_hash_collision_shares_nothing(monkeypatch):
     """Every row hashed alike (all multipliers 0): the exact comparison refuses the groups."""
-    monkeypatch.setattr(eigensystem_module, "_HASH", np.zeros_like(eigensystem_module._HASH))
+    monkeypatch.setattr(repeats, "_HASH", np.zeros_like(repeats._HASH))
     x = np.array([[1.0, 2.0], [1.0, 2.0], [3.0, 4.0]])
     assert distinct_rows(x) is None
     monkeypatch.undo()

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from vehstab.physics.added_mass import added_mass, displaced_mass
 from vehstab.physics.forces import SNAME_TO_BODY
 from vehstab.physics.vehicle import Vehicle
+from vehstab.repeats import distinct_rows
 
 Array = NDArray[np.float64]
 
@@ -307,16 +308,13 @@ def _distinct(vehicle: Vehicle, n: int) -> tuple[Vehicle, NDArray[np.intp]] | No
             np.zeros(n, np.intp)
     columns = [np.broadcast_to(v, (n,) + v.shape[v.ndim - trailing.get(name, 0):]).reshape(n, -1)
                for name, v in varying.items()]
-    rows = np.ascontiguousarray(np.concatenate(columns, axis=1)).view(np.int64)
-    if rows.shape[1] == 1:
-        keys, first, inverse = np.unique(rows[:, 0], return_index=True, return_inverse=True)
-    else:
-        keys, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
-    if 2 * first.size > n:
+    found = distinct_rows(*columns)
+    if found is None or 2 * len(found[0]) > n:
         return None
+    first, inverse = found
     fields = {name: np.broadcast_to(v, (n,) + v.shape[v.ndim - trailing.get(name, 0):])[first]
               for name, v in varying.items()}
-    return replace(vehicle, hydrodynamics=None, control=None, **fields), inverse.reshape(-1)
+    return replace(vehicle, hydrodynamics=None, control=None, **fields), inverse
 
 
 def _mass_properties(vehicle: Vehicle) -> MassProperties:

@@ -16,6 +16,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.repeats import distinct_rows, same_rows
+
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
 
@@ -103,57 +105,6 @@ def _put(out: CArray, rows: NDArray[np.intp], down: NDArray[np.intp], across: ND
         view[:, flat] = block.reshape(len(rows), -1)
     else:
         view[rows[:, None], flat[None, :]] = block.reshape(len(rows), -1)
-
-
-def same_rows(keys: NDArray[np.generic]) -> list[NDArray[np.intp]]:
-    """The rows of ``keys`` (N, k) grouped by value: one ascending index array per distinct
-    row.  A sweep's points mostly share one pattern, which is checked first; otherwise one
-    lexicographic sort (``np.unique(axis=0)`` sorted the rows as structured records, about
-    10 ms a 4,096-point block)."""
-    if not len(keys):
-        return []
-    if (keys == keys[0]).all():
-        return [np.arange(len(keys))]
-    order = np.lexsort(keys.T[::-1])
-    ordered = keys[order]
-    starts = np.flatnonzero(np.any(ordered[1:] != ordered[:-1], axis=1)) + 1
-    return [np.sort(part) for part in np.split(order, starts)]
-
-
-# Odd 64-bit multipliers of the row hash of ``distinct_rows`` (fixed: the same on every run).
-_HASH = np.random.default_rng(20261225).integers(1, 2 ** 63, size=4096, dtype=np.uint64) * np.uint64(2) + np.uint64(1)
-
-
-def distinct_rows(*arrays: NDArray[np.generic]) -> tuple[NDArray[np.intp], NDArray[np.intp]] | None:
-    """The points whose inputs are the same bit for bit, so that a batched computation in
-    which each point is on its own (LAPACK's stacked calls, elementwise arithmetic) is done
-    once for each: ``(first, inverse)`` with ``x[first][inverse]`` equal to every ``x`` of
-    ``arrays`` (each (N, ...) of 8-byte items, float64 or complex128), bit for bit; None where
-    every point is distinct.  A speed x heading-gain schedule is the case: the heading gain
-    does not enter the vertical plane, so the depth loop's problems repeat at every gain.
-
-    Rows are compared by their bytes (-0.0 and 0.0 count as distinct, which only costs a
-    repeat); a hash groups them and an exact comparison confirms every group."""
-    n = len(arrays[0])
-    if n < 2:
-        return None
-    words = np.concatenate([np.ascontiguousarray(x).reshape(n, -1).view(np.uint64) for x in arrays], axis=1)
-    if words.shape[1] > len(_HASH):
-        return None
-    key = words @ _HASH[:words.shape[1]]                  # wraps modulo 2^64
-    order = np.argsort(key, kind="stable")
-    ordered = key[order]
-    new = np.ones(n, bool)
-    new[1:] = ordered[1:] != ordered[:-1]
-    if new.all():
-        return None
-    group = np.cumsum(new) - 1
-    first = order[new]                                    # the lowest index of each group
-    inverse = np.empty(n, np.intp)
-    inverse[order] = group
-    if not np.array_equal(words[first][inverse], words):  # a hash collision: no sharing
-        return None
-    return first, inverse
 
 
 def _decoupled(pattern: NDArray[np.bool_]) -> list[NDArray[np.intp]]:

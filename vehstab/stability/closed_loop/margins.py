@@ -48,7 +48,8 @@ from numpy.typing import NDArray
 from vehstab.stability.closed_loop.margins_direct import direct_margins, polish_crossings
 from vehstab.stability.closed_loop.margins_modal import modal_margins
 from vehstab.stability.closed_loop.margins_roots import EPS, Array, CArray, mv, vm
-from vehstab.stability.eigensystem import Eigensystem, distinct_rows, eigensystem, same_rows
+from vehstab.repeats import distinct_rows, same_rows
+from vehstab.stability.eigensystem import Eigensystem, eigensystem
 
 # A_cl counts as unstable where its largest real part is >= -STABLE_RTOL ||A_cl||_F.
 STABLE_RTOL = 1e-10

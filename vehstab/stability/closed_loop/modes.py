@@ -50,7 +50,8 @@ from vehstab.physics import dynamics
 from vehstab.physics.control import INTEGRAL_PREFIX, SERVO_PREFIX, SERVO_RATE_SUFFIX
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.stability.closed_loop.model import LinearModel
-from vehstab.stability.eigensystem import Eigensystem, eigensystem, same_rows
+from vehstab.repeats import same_rows
+from vehstab.stability.eigensystem import Eigensystem, eigensystem
 from vehstab.stability.modes.modes import CLUSTER_RTOL, DOF_NAMES, LABEL_SHARE, LEAD_RTOL
 from vehstab.stability.spectrum import ORDER_RTOL, canonical_indices
 

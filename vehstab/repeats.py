@@ -1,0 +1,68 @@
+"""Points of a batch that repeat one another, found once so that they are computed once.
+
+* ``same_rows``: rows of small keys (a pattern of zeros, a choice of modes) grouped by
+  value, for the computations that go group by group (``eigensystem``'s block patterns);
+* ``distinct_rows``: the points whose inputs are the same bit for bit.  A batched
+  computation in which each point is on its own (LAPACK's stacked calls, elementwise
+  arithmetic) then runs once per distinct point and is gathered, with the same bits.  A
+  gain schedule is the case: the heading gain enters neither the bare vehicle (the
+  open-loop layers, ``pipeline.analysis``; its mass properties, ``mass_properties``) nor
+  the vertical plane of the closed loop (its blocks, ``eigensystem``, and its depth loop's
+  margins, ``closed_loop.margins``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def same_rows(keys: NDArray[np.generic]) -> list[NDArray[np.intp]]:
+    """The rows of ``keys`` (N, k) grouped by value: one ascending index array per distinct
+    row.  A sweep's points mostly share one pattern, which is checked first; otherwise one
+    lexicographic sort (``np.unique(axis=0)`` sorted the rows as structured records, about
+    10 ms a 4,096-point block)."""
+    if not len(keys):
+        return []
+    if (keys == keys[0]).all():
+        return [np.arange(len(keys))]
+    order = np.lexsort(keys.T[::-1])
+    ordered = keys[order]
+    starts = np.flatnonzero(np.any(ordered[1:] != ordered[:-1], axis=1)) + 1
+    return [np.sort(part) for part in np.split(order, starts)]
+
+
+# Odd 64-bit multipliers of the row hash of ``distinct_rows``, fixed (the same on every run),
+# repeated over a row longer than this.
+_HASH = np.random.default_rng(20261225).integers(1, 2 ** 63, size=1024, dtype=np.uint64) * np.uint64(2) + np.uint64(1)
+
+
+def distinct_rows(*arrays: NDArray[np.generic]) -> tuple[NDArray[np.intp], NDArray[np.intp]] | None:
+    """The points whose inputs are the same bit for bit: ``(first, inverse)``, ``first`` the
+    lowest index of each distinct point, with ``x[first][inverse]`` equal to every ``x`` of
+    ``arrays`` (each (N, ...)); None where every point is distinct.
+
+    float64, complex128 and int64 are compared by their bytes, smaller items (bool, int32)
+    as float64, which holds them exactly; -0.0 and 0.0 count as distinct, which only costs a
+    repeat.  A linear hash of each row's 64-bit words modulo 2^64 groups them (two rows that
+    differ in one word always hash apart, the multipliers being odd), and an exact
+    comparison confirms every group: a collision shares nothing."""
+    n = len(arrays[0])
+    if n < 2:
+        return None
+    words = np.concatenate([np.ascontiguousarray(x if x.dtype.itemsize % 8 == 0 else x.astype(float))
+                            .reshape(n, -1).view(np.uint64) for x in map(np.asarray, arrays)], axis=1)
+    key = words @ np.resize(_HASH, words.shape[1])        # wraps modulo 2^64
+    order = np.argsort(key, kind="stable")
+    ordered = key[order]
+    new = np.ones(n, bool)
+    new[1:] = ordered[1:] != ordered[:-1]
+    if new.all():
+        return None
+    group = np.cumsum(new) - 1
+    first = order[new]                                    # the lowest index of each group
+    inverse = np.empty(n, np.intp)
+    inverse[order] = group
+    if not np.array_equal(words[first][inverse], words):  # a hash collision: no sharing
+        return None
+    return first, inverse
