@@ -26,6 +26,7 @@ from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline import arguments
 from vehstab.pipeline.scheduling import at_motion
 from vehstab.pipeline.blocks import CLASSIFY_BLOCK, VECTOR_FAMILIES, Blocks, FlatBatch, motion_shape
+from vehstab.repeats import distinct_rows
 from vehstab.report.result import StabilityResult
 from vehstab.stability.closed_form import ClosedFormResult, Condition
 from vehstab.stability.dissipative.layer import DissipativeTolerances
@@ -36,7 +37,7 @@ from vehstab.stability.results import (INFEASIBLE_ERROR, NONFINITE_INPUT_ERROR, 
                                        NONPHYSICAL_ADDED_MASS_ERROR, NONPHYSICAL_ERROR, RESIDUAL_ERROR, BatchAnalysis,
                                        Points)
 from vehstab.stability.spectrum import orbit_dimension
-from vehstab.stability.stacking import stack_batches
+from vehstab.stability.stacking import spread, stack_batches
 
 
 def _broadcast_flat(mp: MassProperties, shape: tuple[int, ...]) -> MassProperties:
@@ -213,10 +214,14 @@ def _classify_block(vehicle: Vehicle, motion: object, tolerances: Tolerances | N
         try:
             points = build_points(vehicle, motion, tol)
             batch = BatchAnalysis(points)
+            repeats = _open_loop_repeats(vehicle, motion, points)
             for layer in LAYERS.values():
                 if layer.present(vehicle):
                     chosen = given.get(layer.name) or layer.default_tolerances()
-                    batch.layers[layer.name] = analyse_isolated(layer, vehicle, points, chosen, fast, margins)
+                    if repeats is None or layer.reads_control:
+                        batch.layers[layer.name] = analyse_isolated(layer, vehicle, points, chosen, fast, margins)
+                    else:
+                        batch.layers[layer.name] = _analyse_once(layer, repeats, points, chosen, fast, margins)
         except np.linalg.LinAlgError as exc:
             raise NumericalError(f"the linear algebra failed ({exc}); the inputs are likely at the edge of what "
                                  "floating-point arithmetic resolves") from exc
@@ -224,6 +229,63 @@ def _classify_block(vehicle: Vehicle, motion: object, tolerances: Tolerances | N
         batch.columns = {layer.name: layer.columns(vehicle, margins) for layer in LAYERS.values()
                          if layer.name in batch.layers}
         return batch
+
+
+# Points of a block from which the open-loop layers look for repeated points (below it the
+# search would cost about what it saves).
+REPEATS_MIN = 64
+
+
+def _open_loop_repeats(vehicle: Vehicle, motion: object, points: Points) -> tuple[Vehicle, Any] | None:
+    """The points of a block that repeat one another for the layers that do not read the
+    controller (``Layer.reads_control`` False: the ideal fluid's and the forced system's
+    verdicts are the bare vehicle's): the same bits in every per-point input those layers
+    read, the points (state, velocities, mass properties, residual, orbit, errors so far)
+    and the vehicle without its controller (density, hydrodynamics).  In a gain schedule
+    (speed x heading gain) each speed's bare vehicle repeats at every gain.  Returns the
+    vehicle of the distinct points and ``distinct_rows``' (first, inverse), or None."""
+    n = len(points)
+    if n < REPEATS_MIN or vehicle.control is None:
+        return None
+    flat = FlatBatch.of(vehicle, motion)
+    if flat.size != n:
+        return None
+    bare = FlatBatch(flat.shape, dataclasses.replace(flat.vehicle, control=None), flat.motion)
+    keys = [points.state, points.model_dim, points.residual, points.orbit_dim, points.error_code,
+            *(x for x in (points.velocities, points.exact_velocities) if x is not None),
+            *(value for value in vars(points.mp).values()), *_per_point(bare.vehicle, n)]
+    found = distinct_rows(*keys)
+    if found is None:
+        return None
+    first, inverse = found
+    return bare.vehicle_at(first), (first, inverse)
+
+
+def _per_point(value: Any, n: int) -> list[np.ndarray]:
+    """Every array of ``value`` (a dataclass, or tuples, lists and dicts of them) that has a
+    leading axis of n (and any array that only looks so: a repeat missed, never a false one)."""
+    if isinstance(value, np.ndarray):
+        return [value] if value.ndim and value.shape[0] == n and value.dtype.kind in "biuf" else []
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return [x for f in dataclasses.fields(value) for x in _per_point(getattr(value, f.name), n)]
+    if isinstance(value, (tuple, list)):
+        return [x for item in value for x in _per_point(item, n)]
+    if isinstance(value, dict):
+        return [x for item in value.values() for x in _per_point(item, n)]
+    return []
+
+
+def _analyse_once(layer: Any, repeats: tuple[Vehicle, Any], points: Points, tol: Any, fast: bool,
+                  margins: bool) -> Any:
+    """``analyse_isolated`` of an open-loop layer at the distinct points only, spread to
+    every point (``stacking.spread``), with the failures it marks at the distinct points
+    marked at their repeats: each point is on its own in a layer, so every result is the
+    same bit for bit."""
+    vehicle, (first, inverse) = repeats
+    sub = points.take(first)
+    result = analyse_isolated(layer, vehicle, sub, tol, fast, margins)
+    points.error_code[:] = sub.error_code[inverse]
+    return spread(result, inverse)
 
 
 def analyse_isolated(layer: Any, vehicle: Vehicle, points: Points, tol: Any, fast: bool,

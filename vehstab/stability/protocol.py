@@ -94,6 +94,8 @@ class Layer:
                                      # spectrum's sqrt); 0: estimated at each threshold
     hamiltonian: bool                # a Hamiltonian spectrum: boundary reports how it loses stability, maps
                                      # draw Leonard's theorems and the mechanisms
+    reads_control: bool = False      # its analysis reads the vehicle's controller; the others see the bare
+                                     # vehicle, and repeated points are analysed once (``pipeline.analysis``)
 
     def present(self, vehicle: Any) -> bool:
         raise NotImplementedError

@@ -107,6 +107,13 @@ class Points:
     def __len__(self) -> int:
         return self.state.shape[0]
 
+    def take(self, index: NDArray[np.intp]) -> "Points":
+        """The points ``index`` (integer indices) as a flat batch of their own (copies)."""
+        return Points(self.mp.take(index), self.state[index], self.model_dim[index], self.residual[index],
+                      self.orbit_dim[index], self.error_code[index], self.infeasible, self.residual_rtol,
+                      (len(index),), None if self.velocities is None else self.velocities[index],
+                      None if self.exact_velocities is None else self.exact_velocities[index])
+
     @property
     def ok(self) -> NDArray[np.bool_]:
         """The points that have no error (so far)."""

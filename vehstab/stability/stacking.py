@@ -1,9 +1,11 @@
-"""One ``BatchAnalysis`` from the analyses of consecutive blocks of a batch.
+"""One ``BatchAnalysis`` from the analyses of consecutive blocks of a batch, and a layer's
+result at the distinct points of a batch spread to all of them.
 
 ``pipeline.analysis.classify`` runs a large batch in blocks (``pipeline.blocks``) so that
-its temporaries stay small; this joins the blocks' results into the one result the whole
-batch would have had.  The rule is generic over the result dataclasses, so a layer's new
-field needs no code here:
+its temporaries stay small; ``join`` joins the blocks' results into the one result the
+whole batch would have had.  ``spread`` gives every point of a batch the result of the
+point it repeats (``pipeline.analysis``: the open-loop layers of a gain schedule).  The
+rules are generic over the result dataclasses, so a layer's new field needs no code here:
 
 * every numpy array is per point (its first axis): concatenated, trailing axes NaN-padded
   where blocks differ (the margins' crossovers: as many columns as the block needed);
@@ -17,6 +19,9 @@ field needs no code here:
 * anything else is a setting of the whole batch (tables, tolerances, forms, messages),
   the same in every block: the first block's is kept.  Any other list is refused, so that
   nothing per point is dropped silently.
+
+``spread`` follows the same rules: an array is indexed by point, an index table is kept
+with its list, and a point-index list names every point that repeats one it named.
 """
 
 from __future__ import annotations
@@ -131,3 +136,31 @@ def stack_batches(parts: Sequence[BatchAnalysis], shape: tuple[int, ...]) -> Bat
     points = dataclasses.replace(join([p.points for p in parts], sizes, starts), batch_shape=tuple(shape))
     layers = {name: join([p.layers[name] for p in parts], sizes, starts) for name in parts[0].layers}
     return BatchAnalysis(points, layers, dict(parts[0].inputs), dict(parts[0].columns))
+
+
+def spread(value: Any, inverse: np.ndarray) -> Any:
+    """``value``, a result at K distinct points, at the N points of a batch, point i being
+    distinct point ``inverse[i]`` (by the rules of the module docstring)."""
+    if value is None:
+        return None
+    if isinstance(value, np.ndarray):
+        return value[inverse]
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        values: dict[str, Any] = {}
+        for f in dataclasses.fields(value):
+            if not f.init or f.name in INDEX_TABLES.values():
+                continue
+            item = getattr(value, f.name)
+            if f.name in POINT_INDEX_LISTS:
+                at = POINT_INDEX_LISTS[f.name]
+                values[f.name] = [tuple(np.flatnonzero(np.isin(inverse, v)) if k == at else v
+                                        for k, v in enumerate(term)) for term in item]
+            else:
+                values[f.name] = spread(item, inverse)
+        return dataclasses.replace(value, **values)
+    if isinstance(value, dict):
+        return {key: spread(item, inverse) for key, item in value.items()}
+    if isinstance(value, list):
+        raise TypeError("stacking: a list of unknown meaning in a layer's result; add it to INDEX_TABLES or "
+                        "POINT_INDEX_LISTS")
+    return value

@@ -409,6 +409,7 @@ class ClosedLoopLayer(Layer):
     vehicle with a ``control`` key."""
 
     name = "closed_loop"
+    reads_control = True
     table = TABLE
     title = "closed-loop verdict (the vehicle with its controller)"
     needs = "control"
