@@ -30,7 +30,7 @@ FORBIDDEN = ("typer", "rich", "yaml", "pydantic", "click", "vehstab.cli", "vehst
 CORE = ("vehstab.physics", "vehstab.stability", "vehstab.report", "vehstab.pipeline", "vehstab.simulation")
 # Lowest first.  config sits at the side of the pipeline: it turns YAML into the core's
 # objects and needs nothing above the physics.
-RANKS = {"vehstab.errors": 0, "vehstab.version": 0, "vehstab.physics": 1, "vehstab.stability": 2, "vehstab.config": 3,
+RANKS = {"vehstab.errors": 0, "vehstab.version": 0, "vehstab.repeats": 0, "vehstab.physics": 1, "vehstab.stability": 2, "vehstab.config": 3,
          "vehstab.report": 3, "vehstab.pipeline": 4, "vehstab.analysis": 4, "vehstab.simulation": 5,
          "vehstab.sweep": 6, "vehstab.robust": 6, "vehstab.output": 7, "vehstab.api": 8, "vehstab.cli": 9, "vehstab.__main__": 10,
          "vehstab": 10}
