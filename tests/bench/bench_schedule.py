@@ -10,7 +10,8 @@ interpreter, which must see vehstab and this directory only through PYTHONPATH):
 For each variant of ``configs/remus100_autopilot.yaml`` (the ideal fins, and a first-order
 10 rad/s servo on both fins: every loop one state larger per actuator), on the grid speed
 0.5..1.5 m/s x rudder heading gain 0.2..2 (``--speeds`` x ``--gains`` points, 10^4 by default)
-of cruise-1.0:
+of cruise-1.0 (``--axis`` replaces the heading gain: with ``--axis cg_offset=0.005:0.03`` no point
+repeats another's bare vehicle or either loop, which the schedule's points do; ``vehstab.repeats``):
 
 (a) T_proc: the whole ``vehstab sweep`` process, CSV to a file (median of ``--repeat``);
 (b) T_sweep, T_kernel: the same sweep in this process, and the time spent inside
@@ -73,9 +74,9 @@ def variant(tmp: Path, servo: bool) -> Path:
     return path
 
 
-def sweep_args(config: Path, out: Path, speeds: int, gains: int) -> list[str]:
+def sweep_args(config: Path, out: Path, speeds: int, gains: int, axis: str = "control.gains.rudder.psi=0.2:2") -> list[str]:
     return ["sweep", str(config), "-e", "cruise-1.0", "--grid", f"speed=0.5:1.5:{speeds}",
-            "--grid", f"control.gains.rudder.psi=0.2:2:{gains}", "-f", "csv", "-o", str(out), "--quiet"]
+            "--grid", f"{axis}:{gains}", "-f", "csv", "-o", str(out), "--quiet"]
 
 
 class Recorder:
@@ -155,7 +156,7 @@ def bench(config: Path, args: argparse.Namespace, rng: np.random.Generator, labe
     rounds = []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "rows.csv"
-        argv = sweep_args(config, out, args.speeds, args.gains)
+        argv = sweep_args(config, out, args.speeds, args.gains, args.axis)
         for k in range(args.repeat):
             proc, proc_cpu = whole_process(argv)
             sweep, recorder = in_process(argv)
@@ -215,6 +216,10 @@ def main() -> None:
     parser.add_argument("--save-loops", default=None, metavar="PREFIX",
                         help="save the recorded loops to PREFIX-ideal.npz / PREFIX-servo.npz (for profiling)")
     parser.add_argument("--variant", choices=("both", "ideal", "servo"), default="both")
+    parser.add_argument("--axis", default="control.gains.rudder.psi=0.2:2", metavar="PARAM=LO:HI",
+                        help="the second axis (--gains values). The default schedule repeats each speed's bare "
+                             "vehicle and depth loop at every heading gain, which vehstab computes once "
+                             "(vehstab.repeats); cg_offset=0.005:0.03 changes both planes at every point")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
