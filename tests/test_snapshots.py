@@ -11,6 +11,7 @@ machine that wrote the snapshots the outputs are byte-identical, which
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 from pathlib import Path
@@ -38,12 +39,62 @@ def assert_same_output(actual: str, expected: str, name: str, exact: bool = Fals
         assert_text_close(body_a, body_e, name)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(CASES))
-def test_snapshot(name: str, tmp_path: Path) -> None:
+# A boundary case is written in three formats from one solve: the three are one test, which
+# runs the command once per format (arguments, config, writer and exit code each time) but
+# computes each solve once (``_shared_solves``).
+BOUNDARY_FORMATS = ("table", "json", "csv")
+BOUNDARY_CASES = sorted({n.rsplit(".", 1)[0] for n in CASES if n.startswith("boundary-")})
+assert all(f"{case}.{fmt}" in CASES for case in BOUNDARY_CASES for fmt in BOUNDARY_FORMATS)
+
+
+def _check(name: str, tmp_path: Path) -> None:
     expected = (SNAPSHOTS / name).read_text()
     assert_same_output(snapshot_text(name, tmp_path), expected, name,
                        exact=bool(os.environ.get("VEHSTAB_SNAPSHOT_EXACT")))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(n for n in CASES if not n.startswith("boundary-")))
+def test_snapshot(name: str, tmp_path: Path) -> None:
+    _check(name, tmp_path)
+
+
+def _shared_solves(monkeypatch: pytest.MonkeyPatch) -> list[bool]:
+    """``sweep.solve.solve`` memoised on everything it is given (the config and motion by
+    their repr): the command still parses, loads, picks the interval and writes each time,
+    and a solve whose inputs differ is computed afresh.  Each call's rows are a deep copy, so
+    nothing a writer might change is seen by the next format.  The list records, per call,
+    whether it was a repeat."""
+    from vehstab.sweep import solve as solver
+
+    real, memo, repeats = solver.solve, {}, []
+
+    def solve(cfg, motion, layer, param, lo, hi, over_axis, *args, **kwargs):
+        over = None if over_axis is None else (over_axis.name, tuple(over_axis.values.tolist()))
+        key = (repr(cfg), repr(motion), layer, param.name, lo, hi, over, args, tuple(sorted(kwargs.items())))
+        repeats.append(key in memo)
+        if key not in memo:
+            memo[key] = real(cfg, motion, layer, param, lo, hi, over_axis, *args, **kwargs)
+        return copy.deepcopy(memo[key])
+
+    monkeypatch.setattr(solver, "solve", solve)
+    return repeats
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", BOUNDARY_CASES)
+def test_boundary_snapshots(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``{case}.table``, ``.json`` and ``.csv``, each compared as test_snapshot compares it."""
+    repeats = _shared_solves(monkeypatch)
+    failures = []
+    for fmt in BOUNDARY_FORMATS:
+        try:
+            _check(f"{case}.{fmt}", tmp_path)
+        except AssertionError as exc:
+            failures.append(str(exc))
+    assert not failures, "\n".join(failures)
+    n = len(repeats) // len(BOUNDARY_FORMATS)
+    assert n and repeats == [False] * n + [True] * (len(repeats) - n)      # solved once per equilibrium
 
 
 def test_every_snapshot_has_a_case() -> None:
