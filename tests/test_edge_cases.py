@@ -35,6 +35,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+import typer
+import typer.testing
 from typer.testing import CliRunner
 
 from vehstab import AxialMotion, Vehicle, analyze
@@ -45,7 +47,27 @@ from vehstab.physics.mass_properties import mass_properties
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG_FILES = sorted((ROOT / "configs").glob("*.yaml"))
 VERDICTS = ("lyapunov_stable", "spectrally_stable", "unstable", "inconclusive")
-runner = CliRunner()
+
+
+class _BuiltOnce(CliRunner):
+    """typer's CliRunner turns the app into its click command at every invoke (about 23 ms,
+    a third of a small analysis); the two CLI fuzz tests invoke it 300 times, so this one
+    builds the command once.  From the command's ``main`` on (parsing, the one-line usage
+    errors, the exit codes) everything runs as ``vehstab``'s entry point runs it."""
+
+    command = None
+
+    def invoke(self, app, *args, **kwargs):                      # type: ignore[override]
+        if type(self).command is None:
+            type(self).command = typer.main.get_command(app)
+        build, typer.testing._get_command = typer.testing._get_command, lambda _: type(self).command
+        try:
+            return super().invoke(app, *args, **kwargs)
+        finally:
+            typer.testing._get_command = build
+
+
+runner = _BuiltOnce()
 
 
 def results(vehicle: Vehicle, motions: list[AxialMotion]) -> list[dict]:
