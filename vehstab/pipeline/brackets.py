@@ -122,8 +122,13 @@ def split_bands(c: Changes, look: NDArray[np.bool_], evaluate: Callable, build: 
     classification at a band's middle computes the loop margins (``evaluate``'s choice)."""
     k = np.flatnonzero(look)
     q, atol = c.q[k], c.atol[k]
-    lower = _edge(evaluate, lay, c.a[k], c.value[k], q, c.code_a[k], atol, upper=False)
-    upper = _edge(evaluate, lay, c.value[k], c.b[k], q, c.code_b[k], atol, upper=True)
+    # Both edges of every band in one bisection (a batch of 2 len(k) points per step, each
+    # point's verdict its own): the lower side's region in (a, value], the upper's in [value, b).
+    n = len(k)
+    edge, how = _edge(evaluate, lay, np.concatenate([c.a[k], c.value[k]]), np.concatenate([c.value[k], c.b[k]]),
+                      np.concatenate([q, q]), np.concatenate([c.code_a[k], c.code_b[k]]),
+                      np.concatenate([atol, atol]), upper=np.repeat([False, True], n))
+    lower, upper = (edge[:n], how[:n]), (edge[n:], how[n:])
     # A margin bisection's root is exactly the edge of the verdict it bounds (the certified
     # side: the margin is linear across it): keep it there.
     if lay.sign_edge is not None:
@@ -183,19 +188,19 @@ def _take(c: Changes, index: NDArray[np.intp]) -> Changes:
 
 
 def _edge(evaluate: Callable, lay: Layer, lo: Array, hi: Array, q: Array, code: NDArray[np.int64], atol: Array,
-          upper: bool) -> tuple[Array, NDArray[np.str_]]:
-    """Where the region of verdict ``code`` ends inside [lo, hi]: the region holds at lo
-    (``upper`` False) or at hi (True).  By bisection on the verdict, polished by the growth
-    rate where ``code`` is decided by it; also the method ("growth" or "verdict")."""
+          upper: NDArray[np.bool_]) -> tuple[Array, NDArray[np.str_]]:
+    """Where the region of verdict ``code`` ends inside [lo, hi], for each bracket: the region
+    holds at lo (``upper`` False) or at hi (True).  By bisection on the verdict, polished by
+    the growth rate where ``code`` is decided by it; also the method ("growth" or "verdict")."""
     def side(p: Array, qq: Array) -> NDArray[np.bool_]:
         status = layer_status(evaluate(p, qq), lay)
-        return status != code if upper else status == code
+        return np.where(upper, status != code, status == code)
 
     edge = bisect(side, lo, hi, q, atol)
     decided = np.isin(code, [lay.table.code(v) for v in lay.polish_from]) & lay.polish
     if decided.any():
         edge[decided], polished = polish_by_growth(evaluate, lay, edge[decided], q[decided],
-                                                    np.full(int(decided.sum()), 1 if upper else -1), atol[decided],
+                                                    np.where(upper[decided], 1, -1), atol[decided],
                                                     code[decided])
         decided[np.flatnonzero(decided)] = polished
     edge = np.where(np.abs(edge) <= atol, 0.0, edge)          # within its tolerance of zero: zero
