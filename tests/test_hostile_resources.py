@@ -51,7 +51,7 @@ def test_boundary_over_is_solved_in_bounded_blocks(monkeypatch: pytest.MonkeyPat
     from vehstab.cli import boundary as cli_boundary
 
     args = ("boundary", TRIAXIAL, "-e", "sway-slow", "--solve", "cg_offset", "--within", "0.001:0.3",
-            "--over", "speed=0.2:2:7", "--samples", "31", "-f", "json")
+            "--over", "speed=0.2:2:5", "--samples", "31", "-f", "json")
     whole = invoke(*args)
     assert whole.exit_code == 0, whole.stderr
     sizes = []
@@ -65,7 +65,7 @@ def test_boundary_over_is_solved_in_bounded_blocks(monkeypatch: pytest.MonkeyPat
     monkeypatch.setattr(cli_boundary, "BLOCK_POINTS", 2 * 31)
     blocked = invoke(*args)
     assert blocked.exit_code == 0, blocked.stderr
-    assert sizes == [62, 62, 62, 31]
+    assert sizes == [62, 62, 31]                   # two whole blocks and the rest
     assert json.loads(blocked.stdout) == json.loads(whole.stdout)
 
 
@@ -302,11 +302,12 @@ class FakeServer:
 @pytest.mark.parametrize("kind", ["silent", "http400"])
 def test_not_a_dask_scheduler_is_exit_2_within_10_s(kind: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """Used to: a server that keeps the connection hung sweep forever; one that answers 400
-    died with "MemoryError: Unable to allocate 3.07 EiB".  (The second waits 1 s, not 5 s,
-    to keep the suite fast.)"""
+    died with "MemoryError: Unable to allocate 3.07 EiB".  (Both wait 1 s, not the default
+    5 s, to keep the suite fast: the silent server never answers, so any wait takes the
+    same path, and the message says the wait that was set.)"""
     from vehstab.sweep import scheduler
 
-    wait = 5 if kind == "silent" else 1
+    wait = 1
     monkeypatch.setattr(scheduler, "PROBE_SECONDS", float(wait))
     server = FakeServer(kind)
     try:
