@@ -202,13 +202,17 @@ def test_netcdf_holds_the_dissipative_layer_and_a_loadable_config(tmp_path: Path
 
 
 @pytest.mark.slow
-def test_boundary_without_equilibrium_solves_each_one() -> None:
+def test_boundary_without_equilibrium_solves_each_one(monkeypatch: pytest.MonkeyPatch) -> None:
     """The command of docs/fins.md: every equilibrium in turn, one
-    JSON document, one CSV header; at rest no fin area changes anything (fins need speed)."""
+    JSON document, one CSV header; at rest no fin area changes anything (fins need speed).
+    The CSV is written from the JSON run's solves (tests/shared_solves.py)."""
     import csv
     import io
     import json
 
+    from shared_solves import share_solves
+
+    repeats = share_solves(monkeypatch)
     args = ["boundary", FINNED, "--solve", "hydrodynamics.fins.0.area", "--samples", "41"]
     doc = json.loads(invoke(*args, "--format", "json").stdout)
     assert [b["equilibrium"] for b in doc["boundaries"]] == ["rest", "cruise-0.5", "cruise-1.0", "cruise-1.5"]
@@ -218,4 +222,5 @@ def test_boundary_without_equilibrium_solves_each_one() -> None:
     rows = list(csv.reader(io.StringIO(invoke(*args, "--format", "csv").stdout)))
     assert rows[0][:2] == ["equilibrium", "value"] and [r[0] for r in rows[1:]] == ["cruise-0.5", "cruise-1.0",
                                                                                     "cruise-1.5"]
+    assert repeats == [False] * 4 + [True] * 4                 # one solve per equilibrium
     assert_refused(invoke(*args, "--over", "speed=1,2", "--plot", "x.png"), None, None, ("--plot", "--equilibrium"))

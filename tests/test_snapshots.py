@@ -11,7 +11,6 @@ machine that wrote the snapshots the outputs are byte-identical, which
 
 from __future__ import annotations
 
-import copy
 import json
 import os
 from pathlib import Path
@@ -19,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from comparison import assert_document_close, assert_text_close
+from shared_solves import share_solves
 from snapshot_cases import CASES, SNAPSHOTS, snapshot_text
 
 
@@ -41,7 +41,7 @@ def assert_same_output(actual: str, expected: str, name: str, exact: bool = Fals
 
 # A boundary case is written in three formats from one solve: the three are one test, which
 # runs the command once per format (arguments, config, writer and exit code each time) but
-# computes each solve once (``_shared_solves``).
+# computes each solve once (tests/shared_solves.py).
 BOUNDARY_FORMATS = ("table", "json", "csv")
 BOUNDARY_CASES = sorted({n.rsplit(".", 1)[0] for n in CASES if n.startswith("boundary-")})
 assert all(f"{case}.{fmt}" in CASES for case in BOUNDARY_CASES for fmt in BOUNDARY_FORMATS)
@@ -59,33 +59,11 @@ def test_snapshot(name: str, tmp_path: Path) -> None:
     _check(name, tmp_path)
 
 
-def _shared_solves(monkeypatch: pytest.MonkeyPatch) -> list[bool]:
-    """``sweep.solve.solve`` memoised on everything it is given (the config and motion by
-    their repr): the command still parses, loads, picks the interval and writes each time,
-    and a solve whose inputs differ is computed afresh.  Each call's rows are a deep copy, so
-    nothing a writer might change is seen by the next format.  The list records, per call,
-    whether it was a repeat."""
-    from vehstab.sweep import solve as solver
-
-    real, memo, repeats = solver.solve, {}, []
-
-    def solve(cfg, motion, layer, param, lo, hi, over_axis, *args, **kwargs):
-        over = None if over_axis is None else (over_axis.name, tuple(over_axis.values.tolist()))
-        key = (repr(cfg), repr(motion), layer, param.name, lo, hi, over, args, tuple(sorted(kwargs.items())))
-        repeats.append(key in memo)
-        if key not in memo:
-            memo[key] = real(cfg, motion, layer, param, lo, hi, over_axis, *args, **kwargs)
-        return copy.deepcopy(memo[key])
-
-    monkeypatch.setattr(solver, "solve", solve)
-    return repeats
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("case", BOUNDARY_CASES)
 def test_boundary_snapshots(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """``{case}.table``, ``.json`` and ``.csv``, each compared as test_snapshot compares it."""
-    repeats = _shared_solves(monkeypatch)
+    repeats = share_solves(monkeypatch)
     failures = []
     for fmt in BOUNDARY_FORMATS:
         try:
