@@ -17,6 +17,7 @@ The checks read the sources with ``ast`` and fail on a planted upward import or 
 from __future__ import annotations
 
 import ast
+import functools
 import json
 import re
 import subprocess
@@ -49,18 +50,31 @@ def module_sources(root: Path = PACKAGE) -> dict[str, str]:
     return out
 
 
+@functools.lru_cache(maxsize=None)
+def import_statements(source: str) -> tuple[tuple[str | None, tuple[str, ...], int | None], ...]:
+    """Every import statement anywhere in a source, as (module, names, level): module None
+    for ``import A, B``, the module and level of ``from X import Y``.  Parsed once per text
+    (the checks read every module several times, a planted one differing in one module)."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            out.append((None, tuple(alias.name for alias in node.names), None))
+        elif isinstance(node, ast.ImportFrom):
+            out.append((node.module, tuple(alias.name for alias in node.names), node.level))
+    return tuple(out)
+
+
 def imports_of(source: str, modules: set[str]) -> set[str]:
     """The package modules a source imports, anywhere in it: ``from X import Y`` counts as X.Y
     where that is a module, else X."""
     found = set()
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.Import):
-            found.update(alias.name for alias in node.names if alias.name.split(".")[0] == "vehstab")
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0 \
-                and node.module.split(".")[0] == "vehstab":
-            for alias in node.names:
-                sub = f"{node.module}.{alias.name}"
-                found.add(sub if sub in modules else node.module)
+    for module, names, level in import_statements(source):
+        if module is None and level is None:
+            found.update(name for name in names if name.split(".")[0] == "vehstab")
+        elif module and level == 0 and module.split(".")[0] == "vehstab":
+            for name in names:
+                sub = f"{module}.{name}"
+                found.add(sub if sub in modules else module)
     return found & modules
 
 
@@ -173,6 +187,7 @@ def test_core_imports_no_boundary_modules() -> None:
     assert report["loaded"] == [], f"core imports pulled in {report['loaded']}"
 
 
+@pytest.mark.slow
 def test_probe_detects_a_boundary_import() -> None:
     """The check can fail: importing the config layer is seen."""
     probe = "import sys, vehstab.config; print(sorted(m for m in sys.modules if m.startswith('vehstab.config')))"
@@ -189,11 +204,11 @@ def _imported_top_level_modules() -> set[str]:
     """Top-level names of every module that some file of the vehstab package imports."""
     names: set[str] = set()
     for source in module_sources().values():
-        for node in ast.walk(ast.parse(source)):
-            if isinstance(node, ast.Import):
-                names.update(alias.name.split(".")[0] for alias in node.names)
-            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                names.add(node.module.split(".")[0])
+        for module, imported, level in import_statements(source):
+            if module is None and level is None:
+                names.update(name.split(".")[0] for name in imported)
+            elif module and level == 0:
+                names.add(module.split(".")[0])
     return names
 
 
