@@ -143,11 +143,12 @@ def test_the_memory_of_a_batch_is_bounded_by_its_block(monkeypatch: pytest.Monke
     times the points cost far less than eight times the peak memory.  (Unblocked the
     ratio was 8.0: the whole batch's temporaries at once.)"""
     # raising=False: before the blocks there was no CLASSIFY_BLOCK here, and the ratio was 6.9
-    monkeypatch.setattr(analysis, "CLASSIFY_BLOCK", 128, raising=False)
-    small = _peak(*_speeds("remus100_autopilot", 256, 0.1, 3.0))
-    large = _peak(*_speeds("remus100_autopilot", 2048, 0.1, 3.0))
+    monkeypatch.setattr(analysis, "CLASSIFY_BLOCK", 64, raising=False)
+    small = _peak(*_speeds("remus100_autopilot", 128, 0.1, 3.0))
+    large = _peak(*_speeds("remus100_autopilot", 1024, 0.1, 3.0))
     # Beyond what the result keeps (its named closed-loop modes, ~7 kB a point), the
-    # temporaries are about one block's whatever the batch: measured 1.8 times for 8 times the
-    # points, and 7.9 times with the batch in one block.
+    # temporaries are about one block's whatever the batch: measured 1.5 times for 8 times the
+    # points, and 7.9 times with the batch in one block (blocks of 128, 256 and 2048 points:
+    # 1.4 and 8.0).
     temporaries = (small[0] - small[1], large[0] - large[1])
     assert temporaries[1] / temporaries[0] < 3.0, (small, large)

@@ -179,8 +179,12 @@ def test_the_same_vehicle_inside_its_hypotheses_has_it() -> None:
 
 
 @pytest.mark.slow
-def test_cli_outputs_carry_the_closed_form() -> None:
-    """The command of docs/fins.md, in JSON, CSV and the table."""
+def test_cli_outputs_carry_the_closed_form(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The command of docs/fins.md, in JSON, CSV and the table (the three from one solve:
+    tests/shared_solves.py)."""
+    from shared_solves import share_solves
+
+    repeats = share_solves(monkeypatch)
     args = ["boundary", FINNED, "-e", "cruise-1.0", "--solve", "hydrodynamics.fins.0.area", "--within", "0:0.05",
             "--layer", "dissipative"]
     cfg = load_config(FINNED)
@@ -194,6 +198,7 @@ def test_cli_outputs_carry_the_closed_form() -> None:
     table = invoke(*args).stdout
     line = next(s for s in table.splitlines() if "unstable → asymptotically_stable" in s)
     assert line.count(f"{s_star:.10g}") == 2 and "Y_v' (N_r' - d U)" in line
+    assert repeats == [False, True, True]
 
 
 def test_last_coefficient_factors_through_the_sway_yaw_determinant() -> None:
