@@ -204,7 +204,12 @@ def test_beyond_the_design_speeds_an_interior_knot_changes_nothing(schedule_cfg)
 
 
 @pytest.mark.slow
-def test_boundary_solves_a_knot_where_a_sweep_changes_verdict(tmp_path) -> None:
+def test_boundary_solves_a_knot_where_a_sweep_changes_verdict(tmp_path, monkeypatch) -> None:
+    """find_thresholds solves the knot; the boundary command, given the same config and
+    interval, reaches the same solve (tests/shared_solves.py: asserted a repeat) and writes it."""
+    from shared_solves import share_solves
+
+    repeats = share_solves(monkeypatch)
     path = tmp_path / "S.yaml"
     path.write_text(scheduled_text())
     found = vehstab.find_thresholds(str(path), PSI_1, within=(0.0, 1.0), equilibrium="cruise-1.0")
@@ -223,6 +228,7 @@ def test_boundary_solves_a_knot_where_a_sweep_changes_verdict(tmp_path) -> None:
     assert res.exit_code == 0, res.output
     (row,) = json.loads(res.stdout)["thresholds"]
     assert row["value"] == t.value and (row["below"], row["above"]) == ("unstable", "asymptotically_stable")
+    assert repeats == [False, False, True]         # the scheduled knot, the fixed gain, the command's
 
 
 # --------------------------------------------------------------------------- refusals
