@@ -443,7 +443,13 @@ def test_sweep_grid_refuses_a_layer_the_config_lacks_and_an_unknown_equilibrium(
     ("rising_spinning", dict(parameter="spin", equilibrium="rise-fast", within=(0, 100))),
     ("remus100_finned", dict(parameter="hydrodynamics.fins.0.area", equilibrium="cruise-1.0")),
 ], ids=["speed", "spin", "fin-area"])
-def test_find_thresholds_is_what_boundary_reports(config: str, args: dict) -> None:
+def test_find_thresholds_is_what_boundary_reports(config: str, args: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same thresholds, written alike; the command reaches the very solve find_thresholds
+    made (the same config, motion, parameter, interval, samples and rtol: tests/shared_solves.py),
+    which it does not repeat."""
+    from shared_solves import share_solves
+
+    repeats = share_solves(monkeypatch)
     path = ROOT / "configs" / f"{config}.yaml"
     found = vehstab.find_thresholds(path, **args)
     cli = ["boundary", str(path), "-e", args["equilibrium"], "--solve", args["parameter"], "-f", "json"]
@@ -453,6 +459,7 @@ def test_find_thresholds_is_what_boundary_reports(config: str, args: dict) -> No
     assert json.loads(json.dumps(found.to_dicts())) == doc["thresholds"]
     assert list(found.within) == doc["parameter"]["within"]
     assert all(isinstance(t.below, Verdict) and isinstance(t.above, Verdict) for t in found)
+    assert repeats == [False, True]
 
 
 THRESHOLD_REFUSALS = {
