@@ -175,12 +175,30 @@ def _tolerance_band(evaluate: Callable, lay: Layer, c: Changes, k: NDArray[np.in
     if not root.any():
         return own
     i = k[root]
-    end_a, end_b = (evaluate(p, c.q[i]).layers[lay.name] for p in (c.a[i], c.b[i]))
+    end_a, end_b = _at_both(evaluate, lay, c.a[i], c.b[i], c.q[i])
     with np.errstate(divide="ignore", invalid="ignore"):
         slope = np.abs(end_a.growth_rate - end_b.growth_rate) / (c.b[i] - c.a[i])
         expected = 2.0 * np.maximum(end_a.growth_tol, end_b.growth_tol) / slope
     own[root] = np.isfinite(expected) & (width[root] <= 4.0 * expected)
     return own
+
+
+@dataclass
+class _Side:
+    """A layer's verdict, growth rate and growth tolerance at some points."""
+
+    verdict: NDArray[np.int8]
+    growth_rate: Array
+    growth_tol: Array
+
+
+def _at_both(evaluate: Callable, lay: Layer, p1: Array, p2: Array, q: Array) -> tuple[_Side, _Side]:
+    """The layer at (p1, q) and at (p2, q): one classification of both sets of points (each
+    point's verdict and growth its own), where two calls cost two batches' fixed overhead."""
+    n = len(p1)
+    layer = evaluate(np.concatenate([p1, p2]), np.concatenate([q, q])).layers[lay.name]
+    fields_ = [np.asarray(getattr(layer, name)) for name in ("verdict", "growth_rate", "growth_tol")]
+    return _Side(*(f[:n] for f in fields_)), _Side(*(f[n:] for f in fields_))
 
 
 def _take(c: Changes, index: NDArray[np.intp]) -> Changes:
@@ -221,7 +239,7 @@ def polish_by_growth(evaluate: Callable, lay: Layer, p0: Array, q: Array, direct
     tolerance band of p0) is close to p0 by comparison."""
     step = 1e3 * atol * direction
     p1, p2 = p0 + step, p0 + 2.0 * step
-    b1, b2 = (evaluate(p, q).layers[lay.name] for p in (p1, p2))
+    b1, b2 = _at_both(evaluate, lay, p1, p2, q)
     g1, g2 = np.abs(b1.growth_rate), np.abs(b2.growth_rate)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # g1 ~ g2: rejected below
         power = np.full(p0.shape, float(lay.polish_power)) if lay.polish_power else 1.0 / np.log2(g2 / g1)
