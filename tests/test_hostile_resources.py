@@ -321,6 +321,7 @@ def test_not_a_dask_scheduler_is_exit_2_within_10_s(kind: str, monkeypatch: pyte
                     "expected the address of a running Dask scheduler, e.g. tcp://host:8786")
 
 
+@pytest.mark.slow                 # 0.6 s: the probe imports distributed (0.3 s) to parse the address
 def test_probe_accepts_a_dask_handshake_and_refuses_garbage() -> None:
     from vehstab.errors import ConfigError
     from vehstab.sweep.scheduler import probe_scheduler
