@@ -260,20 +260,41 @@ def test_signs_are_uniform_at_certified_points_in_the_certificate_frame(a, r2, r
     assert certified or l == 0          # bottom-heavy at rest is always certified
 
 
+def _spin_vehicles(seed: int, per_offset: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Prolate spinners (a, a, a ratio), a in [0.05, 0.3], ratio in [1.5, 5], translating at
+    0.3 to 2 m/s, with l = 0, 0.01 a and 0.05 a: for each l the corners of the (a, ratio,
+    speed) box, then seeded uniform draws.  (semiaxes (N, 3), cg offsets (N,), speeds (N,))."""
+    lows, highs = np.array([0.05, 1.5, 0.3]), np.array([0.3, 5.0, 2.0])
+    corners = np.array(np.meshgrid(*[[0.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T
+    rng = np.random.default_rng(seed)
+    draws, offsets = [], []
+    for l_frac in (0.0, 0.01, 0.05):
+        u = np.vstack([corners, rng.uniform(size=(per_offset - len(corners), 3))])
+        draws.append(lows + u * (highs - lows))
+        offsets.append(np.full(per_offset, l_frac))
+    (a, ratio, speed), l_frac = np.vstack(draws).T, np.concatenate(offsets)
+    return np.stack([a, a, a * ratio], axis=-1), l_frac * a, speed
+
+
 @pytest.mark.slow
-@_settings
-@given(a=st.floats(0.05, 0.3), ratio=st.floats(1.5, 5.0), l_frac=st.sampled_from([0.0, 0.01, 0.05]),
-       speed=st.floats(0.3, 2.0))
-def test_every_hopf_threshold_joins_opposite_body_frame_signs(a, ratio, l_frac, speed):
-    semiaxes = (a, a, a * ratio)
-    vehicle = Vehicle(semiaxes=semiaxes, cg_offset=l_frac * a)
+def test_every_hopf_threshold_joins_opposite_body_frame_signs():
+    """Every Hamiltonian-Hopf spin threshold in [0, 200] rad/s of 36 prolate spinners (corners
+    and seeded draws of the box a hypothesis run drew 12 from, one at a time) is a collision
+    of modes of opposite energy signs.  The vehicles are the rows of one batched solve
+    (test_boundary.py's way: it costs about what one did alone)."""
+    semiaxes, cg, speed = _spin_vehicles(5, 12)
+    vehicles = Vehicle(semiaxes=semiaxes, cg_offset=cg)
 
     def build(p, q):
-        return vehicle, AxialMotion("m", np.full(p.shape, 2), np.full(p.shape, speed), p)
+        k = q.astype(int)
+        return (dataclasses.replace(vehicles, semiaxes=semiaxes[k], cg_offset=cg[k]),
+                AxialMotion("m", np.full(p.shape, 2), speed[k], p))
 
-    for t in thresholds(build, 0.0, 200.0, np.array([np.nan]), samples=41)[0]:
-        if t.mechanism["mechanism"] == "hamiltonian_hopf":
-            assert sorted(m["energy_sign"] for m in t.mechanism["modes"]) == [-1, 1]
+    found = thresholds(build, 0.0, 200.0, np.arange(len(speed), dtype=float), samples=41)
+    hopf = [t for row in found for t in row if t.mechanism["mechanism"] == "hamiltonian_hopf"]
+    assert len(hopf) >= len(speed) // 2, [len(row) for row in found]          # not vacuous
+    for t in hopf:
+        assert sorted(m["energy_sign"] for m in t.mechanism["modes"]) == [-1, 1], t
 
 
 def test_batched_negative_energy_flags_mark_exactly_theorem3s_band():
