@@ -13,10 +13,10 @@ in between the verdict is spectrally_stable.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
-from hypothesis import assume, event, given, settings
-from hypothesis import strategies as st
 
 from vehstab.pipeline.analysis import analyze, classify
 from vehstab.stability.ideal.theorems import THEOREM_IDS
@@ -30,76 +30,69 @@ GAP = 1e-3          # relative distance from a boundary required of random cases
 STEP = 1e-6         # relative step across a boundary in the deterministic tests
 
 
-def away(lhs: float, rhs: float, scale: float = 0.0) -> bool:
-    """|lhs - rhs| > GAP max(|lhs|, |rhs|), and > 1e-6 of the natural size of the terms (so
-    that 0 against 1e-300, e.g. a sphere with no spin, counts as the boundary it is)."""
-    gap = abs(lhs - rhs)
-    return gap > GAP * max(abs(lhs), abs(rhs)) and gap > 1e-6 * scale
-
-
 def run(vehicle: Vehicle, motion: AxialMotion):
     batch = classify(vehicle, motion)
     assert np.all(batch.error_code == -1), [batch.error(i) for i in range(len(batch))]
     return batch
 
 
-log_uniform = lambda lo, hi: st.floats(np.log(lo), np.log(hi)).map(np.exp)
-signed = lambda lo, hi: st.tuples(log_uniform(lo, hi), st.sampled_from([-1.0, 1.0])).map(
-    lambda t: t[0] * t[1])
-
-
 # --------------------------------------------------------------------------- Theorem 1
 
-@pytest.mark.slow
-@settings(max_examples=200, deadline=None)
-@given(radius=log_uniform(0.05, 5.0), ratio=log_uniform(0.2, 5.0), speed=signed(0.01, 10.0),
-       spin=st.one_of(st.just(0.0), signed(1e-3, 30.0)))
-def test_theorem1_random(radius: float, ratio: float, speed: float, spin: float) -> None:
-    a, c = radius, radius * ratio
-    vehicle = Vehicle(semiaxes=[a, a, c], cg_offset=0.0)
-    mp = mass_properties(vehicle)
-    u = speed * np.sqrt(G * max(a, c))
+def _log_uniform(rng: np.random.Generator, lo: float, hi: float, n: int) -> np.ndarray:
+    """n draws, uniform in log between lo and hi, the two ends first."""
+    return np.exp(np.concatenate([[np.log(lo), np.log(hi)], rng.uniform(np.log(lo), np.log(hi), n - 2)]))
+
+
+def _signed(rng: np.random.Generator, lo: float, hi: float, n: int) -> np.ndarray:
+    return _log_uniform(rng, lo, hi, n) * rng.choice([-1.0, 1.0], n)
+
+
+def _away(lhs: np.ndarray, rhs: np.ndarray, scale: np.ndarray | float = 0.0) -> np.ndarray:
+    """|lhs - rhs| > GAP max(|lhs|, |rhs|), and > 1e-6 of the natural size of the terms (so
+    that 0 against 1e-300, e.g. a sphere with no spin, counts as the boundary it is)."""
+    gap = np.abs(lhs - rhs)
+    return (gap > GAP * np.maximum(np.abs(lhs), np.abs(rhs))) & (gap > 1e-6 * np.asarray(scale))
+
+
+# Random cases as the rows of one batch (each point's verdict is its own): a hypothesis run
+# drew 200 one at a time, 12 to 25 ms each; 1000 draws from the same distributions, the
+# ends of each range among them, classified at once cost about 15 of those.  At least 200
+# must be away from the boundary, and every verdict the theorem gives must occur.
+RANDOM_CASES = 1000
+
+
+def test_theorem1_random() -> None:
+    rng = np.random.default_rng(101)
+    n = RANDOM_CASES
+    a, ratio, speed = _log_uniform(rng, 0.05, 5.0, n), rng.permutation(_log_uniform(rng, 0.2, 5.0, n)), \
+        rng.permutation(_signed(rng, 0.01, 10.0, n))
+    spin = np.where(rng.random(n) < 0.25, 0.0, rng.permutation(_signed(rng, 1e-3, 30.0, n)))
+    c = a * ratio
+    mp = mass_properties(Vehicle(semiaxes=np.stack([a, a, c], axis=-1), cg_offset=0.0))
+    u = speed * np.sqrt(G * np.maximum(a, c))
     omega = spin * u / a                       # spin scaled so that both sides are comparable
     m, i = mp.mass_diag, mp.inertia_diag
-    pi3, p3 = float(i[2]) * omega, float(m[2]) * u
-    lhs = (pi3 / p3) ** 2
-    rhs = 4.0 * float(i[0]) * (1.0 / float(m[2]) - 1.0 / float(m[0]))
-    assume(away(lhs, rhs, 4.0 * float(i[0]) / float(m[0])))
-    batch = run(vehicle, AxialMotion("t1", axis=2, speed=u, spin=omega))
-    expected = LYAPUNOV if lhs > rhs else UNSTABLE
-    event(f"expected verdict {expected}")
-    assert batch.verdict[0] == expected, (lhs, rhs, batch.margin[0], batch.growth_rate[0])
-    assert THEOREM_IDS[batch.ideal.closed_form.index[0]] == "leonard1997-theorem1"
-    assert batch.ideal.closed_form.verdict[0] == batch.verdict[0]
-    np.testing.assert_allclose(batch.ideal.closed_form.lhs[0, 0], lhs, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(batch.ideal.closed_form.rhs[0, 0], rhs, rtol=1e-12, atol=1e-300)
+    lhs = (i[:, 2] * omega / (m[:, 2] * u)) ** 2
+    rhs = 4.0 * i[:, 0] * (1.0 / m[:, 2] - 1.0 / m[:, 0])
+    keep = _away(lhs, rhs, 4.0 * i[:, 0] / m[:, 0])
+    assert keep.sum() >= 200
+    a, c, u, omega, lhs, rhs = a[keep], c[keep], u[keep], omega[keep], lhs[keep], rhs[keep]
+    batch = run(Vehicle(semiaxes=np.stack([a, a, c], axis=-1), cg_offset=0.0),
+                AxialMotion("t1", axis=2, speed=u, spin=omega))
+    expected = np.where(lhs > rhs, LYAPUNOV, UNSTABLE)
+    assert set(expected.tolist()) == {LYAPUNOV, UNSTABLE}
+    wrong = np.flatnonzero(batch.verdict != expected)
+    assert not wrong.size, [(lhs[k], rhs[k], batch.margin[k], batch.growth_rate[k]) for k in wrong[:5]]
+    assert {THEOREM_IDS[k] for k in batch.ideal.closed_form.index} == {"leonard1997-theorem1"}
+    np.testing.assert_array_equal(batch.ideal.closed_form.verdict, batch.verdict)
+    np.testing.assert_allclose(batch.ideal.closed_form.lhs[:, 0], lhs, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(batch.ideal.closed_form.rhs[:, 0], rhs, rtol=1e-12, atol=1e-300)
     # Oblate (c < a): m3 > m1, so the motion is stable at any spin.
-    if c < a * (1 - 1e-6):
-        assert expected == LYAPUNOV
+    oblate = c < a * (1 - 1e-6)
+    assert oblate.any() and np.all(expected[oblate] == LYAPUNOV)
 
 
 # --------------------------------------------------------------------------- Theorem 2
-
-inertia_strategy = st.one_of(
-    st.none(),                                                       # homogeneous ellipsoid
-    # second moments s_i >= 0: I1 = s2+s3 etc. satisfy the triangle inequalities
-    st.tuples(*[st.floats(0.03, 0.3)] * 3).map(lambda s: ("triangle", s)),
-    # arbitrary positive principal values, kept where they are a body's (a Vehicle refuses
-    # moments that violate the triangle inequality, as the config does)
-    st.tuples(*[st.floats(0.05, 0.6)] * 3).filter(lambda s: 2 * max(s) <= sum(s)).map(lambda s: ("any", s)),
-)
-
-
-def make_inertia(spec, semiaxes: np.ndarray, rho: float):
-    if spec is None:
-        return None
-    kind, s = spec
-    m = rho * 4.0 / 3.0 * np.pi * float(np.prod(semiaxes))
-    unit = m * float(np.max(semiaxes)) ** 2
-    if kind == "triangle":
-        return unit * np.array([s[1] + s[2], s[0] + s[2], s[0] + s[1]])
-    return unit * np.array(s)
-
 
 def theorem2_conditions(mp, k: int, u: float) -> list[tuple[float, float]]:
     """The three conditions lhs > rhs of Theorem 2 for translation along b_k at speed u."""
@@ -110,30 +103,64 @@ def theorem2_conditions(mp, k: int, u: float) -> list[tuple[float, float]]:
     return [(mk, mj), (mgl, 0.0), (mgl, (1.0 / mk - 1.0 / m3) * pk**2)]
 
 
+def _theorem2_cases(rng: np.random.Generator, n: int, inertia: str):
+    """n vehicles of test_theorem2_random's distributions: semiaxes size x (1, r1, r2) in a
+    random order, |l| = 0.002 to 0.2 of the shortest, translating along b1 or b2, with the
+    homogeneous inertia, principal moments from second moments (the triangle inequalities
+    hold), or any positive moments that are a body's; and their speeds and axes."""
+    size = _log_uniform(rng, 0.1, 10.0, n)
+    r1, r2 = (rng.permutation(_log_uniform(rng, 0.2, 1.0, n)) for _ in range(2))
+    order = np.array(list(itertools.permutations(range(3))))[rng.integers(0, 6, n)]
+    a = np.take_along_axis(np.stack([size, size * r1, size * r2], axis=-1), order, axis=1)
+    cg = rng.permutation(_signed(rng, 0.002, 0.2, n)) * a.min(axis=1)
+    axis = rng.integers(0, 2, n)
+    speed = rng.permutation(_signed(rng, 0.01, 5.0, n)) * np.sqrt(G * a.max(axis=1))
+    moments = None
+    unit = (1025.0 * 4.0 / 3.0 * np.pi * a.prod(axis=1) * a.max(axis=1) ** 2)[:, None]
+    if inertia == "triangle":
+        s = rng.uniform(0.03, 0.3, (n, 3))
+        moments = unit * (s.sum(axis=1, keepdims=True) - s)          # I1 = s2 + s3 etc.
+    elif inertia == "any":
+        s = rng.uniform(0.05, 0.6, (4 * n, 3))
+        s = s[2 * s.max(axis=1) <= s.sum(axis=1)][:n]
+        assert len(s) == n
+        moments = unit * s
+    return Vehicle(semiaxes=a, fluid_density=1025.0, cg_offset=cg, inertia=moments), axis, speed
+
+
 @pytest.mark.slow
-@settings(max_examples=200, deadline=None)
-@given(size=log_uniform(0.1, 10.0), ratios=st.tuples(log_uniform(0.2, 1.0), log_uniform(0.2, 1.0)),
-       order=st.permutations([0, 1, 2]), cg=signed(0.002, 0.2), axis=st.sampled_from([0, 1]),
-       speed=signed(0.01, 5.0), inertia=inertia_strategy)
-def test_theorem2_random(size, ratios, order, cg, axis, speed, inertia) -> None:
-    a = np.array([size, size * ratios[0], size * ratios[1]])[list(order)]
-    rho = 1025.0
-    vehicle = Vehicle(semiaxes=a, fluid_density=rho, cg_offset=cg * float(a.min()),
-                      inertia=make_inertia(inertia, a, rho))
-    mp = mass_properties(vehicle)
-    u = speed * np.sqrt(G * float(a.max()))
-    conditions = theorem2_conditions(mp, axis, u)
-    assume(all(away(lhs, rhs) for lhs, rhs in conditions))
-    batch = run(vehicle, AxialMotion("t2", axis=axis, speed=u, spin=0.0))
-    stable = all(lhs > rhs for lhs, rhs in conditions)
-    event("stable" if stable else "unstable: " + ", ".join(
-        name for name, (lhs, rhs) in zip(("yaw", "top-heavy", "pitch"), conditions) if lhs < rhs))
-    assert batch.verdict[0] == (LYAPUNOV if stable else UNSTABLE), (conditions, batch.margin[0],
-                                                                   batch.growth_rate[0])
-    assert THEOREM_IDS[batch.ideal.closed_form.index[0]] == "leonard1997-theorem2"
-    assert batch.ideal.closed_form.verdict[0] == batch.verdict[0]
-    # Generic point (P not parallel to Gamma): 3 Casimirs, no symmetry integral.
-    assert batch.points.orbit_dim[0] == 6 and batch.ideal.spectrum.structural_zeros[0] == 3
+def test_theorem2_random() -> None:
+    rng = np.random.default_rng(202)
+    for inertia in ("homogeneous", "triangle", "any"):
+        vehicles, axis, u = _theorem2_cases(rng, RANDOM_CASES, inertia)
+        mp = mass_properties(vehicles)
+        rows = np.arange(RANDOM_CASES)
+        m = mp.mass_diag
+        mk, mj = m[rows, axis], m[rows, 1 - axis]
+        conditions = [(mk, mj), (mp.mgl, np.zeros(RANDOM_CASES)),
+                      (mp.mgl, (1.0 / mk - 1.0 / m[:, 2]) * (mk * u) ** 2)]        # theorem2_conditions
+        for j in range(3):
+            one = mass_properties(Vehicle(semiaxes=vehicles.semiaxes[j], fluid_density=1025.0,
+                                          cg_offset=float(vehicles.cg_offset[j]),
+                                          inertia=None if vehicles.inertia is None else vehicles.inertia[j]))
+            np.testing.assert_allclose(theorem2_conditions(one, int(axis[j]), float(u[j])),
+                                       [(lhs[j], rhs[j]) for lhs, rhs in conditions], rtol=1e-12)
+        keep = np.logical_and.reduce([_away(lhs, rhs) for lhs, rhs in conditions])
+        assert keep.sum() >= 200, inertia
+        k = np.flatnonzero(keep)
+        batch = run(Vehicle(semiaxes=vehicles.semiaxes[k], fluid_density=1025.0, cg_offset=vehicles.cg_offset[k],
+                            inertia=None if vehicles.inertia is None else vehicles.inertia[k]),
+                    AxialMotion("t2", axis=axis[k], speed=u[k], spin=0.0))
+        stable = np.logical_and.reduce([lhs[k] > rhs[k] for lhs, rhs in conditions])
+        expected = np.where(stable, LYAPUNOV, UNSTABLE)
+        assert set(expected.tolist()) == {LYAPUNOV, UNSTABLE}, inertia
+        wrong = np.flatnonzero(batch.verdict != expected)
+        assert not wrong.size, (inertia, [([(lhs[k][j], rhs[k][j]) for lhs, rhs in conditions], batch.margin[j],
+                                           batch.growth_rate[j]) for j in wrong[:5]])
+        assert {THEOREM_IDS[j] for j in batch.ideal.closed_form.index} == {"leonard1997-theorem2"}
+        np.testing.assert_array_equal(batch.ideal.closed_form.verdict, batch.verdict)
+        # Generic point (P not parallel to Gamma): 3 Casimirs, no symmetry integral.
+        assert np.all(batch.points.orbit_dim == 6) and np.all(batch.ideal.spectrum.structural_zeros == 3)
 
 
 def _top_heavy_batch(seed: int, n: int, explicit_inertia: bool):
@@ -206,34 +233,42 @@ def test_theorem3_effective_inertia() -> None:
     np.testing.assert_allclose(1.0 / mp.inv_a[0, 0], i1 - ml**2 / m1, rtol=1e-14, atol=0)
 
 
-@pytest.mark.slow
-@settings(max_examples=200, deadline=None)
-@given(radius=log_uniform(0.05, 5.0), ratio=log_uniform(0.2, 5.0), cg=signed(0.002, 0.2),
-       speed=signed(0.01, 5.0), spin=st.floats(-20.0, 20.0))
-def test_theorem3_random(radius: float, ratio: float, cg: float, speed: float, spin: float) -> None:
-    a, c = radius, radius * ratio
-    vehicle = Vehicle(semiaxes=[a, a, c], cg_offset=cg * min(a, c))
-    mp = mass_properties(vehicle)
-    u = speed * np.sqrt(G * max(a, c))
-    omega = spin * np.sqrt(G / max(a, c))
-    mgl, spectral, certified = theorem3_sides(mp, u, omega)
-    assume(away(mgl, spectral) and away(mgl, certified))
-    batch = run(vehicle, AxialMotion("t3", axis=2, speed=u, spin=omega))
-    if mgl < spectral:
-        expected = UNSTABLE
-    elif mgl > certified:
-        expected = LYAPUNOV
-    else:
-        expected = SPECTRAL
-    event(f"expected verdict {expected}")
-    assert batch.verdict[0] == expected, (mgl, spectral, certified, batch.margin[0], batch.growth_rate[0])
-    assert THEOREM_IDS[batch.ideal.closed_form.index[0]] == "leonard1997-theorem3"
-    assert batch.ideal.closed_form.verdict[0] == batch.verdict[0]
+def test_theorem3_random() -> None:
+    rng = np.random.default_rng(303)
+    n = RANDOM_CASES
+    a, ratio = _log_uniform(rng, 0.05, 5.0, n), rng.permutation(_log_uniform(rng, 0.2, 5.0, n))
+    cg, speed = rng.permutation(_signed(rng, 0.002, 0.2, n)), rng.permutation(_signed(rng, 0.01, 5.0, n))
+    spin = np.concatenate([[-20.0, 20.0, 0.0], rng.uniform(-20.0, 20.0, n - 3)])
+    c = a * ratio
+    vehicles = Vehicle(semiaxes=np.stack([a, a, c], axis=-1), cg_offset=cg * np.minimum(a, c))
+    mp = mass_properties(vehicles)
+    u = speed * np.sqrt(G * np.maximum(a, c))
+    omega = spin * np.sqrt(G / np.maximum(a, c))
+    m, i = mp.mass_diag, mp.inertia_diag
+    munk = (1.0 / m[:, 2] - 1.0 / m[:, 0]) * (m[:, 2] * u) ** 2          # theorem3_sides, batched
+    mgl, spectral, certified = mp.mgl, munk - (i[:, 2] * omega) ** 2 * mp.inv_a[:, 0, 0] / 4.0, munk
+    keep = _away(mgl, spectral) & _away(mgl, certified)
+    assert keep.sum() >= 200
+    k = np.flatnonzero(keep)
+    for j in k[:3]:                                   # the batched sides are theorem3_sides'
+        one = mass_properties(Vehicle(semiaxes=[a[j], a[j], c[j]], cg_offset=float(vehicles.cg_offset[j])))
+        np.testing.assert_allclose(theorem3_sides(one, u[j], omega[j]), (mgl[j], spectral[j], certified[j]),
+                                   rtol=1e-12)
+    batch = run(Vehicle(semiaxes=vehicles.semiaxes[k], cg_offset=vehicles.cg_offset[k]),
+                AxialMotion("t3", axis=2, speed=u[k], spin=omega[k]))
+    mgl, spectral, certified = mgl[k], spectral[k], certified[k]
+    expected = np.where(mgl < spectral, UNSTABLE, np.where(mgl > certified, LYAPUNOV, SPECTRAL))
+    assert set(expected.tolist()) == {UNSTABLE, SPECTRAL, LYAPUNOV}
+    wrong = np.flatnonzero(batch.verdict != expected)
+    assert not wrong.size, [(mgl[j], spectral[j], certified[j], batch.margin[j], batch.growth_rate[j])
+                            for j in wrong[:5]]
+    assert {THEOREM_IDS[j] for j in batch.ideal.closed_form.index} == {"leonard1997-theorem3"}
+    np.testing.assert_array_equal(batch.ideal.closed_form.verdict, batch.verdict)
     # Nongeneric (P || Gamma): 4-D orbit; the certificate uses only Casimirs and Pi3.
-    assert batch.points.orbit_dim[0] == 4
-    assert batch.ideal.certificate.conserved(0) == ("P.Gamma", "|P|^2", "|Gamma|^2", "Pi3")
-    if expected == SPECTRAL:
-        assert batch.margin[0] < -batch.ideal.tolerances.margin_tol      # no certificate, honestly
+    assert np.all(batch.points.orbit_dim == 4)
+    assert {batch.ideal.certificate.conserved(j) for j in range(len(k))} == {("P.Gamma", "|P|^2", "|Gamma|^2", "Pi3")}
+    spectral_only = expected == SPECTRAL
+    assert np.all(batch.margin[spectral_only] < -batch.ideal.tolerances.margin_tol)     # no certificate, honestly
 
 
 def test_theorem3_spectral_band_is_reached() -> None:
