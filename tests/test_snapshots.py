@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from comparison import assert_document_close, assert_text_close
+from shared_solves import share_solves
 from snapshot_cases import CASES, SNAPSHOTS, snapshot_text
 
 
@@ -38,12 +39,40 @@ def assert_same_output(actual: str, expected: str, name: str, exact: bool = Fals
         assert_text_close(body_a, body_e, name)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(CASES))
-def test_snapshot(name: str, tmp_path: Path) -> None:
+# A boundary case is written in three formats from one solve: the three are one test, which
+# runs the command once per format (arguments, config, writer and exit code each time) but
+# computes each solve once (tests/shared_solves.py).
+BOUNDARY_FORMATS = ("table", "json", "csv")
+BOUNDARY_CASES = sorted({n.rsplit(".", 1)[0] for n in CASES if n.startswith("boundary-")})
+assert all(f"{case}.{fmt}" in CASES for case in BOUNDARY_CASES for fmt in BOUNDARY_FORMATS)
+
+
+def _check(name: str, tmp_path: Path) -> None:
     expected = (SNAPSHOTS / name).read_text()
     assert_same_output(snapshot_text(name, tmp_path), expected, name,
                        exact=bool(os.environ.get("VEHSTAB_SNAPSHOT_EXACT")))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(n for n in CASES if not n.startswith("boundary-")))
+def test_snapshot(name: str, tmp_path: Path) -> None:
+    _check(name, tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", BOUNDARY_CASES)
+def test_boundary_snapshots(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``{case}.table``, ``.json`` and ``.csv``, each compared as test_snapshot compares it."""
+    repeats = share_solves(monkeypatch)
+    failures = []
+    for fmt in BOUNDARY_FORMATS:
+        try:
+            _check(f"{case}.{fmt}", tmp_path)
+        except AssertionError as exc:
+            failures.append(str(exc))
+    assert not failures, "\n".join(failures)
+    n = len(repeats) // len(BOUNDARY_FORMATS)
+    assert n and repeats == [False] * n + [True] * (len(repeats) - n)      # solved once per equilibrium
 
 
 def test_every_snapshot_has_a_case() -> None:

@@ -122,8 +122,13 @@ def split_bands(c: Changes, look: NDArray[np.bool_], evaluate: Callable, build: 
     classification at a band's middle computes the loop margins (``evaluate``'s choice)."""
     k = np.flatnonzero(look)
     q, atol = c.q[k], c.atol[k]
-    lower = _edge(evaluate, lay, c.a[k], c.value[k], q, c.code_a[k], atol, upper=False)
-    upper = _edge(evaluate, lay, c.value[k], c.b[k], q, c.code_b[k], atol, upper=True)
+    # Both edges of every band in one bisection (a batch of 2 len(k) points per step, each
+    # point's verdict its own): the lower side's region in (a, value], the upper's in [value, b).
+    n = len(k)
+    edge, how = _edge(evaluate, lay, np.concatenate([c.a[k], c.value[k]]), np.concatenate([c.value[k], c.b[k]]),
+                      np.concatenate([q, q]), np.concatenate([c.code_a[k], c.code_b[k]]),
+                      np.concatenate([atol, atol]), upper=np.repeat([False, True], n))
+    lower, upper = (edge[:n], how[:n]), (edge[n:], how[n:])
     # A margin bisection's root is exactly the edge of the verdict it bounds (the certified
     # side: the margin is linear across it): keep it there.
     if lay.sign_edge is not None:
@@ -170,7 +175,7 @@ def _tolerance_band(evaluate: Callable, lay: Layer, c: Changes, k: NDArray[np.in
     if not root.any():
         return own
     i = k[root]
-    end_a, end_b = (evaluate(p, c.q[i]).layers[lay.name] for p in (c.a[i], c.b[i]))
+    end_a, end_b = _at_both(evaluate, lay, c.a[i], c.b[i], c.q[i])
     with np.errstate(divide="ignore", invalid="ignore"):
         slope = np.abs(end_a.growth_rate - end_b.growth_rate) / (c.b[i] - c.a[i])
         expected = 2.0 * np.maximum(end_a.growth_tol, end_b.growth_tol) / slope
@@ -178,24 +183,42 @@ def _tolerance_band(evaluate: Callable, lay: Layer, c: Changes, k: NDArray[np.in
     return own
 
 
+@dataclass
+class _Side:
+    """A layer's verdict, growth rate and growth tolerance at some points."""
+
+    verdict: NDArray[np.int8]
+    growth_rate: Array
+    growth_tol: Array
+
+
+def _at_both(evaluate: Callable, lay: Layer, p1: Array, p2: Array, q: Array) -> tuple[_Side, _Side]:
+    """The layer at (p1, q) and at (p2, q): one classification of both sets of points (each
+    point's verdict and growth its own), where two calls cost two batches' fixed overhead."""
+    n = len(p1)
+    layer = evaluate(np.concatenate([p1, p2]), np.concatenate([q, q])).layers[lay.name]
+    fields_ = [np.asarray(getattr(layer, name)) for name in ("verdict", "growth_rate", "growth_tol")]
+    return _Side(*(f[:n] for f in fields_)), _Side(*(f[n:] for f in fields_))
+
+
 def _take(c: Changes, index: NDArray[np.intp]) -> Changes:
     return Changes(*(getattr(c, f.name)[index] for f in fields(Changes)))
 
 
 def _edge(evaluate: Callable, lay: Layer, lo: Array, hi: Array, q: Array, code: NDArray[np.int64], atol: Array,
-          upper: bool) -> tuple[Array, NDArray[np.str_]]:
-    """Where the region of verdict ``code`` ends inside [lo, hi]: the region holds at lo
-    (``upper`` False) or at hi (True).  By bisection on the verdict, polished by the growth
-    rate where ``code`` is decided by it; also the method ("growth" or "verdict")."""
+          upper: NDArray[np.bool_]) -> tuple[Array, NDArray[np.str_]]:
+    """Where the region of verdict ``code`` ends inside [lo, hi], for each bracket: the region
+    holds at lo (``upper`` False) or at hi (True).  By bisection on the verdict, polished by
+    the growth rate where ``code`` is decided by it; also the method ("growth" or "verdict")."""
     def side(p: Array, qq: Array) -> NDArray[np.bool_]:
         status = layer_status(evaluate(p, qq), lay)
-        return status != code if upper else status == code
+        return np.where(upper, status != code, status == code)
 
     edge = bisect(side, lo, hi, q, atol)
     decided = np.isin(code, [lay.table.code(v) for v in lay.polish_from]) & lay.polish
     if decided.any():
         edge[decided], polished = polish_by_growth(evaluate, lay, edge[decided], q[decided],
-                                                    np.full(int(decided.sum()), 1 if upper else -1), atol[decided],
+                                                    np.where(upper[decided], 1, -1), atol[decided],
                                                     code[decided])
         decided[np.flatnonzero(decided)] = polished
     edge = np.where(np.abs(edge) <= atol, 0.0, edge)          # within its tolerance of zero: zero
@@ -216,7 +239,7 @@ def polish_by_growth(evaluate: Callable, lay: Layer, p0: Array, q: Array, direct
     tolerance band of p0) is close to p0 by comparison."""
     step = 1e3 * atol * direction
     p1, p2 = p0 + step, p0 + 2.0 * step
-    b1, b2 = (evaluate(p, q).layers[lay.name] for p in (p1, p2))
+    b1, b2 = _at_both(evaluate, lay, p1, p2, q)
     g1, g2 = np.abs(b1.growth_rate), np.abs(b2.growth_rate)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # g1 ~ g2: rejected below
         power = np.full(p0.shape, float(lay.polish_power)) if lay.polish_power else 1.0 / np.log2(g2 / g1)
