@@ -58,9 +58,12 @@ class _BuiltOnce(CliRunner):
     command = None
 
     def invoke(self, app, *args, **kwargs):                      # type: ignore[override]
+        build = getattr(typer.testing, "_get_command", None)     # typer's own name for it
+        if build is None:                                        # another typer: built each time
+            return super().invoke(app, *args, **kwargs)
         if type(self).command is None:
             type(self).command = typer.main.get_command(app)
-        build, typer.testing._get_command = typer.testing._get_command, lambda _: type(self).command
+        typer.testing._get_command = lambda _: type(self).command
         try:
             return super().invoke(app, *args, **kwargs)
         finally:
