@@ -187,42 +187,37 @@ def direct_run(vehicle, speed: float, steps: dict, duration: float, samples: int
     return closed, traj, values, {r["actuator"]: r for r in rows}
 
 
+@pytest.fixture(scope="module")
+def heading_step_run():
+    """simulate's 10 deg heading step of the autopilot at 1 m/s over its default duration
+    (120.8 s, 10 e-folds of the slowest mode psi shows), one run for the tests of it."""
+    return simulate(AUTOPILOT, motion(AUTOPILOT_CFG, "cruise-1.0"), steps={"psi": np.radians(10)})
+
+
 @pytest.mark.slow
-def test_a_heading_step_settles_on_the_new_heading_with_integral_action() -> None:
+@needs_margins
+@pytest.mark.xdist_group("heading_step")
+def test_a_heading_step_settles_on_the_new_heading_with_integral_action(heading_step_run) -> None:
     """psi steps by 10 deg at 1 m/s: psi settles on 10 deg (int_psi drives the error to 0),
-    the rudder never reaches its 30 deg limit, and the vertical plane stays put."""
+    the rudder never reaches its 30 deg limit, and the vertical plane stays put.  Summarised
+    here from the run's own psi(t) (``step_summary``), not from the run's summary."""
     from vehstab.simulation.steps import step_summary
 
     step = np.radians(10)
-    closed, traj, values, rows = direct_run(AUTOPILOT, 1.0, {"psi": step}, 120.0)
-    psi = values[:, closed.names.index("psi")]
-    summary, settled, note = step_summary("psi", traj.time, psi, step, step, True, {})
+    run = heading_step_run
+    time, psi = run.trajectory.time, run.closed_loop.responses["psi"]
+    extra = run.closed_loop.summary["extra_states"]
+    n = run.trajectory.state.shape[1] - len(extra)                   # the extra states follow mu
+    np.testing.assert_array_equal(psi, run.trajectory.state[:, n + extra.index("psi")])
+    summary, settled, note = step_summary("psi", time, psi, step, step, True, {})
     assert settled and "settles on its new set-point" in note
     assert abs(psi[-1] - step) < 1e-3 * step                         # final error -> 0
     assert 5 < summary["overshoot_percent"] < 30 and 20 < summary["settling_time"] < 120
+    rows = {r["actuator"]: r for r in run.closed_loop.summary["commands"]}
     assert rows["rudder"]["saturated_fraction"] == 0.0
     assert rows["rudder"]["peak_command"] == pytest.approx(0.8 * 10)   # the first command: K_psi x the step, deg
-    z = values[:, closed.names.index("z")]
+    z = run.trajectory.state[:, n + extra.index("z")]
     assert np.abs(z).max() < 1e-3                                    # depth held within a millimetre
-
-
-@pytest.mark.slow
-def test_a_large_heading_step_saturates_the_rudder_at_its_limit() -> None:
-    """psi steps by 90 deg: the law asks 0.8 x 90 = 72 deg of rudder, the simulation
-    clips it at the 30 deg limit for a while, and the heading still settles on 90 deg."""
-    from vehstab.simulation.steps import step_summary
-
-    step = np.radians(90)
-    closed, traj, values, rows = direct_run(AUTOPILOT, 1.0, {"psi": step}, 120.0, samples=24000)
-    rudder = rows["rudder"]
-    assert rudder["peak_demand"] == pytest.approx(72.0, rel=1e-9)
-    assert rudder["peak_command"] == pytest.approx(30.0, rel=1e-12)
-    assert rudder["saturated_fraction"] > 0
-    psi = values[:, closed.names.index("psi")]
-    _, settled, _ = step_summary("psi", traj.time, psi, step, step, True, {})
-    assert settled and abs(psi[-1] - step) < 1e-3 * step
-    applied = closed.law(values, saturate=True)
-    assert np.abs(applied[:, 0]).max() <= np.radians(30) * (1 + 1e-15)
 
 
 @pytest.mark.slow
@@ -272,12 +267,19 @@ def test_a_tiny_heading_step_follows_the_linear_model() -> None:
 
 # --------------------------------------------------------------------------- simulate, end to end
 
+@pytest.fixture(scope="module")
+def shaped_cruise_run():
+    """remus100_shaped's certified cruise at 1 m/s over 100 s, one run for the tests of it."""
+    return simulate(SHAPED, motion(SHAPED_CFG, "cruise-1.0"), duration=100.0)
+
+
 @pytest.mark.slow
-def test_the_shaped_ideal_loop_conserves_h_c_and_the_casimirs_not_h() -> None:
+@pytest.mark.xdist_group("shaped_cruise")
+def test_the_shaped_ideal_loop_conserves_h_c_and_the_casimirs_not_h(shaped_cruise_run) -> None:
     """remus100_shaped at 1 m/s: the run (physical field + shaping torque) keeps
-    H_c = H + 1/2 P.K P and the Casimirs to round-off, while H changes by the torque's
-    work; energy_drift is H_c's, checked here from the trajectory itself."""
-    run = simulate(SHAPED, motion(SHAPED_CFG, "cruise-1.0"), duration=60.0)
+    H_c = H + 1/2 P.K P and the Casimirs to round-off over 100 s, while H changes by the
+    torque's work; energy_drift is H_c's, checked here from the trajectory itself."""
+    run = shaped_cruise_run
     assert run.layer == "closed_loop" and run.verdict == "lyapunov_stable" and run.consistent
     block = run.to_dict()["closed_loop"]
     assert block["case"] == "conservative" and block["energy"] == "H_c = H + V + W" and block["extra_states"] == []
@@ -296,14 +298,16 @@ def test_the_shaped_ideal_loop_conserves_h_c_and_the_casimirs_not_h() -> None:
 
 
 @pytest.mark.slow
-def test_the_certified_shaped_cruise_stays_bounded_where_the_bare_vehicle_grows() -> None:
+@pytest.mark.xdist_group("shaped_cruise")
+def test_the_certified_shaped_cruise_stays_bounded_where_the_bare_vehicle_grows(shaped_cruise_run) -> None:
     """The same REMUS at 1 m/s: with K = diag(0, 0.02, 0.02) the run stays within the
     amplification bound (lyapunov_stable); without the controller the cruise grows at
     Leonard's yaw rate, 1.4207 1/s, and the run fits it."""
     from vehstab.simulation import AMPLIFICATION_BOUND
 
     cruise = motion(SHAPED_CFG, "cruise-1.0")
-    shaped = simulate(SHAPED, cruise, duration=100.0)
+    shaped = shaped_cruise_run
+    assert shaped.final_time == pytest.approx(100.0)
     assert shaped.verdict == "lyapunov_stable" and shaped.consistent
     assert shaped.max_amplification < AMPLIFICATION_BOUND and not shaped.stopped_early
     bare = simulate(dataclasses.replace(SHAPED, control=None), cruise)
@@ -327,12 +331,13 @@ def test_an_unstable_shaped_loop_grows_at_the_layers_rate() -> None:
 
 @pytest.mark.slow
 @needs_margins
-def test_simulate_a_heading_step_of_the_autopilot_end_to_end() -> None:
+@pytest.mark.xdist_group("heading_step")
+def test_simulate_a_heading_step_of_the_autopilot_end_to_end(heading_step_run) -> None:
     """simulate with a 10 deg heading step: the closed-loop verdict, the step's summary
     (settled on the new heading), the commands, strict JSON."""
     import json
 
-    run = simulate(AUTOPILOT, motion(AUTOPILOT_CFG, "cruise-1.0"), steps={"psi": np.radians(10)})
+    run = heading_step_run
     assert run.layer == "closed_loop" and run.verdict == "asymptotically_stable" and run.consistent
     assert run.perturbation == 0.0 and run.initial_deviation == pytest.approx(np.radians(10), rel=1e-9)
     doc = run.to_dict()
@@ -401,9 +406,61 @@ def test_step_values_take_si_units_and_degrees() -> None:
         parse_steps(["z=1", "z=2"])
 
 
+@pytest.fixture(scope="module")
+def large_step(tmp_path_factory: pytest.TempPathFactory):
+    """One ``vehstab simulate --step psi=90deg --duration 100 -f json --plot`` through the
+    command line, shared by the tests of the large step: the CLI's result, its plot, and the
+    SimulationResult the command computed (recorded on its way to the JSON, so that its
+    trajectory is checked without a second run of the same physics)."""
+    import vehstab.simulation as simulation
+
+    real, runs = simulation.simulate, []
+
+    def recording(*args, **kwargs):
+        runs.append(real(*args, **kwargs))
+        return runs[-1]
+
+    plot = tmp_path_factory.mktemp("large_step") / "step.png"
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(simulation, "simulate", recording)
+        result = cli("simulate", str(CONFIGS / "remus100_autopilot.yaml"), "-e", "cruise-1.0", "--step", "psi=90deg",
+                     "--duration", "100", "-f", "json", "--plot", str(plot))
+    return result, plot, runs
+
+
 @pytest.mark.slow
 @needs_margins
-def test_cli_a_large_heading_step_reports_the_saturated_rudder(tmp_path: Path) -> None:
+@pytest.mark.xdist_group("large_step")
+def test_a_large_heading_step_saturates_the_rudder_at_its_limit(large_step) -> None:
+    """psi steps by 90 deg: the law asks 0.8 x 90 = 72 deg of rudder, the simulation
+    clips it at the 30 deg limit for a while, and the heading still settles on 90 deg
+    (within 1e-3 of the step by t = 100 s).  Checked on the run's own series: the law's
+    demand and the applied command at every sample, and psi(t) summarised here."""
+    from vehstab.simulation.steps import step_summary
+
+    result, _, runs = large_step
+    assert result.exit_code == 0, result.output
+    (run,) = runs
+    step = np.radians(90)
+    loop = run.closed_loop
+    j = [a[0] for a in loop.actuators].index("rudder")
+    assert np.degrees(np.abs(loop.demand[:, j]).max()) == pytest.approx(72.0, rel=1e-9)
+    assert np.degrees(np.abs(loop.commands[:, j]).max()) == pytest.approx(30.0, rel=1e-12)
+    saturated = np.abs(loop.demand[:, j]) > np.radians(30)
+    assert saturated.any() and not saturated.all()
+    rudder = next(c for c in loop.summary["commands"] if c["actuator"] == "rudder")
+    assert rudder["saturated_fraction"] > 0
+    psi = loop.responses["psi"]
+    _, settled, _ = step_summary("psi", run.trajectory.time, psi, step, step, True, {})
+    assert settled and abs(psi[-1] - step) < 1e-3 * step
+    assert np.abs(loop.commands[:, j]).max() <= np.radians(30) * (1 + 1e-15)
+    np.testing.assert_array_equal(loop.commands[~saturated, j], loop.demand[~saturated, j])
+
+
+@pytest.mark.slow
+@needs_margins
+@pytest.mark.xdist_group("large_step")
+def test_cli_a_large_heading_step_reports_the_saturated_rudder(large_step) -> None:
     """--step psi=90deg: the rudder is clipped at 30 deg, the report says for how long and
     that the linear verdict assumes no saturation; the plot gains the commands and the
     heading panels."""
@@ -411,9 +468,7 @@ def test_cli_a_large_heading_step_reports_the_saturated_rudder(tmp_path: Path) -
 
     from vehstab.output.simulation_out import write_simulation_table
 
-    plot = tmp_path / "step.png"
-    result = cli("simulate", str(CONFIGS / "remus100_autopilot.yaml"), "-e", "cruise-1.0", "--step", "psi=90deg",
-                 "--duration", "100", "-f", "json", "--plot", str(plot))
+    result, plot, _ = large_step
     assert result.exit_code == 0, result.output
     doc = json.loads(result.stdout)
     (run,) = doc["runs"]
