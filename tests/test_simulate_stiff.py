@@ -5,6 +5,10 @@
   linearisation (max(-Re lambda) x duration > STIFF_RATIO) is integrated by LSODA, which
   agrees with DOP853 where both can run, and says so in the notes.
 * No example config is stiff, so their runs (and every conservation test) keep DOP853.
+
+The run that must go to LSODA on its own uses r: 2e3 (its fastest mode at -3900 1/s): over
+30 s that is as stiff as r: 1e3 over 60 s (1.17e5 e-folds, above STIFF_RATIO), in half the
+run, since LSODA's cost follows the slow modes and the duration, not the fast mode.
 """
 
 from __future__ import annotations
@@ -27,6 +31,11 @@ def stiff_config() -> str:
     text = AUTOPILOT.read_text()
     assert "rudder: {psi: 0.8, r: 4, int_psi: 0.04}" in text
     return text.replace("rudder: {psi: 0.8, r: 4, int_psi: 0.04}", "rudder: {psi: 0.8, r: 1e3, int_psi: 0.04}")
+
+
+@pytest.fixture(scope="module")
+def stiffer_config(stiff_config: str) -> str:
+    return stiff_config.replace("rudder: {psi: 0.8, r: 1e3, int_psi: 0.04}", "rudder: {psi: 0.8, r: 2e3, int_psi: 0.04}")
 
 
 def test_the_solver_follows_the_stiffness_of_the_spectrum() -> None:
@@ -58,11 +67,13 @@ def test_lsoda_agrees_with_dop853_on_the_stiff_loop(stiff_config: str, monkeypat
 
 
 @pytest.mark.slow
-def test_the_stiff_loop_runs_by_lsoda_and_says_why(stiff_config: str) -> None:
-    run = vehstab.simulate(vehstab.parse_config(stiff_config), "cruise-1.0", duration=60.0)
+def test_the_stiff_loop_runs_by_lsoda_and_says_why(stiffer_config: str) -> None:
+    run = vehstab.simulate(vehstab.parse_config(stiffer_config), "cruise-1.0", duration=30.0)
     (note,) = [n for n in run.notes if n.startswith("stiff loop")]
-    assert "fastest mode decays at 1951 1/s" in note and "LSODA" in note
-    assert run.final_time == pytest.approx(60.0) and np.all(np.isfinite(run.trajectory.deviation))
+    assert "fastest mode decays at 3900 1/s" in note and "1.17e+05 e-folds over the 30 s run" in note
+    assert "LSODA" in note and 3900 * 30.0 > STIFF_RATIO
+    assert run.verdict == "asymptotically_stable"
+    assert run.final_time == pytest.approx(30.0) and np.all(np.isfinite(run.trajectory.deviation))
 
 
 # --------------------------------------------------------------------------- a tiny perturbation
