@@ -58,7 +58,9 @@ def test_the_long_heading_step_panel_shows_the_rudder_swing(tmp_path: Path) -> N
     from vehstab.output.simulation_plot import simulation_figure
     from vehstab.simulation import AMPLIFICATION_BOUND
 
-    run = vehstab.simulate(CONFIGS / "remus100_autopilot.yaml", "cruise-0.5", duration=100, steps={"psi": "10deg"})
+    # 30 s is long beside the spike (it turns back within 5 s) and holds the swing's peak
+    # (the same to 1e-5 as over 100 s): scaled to the peak, the panel would reach 8 deg.
+    run = vehstab.simulate(CONFIGS / "remus100_autopilot.yaml", "cruise-0.5", duration=30, steps={"psi": "10deg"})
     fig = simulation_figure([run], "REMUS", AMPLIFICATION_BOUND)
     try:
         ax = fig.axes[1]
