@@ -341,9 +341,10 @@ def test_a_heading_step_through_lagging_fins_settles_and_the_fin_lags_its_demand
     """simulate --step psi=10deg with a 10 rad/s second-order servo (Z = 0.7) on the rudder:
     the heading settles on its new set-point (integral action), and the fin's peak deflection
     is below the law's peak demand, the step's kick filtered by the servo; the run's extra
-    states end with the servo's."""
+    states end with the servo's.  Over 100 s (the default is 120.6 s): psi is within 1e-3 of
+    the step from about 90 s on, so the final error is still checked to 0.01 deg."""
     vehicle = with_servos(Servo(10.0, 0.7), Servo(10.0))
-    run = vehstab.simulate(vehicle, CRUISE, steps={"psi": np.radians(10)})
+    run = vehstab.simulate(vehicle, CRUISE, steps={"psi": np.radians(10)}, duration=100.0)
     assert run.consistent, run.note if hasattr(run, "note") else run
     summary = run.closed_loop.summary
     assert summary["extra_states"][-3:] == ["servo_rudder", "servo_rudder_rate", "servo_stern"]
