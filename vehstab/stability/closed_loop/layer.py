@@ -314,11 +314,15 @@ def _named_modes(mp: MassProperties, model: LinearModel, restricted: Array, syst
     if not named.any():
         return
     # The other points get the zero matrix's decomposition (V = I): no work, no failure.
-    eye, at = np.eye(restricted.shape[-1]), named[:, None, None]
-    safe = Eigensystem(np.where(named[:, None], system.values, 0.0), np.where(at, system.right, eye),
-                       np.where(at, system.left, eye), system.regular | ~named)
+    # Where every point is named (a sweep's usual block), nothing is replaced.
+    safe, matrices = system, restricted
+    if not named.all():
+        eye, at = np.eye(restricted.shape[-1]), named[:, None, None]
+        safe = Eigensystem(np.where(named[:, None], system.values, 0.0), np.where(at, system.right, eye),
+                           np.where(at, system.left, eye), system.regular | ~named)
+        matrices = np.where(at, restricted, 0.0)
     try:
-        found = closed_loop_modes(mp, model, np.where(at, restricted, 0.0), tuple(control.controlled),
+        found = closed_loop_modes(mp, model, matrices, tuple(control.controlled),
                                   tuple(a.name for a in control.actuators), lead_only=fast, system=safe)
     except np.linalg.LinAlgError:
         return                    # names are evidence: their failure must not cost the verdict

@@ -288,9 +288,8 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
                                                       groups)
     loop = np.full((count, m), None, object)
     if loops:
-        lead = _leading(loop_shares)
-        for i, j in zip(*np.nonzero(named & moved)):
-            loop[i, j] = loops[int(lead[i, j])]
+        carried = named & moved
+        loop[carried] = np.array(loops, object)[_leading(loop_shares)[carried]]
     return ClosedLoopModes(np.where(listed, take(w), np.nan + 0j), listed.sum(axis=-1), states, groups,
                            take(shares), group_shares, loops, take(sens), loop_shares,
                            np.where(named, names, None), loop, listed & (take(w).imag > floor))
