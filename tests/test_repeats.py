@@ -116,3 +116,41 @@ def test_spread_gives_each_point_its_distinct_points_result() -> None:
     assert stacking.spread(None, inverse) is None
     with pytest.raises(TypeError, match="list of unknown meaning"):
         stacking.spread({"rows": [1, 2]}, inverse)
+
+
+def test_each_point_of_a_schedule_is_what_it_is_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Within a schedule's batch the depth plane is decomposed, its loop's margins computed and
+    its rough crossings polished once per speed; a point classified alone shares nothing
+    with anyone.  Its closed-loop verdict, growth rate, deciding mode and every margin of
+    both loops are the batch's row, bit for bit."""
+    from vehstab.pipeline.blocks import FlatBatch
+    from vehstab.stability.closed_loop import margins
+
+    polished = []
+    real = margins.polish_crossings
+
+    def counted(a, *args):
+        polished.append(len(a))
+        return real(a, *args)
+
+    monkeypatch.setattr(margins, "polish_crossings", counted)
+    vehicle, motion = _schedule(np.array([0.3, 1.0]), np.linspace(0.2, 2.0, 40))
+    batch = classify(vehicle, motion, fast=True)
+    assert polished and max(polished) <= 2                 # the rough depth loops: one per speed
+    flat = FlatBatch.of(vehicle, motion)
+    whole, stable = batch.layers["closed_loop"], 0
+    for i in (0, 39, 40, 45, 58, 66, 79):
+        alone = classify(flat.vehicle_at(slice(i, i + 1)), flat.motion_at(slice(i, i + 1)), fast=True)
+        one = alone.layers["closed_loop"]
+        assert one.verdict[0] == whole.verdict[i] and one.mode[0] == whole.mode[i]
+        assert np.array_equal(one.growth_rate[:1], whole.growth_rate[i:i + 1])
+        for loop, got in one.margins.items():
+            row = whole.margins[loop]
+            for name in ("gain_lower", "gain_upper", "phase_margin", "delay_margin", "disk_alpha"):
+                mine = getattr(row, name)[i:i + 1]
+                if got is None:                            # no stable loop alone: none in the batch's row
+                    assert np.isnan(mine).all(), (i, loop, name)
+                else:
+                    stable += 1
+                    assert np.array_equal(getattr(got, name), mine, equal_nan=True), (i, loop, name)
+    assert stable >= 40                                    # both loops' margins at most of the points

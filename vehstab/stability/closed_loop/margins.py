@@ -166,8 +166,8 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
                 rough_result = tuple(x[rough] for x in result)
                 for members, states in _coupled_states(a[pts], b[pts], c[pts]):
                     sub = np.ix_(pts[members], states)
-                    part = polish_crossings(a[np.ix_(pts[members], states, states)], b[sub], c[sub],
-                                             tuple(x[members] for x in rough_result), max_factor)
+                    part = _polish_once(a[np.ix_(pts[members], states, states)], b[sub], c[sub],
+                                        tuple(x[members] for x in rough_result), max_factor)
                     results.append((pts[members], part))
                 result = tuple(x[~rough] for x in result)
                 sel = sel.copy()
@@ -190,6 +190,18 @@ def _modal_once(q: CArray, t: CArray) -> tuple[Array, ...]:
         return modal_margins(q, t)
     first, inverse = repeated
     return tuple(x[inverse] for x in modal_margins(q[first], t[first]))
+
+
+def _polish_once(a: Array, b: Array, c: Array, result: tuple[Array, ...], max_factor: float) -> tuple[Array, ...]:
+    """``polish_crossings`` once for each distinct loop and crossings to polish (the depth
+    loop of a heading-gain schedule, rough at every gain: 41 distinct of a 4,096-point
+    block); each point is polished on its own, so the rows are the same bit for bit."""
+    repeated = distinct_rows(a, b, c, *result)
+    if repeated is None:
+        return polish_crossings(a, b, c, result, max_factor)
+    first, inverse = repeated
+    return tuple(x[inverse] for x in polish_crossings(a[first], b[first], c[first], tuple(x[first] for x in result),
+                                                      max_factor))
 
 
 def _coupled_states(a: Array, b: Array, c: Array) -> list[tuple[NDArray[np.intp], NDArray[np.intp]]]:
