@@ -32,9 +32,18 @@ def same_rows(keys: NDArray[np.generic]) -> list[NDArray[np.intp]]:
     return [np.sort(part) for part in np.split(order, starts)]
 
 
+def _splitmix64(n: int) -> NDArray[np.uint64]:
+    """The first n outputs of the splitmix64 generator (seed 0): fixed well-mixed 64-bit
+    words, without importing numpy.random (about 20 ms of every command's start)."""
+    z = np.arange(1, n + 1, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
 # Odd 64-bit multipliers of the row hash of ``distinct_rows``, fixed (the same on every run),
 # repeated over a row longer than this.
-_HASH = np.random.default_rng(20261225).integers(1, 2 ** 63, size=1024, dtype=np.uint64) * np.uint64(2) + np.uint64(1)
+_HASH = _splitmix64(1024) | np.uint64(1)
 
 
 def distinct_rows(*arrays: NDArray[np.generic]) -> tuple[NDArray[np.intp], NDArray[np.intp]] | None:
