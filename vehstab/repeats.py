@@ -2,9 +2,9 @@
 
 * ``same_rows``: rows of small keys (a pattern of zeros, a choice of modes) grouped by
   value, for the computations that go group by group (``eigensystem``'s block patterns);
-* ``distinct_rows``: the points whose inputs are the same bit for bit.  A batched
-  computation in which each point is on its own (LAPACK's stacked calls, elementwise
-  arithmetic) then runs once per distinct point and is gathered, with the same bits.  A
+* ``distinct_rows``: the points whose inputs are the same bit for bit, and ``once_each``:
+  a batched computation in which each point is on its own (LAPACK's stacked calls,
+  elementwise arithmetic) run once per distinct point and gathered, with the same bits.  A
   gain schedule is the case: the heading gain enters neither the bare vehicle (the
   open-loop layers, ``pipeline.analysis``; its mass properties, ``mass_properties``) nor
   the vertical plane of the closed loop (its blocks, ``eigensystem``, and its depth loop's
@@ -12,6 +12,8 @@
 """
 
 from __future__ import annotations
+
+from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,3 +77,14 @@ def distinct_rows(*arrays: NDArray[np.generic]) -> tuple[NDArray[np.intp], NDArr
     if not np.array_equal(words[first][inverse], words):  # a hash collision: no sharing
         return None
     return first, inverse
+
+
+def once_each(compute: Callable[..., tuple], *arrays: NDArray[np.generic]) -> tuple:
+    """``compute(*arrays)``, run at the distinct points of ``arrays`` only and gathered back:
+    for a ``compute`` that takes and returns arrays by point (their leading axis) and does
+    each point on its own, so that every row is what it is without the sharing."""
+    repeated = distinct_rows(*arrays)
+    if repeated is None:
+        return compute(*arrays)
+    first, inverse = repeated
+    return tuple(x[inverse] for x in compute(*(x[first] for x in arrays)))

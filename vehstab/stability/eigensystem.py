@@ -16,7 +16,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from vehstab.repeats import distinct_rows, same_rows
+from vehstab.repeats import once_each, same_rows
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
@@ -129,11 +129,12 @@ def _decoupled(pattern: NDArray[np.bool_]) -> list[NDArray[np.intp]]:
 def _decompose(matrices: Array) -> tuple[CArray, CArray, CArray, NDArray[np.bool_]]:
     """Eigenvalues, unit eigenvectors, their inverse and where it exists, of stacked finite
     matrices: batched, matrix by matrix where the batch fails (NaN where LAPACK cannot), and
-    once for matrices that repeat (``distinct_rows``)."""
-    repeated = distinct_rows(matrices)
-    if repeated is not None:
-        first, inverse = repeated
-        return tuple(x[inverse] for x in _decompose(matrices[first]))
+    once for matrices that repeat (``repeats.once_each``)."""
+    return once_each(_decompose_each, matrices)
+
+
+def _decompose_each(matrices: Array) -> tuple[CArray, CArray, CArray, NDArray[np.bool_]]:
+    """``_decompose`` of every matrix."""
     n, m = matrices.shape[0], matrices.shape[-1]
     values, right = np.full((n, m), np.nan + 0j), np.full((n, m, m), np.nan + 0j)
     try:

@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 from vehstab.stability.closed_loop.margins_direct import direct_margins, polish_crossings
 from vehstab.stability.closed_loop.margins_modal import modal_margins
 from vehstab.stability.closed_loop.margins_roots import EPS, Array, CArray, mv, vm
-from vehstab.repeats import distinct_rows, same_rows
+from vehstab.repeats import once_each, same_rows
 from vehstab.stability.eigensystem import Eigensystem, eigensystem
 
 # A_cl counts as unstable where its largest real part is >= -STABLE_RTOL ||A_cl||_F.
@@ -183,25 +183,15 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
 def _modal_once(q: CArray, t: CArray) -> tuple[Array, ...]:
     """``modal_margins`` once for each distinct (q, t): a loop's margins are a function of
     its poles and residues alone, and in a gain schedule most repeat (a heading gain leaves
-    the depth loop as it was; ``distinct_rows``).  Each point is on its own in
-    ``modal_margins``, so the rows are the same bit for bit."""
-    repeated = distinct_rows(q, t)
-    if repeated is None:
-        return modal_margins(q, t)
-    first, inverse = repeated
-    return tuple(x[inverse] for x in modal_margins(q[first], t[first]))
+    the depth loop as it was; ``repeats.once_each``)."""
+    return once_each(modal_margins, q, t)
 
 
 def _polish_once(a: Array, b: Array, c: Array, result: tuple[Array, ...], max_factor: float) -> tuple[Array, ...]:
     """``polish_crossings`` once for each distinct loop and crossings to polish (the depth
     loop of a heading-gain schedule, rough at every gain: 41 distinct of a 4,096-point
-    block); each point is polished on its own, so the rows are the same bit for bit."""
-    repeated = distinct_rows(a, b, c, *result)
-    if repeated is None:
-        return polish_crossings(a, b, c, result, max_factor)
-    first, inverse = repeated
-    return tuple(x[inverse] for x in polish_crossings(a[first], b[first], c[first], tuple(x[first] for x in result),
-                                                      max_factor))
+    block)."""
+    return once_each(lambda a, b, c, *found: polish_crossings(a, b, c, found, max_factor), a, b, c, *result)
 
 
 def _coupled_states(a: Array, b: Array, c: Array) -> list[tuple[NDArray[np.intp], NDArray[np.intp]]]:
