@@ -85,22 +85,6 @@ def chebyshev(n: int) -> tuple[Array, Array]:
     return x, d
 
 
-def lagrange_row(x: Array, point: float) -> Array:
-    """The Lagrange basis of the nodes ``x`` (Chebyshev extremal) at ``point`` (barycentric form)."""
-    n = len(x) - 1
-    w = (-1.0) ** np.arange(n + 1)
-    w[0] *= 0.5
-    w[-1] *= 0.5
-    diff = point - x
-    hit = np.flatnonzero(diff == 0)
-    if hit.size:
-        out = np.zeros(n + 1)
-        out[hit[0]] = 1.0
-        return out
-    terms = w / diff
-    return terms / terms.sum()
-
-
 def generator_matrix(a0: Array, delayed: Array, delays: Array, n: int) -> Array:
     """The collocation matrix of the generator on the delayed terms' histories (module
     docstring): A_k = P_k Q_k (rank r_k, from its SVD), y_k(theta) = Q_k x(t + theta) on
