@@ -189,9 +189,11 @@ def bench(config: Path, args: argparse.Namespace, rng: np.random.Generator, labe
         return
     for what, key in (("whole process", "proc"), ("margins kernel", "kernel")):
         wall = statistics.median(r[key] / n / r["pc"] for r in rounds)
-        cpu = statistics.median(r[key + "_cpu"] / n / r["pc_cpu"] for r in rounds)
+        cpus = sorted(r[key + "_cpu"] / n / r["pc_cpu"] for r in rounds)
+        cpu = statistics.median(cpus)
         print(f"[{label}] per point, vehstab {what} / python-control stability_margins: {wall:.3f} wall "
-              f"(1/{1 / wall:.1f}), {cpu:.3f} CPU (1/{1 / cpu:.1f}); median over rounds; target <= 1/20")
+              f"(1/{1 / wall:.1f}), {cpu:.3f} CPU (1/{1 / cpu:.1f}); median over rounds (CPU rounds from "
+              f"1/{1 / cpus[-1]:.1f} to 1/{1 / cpus[0]:.1f}: a shared machine's spread); target <= 1/20")
     sub = np.array(which)
     result = margin_kernel.loop_margins(a[sub], b[sub], c[sub])
     report = compare(a[sub], b[sub], c[sub], result, pc, list(range(len(sub))), args.rtol)
