@@ -164,3 +164,19 @@ def test_a_rows_table_that_fits_stays_a_table() -> None:
     header = next(line for line in out.splitlines() if "verdict" in line)
     assert all(name in header for name in ("speed", "verdict", "growth_rate", "margin", "theorem_verdict"))
     assert len(out.splitlines()) == 7                  # title, 3 rule/header lines, 2 rows, bottom rule
+
+
+def test_runs_and_repeats_of_results_match_the_definition() -> None:
+    """A result column that depends only on the slower grid axes comes in runs of equal
+    values, one on the faster axes repeats periodically: both are formatted once a value,
+    and must still write each value of a run (NaNs of other payloads, -0.0 beside 0.0, the
+    infinities) as the definition does."""
+    nan_payload = struct.unpack("<d", struct.pack("<Q", 0x7FF8000000000123))[0]
+    values = np.array(SPECIAL + [nan_payload, -math.nan, -0.0, 0.0])
+    n = len(values)
+    codes, theorems = [(-1, 0, 1, 2, 3)[i % 5] for i in range(n * 37)], [(-1, 0, 1)[i % 3] for i in range(n * 37)]
+    check(make_chunk(list(np.repeat(values, 37)), codes, theorems, {}))              # runs of 37
+    check(make_chunk(list(np.tile(values, 37)), codes, theorems, {}, dissipative=True))   # periodic
+    runs = np.repeat(values, 37)
+    runs[::5] = np.arange(len(runs[::5]))                                              # runs broken up
+    check(make_chunk(list(runs), codes, theorems, {}))

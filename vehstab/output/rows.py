@@ -24,6 +24,7 @@ from vehstab.stability.protocol import Column, Layer
 
 ROW_SCHEMA_VERSION = 1
 TABLE_MAX_ROWS = 200
+SAMPLE = 64                 # values of a result column looked at for repeats (``_float_cells``)
 
 
 @dataclass(frozen=True)
@@ -78,22 +79,41 @@ def _float_cells(x: np.ndarray, null: str, repeats: bool = False) -> list[str]:
     """repr of every value (what json and csv write for a float: the shortest string that
     round-trips), ``null`` for NaN and +-inf; one Python call a column, not a row.
 
-    With ``repeats`` (a grid axis, which repeats a few values many times), each distinct
-    bit pattern (-0.0 is not 0.0) is formatted once; results (growth rates, margins) are
-    mostly distinct, and sorting them would cost more than it saves.
+    A value is formatted once per run of equal bit patterns (-0.0 is not 0.0) when the
+    column has at most half as many runs as values: a result that depends only on the
+    slower grid axes (the open-loop growth rate, a loop the fast axis does not enter, an
+    absent margin) repeats in runs, and comparing neighbours costs ~1/500 of formatting.
+    Otherwise each distinct bit pattern is formatted once (a sort) for a grid axis
+    (``repeats``: a few values, many times) or for a column a sample of 64 shows to
+    repeat (``SAMPLE``); most result columns (growth rates, margins) are distinct, and sorting them
+    would cost more than it saves.
     """
     x = np.asarray(x, dtype=float)
-    if not repeats:
-        cells = list(map(float.__repr__, x.tolist()))
-        for i in np.flatnonzero(~np.isfinite(x)).tolist():
-            cells[i] = null
-        return cells
-    keys, first, inverse = np.unique(x.view(np.int64), return_index=True, return_inverse=True)
-    distinct = x[first]
-    table = list(map(float.__repr__, distinct.tolist()))
-    for i in np.flatnonzero(~np.isfinite(distinct)).tolist():
-        table[i] = null
-    return list(map(table.__getitem__, inverse.tolist()))
+    bits = x.view(np.int64)
+    if len(x) > 1:
+        heads = np.flatnonzero(np.concatenate([[True], bits[1:] != bits[:-1]]))
+        if 2 * len(heads) <= len(x):
+            table = _reprs(x[heads], null)
+            lengths = np.diff(heads, append=len(x))
+            return list(map(table.__getitem__, np.repeat(np.arange(len(heads)), lengths).tolist()))
+    if repeats or _sample_repeats(bits):
+        _, first, inverse = np.unique(bits, return_index=True, return_inverse=True)
+        return list(map(_reprs(x[first], null).__getitem__, inverse.tolist()))
+    return _reprs(x, null)
+
+
+def _sample_repeats(bits: np.ndarray) -> bool:
+    """Whether SAMPLE evenly spaced values of a column hold at most 3/4 as many distinct
+    ones.  (``return_index``: numpy's plain ``unique`` imports numpy.ma, 15 ms a process.)"""
+    sample = bits[:: max(1, len(bits) // SAMPLE)][:SAMPLE]
+    return len(sample) == SAMPLE and 4 * len(np.unique(sample, return_index=True)[0]) <= 3 * SAMPLE
+
+
+def _reprs(x: np.ndarray, null: str) -> list[str]:
+    cells = list(map(float.__repr__, x.tolist()))
+    for i in np.flatnonzero(~np.isfinite(x)).tolist():
+        cells[i] = null
+    return cells
 
 
 def _lines(separators: list[str], columns: list[list[str]], end: str) -> str:
