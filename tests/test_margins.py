@@ -312,6 +312,35 @@ def test_the_polish_solves_only_the_states_that_carry_the_loop(monkeypatch):
 
 # --------------------------------------------------------------------------- (b) random loops
 
+def test_the_states_that_carry_a_loop_are_found_point_by_point_in_a_batch():
+    """Points of several zero patterns in one batch (two planes coupled or not, a loop whose
+    output is unreachable): each point's carried states are the reachability of its own
+    pattern (states reached from b through A and reaching c, by powers of the pattern), and
+    points are grouped by them."""
+    rng = np.random.default_rng(11)
+    m, n = 8, 60
+    patterns = [rng.random((m, m)) < p for p in (0.15, 0.3, 0.5)]
+    patterns.append(np.zeros((m, m), bool))                       # no path: every state
+    a = np.stack([rng.standard_normal((m, m)) * patterns[i % 4] for i in range(n)])
+    b = rng.standard_normal((n, m)) * (rng.random((n, m)) < 0.3)
+    c = rng.standard_normal((n, m)) * (rng.random((n, m)) < 0.3)
+    b[:, 0] = c[:, 0] = 1.0
+    b[3::4, :] = 0.0
+    b[3::4, 7] = 1.0
+    c[3::4, 7] = 0.0                                              # b's state never reaches c
+    expected = []
+    for k in range(n):
+        reach = np.linalg.matrix_power(np.eye(m, dtype=int) + (a[k] != 0), m) > 0      # i reached from j
+        carried = (reach @ (b[k] != 0) > 0) & ((c[k] != 0) @ reach > 0)
+        expected.append(carried if carried.any() else np.ones(m, bool))
+    groups = margins._coupled_states(a, b, c)
+    assert sorted(i for members, _ in groups for i in members.tolist()) == list(range(n))
+    for members, states in groups:
+        for k in members.tolist():
+            assert np.flatnonzero(expected[k]).tolist() == states.tolist()
+    assert len(groups) == len({tuple(np.flatnonzero(e)) for e in expected})
+
+
 def random_loop(rng, m):
     """A stable closed loop with a fast lightly damped pair (~7 rad/s), slower pairs and real
     modes (0.01 - 5 1/s), in random coordinates; random b and c."""

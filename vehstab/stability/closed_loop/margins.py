@@ -203,18 +203,28 @@ def _coupled_states(a: Array, b: Array, c: Array) -> list[tuple[NDArray[np.intp]
     refined solves (inverse, extended-precision products) cost about a quarter.  One
     (members, states) pair per distinct set, grouped as ``eigensystem`` groups its
     patterns; all the states where none is found (no path: T is round-off)."""
-    pattern = a != 0
-    forward, backward = b != 0, c != 0
-    for _ in range(a.shape[-1]):
-        wider = forward | (pattern @ forward[:, :, None])[..., 0]
-        deeper = backward | (np.swapaxes(pattern, 1, 2) @ backward[:, :, None])[..., 0]
+    n, m = a.shape[0], a.shape[-1]
+    nonzero = np.concatenate([(a != 0).reshape(n, m * m), b != 0, c != 0], axis=1)
+    carried = np.zeros((n, m), bool)
+    for members in same_rows(np.packbits(nonzero, axis=1)):          # the paths, once a pattern
+        carried[members] = _carried(nonzero[members[0]], m)
+    return [(members, np.flatnonzero(carried[members[0]]))
+            for members in same_rows(np.packbits(carried, axis=1))]
+
+
+def _carried(nonzero: NDArray[np.bool_], m: int) -> NDArray[np.bool_]:
+    """The states on a path from b to c through A, from the flat pattern [A != 0, b != 0,
+    c != 0] of one loop; every state where there is none."""
+    pattern = nonzero[:m * m].reshape(m, m)
+    forward, backward = nonzero[m * m:m * m + m], nonzero[m * m + m:]
+    for _ in range(m):
+        wider = forward | pattern[:, forward].any(axis=1)
+        deeper = backward | pattern[backward].any(axis=0)
         if np.array_equal(wider, forward) and np.array_equal(deeper, backward):
             break
         forward, backward = wider, deeper
     carried = forward & backward
-    carried[~carried.any(axis=1)] = True
-    return [(members, np.flatnonzero(carried[members[0]]))
-            for members in same_rows(np.packbits(carried, axis=1))]
+    return carried if carried.any() else np.ones(m, bool)
 
 
 def _pairs_together(q: CArray, seen: NDArray[np.bool_]) -> NDArray[np.bool_]:
