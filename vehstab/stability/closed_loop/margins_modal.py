@@ -123,15 +123,34 @@ def _rational(z: Array, zeta: CArray, w: CArray, d: Array, order: int = 1,
               size: bool = False) -> tuple[list[Array], Array | None]:
     """f = d + Re sum_i w_i / (z - zeta_i) at F real z (F,), with zeta, w (F, h) and d (F,)
     (a half form), its derivatives up to ``order`` and, if asked, the sum of the magnitudes
-    of its terms (the scale of its round-off)."""
-    inv = 1.0 / (z[:, None] - zeta)
+    of its terms (the scale of its round-off).
+
+    1/(z - zeta) is conj(z - zeta) / |z - zeta|^2 (z - zeta is never 0: zeta is off the
+    non-positive axis, and no |z - zeta| here is near the square root of the smallest
+    double), and the sums over the h terms are h - 1 vector adds of their real parts, in
+    order: numpy's division guards against an overflow these magnitudes cannot reach, and
+    its reduction over a short last axis costs several times the adds."""
+    diff = z[:, None] - zeta
+    inv = np.conj(diff)
+    inv /= diff.real * diff.real + diff.imag * diff.imag
     power = inv * w
-    out = [d + power.sum(axis=1).real]
+    out = [d + _real_sum(power)]
+    scale = np.abs(d) + np.abs(power).sum(axis=1) if size else None
+    factor = 1.0
     for k in range(1, order + 1):
-        power = power * inv
-        out.append((-1) ** k * float(np.prod(np.arange(1, k + 1))) * power.sum(axis=1).real)
-    scale = np.abs(d) + np.abs(inv * w).sum(axis=1) if size else None
+        power *= inv
+        factor *= -k
+        out.append(factor * _real_sum(power))
     return out, scale
+
+
+def _real_sum(x: CArray) -> Array:
+    """The sum over the last axis of the real parts of x (..., h), as h - 1 vector adds."""
+    re = x.real
+    out = re[..., 0].copy()
+    for j in range(1, re.shape[-1]):
+        out += re[..., j]
+    return out
 
 
 def _flat(z: Array, d: Array | float) -> tuple[NDArray[np.intp], NDArray[np.intp], Array, Array]:
@@ -240,8 +259,8 @@ def modal_margins(q: CArray, t: CArray) -> tuple[Array, Array, Array, Array, Arr
     span = np.abs(qs)
     grid = np.exp(np.linspace(np.log(span.min(axis=1) / 10), np.log(span.max(axis=1) * 10), COARSE_GRID, axis=1))
     starts = np.concatenate([grid, span], axis=1)
-    inv = 1.0 / (-(starts ** 2)[:, :, None] - modal.zeta_half[:, None, :])
-    values = (inv @ half_d[:, :, None])[..., 0].real
+    diff = -(starts ** 2)[:, :, None] - modal.zeta_half[:, None, :]
+    values = _real_sum(np.conj(diff) / (diff.real * diff.real + diff.imag * diff.imag) * half_d[:, None, :])
     pick = np.argsort(-values, axis=1)[:, :POLISH_STARTS]
     best = np.maximum(np.maximum(_polish_max(np.take_along_axis(starts, pick, axis=1), modal, half_d), at_zero), 0.25)
 
