@@ -207,6 +207,14 @@ def mode_names(group_shares: Array, groups: tuple[str, ...]) -> NDArray[np.objec
     return out.reshape(lead.shape)
 
 
+def _real_solve(a: Array, b: CArray) -> CArray:
+    """a \\ b for real a (N, m, m) and complex b (N, m, r): one real solve of [Re b, Im b],
+    the factors of a real matrix, not of its complex copy (about a quarter of the flops)."""
+    r = b.shape[-1]
+    x = np.linalg.solve(a, np.concatenate([b.real, b.imag], axis=-1))
+    return x[..., :r] + 1j * x[..., r:]
+
+
 def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array, controlled: tuple[int, ...],
                       actuator_names: tuple[str, ...], lead_only: bool = False,
                       system: Eigensystem | None = None) -> ClosedLoopModes:
@@ -247,7 +255,7 @@ def closed_loop_modes(mp: MassProperties, model: LinearModel, restricted: Array,
             defective[:, j] |= same[:, j] & defective[:, j + 1]
     k = physical_map(mp, model)
     # V_xi = K V and W_xi = W K^-1, whose transpose is the solve K^T \ W^T.
-    p = (k @ v) * np.linalg.solve(np.swapaxes(k, -1, -2), np.swapaxes(left, -1, -2))   # (N, states, modes)
+    p = (k @ v) * _real_solve(np.swapaxes(k, -1, -2), np.swapaxes(left, -1, -2))       # (N, states, modes)
     for n, i in zip(*np.nonzero(repeated & ~defective)):
         p[n, :, i] = p[n][:, cluster[n] == cluster[n, i]].sum(axis=-1)
     p = np.abs(p)
