@@ -1,5 +1,6 @@
 """Points of a batch that repeat one another, found once so that they are computed once.
 
+* ``distinct_values``: ``np.unique`` of small keys, without its import of numpy.ma;
 * ``same_rows``: rows of small keys (a pattern of zeros, a choice of modes) grouped by
   value, for the computations that go group by group (``eigensystem``'s block patterns);
 * ``distinct_rows``: the points whose inputs are the same bit for bit, and ``once_each``:
@@ -32,6 +33,13 @@ def same_rows(keys: NDArray[np.generic]) -> list[NDArray[np.intp]]:
     ordered = keys[order]
     starts = np.flatnonzero(np.any(ordered[1:] != ordered[:-1], axis=1)) + 1
     return [np.sort(part) for part in np.split(order, starts)]
+
+
+def distinct_values(x: NDArray[np.generic]) -> NDArray[np.generic]:
+    """``np.unique(x)``: the sorted distinct values of x.  numpy's plain ``unique`` (2.x)
+    first asks whether x is a masked array, which imports numpy.ma (about 18 ms of every
+    command's start); asking for the first indices as well skips that question."""
+    return np.unique(x, return_index=True)[0]
 
 
 def _splitmix64(n: int) -> NDArray[np.uint64]:

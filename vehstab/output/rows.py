@@ -20,6 +20,7 @@ from typing import IO, Any, Sequence
 
 import numpy as np
 
+from vehstab.repeats import distinct_values
 from vehstab.stability.protocol import Column, Layer
 
 ROW_SCHEMA_VERSION = 1
@@ -129,7 +130,7 @@ def _lines(separators: list[str], columns: list[list[str]], end: str) -> str:
 
 def _code_cells(codes: np.ndarray, names: dict[int, str | None], encode: Any, null: str) -> list[str]:
     """The cell of each integer code, from a table built once per chunk."""
-    table = {c: (null if names.get(c) is None else encode(names[c])) for c in np.unique(codes).tolist()}
+    table = {c: (null if names.get(c) is None else encode(names[c])) for c in distinct_values(codes).tolist()}
     return list(map(table.__getitem__, codes.tolist()))
 
 

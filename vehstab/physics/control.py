@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 from vehstab.physics import checks
 from vehstab.physics.angles import angle_text
 from vehstab.physics.schedule import GainSchedule
+from vehstab.repeats import same_rows
 
 Array = NDArray[np.float64]
 STATE_SIGNALS = ("u", "v", "w", "p", "q", "r", "phi", "theta")   # functions of the reduced state
@@ -490,12 +491,8 @@ def gain_groups(control: Control, n: int) -> list[tuple[NDArray[np.intp], Contro
     if not control.gains:
         return [(np.arange(n), control)]
     nonzero = np.stack([np.broadcast_to(np.asarray(g.value, float) != 0, (n,)) for g in control.gains], axis=-1)
-    if n and (nonzero == nonzero[0]).all():         # one pattern (a schedule of non-zero gains): no sort
-        return [(np.arange(n), replace(control, gains=tuple(g for g, keep in zip(control.gains, nonzero[0]) if keep)))]
-    patterns, inverse = np.unique(nonzero, axis=0, return_inverse=True)
-    return [(np.flatnonzero(inverse.reshape(-1) == k),
-             replace(control, gains=tuple(g for g, keep in zip(control.gains, pattern) if keep)))
-            for k, pattern in enumerate(patterns)]
+    return [(members, replace(control, gains=tuple(g for g, keep in zip(control.gains, nonzero[members[0]]) if keep)))
+            for members in same_rows(nonzero)]
 
 
 # --------------------------------------------------------------------------- batches

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.repeats import distinct_values
+
 Array = NDArray[np.float64]
 
 _BISECTIONS = 64                 # halves the bracket 64 times: 5e-20 of it, below an ulp of t
@@ -74,7 +76,7 @@ def _compression_limit(a0: Array, a1: Array, vals: Array, vecs: Array) -> Array:
     scale = np.max(np.abs(vals), axis=-1, keepdims=True)
     null = np.abs(vals) <= _NULL_RTOL * scale
     dims = null.sum(axis=-1)
-    for dim in np.unique(dims):
+    for dim in distinct_values(dims):
         if dim == 0:
             continue
         sel = dims == dim

@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.repeats import distinct_values
+
 
 class Verdict(str, Enum):
     """What vehstab concludes about a steady motion (docs/physics.md, "Stability and the verdicts").
@@ -94,7 +96,7 @@ class DecisionTable:
 
     def names(self, codes: NDArray[np.integer]) -> list[str | None]:
         """The verdict words of an array of codes (None where a point failed)."""
-        table = {c: (None if c == ERROR_CODE else self.by_code[c].value) for c in np.unique(codes).tolist()}
+        table = {c: (None if c == ERROR_CODE else self.by_code[c].value) for c in distinct_values(codes).tolist()}
         return [table[c] for c in np.asarray(codes).tolist()]
 
     @property

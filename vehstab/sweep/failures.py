@@ -29,6 +29,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from vehstab.repeats import distinct_values
 from vehstab.stability.protocol import Layer
 from vehstab.stability.results import ERROR_LABELS, INPUT_ERRORS, NONFINITE_RESULT_ERROR
 from vehstab.stability.verdicts import ERROR_CODE
@@ -97,7 +98,7 @@ class FailureTally:
                 for i in sorted(chunk.errors):
                     self._failure(COMPUTATION_FAILED, True).note(chunk.start + i, chunk.errors[i], 1)
             else:
-                for code in np.unique(codes[codes >= 0]).tolist():
+                for code in distinct_values(codes[codes >= 0]).tolist():
                     where = np.flatnonzero(codes == code)
                     first = int(where[0])
                     self._failure(ERROR_LABELS[code], code not in INPUT_ERRORS).note(

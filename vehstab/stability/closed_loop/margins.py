@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 from vehstab.stability.closed_loop.margins_direct import direct_margins, polish_crossings
 from vehstab.stability.closed_loop.margins_modal import modal_margins
 from vehstab.stability.closed_loop.margins_roots import EPS, Array, CArray, mv, vm
-from vehstab.repeats import once_each, same_rows
+from vehstab.repeats import distinct_values, once_each, same_rows
 from vehstab.stability.eigensystem import Eigensystem, eigensystem
 
 # A_cl counts as unstable where its largest real part is >= -STABLE_RTOL ||A_cl||_F.
@@ -156,7 +156,7 @@ def loop_margins(a_closed: Array, b: Array, c: Array, *, max_factor: float = 1e6
         seen = _pairs_together(q, seen)
         count = seen.sum(axis=1)
         estimate = EPS * scale * np.where(seen, kappa / np.abs(q), 0).max(axis=1)
-        for k in np.unique(count[use_modal]):
+        for k in distinct_values(count[use_modal]):
             sel = use_modal & (count == k)
             qm, tm = _seen_modes(q[sel], t[sel], seen[sel])
             result = _modal_once(qm, tm)

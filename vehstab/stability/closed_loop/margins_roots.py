@@ -8,6 +8,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from vehstab.repeats import distinct_values
+
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
 
@@ -105,7 +107,7 @@ def zeros_strict(a: Array, b: Array, c: Array) -> CArray:
         rows.append(vm(rows[k], a))
         if np.all(degree > 0):
             break
-    for r in np.unique(degree[degree > 0]):
+    for r in distinct_values(degree[degree > 0]):
         sel = degree == r
         if r >= n:
             continue                                  # relative degree n: no finite zero

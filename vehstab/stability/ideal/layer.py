@@ -30,6 +30,7 @@ from vehstab.physics import dynamics, integrals
 from vehstab.physics.control import Shaping
 from vehstab.physics.mass_properties import MassProperties
 from vehstab.physics.scaling import motion_rate, scaled_pieces
+from vehstab.repeats import distinct_values
 from vehstab.stability.closed_form import ClosedFormResult, decide as decide_closed_form
 from vehstab.stability.energy_casimir import energy_casimir_margin, multipliers
 from vehstab.stability.ideal.fast import BAND, analyse_fast
@@ -169,7 +170,7 @@ def _analyse_general(mp: MassProperties, mu: Array, group: tuple, tol: Tolerance
     sizes, quad, u, s, vt = pc["sizes"], pc["quad"], pc["u"], pc["s"], pc["vt"]
     rank = np.sum(s > tol.rank_tol, axis=-1)
     cert.near_degenerate[idx] = _near_degenerate(mu, s, rank)
-    for r in np.unique(rank):
+    for r in distinct_values(rank):
         sel = rank == r
         where = idx[sel]
         kernel = u[sel][..., r:]
@@ -220,7 +221,7 @@ def certify(mp: MassProperties, state: Array, model_dim: NDArray[np.int64], memb
             axes = axes & symmetric
         # Encode the symmetry-axes mask as 3 bits so grouping is a cheap integer unique.
         code = axes @ np.array([1, 2, 4])
-        for key in np.unique(code[inside]):
+        for key in distinct_values(code[inside]):
             idx = np.flatnonzero(inside & (code == key))
             group = integrals.conserved_set(n, tuple(bool(key >> b & 1) for b in range(3)))
             cert.conserved_set[idx] = len(cert.conserved_names)
