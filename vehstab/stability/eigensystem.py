@@ -39,8 +39,10 @@ class Eigensystem:
         """V^-1 with zero rows where V is singular, and each eigenvalue's condition number
         |W_i| (the eigenvectors are unit vectors; inf where V is singular), made once for
         every loop broken from these matrices (``margins.loop_margins``)."""
-        left = np.where(self.regular[:, None, None], self.left, 0.0)
-        return left, np.where(self.regular[:, None], np.linalg.norm(left, axis=2), np.inf)
+        left = self.left if self.regular.all() else np.where(self.regular[:, None, None], self.left, 0.0)
+        parts = np.ascontiguousarray(left).view(np.float64)     # (N, m, 2m): the rows, real and imaginary parts
+        norms = np.sqrt(np.einsum("nij,nij->ni", parts, parts))       # a quarter of norm(axis=2)'s time
+        return left, np.where(self.regular[:, None], norms, np.inf)
 
     def take(self, idx: NDArray[np.intp]) -> "Eigensystem":
         """The points ``idx`` (integer indices); itself, uncopied, where that is every point

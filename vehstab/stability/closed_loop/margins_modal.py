@@ -125,14 +125,15 @@ def _rational(z: Array, zeta: CArray, w: CArray, d: Array, order: int = 1,
     (a half form), its derivatives up to ``order`` and, if asked, the sum of the magnitudes
     of its terms (the scale of its round-off).
 
-    1/(z - zeta) is conj(z - zeta) / |z - zeta|^2 (z - zeta is never 0: zeta is off the
-    non-positive axis, and no |z - zeta| here is near the square root of the smallest
+    1/(z - zeta) is conj(z - zeta) times 1/|z - zeta|^2 (z - zeta is never 0: zeta is off
+    the non-positive axis, and no |z - zeta| here is near the square root of the smallest
     double), and the sums over the h terms are h - 1 vector adds of their real parts, in
-    order: numpy's division guards against an overflow these magnitudes cannot reach, and
-    its reduction over a short last axis costs several times the adds."""
+    order: numpy's complex division guards against an overflow these magnitudes cannot
+    reach at about ten times the cost of a product, and its reduction over a short last
+    axis costs several times the adds."""
     diff = z[:, None] - zeta
     inv = np.conj(diff)
-    inv /= diff.real * diff.real + diff.imag * diff.imag
+    inv *= 1.0 / (diff.real * diff.real + diff.imag * diff.imag)
     power = inv * w
     out = [d + _real_sum(power)]
     scale = np.abs(d) + np.abs(power).sum(axis=1) if size else None
@@ -260,7 +261,7 @@ def modal_margins(q: CArray, t: CArray) -> tuple[Array, Array, Array, Array, Arr
     grid = np.exp(np.linspace(np.log(span.min(axis=1) / 10), np.log(span.max(axis=1) * 10), COARSE_GRID, axis=1))
     starts = np.concatenate([grid, span], axis=1)
     diff = -(starts ** 2)[:, :, None] - modal.zeta_half[:, None, :]
-    values = _real_sum(np.conj(diff) / (diff.real * diff.real + diff.imag * diff.imag) * half_d[:, None, :])
+    values = _real_sum(np.conj(diff) * (1.0 / (diff.real * diff.real + diff.imag * diff.imag)) * half_d[:, None, :])
     pick = np.argsort(-values, axis=1)[:, :POLISH_STARTS]
     best = np.maximum(np.maximum(_polish_max(np.take_along_axis(starts, pick, axis=1), modal, half_d), at_zero), 0.25)
 
