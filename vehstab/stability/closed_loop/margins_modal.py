@@ -148,6 +148,8 @@ def _rational(z: Array, zeta: CArray, w: CArray, d: Array, order: int = 1,
 def _real_sum(x: CArray) -> Array:
     """The sum over the last axis of the real parts of x (..., h), as h - 1 vector adds."""
     re = x.real
+    if not re.shape[-1]:
+        return np.zeros(re.shape[:-1])
     out = re[..., 0].copy()
     for j in range(1, re.shape[-1]):
         out += re[..., j]
