@@ -133,6 +133,11 @@ def test_unstable_closed_loop_fails_every_requirement(tmp_path: Path) -> None:
     ("  requirements:\n    all: {delay_margin_s: 0}\n", "control.requirements.all.delay_margin_s: must be > 0"),
     ("  requirements:\n    all: {phase_margin_deg: 200}\n", "at most 180 degrees"),
     ("  requirements: [6, 45]\n", "control.requirements: must be a mapping"),
+    # A quantity where a loop belongs (the flat form a new user writes first): said so.
+    ("  requirements: {gain_margin_db: 6, phase_margin_deg: 45}\n",
+     "control.requirements.gain_margin_db: gain_margin_db is a quantity; requirements are given per loop, or for "
+     "all loops under 'all'; expected control.requirements.all.gain_margin_db"),
+    ("  requirements: {gain_margin: 6}\n", "(got 'gain_margin'); did you mean all: {gain_margin_db: ...}?"),
 ])
 def test_bad_requirements_exit_2_with_a_position(tmp_path: Path, block: str, message: str) -> None:
     res = runner.invoke(app, ["validate", _config(tmp_path, block)])

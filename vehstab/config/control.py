@@ -302,11 +302,19 @@ def _requirements(chk: Checker, tree: Any, path: str, loops: list[str]) -> tuple
     for key, entries in tree.items():
         key = str(key)
         where = join_path(path, key)
+        if key in REQUIREMENT_QUANTITIES and key not in loops:
+            raise chk.fail(where, f"{key} is a quantity; requirements are given per loop, or for all loops under "
+                           f"{ALL_LOOPS!r}", f"{path}.{ALL_LOOPS}.{key} (every loop) or {path}.LOOP.{key} "
+                           f"(LOOP one of: {', '.join(loops) or '(none: no gains)'}), {REQUIREMENT_EXAMPLE}",
+                           key=True, show_got=False)
         if key != ALL_LOOPS and key not in loops:
             close = difflib.get_close_matches(key, loops + [ALL_LOOPS], n=1, cutoff=0.6)
+            quantity = difflib.get_close_matches(key, list(REQUIREMENT_QUANTITIES), n=1, cutoff=0.6)
+            hint = (f"did you mean {close[0]!r}? " if close else
+                    f"did you mean {ALL_LOOPS}: {{{quantity[0]}: ...}}? " if quantity else "")
             raise chk.fail(where, "unknown loop (a loop is an actuator with gains)",
                            f"{ALL_LOOPS!r} or one of the loops: {', '.join(loops) or '(none: no gains)'}", key=True,
-                           got=repr(key), hint=f"did you mean {close[0]!r}? " if close else "")
+                           got=repr(key), hint=hint)
         if not isinstance(entries, dict):
             raise chk.fail(where, "must be a mapping of quantities to required values", REQUIREMENT_EXAMPLE)
         chk.check_keys(entries, where, tuple(REQUIREMENT_QUANTITIES))
