@@ -271,6 +271,34 @@ def test_theorem3_random() -> None:
     assert np.all(batch.margin[spectral_only] < -batch.ideal.tolerances.margin_tol)     # no certificate, honestly
 
 
+def test_theorem3_random_critical_spins() -> None:
+    """The spin term of Theorem 3's spectral condition, at random vehicles: each bottom-heavy
+    axisymmetric vehicle rising too fast for the spin-free bound is unstable just below its
+    critical spin Pi3* = sqrt(4 ((1/m3 - 1/m1) P3^2 - m g l) / A11) and spectrally stable just
+    above it (1e-4 either side).  Away from the boundary (``test_theorem3_random``) an error
+    of a few per cent in the spin term rarely changes a verdict; here every case would."""
+    rng = np.random.default_rng(304)
+    n = 400
+    a, ratio = _log_uniform(rng, 0.05, 5.0, n), rng.permutation(_log_uniform(rng, 0.2, 5.0, n))
+    c = a * ratio
+    vehicles = Vehicle(semiaxes=np.stack([a, a, c], axis=-1), cg_offset=_log_uniform(rng, 0.002, 0.2, n) * np.minimum(a, c))
+    mp = mass_properties(vehicles)
+    m, i = mp.mass_diag, mp.inertia_diag
+    u = rng.permutation(_log_uniform(rng, 0.05, 5.0, n)) * np.sqrt(G * np.maximum(a, c))
+    munk = (1.0 / m[:, 2] - 1.0 / m[:, 0]) * (m[:, 2] * u) ** 2
+    keep = np.flatnonzero(munk > 1.01 * mp.mgl)                    # a spin is needed, and there is a band
+    assert len(keep) >= 100
+    star = np.sqrt(4 * (munk[keep] - mp.mgl[keep]) / mp.inv_a[keep, 0, 0]) / i[keep, 2]
+    factors = np.array([1 - 1e-4, 1 + 1e-4])
+    semiaxes = np.repeat(vehicles.semiaxes[keep], 2, axis=0)
+    batch = run(Vehicle(semiaxes=semiaxes, cg_offset=np.repeat(vehicles.cg_offset[keep], 2)),
+                AxialMotion("t3*", axis=2, speed=np.repeat(u[keep], 2), spin=(star[:, None] * factors).ravel()))
+    verdict = batch.verdict.reshape(-1, 2)
+    wrong = np.flatnonzero((verdict[:, 0] != UNSTABLE) | (verdict[:, 1] != SPECTRAL))
+    assert not wrong.size, [(semiaxes[2 * j].tolist(), float(star[j]), verdict[j].tolist()) for j in wrong[:5]]
+    np.testing.assert_array_equal(batch.ideal.closed_form.verdict, batch.verdict)    # the closed form's sides too
+
+
 def test_theorem3_spectral_band_is_reached() -> None:
     """The in-between band exists: a prolate bottom-heavy vehicle rising too fast for the
     spin-free condition but spun fast enough is spectrally, not Lyapunov, stable; the same
