@@ -85,9 +85,9 @@ def _float_cells(x: np.ndarray, null: str, repeats: bool = False) -> list[str]:
     slower grid axes (the open-loop growth rate, a loop the fast axis does not enter, an
     absent margin) repeats in runs, and comparing neighbours costs ~1/500 of formatting.
     Otherwise each distinct bit pattern is formatted once (a sort) for a grid axis
-    (``repeats``: a few values, many times) or for a column a sample of 64 shows to
-    repeat (``SAMPLE``); most result columns (growth rates, margins) are distinct, and sorting them
-    would cost more than it saves.
+    (``repeats``: a few values, many times) or for a column that a sample of ``SAMPLE``
+    values shows to repeat; most result columns (growth rates, margins) are distinct, and
+    sorting them would cost more than it saves.
     """
     x = np.asarray(x, dtype=float)
     bits = x.view(np.int64)
@@ -104,10 +104,9 @@ def _float_cells(x: np.ndarray, null: str, repeats: bool = False) -> list[str]:
 
 
 def _sample_repeats(bits: np.ndarray) -> bool:
-    """Whether SAMPLE evenly spaced values of a column hold at most 3/4 as many distinct
-    ones.  (``return_index``: numpy's plain ``unique`` imports numpy.ma, 15 ms a process.)"""
+    """Whether SAMPLE evenly spaced values of a column hold at most 3/4 as many distinct ones."""
     sample = bits[:: max(1, len(bits) // SAMPLE)][:SAMPLE]
-    return len(sample) == SAMPLE and 4 * len(np.unique(sample, return_index=True)[0]) <= 3 * SAMPLE
+    return len(sample) == SAMPLE and 4 * len(distinct_values(sample)) <= 3 * SAMPLE
 
 
 def _reprs(x: np.ndarray, null: str) -> list[str]:
