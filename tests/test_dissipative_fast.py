@@ -142,7 +142,10 @@ def forced_vehicles(draw):
     return vehicle, motion
 
 
+# The corpus and its share run on one xdist worker, in this order (--dist loadgroup):
+# spread over two, the share saw an empty corpus and skipped.
 @pytest.mark.slow
+@pytest.mark.xdist_group("dissipative_random_corpus")
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(system=forced_vehicles())
 def test_random_vehicles_and_forces(system) -> None:
@@ -150,6 +153,7 @@ def test_random_vehicles_and_forces(system) -> None:
     CORPUS.append((n, split, decided))
 
 
+@pytest.mark.xdist_group("dissipative_random_corpus")
 def test_random_corpus_share() -> None:
     """The corpus above reaches both paths (runs after it; skipped when run alone)."""
     if not CORPUS:
