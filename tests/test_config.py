@@ -490,6 +490,23 @@ def test_missing_file(tmp_path) -> None:
     assert "file not found" in info.value.message and info.value.source == str(path)
 
 
+def test_missing_example_path_says_where_the_shipped_example_is(tmp_path, monkeypatch) -> None:
+    """``vehstab --help`` and the README start from configs/remus100.yaml, there only in a
+    clone: outside one, the error names the shipped copy (which then loads)."""
+    import vehstab
+
+    monkeypatch.chdir(tmp_path)
+    for given in ("configs/remus100.yaml", "remus100"):
+        with pytest.raises(ConfigError) as info:
+            load_config(given)
+        shipped = str(vehstab.example("remus100"))
+        assert info.value.message.endswith(f"(the example 'remus100' ships with vehstab: {shipped})"), info.value.message
+        assert load_config(shipped).vehicle.name.startswith("REMUS 100")
+    with pytest.raises(ConfigError) as info:
+        load_config("configs/no_such_vehicle.yaml")
+    assert info.value.message.endswith("expected a readable YAML file")
+
+
 def test_empty_file(tmp_path) -> None:
     path = tmp_path / "empty.yaml"
     path.write_bytes(b"")

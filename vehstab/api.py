@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from vehstab.config import VehicleConfig, load_config, parse_config
+from vehstab.config.yaml_loader import EXAMPLES
 from vehstab.errors import ConfigError, ModelError, optional_import
 from vehstab.physics.vehicle import Vehicle
 from vehstab.pipeline import arguments
@@ -50,7 +51,6 @@ __all__ = ["Thresholds", "as_config", "example", "example_names", "find_threshol
 
 MAX_GRID_POINTS = 100_000_000          # held in memory as a Dataset, as a netCDF sweep is
 _API = solver.Options(solve="parameter", within="within", within_syntax="within=(lo, hi)", error=ModelError)
-EXAMPLES = Path(__file__).resolve().parent / "examples"
 
 
 # --------------------------------------------------------------------------- configs

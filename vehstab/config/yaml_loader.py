@@ -12,6 +12,7 @@ import math
 import os
 import re
 import sys
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -220,6 +221,18 @@ def parse_tree(text: str, source: str) -> tuple[Any, "Loader"]:
 
 _READ_ERRORS = {FileNotFoundError: "file not found", IsADirectoryError: "is a directory",
                 PermissionError: "permission denied"}
+# The example configs shipped in the package (``vehstab.example``; a link to the repository's
+# configs/).  A path that is not found but names one of them says where it is: the README
+# and ``vehstab --help`` start from configs/remus100.yaml, which is only there in a clone.
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _example_hint(name: str) -> str:
+    """Where the shipped example ``name`` names is ('configs/remus100.yaml', 'remus100'), or ''."""
+    stem = Path(name).name
+    stem = stem[:-5] if stem.endswith(".yaml") else stem
+    path = EXAMPLES / f"{stem}.yaml"
+    return f" (the example {stem!r} ships with vehstab: {path})" if stem and path.is_file() else ""
 
 
 def _strerror(exc: Exception) -> str:
@@ -265,6 +278,7 @@ def read_source(path: str | os.PathLike[str]) -> tuple[str, str]:
             raise OSError(f"larger than {MAX_BYTES} bytes")
     except (OSError, ValueError) as exc:
         why = _READ_ERRORS.get(type(exc), f"cannot read file ({_strerror(exc)})")
-        raise ConfigError(f"{why} (got {name!r}); expected a readable YAML file",
+        hint = _example_hint(name) if isinstance(exc, FileNotFoundError) else ""
+        raise ConfigError(f"{why} (got {name!r}); expected a readable YAML file{hint}",
                           source=name) from None
     return decode_text(data, name), name
