@@ -496,9 +496,9 @@ def test_missing_example_path_says_where_the_shipped_example_is(tmp_path, monkey
     import vehstab
 
     monkeypatch.chdir(tmp_path)
-    for given in ("configs/remus100.yaml", "remus100"):
+    for name in ("configs/remus100.yaml", "remus100"):
         with pytest.raises(ConfigError) as info:
-            load_config(given)
+            load_config(name)
         shipped = str(vehstab.example("remus100"))
         assert info.value.message.endswith(f"(the example 'remus100' ships with vehstab: {shipped})"), info.value.message
         assert load_config(shipped).vehicle.name.startswith("REMUS 100")
