@@ -232,7 +232,11 @@ def _example_hint(name: str) -> str:
     stem = Path(name).name
     stem = stem[:-5] if stem.endswith(".yaml") else stem
     path = EXAMPLES / f"{stem}.yaml"
-    return f" (the example {stem!r} ships with vehstab: {path})" if stem and path.is_file() else ""
+    try:
+        shipped = bool(stem) and path.is_file()
+    except (OSError, ValueError):                  # a name no file system can hold: no example either
+        shipped = False
+    return f" (the example {stem!r} ships with vehstab: {path})" if shipped else ""
 
 
 def _strerror(exc: Exception) -> str:
