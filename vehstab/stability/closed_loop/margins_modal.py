@@ -123,17 +123,9 @@ def _rational(z: Array, zeta: CArray, w: CArray, d: Array, order: int = 1,
               size: bool = False) -> tuple[list[Array], Array | None]:
     """f = d + Re sum_i w_i / (z - zeta_i) at F real z (F,), with zeta, w (F, h) and d (F,)
     (a half form), its derivatives up to ``order`` and, if asked, the sum of the magnitudes
-    of its terms (the scale of its round-off).
-
-    1/(z - zeta) is conj(z - zeta) times 1/|z - zeta|^2 (z - zeta is never 0: zeta is off
-    the non-positive axis, and no |z - zeta| here is near the square root of the smallest
-    double), and the sums over the h terms are h - 1 vector adds of their real parts, in
-    order: numpy's complex division guards against an overflow these magnitudes cannot
-    reach at about ten times the cost of a product, and its reduction over a short last
-    axis costs several times the adds."""
-    diff = z[:, None] - zeta
-    inv = np.conj(diff)
-    inv *= 1.0 / (diff.real * diff.real + diff.imag * diff.imag)
+    of its terms (the scale of its round-off).  The sums over the h terms are h - 1 vector
+    adds of their real parts, in order (``_real_sum``)."""
+    inv = _reciprocal(z[:, None] - zeta)
     power = inv * w
     out = [d + _real_sum(power)]
     scale = np.abs(d) + np.abs(power).sum(axis=1) if size else None
@@ -145,8 +137,17 @@ def _rational(z: Array, zeta: CArray, w: CArray, d: Array, order: int = 1,
     return out, scale
 
 
+def _reciprocal(diff: CArray) -> CArray:
+    """1/diff as conj(diff) times 1/|diff|^2.  Every diff here is z - zeta with zeta off the
+    non-positive axis, never 0 nor near the square root of the smallest double; numpy's
+    complex division guards against an overflow these magnitudes cannot reach, at about ten
+    times the cost of a product."""
+    return np.conj(diff) * (1.0 / (diff.real * diff.real + diff.imag * diff.imag))
+
+
 def _real_sum(x: CArray) -> Array:
-    """The sum over the last axis of the real parts of x (..., h), as h - 1 vector adds."""
+    """The sum over the last axis of the real parts of x (..., h), as h - 1 vector adds (numpy's
+    reduction over a short last axis costs several times the adds)."""
     re = x.real
     if not re.shape[-1]:
         return np.zeros(re.shape[:-1])
@@ -262,8 +263,7 @@ def modal_margins(q: CArray, t: CArray) -> tuple[Array, Array, Array, Array, Arr
     span = np.abs(qs)
     grid = np.exp(np.linspace(np.log(span.min(axis=1) / 10), np.log(span.max(axis=1) * 10), COARSE_GRID, axis=1))
     starts = np.concatenate([grid, span], axis=1)
-    diff = -(starts ** 2)[:, :, None] - modal.zeta_half[:, None, :]
-    values = _real_sum(np.conj(diff) * (1.0 / (diff.real * diff.real + diff.imag * diff.imag)) * half_d[:, None, :])
+    values = _real_sum(_reciprocal(-(starts ** 2)[:, :, None] - modal.zeta_half[:, None, :]) * half_d[:, None, :])
     pick = np.argsort(-values, axis=1)[:, :POLISH_STARTS]
     best = np.maximum(np.maximum(_polish_max(np.take_along_axis(starts, pick, axis=1), modal, half_d), at_zero), 0.25)
 
